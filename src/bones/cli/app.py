@@ -1,0 +1,48 @@
+"""The ``bones`` command: one sub-command per module, errors as one line and exit status 2."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+from collections.abc import Sequence
+
+from bones.cli import demo, dump, info, pose
+from bones.errors import FormatError
+
+#: Modules that each add one sub-command with ``register(subparsers)``.
+COMMANDS = [info, dump, pose, demo]
+
+
+class UsageError(Exception):
+    """A command-line argument that makes no sense; printed as one line, exit status 2."""
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="bones", description="Skeletal animation: inspect, convert, pose, skin, render "
+        "and edit bone files.")
+    from bones import __version__
+
+    parser.add_argument("--version", action="version", version=f"bones {__version__}")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
+    for module in COMMANDS:
+        module.register(sub)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Run the command line; returns the exit status (0 success, 2 bad input)."""
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    try:
+        return int(args.run(args) or 0)
+    except (FormatError, UsageError, ValueError, KeyError, OSError) as e:
+        message = e.args[0] if isinstance(e, KeyError) and e.args else e
+        if isinstance(e, OSError) and e.filename:
+            message = f"{e.filename}: {e.strerror}"
+        print(f"bones: error: {message}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())

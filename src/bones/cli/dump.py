@@ -1,0 +1,24 @@
+"""``bones dump FILE``: the skeleton in the tutorial's text format."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+from bones.cli.common import add_file_argument, open_asset
+from bones.io import tutorial
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("dump", help="the skeleton (and keyframes) in the tutorial's text format",
+                       description="Print the file's skeleton in the tutorial's text format "
+                       "('#' × depth, x y angle length childCount flags name), as the "
+                       "tutorial's boneDumpTree does.")
+    add_file_argument(p)
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    asset = open_asset(args)
+    sys.stdout.write(tutorial.format_skeleton(asset.skeleton))
+    return 0

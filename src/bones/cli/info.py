@@ -1,0 +1,45 @@
+"""``bones info FILE``: what is in a file."""
+
+from __future__ import annotations
+
+import argparse
+
+from bones.cli.common import add_file_argument, open_asset
+from bones.io.asset import Asset
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("info", help="what is in a file: bones, clips, skins, warnings",
+                       description="Print what a file holds: its bones as a tree, its clips "
+                       "with durations and key counts, its skins, and the reader's warnings.")
+    add_file_argument(p)
+    p.set_defaults(run=run)
+
+
+def describe(asset: Asset) -> str:
+    """A human-readable summary of an asset."""
+    s = asset.skeleton
+    lines = [f"file: {asset.source}", f"format: {asset.format}", f"dimension: {s.dim}D",
+             f"bones: {s.n_bones} (roots: {', '.join(s.root_names) or 'none'}; "
+             f"depth {int(s.depths.max()) + 1 if s.n_bones else 0})"]
+    for i in s.tree_order:
+        limits = ""
+        if s.dim == 2 and (s.min_angle[i] > -float("inf") or s.max_angle[i] < float("inf")):
+            limits = f" limits [{s.min_angle[i]:.4f}, {s.max_angle[i]:.4f}]"
+        flags = f" flags {int(s.flags[i])}" if s.flags[i] else ""
+        lines.append(f"  {'  ' * s.depth(i)}{s.names[i]} (id {i}, length "
+                     f"{s.rest_length[i]:.4g}{flags}{limits})")
+    lines.append(f"clips: {len(asset.clips)}")
+    for name, clip in asset.clips.items():
+        lines.append(f"  {name}: {clip.duration:.4f} s, {clip.key_count} keys")
+    lines.append(f"skins: {len(asset.skins)}")
+    for k, skin in enumerate(asset.skins):
+        lines.append(f"  {k}: {skin.describe()}")
+    lines.append(f"warnings: {len(asset.warnings)}")
+    lines.extend(f"  {w}" for w in asset.warnings)
+    return "\n".join(lines)
+
+
+def run(args: argparse.Namespace) -> int:
+    print(describe(open_asset(args)))
+    return 0

@@ -1,0 +1,25 @@
+"""What a file holds: a skeleton, its clips and its skins."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from bones.skeleton.skeleton import Skeleton
+
+
+@dataclass
+class Asset:
+    """A skeleton with the animation clips and skinned meshes bound to it.
+
+    clips maps clip names to :class:`bones.Clip`; skins lists :class:`bones.Skin`;
+    warnings holds the reader's warnings as ``path:line: message`` strings; source is the
+    path it was read from, if any; format names the reader that produced it.
+    """
+
+    skeleton: Skeleton
+    clips: dict[str, Any] = field(default_factory=dict)
+    skins: list[Any] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+    source: str | None = None
+    format: str | None = None

@@ -1,0 +1,375 @@
+"""The tutorial's text formats: skeletons (with keyframes), ``[FRAME]`` dumps and meshes.
+
+Skeleton line: ``<'#' × (depth+1)> x y angle length childCount flags name`` optionally followed
+by keyframe triples ``time(ms) angle length``. The tutorial's keyframe dump leaves childCount
+out (``x y angle length flags name ...``); both layouts are read, the first is written.
+Angles are radians, lengths and positions in the skeleton's units, key times in milliseconds.
+
+Numbers are written with the tutorial's ``%4.4f``, so a file written here is written again
+byte for byte after reading it back.
+"""
+
+from __future__ import annotations
+
+import os
+import re
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from bones.errors import Diagnostics, FormatError
+from bones.io.atomic import write_text_atomic
+from bones.skeleton.skeleton import ABSOLUTE, Skeleton
+
+FRAME_HEADER = "[FRAME]"
+_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
+_INTEGER = re.compile(r"[+-]?\d+\Z")
+
+PathLike = str | os.PathLike
+
+
+@dataclass
+class TutorialSkeleton:
+    """A skeleton read from the tutorial's format, with its per-bone keyframes.
+
+    keys maps a bone name to a (K, 3) float64 array of rows (time in ms, angle in radians,
+    length); bones without keyframes are absent. warnings are ``path:line: message`` strings.
+    """
+
+    skeleton: Skeleton
+    keys: dict[str, np.ndarray] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+@dataclass
+class TutorialMesh:
+    """A weighted mesh in the tutorial's format.
+
+    positions (V, 2) in mesh space over the setup pose; bone_ids (V, K) int64 bone ids padded
+    with -1; weights (V, K) float64 padded with 0, as written (not normalised).
+    """
+
+    positions: np.ndarray
+    bone_ids: np.ndarray
+    weights: np.ndarray
+
+
+# --------------------------------------------------------------------------- tokens
+def _tokens(line: str) -> list[tuple[str, int]]:
+    """White-space separated tokens with their 1-based columns."""
+    return [(m.group(), m.start() + 1) for m in re.finditer(r"\S+", line)]
+
+
+def _number(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> float:
+    text, col = tok
+    if not _NUMBER.match(text):
+        raise diag.error(f"expected {what} (a finite number), got {text!r}", line, col)
+    return float(text)
+
+
+def _integer(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> int:
+    text, col = tok
+    if not _INTEGER.match(text):
+        raise diag.error(f"expected {what} (an integer), got {text!r}", line, col)
+    return int(text)
+
+
+def _lines(text: str) -> list[tuple[int, str]]:
+    """Non-blank lines with their 1-based numbers; any of LF, CR LF or CR ends a line."""
+    return [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip()]
+
+
+def _decode(data: bytes, path: PathLike | None) -> str:
+    try:
+        return data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data[: e.start].count(b"\n") + 1
+        raise FormatError(f"not UTF-8 text (byte {e.start})", path, line) from None
+
+
+# --------------------------------------------------------------------------- skeleton
+def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> TutorialSkeleton:
+    names: list[str] = []
+    parents: list[int] = []
+    depths: list[int] = []
+    rows: list[tuple[float, float, float, float, int]] = []
+    declared: list[tuple[int, int]] = []
+    keys: dict[str, np.ndarray] = {}
+    seen: dict[str, int] = {}
+    for number, text in lines:
+        toks = _tokens(text)
+        hashes, col = toks[0]
+        if set(hashes) != {"#"}:
+            raise diag.error(f"expected '#' × depth followed by a space, got {hashes!r}",
+                             number, col)
+        depth = len(hashes) - 1
+        # Which layout: "... length childCount flags name" or "... length flags name".
+        with_count = len(toks) >= 8 and all(_INTEGER.match(t[0]) for t in toks[5:7])
+        if not with_count and not (len(toks) >= 7 and _INTEGER.match(toks[5][0])):
+            raise diag.error(f"expected 'x y angle length childCount flags name' after the "
+                             f"'#'s, got {len(toks) - 1} field(s)", number, col)
+        x = _number(diag, toks[1], number, "x")
+        y = _number(diag, toks[2], number, "y")
+        angle = _number(diag, toks[3], number, "angle in radians")
+        length = _number(diag, toks[4], number, "length")
+        if length < 0:
+            raise diag.error(f"expected a length >= 0, got {toks[4][0]}", number, toks[4][1])
+        if with_count:
+            count = _integer(diag, toks[5], number, "childCount")
+            flag_tok, name_tok, rest = toks[6], toks[7], toks[8:]
+            declared.append((count, number))
+        else:
+            flag_tok, name_tok, rest = toks[5], toks[6], toks[7:]
+            declared.append((-1, number))
+        flags = _integer(diag, flag_tok, number, "flags")
+        if not 0 <= flags <= ABSOLUTE:
+            raise diag.error(f"expected flags 0..3 (1 absolute angle, 2 absolute position), "
+                             f"got {flags}", number, flag_tok[1])
+        name = name_tok[0]
+        if name in seen:
+            raise diag.error(f"duplicate bone name {name!r} (first on line {seen[name]})",
+                             number, name_tok[1])
+        seen[name] = number
+        if depth == 0:
+            parent = -1
+        elif not names:
+            raise diag.error(f"bone {name!r} at depth {depth} comes before any root "
+                             "(a root line has a single '#')", number, col)
+        else:
+            parent = len(names) - 1
+            if depth > depths[-1] + 1:
+                diag.warn(f"bone {name!r}: depth jumps from {depths[-1]} to {depth}; "
+                          f"attached to {names[-1]!r} as the tutorial's loader does", number)
+                depth = depths[-1] + 1
+            while depths[parent] >= depth:
+                parent = parents[parent]
+        if rest:
+            keys[name] = _parse_keys(rest, number, name, diag)
+        names.append(name)
+        parents.append(parent)
+        depths.append(depth)
+        rows.append((x, y, angle, length, flags))
+    _check_child_counts(names, parents, declared, diag)
+    data = np.array(rows, dtype=np.float64).reshape(len(rows), 5)
+    skeleton = Skeleton(names, parents, dim=2, rest_translation=data[:, :2],
+                        rest_rotation=data[:, 2], rest_length=data[:, 3],
+                        flags=data[:, 4].astype(np.uint8))
+    return TutorialSkeleton(skeleton, keys, list(diag.messages))
+
+
+def _parse_keys(toks: list[tuple[str, int]], line: int, name: str,
+                diag: Diagnostics) -> np.ndarray:
+    if len(toks) % 3:
+        raise diag.error(f"bone {name!r}: keyframes are triples 'time(ms) angle length', "
+                         f"got {len(toks)} value(s) after the name", line, toks[0][1])
+    out = np.empty((len(toks) // 3, 3))
+    for k in range(len(toks) // 3):
+        t, a, n = toks[3 * k: 3 * k + 3]
+        out[k, 0] = _integer(diag, t, line, f"bone {name!r} key {k} time in milliseconds")
+        out[k, 1] = _number(diag, a, line, f"bone {name!r} key {k} angle")
+        out[k, 2] = _number(diag, n, line, f"bone {name!r} key {k} length")
+        if out[k, 0] < 0:
+            raise diag.error(f"bone {name!r} key {k}: time must be >= 0 ms", line, t[1])
+        if out[k, 2] < 0:
+            raise diag.error(f"bone {name!r} key {k}: length must be >= 0", line, n[1])
+        if k and out[k, 0] <= out[k - 1, 0]:
+            raise diag.error(f"bone {name!r} key {k}: time {int(out[k, 0])} ms must come after "
+                             f"{int(out[k - 1, 0])} ms (keys in time order, no duplicates)",
+                             line, t[1])
+    return out
+
+
+def _check_child_counts(names: list[str], parents: list[int],
+                        declared: list[tuple[int, int]], diag: Diagnostics) -> None:
+    actual = np.bincount([p for p in parents if p >= 0], minlength=len(names))
+    for i, (count, line) in enumerate(declared):
+        if count >= 0 and count != actual[i]:
+            diag.warn(f"bone {names[i]!r}: childCount says {count} but the '#' depths give "
+                      f"{actual[i]} child(ren); the depths are used", line)
+
+
+def parse_skeleton(text: str, path: PathLike | None = None, strict: bool = False
+                   ) -> TutorialSkeleton:
+    """Read a skeleton (with any keyframes) from the tutorial's text format.
+
+    Accepts what the tutorial's loader accepts, warning (FormatWarning, also in the result's
+    warnings) where a childCount disagrees with the depths or a depth jumps by more than one;
+    strict=True makes those warnings FormatErrors. Anything else wrong is a FormatError.
+    """
+    diag = Diagnostics(path, strict)
+    lines = _lines(text)
+    if not lines:
+        raise diag.error("empty file: expected bone lines '# x y angle length childCount "
+                         "flags name'", 1)
+    if lines[0][1].strip() == FRAME_HEADER:
+        raise diag.error(f"this is a {FRAME_HEADER} dump; read it with parse_frames", lines[0][0])
+    return _parse_bone_lines(lines, diag)
+
+
+def parse_frames(text: str, path: PathLike | None = None, strict: bool = False
+                 ) -> list[TutorialSkeleton]:
+    """Read the editor's dumps: skeletons each headed by a ``[FRAME]`` line, all with the same
+    bones and hierarchy."""
+    diag = Diagnostics(path, strict)
+    lines = _lines(text)
+    if not lines:
+        raise diag.error(f"empty file: expected {FRAME_HEADER} lines each followed by bones", 1)
+    if lines[0][1].strip() != FRAME_HEADER:
+        raise diag.error(f"expected {FRAME_HEADER} before the first bone", lines[0][0])
+    blocks: list[tuple[int, list[tuple[int, str]]]] = []
+    for number, text_line in lines:
+        if text_line.strip() == FRAME_HEADER:
+            blocks.append((number, []))
+        else:
+            blocks[-1][1].append((number, text_line))
+    frames: list[TutorialSkeleton] = []
+    for number, block in blocks:
+        if not block:
+            raise diag.error(f"{FRAME_HEADER} without bones after it", number)
+        frame = _parse_bone_lines(block, diag)
+        first = frames[0].skeleton if frames else frame.skeleton
+        if (frame.skeleton.names != first.names
+                or not np.array_equal(frame.skeleton.parents, first.parents)):
+            raise diag.error(f"this frame's bones or hierarchy differ from the first frame's "
+                             f"(line {blocks[0][0]})", number)
+        frames.append(frame)
+    return frames
+
+
+def _bone_line(skeleton: Skeleton, i: int, keys: np.ndarray | None) -> str:
+    name = skeleton.names[i]
+    x, y = skeleton.rest_translation[i]
+    line = "#" * (skeleton.depth(i) + 1) + (
+        f" {x:4.4f} {y:4.4f} {skeleton.rest_rotation[i]:4.4f} {skeleton.rest_length[i]:4.4f}"
+        f" {len(skeleton.children(i))} {int(skeleton.flags[i])} {name}")
+    if keys is not None:
+        line += "".join(f" {round(float(t))} {a:4.4f} {n:4.4f}" for t, a, n in keys)
+    return line + "\n"
+
+
+def format_skeleton(skeleton: Skeleton, keys: dict[str, np.ndarray] | None = None) -> str:
+    """The tutorial's dump (``boneDumpTree``) of a 2D skeleton, bones in tree order, with
+    keyframe triples (time in ms, angle, length) appended where `keys` has them."""
+    if skeleton.dim != 2:
+        raise ValueError(f"the tutorial's format holds 2D skeletons; this one is "
+                         f"{skeleton.dim}D")
+    keys = keys or {}
+    unknown = set(keys) - set(skeleton.names)
+    if unknown:
+        raise ValueError(f"keyframes for unknown bone(s): {sorted(unknown)}")
+    for i, name in enumerate(skeleton.names):
+        if any(c.isspace() for c in name):
+            raise ValueError(f"bone {i}: name {name!r} has white space, which the format "
+                             "cannot hold")
+    return "".join(_bone_line(skeleton, i, keys.get(skeleton.names[i]))
+                   for i in skeleton.tree_order)
+
+
+def format_frames(skeletons: list[Skeleton]) -> str:
+    """Several skeletons (frames of one puppet) each headed by ``[FRAME]``."""
+    return "".join(f"{FRAME_HEADER}\n" + format_skeleton(s) for s in skeletons)
+
+
+# --------------------------------------------------------------------------- mesh
+def parse_mesh(text: str, skeleton: Skeleton, path: PathLike | None = None) -> TutorialMesh:
+    """Read a mesh: a vertex count line, then ``x y BoneName weight BoneName weight ...``."""
+    diag = Diagnostics(path)
+    lines = _lines(text)
+    if not lines:
+        raise diag.error("empty file: expected a vertex count line", 1)
+    count_line, count_text = lines[0]
+    count_toks = _tokens(count_text)
+    if len(count_toks) != 1:
+        raise diag.error("expected a single vertex count on the first line", count_line)
+    count = _integer(diag, count_toks[0], count_line, "vertex count")
+    rows = lines[1:]
+    if count < 0 or count != len(rows):
+        raise diag.error(f"the count line says {count} vertices but {len(rows)} vertex row(s) "
+                         "follow", count_line, count_toks[0][1])
+    positions = np.empty((len(rows), 2))
+    influences: list[list[tuple[int, float]]] = []
+    for v, (number, text_line) in enumerate(rows):
+        toks = _tokens(text_line)
+        if len(toks) < 4 or len(toks) % 2:
+            raise diag.error(f"vertex {v}: expected 'x y BoneName weight [BoneName weight ...]'",
+                             number)
+        positions[v] = [_number(diag, toks[0], number, f"vertex {v} x"),
+                        _number(diag, toks[1], number, f"vertex {v} y")]
+        pairs: list[tuple[int, float]] = []
+        for name_tok, w_tok in zip(toks[2::2], toks[3::2], strict=True):
+            bone = skeleton.find(name_tok[0])
+            if bone is None:
+                raise diag.error(f"vertex {v}: unknown bone {name_tok[0]!r}", number,
+                                 name_tok[1])
+            w = _number(diag, w_tok, number, f"vertex {v} weight for {name_tok[0]!r}")
+            if w < 0:
+                raise diag.error(f"vertex {v}: weight {w_tok[0]} for {name_tok[0]!r} must be "
+                                 ">= 0", number, w_tok[1])
+            pairs.append((bone, w))
+        if sum(w for _, w in pairs) <= 0:
+            raise diag.error(f"vertex {v}: weights sum to 0; a vertex needs some influence",
+                             number)
+        influences.append(pairs)
+    width = max((len(p) for p in influences), default=0)
+    bone_ids = np.full((len(rows), width), -1, dtype=np.int64)
+    weights = np.zeros((len(rows), width))
+    for v, pairs in enumerate(influences):
+        for k, (b, w) in enumerate(pairs):
+            bone_ids[v, k], weights[v, k] = b, w
+    return TutorialMesh(positions, bone_ids, weights)
+
+
+def format_mesh(mesh: TutorialMesh, skeleton: Skeleton) -> str:
+    """The tutorial's mesh text: the vertex count, then one row per vertex."""
+    out = [f"{len(mesh.positions)}\n"]
+    for v in range(len(mesh.positions)):
+        x, y = mesh.positions[v]
+        pairs = "".join(f" {skeleton.names[b]} {w:4.4f}"
+                        for b, w in zip(mesh.bone_ids[v], mesh.weights[v], strict=True)
+                        if b >= 0)
+        out.append(f"{x:4.4f} {y:4.4f}{pairs}\n")
+    return "".join(out)
+
+
+# --------------------------------------------------------------------------- files
+def read_text(path: PathLike) -> str:
+    """A file's text, decoded as UTF-8 (FormatError naming the line otherwise)."""
+    return _decode(Path(path).read_bytes(), path)
+
+
+def read_skeleton(path: PathLike, strict: bool = False) -> TutorialSkeleton:
+    """:func:`parse_skeleton` of a file."""
+    return parse_skeleton(read_text(path), path, strict)
+
+
+def read_frames(path: PathLike, strict: bool = False) -> list[TutorialSkeleton]:
+    """:func:`parse_frames` of a file."""
+    return parse_frames(read_text(path), path, strict)
+
+
+def read_mesh(path: PathLike, skeleton: Skeleton) -> TutorialMesh:
+    """:func:`parse_mesh` of a file."""
+    return parse_mesh(read_text(path), skeleton, path)
+
+
+def write_skeleton(path: PathLike, skeleton: Skeleton,
+                   keys: dict[str, np.ndarray] | None = None) -> None:
+    """Write :func:`format_skeleton` atomically."""
+    write_text_atomic(path, format_skeleton(skeleton, keys))
+
+
+def write_frames(path: PathLike, skeletons: list[Skeleton]) -> None:
+    """Write :func:`format_frames` atomically."""
+    write_text_atomic(path, format_frames(skeletons))
+
+
+def write_mesh(path: PathLike, mesh: TutorialMesh, skeleton: Skeleton) -> None:
+    """Write :func:`format_mesh` atomically."""
+    write_text_atomic(path, format_mesh(mesh, skeleton))
+
+
+def is_tutorial_text(head: bytes) -> bool:
+    """Whether the first bytes of a file look like a tutorial skeleton or ``[FRAME]`` dump."""
+    stripped = head.lstrip()
+    return stripped.startswith(b"#") or stripped.startswith(FRAME_HEADER.encode())

@@ -1,0 +1,156 @@
+"""Unit quaternions stored as (w, x, y, z), batched over leading dimensions.
+
+A quaternion q rotates a vector v as q v q*; `multiply(a, b)` rotates by b first, then a.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+
+
+def _as_quat(q: ArrayLike, name: str = "q") -> NDArray[np.float64]:
+    a = np.asarray(q, dtype=np.float64)
+    if a.shape[-1:] != (4,):
+        raise ValueError(f"{name} must have shape (..., 4) as (w, x, y, z), got {a.shape}")
+    return a
+
+
+def identity(shape: tuple[int, ...] = ()) -> NDArray[np.float64]:
+    """Identity rotations of the given batch shape, shape (*shape, 4)."""
+    return np.broadcast_to(IDENTITY, (*shape, 4)).copy()
+
+
+def multiply(a: ArrayLike, b: ArrayLike) -> NDArray[np.float64]:
+    """Hamilton products a ⊗ b, shapes (..., 4) broadcast together."""
+    a, b = _as_quat(a, "a"), _as_quat(b, "b")
+    aw, ax, ay, az = np.moveaxis(a, -1, 0)
+    bw, bx, by, bz = np.moveaxis(b, -1, 0)
+    return np.stack(
+        [
+            aw * bw - ax * bx - ay * by - az * bz,
+            aw * bx + ax * bw + ay * bz - az * by,
+            aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw,
+        ],
+        axis=-1,
+    )
+
+
+def conjugate(q: ArrayLike) -> NDArray[np.float64]:
+    """Conjugates (the inverse of unit quaternions), shape (..., 4)."""
+    q = _as_quat(q)
+    return q * np.array([1.0, -1.0, -1.0, -1.0])
+
+
+def normalize(q: ArrayLike) -> NDArray[np.float64]:
+    """Quaternions scaled to unit length, shape (..., 4). Zero quaternions are an error."""
+    q = _as_quat(q)
+    n = np.linalg.norm(q, axis=-1, keepdims=True)
+    if np.any(n == 0.0) or not np.all(np.isfinite(n)):
+        raise ValueError("cannot normalise a zero or non-finite quaternion")
+    return q / n
+
+
+def from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> NDArray[np.float64]:
+    """Rotations by `angle` radians (shape (...)) about unit-normalised `axis` (shape (..., 3))."""
+    ax = np.asarray(axis, dtype=np.float64)
+    n = np.linalg.norm(ax, axis=-1, keepdims=True)
+    if np.any(n == 0.0):
+        raise ValueError("rotation axis must not be zero")
+    half = 0.5 * np.asarray(angle, dtype=np.float64)[..., None]
+    return np.concatenate([np.cos(half), np.sin(half) * ax / n], axis=-1)
+
+
+def to_matrix(q: ArrayLike) -> NDArray[np.float64]:
+    """Rotation matrices of unit quaternions, shape (..., 4) -> (..., 3, 3)."""
+    q = _as_quat(q)
+    w, x, y, z = np.moveaxis(q, -1, 0)
+    xx, yy, zz = x * x, y * y, z * z
+    xy, xz, yz = x * y, x * z, y * z
+    wx, wy, wz = w * x, w * y, w * z
+    rows = [
+        [1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)],
+        [2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)],
+        [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)],
+    ]
+    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+
+
+def from_matrix(m: ArrayLike) -> NDArray[np.float64]:
+    """Unit quaternions (w >= 0) of rotation matrices, shape (..., 3, 3) -> (..., 4).
+
+    Uses the largest-diagonal branch per matrix, so it is stable for every rotation.
+    """
+    m = np.asarray(m, dtype=np.float64)
+    if m.shape[-2:] != (3, 3):
+        raise ValueError(f"rotation matrices must have shape (..., 3, 3), got {m.shape}")
+    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
+    trace = m00 + m11 + m22
+    candidates = np.stack(
+        [
+            np.stack([1 + trace, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
+                      m[..., 1, 0] - m[..., 0, 1]], axis=-1),
+            np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m00 - m11 - m22,
+                      m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], axis=-1),
+            np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
+                      1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1]], axis=-1),
+            np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0],
+                      m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22], axis=-1),
+        ],
+        axis=-2,
+    )
+    choice = np.argmax(np.stack([trace, m00, m11, m22], axis=-1), axis=-1)
+    q = np.take_along_axis(candidates, choice[..., None, None], axis=-2)[..., 0, :]
+    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    return np.where(q[..., :1] < 0, -q, q)
+
+
+def rotate_vectors(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:
+    """Vectors v (shape (..., 3)) rotated by unit quaternions q (shape (..., 4))."""
+    q = _as_quat(q)
+    v = np.asarray(v, dtype=np.float64)
+    u, w = q[..., 1:], q[..., :1]
+    t = 2.0 * np.cross(u, v)
+    return v + w * t + np.cross(u, t)
+
+
+def align_signs(reference: ArrayLike, q: ArrayLike) -> NDArray[np.float64]:
+    """q with its sign flipped wherever its dot product with `reference` is negative.
+
+    q and -q are the same rotation; interpolating from `reference` to the aligned q takes the
+    short way round. Shapes (..., 4) broadcast together.
+    """
+    reference, q = _as_quat(reference, "reference"), _as_quat(q)
+    dot = np.sum(reference * q, axis=-1, keepdims=True)
+    return np.where(dot < 0.0, -q, q)
+
+
+def nlerp(a: ArrayLike, b: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
+    """Normalised linear interpolation from a to b, the short way, at fractions t (...)."""
+    a = _as_quat(a, "a")
+    b = align_signs(a, b)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    q = a + (b - a) * t
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)
+
+
+def slerp(a: ArrayLike, b: ArrayLike, t: ArrayLike) -> NDArray[np.float64]:
+    """Spherical linear interpolation from a to b (short way round) at fractions t (shape (...)).
+
+    Constant angular speed; falls back to nlerp where the two rotations nearly coincide.
+    """
+    a = _as_quat(a, "a")
+    b = align_signs(a, b)
+    t = np.asarray(t, dtype=np.float64)[..., None]
+    dot = np.clip(np.sum(a * b, axis=-1, keepdims=True), -1.0, 1.0)
+    theta = np.arccos(dot)
+    sin_theta = np.sin(theta)
+    near = sin_theta < 1e-9
+    safe = np.where(near, 1.0, sin_theta)
+    wa = np.where(near, 1.0 - t, np.sin((1.0 - t) * theta) / safe)
+    wb = np.where(near, t, np.sin(t * theta) / safe)
+    q = wa * a + wb * b
+    return q / np.linalg.norm(q, axis=-1, keepdims=True)

@@ -1,0 +1,98 @@
+"""Homogeneous (D+1)×(D+1) transforms shared by 2D (D=2) and 3D (D=3).
+
+A rotation is an angle in radians, shape (...), when D = 2, and a unit quaternion (w, x, y, z),
+shape (..., 4), when D = 3. Scale is a vector of D factors along the local axes. A transform
+built from translation t, rotation R and scale S is M = T(t) · R · S: scale first, then rotate,
+then translate.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.math import quaternion, rotation2d
+
+
+def rotation_shape(dim: int) -> tuple[int, ...]:
+    """Trailing shape of one rotation: () for an angle (D=2), (4,) for a quaternion (D=3)."""
+    if dim == 2:
+        return ()
+    if dim == 3:
+        return (4,)
+    raise ValueError(f"dimension must be 2 or 3, got {dim}")
+
+
+def rotation_matrix(rotation: ArrayLike, dim: int) -> NDArray[np.float64]:
+    """D×D rotation matrices: from angles (...) when dim=2, from quaternions (..., 4) when dim=3."""
+    if dim == 2:
+        return rotation2d.angle_matrix(rotation)
+    if dim == 3:
+        return quaternion.to_matrix(rotation)
+    raise ValueError(f"dimension must be 2 or 3, got {dim}")
+
+
+def linear(rotation: ArrayLike, scale: ArrayLike, dim: int) -> NDArray[np.float64]:
+    """Linear parts R · S, shape (..., D, D), from rotations and scales (..., D)."""
+    s = np.asarray(scale, dtype=np.float64)
+    return rotation_matrix(rotation, dim) * s[..., None, :]
+
+
+def compose(translation: ArrayLike, rotation: ArrayLike, scale: ArrayLike) -> NDArray[np.float64]:
+    """Homogeneous matrices T · R · S, shape (..., D+1, D+1); D is translation's last axis."""
+    t = np.asarray(translation, dtype=np.float64)
+    dim = t.shape[-1]
+    lin = linear(rotation, scale, dim)
+    batch = np.broadcast_shapes(t.shape[:-1], lin.shape[:-2])
+    out = np.zeros((*batch, dim + 1, dim + 1))
+    out[..., :dim, :dim] = lin
+    out[..., :dim, dim] = t
+    out[..., dim, dim] = 1.0
+    return out
+
+
+def decompose_linear(lin: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Rotation and scale of linear parts R · S without shear, shape (..., D, D).
+
+    Returns (rotation, scale): rotation as angles (...) for D=2 or quaternions (..., 4) for D=3,
+    scale (..., D) as column lengths; a reflection shows as a negative last scale factor.
+    """
+    m = np.asarray(lin, dtype=np.float64)
+    dim = m.shape[-1]
+    scale = np.linalg.norm(m, axis=-2)
+    flip = np.linalg.det(m) < 0
+    scale[..., -1] = np.where(flip, -scale[..., -1], scale[..., -1])
+    safe = np.where(scale == 0.0, 1.0, scale)
+    rot = m / safe[..., None, :]
+    if dim == 2:
+        return rotation2d.angle_from_matrix(rot), scale
+    return quaternion.from_matrix(rot), scale
+
+
+def decompose(matrix: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                         NDArray[np.float64]]:
+    """Translation (..., D), rotation and scale (..., D) of homogeneous matrices (..., D+1, D+1)."""
+    m = np.asarray(matrix, dtype=np.float64)
+    dim = m.shape[-1] - 1
+    rotation, scale = decompose_linear(m[..., :dim, :dim])
+    return m[..., :dim, dim].copy(), rotation, scale
+
+
+def invert(matrix: ArrayLike) -> NDArray[np.float64]:
+    """Inverses of affine homogeneous matrices, shape (..., D+1, D+1)."""
+    m = np.asarray(matrix, dtype=np.float64)
+    dim = m.shape[-1] - 1
+    inv_lin = np.linalg.inv(m[..., :dim, :dim])
+    out = np.zeros_like(m)
+    out[..., :dim, :dim] = inv_lin
+    out[..., :dim, dim] = -np.einsum("...ij,...j->...i", inv_lin, m[..., :dim, dim])
+    out[..., dim, dim] = 1.0
+    return out
+
+
+def transform_points(matrix: ArrayLike, points: ArrayLike) -> NDArray[np.float64]:
+    """Points (..., D) mapped by homogeneous matrices (..., D+1, D+1), broadcast together."""
+    m = np.asarray(matrix, dtype=np.float64)
+    p = np.asarray(points, dtype=np.float64)
+    dim = m.shape[-1] - 1
+    return np.einsum("...ij,...j->...i", m[..., :dim, :dim], p) + m[..., :dim, dim]

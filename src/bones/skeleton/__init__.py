@@ -1,0 +1,7 @@
+"""Skeletons: names, parent-first hierarchy, setup pose, flags and angle limits."""
+
+from bones.skeleton.builder import BoneSpec, SkeletonBuilder
+from bones.skeleton.skeleton import ABSOLUTE, ABSOLUTE_ANGLE, ABSOLUTE_POSITION, Skeleton
+
+__all__ = ["ABSOLUTE", "ABSOLUTE_ANGLE", "ABSOLUTE_POSITION", "BoneSpec", "Skeleton",
+           "SkeletonBuilder"]

@@ -1,0 +1,303 @@
+"""The immutable skeleton: bone names, a parent-first hierarchy and the setup (rest) pose."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from functools import cached_property
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.math.transform import rotation_shape
+
+if TYPE_CHECKING:
+    from bones.pose.pose import Pose
+
+#: Flag bit: the bone's angle (rotation) is absolute in the world, not added to its parent's.
+ABSOLUTE_ANGLE = 0x01
+#: Flag bit: the bone's (x, y) is a world position, not an offset from its parent's tip.
+ABSOLUTE_POSITION = 0x02
+#: Both flags, as the tutorial's ``BONE_ABSOLUTE``.
+ABSOLUTE = ABSOLUTE_ANGLE | ABSOLUTE_POSITION
+
+BoneKey = int | str | np.integer
+
+
+def _frozen(a: ArrayLike, dtype: Any, shape: tuple[int, ...], what: str) -> NDArray:
+    arr = np.array(a, dtype=dtype)
+    if arr.shape != shape:
+        raise ValueError(f"{what} must have shape {shape}, got {arr.shape}")
+    arr.setflags(write=False)
+    return arr
+
+
+class Skeleton:
+    """A hierarchy of J bones in flat arrays, parent first, with names, ids and a setup pose.
+
+    Bone ids are the indices 0..J-1; ``parents[i] < i`` for every bone and -1 marks a root
+    (several roots are allowed). Every bone has a unique name without white space.
+
+    The setup (rest) pose, in each bone's parent frame (see :func:`bones.fk`):
+      - ``rest_translation`` (J, D): the tutorial's (x, y): an offset from the parent's tip in
+        the parent's frame, or a world position where the bone's flags say so.
+      - ``rest_rotation``: radians, shape (J,), counter-clockwise, when D = 2; unit quaternions
+        (w, x, y, z), shape (J, 4), when D = 3.
+      - ``rest_scale`` (J, D) and ``rest_length`` (J,), the distance from head to tip along the
+        bone's local +x axis (0 for a joint).
+    ``flags`` (J,) uint8: bit 1 absolute angle, bit 2 absolute position, as in the tutorial.
+    ``min_angle`` / ``max_angle`` (J,): radians, the 2D degree of freedom of the local angle;
+    -inf / +inf where a bone has no limit.
+
+    Arrays are read-only; edit with :class:`bones.SkeletonBuilder` or :meth:`replace`.
+    """
+
+    __slots__ = ("__dict__", "dim", "flags", "max_angle", "min_angle", "names", "parents",
+                 "rest_length", "rest_rotation", "rest_scale", "rest_translation")
+
+    def __init__(
+        self,
+        names: Sequence[str],
+        parents: ArrayLike,
+        *,
+        dim: int = 2,
+        rest_translation: ArrayLike | None = None,
+        rest_rotation: ArrayLike | None = None,
+        rest_scale: ArrayLike | None = None,
+        rest_length: ArrayLike | None = None,
+        flags: ArrayLike | None = None,
+        min_angle: ArrayLike | None = None,
+        max_angle: ArrayLike | None = None,
+    ) -> None:
+        names = tuple(str(n) for n in names)
+        count = len(names)
+        rot_shape = rotation_shape(dim)
+        self.dim = dim
+        self.names = names
+        self.parents = _frozen(parents, np.int64, (count,), "parents")
+        self.rest_translation = _frozen(
+            np.zeros((count, dim)) if rest_translation is None else rest_translation,
+            np.float64, (count, dim), "rest_translation")
+        if rest_rotation is None:
+            rest_rotation = np.zeros(count) if dim == 2 else np.tile([1.0, 0, 0, 0], (count, 1))
+        self.rest_rotation = _frozen(rest_rotation, np.float64, (count, *rot_shape),
+                                     "rest_rotation")
+        self.rest_scale = _frozen(np.ones((count, dim)) if rest_scale is None else rest_scale,
+                                  np.float64, (count, dim), "rest_scale")
+        self.rest_length = _frozen(np.zeros(count) if rest_length is None else rest_length,
+                                   np.float64, (count,), "rest_length")
+        self.flags = _frozen(np.zeros(count) if flags is None else flags, np.uint8, (count,),
+                             "flags")
+        self.min_angle = _frozen(np.full(count, -np.inf) if min_angle is None else min_angle,
+                                 np.float64, (count,), "min_angle")
+        self.max_angle = _frozen(np.full(count, np.inf) if max_angle is None else max_angle,
+                                 np.float64, (count,), "max_angle")
+        self._validate()
+
+    def _validate(self) -> None:
+        seen: set[str] = set()
+        for i, name in enumerate(self.names):
+            if not name or any(c.isspace() for c in name):
+                raise ValueError(f"bone {i}: name {name!r} must be non-empty without white space")
+            if name in seen:
+                raise ValueError(f"bone {i}: duplicate name {name!r}")
+            seen.add(name)
+        idx = np.arange(len(self.names))
+        bad = np.flatnonzero((self.parents >= idx) | (self.parents < -1))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"bone {self.names[i]!r}: parent {int(self.parents[i])} must be -1 "
+                             f"or an earlier bone (parents come first)")
+        for what in ("rest_translation", "rest_rotation", "rest_scale", "rest_length"):
+            arr = getattr(self, what)
+            if not np.all(np.isfinite(arr)):
+                i = int(np.argwhere(~np.isfinite(arr))[0, 0])
+                raise ValueError(f"bone {self.names[i]!r}: {what} is not finite")
+        neg = np.flatnonzero(self.rest_length < 0)
+        if neg.size:
+            raise ValueError(f"bone {self.names[neg[0]]!r}: length {self.rest_length[neg[0]]} "
+                             "must not be negative")
+        if self.dim == 3:
+            norms = np.linalg.norm(self.rest_rotation, axis=-1)
+            off = np.flatnonzero(np.abs(norms - 1.0) > 1e-6)
+            if off.size:
+                raise ValueError(f"bone {self.names[off[0]]!r}: rest rotation is not a unit "
+                                 "quaternion")
+        if np.any(self.flags > ABSOLUTE):
+            i = int(np.flatnonzero(self.flags > ABSOLUTE)[0])
+            raise ValueError(f"bone {self.names[i]!r}: flags {self.flags[i]} must be 0..3")
+        crossed = np.flatnonzero(self.min_angle > self.max_angle)
+        if crossed.size or np.any(np.isnan(self.min_angle)) or np.any(np.isnan(self.max_angle)):
+            i = int(crossed[0]) if crossed.size else 0
+            raise ValueError(f"bone {self.names[i]!r}: angle limits need min <= max, got "
+                             f"[{self.min_angle[i]}, {self.max_angle[i]}]")
+
+    # ----------------------------------------------------------------- identity and size
+    def __len__(self) -> int:
+        return len(self.names)
+
+    @property
+    def n_bones(self) -> int:
+        """The number of bones J."""
+        return len(self.names)
+
+    def __repr__(self) -> str:
+        return f"Skeleton(dim={self.dim}, bones={len(self)}, roots={list(self.root_names)})"
+
+    def __eq__(self, other: object) -> bool:
+        if not isinstance(other, Skeleton):
+            return NotImplemented
+        return (self.dim == other.dim and self.names == other.names
+                and all(np.array_equal(getattr(self, f), getattr(other, f))
+                        for f in _ARRAY_FIELDS))
+
+    __hash__ = None  # type: ignore[assignment]
+
+    def replace(self, **changes: Any) -> Skeleton:
+        """A copy with some constructor arguments changed (names, parents, rest_*, limits...)."""
+        fields = {"names": self.names, "parents": self.parents, "dim": self.dim,
+                  **{f: getattr(self, f) for f in _ARRAY_FIELDS if f != "parents"}}
+        fields.update(changes)
+        names, parents = fields.pop("names"), fields.pop("parents")
+        return Skeleton(names, parents, **fields)
+
+    # ----------------------------------------------------------------- lookup
+    @cached_property
+    def _index_of(self) -> dict[str, int]:
+        return {n: i for i, n in enumerate(self.names)}
+
+    def index(self, key: BoneKey) -> int:
+        """The id of a bone given by name or id; KeyError for an unknown bone."""
+        if isinstance(key, str):
+            try:
+                return self._index_of[key]
+            except KeyError:
+                raise KeyError(f"no bone named {key!r}") from None
+        i = int(key)
+        if not 0 <= i < len(self.names):
+            raise KeyError(f"no bone with id {i} (ids are 0..{len(self.names) - 1})")
+        return i
+
+    def indices(self, keys: Iterable[BoneKey]) -> NDArray[np.int64]:
+        """Ids of several bones by name or id, shape (K,)."""
+        return np.array([self.index(k) for k in keys], dtype=np.int64)
+
+    def find(self, name: str) -> int | None:
+        """The id of the bone called `name`, or None (the tutorial's ``boneFindByName``)."""
+        return self._index_of.get(name)
+
+    def __contains__(self, name: object) -> bool:
+        return isinstance(name, str) and name in self._index_of
+
+    # ----------------------------------------------------------------- tree navigation
+    def parent(self, key: BoneKey) -> int | None:
+        """The parent's id, or None for a root."""
+        p = int(self.parents[self.index(key)])
+        return None if p < 0 else p
+
+    @cached_property
+    def _children(self) -> tuple[tuple[int, ...], ...]:
+        kids: list[list[int]] = [[] for _ in self.names]
+        for i, p in enumerate(self.parents):
+            if p >= 0:
+                kids[p].append(i)
+        return tuple(tuple(k) for k in kids)
+
+    def children(self, key: BoneKey) -> tuple[int, ...]:
+        """Ids of the bone's direct children, in id order."""
+        return self._children[self.index(key)]
+
+    @cached_property
+    def roots(self) -> tuple[int, ...]:
+        """Ids of the bones without a parent."""
+        return tuple(int(i) for i in np.flatnonzero(self.parents < 0))
+
+    @property
+    def root_names(self) -> tuple[str, ...]:
+        return tuple(self.names[i] for i in self.roots)
+
+    @cached_property
+    def depths(self) -> NDArray[np.int64]:
+        """Depth of every bone, shape (J,): 0 for a root, parent's depth + 1 otherwise."""
+        d = np.zeros(len(self.names), dtype=np.int64)
+        for i, p in enumerate(self.parents):
+            if p >= 0:
+                d[i] = d[p] + 1
+        d.setflags(write=False)
+        return d
+
+    def depth(self, key: BoneKey) -> int:
+        """Depth of one bone: 0 for a root."""
+        return int(self.depths[self.index(key)])
+
+    @cached_property
+    def levels(self) -> tuple[NDArray[np.int64], ...]:
+        """Bone ids grouped by depth: levels[d] holds every bone at depth d."""
+        if not self.names:
+            return ()
+        return tuple(np.flatnonzero(self.depths == d) for d in range(int(self.depths.max()) + 1))
+
+    @cached_property
+    def tree_order(self) -> tuple[int, ...]:
+        """Ids in depth-first pre-order, roots and children in id order (the tutorial's order)."""
+        order: list[int] = []
+        stack = list(reversed(self.roots))
+        while stack:
+            i = stack.pop()
+            order.append(i)
+            stack.extend(reversed(self._children[i]))
+        return tuple(order)
+
+    def names_in_tree_order(self) -> tuple[str, ...]:
+        """Bone names in depth-first pre-order (the tutorial's ``boneListNames``)."""
+        return tuple(self.names[i] for i in self.tree_order)
+
+    def subtree(self, key: BoneKey) -> tuple[int, ...]:
+        """The bone and all its descendants, in id order."""
+        start = self.index(key)
+        inside = np.zeros(len(self.names), dtype=bool)
+        inside[start] = True
+        for i in range(start + 1, len(self.names)):
+            p = self.parents[i]
+            inside[i] = p >= 0 and inside[p]
+        return tuple(int(i) for i in np.flatnonzero(inside))
+
+    def ancestors(self, key: BoneKey) -> tuple[int, ...]:
+        """Ids from the bone's parent up to its root."""
+        out: list[int] = []
+        p = int(self.parents[self.index(key)])
+        while p >= 0:
+            out.append(p)
+            p = int(self.parents[p])
+        return tuple(out)
+
+    def is_ancestor(self, ancestor: BoneKey, bone: BoneKey) -> bool:
+        """Whether `ancestor` is a proper ancestor of `bone`."""
+        return self.index(ancestor) in self.ancestors(bone)
+
+    def chain(self, root: BoneKey, tip: BoneKey) -> tuple[int, ...]:
+        """Ids from `root` down to `tip` inclusive; ValueError if tip is not below root."""
+        r, t = self.index(root), self.index(tip)
+        path = [t, *self.ancestors(t)]
+        if r not in path:
+            raise ValueError(f"bone {self.names[t]!r} is not a descendant of {self.names[r]!r}")
+        return tuple(reversed(path[: path.index(r) + 1]))
+
+    # ----------------------------------------------------------------- poses
+    def rest_pose(self) -> Pose:
+        """The setup pose as an unbatched :class:`bones.Pose` (a fresh, writable copy)."""
+        from bones.pose.pose import Pose
+
+        return Pose(self.rest_translation, self.rest_rotation, self.rest_scale,
+                    self.rest_length)
+
+    def with_rest(self, pose: Pose) -> Skeleton:
+        """A copy whose setup pose is `pose` (unbatched), e.g. to save an edited frame."""
+        if pose.shape != ():
+            raise ValueError(f"the new rest pose must be unbatched, got batch shape {pose.shape}")
+        return self.replace(rest_translation=pose.translation, rest_rotation=pose.rotation,
+                            rest_scale=pose.scale, rest_length=pose.length)
+
+
+_ARRAY_FIELDS = ("parents", "rest_translation", "rest_rotation", "rest_scale", "rest_length",
+                 "flags", "min_angle", "max_angle")
