@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from bones.cli import main
+
 from conftest import data_file
 
 

@@ -21,7 +21,7 @@ def describe(asset: Asset) -> str:
     s = asset.skeleton
     lines = [f"file: {asset.source}", f"format: {asset.format}", f"dimension: {s.dim}D",
              f"bones: {s.n_bones} (roots: {', '.join(s.root_names) or 'none'}; "
-             f"depth {int(s.depths.max()) + 1 if s.n_bones else 0})"]
+             f"{len(s.levels)} levels)"]
     for i in s.tree_order:
         limits = ""
         if s.dim == 2 and (s.min_angle[i] > -float("inf") or s.max_angle[i] < float("inf")):

@@ -22,8 +22,8 @@ class Pose:
     - ``length`` (..., J): distance from head to tip along the bone's local +x axis.
 
     One Pose can hold one character at one time (batch shape ()), a clip sampled at T times
-    (T,), N characters at T times (N, T), and so on. Arrays are float64 and writable; methods
-    that change a pose return a new one.
+    (T,), N characters at T times (N, T), and so on. Arrays are C-contiguous float64 copies,
+    writable; methods that change a pose return a new one.
     """
 
     __slots__ = ("length", "rotation", "scale", "translation")
@@ -52,10 +52,10 @@ class Pose:
             raise ValueError(f"{wrong[0]} has {sizes[wrong[0]]} bones, translation has {bones}")
         batch = np.broadcast_shapes(t.shape[:-2], r.shape[: r.ndim - len(tail) - 1],
                                     s.shape[:-2], n.shape[:-1])
-        self.translation = np.array(np.broadcast_to(t, (*batch, bones, dim)))
-        self.rotation = np.array(np.broadcast_to(r, (*batch, bones, *tail)))
-        self.scale = np.array(np.broadcast_to(s, (*batch, bones, dim)))
-        self.length = np.array(np.broadcast_to(n, (*batch, bones)))
+        self.translation = np.array(np.broadcast_to(t, (*batch, bones, dim)), order="C")
+        self.rotation = np.array(np.broadcast_to(r, (*batch, bones, *tail)), order="C")
+        self.scale = np.array(np.broadcast_to(s, (*batch, bones, dim)), order="C")
+        self.length = np.array(np.broadcast_to(n, (*batch, bones)), order="C")
 
     # ----------------------------------------------------------------- shape
     @property
