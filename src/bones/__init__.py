@@ -8,6 +8,7 @@ One import gives the public surface::
     world = bones.fk(asset.skeleton, pose)      # (..., J, D+1, D+1)
 """
 
+from bones.anim import Clip, Event, Track
 from bones.errors import FormatError, FormatWarning
 from bones.io import Asset, load, save
 from bones.pose import (
@@ -38,11 +39,14 @@ __all__ = [
     "ABSOLUTE_ANGLE",
     "ABSOLUTE_POSITION",
     "Asset",
+    "Clip",
+    "Event",
     "FormatError",
     "FormatWarning",
     "Pose",
     "Skeleton",
     "SkeletonBuilder",
+    "Track",
     "bone_state",
     "clamp_angles",
     "fk",

@@ -1,0 +1,196 @@
+"""`Clip`: a named animation of per-bone, per-channel key tracks, sampled by time."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+from functools import cached_property
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.anim.packed import PackedClips, unflatten
+from bones.anim.track import CHANNELS, Track
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+WRAP_MODES = ("clamp", "loop", "pingpong")
+
+
+@dataclass(frozen=True)
+class Event:
+    """A named key on a clip's time line: `time` seconds, a `name` and an optional value."""
+
+    time: float
+    name: str
+    value: Any = None
+
+
+def local_time(t: ArrayLike, duration: float, wrap: str = "clamp", reverse: bool = False
+               ) -> NDArray[np.float64]:
+    """Clip-local seconds in [0, duration] for play times t (any shape), elementwise.
+
+    wrap: ``clamp`` holds the ends; ``loop`` repeats (t mod duration, so a loop's end time
+    shows its start); ``pingpong`` plays forward then backward (period 2 duration).
+    reverse plays the clip backwards: the result is duration minus the wrapped time.
+    """
+    if wrap not in WRAP_MODES:
+        raise ValueError(f"unknown wrap mode {wrap!r}; known: {', '.join(WRAP_MODES)}")
+    t = np.asarray(t, dtype=np.float64)
+    if not np.all(np.isfinite(t)):
+        raise ValueError("sample times must be finite")
+    if duration <= 0.0:
+        local = np.zeros_like(t)
+    elif wrap == "clamp":
+        local = np.clip(t, 0.0, duration)
+    elif wrap == "loop":
+        local = np.mod(t, duration)
+    else:
+        m = np.mod(t, 2.0 * duration)
+        local = np.where(m > duration, 2.0 * duration - m, m)
+    return duration - local if reverse else local
+
+
+class Clip:
+    """A named animation bound to a skeleton: per-bone, per-channel key tracks.
+
+    Build one from :class:`bones.anim.Track` objects, one per (bone, channel) that moves;
+    bones and channels without a track keep the skeleton's setup pose (the tutorial's
+    bone-related keyframes: fingers that do not move have no keys)::
+
+        walk = bones.Clip("walk", skeleton, [
+            # 2D: an angle track in radians, linear between keys (times in seconds)
+            Track("LArm", "angle", [0.0, 0.5, 1.0], [0.0, 1.2, 0.0]),
+            # per-segment curves: one name per segment (K-1 names)
+            Track("Head", "angle", [0, 1, 2], [0, .3, 0], ["sine_in_out", "bezier"],
+                  bezier=[[0, 0, 1, 1], [0.25, 0.1, 0.25, 1.0]]),
+            # a vector track: values (K, C); translation has C = D, x and y have C = 1
+            Track("Root", "translation", [0, 1], [[0, 0], [10, 0]], "smooth"),
+        ])
+        # 3D: unit quaternions (w, x, y, z), slerp (or rotation="nlerp"); keys are sign-
+        # aligned so each segment takes the short way. glTF CUBICSPLINE: "hermite" with
+        # in_tangents/out_tangents (K, C) in value units per second.
+        Track("Hips", "rotation", times, quats, "hermite", in_tangents=a, out_tangents=b)
+
+    See :class:`Track` for every channel and argument, and :mod:`bones.anim.curves` for the
+    formula of each interpolation.
+
+    duration: seconds; by default the last key time over all tracks (0 for a clip of single
+    keys). events: :class:`Event` (or (time, name[, value]) tuples) in time order within
+    [0, duration]. wrap: the default wrap mode of :meth:`sample` (``clamp``, ``loop``,
+    ``pingpong``).
+
+    Bad input raises ValueError naming the bone, the channel and the key; nothing is
+    reordered.
+    """
+
+    def __init__(self, name: str, skeleton: Skeleton, tracks: Iterable[Track], *,
+                 duration: float | None = None, events: Iterable[Event | Sequence] = (),
+                 wrap: str = "clamp") -> None:
+        self.name = str(name)
+        self.skeleton = skeleton
+        self.tracks: tuple[Track, ...] = tuple(tracks)
+        ids: list[int] = []
+        seen: dict[tuple[int, str], int] = {}
+        for i, track in enumerate(self.tracks):
+            if not isinstance(track, Track):
+                raise TypeError(f"clip {self.name!r}: track {i} is a {type(track).__name__}, "
+                                "not a Track")
+            where = f"clip {self.name!r} bone {track.bone!r} channel {track.channel!r}"
+            try:
+                bone = skeleton.index(track.bone)
+            except KeyError:
+                raise ValueError(f"{where}: no such bone in the skeleton") from None
+            width = CHANNELS[track.channel][2 if skeleton.dim == 2 else 3]
+            if width == 0:
+                raise ValueError(f"{where}: the channel does not exist in {skeleton.dim}D")
+            if track.width != width:
+                raise ValueError(f"{where}: values need {width} component(s), got "
+                                 f"{track.width}")
+            self._check_overlap(seen, bone, track, i, where)
+            ids.append(bone)
+        self.bone_ids = np.array(ids, dtype=np.int64)
+        end = max((t.end for t in self.tracks), default=0.0)
+        if duration is None:
+            duration = end
+        duration = float(duration)
+        if not np.isfinite(duration) or duration < end:
+            raise ValueError(f"clip {self.name!r}: duration {duration} s must be finite and "
+                             f"at least the last key time {end} s")
+        self.duration = duration
+        if wrap not in WRAP_MODES:
+            raise ValueError(f"clip {self.name!r}: unknown wrap mode {wrap!r}; known: "
+                             + ", ".join(WRAP_MODES))
+        self.wrap = wrap
+        self.events = self._events(events)
+
+    def _check_overlap(self, seen: dict[tuple[int, str], int], bone: int, track: Track,
+                       i: int, where: str) -> None:
+        field, first, w2, w3 = CHANNELS[track.channel]
+        width = w2 if self.skeleton.dim == 2 else w3
+        for c in range(first, first + width):
+            other = seen.get((bone, f"{field}{c}"))
+            if other is not None:
+                raise ValueError(f"{where}: animates the same component as track {other} "
+                                 f"({self.tracks[other].channel!r})")
+            seen[(bone, f"{field}{c}")] = i
+
+    def _events(self, events: Iterable[Event | Sequence]) -> tuple[Event, ...]:
+        out: list[Event] = []
+        for k, e in enumerate(events):
+            ev = e if isinstance(e, Event) else Event(*e)
+            ev = Event(float(ev.time), str(ev.name), ev.value)
+            if not 0.0 <= ev.time <= self.duration:
+                raise ValueError(f"clip {self.name!r} event {k} ({ev.name!r}): time {ev.time} s "
+                                 f"must lie in [0, {self.duration}]")
+            if out and ev.time < out[-1].time:
+                raise ValueError(f"clip {self.name!r} event {k} ({ev.name!r}): time {ev.time} s "
+                                 f"comes before event {k - 1}'s {out[-1].time} s (events in "
+                                 "time order)")
+            out.append(ev)
+        return tuple(out)
+
+    # ----------------------------------------------------------------- description
+    @property
+    def key_count(self) -> int:
+        """The number of keys over all tracks (each channel's keys counted)."""
+        return sum(t.key_count for t in self.tracks)
+
+    @property
+    def dim(self) -> int:
+        return self.skeleton.dim
+
+    def __repr__(self) -> str:
+        return (f"Clip({self.name!r}, {self.duration:.4g} s, tracks={len(self.tracks)}, "
+                f"keys={self.key_count})")
+
+    def track(self, bone: str | int, channel: str) -> Track | None:
+        """The track of a bone's channel, or None."""
+        b = self.skeleton.index(bone)
+        return next((t for i, t in zip(self.bone_ids, self.tracks, strict=True)
+                     if i == b and t.channel == channel), None)
+
+    @property
+    def animated_bones(self) -> tuple[str, ...]:
+        """Names of the bones with at least one track, in skeleton order."""
+        return tuple(self.skeleton.names[i] for i in sorted(set(self.bone_ids.tolist())))
+
+    @cached_property
+    def packed(self) -> PackedClips:
+        """The clip's tracks in the flat layout of the sampling kernel."""
+        return PackedClips(self.skeleton, [self])
+
+    # ----------------------------------------------------------------- sampling
+    def sample(self, t: ArrayLike, *, wrap: str | None = None, reverse: bool = False) -> Pose:
+        """The pose at time t seconds: a float gives an unbatched Pose, an array of times of
+        shape (...) a Pose of batch shape (...).
+
+        Sampling is a pure function of time (no state, no accumulation), so 50 fps and
+        100 fps agree exactly at the times they share. wrap (default: the clip's ``wrap``)
+        maps t into [0, duration]: ``clamp``, ``loop`` or ``pingpong``; reverse plays the
+        clip backwards (see :func:`local_time`).
+        """
+        times = local_time(t, self.duration, self.wrap if wrap is None else wrap, reverse)
+        flat = self.packed.sample_flat(np.zeros(times.size, dtype=np.int64), times.ravel())
+        return unflatten(self.skeleton, flat.reshape(*times.shape, -1))

@@ -1,0 +1,117 @@
+"""Interpolation curves of a key segment: names, codes and the easing formulas.
+
+A segment from key k (time t_k, value v_k) to key k+1 is evaluated at the normalised time
+u = (t - t_k) / (t_{k+1} - t_k) in [0, 1). Every curve except the two cubic ones maps u to a
+weight w and the value is v_k + (v_{k+1} - v_k) * w (or slerp/nlerp by w for a quaternion):
+
+=============== ===================================================================
+name            weight w(u)
+=============== ===================================================================
+``step``        0 (the value holds v_k until the next key)
+``linear``      u
+``sine_in``     1 - cos(u pi / 2)
+``sine_out``    sin(u pi / 2)
+``sine_in_out`` (1 - cos(u pi)) / 2
+``expo_in``     (2^(10 u) - 1) / 1023 (exponential, exactly 0 at u=0 and 1 at u=1)
+``expo_out``    1 - expo_in(1 - u)
+``expo_in_out`` expo_in(2u) / 2 for u < 1/2, else 1 - expo_in(2 - 2u) / 2
+``bezier``      y(s) where x(s) = u on the cubic Bézier (0,0) (cx1,cy1) (cx2,cy2) (1,1),
+                control points in normalised time/value as animation tools write them
+                (cx1, cx2 in [0, 1]; cy may leave [0, 1] to overshoot)
+=============== ===================================================================
+
+The two cubic curves use Hermite basis functions with h = t_{k+1} - t_k and tangents m in
+value units per second: v(u) = h00 v_k + h10 h m_out[k] + h01 v_{k+1} + h11 h m_in[k+1], with
+h00 = 2u³-3u²+1, h10 = u³-2u²+u, h01 = -2u³+3u², h11 = u³-u².
+
+``hermite``  explicit in/out tangents per key (glTF CUBICSPLINE: a_k in, b_k out).
+``smooth``   a smooth cubic through the keys (Catmull-Rom for uneven key spacing):
+             m_k = (v_{k+1} - v_{k-1}) / (t_{k+1} - t_{k-1}); at the first and last key of the
+             track the one-sided difference (v_1 - v_0) / (t_1 - t_0) and
+             (v_{K-1} - v_{K-2}) / (t_{K-1} - t_{K-2}).
+"""
+
+from __future__ import annotations
+
+import math
+
+from numba import njit
+
+STEP, LINEAR, SINE_IN, SINE_OUT, SINE_IN_OUT, EXPO_IN, EXPO_OUT, EXPO_IN_OUT, BEZIER, \
+    SMOOTH, HERMITE = range(11)
+
+#: Interpolation names and their codes, in code order.
+INTERPOLATIONS: dict[str, int] = {
+    "step": STEP, "linear": LINEAR, "sine_in": SINE_IN, "sine_out": SINE_OUT,
+    "sine_in_out": SINE_IN_OUT, "expo_in": EXPO_IN, "expo_out": EXPO_OUT,
+    "expo_in_out": EXPO_IN_OUT, "bezier": BEZIER, "smooth": SMOOTH, "hermite": HERMITE,
+}
+NAMES: tuple[str, ...] = tuple(INTERPOLATIONS)
+
+_EXPO_SCALE = 1.0 / 1023.0
+
+
+@njit(cache=True, inline="always")
+def _expo_in(u):
+    return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
+
+
+@njit(cache=True)
+def bezier_weight(u, cx1, cy1, cx2, cy2):
+    """y(s) of the normalised cubic Bézier where x(s) = u (Newton steps kept inside a
+    bisection bracket, to 1e-13 in s)."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    lo, hi, s = 0.0, 1.0, u
+    for _ in range(60):
+        a = 1.0 - s
+        x = 3.0 * a * a * s * cx1 + 3.0 * a * s * s * cx2 + s * s * s - u
+        if x > 0.0:
+            hi = s
+        else:
+            lo = s
+        dx = 3.0 * a * a * cx1 + 6.0 * a * s * (cx2 - cx1) + 3.0 * s * s * (1.0 - cx2)
+        nxt = s - x / dx if dx > 1e-12 else 0.5 * (lo + hi)
+        if nxt <= lo or nxt >= hi:
+            nxt = 0.5 * (lo + hi)
+        if abs(nxt - s) < 1e-13:
+            s = nxt
+            break
+        s = nxt
+    a = 1.0 - s
+    return 3.0 * a * a * s * cy1 + 3.0 * a * s * s * cy2 + s * s * s
+
+
+@njit(cache=True)
+def ease_weight(code, u, cx1, cy1, cx2, cy2):
+    """The weight w(u) of an easing curve (every code but smooth/hermite), u in [0, 1]."""
+    if code == STEP:
+        return 0.0
+    if code == LINEAR:
+        return u
+    if code == SINE_IN:
+        return 1.0 - math.cos(0.5 * math.pi * u)
+    if code == SINE_OUT:
+        return math.sin(0.5 * math.pi * u)
+    if code == SINE_IN_OUT:
+        return 0.5 * (1.0 - math.cos(math.pi * u))
+    if code == EXPO_IN:
+        return _expo_in(u)
+    if code == EXPO_OUT:
+        return 1.0 - _expo_in(1.0 - u)
+    if code == EXPO_IN_OUT:
+        if u < 0.5:
+            return 0.5 * _expo_in(2.0 * u)
+        return 1.0 - 0.5 * _expo_in(2.0 - 2.0 * u)
+    return bezier_weight(u, cx1, cy1, cx2, cy2)
+
+
+def code_of(name: str, where: str) -> int:
+    """The code of an interpolation name; ValueError naming `where` and the known names."""
+    try:
+        return INTERPOLATIONS[name]
+    except (KeyError, TypeError):
+        raise ValueError(f"{where}: unknown interpolation {name!r}; known: "
+                         + ", ".join(NAMES)) from None

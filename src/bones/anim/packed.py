@@ -1,0 +1,115 @@
+"""Clips packed into flat arrays for the sampling kernel, and the flat pose layout.
+
+A pose of J bones in D dimensions is laid out flat as F = J (2D + R + 1) numbers:
+``[translation (J, D) | rotation (J, R) | scale (J, D) | length (J,)]`` with R = 1 in 2D
+(angle) and 4 in 3D (quaternion). Each track writes its C components to consecutive columns.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.anim import _kernels
+from bones.anim.track import CHANNELS, Track
+from bones.math.transform import rotation_shape
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from bones.anim.clip import Clip
+
+
+def _rot_width(dim: int) -> int:
+    return 4 if rotation_shape(dim) else 1
+
+
+def field_offsets(skeleton: Skeleton) -> dict[str, int]:
+    """First flat column of each pose field, plus the total width under ``"size"``."""
+    j, d, r = skeleton.n_bones, skeleton.dim, _rot_width(skeleton.dim)
+    return {"translation": 0, "rotation": j * d, "scale": j * (d + r),
+            "length": j * (2 * d + r), "size": j * (2 * d + r + 1)}
+
+
+def track_target(skeleton: Skeleton, bone: int, track: Track) -> int:
+    """The first flat column a track of `bone` writes."""
+    field, first, _, _ = CHANNELS[track.channel]
+    per_bone = {"translation": skeleton.dim, "rotation": _rot_width(skeleton.dim),
+                "scale": skeleton.dim, "length": 1}[field]
+    return field_offsets(skeleton)[field] + bone * per_bone + first
+
+
+def flatten(skeleton: Skeleton, pose: Pose) -> NDArray[np.float64]:
+    """A pose as flat rows (..., F) (see the module docstring)."""
+    sh = pose.shape
+    return np.concatenate([pose.translation.reshape(*sh, -1), pose.rotation.reshape(*sh, -1),
+                           pose.scale.reshape(*sh, -1), pose.length.reshape(*sh, -1)], axis=-1)
+
+
+def unflatten(skeleton: Skeleton, flat: NDArray[np.float64]) -> Pose:
+    """Flat rows (..., F) as a Pose of batch shape (...)."""
+    j, d = skeleton.n_bones, skeleton.dim
+    off = field_offsets(skeleton)
+    sh = flat.shape[:-1]
+    rot = flat[..., off["rotation"]: off["scale"]]
+    return Pose(flat[..., : off["rotation"]].reshape(*sh, j, d),
+                rot.reshape(*sh, j, *rotation_shape(d)),
+                flat[..., off["scale"]: off["length"]].reshape(*sh, j, d),
+                flat[..., off["length"]:].reshape(*sh, j))
+
+
+class PackedClips:
+    """Clips of one skeleton packed into the flat arrays :func:`_kernels.sample` reads."""
+
+    def __init__(self, skeleton: Skeleton, clips: Sequence[Clip]) -> None:
+        self.skeleton = skeleton
+        tracks: list[tuple[int, Track]] = []
+        clip_track0 = [0]
+        for clip in clips:
+            if clip.skeleton is not skeleton and clip.skeleton != skeleton:
+                raise ValueError(f"clip {clip.name!r} is bound to another skeleton")
+            tracks.extend(zip(clip.bone_ids, clip.tracks, strict=True))
+            clip_track0.append(len(tracks))
+        self.clip_track0 = np.array(clip_track0, dtype=np.int64)
+        counts = np.array([t.key_count for _, t in tracks], dtype=np.int64)
+        widths = np.array([t.width for _, t in tracks], dtype=np.int64)
+        self.key0 = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.val0 = np.concatenate([[0], np.cumsum(counts * widths)[:-1]]).astype(np.int64) \
+            if tracks else np.zeros(0, dtype=np.int64)
+        self.width = widths
+        self.kind = np.array([0 if not t.is_quaternion else
+                              (_kernels.SLERP if t.rotation == "slerp" else _kernels.NLERP)
+                              for _, t in tracks], dtype=np.int8)
+        self.target = np.array([track_target(skeleton, b, t) for b, t in tracks],
+                               dtype=np.int64)
+
+        def cat(parts: list[NDArray], shape: tuple[int, ...], dtype: type) -> NDArray:
+            return np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(shape),
+                                        dtype=dtype)
+
+        self.key_t = cat([t.times for _, t in tracks], (0,), np.float64)
+        # Segment data stored at each segment's first key; a track's last key gets a dummy.
+        self.seg_code = cat([np.append(t.codes, 0) for _, t in tracks], (0,), np.int8)
+        self.seg_bez = cat([np.vstack([t.bezier, np.zeros((1, 4))]) for _, t in tracks],
+                           (0, 4), np.float64)
+        self.vals = cat([t.eval_values.ravel() for _, t in tracks], (0,), np.float64)
+        self.tan_in = cat([t.in_tangents.ravel() for _, t in tracks], (0,), np.float64)
+        self.tan_out = cat([t.out_tangents.ravel() for _, t in tracks], (0,), np.float64)
+        self.rest = flatten(skeleton, skeleton.rest_pose())
+
+    def sample_flat(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
+                    out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
+        """Flat poses (N, F) of clips clip_ids (N,) at clip-local seconds local_times (N,)."""
+        n = local_times.shape[0]
+        if out is None:
+            out = np.empty((n, self.rest.shape[0]))
+        out[:] = self.rest
+        _kernels.sample(np.ascontiguousarray(clip_ids, dtype=np.int64),
+                        np.ascontiguousarray(local_times, dtype=np.float64),
+                        self.clip_track0, self.key0, self.key_t, self.seg_code, self.seg_bez,
+                        self.val0, self.width, self.kind, self.target, self.vals, self.tan_in,
+                        self.tan_out, out)
+        return out

@@ -1,0 +1,259 @@
+"""One animated channel of one bone: key times, key values and a curve per key segment."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.anim import curves
+
+#: Channel name -> (pose field, first component, width in 2D, width in 3D); width 0 means
+#: the channel does not exist in that dimension.
+CHANNELS: dict[str, tuple[str, int, int, int]] = {
+    "angle": ("rotation", 0, 1, 0),
+    "rotation": ("rotation", 0, 0, 4),
+    "length": ("length", 0, 1, 1),
+    "translation": ("translation", 0, 2, 3),
+    "x": ("translation", 0, 1, 1),
+    "y": ("translation", 1, 1, 1),
+    "z": ("translation", 2, 0, 1),
+    "scale": ("scale", 0, 2, 3),
+    "scale_x": ("scale", 0, 1, 1),
+    "scale_y": ("scale", 1, 1, 1),
+    "scale_z": ("scale", 2, 0, 1),
+}
+
+ROTATION_MODES = ("slerp", "nlerp")
+
+
+class Track:
+    """Keys of one channel of one bone.
+
+    Parameters
+    ----------
+    bone: the bone's name (or id) in the clip's skeleton.
+    channel: one of :data:`CHANNELS`. 2D: ``angle`` (radians), ``length``, ``x``, ``y``,
+        ``translation`` (x, y), ``scale`` (sx, sy), ``scale_x``, ``scale_y``.
+        3D: ``rotation`` (unit quaternion w, x, y, z), ``translation`` (x, y, z), ``scale``
+        (sx, sy, sz), ``x``/``y``/``z``, ``scale_x``/``scale_y``/``scale_z``, ``length``.
+    times: (K,) seconds, K >= 1, >= 0 and strictly increasing (no duplicates).
+    values: (K, C) with C the channel's width ((K,) is accepted for C = 1), finite.
+    interpolation: one name of :data:`bones.anim.curves.INTERPOLATIONS` for every segment, or
+        a sequence of K-1 names, one per segment (segment k runs from key k to key k+1; a
+        sequence of K is accepted, its last entry being unused, as per-key formats write it).
+    bezier: (K-1, 4) or (4,) control points (cx1, cy1, cx2, cy2) in normalised time/value for
+        the segments whose curve is ``bezier``; required when any is.
+    in_tangents, out_tangents: (K, C) value units per second (glTF CUBICSPLINE's a_k and b_k
+        divided by nothing: glTF stores them per second too), required when any segment is
+        ``hermite``; segment k uses out_tangents[k] and in_tangents[k+1].
+    shortest: for an ``angle`` track, interpolate each segment the short way round (the key
+        angles are unwrapped: each is moved by a multiple of 2 pi to lie within pi of the one
+        before, so the sampled angle is continuous and equals the key value modulo 2 pi).
+        False (the default, as the tutorial does) interpolates the literal values.
+    rotation: ``slerp`` (constant angular speed, default) or ``nlerp`` for a ``rotation``
+        track. Quaternion keys always take the short way: each key is sign-aligned with the
+        one before (q and -q are one rotation) before interpolation, except on ``hermite``
+        segments, whose tangents refer to the keys as given; hermite results are normalised.
+
+    Before its first key a track holds the first value, after its last key the last value.
+    Bad input raises ValueError naming the bone, the channel and the key.
+    """
+
+    __slots__ = ("bezier", "bone", "channel", "codes", "eval_values", "in_tangents",
+                 "interpolation", "out_tangents", "rotation", "shortest", "times", "values")
+
+    def __init__(self, bone: str | int, channel: str, times: ArrayLike, values: ArrayLike,
+                 interpolation: str | Sequence[str] = "linear", *,
+                 bezier: ArrayLike | None = None, in_tangents: ArrayLike | None = None,
+                 out_tangents: ArrayLike | None = None, shortest: bool = False,
+                 rotation: str = "slerp") -> None:
+        self.bone = bone
+        self.channel = channel
+        where = f"bone {bone!r} channel {channel!r}"
+        if channel not in CHANNELS:
+            raise ValueError(f"{where}: unknown channel; known: {', '.join(CHANNELS)}")
+        self.times = _times(times, where)
+        k = len(self.times)
+        self.values = _values(values, k, where)
+        width = self.values.shape[1]
+        if channel == "rotation" and width != 4:
+            raise ValueError(f"{where}: rotation values are quaternions (K, 4), got width {width}")
+        self.codes = _codes(interpolation, k, where)
+        self.interpolation = tuple(curves.NAMES[c] for c in self.codes)
+        self.bezier = _bezier(bezier, self.codes, where)
+        if rotation not in ROTATION_MODES:
+            raise ValueError(f"{where}: rotation mode must be 'slerp' or 'nlerp', got "
+                             f"{rotation!r}")
+        self.rotation = rotation
+        self.shortest = bool(shortest)
+        if self.shortest and channel != "angle":
+            raise ValueError(f"{where}: shortest applies to angle tracks only")
+        self.eval_values = self._eval_values(where)
+        self.in_tangents, self.out_tangents = _tangents(
+            self, in_tangents, out_tangents, where)
+
+    # ----------------------------------------------------------------- derived
+    @property
+    def width(self) -> int:
+        """C, the number of components of a value."""
+        return self.values.shape[1]
+
+    @property
+    def key_count(self) -> int:
+        """K, the number of keys."""
+        return len(self.times)
+
+    @property
+    def is_quaternion(self) -> bool:
+        return self.channel == "rotation"
+
+    @property
+    def end(self) -> float:
+        """The time of the last key, seconds."""
+        return float(self.times[-1])
+
+    def __repr__(self) -> str:
+        return (f"Track({self.bone!r}, {self.channel!r}, keys={self.key_count}, "
+                f"{'/'.join(sorted(set(self.interpolation))) or 'constant'})")
+
+    def _eval_values(self, where: str) -> NDArray[np.float64]:
+        v = self.values.copy()
+        if self.is_quaternion:
+            norms = np.linalg.norm(v, axis=1)
+            bad = np.flatnonzero(norms < 1e-12)
+            if bad.size:
+                raise ValueError(f"{where} key {int(bad[0])}: zero quaternion")
+            hermite = np.append(self.codes == curves.HERMITE, False)
+            v = np.where(hermite[:, None], v, v / norms[:, None])
+            if len(v) > 1:
+                dots = np.sum(v[1:] * v[:-1], axis=1)
+                # Flip key k+1 when it points away from key k (sign as already fixed).
+                flips = np.where((dots < 0) & ~hermite[:-1], -1.0, 1.0)
+                v[1:] *= np.cumprod(flips)[:, None]
+        elif self.shortest and len(v) > 1:
+            v[:, 0] = np.unwrap(v[:, 0])
+        return v
+
+
+def _times(times: ArrayLike, where: str) -> NDArray[np.float64]:
+    t = np.array(times, dtype=np.float64)
+    if t.ndim != 1 or len(t) == 0:
+        raise ValueError(f"{where}: times must have shape (K,) with K >= 1, got {t.shape}")
+    bad = np.flatnonzero(~np.isfinite(t) | (t < 0))
+    if bad.size:
+        k = int(bad[0])
+        raise ValueError(f"{where} key {k}: time {t[k]} must be a finite number of seconds >= 0")
+    back = np.flatnonzero(np.diff(t) <= 0)
+    if back.size:
+        k = int(back[0]) + 1
+        what = "duplicates" if t[k] == t[k - 1] else "comes before"
+        raise ValueError(f"{where} key {k}: time {t[k]} s {what} key {k - 1}'s time "
+                         f"{t[k - 1]} s (keys must be in time order, without duplicates)")
+    t.setflags(write=False)
+    return t
+
+
+def _values(values: ArrayLike, k: int, where: str) -> NDArray[np.float64]:
+    v = np.array(values, dtype=np.float64)
+    if v.ndim == 1:
+        v = v[:, None]
+    if v.ndim != 2 or v.shape[0] != k:
+        raise ValueError(f"{where}: values must have shape ({k}, C) for {k} key(s), got "
+                         f"{v.shape}")
+    bad = np.argwhere(~np.isfinite(v))
+    if bad.size:
+        raise ValueError(f"{where} key {int(bad[0, 0])}: value {v[tuple(bad[0])]} is not "
+                         "finite")
+    v.setflags(write=False)
+    return v
+
+
+def _codes(interpolation: str | Sequence[str], k: int, where: str) -> NDArray[np.int8]:
+    segments = max(k - 1, 0)
+    if isinstance(interpolation, str):
+        names = [interpolation] * segments
+        curves.code_of(interpolation, where)
+    else:
+        names = list(interpolation)
+        if len(names) == k and k:
+            names = names[:-1]
+        if len(names) != segments:
+            raise ValueError(f"{where}: {len(names)} interpolation name(s) for {segments} "
+                             f"segment(s) between {k} key(s)")
+    codes = np.array([curves.code_of(n, f"{where} key {i}") for i, n in enumerate(names)],
+                     dtype=np.int8).reshape(segments)
+    codes.setflags(write=False)
+    return codes
+
+
+def _bezier(bezier: ArrayLike | None, codes: NDArray[np.int8], where: str
+            ) -> NDArray[np.float64]:
+    segments = len(codes)
+    used = codes == curves.BEZIER
+    if bezier is None:
+        if used.any():
+            raise ValueError(f"{where} key {int(np.flatnonzero(used)[0])}: a bezier segment "
+                             "needs control points (cx1, cy1, cx2, cy2)")
+        out = np.zeros((segments, 4))
+    else:
+        b = np.array(bezier, dtype=np.float64)
+        if b.shape == (4,):
+            b = np.tile(b, (segments, 1))
+        if b.shape != (segments, 4):
+            raise ValueError(f"{where}: bezier must have shape ({segments}, 4) or (4,), got "
+                             f"{b.shape}")
+        bad = np.flatnonzero(used & (~np.all(np.isfinite(b), axis=1)
+                                     | (b[:, 0] < 0) | (b[:, 0] > 1)
+                                     | (b[:, 2] < 0) | (b[:, 2] > 1)))
+        if bad.size:
+            raise ValueError(f"{where} key {int(bad[0])}: bezier control points "
+                             f"{b[bad[0]].tolist()} need finite values with cx1, cx2 in [0, 1]")
+        out = b
+    out.setflags(write=False)
+    return out
+
+
+def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLike | None,
+              where: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    k, width, codes = track.key_count, track.width, track.codes
+    hermite = codes == curves.HERMITE
+    shape = (k, width)
+    if in_tangents is None or out_tangents is None:
+        if hermite.any():
+            raise ValueError(f"{where} key {int(np.flatnonzero(hermite)[0])}: a hermite "
+                             "segment needs in_tangents and out_tangents of shape (K, C)")
+        t_in, t_out = np.zeros(shape), np.zeros(shape)
+    else:
+        t_in = _tangent_array(in_tangents, shape, "in_tangents", where)
+        t_out = _tangent_array(out_tangents, shape, "out_tangents", where)
+    smooth = np.flatnonzero(codes == curves.SMOOTH)
+    if smooth.size:
+        m = _catmull_rom(track.times, track.eval_values)
+        t_out[smooth] = m[smooth]
+        t_in[smooth + 1] = m[smooth + 1]
+    t_in.setflags(write=False)
+    t_out.setflags(write=False)
+    return t_in, t_out
+
+
+def _tangent_array(a: ArrayLike, shape: tuple[int, int], name: str, where: str
+                   ) -> NDArray[np.float64]:
+    arr = np.array(a, dtype=np.float64)
+    if arr.shape != shape and not (shape[1] == 1 and arr.shape == shape[:1]):
+        raise ValueError(f"{where}: {name} must have shape {shape}, got {arr.shape}")
+    arr = arr.reshape(shape)
+    bad = np.argwhere(~np.isfinite(arr))
+    if bad.size:
+        raise ValueError(f"{where} key {int(bad[0, 0])}: {name} is not finite")
+    return arr
+
+
+def _catmull_rom(t: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Finite-difference (Catmull-Rom) tangents (K, C) per second, one-sided at the ends."""
+    m = np.empty_like(v)
+    m[1:-1] = (v[2:] - v[:-2]) / (t[2:] - t[:-2])[:, None]
+    m[0] = (v[1] - v[0]) / (t[1] - t[0])
+    m[-1] = (v[-1] - v[-2]) / (t[-1] - t[-2])
+    return m
