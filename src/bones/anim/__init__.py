@@ -3,7 +3,8 @@
 from bones.anim import curves
 from bones.anim.clip import WRAP_MODES, Clip, Event, local_time
 from bones.anim.curves import INTERPOLATIONS
+from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import CHANNELS, Track
 
-__all__ = ["CHANNELS", "INTERPOLATIONS", "WRAP_MODES", "Clip", "Event", "Track", "curves",
-           "local_time"]
+__all__ = ["CHANNELS", "INTERPOLATIONS", "WRAP_MODES", "Clip", "Event", "Track", "clip_from_poses",
+           "curves", "local_time"]

@@ -1,4 +1,4 @@
-"""``bones dump FILE``: the skeleton in the tutorial's text format."""
+"""``bones dump FILE``: the skeleton (and keyframes) in the tutorial's text format."""
 
 from __future__ import annotations
 
@@ -7,18 +7,24 @@ import sys
 
 from bones.cli.common import add_file_argument, open_asset
 from bones.io import tutorial
+from bones.io.tutorial_asset import asset_keys
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("dump", help="the skeleton (and keyframes) in the tutorial's text format",
                        description="Print the file's skeleton in the tutorial's text format "
                        "('#' × depth, x y angle length childCount flags name), as the "
-                       "tutorial's boneDumpTree does.")
+                       "tutorial's boneDumpTree does, each bone followed by its keyframe "
+                       "triples (time ms, angle, length) from the file's clip 'animation' "
+                       "(or its first clip).")
     add_file_argument(p)
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
     asset = open_asset(args)
-    sys.stdout.write(tutorial.format_skeleton(asset.skeleton))
+    keys, notes = asset_keys(asset) if asset.skeleton.dim == 2 else ({}, [])
+    sys.stdout.write(tutorial.format_skeleton(asset.skeleton, keys))
+    for note in notes:
+        print(f"bones: note: {note}", file=sys.stderr)
     return 0

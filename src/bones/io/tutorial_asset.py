@@ -1,12 +1,39 @@
-"""The tutorial's text formats as an Asset reader and writer for `bones.load` / `bones.save`."""
+"""The tutorial's text formats as an Asset reader and writer for `bones.load` / `bones.save`.
+
+Keyframes: a skeleton file's keyframe triples ``time(ms) angle length`` load as one clip named
+:data:`CLIP_NAME` (``"animation"``), with an ``angle`` and a ``length`` track per keyed bone,
+times in seconds (ms / 1000), linear between keys as the tutorial interpolates. Before a bone's
+first key it holds that key's values (the tutorial's ``boneAnimate`` would keep the setup pose
+until then and only add per-frame offsets), after its last key the last values. Saving writes
+the clip's angle and length at every key time of each bone back as triples.
+
+``[FRAME]`` dumps: each frame is a full skeleton; the first frame is the asset's skeleton and
+the frames become the clip :data:`CLIP_NAME` at :data:`FRAME_RATE` frames per second (12, the
+rate of the tutorial's worked interpolation example); :func:`read_frames_asset` takes another
+rate. Only the channels that move get tracks.
+"""
 
 from __future__ import annotations
 
 from pathlib import Path
 
+import numpy as np
+
+from bones.anim.clip import Clip
+from bones.anim.from_poses import clip_from_poses
+from bones.anim.track import Track
 from bones.io import tutorial
 from bones.io.asset import Asset
 from bones.io.atomic import write_text_atomic
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+#: The name of the clip that holds a tutorial file's keyframes or frames.
+CLIP_NAME = "animation"
+#: Frames per second of a ``[FRAME]`` dump read by `bones.load`.
+FRAME_RATE = 12.0
+
+_KEYED = ("angle", "length")
 
 
 def sniff(head: bytes) -> bool:
@@ -14,22 +41,97 @@ def sniff(head: bytes) -> bool:
     return tutorial.is_tutorial_text(head)
 
 
+def clip_from_keys(skeleton: Skeleton, keys: dict[str, np.ndarray], name: str = CLIP_NAME
+                   ) -> Clip:
+    """The clip of the tutorial's per-bone keyframes: name -> (K, 3) (time ms, angle, length)."""
+    tracks = []
+    for bone, rows in keys.items():
+        seconds = rows[:, 0] / 1000.0
+        tracks.append(Track(bone, "angle", seconds, rows[:, 1]))
+        tracks.append(Track(bone, "length", seconds, rows[:, 2]))
+    return Clip(name, skeleton, tracks)
+
+
+def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
+    """A 2D clip as the tutorial's keyframe triples, with notes on what they cannot hold.
+
+    Each bone with an angle or length track gets a row (time ms, angle, length) at every key
+    time of those tracks, the values sampled from the clip.
+    """
+    if clip.dim != 2:
+        raise ValueError(f"clip {clip.name!r} is {clip.dim}D; the tutorial's keyframes are 2D")
+    notes = []
+    other = sorted({t.channel for t in clip.tracks if t.channel not in _KEYED})
+    if other:
+        notes.append(f"clip {clip.name!r}: the tutorial's keyframes hold angle and length only; "
+                     f"{', '.join(other)} track(s) were not written")
+    curved = sorted({n for t in clip.tracks if t.channel in _KEYED for n in t.interpolation
+                     if n != "linear"})
+    if curved:
+        notes.append(f"clip {clip.name!r}: the tutorial interpolates linearly; "
+                     f"{', '.join(curved)} segments were written as their keys only")
+    if clip.events:
+        notes.append(f"clip {clip.name!r}: events were not written")
+    keys: dict[str, np.ndarray] = {}
+    for bone in clip.animated_bones:
+        tracks = [clip.track(bone, c) for c in _KEYED]
+        times = [t.times for t in tracks if t is not None]
+        if not times:
+            continue
+        seconds = np.unique(np.concatenate(times))
+        ms = np.round(seconds * 1000.0)
+        if len(np.unique(ms)) != len(ms):
+            raise ValueError(f"clip {clip.name!r} bone {bone!r}: key times closer than 1 ms "
+                             "cannot be written as the tutorial's integer milliseconds")
+        pose = clip.sample(seconds)
+        j = clip.skeleton.index(bone)
+        keys[bone] = np.column_stack([ms, pose.rotation[:, j], pose.length[:, j]])
+    return keys, notes
+
+
+def read_frames_asset(path: Path, strict: bool = False, fps: float = FRAME_RATE) -> Asset:
+    """A ``[FRAME]`` dump as an Asset: the first frame's skeleton and the frames as the clip
+    :data:`CLIP_NAME` at `fps` frames per second."""
+    frames = tutorial.read_frames(path, strict)
+    skeleton = frames[0].skeleton
+    poses = Pose.stack([f.skeleton.rest_pose() for f in frames])
+    clip = clip_from_poses(CLIP_NAME, skeleton, poses, fps=fps)
+    return Asset(skeleton, clips={CLIP_NAME: clip},
+                 warnings=[w for f in frames for w in f.warnings], source=str(path),
+                 format="tutorial")
+
+
 def read(path: Path, strict: bool) -> Asset:
-    """A skeleton file, or a ``[FRAME]`` dump (whose first frame is the skeleton)."""
+    """A skeleton file (keyframes as the clip :data:`CLIP_NAME`), or a ``[FRAME]`` dump (frames
+    at :data:`FRAME_RATE` fps)."""
     text = tutorial.read_text(path)
     if text.lstrip().startswith(tutorial.FRAME_HEADER):
-        frames = tutorial.parse_frames(text, path, strict)
-        first = frames[0]
-        return Asset(first.skeleton, warnings=[w for f in frames for w in f.warnings],
-                     source=str(path), format="tutorial")
+        return read_frames_asset(path, strict)
     doc = tutorial.parse_skeleton(text, path, strict)
-    return Asset(doc.skeleton, warnings=doc.warnings, source=str(path), format="tutorial")
+    clips = {CLIP_NAME: clip_from_keys(doc.skeleton, doc.keys)} if doc.keys else {}
+    return Asset(doc.skeleton, clips=clips, warnings=doc.warnings, source=str(path),
+                 format="tutorial")
+
+
+def asset_keys(asset: Asset) -> tuple[dict[str, np.ndarray], list[str]]:
+    """The keyframe triples to write for an asset: its clip :data:`CLIP_NAME`, or its only
+    clip, with notes on any clip or track left out."""
+    if not asset.clips:
+        return {}, []
+    name = CLIP_NAME if CLIP_NAME in asset.clips else next(iter(asset.clips))
+    keys, notes = keys_from_clip(asset.clips[name])
+    dropped = [n for n in asset.clips if n != name]
+    if dropped:
+        notes.append(f"the tutorial's format holds one clip; wrote {name!r}, not "
+                     + ", ".join(repr(n) for n in dropped))
+    return keys, notes
 
 
 def write(asset: Asset, path: Path) -> list[str]:
-    """The asset's skeleton in the tutorial's format."""
+    """The asset's skeleton in the tutorial's format, with one clip's keyframe triples."""
     notes = []
     if asset.skins:
         notes.append("the tutorial's skeleton format holds no skins; skins were not written")
-    write_text_atomic(path, tutorial.format_skeleton(asset.skeleton))
-    return notes
+    keys, key_notes = asset_keys(asset)
+    write_text_atomic(path, tutorial.format_skeleton(asset.skeleton, keys))
+    return notes + key_notes
