@@ -8,7 +8,7 @@ One import gives the public surface::
     world = bones.fk(asset.skeleton, pose)      # (..., J, D+1, D+1)
 """
 
-from bones.anim import Clip, Event, Track
+from bones.anim import Clip, ClipBank, Event, Mixer, Track
 from bones.errors import FormatError, FormatWarning
 from bones.io import Asset, load, save
 from bones.pose import (
@@ -40,9 +40,11 @@ __all__ = [
     "ABSOLUTE_POSITION",
     "Asset",
     "Clip",
+    "ClipBank",
     "Event",
     "FormatError",
     "FormatWarning",
+    "Mixer",
     "Pose",
     "Skeleton",
     "SkeletonBuilder",

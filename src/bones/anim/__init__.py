@@ -1,10 +1,15 @@
-"""Animation: clips of per-bone key tracks, interpolation curves, sampling by time."""
+"""Animation: clips of per-bone key tracks, interpolation curves, sampling by time,
+blending, a layered mixer with crossfades and events, and crowds sampled in one call."""
 
 from bones.anim import curves
+from bones.anim.blend import add, blend, bone_mask
 from bones.anim.clip import WRAP_MODES, Clip, Event, local_time
+from bones.anim.crowd import ClipBank
 from bones.anim.curves import INTERPOLATIONS
 from bones.anim.from_poses import clip_from_poses
+from bones.anim.mixer import Entry, FiredEvent, Layer, Mixer
 from bones.anim.track import CHANNELS, Track
 
-__all__ = ["CHANNELS", "INTERPOLATIONS", "WRAP_MODES", "Clip", "Event", "Track", "clip_from_poses",
-           "curves", "local_time"]
+__all__ = ["CHANNELS", "INTERPOLATIONS", "WRAP_MODES", "Clip", "ClipBank", "Entry", "Event",
+           "FiredEvent", "Layer", "Mixer", "Track", "add", "blend", "bone_mask",
+           "clip_from_poses", "curves", "local_time"]

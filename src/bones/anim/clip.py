@@ -27,9 +27,10 @@ class Event:
     value: Any = None
 
 
-def local_time(t: ArrayLike, duration: float, wrap: str = "clamp", reverse: bool = False
+def local_time(t: ArrayLike, duration: ArrayLike, wrap: str = "clamp", reverse: bool = False
                ) -> NDArray[np.float64]:
-    """Clip-local seconds in [0, duration] for play times t (any shape), elementwise.
+    """Clip-local seconds in [0, duration] for play times t, elementwise (t and duration
+    broadcast together; a duration of 0 gives 0).
 
     wrap: ``clamp`` holds the ends; ``loop`` repeats (t mod duration, so a loop's end time
     shows its start); ``pingpong`` plays forward then backward (period 2 duration).
@@ -40,16 +41,17 @@ def local_time(t: ArrayLike, duration: float, wrap: str = "clamp", reverse: bool
     t = np.asarray(t, dtype=np.float64)
     if not np.all(np.isfinite(t)):
         raise ValueError("sample times must be finite")
-    if duration <= 0.0:
-        local = np.zeros_like(t)
-    elif wrap == "clamp":
-        local = np.clip(t, 0.0, duration)
+    d = np.asarray(duration, dtype=np.float64)
+    safe = np.where(d > 0.0, d, 1.0)
+    if wrap == "clamp":
+        local = np.minimum(np.maximum(t, 0.0), d)
     elif wrap == "loop":
-        local = np.mod(t, duration)
+        local = np.mod(t, safe)
     else:
-        m = np.mod(t, 2.0 * duration)
-        local = np.where(m > duration, 2.0 * duration - m, m)
-    return duration - local if reverse else local
+        m = np.mod(t, 2.0 * safe)
+        local = np.where(m > safe, 2.0 * safe - m, m)
+    local = np.where(d > 0.0, local, 0.0)
+    return d - local if reverse else local
 
 
 class Clip:

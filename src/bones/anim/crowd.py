@@ -1,0 +1,74 @@
+"""Crowds: many characters, each with its own clips, times and weights, in one call."""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Mapping
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.anim.blend import blend_many_flat
+from bones.anim.clip import Clip, local_time
+from bones.anim.packed import PackedClips, unflatten
+from bones.pose.pose import Pose
+
+
+class ClipBank:
+    """Several clips of one skeleton packed together, sampled for many characters at once.
+
+    clips: Clip objects, or a mapping name -> Clip (as ``asset.clips``). A clip is chosen
+    by its index in the bank (or its name).
+    """
+
+    def __init__(self, clips: Iterable[Clip] | Mapping[str, Clip]) -> None:
+        items = list(clips.values()) if isinstance(clips, Mapping) else list(clips)
+        if not items:
+            raise ValueError("a clip bank needs at least one clip")
+        self.clips: tuple[Clip, ...] = tuple(items)
+        self.skeleton = items[0].skeleton
+        self.names = tuple(c.name for c in items)
+        self.durations = np.array([c.duration for c in items])
+        self.packed = PackedClips(self.skeleton, items)
+
+    def __len__(self) -> int:
+        return len(self.clips)
+
+    def ids(self, clips: ArrayLike) -> NDArray[np.int64]:
+        """Clip indices for indices or names (any shape); ValueError for an unknown one."""
+        arr = np.asarray(clips)
+        if arr.dtype.kind in "US":
+            lookup = {n: i for i, n in enumerate(self.names)}
+            unknown = sorted({str(n) for n in arr.ravel()} - set(lookup))
+            if unknown:
+                raise ValueError(f"no clip named {unknown[0]!r} in the bank; clips: "
+                                 + ", ".join(self.names))
+            return np.vectorize(lookup.__getitem__, otypes=[np.int64])(arr)
+        ids = arr.astype(np.int64)
+        if ids.size and (ids.min() < 0 or ids.max() >= len(self.clips)):
+            raise ValueError(f"clip index out of range 0..{len(self.clips) - 1}")
+        return ids
+
+    def sample_flat(self, clips: ArrayLike, times: ArrayLike, wrap: str = "loop",
+                    reverse: bool = False) -> NDArray[np.float64]:
+        """Flat pose rows (..., F) of clips (...) at play times (...) seconds (broadcast)."""
+        ids = self.ids(clips)
+        t = np.asarray(times, dtype=np.float64)
+        ids, t = np.broadcast_arrays(ids, t)
+        local = local_time(t, self.durations[ids], wrap, reverse)
+        flat = self.packed.sample_flat(ids.ravel(), local.ravel())
+        return flat.reshape(*t.shape, -1)
+
+    def sample(self, clips: ArrayLike, times: ArrayLike, wrap: str = "loop",
+               reverse: bool = False) -> Pose:
+        """Poses of batch shape (...) for clips (...) (indices or names) at times (...)."""
+        return unflatten(self.skeleton, self.sample_flat(clips, times, wrap, reverse))
+
+    def blend(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike,
+              wrap: str = "loop") -> Pose:
+        """N characters each blending L clips: clips, times and weights of shape (N, L)
+        (broadcast); each character's weights are normalised. Returns a Pose of batch (N,).
+        A crossfade is L = 2 with weights (1 - a, a)."""
+        w = np.asarray(weights, dtype=np.float64)
+        rows = self.sample_flat(clips, times, wrap)
+        w = np.broadcast_to(w, rows.shape[:-1])
+        return unflatten(self.skeleton, blend_many_flat(self.skeleton, rows, w))

@@ -1,0 +1,407 @@
+"""`Mixer`: a player of clips on layers, with crossfades, queues, masks, additive layers,
+time scales, pause/seek and events.
+
+Each frame: ``events = mixer.update(dt)`` then ``pose = mixer.pose()``. Layers are applied
+in increasing index over the setup pose. On a layer, the playing entry's clip overrides only
+the channels it keys: everything else shows the layers below (so an arm-only "wave" on
+layer 1 leaves the legs of "walk" on layer 0 alone, and a channel keyed only by a clip that
+is fading out returns smoothly to what lies below, on layer 0 the setup pose). A layer's
+``weight`` and per-bone ``mask`` (J,) scale how much of it shows; an ``additive`` layer adds
+its clip's difference from a reference pose (the setup pose by default) instead.
+
+Time: play times are clocks of compensated sums of the steps, and every pose is sampled from
+its clip by time (never by accumulating per-frame offsets), so 10,000 small steps land on
+``clip.sample(t)`` for the same t to rounding.
+"""
+
+from __future__ import annotations
+
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.anim.blend import add_flat, blend_flat, column_weights
+from bones.anim.clip import WRAP_MODES, Clip, Event, local_time
+from bones.anim.events import crossings
+from bones.anim.packed import flatten, unflatten
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+MIX_CURVES = ("linear", "smooth")
+
+
+@dataclass(frozen=True)
+class FiredEvent:
+    """An event a clip crossed during :meth:`Mixer.update`: the layer, the clip's name, the
+    event, and the play time (seconds into the entry's play, unwrapped) of the crossing."""
+
+    layer: int
+    clip: str
+    event: Event
+    time: float
+
+
+class Clock:
+    """Seconds as a compensated (Neumaier) sum of steps, so many small steps do not drift."""
+
+    __slots__ = ("_comp", "_sum")
+
+    def __init__(self, start: float = 0.0) -> None:
+        self._sum, self._comp = float(start), 0.0
+
+    def add(self, dt: float) -> None:
+        s = self._sum + dt
+        if abs(self._sum) >= abs(dt):
+            self._comp += (self._sum - s) + dt
+        else:
+            self._comp += (dt - s) + self._sum
+        self._sum = s
+
+    @property
+    def value(self) -> float:
+        return self._sum + self._comp
+
+
+@dataclass(eq=False)
+class Entry:
+    """One clip playing (or queued) on a layer; ``clip`` None is the empty entry that
+    :meth:`Mixer.stop` fades to.
+
+    time = start + speed × elapsed, elapsed being the layer seconds since the entry began or
+    its speed last changed; age counts layer seconds since it began.
+    mix: seconds of the crossfade from the entry it replaced; curve ``smooth`` (3a² - 2a³,
+    no velocity jump at either end) or ``linear``. delay: layer seconds after the previous
+    entry began at which a queued entry begins.
+    """
+
+    clip: Clip | None
+    wrap: str = "loop"
+    reverse: bool = False
+    mix: float = 0.0
+    curve: str = "smooth"
+    delay: float = 0.0
+    start: float = 0.0
+    _speed: float = 1.0
+    elapsed: Clock = field(default_factory=Clock)
+    age: Clock = field(default_factory=Clock)
+    mix_elapsed: Clock = field(default_factory=Clock)
+    previous: Entry | None = None
+    fresh: bool = True
+    keyed: NDArray[np.bool_] | None = None
+
+    @property
+    def speed(self) -> float:
+        return self._speed
+
+    @speed.setter
+    def speed(self, value: float) -> None:
+        """Change the playback speed from now on (the play time does not jump)."""
+        self.start, self.elapsed, self._speed = self.time, Clock(), float(value)
+
+    @property
+    def time(self) -> float:
+        """Play time in seconds (unwrapped; the clip shows :attr:`local`)."""
+        return self.start + self._speed * self.elapsed.value
+
+    @property
+    def local(self) -> float:
+        """The clip-local time shown now, in [0, duration]."""
+        if self.clip is None:
+            return 0.0
+        return float(local_time(self.time, self.clip.duration, self.wrap, self.reverse))
+
+    @property
+    def alpha(self) -> float:
+        """How far the crossfade into this entry has come, 0..1 (1 without a fade)."""
+        if self.previous is None or self.mix <= 0.0:
+            return 1.0
+        a = min(1.0, self.mix_elapsed.value / self.mix)
+        return a * a * (3.0 - 2.0 * a) if self.curve == "smooth" else a
+
+
+@dataclass(eq=False)
+class Layer:
+    """A track of the mixer: its playing entry, its queue and how it combines with the
+    layers below (weight 0..1, per-bone mask (J,) or None, additive with a reference pose,
+    time_scale, paused)."""
+
+    weight: float = 1.0
+    mask: NDArray[np.float64] | None = None
+    additive: bool = False
+    reference: Pose | None = None
+    time_scale: float = 1.0
+    paused: bool = False
+    current: Entry | None = None
+    queue: deque[Entry] = field(default_factory=deque)
+
+
+class Mixer:
+    """Plays clips of one skeleton on layers and mixes them into one pose.
+
+    clips: clips to refer to by name (a mapping such as ``asset.clips``, or Clip objects);
+    Clip objects may always be passed directly. ``time_scale`` scales every step (0.1 is
+    bullet time), ``paused`` stops the clock. ``listeners`` are called with each
+    :class:`FiredEvent`, which :meth:`update` also returns.
+    """
+
+    def __init__(self, skeleton: Skeleton,
+                 clips: Mapping[str, Clip] | Iterable[Clip] = ()) -> None:
+        self.skeleton = skeleton
+        items = clips.values() if isinstance(clips, Mapping) else clips
+        self.clips: dict[str, Clip] = {}
+        for c in items:
+            self.clips[c.name] = self._check(c)
+        self.time_scale = 1.0
+        self.paused = False
+        self.layers: dict[int, Layer] = {}
+        self.listeners: list[Callable[[FiredEvent], None]] = []
+        self._rest = flatten(skeleton, skeleton.rest_pose())
+
+    # ----------------------------------------------------------------- set-up
+    def _check(self, clip: Clip) -> Clip:
+        if clip.skeleton is not self.skeleton and clip.skeleton != self.skeleton:
+            raise ValueError(f"clip {clip.name!r} is bound to another skeleton")
+        return clip
+
+    def _clip(self, clip: Clip | str) -> Clip:
+        if isinstance(clip, Clip):
+            return self._check(clip)
+        try:
+            return self.clips[clip]
+        except KeyError:
+            raise ValueError(f"no clip named {clip!r}; clips: {', '.join(self.clips)}") from None
+
+    def layer(self, index: int = 0) -> Layer:
+        """The layer at `index` (created on first use)."""
+        if index not in self.layers:
+            self.layers[index] = Layer()
+            self.layers = dict(sorted(self.layers.items()))
+        return self.layers[index]
+
+    def set_layer(self, index: int, *, weight: float | None = None,
+                  mask: ArrayLike | None = None, additive: bool | None = None,
+                  reference: Pose | None = None, time_scale: float | None = None) -> Layer:
+        """Configure a layer: weight 0..1, per-bone mask (J,) weights 0..1 (see
+        :func:`bones.anim.bone_mask`), additive, its reference pose, its time scale."""
+        lay = self.layer(index)
+        if weight is not None:
+            if not 0.0 <= weight <= 1.0:
+                raise ValueError(f"layer {index}: weight {weight} must lie in [0, 1]")
+            lay.weight = float(weight)
+        if mask is not None:
+            column_weights(self.skeleton, mask)
+            lay.mask = np.asarray(mask, dtype=np.float64)
+        if additive is not None:
+            lay.additive = bool(additive)
+        if reference is not None:
+            lay.reference = reference
+        if time_scale is not None:
+            lay.time_scale = _finite(time_scale, f"layer {index}: time_scale")
+        return lay
+
+    def _entry(self, clip: Clip | None, *, mix: float, loop: bool, wrap: str | None,
+               speed: float, start: float, reverse: bool, curve: str, delay: float = 0.0
+               ) -> Entry:
+        if mix < 0 or not np.isfinite(mix):
+            raise ValueError(f"mix duration {mix} s must be >= 0")
+        if curve not in MIX_CURVES:
+            raise ValueError(f"unknown mix curve {curve!r}; known: {', '.join(MIX_CURVES)}")
+        mode = wrap if wrap is not None else ("loop" if loop else "clamp")
+        if mode not in WRAP_MODES:
+            raise ValueError(f"unknown wrap mode {mode!r}; known: {', '.join(WRAP_MODES)}")
+        keyed = None
+        if clip is not None:
+            keyed = np.zeros(self._rest.shape[0], dtype=bool)
+            pk = clip.packed
+            for tgt, w in zip(pk.target, pk.width, strict=True):
+                keyed[tgt: tgt + w] = True
+        return Entry(clip, wrap=mode, reverse=reverse, mix=float(mix), curve=curve,
+                     delay=float(delay), start=_finite(start, "start"),
+                     _speed=_finite(speed, "speed"), keyed=keyed)
+
+    # ----------------------------------------------------------------- control
+    def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0, loop: bool = True,
+             wrap: str | None = None, speed: float = 1.0, start: float = 0.0,
+             reverse: bool = False, curve: str = "smooth") -> Entry:
+        """Play `clip` on `layer` now, crossfading from what plays there over `mix` seconds
+        (0: cut). The layer's queue is cleared. wrap overrides loop (loop -> ``loop``,
+        otherwise ``clamp``); speed scales this entry's time; start is the first play time."""
+        lay = self.layer(layer)
+        entry = self._entry(self._clip(clip), mix=mix, loop=loop, wrap=wrap, speed=speed,
+                            start=start, reverse=reverse, curve=curve)
+        lay.queue.clear()
+        self._begin(lay, entry)
+        return entry
+
+    def queue(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0,
+              delay: float | None = None, loop: bool = True, wrap: str | None = None,
+              speed: float = 1.0, start: float = 0.0, reverse: bool = False,
+              curve: str = "smooth") -> Entry:
+        """Play `clip` on `layer` after what is playing or queued there: `delay` layer
+        seconds after the previous entry began, by default when it completes its current
+        loop (or its one play, for a clip that does not loop or has not begun); the
+        crossfade of `mix` seconds starts then."""
+        lay = self.layer(layer)
+        prev = lay.queue[-1] if lay.queue else lay.current
+        if prev is None:
+            return self.play(clip, layer, mix=mix, loop=loop, wrap=wrap, speed=speed,
+                             start=start, reverse=reverse, curve=curve)
+        if delay is None:
+            delay = _default_delay(prev, started=prev is lay.current)
+        elif delay < 0 or not np.isfinite(delay):
+            raise ValueError(f"delay {delay} s must be >= 0")
+        entry = self._entry(self._clip(clip), mix=mix, loop=loop, wrap=wrap, speed=speed,
+                            start=start, reverse=reverse, curve=curve, delay=delay)
+        lay.queue.append(entry)
+        return entry
+
+    def stop(self, layer: int = 0, mix: float = 0.0) -> None:
+        """Fade the layer out over `mix` seconds to the layers below it (its queue cleared)."""
+        lay = self.layer(layer)
+        lay.queue.clear()
+        if lay.current is not None:
+            self._begin(lay, self._entry(None, mix=mix, loop=False, wrap=None, speed=1.0,
+                                         start=0.0, reverse=False, curve="smooth"))
+
+    def seek(self, layer: int, time: float) -> None:
+        """Jump the layer's playing entry to play time `time` seconds (no events between)."""
+        entry = self.layer(layer).current
+        if entry is None or entry.clip is None:
+            raise ValueError(f"layer {layer} plays nothing to seek")
+        entry.start, entry.elapsed, entry.fresh = _finite(time, "time"), Clock(), True
+
+    def pause(self, layer: int | None = None, paused: bool = True) -> None:
+        """Pause (or resume, paused=False) one layer, or the whole mixer."""
+        if layer is None:
+            self.paused = paused
+        else:
+            self.layer(layer).paused = paused
+
+    @staticmethod
+    def _begin(lay: Layer, entry: Entry) -> None:
+        entry.previous = lay.current if entry.mix > 0.0 else None
+        lay.current = entry
+
+    # ----------------------------------------------------------------- time
+    def update(self, dt: float) -> list[FiredEvent]:
+        """Advance every layer by dt seconds (times the mixer's and the layer's time scale)
+        and return the events crossed, in order per layer."""
+        dt = _finite(dt, "dt")
+        if dt < 0:
+            raise ValueError(f"dt {dt} must be >= 0 (play backwards with a negative speed)")
+        fired: list[FiredEvent] = []
+        if not self.paused:
+            for index, lay in self.layers.items():
+                if not lay.paused:
+                    self._advance_layer(index, lay, dt * self.time_scale * lay.time_scale,
+                                        fired)
+        for event in fired:
+            for listener in self.listeners:
+                listener(event)
+        return fired
+
+    def _advance_layer(self, index: int, lay: Layer, dt: float, fired: list[FiredEvent]
+                       ) -> None:
+        remaining = dt
+        while lay.queue and lay.current is not None:
+            nxt = lay.queue[0]
+            need = max(0.0, nxt.delay - lay.current.age.value)
+            if need > remaining:
+                break
+            self._advance_entry(index, lay.current, need, fired)
+            remaining -= need
+            lay.queue.popleft()
+            self._begin(lay, nxt)
+        if lay.current is not None:
+            self._advance_entry(index, lay.current, remaining, fired)
+
+    def _advance_entry(self, index: int, entry: Entry, dt: float, fired: list[FiredEvent]
+                       ) -> None:
+        if entry.previous is not None:
+            self._advance_quietly(entry.previous, dt)
+            entry.mix_elapsed.add(dt)
+            if entry.mix_elapsed.value >= entry.mix:
+                entry.previous = None
+        t0 = entry.time
+        entry.elapsed.add(dt)
+        entry.age.add(dt)
+        clip = entry.clip
+        if clip is not None and clip.events:
+            for when, ev in crossings(clip.events, clip.duration, entry.wrap, entry.reverse,
+                                      t0, entry.time, include_start=entry.fresh):
+                fired.append(FiredEvent(index, clip.name, ev, when))
+        entry.fresh = False
+
+    def _advance_quietly(self, entry: Entry, dt: float) -> None:
+        """Entries fading out keep playing (without firing events)."""
+        if entry.previous is not None:
+            self._advance_quietly(entry.previous, dt)
+            entry.mix_elapsed.add(dt)
+            if entry.mix_elapsed.value >= entry.mix:
+                entry.previous = None
+        entry.elapsed.add(dt)
+        entry.age.add(dt)
+        entry.fresh = False
+
+    # ----------------------------------------------------------------- pose
+    def _entry_flat(self, entry: Entry, below: NDArray[np.float64]) -> NDArray[np.float64]:
+        if entry.clip is None:
+            cur = below
+        else:
+            sampled = entry.clip.packed.sample_flat(np.zeros(1, dtype=np.int64),
+                                                    np.array([entry.local]))[0]
+            cur = np.where(entry.keyed, sampled, below)
+        alpha = entry.alpha
+        if entry.previous is None or alpha >= 1.0:
+            return cur
+        return blend_flat(self.skeleton, self._entry_flat(entry.previous, below), cur, alpha)
+
+    def pose_flat(self) -> NDArray[np.float64]:
+        """The mixed pose as a flat row (F,) (see :mod:`bones.anim.packed`)."""
+        result = self._rest
+        for lay in self.layers.values():
+            if lay.current is None or lay.weight == 0.0:
+                continue
+            w = lay.weight if lay.mask is None else lay.weight * column_weights(
+                self.skeleton, lay.mask)
+            if lay.additive:
+                ref = self._rest if lay.reference is None else flatten(self.skeleton,
+                                                                      lay.reference)
+                result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
+                                  ref, w)
+            else:
+                result = blend_flat(self.skeleton, result,
+                                    self._entry_flat(lay.current, result), w)
+        return result
+
+    def pose(self) -> Pose:
+        """The mixed pose now (unbatched)."""
+        return unflatten(self.skeleton, self.pose_flat())
+
+
+def _finite(x: float, what: str) -> float:
+    x = float(x)
+    if not np.isfinite(x):
+        raise ValueError(f"{what} must be finite, got {x}")
+    return x
+
+
+def _default_delay(prev: Entry, started: bool) -> float:
+    """Layer seconds after `prev` began at which it completes its current loop (or play)."""
+    age = prev.age.value if started else 0.0
+    rate = abs(prev.speed)
+    if prev.clip is None or prev.clip.duration <= 0.0 or rate == 0.0:
+        return age
+    t = prev.time
+    if prev.wrap == "clamp":
+        rest = max(prev.clip.duration - t, 0.0) if prev.speed > 0 else max(t, 0.0)
+    else:
+        cycle = prev.clip.duration * (2.0 if prev.wrap == "pingpong" else 1.0)
+        if prev.speed > 0:
+            rest = cycle * (np.floor(t / cycle) + 1.0) - t
+        else:
+            rest = t - cycle * (np.ceil(t / cycle) - 1.0)
+    return age + rest / rate
