@@ -129,9 +129,9 @@ def test_bad_tracks_in_a_clip(skel):
         Clip("c", skel, [Track("Tail", "angle", [0, 1], [0, 1])])
     with pytest.raises(ValueError, match="channel 'wiggle'"):
         Track("LArm", "wiggle", [0], [0])
-    with pytest.raises(ValueError, match="'rotation'.*does not exist in 2D"):
+    with pytest.raises(ValueError, match=r"'rotation'.*does not exist in 2D"):
         Clip("c", skel, [Track("LArm", "rotation", [0], [[1, 0, 0, 0]])])
-    with pytest.raises(ValueError, match="'translation'.*2 component"):
+    with pytest.raises(ValueError, match=r"'translation'.*2 component"):
         Clip("c", skel, [Track("LArm", "translation", [0], [[1, 2, 3]])])
     with pytest.raises(ValueError, match="same component"):
         Clip("c", skel, [Track("LArm", "x", [0], [1]), Track("LArm", "translation", [0],
