@@ -59,7 +59,7 @@ def _expo_in(u):
 @njit(cache=True)
 def bezier_weight(u, cx1, cy1, cx2, cy2):
     """y(s) of the normalised cubic Bézier where x(s) = u (Newton steps kept inside a
-    bisection bracket, to 1e-13 in s)."""
+    bisection bracket, until |x(s) - u| < 1e-15 or the step is under 1e-14)."""
     if u <= 0.0:
         return 0.0
     if u >= 1.0:
@@ -68,17 +68,19 @@ def bezier_weight(u, cx1, cy1, cx2, cy2):
     for _ in range(60):
         a = 1.0 - s
         x = 3.0 * a * a * s * cx1 + 3.0 * a * s * s * cx2 + s * s * s - u
+        if abs(x) < 1e-15:
+            break
         if x > 0.0:
             hi = s
         else:
             lo = s
         dx = 3.0 * a * a * cx1 + 6.0 * a * s * (cx2 - cx1) + 3.0 * s * s * (1.0 - cx2)
         nxt = s - x / dx if dx > 1e-12 else 0.5 * (lo + hi)
-        if nxt <= lo or nxt >= hi:
-            nxt = 0.5 * (lo + hi)
-        if abs(nxt - s) < 1e-13:
+        if abs(nxt - s) < 1e-14:
             s = nxt
             break
+        if nxt <= lo or nxt >= hi:
+            nxt = 0.5 * (lo + hi)
         s = nxt
     a = 1.0 - s
     return 3.0 * a * a * s * cy1 + 3.0 * a * s * s * cy2 + s * s * s

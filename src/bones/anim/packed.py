@@ -22,6 +22,9 @@ from bones.skeleton.skeleton import Skeleton
 if TYPE_CHECKING:
     from bones.anim.clip import Clip
 
+#: Batches of at least this many track samples (rows x tracks) use the threaded kernel.
+PARALLEL_SAMPLES = 2_000_000
+
 
 def _rot_width(dim: int) -> int:
     return 4 if rotation_shape(dim) else 1
@@ -98,18 +101,38 @@ class PackedClips:
         self.vals = cat([t.eval_values.ravel() for _, t in tracks], (0,), np.float64)
         self.tan_in = cat([t.in_tangents.ravel() for _, t in tracks], (0,), np.float64)
         self.tan_out = cat([t.out_tangents.ravel() for _, t in tracks], (0,), np.float64)
+        self.inv_step = np.array([_inverse_step(t.times) for _, t in tracks], dtype=np.float64)
         self.rest = flatten(skeleton, skeleton.rest_pose())
 
     def sample_flat(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
-                    out: NDArray[np.float64] | None = None) -> NDArray[np.float64]:
-        """Flat poses (N, F) of clips clip_ids (N,) at clip-local seconds local_times (N,)."""
+                    out: NDArray[np.float64] | None = None, *, parallel: bool | None = None
+                    ) -> NDArray[np.float64]:
+        """Flat poses (N, F) of clips clip_ids (N,) at clip-local seconds local_times (N,).
+
+        parallel: spread the rows over Numba's threads; by default only for batches of at
+        least :data:`PARALLEL_SAMPLES` track samples (threads cost more than they give on
+        small batches and on a busy machine).
+        """
         n = local_times.shape[0]
         if out is None:
             out = np.empty((n, self.rest.shape[0]))
         out[:] = self.rest
-        _kernels.sample(np.ascontiguousarray(clip_ids, dtype=np.int64),
-                        np.ascontiguousarray(local_times, dtype=np.float64),
-                        self.clip_track0, self.key0, self.key_t, self.seg_code, self.seg_bez,
-                        self.val0, self.width, self.kind, self.target, self.vals, self.tan_in,
-                        self.tan_out, out)
+        if parallel is None:
+            parallel = n * len(self.width) >= PARALLEL_SAMPLES
+        kernel = _kernels.sample_parallel if parallel else _kernels.sample
+        kernel(np.ascontiguousarray(clip_ids, dtype=np.int64),
+               np.ascontiguousarray(local_times, dtype=np.float64),
+               self.clip_track0, self.key0, self.key_t, self.inv_step, self.seg_code,
+               self.seg_bez, self.val0, self.width, self.kind, self.target, self.vals,
+               self.tan_in, self.tan_out, out)
         return out
+
+
+def _inverse_step(times: NDArray[np.float64]) -> float:
+    """1 / spacing for keys evenly spaced (baked clips: every key within 1e-6 spacings of
+    first + k spacing, so division finds the segment to within one), else 0."""
+    if len(times) < 2:
+        return 0.0
+    mean = (times[-1] - times[0]) / (len(times) - 1)
+    grid = times[0] + np.arange(len(times)) * mean
+    return 1.0 / mean if np.all(np.abs(times - grid) <= 1e-6 * mean) else 0.0
