@@ -1,4 +1,9 @@
-"""Timing helper shared by the animation benchmarks: best wall time of several runs."""
+"""Timing helper shared by the animation benchmarks.
+
+The machine these ran on was shared and loaded, so each figure is the best of several runs;
+`cpu` also gives the process CPU time per call (all threads), which load disturbs less for
+single-threaded code.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from collections.abc import Callable
 
 
 def best(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> float:
-    """The best of `repeat` runs of `number` calls, in seconds per call (after one warm-up)."""
+    """The best of `repeat` runs of `number` calls, in wall seconds per call (after a warm-up)."""
     fn()
     times = []
     for _ in range(repeat):
@@ -16,3 +21,12 @@ def best(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> float:
             fn()
         times.append((time.perf_counter() - t0) / number)
     return min(times)
+
+
+def cpu(fn: Callable[[], object], number: int = 10) -> float:
+    """Process CPU seconds per call over `number` calls (after a warm-up)."""
+    fn()
+    t0 = time.process_time()
+    for _ in range(number):
+        fn()
+    return (time.process_time() - t0) / number

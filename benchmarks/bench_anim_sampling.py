@@ -15,7 +15,7 @@ from scipy.interpolate import interp1d
 from scipy.spatial.transform import Rotation, Slerp
 
 import bones
-from _timing import best
+from _timing import best, cpu
 from bones.anim import Clip, Track
 from bones.math import quaternion
 
@@ -37,13 +37,13 @@ def clip_2d(rng, interpolation: str) -> Clip:
     return Clip("walk", s, tracks)
 
 
-def clip_3d(rng) -> Clip:
+def clip_3d(rng, rotation: str) -> Clip:
     s = chain(3)
     times = np.linspace(0, DURATION, KEYS)
     tracks = []
     for b in s.names:
         q = quaternion.normalize(rng.normal(size=(KEYS, 4)))
-        tracks += [Track(b, "rotation", times, q),
+        tracks += [Track(b, "rotation", times, q, rotation=rotation),
                    Track(b, "translation", times, rng.normal(size=(KEYS, 3))),
                    Track(b, "scale", times, 1 + 0.1 * rng.normal(size=(KEYS, 3))),
                    Track(b, "length", times, 1 + rng.random(KEYS))]
@@ -64,10 +64,14 @@ def scipy_peer_3d(clip: Clip, slerps, fns, t):
     return [s(t) for s in slerps] + [f(t) for f in fns]
 
 
-def report(label: str, seconds: float, base: float | None = None) -> None:
-    ns = seconds / (CHARACTERS * BONES) * 1e9
-    ratio = f"  ({seconds / base:5.2f}x the first)" if base else ""
-    print(f"  {label:<44} {seconds * 1e3:8.3f} ms  {ns:8.1f} ns/bone-sample{ratio}")
+def report(label: str, fn, base: float | None = None) -> float:
+    """Print wall and CPU time of fn and ns per bone-sample (by wall); return the wall time."""
+    wall, used = best(fn), cpu(fn)
+    per = 1e9 / (CHARACTERS * BONES)
+    ratio = f"  {wall / base:5.2f}x the first" if base else ""
+    print(f"  {label:<44} {wall * 1e3:7.3f} ms wall {wall * per:6.1f} ns | cpu "
+          f"{used * 1e3:7.3f} ms {used * per:6.1f} ns per bone-sample{ratio}")
+    return wall
 
 
 def bezier_clip(rng) -> Clip:
@@ -79,18 +83,19 @@ def bezier_clip(rng) -> Clip:
 def ours(label: str, clip: Clip, t: np.ndarray) -> float:
     """Report Clip.sample (serial kernel + Pose) and the threaded kernel; return the first."""
     zeros = np.zeros(len(t), dtype=np.int64)
-    serial = best(lambda: clip.sample(t))
-    report(f"bones Clip.sample, {label}", serial)
-    threaded = best(lambda: clip.packed.sample_flat(zeros, t, parallel=True))
-    report(f"bones kernel, {numba.get_num_threads()} threads", threaded, serial)
+    serial = report(f"bones Clip.sample, {label}", lambda: clip.sample(t))
+    report("bones kernel, threaded variant",
+           lambda: clip.packed.sample_flat(zeros, t, parallel=True), serial)
     return serial
 
 
 def main() -> None:
     rng = np.random.default_rng(7)
     t = rng.uniform(0, DURATION, CHARACTERS)
+    threads = numba.get_num_threads()
     print(f"{CHARACTERS} characters x {BONES} bones x 4 channels, {KEYS} keys per track, "
-          "each character at its own time; best of 7 (a loaded 2-core machine)")
+          f"each character at its own time; wall: best of 7, cpu: process time per call; "
+          f"{threads} Numba threads for the threaded variant; a loaded 2-core machine")
     for interp in ("linear", "smooth", "bezier"):
         clip = bezier_clip(rng) if interp == "bezier" else clip_2d(rng, interp)
         print(f"2D, {interp}:")
@@ -99,21 +104,21 @@ def main() -> None:
             Track(tr.bone, tr.channel, tr.times + np.r_[0, rng.uniform(0, 1e-3, KEYS - 2), 0],
                   tr.values, interp, bezier=tr.bezier if interp == "bezier" else None)
             for tr in clip.tracks])
-        report("bones Clip.sample, uneven keys (bisection)", best(lambda u=uneven: u.sample(t)),
-               base)
+        report("bones Clip.sample, uneven keys (bisection)", lambda u=uneven: u.sample(t), base)
         if interp == "linear":
-            report("NumPy np.interp per track", best(lambda c=clip: numpy_peer(c, t)), base)
+            report("NumPy np.interp per track", lambda c=clip: numpy_peer(c, t), base)
             fns = [interp1d(tr.times, tr.values[:, 0], assume_sorted=True) for tr in clip.tracks]
-            report("SciPy interp1d per track", best(lambda f=fns: scipy_peer_2d(f, t)), base)
-    clip = clip_3d(rng)
-    print("3D (slerp rotation, translation, scale, length):")
-    base = ours("1 thread", clip, t)
+            report("SciPy interp1d per track", lambda f=fns: scipy_peer_2d(f, t), base)
+    clip = clip_3d(rng, "slerp")
+    print("3D (rotation, translation, scale, length):")
+    base = ours("slerp, 1 thread", clip, t)
+    fast = clip_3d(np.random.default_rng(7), "nlerp")
+    report("bones Clip.sample, nlerp (as ozz), 1 thread", lambda: fast.sample(t), base)
     slerps = [Slerp(tr.times, Rotation.from_quat(tr.values[:, [1, 2, 3, 0]]))
               for tr in clip.tracks if tr.channel == "rotation"]
     fns = [interp1d(tr.times, tr.values, axis=0, assume_sorted=True)
            for tr in clip.tracks if tr.channel != "rotation"]
-    report("SciPy Slerp + interp1d per track", best(lambda: scipy_peer_3d(clip, slerps, fns, t)),
-           base)
+    report("SciPy Slerp + interp1d per track", lambda: scipy_peer_3d(clip, slerps, fns, t), base)
     print("reference: ozz-animation SamplingJob ~20 ns/joint single-threaded (native, not run "
           "here); aim < 50 ns")
 

@@ -17,6 +17,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.anim import _blend_kernels
 from bones.anim.packed import field_offsets, flatten, unflatten
 from bones.math import quaternion
 from bones.pose.pose import Pose
@@ -50,31 +51,29 @@ def column_weights(skeleton: Skeleton, mask: ArrayLike) -> NDArray[np.float64]:
                            np.repeat(m, d, axis=-1), m], axis=-1).reshape(*sh, -1)
 
 
-def _wrap_angle(a: Flat) -> Flat:
-    return np.mod(a + np.pi, 2.0 * np.pi) - np.pi
+def _rows(x: ArrayLike, shape: tuple[int, ...], columns_may_broadcast: bool) -> Flat:
+    """x as 2D rows for the kernel: (N, F), or 1 row / 1 column where x broadcasts there,
+    without copying where a view will do."""
+    x = np.asarray(x, dtype=np.float64)
+    x = x.reshape((1,) * (len(shape) - x.ndim) + x.shape)
+    cols = x.shape[-1] if columns_may_broadcast and x.shape[-1] == 1 else shape[-1]
+    if x.shape[:-1] == shape[:-1] and x.shape[-1] == cols:
+        return x.reshape(-1, cols)
+    if all(d == 1 for d in x.shape[:-1]) and x.shape[-1] == cols:
+        return x.reshape(1, cols)
+    return np.broadcast_to(x, (*shape[:-1], cols)).reshape(-1, cols)
 
 
 def blend_flat(skeleton: Skeleton, a: Flat, b: Flat, w: ArrayLike) -> Flat:
-    """Rows a + (b - a) w with rotations the short way; a, b (..., F), w broadcast to (..., F)."""
+    """Rows a + (b - a) w with rotations the short way; a, b (..., F), w broadcast to (..., F)
+    (a quaternion's four columns take the weight of its first). One Numba pass."""
     off = field_offsets(skeleton)
-    w = np.broadcast_to(np.asarray(w, dtype=np.float64), np.broadcast_shapes(a.shape, b.shape))
-    out = a + (b - a) * w
-    r0, r1 = off["rotation"], off["scale"]
-    ra, rb, rw = a[..., r0:r1], b[..., r0:r1], w[..., r0:r1]
-    if skeleton.dim == 2:
-        rot = ra + _wrap_angle(rb - ra) * rw
-    else:
-        sh = ra.shape[:-1]
-        qa = ra.reshape(*sh, -1, 4)
-        qb = quaternion.align_signs(qa, rb.reshape(*sh, -1, 4))
-        q = qa + (qb - qa) * rw.reshape(*sh, -1, 4)
-        q = q / np.linalg.norm(q, axis=-1, keepdims=True)
-        same = np.all(qa == rb.reshape(*sh, -1, 4), axis=-1, keepdims=True)
-        rot = np.where(same, qa, q).reshape(*sh, -1)
-    out[..., r0:r1] = np.where(rw == 0.0, ra, np.where(rw == 1.0, rb, rot))
-    keep = (w == 0.0) | (a == b)
-    keep[..., r0:r1] = rw == 0.0
-    return np.where(keep, a, np.where(w == 1.0, b, out))
+    shape = np.broadcast_shapes(np.shape(a), np.shape(b), np.shape(w))
+    out = np.empty((int(np.prod(shape[:-1], dtype=np.int64)), shape[-1]))
+    _blend_kernels.lerp_rows(_rows(a, shape, False), _rows(b, shape, False),
+                             _rows(w, shape, True), off["rotation"], off["scale"],
+                             skeleton.dim == 3, out)
+    return out.reshape(shape)
 
 
 def add_flat(skeleton: Skeleton, base: Flat, layer: Flat, reference: Flat, w: ArrayLike) -> Flat:

@@ -160,6 +160,11 @@ class Clip:
         return sum(t.key_count for t in self.tracks)
 
     @property
+    def nbytes(self) -> int:
+        """Bytes of all the clip's track arrays."""
+        return sum(t.nbytes for t in self.tracks)
+
+    @property
     def dim(self) -> int:
         return self.skeleton.dim
 

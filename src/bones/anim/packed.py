@@ -96,11 +96,14 @@ class PackedClips:
         self.key_t = cat([t.times for _, t in tracks], (0,), np.float64)
         # Segment data stored at each segment's first key; a track's last key gets a dummy.
         self.seg_code = cat([np.append(t.codes, 0) for _, t in tracks], (0,), np.int8)
-        self.seg_bez = cat([np.vstack([t.bezier, np.zeros((1, 4))]) for _, t in tracks],
-                           (0, 4), np.float64)
+        self.seg_bez = cat([np.vstack([_or_zeros(t.bezier, (t.key_count - 1, 4)),
+                                       np.zeros((1, 4))]) for _, t in tracks], (0, 4),
+                           np.float64)
         self.vals = cat([t.eval_values.ravel() for _, t in tracks], (0,), np.float64)
-        self.tan_in = cat([t.in_tangents.ravel() for _, t in tracks], (0,), np.float64)
-        self.tan_out = cat([t.out_tangents.ravel() for _, t in tracks], (0,), np.float64)
+        self.tan_in = cat([_or_zeros(t.in_tangents, t.values.shape).ravel() for _, t in tracks],
+                          (0,), np.float64)
+        self.tan_out = cat([_or_zeros(t.out_tangents, t.values.shape).ravel()
+                            for _, t in tracks], (0,), np.float64)
         self.inv_step = np.array([_inverse_step(t.times) for _, t in tracks], dtype=np.float64)
         self.rest = flatten(skeleton, skeleton.rest_pose())
 
@@ -126,6 +129,10 @@ class PackedClips:
                self.seg_bez, self.val0, self.width, self.kind, self.target, self.vals,
                self.tan_in, self.tan_out, out)
         return out
+
+
+def _or_zeros(a: NDArray[np.float64] | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    return np.zeros(shape) if a is None else a
 
 
 def _inverse_step(times: NDArray[np.float64]) -> float:

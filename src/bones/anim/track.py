@@ -44,10 +44,13 @@ class Track:
         a sequence of K-1 names, one per segment (segment k runs from key k to key k+1; a
         sequence of K is accepted, its last entry being unused, as per-key formats write it).
     bezier: (K-1, 4) or (4,) control points (cx1, cy1, cx2, cy2) in normalised time/value for
-        the segments whose curve is ``bezier``; required when any is.
+        the segments whose curve is ``bezier``; required when any is (kept as ``bezier``
+        (K-1, 4), None when not given).
     in_tangents, out_tangents: (K, C) value units per second (glTF CUBICSPLINE's a_k and b_k
         divided by nothing: glTF stores them per second too), required when any segment is
-        ``hermite``; segment k uses out_tangents[k] and in_tangents[k+1].
+        ``hermite``; segment k uses out_tangents[k] and in_tangents[k+1]. Kept as
+        ``in_tangents``/``out_tangents`` with ``smooth`` segments' Catmull-Rom tangents filled
+        in; None when no segment is cubic and none were given.
     shortest: for an ``angle`` track, interpolate each segment the short way round (the key
         angles are unwrapped: each is moved by a multiple of 2 pi to lie within pi of the one
         before, so the sampled angle is continuous and equals the key value modulo 2 pi).
@@ -110,6 +113,16 @@ class Track:
         return self.channel == "rotation"
 
     @property
+    def nbytes(self) -> int:
+        """Bytes of the track's arrays (times, values, curve codes and any control points,
+        tangents or interpolation-ready copy of the values)."""
+        arrays = [self.times, self.values, self.codes, self.bezier, self.in_tangents,
+                  self.out_tangents]
+        if self.eval_values is not self.values:
+            arrays.append(self.eval_values)
+        return sum(a.nbytes for a in arrays if a is not None)
+
+    @property
     def end(self) -> float:
         """The time of the last key, seconds."""
         return float(self.times[-1])
@@ -119,6 +132,8 @@ class Track:
                 f"{'/'.join(sorted(set(self.interpolation))) or 'constant'})")
 
     def _eval_values(self, where: str) -> NDArray[np.float64]:
+        if not (self.is_quaternion or (self.shortest and len(self.values) > 1)):
+            return self.values
         v = self.values.copy()
         if self.is_quaternion:
             norms = np.linalg.norm(v, axis=1)
@@ -132,8 +147,9 @@ class Track:
                 # Flip key k+1 when it points away from key k (sign as already fixed).
                 flips = np.where((dots < 0) & ~hermite[:-1], -1.0, 1.0)
                 v[1:] *= np.cumprod(flips)[:, None]
-        elif self.shortest and len(v) > 1:
+        else:
             v[:, 0] = np.unwrap(v[:, 0])
+        v.setflags(write=False)
         return v
 
 
@@ -189,14 +205,14 @@ def _codes(interpolation: str | Sequence[str], k: int, where: str) -> NDArray[np
 
 
 def _bezier(bezier: ArrayLike | None, codes: NDArray[np.int8], where: str
-            ) -> NDArray[np.float64]:
+            ) -> NDArray[np.float64] | None:
     segments = len(codes)
     used = codes == curves.BEZIER
     if bezier is None:
         if used.any():
             raise ValueError(f"{where} key {int(np.flatnonzero(used)[0])}: a bezier segment "
                              "needs control points (cx1, cy1, cx2, cy2)")
-        out = np.zeros((segments, 4))
+        return None
     else:
         b = np.array(bezier, dtype=np.float64)
         if b.shape == (4,):
@@ -216,19 +232,21 @@ def _bezier(bezier: ArrayLike | None, codes: NDArray[np.int8], where: str
 
 
 def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLike | None,
-              where: str) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+              where: str) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
     k, width, codes = track.key_count, track.width, track.codes
     hermite = codes == curves.HERMITE
     shape = (k, width)
+    smooth = np.flatnonzero(codes == curves.SMOOTH)
     if in_tangents is None or out_tangents is None:
         if hermite.any():
             raise ValueError(f"{where} key {int(np.flatnonzero(hermite)[0])}: a hermite "
                              "segment needs in_tangents and out_tangents of shape (K, C)")
+        if not smooth.size:
+            return None, None
         t_in, t_out = np.zeros(shape), np.zeros(shape)
     else:
         t_in = _tangent_array(in_tangents, shape, "in_tangents", where)
         t_out = _tangent_array(out_tangents, shape, "out_tangents", where)
-    smooth = np.flatnonzero(codes == curves.SMOOTH)
     if smooth.size:
         m = _catmull_rom(track.times, track.eval_values)
         t_out[smooth] = m[smooth]
