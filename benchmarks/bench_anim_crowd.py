@@ -13,12 +13,14 @@ import numba
 import numpy as np
 
 import bones
-from _timing import best, cpu
+from _timing import cpu
 from bones.anim import Clip, ClipBank, Mixer, Track
 from bones.anim.blend import blend_flat, blend_many_flat
 from bones.anim.packed import unflatten
 from bones.math import quaternion
 from bones.samples import human_skeleton
+
+from common import best_time as best
 
 CHARACTERS = 1000
 

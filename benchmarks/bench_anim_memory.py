@@ -10,7 +10,6 @@ bones Tracks; figures are bytes and ratios, so the machine's load does not matte
 
 from __future__ import annotations
 
-import os
 import sys
 from pathlib import Path
 
@@ -20,7 +19,8 @@ import pygltflib
 import bones
 from bones.anim import Clip, Track
 
-DATA = Path(os.environ.get("BONES_DATA", Path(__file__).resolve().parents[2] / "shared" / "data"))
+from common import DATA
+
 COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
 
 

@@ -15,9 +15,11 @@ from scipy.interpolate import interp1d
 from scipy.spatial.transform import Rotation, Slerp
 
 import bones
-from _timing import best, cpu
+from _timing import cpu
 from bones.anim import Clip, Track
 from bones.math import quaternion
+
+from common import best_time as best
 
 CHARACTERS, BONES, KEYS, DURATION = 1000, 20, 30, 2.0
 

@@ -10,6 +10,7 @@ from scipy.spatial.transform import Rotation, Slerp
 
 import bones
 from bones.anim import Clip, Track
+
 from conftest import data_file
 
 COMPONENTS = {"SCALAR": 1, "VEC3": 3, "VEC4": 4}

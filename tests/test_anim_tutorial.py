@@ -15,6 +15,7 @@ from bones.anim import Clip, Track
 from bones.cli import main
 from bones.io import tutorial
 from bones.io.tutorial_asset import CLIP_NAME, FRAME_RATE, read_frames_asset
+
 from conftest import data_file
 
 WAVE = """\
