@@ -16,129 +16,132 @@ _BLOCK = 64  # rows per thread task
 
 
 @njit(cache=True)
-def _rows(lo, hi, clip_ids, times, clip_track0, key0, key_t, inv_step, seg_code, seg_bez,
-          val0, width, kind, target, vals, tan_in, tan_out, out):
+def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0,
+          seg_code, seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out):
     """Rows lo..hi-1 of :func:`sample` (one function body: calls with many arrays cost more
     than the work)."""
     for n in range(lo, hi):
         t = times[n]
         clip = clip_ids[n]
-        for tr in range(clip_track0[clip], clip_track0[clip + 1]):
-            k0 = key0[tr]
-            count = key0[tr + 1] - k0
-            base = val0[tr]
-            w = width[tr]
-            tgt = target[tr]
+        for g in range(clip_group0[clip], clip_group0[clip + 1]):
+            k0 = key0[g]
+            count = key0[g + 1] - k0
+            # hold: the key whose values hold (before the first key or after the last),
+            # else -1 and the segment i with key_t[k0+i] <= t < key_t[k0+i+1].
+            hold, i, u, h = -1, 0, 0.0, 0.0
             if count == 1 or t <= key_t[k0]:
-                for c in range(w):
-                    out[n, tgt + c] = vals[base + c]
-                continue
-            if t >= key_t[k0 + count - 1]:
-                last = base + (count - 1) * w
-                for c in range(w):
-                    out[n, tgt + c] = vals[last + c]
-                continue
-            # The segment i with key_t[k0+i] <= t < key_t[k0+i+1]: evenly spaced keys
-            # (inv_step > 0, spacing even to 1e-9) by division, which rounding can put one
-            # segment off, corrected by one step; other keys by bisection.
-            step = inv_step[tr]
-            if step > 0.0:
-                i = min(max(int((t - key_t[k0]) * step), 0), count - 2)
-                if key_t[k0 + i] > t:
-                    i = max(i - 1, 0)
-                elif key_t[k0 + i + 1] <= t:
-                    i = min(i + 1, count - 2)
+                hold = 0
+            elif t >= key_t[k0 + count - 1]:
+                hold = count - 1
             else:
-                i, top = 0, count - 1
-                while top - i > 1:
-                    mid = (i + top) >> 1
-                    if key_t[k0 + mid] <= t:
-                        i = mid
-                    else:
-                        top = mid
-            t0 = key_t[k0 + i]
-            h = key_t[k0 + i + 1] - t0
-            u = (t - t0) / h
-            a = base + i * w
-            b = a + w
-            code = seg_code[k0 + i]
-            mode = kind[tr]
-            if code >= SMOOTH:  # SMOOTH and HERMITE: cubic Hermite with tangents
-                u2 = u * u
-                u3 = u2 * u
-                h00 = 2.0 * u3 - 3.0 * u2 + 1.0
-                h10 = (u3 - 2.0 * u2 + u) * h
-                h01 = -2.0 * u3 + 3.0 * u2
-                h11 = (u3 - u2) * h
+                # Evenly spaced keys (inv_step > 0, even to 1e-6 of a spacing): by division,
+                # which rounding can put one segment off, corrected by one step; other keys
+                # by bisection.
+                step = inv_step[g]
+                if step > 0.0:
+                    i = min(max(int((t - key_t[k0]) * step), 0), count - 2)
+                    if key_t[k0 + i] > t:
+                        i = max(i - 1, 0)
+                    elif key_t[k0 + i + 1] <= t:
+                        i = min(i + 1, count - 2)
+                else:
+                    top = count - 1
+                    while top - i > 1:
+                        mid = (i + top) >> 1
+                        if key_t[k0 + mid] <= t:
+                            i = mid
+                        else:
+                            top = mid
+                t0 = key_t[k0 + i]
+                h = key_t[k0 + i + 1] - t0
+                u = (t - t0) / h
+            for tr in range(group_track0[g], group_track0[g + 1]):
+                w = width[tr]
+                tgt = target[tr]
+                if hold >= 0:
+                    src = val0[tr] + hold * w
+                    for c in range(w):
+                        out[n, tgt + c] = vals[src + c]
+                    continue
+                a = val0[tr] + i * w
+                b = a + w
+                code = seg_code[seg0[tr] + i]
+                mode = kind[tr]
+                if code >= SMOOTH:  # SMOOTH and HERMITE: cubic Hermite with tangents
+                    u2 = u * u
+                    u3 = u2 * u
+                    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+                    h10 = (u3 - 2.0 * u2 + u) * h
+                    h01 = -2.0 * u3 + 3.0 * u2
+                    h11 = (u3 - u2) * h
+                    norm = 0.0
+                    for c in range(w):
+                        v = (h00 * vals[a + c] + h10 * tan_out[a + c] + h01 * vals[b + c]
+                             + h11 * tan_in[b + c])
+                        out[n, tgt + c] = v
+                        norm += v * v
+                    if mode != VECTOR:
+                        inv = 1.0 / math.sqrt(norm)
+                        for c in range(w):
+                            out[n, tgt + c] *= inv
+                    continue
+                if code == LINEAR:
+                    f = u
+                elif code == STEP:
+                    f = 0.0
+                else:
+                    s0 = seg0[tr] + i
+                    f = ease_weight(code, u, seg_bez[s0, 0], seg_bez[s0, 1], seg_bez[s0, 2],
+                                    seg_bez[s0, 3])
+                if mode == VECTOR:
+                    for c in range(w):
+                        out[n, tgt + c] = vals[a + c] + (vals[b + c] - vals[a + c]) * f
+                    continue
+                dot = 0.0
+                for c in range(4):
+                    dot += vals[a + c] * vals[b + c]
+                sign = 1.0
+                if dot < 0.0:
+                    sign = -1.0
+                    dot = -dot
+                wa = 1.0 - f
+                wb = f * sign
+                if mode == SLERP and dot < 0.9999999:
+                    theta = math.acos(min(dot, 1.0))
+                    s = 1.0 / math.sin(theta)
+                    wa = math.sin((1.0 - f) * theta) * s
+                    wb = math.sin(f * theta) * s * sign
                 norm = 0.0
-                for c in range(w):
-                    v = (h00 * vals[a + c] + h10 * tan_out[a + c] + h01 * vals[b + c]
-                         + h11 * tan_in[b + c])
+                for c in range(4):
+                    v = wa * vals[a + c] + wb * vals[b + c]
                     out[n, tgt + c] = v
                     norm += v * v
-                if mode != VECTOR:
-                    inv = 1.0 / math.sqrt(norm)
-                    for c in range(w):
-                        out[n, tgt + c] *= inv
-                continue
-            if code == LINEAR:
-                f = u
-            elif code == STEP:
-                f = 0.0
-            else:
-                f = ease_weight(code, u, seg_bez[k0 + i, 0], seg_bez[k0 + i, 1],
-                                seg_bez[k0 + i, 2], seg_bez[k0 + i, 3])
-            if mode == VECTOR:
-                for c in range(w):
-                    out[n, tgt + c] = vals[a + c] + (vals[b + c] - vals[a + c]) * f
-                continue
-            dot = 0.0
-            for c in range(4):
-                dot += vals[a + c] * vals[b + c]
-            sign = 1.0
-            if dot < 0.0:
-                sign = -1.0
-                dot = -dot
-            wa = 1.0 - f
-            wb = f * sign
-            if mode == SLERP and dot < 0.9999999:
-                theta = math.acos(min(dot, 1.0))
-                s = 1.0 / math.sin(theta)
-                wa = math.sin((1.0 - f) * theta) * s
-                wb = math.sin(f * theta) * s * sign
-            norm = 0.0
-            for c in range(4):
-                v = wa * vals[a + c] + wb * vals[b + c]
-                out[n, tgt + c] = v
-                norm += v * v
-            inv = 1.0 / math.sqrt(norm)
-            for c in range(4):
-                out[n, tgt + c] *= inv
+                inv = 1.0 / math.sqrt(norm)
+                for c in range(4):
+                    out[n, tgt + c] *= inv
 
 
 @njit(cache=True)
-def sample(clip_ids, times, clip_track0, key0, key_t, inv_step, seg_code, seg_bez, val0,
-           width, kind, target, vals, tan_in, tan_out, out):
+def sample(clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0, seg_code,
+           seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out):
     """Write every track of clip clip_ids[n] at clip-local time times[n] into out[n].
 
-    clip_ids/times (N,); clip_track0 (C+1,) track ranges per clip; key0 (T+1,) key ranges
-    per track; key_t (Ktot,) seconds; inv_step (T,) 1 / key spacing for evenly keyed tracks,
-    else 0; seg_code (Ktot,) int8 and seg_bez (Ktot, 4) per segment (stored at its first
-    key); val0/width/kind/target (T,) per track: offset into the flat vals/tan_in/tan_out
-    arrays, components, VECTOR/SLERP/NLERP, and the first output column.
-    out (N, F) holds the setup pose's flat values and is overwritten where a track writes.
+    clip_ids/times (N,); the packed arrays as described in
+    :class:`bones.anim.packed.PackedClips`; out (N, F) holds the setup pose's flat values
+    and is overwritten where a track writes.
     """
-    _rows(0, times.shape[0], clip_ids, times, clip_track0, key0, key_t, inv_step, seg_code,
-          seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out)
+    _rows(0, times.shape[0], clip_ids, times, clip_group0, key0, key_t, inv_step,
+          group_track0, seg0, seg_code, seg_bez, val0, width, kind, target, vals, tan_in,
+          tan_out, out)
 
 
 @njit(cache=True, parallel=True)
-def sample_parallel(clip_ids, times, clip_track0, key0, key_t, inv_step, seg_code, seg_bez,
-                    val0, width, kind, target, vals, tan_in, tan_out, out):
+def sample_parallel(clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0,
+                    seg_code, seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out):
     """:func:`sample` with blocks of rows spread over Numba's threads."""
     n = times.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for k in prange(blocks):
-        _rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, clip_track0, key0,
-              key_t, inv_step, seg_code, seg_bez, val0, width, kind, target, vals, tan_in,
-              tan_out, out)
+        _rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, clip_group0, key0,
+              key_t, inv_step, group_track0, seg0, seg_code, seg_bez, val0, width, kind,
+              target, vals, tan_in, tan_out, out)

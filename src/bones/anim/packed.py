@@ -65,21 +65,44 @@ def unflatten(skeleton: Skeleton, flat: NDArray[np.float64]) -> Pose:
 
 
 class PackedClips:
-    """Clips of one skeleton packed into the flat arrays :func:`_kernels.sample` reads."""
+    """Clips of one skeleton packed into the flat arrays :func:`_kernels.sample` reads.
+
+    Within a clip, tracks with identical key times form one time group (a bone's channels
+    usually share keys; baked and mocap clips share them across bones), so the kernel finds
+    the key segment once per group and time.
+
+    Per clip: ``clip_group0`` (C+1,) group ranges. Per group: ``key0`` (G+1,) ranges into
+    ``key_t`` (seconds), ``inv_step`` (G,) 1 / key spacing for evenly keyed groups (else 0),
+    ``group_track0`` (G+1,) track ranges. Per track (in group order): ``seg0`` into
+    ``seg_code``/``seg_bez`` (its curve per key segment, stored at the segment's first key),
+    ``val0`` into the flat ``vals``/``tan_in``/``tan_out``, ``width``, ``kind`` (VECTOR,
+    SLERP, NLERP) and ``target`` (first flat pose column).
+    """
 
     def __init__(self, skeleton: Skeleton, clips: Sequence[Clip]) -> None:
         self.skeleton = skeleton
         tracks: list[tuple[int, Track]] = []
-        clip_track0 = [0]
+        groups: list[NDArray[np.float64]] = []
+        clip_group0, group_track0 = [0], [0]
         for clip in clips:
             if clip.skeleton is not skeleton and clip.skeleton != skeleton:
                 raise ValueError(f"clip {clip.name!r} is bound to another skeleton")
-            tracks.extend(zip(clip.bone_ids, clip.tracks, strict=True))
-            clip_track0.append(len(tracks))
-        self.clip_track0 = np.array(clip_track0, dtype=np.int64)
+            by_times: dict[bytes, list[tuple[int, Track]]] = {}
+            for bone, track in zip(clip.bone_ids, clip.tracks, strict=True):
+                by_times.setdefault(track.times.tobytes(), []).append((int(bone), track))
+            for members in by_times.values():
+                groups.append(members[0][1].times)
+                tracks.extend(members)
+                group_track0.append(len(tracks))
+            clip_group0.append(len(groups))
+        self.clip_group0 = np.array(clip_group0, dtype=np.int64)
+        self.group_track0 = np.array(group_track0, dtype=np.int64)
+        self.key0 = np.concatenate([[0], np.cumsum([len(g) for g in groups])]).astype(np.int64)
+        self.inv_step = np.array([_inverse_step(g) for g in groups], dtype=np.float64)
         counts = np.array([t.key_count for _, t in tracks], dtype=np.int64)
         widths = np.array([t.width for _, t in tracks], dtype=np.int64)
-        self.key0 = np.concatenate([[0], np.cumsum(counts)]).astype(np.int64)
+        self.seg0 = np.concatenate([[0], np.cumsum(counts)[:-1]]).astype(np.int64) \
+            if tracks else np.zeros(0, dtype=np.int64)
         self.val0 = np.concatenate([[0], np.cumsum(counts * widths)[:-1]]).astype(np.int64) \
             if tracks else np.zeros(0, dtype=np.int64)
         self.width = widths
@@ -93,8 +116,8 @@ class PackedClips:
             return np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(shape),
                                         dtype=dtype)
 
-        self.key_t = cat([t.times for _, t in tracks], (0,), np.float64)
-        # Segment data stored at each segment's first key; a track's last key gets a dummy.
+        self.key_t = cat(groups, (0,), np.float64)
+        # A track's last key gets a dummy segment so that seg0 + key index stays in range.
         self.seg_code = cat([np.append(t.codes, 0) for _, t in tracks], (0,), np.int8)
         self.seg_bez = cat([np.vstack([_or_zeros(t.bezier, (t.key_count - 1, 4)),
                                        np.zeros((1, 4))]) for _, t in tracks], (0, 4),
@@ -104,7 +127,6 @@ class PackedClips:
                           (0,), np.float64)
         self.tan_out = cat([_or_zeros(t.out_tangents, t.values.shape).ravel()
                             for _, t in tracks], (0,), np.float64)
-        self.inv_step = np.array([_inverse_step(t.times) for _, t in tracks], dtype=np.float64)
         self.rest = flatten(skeleton, skeleton.rest_pose())
 
     def sample_flat(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
@@ -124,10 +146,10 @@ class PackedClips:
             parallel = n * len(self.width) >= PARALLEL_SAMPLES
         kernel = _kernels.sample_parallel if parallel else _kernels.sample
         kernel(np.ascontiguousarray(clip_ids, dtype=np.int64),
-               np.ascontiguousarray(local_times, dtype=np.float64),
-               self.clip_track0, self.key0, self.key_t, self.inv_step, self.seg_code,
-               self.seg_bez, self.val0, self.width, self.kind, self.target, self.vals,
-               self.tan_in, self.tan_out, out)
+               np.ascontiguousarray(local_times, dtype=np.float64), self.clip_group0,
+               self.key0, self.key_t, self.inv_step, self.group_track0, self.seg0,
+               self.seg_code, self.seg_bez, self.val0, self.width, self.kind, self.target,
+               self.vals, self.tan_in, self.tan_out, out)
         return out
 
 
