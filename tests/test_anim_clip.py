@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bones
 from bones.anim import Clip, Event, Track, local_time
@@ -159,3 +161,28 @@ def test_track_arrays_are_read_only_and_nothing_is_reordered(skel):
     with pytest.raises(ValueError):
         t.times[0] = 5.0
     assert t.interpolation == ("linear",)
+
+
+# ----------------------------------------------------------------------------- properties
+EASES = ["step", "linear", "sine_in", "sine_out", "sine_in_out", "expo_in", "expo_out",
+         "expo_in_out", "smooth"]
+
+
+@settings(max_examples=40)
+@given(st.lists(st.floats(0.01, 2.0), min_size=1, max_size=8),
+       st.lists(st.floats(-10, 10), min_size=9, max_size=9),
+       st.lists(st.sampled_from(EASES), min_size=8, max_size=8))
+def test_keys_are_hit_exactly_and_eases_stay_within_their_segment(gaps, values, names):
+    skel = bones.Skeleton(["a"], [-1])
+    times = np.concatenate([[0.0], np.cumsum(gaps)])
+    vals = np.array(values[: len(times)])
+    track = Track("a", "x", times, vals, names[: len(times) - 1])
+    clip = Clip("c", skel, [track])
+    np.testing.assert_allclose(clip.sample(times).translation[:, 0, 0], vals, atol=1e-9)
+    for k, name in enumerate(track.interpolation):
+        if name == "smooth":
+            continue
+        inner = times[k] + (times[k + 1] - times[k]) * np.linspace(0, 1, 9)[1:-1]
+        got = clip.sample(inner).translation[:, 0, 0]
+        lo, hi = sorted(vals[k: k + 2])
+        assert np.all((got >= lo - 1e-12) & (got <= hi + 1e-12))
