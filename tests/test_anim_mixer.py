@@ -136,6 +136,19 @@ def test_stopping_a_layer_fades_to_the_layer_below_not_the_setup_pose(skel):
     assert min(got) >= -1.0
 
 
+def test_playing_with_a_mix_on_an_idle_layer_fades_in_from_the_layers_below(skel):
+    base = Clip("base", skel, [Track("LArm", "angle", [0], [1.0])])
+    wave = Clip("wave", skel, [Track("LArm", "angle", [0], [-1.0])])
+    m = Mixer(skel, [base, wave])
+    m.play("base")
+    m.play("wave", layer=1, mix=0.2, curve="linear")
+    assert m.pose().rotation[5] == 1.0
+    m.update(0.1)
+    assert m.pose().rotation[5] == pytest.approx(0.0)
+    m.update(0.1)
+    assert m.pose().rotation[5] == -1.0
+
+
 def test_masks_leave_masked_out_bones_untouched(skel):
     walk = cycle(skel, "walk", 1.0, 0.5)
     wave = cycle(skel, "wave", 0.6, 1.2, bones_=("LArm", "LForearm", "LThigh", "Neck"))

@@ -226,9 +226,10 @@ class Mixer:
     def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0, loop: bool = True,
              wrap: str | None = None, speed: float = 1.0, start: float = 0.0,
              reverse: bool = False, curve: str = "smooth") -> Entry:
-        """Play `clip` on `layer` now, crossfading from what plays there over `mix` seconds
-        (0: cut). The layer's queue is cleared. wrap overrides loop (loop -> ``loop``,
-        otherwise ``clamp``); speed scales this entry's time; start is the first play time."""
+        """Play `clip` on `layer` now, crossfading from what plays there (or from the layers
+        below, on an idle layer) over `mix` seconds (0: cut). The layer's queue is cleared.
+        wrap overrides loop (loop -> ``loop``, otherwise ``clamp``); speed scales this
+        entry's time; start is the first play time."""
         lay = self.layer(layer)
         entry = self._entry(self._clip(clip), mix=mix, loop=loop, wrap=wrap, speed=speed,
                             start=start, reverse=reverse, curve=curve)
@@ -282,7 +283,12 @@ class Mixer:
 
     @staticmethod
     def _begin(lay: Layer, entry: Entry) -> None:
-        entry.previous = lay.current if entry.mix > 0.0 else None
+        """Make `entry` the layer's playing entry, fading from what played (or, on a layer
+        that played nothing, from the layers below) when it has a mix duration."""
+        if entry.mix > 0.0:
+            entry.previous = lay.current if lay.current is not None else Entry(None)
+        else:
+            entry.previous = None
         lay.current = entry
 
     # ----------------------------------------------------------------- time
