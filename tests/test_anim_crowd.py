@@ -68,6 +68,19 @@ def test_three_way_blend_is_the_normalised_weighted_mean_for_linear_channels(ban
         bank.sample([5], [0.0])
 
 
+def test_crowd_masks_take_each_bone_from_its_clip(bank, skel):
+    arms = bone_mask(skel, ["LShoulder"])
+    masks = np.stack([1 - arms, arms])                  # walk everywhere but the left arm
+    t = np.array([[0.3, 0.2], [0.6, 0.1]])
+    p = bank.blend(np.array([[0, 1]]), t, [[1.0, 1.0]], masks=masks)
+    walk, run = bank.clips[0].sample(t[:, 0]), bank.clips[1].sample(t[:, 1])
+    inside = list(skel.subtree("LShoulder"))
+    outside = [i for i in range(skel.n_bones) if i not in inside]
+    np.testing.assert_allclose(p.rotation[:, inside], run.rotation[:, inside], atol=1e-12)
+    np.testing.assert_allclose(p.rotation[:, outside], walk.rotation[:, outside], atol=1e-12)
+    np.testing.assert_allclose(p.translation, walk.translation, atol=1e-12)
+
+
 def test_blend_and_mask_at_pose_level(skel):
     a = skel.rest_pose()
     b = a.replace(rotation=a.rotation + 0.5, translation=a.translation + 1.0)

@@ -105,22 +105,28 @@ def add_flat(skeleton: Skeleton, base: Flat, layer: Flat, reference: Flat, w: Ar
 
 
 def blend_many_flat(skeleton: Skeleton, rows: Flat, weights: ArrayLike) -> Flat:
-    """The normalised weighted blend of L poses: rows (..., L, F), weights (..., L) >= 0 with
-    a positive sum per (...). Blended one pose at a time (running weights), so two poses are
-    exactly :func:`blend_flat` with w = w1 / (w0 + w1)."""
+    """The normalised weighted blend of L poses: rows (..., L, F), weights >= 0 of shape
+    (..., L) (one per pose, a positive sum per (...)) or (..., L, F) (per column, e.g. with
+    bone masks; a column whose weights are all 0 keeps the first pose's value). Blended one
+    pose at a time (running weights), so two poses are exactly :func:`blend_flat` with
+    w = w1 / (w0 + w1)."""
     w = np.asarray(weights, dtype=np.float64)
-    if w.shape != rows.shape[:-1]:
-        raise ValueError(f"weights must have shape {rows.shape[:-1]}, got {w.shape}")
+    per_column = w.shape == rows.shape
+    if w.shape != rows.shape[:-1] and not per_column:
+        raise ValueError(f"weights must have shape {rows.shape[:-1]} or {rows.shape}, got "
+                         f"{w.shape}")
     if np.any(~np.isfinite(w)) or np.any(w < 0):
         raise ValueError("blend weights must be finite and >= 0")
-    total = np.cumsum(w, axis=-1)
-    if np.any(total[..., -1] <= 0):
+    if not per_column:
+        w = w[..., None]
+    total = np.cumsum(w, axis=-2)
+    if not per_column and np.any(total[..., -1, :] <= 0):
         raise ValueError("blend weights must not all be 0 for a character")
     acc = rows[..., 0, :]
     for k in range(1, rows.shape[-2]):
-        frac = np.divide(w[..., k], total[..., k], out=np.zeros_like(total[..., k]),
-                         where=total[..., k] > 0)
-        acc = blend_flat(skeleton, acc, rows[..., k, :], frac[..., None])
+        frac = np.divide(w[..., k, :], total[..., k, :], out=np.zeros_like(total[..., k, :]),
+                         where=total[..., k, :] > 0)
+        acc = blend_flat(skeleton, acc, rows[..., k, :], frac)
     return acc
 
 

@@ -7,7 +7,7 @@ from collections.abc import Iterable, Mapping
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.anim.blend import blend_many_flat
+from bones.anim.blend import blend_many_flat, column_weights
 from bones.anim.clip import Clip, local_time
 from bones.anim.packed import PackedClips, unflatten
 from bones.pose.pose import Pose
@@ -64,11 +64,18 @@ class ClipBank:
         return unflatten(self.skeleton, self.sample_flat(clips, times, wrap, reverse))
 
     def blend(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike,
-              wrap: str = "loop") -> Pose:
+              wrap: str = "loop", masks: ArrayLike | None = None) -> Pose:
         """N characters each blending L clips: clips, times and weights of shape (N, L)
         (broadcast); each character's weights are normalised. Returns a Pose of batch (N,).
-        A crossfade is L = 2 with weights (1 - a, a)."""
-        w = np.asarray(weights, dtype=np.float64)
+        A crossfade is L = 2 with weights (1 - a, a).
+
+        masks: per-bone weights (L, J) or (N, L, J) in [0, 1] scaling each clip's weight per
+        bone (see :func:`bones.anim.bone_mask`), e.g. arms from "wave", the rest from "walk";
+        a bone that every mask leaves out keeps the first clip's pose.
+        """
         rows = self.sample_flat(clips, times, wrap)
-        w = np.broadcast_to(w, rows.shape[:-1])
+        w = np.broadcast_to(np.asarray(weights, dtype=np.float64), rows.shape[:-1])
+        if masks is not None:
+            cols = column_weights(self.skeleton, masks)
+            w = w[..., None] * np.broadcast_to(cols, rows.shape)
         return unflatten(self.skeleton, blend_many_flat(self.skeleton, rows, w))
