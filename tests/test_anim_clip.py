@@ -28,6 +28,18 @@ def arm(pose) -> np.ndarray:
     return pose.rotation[..., 5]
 
 
+def test_sampled_poses_own_writable_c_contiguous_arrays(skel):
+    clip = ramp(skel)
+    a, b = clip.sample([0.5, 1.0]), clip.sample([0.5, 1.0])
+    for field in ("translation", "rotation", "scale", "length"):
+        arr = getattr(a, field)
+        assert arr.flags.c_contiguous and arr.flags.writeable and arr.dtype == np.float64
+    a.rotation[:] = 9.0
+    a.translation[:] = 9.0
+    assert arm(b).tolist() == [0.5, 1.0] and np.all(a.length == skel.rest_length)
+    assert a.copy().allclose(a, atol=0)
+
+
 def test_tutorial_example_turns_1_5_degrees_per_frame_at_12_fps(skel):
     # The seed's worked example: 0° at t=0 to 180° at t=10 s, drawn at 12 fps.
     clip = Clip("ex", skel, [Track("LArm", "angle", [0, 10], [0.0, math.pi])])

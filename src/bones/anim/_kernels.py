@@ -17,7 +17,7 @@ _BLOCK = 64  # rows per thread task
 
 @njit(cache=True)
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0,
-          seg_code, seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out):
+          seg_code, seg_bez, val0, width, kind, tbase, tstride, vals, tan_in, tan_out, out):
     """Rows lo..hi-1 of :func:`sample` (one function body: calls with many arrays cost more
     than the work)."""
     for n in range(lo, hi):
@@ -57,11 +57,11 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_tra
                 u = (t - t0) / h
             for tr in range(group_track0[g], group_track0[g + 1]):
                 w = width[tr]
-                tgt = target[tr]
+                tgt = tbase[tr] + n * tstride[tr]
                 if hold >= 0:
                     src = val0[tr] + hold * w
                     for c in range(w):
-                        out[n, tgt + c] = vals[src + c]
+                        out[tgt + c] = vals[src + c]
                     continue
                 a = val0[tr] + i * w
                 b = a + w
@@ -78,12 +78,12 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_tra
                     for c in range(w):
                         v = (h00 * vals[a + c] + h10 * tan_out[a + c] + h01 * vals[b + c]
                              + h11 * tan_in[b + c])
-                        out[n, tgt + c] = v
+                        out[tgt + c] = v
                         norm += v * v
                     if mode != VECTOR:
                         inv = 1.0 / math.sqrt(norm)
                         for c in range(w):
-                            out[n, tgt + c] *= inv
+                            out[tgt + c] *= inv
                     continue
                 if code == LINEAR:
                     f = u
@@ -95,7 +95,7 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_tra
                                     seg_bez[s0, 3])
                 if mode == VECTOR:
                     for c in range(w):
-                        out[n, tgt + c] = vals[a + c] + (vals[b + c] - vals[a + c]) * f
+                        out[tgt + c] = vals[a + c] + (vals[b + c] - vals[a + c]) * f
                     continue
                 dot = 0.0
                 for c in range(4):
@@ -114,34 +114,36 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_tra
                 norm = 0.0
                 for c in range(4):
                     v = wa * vals[a + c] + wb * vals[b + c]
-                    out[n, tgt + c] = v
+                    out[tgt + c] = v
                     norm += v * v
                 inv = 1.0 / math.sqrt(norm)
                 for c in range(4):
-                    out[n, tgt + c] *= inv
+                    out[tgt + c] *= inv
 
 
 @njit(cache=True)
 def sample(clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0, seg_code,
-           seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out):
-    """Write every track of clip clip_ids[n] at clip-local time times[n] into out[n].
+           seg_bez, val0, width, kind, tbase, tstride, vals, tan_in, tan_out, out):
+    """Write every track of clip clip_ids[n] at clip-local time times[n] into out.
 
     clip_ids/times (N,); the packed arrays as described in
-    :class:`bones.anim.packed.PackedClips`; out (N, F) holds the setup pose's flat values
-    and is overwritten where a track writes.
+    :class:`bones.anim.packed.PackedClips`; out is a 1D buffer holding the setup pose's
+    values, component c of track tr at time n lives at out[tbase[tr] + n tstride[tr] + c]
+    (so one kernel writes row-major flat poses or field-major Pose arrays).
     """
     _rows(0, times.shape[0], clip_ids, times, clip_group0, key0, key_t, inv_step,
-          group_track0, seg0, seg_code, seg_bez, val0, width, kind, target, vals, tan_in,
-          tan_out, out)
+          group_track0, seg0, seg_code, seg_bez, val0, width, kind, tbase, tstride, vals,
+          tan_in, tan_out, out)
 
 
 @njit(cache=True, parallel=True)
 def sample_parallel(clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0,
-                    seg_code, seg_bez, val0, width, kind, target, vals, tan_in, tan_out, out):
+                    seg_code, seg_bez, val0, width, kind, tbase, tstride, vals, tan_in, tan_out,
+                    out):
     """:func:`sample` with blocks of rows spread over Numba's threads."""
     n = times.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for k in prange(blocks):
         _rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, clip_group0, key0,
               key_t, inv_step, group_track0, seg0, seg_code, seg_bez, val0, width, kind,
-              target, vals, tan_in, tan_out, out)
+              tbase, tstride, vals, tan_in, tan_out, out)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.anim.packed import PackedClips, unflatten
+from bones.anim.packed import PackedClips
 from bones.anim.track import CHANNELS, Track
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -199,5 +199,5 @@ class Clip:
         clip backwards (see :func:`local_time`).
         """
         times = local_time(t, self.duration, self.wrap if wrap is None else wrap, reverse)
-        flat = self.packed.sample_flat(np.zeros(times.size, dtype=np.int64), times.ravel())
-        return unflatten(self.skeleton, flat.reshape(*times.shape, -1))
+        return self.packed.sample_pose(np.zeros(times.size, dtype=np.int64), times.ravel(),
+                                       times.shape)

@@ -61,7 +61,9 @@ class ClipBank:
     def sample(self, clips: ArrayLike, times: ArrayLike, wrap: str = "loop",
                reverse: bool = False) -> Pose:
         """Poses of batch shape (...) for clips (...) (indices or names) at times (...)."""
-        return unflatten(self.skeleton, self.sample_flat(clips, times, wrap, reverse))
+        ids, t = np.broadcast_arrays(self.ids(clips), np.asarray(times, dtype=np.float64))
+        local = local_time(t, self.durations[ids], wrap, reverse)
+        return self.packed.sample_pose(ids.ravel(), local.ravel(), t.shape)
 
     def blend(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike,
               wrap: str = "loop", masks: ArrayLike | None = None) -> Pose:

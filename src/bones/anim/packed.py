@@ -37,12 +37,32 @@ def field_offsets(skeleton: Skeleton) -> dict[str, int]:
             "length": j * (2 * d + r), "size": j * (2 * d + r + 1)}
 
 
-def track_target(skeleton: Skeleton, bone: int, track: Track) -> int:
-    """The first flat column a track of `bone` writes."""
+FIELDS = ("translation", "rotation", "scale", "length")
+
+
+def field_widths(skeleton: Skeleton) -> dict[str, int]:
+    """Numbers per pose of each field: J D, J R, J D and J."""
+    j, d = skeleton.n_bones, skeleton.dim
+    return {"translation": j * d, "rotation": j * _rot_width(d), "scale": j * d, "length": j}
+
+
+def track_column(skeleton: Skeleton, bone: int, track: Track) -> tuple[str, int]:
+    """The pose field a track of `bone` writes and its first column within a pose's row of
+    that field."""
     field, first, _, _ = CHANNELS[track.channel]
     per_bone = {"translation": skeleton.dim, "rotation": _rot_width(skeleton.dim),
                 "scale": skeleton.dim, "length": 1}[field]
-    return field_offsets(skeleton)[field] + bone * per_bone + first
+    return field, bone * per_bone + first
+
+
+def _pose_of(translation: NDArray[np.float64], rotation: NDArray[np.float64],
+             scale: NDArray[np.float64], length: NDArray[np.float64]) -> Pose:
+    """A Pose around fresh C-contiguous float64 arrays of matching shapes, without the copy
+    ``Pose(...)`` makes (the arrays were just written by the sampling kernel)."""
+    pose = Pose.__new__(Pose)
+    pose.translation, pose.rotation, pose.scale, pose.length = (translation, rotation, scale,
+                                                                length)
+    return pose
 
 
 def flatten(skeleton: Skeleton, pose: Pose) -> NDArray[np.float64]:
@@ -76,7 +96,8 @@ class PackedClips:
     ``group_track0`` (G+1,) track ranges. Per track (in group order): ``seg0`` into
     ``seg_code``/``seg_bez`` (its curve per key segment, stored at the segment's first key),
     ``val0`` into the flat ``vals``/``tan_in``/``tan_out``, ``width``, ``kind`` (VECTOR,
-    SLERP, NLERP) and ``target`` (first flat pose column).
+    SLERP, NLERP), ``target`` (first flat pose column), and ``field`` / ``column`` (the
+    Pose field, as an index of :data:`FIELDS`, and first column in its row).
     """
 
     def __init__(self, skeleton: Skeleton, clips: Sequence[Clip]) -> None:
@@ -109,8 +130,11 @@ class PackedClips:
         self.kind = np.array([0 if not t.is_quaternion else
                               (_kernels.SLERP if t.rotation == "slerp" else _kernels.NLERP)
                               for _, t in tracks], dtype=np.int8)
-        self.target = np.array([track_target(skeleton, b, t) for b, t in tracks],
-                               dtype=np.int64)
+        columns = [track_column(skeleton, b, t) for b, t in tracks]
+        self.field = np.array([FIELDS.index(f) for f, _ in columns], dtype=np.int64)
+        self.column = np.array([c for _, c in columns], dtype=np.int64)
+        offsets = field_offsets(skeleton)
+        self.target = np.array([offsets[f] + c for f, c in columns], dtype=np.int64)
 
         def cat(parts: list[NDArray], shape: tuple[int, ...], dtype: type) -> NDArray:
             return np.ascontiguousarray(np.concatenate(parts) if parts else np.zeros(shape),
@@ -129,28 +153,62 @@ class PackedClips:
                             for _, t in tracks], (0,), np.float64)
         self.rest = flatten(skeleton, skeleton.rest_pose())
 
+    def _run(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
+             tbase: NDArray[np.int64], tstride: NDArray[np.int64], out: NDArray[np.float64],
+             parallel: bool | None) -> None:
+        if parallel is None:
+            parallel = local_times.shape[0] * len(self.width) >= PARALLEL_SAMPLES
+        kernel = _kernels.sample_parallel if parallel else _kernels.sample
+        kernel(np.ascontiguousarray(clip_ids, dtype=np.int64),
+               np.ascontiguousarray(local_times, dtype=np.float64), self.clip_group0,
+               self.key0, self.key_t, self.inv_step, self.group_track0, self.seg0,
+               self.seg_code, self.seg_bez, self.val0, self.width, self.kind, tbase, tstride,
+               self.vals, self.tan_in, self.tan_out, out)
+
     def sample_flat(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
                     out: NDArray[np.float64] | None = None, *, parallel: bool | None = None
                     ) -> NDArray[np.float64]:
         """Flat poses (N, F) of clips clip_ids (N,) at clip-local seconds local_times (N,).
 
+        out: an optional C-contiguous float64 (N, F) array to write into.
         parallel: spread the rows over Numba's threads; by default only for batches of at
         least :data:`PARALLEL_SAMPLES` track samples (threads cost more than they give on
         small batches and on a busy machine).
         """
-        n = local_times.shape[0]
+        n, width = local_times.shape[0], self.rest.shape[0]
         if out is None:
-            out = np.empty((n, self.rest.shape[0]))
+            out = np.empty((n, width))
+        elif out.shape != (n, width) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a C-contiguous float64 array of shape {(n, width)}")
         out[:] = self.rest
-        if parallel is None:
-            parallel = n * len(self.width) >= PARALLEL_SAMPLES
-        kernel = _kernels.sample_parallel if parallel else _kernels.sample
-        kernel(np.ascontiguousarray(clip_ids, dtype=np.int64),
-               np.ascontiguousarray(local_times, dtype=np.float64), self.clip_group0,
-               self.key0, self.key_t, self.inv_step, self.group_track0, self.seg0,
-               self.seg_code, self.seg_bez, self.val0, self.width, self.kind, self.target,
-               self.vals, self.tan_in, self.tan_out, out)
+        self._run(clip_ids, local_times, self.target, np.full(len(self.target), width),
+                  out.reshape(-1), parallel)
         return out
+
+    def sample_pose(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
+                    shape: tuple[int, ...], *, parallel: bool | None = None) -> Pose:
+        """Poses of batch `shape` (N = prod(shape) samples): the kernel writes each Pose field
+        in place, so nothing is copied after sampling."""
+        s = self.skeleton
+        n = local_times.shape[0]
+        widths = field_widths(s)
+        sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
+        starts = np.concatenate([[0], np.cumsum(sizes * n)])
+        buffer = np.empty(int(starts[-1]))
+        off = field_offsets(s)
+        rest = {f: self.rest[off[f]: off[f] + widths[f]] for f in FIELDS}
+        blocks = {f: buffer[starts[k]: starts[k + 1]].reshape(n, widths[f])
+                  for k, f in enumerate(FIELDS)}
+        for f in FIELDS:
+            blocks[f][:] = rest[f]
+        self._run(clip_ids, local_times, starts[self.field] + self.column, sizes[self.field],
+                  buffer, parallel)
+        j, d = s.n_bones, s.dim
+        rot = (j,) if d == 2 else (j, 4)
+        return _pose_of(blocks["translation"].reshape(*shape, j, d),
+                        blocks["rotation"].reshape(*shape, *rot),
+                        blocks["scale"].reshape(*shape, j, d),
+                        blocks["length"].reshape(*shape, j))
 
 
 def _or_zeros(a: NDArray[np.float64] | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
