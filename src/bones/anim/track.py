@@ -47,8 +47,9 @@ class Track:
         the segments whose curve is ``bezier``; required when any is (kept as ``bezier``
         (K-1, 4), None when not given).
     in_tangents, out_tangents: (K, C) value units per second (glTF CUBICSPLINE's a_k and b_k
-        divided by nothing: glTF stores them per second too), required when any segment is
-        ``hermite``; segment k uses out_tangents[k] and in_tangents[k+1]. Kept as
+        as the file stores them; for rotations in (w, x, y, z) order like the values),
+        required when any segment is ``hermite``; segment k uses out_tangents[k] and
+        in_tangents[k+1]. Kept as
         ``in_tangents``/``out_tangents`` with ``smooth`` segments' Catmull-Rom tangents filled
         in; None when no segment is cubic and none were given.
     shortest: for an ``angle`` track, interpolate each segment the short way round (the key
