@@ -58,32 +58,35 @@ def _expo_in(u):
 
 @njit(cache=True)
 def bezier_weight(u, cx1, cy1, cx2, cy2):
-    """y(s) of the normalised cubic Bézier where x(s) = u (Newton steps kept inside a
-    bisection bracket, until |x(s) - u| < 1e-15 or the step is under 1e-14)."""
+    """y(s) of the normalised cubic Bézier where x(s) = u: Halley steps on the polynomial
+    x(s) = A s³ + B s² + C s, kept inside a bisection bracket, until |x(s) - u| < 1e-15 or
+    the step is under 1e-14."""
     if u <= 0.0:
         return 0.0
     if u >= 1.0:
         return 1.0
+    a = 1.0 + 3.0 * cx1 - 3.0 * cx2
+    b = 3.0 * cx2 - 6.0 * cx1
+    c = 3.0 * cx1
     lo, hi, s = 0.0, 1.0, u
     for _ in range(60):
-        a = 1.0 - s
-        x = 3.0 * a * a * s * cx1 + 3.0 * a * s * s * cx2 + s * s * s - u
+        x = ((a * s + b) * s + c) * s - u
         if abs(x) < 1e-15:
             break
         if x > 0.0:
             hi = s
         else:
             lo = s
-        dx = 3.0 * a * a * cx1 + 6.0 * a * s * (cx2 - cx1) + 3.0 * s * s * (1.0 - cx2)
-        nxt = s - x / dx if dx > 1e-12 else 0.5 * (lo + hi)
+        dx = (3.0 * a * s + 2.0 * b) * s + c
+        den = dx * dx - 0.5 * x * (6.0 * a * s + 2.0 * b)
+        nxt = s - x * dx / den if dx > 1e-12 and den > 1e-300 else 0.5 * (lo + hi)
         if abs(nxt - s) < 1e-14:
             s = nxt
             break
         if nxt <= lo or nxt >= hi:
             nxt = 0.5 * (lo + hi)
         s = nxt
-    a = 1.0 - s
-    return 3.0 * a * a * s * cy1 + 3.0 * a * s * s * cy2 + s * s * s
+    return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
 
 
 @njit(cache=True)
