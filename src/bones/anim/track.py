@@ -66,7 +66,7 @@ class Track:
     """
 
     __slots__ = ("bezier", "bone", "channel", "codes", "eval_values", "in_tangents",
-                 "interpolation", "out_tangents", "rotation", "shortest", "times", "values")
+                 "out_tangents", "rotation", "shortest", "times", "values")
 
     def __init__(self, bone: str | int, channel: str, times: ArrayLike, values: ArrayLike,
                  interpolation: str | Sequence[str] = "linear", *,
@@ -85,7 +85,6 @@ class Track:
         if channel == "rotation" and width != 4:
             raise ValueError(f"{where}: rotation values are quaternions (K, 4), got width {width}")
         self.codes = _codes(interpolation, k, where)
-        self.interpolation = tuple(curves.NAMES[c] for c in self.codes)
         self.bezier = _bezier(bezier, self.codes, where)
         if rotation not in ROTATION_MODES:
             raise ValueError(f"{where}: rotation mode must be 'slerp' or 'nlerp', got "
@@ -99,6 +98,11 @@ class Track:
             self, in_tangents, out_tangents, where)
 
     # ----------------------------------------------------------------- derived
+    @property
+    def interpolation(self) -> tuple[str, ...]:
+        """The curve name of every segment, (K-1,)."""
+        return tuple(curves.NAMES[c] for c in self.codes)
+
     @property
     def width(self) -> int:
         """C, the number of components of a value."""
@@ -190,8 +194,7 @@ def _values(values: ArrayLike, k: int, where: str) -> NDArray[np.float64]:
 def _codes(interpolation: str | Sequence[str], k: int, where: str) -> NDArray[np.int8]:
     segments = max(k - 1, 0)
     if isinstance(interpolation, str):
-        names = [interpolation] * segments
-        curves.code_of(interpolation, where)
+        codes = np.full(segments, curves.code_of(interpolation, where), dtype=np.int8)
     else:
         names = list(interpolation)
         if len(names) == k and k:
@@ -199,8 +202,14 @@ def _codes(interpolation: str | Sequence[str], k: int, where: str) -> NDArray[np
         if len(names) != segments:
             raise ValueError(f"{where}: {len(names)} interpolation name(s) for {segments} "
                              f"segment(s) between {k} key(s)")
-    codes = np.array([curves.code_of(n, f"{where} key {i}") for i, n in enumerate(names)],
-                     dtype=np.int8).reshape(segments)
+        known: dict[str, int] = {}
+        codes = np.empty(segments, dtype=np.int8)
+        for i, name in enumerate(names):
+            code = known.get(name) if isinstance(name, str) else None
+            if code is None:
+                code = curves.code_of(name, f"{where} key {i}")
+                known[name] = code
+            codes[i] = code
     codes.setflags(write=False)
     return codes
 
