@@ -1,0 +1,150 @@
+"""BVH as an Asset reader and writer for `bones.load` / `bones.save`.
+
+Reading gives one clip named after the file (its stem), with a ``rotation`` track (unit
+quaternions, slerp between frames) for every joint with rotation channels and a
+``translation`` track for every joint with position channels, one key per frame.
+``asset.extras["bvh"]`` keeps each joint's channel list, its name as the file spells it and
+the frame time, so writing the asset back keeps every joint's channel order.
+
+Writing samples one clip at its frame time (the file's, or the spacing of the clip's keys)
+and turns each bone's rotation back into its own channel order. A skeleton from elsewhere
+gets ``Xposition Yposition Zposition Zrotation Yrotation Xrotation`` on roots and on joints
+whose translation moves, ``Zrotation Yrotation Xrotation`` on the others, and no channels
+(an End Site) on leaves that never move. What BVH cannot hold is returned as notes.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from bones.anim import Clip, Track
+from bones.io import bvh
+from bones.io.asset import Asset
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+sniff = bvh.sniff
+
+
+def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
+    """The document's motion as a clip: one key per frame on every channel that moves."""
+    translation, rotation = bvh.channels_to_arrays(doc.skeleton, doc.channels, doc.values)
+    times = doc.times
+    tracks = []
+    for j, chans in enumerate(doc.channels):
+        kinds = {c.lower()[1:] for c in chans}
+        bone = doc.skeleton.names[j]
+        if "rotation" in kinds:
+            tracks.append(Track(bone, "rotation", times, rotation[:, j]))
+        if "position" in kinds:
+            tracks.append(Track(bone, "translation", times, translation[:, j]))
+    return Clip(name, doc.skeleton, tracks, duration=float(times[-1]) if len(times) else 0.0)
+
+
+def read(path: Path, strict: bool) -> Asset:
+    doc = bvh.read_document(path, strict)
+    clips = {}
+    if doc.n_frames:
+        clips[path.stem] = document_clip(doc, path.stem)
+    names = doc.skeleton.names
+    extras = {"bvh": {"channels": dict(zip(names, doc.channels, strict=True)),
+                      "file_names": dict(zip(names, doc.file_names, strict=True)),
+                      "frame_time": doc.frame_time}}
+    return Asset(doc.skeleton, clips, warnings=doc.warnings, source=str(path), format="bvh",
+                 extras=extras)
+
+
+# ------------------------------------------------------------------------------- writing
+def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str]]:
+    if known:
+        return known, []
+    times = [t.times for t in clip.tracks if t.key_count > 1] if clip else []
+    if not times:
+        return 1.0 / 30.0, []
+    step = min(float(np.min(np.diff(t))) for t in times)
+    step = max(step, 1e-3)
+    off_grid = any(np.any(np.abs(t / step - np.round(t / step)) > 1e-6) for t in times)
+    notes = [f"clip {clip.name!r}: keys are not evenly spaced; sampled every {step:.6g} s"] \
+        if off_grid else []
+    return step, notes
+
+
+def _default_channels(skeleton: Skeleton, pose: Pose) -> tuple[tuple[str, ...], ...]:
+    moved_t = np.any(np.abs(pose.translation - skeleton.rest_translation) > 1e-12, axis=(0, 2))
+    still_r = np.all(np.abs(np.abs(pose.rotation[..., 0]) - 1.0) < 1e-12, axis=0)
+    out = []
+    for j in range(skeleton.n_bones):
+        if skeleton.parents[j] < 0 or moved_t[j]:
+            out.append(bvh.DEFAULT_ROOT_CHANNELS)
+        elif not skeleton.children(j) and still_r[j]:
+            out.append(())
+        else:
+            out.append(bvh.DEFAULT_CHANNELS)
+    return tuple(out)
+
+
+def _folded(skeleton: Skeleton, pose: Pose) -> tuple[Skeleton, Pose]:
+    """Bone lengths folded into the children's translations (BVH joints have no length)."""
+    parents = skeleton.parents
+    has = parents >= 0
+    rest = skeleton.rest_translation.copy()
+    rest[has, 0] += skeleton.rest_length[parents[has]]
+    t = pose.translation.copy()
+    t[..., has, 0] += pose.length[..., parents[has]]
+    zero = np.zeros(skeleton.n_bones)
+    return (skeleton.replace(rest_translation=rest, rest_length=zero),
+            pose.replace(translation=t, length=np.zeros_like(pose.length)))
+
+
+def _bvh_extras(asset: Asset) -> dict[str, Any]:
+    extras = asset.extras.get("bvh") or {}
+    channels = extras.get("channels") or {}
+    return extras if set(channels) == set(asset.skeleton.names) else {}
+
+
+def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
+    """The BVH document of an asset's skeleton and first clip, and notes on what is lost."""
+    s = asset.skeleton
+    bvh.check_skeleton(s)
+    notes: list[str] = []
+    clip = next(iter(asset.clips.values()), None)
+    if len(asset.clips) > 1:
+        notes.append(f"BVH holds one motion: clip {clip.name!r} written, "
+                     + ", ".join(repr(c) for c in list(asset.clips)[1:]) + " not")
+    extras = _bvh_extras(asset)
+    frame_time, more = _frame_time(clip, extras.get("frame_time"))
+    notes += more
+    if clip is None:
+        pose = s.rest_pose().broadcast_to((1,))
+    else:
+        count = int(np.floor(clip.duration / frame_time + 1e-6)) + 1
+        pose = clip.sample(np.arange(count) * frame_time)
+    if np.any(s.rest_length) or np.any(pose.length):
+        notes.append("BVH joints have no length: bone lengths were folded into the "
+                     "children's offsets")
+        s, pose = _folded(s, pose)
+    if np.any(np.abs(pose.scale - 1.0) > 1e-12):
+        notes.append("BVH has no scale channels: bone scales were dropped")
+    if np.any(s.flags):
+        notes.append("BVH has no absolute-angle or absolute-position flags: they were dropped")
+    if asset.skins:
+        notes.append(f"BVH holds no meshes: {len(asset.skins)} skin(s) not written")
+    if extras:
+        channels = tuple(tuple(extras["channels"][n]) for n in s.names)
+        names = tuple(extras.get("file_names", {}).get(n) or n for n in s.names)
+    else:
+        channels = _default_channels(s, pose)
+        names = s.names
+    s = s.replace(rest_rotation=np.tile([1.0, 0, 0, 0], (s.n_bones, 1)),
+                  rest_scale=np.ones((s.n_bones, 3)), flags=np.zeros(s.n_bones))
+    values = bvh.pose_to_channels(channels, pose)
+    return bvh.BvhDocument(s, channels, frame_time, values, names), notes
+
+
+def write(asset: Asset, path: Path) -> list[str]:
+    doc, notes = asset_document(asset)
+    bvh.write_document(path, doc)
+    return notes
