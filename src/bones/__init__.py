@@ -30,6 +30,7 @@ from bones.skeleton import (
     Skeleton,
     SkeletonBuilder,
 )
+from bones.skin import Skin
 
 __version__ = "0.1.0"
 
@@ -43,6 +44,7 @@ __all__ = [
     "Pose",
     "Skeleton",
     "SkeletonBuilder",
+    "Skin",
     "bone_state",
     "clamp_angles",
     "fk",

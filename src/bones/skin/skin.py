@@ -1,0 +1,402 @@
+"""`Skin`: one mesh bound to a skeleton by weighted bone influences, deformed by LBS or DQS."""
+
+from __future__ import annotations
+
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+from numpy.typing import ArrayLike, DTypeLike, NDArray
+
+from bones.pose.fk import fk
+from bones.skin import _kernels, reference
+from bones.skin import weights as wt
+from bones.skin.dualquat import dual_quaternions, embed_2d, is_rigid
+
+if TYPE_CHECKING:
+    from bones.skeleton.skeleton import Skeleton
+
+METHODS = ("lbs", "dqs")
+BACKENDS = ("numba", "numpy")
+
+
+def _array(a: ArrayLike, dtype: Any, name: str) -> NDArray:
+    arr = np.array(a, dtype=dtype)
+    arr.setflags(write=False)
+    return arr
+
+
+def _first_bad_row(bad: NDArray[np.bool_]) -> int:
+    """The first row (vertex) with any True entry in a (V, ...) mask."""
+    return int(np.argwhere(bad.reshape(len(bad), -1).any(axis=1))[0, 0])
+
+
+def _check_rows(name: str, arr: NDArray | None, count: int, width: tuple[int, ...] | None
+                ) -> None:
+    """A per-vertex array must have `count` rows of one of the `width` sizes, all finite."""
+    if arr is None:
+        return
+    if arr.ndim != 2 or arr.shape[0] != count or (width and arr.shape[1] not in width):
+        want = "|".join(map(str, width)) if width else "K"
+        raise ValueError(f"{name} must have shape ({count}, {want}), got {arr.shape}")
+    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+        v = _first_bad_row(~np.isfinite(arr))
+        raise ValueError(f"vertex {v}: {name} {arr[v].tolist()} is not finite")
+
+
+class Skin:
+    """A mesh whose vertices follow the bones of a skeleton.
+
+    - ``positions`` (V, D) vertex positions in mesh space at bind time, D = 2 or 3.
+    - ``bone_ids`` (V, K) int skeleton bone ids of each vertex's influences, padded with -1.
+    - ``weights`` (V, K) non-negative weights (0 in padding), kept as given; see
+      :meth:`normalized` and :meth:`unnormalized`.
+    - ``inverse_bind`` (J, D+1, D+1) per skeleton bone: mesh space -> that bone's space at
+      bind time (the identity for bones that do not influence the mesh).
+    - optional ``normals`` (V, 3) (3D only), ``triangles`` (T, 3) vertex ids, ``uv`` (V, 2),
+      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, and a ``name``.
+
+    Deforming is a pure function of world matrices from :func:`bones.fk`, batched over any
+    leading shape, e.g. ``skin.deform(bones.fk(skeleton, clip.sample(times)))``.
+    Arrays are read-only; :meth:`replace` makes a changed copy.
+    """
+
+    def __init__(
+        self,
+        positions: ArrayLike,
+        bone_ids: ArrayLike,
+        weights: ArrayLike,
+        inverse_bind: ArrayLike,
+        *,
+        normals: ArrayLike | None = None,
+        triangles: ArrayLike | None = None,
+        uv: ArrayLike | None = None,
+        colors: ArrayLike | None = None,
+        texture: ArrayLike | None = None,
+        name: str = "",
+    ) -> None:
+        self.positions = _array(positions, np.float64, "positions")
+        self.bone_ids = _array(bone_ids, np.int64, "bone_ids")
+        self.weights = _array(weights, np.float64, "weights")
+        self.inverse_bind = _array(inverse_bind, np.float64, "inverse_bind")
+        self.normals = None if normals is None else _array(normals, np.float64, "normals")
+        self.triangles = None if triangles is None else _array(triangles, np.int64, "triangles")
+        self.uv = None if uv is None else _array(uv, np.float64, "uv")
+        self.colors = None if colors is None else _array(colors, np.float64, "colors")
+        self.texture = None if texture is None else _array(texture, np.uint8, "texture")
+        self.name = str(name)
+        self._validate()
+
+    # ----------------------------------------------------------------- validation
+    def _validate(self) -> None:
+        p = self.positions
+        if p.ndim != 2 or p.shape[1] not in (2, 3):
+            raise ValueError(f"positions must have shape (V, 2|3), got {p.shape}")
+        count, dim = p.shape
+        _check_rows("positions", p, count, (dim,))
+        _check_rows("bone_ids", self.bone_ids, count, None)
+        if self.weights.shape != self.bone_ids.shape:
+            raise ValueError(f"weights must have the shape of bone_ids {self.bone_ids.shape}, "
+                             f"got {self.weights.shape}")
+        if self.bone_ids.shape[1] == 0 and count:
+            raise ValueError("vertex 0: no influences (bone_ids has no columns)")
+        self._validate_bind(dim)
+        self._validate_influences()
+        if self.normals is not None and dim != 3:
+            raise ValueError("normals are for 3D skins; this one is 2D")
+        _check_rows("normals", self.normals, count, (3,))
+        _check_rows("uv", self.uv, count, (2,))
+        _check_rows("colors", self.colors, count, (3, 4))
+        if self.triangles is not None:
+            t = self.triangles
+            if t.ndim != 2 or t.shape[1] != 3:
+                raise ValueError(f"triangles must have shape (T, 3), got {t.shape}")
+            bad = np.flatnonzero(((t < 0) | (t >= count)).any(axis=1))
+            if bad.size:
+                raise ValueError(f"triangle {int(bad[0])}: vertex ids {t[bad[0]].tolist()} "
+                                 f"must be in 0..{count - 1}")
+        if self.texture is not None and (self.texture.ndim != 3 or self.texture.shape[2] != 4):
+            raise ValueError(f"texture must have shape (H, W, 4) RGBA, got "
+                             f"{self.texture.shape}")
+
+    def _validate_bind(self, dim: int) -> None:
+        ib = self.inverse_bind
+        if ib.ndim != 3 or ib.shape[1:] != (dim + 1, dim + 1):
+            raise ValueError(f"inverse_bind must have shape (J, {dim + 1}, {dim + 1}) for a "
+                             f"{dim}D skin, got {ib.shape}")
+        if not np.all(np.isfinite(ib)):
+            raise ValueError(f"bone {_first_bad_row(~np.isfinite(ib))}: inverse bind matrix "
+                             "is not finite")
+        affine = np.zeros(dim + 1)
+        affine[dim] = 1.0
+        bad = np.flatnonzero(np.any(ib[:, dim] != affine, axis=1))
+        if bad.size:
+            raise ValueError(f"bone {int(bad[0])}: inverse bind matrix has last row "
+                             f"{ib[bad[0], dim].tolist()}, expected {affine.tolist()} (affine)")
+        det = np.linalg.det(ib[:, :dim, :dim]) if len(ib) else np.zeros(0)
+        scale = np.abs(ib[:, :dim, :dim]).max(axis=(1, 2)) if len(ib) else np.zeros(0)
+        singular = np.flatnonzero(~(np.abs(det) > 1e-12 * np.maximum(scale, 1e-300) ** dim))
+        if singular.size:
+            j = int(singular[0])
+            users = np.flatnonzero((self.bone_ids == j).any(axis=1))
+            who = f" (it influences vertex {int(users[0])})" if users.size else ""
+            raise ValueError(f"bone {j}: inverse bind matrix cannot be inverted (determinant "
+                             f"{det[j]:.3g}){who}")
+
+    def _validate_influences(self) -> None:
+        ids, w, n_bones = self.bone_ids, self.weights, len(self.inverse_bind)
+        bad = (ids < -1) | (ids >= n_bones)
+        if bad.any():
+            v = _first_bad_row(bad)
+            k = int(np.flatnonzero(bad[v])[0])
+            raise ValueError(f"vertex {v}: influence {k} names bone {int(ids[v, k])}, but "
+                             f"there are {n_bones} bones (ids 0..{n_bones - 1}, -1 for none)")
+        if not np.all(np.isfinite(w)):
+            raise ValueError(f"vertex {_first_bad_row(~np.isfinite(w))}: weights "
+                             f"{w[_first_bad_row(~np.isfinite(w))].tolist()} are not finite")
+        for mask, what in ((w < 0, "is negative"),
+                           ((ids < 0) & (w != 0), "is on a padding slot (bone id -1)")):
+            if mask.any():
+                v = _first_bad_row(mask)
+                k = int(np.flatnonzero(mask[v])[0])
+                raise ValueError(f"vertex {v}: weight {w[v, k]} of influence {k} {what}")
+        zero = np.flatnonzero(~(w.sum(axis=1) > 0))
+        if zero.size:
+            raise ValueError(f"vertex {int(zero[0])}: its weights are all zero, so no bone "
+                             "moves it")
+
+    # ----------------------------------------------------------------- shape
+    @property
+    def dim(self) -> int:
+        """D: 2 or 3."""
+        return self.positions.shape[1]
+
+    @property
+    def n_vertices(self) -> int:
+        return self.positions.shape[0]
+
+    @property
+    def n_bones(self) -> int:
+        """J, the number of skeleton bones the bind matrices are given for."""
+        return self.inverse_bind.shape[0]
+
+    @property
+    def n_influences(self) -> int:
+        """K, the padded number of influences per vertex."""
+        return self.bone_ids.shape[1]
+
+    def used_bones(self) -> NDArray[np.int64]:
+        """Ids of the bones that influence some vertex with a weight above 0."""
+        return np.unique(self.bone_ids[self.weights > 0])
+
+    def __repr__(self) -> str:
+        return f"Skin({self.describe()})"
+
+    def describe(self) -> str:
+        """One line for ``bones info``: size, influences, bones used, attributes."""
+        parts = [f"{self.name or 'skin'}: {self.n_vertices} vertices"]
+        if self.triangles is not None:
+            parts.append(f"{len(self.triangles)} triangles")
+        parts.append(f"{self.dim}D")
+        parts.append(f"up to {self.n_influences} influences per vertex")
+        parts.append(f"{len(self.used_bones())} of {self.n_bones} bones")
+        for attr in ("normals", "uv", "colors"):
+            if getattr(self, attr) is not None:
+                parts.append(attr)
+        if self.texture is not None:
+            parts.append(f"texture {self.texture.shape[1]}x{self.texture.shape[0]}")
+        return ", ".join(parts)
+
+    def replace(self, **changes: Any) -> Skin:
+        """A copy with some constructor arguments changed."""
+        fields = {f: getattr(self, f) for f in ("positions", "bone_ids", "weights",
+                                                 "inverse_bind", "normals", "triangles", "uv",
+                                                 "colors", "texture", "name")}
+        fields.update(changes)
+        return Skin(**fields)
+
+    # ----------------------------------------------------------------- constructors
+    @classmethod
+    def from_rest(cls, skeleton: Skeleton, positions: ArrayLike, bone_ids: ArrayLike,
+                  weights: ArrayLike, **kwargs: Any) -> Skin:
+        """A skin whose mesh-space positions are laid over the skeleton's rest pose: the
+        inverse bind matrices are the inverses of the rest pose's world matrices."""
+        world = fk(skeleton, skeleton.rest_pose())
+        return cls(positions, bone_ids, weights, np.linalg.inv(world), **kwargs)
+
+    @classmethod
+    def from_tutorial_mesh(cls, mesh: Any, skeleton: Skeleton, *, normalize: bool = True,
+                           **kwargs: Any) -> Skin:
+        """A skin from the tutorial's mesh (:func:`bones.io.tutorial.parse_mesh`'s result,
+        with positions, bone_ids and weights), bound at the skeleton's rest pose.
+
+        normalize: scale each vertex's weights to sum to 1 (the tutorial's files do not
+        always; its formula assumes they do).
+        """
+        w = wt.normalize_weights(mesh.weights) if normalize else mesh.weights
+        return cls.from_rest(skeleton, mesh.positions, mesh.bone_ids, w, **kwargs)
+
+    @classmethod
+    def from_influences(cls, positions: ArrayLike, vertex: ArrayLike, bone: ArrayLike,
+                        weight: ArrayLike, inverse_bind: ArrayLike, **kwargs: Any) -> Skin:
+        """A skin from sparse influence triplets (vertex id, bone id, weight), each (N,)."""
+        ids, w = wt.pad_influences(vertex, bone, weight, len(np.asarray(positions)))
+        return cls(positions, ids, w, inverse_bind, **kwargs)
+
+    # ----------------------------------------------------------------- weight tools
+    def unnormalized(self, tolerance: float = 1e-4) -> NDArray[np.int64]:
+        """Ids of the vertices whose weights do not sum to 1 within `tolerance`."""
+        return wt.unnormalized_vertices(self.weights, tolerance)
+
+    def normalized(self) -> Skin:
+        """A copy whose weights sum to 1 at every vertex."""
+        return self.replace(weights=wt.normalize_weights(self.weights))
+
+    def pruned(self, k: int) -> Skin:
+        """A copy keeping each vertex's k heaviest influences, renormalised."""
+        ids, w = wt.prune_influences(self.bone_ids, self.weights, k)
+        return self.replace(bone_ids=ids, weights=w)
+
+    # ----------------------------------------------------------------- deforming
+    def skinning_matrices(self, world: ArrayLike) -> NDArray[np.float64]:
+        """world (..., J, D+1, D+1) times the inverse bind matrices: mesh space at bind time ->
+        world space in the pose, shape (..., J, D+1, D+1), float64."""
+        w = np.asarray(world)
+        want = (self.n_bones, self.dim + 1, self.dim + 1)
+        if w.ndim < 3 or w.shape[-3:] != want:
+            raise ValueError(f"world must have shape (..., {', '.join(map(str, want))}) for "
+                             f"this skin, got {w.shape}")
+        w = w.astype(np.float64, copy=False)
+        finite = np.isfinite(w).all(axis=(-1, -2)).reshape(-1, self.n_bones).all(axis=0)
+        if not finite.all():
+            raise ValueError(f"bone {int(np.flatnonzero(~finite)[0])}: world matrix is not "
+                             "finite")
+        return w @ self.inverse_bind
+
+    def deform(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
+               dtype: DTypeLike | None = None, out: NDArray | None = None) -> NDArray:
+        """Vertex positions in the pose(s) given by world matrices, shape (..., V, D).
+
+        world: (..., J, D+1, D+1) from :func:`bones.fk`, any leading batch shape.
+        method: "lbs", linear blend v' = Σ wᵢ Mᵢ v with Mᵢ = worldᵢ · inverse_bindᵢ; or
+        "dqs", dual-quaternion skinning (rigid parts blended as dual quaternions with the
+        antipodal sign fix, any stretch blended linearly first).
+        backend: "numba" (parallel kernels, the default) or "numpy" (the reference).
+        dtype: float32 or float64; by default float32 when world is float32, else float64.
+        out: optional C-contiguous array of the result's shape and dtype to write into.
+        """
+        dt = _result_dtype(world, dtype)
+        mats = self.skinning_matrices(world)
+        return self._run(mats, method, backend, dt, out, normals=False)
+
+    def deform_normals(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
+                       dtype: DTypeLike | None = None, out: NDArray | None = None) -> NDArray:
+        """Unit vertex normals (3D skins with normals) in the pose(s), shape (..., V, 3).
+
+        Normals move by the inverse transpose of each bone's linear part (scaled to unit
+        determinant, so a uniformly scaled bone turns normals by its rotation alone): under
+        "lbs" those matrices are blended, under "dqs" the blended rotation turns the normal
+        after the blended inverse-transposed stretch. Arguments as for :meth:`deform`.
+        """
+        if self.normals is None:
+            raise ValueError(f"skin {self.name!r} has no normals")
+        dt = _result_dtype(world, dtype)
+        mats = self.skinning_matrices(world)
+        return self._run(mats, method, backend, dt, out, normals=True)
+
+    def _run(self, mats: NDArray[np.float64], method: str, backend: str, dt: np.dtype,
+             out: NDArray | None, normals: bool) -> NDArray:
+        if method not in METHODS:
+            raise ValueError(f"method must be one of {METHODS}, got {method!r}")
+        if backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        batch = mats.shape[:-3]
+        n = int(np.prod(batch, dtype=np.int64))
+        shape = (*batch, self.n_vertices, self.dim)
+        if out is not None and (out.shape != shape or out.dtype != dt
+                                or not out.flags.c_contiguous):
+            raise ValueError(f"out must be a C-contiguous {dt} array of shape {shape}")
+        flat = mats.reshape(n, self.n_bones, self.dim + 1, self.dim + 1)
+        if self.dim == 2:
+            flat = embed_2d(flat)
+        ids, w, points = _kernel_inputs(self, dt, normals)
+        direct = out is not None and self.dim == 3 and backend == "numba"
+        result = out.reshape(n, self.n_vertices, 3) if direct else None
+        if method == "lbs":
+            result = _lbs(flat, ids, w, points, dt, backend, normals, result)
+        else:
+            result = _dqs(flat, ids, w, points, dt, backend, normals, result)
+        if normals:
+            length = np.linalg.norm(result, axis=-1, keepdims=True)
+            result /= np.where(length > 0, length, 1).astype(dt)
+        if direct:
+            return out
+        final = result[..., : self.dim].reshape(shape)
+        if out is None:
+            return np.ascontiguousarray(final)
+        out[...] = final
+        return out
+
+
+def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
+    if dtype is None:
+        dtype = np.float32 if np.asarray(world).dtype == np.float32 else np.float64
+    dt = np.dtype(dtype)
+    if dt not in (np.float32, np.float64):
+        raise ValueError(f"dtype must be float32 or float64, got {dt}")
+    return dt
+
+
+def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> tuple[NDArray, NDArray, NDArray]:
+    """Influences heaviest first with padding as (bone 0, weight 0), int32 ids, and the
+    points (or normals) as (V, 3), in the kernel dtype; kept on the skin once made."""
+    cache = skin.__dict__.setdefault("_kernel_cache", {})
+    key = (dt, normals)
+    if key not in cache:
+        ids, w = wt.sort_influences(skin.bone_ids, skin.weights)
+        w = np.ascontiguousarray(np.where(ids < 0, 0.0, w), dtype=dt)
+        ids = np.where(ids < 0, 0, ids).astype(np.int32)
+        src = skin.normals if normals else skin.positions
+        points = np.zeros((skin.n_vertices, 3), dtype=dt)
+        points[:, : src.shape[1]] = src
+        cache[key] = (ids, w, points)
+    return cache[key]
+
+
+def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Inverse transposes of linear parts (..., 3, 3), scaled to |det| = 1, so a rotation
+    times a uniform scale gives the rotation."""
+    det = np.linalg.det(lin)
+    return np.swapaxes(np.linalg.inv(lin), -1, -2) * np.cbrt(np.abs(det))[..., None, None]
+
+
+def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
+         backend: str, normals: bool, out: NDArray | None) -> NDArray:
+    mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
+    if normals:
+        mats[..., :3] = _normal_linear(flat[..., :3, :3])
+        mats[..., 3] = 0
+    if backend == "numpy":
+        return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
+    if out is None:
+        out = np.empty((len(mats), len(points), 3), dtype=dt)
+    _kernels.lbs(mats, ids, w, points, out)
+    return out
+
+
+def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
+         backend: str, normals: bool, out: NDArray | None) -> NDArray:
+    real, dual, stretch = dual_quaternions(flat)
+    rigid = is_rigid(stretch, 1e-9)
+    if normals:
+        dual = np.zeros_like(dual)
+        if not rigid:
+            stretch = _normal_linear(stretch)
+    real, dual, stretch = (np.ascontiguousarray(a, dtype=dt) for a in (real, dual, stretch))
+    if backend == "numpy":
+        return reference.dqs(real, dual, None if rigid else stretch, ids, w,
+                             points).astype(dt, copy=False)
+    if out is None:
+        out = np.empty((len(real), len(points), 3), dtype=dt)
+    _kernels.dqs(real, dual, stretch, not rigid, ids, w, points, out)
+    return out
+
