@@ -31,6 +31,7 @@ from bones.skeleton import (
     Skeleton,
     SkeletonBuilder,
 )
+from bones.skin import Skin
 
 __version__ = "0.1.0"
 
@@ -46,6 +47,7 @@ __all__ = [
     "Pose",
     "Skeleton",
     "SkeletonBuilder",
+    "Skin",
     "Track",
     "bone_state",
     "clamp_angles",
