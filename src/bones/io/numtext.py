@@ -84,16 +84,14 @@ def _scan(buf, pow10, values, row_counts, row_lines):
         if i < n and not (buf[i] == 32 or buf[i] == 9 or buf[i] == 10 or buf[i] == 13):
             return nv, nrows, line, start
         v = float(mant)
-        if exp10 < 0:
-            if exp10 >= -22:
-                v = v / pow10[-exp10]
-            else:
-                v = v * 10.0 ** exp10
-        elif exp10 > 0:
-            if exp10 <= 22:
-                v = v * pow10[exp10]
-            else:
-                v = v * 10.0 ** exp10
+        if -22 <= exp10 < 0:
+            v = v / pow10[-exp10]
+        elif 0 < exp10 <= 22:
+            v = v * pow10[exp10]
+        elif exp10 != 0:
+            v = v * 10.0 ** exp10
+            if v > 1.7976931348623157e308:
+                return nv, nrows, line, start
         if neg:
             v = -v
         if not in_row:
@@ -114,8 +112,8 @@ def scan_numbers(block: bytes | memoryview) -> tuple[NDArray[np.float64], NDArra
     Returns (values (N,), row_counts (R,), row_lines (R,), bad, bad_line): row_counts[r]
     values sit on the r-th non-blank line, which is line row_lines[r] (0-based) of the block;
     bad is the byte offset of the first token that is not a finite decimal number, or -1,
-    and bad_line its 0-based line (values then holds what came before it). Memory is bounded by the block's size, never by a count
-    the file declares.
+    and bad_line its 0-based line (values then holds what came before it). Memory is
+    bounded by the block's size, never by a count the file declares.
     """
     buf = np.frombuffer(block, dtype=np.uint8)
     cap_values = buf.size // 2 + 1

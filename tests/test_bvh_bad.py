@@ -1,0 +1,155 @@
+"""BVH bad input: a FormatError naming the file and line, never a crash; and fuzzing."""
+
+from __future__ import annotations
+
+import warnings
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from tests.conftest import data_file
+
+import bones
+from bones.io import bvh
+
+GOOD = (
+    "HIERARCHY\n"
+    "ROOT Hips\n{\n  OFFSET 0 0 0\n  CHANNELS 6 Xposition Yposition Zposition Zrotation "
+    "Yrotation Xrotation\n"
+    "  JOINT Leg\n  {\n    OFFSET 0 -1 0\n    CHANNELS 3 Zrotation Yrotation Xrotation\n"
+    "    End Site\n    {\n      OFFSET 0 -1 0\n    }\n  }\n}\n"
+    "MOTION\nFrames: 2\nFrame Time: 0.1\n"
+    "0 1 2 3 4 5 6 7 8\n"
+    "1 2 3 4 5 6 7 8 9\n"
+)
+
+
+def _bad(text: str, match: str, line: int | None):
+    with pytest.raises(bones.FormatError, match=match) as e:
+        bvh.parse(text.encode(), "x.bvh")
+    assert e.value.path == "x.bvh"
+    assert e.value.line == line
+    return e.value
+
+
+def test_the_good_file_reads():
+    doc = bvh.parse(GOOD.encode(), "x.bvh")
+    assert doc.values.shape == (2, 9)
+
+
+def test_truncated_file():
+    _bad(GOOD.rsplit("\n", 2)[0] + "\n", "says 2 but only 1", 17)
+
+
+def test_truncated_inside_the_hierarchy():
+    _bad(GOOD[:80], "no MOTION", None)
+    _bad(GOOD.split("  JOINT")[0] + "MOTION\nFrames: 0\nFrame Time: 1\n", "end of file", 5)
+
+
+def test_row_with_too_few_values():
+    _bad(GOOD.replace("0 1 2 3 4 5 6 7 8\n", "0 1 2 3 4 5 6 7\n"),
+         "frame 0: expected 9 values.*got 8", 19)
+
+
+def test_row_with_too_many_values():
+    _bad(GOOD.replace("1 2 3 4 5 6 7 8 9\n", "1 2 3 4 5 6 7 8 9 10\n"), "frame 1.*got 10", 20)
+
+
+def test_last_row_cut_short():
+    _bad(GOOD[:-4], "frame 1.*got 7", 20)
+
+
+@pytest.mark.parametrize("value", ["nan", "NaN", "inf", "1e999", "1.2.3", "abc", "1e", "--1",
+                                   "0x10"])
+def test_non_numeric_values(value):
+    _bad(GOOD.replace(" 5 6 7 8 9", f" 5 {value} 7 8 9"), "expected a finite number", 20)
+
+
+def test_huge_declared_count_does_not_allocate():
+    _bad(GOOD.replace("Frames: 2", "Frames: 999999999999999"), "only 2 frame row", 17)
+
+
+@pytest.mark.parametrize(("old", "new", "match", "line"), [
+    ("Frames: 2", "Frames: two", "frame count", 17),
+    ("Frames: 2", "Frame: 2", "Frames:", 17),
+    ("Frame Time: 0.1", "Frame Time: 0", "frame time", 18),
+    ("Frame Time: 0.1", "Frame Time: nan", "frame time", 18),
+    ("OFFSET 0 -1 0\n    CH", "OFFSET 0 -1\n    CH", "OFFSET x y z", 8),
+    ("OFFSET 0 -1 0\n    CH", "OFFSET 0 x 0\n    CH", "finite numbers", 8),
+    ("CHANNELS 3 Z", "CHANNELS 4 Z", "says 4 but lists 3", 9),
+    ("Zrotation Yrotation Xrotation\n    End", "Zrotation Yrotation Wrotation\n    End",
+     "unknown channel", 9),
+    ("Zrotation Yrotation Xrotation\n    End", "Zrotation Zrotation Xrotation\n    End",
+     "twice", 9),
+    ("HIERARCHY", "HIERARCHIE", "expected HIERARCHY", 1),
+    ("ROOT Hips", "RUT Hips", "ROOT", 2),
+    ("  JOINT Leg\n  {", "  JOINT Leg\n  (", "'{'", 7),
+    ("  JOINT Leg", "  JOINT", "joint name", 6),
+    ("      OFFSET 0 -1 0\n    }", "      OFFSET 0 -1 0\n      CHANNELS 1 Xrotation\n    }",
+     "End Site has no CHANNELS", 13),
+    ("    OFFSET 0 -1 0\n    CHANNELS", "    CHANNELS", "has no OFFSET", 6),
+    ("  OFFSET 0 0 0\n  CHANNELS 6", "  WHAT 0 0 0\n  CHANNELS 6", "expected OFFSET", 4),
+])
+def test_bad_hierarchy_and_header(old, new, match, line):
+    assert old in GOOD
+    _bad(GOOD.replace(old, new, 1), match, line)
+
+
+def test_not_utf8():
+    with pytest.raises(bones.FormatError, match="UTF-8"):
+        bvh.parse(GOOD.replace("Hips", "H\udcffps").encode("utf-8", "surrogateescape"), "x")
+
+
+def test_load_of_a_bad_file_names_it(tmp_path):
+    p = tmp_path / "cut.bvh"
+    p.write_text(GOOD[:-10])
+    with pytest.raises(bones.FormatError, match=r"cut\.bvh:20:"):
+        bones.load(p)
+
+
+# ------------------------------------------------------------------------------- fuzzing
+def _fuzz(data: bytes):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        try:
+            bvh.parse(data, "fuzz.bvh")
+        except bones.FormatError:
+            pass
+        except ValueError as e:  # a Skeleton rule (e.g. duplicate names) worded as ValueError
+            raise AssertionError(f"ValueError instead of FormatError: {e}") from e
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow])
+@given(st.binary(max_size=400))
+def test_random_bytes(data):
+    _fuzz(b"HIERARCHY\n" + data)
+    _fuzz(data)
+
+
+@pytest.fixture(scope="module")
+def real_head():
+    path = data_file("bvh", "test_mocapbank.bvh")
+    return path.read_bytes()[:20000]
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow,
+                                                  HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_mutations_of_a_real_file(real_head, data):
+    buf = bytearray(real_head)
+    for _ in range(data.draw(st.integers(1, 6))):
+        op = data.draw(st.sampled_from(["flip", "cut", "dup", "insert"]))
+        i = data.draw(st.integers(0, len(buf) - 1))
+        if op == "flip":
+            buf[i] = data.draw(st.sampled_from(b" \t\r\n{}-.e0123456789ABCXYZ:"))
+        elif op == "cut":
+            del buf[i: i + data.draw(st.integers(1, 200))]
+        elif op == "dup":
+            j = data.draw(st.integers(i, min(len(buf), i + 300)))
+            buf[i:i] = buf[i:j]
+        else:
+            buf[i:i] = data.draw(st.sampled_from([b"nan", b" ", b"\n", b"}", b"{",
+                                                  b"JOINT x\n", b"End Site\n", b"1e999"]))
+        if not buf:
+            break
+    _fuzz(bytes(buf))
