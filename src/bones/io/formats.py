@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bones.errors import FormatError
-from bones.io import bvh_asset, tutorial_asset
+from bones.io import bvh_asset, gltf, tutorial_asset
 from bones.io.asset import Asset
 
 Reader = Callable[[Path, bool], Asset]
@@ -32,6 +32,7 @@ FORMATS: list[Format] = [
     Format("tutorial", (".txt", ".skel", ".bones"), tutorial_asset.sniff, tutorial_asset.read,
            tutorial_asset.write),
     Format("bvh", (".bvh",), bvh_asset.sniff, bvh_asset.read, bvh_asset.write),
+    Format("gltf", (".glb", ".gltf"), gltf.sniff, gltf.read, gltf.write),
 ]
 
 _SNIFF_BYTES = 4096

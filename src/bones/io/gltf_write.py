@@ -1,0 +1,301 @@
+"""Writing an Asset as glTF 2.0 (.glb, or .gltf with its buffer embedded as base64).
+
+The container is built with pygltflib. One node per bone (TRS), one scene per scene the
+asset came with (else one scene of all roots). A skin becomes a mesh with one primitive:
+rigid skins (every vertex on one bone with weight 1 and an identity inverse bind) hang on
+that bone's node, the others get a skinned-mesh node at the root, with the bones they use
+as joints. Clips become animations: 3D rotation / translation / scale tracks with step,
+linear or hermite curves keep their keys (STEP, LINEAR, CUBICSPLINE); any other track, and
+every 2D clip, is sampled at 30 frames per second and written LINEAR, with a note.
+
+glTF has no bone lengths, 2D or inherit flags: a 2D skeleton is laid in the z = 0 plane
+(angles about +z) and lengths are folded into the children's translations, so heads keep
+their places; the returned notes say so.
+"""
+
+from __future__ import annotations
+
+import base64
+import io
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import pygltflib as g
+from numpy.typing import NDArray
+
+from bones.anim import Clip
+from bones.io.asset import Asset
+from bones.io.atomic import write_bytes_atomic, write_text_atomic
+from bones.math import quaternion
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+RESAMPLE_FPS = 30.0
+_EXACT = {"step": "STEP", "linear": "LINEAR", "hermite": "CUBICSPLINE"}
+_PATH = {"rotation": "rotation", "translation": "translation", "scale": "scale"}
+
+
+class _Buffers:
+    """One binary buffer, its views and accessors, appended as the document grows."""
+
+    def __init__(self, doc: g.GLTF2) -> None:
+        self.doc = doc
+        self.chunks: list[bytes] = []
+        self.size = 0
+
+    def view(self, data: bytes, target: int | None = None) -> int:
+        pad = (-self.size) % 4
+        if pad:
+            self.chunks.append(b"\0" * pad)
+            self.size += pad
+        self.doc.bufferViews.append(g.BufferView(buffer=0, byteOffset=self.size,
+                                                 byteLength=len(data), target=target))
+        self.chunks.append(data)
+        self.size += len(data)
+        return len(self.doc.bufferViews) - 1
+
+    def accessor(self, array: NDArray, kind: str, *, minmax: bool = False,
+                 target: int | None = None, component: int = g.FLOAT) -> int:
+        dtype = {g.FLOAT: "<f4", g.UNSIGNED_SHORT: "<u2", g.UNSIGNED_INT: "<u4"}[component]
+        a = np.ascontiguousarray(array, dtype=dtype)
+        count = a.shape[0]
+        view = self.view(a.tobytes(), target)
+        acc = g.Accessor(bufferView=view, componentType=component, count=count, type=kind)
+        if minmax and count:
+            flat = a.reshape(count, -1)
+            acc.min = [float(v) for v in flat.min(axis=0)]
+            acc.max = [float(v) for v in flat.max(axis=0)]
+        self.doc.accessors.append(acc)
+        return len(self.doc.accessors) - 1
+
+    def blob(self) -> bytes:
+        return b"".join(self.chunks)
+
+
+def _as_3d(skeleton: Skeleton, pose: Pose) -> tuple[NDArray, NDArray, NDArray]:
+    """Translation (..., J, 3), rotation (..., J, 4) and scale (..., J, 3) of a pose in 3D,
+    with each parent's length folded into its children's translation."""
+    t, r, s = pose.translation, pose.rotation, pose.scale
+    if skeleton.dim == 2:
+        pad = np.zeros((*t.shape[:-1], 1))
+        t = np.concatenate([t, pad], axis=-1)
+        s = np.concatenate([s, pad + 1.0], axis=-1)
+        r = quaternion.from_axis_angle([0.0, 0.0, 1.0], r)
+    else:
+        t = t.copy()
+    parents = skeleton.parents
+    has = parents >= 0
+    t[..., has, 0] += pose.length[..., parents[has]]
+    return t, r, s
+
+
+def _xyzw(q: NDArray) -> NDArray:
+    return np.roll(q, -1, axis=-1)
+
+
+def _nodes(doc: g.GLTF2, asset: Asset) -> None:
+    s = asset.skeleton
+    t, r, sc = _as_3d(s, s.rest_pose())
+    for j in range(s.n_bones):
+        node = g.Node(name=s.names[j], children=[int(c) for c in s.children(j)] or None)
+        if np.any(t[j]):
+            node.translation = [float(v) for v in t[j]]
+        if np.any(r[j] != [1, 0, 0, 0]):
+            node.rotation = [float(v) for v in _xyzw(r[j])]
+        if np.any(sc[j] != 1):
+            node.scale = [float(v) for v in sc[j]]
+        doc.nodes.append(node)
+    extras = asset.extras.get("gltf")
+    scenes = getattr(extras, "scenes", None) or []
+    names = set(s.names)
+    if scenes and all(set(roots) <= names for _, roots in scenes):
+        for name, roots in scenes:
+            doc.scenes.append(g.Scene(name=name, nodes=[s.index(n) for n in roots]))
+        doc.scene = getattr(extras, "default_scene", None)
+    else:
+        doc.scenes.append(g.Scene(nodes=list(s.roots)))
+        doc.scene = 0
+
+
+def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
+    from PIL import Image
+
+    out = io.BytesIO()
+    Image.fromarray(np.ascontiguousarray(rgba), "RGBA").save(out, format="PNG")
+    doc.images.append(g.Image(bufferView=buffers.view(out.getvalue()), mimeType="image/png"))
+    doc.textures.append(g.Texture(source=len(doc.images) - 1))
+    doc.materials.append(g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(
+        baseColorTexture=g.TextureInfo(index=len(doc.textures) - 1))))
+    return len(doc.materials) - 1
+
+
+def _rigid_bone(skin: Any) -> int | None:
+    ids = skin.bone_ids
+    if ids.shape[1] < 1 or not np.all(ids[:, 0] == ids[0, 0]) or np.any(ids[:, 1:] >= 0):
+        return None
+    b = int(ids[0, 0])
+    if not np.allclose(skin.weights[:, 0], 1.0) or not np.allclose(skin.inverse_bind[b],
+                                                                   np.eye(len(skin.inverse_bind[b]))):
+        return None
+    return b
+
+
+def _embed_matrix(m: NDArray) -> NDArray:
+    """(..., 3, 3) homogeneous 2D matrices as (..., 4, 4) 3D ones in the z = 0 plane."""
+    out = np.zeros((*m.shape[:-2], 4, 4))
+    out[..., :2, :2] = m[..., :2, :2]
+    out[..., :2, 3] = m[..., :2, 2]
+    out[..., 2, 2] = out[..., 3, 3] = 1.0
+    return out
+
+
+def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> int:
+    pos = skin.positions
+    if pos.shape[1] == 2:
+        pos = np.concatenate([pos, np.zeros((len(pos), 1))], axis=1)
+    attrs = g.Attributes(POSITION=buffers.accessor(pos, "VEC3", minmax=True,
+                                                   target=g.ARRAY_BUFFER))
+    if skin.normals is not None:
+        attrs.NORMAL = buffers.accessor(skin.normals, "VEC3", target=g.ARRAY_BUFFER)
+    if skin.uv is not None:
+        attrs.TEXCOORD_0 = buffers.accessor(skin.uv, "VEC2", target=g.ARRAY_BUFFER)
+    if skin.colors is not None:
+        kind = "VEC3" if skin.colors.shape[1] == 3 else "VEC4"
+        attrs.COLOR_0 = buffers.accessor(skin.colors, kind, target=g.ARRAY_BUFFER)
+    prim = g.Primitive(attributes=attrs, mode=g.TRIANGLES)
+    if skin.triangles is not None:
+        prim.indices = buffers.accessor(skin.triangles.reshape(-1), "SCALAR",
+                                        component=g.UNSIGNED_INT,
+                                        target=g.ELEMENT_ARRAY_BUFFER)
+    if skin.texture is not None:
+        prim.material = _texture(doc, buffers, skin.texture)
+    if not rigid:
+        joints = np.unique(skin.bone_ids[skin.bone_ids >= 0])
+        local = np.searchsorted(joints, np.maximum(skin.bone_ids, 0))
+        w = np.where(skin.bone_ids >= 0, skin.weights, 0.0)
+        local = np.where(skin.bone_ids >= 0, local, 0)
+        width = -(-local.shape[1] // 4) * 4
+        local = np.pad(local, ((0, 0), (0, width - local.shape[1])))
+        w = np.pad(w, ((0, 0), (0, width - w.shape[1])))
+        for s in range(width // 4):
+            setattr(attrs, f"JOINTS_{s}", buffers.accessor(
+                local[:, 4 * s: 4 * s + 4], "VEC4", component=g.UNSIGNED_SHORT,
+                target=g.ARRAY_BUFFER))
+            setattr(attrs, f"WEIGHTS_{s}", buffers.accessor(
+                w[:, 4 * s: 4 * s + 4], "VEC4", target=g.ARRAY_BUFFER))
+        bind = skin.inverse_bind[joints]
+        if bind.shape[-1] == 3:
+            bind = _embed_matrix(bind)
+        ibm = buffers.accessor(bind.transpose(0, 2, 1).reshape(-1, 16), "MAT4")
+        doc.skins.append(g.Skin(joints=[int(j) for j in joints], inverseBindMatrices=ibm))
+    doc.meshes.append(g.Mesh(name=skin.name or f"mesh{k}", primitives=[prim]))
+    return len(doc.meshes) - 1
+
+
+def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset) -> None:
+    scene_roots = doc.scenes[doc.scene or 0].nodes
+    for k, skin in enumerate(asset.skins):
+        bone = _rigid_bone(skin)
+        rigid = bone is not None and doc.nodes[bone].mesh is None
+        m = _mesh(doc, buffers, skin, k, rigid)
+        if rigid:
+            doc.nodes[bone].mesh = m
+        else:
+            doc.nodes.append(g.Node(name=skin.name or f"mesh{k}", mesh=m,
+                                    skin=len(doc.skins) - 1))
+            scene_roots.append(len(doc.nodes) - 1)
+
+
+def _exact_tracks(clip: Clip, skeleton: Skeleton) -> bool:
+    return skeleton.dim == 3 and all(
+        t.channel in _PATH and len(set(t.interpolation)) <= 1
+        and set(t.interpolation) <= set(_EXACT) for t in clip.tracks)
+
+
+def _sampler(buffers: _Buffers, times: NDArray, values: NDArray, interp: str,
+             a_in: NDArray | None = None, b_out: NDArray | None = None) -> g.AnimationSampler:
+    if interp == "CUBICSPLINE":
+        values = np.stack([a_in, values, b_out], axis=1).reshape(-1, values.shape[1])
+    kind = {3: "VEC3", 4: "VEC4"}[values.shape[1]]
+    inp = buffers.accessor(times, "SCALAR", minmax=True)
+    out = buffers.accessor(values, kind)
+    return g.AnimationSampler(input=inp, output=out, interpolation=interp)
+
+
+def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[str]
+               ) -> g.Animation:
+    anim = g.Animation(name=clip.name)
+    entries: list[tuple[int, str, g.AnimationSampler]] = []
+    if _exact_tracks(clip, skeleton):
+        for t in clip.tracks:
+            interp = _EXACT[t.interpolation[0]] if t.interpolation else "LINEAR"
+            values, a_in, b_out = t.values, t.in_tangents, t.out_tangents
+            if t.channel == "rotation":
+                values = _xyzw(values)
+                a_in = None if a_in is None else _xyzw(a_in)
+                b_out = None if b_out is None else _xyzw(b_out)
+            entries.append((skeleton.index(t.bone), _PATH[t.channel],
+                            _sampler(buffers, t.times, values, interp, a_in, b_out)))
+    else:
+        notes.append(f"clip {clip.name!r}: sampled at {RESAMPLE_FPS:g} frames per second "
+                     "(glTF keeps only 3D rotation/translation/scale with STEP, LINEAR or "
+                     "CUBICSPLINE)")
+        count = int(np.ceil(clip.duration * RESAMPLE_FPS - 1e-9)) + 1
+        times = np.linspace(0.0, clip.duration, count) if clip.duration > 0 else np.zeros(1)
+        t, r, s = _as_3d(skeleton, clip.sample(times))
+        moving = {skeleton.index(tr.bone) for tr in clip.tracks}
+        if skeleton.dim == 2 or any(tr.channel == "length" for tr in clip.tracks):
+            moving |= {c for b in list(moving) for c in skeleton.children(b)}
+        for b in sorted(moving):
+            for path, values in (("translation", t), ("rotation", _xyzw(r)), ("scale", s)):
+                entries.append((b, path, _sampler(buffers, times, values[:, b], "LINEAR")))
+    for node, path, sampler in entries:
+        anim.samplers.append(sampler)
+        anim.channels.append(g.AnimationChannel(
+            sampler=len(anim.samplers) - 1,
+            target=g.AnimationChannelTarget(node=node, path=path)))
+    return anim
+
+
+def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
+    """The glTF document of an asset, its binary buffer and notes on what was lost."""
+    doc = g.GLTF2(asset=g.Asset(version="2.0", generator="bones"))
+    buffers = _Buffers(doc)
+    notes: list[str] = []
+    s = asset.skeleton
+    if s.dim == 2:
+        notes.append("glTF is 3D: the 2D skeleton was laid in the z = 0 plane")
+    if np.any(s.rest_length):
+        notes.append("glTF has no bone lengths: they were folded into the children's "
+                     "translations (tips of leaf bones are lost)")
+    if np.any(s.flags[s.parents >= 0]):
+        notes.append("glTF has no absolute-angle or absolute-position flags: they were "
+                     "dropped")
+    if s.dim == 2 and (np.any(np.isfinite(s.min_angle)) or np.any(np.isfinite(s.max_angle))):
+        notes.append("glTF has no joint limits: they were dropped")
+    _nodes(doc, asset)
+    _skins(doc, buffers, asset)
+    for clip in asset.clips.values():
+        doc.animations.append(_animation(buffers, clip, s, notes))
+    extras = asset.extras.get("gltf")
+    if getattr(extras, "morph_weights", None):
+        notes.append("morph targets are not written (their default weights were read)")
+    blob = buffers.blob()
+    if blob:
+        doc.buffers.append(g.Buffer(byteLength=len(blob)))
+    return doc, blob, notes
+
+
+def write(asset: Asset, path: Path) -> list[str]:
+    """Write .glb (binary) or .gltf (JSON with the buffer as a base64 data URI)."""
+    doc, blob, notes = build(asset)
+    if path.suffix.lower() == ".glb":
+        doc.set_binary_blob(blob)
+        write_bytes_atomic(path, b"".join(doc.save_to_bytes()))
+    else:
+        if blob:
+            doc.buffers[0].uri = ("data:application/octet-stream;base64,"
+                                  + base64.b64encode(blob).decode("ascii"))
+        write_text_atomic(path, doc.to_json())
+    return notes
