@@ -229,7 +229,9 @@ class _Reader:
         if not 0.9 < norm < 1.1:
             raise self.error(f"node {i}: rotation {xyzw.tolist()} is not a unit quaternion")
         s = self._vector(node.scale, 3, [1, 1, 1], f"node {i} scale")
-        return t, np.roll(xyzw / norm, 1), s
+        if abs(norm - 1.0) > 1e-12:
+            xyzw = xyzw / norm
+        return t, np.roll(xyzw, 1), s
 
     def _mesh_only(self, parents: NDArray[np.int64]) -> set[int]:
         joints = {j for skin in self.gltf.skins or [] for j in (skin.joints or [])

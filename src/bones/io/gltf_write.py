@@ -171,7 +171,9 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
     if skin.texture is not None:
         prim.material = _texture(doc, buffers, skin.texture)
     if not rigid:
-        joints = np.unique(skin.bone_ids[skin.bone_ids >= 0])
+        eye = np.eye(skin.inverse_bind.shape[-1])
+        bound = np.flatnonzero(np.any(skin.inverse_bind != eye, axis=(1, 2)))
+        joints = np.union1d(skin.bone_ids[skin.bone_ids >= 0], bound)
         local = np.searchsorted(joints, np.maximum(skin.bone_ids, 0))
         w = np.where(skin.bone_ids >= 0, skin.weights, 0.0)
         local = np.where(skin.bone_ids >= 0, local, 0)

@@ -1,0 +1,223 @@
+"""glTF 2.0: real files against an independent evaluation, interpolation, skins, round trips."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from scipy.spatial.transform import Rotation
+from tests.conftest import data_file
+from tests.gltf_reference import Reference
+
+import bones
+
+FILES = ["RiggedSimple.glb", "RiggedFigure.glb", "CesiumMan.glb", "Fox.glb",
+         "SimpleSkin.gltf", "RecursiveSkeletons.glb", "InterpolationTest.glb"]
+
+
+def _bone_of_node(asset, ref):
+    """Skeleton bone id of every glTF node that is a bone (by the reader's naming rule)."""
+    names = asset.skeleton.names
+    out = {}
+    for i, n in enumerate(ref.g.nodes):
+        for candidate in (n.name, f"node{i}", f"{n.name}_node{i}"):
+            if candidate and candidate.replace(" ", "_") in names:
+                out[i] = names.index(candidate.replace(" ", "_"))
+                break
+    return out
+
+
+@pytest.mark.parametrize("name", ["RiggedSimple.glb", "RiggedFigure.glb", "CesiumMan.glb",
+                                  "Fox.glb", "SimpleSkin.gltf"])
+def test_joint_world_matrices_match_an_independent_evaluation(name):
+    path = data_file("gltf", name)
+    asset = bones.load(path)
+    ref = Reference(path)
+    bone_of = _bone_of_node(asset, ref)
+    joints = sorted({j for s in ref.g.skins for j in s.joints})
+    assert joints and all(j in bone_of for j in joints)
+    for a, anim in enumerate(ref.g.animations):
+        clip = asset.clips[anim.name or f"animation{a}"]
+        times = np.array([-0.5, 0.0, 0.137, clip.duration * 0.5, clip.duration * 0.77,
+                          clip.duration, clip.duration + 1.0])
+        world = bones.fk(asset.skeleton, clip.sample(times))
+        for k, t in enumerate(times):
+            for j in joints:
+                np.testing.assert_allclose(world[k, bone_of[j]], ref.world(j, anim, t),
+                                           atol=2e-5)
+
+
+def test_fox_clips_are_named_as_in_the_file():
+    asset = bones.load(data_file("gltf", "Fox.glb"))
+    assert list(asset.clips) == ["Survey", "Walk", "Run"]
+    assert asset.skins[0].texture.shape == (1024, 1024, 4)
+    assert asset.skins[0].uv.shape == (1728, 2)
+
+
+def test_skinned_vertices_match_the_specification():
+    path = data_file("gltf", "CesiumMan.glb")
+    asset = bones.load(path)
+    ref = Reference(path)
+    skin = asset.skins[0]
+    clip = asset.clips["animation0"]
+    world = bones.fk(asset.skeleton, clip.sample(0.8))
+    got = skin.deform(world)
+    prim = ref.g.meshes[0].primitives[0]
+    pos = ref.accessor(prim.attributes.POSITION)
+    joints = ref.accessor(prim.attributes.JOINTS_0).astype(int)
+    weights = ref.accessor(prim.attributes.WEIGHTS_0)
+    weights /= weights.sum(axis=1, keepdims=True)
+    gskin = ref.g.skins[0]
+    ibm = ref.accessor(gskin.inverseBindMatrices).reshape(-1, 4, 4).transpose(0, 2, 1)
+    anim = ref.g.animations[0]
+    jw = np.array([ref.world(j, anim, 0.8) for j in gskin.joints]) @ ibm
+    mats = np.einsum("vk,vkij->vij", weights, jw[joints])
+    expected = np.einsum("vij,vj->vi", mats[:, :3, :3], pos) + mats[:, :3, 3]
+    np.testing.assert_allclose(got, expected, atol=1e-4)
+
+
+def test_weights_renormalised_and_joint_ids_mapped():
+    asset = bones.load(data_file("gltf", "RiggedFigure.glb"))
+    skin = asset.skins[0]
+    np.testing.assert_allclose(skin.weights.sum(axis=1), 1.0, atol=1e-12)
+    ref = Reference(data_file("gltf", "RiggedFigure.glb"))
+    bone_of = _bone_of_node(asset, ref)
+    used = {bone_of[j] for j in ref.g.skins[0].joints}
+    assert set(skin.used_bones().tolist()) <= used
+    for b in range(asset.skeleton.n_bones):
+        if b not in used:
+            np.testing.assert_array_equal(skin.inverse_bind[b], np.eye(4))
+
+
+def test_recursive_skeletons():
+    asset = bones.load(data_file("gltf", "RecursiveSkeletons.glb"))
+    assert len(asset.skins) == 84
+    assert asset.skeleton.n_bones == 924 - 84
+    assert int(asset.skeleton.depths.max()) >= 28
+    assert all(s.n_influences == 1 or s.weights[:, 1:].max() == 0 for s in asset.skins)
+    clip = asset.clips["Track0"]
+    assert clip.key_count > 0
+    world = bones.fk(asset.skeleton, clip.sample(1.0))
+    verts = asset.skins[40].deform(world)
+    assert np.all(np.isfinite(verts))
+
+
+# ------------------------------------------------------------------------------- interpolation
+def _interp_node(asset, clip_name):
+    clip = asset.clips[clip_name]
+    (track,) = clip.tracks
+    return clip, track, asset.skeleton.index(track.bone)
+
+
+@pytest.mark.parametrize("path", ["Scale", "Rotation", "Translation"])
+@pytest.mark.parametrize("kind", ["Step", "Linear", "CubicSpline"])
+def test_interpolation_test_clips_follow_the_spec(kind, path):
+    file = data_file("gltf", "InterpolationTest.glb")
+    asset = bones.load(file)
+    ref = Reference(file)
+    name = f"{kind} {path}"
+    anim = next(a for a in ref.g.animations if a.name == name)
+    sampler = anim.samplers[anim.channels[0].sampler]
+    assert sampler.interpolation == {"Step": "STEP", "Linear": "LINEAR",
+                                     "CubicSpline": "CUBICSPLINE"}[kind]
+    key_t = ref.accessor(sampler.input)[:, 0]
+    out = ref.accessor(sampler.output)
+    values = out[1::3] if kind == "CubicSpline" else out
+    clip, _track, bone = _interp_node(asset, name)
+    field = {"Scale": "scale", "Rotation": "rotation", "Translation": "translation"}[path]
+    between = (key_t[:-1] + key_t[1:]) / 2
+    quarter = key_t[:-1] + (key_t[1:] - key_t[:-1]) * 0.25
+    for times in (key_t, between, quarter, np.array([key_t[0] - 1, key_t[-1] + 1])):
+        pose = clip.sample(times)
+        got = getattr(pose, field)[:, bone]
+        for t, g in zip(times, got, strict=True):
+            exp = ref.sample(sampler, field, t)
+            if field == "rotation":
+                exp = np.roll(exp, 1)
+                assert abs(abs(np.dot(g, exp)) - 1) < 1e-6, (name, t)
+            else:
+                np.testing.assert_allclose(g, exp, atol=1e-6, err_msg=f"{name} t={t}")
+    # at the keys, every interpolation gives the key value
+    at_keys = getattr(clip.sample(key_t), field)[:, bone]
+    if field == "rotation":
+        assert np.allclose(np.abs(np.sum(at_keys * np.roll(values, 1, axis=1), axis=1)), 1,
+                           atol=1e-6)
+    else:
+        np.testing.assert_allclose(at_keys, values, atol=1e-6)
+    if kind == "Step":
+        mid = getattr(clip.sample(between), field)[:, bone]
+        first = np.roll(values[:-1], 1, axis=1) if field == "rotation" else values[:-1]
+        np.testing.assert_allclose(np.abs(mid), np.abs(first), atol=1e-6)
+
+
+def test_linear_rotation_is_slerp():
+    file = data_file("gltf", "InterpolationTest.glb")
+    asset = bones.load(file)
+    clip, track, bone = _interp_node(asset, "Linear Rotation")
+    t0, t1 = track.times[1], track.times[2]
+    q0 = Rotation.from_quat(np.roll(track.values[1], -1))
+    q1 = Rotation.from_quat(np.roll(track.values[2], -1))
+    for u in (0.1, 0.5, 0.9):
+        got = clip.sample(t0 + u * (t1 - t0)).rotation[bone]
+        angle = (q0.inv() * Rotation.from_quat(np.roll(got, -1))).magnitude()
+        assert angle == pytest.approx(u * (q0.inv() * q1).magnitude(), abs=1e-9)
+
+
+# ------------------------------------------------------------------------------- round trips
+@pytest.mark.parametrize("name", FILES)
+@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+def test_round_trip(name, suffix, tmp_path):
+    a = bones.load(data_file("gltf", name))
+    out = tmp_path / f"again{suffix}"
+    assert bones.save(a, out) == []
+    b = bones.load(out)
+    assert b.skeleton == a.skeleton
+    assert list(b.clips) == list(a.clips)
+    for clip_name, ca in a.clips.items():
+        cb = b.clips[clip_name]
+        assert cb.key_count == ca.key_count
+        t = np.linspace(-0.2, ca.duration + 0.2, 23)
+        assert cb.sample(t).allclose(ca.sample(t), atol=1e-6)
+    assert len(b.skins) == len(a.skins)
+    for sa, sb in zip(a.skins, b.skins, strict=True):
+        for f in ("positions", "bone_ids", "weights", "inverse_bind", "normals", "uv",
+                  "colors", "triangles", "texture"):
+            va, vb = getattr(sa, f), getattr(sb, f)
+            assert (va is None) == (vb is None), f
+            if va is not None:
+                np.testing.assert_allclose(vb, va, atol=1e-6, err_msg=f)
+
+
+def test_simple_skin_base64_and_scenes():
+    a = bones.load(data_file("gltf", "SimpleSkin.gltf"))
+    assert a.format == "gltf"
+    assert a.skeleton.n_bones == 3
+    skin = a.skins[0]
+    assert skin.n_vertices == 10 and skin.triangles.shape == (8, 3)
+    assert a.extras["gltf"].scenes[0][1] == ("node0",)
+    assert a.skeleton.names[a.skeleton.parents[2]] == "node1"
+
+
+def test_morph_weights_are_read_and_kept(tmp_path):
+    import json
+
+    from tests.gltf_reference import Reference
+    src = data_file("gltf", "SimpleSkin.gltf")
+    doc = json.loads(src.read_text())
+    prim = doc["meshes"][0]["primitives"][0]
+    prim["targets"] = [{"POSITION": prim["attributes"]["POSITION"]}]
+    doc["meshes"][0]["weights"] = [0.25]
+    doc["meshes"][0]["name"] = "blob"
+    doc["animations"][0]["channels"].append({"sampler": 1, "target": {"node": 0,
+                                                                       "path": "weights"}})
+    doc["animations"][0]["samplers"].append({"input": doc["animations"][0]["samplers"][0][
+        "input"], "output": doc["animations"][0]["samplers"][0]["input"],
+        "interpolation": "LINEAR"})
+    p = tmp_path / "morph.gltf"
+    p.write_text(json.dumps(doc))
+    a = bones.load(p)
+    np.testing.assert_array_equal(a.extras["gltf"].morph_weights["blob"], [0.25])
+    times, values, interp = a.extras["gltf"].morph_animations["animation0"]["node0"]
+    assert interp == "LINEAR" and values.shape == (len(times), 1)
+    notes = bones.save(a, tmp_path / "out.glb")
+    assert any("morph" in n for n in notes)
+    assert Reference(p).g.meshes[0].weights == [0.25]
