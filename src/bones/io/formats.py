@@ -8,7 +8,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bones.errors import FormatError
-from bones.io import bvh_asset, gltf, tutorial_asset
+from bones.io import bvh_asset, gltf, native, tutorial_asset
 from bones.io.asset import Asset
 
 Reader = Callable[[Path, bool], Asset]
@@ -33,6 +33,7 @@ FORMATS: list[Format] = [
            tutorial_asset.write),
     Format("bvh", (".bvh",), bvh_asset.sniff, bvh_asset.read, bvh_asset.write),
     Format("gltf", (".glb", ".gltf"), gltf.sniff, gltf.read, gltf.write),
+    Format("native", (".json", ".bones.json"), native.sniff, native.read, native.write),
 ]
 
 _SNIFF_BYTES = 4096

@@ -90,6 +90,11 @@ def _as_3d(skeleton: Skeleton, pose: Pose) -> tuple[NDArray, NDArray, NDArray]:
     return t, r, s
 
 
+def _extra(extras: Any, key: str) -> Any:
+    """A field of the glTF extras, kept as GltfExtras or (from a native file) as a dict."""
+    return extras.get(key) if isinstance(extras, dict) else getattr(extras, key, None)
+
+
 def _xyzw(q: NDArray) -> NDArray:
     return np.roll(q, -1, axis=-1)
 
@@ -107,12 +112,12 @@ def _nodes(doc: g.GLTF2, asset: Asset) -> None:
             node.scale = [float(v) for v in sc[j]]
         doc.nodes.append(node)
     extras = asset.extras.get("gltf")
-    scenes = getattr(extras, "scenes", None) or []
+    scenes = _extra(extras, "scenes") or []
     names = set(s.names)
     if scenes and all(set(roots) <= names for _, roots in scenes):
         for name, roots in scenes:
             doc.scenes.append(g.Scene(name=name, nodes=[s.index(n) for n in roots]))
-        doc.scene = getattr(extras, "default_scene", None)
+        doc.scene = _extra(extras, "default_scene")
     else:
         doc.scenes.append(g.Scene(nodes=list(s.roots)))
         doc.scene = 0
@@ -281,7 +286,7 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     for clip in asset.clips.values():
         doc.animations.append(_animation(buffers, clip, s, notes))
     extras = asset.extras.get("gltf")
-    if getattr(extras, "morph_weights", None):
+    if _extra(extras, "morph_weights"):
         notes.append("morph targets are not written (their default weights were read)")
     blob = buffers.blob()
     if blob:

@@ -1,0 +1,329 @@
+"""bones' own format: versioned JSON holding everything bones knows, 2D or 3D, losslessly.
+
+The schema is in ``docs/native-format.md``. In short: one JSON object with
+``"format": "bones"`` and ``"version"``; the skeleton stores every array field of
+:class:`bones.Skeleton` (every name of ``_ARRAY_FIELDS``, so fields added there survive
+without a format change), clips store their tracks with each segment's interpolation and
+the Bézier controls and Hermite tangents where used, skins store every array. Arrays are
+``{"dtype", "shape", "data"}`` (JSON numbers, for small finite arrays) or
+``{"dtype", "shape", "base64"}`` (little-endian bytes), so float64 values come back bit for
+bit. A file of a newer version is refused with a clear error; an older one is migrated.
+"""
+
+from __future__ import annotations
+
+import base64
+import binascii
+import dataclasses
+import json
+from collections.abc import Callable
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.anim import Clip, Track
+from bones.errors import FormatError
+from bones.io.asset import Asset
+from bones.io.atomic import write_text_atomic
+from bones.skeleton import skeleton as skeleton_module
+from bones.skeleton.skeleton import Skeleton
+from bones.skin import Skin
+
+FORMAT = "bones"
+VERSION = 2
+#: Arrays up to this many elements, all finite, are written as JSON numbers.
+INLINE_LIMIT = 64
+_DTYPES = {"float64": "<f8", "float32": "<f4", "int64": "<i8", "int32": "<i4",
+           "uint8": "|u1", "bool": "|b1"}
+_SKIN_ARRAYS = ("positions", "bone_ids", "weights", "inverse_bind", "normals", "triangles",
+                "uv", "colors", "texture")
+
+
+def sniff(head: bytes) -> bool:
+    """Whether a file starts like a bones JSON document."""
+    text = head.lstrip()
+    return text.startswith(b"{") and b'"format"' in head and b'"bones"' in head
+
+
+# ------------------------------------------------------------------------------- arrays
+def encode_array(a: Any) -> dict[str, Any]:
+    """An array as JSON: small finite ones as numbers, others as base64 bytes."""
+    arr = np.asarray(a)
+    name = arr.dtype.name
+    if name not in _DTYPES:
+        raise ValueError(f"cannot store arrays of dtype {name}")
+    out: dict[str, Any] = {"dtype": name, "shape": list(arr.shape)}
+    if arr.size <= INLINE_LIMIT and (arr.dtype.kind != "f" or np.all(np.isfinite(arr))):
+        out["data"] = arr.ravel().tolist()
+    else:
+        out["base64"] = base64.b64encode(
+            np.ascontiguousarray(arr, dtype=_DTYPES[name]).tobytes()).decode("ascii")
+    return out
+
+
+class _Decoder:
+    def __init__(self, path: Path) -> None:
+        self.path = path
+
+    def error(self, where: str, message: str) -> FormatError:
+        return FormatError(f"{where}: {message}", self.path)
+
+    def array(self, obj: Any, where: str) -> NDArray:
+        if not isinstance(obj, dict) or obj.get("dtype") not in _DTYPES:
+            raise self.error(where, f"expected an array object with dtype one of "
+                             f"{sorted(_DTYPES)}, got {str(obj)[:80]}")
+        shape = obj.get("shape")
+        if not isinstance(shape, list) or not all(isinstance(n, int) and n >= 0
+                                                  for n in shape):
+            raise self.error(where, f"shape must be a list of sizes, got {shape!r}")
+        dtype = np.dtype(_DTYPES[obj["dtype"]])
+        count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+        if "base64" in obj:
+            try:
+                raw = base64.b64decode(obj["base64"], validate=True)
+            except (binascii.Error, ValueError, TypeError):
+                raise self.error(where, "base64 data does not decode") from None
+            if len(raw) != count * dtype.itemsize:
+                raise self.error(where, f"shape {shape} needs {count * dtype.itemsize} bytes, "
+                                 f"the data has {len(raw)}")
+            return np.frombuffer(raw, dtype=dtype).reshape(shape).astype(dtype.newbyteorder("="))
+        data = obj.get("data")
+        if not isinstance(data, list) or len(data) != count or not all(
+                isinstance(v, (int, float)) for v in data):
+            raise self.error(where, f"data must be {count} numbers for shape {shape}")
+        return np.array(data, dtype=dtype).reshape(shape)
+
+    def field(self, obj: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+        if not isinstance(obj, dict) or key not in obj:
+            raise self.error(where, f"missing {key!r}")
+        value = obj[key]
+        if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+            raise self.error(where, f"{key!r} has the wrong type ({type(value).__name__})")
+        return value
+
+
+# ------------------------------------------------------------------------------- encode
+def _skeleton_json(s: Skeleton) -> dict[str, Any]:
+    return {"dim": s.dim, "names": list(s.names),
+            "arrays": {f: encode_array(getattr(s, f)) for f in skeleton_module._ARRAY_FIELDS}}
+
+
+def _track_json(clip: Clip, i: int, t: Track) -> dict[str, Any]:
+    out: dict[str, Any] = {"bone": clip.skeleton.names[int(clip.bone_ids[i])],
+                           "channel": t.channel, "times": encode_array(t.times),
+                           "values": encode_array(t.values),
+                           "interpolation": list(t.interpolation)}
+    if "bezier" in t.interpolation:
+        out["bezier"] = encode_array(t.bezier)
+    if "hermite" in t.interpolation:
+        out["in_tangents"] = encode_array(t.in_tangents)
+        out["out_tangents"] = encode_array(t.out_tangents)
+    if t.shortest:
+        out["shortest"] = True
+    if t.rotation != "slerp":
+        out["rotation"] = t.rotation
+    return out
+
+
+def _clip_json(clip: Clip) -> dict[str, Any]:
+    return {"name": clip.name, "duration": clip.duration, "wrap": clip.wrap,
+            "events": [{"time": e.time, "name": e.name, "value": e.value}
+                       for e in clip.events],
+            "tracks": [_track_json(clip, i, t) for i, t in enumerate(clip.tracks)]}
+
+
+def _skin_json(skin: Skin) -> dict[str, Any]:
+    out: dict[str, Any] = {"name": skin.name}
+    for f in _SKIN_ARRAYS:
+        value = getattr(skin, f)
+        if value is not None:
+            out[f] = encode_array(value)
+    return out
+
+
+def _jsonable(value: Any) -> Any:
+    """Extras as plain JSON: dataclasses as objects, arrays and tuples as lists."""
+    if dataclasses.is_dataclass(value) and not isinstance(value, type):
+        value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
+    if isinstance(value, dict):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
+    """The JSON document of an asset, and notes on what it could not hold."""
+    notes = []
+    extras = {}
+    for key, value in asset.extras.items():
+        plain = _jsonable(value)
+        try:
+            json.dumps(plain, allow_nan=False)
+            extras[key] = plain
+        except (TypeError, ValueError):
+            notes.append(f"{key}-specific extras could not be stored as JSON; not kept")
+    for clip in asset.clips.values():
+        for e in clip.events:
+            try:
+                json.dumps(e.value)
+            except TypeError as err:
+                raise ValueError(f"clip {clip.name!r} event {e.name!r}: its value cannot be "
+                                 f"stored as JSON ({err})") from None
+    doc = {"format": FORMAT, "version": VERSION, "skeleton": _skeleton_json(asset.skeleton),
+           "clips": [_clip_json(c) for c in asset.clips.values()],
+           "skins": [_skin_json(s) for s in asset.skins], "extras": extras}
+    return doc, notes
+
+
+def write(asset: Asset, path: Path) -> list[str]:
+    doc, notes = document(asset)
+    write_text_atomic(path, json.dumps(doc, indent=1, allow_nan=False) + "\n")
+    return notes
+
+
+# ------------------------------------------------------------------------------- migrate
+def _migrate_1(doc: dict[str, Any]) -> dict[str, Any]:
+    """Version 1 kept arrays as plain nested JSON lists (``null`` for an infinite angle
+    limit) directly in the skeleton, track and skin objects; version 2 wraps them in typed
+    array objects and gathers the skeleton's under ``"arrays"``."""
+    def typed(value: Any, dtype: str) -> dict[str, Any]:
+        arr = np.array(value, dtype=object)
+        if dtype == "float64":
+            arr = np.where(arr == None, np.nan, arr)  # noqa: E711
+        return encode_array(np.array(arr, dtype=dtype))
+
+    s = doc.get("skeleton")
+    if isinstance(s, dict):
+        arrays = {}
+        for f in skeleton_module._ARRAY_FIELDS:
+            if f in s:
+                dtype = {"parents": "int64", "flags": "uint8"}.get(f, "float64")
+                v = typed(s.pop(f), dtype)
+                if f in ("min_angle", "max_angle"):
+                    a = np.asarray(np.array(v.get("data", []), dtype=float))
+                    a[np.isnan(a)] = -np.inf if f == "min_angle" else np.inf
+                    v = encode_array(a.reshape(v["shape"]))
+                arrays[f] = v
+        s["arrays"] = arrays
+    for clip in doc.get("clips") or []:
+        for t in clip.get("tracks") or [] if isinstance(clip, dict) else []:
+            for f in ("times", "values", "bezier", "in_tangents", "out_tangents"):
+                if isinstance(t, dict) and f in t:
+                    t[f] = typed(t[f], "float64")
+    for skin in doc.get("skins") or []:
+        for f in _SKIN_ARRAYS:
+            if isinstance(skin, dict) and skin.get(f) is not None:
+                dtype = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}.get(
+                    f, "float64")
+                skin[f] = typed(skin[f], dtype)
+    doc["version"] = 2
+    return doc
+
+
+MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {1: _migrate_1}
+
+
+# ------------------------------------------------------------------------------- decode
+def _skeleton(d: _Decoder, obj: Any) -> Skeleton:
+    where = "skeleton"
+    dim = d.field(obj, "dim", int, where)
+    names = d.field(obj, "names", list, where)
+    arrays = d.field(obj, "arrays", dict, where)
+    fields = {k: d.array(v, f"skeleton.arrays.{k}") for k, v in arrays.items()}
+    known = set(skeleton_module._ARRAY_FIELDS)
+    unknown = set(fields) - known
+    if unknown:
+        raise d.error(where, f"unknown skeleton array(s) {sorted(unknown)}; this bones knows "
+                      f"{sorted(known)}")
+    if "parents" not in fields:
+        raise d.error(where, "missing arrays.parents")
+    parents = fields.pop("parents")
+    try:
+        return Skeleton(names, parents, dim=dim, **fields)
+    except (ValueError, TypeError) as e:
+        raise d.error(where, str(e)) from None
+
+
+def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
+    where = f"clips[{k}]"
+    name = d.field(obj, "name", str, where)
+    tracks = []
+    for i, t in enumerate(d.field(obj, "tracks", list, where)):
+        tw = f"{where}.tracks[{i}]"
+        kwargs: dict[str, Any] = {}
+        for f in ("bezier", "in_tangents", "out_tangents"):
+            if isinstance(t, dict) and f in t:
+                kwargs[f] = d.array(t[f], f"{tw}.{f}")
+        interp = d.field(t, "interpolation", list, tw)
+        try:
+            tracks.append(Track(d.field(t, "bone", str, tw), d.field(t, "channel", str, tw),
+                                d.array(d.field(t, "times", dict, tw), f"{tw}.times"),
+                                d.array(d.field(t, "values", dict, tw), f"{tw}.values"),
+                                interp if interp else "linear",
+                                shortest=bool(t.get("shortest", False)),
+                                rotation=t.get("rotation", "slerp"), **kwargs))
+        except (ValueError, TypeError) as e:
+            raise d.error(tw, str(e)) from None
+    events = [(d.field(e, "time", (int, float), f"{where}.events[{j}]"),
+               d.field(e, "name", str, f"{where}.events[{j}]"), e.get("value"))
+              for j, e in enumerate(obj.get("events") or [])]
+    try:
+        return Clip(name, skeleton, tracks, duration=d.field(obj, "duration", (int, float),
+                                                             where),
+                    events=events, wrap=obj.get("wrap", "clamp"))
+    except (ValueError, TypeError) as e:
+        raise d.error(where, str(e)) from None
+
+
+def _skin(d: _Decoder, obj: Any, k: int) -> Skin:
+    where = f"skins[{k}]"
+    if not isinstance(obj, dict):
+        raise d.error(where, "expected an object")
+    arrays = {f: d.array(obj[f], f"{where}.{f}") for f in _SKIN_ARRAYS if obj.get(f) is not None}
+    missing = [f for f in _SKIN_ARRAYS[:4] if f not in arrays]
+    if missing:
+        raise d.error(where, f"missing {missing[0]!r}")
+    try:
+        return Skin(arrays.pop("positions"), arrays.pop("bone_ids"), arrays.pop("weights"),
+                    arrays.pop("inverse_bind"), name=str(obj.get("name", "")), **arrays)
+    except (ValueError, TypeError) as e:
+        raise d.error(where, str(e)) from None
+
+
+def read(path: Path, strict: bool) -> Asset:
+    """A bones JSON file as an Asset (migrating an older version)."""
+    d = _Decoder(path)
+    try:
+        doc = json.loads(path.read_bytes().decode("utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
+        raise FormatError(f"not bones JSON ({e})"[:200], path) from None
+    if not isinstance(doc, dict) or doc.get("format") != FORMAT:
+        raise FormatError(f"not a bones file: expected \"format\": \"{FORMAT}\"", path)
+    version = doc.get("version")
+    if not isinstance(version, int) or isinstance(version, bool) or version < 1:
+        raise FormatError(f"version must be an integer >= 1, got {version!r}", path)
+    if version > VERSION:
+        raise FormatError(f"written by a newer bones (format version {version}); this one "
+                          f"reads versions up to {VERSION}: upgrade bones to read it", path)
+    while version < VERSION:
+        doc = MIGRATIONS[version](doc)
+        version = doc["version"]
+    skeleton = _skeleton(d, doc.get("skeleton"))
+    clips: dict[str, Clip] = {}
+    for k, c in enumerate(doc.get("clips") or []):
+        clip = _clip(d, c, k, skeleton)
+        if clip.name in clips:
+            raise d.error(f"clips[{k}]", f"a second clip named {clip.name!r}")
+        clips[clip.name] = clip
+    skins = [_skin(d, s, k) for k, s in enumerate(doc.get("skins") or [])]
+    extras = doc.get("extras") or {}
+    if not isinstance(extras, dict):
+        raise d.error("extras", "expected an object")
+    return Asset(skeleton, clips, skins, source=str(path), format="native", extras=extras)
