@@ -99,7 +99,7 @@ class _Decoder:
         if not isinstance(obj, dict) or key not in obj:
             raise self.error(where, f"missing {key!r}")
         value = obj[key]
-        if not isinstance(value, kind) or isinstance(value, bool) and kind is not bool:
+        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
             raise self.error(where, f"{key!r} has the wrong type ({type(value).__name__})")
         return value
 
