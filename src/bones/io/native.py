@@ -189,45 +189,45 @@ def write(asset: Asset, path: Path) -> list[str]:
 
 
 # ------------------------------------------------------------------------------- migrate
-def _migrate_1(doc: dict[str, Any]) -> dict[str, Any]:
-    """Version 1 kept arrays as plain nested JSON lists (``null`` for an infinite angle
-    limit) directly in the skeleton, track and skin objects; version 2 wraps them in typed
-    array objects and gathers the skeleton's under ``"arrays"``."""
-    def typed(value: Any, dtype: str) -> dict[str, Any]:
+def _typed(d: _Decoder, value: Any, dtype: str, where: str, null: float = np.nan
+           ) -> dict[str, Any]:
+    """A version 1 plain JSON list as a version 2 array object (``null`` -> `null`)."""
+    try:
         arr = np.array(value, dtype=object)
-        if dtype == "float64":
-            arr = np.where(arr == None, np.nan, arr)  # noqa: E711
+        arr = np.where(np.equal(arr, None), null, arr)
         return encode_array(np.array(arr, dtype=dtype))
+    except (TypeError, ValueError):
+        raise d.error(where, f"expected a list of numbers of dtype {dtype}") from None
 
+
+def _migrate_1(doc: dict[str, Any], d: _Decoder) -> dict[str, Any]:
+    """Version 1 kept arrays as plain nested JSON lists (``null`` for an unlimited angle)
+    directly in the skeleton, track and skin objects; version 2 wraps them in typed array
+    objects and gathers the skeleton's under ``"arrays"``."""
     s = doc.get("skeleton")
     if isinstance(s, dict):
-        arrays = {}
-        for f in skeleton_module._ARRAY_FIELDS:
-            if f in s:
-                dtype = {"parents": "int64", "flags": "uint8"}.get(f, "float64")
-                v = typed(s.pop(f), dtype)
-                if f in ("min_angle", "max_angle"):
-                    a = np.asarray(np.array(v.get("data", []), dtype=float))
-                    a[np.isnan(a)] = -np.inf if f == "min_angle" else np.inf
-                    v = encode_array(a.reshape(v["shape"]))
-                arrays[f] = v
-        s["arrays"] = arrays
-    for clip in doc.get("clips") or []:
-        for t in clip.get("tracks") or [] if isinstance(clip, dict) else []:
+        dtypes = {"parents": "int64", "flags": "uint8"}
+        nulls = {"min_angle": -np.inf, "max_angle": np.inf}
+        s["arrays"] = {f: _typed(d, s.pop(f), dtypes.get(f, "float64"), f"skeleton.{f}",
+                                 nulls.get(f, np.nan))
+                       for f in skeleton_module._ARRAY_FIELDS if f in s}
+    for k, clip in enumerate(doc.get("clips") or []):
+        tracks = clip.get("tracks") if isinstance(clip, dict) else None
+        for i, t in enumerate(tracks if isinstance(tracks, list) else []):
             for f in ("times", "values", "bezier", "in_tangents", "out_tangents"):
                 if isinstance(t, dict) and f in t:
-                    t[f] = typed(t[f], "float64")
-    for skin in doc.get("skins") or []:
+                    t[f] = _typed(d, t[f], "float64", f"clips[{k}].tracks[{i}].{f}")
+    int_fields = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}
+    for k, skin in enumerate(doc.get("skins") or []):
         for f in _SKIN_ARRAYS:
             if isinstance(skin, dict) and skin.get(f) is not None:
-                dtype = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}.get(
-                    f, "float64")
-                skin[f] = typed(skin[f], dtype)
+                skin[f] = _typed(d, skin[f], int_fields.get(f, "float64"), f"skins[{k}].{f}")
     doc["version"] = 2
     return doc
 
 
-MIGRATIONS: dict[int, Callable[[dict[str, Any]], dict[str, Any]]] = {1: _migrate_1}
+#: version -> the function that turns a document of that version into the next one.
+MIGRATIONS: dict[int, Callable[[dict[str, Any], _Decoder], dict[str, Any]]] = {1: _migrate_1}
 
 
 # ------------------------------------------------------------------------------- decode
@@ -313,7 +313,7 @@ def read(path: Path, strict: bool) -> Asset:
         raise FormatError(f"written by a newer bones (format version {version}); this one "
                           f"reads versions up to {VERSION}: upgrade bones to read it", path)
     while version < VERSION:
-        doc = MIGRATIONS[version](doc)
+        doc = MIGRATIONS[version](doc, d)
         version = doc["version"]
     skeleton = _skeleton(d, doc.get("skeleton"))
     clips: dict[str, Clip] = {}

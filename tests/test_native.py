@@ -1,0 +1,201 @@
+"""The native bones JSON format: lossless round trips, every curve, versions, bad input."""
+
+from __future__ import annotations
+
+import contextlib
+import json
+import warnings
+
+import numpy as np
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+from tests.conftest import data_file
+
+import bones
+from bones.anim import Clip, Track
+from bones.io import native
+from bones.skeleton import skeleton as skeleton_module
+
+REAL = [("gltf", "Fox.glb"), ("gltf", "InterpolationTest.glb"), ("gltf", "SimpleSkin.gltf"),
+        ("gltf", "CesiumMan.glb"), ("bvh", "test_mocapbank.bvh"), ("gpwiki", "humanSkel.txt")]
+
+
+def _two_d_asset():
+    b = bones.SkeletonBuilder(dim=2)
+    b.add_bone("Root", translation=[1.0, 2.0], rotation=0.3, length=2.0, flags=3)
+    b.add_bone("Arm", "Root", translation=[0.5, 0.0], rotation=-0.2, length=1.5,
+               min_angle=-1.0, max_angle=0.75)
+    skel = b.build()
+    t = [0.0, 0.5, 1.0, 2.0]
+    tracks = [
+        Track("Arm", "angle", t, [0.0, 1.0, -0.5, 3.0],
+              ["bezier", "sine_in_out", "expo_in"], bezier=[[0.1, 0.2, 0.3, 1.2]] * 3,
+              shortest=True),
+        Track("Root", "translation", t, np.arange(8.0).reshape(4, 2), ["step", "smooth",
+                                                                         "expo_out"]),
+        Track("Root", "length", t[:2], [2.0, 3.0], "sine_out"),
+        Track("Arm", "scale", t, np.ones((4, 2)) + 0.1, ["hermite", "linear", "sine_in"],
+              in_tangents=np.full((4, 2), 0.5), out_tangents=np.full((4, 2), -0.25)),
+    ]
+    clip = Clip("wave", skel, tracks, duration=2.5, events=[(0.5, "hit", {"power": 2})],
+                wrap="loop")
+    skin = bones.Skin(np.array([[0.0, 0.0], [1.0, 0.0], [0.0, 1.0]]),
+                      [[0, 1], [1, -1], [0, -1]], [[0.5, 0.5], [1.0, 0.0], [1.0, 0.0]],
+                      np.linalg.inv(bones.fk(skel, skel.rest_pose())),
+                      triangles=[[0, 1, 2]], uv=[[0, 0], [1, 0], [0, 1]],
+                      colors=[[1, 0, 0, 1]] * 3,
+                      texture=np.arange(2 * 3 * 4, dtype=np.uint8).reshape(2, 3, 4),
+                      name="patch")
+    return bones.Asset(skel, {"wave": clip}, [skin])
+
+
+def _assert_same(a, b):
+    assert b.skeleton == a.skeleton
+    assert list(b.clips) == list(a.clips)
+    for name, ca in a.clips.items():
+        cb = b.clips[name]
+        assert (cb.duration, cb.wrap, cb.events) == (ca.duration, ca.wrap, ca.events)
+        for ta, tb in zip(ca.tracks, cb.tracks, strict=True):
+            assert (tb.channel, tb.interpolation, tb.shortest, tb.rotation) == (
+                ta.channel, ta.interpolation, ta.shortest, ta.rotation)
+            for f in ("times", "values", "bezier", "in_tangents", "out_tangents"):
+                np.testing.assert_array_equal(getattr(tb, f), getattr(ta, f))
+        t = np.linspace(0, ca.duration, 17)
+        pa, pb = ca.sample(t), cb.sample(t)
+        for f in ("translation", "rotation", "scale", "length"):
+            np.testing.assert_array_equal(getattr(pb, f), getattr(pa, f))
+    assert len(b.skins) == len(a.skins)
+    for sa, sb in zip(a.skins, b.skins, strict=True):
+        assert sb.name == sa.name
+        for f in native._SKIN_ARRAYS:
+            va, vb = getattr(sa, f), getattr(sb, f)
+            assert (va is None) == (vb is None)
+            if va is not None:
+                assert vb.dtype == va.dtype
+                np.testing.assert_array_equal(vb, va)
+
+
+def test_2d_asset_with_every_interpolation_round_trips_bit_for_bit(tmp_path):
+    a = _two_d_asset()
+    p = tmp_path / "a.json"
+    assert bones.save(a, p) == []
+    b = bones.load(p)
+    assert b.format == "native"
+    _assert_same(a, b)
+    assert np.isinf(b.skeleton.min_angle[0]) and b.skeleton.max_angle[1] == 0.75
+
+
+@pytest.mark.parametrize(("folder", "name"), REAL)
+def test_real_files_round_trip(folder, name, tmp_path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        a = bones.load(data_file(folder, name))
+    p = tmp_path / "x.json"
+    assert bones.save(a, p) == []
+    b = bones.load(p)
+    _assert_same(a, b)
+    p2 = tmp_path / "y.json"
+    bones.save(b, p2)
+    assert p2.read_text() == p.read_text()
+
+
+def test_every_skeleton_array_field_is_stored(tmp_path):
+    a = _two_d_asset()
+    doc, _ = native.document(a)
+    assert set(doc["skeleton"]["arrays"]) == set(skeleton_module._ARRAY_FIELDS)
+
+
+def test_a_field_added_to_the_skeleton_survives(tmp_path, monkeypatch):
+    """A new Skeleton array field is stored through _ARRAY_FIELDS, with no format change."""
+    a = _two_d_asset()
+    doc, _ = native.document(a)
+    monkeypatch.setattr(skeleton_module, "_ARRAY_FIELDS",
+                        (*skeleton_module._ARRAY_FIELDS, "rest_scale_copy"))
+    monkeypatch.setattr(bones.Skeleton, "rest_scale_copy", property(lambda s: s.rest_scale),
+                        raising=False)
+    doc2, _ = native.document(a)
+    assert doc2["skeleton"]["arrays"]["rest_scale_copy"] == doc["skeleton"]["arrays"][
+        "rest_scale"]
+
+
+def test_a_newer_version_is_refused_clearly(tmp_path):
+    p = tmp_path / "new.json"
+    bones.save(_two_d_asset(), p)
+    doc = json.loads(p.read_text())
+    doc["version"] = native.VERSION + 1
+    p.write_text(json.dumps(doc))
+    with pytest.raises(bones.FormatError, match=r"newer bones.*version 3.*up to 2"):
+        bones.load(p)
+
+
+def test_version_1_is_migrated(tmp_path):
+    v1 = {"format": "bones", "version": 1,
+          "skeleton": {"dim": 2, "names": ["a", "b"], "parents": [-1, 0],
+                       "rest_translation": [[0, 0], [1, 0]], "rest_rotation": [0, 0.5],
+                       "rest_scale": [[1, 1], [1, 1]], "rest_length": [1, 2],
+                       "flags": [0, 0], "min_angle": [None, -1], "max_angle": [None, 1]},
+          "clips": [{"name": "c", "duration": 1.0, "tracks": [
+              {"bone": "b", "channel": "angle", "times": [0, 1], "values": [[0], [1]],
+               "interpolation": ["linear"]}]}],
+          "skins": []}
+    p = tmp_path / "old.json"
+    p.write_text(json.dumps(v1))
+    a = bones.load(p)
+    assert a.skeleton.names == ("a", "b")
+    assert a.skeleton.min_angle[0] == -np.inf and a.skeleton.max_angle[1] == 1.0
+    assert a.clips["c"].sample(0.5).rotation[1] == pytest.approx(0.5)
+
+
+@pytest.mark.parametrize(("mutate", "match"), [
+    (lambda d: d.update(format="other"), "not a bones file"),
+    (lambda d: d.update(version="2"), "version must be an integer"),
+    (lambda d: d["skeleton"].pop("names"), "skeleton: missing 'names'"),
+    (lambda d: d["skeleton"]["arrays"].update(extra={"dtype": "float64", "shape": [2],
+                                                     "data": [1, 2]}), "unknown skeleton"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(shape=[5]),
+     "skeleton.arrays.rest_length: data must be 5"),
+    (lambda d: d["skeleton"]["arrays"]["parents"].update(data=[0, 0]), "parent"),
+    (lambda d: d["clips"][0]["tracks"][0].update(bone="nobody"), r"clips\[0\].*nobody"),
+    (lambda d: d["clips"][0]["tracks"][0]["times"].update(data=[0, 2, 1, 3]),
+     r"clips\[0\]\.tracks\[0\].*time"),
+    (lambda d: d["skins"][0]["weights"].update(base64="AAAA"), r"skins\[0\]\.weights.*bytes"),
+    (lambda d: d["skins"][0].pop("inverse_bind"), "missing 'inverse_bind'"),
+])
+def test_bad_input_names_the_place(tmp_path, mutate, match):
+    p = tmp_path / "bad.json"
+    bones.save(_two_d_asset(), p)
+    doc = json.loads(p.read_text())
+    mutate(doc)
+    p.write_text(json.dumps(doc))
+    with pytest.raises(bones.FormatError, match=match) as e:
+        bones.load(p)
+    assert e.value.path == str(p)
+
+
+def test_not_json(tmp_path):
+    p = tmp_path / "x.json"
+    p.write_text('{"format": "bones", "version": 2, ')
+    with pytest.raises(bones.FormatError, match="not bones JSON"):
+        bones.load(p)
+
+
+@pytest.fixture(scope="module")
+def good_text(tmp_path_factory):
+    p = tmp_path_factory.mktemp("n") / "a.json"
+    bones.save(_two_d_asset(), p)
+    return p.read_text()
+
+
+@settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow,
+                                                  HealthCheck.function_scoped_fixture])
+@given(st.data())
+def test_fuzz_mutations(good_text, tmp_path, data):
+    text = list(good_text)
+    for _ in range(data.draw(st.integers(1, 4))):
+        i = data.draw(st.integers(0, len(text) - 1))
+        text[i] = data.draw(st.sampled_from(list('0123456789-.,:{}[]"eanu ')))
+    p = tmp_path / "f.json"
+    p.write_text("".join(text))
+    with contextlib.suppress(bones.FormatError):
+        bones.load(p)
