@@ -6,11 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from bones.cli import demo, dump, info, pose
+from bones.cli import convert, demo, dump, info, pose
 from bones.errors import FormatError
 
 #: Modules that each add one sub-command with ``register(subparsers)``.
-COMMANDS = [info, dump, pose, demo]
+COMMANDS = [info, dump, pose, demo, convert]
 
 
 class UsageError(Exception):

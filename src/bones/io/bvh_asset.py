@@ -59,14 +59,17 @@ def read(path: Path, strict: bool) -> Asset:
 
 # ------------------------------------------------------------------------------- writing
 def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str]]:
+    """The frame time: the file's, else the key spacing of the clip (keys read from float32
+    files are on their grid to 1e-3 of a frame), else 1/30 s."""
     if known:
         return known, []
     times = [t.times for t in clip.tracks if t.key_count > 1] if clip else []
     if not times:
         return 1.0 / 30.0, []
-    step = min(float(np.min(np.diff(t))) for t in times)
-    step = max(step, 1e-3)
-    off_grid = any(np.any(np.abs(t / step - np.round(t / step)) > 1e-6) for t in times)
+    step = max(min(float(np.min(np.diff(t))) for t in times), 1e-4)
+    end = max(float(t[-1]) for t in times)
+    step = end / max(round(end / step), 1)
+    off_grid = any(np.any(np.abs(t / step - np.round(t / step)) > 1e-3) for t in times)
     notes = [f"clip {clip.name!r}: keys are not evenly spaced; sampled every {step:.6g} s"] \
         if off_grid else []
     return step, notes
@@ -100,9 +103,15 @@ def _folded(skeleton: Skeleton, pose: Pose) -> tuple[Skeleton, Pose]:
 
 
 def _bvh_extras(asset: Asset) -> dict[str, Any]:
+    """The asset's BVH extras if they fit its skeleton (a missing entry is a leaf without
+    channels: JSON writers drop empty lists), else {}."""
     extras = asset.extras.get("bvh") or {}
     channels = extras.get("channels") or {}
-    return extras if set(channels) == set(asset.skeleton.names) else {}
+    s = asset.skeleton
+    missing = set(s.names) - set(channels)
+    if not channels or set(channels) - set(s.names) or any(s.children(n) for n in missing):
+        return {}
+    return {**extras, "channels": {n: tuple(channels.get(n, ())) for n in s.names}}
 
 
 def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
@@ -120,7 +129,7 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
-        count = int(np.floor(clip.duration / frame_time + 1e-6)) + 1
+        count = int(np.floor(clip.duration / frame_time + 1e-3)) + 1
         pose = clip.sample(np.arange(count) * frame_time)
     if np.any(s.rest_length) or np.any(pose.length):
         notes.append("BVH joints have no length: bone lengths were folded into the "

@@ -21,6 +21,8 @@ here, following the specification:
   rotation / scale channels with STEP, LINEAR (slerp for rotations) or CUBICSPLINE (cubic
   Hermite with the file's tangents, scaled by the segment duration), clamped outside the
   key range.
+- What bones wrote under the document's ``extras.bones`` (other formats' extras, such as
+  BVH channel orders) comes back into ``asset.extras``.
 """
 
 from __future__ import annotations
@@ -557,8 +559,22 @@ def read(path: Path, strict: bool) -> Asset:
     r.scenes(skeleton, bone_of)
     skins = r.skins(skeleton, bone_of)
     clips = r.clips(skeleton, bone_of)
+    extras: dict[str, Any] = {"gltf": r.extras}
+    carried = r.gltf.extras.fields().get("bones") if isinstance(r.gltf.extras, JsonView) \
+        else None
+    if isinstance(carried, JsonView):
+        extras.update({k: _plain(v) for k, v in carried.fields().items() if k != "gltf"})
     return Asset(skeleton, clips, skins, warnings=list(r.diag.messages), source=str(path),
-                 format="gltf", extras={"gltf": r.extras})
+                 format="gltf", extras=extras)
+
+
+def _plain(v: Any) -> Any:
+    """JSON views back to plain dicts and lists."""
+    if isinstance(v, JsonView):
+        return {k: _plain(x) for k, x in v.fields().items()}
+    if isinstance(v, list):
+        return [_plain(x) for x in v]
+    return v
 
 
 def rotation_wxyz(xyzw: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -27,11 +27,15 @@ from numpy.typing import NDArray
 from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.atomic import write_bytes_atomic, write_text_atomic
+from bones.io.native import jsonable
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
 RESAMPLE_FPS = 30.0
+#: The key of the document's ``extras`` under which other formats' extras travel (e.g.
+#: BVH channel orders, so BVH -> glTF -> BVH keeps them).
+EXTRAS_KEY = "bones"
 _EXACT = {"step": "STEP", "linear": "LINEAR", "hermite": "CUBICSPLINE"}
 _PATH = {"rotation": "rotation", "translation": "translation", "scale": "scale"}
 
@@ -285,6 +289,9 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     _skins(doc, buffers, asset)
     for clip in asset.clips.values():
         doc.animations.append(_animation(buffers, clip, s, notes))
+    kept = {k: jsonable(v) for k, v in asset.extras.items() if k != "gltf"}
+    if kept:
+        doc.extras = {EXTRAS_KEY: kept}
     extras = asset.extras.get("gltf")
     if _extra(extras, "morph_weights"):
         notes.append("morph targets are not written (their default weights were read)")

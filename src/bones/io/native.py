@@ -143,14 +143,14 @@ def _skin_json(skin: Skin) -> dict[str, Any]:
     return out
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
     """Extras as plain JSON: dataclasses as objects, arrays and tuples as lists."""
     if dataclasses.is_dataclass(value) and not isinstance(value, type):
         value = {f.name: getattr(value, f.name) for f in dataclasses.fields(value)}
     if isinstance(value, dict):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
         return value.tolist()
     if isinstance(value, np.generic):
@@ -163,7 +163,7 @@ def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
     notes = []
     extras = {}
     for key, value in asset.extras.items():
-        plain = _jsonable(value)
+        plain = jsonable(value)
         try:
             json.dumps(plain, allow_nan=False)
             extras[key] = plain

@@ -1,0 +1,114 @@
+"""Conversions between formats, and `bones convert` / `info` / `pose --json` on every format."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import numpy as np
+import pytest
+from tests.conftest import data_file
+
+import bones
+from bones.cli.app import main
+
+BVH = ["01_01.bvh", "Boxing_Toes.bvh", "test_freebvh.bvh", "test_mocapbank.bvh"]
+EVERY = [("bvh", f) for f in BVH] + [("gltf", f) for f in (
+    "RiggedSimple.glb", "RiggedFigure.glb", "CesiumMan.glb", "Fox.glb", "SimpleSkin.gltf",
+    "RecursiveSkeletons.glb", "InterpolationTest.glb")] + [("gpwiki", "humanSkel.txt")]
+
+
+def _load(path):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        return bones.load(path)
+
+
+@pytest.mark.parametrize("name", BVH)
+def test_bvh_to_gltf_to_bvh_keeps_world_positions(name, tmp_path):
+    a = _load(data_file("bvh", name))
+    assert bones.save(a, tmp_path / "x.glb") == []
+    g = bones.load(tmp_path / "x.glb")
+    assert bones.save(g, tmp_path / "y.bvh") == []
+    b = bones.load(tmp_path / "y.bvh")
+    assert b.skeleton.names == a.skeleton.names
+    assert b.extras["bvh"]["channels"] == a.extras["bvh"]["channels"]
+    (clip_a,), (clip_b,) = a.clips.values(), b.clips.values()
+    dt = a.extras["bvh"]["frame_time"]
+    frames = round(clip_a.duration / dt) + 1
+    assert round(clip_b.duration / dt) + 1 == frames
+    t = np.arange(frames) * dt
+    wa = bones.heads(bones.fk(a.skeleton, clip_a.sample(t)))
+    wb = bones.heads(bones.fk(b.skeleton, clip_b.sample(t)))
+    # glTF stores float32: positions and key times carry float32 rounding (about 1e-7 of
+    # the figure's size per value), so the bound is relative to the figure's extent.
+    extent = np.abs(wa).max()
+    assert np.abs(wa - wb).max() <= 1e-5 * extent
+
+
+def test_bvh_to_native_to_bvh_is_exact(tmp_path):
+    a = _load(data_file("bvh", "01_01.bvh"))
+    bones.save(a, tmp_path / "x.json")
+    bones.save(bones.load(tmp_path / "x.json"), tmp_path / "y.bvh")
+    b = bones.load(tmp_path / "y.bvh")
+    t = np.arange(0, a.clips["01_01"].duration, 0.1)
+    np.testing.assert_allclose(bones.fk(b.skeleton, b.clips["y"].sample(t)),
+                               bones.fk(a.skeleton, a.clips["01_01"].sample(t)), atol=1e-6)
+
+
+@pytest.mark.parametrize("target", ["x.json", "x.glb", "x.gltf"])
+def test_tutorial_text_converts_keeping_heads(target, tmp_path):
+    a = bones.load(data_file("gpwiki", "humanSkel.txt"))
+    notes = bones.save(a, tmp_path / target)
+    b = bones.load(tmp_path / target)
+    ha = bones.heads(bones.fk(a.skeleton, a.skeleton.rest_pose()))
+    hb = bones.heads(bones.fk(b.skeleton, b.skeleton.rest_pose()))
+    if target.endswith(".json"):
+        assert notes == [] and b.skeleton == a.skeleton
+    else:
+        assert any("z = 0" in n for n in notes) and any("length" in n for n in notes)
+        ha = np.concatenate([ha, np.zeros((len(ha), 1))], axis=1)
+    np.testing.assert_allclose(hb, ha, atol=1e-5)
+
+
+def test_convert_command_says_what_is_lost(tmp_path, capsys):
+    out = tmp_path / "fox.bvh"
+    assert main(["convert", str(data_file("gltf", "Fox.glb")), str(out)]) == 0
+    cap = capsys.readouterr()
+    assert "one motion" in cap.err and "'Walk'" in cap.err and "no meshes" in cap.err
+    assert "wrote" in cap.out and "25 bones" in cap.out
+    assert bones.load(out).skeleton.n_bones == 25
+
+
+def test_convert_command_refuses_what_makes_no_sense(tmp_path, capsys):
+    assert main(["convert", str(data_file("gpwiki", "humanSkel.txt")),
+                 str(tmp_path / "h.bvh")]) == 2
+    assert "BVH holds 3D skeletons" in capsys.readouterr().err
+    assert not (tmp_path / "h.bvh").exists()
+    assert main(["convert", str(data_file("gltf", "Fox.glb")), str(tmp_path / "f.txt")]) == 2
+    assert "2D" in capsys.readouterr().err
+
+
+def test_load_picks_the_format_by_content_where_the_suffix_lies(tmp_path):
+    src = data_file("bvh", "test_freebvh.bvh")
+    fake = tmp_path / "really_bvh.glb"
+    fake.write_bytes(src.read_bytes())
+    assert bones.load(fake).format == "bvh"
+    glb = tmp_path / "really_glb.json"
+    glb.write_bytes(data_file("gltf", "RiggedSimple.glb").read_bytes())
+    assert bones.load(glb).format == "gltf"
+
+
+@pytest.mark.parametrize(("folder", "name"), EVERY)
+def test_info_and_pose_json_work_on_every_format(folder, name, capsys):
+    path = str(data_file(folder, name))
+    assert main(["info", path]) == 0
+    text = capsys.readouterr().out
+    asset = _load(path)
+    assert f"bones: {asset.skeleton.n_bones}" in text
+    assert f"clips: {len(asset.clips)}" in text and f"skins: {len(asset.skins)}" in text
+    args = ["pose", path, "--json"] + (["--time", "0.5"] if asset.clips else [])
+    assert main(args) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["dim"] == asset.skeleton.dim and len(doc["bones"]) == asset.skeleton.n_bones
+    assert all(np.all(np.isfinite(b["head"])) for b in doc["bones"])
