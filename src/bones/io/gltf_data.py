@@ -131,10 +131,10 @@ class BinaryData:
         i = self.index(i, self.gltf.accessors, "accessor", where)
         a = self.gltf.accessors[i]
         here = f"accessor {i} ({where})"
-        if a.type not in types:
+        if not isinstance(a.type, str) or a.type not in types:
             raise self.error(f"{here}: type must be {' or '.join(types)}, got {a.type!r}")
-        if a.componentType not in COMPONENTS or (components and a.componentType
-                                                 not in components):
+        if not is_int(a.componentType) or a.componentType not in COMPONENTS or (
+                components and a.componentType not in components):
             allowed = components or tuple(COMPONENTS)
             raise self.error(f"{here}: componentType must be one of {list(allowed)}, got "
                              f"{a.componentType!r}")
@@ -186,7 +186,7 @@ class BinaryData:
         if idx_info is None or val_info is None:
             raise self.error(f"{here}: sparse needs indices and values")
         comp = idx_info.componentType
-        if comp not in (5121, 5123, 5125):
+        if not is_int(comp) or comp not in (5121, 5123, 5125):
             raise self.error(f"{here}: sparse indices componentType must be unsigned, got "
                              f"{comp!r}")
         idx = self._packed(idx_info.bufferView, idx_info.byteOffset, n, np.dtype(

@@ -147,7 +147,51 @@ def load_container(path: Path, data: bytes) -> tuple[JsonView, bytes | None]:
         if items is not None and (not isinstance(items, list)
                                   or not all(isinstance(x, JsonView) for x in items)):
             raise FormatError(f"{name} must be a list of objects", path)
+    _check_nesting(gltf, path)
     return gltf, blob
+
+
+#: (top-level list, field, "object" | "objects" | "list") of the nested values bones reads.
+_NESTED = (("nodes", "children", "list"), ("nodes", "weights", "list"),
+           ("scenes", "nodes", "list"), ("skins", "joints", "list"),
+           ("meshes", "primitives", "objects"), ("meshes", "weights", "list"),
+           ("animations", "samplers", "objects"), ("animations", "channels", "objects"),
+           ("materials", "pbrMetallicRoughness", "object"), ("accessors", "sparse", "object"))
+_DEEPER = (("primitives", "attributes", "object"), ("primitives", "targets", "list"),
+           ("channels", "target", "object"), ("pbrMetallicRoughness", "baseColorTexture",
+                                              "object"),
+           ("sparse", "indices", "object"), ("sparse", "values", "object"))
+
+
+def _kind_ok(value: Any, kind: str) -> bool:
+    if value is None:
+        return True
+    if kind == "object":
+        return isinstance(value, JsonView)
+    if kind == "objects":
+        return isinstance(value, list) and all(isinstance(v, JsonView) for v in value)
+    return isinstance(value, list)
+
+
+def _check_nesting(gltf: JsonView, path: Path) -> None:
+    """Objects where objects belong and lists where lists do, before anything reads them."""
+    children: dict[str, list[tuple[str, Any]]] = {}
+    for top, key, kind in _NESTED:
+        for i, item in enumerate(getattr(gltf, top) or []):
+            value = getattr(item, key)
+            if not _kind_ok(value, kind):
+                what = {"object": "an object", "objects": "a list of objects",
+                        "list": "a list"}[kind]
+                raise FormatError(f"{top[:-1]} {i}: {key} must be {what}", path)
+            if value is not None:
+                children.setdefault(key, []).extend(
+                    (f"{top[:-1]} {i} {key}", v) for v in (value if isinstance(value, list)
+                                                          else [value]))
+    for parent, key, kind in _DEEPER:
+        for where, item in children.get(parent, []):
+            if isinstance(item, JsonView) and not _kind_ok(getattr(item, key), kind):
+                raise FormatError(f"{where}: {key} must be an {kind}" if kind == "object"
+                                  else f"{where}: {key} must be a list", path)
 
 
 class _Reader:
@@ -202,9 +246,8 @@ class _Reader:
     def _vector(self, value: Any, size: int, default: list[float], what: str) -> NDArray:
         if value is None:
             return np.array(default, dtype=np.float64)
-        arr = np.asarray(value, dtype=object)
-        if arr.shape != (size,) or not all(isinstance(v, (int, float))
-                                           and not isinstance(v, bool) for v in value):
+        if not isinstance(value, list) or len(value) != size or not all(
+                isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
             raise self.error(f"{what} must be {size} numbers, got {value!r}"[:200])
         out = np.array(value, dtype=np.float64)
         if not np.all(np.isfinite(out)):
@@ -472,7 +515,7 @@ class _Reader:
         s = self.data.index(s, anim.samplers, "sampler", f"animation {a} channel")
         sampler = anim.samplers[s]
         interp = sampler.interpolation or "LINEAR"
-        if interp not in _INTERPOLATION:
+        if not isinstance(interp, str) or interp not in _INTERPOLATION:
             raise self.error(f"{where}: interpolation must be STEP, LINEAR or CUBICSPLINE, "
                              f"got {interp!r}")
         times = self.data.accessor(sampler.input, f"{where} input", types=("SCALAR",),
@@ -554,6 +597,14 @@ class _Reader:
 
 def read(path: Path, strict: bool) -> Asset:
     """A glTF 2.0 file (.gltf or .glb) as an Asset; see the module docstring."""
+    try:
+        return _read(path, strict)
+    except (TypeError, AttributeError, OverflowError) as e:
+        # A value of a type the checks above did not foresee: still the file's fault.
+        raise FormatError(f"malformed glTF ({type(e).__name__}: {e})"[:300], path) from None
+
+
+def _read(path: Path, strict: bool) -> Asset:
     r = _Reader(path, strict)
     skeleton, bone_of = r.skeleton()
     r.scenes(skeleton, bone_of)
