@@ -202,6 +202,10 @@ def test_truncated_glb(tmp_path):
 
 
 # ------------------------------------------------------------------------------- fuzzing
+FUZZ = settings(max_examples=40, suppress_health_check=[HealthCheck.too_slow,
+                                                      HealthCheck.function_scoped_fixture])
+
+
 def _fuzz(path):
     """Read without the reader's last-resort net for unforeseen value types, so the checks
     themselves are what the fuzzing exercises."""
@@ -211,8 +215,7 @@ def _fuzz(path):
             gltf_read._read(path, False)
 
 
-@settings(max_examples=40, suppress_health_check=[HealthCheck.too_slow,
-                                                  HealthCheck.function_scoped_fixture])
+@FUZZ
 @given(st.data())
 def test_fuzz_json_mutations(tmp_path, data):
     text = list(data_file("gltf", "SimpleSkin.gltf").read_text())
@@ -224,8 +227,7 @@ def test_fuzz_json_mutations(tmp_path, data):
     _fuzz(p)
 
 
-@settings(max_examples=40, suppress_health_check=[HealthCheck.too_slow,
-                                                  HealthCheck.function_scoped_fixture])
+@FUZZ
 @given(st.data())
 def test_fuzz_structure_mutations(tmp_path, data):
     """Values swapped for others of any JSON type, anywhere in the document."""
@@ -256,8 +258,7 @@ def test_fuzz_structure_mutations(tmp_path, data):
     _fuzz(_write(tmp_path, doc, "s.gltf"))
 
 
-@settings(max_examples=40, suppress_health_check=[HealthCheck.too_slow,
-                                                  HealthCheck.function_scoped_fixture])
+@FUZZ
 @given(st.data())
 def test_fuzz_glb_byte_mutations(tmp_path, data):
     buf = bytearray(data_file("gltf", "RiggedSimple.glb").read_bytes())
