@@ -112,3 +112,31 @@ def test_info_and_pose_json_work_on_every_format(folder, name, capsys):
     doc = json.loads(capsys.readouterr().out)
     assert doc["dim"] == asset.skeleton.dim and len(doc["bones"]) == asset.skeleton.n_bones
     assert all(np.all(np.isfinite(b["head"])) for b in doc["bones"])
+
+
+def test_2d_clip_to_gltf_is_sampled_and_keeps_heads(tmp_path):
+    from bones.anim import Clip, Track
+
+    skel = bones.load(data_file("gpwiki", "humanSkel.txt")).skeleton
+    arm = skel.names[2]
+    clip = Clip("wave", skel, [Track(arm, "angle", [0.0, 1.0], [0.0, 1.2], "sine_in_out"),
+                               Track(skel.names[0], "length", [0.0, 1.0], [30.0, 40.0])])
+    notes = bones.save(bones.Asset(skel, {"wave": clip}), tmp_path / "h.glb")
+    assert any("sampled at 30" in n for n in notes)
+    b = bones.load(tmp_path / "h.glb")
+    t = np.arange(31) / 30.0
+    ha = bones.heads(bones.fk(skel, clip.sample(t)))
+    hb = bones.heads(bones.fk(b.skeleton, b.clips["wave"].sample(t)))
+    np.testing.assert_allclose(hb[..., :2], ha, atol=1e-4)
+    np.testing.assert_allclose(hb[..., 2], 0.0, atol=1e-6)
+
+
+def test_bvh_joint_without_position_channels_moving_is_noted(tmp_path):
+    from bones.anim import Clip, Track
+
+    a = bones.load(data_file("bvh", "test_freebvh.bvh"))
+    joint = a.skeleton.names[3]
+    a.clips = {"m": Clip("m", a.skeleton, [Track(joint, "translation", [0, 1],
+                                                 [[0, 0, 0], [1, 2, 3]])])}
+    notes = bones.save(a, tmp_path / "m.bvh")
+    assert any(joint in n and "position channels" in n for n in notes)

@@ -144,6 +144,13 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if extras:
         channels = tuple(tuple(extras["channels"][n]) for n in s.names)
         names = tuple(extras.get("file_names", {}).get(n) or n for n in s.names)
+        fixed = np.array([not any(c.lower().endswith("position") for c in ch)
+                          for ch in channels])
+        moved = np.any(np.abs(pose.translation - s.rest_translation) > 1e-9, axis=(0, 2))
+        if np.any(fixed & moved):
+            notes.append("joints without position channels cannot move: the translation "
+                         "of " + ", ".join(s.names[j] for j in np.flatnonzero(fixed & moved))
+                         + " was not written")
     else:
         channels = _default_channels(s, pose)
         names = s.names
