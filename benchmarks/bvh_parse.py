@@ -2,9 +2,10 @@
 
 Each reader gets the same files in one run; the figure is the file size over the best of
 several wall-clock times. For bones, "parse" is the document (hierarchy + the MOTION block
-as a (frames, channels) array) and "load" is `bones.load` with the clip built (one
-quaternion/vector track per animated joint). NumPy's loadtxt of the bare MOTION block is the
-yardstick. Run: ``PYTHONPATH=src python benchmarks/bvh_parse.py [FILES...]``.
+as a (frames, channels) array), "clip build only" turns a parsed document into a Clip (one
+quaternion/vector track per animated joint), and "load" is `bones.load`, both together.
+NumPy's loadtxt of the bare MOTION block is the yardstick.
+Run: ``PYTHONPATH=src python benchmarks/bvh_parse.py [FILES...]``.
 """
 
 from __future__ import annotations
@@ -17,7 +18,7 @@ from pathlib import Path
 import numpy as np
 
 import bones
-from bones.io import bvh
+from bones.io import bvh, bvh_asset
 
 from common import DATA, best_time
 
@@ -38,8 +39,10 @@ def _readers(path: Path) -> dict:
         m = bvh20tab.Bvh(text)
         return [[float(v) for v in f] for f in m.frames]
 
+    doc = bvh.parse(data, path)
     return {
         "bones parse": lambda: bvh.parse(data, path),
+        "bones clip build only": lambda: bvh_asset.document_clip(doc, "clip"),
         "bones load (with clip)": lambda: bones.load(path),
         "numpy loadtxt (MOTION only)": lambda: np.loadtxt(io.StringIO(block)),
         "ikpy": lambda: IKPY_BVH.parse_bvh(str(path)),
@@ -64,10 +67,9 @@ def main(files: list[str]) -> None:
             totals[name] = totals.get(name, 0.0) + t
             print(f"  {name:<28} {mb / t:8.1f} MB/s   {t * 1e3:9.1f} ms")
     base = totals["bones load (with clip)"]
-    print(f"\nall files ({size / 1e6:.2f} MB)")
+    print(f"\nall files ({size / 1e6:.2f} MB); ratio = that reader's time / bones load's")
     for name, t in totals.items():
-        print(f"  {name:<28} {size / 1e6 / t:8.1f} MB/s   bones load is {t / base:6.1f}x "
-              "as fast")
+        print(f"  {name:<28} {size / 1e6 / t:8.1f} MB/s   ratio {t / base:6.2f}")
 
 
 if __name__ == "__main__":

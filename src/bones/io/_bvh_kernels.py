@@ -3,10 +3,10 @@
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def channels_to_trs(values, pos_cols, rot_cols, rot_axes, translation, rotation):
     """Fill translation (F, J, 3) and rotation (F, J, 4) from raw values (F, C).
 
@@ -18,7 +18,7 @@ def channels_to_trs(values, pos_cols, rot_cols, rot_axes, translation, rotation)
     frames = values.shape[0]
     joints = pos_cols.shape[0]
     half = np.pi / 360.0
-    for f in prange(frames):
+    for f in range(frames):
         for j in range(joints):
             for a in range(3):
                 c = pos_cols[j, a]
