@@ -7,10 +7,12 @@ import sys
 from collections.abc import Sequence
 
 from bones.cli import demo, dump, info, pose
+from bones.cli import skin as skin_command
 from bones.errors import FormatError
 
 #: Modules that each add one sub-command with ``register(subparsers)``.
 COMMANDS = [info, dump, pose, demo]
+COMMANDS.append(skin_command)
 
 
 class UsageError(Exception):

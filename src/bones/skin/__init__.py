@@ -1,5 +1,7 @@
 """Skinning: rigid polygons per bone, joint fill, and weighted meshes (LBS and DQS)."""
 
+from bones.skin.joints import JointFill, fill_joints, joint_layout
+from bones.skin.rigid import BonePolygon, RigidSkin, bone_quad, gen_quads
 from bones.skin.skin import Skin
 from bones.skin.weights import (
     normalize_weights,
@@ -9,5 +11,6 @@ from bones.skin.weights import (
     unnormalized_vertices,
 )
 
-__all__ = ["Skin", "normalize_weights", "pad_influences", "prune_influences",
-           "sort_influences", "unnormalized_vertices"]
+__all__ = ["BonePolygon", "JointFill", "RigidSkin", "Skin", "bone_quad", "fill_joints",
+           "gen_quads", "joint_layout", "normalize_weights", "pad_influences",
+           "prune_influences", "sort_influences", "unnormalized_vertices"]

@@ -379,7 +379,7 @@ def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
         return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
     if out is None:
         out = np.empty((len(mats), len(points), 3), dtype=dt)
-    _kernels.lbs(mats, ids, w, points, out)
+    _kernels.lbs(mats.reshape(len(mats), -1), ids, w, points, out)
     return out
 
 
@@ -397,6 +397,7 @@ def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
                              points).astype(dt, copy=False)
     if out is None:
         out = np.empty((len(real), len(points), 3), dtype=dt)
-    _kernels.dqs(real, dual, stretch, not rigid, ids, w, points, out)
+    flat = [a.reshape(len(a), -1) for a in (real, dual, stretch)]
+    _kernels.dqs(*flat, not rigid, ids, w, points, out)
     return out
 
