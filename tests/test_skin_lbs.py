@@ -103,7 +103,7 @@ def test_a_skin_at_the_rest_pose_reproduces_the_bind_mesh():
 
 
 def test_deform_is_batched_over_characters_and_times():
-    sk, skin, world = _random_3d(np.random.default_rng(3))
+    _, skin, world = _random_3d(np.random.default_rng(3))
     assert world.shape[:2] == (2, 3)
     for method in ("lbs", "dqs"):
         batched = skin.deform(world, method)

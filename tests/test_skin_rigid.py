@@ -84,7 +84,7 @@ def test_rigid_polygon_bad_input():
         BonePolygon(1, np.zeros((4, 2)), colors=np.zeros((3, 3)))
     with pytest.raises(ValueError, match="bone 0: polygon vertex 2 is not finite"):
         BonePolygon(0, [[0, 0], [1, 1], [np.nan, 0]])
-    quad = BonePolygon(0, np.eye(4, 2) + [0, 1])
+    quad = BonePolygon(0, np.eye(4, 2) + np.array([0.0, 1.0]))
     with pytest.raises(ValueError, match="bone 'upper' has two polygons"):
         RigidSkin(sk, (quad, quad))
     with pytest.raises(KeyError, match="no bone with id 5"):
