@@ -14,6 +14,23 @@ from numba import njit, prange
 
 #: Vertices per parallel task.
 BLOCK = 4096
+#: Influences per vertex come in groups of this many (padded), unrolled in the LBS kernel.
+GROUP = 4
+
+
+@njit(cache=True, inline="always")
+def _task_range(task, n_blocks, n_vertices):
+    """Task -> (matrix set, first vertex, end vertex) of its block."""
+    start = (task % n_blocks) * BLOCK
+    return task // n_blocks, start, min(start + BLOCK, n_vertices)
+
+
+@njit(cache=True, inline="always")
+def _blend(m, b, w, px, py, pz, x, y, z):
+    """(x, y, z) plus w times the 3×4 matrix at m[b:b + 12] applied to (px, py, pz)."""
+    return (x + w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3]),
+            y + w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7]),
+            z + w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11]))
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -21,16 +38,13 @@ def lbs(mats, ids, weights, points, out):
     """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
 
     mats (N, J·12): each bone's affine rows [L | t] (3×4, row-major) one after another;
-    ids (V, K) int32; weights (V, K); points (V, 3); out (N, V, 3). With t = 0 this blends
-    vectors (normals) instead of points.
+    ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points (V, 3);
+    out (N, V, 3). With t = 0 this blends vectors (normals) instead of points.
     """
-    n_sets = mats.shape[0]
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(n_sets * n_blocks):
-        n = task // n_blocks
-        start = (task % n_blocks) * BLOCK
-        stop = min(start + BLOCK, n_vertices)
+    for task in prange(mats.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
         m = mats[n]
         o = out[n]
         for v in range(start, stop):
@@ -40,12 +54,11 @@ def lbs(mats, ids, weights, points, out):
             x = px * 0
             y = x
             z = x
-            for k in range(n_k):
-                b = ids[v, k] * 12
-                w = weights[v, k]
-                x += w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3])
-                y += w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7])
-                z += w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11])
+            for k in range(0, n_k, GROUP):
+                x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 2] * 12, weights[v, k + 2], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 3] * 12, weights[v, k + 3], px, py, pz, x, y, z)
             o[v, 0] = x
             o[v, 1] = y
             o[v, 2] = z
@@ -57,18 +70,15 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
 
     real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
     stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
-    use_stretch; ids (V, K) int32 with each vertex's heaviest influence first (the sign
+    use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
     pivot); weights (V, K); points (V, 3); out (N, V, 3). A quaternion whose dot product with
     the pivot's is negative is negated before blending, so the blend takes the short way
     round. With dual = 0 this turns vectors (normals) by the blended rotation.
     """
-    n_sets = real.shape[0]
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(n_sets * n_blocks):
-        n = task // n_blocks
-        start = (task % n_blocks) * BLOCK
-        stop = min(start + BLOCK, n_vertices)
+    for task in prange(real.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
         qr = real[n]
         qd = dual[n]
         st = stretch[n]

@@ -347,19 +347,27 @@ def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
 
 
 def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> tuple[NDArray, NDArray, NDArray]:
-    """Influences heaviest first with padding as (bone 0, weight 0), int32 ids, and the
-    points (or normals) as (V, 3), in the kernel dtype; kept on the skin once made."""
+    """Influences heaviest first, padded with (bone 0, weight 0) to a multiple of
+    _kernels.GROUP, unsigned ids, and the points (or normals) as (V, 3), in the kernel dtype;
+    kept on the skin once made."""
     cache = skin.__dict__.setdefault("_kernel_cache", {})
     key = (dt, normals)
     if key not in cache:
         ids, w = wt.sort_influences(skin.bone_ids, skin.weights)
-        w = np.ascontiguousarray(np.where(ids < 0, 0.0, w), dtype=dt)
-        ids = np.where(ids < 0, 0, ids).astype(np.int32)
+        pad = ((0, 0), (0, -skin.n_influences % _kernels.GROUP))
+        ids = np.pad(np.where(ids < 0, 0, ids), pad).astype(_id_dtype(skin.n_bones))
+        w = np.ascontiguousarray(np.pad(w, pad), dtype=dt)     # padding weighs 0 already
         src = skin.normals if normals else skin.positions
         points = np.zeros((skin.n_vertices, 3), dtype=dt)
         points[:, : src.shape[1]] = src
         cache[key] = (ids, w, points)
     return cache[key]
+
+
+def _id_dtype(n_bones: int) -> type:
+    """The narrowest unsigned type for bone ids: fewer bytes to read per vertex, and no
+    negative-index checks in the kernels."""
+    return np.uint8 if n_bones <= 256 else np.uint16 if n_bones <= 65536 else np.uint32
 
 
 def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
