@@ -73,3 +73,24 @@ def test_a_small_twist_is_almost_the_same_under_both_methods():
     skin, world = _twisted_cylinder(np.deg2rad(5.0))
     diff = np.abs(skin.deform(world, "dqs") - skin.deform(world, "lbs")).max()
     assert diff < 2e-3
+
+
+def test_dual_quaternions_of_rigid_and_stretched_matrices():
+    from bones.skin.dualquat import dual_quaternions
+
+    rng = np.random.default_rng(8)
+    q = quaternion.normalize(rng.normal(size=(500, 4)))
+    q[:4] = [[1, 0, 0, 0], [0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1]]   # every Shepperd branch
+    m = np.tile(np.eye(4), (500, 1, 1))
+    m[:, :3, :3] = quaternion.to_matrix(q)
+    m[:, :3, 3] = rng.normal(size=(500, 3))
+    real, dual, stretch = dual_quaternions(m)
+    assert stretch is None
+    np.testing.assert_allclose(real, quaternion.from_matrix(m[:, :3, :3]), atol=1e-12)
+    # the dual part gives back the translation: t = 2 dual ⊗ conj(real)
+    t = 2 * quaternion.multiply(dual, quaternion.conjugate(real))
+    np.testing.assert_allclose(t[:, 1:], m[:, :3, 3], atol=1e-12)
+    np.testing.assert_allclose(t[:, 0], 0, atol=1e-12)
+    m[:, :3, :3] *= np.array([1.0, 2.0, 0.5])
+    real2, _, stretch = dual_quaternions(m)
+    np.testing.assert_allclose(m[:, :3, :3], quaternion.to_matrix(real2) @ stretch, atol=1e-12)

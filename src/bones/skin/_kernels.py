@@ -145,3 +145,42 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
             o[v, 0] = px + ex + ex
             o[v, 1] = py + ey + ey
             o[v, 2] = pz + ez + ez
+
+
+@njit(cache=True)
+def rigid_dual_quaternions(rotation, translation, real, dual):
+    """Unit dual quaternions of rigid motions x -> R x + t.
+
+    rotation (M, 3, 3) rotation matrices; translation (M, 3); writes real (M, 4) = the unit
+    quaternion (w, x, y, z) of R with w >= 0 (Shepperd's method, stable for every rotation)
+    and dual (M, 4) = ½ (0, t) ⊗ real.
+    """
+    for i in range(rotation.shape[0]):
+        r = rotation[i]
+        trace = r[0, 0] + r[1, 1] + r[2, 2]
+        if trace > 0:
+            s = 2.0 * np.sqrt(trace + 1.0)
+            w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (
+                r[1, 0] - r[0, 1]) / s
+        elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+            w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (
+                r[0, 2] + r[2, 0]) / s
+        elif r[1, 1] > r[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+            w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (
+                r[1, 2] + r[2, 1]) / s
+        else:
+            s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+            w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (
+                r[1, 2] + r[2, 1]) / s, 0.25 * s
+        norm = np.sqrt(w * w + x * x + y * y + z * z)
+        if w < 0:
+            norm = -norm
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        tx, ty, tz = translation[i, 0], translation[i, 1], translation[i, 2]
+        real[i, 0], real[i, 1], real[i, 2], real[i, 3] = w, x, y, z
+        dual[i, 0] = -0.5 * (tx * x + ty * y + tz * z)
+        dual[i, 1] = 0.5 * (tx * w + ty * z - tz * y)
+        dual[i, 2] = 0.5 * (ty * w + tz * x - tx * z)
+        dual[i, 3] = 0.5 * (tz * w + tx * y - ty * x)

@@ -12,7 +12,11 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.math import quaternion
+from bones.skin import _kernels
+
+#: Linear parts whose columns are orthonormal to this tolerance count as rotations (a
+#: float32 rotation matrix is orthonormal to about 1e-7).
+RIGID_TOLERANCE = 1e-6
 
 
 def polar(linear: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
@@ -27,24 +31,34 @@ def polar(linear: NDArray[np.float64]) -> tuple[NDArray[np.float64], NDArray[np.
     return r, np.swapaxes(r, -1, -2) @ linear
 
 
+def is_rotation(linear: NDArray[np.float64], tolerance: float = RIGID_TOLERANCE) -> bool:
+    """Whether every 3×3 linear part (..., 3, 3) is a rotation within `tolerance`."""
+    gram = np.swapaxes(linear, -1, -2) @ linear
+    return bool(np.all(np.abs(gram - np.eye(3)) <= tolerance)
+                and np.all(np.linalg.det(linear) > 0))
+
+
 def dual_quaternions(matrices: NDArray[np.float64]
-                     ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+                     ) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                NDArray[np.float64] | None]:
     """Rigid parts and stretch of 3D homogeneous matrices (..., 4, 4).
 
     Returns (real, dual, stretch): real (..., 4) unit quaternions (w, x, y, z) of R, dual
-    (..., 4) = ½ (0, t) ⊗ real, stretch (..., 3, 3) = P, so that M v = R (P v) + t.
+    (..., 4) = ½ (0, t) ⊗ real, and stretch (..., 3, 3) = P so that M v = R (P v) + t, or
+    None when every linear part already is a rotation (P = I).
     """
-    rotation, stretch = polar(matrices[..., :3, :3])
-    real = quaternion.from_matrix(rotation)
-    t = matrices[..., :3, 3]
-    pure = np.concatenate([np.zeros((*t.shape[:-1], 1)), t], axis=-1)
-    dual = 0.5 * quaternion.multiply(pure, real)
+    lin = matrices[..., :3, :3]
+    if is_rotation(lin):
+        rotation, stretch = lin, None
+    else:
+        rotation, stretch = polar(lin)
+    batch = matrices.shape[:-2]
+    real = np.empty((*batch, 4))
+    dual = np.empty((*batch, 4))
+    _kernels.rigid_dual_quaternions(np.ascontiguousarray(rotation).reshape(-1, 3, 3),
+                                    np.ascontiguousarray(matrices[..., :3, 3]).reshape(-1, 3),
+                                    real.reshape(-1, 4), dual.reshape(-1, 4))
     return real, dual, stretch
-
-
-def is_rigid(stretch: NDArray[np.float64], tolerance: float = 1e-9) -> bool:
-    """Whether every stretch (..., 3, 3) is the identity within `tolerance`."""
-    return bool(np.all(np.abs(stretch - np.eye(3)) <= tolerance))
 
 
 def embed_2d(matrices: NDArray[np.float64]) -> NDArray[np.float64]:

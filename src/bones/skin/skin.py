@@ -2,21 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from bones.pose.fk import fk
 from bones.skin import _kernels, reference
 from bones.skin import weights as wt
-from bones.skin.dualquat import dual_quaternions, embed_2d, is_rigid
+from bones.skin.dualquat import dual_quaternions, embed_2d
 
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
 
 METHODS = ("lbs", "dqs")
 BACKENDS = ("numba", "numpy")
+#: Below this many vertex influences (poses × vertices × influences) a kernel runs on one
+#: thread: waking the others costs more than it saves, above all on a busy machine.
+PARALLEL_WORK = 1 << 16
 
 
 def _array(a: ArrayLike, dtype: Any, name: str) -> NDArray:
@@ -321,10 +327,11 @@ class Skin:
         ids, w, points = _kernel_inputs(self, dt, normals)
         direct = out is not None and self.dim == 3 and backend == "numba"
         result = out.reshape(n, self.n_vertices, 3) if direct else None
-        if method == "lbs":
-            result = _lbs(flat, ids, w, points, dt, backend, normals, result)
-        else:
-            result = _dqs(flat, ids, w, points, dt, backend, normals, result)
+        with _threads_for(n * ids.size):
+            if method == "lbs":
+                result = _lbs(flat, ids, w, points, dt, backend, normals, result)
+            else:
+                result = _dqs(flat, ids, w, points, dt, backend, normals, result)
         if normals:
             length = np.linalg.norm(result, axis=-1, keepdims=True)
             result /= np.where(length > 0, length, 1).astype(dt)
@@ -335,6 +342,20 @@ class Skin:
             return np.ascontiguousarray(final)
         out[...] = final
         return out
+
+
+@contextmanager
+def _threads_for(work: int) -> Iterator[None]:
+    """Run the enclosed kernels on one thread when `work` is below PARALLEL_WORK."""
+    if work >= PARALLEL_WORK:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
 
 
 def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
@@ -394,7 +415,9 @@ def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
 def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
          backend: str, normals: bool, out: NDArray | None) -> NDArray:
     real, dual, stretch = dual_quaternions(flat)
-    rigid = is_rigid(stretch, 1e-9)
+    rigid = stretch is None
+    if rigid:
+        stretch = np.zeros((*real.shape[:-1], 3, 3))      # not read by the kernel
     if normals:
         dual = np.zeros_like(dual)
         if not rigid:
