@@ -14,6 +14,7 @@ import pytest
 
 import bones
 from bones.io.formats import FORMATS
+
 from conftest import data_file
 
 _COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
@@ -224,3 +225,24 @@ def test_dual_quaternion_skinning_of_the_fox_stays_near_linear_blend():
     # the two methods agree on rigidly bound vertices and differ a little where bones blend
     assert np.median(np.linalg.norm(dqs - lbs, axis=-1)) < 1e-3 * size
     assert np.linalg.norm(dqs - lbs, axis=-1).max() < 0.1 * size
+
+
+@pytest.mark.parametrize("method", ["lbs", "dqs"])
+def test_bones_skin_command_on_the_fox(tmp_path, capsys, method):
+    from bones.cli import main
+
+    _gltf_reader()
+    path = data_file("gltf", "Fox.glb")
+    gl = Gltf(path)
+    out = tmp_path / "fox.npy"
+    assert main(["skin", str(path), "--clip", "Walk", "--time", "0.37", "--method", method,
+                 "-o", str(out)]) == 0
+    assert "clip 'Walk' at 0.37 s" in capsys.readouterr().out
+    got = np.load(out)
+    want = gl.reference_vertices(1, 0.37)
+    if method == "lbs":
+        np.testing.assert_allclose(got, want, atol=1e-5, rtol=0)
+    else:
+        assert np.median(np.linalg.norm(got - want, axis=1)) < 1e-3 * np.ptp(want, axis=0).max()
+    assert main(["skin", str(path), "--mesh", "7", "-o", str(out)]) == 2
+    assert "no skin '7'" in capsys.readouterr().err

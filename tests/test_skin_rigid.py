@@ -7,6 +7,7 @@ import pytest
 
 import bones
 from bones.skin import BonePolygon, RigidSkin, fill_joints, gen_quads
+
 from conftest import data_file
 
 

@@ -10,6 +10,7 @@ from hypothesis import strategies as st
 import bones
 from bones.cli import main
 from bones.io import tutorial
+
 from conftest import data_file
 
 # the seed's example mesh, for its humanoid (weights as written: they sum to 1.5 and 2.5)
