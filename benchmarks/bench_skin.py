@@ -12,8 +12,8 @@ V vertices (100,000 by default), 4 influences each, 64 bones, float32, positions
   one skinned vertex moves (position 12, ids 4 as uint8, weights 16, result 12) it is the
   most vertices per second any kernel could stream from DRAM.
 
-Every peer is timed in interleaved rounds and the best round is kept, which is fairest on a
-shared machine. Then the same for a 1,000,000-vertex mesh (DRAM-resident).
+Every peer (the copy too) is timed in interleaved rounds and the best call is kept, which is
+fairest on a shared machine. Then the same for a 1,000,000-vertex mesh (DRAM-resident).
 
     python benchmarks/bench_skin.py [--vertices 100000] [--rounds 7] [--threads 2]
 """
@@ -22,26 +22,15 @@ from __future__ import annotations
 
 import argparse
 import os
-import time
 from collections.abc import Callable
 
 import numpy as np
 
+from common import best_time
+
 BONES = 64
 INFLUENCES = 4
 BYTES_PER_VERTEX = 12 + INFLUENCES * 1 + INFLUENCES * 4 + 12
-
-
-def _timer(fn: Callable[[], object], min_time: float = 0.2) -> float:
-    """Seconds per call of fn, from as many calls as fill about min_time."""
-    fn()
-    calls, start = 0, time.perf_counter()
-    while True:
-        fn()
-        calls += 1
-        elapsed = time.perf_counter() - start
-        if elapsed >= min_time:
-            return elapsed / calls
 
 
 def _data(n_vertices: int, seed: int = 0):
@@ -158,7 +147,7 @@ def memory_bound(n_bytes: int = 256 * 2**20) -> float:
     """Vertices/s a kernel streaming BYTES_PER_VERTEX from DRAM could reach, from a copy."""
     src = np.ones(n_bytes // 4, dtype=np.float32)
     dst = np.empty_like(src)
-    seconds = min(_timer(lambda: np.copyto(dst, src), 0.3) for _ in range(3))
+    seconds = best_time(lambda: np.copyto(dst, src), repeat=5)
     return 2 * n_bytes / seconds / BYTES_PER_VERTEX
 
 
@@ -179,14 +168,17 @@ def measure(n_vertices: int, rounds: int) -> dict[str, float]:
     """Best vertices/s of every peer over interleaved rounds."""
     contenders = peers(n_vertices)
     best = dict.fromkeys(contenders, 0.0)
+    best["memory bound (copy)"] = 0.0
     for _ in range(rounds):
         for name, fn in contenders.items():
-            best[name] = max(best[name], n_vertices / _timer(fn))
+            best[name] = max(best[name], n_vertices / best_time(fn, repeat=5))
+        best["memory bound (copy)"] = max(best["memory bound (copy)"], memory_bound())
     return best
 
 
-def report(title: str, rates: dict[str, float], bound: float) -> None:
+def report(title: str, rates: dict[str, float]) -> None:
     print(f"\n{title}")
+    bound = rates.pop("memory bound (copy)")
     ours = rates["ours lbs out="]
     print(f"  {'peer':24s} {'M vertices/s':>13s} {'ours / peer':>12s} {'of memory bound':>16s}")
     for name, rate in sorted(rates.items(), key=lambda kv: -kv[1]):
@@ -209,10 +201,8 @@ def main() -> None:
     print(f"skinning: {INFLUENCES} influences, {BONES} bones, float32, positions only; "
           f"{numba.get_num_threads()} threads; os load {os.getloadavg()[0]:.2f}")
     _check(10_000)
-    bound = memory_bound()
-    report(f"V = {args.vertices:,}", measure(args.vertices, args.rounds), bound)
-    report(f"V = {args.large:,} (DRAM-resident)", measure(args.large, max(2, args.rounds // 2)),
-           bound)
+    report(f"V = {args.vertices:,}", measure(args.vertices, args.rounds))
+    report(f"V = {args.large:,} (DRAM-resident)", measure(args.large, max(2, args.rounds // 2)))
 
 
 if __name__ == "__main__":

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bones
 from bones.math import quaternion
@@ -177,3 +179,23 @@ def test_2d_out_and_dqs_of_a_2d_skin():
     assert skin.deform(world, "dqs", out=out) is out
     np.testing.assert_allclose(out, skin.deform(world, "dqs", backend="numpy"), atol=1e-9)
     assert out.shape == (30, 2) and np.all(np.isfinite(out))
+
+
+@given(st.integers(1, 40), st.integers(1, 6), st.integers(1, 9), st.sampled_from([2, 3]),
+       st.integers(1, 3), st.integers(0, 2**31))
+@settings(max_examples=30)
+def test_kernels_match_the_reference_for_any_shape(n_vertices, k, n_bones, dim, batch, seed):
+    rng = np.random.default_rng(seed)
+    ids = rng.integers(-1, n_bones, (n_vertices, k))
+    ids[:, 0] = rng.integers(0, n_bones, n_vertices)
+    w = np.where(ids >= 0, rng.random((n_vertices, k)) + 0.01, 0.0)
+    inverse_bind = np.tile(np.eye(dim + 1), (n_bones, 1, 1))
+    inverse_bind[:, :dim, :dim] += 0.3 * rng.normal(size=(n_bones, dim, dim))
+    skin = bones.Skin(rng.normal(size=(n_vertices, dim)), ids, w, inverse_bind)
+    world = np.tile(np.eye(dim + 1), (batch, n_bones, 1, 1))
+    world[..., :dim, :] += rng.normal(size=(batch, n_bones, dim, dim + 1))
+    for method in ("lbs", "dqs"):
+        fast = skin.deform(world, method)
+        ref = skin.deform(world, method, backend="numpy")
+        assert fast.shape == (batch, n_vertices, dim)
+        np.testing.assert_allclose(fast, ref, atol=1e-9 * max(1.0, np.abs(ref).max()))

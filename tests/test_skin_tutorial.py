@@ -125,3 +125,18 @@ def test_mangled_mesh_files_raise_only_format_errors(noise, cut):
         return
     skin = bones.Skin.from_tutorial_mesh(mesh, sk)
     assert skin.n_vertices == len(mesh.positions)
+
+
+@pytest.mark.parametrize(("row", "message"), [
+    ("0 0 Root -0.5", r":2:10: vertex 0: weight -0.5 for 'Root' must be >= 0"),
+    ("0 0 Root 0.0 One 0", r":2: vertex 0: weights sum to 0"),
+    ("0 0 Root nan", r":2:10: expected vertex 0 weight for 'Root'"),
+    ("0 nan Root 1", r":2:3: expected vertex 0 y"),
+    ("0 0 Root", r":2: vertex 0: expected 'x y BoneName weight"),
+])
+def test_bad_mesh_files_are_format_errors_naming_line_and_vertex(tmp_path, row, message):
+    sk = bones.load(data_file("gpwiki", "snakeSkel.txt")).skeleton
+    path = tmp_path / "m.txt"
+    path.write_text(f"1\n{row}\n")
+    with pytest.raises(bones.FormatError, match=message):
+        bones.Skin.from_tutorial_mesh(tutorial.read_mesh(path, sk), sk)
