@@ -48,12 +48,8 @@ def lbs(mats, ids, weights, points, out):
         m = mats[n]
         o = out[n]
         for v in range(start, stop):
-            px = points[v, 0]
-            py = points[v, 1]
-            pz = points[v, 2]
-            x = px * 0
-            y = x
-            z = x
+            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+            x = y = z = px * 0
             for k in range(0, n_k, GROUP):
                 x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
                 x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
@@ -84,25 +80,10 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
         st = stretch[n]
         o = out[n]
         for v in range(start, stop):
-            px = points[v, 0]
-            py = points[v, 1]
-            pz = points[v, 2]
+            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 4
-            pw = qr[c]
-            pxq = qr[c + 1]
-            pyq = qr[c + 2]
-            pzq = qr[c + 3]
-            rw = px * 0
-            rx = rw
-            ry = rw
-            rz = rw
-            dw = rw
-            dx = rw
-            dy = rw
-            dz = rw
-            sx = rw
-            sy = rw
-            sz = rw
+            pw, pxq, pyq, pzq = qr[c], qr[c + 1], qr[c + 2], qr[c + 3]
+            rw = rx = ry = rz = dw = dx = dy = dz = sx = sy = sz = px * 0
             for k in range(n_k):
                 b = ids[v, k] * 4
                 w = weights[v, k]
