@@ -140,3 +140,25 @@ def test_bad_mesh_files_are_format_errors_naming_line_and_vertex(tmp_path, row, 
     path.write_text(f"1\n{row}\n")
     with pytest.raises(bones.FormatError, match=message):
         bones.Skin.from_tutorial_mesh(tutorial.read_mesh(path, sk), sk)
+
+
+def test_bones_skin_command_samples_the_tutorial_keyframes(tmp_path, capsys):
+    skel = tmp_path / "arm.txt"
+    skel.write_text("# 0.0 0.0 0.0 40.0 1 3 Upper 0 0.0 40.0 1000 1.2 40.0\n"
+                    "## 0.0 0.0 0.0 30.0 0 0 Lower 0 0.0 30.0 1000 -0.8 30.0\n")
+    mesh = tmp_path / "armMesh.txt"
+    mesh.write_text("3\n20.0 3.0 Upper 1.0\n40.0 0.0 Upper 0.5 Lower 0.5\n65.0 -2.0 Lower 1.0\n")
+    out = tmp_path / "arm.npy"
+    assert main(["skin", str(skel), "--mesh-file", str(mesh), "--time", "0.5", "-o",
+                 str(out)]) == 0
+    asset = bones.load(skel)
+    skin = bones.Skin.from_tutorial_mesh(tutorial.read_mesh(mesh, asset.skeleton),
+                                         asset.skeleton)
+    pose = next(iter(asset.clips.values())).sample(0.5)
+    world = bones.fk(asset.skeleton, pose)
+    np.testing.assert_allclose(np.load(out), skin.deform(world), atol=1e-12)
+    # the first vertex rides the upper bone rigidly: turned by its angle at 0.5 s
+    a = pose.rotation[0]
+    np.testing.assert_allclose(np.load(out)[0], [20 * np.cos(a) - 3 * np.sin(a),
+                                                 20 * np.sin(a) + 3 * np.cos(a)], atol=1e-9)
+    assert abs(a) > 0.1
