@@ -151,3 +151,21 @@ def test_joint_fill_needs_2d():
     rigid = RigidSkin(sk, (BonePolygon(0, np.eye(3)), BonePolygon(1, np.eye(3))))
     with pytest.raises(ValueError, match="2D"):
         fill_joints(rigid, bones.fk(sk, sk.rest_pose()))
+
+
+def test_quads_stretch_with_animated_bone_lengths():
+    sk = _elbow(50)
+    rigid = gen_quads(sk, 6.0)
+    pose = sk.rest_pose().broadcast_to((2,)).replace(length=[[50.0, 40.0], [75.0, 20.0]])
+    world = bones.fk(sk, pose)
+    tails = bones.tails(world, pose.length)
+    for placed in (rigid.place(world, pose.length),
+                   fill_joints(rigid, world, lengths=pose.length).points):
+        assert placed.shape[0] == 2
+    upper, fore = rigid.split(rigid.place(world, pose.length))
+    # each quad's far edge sits on its bone's tail in both poses
+    np.testing.assert_allclose(upper[:, 2:].mean(axis=1), tails[:, 0], atol=1e-9)
+    np.testing.assert_allclose(fore[:, 2:].mean(axis=1), tails[:, 1], atol=1e-9)
+    # without lengths the quads keep the size they were drawn at
+    still = rigid.split(rigid.place(world))[0]
+    np.testing.assert_allclose(np.linalg.norm(still[1, 2] - still[1, 1]), 50.0, atol=1e-9)

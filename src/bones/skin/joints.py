@@ -88,15 +88,18 @@ class JointFill:
         return np.concatenate([self.points, self.centers], axis=-2), tris
 
 
-def fill_joints(rigid: RigidSkin, world: ArrayLike, placed: ArrayLike | None = None
-                ) -> JointFill:
+def fill_joints(rigid: RigidSkin, world: ArrayLike, placed: ArrayLike | None = None,
+                lengths: ArrayLike | None = None) -> JointFill:
     """The joint polygons of a 2D rigid skin in the pose(s) of world matrices
     (..., J, 3, 3) from :func:`bones.fk`. placed: the skin's vertices already placed by
-    :meth:`RigidSkin.place` for these matrices, to save placing them again."""
+    :meth:`RigidSkin.place` for these matrices, to save placing them again; lengths: as for
+    :meth:`RigidSkin.place`."""
     if rigid.skeleton.dim != 2:
         raise ValueError("joint fill draws 2D polygons; this skeleton is 3D")
     layout = joint_layout(rigid)
-    pts = np.asarray(rigid.place(world) if placed is None else placed, dtype=np.float64)
+    if placed is None:
+        placed = rigid.place(world, lengths)
+    pts = np.asarray(placed, dtype=np.float64)
     ring = pts[..., layout.vertex_ids, :]
     seg = layout.segment
     counts = np.diff(layout.offsets)

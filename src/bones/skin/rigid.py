@@ -132,9 +132,19 @@ class RigidSkin:
                     np.tile(np.eye(dim + 1), (n_bones, 1, 1)), triangles=self.triangles(),
                     uv=uv, colors=self.colors, name="rigid polygons")
 
-    def place(self, world: ArrayLike, **kwargs) -> NDArray:
+    def place(self, world: ArrayLike, lengths: ArrayLike | None = None, **kwargs) -> NDArray:
         """World positions of every vertex, (..., P, D), for world matrices (..., J, D+1, D+1)
-        from :func:`bones.fk`; keyword arguments go to :meth:`Skin.deform`."""
+        from :func:`bones.fk`; keyword arguments go to :meth:`Skin.deform`.
+
+        lengths: the pose's bone lengths (..., J) (``pose.length``) to stretch each polygon
+        along its bone by length / rest length, for clips that animate lengths; by default
+        polygons keep the size they were drawn at.
+        """
+        if lengths is not None:
+            world = np.array(world, dtype=np.float64)
+            rest = self.skeleton.rest_length
+            ratio = np.asarray(lengths, dtype=np.float64) / np.where(rest > 0, rest, 1.0)
+            world[..., :, 0] *= np.where(rest > 0, ratio, 1.0)[..., None]
         return self.skin.deform(world, **kwargs)
 
     def split(self, placed: NDArray) -> list[NDArray]:
