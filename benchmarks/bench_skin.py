@@ -2,7 +2,8 @@
 
 V vertices (100,000 by default), 4 influences each, 64 bones, float32, positions only:
 
-- ours: ``Skin.deform`` (Numba kernel, the default), allocating and with ``out=``, LBS and DQS;
+- ours: ``Skin.deform`` (Numba kernel, the default), allocating and with ``out=``, LBS and DQS,
+  and LBS on one thread (ozz-animation's SIMD job is single-threaded);
 - naive NumPy: gather every influence's matrix, then einsum (``bones.skin.reference``);
 - PyTorch on the CPU the way smplx does it: dense (V, J) weights times the bone matrices,
   then a batched 4×4 matmul (skipped if torch is missing: ``pip install bones[bench]``);
@@ -63,6 +64,7 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
         "ours lbs": lambda: skin.deform(world),
         "ours lbs out=": lambda: skin.deform(world, out=out),
         "ours dqs out=": lambda: skin.deform(world, "dqs", out=out),
+        "ours lbs out= 1 thread": lambda: _one_thread(lambda: skin.deform(world, out=out)),
         "naive numpy": lambda: reference.lbs(mats, ids32, w, pos32),
     }
     torch_peer = _torch_peer(positions, ids, w, world)
@@ -72,6 +74,17 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
     if panda is not None:
         found["panda3d cpu"] = panda
     return found
+
+
+def _one_thread(fn: Callable[[], object]) -> object:
+    import numba
+
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        return fn()
+    finally:
+        numba.set_num_threads(before)
 
 
 def _torch_peer(positions, ids, w, world):

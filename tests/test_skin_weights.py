@@ -126,3 +126,9 @@ def test_describe_is_one_line():
     assert "\n" not in line
     assert line.startswith("arm: 3 vertices, 1 triangles, 3D, up to 2 influences per vertex")
     assert "3 of 3 bones" in line
+
+
+def test_a_rest_pose_of_zero_scale_cannot_bind():
+    sk = bones.Skeleton(["a", "b"], [-1, 0], dim=3, rest_scale=[[1, 1, 1], [1, 0, 1]])
+    with pytest.raises(ValueError, match="bone 'b': its rest pose has zero scale"):
+        bones.Skin.from_rest(sk, np.zeros((1, 3)), [[0]], [[1.0]])

@@ -227,6 +227,11 @@ class Skin:
         """A skin whose mesh-space positions are laid over the skeleton's rest pose: the
         inverse bind matrices are the inverses of the rest pose's world matrices."""
         world = fk(skeleton, skeleton.rest_pose())
+        dim = skeleton.dim
+        singular = np.flatnonzero(np.abs(np.linalg.det(world[:, :dim, :dim])) < 1e-300)
+        if singular.size:
+            raise ValueError(f"bone {skeleton.names[singular[0]]!r}: its rest pose has zero "
+                             "scale, so no bind matrix can be made from it")
         return cls(positions, bone_ids, weights, np.linalg.inv(world), **kwargs)
 
     @classmethod
