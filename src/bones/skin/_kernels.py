@@ -3,6 +3,8 @@
 Every kernel works in 3D (2D skins are embedded in the z = 0 plane by the caller) and in the
 dtype of its arrays (float32 or float64). Influences are padded: an unused slot has weight 0
 and a valid bone id, so no kernel branches on padding. N is the flattened batch of poses.
+Per-bone data come as flat rows (one row per matrix set) indexed by bone id times a stride:
+this lets the compiler keep the gathers to one multiply-add each.
 """
 
 from __future__ import annotations
@@ -11,101 +13,96 @@ import numpy as np
 from numba import njit, prange
 
 #: Vertices per parallel task.
-BLOCK = 2048
+BLOCK = 4096
+#: Influences per vertex come in groups of this many (padded), unrolled in the LBS kernel.
+GROUP = 4
+
+
+@njit(cache=True, inline="always")
+def _task_range(task, n_blocks, n_vertices):
+    """Task -> (matrix set, first vertex, end vertex) of its block."""
+    start = (task % n_blocks) * BLOCK
+    return task // n_blocks, start, min(start + BLOCK, n_vertices)
+
+
+@njit(cache=True, inline="always")
+def _blend(m, b, w, px, py, pz, x, y, z):
+    """(x, y, z) plus w times the 3×4 matrix at m[b:b + 12] applied to (px, py, pz)."""
+    return (x + w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3]),
+            y + w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7]),
+            z + w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11]))
 
 
 @njit(cache=True, parallel=True, fastmath=True)
 def lbs(mats, ids, weights, points, out):
-    """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · mats[n, ids[v, k]] · points[v].
+    """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
 
-    mats (N, J, 3, 4) affine rows [L | t]; ids (V, K) int32; weights (V, K); points (V, 3);
-    out (N, V, 3). With t = 0 in mats this blends vectors (normals) instead of points.
+    mats (N, J·12): each bone's affine rows [L | t] (3×4, row-major) one after another;
+    ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points (V, 3);
+    out (N, V, 3). With t = 0 this blends vectors (normals) instead of points.
     """
-    n_sets = mats.shape[0]
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(n_sets * n_blocks):
-        n = task // n_blocks
-        start = (task % n_blocks) * BLOCK
-        stop = min(start + BLOCK, n_vertices)
+    for task in prange(mats.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
         m = mats[n]
+        o = out[n]
         for v in range(start, stop):
-            px = points[v, 0]
-            py = points[v, 1]
-            pz = points[v, 2]
-            b = ids[v, 0]
-            w = weights[v, 0]
-            x = w * (m[b, 0, 0] * px + m[b, 0, 1] * py + m[b, 0, 2] * pz + m[b, 0, 3])
-            y = w * (m[b, 1, 0] * px + m[b, 1, 1] * py + m[b, 1, 2] * pz + m[b, 1, 3])
-            z = w * (m[b, 2, 0] * px + m[b, 2, 1] * py + m[b, 2, 2] * pz + m[b, 2, 3])
-            for k in range(1, n_k):
-                b = ids[v, k]
-                w = weights[v, k]
-                x += w * (m[b, 0, 0] * px + m[b, 0, 1] * py + m[b, 0, 2] * pz + m[b, 0, 3])
-                y += w * (m[b, 1, 0] * px + m[b, 1, 1] * py + m[b, 1, 2] * pz + m[b, 1, 3])
-                z += w * (m[b, 2, 0] * px + m[b, 2, 1] * py + m[b, 2, 2] * pz + m[b, 2, 3])
-            out[n, v, 0] = x
-            out[n, v, 1] = y
-            out[n, v, 2] = z
+            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+            x = y = z = px * 0
+            for k in range(0, n_k, GROUP):
+                x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 2] * 12, weights[v, k + 2], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 3] * 12, weights[v, k + 3], px, py, pz, x, y, z)
+            o[v, 0] = x
+            o[v, 1] = y
+            o[v, 2] = z
 
 
 @njit(cache=True, parallel=True, fastmath=True)
 def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
-    real, dual (N, J, 4): unit dual quaternions (w, x, y, z) of each bone's rigid motion;
-    stretch (N, J, 3, 3): each bone's stretch P, blended linearly first when use_stretch;
-    ids (V, K) int32 with each vertex's heaviest influence first (the sign pivot); weights
-    (V, K); points (V, 3); out (N, V, 3). A quaternion whose dot product with the pivot's is
-    negative is negated before blending, so the blend takes the short way round.
-    With dual = 0 this rotates vectors (normals) by the blended rotation.
+    real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
+    stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
+    use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
+    pivot); weights (V, K); points (V, 3); out (N, V, 3). A quaternion whose dot product with
+    the pivot's is negative is negated before blending, so the blend takes the short way
+    round. With dual = 0 this turns vectors (normals) by the blended rotation.
     """
-    n_sets = real.shape[0]
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(n_sets * n_blocks):
-        n = task // n_blocks
-        start = (task % n_blocks) * BLOCK
-        stop = min(start + BLOCK, n_vertices)
+    for task in prange(real.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
         qr = real[n]
         qd = dual[n]
         st = stretch[n]
+        o = out[n]
         for v in range(start, stop):
-            px = points[v, 0]
-            py = points[v, 1]
-            pz = points[v, 2]
-            b0 = ids[v, 0]
-            rw = qr[b0, 0] * 0
-            rx = rw
-            ry = rw
-            rz = rw
-            dw = rw
-            dx = rw
-            dy = rw
-            dz = rw
-            sx = rw
-            sy = rw
-            sz = rw
+            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+            c = ids[v, 0] * 4
+            pw, pxq, pyq, pzq = qr[c], qr[c + 1], qr[c + 2], qr[c + 3]
+            rw = rx = ry = rz = dw = dx = dy = dz = sx = sy = sz = px * 0
             for k in range(n_k):
-                b = ids[v, k]
+                b = ids[v, k] * 4
                 w = weights[v, k]
-                dot = (qr[b, 0] * qr[b0, 0] + qr[b, 1] * qr[b0, 1] + qr[b, 2] * qr[b0, 2]
-                       + qr[b, 3] * qr[b0, 3])
-                if dot < 0:
+                if qr[b] * pw + qr[b + 1] * pxq + qr[b + 2] * pyq + qr[b + 3] * pzq < 0:
                     w = -w
-                rw += w * qr[b, 0]
-                rx += w * qr[b, 1]
-                ry += w * qr[b, 2]
-                rz += w * qr[b, 3]
-                dw += w * qd[b, 0]
-                dx += w * qd[b, 1]
-                dy += w * qd[b, 2]
-                dz += w * qd[b, 3]
+                rw += w * qr[b]
+                rx += w * qr[b + 1]
+                ry += w * qr[b + 2]
+                rz += w * qr[b + 3]
+                dw += w * qd[b]
+                dx += w * qd[b + 1]
+                dy += w * qd[b + 2]
+                dz += w * qd[b + 3]
                 if use_stretch:
                     a = abs(w)
-                    sx += a * (st[b, 0, 0] * px + st[b, 0, 1] * py + st[b, 0, 2] * pz)
-                    sy += a * (st[b, 1, 0] * px + st[b, 1, 1] * py + st[b, 1, 2] * pz)
-                    sz += a * (st[b, 2, 0] * px + st[b, 2, 1] * py + st[b, 2, 2] * pz)
+                    s = ids[v, k] * 9
+                    sx += a * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
+                    sy += a * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
+                    sz += a * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
             if use_stretch:
                 px = sx
                 py = sy
@@ -126,6 +123,45 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
             ex = ry * cz - rz * cy + rw * dx - dw * rx + ry * dz - rz * dy
             ey = rz * cx - rx * cz + rw * dy - dw * ry + rz * dx - rx * dz
             ez = rx * cy - ry * cx + rw * dz - dw * rz + rx * dy - ry * dx
-            out[n, v, 0] = px + ex + ex
-            out[n, v, 1] = py + ey + ey
-            out[n, v, 2] = pz + ez + ez
+            o[v, 0] = px + ex + ex
+            o[v, 1] = py + ey + ey
+            o[v, 2] = pz + ez + ez
+
+
+@njit(cache=True)
+def rigid_dual_quaternions(rotation, translation, real, dual):
+    """Unit dual quaternions of rigid motions x -> R x + t.
+
+    rotation (M, 3, 3) rotation matrices; translation (M, 3); writes real (M, 4) = the unit
+    quaternion (w, x, y, z) of R with w >= 0 (Shepperd's method, stable for every rotation)
+    and dual (M, 4) = ½ (0, t) ⊗ real.
+    """
+    for i in range(rotation.shape[0]):
+        r = rotation[i]
+        trace = r[0, 0] + r[1, 1] + r[2, 2]
+        if trace > 0:
+            s = 2.0 * np.sqrt(trace + 1.0)
+            w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (
+                r[1, 0] - r[0, 1]) / s
+        elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+            w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (
+                r[0, 2] + r[2, 0]) / s
+        elif r[1, 1] > r[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+            w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (
+                r[1, 2] + r[2, 1]) / s
+        else:
+            s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+            w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (
+                r[1, 2] + r[2, 1]) / s, 0.25 * s
+        norm = np.sqrt(w * w + x * x + y * y + z * z)
+        if w < 0:
+            norm = -norm
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        tx, ty, tz = translation[i, 0], translation[i, 1], translation[i, 2]
+        real[i, 0], real[i, 1], real[i, 2], real[i, 3] = w, x, y, z
+        dual[i, 0] = -0.5 * (tx * x + ty * y + tz * z)
+        dual[i, 1] = 0.5 * (tx * w + ty * z - tz * y)
+        dual[i, 2] = 0.5 * (ty * w + tz * x - tx * z)
+        dual[i, 3] = 0.5 * (tz * w + tx * y - ty * x)

@@ -2,21 +2,27 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator
+from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
+import numba
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from bones.pose.fk import fk
 from bones.skin import _kernels, reference
 from bones.skin import weights as wt
-from bones.skin.dualquat import dual_quaternions, embed_2d, is_rigid
+from bones.skin.dualquat import dual_quaternions, embed_2d
 
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
 
 METHODS = ("lbs", "dqs")
 BACKENDS = ("numba", "numpy")
+#: Below this many vertex influences (poses × vertices × influences) a kernel runs on one
+#: thread: waking the others costs more than it saves, above all on a busy machine.
+PARALLEL_WORK = 1 << 16
 
 
 def _array(a: ArrayLike, dtype: Any, name: str) -> NDArray:
@@ -221,6 +227,11 @@ class Skin:
         """A skin whose mesh-space positions are laid over the skeleton's rest pose: the
         inverse bind matrices are the inverses of the rest pose's world matrices."""
         world = fk(skeleton, skeleton.rest_pose())
+        dim = skeleton.dim
+        singular = np.flatnonzero(np.abs(np.linalg.det(world[:, :dim, :dim])) < 1e-300)
+        if singular.size:
+            raise ValueError(f"bone {skeleton.names[singular[0]]!r}: its rest pose has zero "
+                             "scale, so no bind matrix can be made from it")
         return cls(positions, bone_ids, weights, np.linalg.inv(world), **kwargs)
 
     @classmethod
@@ -321,10 +332,11 @@ class Skin:
         ids, w, points = _kernel_inputs(self, dt, normals)
         direct = out is not None and self.dim == 3 and backend == "numba"
         result = out.reshape(n, self.n_vertices, 3) if direct else None
-        if method == "lbs":
-            result = _lbs(flat, ids, w, points, dt, backend, normals, result)
-        else:
-            result = _dqs(flat, ids, w, points, dt, backend, normals, result)
+        with _threads_for(n * ids.size):
+            if method == "lbs":
+                result = _lbs(flat, ids, w, points, dt, backend, normals, result)
+            else:
+                result = _dqs(flat, ids, w, points, dt, backend, normals, result)
         if normals:
             length = np.linalg.norm(result, axis=-1, keepdims=True)
             result /= np.where(length > 0, length, 1).astype(dt)
@@ -337,6 +349,20 @@ class Skin:
         return out
 
 
+@contextmanager
+def _threads_for(work: int) -> Iterator[None]:
+    """Run the enclosed kernels on one thread when `work` is below PARALLEL_WORK."""
+    if work >= PARALLEL_WORK:
+        yield
+        return
+    before = numba.get_num_threads()
+    numba.set_num_threads(1)
+    try:
+        yield
+    finally:
+        numba.set_num_threads(before)
+
+
 def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
     if dtype is None:
         dtype = np.float32 if np.asarray(world).dtype == np.float32 else np.float64
@@ -347,19 +373,27 @@ def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
 
 
 def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> tuple[NDArray, NDArray, NDArray]:
-    """Influences heaviest first with padding as (bone 0, weight 0), int32 ids, and the
-    points (or normals) as (V, 3), in the kernel dtype; kept on the skin once made."""
+    """Influences heaviest first, padded with (bone 0, weight 0) to a multiple of
+    _kernels.GROUP, unsigned ids, and the points (or normals) as (V, 3), in the kernel dtype;
+    kept on the skin once made."""
     cache = skin.__dict__.setdefault("_kernel_cache", {})
     key = (dt, normals)
     if key not in cache:
         ids, w = wt.sort_influences(skin.bone_ids, skin.weights)
-        w = np.ascontiguousarray(np.where(ids < 0, 0.0, w), dtype=dt)
-        ids = np.where(ids < 0, 0, ids).astype(np.int32)
+        pad = ((0, 0), (0, -skin.n_influences % _kernels.GROUP))
+        ids = np.pad(np.where(ids < 0, 0, ids), pad).astype(_id_dtype(skin.n_bones))
+        w = np.ascontiguousarray(np.pad(w, pad), dtype=dt)     # padding weighs 0 already
         src = skin.normals if normals else skin.positions
         points = np.zeros((skin.n_vertices, 3), dtype=dt)
         points[:, : src.shape[1]] = src
         cache[key] = (ids, w, points)
     return cache[key]
+
+
+def _id_dtype(n_bones: int) -> type:
+    """The narrowest unsigned type for bone ids: fewer bytes to read per vertex, and no
+    negative-index checks in the kernels."""
+    return np.uint8 if n_bones <= 256 else np.uint16 if n_bones <= 65536 else np.uint32
 
 
 def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
@@ -379,14 +413,16 @@ def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
         return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
     if out is None:
         out = np.empty((len(mats), len(points), 3), dtype=dt)
-    _kernels.lbs(mats, ids, w, points, out)
+    _kernels.lbs(mats.reshape(len(mats), -1), ids, w, points, out)
     return out
 
 
 def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
          backend: str, normals: bool, out: NDArray | None) -> NDArray:
     real, dual, stretch = dual_quaternions(flat)
-    rigid = is_rigid(stretch, 1e-9)
+    rigid = stretch is None
+    if rigid:
+        stretch = np.zeros((*real.shape[:-1], 3, 3))      # not read by the kernel
     if normals:
         dual = np.zeros_like(dual)
         if not rigid:
@@ -397,6 +433,7 @@ def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
                              points).astype(dt, copy=False)
     if out is None:
         out = np.empty((len(real), len(points), 3), dtype=dt)
-    _kernels.dqs(real, dual, stretch, not rigid, ids, w, points, out)
+    flat = [a.reshape(len(a), -1) for a in (real, dual, stretch)]
+    _kernels.dqs(*flat, not rigid, ids, w, points, out)
     return out
 
