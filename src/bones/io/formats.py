@@ -33,7 +33,7 @@ FORMATS: list[Format] = [
            tutorial_asset.write),
     Format("bvh", (".bvh",), bvh_asset.sniff, bvh_asset.read, bvh_asset.write),
     Format("gltf", (".glb", ".gltf"), gltf.sniff, gltf.read, gltf.write),
-    Format("native", (".json", ".bones.json"), native.sniff, native.read, native.write),
+    Format("native", (".json",), native.sniff, native.read, native.write),
 ]
 
 _SNIFF_BYTES = 4096
