@@ -23,6 +23,7 @@ import numpy as np
 from bones.anim import Clip, Track
 from bones.io import bvh
 from bones.io.asset import Asset
+from bones.io.notes import clip_notes
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -129,6 +130,7 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
+        notes += clip_notes("BVH", clip)
         count = int(np.floor(clip.duration / frame_time + 1e-3)) + 1
         pose = clip.sample(np.arange(count) * frame_time)
     if np.any(s.rest_length) or np.any(pose.length):

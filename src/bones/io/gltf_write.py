@@ -28,6 +28,7 @@ from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.atomic import write_bytes_atomic, write_text_atomic
 from bones.io.native import jsonable
+from bones.io.notes import clip_notes
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -289,6 +290,7 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     _skins(doc, buffers, asset)
     for clip in asset.clips.values():
         doc.animations.append(_animation(buffers, clip, s, notes))
+        notes.extend(clip_notes("glTF", clip))
     kept = {k: jsonable(v) for k, v in asset.extras.items() if k != "gltf"}
     if kept:
         doc.extras = {EXTRAS_KEY: kept}
