@@ -135,6 +135,7 @@ def _node_count(doc):
     (_set("nodes.1.matrix", [1] * 16), "node 1: matrix last row"),
     (_set("nodes", {"a": 1}), "nodes must be a list of objects"),
     (_set("asset.version", "1.0"), r"asset.version must be '2.x'"),
+    (_set("extensionsRequired", ["KHR_draco_mesh_compression"]), "requires KHR_draco"),
     (_set("buffers.0.uri", "data:application/octet-stream;base64,@@@"), "not valid base64"),
     (_set("buffers.0.uri", "missing.bin"), "cannot read 'missing.bin'"),
     (_set("meshes.0.primitives.0.attributes", 3), "attributes must be an object"),

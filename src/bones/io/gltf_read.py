@@ -148,7 +148,20 @@ def load_container(path: Path, data: bytes) -> tuple[JsonView, bytes | None]:
                                   or not all(isinstance(x, JsonView) for x in items)):
             raise FormatError(f"{name} must be a list of objects", path)
     _check_nesting(gltf, path)
+    required = gltf.extensionsRequired or []
+    if not isinstance(required, list):
+        raise FormatError("extensionsRequired must be a list", path)
+    geometry = sorted(str(e) for e in required if e in _GEOMETRY_EXTENSIONS)
+    if geometry:
+        raise FormatError(f"the file requires {', '.join(geometry)}, which bones cannot "
+                          "decode (its meshes are compressed or quantised)", path)
     return gltf, blob
+
+
+#: Required extensions that change how geometry is stored: bones cannot read those files.
+#: Other required extensions (materials, lights...) do not touch what bones reads.
+_GEOMETRY_EXTENSIONS = ("KHR_draco_mesh_compression", "EXT_meshopt_compression",
+                        "KHR_mesh_quantization")
 
 
 #: (top-level list, field, "object" | "objects" | "list") of the nested values bones reads.
