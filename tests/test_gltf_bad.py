@@ -271,3 +271,27 @@ def test_fuzz_glb_byte_mutations(tmp_path, data):
     p = tmp_path / "f.glb"
     p.write_bytes(bytes(buf))
     _fuzz(p)
+
+
+def test_sparse_accessor_overrides_elements(tmp_path):
+    doc = _good()
+    blob = base64.b64decode(doc["buffers"][0]["uri"].split(",")[1])
+    off = len(blob)
+    blob += np.array([2, 0], np.uint16).tobytes() + np.array(
+        [[5, 6, 7], [8, 9, 10]], np.float32).tobytes()
+    doc["bufferViews"] += [{"buffer": 0, "byteOffset": off, "byteLength": 4},
+                           {"buffer": 0, "byteOffset": off + 4, "byteLength": 24}]
+    doc["accessors"][0]["sparse"] = {"count": 2, "indices": {"bufferView": 7,
+                                                             "componentType": 5123},
+                                     "values": {"bufferView": 8}}
+    doc["buffers"][0] = {"byteLength": len(blob), "uri": "data:;base64,"
+                         + base64.b64encode(blob).decode()}
+    skin = bones.load(_write(tmp_path, doc)).skins[0]
+    np.testing.assert_array_equal(skin.positions, [[8, 9, 10], [1, 0, 0], [5, 6, 7], [1, 1, 0]])
+    doc["accessors"][0]["sparse"]["count"] = 9
+    with pytest.raises(bones.FormatError, match=r"sparse count must be 1\.\.4"):
+        bones.load(_write(tmp_path, doc))
+    doc["accessors"][0]["sparse"]["count"] = 2
+    doc["bufferViews"][8]["byteLength"] = 12
+    with pytest.raises(bones.FormatError, match="sparse values: needs 24 bytes"):
+        bones.load(_write(tmp_path, doc))
