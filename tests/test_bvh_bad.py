@@ -126,10 +126,12 @@ def test_random_bytes(data):
     _fuzz(data)
 
 
-@pytest.fixture(scope="module")
-def real_head():
-    path = data_file("bvh", "test_mocapbank.bvh")
-    return path.read_bytes()[:20000]
+@pytest.fixture(scope="module", params=["test_mocapbank.bvh", "test_freebvh.bvh"])
+def real_head(request):
+    """The start of a real file (hierarchy and first frames; tabs and CR LF in mocapbank),
+    or all of it (freebvh, 99 kB)."""
+    data = data_file("bvh", request.param).read_bytes()
+    return data[:20000] if request.param == "test_mocapbank.bvh" else data
 
 
 @settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow,
