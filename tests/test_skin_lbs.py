@@ -125,12 +125,14 @@ def _nonuniform(rng, n_bones):
 @pytest.mark.parametrize("dtype", [np.float64, np.float32])
 def test_numba_kernels_agree_with_the_numpy_reference(scale, method, dtype):
     _, skin, world = _random_3d(np.random.default_rng(4), scale=scale)
+    # float64 to 1e-12; float32 to 1e-5 of the mesh's size (its own rounding is ~1e-7)
+    tol = 1e-12 if dtype == np.float64 else 1e-5
     fast = skin.deform(world, method, dtype=dtype)
     ref = skin.deform(world, method, backend="numpy", dtype=np.float64)
-    np.testing.assert_allclose(fast, ref, atol=1e-5 * max(1.0, np.abs(ref).max()), rtol=0)
+    np.testing.assert_allclose(fast, ref, atol=tol * max(1.0, np.abs(ref).max()), rtol=0)
     fast_n = skin.deform_normals(world, method, dtype=dtype)
     ref_n = skin.deform_normals(world, method, backend="numpy", dtype=np.float64)
-    np.testing.assert_allclose(fast_n, ref_n, atol=1e-5, rtol=0)
+    np.testing.assert_allclose(fast_n, ref_n, atol=tol, rtol=0)
     np.testing.assert_allclose(np.linalg.norm(fast_n, axis=-1), 1.0, atol=1e-5)
 
 
