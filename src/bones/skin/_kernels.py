@@ -60,6 +60,17 @@ def lbs(mats, ids, weights, points, out):
             o[v, 2] = z
 
 
+@njit(cache=True, inline="always")
+def _dq_add(qr, qd, b, w, pivot, acc):
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion (qr/qd[b:b+4]),
+    negated when its real part points away from `pivot` (the antipodal sign fix)."""
+    if qr[b] * pivot[0] + qr[b + 1] * pivot[1] + qr[b + 2] * pivot[2] + qr[b + 3] * pivot[3] < 0:
+        w = -w
+    return (acc[0] + w * qr[b], acc[1] + w * qr[b + 1], acc[2] + w * qr[b + 2],
+            acc[3] + w * qr[b + 3], acc[4] + w * qd[b], acc[5] + w * qd[b + 1],
+            acc[6] + w * qd[b + 2], acc[7] + w * qd[b + 3])
+
+
 @njit(cache=True, parallel=True, fastmath=True)
 def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
     """Dual-quaternion skinning with the antipodal sign fix.
@@ -67,9 +78,10 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
     real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
     stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
     use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
-    pivot); weights (V, K); points (V, 3); out (N, V, 3). A quaternion whose dot product with
-    the pivot's is negative is negated before blending, so the blend takes the short way
-    round. With dual = 0 this turns vectors (normals) by the blended rotation.
+    pivot) and weights (V, K), K a multiple of GROUP; points (V, 3); out (N, V, 3). A
+    quaternion whose dot product with the pivot's is negative is negated before blending, so
+    the blend takes the short way round. With dual = 0 this turns vectors (normals) by the
+    blended rotation.
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
@@ -82,31 +94,24 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 4
-            pw, pxq, pyq, pzq = qr[c], qr[c + 1], qr[c + 2], qr[c + 3]
-            rw = rx = ry = rz = dw = dx = dy = dz = sx = sy = sz = px * 0
-            for k in range(n_k):
-                b = ids[v, k] * 4
-                w = weights[v, k]
-                if qr[b] * pw + qr[b + 1] * pxq + qr[b + 2] * pyq + qr[b + 3] * pzq < 0:
-                    w = -w
-                rw += w * qr[b]
-                rx += w * qr[b + 1]
-                ry += w * qr[b + 2]
-                rz += w * qr[b + 3]
-                dw += w * qd[b]
-                dx += w * qd[b + 1]
-                dy += w * qd[b + 2]
-                dz += w * qd[b + 3]
-                if use_stretch:
-                    a = abs(w)
-                    s = ids[v, k] * 9
-                    sx += a * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
-                    sy += a * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
-                    sz += a * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
+            pivot = (qr[c], qr[c + 1], qr[c + 2], qr[c + 3])
+            zero = px * 0
+            acc = (zero, zero, zero, zero, zero, zero, zero, zero)
+            for k in range(0, n_k, GROUP):
+                acc = _dq_add(qr, qd, ids[v, k] * 4, weights[v, k], pivot, acc)
+                acc = _dq_add(qr, qd, ids[v, k + 1] * 4, weights[v, k + 1], pivot, acc)
+                acc = _dq_add(qr, qd, ids[v, k + 2] * 4, weights[v, k + 2], pivot, acc)
+                acc = _dq_add(qr, qd, ids[v, k + 3] * 4, weights[v, k + 3], pivot, acc)
+            rw, rx, ry, rz, dw, dx, dy, dz = acc
             if use_stretch:
-                px = sx
-                py = sy
-                pz = sz
+                sx = sy = sz = zero
+                for k in range(n_k):
+                    s = ids[v, k] * 9
+                    w = weights[v, k]
+                    sx += w * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
+                    sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
+                    sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
+                px, py, pz = sx, sy, sz
             norm = np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
             rw /= norm
             rx /= norm
