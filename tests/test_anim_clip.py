@@ -6,6 +6,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bones
 from bones.anim import Clip, Event, Track, local_time
@@ -24,6 +26,18 @@ def ramp(skel, wrap="clamp", **kw) -> Clip:
 
 def arm(pose) -> np.ndarray:
     return pose.rotation[..., 5]
+
+
+def test_sampled_poses_own_writable_c_contiguous_arrays(skel):
+    clip = ramp(skel)
+    a, b = clip.sample([0.5, 1.0]), clip.sample([0.5, 1.0])
+    for field in ("translation", "rotation", "scale", "length"):
+        arr = getattr(a, field)
+        assert arr.flags.c_contiguous and arr.flags.writeable and arr.dtype == np.float64
+    a.rotation[:] = 9.0
+    a.translation[:] = 9.0
+    assert arm(b).tolist() == [0.5, 1.0] and np.all(a.length == skel.rest_length)
+    assert a.copy().allclose(a, atol=0)
 
 
 def test_tutorial_example_turns_1_5_degrees_per_frame_at_12_fps(skel):
@@ -159,3 +173,28 @@ def test_track_arrays_are_read_only_and_nothing_is_reordered(skel):
     with pytest.raises(ValueError):
         t.times[0] = 5.0
     assert t.interpolation == ("linear",)
+
+
+# ----------------------------------------------------------------------------- properties
+EASES = ["step", "linear", "sine_in", "sine_out", "sine_in_out", "expo_in", "expo_out",
+         "expo_in_out", "smooth"]
+
+
+@settings(max_examples=40)
+@given(st.lists(st.floats(0.01, 2.0), min_size=1, max_size=8),
+       st.lists(st.floats(-10, 10), min_size=9, max_size=9),
+       st.lists(st.sampled_from(EASES), min_size=8, max_size=8))
+def test_keys_are_hit_exactly_and_eases_stay_within_their_segment(gaps, values, names):
+    skel = bones.Skeleton(["a"], [-1])
+    times = np.concatenate([[0.0], np.cumsum(gaps)])
+    vals = np.array(values[: len(times)])
+    track = Track("a", "x", times, vals, names[: len(times) - 1])
+    clip = Clip("c", skel, [track])
+    np.testing.assert_allclose(clip.sample(times).translation[:, 0, 0], vals, atol=1e-9)
+    for k, name in enumerate(track.interpolation):
+        if name == "smooth":
+            continue
+        inner = times[k] + (times[k + 1] - times[k]) * np.linspace(0, 1, 9)[1:-1]
+        got = clip.sample(inner).translation[:, 0, 0]
+        lo, hi = sorted(vals[k: k + 2])
+        assert np.all((got >= lo - 1e-12) & (got <= hi + 1e-12))
