@@ -8,10 +8,11 @@ import warnings
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from tests.conftest import data_file
 
 import bones
 from bones.io import bvh
+
+from conftest import data_file
 
 FILES = ["01_01.bvh", "Boxing_Toes.bvh", "test_freebvh.bvh", "test_mocapbank.bvh"]
 

@@ -7,10 +7,11 @@ import warnings
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tests.conftest import data_file
 
 import bones
 from bones.io import bvh
+
+from conftest import data_file
 
 GOOD = (
     "HIERARCHY\n"

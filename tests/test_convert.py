@@ -7,10 +7,11 @@ import warnings
 
 import numpy as np
 import pytest
-from tests.conftest import data_file
 
 import bones
 from bones.cli.app import main
+
+from conftest import data_file
 
 BVH = ["01_01.bvh", "Boxing_Toes.bvh", "test_freebvh.bvh", "test_mocapbank.bvh"]
 EVERY = [("bvh", f) for f in BVH] + [("gltf", f) for f in (

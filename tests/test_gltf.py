@@ -5,10 +5,11 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
-from tests.conftest import data_file
-from tests.gltf_reference import Reference
 
 import bones
+from gltf_reference import Reference
+
+from conftest import data_file
 
 FILES = ["RiggedSimple.glb", "RiggedFigure.glb", "CesiumMan.glb", "Fox.glb",
          "SimpleSkin.gltf", "RecursiveSkeletons.glb", "InterpolationTest.glb"]
@@ -200,7 +201,7 @@ def test_simple_skin_base64_and_scenes():
 def test_morph_weights_are_read_and_kept(tmp_path):
     import json
 
-    from tests.gltf_reference import Reference
+    from gltf_reference import Reference
     src = data_file("gltf", "SimpleSkin.gltf")
     doc = json.loads(src.read_text())
     prim = doc["meshes"][0]["primitives"][0]

@@ -12,10 +12,11 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tests.conftest import data_file
 
 import bones
 from bones.io import gltf_read
+
+from conftest import data_file
 
 
 def _good() -> dict:

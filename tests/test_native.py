@@ -10,12 +10,13 @@ import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from tests.conftest import data_file
 
 import bones
 from bones.anim import Clip, Track
 from bones.io import native
 from bones.skeleton import skeleton as skeleton_module
+
+from conftest import data_file
 
 REAL = [("gltf", "Fox.glb"), ("gltf", "InterpolationTest.glb"), ("gltf", "SimpleSkin.gltf"),
         ("gltf", "CesiumMan.glb"), ("bvh", "test_mocapbank.bvh"), ("gpwiki", "humanSkel.txt")]
