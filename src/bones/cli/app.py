@@ -6,12 +6,14 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from bones.cli import convert, demo, dump, info, pose
+from bones.cli import convert as convert_command
+from bones.cli import demo, dump, info, pose
 from bones.cli import skin as skin_command
 from bones.errors import FormatError
 
 #: Modules that each add one sub-command with ``register(subparsers)``.
-COMMANDS = [info, dump, pose, demo, convert]
+COMMANDS = [info, dump, pose, demo]
+COMMANDS.append(convert_command)
 COMMANDS.append(skin_command)
 
 

@@ -8,7 +8,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from bones.errors import FormatError
-from bones.io import bvh_asset, gltf, native, tutorial_asset
+from bones.io import bvh_asset as bvh_format
+from bones.io import gltf as gltf_format
+from bones.io import native as native_format
+from bones.io import tutorial_asset
 from bones.io.asset import Asset
 
 Reader = Callable[[Path, bool], Asset]
@@ -31,9 +34,10 @@ class Format:
 FORMATS: list[Format] = [
     Format("tutorial", (".txt", ".skel", ".bones"), tutorial_asset.sniff, tutorial_asset.read,
            tutorial_asset.write),
-    Format("bvh", (".bvh",), bvh_asset.sniff, bvh_asset.read, bvh_asset.write),
-    Format("gltf", (".glb", ".gltf"), gltf.sniff, gltf.read, gltf.write),
-    Format("native", (".json",), native.sniff, native.read, native.write),
+    Format("bvh", (".bvh",), bvh_format.sniff, bvh_format.read, bvh_format.write),
+    Format("gltf", (".glb", ".gltf"), gltf_format.sniff, gltf_format.read, gltf_format.write),
+    Format("native", (".json",), native_format.sniff, native_format.read,
+           native_format.write),
 ]
 
 _SNIFF_BYTES = 4096
