@@ -219,3 +219,27 @@ def test_motion_block_parsed_exactly_like_python_floats():
     _, rows = _independent(path)
     doc = bvh.read_document(path)
     np.testing.assert_array_equal(doc.values, np.array(rows, dtype=float))
+
+
+def test_bones_not_in_depth_first_order_are_written_in_hierarchy_order(tmp_path):
+    from bones.anim import Clip, Track
+    b = bones.SkeletonBuilder(dim=3)
+    b.add_bone("root")
+    b.add_bone("a", "root", translation=[1, 0, 0])
+    b.add_bone("b", "root", translation=[-1, 0, 0])
+    b.add_bone("a2", "a", translation=[0, 1, 0])
+    b.add_bone("b2", "b", translation=[0, 2, 0])
+    skel = b.build()  # breadth first: root, a, b, a2, b2
+    assert skel.tree_order == (0, 1, 3, 2, 4)
+    tracks = [Track(n, "rotation", [0, 1], Rotation.from_euler(
+        "ZYX", [[0, 0, 0], [40 - 15 * k, 10 * k, -20]], degrees=True).as_quat(scalar_first=True))
+        for k, n in enumerate(("root", "a", "b", "a2", "b2"))]
+    clip = Clip("m", skel, tracks)
+    bones.save(bones.Asset(skel, {"m": clip}), tmp_path / "m.bvh")
+    back = bones.load(tmp_path / "m.bvh")
+    assert back.skeleton.names == ("root", "a", "a2", "b", "b2")
+    ids = [back.skeleton.index(n) for n in skel.names]
+    t = np.linspace(0, 1, 5)
+    np.testing.assert_allclose(bones.heads(bones.fk(back.skeleton, back.clips["m"].sample(t)))
+                               [:, ids], bones.heads(bones.fk(skel, clip.sample(t))),
+                               atol=1e-9)

@@ -141,3 +141,25 @@ def test_bvh_joint_without_position_channels_moving_is_noted(tmp_path):
                                                  [[0, 0, 0], [1, 2, 3]])])}
     notes = bones.save(a, tmp_path / "m.bvh")
     assert any(joint in n and "position channels" in n for n in notes)
+
+
+@pytest.mark.parametrize("name", ["Fox.glb", "RiggedFigure.glb", "CesiumMan.glb"])
+def test_gltf_to_bvh_keeps_world_positions(name, tmp_path):
+    """Bones not in depth-first order get their columns in the order the hierarchy is
+    written; the BVH reader gives them depth-first ids."""
+    a = bones.load(data_file("gltf", name))
+    clip = next(iter(a.clips.values()))
+    bones.save(a, tmp_path / "x.bvh")
+    b = bones.load(tmp_path / "x.bvh")
+    ids = [b.skeleton.index(n) for n in a.skeleton.names]
+    dt = b.extras["bvh"]["frame_time"]
+    t = np.arange(0, clip.duration, dt)[:40]
+    wa = bones.heads(bones.fk(a.skeleton, clip.sample(t)))
+    wb = bones.heads(bones.fk(b.skeleton, b.clips["x"].sample(t)))[:, ids]
+    np.testing.assert_allclose(wb, wa, atol=1e-6 * max(1.0, np.abs(wa).max()))
+
+
+def test_gltf_scales_to_bvh_are_noted(tmp_path):
+    a = bones.load(data_file("gltf", "RecursiveSkeletons.glb"))
+    notes = bones.save(a, tmp_path / "r.bvh")
+    assert any("scale" in n for n in notes) and any("84 skin" in n for n in notes)

@@ -33,7 +33,7 @@ from pathlib import Path
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.errors import Diagnostics, FormatError
+from bones.errors import Diagnostics
 from bones.io import _bvh_kernels
 from bones.io.atomic import write_text_atomic
 from bones.io.numtext import scan_numbers
@@ -440,8 +440,12 @@ def format_document(doc: BvhDocument) -> str:
         stack.extend((k, False) for k in reversed(kids))
     out.append(f"MOTION\nFrames: {doc.n_frames}\nFrame Time: {doc.frame_time:.10g}\n")
     if doc.values.size:
-        row = " ".join(["%.10g"] * doc.values.shape[1]) + "\n"
-        out.append((row * doc.n_frames) % tuple(doc.values.ravel().tolist()))
+        # The hierarchy is written depth first; the columns follow it.
+        starts = np.cumsum([0, *(len(c) for c in doc.channels)])
+        columns = np.concatenate([np.arange(starts[j], starts[j + 1]) for j in s.tree_order])
+        values = doc.values[:, columns]
+        row = " ".join(["%.10g"] * values.shape[1]) + "\n"
+        out.append((row * doc.n_frames) % tuple(values.ravel().tolist()))
     return "".join(out)
 
 
@@ -461,6 +465,6 @@ def check_skeleton(skeleton: Skeleton) -> None:
         raise ValueError(f"BVH holds 3D skeletons; this one is {skeleton.dim}D")
 
 
-__all__ = ["DEFAULT_CHANNELS", "DEFAULT_ROOT_CHANNELS", "BvhDocument", "FormatError",
-           "channels_to_pose", "format_document", "parse", "pose_to_channels",
-           "read_document", "sniff", "write_document"]
+__all__ = ["DEFAULT_CHANNELS", "DEFAULT_ROOT_CHANNELS", "BvhDocument", "channels_to_arrays",
+           "channels_to_pose", "check_skeleton", "format_document", "parse",
+           "pose_to_channels", "read_document", "sniff", "write_document"]
