@@ -26,20 +26,23 @@ def _task_range(task, n_blocks, n_vertices):
 
 
 @njit(cache=True, inline="always")
-def _blend(m, b, w, px, py, pz, x, y, z):
-    """(x, y, z) plus w times the 3×4 matrix at m[b:b + 12] applied to (px, py, pz)."""
-    return (x + w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3]),
-            y + w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7]),
-            z + w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11]))
+def _blend(m, b, w, px, py, pz, acc):
+    """acc (4 sums) plus w times the homogeneous matrix at m[b:b + 16] (column-major: four
+    columns of four rows) applied to (px, py, pz, 1). The four lanes are alike, so the
+    compiler turns them into one SIMD multiply-add per column."""
+    return (acc[0] + w * (m[b] * px + m[b + 4] * py + m[b + 8] * pz + m[b + 12]),
+            acc[1] + w * (m[b + 1] * px + m[b + 5] * py + m[b + 9] * pz + m[b + 13]),
+            acc[2] + w * (m[b + 2] * px + m[b + 6] * py + m[b + 10] * pz + m[b + 14]),
+            acc[3] + w * (m[b + 3] * px + m[b + 7] * py + m[b + 11] * pz + m[b + 15]))
 
 
 @njit(cache=True, parallel=True, fastmath=True)
 def lbs(mats, ids, weights, points, out):
     """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
 
-    mats (N, J·12): each bone's affine rows [L | t] (3×4, row-major) one after another;
-    ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points (V, 3);
-    out (N, V, 3). With t = 0 this blends vectors (normals) instead of points.
+    mats (N, J·16): each bone's homogeneous 4×4 matrix in column-major order, one after
+    another; ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points
+    (V, 3); out (N, V, 3). With a zero translation column this blends vectors (normals).
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
@@ -49,15 +52,16 @@ def lbs(mats, ids, weights, points, out):
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            x = y = z = px * 0
+            zero = px * 0
+            acc = (zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
-                x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 2] * 12, weights[v, k + 2], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 3] * 12, weights[v, k + 3], px, py, pz, x, y, z)
-            o[v, 0] = x
-            o[v, 1] = y
-            o[v, 2] = z
+                acc = _blend(m, ids[v, k] * 16, weights[v, k], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 1] * 16, weights[v, k + 1], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 2] * 16, weights[v, k + 2], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 3] * 16, weights[v, k + 3], px, py, pz, acc)
+            o[v, 0] = acc[0]
+            o[v, 1] = acc[1]
+            o[v, 2] = acc[2]
 
 
 @njit(cache=True, inline="always")

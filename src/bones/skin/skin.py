@@ -405,15 +405,17 @@ def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
          backend: str, normals: bool, out: NDArray | None) -> NDArray:
-    mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
     if normals:
-        mats[..., :3] = _normal_linear(flat[..., :3, :3])
-        mats[..., 3] = 0
+        flat = flat.copy()
+        flat[..., :3, :3] = _normal_linear(flat[..., :3, :3])
+        flat[..., :3, 3] = 0.0
     if backend == "numpy":
+        mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
         return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
+    columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
-        out = np.empty((len(mats), len(points), 3), dtype=dt)
-    _kernels.lbs(mats.reshape(len(mats), -1), ids, w, points, out)
+        out = np.empty((len(flat), len(points), 3), dtype=dt)
+    _kernels.lbs(columns.reshape(len(flat), -1), ids, w, points, out)
     return out
 
 
