@@ -169,3 +169,16 @@ def test_quads_stretch_with_animated_bone_lengths():
     # without lengths the quads keep the size they were drawn at
     still = rigid.split(rigid.place(world))[0]
     np.testing.assert_allclose(np.linalg.norm(still[1, 2] - still[1, 1]), 50.0, atol=1e-9)
+
+
+def test_gen_quads_colours():
+    sk = _elbow(20)
+    assert gen_quads(sk, colors=None).colors is None
+    one = gen_quads(sk, colors=(1.0, 0.0, 0.0))
+    np.testing.assert_allclose(one.colors, np.tile([1.0, 0, 0, 1], (8, 1)))
+    per_bone = gen_quads(sk, colors=[[0, 0, 1.0, 0.5], [0, 1.0, 0, 1]])
+    np.testing.assert_allclose(per_bone.colors[4:], np.tile([0, 1.0, 0, 1], (4, 1)))
+    np.testing.assert_allclose(per_bone.colors[:4, 3], 0.5)
+    assert not np.allclose(gen_quads(sk, seed=1).colors, gen_quads(sk, seed=2).colors)
+    with pytest.raises(ValueError, match="colors must be one"):
+        gen_quads(sk, colors=np.zeros((3, 3)))

@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -132,7 +133,8 @@ class RigidSkin:
                     np.tile(np.eye(dim + 1), (n_bones, 1, 1)), triangles=self.triangles(),
                     uv=uv, colors=self.colors, name="rigid polygons")
 
-    def place(self, world: ArrayLike, lengths: ArrayLike | None = None, **kwargs) -> NDArray:
+    def place(self, world: ArrayLike, lengths: ArrayLike | None = None, **kwargs: Any
+              ) -> NDArray:
         """World positions of every vertex, (..., P, D), for world matrices (..., J, D+1, D+1)
         from :func:`bones.fk`; keyword arguments go to :meth:`Skin.deform`.
 
@@ -177,7 +179,7 @@ def gen_quads(skeleton: Skeleton, width: float = 10.0, *,
     `width` on every bone of a 2D skeleton (or on `bones`; default every bone of length > 0).
 
     colors: "random" (a random colour per vertex from `seed`, as the tutorial does), None,
-    or one (3|4) colour or (J, 4, 3|4) colours per bone.
+    one (3|4) colour, (J, 3|4) colours per bone or (J, 4, 3|4) per vertex, in 0..1.
     """
     if skeleton.dim != 2:
         raise ValueError(f"gen_quads makes 2D polygons; the skeleton is {skeleton.dim}D")
@@ -193,8 +195,12 @@ def gen_quads(skeleton: Skeleton, width: float = 10.0, *,
         table = None
     else:
         c = np.asarray(colors, dtype=np.float64)
-        table = np.broadcast_to(c if c.ndim == 3 else c[None, None], (skeleton.n_bones, 4,
-                                                                      c.shape[-1]))
+        shaped = {1: c[None, None], 2: c[:, None], 3: c}.get(c.ndim)
+        try:
+            table = np.broadcast_to(shaped, (skeleton.n_bones, 4, c.shape[-1]))
+        except (TypeError, ValueError):
+            raise ValueError(f"colors must be one (3|4) colour, (J, 3|4) per bone or "
+                             f"(J, 4, 3|4) per vertex, got shape {c.shape}") from None
     return RigidSkin(skeleton, tuple(
         bone_quad(int(b), float(skeleton.rest_length[b]), width,
                   None if table is None else table[b]) for b in ids))
