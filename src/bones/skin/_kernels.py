@@ -65,47 +65,46 @@ def lbs(mats, ids, weights, points, out):
 
 
 @njit(cache=True, inline="always")
-def _dq_add(qr, qd, b, w, pivot, acc):
-    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion (qr/qd[b:b+4]),
+def _dq_add(q, b, w, pivot, acc):
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
     negated when its real part points away from `pivot` (the antipodal sign fix)."""
-    if qr[b] * pivot[0] + qr[b + 1] * pivot[1] + qr[b + 2] * pivot[2] + qr[b + 3] * pivot[3] < 0:
+    if q[b] * pivot[0] + q[b + 1] * pivot[1] + q[b + 2] * pivot[2] + q[b + 3] * pivot[3] < 0:
         w = -w
-    return (acc[0] + w * qr[b], acc[1] + w * qr[b + 1], acc[2] + w * qr[b + 2],
-            acc[3] + w * qr[b + 3], acc[4] + w * qd[b], acc[5] + w * qd[b + 1],
-            acc[6] + w * qd[b + 2], acc[7] + w * qd[b + 3])
+    return (acc[0] + w * q[b], acc[1] + w * q[b + 1], acc[2] + w * q[b + 2],
+            acc[3] + w * q[b + 3], acc[4] + w * q[b + 4], acc[5] + w * q[b + 5],
+            acc[6] + w * q[b + 6], acc[7] + w * q[b + 7])
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
+def dqs(dq, stretch, use_stretch, ids, weights, points, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
-    real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
-    stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
-    use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
-    pivot) and weights (V, K), K a multiple of GROUP; points (V, 3); out (N, V, 3). A
-    quaternion whose dot product with the pivot's is negative is negated before blending, so
-    the blend takes the short way round. With dual = 0 this turns vectors (normals) by the
-    blended rotation.
+    dq (N, J·8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y, z)
+    then dual part; stretch (N, J·9): each bone's stretch P (3×3, row-major), blended
+    linearly first when use_stretch; ids (V, K) unsigned ints with each vertex's heaviest
+    influence first (the sign pivot) and weights (V, K), K a multiple of GROUP; points
+    (V, 3); out (N, V, 3). A quaternion whose dot product with the pivot's is negative is
+    negated before blending, so the blend takes the short way round. With a zero dual part
+    this turns vectors (normals) by the blended rotation.
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(real.shape[0] * n_blocks):
+    for task in prange(dq.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
-        qr = real[n]
-        qd = dual[n]
+        q = dq[n]
         st = stretch[n]
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            c = ids[v, 0] * 4
-            pivot = (qr[c], qr[c + 1], qr[c + 2], qr[c + 3])
+            c = ids[v, 0] * 8
+            pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
             zero = px * 0
             acc = (zero, zero, zero, zero, zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
-                acc = _dq_add(qr, qd, ids[v, k] * 4, weights[v, k], pivot, acc)
-                acc = _dq_add(qr, qd, ids[v, k + 1] * 4, weights[v, k + 1], pivot, acc)
-                acc = _dq_add(qr, qd, ids[v, k + 2] * 4, weights[v, k + 2], pivot, acc)
-                acc = _dq_add(qr, qd, ids[v, k + 3] * 4, weights[v, k + 3], pivot, acc)
+                acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
+                acc = _dq_add(q, ids[v, k + 1] * 8, weights[v, k + 1], pivot, acc)
+                acc = _dq_add(q, ids[v, k + 2] * 8, weights[v, k + 2], pivot, acc)
+                acc = _dq_add(q, ids[v, k + 3] * 8, weights[v, k + 3], pivot, acc)
             rw, rx, ry, rz, dw, dx, dy, dz = acc
             if use_stretch:
                 sx = sy = sz = zero

@@ -435,7 +435,7 @@ def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
                              points).astype(dt, copy=False)
     if out is None:
         out = np.empty((len(real), len(points), 3), dtype=dt)
-    flat = [a.reshape(len(a), -1) for a in (real, dual, stretch)]
-    _kernels.dqs(*flat, not rigid, ids, w, points, out)
+    dq = np.concatenate([real, dual], axis=-1).reshape(len(real), -1)
+    _kernels.dqs(dq, stretch.reshape(len(real), -1), not rigid, ids, w, points, out)
     return out
 
