@@ -201,3 +201,18 @@ def test_kernels_match_the_reference_for_any_shape(n_vertices, k, n_bones, dim, 
         ref = skin.deform(world, method, backend="numpy")
         assert fast.shape == (batch, n_vertices, dim)
         np.testing.assert_allclose(fast, ref, atol=1e-9 * max(1.0, np.abs(ref).max()))
+
+
+def test_normals_survive_a_bone_scaled_to_zero():
+    # hiding a part by scaling its bone to zero must not break the normals of the rest
+    sk = bones.Skeleton(["keep", "hide"], [-1, -1], dim=3)
+    n = np.array([[0.0, 0, 1], [0, 0, 1], [0, 1, 0]])
+    skin = bones.Skin(np.zeros((3, 3)), [[0, 1], [1, -1], [0, -1]],
+                      [[0.5, 0.5], [1.0, 0.0], [1.0, 0.0]], np.tile(np.eye(4), (2, 1, 1)),
+                      normals=n)
+    pose = sk.rest_pose().replace(scale=[[1.0, 1, 1], [0.0, 0, 0]])
+    world = bones.fk(sk, pose)
+    for method in ("lbs", "dqs"):
+        got = skin.deform_normals(world, method)
+        assert np.all(np.isfinite(got))
+        np.testing.assert_allclose(got[[0, 2]], n[[0, 2]], atol=1e-12)

@@ -25,7 +25,7 @@ BACKENDS = ("numba", "numpy")
 PARALLEL_WORK = 1 << 16
 
 
-def _array(a: ArrayLike, dtype: Any, name: str) -> NDArray:
+def _array(a: ArrayLike, dtype: Any) -> NDArray:
     arr = np.array(a, dtype=dtype)
     arr.setflags(write=False)
     return arr
@@ -80,15 +80,15 @@ class Skin:
         texture: ArrayLike | None = None,
         name: str = "",
     ) -> None:
-        self.positions = _array(positions, np.float64, "positions")
-        self.bone_ids = _array(bone_ids, np.int64, "bone_ids")
-        self.weights = _array(weights, np.float64, "weights")
-        self.inverse_bind = _array(inverse_bind, np.float64, "inverse_bind")
-        self.normals = None if normals is None else _array(normals, np.float64, "normals")
-        self.triangles = None if triangles is None else _array(triangles, np.int64, "triangles")
-        self.uv = None if uv is None else _array(uv, np.float64, "uv")
-        self.colors = None if colors is None else _array(colors, np.float64, "colors")
-        self.texture = None if texture is None else _array(texture, np.uint8, "texture")
+        self.positions = _array(positions, np.float64)
+        self.bone_ids = _array(bone_ids, np.int64)
+        self.weights = _array(weights, np.float64)
+        self.inverse_bind = _array(inverse_bind, np.float64)
+        self.normals = None if normals is None else _array(normals, np.float64)
+        self.triangles = None if triangles is None else _array(triangles, np.int64)
+        self.uv = None if uv is None else _array(uv, np.float64)
+        self.colors = None if colors is None else _array(colors, np.float64)
+        self.texture = None if texture is None else _array(texture, np.uint8)
         self.name = str(name)
         self._validate()
 
@@ -304,7 +304,7 @@ class Skin:
         """Unit vertex normals (3D skins with normals) in the pose(s), shape (..., V, 3).
 
         Normals move by the inverse transpose of each bone's linear part (scaled to unit
-        determinant, so a uniformly scaled bone turns normals by its rotation alone): under
+        size, so a uniformly scaled bone turns normals by its rotation alone): under
         "lbs" those matrices are blended, under "dqs" the blended rotation turns the normal
         after the blended inverse-transposed stretch. Arguments as for :meth:`deform`.
         """
@@ -397,10 +397,15 @@ def _id_dtype(n_bones: int) -> type:
 
 
 def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Inverse transposes of linear parts (..., 3, 3), scaled to |det| = 1, so a rotation
-    times a uniform scale gives the rotation."""
-    det = np.linalg.det(lin)
-    return np.swapaxes(np.linalg.inv(lin), -1, -2) * np.cbrt(np.abs(det))[..., None, None]
+    """The matrices that carry normals for linear parts (..., 3, 3): the inverse transpose,
+    scaled to unit size (a rotation times a uniform scale gives the rotation). Computed as
+    the cofactor matrix, so a bone scaled to zero (a common way to hide parts) gives zero
+    instead of an error."""
+    a, b, c = lin[..., :, 0], lin[..., :, 1], lin[..., :, 2]
+    cof = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=-1)
+    cof *= np.where(np.linalg.det(lin) < 0, -1.0, 1.0)[..., None, None]
+    size = np.linalg.norm(cof, axis=(-2, -1)) / np.sqrt(3.0)
+    return cof / np.where(size > 0, size, 1.0)[..., None, None]
 
 
 def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
