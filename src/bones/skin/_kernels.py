@@ -26,20 +26,23 @@ def _task_range(task, n_blocks, n_vertices):
 
 
 @njit(cache=True, inline="always")
-def _blend(m, b, w, px, py, pz, x, y, z):
-    """(x, y, z) plus w times the 3×4 matrix at m[b:b + 12] applied to (px, py, pz)."""
-    return (x + w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3]),
-            y + w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7]),
-            z + w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11]))
+def _blend(m, b, w, px, py, pz, acc):
+    """acc (4 sums) plus w times the homogeneous matrix at m[b:b + 16] (column-major: four
+    columns of four rows) applied to (px, py, pz, 1). The four lanes are alike, so the
+    compiler turns them into one SIMD multiply-add per column."""
+    return (acc[0] + w * (m[b] * px + m[b + 4] * py + m[b + 8] * pz + m[b + 12]),
+            acc[1] + w * (m[b + 1] * px + m[b + 5] * py + m[b + 9] * pz + m[b + 13]),
+            acc[2] + w * (m[b + 2] * px + m[b + 6] * py + m[b + 10] * pz + m[b + 14]),
+            acc[3] + w * (m[b + 3] * px + m[b + 7] * py + m[b + 11] * pz + m[b + 15]))
 
 
 @njit(cache=True, parallel=True, fastmath=True)
 def lbs(mats, ids, weights, points, out):
     """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
 
-    mats (N, J·12): each bone's affine rows [L | t] (3×4, row-major) one after another;
-    ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points (V, 3);
-    out (N, V, 3). With t = 0 this blends vectors (normals) instead of points.
+    mats (N, J·16): each bone's homogeneous 4×4 matrix in column-major order, one after
+    another; ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points
+    (V, 3); out (N, V, 3). With a zero translation column this blends vectors (normals).
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
@@ -49,59 +52,59 @@ def lbs(mats, ids, weights, points, out):
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            x = y = z = px * 0
+            zero = px * 0
+            acc = (zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
-                x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 2] * 12, weights[v, k + 2], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 3] * 12, weights[v, k + 3], px, py, pz, x, y, z)
-            o[v, 0] = x
-            o[v, 1] = y
-            o[v, 2] = z
+                acc = _blend(m, ids[v, k] * 16, weights[v, k], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 1] * 16, weights[v, k + 1], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 2] * 16, weights[v, k + 2], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 3] * 16, weights[v, k + 3], px, py, pz, acc)
+            o[v, 0] = acc[0]
+            o[v, 1] = acc[1]
+            o[v, 2] = acc[2]
 
 
 @njit(cache=True, inline="always")
-def _dq_add(qr, qd, b, w, pivot, acc):
-    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion (qr/qd[b:b+4]),
+def _dq_add(q, b, w, pivot, acc):
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
     negated when its real part points away from `pivot` (the antipodal sign fix)."""
-    if qr[b] * pivot[0] + qr[b + 1] * pivot[1] + qr[b + 2] * pivot[2] + qr[b + 3] * pivot[3] < 0:
+    if q[b] * pivot[0] + q[b + 1] * pivot[1] + q[b + 2] * pivot[2] + q[b + 3] * pivot[3] < 0:
         w = -w
-    return (acc[0] + w * qr[b], acc[1] + w * qr[b + 1], acc[2] + w * qr[b + 2],
-            acc[3] + w * qr[b + 3], acc[4] + w * qd[b], acc[5] + w * qd[b + 1],
-            acc[6] + w * qd[b + 2], acc[7] + w * qd[b + 3])
+    return (acc[0] + w * q[b], acc[1] + w * q[b + 1], acc[2] + w * q[b + 2],
+            acc[3] + w * q[b + 3], acc[4] + w * q[b + 4], acc[5] + w * q[b + 5],
+            acc[6] + w * q[b + 6], acc[7] + w * q[b + 7])
 
 
 @njit(cache=True, parallel=True, fastmath=True)
-def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
+def dqs(dq, stretch, use_stretch, ids, weights, points, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
-    real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
-    stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
-    use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
-    pivot) and weights (V, K), K a multiple of GROUP; points (V, 3); out (N, V, 3). A
-    quaternion whose dot product with the pivot's is negative is negated before blending, so
-    the blend takes the short way round. With dual = 0 this turns vectors (normals) by the
-    blended rotation.
+    dq (N, J·8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y, z)
+    then dual part; stretch (N, J·9): each bone's stretch P (3×3, row-major), blended
+    linearly first when use_stretch; ids (V, K) unsigned ints with each vertex's heaviest
+    influence first (the sign pivot) and weights (V, K), K a multiple of GROUP; points
+    (V, 3); out (N, V, 3). A quaternion whose dot product with the pivot's is negative is
+    negated before blending, so the blend takes the short way round. With a zero dual part
+    this turns vectors (normals) by the blended rotation.
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(real.shape[0] * n_blocks):
+    for task in prange(dq.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
-        qr = real[n]
-        qd = dual[n]
+        q = dq[n]
         st = stretch[n]
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            c = ids[v, 0] * 4
-            pivot = (qr[c], qr[c + 1], qr[c + 2], qr[c + 3])
+            c = ids[v, 0] * 8
+            pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
             zero = px * 0
             acc = (zero, zero, zero, zero, zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
-                acc = _dq_add(qr, qd, ids[v, k] * 4, weights[v, k], pivot, acc)
-                acc = _dq_add(qr, qd, ids[v, k + 1] * 4, weights[v, k + 1], pivot, acc)
-                acc = _dq_add(qr, qd, ids[v, k + 2] * 4, weights[v, k + 2], pivot, acc)
-                acc = _dq_add(qr, qd, ids[v, k + 3] * 4, weights[v, k + 3], pivot, acc)
+                acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
+                acc = _dq_add(q, ids[v, k + 1] * 8, weights[v, k + 1], pivot, acc)
+                acc = _dq_add(q, ids[v, k + 2] * 8, weights[v, k + 2], pivot, acc)
+                acc = _dq_add(q, ids[v, k + 3] * 8, weights[v, k + 3], pivot, acc)
             rw, rx, ry, rz, dw, dx, dy, dz = acc
             if use_stretch:
                 sx = sy = sz = zero
