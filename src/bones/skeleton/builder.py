@@ -12,7 +12,8 @@ from bones.skeleton.skeleton import Skeleton
 
 @dataclass
 class BoneSpec:
-    """One editable bone: its parent by name, setup pose, flags and angle limits (radians)."""
+    """One editable bone: its parent by name, setup pose, flags, 2D angle limits and 3D joint
+    limits (radians; see :class:`bones.Skeleton` for the limit fields)."""
 
     name: str
     parent: str | None
@@ -23,6 +24,11 @@ class BoneSpec:
     flags: int = 0
     min_angle: float = -np.inf
     max_angle: float = np.inf
+    limit_kind: int = 0
+    limit_axis: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    limit_min: float = -np.inf
+    limit_max: float = np.inf
+    limit_swing: float = np.pi
 
 
 class SkeletonBuilder:
@@ -48,7 +54,9 @@ class SkeletonBuilder:
                 skeleton.rest_translation[i].copy(), np.array(skeleton.rest_rotation[i]),
                 skeleton.rest_scale[i].copy(), float(skeleton.rest_length[i]),
                 int(skeleton.flags[i]), float(skeleton.min_angle[i]),
-                float(skeleton.max_angle[i]))
+                float(skeleton.max_angle[i]), int(skeleton.limit_kind[i]),
+                tuple(float(v) for v in skeleton.limit_axis[i]), float(skeleton.limit_min[i]),
+                float(skeleton.limit_max[i]), float(skeleton.limit_swing[i]))
         return b
 
     def __len__(self) -> int:
@@ -79,11 +87,18 @@ class SkeletonBuilder:
         flags: int = 0,
         min_angle: float = -np.inf,
         max_angle: float = np.inf,
+        limit_kind: int = 0,
+        limit_axis: ArrayLike = (1.0, 0.0, 0.0),
+        limit_min: float = -np.inf,
+        limit_max: float = np.inf,
+        limit_swing: float = np.pi,
     ) -> str:
         """Add a bone under `parent` (None for a new root); returns its name.
 
         translation: (D,) offset from the parent's tip in the parent's frame (or a world point
         with the absolute-position flag); rotation: radians in 2D, quaternion (w, x, y, z) in 3D.
+        limit_*: the 3D joint limit (kind 0 none, 1 hinge, 2 ball-and-socket), checked by
+        :meth:`build`.
         """
         if not name or any(c.isspace() for c in name):
             raise ValueError(f"bone name {name!r} must be non-empty without white space")
@@ -104,7 +119,9 @@ class SkeletonBuilder:
             np.zeros(d) if translation is None else np.asarray(translation, float).reshape(d),
             np.asarray(rotation, dtype=float),
             np.ones(d) if scale is None else np.asarray(scale, float).reshape(d),
-            float(length), int(flags), float(min_angle), float(max_angle))
+            float(length), int(flags), float(min_angle), float(max_angle), int(limit_kind),
+            tuple(float(v) for v in np.asarray(limit_axis, dtype=float).reshape(3)),
+            float(limit_min), float(limit_max), float(limit_swing))
         return name
 
     def add_child(self, parent: str | None, x: float, y: float, angle: float, length: float,
@@ -177,6 +194,11 @@ class SkeletonBuilder:
             flags=[s.flags for s in specs],
             min_angle=[s.min_angle for s in specs],
             max_angle=[s.max_angle for s in specs],
+            limit_kind=[s.limit_kind for s in specs],
+            limit_axis=np.array([s.limit_axis for s in specs], dtype=float).reshape(-1, 3),
+            limit_min=[s.limit_min for s in specs],
+            limit_max=[s.limit_max for s in specs],
+            limit_swing=[s.limit_swing for s in specs],
         )
 
     @staticmethod

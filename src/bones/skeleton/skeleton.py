@@ -21,6 +21,10 @@ ABSOLUTE_POSITION = 0x02
 #: Both flags, as the tutorial's ``BONE_ABSOLUTE``.
 ABSOLUTE = ABSOLUTE_ANGLE | ABSOLUTE_POSITION
 
+#: 3D joint limit kinds (``Skeleton.limit_kind``): no limit, a hinge (one axis, a knee) and a
+#: ball-and-socket (a swing cone and a twist range, a shoulder).
+LIMIT_NONE, LIMIT_HINGE, LIMIT_BALL = 0, 1, 2
+
 BoneKey = int | str | np.integer
 
 
@@ -49,10 +53,21 @@ class Skeleton:
     ``min_angle`` / ``max_angle`` (J,): radians, the 2D degree of freedom of the local angle;
     -inf / +inf where a bone has no limit.
 
+    3D joint limits, on the local rotation relative to the rest one (``delta = rest⁻¹ · q``):
+      - ``limit_kind`` (J,) uint8: :data:`LIMIT_NONE`, :data:`LIMIT_HINGE` (delta is a turn
+        about ``limit_axis`` by an angle in [limit_min, limit_max]) or :data:`LIMIT_BALL`
+        (delta = swing · twist: a twist about ``limit_axis`` in [limit_min, limit_max] and a
+        swing of the axis of at most ``limit_swing``).
+      - ``limit_axis`` (J, 3): unit hinge / twist axis in the bone's rest frame, default +x.
+      - ``limit_min`` / ``limit_max`` (J,): radians, default -inf / +inf.
+      - ``limit_swing`` (J,): the swing cone's half angle in radians, 0..pi, default pi.
+    2D skeletons have no 3D limits (every kind is LIMIT_NONE).
+
     Arrays are read-only; edit with :class:`bones.SkeletonBuilder` or :meth:`replace`.
     """
 
-    __slots__ = ("__dict__", "dim", "flags", "max_angle", "min_angle", "names", "parents",
+    __slots__ = ("__dict__", "dim", "flags", "limit_axis", "limit_kind", "limit_max",
+                 "limit_min", "limit_swing", "max_angle", "min_angle", "names", "parents",
                  "rest_length", "rest_rotation", "rest_scale", "rest_translation")
 
     def __init__(
@@ -68,6 +83,11 @@ class Skeleton:
         flags: ArrayLike | None = None,
         min_angle: ArrayLike | None = None,
         max_angle: ArrayLike | None = None,
+        limit_kind: ArrayLike | None = None,
+        limit_axis: ArrayLike | None = None,
+        limit_min: ArrayLike | None = None,
+        limit_max: ArrayLike | None = None,
+        limit_swing: ArrayLike | None = None,
     ) -> None:
         names = tuple(str(n) for n in names)
         count = len(names)
@@ -92,6 +112,19 @@ class Skeleton:
                                  np.float64, (count,), "min_angle")
         self.max_angle = _frozen(np.full(count, np.inf) if max_angle is None else max_angle,
                                  np.float64, (count,), "max_angle")
+        self.limit_kind = _frozen(np.zeros(count) if limit_kind is None else limit_kind,
+                                  np.uint8, (count,), "limit_kind")
+        axis = _frozen(np.tile([1.0, 0.0, 0.0], (count, 1)) if limit_axis is None
+                       else limit_axis, np.float64, (count, 3), "limit_axis")
+        norm = np.linalg.norm(axis, axis=-1, keepdims=True)
+        self.limit_axis = _frozen(axis / np.where(norm > 0, norm, 1.0), np.float64, (count, 3),
+                                  "limit_axis")
+        self.limit_min = _frozen(np.full(count, -np.inf) if limit_min is None else limit_min,
+                                 np.float64, (count,), "limit_min")
+        self.limit_max = _frozen(np.full(count, np.inf) if limit_max is None else limit_max,
+                                 np.float64, (count,), "limit_max")
+        self.limit_swing = _frozen(np.full(count, np.pi) if limit_swing is None else limit_swing,
+                                   np.float64, (count,), "limit_swing")
         self._validate()
 
     def _validate(self) -> None:
@@ -131,6 +164,24 @@ class Skeleton:
             i = int(crossed[0]) if crossed.size else 0
             raise ValueError(f"bone {self.names[i]!r}: angle limits need min <= max, got "
                              f"[{self.min_angle[i]}, {self.max_angle[i]}]")
+        self._validate_joint_limits()
+
+    def _validate_joint_limits(self) -> None:
+        def fail(mask: NDArray[np.bool_], what: str) -> None:
+            if np.any(mask):
+                raise ValueError(f"bone {self.names[int(np.flatnonzero(mask)[0])]!r}: {what}")
+
+        fail(self.limit_kind > LIMIT_BALL, "limit_kind must be 0 (none), 1 (hinge) or 2 (ball)")
+        if self.dim == 2:
+            fail(self.limit_kind != LIMIT_NONE, "3D joint limits need a 3D skeleton; 2D bones "
+                 "use min_angle / max_angle")
+        fail(~np.all(np.isfinite(self.limit_axis), axis=-1)
+             | (np.linalg.norm(self.limit_axis, axis=-1) < 0.5), "limit_axis must be a finite, "
+             "non-zero vector")
+        fail(np.isnan(self.limit_min) | np.isnan(self.limit_max)
+             | (self.limit_min > self.limit_max), "joint limits need limit_min <= limit_max")
+        fail(~((self.limit_swing >= 0) & (self.limit_swing <= np.pi)),
+             "limit_swing must be within 0..pi radians")
 
     # ----------------------------------------------------------------- identity and size
     def __len__(self) -> int:
@@ -300,4 +351,5 @@ class Skeleton:
 
 
 _ARRAY_FIELDS = ("parents", "rest_translation", "rest_rotation", "rest_scale", "rest_length",
-                 "flags", "min_angle", "max_angle")
+                 "flags", "min_angle", "max_angle", "limit_kind", "limit_axis", "limit_min",
+                 "limit_max", "limit_swing")
