@@ -10,6 +10,7 @@ One import gives the public surface::
 
 from bones.anim import Clip, ClipBank, Event, Mixer, Track
 from bones.errors import FormatError, FormatWarning
+from bones.ik import IKConstraint, IKResult, apply_constraints
 from bones.io import Asset, load, save
 from bones.pose import (
     Pose,
@@ -44,11 +45,14 @@ __all__ = [
     "Event",
     "FormatError",
     "FormatWarning",
+    "IKConstraint",
+    "IKResult",
     "Mixer",
     "Pose",
     "Skeleton",
     "SkeletonBuilder",
     "Track",
+    "apply_constraints",
     "bone_state",
     "clamp_angles",
     "fk",
