@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 from bones.ik import _limits
 from bones.ik import _quat as qv
@@ -89,11 +89,22 @@ def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, r
          max_iter, best, keep, reachable):
     """Cyclic coordinate descent: each sweep turns bones n_active-1 .. 0, each so that the line
     from its head to the effector points at the target; on a whole chain the sweep ends with
-    :func:`_close_pair`. Returns (error, sweeps)."""
+    :func:`_close_pair`, and a target out of reach first gets the chain straightened toward
+    it. Returns (error, sweeps)."""
     n = q.shape[0]
     err = _error(P, target)
     best_err = err
     best[:, :] = q
+    if not reachable and n_active == n:
+        lengths = np.empty(n)
+        for k in range(n):
+            lengths[k] = qv.norm(_v(seg, k))
+        _straight_line(F, P, target, lengths)
+        _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest)
+        err = _error(P, target)
+        if err < best_err:
+            best_err = err
+            best[:, :] = q
     it = 0
     while it < max_iter and best_err > tol:
         it += 1
@@ -131,6 +142,16 @@ def _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest):
 
 
 @njit(cache=True)
+def _straight_line(F, P, target, lengths):
+    """Joints F along the line from the chain's head toward the target, at the bone lengths."""
+    direction = qv.sub(target, _v(P, 0))
+    direction = qv.scaled(direction, 1.0 / max(qv.norm(direction), 1e-300))
+    F[0, :] = P[0, :]
+    for k in range(lengths.shape[0]):
+        _set_v(F, k + 1, qv.add(_v(F, k), qv.scaled(direction, lengths[k])))
+
+
+@njit(cache=True)
 def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, tol, max_iter,
             best, keep, reachable):
     """Forward and backward reaching: move the joints along the chain toward the target and
@@ -147,11 +168,7 @@ def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, to
     while it < max_iter and best_err > tol:
         it += 1
         if not reachable:
-            direction = qv.sub(target, _v(P, 0))
-            direction = qv.scaled(direction, 1.0 / max(qv.norm(direction), 1e-300))
-            F[0, :] = P[0, :]
-            for k in range(n):
-                _set_v(F, k + 1, qv.add(_v(F, k), qv.scaled(direction, lengths[k])))
+            _straight_line(F, P, target, lengths)
         else:
             _set_v(F, n, target)
             for k in range(n - 1, -1, -1):
@@ -225,13 +242,16 @@ def _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, ax
 @njit(cache=True)
 def _side(toward, t_hat, P, a, k0=0):
     """The unit vector perpendicular to the target line `t_hat` toward the point `toward`
-    (relative to bone k0's head), else toward the current joint k0+1, else any."""
+    (relative to bone k0's head), else toward the current joint k0+1, else a fixed one."""
     side = qv.sub(toward, qv.scaled(t_hat, qv.dot(toward, t_hat)))
     if qv.norm(side) < 1e-9 * max(a, 1e-300):
         mid = qv.sub(_v(P, k0 + 1), _v(P, k0))
         side = qv.sub(mid, qv.scaled(t_hat, qv.dot(mid, t_hat)))
     if qv.norm(side) < 1e-9 * max(a, 1e-300):
-        return qv.perpendicular(t_hat)
+        # a straight chain: bend within the z = 0 plane where the line allows (2D chains)
+        side = (-t_hat[1], t_hat[0], 0.0)
+        if qv.norm(side) < 0.1:
+            return qv.perpendicular(t_hat)
     return qv.scaled(side, 1.0 / qv.norm(side))
 
 
@@ -294,9 +314,9 @@ def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, 
             reach = hard + soft * (1.0 - math.exp(-(c - hard) / soft))
     reach = min(max(reach, abs(a - b)), full)
     t_hat = (1.0, 0.0, 0.0) if c < 1e-300 else qv.scaled(t, 1.0 / c)
-    if pole_mode == POLE_SIGN and pole[0] != 0.0:
+    if pole_mode == POLE_SIGN and pole[0, 0] != 0.0:
         perp = (-t_hat[1], t_hat[0], 0.0)
-        side = qv.scaled(perp, -1.0 if pole[0] > 0.0 else 1.0)
+        side = qv.scaled(perp, -1.0 if pole[0, 0] > 0.0 else 1.0)
     elif pole_mode == POLE_POINT:
         side = _side(qv.sub(_v(pole, 0), head), t_hat, P, a)
     else:
@@ -498,25 +518,12 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
     iter_out[i] = it
 
 
-@njit(cache=True)
-def solve_serial(method, quat, trans, scale, length, path, flags, dim, target, pole,
-                 pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
-                 axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out, reach_out,
-                 factor_out, bad_out):
-    """Solve N chains one after another; see :func:`solve_parallel`."""
-    for i in range(quat.shape[0]):
-        _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
-                   pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
-                   axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out,
-                   reach_out, factor_out, bad_out)
-
-
-@njit(cache=True, parallel=True)
-def solve_parallel(method, quat, trans, scale, length, path, flags, dim, target, pole,
-                   pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
-                   axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out,
-                   reach_out, factor_out, bad_out):
-    """Solve N chains over the CPU cores.
+@njit(cache=True, nogil=True)
+def solve_range(start, stop, method, quat, trans, scale, length, path, flags, dim, target, pole,
+                pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
+                axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out, reach_out,
+                factor_out, bad_out):
+    """Solve chains start..stop-1 of N (without the GIL, so threads can share a batch).
 
     quat (N, J, 4), trans (N, J, 3), scale (N, J, 3), length (N, J): every bone's local pose
     (2D poses as turns about +z in z = 0); path (P,) ids from the skeleton root down to the
@@ -527,7 +534,7 @@ def solve_parallel(method, quat, trans, scale, length, path, flags, dim, target,
     factor factor_out (N,) and bad_out (N,): -1, or the path index of a bone whose scale IK
     cannot take (that chain is left unsolved).
     """
-    for i in prange(quat.shape[0]):
+    for i in range(start, stop):
         _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
                    pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
                    axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out,

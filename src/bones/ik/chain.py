@@ -7,6 +7,9 @@ from the chain follows, and the result is an ordinary :class:`bones.Pose`.
 
 from __future__ import annotations
 
+import itertools
+import os
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
@@ -22,8 +25,10 @@ from bones.skeleton.skeleton import BoneKey, Skeleton
 METHODS: dict[str, int] = {"ccd": _kernels.CCD, "fabrik": _kernels.FABRIK,
                            "two_bone": _kernels.TWO_BONE, "aim": _kernels.AIM}
 
-#: Batches at least this large are spread over the CPU cores.
-_PARALLEL_FROM = 64
+#: Batches at least this large are split over threads, one per CPU core.
+_PARALLEL_FROM = 256
+_THREADS = max(1, os.cpu_count() or 1)
+_POOL: ThreadPoolExecutor | None = None
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 
 
@@ -163,12 +168,12 @@ class Chain:
         reachable = np.empty(count, dtype=np.bool_)
         factor = np.empty(count)
         bad = np.empty(count, dtype=np.int64)
-        kernel = _kernels.solve_parallel if count >= _PARALLEL_FROM else _kernels.solve_serial
-        kernel(code, quat, trans, scale, length, self._path, self._path_flags, dim,
-               _flat3(target, batch, count), pole_pts, pole_mode, float(softness),
-               bool(stretch), axis_vec, aim_axis is not None, up_pts,
-               _unit3(up_axis, 3, "up_axis"), up_arr is not None, *self._limits,
-               float(tolerance), int(max_iterations), q, err, its, reachable, factor, bad)
+        args = (code, quat, trans, scale, length, self._path, self._path_flags, dim,
+                _flat3(target, batch, count), pole_pts, pole_mode, float(softness),
+                bool(stretch), axis_vec, aim_axis is not None, up_pts,
+                _unit3(up_axis, 3, "up_axis"), up_arr is not None, *self._limits,
+                float(tolerance), int(max_iterations), q, err, its, reachable, factor, bad)
+        _run_threaded(count, args)
         if np.any(bad >= 0):
             name = sk.names[self._path[int(bad[bad >= 0][0])]]
             raise ValueError(f"bone {name!r}: IK needs a uniform positive scale on the chain "
@@ -249,6 +254,21 @@ def _method_code(method: str) -> int:
         return METHODS[method]
     except KeyError:
         raise ValueError(f"unknown IK method {method!r}; known: {', '.join(METHODS)}") from None
+
+
+def _run_threaded(count: int, args: tuple) -> None:
+    """Run the kernel over chains 0..count-1, in one piece or in a slice per core."""
+    global _POOL
+    if count < _PARALLEL_FROM or _THREADS == 1:
+        _kernels.solve_range(0, count, *args)
+        return
+    if _POOL is None:
+        _POOL = ThreadPoolExecutor(_THREADS, thread_name_prefix="bones-ik")
+    edges = np.linspace(0, count, _THREADS + 1).astype(np.int64)
+    jobs = [_POOL.submit(_kernels.solve_range, int(a), int(b), *args)
+            for a, b in itertools.pairwise(edges)]
+    for job in jobs:
+        job.result()
 
 
 def _flat3(points: NDArray, batch: tuple[int, ...], count: int) -> NDArray[np.float64]:

@@ -117,7 +117,8 @@ class Skeleton:
         axis = _frozen(np.tile([1.0, 0.0, 0.0], (count, 1)) if limit_axis is None
                        else limit_axis, np.float64, (count, 3), "limit_axis")
         norm = np.linalg.norm(axis, axis=-1, keepdims=True)
-        self.limit_axis = _frozen(axis / np.where(norm > 0, norm, 1.0), np.float64, (count, 3),
+        safe = np.where(np.isfinite(norm) & (norm > 0), norm, 1.0)
+        self.limit_axis = _frozen(axis / safe, np.float64, (count, 3),
                                   "limit_axis")
         self.limit_min = _frozen(np.full(count, -np.inf) if limit_min is None else limit_min,
                                  np.float64, (count,), "limit_min")
