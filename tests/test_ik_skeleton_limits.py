@@ -70,7 +70,7 @@ def test_bad_limits_name_the_bone(kwargs, message):
 
 
 def test_2d_skeleton_rejects_3d_limits():
-    with pytest.raises(ValueError, match="'b'.*3D"):
+    with pytest.raises(ValueError, match=r"'b'.*3D"):
         bones.Skeleton(["a", "b"], [-1, 0], dim=2, limit_kind=[0, 1])
 
 

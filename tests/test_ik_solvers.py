@@ -211,17 +211,16 @@ def test_batched_equals_one_at_a_time_and_is_deterministic():
 def test_batch_shapes_broadcast():
     sk = _line(2, [1.0, 1.0])
     poses = sk.rest_pose().broadcast_to((4, 3))
-    pose, result = solve(sk, poses, 0, 1, np.zeros((3, 2)) + [1.0, 1.0])
+    pose, result = solve(sk, poses, 0, 1, np.full((3, 2), 1.0))
     assert pose.shape == (4, 3) and result.error.shape == (4, 3)
     assert np.allclose(_tip(sk, pose), [1.0, 1.0], atol=1e-4)
 
 
 def test_pose_is_an_ordinary_pose():
-    sk = bones.samples.human_skeleton() if hasattr(bones, "samples") else None
     from bones.samples import human_skeleton
 
     sk = human_skeleton()
-    pose, result = solve(sk, sk.rest_pose(), "LArm", "LForearm", (-30.0, 20.0), "two_bone")
+    pose, _ = solve(sk, sk.rest_pose(), "LArm", "LForearm", (-30.0, 20.0), "two_bone")
     assert isinstance(pose, bones.Pose) and pose.shape == ()
     others = [i for i in range(sk.n_bones) if sk.names[i] not in ("LArm", "LForearm")]
     assert np.array_equal(pose.rotation[others], sk.rest_rotation[others])
@@ -258,9 +257,9 @@ def test_absolute_flags_and_uneven_scale_are_refused():
     b = bones.SkeletonBuilder(2)
     b.add_child(None, 0, 0, 0, 1, name="A")
     b.add_child("A", 0, 0, 0, 1, flags=bones.ABSOLUTE_ANGLE, name="B")
-    with pytest.raises(ValueError, match="'B'.*absolute"):
+    with pytest.raises(ValueError, match=r"'B'.*absolute"):
         solve(b.build(), b.build().rest_pose(), "A", "B", (1, 1))
     sk = _line(2, [1.0, 1.0])
     squashed = sk.rest_pose().replace(scale=[[1, 1], [2, 1]])
-    with pytest.raises(ValueError, match="'b1'.*uniform"):
+    with pytest.raises(ValueError, match=r"'b1'.*uniform"):
         solve(sk, squashed, "b0", "b1", (1, 1))

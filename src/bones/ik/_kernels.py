@@ -260,7 +260,8 @@ def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing
     """The closing step of an iteration: solve two neighbouring joints analytically, the bones
     before them fixed and after them rigid, in their current bend plane. The first pair from
     the root whose reach holds the target is taken (else the root pair, as near as it gets);
-    the step is kept only where it brings the effector nearer the target."""
+    where limits block the bend the mirrored bend is tried; the step is kept only where it
+    brings the effector nearer the target."""
     n = q.shape[0]
     if n < 2:
         return
@@ -288,7 +289,20 @@ def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing
     reach = min(max(c, abs(a - b)), a + b)
     _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, axis, lo, hi,
                     swing, rest, pair)
-    if _error(P, target) >= before:
+    after = _error(P, target)
+    if after > 1e-12 * (a + b):  # limits in the way: try the bend mirrored
+        first = q.copy()
+        q[:, :] = keep
+        _fk_from(0, q, seg, base_q, P, W)
+        _two_bone_place(qv.scaled(side, -1.0), q, seg, base_q, P, W, F, target, reach, a, b,
+                        kind, axis, lo, hi, swing, rest, pair)
+        mirrored = _error(P, target)
+        if mirrored >= after:
+            q[:, :] = first
+            _fk_from(0, q, seg, base_q, P, W)
+        else:
+            after = mirrored
+    if after >= before:
         q[:, :] = keep
         _fk_from(0, q, seg, base_q, P, W)
 
@@ -480,6 +494,9 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
         reach_out[i] = False
         return
     start = qi.copy()
+    for k in range(n):  # a start outside the limits is first brought inside
+        _set_q(qi, k, _limits.project(_q(qi, k), kind[k], _v(axis, k), lo[k], hi[k], swing[k],
+                                      _q(rest, k)))
     tgt = _v(target, i)
     if method == TWO_BONE and stretch:
         factor_out[i] = _stretch(qi, seg, P, tgt, softness)
