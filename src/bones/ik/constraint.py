@@ -83,11 +83,12 @@ def _mix(skeleton: Skeleton, pose: Pose, c: IKConstraint) -> NDArray[np.float64]
         return float(c.mix)
     b = skeleton.index(c.mix_from[0])
     name, comp = MIX_CHANNELS[c.mix_from[1]]
-    values = getattr(pose, name)[..., b]
     if name == "translation":
         if comp >= skeleton.dim:
             raise ValueError(f"{c.label()}: channel {c.mix_from[1]!r} does not exist in 2D")
-        values = values[..., comp]
+        values = pose.translation[..., b, comp]
+    else:
+        values = pose.length[..., b]
     return np.clip(values, 0.0, 1.0)
 
 
