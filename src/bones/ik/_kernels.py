@@ -153,12 +153,11 @@ def _straight_line(F, P, target, lengths):
 
 @njit(cache=True)
 def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, tol, max_iter,
-            best, keep, reachable):
+            best, keep, lengths, reachable):
     """Forward and backward reaching: move the joints along the chain toward the target and
     back to the fixed head, then turn the bones onto the new joints within their limits; each
     iteration ends with :func:`_close_pair`. Returns (error, iterations)."""
     n = q.shape[0]
-    lengths = np.empty(n)
     for k in range(n):
         lengths[k] = qv.norm(_v(seg, k))
     err = _error(P, target)
@@ -476,15 +475,10 @@ def _stretch(q, seg, P, target, softness):
 def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
                pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
                axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out, reach_out,
-               factor_out, bad_out):
+               factor_out, bad_out, scratch):
     n = q_out.shape[1]
     qi = q_out[i]
-    seg = np.empty((n, 3))
-    P = np.empty((n + 1, 3))
-    W = np.empty((n, 4))
-    F = np.empty((n + 1, 3))
-    best = np.empty((n, 4))
-    keep = np.empty((n, 4))
+    seg, P, W, F, best, keep, start, lengths = scratch
     bq, bad = _setup(i, quat, trans, scale, length, path, flags, n, dim, qi, seg, P)
     bad_out[i] = bad
     factor_out[i] = 1.0
@@ -493,7 +487,7 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
         iter_out[i] = 0
         reach_out[i] = False
         return
-    start = qi.copy()
+    start[:, :] = qi
     for k in range(n):  # a start outside the limits is first brought inside
         _set_q(qi, k, _limits.project(_q(qi, k), kind[k], _v(axis, k), lo[k], hi[k], swing[k],
                                       _q(rest, k)))
@@ -517,7 +511,7 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
                        max_iter, best, keep, reachable)
     elif method == FABRIK:
         err, it = _fabrik(qi, seg, bq, P, W, F, tgt, kind, axis, lo, hi, swing, rest, tol,
-                          max_iter, best, keep, reachable)
+                          max_iter, best, keep, lengths, reachable)
     elif method == TWO_BONE:
         err, it = _two_bone(qi, seg, bq, P, W, F, tgt, pole[i:i + 1], pole_mode, softness,
                             kind, axis, lo, hi, swing, rest, tol, max_iter, best, keep)
@@ -551,8 +545,11 @@ def solve_range(start, stop, method, quat, trans, scale, length, path, flags, di
     factor factor_out (N,) and bad_out (N,): -1, or the path index of a bone whose scale IK
     cannot take (that chain is left unsolved).
     """
+    n = q_out.shape[1]
+    scratch = (np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n, 4)), np.empty((n + 1, 3)),
+               np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n))
     for i in range(start, stop):
         _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
                    pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
                    axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out,
-                   reach_out, factor_out, bad_out)
+                   reach_out, factor_out, bad_out, scratch)

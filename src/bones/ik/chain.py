@@ -30,6 +30,9 @@ _PARALLEL_FROM = 256
 _THREADS = max(1, os.cpu_count() or 1)
 _POOL: ThreadPoolExecutor | None = None
 _IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
+_X_AXIS = np.array([1.0, 0.0, 0.0])
+_Y_AXIS = np.array([0.0, 1.0, 0.0])
+_DEFAULT_UP = (0.0, 1.0, 0.0)
 
 
 @dataclass(frozen=True)
@@ -111,7 +114,7 @@ class Chain:
         stretch: bool = False,
         aim_axis: ArrayLike | None = None,
         up: ArrayLike | None = None,
-        up_axis: ArrayLike = (0.0, 1.0, 0.0),
+        up_axis: ArrayLike = _DEFAULT_UP,
     ) -> tuple[Pose, IKResult]:
         """Turn the chain so its effector reaches `target`; returns (new pose, result).
 
@@ -160,8 +163,8 @@ class Chain:
             pole_mode = _kernels.POLE_SIGN
             pole_pts[:, 0] = np.sign(np.broadcast_to(bend_arr, batch).reshape(count))
         up_pts = np.zeros((count, 3)) if up_arr is None else _flat3(up_arr, batch, count)
-        axis_vec = (np.array([1.0, 0.0, 0.0]) if aim_axis is None
-                    else _unit3(aim_axis, dim, "aim_axis"))
+        axis_vec = _X_AXIS if aim_axis is None else _unit3(aim_axis, dim, "aim_axis")
+        up_local = _Y_AXIS if up_axis is _DEFAULT_UP else _unit3(up_axis, 3, "up_axis")
         q = np.empty((count, len(self), 4))
         err = np.empty(count)
         its = np.empty(count, dtype=np.int64)
@@ -171,7 +174,7 @@ class Chain:
         args = (code, quat, trans, scale, length, self._path, self._path_flags, dim,
                 _flat3(target, batch, count), pole_pts, pole_mode, float(softness),
                 bool(stretch), axis_vec, aim_axis is not None, up_pts,
-                _unit3(up_axis, 3, "up_axis"), up_arr is not None, *self._limits,
+                up_local, up_arr is not None, *self._limits,
                 float(tolerance), int(max_iterations), q, err, its, reachable, factor, bad)
         _run_threaded(count, args)
         if np.any(bad >= 0):
