@@ -85,6 +85,21 @@ def _error(P, target):
 
 
 @njit(cache=True)
+def _end_iteration(close, q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing,
+                   rest, prev, best_err, best, reachable, tol):
+    """End an iteration: the closing pair step (where `close`), then the new error, the best
+    error so far (its rotations kept in best) and whether to stop because an out-of-reach
+    target no longer draws the chain nearer."""
+    if close:
+        _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
+    err = _error(P, target)
+    if err < best_err:
+        best_err = err
+        best[:, :] = q
+    return err, best_err, (not reachable) and prev - err <= 1e-3 * tol
+
+
+@njit(cache=True)
 def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, rest, tol,
          max_iter, best, keep, reachable):
     """Cyclic coordinate descent: each sweep turns bones n_active-1 .. 0, each so that the line
@@ -113,14 +128,10 @@ def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, r
             turn = qv.arc(qv.sub(_v(P, n), head), qv.sub(target, head))
             _turn(k, turn, q, base_q, W, kind, axis, lo, hi, swing, rest)
             _fk_from(k, q, seg, base_q, P, W)
-        if n_active == n:
-            _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
-        prev = err
-        err = _error(P, target)
-        if err < best_err:
-            best_err = err
-            best[:, :] = q
-        if not reachable and prev - err <= 1e-3 * tol:
+        err, best_err, stalled = _end_iteration(n_active == n, q, seg, base_q, P, W, F, target,
+                                                keep, kind, axis, lo, hi, swing, rest, err,
+                                                best_err, best, reachable, tol)
+        if stalled:
             break
     q[:, :] = best
     return best_err, it
@@ -183,13 +194,10 @@ def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, to
                 dn = max(qv.norm(d), 1e-300)
                 _set_v(F, k + 1, qv.add(_v(F, k), qv.scaled(d, lengths[k] / dn)))
         _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest)
-        _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
-        prev = err
-        err = _error(P, target)
-        if err < best_err:
-            best_err = err
-            best[:, :] = q
-        if not reachable and prev - err <= 1e-3 * tol:
+        err, best_err, stalled = _end_iteration(True, q, seg, base_q, P, W, F, target, keep,
+                                                kind, axis, lo, hi, swing, rest, err, best_err,
+                                                best, reachable, tol)
+        if stalled:
             break
     q[:, :] = best
     return best_err, it
