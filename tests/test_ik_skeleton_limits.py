@@ -79,3 +79,13 @@ def test_builder_bad_limit_names_bone_at_build():
     b.add_bone("Shoulder", limit_kind=LIMIT_BALL, limit_min=1.0, limit_max=0.0)
     with pytest.raises(ValueError, match="'Shoulder'"):
         b.build()
+
+
+def test_limits_survive_the_native_format(tmp_path):
+    pytest.importorskip("bones.io.native", reason="the native format is not on this branch")
+    s = _leg3d()
+    path = tmp_path / "leg.json"
+    bones.save(bones.Asset(s), path)
+    loaded = bones.load(path).skeleton
+    assert loaded == s
+    assert list(loaded.limit_kind) == [0, 1, 2] and loaded.limit_swing[2] == 0.5
