@@ -32,17 +32,17 @@ CCD, FABRIK, TWO_BONE, AIM = range(4)
 POLE_KEEP, POLE_POINT, POLE_SIGN = range(3)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _q(a, k):
     return (a[k, 0], a[k, 1], a[k, 2], a[k, 3])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _v(a, k):
     return (a[k, 0], a[k, 1], a[k, 2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _set_q(a, k, q):
     a[k, 0] = q[0]
     a[k, 1] = q[1]
@@ -50,7 +50,7 @@ def _set_q(a, k, q):
     a[k, 3] = q[3]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def _set_v(a, k, v):
     a[k, 0] = v[0]
     a[k, 1] = v[1]

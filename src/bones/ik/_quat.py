@@ -13,7 +13,7 @@ from numba import njit
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def mul(a, b):
     """Hamilton product a ⊗ b."""
     aw, ax, ay, az = a
@@ -24,18 +24,18 @@ def mul(a, b):
             aw * bz + ax * by - ay * bx + az * bw)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def conj(q):
     return (q[0], -q[1], -q[2], -q[3])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def normalized(q):
     n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
     return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def rotate(q, v):
     """The vector v rotated by the unit quaternion q."""
     w, x, y, z = q
@@ -47,39 +47,39 @@ def rotate(q, v):
             v[2] + w * tz + x * ty - y * tx)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def axis_angle(axis, angle):
     """The turn by `angle` radians about the unit vector `axis`."""
     s = math.sin(0.5 * angle)
     return (math.cos(0.5 * angle), axis[0] * s, axis[1] * s, axis[2] * s)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def cross(a, b):
     return (a[1] * b[2] - a[2] * b[1], a[2] * b[0] - a[0] * b[2], a[0] * b[1] - a[1] * b[0])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def sub(a, b):
     return (a[0] - b[0], a[1] - b[1], a[2] - b[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def add(a, b):
     return (a[0] + b[0], a[1] + b[1], a[2] + b[2])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def scaled(a, s):
     return (a[0] * s, a[1] * s, a[2] * s)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def norm(a):
     return math.sqrt(a[0] * a[0] + a[1] * a[1] + a[2] * a[2])
 
@@ -113,7 +113,7 @@ def arc(a, b):
     return normalized((w, c[0] * inv, c[1] * inv, c[2] * inv))
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True)
 def wrap(angle):
     """The angle wrapped into [-pi, pi)."""
     return (angle + math.pi) % _TWO_PI - math.pi
