@@ -68,7 +68,7 @@ def main() -> None:
         for t in targets[:n]:
             chain.solve(rest, t, method, tolerance=TOL)
         single = n / (time.perf_counter() - t0)
-        sec = best(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL), repeat=5)
+        sec = best(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL), repeat=15)
         _, result = chain.solve(rest, targets, method, tolerance=TOL)
         rows.append((method, single, len(targets) / sec, float(np.mean(result.reached))))
     ik = _ikpy_chain()
