@@ -137,3 +137,25 @@ def test_limits_bend_two_bone_to_the_allowed_side():
     pose, result = Chain(sk, "Thigh", "Shin").solve(sk.rest_pose(), (1.2, 0.3), "two_bone",
                                                     bend=1.0)
     assert result.reached and -2.8 <= pose.rotation[1] <= 0.0
+
+
+def test_3d_hinge_knee_reaches_its_workspace():
+    """A 3D knee hinged about z (0..160 degrees of bend) under a free hip: every target
+    between the folded and the straight leg is reached by two-bone, nearly all by the others,
+    and the knee never leaves its hinge."""
+    b = bones.SkeletonBuilder(3)
+    b.add_bone("Thigh", length=1.0, rotation=quaternion.from_axis_angle((0, 0, 1), -np.pi / 2))
+    b.add_bone("Shin", "Thigh", length=1.0)
+    sk = with_hinge(b.build(), "Shin", (0, 0, 1), -np.radians(160), 0.0)
+    rng = np.random.default_rng(9)
+    d = rng.normal(size=(300, 3))
+    d /= np.linalg.norm(d, axis=1, keepdims=True)
+    fold = 2 * np.sin(np.radians(10))
+    targets = d * rng.uniform(fold + 0.01, 1.99, (300, 1))
+    for method, share in (("two_bone", 1.0), ("fabrik", 0.9), ("ccd", 0.9)):
+        pose, result = Chain(sk, "Thigh", "Shin").solve(sk.rest_pose(), targets, method)
+        assert np.mean(result.reached) >= share, method
+        knee = pose.rotation[:, 1]
+        assert np.allclose(knee[:, 1:3], 0, atol=1e-12)
+        bend = 2 * np.arctan2(knee[:, 3], knee[:, 0])
+        assert np.all((bend >= -np.radians(160) - 1e-9) & (bend <= 1e-9))

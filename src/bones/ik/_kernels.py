@@ -100,6 +100,18 @@ def _end_iteration(close, q, seg, base_q, P, W, F, target, keep, kind, axis, lo,
 
 
 @njit(cache=True)
+def _ccd_sweep(n_active, q, seg, base_q, P, W, target, kind, axis, lo, hi, swing, rest):
+    """Turn bones n_active-1 .. 0, each so the line from its head to the effector points at
+    the target, within its limit."""
+    n = q.shape[0]
+    for k in range(n_active - 1, -1, -1):
+        head = _v(P, k)
+        turn = qv.arc(qv.sub(_v(P, n), head), qv.sub(target, head))
+        _turn(k, turn, q, base_q, W, kind, axis, lo, hi, swing, rest)
+        _fk_from(k, q, seg, base_q, P, W)
+
+
+@njit(cache=True)
 def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, rest, tol,
          max_iter, best, keep, reachable):
     """Cyclic coordinate descent: each sweep turns bones n_active-1 .. 0, each so that the line
@@ -123,11 +135,7 @@ def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, r
     it = 0
     while it < max_iter and best_err > tol:
         it += 1
-        for k in range(n_active - 1, -1, -1):
-            head = _v(P, k)
-            turn = qv.arc(qv.sub(_v(P, n), head), qv.sub(target, head))
-            _turn(k, turn, q, base_q, W, kind, axis, lo, hi, swing, rest)
-            _fk_from(k, q, seg, base_q, P, W)
+        _ccd_sweep(n_active, q, seg, base_q, P, W, target, kind, axis, lo, hi, swing, rest)
         err, best_err, stalled = _end_iteration(n_active == n, q, seg, base_q, P, W, F, target,
                                                 keep, kind, axis, lo, hi, swing, rest, err,
                                                 best_err, best, reachable, tol)
@@ -164,10 +172,11 @@ def _straight_line(F, P, target, lengths):
 
 @njit(cache=True)
 def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, tol, max_iter,
-            best, keep, lengths, reachable):
+            best, keep, lengths, reachable, constrained):
     """Forward and backward reaching: move the joints along the chain toward the target and
-    back to the fixed head, then turn the bones onto the new joints within their limits; each
-    iteration ends with :func:`_close_pair`. Returns (error, iterations)."""
+    back to the fixed head, then turn the bones onto the new joints within their limits (where
+    the chain is `constrained`, then a CCD sweep); each iteration ends with
+    :func:`_close_pair`. Returns (error, iterations)."""
     n = q.shape[0]
     for k in range(n):
         lengths[k] = qv.norm(_v(seg, k))
@@ -194,6 +203,8 @@ def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, to
                 dn = max(qv.norm(d), 1e-300)
                 _set_v(F, k + 1, qv.add(_v(F, k), qv.scaled(d, lengths[k] / dn)))
         _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest)
+        if constrained:  # limits bent the bones off the reached joints: a CCD sweep follows
+            _ccd_sweep(n, q, seg, base_q, P, W, target, kind, axis, lo, hi, swing, rest)
         err, best_err, stalled = _end_iteration(True, q, seg, base_q, P, W, F, target, keep,
                                                 kind, axis, lo, hi, swing, rest, err, best_err,
                                                 best, reachable, tol)
@@ -406,6 +417,17 @@ def _aim(q, seg, base_q, P, W, target, aim_axis, has_axis, up, up_axis, has_up, 
 
 
 @njit(cache=True)
+def _constrained(kind, lo, hi, dim):
+    """Whether any limit of the chain can hold a bone back (2D bones are free hinges about z
+    unless their angle range is narrower than a full turn)."""
+    for k in range(kind.shape[0]):
+        if kind[k] == _limits.BALL or (kind[k] == _limits.HINGE
+                                        and (dim == 3 or hi[k] - lo[k] < 2.0 * math.pi)):
+            return True
+    return False
+
+
+@njit(cache=True)
 def _uniform(scale, i, j, dim):
     """The bone's uniform positive scale, or -1 where its scale is uneven or not positive."""
     s = scale[i, j, 0]
@@ -519,7 +541,8 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
                        max_iter, best, keep, reachable)
     elif method == FABRIK:
         err, it = _fabrik(qi, seg, bq, P, W, F, tgt, kind, axis, lo, hi, swing, rest, tol,
-                          max_iter, best, keep, lengths, reachable)
+                          max_iter, best, keep, lengths, reachable,
+                          _constrained(kind, lo, hi, dim))
     elif method == TWO_BONE:
         err, it = _two_bone(qi, seg, bq, P, W, F, tgt, pole[i:i + 1], pole_mode, softness,
                             kind, axis, lo, hi, swing, rest, tol, max_iter, best, keep)
