@@ -1,0 +1,154 @@
+"""A :class:`bones.Skin` on the GPU: static vertex buffers and the bone palette texture.
+
+Per vertex: rest position, normal, uv, colour, and up to 8 (bone id, weight) pairs. A vertex
+with more than 8 influences keeps its 8 heaviest, renormalised; :meth:`Renderer.draw_skin`
+with ``gpu=False`` deforms on the CPU instead (exact for any count).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import moderngl
+import numpy as np
+from numpy.typing import NDArray
+
+#: Bone influences per vertex the GPU path takes.
+MAX_INFLUENCES = 8
+
+DEFAULT_COLOR = (0.8, 0.8, 0.8, 1.0)
+
+
+def influences(bone_ids: Any, weights: Any, k: int = MAX_INFLUENCES
+               ) -> tuple[NDArray[np.int32], NDArray[np.float32]]:
+    """The `k` heaviest (bone id, weight) pairs of each vertex, padded with (0, 0) and
+    renormalised to sum to 1: ids (V, k) int32, weights (V, k) float32. Input ids (V, K) are
+    padded with -1."""
+    ids = np.asarray(bone_ids, dtype=np.int64)
+    w = np.where(ids >= 0, np.asarray(weights, dtype=np.float64), 0.0)
+    if ids.shape[1] > k:
+        top = np.argsort(-w, axis=1, kind="stable")[:, :k]
+        ids, w = np.take_along_axis(ids, top, 1), np.take_along_axis(w, top, 1)
+    pad = k - ids.shape[1]
+    ids = np.pad(np.maximum(ids, 0), ((0, 0), (0, pad)))
+    w = np.pad(w, ((0, 0), (0, pad)))
+    total = w.sum(axis=1, keepdims=True)
+    w = np.where(total > 0, w / np.where(total > 0, total, 1.0), 0.0)
+    return ids.astype(np.int32), w.astype(np.float32)
+
+
+def palette(world: NDArray[np.float64], inverse_bind: NDArray[np.float64]
+            ) -> NDArray[np.float32]:
+    """Skinning matrices world · inverse_bind as 4×4 (J, 4, 4) float32; 2D (J, 3, 3) ones are
+    embedded with z passed through."""
+    m = world @ inverse_bind
+    if m.shape[-1] == 3:
+        out = np.zeros((*m.shape[:-2], 4, 4))
+        out[..., :2, :2] = m[..., :2, :2]
+        out[..., :2, 3] = m[..., :2, 2]
+        out[..., 2, 2] = out[..., 3, 3] = 1.0
+        m = out
+    return m.astype(np.float32)
+
+
+def _pad3(a: NDArray) -> NDArray[np.float32]:
+    a = np.asarray(a, dtype=np.float32)
+    if a.shape[1] == 2:
+        a = np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1)
+    return a
+
+
+class GpuMesh:
+    """Vertex and index buffers of one skin, and its base-colour texture."""
+
+    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, skin: Any) -> None:
+        self.ctx = ctx
+        self.program = program
+        pos = _pad3(skin.positions)
+        v = len(pos)
+        self.n_vertices = v
+        normals = getattr(skin, "normals", None)
+        self.has_normals = normals is not None
+        nrm = _pad3(normals) if self.has_normals else np.zeros((v, 3), np.float32)
+        uv = getattr(skin, "uv", None)
+        uv = np.zeros((v, 2), np.float32) if uv is None else np.asarray(uv, np.float32)
+        colors = getattr(skin, "colors", None)
+        if colors is None:
+            col = np.broadcast_to(np.asarray(DEFAULT_COLOR, np.float32), (v, 4))
+        else:
+            col = np.asarray(colors, np.float32)
+            if col.shape[1] == 3:
+                col = np.concatenate([col, np.ones((v, 1), np.float32)], axis=1)
+        ids, w = influences(skin.bone_ids, skin.weights)
+        self.n_bones = len(skin.inverse_bind)
+        self.gpu_ok = bool(np.asarray(skin.bone_ids).shape[1] <= MAX_INFLUENCES)
+        self.inverse_bind = np.asarray(skin.inverse_bind, dtype=np.float64)
+        floats = np.concatenate([pos, nrm, uv, col, w], axis=1).astype("f4")
+        self._static = ctx.buffer(floats.tobytes())
+        self._ids = ctx.buffer(ids.tobytes())
+        self._dynamic = ctx.buffer(reserve=max(v * 24, 4), dynamic=True)
+        tri = getattr(skin, "triangles", None)
+        self.has_triangles = tri is not None and len(tri) > 0
+        self._index = (ctx.buffer(np.asarray(tri, np.int32).tobytes())
+                       if self.has_triangles else None)
+        static = (self._static, "3f 3f 2f 4f 4f 4f", "in_pos", "in_normal", "in_uv",
+                  "in_color", "in_weights0", "in_weights1")
+        ids_fmt = (self._ids, "4i 4i", "in_joints0", "in_joints1")
+        self._gpu_vao = ctx.vertex_array(program, [static, ids_fmt], self._index,
+                                         index_element_size=4)
+        cpu_static = (self._static, "12x 12x 2f 4f 4f 4f", "in_uv", "in_color", "in_weights0",
+                      "in_weights1")
+        self._cpu_vao = ctx.vertex_array(
+            program, [(self._dynamic, "3f 3f", "in_pos", "in_normal"), cpu_static, ids_fmt],
+            self._index, index_element_size=4)
+        texture = getattr(skin, "texture", None)
+        self.texture = None
+        if texture is not None:
+            img = np.ascontiguousarray(texture, dtype=np.uint8)
+            self.texture = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
+            self.texture.build_mipmaps()
+            self.texture.filter = moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR
+            self.texture.repeat_x = self.texture.repeat_y = True
+
+    def bind_palette(self, texture: moderngl.Texture | None, world: NDArray[np.float64]
+                     ) -> moderngl.Texture:
+        """Upload the skinning matrices of `world` (J, D+1, D+1) into `texture` (made or
+        remade to fit) on unit 1; returns the texture to reuse next time."""
+        if world.shape[0] != self.n_bones:
+            raise ValueError(f"world has {world.shape[0]} bones, the skin's inverse bind "
+                             f"matrices {self.n_bones}")
+        m = palette(world, self.inverse_bind)
+        if texture is None or texture.size != (4, self.n_bones):
+            if texture is not None:
+                texture.release()
+            texture = self.ctx.texture((4, self.n_bones), 4, dtype="f4")
+            texture.filter = moderngl.NEAREST, moderngl.NEAREST
+        texture.write(np.ascontiguousarray(m.transpose(0, 2, 1)).tobytes())
+        texture.use(1)
+        self.program["palette"].value = 1
+        return texture
+
+    def draw(self, *, skinned: bool, positions: NDArray | None = None,
+             normals: NDArray | None = None) -> None:
+        """Draw the triangles, skinned by the bound palette or at the given positions (V, D)
+        and normals (V, 3)."""
+        prog = self.program
+        prog["skinned"].value = skinned
+        prog["textured"].value = self.texture is not None
+        if self.texture is not None:
+            self.texture.use(2)
+            prog["base_color"].value = 2
+        if skinned:
+            self._gpu_vao.render(moderngl.TRIANGLES)
+            return
+        p = _pad3(np.asarray(positions).reshape(self.n_vertices, -1))
+        n = (np.zeros_like(p) if normals is None
+             else np.asarray(normals, np.float32).reshape(self.n_vertices, 3))
+        self._dynamic.write(np.concatenate([p, n], axis=1).astype("f4").tobytes())
+        self._cpu_vao.render(moderngl.TRIANGLES)
+
+    def release(self) -> None:
+        for obj in (self._gpu_vao, self._cpu_vao, self._static, self._ids, self._dynamic,
+                    self._index, self.texture):
+            if obj is not None:
+                obj.release()

@@ -1,0 +1,400 @@
+"""The renderer: draws bones, joints, names, grids and skinned meshes with moderngl.
+
+One class for both uses:
+
+- **In a window** (the puppet editor): create the window's GL context first (pygame-ce with
+  ``pygame.OPENGL``), then ``ctx = moderngl.create_context()`` and ``r = Renderer(ctx)``. Each
+  frame: ``r.begin(camera, size=window_size)``, the ``draw_*`` calls, then
+  ``pygame.display.flip()``. It draws into ``ctx.screen``.
+- **Headless**: ``r = Renderer.headless((width, height))`` opens an EGL context (Mesa's llvmpipe
+  where there is no GPU) and an off-screen framebuffer; ``r.read()`` returns the picture.
+
+Every ``draw_*`` takes world coordinates (2D points are drawn at z = 0) and colours as RGBA
+floats in 0..1. Widths and sizes are in pixels.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import moderngl
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.render import shaders
+from bones.render.camera import Camera, Camera2D, OrbitCamera
+from bones.render.context import headless_context
+from bones.render.labels import LabelAtlas
+from bones.render.mesh import GpuMesh
+from bones.skeleton.skeleton import Skeleton
+
+#: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
+HEAD_COLOR = (1.0, 0.0, 0.0, 1.0)
+TAIL_COLOR = (0.0, 1.0, 0.0, 1.0)
+SELECTED_HEAD_COLOR = (0.0, 0.0, 1.0, 1.0)
+SELECTED_TAIL_COLOR = (1.0, 1.0, 0.0, 1.0)
+JOINT_COLOR = (1.0, 1.0, 1.0, 1.0)
+BACKGROUND = (0.0, 0.0, 0.0, 1.0)
+
+_QUAD = np.array([[0, -1], [1, -1], [1, 1], [0, -1], [1, 1], [0, 1]], dtype="f4")
+_SQUARE = np.array([[-1, -1], [1, -1], [1, 1], [-1, -1], [1, 1], [-1, 1]], dtype="f4")
+_UNIT = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], dtype="f4")
+
+
+def _pad3(points: ArrayLike) -> NDArray[np.float32]:
+    """Points (..., 2|3) as (N, 3) float32, z = 0 for 2D."""
+    p = np.asarray(points, dtype=np.float32)
+    if p.ndim == 0 or p.shape[-1] not in (2, 3):
+        raise ValueError(f"points must have shape (..., 2|3), got {p.shape}")
+    p = p.reshape(-1, p.shape[-1])
+    if p.shape[1] == 2:
+        p = np.concatenate([p, np.zeros((len(p), 1), np.float32)], axis=1)
+    return p
+
+
+def _colors(color: ArrayLike, n: int, what: str = "color") -> NDArray[np.float32]:
+    """RGB or RGBA colours, one (3|4,) or per item (n, 3|4), as (n, 4) float32."""
+    c = np.asarray(color, dtype=np.float32)
+    if c.shape[-1:] not in ((3,), (4,)) or c.ndim > 2 or (c.ndim == 2 and len(c) != n):
+        raise ValueError(f"{what} must be RGB(A) of shape (3|4,) or ({n}, 3|4), got {c.shape}")
+    if c.shape[-1] == 3:
+        c = np.concatenate([c, np.ones((*c.shape[:-1], 1), np.float32)], axis=-1)
+    return np.ascontiguousarray(np.broadcast_to(c, (n, 4)))
+
+
+class _Stream:
+    """A growable dynamic vertex buffer with the vertex arrays bound to it."""
+
+    def __init__(self, ctx: moderngl.Context, program: moderngl.Program, corners: np.ndarray,
+                 layout: str, names: tuple[str, ...]) -> None:
+        self.buffer = ctx.buffer(reserve=4096, dynamic=True)
+        self.corners = ctx.buffer(corners.tobytes())
+        self.vao = ctx.vertex_array(program, [(self.corners, "2f", "in_corner"),
+                                              (self.buffer, layout + "/i", *names)])
+
+    def draw(self, data: np.ndarray) -> None:
+        raw = np.ascontiguousarray(data, dtype="f4")
+        if not len(raw):
+            return
+        if raw.nbytes > self.buffer.size:
+            self.buffer.orphan(max(raw.nbytes, 2 * self.buffer.size))
+        self.buffer.write(raw.tobytes())
+        self.vao.render(moderngl.TRIANGLES, vertices=6, instances=len(raw))
+
+
+class Renderer:
+    """Draws into a window's framebuffer (``size`` None) or an off-screen one of ``size``.
+
+    ctx: a moderngl context (a window's, or :func:`bones.render.headless_context`).
+    size: (width, height) in pixels for an off-screen framebuffer; None draws into whatever
+      framebuffer is the context's screen (a window).
+    samples: multisampling of the off-screen framebuffer (0 for none; 4 smooths edges).
+    """
+
+    def __init__(self, ctx: moderngl.Context, size: tuple[int, int] | None = None, *,
+                 samples: int = 0) -> None:
+        self.ctx = ctx
+        self.matrix = np.eye(4)
+        self.viewport = (1, 1)
+        self.is3d = False
+        self._fbo = self._resolve = None
+        if size is not None:
+            w, h = _check_size(size)
+            self._fbo = self._framebuffer((w, h), samples)
+            if samples:
+                self._resolve = self._framebuffer((w, h), 0)
+            self.viewport = (w, h)
+        self._line = ctx.program(vertex_shader=shaders.LINE_VS, fragment_shader=shaders.COLOR_FS)
+        self._point = ctx.program(vertex_shader=shaders.POINT_VS,
+                                  fragment_shader=shaders.POINT_FS)
+        self._text = ctx.program(vertex_shader=shaders.TEXT_VS, fragment_shader=shaders.TEXT_FS)
+        self.mesh_program = ctx.program(vertex_shader=shaders.MESH_VS,
+                                        fragment_shader=shaders.MESH_FS)
+        self._lines = _Stream(ctx, self._line, _QUAD, "3f 3f 4f 4f",
+                              ("in_a", "in_b", "in_ca", "in_cb"))
+        self._points = _Stream(ctx, self._point, _SQUARE, "3f 4f 1f",
+                               ("in_pos", "in_color", "in_size"))
+        self._labels = _Stream(ctx, self._text, _UNIT, "3f 4f 4f",
+                               ("in_anchor", "in_rect", "in_uv"))
+        self._atlas = LabelAtlas(ctx)
+        self._meshes: dict[int, tuple[Any, GpuMesh]] = {}
+        self._palette: moderngl.Texture | None = None
+
+    @classmethod
+    def headless(cls, size: tuple[int, int], *, samples: int = 0) -> Renderer:
+        """A renderer with its own off-screen framebuffer on the shared EGL context. Raises
+        :class:`bones.render.NoContextError` (saying what to install) where none opens."""
+        return cls(headless_context(), size, samples=samples)
+
+    def _framebuffer(self, size: tuple[int, int], samples: int) -> moderngl.Framebuffer:
+        color = self.ctx.renderbuffer(size, 4, samples=samples)
+        depth = self.ctx.depth_renderbuffer(size, samples=samples)
+        return self.ctx.framebuffer(color, depth)
+
+    @property
+    def size(self) -> tuple[int, int]:
+        """The (width, height) being drawn to."""
+        return self.viewport
+
+    # ------------------------------------------------------------------ frame
+    def begin(self, camera: Camera, *, size: tuple[int, int] | None = None,
+              background: ArrayLike | None = BACKGROUND) -> None:
+        """Start a frame: bind the target, set the viewport and the camera, clear it.
+
+        size: the window's (width, height) in pixels when drawing into a window (its current
+        size after a resize); ignored for an off-screen renderer. background: RGB(A) to clear
+        to, or None to keep what is there.
+        """
+        if self._fbo is not None:
+            target = self._fbo
+        else:
+            target = self.ctx.screen
+            self.viewport = _check_size(size or target.size)
+        target.use()
+        self.ctx.viewport = (0, 0, *self.viewport)
+        w, h = self.viewport
+        self.matrix = np.asarray(camera.matrix(w / h), dtype=np.float64)
+        self.is3d = isinstance(camera, OrbitCamera)
+        self.camera = camera
+        self.ctx.enable(moderngl.BLEND)
+        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self.ctx.disable(moderngl.CULL_FACE)
+        if background is not None:
+            c = _colors(background, 1, "background")[0]
+            target.clear(*(float(v) for v in c), depth=1.0)
+        for prog in (self._line, self._point, self._text, self.mesh_program):
+            prog["mvp"].write(self.matrix.T.astype("f4").tobytes())
+        for prog in (self._line, self._point, self._text):
+            prog["viewport"].value = (float(w), float(h))
+
+    def read(self) -> NDArray[np.uint8]:
+        """The picture drawn so far, (height, width, 4) uint8 RGBA, top row first."""
+        fbo = self._fbo if self._fbo is not None else self.ctx.screen
+        if self._resolve is not None:
+            self.ctx.copy_framebuffer(self._resolve, self._fbo)
+            fbo = self._resolve
+        w, h = self.viewport
+        data = fbo.read(viewport=(0, 0, w, h), components=4, alignment=1)
+        return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
+
+    def release(self) -> None:
+        """Free the GL objects this renderer made (not the context)."""
+        for _, mesh in self._meshes.values():
+            mesh.release()
+        self._meshes.clear()
+        for fbo in (self._fbo, self._resolve):
+            if fbo is not None:
+                for att in (*fbo.color_attachments, fbo.depth_attachment):
+                    att.release()
+                fbo.release()
+        self._fbo = self._resolve = None
+
+    def _overlay(self) -> None:
+        """Gizmos (lines, points, labels) draw over everything: no depth test."""
+        self.ctx.disable(moderngl.DEPTH_TEST)
+
+    # ---------------------------------------------------------------- gizmos
+    def draw_lines(self, a: ArrayLike, b: ArrayLike, color_a: ArrayLike = HEAD_COLOR,
+                   color_b: ArrayLike | None = None, width: float = 2.0) -> None:
+        """Segments from points a (N, 2|3) to b (N, 2|3), colours blended from color_a at a to
+        color_b at b (one RGB(A) or one per segment; color_b defaults to color_a)."""
+        pa, pb = _pad3(a), _pad3(b)
+        if pa.shape != pb.shape:
+            raise ValueError(f"line ends a and b differ in shape: {pa.shape} and {pb.shape}")
+        n = len(pa)
+        ca = _colors(color_a, n, "color_a")
+        cb = ca if color_b is None else _colors(color_b, n, "color_b")
+        self._overlay()
+        self._line["width"].value = float(width)
+        self._lines.draw(np.concatenate([pa, pb, ca, cb], axis=1))
+
+    def draw_points(self, points: ArrayLike, color: ArrayLike = JOINT_COLOR,
+                    size: float | ArrayLike = 6.0) -> None:
+        """Round dots of `size` pixels across at points (N, 2|3)."""
+        p = _pad3(points)
+        n = len(p)
+        s = np.broadcast_to(np.asarray(size, np.float32), (n,))[:, None]
+        self._overlay()
+        self._points.draw(np.concatenate([p, _colors(color, n), s], axis=1))
+
+    def draw_labels(self, anchors: ArrayLike, texts: list[str],
+                    color: ArrayLike = (1.0, 1.0, 1.0, 1.0), offset: tuple[float, float] = (4, 2)
+                    ) -> None:
+        """Text labels: texts[i] drawn with its top-left corner `offset` pixels (x right, y
+        down) from the screen position of anchors[i] (N, 2|3)."""
+        p = _pad3(anchors)
+        if len(texts) != len(p):
+            raise ValueError(f"{len(texts)} labels for {len(p)} anchor points")
+        if not len(p):
+            return
+        rects, uvs = self._atlas.layout(texts)
+        rects[:, :2] += np.asarray(offset, np.float32)
+        self._overlay()
+        self._atlas.texture.use(0)
+        self._text["atlas"].value = 0
+        self._text["color"].value = tuple(float(v) for v in _colors(color, 1)[0])
+        self._labels.draw(np.concatenate([p, rects, uvs], axis=1))
+
+    def draw_bones(self, skeleton: Skeleton, world: ArrayLike, length: ArrayLike | None = None,
+                   *, selected: int | str | None = None, joints: bool = True,
+                   names: bool = False, width: float = 2.0, alpha: float = 1.0) -> None:
+        """A skeleton as the tutorial draws it: each bone a line from red at its head to green
+        at its tail (the `selected` bone, id or name, blue to yellow), joints as white dots,
+        bone names beside their heads when `names`.
+
+        world: the bones' world matrices (J, D+1, D+1) from :func:`bones.fk`; length: the
+        pose's bone lengths (J,) (the skeleton's rest lengths by default). A joint of length 0
+        (BVH, glTF) is drawn from its parent's tail to its head instead. alpha fades it all
+        (onion-skin ghosts).
+        """
+        w = np.asarray(world, dtype=np.float64)
+        d, j = skeleton.dim, skeleton.n_bones
+        if w.shape != (j, d + 1, d + 1):
+            raise ValueError(f"world must have shape ({j}, {d + 1}, {d + 1}) for this "
+                             f"skeleton, got {w.shape}")
+        ln = skeleton.rest_length if length is None else np.asarray(length, np.float64)
+        head = w[:, :d, d]
+        tail = head + w[:, :d, 0] * ln[:, None]
+        par = skeleton.parents
+        joint = (ln == 0) & (par >= 0)
+        start = np.where(joint[:, None], tail[np.maximum(par, 0)], head)
+        end = np.where(joint[:, None], head, tail)
+        keep = np.linalg.norm(end - start, axis=1) > 0
+        sel = np.zeros(j, bool)
+        if selected is not None:
+            sel[skeleton.index(selected) if isinstance(selected, str) else int(selected)] = True
+        ca = np.where(sel[:, None], SELECTED_HEAD_COLOR, HEAD_COLOR)
+        cb = np.where(sel[:, None], SELECTED_TAIL_COLOR, TAIL_COLOR)
+        ca[:, 3] = cb[:, 3] = alpha
+        self.draw_lines(start[keep], end[keep], ca[keep], cb[keep], width)
+        if joints:
+            self.draw_points(head, (*JOINT_COLOR[:3], alpha), width + 3.0)
+        if names:
+            self.draw_labels(head, list(skeleton.names), (1.0, 1.0, 1.0, alpha))
+
+    def draw_grid(self, *, step: float | None = None, color: ArrayLike = (0.3, 0.3, 0.3, 1.0),
+                  axes: bool = True) -> None:
+        """A grid under the scene with the x axis red and the y axis green (and z blue in 3D).
+
+        2D: lines every `step` world units across the camera's view (a power of ten giving
+        about 10 cells by default). 3D: a ground grid on y = 0 around the camera's target.
+        """
+        cam = self.camera
+        if isinstance(cam, Camera2D):
+            span = max(cam.right - cam.left, cam.top - cam.bottom)
+            aspect = self.viewport[0] / self.viewport[1]
+            cx, cy = (cam.left + cam.right) / 2, (cam.bottom + cam.top) / 2
+            half = span * max(aspect, 1 / aspect)
+            lo, hi = np.array([cx - half, cy - half]), np.array([cx + half, cy + half])
+            s = step or 10.0 ** np.floor(np.log10(span / 2.0))
+            xs = np.arange(np.ceil(lo[0] / s), np.floor(hi[0] / s) + 1) * s
+            ys = np.arange(np.ceil(lo[1] / s), np.floor(hi[1] / s) + 1) * s
+            a = np.concatenate([np.stack([xs, np.full_like(xs, lo[1])], 1),
+                                np.stack([np.full_like(ys, lo[0]), ys], 1)])
+            b = np.concatenate([np.stack([xs, np.full_like(xs, hi[1])], 1),
+                                np.stack([np.full_like(ys, hi[0]), ys], 1)])
+            n_axes = 2
+            ax_a = np.array([[lo[0], 0.0], [0.0, lo[1]]])
+            ax_b = np.array([[hi[0], 0.0], [0.0, hi[1]]])
+        else:
+            t = np.asarray(cam.target)
+            s = step or 10.0 ** np.floor(np.log10(cam.distance / 2.0))
+            k = np.arange(-10, 11) * s
+            cx, cz = np.round(t[0] / s) * s, np.round(t[2] / s) * s
+            e = 10 * s
+            a = np.concatenate([np.stack([cx + k, 0 * k, np.full_like(k, cz - e)], 1),
+                                np.stack([np.full_like(k, cx - e), 0 * k, cz + k], 1)])
+            b = np.concatenate([np.stack([cx + k, 0 * k, np.full_like(k, cz + e)], 1),
+                                np.stack([np.full_like(k, cx + e), 0 * k, cz + k], 1)])
+            n_axes = 3
+            ax_a = np.zeros((3, 3))
+            ax_b = np.eye(3) * e
+        self.draw_lines(a, b, color, width=1.0)
+        if axes:
+            c = np.eye(4)[:n_axes] * 0.45
+            c[:, 3] = 1.0
+            self.draw_lines(ax_a, ax_b, c, width=1.5)
+
+    # ---------------------------------------------------------------- meshes
+    def mesh(self, skin: Any) -> GpuMesh:
+        """The GPU buffers of a :class:`bones.Skin` (made on first use, then kept)."""
+        key = id(skin)
+        if key not in self._meshes:
+            self._meshes[key] = (skin, GpuMesh(self.ctx, self.mesh_program, skin))
+        return self._meshes[key][1]
+
+    def draw_skin(self, skin: Any, world: ArrayLike, *, gpu: bool = True,
+                  tint: ArrayLike = (1.0, 1.0, 1.0, 1.0), lit: bool | None = None,
+                  points: bool = False) -> None:
+        """A skinned mesh posed by the bones' world matrices (J, D+1, D+1).
+
+        gpu: skin on the GPU from a bone palette texture (up to 8 influences per vertex);
+        False deforms on the CPU with ``skin.deform`` (exact for any number of influences).
+        tint: RGBA multiplying the mesh's colours. lit: simple two-sided diffuse lighting (3D
+        meshes with normals by default). points: draw the vertices as dots (a mesh without
+        triangles always is, as in the tutorial).
+        """
+        mesh = self.mesh(skin)
+        w = np.asarray(world, dtype=np.float64)
+        if self.is3d:
+            self.ctx.enable(moderngl.DEPTH_TEST)
+        else:
+            self.ctx.disable(moderngl.DEPTH_TEST)
+        lit = (self.is3d and mesh.has_normals) if lit is None else lit
+        prog = self.mesh_program
+        prog["tint"].value = tuple(float(v) for v in _colors(tint, 1, "tint")[0])
+        prog["lit"].value = bool(lit)
+        prog["light_dir"].value = _light_direction(self.camera)
+        if points or not mesh.has_triangles:
+            verts = skin.deform(w)
+            self.draw_points(verts, (0.9, 0.9, 0.9, float(np.asarray(tint)[-1])), 4.0)
+            return
+        if gpu and mesh.gpu_ok:
+            self._palette = mesh.bind_palette(self._palette, w)
+            mesh.draw(skinned=True)
+        else:
+            mesh.draw(skinned=False, positions=skin.deform(w),
+                      normals=skin.deform_normals(w) if mesh.has_normals else None)
+
+    def draw_triangles(self, positions: ArrayLike, triangles: ArrayLike,
+                       color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:
+        """Flat triangles (T, 3) of vertex ids into positions (V, 2|3), one colour or one per
+        vertex (V, 3|4): rigid polygons and joint fills already placed in the world."""
+        p = _pad3(positions)
+        tri = np.asarray(triangles, dtype=np.int64)
+        if tri.ndim != 2 or tri.shape[1] != 3 or (tri.size and (tri.min() < 0
+                                                                  or tri.max() >= len(p))):
+            raise ValueError(f"triangles must be (T, 3) vertex ids below {len(p)}")
+        c = _colors(color, len(p))
+        data = np.concatenate([p, c], axis=1)[tri.reshape(-1)]
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        vbo = self.ctx.buffer(data.astype("f4").tobytes())
+        prog = self.mesh_program
+        prog["skinned"].value = False
+        prog["textured"].value = False
+        prog["lit"].value = False
+        prog["tint"].value = (1.0, 1.0, 1.0, 1.0)
+        vao = self.ctx.vertex_array(prog, [(vbo, "3f 4f", "in_pos", "in_color")])
+        vao.render(moderngl.TRIANGLES)
+        vao.release()
+        vbo.release()
+
+
+def _light_direction(camera: Camera) -> tuple[float, float, float]:
+    """A key light from above and behind the camera's right shoulder."""
+    if isinstance(camera, OrbitCamera):
+        d = camera.eye - np.asarray(camera.target) + np.array([0.0, camera.distance, 0.0])
+    else:
+        d = np.array([0.3, 0.5, 1.0])
+    d = d / np.linalg.norm(d)
+    return (float(d[0]), float(d[1]), float(d[2]))
+
+
+def _check_size(size: Any) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height), got {size!r}") from None
+    if w <= 0 or h <= 0 or w > 16384 or h > 16384:
+        raise ValueError(f"size must be between 1x1 and 16384x16384 pixels, got {w}x{h}")
+    return w, h

@@ -1,0 +1,162 @@
+"""GLSL 3.30 programs of the renderer: wide lines, round points, text labels, skinned meshes."""
+
+LINE_VS = """
+#version 330
+uniform mat4 mvp;
+uniform vec2 viewport;      // pixels
+uniform float width;        // pixels
+in vec2 in_corner;          // x: 0 at a, 1 at b; y: -1 / +1 across the line
+in vec3 in_a;
+in vec3 in_b;
+in vec4 in_ca;
+in vec4 in_cb;
+out vec4 v_color;
+void main() {
+    vec4 pa = mvp * vec4(in_a, 1.0);
+    vec4 pb = mvp * vec4(in_b, 1.0);
+    vec2 half_vp = viewport * 0.5;
+    vec2 d = pb.xy / pb.w * half_vp - pa.xy / pa.w * half_vp;
+    float len = length(d);
+    d = len > 1e-6 ? d / len : vec2(1.0, 0.0);
+    vec2 n = vec2(-d.y, d.x);
+    vec4 p = in_corner.x < 0.5 ? pa : pb;
+    vec2 off = n * in_corner.y * width * 0.5 + d * (in_corner.x * 2.0 - 1.0) * width * 0.25;
+    gl_Position = p + vec4(off / half_vp * p.w, 0.0, 0.0);
+    v_color = mix(in_ca, in_cb, in_corner.x);
+}
+"""
+
+COLOR_FS = """
+#version 330
+in vec4 v_color;
+out vec4 f_color;
+void main() { f_color = v_color; }
+"""
+
+POINT_VS = """
+#version 330
+uniform mat4 mvp;
+uniform vec2 viewport;
+in vec2 in_corner;          // -1..1 square
+in vec3 in_pos;
+in vec4 in_color;
+in float in_size;           // diameter in pixels
+out vec4 v_color;
+out vec2 v_corner;
+out float v_size;
+void main() {
+    vec4 p = mvp * vec4(in_pos, 1.0);
+    float s = in_size + 1.0;   // one pixel of antialiasing border
+    gl_Position = p + vec4(in_corner * s / viewport * p.w, 0.0, 0.0);
+    v_color = in_color;
+    v_corner = in_corner * s * 0.5;
+    v_size = in_size;
+}
+"""
+
+POINT_FS = """
+#version 330
+in vec4 v_color;
+in vec2 v_corner;
+in float v_size;
+out vec4 f_color;
+void main() {
+    float a = clamp(v_size * 0.5 - length(v_corner) + 0.5, 0.0, 1.0);
+    if (a <= 0.0) discard;
+    f_color = vec4(v_color.rgb, v_color.a * a);
+}
+"""
+
+TEXT_VS = """
+#version 330
+uniform mat4 mvp;
+uniform vec2 viewport;
+in vec2 in_corner;          // 0..1 square, y down
+in vec3 in_anchor;          // world point the label hangs from
+in vec4 in_rect;            // pixel offset (x, y down) and size (w, h)
+in vec4 in_uv;              // u0, v0, u1, v1 in the atlas
+out vec2 v_uv;
+void main() {
+    vec4 p = mvp * vec4(in_anchor, 1.0);
+    vec2 px = in_rect.xy + in_corner * in_rect.zw;
+    vec2 ndc = floor((p.xy / p.w * 0.5 + 0.5) * viewport) + vec2(px.x, -px.y);
+    gl_Position = vec4((ndc / viewport * 2.0 - 1.0) * p.w, p.z, p.w);
+    v_uv = mix(in_uv.xy, in_uv.zw, in_corner);
+}
+"""
+
+TEXT_FS = """
+#version 330
+uniform sampler2D atlas;
+uniform vec4 color;
+in vec2 v_uv;
+out vec4 f_color;
+void main() {
+    float a = texture(atlas, v_uv).r;
+    if (a <= 0.0) discard;
+    f_color = vec4(color.rgb, color.a * a);
+}
+"""
+
+MESH_VS = """
+#version 330
+uniform mat4 mvp;
+uniform bool skinned;       // deform with the bone palette here, or take positions as given
+uniform sampler2D palette;  // RGBA32F, 4 texels (columns of a 4x4 matrix) per bone row
+in vec3 in_pos;
+in vec3 in_normal;
+in vec2 in_uv;
+in vec4 in_color;
+in ivec4 in_joints0;
+in ivec4 in_joints1;
+in vec4 in_weights0;
+in vec4 in_weights1;
+out vec3 v_normal;
+out vec2 v_uv;
+out vec4 v_color;
+
+mat4 bone(int j) {
+    return mat4(texelFetch(palette, ivec2(0, j), 0), texelFetch(palette, ivec2(1, j), 0),
+                texelFetch(palette, ivec2(2, j), 0), texelFetch(palette, ivec2(3, j), 0));
+}
+
+void main() {
+    vec4 p = vec4(in_pos, 1.0);
+    vec3 n = in_normal;
+    if (skinned) {
+        mat4 m = in_weights0.x * bone(in_joints0.x) + in_weights0.y * bone(in_joints0.y)
+               + in_weights0.z * bone(in_joints0.z) + in_weights0.w * bone(in_joints0.w)
+               + in_weights1.x * bone(in_joints1.x) + in_weights1.y * bone(in_joints1.y)
+               + in_weights1.z * bone(in_joints1.z) + in_weights1.w * bone(in_joints1.w);
+        p = m * p;
+        n = mat3(m) * n;
+    }
+    gl_Position = mvp * p;
+    v_normal = n;
+    v_uv = in_uv;
+    v_color = in_color;
+}
+"""
+
+MESH_FS = """
+#version 330
+uniform bool textured;
+uniform bool lit;
+uniform sampler2D base_color;
+uniform vec3 light_dir;     // unit vector towards the light, world space
+uniform vec4 tint;          // multiplies the colour (ghosts of onion skinning)
+in vec3 v_normal;
+in vec2 v_uv;
+in vec4 v_color;
+out vec4 f_color;
+void main() {
+    vec4 c = v_color;
+    if (textured) c *= texture(base_color, v_uv);
+    if (lit) {
+        float len = length(v_normal);
+        float d = len > 1e-8 ? abs(dot(v_normal / len, light_dir)) : 1.0;
+        c.rgb *= 0.35 + 0.65 * d;
+    }
+    f_color = c * tint;
+}
+"""
