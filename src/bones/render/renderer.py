@@ -157,7 +157,8 @@ class Renderer:
         self.is3d = isinstance(camera, OrbitCamera)
         self.camera = camera
         self.ctx.enable(moderngl.BLEND)
-        self.ctx.blend_func = moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA
+        self.ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE,
+                               moderngl.ONE_MINUS_SRC_ALPHA)
         self.ctx.disable(moderngl.CULL_FACE)
         if background is not None:
             c = _colors(background, 1, "background")[0]

@@ -1,0 +1,116 @@
+"""``bones render FILE -o OUT``: pictures and videos of a skeleton, its skins and a clip."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+import numpy as np
+
+from bones.cli.common import add_file_argument, open_asset
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "render", help="render to .png, .gif, .mp4 or a sprite sheet",
+        description="Render a file's skeleton (and its skinned meshes) headless through EGL. "
+        "The output's suffix picks the kind: .png (one frame with --time or without clips, "
+        "else a numbered sequence OUT_0000.png...), .gif, .mp4 (H.264), .json (a sprite "
+        "sheet: the .json of frame rectangles and a .png atlas beside it).")
+    add_file_argument(p)
+    p.add_argument("--clip", help="the clip to play (default: the file's first clip)")
+    p.add_argument("--time", type=float, help="render the single frame at this time (s)")
+    p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
+    p.add_argument("--size", default="400x400", help="WIDTHxHEIGHT in pixels (default 400x400)")
+    p.add_argument("--camera", default="auto",
+                   help="auto (frame the whole animation; default), tutorial (2D: the "
+                   "tutorial's -200..200 view), LEFT,RIGHT,BOTTOM,TOP (2D view in world "
+                   "units), or YAW,PITCH in degrees (3D orbit camera around the animation)")
+    p.add_argument("--names", action="store_true", help="draw bone names")
+    p.add_argument("--grid", action="store_true", help="draw a grid and axes")
+    p.add_argument("--onion", type=int, default=0, metavar="N",
+                   help="ghosts of N frames before and after each frame")
+    p.add_argument("--no-bones", action="store_true", help="draw the meshes only")
+    p.add_argument("--no-mesh", action="store_true", help="draw the bones only")
+    p.add_argument("--cpu-skinning", action="store_true",
+                   help="deform meshes on the CPU instead of the GPU")
+    p.add_argument("--select", help="draw this bone blue to yellow")
+    p.add_argument("--sheet", action="store_true", help="write a .png OUT as a sprite sheet")
+    p.add_argument("--transparent", action="store_true",
+                   help="transparent background (PNG and sprite sheets)")
+    p.add_argument("-o", "--output", required=True, help="the file to write")
+    p.set_defaults(run=run)
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """'640x480' -> (640, 480); ValueError for anything else or a zero size."""
+    parts = text.lower().split("x")
+    try:
+        w, h = (int(v) for v in parts)
+    except ValueError:
+        raise ValueError(f"--size must be WIDTHxHEIGHT in pixels, e.g. 400x400, got {text!r}"
+                         ) from None
+    if w <= 0 or h <= 0 or w > 16384 or h > 16384:
+        raise ValueError(f"--size must be between 1x1 and 16384x16384, got {text!r}")
+    return w, h
+
+
+def parse_camera(text: str, dim: int):
+    """The camera of ``--camera`` for a 2D or 3D asset; None means automatic framing."""
+    from bones.render.camera import Camera2D
+
+    if text == "auto":
+        return None
+    if text == "tutorial":
+        if dim != 2:
+            raise ValueError("--camera tutorial is the 2D tutorial's view; this file is 3D")
+        return Camera2D()
+    try:
+        values = [float(v) for v in text.split(",")]
+    except ValueError:
+        values = []
+    if dim == 2 and len(values) == 4 and values[0] < values[1] and values[2] < values[3]:
+        return Camera2D(*values)
+    if dim == 3 and len(values) == 2 and all(math.isfinite(v) for v in values):
+        return ("orbit", np.deg2rad(values[0]), np.deg2rad(values[1]))
+    expected = ("auto, tutorial or LEFT,RIGHT,BOTTOM,TOP with LEFT<RIGHT and BOTTOM<TOP"
+                if dim == 2 else "auto or YAW,PITCH in degrees")
+    raise ValueError(f"--camera must be {expected} for a {dim}D file, got {text!r}")
+
+
+def run(args: argparse.Namespace) -> int:
+    from bones.render.export import check_fps, output_kind
+
+    output_kind(args.output, sheet=args.sheet)
+    check_fps(args.fps)
+    size = parse_size(args.size)
+    if args.onion < 0:
+        raise ValueError(f"--onion must be 0 or more frames, got {args.onion}")
+    if args.time is not None and not math.isfinite(args.time):
+        raise ValueError(f"--time must be a finite number of seconds, got {args.time}")
+    asset = open_asset(args)
+    camera = parse_camera(args.camera, asset.skeleton.dim)
+    if args.clip is not None and args.clip not in asset.clips:
+        raise ValueError(f"{asset.source}: no clip named {args.clip!r}; clips: "
+                         + (", ".join(asset.clips) or "none"))
+    if args.select is not None:
+        asset.skeleton.index(args.select)
+
+    from bones.render.frames import export_animation
+    from bones.render.scene import Scene, View
+
+    if isinstance(camera, tuple):
+        scene = Scene(asset, args.clip or next(iter(asset.clips), None))
+        times = scene.times(args.fps) if args.time is None else [args.time]
+        camera = scene.auto_camera(times, size[0] / size[1], yaw=camera[1], pitch=camera[2])
+    view = View(names=args.names, grid=args.grid, onion=args.onion, bones=not args.no_bones,
+                meshes=not args.no_mesh, gpu=not args.cpu_skinning, selected=args.select,
+                background=(0.0, 0.0, 0.0, 0.0 if args.transparent else 1.0))
+    result = export_animation(asset, args.output, clip=args.clip, fps=args.fps, size=size,
+                              camera=camera, time=args.time, view=view, sheet=args.sheet,
+                              progress=True)
+    where = (", ".join(map(str, result.paths)) if len(result.paths) <= 2
+             else f"{result.paths[0]} ... {result.paths[-1]}")
+    print(f"wrote {result.frames} frame{'s' * (result.frames != 1)} of "
+          f"{size[0]}x{size[1]}: {where}")
+    return 0

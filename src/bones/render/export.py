@@ -1,0 +1,187 @@
+"""Writing rendered frames: PNG (one or a numbered sequence), GIF, MP4 (H.264), sprite sheets.
+
+Frames are (H, W, 4) uint8 RGBA arrays, top row first, all of one size. Every writer checks its
+arguments before any work (see :func:`output_kind`) and writes atomically: a crash or an error
+leaves an existing file as it was.
+"""
+
+from __future__ import annotations
+
+import io
+import json
+import math
+import os
+import tempfile
+from collections.abc import Iterable
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import NDArray
+from PIL import Image
+
+from bones.io.atomic import write_bytes_atomic, write_text_atomic
+
+#: Output suffixes and the kind of export each one makes (.json: a sprite sheet's frame
+#: rectangles, with the atlas written beside it as .png).
+KINDS = {".png": "png", ".gif": "gif", ".mp4": "mp4", ".json": "sheet"}
+
+Frame = NDArray[np.uint8]
+
+
+def output_kind(path: str | os.PathLike, *, sheet: bool = False) -> str:
+    """The export kind for an output path: 'png', 'gif', 'mp4' or 'sheet' (a .json path, or
+    a .png path with `sheet`). Raises ValueError naming the suffixes understood."""
+    suffix = Path(path).suffix.lower()
+    if suffix not in KINDS:
+        raise ValueError(f"{path}: unknown output suffix {suffix or '(none)'!r}; expected one "
+                         f"of {', '.join(KINDS)} (.json writes a sprite sheet and its .png)")
+    if sheet and suffix not in (".png", ".json"):
+        raise ValueError(f"{path}: a sprite sheet is written as .png + .json, not {suffix}")
+    return "sheet" if sheet else KINDS[suffix]
+
+
+def check_fps(fps: float) -> float:
+    fps = float(fps)
+    if not (math.isfinite(fps) and fps > 0):
+        raise ValueError(f"fps must be a positive number, got {fps:g}")
+    return fps
+
+
+def _png_bytes(frame: Frame) -> bytes:
+    buf = io.BytesIO()
+    Image.fromarray(frame).save(buf, format="PNG", compress_level=3)
+    return buf.getvalue()
+
+
+def sequence_paths(path: str | os.PathLike, n: int) -> list[Path]:
+    """The numbered files of an n-frame PNG sequence: ``walk.png`` -> ``walk_0000.png``, ..."""
+    p = Path(path)
+    digits = max(4, len(str(n - 1)))
+    return [p.with_name(f"{p.stem}_{k:0{digits}d}{p.suffix}") for k in range(n)]
+
+
+def write_png(path: str | os.PathLike, frame: Frame) -> Path:
+    """One frame as a PNG."""
+    write_bytes_atomic(path, _png_bytes(frame))
+    return Path(path)
+
+
+def write_png_sequence(path: str | os.PathLike, frames: Iterable[Frame], n: int) -> list[Path]:
+    """n frames as ``STEM_0000.png`` ... beside `path`; returns the paths written."""
+    paths = sequence_paths(path, n)
+    for p, frame in zip(paths, frames, strict=True):
+        write_bytes_atomic(p, _png_bytes(frame))
+    return paths
+
+
+def _rgb(frame: Frame) -> Image.Image:
+    """An RGBA frame composited over black as an RGB image."""
+    if frame.shape[2] == 4:
+        a = frame[..., 3:4].astype(np.uint16)
+        frame = (frame[..., :3].astype(np.uint16) * a // 255).astype(np.uint8)
+    return Image.fromarray(np.ascontiguousarray(frame[..., :3]))
+
+
+def write_gif(path: str | os.PathLike, frames: Iterable[Frame], fps: float) -> Path:
+    """An endlessly looping GIF at `fps` frames per second (GIF stores delays in hundredths
+    of a second, so the rate is rounded to that).
+
+    Each frame is quantised before saving, to one 255-colour palette taken from the first
+    frame (fast octree, no dithering: bones and flat meshes have few colours), so Pillow does
+    no per-frame colour search of its own.
+    """
+    check_fps(fps)
+    palette = None
+    images = []
+    for frame in frames:
+        rgb = _rgb(frame)
+        if palette is None:
+            palette = rgb.quantize(255, method=Image.Quantize.FASTOCTREE)
+        images.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
+    if not images:
+        raise ValueError(f"{path}: no frames to write")
+    buf = io.BytesIO()
+    delay = max(2, round(100.0 / fps)) * 10
+    images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
+                   duration=delay, optimize=False, disposal=1)
+    write_bytes_atomic(path, buf.getvalue())
+    return Path(path)
+
+
+def write_mp4(path: str | os.PathLike, frames: Iterable[Frame], fps: float,
+              size: tuple[int, int], *, quality: int = 20) -> Path:
+    """An H.264 MP4 (yuv420p, plays everywhere) at `fps`. size: the frames' (width, height);
+    an odd width or height is padded by one black pixel (H.264 in 4:2:0 needs even sizes).
+    quality: x264's constant rate factor (lower is better, 18-28 is usual)."""
+    import imageio_ffmpeg
+
+    check_fps(fps)
+    w, h = size
+    ew, eh = w + w % 2, h + h % 2
+    target = Path(path)
+    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".mp4",
+                               dir=target.parent if str(target.parent) else ".")
+    os.close(fd)
+    try:
+        writer = imageio_ffmpeg.write_frames(
+            tmp, (ew, eh), fps=fps, codec="libx264", pix_fmt_in="rgb24",
+            pix_fmt_out="yuv420p", macro_block_size=1, quality=None,
+            output_params=["-crf", str(quality), "-preset", "veryfast"],
+            ffmpeg_log_level="error")
+        writer.send(None)
+        count = 0
+        for frame in frames:
+            rgb = np.asarray(_rgb(frame))
+            if (ew, eh) != (w, h):
+                rgb = np.pad(rgb, ((0, eh - h), (0, ew - w), (0, 0)))
+            writer.send(np.ascontiguousarray(rgb))
+            count += 1
+        writer.close()
+        if not count:
+            raise ValueError(f"{path}: no frames to write")
+        write_bytes_atomic(target, Path(tmp).read_bytes())
+    finally:
+        Path(tmp).unlink(missing_ok=True)
+    return target
+
+
+def write_sprite_sheet(path: str | os.PathLike, frames: Iterable[Frame], fps: float, *,
+                       name: str = "frame", columns: int | None = None,
+                       meta: dict | None = None) -> tuple[Path, Path]:
+    """A sprite sheet: every frame in one PNG atlas (rows of `columns`, a near-square grid by
+    default) and a JSON of frame rectangles in the TexturePacker "hash" layout that Phaser,
+    PixiJS, Godot importers and others read: ``{"frames": {"NAME_0000": {"frame": {"x", "y",
+    "w", "h"}, "duration": ms, ...}}, "meta": {"image", "size", "fps", ...}}``.
+
+    path: the .json (the atlas is the same name with .png) or the .png (the .json beside it).
+    Returns (json path, png path).
+    """
+    check_fps(fps)
+    stack = [np.asarray(f) for f in frames]
+    if not stack:
+        raise ValueError(f"{path}: no frames to write")
+    n, (h, w) = len(stack), stack[0].shape[:2]
+    cols = columns or math.ceil(math.sqrt(n))
+    rows = math.ceil(n / cols)
+    k = np.arange(n)
+    xs, ys = (k % cols) * w, (k // cols) * h
+    cells = np.zeros((rows * cols, h, w, 4), np.uint8)
+    cells[:n] = np.stack(stack)
+    atlas = cells.reshape(rows, cols, h, w, 4).transpose(0, 2, 1, 3, 4).reshape(
+        rows * h, cols * w, 4)
+    json_path, png_path = Path(path).with_suffix(".json"), Path(path).with_suffix(".png")
+    digits = max(4, len(str(n - 1)))
+    doc = {
+        "frames": {f"{name}_{i:0{digits}d}": {
+            "frame": {"x": int(xs[i]), "y": int(ys[i]), "w": int(w), "h": int(h)},
+            "rotated": False, "trimmed": False,
+            "spriteSourceSize": {"x": 0, "y": 0, "w": int(w), "h": int(h)},
+            "sourceSize": {"w": int(w), "h": int(h)},
+            "duration": round(1000.0 / fps, 3)} for i in range(n)},
+        "meta": {"app": "bones", "image": png_path.name, "format": "RGBA8888",
+                 "size": {"w": int(cols * w), "h": int(rows * h)}, "scale": "1",
+                 "fps": fps, "frameCount": n, **(meta or {})},
+    }
+    write_bytes_atomic(png_path, _png_bytes(atlas))
+    write_text_atomic(json_path, json.dumps(doc, indent=1) + "\n")
+    return json_path, png_path

@@ -1,0 +1,91 @@
+"""Rendering an asset's animation to frames, and to a file of any export kind."""
+
+from __future__ import annotations
+
+import os
+import sys
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from numpy.typing import ArrayLike
+from tqdm import tqdm
+
+from bones.io.asset import Asset
+from bones.render import export
+from bones.render.camera import Camera
+from bones.render.renderer import Renderer, _check_size
+from bones.render.scene import Scene, View
+
+
+def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
+                  camera: Camera | None = None, view: View = View(), fps: float = 30.0,
+                  samples: int = 4, renderer: Renderer | None = None,
+                  progress: bool = False) -> Iterator[export.Frame]:
+    """Frames (H, W, 4) uint8 of the scene at each time (T,) seconds, one at a time.
+
+    camera: None frames the whole animation over `times` automatically. renderer: reuse one
+    of this size (a headless one is made by default: 4× multisampled). progress: show a
+    progress bar on stderr once rendering has taken more than a second.
+    """
+    t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+    w, h = _check_size(size)
+    cam = camera or scene.auto_camera(t, w / h)
+    r = renderer or Renderer.headless((w, h), samples=samples)
+    try:
+        for ti in tqdm(t, desc="rendering", unit="frame", delay=1.0, file=sys.stderr,
+                       disable=not progress, leave=False):
+            scene.draw(r, cam, float(ti), view, fps=fps)
+            yield r.read()
+    finally:
+        if renderer is None:
+            r.release()
+
+
+@dataclass(frozen=True)
+class Export:
+    """What an export wrote: the files, the frame count and size."""
+
+    paths: list[Path]
+    frames: int
+    size: tuple[int, int]
+
+
+def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None = None,
+                     fps: float = 30.0, size: tuple[int, int] = (400, 400),
+                     camera: Camera | None = None, time: float | None = None,
+                     view: View = View(), sheet: bool = False, samples: int = 4,
+                     progress: bool = False) -> Export:
+    """Render `asset` to `out`, the kind chosen by its suffix (see :mod:`bones.render.export`).
+
+    clip: the clip to play (the first one by default; none: the setup pose). time: render one
+    frame at that time in seconds (a .png is then one image; without it a clip makes a
+    numbered PNG sequence). Every argument is checked before any rendering.
+    """
+    kind = export.output_kind(out, sheet=sheet)
+    fps = export.check_fps(fps)
+    size = _check_size(size)
+    if clip is None and asset.clips:
+        clip = next(iter(asset.clips))
+    scene = Scene(asset, clip)
+    times = np.array([time]) if time is not None else scene.times(fps)
+    if not np.isfinite(times).all():
+        raise ValueError(f"time must be a finite number of seconds, got {time}")
+    cam = camera or scene.auto_camera(scene.times(fps) if time is None else times,
+                                      size[0] / size[1])
+    frames = render_frames(scene, times, size, camera=cam, view=view, fps=fps,
+                           samples=samples, progress=progress)
+    n = len(times)
+    if kind == "png":
+        paths = ([export.write_png(out, next(frames))] if n == 1
+                 else export.write_png_sequence(out, frames, n))
+    elif kind == "gif":
+        paths = [export.write_gif(out, frames, fps)]
+    elif kind == "mp4":
+        paths = [export.write_mp4(out, frames, fps, size)]
+    else:
+        paths = list(export.write_sprite_sheet(out, frames, fps, name=clip or "frame",
+                                               meta={"clip": clip}))
+    frames.close()
+    return Export(paths, n, size)

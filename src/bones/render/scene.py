@@ -1,0 +1,129 @@
+"""What to draw of an asset at a time: its bones, skins, ghosts and grid, and a camera that
+frames the whole animation."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.io.asset import Asset
+from bones.pose.fk import fk
+from bones.render.camera import Camera, Camera2D, OrbitCamera
+from bones.render.renderer import Renderer
+
+#: Most poses deformed to find a clip's mesh bounds when framing it.
+_FRAMING_SAMPLES = 12
+
+
+@dataclass(frozen=True)
+class View:
+    """Drawing options.
+
+    bones / joints / names / meshes / grid: what to show. selected: a bone (id or name) drawn
+    blue to yellow. onion: ghosts of that many frames before and after the current one,
+    `onion_step` seconds apart (one frame at the export rate by default), fading with
+    distance. gpu: skin meshes on the GPU (False: on the CPU). background: RGBA clear colour.
+    width: bone line width in pixels.
+    """
+
+    bones: bool = True
+    joints: bool = True
+    names: bool = False
+    meshes: bool = True
+    grid: bool = False
+    selected: int | str | None = None
+    onion: int = 0
+    onion_step: float | None = None
+    gpu: bool = True
+    background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
+    width: float = 2.0
+
+
+class Scene:
+    """An asset and the clip that moves it (None: the setup pose at every time)."""
+
+    def __init__(self, asset: Asset, clip: str | None = None) -> None:
+        if clip is not None and clip not in asset.clips:
+            raise ValueError(f"{asset.source}: no clip named {clip!r}; clips: "
+                             + (", ".join(asset.clips) or "none"))
+        self.asset = asset
+        self.skeleton = asset.skeleton
+        self.clip = None if clip is None else asset.clips[clip]
+
+    @property
+    def duration(self) -> float:
+        """The clip's length in seconds (0 without a clip)."""
+        return float(self.clip.duration) if self.clip is not None else 0.0
+
+    def times(self, fps: float) -> NDArray[np.float64]:
+        """Frame times in seconds at `fps` over the clip: round(duration · fps) frames (at
+        least one) starting at 0, the last one a frame short of the end (clips loop)."""
+        if not fps > 0:
+            raise ValueError(f"fps must be positive, got {fps}")
+        n = max(1, round(self.duration * fps))
+        return np.arange(n) / fps
+
+    def world(self, times: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """World matrices (T, J, D+1, D+1) and bone lengths (T, J) at times (T,) seconds."""
+        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        if self.clip is None:
+            pose = self.skeleton.rest_pose()
+            w = fk(self.skeleton, pose)
+            return (np.broadcast_to(w, (len(t), *w.shape)),
+                    np.broadcast_to(pose.length, (len(t), self.skeleton.n_bones)))
+        pose = self.clip.sample(t)
+        return fk(self.skeleton, pose), pose.length
+
+    def points(self, times: ArrayLike) -> NDArray[np.float64]:
+        """Every bone head and tail at the times, and skin vertices at up to 12 of them:
+        (N, D), what an automatic camera must keep in view."""
+        world, length = self.world(times)
+        d = self.skeleton.dim
+        head = world[..., :d, d]
+        tail = head + world[..., :d, 0] * length[..., None]
+        pts = [head.reshape(-1, d), tail.reshape(-1, d)]
+        pick = np.unique(np.linspace(0, len(world) - 1, _FRAMING_SAMPLES).round().astype(int))
+        for skin in self.asset.skins:
+            pts.append(np.asarray(skin.deform(world[pick])).reshape(-1, d))
+        return np.concatenate(pts)
+
+    def auto_camera(self, times: ArrayLike, aspect: float = 1.0, **orbit: Any) -> Camera:
+        """A camera framing the whole animation over `times`: orthographic for 2D, an orbit
+        camera (keyword arguments: yaw, pitch, fov in radians) for 3D."""
+        pts = self.points(times)
+        if self.skeleton.dim == 2:
+            return Camera2D.framing(pts, aspect)
+        return OrbitCamera.framing(pts, aspect, **orbit)
+
+    def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = View(),
+             *, fps: float = 30.0) -> None:
+        """Draw the scene at time `t` seconds into the renderer's target (begins the frame)."""
+        renderer.begin(camera, background=view.background)
+        if view.grid:
+            renderer.draw_grid()
+        step = view.onion_step or 1.0 / fps
+        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1)])
+        ghosts = [o for o in offsets if self.clip is None or 0 <= t + o * step <= self.duration]
+        times = np.array([t + o * step for o in ghosts] + [t])
+        world, length = self.world(times)
+        for k, o in enumerate(ghosts):
+            fade = 0.45 * (1.0 - (abs(o) - 1) / max(view.onion, 1))
+            tint = (0.6, 0.75, 1.0, fade) if o < 0 else (1.0, 0.75, 0.6, fade)
+            self._draw_pose(renderer, world[k], length[k], view, tint)
+        self._draw_pose(renderer, world[-1], length[-1], view, (1.0, 1.0, 1.0, 1.0))
+
+    def _draw_pose(self, renderer: Renderer, world: NDArray, length: NDArray, view: View,
+                   tint: tuple[float, float, float, float]) -> None:
+        ghost = tint[3] < 1.0
+        if view.meshes:
+            for skin in self.asset.skins:
+                renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint)
+        if view.bones:
+            renderer.draw_bones(self.skeleton, world, length,
+                                selected=None if ghost else view.selected,
+                                joints=view.joints and not ghost,
+                                names=view.names and not ghost, width=view.width,
+                                alpha=tint[3])
