@@ -2,11 +2,19 @@
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from bones.io.asset import Asset
+from bones.math.transform import transform_points as transform
+from bones.pose.fk import fk
 from bones.skeleton.builder import SkeletonBuilder
 from bones.skeleton.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from bones.anim import Clip
+    from bones.skin import Skin
 
 
 def human_skeleton() -> Skeleton:
@@ -45,3 +53,86 @@ def human_skeleton() -> Skeleton:
 def human() -> Asset:
     """The built-in human as an Asset."""
     return Asset(human_skeleton(), source="<built-in human>", format="built-in")
+
+
+#: Swing of the walk cycle per bone, radians added to the setup angle at t = 0, ¼, ½, ¾, 1 s.
+_WALK_SWING = {
+    "LThigh": (0.45, 0.0, -0.45, 0.0, 0.45), "RThigh": (-0.45, 0.0, 0.45, 0.0, -0.45),
+    "LShin": (-0.1, -0.6, -0.1, -0.2, -0.1), "RShin": (-0.1, -0.2, -0.1, -0.6, -0.1),
+    "LArm": (-0.5, 0.0, 0.5, 0.0, -0.5), "RArm": (0.5, 0.0, -0.5, 0.0, 0.5),
+    "LForearm": (0.3, 0.5, 0.3, 0.1, 0.3), "RForearm": (-0.3, -0.1, -0.3, -0.5, -0.3),
+    "Head": (0.05, -0.05, 0.05, -0.05, 0.05), "Back": (0.04, 0.0, -0.04, 0.0, 0.04),
+}
+
+#: Width (half across, pixels) and colour of the rigid polygon of each bone of the human.
+_BODY = {"Back": (11, (0.25, 0.45, 0.8)), "Neck": (4, (0.95, 0.8, 0.65)),
+         "Head": (10, (0.95, 0.8, 0.65)), "Shoulder": (5, (0.25, 0.45, 0.8)),
+         "Arm": (5, (0.25, 0.45, 0.8)), "Forearm": (4, (0.95, 0.8, 0.65)),
+         "Thigh": (7, (0.2, 0.25, 0.35)), "Shin": (6, (0.2, 0.25, 0.35)),
+         "Foot": (4, (0.35, 0.2, 0.1))}
+
+
+def human_walk(skeleton: Skeleton | None = None) -> Clip:
+    """A one-second looping walk cycle of the built-in human: smooth angle keys every
+    quarter second on the legs, arms, back and head, and a bob of the hips."""
+    from bones.anim import Clip, Track
+
+    s = skeleton or human_skeleton()
+    times = np.linspace(0.0, 1.0, 5)
+    tracks = [Track(name, "angle", times, s.rest_rotation[s.index(name)] + np.array(swing),
+                    "smooth") for name, swing in _WALK_SWING.items()]
+    tracks.append(Track("Root", "y", times, [0.0, 3.0, 0.0, 3.0, 0.0], "sine_in_out"))
+    return Clip("walk", s, tracks, duration=1.0, wrap="loop")
+
+
+def human_skin(skeleton: Skeleton | None = None, fill_segments: int = 10) -> Skin:
+    """A 2D body for the built-in human: a rigid rectangle along every bone (weight 1 on that
+    bone) and a joint fill at every joint between two bones: a disc of `fill_segments` rim
+    vertices, each weighted half to the parent and half to the child, covering the gap the
+    rigid pieces open as the joint bends. Bound at the setup pose; coloured per vertex."""
+    from bones.skin import Skin
+
+    s = skeleton or human_skeleton()
+    world = fk(s, s.rest_pose())
+    kinds = [next((k for k in _BODY if n.endswith(k)), None) for n in s.names]
+    bone = np.array([i for i, k in enumerate(kinds) if k and s.rest_length[i] > 0])
+    half = np.array([_BODY[kinds[i]][0] for i in bone], dtype=np.float64)
+    color = np.array([_BODY[kinds[i]][1] for i in bone])
+    ln = s.rest_length[bone]
+    # Rigid rectangles: 4 corners per bone in its local frame, to mesh (world) space.
+    local = np.stack([np.stack([0 * ln, -half], 1), np.stack([ln, -half], 1),
+                      np.stack([ln, half], 1), np.stack([0 * ln, half], 1)], 1)
+    rect = transform(world[bone][:, None], local)
+    quads = (np.arange(len(bone)) * 4)[:, None, None] + np.array([[0, 1, 2], [0, 2, 3]])[None]
+    # Joint fills: a disc at each child's head, shared between it and its parent.
+    child = np.array([i for i in bone if s.parents[i] >= 0 and kinds[s.parents[i]]])
+    parent = s.parents[child]
+    radius = np.array([min(_BODY[kinds[c]][0], _BODY[kinds[p]][0]) for c, p in
+                       zip(child, parent, strict=True)], dtype=np.float64)
+    a = np.linspace(0.0, 2 * np.pi, fill_segments, endpoint=False)
+    rim = world[child, None, :2, 2] + radius[:, None, None] * np.stack([np.cos(a),
+                                                                        np.sin(a)], -1)
+    centre = world[child, :2, 2][:, None]
+    disc = np.concatenate([centre, rim], 1)
+    n_rect, per = 4 * len(bone), fill_segments + 1
+    k = np.arange(fill_segments)
+    fan = np.stack([np.zeros_like(k), 1 + k, 1 + (k + 1) % fill_segments], 1)
+    fans = n_rect + (np.arange(len(child)) * per)[:, None, None] + fan[None]
+    positions = np.concatenate([rect.reshape(-1, 2), disc.reshape(-1, 2)])
+    ids = np.concatenate([np.repeat(np.stack([bone, -np.ones_like(bone)], 1), 4, axis=0),
+                          np.repeat(np.stack([parent, child], 1), per, axis=0)])
+    weights = np.where(ids >= 0, 1.0, 0.0)
+    weights[n_rect:] = 0.5
+    child_color = np.array([_BODY[kinds[c]][1] for c in child])
+    colors = np.concatenate([np.repeat(color, 4, axis=0), np.repeat(child_color, per, axis=0)])
+    # Fills first, so the rigid pieces are drawn over them.
+    triangles = np.concatenate([fans.reshape(-1, 3), quads.reshape(-1, 3)])
+    return Skin.from_rest(s, positions, ids, weights, triangles=triangles, colors=colors,
+                          name="body")
+
+
+def animated_human() -> Asset:
+    """The built-in human with its walk clip and its 2D body skin."""
+    s = human_skeleton()
+    return Asset(s, clips={"walk": human_walk(s)}, skins=[human_skin(s)],
+                 source="<built-in human>", format="built-in")

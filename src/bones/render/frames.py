@@ -16,12 +16,12 @@ from bones.io.asset import Asset
 from bones.render import export
 from bones.render.camera import Camera
 from bones.render.renderer import Renderer, _check_size
-from bones.render.scene import Scene, View
+from bones.render.scene import DEFAULT_VIEW, Scene, View
 
 
 def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
-                  camera: Camera | None = None, view: View = View(), fps: float = 30.0,
-                  samples: int = 4, renderer: Renderer | None = None,
+                  camera: Camera | None = None, view: View = DEFAULT_VIEW,
+                  fps: float = 30.0, samples: int = 4, renderer: Renderer | None = None,
                   progress: bool = False) -> Iterator[export.Frame]:
     """Frames (H, W, 4) uint8 of the scene at each time (T,) seconds, one at a time.
 
@@ -55,7 +55,7 @@ class Export:
 def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None = None,
                      fps: float = 30.0, size: tuple[int, int] = (400, 400),
                      camera: Camera | None = None, time: float | None = None,
-                     view: View = View(), sheet: bool = False, samples: int = 4,
+                     view: View = DEFAULT_VIEW, sheet: bool = False, samples: int = 4,
                      progress: bool = False) -> Export:
     """Render `asset` to `out`, the kind chosen by its suffix (see :mod:`bones.render.export`).
 

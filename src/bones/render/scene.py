@@ -42,6 +42,10 @@ class View:
     width: float = 2.0
 
 
+#: Bones, joints and meshes, no names, grid or ghosts, on black.
+DEFAULT_VIEW = View()
+
+
 class Scene:
     """An asset and the clip that moves it (None: the setup pose at every time)."""
 
@@ -98,7 +102,7 @@ class Scene:
             return Camera2D.framing(pts, aspect)
         return OrbitCamera.framing(pts, aspect, **orbit)
 
-    def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = View(),
+    def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = DEFAULT_VIEW,
              *, fps: float = 30.0) -> None:
         """Draw the scene at time `t` seconds into the renderer's target (begins the frame)."""
         renderer.begin(camera, background=view.background)
