@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import tempfile
 from pathlib import Path
 
 from bones.cli.info import describe
@@ -15,8 +16,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description="Show the built-in human: its bone tree and the world "
                        "head and tail of every bone in its setup pose; then render its "
                        "walk cycle, skinned, to a GIF and an MP4.")
-    p.add_argument("--output-dir", default="bones-demo",
-                   help="where to write walk.gif and walk.mp4 (default: ./bones-demo)")
+    p.add_argument("--output-dir", default=str(Path(tempfile.gettempdir()) / "bones-demo"),
+                   help="where to write walk.gif and walk.mp4 (default: %(default)s)")
     p.add_argument("--size", default="320x320", help="WIDTHxHEIGHT of the videos")
     p.set_defaults(run=run)
 

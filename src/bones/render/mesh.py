@@ -101,6 +101,8 @@ class GpuMesh:
         self._cpu_vao = ctx.vertex_array(
             program, [(self._dynamic, "3f 3f", "in_pos", "in_normal"), cpu_static, ids_fmt],
             self._index, index_element_size=4)
+        self._attributes = [static, ids_fmt]
+        self._feedback: moderngl.VertexArray | None = None
         texture = getattr(skin, "texture", None)
         self.texture = None
         if texture is not None:
@@ -147,8 +149,21 @@ class GpuMesh:
         self._dynamic.write(np.concatenate([p, n], axis=1).astype("f4").tobytes())
         self._cpu_vao.render(moderngl.TRIANGLES)
 
+    def feedback(self, program: moderngl.Program) -> NDArray[np.float32]:
+        """Clip-space positions (V, 4) of the vertices as the GPU skins them with the bound
+        palette, captured by transform feedback from `program` (the mesh vertex shader
+        built with ``varyings=["gl_Position"]``)."""
+        if self._feedback is None:
+            self._feedback = self.ctx.vertex_array(program, self._attributes)
+        program["skinned"].value = True
+        out = self.ctx.buffer(reserve=self.n_vertices * 16)
+        self._feedback.transform(out, moderngl.POINTS, vertices=self.n_vertices)
+        clip = np.frombuffer(out.read(), np.float32).reshape(self.n_vertices, 4).copy()
+        out.release()
+        return clip
+
     def release(self) -> None:
-        for obj in (self._gpu_vao, self._cpu_vao, self._static, self._ids, self._dynamic,
-                    self._index, self.texture):
+        for obj in (self._feedback, self._gpu_vao, self._cpu_vao, self._static, self._ids,
+                    self._dynamic, self._index, self.texture):
             if obj is not None:
                 obj.release()

@@ -110,6 +110,8 @@ class Renderer:
         self._text = ctx.program(vertex_shader=shaders.TEXT_VS, fragment_shader=shaders.TEXT_FS)
         self.mesh_program = ctx.program(vertex_shader=shaders.MESH_VS,
                                         fragment_shader=shaders.MESH_FS)
+        self._feedback_program = ctx.program(vertex_shader=shaders.MESH_VS,
+                                             varyings=["gl_Position"])
         self._lines = _Stream(ctx, self._line, _QUAD, "3f 3f 4f 4f",
                               ("in_a", "in_b", "in_ca", "in_cb"))
         self._points = _Stream(ctx, self._point, _SQUARE, "3f 4f 1f",
@@ -163,7 +165,8 @@ class Renderer:
         if background is not None:
             c = _colors(background, 1, "background")[0]
             target.clear(*(float(v) for v in c), depth=1.0)
-        for prog in (self._line, self._point, self._text, self.mesh_program):
+        for prog in (self._line, self._point, self._text, self.mesh_program,
+                     self._feedback_program):
             prog["mvp"].write(self.matrix.T.astype("f4").tobytes())
         for prog in (self._line, self._point, self._text):
             prog["viewport"].value = (float(w), float(h))
@@ -356,6 +359,20 @@ class Renderer:
         else:
             mesh.draw(skinned=False, positions=skin.deform(w),
                       normals=skin.deform_normals(w) if mesh.has_normals else None)
+
+    def gpu_vertices(self, skin: Any, world: ArrayLike) -> NDArray[np.float64]:
+        """Where the GPU puts the skin's vertices under the current camera (after
+        :meth:`begin`): window pixels (V, 2), x right and y down from the top-left corner, as
+        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU.
+        Read back by transform feedback; for tests and picking."""
+        mesh = self.mesh(skin)
+        w = np.asarray(world, dtype=np.float64)
+        self._palette = mesh.bind_palette(self._palette, w)
+        self._feedback_program["palette"].value = 1
+        clip = mesh.feedback(self._feedback_program).astype(np.float64)
+        ndc = clip[:, :2] / clip[:, 3:4]
+        width, height = self.viewport
+        return np.stack([(ndc[:, 0] + 1.0) * 0.5 * width, (1.0 - ndc[:, 1]) * 0.5 * height], 1)
 
     def draw_triangles(self, positions: ArrayLike, triangles: ArrayLike,
                        color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:
