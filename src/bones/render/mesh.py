@@ -95,12 +95,12 @@ class GpuMesh:
                   "in_color", "in_weights0", "in_weights1")
         ids_fmt = (self._ids, "4i 4i", "in_joints0", "in_joints1")
         self._gpu_vao = ctx.vertex_array(program, [static, ids_fmt], self._index,
-                                         index_element_size=4)
+                                         index_element_size=4, skip_errors=True)
         cpu_static = (self._static, "12x 12x 2f 4f 4f 4f", "in_uv", "in_color", "in_weights0",
                       "in_weights1")
         self._cpu_vao = ctx.vertex_array(
             program, [(self._dynamic, "3f 3f", "in_pos", "in_normal"), cpu_static, ids_fmt],
-            self._index, index_element_size=4)
+            self._index, index_element_size=4, skip_errors=True)
         self._attributes = [static, ids_fmt]
         self._feedback: moderngl.VertexArray | None = None
         texture = getattr(skin, "texture", None)
@@ -154,7 +154,8 @@ class GpuMesh:
         palette, captured by transform feedback from `program` (the mesh vertex shader
         built with ``varyings=["gl_Position"]``)."""
         if self._feedback is None:
-            self._feedback = self.ctx.vertex_array(program, self._attributes)
+            self._feedback = self.ctx.vertex_array(program, self._attributes,
+                                                   skip_errors=True)
         program["skinned"].value = True
         out = self.ctx.buffer(reserve=self.n_vertices * 16)
         self._feedback.transform(out, moderngl.POINTS, vertices=self.n_vertices)
