@@ -47,6 +47,12 @@ def _bounds(points: ArrayLike, dim: int) -> tuple[NDArray[np.float64], NDArray[n
     return p.min(axis=0), p.max(axis=0)
 
 
+def _least_extent(centre: NDArray[np.float64]) -> float:
+    """Half-size of the view around a single point (or a line): a thousandth of its distance
+    from the origin, at least 1e-3 units."""
+    return 1e-3 * max(1.0, float(np.abs(centre).max()))
+
+
 @dataclass(frozen=True)
 class Camera2D:
     """An orthographic 2D view of the rectangle [left, right] × [bottom, top] in world units.
@@ -68,7 +74,8 @@ class Camera2D:
         (..., ≥2) (e.g. every bone head and tail of a whole clip), plus `margin` of its size
         on each side."""
         lo, hi = _bounds(points, 2)
-        centre, half = (lo + hi) / 2.0, np.maximum((hi - lo) / 2.0, 1e-6)
+        centre = (lo + hi) / 2.0
+        half = np.maximum((hi - lo) / 2.0, _least_extent(centre))
         half = half * (1.0 + 2.0 * margin)
         half = np.maximum(half, (half[1] * aspect, half[0] / aspect))
         return cls(centre[0] - half[0], centre[0] + half[0], centre[1] - half[1],
@@ -128,7 +135,8 @@ class OrbitCamera:
         enough that the whole bounding sphere (plus `margin`) is in view."""
         lo, hi = _bounds(points, 3)
         centre = (lo + hi) / 2.0
-        radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6) * (1.0 + margin)
+        radius = max(float(np.linalg.norm(hi - lo)) / 2.0, _least_extent(centre))
+        radius *= 1.0 + margin
         half = min(fov / 2.0, np.arctan(np.tan(fov / 2.0) * aspect))
         return cls(tuple(float(v) for v in centre), radius / np.sin(half), yaw, pitch, fov)
 
@@ -154,8 +162,7 @@ class OrbitCamera:
 
     def matrix(self, aspect: float | None = None) -> NDArray[np.float64]:
         """4×4 view-projection for a viewport of `aspect` = width / height (1 by default)."""
-        near = max(self.distance * 0.01, 1e-4)
-        far = self.distance * 10.0 + 1.0
+        near, far = self.distance * 0.05, self.distance * 20.0
         return perspective(self.fov, aspect or 1.0, near, far) @ self.view()
 
     def orbited(self, dyaw: float, dpitch: float) -> OrbitCamera:

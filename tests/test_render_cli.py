@@ -1,0 +1,121 @@
+"""``bones render`` and ``bones demo`` end to end, and their refusals before any work."""
+
+from __future__ import annotations
+
+import json
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+from PIL import Image
+
+import bones.cli.render as render_cli
+from bones.cli import main
+from bones.samples import animated_human
+from conftest import data_file
+from render_support import headless
+
+
+@pytest.fixture
+def walker(monkeypatch):
+    """`bones render` opening the built-in walker whatever FILE says."""
+    headless((8, 8))                       # skip where no context opens
+    monkeypatch.setattr(render_cli, "open_asset", lambda args: animated_human())
+    return "walker.json"
+
+
+@pytest.mark.parametrize("args,message", [
+    (["-o", "x.webm"], "unknown output suffix '.webm'"),
+    (["-o", "x.gif", "--size", "0x100"], "--size must be between"),
+    (["-o", "x.gif", "--size", "big"], "--size must be WIDTHxHEIGHT"),
+    (["-o", "x.mp4", "--fps", "0"], "fps must be a positive number"),
+    (["-o", "x.gif", "--onion", "-1"], "--onion must be 0 or more"),
+])
+def test_bad_arguments_are_refused_before_the_file_is_even_read(args, message, capsys,
+                                                                 tmp_path):
+    status = main(["render", str(tmp_path / "missing.txt"), *args])
+    err = capsys.readouterr().err
+    assert status == 2 and message in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_no_egl_says_what_to_install_in_one_line_and_exits_2(monkeypatch, capsys, tmp_path):
+    import moderngl
+
+    from bones.render import context
+
+    def broken(*args, **kwargs):
+        raise Exception("libEGL.so.1: cannot open shared object file")
+
+    monkeypatch.setattr(moderngl, "create_context", broken)
+    monkeypatch.setattr(context, "_shared", None)
+    star = data_file("gpwiki", "starSkel.txt")
+    status = main(["render", str(star), "-o", str(tmp_path / "star.png")])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err.startswith("bones: error: no headless OpenGL context") and err.count("\n") == 1
+    assert "libegl1 libgl1 libgl1-mesa-dri" in err and "Traceback" not in err
+    assert not (tmp_path / "star.png").exists()
+
+
+def test_one_png_of_the_star_in_the_tutorial_view(tmp_path, capsys):
+    headless((8, 8))
+    out = tmp_path / "star.png"
+    assert main(["render", str(data_file("gpwiki", "starSkel.txt")), "--camera", "tutorial",
+                 "--size", "200x100", "-o", str(out)]) == 0
+    image = np.asarray(Image.open(out))
+    assert image.shape == (100, 200, 4)
+    assert image[50, 100:140, 1].max() > 150         # arm One along +x from the centre
+    assert "wrote 1 frame of 200x100" in capsys.readouterr().out
+
+
+def test_gif_of_a_clip_has_duration_times_fps_frames(walker, tmp_path):
+    out = tmp_path / "walk.gif"
+    assert main(["render", walker, "--fps", "12", "--size", "96x80", "-o", str(out)]) == 0
+    with Image.open(out) as im:
+        assert im.n_frames == 12 and im.size == (96, 80)
+
+
+def test_mp4_of_a_clip_reads_back_with_its_frame_count_and_size(walker, tmp_path):
+    out = tmp_path / "walk.mp4"
+    assert main(["render", walker, "--fps", "15", "--size", "96x80", "--onion", "2",
+                 "--grid", "-o", str(out)]) == 0
+    reader = imageio_ffmpeg.read_frames(str(out))
+    assert next(reader)["size"] == (96, 80)
+    assert sum(1 for _ in reader) == 15
+
+
+def test_png_sequence_and_sprite_sheet_of_a_clip(walker, tmp_path):
+    assert main(["render", walker, "--fps", "4", "--size", "40x40", "-o",
+                 str(tmp_path / "w.png")]) == 0
+    assert sorted(p.name for p in tmp_path.iterdir()) == [f"w_000{k}.png" for k in range(4)]
+    assert main(["render", walker, "--fps", "5", "--size", "40x30", "--transparent",
+                 "--sheet", "-o", str(tmp_path / "sheet.png")]) == 0
+    doc = json.loads((tmp_path / "sheet.json").read_text())
+    assert len(doc["frames"]) == 5 and doc["meta"]["clip"] == "walk"
+    atlas = np.asarray(Image.open(tmp_path / "sheet.png"))
+    assert atlas.shape == (60, 120, 4) and atlas[0, 0, 3] == 0
+
+
+def test_one_frame_at_a_time_and_unknown_clip_or_bone(walker, tmp_path, capsys):
+    out = tmp_path / "t.png"
+    assert main(["render", walker, "--time", "0.25", "--names", "--select", "Head", "-o",
+                 str(out)]) == 0
+    assert Image.open(out).size == (400, 400)
+    assert main(["render", walker, "--clip", "run", "-o", str(out)]) == 2
+    assert "no clip named 'run'" in capsys.readouterr().err
+    assert main(["render", walker, "--select", "Tail", "-o", str(out)]) == 2
+    assert "no bone named 'Tail'" in capsys.readouterr().err
+    assert main(["render", walker, "--camera", "1,2", "-o", str(out)]) == 2
+    assert "--camera must be" in capsys.readouterr().err
+
+
+def test_demo_renders_the_walker_to_gif_and_mp4(tmp_path, capsys):
+    headless((8, 8))
+    assert main(["demo", "--output-dir", str(tmp_path), "--size", "64x64"]) == 0
+    out = capsys.readouterr().out
+    assert str(tmp_path / "walk.gif") in out and str(tmp_path / "walk.mp4") in out
+    with Image.open(tmp_path / "walk.gif") as im:
+        assert im.n_frames == 30
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "walk.mp4"))
+    assert next(reader)["size"] == (64, 64) and sum(1 for _ in reader) == 30

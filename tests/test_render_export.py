@@ -1,0 +1,105 @@
+"""Writers read back: GIF, MP4, PNG sequences and sprite sheets, from synthetic frames (no
+OpenGL), and their argument checks."""
+
+from __future__ import annotations
+
+import json
+
+import imageio_ffmpeg
+import numpy as np
+import pytest
+from PIL import Image
+
+from bones.render import export
+
+
+def frames(n: int, w: int = 64, h: int = 48) -> list[np.ndarray]:
+    """n frames: a white square moving right over a dark blue background; frame k's square
+    starts at x = 4k."""
+    out = []
+    for k in range(n):
+        f = np.zeros((h, w, 4), np.uint8)
+        f[..., 2], f[..., 3] = 90, 255
+        f[10:26, 4 * k:4 * k + 16, :3] = 255
+        out.append(f)
+    return out
+
+
+def test_gif_reads_back_with_every_frame_its_size_delay_and_colours(tmp_path):
+    path = export.write_gif(tmp_path / "a.gif", iter(frames(9)), fps=20)
+    with Image.open(path) as im:
+        assert im.n_frames == 9 and im.size == (64, 48)
+        assert im.info["duration"] == 50 and im.info["loop"] == 0
+        for k in range(9):
+            im.seek(k)
+            rgb = np.asarray(im.convert("RGB")).astype(int)
+            assert np.abs(rgb[18, 4 * k + 8] - [255, 255, 255]).max() <= 8
+            assert np.abs(rgb[40, 60] - [0, 0, 90]).max() <= 8
+
+
+def test_mp4_reads_back_as_h264_with_every_frame_and_its_size(tmp_path):
+    path = export.write_mp4(tmp_path / "a.mp4", iter(frames(12)), fps=24, size=(64, 48))
+    reader = imageio_ffmpeg.read_frames(str(path))
+    meta = next(reader)
+    got = [np.frombuffer(f, np.uint8).reshape(48, 64, 3) for f in reader]
+    assert meta["size"] == (64, 48) and meta["codec"].startswith("h264")
+    assert abs(meta["fps"] - 24) < 0.01
+    assert len(got) == 12
+    assert np.abs(got[5][18, 28].astype(int) - 255).max() < 40     # the square, at 4·5+8
+    assert np.abs(got[5][40, 60].astype(int) - [0, 0, 90]).max() < 40
+
+
+def test_mp4_of_an_odd_size_is_padded_to_even(tmp_path):
+    path = export.write_mp4(tmp_path / "odd.mp4", iter(frames(3, 63, 47)), fps=10,
+                            size=(63, 47))
+    reader = imageio_ffmpeg.read_frames(str(path))
+    assert next(reader)["size"] == (64, 48)
+    assert sum(1 for _ in reader) == 3
+
+
+def test_sprite_sheet_rectangles_cut_the_frames_back_out_of_the_atlas(tmp_path):
+    src = frames(7)
+    json_path, png_path = export.write_sprite_sheet(tmp_path / "walk.json", iter(src), 12,
+                                                    name="walk")
+    doc = json.loads(json_path.read_text())
+    atlas = np.asarray(Image.open(png_path))
+    assert doc["meta"]["image"] == "walk.png" and doc["meta"]["frameCount"] == 7
+    assert atlas.shape == (doc["meta"]["size"]["h"], doc["meta"]["size"]["w"], 4)
+    names = sorted(doc["frames"])
+    assert names[0] == "walk_0000" and len(names) == 7
+    for k, name in enumerate(names):
+        r = doc["frames"][name]["frame"]
+        assert np.array_equal(atlas[r["y"]:r["y"] + r["h"], r["x"]:r["x"] + r["w"]], src[k])
+        assert doc["frames"][name]["duration"] == pytest.approx(1000 / 12, abs=1e-3)
+
+
+def test_png_sequence_is_numbered_beside_the_name(tmp_path):
+    paths = export.write_png_sequence(tmp_path / "run.png", iter(frames(3)), 3)
+    assert [p.name for p in paths] == ["run_0000.png", "run_0001.png", "run_0002.png"]
+    assert np.array_equal(np.asarray(Image.open(paths[2])), frames(3)[2])
+
+
+@pytest.mark.parametrize("name,kind", [("a.png", "png"), ("a.GIF", "gif"), ("a.mp4", "mp4"),
+                                       ("a.json", "sheet")])
+def test_output_kind_from_the_suffix(name, kind):
+    assert export.output_kind(name) == kind
+
+
+@pytest.mark.parametrize("name", ["a.webm", "a", "a.jpg.txt"])
+def test_unknown_suffix_is_refused_naming_the_known_ones(name):
+    with pytest.raises(ValueError, match=r"unknown output suffix.*\.gif"):
+        export.output_kind(name)
+
+
+@pytest.mark.parametrize("fps", [0, -1, float("nan"), float("inf")])
+def test_fps_must_be_positive(fps):
+    with pytest.raises(ValueError, match="fps"):
+        export.check_fps(fps)
+
+
+def test_writers_leave_no_file_when_there_are_no_frames(tmp_path):
+    for write in (lambda p: export.write_gif(p, iter([]), 10),
+                  lambda p: export.write_mp4(p, iter([]), 10, (8, 8))):
+        with pytest.raises(ValueError, match="no frames"):
+            write(tmp_path / "x.out")
+    assert list(tmp_path.iterdir()) == []
