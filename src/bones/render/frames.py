@@ -33,10 +33,11 @@ def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
     w, h = _check_size(size)
     cam = camera or scene.auto_camera(t, w / h)
     r = renderer or Renderer.headless((w, h), samples=samples)
+    world, length, offsets, valid = scene.poses(t, view, fps)
     try:
-        for ti in tqdm(t, desc="rendering", unit="frame", delay=1.0, file=sys.stderr,
-                       disable=not progress, leave=False):
-            scene.draw(r, cam, float(ti), view, fps=fps)
+        for k in tqdm(range(len(t)), desc="rendering", unit="frame", delay=1.0,
+                      file=sys.stderr, disable=not progress, leave=False):
+            scene.draw_posed(r, cam, world[k], length[k], offsets, valid[k], view)
             yield r.read()
     finally:
         if renderer is None:

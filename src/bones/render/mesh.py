@@ -81,7 +81,8 @@ class GpuMesh:
                 col = np.concatenate([col, np.ones((v, 1), np.float32)], axis=1)
         ids, w = influences(skin.bone_ids, skin.weights)
         self.n_bones = len(skin.inverse_bind)
-        self.gpu_ok = bool(np.asarray(skin.bone_ids).shape[1] <= MAX_INFLUENCES)
+        self.n_influences = int(np.asarray(skin.bone_ids).shape[1])
+        self.gpu_ok = self.n_influences <= MAX_INFLUENCES
         self.inverse_bind = np.asarray(skin.inverse_bind, dtype=np.float64)
         floats = np.concatenate([pos, nrm, uv, col, w], axis=1).astype("f4")
         self._static = ctx.buffer(floats.tobytes())
@@ -141,6 +142,7 @@ class GpuMesh:
             self.texture.use(2)
             prog["base_color"].value = 2
         if skinned:
+            prog["influences"].value = min(self.n_influences, MAX_INFLUENCES)
             self._gpu_vao.render(moderngl.TRIANGLES)
             return
         p = _pad3(np.asarray(positions).reshape(self.n_vertices, -1))
@@ -157,6 +159,7 @@ class GpuMesh:
             self._feedback = self.ctx.vertex_array(program, self._attributes,
                                                    skip_errors=True)
         program["skinned"].value = True
+        program["influences"].value = min(self.n_influences, MAX_INFLUENCES)
         out = self.ctx.buffer(reserve=self.n_vertices * 16)
         self._feedback.transform(out, moderngl.POINTS, vertices=self.n_vertices)
         clip = np.frombuffer(out.read(), np.float32).reshape(self.n_vertices, 4).copy()

@@ -102,23 +102,45 @@ class Scene:
             return Camera2D.framing(pts, aspect)
         return OrbitCamera.framing(pts, aspect, **orbit)
 
+    def poses(self, times: ArrayLike, view: View = DEFAULT_VIEW, fps: float = 30.0
+              ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Everything a run of frames at times (T,) draws, sampled in one batch: world
+        matrices (T, G, J, D+1, D+1) and lengths (T, G, J) of G = 2·onion + 1 poses per
+        frame (the ghosts in time order, then the frame itself last), the ghosts' offsets in
+        frames (G,) (0 last) and which of them fall inside the clip (T, G)."""
+        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        step = view.onion_step or 1.0 / fps
+        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1),
+                                  [0]]).astype(np.int64)
+        at = t[:, None] + offsets[None] * step
+        valid = np.ones(at.shape, bool) if self.clip is None else (
+            (at >= 0) & (at <= self.duration))
+        world, length = self.world(at.reshape(-1))
+        g = len(offsets)
+        return (world.reshape(len(t), g, *world.shape[1:]),
+                length.reshape(len(t), g, -1), offsets, valid)
+
     def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = DEFAULT_VIEW,
              *, fps: float = 30.0) -> None:
         """Draw the scene at time `t` seconds into the renderer's target (begins the frame)."""
+        world, length, offsets, valid = self.poses([t], view, fps)
+        self.draw_posed(renderer, camera, world[0], length[0], offsets, valid[0], view)
+
+    def draw_posed(self, renderer: Renderer, camera: Camera, world: NDArray, length: NDArray,
+                   offsets: NDArray, valid: NDArray, view: View = DEFAULT_VIEW) -> None:
+        """Draw one frame from one row of :meth:`poses`: begins the frame, draws the grid,
+        the ghosts (earlier ones bluish, later ones reddish, fading with distance) and the
+        pose itself."""
         renderer.begin(camera, background=view.background)
         if view.grid:
             renderer.draw_grid()
-        step = view.onion_step or 1.0 / fps
-        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1)])
-        ghosts = [o for o in offsets if self.clip is None or 0 <= t + o * step <= self.duration]
-        times = np.array([t + o * step for o in ghosts] + [t])
-        world, length = self.world(times)
-        for k, o in enumerate(ghosts):
+        for k, o in enumerate(offsets[:-1]):
+            if not valid[k]:
+                continue
             fade = 0.45 * (1.0 - (abs(o) - 1) / max(view.onion, 1))
             tint = (0.6, 0.75, 1.0, fade) if o < 0 else (1.0, 0.75, 0.6, fade)
             self._draw_pose(renderer, world[k], length[k], view, tint)
         self._draw_pose(renderer, world[-1], length[-1], view, (1.0, 1.0, 1.0, 1.0))
-
     def _draw_pose(self, renderer: Renderer, world: NDArray, length: NDArray, view: View,
                    tint: tuple[float, float, float, float]) -> None:
         ghost = tint[3] < 1.0

@@ -102,6 +102,7 @@ MESH_VS = """
 #version 330
 uniform mat4 mvp;
 uniform bool skinned;       // deform with the bone palette here, or take positions as given
+uniform int influences;     // how many (joint, weight) pairs of the 8 are in use
 uniform sampler2D palette;  // RGBA32F, 4 texels (columns of a 4x4 matrix) per bone row
 in vec3 in_pos;
 in vec3 in_normal;
@@ -124,10 +125,9 @@ void main() {
     vec4 p = vec4(in_pos, 1.0);
     vec3 n = in_normal;
     if (skinned) {
-        mat4 m = in_weights0.x * bone(in_joints0.x) + in_weights0.y * bone(in_joints0.y)
-               + in_weights0.z * bone(in_joints0.z) + in_weights0.w * bone(in_joints0.w)
-               + in_weights1.x * bone(in_joints1.x) + in_weights1.y * bone(in_joints1.y)
-               + in_weights1.z * bone(in_joints1.z) + in_weights1.w * bone(in_joints1.w);
+        mat4 m = in_weights0.x * bone(in_joints0.x);
+        for (int k = 1; k < min(influences, 4); ++k) m += in_weights0[k] * bone(in_joints0[k]);
+        for (int k = 4; k < influences; ++k) m += in_weights1[k - 4] * bone(in_joints1[k - 4]);
         p = m * p;
         n = mat3(m) * n;
     }
