@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
 
+#: The colour of a mesh with neither vertex colours nor a texture (textured ones: white).
 DEFAULT_COLOR = (0.8, 0.8, 0.8, 1.0)
 
 
@@ -73,8 +74,10 @@ class GpuMesh:
         uv = getattr(skin, "uv", None)
         uv = np.zeros((v, 2), np.float32) if uv is None else np.asarray(uv, np.float32)
         colors = getattr(skin, "colors", None)
+        texture = getattr(skin, "texture", None)
         if colors is None:
-            col = np.broadcast_to(np.asarray(DEFAULT_COLOR, np.float32), (v, 4))
+            plain = (1.0, 1.0, 1.0, 1.0) if texture is not None else DEFAULT_COLOR
+            col = np.broadcast_to(np.asarray(plain, np.float32), (v, 4))
         else:
             col = np.asarray(colors, np.float32)
             if col.shape[1] == 3:
@@ -104,7 +107,6 @@ class GpuMesh:
             self._index, index_element_size=4, skip_errors=True)
         self._attributes = [static, ids_fmt]
         self._feedback: moderngl.VertexArray | None = None
-        texture = getattr(skin, "texture", None)
         self.texture = None
         if texture is not None:
             img = np.ascontiguousarray(texture, dtype=np.uint8)
