@@ -131,14 +131,22 @@ class OrbitCamera:
     def framing(cls, points: ArrayLike, aspect: float = 1.0, yaw: float = 0.6,
                 pitch: float = 0.35, fov: float = np.deg2rad(40.0), margin: float = 0.08
                 ) -> OrbitCamera:
-        """An orbit camera looking at the centre of the points' (..., 3) bounding box from far
-        enough that the whole bounding sphere (plus `margin`) is in view."""
+        """An orbit camera at (yaw, pitch) looking at the centre of the points' (..., 3)
+        bounding box, from the least distance that keeps every point in view (with `margin`
+        of the picture to spare on each side) and in front of the near plane."""
         lo, hi = _bounds(points, 3)
         centre = (lo + hi) / 2.0
-        radius = max(float(np.linalg.norm(hi - lo)) / 2.0, _least_extent(centre))
-        radius *= 1.0 + margin
-        half = min(fov / 2.0, np.arctan(np.tan(fov / 2.0) * aspect))
-        return cls(tuple(float(v) for v in centre), radius / np.sin(half), yaw, pitch, fov)
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        q = p[np.isfinite(p).all(axis=1)] - centre
+        probe = cls(tuple(float(v) for v in centre), 1.0, yaw, pitch, fov)
+        view = probe.view()[:3, :3]               # rows: camera right, up, back (+z)
+        x, y, back = q @ view[0], q @ view[1], q @ view[2]
+        ty = np.tan(fov / 2.0) / (1.0 + 2.0 * margin)
+        tx = ty * aspect
+        # a point is in view when |x| <= tx·depth and |y| <= ty·depth, depth = d - back
+        need = np.maximum(np.abs(x) / tx, np.abs(y) / ty) + back
+        d = max(float(need.max()), float(back.max()) / 0.9, _least_extent(centre) / ty)
+        return replace(probe, distance=d)
 
     @property
     def eye(self) -> NDArray[np.float64]:
