@@ -95,3 +95,16 @@ def test_3d_skeleton_from_bvh_framed_automatically_over_its_whole_clip():
     assert (px > 0).all() and (px < 160).all()
     inside = np.floor(px).astype(int)
     assert (image[inside[:, 1], inside[:, 0], :3].min(-1) > 150).mean() > 0.8   # joint dots
+
+
+def test_vertex_normals_of_a_closed_mesh_point_outwards():
+    from bones.render.mesh import vertex_normals
+
+    # A tetrahedron with counter-clockwise faces seen from outside, and a flat square.
+    p = np.array([[1, 1, 1], [1, -1, -1], [-1, 1, -1], [-1, -1, 1]], float)
+    t = np.array([[0, 1, 2], [0, 3, 1], [0, 2, 3], [1, 3, 2]])
+    n = vertex_normals(p, t)
+    assert np.allclose(n, p / np.sqrt(3))
+    sq = np.array([[0, 0, 0], [1, 0, 0], [1, 1, 0], [0, 1, 0], [5, 5, 5]], float)
+    n = vertex_normals(sq, [[0, 1, 2], [0, 2, 3]])
+    assert np.allclose(n[:4], [0, 0, 1]) and np.allclose(n[4], 0)

@@ -52,6 +52,30 @@ def palette(world: NDArray[np.float64], inverse_bind: NDArray[np.float64]
     return m.astype(np.float32)
 
 
+def vertex_normals(positions: NDArray, triangles: NDArray) -> NDArray[np.float64]:
+    """Unit vertex normals (V, 3) of a 3D mesh: the area-weighted sum of the normals of the
+    triangles (T, 3) around each vertex (counter-clockwise faces point out); (0, 0, 0) for a
+    vertex on no triangle of any area."""
+    p = np.asarray(positions, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.int64)
+    face = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    n = np.zeros_like(p)
+    for corner in range(3):
+        np.add.at(n, t[:, corner], face)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
+
+def with_normals(skin: Any) -> Any:
+    """The skin itself, or for a 3D skin with triangles and no normals, a copy with
+    :func:`vertex_normals` at bind time (so that it can be lit)."""
+    tri = getattr(skin, "triangles", None)
+    if (getattr(skin, "normals", None) is not None or tri is None or not len(tri)
+            or np.asarray(skin.positions).shape[1] != 3):
+        return skin
+    return skin.replace(normals=vertex_normals(skin.positions, tri))
+
+
 def _pad3(a: NDArray) -> NDArray[np.float32]:
     a = np.asarray(a, dtype=np.float32)
     if a.shape[1] == 2:

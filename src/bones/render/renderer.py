@@ -25,7 +25,7 @@ from bones.render import shaders
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
-from bones.render.mesh import GpuMesh
+from bones.render.mesh import GpuMesh, with_normals
 from bones.skeleton.skeleton import Skeleton
 
 #: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
@@ -119,7 +119,8 @@ class Renderer:
         self._labels = _Stream(ctx, self._text, _UNIT, "3f 4f 4f",
                                ("in_anchor", "in_rect", "in_uv"))
         self._atlas = LabelAtlas(ctx)
-        self._meshes: dict[int, tuple[Any, GpuMesh]] = {}
+        # id(skin) -> (the skin, the skin drawn: with normals made for lighting, its buffers)
+        self._meshes: dict[int, tuple[Any, Any, GpuMesh]] = {}
         self._palette: moderngl.Texture | None = None
 
     @classmethod
@@ -183,7 +184,7 @@ class Renderer:
 
     def release(self) -> None:
         """Free the GL objects this renderer made (not the context)."""
-        for _, mesh in self._meshes.values():
+        for *_, mesh in self._meshes.values():
             mesh.release()
         self._meshes.clear()
         for fbo in (self._fbo, self._resolve):
@@ -321,11 +322,16 @@ class Renderer:
 
     # ---------------------------------------------------------------- meshes
     def mesh(self, skin: Any) -> GpuMesh:
-        """The GPU buffers of a :class:`bones.Skin` (made on first use, then kept)."""
+        """The GPU buffers of a :class:`bones.Skin` (made on first use, then kept). A 3D
+        skin without normals gets vertex normals from its triangles, for lighting."""
+        return self._prepared(skin)[1]
+
+    def _prepared(self, skin: Any) -> tuple[Any, GpuMesh]:
         key = id(skin)
         if key not in self._meshes:
-            self._meshes[key] = (skin, GpuMesh(self.ctx, self.mesh_program, skin))
-        return self._meshes[key][1]
+            drawn = with_normals(skin)
+            self._meshes[key] = (skin, drawn, GpuMesh(self.ctx, self.mesh_program, drawn))
+        return self._meshes[key][1:]
 
     def draw_skin(self, skin: Any, world: ArrayLike, *, gpu: bool = True,
                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0), lit: bool | None = None,
@@ -338,7 +344,7 @@ class Renderer:
         meshes with normals by default). points: draw the vertices as dots (a mesh without
         triangles always is, as in the tutorial).
         """
-        mesh = self.mesh(skin)
+        skin, mesh = self._prepared(skin)
         w = np.asarray(world, dtype=np.float64)
         if self.is3d:
             self.ctx.enable(moderngl.DEPTH_TEST)
