@@ -175,3 +175,40 @@ def test_drawing_into_a_window_context_with_pygame():
     if out.startswith("SKIP"):
         pytest.skip(f"no OpenGL window here: {out[5:]}")
     assert out == "OK (120, 160, 4) 255", out      # the white joint dot at the head
+
+
+def test_tutorial_human_with_rigid_quads_and_joint_fills_matches_its_golden():
+    from bones.skin import fill_joints, gen_quads
+
+    skel = bones.load(data_file("gpwiki", "humanSkel.txt")).skeleton
+    pose = skel.rest_pose()
+    pose.rotation[skel.index("LLeg2")] += 0.6            # bend joints to open gaps to fill
+    pose.rotation[skel.index("RArm")] -= 0.5
+    world = bones.fk(skel, pose)
+    rigid = gen_quads(skel, 12.0, seed=3)
+    r = headless((200, 200))
+    cam = Camera2D.framing(rigid.place(world))
+    r.begin(cam)
+    r.draw_rigid(rigid, world)
+    r.draw_bones(skel, world, pose.length, joints=False, width=1.0)
+    image = r.read()
+    assert_golden(image, "human_rigid")
+    m = cam.matrix(1.0)
+    placed = rigid.place(world)
+    for poly, (a, b) in zip(rigid.polygons, zip(rigid.offsets[:-1], rigid.offsets[1:],
+                                                strict=True), strict=True):
+        # a point inside the quad's triangle (0, 2, 3), off the bone line, has the vertex
+        # colours mixed by its barycentric weights
+        bary = np.array([0.45, 0.15, 0.4])
+        spot = bary @ placed[a:b][[0, 2, 3]]
+        got = pixel(image, project(m, [spot], (200, 200))[0])
+        mixed = 255 * (bary @ poly.colors[[0, 2, 3]])
+        assert np.abs(got - mixed).max() < 40, (skel.names[poly.bone], got, mixed)
+    # the joint fills add blue, as the tutorial draws them, in the gaps the bends open
+    r.begin(cam)
+    r.draw_rigid(rigid, world, joints=False)
+    r.draw_bones(skel, world, pose.length, joints=False, width=1.0)
+    added = np.abs(image.astype(int) - r.read()).max(-1) > 0
+    px = image[added, :3].astype(int)
+    assert added.sum() > 15 and (px[:, 2] > 200).mean() > 0.9 and (px[:, 0] < 60).mean() > 0.9
+    assert len(fill_joints(rigid, world).bones) == 5

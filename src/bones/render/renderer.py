@@ -34,6 +34,8 @@ TAIL_COLOR = (0.0, 1.0, 0.0, 1.0)
 SELECTED_HEAD_COLOR = (0.0, 0.0, 1.0, 1.0)
 SELECTED_TAIL_COLOR = (1.0, 1.0, 0.0, 1.0)
 JOINT_COLOR = (1.0, 1.0, 1.0, 1.0)
+#: The tutorial's joint fill polygons: blue.
+JOINT_FILL_COLOR = (0.0, 0.0, 1.0, 1.0)
 BACKGROUND = (0.0, 0.0, 0.0, 1.0)
 
 _QUAD = np.array([[0, -1], [1, -1], [1, 1], [0, -1], [1, 1], [0, 1]], dtype="f4")
@@ -365,6 +367,22 @@ class Renderer:
         else:
             mesh.draw(skinned=False, positions=skin.deform(w),
                       normals=skin.deform_normals(w) if mesh.has_normals else None)
+
+    def draw_rigid(self, rigid: Any, world: ArrayLike, *, joints: bool = True,
+                   joint_color: ArrayLike = JOINT_FILL_COLOR, gpu: bool = True,
+                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0)) -> None:
+        """A :class:`bones.skin.RigidSkin` (one polygon per bone, moving rigidly with it) posed
+        by world matrices (J, D+1, D+1), over its joint fills (2D: the polygon the tutorial
+        draws between a bone's end and its children's starts, blue by default)."""
+        w = np.asarray(world, dtype=np.float64)
+        t = _colors(tint, 1, "tint")[0]
+        if joints and rigid.skeleton.dim == 2 and rigid.polygons:
+            from bones.skin import fill_joints
+
+            verts, tri = fill_joints(rigid, w).mesh()
+            if len(tri):
+                self.draw_triangles(verts, tri, _colors(joint_color, 1, "joint_color")[0] * t)
+        self.draw_skin(rigid.skin, w, gpu=gpu, tint=t)
 
     def gpu_vertices(self, skin: Any, world: ArrayLike) -> NDArray[np.float64]:
         """Where the GPU puts the skin's vertices under the current camera (after

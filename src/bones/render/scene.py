@@ -3,6 +3,7 @@ frames the whole animation."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -47,15 +48,25 @@ DEFAULT_VIEW = View()
 
 
 class Scene:
-    """An asset and the clip that moves it (None: the setup pose at every time)."""
+    """An asset and the clip that moves it (None: the setup pose at every time).
 
-    def __init__(self, asset: Asset, clip: str | None = None) -> None:
+    rigid: :class:`bones.skin.RigidSkin` objects of the asset's skeleton to draw too (rigid
+    polygons per bone with their joint fills), under the asset's skins.
+    """
+
+    def __init__(self, asset: Asset, clip: str | None = None, *,
+                 rigid: Sequence[Any] = ()) -> None:
         if clip is not None and clip not in asset.clips:
             raise ValueError(f"{asset.source}: no clip named {clip!r}; clips: "
                              + (", ".join(asset.clips) or "none"))
         self.asset = asset
         self.skeleton = asset.skeleton
         self.clip = None if clip is None else asset.clips[clip]
+        self.rigid = tuple(rigid)
+        for r in self.rigid:
+            if r.skeleton.n_bones != self.skeleton.n_bones:
+                raise ValueError(f"a rigid skin of {r.skeleton.n_bones} bones for a skeleton "
+                                 f"of {self.skeleton.n_bones}")
 
     @property
     def duration(self) -> float:
@@ -90,7 +101,7 @@ class Scene:
         tail = head + world[..., :d, 0] * length[..., None]
         pts = [head.reshape(-1, d), tail.reshape(-1, d)]
         pick = np.unique(np.linspace(0, len(world) - 1, _FRAMING_SAMPLES).round().astype(int))
-        for skin in self.asset.skins:
+        for skin in [*self.asset.skins, *(r.skin for r in self.rigid)]:
             pts.append(np.asarray(skin.deform(world[pick])).reshape(-1, d))
         return np.concatenate(pts)
 
@@ -145,6 +156,8 @@ class Scene:
                    tint: tuple[float, float, float, float]) -> None:
         ghost = tint[3] < 1.0
         if view.meshes:
+            for rigid in self.rigid:
+                renderer.draw_rigid(rigid, world, gpu=view.gpu, tint=tint)
             for skin in self.asset.skins:
                 renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint)
         if view.bones:
