@@ -121,6 +121,10 @@ class Renderer:
         self._labels = _Stream(ctx, self._text, _UNIT, "3f 4f 4f",
                                ("in_anchor", "in_rect", "in_uv"))
         self._atlas = LabelAtlas(ctx)
+        self._tri_buffer = ctx.buffer(reserve=4096, dynamic=True)
+        self._tri_vao = ctx.vertex_array(self.mesh_program, [(self._tri_buffer, "3f 4f",
+                                                              "in_pos", "in_color")],
+                                         skip_errors=True)
         # id(skin) -> (the skin, the skin drawn: with normals made for lighting, its buffers)
         self._meshes: dict[int, tuple[Any, Any, GpuMesh]] = {}
         self._palette: moderngl.Texture | None = None
@@ -234,10 +238,10 @@ class Renderer:
             raise ValueError(f"{len(texts)} labels for {len(p)} anchor points")
         if not len(p):
             return
-        rects, uvs = self._atlas.layout(texts)
+        texture, rects, uvs = self._atlas.layout(texts)
         rects[:, :2] += np.asarray(offset, np.float32)
         self._overlay()
-        self._atlas.texture.use(0)
+        texture.use(0)
         self._text["atlas"].value = 0
         self._text["color"].value = tuple(float(v) for v in _colors(color, 1)[0])
         self._labels.draw(np.concatenate([p, rects, uvs], axis=1))
@@ -408,18 +412,19 @@ class Renderer:
                                                                   or tri.max() >= len(p))):
             raise ValueError(f"triangles must be (T, 3) vertex ids below {len(p)}")
         c = _colors(color, len(p))
-        data = np.concatenate([p, c], axis=1)[tri.reshape(-1)]
+        data = np.ascontiguousarray(np.concatenate([p, c], axis=1)[tri.reshape(-1)], "f4")
+        if not len(data):
+            return
         self.ctx.disable(moderngl.DEPTH_TEST)
-        vbo = self.ctx.buffer(data.astype("f4").tobytes())
+        if data.nbytes > self._tri_buffer.size:
+            self._tri_buffer.orphan(max(data.nbytes, 2 * self._tri_buffer.size))
+        self._tri_buffer.write(data.tobytes())
         prog = self.mesh_program
         prog["skinned"].value = False
         prog["textured"].value = False
         prog["lit"].value = False
         prog["tint"].value = (1.0, 1.0, 1.0, 1.0)
-        vao = self.ctx.vertex_array(prog, [(vbo, "3f 4f", "in_pos", "in_color")])
-        vao.render(moderngl.TRIANGLES)
-        vao.release()
-        vbo.release()
+        self._tri_vao.render(moderngl.TRIANGLES, vertices=len(data))
 
 
 def _light_direction(camera: Camera) -> tuple[float, float, float]:
