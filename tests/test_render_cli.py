@@ -119,3 +119,16 @@ def test_demo_renders_the_walker_to_gif_and_mp4(tmp_path, capsys):
         assert im.n_frames == 30
     reader = imageio_ffmpeg.read_frames(str(tmp_path / "walk.mp4"))
     assert next(reader)["size"] == (64, 64) and sum(1 for _ in reader) == 30
+
+
+def test_quads_give_a_skeleton_file_the_tutorials_rigid_body(tmp_path, capsys):
+    headless((8, 8))
+    human = str(data_file("gpwiki", "humanSkel.txt"))
+    bare, quads = tmp_path / "bare.png", tmp_path / "quads.png"
+    assert main(["render", human, "--size", "120x120", "-o", str(bare)]) == 0
+    assert main(["render", human, "--size", "120x120", "--quads", "10", "-o", str(quads)]) == 0
+    lit = lambda p: (np.asarray(Image.open(p))[..., :3].max(-1) > 20).sum()  # noqa: E731
+    assert lit(quads) > 2 * lit(bare)
+    bvh = str(data_file("bvh", "01_01.bvh"))
+    assert main(["render", bvh, "--quads", "10", "-o", str(tmp_path / "b.png")]) == 2
+    assert "2D" in capsys.readouterr().err

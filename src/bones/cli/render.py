@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="ghosts of N frames before and after each frame")
     p.add_argument("--no-bones", action="store_true", help="draw the meshes only")
     p.add_argument("--no-mesh", action="store_true", help="draw the bones only")
+    p.add_argument("--quads", type=float, metavar="WIDTH",
+                   help="2D: draw the tutorial's quads of this width on every bone, with "
+                   "their joint fills (for skeleton files without a mesh)")
     p.add_argument("--cpu-skinning", action="store_true",
                    help="deform meshes on the CPU instead of the GPU")
     p.add_argument("--select", help="draw this bone blue to yellow")
@@ -86,6 +89,8 @@ def run(args: argparse.Namespace) -> int:
     size = parse_size(args.size)
     if args.onion < 0:
         raise ValueError(f"--onion must be 0 or more frames, got {args.onion}")
+    if args.quads is not None and not (math.isfinite(args.quads) and args.quads > 0):
+        raise ValueError(f"--quads must be a positive width, got {args.quads:g}")
     if args.time is not None and not math.isfinite(args.time):
         raise ValueError(f"--time must be a finite number of seconds, got {args.time}")
     asset = open_asset(args)
@@ -95,12 +100,17 @@ def run(args: argparse.Namespace) -> int:
                          + (", ".join(asset.clips) or "none"))
     if args.select is not None:
         asset.skeleton.index(args.select)
+    rigid = []
+    if args.quads is not None:
+        from bones.skin import gen_quads
+
+        rigid.append(gen_quads(asset.skeleton, args.quads))
 
     from bones.render.frames import export_animation
     from bones.render.scene import Scene, View
 
     if isinstance(camera, tuple):
-        scene = Scene(asset, args.clip or next(iter(asset.clips), None))
+        scene = Scene(asset, args.clip or next(iter(asset.clips), None), rigid=rigid)
         times = scene.times(args.fps) if args.time is None else [args.time]
         camera = scene.auto_camera(times, size[0] / size[1], yaw=camera[1], pitch=camera[2])
     view = View(names=args.names, grid=args.grid, onion=args.onion, bones=not args.no_bones,
@@ -108,7 +118,7 @@ def run(args: argparse.Namespace) -> int:
                 background=(0.0, 0.0, 0.0, 0.0 if args.transparent else 1.0))
     result = export_animation(asset, args.output, clip=args.clip, fps=args.fps, size=size,
                               camera=camera, time=args.time, view=view, sheet=args.sheet,
-                              progress=True)
+                              progress=True, rigid=rigid)
     where = (", ".join(map(str, result.paths)) if len(result.paths) <= 2
              else f"{result.paths[0]} ... {result.paths[-1]}")
     print(f"wrote {result.frames} frame{'s' * (result.frames != 1)} of "

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -57,19 +58,20 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
                      fps: float = 30.0, size: tuple[int, int] = (400, 400),
                      camera: Camera | None = None, time: float | None = None,
                      view: View = DEFAULT_VIEW, sheet: bool = False, samples: int = 4,
-                     progress: bool = False) -> Export:
+                     progress: bool = False, rigid: Sequence[Any] = ()) -> Export:
     """Render `asset` to `out`, the kind chosen by its suffix (see :mod:`bones.render.export`).
 
     clip: the clip to play (the first one by default; none: the setup pose). time: render one
     frame at that time in seconds (a .png is then one image; without it a clip makes a
-    numbered PNG sequence). Every argument is checked before any rendering.
+    numbered PNG sequence). rigid: :class:`bones.skin.RigidSkin` polygons to draw with
+    their joint fills. Every argument is checked before any rendering.
     """
     kind = export.output_kind(out, sheet=sheet)
     fps = export.check_fps(fps)
     size = _check_size(size)
     if clip is None and asset.clips:
         clip = next(iter(asset.clips))
-    scene = Scene(asset, clip)
+    scene = Scene(asset, clip, rigid=rigid)
     times = np.array([time]) if time is not None else scene.times(fps)
     if not np.isfinite(times).all():
         raise ValueError(f"time must be a finite number of seconds, got {time}")
