@@ -16,7 +16,7 @@ from tqdm import tqdm
 from bones.io.asset import Asset
 from bones.render import export
 from bones.render.camera import Camera
-from bones.render.renderer import Renderer, _check_size
+from bones.render.renderer import Renderer, check_size
 from bones.render.scene import DEFAULT_VIEW, Scene, View
 
 
@@ -31,7 +31,7 @@ def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
     progress bar on stderr once rendering has taken more than a second.
     """
     t = np.atleast_1d(np.asarray(times, dtype=np.float64))
-    w, h = _check_size(size)
+    w, h = check_size(size)
     cam = camera or scene.auto_camera(t, w / h)
     r = renderer or Renderer.headless((w, h), samples=samples)
     world, length, offsets, valid = scene.poses(t, view, fps)
@@ -68,7 +68,7 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
     """
     kind = export.output_kind(out, sheet=sheet)
     fps = export.check_fps(fps)
-    size = _check_size(size)
+    size = check_size(size)
     if clip is None and asset.clips:
         clip = next(iter(asset.clips))
     scene = Scene(asset, clip, rigid=rigid)

@@ -99,9 +99,10 @@ class Renderer:
         self.matrix = np.eye(4)
         self.viewport = (1, 1)
         self.is3d = False
+        self.camera: Camera = Camera2D()
         self._fbo = self._resolve = None
         if size is not None:
-            w, h = _check_size(size)
+            w, h = check_size(size)
             self._fbo = self._framebuffer((w, h), samples)
             if samples:
                 self._resolve = self._framebuffer((w, h), 0)
@@ -158,7 +159,7 @@ class Renderer:
             target = self._fbo
         else:
             target = self.ctx.screen
-            self.viewport = _check_size(size or target.size)
+            self.viewport = check_size(size or target.size)
         target.use()
         self.ctx.viewport = (0, 0, *self.viewport)
         w, h = self.viewport
@@ -287,8 +288,9 @@ class Renderer:
                   axes: bool = True) -> None:
         """A grid under the scene with the x axis red and the y axis green (and z blue in 3D).
 
-        2D: lines every `step` world units across the camera's view (a power of ten giving
-        about 10 cells by default). 3D: a ground grid on y = 0 around the camera's target.
+        2D: lines every `step` world units across the camera's view (by default the power of
+        ten that gives 2 to 20 cells across it). 3D: a ground grid on y = 0 around the
+        camera's target.
         """
         cam = self.camera
         if isinstance(cam, Camera2D):
@@ -437,7 +439,7 @@ def _light_direction(camera: Camera) -> tuple[float, float, float]:
     return (float(d[0]), float(d[1]), float(d[2]))
 
 
-def _check_size(size: Any) -> tuple[int, int]:
+def check_size(size: Any) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
