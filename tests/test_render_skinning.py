@@ -137,3 +137,23 @@ def test_a_palette_for_the_wrong_skeleton_is_refused():
     r.begin(OrbitCamera())
     with pytest.raises(ValueError, match="3 bones"):
         r.draw_skin(skin, bones.fk(skel, skel.rest_pose())[:3])
+
+
+def test_dual_quaternion_skinning_draws_on_the_cpu_and_differs_from_linear_blend():
+    rng = np.random.default_rng(11)
+    skel = chain_3d(8, rng)
+    skin = blob_skin(skel, 4, rng, v=200)
+    pose = random_pose(skel, rng)
+    pose.rotation[:] = normalize(pose.rotation + rng.normal(scale=0.6, size=pose.rotation.shape))
+    world = bones.fk(skel, pose)
+    r = headless((128, 128))
+    cam = OrbitCamera.framing(skin.deform(world))
+    shots = {}
+    for method, gpu in (("dqs", True), ("dqs", False), ("lbs", True)):
+        r.begin(cam)
+        r.draw_skin(skin, world, gpu=gpu, method=method)
+        shots[method, gpu] = r.read()
+    assert np.array_equal(shots["dqs", True], shots["dqs", False])
+    assert difference(shots["dqs", True], shots["lbs", True])[0] > 1.0
+    with pytest.raises(ValueError, match="'lbs' or 'dqs'"):
+        r.draw_skin(skin, world, method="sbs")

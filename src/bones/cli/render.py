@@ -37,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "their joint fills (for skeleton files without a mesh)")
     p.add_argument("--cpu-skinning", action="store_true",
                    help="deform meshes on the CPU instead of the GPU")
+    p.add_argument("--method", choices=("lbs", "dqs"), default="lbs",
+                   help="skinning: linear blend (default, on the GPU) or dual quaternions")
     p.add_argument("--select", help="draw this bone blue to yellow")
     p.add_argument("--sheet", action="store_true", help="write a .png OUT as a sprite sheet")
     p.add_argument("--transparent", action="store_true",
@@ -115,6 +117,7 @@ def run(args: argparse.Namespace) -> int:
         camera = scene.auto_camera(times, size[0] / size[1], yaw=camera[1], pitch=camera[2])
     view = View(names=args.names, grid=args.grid, onion=args.onion, bones=not args.no_bones,
                 meshes=not args.no_mesh, gpu=not args.cpu_skinning, selected=args.select,
+                method=args.method,
                 background=(0.0, 0.0, 0.0, 0.0 if args.transparent else 1.0))
     result = export_animation(asset, args.output, clip=args.clip, fps=args.fps, size=size,
                               camera=camera, time=args.time, view=view, sheet=args.sheet,

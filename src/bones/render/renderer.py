@@ -343,11 +343,12 @@ class Renderer:
 
     def draw_skin(self, skin: Any, world: ArrayLike, *, gpu: bool = True,
                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0), lit: bool | None = None,
-                  points: bool = False) -> None:
+                  points: bool = False, method: str = "lbs") -> None:
         """A skinned mesh posed by the bones' world matrices (J, D+1, D+1).
 
         gpu: skin on the GPU from a bone palette texture (up to 8 influences per vertex);
         False deforms on the CPU with ``skin.deform`` (exact for any number of influences).
+        method: "lbs" (linear blend) or "dqs" (dual quaternions: always on the CPU).
         tint: RGBA multiplying the mesh's colours. lit: simple two-sided diffuse lighting (3D
         meshes with normals by default). points: draw the vertices as dots (a mesh without
         triangles always is, as in the tutorial).
@@ -359,20 +360,23 @@ class Renderer:
         else:
             self.ctx.disable(moderngl.DEPTH_TEST)
         lit = (self.is3d and mesh.has_normals) if lit is None else lit
+        if method not in ("lbs", "dqs"):
+            raise ValueError(f"skinning method must be 'lbs' or 'dqs', got {method!r}")
+        t = _colors(tint, 1, "tint")[0]
         prog = self.mesh_program
-        prog["tint"].value = tuple(float(v) for v in _colors(tint, 1, "tint")[0])
+        prog["tint"].value = tuple(float(v) for v in t)
         prog["lit"].value = bool(lit)
         prog["light_dir"].value = _light_direction(self.camera)
         if points or not mesh.has_triangles:
-            verts = skin.deform(w)
-            self.draw_points(verts, (0.9, 0.9, 0.9, float(np.asarray(tint)[-1])), 4.0)
+            verts = skin.deform(w, method)
+            self.draw_points(verts, (0.9, 0.9, 0.9, float(t[3])), 4.0)
             return
-        if gpu and mesh.gpu_ok:
+        if gpu and mesh.gpu_ok and method == "lbs":
             self._palette = mesh.bind_palette(self._palette, w)
             mesh.draw(skinned=True)
         else:
-            mesh.draw(skinned=False, positions=skin.deform(w),
-                      normals=skin.deform_normals(w) if mesh.has_normals else None)
+            mesh.draw(skinned=False, positions=skin.deform(w, method),
+                      normals=skin.deform_normals(w, method) if mesh.has_normals else None)
 
     def draw_rigid(self, rigid: Any, world: ArrayLike, *, joints: bool = True,
                    joint_color: ArrayLike = JOINT_FILL_COLOR, gpu: bool = True,

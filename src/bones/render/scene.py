@@ -26,7 +26,8 @@ class View:
     bones / joints / names / meshes / grid: what to show. selected: a bone (id or name) drawn
     blue to yellow. onion: ghosts of that many frames before and after the current one,
     `onion_step` seconds apart (one frame at the export rate by default), fading with
-    distance. gpu: skin meshes on the GPU (False: on the CPU). background: RGBA clear colour.
+    distance. gpu: skin meshes on the GPU (False: on the CPU). method: "lbs" or "dqs" (dual
+    quaternions, on the CPU). background: RGBA clear colour.
     width: bone line width in pixels.
     """
 
@@ -39,6 +40,7 @@ class View:
     onion: int = 0
     onion_step: float | None = None
     gpu: bool = True
+    method: str = "lbs"
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     width: float = 2.0
 
@@ -159,7 +161,7 @@ class Scene:
             for rigid in self.rigid:
                 renderer.draw_rigid(rigid, world, gpu=view.gpu, tint=tint)
             for skin in self.asset.skins:
-                renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint)
+                renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint, method=view.method)
         if view.bones:
             renderer.draw_bones(self.skeleton, world, length,
                                 selected=None if ghost else view.selected,
