@@ -103,3 +103,26 @@ def test_writers_leave_no_file_when_there_are_no_frames(tmp_path):
         with pytest.raises(ValueError, match="no frames"):
             write(tmp_path / "x.out")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_gif_palette_holds_colours_that_only_appear_in_later_frames(tmp_path):
+    src = [np.zeros((16, 16, 4), np.uint8) for _ in range(10)]
+    for k, f in enumerate(src):
+        f[..., 3] = 255
+        f[15, k, :3] = 255                             # each frame differs from the last
+    src[9][:8, :, :3] = (255, 40, 0)                   # orange only in the last frame
+    path = export.write_gif(tmp_path / "late.gif", iter(src), fps=10)
+    with Image.open(path) as im:
+        im.seek(9)
+        assert np.abs(np.asarray(im.convert("RGB"))[2, 2].astype(int) - (255, 40, 0)).max() < 12
+
+
+def test_gif_stores_a_still_stretch_once_with_its_delays_summed(tmp_path):
+    still = frames(1) * 4 + frames(2)[1:]
+    path = export.write_gif(tmp_path / "still.gif", iter(still), fps=10)
+    with Image.open(path) as im:
+        delays = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            delays.append(im.info["duration"])
+    assert delays == [400, 100]                        # 5 frames of 0.1 s in all

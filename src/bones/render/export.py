@@ -86,20 +86,20 @@ def write_gif(path: str | os.PathLike, frames: Iterable[Frame], fps: float) -> P
     """An endlessly looping GIF at `fps` frames per second (GIF stores delays in hundredths
     of a second, so the rate is rounded to that).
 
-    Each frame is quantised before saving, to one 255-colour palette taken from the first
-    frame (fast octree, no dithering: bones and flat meshes have few colours), so Pillow does
-    no per-frame colour search of its own.
+    Each frame is quantised before saving, to one 255-colour palette made from up to 8 of
+    the frames spread over the animation (fast octree, no dithering: bones and flat meshes
+    have few colours), so Pillow does no per-frame colour search of its own and colours
+    stay steady from frame to frame. Identical consecutive frames are stored once with their
+    delays summed (Pillow does so), so a still stretch keeps its length in time.
     """
     check_fps(fps)
-    palette = None
-    images = []
-    for frame in frames:
-        rgb = _rgb(frame)
-        if palette is None:
-            palette = rgb.quantize(255, method=Image.Quantize.FASTOCTREE)
-        images.append(rgb.quantize(palette=palette, dither=Image.Dither.NONE))
-    if not images:
+    rgb = [_rgb(frame) for frame in frames]
+    if not rgb:
         raise ValueError(f"{path}: no frames to write")
+    pick = np.unique(np.linspace(0, len(rgb) - 1, min(len(rgb), 8)).round().astype(int))
+    sample = np.concatenate([np.asarray(rgb[k]) for k in pick], axis=0)
+    palette = Image.fromarray(sample).quantize(255, method=Image.Quantize.FASTOCTREE)
+    images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in rgb]
     buf = io.BytesIO()
     delay = max(2, round(100.0 / fps)) * 10
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
