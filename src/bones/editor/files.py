@@ -1,0 +1,153 @@
+"""Opening and saving documents, the dumps file, and recovery files.
+
+Every write goes through :mod:`bones.io.atomic` (a temporary file, then a rename), so a
+crash in the middle of a save never leaves a truncated file.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from pathlib import Path
+
+import numpy as np
+
+from bones.editor.document import Document
+from bones.io import tutorial
+from bones.io.asset import Asset
+from bones.io.atomic import write_text_atomic
+from bones.io.formats import FORMATS, detect, load, save
+from bones.samples import human_skeleton
+
+TUTORIAL_SUFFIXES = next(f.suffixes for f in FORMATS if f.name == "tutorial")
+#: Seconds between autosaves of a document with unsaved changes.
+AUTOSAVE_INTERVAL = 30.0
+
+
+def new_document() -> Document:
+    """The built-in human, with no file behind it."""
+    return Document(human_skeleton())
+
+
+def open_document(path: str | Path) -> Document:
+    """A document read from any supported file.
+
+    Tutorial files keep their keyframes; a ``[FRAME]`` dump opens as its first frame. Other
+    formats go through :func:`bones.load`. FormatError for a broken file, ValueError for a
+    3D skeleton (the editor edits 2D ones).
+    """
+    p = Path(path)
+    fmt = detect(p)
+    if fmt.name == "tutorial":
+        text = tutorial.read_text(p)
+        if text.lstrip().startswith(tutorial.FRAME_HEADER):
+            first = tutorial.parse_frames(text, p)[0]
+            return Document(first.skeleton, path=p, format="tutorial")
+        doc = tutorial.parse_skeleton(text, p)
+        return Document(doc.skeleton, keys=doc.keys, path=p, format="tutorial")
+    asset = load(p)
+    return Document(asset.skeleton, path=p, format=fmt.name)
+
+
+def format_for(path: Path) -> str:
+    """The format a path's suffix asks for: "tutorial" or a registered format's name."""
+    if path.suffix.lower() in TUTORIAL_SUFFIXES:
+        return "tutorial"
+    fmt = next((f for f in FORMATS if path.suffix.lower() in f.suffixes and f.write), None)
+    if fmt is None:
+        raise ValueError(f"cannot save as {path.suffix!r}; writable: " + ", ".join(
+            f"{f.name} ({' '.join(f.suffixes)})" for f in FORMATS if f.write))
+    return fmt.name
+
+
+def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
+    """Write the document (the working pose as the setup pose, plus its keyframes) to
+    `path` or its own path, in the format the suffix names; returns notes on what the format
+    could not hold. The document is marked saved at that path."""
+    target = Path(path) if path is not None else doc.path
+    if target is None:
+        raise ValueError("this document has no file yet: save it under a name (ctrl+shift+s)")
+    name = format_for(target)
+    skeleton = doc.skeleton.with_rest(doc.pose)
+    notes = []
+    if name == "tutorial":
+        tutorial.write_skeleton(target, skeleton, doc.keys)
+        if np.isfinite(skeleton.min_angle).any() or np.isfinite(skeleton.max_angle).any():
+            notes.append("the tutorial's format holds no angle limits; they were not written")
+    else:
+        notes = save(Asset(skeleton, source=str(target)), target, format=name)
+        if doc.keys:
+            notes.append(f"the keyframes were not written: the {name} writer takes clips")
+    doc.mark_saved(target, name)
+    return notes
+
+
+def dumps_path(doc: Document) -> Path:
+    """The dumps file beside the skeleton: ``NAME.dumps.txt`` (``human.dumps.txt`` in the
+    working directory for the built-in human)."""
+    if doc.path is None:
+        return Path.cwd() / "human.dumps.txt"
+    return doc.path.with_name(doc.path.stem + ".dumps.txt")
+
+
+def dump_frame(doc: Document) -> tuple[str, Path]:
+    """The current frame as a tutorial ``[FRAME]`` dump, appended to the dumps file; returns
+    the text and the file's path."""
+    text = tutorial.format_frames([doc.skeleton.with_rest(doc.pose)])
+    target = dumps_path(doc)
+    before = target.read_text(encoding="utf-8") if target.exists() else ""
+    write_text_atomic(target, before + text)
+    return text, target
+
+
+def recovery_path(doc: Document) -> Path:
+    """The recovery file beside the original: ``NAME.recovery.txt`` in the tutorial format
+    (``human.recovery.txt`` in the working directory for the built-in human)."""
+    if doc.path is None:
+        return Path.cwd() / "human.recovery.txt"
+    return doc.path.with_name(doc.path.stem + ".recovery.txt")
+
+
+def write_recovery(doc: Document) -> Path:
+    """Write the document to its recovery file (not marking it saved)."""
+    target = recovery_path(doc)
+    tutorial.write_skeleton(target, doc.skeleton.with_rest(doc.pose), doc.keys)
+    return target
+
+
+class Autosaver:
+    """Writes a document with unsaved changes to its recovery file every `interval` seconds,
+    and at once on a crash path (:meth:`save_now`).
+
+    `document` returns the document to save (the editor may have opened another one);
+    `clock` returns seconds (``time.monotonic`` by default).
+    """
+
+    def __init__(self, document: Callable[[], Document], interval: float = AUTOSAVE_INTERVAL,
+                 clock: Callable[[], float] = time.monotonic) -> None:
+        self.document = document
+        self.interval = interval
+        self.clock = clock
+        self.last = clock()
+        self.written: Path | None = None
+
+    def tick(self) -> Path | None:
+        """Autosave when the interval has passed and there are unsaved changes; the path
+        written, or None."""
+        now = self.clock()
+        if now - self.last < self.interval:
+            return None
+        self.last = now
+        return self.save_now() if self.document().dirty else None
+
+    def save_now(self) -> Path:
+        """Write the recovery file now."""
+        self.written = write_recovery(self.document())
+        return self.written
+
+    def discard(self) -> None:
+        """Remove the recovery file written for this document (after a clean exit or a save)."""
+        target = recovery_path(self.document())
+        if target.exists():
+            target.unlink()
+        self.written = None

@@ -1,0 +1,224 @@
+"""The editor's controller: keys, mouse, prompts, status and help, without any display."""
+
+from __future__ import annotations
+
+import io
+import math
+
+import numpy as np
+import pytest
+
+from bones.editor.controller import BINDINGS, Controller, help_lines
+from bones.editor.document import Document
+from bones.editor.files import open_document, recovery_path
+from bones.editor.view import View
+from bones.samples import human_skeleton
+
+
+@pytest.fixture
+def ctl(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    return Controller(Document(human_skeleton()), View(400, 400), out=io.StringIO())
+
+
+def test_tutorial_keys(ctl):
+    ctl.key("n")
+    ctl.key("n")
+    assert ctl.doc.selected_name == "Neck"
+    ctl.key("left")
+    assert ctl.doc.pose.rotation[ctl.doc.selected] == pytest.approx(0.1)
+    ctl.key("right")
+    ctl.key("right")
+    assert ctl.doc.pose.rotation[ctl.doc.selected] == pytest.approx(-0.1)
+    ctl.key("up")
+    assert ctl.doc.pose.length[ctl.doc.selected] == pytest.approx(12.1)
+    ctl.key("down", shift=True)
+    assert ctl.doc.pose.length[ctl.doc.selected] == pytest.approx(11.6)
+    ctl.key("p")
+    assert ctl.doc.selected_name == "Back"
+    ctl.key("a")
+    assert ctl.doc.timeline.playing
+    ctl.key("a")
+    assert not ctl.doc.timeline.playing
+
+
+def test_ctrl_z_undo_and_redo(ctl):
+    before = ctl.doc.state
+    ctl.key("left")
+    after = ctl.doc.state
+    ctl.key("z", ctrl=True)
+    assert ctl.doc.state is before
+    ctl.key("z", shift=True, ctrl=True)
+    assert ctl.doc.state is after
+    ctl.key("z", ctrl=True)
+    ctl.key("y", ctrl=True)
+    assert ctl.doc.state is after
+
+
+def test_click_on_empty_space_moves_the_puppet(ctl):
+    ctl.press(300, 100)
+    ctl.release(300, 100)
+    np.testing.assert_allclose(ctl.doc.world()[0, :2, 2], [100.0, 100.0])
+    ctl.key("z", ctrl=True)
+    np.testing.assert_allclose(ctl.doc.world()[0, :2, 2], [0.0, 0.0])
+
+
+def test_drag_a_bone_selects_and_rotates_it(ctl):
+    doc = ctl.doc
+    b = doc.skeleton.index("LThigh")
+    head, tip = doc.world()[b, :2, 2], doc.world()[b, :2, 2] + doc.world()[b, :2, 0] * 45
+    mid = (head + tip) / 2
+    sx, sy = ctl.view.to_screen(mid)
+    ctl.press(sx, sy)
+    assert doc.selected == b
+    target = head + np.array([10.0, -30.0])
+    tx, ty = ctl.view.to_screen(target)
+    ctl.motion(tx, ty)
+    ctl.release(tx, ty)
+    x_axis = doc.world()[b, :2, 0]
+    assert math.atan2(x_axis[1], x_axis[0]) == pytest.approx(math.atan2(-30, 10))
+    assert doc.undo() == "rotate" and doc.undo() is None
+
+
+def test_shift_drag_snaps_to_15_degrees(ctl):
+    doc = ctl.doc
+    doc.select("LArm")
+    head = doc.world()[doc.selected, :2, 2]
+    doc.aim_selected((head[0] + 10.0, head[1] - 3.0), snap=math.pi / 12)
+    ratio = doc.pose.rotation[doc.selected] / (math.pi / 12)
+    assert ratio == pytest.approx(round(ratio))
+
+
+def test_quit_with_unsaved_changes_asks_first(ctl, tmp_path):
+    ctl.key("escape")
+    assert not ctl.running      # nothing to lose
+    ctl.running = True
+    ctl.key("left")
+    ctl.key("escape")
+    assert ctl.running and ctl.confirm is not None and "Unsaved" in ctl.overlay_text()
+    ctl.key("escape")
+    assert ctl.running and ctl.confirm is None
+    ctl.key("q", ctrl=True)
+    ctl.key("y")                # save first: the built-in human needs a name
+    assert ctl.prompt is not None and ctl.running
+    ctl.prompt.text = str(tmp_path / "mine.txt")
+    ctl.key("return")
+    assert not ctl.running
+    assert open_document(tmp_path / "mine.txt").pose.rotation[0] == pytest.approx(0.1)
+
+
+def test_quit_without_saving(ctl):
+    ctl.key("left")
+    ctl.key("escape")
+    ctl.key("n")
+    assert not ctl.running
+
+
+def test_open_a_broken_file_shows_the_error_and_keeps_running(ctl, tmp_path):
+    bad = tmp_path / "broken.txt"
+    bad.write_text("# 0 0 0 1 0 0 Root\n## 0 0 x 1 0 0 Arm\n")
+    doc = ctl.doc
+    ctl.key("o", ctrl=True)
+    ctl.prompt.text = ""
+    ctl.text(str(bad))
+    ctl.key("return")
+    assert ctl.running and ctl.doc is doc and ctl.error
+    assert "broken.txt:2:" in ctl.message and "angle" in ctl.message
+    assert "broken.txt:2:" in ctl.status_line()
+
+
+def test_open_another_file(ctl, tmp_path):
+    good = tmp_path / "two.txt"
+    good.write_text("# 0 0 0 10 1 0 Root\n## 0 0 0.5 5 0 0 Tip 0 0.5 5 100 1.5 5\n")
+    ctl.open_file(str(good))
+    assert ctl.doc.skeleton.names == ("Root", "Tip") and not ctl.error
+    assert ctl.doc.duration == pytest.approx(0.1)
+
+
+def test_save_as_prompt_and_save(ctl, tmp_path):
+    ctl.key("left")
+    ctl.key("s", ctrl=True)
+    assert ctl.prompt.label == "save as"
+    ctl.prompt.text = str(tmp_path / "p.txt")
+    ctl.key("return")
+    assert not ctl.doc.dirty and (tmp_path / "p.txt").exists()
+    ctl.key("left")
+    ctl.key("s", ctrl=True)
+    assert ctl.prompt is None and not ctl.doc.dirty
+
+
+def test_save_error_is_shown(ctl, tmp_path):
+    ctl.key("s", ctrl=True)
+    ctl.prompt.text = str(tmp_path / "x.unknown")
+    ctl.key("return")
+    assert ctl.error and "x.unknown" not in str(ctl.doc.path)
+
+
+def test_timeline_keys(ctl):
+    ctl.key("k", shift=True)
+    ctl.key(".", shift=True)
+    assert ctl.doc.timeline.time_ms == 400
+    ctl.key("left")
+    ctl.key("k")
+    ctl.key("home")
+    assert ctl.doc.pose.rotation[0] == pytest.approx(0.0)
+    ctl.key("end")
+    assert ctl.doc.pose.rotation[0] == pytest.approx(0.1)
+    ctl.key("page up")
+    assert ctl.doc.timeline.time_ms == 360
+    assert tuple(ctl.doc.keys["Root"][:, 0]) == (0, 360)
+    ctl.key("x")
+    assert tuple(ctl.doc.keys["Root"][:, 0]) == (0,)
+    ctl.key("page up")          # no key here now: an error message, not an exception
+    assert ctl.error
+    ctl.key("=")
+    assert ctl.doc.timeline.speed == 1.5
+    ctl.key("l")
+    assert not ctl.doc.timeline.loop
+
+
+def test_timeline_strip_scrubs(ctl):
+    ctl.key("k")
+    ctl.press(200, 395)         # the middle of the strip along the bottom
+    ctl.release(200, 395)
+    assert ctl.doc.timeline.time == pytest.approx(0.5)   # duration 0 + 1 s of room
+
+
+def test_limit_keys(ctl):
+    ctl.doc.select("LArm")
+    ctl.key("left")
+    ctl.key("]")
+    ctl.key("left")
+    assert ctl.doc.pose.rotation[ctl.doc.selected] == pytest.approx(
+        ctl.doc.skeleton.max_angle[ctl.doc.selected])
+    ctl.key("\\")
+    assert "limits [none, none]" in ctl.status_line()
+
+
+def test_status_line_says_file_bone_angle_length_time(ctl):
+    ctl.key("n")
+    ctl.key("left")
+    line = ctl.status_line()
+    for part in ("<built-in human> *", "Back", "angle +1.6708", "length 60.0000", "t 0.000"):
+        assert part in line
+
+
+def test_help_lists_every_key():
+    text = "\n".join(help_lines())
+    for b in BINDINGS:
+        for k in b.keys:
+            shown = f"ctrl+{k}" if b.ctrl else k
+            assert shown in text, shown
+
+
+def test_tick_autosaves_after_30_seconds(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    now = [0.0]
+    ctl = Controller(Document(human_skeleton()), clock=lambda: now[0])
+    ctl.key("left")
+    now[0] = 30.5
+    ctl.tick(0.016)
+    assert recovery_path(ctl.doc).exists()
+    ctl.key("escape")
+    ctl.key("n")
+    assert not recovery_path(ctl.doc).exists()
