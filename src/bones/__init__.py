@@ -8,6 +8,7 @@ One import gives the public surface::
     world = bones.fk(asset.skeleton, pose)      # (..., J, D+1, D+1)
 """
 
+from bones.anim import Clip, Event, Track
 from bones.errors import FormatError, FormatWarning
 from bones.io import Asset, load, save
 from bones.pose import (
@@ -30,6 +31,7 @@ from bones.skeleton import (
     Skeleton,
     SkeletonBuilder,
 )
+from bones.skin import Skin
 
 __version__ = "0.1.0"
 
@@ -38,11 +40,15 @@ __all__ = [
     "ABSOLUTE_ANGLE",
     "ABSOLUTE_POSITION",
     "Asset",
+    "Clip",
+    "Event",
     "FormatError",
     "FormatWarning",
     "Pose",
     "Skeleton",
     "SkeletonBuilder",
+    "Skin",
+    "Track",
     "bone_state",
     "clamp_angles",
     "fk",
