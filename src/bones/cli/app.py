@@ -7,12 +7,14 @@ import sys
 from collections.abc import Sequence
 
 from bones.cli import demo, dump, info, pose
+from bones.cli import edit as edit_command
 from bones.cli import render as render_command
 from bones.errors import FormatError
 
 #: Modules that each add one sub-command with ``register(subparsers)``.
 COMMANDS = [info, dump, pose, demo]
 COMMANDS.append(render_command)
+COMMANDS.append(edit_command)
 
 
 class UsageError(Exception):

@@ -257,20 +257,20 @@ class Controller:
             self.tell("nothing to play: insert keys first (k)")
 
     def step_back(self, shift: bool) -> None:
-        self._timed(lambda: self.doc.timeline.step_by(-10 if shift else -1, self._end()))
+        self._timed(lambda: self.doc.timeline.step_by(-10 if shift else -1, self.timeline_end()))
 
     def step_forward(self, shift: bool) -> None:
-        self._timed(lambda: self.doc.timeline.step_by(10 if shift else 1, self._end()))
+        self._timed(lambda: self.doc.timeline.step_by(10 if shift else 1, self.timeline_end()))
 
-    def _end(self) -> float:
+    def timeline_end(self) -> float:
         """How far scrubbing goes: past the last key by a second, to make room for new keys."""
         return self.doc.duration + 1.0
 
     def to_start(self, shift: bool) -> None:
-        self._timed(lambda: self.doc.timeline.scrub(0.0, self._end()))
+        self._timed(lambda: self.doc.timeline.scrub(0.0, self.timeline_end()))
 
     def to_end(self, shift: bool) -> None:
-        self._timed(lambda: self.doc.timeline.scrub(self.doc.duration, self._end()))
+        self._timed(lambda: self.doc.timeline.scrub(self.doc.duration, self.timeline_end()))
 
     def toggle_loop(self, shift: bool) -> None:
         self.doc.timeline.loop = not self.doc.timeline.loop
@@ -391,7 +391,7 @@ class Controller:
         doc = self.doc
         if self._drag == "scrub":
             frac = min(max(px / max(self.view.width, 1), 0.0), 1.0)
-            self._timed(lambda: doc.timeline.scrub(frac * self._end(), self._end()))
+            self._timed(lambda: doc.timeline.scrub(frac * self.timeline_end(), self.timeline_end()))
             return
         point = self.view.to_world(px, py)
         if self._drag == "move":
@@ -424,6 +424,11 @@ class Controller:
     # ----------------------------------------------------------------- text shown
     def status_line(self) -> str:
         """The file, the selected bone, its angle, limits and length, and the time."""
+        return " | ".join(self.status_lines())
+
+    def status_lines(self) -> list[str]:
+        """The status line in two parts: the file, the time and the last message; then the
+        selected bone, its angle, limits and length."""
         doc = self.doc
         b = doc.selected
         name = str(doc.path) if doc.path else "<built-in human>"
@@ -431,14 +436,14 @@ class Controller:
         lo, hi = float(doc.skeleton.min_angle[b]), float(doc.skeleton.max_angle[b])
         tl = doc.timeline
         play = "playing" if tl.playing else "paused"
-        parts = [f"{name}{' *' if doc.dirty else ''}",
-                 f"{doc.selected_name} angle {angle:+.4f} rad ({math.degrees(angle):+.1f}°) "
-                 f"limits [{_limit(lo)}, {_limit(hi)}] length {float(doc.state.length[b]):.4f}",
+        first = [f"{name}{' *' if doc.dirty else ''}",
                  f"t {tl.time:.3f}/{doc.duration:.3f} s {play} {tl.speed:g}x "
                  f"loop {'on' if tl.loop else 'off'}"]
         if self.message:
-            parts.append(self.message)
-        return " | ".join(parts)
+            first.append(self.message)
+        return [" | ".join(first),
+                f"{doc.selected_name} angle {angle:+.4f} rad ({math.degrees(angle):+.1f}°) "
+                f"limits [{_limit(lo)}, {_limit(hi)}] length {float(doc.state.length[b]):.4f}"]
 
     def overlay_text(self) -> str | None:
         """The question or prompt to show over the drawing, if one is open."""
@@ -453,8 +458,13 @@ def _limit(value: float) -> str:
     return "none" if math.isinf(value) else f"{value:+.3f}"
 
 
+def help_rows() -> list[tuple[str, str]]:
+    """The help overlay: (keys, what they do) for every key binding and mouse action."""
+    return [(b.label, b.text) for b in BINDINGS if b.label] + list(MOUSE_HELP)
+
+
 def help_lines() -> list[str]:
-    """The help overlay: every key binding and mouse action, one per line."""
-    rows = [(b.label, b.text) for b in BINDINGS if b.label] + list(MOUSE_HELP)
+    """:func:`help_rows` as text lines."""
+    rows = help_rows()
     width = max(len(k) for k, _ in rows)
     return [f"{k:<{width}}  {t}" for k, t in rows]

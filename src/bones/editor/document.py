@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 
@@ -30,11 +31,13 @@ class Document:
     - path: the file it came from / is saved to (None for the built-in human), format: the
       format name it is saved in ("tutorial" or "native");
     - dirty: whether the state differs from what was last opened or saved;
-    - timeline: the playback clock over the keyframes.
+    - timeline: the playback clock over the keyframes;
+    - skins: :class:`bones.Skin` meshes bound to the skeleton, drawn over the bones.
     """
 
     def __init__(self, skeleton: Skeleton, pose: Pose | None = None, keys: Keys | None = None,
-                 path: str | Path | None = None, format: str = "tutorial") -> None:
+                 path: str | Path | None = None, format: str = "tutorial",
+                 skins: list[Any] | None = None) -> None:
         if skeleton.dim != 2:
             raise ValueError(f"the editor edits 2D skeletons; this one is {skeleton.dim}D")
         if not len(skeleton):
@@ -48,6 +51,7 @@ class Document:
         self.format = format
         self.selected = skeleton.tree_order[0]
         self.timeline = Timeline()
+        self.skins = list(skins or [])
         self._gesture: tuple[str, Snapshot] | None = None
 
     # ----------------------------------------------------------------- reading

@@ -46,7 +46,7 @@ def open_document(path: str | Path) -> Document:
         doc = tutorial.parse_skeleton(text, p)
         return Document(doc.skeleton, keys=doc.keys, path=p, format="tutorial")
     asset = load(p)
-    return Document(asset.skeleton, path=p, format=fmt.name)
+    return Document(asset.skeleton, path=p, format=fmt.name, skins=asset.skins)
 
 
 def format_for(path: Path) -> str:

@@ -11,6 +11,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bones.pose.fk import heads, tails
+from bones.render.camera import Camera2D
 
 
 @dataclass
@@ -34,13 +35,14 @@ class View:
         return np.stack([self.width / 2 + (p[..., 0] - self.center[0]) * self.zoom,
                          self.height / 2 - (p[..., 1] - self.center[1]) * self.zoom], axis=-1)
 
-    def projection(self) -> np.ndarray:
-        """The 3×3 matrix taking world points (homogeneous) to GL clip space, like the
-        tutorial's glOrtho."""
-        sx, sy = 2 * self.zoom / self.width, 2 * self.zoom / self.height
-        return np.array([[sx, 0, -sx * self.center[0]],
-                         [0, sy, -sy * self.center[1]],
-                         [0, 0, 1.0]])
+    def camera(self) -> Camera2D:
+        """The renderer's camera showing exactly this view."""
+        hw, hh = self.width / (2 * self.zoom), self.height / (2 * self.zoom)
+        cx, cy = self.center
+        return Camera2D(cx - hw, cx + hw, cy - hh, cy + hh)
+
+    def resize(self, width: int, height: int) -> None:
+        self.width, self.height = max(int(width), 1), max(int(height), 1)
 
     def zoom_by(self, factor: float) -> None:
         self.zoom = min(max(self.zoom * factor, 0.05), 50.0)

@@ -1,0 +1,28 @@
+"""``bones edit [FILE]``: the puppet editor."""
+
+from __future__ import annotations
+
+import argparse
+
+from bones.editor.controller import help_lines
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("edit", help="the puppet editor",
+                       formatter_class=argparse.RawDescriptionHelpFormatter,
+                       description="Open a window on a 2D skeleton (the built-in human when "
+                       "no file is given) to pose it, key it and play it back.\n\nkeys:\n  "
+                       + "\n  ".join(help_lines()))
+    p.add_argument("file", nargs="?", help="a skeleton file (any supported 2D format)")
+    p.add_argument("--size", default="800x600", help="window size WxH (default 800x600)")
+    p.set_defaults(run=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from bones.editor.window import run as run_editor
+
+    try:
+        w, h = (int(v) for v in args.size.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"--size must be WxH, e.g. 800x600, got {args.size!r}") from None
+    return run_editor(args.file, (w, h))

@@ -1,0 +1,162 @@
+"""The editor's window: pygame-ce with an OpenGL context, drawn through :mod:`bones.render`.
+
+:class:`EditorWindow` turns pygame events into :class:`Controller` calls and draws a frame;
+:func:`run` is ``bones edit``: it opens the window and runs the loop, writing the recovery
+file on every way out that is not a clean quit (an exception in the loop, an uncaught
+exception anywhere, Ctrl+C, SIGTERM).
+"""
+
+from __future__ import annotations
+
+import contextlib
+import signal
+import sys
+from collections.abc import Iterator
+from pathlib import Path
+from types import TracebackType
+
+import moderngl
+import numpy as np
+import pygame
+
+from bones.editor.controller import Controller
+from bones.editor.draw import draw
+from bones.editor.files import new_document, open_document
+from bones.editor.view import View
+from bones.errors import FormatError
+from bones.render import Renderer
+
+DEFAULT_SIZE = (800, 600)
+TITLE = "bones edit"
+
+
+def _mods(event: pygame.event.Event) -> tuple[bool, bool]:
+    mod = getattr(event, "mod", None)
+    if mod is None:
+        mod = pygame.key.get_mods()
+    return bool(mod & pygame.KMOD_SHIFT), bool(mod & (pygame.KMOD_CTRL | pygame.KMOD_META))
+
+
+class EditorWindow:
+    """A pygame-ce OpenGL window showing `controller` (its view takes the window's size)."""
+
+    def __init__(self, controller: Controller, size: tuple[int, int] = DEFAULT_SIZE) -> None:
+        self.controller = controller
+        pygame.init()
+        pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MAJOR_VERSION, 3)
+        pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MINOR_VERSION, 3)
+        pygame.display.gl_set_attribute(pygame.GL_CONTEXT_PROFILE_MASK,
+                                        pygame.GL_CONTEXT_PROFILE_CORE)
+        pygame.display.set_mode(size, pygame.OPENGL | pygame.DOUBLEBUF | pygame.RESIZABLE)
+        pygame.display.set_caption(TITLE)
+        pygame.key.set_repeat(300, 40)
+        pygame.key.start_text_input()
+        self.ctx = moderngl.create_context()
+        self.renderer = Renderer(self.ctx)
+        controller.view.resize(*size)
+        self.clock = pygame.time.Clock()
+
+    # ----------------------------------------------------------------- events
+    def handle(self, event: pygame.event.Event) -> None:
+        """One pygame event to the controller."""
+        ctl = self.controller
+        if event.type == pygame.QUIT:
+            ctl.quit(False)
+        elif event.type == pygame.KEYDOWN:
+            shift, ctrl = _mods(event)
+            ctl.key(pygame.key.name(event.key), shift=shift, ctrl=ctrl)
+        elif event.type == pygame.TEXTINPUT:
+            ctl.text(event.text)
+        elif event.type == pygame.MOUSEBUTTONDOWN and getattr(event, "button", 1) == 1:
+            ctl.press(*event.pos, shift=_mods(event)[0])
+        elif event.type == pygame.MOUSEMOTION:
+            ctl.motion(*event.pos, shift=_mods(event)[0])
+        elif event.type == pygame.MOUSEBUTTONUP and getattr(event, "button", 1) == 1:
+            ctl.release(*event.pos, shift=_mods(event)[0])
+        elif event.type == pygame.MOUSEWHEEL:
+            ctl.wheel(event.y)
+        elif event.type in (pygame.VIDEORESIZE, pygame.WINDOWSIZECHANGED):
+            ctl.view.resize(*pygame.display.get_window_size())
+
+    def frame(self, dt: float, flip: bool = True) -> None:
+        """Handle the waiting events, advance the clock by `dt` seconds and draw a frame;
+        `flip` shows it (leave it False to read the drawing back first)."""
+        for event in pygame.event.get():
+            self.handle(event)
+            if not self.controller.running:
+                return
+        self.controller.tick(dt)
+        view = self.controller.view
+        self.renderer.begin(view.camera(), size=(view.width, view.height))
+        draw(self.renderer, self.controller)
+        if flip:
+            pygame.display.flip()
+
+    def read(self) -> np.ndarray:
+        """The frame drawn (before it is flipped), (height, width, 4) uint8, top row first."""
+        return self.renderer.read()
+
+    def loop(self, fps: int = 60) -> None:
+        """Run until the controller stops."""
+        while self.controller.running:
+            dt = self.clock.tick(fps) / 1000.0
+            self.frame(dt)
+
+    def close(self) -> None:
+        self.renderer.release()
+        pygame.quit()
+
+
+def start(path: str | Path | None) -> Controller:
+    """The controller for `path` (the built-in human when None). A file that does not open
+    leaves the built-in human up with the error in the window."""
+    if path is None:
+        return Controller(new_document())
+    try:
+        return Controller(open_document(path))
+    except (FormatError, ValueError, OSError) as e:
+        ctl = Controller(new_document())
+        ctl.tell(f"cannot open: {e}", error=True)
+        return ctl
+
+
+@contextlib.contextmanager
+def crash_guard(ctl: Controller) -> Iterator[None]:
+    """Write the recovery file on every way out of the block but a clean quit: an exception
+    (Ctrl+C included), SIGTERM, and an exception no one catches while the block runs."""
+    previous_hook = sys.excepthook
+
+    def hook(kind: type[BaseException], value: BaseException,
+             tb: TracebackType | None) -> None:
+        with contextlib.suppress(Exception):
+            ctl.autosaver.save_now()
+        previous_hook(kind, value, tb)
+
+    def on_term(signum: int, frame: object) -> None:
+        raise SystemExit(128 + signum)
+
+    sys.excepthook = hook
+    previous_term = signal.signal(signal.SIGTERM, on_term)
+    try:
+        yield
+    except BaseException:
+        with contextlib.suppress(Exception):
+            path = ctl.autosaver.save_now()
+            print(f"bones edit: unsaved work written to {path}", file=sys.stderr)
+        raise
+    finally:
+        sys.excepthook = previous_hook
+        signal.signal(signal.SIGTERM, previous_term)
+
+
+def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE) -> int:
+    """``bones edit [FILE]``: open the editor on `path` and run it until it is closed."""
+    ctl = start(path)
+    ctl.view = View(*size, zoom=min(size) / 400.0)
+    with crash_guard(ctl):
+        window = EditorWindow(ctl, size)
+        try:
+            window.loop()
+        finally:
+            window.close()
+    return 0
