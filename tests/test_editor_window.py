@@ -270,3 +270,48 @@ def test_a_broken_file_shows_its_error_in_the_window(win, tmp_path):
     assert ctl.running and ctl.error and "broken.txt:2:" in ctl.message
     band = image[32:48, :, :3].astype(int)           # the error line under the status lines
     assert ((band[..., 0] > 150) & (band[..., 1] < 140)).any()  # drawn in red
+
+
+def test_skin_key_steps_through_quads_and_joint_fill(win):
+    doc = win.controller.doc
+    b = doc.skeleton.index("LThigh")
+    w = doc.world()[b]
+    beside = along(doc, "LThigh", 0.5) + w[:2, 1] * 3.5     # inside the 10-wide quad
+    assert pixel(shot(win), beside).max() < 10
+    key(pygame.K_s)
+    image = shot(win)
+    assert win.controller.skin_mode == "rigid quads"
+    assert pixel(image, beside).max() > 40
+    key(pygame.K_s)
+    shot(win)
+    assert win.controller.skin_mode == "joint fill"
+    key(pygame.K_s)
+    image = shot(win)
+    assert win.controller.skin_mode == "off"
+    assert pixel(image, beside).max() < 10
+
+
+def test_weighted_mesh_follows_the_bones(win, tmp_path):
+    from bones.editor.window import start
+
+    mesh = tmp_path / "dot.mesh"
+    mesh.write_text("2\n10.0 30.0 Back 1.0\n-10.0 30.0 Back 0.5 Root 0.5\n")
+    ctl = start(None, mesh)
+    ctl.view = View(SIZE, SIZE)
+    win.controller = ctl
+    assert not ctl.error and len(ctl.doc.skins) == 1
+    for _ in range(3):
+        key(pygame.K_s)
+    ctl.doc.select("Back")
+    key(pygame.K_LEFT)
+    image = shot(win)
+    assert ctl.skin_mode == "weighted mesh"
+    # expected here by hand: the Back turns 0.1 rad about its head at the origin; a vertex
+    # half on the Root (which stays) moves half as far (linear blend)
+    c, s = math.cos(0.1), math.sin(0.1)
+    rotated = np.array([[c, -s], [s, c]])
+    first = rotated @ [10.0, 30.0]
+    second = 0.5 * (rotated @ [-10.0, 30.0]) + 0.5 * np.array([-10.0, 30.0])
+    for p in (first, second):
+        assert np.median(pixel(image, p)[:, 0]) > 150, p
+    assert pixel(image, (10.0, 30.0), radius=0).max() < 60

@@ -14,6 +14,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        "no file is given) to pose it, key it and play it back.\n\nkeys:\n  "
                        + "\n  ".join(help_lines()))
     p.add_argument("file", nargs="?", help="a skeleton file (any supported 2D format)")
+    p.add_argument("--mesh", help="a weighted mesh in the tutorial's mesh format, shown as "
+                   "the skin")
     p.add_argument("--size", default="800x600", help="window size WxH (default 800x600)")
     p.set_defaults(run=run)
 
@@ -25,4 +27,4 @@ def run(args: argparse.Namespace) -> int:
         w, h = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size must be WxH, e.g. 800x600, got {args.size!r}") from None
-    return run_editor(args.file, (w, h))
+    return run_editor(args.file, (w, h), args.mesh)

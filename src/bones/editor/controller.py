@@ -16,7 +16,7 @@ from typing import TextIO
 
 import numpy as np
 
-from bones.editor import adapters
+from bones.editor import adapters, skin_overlay
 from bones.editor.document import Document
 from bones.editor.files import Autosaver, dump_frame, open_document, save_document
 from bones.editor.view import View, pick
@@ -84,7 +84,8 @@ BINDINGS: tuple[Binding, ...] = (
     Binding(("\\",), False, "\\", "clear the bone's angle limits", "clear_limits"),
     Binding(("o",), False, "o", "onion skins on / off (the poses at the nearest keys)",
             "toggle_onion"),
-    Binding(("s",), False, "s", "skin on / off", "toggle_skin"),
+    Binding(("s",), False, "s", "skin: off, rigid quads, joint fill, weighted mesh (when the "
+            "file has one)", "toggle_skin"),
     Binding(("h", "f1"), False, "h / f1", "this help on / off", "toggle_help"),
     Binding(("z",), True, "ctrl+z / ctrl+y", "undo / redo (ctrl+shift+z: redo)", "undo"),
     Binding(("y",), True, "", "", "redo"),
@@ -142,7 +143,7 @@ class Controller:
         self.confirm: Confirm | None = None
         self.help_visible = False
         self.onion = False
-        self.skin_visible = True
+        self.skin_mode = skin_overlay.OFF
         self.autosaver = (Autosaver(lambda: self.doc) if clock is None
                           else Autosaver(lambda: self.doc, clock=clock))
         self._drag: str | None = None
@@ -297,7 +298,10 @@ class Controller:
         self.onion = not self.onion
 
     def toggle_skin(self, shift: bool) -> None:
-        self.skin_visible = not self.skin_visible
+        order = skin_overlay.modes(bool(self.doc.skins))
+        at = order.index(self.skin_mode) if self.skin_mode in order else 0
+        self.skin_mode = order[(at + 1) % len(order)]
+        self.tell(f"skin: {self.skin_mode}")
 
     def toggle_help(self, shift: bool) -> None:
         self.help_visible = not self.help_visible

@@ -13,6 +13,7 @@ import numpy as np
 
 from bones.editor import keys as keyops
 from bones.editor.controller import TIMELINE_HEIGHT, Controller, help_rows
+from bones.editor.skin_overlay import SkinOverlay
 from bones.pose.fk import fk, parent_frames
 from bones.render import Renderer
 from bones.skeleton.skeleton import ABSOLUTE_ANGLE
@@ -29,14 +30,12 @@ LIMIT_RADIUS = 24.0
 HELP_KEY_WIDTH = 130
 
 
-def draw(renderer: Renderer, ctl: Controller) -> None:
+def draw(renderer: Renderer, ctl: Controller, skin: SkinOverlay) -> None:
     """One frame of the editor into the renderer's target (after ``renderer.begin``)."""
     doc = ctl.doc
     skeleton, pose = doc.skeleton, doc.pose
     world = fk(skeleton, pose)
-    if ctl.skin_visible:
-        for skin in doc.skins:
-            renderer.draw_skin(skin, world)
+    skin.draw(renderer, ctl.skin_mode, skeleton, pose, world, doc.skins)
     if ctl.onion:
         for ghost in doc.onion_poses():
             renderer.draw_bones(skeleton, fk(skeleton, ghost), ghost.length, joints=False,

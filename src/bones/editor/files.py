@@ -18,6 +18,7 @@ from bones.io.asset import Asset
 from bones.io.atomic import write_text_atomic
 from bones.io.formats import FORMATS, detect, load, save
 from bones.samples import human_skeleton
+from bones.skin import Skin
 
 TUTORIAL_SUFFIXES = next(f.suffixes for f in FORMATS if f.name == "tutorial")
 #: Seconds between autosaves of a document with unsaved changes.
@@ -47,6 +48,13 @@ def open_document(path: str | Path) -> Document:
         return Document(doc.skeleton, keys=doc.keys, path=p, format="tutorial")
     asset = load(p)
     return Document(asset.skeleton, path=p, format=fmt.name, skins=asset.skins)
+
+
+def attach_mesh(doc: Document, path: str | Path) -> None:
+    """Add the tutorial's weighted mesh file at `path` to the document's skins, bound at the
+    skeleton's setup pose (FormatError naming the file and line for a broken one)."""
+    mesh = tutorial.read_mesh(path, doc.skeleton)
+    doc.skins.append(Skin.from_tutorial_mesh(mesh, doc.skeleton, name=Path(path).name))
 
 
 def format_for(path: Path) -> str:

@@ -21,7 +21,8 @@ import pygame
 
 from bones.editor.controller import Controller
 from bones.editor.draw import draw
-from bones.editor.files import new_document, open_document
+from bones.editor.files import attach_mesh, new_document, open_document
+from bones.editor.skin_overlay import SkinOverlay
 from bones.editor.view import View
 from bones.errors import FormatError
 from bones.render import Renderer
@@ -53,6 +54,7 @@ class EditorWindow:
         pygame.key.start_text_input()
         self.ctx = moderngl.create_context()
         self.renderer = Renderer(self.ctx)
+        self.skin = SkinOverlay()
         controller.view.resize(*size)
         self.clock = pygame.time.Clock()
 
@@ -88,7 +90,7 @@ class EditorWindow:
         self.controller.tick(dt)
         view = self.controller.view
         self.renderer.begin(view.camera(), size=(view.width, view.height))
-        draw(self.renderer, self.controller)
+        draw(self.renderer, self.controller, self.skin)
         if flip:
             pygame.display.flip()
 
@@ -107,17 +109,23 @@ class EditorWindow:
         pygame.quit()
 
 
-def start(path: str | Path | None) -> Controller:
-    """The controller for `path` (the built-in human when None). A file that does not open
-    leaves the built-in human up with the error in the window."""
-    if path is None:
-        return Controller(new_document())
-    try:
-        return Controller(open_document(path))
-    except (FormatError, ValueError, OSError) as e:
-        ctl = Controller(new_document())
-        ctl.tell(f"cannot open: {e}", error=True)
-        return ctl
+def start(path: str | Path | None, mesh: str | Path | None = None) -> Controller:
+    """The controller for `path` (the built-in human when None), with the tutorial mesh file
+    `mesh` as its skin. A file that does not open leaves the built-in human up (or the
+    skeleton without the mesh) with the error in the window."""
+    ctl = Controller(new_document())
+    if path is not None:
+        try:
+            ctl.doc = open_document(path)
+        except (FormatError, ValueError, OSError) as e:
+            ctl.tell(f"cannot open: {e}", error=True)
+            return ctl
+    if mesh is not None:
+        try:
+            attach_mesh(ctl.doc, mesh)
+        except (FormatError, ValueError, OSError) as e:
+            ctl.tell(f"cannot open the mesh: {e}", error=True)
+    return ctl
 
 
 @contextlib.contextmanager
@@ -149,9 +157,10 @@ def crash_guard(ctl: Controller) -> Iterator[None]:
         signal.signal(signal.SIGTERM, previous_term)
 
 
-def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE) -> int:
+def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE,
+        mesh: str | Path | None = None) -> int:
     """``bones edit [FILE]``: open the editor on `path` and run it until it is closed."""
-    ctl = start(path)
+    ctl = start(path, mesh)
     ctl.view = View(*size, zoom=min(size) / 400.0)
     with crash_guard(ctl):
         window = EditorWindow(ctl, size)

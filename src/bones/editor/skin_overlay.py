@@ -1,0 +1,67 @@
+"""The skin drawn over the bones, through :mod:`bones.skin` and :mod:`bones.render`.
+
+The skin key steps through the modes: off; the tutorial's rigid quads on every bone; the
+quads with their joints filled; and, where the document has weighted meshes (:class:`bones.Skin`
+loaded with the file or with ``--mesh``), those meshes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from bones.pose.pose import Pose
+from bones.render import Renderer
+from bones.skeleton.skeleton import Skeleton
+from bones.skin import RigidSkin, fill_joints, gen_quads
+
+OFF, QUADS, JOINTS, MESH = "off", "rigid quads", "joint fill", "weighted mesh"
+#: Width of the rigid quads in world units (the tutorial's boneGenQuads draws them 10 wide).
+QUAD_WIDTH = 10.0
+QUAD_ALPHA = 0.75
+JOINT_COLOR = (0.55, 0.55, 0.6, QUAD_ALPHA)
+
+
+def modes(has_meshes: bool) -> tuple[str, ...]:
+    """The modes the skin key steps through, in order."""
+    return (OFF, QUADS, JOINTS, MESH) if has_meshes else (OFF, QUADS, JOINTS)
+
+
+class SkinOverlay:
+    """Draws the skin in one of :func:`modes`; the quads are made again only when the
+    skeleton or the bone lengths change."""
+
+    def __init__(self) -> None:
+        self._key: tuple[int, bytes] | None = None
+        self._rigid: RigidSkin | None = None
+
+    def rigid(self, skeleton: Skeleton, pose: Pose) -> RigidSkin:
+        """Quads of the pose's bone lengths on every bone longer than 0."""
+        key = (id(skeleton), pose.length.tobytes())
+        if key != self._key or self._rigid is None:
+            sized = skeleton.replace(rest_length=pose.length)
+            self._rigid = gen_quads(sized, QUAD_WIDTH)
+            self._key = key
+        return self._rigid
+
+    def draw(self, renderer: Renderer, mode: str, skeleton: Skeleton, pose: Pose,
+             world: np.ndarray, meshes: list) -> None:
+        """Draw the skin of `mode` for the pose's world matrices (J, 3, 3)."""
+        if mode == MESH:
+            for skin in meshes:
+                renderer.draw_skin(skin, world)
+            return
+        if mode not in (QUADS, JOINTS):
+            return
+        rigid = self.rigid(skeleton, pose)
+        if not rigid.polygons:
+            return
+        placed = rigid.place(world)
+        colors = rigid.colors
+        colors = np.concatenate([colors, np.full((len(colors), 1), QUAD_ALPHA)], axis=1) \
+            if colors is not None and colors.shape[1] == 3 else colors
+        renderer.draw_triangles(placed, rigid.triangles(),
+                                colors if colors is not None else JOINT_COLOR)
+        if mode == JOINTS:
+            points, triangles = fill_joints(rigid, world, placed).mesh()
+            if len(triangles):
+                renderer.draw_triangles(points, triangles, JOINT_COLOR)
