@@ -222,3 +222,16 @@ def test_tick_autosaves_after_30_seconds(tmp_path, monkeypatch):
     ctl.key("escape")
     ctl.key("n")
     assert not recovery_path(ctl.doc).exists()
+
+
+def test_frame_all_and_pan(ctl):
+    ctl.doc.move_puppet((500.0, 300.0))
+    ctl.key("f")
+    world = ctl.doc.world()
+    pts = ctl.view.to_screen(world[:, :2, 2])
+    assert (pts[:, 0] > 0).all() and (pts[:, 0] < 400).all()
+    assert (pts[:, 1] > 30).all() and (pts[:, 1] < 400 - 28).all()
+    before = ctl.view.to_screen(np.array([500.0, 300.0]))
+    ctl.pan(10, -5)
+    after = ctl.view.to_screen(np.array([500.0, 300.0]))
+    np.testing.assert_allclose(after, before + np.array([10.0, -5.0]))

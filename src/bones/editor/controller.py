@@ -21,6 +21,7 @@ from bones.editor.document import Document
 from bones.editor.files import Autosaver, dump_frame, open_document, save_document
 from bones.editor.view import View, pick
 from bones.errors import FormatError
+from bones.pose.fk import heads, tails
 
 #: The tutorial's steps: 0.1 rad per left / right press, 0.1 length per up / down press.
 ANGLE_STEP = 0.1
@@ -86,6 +87,7 @@ BINDINGS: tuple[Binding, ...] = (
             "toggle_onion"),
     Binding(("s",), False, "s", "skin: off, rigid quads, joint fill, weighted mesh (when the "
             "file has one)", "toggle_skin"),
+    Binding(("f",), False, "f", "frame the puppet in the window", "frame_all"),
     Binding(("h", "f1"), False, "h / f1", "this help on / off", "toggle_help"),
     Binding(("z",), True, "ctrl+z / ctrl+y", "undo / redo (ctrl+shift+z: redo)", "undo"),
     Binding(("y",), True, "", "", "redo"),
@@ -103,6 +105,7 @@ MOUSE_HELP = (
     ("left drag a tip", "pose the chain with IK so that tip follows the mouse"),
     ("timeline strip", "click or drag to scrub"),
     ("mouse wheel", "zoom"),
+    ("right / middle drag", "pan"),
 )
 
 
@@ -352,7 +355,7 @@ class Controller:
             self.tell(f"cannot open: {e}", error=True)
             return
         self.doc = doc
-        self.tell(f"opened {path}")
+        self.tell(f"opened {path}" + _warned(doc))
 
     def quit(self, shift: bool) -> None:
         self._unless_unsaved("quit", self._close)
@@ -415,6 +418,25 @@ class Controller:
             self.doc.end_gesture()
         self._drag = None
 
+    def pan(self, dx: float, dy: float) -> None:
+        """Drag the view by (dx, dy) window pixels (y down)."""
+        cx, cy = self.view.center
+        self.view.center = (cx - dx / self.view.zoom, cy + dy / self.view.zoom)
+
+    def frame_all(self, shift: bool) -> None:
+        """Centre and zoom the view on every bone's head and tip."""
+        world = self.doc.world()
+        points = np.concatenate([heads(world), tails(world, self.doc.state.length)])
+        lo, hi = points.min(axis=0), points.max(axis=0)
+        usable = (self.view.width - 40, self.view.height - TIMELINE_HEIGHT - 80)
+        span = np.maximum(hi - lo, 1e-6)
+        self.view.zoom = float(np.clip(min(usable[0] / span[0], usable[1] / span[1]),
+                                       0.05, 50.0))
+        mid = (lo + hi) / 2
+        # the drawing area's centre sits a little above the window's (the timeline strip)
+        self.view.center = (float(mid[0]), float(mid[1]) - (TIMELINE_HEIGHT - 30) / 2
+                            / self.view.zoom)
+
     def wheel(self, steps: int) -> None:
         """Mouse wheel: zoom in (steps > 0) or out."""
         self.view.zoom_by(1.1 ** steps)
@@ -456,6 +478,13 @@ class Controller:
         if self.prompt is not None:
             return f"{self.prompt.label}: {self.prompt.text}_  (return: ok, escape: cancel)"
         return None
+
+
+def _warned(doc: Document) -> str:
+    """A note on the reader's warnings, for the status line."""
+    if not doc.warnings:
+        return ""
+    return f" ({len(doc.warnings)} warning(s); first: {doc.warnings[0]})"
 
 
 def _limit(value: float) -> str:

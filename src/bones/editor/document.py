@@ -32,7 +32,8 @@ class Document:
       format name it is saved in ("tutorial" or "native");
     - dirty: whether the state differs from what was last opened or saved;
     - timeline: the playback clock over the keyframes;
-    - skins: :class:`bones.Skin` meshes bound to the skeleton, drawn over the bones.
+    - skins: :class:`bones.Skin` meshes bound to the skeleton, drawn over the bones;
+    - warnings: what the reader warned about when the file was opened.
     """
 
     def __init__(self, skeleton: Skeleton, pose: Pose | None = None, keys: Keys | None = None,
@@ -52,6 +53,7 @@ class Document:
         self.selected = skeleton.tree_order[0]
         self.timeline = Timeline()
         self.skins = list(skins or [])
+        self.warnings: list[str] = []
         self._gesture: tuple[str, Snapshot] | None = None
 
     # ----------------------------------------------------------------- reading

@@ -12,6 +12,7 @@ from pathlib import Path
 
 import numpy as np
 
+from bones.editor import keys as keyops
 from bones.editor.document import Document
 from bones.io import tutorial
 from bones.io.asset import Asset
@@ -42,12 +43,17 @@ def open_document(path: str | Path) -> Document:
     if fmt.name == "tutorial":
         text = tutorial.read_text(p)
         if text.lstrip().startswith(tutorial.FRAME_HEADER):
-            first = tutorial.parse_frames(text, p)[0]
-            return Document(first.skeleton, path=p, format="tutorial")
-        doc = tutorial.parse_skeleton(text, p)
-        return Document(doc.skeleton, keys=doc.keys, path=p, format="tutorial")
+            read = tutorial.parse_frames(text, p)[0]
+            doc = Document(read.skeleton, path=p, format="tutorial")
+        else:
+            read = tutorial.parse_skeleton(text, p)
+            doc = Document(read.skeleton, keys=read.keys, path=p, format="tutorial")
+        doc.warnings = list(read.warnings)
+        return doc
     asset = load(p)
-    return Document(asset.skeleton, path=p, format=fmt.name, skins=asset.skins)
+    doc = Document(asset.skeleton, path=p, format=fmt.name, skins=asset.skins)
+    doc.warnings = list(asset.warnings)
+    return doc
 
 
 def attach_mesh(doc: Document, path: str | Path) -> None:
@@ -83,9 +89,10 @@ def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
         if np.isfinite(skeleton.min_angle).any() or np.isfinite(skeleton.max_angle).any():
             notes.append("the tutorial's format holds no angle limits; they were not written")
     else:
-        notes = save(Asset(skeleton, source=str(target)), target, format=name)
-        if doc.keys:
-            notes.append(f"the keyframes were not written: the {name} writer takes clips")
+        k = doc.keys
+        clips = {"keys": keyops.to_clip(skeleton, k)} if k else {}
+        notes = save(Asset(skeleton, clips=clips, skins=doc.skins, source=str(target)),
+                     target, format=name)
     doc.mark_saved(target, name)
     return notes
 

@@ -21,7 +21,7 @@ import pygame
 
 from bones.editor.controller import Controller
 from bones.editor.draw import draw
-from bones.editor.files import attach_mesh, new_document, open_document
+from bones.editor.files import attach_mesh, new_document, recovery_path
 from bones.editor.skin_overlay import SkinOverlay
 from bones.editor.view import View
 from bones.errors import FormatError
@@ -72,7 +72,11 @@ class EditorWindow:
         elif event.type == pygame.MOUSEBUTTONDOWN and getattr(event, "button", 1) == 1:
             ctl.press(*event.pos, shift=_mods(event)[0])
         elif event.type == pygame.MOUSEMOTION:
-            ctl.motion(*event.pos, shift=_mods(event)[0])
+            buttons = getattr(event, "buttons", (0, 0, 0))
+            if buttons[1] or buttons[2]:
+                ctl.pan(*event.rel)
+            else:
+                ctl.motion(*event.pos, shift=_mods(event)[0])
         elif event.type == pygame.MOUSEBUTTONUP and getattr(event, "button", 1) == 1:
             ctl.release(*event.pos, shift=_mods(event)[0])
         elif event.type == pygame.MOUSEWHEEL:
@@ -115,11 +119,12 @@ def start(path: str | Path | None, mesh: str | Path | None = None) -> Controller
     skeleton without the mesh) with the error in the window."""
     ctl = Controller(new_document())
     if path is not None:
-        try:
-            ctl.doc = open_document(path)
-        except (FormatError, ValueError, OSError) as e:
-            ctl.tell(f"cannot open: {e}", error=True)
+        ctl.open_file(str(path))
+        if ctl.error:
             return ctl
+    recovery = recovery_path(ctl.doc)
+    if recovery.exists():
+        ctl.tell(f"unsaved work from an earlier run is in {recovery} (ctrl+o opens it)")
     if mesh is not None:
         try:
             attach_mesh(ctl.doc, mesh)
