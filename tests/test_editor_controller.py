@@ -235,3 +235,13 @@ def test_frame_all_and_pan(ctl):
     ctl.pan(10, -5)
     after = ctl.view.to_screen(np.array([500.0, 300.0]))
     np.testing.assert_allclose(after, before + np.array([10.0, -5.0]))
+
+
+def test_ik_chain_stops_below_the_root_and_at_three_bones():
+    from bones.editor.adapters import ik_chain
+
+    skel = human_skeleton()
+    names = lambda ids: [skel.names[i] for i in ids]  # noqa: E731
+    assert names(ik_chain(skel, skel.index("LForearm"))) == ["LShoulder", "LArm", "LForearm"]
+    assert names(ik_chain(skel, skel.index("LShin"))) == ["LThigh", "LShin"]
+    assert names(ik_chain(skel, skel.index("Back"))) == ["Back"]

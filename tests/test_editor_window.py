@@ -315,3 +315,26 @@ def test_weighted_mesh_follows_the_bones(win, tmp_path):
     for p in (first, second):
         assert np.median(pixel(image, p)[:, 0]) > 150, p
     assert pixel(image, (10.0, 30.0), radius=0).max() < 60
+
+
+def test_dragging_a_tip_moves_it_to_the_cursor_within_a_pixel(win):
+    pytest.importorskip("bones.ik", reason="IK drags need bones.ik")
+    ctl = win.controller
+    doc = ctl.doc
+    b = doc.skeleton.index("LForearm")
+    tip = ctl.view.to_screen(along(doc, "LForearm", 1.0))
+    cursor = tip + np.array([-9.0, -12.0])
+    pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONDOWN, pos=tuple(tip), button=1))
+    for f in (0.25, 0.5, 0.75, 1.0):
+        pos = tuple(tip + f * (cursor - tip))
+        pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=pos, buttons=(1, 0, 0),
+                                             rel=(0, 0)))
+    pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONUP, pos=tuple(cursor), button=1))
+    image = shot(win)
+    assert doc.selected == b
+    moved = ctl.view.to_screen(along(doc, "LForearm", 1.0))
+    assert np.linalg.norm(moved - cursor) <= 1.0, (moved, cursor)
+    # the forearm is drawn up to the cursor: its tip colour (green) right beside it
+    near = along(doc, "LForearm", 0.9)
+    assert pixel(image, near)[:, 1].max() > 120
+    assert ctl.doc.undo() == "IK drag" and not ctl.doc.dirty

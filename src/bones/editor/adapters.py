@@ -1,7 +1,6 @@
-"""Where the editor meets the parts built beside it: inverse kinematics and skins.
-
-Each hook returns None while its package is not there, and the editor says so in its
-status line instead of doing something else in its place.
+"""Where the editor meets inverse kinematics: dragging a tip poses its chain with
+:func:`bones.ik.solve`. While that package is not installed the hook returns None and the
+editor says so in its status line instead of doing something else in its place.
 """
 
 from __future__ import annotations
@@ -13,6 +12,13 @@ import numpy as np
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
+#: At most this many bones, ending at the dragged one, turn in an IK drag.
+MAX_CHAIN = 3
+#: The solver for mouse drags, its iterations and its tolerance (world units).
+METHOD = "fabrik"
+ITERATIONS = 64
+TOLERANCE = 1e-3
+
 
 def has_ik() -> bool:
     """Whether :mod:`bones.ik` is installed."""
@@ -20,16 +26,26 @@ def has_ik() -> bool:
 
 
 def ik_chain(skeleton: Skeleton, tip: int) -> tuple[int, ...]:
-    """The bones an IK drag of `tip`'s tip moves: from the bone below the first root down to
-    `tip` (the root itself stays: dragging elsewhere moves the whole puppet)."""
-    path = (tip, *skeleton.ancestors(tip))
-    movable = [b for b in path if skeleton.parents[b] >= 0] or [tip]
-    return tuple(reversed(movable))
+    """The bones an IK drag of `tip`'s tip turns, root first: up to MAX_CHAIN bones ending at
+    `tip`, never a root (dragging empty space moves the whole puppet), and stopping at a bone
+    with an absolute flag (it does not follow its parent, so it can only start a chain)."""
+    chain = [tip]
+    while len(chain) < MAX_CHAIN and not skeleton.flags[chain[-1]]:
+        parent = int(skeleton.parents[chain[-1]])
+        if parent < 0 or skeleton.parents[parent] < 0:
+            break
+        chain.append(parent)
+    return tuple(reversed(chain))
 
 
 def drag_tip(skeleton: Skeleton, pose: Pose, tip: int, target: np.ndarray) -> Pose | None:
-    """The pose with bone `tip`'s tip on world `target` (2,), solved by :mod:`bones.ik`
-    over :func:`ik_chain`, or None when there is no IK package."""
+    """The pose with bone `tip`'s tip moved toward world `target` (2,) by turning
+    :func:`ik_chain` within the joint limits, or None when there is no IK package."""
     if not has_ik():
         return None
-    return None
+    from bones import ik
+
+    chain = ik_chain(skeleton, tip)
+    solved, _ = ik.solve(skeleton, pose, chain[0], tip, np.asarray(target, dtype=np.float64),
+                         METHOD, max_iterations=ITERATIONS, tolerance=TOLERANCE)
+    return solved
