@@ -338,3 +338,24 @@ def test_dragging_a_tip_moves_it_to_the_cursor_within_a_pixel(win):
     near = along(doc, "LForearm", 0.9)
     assert pixel(image, near)[:, 1].max() > 120
     assert ctl.doc.undo() == "IK drag" and not ctl.doc.dirty
+
+
+def test_onion_skins_show_the_neighbouring_keys_faintly(win):
+    ctl = win.controller
+    ctl.doc.select("LArm")
+    key(pygame.K_k)                                     # key at 0 s
+    for _ in range(10):
+        key(pygame.K_PERIOD)
+    for _ in range(8):
+        key(pygame.K_LEFT)                              # 0.8 rad further at 0.4 s
+    key(pygame.K_k)
+    shot(win)
+    ghost_spot = along(ctl.doc, "LArm", 0.6)            # where the arm is at the 0.4 s key
+    for _ in range(5):
+        key(pygame.K_COMMA)                             # back to 0.2 s: half way
+    plain = shot(win)
+    key(pygame.K_o)
+    onion = shot(win)
+    assert pixel(plain, ghost_spot).max() < 10
+    ghost = pixel(onion, ghost_spot)
+    assert 20 < ghost.max() < 160                       # there, and faint (alpha 0.3)
