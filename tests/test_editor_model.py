@@ -371,3 +371,28 @@ def test_dump_prints_to_out(tmp_path, monkeypatch):
     c.key("d")
     assert out.getvalue().startswith("[FRAME]\n# ")
     assert (tmp_path / "human.dumps.txt").read_text() == out.getvalue()
+
+
+def test_a_dumps_file_opens_as_an_animation_of_its_frames(tmp_path):
+    doc = human_doc(tmp_path)
+    doc.select("LArm")
+    dump_frame(doc)
+    doc.rotate_selected(0.5)
+    dump_frame(doc)
+    anim = open_document(dumps_path(doc))
+    assert set(anim.keys) == {"LArm"}
+    rows = anim.keys["LArm"]
+    np.testing.assert_array_equal(rows[:, 0], [0, 83])        # 12 frames a second
+    b = doc.selected
+    np.testing.assert_allclose(rows[:, 1], [doc.pose.rotation[b] - 0.5, doc.pose.rotation[b]],
+                               atol=5e-5)
+    anim.timeline.scrub(anim.duration, anim.duration)
+    anim.show_time()
+    assert anim.pose.rotation[b] == pytest.approx(doc.pose.rotation[b], abs=5e-5)
+
+
+def test_a_3d_skeleton_is_a_clear_error():
+    b = bones.SkeletonBuilder(dim=3)
+    b.add_bone("Hips")
+    with pytest.raises(ValueError, match="edits 2D skeletons; this one is 3D"):
+        Document(b.build())

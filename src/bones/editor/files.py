@@ -12,9 +12,8 @@ from pathlib import Path
 
 import numpy as np
 
-from bones.editor import keys as keyops
 from bones.editor.document import Document
-from bones.io import tutorial
+from bones.io import tutorial, tutorial_asset
 from bones.io.asset import Asset
 from bones.io.atomic import write_text_atomic
 from bones.io.formats import FORMATS, detect, load, save
@@ -34,25 +33,27 @@ def new_document() -> Document:
 def open_document(path: str | Path) -> Document:
     """A document read from any supported file.
 
-    Tutorial files keep their keyframes; a ``[FRAME]`` dump opens as its first frame. Other
-    formats go through :func:`bones.load`. FormatError for a broken file, ValueError for a
-    3D skeleton (the editor edits 2D ones).
+    A tutorial skeleton file keeps its keyframes exactly; any other file goes through
+    :func:`bones.load`, its clip (``"animation"``, or its only one) becoming keyframes at
+    every key time (a ``[FRAME]`` dump: one key per frame that moves). FormatError for a
+    broken file, ValueError for a 3D skeleton (the editor edits 2D ones).
     """
     p = Path(path)
     fmt = detect(p)
     if fmt.name == "tutorial":
         text = tutorial.read_text(p)
-        if text.lstrip().startswith(tutorial.FRAME_HEADER):
-            read = tutorial.parse_frames(text, p)[0]
-            doc = Document(read.skeleton, path=p, format="tutorial")
-        else:
+        if not text.lstrip().startswith(tutorial.FRAME_HEADER):
             read = tutorial.parse_skeleton(text, p)
             doc = Document(read.skeleton, keys=read.keys, path=p, format="tutorial")
-        doc.warnings = list(read.warnings)
-        return doc
+            doc.warnings = list(read.warnings)
+            return doc
     asset = load(p)
-    doc = Document(asset.skeleton, path=p, format=fmt.name, skins=asset.skins)
-    doc.warnings = list(asset.warnings)
+    if asset.skeleton.dim != 2:
+        raise ValueError(f"{p}: the editor edits 2D skeletons; this one is "
+                         f"{asset.skeleton.dim}D")
+    keys, notes = tutorial_asset.asset_keys(asset)
+    doc = Document(asset.skeleton, keys=keys, path=p, format=fmt.name, skins=asset.skins)
+    doc.warnings = [*asset.warnings, *notes]
     return doc
 
 
@@ -83,16 +84,13 @@ def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
         raise ValueError("this document has no file yet: save it under a name (ctrl+shift+s)")
     name = format_for(target)
     skeleton = doc.skeleton.with_rest(doc.pose)
-    notes = []
-    if name == "tutorial":
-        tutorial.write_skeleton(target, skeleton, doc.keys)
-        if np.isfinite(skeleton.min_angle).any() or np.isfinite(skeleton.max_angle).any():
-            notes.append("the tutorial's format holds no angle limits; they were not written")
-    else:
-        k = doc.keys
-        clips = {"keys": keyops.to_clip(skeleton, k)} if k else {}
-        notes = save(Asset(skeleton, clips=clips, skins=doc.skins, source=str(target)),
-                     target, format=name)
+    k = doc.keys
+    clips = {tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(skeleton, k)} if k else {}
+    notes = save(Asset(skeleton, clips=clips, skins=doc.skins, source=str(target)), target,
+                 format=name)
+    if name == "tutorial" and (np.isfinite(skeleton.min_angle).any()
+                               or np.isfinite(skeleton.max_angle).any()):
+        notes.append("the tutorial's format holds no angle limits; they were not written")
     doc.mark_saved(target, name)
     return notes
 

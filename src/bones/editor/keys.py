@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bones.anim import Clip, Track
+from bones.io.tutorial_asset import clip_from_keys
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -81,22 +81,11 @@ def duration_ms(keys: Keys) -> float:
     return max((float(k[-1, 0]) for k in keys.values()), default=0.0)
 
 
-def to_clip(skeleton: Skeleton, keys: Keys, name: str = "keys") -> Clip:
-    """The keys as a :class:`bones.Clip`: per keyed bone a linear ``angle`` and a linear
-    ``length`` track, times in seconds."""
-    tracks = []
-    for bone, rows in keys.items():
-        seconds = rows[:, 0] / 1000.0
-        tracks += [Track(bone, "angle", seconds, rows[:, 1]),
-                   Track(bone, "length", seconds, rows[:, 2])]
-    return Clip(name, skeleton, tracks)
-
-
 def sample(skeleton: Skeleton, pose: Pose, keys: Keys, time_ms: float | np.ndarray) -> Pose:
     """`pose` with every keyed bone's angle and length interpolated linearly, as the
     tutorial does, at `time_ms` (a float, or an array of times for a batched pose), held at
     the first / last key outside their range; bones without keys keep `pose`'s values."""
-    sampled = to_clip(skeleton, keys).sample(np.asarray(time_ms, dtype=np.float64) / 1000.0)
+    sampled = clip_from_keys(skeleton, keys).sample(np.asarray(time_ms, dtype=np.float64) / 1000.0)
     ids = skeleton.indices(keys)
     out = pose.broadcast_to(sampled.shape)
     rotation, length = out.rotation, out.length
