@@ -27,4 +27,7 @@ def run(args: argparse.Namespace) -> int:
         w, h = (int(v) for v in args.size.lower().split("x"))
     except ValueError:
         raise ValueError(f"--size must be WxH, e.g. 800x600, got {args.size!r}") from None
-    return run_editor(args.file, (w, h), args.mesh)
+    try:
+        return run_editor(args.file, (w, h), args.mesh)
+    except KeyboardInterrupt:
+        return 130
