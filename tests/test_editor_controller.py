@@ -245,3 +245,14 @@ def test_ik_chain_stops_below_the_root_and_at_three_bones():
     assert names(ik_chain(skel, skel.index("LForearm"))) == ["LShoulder", "LArm", "LForearm"]
     assert names(ik_chain(skel, skel.index("LShin"))) == ["LThigh", "LShin"]
     assert names(ik_chain(skel, skel.index("Back"))) == ["Back"]
+
+
+def test_the_key_that_opens_a_prompt_is_not_typed_into_it(ctl, tmp_path):
+    ctl.key("left")
+    ctl.key("escape")
+    ctl.key("y")                # save first: opens the save-as prompt
+    ctl.text("y")               # the same key press, as SDL also sends it as text
+    start = str(tmp_path / "human.txt")
+    assert ctl.prompt.text == start
+    ctl.text("y")               # typed on purpose
+    assert ctl.prompt.text == start + "y"

@@ -150,6 +150,7 @@ class Controller:
         self.autosaver = (Autosaver(lambda: self.doc) if clock is None
                           else Autosaver(lambda: self.doc, clock=clock))
         self._drag: str | None = None
+        self._skip_text: str | None = None
         self._drag_bone = -1
 
     # ----------------------------------------------------------------- messages
@@ -166,6 +167,12 @@ class Controller:
     # ----------------------------------------------------------------- keyboard
     def key(self, name: str, shift: bool = False, ctrl: bool = False) -> None:
         """A key press, named as ``pygame.key.name`` names it."""
+        had_prompt = self.prompt is not None
+        self._key(name, shift, ctrl)
+        # the key that opens a prompt (y in a question) also arrives as typed text: not for it
+        self._skip_text = name if self.prompt is not None and not had_prompt else None
+
+    def _key(self, name: str, shift: bool, ctrl: bool) -> None:
         if self.confirm is not None:
             self._confirm_key(name)
             return
@@ -179,7 +186,8 @@ class Controller:
 
     def text(self, typed: str) -> None:
         """Text typed while a prompt is open."""
-        if self.prompt is not None:
+        skip, self._skip_text = self._skip_text, None
+        if self.prompt is not None and typed.lower() != skip:
             self.prompt.text += typed
 
     def _prompt_key(self, name: str) -> None:
