@@ -23,6 +23,7 @@ from bones.editor.files import (
 from bones.editor.timeline import Timeline
 from bones.io import tutorial
 from bones.samples import human_skeleton
+
 from conftest import data_file
 
 
@@ -396,3 +397,10 @@ def test_a_3d_skeleton_is_a_clear_error():
     b.add_bone("Hips")
     with pytest.raises(ValueError, match="edits 2D skeletons; this one is 3D"):
         Document(b.build())
+
+
+def test_an_overflowing_number_is_a_format_error_not_a_value_error(tmp_path):
+    bad = tmp_path / "huge.txt"
+    bad.write_text("# 0 0 0 10 1 0 Root\n## 0 0 1e999 5 0 0 Arm\n")
+    with pytest.raises(bones.FormatError, match=r"huge\.txt:2:8: .*overflows"):
+        open_document(bad)

@@ -11,6 +11,7 @@ byte for byte after reading it back.
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -65,7 +66,11 @@ def _number(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> fl
     text, col = tok
     if not _NUMBER.match(text):
         raise diag.error(f"expected {what} (a finite number), got {text!r}", line, col)
-    return float(text)
+    value = float(text)
+    if not math.isfinite(value):
+        raise diag.error(f"expected {what} (a finite number), got {text!r}, which overflows",
+                         line, col)
+    return value
 
 
 def _integer(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> int:
