@@ -1,4 +1,6 @@
-"""Timing helper shared by the animation benchmarks: best wall time of several runs."""
+"""CPU time per call, beside `common.best_time`'s wall time: the machine these ran on was
+shared and loaded, and process CPU time (all threads) is disturbed less by that for
+single-threaded code."""
 
 from __future__ import annotations
 
@@ -6,13 +8,10 @@ import time
 from collections.abc import Callable
 
 
-def best(fn: Callable[[], object], repeat: int = 7, number: int = 1) -> float:
-    """The best of `repeat` runs of `number` calls, in seconds per call (after one warm-up)."""
+def cpu(fn: Callable[[], object], number: int = 10) -> float:
+    """Process CPU seconds per call over `number` calls (after a warm-up)."""
     fn()
-    times = []
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        for _ in range(number):
-            fn()
-        times.append((time.perf_counter() - t0) / number)
-    return min(times)
+    t0 = time.process_time()
+    for _ in range(number):
+        fn()
+    return (time.process_time() - t0) / number
