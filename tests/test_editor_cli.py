@@ -69,7 +69,7 @@ def test_sigterm_leaves_a_loadable_recovery_file(tmp_path):
         if child.poll() is None:
             child.kill()
     assert child.returncode == 128 + signal.SIGTERM
-    recovery = tmp_path / "puppet.recovery.txt"
+    recovery = tmp_path / "puppet.recovery.json"
     doc = open_document(recovery)
     b = doc.skeleton.index("LArm")
     assert doc.pose.rotation[b] == pytest.approx(human_skeleton().rest_rotation[b] + 0.3,

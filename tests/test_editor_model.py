@@ -356,9 +356,8 @@ def test_autosave_every_30_seconds_only_when_dirty(tmp_path):
     assert saver.tick() is None          # under 30 s since the last check
     now[0] = 62.0
     path = saver.tick()
-    assert path == recovery_path(doc) == tmp_path / "human.recovery.txt"
-    assert open_document(path).pose.replace(scale=doc.pose.scale).allclose(doc.pose,
-                                             atol=5e-5)
+    assert path == recovery_path(doc) == tmp_path / "human.recovery.json"
+    assert open_document(path).pose.allclose(doc.pose, atol=0.0)
     saver.discard()
     assert not path.exists()
 
@@ -404,3 +403,22 @@ def test_an_overflowing_number_is_a_format_error_not_a_value_error(tmp_path):
     bad.write_text("# 0 0 0 10 1 0 Root\n## 0 0 1e999 5 0 0 Arm\n")
     with pytest.raises(bones.FormatError, match=r"huge\.txt:2:8: .*overflows"):
         open_document(bad)
+
+
+def test_save_reopen_native_keeps_everything_exactly(tmp_path):
+    doc = human_doc()
+    doc.select("LForearm")
+    doc.rotate_selected(0.123456789)
+    doc.limit_here("max")
+    doc.insert_key(all_bones=True)
+    doc.timeline.scrub(0.36, 1.0)
+    doc.change_length(1.5)
+    doc.insert_key()
+    notes = save_document(doc, tmp_path / "puppet.json")
+    assert notes == [] and doc.format == "native" and not doc.dirty
+    again = open_document(tmp_path / "puppet.json")
+    assert again.skeleton.with_rest(again.pose) == doc.skeleton.with_rest(doc.pose)
+    assert again.skeleton.max_angle[doc.selected] == doc.skeleton.max_angle[doc.selected]
+    assert set(again.keys) == set(doc.keys)
+    for name, rows in doc.keys.items():
+        np.testing.assert_array_equal(again.keys[name], rows)

@@ -223,9 +223,10 @@ def test_a_crash_leaves_a_loadable_recovery_file(win, tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="simulated"), crash_guard(ctl):
         win.frame(0.016, flip=False)
     path = recovery_path(ctl.doc)
-    assert path == tmp_path / "human.recovery.txt"
+    assert path == tmp_path / "human.recovery.json"
     back = open_document(path)
-    assert back.pose.replace(scale=edited.scale).allclose(edited, atol=5e-5)
+    # the native format keeps every bit: the recovered document is the edited one
+    assert back.skeleton.with_rest(back.pose) == ctl.doc.skeleton.with_rest(edited)
     assert set(back.keys) == {"Back"}
 
 

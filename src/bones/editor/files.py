@@ -83,16 +83,22 @@ def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
     if target is None:
         raise ValueError("this document has no file yet: save it under a name (ctrl+shift+s)")
     name = format_for(target)
-    skeleton = doc.skeleton.with_rest(doc.pose)
-    k = doc.keys
-    clips = {tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(skeleton, k)} if k else {}
-    notes = save(Asset(skeleton, clips=clips, skins=doc.skins, source=str(target)), target,
-                 format=name)
-    if name == "tutorial" and (np.isfinite(skeleton.min_angle).any()
-                               or np.isfinite(skeleton.max_angle).any()):
+    asset = as_asset(doc)
+    notes = save(asset, target, format=name)
+    limits = asset.skeleton.min_angle, asset.skeleton.max_angle
+    if name == "tutorial" and any(np.isfinite(a).any() for a in limits):
         notes.append("the tutorial's format holds no angle limits; they were not written")
     doc.mark_saved(target, name)
     return notes
+
+
+def as_asset(doc: Document) -> Asset:
+    """The document as an Asset: the skeleton with the working pose as its setup pose, the
+    keyframes as the clip ``"animation"``, and the skins."""
+    skeleton = doc.skeleton.with_rest(doc.pose)
+    k = doc.keys
+    clips = {tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(skeleton, k)} if k else {}
+    return Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""))
 
 
 def dumps_path(doc: Document) -> Path:
@@ -114,17 +120,18 @@ def dump_frame(doc: Document) -> tuple[str, Path]:
 
 
 def recovery_path(doc: Document) -> Path:
-    """The recovery file beside the original: ``NAME.recovery.txt`` in the tutorial format
-    (``human.recovery.txt`` in the working directory for the built-in human)."""
+    """The recovery file beside the original: ``NAME.recovery.json`` in the native format,
+    which keeps everything exactly (``human.recovery.json`` in the working directory for the
+    built-in human)."""
     if doc.path is None:
-        return Path.cwd() / "human.recovery.txt"
-    return doc.path.with_name(doc.path.stem + ".recovery.txt")
+        return Path.cwd() / "human.recovery.json"
+    return doc.path.with_name(doc.path.stem + ".recovery.json")
 
 
 def write_recovery(doc: Document) -> Path:
     """Write the document to its recovery file (not marking it saved)."""
     target = recovery_path(doc)
-    tutorial.write_skeleton(target, doc.skeleton.with_rest(doc.pose), doc.keys)
+    save(as_asset(doc), target, format="native")
     return target
 
 
