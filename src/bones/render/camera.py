@@ -47,6 +47,12 @@ def _bounds(points: ArrayLike, dim: int) -> tuple[NDArray[np.float64], NDArray[n
     return p.min(axis=0), p.max(axis=0)
 
 
+def _least_extent(centre: NDArray[np.float64]) -> float:
+    """Half-size of the view around a single point (or a line): a thousandth of its distance
+    from the origin, at least 1e-3 units."""
+    return 1e-3 * max(1.0, float(np.abs(centre).max()))
+
+
 @dataclass(frozen=True)
 class Camera2D:
     """An orthographic 2D view of the rectangle [left, right] × [bottom, top] in world units.
@@ -68,7 +74,8 @@ class Camera2D:
         (..., ≥2) (e.g. every bone head and tail of a whole clip), plus `margin` of its size
         on each side."""
         lo, hi = _bounds(points, 2)
-        centre, half = (lo + hi) / 2.0, np.maximum((hi - lo) / 2.0, 1e-6)
+        centre = (lo + hi) / 2.0
+        half = np.maximum((hi - lo) / 2.0, _least_extent(centre))
         half = half * (1.0 + 2.0 * margin)
         half = np.maximum(half, (half[1] * aspect, half[0] / aspect))
         return cls(centre[0] - half[0], centre[0] + half[0], centre[1] - half[1],
@@ -124,13 +131,22 @@ class OrbitCamera:
     def framing(cls, points: ArrayLike, aspect: float = 1.0, yaw: float = 0.6,
                 pitch: float = 0.35, fov: float = np.deg2rad(40.0), margin: float = 0.08
                 ) -> OrbitCamera:
-        """An orbit camera looking at the centre of the points' (..., 3) bounding box from far
-        enough that the whole bounding sphere (plus `margin`) is in view."""
+        """An orbit camera at (yaw, pitch) looking at the centre of the points' (..., 3)
+        bounding box, from the least distance that keeps every point in view (with `margin`
+        of the picture to spare on each side) and in front of the near plane."""
         lo, hi = _bounds(points, 3)
         centre = (lo + hi) / 2.0
-        radius = max(float(np.linalg.norm(hi - lo)) / 2.0, 1e-6) * (1.0 + margin)
-        half = min(fov / 2.0, np.arctan(np.tan(fov / 2.0) * aspect))
-        return cls(tuple(float(v) for v in centre), radius / np.sin(half), yaw, pitch, fov)
+        p = np.asarray(points, dtype=np.float64).reshape(-1, 3)
+        q = p[np.isfinite(p).all(axis=1)] - centre
+        probe = cls(tuple(float(v) for v in centre), 1.0, yaw, pitch, fov)
+        view = probe.view()[:3, :3]               # rows: camera right, up, back (+z)
+        x, y, back = q @ view[0], q @ view[1], q @ view[2]
+        ty = np.tan(fov / 2.0) / (1.0 + 2.0 * margin)
+        tx = ty * aspect
+        # a point is in view when |x| <= tx·depth and |y| <= ty·depth, depth = d - back
+        need = np.maximum(np.abs(x) / tx, np.abs(y) / ty) + back
+        d = max(float(need.max()), float(back.max()) / 0.9, _least_extent(centre) / ty)
+        return replace(probe, distance=d)
 
     @property
     def eye(self) -> NDArray[np.float64]:
@@ -154,8 +170,7 @@ class OrbitCamera:
 
     def matrix(self, aspect: float | None = None) -> NDArray[np.float64]:
         """4×4 view-projection for a viewport of `aspect` = width / height (1 by default)."""
-        near = max(self.distance * 0.01, 1e-4)
-        far = self.distance * 10.0 + 1.0
+        near, far = self.distance * 0.05, self.distance * 20.0
         return perspective(self.fov, aspect or 1.0, near, far) @ self.view()
 
     def orbited(self, dyaw: float, dpitch: float) -> OrbitCamera:

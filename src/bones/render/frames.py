@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import os
 import sys
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -15,13 +16,13 @@ from tqdm import tqdm
 from bones.io.asset import Asset
 from bones.render import export
 from bones.render.camera import Camera
-from bones.render.renderer import Renderer, _check_size
-from bones.render.scene import Scene, View
+from bones.render.renderer import Renderer, check_size
+from bones.render.scene import DEFAULT_VIEW, Scene, View
 
 
 def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
-                  camera: Camera | None = None, view: View = View(), fps: float = 30.0,
-                  samples: int = 4, renderer: Renderer | None = None,
+                  camera: Camera | None = None, view: View = DEFAULT_VIEW,
+                  fps: float = 30.0, samples: int = 4, renderer: Renderer | None = None,
                   progress: bool = False) -> Iterator[export.Frame]:
     """Frames (H, W, 4) uint8 of the scene at each time (T,) seconds, one at a time.
 
@@ -30,13 +31,14 @@ def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
     progress bar on stderr once rendering has taken more than a second.
     """
     t = np.atleast_1d(np.asarray(times, dtype=np.float64))
-    w, h = _check_size(size)
+    w, h = check_size(size)
     cam = camera or scene.auto_camera(t, w / h)
     r = renderer or Renderer.headless((w, h), samples=samples)
+    world, length, offsets, valid = scene.poses(t, view, fps)
     try:
-        for ti in tqdm(t, desc="rendering", unit="frame", delay=1.0, file=sys.stderr,
-                       disable=not progress, leave=False):
-            scene.draw(r, cam, float(ti), view, fps=fps)
+        for k in tqdm(range(len(t)), desc="rendering", unit="frame", delay=1.0,
+                      file=sys.stderr, disable=not progress, leave=False):
+            scene.draw_posed(r, cam, world[k], length[k], offsets, valid[k], view)
             yield r.read()
     finally:
         if renderer is None:
@@ -55,20 +57,21 @@ class Export:
 def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None = None,
                      fps: float = 30.0, size: tuple[int, int] = (400, 400),
                      camera: Camera | None = None, time: float | None = None,
-                     view: View = View(), sheet: bool = False, samples: int = 4,
-                     progress: bool = False) -> Export:
+                     view: View = DEFAULT_VIEW, sheet: bool = False, samples: int = 4,
+                     progress: bool = False, rigid: Sequence[Any] = ()) -> Export:
     """Render `asset` to `out`, the kind chosen by its suffix (see :mod:`bones.render.export`).
 
     clip: the clip to play (the first one by default; none: the setup pose). time: render one
     frame at that time in seconds (a .png is then one image; without it a clip makes a
-    numbered PNG sequence). Every argument is checked before any rendering.
+    numbered PNG sequence). rigid: :class:`bones.skin.RigidSkin` polygons to draw with
+    their joint fills. Every argument is checked before any rendering.
     """
     kind = export.output_kind(out, sheet=sheet)
     fps = export.check_fps(fps)
-    size = _check_size(size)
+    size = check_size(size)
     if clip is None and asset.clips:
         clip = next(iter(asset.clips))
-    scene = Scene(asset, clip)
+    scene = Scene(asset, clip, rigid=rigid)
     times = np.array([time]) if time is not None else scene.times(fps)
     if not np.isfinite(times).all():
         raise ValueError(f"time must be a finite number of seconds, got {time}")

@@ -16,6 +16,7 @@ from numpy.typing import NDArray
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
 
+#: The colour of a mesh with neither vertex colours nor a texture (textured ones: white).
 DEFAULT_COLOR = (0.8, 0.8, 0.8, 1.0)
 
 
@@ -51,6 +52,30 @@ def palette(world: NDArray[np.float64], inverse_bind: NDArray[np.float64]
     return m.astype(np.float32)
 
 
+def vertex_normals(positions: NDArray, triangles: NDArray) -> NDArray[np.float64]:
+    """Unit vertex normals (V, 3) of a 3D mesh: the area-weighted sum of the normals of the
+    triangles (T, 3) around each vertex (counter-clockwise faces point out); (0, 0, 0) for a
+    vertex on no triangle of any area."""
+    p = np.asarray(positions, dtype=np.float64)
+    t = np.asarray(triangles, dtype=np.int64)
+    face = np.cross(p[t[:, 1]] - p[t[:, 0]], p[t[:, 2]] - p[t[:, 0]])
+    n = np.zeros_like(p)
+    for corner in range(3):
+        np.add.at(n, t[:, corner], face)
+    length = np.linalg.norm(n, axis=1, keepdims=True)
+    return np.divide(n, length, out=np.zeros_like(n), where=length > 0)
+
+
+def with_normals(skin: Any) -> Any:
+    """The skin itself, or for a 3D skin with triangles and no normals, a copy with
+    :func:`vertex_normals` at bind time (so that it can be lit)."""
+    tri = getattr(skin, "triangles", None)
+    if (getattr(skin, "normals", None) is not None or tri is None or not len(tri)
+            or np.asarray(skin.positions).shape[1] != 3):
+        return skin
+    return skin.replace(normals=vertex_normals(skin.positions, tri))
+
+
 def _pad3(a: NDArray) -> NDArray[np.float32]:
     a = np.asarray(a, dtype=np.float32)
     if a.shape[1] == 2:
@@ -73,15 +98,18 @@ class GpuMesh:
         uv = getattr(skin, "uv", None)
         uv = np.zeros((v, 2), np.float32) if uv is None else np.asarray(uv, np.float32)
         colors = getattr(skin, "colors", None)
+        texture = getattr(skin, "texture", None)
         if colors is None:
-            col = np.broadcast_to(np.asarray(DEFAULT_COLOR, np.float32), (v, 4))
+            plain = (1.0, 1.0, 1.0, 1.0) if texture is not None else DEFAULT_COLOR
+            col = np.broadcast_to(np.asarray(plain, np.float32), (v, 4))
         else:
             col = np.asarray(colors, np.float32)
             if col.shape[1] == 3:
                 col = np.concatenate([col, np.ones((v, 1), np.float32)], axis=1)
         ids, w = influences(skin.bone_ids, skin.weights)
         self.n_bones = len(skin.inverse_bind)
-        self.gpu_ok = bool(np.asarray(skin.bone_ids).shape[1] <= MAX_INFLUENCES)
+        self.n_influences = int(np.asarray(skin.bone_ids).shape[1])
+        self.gpu_ok = self.n_influences <= MAX_INFLUENCES
         self.inverse_bind = np.asarray(skin.inverse_bind, dtype=np.float64)
         floats = np.concatenate([pos, nrm, uv, col, w], axis=1).astype("f4")
         self._static = ctx.buffer(floats.tobytes())
@@ -95,13 +123,14 @@ class GpuMesh:
                   "in_color", "in_weights0", "in_weights1")
         ids_fmt = (self._ids, "4i 4i", "in_joints0", "in_joints1")
         self._gpu_vao = ctx.vertex_array(program, [static, ids_fmt], self._index,
-                                         index_element_size=4)
+                                         index_element_size=4, skip_errors=True)
         cpu_static = (self._static, "12x 12x 2f 4f 4f 4f", "in_uv", "in_color", "in_weights0",
                       "in_weights1")
         self._cpu_vao = ctx.vertex_array(
             program, [(self._dynamic, "3f 3f", "in_pos", "in_normal"), cpu_static, ids_fmt],
-            self._index, index_element_size=4)
-        texture = getattr(skin, "texture", None)
+            self._index, index_element_size=4, skip_errors=True)
+        self._attributes = [static, ids_fmt]
+        self._feedback: moderngl.VertexArray | None = None
         self.texture = None
         if texture is not None:
             img = np.ascontiguousarray(texture, dtype=np.uint8)
@@ -139,6 +168,7 @@ class GpuMesh:
             self.texture.use(2)
             prog["base_color"].value = 2
         if skinned:
+            prog["influences"].value = min(self.n_influences, MAX_INFLUENCES)
             self._gpu_vao.render(moderngl.TRIANGLES)
             return
         p = _pad3(np.asarray(positions).reshape(self.n_vertices, -1))
@@ -147,8 +177,23 @@ class GpuMesh:
         self._dynamic.write(np.concatenate([p, n], axis=1).astype("f4").tobytes())
         self._cpu_vao.render(moderngl.TRIANGLES)
 
+    def feedback(self, program: moderngl.Program) -> NDArray[np.float32]:
+        """Clip-space positions (V, 4) of the vertices as the GPU skins them with the bound
+        palette, captured by transform feedback from `program` (the mesh vertex shader
+        built with ``varyings=["gl_Position"]``)."""
+        if self._feedback is None:
+            self._feedback = self.ctx.vertex_array(program, self._attributes,
+                                                   skip_errors=True)
+        program["skinned"].value = True
+        program["influences"].value = min(self.n_influences, MAX_INFLUENCES)
+        out = self.ctx.buffer(reserve=self.n_vertices * 16)
+        self._feedback.transform(out, moderngl.POINTS, vertices=self.n_vertices)
+        clip = np.frombuffer(out.read(), np.float32).reshape(self.n_vertices, 4).copy()
+        out.release()
+        return clip
+
     def release(self) -> None:
-        for obj in (self._gpu_vao, self._cpu_vao, self._static, self._ids, self._dynamic,
-                    self._index, self.texture):
+        for obj in (self._feedback, self._gpu_vao, self._cpu_vao, self._static, self._ids,
+                    self._dynamic, self._index, self.texture):
             if obj is not None:
                 obj.release()

@@ -25,7 +25,7 @@ from bones.render import shaders
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
-from bones.render.mesh import GpuMesh
+from bones.render.mesh import GpuMesh, with_normals
 from bones.skeleton.skeleton import Skeleton
 
 #: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
@@ -34,6 +34,8 @@ TAIL_COLOR = (0.0, 1.0, 0.0, 1.0)
 SELECTED_HEAD_COLOR = (0.0, 0.0, 1.0, 1.0)
 SELECTED_TAIL_COLOR = (1.0, 1.0, 0.0, 1.0)
 JOINT_COLOR = (1.0, 1.0, 1.0, 1.0)
+#: The tutorial's joint fill polygons: blue.
+JOINT_FILL_COLOR = (0.0, 0.0, 1.0, 1.0)
 BACKGROUND = (0.0, 0.0, 0.0, 1.0)
 
 _QUAD = np.array([[0, -1], [1, -1], [1, 1], [0, -1], [1, 1], [0, 1]], dtype="f4")
@@ -97,9 +99,10 @@ class Renderer:
         self.matrix = np.eye(4)
         self.viewport = (1, 1)
         self.is3d = False
+        self.camera: Camera = Camera2D()
         self._fbo = self._resolve = None
         if size is not None:
-            w, h = _check_size(size)
+            w, h = check_size(size)
             self._fbo = self._framebuffer((w, h), samples)
             if samples:
                 self._resolve = self._framebuffer((w, h), 0)
@@ -110,6 +113,8 @@ class Renderer:
         self._text = ctx.program(vertex_shader=shaders.TEXT_VS, fragment_shader=shaders.TEXT_FS)
         self.mesh_program = ctx.program(vertex_shader=shaders.MESH_VS,
                                         fragment_shader=shaders.MESH_FS)
+        self._feedback_program = ctx.program(vertex_shader=shaders.MESH_VS,
+                                             varyings=["gl_Position"])
         self._lines = _Stream(ctx, self._line, _QUAD, "3f 3f 4f 4f",
                               ("in_a", "in_b", "in_ca", "in_cb"))
         self._points = _Stream(ctx, self._point, _SQUARE, "3f 4f 1f",
@@ -117,7 +122,12 @@ class Renderer:
         self._labels = _Stream(ctx, self._text, _UNIT, "3f 4f 4f",
                                ("in_anchor", "in_rect", "in_uv"))
         self._atlas = LabelAtlas(ctx)
-        self._meshes: dict[int, tuple[Any, GpuMesh]] = {}
+        self._tri_buffer = ctx.buffer(reserve=4096, dynamic=True)
+        self._tri_vao = ctx.vertex_array(self.mesh_program, [(self._tri_buffer, "3f 4f",
+                                                              "in_pos", "in_color")],
+                                         skip_errors=True)
+        # id(skin) -> (the skin, the skin drawn: with normals made for lighting, its buffers)
+        self._meshes: dict[int, tuple[Any, Any, GpuMesh]] = {}
         self._palette: moderngl.Texture | None = None
 
     @classmethod
@@ -149,7 +159,7 @@ class Renderer:
             target = self._fbo
         else:
             target = self.ctx.screen
-            self.viewport = _check_size(size or target.size)
+            self.viewport = check_size(size or target.size)
         target.use()
         self.ctx.viewport = (0, 0, *self.viewport)
         w, h = self.viewport
@@ -163,7 +173,8 @@ class Renderer:
         if background is not None:
             c = _colors(background, 1, "background")[0]
             target.clear(*(float(v) for v in c), depth=1.0)
-        for prog in (self._line, self._point, self._text, self.mesh_program):
+        for prog in (self._line, self._point, self._text, self.mesh_program,
+                     self._feedback_program):
             prog["mvp"].write(self.matrix.T.astype("f4").tobytes())
         for prog in (self._line, self._point, self._text):
             prog["viewport"].value = (float(w), float(h))
@@ -180,7 +191,7 @@ class Renderer:
 
     def release(self) -> None:
         """Free the GL objects this renderer made (not the context)."""
-        for _, mesh in self._meshes.values():
+        for *_, mesh in self._meshes.values():
             mesh.release()
         self._meshes.clear()
         for fbo in (self._fbo, self._resolve):
@@ -228,10 +239,10 @@ class Renderer:
             raise ValueError(f"{len(texts)} labels for {len(p)} anchor points")
         if not len(p):
             return
-        rects, uvs = self._atlas.layout(texts)
+        texture, rects, uvs = self._atlas.layout(texts)
         rects[:, :2] += np.asarray(offset, np.float32)
         self._overlay()
-        self._atlas.texture.use(0)
+        texture.use(0)
         self._text["atlas"].value = 0
         self._text["color"].value = tuple(float(v) for v in _colors(color, 1)[0])
         self._labels.draw(np.concatenate([p, rects, uvs], axis=1))
@@ -277,8 +288,9 @@ class Renderer:
                   axes: bool = True) -> None:
         """A grid under the scene with the x axis red and the y axis green (and z blue in 3D).
 
-        2D: lines every `step` world units across the camera's view (a power of ten giving
-        about 10 cells by default). 3D: a ground grid on y = 0 around the camera's target.
+        2D: lines every `step` world units across the camera's view (by default the power of
+        ten that gives 2 to 20 cells across it). 3D: a ground grid on y = 0 around the
+        camera's target.
         """
         cam = self.camera
         if isinstance(cam, Camera2D):
@@ -318,44 +330,83 @@ class Renderer:
 
     # ---------------------------------------------------------------- meshes
     def mesh(self, skin: Any) -> GpuMesh:
-        """The GPU buffers of a :class:`bones.Skin` (made on first use, then kept)."""
+        """The GPU buffers of a :class:`bones.Skin` (made on first use, then kept). A 3D
+        skin without normals gets vertex normals from its triangles, for lighting."""
+        return self._prepared(skin)[1]
+
+    def _prepared(self, skin: Any) -> tuple[Any, GpuMesh]:
         key = id(skin)
         if key not in self._meshes:
-            self._meshes[key] = (skin, GpuMesh(self.ctx, self.mesh_program, skin))
-        return self._meshes[key][1]
+            drawn = with_normals(skin)
+            self._meshes[key] = (skin, drawn, GpuMesh(self.ctx, self.mesh_program, drawn))
+        return self._meshes[key][1:]
 
     def draw_skin(self, skin: Any, world: ArrayLike, *, gpu: bool = True,
                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0), lit: bool | None = None,
-                  points: bool = False) -> None:
+                  points: bool = False, method: str = "lbs") -> None:
         """A skinned mesh posed by the bones' world matrices (J, D+1, D+1).
 
         gpu: skin on the GPU from a bone palette texture (up to 8 influences per vertex);
         False deforms on the CPU with ``skin.deform`` (exact for any number of influences).
+        method: "lbs" (linear blend) or "dqs" (dual quaternions: always on the CPU).
         tint: RGBA multiplying the mesh's colours. lit: simple two-sided diffuse lighting (3D
         meshes with normals by default). points: draw the vertices as dots (a mesh without
         triangles always is, as in the tutorial).
         """
-        mesh = self.mesh(skin)
+        skin, mesh = self._prepared(skin)
         w = np.asarray(world, dtype=np.float64)
         if self.is3d:
             self.ctx.enable(moderngl.DEPTH_TEST)
         else:
             self.ctx.disable(moderngl.DEPTH_TEST)
         lit = (self.is3d and mesh.has_normals) if lit is None else lit
+        if method not in ("lbs", "dqs"):
+            raise ValueError(f"skinning method must be 'lbs' or 'dqs', got {method!r}")
+        t = _colors(tint, 1, "tint")[0]
         prog = self.mesh_program
-        prog["tint"].value = tuple(float(v) for v in _colors(tint, 1, "tint")[0])
+        prog["tint"].value = tuple(float(v) for v in t)
         prog["lit"].value = bool(lit)
         prog["light_dir"].value = _light_direction(self.camera)
         if points or not mesh.has_triangles:
-            verts = skin.deform(w)
-            self.draw_points(verts, (0.9, 0.9, 0.9, float(np.asarray(tint)[-1])), 4.0)
+            verts = skin.deform(w, method)
+            self.draw_points(verts, (0.9, 0.9, 0.9, float(t[3])), 4.0)
             return
-        if gpu and mesh.gpu_ok:
+        if gpu and mesh.gpu_ok and method == "lbs":
             self._palette = mesh.bind_palette(self._palette, w)
             mesh.draw(skinned=True)
         else:
-            mesh.draw(skinned=False, positions=skin.deform(w),
-                      normals=skin.deform_normals(w) if mesh.has_normals else None)
+            mesh.draw(skinned=False, positions=skin.deform(w, method),
+                      normals=skin.deform_normals(w, method) if mesh.has_normals else None)
+
+    def draw_rigid(self, rigid: Any, world: ArrayLike, *, joints: bool = True,
+                   joint_color: ArrayLike = JOINT_FILL_COLOR, gpu: bool = True,
+                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0)) -> None:
+        """A :class:`bones.skin.RigidSkin` (one polygon per bone, moving rigidly with it) posed
+        by world matrices (J, D+1, D+1), over its joint fills (2D: the polygon the tutorial
+        draws between a bone's end and its children's starts, blue by default)."""
+        w = np.asarray(world, dtype=np.float64)
+        t = _colors(tint, 1, "tint")[0]
+        if joints and rigid.skeleton.dim == 2 and rigid.polygons:
+            from bones.skin import fill_joints
+
+            verts, tri = fill_joints(rigid, w).mesh()
+            if len(tri):
+                self.draw_triangles(verts, tri, _colors(joint_color, 1, "joint_color")[0] * t)
+        self.draw_skin(rigid.skin, w, gpu=gpu, tint=t)
+
+    def gpu_vertices(self, skin: Any, world: ArrayLike) -> NDArray[np.float64]:
+        """Where the GPU puts the skin's vertices under the current camera (after
+        :meth:`begin`): window pixels (V, 2), x right and y down from the top-left corner, as
+        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU.
+        Read back by transform feedback; for tests and picking."""
+        mesh = self.mesh(skin)
+        w = np.asarray(world, dtype=np.float64)
+        self._palette = mesh.bind_palette(self._palette, w)
+        self._feedback_program["palette"].value = 1
+        clip = mesh.feedback(self._feedback_program).astype(np.float64)
+        ndc = clip[:, :2] / clip[:, 3:4]
+        width, height = self.viewport
+        return np.stack([(ndc[:, 0] + 1.0) * 0.5 * width, (1.0 - ndc[:, 1]) * 0.5 * height], 1)
 
     def draw_triangles(self, positions: ArrayLike, triangles: ArrayLike,
                        color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:
@@ -367,18 +418,19 @@ class Renderer:
                                                                   or tri.max() >= len(p))):
             raise ValueError(f"triangles must be (T, 3) vertex ids below {len(p)}")
         c = _colors(color, len(p))
-        data = np.concatenate([p, c], axis=1)[tri.reshape(-1)]
+        data = np.ascontiguousarray(np.concatenate([p, c], axis=1)[tri.reshape(-1)], "f4")
+        if not len(data):
+            return
         self.ctx.disable(moderngl.DEPTH_TEST)
-        vbo = self.ctx.buffer(data.astype("f4").tobytes())
+        if data.nbytes > self._tri_buffer.size:
+            self._tri_buffer.orphan(max(data.nbytes, 2 * self._tri_buffer.size))
+        self._tri_buffer.write(data.tobytes())
         prog = self.mesh_program
         prog["skinned"].value = False
         prog["textured"].value = False
         prog["lit"].value = False
         prog["tint"].value = (1.0, 1.0, 1.0, 1.0)
-        vao = self.ctx.vertex_array(prog, [(vbo, "3f 4f", "in_pos", "in_color")])
-        vao.render(moderngl.TRIANGLES)
-        vao.release()
-        vbo.release()
+        self._tri_vao.render(moderngl.TRIANGLES, vertices=len(data))
 
 
 def _light_direction(camera: Camera) -> tuple[float, float, float]:
@@ -391,7 +443,7 @@ def _light_direction(camera: Camera) -> tuple[float, float, float]:
     return (float(d[0]), float(d[1]), float(d[2]))
 
 
-def _check_size(size: Any) -> tuple[int, int]:
+def check_size(size: Any) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):

@@ -3,6 +3,7 @@ frames the whole animation."""
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
 
@@ -25,7 +26,8 @@ class View:
     bones / joints / names / meshes / grid: what to show. selected: a bone (id or name) drawn
     blue to yellow. onion: ghosts of that many frames before and after the current one,
     `onion_step` seconds apart (one frame at the export rate by default), fading with
-    distance. gpu: skin meshes on the GPU (False: on the CPU). background: RGBA clear colour.
+    distance. gpu: skin meshes on the GPU (False: on the CPU). method: "lbs" or "dqs" (dual
+    quaternions, on the CPU). background: RGBA clear colour.
     width: bone line width in pixels.
     """
 
@@ -38,20 +40,35 @@ class View:
     onion: int = 0
     onion_step: float | None = None
     gpu: bool = True
+    method: str = "lbs"
     background: tuple[float, float, float, float] = (0.0, 0.0, 0.0, 1.0)
     width: float = 2.0
 
 
-class Scene:
-    """An asset and the clip that moves it (None: the setup pose at every time)."""
+#: Bones, joints and meshes, no names, grid or ghosts, on black.
+DEFAULT_VIEW = View()
 
-    def __init__(self, asset: Asset, clip: str | None = None) -> None:
+
+class Scene:
+    """An asset and the clip that moves it (None: the setup pose at every time).
+
+    rigid: :class:`bones.skin.RigidSkin` objects of the asset's skeleton to draw too (rigid
+    polygons per bone with their joint fills), under the asset's skins.
+    """
+
+    def __init__(self, asset: Asset, clip: str | None = None, *,
+                 rigid: Sequence[Any] = ()) -> None:
         if clip is not None and clip not in asset.clips:
             raise ValueError(f"{asset.source}: no clip named {clip!r}; clips: "
                              + (", ".join(asset.clips) or "none"))
         self.asset = asset
         self.skeleton = asset.skeleton
         self.clip = None if clip is None else asset.clips[clip]
+        self.rigid = tuple(rigid)
+        for r in self.rigid:
+            if r.skeleton.n_bones != self.skeleton.n_bones:
+                raise ValueError(f"a rigid skin of {r.skeleton.n_bones} bones for a skeleton "
+                                 f"of {self.skeleton.n_bones}")
 
     @property
     def duration(self) -> float:
@@ -86,7 +103,7 @@ class Scene:
         tail = head + world[..., :d, 0] * length[..., None]
         pts = [head.reshape(-1, d), tail.reshape(-1, d)]
         pick = np.unique(np.linspace(0, len(world) - 1, _FRAMING_SAMPLES).round().astype(int))
-        for skin in self.asset.skins:
+        for skin in [*self.asset.skins, *(r.skin for r in self.rigid)]:
             pts.append(np.asarray(skin.deform(world[pick])).reshape(-1, d))
         return np.concatenate(pts)
 
@@ -98,29 +115,53 @@ class Scene:
             return Camera2D.framing(pts, aspect)
         return OrbitCamera.framing(pts, aspect, **orbit)
 
-    def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = View(),
+    def poses(self, times: ArrayLike, view: View = DEFAULT_VIEW, fps: float = 30.0
+              ) -> tuple[NDArray, NDArray, NDArray, NDArray]:
+        """Everything a run of frames at times (T,) draws, sampled in one batch: world
+        matrices (T, G, J, D+1, D+1) and lengths (T, G, J) of G = 2·onion + 1 poses per
+        frame (the ghosts in time order, then the frame itself last), the ghosts' offsets in
+        frames (G,) (0 last) and which of them fall inside the clip (T, G)."""
+        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        step = view.onion_step or 1.0 / fps
+        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1),
+                                  [0]]).astype(np.int64)
+        at = t[:, None] + offsets[None] * step
+        valid = np.ones(at.shape, bool) if self.clip is None else (
+            (at >= 0) & (at <= self.duration))
+        world, length = self.world(at.reshape(-1))
+        g = len(offsets)
+        return (world.reshape(len(t), g, *world.shape[1:]),
+                length.reshape(len(t), g, -1), offsets, valid)
+
+    def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = DEFAULT_VIEW,
              *, fps: float = 30.0) -> None:
         """Draw the scene at time `t` seconds into the renderer's target (begins the frame)."""
+        world, length, offsets, valid = self.poses([t], view, fps)
+        self.draw_posed(renderer, camera, world[0], length[0], offsets, valid[0], view)
+
+    def draw_posed(self, renderer: Renderer, camera: Camera, world: NDArray, length: NDArray,
+                   offsets: NDArray, valid: NDArray, view: View = DEFAULT_VIEW) -> None:
+        """Draw one frame from one row of :meth:`poses`: begins the frame, draws the grid,
+        the ghosts (earlier ones bluish, later ones reddish, fading with distance) and the
+        pose itself."""
         renderer.begin(camera, background=view.background)
         if view.grid:
             renderer.draw_grid()
-        step = view.onion_step or 1.0 / fps
-        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1)])
-        ghosts = [o for o in offsets if self.clip is None or 0 <= t + o * step <= self.duration]
-        times = np.array([t + o * step for o in ghosts] + [t])
-        world, length = self.world(times)
-        for k, o in enumerate(ghosts):
+        for k, o in enumerate(offsets[:-1]):
+            if not valid[k]:
+                continue
             fade = 0.45 * (1.0 - (abs(o) - 1) / max(view.onion, 1))
             tint = (0.6, 0.75, 1.0, fade) if o < 0 else (1.0, 0.75, 0.6, fade)
             self._draw_pose(renderer, world[k], length[k], view, tint)
         self._draw_pose(renderer, world[-1], length[-1], view, (1.0, 1.0, 1.0, 1.0))
-
     def _draw_pose(self, renderer: Renderer, world: NDArray, length: NDArray, view: View,
                    tint: tuple[float, float, float, float]) -> None:
         ghost = tint[3] < 1.0
         if view.meshes:
+            for rigid in self.rigid:
+                renderer.draw_rigid(rigid, world, gpu=view.gpu, tint=tint)
             for skin in self.asset.skins:
-                renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint)
+                renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint, method=view.method)
         if view.bones:
             renderer.draw_bones(self.skeleton, world, length,
                                 selected=None if ghost else view.selected,
