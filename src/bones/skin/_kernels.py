@@ -14,6 +14,23 @@ from numba import njit, prange
 
 #: Vertices per parallel task.
 BLOCK = 4096
+#: Influences per vertex come in groups of this many (padded), unrolled in the LBS kernel.
+GROUP = 4
+
+
+@njit(cache=True, inline="always")
+def _task_range(task, n_blocks, n_vertices):
+    """Task -> (matrix set, first vertex, end vertex) of its block."""
+    start = (task % n_blocks) * BLOCK
+    return task // n_blocks, start, min(start + BLOCK, n_vertices)
+
+
+@njit(cache=True, inline="always")
+def _blend(m, b, w, px, py, pz, x, y, z):
+    """(x, y, z) plus w times the 3×4 matrix at m[b:b + 12] applied to (px, py, pz)."""
+    return (x + w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3]),
+            y + w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7]),
+            z + w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11]))
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -21,31 +38,23 @@ def lbs(mats, ids, weights, points, out):
     """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
 
     mats (N, J·12): each bone's affine rows [L | t] (3×4, row-major) one after another;
-    ids (V, K) int32; weights (V, K); points (V, 3); out (N, V, 3). With t = 0 this blends
-    vectors (normals) instead of points.
+    ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points (V, 3);
+    out (N, V, 3). With t = 0 this blends vectors (normals) instead of points.
     """
-    n_sets = mats.shape[0]
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(n_sets * n_blocks):
-        n = task // n_blocks
-        start = (task % n_blocks) * BLOCK
-        stop = min(start + BLOCK, n_vertices)
+    for task in prange(mats.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
         m = mats[n]
         o = out[n]
         for v in range(start, stop):
-            px = points[v, 0]
-            py = points[v, 1]
-            pz = points[v, 2]
-            x = px * 0
-            y = x
-            z = x
-            for k in range(n_k):
-                b = ids[v, k] * 12
-                w = weights[v, k]
-                x += w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3])
-                y += w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7])
-                z += w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11])
+            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+            x = y = z = px * 0
+            for k in range(0, n_k, GROUP):
+                x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 2] * 12, weights[v, k + 2], px, py, pz, x, y, z)
+                x, y, z = _blend(m, ids[v, k + 3] * 12, weights[v, k + 3], px, py, pz, x, y, z)
             o[v, 0] = x
             o[v, 1] = y
             o[v, 2] = z
@@ -57,42 +66,24 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
 
     real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
     stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
-    use_stretch; ids (V, K) int32 with each vertex's heaviest influence first (the sign
+    use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
     pivot); weights (V, K); points (V, 3); out (N, V, 3). A quaternion whose dot product with
     the pivot's is negative is negated before blending, so the blend takes the short way
     round. With dual = 0 this turns vectors (normals) by the blended rotation.
     """
-    n_sets = real.shape[0]
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(n_sets * n_blocks):
-        n = task // n_blocks
-        start = (task % n_blocks) * BLOCK
-        stop = min(start + BLOCK, n_vertices)
+    for task in prange(real.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
         qr = real[n]
         qd = dual[n]
         st = stretch[n]
         o = out[n]
         for v in range(start, stop):
-            px = points[v, 0]
-            py = points[v, 1]
-            pz = points[v, 2]
+            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 4
-            pw = qr[c]
-            pxq = qr[c + 1]
-            pyq = qr[c + 2]
-            pzq = qr[c + 3]
-            rw = px * 0
-            rx = rw
-            ry = rw
-            rz = rw
-            dw = rw
-            dx = rw
-            dy = rw
-            dz = rw
-            sx = rw
-            sy = rw
-            sz = rw
+            pw, pxq, pyq, pzq = qr[c], qr[c + 1], qr[c + 2], qr[c + 3]
+            rw = rx = ry = rz = dw = dx = dy = dz = sx = sy = sz = px * 0
             for k in range(n_k):
                 b = ids[v, k] * 4
                 w = weights[v, k]
@@ -135,3 +126,42 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
             o[v, 0] = px + ex + ex
             o[v, 1] = py + ey + ey
             o[v, 2] = pz + ez + ez
+
+
+@njit(cache=True)
+def rigid_dual_quaternions(rotation, translation, real, dual):
+    """Unit dual quaternions of rigid motions x -> R x + t.
+
+    rotation (M, 3, 3) rotation matrices; translation (M, 3); writes real (M, 4) = the unit
+    quaternion (w, x, y, z) of R with w >= 0 (Shepperd's method, stable for every rotation)
+    and dual (M, 4) = ½ (0, t) ⊗ real.
+    """
+    for i in range(rotation.shape[0]):
+        r = rotation[i]
+        trace = r[0, 0] + r[1, 1] + r[2, 2]
+        if trace > 0:
+            s = 2.0 * np.sqrt(trace + 1.0)
+            w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (
+                r[1, 0] - r[0, 1]) / s
+        elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
+            w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (
+                r[0, 2] + r[2, 0]) / s
+        elif r[1, 1] > r[2, 2]:
+            s = 2.0 * np.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
+            w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (
+                r[1, 2] + r[2, 1]) / s
+        else:
+            s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
+            w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (
+                r[1, 2] + r[2, 1]) / s, 0.25 * s
+        norm = np.sqrt(w * w + x * x + y * y + z * z)
+        if w < 0:
+            norm = -norm
+        w, x, y, z = w / norm, x / norm, y / norm, z / norm
+        tx, ty, tz = translation[i, 0], translation[i, 1], translation[i, 2]
+        real[i, 0], real[i, 1], real[i, 2], real[i, 3] = w, x, y, z
+        dual[i, 0] = -0.5 * (tx * x + ty * y + tz * z)
+        dual[i, 1] = 0.5 * (tx * w + ty * z - tz * y)
+        dual[i, 2] = 0.5 * (ty * w + tz * x - tx * z)
+        dual[i, 3] = 0.5 * (tz * w + tx * y - ty * x)
