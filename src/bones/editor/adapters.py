@@ -14,8 +14,10 @@ from bones.skeleton.skeleton import Skeleton
 
 #: At most this many bones, ending at the dragged one, turn in an IK drag.
 MAX_CHAIN = 3
-#: The solver for mouse drags, its iterations and its tolerance (world units).
-METHOD = "fabrik"
+#: The solvers for mouse drags, tried in turn until one reaches the target (CCD first: with
+#: joint limits it gets out of poses where FABRIK stays put), their iterations and tolerance
+#: (world units).
+METHODS = ("ccd", "fabrik")
 ITERATIONS = 64
 TOLERANCE = 1e-3
 
@@ -45,7 +47,14 @@ def drag_tip(skeleton: Skeleton, pose: Pose, tip: int, target: np.ndarray) -> Po
         return None
     from bones import ik
 
-    chain = ik_chain(skeleton, tip)
-    solved, _ = ik.solve(skeleton, pose, chain[0], tip, np.asarray(target, dtype=np.float64),
-                         METHOD, max_iterations=ITERATIONS, tolerance=TOLERANCE)
-    return solved
+    chain = ik.Chain(skeleton, ik_chain(skeleton, tip)[0], tip)
+    goal = np.asarray(target, dtype=np.float64)
+    best: tuple[float, Pose] | None = None
+    for method in METHODS:
+        solved, result = chain.solve(pose, goal, method, max_iterations=ITERATIONS,
+                                     tolerance=TOLERANCE)
+        if best is None or result.error < best[0]:
+            best = (float(result.error), solved)
+        if result.reached:
+            break
+    return best[1] if best is not None else None
