@@ -8,6 +8,8 @@ import shutil
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 import bones
 from bones.editor import keys as keyops
@@ -422,3 +424,54 @@ def test_save_reopen_native_keeps_everything_exactly(tmp_path):
     assert set(again.keys) == set(doc.keys)
     for name, rows in doc.keys.items():
         np.testing.assert_array_equal(again.keys[name], rows)
+
+
+EDITS = st.one_of(
+    st.tuples(st.just("rotate"), st.floats(-1.0, 1.0)),
+    st.tuples(st.just("length"), st.floats(-20.0, 20.0)),
+    st.tuples(st.just("select"), st.integers(-3, 3)),
+    st.tuples(st.just("move"), st.floats(-100.0, 100.0)),
+    st.tuples(st.just("key"), st.booleans()),
+    st.tuples(st.just("unkey"), st.booleans()),
+    st.tuples(st.just("time"), st.integers(0, 20)),
+    st.tuples(st.just("limit"), st.sampled_from(["min", "max"])),
+    st.tuples(st.just("aim"), st.floats(-150.0, 150.0)),
+)
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.lists(EDITS, max_size=25), st.integers(0, 25))
+def test_any_edits_undo_exactly_and_redo_to_the_end(edits, undo_some):
+    doc = human_doc()
+    start = doc.state
+    for kind, value in edits:
+        if kind == "rotate":
+            doc.rotate_selected(value)
+        elif kind == "length":
+            doc.change_length(value)
+        elif kind == "select":
+            doc.select_step(value)
+        elif kind == "move":
+            doc.move_puppet((value, -value / 2))
+        elif kind == "key":
+            doc.insert_key(all_bones=value)
+        elif kind == "unkey":
+            doc.delete_key(all_bones=value)
+        elif kind == "time":                    # posing by the clock: not an edit
+            doc.timeline.scrub(value * 0.04, 1.0)
+            doc.show_time()
+        elif kind == "limit":
+            doc.limit_here(value)
+        else:
+            doc.aim_selected((value, value / 3))
+    undone = [doc.undo() for _ in range(undo_some)]
+    for label in undone:
+        if label is not None:
+            doc.redo()
+    if any(undone):                             # redo ends on the last command's state
+        last = doc.history.undo()
+        doc.history.redo()
+        assert last is not None and doc.state.same_as(last.after)
+    while doc.undo():
+        pass
+    assert doc.state.same_as(start) and not doc.dirty
