@@ -8,6 +8,8 @@ from bones.editor.controller import BINDINGS, Controller, help_lines
 from bones.editor.document import Document
 from bones.editor.files import (
     Autosaver,
+    as_asset,
+    attach_mesh,
     dump_frame,
     dumps_path,
     new_document,
@@ -30,6 +32,8 @@ __all__ = [
     "Snapshot",
     "Timeline",
     "View",
+    "as_asset",
+    "attach_mesh",
     "dump_frame",
     "dumps_path",
     "help_lines",
