@@ -256,3 +256,28 @@ def test_the_key_that_opens_a_prompt_is_not_typed_into_it(ctl, tmp_path):
     assert ctl.prompt.text == start
     ctl.text("y")               # typed on purpose
     assert ctl.prompt.text == start + "y"
+
+
+def test_a_crash_with_nothing_unsaved_writes_no_recovery_file(ctl, tmp_path):
+    from bones.editor.window import crash_guard
+
+    with pytest.raises(RuntimeError), crash_guard(ctl):
+        raise RuntimeError("crash before any edit")
+    assert not recovery_path(ctl.doc).exists()
+
+
+def test_no_window_is_a_one_line_error(tmp_path):
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = Path(__file__).resolve().parent.parent / "src"
+    env = {**os.environ, "SDL_VIDEODRIVER": "no-such-driver", "PYTHONPATH": str(src),
+           "PYGAME_HIDE_SUPPORT_PROMPT": "1"}
+    done = subprocess.run([sys.executable, "-m", "bones", "edit"], env=env, cwd=tmp_path,
+                          capture_output=True, text=True, timeout=120)
+    assert done.returncode == 2
+    assert done.stderr.strip().splitlines()[-1].startswith(
+        "bones: error: cannot open the editor's OpenGL window")
+    assert not list(tmp_path.iterdir())

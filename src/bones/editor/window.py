@@ -11,6 +11,7 @@ from __future__ import annotations
 import contextlib
 import signal
 import sys
+import threading
 from collections.abc import Iterator
 from pathlib import Path
 from types import TracebackType
@@ -43,7 +44,7 @@ class EditorWindow:
 
     def __init__(self, controller: Controller, size: tuple[int, int] = DEFAULT_SIZE) -> None:
         self.controller = controller
-        pygame.init()
+        pygame.display.init()
         pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MAJOR_VERSION, 3)
         pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MINOR_VERSION, 3)
         pygame.display.gl_set_attribute(pygame.GL_CONTEXT_PROFILE_MASK,
@@ -135,31 +136,36 @@ def start(path: str | Path | None, mesh: str | Path | None = None) -> Controller
 
 @contextlib.contextmanager
 def crash_guard(ctl: Controller) -> Iterator[None]:
-    """Write the recovery file on every way out of the block but a clean quit: an exception
-    (Ctrl+C included), SIGTERM, and an exception no one catches while the block runs."""
+    """Write the recovery file, where there are unsaved changes, on every way out of the block
+    but a clean quit: an exception (Ctrl+C included), SIGTERM, and an exception no one catches
+    while the block runs."""
     previous_hook = sys.excepthook
 
     def hook(kind: type[BaseException], value: BaseException,
              tb: TracebackType | None) -> None:
         with contextlib.suppress(Exception):
-            ctl.autosaver.save_now()
+            if ctl.doc.dirty:
+                ctl.autosaver.save_now()
         previous_hook(kind, value, tb)
 
     def on_term(signum: int, frame: object) -> None:
         raise SystemExit(128 + signum)
 
     sys.excepthook = hook
-    previous_term = signal.signal(signal.SIGTERM, on_term)
+    main = threading.current_thread() is threading.main_thread()
+    previous_term = signal.signal(signal.SIGTERM, on_term) if main else None
     try:
         yield
     except BaseException:
-        with contextlib.suppress(Exception):
-            path = ctl.autosaver.save_now()
-            print(f"bones edit: unsaved work written to {path}", file=sys.stderr)
+        if ctl.doc.dirty:
+            with contextlib.suppress(Exception):
+                path = ctl.autosaver.save_now()
+                print(f"bones edit: unsaved work written to {path}", file=sys.stderr)
         raise
     finally:
         sys.excepthook = previous_hook
-        signal.signal(signal.SIGTERM, previous_term)
+        if main:
+            signal.signal(signal.SIGTERM, previous_term)
 
 
 def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE,
@@ -168,7 +174,11 @@ def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE,
     ctl = start(path, mesh)
     ctl.view = View(*size, zoom=min(size) / 400.0)
     with crash_guard(ctl):
-        window = EditorWindow(ctl, size)
+        try:
+            window = EditorWindow(ctl, size)
+        except (pygame.error, moderngl.Error) as e:
+            pygame.quit()
+            raise OSError(f"cannot open the editor's OpenGL window: {e}") from None
         try:
             window.loop()
         finally:
