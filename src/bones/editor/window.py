@@ -39,6 +39,16 @@ def _mods(event: pygame.event.Event) -> tuple[bool, bool]:
     return bool(mod & pygame.KMOD_SHIFT), bool(mod & (pygame.KMOD_CTRL | pygame.KMOD_META))
 
 
+def _window_context() -> moderngl.Context:
+    """The moderngl context of the window just made current: found through GLX / WGL / CGL
+    as usual, or through EGL (SDL's offscreen and Wayland windows, or after a headless EGL
+    context in the same process)."""
+    try:
+        return moderngl.create_context(require=330)
+    except Exception:  # glcontext raises plain Exceptions when it finds no current context
+        return moderngl.create_context(require=330, backend="egl")
+
+
 class EditorWindow:
     """A pygame-ce OpenGL window showing `controller` (its view takes the window's size)."""
 
@@ -53,7 +63,7 @@ class EditorWindow:
         pygame.display.set_caption(TITLE)
         pygame.key.set_repeat(300, 40)
         pygame.key.start_text_input()
-        self.ctx = moderngl.create_context()
+        self.ctx = _window_context()
         self.renderer = Renderer(self.ctx)
         self.skin = SkinOverlay()
         controller.view.resize(*size)
