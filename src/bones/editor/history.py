@@ -110,7 +110,3 @@ class History:
     @property
     def can_redo(self) -> bool:
         return bool(self._undone)
-
-    def clear(self) -> None:
-        self._done.clear()
-        self._undone.clear()
