@@ -85,6 +85,21 @@ def _error(P, target):
 
 
 @njit(cache=True)
+def _end_iteration(close, q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing,
+                   rest, prev, best_err, best, reachable, tol):
+    """End an iteration: the closing pair step (where `close`), then the new error, the best
+    error so far (its rotations kept in best) and whether to stop because an out-of-reach
+    target no longer draws the chain nearer."""
+    if close:
+        _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
+    err = _error(P, target)
+    if err < best_err:
+        best_err = err
+        best[:, :] = q
+    return err, best_err, (not reachable) and prev - err <= 1e-3 * tol
+
+
+@njit(cache=True)
 def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, rest, tol,
          max_iter, best, keep, reachable):
     """Cyclic coordinate descent: each sweep turns bones n_active-1 .. 0, each so that the line
@@ -113,14 +128,10 @@ def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, r
             turn = qv.arc(qv.sub(_v(P, n), head), qv.sub(target, head))
             _turn(k, turn, q, base_q, W, kind, axis, lo, hi, swing, rest)
             _fk_from(k, q, seg, base_q, P, W)
-        if n_active == n:
-            _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
-        prev = err
-        err = _error(P, target)
-        if err < best_err:
-            best_err = err
-            best[:, :] = q
-        if not reachable and prev - err <= 1e-3 * tol:
+        err, best_err, stalled = _end_iteration(n_active == n, q, seg, base_q, P, W, F, target,
+                                                keep, kind, axis, lo, hi, swing, rest, err,
+                                                best_err, best, reachable, tol)
+        if stalled:
             break
     q[:, :] = best
     return best_err, it
@@ -153,12 +164,11 @@ def _straight_line(F, P, target, lengths):
 
 @njit(cache=True)
 def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, tol, max_iter,
-            best, keep, reachable):
+            best, keep, lengths, reachable):
     """Forward and backward reaching: move the joints along the chain toward the target and
     back to the fixed head, then turn the bones onto the new joints within their limits; each
     iteration ends with :func:`_close_pair`. Returns (error, iterations)."""
     n = q.shape[0]
-    lengths = np.empty(n)
     for k in range(n):
         lengths[k] = qv.norm(_v(seg, k))
     err = _error(P, target)
@@ -184,13 +194,10 @@ def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, to
                 dn = max(qv.norm(d), 1e-300)
                 _set_v(F, k + 1, qv.add(_v(F, k), qv.scaled(d, lengths[k] / dn)))
         _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest)
-        _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
-        prev = err
-        err = _error(P, target)
-        if err < best_err:
-            best_err = err
-            best[:, :] = q
-        if not reachable and prev - err <= 1e-3 * tol:
+        err, best_err, stalled = _end_iteration(True, q, seg, base_q, P, W, F, target, keep,
+                                                kind, axis, lo, hi, swing, rest, err, best_err,
+                                                best, reachable, tol)
+        if stalled:
             break
     q[:, :] = best
     return best_err, it
@@ -260,7 +267,8 @@ def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing
     """The closing step of an iteration: solve two neighbouring joints analytically, the bones
     before them fixed and after them rigid, in their current bend plane. The first pair from
     the root whose reach holds the target is taken (else the root pair, as near as it gets);
-    the step is kept only where it brings the effector nearer the target."""
+    where limits block the bend the mirrored bend is tried; the step is kept only where it
+    brings the effector nearer the target."""
     n = q.shape[0]
     if n < 2:
         return
@@ -288,7 +296,20 @@ def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing
     reach = min(max(c, abs(a - b)), a + b)
     _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, axis, lo, hi,
                     swing, rest, pair)
-    if _error(P, target) >= before:
+    after = _error(P, target)
+    if after > 1e-12 * (a + b):  # limits in the way: try the bend mirrored
+        first = q.copy()
+        q[:, :] = keep
+        _fk_from(0, q, seg, base_q, P, W)
+        _two_bone_place(qv.scaled(side, -1.0), q, seg, base_q, P, W, F, target, reach, a, b,
+                        kind, axis, lo, hi, swing, rest, pair)
+        mirrored = _error(P, target)
+        if mirrored >= after:
+            q[:, :] = first
+            _fk_from(0, q, seg, base_q, P, W)
+        else:
+            after = mirrored
+    if after >= before:
         q[:, :] = keep
         _fk_from(0, q, seg, base_q, P, W)
 
@@ -462,15 +483,10 @@ def _stretch(q, seg, P, target, softness):
 def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
                pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
                axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out, reach_out,
-               factor_out, bad_out):
+               factor_out, bad_out, scratch):
     n = q_out.shape[1]
     qi = q_out[i]
-    seg = np.empty((n, 3))
-    P = np.empty((n + 1, 3))
-    W = np.empty((n, 4))
-    F = np.empty((n + 1, 3))
-    best = np.empty((n, 4))
-    keep = np.empty((n, 4))
+    seg, P, W, F, best, keep, start, lengths = scratch
     bq, bad = _setup(i, quat, trans, scale, length, path, flags, n, dim, qi, seg, P)
     bad_out[i] = bad
     factor_out[i] = 1.0
@@ -479,7 +495,10 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
         iter_out[i] = 0
         reach_out[i] = False
         return
-    start = qi.copy()
+    start[:, :] = qi
+    for k in range(n):  # a start outside the limits is first brought inside
+        _set_q(qi, k, _limits.project(_q(qi, k), kind[k], _v(axis, k), lo[k], hi[k], swing[k],
+                                      _q(rest, k)))
     tgt = _v(target, i)
     if method == TWO_BONE and stretch:
         factor_out[i] = _stretch(qi, seg, P, tgt, softness)
@@ -500,7 +519,7 @@ def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, 
                        max_iter, best, keep, reachable)
     elif method == FABRIK:
         err, it = _fabrik(qi, seg, bq, P, W, F, tgt, kind, axis, lo, hi, swing, rest, tol,
-                          max_iter, best, keep, reachable)
+                          max_iter, best, keep, lengths, reachable)
     elif method == TWO_BONE:
         err, it = _two_bone(qi, seg, bq, P, W, F, tgt, pole[i:i + 1], pole_mode, softness,
                             kind, axis, lo, hi, swing, rest, tol, max_iter, best, keep)
@@ -534,8 +553,11 @@ def solve_range(start, stop, method, quat, trans, scale, length, path, flags, di
     factor factor_out (N,) and bad_out (N,): -1, or the path index of a bone whose scale IK
     cannot take (that chain is left unsolved).
     """
+    n = q_out.shape[1]
+    scratch = (np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n, 4)), np.empty((n + 1, 3)),
+               np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n))
     for i in range(start, stop):
         _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
                    pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
                    axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out,
-                   reach_out, factor_out, bad_out)
+                   reach_out, factor_out, bad_out, scratch)
