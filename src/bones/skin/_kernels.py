@@ -26,20 +26,23 @@ def _task_range(task, n_blocks, n_vertices):
 
 
 @njit(cache=True, inline="always")
-def _blend(m, b, w, px, py, pz, x, y, z):
-    """(x, y, z) plus w times the 3×4 matrix at m[b:b + 12] applied to (px, py, pz)."""
-    return (x + w * (m[b] * px + m[b + 1] * py + m[b + 2] * pz + m[b + 3]),
-            y + w * (m[b + 4] * px + m[b + 5] * py + m[b + 6] * pz + m[b + 7]),
-            z + w * (m[b + 8] * px + m[b + 9] * py + m[b + 10] * pz + m[b + 11]))
+def _blend(m, b, w, px, py, pz, acc):
+    """acc (4 sums) plus w times the homogeneous matrix at m[b:b + 16] (column-major: four
+    columns of four rows) applied to (px, py, pz, 1). The four lanes are alike, so the
+    compiler turns them into one SIMD multiply-add per column."""
+    return (acc[0] + w * (m[b] * px + m[b + 4] * py + m[b + 8] * pz + m[b + 12]),
+            acc[1] + w * (m[b + 1] * px + m[b + 5] * py + m[b + 9] * pz + m[b + 13]),
+            acc[2] + w * (m[b + 2] * px + m[b + 6] * py + m[b + 10] * pz + m[b + 14]),
+            acc[3] + w * (m[b + 3] * px + m[b + 7] * py + m[b + 11] * pz + m[b + 15]))
 
 
 @njit(cache=True, parallel=True, fastmath=True)
 def lbs(mats, ids, weights, points, out):
     """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
 
-    mats (N, J·12): each bone's affine rows [L | t] (3×4, row-major) one after another;
-    ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points (V, 3);
-    out (N, V, 3). With t = 0 this blends vectors (normals) instead of points.
+    mats (N, J·16): each bone's homogeneous 4×4 matrix in column-major order, one after
+    another; ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points
+    (V, 3); out (N, V, 3). With a zero translation column this blends vectors (normals).
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
@@ -49,15 +52,27 @@ def lbs(mats, ids, weights, points, out):
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            x = y = z = px * 0
+            zero = px * 0
+            acc = (zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
-                x, y, z = _blend(m, ids[v, k] * 12, weights[v, k], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 1] * 12, weights[v, k + 1], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 2] * 12, weights[v, k + 2], px, py, pz, x, y, z)
-                x, y, z = _blend(m, ids[v, k + 3] * 12, weights[v, k + 3], px, py, pz, x, y, z)
-            o[v, 0] = x
-            o[v, 1] = y
-            o[v, 2] = z
+                acc = _blend(m, ids[v, k] * 16, weights[v, k], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 1] * 16, weights[v, k + 1], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 2] * 16, weights[v, k + 2], px, py, pz, acc)
+                acc = _blend(m, ids[v, k + 3] * 16, weights[v, k + 3], px, py, pz, acc)
+            o[v, 0] = acc[0]
+            o[v, 1] = acc[1]
+            o[v, 2] = acc[2]
+
+
+@njit(cache=True, inline="always")
+def _dq_add(qr, qd, b, w, pivot, acc):
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion (qr/qd[b:b+4]),
+    negated when its real part points away from `pivot` (the antipodal sign fix)."""
+    if qr[b] * pivot[0] + qr[b + 1] * pivot[1] + qr[b + 2] * pivot[2] + qr[b + 3] * pivot[3] < 0:
+        w = -w
+    return (acc[0] + w * qr[b], acc[1] + w * qr[b + 1], acc[2] + w * qr[b + 2],
+            acc[3] + w * qr[b + 3], acc[4] + w * qd[b], acc[5] + w * qd[b + 1],
+            acc[6] + w * qd[b + 2], acc[7] + w * qd[b + 3])
 
 
 @njit(cache=True, parallel=True, fastmath=True)
@@ -67,9 +82,10 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
     real, dual (N, J·4): each bone's unit dual quaternion (w, x, y, z) of its rigid motion;
     stretch (N, J·9): each bone's stretch P (3×3, row-major), blended linearly first when
     use_stretch; ids (V, K) unsigned ints with each vertex's heaviest influence first (the sign
-    pivot); weights (V, K); points (V, 3); out (N, V, 3). A quaternion whose dot product with
-    the pivot's is negative is negated before blending, so the blend takes the short way
-    round. With dual = 0 this turns vectors (normals) by the blended rotation.
+    pivot) and weights (V, K), K a multiple of GROUP; points (V, 3); out (N, V, 3). A
+    quaternion whose dot product with the pivot's is negative is negated before blending, so
+    the blend takes the short way round. With dual = 0 this turns vectors (normals) by the
+    blended rotation.
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
@@ -82,31 +98,24 @@ def dqs(real, dual, stretch, use_stretch, ids, weights, points, out):
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 4
-            pw, pxq, pyq, pzq = qr[c], qr[c + 1], qr[c + 2], qr[c + 3]
-            rw = rx = ry = rz = dw = dx = dy = dz = sx = sy = sz = px * 0
-            for k in range(n_k):
-                b = ids[v, k] * 4
-                w = weights[v, k]
-                if qr[b] * pw + qr[b + 1] * pxq + qr[b + 2] * pyq + qr[b + 3] * pzq < 0:
-                    w = -w
-                rw += w * qr[b]
-                rx += w * qr[b + 1]
-                ry += w * qr[b + 2]
-                rz += w * qr[b + 3]
-                dw += w * qd[b]
-                dx += w * qd[b + 1]
-                dy += w * qd[b + 2]
-                dz += w * qd[b + 3]
-                if use_stretch:
-                    a = abs(w)
-                    s = ids[v, k] * 9
-                    sx += a * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
-                    sy += a * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
-                    sz += a * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
+            pivot = (qr[c], qr[c + 1], qr[c + 2], qr[c + 3])
+            zero = px * 0
+            acc = (zero, zero, zero, zero, zero, zero, zero, zero)
+            for k in range(0, n_k, GROUP):
+                acc = _dq_add(qr, qd, ids[v, k] * 4, weights[v, k], pivot, acc)
+                acc = _dq_add(qr, qd, ids[v, k + 1] * 4, weights[v, k + 1], pivot, acc)
+                acc = _dq_add(qr, qd, ids[v, k + 2] * 4, weights[v, k + 2], pivot, acc)
+                acc = _dq_add(qr, qd, ids[v, k + 3] * 4, weights[v, k + 3], pivot, acc)
+            rw, rx, ry, rz, dw, dx, dy, dz = acc
             if use_stretch:
-                px = sx
-                py = sy
-                pz = sz
+                sx = sy = sz = zero
+                for k in range(n_k):
+                    s = ids[v, k] * 9
+                    w = weights[v, k]
+                    sx += w * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
+                    sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
+                    sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
+                px, py, pz = sx, sy, sz
             norm = np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
             rw /= norm
             rx /= norm

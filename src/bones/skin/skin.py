@@ -227,6 +227,11 @@ class Skin:
         """A skin whose mesh-space positions are laid over the skeleton's rest pose: the
         inverse bind matrices are the inverses of the rest pose's world matrices."""
         world = fk(skeleton, skeleton.rest_pose())
+        dim = skeleton.dim
+        singular = np.flatnonzero(np.abs(np.linalg.det(world[:, :dim, :dim])) < 1e-300)
+        if singular.size:
+            raise ValueError(f"bone {skeleton.names[singular[0]]!r}: its rest pose has zero "
+                             "scale, so no bind matrix can be made from it")
         return cls(positions, bone_ids, weights, np.linalg.inv(world), **kwargs)
 
     @classmethod
@@ -400,15 +405,17 @@ def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
 
 def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
          backend: str, normals: bool, out: NDArray | None) -> NDArray:
-    mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
     if normals:
-        mats[..., :3] = _normal_linear(flat[..., :3, :3])
-        mats[..., 3] = 0
+        flat = flat.copy()
+        flat[..., :3, :3] = _normal_linear(flat[..., :3, :3])
+        flat[..., :3, 3] = 0.0
     if backend == "numpy":
+        mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
         return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
+    columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
-        out = np.empty((len(mats), len(points), 3), dtype=dt)
-    _kernels.lbs(mats.reshape(len(mats), -1), ids, w, points, out)
+        out = np.empty((len(flat), len(points), 3), dtype=dt)
+    _kernels.lbs(columns.reshape(len(flat), -1), ids, w, points, out)
     return out
 
 
