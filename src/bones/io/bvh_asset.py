@@ -23,6 +23,7 @@ import numpy as np
 from bones.anim import Clip, Track
 from bones.io import bvh
 from bones.io.asset import Asset
+from bones.io.notes import clip_notes
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -129,6 +130,7 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
+        notes += clip_notes("BVH", clip)
         count = int(np.floor(clip.duration / frame_time + 1e-3)) + 1
         pose = clip.sample(np.arange(count) * frame_time)
     if np.any(s.rest_length) or np.any(pose.length):
@@ -144,6 +146,13 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if extras:
         channels = tuple(tuple(extras["channels"][n]) for n in s.names)
         names = tuple(extras.get("file_names", {}).get(n) or n for n in s.names)
+        fixed = np.array([not any(c.lower().endswith("position") for c in ch)
+                          for ch in channels])
+        moved = np.any(np.abs(pose.translation - s.rest_translation) > 1e-9, axis=(0, 2))
+        if np.any(fixed & moved):
+            notes.append("joints without position channels cannot move: the translation "
+                         "of " + ", ".join(s.names[j] for j in np.flatnonzero(fixed & moved))
+                         + " was not written")
     else:
         channels = _default_channels(s, pose)
         names = s.names
