@@ -80,13 +80,67 @@ def test_drag_a_bone_selects_and_rotates_it(ctl):
     assert doc.undo() == "rotate" and doc.undo() is None
 
 
+def _drag_bone(ctl, bone, frac, points, shift=False):
+    doc = ctl.doc
+    b = doc.skeleton.index(bone)
+    w = doc.world()[b]
+    grab = w[:2, 2] + w[:2, 0] * doc.pose.length[b] * frac
+    ctl.press(*ctl.view.to_screen(grab), shift=shift)
+    for p in points:
+        ctl.motion(*ctl.view.to_screen(np.asarray(p)), shift=shift)
+    ctl.release(*ctl.view.to_screen(np.asarray(points[-1] if points else grab)), shift=shift)
+    return b
+
+
+def test_a_click_on_a_bone_selects_it_without_turning_it(ctl):
+    before = ctl.doc.state
+    b = _drag_bone(ctl, "LArm", 0.5, [])
+    assert ctl.doc.selected == b and ctl.doc.state is before and not ctl.doc.history.can_undo
+
+
+def test_dragging_off_axis_turns_by_the_swept_angle(ctl):
+    doc = ctl.doc
+    b = doc.skeleton.index("LArm")
+    start = float(doc.pose.rotation[b])
+    head = doc.world()[b, :2, 2]
+    w = doc.world()[b]
+    grab = head + w[:2, 0] * 20 + w[:2, 1] * 3              # beside the bone, 3 units off
+    ctl.press(*ctl.view.to_screen(grab))
+    turn = 0.4
+    c, s = math.cos(turn), math.sin(turn)
+    to = head + np.array([[c, -s], [s, c]]) @ (grab - head)
+    ctl.motion(*ctl.view.to_screen(to))
+    ctl.release(*ctl.view.to_screen(to))
+    assert doc.pose.rotation[b] == pytest.approx(start + turn, abs=1e-9)
+
+
 def test_shift_drag_snaps_to_15_degrees(ctl):
     doc = ctl.doc
-    doc.select("LArm")
-    head = doc.world()[doc.selected, :2, 2]
-    doc.aim_selected((head[0] + 10.0, head[1] - 3.0), snap=math.pi / 12)
-    ratio = doc.pose.rotation[doc.selected] / (math.pi / 12)
-    assert ratio == pytest.approx(round(ratio))
+    b = doc.skeleton.index("LArm")
+    head = doc.world()[b, :2, 2]
+    _drag_bone(ctl, "LArm", 0.5, [head + np.array([10.0, -3.0])], shift=True)
+    ratio = doc.pose.rotation[b] / (math.pi / 12)
+    assert ratio == pytest.approx(round(ratio)) and doc.pose.rotation[b] != pytest.approx(
+        human_skeleton().rest_rotation[b])
+
+
+def test_dragging_past_a_limit_and_back_finds_the_same_place(ctl):
+    doc = ctl.doc
+    b = doc.skeleton.index("LShoulder")
+    start = float(doc.pose.rotation[b])
+    head = doc.world()[b, :2, 2]
+    w = doc.world()[b]
+    grab = head + w[:2, 0] * 7                       # mid-bone: the tip is 7 away
+    ring = [head + 7 * np.array([math.cos(a), math.sin(a)])
+            for a in math.atan2(w[1, 0], w[0, 0]) + np.array([0.3, 0.6, 0.9, 0.6, 0.3, 0.0])]
+    ctl.press(*ctl.view.to_screen(grab))
+    for p in ring[:3]:
+        ctl.motion(*ctl.view.to_screen(p))
+    assert doc.pose.rotation[b] == pytest.approx(doc.skeleton.max_angle[b])   # held at 110°
+    for p in ring[3:]:
+        ctl.motion(*ctl.view.to_screen(p))
+    ctl.release(*ctl.view.to_screen(ring[-1]))
+    assert doc.pose.rotation[b] == pytest.approx(start, abs=1e-9)
 
 
 def test_quit_with_unsaved_changes_asks_first(ctl, tmp_path):
@@ -281,3 +335,22 @@ def test_no_window_is_a_one_line_error(tmp_path):
     assert done.stderr.strip().splitlines()[-1].startswith(
         "bones: error: cannot open the editor's OpenGL window")
     assert not list(tmp_path.iterdir())
+
+
+def test_ik_drag_out_of_reach_says_how_far_short(ctl):
+    pytest.importorskip("bones.ik", reason="IK drags need bones.ik")
+    doc = ctl.doc
+    b = doc.skeleton.index("LForearm")
+    w = doc.world()[b]
+    tip = w[:2, 2] + w[:2, 0] * doc.pose.length[b]
+    ctl.press(*ctl.view.to_screen(tip))
+    near = tip + np.array([-3.0, 4.0])
+    ctl.motion(*ctl.view.to_screen(near))
+    w = doc.world()[b]
+    np.testing.assert_allclose(w[:2, 2] + w[:2, 0] * doc.pose.length[b], near, atol=0.05)
+    assert ctl.message == ""
+    far = tip + np.array([-150.0, 0.0])                  # beyond the arm's 76 units
+    ctl.motion(*ctl.view.to_screen(far))
+    ctl.release(*ctl.view.to_screen(far))
+    assert "short of the mouse" in ctl.message
+    assert doc.undo() == "IK drag" and not doc.dirty

@@ -84,15 +84,14 @@ def test_move_puppet_puts_root_head_at_point():
     np.testing.assert_allclose(doc.world()[0, :2, 2], [37.0, -12.5])
 
 
-def test_aim_points_bone_at_point_under_a_rotated_parent():
+def test_swept_angle_about_the_selected_head():
     doc = human_doc()
     doc.select("LArm")
     head = doc.world()[doc.selected, :2, 2]
-    target = head + np.array([10.0, -10.0])
-    doc.aim_selected(tuple(target))
-    w = doc.world()[doc.selected]
-    direction = w[:2, 0] / np.linalg.norm(w[:2, 0])
-    np.testing.assert_allclose(direction, [math.sqrt(0.5), -math.sqrt(0.5)], atol=1e-9)
+    east, north = tuple(head + np.array([10.0, 0.0])), tuple(head + np.array([0.0, 3.0]))
+    assert doc.swept_angle(east, north) == pytest.approx(math.pi / 2)
+    assert doc.swept_angle(north, east) == pytest.approx(-math.pi / 2)
+    assert doc.swept_angle(tuple(head), north) == 0.0
 
 
 def test_limits_edit_and_clamp():
@@ -463,7 +462,7 @@ def test_any_edits_undo_exactly_and_redo_to_the_end(edits, undo_some):
         elif kind == "limit":
             doc.limit_here(value)
         else:
-            doc.aim_selected((value, value / 3))
+            doc.set_angle(value / 50)
     undone = [doc.undo() for _ in range(undo_some)]
     for label in undone:
         if label is not None:

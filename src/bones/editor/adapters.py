@@ -40,21 +40,23 @@ def ik_chain(skeleton: Skeleton, tip: int) -> tuple[int, ...]:
     return tuple(reversed(chain))
 
 
-def drag_tip(skeleton: Skeleton, pose: Pose, tip: int, target: np.ndarray) -> Pose | None:
+def drag_tip(skeleton: Skeleton, pose: Pose, tip: int, target: np.ndarray
+             ) -> tuple[Pose, float] | None:
     """The pose with bone `tip`'s tip moved toward world `target` (2,) by turning
-    :func:`ik_chain` within the joint limits, or None when there is no IK package."""
+    :func:`ik_chain` within the joint limits, and the distance left between that tip and the
+    target; None when there is no IK package."""
     if not has_ik():
         return None
     from bones import ik
 
     chain = ik.Chain(skeleton, ik_chain(skeleton, tip)[0], tip)
     goal = np.asarray(target, dtype=np.float64)
-    best: tuple[float, Pose] | None = None
+    best: tuple[Pose, float] | None = None
     for method in METHODS:
         solved, result = chain.solve(pose, goal, method, max_iterations=ITERATIONS,
                                      tolerance=TOLERANCE)
-        if best is None or result.error < best[0]:
-            best = (float(result.error), solved)
+        if best is None or result.error < best[1]:
+            best = (solved, float(result.error))
         if result.reached:
             break
-    return best[1] if best is not None else None
+    return best

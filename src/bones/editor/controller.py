@@ -101,7 +101,8 @@ BINDINGS: tuple[Binding, ...] = (
 
 MOUSE_HELP = (
     ("left click", "on empty space: move the puppet there (drag to keep moving it)"),
-    ("left drag a bone", "select it and rotate it towards the mouse (shift: 15° steps)"),
+    ("left drag a bone", "select it and turn it with the mouse about its head (shift: 15° "
+                         "steps); a click just selects"),
     ("left drag a tip", "pose the chain with IK so that tip follows the mouse"),
     ("timeline strip", "click or drag to scrub"),
     ("mouse wheel", "zoom"),
@@ -152,6 +153,8 @@ class Controller:
         self._drag: str | None = None
         self._skip_text: str | None = None
         self._drag_bone = -1
+        self._grab: tuple[float, float] = (0.0, 0.0)
+        self._wanted = 0.0
 
     # ----------------------------------------------------------------- messages
     def tell(self, message: str, error: bool = False) -> None:
@@ -396,6 +399,7 @@ class Controller:
             self._drag = "rotate"
             doc.select(hit[1])
             doc.begin_gesture("rotate")
+            self._grab, self._wanted = point, float(doc.state.rotation[doc.selected])
             return
         self.motion(px, py, shift)
 
@@ -412,12 +416,19 @@ class Controller:
         if self._drag == "move":
             doc.move_puppet(point)
         elif self._drag == "rotate":
-            doc.aim_selected(point, SNAP if shift else 0.0)
+            # the bone turns as far as the mouse turns about its head; the wanted angle runs
+            # on past the limits so that coming back finds the same place
+            self._wanted += doc.swept_angle(self._grab, point)
+            self._grab = point
+            doc.set_angle(round(self._wanted / SNAP) * SNAP if shift else self._wanted)
         elif self._drag == "ik":
             solved = adapters.drag_tip(doc.skeleton, doc.pose, self._drag_bone,
                                        np.asarray(point))
             if solved is not None:
-                doc.set_pose(solved, "IK drag")
+                doc.set_pose(solved[0], "IK drag")
+                short = solved[1]
+                self.tell(f"IK: the tip stops {short:.2f} short of the mouse (its limits)"
+                          if short > 100 * adapters.TOLERANCE else "")
 
     def release(self, px: float, py: float, shift: bool = False) -> None:
         """Left button up."""

@@ -18,9 +18,9 @@ from bones.editor import keys as keyops
 from bones.editor.history import Command, History, Keys, Snapshot
 from bones.editor.timeline import Timeline
 from bones.pose import edit
-from bones.pose.fk import fk, parent_frames
+from bones.pose.fk import fk
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import ABSOLUTE_ANGLE, Skeleton
+from bones.skeleton.skeleton import Skeleton
 
 
 class Document:
@@ -172,24 +172,15 @@ class Document:
         return self.apply("rotate", pose=edit.set_angle(self.skeleton, self.pose,
                                                         self.selected, angle))
 
-    def aim_selected(self, point: tuple[float, float], snap: float = 0.0) -> bool:
-        """Turn the selected bone so it points at world `point` (angle rounded to a multiple
-        of `snap` radians when snap > 0)."""
-        b = self.selected
-        world = self.world()
-        head = world[b, :2, 2]
-        direction = np.asarray(point, dtype=np.float64) - head
-        if not np.any(direction):
-            return False
-        angle = math.atan2(direction[1], direction[0])
-        if not self.skeleton.flags[b] & ABSOLUTE_ANGLE and self.skeleton.parents[b] >= 0:
-            frame = parent_frames(self.skeleton, world, self.state.length)[b]
-            angle -= math.atan2(frame[1, 0], frame[0, 0])
-        current = float(self.state.rotation[b])
-        angle = current + math.remainder(angle - current, math.tau)
-        if snap > 0:
-            angle = round(angle / snap) * snap
-        return self.set_angle(angle)
+    def swept_angle(self, start: tuple[float, float], end: tuple[float, float]) -> float:
+        """The angle in radians (in (-pi, pi], counter-clockwise positive) that the line from
+        the selected bone's head sweeps going from world point `start` to `end`: how far a
+        mouse drag from `start` to `end` turns the bone."""
+        head = self.world()[self.selected, :2, 2]
+        a, b = np.asarray(start) - head, np.asarray(end) - head
+        if not np.any(a) or not np.any(b):
+            return 0.0
+        return math.remainder(math.atan2(b[1], b[0]) - math.atan2(a[1], a[0]), math.tau)
 
     def change_length(self, delta: float) -> bool:
         """Lengthen the selected bone by `delta` (never below 0)."""
