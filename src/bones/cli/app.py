@@ -8,6 +8,7 @@ from collections.abc import Sequence
 
 from bones.cli import convert as convert_command
 from bones.cli import demo, dump, info, pose
+from bones.cli import edit as edit_command
 from bones.cli import render as render_command
 from bones.cli import skin as skin_command
 from bones.errors import FormatError
@@ -17,6 +18,7 @@ COMMANDS = [info, dump, pose, demo]
 COMMANDS.append(convert_command)
 COMMANDS.append(render_command)
 COMMANDS.append(skin_command)
+COMMANDS.append(edit_command)
 
 
 class UsageError(Exception):
