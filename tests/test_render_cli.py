@@ -12,8 +12,9 @@ from PIL import Image
 import bones.cli.render as render_cli
 from bones.cli import main
 from bones.samples import animated_human
-from conftest import data_file
 from render_support import headless
+
+from conftest import data_file
 
 
 @pytest.fixture

@@ -10,8 +10,9 @@ from PIL import Image, ImageDraw
 import bones
 from bones.render import project
 from bones.render.scene import Scene, View
-from conftest import data_file
 from render_support import assert_golden, headless
+
+from conftest import data_file
 
 SIZE = (200, 200)
 TIME = 0.5

@@ -11,8 +11,9 @@ import bones
 from bones.render import Camera2D, project
 from bones.render.scene import Scene, View
 from bones.samples import animated_human
-from conftest import data_file
 from render_support import assert_golden, headless
+
+from conftest import data_file
 
 RED, GREEN = np.array([255, 0, 0]), np.array([0, 255, 0])
 

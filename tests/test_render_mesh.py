@@ -7,8 +7,9 @@ import numpy as np
 import bones
 from bones.render import Camera2D, OrbitCamera, project
 from bones.render.scene import Scene, View
-from conftest import data_file
 from render_support import headless
+
+from conftest import data_file
 
 
 def quad_skin(**kw) -> bones.Skin:

@@ -6,23 +6,11 @@ import argparse
 import sys
 from collections.abc import Sequence
 
-from bones.cli import convert as convert_command
-from bones.cli import demo, dump, info, pose
-from bones.cli import edit as edit_command
-from bones.cli import render as render_command
-from bones.cli import skin as skin_command
+from bones.cli import convert, demo, dump, edit, info, pose, render, skin
 from bones.errors import FormatError
 
-#: Modules that each add one sub-command with ``register(subparsers)``.
-COMMANDS = [info, dump, pose, demo]
-COMMANDS.append(convert_command)
-COMMANDS.append(render_command)
-COMMANDS.append(skin_command)
-COMMANDS.append(edit_command)
-
-
-class UsageError(Exception):
-    """A command-line argument that makes no sense; printed as one line, exit status 2."""
+#: Modules that each add one sub-command with ``register(subparsers)``, in --help order.
+COMMANDS = [info, dump, pose, skin, convert, render, edit, demo]
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -44,7 +32,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     args = parser.parse_args(argv)
     try:
         return int(args.run(args) or 0)
-    except (FormatError, UsageError, ValueError, KeyError, OSError) as e:
+    except (FormatError, ValueError, KeyError, OSError) as e:
         message = e.args[0] if isinstance(e, KeyError) and e.args else e
         if isinstance(e, OSError) and e.filename:
             message = f"{e.filename}: {e.strerror}"
