@@ -141,14 +141,16 @@ class Track:
             return self.values
         v = self.values.copy()
         if self.is_quaternion:
-            norms = np.linalg.norm(v, axis=1)
-            bad = np.flatnonzero(norms < 1e-12)
-            if bad.size:
-                raise ValueError(f"{where} key {int(bad[0])}: zero quaternion")
+            norms = np.sqrt(np.einsum("ij,ij->i", v, v))
+            if norms.min() < 1e-12:
+                raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
             hermite = np.append(self.codes == curves.HERMITE, False)
-            v = np.where(hermite[:, None], v, v / norms[:, None])
+            if hermite.any():
+                v = np.where(hermite[:, None], v, v / norms[:, None])
+            else:
+                v /= norms[:, None]
             if len(v) > 1:
-                dots = np.sum(v[1:] * v[:-1], axis=1)
+                dots = np.einsum("ij,ij->i", v[1:], v[:-1])
                 # Flip key k+1 when it points away from key k (sign as already fixed).
                 flips = np.where((dots < 0) & ~hermite[:-1], -1.0, 1.0)
                 v[1:] *= np.cumprod(flips)[:, None]
@@ -162,9 +164,8 @@ def _times(times: ArrayLike, where: str) -> NDArray[np.float64]:
     t = np.array(times, dtype=np.float64)
     if t.ndim != 1 or len(t) == 0:
         raise ValueError(f"{where}: times must have shape (K,) with K >= 1, got {t.shape}")
-    bad = np.flatnonzero(~np.isfinite(t) | (t < 0))
-    if bad.size:
-        k = int(bad[0])
+    if not (np.isfinite(t).all() and t.min() >= 0):
+        k = int(np.flatnonzero(~np.isfinite(t) | (t < 0))[0])
         raise ValueError(f"{where} key {k}: time {t[k]} must be a finite number of seconds >= 0")
     back = np.flatnonzero(np.diff(t) <= 0)
     if back.size:
@@ -183,8 +184,8 @@ def _values(values: ArrayLike, k: int, where: str) -> NDArray[np.float64]:
     if v.ndim != 2 or v.shape[0] != k:
         raise ValueError(f"{where}: values must have shape ({k}, C) for {k} key(s), got "
                          f"{v.shape}")
-    bad = np.argwhere(~np.isfinite(v))
-    if bad.size:
+    if not np.isfinite(v).all():
+        bad = np.argwhere(~np.isfinite(v))
         raise ValueError(f"{where} key {int(bad[0, 0])}: value {v[tuple(bad[0])]} is not "
                          "finite")
     v.setflags(write=False)
