@@ -7,18 +7,15 @@ same 6-bone 3D chain and the same position targets, tolerance 1e-4.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 import bones
-from _timing import best
 from bones.ik import Chain
 from bones.math import quaternion
+
+from common import best_time
 
 BONES, LENGTH, TOL = 6, 1.0, 1e-4
 
@@ -68,7 +65,8 @@ def main() -> None:
         for t in targets[:n]:
             chain.solve(rest, t, method, tolerance=TOL)
         single = n / (time.perf_counter() - t0)
-        sec = best(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL), repeat=15)
+        sec = best_time(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL),
+                        repeat=15)
         _, result = chain.solve(rest, targets, method, tolerance=TOL)
         rows.append((method, single, len(targets) / sec, float(np.mean(result.reached))))
     ik = _ikpy_chain()
