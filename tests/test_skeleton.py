@@ -86,6 +86,8 @@ def test_builder_round_trips_a_skeleton(human):
     ({"names": ["a"], "parents": [-1], "rest_length": [-1.0]}, "negative"),
     ({"names": ["a"], "parents": [-1], "flags": [4]}, "flags"),
     ({"names": ["a"], "parents": [-1], "min_angle": [1.0], "max_angle": [0.0]}, "min <= max"),
+    ({"names": ["a", "b"], "parents": [-1, 0], "min_angle": [0.0, np.nan]},
+     "bone 'b': angle limits"),
     ({"names": ["a"], "parents": [-1], "rest_translation": [[np.nan, 0]]}, "not finite"),
     ({"names": ["a"], "parents": [-1], "dim": 3, "rest_rotation": [[2.0, 0, 0, 0]]},
      "unit quaternion"),

@@ -160,9 +160,9 @@ class Skeleton:
         if np.any(self.flags > ABSOLUTE):
             i = int(np.flatnonzero(self.flags > ABSOLUTE)[0])
             raise ValueError(f"bone {self.names[i]!r}: flags {self.flags[i]} must be 0..3")
-        crossed = np.flatnonzero(self.min_angle > self.max_angle)
-        if crossed.size or np.any(np.isnan(self.min_angle)) or np.any(np.isnan(self.max_angle)):
-            i = int(crossed[0]) if crossed.size else 0
+        wrong = np.flatnonzero(~(self.min_angle <= self.max_angle))  # NaN compares False
+        if wrong.size:
+            i = int(wrong[0])
             raise ValueError(f"bone {self.names[i]!r}: angle limits need min <= max, got "
                              f"[{self.min_angle[i]}, {self.max_angle[i]}]")
         self._validate_joint_limits()
