@@ -72,6 +72,16 @@ def test_keys_on_a_real_skeleton_round_trip(tmp_path):
     assert got.track("LArm2", "angle").values[:, 0].tolist() == pytest.approx([0.1, 0.1])
 
 
+def test_a_looping_clips_last_key_is_written_with_its_own_value(tmp_path):
+    s = bones.load(data_file("gpwiki", "starSkel.txt")).skeleton
+    arm = s.names[1]
+    clip = Clip("spin", s, [Track(arm, "angle", [0.0, 0.5], [0.25, 1.5])], wrap="loop")
+    path = tmp_path / "spin.txt"
+    bones.save(bones.Asset(s, clips={"spin": clip}), path)
+    keys = tutorial.read_skeleton(path).keys[arm]
+    np.testing.assert_allclose(keys[:, :2], [[0.0, 0.25], [500.0, 1.5]])
+
+
 def test_writer_notes_what_the_triples_cannot_hold(tmp_path):
     s = bones.load(data_file("gpwiki", "starSkel.txt")).skeleton
     arm = s.names[1]

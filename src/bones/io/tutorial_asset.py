@@ -56,7 +56,8 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
     """A 2D clip as the tutorial's keyframe triples, with notes on what they cannot hold.
 
     Each bone with an angle or length track gets a row (time ms, angle, length) at every key
-    time of those tracks, the values sampled from the clip.
+    time of those tracks, the values sampled from the clip (clamped, whatever the clip's wrap
+    mode, so a looping clip's key at its end time keeps its own value).
     """
     if clip.dim != 2:
         raise ValueError(f"clip {clip.name!r} is {clip.dim}D; the tutorial's keyframes are 2D")
@@ -83,7 +84,7 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
         if len(np.unique(ms)) != len(ms):
             raise ValueError(f"clip {clip.name!r} bone {bone!r}: key times closer than 1 ms "
                              "cannot be written as the tutorial's integer milliseconds")
-        pose = clip.sample(seconds)
+        pose = clip.sample(seconds, wrap="clamp")
         j = clip.skeleton.index(bone)
         keys[bone] = np.column_stack([ms, pose.rotation[:, j], pose.length[:, j]])
     return keys, notes
