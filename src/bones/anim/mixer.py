@@ -326,23 +326,18 @@ class Mixer:
 
     def _advance_entry(self, index: int, entry: Entry, dt: float, fired: list[FiredEvent]
                        ) -> None:
-        if entry.previous is not None:
-            self._advance_quietly(entry.previous, dt)
-            entry.mix_elapsed.add(dt)
-            if entry.mix_elapsed.value >= entry.mix:
-                entry.previous = None
-        t0 = entry.time
-        entry.elapsed.add(dt)
-        entry.age.add(dt)
+        """Advance the playing entry by dt layer seconds, collecting the events it crosses."""
+        t0, fresh = entry.time, entry.fresh
+        self._advance_quietly(entry, dt)
         clip = entry.clip
         if clip is not None and clip.events:
             for when, ev in crossings(clip.events, clip.duration, entry.wrap, entry.reverse,
-                                      t0, entry.time, include_start=entry.fresh):
+                                      t0, entry.time, include_start=fresh):
                 fired.append(FiredEvent(index, clip.name, ev, when))
-        entry.fresh = False
 
     def _advance_quietly(self, entry: Entry, dt: float) -> None:
-        """Entries fading out keep playing (without firing events)."""
+        """Advance an entry and the entries it fades from, without firing events (entries
+        fading out keep playing)."""
         if entry.previous is not None:
             self._advance_quietly(entry.previous, dt)
             entry.mix_elapsed.add(dt)
