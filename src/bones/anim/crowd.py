@@ -48,22 +48,24 @@ class ClipBank:
             raise ValueError(f"clip index out of range 0..{len(self.clips) - 1}")
         return ids
 
+    def _local(self, clips: ArrayLike, times: ArrayLike, wrap: str, reverse: bool
+               ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Clip ids and clip-local seconds, broadcast together to one shape (...)."""
+        ids, t = np.broadcast_arrays(self.ids(clips), np.asarray(times, dtype=np.float64))
+        return ids, local_time(t, self.durations[ids], wrap, reverse)
+
     def sample_flat(self, clips: ArrayLike, times: ArrayLike, wrap: str = "loop",
                     reverse: bool = False) -> NDArray[np.float64]:
         """Flat pose rows (..., F) of clips (...) at play times (...) seconds (broadcast)."""
-        ids = self.ids(clips)
-        t = np.asarray(times, dtype=np.float64)
-        ids, t = np.broadcast_arrays(ids, t)
-        local = local_time(t, self.durations[ids], wrap, reverse)
-        flat = self.packed.sample_flat(ids.ravel(), local.ravel())
-        return flat.reshape(*t.shape, -1)
+        ids, local = self._local(clips, times, wrap, reverse)
+        return self.packed.sample_flat(ids.ravel(), local.ravel()).reshape(*local.shape, -1)
 
     def sample(self, clips: ArrayLike, times: ArrayLike, wrap: str = "loop",
                reverse: bool = False) -> Pose:
-        """Poses of batch shape (...) for clips (...) (indices or names) at times (...)."""
-        ids, t = np.broadcast_arrays(self.ids(clips), np.asarray(times, dtype=np.float64))
-        local = local_time(t, self.durations[ids], wrap, reverse)
-        return self.packed.sample_pose(ids.ravel(), local.ravel(), t.shape)
+        """Poses of batch shape (...) for clips (...) (indices or names) at times (...)
+        seconds (broadcast)."""
+        ids, local = self._local(clips, times, wrap, reverse)
+        return self.packed.sample_pose(ids.ravel(), local.ravel(), local.shape)
 
     def blend(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike,
               wrap: str = "loop", masks: ArrayLike | None = None) -> Pose:
