@@ -139,7 +139,7 @@ def blend(skeleton: Skeleton, a: Pose, b: Pose, weight: ArrayLike,
           mask: ArrayLike | None = None) -> Pose:
     """The pose a blended toward b by `weight` (batch shape (...) or a float), optionally
     times a per-bone `mask` (J,) (0 leaves a bone exactly as in a)."""
-    return unflatten(skeleton, blend_flat(skeleton, flatten(skeleton, a), flatten(skeleton, b),
+    return unflatten(skeleton, blend_flat(skeleton, flatten(a), flatten(b),
                                           _mask_columns(skeleton, weight, mask)))
 
 
@@ -148,6 +148,5 @@ def add(skeleton: Skeleton, base: Pose, layer: Pose, reference: Pose | None = No
     """base plus `weight` times the difference of `layer` from `reference` (default: the
     setup pose), optionally per-bone `mask` (J,); see :func:`add_flat`."""
     ref = skeleton.rest_pose() if reference is None else reference
-    return unflatten(skeleton, add_flat(skeleton, flatten(skeleton, base),
-                                        flatten(skeleton, layer), flatten(skeleton, ref),
+    return unflatten(skeleton, add_flat(skeleton, flatten(base), flatten(layer), flatten(ref),
                                         _mask_columns(skeleton, weight, mask)))

@@ -158,7 +158,7 @@ class Mixer:
         self.paused = False
         self.layers: dict[int, Layer] = {}
         self.listeners: list[Callable[[FiredEvent], None]] = []
-        self._rest = flatten(skeleton, skeleton.rest_pose())
+        self._rest = flatten(skeleton.rest_pose())
 
     # ----------------------------------------------------------------- set-up
     def _check(self, clip: Clip) -> Clip:
@@ -369,8 +369,7 @@ class Mixer:
             w = lay.weight if lay.mask is None else lay.weight * column_weights(
                 self.skeleton, lay.mask)
             if lay.additive:
-                ref = self._rest if lay.reference is None else flatten(self.skeleton,
-                                                                      lay.reference)
+                ref = self._rest if lay.reference is None else flatten(lay.reference)
                 result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
                                   ref, w)
             else:

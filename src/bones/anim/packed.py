@@ -30,13 +30,6 @@ def _rot_width(dim: int) -> int:
     return 4 if rotation_shape(dim) else 1
 
 
-def field_offsets(skeleton: Skeleton) -> dict[str, int]:
-    """First flat column of each pose field, plus the total width under ``"size"``."""
-    j, d, r = skeleton.n_bones, skeleton.dim, _rot_width(skeleton.dim)
-    return {"translation": 0, "rotation": j * d, "scale": j * (d + r),
-            "length": j * (2 * d + r), "size": j * (2 * d + r + 1)}
-
-
 FIELDS = ("translation", "rotation", "scale", "length")
 
 
@@ -44,6 +37,15 @@ def field_widths(skeleton: Skeleton) -> dict[str, int]:
     """Numbers per pose of each field: J D, J R, J D and J."""
     j, d = skeleton.n_bones, skeleton.dim
     return {"translation": j * d, "rotation": j * _rot_width(d), "scale": j * d, "length": j}
+
+
+def field_offsets(skeleton: Skeleton) -> dict[str, int]:
+    """First flat column of each pose field, plus the total width F under ``"size"``."""
+    offsets, column = {}, 0
+    for f, width in field_widths(skeleton).items():
+        offsets[f] = column
+        column += width
+    return {**offsets, "size": column}
 
 
 def track_column(skeleton: Skeleton, bone: int, track: Track) -> tuple[str, int]:
@@ -65,7 +67,7 @@ def _pose_of(translation: NDArray[np.float64], rotation: NDArray[np.float64],
     return pose
 
 
-def flatten(skeleton: Skeleton, pose: Pose) -> NDArray[np.float64]:
+def flatten(pose: Pose) -> NDArray[np.float64]:
     """A pose as flat rows (..., F) (see the module docstring)."""
     sh = pose.shape
     return np.concatenate([pose.translation.reshape(*sh, -1), pose.rotation.reshape(*sh, -1),
@@ -151,7 +153,7 @@ class PackedClips:
                           (0,), np.float64)
         self.tan_out = cat([_or_zeros(t.out_tangents, t.values.shape).ravel()
                             for _, t in tracks], (0,), np.float64)
-        self.rest = flatten(skeleton, skeleton.rest_pose())
+        self.rest = flatten(skeleton.rest_pose())
 
     def _run(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
              tbase: NDArray[np.int64], tstride: NDArray[np.int64], out: NDArray[np.float64],
@@ -204,9 +206,8 @@ class PackedClips:
         self._run(clip_ids, local_times, starts[self.field] + self.column, sizes[self.field],
                   buffer, parallel)
         j, d = s.n_bones, s.dim
-        rot = (j,) if d == 2 else (j, 4)
         return _pose_of(blocks["translation"].reshape(*shape, j, d),
-                        blocks["rotation"].reshape(*shape, *rot),
+                        blocks["rotation"].reshape(*shape, j, *rotation_shape(d)),
                         blocks["scale"].reshape(*shape, j, d),
                         blocks["length"].reshape(*shape, j))
 
