@@ -19,7 +19,7 @@ from bones.ik import _kernels
 from bones.math import quaternion
 from bones.math.rotation2d import wrap_angle
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import BoneKey, Skeleton
+from bones.skeleton.skeleton import LIMIT_HINGE, BoneKey, Skeleton
 
 #: Solver names and their kernel codes.
 METHODS: dict[str, int] = {"ccd": _kernels.CCD, "fabrik": _kernels.FABRIK,
@@ -29,10 +29,8 @@ METHODS: dict[str, int] = {"ccd": _kernels.CCD, "fabrik": _kernels.FABRIK,
 _PARALLEL_FROM = 256
 _THREADS = max(1, os.cpu_count() or 1)
 _POOL: ThreadPoolExecutor | None = None
-_IDENTITY = np.array([1.0, 0.0, 0.0, 0.0])
 _X_AXIS = np.array([1.0, 0.0, 0.0])
-_Y_AXIS = np.array([0.0, 1.0, 0.0])
-_DEFAULT_UP = (0.0, 1.0, 0.0)
+_Z_AXIS = np.array([0.0, 0.0, 1.0])
 
 
 @dataclass(frozen=True)
@@ -114,7 +112,7 @@ class Chain:
         stretch: bool = False,
         aim_axis: ArrayLike | None = None,
         up: ArrayLike | None = None,
-        up_axis: ArrayLike = _DEFAULT_UP,
+        up_axis: ArrayLike = (0.0, 1.0, 0.0),
     ) -> tuple[Pose, IKResult]:
         """Turn the chain so its effector reaches `target`; returns (new pose, result).
 
@@ -143,7 +141,7 @@ class Chain:
         target = self._points(target, "target")
         pole_arr = None if pole is None else self._points(pole, "pole")
         bend_arr = None if bend is None else self._finite(bend, "bend")
-        up_arr = None if up is None else self._points(up, "up")
+        up_arr = None if up is None else self._points(up, "up", 3)
         if dim == 2 and up is not None:
             raise ValueError("up applies to 3D aims; a 2D bone has no twist")
         if dim == 3 and bend is not None:
@@ -164,7 +162,7 @@ class Chain:
             pole_pts[:, 0] = np.sign(np.broadcast_to(bend_arr, batch).reshape(count))
         up_pts = np.zeros((count, 3)) if up_arr is None else _flat3(up_arr, batch, count)
         axis_vec = _X_AXIS if aim_axis is None else _unit3(aim_axis, dim, "aim_axis")
-        up_local = _Y_AXIS if up_axis is _DEFAULT_UP else _unit3(up_axis, 3, "up_axis")
+        up_local = _unit3(up_axis, 3, "up_axis")
         q = np.empty((count, len(self), 4))
         err = np.empty(count)
         its = np.empty(count, dtype=np.int64)
@@ -205,11 +203,11 @@ class Chain:
                              f"is not finite: {value!r}")
         return arr
 
-    def _points(self, value: ArrayLike, what: str) -> NDArray[np.float64]:
+    def _points(self, value: ArrayLike, what: str, dim: int | None = None
+                ) -> NDArray[np.float64]:
+        """Finite points (..., dim), dim being the skeleton's unless given."""
         arr = self._finite(value, what)
-        dim = self.skeleton.dim
-        if what == "up":
-            dim = 3
+        dim = self.skeleton.dim if dim is None else dim
         if arr.ndim < 1 or arr.shape[-1] != dim:
             raise ValueError(f"{what} for the chain {self.names[0]!r} -> {self.names[-1]!r} "
                              f"must have shape (..., {dim}), got {arr.shape}")
@@ -228,7 +226,8 @@ class Chain:
         trans[..., :2] = pose.translation.reshape(count, j, 2)
         scale = np.ones((count, j, 3))
         scale[..., :2] = pose.scale.reshape(count, j, 2)
-        return _angle_quat(pose.rotation.reshape(count, j)), trans, scale, length
+        return (quaternion.from_axis_angle(_Z_AXIS, pose.rotation.reshape(count, j)), trans,
+                scale, length)
 
     def _write_back(self, pose: Pose, batch: tuple[int, ...], q: NDArray,
                     factor: NDArray | None) -> Pose:
@@ -291,14 +290,6 @@ def _unit3(v: ArrayLike, dim: int, what: str) -> NDArray[np.float64]:
     return out
 
 
-def _angle_quat(angle: NDArray) -> NDArray[np.float64]:
-    """Turns about +z by angles (...) as quaternions (..., 4)."""
-    out = np.zeros((*np.shape(angle), 4))
-    out[..., 0] = np.cos(0.5 * angle)
-    out[..., 3] = np.sin(0.5 * angle)
-    return out
-
-
 def _angle_in_limits(solved: NDArray, previous: NDArray, lo: NDArray, hi: NDArray
                      ) -> NDArray[np.float64]:
     """2D angles equal to `solved` modulo a full turn: the turn nearest `previous`, moved by
@@ -317,11 +308,11 @@ def _limit_arrays(skeleton: Skeleton, ids: NDArray[np.int64]) -> tuple[NDArray, 
     rest (n, 4). 2D bones are hinges about +z on their absolute local angle."""
     n = len(ids)
     if skeleton.dim == 2:
-        kind = np.full(n, 1, dtype=np.int64)
-        axis = np.tile([0.0, 0.0, 1.0], (n, 1))
+        kind = np.full(n, LIMIT_HINGE, dtype=np.int64)
+        axis = np.tile(_Z_AXIS, (n, 1))
         lo, hi = skeleton.min_angle[ids].copy(), skeleton.max_angle[ids].copy()
         swing = np.full(n, np.pi)
-        rest = np.tile(_IDENTITY, (n, 1))
+        rest = quaternion.identity((n,))
     else:
         kind = skeleton.limit_kind[ids].astype(np.int64)
         axis = skeleton.limit_axis[ids].copy()
