@@ -157,6 +157,21 @@ def test_quaternion_hermite_is_normalised_componentwise_cubic():
                                    atol=1e-12)
 
 
+def test_a_hermite_segment_after_a_sign_flipped_key_keeps_its_curve():
+    # Keys 1 and 2 come with the opposite sign; the linear segment 0 -> 1 flips key 1 (and,
+    # through the hermite segment, key 2): the hermite curve must still be the one its
+    # tangents describe, as a rotation (q and -q alike).
+    s = line_skeleton(3)
+    q0, q1, q2 = (quat.from_axis_angle([0, 0, 1], a) for a in (0.0, 0.4, 0.8))
+    m = np.array([[0, 0, 0, 0], [0.3, 0.1, 0, -0.2], [0.1, 0, 0.2, -0.4]])
+    clip = Clip("c", s, [Track("hand", "rotation", [0, 1, 2], [q0, -q1, -q2],
+                               ["linear", "hermite"], in_tangents=m, out_tangents=m)])
+    for u in (0.25, 0.7):
+        raw = hermite(-q1, m[1], -q2, m[2], 1.0, u)
+        got = clip.sample(1.0 + u).rotation[2]
+        assert abs(np.dot(got, raw / np.linalg.norm(raw))) == pytest.approx(1.0, abs=1e-12)
+
+
 def test_vector_tracks_in_3d():
     s = line_skeleton(3)
     clip = Clip("c", s, [Track("root", "translation", [0, 1], [[0, 0, 0], [1, 2, 3]]),

@@ -58,8 +58,9 @@ class Track:
         False (the default, as the tutorial does) interpolates the literal values.
     rotation: ``slerp`` (constant angular speed, default) or ``nlerp`` for a ``rotation``
         track. Quaternion keys always take the short way: each key is sign-aligned with the
-        one before (q and -q are one rotation) before interpolation, except on ``hermite``
-        segments, whose tangents refer to the keys as given; hermite results are normalised.
+        one before (q and -q are one rotation) before interpolation, except across
+        ``hermite`` segments, whose tangents refer to the keys as given (a key flipped with
+        the ones before it flips its tangents too); hermite results are normalised.
 
     Before its first key a track holds the first value, after its last key the last value.
     Bad input raises ValueError naming the bone, the channel and the key.
@@ -258,6 +259,11 @@ def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLi
     else:
         t_in = _tangent_array(in_tangents, shape, "in_tangents", where)
         t_out = _tangent_array(out_tangents, shape, "out_tangents", where)
+        if track.is_quaternion:  # a key sign-flipped for the short way takes its tangents along
+            sign = np.where(np.einsum("ij,ij->i", track.eval_values, track.values) < 0, -1.0,
+                            1.0)[:, None]
+            t_in *= sign
+            t_out *= sign
     if smooth.size:
         m = _catmull_rom(track.times, track.eval_values)
         t_out[smooth] = m[smooth]
