@@ -7,18 +7,15 @@ same 6-bone 3D chain and the same position targets, tolerance 1e-4.
 from __future__ import annotations
 
 import argparse
-import sys
 import time
-from pathlib import Path
 
 import numpy as np
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-
 import bones
-from _timing import best
 from bones.ik import Chain
 from bones.math import quaternion
+
+from common import best_time as best
 
 BONES, LENGTH, TOL = 6, 1.0, 1e-4
 
