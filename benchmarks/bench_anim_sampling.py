@@ -62,7 +62,7 @@ def scipy_peer_2d(fns, t):
     return [f(t) for f in fns]
 
 
-def scipy_peer_3d(clip: Clip, slerps, fns, t):
+def scipy_peer_3d(slerps, fns, t):
     return [s(t) for s in slerps] + [f(t) for f in fns]
 
 
@@ -120,7 +120,7 @@ def main() -> None:
               for tr in clip.tracks if tr.channel == "rotation"]
     fns = [interp1d(tr.times, tr.values, axis=0, assume_sorted=True)
            for tr in clip.tracks if tr.channel != "rotation"]
-    report("SciPy Slerp + interp1d per track", lambda: scipy_peer_3d(clip, slerps, fns, t), base)
+    report("SciPy Slerp + interp1d per track", lambda: scipy_peer_3d(slerps, fns, t), base)
     print("reference: ozz-animation SamplingJob ~20 ns/joint single-threaded (native, not run "
           "here); aim < 50 ns")
 
