@@ -80,8 +80,9 @@ def add_flat(skeleton: Skeleton, base: Flat, layer: Flat, reference: Flat, w: Ar
     """An additive layer: base plus w times (layer - reference).
 
     Translation, scale, length and 2D angles add their differences (angles literally, so an
-    additive spin of 2 pi stays one); 3D rotations compose base ⊗ slerp(1, reference⁻¹ ⊗ layer,
-    w) (the delta in the bone's local frame, nlerp-weighted).
+    additive spin of 2 pi stays one); 3D rotations compose base ⊗ nlerp(1, reference⁻¹ ⊗ layer,
+    w) (the delta in the bone's local frame, on its short arc). base, layer, reference
+    (..., F) flat rows, w broadcast to (..., F).
     """
     off = field_offsets(skeleton)
     w = np.broadcast_to(np.asarray(w, dtype=np.float64),

@@ -166,6 +166,7 @@ class Clip:
 
     @property
     def dim(self) -> int:
+        """The skeleton's dimension, 2 or 3."""
         return self.skeleton.dim
 
     def __repr__(self) -> str:
@@ -173,7 +174,8 @@ class Clip:
                 f"keys={self.key_count})")
 
     def track(self, bone: str | int, channel: str) -> Track | None:
-        """The track of a bone's channel, or None."""
+        """The track of a bone's (name or id) channel, or None where it has none (KeyError
+        for a bone the skeleton does not have)."""
         b = self.skeleton.index(bone)
         return next((t for i, t in zip(self.bone_ids, self.tracks, strict=True)
                      if i == b and t.channel == channel), None)

@@ -62,6 +62,7 @@ class Clock:
 
     @property
     def value(self) -> float:
+        """The sum so far, seconds."""
         return self._sum + self._comp
 
 
@@ -94,11 +95,12 @@ class Entry:
 
     @property
     def speed(self) -> float:
+        """Play seconds per layer second (negative plays backwards); setting it changes the
+        speed from now on, without a jump in the play time."""
         return self._speed
 
     @speed.setter
     def speed(self, value: float) -> None:
-        """Change the playback speed from now on (the play time does not jump)."""
         self.start, self.elapsed, self._speed = self.time, Clock(), float(value)
 
     @property

@@ -116,6 +116,7 @@ class Track:
 
     @property
     def is_quaternion(self) -> bool:
+        """Whether the values are unit quaternions (w, x, y, z): a ``rotation`` track."""
         return self.channel == "rotation"
 
     @property

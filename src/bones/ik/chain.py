@@ -56,6 +56,7 @@ class IKResult:
 
     @property
     def all_reached(self) -> bool:
+        """Whether every chain of the batch reached its target."""
         return bool(np.all(self.reached))
 
 

@@ -55,6 +55,7 @@ class IKConstraint:
     name: str = ""
 
     def label(self) -> str:
+        """The name errors give: `name`, else ``IK root -> tip``."""
         return self.name or f"IK {self.root!r} -> {self.tip!r}"
 
 
