@@ -82,7 +82,6 @@ def test_builder_bad_limit_names_bone_at_build():
 
 
 def test_limits_survive_the_native_format(tmp_path):
-    pytest.importorskip("bones.io.native", reason="the native format is not on this branch")
     s = _leg3d()
     path = tmp_path / "leg.json"
     bones.save(bones.Asset(s), path)

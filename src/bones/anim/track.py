@@ -226,22 +226,20 @@ def _bezier(bezier: ArrayLike | None, codes: NDArray[np.int8], where: str
             raise ValueError(f"{where} key {int(np.flatnonzero(used)[0])}: a bezier segment "
                              "needs control points (cx1, cy1, cx2, cy2)")
         return None
-    else:
-        b = np.array(bezier, dtype=np.float64)
-        if b.shape == (4,):
-            b = np.tile(b, (segments, 1))
-        if b.shape != (segments, 4):
-            raise ValueError(f"{where}: bezier must have shape ({segments}, 4) or (4,), got "
-                             f"{b.shape}")
-        bad = np.flatnonzero(used & (~np.all(np.isfinite(b), axis=1)
-                                     | (b[:, 0] < 0) | (b[:, 0] > 1)
-                                     | (b[:, 2] < 0) | (b[:, 2] > 1)))
-        if bad.size:
-            raise ValueError(f"{where} key {int(bad[0])}: bezier control points "
-                             f"{b[bad[0]].tolist()} need finite values with cx1, cx2 in [0, 1]")
-        out = b
-    out.setflags(write=False)
-    return out
+    b = np.array(bezier, dtype=np.float64)
+    if b.shape == (4,):
+        b = np.tile(b, (segments, 1))
+    if b.shape != (segments, 4):
+        raise ValueError(f"{where}: bezier must have shape ({segments}, 4) or (4,), got "
+                         f"{b.shape}")
+    bad = np.flatnonzero(used & (~np.all(np.isfinite(b), axis=1)
+                                 | (b[:, 0] < 0) | (b[:, 0] > 1)
+                                 | (b[:, 2] < 0) | (b[:, 2] > 1)))
+    if bad.size:
+        raise ValueError(f"{where} key {int(bad[0])}: bezier control points "
+                         f"{b[bad[0]].tolist()} need finite values with cx1, cx2 in [0, 1]")
+    b.setflags(write=False)
+    return b
 
 
 def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLike | None,
