@@ -92,8 +92,11 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
 
 def read_frames_asset(path: Path, strict: bool = False, fps: float = FRAME_RATE) -> Asset:
     """A ``[FRAME]`` dump as an Asset: the first frame's skeleton and the frames as the clip
-    :data:`CLIP_NAME` at `fps` frames per second."""
-    frames = tutorial.read_frames(path, strict)
+    :data:`CLIP_NAME` at `fps` frames per second (strict: warnings are FormatErrors)."""
+    return _frames_asset(tutorial.read_frames(path, strict), path, fps)
+
+
+def _frames_asset(frames: list[tutorial.TutorialSkeleton], path: Path, fps: float) -> Asset:
     skeleton = frames[0].skeleton
     poses = Pose.stack([f.skeleton.rest_pose() for f in frames])
     clip = clip_from_poses(CLIP_NAME, skeleton, poses, fps=fps)
@@ -107,7 +110,7 @@ def read(path: Path, strict: bool) -> Asset:
     at :data:`FRAME_RATE` fps)."""
     text = tutorial.read_text(path)
     if text.lstrip().startswith(tutorial.FRAME_HEADER):
-        return read_frames_asset(path, strict)
+        return _frames_asset(tutorial.parse_frames(text, path, strict), path, FRAME_RATE)
     doc = tutorial.parse_skeleton(text, path, strict)
     clips = {CLIP_NAME: clip_from_keys(doc.skeleton, doc.keys)} if doc.keys else {}
     return Asset(doc.skeleton, clips=clips, warnings=doc.warnings, source=str(path),
@@ -115,7 +118,7 @@ def read(path: Path, strict: bool) -> Asset:
 
 
 def asset_keys(asset: Asset) -> tuple[dict[str, np.ndarray], list[str]]:
-    """The keyframe triples to write for an asset: its clip :data:`CLIP_NAME`, or its only
+    """The keyframe triples to write for an asset: its clip :data:`CLIP_NAME`, else its first
     clip, with notes on any clip or track left out."""
     if not asset.clips:
         return {}, []
