@@ -326,6 +326,10 @@ def test_mixer_bad_input(skel):
         m.set_layer(0, mask=np.ones(3))
     with pytest.raises(ValueError, match="seek"):
         m.seek(4, 1.0)
+    with pytest.raises(ValueError, match=r"layer 1: the reference.*batch \(3,\)"):
+        m.set_layer(1, reference=skel.rest_pose().broadcast_to((3,)))
     other = bones.Skeleton(["x"], [-1])
+    with pytest.raises(ValueError, match=r"layer 1: the reference.*1 bones in 2D"):
+        m.set_layer(1, reference=other.rest_pose())
     with pytest.raises(ValueError, match="another skeleton"):
         Mixer(other, [clip])

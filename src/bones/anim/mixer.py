@@ -187,7 +187,8 @@ class Mixer:
                   mask: ArrayLike | None = None, additive: bool | None = None,
                   reference: Pose | None = None, time_scale: float | None = None) -> Layer:
         """Configure a layer: weight 0..1, per-bone mask (J,) weights 0..1 (see
-        :func:`bones.anim.bone_mask`), additive, its reference pose, its time scale."""
+        :func:`bones.anim.bone_mask`), additive, its reference pose (one unbatched pose of
+        the skeleton), its time scale."""
         lay = self.layer(index)
         if weight is not None:
             if not 0.0 <= weight <= 1.0:
@@ -199,6 +200,12 @@ class Mixer:
         if additive is not None:
             lay.additive = bool(additive)
         if reference is not None:
+            if (reference.shape != () or reference.dim != self.skeleton.dim
+                    or reference.n_bones != self.skeleton.n_bones):
+                raise ValueError(f"layer {index}: the reference must be one pose (unbatched) "
+                                 f"of {self.skeleton.n_bones} bones in {self.skeleton.dim}D, "
+                                 f"got batch {reference.shape}, {reference.n_bones} bones in "
+                                 f"{reference.dim}D")
             lay.reference = reference
         if time_scale is not None:
             lay.time_scale = _finite(time_scale, f"layer {index}: time_scale")
