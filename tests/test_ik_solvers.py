@@ -90,6 +90,20 @@ def test_two_bone_softness_and_stretch():
     assert np.allclose(stretched.length, [1.25, 1.25])
 
 
+def test_two_bone_stretch_reaches_with_a_rigid_bone_after_the_pair():
+    b = bones.SkeletonBuilder(2)
+    b.add_bone("Thigh", length=1.0)
+    b.add_bone("Shin", "Thigh", length=1.0)
+    b.add_bone("Foot", "Shin", length=0.5, rotation=1.0)
+    sk = b.build()
+    target = np.array([3.0, 0.5])
+    pose, res = solve(sk, sk.rest_pose(), "Thigh", "Foot", target, "two_bone", stretch=True)
+    assert res.reached and res.stretch > 1.0
+    assert np.allclose(_tip(sk, pose), target, atol=1e-9)
+    assert np.allclose(pose.length, [res.stretch, res.stretch, 0.5])   # the foot keeps its own
+    assert pose.rotation[2] == 1.0
+
+
 def test_two_bone_with_rigid_zero_length_tip():
     """A glTF-like leg: thigh, shin and a zero-length foot joint offset from the shin."""
     b = bones.SkeletonBuilder(3)

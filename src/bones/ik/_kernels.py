@@ -481,9 +481,11 @@ def _setup(i, quat, trans, scale, length, path, flags, n, dim, q, seg, P):
 
 @njit(cache=True)
 def _stretch(q, seg, P, target, softness):
-    """Lengthen the first two segments so the target is within (soft) reach; the factor."""
+    """Lengthen the first two segments by one factor so the target is within (soft) reach,
+    bones after them rigid; the factor."""
     a = qv.norm(_v(seg, 0))
-    b = qv.norm(_lower_segment(q, seg))
+    lower = _lower_segment(q, seg)
+    b = qv.norm(lower)
     full = a + b
     dist = qv.norm(qv.sub(target, _v(P, 0)))
     reach = min(dist, full)
@@ -494,7 +496,20 @@ def _stretch(q, seg, P, target, softness):
             reach = min(hard + soft * (1.0 - math.exp(-(dist - hard) / soft)), full)
     if dist <= reach or reach <= 0.0:
         return 1.0
+    # The reach a f + |f seg1 + rest| must grow to full dist / reach (rest: the rigid bones
+    # after the pair, which do not stretch): Newton steps from the factor of a bare pair.
+    goal = full * dist / reach
+    s1 = _v(seg, 1)
+    rest = qv.sub(lower, s1)
     f = dist / reach
+    for _ in range(30):
+        v = qv.add(qv.scaled(s1, f), rest)
+        nv = qv.norm(v)
+        g = a * f + nv - goal
+        slope = a + qv.dot(v, s1) / max(nv, 1e-300)
+        if abs(g) <= 1e-14 * goal or slope <= 0.0:
+            break
+        f -= g / slope
     for k in range(2):
         for d in range(3):
             seg[k, d] *= f
