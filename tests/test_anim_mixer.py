@@ -311,6 +311,13 @@ def test_events_backwards_pingpong_and_listeners(skel):
     assert entry.time == pytest.approx(0.1)
 
 
+def test_the_flat_pose_of_an_idle_mixer_is_a_copy_of_the_setup_pose(skel):
+    m = Mixer(skel)
+    flat = m.pose_flat()
+    flat[:] = 7.0
+    assert m.pose().allclose(skel.rest_pose(), atol=0)
+
+
 def test_mixer_bad_input(skel):
     clip = cycle(skel, "w", 1.0, 0.5)
     m = Mixer(skel, [clip])

@@ -370,7 +370,8 @@ class Mixer:
         return blend_flat(self.skeleton, self._entry_flat(entry.previous, below), cur, alpha)
 
     def pose_flat(self) -> NDArray[np.float64]:
-        """The mixed pose as a flat row (F,) (see :mod:`bones.anim.packed`)."""
+        """The mixed pose as a flat row (F,) (see :mod:`bones.anim.packed`), the caller's to
+        keep or change."""
         result = self._rest
         for lay in self.layers.values():
             if lay.current is None or lay.weight == 0.0:
@@ -384,7 +385,7 @@ class Mixer:
             else:
                 result = blend_flat(self.skeleton, result,
                                     self._entry_flat(lay.current, result), w)
-        return result
+        return result.copy() if result is self._rest else result
 
     def pose(self) -> Pose:
         """The mixed pose now (unbatched)."""
