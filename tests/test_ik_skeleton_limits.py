@@ -52,6 +52,10 @@ def test_helpers_set_one_bone():
         with_hinge(s, "Nope", (1, 0, 0), 0, 1)
     with pytest.raises(ValueError, match="2D"):
         with_angle_limits(s, "Hip", 0, 1)
+    with pytest.raises(ValueError, match=r"'Knee': a limit axis is a 3-vector.*\(2,\)"):
+        with_hinge(s, "Knee", (0, 1), 0, 1)
+    with pytest.raises(ValueError, match=r"'Hip': a limit axis is a 3-vector"):
+        with_ball_socket(s, "Hip", 0.3, 0, 1, axis=[[1, 0, 0]])
 
 
 @pytest.mark.parametrize("kwargs, message", [

@@ -19,6 +19,15 @@ def _set(skeleton: Skeleton, b: int, **values: object) -> Skeleton:
     return skeleton.replace(**changes)
 
 
+def _axis(skeleton: Skeleton, b: int, axis: ArrayLike) -> np.ndarray:
+    """A limit axis as a 3-vector (the skeleton normalises it and refuses a zero one)."""
+    arr = np.asarray(axis, dtype=np.float64)
+    if arr.shape != (3,):
+        raise ValueError(f"bone {skeleton.names[b]!r}: a limit axis is a 3-vector, got shape "
+                         f"{arr.shape}")
+    return arr
+
+
 def with_angle_limits(skeleton: Skeleton, bone: BoneKey, lo: float, hi: float) -> Skeleton:
     """A copy whose 2D bone `bone` turns only within [lo, hi] (its local angle, radians)."""
     b = bone_id(skeleton, bone)
@@ -32,7 +41,7 @@ def with_hinge(skeleton: Skeleton, bone: BoneKey, axis: ArrayLike, lo: float, hi
     """A copy where 3D bone `bone` is a hinge: it turns from its rest rotation only about
     `axis` (in its rest frame), by an angle in [lo, hi] (a knee)."""
     b = bone_id(skeleton, bone)
-    return _set(skeleton, b, limit_kind=LIMIT_HINGE, limit_axis=np.asarray(axis, float),
+    return _set(skeleton, b, limit_kind=LIMIT_HINGE, limit_axis=_axis(skeleton, b, axis),
                 limit_min=lo, limit_max=hi, limit_swing=np.pi)
 
 
@@ -42,5 +51,5 @@ def with_ball_socket(skeleton: Skeleton, bone: BoneKey, swing: float, twist_lo: 
     +x by default) swings at most `swing` radians away from rest and the bone twists about it
     by an angle in [twist_lo, twist_hi] (a shoulder)."""
     b = bone_id(skeleton, bone)
-    return _set(skeleton, b, limit_kind=LIMIT_BALL, limit_axis=np.asarray(axis, float),
+    return _set(skeleton, b, limit_kind=LIMIT_BALL, limit_axis=_axis(skeleton, b, axis),
                 limit_min=twist_lo, limit_max=twist_hi, limit_swing=swing)
