@@ -16,7 +16,7 @@ import bones
 from _timing import cpu
 from bones.anim import Clip, ClipBank, Mixer, Track
 from bones.anim.blend import blend_flat, blend_many_flat
-from bones.anim.packed import unflatten
+from bones.anim.packed import field_offsets, unflatten
 from bones.math import quaternion
 from bones.samples import human_skeleton
 
@@ -51,8 +51,8 @@ def cycles_3d(skel: bones.Skeleton, rng, rotation: str = "nlerp") -> list[Clip]:
         times = np.linspace(0, period, 31)
         tracks = []
         for b in skel.names:
-            q = quaternion.normalize(quaternion.from_axis_angle(
-                rng.normal(size=3), 0.3 * np.sin(2 * np.pi * times / period)))
+            q = quaternion.from_axis_angle(rng.normal(size=3),
+                                           0.3 * np.sin(2 * np.pi * times / period))
             tracks += [Track(b, "rotation", times, q, rotation=rotation),
                        Track(b, "translation", times, 0.1 + 0.01 * rng.normal(size=(31, 3)))]
         clips.append(Clip(name, skel, tracks, wrap="loop"))
@@ -75,7 +75,8 @@ def numpy_frame(bank: ClipBank, times: np.ndarray, alpha: np.ndarray) -> np.ndar
             for c in range(tr.width):
                 rows[k, :, tgt + c] = np.interp(local, tr.times, tr.eval_values[:, c])
     if s.dim == 3:
-        r0, r1 = 3 * s.n_bones, 7 * s.n_bones
+        off = field_offsets(s)
+        r0, r1 = off["rotation"], off["scale"]
         for k in range(2):
             q = rows[k, :, r0:r1].reshape(len(alpha), -1, 4)
             rows[k, :, r0:r1] = (q / np.linalg.norm(q, axis=-1, keepdims=True)).reshape(
@@ -128,9 +129,10 @@ def run(label: str, clips: list[Clip], rng) -> None:
 
 def main() -> None:
     rng = np.random.default_rng(11)
+    threads = int(os.environ.get("BONES_BENCH_THREADS", "1"))
+    numba.set_num_threads(threads)
     print("wall: best of 7 runs; cpu: process time per call; a loaded 2-core machine; "
-          "Numba threads: 1 (set BONES_BENCH_THREADS to change)")
-    numba.set_num_threads(int(os.environ.get("BONES_BENCH_THREADS", "1")))
+          f"Numba threads: {threads} (set BONES_BENCH_THREADS to change)")
     skel = human_skeleton()
     run("2D human", cycles_2d(skel), rng)
     skel3 = chain_3d()
