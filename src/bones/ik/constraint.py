@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.blend import blend
+from bones.anim.clip import Clip
 from bones.ik.chain import Chain, IKResult, bone_id
 from bones.pose.fk import fk, heads
 from bones.pose.pose import Pose
@@ -121,7 +122,8 @@ def apply_constraints(skeleton: Skeleton, pose: Pose, constraints: Sequence[IKCo
     return pose, results
 
 
-def sample_with_ik(clip: Any, t: ArrayLike, constraints: Sequence[IKConstraint],
+def sample_with_ik(clip: Clip, t: ArrayLike, constraints: Sequence[IKConstraint],
                    **sample_options: Any) -> tuple[Pose, list[IKResult]]:
-    """``clip.sample(t)`` followed by :func:`apply_constraints` on the clip's skeleton."""
+    """``clip.sample(t, **sample_options)`` (t seconds, a float or an array (...)) followed by
+    :func:`apply_constraints` on the clip's skeleton."""
     return apply_constraints(clip.skeleton, clip.sample(t, **sample_options), constraints)
