@@ -66,6 +66,9 @@ def test_three_way_blend_is_the_normalised_weighted_mean_for_linear_channels(ban
         bank.sample(np.array(["fly"]), [0.0])
     with pytest.raises(ValueError, match="out of range"):
         bank.sample([5], [0.0])
+    with pytest.raises(ValueError, match="indices or names"):
+        bank.sample([0.5], [0.0])
+    assert bank.sample(np.array([1.0]), [0.25]).allclose(bank.sample([1], [0.25]), atol=0)
 
 
 def test_crowd_masks_take_each_bone_from_its_clip(bank, skel):

@@ -43,6 +43,9 @@ class ClipBank:
                 raise ValueError(f"no clip named {unknown[0]!r} in the bank; clips: "
                                  + ", ".join(self.names))
             return np.vectorize(lookup.__getitem__, otypes=[np.int64])(arr)
+        if arr.dtype.kind not in "iu" and not (arr.dtype.kind == "f"
+                                                and np.all(arr == np.round(arr))):
+            raise ValueError(f"clips must be clip indices or names, got {arr.dtype} values")
         ids = arr.astype(np.int64)
         if ids.size and (ids.min() < 0 or ids.max() >= len(self.clips)):
             raise ValueError(f"clip index out of range 0..{len(self.clips) - 1}")
