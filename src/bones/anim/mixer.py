@@ -196,7 +196,7 @@ class Mixer:
             lay.weight = float(weight)
         if mask is not None:
             column_weights(self.skeleton, mask)
-            lay.mask = np.asarray(mask, dtype=np.float64)
+            lay.mask = np.array(mask, dtype=np.float64)
         if additive is not None:
             lay.additive = bool(additive)
         if reference is not None:
