@@ -1,7 +1,7 @@
 """IK solves per second: bones (FABRIK, CCD; one at a time and batched) against ikpy on the
 same 6-bone 3D chain and the same position targets, tolerance 1e-4.
 
-    PYTHONPATH=src python benchmarks/bench_ik.py [--targets 10000] [--ikpy 200]
+    PYTHONPATH=src python benchmarks/bench_ik.py [--targets 10000] [--single 2000] [--ikpy 100]
 """
 
 from __future__ import annotations
