@@ -166,6 +166,8 @@ def test_events_must_be_in_time_order_within_the_clip(skel):
     with pytest.raises(ValueError, match=r"event 0 \('late'\).*\[0, 2.0\]"):
         ramp(skel, events=[Event(3.0, "late")])
     assert ramp(skel, events=[(0.5, "a", 7)]).events == (Event(0.5, "a", 7),)
+    with pytest.raises(ValueError, match=r"event 1: an Event or a \(time, name"):
+        ramp(skel, events=[(0.5, "a"), (1.0,)])
 
 
 def test_track_arrays_are_read_only_and_nothing_is_reordered(skel):

@@ -141,8 +141,12 @@ class Clip:
     def _events(self, events: Iterable[Event | Sequence]) -> tuple[Event, ...]:
         out: list[Event] = []
         for k, e in enumerate(events):
-            ev = e if isinstance(e, Event) else Event(*e)
-            ev = Event(float(ev.time), str(ev.name), ev.value)
+            if not isinstance(e, Event):
+                if isinstance(e, str) or not isinstance(e, Sequence) or not 2 <= len(e) <= 3:
+                    raise ValueError(f"clip {self.name!r} event {k}: an Event or a (time, "
+                                     f"name[, value]) tuple, got {e!r}")
+                e = Event(*e)
+            ev = Event(float(e.time), str(e.name), e.value)
             if not 0.0 <= ev.time <= self.duration:
                 raise ValueError(f"clip {self.name!r} event {k} ({ev.name!r}): time {ev.time} s "
                                  f"must lie in [0, {self.duration}]")
