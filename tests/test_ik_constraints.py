@@ -80,6 +80,7 @@ def test_constraints_apply_in_order():
     ({"target_bone": "Shin"}, "hangs from the chain"),
     ({"target": (1, 1), "mix": 1.5}, "mix"),
     ({"target": (1, 1), "mix_from": ("LegIK", "angle")}, "channel"),
+    ({"target": (1, 1), "mix_from": "LegIK"}, r"mix_from must be a \(bone, channel\) pair"),
     ({"target": (np.nan, 1)}, "not finite"),
 ])
 def test_bad_constraints(kwargs, message):

@@ -74,6 +74,9 @@ def _check(skeleton: Skeleton, c: IKConstraint, chain: Chain) -> None:
     if not (np.isfinite(c.mix) and 0.0 <= c.mix <= 1.0):
         raise ValueError(f"{where}: mix must be within [0, 1], got {c.mix}")
     if c.mix_from is not None:
+        if isinstance(c.mix_from, str) or len(c.mix_from) != 2:
+            raise ValueError(f"{where}: mix_from must be a (bone, channel) pair, got "
+                             f"{c.mix_from!r}")
         bone_id(skeleton, c.mix_from[0], f"{where}: mix_from bone")
         if c.mix_from[1] not in MIX_CHANNELS:
             raise ValueError(f"{where}: mix_from channel {c.mix_from[1]!r} is not one of "
