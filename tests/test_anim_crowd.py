@@ -88,6 +88,7 @@ def test_blend_and_mask_at_pose_level(skel):
     a = skel.rest_pose()
     b = a.replace(rotation=a.rotation + 0.5, translation=a.translation + 1.0)
     mask = bone_mask(skel, ["LShoulder"])
+    assert np.array_equal(bone_mask(skel, "LShoulder"), mask)
     p = blend(skel, a, b, 0.5, mask=mask)
     inside = list(skel.subtree("LShoulder"))
     out = [i for i in range(skel.n_bones) if i not in inside]

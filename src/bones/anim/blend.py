@@ -26,12 +26,13 @@ from bones.skeleton.skeleton import BoneKey, Skeleton
 Flat = NDArray[np.float64]
 
 
-def bone_mask(skeleton: Skeleton, bones: Sequence[BoneKey], *, subtree: bool = True,
+def bone_mask(skeleton: Skeleton, bones: BoneKey | Sequence[BoneKey], *, subtree: bool = True,
               weight: float = 1.0) -> NDArray[np.float64]:
-    """A per-bone mask (J,): `weight` on the named bones (and everything below them when
-    `subtree`), 0 elsewhere. E.g. ``bone_mask(s, ["LShoulder", "RShoulder"])`` for the arms."""
+    """A per-bone mask (J,): `weight` on the named bones (one name or id, or several; and
+    everything below them when `subtree`), 0 elsewhere. E.g. ``bone_mask(s, ["LShoulder",
+    "RShoulder"])`` for the arms."""
     mask = np.zeros(skeleton.n_bones)
-    for b in bones:
+    for b in [bones] if isinstance(bones, str | int | np.integer) else bones:
         ids = skeleton.subtree(b) if subtree else (skeleton.index(b),)
         mask[list(ids)] = weight
     return mask
