@@ -1,7 +1,7 @@
 """IK solves per second: bones (FABRIK, CCD; one at a time and batched) against ikpy on the
 same 6-bone 3D chain and the same position targets, tolerance 1e-4.
 
-    PYTHONPATH=src python benchmarks/bench_ik.py [--targets 10000] [--ikpy 200]
+    PYTHONPATH=src python benchmarks/bench_ik.py [--targets 10000] [--single 2000] [--ikpy 100]
 """
 
 from __future__ import annotations
@@ -15,7 +15,7 @@ import bones
 from bones.ik import Chain
 from bones.math import quaternion
 
-from common import best_time
+from common import best_time as best
 
 BONES, LENGTH, TOL = 6, 1.0, 1e-4
 
@@ -65,8 +65,7 @@ def main() -> None:
         for t in targets[:n]:
             chain.solve(rest, t, method, tolerance=TOL)
         single = n / (time.perf_counter() - t0)
-        sec = best_time(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL),
-                        repeat=15)
+        sec = best(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL), repeat=15)
         _, result = chain.solve(rest, targets, method, tolerance=TOL)
         rows.append((method, single, len(targets) / sec, float(np.mean(result.reached))))
     ik = _ikpy_chain()

@@ -66,6 +66,9 @@ def test_three_way_blend_is_the_normalised_weighted_mean_for_linear_channels(ban
         bank.sample(np.array(["fly"]), [0.0])
     with pytest.raises(ValueError, match="out of range"):
         bank.sample([5], [0.0])
+    with pytest.raises(ValueError, match="indices or names"):
+        bank.sample([0.5], [0.0])
+    assert bank.sample(np.array([1.0]), [0.25]).allclose(bank.sample([1], [0.25]), atol=0)
 
 
 def test_crowd_masks_take_each_bone_from_its_clip(bank, skel):
@@ -85,6 +88,7 @@ def test_blend_and_mask_at_pose_level(skel):
     a = skel.rest_pose()
     b = a.replace(rotation=a.rotation + 0.5, translation=a.translation + 1.0)
     mask = bone_mask(skel, ["LShoulder"])
+    assert np.array_equal(bone_mask(skel, "LShoulder"), mask)
     p = blend(skel, a, b, 0.5, mask=mask)
     inside = list(skel.subtree("LShoulder"))
     out = [i for i in range(skel.n_bones) if i not in inside]

@@ -311,6 +311,13 @@ def test_events_backwards_pingpong_and_listeners(skel):
     assert entry.time == pytest.approx(0.1)
 
 
+def test_the_flat_pose_of_an_idle_mixer_is_a_copy_of_the_setup_pose(skel):
+    m = Mixer(skel)
+    flat = m.pose_flat()
+    flat[:] = 7.0
+    assert m.pose().allclose(skel.rest_pose(), atol=0)
+
+
 def test_mixer_bad_input(skel):
     clip = cycle(skel, "w", 1.0, 0.5)
     m = Mixer(skel, [clip])
@@ -326,6 +333,10 @@ def test_mixer_bad_input(skel):
         m.set_layer(0, mask=np.ones(3))
     with pytest.raises(ValueError, match="seek"):
         m.seek(4, 1.0)
+    with pytest.raises(ValueError, match=r"layer 1: the reference.*batch \(3,\)"):
+        m.set_layer(1, reference=skel.rest_pose().broadcast_to((3,)))
     other = bones.Skeleton(["x"], [-1])
+    with pytest.raises(ValueError, match=r"layer 1: the reference.*1 bones in 2D"):
+        m.set_layer(1, reference=other.rest_pose())
     with pytest.raises(ValueError, match="another skeleton"):
         Mixer(other, [clip])

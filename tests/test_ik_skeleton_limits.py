@@ -52,6 +52,10 @@ def test_helpers_set_one_bone():
         with_hinge(s, "Nope", (1, 0, 0), 0, 1)
     with pytest.raises(ValueError, match="2D"):
         with_angle_limits(s, "Hip", 0, 1)
+    with pytest.raises(ValueError, match=r"'Knee': a limit axis is a 3-vector.*\(2,\)"):
+        with_hinge(s, "Knee", (0, 1), 0, 1)
+    with pytest.raises(ValueError, match=r"'Hip': a limit axis is a 3-vector"):
+        with_ball_socket(s, "Hip", 0.3, 0, 1, axis=[[1, 0, 0]])
 
 
 @pytest.mark.parametrize("kwargs, message", [
@@ -82,7 +86,6 @@ def test_builder_bad_limit_names_bone_at_build():
 
 
 def test_limits_survive_the_native_format(tmp_path):
-    pytest.importorskip("bones.io.native", reason="the native format is not on this branch")
     s = _leg3d()
     path = tmp_path / "leg.json"
     bones.save(bones.Asset(s), path)

@@ -26,12 +26,13 @@ from bones.skeleton.skeleton import BoneKey, Skeleton
 Flat = NDArray[np.float64]
 
 
-def bone_mask(skeleton: Skeleton, bones: Sequence[BoneKey], *, subtree: bool = True,
+def bone_mask(skeleton: Skeleton, bones: BoneKey | Sequence[BoneKey], *, subtree: bool = True,
               weight: float = 1.0) -> NDArray[np.float64]:
-    """A per-bone mask (J,): `weight` on the named bones (and everything below them when
-    `subtree`), 0 elsewhere. E.g. ``bone_mask(s, ["LShoulder", "RShoulder"])`` for the arms."""
+    """A per-bone mask (J,): `weight` on the named bones (one name or id, or several; and
+    everything below them when `subtree`), 0 elsewhere. E.g. ``bone_mask(s, ["LShoulder",
+    "RShoulder"])`` for the arms."""
     mask = np.zeros(skeleton.n_bones)
-    for b in bones:
+    for b in [bones] if isinstance(bones, str | int | np.integer) else bones:
         ids = skeleton.subtree(b) if subtree else (skeleton.index(b),)
         mask[list(ids)] = weight
     return mask
@@ -80,8 +81,9 @@ def add_flat(skeleton: Skeleton, base: Flat, layer: Flat, reference: Flat, w: Ar
     """An additive layer: base plus w times (layer - reference).
 
     Translation, scale, length and 2D angles add their differences (angles literally, so an
-    additive spin of 2 pi stays one); 3D rotations compose base ⊗ slerp(1, reference⁻¹ ⊗ layer,
-    w) (the delta in the bone's local frame, nlerp-weighted).
+    additive spin of 2 pi stays one); 3D rotations compose base ⊗ nlerp(1, reference⁻¹ ⊗ layer,
+    w) (the delta in the bone's local frame, on its short arc). base, layer, reference
+    (..., F) flat rows, w broadcast to (..., F).
     """
     off = field_offsets(skeleton)
     w = np.broadcast_to(np.asarray(w, dtype=np.float64),
@@ -139,7 +141,7 @@ def blend(skeleton: Skeleton, a: Pose, b: Pose, weight: ArrayLike,
           mask: ArrayLike | None = None) -> Pose:
     """The pose a blended toward b by `weight` (batch shape (...) or a float), optionally
     times a per-bone `mask` (J,) (0 leaves a bone exactly as in a)."""
-    return unflatten(skeleton, blend_flat(skeleton, flatten(skeleton, a), flatten(skeleton, b),
+    return unflatten(skeleton, blend_flat(skeleton, flatten(a), flatten(b),
                                           _mask_columns(skeleton, weight, mask)))
 
 
@@ -148,6 +150,5 @@ def add(skeleton: Skeleton, base: Pose, layer: Pose, reference: Pose | None = No
     """base plus `weight` times the difference of `layer` from `reference` (default: the
     setup pose), optionally per-bone `mask` (J,); see :func:`add_flat`."""
     ref = skeleton.rest_pose() if reference is None else reference
-    return unflatten(skeleton, add_flat(skeleton, flatten(skeleton, base),
-                                        flatten(skeleton, layer), flatten(skeleton, ref),
+    return unflatten(skeleton, add_flat(skeleton, flatten(base), flatten(layer), flatten(ref),
                                         _mask_columns(skeleton, weight, mask)))

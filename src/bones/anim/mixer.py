@@ -62,6 +62,7 @@ class Clock:
 
     @property
     def value(self) -> float:
+        """The sum so far, seconds."""
         return self._sum + self._comp
 
 
@@ -94,11 +95,12 @@ class Entry:
 
     @property
     def speed(self) -> float:
+        """Play seconds per layer second (negative plays backwards); setting it changes the
+        speed from now on, without a jump in the play time."""
         return self._speed
 
     @speed.setter
     def speed(self, value: float) -> None:
-        """Change the playback speed from now on (the play time does not jump)."""
         self.start, self.elapsed, self._speed = self.time, Clock(), float(value)
 
     @property
@@ -158,7 +160,7 @@ class Mixer:
         self.paused = False
         self.layers: dict[int, Layer] = {}
         self.listeners: list[Callable[[FiredEvent], None]] = []
-        self._rest = flatten(skeleton, skeleton.rest_pose())
+        self._rest = flatten(skeleton.rest_pose())
 
     # ----------------------------------------------------------------- set-up
     def _check(self, clip: Clip) -> Clip:
@@ -185,7 +187,8 @@ class Mixer:
                   mask: ArrayLike | None = None, additive: bool | None = None,
                   reference: Pose | None = None, time_scale: float | None = None) -> Layer:
         """Configure a layer: weight 0..1, per-bone mask (J,) weights 0..1 (see
-        :func:`bones.anim.bone_mask`), additive, its reference pose, its time scale."""
+        :func:`bones.anim.bone_mask`), additive, its reference pose (one unbatched pose of
+        the skeleton), its time scale."""
         lay = self.layer(index)
         if weight is not None:
             if not 0.0 <= weight <= 1.0:
@@ -193,10 +196,16 @@ class Mixer:
             lay.weight = float(weight)
         if mask is not None:
             column_weights(self.skeleton, mask)
-            lay.mask = np.asarray(mask, dtype=np.float64)
+            lay.mask = np.array(mask, dtype=np.float64)
         if additive is not None:
             lay.additive = bool(additive)
         if reference is not None:
+            if (reference.shape != () or reference.dim != self.skeleton.dim
+                    or reference.n_bones != self.skeleton.n_bones):
+                raise ValueError(f"layer {index}: the reference must be one pose (unbatched) "
+                                 f"of {self.skeleton.n_bones} bones in {self.skeleton.dim}D, "
+                                 f"got batch {reference.shape}, {reference.n_bones} bones in "
+                                 f"{reference.dim}D")
             lay.reference = reference
         if time_scale is not None:
             lay.time_scale = _finite(time_scale, f"layer {index}: time_scale")
@@ -326,23 +335,18 @@ class Mixer:
 
     def _advance_entry(self, index: int, entry: Entry, dt: float, fired: list[FiredEvent]
                        ) -> None:
-        if entry.previous is not None:
-            self._advance_quietly(entry.previous, dt)
-            entry.mix_elapsed.add(dt)
-            if entry.mix_elapsed.value >= entry.mix:
-                entry.previous = None
-        t0 = entry.time
-        entry.elapsed.add(dt)
-        entry.age.add(dt)
+        """Advance the playing entry by dt layer seconds, collecting the events it crosses."""
+        t0, fresh = entry.time, entry.fresh
+        self._advance_quietly(entry, dt)
         clip = entry.clip
         if clip is not None and clip.events:
             for when, ev in crossings(clip.events, clip.duration, entry.wrap, entry.reverse,
-                                      t0, entry.time, include_start=entry.fresh):
+                                      t0, entry.time, include_start=fresh):
                 fired.append(FiredEvent(index, clip.name, ev, when))
-        entry.fresh = False
 
     def _advance_quietly(self, entry: Entry, dt: float) -> None:
-        """Entries fading out keep playing (without firing events)."""
+        """Advance an entry and the entries it fades from, without firing events (entries
+        fading out keep playing)."""
         if entry.previous is not None:
             self._advance_quietly(entry.previous, dt)
             entry.mix_elapsed.add(dt)
@@ -366,7 +370,8 @@ class Mixer:
         return blend_flat(self.skeleton, self._entry_flat(entry.previous, below), cur, alpha)
 
     def pose_flat(self) -> NDArray[np.float64]:
-        """The mixed pose as a flat row (F,) (see :mod:`bones.anim.packed`)."""
+        """The mixed pose as a flat row (F,) (see :mod:`bones.anim.packed`), the caller's to
+        keep or change."""
         result = self._rest
         for lay in self.layers.values():
             if lay.current is None or lay.weight == 0.0:
@@ -374,14 +379,13 @@ class Mixer:
             w = lay.weight if lay.mask is None else lay.weight * column_weights(
                 self.skeleton, lay.mask)
             if lay.additive:
-                ref = self._rest if lay.reference is None else flatten(self.skeleton,
-                                                                      lay.reference)
+                ref = self._rest if lay.reference is None else flatten(lay.reference)
                 result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
                                   ref, w)
             else:
                 result = blend_flat(self.skeleton, result,
                                     self._entry_flat(lay.current, result), w)
-        return result
+        return result.copy() if result is self._rest else result
 
     def pose(self) -> Pose:
         """The mixed pose now (unbatched)."""

@@ -58,8 +58,9 @@ class Track:
         False (the default, as the tutorial does) interpolates the literal values.
     rotation: ``slerp`` (constant angular speed, default) or ``nlerp`` for a ``rotation``
         track. Quaternion keys always take the short way: each key is sign-aligned with the
-        one before (q and -q are one rotation) before interpolation, except on ``hermite``
-        segments, whose tangents refer to the keys as given; hermite results are normalised.
+        one before (q and -q are one rotation) before interpolation, except across
+        ``hermite`` segments, whose tangents refer to the keys as given (a key flipped with
+        the ones before it flips its tangents too); hermite results are normalised.
 
     Before its first key a track holds the first value, after its last key the last value.
     Bad input raises ValueError naming the bone, the channel and the key.
@@ -115,6 +116,7 @@ class Track:
 
     @property
     def is_quaternion(self) -> bool:
+        """Whether the values are unit quaternions (w, x, y, z): a ``rotation`` track."""
         return self.channel == "rotation"
 
     @property
@@ -224,22 +226,20 @@ def _bezier(bezier: ArrayLike | None, codes: NDArray[np.int8], where: str
             raise ValueError(f"{where} key {int(np.flatnonzero(used)[0])}: a bezier segment "
                              "needs control points (cx1, cy1, cx2, cy2)")
         return None
-    else:
-        b = np.array(bezier, dtype=np.float64)
-        if b.shape == (4,):
-            b = np.tile(b, (segments, 1))
-        if b.shape != (segments, 4):
-            raise ValueError(f"{where}: bezier must have shape ({segments}, 4) or (4,), got "
-                             f"{b.shape}")
-        bad = np.flatnonzero(used & (~np.all(np.isfinite(b), axis=1)
-                                     | (b[:, 0] < 0) | (b[:, 0] > 1)
-                                     | (b[:, 2] < 0) | (b[:, 2] > 1)))
-        if bad.size:
-            raise ValueError(f"{where} key {int(bad[0])}: bezier control points "
-                             f"{b[bad[0]].tolist()} need finite values with cx1, cx2 in [0, 1]")
-        out = b
-    out.setflags(write=False)
-    return out
+    b = np.array(bezier, dtype=np.float64)
+    if b.shape == (4,):
+        b = np.tile(b, (segments, 1))
+    if b.shape != (segments, 4):
+        raise ValueError(f"{where}: bezier must have shape ({segments}, 4) or (4,), got "
+                         f"{b.shape}")
+    bad = np.flatnonzero(used & (~np.all(np.isfinite(b), axis=1)
+                                 | (b[:, 0] < 0) | (b[:, 0] > 1)
+                                 | (b[:, 2] < 0) | (b[:, 2] > 1)))
+    if bad.size:
+        raise ValueError(f"{where} key {int(bad[0])}: bezier control points "
+                         f"{b[bad[0]].tolist()} need finite values with cx1, cx2 in [0, 1]")
+    b.setflags(write=False)
+    return b
 
 
 def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLike | None,
@@ -258,6 +258,11 @@ def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLi
     else:
         t_in = _tangent_array(in_tangents, shape, "in_tangents", where)
         t_out = _tangent_array(out_tangents, shape, "out_tangents", where)
+        if track.is_quaternion:  # a key sign-flipped for the short way takes its tangents along
+            sign = np.where(np.einsum("ij,ij->i", track.eval_values, track.values) < 0, -1.0,
+                            1.0)[:, None]
+            t_in *= sign
+            t_out *= sign
     if smooth.size:
         m = _catmull_rom(track.times, track.eval_values)
         t_out[smooth] = m[smooth]

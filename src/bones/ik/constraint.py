@@ -16,6 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.blend import blend
+from bones.anim.clip import Clip
 from bones.ik.chain import Chain, IKResult, bone_id
 from bones.pose.fk import fk, heads
 from bones.pose.pose import Pose
@@ -55,6 +56,7 @@ class IKConstraint:
     name: str = ""
 
     def label(self) -> str:
+        """The name errors give: `name`, else ``IK root -> tip``."""
         return self.name or f"IK {self.root!r} -> {self.tip!r}"
 
 
@@ -72,6 +74,9 @@ def _check(skeleton: Skeleton, c: IKConstraint, chain: Chain) -> None:
     if not (np.isfinite(c.mix) and 0.0 <= c.mix <= 1.0):
         raise ValueError(f"{where}: mix must be within [0, 1], got {c.mix}")
     if c.mix_from is not None:
+        if isinstance(c.mix_from, str) or len(c.mix_from) != 2:
+            raise ValueError(f"{where}: mix_from must be a (bone, channel) pair, got "
+                             f"{c.mix_from!r}")
         bone_id(skeleton, c.mix_from[0], f"{where}: mix_from bone")
         if c.mix_from[1] not in MIX_CHANNELS:
             raise ValueError(f"{where}: mix_from channel {c.mix_from[1]!r} is not one of "
@@ -120,7 +125,8 @@ def apply_constraints(skeleton: Skeleton, pose: Pose, constraints: Sequence[IKCo
     return pose, results
 
 
-def sample_with_ik(clip: Any, t: ArrayLike, constraints: Sequence[IKConstraint],
+def sample_with_ik(clip: Clip, t: ArrayLike, constraints: Sequence[IKConstraint],
                    **sample_options: Any) -> tuple[Pose, list[IKResult]]:
-    """``clip.sample(t)`` followed by :func:`apply_constraints` on the clip's skeleton."""
+    """``clip.sample(t, **sample_options)`` (t seconds, a float or an array (...)) followed by
+    :func:`apply_constraints` on the clip's skeleton."""
     return apply_constraints(clip.skeleton, clip.sample(t, **sample_options), constraints)

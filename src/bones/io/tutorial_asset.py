@@ -56,7 +56,8 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
     """A 2D clip as the tutorial's keyframe triples, with notes on what they cannot hold.
 
     Each bone with an angle or length track gets a row (time ms, angle, length) at every key
-    time of those tracks, the values sampled from the clip.
+    time of those tracks, the values sampled from the clip (clamped, whatever the clip's wrap
+    mode, so a looping clip's key at its end time keeps its own value).
     """
     if clip.dim != 2:
         raise ValueError(f"clip {clip.name!r} is {clip.dim}D; the tutorial's keyframes are 2D")
@@ -83,7 +84,7 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
         if len(np.unique(ms)) != len(ms):
             raise ValueError(f"clip {clip.name!r} bone {bone!r}: key times closer than 1 ms "
                              "cannot be written as the tutorial's integer milliseconds")
-        pose = clip.sample(seconds)
+        pose = clip.sample(seconds, wrap="clamp")
         j = clip.skeleton.index(bone)
         keys[bone] = np.column_stack([ms, pose.rotation[:, j], pose.length[:, j]])
     return keys, notes
@@ -91,8 +92,11 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
 
 def read_frames_asset(path: Path, strict: bool = False, fps: float = FRAME_RATE) -> Asset:
     """A ``[FRAME]`` dump as an Asset: the first frame's skeleton and the frames as the clip
-    :data:`CLIP_NAME` at `fps` frames per second."""
-    frames = tutorial.read_frames(path, strict)
+    :data:`CLIP_NAME` at `fps` frames per second (strict: warnings are FormatErrors)."""
+    return _frames_asset(tutorial.read_frames(path, strict), path, fps)
+
+
+def _frames_asset(frames: list[tutorial.TutorialSkeleton], path: Path, fps: float) -> Asset:
     skeleton = frames[0].skeleton
     poses = Pose.stack([f.skeleton.rest_pose() for f in frames])
     clip = clip_from_poses(CLIP_NAME, skeleton, poses, fps=fps)
@@ -106,7 +110,7 @@ def read(path: Path, strict: bool) -> Asset:
     at :data:`FRAME_RATE` fps)."""
     text = tutorial.read_text(path)
     if text.lstrip().startswith(tutorial.FRAME_HEADER):
-        return read_frames_asset(path, strict)
+        return _frames_asset(tutorial.parse_frames(text, path, strict), path, FRAME_RATE)
     doc = tutorial.parse_skeleton(text, path, strict)
     clips = {CLIP_NAME: clip_from_keys(doc.skeleton, doc.keys)} if doc.keys else {}
     return Asset(doc.skeleton, clips=clips, warnings=doc.warnings, source=str(path),
@@ -114,7 +118,7 @@ def read(path: Path, strict: bool) -> Asset:
 
 
 def asset_keys(asset: Asset) -> tuple[dict[str, np.ndarray], list[str]]:
-    """The keyframe triples to write for an asset: its clip :data:`CLIP_NAME`, or its only
+    """The keyframe triples to write for an asset: its clip :data:`CLIP_NAME`, else its first
     clip, with notes on any clip or track left out."""
     if not asset.clips:
         return {}, []
