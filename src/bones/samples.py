@@ -8,7 +8,7 @@ import numpy as np
 
 from bones.io.asset import Asset
 from bones.math.transform import transform_points as transform
-from bones.pose.fk import fk
+from bones.pose.fk import fk, heads
 from bones.skeleton.builder import SkeletonBuilder
 from bones.skeleton.skeleton import Skeleton
 
@@ -110,9 +110,8 @@ def human_skin(skeleton: Skeleton | None = None, fill_segments: int = 10) -> Ski
     radius = np.array([min(_BODY[kinds[c]][0], _BODY[kinds[p]][0]) for c, p in
                        zip(child, parent, strict=True)], dtype=np.float64)
     a = np.linspace(0.0, 2 * np.pi, fill_segments, endpoint=False)
-    rim = world[child, None, :2, 2] + radius[:, None, None] * np.stack([np.cos(a),
-                                                                        np.sin(a)], -1)
-    centre = world[child, :2, 2][:, None]
+    centre = heads(world)[child][:, None]
+    rim = centre + radius[:, None, None] * np.stack([np.cos(a), np.sin(a)], -1)
     disc = np.concatenate([centre, rim], 1)
     n_rect, per = 4 * len(bone), fill_segments + 1
     k = np.arange(fill_segments)

@@ -18,7 +18,7 @@ from bones.editor import keys as keyops
 from bones.editor.history import Command, History, Keys, Snapshot
 from bones.editor.timeline import Timeline
 from bones.pose import edit
-from bones.pose.fk import fk
+from bones.pose.fk import fk, heads
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -176,7 +176,7 @@ class Document:
         """The angle in radians (in (-pi, pi], counter-clockwise positive) that the line from
         the selected bone's head sweeps going from world point `start` to `end`: how far a
         mouse drag from `start` to `end` turns the bone."""
-        head = self.world()[self.selected, :2, 2]
+        head = heads(self.world())[self.selected]
         a, b = np.asarray(start) - head, np.asarray(end) - head
         if not np.any(a) or not np.any(b):
             return 0.0

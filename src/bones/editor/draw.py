@@ -14,7 +14,7 @@ import numpy as np
 from bones.editor import keys as keyops
 from bones.editor.controller import TIMELINE_HEIGHT, Controller, help_rows
 from bones.editor.skin_overlay import SkinOverlay
-from bones.pose.fk import fk, parent_frames
+from bones.pose.fk import fk, heads, parent_frames
 from bones.render import Renderer
 from bones.skeleton.skeleton import ABSOLUTE_ANGLE
 
@@ -70,7 +70,7 @@ def _draw_limits(renderer: Renderer, ctl: Controller, world: np.ndarray) -> None
     if doc.skeleton.parents[b] >= 0 and not doc.skeleton.flags[b] & ABSOLUTE_ANGLE:
         frame = parent_frames(doc.skeleton, world, doc.state.length)[b]
         base = math.atan2(frame[1, 0], frame[0, 0])
-    head = world[b, :2, 2]
+    head = heads(world)[b]
     radius = LIMIT_RADIUS / ctl.view.zoom
     start = lo if math.isfinite(lo) else hi - math.pi
     end = hi if math.isfinite(hi) else lo + math.pi

@@ -21,6 +21,7 @@ import moderngl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.pose.fk import heads, tails
 from bones.render import shaders
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.context import headless_context
@@ -265,8 +266,7 @@ class Renderer:
             raise ValueError(f"world must have shape ({j}, {d + 1}, {d + 1}) for this "
                              f"skeleton, got {w.shape}")
         ln = skeleton.rest_length if length is None else np.asarray(length, np.float64)
-        head = w[:, :d, d]
-        tail = head + w[:, :d, 0] * ln[:, None]
+        head, tail = heads(w), tails(w, ln)
         par = skeleton.parents
         joint = (ln == 0) & (par >= 0)
         start = np.where(joint[:, None], tail[np.maximum(par, 0)], head)

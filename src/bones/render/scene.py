@@ -11,7 +11,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.io.asset import Asset
-from bones.pose.fk import fk
+from bones.pose.fk import fk, heads, tails
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.renderer import Renderer
 
@@ -99,9 +99,7 @@ class Scene:
         (N, D), what an automatic camera must keep in view."""
         world, length = self.world(times)
         d = self.skeleton.dim
-        head = world[..., :d, d]
-        tail = head + world[..., :d, 0] * length[..., None]
-        pts = [head.reshape(-1, d), tail.reshape(-1, d)]
+        pts = [heads(world).reshape(-1, d), tails(world, length).reshape(-1, d)]
         pick = np.unique(np.linspace(0, len(world) - 1, _FRAMING_SAMPLES).round().astype(int))
         for skin in [*self.asset.skins, *(r.skin for r in self.rigid)]:
             pts.append(np.asarray(skin.deform(world[pick])).reshape(-1, d))
