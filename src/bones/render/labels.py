@@ -55,3 +55,9 @@ class LabelAtlas:
         uvs = np.stack([np.zeros(len(k)), k * line / h, widths / w, (k + 1) * line / h],
                        1).astype(np.float32)
         return texture, rects, uvs
+
+    def release(self) -> None:
+        """Free every cached atlas texture."""
+        for texture, _, _ in self._sets.values():
+            texture.release()
+        self._sets.clear()

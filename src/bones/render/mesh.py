@@ -11,7 +11,7 @@ from typing import Any
 
 import moderngl
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
 
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
@@ -76,11 +76,15 @@ def with_normals(skin: Any) -> Any:
     return skin.replace(normals=vertex_normals(skin.positions, tri))
 
 
-def _pad3(a: NDArray) -> NDArray[np.float32]:
-    a = np.asarray(a, dtype=np.float32)
-    if a.shape[1] == 2:
-        a = np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1)
-    return a
+def pad3(points: ArrayLike) -> NDArray[np.float32]:
+    """Points (..., 2|3) as (N, 3) float32, z = 0 for 2D."""
+    p = np.asarray(points, dtype=np.float32)
+    if p.ndim == 0 or p.shape[-1] not in (2, 3):
+        raise ValueError(f"points must have shape (..., 2|3), got {p.shape}")
+    p = p.reshape(-1, p.shape[-1])
+    if p.shape[1] == 2:
+        p = np.concatenate([p, np.zeros((len(p), 1), np.float32)], axis=1)
+    return p
 
 
 class GpuMesh:
@@ -89,12 +93,12 @@ class GpuMesh:
     def __init__(self, ctx: moderngl.Context, program: moderngl.Program, skin: Any) -> None:
         self.ctx = ctx
         self.program = program
-        pos = _pad3(skin.positions)
+        pos = pad3(skin.positions)
         v = len(pos)
         self.n_vertices = v
         normals = getattr(skin, "normals", None)
         self.has_normals = normals is not None
-        nrm = _pad3(normals) if self.has_normals else np.zeros((v, 3), np.float32)
+        nrm = pad3(normals) if self.has_normals else np.zeros((v, 3), np.float32)
         uv = getattr(skin, "uv", None)
         uv = np.zeros((v, 2), np.float32) if uv is None else np.asarray(uv, np.float32)
         colors = getattr(skin, "colors", None)
@@ -171,7 +175,7 @@ class GpuMesh:
             prog["influences"].value = min(self.n_influences, MAX_INFLUENCES)
             self._gpu_vao.render(moderngl.TRIANGLES)
             return
-        p = _pad3(np.asarray(positions).reshape(self.n_vertices, -1))
+        p = pad3(np.asarray(positions).reshape(self.n_vertices, -1))
         n = (np.zeros_like(p) if normals is None
              else np.asarray(normals, np.float32).reshape(self.n_vertices, 3))
         self._dynamic.write(np.concatenate([p, n], axis=1).astype("f4").tobytes())

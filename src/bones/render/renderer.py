@@ -26,7 +26,7 @@ from bones.render import shaders
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
-from bones.render.mesh import GpuMesh, with_normals
+from bones.render.mesh import GpuMesh, pad3, with_normals
 from bones.skeleton.skeleton import Skeleton
 
 #: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
@@ -42,17 +42,6 @@ BACKGROUND = (0.0, 0.0, 0.0, 1.0)
 _QUAD = np.array([[0, -1], [1, -1], [1, 1], [0, -1], [1, 1], [0, 1]], dtype="f4")
 _SQUARE = np.array([[-1, -1], [1, -1], [1, 1], [-1, -1], [1, 1], [-1, 1]], dtype="f4")
 _UNIT = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], dtype="f4")
-
-
-def _pad3(points: ArrayLike) -> NDArray[np.float32]:
-    """Points (..., 2|3) as (N, 3) float32, z = 0 for 2D."""
-    p = np.asarray(points, dtype=np.float32)
-    if p.ndim == 0 or p.shape[-1] not in (2, 3):
-        raise ValueError(f"points must have shape (..., 2|3), got {p.shape}")
-    p = p.reshape(-1, p.shape[-1])
-    if p.shape[1] == 2:
-        p = np.concatenate([p, np.zeros((len(p), 1), np.float32)], axis=1)
-    return p
 
 
 def _colors(color: ArrayLike, n: int, what: str = "color") -> NDArray[np.float32]:
@@ -83,6 +72,10 @@ class _Stream:
             self.buffer.orphan(max(raw.nbytes, 2 * self.buffer.size))
         self.buffer.write(raw.tobytes())
         self.vao.render(moderngl.TRIANGLES, vertices=6, instances=len(raw))
+
+    def release(self) -> None:
+        for obj in (self.vao, self.buffer, self.corners):
+            obj.release()
 
 
 class Renderer:
@@ -191,7 +184,7 @@ class Renderer:
         return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
 
     def release(self) -> None:
-        """Free the GL objects this renderer made (not the context)."""
+        """Free the GL objects this renderer made (not the context); it draws no more."""
         for *_, mesh in self._meshes.values():
             mesh.release()
         self._meshes.clear()
@@ -201,6 +194,14 @@ class Renderer:
                     att.release()
                 fbo.release()
         self._fbo = self._resolve = None
+        for stream in (self._lines, self._points, self._labels):
+            stream.release()
+        self._atlas.release()
+        for obj in (self._tri_vao, self._tri_buffer, self._palette, self._line, self._point,
+                    self._text, self.mesh_program, self._feedback_program):
+            if obj is not None:
+                obj.release()
+        self._palette = None
 
     def _overlay(self) -> None:
         """Gizmos (lines, points, labels) draw over everything: no depth test."""
@@ -211,7 +212,7 @@ class Renderer:
                    color_b: ArrayLike | None = None, width: float = 2.0) -> None:
         """Segments from points a (N, 2|3) to b (N, 2|3), colours blended from color_a at a to
         color_b at b (one RGB(A) or one per segment; color_b defaults to color_a)."""
-        pa, pb = _pad3(a), _pad3(b)
+        pa, pb = pad3(a), pad3(b)
         if pa.shape != pb.shape:
             raise ValueError(f"line ends a and b differ in shape: {pa.shape} and {pb.shape}")
         n = len(pa)
@@ -224,7 +225,7 @@ class Renderer:
     def draw_points(self, points: ArrayLike, color: ArrayLike = JOINT_COLOR,
                     size: float | ArrayLike = 6.0) -> None:
         """Round dots of `size` pixels across at points (N, 2|3)."""
-        p = _pad3(points)
+        p = pad3(points)
         n = len(p)
         s = np.broadcast_to(np.asarray(size, np.float32), (n,))[:, None]
         self._overlay()
@@ -235,7 +236,7 @@ class Renderer:
                     ) -> None:
         """Text labels: texts[i] drawn with its top-left corner `offset` pixels (x right, y
         down) from the screen position of anchors[i] (N, 2|3)."""
-        p = _pad3(anchors)
+        p = pad3(anchors)
         if len(texts) != len(p):
             raise ValueError(f"{len(texts)} labels for {len(p)} anchor points")
         if not len(p):
@@ -412,7 +413,7 @@ class Renderer:
                        color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:
         """Flat triangles (T, 3) of vertex ids into positions (V, 2|3), one colour or one per
         vertex (V, 3|4): rigid polygons and joint fills already placed in the world."""
-        p = _pad3(positions)
+        p = pad3(positions)
         tri = np.asarray(triangles, dtype=np.int64)
         if tri.ndim != 2 or tri.shape[1] != 3 or (tri.size and (tri.min() < 0
                                                                   or tri.max() >= len(p))):
