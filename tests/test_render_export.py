@@ -126,3 +126,29 @@ def test_gif_stores_a_still_stretch_once_with_its_delays_summed(tmp_path):
             im.seek(k)
             delays.append(im.info["duration"])
     assert delays == [400, 100]                        # 5 frames of 0.1 s in all
+
+
+def test_a_frame_source_that_fails_midway_leaves_no_mp4_and_no_temporary(tmp_path):
+    def failing():
+        yield from frames(2)
+        raise RuntimeError("renderer lost")
+
+    with pytest.raises(RuntimeError, match="renderer lost"):
+        export.write_mp4(tmp_path / "a.mp4", failing(), 10, (64, 48))
+    assert list(tmp_path.iterdir()) == []
+    assert "ffmpeg" not in " ".join(_child_commands())     # the encoder was ended
+
+
+def _child_commands() -> list[str]:
+    """Command names of this process's live child processes (Linux /proc; empty elsewhere)."""
+    import os
+    from pathlib import Path
+
+    kids = " ".join(p.read_text() for p in Path(f"/proc/{os.getpid()}/task").glob("*/children")
+                    if p.exists()).split()
+    names = []
+    for pid in kids:
+        stat = Path(f"/proc/{pid}/stat")
+        if stat.exists() and stat.read_text().split()[2] != "Z":
+            names.append(Path(f"/proc/{pid}/comm").read_text().strip())
+    return names

@@ -130,13 +130,15 @@ def write_mp4(path: str | os.PathLike, frames: Iterable[Frame], fps: float,
             ffmpeg_log_level="error")
         writer.send(None)
         count = 0
-        for frame in frames:
-            rgb = np.asarray(_rgb(frame))
-            if (ew, eh) != (w, h):
-                rgb = np.pad(rgb, ((0, eh - h), (0, ew - w), (0, 0)))
-            writer.send(np.ascontiguousarray(rgb))
-            count += 1
-        writer.close()
+        try:
+            for frame in frames:
+                rgb = np.asarray(_rgb(frame))
+                if (ew, eh) != (w, h):
+                    rgb = np.pad(rgb, ((0, eh - h), (0, ew - w), (0, 0)))
+                writer.send(np.ascontiguousarray(rgb))
+                count += 1
+        finally:
+            writer.close()                  # ends ffmpeg, also when a frame fails
         if not count:
             raise ValueError(f"{path}: no frames to write")
         write_bytes_atomic(target, Path(tmp).read_bytes())

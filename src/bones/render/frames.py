@@ -75,20 +75,21 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
     times = np.array([time]) if time is not None else scene.times(fps)
     if not np.isfinite(times).all():
         raise ValueError(f"time must be a finite number of seconds, got {time}")
-    cam = camera or scene.auto_camera(scene.times(fps) if time is None else times,
-                                      size[0] / size[1])
+    cam = camera or scene.auto_camera(times, size[0] / size[1])
     frames = render_frames(scene, times, size, camera=cam, view=view, fps=fps,
                            samples=samples, progress=progress)
     n = len(times)
-    if kind == "png":
-        paths = ([export.write_png(out, next(frames))] if n == 1
-                 else export.write_png_sequence(out, frames, n))
-    elif kind == "gif":
-        paths = [export.write_gif(out, frames, fps)]
-    elif kind == "mp4":
-        paths = [export.write_mp4(out, frames, fps, size)]
-    else:
-        paths = list(export.write_sprite_sheet(out, frames, fps, name=clip or "frame",
-                                               meta={"clip": clip}))
-    frames.close()
+    try:
+        if kind == "png":
+            paths = ([export.write_png(out, next(frames))] if n == 1
+                     else export.write_png_sequence(out, frames, n))
+        elif kind == "gif":
+            paths = [export.write_gif(out, frames, fps)]
+        elif kind == "mp4":
+            paths = [export.write_mp4(out, frames, fps, size)]
+        else:
+            paths = list(export.write_sprite_sheet(out, frames, fps, name=clip or "frame",
+                                                   meta={"clip": clip}))
+    finally:
+        frames.close()                  # frees the renderer, also when a writer fails
     return Export(paths, n, size)
