@@ -28,9 +28,12 @@ def test_edit_help_lists_the_keys(capsys):
         assert part in out
 
 
-def test_bad_size_is_one_line_error(capsys):
-    assert main(["edit", "--size", "big"]) == 2
-    assert "--size must be WxH" in capsys.readouterr().err
+@pytest.mark.parametrize("size,message", [("big", "--size must be WIDTHxHEIGHT"),
+                                          ("0x600", "--size must be between 1x1")])
+def test_bad_size_is_one_line_error(size, message, capsys):
+    assert main(["edit", "--size", size]) == 2
+    err = capsys.readouterr().err
+    assert message in err and err.count("\n") == 1
 
 
 @pytest.mark.skipif(sys.platform == "win32", reason="SIGTERM is POSIX")

@@ -16,18 +16,17 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("file", nargs="?", help="a skeleton file (any supported 2D format)")
     p.add_argument("--mesh", help="a weighted mesh in the tutorial's mesh format, shown as "
                    "the skin")
-    p.add_argument("--size", default="800x600", help="window size WxH (default 800x600)")
+    p.add_argument("--size", default="800x600",
+                   help="window size WIDTHxHEIGHT in pixels (default 800x600)")
     p.set_defaults(run=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from bones.cli.render import parse_size
     from bones.editor.window import run as run_editor
 
+    size = parse_size(args.size)
     try:
-        w, h = (int(v) for v in args.size.lower().split("x"))
-    except ValueError:
-        raise ValueError(f"--size must be WxH, e.g. 800x600, got {args.size!r}") from None
-    try:
-        return run_editor(args.file, (w, h), args.mesh)
+        return run_editor(args.file, size, args.mesh)
     except KeyboardInterrupt:
         return 130
