@@ -97,9 +97,6 @@ def run(args: argparse.Namespace) -> int:
         raise ValueError(f"--time must be a finite number of seconds, got {args.time}")
     asset = open_asset(args)
     camera = parse_camera(args.camera, asset.skeleton.dim)
-    if args.clip is not None and args.clip not in asset.clips:
-        raise ValueError(f"{asset.source}: no clip named {args.clip!r}; clips: "
-                         + (", ".join(asset.clips) or "none"))
     if args.select is not None:
         asset.skeleton.index(args.select)
     rigid = []
@@ -111,8 +108,9 @@ def run(args: argparse.Namespace) -> int:
     from bones.render.frames import export_animation
     from bones.render.scene import Scene, View
 
+    # refuses an unknown clip, naming the file's clips, before any rendering
+    scene = Scene(asset, args.clip or next(iter(asset.clips), None), rigid=rigid)
     if isinstance(camera, tuple):
-        scene = Scene(asset, args.clip or next(iter(asset.clips), None), rigid=rigid)
         times = scene.times(args.fps) if args.time is None else [args.time]
         camera = scene.auto_camera(times, size[0] / size[1], yaw=camera[1], pitch=camera[2])
     view = View(names=args.names, grid=args.grid, onion=args.onion, bones=not args.no_bones,
