@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 import sys
+import time
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -148,8 +149,7 @@ class Controller:
         self.help_visible = False
         self.onion = False
         self.skin_mode = skin_overlay.OFF
-        self.autosaver = (Autosaver(lambda: self.doc) if clock is None
-                          else Autosaver(lambda: self.doc, clock=clock))
+        self.autosaver = Autosaver(lambda: self.doc, clock=clock or time.monotonic)
         self._drag: str | None = None
         self._skip_text: str | None = None
         self._drag_bone = -1

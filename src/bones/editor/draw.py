@@ -48,8 +48,8 @@ def draw(renderer: Renderer, ctl: Controller, skin: SkinOverlay) -> None:
 
 def _pixels(ctl: Controller, px: np.ndarray) -> np.ndarray:
     """World points under window pixels (N, 2)."""
-    px = np.asarray(px, dtype=np.float64)
-    return np.array([ctl.view.to_world(x, y) for x, y in px.reshape(-1, 2)])
+    px = np.asarray(px, dtype=np.float64).reshape(-1, 2)
+    return np.stack(ctl.view.to_world(px[:, 0], px[:, 1]), axis=-1)
 
 
 def _panel(renderer: Renderer, ctl: Controller, x0: float, y0: float, x1: float, y1: float,

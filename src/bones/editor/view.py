@@ -25,7 +25,8 @@ class View:
     zoom: float = 1.0
 
     def to_world(self, px: float, py: float) -> tuple[float, float]:
-        """The world point under window pixel (px, py) (pygame coordinates)."""
+        """The world point under window pixel (px, py) (pygame coordinates); arrays of
+        pixel coordinates give arrays of world coordinates."""
         return (self.center[0] + (px - self.width / 2) / self.zoom,
                 self.center[1] + (self.height / 2 - py) / self.zoom)
 
