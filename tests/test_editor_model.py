@@ -1,4 +1,5 @@
-"""The editor's document, history, keyframes, timeline and files, without any display."""
+"""The editor's document, history, keyframes, timeline and files, without any display (the
+skin overlay through a headless renderer)."""
 
 from __future__ import annotations
 
@@ -474,3 +475,31 @@ def test_any_edits_undo_exactly_and_redo_to_the_end(edits, undo_some):
     while doc.undo():
         pass
     assert doc.state.same_as(start) and not doc.dirty
+
+
+# --------------------------------------------------------------------------- skin overlay
+def test_rigid_quads_are_drawn_in_their_own_colours_faded_to_quad_alpha():
+    from bones.editor.skin_overlay import QUAD_ALPHA, QUADS, SkinOverlay
+    from bones.render import Camera2D, project
+    from render_support import headless
+
+    skel = human_skeleton()
+    pose = skel.rest_pose()
+    world = bones.fk(skel, pose)
+    r = headless((200, 200))
+    cam = Camera2D(-100, 100, -100, 100)
+    r.begin(cam)
+    overlay = SkinOverlay()
+    overlay.draw(r, QUADS, skel, pose, world, [])
+    image = r.read()[..., :3].astype(int)
+    rigid = overlay.rigid(skel, pose)
+    placed = rigid.place(world)
+    poly = next(k for k, p in enumerate(rigid.polygons) if skel.names[p.bone] == "Back")
+    a = rigid.offsets[poly]
+    # a point inside the quad's triangle (0, 2, 3): its vertex colours mixed by barycentric
+    # weights, over the black background at QUAD_ALPHA
+    bary = np.array([0.45, 0.15, 0.4])
+    spot = bary @ placed[a:a + 4][[0, 2, 3]]
+    x, y = np.floor(project(cam.matrix(1.0), [spot], (200, 200))[0]).astype(int)
+    want = 255 * QUAD_ALPHA * (bary @ rigid.colors[a:a + 4][[0, 2, 3], :3])
+    assert np.abs(image[y, x] - want).max() < 12, (image[y, x], want)

@@ -56,11 +56,9 @@ class SkinOverlay:
         if not rigid.polygons:
             return
         placed = rigid.place(world)
-        colors = rigid.colors
-        colors = np.concatenate([colors, np.full((len(colors), 1), QUAD_ALPHA)], axis=1) \
-            if colors is not None and colors.shape[1] == 3 else colors
-        renderer.draw_triangles(placed, rigid.triangles(),
-                                colors if colors is not None else JOINT_COLOR)
+        # the quads' own colours (RGBA, P × 4) faded to QUAD_ALPHA, or one grey
+        colors = JOINT_COLOR if rigid.colors is None else rigid.colors * (1, 1, 1, QUAD_ALPHA)
+        renderer.draw_triangles(placed, rigid.triangles(), colors)
         if mode == JOINTS:
             points, triangles = fill_joints(rigid, world, placed).mesh()
             if len(triangles):
