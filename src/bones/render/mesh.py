@@ -13,6 +13,8 @@ import moderngl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.skin.dualquat import embed_2d
+
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
 
@@ -43,13 +45,7 @@ def palette(world: NDArray[np.float64], inverse_bind: NDArray[np.float64]
     """Skinning matrices world · inverse_bind as 4×4 (J, 4, 4) float32; 2D (J, 3, 3) ones are
     embedded with z passed through."""
     m = world @ inverse_bind
-    if m.shape[-1] == 3:
-        out = np.zeros((*m.shape[:-2], 4, 4))
-        out[..., :2, :2] = m[..., :2, :2]
-        out[..., :2, 3] = m[..., :2, 2]
-        out[..., 2, 2] = out[..., 3, 3] = 1.0
-        m = out
-    return m.astype(np.float32)
+    return (embed_2d(m) if m.shape[-1] == 3 else m).astype(np.float32)
 
 
 def vertex_normals(positions: NDArray, triangles: NDArray) -> NDArray[np.float64]:
