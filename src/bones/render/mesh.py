@@ -14,6 +14,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.skin.dualquat import embed_2d
+from bones.skin.weights import sort_influences
 
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
@@ -27,11 +28,8 @@ def influences(bone_ids: Any, weights: Any, k: int = MAX_INFLUENCES
     """The `k` heaviest (bone id, weight) pairs of each vertex, padded with (0, 0) and
     renormalised to sum to 1: ids (V, k) int32, weights (V, k) float32. Input ids (V, K) are
     padded with -1."""
-    ids = np.asarray(bone_ids, dtype=np.int64)
-    w = np.where(ids >= 0, np.asarray(weights, dtype=np.float64), 0.0)
-    if ids.shape[1] > k:
-        top = np.argsort(-w, axis=1, kind="stable")[:, :k]
-        ids, w = np.take_along_axis(ids, top, 1), np.take_along_axis(w, top, 1)
+    ids, w = sort_influences(bone_ids, weights)
+    ids, w = ids[:, :k], np.where(ids[:, :k] >= 0, w[:, :k], 0.0)
     pad = k - ids.shape[1]
     ids = np.pad(np.maximum(ids, 0), ((0, 0), (0, pad)))
     w = np.pad(w, ((0, 0), (0, pad)))
