@@ -18,8 +18,6 @@ import time
 os.environ.setdefault("SDL_VIDEODRIVER", "offscreen")
 os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 
-import numpy as np
-
 import bones
 from bones.editor.controller import Controller
 from bones.editor.document import Document
@@ -76,12 +74,13 @@ def main() -> None:
         doc.select(len(skel) // 2)
         t_edit = per_call(lambda doc=doc: doc.rotate_selected(1e-6), 2000)
         pose = doc.pose
-        t_rot = per_call(lambda skel=skel, pose=pose: bones.rotate(skel, pose, 0, 1e-6), 2000)
+        b = doc.selected
+        t_rot = per_call(lambda skel=skel, pose=pose, b=b: bones.rotate(skel, pose, b, 1e-6),
+                         2000)
         t_undo = per_call(lambda doc=doc: doc.undo(), 1000)
         print(f"{label:<12}{t_ed * 1e3:>11.2f} ms{t_bare * 1e3:>9.2f} ms{t_ed / t_bare:>8.2f}"
               f"{t_edit * 1e6:>7.0f} µs{t_rot * 1e6:>7.0f} µs{t_edit / t_rot:>8.2f}"
               f"{t_undo * 1e6:>6.1f} µs")
-    assert np.isfinite(t_ed)
     win.close()
 
 

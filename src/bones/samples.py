@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
 
 def human_skeleton() -> Skeleton:
-    """A 2D human of 15 bones in the tutorial's style, with angle limits on the joints.
+    """A 2D human of 16 bones in the tutorial's style, with angle limits on the joints.
 
     A null root bone at the hips; the back and neck go up, arms hang from the top of the back,
     legs from the root. Angles in radians, lengths in the tutorial's pixels (a ±200 view).
