@@ -65,6 +65,16 @@ def test_selected_bone_is_blue_to_yellow():
     assert pt[0] > 180 and pt[1] > 180 and pt[2] < 80, pt
 
 
+def test_an_unknown_selected_bone_is_refused_naming_it():
+    skel = bones.load(data_file("gpwiki", "snakeSkel.txt")).skeleton
+    world = bones.fk(skel, skel.rest_pose())
+    r = headless((16, 16))
+    r.begin(Camera2D())
+    for bad, message in ((99, "no bone with id 99"), ("Tail", "no bone named 'Tail'")):
+        with pytest.raises(KeyError, match=message):
+            r.draw_bones(skel, world, selected=bad)
+
+
 def test_joints_and_names_add_pixels_at_the_heads():
     plain, skel, world = tutorial_image("snakeSkel.txt", joints=False)
     dotted, _, _ = tutorial_image("snakeSkel.txt", joints=True)

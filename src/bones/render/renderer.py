@@ -275,7 +275,7 @@ class Renderer:
         keep = np.linalg.norm(end - start, axis=1) > 0
         sel = np.zeros(j, bool)
         if selected is not None:
-            sel[skeleton.index(selected) if isinstance(selected, str) else int(selected)] = True
+            sel[skeleton.index(selected)] = True
         ca = np.where(sel[:, None], SELECTED_HEAD_COLOR, HEAD_COLOR)
         cb = np.where(sel[:, None], SELECTED_TAIL_COLOR, TAIL_COLOR)
         ca[:, 3] = cb[:, 3] = alpha
