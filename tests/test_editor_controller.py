@@ -278,6 +278,23 @@ def test_tick_autosaves_after_30_seconds(tmp_path, monkeypatch):
     assert not recovery_path(ctl.doc).exists()
 
 
+def test_save_as_removes_the_recovery_file_written_under_the_old_name(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)
+    now = [0.0]
+    ctl = Controller(Document(human_skeleton()), clock=lambda: now[0])
+    ctl.key("left")
+    now[0] = 30.5
+    ctl.tick(0.016)
+    written = tmp_path / "human.recovery.json"
+    assert written.exists()
+    ctl.key("s", ctrl=True)
+    ctl.prompt.text = str(tmp_path / "puppets" / "mine.txt")
+    (tmp_path / "puppets").mkdir()
+    ctl.key("return")
+    assert not ctl.error and not ctl.doc.dirty
+    assert not written.exists() and not recovery_path(ctl.doc).exists()
+
+
 def test_frame_all_and_pan(ctl):
     ctl.doc.move_puppet((500.0, 300.0))
     ctl.key("f")

@@ -166,8 +166,8 @@ class Autosaver:
         return self.written
 
     def discard(self) -> None:
-        """Remove the recovery file written for this document (after a clean exit or a save)."""
-        target = recovery_path(self.document())
-        if target.exists():
-            target.unlink()
+        """Remove the recovery file of this document, and the one last written if that was
+        elsewhere (before a save under a new name), after a clean exit or a save."""
+        for target in {recovery_path(self.document()), self.written} - {None}:
+            target.unlink(missing_ok=True)
         self.written = None
