@@ -92,7 +92,6 @@ class Renderer:
         self.ctx = ctx
         self.matrix = np.eye(4)
         self.viewport = (1, 1)
-        self.is3d = False
         self.camera: Camera = Camera2D()
         self._fbo = self._resolve = None
         if size is not None:
@@ -136,6 +135,11 @@ class Renderer:
         return self.ctx.framebuffer(color, depth)
 
     @property
+    def is3d(self) -> bool:
+        """Whether the current camera is a 3D (orbit) one."""
+        return isinstance(self.camera, OrbitCamera)
+
+    @property
     def size(self) -> tuple[int, int]:
         """The (width, height) being drawn to."""
         return self.viewport
@@ -158,7 +162,6 @@ class Renderer:
         self.ctx.viewport = (0, 0, *self.viewport)
         w, h = self.viewport
         self.matrix = np.asarray(camera.matrix(w / h), dtype=np.float64)
-        self.is3d = isinstance(camera, OrbitCamera)
         self.camera = camera
         self.ctx.enable(moderngl.BLEND)
         self.ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE,
