@@ -265,34 +265,34 @@ def test_help_lists_every_key():
             assert shown in text, shown
 
 
-def test_tick_autosaves_after_30_seconds(tmp_path, monkeypatch):
+@pytest.fixture
+def autosaved(tmp_path, monkeypatch):
+    """A controller on the built-in human, one edit made and 30.5 s gone by on its clock."""
     monkeypatch.chdir(tmp_path)
     now = [0.0]
     ctl = Controller(Document(human_skeleton()), clock=lambda: now[0])
     ctl.key("left")
     now[0] = 30.5
     ctl.tick(0.016)
-    assert recovery_path(ctl.doc).exists()
-    ctl.key("escape")
-    ctl.key("n")
-    assert not recovery_path(ctl.doc).exists()
+    return ctl
 
 
-def test_save_as_removes_the_recovery_file_written_under_the_old_name(tmp_path, monkeypatch):
-    monkeypatch.chdir(tmp_path)
-    now = [0.0]
-    ctl = Controller(Document(human_skeleton()), clock=lambda: now[0])
-    ctl.key("left")
-    now[0] = 30.5
-    ctl.tick(0.016)
+def test_tick_autosaves_after_30_seconds(autosaved):
+    assert recovery_path(autosaved.doc).exists()
+    autosaved.key("escape")
+    autosaved.key("n")
+    assert not recovery_path(autosaved.doc).exists()
+
+
+def test_save_as_removes_the_recovery_file_written_under_the_old_name(autosaved, tmp_path):
     written = tmp_path / "human.recovery.json"
     assert written.exists()
-    ctl.key("s", ctrl=True)
-    ctl.prompt.text = str(tmp_path / "puppets" / "mine.txt")
+    autosaved.key("s", ctrl=True)
     (tmp_path / "puppets").mkdir()
-    ctl.key("return")
-    assert not ctl.error and not ctl.doc.dirty
-    assert not written.exists() and not recovery_path(ctl.doc).exists()
+    autosaved.prompt.text = str(tmp_path / "puppets" / "mine.txt")
+    autosaved.key("return")
+    assert not autosaved.error and not autosaved.doc.dirty
+    assert not written.exists() and not recovery_path(autosaved.doc).exists()
 
 
 def test_frame_all_and_pan(ctl):
