@@ -84,11 +84,15 @@ def test_gpu_skinned_2d_walker_matches_the_cpu_kernel_over_the_clip():
         assert np.abs(gpu - project(cam.matrix(1.0), skin.deform(w), (200, 200))).max() < 0.01
 
 
-def test_gpu_and_cpu_skinning_draw_the_same_lit_picture():
+@pytest.mark.parametrize("stretch", [False, True], ids=["rotated", "stretched"])
+def test_gpu_and_cpu_skinning_draw_the_same_lit_picture(stretch):
     rng = np.random.default_rng(3)
     skel = chain_3d(6, rng)
     skin = blob_skin(skel, 4, rng)
-    world = bones.fk(skel, random_pose(skel, rng))
+    pose = random_pose(skel, rng)
+    if stretch:             # non-uniform scales: normals move by the inverse transpose
+        pose = pose.replace(scale=rng.uniform(0.6, 1.8, pose.scale.shape))
+    world = bones.fk(skel, pose)
     r = headless((160, 160))
     cam = OrbitCamera.framing(skin.deform(world))
     pictures = []

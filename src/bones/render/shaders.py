@@ -121,15 +121,32 @@ mat4 bone(int j) {
                 texelFetch(palette, ivec2(2, j), 0), texelFetch(palette, ivec2(3, j), 0));
 }
 
+// What carries a normal for a bone's linear part, as Skin.deform_normals has it: the
+// inverse transpose scaled to unit size (the cofactor matrix, so a bone scaled to zero gives
+// zero), sign-corrected for mirroring bones.
+mat3 normal_matrix(mat4 m) {
+    vec3 a = m[0].xyz, b = m[1].xyz, c = m[2].xyz;
+    mat3 cof = mat3(cross(b, c), cross(c, a), cross(a, b));
+    float size = sqrt(dot(cof[0], cof[0]) + dot(cof[1], cof[1]) + dot(cof[2], cof[2]))
+                 / sqrt(3.0);
+    float s = dot(a, cof[0]) < 0.0 ? -1.0 : 1.0;     // the sign of det(m)
+    return size > 0.0 ? cof * (s / size) : mat3(0.0);
+}
+
 void main() {
     vec4 p = vec4(in_pos, 1.0);
     vec3 n = in_normal;
     if (skinned) {
-        mat4 m = in_weights0.x * bone(in_joints0.x);
-        for (int k = 1; k < min(influences, 4); ++k) m += in_weights0[k] * bone(in_joints0[k]);
-        for (int k = 4; k < influences; ++k) m += in_weights1[k - 4] * bone(in_joints1[k - 4]);
+        mat4 m = mat4(0.0);
+        mat3 nm = mat3(0.0);
+        for (int k = 0; k < influences; ++k) {
+            float w = k < 4 ? in_weights0[k] : in_weights1[k - 4];
+            mat4 b = bone(k < 4 ? in_joints0[k] : in_joints1[k - 4]);
+            m += w * b;
+            nm += w * normal_matrix(b);
+        }
         p = m * p;
-        n = mat3(m) * n;
+        n = nm * n;
     }
     gl_Position = mvp * p;
     v_normal = n;
