@@ -401,8 +401,9 @@ class Renderer:
     def gpu_vertices(self, skin: Any, world: ArrayLike) -> NDArray[np.float64]:
         """Where the GPU puts the skin's vertices under the current camera (after
         :meth:`begin`): window pixels (V, 2), x right and y down from the top-left corner, as
-        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU.
-        Read back by transform feedback; for tests and picking."""
+        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU
+        (from each vertex's 8 heaviest influences, renormalised, where it has more). Read
+        back by transform feedback; for tests and picking."""
         mesh = self.mesh(skin)
         w = np.asarray(world, dtype=np.float64)
         self._palette = mesh.bind_palette(self._palette, w)
