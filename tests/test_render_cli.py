@@ -107,8 +107,9 @@ def test_one_frame_at_a_time_and_unknown_clip_or_bone(walker, tmp_path, capsys):
     assert "no clip named 'run'" in capsys.readouterr().err
     assert main(["render", walker, "--select", "Tail", "-o", str(out)]) == 2
     assert "no bone named 'Tail'" in capsys.readouterr().err
-    assert main(["render", walker, "--camera", "1,2", "-o", str(out)]) == 2
-    assert "--camera must be" in capsys.readouterr().err
+    for camera in ("1,2", "-inf,100,-100,100"):
+        assert main(["render", walker, f"--camera={camera}", "-o", str(out)]) == 2
+        assert "--camera must be" in capsys.readouterr().err
 
 
 def test_demo_renders_the_walker_to_gif_and_mp4(tmp_path, capsys):

@@ -74,9 +74,10 @@ def parse_camera(text: str, dim: int):
         values = [float(v) for v in text.split(",")]
     except ValueError:
         values = []
-    if dim == 2 and len(values) == 4 and values[0] < values[1] and values[2] < values[3]:
+    finite = all(math.isfinite(v) for v in values)
+    if dim == 2 and len(values) == 4 and finite and values[0] < values[1] and values[2] < values[3]:
         return Camera2D(*values)
-    if dim == 3 and len(values) == 2 and all(math.isfinite(v) for v in values):
+    if dim == 3 and len(values) == 2 and finite:
         return ("orbit", np.deg2rad(values[0]), np.deg2rad(values[1]))
     expected = ("auto, tutorial or LEFT,RIGHT,BOTTOM,TOP with LEFT<RIGHT and BOTTOM<TOP"
                 if dim == 2 else "auto or YAW,PITCH in degrees")
