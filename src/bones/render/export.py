@@ -41,6 +41,7 @@ def output_kind(path: str | os.PathLike, *, sheet: bool = False) -> str:
 
 
 def check_fps(fps: float) -> float:
+    """`fps` (frames per second) as a float; ValueError unless it is finite and positive."""
     fps = float(fps)
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps:g}")

@@ -449,6 +449,8 @@ def _light_direction(camera: Camera) -> tuple[float, float, float]:
 
 
 def check_size(size: Any) -> tuple[int, int]:
+    """A picture size (width, height) in pixels as two ints; ValueError unless each is 1 to
+    16384."""
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
