@@ -150,6 +150,7 @@ class Document:
 
     # ----------------------------------------------------------------- selection
     def select(self, bone: int | str) -> None:
+        """Select a bone by name or id (KeyError for an unknown one)."""
         self.selected = self.skeleton.index(bone)
 
     def select_step(self, step: int) -> None:

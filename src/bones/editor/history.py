@@ -40,6 +40,8 @@ class Snapshot:
 
     @staticmethod
     def of(skeleton: Skeleton, pose: Pose, keys: Keys) -> Snapshot:
+        """The state of `skeleton`, an unbatched `pose` and `keys` (bone name -> (K, 3)),
+        as read-only copies; ValueError for a batched pose."""
         if pose.shape != ():
             raise ValueError(f"the editor holds an unbatched pose, got batch shape {pose.shape}")
         return Snapshot(skeleton, _frozen_copy(pose.translation), _frozen_copy(pose.rotation),

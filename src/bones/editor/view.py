@@ -43,9 +43,11 @@ class View:
         return Camera2D(cx - hw, cx + hw, cy - hh, cy + hh)
 
     def resize(self, width: int, height: int) -> None:
+        """Take the window's new size in pixels (at least 1 × 1)."""
         self.width, self.height = max(int(width), 1), max(int(height), 1)
 
     def zoom_by(self, factor: float) -> None:
+        """Multiply the zoom by `factor`, kept within 0.05 to 50 pixels per world unit."""
         self.zoom = min(max(self.zoom * factor, 0.05), 50.0)
 
 
