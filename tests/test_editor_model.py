@@ -182,6 +182,16 @@ def test_key_operations():
     np.testing.assert_array_equal(k["A"][:, 0], [0, 200])   # inputs untouched
 
 
+def test_keys_given_to_a_document_are_checked_naming_the_bone():
+    doc = Document(human_skeleton(), keys={"Neck": [[0, 0.1, 12.0], [200, 0.2, 12.0]]})
+    np.testing.assert_array_equal(doc.keys["Neck"][:, 0], [0, 200])
+    for keys, message in (({"Tail": [[0, 0.0, 1.0]]}, "unknown bone 'Tail'"),
+                          ({"Neck": [0, 0.0, 1.0]}, "'Neck': keys must be \\(K, 3\\)"),
+                          ({"Neck": [[5, 0.0, 1.0], [5, 0.1, 1.0]]}, "'Neck': key times")):
+        with pytest.raises(ValueError, match=message):
+            Document(human_skeleton(), keys=keys)
+
+
 def test_sample_is_linear_between_keys_and_held_outside():
     skel = human_skeleton()
     k = {"Neck": np.array([[0, 0.0, 10.0], [400, 0.4, 20.0]])}

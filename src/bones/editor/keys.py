@@ -100,6 +100,7 @@ def check_keys(skeleton: Skeleton, keys: Keys) -> None:
     for name, rows in keys.items():
         if name not in skeleton:
             raise ValueError(f"keys for unknown bone {name!r}")
+        rows = np.asarray(rows)
         if rows.ndim != 2 or rows.shape[1] != 3 or not len(rows):
             raise ValueError(f"bone {name!r}: keys must be (K, 3) rows, got {rows.shape}")
         if np.any(np.diff(rows[:, 0]) <= 0):
