@@ -25,7 +25,8 @@ class View:
     zoom: float = 1.0
 
     def to_world(self, px: float, py: float) -> tuple[float, float]:
-        """The world point under window pixel (px, py) (pygame coordinates)."""
+        """The world point under window pixel (px, py) (pygame coordinates); arrays of
+        pixel coordinates give arrays of world coordinates."""
         return (self.center[0] + (px - self.width / 2) / self.zoom,
                 self.center[1] + (self.height / 2 - py) / self.zoom)
 
@@ -42,9 +43,11 @@ class View:
         return Camera2D(cx - hw, cx + hw, cy - hh, cy + hh)
 
     def resize(self, width: int, height: int) -> None:
+        """Take the window's new size in pixels (at least 1 × 1)."""
         self.width, self.height = max(int(width), 1), max(int(height), 1)
 
     def zoom_by(self, factor: float) -> None:
+        """Multiply the zoom by `factor`, kept within 0.05 to 50 pixels per world unit."""
         self.zoom = min(max(self.zoom * factor, 0.05), 50.0)
 
 

@@ -41,6 +41,7 @@ def output_kind(path: str | os.PathLike, *, sheet: bool = False) -> str:
 
 
 def check_fps(fps: float) -> float:
+    """`fps` (frames per second) as a float; ValueError unless it is finite and positive."""
     fps = float(fps)
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps:g}")
@@ -130,13 +131,15 @@ def write_mp4(path: str | os.PathLike, frames: Iterable[Frame], fps: float,
             ffmpeg_log_level="error")
         writer.send(None)
         count = 0
-        for frame in frames:
-            rgb = np.asarray(_rgb(frame))
-            if (ew, eh) != (w, h):
-                rgb = np.pad(rgb, ((0, eh - h), (0, ew - w), (0, 0)))
-            writer.send(np.ascontiguousarray(rgb))
-            count += 1
-        writer.close()
+        try:
+            for frame in frames:
+                rgb = np.asarray(_rgb(frame))
+                if (ew, eh) != (w, h):
+                    rgb = np.pad(rgb, ((0, eh - h), (0, ew - w), (0, 0)))
+                writer.send(np.ascontiguousarray(rgb))
+                count += 1
+        finally:
+            writer.close()                  # ends ffmpeg, also when a frame fails
         if not count:
             raise ValueError(f"{path}: no frames to write")
         write_bytes_atomic(target, Path(tmp).read_bytes())

@@ -11,7 +11,10 @@ from typing import Any
 
 import moderngl
 import numpy as np
-from numpy.typing import NDArray
+from numpy.typing import ArrayLike, NDArray
+
+from bones.skin.dualquat import embed_2d
+from bones.skin.weights import sort_influences
 
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
@@ -25,11 +28,8 @@ def influences(bone_ids: Any, weights: Any, k: int = MAX_INFLUENCES
     """The `k` heaviest (bone id, weight) pairs of each vertex, padded with (0, 0) and
     renormalised to sum to 1: ids (V, k) int32, weights (V, k) float32. Input ids (V, K) are
     padded with -1."""
-    ids = np.asarray(bone_ids, dtype=np.int64)
-    w = np.where(ids >= 0, np.asarray(weights, dtype=np.float64), 0.0)
-    if ids.shape[1] > k:
-        top = np.argsort(-w, axis=1, kind="stable")[:, :k]
-        ids, w = np.take_along_axis(ids, top, 1), np.take_along_axis(w, top, 1)
+    ids, w = sort_influences(bone_ids, weights)
+    ids, w = ids[:, :k], np.where(ids[:, :k] >= 0, w[:, :k], 0.0)
     pad = k - ids.shape[1]
     ids = np.pad(np.maximum(ids, 0), ((0, 0), (0, pad)))
     w = np.pad(w, ((0, 0), (0, pad)))
@@ -43,13 +43,7 @@ def palette(world: NDArray[np.float64], inverse_bind: NDArray[np.float64]
     """Skinning matrices world · inverse_bind as 4×4 (J, 4, 4) float32; 2D (J, 3, 3) ones are
     embedded with z passed through."""
     m = world @ inverse_bind
-    if m.shape[-1] == 3:
-        out = np.zeros((*m.shape[:-2], 4, 4))
-        out[..., :2, :2] = m[..., :2, :2]
-        out[..., :2, 3] = m[..., :2, 2]
-        out[..., 2, 2] = out[..., 3, 3] = 1.0
-        m = out
-    return m.astype(np.float32)
+    return (embed_2d(m) if m.shape[-1] == 3 else m).astype(np.float32)
 
 
 def vertex_normals(positions: NDArray, triangles: NDArray) -> NDArray[np.float64]:
@@ -76,11 +70,15 @@ def with_normals(skin: Any) -> Any:
     return skin.replace(normals=vertex_normals(skin.positions, tri))
 
 
-def _pad3(a: NDArray) -> NDArray[np.float32]:
-    a = np.asarray(a, dtype=np.float32)
-    if a.shape[1] == 2:
-        a = np.concatenate([a, np.zeros((len(a), 1), np.float32)], axis=1)
-    return a
+def pad3(points: ArrayLike) -> NDArray[np.float32]:
+    """Points (..., 2|3) as (N, 3) float32, z = 0 for 2D."""
+    p = np.asarray(points, dtype=np.float32)
+    if p.ndim == 0 or p.shape[-1] not in (2, 3):
+        raise ValueError(f"points must have shape (..., 2|3), got {p.shape}")
+    p = p.reshape(-1, p.shape[-1])
+    if p.shape[1] == 2:
+        p = np.concatenate([p, np.zeros((len(p), 1), np.float32)], axis=1)
+    return p
 
 
 class GpuMesh:
@@ -89,12 +87,12 @@ class GpuMesh:
     def __init__(self, ctx: moderngl.Context, program: moderngl.Program, skin: Any) -> None:
         self.ctx = ctx
         self.program = program
-        pos = _pad3(skin.positions)
+        pos = pad3(skin.positions)
         v = len(pos)
         self.n_vertices = v
         normals = getattr(skin, "normals", None)
         self.has_normals = normals is not None
-        nrm = _pad3(normals) if self.has_normals else np.zeros((v, 3), np.float32)
+        nrm = pad3(normals) if self.has_normals else np.zeros((v, 3), np.float32)
         uv = getattr(skin, "uv", None)
         uv = np.zeros((v, 2), np.float32) if uv is None else np.asarray(uv, np.float32)
         colors = getattr(skin, "colors", None)
@@ -171,7 +169,7 @@ class GpuMesh:
             prog["influences"].value = min(self.n_influences, MAX_INFLUENCES)
             self._gpu_vao.render(moderngl.TRIANGLES)
             return
-        p = _pad3(np.asarray(positions).reshape(self.n_vertices, -1))
+        p = pad3(np.asarray(positions).reshape(self.n_vertices, -1))
         n = (np.zeros_like(p) if normals is None
              else np.asarray(normals, np.float32).reshape(self.n_vertices, 3))
         self._dynamic.write(np.concatenate([p, n], axis=1).astype("f4").tobytes())

@@ -21,11 +21,12 @@ import moderngl
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.pose.fk import heads, tails
 from bones.render import shaders
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
-from bones.render.mesh import GpuMesh, with_normals
+from bones.render.mesh import GpuMesh, pad3, with_normals
 from bones.skeleton.skeleton import Skeleton
 
 #: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
@@ -41,17 +42,6 @@ BACKGROUND = (0.0, 0.0, 0.0, 1.0)
 _QUAD = np.array([[0, -1], [1, -1], [1, 1], [0, -1], [1, 1], [0, 1]], dtype="f4")
 _SQUARE = np.array([[-1, -1], [1, -1], [1, 1], [-1, -1], [1, 1], [-1, 1]], dtype="f4")
 _UNIT = np.array([[0, 0], [1, 0], [1, 1], [0, 0], [1, 1], [0, 1]], dtype="f4")
-
-
-def _pad3(points: ArrayLike) -> NDArray[np.float32]:
-    """Points (..., 2|3) as (N, 3) float32, z = 0 for 2D."""
-    p = np.asarray(points, dtype=np.float32)
-    if p.ndim == 0 or p.shape[-1] not in (2, 3):
-        raise ValueError(f"points must have shape (..., 2|3), got {p.shape}")
-    p = p.reshape(-1, p.shape[-1])
-    if p.shape[1] == 2:
-        p = np.concatenate([p, np.zeros((len(p), 1), np.float32)], axis=1)
-    return p
 
 
 def _colors(color: ArrayLike, n: int, what: str = "color") -> NDArray[np.float32]:
@@ -83,6 +73,10 @@ class _Stream:
         self.buffer.write(raw.tobytes())
         self.vao.render(moderngl.TRIANGLES, vertices=6, instances=len(raw))
 
+    def release(self) -> None:
+        for obj in (self.vao, self.buffer, self.corners):
+            obj.release()
+
 
 class Renderer:
     """Draws into a window's framebuffer (``size`` None) or an off-screen one of ``size``.
@@ -98,7 +92,6 @@ class Renderer:
         self.ctx = ctx
         self.matrix = np.eye(4)
         self.viewport = (1, 1)
-        self.is3d = False
         self.camera: Camera = Camera2D()
         self._fbo = self._resolve = None
         if size is not None:
@@ -142,6 +135,11 @@ class Renderer:
         return self.ctx.framebuffer(color, depth)
 
     @property
+    def is3d(self) -> bool:
+        """Whether the current camera is a 3D (orbit) one."""
+        return isinstance(self.camera, OrbitCamera)
+
+    @property
     def size(self) -> tuple[int, int]:
         """The (width, height) being drawn to."""
         return self.viewport
@@ -164,7 +162,6 @@ class Renderer:
         self.ctx.viewport = (0, 0, *self.viewport)
         w, h = self.viewport
         self.matrix = np.asarray(camera.matrix(w / h), dtype=np.float64)
-        self.is3d = isinstance(camera, OrbitCamera)
         self.camera = camera
         self.ctx.enable(moderngl.BLEND)
         self.ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE,
@@ -190,7 +187,7 @@ class Renderer:
         return np.frombuffer(data, np.uint8).reshape(h, w, 4)[::-1].copy()
 
     def release(self) -> None:
-        """Free the GL objects this renderer made (not the context)."""
+        """Free the GL objects this renderer made (not the context); it draws no more."""
         for *_, mesh in self._meshes.values():
             mesh.release()
         self._meshes.clear()
@@ -200,6 +197,14 @@ class Renderer:
                     att.release()
                 fbo.release()
         self._fbo = self._resolve = None
+        for stream in (self._lines, self._points, self._labels):
+            stream.release()
+        self._atlas.release()
+        for obj in (self._tri_vao, self._tri_buffer, self._palette, self._line, self._point,
+                    self._text, self.mesh_program, self._feedback_program):
+            if obj is not None:
+                obj.release()
+        self._palette = None
 
     def _overlay(self) -> None:
         """Gizmos (lines, points, labels) draw over everything: no depth test."""
@@ -210,7 +215,7 @@ class Renderer:
                    color_b: ArrayLike | None = None, width: float = 2.0) -> None:
         """Segments from points a (N, 2|3) to b (N, 2|3), colours blended from color_a at a to
         color_b at b (one RGB(A) or one per segment; color_b defaults to color_a)."""
-        pa, pb = _pad3(a), _pad3(b)
+        pa, pb = pad3(a), pad3(b)
         if pa.shape != pb.shape:
             raise ValueError(f"line ends a and b differ in shape: {pa.shape} and {pb.shape}")
         n = len(pa)
@@ -223,7 +228,7 @@ class Renderer:
     def draw_points(self, points: ArrayLike, color: ArrayLike = JOINT_COLOR,
                     size: float | ArrayLike = 6.0) -> None:
         """Round dots of `size` pixels across at points (N, 2|3)."""
-        p = _pad3(points)
+        p = pad3(points)
         n = len(p)
         s = np.broadcast_to(np.asarray(size, np.float32), (n,))[:, None]
         self._overlay()
@@ -234,7 +239,7 @@ class Renderer:
                     ) -> None:
         """Text labels: texts[i] drawn with its top-left corner `offset` pixels (x right, y
         down) from the screen position of anchors[i] (N, 2|3)."""
-        p = _pad3(anchors)
+        p = pad3(anchors)
         if len(texts) != len(p):
             raise ValueError(f"{len(texts)} labels for {len(p)} anchor points")
         if not len(p):
@@ -265,8 +270,7 @@ class Renderer:
             raise ValueError(f"world must have shape ({j}, {d + 1}, {d + 1}) for this "
                              f"skeleton, got {w.shape}")
         ln = skeleton.rest_length if length is None else np.asarray(length, np.float64)
-        head = w[:, :d, d]
-        tail = head + w[:, :d, 0] * ln[:, None]
+        head, tail = heads(w), tails(w, ln)
         par = skeleton.parents
         joint = (ln == 0) & (par >= 0)
         start = np.where(joint[:, None], tail[np.maximum(par, 0)], head)
@@ -274,7 +278,7 @@ class Renderer:
         keep = np.linalg.norm(end - start, axis=1) > 0
         sel = np.zeros(j, bool)
         if selected is not None:
-            sel[skeleton.index(selected) if isinstance(selected, str) else int(selected)] = True
+            sel[skeleton.index(selected)] = True
         ca = np.where(sel[:, None], SELECTED_HEAD_COLOR, HEAD_COLOR)
         cb = np.where(sel[:, None], SELECTED_TAIL_COLOR, TAIL_COLOR)
         ca[:, 3] = cb[:, 3] = alpha
@@ -397,8 +401,9 @@ class Renderer:
     def gpu_vertices(self, skin: Any, world: ArrayLike) -> NDArray[np.float64]:
         """Where the GPU puts the skin's vertices under the current camera (after
         :meth:`begin`): window pixels (V, 2), x right and y down from the top-left corner, as
-        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU.
-        Read back by transform feedback; for tests and picking."""
+        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU
+        (from each vertex's 8 heaviest influences, renormalised, where it has more). Read
+        back by transform feedback; for tests and picking."""
         mesh = self.mesh(skin)
         w = np.asarray(world, dtype=np.float64)
         self._palette = mesh.bind_palette(self._palette, w)
@@ -412,7 +417,7 @@ class Renderer:
                        color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:
         """Flat triangles (T, 3) of vertex ids into positions (V, 2|3), one colour or one per
         vertex (V, 3|4): rigid polygons and joint fills already placed in the world."""
-        p = _pad3(positions)
+        p = pad3(positions)
         tri = np.asarray(triangles, dtype=np.int64)
         if tri.ndim != 2 or tri.shape[1] != 3 or (tri.size and (tri.min() < 0
                                                                   or tri.max() >= len(p))):
@@ -444,6 +449,8 @@ def _light_direction(camera: Camera) -> tuple[float, float, float]:
 
 
 def check_size(size: Any) -> tuple[int, int]:
+    """A picture size (width, height) in pixels as two ints; ValueError unless each is 1 to
+    16384."""
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
