@@ -513,3 +513,19 @@ def test_rigid_quads_are_drawn_in_their_own_colours_faded_to_quad_alpha():
     x, y = np.floor(project(cam.matrix(1.0), [spot], (200, 200))[0]).astype(int)
     want = 255 * QUAD_ALPHA * (bary @ rigid.colors[a:a + 4][[0, 2, 3], :3])
     assert np.abs(image[y, x] - want).max() < 12, (image[y, x], want)
+
+
+def test_playing_a_saved_document_leaves_it_saved_and_an_edited_one_edited():
+    skel = human_skeleton()
+    knee = skel.index("LShin")
+    keys = {"LShin": np.array([[0.0, -0.1, 42.0], [1000.0, -1.5, 42.0]])}
+    doc = Document(skel, keys=keys)
+    assert not doc.dirty
+    doc.timeline.scrub(0.5, doc.duration)
+    doc.show_time()
+    assert doc.pose.rotation[knee] == pytest.approx(-0.8)  # the keyed pose is shown ...
+    assert not doc.dirty                                    # ... without unsaved changes
+    doc.apply("edit", pose=bones.rotate(skel, doc.pose, "Head", 0.1))
+    doc.timeline.scrub(0.25, doc.duration)
+    doc.show_time()
+    assert doc.dirty                                        # a real edit stays unsaved

@@ -262,12 +262,16 @@ class Document:
 
     def show_time(self) -> None:
         """Pose the keyed bones as the keyframes say at the timeline's time. This follows the
-        clock and is not recorded as an edit."""
+        clock and is not recorded as an edit; playing a document with no unsaved changes
+        leaves it without unsaved changes."""
         k = self.keys
         if not k:
             return
+        clean = not self.dirty
         pose = keyops.sample(self.skeleton, self.pose, k, self.timeline.time * 1000.0)
         self.state = Snapshot.of(self.skeleton, pose, k)
+        if clean:
+            self._saved = self.state
 
     def tick(self, dt: float) -> None:
         """Advance playback by `dt` wall-clock seconds and pose the puppet there."""
