@@ -162,6 +162,10 @@ def test_version_1_is_migrated(tmp_path):
      r"clips\[0\]\.tracks\[0\].*time"),
     (lambda d: d["skins"][0]["weights"].update(base64="AAAA"), r"skins\[0\]\.weights.*bytes"),
     (lambda d: d["skins"][0].pop("inverse_bind"), "missing 'inverse_bind'"),
+    (lambda d: d.update(clips=5), "'clips' must be a list"),
+    (lambda d: d.update(skins={"a": 1}), "'skins' must be a list"),
+    (lambda d: d["clips"][0].update(events=3), r"clips\[0\]: 'events' must be a list"),
+    (lambda d: d.update(version=1, clips=5, skins=[]), "skeleton"),
 ])
 def test_bad_input_names_the_place(tmp_path, mutate, match):
     p = tmp_path / "bad.json"

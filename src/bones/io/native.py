@@ -103,6 +103,20 @@ class _Decoder:
             raise self.error(where, f"{key!r} has the wrong type ({type(value).__name__})")
         return value
 
+    def items(self, obj: dict[str, Any], key: str, where: str) -> list[Any]:
+        """The list under an optional `key` ([] when missing or null)."""
+        value = obj.get(key)
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            raise self.error(where, f"{key!r} must be a list, got {type(value).__name__}")
+        return value
+
+
+def _listed(value: Any) -> list[Any]:
+    """`value` if it is a list, else [] (a migration leaves other values to the reader)."""
+    return value if isinstance(value, list) else []
+
 
 # ------------------------------------------------------------------------------- encode
 def _skeleton_json(s: Skeleton) -> dict[str, Any]:
@@ -211,14 +225,14 @@ def _migrate_1(doc: dict[str, Any], d: _Decoder) -> dict[str, Any]:
         s["arrays"] = {f: _typed(d, s.pop(f), dtypes.get(f, "float64"), f"skeleton.{f}",
                                  nulls.get(f, np.nan))
                        for f in skeleton_module._ARRAY_FIELDS if f in s}
-    for k, clip in enumerate(doc.get("clips") or []):
+    for k, clip in enumerate(_listed(doc.get("clips"))):
         tracks = clip.get("tracks") if isinstance(clip, dict) else None
-        for i, t in enumerate(tracks if isinstance(tracks, list) else []):
+        for i, t in enumerate(_listed(tracks)):
             for f in ("times", "values", "bezier", "in_tangents", "out_tangents"):
                 if isinstance(t, dict) and f in t:
                     t[f] = _typed(d, t[f], "float64", f"clips[{k}].tracks[{i}].{f}")
     int_fields = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}
-    for k, skin in enumerate(doc.get("skins") or []):
+    for k, skin in enumerate(_listed(doc.get("skins"))):
         for f in _SKIN_ARRAYS:
             if isinstance(skin, dict) and skin.get(f) is not None:
                 skin[f] = _typed(d, skin[f], int_fields.get(f, "float64"), f"skins[{k}].{f}")
@@ -273,7 +287,7 @@ def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
             raise d.error(tw, str(e)) from None
     events = [(d.field(e, "time", (int, float), f"{where}.events[{j}]"),
                d.field(e, "name", str, f"{where}.events[{j}]"), e.get("value"))
-              for j, e in enumerate(obj.get("events") or [])]
+              for j, e in enumerate(d.items(obj, "events", where))]
     try:
         return Clip(name, skeleton, tracks, duration=d.field(obj, "duration", (int, float),
                                                              where),
@@ -317,12 +331,12 @@ def read(path: Path, strict: bool) -> Asset:
         version = doc["version"]
     skeleton = _skeleton(d, doc.get("skeleton"))
     clips: dict[str, Clip] = {}
-    for k, c in enumerate(doc.get("clips") or []):
+    for k, c in enumerate(d.items(doc, "clips", "document")):
         clip = _clip(d, c, k, skeleton)
         if clip.name in clips:
             raise d.error(f"clips[{k}]", f"a second clip named {clip.name!r}")
         clips[clip.name] = clip
-    skins = [_skin(d, s, k) for k, s in enumerate(doc.get("skins") or [])]
+    skins = [_skin(d, s, k) for k, s in enumerate(d.items(doc, "skins", "document"))]
     extras = doc.get("extras") or {}
     if not isinstance(extras, dict):
         raise d.error("extras", "expected an object")
