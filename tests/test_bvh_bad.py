@@ -42,6 +42,13 @@ def test_truncated_file():
     _bad(GOOD.rsplit("\n", 2)[0] + "\n", "says 2 but only 1", 17)
 
 
+def test_frame_count_errors_name_the_frames_line_after_blank_lines():
+    spaced = GOOD.replace("MOTION\n", "MOTION\n\n\n")
+    _bad(spaced.rsplit("\n", 2)[0] + "\n", "says 2 but only 1", 19)
+    with pytest.warns(bones.FormatWarning, match=r"x\.bvh:19: Frames: says 1 but 2"):
+        bvh.parse(spaced.replace("Frames: 2", "Frames: 1").encode(), "x.bvh")
+
+
 def test_truncated_inside_the_hierarchy():
     _bad(GOOD[:80], "no MOTION", None)
     _bad(GOOD.split("  JOINT")[0] + "MOTION\nFrames: 0\nFrame Time: 1\n", "end of file", 5)

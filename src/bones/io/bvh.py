@@ -344,8 +344,9 @@ def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> Bv
 
 
 def _motion_header(block: bytes, line: int, diag: Diagnostics
-                   ) -> tuple[int, float, int, int]:
-    """Frames and Frame Time after MOTION: (frames, frame_time, byte offset after, line)."""
+                   ) -> tuple[int, float, int, int, int]:
+    """Frames and Frame Time after MOTION: (frames, frame_time, byte offset after, line
+    after, line of ``Frames:``)."""
     header: list[tuple[int, str]] = []
     pos = 0
     while len(header) < 2:
@@ -366,13 +367,12 @@ def _motion_header(block: bytes, line: int, diag: Diagnostics
     if not _NUMBER.match(time_text) or not 0 < float(time_text) < np.inf:
         raise diag.error(f"expected a frame time in seconds > 0, got {time_text!r}",
                          header[1][0])
-    return int(frames_text), float(time_text), pos, line
+    return int(frames_text), float(time_text), pos, line, header[0][0]
 
 
 def _parse_motion(block: bytes, motion_line: int, width: int, diag: Diagnostics
                   ) -> tuple[float, NDArray[np.float64]]:
-    frames, frame_time, pos, first = _motion_header(block, motion_line, diag)
-    frames_line = motion_line + 1
+    frames, frame_time, pos, first, frames_line = _motion_header(block, motion_line, diag)
     values, counts, row_lines, bad, bad_line = scan_numbers(block[pos:])
     if bad >= 0:
         token = re.match(rb"\S*", block[pos + bad:]).group()[:20].decode("utf-8", "replace")
