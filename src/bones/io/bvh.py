@@ -411,8 +411,7 @@ def format_document(doc: BvhDocument) -> str:
     significant digits.
     """
     s = doc.skeleton
-    if s.dim != 3:
-        raise ValueError(f"BVH holds 3D skeletons; this one is {s.dim}D")
+    check_skeleton(s)
     names = doc.file_names or tuple(s.names)
     out = ["HIERARCHY\n"]
     stack: list[tuple[int, bool]] = [(r, False) for r in reversed(s.roots)]
