@@ -177,8 +177,7 @@ def pose_to_channels(channels: tuple[tuple[str, ...], ...], pose: Pose) -> NDArr
     for axes, (joints, columns) in _rotation_groups(channels).items():
         full = list(axes) + [a for a in range(3) if a not in axes]
         order = "".join(_AXES[a] for a in full)
-        angles = euler.to_euler(pose.rotation[:, joints], order, degrees=True)
-        angles = np.rad2deg(np.unwrap(np.deg2rad(angles), axis=0))
+        angles = np.rad2deg(np.unwrap(euler.to_euler(pose.rotation[:, joints], order), axis=0))
         out[:, np.array(columns)] = angles[..., : len(axes)]
     return out
 
