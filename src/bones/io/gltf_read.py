@@ -42,7 +42,6 @@ from bones.anim import Clip, Track
 from bones.errors import Diagnostics, FormatError
 from bones.io.asset import Asset
 from bones.io.gltf_data import BinaryData, is_int
-from bones.math import quaternion
 from bones.math.transform import compose, decompose
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
@@ -223,10 +222,7 @@ class _Reader:
     def _parents(self) -> NDArray[np.int64]:
         parents = np.full(len(self.nodes), -1, dtype=np.int64)
         for i, node in enumerate(self.nodes):
-            kids = node.children or []
-            if not isinstance(kids, list):
-                raise self.error(f"node {i}: children must be a list")
-            for c in kids:
+            for c in node.children or []:  # a list: load_container checked
                 self.data.index(c, self.nodes, "node", f"node {i} children")
                 if parents[c] >= 0:
                     raise self.error(f"node {c} has two parents (nodes {parents[c]} and {i})")
@@ -639,8 +635,3 @@ def _plain(v: Any) -> Any:
     if isinstance(v, list):
         return [_plain(x) for x in v]
     return v
-
-
-def rotation_wxyz(xyzw: NDArray[np.float64]) -> NDArray[np.float64]:
-    """glTF's (x, y, z, w) quaternions as bones' (w, x, y, z), normalised."""
-    return quaternion.normalize(np.roll(np.asarray(xyzw, dtype=np.float64), 1, axis=-1))
