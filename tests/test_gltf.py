@@ -222,3 +222,27 @@ def test_morph_weights_are_read_and_kept(tmp_path):
     notes = bones.save(a, tmp_path / "out.glb")
     assert any("morph" in n for n in notes)
     assert Reference(p).g.meshes[0].weights == [0.25]
+
+
+def test_weighted_2d_skin_is_laid_in_the_z0_plane(tmp_path):
+    b = bones.SkeletonBuilder(dim=2)
+    b.add_bone("Root", translation=[1.0, 2.0], rotation=0.3, length=2.0)
+    b.add_bone("Arm", "Root", rotation=-0.7, length=1.5)
+    skel = b.build()
+    pos = np.array([[1.0, 2.0], [2.5, 2.8], [3.0, 4.0]])
+    skin = bones.Skin.from_rest(skel, pos, [[0, 1], [1, -1], [0, 1]],
+                                [[0.5, 0.5], [1.0, 0.0], [0.25, 0.75]])
+    bones.save(bones.Asset(skel, skins=[skin]), tmp_path / "w.glb")
+    back = bones.load(tmp_path / "w.glb")
+    (got,) = back.skins
+    assert got.dim == 3 and got.inverse_bind.shape == (back.skeleton.n_bones, 4, 4)
+    pose = back.skeleton.rest_pose()
+    np.testing.assert_allclose(got.deform(bones.fk(back.skeleton, pose)),
+                               np.c_[pos, np.zeros(3)], atol=1e-5)
+    # Turning the arm about +z moves the vertices as the 2D skin moves them.
+    turned = skel.rest_pose().replace(rotation=skel.rest_rotation + np.array([0.0, 0.9]))
+    want = skin.deform(bones.fk(skel, turned))
+    r = pose.rotation.copy()
+    r[back.skeleton.index("Arm")] = bones.math.quaternion.from_axis_angle([0, 0, 1], -0.7 + 0.9)
+    moved = got.deform(bones.fk(back.skeleton, pose.replace(rotation=r)))
+    np.testing.assert_allclose(moved, np.c_[want, np.zeros(3)], atol=1e-5)

@@ -32,6 +32,7 @@ from bones.io.notes import clip_notes
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
+from bones.skin.dualquat import embed_2d
 
 RESAMPLE_FPS = 30.0
 #: The key of the document's ``extras`` under which other formats' extras travel (e.g.
@@ -151,15 +152,6 @@ def _rigid_bone(skin: Any) -> int | None:
     return b
 
 
-def _embed_matrix(m: NDArray) -> NDArray:
-    """(..., 3, 3) homogeneous 2D matrices as (..., 4, 4) 3D ones in the z = 0 plane."""
-    out = np.zeros((*m.shape[:-2], 4, 4))
-    out[..., :2, :2] = m[..., :2, :2]
-    out[..., :2, 3] = m[..., :2, 2]
-    out[..., 2, 2] = out[..., 3, 3] = 1.0
-    return out
-
-
 def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> int:
     pos = skin.positions
     if pos.shape[1] == 2:
@@ -198,7 +190,7 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
                 w[:, 4 * s: 4 * s + 4], "VEC4", target=g.ARRAY_BUFFER))
         bind = skin.inverse_bind[joints]
         if bind.shape[-1] == 3:
-            bind = _embed_matrix(bind)
+            bind = embed_2d(bind)
         ibm = buffers.accessor(bind.transpose(0, 2, 1).reshape(-1, 16), "MAT4")
         doc.skins.append(g.Skin(joints=[int(j) for j in joints], inverseBindMatrices=ibm))
     doc.meshes.append(g.Mesh(name=skin.name or f"mesh{k}", primitives=[prim]))
