@@ -34,9 +34,9 @@ class Reference:
         n = _N[a.type]
         stride = v.byteStride or dt.itemsize * n
         start = (v.byteOffset or 0) + (a.byteOffset or 0)
-        buf = self.buffers[v.buffer]
-        rows = [np.frombuffer(buf, dt, n, start + k * stride) for k in range(a.count)]
-        out = np.array(rows, dtype=np.float64).reshape(a.count, n)
+        rows = np.ndarray((a.count, n), dtype=dt, buffer=self.buffers[v.buffer],
+                          offset=start, strides=(stride, dt.itemsize))
+        out = rows.astype(np.float64)
         if a.normalized:
             out = out / np.iinfo(dt).max
         return out

@@ -1,51 +1,33 @@
 """Skinning Fox and CesiumMan against an evaluation written here with pygltflib and NumPy.
 
-The independent side decodes accessors, samples the LINEAR animation channels (slerp for
-rotations), chains node matrices and sums w · jointMatrix · v, as the glTF 2.0 spec defines
-skinning. Our side builds a Skeleton, Pose and Skin from the same file and runs bones.fk and
-Skin.deform (and, where the glTF reader is present, goes through bones.load instead).
+The independent side decodes accessors (with the tests' gltf_reference), samples the LINEAR
+animation channels (slerp for rotations), chains node matrices and sums w · jointMatrix · v,
+as the glTF 2.0 spec defines skinning. Our side builds a Skeleton, Pose and Skin from the same
+file and runs bones.fk and Skin.deform (and, where the glTF reader is present, goes through
+bones.load instead).
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pygltflib
 import pytest
 
 import bones
 from bones.io.formats import FORMATS
+from gltf_reference import Reference
 
 from conftest import data_file
 
-_COMPONENTS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT4": 16}
-_TYPES = {5120: np.int8, 5121: np.uint8, 5122: np.int16, 5123: np.uint16, 5125: np.uint32,
-          5126: np.float32}
 
-
-class Gltf:
-    """The parts of a GLB the reference needs, decoded with pygltflib and NumPy only."""
+class Gltf(Reference):
+    """The parts of a GLB the reference needs: accessors decoded by gltf_reference, and the
+    spec's skinning written out here."""
 
     def __init__(self, path):
-        self.g = pygltflib.GLTF2().load(str(path))
-        self.blob = self.g.binary_blob()
+        super().__init__(path)
         self.parents = np.full(len(self.g.nodes), -1)
-        for i, node in enumerate(self.g.nodes):
-            for c in node.children or []:
-                self.parents[c] = i
-
-    def accessor(self, index):
-        a = self.g.accessors[index]
-        view = self.g.bufferViews[a.bufferView]
-        dtype = np.dtype(_TYPES[a.componentType])
-        n = _COMPONENTS[a.type]
-        stride = view.byteStride or n * dtype.itemsize
-        start = (view.byteOffset or 0) + (a.byteOffset or 0)
-        raw = np.ndarray((a.count, n), dtype=dtype, buffer=self.blob, offset=start,
-                         strides=(stride, dtype.itemsize))
-        out = raw.astype(np.float64) if dtype.kind == "f" else raw.astype(np.int64)
-        if a.normalized:
-            out = out / np.iinfo(dtype).max
-        return out
+        for c, i in self.parent.items():
+            self.parents[c] = i
 
     def local_trs(self, animation, t):
         """Per node translation (3), rotation (x, y, z, w), scale (3) at time t."""
@@ -98,7 +80,7 @@ class Gltf:
         prim = self.g.meshes[node.mesh].primitives[0]
         skin = self.g.skins[node.skin]
         return (self.accessor(prim.attributes.POSITION),
-                self.accessor(prim.attributes.JOINTS_0),
+                self.accessor(prim.attributes.JOINTS_0).astype(np.int64),
                 self.accessor(prim.attributes.WEIGHTS_0),
                 np.asarray(skin.joints),
                 self.accessor(skin.inverseBindMatrices).reshape(-1, 4, 4).transpose(0, 2, 1))
