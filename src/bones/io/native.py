@@ -16,6 +16,7 @@ import base64
 import binascii
 import dataclasses
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -75,11 +76,11 @@ class _Decoder:
             raise self.error(where, f"expected an array object with dtype one of "
                              f"{sorted(_DTYPES)}, got {str(obj)[:80]}")
         shape = obj.get("shape")
-        if not isinstance(shape, list) or not all(isinstance(n, int) and n >= 0
-                                                  for n in shape):
+        if not isinstance(shape, list) or not all(
+                isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape):
             raise self.error(where, f"shape must be a list of sizes, got {shape!r}")
         dtype = np.dtype(_DTYPES[obj["dtype"]])
-        count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+        count = math.prod(shape)  # exact: a huge declared shape cannot wrap around
         if "base64" in obj:
             try:
                 raw = base64.b64decode(obj["base64"], validate=True)
