@@ -64,6 +64,13 @@ def encode_array(a: Any) -> dict[str, Any]:
     return out
 
 
+def _number(v: Any, whole: bool) -> bool:
+    """Whether a JSON value is a number (an integral one where `whole`)."""
+    if isinstance(v, int):
+        return True
+    return isinstance(v, float) and (not whole or (math.isfinite(v) and v.is_integer()))
+
+
 class _Decoder:
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -72,7 +79,8 @@ class _Decoder:
         return FormatError(f"{where}: {message}", self.path)
 
     def array(self, obj: Any, where: str) -> NDArray:
-        if not isinstance(obj, dict) or obj.get("dtype") not in _DTYPES:
+        if not isinstance(obj, dict) or not isinstance(obj.get("dtype"), str) \
+                or obj["dtype"] not in _DTYPES:
             raise self.error(where, f"expected an array object with dtype one of "
                              f"{sorted(_DTYPES)}, got {str(obj)[:80]}")
         shape = obj.get("shape")
@@ -91,10 +99,16 @@ class _Decoder:
                                  f"the data has {len(raw)}")
             return np.frombuffer(raw, dtype=dtype).reshape(shape).astype(dtype.newbyteorder("="))
         data = obj.get("data")
+        whole = dtype.kind in "iub"
         if not isinstance(data, list) or len(data) != count or not all(
-                isinstance(v, (int, float)) for v in data):
-            raise self.error(where, f"data must be {count} numbers for shape {shape}")
-        return np.array(data, dtype=dtype).reshape(shape)
+                _number(v, whole) for v in data):
+            what = "integers" if whole else "numbers"
+            raise self.error(where, f"data must be {count} {what} for shape {shape}")
+        try:
+            return np.array(data, dtype=dtype).reshape(shape)
+        except OverflowError:
+            raise self.error(where, f"data holds a value out of the range of "
+                             f"{obj['dtype']}") from None
 
     def field(self, obj: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
         if not isinstance(obj, dict) or key not in obj:
