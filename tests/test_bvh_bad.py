@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -163,3 +164,27 @@ def test_mutations_of_a_real_file(real_head, data):
         if not buf:
             break
     _fuzz(bytes(buf))
+
+
+# ------------------------------------------------------------------------------- numbers
+def test_number_scanner_reads_what_float_reads():
+    from bones.io.numtext import scan_numbers
+
+    tokens = ["0e999", "-0e500", "0.000e400", "1e-400", "12345678901234567890123e-5", "+.5",
+              "-7.", "1E+3", "123456789012345678901234567890", "2.2250738585072014e-308"]
+    values, counts, _, bad, _ = scan_numbers(" ".join(tokens).encode() + b"\n")
+    assert bad == -1 and counts.tolist() == [len(tokens)]
+    np.testing.assert_allclose(values, [float(t) for t in tokens], rtol=2e-15, atol=0)
+    assert np.signbit(values[1])
+
+
+@settings(max_examples=60)
+@given(st.lists(st.floats(-1e307, 1e307), min_size=1, max_size=8),  # rounded, still finite
+       st.sampled_from(["%r", "%.6f", "%.10g", "%.3e"]))
+def test_number_scanner_matches_float_on_any_finite_value(xs, spelling):
+    from bones.io.numtext import scan_numbers
+
+    text = " ".join(repr(x) if spelling == "%r" else spelling % x for x in xs)
+    values, _, _, bad, _ = scan_numbers(text.encode())
+    assert bad == -1
+    np.testing.assert_allclose(values, [float(t) for t in text.split()], rtol=2e-15, atol=0)

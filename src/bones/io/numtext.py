@@ -18,6 +18,7 @@ _POW10 = np.array([10.0 ** k for k in range(23)])
 def _scan(buf, pow10, values, row_counts, row_lines):
     """Parse `buf` (uint8) into `values`; per non-blank line its value count and line index.
 
+    Values are float()'s to a few units in the last place (not always correctly rounded).
     Returns (n_values, n_rows, n_lines, bad): bad is the byte offset of the first token that
     is not a decimal number (``[+-]digits[.digits][e[+-]digits]`` or ``[+-].digits...``), or
     -1. Lines end at LF, CR LF or CR; spaces and tabs separate values.
@@ -88,8 +89,13 @@ def _scan(buf, pow10, values, row_counts, row_lines):
             v = v / pow10[-exp10]
         elif 0 < exp10 <= 22:
             v = v * pow10[exp10]
-        elif exp10 != 0:
-            v = v * 10.0 ** exp10
+        elif exp10 != 0 and mant != 0:  # zero stays zero (0e999 is not 0 * inf)
+            # Two factors, so that 10**exp10 alone neither underflows nor overflows where
+            # the value itself is a double (2.2250738585072014e-308: 10**-324 is 0).
+            # Float exponents: Numba raises to an integer power by repeated squaring, which
+            # loses several units in the last place; pow() with a float exponent does not.
+            half = float(exp10 // 2)
+            v = v * 10.0 ** half * 10.0 ** (exp10 - half)
             if v > 1.7976931348623157e308:
                 return nv, nrows, line, start
         if neg:
