@@ -246,3 +246,16 @@ def test_weighted_2d_skin_is_laid_in_the_z0_plane(tmp_path):
     r[back.skeleton.index("Arm")] = bones.math.quaternion.from_axis_angle([0, 0, 1], -0.7 + 0.9)
     moved = got.deform(bones.fk(back.skeleton, pose.replace(rotation=r)))
     np.testing.assert_allclose(moved, np.c_[want, np.zeros(3)], atol=1e-5)
+
+
+def test_an_empty_skin_is_left_out_with_a_note(tmp_path):
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3)
+    empty = bones.Skin(np.zeros((0, 3)), np.zeros((0, 1), int), np.zeros((0, 1)),
+                       np.tile(np.eye(4), (2, 1, 1)), name="nothing")
+    rigid = bones.Skin(np.eye(3), [[1]] * 3, [[1.0]] * 3, np.tile(np.eye(4), (2, 1, 1)),
+                       triangles=[[0, 1, 2]], name="tri")
+    notes = bones.save(bones.Asset(skel, skins=[empty, rigid]), tmp_path / "e.glb")
+    assert any("'nothing' (0 vertices) not written" in n for n in notes)
+    back = bones.load(tmp_path / "e.glb")
+    assert [s.name for s in back.skins] == ["tri"]
+    np.testing.assert_allclose(back.skins[0].positions, np.eye(3), atol=1e-7)

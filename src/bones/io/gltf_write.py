@@ -142,12 +142,14 @@ def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
 
 
 def _rigid_bone(skin: Any) -> int | None:
+    """The bone that carries every vertex of a skin (V >= 1) with weight 1 and an identity
+    inverse bind matrix, or None."""
     ids = skin.bone_ids
-    if ids.shape[1] < 1 or not np.all(ids[:, 0] == ids[0, 0]) or np.any(ids[:, 1:] >= 0):
+    if not np.all(ids[:, 0] == ids[0, 0]) or np.any(ids[:, 1:] >= 0):
         return None
     b = int(ids[0, 0])
-    if not np.allclose(skin.weights[:, 0], 1.0) or not np.allclose(skin.inverse_bind[b],
-                                                                   np.eye(len(skin.inverse_bind[b]))):
+    bind = skin.inverse_bind[b]
+    if not np.allclose(skin.weights[:, 0], 1.0) or not np.allclose(bind, np.eye(len(bind))):
         return None
     return b
 
@@ -197,9 +199,13 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
     return len(doc.meshes) - 1
 
 
-def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset) -> None:
+def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> None:
     scene_roots = doc.scenes[doc.scene or 0].nodes
     for k, skin in enumerate(asset.skins):
+        if skin.n_vertices == 0:
+            notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
+                         "not written")
+            continue
         bone = _rigid_bone(skin)
         rigid = bone is not None and doc.nodes[bone].mesh is None
         m = _mesh(doc, buffers, skin, k, rigid)
@@ -279,7 +285,7 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     if s.dim == 2 and (np.any(np.isfinite(s.min_angle)) or np.any(np.isfinite(s.max_angle))):
         notes.append("glTF has no joint limits: they were dropped")
     _nodes(doc, asset)
-    _skins(doc, buffers, asset)
+    _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
         doc.animations.append(_animation(buffers, clip, s, notes))
         notes.extend(clip_notes("glTF", clip))
