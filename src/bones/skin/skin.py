@@ -157,8 +157,8 @@ class Skin:
             raise ValueError(f"vertex {v}: influence {k} names bone {int(ids[v, k])}, but "
                              f"there are {n_bones} bones (ids 0..{n_bones - 1}, -1 for none)")
         if not np.all(np.isfinite(w)):
-            raise ValueError(f"vertex {_first_bad_row(~np.isfinite(w))}: weights "
-                             f"{w[_first_bad_row(~np.isfinite(w))].tolist()} are not finite")
+            v = _first_bad_row(~np.isfinite(w))
+            raise ValueError(f"vertex {v}: weights {w[v].tolist()} are not finite")
         for mask, what in ((w < 0, "is negative"),
                            ((ids < 0) & (w != 0), "is on a padding slot (bone id -1)")):
             if mask.any():
@@ -178,6 +178,7 @@ class Skin:
 
     @property
     def n_vertices(self) -> int:
+        """V, the number of vertices."""
         return self.positions.shape[0]
 
     @property
@@ -191,7 +192,7 @@ class Skin:
         return self.bone_ids.shape[1]
 
     def used_bones(self) -> NDArray[np.int64]:
-        """Ids of the bones that influence some vertex with a weight above 0."""
+        """Ids of the bones that influence some vertex with a weight above 0, sorted, (n,)."""
         return np.unique(self.bone_ids[self.weights > 0])
 
     def __repr__(self) -> str:
