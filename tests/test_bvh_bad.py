@@ -104,6 +104,14 @@ def test_bad_hierarchy_and_header(old, new, match, line):
     _bad(GOOD.replace(old, new, 1), match, line)
 
 
+@pytest.mark.parametrize("spelling", ["end site", "END  SITE", "EndSite", "End Site {"])
+def test_end_site_spellings_read(spelling):
+    text = GOOD.replace("End Site\n    {", spelling if "{" in spelling else f"{spelling}\n    {{")
+    doc = bvh.parse(text.encode(), "x.bvh")
+    assert doc.skeleton.names == ("Hips", "Leg", "Leg_End")
+    assert doc.channels[2] == () and doc.skeleton.rest_translation[2].tolist() == [0, -1, 0]
+
+
 def test_not_utf8():
     with pytest.raises(bones.FormatError, match="UTF-8"):
         bvh.parse(GOOD.replace("Hips", "H\udcffps").encode("utf-8", "surrogateescape"), "x")

@@ -217,14 +217,15 @@ def _floats(diag: Diagnostics, toks: list[str], line: int, what: str) -> tuple[f
     return tuple(float(t) for t in toks)
 
 
-def _named(diag: Diagnostics, lines: _Lines, text: str, line: int, keyword: str
-           ) -> str:
-    """The name after JOINT/ROOT on a line; consumes the '{' (on this line or the next)."""
+def _named(diag: Diagnostics, lines: _Lines, text: str, line: int, keyword: str,
+           needs_name: bool = True) -> str:
+    """The name after JOINT/ROOT (`keyword`, as the line spells it) on a line, "" for an End
+    Site (not `needs_name`); consumes the '{' (on this line or the next)."""
     rest = text[len(keyword):].strip()
     inline = rest.endswith("{")
     if inline:
         rest = rest[:-1].strip()
-    if not rest and keyword != "End Site":
+    if not rest and needs_name:
         raise diag.error(f"expected a joint name after {keyword}", line)
     if not inline:
         number, brace = lines.next("'{'")
@@ -252,13 +253,13 @@ def _parse_joint_body(lines: _Lines, joints: list[_Joint], index: int) -> None:
             me.offset = _floats(diag, toks[1:], line, "OFFSET x y z")  # type: ignore[assignment]
         elif head == "CHANNELS":
             me.channels = _channels(diag, me, toks, line)
-        elif head == "JOINT" or re.match(r"end\s*site\b", text, re.IGNORECASE):
+        elif head == "JOINT" or (end := _END_SITE.match(text)):
             if me.name is None:
                 raise diag.error("an End Site cannot have children", line)
-            keyword = "JOINT" if head == "JOINT" else text[:len(re.match(
-                r"end\s*site", text, re.IGNORECASE).group())]
-            name = _named(diag, lines, text, line, keyword)
-            joints.append(_Joint(name if head == "JOINT" else None, stack[-1], line))
+            joint = head == "JOINT"
+            keyword = text[:5] if joint else end.group()
+            name = _named(diag, lines, text, line, keyword, needs_name=joint)
+            joints.append(_Joint(name if joint else None, stack[-1], line))
             stack.append(len(joints) - 1)
         else:
             raise diag.error(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}', got "
@@ -303,6 +304,7 @@ def _header_value(diag: Diagnostics, line: tuple[int, str], key: str) -> str:
     return text.split(":", 1)[1].strip()
 
 
+_END_SITE = re.compile(r"end\s*site\b", re.IGNORECASE)
 _MOTION = re.compile(rb"(?:\A|[\r\n])[ \t]*MOTION[ \t]*(?=\r|\n|\Z)")
 
 
