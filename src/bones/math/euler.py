@@ -37,15 +37,6 @@ def _axes(order: str) -> tuple[int, int, int]:
     return _AXIS[o[0]], _AXIS[o[1]], _AXIS[o[2]]
 
 
-def axis_quaternions(axis: int, angle: ArrayLike) -> NDArray[np.float64]:
-    """Rotations by `angle` radians (shape (...)) about coordinate axis 0, 1 or 2: (..., 4)."""
-    half = 0.5 * np.asarray(angle, dtype=np.float64)
-    out = np.zeros((*half.shape, 4))
-    out[..., 0] = np.cos(half)
-    out[..., 1 + axis] = np.sin(half)
-    return out
-
-
 def from_axis_sequence(axes: Sequence[int], angles: ArrayLike) -> NDArray[np.float64]:
     """The rotation R_axes[0](angles[..., 0]) · R_axes[1](angles[..., 1]) · ... as quaternions.
 
@@ -60,7 +51,7 @@ def from_axis_sequence(axes: Sequence[int], angles: ArrayLike) -> NDArray[np.flo
     for k, axis in enumerate(axes):
         if axis not in (0, 1, 2):
             raise ValueError(f"axis {k} must be 0, 1 or 2, got {axis}")
-        q = quaternion.multiply(q, axis_quaternions(axis, a[..., k]))
+        q = quaternion.multiply(q, quaternion.from_axis_angle(np.eye(3)[axis], a[..., k]))
     return q
 
 
