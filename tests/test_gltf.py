@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -259,3 +261,18 @@ def test_an_empty_skin_is_left_out_with_a_note(tmp_path):
     back = bones.load(tmp_path / "e.glb")
     assert [s.name for s in back.skins] == ["tri"]
     np.testing.assert_allclose(back.skins[0].positions, np.eye(3), atol=1e-7)
+
+
+def test_a_clip_without_tracks_is_left_out_with_a_note(tmp_path):
+    from bones.anim import Clip, Track
+
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3)
+    clips = {"still": Clip("still", skel, [], duration=1.0),
+             "nod": Clip("nod", skel, [Track("b", "translation", [0.0, 1.0],
+                                             [[0.0, 0, 0], [0.0, 1, 0]])])}
+    notes = bones.save(bones.Asset(skel, clips), tmp_path / "c.gltf")
+    assert any("clip 'still' has no tracks" in n for n in notes)
+    doc = json.loads((tmp_path / "c.gltf").read_text())
+    assert [a["name"] for a in doc["animations"]] == ["nod"]
+    assert all(a["channels"] and a["samplers"] for a in doc["animations"])
+    assert list(bones.load(tmp_path / "c.gltf").clips) == ["nod"]

@@ -287,6 +287,10 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     _nodes(doc, asset)
     _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
+        if not clip.tracks:
+            notes.append(f"glTF animations need a channel: clip {clip.name!r} has no tracks "
+                         "and was not written")
+            continue
         doc.animations.append(_animation(buffers, clip, s, notes))
         notes.extend(clip_notes("glTF", clip))
     kept = {k: jsonable(v) for k, v in asset.extras.items() if k != "gltf"}
