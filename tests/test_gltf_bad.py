@@ -296,3 +296,24 @@ def test_sparse_accessor_overrides_elements(tmp_path):
     doc["bufferViews"][8]["byteLength"] = 12
     with pytest.raises(bones.FormatError, match="sparse values: needs 24 bytes"):
         bones.load(_write(tmp_path, doc))
+
+
+def test_an_image_too_large_to_decode_is_a_format_error(tmp_path):
+    import struct
+    import zlib
+
+    def chunk(kind, data):
+        return (struct.pack(">I", len(data)) + kind + data
+                + struct.pack(">I", zlib.crc32(kind + data)))
+
+    # a PNG header declaring 20000 × 20000 RGBA pixels, with no pixel data
+    png = (b"\x89PNG\r\n\x1a\n" + chunk(b"IHDR", struct.pack(">IIBBBBB", 20000, 20000, 8, 6,
+                                                            0, 0, 0))
+           + chunk(b"IDAT", zlib.compress(b"")) + chunk(b"IEND", b""))
+    doc = _good()
+    doc["images"] = [{"uri": "data:image/png;base64," + base64.b64encode(png).decode()}]
+    doc["textures"] = [{"source": 0}]
+    doc["materials"] = [{"pbrMetallicRoughness": {"baseColorTexture": {"index": 0}}}]
+    doc["meshes"][0]["primitives"][0]["material"] = 0
+    with pytest.raises(bones.FormatError, match="image 0: cannot decode"):
+        bones.load(_write(tmp_path, doc))

@@ -429,7 +429,8 @@ class _Reader:
         try:
             with Image.open(io.BytesIO(raw)) as im:
                 return np.asarray(im.convert("RGBA"), dtype=np.uint8)
-        except (UnidentifiedImageError, OSError, ValueError) as e:
+        except (UnidentifiedImageError, Image.DecompressionBombError, OSError,
+                ValueError) as e:
             raise self.error(f"image {k}: cannot decode ({e})") from None
 
     def _primitive(self, node: int, mesh_index: int, p: int, prim: Any, skeleton: Skeleton,
