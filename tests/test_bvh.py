@@ -243,3 +243,29 @@ def test_bones_not_in_depth_first_order_are_written_in_hierarchy_order(tmp_path)
     np.testing.assert_allclose(bones.heads(bones.fk(back.skeleton, back.clips["m"].sample(t)))
                                [:, ids], bones.heads(bones.fk(skel, clip.sample(t))),
                                atol=1e-9)
+
+
+@pytest.mark.parametrize("change", [
+    lambda g, root: 5,
+    lambda g, root: {**g, "channels": 5},
+    lambda g, root: {**g, "channels": {**g["channels"], root: ["Wrotation"]}},
+    lambda g, root: {**g, "channels": {**g["channels"], root: ["Xrotation", "xrotation"]}},
+    lambda g, root: {**g, "channels": {**g["channels"], root: 3}},
+    lambda g, root: {**g, "frame_time": "x"},
+    lambda g, root: {**g, "frame_time": -1.0},
+    lambda g, root: {**g, "file_names": 4},
+    lambda g, root: {**g, "file_names": {**g["file_names"], root: "two\nlines"}},
+])
+def test_bvh_extras_that_do_not_fit_are_dropped_when_writing(change, tmp_path):
+    asset = bones.load(data_file("bvh", "test_freebvh.bvh"))
+    asset.extras = {"bvh": change(asset.extras["bvh"], asset.skeleton.names[0])}
+    bones.save(asset, tmp_path / "o.bvh")
+    back = bones.load(tmp_path / "o.bvh")
+    assert back.skeleton.n_bones == asset.skeleton.n_bones
+    assert back.extras["bvh"]["frame_time"] > 0
+    assert all("\n" not in n for n in back.extras["bvh"]["file_names"].values() if n)
+    t = np.arange(5) * back.extras["bvh"]["frame_time"]
+    np.testing.assert_allclose(bones.heads(bones.fk(back.skeleton, back.clips["o"].sample(t))),
+                               bones.heads(bones.fk(asset.skeleton,
+                                                    asset.clips["test_freebvh"].sample(t))),
+                               atol=1e-6)

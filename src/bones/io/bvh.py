@@ -45,6 +45,8 @@ PathLike = str | os.PathLike
 
 _CHANNEL = {f"{a}{kind}": (kind, i) for i, a in enumerate("xyz")
             for kind in ("position", "rotation")}
+#: The channel names BVH knows, in lower case.
+CHANNEL_NAMES = frozenset(_CHANNEL)
 _AXES = "XYZ"
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 #: The channels the writer gives a joint it has no BVH channel list for.

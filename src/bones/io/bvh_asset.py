@@ -103,16 +103,42 @@ def _folded(skeleton: Skeleton, pose: Pose) -> tuple[Skeleton, Pose]:
             pose.replace(translation=t, length=np.zeros_like(pose.length)))
 
 
+def _channel_list(value: Any) -> bool:
+    """Whether `value` is a list of distinct BVH channel names."""
+    return isinstance(value, (list, tuple)) and all(
+        isinstance(c, str) and c.lower() in bvh.CHANNEL_NAMES for c in value) and len(
+        {c.lower() for c in value}) == len(value)
+
+
+def _joint_name(value: Any) -> bool:
+    """Whether `value` can stand after JOINT on one line of a BVH file."""
+    return isinstance(value, str) and bool(value.strip()) and not any(
+        c in value for c in "\r\n{}")
+
+
 def _bvh_extras(asset: Asset) -> dict[str, Any]:
     """The asset's BVH extras if they fit its skeleton (a missing entry is a leaf without
-    channels: JSON writers drop empty lists), else {}."""
-    extras = asset.extras.get("bvh") or {}
-    channels = extras.get("channels") or {}
+    channels: JSON writers drop empty lists), else {}. Extras come from files (a native
+    file, a glTF document's extras), so what does not fit is dropped, never trusted."""
+    extras = asset.extras.get("bvh")
+    if not isinstance(extras, dict) or not isinstance(extras.get("channels"), dict):
+        return {}
+    channels = extras["channels"]
     s = asset.skeleton
     missing = set(s.names) - set(channels)
-    if not channels or set(channels) - set(s.names) or any(s.children(n) for n in missing):
+    if not channels or set(channels) - set(s.names) or any(s.children(n) for n in missing) \
+            or not all(_channel_list(c) for c in channels.values()):
         return {}
-    return {**extras, "channels": {n: tuple(channels.get(n, ())) for n in s.names}}
+    frame_time = extras.get("frame_time")
+    if isinstance(frame_time, bool) or not isinstance(frame_time, (int, float)) \
+            or not 0 < frame_time < np.inf:
+        frame_time = None
+    names = extras.get("file_names")
+    if not isinstance(names, dict) or not all(v is None or _joint_name(v)
+                                              for v in names.values()):
+        names = {}
+    return {"channels": {n: tuple(channels.get(n, ())) for n in s.names},
+            "file_names": names, "frame_time": frame_time}
 
 
 def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
