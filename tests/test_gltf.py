@@ -276,3 +276,18 @@ def test_a_clip_without_tracks_is_left_out_with_a_note(tmp_path):
     assert [a["name"] for a in doc["animations"]] == ["nod"]
     assert all(a["channels"] and a["samplers"] for a in doc["animations"])
     assert list(bones.load(tmp_path / "c.gltf").clips) == ["nod"]
+
+
+@pytest.mark.parametrize(("scenes", "default"), [
+    (5, 0), ([["s", ["nope"]]], 0), ([[1, 2, 3]], 0), ([["s", ["b"]]], 0),
+    ([["s", ["a"]]], 7), ([["s", ["a"]]], "x"),
+])
+def test_scene_extras_that_do_not_fit_fall_back_to_one_scene_of_the_roots(scenes, default,
+                                                                         tmp_path):
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3)
+    asset = bones.Asset(skel, extras={"gltf": {"scenes": scenes, "default_scene": default}})
+    bones.save(asset, tmp_path / "s.gltf")
+    doc = json.loads((tmp_path / "s.gltf").read_text())
+    assert all(set(sc.get("nodes", [])) <= {0} for sc in doc["scenes"])
+    assert doc.get("scene") is None or 0 <= doc["scene"] < len(doc["scenes"])
+    assert bones.load(tmp_path / "s.gltf").skeleton.names == ("a", "b")

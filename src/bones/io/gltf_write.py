@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.atomic import write_bytes_atomic, write_text_atomic
+from bones.io.gltf_data import is_int
 from bones.io.native import jsonable
 from bones.io.notes import clip_notes
 from bones.math import quaternion
@@ -118,15 +119,34 @@ def _nodes(doc: g.GLTF2, asset: Asset) -> None:
             node.scale = [float(v) for v in sc[j]]
         doc.nodes.append(node)
     extras = asset.extras.get("gltf")
-    scenes = _extra(extras, "scenes") or []
-    names = set(s.names)
-    if scenes and all(set(roots) <= names for _, roots in scenes):
+    scenes = _kept_scenes(_extra(extras, "scenes"), s)
+    if scenes:
         for name, roots in scenes:
             doc.scenes.append(g.Scene(name=name, nodes=[s.index(n) for n in roots]))
-        doc.scene = _extra(extras, "default_scene")
+        default = _extra(extras, "default_scene")
+        doc.scene = default if is_int(default) and 0 <= default < len(scenes) else None
     else:
         doc.scenes.append(g.Scene(nodes=list(s.roots)))
         doc.scene = 0
+
+
+def _kept_scenes(scenes: Any, skeleton: Skeleton) -> list[tuple[str, list[str]]]:
+    """The scenes the asset came with, as (name, root bone names), if every one of them is
+    well formed and names roots of this skeleton; else [] (extras come from files, and the
+    skeleton may have changed since)."""
+    roots = {skeleton.names[r] for r in skeleton.roots}
+    if not isinstance(scenes, (list, tuple)):
+        return []
+    out = []
+    for scene in scenes:
+        if not isinstance(scene, (list, tuple)) or len(scene) != 2:
+            return []
+        name, nodes = scene
+        if not isinstance(name, str) or not isinstance(nodes, (list, tuple)) or not all(
+                isinstance(n, str) and n in roots for n in nodes):
+            return []
+        out.append((name, list(nodes)))
+    return out
 
 
 def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
