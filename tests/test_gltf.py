@@ -291,3 +291,16 @@ def test_scene_extras_that_do_not_fit_fall_back_to_one_scene_of_the_roots(scenes
     assert all(set(sc.get("nodes", [])) <= {0} for sc in doc["scenes"])
     assert doc.get("scene") is None or 0 <= doc["scene"] < len(doc["scenes"])
     assert bones.load(tmp_path / "s.gltf").skeleton.names == ("a", "b")
+
+
+def test_weights_that_do_not_sum_to_one_are_normalised_with_a_note(tmp_path):
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3, rest_translation=[[0, 0, 0], [1.0, 0, 0]])
+    skin = bones.Skin.from_rest(skel, np.eye(3), [[0, 1], [1, -1], [0, 1]],
+                                [[1.0, 1.0], [0.5, 0.0], [0.25, 0.25]], name="loose")
+    notes = bones.save(bones.Asset(skel, skins=[skin]), tmp_path / "w.gltf")
+    assert any("skin 'loose' were normalised" in n for n in notes)
+    doc = json.loads((tmp_path / "w.gltf").read_text())
+    back = Reference(tmp_path / "w.gltf")
+    weights = back.accessor(doc["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"])
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-6)
+    assert not bones.save(bones.Asset(skel, skins=[skin.normalized()]), tmp_path / "n.gltf")

@@ -226,6 +226,10 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> N
             notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
                          "not written")
             continue
+        if skin.unnormalized().size:
+            notes.append(f"glTF weights sum to 1: the weights of skin {skin.name or k!r} "
+                         "were normalised (the mesh deforms differently where they did not)")
+            skin = skin.normalized()
         bone = _rigid_bone(skin)
         rigid = bone is not None and doc.nodes[bone].mesh is None
         m = _mesh(doc, buffers, skin, k, rigid)
