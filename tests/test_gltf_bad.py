@@ -296,6 +296,10 @@ def test_sparse_accessor_overrides_elements(tmp_path):
     doc["bufferViews"][8]["byteLength"] = 12
     with pytest.raises(bones.FormatError, match="sparse values: needs 24 bytes"):
         bones.load(_write(tmp_path, doc))
+    doc["bufferViews"][8]["byteLength"] = 24
+    doc["accessors"][0]["sparse"]["values"]["byteOffset"] = "4"
+    with pytest.raises(bones.FormatError, match="sparse values: byteOffset must be an integer"):
+        bones.load(_write(tmp_path, doc))
 
 
 def test_an_image_too_large_to_decode_is_a_format_error(tmp_path):

@@ -202,8 +202,10 @@ class BinaryData:
                 where: str) -> NDArray:
         data, _ = self.view(view, where)
         offset = offset or 0
+        if not is_int(offset) or offset < 0:
+            raise self.error(f"{where}: byteOffset must be an integer >= 0, got {offset!r}")
         need = offset + count * width * dtype.itemsize
-        if not is_int(offset) or offset < 0 or need > len(data):
+        if need > len(data):
             raise self.error(f"{where}: needs {need} bytes, bufferView has {len(data)}")
         return np.frombuffer(data, dtype=dtype, count=count * width,
                              offset=offset).reshape(count, width)
