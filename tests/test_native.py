@@ -214,3 +214,14 @@ def test_fuzz_mutations(good_text, tmp_path, data):
     p.write_text("".join(text))
     with contextlib.suppress(bones.FormatError):
         bones.load(p)
+
+
+@pytest.mark.parametrize("value", [object(), float("nan"), {"power": float("inf")}])
+def test_an_event_value_json_cannot_hold_is_refused_naming_it(value, tmp_path):
+    asset = _two_d_asset()
+    clip = asset.clips["wave"]
+    asset.clips["wave"] = Clip("wave", clip.skeleton, clip.tracks, duration=clip.duration,
+                               events=[(0.5, "hit", value)])
+    with pytest.raises(ValueError, match="clip 'wave' event 'hit': its value cannot be stored"):
+        bones.save(asset, tmp_path / "e.json")
+    assert not (tmp_path / "e.json").exists()

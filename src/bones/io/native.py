@@ -201,8 +201,8 @@ def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
     for clip in asset.clips.values():
         for e in clip.events:
             try:
-                json.dumps(e.value)
-            except TypeError as err:
+                json.dumps(e.value, allow_nan=False)
+            except (TypeError, ValueError) as err:
                 raise ValueError(f"clip {clip.name!r} event {e.name!r}: its value cannot be "
                                  f"stored as JSON ({err})") from None
     doc = {"format": FORMAT, "version": VERSION, "skeleton": _skeleton_json(asset.skeleton),
