@@ -304,3 +304,14 @@ def test_weights_that_do_not_sum_to_one_are_normalised_with_a_note(tmp_path):
     weights = back.accessor(doc["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"])
     np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-6)
     assert not bones.save(bones.Asset(skel, skins=[skin.normalized()]), tmp_path / "n.gltf")
+
+
+@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+def test_extras_json_cannot_hold_are_noted_not_fatal(suffix, tmp_path):
+    skel = bones.Skeleton(["a"], [-1], dim=3)
+    extras = {"odd": {"x": object()}, "nan": [float("nan")], "kept": {"n": [1, 2]}}
+    notes = bones.save(bones.Asset(skel, extras=extras), tmp_path / f"x{suffix}")
+    assert sorted(n.split("-")[0] for n in notes if "could not be stored" in n) == ["nan",
+                                                                                   "odd"]
+    back = bones.load(tmp_path / f"x{suffix}")
+    assert back.extras["kept"] == {"n": [1, 2]} and "odd" not in back.extras

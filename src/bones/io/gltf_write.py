@@ -28,7 +28,7 @@ from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.atomic import write_bytes_atomic, write_text_atomic
 from bones.io.gltf_data import is_int
-from bones.io.native import jsonable
+from bones.io.native import json_extras
 from bones.io.notes import clip_notes
 from bones.math import quaternion
 from bones.pose.pose import Pose
@@ -317,7 +317,8 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
             continue
         doc.animations.append(_animation(buffers, clip, s, notes))
         notes.extend(clip_notes("glTF", clip))
-    kept = {k: jsonable(v) for k, v in asset.extras.items() if k != "gltf"}
+    kept, more = json_extras(asset.extras, skip=("gltf",))
+    notes.extend(more)
     if kept:
         doc.extras = {EXTRAS_KEY: kept}
     extras = asset.extras.get("gltf")

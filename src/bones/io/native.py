@@ -187,17 +187,27 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
-    """The JSON document of an asset, and notes on what it could not hold."""
+def json_extras(extras: dict[str, Any], skip: tuple[str, ...] = ()
+                ) -> tuple[dict[str, Any], list[str]]:
+    """An asset's extras (but the keys in `skip`) as strict JSON (no NaN or infinity), and
+    notes naming those that cannot be stored so."""
+    out: dict[str, Any] = {}
     notes = []
-    extras = {}
-    for key, value in asset.extras.items():
+    for key, value in extras.items():
+        if key in skip:
+            continue
         plain = jsonable(value)
         try:
             json.dumps(plain, allow_nan=False)
-            extras[key] = plain
+            out[str(key)] = plain
         except (TypeError, ValueError):
             notes.append(f"{key}-specific extras could not be stored as JSON; not kept")
+    return out, notes
+
+
+def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
+    """The JSON document of an asset, and notes on what it could not hold."""
+    extras, notes = json_extras(asset.extras)
     for clip in asset.clips.values():
         for e in clip.events:
             try:
