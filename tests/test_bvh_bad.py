@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import warnings
 
+import numpy as np
 import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
@@ -40,6 +41,13 @@ def test_the_good_file_reads():
 
 def test_truncated_file():
     _bad(GOOD.rsplit("\n", 2)[0] + "\n", "says 2 but only 1", 17)
+
+
+def test_frame_count_errors_name_the_frames_line_after_blank_lines():
+    spaced = GOOD.replace("MOTION\n", "MOTION\n\n\n")
+    _bad(spaced.rsplit("\n", 2)[0] + "\n", "says 2 but only 1", 19)
+    with pytest.warns(bones.FormatWarning, match=r"x\.bvh:19: Frames: says 1 but 2"):
+        bvh.parse(spaced.replace("Frames: 2", "Frames: 1").encode(), "x.bvh")
 
 
 def test_truncated_inside_the_hierarchy():
@@ -94,6 +102,14 @@ def test_huge_declared_count_does_not_allocate():
 def test_bad_hierarchy_and_header(old, new, match, line):
     assert old in GOOD
     _bad(GOOD.replace(old, new, 1), match, line)
+
+
+@pytest.mark.parametrize("spelling", ["end site", "END  SITE", "EndSite", "End Site {"])
+def test_end_site_spellings_read(spelling):
+    text = GOOD.replace("End Site\n    {", spelling if "{" in spelling else f"{spelling}\n    {{")
+    doc = bvh.parse(text.encode(), "x.bvh")
+    assert doc.skeleton.names == ("Hips", "Leg", "Leg_End")
+    assert doc.channels[2] == () and doc.skeleton.rest_translation[2].tolist() == [0, -1, 0]
 
 
 def test_not_utf8():
@@ -156,3 +172,27 @@ def test_mutations_of_a_real_file(real_head, data):
         if not buf:
             break
     _fuzz(bytes(buf))
+
+
+# ------------------------------------------------------------------------------- numbers
+def test_number_scanner_reads_what_float_reads():
+    from bones.io.numtext import scan_numbers
+
+    tokens = ["0e999", "-0e500", "0.000e400", "1e-400", "12345678901234567890123e-5", "+.5",
+              "-7.", "1E+3", "123456789012345678901234567890", "2.2250738585072014e-308"]
+    values, counts, _, bad, _ = scan_numbers(" ".join(tokens).encode() + b"\n")
+    assert bad == -1 and counts.tolist() == [len(tokens)]
+    np.testing.assert_allclose(values, [float(t) for t in tokens], rtol=2e-15, atol=0)
+    assert np.signbit(values[1])
+
+
+@settings(max_examples=60)
+@given(st.lists(st.floats(-1e307, 1e307), min_size=1, max_size=8),  # rounded, still finite
+       st.sampled_from(["%r", "%.6f", "%.10g", "%.3e"]))
+def test_number_scanner_matches_float_on_any_finite_value(xs, spelling):
+    from bones.io.numtext import scan_numbers
+
+    text = " ".join(repr(x) if spelling == "%r" else spelling % x for x in xs)
+    values, _, _, bad, _ = scan_numbers(text.encode())
+    assert bad == -1
+    np.testing.assert_allclose(values, [float(t) for t in text.split()], rtol=2e-15, atol=0)

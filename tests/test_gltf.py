@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import json
+
 import numpy as np
 import pytest
 from scipy.spatial.transform import Rotation
@@ -222,3 +224,94 @@ def test_morph_weights_are_read_and_kept(tmp_path):
     notes = bones.save(a, tmp_path / "out.glb")
     assert any("morph" in n for n in notes)
     assert Reference(p).g.meshes[0].weights == [0.25]
+
+
+def test_weighted_2d_skin_is_laid_in_the_z0_plane(tmp_path):
+    b = bones.SkeletonBuilder(dim=2)
+    b.add_bone("Root", translation=[1.0, 2.0], rotation=0.3, length=2.0)
+    b.add_bone("Arm", "Root", rotation=-0.7, length=1.5)
+    skel = b.build()
+    pos = np.array([[1.0, 2.0], [2.5, 2.8], [3.0, 4.0]])
+    skin = bones.Skin.from_rest(skel, pos, [[0, 1], [1, -1], [0, 1]],
+                                [[0.5, 0.5], [1.0, 0.0], [0.25, 0.75]])
+    bones.save(bones.Asset(skel, skins=[skin]), tmp_path / "w.glb")
+    back = bones.load(tmp_path / "w.glb")
+    (got,) = back.skins
+    assert got.dim == 3 and got.inverse_bind.shape == (back.skeleton.n_bones, 4, 4)
+    pose = back.skeleton.rest_pose()
+    np.testing.assert_allclose(got.deform(bones.fk(back.skeleton, pose)),
+                               np.c_[pos, np.zeros(3)], atol=1e-5)
+    # Turning the arm about +z moves the vertices as the 2D skin moves them.
+    turned = skel.rest_pose().replace(rotation=skel.rest_rotation + np.array([0.0, 0.9]))
+    want = skin.deform(bones.fk(skel, turned))
+    r = pose.rotation.copy()
+    r[back.skeleton.index("Arm")] = bones.math.quaternion.from_axis_angle([0, 0, 1], -0.7 + 0.9)
+    moved = got.deform(bones.fk(back.skeleton, pose.replace(rotation=r)))
+    np.testing.assert_allclose(moved, np.c_[want, np.zeros(3)], atol=1e-5)
+
+
+def test_an_empty_skin_is_left_out_with_a_note(tmp_path):
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3)
+    empty = bones.Skin(np.zeros((0, 3)), np.zeros((0, 1), int), np.zeros((0, 1)),
+                       np.tile(np.eye(4), (2, 1, 1)), name="nothing")
+    rigid = bones.Skin(np.eye(3), [[1]] * 3, [[1.0]] * 3, np.tile(np.eye(4), (2, 1, 1)),
+                       triangles=[[0, 1, 2]], name="tri")
+    notes = bones.save(bones.Asset(skel, skins=[empty, rigid]), tmp_path / "e.glb")
+    assert any("'nothing' (0 vertices) not written" in n for n in notes)
+    back = bones.load(tmp_path / "e.glb")
+    assert [s.name for s in back.skins] == ["tri"]
+    np.testing.assert_allclose(back.skins[0].positions, np.eye(3), atol=1e-7)
+
+
+def test_a_clip_without_tracks_is_left_out_with_a_note(tmp_path):
+    from bones.anim import Clip, Track
+
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3)
+    clips = {"still": Clip("still", skel, [], duration=1.0),
+             "nod": Clip("nod", skel, [Track("b", "translation", [0.0, 1.0],
+                                             [[0.0, 0, 0], [0.0, 1, 0]])])}
+    notes = bones.save(bones.Asset(skel, clips), tmp_path / "c.gltf")
+    assert any("clip 'still' has no tracks" in n for n in notes)
+    doc = json.loads((tmp_path / "c.gltf").read_text())
+    assert [a["name"] for a in doc["animations"]] == ["nod"]
+    assert all(a["channels"] and a["samplers"] for a in doc["animations"])
+    assert list(bones.load(tmp_path / "c.gltf").clips) == ["nod"]
+
+
+@pytest.mark.parametrize(("scenes", "default"), [
+    (5, 0), ([["s", ["nope"]]], 0), ([[1, 2, 3]], 0), ([["s", ["b"]]], 0),
+    ([["s", ["a"]]], 7), ([["s", ["a"]]], "x"),
+])
+def test_scene_extras_that_do_not_fit_fall_back_to_one_scene_of_the_roots(scenes, default,
+                                                                         tmp_path):
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3)
+    asset = bones.Asset(skel, extras={"gltf": {"scenes": scenes, "default_scene": default}})
+    bones.save(asset, tmp_path / "s.gltf")
+    doc = json.loads((tmp_path / "s.gltf").read_text())
+    assert all(set(sc.get("nodes", [])) <= {0} for sc in doc["scenes"])
+    assert doc.get("scene") is None or 0 <= doc["scene"] < len(doc["scenes"])
+    assert bones.load(tmp_path / "s.gltf").skeleton.names == ("a", "b")
+
+
+def test_weights_that_do_not_sum_to_one_are_normalised_with_a_note(tmp_path):
+    skel = bones.Skeleton(["a", "b"], [-1, 0], dim=3, rest_translation=[[0, 0, 0], [1.0, 0, 0]])
+    skin = bones.Skin.from_rest(skel, np.eye(3), [[0, 1], [1, -1], [0, 1]],
+                                [[1.0, 1.0], [0.5, 0.0], [0.25, 0.25]], name="loose")
+    notes = bones.save(bones.Asset(skel, skins=[skin]), tmp_path / "w.gltf")
+    assert any("skin 'loose' were normalised" in n for n in notes)
+    doc = json.loads((tmp_path / "w.gltf").read_text())
+    back = Reference(tmp_path / "w.gltf")
+    weights = back.accessor(doc["meshes"][0]["primitives"][0]["attributes"]["WEIGHTS_0"])
+    np.testing.assert_allclose(weights.sum(axis=1), 1.0, atol=1e-6)
+    assert not bones.save(bones.Asset(skel, skins=[skin.normalized()]), tmp_path / "n.gltf")
+
+
+@pytest.mark.parametrize("suffix", [".glb", ".gltf"])
+def test_extras_json_cannot_hold_are_noted_not_fatal(suffix, tmp_path):
+    skel = bones.Skeleton(["a"], [-1], dim=3)
+    extras = {"odd": {"x": object()}, "nan": [float("nan")], "kept": {"n": [1, 2]}}
+    notes = bones.save(bones.Asset(skel, extras=extras), tmp_path / f"x{suffix}")
+    assert sorted(n.split("-")[0] for n in notes if "could not be stored" in n) == ["nan",
+                                                                                   "odd"]
+    back = bones.load(tmp_path / f"x{suffix}")
+    assert back.extras["kept"] == {"n": [1, 2]} and "odd" not in back.extras

@@ -162,6 +162,20 @@ def test_version_1_is_migrated(tmp_path):
      r"clips\[0\]\.tracks\[0\].*time"),
     (lambda d: d["skins"][0]["weights"].update(base64="AAAA"), r"skins\[0\]\.weights.*bytes"),
     (lambda d: d["skins"][0].pop("inverse_bind"), "missing 'inverse_bind'"),
+    (lambda d: d["skins"][0]["weights"].update(shape=[2 ** 32, 2 ** 32]),
+     r"skins\[0\]\.weights: data must be 18446744073709551616 numbers"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(shape=[2 ** 70]),
+     "skeleton.arrays.rest_length: data must be"),
+    (lambda d: d["skeleton"]["arrays"]["flags"].update(data=[300, 0]),
+     "skeleton.arrays.flags: data holds a value out of the range of uint8"),
+    (lambda d: d["skeleton"]["arrays"]["parents"].update(data=[-1, 0.5]),
+     "skeleton.arrays.parents: data must be 2 integers"),
+    (lambda d: d["skeleton"]["arrays"]["parents"].update(dtype=["int64"]),
+     "skeleton.arrays.parents: expected an array object with dtype"),
+    (lambda d: d.update(clips=5), "'clips' must be a list"),
+    (lambda d: d.update(skins={"a": 1}), "'skins' must be a list"),
+    (lambda d: d["clips"][0].update(events=3), r"clips\[0\]: 'events' must be a list"),
+    (lambda d: d.update(version=1, clips=5, skins=[]), "skeleton"),
 ])
 def test_bad_input_names_the_place(tmp_path, mutate, match):
     p = tmp_path / "bad.json"
@@ -200,3 +214,14 @@ def test_fuzz_mutations(good_text, tmp_path, data):
     p.write_text("".join(text))
     with contextlib.suppress(bones.FormatError):
         bones.load(p)
+
+
+@pytest.mark.parametrize("value", [object(), float("nan"), {"power": float("inf")}])
+def test_an_event_value_json_cannot_hold_is_refused_naming_it(value, tmp_path):
+    asset = _two_d_asset()
+    clip = asset.clips["wave"]
+    asset.clips["wave"] = Clip("wave", clip.skeleton, clip.tracks, duration=clip.duration,
+                               events=[(0.5, "hit", value)])
+    with pytest.raises(ValueError, match="clip 'wave' event 'hit': its value cannot be stored"):
+        bones.save(asset, tmp_path / "e.json")
+    assert not (tmp_path / "e.json").exists()

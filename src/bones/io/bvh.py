@@ -45,6 +45,8 @@ PathLike = str | os.PathLike
 
 _CHANNEL = {f"{a}{kind}": (kind, i) for i, a in enumerate("xyz")
             for kind in ("position", "rotation")}
+#: The channel names BVH knows, in lower case.
+CHANNEL_NAMES = frozenset(_CHANNEL)
 _AXES = "XYZ"
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 #: The channels the writer gives a joint it has no BVH channel list for.
@@ -177,8 +179,7 @@ def pose_to_channels(channels: tuple[tuple[str, ...], ...], pose: Pose) -> NDArr
     for axes, (joints, columns) in _rotation_groups(channels).items():
         full = list(axes) + [a for a in range(3) if a not in axes]
         order = "".join(_AXES[a] for a in full)
-        angles = euler.to_euler(pose.rotation[:, joints], order, degrees=True)
-        angles = np.rad2deg(np.unwrap(np.deg2rad(angles), axis=0))
+        angles = np.rad2deg(np.unwrap(euler.to_euler(pose.rotation[:, joints], order), axis=0))
         out[:, np.array(columns)] = angles[..., : len(axes)]
     return out
 
@@ -218,14 +219,15 @@ def _floats(diag: Diagnostics, toks: list[str], line: int, what: str) -> tuple[f
     return tuple(float(t) for t in toks)
 
 
-def _named(diag: Diagnostics, lines: _Lines, text: str, line: int, keyword: str
-           ) -> str:
-    """The name after JOINT/ROOT on a line; consumes the '{' (on this line or the next)."""
+def _named(diag: Diagnostics, lines: _Lines, text: str, line: int, keyword: str,
+           needs_name: bool = True) -> str:
+    """The name after JOINT/ROOT (`keyword`, as the line spells it) on a line, "" for an End
+    Site (not `needs_name`); consumes the '{' (on this line or the next)."""
     rest = text[len(keyword):].strip()
     inline = rest.endswith("{")
     if inline:
         rest = rest[:-1].strip()
-    if not rest and keyword != "End Site":
+    if not rest and needs_name:
         raise diag.error(f"expected a joint name after {keyword}", line)
     if not inline:
         number, brace = lines.next("'{'")
@@ -253,13 +255,13 @@ def _parse_joint_body(lines: _Lines, joints: list[_Joint], index: int) -> None:
             me.offset = _floats(diag, toks[1:], line, "OFFSET x y z")  # type: ignore[assignment]
         elif head == "CHANNELS":
             me.channels = _channels(diag, me, toks, line)
-        elif head == "JOINT" or re.match(r"end\s*site\b", text, re.IGNORECASE):
+        elif head == "JOINT" or (end := _END_SITE.match(text)):
             if me.name is None:
                 raise diag.error("an End Site cannot have children", line)
-            keyword = "JOINT" if head == "JOINT" else text[:len(re.match(
-                r"end\s*site", text, re.IGNORECASE).group())]
-            name = _named(diag, lines, text, line, keyword)
-            joints.append(_Joint(name if head == "JOINT" else None, stack[-1], line))
+            joint = head == "JOINT"
+            keyword = text[:5] if joint else end.group()
+            name = _named(diag, lines, text, line, keyword, needs_name=joint)
+            joints.append(_Joint(name if joint else None, stack[-1], line))
             stack.append(len(joints) - 1)
         else:
             raise diag.error(f"expected OFFSET, CHANNELS, JOINT, End Site or '}}', got "
@@ -304,6 +306,7 @@ def _header_value(diag: Diagnostics, line: tuple[int, str], key: str) -> str:
     return text.split(":", 1)[1].strip()
 
 
+_END_SITE = re.compile(r"end\s*site\b", re.IGNORECASE)
 _MOTION = re.compile(rb"(?:\A|[\r\n])[ \t]*MOTION[ \t]*(?=\r|\n|\Z)")
 
 
@@ -344,8 +347,9 @@ def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> Bv
 
 
 def _motion_header(block: bytes, line: int, diag: Diagnostics
-                   ) -> tuple[int, float, int, int]:
-    """Frames and Frame Time after MOTION: (frames, frame_time, byte offset after, line)."""
+                   ) -> tuple[int, float, int, int, int]:
+    """Frames and Frame Time after MOTION: (frames, frame_time, byte offset after, line
+    after, line of ``Frames:``)."""
     header: list[tuple[int, str]] = []
     pos = 0
     while len(header) < 2:
@@ -366,13 +370,12 @@ def _motion_header(block: bytes, line: int, diag: Diagnostics
     if not _NUMBER.match(time_text) or not 0 < float(time_text) < np.inf:
         raise diag.error(f"expected a frame time in seconds > 0, got {time_text!r}",
                          header[1][0])
-    return int(frames_text), float(time_text), pos, line
+    return int(frames_text), float(time_text), pos, line, header[0][0]
 
 
 def _parse_motion(block: bytes, motion_line: int, width: int, diag: Diagnostics
                   ) -> tuple[float, NDArray[np.float64]]:
-    frames, frame_time, pos, first = _motion_header(block, motion_line, diag)
-    frames_line = motion_line + 1
+    frames, frame_time, pos, first, frames_line = _motion_header(block, motion_line, diag)
     values, counts, row_lines, bad, bad_line = scan_numbers(block[pos:])
     if bad >= 0:
         token = re.match(rb"\S*", block[pos + bad:]).group()[:20].decode("utf-8", "replace")
@@ -411,8 +414,7 @@ def format_document(doc: BvhDocument) -> str:
     significant digits.
     """
     s = doc.skeleton
-    if s.dim != 3:
-        raise ValueError(f"BVH holds 3D skeletons; this one is {s.dim}D")
+    check_skeleton(s)
     names = doc.file_names or tuple(s.names)
     out = ["HIERARCHY\n"]
     stack: list[tuple[int, bool]] = [(r, False) for r in reversed(s.roots)]

@@ -27,11 +27,13 @@ from numpy.typing import NDArray
 from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.atomic import write_bytes_atomic, write_text_atomic
-from bones.io.native import jsonable
+from bones.io.gltf_data import is_int
+from bones.io.native import json_extras
 from bones.io.notes import clip_notes
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
+from bones.skin.dualquat import embed_2d
 
 RESAMPLE_FPS = 30.0
 #: The key of the document's ``extras`` under which other formats' extras travel (e.g.
@@ -117,15 +119,34 @@ def _nodes(doc: g.GLTF2, asset: Asset) -> None:
             node.scale = [float(v) for v in sc[j]]
         doc.nodes.append(node)
     extras = asset.extras.get("gltf")
-    scenes = _extra(extras, "scenes") or []
-    names = set(s.names)
-    if scenes and all(set(roots) <= names for _, roots in scenes):
+    scenes = _kept_scenes(_extra(extras, "scenes"), s)
+    if scenes:
         for name, roots in scenes:
             doc.scenes.append(g.Scene(name=name, nodes=[s.index(n) for n in roots]))
-        doc.scene = _extra(extras, "default_scene")
+        default = _extra(extras, "default_scene")
+        doc.scene = default if is_int(default) and 0 <= default < len(scenes) else None
     else:
         doc.scenes.append(g.Scene(nodes=list(s.roots)))
         doc.scene = 0
+
+
+def _kept_scenes(scenes: Any, skeleton: Skeleton) -> list[tuple[str, list[str]]]:
+    """The scenes the asset came with, as (name, root bone names), if every one of them is
+    well formed and names roots of this skeleton; else [] (extras come from files, and the
+    skeleton may have changed since)."""
+    roots = {skeleton.names[r] for r in skeleton.roots}
+    if not isinstance(scenes, (list, tuple)):
+        return []
+    out = []
+    for scene in scenes:
+        if not isinstance(scene, (list, tuple)) or len(scene) != 2:
+            return []
+        name, nodes = scene
+        if not isinstance(name, str) or not isinstance(nodes, (list, tuple)) or not all(
+                isinstance(n, str) and n in roots for n in nodes):
+            return []
+        out.append((name, list(nodes)))
+    return out
 
 
 def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
@@ -141,23 +162,16 @@ def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
 
 
 def _rigid_bone(skin: Any) -> int | None:
+    """The bone that carries every vertex of a skin (V >= 1) with weight 1 and an identity
+    inverse bind matrix, or None."""
     ids = skin.bone_ids
-    if ids.shape[1] < 1 or not np.all(ids[:, 0] == ids[0, 0]) or np.any(ids[:, 1:] >= 0):
+    if not np.all(ids[:, 0] == ids[0, 0]) or np.any(ids[:, 1:] >= 0):
         return None
     b = int(ids[0, 0])
-    if not np.allclose(skin.weights[:, 0], 1.0) or not np.allclose(skin.inverse_bind[b],
-                                                                   np.eye(len(skin.inverse_bind[b]))):
+    bind = skin.inverse_bind[b]
+    if not np.allclose(skin.weights[:, 0], 1.0) or not np.allclose(bind, np.eye(len(bind))):
         return None
     return b
-
-
-def _embed_matrix(m: NDArray) -> NDArray:
-    """(..., 3, 3) homogeneous 2D matrices as (..., 4, 4) 3D ones in the z = 0 plane."""
-    out = np.zeros((*m.shape[:-2], 4, 4))
-    out[..., :2, :2] = m[..., :2, :2]
-    out[..., :2, 3] = m[..., :2, 2]
-    out[..., 2, 2] = out[..., 3, 3] = 1.0
-    return out
 
 
 def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> int:
@@ -198,16 +212,24 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
                 w[:, 4 * s: 4 * s + 4], "VEC4", target=g.ARRAY_BUFFER))
         bind = skin.inverse_bind[joints]
         if bind.shape[-1] == 3:
-            bind = _embed_matrix(bind)
+            bind = embed_2d(bind)
         ibm = buffers.accessor(bind.transpose(0, 2, 1).reshape(-1, 16), "MAT4")
         doc.skins.append(g.Skin(joints=[int(j) for j in joints], inverseBindMatrices=ibm))
     doc.meshes.append(g.Mesh(name=skin.name or f"mesh{k}", primitives=[prim]))
     return len(doc.meshes) - 1
 
 
-def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset) -> None:
+def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> None:
     scene_roots = doc.scenes[doc.scene or 0].nodes
     for k, skin in enumerate(asset.skins):
+        if skin.n_vertices == 0:
+            notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
+                         "not written")
+            continue
+        if skin.unnormalized().size:
+            notes.append(f"glTF weights sum to 1: the weights of skin {skin.name or k!r} "
+                         "were normalised (the mesh deforms differently where they did not)")
+            skin = skin.normalized()
         bone = _rigid_bone(skin)
         rigid = bone is not None and doc.nodes[bone].mesh is None
         m = _mesh(doc, buffers, skin, k, rigid)
@@ -287,11 +309,16 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     if s.dim == 2 and (np.any(np.isfinite(s.min_angle)) or np.any(np.isfinite(s.max_angle))):
         notes.append("glTF has no joint limits: they were dropped")
     _nodes(doc, asset)
-    _skins(doc, buffers, asset)
+    _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
+        if not clip.tracks:
+            notes.append(f"glTF animations need a channel: clip {clip.name!r} has no tracks "
+                         "and was not written")
+            continue
         doc.animations.append(_animation(buffers, clip, s, notes))
         notes.extend(clip_notes("glTF", clip))
-    kept = {k: jsonable(v) for k, v in asset.extras.items() if k != "gltf"}
+    kept, more = json_extras(asset.extras, skip=("gltf",))
+    notes.extend(more)
     if kept:
         doc.extras = {EXTRAS_KEY: kept}
     extras = asset.extras.get("gltf")

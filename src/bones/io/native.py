@@ -16,6 +16,7 @@ import base64
 import binascii
 import dataclasses
 import json
+import math
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -63,6 +64,13 @@ def encode_array(a: Any) -> dict[str, Any]:
     return out
 
 
+def _number(v: Any, whole: bool) -> bool:
+    """Whether a JSON value is a number (an integral one where `whole`)."""
+    if isinstance(v, int):
+        return True
+    return isinstance(v, float) and (not whole or (math.isfinite(v) and v.is_integer()))
+
+
 class _Decoder:
     def __init__(self, path: Path) -> None:
         self.path = path
@@ -71,15 +79,16 @@ class _Decoder:
         return FormatError(f"{where}: {message}", self.path)
 
     def array(self, obj: Any, where: str) -> NDArray:
-        if not isinstance(obj, dict) or obj.get("dtype") not in _DTYPES:
+        if not isinstance(obj, dict) or not isinstance(obj.get("dtype"), str) \
+                or obj["dtype"] not in _DTYPES:
             raise self.error(where, f"expected an array object with dtype one of "
                              f"{sorted(_DTYPES)}, got {str(obj)[:80]}")
         shape = obj.get("shape")
-        if not isinstance(shape, list) or not all(isinstance(n, int) and n >= 0
-                                                  for n in shape):
+        if not isinstance(shape, list) or not all(
+                isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape):
             raise self.error(where, f"shape must be a list of sizes, got {shape!r}")
         dtype = np.dtype(_DTYPES[obj["dtype"]])
-        count = int(np.prod(shape, dtype=np.int64)) if shape else 1
+        count = math.prod(shape)  # exact: a huge declared shape cannot wrap around
         if "base64" in obj:
             try:
                 raw = base64.b64decode(obj["base64"], validate=True)
@@ -90,10 +99,16 @@ class _Decoder:
                                  f"the data has {len(raw)}")
             return np.frombuffer(raw, dtype=dtype).reshape(shape).astype(dtype.newbyteorder("="))
         data = obj.get("data")
+        whole = dtype.kind in "iub"
         if not isinstance(data, list) or len(data) != count or not all(
-                isinstance(v, (int, float)) for v in data):
-            raise self.error(where, f"data must be {count} numbers for shape {shape}")
-        return np.array(data, dtype=dtype).reshape(shape)
+                _number(v, whole) for v in data):
+            what = "integers" if whole else "numbers"
+            raise self.error(where, f"data must be {count} {what} for shape {shape}")
+        try:
+            return np.array(data, dtype=dtype).reshape(shape)
+        except OverflowError:
+            raise self.error(where, f"data holds a value out of the range of "
+                             f"{obj['dtype']}") from None
 
     def field(self, obj: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
         if not isinstance(obj, dict) or key not in obj:
@@ -102,6 +117,20 @@ class _Decoder:
         if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
             raise self.error(where, f"{key!r} has the wrong type ({type(value).__name__})")
         return value
+
+    def items(self, obj: dict[str, Any], key: str, where: str) -> list[Any]:
+        """The list under an optional `key` ([] when missing or null)."""
+        value = obj.get(key)
+        if value is None:
+            return []
+        if not isinstance(value, list):
+            raise self.error(where, f"{key!r} must be a list, got {type(value).__name__}")
+        return value
+
+
+def _listed(value: Any) -> list[Any]:
+    """`value` if it is a list, else [] (a migration leaves other values to the reader)."""
+    return value if isinstance(value, list) else []
 
 
 # ------------------------------------------------------------------------------- encode
@@ -158,22 +187,32 @@ def jsonable(value: Any) -> Any:
     return value
 
 
-def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
-    """The JSON document of an asset, and notes on what it could not hold."""
+def json_extras(extras: dict[str, Any], skip: tuple[str, ...] = ()
+                ) -> tuple[dict[str, Any], list[str]]:
+    """An asset's extras (but the keys in `skip`) as strict JSON (no NaN or infinity), and
+    notes naming those that cannot be stored so."""
+    out: dict[str, Any] = {}
     notes = []
-    extras = {}
-    for key, value in asset.extras.items():
+    for key, value in extras.items():
+        if key in skip:
+            continue
         plain = jsonable(value)
         try:
             json.dumps(plain, allow_nan=False)
-            extras[key] = plain
+            out[str(key)] = plain
         except (TypeError, ValueError):
             notes.append(f"{key}-specific extras could not be stored as JSON; not kept")
+    return out, notes
+
+
+def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
+    """The JSON document of an asset, and notes on what it could not hold."""
+    extras, notes = json_extras(asset.extras)
     for clip in asset.clips.values():
         for e in clip.events:
             try:
-                json.dumps(e.value)
-            except TypeError as err:
+                json.dumps(e.value, allow_nan=False)
+            except (TypeError, ValueError) as err:
                 raise ValueError(f"clip {clip.name!r} event {e.name!r}: its value cannot be "
                                  f"stored as JSON ({err})") from None
     doc = {"format": FORMAT, "version": VERSION, "skeleton": _skeleton_json(asset.skeleton),
@@ -211,14 +250,14 @@ def _migrate_1(doc: dict[str, Any], d: _Decoder) -> dict[str, Any]:
         s["arrays"] = {f: _typed(d, s.pop(f), dtypes.get(f, "float64"), f"skeleton.{f}",
                                  nulls.get(f, np.nan))
                        for f in skeleton_module._ARRAY_FIELDS if f in s}
-    for k, clip in enumerate(doc.get("clips") or []):
+    for k, clip in enumerate(_listed(doc.get("clips"))):
         tracks = clip.get("tracks") if isinstance(clip, dict) else None
-        for i, t in enumerate(tracks if isinstance(tracks, list) else []):
+        for i, t in enumerate(_listed(tracks)):
             for f in ("times", "values", "bezier", "in_tangents", "out_tangents"):
                 if isinstance(t, dict) and f in t:
                     t[f] = _typed(d, t[f], "float64", f"clips[{k}].tracks[{i}].{f}")
     int_fields = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}
-    for k, skin in enumerate(doc.get("skins") or []):
+    for k, skin in enumerate(_listed(doc.get("skins"))):
         for f in _SKIN_ARRAYS:
             if isinstance(skin, dict) and skin.get(f) is not None:
                 skin[f] = _typed(d, skin[f], int_fields.get(f, "float64"), f"skins[{k}].{f}")
@@ -273,7 +312,7 @@ def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
             raise d.error(tw, str(e)) from None
     events = [(d.field(e, "time", (int, float), f"{where}.events[{j}]"),
                d.field(e, "name", str, f"{where}.events[{j}]"), e.get("value"))
-              for j, e in enumerate(obj.get("events") or [])]
+              for j, e in enumerate(d.items(obj, "events", where))]
     try:
         return Clip(name, skeleton, tracks, duration=d.field(obj, "duration", (int, float),
                                                              where),
@@ -317,12 +356,12 @@ def read(path: Path, strict: bool) -> Asset:
         version = doc["version"]
     skeleton = _skeleton(d, doc.get("skeleton"))
     clips: dict[str, Clip] = {}
-    for k, c in enumerate(doc.get("clips") or []):
+    for k, c in enumerate(d.items(doc, "clips", "document")):
         clip = _clip(d, c, k, skeleton)
         if clip.name in clips:
             raise d.error(f"clips[{k}]", f"a second clip named {clip.name!r}")
         clips[clip.name] = clip
-    skins = [_skin(d, s, k) for k, s in enumerate(doc.get("skins") or [])]
+    skins = [_skin(d, s, k) for k, s in enumerate(d.items(doc, "skins", "document"))]
     extras = doc.get("extras") or {}
     if not isinstance(extras, dict):
         raise d.error("extras", "expected an object")
