@@ -6,7 +6,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import bones
@@ -189,6 +189,7 @@ def test_number_scanner_reads_what_float_reads():
 @settings(max_examples=60)
 @given(st.lists(st.floats(-1e307, 1e307), min_size=1, max_size=8),  # rounded, still finite
        st.sampled_from(["%r", "%.6f", "%.10g", "%.3e"]))
+@example([0.0007068603058063148], "%r")  # leading zeros hold no significant digits
 def test_number_scanner_matches_float_on_any_finite_value(xs, spelling):
     from bones.io.numtext import scan_numbers
 

@@ -308,6 +308,7 @@ def _header_value(diag: Diagnostics, line: tuple[int, str], key: str) -> str:
 
 _END_SITE = re.compile(r"end\s*site\b", re.IGNORECASE)
 _MOTION = re.compile(rb"(?:\A|[\r\n])[ \t]*MOTION[ \t]*(?=\r|\n|\Z)")
+_LINE_END = re.compile(rb"\r\n|\r|\n")
 
 
 def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> BvhDocument:
@@ -353,15 +354,15 @@ def _motion_header(block: bytes, line: int, diag: Diagnostics
     header: list[tuple[int, str]] = []
     pos = 0
     while len(header) < 2:
-        end = re.search(rb"\r\n|\r|\n", block[pos:])
-        stop = len(block) if end is None else pos + end.start()
+        end = _LINE_END.search(block, pos)
+        stop = len(block) if end is None else end.start()
         text = block[pos:stop].decode("utf-8", "replace").strip()
         if text:
             header.append((line, text))
         elif end is None:
             what = "Frames: N" if not header else "Frame Time: t"
             raise diag.error(f"unexpected end of file: expected '{what}'", line)
-        pos = len(block) if end is None else pos + end.end()
+        pos = len(block) if end is None else end.end()
         line += 1
     frames_text = _header_value(diag, header[0], "Frames")
     if not frames_text.isdigit():

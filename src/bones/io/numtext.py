@@ -48,10 +48,12 @@ def _scan(buf, pow10, values, row_counts, row_lines):
             i += 1
         mant = 0
         digits = 0
+        significant = 0  # digits in mant, leading zeros not counted; at most 18 fit int64
         exp10 = 0
         while i < n and 48 <= buf[i] <= 57:
-            if digits < 18:
+            if significant < 18:
                 mant = mant * 10 + (buf[i] - 48)
+                significant += mant != 0
             else:
                 exp10 += 1
             digits += 1
@@ -59,8 +61,9 @@ def _scan(buf, pow10, values, row_counts, row_lines):
         if i < n and buf[i] == 46:
             i += 1
             while i < n and 48 <= buf[i] <= 57:
-                if digits < 18:
+                if significant < 18:
                     mant = mant * 10 + (buf[i] - 48)
+                    significant += mant != 0
                     exp10 -= 1
                 digits += 1
                 i += 1
