@@ -85,6 +85,7 @@ def test_huge_declared_count_does_not_allocate():
     ("Frame Time: 0.1", "Frame Time: nan", "frame time", 18),
     ("OFFSET 0 -1 0\n    CH", "OFFSET 0 -1\n    CH", "OFFSET x y z", 8),
     ("OFFSET 0 -1 0\n    CH", "OFFSET 0 x 0\n    CH", "finite numbers", 8),
+    ("OFFSET 0 -1 0\n    CH", "OFFSET 0 1e999 0\n    CH", "finite numbers", 8),
     ("CHANNELS 3 Z", "CHANNELS 4 Z", "says 4 but lists 3", 9),
     ("Zrotation Yrotation Xrotation\n    End", "Zrotation Yrotation Wrotation\n    End",
      "unknown channel", 9),

@@ -25,6 +25,7 @@ Every joint has length 0, rest rotation identity and its OFFSET as rest translat
 
 from __future__ import annotations
 
+import math
 import os
 import re
 from dataclasses import dataclass, field
@@ -214,7 +215,7 @@ class _Lines:
 
 def _floats(diag: Diagnostics, toks: list[str], line: int, what: str) -> tuple[float, ...]:
     for t in toks:
-        if not _NUMBER.match(t):
+        if not (_NUMBER.match(t) and math.isfinite(float(t))):
             raise diag.error(f"expected {what} (finite numbers), got {t!r}", line)
     return tuple(float(t) for t in toks)
 
