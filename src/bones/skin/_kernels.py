@@ -52,7 +52,7 @@ def lbs(mats, ids, weights, points, out):
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            zero = px * 0
+            zero = px - px  # the points' dtype: px * 0 would promote float32 to float64
             acc = (zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
                 acc = _blend(m, ids[v, k] * 16, weights[v, k], px, py, pz, acc)
@@ -98,7 +98,7 @@ def dqs(dq, stretch, use_stretch, ids, weights, points, out):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 8
             pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
-            zero = px * 0
+            zero = px - px  # the points' dtype: px * 0 would promote float32 to float64
             acc = (zero, zero, zero, zero, zero, zero, zero, zero)
             for k in range(0, n_k, GROUP):
                 acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
