@@ -26,12 +26,16 @@ def test_every_command_has_help(command, capsys):
 
 def test_info_lists_the_tree_and_warnings(capsys):
     path = data_file("gpwiki", "human18Skel.txt")
-    with pytest.warns(bones.FormatWarning):
-        assert main(["info", str(path)]) == 0
-    out = capsys.readouterr().out
+    assert main(["info", str(path)]) == 0
+    captured = capsys.readouterr()
+    out = captured.out
     assert "bones: 18 (roots: Root; 5 levels)" in out
     assert "      LFoot (id 6, length 30)" in out
     assert "warnings: 7" in out and "human18Skel.txt:2: bone 'Neck'" in out
+    # each warning also goes to stderr as it is found, one line each
+    err = captured.err.splitlines()
+    assert len(err) == 7 and all(line.startswith("bones: warning: ") for line in err)
+    assert err[0].startswith(f"bones: warning: {path}:2: bone 'Neck'")
 
 
 def test_dump_prints_the_tutorial_format(capsys):

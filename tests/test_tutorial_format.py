@@ -207,6 +207,11 @@ BAD_SKELETONS = [
     ("# 0 0 0 1 0 0 A 100 1.0 1 50 1.0 1\n", 1, "must come after 100 ms"),
     ("# 0 0 0 1 0 0 A 100 1.0 1 100 1.0 1\n", 1, "must come after 100 ms"),
     ("# 0 0 0 1 0 0 A\n# 0 0 0 1 x 0 B\n", 2, "childCount"),
+    # a line that lost a field is not read in the other layout, shifted
+    ("# 0 0 0 10 1 0 One\n## 0 0 50 1 0 Two\n", 2, "as on line 1, got 6 field(s)"),
+    ("# 0 0 0 1 0 0 A 1" + "0" * 400 + " 1 1\n", 1, "out of range"),
+    # only LF, CR LF and CR end lines: NEL (U+0085) does not
+    ("# 0 0 0 1 0 0 A\u0085\n# 0 0 zero 1 0 0 B\n", 2, "expected angle"),
 ]
 
 
@@ -251,18 +256,69 @@ def test_bad_meshes(text, line, message):
     assert err.value.line == line and err.value.path == "mesh.txt"
 
 
-def test_a_name_with_white_space_cannot_be_written():
-    s = bones.Skeleton(["ok"], [-1])
-    object.__setattr__(s, "names", ("two words",))  # as a foreign reader might produce
-    with pytest.raises(ValueError, match="white space"):
-        tutorial.format_skeleton(s)
+def test_a_name_with_white_space_cannot_be_written(tmp_path):
+    s = bones.Skeleton(["root", "ok"], [-1, 0])
+    object.__setattr__(s, "names", ("root", "two words"))  # as a foreign reader might produce
+    path = tmp_path / "out.txt"
+    path.write_text("kept\n")
+    with pytest.raises(bones.FormatError, match="white space") as err:
+        tutorial.write_skeleton(path, s)
+    assert (err.value.path, err.value.line) == (str(path), 2)
+    assert path.read_text() == "kept\n"  # the file the user had is untouched
 
 
-def test_non_utf8_text_is_a_format_error(tmp_path):
+@pytest.mark.parametrize("end", [b"\n", b"\r\n", b"\r"])
+def test_non_utf8_text_is_a_format_error(tmp_path, end):
     path = tmp_path / "latin.txt"
-    path.write_bytes(b"# 0 0 0 1 0 0 A\n# 0 0 0 1 0 0 \xe9t\xe9\n")
-    with pytest.raises(bones.FormatError, match=r"latin\.txt:2: not UTF-8"):
+    path.write_bytes(b"# 0 0 0 1 0 0 A" + end + b"# 0 0 0 1 0 0 B" + end
+                     + b"# 0 0 0 1 0 0 \xe9t\xe9" + end)
+    with pytest.raises(bones.FormatError, match=r"latin\.txt:3: not UTF-8"):
         tutorial.read_skeleton(path)
+
+
+def test_a_number_for_a_name_in_the_layout_without_child_count_warns():
+    text = "# 0 0 0 10 0 0\n"  # the name lost: read as 'x y angle length flags name' = '0'
+    with pytest.warns(bones.FormatWarning, match="bone name '0' is a number"):
+        assert tutorial.parse_skeleton(text, "f.txt").skeleton.names == ("0",)
+    with pytest.raises(bones.FormatError, match=r"f\.txt:1: bone name '0' is a number"):
+        tutorial.parse_skeleton(text, "f.txt", strict=True)
+
+
+def test_each_frames_warnings_are_reported_once():
+    frame = "[FRAME]\n# 0 0 0 1 5 0 A\n"  # childCount 5 disagrees with the depths
+    with pytest.warns(bones.FormatWarning):
+        frames = tutorial.parse_frames(frame * 2, "d.txt")
+    assert [len(f.warnings) for f in frames] == [1, 1]
+    assert [w.split(":")[1] for f in frames for w in f.warnings] == ["2", "4"]
+
+
+def test_saving_says_what_the_tutorials_format_cannot_hold(tmp_path):
+    skel = bones.Skeleton(["b", "a", "c"], [-1, -1, 1], dim=2, rest_length=[1, 2, 3],
+                          rest_scale=[[1, 1], [2, 2], [1, 1]],
+                          min_angle=[-1, -np.inf, -np.inf], max_angle=[1, np.inf, np.inf])
+    plain = bones.Skeleton(["b", "a", "c"], [-1, -1, 1], dim=2, rest_length=[1, 2, 3])
+    notes = bones.save(bones.Asset(skel), tmp_path / "s.txt")
+    assert any("no angle limits" in n and "1 bone" in n for n in notes)
+    assert any("no scale" in n and "1 bone" in n for n in notes)
+    assert not any("order" in n for n in notes)  # b, a, c is already depth first
+    assert bones.save(bones.Asset(plain), tmp_path / "p.txt") == []
+    shuffled = bones.Skeleton(["r", "x", "y"], [-1, -1, 0], dim=2)
+    notes = bones.save(bones.Asset(shuffled), tmp_path / "o.txt")
+    assert notes == ["bones were written in the tutorial's depth-first tree order, not in "
+                     "the skeleton's own order"]
+    assert bones.load(tmp_path / "o.txt").skeleton.names == ("r", "y", "x")
+
+
+def test_saving_frames_as_keyframes_says_their_times_were_rounded(tmp_path):
+    base = bones.Skeleton(["A"], [-1], dim=2, rest_length=[1])
+    frames = [base.replace(rest_rotation=[0.1 * k]) for k in range(3)]
+    dumps = tmp_path / "d.txt"
+    tutorial.write_frames(dumps, frames)
+    asset = bones.load(dumps)  # 12 fps: keys at 0, 83.3, 166.7 ms
+    notes = bones.save(asset, tmp_path / "k.txt")
+    assert any("rounded to whole milliseconds" in n for n in notes)
+    keys = tutorial.read_skeleton(tmp_path / "k.txt").keys["A"]
+    np.testing.assert_array_equal(keys[:, 0], [0, 83, 167])
 
 
 # --------------------------------------------------------------------------- fuzzing

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import sys
+import warnings
 from collections.abc import Sequence
 
 from bones.cli import convert, demo, dump, edit, info, pose, render, skin
-from bones.errors import FormatError
+from bones.errors import FormatError, FormatWarning
 
 #: Modules that each add one sub-command with ``register(subparsers)``, in --help order.
 COMMANDS = [info, dump, pose, skin, convert, render, edit, demo]
@@ -31,13 +32,25 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     try:
-        return int(args.run(args) or 0)
+        with warnings.catch_warnings():
+            warnings.simplefilter("always", FormatWarning)
+            warnings.showwarning = _show_warning
+            return int(args.run(args) or 0)
     except (FormatError, ValueError, KeyError, OSError) as e:
         message = e.args[0] if isinstance(e, KeyError) and e.args else e
         if isinstance(e, OSError) and e.filename:
             message = f"{e.filename}: {e.strerror}"
         print(f"bones: error: {message}", file=sys.stderr)
         return 2
+
+
+def _show_warning(message, category, filename, lineno, file=None, line=None) -> None:
+    """A FormatWarning as one line (it names the file and line it is about); other
+    warnings as Python prints them."""
+    if issubclass(category, FormatWarning):
+        print(f"bones: warning: {message}", file=sys.stderr)
+    else:
+        sys.stderr.write(warnings.formatwarning(message, category, filename, lineno, line))
 
 
 if __name__ == "__main__":

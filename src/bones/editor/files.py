@@ -112,9 +112,10 @@ def dumps_path(doc: Document) -> Path:
 def dump_frame(doc: Document) -> tuple[str, Path]:
     """The current frame as a tutorial ``[FRAME]`` dump, appended to the dumps file; returns
     the text and the file's path."""
-    text = tutorial.format_frames([doc.skeleton.with_rest(doc.pose)])
     target = dumps_path(doc)
     before = target.read_text(encoding="utf-8") if target.exists() else ""
+    text = tutorial.format_frames([doc.skeleton.with_rest(doc.pose)], target,
+                                  before.count("\n") + 1)
     write_text_atomic(target, before + text)
     return text, target
 

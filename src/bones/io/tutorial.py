@@ -2,7 +2,9 @@
 
 Skeleton line: ``<'#' × (depth+1)> x y angle length childCount flags name`` optionally followed
 by keyframe triples ``time(ms) angle length``. The tutorial's keyframe dump leaves childCount
-out (``x y angle length flags name ...``); both layouts are read, the first is written.
+out (``x y angle length flags name ...``); both layouts are read, the first is written. The
+first bone line of a skeleton (or of a ``[FRAME]``) decides its layout for every line after
+it, so a line that lost a field is an error rather than a shifted reading.
 Angles are radians, lengths and positions in the skeleton's units, key times in milliseconds.
 
 Numbers are written with the tutorial's ``%4.4f``, so a file written here is written again
@@ -26,6 +28,9 @@ from bones.skeleton.skeleton import ABSOLUTE, Skeleton
 FRAME_HEADER = "[FRAME]"
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 _INTEGER = re.compile(r"[+-]?\d+\Z")
+_LINE_BREAK = re.compile(r"\r\n|\r|\n")
+#: Integers beyond this magnitude are not exact as float64 (the key time array).
+_MAX_INTEGER = 2 ** 53
 
 PathLike = str | os.PathLike
 
@@ -77,24 +82,45 @@ def _integer(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> i
     text, col = tok
     if not _INTEGER.match(text):
         raise diag.error(f"expected {what} (an integer), got {text!r}", line, col)
-    return int(text)
+    value = int(text)
+    if abs(value) >= _MAX_INTEGER:
+        raise diag.error(f"expected {what} (an integer), got {text!r}, which is out of range",
+                         line, col)
+    return value
 
 
 def _lines(text: str) -> list[tuple[int, str]]:
-    """Non-blank lines with their 1-based numbers; any of LF, CR LF or CR ends a line."""
-    return [(i + 1, ln) for i, ln in enumerate(text.splitlines()) if ln.strip()]
+    """Non-blank lines with their 1-based numbers; any of LF, CR LF or CR ends a line (and
+    nothing else: str.splitlines would also break at form feeds and Unicode separators)."""
+    return [(i + 1, ln) for i, ln in enumerate(_LINE_BREAK.split(text)) if ln.strip()]
 
 
 def _decode(data: bytes, path: PathLike | None) -> str:
     try:
         return data.decode("utf-8")
     except UnicodeDecodeError as e:
-        line = data[: e.start].count(b"\n") + 1
+        line = len(_LINE_BREAK.findall(data[: e.start].decode("utf-8"))) + 1
         raise FormatError(f"not UTF-8 text (byte {e.start})", path, line) from None
 
 
 # --------------------------------------------------------------------------- skeleton
+_LAYOUTS = {True: "x y angle length childCount flags name",
+            False: "x y angle length flags name"}
+
+
+def _has_child_count(toks: list[tuple[str, int]]) -> bool | None:
+    """The layout a bone line's fields fit (with childCount or without), None if neither;
+    with childCount where both fit."""
+    if len(toks) >= 8 and all(_INTEGER.match(t[0]) for t in toks[5:7]):
+        return True
+    if len(toks) >= 7 and _INTEGER.match(toks[5][0]):
+        return False
+    return None
+
+
 def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> TutorialSkeleton:
+    first_warning = len(diag.messages)
+    with_count: bool | None = None
     names: list[str] = []
     parents: list[int] = []
     depths: list[int] = []
@@ -109,11 +135,15 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
             raise diag.error(f"expected '#' × depth followed by a space, got {hashes!r}",
                              number, col)
         depth = len(hashes) - 1
-        # Which layout: "... length childCount flags name" or "... length flags name".
-        with_count = len(toks) >= 8 and all(_INTEGER.match(t[0]) for t in toks[5:7])
-        if not with_count and not (len(toks) >= 7 and _INTEGER.match(toks[5][0])):
-            raise diag.error(f"expected 'x y angle length childCount flags name' after the "
-                             f"'#'s, got {len(toks) - 1} field(s)", number, col)
+        if with_count is None:
+            with_count = _has_child_count(toks)
+            if with_count is None:
+                raise diag.error(f"expected '{_LAYOUTS[True]}' after the '#'s, got "
+                                 f"{len(toks) - 1} field(s)", number, col)
+            layout_line = number
+        elif len(toks) < (8 if with_count else 7):
+            raise diag.error(f"expected '{_LAYOUTS[with_count]}' after the '#'s, as on line "
+                             f"{layout_line}, got {len(toks) - 1} field(s)", number, col)
         x = _number(diag, toks[1], number, "x")
         y = _number(diag, toks[2], number, "y")
         angle = _number(diag, toks[3], number, "angle in radians")
@@ -132,6 +162,9 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
             raise diag.error(f"expected flags 0..3 (1 absolute angle, 2 absolute position), "
                              f"got {flags}", number, flag_tok[1])
         name = name_tok[0]
+        if not with_count and _INTEGER.match(name):
+            diag.warn(f"bone name {name!r} is a number: is a field missing? (read as "
+                      f"'{_LAYOUTS[False]}')", number)
         if name in seen:
             raise diag.error(f"duplicate bone name {name!r} (first on line {seen[name]})",
                              number, name_tok[1])
@@ -160,7 +193,7 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
     skeleton = Skeleton(names, parents, dim=2, rest_translation=data[:, :2],
                         rest_rotation=data[:, 2], rest_length=data[:, 3],
                         flags=data[:, 4].astype(np.uint8))
-    return TutorialSkeleton(skeleton, keys, list(diag.messages))
+    return TutorialSkeleton(skeleton, keys, diag.messages[first_warning:])
 
 
 def _parse_keys(toks: list[tuple[str, int]], line: int, name: str,
@@ -242,8 +275,17 @@ def parse_frames(text: str, path: PathLike | None = None, strict: bool = False
     return frames
 
 
-def _bone_line(skeleton: Skeleton, i: int, keys: np.ndarray | None) -> str:
-    name = skeleton.names[i]
+def _writable_name(name: str, path: PathLike | None, line: int) -> str:
+    """`name` if the format can hold it (one token); else a FormatError at the output's line."""
+    if not name or any(c.isspace() for c in name):
+        raise FormatError(f"bone name {name!r} is empty or has white space, which the "
+                          "tutorial's format cannot hold", path, line)
+    return name
+
+
+def _bone_line(skeleton: Skeleton, i: int, keys: np.ndarray | None,
+               path: PathLike | None, line: int) -> str:
+    name = _writable_name(skeleton.names[i], path, line)
     x, y = skeleton.rest_translation[i]
     line = "#" * (skeleton.depth(i) + 1) + (
         f" {x:4.4f} {y:4.4f} {skeleton.rest_rotation[i]:4.4f} {skeleton.rest_length[i]:4.4f}"
@@ -253,9 +295,14 @@ def _bone_line(skeleton: Skeleton, i: int, keys: np.ndarray | None) -> str:
     return line + "\n"
 
 
-def format_skeleton(skeleton: Skeleton, keys: dict[str, np.ndarray] | None = None) -> str:
+def format_skeleton(skeleton: Skeleton, keys: dict[str, np.ndarray] | None = None,
+                    path: PathLike | None = None, first_line: int = 1) -> str:
     """The tutorial's dump (``boneDumpTree``) of a 2D skeleton, bones in tree order, with
-    keyframe triples (time in ms, angle, length) appended where `keys` has them."""
+    keyframe triples (time in ms, angle, length) appended where `keys` has them.
+
+    A bone name the format cannot hold (empty or with white space) is a FormatError naming
+    `path` (the file being written) and the line the bone would take (counted from
+    `first_line`)."""
     if skeleton.dim != 2:
         raise ValueError(f"the tutorial's format holds 2D skeletons; this one is "
                          f"{skeleton.dim}D")
@@ -263,17 +310,19 @@ def format_skeleton(skeleton: Skeleton, keys: dict[str, np.ndarray] | None = Non
     unknown = set(keys) - set(skeleton.names)
     if unknown:
         raise ValueError(f"keyframes for unknown bone(s): {sorted(unknown)}")
-    for i, name in enumerate(skeleton.names):
-        if any(c.isspace() for c in name):
-            raise ValueError(f"bone {i}: name {name!r} has white space, which the format "
-                             "cannot hold")
-    return "".join(_bone_line(skeleton, i, keys.get(skeleton.names[i]))
-                   for i in skeleton.tree_order)
+    return "".join(_bone_line(skeleton, i, keys.get(skeleton.names[i]), path, first_line + k)
+                   for k, i in enumerate(skeleton.tree_order))
 
 
-def format_frames(skeletons: list[Skeleton]) -> str:
-    """Several skeletons (frames of one puppet) each headed by ``[FRAME]``."""
-    return "".join(f"{FRAME_HEADER}\n" + format_skeleton(s) for s in skeletons)
+def format_frames(skeletons: list[Skeleton], path: PathLike | None = None,
+                  first_line: int = 1) -> str:
+    """Several skeletons (frames of one puppet) each headed by ``[FRAME]``; `path` and
+    `first_line` place a name the format cannot hold, as in :func:`format_skeleton`."""
+    out, line = [], first_line
+    for s in skeletons:
+        out.append(f"{FRAME_HEADER}\n" + format_skeleton(s, path=path, first_line=line + 1))
+        line += 1 + len(s.names)
+    return "".join(out)
 
 
 # --------------------------------------------------------------------------- mesh
@@ -325,12 +374,13 @@ def parse_mesh(text: str, skeleton: Skeleton, path: PathLike | None = None) -> T
     return TutorialMesh(positions, bone_ids, weights)
 
 
-def format_mesh(mesh: TutorialMesh, skeleton: Skeleton) -> str:
-    """The tutorial's mesh text: the vertex count, then one row per vertex."""
+def format_mesh(mesh: TutorialMesh, skeleton: Skeleton, path: PathLike | None = None) -> str:
+    """The tutorial's mesh text: the vertex count, then one row per vertex (a bone name the
+    format cannot hold is a FormatError naming `path` and the row's line)."""
     out = [f"{len(mesh.positions)}\n"]
     for v in range(len(mesh.positions)):
         x, y = mesh.positions[v]
-        pairs = "".join(f" {skeleton.names[b]} {w:4.4f}"
+        pairs = "".join(f" {_writable_name(skeleton.names[b], path, v + 2)} {w:4.4f}"
                         for b, w in zip(mesh.bone_ids[v], mesh.weights[v], strict=True)
                         if b >= 0)
         out.append(f"{x:4.4f} {y:4.4f}{pairs}\n")
@@ -361,17 +411,17 @@ def read_mesh(path: PathLike, skeleton: Skeleton) -> TutorialMesh:
 def write_skeleton(path: PathLike, skeleton: Skeleton,
                    keys: dict[str, np.ndarray] | None = None) -> None:
     """Write :func:`format_skeleton` atomically."""
-    write_text_atomic(path, format_skeleton(skeleton, keys))
+    write_text_atomic(path, format_skeleton(skeleton, keys, path))
 
 
 def write_frames(path: PathLike, skeletons: list[Skeleton]) -> None:
     """Write :func:`format_frames` atomically."""
-    write_text_atomic(path, format_frames(skeletons))
+    write_text_atomic(path, format_frames(skeletons, path))
 
 
 def write_mesh(path: PathLike, mesh: TutorialMesh, skeleton: Skeleton) -> None:
     """Write :func:`format_mesh` atomically."""
-    write_text_atomic(path, format_mesh(mesh, skeleton))
+    write_text_atomic(path, format_mesh(mesh, skeleton, path))
 
 
 def is_tutorial_text(head: bytes) -> bool:

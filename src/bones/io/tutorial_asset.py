@@ -74,6 +74,7 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
     if clip.events:
         notes.append(f"clip {clip.name!r}: events were not written")
     keys: dict[str, np.ndarray] = {}
+    rounded = False
     for bone in clip.animated_bones:
         tracks = [clip.track(bone, c) for c in _KEYED]
         times = [t.times for t in tracks if t is not None]
@@ -81,6 +82,10 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
             continue
         seconds = np.unique(np.concatenate(times))
         ms = np.round(seconds * 1000.0)
+        if not rounded and np.abs(ms - seconds * 1000.0).max() > 1e-6:
+            rounded = True
+            notes.append(f"clip {clip.name!r}: key times were rounded to whole milliseconds, "
+                         "as the tutorial's keyframes store them")
         if len(np.unique(ms)) != len(ms):
             raise ValueError(f"clip {clip.name!r} bone {bone!r}: key times closer than 1 ms "
                              "cannot be written as the tutorial's integer milliseconds")
@@ -131,11 +136,28 @@ def asset_keys(asset: Asset) -> tuple[dict[str, np.ndarray], list[str]]:
     return keys, notes
 
 
+def skeleton_notes(skeleton: Skeleton) -> list[str]:
+    """What of a 2D skeleton the tutorial's skeleton lines cannot hold, as notes."""
+    notes = []
+    limited = np.isfinite(skeleton.min_angle) | np.isfinite(skeleton.max_angle)
+    if limited.any():
+        notes.append(f"the tutorial's format holds no angle limits; those of {limited.sum()} "
+                     "bone(s) were not written")
+    scaled = np.any(skeleton.rest_scale != 1.0, axis=-1)
+    if scaled.any():
+        notes.append(f"the tutorial's format holds no scale; that of {scaled.sum()} bone(s) "
+                     "was not written")
+    if skeleton.tree_order != tuple(range(len(skeleton.names))):
+        notes.append("bones were written in the tutorial's depth-first tree order, not in "
+                     "the skeleton's own order")
+    return notes
+
+
 def write(asset: Asset, path: Path) -> list[str]:
     """The asset's skeleton in the tutorial's format, with one clip's keyframe triples."""
-    notes = []
+    notes = skeleton_notes(asset.skeleton) if asset.skeleton.dim == 2 else []
     if asset.skins:
         notes.append("the tutorial's skeleton format holds no skins; skins were not written")
     keys, key_notes = asset_keys(asset)
-    write_text_atomic(path, tutorial.format_skeleton(asset.skeleton, keys))
+    write_text_atomic(path, tutorial.format_skeleton(asset.skeleton, keys, path))
     return notes + key_notes
