@@ -9,7 +9,6 @@ import sys
 import numpy as np
 import pytest
 
-import bones
 from bones.cli import main
 from bones.io import tutorial
 

@@ -159,3 +159,53 @@ def test_3d_hinge_knee_reaches_its_workspace():
         assert np.allclose(knee[:, 1:3], 0, atol=1e-12)
         bend = 2 * np.arctan2(knee[:, 3], knee[:, 0])
         assert np.all((bend >= -np.radians(160) - 1e-9) & (bend <= 1e-9))
+
+
+def _tip_distance(skeleton, pose, targets):
+    """Distance from the chain's last tip to each target, from FK of the returned pose."""
+    tips = bones.tails(bones.fk(skeleton, pose), pose.length)[:, -1]
+    return np.linalg.norm(tips - targets, axis=-1)
+
+
+def test_a_rounding_error_below_a_limit_stays_at_that_limit():
+    from bones.ik.chain import _angle_in_limits
+
+    lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([0.5, 0.5, 0.5])
+    solved = np.array([-1.0 - 1e-15, 2.0, -3.0])  # below lo; nearer hi; nearer lo (a turn on)
+    np.testing.assert_array_equal(_angle_in_limits(solved, np.zeros(3), lo, hi),
+                                  [-1.0, 0.5, -1.0])
+
+
+@pytest.mark.parametrize("method", ["fabrik", "ccd", "two_bone"])
+def test_2d_limited_results_describe_the_pose_returned(method):
+    rng = np.random.default_rng(5)
+    for trial in range(20):
+        n = 2 if method == "two_bone" else int(rng.integers(2, 6))
+        b = bones.SkeletonBuilder(2)
+        parent = None
+        for i in range(n):
+            lo = rng.uniform(-3, 3)
+            hi = lo + rng.uniform(0.1, 3)
+            parent = b.add_bone(f"b{i}", parent, length=float(rng.uniform(0.3, 1.5)),
+                                rotation=(lo + hi) / 2, min_angle=lo, max_angle=hi)
+        skeleton = b.build()
+        targets = rng.uniform(-4, 4, (50, 2))
+        pose, result = Chain(skeleton, "b0", f"b{n - 1}").solve(skeleton.rest_pose(), targets,
+                                                                method)
+        actual = _tip_distance(skeleton, pose, targets)
+        np.testing.assert_allclose(result.error, actual, atol=1e-6, err_msg=f"trial {trial}")
+        assert not (result.reached & (actual > 1e-3)).any()
+
+
+def test_3d_limited_two_bone_reports_the_error_of_the_pose_returned():
+    b = bones.SkeletonBuilder(3)
+    b.add_bone("Upper", length=1.0)
+    b.add_bone("Fore", "Upper", length=1.0)
+    skeleton = with_hinge(with_ball_socket(b.build(), "Upper", 0.8, -0.5, 0.5),
+                          "Fore", (0, 0, 1), 0.0, 2.5)
+    targets = np.random.default_rng(0).normal(size=(500, 3)) * 1.2
+    for method in ("two_bone", "fabrik", "ccd"):
+        pose, result = Chain(skeleton, "Upper", "Fore").solve(skeleton.rest_pose(), targets,
+                                                              method)
+        np.testing.assert_allclose(result.error, _tip_distance(skeleton, pose, targets),
+                                   atol=1e-6, err_msg=method)

@@ -378,6 +378,7 @@ def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, 
         _, extra = _ccd(q, seg, base_q, P, W, F, goal, 2, kind, axis, lo, hi, swing, rest,
                         tol, max_iter - 1, best, keep, True)
         it += extra
+        _fk_from(0, q, seg, base_q, P, W)  # _ccd returns the best rotations, not their joints
     return _error(P, target), it
 
 

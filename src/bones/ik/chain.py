@@ -294,14 +294,17 @@ def _unit3(v: ArrayLike, dim: int, what: str) -> NDArray[np.float64]:
 def _angle_in_limits(solved: NDArray, previous: NDArray, lo: NDArray, hi: NDArray
                      ) -> NDArray[np.float64]:
     """2D angles equal to `solved` modulo a full turn: the turn nearest `previous`, moved by
-    whole turns into [lo, hi] where that holds the angle."""
+    whole turns into [lo, hi] where that holds the angle; an angle no turn brings into
+    [lo, hi] (a rounding error outside a limit) goes to the limit nearest around the circle."""
     two_pi = 2.0 * np.pi
     angle = previous + wrap_angle(solved - previous)
     above = np.isfinite(hi) & (angle > hi)
     angle = np.where(above, angle - two_pi * np.ceil((angle - hi) / two_pi), angle)
     below = np.isfinite(lo) & (angle < lo)
     angle = np.where(below, angle + two_pi * np.ceil((lo - angle) / two_pi), angle)
-    return np.clip(angle, lo, hi)
+    # Still above hi means in the gap (hi, lo + 2π): lo is (lo + 2π - angle) away, one turn on.
+    gap = angle > hi
+    return np.where(gap, np.where(angle - hi <= lo + two_pi - angle, hi, lo), angle)
 
 
 def _limit_arrays(skeleton: Skeleton, ids: NDArray[np.int64]) -> tuple[NDArray, ...]:
