@@ -98,6 +98,18 @@ def test_load_picks_the_format_by_content_where_the_suffix_lies(tmp_path):
     glb = tmp_path / "really_glb.json"
     glb.write_bytes(data_file("gltf", "RiggedSimple.glb").read_bytes())
     assert bones.load(glb).format == "gltf"
+    # glTF JSON whose "asset" comes after the first 4 KiB (SimpleSkin's at byte 4093, and
+    # bones' own .gltf puts it after the accessors)
+    fake = tmp_path / "really_gltf.json"
+    fake.write_bytes(data_file("gltf", "SimpleSkin.gltf").read_bytes())
+    assert bones.load(fake).format == "gltf"
+    bones.save(bones.load(glb), tmp_path / "ours.gltf")
+    (tmp_path / "ours.bvh").write_bytes((tmp_path / "ours.gltf").read_bytes())
+    assert bones.load(tmp_path / "ours.bvh").format == "gltf"
+    native = tmp_path / "really_native.gltf"
+    bones.save(bones.load(glb), tmp_path / "n.json")
+    native.write_bytes((tmp_path / "n.json").read_bytes())
+    assert bones.load(native).format == "native"
 
 
 @pytest.mark.parametrize(("folder", "name"), EVERY)

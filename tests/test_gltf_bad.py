@@ -321,3 +321,20 @@ def test_an_image_too_large_to_decode_is_a_format_error(tmp_path):
     doc["meshes"][0]["primitives"][0]["material"] = 0
     with pytest.raises(bones.FormatError, match="image 0: cannot decode"):
         bones.load(_write(tmp_path, doc))
+
+
+def test_morph_weights_animated_on_a_skinned_mesh_node_are_kept(tmp_path):
+    doc = _good()
+    prim = doc["meshes"][0]["primitives"][0]
+    prim["targets"] = [{"POSITION": 0}]
+    doc["meshes"][0]["name"] = "blob"
+    doc["meshes"][0]["weights"] = [0.5]
+    anim = doc["animations"][0]
+    anim["samplers"].append({"input": 5, "output": 5})  # weights 0, 1, 2 at t = 0, 1, 2
+    anim["channels"].append({"sampler": 1, "target": {"node": 2, "path": "weights"}})
+    a = bones.load(_write(tmp_path, doc))
+    assert a.skeleton.names == ("root", "arm")  # the mesh node stays outside the skeleton
+    times, values, interp = a.extras["gltf"].morph_animations["turn"]["blob"]
+    np.testing.assert_array_equal(times, [0, 1, 2])
+    np.testing.assert_array_equal(values, [[0], [1], [2]])
+    assert interp == "LINEAR"

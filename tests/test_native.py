@@ -87,6 +87,35 @@ def test_2d_asset_with_every_interpolation_round_trips_bit_for_bit(tmp_path):
     assert np.isinf(b.skeleton.min_angle[0]) and b.skeleton.max_angle[1] == 0.75
 
 
+def _flipped_hermite_rotation(interpolation) -> Track:
+    """A rotation track whose key 2 points away from key 1, so the short way flips it."""
+    q = np.array([[1, 0, 0, 0], [0.8, 0.6, 0, 0], [-0.6, -0.8, 0, 0], [-0.6, -0.8, 0, 0]])
+    t_in = np.array([[0, 0, 0, 0], [0, 0.1, 0, 0], [0.2, 0.1, 0, 0], [0, 0, 0, 0.0]])
+    return Track("a", "rotation", [0, 1, 2, 3], q, interpolation, in_tangents=t_in,
+                 out_tangents=-t_in)
+
+
+@pytest.mark.parametrize(("interpolation", "suffix"), [
+    (["hermite", "linear", "hermite"], ".json"),
+    (["hermite", "smooth", "hermite"], ".json"),
+    ("hermite", ".glb"),  # glTF keeps one curve per track: CUBICSPLINE
+])
+def test_quaternion_tangents_of_flipped_keys_round_trip(interpolation, suffix, tmp_path):
+    track = _flipped_hermite_rotation(interpolation)
+    rebuilt = Track("a", "rotation", track.times, track.values, track.interpolation,
+                    in_tangents=track.in_tangents, out_tangents=track.out_tangents)
+    np.testing.assert_array_equal(rebuilt.in_tangents, track.in_tangents)
+    skeleton = bones.Skeleton(["a"], [-1], dim=3)
+    a = bones.Asset(skeleton, {"c": Clip("c", skeleton, [track])})
+    assert bones.save(a, tmp_path / f"q{suffix}") == []
+    back = bones.load(tmp_path / f"q{suffix}").clips["c"]
+    times = np.linspace(0, 3, 31)
+    for clip in (back, Clip("c", skeleton, [rebuilt])):
+        np.testing.assert_allclose(np.abs(np.sum(clip.sample(times).rotation
+                                                 * a.clips["c"].sample(times).rotation, -1)),
+                                   1.0, atol=1e-6)
+
+
 @pytest.mark.parametrize(("folder", "name"), REAL)
 def test_real_files_round_trip(folder, name, tmp_path):
     with warnings.catch_warnings():

@@ -149,10 +149,13 @@ class PackedClips:
                                        np.zeros((1, 4))]) for _, t in tracks], (0, 4),
                            np.float64)
         self.vals = cat([t.eval_values.ravel() for _, t in tracks], (0,), np.float64)
-        self.tan_in = cat([_or_zeros(t.in_tangents, t.values.shape).ravel() for _, t in tracks],
+        tangents = [t.eval_tangents() for _, t in tracks]
+        self.tan_in = cat([_or_zeros(a, t.values.shape).ravel()
+                           for (_, t), (a, _) in zip(tracks, tangents, strict=True)],
                           (0,), np.float64)
-        self.tan_out = cat([_or_zeros(t.out_tangents, t.values.shape).ravel()
-                            for _, t in tracks], (0,), np.float64)
+        self.tan_out = cat([_or_zeros(b, t.values.shape).ravel()
+                            for (_, t), (_, b) in zip(tracks, tangents, strict=True)],
+                           (0,), np.float64)
         self.rest = flatten(skeleton.rest_pose())
 
     def _run(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],

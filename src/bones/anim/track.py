@@ -50,8 +50,10 @@ class Track:
         as the file stores them; for rotations in (w, x, y, z) order like the values),
         required when any segment is ``hermite``; segment k uses out_tangents[k] and
         in_tangents[k+1]. Kept as
-        ``in_tangents``/``out_tangents`` with ``smooth`` segments' Catmull-Rom tangents filled
-        in; None when no segment is cubic and none were given.
+        ``in_tangents``/``out_tangents``, as given (so a Track built again from a track's
+        attributes is the same track), with ``smooth`` segments' Catmull-Rom tangents filled
+        in; None when no segment is cubic and none were given. :meth:`eval_tangents` gives
+        them sign-aligned with ``eval_values``.
     shortest: for an ``angle`` track, interpolate each segment the short way round (the key
         angles are unwrapped: each is moved by a multiple of 2 pi to lie within pi of the one
         before, so the sampled angle is continuous and equals the key value modulo 2 pi).
@@ -137,6 +139,14 @@ class Track:
     def __repr__(self) -> str:
         return (f"Track({self.bone!r}, {self.channel!r}, keys={self.key_count}, "
                 f"{'/'.join(sorted(set(self.interpolation))) or 'constant'})")
+
+    def eval_tangents(self) -> tuple[NDArray[np.float64] | None, NDArray[np.float64] | None]:
+        """(in, out) tangents (K, C) for interpolating ``eval_values``: a quaternion key
+        sign-flipped for the short way takes its tangents along."""
+        sign = _flip_signs(self)
+        if sign is None or self.in_tangents is None:
+            return self.in_tangents, self.out_tangents
+        return self.in_tangents * sign, self.out_tangents * sign
 
     def _eval_values(self, where: str) -> NDArray[np.float64]:
         if not (self.is_quaternion or (self.shortest and len(self.values) > 1)):
@@ -258,18 +268,25 @@ def _tangents(track: Track, in_tangents: ArrayLike | None, out_tangents: ArrayLi
     else:
         t_in = _tangent_array(in_tangents, shape, "in_tangents", where)
         t_out = _tangent_array(out_tangents, shape, "out_tangents", where)
-        if track.is_quaternion:  # a key sign-flipped for the short way takes its tangents along
-            sign = np.where(np.einsum("ij,ij->i", track.eval_values, track.values) < 0, -1.0,
-                            1.0)[:, None]
-            t_in *= sign
-            t_out *= sign
     if smooth.size:
         m = _catmull_rom(track.times, track.eval_values)
+        sign = _flip_signs(track)
+        if sign is not None:  # kept relative to the values as given, like given tangents
+            m *= sign
         t_out[smooth] = m[smooth]
         t_in[smooth + 1] = m[smooth + 1]
     t_in.setflags(write=False)
     t_out.setflags(write=False)
     return t_in, t_out
+
+
+def _flip_signs(track: Track) -> NDArray[np.float64] | None:
+    """(K, 1): -1 where a quaternion key was sign-flipped in ``eval_values``, else 1; None
+    for other channels."""
+    if not track.is_quaternion:
+        return None
+    dots = np.einsum("ij,ij->i", track.eval_values, track.values)
+    return np.where(dots < 0, -1.0, 1.0)[:, None]
 
 
 def _tangent_array(a: ArrayLike, shape: tuple[int, int], name: str, where: str

@@ -58,7 +58,8 @@ class GltfExtras:
     """What bones keeps from a glTF file beyond skeleton, clips and skins.
 
     morph_weights: mesh name -> default morph target weights (W,); morph_animations: clip
-    name -> node's bone name -> (times (K,), weights (K*, W), interpolation); scenes:
+    name -> the node's bone name, or for a skinned-mesh node outside the skeleton its mesh's
+    name as in morph_weights -> (times (K,), weights (K*, W), interpolation); scenes:
     (name, root bone names) per scene; default_scene: its index or None.
     """
 
@@ -559,6 +560,17 @@ class _Reader:
             return times, v3[:, 1], interp, v3[:, 0], v3[:, 2]
         return times, values, interp, None, None
 
+    def _morph_key(self, n: int, skeleton: Skeleton, bone_of: dict[int, int]) -> str | None:
+        """Where a weights channel on node n is kept: its bone's name, or its mesh's name for
+        a node outside the skeleton (None for a node with neither)."""
+        if n in bone_of:
+            return skeleton.names[bone_of[n]]
+        m = self.nodes[n].mesh
+        if m is None:
+            return None
+        m = self.data.index(m, self.gltf.meshes, "mesh", f"node {n}")
+        return self.gltf.meshes[m].name or f"mesh{m}"
+
     def clips(self, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str, Clip]:
         out: dict[str, Clip] = {}
         for a, anim in enumerate(self.gltf.animations or []):
@@ -577,15 +589,18 @@ class _Reader:
                 if path not in (*_PATHS, "weights"):
                     raise self.error(f"animation {a} channel {c}: target path must be "
                                      f"translation, rotation, scale or weights, got {path!r}")
+                if path == "weights":
+                    key = self._morph_key(n, skeleton, bone_of)
+                    if key is not None:
+                        times, values, interp, _, _ = self._sampler(anim, a, channel.sampler,
+                                                                    path, 1)
+                        morph[key] = (times, values, interp)
+                    continue
                 if n not in bone_of:
                     continue
                 bone = skeleton.names[bone_of[n]]
-                width = _PATHS[path][1] if path in _PATHS else 1
                 times, values, interp, a_in, b_out = self._sampler(anim, a, channel.sampler,
-                                                                   path, width)
-                if path == "weights":
-                    morph[bone] = (times, values, interp)
-                    continue
+                                                                   path, _PATHS[path][1])
                 if path == "rotation":
                     values = np.roll(values, 1, axis=1)
                     a_in = None if a_in is None else np.roll(a_in, 1, axis=1)
