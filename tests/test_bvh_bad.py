@@ -26,6 +26,13 @@ GOOD = (
 )
 
 
+def test_frame_times_beyond_a_double_are_a_format_error():
+    three = GOOD.replace("Frames: 2", "Frames: 3") + "2 3 4 5 6 7 8 9 10\n"
+    assert bvh.parse(three.replace("Frame Time: 0.1", "Frame Time: 8e307").encode(),
+                     "x.bvh").n_frames == 3  # the last frame at 1.6e308 s is still a double
+    _bad(three.replace("Frame Time: 0.1", "Frame Time: 1e308"), "largest time a double", 18)
+
+
 def _bad(text: str, match: str, line: int | None):
     with pytest.raises(bones.FormatError, match=match) as e:
         bvh.parse(text.encode(), "x.bvh")

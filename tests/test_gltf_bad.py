@@ -134,6 +134,11 @@ def _node_count(doc):
     (_set("nodes.1.rotation", [0, 0, 0, 2]), "node 1: rotation .* is not a unit quaternion"),
     (_set("nodes.1.translation", [0, "a", 0]), "node 1 translation must be 3 numbers"),
     (_set("nodes.1.matrix", [1] * 16), "node 1: matrix last row"),
+    (_set("nodes.1.matrix", [1e308, 0, 0, 0, 0, 1e308, 0, 0, 0, 0, 1e308, 0, 0, 0, 0, 1]),
+     "node 1: matrix does not decompose into a finite"),
+    (_set("bufferViews.0.byteStride", 4), r"byteStride 4 of bufferView 0 is smaller than one "
+     r"element \(12 bytes\)"),
+    (_set("bufferViews.0.byteStride", 14), "byteStride must be a multiple of 4"),
     (_set("nodes", {"a": 1}), "nodes must be a list of objects"),
     (_set("asset.version", "1.0"), r"asset.version must be '2.x'"),
     (_set("extensionsRequired", ["KHR_draco_mesh_compression"]), "requires KHR_draco"),

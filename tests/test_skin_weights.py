@@ -87,7 +87,7 @@ BAD = [
     ({"inverse_bind": np.array([np.eye(4), np.eye(4), np.diag([1.0, 0, 1, 1])])},
      r"bone 2: inverse bind matrix cannot be inverted .*vertex 2"),
     ({"inverse_bind": np.array([np.eye(4), np.full((4, 4), np.inf), np.eye(4)])},
-     r"bone 1: inverse bind matrix is not finite"),
+     r"bone 1: inverse bind matrix is not finite \(it influences vertex 0\)"),
     ({"inverse_bind": np.tile(np.eye(4), (2, 1, 1))}, r"vertex 2: influence 0 names bone 2"),
     ({"normals": np.zeros((2, 3))}, r"normals must have shape \(3, 3\)"),
     ({"triangles": [[0, 1, 3]]}, r"triangle 0: vertex ids \[0, 1, 3\]"),

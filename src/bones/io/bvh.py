@@ -372,7 +372,11 @@ def _motion_header(block: bytes, line: int, diag: Diagnostics
     if not _NUMBER.match(time_text) or not 0 < float(time_text) < np.inf:
         raise diag.error(f"expected a frame time in seconds > 0, got {time_text!r}",
                          header[1][0])
-    return int(frames_text), float(time_text), pos, line, header[0][0]
+    frames, frame_time = int(frames_text), float(time_text)
+    if not math.isfinite(max(frames - 1, 0) * frame_time):
+        raise diag.error(f"Frames: {frames} at Frame Time: {time_text} s run past the largest "
+                         "time a double holds", header[1][0])
+    return frames, frame_time, pos, line, header[0][0]
 
 
 def _parse_motion(block: bytes, motion_line: int, width: int, diag: Diagnostics

@@ -114,8 +114,10 @@ class BinaryData:
             raise self.error(f"{here}: bytes {offset}..{offset + length} run past the end of "
                              f"buffer {v.buffer} ({len(data)} bytes)")
         stride = v.byteStride
-        if stride is not None and (not is_int(stride) or not 4 <= stride <= 252):
-            raise self.error(f"{here}: byteStride must be 4..252, got {stride!r}")
+        if stride is not None and (not is_int(stride) or not 4 <= stride <= 252
+                                   or stride % 4):
+            raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
+                             f"{stride!r}")
         return memoryview(data)[offset: offset + length], stride
 
     # ---------------------------------------------------------------------- accessors
@@ -155,6 +157,9 @@ class BinaryData:
                 raise self.error(f"{here}: byteOffset must be an integer >= 0")
             size = width * item
             step = stride or size
+            if step < size:
+                raise self.error(f"{here}: byteStride {step} of bufferView {a.bufferView} is "
+                                 f"smaller than one element ({size} bytes)")
             if offset % item:
                 raise self.error(f"{here}: byteOffset {offset} is not a multiple of the "
                                  f"component size {item}")

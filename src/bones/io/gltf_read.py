@@ -277,6 +277,9 @@ class _Reader:
                                "rotation and scale are used")
                 if not np.all(np.isfinite(r)) or np.linalg.det(m[:3, :3]) == 0:
                     r = np.array([1.0, 0, 0, 0])
+            if not (np.all(np.isfinite(t)) and np.all(np.isfinite(s))):
+                raise self.error(f"node {i}: matrix does not decompose into a finite "
+                                 "translation and scale (values too large for a double)")
             return t, r, s
         t = self._vector(node.translation, 3, [0, 0, 0], f"node {i} translation")
         xyzw = self._vector(node.rotation, 4, [0, 0, 0, 1], f"node {i} rotation")
@@ -314,11 +317,14 @@ class _Reader:
             taken.add(name)
             names.append(name)
         trs = [self._trs(n) for n in order]
-        skeleton = Skeleton(
-            names, [bone_of[int(parents[n])] if parents[n] >= 0 else -1 for n in order],
-            dim=3, rest_translation=np.array([t for t, _, _ in trs]).reshape(-1, 3),
-            rest_rotation=np.array([r for _, r, _ in trs]).reshape(-1, 4),
-            rest_scale=np.array([s for _, _, s in trs]).reshape(-1, 3))
+        try:
+            skeleton = Skeleton(
+                names, [bone_of[int(parents[n])] if parents[n] >= 0 else -1 for n in order],
+                dim=3, rest_translation=np.array([t for t, _, _ in trs]).reshape(-1, 3),
+                rest_rotation=np.array([r for _, r, _ in trs]).reshape(-1, 4),
+                rest_scale=np.array([s for _, _, s in trs]).reshape(-1, 3))
+        except ValueError as e:  # a Skeleton rule the node checks above did not foresee
+            raise self.error(f"nodes: {e}") from None
         return skeleton, bone_of
 
     def scenes(self, skeleton: Skeleton, bone_of: dict[int, int]) -> None:

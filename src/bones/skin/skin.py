@@ -130,23 +130,28 @@ class Skin:
             raise ValueError(f"inverse_bind must have shape (J, {dim + 1}, {dim + 1}) for a "
                              f"{dim}D skin, got {ib.shape}")
         if not np.all(np.isfinite(ib)):
-            raise ValueError(f"bone {_first_bad_row(~np.isfinite(ib))}: inverse bind matrix "
-                             "is not finite")
+            j = _first_bad_row(~np.isfinite(ib))
+            raise ValueError(f"bone {j}: inverse bind matrix is not finite"
+                             f"{self._influenced(j)}")
         affine = np.zeros(dim + 1)
         affine[dim] = 1.0
         bad = np.flatnonzero(np.any(ib[:, dim] != affine, axis=1))
         if bad.size:
             raise ValueError(f"bone {int(bad[0])}: inverse bind matrix has last row "
-                             f"{ib[bad[0], dim].tolist()}, expected {affine.tolist()} (affine)")
+                             f"{ib[bad[0], dim].tolist()}, expected {affine.tolist()} (affine)"
+                             f"{self._influenced(int(bad[0]))}")
         det = np.linalg.det(ib[:, :dim, :dim]) if len(ib) else np.zeros(0)
         scale = np.abs(ib[:, :dim, :dim]).max(axis=(1, 2)) if len(ib) else np.zeros(0)
         singular = np.flatnonzero(~(np.abs(det) > 1e-12 * np.maximum(scale, 1e-300) ** dim))
         if singular.size:
             j = int(singular[0])
-            users = np.flatnonzero((self.bone_ids == j).any(axis=1))
-            who = f" (it influences vertex {int(users[0])})" if users.size else ""
             raise ValueError(f"bone {j}: inverse bind matrix cannot be inverted (determinant "
-                             f"{det[j]:.3g}){who}")
+                             f"{det[j]:.3g}){self._influenced(j)}")
+
+    def _influenced(self, bone: int) -> str:
+        """' (it influences vertex v)' for the first vertex bone influences, else ''."""
+        users = np.flatnonzero((self.bone_ids == bone).any(axis=1))
+        return f" (it influences vertex {int(users[0])})" if users.size else ""
 
     def _validate_influences(self) -> None:
         ids, w, n_bones = self.bone_ids, self.weights, len(self.inverse_bind)
