@@ -270,16 +270,18 @@ class _Reader:
             m = self._vector(node.matrix, 16, [], f"node {i} matrix").reshape(4, 4).T
             if not np.allclose(m[3], [0, 0, 0, 1]):
                 raise self.error(f"node {i}: matrix last row must be 0 0 0 1, got {m[3]}")
-            t, r, s = decompose(m)
-            if np.linalg.det(m[:3, :3]) == 0 or not np.allclose(compose(t, r, s), m,
-                                                                atol=1e-6):
-                self.diag.warn(f"node {i}: matrix has shear or is singular; its nearest "
-                               "rotation and scale are used")
-                if not np.all(np.isfinite(r)) or np.linalg.det(m[:3, :3]) == 0:
-                    r = np.array([1.0, 0, 0, 0])
+            with np.errstate(over="ignore", invalid="ignore"):  # huge values: checked below
+                t, r, s = decompose(m)
+                det = np.linalg.det(m[:3, :3])
+                exact = np.allclose(compose(t, r, s), m, atol=1e-6)
             if not (np.all(np.isfinite(t)) and np.all(np.isfinite(s))):
                 raise self.error(f"node {i}: matrix does not decompose into a finite "
                                  "translation and scale (values too large for a double)")
+            if det == 0 or not exact:
+                self.diag.warn(f"node {i}: matrix has shear or is singular; its nearest "
+                               "rotation and scale are used")
+                if not np.all(np.isfinite(r)) or det == 0:
+                    r = np.array([1.0, 0, 0, 0])
             return t, r, s
         t = self._vector(node.translation, 3, [0, 0, 0], f"node {i} translation")
         xyzw = self._vector(node.rotation, 4, [0, 0, 0, 1], f"node {i} rotation")
