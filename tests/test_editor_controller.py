@@ -337,6 +337,54 @@ def test_a_crash_with_nothing_unsaved_writes_no_recovery_file(ctl, tmp_path):
     assert not recovery_path(ctl.doc).exists()
 
 
+@pytest.mark.parametrize("name", ["SIGTERM", "SIGHUP", "SIGQUIT"])
+def test_term_hangup_and_quit_signals_write_the_recovery_file_and_exit(ctl, tmp_path, name):
+    import signal
+
+    from bones.editor.window import crash_guard
+
+    if not hasattr(signal, name):
+        pytest.skip(f"no {name} here")
+    sig = getattr(signal, name)
+
+    def outside(signum, frame):
+        raise AssertionError(f"{name} reached the handler crash_guard should replace")
+
+    # a handler of our own, not the default: the signal cannot end pytest, and crash_guard
+    # must put it back
+    previous = signal.signal(sig, outside)
+    try:
+        ctl.key("left")
+        edited = ctl.doc.pose.rotation[ctl.doc.selected]
+        with pytest.raises(SystemExit) as exit_, crash_guard(ctl):
+            signal.raise_signal(sig)
+        assert exit_.value.code == 128 + sig
+        assert signal.getsignal(sig) is outside
+    finally:
+        signal.signal(sig, previous)
+    back = open_document(recovery_path(ctl.doc))
+    assert back.pose.rotation[ctl.doc.selected] == pytest.approx(edited, abs=5e-5)
+
+
+def test_a_signal_ignored_before_the_editor_started_stays_ignored(ctl):
+    import signal
+
+    from bones.editor.window import crash_guard
+
+    if not hasattr(signal, "SIGHUP"):
+        pytest.skip("no SIGHUP here")
+    previous = signal.signal(signal.SIGHUP, signal.SIG_IGN)      # as under nohup
+    try:
+        ctl.key("left")
+        with crash_guard(ctl):
+            assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+            signal.raise_signal(signal.SIGHUP)
+        assert signal.getsignal(signal.SIGHUP) is signal.SIG_IGN
+    finally:
+        signal.signal(signal.SIGHUP, previous)
+    assert not recovery_path(ctl.doc).exists()
+
+
 def test_no_window_is_a_one_line_error(tmp_path):
     import os
     import subprocess

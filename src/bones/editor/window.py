@@ -3,7 +3,7 @@
 :class:`EditorWindow` turns pygame events into :class:`Controller` calls and draws a frame;
 :func:`run` is ``bones edit``: it opens the window and runs the loop, writing the recovery
 file on every way out that is not a clean quit (an exception in the loop, an uncaught
-exception anywhere, Ctrl+C, SIGTERM).
+exception anywhere, Ctrl+C, SIGTERM, SIGHUP, SIGQUIT).
 """
 
 from __future__ import annotations
@@ -144,11 +144,20 @@ def start(path: str | Path | None, mesh: str | Path | None = None) -> Controller
     return ctl
 
 
+#: The signals that end the editor through :func:`crash_guard`, writing the recovery file:
+#: SIGTERM (kill), SIGHUP (the terminal that started it closed) and SIGQUIT (Ctrl+\\), where
+#: the platform has them.
+_GUARDED_SIGNALS = tuple(getattr(signal, name) for name in ("SIGTERM", "SIGHUP", "SIGQUIT")
+                         if hasattr(signal, name))
+
+
 @contextlib.contextmanager
 def crash_guard(ctl: Controller) -> Iterator[None]:
     """Write the recovery file, where there are unsaved changes, on every way out of the block
-    but a clean quit: an exception (Ctrl+C included), SIGTERM, and an exception no one catches
-    while the block runs."""
+    but a clean quit: an exception (Ctrl+C included), SIGTERM, SIGHUP or SIGQUIT (the process
+    then exits with 128 + the signal's number; a signal it was started ignoring, as under
+    nohup, stays ignored), and an exception no one catches while the block runs. The previous
+    signal handlers and excepthook are put back on the way out."""
     previous_hook = sys.excepthook
 
     def hook(kind: type[BaseException], value: BaseException,
@@ -162,8 +171,12 @@ def crash_guard(ctl: Controller) -> Iterator[None]:
         raise SystemExit(128 + signum)
 
     sys.excepthook = hook
-    main = threading.current_thread() is threading.main_thread()
-    previous_term = signal.signal(signal.SIGTERM, on_term) if main else None
+    previous_signals = {}
+    if threading.current_thread() is threading.main_thread():
+        for sig in _GUARDED_SIGNALS:
+            previous = signal.getsignal(sig)
+            if previous is not signal.SIG_IGN:      # started under nohup: stays ignored
+                previous_signals[sig] = signal.signal(sig, on_term)
     try:
         yield
     except BaseException:
@@ -174,8 +187,9 @@ def crash_guard(ctl: Controller) -> Iterator[None]:
         raise
     finally:
         sys.excepthook = previous_hook
-        if main:
-            signal.signal(signal.SIGTERM, previous_term)
+        for sig, previous in previous_signals.items():
+            # None: a handler not set from Python, which cannot be put back; the default
+            signal.signal(sig, signal.SIG_DFL if previous is None else previous)
 
 
 def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE,
