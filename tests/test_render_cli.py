@@ -30,6 +30,9 @@ def walker(monkeypatch):
     (["-o", "x.gif", "--size", "0x100"], "--size must be between"),
     (["-o", "x.gif", "--size", "big"], "--size must be WIDTHxHEIGHT"),
     (["-o", "x.mp4", "--fps", "0"], "fps must be a positive number"),
+    (["-o", "x.gif", "--fps", "0.001"], "fps 0.001 is too slow for a GIF"),
+    (["-o", "x.gif", "--fps", "1e-9"], "a GIF frame lasts at most 655.35 s"),
+    (["-o", "x.mp4", "--fps", "1e-9"], "fps 1e-09 is too slow for an MP4"),
     (["-o", "x.gif", "--onion", "-1"], "--onion must be 0 or more"),
 ])
 def test_bad_arguments_are_refused_before_the_file_is_even_read(args, message, capsys,
@@ -37,6 +40,32 @@ def test_bad_arguments_are_refused_before_the_file_is_even_read(args, message, c
     status = main(["render", str(tmp_path / "missing.txt"), *args])
     err = capsys.readouterr().err
     assert status == 2 and message in err and err.count("\n") == 1
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_missing_output_folder_is_refused_before_the_file_is_even_read(capsys, tmp_path):
+    out = tmp_path / "nodir" / "x.gif"
+    status = main(["render", str(tmp_path / "missing.txt"), "-o", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2
+    assert err == f"bones: error: {out}: cannot write there: no folder {out.parent}\n"
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("camera", ["auto", "30,10"])
+def test_an_absurd_frame_count_is_refused_before_any_rendering(camera, capsys, tmp_path,
+                                                               monkeypatch):
+    def render_frames(*args, **kwargs):
+        raise AssertionError("rendering started")
+
+    monkeypatch.setattr("bones.render.frames.render_frames", render_frames)
+    fox = data_file("gltf", "Fox.glb")
+    out = tmp_path / "big.gif"
+    status = main(["render", str(fox), "--fps", "1e9", f"--camera={camera}", "-o", str(out)])
+    err = capsys.readouterr().err
+    assert status == 2 and err.count("\n") == 1 and "Traceback" not in err
+    assert "fps 1e+09 over the clip's 3.41667 s makes 3,416,666,746 frames" in err
+    assert "at most 100,000 are rendered" in err
     assert list(tmp_path.iterdir()) == []
 
 

@@ -97,6 +97,74 @@ def test_fps_must_be_positive(fps):
         export.check_fps(fps)
 
 
+@pytest.mark.parametrize("fps,kind,message", [
+    (0.001, "gif", "fps 0.001 is too slow for a GIF: a frame would last 1000 s"),
+    (1e-9, "gif", "a GIF frame lasts at most 655.35 s"),
+    (0.0015258, "gif", "too slow for a GIF"),
+    (0.0009, "mp4", "fps 0.0009 is too slow for an MP4"),
+    (1e-9, "mp4", "MP4s are written at fps 0.001 or more"),
+    (5e-324, "sheet", "is too small"),
+    (5e-324, "png", "is too small"),
+])
+def test_fps_too_slow_for_the_kind_is_refused(fps, kind, message):
+    with pytest.raises(ValueError, match=message):
+        export.check_fps(fps, kind)
+
+
+@pytest.mark.parametrize("fps,kind", [(0.00153, "gif"), (0.001, "mp4"), (1e-9, "png"),
+                                      (1e-9, "sheet"), (1e-9, None)])
+def test_slow_fps_a_kind_can_store_is_kept(fps, kind):
+    assert export.check_fps(fps, kind) == fps
+
+
+def test_slow_gif_and_mp4_at_their_limits_read_back(tmp_path):
+    path = export.write_gif(tmp_path / "slow.gif", iter(frames(2)), fps=0.00153)
+    with Image.open(path) as im:
+        assert im.n_frames == 2 and im.info["duration"] == 653590     # round(100/fps) cs
+    path = export.write_mp4(tmp_path / "slow.mp4", iter(frames(3)), fps=0.001, size=(64, 48))
+    reader = imageio_ffmpeg.read_frames(str(path))
+    assert next(reader)["duration"] == pytest.approx(3000) and sum(1 for _ in reader) == 3
+
+
+def test_writers_refuse_fps_their_format_cannot_store_before_reading_a_frame(tmp_path):
+    def never():
+        raise AssertionError("a frame was asked for")
+        yield
+
+    with pytest.raises(ValueError, match="too slow for a GIF"):
+        export.write_gif(tmp_path / "a.gif", never(), fps=0.001)
+    with pytest.raises(ValueError, match="too slow for an MP4"):
+        export.write_mp4(tmp_path / "a.mp4", never(), fps=1e-9, size=(8, 8))
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_gif_refuses_a_still_stretch_longer_than_one_gif_frame_can_last(tmp_path):
+    # 3 identical frames of 500 s each are stored as one frame of 1500 s: too long
+    with pytest.raises(ValueError, match="frames 0 to 2 are identical, 1500 s"):
+        export.write_gif(tmp_path / "still.gif", iter(frames(1) * 3), fps=0.002)
+    assert list(tmp_path.iterdir()) == []
+    path = export.write_gif(tmp_path / "ok.gif", iter(frames(1) * 3 + frames(2)[1:]),
+                            fps=0.005)             # 3 x 200 s = 600 s still fits
+    with Image.open(path) as im:
+        assert im.n_frames == 2 and im.info["duration"] == 600000
+
+
+def test_output_folder_must_exist(tmp_path):
+    assert export.check_output_folder(tmp_path / "a.gif") == tmp_path
+    assert str(export.check_output_folder("a.gif")) == "."
+    missing = tmp_path / "nodir" / "x.gif"
+    with pytest.raises(ValueError, match=f"{missing}: cannot write there: no folder"):
+        export.check_output_folder(missing)
+    (tmp_path / "file").write_text("")
+    with pytest.raises(ValueError, match="file is not a folder"):
+        export.check_output_folder(tmp_path / "file" / "x.gif")
+    from bones.render.frames import export_animation
+    from bones.samples import animated_human
+
+    with pytest.raises(ValueError, match="cannot write there"):     # before any rendering
+        export_animation(animated_human(), missing)
+
+
 def test_writers_leave_no_file_when_there_are_no_frames(tmp_path):
     for write in (lambda p: export.write_gif(p, iter([]), 10),
                   lambda p: export.write_mp4(p, iter([]), 10, (8, 8))):

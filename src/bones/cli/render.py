@@ -85,10 +85,11 @@ def parse_camera(text: str, dim: int):
 
 
 def run(args: argparse.Namespace) -> int:
-    from bones.render.export import check_fps, output_kind
+    from bones.render.export import check_fps, check_output_folder, output_kind
 
-    output_kind(args.output, sheet=args.sheet)
-    check_fps(args.fps)
+    kind = output_kind(args.output, sheet=args.sheet)
+    check_fps(args.fps, kind)
+    check_output_folder(args.output)
     size = parse_size(args.size)
     if args.onion < 0:
         raise ValueError(f"--onion must be 0 or more frames, got {args.onion}")

@@ -40,12 +40,53 @@ def output_kind(path: str | os.PathLike, *, sheet: bool = False) -> str:
     return "sheet" if sheet else KINDS[suffix]
 
 
-def check_fps(fps: float) -> float:
-    """`fps` (frames per second) as a float; ValueError unless it is finite and positive."""
+#: The longest a GIF frame can show, in hundredths of a second: its delay is a 16-bit count.
+GIF_MAX_DELAY = 65535
+
+#: The slowest rate an MP4 is written at (a frame every 1000 s). ffmpeg's MP4 muxer stores
+#: frame times as 32-bit counts of ticks of 10,000 to 20,000 per second; much slower rates
+#: overflow them (from about a frame every 27,000 s with B-frames) and fail only after every
+#: frame has been rendered.
+MP4_MIN_FPS = 0.001
+
+
+def _gif_delay(fps: float) -> int:
+    """A frame's GIF delay in hundredths of a second: 1/fps rounded, at least 2 (browsers
+    play shorter delays slower)."""
+    return max(2, round(100.0 / fps))
+
+
+def check_fps(fps: float, kind: str | None = None) -> float:
+    """`fps` (frames per second) as a float; ValueError unless it is finite and positive and,
+    for an export `kind` ('gif', 'mp4', see :func:`output_kind`), one that kind can store: a
+    GIF frame lasts at most 655.35 s (fps 0.00153 or more), an MP4 is written at fps
+    :data:`MP4_MIN_FPS` or more."""
     fps = float(fps)
     if not (math.isfinite(fps) and fps > 0):
         raise ValueError(f"fps must be a positive number, got {fps:g}")
+    if not math.isfinite(1000.0 / fps):
+        raise ValueError(f"fps {fps:g} is too small: a frame's length in milliseconds "
+                         "is not a finite number")
+    if kind == "gif" and 100.0 / fps >= GIF_MAX_DELAY + 0.5:
+        raise ValueError(f"fps {fps:g} is too slow for a GIF: a frame would last "
+                         f"{1.0 / fps:g} s, and a GIF frame lasts at most "
+                         f"{GIF_MAX_DELAY / 100:g} s (fps 0.00153 or more)")
+    if kind == "mp4" and fps < MP4_MIN_FPS:
+        raise ValueError(f"fps {fps:g} is too slow for an MP4: a frame would last "
+                         f"{1.0 / fps:g} s; MP4s are written at fps {MP4_MIN_FPS:g} or more "
+                         f"(a frame every {1.0 / MP4_MIN_FPS:g} s)")
     return fps
+
+
+def check_output_folder(path: str | os.PathLike) -> Path:
+    """The folder `path` is written into (its parent, "." for a bare name); ValueError naming
+    `path` unless that folder exists. Checked before rendering, as the writers only find out
+    once every frame is made."""
+    folder = Path(path).parent
+    if not folder.is_dir():
+        why = f"{folder} is not a folder" if folder.exists() else f"no folder {folder}"
+        raise ValueError(f"{path}: cannot write there: {why}")
+    return folder
 
 
 def _png_bytes(frame: Frame) -> bytes:
@@ -93,7 +134,7 @@ def write_gif(path: str | os.PathLike, frames: Iterable[Frame], fps: float) -> P
     stay steady from frame to frame. Identical consecutive frames are stored once with their
     delays summed (Pillow does so), so a still stretch keeps its length in time.
     """
-    check_fps(fps)
+    check_fps(fps, "gif")
     rgb = [_rgb(frame) for frame in frames]
     if not rgb:
         raise ValueError(f"{path}: no frames to write")
@@ -101,12 +142,32 @@ def write_gif(path: str | os.PathLike, frames: Iterable[Frame], fps: float) -> P
     sample = np.concatenate([np.asarray(rgb[k]) for k in pick], axis=0)
     palette = Image.fromarray(sample).quantize(255, method=Image.Quantize.FASTOCTREE)
     images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in rgb]
+    delay = _gif_delay(fps)
+    _check_still_stretches(path, images, delay)
     buf = io.BytesIO()
-    delay = max(2, round(100.0 / fps)) * 10
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
-                   duration=delay, optimize=False, disposal=1)
+                   duration=delay * 10, optimize=False, disposal=1)
     write_bytes_atomic(path, buf.getvalue())
     return Path(path)
+
+
+def _check_still_stretches(path: str | os.PathLike, images: list[Image.Image],
+                           delay: int) -> None:
+    """ValueError where identical consecutive frames, which the GIF stores as one frame with
+    their delays summed, would last longer than a GIF frame can (655.35 s)."""
+    if len(images) * delay <= GIF_MAX_DELAY:
+        return                                  # the whole GIF is shorter than that
+    start, previous = 0, None
+    for k, im in enumerate([*images, None]):
+        current = None if im is None else im.tobytes()
+        if current is not None and current == previous:
+            continue
+        if (k - start) * delay > GIF_MAX_DELAY:
+            raise ValueError(f"{path}: frames {start} to {k - 1} are identical, "
+                             f"{(k - start) * delay / 100:g} s that a GIF stores as one "
+                             f"frame, which lasts at most {GIF_MAX_DELAY / 100:g} s; write an "
+                             "MP4 or a shorter stretch of the clip")
+        start, previous = k, current
 
 
 def write_mp4(path: str | os.PathLike, frames: Iterable[Frame], fps: float,
@@ -116,7 +177,7 @@ def write_mp4(path: str | os.PathLike, frames: Iterable[Frame], fps: float,
     quality: x264's constant rate factor (lower is better, 18-28 is usual)."""
     import imageio_ffmpeg
 
-    check_fps(fps)
+    check_fps(fps, "mp4")
     w, h = size
     ew, eh = w + w % 2, h + h % 2
     target = Path(path)
@@ -159,7 +220,7 @@ def write_sprite_sheet(path: str | os.PathLike, frames: Iterable[Frame], fps: fl
     path: the .json (the atlas is the same name with .png) or the .png (the .json beside it).
     Returns (json path, png path).
     """
-    check_fps(fps)
+    check_fps(fps, "sheet")
     stack = [np.asarray(f) for f in frames]
     if not stack:
         raise ValueError(f"{path}: no frames to write")

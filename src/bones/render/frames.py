@@ -67,7 +67,8 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
     their joint fills. Every argument is checked before any rendering.
     """
     kind = export.output_kind(out, sheet=sheet)
-    fps = export.check_fps(fps)
+    fps = export.check_fps(fps, kind)
+    export.check_output_folder(out)
     size = check_size(size)
     if clip is None and asset.clips:
         clip = next(iter(asset.clips))

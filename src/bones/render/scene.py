@@ -18,6 +18,10 @@ from bones.render.renderer import Renderer
 #: Most poses deformed to find a clip's mesh bounds when framing it.
 _FRAMING_SAMPLES = 12
 
+#: The most frames :meth:`Scene.times` makes: an hour at 25 fps is 90,000 frames; more is an
+#: fps typed wrong, and would otherwise run out of memory before the first frame.
+MAX_FRAMES = 100_000
+
 
 @dataclass(frozen=True)
 class View:
@@ -77,10 +81,16 @@ class Scene:
 
     def times(self, fps: float) -> NDArray[np.float64]:
         """Frame times in seconds at `fps` over the clip: round(duration · fps) frames (at
-        least one) starting at 0, the last one a frame short of the end (clips loop)."""
+        least one) starting at 0, the last one a frame short of the end (clips loop).
+        ValueError for more than :data:`MAX_FRAMES` frames."""
         if not fps > 0:
             raise ValueError(f"fps must be positive, got {fps}")
-        n = max(1, round(self.duration * fps))
+        count = self.duration * fps
+        if not count < MAX_FRAMES + 0.5:            # also inf and nan
+            frames = f"{count:,.0f}" if np.isfinite(count) else "too many"
+            raise ValueError(f"fps {fps:g} over the clip's {self.duration:g} s makes {frames} "
+                             f"frames; at most {MAX_FRAMES:,} are rendered (lower the fps)")
+        n = max(1, round(count))
         return np.arange(n) / fps
 
     def world(self, times: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
