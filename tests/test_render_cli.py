@@ -163,3 +163,20 @@ def test_quads_give_a_skeleton_file_the_tutorials_rigid_body(tmp_path, capsys):
     bvh = str(data_file("bvh", "01_01.bvh"))
     assert main(["render", bvh, "--quads", "10", "-o", str(tmp_path / "b.png")]) == 2
     assert "2D" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("suffix", [".gif", ".json"])
+def test_frames_a_gif_or_sheet_cannot_hold_in_memory_are_refused_before_rendering(
+        suffix, capsys, tmp_path, monkeypatch):
+    def render_frames(*args, **kwargs):
+        raise AssertionError("rendering started")
+
+    monkeypatch.setattr("bones.render.frames.render_frames", render_frames)
+    fox = str(data_file("gltf", "Fox.glb"))
+    args = ["render", fox, "--fps", "600", "--size", "1024x1024", "-o"]
+    assert main([*args, str(tmp_path / f"big{suffix}")]) == 2  # 2,050 frames of 4 MiB
+    err = capsys.readouterr().err
+    assert "2,050 frames of 1024x1024 would hold 8.0 GiB in memory" in err
+    assert err.count("\n") == 1 and list(tmp_path.iterdir()) == []
+    with pytest.raises(AssertionError, match="rendering started"):  # an MP4 streams them
+        main([*args, str(tmp_path / "big.mp4")])

@@ -78,6 +78,23 @@ def check_fps(fps: float, kind: str | None = None) -> float:
     return fps
 
 
+#: Bytes of RGBA frames a GIF or sprite sheet may hold in memory at once (they keep every
+#: frame until they are written): 4 GiB.
+MAX_HELD_BYTES = 4 << 30
+
+
+def check_held_frames(kind: str, count: int, size: tuple[int, int]) -> None:
+    """ValueError where `count` frames of `size` (width, height) pixels are more than a
+    `kind` that holds every frame ('gif', 'sheet') may keep in memory (:data:`MAX_HELD_BYTES`);
+    PNG sequences and MP4s stream their frames and take any count."""
+    held = count * size[0] * size[1] * 4
+    if kind in ("gif", "sheet") and held > MAX_HELD_BYTES:
+        raise ValueError(f"{count:,} frames of {size[0]}x{size[1]} would hold "
+                         f"{held / (1 << 30):.1f} GiB in memory for a {kind} (at most "
+                         f"{MAX_HELD_BYTES >> 30} GiB): lower --fps or --size, or write an "
+                         "MP4 or a PNG sequence")
+
+
 def check_output_folder(path: str | os.PathLike) -> Path:
     """The folder `path` is written into (its parent, "." for a bare name); ValueError naming
     `path` unless that folder exists. Checked before rendering, as the writers only find out

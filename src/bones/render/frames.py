@@ -76,6 +76,7 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
     times = np.array([time]) if time is not None else scene.times(fps)
     if not np.isfinite(times).all():
         raise ValueError(f"time must be a finite number of seconds, got {time}")
+    export.check_held_frames(kind, len(times), size)
     cam = camera or scene.auto_camera(times, size[0] / size[1])
     frames = render_frames(scene, times, size, camera=cam, view=view, fps=fps,
                            samples=samples, progress=progress)
