@@ -120,7 +120,11 @@ def _has_child_count(toks: list[tuple[str, int]]) -> bool | None:
 
 def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> TutorialSkeleton:
     first_warning = len(diag.messages)
-    with_count: bool | None = None
+    layout_line, first_toks = lines[0][0], _tokens(lines[0][1])
+    with_count = _has_child_count(first_toks)
+    if with_count is None:
+        raise diag.error(f"expected '{_LAYOUTS[True]}' after the '#'s, got "
+                         f"{len(first_toks) - 1} field(s)", layout_line, first_toks[0][1])
     names: list[str] = []
     parents: list[int] = []
     depths: list[int] = []
@@ -135,13 +139,7 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
             raise diag.error(f"expected '#' × depth followed by a space, got {hashes!r}",
                              number, col)
         depth = len(hashes) - 1
-        if with_count is None:
-            with_count = _has_child_count(toks)
-            if with_count is None:
-                raise diag.error(f"expected '{_LAYOUTS[True]}' after the '#'s, got "
-                                 f"{len(toks) - 1} field(s)", number, col)
-            layout_line = number
-        elif len(toks) < (8 if with_count else 7):
+        if len(toks) < (8 if with_count else 7):
             raise diag.error(f"expected '{_LAYOUTS[with_count]}' after the '#'s, as on line "
                              f"{layout_line}, got {len(toks) - 1} field(s)", number, col)
         x = _number(diag, toks[1], number, "x")
