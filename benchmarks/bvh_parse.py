@@ -18,7 +18,8 @@ from pathlib import Path
 import numpy as np
 
 import bones
-from bones.io import bvh, bvh_asset
+from bones.io.bvh import asset as bvh_asset
+from bones.io.bvh import document as bvh
 
 from common import DATA, best_time
 

@@ -26,7 +26,7 @@ from bones.editor.controller import Controller  # noqa: E402
 from bones.editor.document import Document  # noqa: E402
 from bones.editor.files import open_document, recovery_path  # noqa: E402
 from bones.editor.view import View  # noqa: E402
-from bones.io import tutorial  # noqa: E402
+from bones.io.tutorial import text as tutorial  # noqa: E402
 from bones.samples import human_skeleton  # noqa: E402
 
 SIZE = 400

@@ -13,8 +13,8 @@ from hypothesis import strategies as st
 import bones
 from bones.anim import Clip, Track
 from bones.cli import main
-from bones.io import tutorial
-from bones.io.tutorial_asset import CLIP_NAME, FRAME_RATE, read_frames_asset
+from bones.io.tutorial import text as tutorial
+from bones.io.tutorial.asset import CLIP_NAME, FRAME_RATE, read_frames_asset
 
 from conftest import data_file
 

@@ -7,7 +7,7 @@ import stat
 
 import pytest
 
-from bones.io.atomic import write_bytes_atomic, write_text_atomic
+from bones.io.files import write_bytes_atomic, write_text_atomic
 
 
 def test_new_files_get_the_usual_permissions(tmp_path):

@@ -10,7 +10,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import bones
-from bones.io import bvh
+from bones.io.bvh import document as bvh
 
 from conftest import data_file
 

@@ -10,7 +10,7 @@ from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 import bones
-from bones.io import bvh
+from bones.io.bvh import document as bvh
 
 from conftest import data_file
 
@@ -184,7 +184,7 @@ def test_mutations_of_a_real_file(real_head, data):
 
 # ------------------------------------------------------------------------------- numbers
 def test_number_scanner_reads_what_float_reads():
-    from bones.io.numtext import scan_numbers
+    from bones.io.bvh.numtext import scan_numbers
 
     tokens = ["0e999", "-0e500", "0.000e400", "1e-400", "12345678901234567890123e-5", "+.5",
               "-7.", "1E+3", "123456789012345678901234567890", "2.2250738585072014e-308"]
@@ -199,7 +199,7 @@ def test_number_scanner_reads_what_float_reads():
        st.sampled_from(["%r", "%.6f", "%.10g", "%.3e"]))
 @example([0.0007068603058063148], "%r")  # leading zeros hold no significant digits
 def test_number_scanner_matches_float_on_any_finite_value(xs, spelling):
-    from bones.io.numtext import scan_numbers
+    from bones.io.bvh.numtext import scan_numbers
 
     text = " ".join(repr(x) if spelling == "%r" else spelling % x for x in xs)
     values, _, _, bad, _ = scan_numbers(text.encode())

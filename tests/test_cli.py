@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 
 from bones.cli import main
-from bones.io import tutorial
+from bones.io.tutorial import text as tutorial
 
 from conftest import REPO, data_file
 

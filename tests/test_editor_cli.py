@@ -13,7 +13,7 @@ import pytest
 
 from bones.cli.app import main
 from bones.editor.files import open_document
-from bones.io import tutorial
+from bones.io.tutorial import text as tutorial
 from bones.samples import human_skeleton
 
 SRC = Path(__file__).resolve().parent.parent / "src"

@@ -24,7 +24,7 @@ from bones.editor.files import (
     save_document,
 )
 from bones.editor.timeline import Timeline
-from bones.io import tutorial
+from bones.io.tutorial import text as tutorial
 from bones.samples import human_skeleton
 
 from conftest import data_file

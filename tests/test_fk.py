@@ -12,7 +12,7 @@ from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 
 import bones
-from bones.io import tutorial
+from bones.io.tutorial import text as tutorial
 
 from conftest import data_file
 

@@ -14,7 +14,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import bones
-from bones.io import gltf_read
+from bones.io.gltf import reader as gltf_read
 
 from conftest import data_file
 

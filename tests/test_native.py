@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import bones
 from bones.anim import Clip, Track
-from bones.io import native
+from bones.io.native import document as native
 from bones.skeleton import skeleton as skeleton_module
 
 from conftest import data_file

@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 import bones
-from bones.io.formats import FORMATS
+from bones.io.registry import FORMATS
 from gltf_reference import Reference
 
 from conftest import data_file
@@ -177,7 +177,7 @@ def test_skin_from_decoded_arrays_matches_the_spec_evaluation(name, animation, t
 def _gltf_reader():
     fmt = next((f for f in FORMATS if ".glb" in f.suffixes and f.read is not None), None)
     if fmt is None:
-        pytest.skip("no glTF reader registered in bones.io.formats.FORMATS")
+        pytest.skip("no glTF reader registered in bones.io.registry.FORMATS")
     return fmt
 
 

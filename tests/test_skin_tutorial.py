@@ -9,7 +9,7 @@ from hypothesis import strategies as st
 
 import bones
 from bones.cli import main
-from bones.io import tutorial
+from bones.io.tutorial import text as tutorial
 
 from conftest import data_file
 

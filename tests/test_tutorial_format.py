@@ -13,7 +13,7 @@ from hypothesis import strategies as st
 
 import bones
 from bones.cli import main
-from bones.io import tutorial
+from bones.io.tutorial import text as tutorial
 
 from conftest import DATA, data_file
 

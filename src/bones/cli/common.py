@@ -5,7 +5,7 @@ from __future__ import annotations
 import argparse
 
 from bones.io.asset import Asset
-from bones.io.formats import load
+from bones.io.registry import load
 from bones.pose.pose import Pose
 
 

@@ -7,7 +7,7 @@ import sys
 import warnings
 
 from bones.errors import FormatWarning
-from bones.io.formats import FORMATS, load, save
+from bones.io.registry import FORMATS, load, save
 
 
 def register(sub: argparse._SubParsersAction) -> None:

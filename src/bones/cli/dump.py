@@ -6,8 +6,8 @@ import argparse
 import sys
 
 from bones.cli.common import add_file_argument, open_asset
-from bones.io import tutorial
-from bones.io.tutorial_asset import asset_keys
+from bones.io.tutorial import text as tutorial
+from bones.io.tutorial.asset import asset_keys
 
 
 def register(sub: argparse._SubParsersAction) -> None:

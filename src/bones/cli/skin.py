@@ -8,9 +8,9 @@ import io
 import numpy as np
 
 from bones.cli.common import add_clip_arguments, add_file_argument, chosen_pose, open_asset
-from bones.io import tutorial
 from bones.io.asset import Asset
-from bones.io.atomic import write_bytes_atomic
+from bones.io.files import write_bytes_atomic
+from bones.io.tutorial import text as tutorial
 from bones.pose.fk import fk
 from bones.skin.rigid import gen_quads
 from bones.skin.skin import METHODS, Skin

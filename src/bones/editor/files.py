@@ -1,6 +1,6 @@
 """Opening and saving documents, the dumps file, and recovery files.
 
-Every write goes through :mod:`bones.io.atomic` (a temporary file, then a rename), so a
+Every write goes through :mod:`bones.io.files` (a temporary file, then a rename), so a
 crash in the middle of a save never leaves a truncated file.
 """
 
@@ -13,14 +13,14 @@ from pathlib import Path
 import numpy as np
 
 from bones.editor.document import Document
-from bones.io import tutorial, tutorial_asset
 from bones.io.asset import Asset
-from bones.io.atomic import write_text_atomic
-from bones.io.formats import FORMATS, detect, load, save
+from bones.io.files import write_text_atomic
+from bones.io.registry import FORMATS, detect, format_for_suffix, load, save
+from bones.io.tutorial import asset as tutorial_asset
+from bones.io.tutorial import text as tutorial
 from bones.samples import human_skeleton
 from bones.skin import Skin
 
-TUTORIAL_SUFFIXES = next(f.suffixes for f in FORMATS if f.name == "tutorial")
 #: Seconds between autosaves of a document with unsaved changes.
 AUTOSAVE_INTERVAL = 30.0
 
@@ -65,11 +65,9 @@ def attach_mesh(doc: Document, path: str | Path) -> None:
 
 
 def format_for(path: Path) -> str:
-    """The format a path's suffix asks for: "tutorial" or a registered format's name."""
-    if path.suffix.lower() in TUTORIAL_SUFFIXES:
-        return "tutorial"
-    fmt = next((f for f in FORMATS if path.suffix.lower() in f.suffixes and f.write), None)
-    if fmt is None:
+    """The name of the writable format a path's suffix asks for, from the io registry."""
+    fmt = format_for_suffix(path)
+    if fmt is None or fmt.write is None:
         raise ValueError(f"cannot save as {path.suffix!r}; writable: " + ", ".join(
             f"{f.name} ({' '.join(f.suffixes)})" for f in FORMATS if f.write))
     return fmt.name

@@ -27,7 +27,7 @@ class Snapshot:
     """One document state: the skeleton, the working pose (unbatched) and the keyframes.
 
     keys maps a bone name to a (K, 3) array of rows (time in ms, angle in radians, length),
-    in time order, as :class:`bones.io.tutorial.TutorialSkeleton` holds them. Arrays are
+    in time order, as :class:`bones.io.tutorial.text.TutorialSkeleton` holds them. Arrays are
     private read-only copies.
     """
 

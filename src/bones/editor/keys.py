@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from bones.io.tutorial_asset import clip_from_keys
+from bones.io.tutorial.asset import clip_from_keys
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 

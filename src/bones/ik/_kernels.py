@@ -23,7 +23,7 @@ import numpy as np
 from numba import njit
 
 from bones.ik import _limits
-from bones.ik import _quat as qv
+from bones.math import _scalar as qv
 
 CCD, FABRIK, TWO_BONE, AIM = range(4)
 #: Pole modes of the two-bone solver: keep the current bend plane, bend toward a world point,

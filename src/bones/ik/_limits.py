@@ -12,7 +12,7 @@ import math
 
 from numba import njit
 
-from bones.ik import _quat as qv
+from bones.math import _scalar as qv
 
 NONE, HINGE, BALL = 0, 1, 2
 

@@ -19,7 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 from PIL import Image
 
-from bones.io.atomic import write_bytes_atomic, write_text_atomic
+from bones.io.files import write_bytes_atomic, write_text_atomic
 
 #: Output suffixes and the kind of export each one makes (.json: a sprite sheet's frame
 #: rectangles, with the atlas written beside it as .png).

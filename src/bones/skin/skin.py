@@ -243,7 +243,7 @@ class Skin:
     @classmethod
     def from_tutorial_mesh(cls, mesh: Any, skeleton: Skeleton, *, normalize: bool = True,
                            **kwargs: Any) -> Skin:
-        """A skin from the tutorial's mesh (:func:`bones.io.tutorial.parse_mesh`'s result,
+        """A skin from the tutorial's mesh (:func:`bones.io.tutorial.text.parse_mesh`'s result,
         with positions, bone_ids and weights), bound at the skeleton's rest pose.
 
         normalize: scale each vertex's weights to sum to 1 (the tutorial's files do not

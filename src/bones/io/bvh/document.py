@@ -15,7 +15,7 @@ Reading follows the format as exporters write it:
   The writer emits a leaf joint without channels back as ``End Site``.
 - ``MOTION``: ``Frames: N``, ``Frame Time: t`` (``.0083333`` style too), then N rows of as
   many values as all CHANNELS declare. The block is parsed in one pass by a Numba kernel
-  (:mod:`bones.io.numtext`) and reshaped with NumPy. More rows than declared: the declared
+  (:mod:`bones.io.bvh.numtext`) and reshaped with NumPy. More rows than declared: the declared
   frames are kept, with a warning. Fewer rows, a short or long row, or a value that is not a
   finite number: FormatError naming the line.
 - Lines may end in LF, CR LF or CR; tabs and spaces separate fields.
@@ -35,9 +35,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.errors import Diagnostics
-from bones.io import _bvh_kernels
-from bones.io.atomic import write_text_atomic
-from bones.io.numtext import scan_numbers
+from bones.io.bvh import _kernels as _bvh_kernels
+from bones.io.bvh.numtext import scan_numbers
+from bones.io.files import write_text_atomic
 from bones.math import euler
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -462,11 +462,6 @@ def write_document(path: PathLike, doc: BvhDocument) -> None:
     write_text_atomic(path, format_document(doc))
 
 
-def sniff(head: bytes) -> bool:
-    """Whether a file starts like BVH."""
-    return head.lstrip().startswith(b"HIERARCHY")
-
-
 def check_skeleton(skeleton: Skeleton) -> None:
     """ValueError where a skeleton cannot be written as BVH (it must be 3D)."""
     if skeleton.dim != 3:
@@ -475,4 +470,4 @@ def check_skeleton(skeleton: Skeleton) -> None:
 
 __all__ = ["DEFAULT_CHANNELS", "DEFAULT_ROOT_CHANNELS", "BvhDocument", "channels_to_arrays",
            "channels_to_pose", "check_skeleton", "format_document", "parse",
-           "pose_to_channels", "read_document", "sniff", "write_document"]
+           "pose_to_channels", "read_document", "write_document"]

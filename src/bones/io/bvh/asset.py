@@ -21,13 +21,11 @@ from typing import Any
 import numpy as np
 
 from bones.anim import Clip, Track
-from bones.io import bvh
 from bones.io.asset import Asset
+from bones.io.bvh import document as bvh
 from bones.io.notes import clip_notes
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
-
-sniff = bvh.sniff
 
 
 def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:

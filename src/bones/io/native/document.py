@@ -27,7 +27,7 @@ from numpy.typing import NDArray
 from bones.anim import Clip, Track
 from bones.errors import FormatError
 from bones.io.asset import Asset
-from bones.io.atomic import write_text_atomic
+from bones.io.files import write_text_atomic
 from bones.skeleton import skeleton as skeleton_module
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
@@ -40,12 +40,6 @@ _DTYPES = {"float64": "<f8", "float32": "<f4", "int64": "<i8", "int32": "<i4",
            "uint8": "|u1", "bool": "|b1"}
 _SKIN_ARRAYS = ("positions", "bone_ids", "weights", "inverse_bind", "normals", "triangles",
                 "uv", "colors", "texture")
-
-
-def sniff(head: bytes) -> bool:
-    """Whether a file starts like a bones JSON document."""
-    text = head.lstrip()
-    return text.startswith(b"{") and b'"format"' in head and b'"bones"' in head
 
 
 # ------------------------------------------------------------------------------- arrays

@@ -1,4 +1,4 @@
-"""Scalar quaternion and vector steps for the IK kernels, inlined into them by Numba.
+"""Scalar rotation and vector maths for every Numba kernel: one home, inlined by Numba.
 
 Quaternions are (w, x, y, z) tuples of floats and vectors (x, y, z) tuples, so the solvers
 allocate nothing in their inner loops. ``mul(a, b)`` rotates by b first, then a.

@@ -22,9 +22,9 @@ import numpy as np
 from bones.anim.clip import Clip
 from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import Track
-from bones.io import tutorial
 from bones.io.asset import Asset
-from bones.io.atomic import write_text_atomic
+from bones.io.files import write_text_atomic
+from bones.io.tutorial import text as tutorial
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -34,11 +34,6 @@ CLIP_NAME = "animation"
 FRAME_RATE = 12.0
 
 _KEYED = ("angle", "length")
-
-
-def sniff(head: bytes) -> bool:
-    """Whether a file starts like a tutorial skeleton or ``[FRAME]`` dump."""
-    return tutorial.is_tutorial_text(head)
 
 
 def clip_from_keys(skeleton: Skeleton, keys: dict[str, np.ndarray], name: str = CLIP_NAME

@@ -41,7 +41,7 @@ from numpy.typing import NDArray
 from bones.anim import Clip, Track
 from bones.errors import Diagnostics, FormatError
 from bones.io.asset import Asset
-from bones.io.gltf_data import BinaryData, is_int
+from bones.io.gltf.data import BinaryData, is_int
 from bones.math.transform import compose, decompose
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin

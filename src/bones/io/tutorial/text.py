@@ -22,7 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from bones.errors import Diagnostics, FormatError
-from bones.io.atomic import write_text_atomic
+from bones.io.files import write_text_atomic
 from bones.skeleton.skeleton import ABSOLUTE, Skeleton
 
 FRAME_HEADER = "[FRAME]"
@@ -420,9 +420,3 @@ def write_frames(path: PathLike, skeletons: list[Skeleton]) -> None:
 def write_mesh(path: PathLike, mesh: TutorialMesh, skeleton: Skeleton) -> None:
     """Write :func:`format_mesh` atomically."""
     write_text_atomic(path, format_mesh(mesh, skeleton, path))
-
-
-def is_tutorial_text(head: bytes) -> bool:
-    """Whether the first bytes of a file look like a tutorial skeleton or ``[FRAME]`` dump."""
-    stripped = head.lstrip()
-    return stripped.startswith(b"#") or stripped.startswith(FRAME_HEADER.encode())

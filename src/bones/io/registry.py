@@ -1,4 +1,9 @@
-"""The registry of file formats, and `load` / `save` that pick one by suffix and content."""
+"""The registry of file formats, and `load` / `save` that pick one by suffix and content.
+
+Every format is a package ``bones.io.<name>`` with the same shape: ``NAME``, ``SUFFIXES``,
+``sniff(head)``, ``read(path, strict, **options)`` and ``write(asset, path)``. Those packages
+are light to import; each loads its parser and writer (and their libraries) on first use.
+"""
 
 from __future__ import annotations
 
@@ -6,16 +11,17 @@ import os
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
+from types import ModuleType
+from typing import TYPE_CHECKING, Any
 
 from bones.errors import FormatError
-from bones.io import bvh_asset as bvh_format
-from bones.io import gltf as gltf_format
-from bones.io import native as native_format
-from bones.io import tutorial_asset
-from bones.io.asset import Asset
+from bones.io import bvh, gltf, native, tutorial
 
-Reader = Callable[[Path, bool], Asset]
-Writer = Callable[[Asset, Path], list[str]]
+if TYPE_CHECKING:
+    from bones.io.asset import Asset
+
+Reader = Callable[..., "Asset"]
+Writer = Callable[["Asset", Path], list[str]]
 
 
 @dataclass(frozen=True)
@@ -30,15 +36,14 @@ class Format:
     read: Reader | None
     write: Writer | None
 
+    @classmethod
+    def of(cls, module: ModuleType) -> Format:
+        """The format that a ``bones.io.<name>`` package describes."""
+        return cls(module.NAME, module.SUFFIXES, module.sniff, getattr(module, "read", None),
+                   getattr(module, "write", None))
 
-FORMATS: list[Format] = [
-    Format("tutorial", (".txt", ".skel", ".bones"), tutorial_asset.sniff, tutorial_asset.read,
-           tutorial_asset.write),
-    Format("bvh", (".bvh",), bvh_format.sniff, bvh_format.read, bvh_format.write),
-    Format("gltf", (".glb", ".gltf"), gltf_format.sniff, gltf_format.read, gltf_format.write),
-    Format("native", (".json",), native_format.sniff, native_format.read,
-           native_format.write),
-]
+
+FORMATS: list[Format] = [Format.of(m) for m in (tutorial, bvh, gltf, native)]
 
 _SNIFF_BYTES = 4096
 
@@ -51,8 +56,9 @@ def format_named(name: str) -> Format:
     raise ValueError(f"unknown format {name!r}; known: {', '.join(f.name for f in FORMATS)}")
 
 
-def _by_suffix(path: Path) -> Format | None:
-    suffix = path.suffix.lower()
+def format_for_suffix(path: str | os.PathLike) -> Format | None:
+    """The registered format whose suffixes include `path`'s (case-insensitive), or None."""
+    suffix = Path(path).suffix.lower()
     return next((f for f in FORMATS if suffix in f.suffixes), None)
 
 
@@ -61,7 +67,7 @@ def detect(path: str | os.PathLike) -> Format:
     p = Path(path)
     with open(p, "rb") as fh:
         head = fh.read(_SNIFF_BYTES)
-    guess = _by_suffix(p)
+    guess = format_for_suffix(p)
     if guess is not None and guess.sniff(head):
         return guess
     sniffed = next((f for f in FORMATS if f.read is not None and f.sniff(head)), None)
@@ -73,16 +79,18 @@ def detect(path: str | os.PathLike) -> Format:
                       + ", ".join(f"{f.name} ({' '.join(f.suffixes)})" for f in FORMATS), p)
 
 
-def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = None) -> Asset:
+def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = None,
+         **options: Any) -> Asset:
     """Read any supported file into an Asset (skeleton, clips, skins, warnings).
 
     The format comes from the suffix, or from the content where the suffix lies; `format`
-    forces one by name. strict=True turns the reader's warnings into FormatErrors.
+    forces one by name. strict=True turns the reader's warnings into FormatErrors. Further
+    keyword options go to the format's reader.
     """
     fmt = format_named(format) if format else detect(path)
     if fmt.read is None:
         raise ValueError(f"bones can write {fmt.name} files but not read them")
-    return fmt.read(Path(path), strict)
+    return fmt.read(Path(path), strict, **options)
 
 
 def save(asset: Asset, path: str | os.PathLike, *, format: str | None = None) -> list[str]:
@@ -92,7 +100,7 @@ def save(asset: Asset, path: str | os.PathLike, *, format: str | None = None) ->
     notes on whatever the target format could not hold.
     """
     p = Path(path)
-    fmt = format_named(format) if format else _by_suffix(p)
+    fmt = format_named(format) if format else format_for_suffix(p)
     if fmt is None:
         raise ValueError(f"cannot tell the format from suffix {p.suffix!r}; known: "
                          + ", ".join(f"{f.name} ({' '.join(f.suffixes)})" for f in FORMATS

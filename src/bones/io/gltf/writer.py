@@ -26,9 +26,9 @@ from numpy.typing import NDArray
 
 from bones.anim import Clip
 from bones.io.asset import Asset
-from bones.io.atomic import write_bytes_atomic, write_text_atomic
-from bones.io.gltf_data import is_int
-from bones.io.native import json_extras
+from bones.io.files import write_bytes_atomic, write_text_atomic
+from bones.io.gltf.data import is_int
+from bones.io.native.document import json_extras
 from bones.io.notes import clip_notes
 from bones.math import quaternion
 from bones.pose.pose import Pose
