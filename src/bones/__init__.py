@@ -6,35 +6,51 @@ One import gives the public surface::
     asset = bones.load("starSkel.txt")
     pose = asset.skeleton.rest_pose()
     world = bones.fk(asset.skeleton, pose)      # (..., J, D+1, D+1)
+
+``import bones`` is light: each name below loads its module (and NumPy, Numba, ...) the first
+time it is used, so a command pays only for what it touches.
 """
 
-from bones.anim import Clip, ClipBank, Event, Mixer, Track
-from bones.errors import FormatError, FormatWarning
-from bones.ik import IKConstraint, IKResult, apply_constraints
-from bones.io import Asset, load, save
-from bones.pose import (
-    Pose,
-    bone_state,
-    clamp_angles,
-    fk,
-    heads,
-    move_to,
-    pose_from_world,
-    rotate,
-    set_angle,
-    set_length,
-    tails,
-)
-from bones.skeleton import (
-    ABSOLUTE,
-    ABSOLUTE_ANGLE,
-    ABSOLUTE_POSITION,
-    Skeleton,
-    SkeletonBuilder,
-)
-from bones.skin import Skin
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 __version__ = "0.1.0"
+
+#: Public name -> the module that defines it.
+_EXPORTS: dict[str, str] = {
+    "Clip": "bones.anim",
+    "ClipBank": "bones.anim",
+    "Event": "bones.anim",
+    "Mixer": "bones.anim",
+    "Track": "bones.anim",
+    "FormatError": "bones.errors",
+    "FormatWarning": "bones.errors",
+    "IKConstraint": "bones.ik",
+    "IKResult": "bones.ik",
+    "apply_constraints": "bones.ik",
+    "Asset": "bones.io",
+    "load": "bones.io",
+    "save": "bones.io",
+    "Pose": "bones.pose",
+    "bone_state": "bones.pose",
+    "clamp_angles": "bones.pose",
+    "fk": "bones.pose",
+    "heads": "bones.pose",
+    "move_to": "bones.pose",
+    "pose_from_world": "bones.pose",
+    "rotate": "bones.pose",
+    "set_angle": "bones.pose",
+    "set_length": "bones.pose",
+    "tails": "bones.pose",
+    "ABSOLUTE": "bones.skeleton",
+    "ABSOLUTE_ANGLE": "bones.skeleton",
+    "ABSOLUTE_POSITION": "bones.skeleton",
+    "Skeleton": "bones.skeleton",
+    "SkeletonBuilder": "bones.skeleton",
+    "Skin": "bones.skin",
+}
 
 __all__ = [
     "ABSOLUTE",
@@ -68,3 +84,44 @@ __all__ = [
     "set_length",
     "tails",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'bones' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+if TYPE_CHECKING:
+    from bones.anim import Clip, ClipBank, Event, Mixer, Track
+    from bones.errors import FormatError, FormatWarning
+    from bones.ik import IKConstraint, IKResult, apply_constraints
+    from bones.io import Asset, load, save
+    from bones.pose import (
+        Pose,
+        bone_state,
+        clamp_angles,
+        fk,
+        heads,
+        move_to,
+        pose_from_world,
+        rotate,
+        set_angle,
+        set_length,
+        tails,
+    )
+    from bones.skeleton import (
+        ABSOLUTE,
+        ABSOLUTE_ANGLE,
+        ABSOLUTE_POSITION,
+        Skeleton,
+        SkeletonBuilder,
+    )
+    from bones.skin import Skin
