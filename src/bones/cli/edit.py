@@ -23,9 +23,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from bones.cli.render import parse_size
-    from bones.editor.window import run as run_editor
+    from bones.editor.display import check_session
 
     size = parse_size(args.size)
+    check_session()         # before pygame and OpenGL load: no display is a quick one line
+    from bones.editor.window import run as run_editor
+
     try:
         return run_editor(args.file, size, args.mesh)
     except KeyboardInterrupt:

@@ -21,6 +21,7 @@ import numpy as np
 import pygame
 
 from bones.editor.controller import Controller
+from bones.editor.display import check_driver
 from bones.editor.draw import draw
 from bones.editor.files import attach_mesh, new_document, recovery_path
 from bones.editor.skin_overlay import SkinOverlay
@@ -50,11 +51,15 @@ def _window_context() -> moderngl.Context:
 
 
 class EditorWindow:
-    """A pygame-ce OpenGL window showing `controller` (its view takes the window's size)."""
+    """A pygame-ce OpenGL window showing `controller` (its view takes the window's size).
+
+    NoDisplayError (see :func:`bones.editor.display.check_driver`) where SDL found no screen
+    and fell back to a driver that shows nothing without being asked for it."""
 
     def __init__(self, controller: Controller, size: tuple[int, int] = DEFAULT_SIZE) -> None:
         self.controller = controller
         pygame.display.init()
+        check_driver(pygame.display.get_driver())
         pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MAJOR_VERSION, 3)
         pygame.display.gl_set_attribute(pygame.GL_CONTEXT_MINOR_VERSION, 3)
         pygame.display.gl_set_attribute(pygame.GL_CONTEXT_PROFILE_MASK,
@@ -194,12 +199,16 @@ def crash_guard(ctl: Controller) -> Iterator[None]:
 
 def run(path: str | Path | None = None, size: tuple[int, int] = DEFAULT_SIZE,
         mesh: str | Path | None = None) -> int:
-    """``bones edit [FILE]``: open the editor on `path` and run it until it is closed."""
+    """``bones edit [FILE]``: open the editor on `path` and run it until it is closed.
+    OSError (NoDisplayError where there is no screen) when the window does not open."""
     ctl = start(path, mesh)
     ctl.view = View(*size, zoom=min(size) / 400.0)
     with crash_guard(ctl):
         try:
             window = EditorWindow(ctl, size)
+        except OSError:
+            pygame.quit()
+            raise
         except (pygame.error, moderngl.Error) as e:
             pygame.quit()
             raise OSError(f"cannot open the editor's OpenGL window: {e}") from None
