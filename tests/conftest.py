@@ -22,3 +22,12 @@ def data_file(*parts: str) -> Path:
     if not path.exists():
         pytest.skip(f"test data {path} is missing (set BONES_DATA to the shared data folder)")
     return path
+
+
+@pytest.fixture
+def user_cache(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> Path:
+    """The test's own user cache folder (``$XDG_CACHE_HOME`` under tmp_path), so nothing a
+    test keeps there (the editor's files for the built-in human) reaches the real one; the
+    path returned is its ``bones`` folder."""
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    return tmp_path / "cache" / "bones"

@@ -46,7 +46,7 @@ def window():
 
 
 @pytest.fixture
-def win(window, tmp_path, monkeypatch):
+def win(window, tmp_path, monkeypatch, user_cache):
     """The window on a fresh built-in human saved beside tmp_path/human.txt."""
     monkeypatch.chdir(tmp_path)
     doc = Document(human_skeleton(), path=tmp_path / "human.txt")
@@ -155,7 +155,7 @@ def test_d_writes_a_dump_that_loads_back_as_the_same_pose(win, tmp_path):
     key(pygame.K_DOWN)
     key(pygame.K_d)
     shot(win)
-    frames = tutorial.read_frames(tmp_path / "human.dumps.txt")
+    frames = tutorial.read_frames(tmp_path / "human.txt.dumps.txt")
     assert len(frames) == 1
     pose = ctl.doc.pose
     assert frames[0].skeleton.rest_pose().replace(scale=pose.scale).allclose(pose, atol=5e-5)
@@ -227,7 +227,7 @@ def test_a_crash_leaves_a_loadable_recovery_file(win, tmp_path, monkeypatch):
     with pytest.raises(RuntimeError, match="simulated"), crash_guard(ctl):
         win.frame(0.016, flip=False)
     path = recovery_path(ctl.doc)
-    assert path == tmp_path / "human.recovery.json"
+    assert path == tmp_path / "human.txt.recovery.json"
     back = open_document(path)
     # the native format keeps every bit: the recovered document is the edited one
     assert back.skeleton.with_rest(back.pose) == ctl.doc.skeleton.with_rest(edited)

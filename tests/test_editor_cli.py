@@ -58,7 +58,8 @@ def test_sigterm_leaves_a_loadable_recovery_file(tmp_path):
         sys.exit(main(["edit", "--size", "200x150", {str(skel)!r}]))
     """)
     env = {**os.environ, "SDL_VIDEODRIVER": "offscreen", "SDL_AUDIODRIVER": "dummy",
-           "PYGAME_HIDE_SUPPORT_PROMPT": "1", "PYTHONPATH": str(SRC)}
+           "PYGAME_HIDE_SUPPORT_PROMPT": "1", "PYTHONPATH": str(SRC),
+           "XDG_CACHE_HOME": str(tmp_path / "cache")}
     child = subprocess.Popen([sys.executable, "-c", script], stdout=subprocess.PIPE,
                              stderr=subprocess.PIPE, text=True, env=env, cwd=tmp_path)
     try:
@@ -72,7 +73,7 @@ def test_sigterm_leaves_a_loadable_recovery_file(tmp_path):
         if child.poll() is None:
             child.kill()
     assert child.returncode == 128 + signal.SIGTERM
-    recovery = tmp_path / "puppet.recovery.json"
+    recovery = tmp_path / "puppet.txt.recovery.json"
     doc = open_document(recovery)
     b = doc.skeleton.index("LArm")
     assert doc.pose.rotation[b] == pytest.approx(human_skeleton().rest_rotation[b] + 0.3,

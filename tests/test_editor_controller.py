@@ -14,6 +14,8 @@ from bones.editor.files import open_document, recovery_path
 from bones.editor.view import View
 from bones.samples import human_skeleton
 
+pytestmark = pytest.mark.usefixtures("user_cache")
+
 
 @pytest.fixture
 def ctl(tmp_path, monkeypatch):
@@ -284,8 +286,9 @@ def test_tick_autosaves_after_30_seconds(autosaved):
     assert not recovery_path(autosaved.doc).exists()
 
 
-def test_save_as_removes_the_recovery_file_written_under_the_old_name(autosaved, tmp_path):
-    written = tmp_path / "human.recovery.json"
+def test_save_as_removes_the_recovery_file_written_under_the_old_name(autosaved, tmp_path,
+                                                                    user_cache):
+    written = user_cache / "human.recovery.json"
     assert written.exists()
     autosaved.key("s", ctrl=True)
     (tmp_path / "puppets").mkdir()

@@ -29,6 +29,8 @@ from bones.samples import human_skeleton
 
 from conftest import data_file
 
+pytestmark = pytest.mark.usefixtures("user_cache")
+
 
 def human_doc(tmp_path=None) -> Document:
     doc = Document(human_skeleton())
@@ -299,7 +301,7 @@ def test_dump_writes_a_frame_that_loads_back_as_the_same_pose(tmp_path):
     text, path = dump_frame(doc)
     doc.rotate_selected(-0.2)
     dump_frame(doc)
-    assert path == dumps_path(doc) == tmp_path / "human.dumps.txt"
+    assert path == dumps_path(doc) == tmp_path / "human.txt.dumps.txt"
     assert text.startswith("[FRAME]\n")
     frames = tutorial.read_frames(path)
     assert len(frames) == 2
@@ -368,21 +370,20 @@ def test_autosave_every_30_seconds_only_when_dirty(tmp_path):
     assert saver.tick() is None          # under 30 s since the last check
     now[0] = 62.0
     path = saver.tick()
-    assert path == recovery_path(doc) == tmp_path / "human.recovery.json"
+    assert path == recovery_path(doc) == tmp_path / "human.txt.recovery.json"
     assert open_document(path).pose.allclose(doc.pose, atol=0.0)
     saver.discard()
     assert not path.exists()
 
 
-def test_dump_prints_to_out(tmp_path, monkeypatch):
+def test_dump_prints_to_out(user_cache):
     from bones.editor.controller import Controller
 
-    monkeypatch.chdir(tmp_path)
     out = io.StringIO()
     c = Controller(Document(human_skeleton()), out=out)
     c.key("d")
     assert out.getvalue().startswith("[FRAME]\n# ")
-    assert (tmp_path / "human.dumps.txt").read_text() == out.getvalue()
+    assert (user_cache / "human.dumps.txt").read_text() == out.getvalue()
 
 
 def test_a_dumps_file_opens_as_an_animation_of_its_frames(tmp_path):

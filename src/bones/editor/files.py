@@ -1,20 +1,29 @@
 """Opening and saving documents, the dumps file, and recovery files.
 
-Every write goes through :mod:`bones.io.files` (a temporary file, then a rename), so a
-crash in the middle of a save never leaves a truncated file.
+Saves and recovery files go through :mod:`bones.io.files` (a temporary file, then a rename),
+so a crash in the middle of one never leaves a truncated file. Dumps are appended to their
+file under a lock (:func:`append_locked`), so two editors dumping to one file lose nothing.
+
+A document's side files (recovery, dumps) sit beside its file and are named after the whole
+file name, suffix included (``walk.txt.recovery.json``, ``walk.txt.dumps.txt``: ``walk.json``
+has its own), with the file's read and write permissions (a private 0600 file's recovery is
+0600 too). The built-in human, with no file, keeps them in the user's cache folder
+(:func:`cache_dir`).
 """
 
 from __future__ import annotations
 
+import contextlib
+import fcntl
+import os
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from pathlib import Path
 
 import numpy as np
 
 from bones.editor.document import Document
 from bones.io.asset import Asset
-from bones.io.files import write_text_atomic
 from bones.io.registry import FORMATS, detect, format_for_suffix, load, save
 from bones.io.tutorial import asset as tutorial_asset
 from bones.io.tutorial import text as tutorial
@@ -23,6 +32,11 @@ from bones.skin import Skin
 
 #: Seconds between autosaves of a document with unsaved changes.
 AUTOSAVE_INTERVAL = 30.0
+#: What the side files of a document are called after its file's name.
+RECOVERY_SUFFIX = ".recovery.json"
+DUMPS_SUFFIX = ".dumps.txt"
+#: The file name the built-in human's side files are called after, in :func:`cache_dir`.
+BUILT_IN_NAME = "human"
 
 
 def new_document() -> Document:
@@ -99,38 +113,124 @@ def as_asset(doc: Document) -> Asset:
     return Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""))
 
 
-def dumps_path(doc: Document) -> Path:
-    """The dumps file beside the skeleton: ``NAME.dumps.txt`` (``human.dumps.txt`` in the
-    working directory for the built-in human)."""
+def cache_dir() -> Path:
+    """The user's cache folder for bones: ``$XDG_CACHE_HOME/bones``, or ``~/.cache/bones``
+    where that is unset or not an absolute path (as the XDG base directory rules say)."""
+    base = os.environ.get("XDG_CACHE_HOME", "")
+    root = Path(base) if base and os.path.isabs(base) else Path.home() / ".cache"
+    return root / "bones"
+
+
+def side_path(doc: Document, suffix: str) -> Path:
+    """The file called after the document's file with `suffix` added to its whole name,
+    beside it (``BUILT_IN_NAME + suffix`` in :func:`cache_dir` for the built-in human)."""
     if doc.path is None:
-        return Path.cwd() / "human.dumps.txt"
-    return doc.path.with_name(doc.path.stem + ".dumps.txt")
+        return cache_dir() / (BUILT_IN_NAME + suffix)
+    return doc.path.with_name(doc.path.name + suffix)
+
+
+def source_mode(doc: Document) -> int | None:
+    """The permission bits the document's side files get: its file's read and write bits,
+    always with the owner's (so the editor can write them again); None for a document with
+    no file on disk (the side files then get the usual bits of a new file)."""
+    if doc.path is None:
+        return None
+    try:
+        return (doc.path.stat().st_mode & 0o666) | 0o600
+    except FileNotFoundError:
+        return None
+
+
+def _prepare(target: Path, mode: int | None) -> bool:
+    """Make the folder of a side file (private, 0700, where it is made: the cache folder)
+    and give an existing `target` the bits `mode`, or create it empty with exactly those
+    bits, before anything is written into it; whether it was created."""
+    target.parent.mkdir(mode=0o700, parents=True, exist_ok=True)
+    if mode is None:
+        return False
+    try:
+        fd = os.open(target, os.O_WRONLY | os.O_CREAT | os.O_EXCL, 0o600)
+    except FileExistsError:
+        os.chmod(target, mode)
+        return False
+    try:
+        os.fchmod(fd, mode)
+    finally:
+        os.close(fd)
+    return True
+
+
+def dumps_path(doc: Document) -> Path:
+    """The dumps file: ``NAME.dumps.txt`` beside the file ``NAME`` (``human.dumps.txt`` in
+    :func:`cache_dir` for the built-in human)."""
+    return side_path(doc, DUMPS_SUFFIX)
 
 
 def dump_frame(doc: Document) -> tuple[str, Path]:
     """The current frame as a tutorial ``[FRAME]`` dump, appended to the dumps file; returns
     the text and the file's path."""
     target = dumps_path(doc)
-    before = target.read_text(encoding="utf-8") if target.exists() else ""
-    text = tutorial.format_frames([doc.skeleton.with_rest(doc.pose)], target,
-                                  before.count("\n") + 1)
-    write_text_atomic(target, before + text)
+    frame = doc.skeleton.with_rest(doc.pose)
+    with append_locked(target, source_mode(doc)) as (existing, append):
+        lead = "\n" if existing and not existing.endswith(b"\n") else ""
+        text = tutorial.format_frames([frame], target, existing.count(b"\n") + len(lead) + 1)
+        append(lead + text)
     return text, target
 
 
+@contextlib.contextmanager
+def append_locked(target: Path, mode: int | None = None
+                  ) -> Iterator[tuple[bytes, Callable[[str], None]]]:
+    """Hold an exclusive lock on the file `target` (made with the permission bits `mode`,
+    or the usual ones for None, where it does not exist) and give (its bytes so far, a
+    function that appends UTF-8 text to it). The file is opened with O_APPEND and locked
+    with ``flock`` (POSIX), so writers in other processes or in this one
+    wait their turn and every append lands whole at the end; appends are flushed to disk
+    before the lock is let go."""
+    _prepare(target, mode)
+    fd = os.open(target, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o666)
+    try:
+        fcntl.flock(fd, fcntl.LOCK_EX)
+        existing = _read_all(fd)
+
+        def append(text: str) -> None:
+            data = memoryview(text.encode("utf-8"))
+            while data:
+                data = data[os.write(fd, data):]
+
+        yield existing, append
+        os.fsync(fd)
+    finally:
+        os.close(fd)        # closing the file lets the lock go
+
+
+def _read_all(fd: int) -> bytes:
+    """Every byte of the open file `fd`, read from its start without moving its offset."""
+    chunks, offset = [], 0
+    while chunk := os.pread(fd, 1 << 20, offset):
+        chunks.append(chunk)
+        offset += len(chunk)
+    return b"".join(chunks)
+
+
 def recovery_path(doc: Document) -> Path:
-    """The recovery file beside the original: ``NAME.recovery.json`` in the native format,
-    which keeps everything exactly (``human.recovery.json`` in the working directory for the
-    built-in human)."""
-    if doc.path is None:
-        return Path.cwd() / "human.recovery.json"
-    return doc.path.with_name(doc.path.stem + ".recovery.json")
+    """The recovery file: ``NAME.recovery.json`` beside the file ``NAME``, in the native
+    format, which keeps everything exactly (``human.recovery.json`` in :func:`cache_dir` for
+    the built-in human)."""
+    return side_path(doc, RECOVERY_SUFFIX)
 
 
 def write_recovery(doc: Document) -> Path:
-    """Write the document to its recovery file (not marking it saved)."""
+    """Write the document to its recovery file (not marking it saved), with its file's
+    permission bits (see :func:`source_mode`) from the first byte on."""
     target = recovery_path(doc)
-    save(as_asset(doc), target, format="native")
+    created = _prepare(target, source_mode(doc))
+    try:
+        save(as_asset(doc), target, format="native")
+    except BaseException:
+        if created:
+            target.unlink(missing_ok=True)
+        raise
     return target
 
 
