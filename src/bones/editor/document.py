@@ -4,11 +4,16 @@ Every change to the skeleton, the working pose or the keyframes goes through
 :meth:`Document.apply` (or a gesture, which records one command for a whole mouse drag), so
 each can be undone and redone exactly. Selection, the file path and the timeline are not
 part of the undoable state.
+
+Playback reads the keys through a :class:`bones.editor.keys.Playback` (their clip, built once)
+that the document keeps until the keys or the skeleton change: :attr:`Document.keys_revision`
+counts those changes, so a frame of playback samples the clip and builds nothing.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Mapping
 from pathlib import Path
 from typing import Any
 
@@ -33,7 +38,9 @@ class Document:
     - dirty: whether the state differs from what was last opened or saved;
     - timeline: the playback clock over the keyframes;
     - skins: :class:`bones.Skin` meshes bound to the skeleton, drawn over the bones;
-    - warnings: what the reader warned about when the file was opened.
+    - warnings: what the reader warned about when the file was opened;
+    - keys_revision: a count that goes up whenever the keyframes or the skeleton change
+      (an edit, an undo, a redo), and only then.
     """
 
     def __init__(self, skeleton: Skeleton, pose: Pose | None = None, keys: Keys | None = None,
@@ -45,6 +52,8 @@ class Document:
             raise ValueError("the skeleton has no bones to edit")
         keys = dict(keys or {})
         keyops.check_keys(skeleton, keys)
+        self.keys_revision = 0
+        self._playback: tuple[int, keyops.Playback] | None = None
         self.state = Snapshot.of(skeleton, skeleton.rest_pose() if pose is None else pose, keys)
         self._saved = self.state
         self.history = History()
@@ -57,6 +66,18 @@ class Document:
         self._gesture: tuple[str, Snapshot] | None = None
 
     # ----------------------------------------------------------------- reading
+    @property
+    def state(self) -> Snapshot:
+        """The current state (skeleton, working pose, keyframes)."""
+        return self._state
+
+    @state.setter
+    def state(self, new: Snapshot) -> None:
+        old = getattr(self, "_state", None)
+        if old is None or new.keys is not old.keys or new.skeleton is not old.skeleton:
+            self.keys_revision += 1
+        self._state = new
+
     @property
     def skeleton(self) -> Skeleton:
         return self.state.skeleton
@@ -72,6 +93,19 @@ class Document:
         return self.state.key_dict()
 
     @property
+    def key_view(self) -> Mapping[str, np.ndarray]:
+        """The keyframes without copying them: bone name -> read-only (K, 3) rows."""
+        return dict(self.state.keys)
+
+    def playback(self) -> keyops.Playback:
+        """The keyframes ready to play; built again only after the keys or the skeleton
+        changed (see :attr:`keys_revision`)."""
+        if self._playback is None or self._playback[0] != self.keys_revision:
+            self._playback = (self.keys_revision,
+                              keyops.Playback.of(self.skeleton, self.key_view))
+        return self._playback[1]
+
+    @property
     def selected_name(self) -> str:
         return self.skeleton.names[self.selected]
 
@@ -82,7 +116,7 @@ class Document:
     @property
     def duration(self) -> float:
         """Seconds from 0 to the last key of any bone."""
-        return keyops.duration_ms(self.keys) / 1000.0
+        return self.playback().duration_ms / 1000.0
 
     def world(self) -> np.ndarray:
         """World matrices of the working pose, (J, 3, 3)."""
@@ -111,10 +145,10 @@ class Document:
 
     def _next(self, skeleton: Skeleton | None, pose: Pose | None, keys: Keys | None
               ) -> Snapshot:
-        skel = self.skeleton if skeleton is None else skeleton
-        new_keys = self.keys if keys is None else keys
-        keyops.check_keys(skel, new_keys)
-        return Snapshot.of(skel, self.state.pose() if pose is None else pose, new_keys)
+        if skeleton is not None or keys is not None:
+            keyops.check_keys(self.skeleton if skeleton is None else skeleton,
+                              self.key_view if keys is None else keys)
+        return self.state.evolve(skeleton, pose, keys)
 
     def begin_gesture(self, label: str) -> None:
         """Start a drag: the changes until :meth:`end_gesture` are recorded as one command."""
@@ -264,12 +298,11 @@ class Document:
         """Pose the keyed bones as the keyframes say at the timeline's time. This follows the
         clock and is not recorded as an edit; playing a document with no unsaved changes
         leaves it without unsaved changes."""
-        k = self.keys
-        if not k:
+        if not self.state.keys:
             return
         clean = not self.dirty
-        pose = keyops.sample(self.skeleton, self.pose, k, self.timeline.time * 1000.0)
-        self.state = Snapshot.of(self.skeleton, pose, k)
+        pose = self.playback().pose_at(self.pose, self.timeline.time * 1000.0)
+        self.state = self.state.evolve(pose=pose)
         if clean:
             self._saved = self.state
 
@@ -281,9 +314,9 @@ class Document:
 
     def onion_poses(self) -> list[Pose]:
         """Poses at the keys just before and just after the current time (onion skins)."""
-        k = self.keys
-        times = keyops.key_times(k)
+        playback = self.playback()
+        times = playback.times
         now = self.timeline.time * 1000.0
         before, after = times[times < now - 0.5], times[times > now + 0.5]
         chosen = ([before[-1]] if before.size else []) + ([after[0]] if after.size else [])
-        return [keyops.sample(self.skeleton, self.pose, k, t) for t in chosen]
+        return [playback.pose_at(self.pose, t) for t in chosen]

@@ -8,6 +8,7 @@ parts (text, the timeline strip) are placed by turning window pixels into world 
 from __future__ import annotations
 
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -15,8 +16,10 @@ from bones.editor import keys as keyops
 from bones.editor.controller import TIMELINE_HEIGHT, Controller, help_rows
 from bones.editor.skin_overlay import SkinOverlay
 from bones.pose.fk import fk, heads, parent_frames
-from bones.render import Renderer
 from bones.skeleton.skeleton import ABSOLUTE_ANGLE
+
+if TYPE_CHECKING:
+    from bones.render import Renderer
 
 LIMIT_COLOR = (0.2, 0.8, 1.0, 0.9)
 ONION_ALPHA = 0.3
@@ -90,7 +93,6 @@ def _draw_timeline(renderer: Renderer, ctl: Controller) -> None:
     top = h - TIMELINE_HEIGHT
     _panel(renderer, ctl, 0, top, w, h)
     end = ctl.timeline_end()
-    k = ctl.doc.keys
 
     def ticks(times_ms: np.ndarray, y0: float, y1: float, color: tuple[float, ...],
               width: float) -> None:
@@ -101,8 +103,9 @@ def _draw_timeline(renderer: Renderer, ctl: Controller) -> None:
         b = _pixels(ctl, np.stack([x, np.full_like(x, y1)], 1))
         renderer.draw_lines(a, b, color, width=width)
 
-    ticks(keyops.key_times(k), top + 4, h - 4, KEY_COLOR, 1.0)
-    ticks(keyops.key_times(k, ctl.doc.selected_name), top + 8, h - 8, SELECTED_KEY_COLOR, 3.0)
+    ticks(ctl.doc.playback().times, top + 4, h - 4, KEY_COLOR, 1.0)
+    ticks(keyops.key_times(ctl.doc.key_view, ctl.doc.selected_name), top + 8, h - 8,
+          SELECTED_KEY_COLOR, 3.0)
     ticks(np.array([ctl.doc.timeline.time * 1000.0]), top, h, TEXT_COLOR, 1.5)
 
 

@@ -6,7 +6,7 @@ command puts back exactly the arrays that were there before, bit for bit.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -48,6 +48,14 @@ class Snapshot:
                         _frozen_copy(pose.scale), _frozen_copy(pose.length),
                         tuple((name, _frozen_copy(k)) for name, k in sorted(keys.items())))
 
+    def evolve(self, skeleton: Skeleton | None = None, pose: Pose | None = None,
+               keys: Keys | None = None) -> Snapshot:
+        """This state with the parts given replaced (as read-only copies); the parts not
+        given are shared with this state, not copied."""
+        new = Snapshot.of(self.skeleton if skeleton is None else skeleton,
+                          self.pose() if pose is None else pose, {} if keys is None else keys)
+        return new if keys is not None else replace(new, keys=self.keys)
+
     def pose(self) -> Pose:
         """A fresh, writable Pose of this state."""
         return Pose(self.translation, self.rotation, self.scale, self.length)
@@ -58,12 +66,15 @@ class Snapshot:
 
     def same_as(self, other: Snapshot) -> bool:
         """Whether two states hold exactly the same values."""
+        if self is other:
+            return True
         return (self.skeleton == other.skeleton
                 and all(np.array_equal(getattr(self, f), getattr(other, f))
                         for f in ("translation", "rotation", "scale", "length"))
-                and len(self.keys) == len(other.keys)
-                and all(a[0] == b[0] and np.array_equal(a[1], b[1])
-                        for a, b in zip(self.keys, other.keys, strict=True)))
+                and (self.keys is other.keys
+                     or (len(self.keys) == len(other.keys)
+                         and all(a[0] == b[0] and np.array_equal(a[1], b[1])
+                                 for a, b in zip(self.keys, other.keys, strict=True)))))
 
 
 @dataclass(frozen=True)

@@ -3,12 +3,18 @@
 Pure functions from a keys dict to a new keys dict (the inputs are never changed), and the
 tutorial's linear interpolation of them. Times are whole milliseconds, as the tutorial's
 files store them, so what the editor keys is exactly what a saved file reloads.
+:class:`Playback` is the keys made ready to play (their clip, key times and duration), built
+once per edit of the keys rather than once per frame.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+from dataclasses import dataclass
+
 import numpy as np
 
+from bones.anim.clip import Clip
 from bones.io.tutorial.asset import clip_from_keys
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -68,7 +74,7 @@ def has_key(keys: Keys, name: str, time_ms: int) -> bool:
     return bool((_rows(keys, name)[:, 0] == time_ms).any())
 
 
-def key_times(keys: Keys, name: str | None = None) -> np.ndarray:
+def key_times(keys: Mapping[str, np.ndarray], name: str | None = None) -> np.ndarray:
     """Sorted distinct key times in ms, of one bone or (name None) of all bones, shape (K,)."""
     chosen = list(keys.values()) if name is None else [k for n, k in keys.items() if n == name]
     if not chosen:
@@ -76,22 +82,50 @@ def key_times(keys: Keys, name: str | None = None) -> np.ndarray:
     return np.unique(np.concatenate([k[:, 0] for k in chosen]))
 
 
-def duration_ms(keys: Keys) -> float:
+def duration_ms(keys: Mapping[str, np.ndarray]) -> float:
     """The time of the last key of any bone, in ms (0 without keys)."""
     return max((float(k[-1, 0]) for k in keys.values()), default=0.0)
 
 
+@dataclass(frozen=True)
+class Playback:
+    """Keyframes made ready to play: built once from a keys dict and reused for every frame
+    until the keys (or the skeleton) change.
+
+    clip: the keys as a linear :class:`bones.Clip` (times in seconds); ids: the keyed bones'
+    ids, shape (B,); times: every distinct key time in ms, sorted, shape (K,); duration_ms:
+    the last key time in ms (0 without keys).
+    """
+
+    clip: Clip
+    ids: np.ndarray
+    times: np.ndarray
+    duration_ms: float
+
+    @staticmethod
+    def of(skeleton: Skeleton, keys: Mapping[str, np.ndarray]) -> Playback:
+        """The playback of `keys` (bone name -> (K, 3) rows (ms, angle, length))."""
+        keys = dict(keys)
+        return Playback(clip_from_keys(skeleton, keys), skeleton.indices(keys),
+                        key_times(keys), duration_ms(keys))
+
+    def pose_at(self, pose: Pose, time_ms: float | np.ndarray) -> Pose:
+        """`pose` with every keyed bone's angle and length interpolated linearly, as the
+        tutorial does, at `time_ms` (a float, or an array of times for a batched pose), held
+        at the first / last key outside their range; bones without keys keep `pose`'s
+        values."""
+        sampled = self.clip.sample(np.asarray(time_ms, dtype=np.float64) / 1000.0)
+        out = pose.broadcast_to(sampled.shape)
+        rotation, length = out.rotation, out.length
+        rotation[..., self.ids] = sampled.rotation[..., self.ids]
+        length[..., self.ids] = sampled.length[..., self.ids]
+        return out.replace(rotation=rotation, length=length)
+
+
 def sample(skeleton: Skeleton, pose: Pose, keys: Keys, time_ms: float | np.ndarray) -> Pose:
-    """`pose` with every keyed bone's angle and length interpolated linearly, as the
-    tutorial does, at `time_ms` (a float, or an array of times for a batched pose), held at
-    the first / last key outside their range; bones without keys keep `pose`'s values."""
-    sampled = clip_from_keys(skeleton, keys).sample(np.asarray(time_ms, dtype=np.float64) / 1000.0)
-    ids = skeleton.indices(keys)
-    out = pose.broadcast_to(sampled.shape)
-    rotation, length = out.rotation, out.length
-    rotation[..., ids] = sampled.rotation[..., ids]
-    length[..., ids] = sampled.length[..., ids]
-    return out.replace(rotation=rotation, length=length)
+    """:meth:`Playback.pose_at` of `keys` built for this one call (a document keeps its
+    :class:`Playback` between frames instead)."""
+    return Playback.of(skeleton, keys).pose_at(pose, time_ms)
 
 
 def check_keys(skeleton: Skeleton, keys: Keys) -> None:

@@ -7,12 +7,16 @@ loaded with the file or with ``--mesh``), those meshes.
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
 
 from bones.pose.pose import Pose
-from bones.render import Renderer
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import RigidSkin, fill_joints, gen_quads
+
+if TYPE_CHECKING:
+    from bones.render import Renderer
 
 OFF, QUADS, JOINTS, MESH = "off", "rigid quads", "joint fill", "weighted mesh"
 #: Width of the rigid quads in world units (the tutorial's boneGenQuads draws them 10 wide).

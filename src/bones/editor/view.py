@@ -7,11 +7,14 @@ world unit per pixel at zoom 1; pixel rows count down from the top, as pygame gi
 from __future__ import annotations
 
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from bones.pose.fk import heads, tails
-from bones.render.camera import Camera2D
+
+if TYPE_CHECKING:
+    from bones.render.camera import Camera2D
 
 
 @dataclass
@@ -37,7 +40,10 @@ class View:
                          self.height / 2 - (p[..., 1] - self.center[1]) * self.zoom], axis=-1)
 
     def camera(self) -> Camera2D:
-        """The renderer's camera showing exactly this view."""
+        """The renderer's camera showing exactly this view (imports the renderer, and so
+        OpenGL, on first use: only the window needs it)."""
+        from bones.render.camera import Camera2D
+
         hw, hh = self.width / (2 * self.zoom), self.height / (2 * self.zoom)
         cx, cy = self.center
         return Camera2D(cx - hw, cx + hw, cy - hh, cy + hh)
