@@ -20,8 +20,6 @@ import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
 
-import numpy as np
-
 from bones.editor.document import Document
 from bones.io.asset import Asset
 from bones.io.registry import FORMATS, detect, format_for_suffix, load, save
@@ -97,9 +95,6 @@ def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
     name = format_for(target)
     asset = as_asset(doc)
     notes = save(asset, target, format=name)
-    limits = asset.skeleton.min_angle, asset.skeleton.max_angle
-    if name == "tutorial" and any(np.isfinite(a).any() for a in limits):
-        notes.append("the tutorial's format holds no angle limits; they were not written")
     doc.mark_saved(target, name)
     return notes
 
