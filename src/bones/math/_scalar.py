@@ -1,14 +1,20 @@
 """Scalar rotation and vector maths for every Numba kernel: one home, inlined by Numba.
 
-Quaternions are (w, x, y, z) tuples of floats and vectors (x, y, z) tuples, so the solvers
-allocate nothing in their inner loops. ``mul(a, b)`` rotates by b first, then a.
+Quaternions are (w, x, y, z) tuples of floats, vectors (x, y, z) tuples and 3×3 matrices
+tuples of three rows, so kernels allocate nothing in their inner loops. ``mul(a, b)`` rotates
+by b first, then a. :mod:`bones.math.quaternion` and :mod:`bones.math.rotation2d` are the
+batched NumPy API over the same formulas (tests/test_math.py checks that they agree).
 """
 
 from __future__ import annotations
 
 import math
 
-from numba import njit
+from bones._threads import configure_numba
+
+configure_numba()   # before any kernel starts Numba's threading layer
+
+from numba import njit  # noqa: E402
 
 _TWO_PI = 2.0 * math.pi
 
@@ -128,3 +134,108 @@ def clamp_angle(angle, lo, hi):
     mid = 0.5 * (lo + hi)
     a = mid + wrap(angle - mid)
     return min(max(a, lo), hi)
+
+
+@njit(cache=True)
+def qdot(a, b):
+    """The 4D dot product of two quaternions (cosine of half the angle between them)."""
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2] + a[3] * b[3]
+
+
+@njit(cache=True)
+def aligned(reference, q):
+    """q, or -q where that is nearer `reference` (the same rotation, the short way round)."""
+    if qdot(reference, q) < 0.0:
+        return (-q[0], -q[1], -q[2], -q[3])
+    return q
+
+
+@njit(cache=True)
+def nlerp(a, b, t):
+    """Normalised linear interpolation from a to b, the short way, at fraction t."""
+    b = aligned(a, b)
+    return normalized((a[0] + (b[0] - a[0]) * t, a[1] + (b[1] - a[1]) * t,
+                       a[2] + (b[2] - a[2]) * t, a[3] + (b[3] - a[3]) * t))
+
+
+@njit(cache=True)
+def slerp(a, b, t):
+    """Spherical linear interpolation from a to b (short way round) at fraction t: constant
+    angular speed; nlerp where the two rotations nearly coincide."""
+    b = aligned(a, b)
+    d = min(qdot(a, b), 1.0)
+    theta = math.acos(d)
+    s = math.sin(theta)
+    if s < 1e-9:
+        wa = 1.0 - t
+        wb = t
+    else:
+        wa = math.sin((1.0 - t) * theta) / s
+        wb = math.sin(t * theta) / s
+    return normalized((wa * a[0] + wb * b[0], wa * a[1] + wb * b[1],
+                       wa * a[2] + wb * b[2], wa * a[3] + wb * b[3]))
+
+
+@njit(cache=True)
+def to_matrix(q):
+    """The rotation matrix of a unit quaternion, as three rows."""
+    w, x, y, z = q
+    return ((1.0 - 2.0 * (y * y + z * z), 2.0 * (x * y - w * z), 2.0 * (x * z + w * y)),
+            (2.0 * (x * y + w * z), 1.0 - 2.0 * (x * x + z * z), 2.0 * (y * z - w * x)),
+            (2.0 * (x * z - w * y), 2.0 * (y * z + w * x), 1.0 - 2.0 * (x * x + y * y)))
+
+
+@njit(cache=True)
+def from_matrix(r):
+    """The unit quaternion (w >= 0) of a rotation matrix given as three rows, by the
+    largest-diagonal branch (Shepperd's method), stable for every rotation."""
+    (r00, r01, r02), (r10, r11, r12), (r20, r21, r22) = r
+    trace = r00 + r11 + r22
+    if trace >= r00 and trace >= r11 and trace >= r22:
+        q = (1.0 + trace, r21 - r12, r02 - r20, r10 - r01)
+    elif r00 >= r11 and r00 >= r22:
+        q = (r21 - r12, 1.0 + r00 - r11 - r22, r01 + r10, r02 + r20)
+    elif r11 >= r22:
+        q = (r02 - r20, r01 + r10, 1.0 - r00 + r11 - r22, r12 + r21)
+    else:
+        q = (r10 - r01, r02 + r20, r12 + r21, 1.0 - r00 - r11 + r22)
+    q = normalized(q)
+    if q[0] < 0.0:
+        return (-q[0], -q[1], -q[2], -q[3])
+    return q
+
+
+@njit(cache=True)
+def mat_vec(m, v):
+    """The 3×3 matrix m (three rows) times the vector v."""
+    return (m[0][0] * v[0] + m[0][1] * v[1] + m[0][2] * v[2],
+            m[1][0] * v[0] + m[1][1] * v[1] + m[1][2] * v[2],
+            m[2][0] * v[0] + m[2][1] * v[1] + m[2][2] * v[2])
+
+
+@njit(cache=True)
+def mat_mul(a, b):
+    """The product of two 3×3 matrices given as three rows each."""
+    return ((a[0][0] * b[0][0] + a[0][1] * b[1][0] + a[0][2] * b[2][0],
+             a[0][0] * b[0][1] + a[0][1] * b[1][1] + a[0][2] * b[2][1],
+             a[0][0] * b[0][2] + a[0][1] * b[1][2] + a[0][2] * b[2][2]),
+            (a[1][0] * b[0][0] + a[1][1] * b[1][0] + a[1][2] * b[2][0],
+             a[1][0] * b[0][1] + a[1][1] * b[1][1] + a[1][2] * b[2][1],
+             a[1][0] * b[0][2] + a[1][1] * b[1][2] + a[1][2] * b[2][2]),
+            (a[2][0] * b[0][0] + a[2][1] * b[1][0] + a[2][2] * b[2][0],
+             a[2][0] * b[0][1] + a[2][1] * b[1][1] + a[2][2] * b[2][1],
+             a[2][0] * b[0][2] + a[2][1] * b[1][2] + a[2][2] * b[2][2]))
+
+
+@njit(cache=True)
+def scaled_columns(m, s):
+    """The 3×3 matrix m (three rows) times diag(s): column c scaled by s[c]."""
+    return ((m[0][0] * s[0], m[0][1] * s[1], m[0][2] * s[2]),
+            (m[1][0] * s[0], m[1][1] * s[1], m[1][2] * s[2]),
+            (m[2][0] * s[0], m[2][1] * s[1], m[2][2] * s[2]))
+
+
+@njit(cache=True)
+def clamp(x, lo, hi):
+    """x limited to [lo, hi]."""
+    return min(max(x, lo), hi)

@@ -64,19 +64,34 @@ def from_axis_angle(axis: ArrayLike, angle: ArrayLike) -> NDArray[np.float64]:
     return np.concatenate([np.cos(half), np.sin(half) * ax / n], axis=-1)
 
 
+def _matrix_terms() -> NDArray[np.float64]:
+    """(16, 9): the products q_k q_l (row 4k + l) -> 2·(rotation matrix - identity), row-major,
+    in the form 1 - 2(y² + z²), 2(xy - wz), ... that the kernels use."""
+    w, x, y, z = range(4)
+    terms = {  # matrix entry -> ((k, l, sign), ...)
+        0: ((y, y, -1), (z, z, -1)), 1: ((x, y, 1), (w, z, -1)), 2: ((x, z, 1), (w, y, 1)),
+        3: ((x, y, 1), (w, z, 1)), 4: ((x, x, -1), (z, z, -1)), 5: ((y, z, 1), (w, x, -1)),
+        6: ((x, z, 1), (w, y, -1)), 7: ((y, z, 1), (w, x, 1)), 8: ((x, x, -1), (y, y, -1)),
+    }
+    c = np.zeros((16, 9))
+    for entry, products in terms.items():
+        for k, m, sign in products:
+            c[4 * k + m, entry] += 2.0 * sign
+    return c
+
+
+_MATRIX_TERMS = _matrix_terms()
+_EYE_FLAT = np.eye(3).ravel()
+
+
 def to_matrix(q: ArrayLike) -> NDArray[np.float64]:
-    """Rotation matrices of unit quaternions, shape (..., 4) -> (..., 3, 3)."""
+    """Rotation matrices of unit quaternions, shape (..., 4) -> (..., 3, 3).
+
+    Entries as in :func:`bones.math._scalar.to_matrix`: 1 - 2(y² + z²), 2(xy - wz), ...
+    """
     q = _as_quat(q)
-    w, x, y, z = np.moveaxis(q, -1, 0)
-    xx, yy, zz = x * x, y * y, z * z
-    xy, xz, yz = x * y, x * z, y * z
-    wx, wy, wz = w * x, w * y, w * z
-    rows = [
-        [1 - 2 * (yy + zz), 2 * (xy - wz), 2 * (xz + wy)],
-        [2 * (xy + wz), 1 - 2 * (xx + zz), 2 * (yz - wx)],
-        [2 * (xz - wy), 2 * (yz + wx), 1 - 2 * (xx + yy)],
-    ]
-    return np.stack([np.stack(r, axis=-1) for r in rows], axis=-2)
+    products = (q[..., :, None] * q[..., None, :]).reshape(*q.shape[:-1], 16)
+    return (products @ _MATRIX_TERMS + _EYE_FLAT).reshape(*q.shape[:-1], 3, 3)
 
 
 def from_matrix(m: ArrayLike) -> NDArray[np.float64]:

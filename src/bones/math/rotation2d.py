@@ -26,3 +26,15 @@ def wrap_angle(angle: ArrayLike) -> NDArray[np.float64]:
     """Angles wrapped into [-pi, pi), same shape, radians."""
     a = np.asarray(angle, dtype=np.float64)
     return (a + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def clamp_angle(angle: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[np.float64]:
+    """Angles (radians, any turn) moved to the nearest angle of [lo, hi] modulo a full turn,
+    shapes broadcast together; unchanged where the range spans a full turn or more. The
+    batched form of :func:`bones.math._scalar.clamp_angle`, the one clamp rule."""
+    a = np.asarray(angle, dtype=np.float64)
+    lo = np.asarray(lo, dtype=np.float64)
+    hi = np.asarray(hi, dtype=np.float64)
+    mid = 0.5 * (lo + hi)
+    near = np.minimum(np.maximum(mid + wrap_angle(a - mid), lo), hi)
+    return np.where(hi - lo < 2.0 * np.pi, near, a)

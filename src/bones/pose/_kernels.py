@@ -1,6 +1,12 @@
-"""Numba kernels of forward kinematics, one per dimension.
+"""Numba kernels of forward kinematics, one per dimension, each compiled serial and parallel
+over poses from one source (:func:`bones._threads.kernel_pair`).
 
-Inputs are flattened to one batch axis N; every array is C-contiguous float64.
+Inputs are flattened to one batch axis N; every array is C-contiguous float64. The names and
+argument order ``fk2d(angle, translation, scale, length, parents, flags, out)`` and
+``fk3d(quat, translation, scale, length, parents, flags, out)`` are stable (other kernels'
+callers use them directly): they are the parallel variants; ``fk2d_serial`` and
+``fk3d_serial`` run on the calling thread, and ``FK2D`` / ``FK3D`` pick one by the work's
+size (``FK3D(n_poses * n_bones, quat, ...)``).
 """
 
 from __future__ import annotations
@@ -8,49 +14,49 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from bones._threads import kernel_pair
+from bones.math import _scalar as qv
+
+#: Bone-poses per thread below which FK runs serially (a thread costs a few microseconds to
+#: wake; FK costs about 10-40 ns per bone-pose).
+MIN_BONES_PER_THREAD = 20_000
+
 
 @njit(cache=True, inline="always")
 def _attach3(out, n, j, parent, lin, t, parent_length, flag):
     """Write the 3D world matrix of bone j of pose n into out[n, j].
 
-    lin (3, 3) and t (3,) are the bone's local linear part and translation; the parent's world
-    matrix is out[n, parent] (parent < j, already computed) and its length `parent_length`.
-    flag bit 1 keeps the local linear part as the world one (absolute angle); bit 2 keeps t as
-    the world origin (absolute position). A root (parent < 0) is its own world transform.
+    lin (three rows) and t (3 floats) are the bone's local linear part and translation; the
+    parent's world matrix is out[n, parent] (parent < j, already computed) and its length
+    `parent_length`. flag bit 1 keeps the local linear part as the world one (absolute
+    angle); bit 2 keeps t as the world origin (absolute position). A root (parent < 0) is its
+    own world transform.
     """
+    w = out[n, j]
     if parent < 0:
-        for r in range(3):
-            for c in range(3):
-                out[n, j, r, c] = lin[r, c]
-            out[n, j, r, 3] = t[r]
+        world_lin = lin
+        origin = t
     else:
+        pw = out[n, parent]
+        p_lin = ((pw[0, 0], pw[0, 1], pw[0, 2]), (pw[1, 0], pw[1, 1], pw[1, 2]),
+                 (pw[2, 0], pw[2, 1], pw[2, 2]))
         if flag & 2:
-            for r in range(3):
-                out[n, j, r, 3] = t[r]
+            origin = t
         else:
-            for r in range(3):
-                acc = out[n, parent, r, 3] + out[n, parent, r, 0] * parent_length
-                for c in range(3):
-                    acc += out[n, parent, r, c] * t[c]
-                out[n, j, r, 3] = acc
-        if flag & 1:
-            for r in range(3):
-                for c in range(3):
-                    out[n, j, r, c] = lin[r, c]
-        else:
-            for r in range(3):
-                for c in range(3):
-                    acc = 0.0
-                    for k in range(3):
-                        acc += out[n, parent, r, k] * lin[k, c]
-                    out[n, j, r, c] = acc
-    for c in range(3):
-        out[n, j, 3, c] = 0.0
-    out[n, j, 3, 3] = 1.0
+            local = (t[0] + parent_length, t[1], t[2])
+            origin = qv.add(qv.mat_vec(p_lin, local), (pw[0, 3], pw[1, 3], pw[2, 3]))
+        world_lin = lin if flag & 1 else qv.mat_mul(p_lin, lin)
+    for r in range(3):
+        w[r, 0] = world_lin[r][0]
+        w[r, 1] = world_lin[r][1]
+        w[r, 2] = world_lin[r][2]
+        w[r, 3] = origin[r]
+        w[3, r] = 0.0
+    w[3, 3] = 1.0
 
 
-@njit(cache=True, parallel=True)
-def fk2d(angle, translation, scale, length, parents, flags, out):
+@kernel_pair(MIN_BONES_PER_THREAD)
+def _fk2d(angle, translation, scale, length, parents, flags, out):
     """2D world matrices. angle (N, J) radians, translation/scale (N, J, 2), length (N, J),
     parents/flags (J,), out (N, J, 3, 3).
 
@@ -99,30 +105,25 @@ def fk2d(angle, translation, scale, length, parents, flags, out):
             w[2, 2] = 1.0
 
 
-@njit(cache=True, parallel=True)
-def fk3d(quat, translation, scale, length, parents, flags, out):
+@kernel_pair(MIN_BONES_PER_THREAD)
+def _fk3d(quat, translation, scale, length, parents, flags, out):
     """3D world matrices. quat (N, J, 4) unit (w, x, y, z), translation/scale (N, J, 3),
     length (N, J), parents/flags (J,), out (N, J, 4, 4)."""
     n_poses, n_bones = quat.shape[0], quat.shape[1]
     for n in prange(n_poses):
-        lin = np.empty((3, 3))
         for j in range(n_bones):
-            w = quat[n, j, 0]
-            x = quat[n, j, 1]
-            y = quat[n, j, 2]
-            z = quat[n, j, 3]
-            sx = scale[n, j, 0]
-            sy = scale[n, j, 1]
-            sz = scale[n, j, 2]
-            lin[0, 0] = (1.0 - 2.0 * (y * y + z * z)) * sx
-            lin[0, 1] = 2.0 * (x * y - w * z) * sy
-            lin[0, 2] = 2.0 * (x * z + w * y) * sz
-            lin[1, 0] = 2.0 * (x * y + w * z) * sx
-            lin[1, 1] = (1.0 - 2.0 * (x * x + z * z)) * sy
-            lin[1, 2] = 2.0 * (y * z - w * x) * sz
-            lin[2, 0] = 2.0 * (x * z - w * y) * sx
-            lin[2, 1] = 2.0 * (y * z + w * x) * sy
-            lin[2, 2] = (1.0 - 2.0 * (x * x + y * y)) * sz
+            q = (quat[n, j, 0], quat[n, j, 1], quat[n, j, 2], quat[n, j, 3])
+            s = (scale[n, j, 0], scale[n, j, 1], scale[n, j, 2])
+            lin = qv.scaled_columns(qv.to_matrix(q), s)
+            t = (translation[n, j, 0], translation[n, j, 1], translation[n, j, 2])
             p = parents[j]
             plen = length[n, p] if p >= 0 else 0.0
-            _attach3(out, n, j, p, lin, translation[n, j], plen, flags[j])
+            _attach3(out, n, j, p, lin, t, plen, flags[j])
+
+
+FK2D = _fk2d
+FK3D = _fk3d
+fk2d = _fk2d.parallel
+fk3d = _fk3d.parallel
+fk2d_serial = _fk2d.serial
+fk3d_serial = _fk3d.serial
