@@ -1,10 +1,11 @@
-"""Numba skinning kernels, parallel over (matrix set, block of vertices).
+"""Numba skinning kernels, each compiled serial and parallel over (matrix set, block of
+vertices) from one source (:func:`bones._threads.kernel_pair`).
 
 Every kernel works in 3D (2D skins are embedded in the z = 0 plane by the caller) and in the
-dtype of its arrays (float32 or float64). Influences are padded: an unused slot has weight 0
-and a valid bone id, so no kernel branches on padding. N is the flattened batch of poses.
-Per-bone data come as flat rows (one row per matrix set) indexed by bone id times a stride:
-this lets the compiler keep the gathers to one multiply-add each.
+dtype of its arrays (float32 or float64), accumulating in that dtype. Influences are padded:
+an unused slot has weight 0 and a valid bone id, so no kernel branches on padding. N is the
+flattened batch of poses. Per-bone data come as flat rows (one row per matrix set) indexed
+by bone id times a stride: this keeps each gather to one multiply-add.
 """
 
 from __future__ import annotations
@@ -12,10 +13,13 @@ from __future__ import annotations
 import numpy as np
 from numba import njit, prange
 
+from bones._threads import kernel_pair
+from bones.math import _scalar as qv
+
 #: Vertices per parallel task.
 BLOCK = 4096
-#: Influences per vertex come in groups of this many (padded), unrolled in the LBS kernel.
-GROUP = 4
+#: Vertex influences (vertices × influences) per thread below which a kernel runs serially.
+MIN_INFLUENCES_PER_THREAD = 1 << 16
 
 
 @njit(cache=True, inline="always")
@@ -25,23 +29,13 @@ def _task_range(task, n_blocks, n_vertices):
     return task // n_blocks, start, min(start + BLOCK, n_vertices)
 
 
-@njit(cache=True, inline="always")
-def _blend(m, b, w, px, py, pz, acc):
-    """acc (4 sums) plus w times the homogeneous matrix at m[b:b + 16] (column-major: four
-    columns of four rows) applied to (px, py, pz, 1). The four lanes are alike, so the
-    compiler turns them into one SIMD multiply-add per column."""
-    return (acc[0] + w * (m[b] * px + m[b + 4] * py + m[b + 8] * pz + m[b + 12]),
-            acc[1] + w * (m[b + 1] * px + m[b + 5] * py + m[b + 9] * pz + m[b + 13]),
-            acc[2] + w * (m[b + 2] * px + m[b + 6] * py + m[b + 10] * pz + m[b + 14]),
-            acc[3] + w * (m[b + 3] * px + m[b + 7] * py + m[b + 11] * pz + m[b + 15]))
+@kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
+def _lbs(mats, ids, weights, points, out):
+    """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v].
 
-
-@njit(cache=True, parallel=True, fastmath=True)
-def lbs(mats, ids, weights, points, out):
-    """Linear blend skinning: out[n, v] = Σ_k weights[v, k] · M[n, ids[v, k]] · points[v].
-
-    mats (N, J·16): each bone's homogeneous 4×4 matrix in column-major order, one after
-    another; ids (V, K) unsigned ints and weights (V, K), K a multiple of GROUP; points
+    The 3×4 matrices are blended first (twelve multiply-adds per influence), then the blend
+    transforms the point once. mats (N, J·12): each bone's 3×4 matrix [linear | translation]
+    row-major, one after another; ids (V, K) unsigned ints and weights (V, K); points
     (V, 3); out (N, V, 3). With a zero translation column this blends vectors (normals).
     """
     n_vertices, n_k = ids.shape
@@ -52,40 +46,38 @@ def lbs(mats, ids, weights, points, out):
         o = out[n]
         for v in range(start, stop):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            zero = px - px  # the points' dtype: px * 0 would promote float32 to float64
-            acc = (zero, zero, zero, zero)
-            for k in range(0, n_k, GROUP):
-                acc = _blend(m, ids[v, k] * 16, weights[v, k], px, py, pz, acc)
-                acc = _blend(m, ids[v, k + 1] * 16, weights[v, k + 1], px, py, pz, acc)
-                acc = _blend(m, ids[v, k + 2] * 16, weights[v, k + 2], px, py, pz, acc)
-                acc = _blend(m, ids[v, k + 3] * 16, weights[v, k + 3], px, py, pz, acc)
-            o[v, 0] = acc[0]
-            o[v, 1] = acc[1]
-            o[v, 2] = acc[2]
+            a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = a8 = a9 = a10 = a11 = px - px  # dtype 0
+            for k in range(n_k):
+                b = ids[v, k] * 12
+                w = weights[v, k]
+                a0 += w * m[b]
+                a1 += w * m[b + 1]
+                a2 += w * m[b + 2]
+                a3 += w * m[b + 3]
+                a4 += w * m[b + 4]
+                a5 += w * m[b + 5]
+                a6 += w * m[b + 6]
+                a7 += w * m[b + 7]
+                a8 += w * m[b + 8]
+                a9 += w * m[b + 9]
+                a10 += w * m[b + 10]
+                a11 += w * m[b + 11]
+            o[v, 0] = a0 * px + a1 * py + a2 * pz + a3
+            o[v, 1] = a4 * px + a5 * py + a6 * pz + a7
+            o[v, 2] = a8 * px + a9 * py + a10 * pz + a11
 
 
-@njit(cache=True, inline="always")
-def _dq_add(q, b, w, pivot, acc):
-    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
-    negated when its real part points away from `pivot` (the antipodal sign fix)."""
-    if q[b] * pivot[0] + q[b + 1] * pivot[1] + q[b + 2] * pivot[2] + q[b + 3] * pivot[3] < 0:
-        w = -w
-    return (acc[0] + w * q[b], acc[1] + w * q[b + 1], acc[2] + w * q[b + 2],
-            acc[3] + w * q[b + 3], acc[4] + w * q[b + 4], acc[5] + w * q[b + 5],
-            acc[6] + w * q[b + 6], acc[7] + w * q[b + 7])
-
-
-@njit(cache=True, parallel=True, fastmath=True)
-def dqs(dq, stretch, use_stretch, ids, weights, points, out):
+@kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
+def _dqs(dq, stretch, use_stretch, ids, weights, points, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
     dq (N, J·8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y, z)
     then dual part; stretch (N, J·9): each bone's stretch P (3×3, row-major), blended
     linearly first when use_stretch; ids (V, K) unsigned ints with each vertex's heaviest
-    influence first (the sign pivot) and weights (V, K), K a multiple of GROUP; points
-    (V, 3); out (N, V, 3). A quaternion whose dot product with the pivot's is negative is
-    negated before blending, so the blend takes the short way round. With a zero dual part
-    this turns vectors (normals) by the blended rotation.
+    influence first (the sign pivot) and weights (V, K); points (V, 3); out (N, V, 3). A
+    quaternion whose dot product with the pivot's is negative is negated before blending, so
+    the blend takes the short way round. With a zero dual part this turns vectors (normals)
+    by the blended rotation.
     """
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
@@ -98,16 +90,22 @@ def dqs(dq, stretch, use_stretch, ids, weights, points, out):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 8
             pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
-            zero = px - px  # the points' dtype: px * 0 would promote float32 to float64
-            acc = (zero, zero, zero, zero, zero, zero, zero, zero)
-            for k in range(0, n_k, GROUP):
-                acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
-                acc = _dq_add(q, ids[v, k + 1] * 8, weights[v, k + 1], pivot, acc)
-                acc = _dq_add(q, ids[v, k + 2] * 8, weights[v, k + 2], pivot, acc)
-                acc = _dq_add(q, ids[v, k + 3] * 8, weights[v, k + 3], pivot, acc)
-            rw, rx, ry, rz, dw, dx, dy, dz = acc
+            rw = rx = ry = rz = dw = dx = dy = dz = px - px   # zero of the points' dtype
+            for k in range(n_k):
+                b = ids[v, k] * 8
+                w = weights[v, k]
+                if qv.qdot((q[b], q[b + 1], q[b + 2], q[b + 3]), pivot) < 0:
+                    w = -w
+                rw += w * q[b]
+                rx += w * q[b + 1]
+                ry += w * q[b + 2]
+                rz += w * q[b + 3]
+                dw += w * q[b + 4]
+                dx += w * q[b + 5]
+                dy += w * q[b + 6]
+                dz += w * q[b + 7]
             if use_stretch:
-                sx = sy = sz = zero
+                sx = sy = sz = px - px
                 for k in range(n_k):
                     s = ids[v, k] * 9
                     w = weights[v, k]
@@ -115,25 +113,17 @@ def dqs(dq, stretch, use_stretch, ids, weights, points, out):
                     sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
                     sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
                 px, py, pz = sx, sy, sz
-            norm = np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-            rw /= norm
-            rx /= norm
-            ry /= norm
-            rz /= norm
-            dw /= norm
-            dx /= norm
-            dy /= norm
-            dz /= norm
-            # p' = p + 2 r × (r × p + w p) + 2 (w d − d_w r + r × d), without mixing dtypes
-            cx = ry * pz - rz * py + rw * px
-            cy = rz * px - rx * pz + rw * py
-            cz = rx * py - ry * px + rw * pz
-            ex = ry * cz - rz * cy + rw * dx - dw * rx + ry * dz - rz * dy
-            ey = rz * cx - rx * cz + rw * dy - dw * ry + rz * dx - rx * dz
-            ez = rx * cy - ry * cx + rw * dz - dw * rz + rx * dy - ry * dx
-            o[v, 0] = px + ex + ex
-            o[v, 1] = py + ey + ey
-            o[v, 2] = pz + ez + ez
+            inv = 1.0 / np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
+            r = (rw * inv, rx * inv, ry * inv, rz * inv)
+            d = (dw * inv, dx * inv, dy * inv, dz * inv)
+            # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v)
+            turned = qv.rotate(r, (px, py, pz))
+            u = (r[1], r[2], r[3])
+            dv = (d[1], d[2], d[3])
+            shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
+            o[v, 0] = turned[0] + 2.0 * shift[0]
+            o[v, 1] = turned[1] + 2.0 * shift[1]
+            o[v, 2] = turned[2] + 2.0 * shift[2]
 
 
 @njit(cache=True)
@@ -141,35 +131,20 @@ def rigid_dual_quaternions(rotation, translation, real, dual):
     """Unit dual quaternions of rigid motions x -> R x + t.
 
     rotation (M, 3, 3) rotation matrices; translation (M, 3); writes real (M, 4) = the unit
-    quaternion (w, x, y, z) of R with w >= 0 (Shepperd's method, stable for every rotation)
-    and dual (M, 4) = ½ (0, t) ⊗ real.
+    quaternion (w, x, y, z) of R with w >= 0 and dual (M, 4) = ½ (0, t) ⊗ real.
     """
     for i in range(rotation.shape[0]):
         r = rotation[i]
-        trace = r[0, 0] + r[1, 1] + r[2, 2]
-        if trace > 0:
-            s = 2.0 * np.sqrt(trace + 1.0)
-            w, x, y, z = 0.25 * s, (r[2, 1] - r[1, 2]) / s, (r[0, 2] - r[2, 0]) / s, (
-                r[1, 0] - r[0, 1]) / s
-        elif r[0, 0] > r[1, 1] and r[0, 0] > r[2, 2]:
-            s = 2.0 * np.sqrt(1.0 + r[0, 0] - r[1, 1] - r[2, 2])
-            w, x, y, z = (r[2, 1] - r[1, 2]) / s, 0.25 * s, (r[0, 1] + r[1, 0]) / s, (
-                r[0, 2] + r[2, 0]) / s
-        elif r[1, 1] > r[2, 2]:
-            s = 2.0 * np.sqrt(1.0 + r[1, 1] - r[0, 0] - r[2, 2])
-            w, x, y, z = (r[0, 2] - r[2, 0]) / s, (r[0, 1] + r[1, 0]) / s, 0.25 * s, (
-                r[1, 2] + r[2, 1]) / s
-        else:
-            s = 2.0 * np.sqrt(1.0 + r[2, 2] - r[0, 0] - r[1, 1])
-            w, x, y, z = (r[1, 0] - r[0, 1]) / s, (r[0, 2] + r[2, 0]) / s, (
-                r[1, 2] + r[2, 1]) / s, 0.25 * s
-        norm = np.sqrt(w * w + x * x + y * y + z * z)
-        if w < 0:
-            norm = -norm
-        w, x, y, z = w / norm, x / norm, y / norm, z / norm
-        tx, ty, tz = translation[i, 0], translation[i, 1], translation[i, 2]
-        real[i, 0], real[i, 1], real[i, 2], real[i, 3] = w, x, y, z
-        dual[i, 0] = -0.5 * (tx * x + ty * y + tz * z)
-        dual[i, 1] = 0.5 * (tx * w + ty * z - tz * y)
-        dual[i, 2] = 0.5 * (ty * w + tz * x - tx * z)
-        dual[i, 3] = 0.5 * (tz * w + tx * y - ty * x)
+        q = qv.from_matrix(((r[0, 0], r[0, 1], r[0, 2]), (r[1, 0], r[1, 1], r[1, 2]),
+                            (r[2, 0], r[2, 1], r[2, 2])))
+        t = (0.0, translation[i, 0], translation[i, 1], translation[i, 2])
+        d = qv.mul(t, q)
+        for c in range(4):
+            real[i, c] = q[c]
+            dual[i, c] = 0.5 * d[c]
+
+
+LBS = _lbs
+DQS = _dqs
+lbs = _lbs.parallel
+dqs = _dqs.parallel

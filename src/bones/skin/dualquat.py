@@ -12,8 +12,6 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.skin import _kernels
-
 #: Linear parts whose columns are orthonormal to this tolerance count as rotations (a
 #: float32 rotation matrix is orthonormal to about 1e-7).
 RIGID_TOLERANCE = 1e-6
@@ -52,6 +50,8 @@ def dual_quaternions(matrices: NDArray[np.float64]
         rotation, stretch = lin, None
     else:
         rotation, stretch = polar(lin)
+    from bones.skin import _kernels
+
     batch = matrices.shape[:-2]
     real = np.empty((*batch, 4))
     dual = np.empty((*batch, 4))

@@ -2,16 +2,13 @@
 
 from __future__ import annotations
 
-from collections.abc import Iterator
-from contextlib import contextmanager
 from typing import TYPE_CHECKING, Any
 
-import numba
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
 
 from bones.pose.fk import fk
-from bones.skin import _kernels, reference
+from bones.skin import reference
 from bones.skin import weights as wt
 from bones.skin.dualquat import dual_quaternions, embed_2d
 
@@ -20,9 +17,6 @@ if TYPE_CHECKING:
 
 METHODS = ("lbs", "dqs")
 BACKENDS = ("numba", "numpy")
-#: Below this many vertex influences (poses × vertices × influences) a kernel runs on one
-#: thread: waking the others costs more than it saves, above all on a busy machine.
-PARALLEL_WORK = 1 << 16
 
 
 def _array(a: ArrayLike, dtype: Any) -> NDArray:
@@ -338,11 +332,10 @@ class Skin:
         ids, w, points = _kernel_inputs(self, dt, normals)
         direct = out is not None and self.dim == 3 and backend == "numba"
         result = out.reshape(n, self.n_vertices, 3) if direct else None
-        with _threads_for(n * ids.size):
-            if method == "lbs":
-                result = _lbs(flat, ids, w, points, dt, backend, normals, result)
-            else:
-                result = _dqs(flat, ids, w, points, dt, backend, normals, result)
+        if method == "lbs":
+            result = _lbs(flat, ids, w, points, dt, backend, normals, result)
+        else:
+            result = _dqs(flat, ids, w, points, dt, backend, normals, result)
         if normals:
             length = np.linalg.norm(result, axis=-1, keepdims=True)
             result /= np.where(length > 0, length, 1).astype(dt)
@@ -355,20 +348,6 @@ class Skin:
         return out
 
 
-@contextmanager
-def _threads_for(work: int) -> Iterator[None]:
-    """Run the enclosed kernels on one thread when `work` is below PARALLEL_WORK."""
-    if work >= PARALLEL_WORK:
-        yield
-        return
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
-    try:
-        yield
-    finally:
-        numba.set_num_threads(before)
-
-
 def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
     if dtype is None:
         dtype = np.float32 if np.asarray(world).dtype == np.float32 else np.float64
@@ -379,16 +358,14 @@ def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
 
 
 def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> tuple[NDArray, NDArray, NDArray]:
-    """Influences heaviest first, padded with (bone 0, weight 0) to a multiple of
-    _kernels.GROUP, unsigned ids, and the points (or normals) as (V, 3), in the kernel dtype;
-    kept on the skin once made."""
+    """Influences heaviest first, padding as (bone 0, weight 0), unsigned ids, and the
+    points (or normals) as (V, 3), in the kernel dtype; kept on the skin once made."""
     cache = skin.__dict__.setdefault("_kernel_cache", {})
     key = (dt, normals)
     if key not in cache:
         ids, w = wt.sort_influences(skin.bone_ids, skin.weights)
-        pad = ((0, 0), (0, -skin.n_influences % _kernels.GROUP))
-        ids = np.pad(np.where(ids < 0, 0, ids), pad).astype(_id_dtype(skin.n_bones))
-        w = np.ascontiguousarray(np.pad(w, pad), dtype=dt)     # padding weighs 0 already
+        ids = np.ascontiguousarray(np.where(ids < 0, 0, ids), dtype=_id_dtype(skin.n_bones))
+        w = np.ascontiguousarray(w, dtype=dt)     # padding weighs 0 already
         src = skin.normals if normals else skin.positions
         points = np.zeros((skin.n_vertices, 3), dtype=dt)
         points[:, : src.shape[1]] = src
@@ -423,10 +400,12 @@ def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
     if backend == "numpy":
         mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
         return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
-    columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
+    from bones.skin import _kernels
+
+    rows = np.ascontiguousarray(flat[..., :3, :], dtype=dt).reshape(len(flat), 12 * flat.shape[1])
     if out is None:
         out = np.empty((len(flat), len(points), 3), dtype=dt)
-    _kernels.lbs(columns.reshape(len(flat), -1), ids, w, points, out)
+    _kernels.LBS(out.shape[0] * ids.size, rows, ids, w, points, out)
     return out
 
 
@@ -444,9 +423,12 @@ def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
     if backend == "numpy":
         return reference.dqs(real, dual, None if rigid else stretch, ids, w,
                              points).astype(dt, copy=False)
+    from bones.skin import _kernels
+
     if out is None:
         out = np.empty((len(real), len(points), 3), dtype=dt)
     dq = np.concatenate([real, dual], axis=-1).reshape(len(real), -1)
-    _kernels.dqs(dq, stretch.reshape(len(real), -1), not rigid, ids, w, points, out)
+    _kernels.DQS(out.shape[0] * ids.size, dq, stretch.reshape(len(real), -1), not rigid, ids,
+                 w, points, out)
     return out
 
