@@ -86,3 +86,88 @@ def test_angle_matrix_and_wrap():
                                atol=1e-15)
     assert rotation2d.wrap_angle(3 * np.pi / 2) == pytest.approx(-np.pi / 2)
     assert rotation2d.angle_from_matrix(rotation2d.angle_matrix(2.5)) == pytest.approx(2.5)
+
+
+# --- the scalar kernel module and the array API compute the same maths ----------------------
+
+def _scalar_rows(fn, *columns):
+    """fn (a bones.math._scalar function on tuples) applied row by row to arrays (n, ...)."""
+    def arg(c, i):
+        row = c[i]
+        return tuple(row.tolist()) if np.ndim(row) else float(row)
+    out = [fn(*(arg(c, i) for c in columns)) for i in range(len(columns[0]))]
+    return np.array(out, dtype=np.float64)
+
+
+RNG = np.random.default_rng(42)
+QA = quaternion.normalize(RNG.normal(size=(100, 4)))
+QB = quaternion.normalize(RNG.normal(size=(100, 4)))
+VEC = RNG.normal(size=(100, 3)) * 5.0
+FRACTION = RNG.uniform(0, 1, 100)
+
+
+def test_scalar_quaternion_kernels_agree_with_the_array_api():
+    from bones.math import _scalar
+
+    tol = {"atol": 1e-12, "rtol": 0}
+    np.testing.assert_allclose(_scalar_rows(_scalar.mul, QA, QB), quaternion.multiply(QA, QB),
+                               **tol)
+    np.testing.assert_allclose(_scalar_rows(_scalar.conj, QA), quaternion.conjugate(QA), **tol)
+    raw = RNG.normal(size=(100, 4)) * 3.0
+    np.testing.assert_allclose(_scalar_rows(_scalar.normalized, raw), quaternion.normalize(raw),
+                               **tol)
+    np.testing.assert_allclose(_scalar_rows(_scalar.rotate, QA, VEC),
+                               quaternion.rotate_vectors(QA, VEC), **tol)
+    axes = VEC / np.linalg.norm(VEC, axis=1, keepdims=True)
+    angles = RNG.uniform(-7, 7, 100)
+    np.testing.assert_allclose(_scalar_rows(_scalar.axis_angle, axes, angles),
+                               quaternion.from_axis_angle(axes, angles), **tol)
+    np.testing.assert_allclose(_scalar_rows(_scalar.nlerp, QA, QB, FRACTION),
+                               quaternion.nlerp(QA, QB, FRACTION), **tol)
+    np.testing.assert_allclose(_scalar_rows(_scalar.slerp, QA, QB, FRACTION),
+                               quaternion.slerp(QA, QB, FRACTION), atol=1e-12, rtol=0)
+    np.testing.assert_allclose(_scalar_rows(_scalar.qdot, QA, QB), np.sum(QA * QB, axis=1),
+                               **tol)
+
+
+def test_scalar_matrix_kernels_agree_with_the_array_api():
+    from bones.math import _scalar
+
+    mats = _scalar_rows(_scalar.to_matrix, QA)
+    np.testing.assert_allclose(mats, quaternion.to_matrix(QA), atol=1e-12, rtol=0)
+    # every branch of the largest-diagonal choice: half turns about each axis too
+    half_turns = np.array([[0.0, 1, 0, 0], [0, 0, 1, 0], [0, 0, 0, 1], [0, 0.6, 0.8, 0]])
+    qs = np.concatenate([QA, half_turns])
+    rot = quaternion.to_matrix(qs)
+    got = np.array([_scalar.from_matrix(tuple(tuple(r) for r in m.tolist())) for m in rot])
+    np.testing.assert_allclose(got, quaternion.from_matrix(rot), atol=1e-12, rtol=0)
+    np.testing.assert_allclose(np.abs(np.sum(got * qs, axis=1)), 1.0, atol=1e-12)
+    b = quaternion.to_matrix(QB)
+    prod = np.array([_scalar.mat_mul(tuple(map(tuple, x.tolist())), tuple(map(tuple, y.tolist())))
+                     for x, y in zip(rot[:100], b, strict=True)])
+    np.testing.assert_allclose(prod, rot[:100] @ b, atol=1e-12, rtol=0)
+
+
+def test_scalar_angle_kernels_agree_with_the_array_api_and_keep_one_clamp_rule():
+    from bones.math import _scalar
+
+    angles = RNG.uniform(-20, 20, 300)
+    np.testing.assert_allclose(_scalar_rows(_scalar.wrap, angles), rotation2d.wrap_angle(angles),
+                               atol=1e-12, rtol=0)
+    lo = RNG.uniform(-3, 1, 300)
+    hi = lo + RNG.uniform(0, 7, 300)       # some spans of a full turn or more
+    np.testing.assert_allclose(_scalar_rows(_scalar.clamp_angle, angles, lo, hi),
+                               rotation2d.clamp_angle(angles, lo, hi), atol=1e-12, rtol=0)
+    # the issue's case: 2π + 0.1 with limits ±0.5 is the allowed 0.1, not the limit 0.5
+    assert rotation2d.clamp_angle(2 * np.pi + 0.1, -0.5, 0.5) == pytest.approx(0.1)
+    assert _scalar.clamp_angle(2 * np.pi + 0.1, -0.5, 0.5) == pytest.approx(0.1)
+    # outside the range, the nearer limit modulo a turn: 3.0 is 2.5 past 0.5 and 2.78
+    # short of -0.5 (as 3.0 - 2π), so it goes to 0.5
+    assert rotation2d.clamp_angle(3.0, -0.5, 0.5) == pytest.approx(0.5)
+    assert rotation2d.clamp_angle(-3.0, -0.5, 0.5) == pytest.approx(-0.5)
+    assert rotation2d.clamp_angle(9.0, -4.0, 4.0) == 9.0      # a full turn allowed
+
+
+def test_quaternion_matrix_of_a_non_unit_quaternion_uses_the_kernel_form():
+    q = np.array([2.0, 0.0, 0.0, 0.0])   # not unit: 1 - 2(y² + z²) keeps the diagonal at 1
+    np.testing.assert_allclose(quaternion.to_matrix(q), np.eye(3), atol=1e-15)
