@@ -187,3 +187,117 @@ def test_pose_from_world_inverts_fk(dim, flags):
                       rng.uniform(0.5, 2.0, size=(5, n, dim)), rng.uniform(0, 3, (5, n)))
     back = bones.pose_from_world(skel, bones.fk(skel, pose), pose.length)
     assert back.allclose(pose, atol=1e-9)
+
+
+# --- the NumPy path, the serial and parallel kernels and the prepared FK agree ----------------
+
+def _kernel_world(skel, pose, variant):
+    """World matrices from one Numba FK variant ("serial" or "parallel"), called directly."""
+    import sys
+
+    from bones.pose import _kernels
+
+    fk_module = sys.modules["bones.pose.fk"]
+    n = int(np.prod(pose.shape, dtype=np.int64))
+    out = np.empty((*pose.shape, skel.n_bones, skel.dim + 1, skel.dim + 1))
+    pair = _kernels.FK2D if skel.dim == 2 else _kernels.FK3D
+    getattr(pair, variant)(*fk_module._kernel_args(skel, pose, n),
+                           out.reshape(n, skel.n_bones, skel.dim + 1, skel.dim + 1))
+    return out
+
+
+def _clip_poses(path, count, seed=0):
+    asset = bones.load(path)
+    clip = next(iter(asset.clips.values()))
+    times = np.random.default_rng(seed).uniform(0, clip.duration, count)
+    return asset.skeleton, clip.sample(times)
+
+
+@pytest.mark.parametrize("path", [("gltf", "Fox.glb"), ("gltf", "CesiumMan.glb"),
+                                  ("bvh", "01_01.bvh")])
+def test_numpy_path_and_kernels_agree_on_real_clips(path):
+    skel, pose = _clip_poses(data_file(*path), 50)
+    ref = bones.pose.fk_numpy(skel, pose)
+    scale = max(1.0, np.abs(ref).max())
+    for variant in ("serial", "parallel"):
+        np.testing.assert_allclose(_kernel_world(skel, pose, variant), ref,
+                                   atol=1e-12 * scale, rtol=0)
+    np.testing.assert_allclose(bones.fk(skel, pose), ref, atol=1e-12 * scale, rtol=0)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("flags", [0, 1, 2, 3])
+def test_numpy_path_and_kernels_agree_with_flags_scale_and_lengths(dim, flags):
+    rng = np.random.default_rng(flags + 4 * dim)
+    n = 7
+    parents = [-1, 0, 1, 1, 3, 0, 5]
+    if dim == 2:
+        rotation = rng.uniform(-4, 4, size=(6, n))
+    else:
+        rotation = Rotation.random(6 * n, random_state=flags).as_quat()[:, [3, 0, 1, 2]]
+        rotation = rotation.reshape(6, n, 4)
+    skel = bones.Skeleton(list("abcdefg"), parents, dim=dim, rest_length=rng.uniform(0, 3, n),
+                          flags=[0, flags, 0, flags, flags, 0, 3 - flags])
+    pose = bones.Pose(rng.normal(size=(6, n, dim)), rotation,
+                      rng.uniform(-2.0, 2.0, size=(6, n, dim)), rng.uniform(0, 3, (6, n)))
+    ref = bones.pose.fk_numpy(skel, pose)
+    for variant in ("serial", "parallel"):
+        np.testing.assert_allclose(_kernel_world(skel, pose, variant), ref, atol=1e-12, rtol=0)
+    if dim == 2:   # and the tutorial's formula, bone by bone, for the one pose with unit scale
+        one = pose[2].replace(scale=np.ones((n, 2)))
+        skel_one = skel.replace(rest_translation=one.translation)
+        head, tail, _ = tutorial_heads_tails(skel_one, one.rotation, one.length)
+        world = bones.pose.fk_numpy(skel, one)
+        np.testing.assert_allclose(bones.heads(world), head, atol=1e-12)
+        np.testing.assert_allclose(bones.tails(world, one.length), tail, atol=1e-12)
+
+
+def test_prepared_fk_matches_fk_and_keeps_its_buffer():
+    skel, poses = _clip_poses(data_file("gltf", "Fox.glb"), 5, seed=3)
+    prepared = bones.pose.FK(skel)
+    first = prepared(poses[0])
+    assert first is prepared.out and first.shape == (skel.n_bones, 4, 4)
+    np.testing.assert_allclose(first, bones.pose.fk_numpy(skel, poses[0]), atol=1e-12, rtol=0)
+    # the same pose object changed in place is seen on the next call
+    pose = poses[1]
+    prepared(pose)
+    pose.rotation[...] = poses[2].rotation
+    pose.translation[...] = poses[2].translation
+    np.testing.assert_allclose(prepared(pose), bones.pose.fk_numpy(skel, poses[2]),
+                               atol=1e-12, rtol=0)
+    out = np.empty((skel.n_bones, 4, 4))
+    assert prepared(poses[3], out=out) is out
+    np.testing.assert_allclose(out, bones.pose.fk_numpy(skel, poses[3]), atol=1e-12, rtol=0)
+    with pytest.raises(ValueError, match="out must be"):
+        prepared(poses[3], out=np.empty((3, 4, 4)))
+    with pytest.raises(ValueError, match="prepared for"):
+        prepared(poses)                                  # a batch of 5, not one pose
+
+
+def test_prepared_fk_of_a_batch_and_of_2d():
+    skel = bones.load(data_file("gpwiki", "humanSkel.txt")).skeleton
+    rng = np.random.default_rng(9)
+    pose = skel.rest_pose().broadcast_to((3, 4)).replace(
+        rotation=rng.uniform(-3, 3, (3, 4, skel.n_bones)))
+    prepared = bones.pose.FK(skel, (3, 4))
+    np.testing.assert_allclose(prepared(pose), bones.pose.fk_numpy(skel, pose), atol=1e-12)
+    head, _, _ = tutorial_heads_tails(skel, pose.rotation[2, 1])
+    np.testing.assert_allclose(bones.heads(prepared.out[2, 1]), head, atol=1e-9)
+
+
+def test_fk_of_a_few_poses_does_not_load_numba():
+    import subprocess
+    import sys
+
+    code = (
+        "import sys, numpy as np, bones\n"
+        "b = bones.SkeletonBuilder(dim=2)\n"
+        "b.add_bone('a', None, length=2.0)\n"
+        "b.add_bone('b', 'a', rotation=0.5, length=1.0)\n"
+        "s = b.build()\n"
+        "w = bones.fk(s, s.rest_pose().broadcast_to((3,)))\n"
+        "assert np.allclose(bones.heads(w)[0, 1], [2.0, 0.0])\n"
+        "print('numba' in sys.modules)\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True)
+    assert done.stdout.strip() == "False"

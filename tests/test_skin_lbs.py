@@ -216,3 +216,39 @@ def test_normals_survive_a_bone_scaled_to_zero():
         got = skin.deform_normals(world, method)
         assert np.all(np.isfinite(got))
         np.testing.assert_allclose(got[[0, 2]], n[[0, 2]], atol=1e-12)
+
+
+@pytest.mark.parametrize("method", ["lbs", "dqs"])
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_serial_and_parallel_skinning_agree_and_reuse_out(method, dtype):
+    from bones._threads import set_threads
+
+    # 40,000 vertices x 4 influences x 6 poses: enough work for the parallel kernel
+    _, skin, world = _random_3d(np.random.default_rng(11), n_vertices=40_000,
+                                scale=_nonuniform)
+    ref = skin.deform(world, method, backend="numpy", dtype=np.float64)
+    tol = (1e-12 if dtype == np.float64 else 1e-5) * max(1.0, np.abs(ref).max())
+    out = np.empty(ref.shape, dtype=dtype)
+    try:
+        for threads in (1, 2):
+            set_threads(threads)
+            got = skin.deform(world, method, dtype=dtype, out=out)
+            assert got is out
+            np.testing.assert_allclose(out, ref, atol=tol, rtol=0)
+    finally:
+        set_threads(None)
+
+
+def test_lbs_blends_the_matrices_before_transforming_the_point():
+    # with weights summing to 1, (Σ wᵢ Mᵢ) p and Σ wᵢ (Mᵢ p) are equal: check the kernel
+    # against the blended-matrix form written out here, for weights that do not sum to 1 too
+    rng = np.random.default_rng(12)
+    n_bones, n_vertices = 5, 300
+    ids = np.stack([rng.choice(n_bones, 3, replace=False) for _ in range(n_vertices)])
+    w = rng.uniform(0.1, 1.0, (n_vertices, 3))               # not normalised
+    skin = bones.Skin(rng.normal(size=(n_vertices, 3)), ids, w, np.tile(np.eye(4), (5, 1, 1)))
+    world = np.tile(np.eye(4), (n_bones, 1, 1))
+    world[:, :3, :] += rng.normal(size=(n_bones, 3, 4))
+    blended = np.einsum("vk,vkij->vij", w, world[ids])
+    want = np.einsum("vij,vj->vi", blended[:, :3, :3], skin.positions) + blended[:, :3, 3]
+    np.testing.assert_allclose(skin.deform(world), want, atol=1e-12)
