@@ -1,22 +1,25 @@
 """Skinning speed, side by side in one run: vertices per second and ratios.
 
-V vertices (100,000 by default), 4 influences each, 64 bones, float32, positions only:
+V vertices (100,000 and 1,000,000 by default), 4 influences each, 64 bones, float32,
+positions only:
 
-- ours: ``Skin.deform`` (Numba kernel, the default), allocating and with ``out=``, LBS and DQS,
-  and LBS on one thread (ozz-animation's SIMD job is single-threaded);
+- ours: ``Skin.deform`` (Numba kernel, the default: each vertex's 3×4 matrices blended, then
+  one transform), allocating and with ``out=``, LBS and DQS, and LBS held to one thread;
+- a plain Numba kernel, the 30 lines anyone would write (each influence's matrix applied to
+  the point, then the results weighted; ``prange`` over vertices), on the same arrays;
 - naive NumPy: gather every influence's matrix, then einsum (``bones.skin.reference``);
 - PyTorch on the CPU the way smplx does it: dense (V, J) weights times the bone matrices,
-  then a batched 4×4 matmul (skipped if torch is missing: ``pip install bones[bench]``);
+  then a batched 4×4 matmul (skipped with a message if torch is missing);
 - Panda3D's CPU vertex animation (``GeomVertexData.animate_vertices`` with a
-  TransformBlendTable) (skipped if panda3d is missing);
+  TransformBlendTable) (skipped with a message if panda3d is missing);
 - the memory-bandwidth bound: a large ``np.copyto`` gives bytes/s; divided by the bytes
   one skinned vertex moves (position 12, ids 4 as uint8, weights 16, result 12) it is the
   most vertices per second any kernel could stream from DRAM.
 
-Every peer (the copy too) is timed in interleaved rounds and the best call is kept, which is
-fairest on a shared machine. Then the same for a 1,000,000-vertex mesh (DRAM-resident).
+Each figure is the median (and range) of three runs of the best of five calls.
 
-    python benchmarks/bench_skin.py [--vertices 100000] [--rounds 7] [--threads 2]
+    python benchmarks/bench_skin.py [--vertices 100000] [--large 1000000] [--threads N]
+    python benchmarks/bench_skin.py --busy 2     # beside two processes that keep a core busy
 """
 
 from __future__ import annotations
@@ -27,11 +30,12 @@ from collections.abc import Callable
 
 import numpy as np
 
-from common import best_time
+from common import best_time, busy, busy_from_argv, header, spread, three_runs
 
 BONES = 64
 INFLUENCES = 4
 BYTES_PER_VERTEX = 12 + INFLUENCES * 1 + INFLUENCES * 4 + 12
+OURS = "ours lbs out="
 
 
 def _data(n_vertices: int, seed: int = 0):
@@ -64,7 +68,10 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
         "ours lbs": lambda: skin.deform(world),
         "ours lbs out=": lambda: skin.deform(world, out=out),
         "ours dqs out=": lambda: skin.deform(world, "dqs", out=out),
-        "ours lbs out= 1 thread": lambda: _one_thread(lambda: skin.deform(world, out=out)),
+        "ours lbs out= 1 thread": lambda: _fixed_threads(1, lambda: skin.deform(world, out=out)),
+        "ours lbs out= all cores": lambda: _fixed_threads(_cores(),
+                                                          lambda: skin.deform(world, out=out)),
+        "plain numba kernel": _plain_peer(positions, ids, w, world, out),
         "naive numpy": lambda: reference.lbs(mats, ids32, w, pos32),
     }
     torch_peer = _torch_peer(positions, ids, w, world)
@@ -76,15 +83,48 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
     return found
 
 
-def _one_thread(fn: Callable[[], object]) -> object:
-    import numba
+def _cores() -> int:
+    from bones import _threads
 
-    before = numba.get_num_threads()
-    numba.set_num_threads(1)
+    return _threads.usable_cores()
+
+
+def _fixed_threads(n: int, fn: Callable[[], object]) -> object:
+    """fn() with bones' thread count fixed to n (whatever the load)."""
+    from bones import _threads
+
+    before = _threads._fixed
+    _threads.set_threads(n)
     try:
         return fn()
     finally:
-        numba.set_num_threads(before)
+        _threads.set_threads(before)
+
+
+def _plain_peer(positions, ids, w, world, out):
+    """The straightforward kernel: per vertex, each influence's 3×4 matrix times the point,
+    weighted and summed; parallel over vertices."""
+    from numba import njit, prange
+
+    @njit(parallel=True, fastmath=True, cache=True)
+    def plain_lbs(mats, ids, weights, points, out):
+        for v in prange(points.shape[0]):
+            x, y, z = points[v, 0], points[v, 1], points[v, 2]
+            ax = ay = az = np.float32(0.0)
+            for k in range(ids.shape[1]):
+                m = mats[ids[v, k]]
+                wk = weights[v, k]
+                ax += wk * (m[0, 0] * x + m[0, 1] * y + m[0, 2] * z + m[0, 3])
+                ay += wk * (m[1, 0] * x + m[1, 1] * y + m[1, 2] * z + m[1, 3])
+                az += wk * (m[2, 0] * x + m[2, 1] * y + m[2, 2] * z + m[2, 3])
+            out[v, 0] = ax
+            out[v, 1] = ay
+            out[v, 2] = az
+
+    mats = np.ascontiguousarray(world[:, :3, :])
+    ids8 = ids.astype(np.uint8)
+    own = np.empty_like(out)
+    return lambda: plain_lbs(mats, ids8, w, positions, own)
 
 
 def _torch_peer(positions, ids, w, world):
@@ -177,45 +217,51 @@ def _check(n_vertices: int) -> None:
     assert err < 1e-4, err
 
 
-def measure(n_vertices: int, rounds: int) -> dict[str, float]:
-    """Best vertices/s of every peer over interleaved rounds."""
-    contenders = peers(n_vertices)
-    best = dict.fromkeys(contenders, 0.0)
-    best["memory bound (copy)"] = 0.0
-    for _ in range(rounds):
-        for name, fn in contenders.items():
-            best[name] = max(best[name], n_vertices / best_time(fn, repeat=5))
-        best["memory bound (copy)"] = max(best["memory bound (copy)"], memory_bound())
-    return best
+def measure(n_vertices: int) -> dict[str, tuple[float, float, float]]:
+    """Vertices/s (median, low, high over three runs) of every peer and of the copy bound."""
+    rates = {}
+    for name, fn in peers(n_vertices).items():
+        med, lo, hi = three_runs(fn, repeat=5)
+        rates[name] = (n_vertices / med, n_vertices / hi, n_vertices / lo)
+    runs = [memory_bound() for _ in range(3)]
+    rates["memory bound (copy)"] = (float(np.median(runs)), min(runs), max(runs))
+    return rates
 
 
-def report(title: str, rates: dict[str, float]) -> None:
+def report(title: str, rates: dict[str, tuple[float, float, float]]) -> None:
     print(f"\n{title}")
     bound = rates.pop("memory bound (copy)")
-    ours = rates["ours lbs out="]
-    print(f"  {'peer':24s} {'M vertices/s':>13s} {'ours / peer':>12s} {'of memory bound':>16s}")
-    for name, rate in sorted(rates.items(), key=lambda kv: -kv[1]):
-        print(f"  {name:24s} {rate / 1e6:13.1f} {ours / rate:12.2f} {rate / bound:15.0%}")
-    print(f"  {'memory bound (copy)':24s} {bound / 1e6:13.1f} {ours / bound:12.2f}")
-    print(f"  dqs cost relative to lbs: {rates['ours lbs out='] / rates['ours dqs out=']:.2f}×")
+    ours = rates[OURS][0]
+    print(f"  {'peer':24s} {'M vertices/s (range)':>26s} {'ours / peer':>12s} "
+          f"{'of memory bound':>16s}")
+    for name, rate in sorted(rates.items(), key=lambda kv: -kv[1][0]):
+        print(f"  {name:24s} {spread(rate, 1e-6):>26s} {ours / rate[0]:12.2f} "
+              f"{rate[0] / bound[0]:15.0%}")
+    print(f"  {'memory bound (copy)':24s} {spread(bound, 1e-6):>26s} {ours / bound[0]:12.2f}")
+    print(f"  dqs cost relative to lbs: {rates[OURS][0] / rates['ours dqs out='][0]:.2f}x")
 
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     parser.add_argument("--vertices", type=int, default=100_000)
     parser.add_argument("--large", type=int, default=1_000_000)
-    parser.add_argument("--rounds", type=int, default=7)
-    parser.add_argument("--threads", type=int, default=2)
+    parser.add_argument("--threads", type=int, default=None,
+                        help="fix the thread count (default: bones._threads' choice)")
+    parser.add_argument("--busy", type=int, default=0)
     args = parser.parse_args()
-    os.environ["BENCH_THREADS"] = str(args.threads)
-    import numba
+    from bones import _threads
 
-    numba.set_num_threads(min(args.threads, numba.config.NUMBA_NUM_THREADS))
-    print(f"skinning: {INFLUENCES} influences, {BONES} bones, float32, positions only; "
-          f"{numba.get_num_threads()} threads; os load {os.getloadavg()[0]:.2f}")
+    header("Skinning: vertices per second against peers and the memory bound")
+    _threads.set_threads(args.threads)
+    os.environ["BENCH_THREADS"] = str(args.threads or _threads.usable_cores())
+    n_busy = busy_from_argv()
+    print(f"{INFLUENCES} influences, {BONES} bones, float32, positions only; busy processes "
+          f"beside the run: {n_busy}; threads: "
+          f"{args.threads or 'automatic'} (free cores now {_threads.free_cores()})")
     _check(10_000)
-    report(f"V = {args.vertices:,}", measure(args.vertices, args.rounds))
-    report(f"V = {args.large:,} (DRAM-resident)", measure(args.large, max(2, args.rounds // 2)))
+    with busy(n_busy):
+        report(f"V = {args.vertices:,}", measure(args.vertices))
+        report(f"V = {args.large:,} (DRAM-resident)", measure(args.large))
 
 
 if __name__ == "__main__":

@@ -114,33 +114,40 @@ def configure_numba() -> None:
 
 class KernelPair:
     """One kernel compiled serial and parallel; calling it runs the variant
-    :func:`parallel_for` picks for the work given."""
+    :func:`parallel_for` picks for the work given. `chunk` is the number of ``prange``
+    iterations a thread takes at a time (see :func:`run_parallel`)."""
 
-    __slots__ = ("min_per_thread", "parallel", "serial")
+    __slots__ = ("chunk", "min_per_thread", "parallel", "serial")
 
     def __init__(self, serial: Callable[..., Any], parallel: Callable[..., Any],
-                 min_per_thread: int) -> None:
+                 min_per_thread: int, chunk: int) -> None:
         self.serial = serial
         self.parallel = parallel
         self.min_per_thread = min_per_thread
+        self.chunk = chunk
 
     def __call__(self, work_items: int, *args: Any) -> Any:
         n = parallel_for(work_items, self.min_per_thread)
         if n == 1:
             return self.serial(*args)
-        return run_parallel(self.parallel, n, *args)
+        return run_parallel(self.parallel, n, *args, chunk=self.chunk)
 
 
-def run_parallel(kernel: Callable[..., Any], threads: int, *args: Any) -> Any:
-    """Call a parallel kernel on `threads` threads (capped at Numba's pool), then restore the
-    calling thread's previous count."""
+def run_parallel(kernel: Callable[..., Any], threads: int, *args: Any, chunk: int = 1) -> Any:
+    """Call a parallel kernel on `threads` threads (capped at Numba's pool), handing out its
+    ``prange`` iterations `chunk` at a time to whichever thread is free (dynamic scheduling:
+    a thread that shares its core with another process takes fewer chunks instead of holding
+    the others up, as equal static shares would), then restore the calling thread's
+    settings."""
     import numba
 
     before = numba.get_num_threads()
     numba.set_num_threads(min(threads, numba.config.NUMBA_NUM_THREADS))
+    chunk_before = numba.set_parallel_chunksize(chunk)
     try:
         return kernel(*args)
     finally:
+        numba.set_parallel_chunksize(chunk_before)
         numba.set_num_threads(before)
 
 
@@ -157,17 +164,18 @@ def _renamed(py_func: Callable[..., Any], suffix: str) -> Callable[..., Any]:
     return copy
 
 
-def kernel_pair(min_per_thread: int = DEFAULT_MIN_WORK, **options: Any
+def kernel_pair(min_per_thread: int = DEFAULT_MIN_WORK, chunk: int = 1, **options: Any
                 ) -> Callable[[Callable[..., Any]], KernelPair]:
     """Decorator: compile a kernel with ``njit(cache=True, parallel=False, **options)`` and
     ``njit(cache=True, parallel=True, **options)`` from one source. Each variant compiles
-    (or loads its cache) on its first call."""
+    (or loads its cache) on its first call; `min_per_thread` and `chunk` go to
+    :class:`KernelPair`."""
     configure_numba()
     from numba import njit
 
     def wrap(py_func: Callable[..., Any]) -> KernelPair:
         serial = njit(cache=True, **options)(_renamed(py_func, "serial"))
         parallel = njit(cache=True, parallel=True, **options)(_renamed(py_func, "parallel"))
-        return KernelPair(serial, parallel, min_per_thread)
+        return KernelPair(serial, parallel, min_per_thread, chunk)
 
     return wrap

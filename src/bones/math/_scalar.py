@@ -43,11 +43,15 @@ def normalized(q):
 
 @njit(cache=True)
 def rotate(q, v):
-    """The vector v rotated by the unit quaternion q."""
+    """The vector v rotated by the unit quaternion q (in the inputs' float type: float32
+    stays float32)."""
     w, x, y, z = q
-    tx = 2.0 * (y * v[2] - z * v[1])
-    ty = 2.0 * (z * v[0] - x * v[2])
-    tz = 2.0 * (x * v[1] - y * v[0])
+    tx = y * v[2] - z * v[1]
+    ty = z * v[0] - x * v[2]
+    tz = x * v[1] - y * v[0]
+    tx += tx
+    ty += ty
+    tz += tz
     return (v[0] + w * tx + y * tz - z * ty,
             v[1] + w * ty + z * tx - x * tz,
             v[2] + w * tz + x * ty - y * tx)

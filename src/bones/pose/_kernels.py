@@ -20,6 +20,8 @@ from bones.math import _scalar as qv
 #: Bone-poses per thread below which FK runs serially (a thread costs a few microseconds to
 #: wake; FK costs about 10-40 ns per bone-pose).
 MIN_BONES_PER_THREAD = 20_000
+#: Poses a thread takes at a time from the parallel loop.
+POSES_PER_CHUNK = 64
 
 
 @njit(cache=True, inline="always")
@@ -55,7 +57,7 @@ def _attach3(out, n, j, parent, lin, t, parent_length, flag):
     w[3, 3] = 1.0
 
 
-@kernel_pair(MIN_BONES_PER_THREAD)
+@kernel_pair(MIN_BONES_PER_THREAD, POSES_PER_CHUNK)
 def _fk2d(angle, translation, scale, length, parents, flags, out):
     """2D world matrices. angle (N, J) radians, translation/scale (N, J, 2), length (N, J),
     parents/flags (J,), out (N, J, 3, 3).
@@ -105,7 +107,7 @@ def _fk2d(angle, translation, scale, length, parents, flags, out):
             w[2, 2] = 1.0
 
 
-@kernel_pair(MIN_BONES_PER_THREAD)
+@kernel_pair(MIN_BONES_PER_THREAD, POSES_PER_CHUNK)
 def _fk3d(quat, translation, scale, length, parents, flags, out):
     """3D world matrices. quat (N, J, 4) unit (w, x, y, z), translation/scale (N, J, 3),
     length (N, J), parents/flags (J,), out (N, J, 4, 4)."""

@@ -113,17 +113,17 @@ def _dqs(dq, stretch, use_stretch, ids, weights, points, out):
                     sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
                     sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
                 px, py, pz = sx, sy, sz
-            inv = 1.0 / np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-            r = (rw * inv, rx * inv, ry * inv, rz * inv)
-            d = (dw * inv, dx * inv, dy * inv, dz * inv)
-            # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v)
+            norm = np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
+            r = (rw / norm, rx / norm, ry / norm, rz / norm)
+            d = (dw / norm, dx / norm, dy / norm, dz / norm)
+            # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype
             turned = qv.rotate(r, (px, py, pz))
             u = (r[1], r[2], r[3])
             dv = (d[1], d[2], d[3])
             shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
-            o[v, 0] = turned[0] + 2.0 * shift[0]
-            o[v, 1] = turned[1] + 2.0 * shift[1]
-            o[v, 2] = turned[2] + 2.0 * shift[2]
+            o[v, 0] = turned[0] + shift[0] + shift[0]
+            o[v, 1] = turned[1] + shift[1] + shift[1]
+            o[v, 2] = turned[2] + shift[2] + shift[2]
 
 
 @njit(cache=True)
