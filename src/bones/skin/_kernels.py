@@ -30,14 +30,16 @@ def _task_range(task, n_blocks, n_vertices):
 
 
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
-def _lbs(mats, ids, weights, points, out):
+def _lbs(mats, influences, out):
     """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v].
 
     The 3×4 matrices are blended first (twelve multiply-adds per influence), then the blend
     transforms the point once. mats (N, J·12): each bone's 3×4 matrix [linear | translation]
-    row-major, one after another; ids (V, K) unsigned ints and weights (V, K); points
-    (V, 3); out (N, V, 3). With a zero translation column this blends vectors (normals).
+    row-major, one after another; influences: :class:`bones.skin.skin.Influences` (ids
+    (V, K) unsigned ints, weights (V, K), points (V, 3)); out (N, V, 3). With a zero
+    translation column this blends vectors (normals).
     """
+    ids, weights, points = influences
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(mats.shape[0] * n_blocks):
@@ -68,17 +70,18 @@ def _lbs(mats, ids, weights, points, out):
 
 
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
-def _dqs(dq, stretch, use_stretch, ids, weights, points, out):
+def _dqs(dq, stretch, use_stretch, influences, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
     dq (N, J·8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y, z)
     then dual part; stretch (N, J·9): each bone's stretch P (3×3, row-major), blended
-    linearly first when use_stretch; ids (V, K) unsigned ints with each vertex's heaviest
-    influence first (the sign pivot) and weights (V, K); points (V, 3); out (N, V, 3). A
-    quaternion whose dot product with the pivot's is negative is negated before blending, so
-    the blend takes the short way round. With a zero dual part this turns vectors (normals)
-    by the blended rotation.
+    linearly first when use_stretch; influences: :class:`bones.skin.skin.Influences`, each
+    vertex's heaviest influence first (the sign pivot); out (N, V, 3). A quaternion whose
+    dot product with the pivot's is negative is negated before blending, so the blend takes
+    the short way round. With a zero dual part this turns vectors (normals) by the blended
+    rotation.
     """
+    ids, weights, points = influences
     n_vertices, n_k = ids.shape
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(dq.shape[0] * n_blocks):

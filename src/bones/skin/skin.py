@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING, Any
+from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
 from numpy.typing import ArrayLike, DTypeLike, NDArray
@@ -329,13 +329,11 @@ class Skin:
         flat = mats.reshape(n, self.n_bones, self.dim + 1, self.dim + 1)
         if self.dim == 2:
             flat = embed_2d(flat)
-        ids, w, points = _kernel_inputs(self, dt, normals)
+        inputs = _kernel_inputs(self, dt, normals)
         direct = out is not None and self.dim == 3 and backend == "numba"
         result = out.reshape(n, self.n_vertices, 3) if direct else None
-        if method == "lbs":
-            result = _lbs(flat, ids, w, points, dt, backend, normals, result)
-        else:
-            result = _dqs(flat, ids, w, points, dt, backend, normals, result)
+        run = _lbs if method == "lbs" else _dqs
+        result = run(flat, inputs, dt, backend, normals, result)
         if normals:
             length = np.linalg.norm(result, axis=-1, keepdims=True)
             result /= np.where(length > 0, length, 1).astype(dt)
@@ -348,6 +346,18 @@ class Skin:
         return out
 
 
+class Influences(NamedTuple):
+    """A skin's per-vertex inputs in the kernels' layout, made once per dtype and kept.
+
+    ids (V, K) unsigned bone ids, heaviest influence first, padding as bone 0; weights
+    (V, K) in the kernel dtype, 0 in padding; points (V, 3) positions (or normals), a 2D
+    skin's in the z = 0 plane."""
+
+    ids: NDArray
+    weights: NDArray
+    points: NDArray
+
+
 def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
     if dtype is None:
         dtype = np.float32 if np.asarray(world).dtype == np.float32 else np.float64
@@ -357,9 +367,9 @@ def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
     return dt
 
 
-def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> tuple[NDArray, NDArray, NDArray]:
-    """Influences heaviest first, padding as (bone 0, weight 0), unsigned ids, and the
-    points (or normals) as (V, 3), in the kernel dtype; kept on the skin once made."""
+def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> Influences:
+    """The skin's :class:`Influences` for a dtype, of its positions or its normals; kept on
+    the skin once made."""
     cache = skin.__dict__.setdefault("_kernel_cache", {})
     key = (dt, normals)
     if key not in cache:
@@ -369,7 +379,7 @@ def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> tuple[NDArray, ND
         src = skin.normals if normals else skin.positions
         points = np.zeros((skin.n_vertices, 3), dtype=dt)
         points[:, : src.shape[1]] = src
-        cache[key] = (ids, w, points)
+        cache[key] = Influences(ids, w, points)
     return cache[key]
 
 
@@ -391,26 +401,26 @@ def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
     return cof / np.where(size > 0, size, 1.0)[..., None, None]
 
 
-def _lbs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
-         backend: str, normals: bool, out: NDArray | None) -> NDArray:
+def _lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
+         normals: bool, out: NDArray | None) -> NDArray:
     if normals:
         flat = flat.copy()
         flat[..., :3, :3] = _normal_linear(flat[..., :3, :3])
         flat[..., :3, 3] = 0.0
     if backend == "numpy":
         mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
-        return reference.lbs(mats, ids, w, points).astype(dt, copy=False)
+        return reference.lbs(mats, *inputs).astype(dt, copy=False)
     from bones.skin import _kernels
 
     rows = np.ascontiguousarray(flat[..., :3, :], dtype=dt).reshape(len(flat), 12 * flat.shape[1])
     if out is None:
-        out = np.empty((len(flat), len(points), 3), dtype=dt)
-    _kernels.LBS(out.shape[0] * ids.size, rows, ids, w, points, out)
+        out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
+    _kernels.LBS(out.shape[0] * inputs.ids.size, rows, inputs, out)
     return out
 
 
-def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, dt: np.dtype,
-         backend: str, normals: bool, out: NDArray | None) -> NDArray:
+def _dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
+         normals: bool, out: NDArray | None) -> NDArray:
     real, dual, stretch = dual_quaternions(flat)
     rigid = stretch is None
     if rigid:
@@ -421,14 +431,14 @@ def _dqs(flat: NDArray[np.float64], ids: NDArray, w: NDArray, points: NDArray, d
             stretch = _normal_linear(stretch)
     real, dual, stretch = (np.ascontiguousarray(a, dtype=dt) for a in (real, dual, stretch))
     if backend == "numpy":
-        return reference.dqs(real, dual, None if rigid else stretch, ids, w,
-                             points).astype(dt, copy=False)
+        return reference.dqs(real, dual, None if rigid else stretch,
+                             *inputs).astype(dt, copy=False)
     from bones.skin import _kernels
 
     if out is None:
-        out = np.empty((len(real), len(points), 3), dtype=dt)
+        out = np.empty((len(real), len(inputs.points), 3), dtype=dt)
     dq = np.concatenate([real, dual], axis=-1).reshape(len(real), -1)
-    _kernels.DQS(out.shape[0] * ids.size, dq, stretch.reshape(len(real), -1), not rigid, ids,
-                 w, points, out)
+    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(len(real), -1), not rigid,
+                 inputs, out)
     return out
 
