@@ -69,6 +69,17 @@ def _lbs(mats, influences, out):
             o[v, 2] = a8 * px + a9 * py + a10 * pz + a11
 
 
+@njit(cache=True, inline="always")
+def _dq_add(q, b, w, pivot, acc):
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
+    negated when its real part points away from `pivot` (the antipodal sign fix)."""
+    if qv.qdot((q[b], q[b + 1], q[b + 2], q[b + 3]), pivot) < 0:
+        w = -w
+    return (acc[0] + w * q[b], acc[1] + w * q[b + 1], acc[2] + w * q[b + 2],
+            acc[3] + w * q[b + 3], acc[4] + w * q[b + 4], acc[5] + w * q[b + 5],
+            acc[6] + w * q[b + 6], acc[7] + w * q[b + 7])
+
+
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
 def _dqs(dq, stretch, use_stretch, influences, out):
     """Dual-quaternion skinning with the antipodal sign fix.
@@ -93,22 +104,13 @@ def _dqs(dq, stretch, use_stretch, influences, out):
             px, py, pz = points[v, 0], points[v, 1], points[v, 2]
             c = ids[v, 0] * 8
             pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
-            rw = rx = ry = rz = dw = dx = dy = dz = px - px   # zero of the points' dtype
+            zero = px - px                 # the points' dtype
+            acc = (zero, zero, zero, zero, zero, zero, zero, zero)
             for k in range(n_k):
-                b = ids[v, k] * 8
-                w = weights[v, k]
-                if qv.qdot((q[b], q[b + 1], q[b + 2], q[b + 3]), pivot) < 0:
-                    w = -w
-                rw += w * q[b]
-                rx += w * q[b + 1]
-                ry += w * q[b + 2]
-                rz += w * q[b + 3]
-                dw += w * q[b + 4]
-                dx += w * q[b + 5]
-                dy += w * q[b + 6]
-                dz += w * q[b + 7]
+                acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
+            rw, rx, ry, rz, dw, dx, dy, dz = acc
             if use_stretch:
-                sx = sy = sz = px - px
+                sx = sy = sz = zero
                 for k in range(n_k):
                     s = ids[v, k] * 9
                     w = weights[v, k]
