@@ -4,6 +4,13 @@ Every index, offset, length and count is checked against what is really there be
 array is made, so a file that declares a huge count or a buffer shorter than its views
 raises :class:`bones.FormatError` naming the accessor (or view, or buffer) and what was
 expected, without allocating for what it merely declares.
+
+Memory: a buffer is read once, at most its declared ``byteLength`` bytes, from a data URI or
+from a regular file inside the glTF file's folder (:mod:`bones.io.files`' sandbox). Each
+accessor becomes an array once, however often it is used. The arrays of all accessors
+together may take at most :data:`EXPANSION` times the bytes of the buffers read so far, plus
+``max_unbacked_bytes`` (:data:`MAX_UNBACKED_BYTES` by default) for what no buffer backs:
+accessors without a bufferView (zero-filled) and sparse ones.
 """
 
 from __future__ import annotations
@@ -11,7 +18,6 @@ from __future__ import annotations
 import base64
 import binascii
 import os
-import urllib.parse
 from pathlib import Path
 from typing import Any
 
@@ -19,14 +25,21 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.errors import FormatError
+from bones.io.files import read_regular, resolve_reference
 
 #: componentType -> (NumPy dtype, normalised divisor or None for floats).
-COMPONENTS: dict[int, tuple[str, float | None]] = {
-    5120: ("<i1", 127.0), 5121: ("<u1", 255.0), 5122: ("<i2", 32767.0),
-    5123: ("<u2", 65535.0), 5125: ("<u4", None), 5126: ("<f4", None),
+COMPONENTS: dict[int, tuple[np.dtype, float | None]] = {
+    5120: (np.dtype("<i1"), 127.0), 5121: (np.dtype("<u1"), 255.0),
+    5122: (np.dtype("<i2"), 32767.0), 5123: (np.dtype("<u2"), 65535.0),
+    5125: (np.dtype("<u4"), None), 5126: (np.dtype("<f4"), None),
 }
 #: accessor type -> number of components.
 WIDTHS = {"SCALAR": 1, "VEC2": 2, "VEC3": 3, "VEC4": 4, "MAT2": 4, "MAT3": 9, "MAT4": 16}
+#: Accessor arrays may take this many times the bytes of the buffers they come from (float64
+#: from normalised bytes is 8 times, and accessors may share a view).
+EXPANSION = 16
+#: Bytes of accessor arrays that no buffer backs (zero-filled or sparse accessors), by default.
+MAX_UNBACKED_BYTES = 64 << 20
 _DATA_URI = "data:"
 
 
@@ -38,15 +51,23 @@ def is_int(value: Any) -> bool:
 class BinaryData:
     """The buffers of one glTF file and typed access to its accessors.
 
-    path: the file (for messages and relative URIs); gltf: a pygltflib GLTF2; blob: the GLB
-    binary chunk, if any.
+    path: the file (for messages, and the folder relative URIs are read from); gltf: the
+    document (:class:`bones.io.gltf.container.JsonView`); blob: the GLB binary chunk, if any;
+    allow_paths: more folders URIs may name; max_unbacked_bytes: see the module docstring.
     """
 
-    def __init__(self, path: str | os.PathLike | None, gltf: Any, blob: bytes | None) -> None:
+    def __init__(self, path: str | os.PathLike | None, gltf: Any, blob: bytes | memoryview | None,
+                 *, allow_paths: tuple[str | os.PathLike, ...] = (),
+                 max_unbacked_bytes: int = MAX_UNBACKED_BYTES) -> None:
         self.path = None if path is None else Path(path)
         self.gltf = gltf
         self.blob = blob
-        self._buffers: dict[int, bytes] = {}
+        self.allow_paths = allow_paths
+        self.max_unbacked_bytes = max_unbacked_bytes
+        self._buffers: dict[int, memoryview] = {}
+        self._accessors: dict[tuple[int, bool], NDArray] = {}
+        self._read = 0    # bytes of buffers read
+        self._made = 0    # bytes of accessor arrays made
 
     def error(self, message: str) -> FormatError:
         return FormatError(message, self.path)
@@ -56,15 +77,15 @@ class BinaryData:
         count = len(items or [])
         if not is_int(value) or not 0 <= value < count:
             raise self.error(f"{where}: {what} index {value!r} is out of range (the file has "
-                             f"{count} {what}{'' if count == 1 else 's'})")
+                             f"{count} {what}{'' if count == 1 else 's'})"[:300])
         return value
 
     # ---------------------------------------------------------------------- buffers
-    def uri_bytes(self, uri: Any, where: str) -> bytes:
-        """The bytes behind a data URI or a path relative to the file."""
-        if not isinstance(uri, str):
-            raise self.error(f"{where}: uri must be a string, got {uri!r}")
-        if uri.startswith(_DATA_URI):
+    def uri_bytes(self, uri: Any, where: str, size: int | None = None) -> bytes:
+        """The bytes behind a base64 data URI, or behind a path relative to the file's
+        folder (through the sandbox of :func:`bones.io.files.resolve_reference`, at most
+        `size` bytes of it when given)."""
+        if isinstance(uri, str) and uri.startswith(_DATA_URI):
             head, sep, payload = uri.partition(",")
             if not sep or not head.endswith(";base64"):
                 raise self.error(f"{where}: expected a base64 data URI "
@@ -74,30 +95,33 @@ class BinaryData:
             except (binascii.Error, ValueError):
                 raise self.error(f"{where}: the data URI is not valid base64") from None
         base = self.path.parent if self.path is not None else Path(".")
-        target = base / urllib.parse.unquote(uri)
         try:
-            return target.read_bytes()
-        except OSError as e:
-            raise self.error(f"{where}: cannot read {uri!r} ({e.strerror})") from None
+            target = resolve_reference(uri, base, self.allow_paths, self.path)
+            return read_regular(target, size, name=uri, source=self.path)
+        except FormatError as e:
+            raise self.error(f"{where}: {e.message}") from None
 
-    def buffer(self, i: Any, where: str) -> bytes:
+    def buffer(self, i: Any, where: str) -> memoryview:
+        """Buffer `i`'s bytes (its declared byteLength of them), read once."""
         i = self.index(i, self.gltf.buffers, "buffer", where)
         if i not in self._buffers:
             b = self.gltf.buffers[i]
             here = f"buffer {i}"
             length = b.byteLength
             if not is_int(length) or length < 0:
-                raise self.error(f"{here}: byteLength must be an integer >= 0, got {length!r}")
+                raise self.error(f"{here}: byteLength must be an integer >= 0, got "
+                                 f"{length!r}"[:200])
             if b.uri is None:
                 if i != 0 or self.blob is None:
                     raise self.error(f"{here}: no uri, and it is not the GLB binary chunk")
                 data = self.blob
             else:
-                data = self.uri_bytes(b.uri, here)
+                data = self.uri_bytes(b.uri, here, length)
             if len(data) < length:
                 raise self.error(f"{here}: byteLength is {length} but only {len(data)} "
                                  "bytes are there")
-            self._buffers[i] = data[:length]
+            self._buffers[i] = memoryview(data)[:length]
+            self._read += length
         return self._buffers[i]
 
     def view(self, i: Any, where: str) -> tuple[memoryview, int | None]:
@@ -117,14 +141,25 @@ class BinaryData:
         if stride is not None and (not is_int(stride) or not 4 <= stride <= 252
                                    or stride % 4):
             raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
-                             f"{stride!r}")
-        return memoryview(data)[offset: offset + length], stride
+                             f"{stride!r}"[:200])
+        return data[offset: offset + length], stride
 
     # ---------------------------------------------------------------------- accessors
+    def _spend(self, nbytes: int, here: str) -> None:
+        """Count `nbytes` of accessor arrays against the budget (module docstring)."""
+        allowed = EXPANSION * self._read + self.max_unbacked_bytes
+        if self._made + nbytes > allowed:
+            raise self.error(f"{here}: {nbytes} more bytes of accessor data would pass the "
+                             f"reader's budget ({allowed} bytes: {EXPANSION} × the "
+                             f"{self._read} bytes of buffers read, plus max_unbacked_bytes "
+                             f"{self.max_unbacked_bytes})")
+        self._made += nbytes
+
     def accessor(self, i: Any, where: str, *, types: tuple[str, ...],
                  components: tuple[int, ...] | None = None, normalize: bool = True
                  ) -> NDArray:
-        """Accessor `i` as an array (count, width) (width 1 for SCALAR, 16 for MAT4...).
+        """Accessor `i` as a read-only array (count, width) (width 1 for SCALAR, 16 for
+        MAT4...), made once however often it is asked for.
 
         types: the accessor types allowed here; components: the componentTypes allowed
         (any by default). Normalised integers become float64 in [0, 1] or [-1, 1] when
@@ -133,69 +168,90 @@ class BinaryData:
         i = self.index(i, self.gltf.accessors, "accessor", where)
         a = self.gltf.accessors[i]
         here = f"accessor {i} ({where})"
-        if not isinstance(a.type, str) or a.type not in types:
-            raise self.error(f"{here}: type must be {' or '.join(types)}, got {a.type!r}")
-        if not is_int(a.componentType) or a.componentType not in COMPONENTS or (
-                components and a.componentType not in components):
+        kind, component = a.type, a.componentType
+        if not isinstance(kind, str) or kind not in types:
+            raise self.error(f"{here}: type must be {' or '.join(types)}, got {kind!r}"[:300])
+        if not is_int(component) or component not in COMPONENTS or (
+                components and component not in components):
             allowed = components or tuple(COMPONENTS)
             raise self.error(f"{here}: componentType must be one of {list(allowed)}, got "
-                             f"{a.componentType!r}")
+                             f"{component!r}"[:300])
+        key = (i, normalize)
+        if key not in self._accessors:
+            out = self._make(a, here)
+            out.flags.writeable = False
+            self._accessors[key] = out
+        return self._accessors[key]
+
+    def _make(self, a: Any, here: str) -> NDArray:
         count = a.count
         if not is_int(count) or count < 0:
-            raise self.error(f"{here}: count must be an integer >= 0, got {count!r}")
+            raise self.error(f"{here}: count must be an integer >= 0, got {count!r}"[:300])
         dtype, divisor = COMPONENTS[a.componentType]
         width = WIDTHS[a.type]
-        item = np.dtype(dtype).itemsize
+        floating = divisor is None and dtype.kind == "f"
+        scale = divisor if a.normalized and divisor is not None else None
+        wide = 8 if floating or scale is not None else dtype.itemsize
         if a.bufferView is None:
-            if count > 1 << 24:
-                raise self.error(f"{here}: count {count} without a bufferView is too large")
+            self._spend(count * width * wide, here)
             out = np.zeros((count, width), dtype=dtype)
         else:
-            data, stride = self.view(a.bufferView, here)
-            offset = a.byteOffset or 0
-            if not is_int(offset) or offset < 0:
-                raise self.error(f"{here}: byteOffset must be an integer >= 0")
-            size = width * item
-            step = stride or size
-            if step < size:
-                raise self.error(f"{here}: byteStride {step} of bufferView {a.bufferView} is "
-                                 f"smaller than one element ({size} bytes)")
-            if offset % item:
-                raise self.error(f"{here}: byteOffset {offset} is not a multiple of the "
-                                 f"component size {item}")
-            need = offset + step * (count - 1) + size if count else 0
-            if need > len(data):
-                raise self.error(f"{here}: {count} element(s) of {size} bytes need {need} "
-                                 f"bytes of bufferView {a.bufferView}, which has "
-                                 f"{len(data)}")
-            raw = np.frombuffer(data, dtype=np.uint8, count=max(need - offset, 0),
-                                offset=offset if count else 0)
-            rows = np.lib.stride_tricks.as_strided(raw, (count, size), (step, 1))
-            out = np.ascontiguousarray(rows).view(dtype).reshape(count, width)
+            out = self._backed(a, here, count, width, dtype)
+            self._spend(out.size * wide, here)
         if a.sparse is not None:
-            out = self._sparse(out.copy(), a.sparse, here, count)
-        if np.issubdtype(out.dtype, np.floating):
+            if a.bufferView is not None:
+                self._spend(out.nbytes, here)   # the copy the sparse values go into
+            out = self._sparse(out if a.bufferView is None else out.copy(), a.sparse, here,
+                               count)
+        if floating:
             out = out.astype(np.float64)
-            if not np.all(np.isfinite(out)):
+            if out.size and not np.isfinite(np.add.reduce(out, axis=None)):
                 row = int(np.argwhere(~np.isfinite(out))[0, 0])
                 raise self.error(f"{here}: element {row} is not finite")
-        elif a.normalized and normalize and divisor is not None:
-            out = np.maximum(out.astype(np.float64) / divisor, -1.0)
+        elif scale is not None:
+            out = np.maximum(out.astype(np.float64) / scale, -1.0)
         return out
+
+    def _backed(self, a: Any, here: str, count: int, width: int, dtype: np.dtype) -> NDArray:
+        data, stride = self.view(a.bufferView, here)
+        offset = a.byteOffset or 0
+        if not is_int(offset) or offset < 0:
+            raise self.error(f"{here}: byteOffset must be an integer >= 0")
+        item = dtype.itemsize
+        size = width * item
+        step = stride or size
+        if step < size:
+            raise self.error(f"{here}: byteStride {step} of bufferView {a.bufferView} is "
+                             f"smaller than one element ({size} bytes)")
+        if offset % item:
+            raise self.error(f"{here}: byteOffset {offset} is not a multiple of the "
+                             f"component size {item}")
+        need = offset + step * (count - 1) + size if count else 0
+        if need > len(data):
+            raise self.error(f"{here}: {count} element(s) of {size} bytes need {need} "
+                             f"bytes of bufferView {a.bufferView}, which has {len(data)}")
+        if not count:
+            return np.zeros((0, width), dtype=dtype)
+        if step == size:
+            return np.frombuffer(data, dtype=dtype, count=count * width,
+                                 offset=offset).reshape(count, width)
+        raw = np.frombuffer(data, dtype=np.uint8, count=need - offset, offset=offset)
+        rows = np.lib.stride_tricks.as_strided(raw, (count, size), (step, 1))
+        return np.ascontiguousarray(rows).view(dtype).reshape(count, width)
 
     def _sparse(self, out: NDArray, sparse: Any, here: str, count: int) -> NDArray:
         n = sparse.count
         if not is_int(n) or not 0 < n <= count:
-            raise self.error(f"{here}: sparse count must be 1..{count}, got {n!r}")
+            raise self.error(f"{here}: sparse count must be 1..{count}, got {n!r}"[:300])
         idx_info, val_info = sparse.indices, sparse.values
         if idx_info is None or val_info is None:
             raise self.error(f"{here}: sparse needs indices and values")
         comp = idx_info.componentType
         if not is_int(comp) or comp not in (5121, 5123, 5125):
             raise self.error(f"{here}: sparse indices componentType must be unsigned, got "
-                             f"{comp!r}")
-        idx = self._packed(idx_info.bufferView, idx_info.byteOffset, n, np.dtype(
-            COMPONENTS[comp][0]), 1, f"{here} sparse indices")[:, 0].astype(np.int64)
+                             f"{comp!r}"[:300])
+        idx = self._packed(idx_info.bufferView, idx_info.byteOffset, n, COMPONENTS[comp][0],
+                           1, f"{here} sparse indices")[:, 0].astype(np.int64)
         if np.any(idx >= count):
             raise self.error(f"{here}: sparse index {int(idx.max())} >= count {count}")
         vals = self._packed(val_info.bufferView, val_info.byteOffset, n, out.dtype,
@@ -208,7 +264,8 @@ class BinaryData:
         data, _ = self.view(view, where)
         offset = offset or 0
         if not is_int(offset) or offset < 0:
-            raise self.error(f"{where}: byteOffset must be an integer >= 0, got {offset!r}")
+            raise self.error(f"{where}: byteOffset must be an integer >= 0, got "
+                             f"{offset!r}"[:300])
         need = offset + count * width * dtype.itemsize
         if need > len(data):
             raise self.error(f"{where}: needs {need} bytes, bufferView has {len(data)}")

@@ -28,6 +28,7 @@ from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.files import write_bytes_atomic, write_text_atomic
 from bones.io.gltf.data import is_int
+from bones.io.gltf.extras import EXTRAS_KEY
 from bones.io.native.document import json_extras
 from bones.io.notes import clip_notes
 from bones.math import quaternion
@@ -36,9 +37,6 @@ from bones.skeleton.skeleton import Skeleton
 from bones.skin.dualquat import embed_2d
 
 RESAMPLE_FPS = 30.0
-#: The key of the document's ``extras`` under which other formats' extras travel (e.g.
-#: BVH channel orders, so BVH -> glTF -> BVH keeps them).
-EXTRAS_KEY = "bones"
 _EXACT = {"step": "STEP", "linear": "LINEAR", "hermite": "CUBICSPLINE"}
 _PATH = {"rotation": "rotation", "translation": "translation", "scale": "scale"}
 

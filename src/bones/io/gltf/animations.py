@@ -1,0 +1,124 @@
+"""glTF animations as :class:`bones.Clip` objects, one per animation, named as in the file.
+
+Translation / rotation / scale channels become tracks with STEP, LINEAR (slerp for
+rotations) or CUBICSPLINE (cubic Hermite with the file's tangents, scaled by the segment
+duration) keys, clamped outside the key range. Channels of morph target weights are kept in
+the document's extras, keyed by the node's bone name (or, for a skinned-mesh node outside
+the skeleton, its mesh's name).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.anim import Clip, Track
+from bones.io.gltf.document import Document
+from bones.io.gltf.meshes import FLOAT, mesh_key
+from bones.skeleton.skeleton import Skeleton
+
+_INTERPOLATION = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
+#: target path -> (bones channel, values per key).
+_PATHS = {"translation": ("translation", 3), "rotation": ("rotation", 4),
+          "scale": ("scale", 3)}
+_ROTATION_COMPONENTS = (5126, 5120, 5121, 5122, 5123)
+
+
+def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int
+             ) -> tuple[NDArray, NDArray, str, NDArray | None, NDArray | None]:
+    """(times (K,), values (K, width), interpolation, in tangents, out tangents) of
+    animation a's sampler s; tangents are None unless CUBICSPLINE."""
+    where = f"animation {a} sampler {s}"
+    s = doc.data.index(s, anim.samplers, "sampler", f"animation {a} channel")
+    sampler = anim.samplers[s]
+    interp = sampler.interpolation or "LINEAR"
+    if not isinstance(interp, str) or interp not in _INTERPOLATION:
+        raise doc.error(f"{where}: interpolation must be STEP, LINEAR or CUBICSPLINE, got "
+                        f"{interp!r}"[:300])
+    times = doc.data.accessor(sampler.input, f"{where} input", types=("SCALAR",),
+                              components=FLOAT)[:, 0]
+    if times.size == 0:
+        raise doc.error(f"{where}: input has no keys")
+    steps = np.diff(times) <= 0
+    if times[0] < 0 or steps.any():
+        k = int(np.flatnonzero(steps)[0] + 1) if steps.any() else 0
+        raise doc.error(f"{where}: input times must be >= 0 and strictly increasing "
+                        f"(key {k}: {times[k]})")
+    comps = _ROTATION_COMPONENTS if path == "rotation" else FLOAT
+    types = ("VEC4",) if path == "rotation" else ("VEC3",) if width == 3 else ("SCALAR",)
+    out = doc.data.accessor(sampler.output, f"{where} output", types=types,
+                            components=comps if path != "weights" else None)
+    if not np.issubdtype(out.dtype, np.floating):
+        raise doc.error(f"{where}: integer output must be normalized")
+    per_key = 3 if interp == "CUBICSPLINE" else 1
+    keys = len(times)
+    values = out
+    if path == "weights":
+        flat = out.reshape(-1)
+        if len(flat) % (per_key * keys):
+            raise doc.error(f"{where}: output size {len(flat)} is not a multiple of "
+                            f"{per_key} × {keys} keys")
+        values = flat.reshape(keys * per_key, len(flat) // (per_key * keys))
+    elif len(values) != per_key * keys:
+        raise doc.error(f"{where}: output has {len(values)} elements for {keys} keys "
+                        f"({per_key} per key for {interp})")
+    if per_key == 3:
+        v3 = values.reshape(keys, 3, -1)
+        return times, v3[:, 1], interp, v3[:, 0], v3[:, 2]
+    return times, values, interp, None, None
+
+
+def _wxyz(q: NDArray | None) -> NDArray | None:
+    return None if q is None else q[:, [3, 0, 1, 2]]
+
+
+def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str, Clip]:
+    """Every animation of the file as a Clip on `skeleton`; morph weight channels go to the
+    document's extras."""
+    out: dict[str, Clip] = {}
+    for a, anim in enumerate(doc.gltf.animations or []):
+        name = anim.name if isinstance(anim.name, str) and anim.name else f"animation{a}"
+        while name in out:
+            name += f"_{a}"
+        tracks: list[Track] = []
+        morph: dict[str, tuple] = {}
+        for c, channel in enumerate(anim.channels or []):
+            target = channel.target
+            if target is None or target.node is None:
+                continue
+            n = doc.data.index(target.node, doc.nodes, "node",
+                               f"animation {a} channel {c} target")
+            path = target.path
+            if path not in (*_PATHS, "weights"):
+                raise doc.error(f"animation {a} channel {c}: target path must be "
+                                f"translation, rotation, scale or weights, got "
+                                f"{path!r}"[:300])
+            if path == "weights":
+                key = skeleton.names[bone_of[n]] if n in bone_of else mesh_key(doc, n)
+                if key is not None:
+                    times, values, interp, _, _ = _sampler(doc, anim, a, channel.sampler,
+                                                           path, 1)
+                    morph[key] = (times, values, interp)
+                continue
+            if n not in bone_of:
+                continue
+            channel_name, width = _PATHS[path]
+            times, values, interp, a_in, b_out = _sampler(doc, anim, a, channel.sampler,
+                                                          path, width)
+            if path == "rotation":
+                values, a_in, b_out = _wxyz(values), _wxyz(a_in), _wxyz(b_out)
+            try:
+                tracks.append(Track(skeleton.names[bone_of[n]], channel_name, times, values,
+                                    _INTERPOLATION[interp], in_tangents=a_in,
+                                    out_tangents=b_out))
+            except ValueError as e:
+                raise doc.error(f"animation {a} channel {c}: {e}") from None
+        try:
+            out[name] = Clip(name, skeleton, tracks)
+        except ValueError as e:
+            raise doc.error(f"animation {a}: {e}") from None
+        if morph:
+            doc.extras.morph_animations[name] = morph
+    return out

@@ -1,0 +1,166 @@
+"""The glTF container: GLB chunks, the JSON document and the shape of its objects.
+
+The JSON is parsed by hand (:func:`bones.io.files.json_loads`: depth-bounded, a byte-order
+mark skipped) rather than through pygltflib's dataclasses, which cost milliseconds on a small
+file and seconds on one with thousands of objects, and accept values of any type, which the
+reader checks itself. Every list and nested object the reader walks is checked to be a list
+or an object here, before anything reads it.
+"""
+
+from __future__ import annotations
+
+import struct
+from pathlib import Path
+from typing import Any
+
+from bones.errors import FormatError
+from bones.io.files import json_loads
+
+_GLB_JSON, _GLB_BIN = 0x4E4F534A, 0x004E4942
+
+#: Required extensions that change how geometry is stored: bones cannot read those files.
+#: Other required extensions (materials, lights...) do not touch what bones reads.
+GEOMETRY_EXTENSIONS = ("KHR_draco_mesh_compression", "EXT_meshopt_compression",
+                       "KHR_mesh_quantization")
+
+#: The top-level lists of objects bones reads.
+_LISTS = ("nodes", "scenes", "skins", "meshes", "accessors", "bufferViews", "buffers",
+          "animations", "materials", "textures", "images")
+
+#: (top-level list, field, "object" | "objects" | "list") of the nested values bones reads.
+_NESTED = (("nodes", "children", "list"), ("nodes", "weights", "list"),
+           ("scenes", "nodes", "list"), ("skins", "joints", "list"),
+           ("meshes", "primitives", "objects"), ("meshes", "weights", "list"),
+           ("animations", "samplers", "objects"), ("animations", "channels", "objects"),
+           ("materials", "pbrMetallicRoughness", "object"), ("accessors", "sparse", "object"))
+#: The same one level deeper: (field above, field, kind).
+_DEEPER = (("primitives", "attributes", "object"), ("primitives", "targets", "list"),
+           ("channels", "target", "object"),
+           ("pbrMetallicRoughness", "baseColorTexture", "object"),
+           ("sparse", "indices", "object"), ("sparse", "values", "object"))
+_WHAT = {"object": "an object", "objects": "a list of objects", "list": "a list"}
+
+
+class JsonView:
+    """Attribute access to a glTF JSON object by its keys (pygltflib's field names); a
+    missing key reads as None. Nested objects become views when first read, once."""
+
+    __slots__ = ("_d", "_seen")
+
+    def __init__(self, d: dict) -> None:
+        self._d = d
+        self._seen: dict[str, Any] = {}
+
+    def __getattr__(self, name: str) -> Any:
+        seen = self._seen
+        if name in seen:
+            return seen[name]
+        value = self._d.get(name)
+        if isinstance(value, (dict, list)):
+            value = _wrap(value)
+        seen[name] = value
+        return value
+
+    def fields(self) -> dict[str, Any]:
+        """The object's keys and values (nested objects as views)."""
+        return {k: getattr(self, k) for k in self._d}
+
+
+def _wrap(v: Any) -> Any:
+    if isinstance(v, dict):
+        return JsonView(v)
+    if isinstance(v, list) and any(isinstance(x, (dict, list)) for x in v):
+        return [_wrap(x) for x in v]
+    return v
+
+
+def plain(v: Any) -> Any:
+    """JSON views back to plain dicts and lists."""
+    if isinstance(v, JsonView):
+        return {k: plain(x) for k, x in v.fields().items()}
+    if isinstance(v, list):
+        return [plain(x) for x in v]
+    return v
+
+
+def glb_chunks(path: Path, data: bytes) -> tuple[memoryview, memoryview | None]:
+    """The JSON and BIN chunks of a GLB file (views, no copies), checked against the header's
+    lengths. A GLB without binary data has no BIN chunk (None)."""
+    if len(data) < 20:
+        raise FormatError(f"GLB header needs 20 bytes, the file has {len(data)}", path)
+    version, length = struct.unpack_from("<II", data, 4)
+    if version != 2:
+        raise FormatError(f"GLB version must be 2, got {version}", path)
+    if length > len(data):
+        raise FormatError(f"GLB header says {length} bytes, the file has {len(data)} "
+                          "(truncated?)", path)
+    whole = memoryview(data)
+    chunks: list[tuple[int, memoryview]] = []
+    pos = 12
+    while pos + 8 <= length:
+        size, kind = struct.unpack_from("<II", data, pos)
+        if pos + 8 + size > length:
+            raise FormatError(f"GLB chunk {len(chunks)} at byte {pos} says {size} bytes, "
+                              f"only {length - pos - 8} remain", path)
+        chunks.append((kind, whole[pos + 8: pos + 8 + size]))
+        pos += 8 + size
+    if not chunks or chunks[0][0] != _GLB_JSON:
+        raise FormatError("GLB: the first chunk must be JSON", path)
+    blob = chunks[1][1] if len(chunks) > 1 and chunks[1][0] == _GLB_BIN else None
+    return chunks[0][1], blob
+
+
+def load_container(path: Path, data: bytes) -> tuple[JsonView, memoryview | None]:
+    """The glTF JSON (as a :class:`JsonView`) and the GLB binary chunk (None for .gltf),
+    with the document's version, lists, nesting and required extensions checked."""
+    text, blob = glb_chunks(path, data) if data[:4] == b"glTF" else (data, None)
+    doc = json_loads(bytes(text), path)
+    if not isinstance(doc, dict):
+        raise FormatError("the glTF JSON must be an object", path)
+    gltf = JsonView(doc)
+    asset = gltf.asset
+    version = asset.version if isinstance(asset, JsonView) else None
+    if not isinstance(version, str) or not version.startswith("2."):
+        raise FormatError(f"asset.version must be '2.x', got {version!r}"[:200], path)
+    for name in _LISTS:
+        items = getattr(gltf, name)
+        if items is not None and (not isinstance(items, list)
+                                  or not all(isinstance(x, JsonView) for x in items)):
+            raise FormatError(f"{name} must be a list of objects", path)
+    _check_nesting(gltf, path)
+    required = gltf.extensionsRequired or []
+    if not isinstance(required, list):
+        raise FormatError("extensionsRequired must be a list", path)
+    geometry = sorted(str(e) for e in required if e in GEOMETRY_EXTENSIONS)
+    if geometry:
+        raise FormatError(f"the file requires {', '.join(geometry)}, which bones cannot "
+                          "decode (its meshes are compressed or quantised)", path)
+    return gltf, blob
+
+
+def _kind_ok(value: Any, kind: str) -> bool:
+    if value is None:
+        return True
+    if kind == "object":
+        return isinstance(value, JsonView)
+    if kind == "objects":
+        return isinstance(value, list) and all(isinstance(v, JsonView) for v in value)
+    return isinstance(value, list)
+
+
+def _check_nesting(gltf: JsonView, path: Path) -> None:
+    """Objects where objects belong and lists where lists do, before anything reads them."""
+    children: dict[str, list[tuple[str, Any]]] = {}
+    for top, key, kind in _NESTED:
+        for i, item in enumerate(getattr(gltf, top) or []):
+            value = getattr(item, key)
+            if not _kind_ok(value, kind):
+                raise FormatError(f"{top[:-1]} {i}: {key} must be {_WHAT[kind]}", path)
+            if value is not None:
+                children.setdefault(key, []).extend(
+                    (f"{top[:-1]} {i} {key}", v) for v in (value if isinstance(value, list)
+                                                          else [value]))
+    for parent, key, kind in _DEEPER:
+        for where, item in children.get(parent, []):
+            if isinstance(item, JsonView) and not _kind_ok(getattr(item, key), kind):
+                raise FormatError(f"{where}: {key} must be {_WHAT[kind]}", path)

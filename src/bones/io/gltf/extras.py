@@ -1,0 +1,20 @@
+"""What bones wrote under a glTF document's ``extras.bones`` (other formats' extras, such
+as BVH channel orders) back into ``asset.extras``."""
+
+from __future__ import annotations
+
+from typing import Any
+
+from bones.io.gltf.container import JsonView, plain
+
+#: The key of the document's ``extras`` under which other formats' extras travel.
+EXTRAS_KEY = "bones"
+
+
+def carried(gltf: JsonView) -> dict[str, Any]:
+    """The other formats' extras a document carries (none but what bones wrote there)."""
+    extras = gltf.extras
+    kept = extras.fields().get(EXTRAS_KEY) if isinstance(extras, JsonView) else None
+    if not isinstance(kept, JsonView):
+        return {}
+    return {k: plain(v) for k, v in kept.fields().items() if k != "gltf"}

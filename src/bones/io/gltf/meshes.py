@@ -1,0 +1,253 @@
+"""glTF meshes and skins as :class:`bones.Skin` objects, one per triangle primitive.
+
+JOINTS_n / WEIGHTS_n (u8/u16 joints, float or normalised u8/u16 weights) of every set are
+merged and renormalised after quantisation; joint indices are mapped to skeleton bone ids and
+the inverse bind matrices (identity where the skin gives none) placed at those bones. A mesh
+without a skin follows its node rigidly (weight 1 on the node's bone). Normals, triangles,
+TEXCOORD_0, COLOR_0 and the base colour texture (RGBA, decoded once per image through
+:mod:`bones.io.gltf.images`) are kept. Morph target default weights are read into the
+document's extras.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.io.gltf.container import JsonView
+from bones.io.gltf.document import Document
+from bones.io.gltf.images import decode
+from bones.io.gltf.nodes import finite, numbers
+from bones.skeleton.skeleton import Skeleton
+from bones.skin import Skin
+
+FLOAT = (5126,)
+#: A skinning attribute's name: JOINTS_n or WEIGHTS_n, n written without leading zeros.
+_SET = re.compile(r"(JOINTS|WEIGHTS)_(0|[1-9][0-9]{0,3})")
+_OPTIONAL = (("NORMAL", "normals", ("VEC3",)), ("TEXCOORD_0", "uv", ("VEC2",)),
+             ("COLOR_0", "colors", ("VEC3", "VEC4")))
+
+
+class MeshReader:
+    """Reads the meshes of one document; skin bindings and images are made once each."""
+
+    def __init__(self, doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> None:
+        self.doc = doc
+        self.skeleton = skeleton
+        self.bone_of = bone_of
+        self._bindings: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
+        self._images: dict[int, NDArray[np.uint8]] = {}
+
+    # ---------------------------------------------------------------------- skins
+    def binding(self, k: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        """Bone id of each of skin k's joints, and the (B, 4, 4) inverse bind matrices."""
+        if k in self._bindings:
+            return self._bindings[k]
+        doc = self.doc
+        skin = doc.gltf.skins[k]
+        joints = skin.joints
+        if not isinstance(joints, list) or not joints:
+            raise doc.error(f"skin {k}: joints must be a non-empty list of node indices")
+        for j in joints:
+            doc.data.index(j, doc.nodes, "node", f"skin {k} joints")
+            if j not in self.bone_of:
+                raise doc.error(f"skin {k}: joint node {j} carries a skinned mesh")
+        if len(set(joints)) != len(joints):
+            raise doc.error(f"skin {k}: a node is listed twice in joints")
+        if skin.skeleton is not None:
+            doc.data.index(skin.skeleton, doc.nodes, "node", f"skin {k} skeleton")
+        ids = np.array([self.bone_of[j] for j in joints], dtype=np.int64)
+        bind = np.broadcast_to(np.eye(4), (self.skeleton.n_bones, 4, 4)).copy()
+        if skin.inverseBindMatrices is not None:
+            m = doc.data.accessor(skin.inverseBindMatrices, f"skin {k} inverseBindMatrices",
+                                  types=("MAT4",), components=FLOAT)
+            if len(m) < len(joints):
+                raise doc.error(f"skin {k}: inverseBindMatrices has {len(m)} matrices for "
+                                f"{len(joints)} joints")
+            bind[ids] = m[: len(joints)].reshape(-1, 4, 4).transpose(0, 2, 1)
+        self._bindings[k] = ids, bind
+        return ids, bind
+
+    def _influences(self, attrs: dict[str, Any], where: str, count: int,
+                    joint_bones: NDArray[np.int64]
+                    ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+        doc = self.doc
+        sets = set()
+        for key in attrs:
+            if key.startswith(("JOINTS_", "WEIGHTS_")) and attrs[key] is not None:
+                found = _SET.fullmatch(key)
+                if found is None:
+                    raise doc.error(f"{where}: attribute {key[:40]!r} is not JOINTS_n or "
+                                    "WEIGHTS_n (n a set number without leading zeros)")
+                sets.add(int(found.group(2)))
+        sets = sorted(s for s in sets if attrs.get(f"JOINTS_{s}") is not None)
+        if not sets:
+            raise doc.error(f"{where}: a skinned mesh needs JOINTS_0 and WEIGHTS_0")
+        ids, weights = [], []
+        for s in sets:
+            if attrs.get(f"WEIGHTS_{s}") is None:
+                raise doc.error(f"{where}: JOINTS_{s} without WEIGHTS_{s}")
+            j = doc.data.accessor(attrs[f"JOINTS_{s}"], f"{where} JOINTS_{s}",
+                                  types=("VEC4",), components=(5121, 5123), normalize=False)
+            w = doc.data.accessor(attrs[f"WEIGHTS_{s}"], f"{where} WEIGHTS_{s}",
+                                  types=("VEC4",), components=(5126, 5121, 5123))
+            if not np.issubdtype(w.dtype, np.floating):
+                raise doc.error(f"{where}: WEIGHTS_{s} as integers must be normalized")
+            for name, arr in ((f"JOINTS_{s}", j), (f"WEIGHTS_{s}", w)):
+                if len(arr) != count:
+                    raise doc.error(f"{where}: {name} has {len(arr)} elements, POSITION "
+                                    f"{count}")
+            neg = np.argwhere(w < 0)
+            if neg.size:
+                v = int(neg[0, 0])
+                raise doc.error(f"{where}: WEIGHTS_{s} (accessor {attrs[f'WEIGHTS_{s}']}) "
+                                f"vertex {v}: weight {w[v, neg[0, 1]]} is negative")
+            used = w > 0
+            bad = np.argwhere(used & (j >= len(joint_bones)))
+            if bad.size:
+                v = int(bad[0, 0])
+                raise doc.error(f"{where}: JOINTS_{s} vertex {v}: joint {int(j[v, bad[0, 1]])}"
+                                f" is out of range (the skin has {len(joint_bones)} joints)")
+            ids.append(np.where(used, joint_bones[np.minimum(j, len(joint_bones) - 1)], -1))
+            weights.append(np.where(used, w, 0.0))
+        bone_ids = ids[0] if len(ids) == 1 else np.concatenate(ids, axis=1)
+        w = weights[0] if len(weights) == 1 else np.concatenate(weights, axis=1)
+        total = w.sum(axis=1)
+        zero = np.flatnonzero(total <= 0)
+        if zero.size:
+            raise doc.error(f"{where}: vertex {int(zero[0])} has all weights zero")
+        return bone_ids, w / total[:, None]
+
+    # ---------------------------------------------------------------------- materials
+    def _texture(self, prim: Any, where: str) -> NDArray[np.uint8] | None:
+        """The base colour texture of a primitive's material, RGBA (H, W, 4), or None."""
+        if prim.material is None:
+            return None
+        doc, gltf = self.doc, self.doc.gltf
+        mat = gltf.materials[doc.data.index(prim.material, gltf.materials, "material", where)]
+        pbr = mat.pbrMetallicRoughness
+        info = pbr.baseColorTexture if pbr is not None else None
+        if info is None or info.index is None:
+            return None
+        tex = gltf.textures[doc.data.index(info.index, gltf.textures, "texture",
+                                           f"material {prim.material}")]
+        if not isinstance(tex, JsonView) or tex.source is None:
+            return None
+        k = doc.data.index(tex.source, gltf.images, "image", f"texture {info.index}")
+        if k not in self._images:
+            self._images[k] = self._image(k)
+        return self._images[k]
+
+    def _image(self, k: int) -> NDArray[np.uint8]:
+        doc = self.doc
+        image = doc.gltf.images[k]
+        where = f"image {k}"
+        if image.bufferView is not None:
+            raw = doc.data.view(image.bufferView, where)[0]
+        elif image.uri is not None:
+            raw = doc.data.uri_bytes(image.uri, where)
+        else:
+            raise doc.error(f"{where}: needs a uri or a bufferView")
+        mime = image.mimeType
+        if isinstance(image.uri, str) and image.uri.startswith("data:") and mime is None:
+            declared = image.uri[5:].partition(";")[0].partition(",")[0]
+            mime = declared or None
+        return decode(raw, mime, where, doc.path, doc.max_image_pixels)
+
+    # ---------------------------------------------------------------------- primitives
+    def _primitive(self, node: int, mesh_index: int, p: int, prim: Any,
+                   binding: tuple | None) -> Skin | None:
+        doc = self.doc
+        where = f"mesh {mesh_index} primitive {p}"
+        mode = 4 if prim.mode is None else prim.mode
+        if mode != 4:
+            doc.diag.warn(f"{where}: mode {mode!r} is not triangles; skipped"[:200])
+            return None
+        if not isinstance(prim.attributes, JsonView):
+            raise doc.error(f"{where}: attributes must be an object")
+        attrs = prim.attributes.fields()
+        if attrs.get("POSITION") is None:
+            raise doc.error(f"{where}: POSITION is required")
+        pos = doc.data.accessor(attrs["POSITION"], f"{where} POSITION", types=("VEC3",),
+                                components=FLOAT)
+        count = len(pos)
+        tri = None
+        if prim.indices is not None:
+            idx = doc.data.accessor(prim.indices, f"{where} indices", types=("SCALAR",),
+                                    components=(5121, 5123, 5125))[:, 0].astype(np.int64)
+            if idx.size % 3:
+                raise doc.error(f"{where}: {idx.size} indices are not whole triangles")
+            if idx.size and idx.max() >= count:
+                raise doc.error(f"{where}: index {int(idx.max())} >= vertex count {count}")
+            tri = idx.reshape(-1, 3)
+        elif count % 3 == 0:
+            tri = np.arange(count).reshape(-1, 3)
+        optional: dict[str, Any] = {}
+        for key, name, types in _OPTIONAL:
+            if attrs.get(key) is not None:
+                arr = doc.data.accessor(attrs[key], f"{where} {key}", types=types,
+                                        components=(5126, 5121, 5123))
+                if len(arr) != count or not np.issubdtype(arr.dtype, np.floating):
+                    raise doc.error(f"{where}: {key} must have {count} float or normalized "
+                                    "elements")
+                optional[name] = arr
+        if binding is None:
+            ids = np.full((count, 1), self.bone_of[node], dtype=np.int64)
+            weights = np.ones((count, 1))
+            bind = np.broadcast_to(np.eye(4), (self.skeleton.n_bones, 4, 4))
+        else:
+            ids, weights = self._influences(attrs, where, count, binding[0])
+            bind = binding[1]
+        mesh = doc.gltf.meshes[mesh_index]
+        base = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{mesh_index}"
+        name = base + (f".{p}" if len(mesh.primitives) > 1 else "")
+        try:
+            return Skin(pos, ids, weights, bind, triangles=tri,
+                        texture=self._texture(prim, where), name=name, **optional)
+        except ValueError as e:
+            raise doc.error(f"{where}: {e}") from None
+
+    def skins(self) -> list[Skin]:
+        """One Skin per triangle primitive of every mesh on a bone or on a skinned node."""
+        doc = self.doc
+        out: list[Skin] = []
+        for i, node in enumerate(doc.nodes):
+            if node.mesh is None:
+                continue
+            m = doc.data.index(node.mesh, doc.gltf.meshes, "mesh", f"node {i}")
+            binding = None
+            if node.skin is not None:
+                binding = self.binding(doc.data.index(node.skin, doc.gltf.skins, "skin",
+                                                      f"node {i}"))
+            elif i not in self.bone_of:
+                continue
+            mesh = doc.gltf.meshes[m]
+            prims = mesh.primitives
+            if not isinstance(prims, list) or not prims:
+                raise doc.error(f"mesh {m}: primitives must be a non-empty list")
+            targets = max(len(p.targets or []) for p in prims)
+            if targets:
+                weights = node.weights if node.weights is not None else mesh.weights
+                w = (np.zeros(targets) if weights is None else
+                     finite(doc, numbers(doc, weights, targets, f"mesh {m} weights"),
+                            f"mesh {m} weights"))
+                name = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{m}"
+                doc.extras.morph_weights[name] = w
+            for p, prim in enumerate(prims):
+                skin = self._primitive(i, m, p, prim, binding)
+                if skin is not None:
+                    out.append(skin)
+        return out
+
+
+def mesh_key(doc: Document, n: int) -> str | None:
+    """The name under which node n's mesh keeps its morph weights, or None."""
+    m = doc.nodes[n].mesh
+    if m is None:
+        return None
+    m = doc.data.index(m, doc.gltf.meshes, "mesh", f"node {n}")
+    name = doc.gltf.meshes[m].name
+    return name if isinstance(name, str) and name else f"mesh{m}"

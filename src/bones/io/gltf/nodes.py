@@ -1,0 +1,207 @@
+"""glTF nodes as the skeleton's bones, and the file's scenes.
+
+Every node of the file becomes a bone (all scenes, and nodes outside any scene), in file
+order where that is already parent-first, else depth-first from the roots; nodes that only
+carry a skinned mesh (no children, no joint of any skin) are not bones, since a skinned mesh
+ignores its node's transform. A node's TRS or matrix is its rest transform (a matrix with
+shear gives a warning and its nearest TRS). A node with two parents, a cycle or a child
+index out of range is a FormatError naming the node. Names lose their white space; a
+missing or repeated name gets ``node<i>``.
+"""
+
+from __future__ import annotations
+
+import re
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.io.gltf.data import is_int
+from bones.io.gltf.document import Document
+from bones.math.transform import decompose
+from bones.skeleton.skeleton import Skeleton
+
+_SPACE = re.compile(r"\s+")
+
+
+def numbers(doc: Document, value: Any, size: int, what: str) -> list:
+    """`value` checked as a list of `size` JSON numbers."""
+    if not isinstance(value, list) or len(value) != size or not all(
+            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+        raise doc.error(f"{what} must be {size} numbers, got {value!r}"[:200])
+    return value
+
+
+def finite(doc: Document, values: list, what: str) -> NDArray[np.float64]:
+    """A list of JSON numbers as float64, refused where a value is not finite (1e400, or an
+    integer too large for a double)."""
+    return _finite_rows(doc, [values], [what])[0]
+
+
+def _finite_rows(doc: Document, rows: list[list], what: list[str]) -> NDArray[np.float64]:
+    """Lists of JSON numbers of one length as a float64 array, one row each; `what` names
+    each row for the message where a value is not finite."""
+    try:
+        out = np.array(rows, dtype=np.float64)
+    except OverflowError:
+        out = np.array([[float(v) if abs(v) < 1e308 else np.inf for v in row] for row in rows])
+    if not np.isfinite(out).all():
+        raise doc.error(f"{what[int(np.flatnonzero(~np.isfinite(out).all(axis=1))[0])]} is "
+                        "not finite")
+    return out
+
+
+def _parents(doc: Document) -> NDArray[np.int64]:
+    nodes = doc.nodes
+    parents = np.full(len(nodes), -1, dtype=np.int64)
+    for i, node in enumerate(nodes):
+        for c in node.children or []:  # a list: load_container checked
+            doc.data.index(c, nodes, "node", f"node {i} children")
+            if parents[c] >= 0:
+                raise doc.error(f"node {c} has two parents (nodes {parents[c]} and {i})")
+            if c == i:
+                raise doc.error(f"node {i} is its own child (a cycle)")
+            parents[c] = i
+    return parents
+
+
+def _order(doc: Document, parents: NDArray[np.int64]) -> NDArray[np.int64]:
+    """Node indices parent first: file order where it already is, else depth-first."""
+    n = len(parents)
+    if np.all(parents < np.arange(n)):
+        return np.arange(n)
+    kids: list[list[int]] = [[] for _ in range(n)]
+    for i in np.flatnonzero(parents >= 0).tolist():
+        kids[parents[i]].append(i)
+    order: list[int] = []
+    stack = np.flatnonzero(parents < 0).tolist()[::-1]
+    while stack:
+        i = stack.pop()
+        order.append(i)
+        stack.extend(reversed(kids[i]))
+    if len(order) < n:
+        stuck = sorted(set(range(n)) - set(order))[0]
+        raise doc.error(f"node {stuck} is in a cycle of children (it is its own ancestor)")
+    return np.array(order, dtype=np.int64)
+
+
+def _matrices(doc: Document, nodes: list[int], values: list[list]
+              ) -> tuple[NDArray, NDArray, NDArray]:
+    """Translation, rotation (w, x, y, z) and scale of the column-major 4×4 matrices of
+    `nodes`, shape (M, 3), (M, 4), (M, 3). A matrix whose columns are not orthogonal (shear)
+    or that is singular gets a warning and its nearest rotation and scale."""
+    m = _finite_rows(doc, values, [f"node {i} matrix" for i in nodes])
+    m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
+    row = np.abs(m[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 1e-6
+    if row.any():
+        k = int(np.flatnonzero(row)[0])
+        raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got {m[k, 3]}")
+    with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
+        t, r, s = decompose(m)
+        lin = m[:, :3, :3] / np.where(s == 0.0, 1.0, s)[:, None, :]
+        gram = np.einsum("nij,nik->njk", lin, lin)
+        sound = (np.abs(gram - np.eye(3)).max(axis=(1, 2)) <= 1e-6) & (s != 0).all(axis=1)
+    if not (np.isfinite(t).all() and np.isfinite(s).all()):
+        huge = ~(np.isfinite(t).all(axis=1) & np.isfinite(s).all(axis=1))
+        raise doc.error(f"node {nodes[int(np.flatnonzero(huge)[0])]}: matrix does not "
+                        "decompose into a finite translation and scale (values too large "
+                        "for a double)")
+    if not sound.all():
+        for k in np.flatnonzero(~sound).tolist():
+            doc.diag.warn(f"node {nodes[k]}: matrix has shear or is singular; its nearest "
+                          "rotation and scale are used")
+        r[~sound & ~(s != 0).all(axis=1) | ~np.isfinite(r).all(axis=1)] = [1.0, 0.0, 0.0, 0.0]
+    return t, r, s
+
+
+def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
+    """Rest translation (B, 3), rotation (B, 4) w-first and scale (B, 3) of nodes `order`."""
+    n = len(order)
+    t, r, s = np.zeros((n, 3)), np.zeros((n, 4)), np.ones((n, 3))
+    r[:, 0] = 1.0
+    rows: dict[str, list[int]] = {"t": [], "r": [], "s": [], "m": []}
+    values: dict[str, list[list]] = {"t": [], "r": [], "s": [], "m": []}
+    for row, i in enumerate(order):
+        node = doc.nodes[i]
+        if node.matrix is not None:
+            rows["m"].append(row)
+            values["m"].append(numbers(doc, node.matrix, 16, f"node {i} matrix"))
+            continue
+        for key, value, size, what in (("t", node.translation, 3, "translation"),
+                                       ("r", node.rotation, 4, "rotation"),
+                                       ("s", node.scale, 3, "scale")):
+            if value is not None:
+                rows[key].append(row)
+                values[key].append(numbers(doc, value, size, f"node {i} {what}"))
+    for key, out, what in (("t", t, "translation"), ("s", s, "scale")):
+        if rows[key]:
+            out[rows[key]] = _finite_rows(doc, values[key],
+                                          [f"node {order[k]} {what}" for k in rows[key]])
+    if rows["r"]:
+        xyzw = _finite_rows(doc, values["r"], [f"node {order[k]} rotation" for k in rows["r"]])
+        norm = np.sqrt(np.einsum("ij,ij->i", xyzw, xyzw))
+        bad = ~((norm > 0.9) & (norm < 1.1))
+        if bad.any():
+            k = int(np.flatnonzero(bad)[0])
+            raise doc.error(f"node {order[rows['r'][k]]}: rotation {xyzw[k].tolist()} is not "
+                            "a unit quaternion")
+        xyzw /= np.where(np.abs(norm - 1.0) > 1e-12, norm, 1.0)[:, None]
+        r[rows["r"]] = xyzw[:, [3, 0, 1, 2]]
+    if rows["m"]:
+        mt, mr, ms = _matrices(doc, [order[k] for k in rows["m"]], values["m"])
+        t[rows["m"]], r[rows["m"]], s[rows["m"]] = mt, mr, ms
+    return t, r, s
+
+
+def _mesh_only(doc: Document, parents: NDArray[np.int64]) -> set[int]:
+    joints = {j for skin in doc.gltf.skins or [] for j in (skin.joints or []) if is_int(j)}
+    has_kids = set(parents[parents >= 0].tolist())
+    return {i for i, n in enumerate(doc.nodes)
+            if n.mesh is not None and n.skin is not None and i not in joints
+            and i not in has_kids}
+
+
+def _names(doc: Document, order: list[int]) -> list[str]:
+    names: list[str] = []
+    taken: set[str] = set()
+    for node in order:
+        raw = doc.nodes[node].name
+        name = _SPACE.sub("_", raw.strip()) if isinstance(raw, str) else ""
+        if not name or name in taken:
+            name = f"node{node}" if not name else f"{name}_node{node}"
+        while name in taken:
+            name += "_"
+        taken.add(name)
+        names.append(name)
+    return names
+
+
+def skeleton(doc: Document) -> tuple[Skeleton, dict[int, int]]:
+    """The skeleton of the file's nodes, and the map from node index to bone id."""
+    parents = _parents(doc)
+    mesh_only = _mesh_only(doc, parents)
+    order = [i for i in _order(doc, parents).tolist() if i not in mesh_only]
+    bone_of = {node: b for b, node in enumerate(order)}
+    t, r, s = _rest(doc, order)
+    bone_parents = [bone_of[int(parents[n])] if parents[n] >= 0 else -1 for n in order]
+    try:
+        return Skeleton(_names(doc, order), bone_parents, dim=3, rest_translation=t,
+                        rest_rotation=r, rest_scale=s), bone_of
+    except ValueError as e:  # a Skeleton rule the node checks above did not foresee
+        raise doc.error(f"nodes: {e}") from None
+
+
+def scenes(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> None:
+    """Each scene's name and root bones, and the default scene, into ``doc.extras``."""
+    for k, scene in enumerate(doc.gltf.scenes or []):
+        roots = []
+        for n in scene.nodes or []:
+            doc.data.index(n, doc.nodes, "node", f"scene {k} nodes")
+            if n in bone_of:
+                roots.append(skeleton.names[bone_of[n]])
+        name = scene.name if isinstance(scene.name, str) and scene.name else f"scene{k}"
+        doc.extras.scenes.append((name, tuple(roots)))
+    if doc.gltf.scene is not None:
+        doc.extras.default_scene = doc.data.index(doc.gltf.scene, doc.gltf.scenes, "scene",
+                                                  "scene")
