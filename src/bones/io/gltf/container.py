@@ -16,7 +16,8 @@ from typing import Any
 from bones.errors import FormatError
 from bones.io.files import json_loads
 
-_GLB_JSON, _GLB_BIN = 0x4E4F534A, 0x004E4942
+#: GLB chunk types: the JSON document and the binary buffer.
+GLB_JSON, GLB_BIN = 0x4E4F534A, 0x004E4942
 
 #: Required extensions that change how geometry is stored: bones cannot read those files.
 #: Other required extensions (materials, lights...) do not touch what bones reads.
@@ -104,10 +105,22 @@ def glb_chunks(path: Path, data: bytes) -> tuple[memoryview, memoryview | None]:
                               f"only {length - pos - 8} remain", path)
         chunks.append((kind, whole[pos + 8: pos + 8 + size]))
         pos += 8 + size
-    if not chunks or chunks[0][0] != _GLB_JSON:
+    if not chunks or chunks[0][0] != GLB_JSON:
         raise FormatError("GLB: the first chunk must be JSON", path)
-    blob = chunks[1][1] if len(chunks) > 1 and chunks[1][0] == _GLB_BIN else None
+    blob = chunks[1][1] if len(chunks) > 1 and chunks[1][0] == GLB_BIN else None
     return chunks[0][1], blob
+
+
+def glb_bytes(text: str, blob: bytes) -> bytes:
+    """A GLB file of a JSON document and its binary buffer: each chunk padded to 4 bytes
+    (the JSON with spaces, the buffer with zeros), and no BIN chunk when `blob` is empty."""
+    chunks = []
+    for kind, data, pad in ((GLB_JSON, text.encode("utf-8"), b" "), (GLB_BIN, blob, b"\0")):
+        if data:
+            data += pad * (-len(data) % 4)
+            chunks.append(struct.pack("<II", len(data), kind) + data)
+    body = b"".join(chunks)
+    return struct.pack("<4sII", b"glTF", 2, 12 + len(body)) + body
 
 
 def load_container(path: Path, data: bytes) -> tuple[JsonView, memoryview | None]:

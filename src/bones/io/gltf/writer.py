@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.files import write_bytes_atomic, write_text_atomic
+from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
 from bones.io.native.document import json_extras
@@ -332,8 +333,7 @@ def write(asset: Asset, path: Path) -> list[str]:
     """Write .glb (binary) or .gltf (JSON with the buffer as a base64 data URI)."""
     doc, blob, notes = build(asset)
     if path.suffix.lower() == ".glb":
-        doc.set_binary_blob(blob)
-        write_bytes_atomic(path, b"".join(doc.save_to_bytes()))
+        write_bytes_atomic(path, glb_bytes(doc.to_json(), blob))
     else:
         if blob:
             doc.buffers[0].uri = ("data:application/octet-stream;base64,"
