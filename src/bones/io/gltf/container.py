@@ -44,41 +44,36 @@ _WHAT = {"object": "an object", "objects": "a list of objects", "list": "a list"
 
 class JsonView:
     """Attribute access to a glTF JSON object by its keys (pygltflib's field names); a
-    missing key reads as None. Nested objects become views when first read, once."""
-
-    __slots__ = ("_d", "_seen")
+    missing key reads as None. Nested objects are views too, made once with their parent
+    (in a list, where the list starts with an object or a list); the keys and values are
+    :func:`fields`."""
 
     def __init__(self, d: dict) -> None:
-        self._d = d
-        self._seen: dict[str, Any] = {}
+        self.__dict__.update({k: _wrap(v) for k, v in d.items()})
 
     def __getattr__(self, name: str) -> Any:
-        seen = self._seen
-        if name in seen:
-            return seen[name]
-        value = self._d.get(name)
-        if isinstance(value, (dict, list)):
-            value = _wrap(value)
-        seen[name] = value
-        return value
+        if name.startswith("__"):
+            raise AttributeError(name)
+        return None
 
-    def fields(self) -> dict[str, Any]:
-        """The object's keys and values (nested objects as views)."""
-        return {k: getattr(self, k) for k in self._d}
+
+def fields(view: JsonView) -> dict[str, Any]:
+    """A JSON object's keys and values (nested objects as views)."""
+    return vars(view)
 
 
 def _wrap(v: Any) -> Any:
     if isinstance(v, dict):
         return JsonView(v)
-    if isinstance(v, list) and any(isinstance(x, (dict, list)) for x in v):
-        return [_wrap(x) for x in v]
+    if isinstance(v, list) and v and isinstance(v[0], (dict, list)):
+        return [_wrap(x) for x in v]   # lists of numbers stay as they are
     return v
 
 
 def plain(v: Any) -> Any:
     """JSON views back to plain dicts and lists."""
     if isinstance(v, JsonView):
-        return {k: plain(x) for k, x in v.fields().items()}
+        return {k: plain(x) for k, x in fields(v).items()}
     if isinstance(v, list):
         return [plain(x) for x in v]
     return v

@@ -45,7 +45,7 @@ _DATA_URI = "data:"
 
 def is_int(value: Any) -> bool:
     """A JSON integer (bool is not one)."""
-    return isinstance(value, int) and not isinstance(value, bool)
+    return type(value) is int
 
 
 class BinaryData:

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from bones.io.gltf.container import JsonView, plain
+from bones.io.gltf.container import JsonView, fields, plain
 
 #: The key of the document's ``extras`` under which other formats' extras travel.
 EXTRAS_KEY = "bones"
@@ -14,7 +14,7 @@ EXTRAS_KEY = "bones"
 def carried(gltf: JsonView) -> dict[str, Any]:
     """The other formats' extras a document carries (none but what bones wrote there)."""
     extras = gltf.extras
-    kept = extras.fields().get(EXTRAS_KEY) if isinstance(extras, JsonView) else None
+    kept = fields(extras).get(EXTRAS_KEY) if isinstance(extras, JsonView) else None
     if not isinstance(kept, JsonView):
         return {}
-    return {k: plain(v) for k, v in kept.fields().items() if k != "gltf"}
+    return {k: plain(v) for k, v in fields(kept).items() if k != "gltf"}

@@ -17,7 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.io.gltf.container import JsonView
+from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.document import Document
 from bones.io.gltf.images import decode
 from bones.io.gltf.nodes import finite, numbers
@@ -94,23 +94,24 @@ class MeshReader:
                                   types=("VEC4",), components=(5121, 5123), normalize=False)
             w = doc.data.accessor(attrs[f"WEIGHTS_{s}"], f"{where} WEIGHTS_{s}",
                                   types=("VEC4",), components=(5126, 5121, 5123))
-            if not np.issubdtype(w.dtype, np.floating):
+            if w.dtype.kind != "f":
                 raise doc.error(f"{where}: WEIGHTS_{s} as integers must be normalized")
             for name, arr in ((f"JOINTS_{s}", j), (f"WEIGHTS_{s}", w)):
                 if len(arr) != count:
                     raise doc.error(f"{where}: {name} has {len(arr)} elements, POSITION "
                                     f"{count}")
-            neg = np.argwhere(w < 0)
-            if neg.size:
-                v = int(neg[0, 0])
+            if count and w.min() < 0:
+                v, c = np.argwhere(w < 0)[0].tolist()
                 raise doc.error(f"{where}: WEIGHTS_{s} (accessor {attrs[f'WEIGHTS_{s}']}) "
-                                f"vertex {v}: weight {w[v, neg[0, 1]]} is negative")
+                                f"vertex {v}: weight {w[v, c]} is negative")
             used = w > 0
-            bad = np.argwhere(used & (j >= len(joint_bones)))
-            if bad.size:
-                v = int(bad[0, 0])
-                raise doc.error(f"{where}: JOINTS_{s} vertex {v}: joint {int(j[v, bad[0, 1]])}"
-                                f" is out of range (the skin has {len(joint_bones)} joints)")
+            if count and j.max() >= len(joint_bones):
+                bad = np.argwhere(used & (j >= len(joint_bones)))
+                if bad.size:
+                    v, c = bad[0].tolist()
+                    raise doc.error(f"{where}: JOINTS_{s} vertex {v}: joint {int(j[v, c])} "
+                                    f"is out of range (the skin has {len(joint_bones)} "
+                                    "joints)")
             ids.append(np.where(used, joint_bones[np.minimum(j, len(joint_bones) - 1)], -1))
             weights.append(np.where(used, w, 0.0))
         bone_ids = ids[0] if len(ids) == 1 else np.concatenate(ids, axis=1)
@@ -168,7 +169,7 @@ class MeshReader:
             return None
         if not isinstance(prim.attributes, JsonView):
             raise doc.error(f"{where}: attributes must be an object")
-        attrs = prim.attributes.fields()
+        attrs = fields(prim.attributes)
         if attrs.get("POSITION") is None:
             raise doc.error(f"{where}: POSITION is required")
         pos = doc.data.accessor(attrs["POSITION"], f"{where} POSITION", types=("VEC3",),
@@ -190,7 +191,7 @@ class MeshReader:
             if attrs.get(key) is not None:
                 arr = doc.data.accessor(attrs[key], f"{where} {key}", types=types,
                                         components=(5126, 5121, 5123))
-                if len(arr) != count or not np.issubdtype(arr.dtype, np.floating):
+                if len(arr) != count or arr.dtype.kind != "f":
                     raise doc.error(f"{where}: {key} must have {count} float or normalized "
                                     "elements")
                 optional[name] = arr

@@ -11,7 +11,6 @@ missing or repeated name gets ``node<i>``.
 
 from __future__ import annotations
 
-import re
 from typing import Any
 
 import numpy as np
@@ -22,13 +21,11 @@ from bones.io.gltf.document import Document
 from bones.math.transform import decompose
 from bones.skeleton.skeleton import Skeleton
 
-_SPACE = re.compile(r"\s+")
-
 
 def numbers(doc: Document, value: Any, size: int, what: str) -> list:
     """`value` checked as a list of `size` JSON numbers."""
-    if not isinstance(value, list) or len(value) != size or not all(
-            isinstance(v, (int, float)) and not isinstance(v, bool) for v in value):
+    if type(value) is not list or len(value) != size or not all(
+            type(v) is float or type(v) is int for v in value):
         raise doc.error(f"{what} must be {size} numbers, got {value!r}"[:200])
     return value
 
@@ -93,10 +90,10 @@ def _matrices(doc: Document, nodes: list[int], values: list[list]
     or that is singular gets a warning and its nearest rotation and scale."""
     m = _finite_rows(doc, values, [f"node {i} matrix" for i in nodes])
     m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
-    row = np.abs(m[:, 3] - [0.0, 0.0, 0.0, 1.0]).max(axis=1) > 1e-6
-    if row.any():
-        k = int(np.flatnonzero(row)[0])
-        raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got {m[k, 3]}")
+    for k, v in enumerate(values):   # column-major: the last row is elements 3, 7, 11, 15
+        if max(abs(v[3]), abs(v[7]), abs(v[11]), abs(v[15] - 1.0)) > 1e-6:
+            raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got "
+                            f"{m[k, 3]}")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         t, r, s = decompose(m)
         lin = m[:, :3, :3] / np.where(s == 0.0, 1.0, s)[:, None, :]
@@ -167,7 +164,7 @@ def _names(doc: Document, order: list[int]) -> list[str]:
     taken: set[str] = set()
     for node in order:
         raw = doc.nodes[node].name
-        name = _SPACE.sub("_", raw.strip()) if isinstance(raw, str) else ""
+        name = "_".join(raw.split()) if isinstance(raw, str) else ""
         if not name or name in taken:
             name = f"node{node}" if not name else f"{name}_node{node}"
         while name in taken:
