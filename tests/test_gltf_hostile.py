@@ -358,3 +358,38 @@ def test_a_byte_order_mark_before_the_json_loads(tmp_path):
         warnings.simplefilter("error")
         a = bones.load(path)
     assert a.skeleton.names == ("root", "arm")
+
+
+# ------------------------------------------------------------------------ the sandbox itself
+def test_a_gltf_named_through_a_symlink_loads_with_uris_beside_the_link(place):
+    folder, _ = place
+    (folder / "data.bin").write_bytes(_blob(_good()))
+    real = _gltf(folder, "data.bin")
+    link = folder / "link.gltf"
+    link.symlink_to(real.name)
+    assert bones.load(link).skins[0].n_vertices == 4
+
+
+def test_resolve_reference_and_read_regular_for_any_reader(tmp_path):
+    from bones.io.files import read_regular, resolve_reference
+
+    (tmp_path / "a b").mkdir()
+    (tmp_path / "a b" / "page.png").write_bytes(b"0123456789")
+    target = resolve_reference("a%20b/page.png", tmp_path, source=tmp_path / "atlas.txt")
+    assert target == (tmp_path / "a b" / "page.png").resolve()
+    assert read_regular(target) == b"0123456789"
+    assert read_regular(target, 4) == b"0123"
+    with pytest.raises(bones.FormatError, match="has 10 bytes, 11 are declared") as e:
+        read_regular(target, 11, name="a%20b/page.png", source=tmp_path / "atlas.txt")
+    assert e.value.path == str(tmp_path / "atlas.txt")
+    with pytest.raises(bones.FormatError, match="climbs out"):
+        resolve_reference("../x", tmp_path / "a b")
+    assert resolve_reference("../a b/page.png", tmp_path / "a b") == target
+    assert resolve_reference("../page.png", tmp_path / "a b" / "c",
+                             allowed=[tmp_path / "a b"]) == target
+    with pytest.raises(bones.FormatError, match="a directory"):
+        resolve_reference("a b", tmp_path)
+    with pytest.raises(bones.FormatError, match="uri must be a string"):
+        resolve_reference(7, tmp_path)
+    with pytest.raises(bones.FormatError, match="is empty"):
+        resolve_reference("", tmp_path)

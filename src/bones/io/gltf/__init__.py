@@ -33,7 +33,11 @@ def sniff(head: bytes) -> bool:
 
 
 def read(path: Path, strict: bool = False, **options: object) -> Asset:
-    """The glTF file at `path` as an Asset: see :func:`bones.io.gltf.reader.read`."""
+    """The glTF file at `path` as an Asset: see :func:`bones.io.gltf.reader.read`.
+
+    Options: ``allow_paths`` (folders besides the file's own that URIs may name),
+    ``max_image_pixels`` (default 64 Mpx per image) and ``max_unbacked_bytes`` (accessor
+    data no buffer backs, default 64 MiB)."""
     from bones.io.gltf import reader
 
     return reader.read(path, strict, **options)

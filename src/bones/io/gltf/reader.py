@@ -66,7 +66,10 @@ def read(path: Path, strict: bool = False, *,
 def _read(path: Path, strict: bool, allow_paths: tuple[str | os.PathLike, ...] = (),
           max_image_pixels: int = MAX_IMAGE_PIXELS,
           max_unbacked_bytes: int = MAX_UNBACKED_BYTES) -> Asset:
-    gltf, blob = load_container(path, read_regular(path))
+    # The file as named may be a symbolic link: read what it leads to (URIs stay relative
+    # to the folder it is named in).
+    gltf, blob = load_container(path, read_regular(os.path.realpath(path), name=str(path),
+                                                   source=path))
     data = BinaryData(path, gltf, blob, allow_paths=allow_paths,
                       max_unbacked_bytes=max_unbacked_bytes)
     doc = Document(path, gltf, data, Diagnostics(path, strict), max_image_pixels)
