@@ -1,5 +1,6 @@
 """Hypothesis fuzzing of the glTF reader: mutated real files and random JSON structures give
 an Asset or a FormatError (with FormatWarnings along the way), never another exception.
+(Character mutations of a real .gltf are fuzzed in ``test_gltf_bad.py``.)
 
 The reader runs without its last-resort net for value types its checks did not foresee
 (``reader._read``), so the checks themselves are what is exercised.
@@ -109,19 +110,4 @@ def test_fuzz_mutated_real_glb_files(tmp_path, data, name):
                 struct.pack_into("<I", buf, offset, data.draw(st.integers(0, 2**32 - 1)))
     path = tmp_path / "m.glb"
     path.write_bytes(bytes(buf))
-    _only_format_errors(path)
-
-
-@FUZZ
-@given(st.data())
-def test_fuzz_mutated_real_gltf_json(tmp_path, data):
-    text = data_file("gltf", "SimpleSkin.gltf").read_text()
-    doc = json.loads(text)
-    flat = json.dumps(doc)
-    chars = list(flat)
-    for _ in range(data.draw(st.integers(1, 6))):
-        i = data.draw(st.integers(0, len(chars) - 1))
-        chars[i] = data.draw(st.sampled_from(list('0123456789-.,:{}[]"e \\')))
-    path = tmp_path / "m.gltf"
-    path.write_text("".join(chars))
     _only_format_errors(path)

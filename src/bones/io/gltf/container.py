@@ -49,7 +49,11 @@ class JsonView:
     :func:`fields`."""
 
     def __init__(self, d: dict) -> None:
-        self.__dict__.update({k: _wrap(v) for k, v in d.items()})
+        own = self.__dict__
+        own.update(d)
+        for k, v in d.items():
+            if type(v) is dict or type(v) is list:
+                own[k] = _wrap(v)
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__"):
