@@ -201,8 +201,11 @@ def test_a_skeleton_from_elsewhere_gets_default_channels(tmp_path):
     notes = bones.save(bones.Asset(skel), tmp_path / "s.bvh")
     assert notes == []
     text = (tmp_path / "s.bvh").read_text()
-    assert "End Site" in text and "JOINT spine" in text
+    # a leaf not named <parent>_End keeps its name as a JOINT without channels
+    assert "End Site" not in text and "JOINT spine" in text
+    assert "JOINT tip\n\t\t{\n\t\t\tOFFSET 0 0.8660254038 0.5\n\t\t\tCHANNELS 0\n" in text
     back = bones.load(tmp_path / "s.bvh")
+    assert back.skeleton.names == skel.names
     w0 = bones.fk(skel, skel.rest_pose())
     w1 = bones.fk(back.skeleton, back.clips["s"].sample(0.0))
     np.testing.assert_allclose(bones.heads(w1), bones.heads(w0), atol=1e-9)

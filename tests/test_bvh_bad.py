@@ -183,15 +183,16 @@ def test_mutations_of_a_real_file(real_head, data):
 
 
 # ------------------------------------------------------------------------------- numbers
-def test_number_scanner_reads_what_float_reads():
+@pytest.mark.parametrize("kernel", [False, True])
+def test_number_scanner_reads_what_float_reads(kernel):
     from bones.io.bvh.numtext import scan_numbers
 
     tokens = ["0e999", "-0e500", "0.000e400", "1e-400", "12345678901234567890123e-5", "+.5",
               "-7.", "1E+3", "123456789012345678901234567890", "2.2250738585072014e-308"]
-    values, counts, _, bad, _ = scan_numbers(" ".join(tokens).encode() + b"\n")
-    assert bad == -1 and counts.tolist() == [len(tokens)]
-    np.testing.assert_allclose(values, [float(t) for t in tokens], rtol=2e-15, atol=0)
-    assert np.signbit(values[1])
+    found = scan_numbers(" ".join(tokens).encode() + b"\n", kernel=kernel)
+    assert found.bad == -1 and found.row_counts.tolist() == [len(tokens)]
+    np.testing.assert_allclose(found.values, [float(t) for t in tokens], rtol=2e-15, atol=0)
+    assert np.signbit(found.values[1])
 
 
 @settings(max_examples=60)
@@ -202,6 +203,37 @@ def test_number_scanner_matches_float_on_any_finite_value(xs, spelling):
     from bones.io.bvh.numtext import scan_numbers
 
     text = " ".join(repr(x) if spelling == "%r" else spelling % x for x in xs)
-    values, _, _, bad, _ = scan_numbers(text.encode())
-    assert bad == -1
-    np.testing.assert_allclose(values, [float(t) for t in text.split()], rtol=2e-15, atol=0)
+    for kernel in (False, True):
+        found = scan_numbers(text.encode(), kernel=kernel)
+        assert found.bad == -1
+        np.testing.assert_allclose(found.values, [float(t) for t in text.split()], rtol=2e-15,
+                                   atol=0)
+
+
+@settings(max_examples=80, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(st.lists(st.sampled_from(["1", "-2.5", ".5", "7.", "1e3", "0", "  ", "\t",
+                                          "nan", "1e999", "x", "--1", "1e"]),
+                         max_size=6).map(" ".join), max_size=8),
+       st.sampled_from(["\n", "\r\n", "\r"]),
+       st.one_of(st.none(), st.integers(0, 20)), st.one_of(st.none(), st.integers(0, 5)))
+def test_both_scanner_paths_agree(rows, newline, max_values, max_rows):
+    """The Python path (small blocks) and the Numba kernel give the same values, layout,
+    counts and first bad token, with and without storage caps."""
+    from bones.io.bvh.numtext import scan_numbers
+
+    block = newline.join(rows).encode()
+    small = scan_numbers(block, max_values, max_rows, kernel=False)
+    large = scan_numbers(block, max_values, max_rows, kernel=True)
+    assert small[3:] == large[3:]
+    for a, b in zip(small[:3], large[:3], strict=True):
+        np.testing.assert_array_equal(a, b)
+
+
+def test_scanner_stores_no_more_than_asked():
+    from bones.io.bvh.numtext import scan_numbers
+
+    block = b"1 2 3\n4 5 6\n7 8 9\n"
+    for kernel in (False, True):
+        found = scan_numbers(block, max_values=4, max_rows=1, kernel=kernel)
+        assert found.values.tolist() == [1, 2, 3, 4]
+        assert found.row_counts.tolist() == [3] and found.n_rows == 3 and found.n_values == 9

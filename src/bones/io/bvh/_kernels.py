@@ -1,46 +1,152 @@
-"""Numba kernel turning BVH channel values into local translations and quaternions."""
+"""Numba kernels of the BVH reader: the MOTION number scanner and Euler channels to quaternions.
+
+Imported on first use by :mod:`bones.io.bvh.numtext` and :mod:`bones.io.bvh.channels`, and only
+for work above their size thresholds (small files never load Numba).
+"""
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from numba import njit
 
+from bones.math import _scalar
+
+#: Powers of ten a double holds exactly, for the scanner's fast path.
+POW10 = np.array([10.0 ** k for k in range(23)])
+
 
 @njit(cache=True)
-def channels_to_trs(values, pos_cols, rot_cols, rot_axes, translation, rotation):
-    """Fill translation (F, J, 3) and rotation (F, J, 4) from raw values (F, C).
+def scan(buf, pow10, values, row_counts, row_lines):
+    """Parse `buf` (uint8) into `values`; per non-blank line its value count and line index.
 
-    pos_cols (J, 3): the column of each position axis, -1 where the joint has none (the
-    translation keeps what it holds, the OFFSET). rot_cols / rot_axes (J, 3): the columns and
-    axes (0 x, 1 y, 2 z) of the rotation channels in CHANNELS order, -1 padded; the angles
-    are degrees and compose intrinsically, R = R_a0 · R_a1 · R_a2.
+    Values are float()'s to a few units in the last place (not always correctly rounded).
+    Values beyond ``values.size`` and rows beyond ``row_counts.size`` are counted and checked
+    but not stored, so the caller sizes the arrays to what it can use. Returns
+    (n_values, n_rows, n_lines, bad): bad is the byte offset of the first token that is not a
+    finite decimal number (``[+-]digits[.digits][e[+-]digits]`` or ``[+-].digits...``), or
+    -1. Lines end at LF, CR LF or CR; spaces and tabs separate values.
+    """
+    n = buf.shape[0]
+    cap_values = values.shape[0]
+    cap_rows = row_counts.shape[0]
+    i = 0
+    nv = 0
+    nrows = 0
+    line = 0
+    in_row = False
+    while i < n:
+        c = buf[i]
+        if c == 32 or c == 9:
+            i += 1
+            continue
+        if c == 10 or c == 13:
+            if c == 13 and i + 1 < n and buf[i + 1] == 10:
+                i += 1
+            i += 1
+            line += 1
+            in_row = False
+            continue
+        start = i
+        neg = False
+        if c == 43 or c == 45:
+            neg = c == 45
+            i += 1
+        mant = 0
+        digits = 0
+        significant = 0  # digits in mant, leading zeros not counted; at most 18 fit int64
+        exp10 = 0
+        while i < n and 48 <= buf[i] <= 57:
+            if significant < 18:
+                mant = mant * 10 + (buf[i] - 48)
+                significant += mant != 0
+            else:
+                exp10 += 1
+            digits += 1
+            i += 1
+        if i < n and buf[i] == 46:
+            i += 1
+            while i < n and 48 <= buf[i] <= 57:
+                if significant < 18:
+                    mant = mant * 10 + (buf[i] - 48)
+                    significant += mant != 0
+                    exp10 -= 1
+                digits += 1
+                i += 1
+        if digits == 0:
+            return nv, nrows, line, start
+        if i < n and (buf[i] == 101 or buf[i] == 69):
+            i += 1
+            eneg = False
+            if i < n and (buf[i] == 43 or buf[i] == 45):
+                eneg = buf[i] == 45
+                i += 1
+            e = 0
+            edigits = 0
+            while i < n and 48 <= buf[i] <= 57:
+                if e < 100000:
+                    e = e * 10 + (buf[i] - 48)
+                edigits += 1
+                i += 1
+            if edigits == 0:
+                return nv, nrows, line, start
+            exp10 += -e if eneg else e
+        if i < n and not (buf[i] == 32 or buf[i] == 9 or buf[i] == 10 or buf[i] == 13):
+            return nv, nrows, line, start
+        v = float(mant)
+        if -22 <= exp10 < 0:
+            v = v / pow10[-exp10]
+        elif 0 < exp10 <= 22:
+            v = v * pow10[exp10]
+        elif exp10 != 0 and mant != 0:  # zero stays zero (0e999 is not 0 * inf)
+            # Two factors, so that 10**exp10 alone neither underflows nor overflows where
+            # the value itself is a double (2.2250738585072014e-308: 10**-324 is 0).
+            # Float exponents: Numba raises to an integer power by repeated squaring, which
+            # loses several units in the last place; pow() with a float exponent does not.
+            half = float(exp10 // 2)
+            v = v * 10.0 ** half * 10.0 ** (exp10 - half)
+            if v > 1.7976931348623157e308:
+                return nv, nrows, line, start
+        if neg:
+            v = -v
+        if not in_row:
+            if nrows < cap_rows:
+                row_counts[nrows] = 0
+                row_lines[nrows] = line
+            nrows += 1
+            in_row = True
+        if nv < cap_values:
+            values[nv] = v
+        nv += 1
+        if nrows <= cap_rows:
+            row_counts[nrows - 1] += 1
+    return nv, nrows, line + 1, -1
+
+
+@njit(cache=True)
+def euler_to_quaternions(values, cols, axes, out):
+    """Unit quaternions (R, F, 4) of R joints' rotation channels over F frames.
+
+    values (F, C): the MOTION numbers (degrees); cols / axes (R, 3): each joint's rotation
+    columns and axes (0 x, 1 y, 2 z) in CHANNELS order, -1 padded. The channels compose
+    intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. out[r, f] is written for every joint and frame.
     """
     frames = values.shape[0]
-    joints = pos_cols.shape[0]
-    half = np.pi / 360.0
-    for f in range(frames):
-        for j in range(joints):
-            for a in range(3):
-                c = pos_cols[j, a]
-                if c >= 0:
-                    translation[f, j, a] = values[f, c]
-            w, x, y, z = 1.0, 0.0, 0.0, 0.0
+    half = math.pi / 360.0
+    for r in range(cols.shape[0]):
+        for f in range(frames):
+            q = (1.0, 0.0, 0.0, 0.0)
             for k in range(3):
-                c = rot_cols[j, k]
+                c = cols[r, k]
                 if c < 0:
                     break
                 h = values[f, c] * half
-                cs = np.cos(h)
-                sn = np.sin(h)
-                axis = rot_axes[j, k]
-                # q * (cs, sn e_axis)
-                if axis == 0:
-                    w, x, y, z = w * cs - x * sn, x * cs + w * sn, y * cs + z * sn, z * cs - y * sn
-                elif axis == 1:
-                    w, x, y, z = w * cs - y * sn, x * cs - z * sn, y * cs + w * sn, z * cs + x * sn
-                else:
-                    w, x, y, z = w * cs - z * sn, x * cs + y * sn, y * cs - x * sn, z * cs + w * sn
-            rotation[f, j, 0] = w
-            rotation[f, j, 1] = x
-            rotation[f, j, 2] = y
-            rotation[f, j, 3] = z
+                s = math.sin(h)
+                a = axes[r, k]
+                q = _scalar.mul(q, (math.cos(h), s if a == 0 else 0.0, s if a == 1 else 0.0,
+                                    s if a == 2 else 0.0))
+            out[r, f, 0] = q[0]
+            out[r, f, 1] = q[1]
+            out[r, f, 2] = q[2]
+            out[r, f, 3] = q[3]

@@ -4,43 +4,62 @@ Reading gives one clip named after the file (its stem), with a ``rotation`` trac
 quaternions, slerp between frames) for every joint with rotation channels and a
 ``translation`` track for every joint with position channels, one key per frame.
 ``asset.extras["bvh"]`` keeps each joint's channel list, its name as the file spells it and
-the frame time, so writing the asset back keeps every joint's channel order.
+the frame time, so writing the asset back keeps every joint's channel order. The file's own
+Euler values are remembered beside the clip (not in the extras), so that writing it back
+keeps each value whose rotation the clip still has: load, save, load, save gives the same
+bytes on the second save.
 
 Writing samples one clip at its frame time (the file's, or the spacing of the clip's keys)
-and turns each bone's rotation back into its own channel order. A skeleton from elsewhere
-gets ``Xposition Yposition Zposition Zrotation Yrotation Xrotation`` on roots and on joints
-whose translation moves, ``Zrotation Yrotation Xrotation`` on the others, and no channels
-(an End Site) on leaves that never move. What BVH cannot hold is returned as notes.
+and bakes the world motion into BVH joints (:mod:`bones.io.bvh.bake`): rest rotations,
+lengths, flags and rest scales (a scaled armature root too) go into the offsets and the
+motion, so every joint's world position is kept. A skeleton from elsewhere gets
+``Xposition Yposition Zposition Zrotation Yrotation Xrotation`` on roots and on joints whose
+offset moves, ``Zrotation Yrotation Xrotation`` on the others, and no channels on leaves
+that never turn. What BVH cannot hold is returned as notes naming the bones.
 """
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
 from typing import Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
 from bones.io.asset import Asset
+from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
+from bones.io.bvh.bake import bake
 from bones.io.notes import clip_notes
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
+#: The BVH document each clip read from a file came from: the writer keeps the file's Euler
+#: values where the clip still has their rotations. Weak: it goes with the clip.
+_SOURCES: weakref.WeakKeyDictionary[Clip, bvh.BvhDocument] = weakref.WeakKeyDictionary()
+#: Rotations closer than this (|q1 - q2| of unit quaternions, about half the angle in
+#: radians) are the same rotation for the writer.
+SAME_ROTATION = 1e-9
+
 
 def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
     """The document's motion as a clip: one key per frame on every channel that moves."""
-    translation, rotation = bvh.channels_to_arrays(doc.skeleton, doc.channels, doc.values)
     times = doc.times
-    tracks = []
-    for j, chans in enumerate(doc.channels):
-        kinds = {c.lower()[1:] for c in chans}
-        bone = doc.skeleton.names[j]
-        if "rotation" in kinds:
-            tracks.append(Track(bone, "rotation", times, rotation[:, j]))
-        if "position" in kinds:
-            tracks.append(Track(bone, "translation", times, translation[:, j]))
-    return Clip(name, doc.skeleton, tracks, duration=float(times[-1]) if len(times) else 0.0)
+    names = doc.skeleton.names
+    rot_joints, rotations = bvh_channels.rotation_keys(doc.channels, doc.values)
+    pos_joints, positions = bvh_channels.translation_keys(doc.skeleton, doc.channels,
+                                                          doc.values)
+    tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[r]))
+              for r, j in enumerate(rot_joints)]
+    tracks += [(int(j), 1, Track(names[j], "translation", times, positions[r]))
+               for r, j in enumerate(pos_joints)]
+    tracks.sort(key=lambda t: t[:2])
+    clip = Clip(name, doc.skeleton, [t for _, _, t in tracks],
+                duration=float(times[-1]) if len(times) else 0.0)
+    _SOURCES[clip] = doc
+    return clip
 
 
 def read(path: Path, strict: bool) -> Asset:
@@ -57,6 +76,18 @@ def read(path: Path, strict: bool) -> Asset:
 
 
 # ------------------------------------------------------------------------------- writing
+#: Notes list at most this many bone names, then how many more.
+NAMES_IN_NOTES = 12
+
+
+def _names(skeleton: Skeleton, mask: NDArray[np.bool_]) -> str:
+    """The names of the bones in `mask`, at most :data:`NAMES_IN_NOTES` of them."""
+    ids = np.flatnonzero(mask)
+    shown = ", ".join(skeleton.names[j] for j in ids[:NAMES_IN_NOTES])
+    more = len(ids) - NAMES_IN_NOTES
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
 def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str]]:
     """The frame time: the file's, else the key spacing of the clip (keys read from float32
     files are on their grid to 1e-3 of a frame), else 1/30 s."""
@@ -74,37 +105,10 @@ def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str
     return step, notes
 
 
-def _default_channels(skeleton: Skeleton, pose: Pose) -> tuple[tuple[str, ...], ...]:
-    moved_t = np.any(np.abs(pose.translation - skeleton.rest_translation) > 1e-12, axis=(0, 2))
-    still_r = np.all(np.abs(np.abs(pose.rotation[..., 0]) - 1.0) < 1e-12, axis=0)
-    out = []
-    for j in range(skeleton.n_bones):
-        if skeleton.parents[j] < 0 or moved_t[j]:
-            out.append(bvh.DEFAULT_ROOT_CHANNELS)
-        elif not skeleton.children(j) and still_r[j]:
-            out.append(())
-        else:
-            out.append(bvh.DEFAULT_CHANNELS)
-    return tuple(out)
-
-
-def _folded(skeleton: Skeleton, pose: Pose) -> tuple[Skeleton, Pose]:
-    """Bone lengths folded into the children's translations (BVH joints have no length)."""
-    parents = skeleton.parents
-    has = parents >= 0
-    rest = skeleton.rest_translation.copy()
-    rest[has, 0] += skeleton.rest_length[parents[has]]
-    t = pose.translation.copy()
-    t[..., has, 0] += pose.length[..., parents[has]]
-    zero = np.zeros(skeleton.n_bones)
-    return (skeleton.replace(rest_translation=rest, rest_length=zero),
-            pose.replace(translation=t, length=np.zeros_like(pose.length)))
-
-
 def _channel_list(value: Any) -> bool:
     """Whether `value` is a list of distinct BVH channel names."""
     return isinstance(value, (list, tuple)) and all(
-        isinstance(c, str) and c.lower() in bvh.CHANNEL_NAMES for c in value) and len(
+        isinstance(c, str) and c.lower() in bvh_channels.CHANNEL_NAMES for c in value) and len(
         {c.lower() for c in value}) == len(value)
 
 
@@ -139,6 +143,104 @@ def _bvh_extras(asset: Asset) -> dict[str, Any]:
             "file_names": names, "frame_time": frame_time}
 
 
+def _held_scale(skeleton: Skeleton, pose: Pose) -> tuple[Pose, list[str]]:
+    """The pose with animated scale (a bone whose scale changes over the frames) set back to
+    the rest scale, and notes: BVH has no scale channels. Constant scales, rest or not, are
+    kept: they are baked into the offsets."""
+    scale = pose.scale
+    animated = np.any(np.abs(scale - scale[:1]) > 1e-9 * np.maximum(1.0, np.abs(scale[:1])),
+                      axis=(0, 2))
+    notes = []
+    if np.any(animated):
+        held = scale.copy()
+        held[:, animated] = skeleton.rest_scale[animated]
+        pose = pose.replace(scale=held)
+        notes.append("BVH has no scale channels: the animated scale of "
+                     f"{_names(skeleton, animated)} was dropped (the rest scale is kept)")
+    scaled = ~animated & np.any(np.abs(scale[0] - 1.0) > 1e-12, axis=-1)
+    if np.any(scaled):
+        notes.append("BVH has no scale: the scale of " + _names(skeleton, scaled)
+                     + " is baked into the joints' offsets and positions")
+    return pose, notes
+
+
+def _default_channels(skeleton: Skeleton, moved: NDArray[np.bool_],
+                      turns: NDArray[np.bool_]) -> list[tuple[str, ...]]:
+    """Position and rotation channels on roots and joints that move, rotation channels on
+    the others, none on leaves that never turn."""
+    out: list[tuple[str, ...]] = []
+    for j in range(skeleton.n_bones):
+        if skeleton.parents[j] < 0 or moved[j]:
+            out.append(bvh.DEFAULT_ROOT_CHANNELS)
+        elif not skeleton.children(j) and not turns[j]:
+            out.append(())
+        else:
+            out.append(bvh.DEFAULT_CHANNELS)
+    return out
+
+
+def _positions_added(channels: list[tuple[str, ...]], moved: NDArray[np.bool_]
+                     ) -> NDArray[np.bool_]:
+    """Give position channels to the joints that move but lack one (in place); which did."""
+    added = np.zeros(len(channels), dtype=bool)
+    for j in np.flatnonzero(moved):
+        have = {c.lower() for c in channels[j]}
+        if not {"xposition", "yposition", "zposition"} <= have:
+            turns = tuple(c for c in channels[j] if c.lower().endswith("rotation"))
+            channels[j] = ("Xposition", "Yposition", "Zposition", *turns)
+            added[j] = True
+    return added
+
+
+def _rotations_widened(skeleton: Skeleton, channels: list[tuple[str, ...]],
+                       rotation: NDArray[np.float64], values: NDArray[np.float64]
+                       ) -> NDArray[np.bool_]:
+    """Give three rotation channels (in place) to the joints with children whose rotation
+    their channels cannot spell (fewer than three axes); which did."""
+    joints, spelt = bvh_channels.rotation_keys(tuple(channels), values)
+    have = np.zeros((skeleton.n_bones, rotation.shape[0], 4))
+    have[..., 0] = 1.0
+    have[joints] = spelt
+    want = np.swapaxes(rotation, 0, 1)
+    off = np.minimum(np.linalg.norm(have - want, axis=-1),
+                     np.linalg.norm(have + want, axis=-1)).max(axis=-1, initial=0.0)
+    parent = np.zeros(skeleton.n_bones, dtype=bool)
+    parent[skeleton.parents[skeleton.parents >= 0]] = True
+    widened = (off > SAME_ROTATION) & parent
+    for j in np.flatnonzero(widened):
+        channels[j] = tuple(c for c in channels[j] if c.lower().endswith("position")) \
+            + bvh.DEFAULT_CHANNELS
+    return widened
+
+
+def _keep_source_values(clip: Clip | None, skeleton: Skeleton, channels: tuple[tuple[str, ...],
+                        ...], frame_time: float, values: NDArray[np.float64],
+                        rotation: NDArray[np.float64], size: float) -> None:
+    """Put the file's own values back into `values` (F, C) where the clip came from a BVH
+    file with the same joints, channels and frames and still has the value's rotation (or
+    position, to 1e-9 of the figure's size): keeps angles such as 350 degrees or the file's
+    choice at gimbal lock."""
+    source = _SOURCES.get(clip) if clip is not None else None
+    if source is None or source.values.shape != values.shape \
+            or source.skeleton.names != skeleton.names or source.channels != channels \
+            or source.frame_time != frame_time:
+        return
+    joints, have = bvh_channels.rotation_keys(channels, source.values)
+    want = np.swapaxes(rotation[:, joints], 0, 1)  # (R, F, 4)
+    same = np.minimum(np.linalg.norm(have - want, axis=-1),
+                      np.linalg.norm(have + want, axis=-1)) <= SAME_ROTATION
+    columns = bvh_channels.rotation_groups(channels)
+    row = {int(j): r for r, j in enumerate(joints)}
+    for _, (members, cols) in columns.items():
+        for j, c in zip(members, cols, strict=True):
+            keep = same[row[j]]
+            values[np.ix_(keep, c)] = source.values[np.ix_(keep, c)]
+    for col, _, kind, _ in bvh_channels.layout(channels):
+        if kind == "position":
+            keep = np.abs(source.values[:, col] - values[:, col]) <= 1e-9 * size
+            values[keep, col] = source.values[keep, col]
+
+
 def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     """The BVH document of an asset's skeleton and first clip, and notes on what is lost."""
     s = asset.skeleton
@@ -160,30 +262,38 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if np.any(s.rest_length) or np.any(pose.length):
         notes.append("BVH joints have no length: bone lengths were folded into the "
                      "children's offsets")
-        s, pose = _folded(s, pose)
-    if np.any(np.abs(pose.scale - 1.0) > 1e-12):
-        notes.append("BVH has no scale channels: bone scales were dropped")
+    pose, more = _held_scale(s, pose)
+    notes += more
     if np.any(s.flags):
-        notes.append("BVH has no absolute-angle or absolute-position flags: they were dropped")
+        notes.append("BVH has no absolute-angle or absolute-position flags: those of "
+                     + _names(s, s.flags != 0) + " are baked into the motion")
     if asset.skins:
         notes.append(f"BVH holds no meshes: {len(asset.skins)} skin(s) not written")
+    motion = bake(s, pose)
+    moved = np.any(np.abs(motion.translation - motion.offset) > 1e-9 * motion.size,
+                   axis=(0, 2))
+    turns = np.any(np.abs(np.abs(motion.rotation[..., 0]) - 1.0) > 1e-12, axis=0)
     if extras:
-        channels = tuple(tuple(extras["channels"][n]) for n in s.names)
+        channels = [tuple(extras["channels"][n]) for n in s.names]
         names = tuple(extras.get("file_names", {}).get(n) or n for n in s.names)
-        fixed = np.array([not any(c.lower().endswith("position") for c in ch)
-                          for ch in channels])
-        moved = np.any(np.abs(pose.translation - s.rest_translation) > 1e-9, axis=(0, 2))
-        if np.any(fixed & moved):
-            notes.append("joints without position channels cannot move: the translation "
-                         "of " + ", ".join(s.names[j] for j in np.flatnonzero(fixed & moved))
-                         + " was not written")
+        added = _positions_added(channels, moved)
+        if np.any(added):
+            notes.append("joints without position channels cannot move: position channels "
+                         f"were added to {_names(s, added)}")
     else:
-        channels = _default_channels(s, pose)
+        channels = _default_channels(s, moved, turns)
         names = s.names
-    s = s.replace(rest_rotation=np.tile([1.0, 0, 0, 0], (s.n_bones, 1)),
-                  rest_scale=np.ones((s.n_bones, 3)), flags=np.zeros(s.n_bones))
-    values = bvh.pose_to_channels(channels, pose)
-    return bvh.BvhDocument(s, channels, frame_time, values, names), notes
+    values = bvh_channels.pose_to_channels(tuple(channels), motion.translation, motion.rotation)
+    widened = _rotations_widened(s, channels, motion.rotation, values)
+    if np.any(widened):
+        notes.append("joints whose rotation channels cannot hold their turn got three: "
+                     + _names(s, widened))
+        values = bvh_channels.pose_to_channels(tuple(channels), motion.translation,
+                                               motion.rotation)
+    _keep_source_values(clip, s, tuple(channels), frame_time, values, motion.rotation,
+                        motion.size)
+    out = Skeleton(s.names, s.parents, dim=3, rest_translation=motion.offset)
+    return bvh.BvhDocument(out, tuple(channels), frame_time, values, names), notes
 
 
 def write(asset: Asset, path: Path) -> list[str]:

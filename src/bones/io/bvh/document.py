@@ -12,13 +12,17 @@ Reading follows the format as exporters write it:
   (the root's position channels are its position in the world, as exporters mean them).
 - **End Sites are kept as tips**: each becomes a leaf joint without channels named
   ``<parent>_End`` (``_End2``... where that name is taken), its OFFSET as its translation.
-  The writer emits a leaf joint without channels back as ``End Site``.
-- ``MOTION``: ``Frames: N``, ``Frame Time: t`` (``.0083333`` style too), then N rows of as
-  many values as all CHANNELS declare. The block is parsed in one pass by a Numba kernel
-  (:mod:`bones.io.bvh.numtext`) and reshaped with NumPy. More rows than declared: the declared
-  frames are kept, with a warning. Fewer rows, a short or long row, or a value that is not a
-  finite number: FormatError naming the line.
-- Lines may end in LF, CR LF or CR; tabs and spaces separate fields.
+  The writer emits such a leaf back as ``End Site``, and any other leaf as a ``JOINT`` (with
+  ``CHANNELS 0`` where it has none), keeping its name.
+- ``MOTION``: ``Frames: N`` (ASCII digits), ``Frame Time: t`` (``.0083333`` style too), then
+  N rows of as many values as all CHANNELS declare. The block is parsed in one pass
+  (:mod:`bones.io.bvh.numtext`) and reshaped with NumPy; only the declared rows are stored.
+  More rows than declared: the declared frames are kept, with a warning. Fewer rows, a short
+  or long row, or a value that is not a finite number: FormatError naming the line. No
+  channels at all: no frames (a warning where ``Frames:`` says more than one).
+- Lines may end in LF, CR LF or CR; tabs and spaces separate fields; a UTF-8 byte-order mark
+  may come first. Parsing and writing are iterative (no recursion at any depth) and linear in
+  the file's size.
 
 Every joint has length 0, rest rotation identity and its OFFSET as rest translation.
 """
@@ -35,21 +39,22 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.errors import Diagnostics
-from bones.io.bvh import _kernels as _bvh_kernels
+from bones.io.bvh.channels import CHANNEL_NAMES, Channels, channels_to_pose
 from bones.io.bvh.numtext import scan_numbers
 from bones.io.files import write_text_atomic
-from bones.math import euler
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
 PathLike = str | os.PathLike
 
-_CHANNEL = {f"{a}{kind}": (kind, i) for i, a in enumerate("xyz")
-            for kind in ("position", "rotation")}
-#: The channel names BVH knows, in lower case.
-CHANNEL_NAMES = frozenset(_CHANNEL)
-_AXES = "XYZ"
-_NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
+_NUMBER = re.compile(r"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?\Z")
+_COUNT = re.compile(r"[0-9]+\Z")
+#: The most digits of a frame count (10**18 frames is far beyond any file).
+_MAX_COUNT_DIGITS = 18
+_BOM = b"\xef\xbb\xbf"
+#: The writer indents one tab per level down to this depth, then no further (so that a deep
+#: chain's file grows linearly with its joints).
+MAX_INDENT = 32
 #: The channels the writer gives a joint it has no BVH channel list for.
 DEFAULT_ROOT_CHANNELS = ("Xposition", "Yposition", "Zposition",
                          "Zrotation", "Yrotation", "Xrotation")
@@ -68,7 +73,7 @@ class BvhDocument:
     """
 
     skeleton: Skeleton
-    channels: tuple[tuple[str, ...], ...]
+    channels: Channels
     frame_time: float
     values: NDArray[np.float64]
     file_names: tuple[str | None, ...] = ()
@@ -88,103 +93,6 @@ class BvhDocument:
         return channels_to_pose(self.skeleton, self.channels, self.values)
 
 
-# ------------------------------------------------------------------------------- channels
-def _layout(channels: tuple[tuple[str, ...], ...]) -> list[tuple[int, int, str, int]]:
-    """(column, joint, kind, axis) of every channel, in column order."""
-    out = []
-    col = 0
-    for j, chans in enumerate(channels):
-        for c in chans:
-            kind, axis = _CHANNEL[c.lower()]
-            out.append((col, j, kind, axis))
-            col += 1
-    return out
-
-
-def _rotation_groups(channels: tuple[tuple[str, ...], ...]
-                     ) -> dict[tuple[int, ...], tuple[list[int], list[list[int]]]]:
-    """Joints grouped by their rotation axis sequence: axes -> (joints, columns per joint)."""
-    groups: dict[tuple[int, ...], tuple[list[int], list[list[int]]]] = {}
-    per_joint: dict[int, tuple[list[int], list[int]]] = {}
-    for col, j, kind, axis in _layout(channels):
-        if kind == "rotation":
-            axes, cols = per_joint.setdefault(j, ([], []))
-            axes.append(axis)
-            cols.append(col)
-    for j, (axes, cols) in per_joint.items():
-        joints, columns = groups.setdefault(tuple(axes), ([], []))
-        joints.append(j)
-        columns.append(cols)
-    return groups
-
-
-def _column_tables(channels: tuple[tuple[str, ...], ...]
-                   ) -> tuple[NDArray[np.int64], NDArray[np.int64], NDArray[np.int64]]:
-    """(pos_cols, rot_cols, rot_axes), each (J, 3) -1 padded, for the kernel."""
-    j = len(channels)
-    pos = np.full((j, 3), -1, dtype=np.int64)
-    rot = np.full((j, 3), -1, dtype=np.int64)
-    axes = np.full((j, 3), -1, dtype=np.int64)
-    filled = np.zeros(j, dtype=np.int64)
-    for col, joint, kind, axis in _layout(channels):
-        if kind == "position":
-            pos[joint, axis] = col
-        else:
-            rot[joint, filled[joint]] = col
-            axes[joint, filled[joint]] = axis
-            filled[joint] += 1
-    return pos, rot, axes
-
-
-def channels_to_arrays(skeleton: Skeleton, channels: tuple[tuple[str, ...], ...],
-                       values: NDArray[np.float64]
-                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Local translations (F, J, 3) and unit quaternions (F, J, 4) from raw channel values
-    (F, C), in one kernel over frames.
-
-    A joint's rotation is the product of its rotation channels in CHANNELS order (degrees),
-    its translation the OFFSET with the axes it has position channels for replaced.
-    """
-    frames = values.shape[0]
-    j = skeleton.n_bones
-    translation = np.empty((frames, j, 3))
-    translation[:] = skeleton.rest_translation
-    rotation = np.empty((frames, j, 4))
-    pos, rot, axes = _column_tables(channels)
-    _bvh_kernels.channels_to_trs(np.ascontiguousarray(values, dtype=np.float64), pos, rot,
-                                 axes, translation, rotation)
-    return translation, rotation
-
-
-def channels_to_pose(skeleton: Skeleton, channels: tuple[tuple[str, ...], ...],
-                     values: NDArray[np.float64]) -> Pose:
-    """Local poses (batch (F,)) from raw channel values (F, C): see channels_to_arrays."""
-    translation, rotation = channels_to_arrays(skeleton, channels, values)
-    frames, j = translation.shape[:2]
-    return Pose(translation, rotation, np.ones((frames, j, 3)), np.zeros((frames, j)))
-
-
-def pose_to_channels(channels: tuple[tuple[str, ...], ...], pose: Pose) -> NDArray[np.float64]:
-    """Raw channel values (F, C) of local poses (batch (F,)): the inverse of channels_to_pose.
-
-    Rotations go back to each joint's own order; a joint with fewer than three rotation
-    channels gets the angles of the full order with the missing axes last (exact when its
-    rotation has no part about them). Each angle is unwrapped over frames.
-    """
-    layout = _layout(channels)
-    frames = pose.shape[0]
-    out = np.empty((frames, len(layout)))
-    for col, j, kind, axis in layout:
-        if kind == "position":
-            out[:, col] = pose.translation[:, j, axis]
-    for axes, (joints, columns) in _rotation_groups(channels).items():
-        full = list(axes) + [a for a in range(3) if a not in axes]
-        order = "".join(_AXES[a] for a in full)
-        angles = np.rad2deg(np.unwrap(euler.to_euler(pose.rotation[:, joints], order), axis=0))
-        out[:, np.array(columns)] = angles[..., : len(axes)]
-    return out
-
-
 # ------------------------------------------------------------------------------- reading
 @dataclass
 class _Joint:
@@ -196,11 +104,15 @@ class _Joint:
 
 
 class _Lines:
-    """The hierarchy's non-blank lines as (line number, text), with a cursor."""
+    """The hierarchy's non-blank lines as (line number, text), with a cursor. Lines end at LF,
+    CR LF or CR (as in the MOTION block); ``count`` is the number of lines."""
 
     def __init__(self, text: str, diag: Diagnostics) -> None:
-        self.items = [(i + 1, ln.strip()) for i, ln in enumerate(text.splitlines())
-                      if ln.strip()]
+        raw = _TEXT_LINE_END.split(text)
+        if raw and raw[-1] == "":
+            raw.pop()
+        self.count = len(raw)
+        self.items = [(i + 1, ln.strip()) for i, ln in enumerate(raw) if ln.strip()]
         self.pos = 0
         self.diag = diag
 
@@ -272,12 +184,14 @@ def _parse_joint_body(lines: _Lines, joints: list[_Joint], index: int) -> None:
 def _channels(diag: Diagnostics, me: _Joint, toks: list[str], line: int) -> tuple[str, ...]:
     if me.name is None:
         raise diag.error("an End Site has no CHANNELS", line)
-    if len(toks) < 2 or not toks[1].isdigit():
-        raise diag.error("expected CHANNELS <count> <names...>", line)
+    if len(toks) < 2 or not _COUNT.match(toks[1]):
+        raise diag.error("expected CHANNELS <count> <names...> (the count in digits 0-9)",
+                         line)
     names = tuple(toks[2:])
-    if int(toks[1]) != len(names):
-        raise diag.error(f"CHANNELS says {int(toks[1])} but lists {len(names)} channel(s)", line)
-    bad = [c for c in names if c.lower() not in _CHANNEL]
+    if toks[1].lstrip("0") != str(len(names)).lstrip("0"):
+        raise diag.error(f"CHANNELS says {toks[1][:20]} but lists {len(names)} channel(s)",
+                         line)
+    bad = [c for c in names if c.lower() not in CHANNEL_NAMES]
     if bad:
         raise diag.error(f"unknown channel {bad[0]!r}; expected X/Y/Zposition or "
                          "X/Y/Zrotation", line)
@@ -287,14 +201,23 @@ def _channels(diag: Diagnostics, me: _Joint, toks: list[str], line: int) -> tupl
 
 
 def _skeleton_names(joints: list[_Joint]) -> list[str]:
+    """Unique skeleton names: white space runs become ``_``, an End Site is named
+    ``<parent>_End``, and a name already taken gets the first free number after it (``_End2``,
+    ``_End3``...). Each base name remembers the last number it tried, so many End Sites of
+    one joint take linear time."""
     names: list[str] = []
     taken: set[str] = set()
+    next_number: dict[str, int] = {}
     for j in joints:
         base = (re.sub(r"\s+", "_", j.name) if j.name is not None
                 else f"{names[j.parent]}_End")
-        name, k = base, 2
-        while name in taken:
-            name, k = f"{base}{k}", k + 1
+        name = base
+        if name in taken:
+            k = next_number.get(base, 2)
+            while f"{base}{k}" in taken:
+                k += 1
+            name = f"{base}{k}"
+            next_number[base] = k + 1
         taken.add(name)
         names.append(name)
     return names
@@ -310,11 +233,13 @@ def _header_value(diag: Diagnostics, line: tuple[int, str], key: str) -> str:
 _END_SITE = re.compile(r"end\s*site\b", re.IGNORECASE)
 _MOTION = re.compile(rb"(?:\A|[\r\n])[ \t]*MOTION[ \t]*(?=\r|\n|\Z)")
 _LINE_END = re.compile(rb"\r\n|\r|\n")
+_TEXT_LINE_END = re.compile(r"\r\n|\r|\n")
 
 
 def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> BvhDocument:
     """Read a BVH file's bytes. See the module docstring for what is accepted."""
     diag = Diagnostics(path, strict)
+    data = data.removeprefix(_BOM)
     match = _MOTION.search(data)
     if match is None:
         raise diag.error("no MOTION line: expected HIERARCHY ... MOTION", None)
@@ -323,7 +248,7 @@ def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> Bv
         head = data[:start].decode("utf-8")
     except UnicodeDecodeError as e:
         raise diag.error(f"the hierarchy is not UTF-8 text (byte {e.start})",
-                         len(data[: e.start].splitlines()) or 1) from None
+                         len(_LINE_END.findall(data, 0, e.start)) + 1) from None
     lines = _Lines(head, diag)
     number, text = lines.next("HIERARCHY")
     if text != "HIERARCHY":
@@ -342,65 +267,78 @@ def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> Bv
                         rest_translation=[j.offset for j in joints])
     channels = tuple(j.channels for j in joints)
     width = sum(len(c) for c in channels)
-    frame_time, values = _parse_motion(data[match.end():], len(head.splitlines()) + 1, width,
-                                       diag)
+    frame_time, values = _parse_motion(data, match.end(), lines.count + 1, width, diag)
     return BvhDocument(skeleton, channels, frame_time, values,
                        tuple(j.name for j in joints), list(diag.messages))
 
 
-def _motion_header(block: bytes, line: int, diag: Diagnostics
+def _motion_header(data: bytes, pos: int, line: int, diag: Diagnostics
                    ) -> tuple[int, float, int, int, int]:
-    """Frames and Frame Time after MOTION: (frames, frame_time, byte offset after, line
-    after, line of ``Frames:``)."""
+    """Frames and Frame Time after MOTION (which ends at byte `pos`, on line `line` - 1):
+    (frames, frame_time, byte offset after, line after, line of ``Frames:``)."""
     header: list[tuple[int, str]] = []
-    pos = 0
     while len(header) < 2:
-        end = _LINE_END.search(block, pos)
-        stop = len(block) if end is None else end.start()
-        text = block[pos:stop].decode("utf-8", "replace").strip()
+        end = _LINE_END.search(data, pos)
+        stop = len(data) if end is None else end.start()
+        text = data[pos:stop].decode("utf-8", "replace").strip()
         if text:
             header.append((line, text))
         elif end is None:
             what = "Frames: N" if not header else "Frame Time: t"
             raise diag.error(f"unexpected end of file: expected '{what}'", line)
-        pos = len(block) if end is None else end.end()
+        pos = len(data) if end is None else end.end()
         line += 1
     frames_text = _header_value(diag, header[0], "Frames")
-    if not frames_text.isdigit():
-        raise diag.error(f"expected a frame count, got {frames_text!r}", header[0][0])
+    if not _COUNT.match(frames_text):
+        raise diag.error(f"expected a frame count (digits 0-9), got {frames_text[:40]!r}",
+                         header[0][0])
+    if len(frames_text.lstrip("0")) > _MAX_COUNT_DIGITS:
+        raise diag.error(f"a frame count of {len(frames_text.lstrip('0'))} digits is more "
+                         "than any file holds", header[0][0])
     time_text = _header_value(diag, header[1], "Frame Time")
     if not _NUMBER.match(time_text) or not 0 < float(time_text) < np.inf:
-        raise diag.error(f"expected a frame time in seconds > 0, got {time_text!r}",
+        raise diag.error(f"expected a frame time in seconds > 0, got {time_text[:40]!r}",
                          header[1][0])
     frames, frame_time = int(frames_text), float(time_text)
     if not math.isfinite(max(frames - 1, 0) * frame_time):
-        raise diag.error(f"Frames: {frames} at Frame Time: {time_text} s run past the largest "
-                         "time a double holds", header[1][0])
+        raise diag.error(f"Frames: {frames} at Frame Time: {time_text[:40]} s run past the "
+                         "largest time a double holds", header[1][0])
     return frames, frame_time, pos, line, header[0][0]
 
 
-def _parse_motion(block: bytes, motion_line: int, width: int, diag: Diagnostics
+def _parse_motion(data: bytes, pos: int, motion_line: int, width: int, diag: Diagnostics
                   ) -> tuple[float, NDArray[np.float64]]:
-    frames, frame_time, pos, first, frames_line = _motion_header(block, motion_line, diag)
-    values, counts, row_lines, bad, bad_line = scan_numbers(block[pos:])
-    if bad >= 0:
-        token = re.match(rb"\S*", block[pos + bad:]).group()[:20].decode("utf-8", "replace")
-        raise diag.error(f"expected a finite number, got {token!r}", first + bad_line)
+    """Frame time and the (F, width) values of the MOTION block after byte `pos`. Only what
+    the declared frames use is stored; rows beyond them are counted."""
+    frames, frame_time, pos, first, frames_line = _motion_header(data, pos, motion_line, diag)
+    numbers = scan_numbers(memoryview(data)[pos:], max_values=frames * width,
+                           max_rows=frames + 1)
+    if numbers.bad >= 0:
+        token = re.match(rb"\S*", data[pos + numbers.bad: pos + numbers.bad + 40]).group()
+        raise diag.error(f"expected a finite number, got {token[:20].decode('utf-8', 'replace')!r}",
+                         first + numbers.bad_line)
     if width == 0:
-        return frame_time, np.zeros((frames, 0))
+        if numbers.n_values:
+            raise diag.error("the frame rows hold values but no joint has CHANNELS",
+                             first + int(numbers.row_lines[0]))
+        if frames > 1:
+            diag.warn(f"Frames: says {frames} but no joint has CHANNELS: the motion holds no "
+                      "data and is read as no frames", frames_line)
+        return frame_time, np.zeros((0, 0))
+    counts = numbers.row_counts
     used = min(frames, counts.size)
     wrong = np.flatnonzero(counts[:used] != width)
     if wrong.size:
         r = int(wrong[0])
         raise diag.error(f"frame {r}: expected {width} values (the CHANNELS add up to "
-                         f"{width}), got {int(counts[r])}", first + int(row_lines[r]))
-    if counts.size < frames:
-        raise diag.error(f"Frames: says {frames} but only {counts.size} frame row(s) follow "
+                         f"{width}), got {int(counts[r])}", first + int(numbers.row_lines[r]))
+    if numbers.n_rows < frames:
+        raise diag.error(f"Frames: says {frames} but only {numbers.n_rows} frame row(s) follow "
                          "(truncated file?)", frames_line)
-    if counts.size > frames:
-        diag.warn(f"Frames: says {frames} but {counts.size} frame rows follow; the first "
+    if numbers.n_rows > frames:
+        diag.warn(f"Frames: says {frames} but {numbers.n_rows} frame rows follow; the first "
                   f"{frames} are used", frames_line)
-    return frame_time, values[: frames * width].reshape(frames, width)
+    return frame_time, numbers.values[: frames * width].reshape(frames, width)
 
 
 def read_document(path: PathLike, strict: bool = False) -> BvhDocument:
@@ -416,8 +354,11 @@ def _fmt(v: float) -> str:
 def format_document(doc: BvhDocument) -> str:
     """A BVH file's text: the hierarchy with each joint's channels, then the MOTION rows.
 
-    Leaf joints without channels are written as ``End Site``. Values are written with ten
-    significant digits.
+    A leaf joint without channels named ``<parent>_End`` (or ``_End2``..., as the reader names
+    End Sites) is written as ``End Site``; any other joint, a leaf too, as ``JOINT name`` with
+    its ``CHANNELS`` (``CHANNELS 0`` where it has none), so its name is kept. Values are
+    written with ten significant digits; one tab of indent per level, down to
+    :data:`MAX_INDENT` levels.
     """
     s = doc.skeleton
     check_skeleton(s)
@@ -426,13 +367,12 @@ def format_document(doc: BvhDocument) -> str:
     stack: list[tuple[int, bool]] = [(r, False) for r in reversed(s.roots)]
     while stack:
         j, closing = stack.pop()
-        depth = int(s.depths[j])
-        pad = "\t" * depth
+        pad = "\t" * min(int(s.depths[j]), MAX_INDENT)
         if closing:
             out.append(f"{pad}}}\n")
             continue
         kids = s.children(j)
-        end_site = not kids and not doc.channels[j] and s.parents[j] >= 0
+        end_site = not kids and not doc.channels[j] and is_end_site_name(s, j)
         if end_site:
             out.append(f"{pad}End Site\n")
         else:
@@ -457,6 +397,17 @@ def format_document(doc: BvhDocument) -> str:
     return "".join(out)
 
 
+def is_end_site_name(skeleton: Skeleton, joint: int) -> bool:
+    """Whether a joint has a parent and the name the reader gives its End Sites:
+    ``<parent>_End`` or ``<parent>_End<number>``."""
+    parent = int(skeleton.parents[joint])
+    if parent < 0:
+        return False
+    name, base = skeleton.names[joint], skeleton.names[parent] + "_End"
+    suffix = name[len(base):]
+    return name.startswith(base) and (not suffix or _COUNT.match(suffix) is not None)
+
+
 def write_document(path: PathLike, doc: BvhDocument) -> None:
     """Write :func:`format_document` atomically."""
     write_text_atomic(path, format_document(doc))
@@ -468,6 +419,6 @@ def check_skeleton(skeleton: Skeleton) -> None:
         raise ValueError(f"BVH holds 3D skeletons; this one is {skeleton.dim}D")
 
 
-__all__ = ["DEFAULT_CHANNELS", "DEFAULT_ROOT_CHANNELS", "BvhDocument", "channels_to_arrays",
-           "channels_to_pose", "check_skeleton", "format_document", "parse",
-           "pose_to_channels", "read_document", "write_document"]
+__all__ = ["DEFAULT_CHANNELS", "DEFAULT_ROOT_CHANNELS", "MAX_INDENT", "BvhDocument",
+           "check_skeleton", "format_document", "is_end_site_name", "parse", "read_document",
+           "write_document"]

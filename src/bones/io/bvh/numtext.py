@@ -1,134 +1,110 @@
-"""One pass over a block of white-space separated decimal numbers, in a Numba kernel.
+"""One pass over a block of white-space separated decimal numbers.
 
 Used for BVH's MOTION block: the whole block is read into one flat float64 array together
 with the number of values on every non-blank line, so the caller checks the row lengths and
-reshapes with NumPy instead of touching values one at a time in Python.
+reshapes with NumPy instead of touching values one at a time in Python. Blocks of at least
+:data:`KERNEL_MIN_BYTES` go through a Numba kernel (:func:`bones.io.bvh._kernels.scan`);
+smaller ones through Python's ``float`` (Numba is not even imported for them).
 """
 
 from __future__ import annotations
 
+import math
+import re
+from typing import NamedTuple
+
 import numpy as np
-from numba import njit
 from numpy.typing import NDArray
 
-_POW10 = np.array([10.0 ** k for k in range(23)])
+#: Blocks of this many bytes or more are scanned by the Numba kernel.
+KERNEL_MIN_BYTES = 16_384
+
+_NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
+_TOKEN = re.compile(rb"[^ \t]+")
+_LINE_END = re.compile(rb"\r\n|\r|\n")
 
 
-@njit(cache=True)
-def _scan(buf, pow10, values, row_counts, row_lines):
-    """Parse `buf` (uint8) into `values`; per non-blank line its value count and line index.
+class Numbers(NamedTuple):
+    """What :func:`scan_numbers` found.
 
-    Values are float()'s to a few units in the last place (not always correctly rounded).
-    Returns (n_values, n_rows, n_lines, bad): bad is the byte offset of the first token that
-    is not a decimal number (``[+-]digits[.digits][e[+-]digits]`` or ``[+-].digits...``), or
-    -1. Lines end at LF, CR LF or CR; spaces and tabs separate values.
+    values (min(N, max_values),): the numbers in order; row_counts / row_lines
+    (min(R, max_rows),): the value count and 0-based line of each non-blank line;
+    n_values N and n_rows R: how many the whole block holds; bad: the byte offset of the first
+    token that is not a finite decimal number, or -1, and bad_line its 0-based line (the
+    counts then cover what came before it).
     """
-    n = buf.shape[0]
-    i = 0
-    nv = 0
-    nrows = 0
-    line = 0
-    in_row = False
-    while i < n:
-        c = buf[i]
-        if c == 32 or c == 9:
-            i += 1
-            continue
-        if c == 10 or c == 13:
-            if c == 13 and i + 1 < n and buf[i + 1] == 10:
-                i += 1
-            i += 1
-            line += 1
-            in_row = False
-            continue
-        start = i
-        neg = False
-        if c == 43 or c == 45:
-            neg = c == 45
-            i += 1
-        mant = 0
-        digits = 0
-        significant = 0  # digits in mant, leading zeros not counted; at most 18 fit int64
-        exp10 = 0
-        while i < n and 48 <= buf[i] <= 57:
-            if significant < 18:
-                mant = mant * 10 + (buf[i] - 48)
-                significant += mant != 0
-            else:
-                exp10 += 1
-            digits += 1
-            i += 1
-        if i < n and buf[i] == 46:
-            i += 1
-            while i < n and 48 <= buf[i] <= 57:
-                if significant < 18:
-                    mant = mant * 10 + (buf[i] - 48)
-                    significant += mant != 0
-                    exp10 -= 1
-                digits += 1
-                i += 1
-        if digits == 0:
-            return nv, nrows, line, start
-        if i < n and (buf[i] == 101 or buf[i] == 69):
-            i += 1
-            eneg = False
-            if i < n and (buf[i] == 43 or buf[i] == 45):
-                eneg = buf[i] == 45
-                i += 1
-            e = 0
-            edigits = 0
-            while i < n and 48 <= buf[i] <= 57:
-                if e < 100000:
-                    e = e * 10 + (buf[i] - 48)
-                edigits += 1
-                i += 1
-            if edigits == 0:
-                return nv, nrows, line, start
-            exp10 += -e if eneg else e
-        if i < n and not (buf[i] == 32 or buf[i] == 9 or buf[i] == 10 or buf[i] == 13):
-            return nv, nrows, line, start
-        v = float(mant)
-        if -22 <= exp10 < 0:
-            v = v / pow10[-exp10]
-        elif 0 < exp10 <= 22:
-            v = v * pow10[exp10]
-        elif exp10 != 0 and mant != 0:  # zero stays zero (0e999 is not 0 * inf)
-            # Two factors, so that 10**exp10 alone neither underflows nor overflows where
-            # the value itself is a double (2.2250738585072014e-308: 10**-324 is 0).
-            # Float exponents: Numba raises to an integer power by repeated squaring, which
-            # loses several units in the last place; pow() with a float exponent does not.
-            half = float(exp10 // 2)
-            v = v * 10.0 ** half * 10.0 ** (exp10 - half)
-            if v > 1.7976931348623157e308:
-                return nv, nrows, line, start
-        if neg:
-            v = -v
-        if not in_row:
-            row_counts[nrows] = 0
-            row_lines[nrows] = line
-            nrows += 1
-            in_row = True
-        values[nv] = v
-        nv += 1
-        row_counts[nrows - 1] += 1
-    return nv, nrows, line + 1, -1
+
+    values: NDArray[np.float64]
+    row_counts: NDArray[np.int64]
+    row_lines: NDArray[np.int64]
+    n_values: int
+    n_rows: int
+    bad: int
+    bad_line: int
 
 
-def scan_numbers(block: bytes | memoryview) -> tuple[NDArray[np.float64], NDArray[np.int64],
-                                                     NDArray[np.int64], int, int]:
-    """All numbers in `block`, in order, with the layout of the lines that hold them.
+def scan_numbers(block: bytes | memoryview, max_values: int | None = None,
+                 max_rows: int | None = None, kernel: bool | None = None) -> Numbers:
+    """All numbers in `block` (at most `max_values` of them stored, and the layout of at most
+    `max_rows` rows), with the layout of the lines that hold them.
 
-    Returns (values (N,), row_counts (R,), row_lines (R,), bad, bad_line): row_counts[r]
-    values sit on the r-th non-blank line, which is line row_lines[r] (0-based) of the block;
-    bad is the byte offset of the first token that is not a finite decimal number, or -1,
-    and bad_line its 0-based line (values then holds what came before it). Memory is
-    bounded by the block's size, never by a count the file declares.
+    Values are ``float()``'s (the kernel's to a few units in the last place). Lines end at
+    LF, CR LF or CR; spaces and tabs separate values. Memory: 8 bytes per stored value and
+    16 per stored row, never more than the block can fill (a value takes at least two bytes,
+    a row one line), whatever count the caller passes. kernel: force the Numba kernel (True)
+    or the Python path (False); by default the block's size chooses.
     """
+    size = len(block)
+    cap_values = size // 2 + 1 if max_values is None else min(max(max_values, 0), size // 2 + 1)
+    if kernel is None:
+        kernel = size >= KERNEL_MIN_BYTES
+    if not kernel:
+        return _scan_python(bytes(block), cap_values, max_rows)
+    from bones.io.bvh import _kernels
+
     buf = np.frombuffer(block, dtype=np.uint8)
-    cap_values = buf.size // 2 + 1
-    cap_rows = int(np.count_nonzero((buf == 10) | (buf == 13))) + 1
+    lines = int(np.count_nonzero(buf == 10) + np.count_nonzero(buf == 13)) + 1
+    cap_rows = lines if max_rows is None else min(max(max_rows, 0), lines)
     values = np.empty(cap_values)
     row_counts = np.empty(cap_rows, dtype=np.int64)
     row_lines = np.empty(cap_rows, dtype=np.int64)
-    nv, nrows, line, bad = _scan(buf, _POW10, values, row_counts, row_lines)
-    return values[:nv], row_counts[:nrows], row_lines[:nrows], int(bad), int(line)
+    nv, nrows, line, bad = _kernels.scan(buf, _kernels.POW10, values, row_counts, row_lines)
+    kept_rows = min(nrows, cap_rows)
+    return Numbers(values[:min(nv, cap_values)], row_counts[:kept_rows], row_lines[:kept_rows],
+                   int(nv), int(nrows), int(bad), int(line))
+
+
+def _scan_python(block: bytes, cap_values: int, max_rows: int | None) -> Numbers:
+    """:func:`scan_numbers` with Python's float, line by line (for small blocks)."""
+    values: list[float] = []
+    counts: list[int] = []
+    lines: list[int] = []
+    n_values = n_rows = 0
+    pos = line = 0
+    bad = -1
+    ends = [*_LINE_END.finditer(block), None]
+    for end in ends:
+        stop = len(block) if end is None else end.start()
+        row = 0
+        for tok in _TOKEN.finditer(block, pos, stop):
+            text = tok.group()
+            v = float(text) if _NUMBER.fullmatch(text) else math.inf
+            if not math.isfinite(v):
+                bad = tok.start()
+                break
+            if len(values) < cap_values:
+                values.append(v)
+            n_values += 1
+            row += 1
+        if row:
+            if max_rows is None or n_rows < max_rows:
+                counts.append(row)
+                lines.append(line)
+            n_rows += 1
+        if bad >= 0:
+            break
+        line += 1
+        pos = stop if end is None else end.end()
+    return Numbers(np.array(values, dtype=np.float64), np.array(counts, dtype=np.int64),
+                   np.array(lines, dtype=np.int64), n_values, n_rows, bad,
+                   line if bad >= 0 else len(ends))

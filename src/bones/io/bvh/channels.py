@@ -1,0 +1,161 @@
+"""BVH channel values to local translations and quaternions, and back.
+
+A joint's rotation is the product of its rotation channels in CHANNELS order, each about the
+already rotated axes (intrinsic; degrees in the file): ``Zrotation Yrotation Xrotation`` is
+``R = Rz · Ry · Rx``. Its translation is its OFFSET with the axes it has position channels for
+replaced by those channels' values.
+
+The Euler to quaternion conversion runs in NumPy (:func:`bones.math.euler.from_axis_sequence`)
+below :data:`KERNEL_MIN_ANGLES` angles and in a Numba kernel
+(:func:`bones.io.bvh._kernels.euler_to_quaternions`) above; both agree to 1e-15.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.math import euler
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import Skeleton
+
+Channels = tuple[tuple[str, ...], ...]
+
+_CHANNEL = {f"{a}{kind}": (kind, i) for i, a in enumerate("xyz")
+            for kind in ("position", "rotation")}
+#: The channel names BVH knows, in lower case.
+CHANNEL_NAMES = frozenset(_CHANNEL)
+_AXES = "XYZ"
+#: Rotation channels over all frames (angles) from which the Numba kernel converts them.
+KERNEL_MIN_ANGLES = 20_000
+
+
+def layout(channels: Channels) -> list[tuple[int, int, str, int]]:
+    """(column, joint, kind, axis) of every channel, in column order; kind is "position" or
+    "rotation", axis 0 (x), 1 (y) or 2 (z)."""
+    out = []
+    col = 0
+    for j, chans in enumerate(channels):
+        for c in chans:
+            kind, axis = _CHANNEL[c.lower()]
+            out.append((col, j, kind, axis))
+            col += 1
+    return out
+
+
+def _per_joint(channels: Channels, kind: str) -> dict[int, tuple[list[int], list[int]]]:
+    """joint -> (axes, columns) of its channels of one kind, in CHANNELS order."""
+    out: dict[int, tuple[list[int], list[int]]] = {}
+    for col, j, k, axis in layout(channels):
+        if k == kind:
+            axes, cols = out.setdefault(j, ([], []))
+            axes.append(axis)
+            cols.append(col)
+    return out
+
+
+def rotation_groups(channels: Channels
+                    ) -> dict[tuple[int, ...], tuple[list[int], list[list[int]]]]:
+    """Joints grouped by their rotation axis sequence: axes -> (joints, columns per joint)."""
+    groups: dict[tuple[int, ...], tuple[list[int], list[list[int]]]] = {}
+    for j, (axes, cols) in _per_joint(channels, "rotation").items():
+        joints, columns = groups.setdefault(tuple(axes), ([], []))
+        joints.append(j)
+        columns.append(cols)
+    return groups
+
+
+def rotation_keys(channels: Channels, values: NDArray[np.float64], kernel: bool | None = None
+                  ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The joints with rotation channels (R,), in id order, and their unit quaternions
+    (R, F, 4) (w, x, y, z) over the F frames of `values` (F, C).
+
+    kernel: force the Numba kernel (True) or NumPy (False); by default the number of angles
+    chooses (:data:`KERNEL_MIN_ANGLES`).
+    """
+    per_joint = _per_joint(channels, "rotation")
+    joints = np.array(sorted(per_joint), dtype=np.int64)
+    frames = values.shape[0]
+    out = np.empty((len(joints), frames, 4))
+    angles = frames * sum(len(a) for a, _ in per_joint.values())
+    if kernel is None:
+        kernel = angles >= KERNEL_MIN_ANGLES
+    if kernel:
+        from bones.io.bvh import _kernels
+
+        cols = np.full((len(joints), 3), -1, dtype=np.int64)
+        axes = np.full((len(joints), 3), -1, dtype=np.int64)
+        for r, j in enumerate(joints):
+            a, c = per_joint[int(j)]
+            axes[r, :len(a)] = a
+            cols[r, :len(c)] = c
+        _kernels.euler_to_quaternions(np.ascontiguousarray(values, dtype=np.float64), cols,
+                                      axes, out)
+        return joints, out
+    row = {int(j): r for r, j in enumerate(joints)}
+    for axes_seq, (members, columns) in rotation_groups(channels).items():
+        radians = np.deg2rad(values[:, np.array(columns)])  # (F, G, n)
+        q = euler.from_axis_sequence(axes_seq, radians)  # (F, G, 4)
+        out[[row[j] for j in members]] = q.transpose(1, 0, 2)
+    return joints, out
+
+
+def translation_keys(skeleton: Skeleton, channels: Channels, values: NDArray[np.float64]
+                     ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The joints with position channels (P,), in id order, and their translations
+    (P, F, 3): the OFFSET with the channels' axes replaced by their values."""
+    per_joint = _per_joint(channels, "position")
+    joints = np.array(sorted(per_joint), dtype=np.int64)
+    out = np.empty((len(joints), values.shape[0], 3))
+    out[:] = skeleton.rest_translation[joints][:, None, :]
+    for r, j in enumerate(joints):
+        axes, cols = per_joint[int(j)]
+        out[r][:, axes] = values[:, cols]
+    return joints, out
+
+
+def channels_to_arrays(skeleton: Skeleton, channels: Channels, values: NDArray[np.float64]
+                       ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """Local translations (F, J, 3) and unit quaternions (F, J, 4) from raw channel values
+    (F, C): identity rotations and the OFFSETs where a joint has no such channels."""
+    frames = values.shape[0]
+    translation = np.empty((frames, skeleton.n_bones, 3))
+    translation[:] = skeleton.rest_translation
+    rotation = np.empty((frames, skeleton.n_bones, 4))
+    rotation[:] = (1.0, 0.0, 0.0, 0.0)
+    joints, keys = translation_keys(skeleton, channels, values)
+    translation[:, joints] = keys.transpose(1, 0, 2)
+    joints, keys = rotation_keys(channels, values)
+    rotation[:, joints] = keys.transpose(1, 0, 2)
+    return translation, rotation
+
+
+def channels_to_pose(skeleton: Skeleton, channels: Channels, values: NDArray[np.float64]
+                     ) -> Pose:
+    """Local poses (batch (F,)) from raw channel values (F, C): see channels_to_arrays."""
+    translation, rotation = channels_to_arrays(skeleton, channels, values)
+    frames, j = translation.shape[:2]
+    return Pose(translation, rotation, np.ones((frames, j, 3)), np.zeros((frames, j)))
+
+
+def pose_to_channels(channels: Channels, translation: NDArray[np.float64],
+                     rotation: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Raw channel values (F, C) of local translations (F, J, 3) and unit quaternions
+    (F, J, 4): the inverse of channels_to_arrays.
+
+    Rotations go back to each joint's own order; a joint with fewer than three rotation
+    channels gets the angles of the full order with the missing axes last (exact when its
+    rotation has no part about them). Each angle is unwrapped over frames.
+    """
+    frames = translation.shape[0]
+    cols = layout(channels)
+    out = np.empty((frames, len(cols)))
+    for col, j, kind, axis in cols:
+        if kind == "position":
+            out[:, col] = translation[:, j, axis]
+    for axes, (joints, columns) in rotation_groups(channels).items():
+        full = list(axes) + [a for a in range(3) if a not in axes]
+        order = "".join(_AXES[a] for a in full)
+        angles = np.rad2deg(np.unwrap(euler.to_euler(rotation[:, joints], order), axis=0))
+        out[:, np.array(columns)] = angles[..., : len(axes)]
+    return out
