@@ -143,25 +143,30 @@ def _bvh_extras(asset: Asset) -> dict[str, Any]:
             "file_names": names, "frame_time": frame_time}
 
 
+#: Scales that stay within this (relative) over a clip are constant: float32 files wobble.
+SCALE_TOLERANCE = 1e-6
+
+
 def _held_scale(skeleton: Skeleton, pose: Pose) -> tuple[Pose, list[str]]:
-    """The pose with animated scale (a bone whose scale changes over the frames) set back to
-    the rest scale, and notes: BVH has no scale channels. Constant scales, rest or not, are
-    kept: they are baked into the offsets."""
+    """The pose with every bone's scale held at one value, and notes: BVH has no scale
+    channels. A scale that changes over the frames (beyond :data:`SCALE_TOLERANCE`) is
+    animated and set back to the rest scale; one that does not is held at its first frame's
+    value, and baked into the offsets like a rest scale."""
     scale = pose.scale
-    animated = np.any(np.abs(scale - scale[:1]) > 1e-9 * np.maximum(1.0, np.abs(scale[:1])),
+    first = scale[:1]
+    animated = np.any(np.abs(scale - first) > SCALE_TOLERANCE * np.maximum(1.0, np.abs(first)),
                       axis=(0, 2))
+    held = np.broadcast_to(np.where(animated[:, None], skeleton.rest_scale, first[0]),
+                           scale.shape)
     notes = []
     if np.any(animated):
-        held = scale.copy()
-        held[:, animated] = skeleton.rest_scale[animated]
-        pose = pose.replace(scale=held)
         notes.append("BVH has no scale channels: the animated scale of "
                      f"{_names(skeleton, animated)} was dropped (the rest scale is kept)")
-    scaled = ~animated & np.any(np.abs(scale[0] - 1.0) > 1e-12, axis=-1)
+    scaled = np.any(np.abs(held[0] - 1.0) > SCALE_TOLERANCE, axis=-1)
     if np.any(scaled):
         notes.append("BVH has no scale: the scale of " + _names(skeleton, scaled)
                      + " is baked into the joints' offsets and positions")
-    return pose, notes
+    return pose.replace(scale=np.ascontiguousarray(held)), notes
 
 
 def _default_channels(skeleton: Skeleton, moved: NDArray[np.bool_],

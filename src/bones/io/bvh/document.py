@@ -200,26 +200,40 @@ def _channels(diag: Diagnostics, me: _Joint, toks: list[str], line: int) -> tupl
     return names
 
 
+class _NameTable:
+    """Unique names as the reader gives them: a name already taken gets the first free
+    number after it (``_End2``, ``_End3``...). Each base name remembers the last number it
+    tried, so many End Sites of one joint take linear time."""
+
+    def __init__(self) -> None:
+        self.taken: set[str] = set()
+        self.next_number: dict[str, int] = {}
+
+    def peek(self, base: str) -> str:
+        """The name `base` would get now."""
+        if base not in self.taken:
+            return base
+        k = self.next_number.get(base, 2)
+        while f"{base}{k}" in self.taken:
+            k += 1
+        self.next_number[base] = k  # the numbers before k are taken for good
+        return f"{base}{k}"
+
+    def claim(self, base: str) -> str:
+        """The name `base` gets, now taken."""
+        name = self.peek(base)
+        self.taken.add(name)
+        return name
+
+
 def _skeleton_names(joints: list[_Joint]) -> list[str]:
     """Unique skeleton names: white space runs become ``_``, an End Site is named
-    ``<parent>_End``, and a name already taken gets the first free number after it (``_End2``,
-    ``_End3``...). Each base name remembers the last number it tried, so many End Sites of
-    one joint take linear time."""
+    ``<parent>_End``, numbered where taken (:class:`_NameTable`)."""
     names: list[str] = []
-    taken: set[str] = set()
-    next_number: dict[str, int] = {}
+    table = _NameTable()
     for j in joints:
-        base = (re.sub(r"\s+", "_", j.name) if j.name is not None
-                else f"{names[j.parent]}_End")
-        name = base
-        if name in taken:
-            k = next_number.get(base, 2)
-            while f"{base}{k}" in taken:
-                k += 1
-            name = f"{base}{k}"
-            next_number[base] = k + 1
-        taken.add(name)
-        names.append(name)
+        names.append(table.claim(re.sub(r"\s+", "_", j.name) if j.name is not None
+                                 else f"{names[j.parent]}_End"))
     return names
 
 
@@ -355,14 +369,15 @@ def format_document(doc: BvhDocument) -> str:
     """A BVH file's text: the hierarchy with each joint's channels, then the MOTION rows.
 
     A leaf joint without channels named ``<parent>_End`` (or ``_End2``..., as the reader names
-    End Sites) is written as ``End Site``; any other joint, a leaf too, as ``JOINT name`` with
-    its ``CHANNELS`` (``CHANNELS 0`` where it has none), so its name is kept. Values are
-    written with ten significant digits; one tab of indent per level, down to
-    :data:`MAX_INDENT` levels.
+    End Sites: :func:`end_sites`) is written as ``End Site``; any other joint, a leaf too, as
+    ``JOINT name`` with its ``CHANNELS`` (``CHANNELS 0`` where it has none), so its name is
+    kept. Values are written with ten significant digits; one tab of indent per level, down
+    to :data:`MAX_INDENT` levels.
     """
     s = doc.skeleton
     check_skeleton(s)
     names = doc.file_names or tuple(s.names)
+    ends = end_sites(s, doc.channels)
     out = ["HIERARCHY\n"]
     stack: list[tuple[int, bool]] = [(r, False) for r in reversed(s.roots)]
     while stack:
@@ -372,7 +387,7 @@ def format_document(doc: BvhDocument) -> str:
             out.append(f"{pad}}}\n")
             continue
         kids = s.children(j)
-        end_site = not kids and not doc.channels[j] and is_end_site_name(s, j)
+        end_site = ends[j]
         if end_site:
             out.append(f"{pad}End Site\n")
         else:
@@ -397,15 +412,19 @@ def format_document(doc: BvhDocument) -> str:
     return "".join(out)
 
 
-def is_end_site_name(skeleton: Skeleton, joint: int) -> bool:
-    """Whether a joint has a parent and the name the reader gives its End Sites:
-    ``<parent>_End`` or ``<parent>_End<number>``."""
-    parent = int(skeleton.parents[joint])
-    if parent < 0:
-        return False
-    name, base = skeleton.names[joint], skeleton.names[parent] + "_End"
-    suffix = name[len(base):]
-    return name.startswith(base) and (not suffix or _COUNT.match(suffix) is not None)
+def end_sites(skeleton: Skeleton, channels: Channels) -> NDArray[np.bool_]:
+    """(J,): the joints the writer writes as ``End Site``: leaves without channels whose name
+    is the one the reader gives that End Site back (``<parent>_End``, numbered where taken, in
+    the order the file lists the joints), so every name survives a round trip."""
+    out = np.zeros(skeleton.n_bones, dtype=bool)
+    table = _NameTable()
+    for j in skeleton.tree_order:
+        parent = int(skeleton.parents[j])
+        name = skeleton.names[j]
+        if parent >= 0 and not skeleton.children(j) and not channels[j]:
+            out[j] = table.peek(skeleton.names[parent] + "_End") == name
+        table.claim(name)
+    return out
 
 
 def write_document(path: PathLike, doc: BvhDocument) -> None:
@@ -420,5 +439,5 @@ def check_skeleton(skeleton: Skeleton) -> None:
 
 
 __all__ = ["DEFAULT_CHANNELS", "DEFAULT_ROOT_CHANNELS", "MAX_INDENT", "BvhDocument",
-           "check_skeleton", "format_document", "is_end_site_name", "parse", "read_document",
+           "check_skeleton", "end_sites", "format_document", "parse", "read_document",
            "write_document"]
