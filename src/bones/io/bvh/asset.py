@@ -233,17 +233,15 @@ def _keep_source_values(clip: Clip | None, skeleton: Skeleton, channels: tuple[t
     joints, have = bvh_channels.rotation_keys(channels, source.values)
     want = np.swapaxes(rotation[:, joints], 0, 1)  # (R, F, 4)
     same = np.minimum(np.linalg.norm(have - want, axis=-1),
-                      np.linalg.norm(have + want, axis=-1)) <= SAME_ROTATION
-    columns = bvh_channels.rotation_groups(channels)
-    row = {int(j): r for r, j in enumerate(joints)}
-    for _, (members, cols) in columns.items():
-        for j, c in zip(members, cols, strict=True):
-            keep = same[row[j]]
-            values[np.ix_(keep, c)] = source.values[np.ix_(keep, c)]
-    for col, _, kind, _ in bvh_channels.layout(channels):
-        if kind == "position":
-            keep = np.abs(source.values[:, col] - values[:, col]) <= 1e-9 * size
-            values[keep, col] = source.values[keep, col]
+                      np.linalg.norm(have + want, axis=-1)) <= SAME_ROTATION  # (R, F)
+    row = np.full(skeleton.n_bones, -1, dtype=np.int64)
+    row[joints] = np.arange(len(joints))
+    cols = bvh_channels.layout(channels)
+    col_joint = np.array([j for _, j, _, _ in cols], dtype=np.int64)
+    turns = np.array([kind == "rotation" for _, _, kind, _ in cols], dtype=bool)
+    kept_turn = same[np.maximum(row[col_joint], 0)].T if len(joints) else False
+    keep = np.where(turns, kept_turn, np.abs(source.values - values) <= 1e-9 * size)
+    values[keep] = source.values[keep]
 
 
 def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:

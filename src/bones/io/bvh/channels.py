@@ -12,6 +12,8 @@ below :data:`KERNEL_MIN_ANGLES` angles and in a Numba kernel
 
 from __future__ import annotations
 
+import functools
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -30,9 +32,11 @@ _AXES = "XYZ"
 KERNEL_MIN_ANGLES = 20_000
 
 
+@functools.lru_cache(maxsize=8)
 def layout(channels: Channels) -> list[tuple[int, int, str, int]]:
     """(column, joint, kind, axis) of every channel, in column order; kind is "position" or
-    "rotation", axis 0 (x), 1 (y) or 2 (z)."""
+    "rotation", axis 0 (x), 1 (y) or 2 (z). Remembered for the last few channel lists (a
+    writer asks several times); do not change the list returned."""
     out = []
     col = 0
     for j, chans in enumerate(channels):
@@ -43,6 +47,7 @@ def layout(channels: Channels) -> list[tuple[int, int, str, int]]:
     return out
 
 
+@functools.lru_cache(maxsize=8)
 def _per_joint(channels: Channels, kind: str) -> dict[int, tuple[list[int], list[int]]]:
     """joint -> (axes, columns) of its channels of one kind, in CHANNELS order."""
     out: dict[int, tuple[list[int], list[int]]] = {}
