@@ -272,3 +272,50 @@ def test_bvh_extras_that_do_not_fit_are_dropped_when_writing(change, tmp_path):
                                bones.heads(bones.fk(asset.skeleton,
                                                     asset.clips["test_freebvh"].sample(t))),
                                atol=1e-6)
+
+
+# ------------------------------------------------------------------------------- two paths
+@pytest.mark.parametrize("name", ["test_freebvh.bvh", "test_mocapbank.bvh"])
+def test_numpy_and_numba_euler_paths_agree(name):
+    """Every channel order of the files (and the synthetic file's mixed orders), both ways."""
+    from bones.io.bvh import channels
+
+    for doc in (bvh.read_document(data_file("bvh", name)), bvh.parse(SYNTHETIC.encode())):
+        j1, small = channels.rotation_keys(doc.channels, doc.values, kernel=False)
+        j2, large = channels.rotation_keys(doc.channels, doc.values, kernel=True)
+        assert np.array_equal(j1, j2)
+        np.testing.assert_allclose(small, large, rtol=0, atol=1e-12)
+        # and against SciPy, joint by joint in its own CHANNELS order
+        for r, j in enumerate(j1):
+            order = "".join(c[0].upper() for c in doc.channels[j] if "rot" in c.lower())
+            cols = [k for k, c in enumerate(doc.channels[j]) if "rot" in c.lower()]
+            start = sum(len(c) for c in doc.channels[:j])
+            want = Rotation.from_euler(order, doc.values[:, [start + k for k in cols]],
+                                       degrees=True).as_quat(scalar_first=True)
+            dots = np.abs(np.sum(small[r] * want, axis=-1))
+            np.testing.assert_allclose(dots, 1.0, atol=1e-12)
+
+
+def test_a_small_file_loads_without_numba(tmp_path):
+    """The NumPy paths below the size thresholds: no BVH kernel module is imported, and
+    numba is not either where nothing but the BVH reader would import it."""
+    import os
+    import subprocess
+    import sys
+    from pathlib import Path
+
+    src = str(Path(__file__).resolve().parent.parent / "src")
+    env = {**os.environ, "PYTHONPATH": src + os.pathsep + os.environ.get("PYTHONPATH", "")}
+    (tmp_path / "small.bvh").write_bytes(SYNTHETIC.encode())
+    script = (
+        "import sys, bones\n"
+        "import bones.anim, bones.io.asset, bones.pose.pose, bones.skeleton\n"
+        "before = 'numba' in sys.modules\n"
+        f"a = bones.load({str(tmp_path / 'small.bvh')!r})\n"
+        "assert a.clips['small'].duration == 0.5\n"
+        "print(before, 'numba' in sys.modules, 'bones.io.bvh._kernels' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                         check=True, env=env).stdout.split()
+    before, after, kernels = (w == "True" for w in out)
+    assert not kernels
+    assert before or not after

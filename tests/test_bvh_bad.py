@@ -237,3 +237,75 @@ def test_scanner_stores_no_more_than_asked():
         found = scan_numbers(block, max_values=4, max_rows=1, kernel=kernel)
         assert found.values.tolist() == [1, 2, 3, 4]
         assert found.row_counts.tolist() == [3] and found.n_rows == 3 and found.n_values == 9
+
+
+# ------------------------------------------------------------------------------- generated
+_NAMES = st.text(st.characters(blacklist_categories=("Cs",), blacklist_characters="{}\r\n"),
+                 min_size=0, max_size=6)
+_CHANNEL_LISTS = st.lists(st.sampled_from(["Xposition", "Yposition", "Zposition", "Xrotation",
+                                           "Yrotation", "Zrotation", "xROTATION", "Wrotation"]),
+                          max_size=7)
+_NUMBERS = st.one_of(st.floats(allow_nan=True, allow_infinity=True).map(repr),
+                     st.integers(-10**30, 10**30).map(str),
+                     st.sampled_from(["1e999", "-0", ".5", "5.", "1e", "\u0661", "0x1", ""]))
+
+
+@st.composite
+def _hierarchies(draw):
+    """A BVH file from a random joint tree: names, channel lists, offsets, End Sites, a
+    declared frame count and rows of random numbers, each piece sometimes wrong."""
+    n = draw(st.integers(1, 8))
+    parents = [-1] + [draw(st.integers(-1, k - 1)) for k in range(1, n)]
+    kids: list[list[int]] = [[] for _ in range(n)]
+    for k, p in enumerate(parents):
+        if p >= 0:
+            kids[p].append(k)
+    lines, width = ["HIERARCHY"], 0
+    stack = [(k, False) for k in reversed(range(n)) if parents[k] < 0]
+    while stack:
+        k, closing = stack.pop()
+        if closing:
+            if draw(st.booleans()):
+                lines += ["End Site", "{", "OFFSET " + " ".join(draw(st.lists(
+                    _NUMBERS, min_size=3, max_size=3))), "}"]
+            lines.append("}")
+            continue
+        chans = draw(_CHANNEL_LISTS)
+        width += len(chans)
+        lines += [("ROOT " if parents[k] < 0 else "JOINT ") + draw(_NAMES), "{",
+                  "OFFSET " + " ".join(draw(st.lists(_NUMBERS, min_size=3, max_size=3))),
+                  f"CHANNELS {draw(st.sampled_from([len(chans), len(chans), 99]))} "
+                  + " ".join(chans)]
+        stack.append((k, True))
+        stack.extend((c, False) for c in reversed(kids[k]))
+    frames = draw(st.integers(0, 4))
+    declared = draw(st.sampled_from([frames, frames, frames + 1, 10**18, 0]))
+    lines += ["MOTION", f"Frames: {declared}",
+              "Frame Time: " + draw(st.sampled_from(["0.0333", "1e-300", "1e308", "0", "-1"]))]
+    for _ in range(frames):
+        row = width + draw(st.sampled_from([0, 0, 0, 1, -1]))
+        lines.append(" ".join(draw(st.lists(st.one_of(st.floats(-1e3, 1e3).map(repr), _NUMBERS),
+                                            min_size=max(row, 0), max_size=max(row, 0)))))
+    return draw(st.sampled_from(["\n", "\r\n", "\r"])).join(lines) + "\n"
+
+
+@settings(max_examples=150, suppress_health_check=[HealthCheck.too_slow], deadline=None)
+@given(_hierarchies())
+def test_generated_hierarchies_give_a_document_or_a_format_error(text):
+    """Only FormatError (and FormatWarning) escape; what loads converts to an asset whose
+    clip samples, and writes back as BVH that reads again with the same joint names."""
+    from bones.io.bvh import asset as bvh_asset
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        try:
+            doc = bvh.parse(text.encode(), "gen.bvh")
+        except bones.FormatError:
+            return
+        clips = {}
+        if doc.n_frames:
+            clips["gen"] = bvh_asset.document_clip(doc, "gen")
+            clips["gen"].sample(np.linspace(0, clips["gen"].duration, 3))
+        out, _ = bvh_asset.asset_document(bones.Asset(doc.skeleton, clips))
+        again = bvh.parse(bvh.format_document(out).encode(), "again.bvh")
+    assert again.skeleton.names == doc.skeleton.names
