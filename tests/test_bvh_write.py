@@ -278,3 +278,33 @@ def test_recursive_skeletons_gltf_to_bvh_to_gltf(tmp_path):
     got = bones.heads(bones.fk(again.skeleton, next(iter(again.clips.values())).sample(
         np.array(frames) * dt)))[:, ids]
     assert np.abs(got - motion).max() <= 1e-5 * size
+
+
+# ------------------------------------------------------------------------------ notes
+def test_what_bvh_cannot_hold_is_noted_by_bone(tmp_path):
+    """A turned End Site, a one-axis joint turned about another axis and a joint moved
+    without position channels: each note names the joint; the figure is kept where it can be."""
+    text = ("HIERARCHY\nROOT hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Yrotation Xrotation\n"
+            " JOINT knee\n {\n  OFFSET 0 -1 0\n  CHANNELS 1 Xrotation\n"
+            "  JOINT foot\n  {\n   OFFSET 0 -1 0\n   CHANNELS 1 Xrotation\n"
+            "   End Site\n   {\n    OFFSET 0 0 1\n   }\n  }\n }\n}\n"
+            "MOTION\nFrames: 2\nFrame Time: 0.5\n0 0 0 10 20\n0 0 0 30 40\n")
+    (tmp_path / "k.bvh").write_text(text)
+    a = bones.load(tmp_path / "k.bvh")
+    s = a.skeleton
+    times = [0.0, 0.5]
+    turn = Rotation.from_euler("ZX", [[0, 0], [35, 10]], degrees=True).as_quat(scalar_first=True)
+    tracks = [t for t in a.clips["k"].tracks if t.bone != "knee"] + [
+        Track("knee", "rotation", times, turn), Track("foot", "translation", times,
+                                                      [[0, -1, 0], [0, -1.5, 0]]),
+        Track("foot_End", "rotation", times, turn)]
+    a.clips = {"k": Clip("k", s, tracks)}
+    notes = bones.save(a, tmp_path / "out.bvh")
+    assert any("rotation of foot_End was not written" in n for n in notes)
+    assert any("cannot hold their turn" in n and "knee" in n for n in notes)
+    assert any("position channels were added to foot" in n for n in notes)
+    back = bones.load(tmp_path / "out.bvh")
+    assert back.extras["bvh"]["channels"]["knee"] == ("Zrotation", "Yrotation", "Xrotation")
+    want = bones.heads(bones.fk(s, a.clips["k"].sample(np.array(times))))
+    got = bones.heads(bones.fk(back.skeleton, back.clips["out"].sample(np.array(times))))
+    np.testing.assert_allclose(got, want, atol=1e-9)

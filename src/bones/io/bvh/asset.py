@@ -199,9 +199,11 @@ def _positions_added(channels: list[tuple[str, ...]], moved: NDArray[np.bool_]
 
 def _rotations_widened(skeleton: Skeleton, channels: list[tuple[str, ...]],
                        rotation: NDArray[np.float64], values: NDArray[np.float64]
-                       ) -> NDArray[np.bool_]:
-    """Give three rotation channels (in place) to the joints with children whose rotation
-    their channels cannot spell (fewer than three axes); which did."""
+                       ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Give three rotation channels (in place) to the joints whose rotation their channels
+    cannot spell (fewer than three axes): those with children or with a rotation channel.
+    Returns (widened, unturned): which did, and the leaves without rotation channels whose
+    turn is therefore not written (it moves no joint)."""
     joints, spelt = bvh_channels.rotation_keys(tuple(channels), values)
     have = np.zeros((skeleton.n_bones, rotation.shape[0], 4))
     have[..., 0] = 1.0
@@ -209,13 +211,15 @@ def _rotations_widened(skeleton: Skeleton, channels: list[tuple[str, ...]],
     want = np.swapaxes(rotation, 0, 1)
     off = np.minimum(np.linalg.norm(have - want, axis=-1),
                      np.linalg.norm(have + want, axis=-1)).max(axis=-1, initial=0.0)
-    parent = np.zeros(skeleton.n_bones, dtype=bool)
-    parent[skeleton.parents[skeleton.parents >= 0]] = True
-    widened = (off > SAME_ROTATION) & parent
+    keeps = np.zeros(skeleton.n_bones, dtype=bool)
+    keeps[skeleton.parents[skeleton.parents >= 0]] = True
+    keeps[joints] = True
+    mismatch = off > SAME_ROTATION
+    widened = mismatch & keeps
     for j in np.flatnonzero(widened):
         channels[j] = tuple(c for c in channels[j] if c.lower().endswith("position")) \
             + bvh.DEFAULT_CHANNELS
-    return widened
+    return widened, mismatch & ~keeps
 
 
 def _keep_source_values(clip: Clip | None, skeleton: Skeleton, channels: tuple[tuple[str, ...],
@@ -287,7 +291,10 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
         channels = _default_channels(s, moved, turns)
         names = s.names
     values = bvh_channels.pose_to_channels(tuple(channels), motion.translation, motion.rotation)
-    widened = _rotations_widened(s, channels, motion.rotation, values)
+    widened, unturned = _rotations_widened(s, channels, motion.rotation, values)
+    if np.any(unturned):
+        notes.append("BVH End Sites do not turn: the rotation of " + _names(s, unturned)
+                     + " was not written")
     if np.any(widened):
         notes.append("joints whose rotation channels cannot hold their turn got three: "
                      + _names(s, widened))
