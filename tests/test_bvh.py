@@ -313,9 +313,10 @@ def test_a_small_file_loads_without_numba(tmp_path):
         "before = 'numba' in sys.modules\n"
         f"a = bones.load({str(tmp_path / 'small.bvh')!r})\n"
         "assert a.clips['small'].duration == 0.5\n"
-        "print(before, 'numba' in sys.modules, 'bones.io.bvh._kernels' in sys.modules)\n")
+        "print(before, 'numba' in sys.modules, 'bones.io.bvh._kernels' in sys.modules,\n"
+        "      'bones.io.bvh.bake' in sys.modules)\n")
     out = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
                          check=True, env=env).stdout.split()
-    before, after, kernels = (w == "True" for w in out)
-    assert not kernels
+    before, after, kernels, writer = (w == "True" for w in out)
+    assert not kernels and not writer
     assert before or not after

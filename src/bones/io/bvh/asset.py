@@ -31,7 +31,6 @@ from bones.anim import Clip, Track
 from bones.io.asset import Asset
 from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
-from bones.io.bvh.bake import bake
 from bones.io.notes import clip_notes
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -276,6 +275,8 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
                      + _names(s, s.flags != 0) + " are baked into the motion")
     if asset.skins:
         notes.append(f"BVH holds no meshes: {len(asset.skins)} skin(s) not written")
+    from bones.io.bvh.bake import bake  # FK and its kernels: for writing only
+
     motion = bake(s, pose)
     moved = np.any(np.abs(motion.translation - motion.offset) > 1e-9 * motion.size,
                    axis=(0, 2))
