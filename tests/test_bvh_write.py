@@ -90,14 +90,20 @@ def test_a_changed_rotation_is_written_from_the_clip(tmp_path):
 
 
 # ------------------------------------------------------------------------------ leaves
+_HIPS = "HIERARCHY\nROOT hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Yrotation Xrotation\n"
+
+
+def _load_text(tmp_path, name: str, text: str):
+    (tmp_path / name).write_text(text)
+    return bones.load(tmp_path / name)
+
+
 def test_leaf_names_are_kept(tmp_path):
-    text = ("HIERARCHY\nROOT hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Yrotation Xrotation\n"
-            " JOINT head\n {\n  OFFSET 0 1 0\n  CHANNELS 0\n }\n"
+    text = (_HIPS + " JOINT head\n {\n  OFFSET 0 1 0\n  CHANNELS 0\n }\n"
             " JOINT arm\n {\n  OFFSET 1 0 0\n  CHANNELS 3 Zrotation Yrotation Xrotation\n"
             "  End Site\n  {\n   OFFSET 1 0 0\n  }\n  End Site\n  {\n   OFFSET 0 1 0\n  }\n }\n"
             "}\nMOTION\nFrames: 1\nFrame Time: 0.1\n1 2 3 4 5 6\n")
-    (tmp_path / "l.bvh").write_text(text)
-    a = bones.load(tmp_path / "l.bvh")
+    a = _load_text(tmp_path, "l.bvh", text)
     assert a.skeleton.names == ("hips", "head", "arm", "arm_End", "arm_End2")
     bones.save(a, tmp_path / "again.bvh")
     out = (tmp_path / "again.bvh").read_text()
@@ -284,13 +290,11 @@ def test_recursive_skeletons_gltf_to_bvh_to_gltf(tmp_path):
 def test_what_bvh_cannot_hold_is_noted_by_bone(tmp_path):
     """A turned End Site, a one-axis joint turned about another axis and a joint moved
     without position channels: each note names the joint; the figure is kept where it can be."""
-    text = ("HIERARCHY\nROOT hips\n{\n OFFSET 0 0 0\n CHANNELS 3 Zrotation Yrotation Xrotation\n"
-            " JOINT knee\n {\n  OFFSET 0 -1 0\n  CHANNELS 1 Xrotation\n"
+    text = (_HIPS + " JOINT knee\n {\n  OFFSET 0 -1 0\n  CHANNELS 1 Xrotation\n"
             "  JOINT foot\n  {\n   OFFSET 0 -1 0\n   CHANNELS 1 Xrotation\n"
             "   End Site\n   {\n    OFFSET 0 0 1\n   }\n  }\n }\n}\n"
             "MOTION\nFrames: 2\nFrame Time: 0.5\n0 0 0 10 20\n0 0 0 30 40\n")
-    (tmp_path / "k.bvh").write_text(text)
-    a = bones.load(tmp_path / "k.bvh")
+    a = _load_text(tmp_path, "k.bvh", text)
     s = a.skeleton
     times = [0.0, 0.5]
     turn = Rotation.from_euler("ZX", [[0, 0], [35, 10]], degrees=True).as_quat(scalar_first=True)
