@@ -22,7 +22,7 @@ from __future__ import annotations
 
 import weakref
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -32,6 +32,9 @@ from bones.io.asset import Asset
 from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
 from bones.io.notes import clip_notes
+
+if TYPE_CHECKING:
+    from bones.io.bvh.bake import BakedMotion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -247,18 +250,12 @@ def _keep_source_values(clip: Clip | None, skeleton: Skeleton, channels: tuple[t
     values[keep] = source.values[keep]
 
 
-def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
-    """The BVH document of an asset's skeleton and first clip, and notes on what is lost."""
+def _sampled_pose(asset: Asset, clip: Clip | None, frame_time: float) -> tuple[Pose, list[str]]:
+    """The first clip sampled every frame (the setup pose as one frame without a clip), with
+    every bone's scale held (:func:`_held_scale`), and notes on what that and the rest of the
+    asset lose."""
     s = asset.skeleton
-    bvh.check_skeleton(s)
     notes: list[str] = []
-    clip = next(iter(asset.clips.values()), None)
-    if len(asset.clips) > 1:
-        notes.append(f"BVH holds one motion: clip {clip.name!r} written, "
-                     + ", ".join(repr(c) for c in list(asset.clips)[1:]) + " not")
-    extras = _bvh_extras(asset)
-    frame_time, more = _frame_time(clip, extras.get("frame_time"))
-    notes += more
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
@@ -275,12 +272,18 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
                      + _names(s, s.flags != 0) + " are baked into the motion")
     if asset.skins:
         notes.append(f"BVH holds no meshes: {len(asset.skins)} skin(s) not written")
-    from bones.io.bvh.bake import bake  # FK and its kernels: for writing only
+    return pose, notes
 
-    motion = bake(s, pose)
+
+def _channels_for(skeleton: Skeleton, extras: dict[str, Any], motion: BakedMotion
+                  ) -> tuple[list[tuple[str, ...]], tuple[str, ...], NDArray[np.float64],
+                             list[str]]:
+    """Each joint's channels (the extras' where they fit, else defaults, widened where they
+    cannot hold the motion), its name in the file, the channel values and notes."""
+    s = skeleton
+    notes = []
     moved = np.any(np.abs(motion.translation - motion.offset) > 1e-9 * motion.size,
                    axis=(0, 2))
-    turns = np.any(np.abs(np.abs(motion.rotation[..., 0]) - 1.0) > 1e-12, axis=0)
     if extras:
         channels = [tuple(extras["channels"][n]) for n in s.names]
         names = tuple(extras.get("file_names", {}).get(n) or n for n in s.names)
@@ -289,6 +292,7 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
             notes.append("joints without position channels cannot move: position channels "
                          f"were added to {_names(s, added)}")
     else:
+        turns = np.any(np.abs(np.abs(motion.rotation[..., 0]) - 1.0) > 1e-12, axis=0)
         channels = _default_channels(s, moved, turns)
         names = s.names
     values = bvh_channels.pose_to_channels(tuple(channels), motion.translation, motion.rotation)
@@ -301,6 +305,26 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
                      + _names(s, widened))
         values = bvh_channels.pose_to_channels(tuple(channels), motion.translation,
                                                motion.rotation)
+    return channels, names, values, notes
+
+
+def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
+    """The BVH document of an asset's skeleton and first clip, and notes on what is lost."""
+    from bones.io.bvh.bake import bake  # FK and its kernels: for writing only
+
+    s = asset.skeleton
+    bvh.check_skeleton(s)
+    notes: list[str] = []
+    clip = next(iter(asset.clips.values()), None)
+    if len(asset.clips) > 1:
+        notes.append(f"BVH holds one motion: clip {clip.name!r} written, "
+                     + ", ".join(repr(c) for c in list(asset.clips)[1:]) + " not")
+    extras = _bvh_extras(asset)
+    frame_time, more = _frame_time(clip, extras.get("frame_time"))
+    pose, lost = _sampled_pose(asset, clip, frame_time)
+    motion = bake(s, pose)
+    channels, names, values, widened = _channels_for(s, extras, motion)
+    notes += more + lost + widened
     _keep_source_values(clip, s, tuple(channels), frame_time, values, motion.rotation,
                         motion.size)
     out = Skeleton(s.names, s.parents, dim=3, rest_translation=motion.offset)
