@@ -292,7 +292,7 @@ def test_numpy_and_numba_euler_paths_agree(name):
             start = sum(len(c) for c in doc.channels[:j])
             want = Rotation.from_euler(order, doc.values[:, [start + k for k in cols]],
                                        degrees=True).as_quat(scalar_first=True)
-            dots = np.abs(np.sum(small[r] * want, axis=-1))
+            dots = np.abs(np.sum(small[:, r] * want, axis=-1))
             np.testing.assert_allclose(dots, 1.0, atol=1e-12)
 
 

@@ -126,16 +126,17 @@ def scan(buf, pow10, values, row_counts, row_lines):
 
 @njit(cache=True)
 def euler_to_quaternions(values, cols, axes, out):
-    """Unit quaternions (R, F, 4) of R joints' rotation channels over F frames.
+    """Unit quaternions (F, R, 4) of R joints' rotation channels over F frames.
 
     values (F, C): the MOTION numbers (degrees); cols / axes (R, 3): each joint's rotation
     columns and axes (0 x, 1 y, 2 z) in CHANNELS order, -1 padded. The channels compose
-    intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. out[r, f] is written for every joint and frame.
+    intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. out[f, r] is written for every frame and joint,
+    frame by frame, so both arrays are walked in memory order.
     """
     frames = values.shape[0]
     half = math.pi / 360.0
-    for r in range(cols.shape[0]):
-        for f in range(frames):
+    for f in range(frames):
+        for r in range(cols.shape[0]):
             q = (1.0, 0.0, 0.0, 0.0)
             for k in range(3):
                 c = cols[r, k]
@@ -146,7 +147,7 @@ def euler_to_quaternions(values, cols, axes, out):
                 a = axes[r, k]
                 q = _scalar.mul(q, (math.cos(h), s if a == 0 else 0.0, s if a == 1 else 0.0,
                                     s if a == 2 else 0.0))
-            out[r, f, 0] = q[0]
-            out[r, f, 1] = q[1]
-            out[r, f, 2] = q[2]
-            out[r, f, 3] = q[3]
+            out[f, r, 0] = q[0]
+            out[f, r, 1] = q[1]
+            out[f, r, 2] = q[2]
+            out[f, r, 3] = q[3]

@@ -53,7 +53,7 @@ def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
     rot_joints, rotations = bvh_channels.rotation_keys(doc.channels, doc.values)
     pos_joints, positions = bvh_channels.translation_keys(doc.skeleton, doc.channels,
                                                           doc.values)
-    tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[r]))
+    tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[:, r]))
               for r, j in enumerate(rot_joints)]
     tracks += [(int(j), 1, Track(names[j], "translation", times, positions[r]))
                for r, j in enumerate(pos_joints)]
@@ -209,7 +209,7 @@ def _rotations_widened(skeleton: Skeleton, channels: list[tuple[str, ...]],
     joints, spelt = bvh_channels.rotation_keys(tuple(channels), values)
     have = np.zeros((skeleton.n_bones, rotation.shape[0], 4))
     have[..., 0] = 1.0
-    have[joints] = spelt
+    have[joints] = np.swapaxes(spelt, 0, 1)
     want = np.swapaxes(rotation, 0, 1)
     off = np.minimum(np.linalg.norm(have - want, axis=-1),
                      np.linalg.norm(have + want, axis=-1)).max(axis=-1, initial=0.0)
@@ -237,15 +237,15 @@ def _keep_source_values(clip: Clip | None, skeleton: Skeleton, channels: tuple[t
             or source.frame_time != frame_time:
         return
     joints, have = bvh_channels.rotation_keys(channels, source.values)
-    want = np.swapaxes(rotation[:, joints], 0, 1)  # (R, F, 4)
+    want = rotation[:, joints]  # (F, R, 4)
     same = np.minimum(np.linalg.norm(have - want, axis=-1),
-                      np.linalg.norm(have + want, axis=-1)) <= SAME_ROTATION  # (R, F)
+                      np.linalg.norm(have + want, axis=-1)) <= SAME_ROTATION  # (F, R)
     row = np.full(skeleton.n_bones, -1, dtype=np.int64)
     row[joints] = np.arange(len(joints))
     cols = bvh_channels.layout(channels)
     col_joint = np.array([j for _, j, _, _ in cols], dtype=np.int64)
     turns = np.array([kind == "rotation" for _, _, kind, _ in cols], dtype=bool)
-    kept_turn = same[np.maximum(row[col_joint], 0)].T if len(joints) else False
+    kept_turn = same[:, np.maximum(row[col_joint], 0)] if len(joints) else False
     keep = np.where(turns, kept_turn, np.abs(source.values - values) <= 1e-9 * size)
     values[keep] = source.values[keep]
 

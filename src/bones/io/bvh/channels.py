@@ -73,7 +73,7 @@ def rotation_groups(channels: Channels
 def rotation_keys(channels: Channels, values: NDArray[np.float64], kernel: bool | None = None
                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """The joints with rotation channels (R,), in id order, and their unit quaternions
-    (R, F, 4) (w, x, y, z) over the F frames of `values` (F, C).
+    (F, R, 4) (w, x, y, z) over the F frames of `values` (F, C).
 
     kernel: force the Numba kernel (True) or NumPy (False); by default the number of angles
     chooses (:data:`KERNEL_MIN_ANGLES`).
@@ -81,7 +81,7 @@ def rotation_keys(channels: Channels, values: NDArray[np.float64], kernel: bool 
     per_joint = _per_joint(channels, "rotation")
     joints = np.array(sorted(per_joint), dtype=np.int64)
     frames = values.shape[0]
-    out = np.empty((len(joints), frames, 4))
+    out = np.empty((frames, len(joints), 4))
     angles = frames * sum(len(a) for a, _ in per_joint.values())
     if kernel is None:
         kernel = angles >= KERNEL_MIN_ANGLES
@@ -100,8 +100,7 @@ def rotation_keys(channels: Channels, values: NDArray[np.float64], kernel: bool 
     row = {int(j): r for r, j in enumerate(joints)}
     for axes_seq, (members, columns) in rotation_groups(channels).items():
         radians = np.deg2rad(values[:, np.array(columns)])  # (F, G, n)
-        q = euler.from_axis_sequence(axes_seq, radians)  # (F, G, 4)
-        out[[row[j] for j in members]] = q.transpose(1, 0, 2)
+        out[:, [row[j] for j in members]] = euler.from_axis_sequence(axes_seq, radians)
     return joints, out
 
 
@@ -131,7 +130,7 @@ def channels_to_arrays(skeleton: Skeleton, channels: Channels, values: NDArray[n
     joints, keys = translation_keys(skeleton, channels, values)
     translation[:, joints] = keys.transpose(1, 0, 2)
     joints, keys = rotation_keys(channels, values)
-    rotation[:, joints] = keys.transpose(1, 0, 2)
+    rotation[:, joints] = keys
     return translation, rotation
 
 

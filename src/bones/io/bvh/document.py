@@ -325,8 +325,7 @@ def _parse_motion(data: bytes, pos: int, motion_line: int, width: int, diag: Dia
     """Frame time and the (F, width) values of the MOTION block after byte `pos`. Only what
     the declared frames use is stored; rows beyond them are counted."""
     frames, frame_time, pos, first, frames_line = _motion_header(data, pos, motion_line, diag)
-    numbers = scan_numbers(memoryview(data)[pos:], max_values=frames * width,
-                           max_rows=frames + 1)
+    numbers = scan_numbers(data, max_values=frames * width, max_rows=frames + 1, start=pos)
     if numbers.bad >= 0:
         token = re.match(rb"\S*", data[pos + numbers.bad: pos + numbers.bad + 40]).group()
         raise diag.error(f"expected a finite number, got {token[:20].decode('utf-8', 'replace')!r}",

@@ -43,10 +43,11 @@ class Numbers(NamedTuple):
     bad_line: int
 
 
-def scan_numbers(block: bytes | memoryview, max_values: int | None = None,
-                 max_rows: int | None = None, kernel: bool | None = None) -> Numbers:
-    """All numbers in `block` (at most `max_values` of them stored, and the layout of at most
-    `max_rows` rows), with the layout of the lines that hold them.
+def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | None = None,
+                 kernel: bool | None = None, *, start: int = 0) -> Numbers:
+    """All numbers in the block ``data[start:]`` (at most `max_values` of them stored, and
+    the layout of at most `max_rows` rows), with the layout of the lines that hold them.
+    Offsets and lines in the result count from `start`.
 
     Values are ``float()``'s (the kernel's to a few units in the last place). Lines end at
     LF, CR LF or CR; spaces and tabs separate values. Memory: 8 bytes per stored value and
@@ -54,16 +55,16 @@ def scan_numbers(block: bytes | memoryview, max_values: int | None = None,
     a row one line), whatever count the caller passes. kernel: force the Numba kernel (True)
     or the Python path (False); by default the block's size chooses.
     """
-    size = len(block)
+    size = len(data) - start
     cap_values = size // 2 + 1 if max_values is None else min(max(max_values, 0), size // 2 + 1)
     if kernel is None:
         kernel = size >= KERNEL_MIN_BYTES
     if not kernel:
-        return _scan_python(bytes(block), cap_values, max_rows)
+        return _scan_python(data[start:], cap_values, max_rows)
     from bones.io.bvh import _kernels
 
-    buf = np.frombuffer(block, dtype=np.uint8)
-    lines = int(np.count_nonzero(buf == 10) + np.count_nonzero(buf == 13)) + 1
+    buf = np.frombuffer(data, dtype=np.uint8, offset=start)
+    lines = data.count(b"\n", start) + data.count(b"\r", start) + 1
     cap_rows = lines if max_rows is None else min(max(max_rows, 0), lines)
     values = np.empty(cap_values)
     row_counts = np.empty(cap_rows, dtype=np.int64)
