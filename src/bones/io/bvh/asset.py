@@ -4,43 +4,64 @@ Reading gives one clip named after the file (its stem), with a ``rotation`` trac
 quaternions, slerp between frames) for every joint with rotation channels and a
 ``translation`` track for every joint with position channels, one key per frame.
 ``asset.extras["bvh"]`` keeps each joint's channel list, its name as the file spells it and
-the frame time, so writing the asset back keeps every joint's channel order.
+the frame time, so writing the asset back keeps every joint's channel order. The file's own
+Euler values are remembered beside the clip (not in the extras), so that writing it back
+keeps each value whose rotation the clip still has: load, save, load, save gives the same
+bytes on the second save.
 
 Writing samples one clip at its frame time (the file's, or the spacing of the clip's keys)
-and turns each bone's rotation back into its own channel order. A skeleton from elsewhere
-gets ``Xposition Yposition Zposition Zrotation Yrotation Xrotation`` on roots and on joints
-whose translation moves, ``Zrotation Yrotation Xrotation`` on the others, and no channels
-(an End Site) on leaves that never move. What BVH cannot hold is returned as notes.
+and bakes the world motion into BVH joints (:mod:`bones.io.bvh.bake`): rest rotations,
+lengths, flags and rest scales (a scaled armature root too) go into the offsets and the
+motion, so every joint's world position is kept. A skeleton from elsewhere gets
+``Xposition Yposition Zposition Zrotation Yrotation Xrotation`` on roots and on joints whose
+offset moves, ``Zrotation Yrotation Xrotation`` on the others, and no channels on leaves
+that never turn. What BVH cannot hold is returned as notes naming the bones.
 """
 
 from __future__ import annotations
 
+import weakref
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
+from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
 from bones.io.asset import Asset
+from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
 from bones.io.notes import clip_notes
+
+if TYPE_CHECKING:
+    from bones.io.bvh.bake import BakedMotion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
+
+#: The BVH document each clip read from a file came from: the writer keeps the file's Euler
+#: values where the clip still has their rotations. Weak: it goes with the clip.
+_SOURCES: weakref.WeakKeyDictionary[Clip, bvh.BvhDocument] = weakref.WeakKeyDictionary()
+#: Rotations closer than this (|q1 - q2| of unit quaternions, about half the angle in
+#: radians) are the same rotation for the writer.
+SAME_ROTATION = 1e-9
 
 
 def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
     """The document's motion as a clip: one key per frame on every channel that moves."""
-    translation, rotation = bvh.channels_to_arrays(doc.skeleton, doc.channels, doc.values)
     times = doc.times
-    tracks = []
-    for j, chans in enumerate(doc.channels):
-        kinds = {c.lower()[1:] for c in chans}
-        bone = doc.skeleton.names[j]
-        if "rotation" in kinds:
-            tracks.append(Track(bone, "rotation", times, rotation[:, j]))
-        if "position" in kinds:
-            tracks.append(Track(bone, "translation", times, translation[:, j]))
-    return Clip(name, doc.skeleton, tracks, duration=float(times[-1]) if len(times) else 0.0)
+    names = doc.skeleton.names
+    rot_joints, rotations = bvh_channels.rotation_keys(doc.channels, doc.values)
+    pos_joints, positions = bvh_channels.translation_keys(doc.skeleton, doc.channels,
+                                                          doc.values)
+    tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[:, r]))
+              for r, j in enumerate(rot_joints)]
+    tracks += [(int(j), 1, Track(names[j], "translation", times, positions[r]))
+               for r, j in enumerate(pos_joints)]
+    tracks.sort(key=lambda t: t[:2])
+    clip = Clip(name, doc.skeleton, [t for _, _, t in tracks],
+                duration=float(times[-1]) if len(times) else 0.0)
+    _SOURCES[clip] = doc
+    return clip
 
 
 def read(path: Path, strict: bool) -> Asset:
@@ -57,6 +78,18 @@ def read(path: Path, strict: bool) -> Asset:
 
 
 # ------------------------------------------------------------------------------- writing
+#: Notes list at most this many bone names, then how many more.
+NAMES_IN_NOTES = 12
+
+
+def _names(skeleton: Skeleton, mask: NDArray[np.bool_]) -> str:
+    """The names of the bones in `mask`, at most :data:`NAMES_IN_NOTES` of them."""
+    ids = np.flatnonzero(mask)
+    shown = ", ".join(skeleton.names[j] for j in ids[:NAMES_IN_NOTES])
+    more = len(ids) - NAMES_IN_NOTES
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
 def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str]]:
     """The frame time: the file's, else the key spacing of the clip (keys read from float32
     files are on their grid to 1e-3 of a frame), else 1/30 s."""
@@ -74,37 +107,10 @@ def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str
     return step, notes
 
 
-def _default_channels(skeleton: Skeleton, pose: Pose) -> tuple[tuple[str, ...], ...]:
-    moved_t = np.any(np.abs(pose.translation - skeleton.rest_translation) > 1e-12, axis=(0, 2))
-    still_r = np.all(np.abs(np.abs(pose.rotation[..., 0]) - 1.0) < 1e-12, axis=0)
-    out = []
-    for j in range(skeleton.n_bones):
-        if skeleton.parents[j] < 0 or moved_t[j]:
-            out.append(bvh.DEFAULT_ROOT_CHANNELS)
-        elif not skeleton.children(j) and still_r[j]:
-            out.append(())
-        else:
-            out.append(bvh.DEFAULT_CHANNELS)
-    return tuple(out)
-
-
-def _folded(skeleton: Skeleton, pose: Pose) -> tuple[Skeleton, Pose]:
-    """Bone lengths folded into the children's translations (BVH joints have no length)."""
-    parents = skeleton.parents
-    has = parents >= 0
-    rest = skeleton.rest_translation.copy()
-    rest[has, 0] += skeleton.rest_length[parents[has]]
-    t = pose.translation.copy()
-    t[..., has, 0] += pose.length[..., parents[has]]
-    zero = np.zeros(skeleton.n_bones)
-    return (skeleton.replace(rest_translation=rest, rest_length=zero),
-            pose.replace(translation=t, length=np.zeros_like(pose.length)))
-
-
 def _channel_list(value: Any) -> bool:
     """Whether `value` is a list of distinct BVH channel names."""
     return isinstance(value, (list, tuple)) and all(
-        isinstance(c, str) and c.lower() in bvh.CHANNEL_NAMES for c in value) and len(
+        isinstance(c, str) and c.lower() in bvh_channels.CHANNEL_NAMES for c in value) and len(
         {c.lower() for c in value}) == len(value)
 
 
@@ -139,18 +145,117 @@ def _bvh_extras(asset: Asset) -> dict[str, Any]:
             "file_names": names, "frame_time": frame_time}
 
 
-def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
-    """The BVH document of an asset's skeleton and first clip, and notes on what is lost."""
+#: Scales that stay within this (relative) over a clip are constant: float32 files wobble.
+SCALE_TOLERANCE = 1e-6
+
+
+def _held_scale(skeleton: Skeleton, pose: Pose) -> tuple[Pose, list[str]]:
+    """The pose with every bone's scale held at one value, and notes: BVH has no scale
+    channels. A scale that changes over the frames (beyond :data:`SCALE_TOLERANCE`) is
+    animated and set back to the rest scale; one that does not is held at its first frame's
+    value, and baked into the offsets like a rest scale."""
+    scale = pose.scale
+    first = scale[:1]
+    animated = np.any(np.abs(scale - first) > SCALE_TOLERANCE * np.maximum(1.0, np.abs(first)),
+                      axis=(0, 2))
+    held = np.broadcast_to(np.where(animated[:, None], skeleton.rest_scale, first[0]),
+                           scale.shape)
+    notes = []
+    if np.any(animated):
+        notes.append("BVH has no scale channels: the animated scale of "
+                     f"{_names(skeleton, animated)} was dropped (the rest scale is kept)")
+    scaled = np.any(np.abs(held[0] - 1.0) > SCALE_TOLERANCE, axis=-1)
+    if np.any(scaled):
+        notes.append("BVH has no scale: the scale of " + _names(skeleton, scaled)
+                     + " is baked into the joints' offsets and positions")
+    return pose.replace(scale=np.ascontiguousarray(held)), notes
+
+
+def _default_channels(skeleton: Skeleton, moved: NDArray[np.bool_],
+                      turns: NDArray[np.bool_]) -> list[tuple[str, ...]]:
+    """Position and rotation channels on roots and joints that move, rotation channels on
+    the others, none on leaves that never turn."""
+    out: list[tuple[str, ...]] = []
+    for j in range(skeleton.n_bones):
+        if skeleton.parents[j] < 0 or moved[j]:
+            out.append(bvh.DEFAULT_ROOT_CHANNELS)
+        elif not skeleton.children(j) and not turns[j]:
+            out.append(())
+        else:
+            out.append(bvh.DEFAULT_CHANNELS)
+    return out
+
+
+def _positions_added(channels: list[tuple[str, ...]], moved: NDArray[np.bool_]
+                     ) -> NDArray[np.bool_]:
+    """Give position channels to the joints that move but lack one (in place); which did."""
+    added = np.zeros(len(channels), dtype=bool)
+    for j in np.flatnonzero(moved):
+        have = {c.lower() for c in channels[j]}
+        if not {"xposition", "yposition", "zposition"} <= have:
+            turns = tuple(c for c in channels[j] if c.lower().endswith("rotation"))
+            channels[j] = ("Xposition", "Yposition", "Zposition", *turns)
+            added[j] = True
+    return added
+
+
+def _rotations_widened(skeleton: Skeleton, channels: list[tuple[str, ...]],
+                       rotation: NDArray[np.float64], values: NDArray[np.float64]
+                       ) -> tuple[NDArray[np.bool_], NDArray[np.bool_]]:
+    """Give three rotation channels (in place) to the joints whose rotation their channels
+    cannot spell (fewer than three axes): those with children or with a rotation channel.
+    Returns (widened, unturned): which did, and the leaves without rotation channels whose
+    turn is therefore not written (it moves no joint)."""
+    joints, spelt = bvh_channels.rotation_keys(tuple(channels), values)
+    have = np.zeros((skeleton.n_bones, rotation.shape[0], 4))
+    have[..., 0] = 1.0
+    have[joints] = np.swapaxes(spelt, 0, 1)
+    want = np.swapaxes(rotation, 0, 1)
+    off = np.minimum(np.linalg.norm(have - want, axis=-1),
+                     np.linalg.norm(have + want, axis=-1)).max(axis=-1, initial=0.0)
+    keeps = np.zeros(skeleton.n_bones, dtype=bool)
+    keeps[skeleton.parents[skeleton.parents >= 0]] = True
+    keeps[joints] = True
+    mismatch = off > SAME_ROTATION
+    widened = mismatch & keeps
+    for j in np.flatnonzero(widened):
+        channels[j] = tuple(c for c in channels[j] if c.lower().endswith("position")) \
+            + bvh.DEFAULT_CHANNELS
+    return widened, mismatch & ~keeps
+
+
+def _keep_source_values(clip: Clip | None, skeleton: Skeleton, channels: tuple[tuple[str, ...],
+                        ...], frame_time: float, values: NDArray[np.float64],
+                        rotation: NDArray[np.float64], size: float) -> None:
+    """Put the file's own values back into `values` (F, C) where the clip came from a BVH
+    file with the same joints, channels and frames and still has the value's rotation (or
+    position, to 1e-9 of the figure's size): keeps angles such as 350 degrees or the file's
+    choice at gimbal lock."""
+    source = _SOURCES.get(clip) if clip is not None else None
+    if source is None or source.values.shape != values.shape \
+            or source.skeleton.names != skeleton.names or source.channels != channels \
+            or source.frame_time != frame_time:
+        return
+    joints, have = bvh_channels.rotation_keys(channels, source.values)
+    want = rotation[:, joints]  # (F, R, 4)
+    same = np.minimum(np.linalg.norm(have - want, axis=-1),
+                      np.linalg.norm(have + want, axis=-1)) <= SAME_ROTATION  # (F, R)
+    row = np.full(skeleton.n_bones, -1, dtype=np.int64)
+    row[joints] = np.arange(len(joints))
+    cols = bvh_channels.layout(channels)
+    col_joint = np.array([j for _, j, _, _ in cols], dtype=np.int64)
+    turns = np.array([kind == "rotation" for _, _, kind, _ in cols], dtype=bool)
+    kept_turn = same[:, np.maximum(row[col_joint], 0)] if len(joints) else False
+    keep = np.where(turns, kept_turn, np.abs(source.values - values) <= 1e-9 * size)
+    values[keep] = source.values[keep]
+
+
+def _sampled_pose(asset: Asset, clip: Clip | None, frame_time: float) -> tuple[Pose, list[str]]:
+    """The first clip sampled every frame (the setup pose as one frame without a clip), with
+    every bone's scale held (:func:`_held_scale`), and notes on what that and the rest of the
+    asset lose."""
     s = asset.skeleton
-    bvh.check_skeleton(s)
     notes: list[str] = []
-    clip = next(iter(asset.clips.values()), None)
-    if len(asset.clips) > 1:
-        notes.append(f"BVH holds one motion: clip {clip.name!r} written, "
-                     + ", ".join(repr(c) for c in list(asset.clips)[1:]) + " not")
-    extras = _bvh_extras(asset)
-    frame_time, more = _frame_time(clip, extras.get("frame_time"))
-    notes += more
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
@@ -160,30 +265,70 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     if np.any(s.rest_length) or np.any(pose.length):
         notes.append("BVH joints have no length: bone lengths were folded into the "
                      "children's offsets")
-        s, pose = _folded(s, pose)
-    if np.any(np.abs(pose.scale - 1.0) > 1e-12):
-        notes.append("BVH has no scale channels: bone scales were dropped")
+    pose, more = _held_scale(s, pose)
+    notes += more
     if np.any(s.flags):
-        notes.append("BVH has no absolute-angle or absolute-position flags: they were dropped")
+        notes.append("BVH has no absolute-angle or absolute-position flags: those of "
+                     + _names(s, s.flags != 0) + " are baked into the motion")
     if asset.skins:
         notes.append(f"BVH holds no meshes: {len(asset.skins)} skin(s) not written")
+    return pose, notes
+
+
+def _channels_for(skeleton: Skeleton, extras: dict[str, Any], motion: BakedMotion
+                  ) -> tuple[list[tuple[str, ...]], tuple[str, ...], NDArray[np.float64],
+                             list[str]]:
+    """Each joint's channels (the extras' where they fit, else defaults, widened where they
+    cannot hold the motion), its name in the file, the channel values and notes."""
+    s = skeleton
+    notes = []
+    moved = np.any(np.abs(motion.translation - motion.offset) > 1e-9 * motion.size,
+                   axis=(0, 2))
     if extras:
-        channels = tuple(tuple(extras["channels"][n]) for n in s.names)
+        channels = [tuple(extras["channels"][n]) for n in s.names]
         names = tuple(extras.get("file_names", {}).get(n) or n for n in s.names)
-        fixed = np.array([not any(c.lower().endswith("position") for c in ch)
-                          for ch in channels])
-        moved = np.any(np.abs(pose.translation - s.rest_translation) > 1e-9, axis=(0, 2))
-        if np.any(fixed & moved):
-            notes.append("joints without position channels cannot move: the translation "
-                         "of " + ", ".join(s.names[j] for j in np.flatnonzero(fixed & moved))
-                         + " was not written")
+        added = _positions_added(channels, moved)
+        if np.any(added):
+            notes.append("joints without position channels cannot move: position channels "
+                         f"were added to {_names(s, added)}")
     else:
-        channels = _default_channels(s, pose)
+        turns = np.any(np.abs(np.abs(motion.rotation[..., 0]) - 1.0) > 1e-12, axis=0)
+        channels = _default_channels(s, moved, turns)
         names = s.names
-    s = s.replace(rest_rotation=np.tile([1.0, 0, 0, 0], (s.n_bones, 1)),
-                  rest_scale=np.ones((s.n_bones, 3)), flags=np.zeros(s.n_bones))
-    values = bvh.pose_to_channels(channels, pose)
-    return bvh.BvhDocument(s, channels, frame_time, values, names), notes
+    values = bvh_channels.pose_to_channels(tuple(channels), motion.translation, motion.rotation)
+    widened, unturned = _rotations_widened(s, channels, motion.rotation, values)
+    if np.any(unturned):
+        notes.append("BVH End Sites do not turn: the rotation of " + _names(s, unturned)
+                     + " was not written")
+    if np.any(widened):
+        notes.append("joints whose rotation channels cannot hold their turn got three: "
+                     + _names(s, widened))
+        values = bvh_channels.pose_to_channels(tuple(channels), motion.translation,
+                                               motion.rotation)
+    return channels, names, values, notes
+
+
+def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
+    """The BVH document of an asset's skeleton and first clip, and notes on what is lost."""
+    from bones.io.bvh.bake import bake  # FK and its kernels: for writing only
+
+    s = asset.skeleton
+    bvh.check_skeleton(s)
+    notes: list[str] = []
+    clip = next(iter(asset.clips.values()), None)
+    if len(asset.clips) > 1:
+        notes.append(f"BVH holds one motion: clip {clip.name!r} written, "
+                     + ", ".join(repr(c) for c in list(asset.clips)[1:]) + " not")
+    extras = _bvh_extras(asset)
+    frame_time, more = _frame_time(clip, extras.get("frame_time"))
+    pose, lost = _sampled_pose(asset, clip, frame_time)
+    motion = bake(s, pose)
+    channels, names, values, widened = _channels_for(s, extras, motion)
+    notes += more + lost + widened
+    _keep_source_values(clip, s, tuple(channels), frame_time, values, motion.rotation,
+                        motion.size)
+    out = Skeleton(s.names, s.parents, dim=3, rest_translation=motion.offset)
+    return bvh.BvhDocument(out, tuple(channels), frame_time, values, names), notes
 
 
 def write(asset: Asset, path: Path) -> list[str]:
