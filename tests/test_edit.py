@@ -54,14 +54,70 @@ def test_rotation_is_clamped_to_the_bones_limits():
     assert pose.rotation[knee] == pytest.approx(skel.max_angle[knee])
 
 
+def _within_limits(angle, lo, hi, eps=1e-12):
+    """Whether each angle is one of [lo, hi] modulo a full turn (any angle where the range
+    spans a full turn), written here from the definition."""
+    full = ~((hi - lo) < 2 * np.pi)
+    mid = 0.5 * (np.where(full, 0, lo) + np.where(full, 0, hi))
+    turns = np.round((angle - mid) / (2 * np.pi))
+    a = angle - 2 * np.pi * turns
+    return full | ((a >= lo - eps) & (a <= hi + eps))
+
+
 @given(st.lists(st.tuples(st.integers(0, 15), st.floats(-4, 4)), min_size=1, max_size=30))
 def test_limits_are_never_exceeded_by_any_sequence_of_rotations(moves):
     skel = human_skeleton()
     pose = skel.rest_pose()
+    narrow = skel.max_angle - skel.min_angle < 2 * np.pi
     for bone, delta in moves:
         pose = bones.rotate(skel, pose, bone, delta)
-        assert np.all(pose.rotation >= skel.min_angle - 1e-12)
-        assert np.all(pose.rotation <= skel.max_angle + 1e-12)
+        assert np.all(_within_limits(pose.rotation, skel.min_angle, skel.max_angle))
+        # a range under a full turn holds the angle itself, not only its direction
+        assert np.all(pose.rotation[narrow] >= skel.min_angle[narrow] - 1e-12)
+        assert np.all(pose.rotation[narrow] <= skel.max_angle[narrow] + 1e-12)
+
+
+def test_clamp_angle_twin_equals_the_kernel_on_random_angles():
+    """The NumPy clamp the editor uses and the scalar kernel IK uses give the same angles,
+    open and full-turn ranges included."""
+    from bones.math import _scalar
+    from bones.pose.edit import clamp_angle
+
+    rng = np.random.default_rng(11)
+    n = 5000
+    angle = rng.uniform(-20, 20, n)
+    lo = rng.uniform(-7, 7, n)
+    hi = lo + rng.choice([rng.uniform(0, 7), 2 * np.pi, 0.0], n) * rng.uniform(0, 1.2, n)
+    lo[::7], hi[::11] = -np.inf, np.inf
+    twin = clamp_angle(angle, lo, hi)
+    kernel = np.array([_scalar.clamp_angle(a, b, c) for a, b, c in zip(angle, lo, hi)])
+    np.testing.assert_allclose(twin, kernel, rtol=0, atol=1e-12)
+    assert np.all(_within_limits(twin, lo, hi, 1e-9))
+    # the nearest allowed direction: no angle of [lo, hi] is nearer around the circle
+    narrow = hi - lo < 2 * np.pi
+    grid = lo[narrow, None] + (hi - lo)[narrow, None] * np.linspace(0, 1, 201)
+    gap = np.abs(np.angle(np.exp(1j * (grid - angle[narrow, None]))))
+    got = np.abs(np.angle(np.exp(1j * (twin[narrow] - angle[narrow]))))
+    assert np.all(got <= gap.min(axis=1) + 1e-9)
+
+
+@pytest.mark.parametrize("start, kept", [(2 * np.pi + 0.1, 0.1), (2 * np.pi + 0.7, 0.5),
+                                         (-2 * np.pi - 0.9, -0.5), (0.3, 0.3)])
+def test_editor_rotation_and_ik_agree_on_what_is_within_limits(start, kept):
+    """A bone limited to ±0.5 whose angle is `start`: the arrow keys (rotate by 0) and an IK
+    solve toward the tip where it already is both bring it to the same allowed angle."""
+    from bones import ik
+
+    b = bones.SkeletonBuilder(2)
+    b.add_bone("arm", length=1.0, min_angle=-0.5, max_angle=0.5)
+    b.add_bone("hand", "arm", length=0.5)
+    skel = b.build()
+    pose = skel.rest_pose().replace(rotation=[start, 0.0])
+    edited = bones.rotate(skel, pose, "arm", 0.0)
+    tip = bones.tails(bones.fk(skel, edited), edited.length)[-1]
+    solved, result = ik.solve(skel, pose, "arm", "hand", tip)
+    assert edited.rotation[0] == pytest.approx(kept, abs=1e-12)
+    assert solved.rotation[0] == pytest.approx(kept, abs=1e-6) and result.reached
 
 
 def test_clamp_angles_brings_a_batch_into_the_limits():
@@ -70,9 +126,14 @@ def test_clamp_angles_brings_a_batch_into_the_limits():
     pose = skel.rest_pose().broadcast_to((50,)).replace(
         rotation=rng.uniform(-6, 6, (50, skel.n_bones)))
     clamped = bones.clamp_angles(skel, pose)
-    assert np.all((clamped.rotation >= skel.min_angle) & (clamped.rotation <= skel.max_angle))
+    narrow = skel.max_angle - skel.min_angle < 2 * np.pi
+    assert np.all(_within_limits(clamped.rotation, skel.min_angle, skel.max_angle))
+    assert np.all((clamped.rotation[:, narrow] >= skel.min_angle[narrow])
+                  & (clamped.rotation[:, narrow] <= skel.max_angle[narrow]))
     inside = (pose.rotation >= skel.min_angle) & (pose.rotation <= skel.max_angle)
     np.testing.assert_array_equal(clamped.rotation[inside], pose.rotation[inside])
+    # an open or full-turn range leaves every angle as it is
+    np.testing.assert_array_equal(clamped.rotation[:, ~narrow], pose.rotation[:, ~narrow])
 
 
 def test_move_the_puppet_to_a_point_moves_everything_rigidly(human):

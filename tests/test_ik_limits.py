@@ -167,13 +167,19 @@ def _tip_distance(skeleton, pose, targets):
     return np.linalg.norm(tips - targets, axis=-1)
 
 
-def test_a_rounding_error_below_a_limit_stays_at_that_limit():
-    from bones.ik.chain import _angle_in_limits
-
-    lo, hi = np.array([-1.0, -1.0, -1.0]), np.array([0.5, 0.5, 0.5])
-    solved = np.array([-1.0 - 1e-15, 2.0, -3.0])  # below lo; nearer hi; nearer lo (a turn on)
-    np.testing.assert_array_equal(_angle_in_limits(solved, np.zeros(3), lo, hi),
-                                  [-1.0, 0.5, -1.0])
+@pytest.mark.parametrize("wanted, kept", [(2.0, 0.5), (-3.0, -1.0), (0.2, 0.2),
+                                          (2 * np.pi + 0.1, 0.1), (-1.0 - 1e-15, -1.0)])
+def test_a_2d_angle_goes_to_the_nearest_allowed_angle_modulo_a_turn(wanted, kept):
+    """Aiming a bone limited to [-1, 0.5] at a direction: the angle it keeps is the one of
+    [-1, 0.5] nearest the wanted direction around the circle (2.0 is 1.5 past 0.5 but 3.28
+    short of -1 going round; -3.0 is 2 short of -1 and 2.78 past 0.5)."""
+    b = bones.SkeletonBuilder(2)
+    b.add_bone("arm", length=1.0, min_angle=-1.0, max_angle=0.5)
+    sk = b.build()
+    pose, _ = Chain(sk, "arm", "arm").solve(sk.rest_pose(), (np.cos(wanted), np.sin(wanted)),
+                                            "aim")
+    assert pose.rotation[0] == pytest.approx(kept, abs=1e-9)
+    assert -1.0 <= pose.rotation[0] <= 0.5
 
 
 @pytest.mark.parametrize("method", ["fabrik", "ccd", "two_bone"])

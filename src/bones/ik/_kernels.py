@@ -1,18 +1,10 @@
-"""Numba kernels of the chain solvers: CCD, FABRIK, analytic two-bone and aim, batched.
+"""Numba kernels of the chain solvers: CCD, FABRIK, analytic two-bone and aim, and the batched
+entry point that runs any method (DLS included) over many chains.
 
-A chain of n bones is held as plain arrays, 3D throughout (a 2D chain lies in z = 0 and turns
-about +z):
-
-- ``q`` (n, 4): local rotations (w, x, y, z) of the chain's bones, solved in place;
-- ``seg`` (n, 3): each bone's segment in its own (rotated, unscaled) frame: from its head to
-  the next bone's head, and for the last bone to its tip (the effector), scale included;
-- ``base_p`` (3,), ``base_q`` (4,): the first bone's world head and the world rotation of the
-  frame its local rotation is expressed in;
-- limits per bone: ``kind`` (n,), ``axis`` (n, 3), ``lo``/``hi``/``swing`` (n,), ``rest`` (n, 4)
-  (see :mod:`bones.ik._limits`).
-
-World rotations are W[k] = W[k-1] · q[k] (W[-1] = base_q) and heads P[k+1] = P[k] + W[k] seg[k].
-Every solver keeps the best state it met and reports its distance to the target.
+The chain state (``q``, ``seg``, ``P``, ``W``, ``base_q``) is described in
+:mod:`bones.ik._state`; ``F`` (n + 1, 3) holds joint positions a solver aims the bones at, and
+``lim`` the chain's :class:`bones.ik._limits.Limits`. Every solver keeps the best state it met
+and reports its distance to the target.
 """
 
 from __future__ import annotations
@@ -22,76 +14,41 @@ import math
 import numpy as np
 from numba import njit
 
-from bones.ik import _limits
+from bones.ik import _dls, _limits, _state
+from bones.ik._bundles import (
+    BAD_TARGET,
+    CCD,
+    DLS,
+    FABRIK,
+    OK,
+    POLE_POINT,
+    POLE_SIGN,
+    TWO_BONE,
+    Goal,
+    Limits,
+    Output,
+    PoseArrays,
+    Settings,
+)
+from bones.ik._state import error as _error
+from bones.ik._state import fk_from as _fk_from
+from bones.ik._state import q_at as _q
+from bones.ik._state import set_q as _set_q
+from bones.ik._state import set_v as _set_v
+from bones.ik._state import stalled
+from bones.ik._state import turn as _turn
+from bones.ik._state import v_at as _v
 from bones.math import _scalar as qv
 
-CCD, FABRIK, TWO_BONE, AIM = range(4)
-#: Pole modes of the two-bone solver: keep the current bend plane, bend toward a world point,
-#: or (2D) bend to the side given by the sign in pole[0] (+1: the second bone turns
-#: counter-clockwise from the first).
-POLE_KEEP, POLE_POINT, POLE_SIGN = range(3)
-
 
 @njit(cache=True)
-def _q(a, k):
-    return (a[k, 0], a[k, 1], a[k, 2], a[k, 3])
-
-
-@njit(cache=True)
-def _v(a, k):
-    return (a[k, 0], a[k, 1], a[k, 2])
-
-
-@njit(cache=True)
-def _set_q(a, k, q):
-    a[k, 0] = q[0]
-    a[k, 1] = q[1]
-    a[k, 2] = q[2]
-    a[k, 3] = q[3]
-
-
-@njit(cache=True)
-def _set_v(a, k, v):
-    a[k, 0] = v[0]
-    a[k, 1] = v[1]
-    a[k, 2] = v[2]
-
-
-@njit(cache=True)
-def _fk_from(k0, q, seg, base_q, P, W):
-    """World rotations W[k] and heads P[k+1] for k >= k0 (P[0] is the fixed chain head)."""
-    n = q.shape[0]
-    for k in range(k0, n):
-        parent = base_q if k == 0 else _q(W, k - 1)
-        w = qv.mul(parent, _q(q, k))
-        _set_q(W, k, w)
-        _set_v(P, k + 1, qv.add(_v(P, k), qv.rotate(w, _v(seg, k))))
-
-
-@njit(cache=True)
-def _turn(k, turn_world, q, base_q, W, kind, axis, lo, hi, swing, rest):
-    """Turn bone k by the world rotation `turn_world` about its head, within its limit; writes
-    q[k] (W and P are left for :func:`_fk_from`)."""
-    parent = base_q if k == 0 else _q(W, k - 1)
-    local = qv.normalized(qv.mul(qv.conj(parent), qv.mul(turn_world, _q(W, k))))
-    local = _limits.project(local, kind[k], _v(axis, k), lo[k], hi[k], swing[k], _q(rest, k))
-    _set_q(q, k, local)
-
-
-@njit(cache=True)
-def _error(P, target):
-    n = P.shape[0] - 1
-    return qv.norm(qv.sub(_v(P, n), target))
-
-
-@njit(cache=True)
-def _end_iteration(close, q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing,
-                   rest, prev, best_err, best, reachable, tol):
+def _end_iteration(close, q, seg, base_q, P, W, F, target, keep, lim, prev, best_err, best,
+                   reachable, tol):
     """End an iteration: the closing pair step (where `close`), then the new error, the best
     error so far (its rotations kept in best) and whether to stop because an out-of-reach
     target no longer draws the chain nearer."""
     if close:
-        _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest)
+        _close_pair(q, seg, base_q, P, W, F, target, keep, lim)
     err = _error(P, target)
     if err < best_err:
         best_err = err
@@ -100,19 +57,19 @@ def _end_iteration(close, q, seg, base_q, P, W, F, target, keep, kind, axis, lo,
 
 
 @njit(cache=True)
-def _ccd_sweep(n_active, q, seg, base_q, P, W, target, kind, axis, lo, hi, swing, rest):
+def _ccd_sweep(n_active, q, seg, base_q, P, W, target, lim):
     """Turn bones n_active-1 .. 0, each so the line from its head to the effector points at
     the target, within its limit."""
     n = q.shape[0]
     for k in range(n_active - 1, -1, -1):
         head = _v(P, k)
         turn = qv.arc(qv.sub(_v(P, n), head), qv.sub(target, head))
-        _turn(k, turn, q, base_q, W, kind, axis, lo, hi, swing, rest)
+        _turn(k, turn, q, base_q, W, lim)
         _fk_from(k, q, seg, base_q, P, W)
 
 
 @njit(cache=True)
-def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, rest, tol,
+def _ccd(q, seg, base_q, P, W, F, target, n_active, lim, tol,
          max_iter, best, keep, reachable):
     """Cyclic coordinate descent: each sweep turns bones n_active-1 .. 0, each so that the line
     from its head to the effector points at the target; on a whole chain the sweep ends with
@@ -127,26 +84,27 @@ def _ccd(q, seg, base_q, P, W, F, target, n_active, kind, axis, lo, hi, swing, r
         for k in range(n):
             lengths[k] = qv.norm(_v(seg, k))
         _straight_line(F, P, target, lengths)
-        _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest)
+        _aim_positions(F, q, seg, base_q, P, W, lim)
         err = _error(P, target)
         if err < best_err:
             best_err = err
             best[:, :] = q
     it = 0
+    ref = best_err
     while it < max_iter and best_err > tol:
         it += 1
-        _ccd_sweep(n_active, q, seg, base_q, P, W, target, kind, axis, lo, hi, swing, rest)
-        err, best_err, stalled = _end_iteration(n_active == n, q, seg, base_q, P, W, F, target,
-                                                keep, kind, axis, lo, hi, swing, rest, err,
-                                                best_err, best, reachable, tol)
-        if stalled:
+        _ccd_sweep(n_active, q, seg, base_q, P, W, target, lim)
+        err, best_err, stop = _end_iteration(n_active == n, q, seg, base_q, P, W, F, target,
+                                             keep, lim, err, best_err, best, reachable, tol)
+        stop_now, ref = stalled(it, best_err, ref)
+        if stop or stop_now:
             break
     q[:, :] = best
     return best_err, it
 
 
 @njit(cache=True)
-def _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest):
+def _aim_positions(F, q, seg, base_q, P, W, lim):
     """Turn every bone, root first, so its segment points from its (actual) head to F[k+1]."""
     n = q.shape[0]
     for k in range(n):
@@ -154,7 +112,7 @@ def _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest):
         current = qv.mul(parent, _q(q, k))
         _set_q(W, k, current)
         turn = qv.arc(qv.rotate(current, _v(seg, k)), qv.sub(_v(F, k + 1), _v(P, k)))
-        _turn(k, turn, q, base_q, W, kind, axis, lo, hi, swing, rest)
+        _turn(k, turn, q, base_q, W, lim)
         w = qv.mul(parent, _q(q, k))
         _set_q(W, k, w)
         _set_v(P, k + 1, qv.add(_v(P, k), qv.rotate(w, _v(seg, k))))
@@ -171,7 +129,7 @@ def _straight_line(F, P, target, lengths):
 
 
 @njit(cache=True)
-def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, tol, max_iter,
+def _fabrik(q, seg, base_q, P, W, F, target, lim, tol, max_iter,
             best, keep, lengths, reachable, constrained):
     """Forward and backward reaching: move the joints along the chain toward the target and
     back to the fixed head, then turn the bones onto the new joints within their limits (where
@@ -184,6 +142,7 @@ def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, to
     best_err = err
     best[:, :] = q
     it = 0
+    ref = best_err
     while it < max_iter and best_err > tol:
         it += 1
         if not reachable:
@@ -202,13 +161,13 @@ def _fabrik(q, seg, base_q, P, W, F, target, kind, axis, lo, hi, swing, rest, to
                 d = qv.sub(_v(F, k + 1), _v(F, k))
                 dn = max(qv.norm(d), 1e-300)
                 _set_v(F, k + 1, qv.add(_v(F, k), qv.scaled(d, lengths[k] / dn)))
-        _aim_positions(F, q, seg, base_q, P, W, kind, axis, lo, hi, swing, rest)
+        _aim_positions(F, q, seg, base_q, P, W, lim)
         if constrained:  # limits bent the bones off the reached joints: a CCD sweep follows
-            _ccd_sweep(n, q, seg, base_q, P, W, target, kind, axis, lo, hi, swing, rest)
-        err, best_err, stalled = _end_iteration(True, q, seg, base_q, P, W, F, target, keep,
-                                                kind, axis, lo, hi, swing, rest, err, best_err,
-                                                best, reachable, tol)
-        if stalled:
+            _ccd_sweep(n, q, seg, base_q, P, W, target, lim)
+        err, best_err, stop = _end_iteration(True, q, seg, base_q, P, W, F, target, keep, lim,
+                                             err, best_err, best, reachable, tol)
+        stop_now, ref = stalled(it, best_err, ref)
+        if stop or stop_now:
             break
     q[:, :] = best
     return best_err, it
@@ -225,8 +184,7 @@ def _lower_segment(q, seg, k1=1):
 
 
 @njit(cache=True)
-def _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, axis, lo, hi,
-                    swing, rest, k0=0):
+def _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, lim, k0=0):
     """Turn bones k0 and k0+1 (the bones after them rigid) to put their middle joint on the
     circle of the law of cosines, on the side `side` (a unit vector perpendicular to the target
     line), the effector at distance `reach` from bone k0's head toward the target."""
@@ -246,14 +204,13 @@ def _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, ax
     # bone k0 onto the middle joint
     current = qv.mul(base_q if k0 == 0 else _q(W, k0 - 1), _q(q, k0))
     _set_q(W, k0, current)
-    _turn(k0, qv.arc(qv.rotate(current, _v(seg, k0)), qv.sub(mid, head)), q, base_q, W, kind,
-          axis, lo, hi, swing, rest)
+    _turn(k0, qv.arc(qv.rotate(current, _v(seg, k0)), qv.sub(mid, head)), q, base_q, W, lim)
     _fk_from(k0, q, seg, base_q, P, W)
     # bone k0+1's head-to-effector line onto the end point
     lower = _lower_segment(q, seg, k0 + 1)
     w1 = _q(W, k0 + 1)
     _turn(k0 + 1, qv.arc(qv.rotate(w1, lower), qv.sub(end, _v(P, k0 + 1))), q, base_q, W,
-          kind, axis, lo, hi, swing, rest)
+          lim)
     _fk_from(k0 + 1, q, seg, base_q, P, W)
 
 
@@ -274,7 +231,7 @@ def _side(toward, t_hat, P, a, k0=0):
 
 
 @njit(cache=True)
-def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing, rest):
+def _close_pair(q, seg, base_q, P, W, F, target, keep, lim):
     """The closing step of an iteration: solve two neighbouring joints analytically, the bones
     before them fixed and after them rigid, in their current bend plane. The first pair from
     the root whose reach holds the target is taken (else the root pair, as near as it gets);
@@ -305,15 +262,14 @@ def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing
     t_hat = qv.scaled(t, 1.0 / c)
     side = _side(qv.sub(_v(P, pair + 1), head), t_hat, P, a, pair)
     reach = min(max(c, abs(a - b)), a + b)
-    _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, axis, lo, hi,
-                    swing, rest, pair)
+    _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, lim, pair)
     after = _error(P, target)
     if after > 1e-12 * (a + b):  # limits in the way: try the bend mirrored
         first = q.copy()
         q[:, :] = keep
         _fk_from(0, q, seg, base_q, P, W)
         _two_bone_place(qv.scaled(side, -1.0), q, seg, base_q, P, W, F, target, reach, a, b,
-                        kind, axis, lo, hi, swing, rest, pair)
+                        lim, pair)
         mirrored = _error(P, target)
         if mirrored >= after:
             q[:, :] = first
@@ -326,8 +282,8 @@ def _close_pair(q, seg, base_q, P, W, F, target, keep, kind, axis, lo, hi, swing
 
 
 @njit(cache=True)
-def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, axis, lo, hi,
-              swing, rest, tol, max_iter, best, keep):
+def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, lim, tol, max_iter,
+              best, keep):
     """Analytic two-bone solve (law of cosines) on the first two bones, the others rigid, with
     a bend side, softness near full reach and, where limits bend the answer, CCD refinement
     of the two bones. Returns (error, iterations)."""
@@ -346,19 +302,18 @@ def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, 
             reach = hard + soft * (1.0 - math.exp(-(c - hard) / soft))
     reach = min(max(reach, abs(a - b)), full)
     t_hat = (1.0, 0.0, 0.0) if c < 1e-300 else qv.scaled(t, 1.0 / c)
-    if pole_mode == POLE_SIGN and pole[0, 0] != 0.0:
+    if pole_mode == POLE_SIGN and pole[0] != 0.0:
         perp = (-t_hat[1], t_hat[0], 0.0)
-        side = qv.scaled(perp, -1.0 if pole[0, 0] > 0.0 else 1.0)
+        side = qv.scaled(perp, -1.0 if pole[0] > 0.0 else 1.0)
     elif pole_mode == POLE_POINT:
-        side = _side(qv.sub(_v(pole, 0), head), t_hat, P, a)
+        side = _side(qv.sub(pole, head), t_hat, P, a)
     else:
         side = _side(qv.sub(_v(P, 1), head), t_hat, P, a)
     if a < 1e-300 or b < 1e-300:
-        return _ccd(q, seg, base_q, P, W, F, target, min(n, 2), kind, axis, lo, hi, swing,
-                    rest, tol, max_iter, best, keep, c <= full)
+        return _ccd(q, seg, base_q, P, W, F, target, min(n, 2), lim, tol, max_iter, best, keep,
+                    c <= full)
     start = q.copy()
-    _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, kind, axis, lo, hi,
-                    swing, rest)
+    _two_bone_place(side, q, seg, base_q, P, W, F, target, reach, a, b, lim)
     goal = qv.add(head, qv.scaled(t_hat, reach))
     err = qv.norm(qv.sub(_v(P, n), goal))
     if err > tol:
@@ -366,7 +321,7 @@ def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, 
         q[:, :] = start
         _fk_from(0, q, seg, base_q, P, W)
         _two_bone_place(qv.scaled(side, -1.0), q, seg, base_q, P, W, F, target, reach, a, b,
-                        kind, axis, lo, hi, swing, rest)
+                        lim)
         other = qv.norm(qv.sub(_v(P, n), goal))
         if other >= err:
             q[:, :] = first
@@ -375,7 +330,7 @@ def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, 
             err = other
     it = 1
     if err > tol and max_iter > 1:
-        _, extra = _ccd(q, seg, base_q, P, W, F, goal, 2, kind, axis, lo, hi, swing, rest,
+        _, extra = _ccd(q, seg, base_q, P, W, F, goal, 2, lim,
                         tol, max_iter - 1, best, keep, True)
         it += extra
         _fk_from(0, q, seg, base_q, P, W)  # _ccd returns the best rotations, not their joints
@@ -383,8 +338,7 @@ def _two_bone(q, seg, base_q, P, W, F, target, pole, pole_mode, softness, kind, 
 
 
 @njit(cache=True)
-def _aim(q, seg, base_q, P, W, target, aim_axis, has_axis, up, up_axis, has_up, kind, axis,
-         lo, hi, swing, rest):
+def _aim(q, seg, base_q, P, W, target, aim_axis, has_axis, up, up_axis, has_up, lim):
     """Turn the first bone so that its aim axis (local; by default the line from its head to
     the effector, or +x) points at the target, and where an up vector is given, twist it so
     its local up axis leans toward it. Returns the angle left between aim and target."""
@@ -409,75 +363,12 @@ def _aim(q, seg, base_q, P, W, target, aim_axis, has_axis, up, up_axis, has_up, 
         if qv.norm(have) > 1e-12 and qv.norm(goal) > 1e-12:
             angle = math.atan2(qv.dot(qv.cross(have, goal), d), qv.dot(have, goal))
             turned = qv.mul(qv.axis_angle(d, angle), turned)
-    _turn(0, qv.mul(turned, qv.conj(current)), q, base_q, W, kind, axis, lo, hi, swing, rest)
+    _turn(0, qv.mul(turned, qv.conj(current)), q, base_q, W, lim)
     _fk_from(0, q, seg, base_q, P, W)
     got = qv.rotate(_q(W, 0), local_axis)
     if qv.norm(want) < 1e-300:
         return 0.0
     return abs(math.atan2(qv.norm(qv.cross(got, want)), qv.dot(got, want)))
-
-
-@njit(cache=True)
-def _constrained(kind, lo, hi, dim):
-    """Whether any limit of the chain can hold a bone back (2D bones are free hinges about z
-    unless their angle range is narrower than a full turn)."""
-    for k in range(kind.shape[0]):
-        if kind[k] == _limits.BALL or (kind[k] == _limits.HINGE
-                                        and (dim == 3 or hi[k] - lo[k] < 2.0 * math.pi)):
-            return True
-    return False
-
-
-@njit(cache=True)
-def _uniform(scale, i, j, dim):
-    """The bone's uniform positive scale, or -1 where its scale is uneven or not positive."""
-    s = scale[i, j, 0]
-    for d in range(1, dim):
-        if abs(scale[i, j, d] - s) > 1e-9 * abs(s):
-            return -1.0
-    return s if s > 0.0 else -1.0
-
-
-@njit(cache=True)
-def _setup(i, quat, trans, scale, length, path, flags, n, dim, q, seg, P):
-    """Chain state of pose i from its local transforms, by the FK rule along `path` (the chain
-    root's ancestors from the skeleton root down, then the chain's n bones): fills q (n, 4),
-    seg (n, 3) and P[0] (the chain's head); returns (base_q, -1) or (identity, k) where path
-    bone k has an uneven, zero or negative scale."""
-    m = path.shape[0]
-    first = m - n
-    wq = (1.0, 0.0, 0.0, 0.0)
-    c = 1.0
-    head = (0.0, 0.0, 0.0)
-    base_q = wq
-    for k in range(m):
-        j = path[k]
-        s = _uniform(scale, i, j, dim)
-        if s < 0.0:
-            return (1.0, 0.0, 0.0, 0.0), k
-        local = qv.normalized(_q(quat[i], j))
-        t = _v(trans[i], j)
-        if k == first and k > 0 and not flags[k] & 1:
-            base_q = wq
-        if k == 0 or flags[k] & 2:
-            head = t
-        else:
-            offset = (t[0] + length[i, path[k - 1]], t[1], t[2])
-            head = qv.add(head, qv.scaled(qv.rotate(wq, offset), c))
-        if k == 0 or flags[k] & 1:
-            wq = local
-            c = s
-        else:
-            wq = qv.mul(wq, local)
-            c = c * s
-        if k >= first:
-            r = k - first
-            _set_q(q, r, local)
-            nxt = (0.0, 0.0, 0.0) if k == m - 1 else _v(trans[i], path[k + 1])
-            _set_v(seg, r, qv.scaled((length[i, j] + nxt[0], nxt[1], nxt[2]), c))
-            if r == 0:
-                _set_v(P, 0, head)
-    return base_q, -1
 
 
 @njit(cache=True)
@@ -517,86 +408,102 @@ def _stretch(q, seg, P, target, softness):
     return f
 
 
+
+
 @njit(cache=True)
-def _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
-               pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
-               axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out, reach_out,
-               factor_out, bad_out, scratch):
-    n = q_out.shape[1]
-    qi = q_out[i]
-    seg, P, W, F, best, keep, start, lengths = scratch
-    bq, bad = _setup(i, quat, trans, scale, length, path, flags, n, dim, qi, seg, P)
-    bad_out[i] = bad
-    factor_out[i] = 1.0
-    if bad >= 0:
-        err_out[i] = np.inf
-        iter_out[i] = 0
-        reach_out[i] = False
+def _scratch(n):
+    """Work arrays of one chain of n bones: q, seg, P, W, F, best, keep, lengths, and the DLS
+    solver's cols, axes, joint, active, step."""
+    return (np.empty((n, 4)), np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n, 4)),
+            np.empty((n + 1, 3)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n),
+            np.empty((3 * n, 3)), np.empty((3 * n, 3)), np.empty(3 * n, dtype=np.int64),
+            np.empty(n, dtype=np.bool_), np.empty(3 * n))
+
+
+@njit(cache=True)
+def _solve_one(i, pose, ids, lim, goal, settings, out, scratch):
+    """Solve chain i of the batch (see :func:`solve_range`)."""
+    n = ids.shape[0]
+    q, seg, P, W, F, best, keep, lengths, cols, axes, joint, active, step = scratch
+    stats = out.stats
+    for d in range(3):
+        out.status[i, d] = 0
+    stats[i, 0] = np.inf
+    stats[i, 1] = 0.0
+    stats[i, 2] = 0.0
+    stats[i, 3] = 1.0
+    target = _state.point(goal.target, i)
+    if not _state.finite3(target):
+        out.status[i, 0] = BAD_TARGET
         return
-    start[:, :] = qi
+    bq, ok = _state.read_chain(i, pose, ids, q, seg, P, out.status)
+    if not ok:
+        return
     for k in range(n):  # a start outside the limits is first brought inside
-        _set_q(qi, k, _limits.project(_q(qi, k), kind[k], _v(axis, k), lo[k], hi[k], swing[k],
-                                      _q(rest, k)))
-    tgt = _v(target, i)
-    if method == TWO_BONE and stretch:
-        factor_out[i] = _stretch(qi, seg, P, tgt, softness)
+        _set_q(q, k, _limits.project(_q(q, k), lim, k))
+    method = settings.method
+    softness = settings.softness
+    if method == TWO_BONE and settings.stretch:
+        stats[i, 3] = _stretch(q, seg, P, target, softness)
         softness = 0.0
-    _fk_from(0, qi, seg, bq, P, W)
+    _fk_from(0, q, seg, bq, P, W)
     total = 0.0
     longest = 0.0
     for k in range(n):
         length_k = qv.norm(_v(seg, k))
         total += length_k
         longest = max(longest, length_k)
-    dist = qv.norm(qv.sub(tgt, _v(P, 0)))
+    dist = qv.norm(qv.sub(target, _v(P, 0)))
     slack = 1e-12 * max(total, 1.0)
     reachable = dist <= total + slack
-    reach_out[i] = reachable and dist >= 2.0 * longest - total - slack
-    if method == CCD:
-        err, it = _ccd(qi, seg, bq, P, W, F, tgt, n, kind, axis, lo, hi, swing, rest, tol,
-                       max_iter, best, keep, reachable)
+    stats[i, 2] = 1.0 if reachable and dist >= 2.0 * longest - total - slack else 0.0
+    tol = settings.tolerance
+    max_iter = settings.max_iterations
+    if method == DLS:
+        err, it = _dls.dls(q, seg, bq, P, W, target, lim, tol, max_iter, reachable, best, keep,
+                           cols, axes, joint, active, step)
+    elif method == CCD:
+        err, it = _ccd(q, seg, bq, P, W, F, target, n, lim, tol, max_iter, best, keep,
+                       reachable)
     elif method == FABRIK:
-        err, it = _fabrik(qi, seg, bq, P, W, F, tgt, kind, axis, lo, hi, swing, rest, tol,
-                          max_iter, best, keep, lengths, reachable,
-                          _constrained(kind, lo, hi, dim))
+        err, it = _fabrik(q, seg, bq, P, W, F, target, lim, tol, max_iter, best, keep,
+                          lengths, reachable, settings.constrained)
     elif method == TWO_BONE:
-        err, it = _two_bone(qi, seg, bq, P, W, F, tgt, pole[i:i + 1], pole_mode, softness,
-                            kind, axis, lo, hi, swing, rest, tol, max_iter, best, keep)
+        pole = _state.point(goal.pole, i)
+        err, it = _two_bone(q, seg, bq, P, W, F, target, pole, settings.pole_mode, softness,
+                            lim, tol, max_iter, best, keep)
     else:
-        err = _aim(qi, seg, bq, P, W, tgt, aim_axis, has_axis, _v(up, i), up_axis, has_up,
-                   kind, axis, lo, hi, swing, rest)
-        reach_out[i] = True
+        up = _state.point(goal.up, i)
+        err = _aim(q, seg, bq, P, W, target, settings.aim_axis, settings.has_axis, up,
+                   settings.up_axis, settings.has_up, lim)
+        stats[i, 2] = 1.0
         it = 1
-    for k in range(n):
-        if qv.dot((qi[k, 0], qi[k, 1], qi[k, 2]), (start[k, 0], start[k, 1], start[k, 2])) \
-                + qi[k, 3] * start[k, 3] < 0.0:
-            for d in range(4):
-                qi[k, d] = -qi[k, d]
-    err_out[i] = err
-    iter_out[i] = it
+    stats[i, 0] = err
+    stats[i, 1] = it
+    _state.write_chain(i, pose, ids, q, lim, out)
 
 
 @njit(cache=True, nogil=True)
-def solve_range(start, stop, method, quat, trans, scale, length, path, flags, dim, target, pole,
-                pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
-                axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out, reach_out,
-                factor_out, bad_out):
-    """Solve chains start..stop-1 of N (without the GIL, so threads can share a batch).
+def solve_range(start, stop, pose, ids, lim, goal, settings, out):
+    """Solve chains start..stop-1 of a batch of N (without the GIL, so threads can share a
+    batch).
 
-    quat (N, J, 4), trans (N, J, 3), scale (N, J, 3), length (N, J): every bone's local pose
-    (2D poses as turns about +z in z = 0); path (P,) ids from the skeleton root down to the
-    chain's tip, the chain being the last n; flags (P,) their flags; dim: 2 or 3 (which scale
-    components must agree); target, pole, up (N, 3); limits as in the module docstring.
-    Writes the chain's local rotations q_out (N, n, 4) (sign-aligned with the input), the error
-    err_out (N,), iterations iter_out (N,), reachability reach_out (N,), the two-bone stretch
-    factor factor_out (N,) and bad_out (N,): -1, or the path index of a bone whose scale IK
-    cannot take (that chain is left unsolved).
+    pose, lim, goal, settings, out: plain tuples in the field order of the named bundles
+    :class:`~bones.ik._bundles.PoseArrays` (every bone's local pose, 2D angles as (M, J, 1)),
+    :class:`~bones.ik._bundles.Limits`, :class:`~bones.ik._bundles.Goal`,
+    :class:`~bones.ik._bundles.Settings` and :class:`~bones.ik._bundles.Output` (a named tuple
+    costs microseconds to pass into Numba, a plain one almost nothing; inside they are named
+    again); ids (n,): the chain's bone ids, root first. `out` is written for every chain; one
+    whose input cannot be solved keeps the input rotations and has a status code.
     """
-    n = q_out.shape[1]
-    scratch = (np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n, 4)), np.empty((n + 1, 3)),
-               np.empty((n, 4)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n))
+    pose = PoseArrays(*pose)
+    lim = Limits(*lim)
+    goal = Goal(*goal)
+    settings = Settings(*settings)
+    out = Output(*out)
+    scratch = _scratch(ids.shape[0])
     for i in range(start, stop):
-        _solve_one(i, method, quat, trans, scale, length, path, flags, dim, target, pole,
-                   pole_mode, softness, stretch, aim_axis, has_axis, up, up_axis, has_up, kind,
-                   axis, lo, hi, swing, rest, tol, max_iter, q_out, err_out, iter_out,
-                   reach_out, factor_out, bad_out, scratch)
+        _solve_one(i, pose, ids, lim, goal, settings, out, scratch)
+        if out.status[i, 0] != OK:
+            r = _state.row(pose.rotation, i)
+            out.rotation[i] = pose.rotation[r]

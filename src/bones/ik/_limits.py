@@ -1,9 +1,12 @@
-"""Projection of one local rotation onto its joint limit, for the IK kernels (Numba).
+"""Joint limits of a chain for the IK kernels (Numba): the bundle of limit arrays and the
+projection of one local rotation onto its limit.
 
 A limit acts on delta = rest⁻¹ · q, the turn away from the bone's rest rotation, split into
 swing · twist about the limit axis: a hinge keeps only the twist, clamped into [lo, hi]; a
 ball-and-socket clamps the twist into [lo, hi] and the swing's angle to at most `swing`.
-2D bones are hinges about +z with an identity rest, so their [lo, hi] is the local angle's.
+Angles are clamped by :func:`bones.math._scalar.clamp_angle` (the nearest allowed angle modulo
+a full turn), the rule the editor's arrow keys use too. 2D bones are hinges about +z with an
+identity rest, so their [lo, hi] is the local angle's.
 """
 
 from __future__ import annotations
@@ -12,9 +15,8 @@ import math
 
 from numba import njit
 
+from bones.ik._bundles import BALL, HINGE, NONE  # noqa: F401  (the kinds, for the kernels)
 from bones.math import _scalar as qv
-
-NONE, HINGE, BALL = 0, 1, 2
 
 
 @njit(cache=True)
@@ -28,25 +30,42 @@ def twist_angle(delta, axis):
 
 
 @njit(cache=True)
-def project(q, kind, axis, lo, hi, swing, rest):
-    """The rotation nearest q that `kind` (NONE, HINGE, BALL) allows, in the sense above.
+def axis_of(lim, k):
+    return (lim.axis[k, 0], lim.axis[k, 1], lim.axis[k, 2])
 
-    q, rest: unit quaternions (tuples); axis: unit 3-vector; lo, hi, swing: radians.
-    """
+
+@njit(cache=True)
+def rest_of(lim, k):
+    return (lim.rest[k, 0], lim.rest[k, 1], lim.rest[k, 2], lim.rest[k, 3])
+
+
+@njit(cache=True)
+def hinge_angle(q, lim, k):
+    """Bone k's turn from rest about its limit axis, radians in [-pi, pi)."""
+    return twist_angle(qv.mul(qv.conj(rest_of(lim, k)), q), axis_of(lim, k))
+
+
+@njit(cache=True)
+def project(q, lim, k):
+    """The rotation nearest the unit quaternion q (a tuple) that bone k's limit allows, in the
+    sense of the module docstring."""
+    kind = lim.kind[k]
     if kind == NONE:
         return q
+    rest = rest_of(lim, k)
+    axis = axis_of(lim, k)
     delta = qv.mul(qv.conj(rest), q)
-    theta = qv.clamp_angle(twist_angle(delta, axis), lo, hi)
-    twist = qv.axis_angle(axis, theta)
+    raw = twist_angle(delta, axis)
+    twist = qv.axis_angle(axis, qv.clamp_angle(raw, lim.lo[k], lim.hi[k]))
     if kind == HINGE:
         return qv.normalized(qv.mul(rest, twist))
-    raw_twist = qv.axis_angle(axis, twist_angle(delta, axis))
-    sw = qv.mul(delta, qv.conj(raw_twist))
+    sw = qv.mul(delta, qv.conj(qv.axis_angle(axis, raw)))
     if sw[0] < 0.0:
         sw = (-sw[0], -sw[1], -sw[2], -sw[3])
     s = qv.norm((sw[1], sw[2], sw[3]))
     angle = 2.0 * math.atan2(s, sw[0])
+    swing = lim.swing[k]
     if angle > swing and s > 1e-15:
-        k = math.sin(0.5 * swing) / s
-        sw = (math.cos(0.5 * swing), sw[1] * k, sw[2] * k, sw[3] * k)
+        f = math.sin(0.5 * swing) / s
+        sw = (math.cos(0.5 * swing), sw[1] * f, sw[2] * f, sw[3] * f)
     return qv.normalized(qv.mul(rest, qv.mul(sw, twist)))

@@ -11,25 +11,32 @@ import itertools
 import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.ik import _kernels
+from bones.ik import _bundles as kb
 from bones.math import quaternion
-from bones.math.rotation2d import wrap_angle
+from bones.pose.fk import fk
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import LIMIT_HINGE, BoneKey, Skeleton
+from bones.skeleton.skeleton import LIMIT_BALL, LIMIT_HINGE, BoneKey, Skeleton
 
 #: Solver names and their kernel codes.
-METHODS: dict[str, int] = {"ccd": _kernels.CCD, "fabrik": _kernels.FABRIK,
-                           "two_bone": _kernels.TWO_BONE, "aim": _kernels.AIM}
-
+METHODS: dict[str, int] = {"dls": kb.DLS, "fabrik": kb.FABRIK, "ccd": kb.CCD,
+                           "two_bone": kb.TWO_BONE, "aim": kb.AIM}
+#: Iterations of each method where ``max_iterations`` is not given.
+DEFAULT_ITERATIONS: dict[str, int] = {"dls": 100, "fabrik": 20, "ccd": 20, "two_bone": 20,
+                                      "aim": 1}
+#: The keyword options of :meth:`Chain.solve`.
+OPTIONS = ("tolerance", "max_iterations", "pole", "bend", "softness", "stretch", "aim_axis",
+           "up", "up_axis")
 #: Batches at least this large are split over threads, one per CPU core.
 _PARALLEL_FROM = 256
 _THREADS = max(1, os.cpu_count() or 1)
 _POOL: ThreadPoolExecutor | None = None
 _X_AXIS = np.array([1.0, 0.0, 0.0])
+_Y_AXIS = np.array([0.0, 1.0, 0.0])
 _Z_AXIS = np.array([0.0, 0.0, 1.0])
 
 
@@ -37,13 +44,15 @@ _Z_AXIS = np.array([0.0, 0.0, 1.0])
 class IKResult:
     """How a solve went, per chain of the batch (plain Python values for an unbatched solve).
 
+    - ``method``: the solver that ran (the chain's default where none was asked for);
     - ``error``: distance from the effector to the target in skeleton units (for ``aim``, the
       angle in radians left between the aimed axis and the direction to the target);
     - ``reached``: error <= tolerance;
     - ``reachable``: the target lies within the chain's reach, between its inner radius and its
       full length from the chain's head (ignoring limits); False means the chain was stretched
       as straight toward it as its limits allow;
-    - ``iterations``: solver iterations used (1 for the analytic solvers without refinement);
+    - ``iterations``: solver iterations used (1 for the analytic solvers without refinement;
+      fewer than asked where limits or reach stopped the error from shrinking);
     - ``stretch``: the two-bone length factor (1 where nothing stretched).
     """
 
@@ -70,13 +79,16 @@ def bone_id(skeleton: Skeleton, key: BoneKey, what: str = "bone") -> int:
 
 class Chain:
     """The bones from `root` down to `tip` (names or ids), with their joint limits, ready to be
-    solved toward targets any number of times.
+    solved toward targets any number of times (it keeps the arrays every solve shares).
 
     ValueError where a bone is unknown, the tip is not `root` or below it, or a bone below the
     root has an absolute flag (it would not follow its parent).
     """
 
     def __init__(self, skeleton: Skeleton, root: BoneKey, tip: BoneKey) -> None:
+        from bones.ik._kernels import solve_range  # compiled or loaded once, on first use
+
+        self._kernel = solve_range
         r = bone_id(skeleton, root, "chain root")
         t = bone_id(skeleton, tip, "chain tip")
         ids = skeleton.chain(r, t)
@@ -88,9 +100,18 @@ class Chain:
             raise ValueError(f"bone {skeleton.names[absolute[0]]!r} has absolute flags "
                              f"{int(skeleton.flags[absolute[0]])}: inside an IK chain every "
                              "bone below the root must follow its parent")
-        self._limits = _limit_arrays(skeleton, self.ids)
-        self._path = np.array([*reversed(skeleton.ancestors(r)), *ids], dtype=np.int64)
-        self._path_flags = np.ascontiguousarray(skeleton.flags[self._path])
+        #: The chain's joint limits, as the plain tuple the kernel takes.
+        self._limits = tuple(kb.Limits(*_limit_arrays(skeleton, self.ids)))
+        self.constrained = _constrained(skeleton, self.ids)
+        #: The method :meth:`solve` uses where none is given: the analytic two-bone solver on
+        #: two bones without limits, damped least squares (which keeps to limits) otherwise.
+        self.default_method = "two_bone" if len(ids) == 2 and not self.constrained else "dls"
+        self._hangs = skeleton.parents[r] >= 0
+        dim = skeleton.dim
+        self._none_d = np.zeros((1, dim))
+        self._none_3 = np.zeros((1, 3))
+        self._no_frame = np.zeros((0, 8))
+        self._settings: dict[str, Any] = {}
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -99,103 +120,136 @@ class Chain:
         return f"Chain({self.names[0]!r} -> {self.names[-1]!r}, {len(self)} bones)"
 
     # ----------------------------------------------------------------- solving
-    def solve(
-        self,
-        pose: Pose,
-        target: ArrayLike,
-        method: str = "fabrik",
-        *,
-        tolerance: float = 1e-4,
-        max_iterations: int = 20,
-        pole: ArrayLike | None = None,
-        bend: ArrayLike | None = None,
-        softness: float = 0.0,
-        stretch: bool = False,
-        aim_axis: ArrayLike | None = None,
-        up: ArrayLike | None = None,
-        up_axis: ArrayLike = (0.0, 1.0, 0.0),
-    ) -> tuple[Pose, IKResult]:
+    def solve(self, pose: Pose, target: ArrayLike, method: str | None = None,
+              **options: Any) -> tuple[Pose, IKResult]:
         """Turn the chain so its effector reaches `target`; returns (new pose, result).
 
         pose: batch shape (...); target: world point (..., D), broadcast against the pose, so
         one call solves many characters toward many targets.
-        method: ``fabrik``, ``ccd``, ``two_bone`` (the first two bones, law of cosines; any
-        further bones are carried rigidly) or ``aim`` (the root bone turns so the line from its
-        head to the effector, or its local `aim_axis`, points at the target).
-        tolerance: distance (radians for aim) under which a target counts as reached;
-        max_iterations: iterations of the iterative solvers (and of the two-bone refinement
-        where limits bend its answer).
+        method: ``dls`` (damped least squares, adaptive damping, within every limit), ``fabrik``,
+        ``ccd``, ``two_bone`` (the first two bones, law of cosines; any further bones are
+        carried rigidly) or ``aim`` (the root bone turns so the line from its head to the
+        effector, or its local `aim_axis`, points at the target); by default
+        :attr:`default_method`.
+        options (keywords):
+        tolerance (default 1e-4): distance (radians for aim) under which a target counts as
+        reached; max_iterations (default :data:`DEFAULT_ITERATIONS`): iterations of the
+        iterative solvers (and of the two-bone refinement where limits bend its answer); they
+        stop sooner where the error stops shrinking (limits in the way, a target out of reach).
         pole (two_bone): world point (..., D) the middle joint bends toward; bend (two_bone,
         2D): sign (...) of the second bone's turn, +1 counter-clockwise; neither keeps the
         current bend. softness (two_bone): fraction 0..1 of the full reach over which the
         chain eases toward straight instead of snapping; stretch (two_bone): lengthen both
         bones where the target is beyond (soft) reach.
-        up, up_axis (aim, 3D): twist the bone so its local `up_axis` leans toward world `up`.
+        aim_axis, up, up_axis (aim): the aimed local axis; in 3D, twist the bone so its local
+        `up_axis` (default +y) leans toward world `up`.
+
+        ValueError names what is wrong: an unknown method or option, a target or pose value
+        that is not finite, a zero quaternion, a negative length, batch shapes that do not
+        broadcast.
         """
-        code = _method_code(method)
-        self._check_options(code, tolerance, max_iterations, softness)
+        name = self.default_method if method is None else method
+        settings, plain, pole, up, bend = (self._parsed(name, options) if options
+                                           else self._plain(name))
         sk = self.skeleton
         dim = sk.dim
-        if pose.dim != dim or pose.n_bones != sk.n_bones:
+        trans = pose.translation
+        if trans.shape[-2:] != (sk.n_bones, dim):
             raise ValueError(f"pose ({pose.dim}D, {pose.n_bones} bones) does not fit the "
                              f"skeleton ({dim}D, {sk.n_bones} bones)")
-        target = self._points(target, "target")
-        pole_arr = None if pole is None else self._points(pole, "pole")
-        bend_arr = None if bend is None else self._finite(bend, "bend")
-        up_arr = None if up is None else self._points(up, "up", 3)
+        target = np.asarray(target, dtype=np.float64)
+        if target.shape[-1:] != (dim,):
+            raise ValueError(f"target for the chain {self.names[0]!r} -> {self.names[-1]!r} "
+                             f"must have shape (..., {dim}), got {target.shape}")
+        pshape = trans.shape[:-2]
+        tshape = target.shape[:-1]
+        if pole is None and up is None and bend is None and (tshape == pshape or not tshape):
+            batch = pshape
+        else:
+            batch = self._batch(pshape, target, pole, up, bend)
+        if pshape != batch and _count(pshape) != 1:
+            pose = pose.broadcast_to(batch)
+            pshape = batch
+        count = _count(batch)
+        rot = pose.rotation
+        tail = rot.shape[len(pshape):]
+        out = (np.empty((count, sk.n_bones, 1 if dim == 2 else 4)), np.empty((count, 4)),
+               np.empty((count, 3), np.int64))
+        self._run(count, self._pose_arrays(pose, _count(pshape)),
+                  self._goal(target, pole, up, bend, batch, count), plain, out)
+        status = out[2]
+        if status[0, 0] if count == 1 else status[:, 0].any():
+            self._raise(status, pose, target, batch)
+        stats = out[1]
+        rotation = out[0].reshape(*batch, *tail)
+        if settings.stretch and name == "two_bone":
+            solved = self._stretched(pose, batch, rotation, stats[:, 3])
+        else:
+            solved = _pose(_spread(trans, pshape, batch), rotation,
+                           _spread(pose.scale, pshape, batch), _spread(pose.length, pshape, batch))
+        return solved, _result(name, batch, stats, settings.tolerance)
+
+    def _run(self, count: int, pose: tuple, goal: tuple, settings: tuple, out: tuple) -> None:
+        """Run the kernel over chains 0..count-1, in one piece or in a slice per core."""
+        global _POOL
+        args = (pose, self.ids, self._limits, goal, settings, out)
+        if count < _PARALLEL_FROM or _THREADS == 1:
+            self._kernel(0, count, *args)
+            return
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(_THREADS, thread_name_prefix="bones-ik")
+        edges = np.linspace(0, count, _THREADS + 1).astype(np.int64)
+        jobs = [_POOL.submit(self._kernel, int(a), int(b), *args)
+                for a, b in itertools.pairwise(edges)]
+        for job in jobs:
+            job.result()
+
+    # ----------------------------------------------------------------- options
+    def _plain(self, name: str) -> tuple:
+        """The settings of `name` without options (kept per method)."""
+        cached = self._settings.get(name)
+        if cached is None:
+            cached = self._settings[name] = self._parsed(name, {})
+        return cached
+
+    def _parsed(self, name: str, options: dict[str, Any]) -> tuple:
+        """(Settings, the same as a plain tuple, pole, up, bend) from a method name and solve's
+        keyword options."""
+        unknown = [k for k in options if k not in OPTIONS]
+        if unknown:
+            raise ValueError(f"unknown IK option {unknown[0]!r}; valid options: "
+                             f"{', '.join(OPTIONS)}")
+        code = METHODS.get(name) if isinstance(name, str) else None
+        if code is None:
+            raise ValueError(f"unknown IK method {name!r}; known: {', '.join(METHODS)}")
+        dim = self.skeleton.dim
+        tolerance = options.get("tolerance", 1e-4)
+        max_iterations = options.get("max_iterations", DEFAULT_ITERATIONS[name])
+        softness = options.get("softness", 0.0)
+        _check_numbers(tolerance, max_iterations, softness)
+        if name == "two_bone" and len(self) < 2:
+            raise ValueError(f"two_bone needs a chain of at least 2 bones; {self.names[0]!r} "
+                             "alone is one")
+        pole = options.get("pole")
+        bend = options.get("bend")
+        up = options.get("up")
         if dim == 2 and up is not None:
             raise ValueError("up applies to 3D aims; a 2D bone has no twist")
         if dim == 3 and bend is not None:
             raise ValueError("bend is the 2D bend sign; give a 3D two-bone chain a pole")
-        shapes = [pose.shape, target.shape[:-1]]
-        shapes += [a.shape[:-1] for a in (pole_arr, up_arr) if a is not None]
-        shapes += [bend_arr.shape] if bend_arr is not None else []
-        batch = np.broadcast_shapes(*shapes)
-        if pose.shape != batch:
-            pose = pose.broadcast_to(batch)
-        count = int(np.prod(batch, dtype=np.int64))
-        quat, trans, scale, length = self._flat_arrays(pose, count)
-        pole_mode, pole_pts = _kernels.POLE_KEEP, np.zeros((count, 3))
-        if pole_arr is not None:
-            pole_mode, pole_pts = _kernels.POLE_POINT, _flat3(pole_arr, batch, count)
-        elif bend_arr is not None:
-            pole_mode = _kernels.POLE_SIGN
-            pole_pts[:, 0] = np.sign(np.broadcast_to(bend_arr, batch).reshape(count))
-        up_pts = np.zeros((count, 3)) if up_arr is None else _flat3(up_arr, batch, count)
-        axis_vec = _X_AXIS if aim_axis is None else _unit3(aim_axis, dim, "aim_axis")
-        up_local = _unit3(up_axis, 3, "up_axis")
-        q = np.empty((count, len(self), 4))
-        err = np.empty(count)
-        its = np.empty(count, dtype=np.int64)
-        reachable = np.empty(count, dtype=np.bool_)
-        factor = np.empty(count)
-        bad = np.empty(count, dtype=np.int64)
-        args = (code, quat, trans, scale, length, self._path, self._path_flags, dim,
-                _flat3(target, batch, count), pole_pts, pole_mode, float(softness),
-                bool(stretch), axis_vec, aim_axis is not None, up_pts,
-                up_local, up_arr is not None, *self._limits,
-                float(tolerance), int(max_iterations), q, err, its, reachable, factor, bad)
-        _run_threaded(count, args)
-        if np.any(bad >= 0):
-            name = sk.names[self._path[int(bad[bad >= 0][0])]]
-            raise ValueError(f"bone {name!r}: IK needs a uniform positive scale on the chain "
-                             "and its ancestors")
-        solved = self._write_back(pose, batch, q, factor if stretch else None)
-        return solved, _result(method, batch, err, tolerance, reachable, its, factor)
-
-    # ----------------------------------------------------------------- helpers
-    def _check_options(self, code: int, tolerance: float, max_iterations: int,
-                       softness: float) -> None:
-        if not (np.isfinite(tolerance) and tolerance > 0):
-            raise ValueError(f"tolerance must be a positive number, got {tolerance}")
-        if int(max_iterations) != max_iterations or max_iterations < 1:
-            raise ValueError(f"max_iterations must be a whole number >= 1, got "
-                             f"{max_iterations}")
-        if not 0.0 <= softness < 1.0:
-            raise ValueError(f"softness must be within [0, 1), got {softness}")
-        if code == _kernels.TWO_BONE and len(self) < 2:
-            raise ValueError(f"two_bone needs a chain of at least 2 bones; {self.names[0]!r} "
-                             "alone is one")
+        pole = None if pole is None else self._points(pole, "pole", dim)
+        up = None if up is None else self._points(up, "up", 3)
+        bend = None if bend is None else self._finite(bend, "bend")
+        pole_mode = (kb.POLE_POINT if pole is not None else
+                     kb.POLE_SIGN if bend is not None else kb.POLE_KEEP)
+        aim_axis = options.get("aim_axis")
+        settings = kb.Settings(
+            code, float(tolerance), int(max_iterations), pole_mode, float(softness),
+            bool(options.get("stretch", False)),
+            _X_AXIS if aim_axis is None else _unit3(aim_axis, dim, "aim_axis"),
+            aim_axis is not None, _unit3(options.get("up_axis", _Y_AXIS), 3, "up_axis"),
+            up is not None, self.constrained)
+        return settings, tuple(settings), pole, up, bend
 
     def _finite(self, value: ArrayLike, what: str) -> NDArray[np.float64]:
         arr = np.asarray(value, dtype=np.float64)
@@ -204,82 +258,191 @@ class Chain:
                              f"is not finite: {value!r}")
         return arr
 
-    def _points(self, value: ArrayLike, what: str, dim: int | None = None
-                ) -> NDArray[np.float64]:
-        """Finite points (..., dim), dim being the skeleton's unless given."""
+    def _points(self, value: ArrayLike, what: str, dim: int) -> NDArray[np.float64]:
+        """Finite points (..., dim)."""
         arr = self._finite(value, what)
-        dim = self.skeleton.dim if dim is None else dim
         if arr.ndim < 1 or arr.shape[-1] != dim:
             raise ValueError(f"{what} for the chain {self.names[0]!r} -> {self.names[-1]!r} "
                              f"must have shape (..., {dim}), got {arr.shape}")
         return arr
 
-    def _flat_arrays(self, pose: Pose, count: int) -> tuple[NDArray, ...]:
-        """The pose as kernel arrays: quat (N, J, 4), translation and scale (N, J, 3), length
-        (N, J); a 2D pose as turns about +z in the plane z = 0."""
-        j, dim = pose.n_bones, pose.dim
-        length = np.ascontiguousarray(pose.length.reshape(count, j))
-        if dim == 3:
-            return (np.ascontiguousarray(pose.rotation.reshape(count, j, 4)),
-                    np.ascontiguousarray(pose.translation.reshape(count, j, 3)),
-                    np.ascontiguousarray(pose.scale.reshape(count, j, 3)), length)
-        trans = np.zeros((count, j, 3))
-        trans[..., :2] = pose.translation.reshape(count, j, 2)
-        scale = np.ones((count, j, 3))
-        scale[..., :2] = pose.scale.reshape(count, j, 2)
-        return (quaternion.from_axis_angle(_Z_AXIS, pose.rotation.reshape(count, j)), trans,
-                scale, length)
+    # ----------------------------------------------------------------- batch
+    def _batch(self, pshape: tuple[int, ...], target: NDArray, pole: NDArray | None,
+               up: NDArray | None, bend: NDArray | None) -> tuple[int, ...]:
+        """The batch shape of a solve; ValueError naming the shapes that do not broadcast."""
+        tshape = target.shape[:-1]
+        if pole is None and up is None and bend is None:
+            if tshape == pshape or tshape == ():
+                return pshape
+            if pshape == ():
+                return tshape
+        named = [("pose", pshape), ("target", tshape)]
+        named += [(w, a.shape[:-1]) for w, a in (("pole", pole), ("up", up)) if a is not None]
+        named += [("bend", bend.shape)] if bend is not None else []
+        try:
+            return np.broadcast_shapes(*(s for _, s in named))
+        except ValueError:
+            first = named[0]
+            other = next(n for n in named[1:] if not _broadcasts(first[1], n[1]))
+            raise ValueError(f"the {first[0]}'s batch shape {first[1]} and the {other[0]}'s "
+                             f"batch shape {other[1]} do not broadcast") from None
 
-    def _write_back(self, pose: Pose, batch: tuple[int, ...], q: NDArray,
-                    factor: NDArray | None) -> Pose:
-        """`pose` with the chain's solved local rotations (and stretched lengths)."""
-        sk, ids = self.skeleton, self.ids
-        rotation = pose.rotation.copy()
-        q = q.reshape(*batch, len(ids), 4)
-        if sk.dim == 3:
-            rotation[..., ids, :] = q
-        else:
-            solved = 2.0 * np.arctan2(q[..., 3], q[..., 0])
-            rotation[..., ids] = _angle_in_limits(solved, pose.rotation[..., ids],
-                                                  sk.min_angle[ids], sk.max_angle[ids])
-        if factor is None:
-            return Pose(pose.translation, rotation, pose.scale, pose.length)
+    def _pose_arrays(self, pose: Pose, m: int) -> tuple:
+        """The pose as the kernel's PoseArrays (a plain tuple), first axis m (1 or the batch's
+        count)."""
+        j = self.skeleton.n_bones
+        dim = self.skeleton.dim
+        frame = _root_frame(self.skeleton, pose, self.ids[0], m) if self._hangs \
+            else self._no_frame
+        rot = pose.rotation
+        return (_c(rot.reshape(m, j, 1 if dim == 2 else 4)),
+                _c(pose.translation.reshape(m, j, dim)), _c(pose.scale.reshape(m, j, dim)),
+                _c(pose.length.reshape(m, j)), frame)
+
+    def _goal(self, target: NDArray, pole: NDArray | None, up: NDArray | None,
+              bend: NDArray | None, batch: tuple[int, ...], count: int) -> tuple:
+        """The kernel's Goal (a plain tuple)."""
+        dim = self.skeleton.dim
+        if bend is not None:
+            pole = np.zeros((*np.shape(bend), dim))
+            pole[..., 0] = np.sign(bend)
+        return (_rows(target, batch, count),
+                self._none_d if pole is None else _rows(pole, batch, count),
+                self._none_3 if up is None else _rows(up, batch, count))
+
+    def _stretched(self, pose: Pose, batch: tuple[int, ...], rotation: NDArray,
+                   factor: NDArray) -> Pose:
+        """The solved pose with the two-bone stretch: both bones' lengths and the offsets of the
+        bones after each times the factor."""
+        pshape = pose.shape
+        ids = self.ids
+        length = _spread(pose.length, pshape, batch)
+        trans = _spread(pose.translation, pshape, batch)
         f = factor.reshape(*batch, 1)
-        length, trans = pose.length.copy(), pose.translation.copy()
         length[..., ids[:2]] *= f
         trans[..., ids[1:3], :] *= f[..., None]
-        return Pose(trans, rotation, pose.scale, length)
+        return _pose(trans, rotation, _spread(pose.scale, pshape, batch), length)
+
+    def _raise(self, status: NDArray, pose: Pose, target: NDArray, batch: tuple) -> None:
+        """ValueError for the first chain of the batch the kernel could not solve."""
+        i = int(np.flatnonzero(status[:, 0])[0])
+        code, bone, field = (int(v) for v in status[i])
+        where = f" (chain {np.unravel_index(i, batch)} of the batch)" if batch else ""
+        if code == kb.BAD_TARGET:
+            value = np.broadcast_to(target, (*batch, target.shape[-1])).reshape(-1,
+                                                                                  target.shape[-1])[i]
+            raise ValueError(f"target {value.tolist()} for the chain {self.names[0]!r} -> "
+                             f"{self.names[-1]!r} is not finite{where}")
+        name = self.skeleton.names[bone]
+        what = kb.FIELDS[field]
+        arr = getattr(pose, what)
+        arr = arr.reshape(-1, *arr.shape[len(pose.shape):])
+        value = np.asarray(arr[i if len(arr) > 1 else 0][bone]).tolist()
+        reason = {kb.NOT_FINITE: "is not finite",
+                  kb.ZERO_ROTATION: "is a zero quaternion (no rotation)",
+                  kb.NEGATIVE_LENGTH: "is negative",
+                  kb.BAD_SCALE: "is not a uniform positive scale, which IK needs on the "
+                                    "chain and its ancestors"}[code]
+        raise ValueError(f"bone {name!r}: pose {what} {value} {reason}{where}")
 
 
 # --------------------------------------------------------------------- module helpers
-def _method_code(method: str) -> int:
+def _count(shape: tuple[int, ...]) -> int:
+    n = 1
+    for s in shape:
+        n *= s
+    return n
+
+
+def _broadcasts(a: tuple[int, ...], b: tuple[int, ...]) -> bool:
     try:
-        return METHODS[method]
-    except KeyError:
-        raise ValueError(f"unknown IK method {method!r}; known: {', '.join(METHODS)}") from None
+        np.broadcast_shapes(a, b)
+    except ValueError:
+        return False
+    return True
 
 
-def _run_threaded(count: int, args: tuple) -> None:
-    """Run the kernel over chains 0..count-1, in one piece or in a slice per core."""
-    global _POOL
-    if count < _PARALLEL_FROM or _THREADS == 1:
-        _kernels.solve_range(0, count, *args)
-        return
-    if _POOL is None:
-        _POOL = ThreadPoolExecutor(_THREADS, thread_name_prefix="bones-ik")
-    edges = np.linspace(0, count, _THREADS + 1).astype(np.int64)
-    jobs = [_POOL.submit(_kernels.solve_range, int(a), int(b), *args)
-            for a, b in itertools.pairwise(edges)]
-    for job in jobs:
-        job.result()
+def _c(values: NDArray) -> NDArray[np.float64]:
+    """The float64 values as a C-contiguous array (the same one where it is), the one layout
+    the kernel is compiled for."""
+    return values if values.flags.c_contiguous else np.ascontiguousarray(values)
 
 
-def _flat3(points: NDArray, batch: tuple[int, ...], count: int) -> NDArray[np.float64]:
-    """Points (..., D) broadcast over `batch` as a fresh (N, 3) array, z = 0 for D = 2."""
-    out = np.zeros((count, 3))
-    dim = points.shape[-1]
-    out[:, :dim] = np.broadcast_to(points, (*batch, dim)).reshape(count, dim)
-    return out
+def _rows(values: NDArray, batch: tuple[int, ...], count: int) -> NDArray[np.float64]:
+    """Per-chain values (..., K) as (1, K) where shared by the whole batch, else (count, K)."""
+    k = values.shape[-1]
+    if _count(values.shape[:-1]) == 1:
+        return _c(values.reshape(1, k))
+    if values.shape[:-1] != batch:
+        values = np.broadcast_to(values, (*batch, k))
+    return _c(values.reshape(count, k))
+
+
+def _spread(values: NDArray, shape: tuple[int, ...], batch: tuple[int, ...]) -> NDArray:
+    """A fresh copy of pose values of batch shape `shape` over `batch`."""
+    if shape == batch:
+        return values.copy()
+    return np.array(np.broadcast_to(values, (*batch, *values.shape[len(shape):])))
+
+
+def _pose(translation: NDArray, rotation: NDArray, scale: NDArray, length: NDArray) -> Pose:
+    """A Pose of fresh C-contiguous float64 arrays of matching shapes, taken as they are."""
+    pose = Pose.__new__(Pose)
+    pose.translation = translation
+    pose.rotation = rotation
+    pose.scale = scale
+    pose.length = length
+    return pose
+
+
+def _root_frame(skeleton: Skeleton, pose: Pose, root: int, m: int) -> NDArray[np.float64]:
+    """(m, 8): per pose, the world head of bone `root` and the world rotation (w, x, y, z) and
+    uniform scale of the frame its local transform is expressed in, from :func:`bones.fk`
+    (so every flag rule is the pose package's)."""
+    world = fk(skeleton, pose)[..., root, :, :].reshape(m, skeleton.dim + 1, skeleton.dim + 1)
+    rot = pose.rotation.reshape(m, skeleton.n_bones, -1)[:, root]
+    s0 = pose.scale.reshape(m, skeleton.n_bones, skeleton.dim)[:, root, 0]
+    frame = np.zeros((m, 8))
+    with np.errstate(all="ignore"):
+        if skeleton.dim == 2:
+            lin = world[:, :2, :2]
+            frame[:, :2] = world[:, :2, 2]
+            half = 0.5 * (np.arctan2(lin[:, 1, 0], lin[:, 0, 0]) - rot[:, 0])
+            frame[:, 3], frame[:, 6] = np.cos(half), np.sin(half)
+            c = np.hypot(lin[:, 0, 0], lin[:, 1, 0])
+            even = (np.abs(lin[:, 1, 1] - lin[:, 0, 0]) <= 1e-9 * c) \
+                & (np.abs(lin[:, 0, 1] + lin[:, 1, 0]) <= 1e-9 * c)
+            frame[:, 7] = c / s0
+        else:
+            frame[:, :3] = world[:, :3, 3]
+            q0 = rot / np.linalg.norm(rot, axis=-1, keepdims=True)
+            base = world[:, :3, :3] @ np.swapaxes(quaternion.to_matrix(q0), -1, -2) \
+                / s0[:, None, None]
+            c = np.linalg.norm(base[:, :, 0], axis=-1)
+            unit = base / c[:, None, None]
+            gram = np.swapaxes(unit, -1, -2) @ unit
+            even = np.all(np.abs(gram - np.eye(3)) <= 1e-9, axis=(-2, -1)) \
+                & (np.linalg.det(unit) > 0)
+            frame[:, 3:7] = quaternion.from_matrix(np.where(even[:, None, None], unit,
+                                                            np.eye(3)))
+            frame[:, 7] = c
+    bad = ~(even & np.all(np.isfinite(frame), axis=-1) & (frame[:, 7] > 0))
+    if np.any(bad):
+        path = skeleton.ancestors(root)
+        i = int(np.flatnonzero(bad)[0])
+        raise ValueError(f"the chain's root {skeleton.names[root]!r} hangs from bones "
+                         f"{[skeleton.names[b] for b in reversed(path)]} whose pose (chain {i} "
+                         "of the batch) is not finite or not a uniform positive scale")
+    return frame
+
+
+def _check_numbers(tolerance: Any, max_iterations: Any, softness: Any) -> None:
+    if not (np.isfinite(tolerance) and tolerance > 0):
+        raise ValueError(f"tolerance must be a positive number, got {tolerance}")
+    if int(max_iterations) != max_iterations or max_iterations < 1:
+        raise ValueError(f"max_iterations must be a whole number >= 1, got {max_iterations}")
+    if not 0.0 <= softness < 1.0:
+        raise ValueError(f"softness must be within [0, 1), got {softness}")
 
 
 def _unit3(v: ArrayLike, dim: int, what: str) -> NDArray[np.float64]:
@@ -289,22 +452,6 @@ def _unit3(v: ArrayLike, dim: int, what: str) -> NDArray[np.float64]:
     out = np.zeros(3)
     out[:dim] = arr / np.linalg.norm(arr)
     return out
-
-
-def _angle_in_limits(solved: NDArray, previous: NDArray, lo: NDArray, hi: NDArray
-                     ) -> NDArray[np.float64]:
-    """2D angles equal to `solved` modulo a full turn: the turn nearest `previous`, moved by
-    whole turns into [lo, hi] where that holds the angle; an angle no turn brings into
-    [lo, hi] (a rounding error outside a limit) goes to the limit nearest around the circle."""
-    two_pi = 2.0 * np.pi
-    angle = previous + wrap_angle(solved - previous)
-    above = np.isfinite(hi) & (angle > hi)
-    angle = np.where(above, angle - two_pi * np.ceil((angle - hi) / two_pi), angle)
-    below = np.isfinite(lo) & (angle < lo)
-    angle = np.where(below, angle + two_pi * np.ceil((lo - angle) / two_pi), angle)
-    # Still above hi means in the gap (hi, lo + 2π): lo is (lo + 2π - angle) away, one turn on.
-    gap = angle > hi
-    return np.where(gap, np.where(angle - hi <= lo + two_pi - angle, hi, lo), angle)
 
 
 def _limit_arrays(skeleton: Skeleton, ids: NDArray[np.int64]) -> tuple[NDArray, ...]:
@@ -326,21 +473,43 @@ def _limit_arrays(skeleton: Skeleton, ids: NDArray[np.int64]) -> tuple[NDArray, 
     return kind, axis, lo, hi, swing, np.ascontiguousarray(rest)
 
 
-def _result(method: str, batch: tuple[int, ...], err: NDArray, tolerance: float,
-            reachable: NDArray, its: NDArray, factor: NDArray) -> IKResult:
+def _constrained(skeleton: Skeleton, ids: NDArray[np.int64]) -> bool:
+    """Whether any limit of the chain can hold a bone back (2D bones are free unless their
+    angle range is narrower than a full turn)."""
+    if skeleton.dim == 2:
+        return bool(np.any(skeleton.max_angle[ids] - skeleton.min_angle[ids] < 2.0 * np.pi))
+    kind = skeleton.limit_kind[ids]
+    return bool(np.any((kind == LIMIT_HINGE) | (kind == LIMIT_BALL)))
+
+
+def _result(method: str, batch: tuple[int, ...], stats: NDArray, tolerance: float
+            ) -> IKResult:
     if batch == ():
-        return IKResult(method, float(err[0]), bool(err[0] <= tolerance), bool(reachable[0]),
-                        int(its[0]), float(factor[0]))
-    return IKResult(method, err.reshape(batch), (err <= tolerance).reshape(batch),
-                    reachable.reshape(batch), its.reshape(batch), factor.reshape(batch))
+        err, its, reachable, factor = stats[0].tolist()
+        return IKResult(method, err, err <= tolerance, reachable > 0.5, int(its), factor)
+    err = stats[:, 0].reshape(batch)
+    return IKResult(method, err, err <= tolerance, stats[:, 2].reshape(batch) > 0.5,
+                    stats[:, 1].astype(np.int64).reshape(batch), stats[:, 3].reshape(batch))
 
 
 def solve(skeleton: Skeleton, pose: Pose, root: BoneKey, tip: BoneKey, target: ArrayLike,
-          method: str = "fabrik", **options) -> tuple[Pose, IKResult]:
+          method: str | None = None, **options: Any) -> tuple[Pose, IKResult]:
     """Solve the chain `root` .. `tip` (names or ids) of `pose` toward `target` (..., D).
 
-    The one-call entry point (e.g. dragging a tip with the mouse); options as
-    :meth:`Chain.solve`. Returns (new pose, :class:`IKResult`). To solve one chain many times,
-    make a :class:`Chain` once and call its ``solve``.
+    The one-call entry point (e.g. dragging a tip with the mouse); method and options as
+    :meth:`Chain.solve`. Returns (new pose, :class:`IKResult`). The prepared :class:`Chain` is
+    kept with the (immutable) skeleton, so calling this again for the same chain costs what
+    ``Chain.solve`` does.
     """
-    return Chain(skeleton, root, tip).solve(pose, target, method, **options)
+    return _chain(skeleton, root, tip).solve(pose, target, method, **options)
+
+
+def _chain(skeleton: Skeleton, root: BoneKey, tip: BoneKey) -> Chain:
+    """The skeleton's prepared chain root .. tip, made on first use."""
+    if not (isinstance(root, (str, int, np.integer)) and isinstance(tip, (str, int, np.integer))):
+        return Chain(skeleton, root, tip)
+    chains = skeleton.__dict__.setdefault("_ik_chains", {})
+    chain = chains.get((root, tip))
+    if chain is None:
+        chain = chains[(root, tip)] = Chain(skeleton, root, tip)
+    return chain

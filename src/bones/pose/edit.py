@@ -10,12 +10,14 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from numpy.typing import ArrayLike
+from numpy.typing import ArrayLike, NDArray
 
 from bones.math import quaternion
 from bones.pose.fk import fk, heads, parent_frames, tails
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import ABSOLUTE_POSITION, BoneKey, Skeleton
+
+_TWO_PI = 2.0 * np.pi
 
 
 def move_to(skeleton: Skeleton, pose: Pose, point: ArrayLike, bone: BoneKey | None = None
@@ -34,18 +36,39 @@ def move_to(skeleton: Skeleton, pose: Pose, point: ArrayLike, bone: BoneKey | No
     return pose.replace(translation=trans)
 
 
+def clamp_angle(angle: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[np.float64]:
+    """Angles (radians, any turn) moved to the nearest angle of [lo, hi] modulo a full turn,
+    broadcast together; unchanged where the range spans a full turn or more (every direction
+    is allowed then, as with an open limit of -inf or +inf).
+
+    The one rule of "within limits" in bones: the NumPy twin of
+    :func:`bones.math._scalar.clamp_angle`, which IK's kernels use, so an angle of 2π + 0.1
+    with limits ±0.5 becomes 0.1 here and there.
+    """
+    angle, lo, hi = np.broadcast_arrays(np.asarray(angle, dtype=np.float64),
+                                        np.asarray(lo, dtype=np.float64),
+                                        np.asarray(hi, dtype=np.float64))
+    narrow = (hi - lo) < _TWO_PI  # NaN and inf widths are not narrow
+    mid = 0.5 * (np.where(narrow, lo, 0.0) + np.where(narrow, hi, 0.0))
+    wrapped = mid + ((np.where(narrow, angle, 0.0) - mid + np.pi) % _TWO_PI - np.pi)
+    return np.where(narrow, np.minimum(np.maximum(wrapped, lo), hi), angle)
+
+
 def clamp_angles(skeleton: Skeleton, pose: Pose) -> Pose:
-    """The pose with every 2D angle clamped into its bone's [min_angle, max_angle]."""
+    """The pose with every 2D angle moved into its bone's [min_angle, max_angle] by
+    :func:`clamp_angle`."""
     _require_2d(skeleton, "angle limits")
-    return pose.replace(rotation=np.clip(pose.rotation, skeleton.min_angle, skeleton.max_angle))
+    return pose.replace(rotation=clamp_angle(pose.rotation, skeleton.min_angle,
+                                             skeleton.max_angle))
 
 
 def set_angle(skeleton: Skeleton, pose: Pose, bone: BoneKey, angle: ArrayLike) -> Pose:
-    """A 2D bone's local angle set to `angle` radians, clamped into its limits."""
+    """A 2D bone's local angle set to `angle` radians, moved into its limits by
+    :func:`clamp_angle`."""
     _require_2d(skeleton, "set_angle")
     b = skeleton.index(bone)
     rot = pose.rotation.copy()
-    rot[..., b] = np.clip(angle, skeleton.min_angle[b], skeleton.max_angle[b])
+    rot[..., b] = clamp_angle(angle, skeleton.min_angle[b], skeleton.max_angle[b])
     return pose.replace(rotation=rot)
 
 
@@ -53,8 +76,8 @@ def rotate(skeleton: Skeleton, pose: Pose, bone: BoneKey, delta: ArrayLike,
            axis: ArrayLike = (0.0, 0.0, 1.0)) -> Pose:
     """Rotate a bone (and so its subtree) by `delta` radians.
 
-    2D: the local angle changes by delta, clamped into the bone's limits (the tutorial's
-    left/right keys). 3D: the local rotation turns by delta about `axis`, given in the bone's
+    2D: the local angle changes by delta, moved into the bone's limits by :func:`clamp_angle`
+    (the tutorial's left/right keys). 3D: the local rotation turns by delta about `axis`, given in the bone's
     own frame.
     """
     b = skeleton.index(bone)
