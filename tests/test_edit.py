@@ -90,7 +90,8 @@ def test_clamp_angle_twin_equals_the_kernel_on_random_angles():
     hi = lo + rng.choice([rng.uniform(0, 7), 2 * np.pi, 0.0], n) * rng.uniform(0, 1.2, n)
     lo[::7], hi[::11] = -np.inf, np.inf
     twin = clamp_angle(angle, lo, hi)
-    kernel = np.array([_scalar.clamp_angle(a, b, c) for a, b, c in zip(angle, lo, hi)])
+    kernel = np.array([_scalar.clamp_angle(a, b, c)
+                       for a, b, c in zip(angle, lo, hi, strict=True)])
     np.testing.assert_allclose(twin, kernel, rtol=0, atol=1e-12)
     assert np.all(_within_limits(twin, lo, hi, 1e-9))
     # the nearest allowed direction: no angle of [lo, hi] is nearer around the circle

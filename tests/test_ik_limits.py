@@ -13,7 +13,7 @@ from bones.ik import Chain, with_angle_limits, with_ball_socket, with_hinge
 from bones.math import quaternion
 from bones.samples import human_skeleton
 
-METHODS = ["fabrik", "ccd", "two_bone", "aim"]
+METHODS = ["dls", "fabrik", "ccd", "two_bone", "aim"]
 angles = st.floats(-3.0, 3.0)
 
 
@@ -101,7 +101,7 @@ def _knee_angle(sk, pose):
     return np.degrees(np.arccos(np.clip(cos, -1, 1)))
 
 
-@pytest.mark.parametrize("method", ["fabrik", "ccd", "two_bone"])
+@pytest.mark.parametrize("method", ["dls", "fabrik", "ccd", "two_bone"])
 def test_tutorial_knee_stays_within_20_to_180_degrees(method):
     sk = human_skeleton()
     sk = with_angle_limits(sk, "LShin", -np.radians(160), 0.0)  # opening 20..180 degrees
@@ -152,7 +152,8 @@ def test_3d_hinge_knee_reaches_its_workspace():
     d /= np.linalg.norm(d, axis=1, keepdims=True)
     fold = 2 * np.sin(np.radians(10))
     targets = d * rng.uniform(fold + 0.01, 1.99, (300, 1))
-    for method, share in (("two_bone", 1.0), ("fabrik", 0.9), ("ccd", 0.9)):
+    for method, share in (("two_bone", 1.0), ("dls", 1.0), (None, 1.0), ("fabrik", 0.9),
+                          ("ccd", 0.9)):
         pose, result = Chain(sk, "Thigh", "Shin").solve(sk.rest_pose(), targets, method)
         assert np.mean(result.reached) >= share, method
         knee = pose.rotation[:, 1]
@@ -182,7 +183,7 @@ def test_a_2d_angle_goes_to_the_nearest_allowed_angle_modulo_a_turn(wanted, kept
     assert -1.0 <= pose.rotation[0] <= 0.5
 
 
-@pytest.mark.parametrize("method", ["fabrik", "ccd", "two_bone"])
+@pytest.mark.parametrize("method", ["dls", "fabrik", "ccd", "two_bone"])
 def test_2d_limited_results_describe_the_pose_returned(method):
     rng = np.random.default_rng(5)
     for trial in range(20):
@@ -210,7 +211,7 @@ def test_3d_limited_two_bone_reports_the_error_of_the_pose_returned():
     skeleton = with_hinge(with_ball_socket(b.build(), "Upper", 0.8, -0.5, 0.5),
                           "Fore", (0, 0, 1), 0.0, 2.5)
     targets = np.random.default_rng(0).normal(size=(500, 3)) * 1.2
-    for method in ("two_bone", "fabrik", "ccd"):
+    for method in ("dls", "two_bone", "fabrik", "ccd"):
         pose, result = Chain(skeleton, "Upper", "Fore").solve(skeleton.rest_pose(), targets,
                                                               method)
         np.testing.assert_allclose(result.error, _tip_distance(skeleton, pose, targets),

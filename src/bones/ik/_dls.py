@@ -20,7 +20,7 @@ import math
 from numba import njit
 
 from bones.ik import _limits
-from bones.ik._bundles import STALL_RELATIVE, STALL_WINDOW
+from bones.ik._bundles import STALL_WINDOW
 from bones.ik._state import error, fk_from, q_at, set_q, v_at
 from bones.math import _scalar as qv
 
@@ -32,6 +32,10 @@ MAX_STEP = 0.6
 #: the first from every limited joint at the middle of its range, the others from random
 #: turns within the limits (a fixed sequence, so a solve is deterministic).
 MAX_RESTARTS = 8
+#: One descent ends where its error shrank by less than DESCENT_RELATIVE of itself over the last
+#: STALL_WINDOW steps (a local minimum, often held by limits), or after DESCENT_STEPS steps.
+DESCENT_RELATIVE = 1e-6
+DESCENT_STEPS = 256
 _TWO_PI = 2.0 * math.pi
 
 
@@ -151,8 +155,8 @@ def _apply(q, base_q, W, lim, m, axes, joint, step):
 def _descend(q, seg, base_q, P, W, target, lim, tol, budget, keep, cols, axes, joint, active,
              step):
     """Levenberg–Marquardt steps from the current state until the target is reached, the
-    error stops shrinking (by STALL_RELATIVE over STALL_WINDOW steps) or `budget` steps are
-    spent; returns (error, steps). The state left is the best met."""
+    error stops shrinking (see DESCENT_RELATIVE) or `budget` steps are spent; returns
+    (error, steps). The state left is the best met."""
     n = q.shape[0]
     err = error(P, target)
     nu = NU_START
@@ -186,7 +190,7 @@ def _descend(q, seg, base_q, P, W, target, lim, tol, budget, keep, cols, axes, j
             if nu > NU_MAX:
                 break
         if it % STALL_WINDOW == 0:
-            if err > ref * (1.0 - STALL_RELATIVE):
+            if err > ref * (1.0 - DESCENT_RELATIVE):
                 break
             ref = err
     return err, it
@@ -239,24 +243,25 @@ def _restart(q, lim, attempt, seed):
 
 
 @njit(cache=True)
-def dls(q, seg, base_q, P, W, target, lim, tol, max_iter, reachable, best, keep, cols, axes,
-        joint, active, step):
+def dls(q, seg, base_q, P, W, target, lim, tol, max_iter, best, keep, cols, axes, joint,
+        active, step):
     """Damped least squares from the current chain state toward `target`, restarting (at most
-    MAX_RESTARTS times, within the same `max_iter` steps) from other starts where limits
-    leave it stuck short of a reachable target; returns (error, steps) and leaves the best
-    state met. Scratch: best and keep (n, 4), cols and axes (3n, 3), joint (3n,) int,
+    MAX_RESTARTS times, within the same `max_iter` steps) from other starts where it stopped
+    short of the target (limits hold it in a local minimum; for a target out of reach, in
+    one that is not the nearest); returns (error, steps) and leaves the best state met. Scratch: best and keep (n, 4), cols and axes (3n, 3), joint (3n,) int,
     active (n,) bool, step (3n,)."""
-    best_err, it = _descend(q, seg, base_q, P, W, target, lim, tol, max_iter, keep, cols,
-                            axes, joint, active, step)
+    best_err, it = _descend(q, seg, base_q, P, W, target, lim, tol,
+                            min(max_iter, DESCENT_STEPS), keep, cols, axes, joint, active, step)
     best[:, :] = q
     seed = 1
     attempt = 0
-    while best_err > tol and reachable and it < max_iter and attempt < MAX_RESTARTS:
+    while best_err > tol and it < max_iter and attempt < MAX_RESTARTS:
         attempt += 1
         seed = _restart(q, lim, attempt, seed)
         fk_from(0, q, seg, base_q, P, W)
-        err, used = _descend(q, seg, base_q, P, W, target, lim, tol, max_iter - it, keep,
-                             cols, axes, joint, active, step)
+        err, used = _descend(q, seg, base_q, P, W, target, lim, tol,
+                             min(max_iter - it, DESCENT_STEPS), keep, cols, axes, joint, active,
+                             step)
         it += used
         if err < best_err:
             best_err = err

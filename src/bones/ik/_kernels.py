@@ -460,8 +460,8 @@ def _solve_one(i, pose, ids, lim, goal, settings, out, scratch):
     tol = settings.tolerance
     max_iter = settings.max_iterations
     if method == DLS:
-        err, it = _dls.dls(q, seg, bq, P, W, target, lim, tol, max_iter, reachable, best, keep,
-                           cols, axes, joint, active, step)
+        err, it = _dls.dls(q, seg, bq, P, W, target, lim, tol, max_iter, best, keep, cols,
+                           axes, joint, active, step)
     elif method == CCD:
         err, it = _ccd(q, seg, bq, P, W, F, target, n, lim, tol, max_iter, best, keep,
                        reachable)

@@ -28,8 +28,8 @@ from bones.ik._bundles import (
     BAD_SCALE,
     NEGATIVE_LENGTH,
     NOT_FINITE,
-    STALL_RELATIVE,
     STALL_FROM,
+    STALL_RELATIVE,
     STALL_WINDOW,
     ZERO_ROTATION,
 )

@@ -327,7 +327,8 @@ class Chain:
         """ValueError for the first chain of the batch the kernel could not solve."""
         i = int(np.flatnonzero(status[:, 0])[0])
         code, bone, field = (int(v) for v in status[i])
-        where = f" (chain {np.unravel_index(i, batch)} of the batch)" if batch else ""
+        where = (f" (chain {tuple(int(k) for k in np.unravel_index(i, batch))} of the batch)"
+                 if batch else "")
         if code == kb.BAD_TARGET:
             value = np.broadcast_to(target, (*batch, target.shape[-1])).reshape(-1,
                                                                                   target.shape[-1])[i]

@@ -38,8 +38,8 @@ def move_to(skeleton: Skeleton, pose: Pose, point: ArrayLike, bone: BoneKey | No
 
 def clamp_angle(angle: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[np.float64]:
     """Angles (radians, any turn) moved to the nearest angle of [lo, hi] modulo a full turn,
-    broadcast together; unchanged where the range spans a full turn or more (every direction
-    is allowed then, as with an open limit of -inf or +inf).
+    broadcast together; unchanged where already within [lo, hi] or where the range spans a
+    full turn or more (every direction is allowed then, as with an open limit of -inf or +inf).
 
     The one rule of "within limits" in bones: the NumPy twin of
     :func:`bones.math._scalar.clamp_angle`, which IK's kernels use, so an angle of 2π + 0.1
@@ -51,7 +51,8 @@ def clamp_angle(angle: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[np.fl
     narrow = (hi - lo) < _TWO_PI  # NaN and inf widths are not narrow
     mid = 0.5 * (np.where(narrow, lo, 0.0) + np.where(narrow, hi, 0.0))
     wrapped = mid + ((np.where(narrow, angle, 0.0) - mid + np.pi) % _TWO_PI - np.pi)
-    return np.where(narrow, np.minimum(np.maximum(wrapped, lo), hi), angle)
+    inside = (angle >= lo) & (angle <= hi)  # kept bit for bit
+    return np.where(narrow & ~inside, np.minimum(np.maximum(wrapped, lo), hi), angle)
 
 
 def clamp_angles(skeleton: Skeleton, pose: Pose) -> Pose:
@@ -77,8 +78,8 @@ def rotate(skeleton: Skeleton, pose: Pose, bone: BoneKey, delta: ArrayLike,
     """Rotate a bone (and so its subtree) by `delta` radians.
 
     2D: the local angle changes by delta, moved into the bone's limits by :func:`clamp_angle`
-    (the tutorial's left/right keys). 3D: the local rotation turns by delta about `axis`, given in the bone's
-    own frame.
+    (the tutorial's left/right keys). 3D: the local rotation turns by delta about `axis`,
+    given in the bone's own frame.
     """
     b = skeleton.index(bone)
     if skeleton.dim == 2:

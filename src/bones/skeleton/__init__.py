@@ -9,8 +9,9 @@ from bones.skeleton.skeleton import (
     LIMIT_HINGE,
     LIMIT_NONE,
     Skeleton,
+    unique_names,
 )
 
 __all__ = ["ABSOLUTE", "ABSOLUTE_ANGLE", "ABSOLUTE_POSITION", "LIMIT_BALL", "LIMIT_HINGE",
            "LIMIT_NONE", "BoneSpec", "Skeleton",
-           "SkeletonBuilder"]
+           "SkeletonBuilder", "unique_names"]

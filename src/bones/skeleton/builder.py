@@ -135,14 +135,16 @@ class SkeletonBuilder:
     def remove(self, name: str) -> list[str]:
         """Remove a bone and its whole subtree; returns the removed names."""
         self[name]
+        children: dict[str, list[str]] = {}
+        for b in self._bones.values():
+            if b.parent is not None:
+                children.setdefault(b.parent, []).append(b.name)
         doomed = {name}
-        changed = True
-        while changed:
-            changed = False
-            for b in self._bones.values():
-                if b.parent in doomed and b.name not in doomed:
-                    doomed.add(b.name)
-                    changed = True
+        stack = [name]
+        while stack:
+            for child in children.get(stack.pop(), ()):
+                doomed.add(child)
+                stack.append(child)
         removed = [n for n in self._bones if n in doomed]
         for n in removed:
             del self._bones[n]

@@ -28,6 +28,29 @@ LIMIT_NONE, LIMIT_HINGE, LIMIT_BALL = 0, 1, 2
 BoneKey = int | str | np.integer
 
 
+def unique_names(names: Iterable[str], taken: Iterable[str] = ()) -> list[str]:
+    """The names with white space runs replaced by ``_`` and each repeat of a name (or of one
+    in `taken`) given the first free numbered form ``name2``, ``name3``, ..., in order; empty
+    names become ``bone``. Linear in the number of names: every base name remembers the last
+    number it handed out, so 100,000 copies of one name cost no more than 100,000 names.
+    """
+    used = set(taken)
+    next_number: dict[str, int] = {}
+    out = []
+    for raw in names:
+        base = "_".join(str(raw).split()) or "bone"
+        name = base
+        if name in used:
+            k = next_number.get(base, 2)
+            while f"{base}{k}" in used:
+                k += 1
+            name = f"{base}{k}"
+            next_number[base] = k + 1
+        used.add(name)
+        out.append(name)
+    return out
+
+
 def _frozen(a: ArrayLike, dtype: Any, shape: tuple[int, ...], what: str) -> NDArray:
     arr = np.array(a, dtype=dtype)
     if arr.shape != shape:
@@ -250,7 +273,7 @@ class Skeleton:
     @cached_property
     def _children(self) -> tuple[tuple[int, ...], ...]:
         kids: list[list[int]] = [[] for _ in self.names]
-        for i, p in enumerate(self.parents):
+        for i, p in enumerate(self.parents.tolist()):
             if p >= 0:
                 kids[p].append(i)
         return tuple(tuple(k) for k in kids)
@@ -272,7 +295,8 @@ class Skeleton:
     def depths(self) -> NDArray[np.int64]:
         """Depth of every bone, shape (J,): 0 for a root, parent's depth + 1 otherwise."""
         d = np.zeros(len(self.names), dtype=np.int64)
-        for i, p in enumerate(self.parents):
+        parents = self.parents.tolist()
+        for i, p in enumerate(parents):
             if p >= 0:
                 d[i] = d[p] + 1
         d.setflags(write=False)
@@ -284,10 +308,14 @@ class Skeleton:
 
     @cached_property
     def levels(self) -> tuple[NDArray[np.int64], ...]:
-        """Bone ids grouped by depth: levels[d] holds every bone at depth d."""
+        """Bone ids grouped by depth: levels[d] holds every bone at depth d, in id order
+        (one stable sort by depth, so linear-logarithmic in J however deep the tree)."""
         if not self.names:
             return ()
-        return tuple(np.flatnonzero(self.depths == d) for d in range(int(self.depths.max()) + 1))
+        depths = self.depths
+        order = np.argsort(depths, kind="stable")
+        edges = np.flatnonzero(np.diff(depths[order])) + 1
+        return tuple(np.split(order, edges))
 
     @cached_property
     def tree_order(self) -> tuple[int, ...]:
@@ -307,21 +335,27 @@ class Skeleton:
     def subtree(self, key: BoneKey) -> tuple[int, ...]:
         """The bone and all its descendants, in id order."""
         start = self.index(key)
-        inside = np.zeros(len(self.names), dtype=bool)
-        inside[start] = True
-        for i in range(start + 1, len(self.names)):
-            p = self.parents[i]
-            inside[i] = p >= 0 and inside[p]
-        return tuple(int(i) for i in np.flatnonzero(inside))
+        out = [start]
+        stack = list(reversed(self._children[start]))
+        while stack:
+            i = stack.pop()
+            out.append(i)
+            stack.extend(reversed(self._children[i]))
+        return tuple(sorted(out))
 
     def ancestors(self, key: BoneKey) -> tuple[int, ...]:
         """Ids from the bone's parent up to its root."""
         out: list[int] = []
-        p = int(self.parents[self.index(key)])
+        parents = self._parent_list
+        p = parents[self.index(key)]
         while p >= 0:
             out.append(p)
-            p = int(self.parents[p])
+            p = parents[p]
         return tuple(out)
+
+    @cached_property
+    def _parent_list(self) -> list[int]:
+        return self.parents.tolist()
 
     def is_ancestor(self, ancestor: BoneKey, bone: BoneKey) -> bool:
         """Whether `ancestor` is a proper ancestor of `bone`."""
@@ -334,6 +368,57 @@ class Skeleton:
         if r not in path:
             raise ValueError(f"bone {self.names[t]!r} is not a descendant of {self.names[r]!r}")
         return tuple(reversed(path[: path.index(r) + 1]))
+
+    # ----------------------------------------------------------------- joint limits
+    def with_angle_limits(self, bone: BoneKey, lo: float, hi: float) -> Skeleton:
+        """A copy whose 2D bone `bone` turns only within [lo, hi] (its local angle, radians;
+        see :func:`bones.pose.edit.clamp_angle` for what "within" means)."""
+        b = self._limit_bone(bone)
+        if self.dim != 2:
+            raise ValueError(f"bone {self.names[b]!r}: angle limits are 2D; use with_hinge")
+        return self._with_bone_values(b, min_angle=lo, max_angle=hi)
+
+    def with_hinge(self, bone: BoneKey, axis: ArrayLike, lo: float, hi: float) -> Skeleton:
+        """A copy where 3D bone `bone` is a hinge: it turns from its rest rotation only about
+        `axis` (a 3-vector in its rest frame), by an angle in [lo, hi] radians (a knee)."""
+        b = self._limit_bone(bone)
+        return self._with_bone_values(b, limit_kind=LIMIT_HINGE,
+                                      limit_axis=self._limit_axis(b, axis), limit_min=lo,
+                                      limit_max=hi, limit_swing=np.pi)
+
+    def with_ball_socket(self, bone: BoneKey, swing: float, twist_lo: float, twist_hi: float,
+                         axis: ArrayLike = (1.0, 0.0, 0.0)) -> Skeleton:
+        """A copy where 3D bone `bone` is a ball-and-socket: `axis` (in its rest frame, the
+        bone's +x by default) swings at most `swing` radians away from rest and the bone twists
+        about it by an angle in [twist_lo, twist_hi] (a shoulder)."""
+        b = self._limit_bone(bone)
+        return self._with_bone_values(b, limit_kind=LIMIT_BALL,
+                                      limit_axis=self._limit_axis(b, axis),
+                                      limit_min=twist_lo, limit_max=twist_hi,
+                                      limit_swing=swing)
+
+    def _limit_bone(self, bone: BoneKey) -> int:
+        try:
+            return self.index(bone)
+        except KeyError:
+            raise ValueError(f"bone {bone!r}: no such bone in the skeleton") from None
+
+    def _limit_axis(self, b: int, axis: ArrayLike) -> NDArray[np.float64]:
+        """A limit axis as a 3-vector (the constructor normalises it and refuses a zero one)."""
+        arr = np.asarray(axis, dtype=np.float64)
+        if arr.shape != (3,):
+            raise ValueError(f"bone {self.names[b]!r}: a limit axis is a 3-vector, got shape "
+                             f"{arr.shape}")
+        return arr
+
+    def _with_bone_values(self, b: int, **values: Any) -> Skeleton:
+        """A copy with bone b's entry of each named field set to its value."""
+        changes = {}
+        for name, value in values.items():
+            arr = np.array(getattr(self, name))
+            arr[b] = value
+            changes[name] = arr
+        return self.replace(**changes)
 
     # ----------------------------------------------------------------- poses
     def rest_pose(self) -> Pose:
