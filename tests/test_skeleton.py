@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 
@@ -120,3 +122,53 @@ def test_rest_pose_is_a_fresh_copy(human):
     pose.length[0] = 99.0
     assert human.rest_length[0] == 0.0
     assert human.with_rest(pose).rest_length[0] == 99.0
+
+
+def test_levels_group_bones_by_depth_in_id_order():
+    s = bones.Skeleton(list("abcdefg"), [-1, 0, -1, 1, 0, 2, 3])
+    # depths written out: a0 b1 c0 d2 e1 f1 g3
+    assert [list(level) for level in s.levels] == [[0, 2], [1, 4, 5], [3], [6]]
+    assert bones.Skeleton([], []).levels == ()
+
+
+def test_unique_names_number_repeats_in_order():
+    from bones.skeleton import unique_names
+
+    assert unique_names(["a", "b", "a", "a b", "a", "", " "]) == ["a", "b", "a2", "a_b", "a3",
+                                                                  "bone", "bone2"]
+    assert unique_names(["a", "a2", "a"]) == ["a", "a2", "a3"]
+    assert unique_names(["x", "x"], taken=["x", "x2"]) == ["x3", "x4"]
+    names = unique_names(["End"] * 1000)
+    assert len(set(names)) == 1000 and names[-1] == "End1000"
+
+
+def _cpu_seconds(call, repeat=2):
+    best = float("inf")
+    for _ in range(repeat):
+        start = time.process_time()
+        call()
+        best = min(best, time.process_time() - start)
+    return best
+
+
+def test_a_100000_bone_chain_builds_and_walks_in_linear_time():
+    """Building a chain with the builder, its levels, tree order, subtree, ancestors and chain,
+    numbering 100,000 repeated names and removing the chain: 5x the bones costs well under the
+    25x a quadratic step would (linear is 5x; the bound is loose for a loaded machine)."""
+    from bones.skeleton import unique_names
+
+    def work(n):
+        b = bones.SkeletonBuilder(2)
+        prev = None
+        for i in range(n):
+            prev = b.add_bone(f"b{i}", prev, length=1.0)
+        s = b.build()
+        assert len(s.levels) == n and s.tree_order[-1] == n - 1
+        assert len(s.subtree(0)) == n and len(s.ancestors(n - 1)) == n - 1
+        assert len(s.chain(0, n - 1)) == n
+        assert unique_names(["End"] * n)[-1] == f"End{n}"
+        assert len(b.remove("b0")) == n
+
+    small = _cpu_seconds(lambda: work(20_000))
+    large = _cpu_seconds(lambda: work(100_000), repeat=1)
+    assert large / small < 12, f"{large / small:.1f}x the time for 5x the bones"
