@@ -1,7 +1,11 @@
-"""IK solves per second: bones (FABRIK, CCD; one at a time and batched) against ikpy on the
-same 6-bone 3D chain and the same position targets, tolerance 1e-4.
+"""IK solves per second on limited 3D hinge chains (3 and 6 hinges, ±1.5 rad, axes z and y in
+turn): bones' damped least squares (the default method; one at a time and batched), FABRIK and
+CCD against ikpy on the same chains and the same in-limit targets (tips of random poses within
+the limits, fixed seed), from the same straight start, tolerance 1e-4; the share of targets each
+reaches; and the per-call cost of one 6-bone solve through ik.solve and a prepared ik.Chain.
 
-    PYTHONPATH=src python benchmarks/bench_ik.py [--targets 10000] [--single 2000] [--ikpy 100]
+    PYTHONPATH=src python benchmarks/bench_ik.py [--targets 2000] [--single 300] [--ikpy 60]
+                                                 [--busy N]
 """
 
 from __future__ import annotations
@@ -11,78 +15,122 @@ import time
 
 import numpy as np
 
-import bones
-from bones.ik import Chain
-from bones.math import quaternion
+from bones import ik
+from bones.ik.samples import hinge_chain, pose_within_limits, tip_positions
 
-from common import best_time as best
+from common import busy, busy_from_argv, header, spread, three_runs
 
-BONES, LENGTH, TOL = 6, 1.0, 1e-4
-
-
-def _targets(count: int, rng: np.random.Generator, skeleton: bones.Skeleton) -> np.ndarray:
-    rest = skeleton.rest_pose()
-    rot = quaternion.normalize(rng.normal(size=(count, BONES, 4)))
-    goal = bones.Pose(rest.translation, rot, rest.scale, rest.length)
-    return bones.tails(bones.fk(skeleton, goal), goal.length)[:, -1]
+LIMIT, TOL = 1.5, 1e-4
 
 
-def _ikpy_chain():
-    from ikpy.chain import Chain as IkpyChain
-    from ikpy.link import OriginLink, URDFLink
-
+def _ikpy_chain(bones: int):
+    """The same hinge chain for ikpy, or None (with a message) where ikpy is not installed."""
+    try:
+        from ikpy.chain import Chain as IkpyChain
+        from ikpy.link import OriginLink, URDFLink
+    except ImportError:
+        print("ikpy is not installed (pip install ikpy): its column is left out")
+        return None
     links = [OriginLink()]
-    for i in range(BONES):  # a ball joint as three hinges (z, y, x) on each bone
-        for k, axis in enumerate(([0, 0, 1], [0, 1, 0], [1, 0, 0])):
-            offset = [LENGTH if (k == 0 and i > 0) else 0.0, 0.0, 0.0]
-            links.append(URDFLink(name=f"b{i}{'zyx'[k]}", origin_translation=offset,
-                                  origin_orientation=[0, 0, 0], rotation=axis))
-    links.append(URDFLink(name="tip", origin_translation=[LENGTH, 0, 0],
-                          origin_orientation=[0, 0, 0], rotation=None, joint_type="fixed"))
-    return IkpyChain(links, active_links_mask=[False] + [True] * (3 * BONES) + [False])
+    for i in range(bones):
+        links.append(URDFLink(name=f"b{i}", origin_translation=[1.0 if i else 0.0, 0, 0],
+                              origin_orientation=[0, 0, 0],
+                              rotation=[0, 0, 1] if i % 2 == 0 else [0, 1, 0],
+                              bounds=(-LIMIT, LIMIT)))
+    links.append(URDFLink(name="tip", origin_translation=[1.0, 0, 0],
+                          origin_orientation=[0, 0, 0], joint_type="fixed"))
+    return IkpyChain(links, active_links_mask=[False] + [True] * bones + [False])
+
+
+def _ikpy_row(chain, targets: np.ndarray) -> tuple[tuple[float, float, float], float]:
+    """(three_runs seconds per solve, share reached) of ikpy over `targets`."""
+    hits = []
+
+    def run() -> None:
+        hits.clear()
+        for t in targets:
+            angles = chain.inverse_kinematics(t)
+            hits.append(np.linalg.norm(chain.forward_kinematics(angles)[:3, 3] - t) <= TOL)
+
+    runs = three_runs(run, repeat=1, warmup=0)
+    return tuple(r / len(targets) for r in runs), float(np.mean(hits))
+
+
+def _chain_rows(n: int, args: argparse.Namespace) -> None:
+    sk = hinge_chain(n, LIMIT)
+    chain = ik.Chain(sk, "b0", f"b{n - 1}")
+    rest = sk.rest_pose()
+    targets = tip_positions(sk, pose_within_limits(sk, args.targets, np.random.default_rng(n)))
+    single = targets[: args.single]
+    print(f"\n{n} hinges, {len(targets)} in-limit targets (batched), {len(single)} one at a "
+          f"time; solves per second, median (range) of three runs")
+    print(f"{'solver':<16}{'one at a time /s':>28}{'batched /s':>30}{'reached':>9}")
+    rows = {}
+    for method in ("dls", "fabrik", "ccd"):
+        chain.solve(rest, targets[:2], method, tolerance=TOL)
+
+        def one_by_one(m: str = method) -> None:
+            for t in single:
+                chain.solve(rest, t, m, tolerance=TOL)
+
+        one = three_runs(one_by_one, repeat=3)
+        batched = three_runs(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL),
+                             repeat=3)
+        _, result = chain.solve(rest, targets, method, tolerance=TOL)
+        rows[method] = (len(single) / one[0], len(targets) / batched[0])
+        print(f"bones {method:<10}{spread(tuple(len(single) / r for r in one)):>28}"
+              f"{spread(tuple(len(targets) / r for r in batched)):>30}"
+              f"{np.mean(result.reached):>9.1%}")
+    ikc = _ikpy_chain(n)
+    if ikc is None:
+        return
+    per, reached = _ikpy_row(ikc, targets[: args.ikpy])
+    rate = 1.0 / per[0]
+    print(f"{'ikpy':<16}{spread(tuple(1.0 / r for r in per)):>28}{'-':>30}{reached:>9.1%}"
+          f"   ({args.ikpy} targets)")
+    for method, (one, batch) in rows.items():
+        print(f"bones {method} / ikpy: {one / rate:,.0f}x one at a time, {batch / rate:,.0f}x "
+              "batched")
+
+
+def _per_call(args: argparse.Namespace) -> None:
+    """Microseconds per call of one 6-bone solve toward one reachable target."""
+    sk = hinge_chain(6, LIMIT)
+    chain = ik.Chain(sk, "b0", "b5")
+    rest = sk.rest_pose()
+    target = tip_positions(sk, pose_within_limits(sk, 1, np.random.default_rng(99)))[0]
+    _, result = chain.solve(rest, target)
+    calls = 2000
+
+    def through_chain() -> None:
+        for _ in range(calls):
+            chain.solve(rest, target)
+
+    def through_solve() -> None:
+        for _ in range(calls):
+            ik.solve(sk, rest, "b0", "b5", target)
+
+    print(f"\none 6-hinge solve per call ({result.method}, {result.iterations} iterations, "
+          f"error {result.error:.1e}), microseconds, median (range) of three runs:")
+    print(f"  ik.Chain.solve  {spread(three_runs(through_chain, repeat=3), 1e6 / calls, 'us')}")
+    print(f"  ik.solve        {spread(three_runs(through_solve, repeat=3), 1e6 / calls, 'us')}")
 
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--targets", type=int, default=10_000)
-    ap.add_argument("--single", type=int, default=2_000)
-    ap.add_argument("--ikpy", type=int, default=100)
+    ap.add_argument("--targets", type=int, default=2000)
+    ap.add_argument("--single", type=int, default=300)
+    ap.add_argument("--ikpy", type=int, default=60)
+    ap.add_argument("--busy", type=int, default=0, help="busy processes beside the run")
     args = ap.parse_args()
-    b = bones.SkeletonBuilder(3)
-    prev = None
-    for i in range(BONES):
-        prev = b.add_bone(f"b{i}", prev, length=LENGTH)
-    sk = b.build()
-    chain = Chain(sk, "b0", f"b{BONES - 1}")
-    rest = sk.rest_pose()
-    targets = _targets(args.targets, np.random.default_rng(0), sk)
-    print(f"{BONES}-bone 3D chain, {len(targets)} reachable targets, tolerance {TOL}")
-    rows = []
-    for method in ("fabrik", "ccd"):
-        chain.solve(rest, targets[0], method)
-        n = min(args.single, len(targets))
-        t0 = time.perf_counter()
-        for t in targets[:n]:
-            chain.solve(rest, t, method, tolerance=TOL)
-        single = n / (time.perf_counter() - t0)
-        sec = best(lambda m=method: chain.solve(rest, targets, m, tolerance=TOL), repeat=15)
-        _, result = chain.solve(rest, targets, method, tolerance=TOL)
-        rows.append((method, single, len(targets) / sec, float(np.mean(result.reached))))
-    ik = _ikpy_chain()
-    n = min(args.ikpy, len(targets))
-    t0 = time.perf_counter()
-    hits = 0
-    for t in targets[:n]:
-        angles = ik.inverse_kinematics(t)
-        hits += np.linalg.norm(ik.forward_kinematics(angles)[:3, 3] - t) <= TOL
-    ikpy_rate = n / (time.perf_counter() - t0)
-    print(f"{'solver':<18}{'one at a time /s':>18}{'batched /s':>14}{'reached':>9}")
-    for method, single, batch, reached in rows:
-        print(f"bones {method:<12}{single:>18,.0f}{batch:>14,.0f}{reached:>9.1%}")
-    print(f"{'ikpy':<18}{ikpy_rate:>18,.0f}{'-':>14}{hits / n:>9.1%}")
-    for method, single, batch, _ in rows:
-        print(f"bones {method} / ikpy: {single / ikpy_rate:,.0f}x one at a time, "
-              f"{batch / ikpy_rate:,.0f}x batched")
+    header(__doc__.splitlines()[0])
+    start = time.perf_counter()
+    ik.solve(hinge_chain(2), hinge_chain(2).rest_pose(), "b0", "b1", (1.0, 1.0, 0.0))
+    print(f"kernels ready in {time.perf_counter() - start:.2f} s (compiled or loaded)")
+    with busy(busy_from_argv(args.busy)):
+        for n in (3, 6):
+            _chain_rows(n, args)
+        _per_call(args)
 
 
 if __name__ == "__main__":

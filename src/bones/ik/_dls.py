@@ -91,6 +91,14 @@ def _columns(q, base_q, P, W, lim, active, cols, axes, joint):
 
 
 @njit(cache=True)
+def _hinge_angles(q, lim, theta):
+    """Every hinge's angle from rest about its axis into theta (n,), radians in [-pi, pi)."""
+    for k in range(q.shape[0]):
+        if lim.kind[k] == _limits.HINGE:
+            theta[k] = _limits.hinge_angle(q_at(q, k), lim, k)
+
+
+@njit(cache=True)
 def _step(m, cols, e, nu, step):
     """The damped least-squares turns step[:m] toward the effector move e, at most MAX_STEP
     radians per column."""
@@ -116,17 +124,16 @@ def _step(m, cols, e, nu, step):
 
 
 @njit(cache=True)
-def _blocked(q, lim, m, joint, step, active):
+def _blocked(theta, lim, m, joint, step, active):
     """Mark inactive every hinge at a limit of its range (under a full turn) that the step
-    turns further out; whether any was."""
+    turns further out; whether any was. theta: the hinges' angles (:func:`_hinge_angles`)."""
     found = False
     for c in range(m):
         k = joint[c]
         if lim.kind[k] != _limits.HINGE or not lim.hi[k] - lim.lo[k] < _TWO_PI:
             continue
-        theta = _limits.hinge_angle(q_at(q, k), lim, k)
-        at_lo = abs(qv.wrap(theta - lim.lo[k])) < 1e-9
-        at_hi = abs(qv.wrap(theta - lim.hi[k])) < 1e-9
+        at_lo = abs(qv.wrap(theta[k] - lim.lo[k])) < 1e-9
+        at_hi = abs(qv.wrap(theta[k] - lim.hi[k])) < 1e-9
         if (at_lo and step[c] < 0.0) or (at_hi and step[c] > 0.0):
             active[k] = False
             found = True
@@ -134,11 +141,18 @@ def _blocked(q, lim, m, joint, step, active):
 
 
 @njit(cache=True)
-def _apply(q, base_q, W, lim, m, axes, joint, step):
-    """Turn each joint by its columns' step about their world axes, within its limit."""
+def _apply(q, base_q, W, lim, theta, m, axes, joint, step):
+    """Turn each joint by its columns' step about their world axes, within its limit (a hinge
+    straight to its clamped new angle)."""
     c = 0
     while c < m:
         k = joint[c]
+        if lim.kind[k] == _limits.HINGE:
+            angle = qv.clamp_angle(theta[k] + step[c], lim.lo[k], lim.hi[k])
+            turn = qv.axis_angle(_limits.axis_of(lim, k), angle)
+            set_q(q, k, qv.normalized(qv.mul(_limits.rest_of(lim, k), turn)))
+            c += 1
+            continue
         omega = (0.0, 0.0, 0.0)
         while c < m and joint[c] == k:
             omega = qv.add(omega, qv.scaled(v_at(axes, c), step[c]))
@@ -153,7 +167,7 @@ def _apply(q, base_q, W, lim, m, axes, joint, step):
 
 @njit(cache=True)
 def _descend(q, seg, base_q, P, W, target, lim, tol, budget, keep, cols, axes, joint, active,
-             step):
+             step, theta):
     """Levenberg–Marquardt steps from the current state until the target is reached, the
     error stops shrinking (see DESCENT_RELATIVE) or `budget` steps are spent; returns
     (error, steps). The state left is the best met."""
@@ -167,17 +181,18 @@ def _descend(q, seg, base_q, P, W, target, lim, tol, budget, keep, cols, axes, j
         e = qv.sub(target, v_at(P, n))
         for k in range(n):
             active[k] = True
+        _hinge_angles(q, lim, theta)
         m = _columns(q, base_q, P, W, lim, active, cols, axes, joint)
         _step(m, cols, e, nu, step)
         for _ in range(n):
-            if not _blocked(q, lim, m, joint, step, active):
+            if not _blocked(theta, lim, m, joint, step, active):
                 break
             m = _columns(q, base_q, P, W, lim, active, cols, axes, joint)
             if m == 0:
                 break
             _step(m, cols, e, nu, step)
         keep[:, :] = q
-        _apply(q, base_q, W, lim, m, axes, joint, step)
+        _apply(q, base_q, W, lim, theta, m, axes, joint, step)
         fk_from(0, q, seg, base_q, P, W)
         now = error(P, target)
         if now < err:
@@ -244,14 +259,16 @@ def _restart(q, lim, attempt, seed):
 
 @njit(cache=True)
 def dls(q, seg, base_q, P, W, target, lim, tol, max_iter, best, keep, cols, axes, joint,
-        active, step):
+        active, step, theta):
     """Damped least squares from the current chain state toward `target`, restarting (at most
     MAX_RESTARTS times, within the same `max_iter` steps) from other starts where it stopped
     short of the target (limits hold it in a local minimum; for a target out of reach, in
-    one that is not the nearest); returns (error, steps) and leaves the best state met. Scratch: best and keep (n, 4), cols and axes (3n, 3), joint (3n,) int,
-    active (n,) bool, step (3n,)."""
+    one that is not the nearest); returns (error, steps) and leaves the best state met.
+    Scratch: best and keep (n, 4), cols and axes (3n, 3), joint (3n,) int, active (n,) bool,
+    step (3n,), theta (n,)."""
     best_err, it = _descend(q, seg, base_q, P, W, target, lim, tol,
-                            min(max_iter, DESCENT_STEPS), keep, cols, axes, joint, active, step)
+                            min(max_iter, DESCENT_STEPS), keep, cols, axes, joint, active, step,
+                            theta)
     best[:, :] = q
     seed = 1
     attempt = 0
@@ -261,7 +278,7 @@ def dls(q, seg, base_q, P, W, target, lim, tol, max_iter, best, keep, cols, axes
         fk_from(0, q, seg, base_q, P, W)
         err, used = _descend(q, seg, base_q, P, W, target, lim, tol,
                              min(max_iter - it, DESCENT_STEPS), keep, cols, axes, joint, active,
-                             step)
+                             step, theta)
         it += used
         if err < best_err:
             best_err = err

@@ -412,19 +412,34 @@ def _stretch(q, seg, P, target, softness):
 
 @njit(cache=True)
 def _scratch(n):
-    """Work arrays of one chain of n bones: q, seg, P, W, F, best, keep, lengths, and the DLS
-    solver's cols, axes, joint, active, step."""
-    return (np.empty((n, 4)), np.empty((n, 3)), np.empty((n + 1, 3)), np.empty((n, 4)),
-            np.empty((n + 1, 3)), np.empty((n, 4)), np.empty((n, 4)), np.empty(n),
-            np.empty((3 * n, 3)), np.empty((3 * n, 3)), np.empty(3 * n, dtype=np.int64),
-            np.empty(n, dtype=np.bool_), np.empty(3 * n))
+    """Work arrays of one chain of n bones, views of one allocation: q, seg, P, W, F, best,
+    keep, lengths, and the DLS solver's cols, axes, joint, active, step, theta."""
+    sizes = (4 * n, 3 * n, 3 * (n + 1), 4 * n, 3 * (n + 1), 4 * n, 4 * n, n, 9 * n, 9 * n,
+             3 * n, n)
+    total = 0
+    for size in sizes:
+        total += size
+    buf = np.empty(total)
+    starts = np.empty(len(sizes) + 1, dtype=np.int64)
+    starts[0] = 0
+    for i in range(len(sizes)):
+        starts[i + 1] = starts[i] + sizes[i]
+
+    def part(i):
+        return buf[starts[i]:starts[i + 1]]
+
+    return (part(0).reshape((n, 4)), part(1).reshape((n, 3)), part(2).reshape((n + 1, 3)),
+            part(3).reshape((n, 4)), part(4).reshape((n + 1, 3)), part(5).reshape((n, 4)),
+            part(6).reshape((n, 4)), part(7), part(8).reshape((3 * n, 3)),
+            part(9).reshape((3 * n, 3)), np.empty(3 * n, dtype=np.int64),
+            np.empty(n, dtype=np.bool_), part(10), part(11))
 
 
 @njit(cache=True)
 def _solve_one(i, pose, ids, lim, goal, settings, out, scratch):
     """Solve chain i of the batch (see :func:`solve_range`)."""
     n = ids.shape[0]
-    q, seg, P, W, F, best, keep, lengths, cols, axes, joint, active, step = scratch
+    q, seg, P, W, F, best, keep, lengths, cols, axes, joint, active, step, theta = scratch
     stats = out.stats
     for d in range(3):
         out.status[i, d] = 0
@@ -461,7 +476,7 @@ def _solve_one(i, pose, ids, lim, goal, settings, out, scratch):
     max_iter = settings.max_iterations
     if method == DLS:
         err, it = _dls.dls(q, seg, bq, P, W, target, lim, tol, max_iter, best, keep, cols,
-                           axes, joint, active, step)
+                           axes, joint, active, step, theta)
     elif method == CCD:
         err, it = _ccd(q, seg, bq, P, W, F, target, n, lim, tol, max_iter, best, keep,
                        reachable)

@@ -295,9 +295,8 @@ class Chain:
         frame = _root_frame(self.skeleton, pose, self.ids[0], m) if self._hangs \
             else self._no_frame
         rot = pose.rotation
-        return (_c(rot.reshape(m, j, 1 if dim == 2 else 4)),
-                _c(pose.translation.reshape(m, j, dim)), _c(pose.scale.reshape(m, j, dim)),
-                _c(pose.length.reshape(m, j)), frame)
+        return (rot.reshape(m, j, 1 if dim == 2 else 4), pose.translation.reshape(m, j, dim),
+                pose.scale.reshape(m, j, dim), pose.length.reshape(m, j), frame)
 
     def _goal(self, target: NDArray, pole: NDArray | None, up: NDArray | None,
               bend: NDArray | None, batch: tuple[int, ...], count: int) -> tuple:
@@ -363,20 +362,14 @@ def _broadcasts(a: tuple[int, ...], b: tuple[int, ...]) -> bool:
     return True
 
 
-def _c(values: NDArray) -> NDArray[np.float64]:
-    """The float64 values as a C-contiguous array (the same one where it is), the one layout
-    the kernel is compiled for."""
-    return values if values.flags.c_contiguous else np.ascontiguousarray(values)
-
-
 def _rows(values: NDArray, batch: tuple[int, ...], count: int) -> NDArray[np.float64]:
     """Per-chain values (..., K) as (1, K) where shared by the whole batch, else (count, K)."""
     k = values.shape[-1]
     if _count(values.shape[:-1]) == 1:
-        return _c(values.reshape(1, k))
+        return values.reshape(1, k)
     if values.shape[:-1] != batch:
         values = np.broadcast_to(values, (*batch, k))
-    return _c(values.reshape(count, k))
+    return values.reshape(count, k)
 
 
 def _spread(values: NDArray, shape: tuple[int, ...], batch: tuple[int, ...]) -> NDArray:
