@@ -42,6 +42,12 @@ def _ikpy_chain(bones: int):
     return IkpyChain(links, active_links_mask=[False] + [True] * bones + [False])
 
 
+def _rate(runs: tuple[float, float, float], count: int) -> str:
+    """Solves per second of `count` solves timed by three_runs: median (lowest–highest)."""
+    med, lo, hi = runs
+    return f"{count / med:,.0f} ({count / hi:,.0f}–{count / lo:,.0f})"
+
+
 def _ikpy_row(chain, targets: np.ndarray) -> tuple[tuple[float, float, float], float]:
     """(three_runs seconds per solve, share reached) of ikpy over `targets`."""
     hits = []
@@ -64,7 +70,7 @@ def _chain_rows(n: int, args: argparse.Namespace) -> None:
     single = targets[: args.single]
     print(f"\n{n} hinges, {len(targets)} in-limit targets (batched), {len(single)} one at a "
           f"time; solves per second, median (range) of three runs")
-    print(f"{'solver':<16}{'one at a time /s':>28}{'batched /s':>30}{'reached':>9}")
+    print(f"{'solver':<16}{'one at a time /s':>26}{'batched /s':>34}{'reached':>9}")
     rows = {}
     for method in ("dls", "fabrik", "ccd"):
         chain.solve(rest, targets[:2], method, tolerance=TOL)
@@ -78,16 +84,14 @@ def _chain_rows(n: int, args: argparse.Namespace) -> None:
                              repeat=3)
         _, result = chain.solve(rest, targets, method, tolerance=TOL)
         rows[method] = (len(single) / one[0], len(targets) / batched[0])
-        print(f"bones {method:<10}{spread(tuple(len(single) / r for r in one)):>28}"
-              f"{spread(tuple(len(targets) / r for r in batched)):>30}"
-              f"{np.mean(result.reached):>9.1%}")
+        print(f"bones {method:<10}{_rate(one, len(single)):>26}"
+              f"{_rate(batched, len(targets)):>34}{np.mean(result.reached):>9.1%}")
     ikc = _ikpy_chain(n)
     if ikc is None:
         return
     per, reached = _ikpy_row(ikc, targets[: args.ikpy])
     rate = 1.0 / per[0]
-    print(f"{'ikpy':<16}{spread(tuple(1.0 / r for r in per)):>28}{'-':>30}{reached:>9.1%}"
-          f"   ({args.ikpy} targets)")
+    print(f"{'ikpy':<16}{_rate(per, 1):>26}{'-':>34}{reached:>9.1%}   ({args.ikpy} targets)")
     for method, (one, batch) in rows.items():
         print(f"bones {method} / ikpy: {one / rate:,.0f}x one at a time, {batch / rate:,.0f}x "
               "batched")

@@ -11,14 +11,7 @@ from bones import ik
 from bones.ik.samples import ball_chain, hinge_chain, pose_within_limits, tip_positions
 from bones.math import quaternion
 from bones.skeleton import LIMIT_HINGE
-
-
-def _line(dim: int, lengths, **limits) -> bones.Skeleton:
-    b = bones.SkeletonBuilder(dim)
-    prev = None
-    for i, length in enumerate(lengths):
-        prev = b.add_bone(f"b{i}", prev, length=float(length), **limits)
-    return b.build()
+from test_ik_solvers import _line
 
 
 # ------------------------------------------------------------------ closed forms

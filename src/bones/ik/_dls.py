@@ -58,6 +58,16 @@ def _solve3(a00, a01, a02, a11, a12, a22, b):
 
 
 @njit(cache=True)
+def _put_column(cols, axes, joint, m, u, r, k):
+    """Column m: the effector's velocity u × r when joint k turns about the world axis u."""
+    c = qv.cross(u, r)
+    for d in range(3):
+        cols[m, d] = c[d]
+        axes[m, d] = u[d]
+    joint[m] = k
+
+
+@njit(cache=True)
 def _columns(q, base_q, P, W, lim, active, cols, axes, joint):
     """The Jacobian's columns (effector velocity per unit turn) into cols (m, 3), each turn's
     world axis into axes and its joint into joint; returns m. Hinges not `active` are left
@@ -68,25 +78,17 @@ def _columns(q, base_q, P, W, lim, active, cols, axes, joint):
     for k in range(n):
         r = qv.sub(tip, v_at(P, k))
         if lim.kind[k] == _limits.HINGE:
-            if not active[k]:
-                continue
-            parent = base_q if k == 0 else q_at(W, k - 1)
-            u = qv.rotate(parent, qv.rotate(_limits.rest_of(lim, k), _limits.axis_of(lim, k)))
-            c = qv.cross(u, r)
-            for d in range(3):
-                cols[m, d] = c[d]
-                axes[m, d] = u[d]
-            joint[m] = k
-            m += 1
-        else:
-            for a in range(3):
-                u = (1.0 if a == 0 else 0.0, 1.0 if a == 1 else 0.0, 1.0 if a == 2 else 0.0)
-                c = qv.cross(u, r)
-                for d in range(3):
-                    cols[m, d] = c[d]
-                    axes[m, d] = u[d]
-                joint[m] = k
+            if active[k]:
+                parent = base_q if k == 0 else q_at(W, k - 1)
+                u = qv.rotate(parent, qv.rotate(_limits.rest_of(lim, k),
+                                                _limits.axis_of(lim, k)))
+                _put_column(cols, axes, joint, m, u, r, k)
                 m += 1
+        else:
+            _put_column(cols, axes, joint, m, (1.0, 0.0, 0.0), r, k)
+            _put_column(cols, axes, joint, m + 1, (0.0, 1.0, 0.0), r, k)
+            _put_column(cols, axes, joint, m + 2, (0.0, 0.0, 1.0), r, k)
+            m += 3
     return m
 
 

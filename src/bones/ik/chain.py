@@ -35,6 +35,8 @@ OPTIONS = ("tolerance", "max_iterations", "pole", "bend", "softness", "stretch",
 _PARALLEL_FROM = 256
 _THREADS = max(1, os.cpu_count() or 1)
 _POOL: ThreadPoolExecutor | None = None
+#: At most this many option sets are kept per chain.
+_KEPT_SETTINGS = 64
 _X_AXIS = np.array([1.0, 0.0, 0.0])
 _Y_AXIS = np.array([0.0, 1.0, 0.0])
 _Z_AXIS = np.array([0.0, 0.0, 1.0])
@@ -111,7 +113,7 @@ class Chain:
         self._none_d = np.zeros((1, dim))
         self._none_3 = np.zeros((1, 3))
         self._no_frame = np.zeros((0, 8))
-        self._settings: dict[str, Any] = {}
+        self._settings: dict[tuple, tuple] = {}
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -149,8 +151,7 @@ class Chain:
         broadcast.
         """
         name = self.default_method if method is None else method
-        settings, plain, pole, up, bend = (self._parsed(name, options) if options
-                                           else self._plain(name))
+        settings, plain, pole, up, bend = self._options(name, options)
         sk = self.skeleton
         dim = sk.dim
         trans = pose.translation
@@ -205,11 +206,18 @@ class Chain:
             job.result()
 
     # ----------------------------------------------------------------- options
-    def _plain(self, name: str) -> tuple:
-        """The settings of `name` without options (kept per method)."""
-        cached = self._settings.get(name)
+    def _options(self, name: str, options: dict[str, Any]) -> tuple:
+        """:meth:`_parsed`, kept for methods and options of plain values (the common case of
+        one chain solved again and again with the same options)."""
+        try:
+            key = (name, *sorted(options.items()))
+            cached = self._settings.get(key)
+        except TypeError:  # an array among the options: parse it each time
+            return self._parsed(name, options)
         if cached is None:
-            cached = self._settings[name] = self._parsed(name, {})
+            cached = self._parsed(name, options)
+            if len(self._settings) < _KEPT_SETTINGS:
+                self._settings[key] = cached
         return cached
 
     def _parsed(self, name: str, options: dict[str, Any]) -> tuple:
