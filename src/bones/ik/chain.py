@@ -503,11 +503,12 @@ def solve(skeleton: Skeleton, pose: Pose, root: BoneKey, tip: BoneKey, target: A
     kept with the (immutable) skeleton, so calling this again for the same chain costs what
     ``Chain.solve`` does.
     """
-    return _chain(skeleton, root, tip).solve(pose, target, method, **options)
+    return prepared_chain(skeleton, root, tip).solve(pose, target, method, **options)
 
 
-def _chain(skeleton: Skeleton, root: BoneKey, tip: BoneKey) -> Chain:
-    """The skeleton's prepared chain root .. tip, made on first use."""
+def prepared_chain(skeleton: Skeleton, root: BoneKey, tip: BoneKey) -> Chain:
+    """The skeleton's prepared chain root .. tip, made on first use and kept with the
+    skeleton."""
     if not (isinstance(root, (str, int, np.integer)) and isinstance(tip, (str, int, np.integer))):
         return Chain(skeleton, root, tip)
     chains = skeleton.__dict__.setdefault("_ik_chains", {})

@@ -17,7 +17,7 @@ from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.blend import blend
 from bones.anim.clip import Clip
-from bones.ik.chain import Chain, IKResult, bone_id
+from bones.ik.chain import Chain, IKResult, bone_id, prepared_chain
 from bones.pose.fk import fk, heads
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import BoneKey, Skeleton
@@ -33,7 +33,9 @@ class IKConstraint:
 
     target: a world point (D,) or (..., D); or target_bone: a bone whose world head is the
     target (one that does not hang from the chain; key its translation to animate it).
-    method: ``fabrik``, ``ccd``, ``two_bone`` or ``aim`` (see :meth:`bones.ik.Chain.solve`).
+    method: ``dls``, ``fabrik``, ``ccd``, ``two_bone`` or ``aim`` (see
+    :meth:`bones.ik.Chain.solve`); None (the default) takes the chain's
+    :attr:`~bones.ik.Chain.default_method`.
     mix: 0..1, how much of the solved rotations replaces the animated ones (0 leaves the pose
     alone); mix_from: (bone, channel) to read the mix from the sampled pose instead, channel
     one of :data:`MIX_CHANNELS` (so a clip keys it), clipped to 0..1.
@@ -46,7 +48,7 @@ class IKConstraint:
     tip: BoneKey
     target: ArrayLike | None = None
     target_bone: BoneKey | None = None
-    method: str = "fabrik"
+    method: str | None = None
     mix: float = 1.0
     mix_from: tuple[BoneKey, str] | None = None
     bend: float | None = None
@@ -104,7 +106,7 @@ def apply_constraints(skeleton: Skeleton, pose: Pose, constraints: Sequence[IKCo
     pose as the constraints before left it. ValueError names the constraint that is wrong."""
     results = []
     for c in constraints:
-        chain = Chain(skeleton, c.root, c.tip)
+        chain = prepared_chain(skeleton, c.root, c.tip)
         _check(skeleton, c, chain)
         world = None
         if c.target_bone is not None or c.pole_bone is not None:
