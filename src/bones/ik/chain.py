@@ -182,7 +182,7 @@ class Chain:
         if status[0, 0] if count == 1 else status[:, 0].any():
             self._raise(status, pose, target, batch)
         stats = out[1]
-        rotation = out[0].reshape(*batch, *tail)
+        rotation = out[0][0] if batch == () and dim == 3 else out[0].reshape(*batch, *tail)
         if settings.stretch and name == "two_bone":
             solved = self._stretched(pose, batch, rotation, stats[:, 3])
         else:
@@ -488,7 +488,12 @@ def _result(method: str, batch: tuple[int, ...], stats: NDArray, tolerance: floa
             ) -> IKResult:
     if batch == ():
         err, its, reachable, factor = stats[0].tolist()
-        return IKResult(method, err, err <= tolerance, reachable > 0.5, int(its), factor)
+        # the frozen dataclass's own __init__ sets each field through object.__setattr__,
+        # the larger part of a one-chain solve's bookkeeping: fill its fields at once
+        result = object.__new__(IKResult)
+        result.__dict__.update(method=method, error=err, reached=err <= tolerance,
+                               reachable=reachable > 0.5, iterations=int(its), stretch=factor)
+        return result
     err = stats[:, 0].reshape(batch)
     return IKResult(method, err, err <= tolerance, stats[:, 2].reshape(batch) > 0.5,
                     stats[:, 1].astype(np.int64).reshape(batch), stats[:, 3].reshape(batch))
