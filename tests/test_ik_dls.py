@@ -183,6 +183,24 @@ def test_dls_batched_equals_one_at_a_time():
         assert r1.error == res.error[i] and r1.iterations == res.iterations[i]
 
 
+def test_poses_and_targets_broadcast_against_each_other():
+    sk = hinge_chain(3)
+    rng = np.random.default_rng(12)
+    four = pose_within_limits(sk, 4, rng)
+    poses = bones.Pose(four.translation[:, None], four.rotation[:, None], four.scale[:, None],
+                       four.length[:, None])  # batch (4, 1)
+    targets = tip_positions(sk, pose_within_limits(sk, 3, rng))  # batch (3,)
+    pose, result = ik.solve(sk, poses, "b0", "b2", targets)
+    assert pose.shape == (4, 3) and result.error.shape == (4, 3)
+    assert pose.translation.shape == (4, 3, 3, 3) and pose.length.shape == (4, 3, 3)
+    np.testing.assert_allclose(np.linalg.norm(tip_positions(sk, pose) - targets, axis=-1),
+                               result.error, atol=1e-9)
+    for i, j in ((0, 0), (3, 2)):
+        one, r = ik.solve(sk, poses[i, 0], "b0", "b2", targets[j])
+        np.testing.assert_array_equal(one.rotation, pose.rotation[i, j])
+        assert r.error == result.error[i, j]
+
+
 def test_dls_chain_below_moved_scaled_parents_and_an_absolute_root():
     """The chain's frame comes from bones.fk: a turned, scaled, offset parent in 3D, and in 2D
     a chain root with the absolute-angle flag under a turned parent."""

@@ -186,7 +186,7 @@ class Chain:
         if settings.stretch and name == "two_bone":
             solved = self._stretched(pose, batch, rotation, stats[:, 3])
         else:
-            solved = _pose(_spread(trans, pshape, batch), rotation,
+            solved = _pose(_spread(pose.translation, pshape, batch), rotation,
                            _spread(pose.scale, pshape, batch), _spread(pose.length, pshape, batch))
         return solved, _result(name, batch, stats, settings.tolerance)
 
