@@ -8,7 +8,6 @@ from the chain follows, and the result is an ordinary :class:`bones.Pose`.
 from __future__ import annotations
 
 import itertools
-import os
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
@@ -16,6 +15,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones._threads import parallel_for, usable_cores
 from bones.ik import _bundles as kb
 from bones.math import quaternion
 from bones.pose.fk import fk
@@ -31,9 +31,9 @@ DEFAULT_ITERATIONS: dict[str, int] = {"dls": 100, "fabrik": 20, "ccd": 20, "two_
 #: The keyword options of :meth:`Chain.solve`.
 OPTIONS = ("tolerance", "max_iterations", "pole", "bend", "softness", "stretch", "aim_axis",
            "up", "up_axis")
-#: Batches at least this large are split over threads, one per CPU core.
-_PARALLEL_FROM = 256
-_THREADS = max(1, os.cpu_count() or 1)
+#: Chains per thread of a batch split over threads (:func:`bones._threads.parallel_for`: a
+#: batch below twice this runs on the calling thread).
+_CHAINS_PER_THREAD = 128
 _POOL: ThreadPoolExecutor | None = None
 #: At most this many option sets are kept per chain.
 _KEPT_SETTINGS = 64
@@ -191,15 +191,17 @@ class Chain:
         return solved, _result(name, batch, stats, settings.tolerance)
 
     def _run(self, count: int, pose: tuple, goal: tuple, settings: tuple, out: tuple) -> None:
-        """Run the kernel over chains 0..count-1, in one piece or in a slice per core."""
+        """Run the kernel over chains 0..count-1, in one piece or in a slice per thread (as
+        many as bones._threads allows: set_threads, BONES_THREADS, the free cores)."""
         global _POOL
         args = (pose, self.ids, self._limits, goal, settings, out)
-        if count < _PARALLEL_FROM or _THREADS == 1:
+        threads = 1 if count < 2 * _CHAINS_PER_THREAD else parallel_for(count, _CHAINS_PER_THREAD)
+        if threads == 1:
             self._kernel(0, count, *args)
             return
         if _POOL is None:
-            _POOL = ThreadPoolExecutor(_THREADS, thread_name_prefix="bones-ik")
-        edges = np.linspace(0, count, _THREADS + 1).astype(np.int64)
+            _POOL = ThreadPoolExecutor(usable_cores(), thread_name_prefix="bones-ik")
+        edges = np.linspace(0, count, threads + 1).astype(np.int64)
         jobs = [_POOL.submit(self._kernel, int(a), int(b), *args)
                 for a, b in itertools.pairwise(edges)]
         for job in jobs:

@@ -12,12 +12,10 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.math import quaternion
+from bones.math import quaternion, rotation2d
 from bones.pose.fk import fk, heads, parent_frames, tails
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import ABSOLUTE_POSITION, BoneKey, Skeleton
-
-_TWO_PI = 2.0 * np.pi
 
 
 def move_to(skeleton: Skeleton, pose: Pose, point: ArrayLike, bone: BoneKey | None = None
@@ -38,21 +36,17 @@ def move_to(skeleton: Skeleton, pose: Pose, point: ArrayLike, bone: BoneKey | No
 
 def clamp_angle(angle: ArrayLike, lo: ArrayLike, hi: ArrayLike) -> NDArray[np.float64]:
     """Angles (radians, any turn) moved to the nearest angle of [lo, hi] modulo a full turn,
-    broadcast together; unchanged where already within [lo, hi] or where the range spans a
-    full turn or more (every direction is allowed then, as with an open limit of -inf or +inf).
-
-    The one rule of "within limits" in bones: the NumPy twin of
-    :func:`bones.math._scalar.clamp_angle`, which IK's kernels use, so an angle of 2π + 0.1
-    with limits ±0.5 becomes 0.1 here and there.
+    broadcast together: :func:`bones.math.rotation2d.clamp_angle` (the batched form of the
+    kernels' :func:`bones.math._scalar.clamp_angle`, the one rule of "within limits" that IK
+    keeps too), with an angle already within [lo, hi] kept bit for bit and open limits
+    (-inf, +inf) taken without warnings. A range of a full turn or more allows every angle.
     """
     angle, lo, hi = np.broadcast_arrays(np.asarray(angle, dtype=np.float64),
                                         np.asarray(lo, dtype=np.float64),
                                         np.asarray(hi, dtype=np.float64))
-    narrow = (hi - lo) < _TWO_PI  # NaN and inf widths are not narrow
-    mid = 0.5 * (np.where(narrow, lo, 0.0) + np.where(narrow, hi, 0.0))
-    wrapped = mid + ((np.where(narrow, angle, 0.0) - mid + np.pi) % _TWO_PI - np.pi)
-    inside = (angle >= lo) & (angle <= hi)  # kept bit for bit
-    return np.where(narrow & ~inside, np.minimum(np.maximum(wrapped, lo), hi), angle)
+    with np.errstate(invalid="ignore"):  # mid-range of open limits: not used, but NaN
+        clamped = rotation2d.clamp_angle(angle, lo, hi)
+    return np.where((angle >= lo) & (angle <= hi), angle, clamped)
 
 
 def clamp_angles(skeleton: Skeleton, pose: Pose) -> Pose:
