@@ -289,3 +289,19 @@ def test_the_input_pose_is_left_alone():
     pose.rotation[0] = [1, 0, 0, 0]
     pose.translation[0] = 5.0
     np.testing.assert_array_equal(rest.translation, before[0])
+
+
+def test_a_non_finite_or_uneven_ancestor_is_named():
+    b = bones.SkeletonBuilder(3)
+    b.add_bone("Hips", length=1.0)
+    b.add_bone("Thigh", "Hips", length=1.0)
+    b.add_bone("Shin", "Thigh", length=1.0)
+    sk = b.build()
+    rest = sk.rest_pose()
+    trans = rest.translation.copy()
+    trans[0, 0] = np.nan
+    with pytest.raises(ValueError, match=r"'Thigh' hangs from bones \['Hips'\].*not finite"):
+        ik.solve(sk, rest.replace(translation=trans), "Thigh", "Shin", (1.0, 1.0, 0.0))
+    with pytest.raises(ValueError, match=r"'Thigh' hangs from bones \['Hips'\].*uniform"):
+        ik.solve(sk, rest.replace(scale=[[1, 2, 1], [1, 1, 1], [1, 1, 1]]), "Thigh", "Shin",
+                 (1.0, 1.0, 0.0))
