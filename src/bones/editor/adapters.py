@@ -14,10 +14,10 @@ from bones.skeleton.skeleton import Skeleton
 
 #: At most this many bones, ending at the dragged one, turn in an IK drag.
 MAX_CHAIN = 3
-#: The solvers for mouse drags, tried in turn until one reaches the target (CCD first: with
-#: joint limits it gets out of poses where FABRIK stays put), their iterations and tolerance
-#: (world units).
-METHODS = ("ccd", "fabrik")
+#: The solvers for mouse drags, tried in turn until one reaches the target (damped least
+#: squares first: it keeps to joint limits and converges where CCD and FABRIK stall; CCD as
+#: the fallback), their iterations and tolerance (world units).
+METHODS = ("dls", "ccd")
 ITERATIONS = 64
 TOLERANCE = 1e-3
 

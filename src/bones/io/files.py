@@ -78,7 +78,7 @@ def json_loads(data: bytes | str, path: str | os.PathLike | None,
         except UnicodeDecodeError as e:
             raise FormatError(f"not UTF-8 text (byte {e.start})", path) from None
     data = data.removeprefix("\ufeff")
-    if json_depth(data) > max_depth:
+    if data.count("[") + data.count("{") > max_depth and json_depth(data) > max_depth:
         raise FormatError(f"JSON nested deeper than {max_depth} levels", path)
     try:
         return json.loads(data)
