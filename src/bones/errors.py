@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import reprlib
 import warnings
 
 
@@ -28,6 +29,20 @@ class FormatError(ValueError):
             if self.column is not None:
                 where.append(str(self.column))
         return ":".join(where) + ": " + self.message
+
+
+def excerpt(value: object, limit: int = 60) -> str:
+    """A short repr of `value` for quoting a file's content in a message: nested containers
+    shown two levels deep and a few items long, strings and the whole cut near `limit`
+    characters (a 5,000-digit number or a megabyte of JSON is not repeated whole)."""
+    shorten = reprlib.Repr()
+    shorten.maxlevel, shorten.maxlist, shorten.maxdict = 2, 6, 4
+    shorten.maxstring = shorten.maxother = shorten.maxlong = limit
+    try:
+        text = shorten.repr(value)
+    except ValueError:  # an integer beyond Python's digit limit for str()
+        return "a number too long to show"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
 class FormatWarning(UserWarning):

@@ -4,11 +4,22 @@ user had, and bounded parsing of untrusted input."""
 from __future__ import annotations
 
 import contextlib
+import errno
 import json
 import os
 import re
-import tempfile
+import stat
+import time
 from pathlib import Path
+
+#: Temporary files of a save are named ``.NAME.bones-tmp-PID-RANDOM`` beside their target.
+TEMP_MARK = ".bones-tmp-"
+#: A temporary file older than this (seconds) is stale even if its PID is alive (reused).
+STALE_AFTER = 24 * 3600.0
+_TEMP_NAME = re.compile(r"\..*\.bones-tmp-(\d+)-[0-9a-f]+\Z", re.DOTALL)
+#: At most this many characters of the target's name go into its temporary file's name, so
+#: the temporary name stays within the usual 255-byte limit.
+_NAME_IN_TEMP = 160
 
 
 def _new_file_mode() -> int:
@@ -18,27 +29,131 @@ def _new_file_mode() -> int:
     return 0o666 & ~mask
 
 
+def _refuse(target: Path, why: str, code: int = errno.EACCES) -> OSError:
+    return PermissionError(code, f"cannot save: {why}", os.fspath(target))
+
+
+def _writable(path: Path, st: os.stat_result) -> bool:
+    """Whether `path` may be written: the system allows it and some write bit is set (root is
+    allowed everything, but a file or folder its owner made read-only stays read-only)."""
+    return os.access(path, os.W_OK) and bool(st.st_mode & 0o222)
+
+
+def resolve_target(path: str | os.PathLike) -> Path:
+    """The file a save to `path` writes: symlinks followed to the file they name (a link stays
+    a link and its target gets the new content). OSError where the save must not happen: a
+    symlink loop, a target that is not a regular file (a device, FIFO, folder), a read-only
+    file, or a folder that does not exist or is read-only."""
+    given = Path(path)
+    target = Path(os.path.realpath(given))
+    if target.is_symlink():
+        raise _refuse(given, "a symlink loop", errno.ELOOP)
+    directory = target.parent
+    try:
+        dir_stat = directory.stat()
+    except FileNotFoundError:
+        raise FileNotFoundError(errno.ENOENT, "cannot save: the folder does not exist",
+                                os.fspath(directory)) from None
+    try:
+        st = target.stat()
+    except FileNotFoundError:
+        st = None
+    if st is not None:
+        if not stat.S_ISREG(st.st_mode):
+            raise _refuse(given, "not a regular file (a folder, device or pipe)")
+        if not _writable(target, st):
+            raise _refuse(given, "the file is read-only")
+    if not stat.S_ISDIR(dir_stat.st_mode) or not _writable(directory, dir_stat) \
+            or not os.access(directory, os.X_OK):
+        raise _refuse(directory, "the folder is read-only")
+    return target
+
+
+def temp_name(target: Path) -> Path:
+    """A fresh temporary file name beside `target`, named for it and for this process."""
+    return target.with_name(f".{target.name[:_NAME_IN_TEMP]}{TEMP_MARK}{os.getpid()}-"
+                            f"{os.urandom(4).hex()}")
+
+
+def _alive(pid: int) -> bool:
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True
+    return True
+
+
+def sweep_stale_temps(directory: str | os.PathLike, now: float | None = None) -> list[Path]:
+    """Remove the temporary files a killed save left in `directory`: those named as
+    :func:`temp_name` names them whose process is gone, or older than :data:`STALE_AFTER`.
+    Returns what was removed."""
+    now = time.time() if now is None else now
+    removed = []
+    with contextlib.suppress(OSError), os.scandir(directory) as entries:
+        for entry in entries:
+            m = _TEMP_NAME.match(entry.name)
+            if m is None or not entry.is_file(follow_symlinks=False):
+                continue
+            with contextlib.suppress(OSError):
+                age = now - entry.stat(follow_symlinks=False).st_mtime
+                if not _alive(int(m.group(1))) or age > STALE_AFTER:
+                    os.unlink(entry.path)
+                    removed.append(Path(entry.path))
+    return removed
+
+
+def _fsync_folder(directory: Path) -> None:
+    """Flush a folder's entries (a rename into it) to disk, where the system allows it."""
+    try:
+        fd = os.open(directory, os.O_RDONLY | getattr(os, "O_DIRECTORY", 0))
+    except OSError:
+        return
+    try:
+        with contextlib.suppress(OSError):  # some file systems cannot sync a folder
+            os.fsync(fd)
+    finally:
+        os.close(fd)
+
+
 def write_bytes_atomic(path: str | os.PathLike, data: bytes) -> None:
-    """Write `data` to a temporary file beside `path`, flush it to disk, then rename it over
-    `path`. An existing file keeps its permission bits; a new one gets the usual ones."""
-    target = Path(path)
-    directory = target.parent if str(target.parent) else Path(".")
-    fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", suffix=".tmp", dir=directory)
+    """Write `data` to `path` so that a crash at any moment leaves the old file or the new one.
+
+    The bytes go to a temporary file beside the target (see :func:`temp_name`), are flushed to
+    disk, and the temporary file is renamed over the target; then the folder is flushed. A
+    symlink is written through to the file it names. An existing file keeps its permission
+    bits (and owner, where allowed); a new one gets the usual ones. A read-only target, or
+    one that is not a regular file, is refused before anything is written (see
+    :func:`resolve_target`). The temporary file is removed on every error, and those of
+    earlier saves that were killed are swept from the folder first.
+    """
+    target = resolve_target(path)
+    directory = target.parent
+    sweep_stale_temps(directory)
+    tmp = temp_name(target)
+    try:
+        old = target.stat()
+    except FileNotFoundError:
+        old = None
+    mode = _new_file_mode() if old is None else stat.S_IMODE(old.st_mode)
+    fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | getattr(os, "O_CLOEXEC", 0),
+                 0o600)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
             f.flush()
             os.fsync(f.fileno())
-        try:
-            mode = target.stat().st_mode & 0o7777
-        except FileNotFoundError:
-            mode = _new_file_mode()
+        if old is not None:
+            with contextlib.suppress(OSError):
+                os.chown(tmp, old.st_uid, old.st_gid)
         os.chmod(tmp, mode)
         os.replace(tmp, target)
     except BaseException:
         with contextlib.suppress(FileNotFoundError):
             os.unlink(tmp)
         raise
+    _fsync_folder(directory)
 
 
 def write_text_atomic(path: str | os.PathLike, text: str) -> None:
@@ -51,6 +166,9 @@ def write_text_atomic(path: str | os.PathLike, text: str) -> None:
 JSON_MAX_DEPTH = 200
 
 
+#: Python's json module refuses integers with more digits than this (``sys.int_info``).
+_MAX_DIGITS = 4300
+_LONG_NUMBER = re.compile(rf"\d{{{_MAX_DIGITS + 1},}}")
 _JSON_STRING = re.compile(r'"[^"\\]*(?:\\.[^"\\]*)*"', re.DOTALL)
 
 
@@ -84,5 +202,13 @@ def json_loads(data: bytes | str, path: str | os.PathLike | None,
         return json.loads(data)
     except json.JSONDecodeError as e:
         raise FormatError(f"not valid JSON: {e.msg}", path, e.lineno, e.colno) from None
-    except (RecursionError, ValueError) as e:
+    except ValueError as e:  # an integer beyond Python's limit on digits
+        long = _LONG_NUMBER.search(data)
+        if long is None:
+            raise FormatError(f"not valid JSON: {e}", path) from None
+        line = data.count("\n", 0, long.start()) + 1
+        raise FormatError(f"a number of {long.end() - long.start()} digits (bones reads "
+                          f"numbers of up to {_MAX_DIGITS} digits)", path, line,
+                          long.start() - data.rfind("\n", 0, long.start())) from None
+    except RecursionError as e:
         raise FormatError(f"not valid JSON: {e}", path) from None

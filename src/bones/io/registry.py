@@ -85,12 +85,18 @@ def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = 
 
     The format comes from the suffix, or from the content where the suffix lies; `format`
     forces one by name. strict=True turns the reader's warnings into FormatErrors. Further
-    keyword options go to the format's reader.
+    keyword options go to the format's reader. Whatever the format, values that would make
+    forward kinematics non-finite are a FormatError naming the file and the bone, clip or
+    skin (:func:`bones.io.validate.check_asset`).
     """
+    from bones.io.validate import check_asset
+
     fmt = format_named(format) if format else detect(path)
     if fmt.read is None:
-        raise ValueError(f"bones can write {fmt.name} files but not read them")
-    return fmt.read(Path(path), strict, **options)
+        raise FormatError(f"bones can write {fmt.name} files but not read them", path)
+    asset = fmt.read(Path(path), strict, **options)
+    check_asset(asset, path)
+    return asset
 
 
 def save(asset: Asset, path: str | os.PathLike, *, format: str | None = None) -> list[str]:

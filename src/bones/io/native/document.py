@@ -25,9 +25,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
-from bones.errors import FormatError
+from bones.errors import FormatError, excerpt
 from bones.io.asset import Asset
-from bones.io.files import write_text_atomic
+from bones.io.files import json_loads, write_text_atomic
 from bones.skeleton import skeleton as skeleton_module
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
@@ -58,6 +58,10 @@ def encode_array(a: Any) -> dict[str, Any]:
     return out
 
 
+#: The most axes an array may have (NumPy's own limit is 64; bones' arrays have up to 4).
+MAX_AXES = 8
+
+
 def _number(v: Any, whole: bool) -> bool:
     """Whether a JSON value is a number (an integral one where `whole`)."""
     if isinstance(v, int):
@@ -65,51 +69,121 @@ def _number(v: Any, whole: bool) -> bool:
     return isinstance(v, float) and (not whole or (math.isfinite(v) and v.is_integer()))
 
 
+def _base64_size(text: str) -> int | None:
+    """The byte count that base64 `text` decodes to, or None if its length cannot be base64."""
+    if len(text) % 4:
+        return None
+    return len(text) // 4 * 3 - (len(text) - len(text.rstrip("=")) if text else 0)
+
+
 class _Decoder:
+    """Turns the JSON values of one document into arrays and checked fields, every error a
+    FormatError naming the file and the value's JSON path."""
+
     def __init__(self, path: Path) -> None:
         self.path = path
 
     def error(self, where: str, message: str) -> FormatError:
         return FormatError(f"{where}: {message}", self.path)
 
-    def array(self, obj: Any, where: str) -> NDArray:
+    def array(self, obj: Any, where: str, want: str | None = None) -> NDArray:
+        """The array an array object stores; `want` (a dtype name) is the dtype the caller
+        needs: integers must fit it exactly, and a float array cannot stand for integers."""
         if not isinstance(obj, dict) or not isinstance(obj.get("dtype"), str) \
                 or obj["dtype"] not in _DTYPES:
             raise self.error(where, f"expected an array object with dtype one of "
-                             f"{sorted(_DTYPES)}, got {str(obj)[:80]}")
+                             f"{sorted(_DTYPES)}, got {excerpt(obj)}")
         shape = obj.get("shape")
-        if not isinstance(shape, list) or not all(
+        if not isinstance(shape, list) or len(shape) > MAX_AXES or not all(
                 isinstance(n, int) and not isinstance(n, bool) and n >= 0 for n in shape):
-            raise self.error(where, f"shape must be a list of sizes, got {shape!r}")
+            raise self.error(where, f"shape must be a list of at most {MAX_AXES} sizes, got "
+                             f"{excerpt(shape)}")
         dtype = np.dtype(_DTYPES[obj["dtype"]])
         count = math.prod(shape)  # exact: a huge declared shape cannot wrap around
         if "base64" in obj:
-            try:
-                raw = base64.b64decode(obj["base64"], validate=True)
-            except (binascii.Error, ValueError, TypeError):
-                raise self.error(where, "base64 data does not decode") from None
-            if len(raw) != count * dtype.itemsize:
-                raise self.error(where, f"shape {shape} needs {count * dtype.itemsize} bytes, "
-                                 f"the data has {len(raw)}")
-            return np.frombuffer(raw, dtype=dtype).reshape(shape).astype(dtype.newbyteorder("="))
-        data = obj.get("data")
+            arr = self._base64(obj["base64"], shape, count, dtype, where)
+        else:
+            arr = self._numbers(obj.get("data"), shape, count, dtype, where)
+        return arr if want is None else self._as(arr, want, where)
+
+    def _base64(self, text: Any, shape: list[int], count: int, dtype: np.dtype, where: str
+                ) -> NDArray:
+        need = count * dtype.itemsize
+        size = _base64_size(text) if isinstance(text, str) else None
+        if size is None:
+            raise self.error(where, "base64 must be a string of base64 text")
+        if size != need:  # checked before decoding: a claimed shape allocates nothing
+            raise self.error(where, f"shape {shape} needs {need} bytes, the data has {size}")
+        try:
+            raw = base64.b64decode(text, validate=True)
+        except (binascii.Error, ValueError):
+            raise self.error(where, "base64 data does not decode") from None
+        if len(raw) != need:
+            raise self.error(where, f"shape {shape} needs {need} bytes, the data has "
+                             f"{len(raw)}")
+        return np.frombuffer(raw, dtype=dtype).reshape(shape).astype(dtype.newbyteorder("="))
+
+    def _numbers(self, data: Any, shape: list[int], count: int, dtype: np.dtype, where: str
+                 ) -> NDArray:
         whole = dtype.kind in "iub"
         if not isinstance(data, list) or len(data) != count or not all(
                 _number(v, whole) for v in data):
             what = "integers" if whole else "numbers"
             raise self.error(where, f"data must be {count} {what} for shape {shape}")
         try:
+            if whole:
+                ints = np.array(data, dtype=np.int64)
+                return self._as(ints, dtype.name, where, stored=_name_of(dtype)).reshape(shape)
             return np.array(data, dtype=dtype).reshape(shape)
         except OverflowError:
             raise self.error(where, f"data holds a value out of the range of "
-                             f"{obj['dtype']}") from None
+                             f"{_name_of(dtype)}") from None
+
+    def _as(self, arr: NDArray, want: str, where: str, stored: str | None = None) -> NDArray:
+        """`arr` as dtype `want`, refusing what would change: integers out of its range, or
+        floats where it holds integers."""
+        target = np.dtype(_DTYPES[want])
+        if target.kind in "iub":
+            if arr.dtype.kind not in "iub":
+                raise self.error(where, f"expected integers ({want}), got {arr.dtype.name}")
+            if arr.size and target.kind != "b":
+                info = np.iinfo(target)
+                low, high = int(arr.min()), int(arr.max())
+                if low < info.min or high > info.max:
+                    raise self.error(where, f"data holds a value out of the range of "
+                                     f"{stored or want} ({low if low < info.min else high})")
+            elif arr.size and not np.isin(arr, (0, 1)).all():
+                raise self.error(where, "data holds a value out of the range of bool")
+        elif arr.dtype.kind not in "iuf":
+            raise self.error(where, f"expected numbers ({want}), got {arr.dtype.name}")
+        return arr.astype(target.newbyteorder("="), copy=False)
 
     def field(self, obj: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
         if not isinstance(obj, dict) or key not in obj:
             raise self.error(where, f"missing {key!r}")
-        value = obj[key]
-        if not isinstance(value, kind) or (isinstance(value, bool) and kind is not bool):
+        return self.typed(obj[key], key, kind, where)
+
+    def optional(self, obj: dict[str, Any], key: str, kind: type | tuple[type, ...],
+                 where: str, default: Any) -> Any:
+        """`obj[key]` checked as `field` does, or `default` where it is missing or null."""
+        value = obj.get(key)
+        return default if value is None else self.typed(value, key, kind, where)
+
+    def typed(self, value: Any, key: str, kind: type | tuple[type, ...], where: str) -> Any:
+        kinds = kind if isinstance(kind, tuple) else (kind,)
+        if not isinstance(value, kinds) or (isinstance(value, bool) and bool not in kinds):
             raise self.error(where, f"{key!r} has the wrong type ({type(value).__name__})")
+        if isinstance(value, float) and not math.isfinite(value):
+            raise self.error(where, f"{key!r} must be a finite number, got {value}")
+        return value
+
+    def strings(self, obj: Any, key: str, where: str) -> list[str]:
+        """The list of strings under `key` (required)."""
+        value = self.field(obj, key, list, where)
+        bad = next((i for i, v in enumerate(value) if not isinstance(v, str)), None)
+        if bad is not None:
+            raise self.error(f"{where}.{key}[{bad}]", f"expected a string, got "
+                             f"{excerpt(value[bad])}")
         return value
 
     def items(self, obj: dict[str, Any], key: str, where: str) -> list[Any]:
@@ -120,6 +194,10 @@ class _Decoder:
         if not isinstance(value, list):
             raise self.error(where, f"{key!r} must be a list, got {type(value).__name__}")
         return value
+
+
+def _name_of(dtype: np.dtype) -> str:
+    return next(name for name, code in _DTYPES.items() if np.dtype(code) == dtype)
 
 
 def _listed(value: Any) -> list[Any]:
@@ -224,13 +302,20 @@ def write(asset: Asset, path: Path) -> list[str]:
 # ------------------------------------------------------------------------------- migrate
 def _typed(d: _Decoder, value: Any, dtype: str, where: str, null: float = np.nan
            ) -> dict[str, Any]:
-    """A version 1 plain JSON list as a version 2 array object (``null`` -> `null`)."""
+    """A version 1 plain (nested) JSON list as a version 2 array object of `dtype`, ``null``
+    standing for `null`; its numbers are checked when the array object is decoded."""
     try:
         arr = np.array(value, dtype=object)
-        arr = np.where(np.equal(arr, None), null, arr)
-        return encode_array(np.array(arr, dtype=dtype))
-    except (TypeError, ValueError):
+    except (TypeError, ValueError):  # ragged, or nested beyond NumPy's axes
         raise d.error(where, f"expected a list of numbers of dtype {dtype}") from None
+    if arr.ndim > MAX_AXES or any(isinstance(v, (list, dict)) for v in arr.flat):
+        raise d.error(where, f"expected a list of numbers of dtype {dtype}")
+    data = [null if v is None else v for v in arr.ravel().tolist()]
+    return {"dtype": dtype, "shape": list(arr.shape), "data": data}
+
+
+_SKELETON_DTYPES = {"parents": "int64", "flags": "uint8", "limit_kind": "uint8"}
+_SKIN_DTYPES = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}
 
 
 def _migrate_1(doc: dict[str, Any], d: _Decoder) -> dict[str, Any]:
@@ -239,10 +324,9 @@ def _migrate_1(doc: dict[str, Any], d: _Decoder) -> dict[str, Any]:
     objects and gathers the skeleton's under ``"arrays"``."""
     s = doc.get("skeleton")
     if isinstance(s, dict):
-        dtypes = {"parents": "int64", "flags": "uint8"}
         nulls = {"min_angle": -np.inf, "max_angle": np.inf}
-        s["arrays"] = {f: _typed(d, s.pop(f), dtypes.get(f, "float64"), f"skeleton.{f}",
-                                 nulls.get(f, np.nan))
+        s["arrays"] = {f: _typed(d, s.pop(f), _SKELETON_DTYPES.get(f, "float64"),
+                                 f"skeleton.{f}", nulls.get(f, np.nan))
                        for f in skeleton_module._ARRAY_FIELDS if f in s}
     for k, clip in enumerate(_listed(doc.get("clips"))):
         tracks = clip.get("tracks") if isinstance(clip, dict) else None
@@ -250,11 +334,10 @@ def _migrate_1(doc: dict[str, Any], d: _Decoder) -> dict[str, Any]:
             for f in ("times", "values", "bezier", "in_tangents", "out_tangents"):
                 if isinstance(t, dict) and f in t:
                     t[f] = _typed(d, t[f], "float64", f"clips[{k}].tracks[{i}].{f}")
-    int_fields = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}
     for k, skin in enumerate(_listed(doc.get("skins"))):
         for f in _SKIN_ARRAYS:
             if isinstance(skin, dict) and skin.get(f) is not None:
-                skin[f] = _typed(d, skin[f], int_fields.get(f, "float64"), f"skins[{k}].{f}")
+                skin[f] = _typed(d, skin[f], _SKIN_DTYPES.get(f, "float64"), f"skins[{k}].{f}")
     doc["version"] = 2
     return doc
 
@@ -267,14 +350,15 @@ MIGRATIONS: dict[int, Callable[[dict[str, Any], _Decoder], dict[str, Any]]] = {1
 def _skeleton(d: _Decoder, obj: Any) -> Skeleton:
     where = "skeleton"
     dim = d.field(obj, "dim", int, where)
-    names = d.field(obj, "names", list, where)
+    names = d.strings(obj, "names", where)
     arrays = d.field(obj, "arrays", dict, where)
-    fields = {k: d.array(v, f"skeleton.arrays.{k}") for k, v in arrays.items()}
     known = set(skeleton_module._ARRAY_FIELDS)
-    unknown = set(fields) - known
+    unknown = set(arrays) - known
     if unknown:
-        raise d.error(where, f"unknown skeleton array(s) {sorted(unknown)}; this bones knows "
-                      f"{sorted(known)}")
+        raise d.error(where, f"unknown skeleton array(s) {excerpt(sorted(unknown))}; this "
+                      f"bones knows {sorted(known)}")
+    fields = {k: d.array(v, f"skeleton.arrays.{k}", _SKELETON_DTYPES.get(k, "float64"))
+              for k, v in arrays.items()}
     if "parents" not in fields:
         raise d.error(where, "missing arrays.parents")
     parents = fields.pop("parents")
@@ -284,34 +368,37 @@ def _skeleton(d: _Decoder, obj: Any) -> Skeleton:
         raise d.error(where, str(e)) from None
 
 
+def _track(d: _Decoder, t: Any, tw: str) -> Track:
+    if not isinstance(t, dict):
+        raise d.error(tw, f"expected a track object, got {excerpt(t)}")
+    kwargs: dict[str, Any] = {f: d.array(t[f], f"{tw}.{f}", "float64")
+                              for f in ("bezier", "in_tangents", "out_tangents") if f in t}
+    interp = d.strings(t, "interpolation", tw)
+    bone, channel = d.field(t, "bone", str, tw), d.field(t, "channel", str, tw)
+    times = d.array(d.field(t, "times", dict, tw), f"{tw}.times", "float64")
+    values = d.array(d.field(t, "values", dict, tw), f"{tw}.values", "float64")
+    shortest = d.optional(t, "shortest", bool, tw, False)
+    rotation = d.optional(t, "rotation", str, tw, "slerp")
+    try:
+        return Track(bone, channel, times, values, interp if interp else "linear",
+                     shortest=shortest, rotation=rotation, **kwargs)
+    except (ValueError, TypeError) as e:
+        raise d.error(tw, str(e)) from None
+
+
 def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
     where = f"clips[{k}]"
     name = d.field(obj, "name", str, where)
-    tracks = []
-    for i, t in enumerate(d.field(obj, "tracks", list, where)):
-        tw = f"{where}.tracks[{i}]"
-        kwargs: dict[str, Any] = {}
-        for f in ("bezier", "in_tangents", "out_tangents"):
-            if isinstance(t, dict) and f in t:
-                kwargs[f] = d.array(t[f], f"{tw}.{f}")
-        interp = d.field(t, "interpolation", list, tw)
-        try:
-            tracks.append(Track(d.field(t, "bone", str, tw), d.field(t, "channel", str, tw),
-                                d.array(d.field(t, "times", dict, tw), f"{tw}.times"),
-                                d.array(d.field(t, "values", dict, tw), f"{tw}.values"),
-                                interp if interp else "linear",
-                                shortest=bool(t.get("shortest", False)),
-                                rotation=t.get("rotation", "slerp"), **kwargs))
-        except (ValueError, TypeError) as e:
-            raise d.error(tw, str(e)) from None
+    tracks = [_track(d, t, f"{where}.tracks[{i}]")
+              for i, t in enumerate(d.field(obj, "tracks", list, where))]
     events = [(d.field(e, "time", (int, float), f"{where}.events[{j}]"),
                d.field(e, "name", str, f"{where}.events[{j}]"), e.get("value"))
               for j, e in enumerate(d.items(obj, "events", where))]
+    duration = d.field(obj, "duration", (int, float), where)
+    wrap = d.optional(obj, "wrap", str, where, "clamp")
     try:
-        return Clip(name, skeleton, tracks, duration=d.field(obj, "duration", (int, float),
-                                                             where),
-                    events=events, wrap=obj.get("wrap", "clamp"))
-    except (ValueError, TypeError) as e:
+        return Clip(name, skeleton, tracks, duration=duration, events=events, wrap=wrap)
+    except (ValueError, TypeError, OverflowError) as e:
         raise d.error(where, str(e)) from None
 
 
@@ -319,32 +406,36 @@ def _skin(d: _Decoder, obj: Any, k: int) -> Skin:
     where = f"skins[{k}]"
     if not isinstance(obj, dict):
         raise d.error(where, "expected an object")
-    arrays = {f: d.array(obj[f], f"{where}.{f}") for f in _SKIN_ARRAYS if obj.get(f) is not None}
+    arrays = {f: d.array(obj[f], f"{where}.{f}", _SKIN_DTYPES.get(f, "float64"))
+              for f in _SKIN_ARRAYS if obj.get(f) is not None}
     missing = [f for f in _SKIN_ARRAYS[:4] if f not in arrays]
     if missing:
         raise d.error(where, f"missing {missing[0]!r}")
+    name = d.optional(obj, "name", str, where, "")
     try:
         return Skin(arrays.pop("positions"), arrays.pop("bone_ids"), arrays.pop("weights"),
-                    arrays.pop("inverse_bind"), name=str(obj.get("name", "")), **arrays)
+                    arrays.pop("inverse_bind"), name=name, **arrays)
     except (ValueError, TypeError) as e:
         raise d.error(where, str(e)) from None
 
 
 def read(path: Path, strict: bool) -> Asset:
-    """A bones JSON file as an Asset (migrating an older version)."""
+    """A bones JSON file as an Asset (migrating an older version). Anything that does not
+    follow the schema is a FormatError naming the file and the value's JSON path."""
     d = _Decoder(path)
     try:
-        doc = json.loads(path.read_bytes().decode("utf-8"))
-    except (UnicodeDecodeError, json.JSONDecodeError, RecursionError) as e:
-        raise FormatError(f"not bones JSON ({e})"[:200], path) from None
+        doc = json_loads(path.read_bytes(), path)
+    except FormatError as e:
+        raise FormatError(f"not bones JSON ({e.message})", path, e.line, e.column) from None
     if not isinstance(doc, dict) or doc.get("format") != FORMAT:
         raise FormatError(f"not a bones file: expected \"format\": \"{FORMAT}\"", path)
     version = doc.get("version")
     if not isinstance(version, int) or isinstance(version, bool) or version < 1:
-        raise FormatError(f"version must be an integer >= 1, got {version!r}", path)
+        raise FormatError(f"version must be an integer >= 1, got {excerpt(version)}", path)
     if version > VERSION:
-        raise FormatError(f"written by a newer bones (format version {version}); this one "
-                          f"reads versions up to {VERSION}: upgrade bones to read it", path)
+        raise FormatError(f"written by a newer bones (format version {excerpt(version)}); "
+                          f"this one reads versions up to {VERSION}: upgrade bones to read it",
+                          path)
     while version < VERSION:
         doc = MIGRATIONS[version](doc, d)
         version = doc["version"]
@@ -353,7 +444,7 @@ def read(path: Path, strict: bool) -> Asset:
     for k, c in enumerate(d.items(doc, "clips", "document")):
         clip = _clip(d, c, k, skeleton)
         if clip.name in clips:
-            raise d.error(f"clips[{k}]", f"a second clip named {clip.name!r}")
+            raise d.error(f"clips[{k}]", f"a second clip named {excerpt(clip.name)}")
         clips[clip.name] = clip
     skins = [_skin(d, s, k) for k, s in enumerate(d.items(doc, "skins", "document"))]
     extras = doc.get("extras") or {}

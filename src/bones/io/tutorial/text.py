@@ -21,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from bones.errors import Diagnostics, FormatError
+from bones.errors import Diagnostics, FormatError, excerpt
 from bones.io.files import write_text_atomic
 from bones.skeleton.skeleton import ABSOLUTE, Skeleton
 
@@ -31,6 +31,7 @@ _INTEGER = re.compile(r"[+-]?\d+\Z")
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
 #: Integers beyond this magnitude are not exact as float64 (the key time array).
 _MAX_INTEGER = 2 ** 53
+_MAX_INTEGER_DIGITS = len(str(_MAX_INTEGER))
 
 PathLike = str | os.PathLike
 
@@ -70,22 +71,25 @@ def _tokens(line: str) -> list[tuple[str, int]]:
 def _number(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> float:
     text, col = tok
     if not _NUMBER.match(text):
-        raise diag.error(f"expected {what} (a finite number), got {text!r}", line, col)
+        raise diag.error(f"expected {what} (a finite number), got {excerpt(text)}", line, col)
     value = float(text)
     if not math.isfinite(value):
-        raise diag.error(f"expected {what} (a finite number), got {text!r}, which overflows",
-                         line, col)
+        raise diag.error(f"expected {what} (a finite number), got {excerpt(text)}, which "
+                         "overflows", line, col)
     return value
 
 
 def _integer(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> int:
     text, col = tok
     if not _INTEGER.match(text):
-        raise diag.error(f"expected {what} (an integer), got {text!r}", line, col)
-    value = int(text)
+        raise diag.error(f"expected {what} (an integer), got {excerpt(text)}", line, col)
+    digits = text.lstrip("+-").lstrip("0") or "0"
+    # More digits than 2**53 has cannot be in range (and int() refuses 4,300 or more).
+    value = int(digits) if len(digits) <= _MAX_INTEGER_DIGITS else _MAX_INTEGER
+    value = -value if text.startswith("-") else value
     if abs(value) >= _MAX_INTEGER:
-        raise diag.error(f"expected {what} (an integer), got {text!r}, which is out of range",
-                         line, col)
+        raise diag.error(f"expected {what} (an integer), got {excerpt(text)}, which is out "
+                         "of range", line, col)
     return value
 
 
@@ -96,8 +100,9 @@ def _lines(text: str) -> list[tuple[int, str]]:
 
 
 def _decode(data: bytes, path: PathLike | None) -> str:
+    """UTF-8 text without its byte-order mark, if it has one."""
     try:
-        return data.decode("utf-8")
+        return data.decode("utf-8").removeprefix("\ufeff")
     except UnicodeDecodeError as e:
         line = len(_LINE_BREAK.findall(data[: e.start].decode("utf-8"))) + 1
         raise FormatError(f"not UTF-8 text (byte {e.start})", path, line) from None
@@ -136,7 +141,7 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
         toks = _tokens(text)
         hashes, col = toks[0]
         if set(hashes) != {"#"}:
-            raise diag.error(f"expected '#' × depth followed by a space, got {hashes!r}",
+            raise diag.error(f"expected '#' × depth followed by a space, got {excerpt(hashes)}",
                              number, col)
         depth = len(hashes) - 1
         if len(toks) < (8 if with_count else 7):
@@ -161,22 +166,22 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
                              f"got {flags}", number, flag_tok[1])
         name = name_tok[0]
         if not with_count and _INTEGER.match(name):
-            diag.warn(f"bone name {name!r} is a number: is a field missing? (read as "
+            diag.warn(f"bone name {excerpt(name)} is a number: is a field missing? (read as "
                       f"'{_LAYOUTS[False]}')", number)
         if name in seen:
-            raise diag.error(f"duplicate bone name {name!r} (first on line {seen[name]})",
+            raise diag.error(f"duplicate bone name {excerpt(name)} (first on line {seen[name]})",
                              number, name_tok[1])
         seen[name] = number
         if depth == 0:
             parent = -1
         elif not names:
-            raise diag.error(f"bone {name!r} at depth {depth} comes before any root "
+            raise diag.error(f"bone {excerpt(name)} at depth {depth} comes before any root "
                              "(a root line has a single '#')", number, col)
         else:
             parent = len(names) - 1
             if depth > depths[-1] + 1:
-                diag.warn(f"bone {name!r}: depth jumps from {depths[-1]} to {depth}; "
-                          f"attached to {names[-1]!r} as the tutorial's loader does", number)
+                diag.warn(f"bone {excerpt(name)}: depth jumps from {depths[-1]} to {depth}; "
+                          f"attached to {excerpt(names[-1])} as the tutorial's loader does", number)
                 depth = depths[-1] + 1
             while depths[parent] >= depth:
                 parent = parents[parent]
@@ -197,21 +202,22 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
 def _parse_keys(toks: list[tuple[str, int]], line: int, name: str,
                 diag: Diagnostics) -> np.ndarray:
     if len(toks) % 3:
-        raise diag.error(f"bone {name!r}: keyframes are triples 'time(ms) angle length', "
+        raise diag.error(f"bone {excerpt(name)}: keyframes are triples 'time(ms) angle length', "
                          f"got {len(toks)} value(s) after the name", line, toks[0][1])
     out = np.empty((len(toks) // 3, 3))
     for k in range(len(toks) // 3):
         t, a, n = toks[3 * k: 3 * k + 3]
-        out[k, 0] = _integer(diag, t, line, f"bone {name!r} key {k} time in milliseconds")
-        out[k, 1] = _number(diag, a, line, f"bone {name!r} key {k} angle")
-        out[k, 2] = _number(diag, n, line, f"bone {name!r} key {k} length")
+        out[k, 0] = _integer(diag, t, line, f"bone {excerpt(name)} key {k} time in milliseconds")
+        out[k, 1] = _number(diag, a, line, f"bone {excerpt(name)} key {k} angle")
+        out[k, 2] = _number(diag, n, line, f"bone {excerpt(name)} key {k} length")
         if out[k, 0] < 0:
-            raise diag.error(f"bone {name!r} key {k}: time must be >= 0 ms", line, t[1])
+            raise diag.error(f"bone {excerpt(name)} key {k}: time must be >= 0 ms", line, t[1])
         if out[k, 2] < 0:
-            raise diag.error(f"bone {name!r} key {k}: length must be >= 0", line, n[1])
+            raise diag.error(f"bone {excerpt(name)} key {k}: length must be >= 0", line, n[1])
         if k and out[k, 0] <= out[k - 1, 0]:
-            raise diag.error(f"bone {name!r} key {k}: time {int(out[k, 0])} ms must come after "
-                             f"{int(out[k - 1, 0])} ms (keys in time order, no duplicates)",
+            raise diag.error(f"bone {excerpt(name)} key {k}: time {int(out[k, 0])} ms must come "
+                             f"after {int(out[k - 1, 0])} ms (keys in time order, no "
+                             "duplicates)",
                              line, t[1])
     return out
 
@@ -221,7 +227,7 @@ def _check_child_counts(names: list[str], parents: list[int],
     actual = np.bincount([p for p in parents if p >= 0], minlength=len(names))
     for i, (count, line) in enumerate(declared):
         if count >= 0 and count != actual[i]:
-            diag.warn(f"bone {names[i]!r}: childCount says {count} but the '#' depths give "
+            diag.warn(f"bone {excerpt(names[i])}: childCount says {count} but the '#' depths give "
                       f"{actual[i]} child(ren); the depths are used", line)
 
 
@@ -276,7 +282,7 @@ def parse_frames(text: str, path: PathLike | None = None, strict: bool = False
 def _writable_name(name: str, path: PathLike | None, line: int) -> str:
     """`name` if the format can hold it (one token); else a FormatError at the output's line."""
     if not name or any(c.isspace() for c in name):
-        raise FormatError(f"bone name {name!r} is empty or has white space, which the "
+        raise FormatError(f"bone name {excerpt(name)} is empty or has white space, which the "
                           "tutorial's format cannot hold", path, line)
     return name
 
@@ -352,12 +358,12 @@ def parse_mesh(text: str, skeleton: Skeleton, path: PathLike | None = None) -> T
         for name_tok, w_tok in zip(toks[2::2], toks[3::2], strict=True):
             bone = skeleton.find(name_tok[0])
             if bone is None:
-                raise diag.error(f"vertex {v}: unknown bone {name_tok[0]!r}", number,
+                raise diag.error(f"vertex {v}: unknown bone {excerpt(name_tok[0])}", number,
                                  name_tok[1])
-            w = _number(diag, w_tok, number, f"vertex {v} weight for {name_tok[0]!r}")
+            w = _number(diag, w_tok, number, f"vertex {v} weight for {excerpt(name_tok[0])}")
             if w < 0:
-                raise diag.error(f"vertex {v}: weight {w_tok[0]} for {name_tok[0]!r} must be "
-                                 ">= 0", number, w_tok[1])
+                raise diag.error(f"vertex {v}: weight {excerpt(w_tok[0])} for "
+                                 f"{excerpt(name_tok[0])} must be >= 0", number, w_tok[1])
             pairs.append((bone, w))
         if sum(w for _, w in pairs) <= 0:
             raise diag.error(f"vertex {v}: weights sum to 0; a vertex needs some influence",

@@ -1,0 +1,162 @@
+"""The checks `bones.load` makes on every reader's Asset before returning it.
+
+Whatever the format, a value that would make forward kinematics non-finite is refused when the
+file is read, with a FormatError naming the file and the bone, clip, track or skin: non-finite
+rest transforms, limits that clamp to infinity or NaN, rest transforms whose world matrices
+overflow (1e300 offsets down a chain), non-finite keys and non-finite skin data. The checks are
+vectorised; a skeleton of up to :data:`NUMPY_FK_MAX_BONES` bones has its rest pose's world
+matrices computed with NumPy one depth level at a time, so a small file never loads Numba.
+"""
+
+from __future__ import annotations
+
+import itertools
+import os
+from typing import TYPE_CHECKING
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.errors import FormatError
+from bones.math.transform import linear
+
+if TYPE_CHECKING:
+    from bones.anim import Clip
+    from bones.io.asset import Asset
+    from bones.skeleton.skeleton import Skeleton
+    from bones.skin import Skin
+
+#: Skeletons with more bones than this get their rest world matrices from :func:`bones.fk`'s
+#: compiled kernel instead of the per-level NumPy evaluation.
+NUMPY_FK_MAX_BONES = 2048
+
+_FINITE_SKELETON = ("rest_translation", "rest_rotation", "rest_scale", "rest_length",
+                    "limit_axis", "limit_swing")
+#: (lower, upper) limit pairs: a lower limit may be -inf (no limit) but not +inf or NaN, an
+#: upper one +inf but not -inf or NaN.
+_LIMITS = (("min_angle", "max_angle"), ("limit_min", "limit_max"))
+#: Bézier controls are left out: the Track checks those its segments use, and the others
+#: are never evaluated.
+_TRACK_ARRAYS = ("times", "values", "in_tangents", "out_tangents")
+_SKIN_FLOATS = ("positions", "weights", "inverse_bind", "normals", "uv", "colors")
+
+
+def _first(mask: NDArray[np.bool_]) -> int:
+    """The first index along axis 0 where `mask` (any shape) holds anywhere."""
+    rows = mask.reshape(len(mask), -1).any(axis=1)
+    return int(np.flatnonzero(rows)[0])
+
+
+def check_asset(asset: Asset, path: str | os.PathLike | None) -> None:
+    """Raise a FormatError naming `path` and the place if anything in `asset` is not finite
+    or makes the rest pose's forward kinematics non-finite."""
+    check_skeleton(asset.skeleton, path)
+    for clip in asset.clips.values():
+        check_clip(clip, path)
+    for k, skin in enumerate(asset.skins):
+        check_skin(skin, k, path)
+
+
+def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
+    """Finite rest transforms and limits, and a rest pose whose world matrices and bone tips
+    are finite."""
+    names = skeleton.names
+    if not names:
+        return
+    for what in _FINITE_SKELETON:
+        bad = ~np.isfinite(getattr(skeleton, what))
+        if bad.any():
+            raise FormatError(f"bone {names[_first(bad)]!r}: {what} is not finite", path)
+    for low, high in _LIMITS:
+        lo, hi = getattr(skeleton, low), getattr(skeleton, high)
+        bad = np.isnan(lo) | np.isnan(hi) | (lo == np.inf) | (hi == -np.inf)
+        if bad.any():
+            i = _first(bad)
+            raise FormatError(f"bone {names[i]!r}: limits [{lo[i]}, {hi[i]}] would clamp its "
+                              f"angle to a value that is not finite", path)
+    world = rest_world(skeleton)
+    dim = skeleton.dim
+    with np.errstate(all="ignore"):
+        tips = world[:, :dim, dim] + world[:, :dim, 0] * skeleton.rest_length[:, None]
+    bad = ~(np.isfinite(world).all(axis=(1, 2)) & np.isfinite(tips).all(axis=1))
+    if bad.any():
+        raise FormatError(f"bone {names[_first(bad)]!r}: its rest pose's world transform "
+                          "overflows (translations, scales or lengths too large to compose "
+                          "along the chain)", path)
+
+
+def rest_world(skeleton: Skeleton) -> NDArray[np.float64]:
+    """World matrices of the rest pose, shape (J, D+1, D+1), float64; entries may be inf or
+    NaN where the composition overflows (no warning is issued)."""
+    if skeleton.n_bones > NUMPY_FK_MAX_BONES:
+        from bones.pose.fk import fk
+
+        with np.errstate(all="ignore"):
+            return fk(skeleton, skeleton.rest_pose())
+    return _rest_world_by_level(skeleton)
+
+
+def _rest_world_by_level(skeleton: Skeleton) -> NDArray[np.float64]:
+    """:func:`bones.fk`'s rule for the rest pose in NumPy, one batched step per depth level:
+    a bone's origin is its parent's matrix applied to (parent length + translation), its
+    linear part the parent's times its own; flag 1 keeps its own linear part, flag 2 its own
+    translation as the world origin, and a root is its own world transform."""
+    dim, count = skeleton.dim, skeleton.n_bones
+    parents = skeleton.parents
+    lin = linear(skeleton.rest_rotation, skeleton.rest_scale, dim)
+    trans = skeleton.rest_translation
+    root = parents < 0
+    own_lin = root | (skeleton.flags & 1).astype(bool)
+    own_origin = root | (skeleton.flags & 2).astype(bool)
+    world = np.zeros((count, dim + 1, dim + 1))
+    world[:, dim, dim] = 1.0
+    world[:, :dim, :dim] = lin
+    world[:, :dim, dim] = trans
+    depths = skeleton.depths
+    order = np.argsort(depths, kind="stable")
+    bounds = np.searchsorted(depths[order], np.arange(1, int(depths.max()) + 2))
+    with np.errstate(all="ignore"):
+        for start, stop in itertools.pairwise(bounds):
+            ids = order[start:stop]
+            pw = world[parents[ids]]
+            offset = trans[ids].copy()
+            offset[:, 0] += skeleton.rest_length[parents[ids]]
+            origin = np.einsum("nij,nj->ni", pw[:, :dim, :dim], offset) + pw[:, :dim, dim]
+            world[ids, :dim, dim] = np.where(own_origin[ids, None], trans[ids], origin)
+            composed = pw[:, :dim, :dim] @ lin[ids]
+            world[ids, :dim, :dim] = np.where(own_lin[ids, None, None], lin[ids], composed)
+    return world
+
+
+def check_clip(clip: Clip, path: str | os.PathLike | None) -> None:
+    """Finite key times, values and tangents (given or derived for smooth segments), event
+    times and duration."""
+    if not np.isfinite(clip.duration):
+        raise FormatError(f"clip {clip.name!r}: duration {clip.duration} is not finite", path)
+    names = clip.skeleton.names
+    for i, track in enumerate(clip.tracks):
+        for what in _TRACK_ARRAYS:
+            arr = getattr(track, what, None)
+            if arr is None or np.asarray(arr).size == 0:
+                continue
+            bad = ~np.isfinite(np.asarray(arr, dtype=np.float64))
+            if bad.any():
+                raise FormatError(f"clip {clip.name!r} bone {names[int(clip.bone_ids[i])]!r} "
+                                  f"{track.channel} track: {what} of key {_first(bad)} is not "
+                                  "finite", path)
+    for k, event in enumerate(clip.events):
+        if not np.isfinite(event.time):
+            raise FormatError(f"clip {clip.name!r} event {k}: time is not finite", path)
+
+
+def check_skin(skin: Skin, k: int, path: str | os.PathLike | None) -> None:
+    """Finite positions, weights, bind matrices, normals, UVs and colours."""
+    for what in _SKIN_FLOATS:
+        arr = getattr(skin, what)
+        if arr is None or arr.size == 0:
+            continue
+        bad = ~np.isfinite(arr)
+        if bad.any():
+            item = "bone" if what == "inverse_bind" else "vertex"
+            raise FormatError(f"skin {k} ({skin.name!r}): {what} of {item} {_first(bad)} is "
+                              "not finite", path)
