@@ -24,6 +24,7 @@ from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import Track
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
+from bones.io.notes import clip_notes
 from bones.io.tutorial import text as tutorial
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -66,8 +67,12 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
     if curved:
         notes.append(f"clip {clip.name!r}: the tutorial interpolates linearly; "
                      f"{', '.join(curved)} segments were written as their keys only")
-    if clip.events:
-        notes.append(f"clip {clip.name!r}: events were not written")
+    notes += clip_notes("the tutorial's format", clip)
+    shortest = sorted({clip.skeleton.names[int(clip.bone_ids[i])]
+                       for i, t in enumerate(clip.tracks) if t.channel == "angle" and t.shortest})
+    if shortest:
+        notes.append(f"clip {clip.name!r}: the tutorial interpolates angles as numbers; the "
+                     f"shortest-way turns of {', '.join(shortest)} were written as their keys")
     keys: dict[str, np.ndarray] = {}
     rounded = False
     for bone in clip.animated_bones:
@@ -87,7 +92,19 @@ def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
         pose = clip.sample(seconds, wrap="clamp")
         j = clip.skeleton.index(bone)
         keys[bone] = np.column_stack([ms, pose.rotation[:, j], pose.length[:, j]])
+    last = max((float(k[-1, 0]) / 1000.0 for k in keys.values()), default=0.0)
+    if clip.duration > last + 5e-4:
+        notes.append(f"clip {clip.name!r}: the tutorial's keyframes hold no duration; the "
+                     f"clip's {clip.duration:g} s ends at its last key, {last:g} s")
+    if any(_rounds(k[:, 1:]) for k in keys.values()):
+        notes.append(f"clip {clip.name!r}: key angles and lengths were rounded to 4 decimals, "
+                     "as the tutorial's format writes them")
     return keys, notes
+
+
+def _rounds(values: np.ndarray) -> bool:
+    """Whether writing `values` with the tutorial's ``%4.4f`` changes any of them."""
+    return bool(np.any(np.round(values, 4) != values))
 
 
 def read_frames_asset(path: Path, strict: bool = False, fps: float = FRAME_RATE) -> Asset:
@@ -142,6 +159,11 @@ def skeleton_notes(skeleton: Skeleton) -> list[str]:
     if scaled.any():
         notes.append(f"the tutorial's format holds no scale; that of {scaled.sum()} bone(s) "
                      "was not written")
+    rest = [skeleton.rest_translation, skeleton.rest_rotation[:, None],
+            skeleton.rest_length[:, None]]
+    if _rounds(np.concatenate(rest, axis=1)):
+        notes.append("the tutorial's format writes numbers with 4 decimals; the rest pose "
+                     "was rounded to them")
     if skeleton.tree_order != tuple(range(len(skeleton.names))):
         notes.append("bones were written in the tutorial's depth-first tree order, not in "
                      "the skeleton's own order")
@@ -152,7 +174,11 @@ def write(asset: Asset, path: Path) -> list[str]:
     """The asset's skeleton in the tutorial's format, with one clip's keyframe triples."""
     notes = skeleton_notes(asset.skeleton) if asset.skeleton.dim == 2 else []
     if asset.skins:
-        notes.append("the tutorial's skeleton format holds no skins; skins were not written")
+        notes.append(f"the tutorial's skeleton format holds no skins; {len(asset.skins)} "
+                     "skin(s) were not written")
+    if asset.extras:
+        notes.append("the tutorial's format holds nothing format-specific; the "
+                     f"{', '.join(sorted(map(str, asset.extras)))} extras were not written")
     keys, key_notes = asset_keys(asset)
     write_text_atomic(path, tutorial.format_skeleton(asset.skeleton, keys, path))
     return notes + key_notes
