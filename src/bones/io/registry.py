@@ -89,13 +89,16 @@ def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = 
     forward kinematics non-finite are a FormatError naming the file and the bone, clip or
     skin (:func:`bones.io.validate.check_asset`).
     """
+    import numpy as np
+
     from bones.io.validate import check_asset
 
     fmt = format_named(format) if format else detect(path)
     if fmt.read is None:
         raise FormatError(f"bones can write {fmt.name} files but not read them", path)
-    asset = fmt.read(Path(path), strict, **options)
-    check_asset(asset, path)
+    with np.errstate(all="ignore"):  # what overflows is refused below, not warned about
+        asset = fmt.read(Path(path), strict, **options)
+        check_asset(asset, path)
     return asset
 
 
