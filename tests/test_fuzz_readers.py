@@ -81,9 +81,11 @@ def mutations(draw, seeds: list[bytes]) -> bytes:
     data = bytearray(draw(st.sampled_from(seeds)))
     for _ in range(draw(st.integers(1, 5))):
         op = draw(st.sampled_from(["flip", "insert", "delete", "truncate", "duplicate",
-                                   "number"]))
+                                   "number", "token"]))
         pos = draw(st.integers(0, max(0, len(data) - 1)))
-        if op == "flip" and data:
+        if op == "token":
+            data = bytearray(_replace_token(bytes(data), draw))
+        elif op == "flip" and data:
             data[pos] ^= 1 << draw(st.integers(0, 7))
         elif op == "insert":
             data[pos:pos] = draw(st.binary(min_size=1, max_size=8))
@@ -94,11 +96,30 @@ def mutations(draw, seeds: list[bytes]) -> bytes:
         elif op == "duplicate":
             data[pos:pos] = data[pos:pos + draw(st.integers(1, 256))]
         else:
-            data[pos:pos] = draw(st.sampled_from(
-                [b"1e999", b"-1e308", b"nan", b"9" * 400, b"0" * 30 + b"7", b"-0", b"1e-320",
-                 b"4294967296", b"-1", b"[[[[[[", b"}}}", b'"', b"\xef\xbb\xbf", b"\x00",
-                 "\u00b2".encode(), "\u0663".encode(), b"\t\r\n"]))
+            data[pos:pos] = draw(st.sampled_from(EXTREME_TOKENS))
     return bytes(data)
+
+
+EXTREME_TOKENS = [b"1e999", b"-1e308", b"nan", b"9" * 400, b"0" * 30 + b"7", b"-0", b"1e-320",
+                  b"4294967296", b"-1", b"[[[[[[", b"}}}", b'"', b"\xef\xbb\xbf", b"\x00",
+                  "\u00b2".encode(), "\u0663".encode(), b"\t\r\n", b"", b"0", b"x"]
+
+
+def _replace_token(data: bytes, draw) -> bytes:
+    """`data` with one white-space separated token replaced by an extreme one; half the time
+    the token is taken from a short line (headers, hierarchy and bone lines rather than
+    long rows of motion data)."""
+    lines = data.split(b"\n")
+    short = [i for i, ln in enumerate(lines) if 0 < len(ln.split()) < 8]
+    pick = short if short and draw(st.booleans()) else range(len(lines))
+    i = draw(st.sampled_from(list(pick)))
+    tokens = lines[i].split()
+    if not tokens:
+        return data
+    k = draw(st.integers(0, len(tokens) - 1))
+    tokens[k] = draw(st.sampled_from(EXTREME_TOKENS))
+    lines[i] = b" ".join(tokens)
+    return b"\n".join(lines)
 
 
 HOSTILE_VALUES = [None, True, -1, 0, 2 ** 31, 2 ** 64, -(2 ** 63) - 1, 10 ** 400, 1e308,
