@@ -205,6 +205,38 @@ def test_version_1_is_migrated(tmp_path):
     (lambda d: d.update(skins={"a": 1}), "'skins' must be a list"),
     (lambda d: d["clips"][0].update(events=3), r"clips\[0\]: 'events' must be a list"),
     (lambda d: d.update(version=1, clips=5, skins=[]), "skeleton"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(shape=[0, 1e20]),
+     r"skeleton.arrays.rest_length: shape must be a list of at most 8 sizes, got \[0, 1e\+20\]"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(shape=[0] * 40, data=[]),
+     "skeleton.arrays.rest_length: shape must be a list of at most 8"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(shape=[2 ** 40], base64="AAAA"),
+     r"shape \[1099511627776\] needs 8796093022208 bytes, the data has 3"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(base64=["AAAA"]),
+     "skeleton.arrays.rest_length: base64 must be a string"),
+    (lambda d: d["skeleton"]["arrays"]["parents"].update(dtype="float64", data=[-1, 0.0]),
+     r"skeleton.arrays.parents: expected integers \(int64\), got float64"),
+    (lambda d: d["skeleton"]["arrays"]["flags"].update(dtype="int64", data=[259, 0]),
+     r"skeleton.arrays.flags: data holds a value out of the range of uint8 \(259\)"),
+    (lambda d: d["skeleton"]["arrays"]["parents"].update(data=[-1, 2 ** 64]),
+     "skeleton.arrays.parents: data holds a value out of the range of int64"),
+    (lambda d: d["skeleton"]["arrays"]["rest_length"].update(data=[1, 10 ** 400]),
+     "skeleton.arrays.rest_length: data holds a value out of the range of float64"),
+    (lambda d: d["skeleton"].update(names=["Root", 7]),
+     r"skeleton.names\[1\]: expected a string, got 7"),
+    (lambda d: d["clips"][0]["tracks"][0].update(interpolation=[1, 2, 3]),
+     r"clips\[0\].tracks\[0\].interpolation\[0\]: expected a string"),
+    (lambda d: d["clips"][0]["tracks"][0].update(shortest="yes"),
+     r"clips\[0\].tracks\[0\]: 'shortest' has the wrong type \(str\)"),
+    (lambda d: d["clips"][0]["tracks"][0].update(rotation=["nlerp"]),
+     r"clips\[0\].tracks\[0\]: 'rotation' has the wrong type \(list\)"),
+    (lambda d: d["clips"][0]["tracks"].append(None), r"clips\[0\].tracks\[4\]: expected a track"),
+    (lambda d: d["clips"][0].update(wrap=["loop"]), r"clips\[0\]: 'wrap' has the wrong type"),
+    (lambda d: d["clips"][0].update(duration=1e400),
+     r"clips\[0\]: 'duration' must be a finite number"),
+    (lambda d: d["clips"][0]["events"][0].update(time=None), r"clips\[0\].events\[0\]: "),
+    (lambda d: d["skins"][0].update(name=["patch"]), r"skins\[0\]: 'name' has the wrong type"),
+    (lambda d: d["skins"][0]["texture"].update(data=[256] * 24),
+     r"skins\[0\].texture: data holds a value out of the range of uint8 \(256\)"),
 ])
 def test_bad_input_names_the_place(tmp_path, mutate, match):
     p = tmp_path / "bad.json"
@@ -254,3 +286,67 @@ def test_an_event_value_json_cannot_hold_is_refused_naming_it(value, tmp_path):
     with pytest.raises(ValueError, match="clip 'wave' event 'hit': its value cannot be stored"):
         bones.save(asset, tmp_path / "e.json")
     assert not (tmp_path / "e.json").exists()
+
+
+V1_FLAGS = ('{"format": "bones", "version": 1, "skeleton": {"dim": 2, "names": ["a"], '
+            '"parents": [-1], "flags": [%s]}}')
+
+
+@pytest.mark.parametrize(("text", "match"), [
+    (V1_FLAGS % "300", "skeleton.arrays.flags: data holds a value out of the range of uint8"),
+    (V1_FLAGS % "1.5", "skeleton.arrays.flags: data must be 1 integers"),
+    (V1_FLAGS % "[0, [1]]", "skeleton.flags: expected a list of numbers"),
+    (V1_FLAGS.replace('"parents": [-1]', '"parents": [[[-1], [0, 1]]]') % "0",
+     "skeleton.parents: expected a list of numbers"),
+    (V1_FLAGS.replace('"parents": [-1]', '"parents": %s' % ("[" * 100 + "]" * 100)) % "0",
+     "skeleton.parents: expected a list of numbers"),
+    (V1_FLAGS.replace("[-1]", "[1" + "0" * 30 + "]") % "0",
+     "skeleton.arrays.parents: data holds a value out of the range of int64"),
+])
+def test_version_1_bad_input_names_the_place(tmp_path, text, match):
+    p = tmp_path / "v1.json"
+    p.write_text(text)
+    with pytest.raises(bones.FormatError, match=match):
+        bones.load(p)
+
+
+@pytest.mark.parametrize(("text", "match", "line"), [
+    ('{"format": "bones", "version": 2, "n": ' + "9" * 5000 + "}", "number of 5000 digits", 1),
+    ('{"format": "bones",\n"bones": 1, "x": ' + "[" * 100_000 + "]" * 100_000 + "}",
+     "nested deeper than 200", None),
+])
+def test_long_numbers_and_deep_json_are_format_errors(tmp_path, text, match, line):
+    p = tmp_path / "x.json"
+    p.write_text(text)
+    with pytest.raises(bones.FormatError, match=match) as e:
+        bones.load(p)
+    assert e.value.line == line and len(str(e.value)) < 300
+
+
+def test_a_utf8_byte_order_mark_is_skipped(tmp_path):
+    p = tmp_path / "bom.json"
+    bones.save(_two_d_asset(), p)
+    p.write_bytes(b"\xef\xbb\xbf" + p.read_bytes())
+    _assert_same(_two_d_asset(), bones.load(p))
+
+
+def test_a_100000_level_chain_loads_and_saves_in_linear_time(tmp_path):
+    """Counted, not timed: the work that could grow with depth (the Python-level loops over
+    bones in loading and saving) is measured by the calls profiled at two sizes."""
+    import cProfile
+    import pstats
+
+    def calls(n):
+        skel = bones.Skeleton([f"b{i}" for i in range(n)], np.arange(n) - 1, dim=2,
+                              rest_length=np.ones(n))
+        path = tmp_path / f"chain{n}.json"
+        profile = cProfile.Profile()
+        profile.enable()
+        bones.save(bones.Asset(skel), path)
+        back = bones.load(path)
+        profile.disable()
+        assert back.skeleton == skel
+        return pstats.Stats(profile).total_calls
+
+    small, large = calls(10_000), calls(100_000)
+    assert large < 12 * small  # linear: about 10x; quadratic would be about 100x
