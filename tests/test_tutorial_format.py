@@ -365,3 +365,107 @@ def test_mutations_of_real_files_raise_only_format_errors(data):
     mutated = "".join(chars)
     _only_format_errors(lambda: tutorial.parse_skeleton(mutated))
     _only_format_errors(lambda: tutorial.parse_frames("[FRAME]\n" + mutated))
+
+
+# --------------------------------------------------------------------------- hostile text
+def test_a_utf8_byte_order_mark_is_skipped(tmp_path):
+    path = tmp_path / "bom.txt"
+    path.write_bytes(b"\xef\xbb\xbf" + data_file("gpwiki", "humanSkel.txt").read_bytes())
+    assert bones.load(path).skeleton == bones.load(data_file("gpwiki", "humanSkel.txt")).skeleton
+    frames = tmp_path / "frames.txt"
+    frames.write_bytes(b"\xef\xbb\xbf[FRAME]\n# 0 0 0 1 0 0 A\n")
+    assert bones.load(frames).skeleton.names == ("A",)
+
+
+@pytest.mark.parametrize(("text", "message"), [
+    ("# 0 0 0 1 " + "1" * 5000 + " 0 A\n", "childCount (an integer)"),
+    ("# 0 0 0 1 0 " + "0" * 5000 + "1 A\n", None),  # leading zeros: flags 1
+    ("# 0 0 0 1 0 0 A " + "7" * 5000 + " 1 1\n", "time in milliseconds (an integer)"),
+    ("# 0 0 0 1 0 0 A -" + "0" * 4999 + "5 1 1\n", "time must be >= 0 ms"),
+    ("# 0 0 0 1" + "0" * 5000 + " 0 0 A\n", "length (a finite number)"),
+    ("# 0 0 0 1 0 0 " + "n" * 5000 + " 1\n", "keyframes are triples"),
+])
+def test_huge_numbers_are_format_errors_with_short_messages(tmp_path, text, message):
+    path = tmp_path / "huge.txt"
+    path.write_text(text)
+    if message is None:
+        assert bones.load(path).skeleton.flags[0] == 1
+        return
+    with pytest.raises(bones.FormatError, match=re.escape(message)) as e:
+        bones.load(path)
+    assert (e.value.path, e.value.line) == (str(path), 1) and len(str(e.value)) < 300
+
+
+def test_a_wrap_mode_the_format_cannot_hold_is_noted(tmp_path):
+    skel = tutorial.parse_skeleton("# 0 0 0 1 0 0 A\n").skeleton
+    for wrap in ("loop", "pingpong"):
+        clip = bones.Clip("animation", skel, [bones.Track("A", "angle", [0, 1], [0, 1])],
+                          wrap=wrap, duration=2.0)
+        notes = bones.save(bones.Asset(skel, {"animation": clip}), tmp_path / "w.txt")
+        assert any(f"plays {wrap!r}" in n for n in notes)
+        assert any("2 s ends at its last key, 1 s" in n for n in notes)
+    clamp = bones.Clip("animation", skel, [bones.Track("A", "angle", [0, 1], [0, 1])])
+    assert bones.save(bones.Asset(skel, {"animation": clamp}), tmp_path / "c.txt") == []
+
+
+def test_every_loss_of_a_rich_asset_is_noted(tmp_path):
+    skel = bones.Skeleton(["A", "B"], [-1, 0], dim=2, rest_translation=[[0.123456, 0], [0, 0]])
+    tracks = [bones.Track("A", "angle", [0, 1], [0, 3.0], shortest=True),
+              bones.Track("B", "translation", [0, 1], [[0, 0], [1, 1]]),
+              bones.Track("B", "length", [0, 0.5], [1, 1.234567])]
+    clip = bones.Clip("walk", skel, tracks, events=[(0.5, "step", None)])
+    other = bones.Clip("run", skel, [bones.Track("A", "angle", [0, 1], [0, 1])])
+    skin = bones.Skin(np.zeros((1, 2)), [[0]], [[1.0]], np.tile(np.eye(3), (2, 1, 1)))
+    asset = bones.Asset(skel, {"walk": clip, "run": other}, [skin], extras={"bvh": {}})
+    notes = bones.save(asset, tmp_path / "rich.txt")
+    for part in ("translation track(s) were not written", "no clip events",
+                 "shortest-way turns of A", "rounded to 4 decimals", "the rest pose was rounded",
+                 "holds one clip; wrote 'walk', not 'run'", "1 skin(s) were not written",
+                 "the bvh extras were not written"):
+        assert any(part in n for n in notes), (part, notes)
+    assert len(notes) == 8
+
+
+def test_a_million_level_depth_mark_is_read_in_linear_time(tmp_path):
+    """A line of a million '#' after a root is a depth jump (a warning), attached to the
+    bone before it; before any root it is an error. Neither walks the depth in Python."""
+    path = tmp_path / "deep.txt"
+    path.write_text("# 0 0 0 1 1 0 A\n" + "#" * 1_000_000 + " 0 0 0 1 0 0 B\n")
+    with pytest.warns(bones.FormatWarning, match="depth jumps from 0 to 999999"):
+        assert bones.load(path).skeleton.parent("B") == 0
+    path.write_text("#" * 1_000_000 + " 0 0 0 1 0 0 B\n")
+    with pytest.raises(bones.FormatError, match="before any root"):
+        bones.load(path)
+
+
+def _profiled_calls(call) -> int:
+    import cProfile
+    import pstats
+
+    profile = cProfile.Profile()
+    profile.enable()
+    call()
+    profile.disable()
+    return pstats.Stats(profile).total_calls
+
+
+@pytest.mark.parametrize("shape", ["chain", "star"])
+def test_deep_chains_and_wide_trees_load_and_save_in_linear_time(tmp_path, shape):
+    """Counted, not timed. A chain of depth n takes about n²/2 bytes of '#' in this format
+    (a 100,000-level chain would be a 5 GB file), so chains are measured at 1,000 and 3,000
+    levels: the Python-level work must grow with the lines (3x), not with the bytes (9x). A
+    star of 30,000 and 100,000 bones shows the same for many bones."""
+    def calls(n):
+        parents = np.arange(n) - 1 if shape == "chain" else np.minimum(np.arange(n) - 1, 0)
+        skel = bones.Skeleton([f"b{i}" for i in range(n)], parents, rest_length=np.ones(n))
+        path = tmp_path / f"{shape}{n}.txt"
+
+        def round_trip():
+            bones.save(bones.Asset(skel), path)
+            assert bones.load(path).skeleton == skel
+        return _profiled_calls(round_trip)
+
+    sizes = (1_000, 3_000) if shape == "chain" else (30_000, 100_000)
+    small, large = calls(sizes[0]), calls(sizes[1])
+    ratio = sizes[1] / sizes[0]
+    assert large < 1.2 * ratio * small
