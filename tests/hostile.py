@@ -31,7 +31,7 @@ except bones.FormatError as e:
 except BaseException as e:
     print(json.dumps({"outcome": type(e).__name__, "message": str(e)}))
 else:
-    print(json.dumps({"outcome": "ok", "message": "", "bones": asset.skeleton.n}))
+    print(json.dumps({"outcome": "ok", "message": "", "bones": asset.skeleton.n_bones}))
 """
 
 

@@ -57,30 +57,80 @@ def _only(folder, *names):
     assert sorted(p.name for p in folder.iterdir()) == sorted(names)
 
 
-def test_a_read_only_file_is_refused_before_writing(tmp_path):
-    target = tmp_path / "locked.txt"
+#: The user that read-only checks run as where the tests run as root (root may write any
+#: file, so a read-only file means nothing to it).
+NOBODY = 65534
+
+
+def _as_a_user(call, *owned: Path) -> str:
+    """``call()`` in a forked child, as the user 'nobody' owning `owned` where this process
+    is root: "ok", or the exception it raised as "Name: message"."""
+    if os.geteuid() == 0:
+        for p in owned:
+            os.chown(p, NOBODY, NOBODY, follow_symlinks=False)
+    read, write = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # the child: report, and never return into pytest
+        try:
+            os.close(read)
+            if os.geteuid() == 0:
+                os.setgid(NOBODY)
+                os.setuid(NOBODY)
+            try:
+                call()
+                message = "ok"
+            except BaseException as e:
+                message = f"{type(e).__name__}: {e}"
+            os.write(write, message.encode())
+        finally:
+            os._exit(0)
+    os.close(write)
+    with os.fdopen(read, "rb") as f:
+        message = f.read().decode()
+    os.waitpid(pid, 0)
+    return message
+
+
+@pytest.fixture
+def user_folder():
+    """A folder the unprivileged user of :func:`_as_a_user` can reach (pytest's own tmp_path
+    lies under root's private folder)."""
+    import shutil
+    import tempfile
+
+    folder = Path(tempfile.mkdtemp(prefix="bones-atomic-"))
+    folder.chmod(0o755)
+    yield folder
+    shutil.rmtree(folder, ignore_errors=True)
+
+
+def test_a_read_only_file_is_refused_before_writing(user_folder):
+    target = user_folder / "locked.txt"
     target.write_text("mine")
     target.chmod(0o444)
-    with pytest.raises(PermissionError, match="read-only") as e:
-        write_text_atomic(target, "new")
-    assert e.value.filename == str(target)
+    outcome = _as_a_user(lambda: write_text_atomic(target, "new"), user_folder, target)
+    assert outcome == f"PermissionError: [Errno 13] cannot save: the file is read-only: " \
+                      f"'{target}'"
     assert target.read_text() == "mine" and stat.S_IMODE(target.stat().st_mode) == 0o444
-    _only(tmp_path, "locked.txt")
+    _only(user_folder, "locked.txt")
+    target.chmod(0o644)
+    assert _as_a_user(lambda: write_text_atomic(target, "new"), user_folder, target) == "ok"
+    assert target.read_text() == "new"
 
 
-def test_a_read_only_folder_is_refused_before_writing(tmp_path):
-    folder = tmp_path / "ro"
+def test_a_read_only_folder_is_refused_before_writing(user_folder):
+    folder = user_folder / "ro"
     folder.mkdir()
     (folder / "old.txt").write_text("old")
     folder.chmod(0o555)
-    try:
-        for name in ("old.txt", "new.txt"):
-            with pytest.raises(PermissionError, match="folder is read-only"):
-                write_text_atomic(folder / name, "x")
-        _only(folder, "old.txt")
-        assert (folder / "old.txt").read_text() == "old"
-    finally:
-        folder.chmod(0o755)
+    for name in ("old.txt", "new.txt"):
+        outcome = _as_a_user(lambda n=name: write_text_atomic(folder / n, "x"), folder,
+                             folder / "old.txt")
+        assert outcome.startswith("PermissionError: [Errno 13] cannot save: the folder is "
+                                  "read-only"), outcome
+    folder.chmod(0o755)
+    _only(folder, "old.txt")
+    assert (folder / "old.txt").read_text() == "old"
 
 
 def test_a_missing_folder_is_refused(tmp_path):

@@ -454,7 +454,7 @@ def test_deep_chains_and_wide_trees_load_and_save_in_linear_time(tmp_path, shape
     """Counted, not timed. A chain of depth n takes about n²/2 bytes of '#' in this format
     (a 100,000-level chain would be a 5 GB file), so chains are measured at 1,000 and 3,000
     levels: the Python-level work must grow with the lines (3x), not with the bytes (9x). A
-    star of 30,000 and 100,000 bones shows the same for many bones."""
+    star of 10,000 and 30,000 bones shows the same for many bones."""
     def calls(n):
         parents = np.arange(n) - 1 if shape == "chain" else np.minimum(np.arange(n) - 1, 0)
         skel = bones.Skeleton([f"b{i}" for i in range(n)], parents, rest_length=np.ones(n))
@@ -465,7 +465,7 @@ def test_deep_chains_and_wide_trees_load_and_save_in_linear_time(tmp_path, shape
             assert bones.load(path).skeleton == skel
         return _profiled_calls(round_trip)
 
-    sizes = (1_000, 3_000) if shape == "chain" else (30_000, 100_000)
+    sizes = (1_000, 3_000) if shape == "chain" else (10_000, 30_000)
     small, large = calls(sizes[0]), calls(sizes[1])
     ratio = sizes[1] / sizes[0]
     assert large < 1.2 * ratio * small

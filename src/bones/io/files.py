@@ -33,10 +33,9 @@ def _refuse(target: Path, why: str, code: int = errno.EACCES) -> OSError:
     return PermissionError(code, f"cannot save: {why}", os.fspath(target))
 
 
-def _writable(path: Path, st: os.stat_result) -> bool:
-    """Whether `path` may be written: the system allows it and some write bit is set (root is
-    allowed everything, but a file or folder its owner made read-only stays read-only)."""
-    return os.access(path, os.W_OK) and bool(st.st_mode & 0o222)
+def _writable(path: Path) -> bool:
+    """Whether this process may write `path` (a read-only file system counts as not)."""
+    return os.access(path, os.W_OK)
 
 
 def resolve_target(path: str | os.PathLike) -> Path:
@@ -61,9 +60,9 @@ def resolve_target(path: str | os.PathLike) -> Path:
     if st is not None:
         if not stat.S_ISREG(st.st_mode):
             raise _refuse(given, "not a regular file (a folder, device or pipe)")
-        if not _writable(target, st):
+        if not _writable(target):
             raise _refuse(given, "the file is read-only")
-    if not stat.S_ISDIR(dir_stat.st_mode) or not _writable(directory, dir_stat) \
+    if not stat.S_ISDIR(dir_stat.st_mode) or not _writable(directory) \
             or not os.access(directory, os.X_OK):
         raise _refuse(directory, "the folder is read-only")
     return target

@@ -110,15 +110,16 @@ def _rounds(values: np.ndarray) -> bool:
 def read_frames_asset(path: Path, strict: bool = False, fps: float = FRAME_RATE) -> Asset:
     """A ``[FRAME]`` dump as an Asset: the first frame's skeleton and the frames as the clip
     :data:`CLIP_NAME` at `fps` frames per second (strict: warnings are FormatErrors)."""
-    return _frames_asset(tutorial.read_frames(path, strict), path, fps)
+    return _frames_asset(*tutorial.read_frame_poses(path, strict), path, fps)
 
 
-def _frames_asset(frames: list[tutorial.TutorialSkeleton], path: Path, fps: float) -> Asset:
-    skeleton = frames[0].skeleton
-    poses = Pose.stack([f.skeleton.rest_pose() for f in frames])
+def _frames_asset(first: tutorial.TutorialSkeleton, rows: np.ndarray, path: Path, fps: float
+                  ) -> Asset:
+    """The asset of a dump's first skeleton and its frames' rows (F, J, 5)."""
+    skeleton = first.skeleton
+    poses = Pose(rows[..., :2], rows[..., 2], np.ones((*rows.shape[:-1], 2)), rows[..., 3])
     clip = clip_from_poses(CLIP_NAME, skeleton, poses, fps=fps)
-    return Asset(skeleton, clips={CLIP_NAME: clip},
-                 warnings=[w for f in frames for w in f.warnings], source=str(path),
+    return Asset(skeleton, clips={CLIP_NAME: clip}, warnings=first.warnings, source=str(path),
                  format="tutorial")
 
 
@@ -127,7 +128,8 @@ def read(path: Path, strict: bool) -> Asset:
     at :data:`FRAME_RATE` fps)."""
     text = tutorial.read_text(path)
     if text.lstrip().startswith(tutorial.FRAME_HEADER):
-        return _frames_asset(tutorial.parse_frames(text, path, strict), path, FRAME_RATE)
+        return _frames_asset(*tutorial.parse_frame_poses(text, path, strict), path,
+                             FRAME_RATE)
     doc = tutorial.parse_skeleton(text, path, strict)
     clips = {CLIP_NAME: clip_from_keys(doc.skeleton, doc.keys)} if doc.keys else {}
     return Asset(doc.skeleton, clips=clips, warnings=doc.warnings, source=str(path),

@@ -13,6 +13,7 @@ byte for byte after reading it back.
 
 from __future__ import annotations
 
+import itertools
 import math
 import os
 import re
@@ -29,6 +30,9 @@ FRAME_HEADER = "[FRAME]"
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
 _INTEGER = re.compile(r"[+-]?\d+\Z")
 _LINE_BREAK = re.compile(r"\r\n|\r|\n")
+_TOKEN = re.compile(r"\S+")
+#: Removes the characters a keyframe number can hold (a string of only those becomes "").
+_NUMBER_CHARS = str.maketrans("", "", "0123456789+-.eE \t\v\f")
 #: Integers beyond this magnitude are not exact as float64 (the key time array).
 _MAX_INTEGER = 2 ** 53
 _MAX_INTEGER_DIGITS = len(str(_MAX_INTEGER))
@@ -65,7 +69,14 @@ class TutorialMesh:
 # --------------------------------------------------------------------------- tokens
 def _tokens(line: str) -> list[tuple[str, int]]:
     """White-space separated tokens with their 1-based columns."""
-    return [(m.group(), m.start() + 1) for m in re.finditer(r"\S+", line)]
+    return [(m.group(), m.start() + 1) for m in _TOKEN.finditer(line)]
+
+
+def _head_tokens(line: str, count: int) -> tuple[list[tuple[str, int]], int]:
+    """The first `count` tokens of a line with their 1-based columns, and the index in the
+    line where the rest (keyframes, which may be millions of tokens) starts."""
+    toks = [(m.group(), m.start() + 1) for m in itertools.islice(_TOKEN.finditer(line), count)]
+    return toks, (toks[-1][1] - 1 + len(toks[-1][0])) if toks else 0
 
 
 def _number(diag: Diagnostics, tok: tuple[str, int], line: int, what: str) -> float:
@@ -123,7 +134,30 @@ def _has_child_count(toks: list[tuple[str, int]]) -> bool | None:
     return None
 
 
+@dataclass
+class _BoneRows:
+    """One skeleton's bone lines as read: names, parent ids, (J, 5) rows of x, y, angle,
+    length and flags, keyframes by bone name, and the warnings they gave."""
+
+    names: list[str]
+    parents: list[int]
+    rows: np.ndarray
+    keys: dict[str, np.ndarray]
+    warnings: list[str]
+
+    def skeleton(self) -> TutorialSkeleton:
+        data = self.rows
+        skeleton = Skeleton(self.names, self.parents, dim=2, rest_translation=data[:, :2],
+                            rest_rotation=data[:, 2], rest_length=data[:, 3],
+                            flags=data[:, 4].astype(np.uint8))
+        return TutorialSkeleton(skeleton, self.keys, self.warnings)
+
+
 def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> TutorialSkeleton:
+    return _read_bone_rows(lines, diag).skeleton()
+
+
+def _read_bone_rows(lines: list[tuple[int, str]], diag: Diagnostics) -> _BoneRows:
     first_warning = len(diag.messages)
     layout_line, first_toks = lines[0][0], _tokens(lines[0][1])
     with_count = _has_child_count(first_toks)
@@ -137,14 +171,15 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
     declared: list[tuple[int, int]] = []
     keys: dict[str, np.ndarray] = {}
     seen: dict[str, int] = {}
+    fields = 8 if with_count else 7
     for number, text in lines:
-        toks = _tokens(text)
+        toks, rest_at = _head_tokens(text, fields)
         hashes, col = toks[0]
         if set(hashes) != {"#"}:
             raise diag.error(f"expected '#' × depth followed by a space, got {excerpt(hashes)}",
                              number, col)
         depth = len(hashes) - 1
-        if len(toks) < (8 if with_count else 7):
+        if len(toks) < fields:
             raise diag.error(f"expected '{_LAYOUTS[with_count]}' after the '#'s, as on line "
                              f"{layout_line}, got {len(toks) - 1} field(s)", number, col)
         x = _number(diag, toks[1], number, "x")
@@ -155,10 +190,10 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
             raise diag.error(f"expected a length >= 0, got {toks[4][0]}", number, toks[4][1])
         if with_count:
             count = _integer(diag, toks[5], number, "childCount")
-            flag_tok, name_tok, rest = toks[6], toks[7], toks[8:]
+            flag_tok, name_tok = toks[6], toks[7]
             declared.append((count, number))
         else:
-            flag_tok, name_tok, rest = toks[5], toks[6], toks[7:]
+            flag_tok, name_tok = toks[5], toks[6]
             declared.append((-1, number))
         flags = _integer(diag, flag_tok, number, "flags")
         if not 0 <= flags <= ABSOLUTE:
@@ -185,41 +220,63 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
                 depth = depths[-1] + 1
             while depths[parent] >= depth:
                 parent = parents[parent]
-        if rest:
-            keys[name] = _parse_keys(rest, number, name, diag)
+        if not text[rest_at:].isspace() and rest_at < len(text):
+            keys[name] = _parse_keys(text, rest_at, number, name, diag)
         names.append(name)
         parents.append(parent)
         depths.append(depth)
         rows.append((x, y, angle, length, flags))
     _check_child_counts(names, parents, declared, diag)
     data = np.array(rows, dtype=np.float64).reshape(len(rows), 5)
-    skeleton = Skeleton(names, parents, dim=2, rest_translation=data[:, :2],
-                        rest_rotation=data[:, 2], rest_length=data[:, 3],
-                        flags=data[:, 4].astype(np.uint8))
-    return TutorialSkeleton(skeleton, keys, diag.messages[first_warning:])
+    return _BoneRows(names, parents, data, keys, diag.messages[first_warning:])
 
 
-def _parse_keys(toks: list[tuple[str, int]], line: int, name: str,
-                diag: Diagnostics) -> np.ndarray:
-    if len(toks) % 3:
-        raise diag.error(f"bone {excerpt(name)}: keyframes are triples 'time(ms) angle length', "
-                         f"got {len(toks)} value(s) after the name", line, toks[0][1])
-    out = np.empty((len(toks) // 3, 3))
-    for k in range(len(toks) // 3):
-        t, a, n = toks[3 * k: 3 * k + 3]
-        out[k, 0] = _integer(diag, t, line, f"bone {excerpt(name)} key {k} time in milliseconds")
-        out[k, 1] = _number(diag, a, line, f"bone {excerpt(name)} key {k} angle")
-        out[k, 2] = _number(diag, n, line, f"bone {excerpt(name)} key {k} length")
-        if out[k, 0] < 0:
+def _parse_keys(text: str, start: int, line: int, name: str, diag: Diagnostics
+                ) -> np.ndarray:
+    """The keyframe triples of a bone line, from index `start` of its `text`: (K, 3) rows
+    (time ms, angle, length). Well-formed keys are read in one vectorised pass; anything else
+    goes through :func:`_check_keys`, which names the first bad token's column."""
+    rest = text[start:]
+    parts = rest.split()
+    if len(parts) % 3 == 0 and not rest.translate(_NUMBER_CHARS):
+        times = " ".join(parts[0::3])
+        try:
+            table = np.array(parts, dtype=np.float64).reshape(-1, 3)
+        except ValueError:  # a token float() does not read: named below
+            table = None
+        if table is not None and "." not in times and "e" not in times.lower() \
+                and np.isfinite(table).all() and (table[:, 0] >= 0).all() \
+                and (table[:, 0] < _MAX_INTEGER).all() and (table[:, 2] >= 0).all() \
+                and (np.diff(table[:, 0]) > 0).all():
+            return table
+    return _check_keys(text, start, line, name, diag)
+
+
+def _check_keys(text: str, start: int, line: int, name: str, diag: Diagnostics
+                ) -> np.ndarray:
+    """Keyframe triples read token by token, raising a FormatError at the first bad one."""
+    toks = ((m.group(), m.start() + 1) for m in _TOKEN.finditer(text, start))
+    rows: list[tuple[float, float, float]] = []
+    for k, key in enumerate(itertools.zip_longest(toks, toks, toks)):
+        t, a, n = key
+        if a is None or n is None:
+            count = 3 * k + (a is not None) + 1
+            raise diag.error(f"bone {excerpt(name)}: keyframes are triples 'time(ms) angle "
+                             f"length', got {count} value(s) after the name", line,
+                             _tokens(text[start:])[0][1] + start)
+        row = (_integer(diag, t, line, f"bone {excerpt(name)} key {k} time in milliseconds"),
+               _number(diag, a, line, f"bone {excerpt(name)} key {k} angle"),
+               _number(diag, n, line, f"bone {excerpt(name)} key {k} length"))
+        if row[0] < 0:
             raise diag.error(f"bone {excerpt(name)} key {k}: time must be >= 0 ms", line, t[1])
-        if out[k, 2] < 0:
+        if row[2] < 0:
             raise diag.error(f"bone {excerpt(name)} key {k}: length must be >= 0", line, n[1])
-        if k and out[k, 0] <= out[k - 1, 0]:
-            raise diag.error(f"bone {excerpt(name)} key {k}: time {int(out[k, 0])} ms must come "
-                             f"after {int(out[k - 1, 0])} ms (keys in time order, no "
-                             "duplicates)",
+        if rows and row[0] <= rows[-1][0]:
+            raise diag.error(f"bone {excerpt(name)} key {k}: time {row[0]} ms must come "
+                             f"after {rows[-1][0]} ms (keys in time order, no duplicates)",
                              line, t[1])
-    return out
+        rows.append(row)
+    return np.array(rows, dtype=np.float64).reshape(-1, 3)
 
 
 def _check_child_counts(names: list[str], parents: list[int],
@@ -253,6 +310,21 @@ def parse_frames(text: str, path: PathLike | None = None, strict: bool = False
                  ) -> list[TutorialSkeleton]:
     """Read the editor's dumps: skeletons each headed by a ``[FRAME]`` line, all with the same
     bones and hierarchy."""
+    return [frame.skeleton() for frame in _read_frames(text, path, strict)]
+
+
+def parse_frame_poses(text: str, path: PathLike | None = None, strict: bool = False
+                      ) -> tuple[TutorialSkeleton, np.ndarray]:
+    """A ``[FRAME]`` dump as the first frame's skeleton (its warnings: every frame's) and
+    every frame's rows, shape (F, J, 5): x, y, angle, length, flags. One Skeleton is built,
+    however many frames there are."""
+    frames = _read_frames(text, path, strict)
+    first = frames[0].skeleton()
+    first.warnings = [w for f in frames for w in f.warnings]
+    return first, np.stack([f.rows for f in frames])
+
+
+def _read_frames(text: str, path: PathLike | None, strict: bool) -> list[_BoneRows]:
     diag = Diagnostics(path, strict)
     lines = _lines(text)
     if not lines:
@@ -265,14 +337,13 @@ def parse_frames(text: str, path: PathLike | None = None, strict: bool = False
             blocks.append((number, []))
         else:
             blocks[-1][1].append((number, text_line))
-    frames: list[TutorialSkeleton] = []
+    frames: list[_BoneRows] = []
     for number, block in blocks:
         if not block:
             raise diag.error(f"{FRAME_HEADER} without bones after it", number)
-        frame = _parse_bone_lines(block, diag)
-        first = frames[0].skeleton if frames else frame.skeleton
-        if (frame.skeleton.names != first.names
-                or not np.array_equal(frame.skeleton.parents, first.parents)):
+        frame = _read_bone_rows(block, diag)
+        first = frames[0] if frames else frame
+        if frame.names != first.names or frame.parents != first.parents:
             raise diag.error(f"this frame's bones or hierarchy differ from the first frame's "
                              f"(line {blocks[0][0]})", number)
         frames.append(frame)
@@ -405,6 +476,12 @@ def read_skeleton(path: PathLike, strict: bool = False) -> TutorialSkeleton:
 def read_frames(path: PathLike, strict: bool = False) -> list[TutorialSkeleton]:
     """:func:`parse_frames` of a file."""
     return parse_frames(read_text(path), path, strict)
+
+
+def read_frame_poses(path: PathLike, strict: bool = False
+                     ) -> tuple[TutorialSkeleton, np.ndarray]:
+    """:func:`parse_frame_poses` of a file."""
+    return parse_frame_poses(read_text(path), path, strict)
 
 
 def read_mesh(path: PathLike, skeleton: Skeleton) -> TutorialMesh:
