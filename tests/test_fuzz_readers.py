@@ -1,9 +1,9 @@
 """Every registered reader, fuzzed through `bones.load`: random bytes, and mutations of real
 files and of files bones writes itself, may only raise FormatError (or warn FormatWarning).
 
-A reader's failure here is a crash a stranger's file could cause. Cases that crash a reader
-are kept below as reproducers (``KNOWN``) and the fuzz test of that format is marked as an
-expected failure naming the exception, until the reader is fixed.
+A reader's failure here is a crash a stranger's file could cause. Crashes found in a reader
+that is still to be fixed are kept as reproducers (``REPRODUCERS``), each an expected,
+non-strict failure naming the exception, so they pass once the reader is fixed.
 """
 
 from __future__ import annotations
@@ -30,12 +30,6 @@ WRITTEN_FROM = {"tutorial": "gpwiki/humanSkel.txt", "bvh": "bvh/test_freebvh.bvh
                 "gltf": "gltf/RiggedSimple.glb", "native": "gltf/RiggedSimple.glb"}
 SUFFIX = {f.name: f.suffixes[0] for f in FORMATS}
 GLTF_JSON = ".gltf"
-
-#: Reader crashes found by this suite that belong to a format's reader still to be fixed:
-#: format -> the exception it raises instead of FormatError. The fuzz test of that format is
-#: an expected (non-strict) failure; the reproducers below pin each case down.
-KNOWN: dict[str, str] = {}
-
 
 def _sources() -> dict[str, list[bytes]]:
     """The seed files for every format: the real ones that are present, and those bones writes
@@ -166,11 +160,7 @@ def _json_seeds(name: str) -> list[bytes]:
     return [s for s in SOURCES[name] if s.lstrip()[:1] == b"{"]
 
 
-def _known(name: str) -> list[pytest.MarkDecorator]:
-    return [pytest.mark.xfail(strict=False, reason=KNOWN[name])] if name in KNOWN else []
-
-
-FORMAT_CASES = [pytest.param(name, marks=_known(name), id=name) for name in SUFFIX]
+FORMAT_CASES = [pytest.param(name, id=name) for name in SUFFIX]
 _FUZZ = settings(max_examples=150, deadline=None,
                  suppress_health_check=[HealthCheck.too_slow,
                                         HealthCheck.function_scoped_fixture])
@@ -213,3 +203,35 @@ def test_json_values_replaced_raise_only_format_errors(name, tmp_path, data):
 def test_every_registered_reader_is_fuzzed():
     readers = {f.name for f in FORMATS if f.read is not None}
     assert readers <= set(SUFFIX) and readers <= set(WRITTEN_FROM)
+
+
+def _bvh_with(old: bytes, new: bytes) -> bytes:
+    return (DATA / "bvh" / "test_freebvh.bvh").read_bytes().replace(old, new, 1)
+
+
+def _gltf_with(edit) -> bytes:
+    import json
+
+    doc = json.loads((DATA / "gltf" / "SimpleSkin.gltf").read_bytes())
+    edit(doc)
+    return json.dumps(doc).encode()
+
+
+#: Inputs that make a reader raise something other than FormatError: (suffix, the file's
+#: bytes, the exception seen). Each is an expected failure until its reader is fixed.
+REPRODUCERS = [
+    pytest.param(".bvh", lambda: _bvh_with(b"Frames: 69", "Frames: \u00b2".encode()),
+                 id="bvh-frames-superscript-two",
+                 marks=pytest.mark.xfail(strict=False, reason="ValueError: invalid literal "
+                                         "for int() with base 10: '\u00b2'")),
+    pytest.param(".gltf", lambda: _gltf_with(lambda d: d["buffers"][0].update(
+                 uri="a\x00b.bin")), id="gltf-nul-in-uri",
+                 marks=pytest.mark.xfail(strict=False, reason="ValueError: embedded null byte")),
+]
+
+
+@pytest.mark.parametrize(("suffix", "build"), REPRODUCERS)
+def test_reproducers_raise_only_format_errors(suffix, build, tmp_path):
+    if not (DATA / "bvh").exists() or not (DATA / "gltf").exists():
+        pytest.skip(f"the shared data folder {DATA} is missing")
+    only_format_errors(build(), suffix, tmp_path)
