@@ -469,3 +469,27 @@ def test_deep_chains_and_wide_trees_load_and_save_in_linear_time(tmp_path, shape
     small, large = calls(sizes[0]), calls(sizes[1])
     ratio = sizes[1] / sizes[0]
     assert large < 1.2 * ratio * small
+
+
+_key_token = st.one_of(st.integers(-5, 10 ** 6).map(str), st.sampled_from(
+    ["1.5", "-0.25", "1e3", "2E-2", "+7", "-0", ".5", "5.", "1e999", "1-2", "--1", "e5", "1e",
+     "0007", "9" * 20]))
+
+
+@given(st.lists(_key_token, max_size=12), st.sampled_from([" ", "\t", "  "]))
+def test_vectorised_keys_agree_with_reading_token_by_token(tokens, blank):
+    """The fast path returns exactly what the token-by-token reader returns, or hands over
+    (None) where that reader raises or the text is anything unusual."""
+    text = "# 0 0 0 1 0 0 A " + blank.join(tokens)
+    start = len("# 0 0 0 1 0 0 A")
+    diag = tutorial.Diagnostics("k.txt")
+    try:
+        slow = tutorial._check_keys(text, start, 1, "A", diag)
+    except bones.FormatError:
+        slow = None
+    fast = tutorial._vectorised_keys(text[start:].encode("ascii"))
+    if fast is not None:
+        assert slow is not None
+        np.testing.assert_array_equal(fast, slow)
+    if slow is not None and slow.size:
+        assert np.array_equal(tutorial._parse_keys(text, start, 1, "A", diag), slow)

@@ -17,6 +17,7 @@ import itertools
 import math
 import os
 import re
+import warnings
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -33,6 +34,7 @@ _LINE_BREAK = re.compile(r"\r\n|\r|\n")
 _TOKEN = re.compile(r"\S+")
 #: Removes the characters a keyframe number can hold (a string of only those becomes "").
 _NUMBER_CHARS = str.maketrans("", "", "0123456789+-.eE \t\v\f")
+
 #: Integers beyond this magnitude are not exact as float64 (the key time array).
 _MAX_INTEGER = 2 ** 53
 _MAX_INTEGER_DIGITS = len(str(_MAX_INTEGER))
@@ -159,11 +161,13 @@ def _parse_bone_lines(lines: list[tuple[int, str]], diag: Diagnostics) -> Tutori
 
 def _read_bone_rows(lines: list[tuple[int, str]], diag: Diagnostics) -> _BoneRows:
     first_warning = len(diag.messages)
-    layout_line, first_toks = lines[0][0], _tokens(lines[0][1])
+    layout_line, (first_toks, _) = lines[0][0], _head_tokens(lines[0][1], 8)
     with_count = _has_child_count(first_toks)
     if with_count is None:
         raise diag.error(f"expected '{_LAYOUTS[True]}' after the '#'s, got "
-                         f"{len(first_toks) - 1} field(s)", layout_line, first_toks[0][1])
+                         + (f"{len(first_toks) - 1} field(s)" if len(first_toks) < 8
+                            else "fields that fit neither layout"), layout_line,
+                         first_toks[0][1])
     names: list[str] = []
     parents: list[int] = []
     depths: list[int] = []
@@ -234,22 +238,52 @@ def _read_bone_rows(lines: list[tuple[int, str]], diag: Diagnostics) -> _BoneRow
 def _parse_keys(text: str, start: int, line: int, name: str, diag: Diagnostics
                 ) -> np.ndarray:
     """The keyframe triples of a bone line, from index `start` of its `text`: (K, 3) rows
-    (time ms, angle, length). Well-formed keys are read in one vectorised pass; anything else
-    goes through :func:`_check_keys`, which names the first bad token's column."""
+    (time ms, angle, length). Well-formed keys are read in one vectorised pass over the
+    characters (no Python object per token); anything else goes through :func:`_check_keys`,
+    which names the first bad token's column."""
     rest = text[start:]
-    parts = rest.split()
-    if len(parts) % 3 == 0 and not rest.translate(_NUMBER_CHARS):
-        times = " ".join(parts[0::3])
-        try:
-            table = np.array(parts, dtype=np.float64).reshape(-1, 3)
-        except ValueError:  # a token float() does not read: named below
-            table = None
-        if table is not None and "." not in times and "e" not in times.lower() \
-                and np.isfinite(table).all() and (table[:, 0] >= 0).all() \
-                and (table[:, 0] < _MAX_INTEGER).all() and (table[:, 2] >= 0).all() \
-                and (np.diff(table[:, 0]) > 0).all():
+    if not rest.translate(_NUMBER_CHARS):  # only digits, signs, points, exponents, blanks
+        table = _vectorised_keys(rest.encode("ascii"))
+        if table is not None:
             return table
     return _check_keys(text, start, line, name, diag)
+
+
+def _any_of(chars: np.ndarray, among: bytes) -> np.ndarray:
+    """Where the bytes `chars` are any of `among` (a few comparisons: np.isin would widen
+    every byte to 64 bits)."""
+    out = chars == among[0]
+    for c in among[1:]:
+        out |= chars == c
+    return out
+
+
+def _vectorised_keys(data: bytes) -> np.ndarray | None:
+    """Keyframe triples from ASCII number text, or None where anything is off: a token count
+    not a multiple of 3, a token NumPy does not read, a time with a point or an exponent, a
+    value out of range or keys out of order."""
+    chars = np.frombuffer(data, dtype=np.uint8)
+    blank = _any_of(chars, b" \t\v\f")
+    starts = np.flatnonzero(~blank & np.concatenate(([True], blank[:-1])))
+    if starts.size == 0 or starts.size % 3:
+        return None
+    try:
+        with warnings.catch_warnings():  # NumPy before 2.3 warns where it stops reading
+            warnings.simplefilter("ignore", DeprecationWarning)
+            values = np.fromstring(data, dtype=np.float64, sep=" ")
+    except ValueError:  # text it cannot read to the end
+        return None
+    if values.size != starts.size:
+        return None
+    marked = np.searchsorted(starts, np.flatnonzero(_any_of(chars, b".eE")),
+                             side="right") - 1
+    if np.any(marked % 3 == 0):
+        return None  # a time (every third token) written with a point or an exponent
+    table = values.reshape(-1, 3)
+    ok = (np.isfinite(table).all() and (table[:, 0] >= 0).all()
+          and (table[:, 0] < _MAX_INTEGER).all() and (table[:, 2] >= 0).all()
+          and (np.diff(table[:, 0]) > 0).all())
+    return table if ok else None
 
 
 def _check_keys(text: str, start: int, line: int, name: str, diag: Diagnostics
