@@ -30,7 +30,9 @@ def _new_file_mode() -> int:
 
 
 def _refuse(target: Path, why: str, code: int = errno.EACCES) -> OSError:
-    return PermissionError(code, f"cannot save: {why}", os.fspath(target))
+    """The error of a save refused before writing (OSError picks the subclass of `code`:
+    PermissionError for EACCES)."""
+    return OSError(code, f"cannot save: {why}", os.fspath(target))
 
 
 def _writable(path: Path) -> bool:
