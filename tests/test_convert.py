@@ -175,3 +175,38 @@ def test_gltf_scales_to_bvh_are_noted(tmp_path):
     a = bones.load(data_file("gltf", "RecursiveSkeletons.glb"))
     notes = bones.save(a, tmp_path / "r.bvh")
     assert any("scale" in n for n in notes) and any("84 skin" in n for n in notes)
+
+
+@pytest.mark.parametrize("alias", ["same", "dot", "symlink", "hardlink", "link-to-input"])
+def test_convert_refuses_an_output_that_is_the_input(alias, tmp_path, capsys):
+    src = tmp_path / "h.txt"
+    src.write_bytes(data_file("gpwiki", "humanSkel.txt").read_bytes())
+    before = src.read_bytes()
+    out = {"same": src, "dot": tmp_path / "." / "h.txt", "symlink": tmp_path / "l.txt",
+           "hardlink": tmp_path / "hard.txt", "link-to-input": tmp_path / "l.json"}[alias]
+    if alias in ("symlink", "link-to-input"):
+        out.symlink_to(src)
+    elif alias == "hardlink":
+        out.hardlink_to(src)
+    args = ["convert", str(src), str(out)]
+    if alias == "link-to-input":  # the other way round: IN is the link, OUT the file itself
+        args = ["convert", str(out), str(src)]
+    assert main(args) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "is the input file" in err and "nothing was written" in err
+    assert src.read_bytes() == before
+    assert not [p for p in tmp_path.iterdir() if ".bones-tmp-" in p.name]
+
+
+def test_convert_prints_what_the_written_file_holds(tmp_path, capsys):
+    """Fox has 3 clips and a skin; BVH holds one motion and no meshes: the summary counts
+    what the BVH holds, and each loss is a note."""
+    out = tmp_path / "fox.bvh"
+    assert main(["convert", str(data_file("gltf", "Fox.glb")), str(out)]) == 0
+    cap = capsys.readouterr()
+    assert "wrote" in cap.out and "(bvh)" in cap.out
+    assert "1 clip(s), 0 skin(s); 2 note(s) on what was lost" in cap.out
+    notes = [ln for ln in cap.err.splitlines() if ln.startswith(f"bones: note: {out}: ")]
+    assert len(notes) == 2
+    written = bones.load(out)
+    assert len(written.clips) == 1 and written.skins == []

@@ -467,7 +467,7 @@ def parse_mesh(text: str, skeleton: Skeleton, path: PathLike | None = None) -> T
                                  name_tok[1])
             w = _number(diag, w_tok, number, f"vertex {v} weight for {excerpt(name_tok[0])}")
             if w < 0:
-                raise diag.error(f"vertex {v}: weight {excerpt(w_tok[0])} for "
+                raise diag.error(f"vertex {v}: weight {w:g} for "
                                  f"{excerpt(name_tok[0])} must be >= 0", number, w_tok[1])
             pairs.append((bone, w))
         if sum(w for _, w in pairs) <= 0:
