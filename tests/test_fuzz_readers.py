@@ -217,16 +217,13 @@ def _gltf_with(edit) -> bytes:
     return json.dumps(doc).encode()
 
 
-#: Inputs that make a reader raise something other than FormatError: (suffix, the file's
-#: bytes, the exception seen). Each is an expected failure until its reader is fixed.
+#: Inputs that once made a reader raise something other than FormatError: (suffix, the
+#: file's bytes).
 REPRODUCERS = [
     pytest.param(".bvh", lambda: _bvh_with(b"Frames: 69", "Frames: \u00b2".encode()),
-                 id="bvh-frames-superscript-two",
-                 marks=pytest.mark.xfail(strict=False, reason="ValueError: invalid literal "
-                                         "for int() with base 10: '\u00b2'")),
+                 id="bvh-frames-superscript-two"),
     pytest.param(".gltf", lambda: _gltf_with(lambda d: d["buffers"][0].update(
-                 uri="a\x00b.bin")), id="gltf-nul-in-uri",
-                 marks=pytest.mark.xfail(strict=False, reason="ValueError: embedded null byte")),
+                 uri="a\x00b.bin")), id="gltf-nul-in-uri"),
 ]
 
 

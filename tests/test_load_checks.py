@@ -166,9 +166,9 @@ def _fk_by_hand(skel):
 
 @pytest.mark.parametrize("dim", [2, 3])
 @given(data=st.data())
-def test_rest_world_by_level_agrees_with_a_hand_evaluation_and_fk(dim, data):
+def test_rest_world_agrees_with_a_hand_evaluation_and_fk(dim, data):
     skel = data.draw(skeletons(dim))
-    by_level = validate._rest_world_by_level(skel)
+    by_level = validate.rest_world(skel)
     np.testing.assert_allclose(by_level, _fk_by_hand(skel), rtol=0, atol=1e-12)
     np.testing.assert_allclose(by_level, bones.fk(skel, skel.rest_pose()), rtol=0, atol=1e-12)
 

@@ -10,7 +10,6 @@ matrices computed with NumPy one depth level at a time, so a small file never lo
 
 from __future__ import annotations
 
-import itertools
 import os
 from typing import TYPE_CHECKING
 
@@ -18,7 +17,6 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.errors import FormatError
-from bones.math.transform import linear
 
 if TYPE_CHECKING:
     from bones.anim import Clip
@@ -87,45 +85,13 @@ def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
 
 def rest_world(skeleton: Skeleton) -> NDArray[np.float64]:
     """World matrices of the rest pose, shape (J, D+1, D+1), float64; entries may be inf or
-    NaN where the composition overflows (no warning is issued)."""
-    if skeleton.n_bones > NUMPY_FK_MAX_BONES:
-        from bones.pose.fk import fk
+    NaN where the composition overflows (no warning is issued). Up to
+    :data:`NUMPY_FK_MAX_BONES` bones by :func:`bones.pose.fk.fk_numpy`, more by the kernel."""
+    from bones.pose.fk import fk, fk_numpy
 
-        with np.errstate(all="ignore"):
-            return fk(skeleton, skeleton.rest_pose())
-    return _rest_world_by_level(skeleton)
-
-
-def _rest_world_by_level(skeleton: Skeleton) -> NDArray[np.float64]:
-    """:func:`bones.fk`'s rule for the rest pose in NumPy, one batched step per depth level:
-    a bone's origin is its parent's matrix applied to (parent length + translation), its
-    linear part the parent's times its own; flag 1 keeps its own linear part, flag 2 its own
-    translation as the world origin, and a root is its own world transform."""
-    dim, count = skeleton.dim, skeleton.n_bones
-    parents = skeleton.parents
-    lin = linear(skeleton.rest_rotation, skeleton.rest_scale, dim)
-    trans = skeleton.rest_translation
-    root = parents < 0
-    own_lin = root | (skeleton.flags & 1).astype(bool)
-    own_origin = root | (skeleton.flags & 2).astype(bool)
-    world = np.zeros((count, dim + 1, dim + 1))
-    world[:, dim, dim] = 1.0
-    world[:, :dim, :dim] = lin
-    world[:, :dim, dim] = trans
-    depths = skeleton.depths
-    order = np.argsort(depths, kind="stable")
-    bounds = np.searchsorted(depths[order], np.arange(1, int(depths.max()) + 2))
+    evaluate = fk_numpy if skeleton.n_bones <= NUMPY_FK_MAX_BONES else fk
     with np.errstate(all="ignore"):
-        for start, stop in itertools.pairwise(bounds):
-            ids = order[start:stop]
-            pw = world[parents[ids]]
-            offset = trans[ids].copy()
-            offset[:, 0] += skeleton.rest_length[parents[ids]]
-            origin = np.einsum("nij,nj->ni", pw[:, :dim, :dim], offset) + pw[:, :dim, dim]
-            world[ids, :dim, dim] = np.where(own_origin[ids, None], trans[ids], origin)
-            composed = pw[:, :dim, :dim] @ lin[ids]
-            world[ids, :dim, :dim] = np.where(own_lin[ids, None, None], lin[ids], composed)
-    return world
+        return evaluate(skeleton, skeleton.rest_pose())
 
 
 def check_clip(clip: Clip, path: str | os.PathLike | None) -> None:
