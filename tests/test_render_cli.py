@@ -33,7 +33,11 @@ def walker(monkeypatch):
     (["-o", "x.gif", "--fps", "0.001"], "fps 0.001 is too slow for a GIF"),
     (["-o", "x.gif", "--fps", "1e-9"], "a GIF frame lasts at most 655.35 s"),
     (["-o", "x.mp4", "--fps", "1e-9"], "fps 1e-09 is too slow for an MP4"),
-    (["-o", "x.gif", "--onion", "-1"], "--onion must be 0 or more"),
+    (["-o", "x.gif", "--onion", "-1"], "--onion must be 0 to 100 ghost frames"),
+    (["-o", "x.gif", "--onion", "101"], "--onion must be 0 to 100 ghost frames"),
+    (["-o", "x.gif", "--size", "16385x10"], "--size must be between 1x1 and 16384x16384"),
+    (["-o", "x.gif", "--size", "10000x10000"], "--size 10000x10000 is 100 Mpx; at most 67 Mpx"),
+    (["-o", "x.gif", "--time", "nan"], "argument --time: invalid finite number value"),
 ])
 def test_bad_arguments_are_refused_before_the_file_is_even_read(args, message, capsys,
                                                                  tmp_path):

@@ -8,12 +8,10 @@ from pathlib import Path
 
 from bones.cli.info import describe
 from bones.cli.pose import pose_document
-from bones.samples import animated_human, human
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="the main job on built-in sample data",
-                       description="Show the built-in human: its bone tree and the world "
+    p = sub.add_parser("demo", description="Show the built-in human: its bone tree and the world "
                        "head and tail of every bone in its setup pose; then render its "
                        "walk cycle, skinned, to a GIF and an MP4.")
     p.add_argument("--output-dir", default=str(Path(tempfile.gettempdir()) / "bones-demo"),
@@ -24,6 +22,7 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from bones.cli.render import parse_size
+    from bones.samples import animated_human, human
 
     size = parse_size(args.size)
     asset = human()

@@ -3,15 +3,18 @@
 from __future__ import annotations
 
 import argparse
+from typing import TYPE_CHECKING
 
 from bones.cli.common import add_file_argument, open_asset
-from bones.io.asset import Asset
+
+if TYPE_CHECKING:
+    from bones.io.asset import Asset
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("info", help="what is in a file: bones, clips, skins, warnings",
-                       description="Print what a file holds: its bones as a tree, its clips "
-                       "with durations and key counts, its skins, and the reader's warnings.")
+    p = sub.add_parser("info", description="Print what a file holds: its bones as a tree, "
+                       "its clips with durations and key counts, its skins, and the "
+                       "reader's warnings.")
     add_file_argument(p)
     p.set_defaults(run=run)
 

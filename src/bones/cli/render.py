@@ -5,21 +5,19 @@ from __future__ import annotations
 import argparse
 import math
 
-import numpy as np
-
-from bones.cli.common import add_file_argument, open_asset
+from bones.cli.common import SKINNING_METHODS, add_file_argument, finite_float, open_asset
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "render", help="render to .png, .gif, .mp4 or a sprite sheet",
-        description="Render a file's skeleton (and its skinned meshes) headless through EGL. "
-        "The output's suffix picks the kind: .png (one frame with --time or without clips, "
-        "else a numbered sequence OUT_0000.png...), .gif, .mp4 (H.264), .json (a sprite "
-        "sheet: the .json of frame rectangles and a .png atlas beside it).")
+        "render", description="Render a file's skeleton (and its skinned meshes) headless "
+        "through EGL. The output's suffix picks the kind: .png (one frame with --time or "
+        "without clips, else a numbered sequence OUT_0000.png...), .gif, .mp4 (H.264), "
+        ".json (a sprite sheet: the .json of frame rectangles and a .png atlas beside it).")
     add_file_argument(p)
     p.add_argument("--clip", help="the clip to play (default: the file's first clip)")
-    p.add_argument("--time", type=float, help="render the single frame at this time (s)")
+    p.add_argument("--time", type=finite_float,
+                   help="render the single frame at this time (s)")
     p.add_argument("--fps", type=float, default=30.0, help="frames per second (default 30)")
     p.add_argument("--size", default="400x400", help="WIDTHxHEIGHT in pixels (default 400x400)")
     p.add_argument("--camera", default="auto",
@@ -37,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "their joint fills (for skeleton files without a mesh)")
     p.add_argument("--cpu-skinning", action="store_true",
                    help="deform meshes on the CPU instead of the GPU")
-    p.add_argument("--method", choices=("lbs", "dqs"), default="lbs",
+    p.add_argument("--method", choices=SKINNING_METHODS, default="lbs",
                    help="skinning: linear blend (default, on the GPU) or dual quaternions")
     p.add_argument("--select", help="draw this bone blue to yellow")
     p.add_argument("--sheet", action="store_true", help="write a .png OUT as a sprite sheet")
@@ -48,16 +46,17 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def parse_size(text: str) -> tuple[int, int]:
-    """'640x480' -> (640, 480); ValueError for anything else or a zero size."""
+    """'640x480' -> (640, 480); ValueError for anything else, a zero size or one larger than
+    :func:`bones.render.limits.check_size` allows."""
+    from bones.render.limits import check_size
+
     parts = text.lower().split("x")
     try:
         w, h = (int(v) for v in parts)
     except ValueError:
         raise ValueError(f"--size must be WIDTHxHEIGHT in pixels, e.g. 400x400, got {text!r}"
                          ) from None
-    if w <= 0 or h <= 0 or w > 16384 or h > 16384:
-        raise ValueError(f"--size must be between 1x1 and 16384x16384, got {text!r}")
-    return w, h
+    return check_size((w, h), "--size")
 
 
 def parse_camera(text: str, dim: int):
@@ -78,25 +77,26 @@ def parse_camera(text: str, dim: int):
     if dim == 2 and len(values) == 4 and finite and values[0] < values[1] and values[2] < values[3]:
         return Camera2D(*values)
     if dim == 3 and len(values) == 2 and finite:
-        return ("orbit", np.deg2rad(values[0]), np.deg2rad(values[1]))
+        return ("orbit", math.radians(values[0]), math.radians(values[1]))
     expected = ("auto, tutorial or LEFT,RIGHT,BOTTOM,TOP with LEFT<RIGHT and BOTTOM<TOP"
                 if dim == 2 else "auto or YAW,PITCH in degrees")
     raise ValueError(f"--camera must be {expected} for a {dim}D file, got {text!r}")
 
 
 def run(args: argparse.Namespace) -> int:
+    """Check every option (before the file is read, where the file is not needed for it),
+    read the file, check the work the options ask for (frames, ghosts, the GL context's
+    largest picture), and only then render."""
     from bones.render.export import check_fps, check_output_folder, output_kind
+    from bones.render.limits import check_onion
 
     kind = output_kind(args.output, sheet=args.sheet)
     check_fps(args.fps, kind)
     check_output_folder(args.output)
     size = parse_size(args.size)
-    if args.onion < 0:
-        raise ValueError(f"--onion must be 0 or more frames, got {args.onion}")
+    check_onion(args.onion, "--onion")
     if args.quads is not None and not (math.isfinite(args.quads) and args.quads > 0):
         raise ValueError(f"--quads must be a positive width, got {args.quads:g}")
-    if args.time is not None and not math.isfinite(args.time):
-        raise ValueError(f"--time must be a finite number of seconds, got {args.time}")
     asset = open_asset(args)
     camera = parse_camera(args.camera, asset.skeleton.dim)
     if args.select is not None:
@@ -107,13 +107,14 @@ def run(args: argparse.Namespace) -> int:
 
         rigid.append(gen_quads(asset.skeleton, args.quads))
 
-    from bones.render.frames import export_animation
+    from bones.render.frames import check_export, export_animation
     from bones.render.scene import Scene, View
 
     # refuses an unknown clip, naming the file's clips, before any rendering
     scene = Scene(asset, args.clip or next(iter(asset.clips), None), rigid=rigid)
+    *_, times = check_export(scene, args.output, fps=args.fps, size=size, time=args.time,
+                             onion=args.onion, sheet=args.sheet)
     if isinstance(camera, tuple):
-        times = scene.times(args.fps) if args.time is None else [args.time]
         camera = scene.auto_camera(times, size[0] / size[1], yaw=camera[1], pitch=camera[2])
     view = View(names=args.names, grid=args.grid, onion=args.onion, bones=not args.no_bones,
                 meshes=not args.no_mesh, gpu=not args.cpu_skinning, selected=args.select,

@@ -4,30 +4,32 @@ from __future__ import annotations
 
 import argparse
 import io
+from typing import TYPE_CHECKING
 
-import numpy as np
+from bones.cli.common import (
+    SKINNING_METHODS,
+    add_clip_arguments,
+    add_file_argument,
+    chosen_pose,
+    open_asset,
+)
 
-from bones.cli.common import add_clip_arguments, add_file_argument, chosen_pose, open_asset
-from bones.io.asset import Asset
-from bones.io.files import write_bytes_atomic
-from bones.io.tutorial import text as tutorial
-from bones.pose.fk import fk
-from bones.skin.rigid import gen_quads
-from bones.skin.skin import METHODS, Skin
+if TYPE_CHECKING:
+    from bones.io.asset import Asset
+    from bones.skin.skin import Skin
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
-        "skin", help="deformed vertex positions of a skin, saved as .npy",
-        description="Deform one of the file's skins by the setup pose or a clip sampled at a "
-        "time and save the vertex positions, shape (V, D), as a NumPy .npy file. The "
+        "skin", description="Deform one of the file's skins by the setup pose or a clip "
+        "sampled at a time and save the vertex positions, shape (V, D), as a NumPy .npy file. The "
         "tutorial's skeleton files hold no mesh: give its mesh file with --mesh-file (the "
         "mesh is bound at the setup pose), or skin the tutorial's quads with --quads WIDTH.")
     add_file_argument(p)
     add_clip_arguments(p)
     p.add_argument("--mesh", default="0",
                    help="which skin: its index in the file or its name (default 0)")
-    p.add_argument("--method", choices=METHODS, default="lbs",
+    p.add_argument("--method", choices=SKINNING_METHODS, default="lbs",
                    help="linear blend (lbs, default) or dual-quaternion (dqs) skinning")
     p.add_argument("--mesh-file", metavar="MESH.txt",
                    help="a mesh in the tutorial's format ('count', then 'x y Bone weight "
@@ -42,6 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def chosen_skin(asset: Asset, mesh: str, mesh_file: str | None, quads: float | None) -> Skin:
     """The skin the arguments name: from --mesh-file, --quads, or the file's skins."""
+    from bones.io.tutorial import text as tutorial
+    from bones.skin.rigid import gen_quads
+    from bones.skin.skin import Skin
+
     if mesh_file is not None and quads is not None:
         raise ValueError("give either --mesh-file or --quads, not both")
     if mesh_file is not None:
@@ -62,6 +68,11 @@ def chosen_skin(asset: Asset, mesh: str, mesh_file: str | None, quads: float | N
 
 
 def run(args: argparse.Namespace) -> int:
+    import numpy as np
+
+    from bones.io.files import write_bytes_atomic
+    from bones.pose.fk import fk
+
     asset = open_asset(args)
     skin = chosen_skin(asset, args.mesh, args.mesh_file, args.quads)
     pose, clip, t = chosen_pose(asset, args.clip, args.time)

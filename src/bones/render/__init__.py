@@ -7,11 +7,28 @@
     r.begin(Camera2D())                         # the tutorial's glOrtho(-200, 200, -200, 200)
     r.draw_bones(skeleton, bones.fk(skeleton, pose), pose.length, selected="Head")
     image = r.read()                            # (400, 400, 4) uint8, top row first
+
+``import bones.render`` is light: each name below loads its module (and moderngl, for the
+renderer and the context) the first time it is used, so cameras and the checks of
+:mod:`bones.render.limits` cost no OpenGL.
 """
 
-from bones.render.camera import Camera2D, OrbitCamera, pixel_to_world, project
-from bones.render.context import INSTALL_HINT, NoContextError, headless_context
-from bones.render.renderer import Renderer
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
+#: Public name -> the module that defines it.
+_EXPORTS: dict[str, str] = {
+    "Camera2D": "bones.render.camera",
+    "OrbitCamera": "bones.render.camera",
+    "pixel_to_world": "bones.render.camera",
+    "project": "bones.render.camera",
+    "INSTALL_HINT": "bones.render.context",
+    "NoContextError": "bones.render.context",
+    "headless_context": "bones.render.context",
+    "Renderer": "bones.render.renderer",
+}
 
 __all__ = [
     "INSTALL_HINT",
@@ -23,3 +40,22 @@ __all__ = [
     "pixel_to_world",
     "project",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    module = _EXPORTS.get(name)
+    if module is None:
+        raise AttributeError(f"module 'bones.render' has no attribute {name!r}")
+    value = getattr(importlib.import_module(module), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(_EXPORTS))
+
+
+if TYPE_CHECKING:
+    from bones.render.camera import Camera2D, OrbitCamera, pixel_to_world, project
+    from bones.render.context import INSTALL_HINT, NoContextError, headless_context
+    from bones.render.renderer import Renderer

@@ -2,7 +2,7 @@
 
 Frames are (H, W, 4) uint8 RGBA arrays, top row first, all of one size. Every writer checks its
 arguments before any work (see :func:`output_kind`) and writes atomically: a crash or an error
-leaves an existing file as it was.
+leaves an existing file as it was. Pillow and ffmpeg load when a writer first runs.
 """
 
 from __future__ import annotations
@@ -14,12 +14,15 @@ import os
 import tempfile
 from collections.abc import Iterable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
-from PIL import Image
 
 from bones.io.files import write_bytes_atomic, write_text_atomic
+
+if TYPE_CHECKING:
+    from PIL import Image
 
 #: Output suffixes and the kind of export each one makes (.json: a sprite sheet's frame
 #: rectangles, with the atlas written beside it as .png).
@@ -50,10 +53,29 @@ GIF_MAX_DELAY = 65535
 MP4_MIN_FPS = 0.001
 
 
-def _gif_delay(fps: float) -> int:
-    """A frame's GIF delay in hundredths of a second: 1/fps rounded, at least 2 (browsers
-    play shorter delays slower)."""
-    return max(2, round(100.0 / fps))
+#: The shortest GIF frame, in hundredths of a second: browsers play shorter delays slower.
+GIF_MIN_DELAY = 2
+
+
+def gif_timing(n: int, fps: float) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+    """Which of `n` frames at `fps` a GIF shows, (M,) indices, and each one's delay in
+    hundredths of a second, (M,), so that the GIF lasts as long as the animation.
+
+    Frame k begins at round(100 · k / fps) centiseconds and lasts until the next one begins,
+    so the rounding is spread over the frames and never adds up: at 30 fps the delays go
+    3, 4, 3, 3, 4, 3, ... and 30 frames last exactly 1 s. Above 50 fps a frame would last
+    less than :data:`GIF_MIN_DELAY`, so the GIF shows, every 2 cs, the frame current at that
+    moment (the others are dropped) and still ends on time.
+    """
+    starts = np.round(np.arange(n + 1) * (100.0 / fps)).astype(np.int64)
+    end = starts[-1]
+    if 100.0 / fps >= GIF_MIN_DELAY or n <= 1:
+        return np.arange(n), np.maximum(np.diff(starts), GIF_MIN_DELAY)
+    shown_at = np.arange(0, end, GIF_MIN_DELAY)
+    if len(shown_at) > 1 and end - shown_at[-1] < GIF_MIN_DELAY:
+        shown_at = shown_at[:-1]                # the last frame takes the odd centisecond
+    shown = np.searchsorted(starts[:n], shown_at, side="right") - 1
+    return shown, np.diff(np.append(shown_at, end))
 
 
 def check_fps(fps: float, kind: str | None = None) -> float:
@@ -67,7 +89,7 @@ def check_fps(fps: float, kind: str | None = None) -> float:
     if not math.isfinite(1000.0 / fps):
         raise ValueError(f"fps {fps:g} is too small: a frame's length in milliseconds "
                          "is not a finite number")
-    if kind == "gif" and 100.0 / fps >= GIF_MAX_DELAY + 0.5:
+    if kind == "gif" and 100.0 / fps > GIF_MAX_DELAY:
         raise ValueError(f"fps {fps:g} is too slow for a GIF: a frame would last "
                          f"{1.0 / fps:g} s, and a GIF frame lasts at most "
                          f"{GIF_MAX_DELAY / 100:g} s (fps 0.00153 or more)")
@@ -107,6 +129,8 @@ def check_output_folder(path: str | os.PathLike) -> Path:
 
 
 def _png_bytes(frame: Frame) -> bytes:
+    from PIL import Image
+
     buf = io.BytesIO()
     Image.fromarray(frame).save(buf, format="PNG", compress_level=3)
     return buf.getvalue()
@@ -135,6 +159,8 @@ def write_png_sequence(path: str | os.PathLike, frames: Iterable[Frame], n: int)
 
 def _rgb(frame: Frame) -> Image.Image:
     """An RGBA frame composited over black as an RGB image."""
+    from PIL import Image
+
     if frame.shape[2] == 4:
         a = frame[..., 3:4].astype(np.uint16)
         frame = (frame[..., :3].astype(np.uint16) * a // 255).astype(np.uint8)
@@ -142,8 +168,9 @@ def _rgb(frame: Frame) -> Image.Image:
 
 
 def write_gif(path: str | os.PathLike, frames: Iterable[Frame], fps: float) -> Path:
-    """An endlessly looping GIF at `fps` frames per second (GIF stores delays in hundredths
-    of a second, so the rate is rounded to that).
+    """An endlessly looping GIF at `fps` frames per second that lasts as long as the frames
+    do: GIF stores delays in hundredths of a second, and :func:`gif_timing` spreads the
+    rounding over the frames (and drops frames above 50 fps).
 
     Each frame is quantised before saving, to one 255-colour palette made from up to 8 of
     the frames spread over the animation (fast octree, no dithering: bones and flat meshes
@@ -151,37 +178,42 @@ def write_gif(path: str | os.PathLike, frames: Iterable[Frame], fps: float) -> P
     stay steady from frame to frame. Identical consecutive frames are stored once with their
     delays summed (Pillow does so), so a still stretch keeps its length in time.
     """
+    from PIL import Image
+
     check_fps(fps, "gif")
     rgb = [_rgb(frame) for frame in frames]
     if not rgb:
         raise ValueError(f"{path}: no frames to write")
+    shown, delays = gif_timing(len(rgb), fps)
+    rgb = [rgb[k] for k in shown]
     pick = np.unique(np.linspace(0, len(rgb) - 1, min(len(rgb), 8)).round().astype(int))
     sample = np.concatenate([np.asarray(rgb[k]) for k in pick], axis=0)
     palette = Image.fromarray(sample).quantize(255, method=Image.Quantize.FASTOCTREE)
     images = [im.quantize(palette=palette, dither=Image.Dither.NONE) for im in rgb]
-    delay = _gif_delay(fps)
-    _check_still_stretches(path, images, delay)
+    _check_still_stretches(path, images, delays)
     buf = io.BytesIO()
     images[0].save(buf, format="GIF", save_all=True, append_images=images[1:], loop=0,
-                   duration=delay * 10, optimize=False, disposal=1)
+                   duration=[int(d) * 10 for d in delays], optimize=False, disposal=1)
     write_bytes_atomic(path, buf.getvalue())
     return Path(path)
 
 
 def _check_still_stretches(path: str | os.PathLike, images: list[Image.Image],
-                           delay: int) -> None:
+                           delays: NDArray[np.int64]) -> None:
     """ValueError where identical consecutive frames, which the GIF stores as one frame with
-    their delays summed, would last longer than a GIF frame can (655.35 s)."""
-    if len(images) * delay <= GIF_MAX_DELAY:
+    their delays (centiseconds, one per image) summed, would last longer than a GIF frame
+    can (655.35 s)."""
+    if delays.sum() <= GIF_MAX_DELAY:
         return                                  # the whole GIF is shorter than that
+    ends = np.concatenate([[0], np.cumsum(delays)])
     start, previous = 0, None
     for k, im in enumerate([*images, None]):
         current = None if im is None else im.tobytes()
         if current is not None and current == previous:
             continue
-        if (k - start) * delay > GIF_MAX_DELAY:
+        if ends[k] - ends[start] > GIF_MAX_DELAY:
             raise ValueError(f"{path}: frames {start} to {k - 1} are identical, "
-                             f"{(k - start) * delay / 100:g} s that a GIF stores as one "
+                             f"{(ends[k] - ends[start]) / 100:g} s that a GIF stores as one "
                              f"frame, which lasts at most {GIF_MAX_DELAY / 100:g} s; write an "
                              "MP4 or a shorter stretch of the clip")
         start, previous = k, current

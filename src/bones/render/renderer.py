@@ -26,6 +26,7 @@ from bones.render import shaders
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
+from bones.render.limits import check_gl_size, check_size
 from bones.render.mesh import GpuMesh, pad3, with_normals
 from bones.skeleton.skeleton import Skeleton
 
@@ -95,7 +96,7 @@ class Renderer:
         self.camera: Camera = Camera2D()
         self._fbo = self._resolve = None
         if size is not None:
-            w, h = check_size(size)
+            w, h = check_gl_size(size, ctx)
             self._fbo = self._framebuffer((w, h), samples)
             if samples:
                 self._resolve = self._framebuffer((w, h), 0)
@@ -446,15 +447,3 @@ def _light_direction(camera: Camera) -> tuple[float, float, float]:
         d = np.array([0.3, 0.5, 1.0])
     d = d / np.linalg.norm(d)
     return (float(d[0]), float(d[1]), float(d[2]))
-
-
-def check_size(size: Any) -> tuple[int, int]:
-    """A picture size (width, height) in pixels as two ints; ValueError unless each is 1 to
-    16384."""
-    try:
-        w, h = (int(v) for v in size)
-    except (TypeError, ValueError):
-        raise ValueError(f"size must be (width, height), got {size!r}") from None
-    if w <= 0 or h <= 0 or w > 16384 or h > 16384:
-        raise ValueError(f"size must be between 1x1 and 16384x16384 pixels, got {w}x{h}")
-    return w, h

@@ -5,22 +5,22 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.io.asset import Asset
 from bones.pose.fk import fk, heads, tails
 from bones.render.camera import Camera, Camera2D, OrbitCamera
-from bones.render.renderer import Renderer
+from bones.render.limits import MAX_FRAMES
+
+if TYPE_CHECKING:
+    from bones.io.asset import Asset
+    from bones.render.renderer import Renderer
 
 #: Most poses deformed to find a clip's mesh bounds when framing it.
 _FRAMING_SAMPLES = 12
 
-#: The most frames :meth:`Scene.times` makes: an hour at 25 fps is 90,000 frames; more is an
-#: fps typed wrong, and would otherwise run out of memory before the first frame.
-MAX_FRAMES = 100_000
 
 
 @dataclass(frozen=True)
