@@ -209,3 +209,121 @@ def test_a_second_run_loads_every_kernel_from_the_cache(tmp_path):
     assert index, "the kernels wrote no cache index"
     assert compiles_of(args, cache, tmp_path) == []
     assert {p: p.stat().st_mtime_ns for p in cache.rglob("*.nbi")} == index
+
+
+# ---------------------------------------------------------------- the first-run compile notice
+
+def test_the_notice_shows_once_compiling_outlasts_its_delay_and_ends_as_one_line():
+    import io
+    import time
+
+    from bones.cli.compile_notice import SPINNER, CompileNotice
+
+    out = io.StringIO()
+    notice = CompileNotice(out, delay=0.05, interval=0.01)
+    notice.started()
+    notice.started()                        # a kernel compiling the kernel it calls
+    time.sleep(0.3)
+    notice.ended()
+    notice.ended()
+    time.sleep(0.3)
+    text = out.getvalue()
+    assert "bones: compiling Numba kernels, first run only" in text
+    assert any(frame in text for frame in SPINNER)
+    assert text.count("\n") == 1 and text.endswith("(cached for later runs)\x1b[K\n")
+    assert "bones: compiled Numba kernels in " in text.rsplit("\r", 1)[1]
+
+
+def test_a_compile_shorter_than_the_delay_prints_nothing():
+    import io
+    import time
+
+    from bones.cli.compile_notice import CompileNotice
+
+    out = io.StringIO()
+    notice = CompileNotice(out, delay=30.0, interval=0.01)
+    notice.started()
+    notice.ended()
+    time.sleep(0.1)
+    notice.close()
+    assert out.getvalue() == ""
+
+
+def test_after_import_waits_for_the_module_without_importing_it(tmp_path, monkeypatch):
+    from bones.cli.compile_notice import after_import
+
+    (tmp_path / "bones_probe_module.py").write_text("VALUE = 42\n")
+    monkeypatch.syspath_prepend(str(tmp_path))
+    seen = []
+    after_import("bones_probe_module", lambda module: seen.append(module.VALUE))
+    assert seen == [] and "bones_probe_module" not in sys.modules
+    import bones_probe_module  # noqa: F401
+
+    assert seen == [42]
+    assert not any(type(f).__name__ == "_AfterImport" for f in sys.meta_path)
+    after_import("bones_probe_module", lambda module: seen.append(module.VALUE + 1))
+    assert seen == [42, 43]                 # already imported: called at once
+    del sys.modules["bones_probe_module"]
+
+
+NOTICE_ON_A_TERMINAL = textwrap.dedent("""
+    import sys
+    from bones.cli import compile_notice
+    compile_notice.DELAY, compile_notice.INTERVAL = 0.0, 0.001
+    compile_notice.install_on_terminal(sys.stderr)
+    import numba
+
+    @numba.njit
+    def add(a, b):
+        return a + b
+
+    assert add(1, 2) == 3
+""")
+
+
+def stderr_of(script: str, *, terminal: bool) -> str:
+    """What `script` writes to stderr, on a pseudo-terminal or into a pipe."""
+    env = child_env()
+    if not terminal:
+        run = subprocess.run([sys.executable, "-c", script], capture_output=True, text=True,
+                             env=env, timeout=300)
+        assert run.returncode == 0, run.stderr
+        return run.stderr
+    import pty
+
+    leader, follower = pty.openpty()
+    child = subprocess.Popen([sys.executable, "-c", script], stderr=follower,
+                             stdout=subprocess.DEVNULL, env=env)
+    os.close(follower)
+    chunks = []
+    while True:
+        try:
+            chunk = os.read(leader, 4096)
+        except OSError:                     # the child closed the terminal
+            break
+        if not chunk:
+            break
+        chunks.append(chunk)
+    os.close(leader)
+    assert child.wait(timeout=300) == 0
+    return b"".join(chunks).decode()
+
+
+def test_numba_compiling_shows_the_notice_on_a_terminal_only():
+    shown = stderr_of(NOTICE_ON_A_TERMINAL, terminal=True)
+    assert "bones: compiling Numba kernels" in shown
+    assert "bones: compiled Numba kernels in" in shown and shown.count("\n") == 1
+    assert stderr_of(NOTICE_ON_A_TERMINAL, terminal=False) == ""
+
+
+def test_json_output_never_installs_the_notice(monkeypatch, capsys):
+    from bones.cli import compile_notice, main
+
+    calls = []
+    monkeypatch.setattr(compile_notice, "install_on_terminal", calls.append)
+    snake = str(data_file("gpwiki", "snakeSkel.txt"))
+    assert main(["pose", snake, "--json"]) == 0
+    assert calls == []
+    assert main(["info", snake]) == 0
+    assert len(calls) == 1
+    capsys.readouterr()

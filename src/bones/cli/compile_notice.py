@@ -22,24 +22,25 @@ from typing import TextIO
 SPINNER = "⠋⠙⠹⠸⠼⠴⠦⠧⠇⠏"
 #: Seconds of compiling before the notice shows.
 DELAY = 1.0
-#: Seconds between spinner frames; also how long compiling must have stopped before the
-#: notice's line is finished (kernels often compile one after another).
+#: Seconds between spinner frames.
 INTERVAL = 0.1
 
 
 class CompileNotice:
     """The notice on `stream`: shown once Numba has been compiling for `delay` seconds
-    (counting back-to-back compiles as one stretch), spinning while it compiles, and
-    finished with the time taken once compiling stops. Thread-safe: Numba fires its events
-    on whatever thread compiles."""
+    (:data:`DELAY` by default; a kernel compiling the kernels it calls counts once),
+    spinning every `interval` seconds (:data:`INTERVAL`) while it compiles, and finished
+    with the time taken as soon as compiling stops, before the command prints anything
+    more. Thread-safe: Numba fires its events on whatever thread compiles."""
 
-    def __init__(self, stream: TextIO, *, delay: float = DELAY,
-                 interval: float = INTERVAL) -> None:
-        self.stream, self.delay, self.interval = stream, delay, interval
+    def __init__(self, stream: TextIO, *, delay: float | None = None,
+                 interval: float | None = None) -> None:
+        self.stream = stream
+        self.delay = DELAY if delay is None else delay
+        self.interval = INTERVAL if interval is None else interval
         self._lock = threading.Lock()
         self._depth = 0                 # compiles running now (they nest)
         self._since: float | None = None    # when this stretch of compiling began
-        self._idle_since = 0.0
         self._shown = False
         self._frame = 0
         self._thread: threading.Thread | None = None
@@ -60,7 +61,7 @@ class CompileNotice:
         with self._lock:
             self._depth = max(0, self._depth - 1)
             if self._depth == 0:
-                self._idle_since = time.monotonic()
+                self._finish()
 
     def close(self) -> None:
         """Finish the notice's line, if it is showing."""
@@ -71,25 +72,22 @@ class CompileNotice:
         while True:
             time.sleep(self.interval)
             with self._lock:
-                now = time.monotonic()
-                if self._depth and self._since is not None and now - self._since >= self.delay:
+                since = self._since
+                if self._depth and since is not None and time.monotonic() - since >= self.delay:
                     self._write(f"\rbones: compiling Numba kernels, first run only (later runs "
                                 f"load them from the cache) {SPINNER[self._frame]}")
                     self._frame = (self._frame + 1) % len(SPINNER)
                     self._shown = True
-                elif not self._depth and now - self._idle_since >= self.interval:
-                    self._finish()
 
     def _finish(self) -> None:
-        """End a stretch of compiling (under the lock): its line gets the time taken."""
+        """End a stretch of compiling (under the lock): a line that shows gets the time
+        taken and ends."""
         if self._shown and self._since is not None:
-            seconds = self._idle_since - self._since if not self._depth else (
-                time.monotonic() - self._since)
+            seconds = time.monotonic() - self._since
             self._write(f"\rbones: compiled Numba kernels in {seconds:.1f} s (cached for "
                         "later runs)\x1b[K\n")
         self._shown = False
-        if not self._depth:
-            self._since = None
+        self._since = None
 
     def _write(self, text: str) -> None:
         try:
@@ -147,9 +145,10 @@ def after_import(name: str, callback: Callable[[ModuleType], None]) -> None:
         sys.meta_path.insert(0, _AfterImport(name, callback))
 
 
-def install(stream: TextIO, *, delay: float = DELAY) -> CompileNotice:
-    """Show a :class:`CompileNotice` on `stream` whenever Numba compiles, from the moment
-    Numba is imported; the notice's line is finished at exit."""
+def install(stream: TextIO, *, delay: float | None = None) -> CompileNotice:
+    """Show a :class:`CompileNotice` on `stream` whenever Numba compiles for more than
+    `delay` seconds (:data:`DELAY` by default), from the moment Numba is imported; the
+    notice's line is finished at exit."""
     import atexit
 
     notice = CompileNotice(stream, delay=delay)
