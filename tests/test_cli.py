@@ -15,7 +15,8 @@ from bones.io.tutorial import text as tutorial
 from conftest import REPO, data_file
 
 
-@pytest.mark.parametrize("command", ["info", "dump", "pose", "demo"])
+@pytest.mark.parametrize("command", ["info", "dump", "pose", "skin", "convert", "render",
+                                     "demo"])
 def test_every_command_has_help(command, capsys):
     with pytest.raises(SystemExit) as done:
         main([command, "--help"])
@@ -81,3 +82,109 @@ def test_the_console_script_runs_as_a_module():
                           timeout=120)
     assert done.returncode == 0, done.stderr
     assert "LShin" in done.stdout
+
+
+# ------------------------------------------------------------------- argparse, one line each
+
+@pytest.mark.parametrize("argv,expected", [
+    (["pose"], "bones pose: error: the following arguments are required: file "
+               "(see bones pose --help)"),
+    (["pose", "x.txt", "--time", "soon"], "bones pose: error: argument --time: invalid "
+                                          "finite number value: 'soon'"),
+    (["pose", "x.txt", "--time", "inf"], "bones pose: error: argument --time: invalid "
+                                         "finite number value: 'inf'"),
+    (["info", "x.txt", "--colour"], "bones: error: unrecognized arguments: --colour"),
+    (["infoo", "x.txt"], "bones: error: argument COMMAND: invalid choice: 'infoo'"),
+    ([], "bones: error: the following arguments are required: COMMAND"),
+    (["render", "x.txt", "--method", "slerp", "-o", "x.png"],
+     "bones render: error: argument --method: invalid choice: 'slerp'"),
+])
+def test_a_command_line_argparse_cannot_read_is_one_line_and_exit_2(argv, expected, capsys):
+    assert main(argv) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert captured.err.startswith(expected), captured.err
+    assert "usage:" not in captured.err
+
+
+def test_the_skinning_methods_of_the_options_are_the_skins(capsys):
+    from bones.cli.common import SKINNING_METHODS
+    from bones.skin.skin import METHODS
+
+    assert SKINNING_METHODS == METHODS
+
+
+SMALL_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  End Site
+  {
+    OFFSET 0 10 0
+  }
+}
+MOTION
+Frames: 3
+Frame Time: 0.5
+0 0 0 0 0 0
+2 0 0 90 0 0
+4 0 0 0 0 0
+"""
+
+
+@pytest.mark.parametrize("time", ["-1", "-0.25", "-2.5e-1", "-1E0"])
+def test_a_negative_time_is_a_value_not_an_option(time, capsys, tmp_path):
+    path = tmp_path / "walk.bvh"
+    path.write_text(SMALL_BVH)
+    assert main(["pose", str(path), "--time", time, "--json"]) == 0
+    doc = json.loads(capsys.readouterr().out)
+    assert doc["time"] == float(time) and doc["clip"] is not None
+    import bones
+
+    asset = bones.load(path)
+    expected = bones.heads(bones.fk(asset.skeleton, asset.clips[doc["clip"]].sample(
+        float(time))))
+    np.testing.assert_allclose([b["head"] for b in doc["bones"]], expected, atol=1e-12)
+
+
+def test_pose_json_refuses_positions_that_are_not_finite(capsys, monkeypatch):
+    import bones
+    import bones.cli.pose as pose_cli
+
+    builder = bones.SkeletonBuilder(2)
+    builder.add_child(None, 0, 0, 0, 1e308, name="Long")
+    builder.add_child("Long", 1e308, 0, 0, 1.0, name="Beyond")   # 2e308: infinity
+    asset = bones.Asset(builder.build(), source="huge.txt")
+    monkeypatch.setattr(pose_cli, "open_asset", lambda args: asset)
+    assert main(["pose", "huge.txt", "--json"]) == 2
+    captured = capsys.readouterr()
+    assert captured.out == "" and captured.err.count("\n") == 1
+    assert captured.err.startswith("bones: error: huge.txt: bone 'Beyond' has no finite "
+                                   "world position in the setup pose")
+
+
+def test_allow_path_goes_to_the_reader_only_when_given(monkeypatch, capsys, tmp_path):
+    import bones.io.registry as registry
+
+    seen = []
+    real_load = registry.load
+
+    def load(path, **options):
+        seen.append(options)
+        return real_load(path, strict=options["strict"])
+
+    monkeypatch.setattr(registry, "load", load)
+    snake = str(data_file("gpwiki", "snakeSkel.txt"))
+    assert main(["info", snake]) == 0
+    assert main(["pose", snake, "--json", "--allow-path", str(tmp_path), "--allow-path",
+                 "/srv/textures"]) == 0
+    assert seen == [{"strict": False},
+                    {"strict": False, "allow_paths": [str(tmp_path), "/srv/textures"]}]
+    capsys.readouterr()
+
+
+def test_allow_path_on_a_format_that_reads_no_other_files_is_harmless(capsys, tmp_path):
+    snake = data_file("gpwiki", "snakeSkel.txt")
+    assert main(["dump", str(snake), "--allow-path", str(tmp_path)]) == 0
+    assert capsys.readouterr().out == snake.read_text()

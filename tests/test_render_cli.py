@@ -184,3 +184,51 @@ def test_frames_a_gif_or_sheet_cannot_hold_in_memory_are_refused_before_renderin
     assert err.count("\n") == 1 and list(tmp_path.iterdir()) == []
     with pytest.raises(AssertionError, match="rendering started"):  # an MP4 streams them
         main([*args, str(tmp_path / "big.mp4")])
+
+
+def test_onion_ghosts_that_draw_too_many_poses_are_refused_before_rendering(
+        capsys, tmp_path, monkeypatch):
+    def render_frames(*args, **kwargs):
+        raise AssertionError("rendering started")
+
+    monkeypatch.setattr("bones.render.frames.render_frames", render_frames)
+    fox = str(data_file("gltf", "Fox.glb"))       # 3.41667 s: 10,250 frames at 3,000 fps
+    out = tmp_path / "ghosts.mp4"
+    assert main(["render", fox, "--fps", "3000", "--onion", "100", "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert err == ("bones: error: 10,250 frames with 100 onion ghosts on each side draw "
+                   "2,060,250 poses; at most 2,000,000 are drawn (lower --fps or --onion)\n")
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_a_size_beyond_the_gl_drivers_maximum_is_refused_before_rendering(
+        walker, capsys, tmp_path, monkeypatch):
+    from bones.render import limits
+    from bones.render.context import headless_context
+
+    ctx = headless_context()
+    largest = limits.gl_max_size(ctx)
+    assert largest[0] <= int(ctx.info["GL_MAX_RENDERBUFFER_SIZE"]) and min(largest) >= 1024
+    monkeypatch.setattr(limits, "gl_max_size", lambda ctx: (256, 200))
+    out = tmp_path / "big.gif"
+    assert main(["render", walker, "--size", "300x100", "-o", str(out)]) == 2
+    assert capsys.readouterr().err == ("bones: error: size 300x100 is more than this OpenGL "
+                                       "driver renders (256x200 at most)\n")
+    assert main(["render", walker, "--size", "256x200", "--fps", "2", "-o", str(out)]) == 0
+    assert Image.open(out).size == (256, 200)
+
+
+def test_frames_rendered_in_batches_are_the_frames_rendered_at_once(monkeypatch):
+    from bones.render import frames as frames_module
+    from bones.render.scene import Scene, View
+
+    headless((8, 8))
+    scene = Scene(animated_human(), "walk")
+    times = scene.times(10)
+    view = View(onion=2)
+    whole = list(frames_module.render_frames(scene, times, (48, 40), view=view, fps=10))
+    monkeypatch.setattr(frames_module, "FRAMES_PER_BATCH", 3)
+    batched = list(frames_module.render_frames(scene, times, (48, 40), view=view, fps=10))
+    assert len(whole) == len(batched) == len(times) > 3
+    assert all(np.array_equal(a, b) for a, b in zip(whole, batched, strict=True))
+    assert len({a.tobytes() for a in whole}) > 1                  # the walk moves

@@ -220,3 +220,42 @@ def _child_commands() -> list[str]:
         if stat.exists() and stat.read_text().split()[2] != "Z":
             names.append(Path(f"/proc/{pid}/comm").read_text().strip())
     return names
+
+
+def gif_delays(path) -> list[int]:
+    """Every stored frame's delay in milliseconds, read back with Pillow."""
+    with Image.open(path) as im:
+        delays = []
+        for k in range(im.n_frames):
+            im.seek(k)
+            delays.append(im.info["duration"])
+    return delays
+
+
+@pytest.mark.parametrize("fps,n", [(30, 30), (30, 45), (24, 24), (7, 10), (12.5, 5),
+                                   (60, 60), (100, 50), (144, 30)])
+def test_a_gif_lasts_as_long_as_its_frames_do(fps, n, tmp_path):
+    path = export.write_gif(tmp_path / "t.gif", iter(frames(n, w=4 * n + 16)), fps=fps)
+    delays = gif_delays(path)
+    # n frames at fps last n / fps seconds: that, to the centisecond GIF counts in
+    assert sum(delays) == round(100 * n / fps) * 10
+    assert min(delays) >= 20                           # browsers slow shorter frames down
+    if fps <= 50:
+        assert len(delays) == n
+        assert set(delays) <= {10 * (100 // fps), 10 * (100 // fps + 1)}
+    else:
+        assert len(delays) == round(100 * n / fps) // 2    # a frame every 2 cs
+
+
+def test_at_30_fps_the_rounding_is_spread_over_the_frames():
+    shown, delays = export.gif_timing(9, 30)
+    assert shown.tolist() == list(range(9))
+    assert delays.tolist() == [3, 4, 3, 3, 4, 3, 3, 4, 3]       # 30 cs: 0.3 s
+
+
+def test_above_50_fps_a_gif_shows_the_frame_current_every_2_cs():
+    shown, delays = export.gif_timing(12, 60)       # frames begin at 0, 2, 3, 5, 7, 8, ... cs
+    assert delays.tolist() == [2] * 10
+    starts = np.round(np.arange(12) * 100 / 60)
+    for at, k in zip(np.arange(0, 20, 2), shown, strict=True):
+        assert starts[k] <= at < (starts[k + 1] if k + 1 < 12 else 20)
