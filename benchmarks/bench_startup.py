@@ -3,8 +3,9 @@
 Run:  PYTHONPATH=src python benchmarks/bench_startup.py [--busy 2] [--repeat 1]
 
 Every figure is the wall-clock time of a fresh process (the best of REPEAT runs, 1 by
-default, as the median and range of three such figures), quiet and then beside BUSY busy processes (2 by default), and its
-ratio to NumPy's own import in the same conditions; ``import numba`` is shown for scale. The
+default, as the median and range of three such figures), quiet and then beside BUSY busy
+processes (2 by default), and its ratio to NumPy's own import in the same conditions;
+``import numba`` is shown for scale. The
 files: the tutorial's snake, a hand-written 3-joint BVH of 4 frames and the snake as native
 JSON (written to a temporary folder). Kernels' caches are warm (one run before timing).
 """
