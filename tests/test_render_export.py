@@ -259,3 +259,9 @@ def test_above_50_fps_a_gif_shows_the_frame_current_every_2_cs():
     starts = np.round(np.arange(12) * 100 / 60)
     for at, k in zip(np.arange(0, 20, 2), shown, strict=True):
         assert starts[k] <= at < (starts[k + 1] if k + 1 < 12 else 20)
+
+
+@pytest.mark.parametrize("fps,n", [(1000, 2), (150, 1), (50, 1)])
+def test_an_animation_shorter_than_a_gif_frame_is_one_frame_of_2_cs(fps, n, tmp_path):
+    path = export.write_gif(tmp_path / "blink.gif", iter(frames(n)), fps=fps)
+    assert gif_delays(path) == [20]

@@ -65,17 +65,18 @@ def gif_timing(n: int, fps: float) -> tuple[NDArray[np.int64], NDArray[np.int64]
     so the rounding is spread over the frames and never adds up: at 30 fps the delays go
     3, 4, 3, 3, 4, 3, ... and 30 frames last exactly 1 s. Above 50 fps a frame would last
     less than :data:`GIF_MIN_DELAY`, so the GIF shows, every 2 cs, the frame current at that
-    moment (the others are dropped) and still ends on time.
+    moment (the others are dropped) and still ends on time; an animation shorter than that
+    is one frame of 2 cs.
     """
     starts = np.round(np.arange(n + 1) * (100.0 / fps)).astype(np.int64)
     end = starts[-1]
     if 100.0 / fps >= GIF_MIN_DELAY or n <= 1:
         return np.arange(n), np.maximum(np.diff(starts), GIF_MIN_DELAY)
-    shown_at = np.arange(0, end, GIF_MIN_DELAY)
+    shown_at = np.arange(0, max(end, 1), GIF_MIN_DELAY)    # one frame at least
     if len(shown_at) > 1 and end - shown_at[-1] < GIF_MIN_DELAY:
         shown_at = shown_at[:-1]                # the last frame takes the odd centisecond
     shown = np.searchsorted(starts[:n], shown_at, side="right") - 1
-    return shown, np.diff(np.append(shown_at, end))
+    return shown, np.maximum(np.diff(np.append(shown_at, end)), GIF_MIN_DELAY)
 
 
 def check_fps(fps: float, kind: str | None = None) -> float:
