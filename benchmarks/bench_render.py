@@ -29,6 +29,8 @@ from bones.math.quaternion import from_axis_angle
 from bones.render import Renderer
 from bones.render import export as ex
 
+from common import header
+
 DATA = Path(os.environ.get("BONES_DATA", Path(__file__).resolve().parents[2] / "shared" /
                            "data"))
 if not DATA.exists():
@@ -133,6 +135,7 @@ def main(argv=None) -> int:
     p.add_argument("--frames", type=int, default=120)
     p.add_argument("--size", type=int, default=512)
     a = p.parse_args(argv)
+    header("bones rendering and export")
     ctx = bones.render.headless_context()
     print(f"OpenGL: {ctx.info['GL_RENDERER']} ({ctx.info['GL_VERSION']}); "
           f"{os.cpu_count()} CPUs")
