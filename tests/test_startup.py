@@ -150,6 +150,14 @@ def test_help_and_bad_options_load_no_command_but_their_own(command, tmp_path):
     assert not heavy(modules, ("numba", "moderngl", "PIL", "pygame", "pygltflib"))
 
 
+@pytest.mark.parametrize("args", [["--help"], ["--version"]])
+def test_bones_help_loads_no_command(args, tmp_path):
+    modules, _ = imported_by(*args, cwd=tmp_path)
+    assert not [m for m in modules if m.startswith("bones.cli.") and m not in (
+        "bones.cli.app", "bones.cli.compile_notice")]
+    assert not heavy(modules, ("numpy", "bones.editor", "bones.io"))
+
+
 def test_render_refuses_bad_options_before_loading_opengl_or_pillow(tmp_path):
     run = subprocess.run([sys.executable, "-X", "importtime", "-m", "bones", "render",
                           "missing.txt", "--onion", "1000", "-o", "x.gif"], capture_output=True,

@@ -11,7 +11,7 @@ import importlib
 import re
 import sys
 import warnings
-from collections.abc import Sequence
+from collections.abc import Collection, Sequence
 from typing import NoReturn
 
 from bones.errors import FormatError, FormatWarning
@@ -75,9 +75,9 @@ def chosen_command(argv: Sequence[str]) -> str | None:
     return next((a for a in argv if not a.startswith("-")), None)
 
 
-def build_parser(command: str | None = None) -> Parser:
-    """The ``bones`` parser. command: register only this sub-command in full (the others as
-    one-line entries for ``bones --help``); None registers every one."""
+def build_parser(full: Collection[str] = tuple(COMMANDS)) -> Parser:
+    """The ``bones`` parser with the sub-commands named in `full` registered in full (every
+    one by default) and the others as their one-line entries in ``bones --help``."""
     from bones import __version__
 
     parser = Parser(prog="bones", description="Skeletal animation: inspect, convert, pose, "
@@ -85,7 +85,7 @@ def build_parser(command: str | None = None) -> Parser:
     parser.add_argument("--version", action="version", version=f"bones {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", required=True)
     for name, (module, summary) in COMMANDS.items():
-        if command is None or command == name:
+        if name in full:
             importlib.import_module(module).register(_Subcommands(sub, summary))
         else:
             sub.add_parser(name, help=summary, add_help=False)
@@ -97,7 +97,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     argv = sys.argv[1:] if argv is None else list(argv)
     command = chosen_command(argv)
     try:
-        parser = build_parser(command if command in COMMANDS else None)
+        parser = build_parser([command] if command in COMMANDS else [])
         args = parser.parse_args(argv)
         if not getattr(args, "json", False):
             from bones.cli.compile_notice import install_on_terminal
