@@ -126,16 +126,23 @@ def test_small_file_commands_load_no_renderer_editor_or_images(kind, small_files
         assert "bones.io.registry" in modules or "bones.io" in modules   # the report is real
 
 
-@pytest.mark.xfail(strict=True, reason="the FK (bones.pose._kernels) and clip (bones.anim."
-                   "curves) modules import Numba on import; remove this mark once their "
-                   "small-work NumPy paths have landed")
+#: Modules that still import Numba when they are imported, rather than in the function that
+#: runs a kernel on large work; a small-file command that reaches Numba through one of them
+#: is an expected failure (any other way in is a failure).
+EAGER_NUMBA = ("bones.anim.curves", "bones.anim.packed", "bones.pose.fk", "bones.pose._kernels",
+               "bones.io.bvh.numtext", "bones.io.bvh._kernels", "bones.math._scalar")
+
+
 @pytest.mark.parametrize("kind", ["tutorial", "bvh", "native"])
 def test_small_file_commands_do_not_import_numba(kind, small_files, tmp_path):
     for args in commands(kind, small_files[kind], tmp_path):
         modules, report = imported_by(*args, cwd=tmp_path)
         loaded = heavy(modules, KERNELS)
-        assert not loaded, (f"bones {args[0]} on a {kind} file imported "
-                            + ", ".join(f"{n} (from {importer_of(n, report)})" for n in loaded))
+        why = ", ".join(f"{n} (from {importer_of(n, report)})" for n in loaded)
+        if "numba" in loaded and importer_of("numba", report) in EAGER_NUMBA:
+            pytest.xfail(f"bones {args[0]} on a {kind} file imported {why}: that module "
+                         "imports Numba on import")
+        assert not loaded, f"bones {args[0]} on a {kind} file imported {why}"
 
 
 @pytest.mark.parametrize("command", ["info", "dump", "pose", "skin", "convert", "render",

@@ -31,8 +31,9 @@ def pose_document(asset: Asset, clip: str | None, time: float | None) -> dict:
 
     s = asset.skeleton
     pose, clip_name, t = chosen_pose(asset, clip, time)
-    world = fk(s, pose)
-    head, tail = heads(world), tails(world, pose.length)
+    with np.errstate(over="ignore", invalid="ignore"):    # refused below, not warned about
+        world = fk(s, pose)
+        head, tail = heads(world), tails(world, pose.length)
     bad = ~(np.isfinite(head).all(axis=-1) & np.isfinite(tail).all(axis=-1))
     if bad.any():
         i = int(np.argmax(bad))
