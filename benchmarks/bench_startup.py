@@ -18,31 +18,9 @@ import sys
 import tempfile
 from pathlib import Path
 
-from common import DATA, REPO, busy, busy_from_argv, header, spread, three_runs
+from bones.samples import SMALL_BVH
 
-SMALL_BVH = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Chest
-  {
-    OFFSET 0 10 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-    End Site
-    {
-      OFFSET 0 5 0
-    }
-  }
-}
-MOTION
-Frames: 4
-Frame Time: 0.1
-0 0 0 0 0 0 0 0 0
-1 0 0 10 0 0 5 0 0
-2 0 0 20 0 0 10 0 0
-3 0 0 30 0 0 15 0 0
-"""
+from common import DATA, REPO, busy, busy_from_argv, header, spread, three_runs
 
 
 def cases(folder: Path) -> list[tuple[str, list[str]]]:

@@ -11,6 +11,7 @@ import pytest
 
 from bones.cli import main
 from bones.io.tutorial import text as tutorial
+from bones.samples import SMALL_BVH
 
 from conftest import REPO, data_file
 
@@ -112,25 +113,6 @@ def test_the_skinning_methods_of_the_options_are_the_skins(capsys):
     from bones.skin.skin import METHODS
 
     assert SKINNING_METHODS == METHODS
-
-
-SMALL_BVH = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  End Site
-  {
-    OFFSET 0 10 0
-  }
-}
-MOTION
-Frames: 3
-Frame Time: 0.5
-0 0 0 0 0 0
-2 0 0 90 0 0
-4 0 0 0 0 0
-"""
 
 
 @pytest.mark.parametrize("time", ["-1", "-0.25", "-2.5e-1", "-1E0"])

@@ -15,6 +15,8 @@ from pathlib import Path
 
 import pytest
 
+from bones.samples import SMALL_BVH
+
 from conftest import REPO, data_file
 
 #: Never needed by info / pose / dump / convert on a small file.
@@ -23,31 +25,6 @@ NEVER = ("moderngl", "PIL", "pygame", "imageio_ffmpeg", "tqdm", "bones.render", 
 KERNELS = ("numba", "scipy")
 #: Needed only by the glTF reader and writer.
 GLTF_ONLY = ("pygltflib",)
-
-#: A BVH of three joints and four frames, written by hand.
-SMALL_BVH = """HIERARCHY
-ROOT Hips
-{
-  OFFSET 0 0 0
-  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
-  JOINT Chest
-  {
-    OFFSET 0 10 0
-    CHANNELS 3 Zrotation Xrotation Yrotation
-    End Site
-    {
-      OFFSET 0 5 0
-    }
-  }
-}
-MOTION
-Frames: 4
-Frame Time: 0.1
-0 0 0 0 0 0 0 0 0
-1 0 0 10 0 0 5 0 0
-2 0 0 20 0 0 10 0 0
-3 0 0 30 0 0 15 0 0
-"""
 
 
 def child_env() -> dict[str, str]:

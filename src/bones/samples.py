@@ -135,3 +135,30 @@ def animated_human() -> Asset:
     s = human_skeleton()
     return Asset(s, clips={"walk": human_walk(s)}, skins=[human_skin(s)],
                  source="<built-in human>", format="built-in")
+
+
+#: A BVH of three joints (Hips, Chest and its End Site) and four frames 0.1 s apart: the
+#: smallest motion capture file, for trying the BVH reader and the command line.
+SMALL_BVH = """HIERARCHY
+ROOT Hips
+{
+  OFFSET 0 0 0
+  CHANNELS 6 Xposition Yposition Zposition Zrotation Xrotation Yrotation
+  JOINT Chest
+  {
+    OFFSET 0 10 0
+    CHANNELS 3 Zrotation Xrotation Yrotation
+    End Site
+    {
+      OFFSET 0 5 0
+    }
+  }
+}
+MOTION
+Frames: 4
+Frame Time: 0.1
+0 0 0 0 0 0 0 0 0
+1 0 0 10 0 0 5 0 0
+2 0 0 20 0 0 10 0 0
+3 0 0 30 0 0 15 0 0
+"""
