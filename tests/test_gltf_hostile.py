@@ -348,7 +348,7 @@ def test_odd_values_are_format_errors(tmp_path, change, match):
 def test_a_5000_digit_integer_is_a_format_error(tmp_path):
     path = tmp_path / "digits.gltf"
     path.write_text(json.dumps(_good()).replace('"count": 4', '"count": ' + "9" * 5000, 1))
-    _refused(path, "not valid JSON")
+    _refused(path, "5000 digits")
 
 
 def test_a_byte_order_mark_before_the_json_loads(tmp_path):
