@@ -109,8 +109,8 @@ def test_bones_skin_command_errors_are_one_line(tmp_path, capsys):
         err = capsys.readouterr().err
         assert err.count("\n") == 1 and message in err, err
     assert not (tmp_path / "o.npy").exists()
-    with pytest.raises(SystemExit):
-        main(["skin", skel, "--method", "spline", "-o", out])
+    assert main(["skin", skel, "--method", "spline", "-o", out]) == 2
+    assert "argument --method: invalid choice: 'spline'" in capsys.readouterr().err
 
 
 @given(st.binary(max_size=200), st.integers(0, 60))

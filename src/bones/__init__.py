@@ -51,6 +51,8 @@ _EXPORTS: dict[str, str] = {
     "Skeleton": "bones.skeleton",
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
+    "get_threads": "bones._threads",
+    "set_threads": "bones._threads",
 }
 
 __all__ = [
@@ -75,6 +77,7 @@ __all__ = [
     "bone_state",
     "clamp_angles",
     "fk",
+    "get_threads",
     "heads",
     "load",
     "move_to",
@@ -83,6 +86,7 @@ __all__ = [
     "save",
     "set_angle",
     "set_length",
+    "set_threads",
     "tails",
 ]
 
@@ -111,6 +115,7 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
 
 if TYPE_CHECKING:
+    from bones._threads import get_threads, set_threads
     from bones.anim import Clip, ClipBank, Event, Mixer, Track
     from bones.errors import FormatError, FormatWarning
     from bones.ik import IKConstraint, IKResult, apply_constraints

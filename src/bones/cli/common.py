@@ -37,19 +37,10 @@ def read_options(args: argparse.Namespace) -> dict[str, Any]:
 
 
 def load_file(path: str, args: argparse.Namespace) -> Asset:
-    """The file at `path` read with the options of :func:`add_read_options`. --allow-path
-    only widens where a file may read others from, so a format whose reader opens no other
-    files (and takes no ``allow_paths``) reads the file without it."""
+    """The file at `path` read with the options of :func:`add_read_options`."""
     from bones.io.registry import load
 
-    options = read_options(args)
-    try:
-        return load(path, **options)
-    except TypeError as e:
-        if "allow_paths" not in options or "allow_paths" not in str(e):
-            raise
-    del options["allow_paths"]
-    return load(path, **options)
+    return load(path, **read_options(args))
 
 
 def add_file_argument(parser: argparse.ArgumentParser) -> None:

@@ -7,6 +7,7 @@ import os
 import sys
 import warnings
 
+from bones.cli.common import add_read_options, load_file
 from bones.errors import FormatWarning
 from bones.io.registry import FORMATS, load, save
 
@@ -22,8 +23,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "input itself, by any name)")
     p.add_argument("--to", dest="format", help="the output format by name, whatever the "
                    "suffix says")
-    p.add_argument("--strict", action="store_true",
-                   help="treat the reader's warnings as errors")
+    add_read_options(p)
     p.set_defaults(run=run)
 
 
@@ -44,7 +44,7 @@ def run(args: argparse.Namespace) -> int:
                          "another file (nothing was written)")
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FormatWarning)  # printed below, once each
-        asset = load(args.input, strict=args.strict)
+        asset = load_file(args.input, args)
     for w in asset.warnings:
         print(f"bones: warning: {w}", file=sys.stderr)
     notes = save(asset, args.output, format=args.format)

@@ -6,6 +6,8 @@ This module is the format's entry in the registry and stays light to import: the
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,11 +23,13 @@ def sniff(head: bytes) -> bool:
     return head.removeprefix(b"\xef\xbb\xbf").lstrip().startswith(b"HIERARCHY")
 
 
-def read(path: Path, strict: bool = False, **options: object) -> Asset:
-    """The BVH file at `path` as an Asset: see :func:`bones.io.bvh.asset.read`."""
+def read(path: Path, strict: bool = False, *, allow_paths: Iterable[str | os.PathLike] = ()
+         ) -> Asset:
+    """The BVH file at `path` as an Asset: see :func:`bones.io.bvh.asset.read`. A BVH file names
+    no other files, so `allow_paths` (the folders other files may be read from) widens nothing."""
     from bones.io.bvh import asset
 
-    return asset.read(path, strict, **options)
+    return asset.read(path, strict)
 
 
 def write(asset: Asset, path: Path) -> list[str]:

@@ -6,6 +6,8 @@ reader and writer are :mod:`bones.io.native.document`.
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -22,11 +24,14 @@ def sniff(head: bytes) -> bool:
     return text.startswith(b"{") and b'"format"' in head and b'"bones"' in head
 
 
-def read(path: Path, strict: bool = False, **options: object) -> Asset:
-    """The bones JSON file at `path` as an Asset: see :func:`bones.io.native.document.read`."""
+def read(path: Path, strict: bool = False, *, allow_paths: Iterable[str | os.PathLike] = ()
+         ) -> Asset:
+    """The bones JSON file at `path` as an Asset: see :func:`bones.io.native.document.read`. A
+    bones JSON file names no other files, so `allow_paths` (the folders other files may be read
+    from) widens nothing."""
     from bones.io.native import document
 
-    return document.read(path, strict, **options)
+    return document.read(path, strict)
 
 
 def write(asset: Asset, path: Path) -> list[str]:

@@ -7,6 +7,8 @@ it into an Asset (the keyframes become the clip ``"animation"``).
 
 from __future__ import annotations
 
+import os
+from collections.abc import Iterable
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -24,11 +26,14 @@ def sniff(head: bytes) -> bool:
     return stripped.startswith(b"#") or stripped.startswith(b"[FRAME]")
 
 
-def read(path: Path, strict: bool = False, **options: object) -> Asset:
-    """The tutorial file at `path` as an Asset: see :func:`bones.io.tutorial.asset.read`."""
+def read(path: Path, strict: bool = False, *, allow_paths: Iterable[str | os.PathLike] = ()
+         ) -> Asset:
+    """The tutorial file at `path` as an Asset: see :func:`bones.io.tutorial.asset.read`. A
+    tutorial file names no other files, so `allow_paths` (the folders other files may be read
+    from) widens nothing."""
     from bones.io.tutorial import asset
 
-    return asset.read(path, strict, **options)
+    return asset.read(path, strict)
 
 
 def write(asset: Asset, path: Path) -> list[str]:
