@@ -336,7 +336,7 @@ def test_save_reopen_compare_tutorial(tmp_path):
 def test_save_is_byte_stable_for_a_gpwiki_file(tmp_path):
     src = data_file("gpwiki", "human18Skel.txt")
     copy = tmp_path / "h.txt"
-    shutil.copy(src, copy)
+    shutil.copyfile(src, copy)
     doc = open_document(copy)
     save_document(doc)
     first = copy.read_bytes()

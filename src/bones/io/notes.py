@@ -1,8 +1,47 @@
-"""Notes the writers return on what a target format cannot hold, shared between them."""
+"""Notes the writers return on what a target format cannot hold, shared between them.
+
+Each function takes the target format's name as the note should spell it ("BVH", "glTF",
+"the tutorial's format") and returns a list of notes (empty where nothing is lost), each
+naming the clip, bones or tracks concerned.
+"""
 
 from __future__ import annotations
 
-from bones.anim import Clip
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import NDArray
+
+from bones.anim import Clip, Track
+from bones.skeleton.skeleton import LIMIT_BALL, LIMIT_HINGE, Skeleton
+
+#: Notes list at most this many names, then how many more.
+NAMES_IN_NOTES = 12
+#: A clip ends where the written keys end when its duration is within this (seconds,
+#: relative to the larger of 1 s and the duration) of the last written time.
+DURATION_TOLERANCE = 1e-9
+
+
+def listed(names: Sequence[str]) -> str:
+    """`names` joined by commas, at most :data:`NAMES_IN_NOTES` of them, then how many more."""
+    shown = ", ".join(names[:NAMES_IN_NOTES])
+    more = len(names) - NAMES_IN_NOTES
+    return shown + (f" and {more} more" if more > 0 else "")
+
+
+def bone_names(skeleton: Skeleton, mask: NDArray[np.bool_]) -> str:
+    """The names of the bones in `mask` (J,), as :func:`listed` gives them."""
+    return listed([skeleton.names[j] for j in np.flatnonzero(mask)])
+
+
+def _bone_of(clip: Clip, track: Track) -> str:
+    return clip.skeleton.names[clip.skeleton.index(track.bone)]
+
+
+def _track_names(clip: Clip, tracks: Sequence[Track]) -> str:
+    """Tracks as "bone channel", as :func:`listed` gives them."""
+    return listed([f"{_bone_of(clip, t)} {t.channel}" for t in tracks])
 
 
 def clip_notes(format_name: str, clip: Clip) -> list[str]:
@@ -15,3 +54,82 @@ def clip_notes(format_name: str, clip: Clip) -> list[str]:
         notes.append(f"{format_name} has no wrap modes: clip {clip.name!r} plays "
                      f"{clip.wrap!r} in bones, clamped elsewhere")
     return notes
+
+
+def limit_notes(format_name: str, skeleton: Skeleton) -> list[str]:
+    """What a format without joint limits loses: the 2D angle limits (min_angle /
+    max_angle) or the 3D hinge and ball-and-socket limits (limit_*) of the skeleton."""
+    if skeleton.dim == 2:
+        kinds = [("angle", np.isfinite(skeleton.min_angle) | np.isfinite(skeleton.max_angle))]
+    else:
+        kinds = [("hinge", skeleton.limit_kind == LIMIT_HINGE),
+                 ("ball-and-socket", skeleton.limit_kind == LIMIT_BALL)]
+    lost = [f"the {kind} limits of {bone_names(skeleton, mask)}"
+            for kind, mask in kinds if np.any(mask)]
+    if not lost:
+        return []
+    return [f"{format_name} has no joint limits: " + " and ".join(lost) + " were dropped"]
+
+
+def duration_notes(format_name: str, clip: Clip, written_end: float, what: str) -> list[str]:
+    """A clip whose duration runs past the last time written (`written_end`, seconds, the
+    last key or frame: `what` says which) is shortened to it."""
+    if clip.duration - written_end <= DURATION_TOLERANCE * max(1.0, clip.duration):
+        return []
+    return [f"clip {clip.name!r}: {format_name} ends a clip at its last {what}: its duration "
+            f"of {clip.duration:.6g} s was shortened to {written_end:.6g} s"]
+
+
+def nlerp_notes(format_name: str, clip: Clip, between: str) -> list[str]:
+    """Rotation tracks interpolated by nlerp that a format plays by slerp between the
+    written keys or frames (`between` says which)."""
+    tracks = [t for t in clip.tracks if t.channel == "rotation" and t.rotation == "nlerp"
+              and np.any(t.codes != 0)]  # code 0 is step: no interpolation to change
+    if not tracks:
+        return []
+    return [f"clip {clip.name!r}: {format_name} interpolates rotations by slerp: the nlerp "
+            f"rotation of {listed([_bone_of(clip, t) for t in tracks])} plays slerp "
+            f"between {between}"]
+
+
+def sampled_curve_notes(format_name: str, clip: Clip, kept: Sequence[str], fps: float
+                        ) -> list[str]:
+    """Tracks with segments whose curve (bezier, step, smooth, ...) is not one of `kept`
+    and which were therefore sampled `fps` times a second."""
+    curves: set[str] = set()
+    tracks = []
+    for t in clip.tracks:
+        lost = set(t.interpolation) - set(kept)
+        if lost:
+            curves |= lost
+            tracks.append(t)
+    if not tracks:
+        return []
+    return [f"clip {clip.name!r}: {format_name} holds one value per frame: the "
+            f"{', '.join(sorted(curves))} segments of {_track_names(clip, tracks)} were "
+            f"sampled at {fps:.6g} frames per second"]
+
+
+def euler_notes(format_name: str, skeleton: Skeleton, extras: dict[str, Any]) -> list[str]:
+    """What a format of quaternion rotations loses of the Euler rotation channels that an
+    asset read from BVH keeps in ``extras["bvh"]["channels"]`` (joint name -> channels)."""
+    bvh = extras.get("bvh")
+    channels = bvh.get("channels") if isinstance(bvh, dict) else None
+    if not isinstance(channels, dict):
+        return []
+    orders: dict[str, list[str]] = {}
+    for name in skeleton.names:
+        listed_channels = channels.get(name)
+        if not isinstance(listed_channels, (list, tuple)):
+            continue
+        turns = [c for c in listed_channels
+                 if isinstance(c, str) and c.lower().endswith("rotation") and c]
+        if turns:
+            orders.setdefault("".join(c[0].upper() for c in turns), []).append(name)
+    if not orders:
+        return []
+    spelt = "; ".join(f"{order} on {listed(names)}" for order, names in orders.items())
+    return [f"{format_name} holds rotations as quaternions: the Euler rotation channels of "
+            f"{sum(len(n) for n in orders.values())} BVH joint(s) ({spelt}) and the file's "
+            "own angle values are not kept (the rotations they make are); the channel "
+            "lists are kept only in bones' extras"]

@@ -31,7 +31,14 @@ from bones.anim import Clip, Track
 from bones.io.asset import Asset
 from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
-from bones.io.notes import clip_notes
+from bones.io.notes import (
+    bone_names,
+    clip_notes,
+    duration_notes,
+    limit_notes,
+    nlerp_notes,
+    sampled_curve_notes,
+)
 
 if TYPE_CHECKING:
     from bones.io.bvh.bake import BakedMotion
@@ -78,18 +85,6 @@ def read(path: Path, strict: bool) -> Asset:
 
 
 # ------------------------------------------------------------------------------- writing
-#: Notes list at most this many bone names, then how many more.
-NAMES_IN_NOTES = 12
-
-
-def _names(skeleton: Skeleton, mask: NDArray[np.bool_]) -> str:
-    """The names of the bones in `mask`, at most :data:`NAMES_IN_NOTES` of them."""
-    ids = np.flatnonzero(mask)
-    shown = ", ".join(skeleton.names[j] for j in ids[:NAMES_IN_NOTES])
-    more = len(ids) - NAMES_IN_NOTES
-    return shown + (f" and {more} more" if more > 0 else "")
-
-
 def _frame_time(clip: Clip | None, known: float | None) -> tuple[float, list[str]]:
     """The frame time: the file's, else the key spacing of the clip (keys read from float32
     files are on their grid to 1e-3 of a frame), else 1/30 s."""
@@ -163,10 +158,10 @@ def _held_scale(skeleton: Skeleton, pose: Pose) -> tuple[Pose, list[str]]:
     notes = []
     if np.any(animated):
         notes.append("BVH has no scale channels: the animated scale of "
-                     f"{_names(skeleton, animated)} was dropped (the rest scale is kept)")
+                     f"{bone_names(skeleton, animated)} was dropped (the rest scale is kept)")
     scaled = np.any(np.abs(held[0] - 1.0) > SCALE_TOLERANCE, axis=-1)
     if np.any(scaled):
-        notes.append("BVH has no scale: the scale of " + _names(skeleton, scaled)
+        notes.append("BVH has no scale: the scale of " + bone_names(skeleton, scaled)
                      + " is baked into the joints' offsets and positions")
     return pose.replace(scale=np.ascontiguousarray(held)), notes
 
@@ -255,13 +250,17 @@ def _sampled_pose(asset: Asset, clip: Clip | None, frame_time: float) -> tuple[P
     every bone's scale held (:func:`_held_scale`), and notes on what that and the rest of the
     asset lose."""
     s = asset.skeleton
-    notes: list[str] = []
+    notes = limit_notes("BVH", s)
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
-        notes += clip_notes("BVH", clip)
         count = int(np.floor(clip.duration / frame_time + 1e-3)) + 1
-        pose = clip.sample(np.arange(count) * frame_time)
+        times = np.arange(count) * frame_time
+        notes += clip_notes("BVH", clip)
+        notes += duration_notes("BVH", clip, float(times[-1]), "frame")
+        notes += sampled_curve_notes("BVH", clip, ("linear",), 1.0 / frame_time)
+        notes += nlerp_notes("BVH", clip, "frames")
+        pose = clip.sample(times)
     if np.any(s.rest_length) or np.any(pose.length):
         notes.append("BVH joints have no length: bone lengths were folded into the "
                      "children's offsets")
@@ -269,7 +268,7 @@ def _sampled_pose(asset: Asset, clip: Clip | None, frame_time: float) -> tuple[P
     notes += more
     if np.any(s.flags):
         notes.append("BVH has no absolute-angle or absolute-position flags: those of "
-                     + _names(s, s.flags != 0) + " are baked into the motion")
+                     + bone_names(s, s.flags != 0) + " are baked into the motion")
     if asset.skins:
         notes.append(f"BVH holds no meshes: {len(asset.skins)} skin(s) not written")
     return pose, notes
@@ -290,7 +289,7 @@ def _channels_for(skeleton: Skeleton, extras: dict[str, Any], motion: BakedMotio
         added = _positions_added(channels, moved)
         if np.any(added):
             notes.append("joints without position channels cannot move: position channels "
-                         f"were added to {_names(s, added)}")
+                         f"were added to {bone_names(s, added)}")
     else:
         turns = np.any(np.abs(np.abs(motion.rotation[..., 0]) - 1.0) > 1e-12, axis=0)
         channels = _default_channels(s, moved, turns)
@@ -298,11 +297,11 @@ def _channels_for(skeleton: Skeleton, extras: dict[str, Any], motion: BakedMotio
     values = bvh_channels.pose_to_channels(tuple(channels), motion.translation, motion.rotation)
     widened, unturned = _rotations_widened(s, channels, motion.rotation, values)
     if np.any(unturned):
-        notes.append("BVH End Sites do not turn: the rotation of " + _names(s, unturned)
+        notes.append("BVH End Sites do not turn: the rotation of " + bone_names(s, unturned)
                      + " was not written")
     if np.any(widened):
         notes.append("joints whose rotation channels cannot hold their turn got three: "
-                     + _names(s, widened))
+                     + bone_names(s, widened))
         values = bvh_channels.pose_to_channels(tuple(channels), motion.translation,
                                                motion.rotation)
     return channels, names, values, notes

@@ -11,6 +11,7 @@ document's extras.
 
 from __future__ import annotations
 
+import itertools
 import re
 from typing import Any
 
@@ -21,12 +22,17 @@ from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.document import Document
 from bones.io.gltf.images import decode
 from bones.io.gltf.nodes import finite, numbers
+from bones.io.notes import listed
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
 
 FLOAT = (5126,)
 #: A skinning attribute's name: JOINTS_n or WEIGHTS_n, n written without leading zeros.
 _SET = re.compile(r"(JOINTS|WEIGHTS)_(0|[1-9][0-9]{0,3})")
+#: How far a vertex's weights may sum from 1 before renormalising them is worth a warning,
+#: per four weights of a set, by component type: the rounding of float32 and of normalised
+#: u8 / u16 weights as exporters quantise them.
+WEIGHT_SUM_TOLERANCE = {5126: 4e-6, 5121: 2.0 / 255, 5123: 2.0 / 65535}
 _OPTIONAL = (("NORMAL", "normals", ("VEC3",)), ("TEXCOORD_0", "uv", ("VEC2",)),
              ("COLOR_0", "colors", ("VEC3", "VEC4")))
 
@@ -87,6 +93,7 @@ class MeshReader:
         if not sets:
             raise doc.error(f"{where}: a skinned mesh needs JOINTS_0 and WEIGHTS_0")
         ids, weights = [], []
+        tolerance = 0.0
         for s in sets:
             if attrs.get(f"WEIGHTS_{s}") is None:
                 raise doc.error(f"{where}: JOINTS_{s} without WEIGHTS_{s}")
@@ -96,6 +103,8 @@ class MeshReader:
                                   types=("VEC4",), components=(5126, 5121, 5123))
             if w.dtype.kind != "f":
                 raise doc.error(f"{where}: WEIGHTS_{s} as integers must be normalized")
+            tolerance += WEIGHT_SUM_TOLERANCE.get(
+                doc.gltf.accessors[attrs[f"WEIGHTS_{s}"]].componentType, 0.0)
             for name, arr in ((f"JOINTS_{s}", j), (f"WEIGHTS_{s}", w)):
                 if len(arr) != count:
                     raise doc.error(f"{where}: {name} has {len(arr)} elements, POSITION "
@@ -120,6 +129,11 @@ class MeshReader:
         zero = np.flatnonzero(total <= 0)
         if zero.size:
             raise doc.error(f"{where}: vertex {int(zero[0])} has all weights zero")
+        off = np.abs(total - 1.0)
+        renormalised = int(np.count_nonzero(off > tolerance))
+        if renormalised:
+            doc.diag.warn(f"{where}: the weights of {renormalised} of {count} vertices do not "
+                          f"sum to 1 (off by up to {float(off.max()):.3g}); renormalised")
         return bone_ids, w / total[:, None]
 
     # ---------------------------------------------------------------------- materials
@@ -215,16 +229,20 @@ class MeshReader:
         """One Skin per triangle primitive of every mesh on a bone or on a skinned node."""
         doc = self.doc
         out: list[Skin] = []
+        read: list[int] = []  # the mesh of each node read, in node order
+        used_skins: set[int] = set()
         for i, node in enumerate(doc.nodes):
             if node.mesh is None:
                 continue
             m = doc.data.index(node.mesh, doc.gltf.meshes, "mesh", f"node {i}")
             binding = None
             if node.skin is not None:
-                binding = self.binding(doc.data.index(node.skin, doc.gltf.skins, "skin",
-                                                      f"node {i}"))
+                k = doc.data.index(node.skin, doc.gltf.skins, "skin", f"node {i}")
+                binding = self.binding(k)
+                used_skins.add(k)
             elif i not in self.bone_of:
                 continue
+            read.append(m)
             mesh = doc.gltf.meshes[m]
             prims = mesh.primitives
             if not isinstance(prims, list) or not prims:
@@ -241,7 +259,24 @@ class MeshReader:
                 skin = self._primitive(i, m, p, prim, binding)
                 if skin is not None:
                     out.append(skin)
+        self._warn_unread(read, used_skins)
         return out
+
+    def _warn_unread(self, read: list[int], used_skins: set[int]) -> None:
+        """Warn of meshes and skins no node uses (not read), and of meshes read in another
+        order than the file lists them (skins follow the nodes)."""
+        doc = self.doc
+        unread = sorted(set(range(len(doc.gltf.meshes or []))) - set(read))
+        if unread:
+            doc.diag.warn(f"{len(unread)} mesh(es) on no node were not read: "
+                          + listed([str(m) for m in unread]))
+        unused = sorted(set(range(len(doc.gltf.skins or []))) - used_skins)
+        if unused:
+            doc.diag.warn(f"{len(unused)} skin(s) used by no mesh node were not read (their "
+                          "inverse bind matrices are lost): " + listed([str(k) for k in unused]))
+        if any(b < a for a, b in itertools.pairwise(read)):
+            doc.diag.warn("skins follow the order of the nodes, not of the meshes: meshes "
+                          + listed([str(m) for m in read]) + " in that order")
 
 
 def mesh_key(doc: Document, n: int) -> str | None:

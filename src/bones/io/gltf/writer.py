@@ -31,7 +31,7 @@ from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
 from bones.io.native.document import json_extras
-from bones.io.notes import clip_notes
+from bones.io.notes import clip_notes, duration_notes, euler_notes, limit_notes, nlerp_notes
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -261,6 +261,8 @@ def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[st
     anim = g.Animation(name=clip.name)
     entries: list[tuple[int, str, g.AnimationSampler]] = []
     if _exact_tracks(clip, skeleton):
+        notes += duration_notes("glTF", clip, max(t.end for t in clip.tracks), "key")
+        notes += nlerp_notes("glTF", clip, "keys")
         for t in clip.tracks:
             interp = _EXACT[t.interpolation[0]] if t.interpolation else "LINEAR"
             values, a_in, b_out = t.values, t.in_tangents, t.out_tangents
@@ -276,6 +278,7 @@ def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[st
                      "CUBICSPLINE)")
         count = int(np.ceil(clip.duration * RESAMPLE_FPS - 1e-9)) + 1
         times = np.linspace(0.0, clip.duration, count) if clip.duration > 0 else np.zeros(1)
+        notes += nlerp_notes("glTF", clip, "frames")
         t, r, s = _as_3d(skeleton, clip.sample(times))
         moving = {skeleton.index(tr.bone) for tr in clip.tracks}
         if skeleton.dim == 2 or any(tr.channel == "length" for tr in clip.tracks):
@@ -305,8 +308,8 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     if np.any(s.flags[s.parents >= 0]):
         notes.append("glTF has no absolute-angle or absolute-position flags: they were "
                      "dropped")
-    if s.dim == 2 and (np.any(np.isfinite(s.min_angle)) or np.any(np.isfinite(s.max_angle))):
-        notes.append("glTF has no joint limits: they were dropped")
+    notes += limit_notes("glTF", s)
+    notes += euler_notes("glTF", s, asset.extras)
     _nodes(doc, asset)
     _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
