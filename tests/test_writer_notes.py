@@ -170,6 +170,8 @@ def test_gltf_notes_the_euler_orders_of_a_bvh_source(tmp_path):
     for order in set(orders.values()):
         first = next(j for j, o in orders.items() if o == order)
         assert re.search(rf"{order} on [^;]*\b{first}\b", note), (order, first, note)
+    without_extras = bones.Asset(asset.skeleton, asset.clips)  # channels from the file read
+    assert _with(_save(tmp_path, without_extras, "y.glb"), "Euler") == [note]
 
 
 def test_no_euler_note_without_bvh_channels(tmp_path):
@@ -240,3 +242,25 @@ def test_meshes_read_out_of_their_order_are_warned(tmp_path):
     assert [s.name for s in _load(_write(tmp_path, doc)).skins] == ["second", "mesh0"]
     doc["nodes"][2]["mesh"], doc["nodes"][3]["mesh"] = 0, 1
     assert _load_warnings(_write(tmp_path, doc)) == []
+
+
+# ----------------------------------------------------------------------- glTF skin order
+def _skin(name: str, rigid: bool) -> bones.Skin:
+    pos = [[0, 0, 0], [1, 0, 0], [0, 1, 0]]
+    ids = [[2, -1]] * 3 if rigid else [[1, 2]] * 3
+    weights = [[1.0, 0.0]] * 3 if rigid else [[0.5, 0.5]] * 3
+    return bones.Skin(pos, ids, weights, np.tile(np.eye(4), (4, 1, 1)), triangles=[[0, 1, 2]],
+                      name=name)
+
+
+def test_gltf_notes_skins_that_read_back_in_another_order(tmp_path):
+    asset = bones.Asset(_skeleton(), skins=[_skin("cloth", False), _skin("badge", True)])
+    (note,) = _with(_save(tmp_path, asset, "x.glb"), "node order")
+    assert "read back as 'badge', 'cloth'" in note
+    assert [s.name for s in _load(tmp_path / "x.glb").skins] == ["badge", "cloth"]
+
+
+def test_gltf_skins_that_keep_their_order_get_no_order_note(tmp_path):
+    asset = bones.Asset(_skeleton(), skins=[_skin("badge", True), _skin("cloth", False)])
+    assert not _with(_save(tmp_path, asset, "x.glb"), "order")
+    assert [s.name for s in _load(tmp_path / "x.glb").skins] == ["badge", "cloth"]

@@ -8,7 +8,6 @@ naming the clip, bones or tracks concerned.
 from __future__ import annotations
 
 from collections.abc import Sequence
-from typing import Any
 
 import numpy as np
 from numpy.typing import NDArray
@@ -110,20 +109,13 @@ def sampled_curve_notes(format_name: str, clip: Clip, kept: Sequence[str], fps: 
             f"sampled at {fps:.6g} frames per second"]
 
 
-def euler_notes(format_name: str, skeleton: Skeleton, extras: dict[str, Any]) -> list[str]:
-    """What a format of quaternion rotations loses of the Euler rotation channels that an
-    asset read from BVH keeps in ``extras["bvh"]["channels"]`` (joint name -> channels)."""
-    bvh = extras.get("bvh")
-    channels = bvh.get("channels") if isinstance(bvh, dict) else None
-    if not isinstance(channels, dict):
-        return []
+def euler_notes(format_name: str, skeleton: Skeleton,
+                channels: dict[str, Sequence[str]]) -> list[str]:
+    """What a format of quaternion rotations loses of the Euler rotation channels of joints
+    read from BVH (`channels`: joint name -> its BVH channel names, in file order)."""
     orders: dict[str, list[str]] = {}
     for name in skeleton.names:
-        listed_channels = channels.get(name)
-        if not isinstance(listed_channels, (list, tuple)):
-            continue
-        turns = [c for c in listed_channels
-                 if isinstance(c, str) and c.lower().endswith("rotation") and c]
+        turns = [c for c in channels.get(name, ()) if c.lower().endswith("rotation")]
         if turns:
             orders.setdefault("".join(c[0].upper() for c in turns), []).append(name)
     if not orders:

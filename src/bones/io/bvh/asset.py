@@ -140,6 +140,20 @@ def _bvh_extras(asset: Asset) -> dict[str, Any]:
             "file_names": names, "frame_time": frame_time}
 
 
+def source_channels(asset: Asset) -> dict[str, tuple[str, ...]]:
+    """Each joint's BVH channels where the asset came from BVH: its BVH extras if they fit
+    the skeleton, else the file its first clip was read from if that has the skeleton's
+    joints; {} otherwise."""
+    extras = _bvh_extras(asset)
+    if extras:
+        return extras["channels"]
+    clip = next(iter(asset.clips.values()), None)
+    source = _SOURCES.get(clip) if clip is not None else None
+    if source is None or source.skeleton.names != asset.skeleton.names:
+        return {}
+    return dict(zip(source.skeleton.names, source.channels, strict=True))
+
+
 #: Scales that stay within this (relative) over a clip are constant: float32 files wobble.
 SCALE_TOLERANCE = 1e-6
 

@@ -26,12 +26,20 @@ from numpy.typing import NDArray
 
 from bones.anim import Clip
 from bones.io.asset import Asset
+from bones.io.bvh.asset import source_channels
 from bones.io.files import write_bytes_atomic, write_text_atomic
 from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
 from bones.io.native.document import json_extras
-from bones.io.notes import clip_notes, duration_notes, euler_notes, limit_notes, nlerp_notes
+from bones.io.notes import (
+    clip_notes,
+    duration_notes,
+    euler_notes,
+    limit_notes,
+    listed,
+    nlerp_notes,
+)
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -219,7 +227,11 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
 
 
 def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> None:
+    """Each skin as a mesh on its bone's node (rigid) or on a new skinned-mesh node, and a
+    note where readers, which take meshes in node order, will see another skin order."""
     scene_roots = doc.scenes[doc.scene or 0].nodes
+    names: list[str] = []
+    node_of: list[int] = []
     for k, skin in enumerate(asset.skins):
         if skin.n_vertices == 0:
             notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
@@ -238,6 +250,12 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> N
             doc.nodes.append(g.Node(name=skin.name or f"mesh{k}", mesh=m,
                                     skin=len(doc.skins) - 1))
             scene_roots.append(len(doc.nodes) - 1)
+        names.append(repr(skin.name or k))
+        node_of.append(bone if rigid else len(doc.nodes) - 1)
+    order = np.argsort(node_of, kind="stable")
+    if np.any(np.diff(order) < 0):
+        notes.append("glTF readers take meshes in node order (rigid skins hang on their "
+                     "bones' nodes): skins read back as " + listed([names[i] for i in order]))
 
 
 def _exact_tracks(clip: Clip, skeleton: Skeleton) -> bool:
@@ -309,7 +327,7 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
         notes.append("glTF has no absolute-angle or absolute-position flags: they were "
                      "dropped")
     notes += limit_notes("glTF", s)
-    notes += euler_notes("glTF", s, asset.extras)
+    notes += euler_notes("glTF", s, source_channels(asset))
     _nodes(doc, asset)
     _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
