@@ -26,12 +26,20 @@ from numpy.typing import NDArray
 
 from bones.anim import Clip
 from bones.io.asset import Asset
+from bones.io.bvh.asset import source_channels
 from bones.io.files import write_bytes_atomic, write_text_atomic
 from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
 from bones.io.native.document import json_extras
-from bones.io.notes import clip_notes
+from bones.io.notes import (
+    clip_notes,
+    duration_notes,
+    euler_notes,
+    limit_notes,
+    listed,
+    nlerp_notes,
+)
 from bones.math import quaternion
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -219,7 +227,11 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
 
 
 def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> None:
+    """Each skin as a mesh on its bone's node (rigid) or on a new skinned-mesh node, and a
+    note where readers, which take meshes in node order, will see another skin order."""
     scene_roots = doc.scenes[doc.scene or 0].nodes
+    names: list[str] = []
+    node_of: list[int] = []
     for k, skin in enumerate(asset.skins):
         if skin.n_vertices == 0:
             notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
@@ -238,6 +250,12 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> N
             doc.nodes.append(g.Node(name=skin.name or f"mesh{k}", mesh=m,
                                     skin=len(doc.skins) - 1))
             scene_roots.append(len(doc.nodes) - 1)
+        names.append(repr(skin.name or k))
+        node_of.append(bone if rigid else len(doc.nodes) - 1)
+    order = np.argsort(node_of, kind="stable")
+    if np.any(np.diff(order) < 0):
+        notes.append("glTF readers take meshes in node order (rigid skins hang on their "
+                     "bones' nodes): skins read back as " + listed([names[i] for i in order]))
 
 
 def _exact_tracks(clip: Clip, skeleton: Skeleton) -> bool:
@@ -261,6 +279,8 @@ def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[st
     anim = g.Animation(name=clip.name)
     entries: list[tuple[int, str, g.AnimationSampler]] = []
     if _exact_tracks(clip, skeleton):
+        notes += duration_notes("glTF", clip, max(t.end for t in clip.tracks), "key")
+        notes += nlerp_notes("glTF", clip, "keys")
         for t in clip.tracks:
             interp = _EXACT[t.interpolation[0]] if t.interpolation else "LINEAR"
             values, a_in, b_out = t.values, t.in_tangents, t.out_tangents
@@ -276,6 +296,7 @@ def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[st
                      "CUBICSPLINE)")
         count = int(np.ceil(clip.duration * RESAMPLE_FPS - 1e-9)) + 1
         times = np.linspace(0.0, clip.duration, count) if clip.duration > 0 else np.zeros(1)
+        notes += nlerp_notes("glTF", clip, "frames")
         t, r, s = _as_3d(skeleton, clip.sample(times))
         moving = {skeleton.index(tr.bone) for tr in clip.tracks}
         if skeleton.dim == 2 or any(tr.channel == "length" for tr in clip.tracks):
@@ -305,8 +326,8 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     if np.any(s.flags[s.parents >= 0]):
         notes.append("glTF has no absolute-angle or absolute-position flags: they were "
                      "dropped")
-    if s.dim == 2 and (np.any(np.isfinite(s.min_angle)) or np.any(np.isfinite(s.max_angle))):
-        notes.append("glTF has no joint limits: they were dropped")
+    notes += limit_notes("glTF", s)
+    notes += euler_notes("glTF", s, source_channels(asset))
     _nodes(doc, asset)
     _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
