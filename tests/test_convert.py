@@ -28,7 +28,8 @@ def _load(path):
 @pytest.mark.parametrize("name", BVH)
 def test_bvh_to_gltf_to_bvh_keeps_world_positions(name, tmp_path):
     a = _load(data_file("bvh", name))
-    assert bones.save(a, tmp_path / "x.glb") == []
+    notes = bones.save(a, tmp_path / "x.glb")
+    assert len(notes) == 1 and "Euler rotation channels" in notes[0]
     g = bones.load(tmp_path / "x.glb")
     assert bones.save(g, tmp_path / "y.bvh") == []
     b = bones.load(tmp_path / "y.bvh")

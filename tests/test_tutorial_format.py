@@ -298,7 +298,7 @@ def test_saving_says_what_the_tutorials_format_cannot_hold(tmp_path):
                           min_angle=[-1, -np.inf, -np.inf], max_angle=[1, np.inf, np.inf])
     plain = bones.Skeleton(["b", "a", "c"], [-1, -1, 1], dim=2, rest_length=[1, 2, 3])
     notes = bones.save(bones.Asset(skel), tmp_path / "s.txt")
-    assert any("no angle limits" in n and "1 bone" in n for n in notes)
+    assert any("no joint limits" in n and "angle limits of b " in n for n in notes)
     assert any("no scale" in n and "1 bone" in n for n in notes)
     assert not any("order" in n for n in notes)  # b, a, c is already depth first
     assert bones.save(bones.Asset(plain), tmp_path / "p.txt") == []

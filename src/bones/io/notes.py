@@ -70,10 +70,13 @@ def limit_notes(format_name: str, skeleton: Skeleton) -> list[str]:
     return [f"{format_name} has no joint limits: " + " and ".join(lost) + " were dropped"]
 
 
-def duration_notes(format_name: str, clip: Clip, written_end: float, what: str) -> list[str]:
+def duration_notes(format_name: str, clip: Clip, written_end: float, what: str,
+                   slack: float = 0.0) -> list[str]:
     """A clip whose duration runs past the last time written (`written_end`, seconds, the
-    last key or frame: `what` says which) is shortened to it."""
-    if clip.duration - written_end <= DURATION_TOLERANCE * max(1.0, clip.duration):
+    last key or frame: `what` says which) by more than `slack` seconds (the writer's own
+    rounding, e.g. a small part of a frame) is shortened to it."""
+    allowed = max(slack, DURATION_TOLERANCE * max(1.0, clip.duration))
+    if clip.duration - written_end <= allowed:
         return []
     return [f"clip {clip.name!r}: {format_name} ends a clip at its last {what}: its duration "
             f"of {clip.duration:.6g} s was shortened to {written_end:.6g} s"]

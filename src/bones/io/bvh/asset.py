@@ -52,6 +52,10 @@ _SOURCES: weakref.WeakKeyDictionary[Clip, bvh.BvhDocument] = weakref.WeakKeyDict
 #: radians) are the same rotation for the writer.
 SAME_ROTATION = 1e-9
 
+#: A clip's duration may run this part of a frame past its last whole frame (float32 key
+#: times read from glTF, say) and still end on that frame.
+_FRAME_SLACK = 1e-3
+
 
 def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
     """The document's motion as a clip: one key per frame on every channel that moves."""
@@ -268,10 +272,11 @@ def _sampled_pose(asset: Asset, clip: Clip | None, frame_time: float) -> tuple[P
     if clip is None:
         pose = s.rest_pose().broadcast_to((1,))
     else:
-        count = int(np.floor(clip.duration / frame_time + 1e-3)) + 1
+        count = int(np.floor(clip.duration / frame_time + _FRAME_SLACK)) + 1
         times = np.arange(count) * frame_time
         notes += clip_notes("BVH", clip)
-        notes += duration_notes("BVH", clip, float(times[-1]), "frame")
+        notes += duration_notes("BVH", clip, float(times[-1]), "frame",
+                                slack=_FRAME_SLACK * frame_time)
         notes += sampled_curve_notes("BVH", clip, ("linear",), 1.0 / frame_time)
         notes += nlerp_notes("BVH", clip, "frames")
         pose = clip.sample(times)

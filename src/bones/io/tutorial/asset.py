@@ -24,7 +24,7 @@ from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import Track
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
-from bones.io.notes import clip_notes
+from bones.io.notes import clip_notes, limit_notes
 from bones.io.tutorial import text as tutorial
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -152,11 +152,7 @@ def asset_keys(asset: Asset) -> tuple[dict[str, np.ndarray], list[str]]:
 
 def skeleton_notes(skeleton: Skeleton) -> list[str]:
     """What of a 2D skeleton the tutorial's skeleton lines cannot hold, as notes."""
-    notes = []
-    limited = np.isfinite(skeleton.min_angle) | np.isfinite(skeleton.max_angle)
-    if limited.any():
-        notes.append(f"the tutorial's format holds no angle limits; those of {limited.sum()} "
-                     "bone(s) were not written")
+    notes = limit_notes("the tutorial's format", skeleton)
     scaled = np.any(skeleton.rest_scale != 1.0, axis=-1)
     if scaled.any():
         notes.append(f"the tutorial's format holds no scale; that of {scaled.sum()} bone(s) "
