@@ -8,8 +8,9 @@ from bones.anim.crowd import ClipBank
 from bones.anim.curves import INTERPOLATIONS
 from bones.anim.from_poses import clip_from_poses
 from bones.anim.mixer import Entry, FiredEvent, Layer, Mixer
+from bones.anim.sampler import Sampler
 from bones.anim.track import CHANNELS, Track
 
 __all__ = ["CHANNELS", "INTERPOLATIONS", "WRAP_MODES", "Clip", "ClipBank", "Entry", "Event",
-           "FiredEvent", "Layer", "Mixer", "Track", "add", "blend", "bone_mask",
+           "FiredEvent", "Layer", "Mixer", "Sampler", "Track", "add", "blend", "bone_mask",
            "clip_from_poses", "curves", "local_time"]

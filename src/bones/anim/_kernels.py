@@ -1,149 +1,519 @@
-"""Numba kernels that sample packed key tracks (see :mod:`bones.anim.packed`).
+"""Numba kernels that sample packed key tracks (see :mod:`bones.anim.packed`), alone, for one
+character with its forward kinematics, and for crowds with a blend and forward kinematics.
 
-Every array is C-contiguous; times are clip-local seconds already wrapped into the clip.
+Imported on first use (never by ``import bones.anim``). Every array is C-contiguous. The
+packed clips arrive as two blobs, ``ints`` (int64) and ``floats`` (float64), whose first
+entries are the offsets of the arrays they hold (see :data:`bones.anim.packed.INT_ARRAYS`
+and :data:`bones.anim.packed.FLOAT_ARRAYS`); :func:`_int_views` and :func:`_float_views` cut
+them apart again, so a call passes a handful of arrays however many the layout holds (each
+array argument costs about 0.1 µs to pass from Python).
 """
 
 from __future__ import annotations
 
 import math
+import types
 
+import numpy as np
 from numba import njit, prange
 
-from bones.anim.curves import LINEAR, SMOOTH, STEP, ease_weight
+from bones.anim._blend_kernels import lerp_rows
+from bones.anim.curves import (
+    BEZIER,
+    EXPO_IN,
+    EXPO_IN_OUT,
+    EXPO_OUT,
+    LINEAR,
+    SINE_IN,
+    SINE_IN_OUT,
+    SINE_OUT,
+    SMOOTH,
+    STEP,
+)
+from bones.anim.packed import SLERP, VECTOR
+from bones.pose import _kernels as _fk
 
-VECTOR, SLERP, NLERP = 0, 1, 2
+
+def _serial(kernel):
+    """A threaded kernel compiled once more without threads: the same Python function (its
+    prange runs as range), cached under its own name."""
+    f = kernel.py_func
+    clone = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial",
+                               f.__defaults__, f.__closure__)
+    clone.__qualname__ = f.__qualname__ + "_serial"
+    clone.__module__ = f.__module__
+    clone.__doc__ = f.__doc__
+    return njit(cache=True)(clone)
+
+
+# The pose package's forward kinematics, threaded as it is and serial: one rule, and no
+# thread start for one character or on a busy machine.
+fk2d, fk3d = _fk.fk2d, _fk.fk3d
+fk2d_serial, fk3d_serial = _serial(_fk.fk2d), _serial(_fk.fk3d)
+
 _BLOCK = 64  # rows per thread task
+_EXPO_SCALE = 1.0 / 1023.0
+_HALF_PI = 0.5 * math.pi
+# Taylor coefficients (-1)^k / (2k+1)! of sin, k = 1..9: the series to x^19 is within
+# 3e-16 of sin on [0, pi/2].
+_S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = (
+    (-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 10))
+
+
+# ----------------------------------------------------------------- scalar curves
+@njit(cache=True, inline="always")
+def _expo_in(u):
+    return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
 
 
 @njit(cache=True)
-def _rows(lo, hi, clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0,
-          seg_code, seg_bez, val0, width, kind, tbase, tstride, vals, tan_in, tan_out, out):
-    """Rows lo..hi-1 of :func:`sample` (one function body: calls with many arrays cost more
-    than the work)."""
-    for n in range(lo, hi):
-        t = times[n]
-        clip = clip_ids[n]
-        for g in range(clip_group0[clip], clip_group0[clip + 1]):
-            k0 = key0[g]
-            count = key0[g + 1] - k0
-            # hold: the key whose values hold (before the first key or after the last),
-            # else -1 and the segment i with key_t[k0+i] <= t < key_t[k0+i+1].
-            hold, i, u, h = -1, 0, 0.0, 0.0
-            if count == 1 or t <= key_t[k0]:
-                hold = 0
-            elif t >= key_t[k0 + count - 1]:
-                hold = count - 1
-            else:
-                # Evenly spaced keys (inv_step > 0, even to 1e-6 of a spacing): by division,
-                # which rounding can put one segment off, corrected by one step; other keys
-                # by bisection.
-                step = inv_step[g]
-                if step > 0.0:
-                    i = min(max(int((t - key_t[k0]) * step), 0), count - 2)
-                    if key_t[k0 + i] > t:
-                        i = max(i - 1, 0)
-                    elif key_t[k0 + i + 1] <= t:
-                        i = min(i + 1, count - 2)
-                else:
-                    top = count - 1
-                    while top - i > 1:
-                        mid = (i + top) >> 1
-                        if key_t[k0 + mid] <= t:
-                            i = mid
-                        else:
-                            top = mid
-                t0 = key_t[k0 + i]
-                h = key_t[k0 + i + 1] - t0
-                u = (t - t0) / h
-            for tr in range(group_track0[g], group_track0[g + 1]):
-                w = width[tr]
-                tgt = tbase[tr] + n * tstride[tr]
-                if hold >= 0:
-                    src = val0[tr] + hold * w
-                    for c in range(w):
-                        out[tgt + c] = vals[src + c]
-                    continue
-                a = val0[tr] + i * w
-                b = a + w
-                code = seg_code[seg0[tr] + i]
-                mode = kind[tr]
-                if code >= SMOOTH:  # SMOOTH and HERMITE: cubic Hermite with tangents
-                    u2 = u * u
-                    u3 = u2 * u
-                    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
-                    h10 = (u3 - 2.0 * u2 + u) * h
-                    h01 = -2.0 * u3 + 3.0 * u2
-                    h11 = (u3 - u2) * h
-                    norm = 0.0
-                    for c in range(w):
-                        v = (h00 * vals[a + c] + h10 * tan_out[a + c] + h01 * vals[b + c]
-                             + h11 * tan_in[b + c])
-                        out[tgt + c] = v
-                        norm += v * v
-                    if mode != VECTOR:
-                        inv = 1.0 / math.sqrt(norm)
-                        for c in range(w):
-                            out[tgt + c] *= inv
-                    continue
-                if code == LINEAR:
-                    f = u
-                elif code == STEP:
-                    f = 0.0
-                else:
-                    s0 = seg0[tr] + i
-                    f = ease_weight(code, u, seg_bez[s0, 0], seg_bez[s0, 1], seg_bez[s0, 2],
-                                    seg_bez[s0, 3])
-                if mode == VECTOR:
-                    for c in range(w):
-                        out[tgt + c] = vals[a + c] + (vals[b + c] - vals[a + c]) * f
-                    continue
-                dot = 0.0
-                for c in range(4):
-                    dot += vals[a + c] * vals[b + c]
-                sign = 1.0
-                if dot < 0.0:
-                    sign = -1.0
-                    dot = -dot
-                wa = 1.0 - f
-                wb = f * sign
-                if mode == SLERP and dot < 0.9999999:
-                    theta = math.acos(min(dot, 1.0))
-                    s = 1.0 / math.sin(theta)
-                    wa = math.sin((1.0 - f) * theta) * s
-                    wb = math.sin(f * theta) * s * sign
-                norm = 0.0
-                for c in range(4):
-                    v = wa * vals[a + c] + wb * vals[b + c]
-                    out[tgt + c] = v
-                    norm += v * v
+def bezier_weight(u, cx1, cy1, cx2, cy2):
+    """y(s) of the normalised cubic Bézier where x(s) = u: Halley steps on the polynomial
+    x(s) = A s³ + B s² + C s, kept inside a bisection bracket, until |x(s) - u| < 1e-15 or
+    the step is under 1e-14."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    a = 1.0 + 3.0 * cx1 - 3.0 * cx2
+    b = 3.0 * cx2 - 6.0 * cx1
+    c = 3.0 * cx1
+    lo, hi, s = 0.0, 1.0, u
+    for _ in range(60):
+        x = ((a * s + b) * s + c) * s - u
+        if abs(x) < 1e-15:
+            break
+        if x > 0.0:
+            hi = s
+        else:
+            lo = s
+        dx = (3.0 * a * s + 2.0 * b) * s + c
+        den = dx * dx - 0.5 * x * (6.0 * a * s + 2.0 * b)
+        nxt = s - x * dx / den if dx > 1e-12 and den > 1e-300 else 0.5 * (lo + hi)
+        if abs(nxt - s) < 1e-14:
+            s = nxt
+            break
+        if nxt <= lo or nxt >= hi:
+            nxt = 0.5 * (lo + hi)
+        s = nxt
+    return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
+
+
+@njit(cache=True)
+def ease_weight(code, u, cx1, cy1, cx2, cy2):
+    """The weight w(u) of an easing curve (every code but smooth/hermite), u in [0, 1]; the
+    formulas of :mod:`bones.anim.curves`."""
+    if code == STEP:
+        return 0.0
+    if code == LINEAR:
+        return u
+    if code == SINE_IN:
+        return 1.0 - math.cos(0.5 * math.pi * u)
+    if code == SINE_OUT:
+        return math.sin(0.5 * math.pi * u)
+    if code == SINE_IN_OUT:
+        return 0.5 * (1.0 - math.cos(math.pi * u))
+    if code == EXPO_IN:
+        return _expo_in(u)
+    if code == EXPO_OUT:
+        return 1.0 - _expo_in(1.0 - u)
+    if code == EXPO_IN_OUT:
+        if u < 0.5:
+            return 0.5 * _expo_in(2.0 * u)
+        return 1.0 - 0.5 * _expo_in(2.0 - 2.0 * u)
+    if code == BEZIER:
+        return bezier_weight(u, cx1, cy1, cx2, cy2)
+    return u
+
+
+@njit(cache=True, inline="always")
+def _sin_arc(x):
+    """sin x for x in [0, pi/2] (a quaternion slerp's arcs) by its Taylor series to x^19,
+    within 3e-16; math.sin elsewhere."""
+    if x < 0.0 or x > _HALF_PI:
+        return math.sin(x)
+    z = x * x
+    return x * (1.0 + z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (
+        _S5 + z * (_S6 + z * (_S7 + z * (_S8 + z * _S9)))))))))
+
+
+@njit(cache=True, inline="always")
+def slerp_weights(f, theta, inv_sin):
+    """(wa, wb) of slerp by f between unit quaternions theta radians apart (as 4-vectors,
+    theta in [0, pi/2] on the short arc) with inv_sin = 1 / sin(theta): sin((1-f) theta) /
+    sin(theta) and sin(f theta) / sin(theta); (1 - f, f) where the keys are equal
+    (inv_sin 0)."""
+    if inv_sin == 0.0:
+        return 1.0 - f, f
+    return _sin_arc((1.0 - f) * theta) * inv_sin, _sin_arc(f * theta) * inv_sin
+
+
+@njit(cache=True, inline="always")
+def local_time(t, duration, wrap, reverse):
+    """Clip-local seconds of play time t: wrap 0 clamp, 1 loop, 2 pingpong (the rule of
+    :func:`bones.anim.clip.local_time`, one time)."""
+    if duration <= 0.0:
+        return duration if reverse else 0.0
+    if wrap == 0:
+        local = min(max(t, 0.0), duration)
+    elif wrap == 1:
+        local = t % duration
+    else:
+        m = t % (2.0 * duration)
+        local = 2.0 * duration - m if m > duration else m
+    return duration - local if reverse else local
+
+
+# ----------------------------------------------------------------- packed layout
+_NI = 18  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
+_FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 10]
+
+
+@njit(cache=True, inline="always")
+def _int_views(ints):
+    """The int arrays of the blob, in the order of packed.INT_ARRAYS."""
+    return (ints[ints[0]:ints[1]], ints[ints[1]:ints[2]], ints[ints[2]:ints[3]],
+            ints[ints[3]:ints[4]], ints[ints[4]:ints[5]], ints[ints[5]:ints[6]],
+            ints[ints[6]:ints[7]], ints[ints[7]:ints[8]], ints[ints[8]:ints[9]],
+            ints[ints[9]:ints[10]], ints[ints[10]:ints[11]], ints[ints[11]:ints[12]],
+            ints[ints[12]:ints[13]], ints[ints[13]:ints[14]], ints[ints[14]:ints[15]],
+            ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]])
+
+
+@njit(cache=True, inline="always")
+def _float_views(ints, floats):
+    """The float arrays of the blob, in the order of packed.FLOAT_ARRAYS."""
+    o = ints[_FO:_FO + 11]
+    return (floats[o[0]:o[1]], floats[o[1]:o[2]], floats[o[2]:o[3]], floats[o[3]:o[4]],
+            floats[o[4]:o[5]], floats[o[5]:o[6]], floats[o[6]:o[7]], floats[o[7]:o[8]],
+            floats[o[8]:o[9]], floats[o[9]:o[10]])
+
+
+@njit(cache=True, inline="always")
+def _sin_poly(x):
+    """sin x for x in [0, pi/2] by its Taylor series to x^19 (within 3e-16), branch-free so
+    that loops over it vectorise."""
+    z = x * x
+    return x * (1.0 + z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (
+        _S5 + z * (_S6 + z * (_S7 + z * (_S8 + z * _S9)))))))))
+
+
+@njit(cache=True, inline="always")
+def _key_row(n, g, i, u, iv, fv, tbase, tstride, scratch, out):
+    """An all-linear time group on segment i at normalised time u, from its key rows (see
+    :class:`bones.anim.packed.PackedClips`): every component interpolated in loops over the
+    row, then written to its pose column for row n."""
+    soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat = iv[12], iv[13], iv[14], iv[15], \
+        iv[16], iv[17]
+    soa_vals = fv[9]
+    c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
+    q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
+    nv = c_hi - c_lo
+    nr = q_hi - q_lo
+    q = nv + 6 * nr
+    a = soa0[g] + i * q  # the key row of the segment's start; b = a + q its end
+    b = a + q
+    for c in range(nv):
+        scratch[c] = soa_vals[a + c] + (soa_vals[b + c] - soa_vals[a + c]) * u
+    v = 1.0 - u
+    for r in range(nr):
+        theta = soa_vals[a + nv + 4 * nr + r]
+        isin = soa_vals[a + nv + 5 * nr + r]
+        wa = _sin_poly(v * theta) * isin if isin != 0.0 else v
+        wb = _sin_poly(u * theta) * isin if isin != 0.0 else u
+        q0 = wa * soa_vals[a + nv + r] + wb * soa_vals[b + nv + r]
+        q1 = wa * soa_vals[a + nv + nr + r] + wb * soa_vals[b + nv + nr + r]
+        q2 = wa * soa_vals[a + nv + 2 * nr + r] + wb * soa_vals[b + nv + 2 * nr + r]
+        q3 = wa * soa_vals[a + nv + 3 * nr + r] + wb * soa_vals[b + nv + 3 * nr + r]
+        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        scratch[nv + r] = q0 * inv
+        scratch[nv + nr + r] = q1 * inv
+        scratch[nv + 2 * nr + r] = q2 * inv
+        scratch[nv + 3 * nr + r] = q3 * inv
+    for c in range(nv):
+        tr = soa_track[c_lo + c]
+        out[tbase[tr] + n * tstride[tr] + soa_c[c_lo + c]] = scratch[c]
+    for r in range(nr):
+        tr = soa_quat[q_lo + r]
+        tgt = tbase[tr] + n * tstride[tr]
+        for c in range(4):
+            out[tgt + c] = scratch[nv + c * nr + r]
+
+
+@njit(cache=True, inline="always")
+def _segment(t, key_t, k0, count, step, i):
+    """The segment i with key_t[k0+i] <= t < key_t[k0+i+1], for key_t[k0] < t <
+    key_t[k0+count-1]: first the cached segment i (or the next one, for times that move
+    forward), else by division for evenly spaced keys (step = 1 / spacing > 0), else by
+    bisection. Every route gives the same segment."""
+    last = count - 2
+    if 0 <= i <= last and key_t[k0 + i] <= t:
+        if t < key_t[k0 + i + 1]:
+            return i
+        if i < last and t < key_t[k0 + i + 2]:
+            return i + 1
+    if step > 0.0:
+        i = min(max(int((t - key_t[k0]) * step), 0), last)
+        while i > 0 and key_t[k0 + i] > t:
+            i -= 1
+        while i < last and key_t[k0 + i + 1] <= t:
+            i += 1
+        return i
+    i = 0
+    top = count - 1
+    while top - i > 1:
+        mid = (i + top) >> 1
+        if key_t[k0 + mid] <= t:
+            i = mid
+        else:
+            top = mid
+    return i
+
+
+@njit(cache=True, inline="always")
+def _sample_row(n, t, clip, iv, fv, cursor, tbase, tstride, scratch, out):
+    """Every track of clip `clip` at clip-local time t, written for row n: component c of
+    track tr at out[tbase[tr] + n tstride[tr] + c]. cursor (G,) holds each time group's last
+    segment (-1: none yet) and is updated; scratch holds a key row (meta[2] numbers)."""
+    clip_group0, key0, soa0 = iv[0], iv[1], iv[12]
+    key_t, inv_step = fv[0], fv[1]
+    for g in range(clip_group0[clip], clip_group0[clip + 1]):
+        k0 = key0[g]
+        count = key0[g + 1] - k0
+        # hold: the key whose values hold (before the first key or after the last), else
+        # -1 and the segment i with key_t[k0+i] <= t < key_t[k0+i+1].
+        hold, i, u, h = -1, 0, 0.0, 0.0
+        if count == 1 or t <= key_t[k0]:
+            hold = 0
+        elif t >= key_t[k0 + count - 1]:
+            hold = count - 1
+        else:
+            i = _segment(t, key_t, k0, count, inv_step[g], cursor[g])
+            cursor[g] = i
+            t0 = key_t[k0 + i]
+            h = key_t[k0 + i + 1] - t0
+            u = (t - t0) / h
+            if soa0[g] >= 0:
+                _key_row(n, g, i, u, iv, fv, tbase, tstride, scratch, out)
+                continue
+        _group(n, g, hold, i, u, h, iv, fv, tbase, tstride, out)
+
+
+@njit(cache=True)
+def _group(n, g, hold, i, u, h, iv, fv, tbase, tstride, out):
+    """The tracks of time group g for row n, one at a time, any curve: holding key `hold`
+    (>= 0), or on segment i at normalised time u of a segment h seconds long."""
+    group_track0, seg0, val0, width, kind, seg_code = iv[2], iv[3], iv[4], iv[5], iv[6], iv[7]
+    seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin = fv[2], fv[3], fv[4], fv[5], fv[6], \
+        fv[7]
+    # The weight of the last eased segment, reused by the next track of the group with the
+    # same curve (a bone's channels usually share one).
+    memo_code, memo_f = -1, 0.0
+    memo_b0, memo_b1, memo_b2, memo_b3 = 0.0, 0.0, 0.0, 0.0
+    for tr in range(group_track0[g], group_track0[g + 1]):
+        w = width[tr]
+        tgt = tbase[tr] + n * tstride[tr]
+        if hold >= 0:
+            src = val0[tr] + hold * w
+            for c in range(w):
+                out[tgt + c] = vals[src + c]
+            continue
+        a = val0[tr] + i * w
+        b = a + w
+        s0 = seg0[tr] + i
+        code = seg_code[s0]
+        mode = kind[tr]
+        if code >= SMOOTH:  # SMOOTH and HERMITE: cubic Hermite with tangents
+            u2 = u * u
+            u3 = u2 * u
+            h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+            h10 = (u3 - 2.0 * u2 + u) * h
+            h01 = -2.0 * u3 + 3.0 * u2
+            h11 = (u3 - u2) * h
+            norm = 0.0
+            for c in range(w):
+                v = (h00 * vals[a + c] + h10 * tan_out[a + c] + h01 * vals[b + c]
+                     + h11 * tan_in[b + c])
+                out[tgt + c] = v
+                norm += v * v
+            if mode != VECTOR:
                 inv = 1.0 / math.sqrt(norm)
-                for c in range(4):
+                for c in range(w):
                     out[tgt + c] *= inv
+            continue
+        if code == LINEAR:
+            f = u
+        elif code == STEP:
+            f = 0.0
+        else:
+            b0 = seg_bez[4 * s0]
+            b1 = seg_bez[4 * s0 + 1]
+            b2 = seg_bez[4 * s0 + 2]
+            b3 = seg_bez[4 * s0 + 3]
+            if not (code == memo_code and (code != BEZIER or (
+                    b0 == memo_b0 and b1 == memo_b1 and b2 == memo_b2
+                    and b3 == memo_b3))):
+                memo_code = code
+                memo_f = ease_weight(code, u, b0, b1, b2, b3)
+                memo_b0, memo_b1, memo_b2, memo_b3 = b0, b1, b2, b3
+            f = memo_f
+        if mode == VECTOR:
+            for c in range(w):
+                out[tgt + c] = vals[a + c] + (vals[b + c] - vals[a + c]) * f
+            continue
+        dot = (vals[a] * vals[b] + vals[a + 1] * vals[b + 1] + vals[a + 2] * vals[b + 2]
+               + vals[a + 3] * vals[b + 3])
+        sign = -1.0 if dot < 0.0 else 1.0
+        if mode == SLERP:
+            wa, wb = slerp_weights(f, seg_theta[s0], seg_isin[s0])
+        else:
+            wa, wb = 1.0 - f, f
+        wb *= sign
+        q0 = wa * vals[a] + wb * vals[b]
+        q1 = wa * vals[a + 1] + wb * vals[b + 1]
+        q2 = wa * vals[a + 2] + wb * vals[b + 2]
+        q3 = wa * vals[a + 3] + wb * vals[b + 3]
+        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        out[tgt] = q0 * inv
+        out[tgt + 1] = q1 * inv
+        out[tgt + 2] = q2 * inv
+        out[tgt + 3] = q3 * inv
 
 
+@njit(cache=True, inline="always")
+def _fill(buf, row0, rest, n):
+    """Rows 0..n-1 of buf (flat, F per row from row0) set to the setup pose `rest` (F,)."""
+    f = rest.shape[0]
+    for r in range(n):
+        for c in range(f):
+            buf[row0 + r * f + c] = rest[c]
+
+
+# ----------------------------------------------------------------- entry points
 @njit(cache=True)
-def sample(clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0, seg_code,
-           seg_bez, val0, width, kind, tbase, tstride, vals, tan_in, tan_out, out):
+def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """Write every track of clip clip_ids[n] at clip-local time times[n] into out.
 
-    clip_ids/times (N,); the packed arrays as described in
-    :class:`bones.anim.packed.PackedClips`; out is a 1D buffer holding the setup pose's
-    values, component c of track tr at time n lives at out[tbase[tr] + n tstride[tr] + c]
-    (so one kernel writes row-major flat poses or field-major Pose arrays).
+    clip_ids/times (N,); ints/floats the packed blobs; out a 1D buffer already holding the
+    setup pose's values: component c of track tr at time n lives at out[tbase[tr] +
+    n tstride[tr] + c] (so one kernel writes row-major flat poses or field-major Pose
+    arrays). cursor (G,) int64: each time group's segment cache, -1 where unknown; kept
+    between calls by a caller whose times move forward.
     """
-    _rows(0, times.shape[0], clip_ids, times, clip_group0, key0, key_t, inv_step,
-          group_track0, seg0, seg_code, seg_bez, val0, width, kind, tbase, tstride, vals,
-          tan_in, tan_out, out)
+    iv, fv = _int_views(ints), _float_views(ints, floats)
+    scratch = np.empty(iv[8][2])
+    for n in range(times.shape[0]):
+        _sample_row(n, times[n], clip_ids[n], iv, fv, cursor, tbase, tstride, scratch, out)
 
 
 @njit(cache=True, parallel=True)
-def sample_parallel(clip_ids, times, clip_group0, key0, key_t, inv_step, group_track0, seg0,
-                    seg_code, seg_bez, val0, width, kind, tbase, tstride, vals, tan_in, tan_out,
-                    out):
-    """:func:`sample` with blocks of rows spread over Numba's threads."""
+def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+    """:func:`sample` with blocks of rows spread over Numba's threads, each block with its own
+    copy of the cursor."""
     n = times.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for k in prange(blocks):
-        _rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, clip_group0, key0,
-              key_t, inv_step, group_track0, seg0, seg_code, seg_bez, val0, width, kind,
-              tbase, tstride, vals, tan_in, tan_out, out)
+        iv, fv = _int_views(ints), _float_views(ints, floats)
+        mine = cursor.copy()
+        scratch = np.empty(iv[8][2])
+        for r in range(k * _BLOCK, min(n, (k + 1) * _BLOCK)):
+            _sample_row(r, times[r], clip_ids[r], iv, fv, mine, tbase, tstride, scratch, out)
+
+
+@njit(cache=True, inline="always")
+def _world(ints, buf, rows, world, parallel):
+    """Forward kinematics of `rows` flat poses in buf (field-major Pose blocks) into world
+    (rows, J, D+1, D+1), by the pose package's kernel (threaded where `parallel`)."""
+    iv = _int_views(ints)
+    meta, parents, flags = iv[8], iv[9], iv[10]
+    j, d = meta[0], meta[1]
+    e = j * d * rows  # translation and scale block sizes
+    r = j * rows * (1 if d == 2 else 4)  # rotation block size
+    translation = buf[:e].reshape((rows, j, d))
+    scale = buf[e + r: 2 * e + r].reshape((rows, j, d))
+    length = buf[2 * e + r: 2 * e + r + j * rows].reshape((rows, j))
+    if d == 2:
+        angle = buf[e: e + r].reshape((rows, j))
+        if parallel:
+            fk2d(angle, translation, scale, length, parents, flags, world)
+        else:
+            fk2d_serial(angle, translation, scale, length, parents, flags, world)
+    else:
+        quat = buf[e: e + r].reshape((rows, j, 4))
+        if parallel:
+            fk3d(quat, translation, scale, length, parents, flags, world)
+        else:
+            fk3d_serial(quat, translation, scale, length, parents, flags, world)
+
+
+@njit(cache=True)
+def sample_one(t, wrap, reverse, duration, ints, floats, cursor, buf, world, with_world):
+    """One character at play time t seconds: the clip (clip 0 of the blobs) sampled into buf
+    (F,), the flat pose, and with_world its world matrices into world (1, J, D+1, D+1).
+
+    wrap 0 clamp, 1 loop, 2 pingpong; reverse plays backwards; duration seconds. The rows
+    of buf are reset to the setup pose first. cursor as in :func:`sample`.
+    """
+    iv, fv = _int_views(ints), _float_views(ints, floats)
+    rest, target = fv[8], iv[11]
+    for c in range(rest.shape[0]):
+        buf[c] = rest[c]
+    local = local_time(t, duration, wrap, reverse)
+    _sample_row(0, local, 0, iv, fv, cursor, target, target, np.empty(iv[8][2]), buf)
+    if with_world:
+        _world(ints, buf, 1, world, False)
+
+
+@njit(cache=True)
+def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_world,
+          parallel_fk):
+    """N characters each blending L clips: clip_ids/local_times/weights (N, L), weights
+    normalised per character by running sums (as :func:`bones.anim.blend.blend_many_flat`:
+    pose k is blended in by w_k / (w_0 + ... + w_k), by the pairwise rule of
+    :func:`bones.anim._blend_kernels.lerp_rows`).
+
+    pose_buf (N F,): the result as field-major Pose blocks (translation (N, J, D), rotation,
+    scale, length); with_world also the world matrices into world (N, J, D+1, D+1), on
+    Numba's threads where parallel_fk.
+    """
+    n_chars, n_clips = clip_ids.shape
+    iv, fv = _int_views(ints), _float_views(ints, floats)
+    rest, target, meta = fv[8], iv[11], iv[8]
+    j, d = meta[0], meta[1]
+    r = 1 if d == 2 else 4
+    jd, jr = j * d, j * r
+    f = rest.shape[0]
+    cursor = np.full(iv[1].shape[0] - 1, -1, dtype=np.int64)
+    stride = np.full(target.shape[0], f, dtype=np.int64)
+    scratch = np.empty(meta[2])
+    rows = np.empty((n_clips, f))
+    flat_rows = rows.reshape(-1)
+    acc = np.empty((2, f))
+    w = np.empty((1, 1))
+    base_r = jd * n_chars
+    base_s = base_r + jr * n_chars
+    base_l = base_s + jd * n_chars
+    for n in range(n_chars):
+        _fill(flat_rows, 0, rest, n_clips)
+        for m in range(n_clips):
+            _sample_row(m, local_times[n, m], clip_ids[n, m], iv, fv, cursor, target, stride,
+                        scratch, flat_rows)
+        cur = 0
+        for c in range(f):
+            acc[0, c] = rows[0, c]
+        total = weights[n, 0]
+        for m in range(1, n_clips):
+            total += weights[n, m]
+            w[0, 0] = weights[n, m] / total if total > 0.0 else 0.0
+            lerp_rows(acc[cur: cur + 1], rows[m: m + 1], w, jd, jd + jr, d == 3,
+                      acc[1 - cur: 2 - cur])
+            cur = 1 - cur
+        for c in range(jd):
+            pose_buf[n * jd + c] = acc[cur, c]
+            pose_buf[base_s + n * jd + c] = acc[cur, jd + jr + c]
+        for c in range(jr):
+            pose_buf[base_r + n * jr + c] = acc[cur, jd + c]
+        for c in range(j):
+            pose_buf[base_l + n * j + c] = acc[cur, 2 * jd + jr + c]
+    if with_world:
+        _world(ints, pose_buf, n_chars, world, parallel_fk)

@@ -17,7 +17,6 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.anim import _blend_kernels
 from bones.anim.packed import field_offsets, flatten, unflatten
 from bones.math import quaternion
 from bones.pose.pose import Pose
@@ -71,6 +70,7 @@ def blend_flat(skeleton: Skeleton, a: Flat, b: Flat, w: ArrayLike) -> Flat:
     off = field_offsets(skeleton)
     shape = np.broadcast_shapes(np.shape(a), np.shape(b), np.shape(w))
     out = np.empty((int(np.prod(shape[:-1], dtype=np.int64)), shape[-1]))
+    from bones.anim import _blend_kernels
     _blend_kernels.lerp_rows(_rows(a, shape, False), _rows(b, shape, False),
                              _rows(w, shape, True), off["rotation"], off["scale"],
                              skeleton.dim == 3, out)

@@ -11,11 +11,12 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.packed import PackedClips
+from bones.anim.sampler import WRAP_CODES, Sampler
 from bones.anim.track import CHANNELS, Track
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
-WRAP_MODES = ("clamp", "loop", "pingpong")
+WRAP_MODES = WRAP_CODES
 
 
 @dataclass(frozen=True)
@@ -203,7 +204,20 @@ class Clip:
         100 fps agree exactly at the times they share. wrap (default: the clip's ``wrap``)
         maps t into [0, duration]: ``clamp``, ``loop`` or ``pingpong``; reverse plays the
         clip backwards (see :func:`local_time`).
+
+        Rotation tracks interpolate as their Track says: slerp by default (constant angular
+        speed, the glTF rule), as fast as nlerp here because each key segment's arc is
+        computed once when the clip is packed; nlerp (as ozz-animation samples) on request.
+        Few samples of a small clip (under :data:`bones.anim.packed.NUMPY_SAMPLES` track
+        samples) run a NumPy path that needs no Numba; more run the Numba kernel, which
+        keeps a segment cursor per key group so that sorted times find their keys without
+        searching. For one time over and over (a game loop, an editor) see :meth:`sampler`.
         """
         times = local_time(t, self.duration, self.wrap if wrap is None else wrap, reverse)
         return self.packed.sample_pose(np.zeros(times.size, dtype=np.int64), times.ravel(),
                                        times.shape)
+
+    def sampler(self, *, wrap: str | None = None, reverse: bool = False) -> Sampler:
+        """A :class:`bones.anim.Sampler` of this clip: one character at one time per call,
+        ``sample(t)`` (the pose) or ``world(t)`` (its world matrices), into buffers it keeps."""
+        return Sampler(self, wrap=wrap, reverse=reverse)

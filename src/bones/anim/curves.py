@@ -33,9 +33,8 @@ h00 = 2u³-3u²+1, h10 = u³-2u²+u, h01 = -2u³+3u², h11 = u³-u².
 
 from __future__ import annotations
 
-import math
-
-from numba import njit
+import numpy as np
+from numpy.typing import NDArray
 
 STEP, LINEAR, SINE_IN, SINE_OUT, SINE_IN_OUT, EXPO_IN, EXPO_OUT, EXPO_IN_OUT, BEZIER, \
     SMOOTH, HERMITE = range(11)
@@ -51,66 +50,66 @@ NAMES: tuple[str, ...] = tuple(INTERPOLATIONS)
 _EXPO_SCALE = 1.0 / 1023.0
 
 
-@njit(cache=True, inline="always")
-def _expo_in(u):
+def _expo_in(u: NDArray[np.float64]) -> NDArray[np.float64]:
     return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
 
 
-@njit(cache=True)
-def bezier_weight(u, cx1, cy1, cx2, cy2):
-    """y(s) of the normalised cubic Bézier where x(s) = u: Halley steps on the polynomial
-    x(s) = A s³ + B s² + C s, kept inside a bisection bracket, until |x(s) - u| < 1e-15 or
-    the step is under 1e-14."""
-    if u <= 0.0:
-        return 0.0
-    if u >= 1.0:
-        return 1.0
+def bezier_weights(u: NDArray[np.float64], bez: NDArray[np.float64]) -> NDArray[np.float64]:
+    """y(s) where x(s) = u on the normalised cubic Bézier of each row of bez (..., 4)
+    (cx1, cy1, cx2, cy2), for u (...): the NumPy twin of the kernel's solver (Halley steps
+    inside a bisection bracket until |x(s) - u| < 1e-15 or the step is under 1e-14), step for
+    step, so both agree to rounding."""
+    u = np.asarray(u, dtype=np.float64)
+    cx1, cy1, cx2, cy2 = np.moveaxis(np.asarray(bez, dtype=np.float64), -1, 0)
     a = 1.0 + 3.0 * cx1 - 3.0 * cx2
     b = 3.0 * cx2 - 6.0 * cx1
     c = 3.0 * cx1
-    lo, hi, s = 0.0, 1.0, u
+    lo, hi = np.zeros_like(u), np.ones_like(u)
+    s = u.copy()
+    active = (u > 0.0) & (u < 1.0)
     for _ in range(60):
-        x = ((a * s + b) * s + c) * s - u
-        if abs(x) < 1e-15:
+        if not active.any():
             break
-        if x > 0.0:
-            hi = s
-        else:
-            lo = s
+        x = ((a * s + b) * s + c) * s - u
+        active &= ~(np.abs(x) < 1e-15)
+        hi = np.where(active & (x > 0.0), s, hi)
+        lo = np.where(active & ~(x > 0.0), s, lo)
         dx = (3.0 * a * s + 2.0 * b) * s + c
         den = dx * dx - 0.5 * x * (6.0 * a * s + 2.0 * b)
-        nxt = s - x * dx / den if dx > 1e-12 and den > 1e-300 else 0.5 * (lo + hi)
-        if abs(nxt - s) < 1e-14:
-            s = nxt
-            break
-        if nxt <= lo or nxt >= hi:
-            nxt = 0.5 * (lo + hi)
-        s = nxt
-    return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
+        newton = (dx > 1e-12) & (den > 1e-300)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            nxt = np.where(newton, s - x * dx / np.where(newton, den, 1.0), 0.5 * (lo + hi))
+        small = active & (np.abs(nxt - s) < 1e-14)
+        s = np.where(small, nxt, s)
+        active &= ~small
+        nxt = np.where((nxt <= lo) | (nxt >= hi), 0.5 * (lo + hi), nxt)
+        s = np.where(active, nxt, s)
+    y = ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
+    return np.where(u <= 0.0, 0.0, np.where(u >= 1.0, 1.0, y))
 
 
-@njit(cache=True)
-def ease_weight(code, u, cx1, cy1, cx2, cy2):
-    """The weight w(u) of an easing curve (every code but smooth/hermite), u in [0, 1]."""
-    if code == STEP:
-        return 0.0
-    if code == LINEAR:
-        return u
-    if code == SINE_IN:
-        return 1.0 - math.cos(0.5 * math.pi * u)
-    if code == SINE_OUT:
-        return math.sin(0.5 * math.pi * u)
-    if code == SINE_IN_OUT:
-        return 0.5 * (1.0 - math.cos(math.pi * u))
-    if code == EXPO_IN:
-        return _expo_in(u)
-    if code == EXPO_OUT:
-        return 1.0 - _expo_in(1.0 - u)
-    if code == EXPO_IN_OUT:
-        if u < 0.5:
-            return 0.5 * _expo_in(2.0 * u)
-        return 1.0 - 0.5 * _expo_in(2.0 - 2.0 * u)
-    return bezier_weight(u, cx1, cy1, cx2, cy2)
+def ease_weights(codes: NDArray[np.int8], u: NDArray[np.float64], bez: NDArray[np.float64]
+                 ) -> NDArray[np.float64]:
+    """The weights w(u) of easing curves (every code but smooth/hermite, which give u):
+    codes and u (N,), bez (N, 4) control points of the bezier segments."""
+    out = np.array(u, dtype=np.float64)
+    formulas = {
+        STEP: lambda v: np.zeros_like(v),
+        SINE_IN: lambda v: 1.0 - np.cos(0.5 * np.pi * v),
+        SINE_OUT: lambda v: np.sin(0.5 * np.pi * v),
+        SINE_IN_OUT: lambda v: 0.5 * (1.0 - np.cos(np.pi * v)),
+        EXPO_IN: _expo_in,
+        EXPO_OUT: lambda v: 1.0 - _expo_in(1.0 - v),
+        EXPO_IN_OUT: lambda v: np.where(v < 0.5, 0.5 * _expo_in(2.0 * v),
+                                        1.0 - 0.5 * _expo_in(2.0 - 2.0 * v)),
+    }
+    for code in np.unique(codes).tolist():
+        sel = codes == code
+        if code == BEZIER:
+            out[sel] = bezier_weights(out[sel], bez[sel])
+        elif code in formulas:
+            out[sel] = formulas[code](out[sel])
+    return out
 
 
 def code_of(name: str, where: str) -> int:

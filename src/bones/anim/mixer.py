@@ -16,6 +16,7 @@ its clip by time (never by accumulating per-frame offsets), so 10,000 small step
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
@@ -23,14 +24,16 @@ from dataclasses import dataclass, field
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.anim.blend import add_flat, blend_flat, column_weights
+from bones.anim.blend import add_flat, column_weights
 from bones.anim.clip import WRAP_MODES, Clip, Event, local_time
 from bones.anim.events import crossings
-from bones.anim.packed import flatten, unflatten
+from bones.anim.packed import field_offsets, flatten, pose_view
+from bones.anim.sampler import WRAP_CODES, Sampler
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
 MIX_CURVES = ("linear", "smooth")
+_WRAP = {name: code for code, name in enumerate(WRAP_CODES)}
 
 
 @dataclass(frozen=True)
@@ -161,6 +164,10 @@ class Mixer:
         self.layers: dict[int, Layer] = {}
         self.listeners: list[Callable[[FiredEvent], None]] = []
         self._rest = flatten(skeleton.rest_pose())
+        off = field_offsets(skeleton)
+        self._rot0, self._rot1 = off["rotation"], off["scale"]
+        self._samplers: dict[Clip, Sampler] = {}
+        self._mask_columns: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
     # ----------------------------------------------------------------- set-up
     def _check(self, clip: Clip) -> Clip:
@@ -211,14 +218,19 @@ class Mixer:
             lay.time_scale = _finite(time_scale, f"layer {index}: time_scale")
         return lay
 
-    def _entry(self, clip: Clip | None, *, mix: float, loop: bool, wrap: str | None,
+    def _entry(self, clip: Clip | None, *, mix: float, loop: bool | None, wrap: str | None,
                speed: float, start: float, reverse: bool, curve: str, delay: float = 0.0
                ) -> Entry:
         if mix < 0 or not np.isfinite(mix):
             raise ValueError(f"mix duration {mix} s must be >= 0")
         if curve not in MIX_CURVES:
             raise ValueError(f"unknown mix curve {curve!r}; known: {', '.join(MIX_CURVES)}")
-        mode = wrap if wrap is not None else ("loop" if loop else "clamp")
+        if wrap is not None:
+            mode = wrap
+        elif loop is not None:
+            mode = "loop" if loop else "clamp"
+        else:
+            mode = clip.wrap if clip is not None else "clamp"
         if mode not in WRAP_MODES:
             raise ValueError(f"unknown wrap mode {mode!r}; known: {', '.join(WRAP_MODES)}")
         keyed = None
@@ -232,13 +244,16 @@ class Mixer:
                      _speed=_finite(speed, "speed"), keyed=keyed)
 
     # ----------------------------------------------------------------- control
-    def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0, loop: bool = True,
-             wrap: str | None = None, speed: float = 1.0, start: float = 0.0,
-             reverse: bool = False, curve: str = "smooth") -> Entry:
+    def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0,
+             loop: bool | None = None, wrap: str | None = None, speed: float = 1.0,
+             start: float = 0.0, reverse: bool = False, curve: str = "smooth") -> Entry:
         """Play `clip` on `layer` now, crossfading from what plays there (or from the layers
         below, on an idle layer) over `mix` seconds (0: cut). The layer's queue is cleared.
-        wrap overrides loop (loop -> ``loop``, otherwise ``clamp``); speed scales this
-        entry's time; start is the first play time."""
+
+        The entry plays with the clip's own wrap (a ``clamp`` clip stops at its end, a
+        ``pingpong`` one plays back and forth) unless the call says otherwise: wrap names
+        the mode, or loop True / False means ``loop`` / ``clamp`` (wrap wins where both are
+        given). speed scales this entry's time; start is the first play time."""
         lay = self.layer(layer)
         entry = self._entry(self._clip(clip), mix=mix, loop=loop, wrap=wrap, speed=speed,
                             start=start, reverse=reverse, curve=curve)
@@ -247,13 +262,13 @@ class Mixer:
         return entry
 
     def queue(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0,
-              delay: float | None = None, loop: bool = True, wrap: str | None = None,
+              delay: float | None = None, loop: bool | None = None, wrap: str | None = None,
               speed: float = 1.0, start: float = 0.0, reverse: bool = False,
               curve: str = "smooth") -> Entry:
         """Play `clip` on `layer` after what is playing or queued there: `delay` layer
         seconds after the previous entry began, by default when it completes its current
         loop (or its one play, for a clip that does not loop or has not begun); the
-        crossfade of `mix` seconds starts then."""
+        crossfade of `mix` seconds starts then. wrap and loop as in :meth:`play`."""
         lay = self.layer(layer)
         prev = lay.queue[-1] if lay.queue else lay.current
         if prev is None:
@@ -357,17 +372,44 @@ class Mixer:
         entry.fresh = False
 
     # ----------------------------------------------------------------- pose
+    def _sampler(self, clip: Clip) -> Sampler:
+        """The mixer's prepared sampler of a clip (made on first use, kept)."""
+        sampler = self._samplers.get(clip)
+        if sampler is None:
+            sampler = self._samplers[clip] = Sampler(clip)
+        return sampler
+
+    def _lerp(self, a: NDArray[np.float64], b: NDArray[np.float64],
+              w: float | NDArray[np.float64]) -> NDArray[np.float64]:
+        """:func:`bones.anim.blend.blend_flat` of two rows (F,) by a weight or per-column
+        weights (F,), by its kernel directly (one character: no broadcasting to work out)."""
+        from bones.anim import _blend_kernels
+        out = np.empty_like(a)
+        weights = np.full((1, 1), w) if np.ndim(w) == 0 else w.reshape(1, -1)
+        _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), weights, self._rot0,
+                                 self._rot1, self.skeleton.dim == 3, out.reshape(1, -1))
+        return out
+
     def _entry_flat(self, entry: Entry, below: NDArray[np.float64]) -> NDArray[np.float64]:
         if entry.clip is None:
             cur = below
         else:
-            sampled = entry.clip.packed.sample_flat(np.zeros(1, dtype=np.int64),
-                                                    np.array([entry.local]))[0]
+            sampled = self._sampler(entry.clip).sample_at(entry.time, _WRAP[entry.wrap],
+                                                          entry.reverse)
             cur = np.where(entry.keyed, sampled, below)
         alpha = entry.alpha
         if entry.previous is None or alpha >= 1.0:
             return cur
-        return blend_flat(self.skeleton, self._entry_flat(entry.previous, below), cur, alpha)
+        return self._lerp(self._entry_flat(entry.previous, below), cur, alpha)
+
+    def _columns(self, lay: Layer) -> float | NDArray[np.float64]:
+        """The layer's weight, times its mask spread over the flat columns (kept while the
+        mask stays the same array)."""
+        if lay.mask is None:
+            return lay.weight
+        if self._mask_columns.get(id(lay), (None,))[0] is not lay.mask:
+            self._mask_columns[id(lay)] = (lay.mask, column_weights(self.skeleton, lay.mask))
+        return lay.weight * self._mask_columns[id(lay)][1]
 
     def pose_flat(self) -> NDArray[np.float64]:
         """The mixed pose as a flat row (F,) (see :mod:`bones.anim.packed`), the caller's to
@@ -376,25 +418,25 @@ class Mixer:
         for lay in self.layers.values():
             if lay.current is None or lay.weight == 0.0:
                 continue
-            w = lay.weight if lay.mask is None else lay.weight * column_weights(
-                self.skeleton, lay.mask)
+            w = self._columns(lay)
             if lay.additive:
                 ref = self._rest if lay.reference is None else flatten(lay.reference)
                 result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
                                   ref, w)
+            elif np.ndim(w) == 0 and w == 1.0:  # the blend by 1 is the layer's pose
+                result = self._entry_flat(lay.current, result)
             else:
-                result = blend_flat(self.skeleton, result,
-                                    self._entry_flat(lay.current, result), w)
+                result = self._lerp(result, self._entry_flat(lay.current, result), w)
         return result.copy() if result is self._rest else result
 
     def pose(self) -> Pose:
         """The mixed pose now (unbatched)."""
-        return unflatten(self.skeleton, self.pose_flat())
+        return pose_view(self.skeleton, self.pose_flat(), ())
 
 
 def _finite(x: float, what: str) -> float:
     x = float(x)
-    if not np.isfinite(x):
+    if not math.isfinite(x):
         raise ValueError(f"{what} must be finite, got {x}")
     return x
 

@@ -13,7 +13,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.anim import _kernels
+from bones.anim import curves
 from bones.anim.track import CHANNELS, Track
 from bones.math.transform import rotation_shape
 from bones.pose.pose import Pose
@@ -24,6 +24,28 @@ if TYPE_CHECKING:
 
 #: Batches of at least this many track samples (rows x tracks) use the threaded kernel.
 PARALLEL_SAMPLES = 2_000_000
+#: Batches of fewer track samples (rows x tracks) run the NumPy path
+#: (:mod:`bones.anim.sample_numpy`), which needs no Numba: a command that samples a small
+#: clip a few times starts without importing or loading the kernels.
+NUMPY_SAMPLES = 512
+
+#: How a track's values interpolate: component-wise, or as unit quaternions (slerp, nlerp).
+VECTOR, SLERP, NLERP = 0, 1, 2
+
+#: The arrays of the int64 blob, in order (see :class:`PackedClips`).
+INT_ARRAYS = ("clip_group0", "key0", "group_track0", "seg0", "val0", "width", "kind",
+              "seg_code", "meta", "parents", "flags", "target", "soa0", "soa_c0", "soa_q0",
+              "soa_track", "soa_c", "soa_quat")
+#: The arrays of the float64 blob, in order.
+FLOAT_ARRAYS = ("key_t", "inv_step", "seg_bez", "vals", "tan_in", "tan_out", "seg_theta",
+                "seg_isin", "rest", "soa_vals")
+
+
+def kernels():
+    """The sampling kernels' module, imported (and compiled or loaded from Numba's cache) on
+    first use."""
+    from bones.anim import _kernels
+    return _kernels
 
 
 def _rot_width(dim: int) -> int:
@@ -87,19 +109,37 @@ def unflatten(skeleton: Skeleton, flat: NDArray[np.float64]) -> Pose:
 
 
 class PackedClips:
-    """Clips of one skeleton packed into the flat arrays :func:`_kernels.sample` reads.
+    """Clips of one skeleton packed into the flat arrays the sampling kernels read.
 
     Within a clip, tracks with identical key times form one time group (a bone's channels
     usually share keys; baked and mocap clips share them across bones), so the kernel finds
-    the key segment once per group and time.
+    the key segment once per group and time (and, for times that move forward, from the
+    segment it found last: a cursor per group, as ozz-animation's sampling context keeps).
 
     Per clip: ``clip_group0`` (C+1,) group ranges. Per group: ``key0`` (G+1,) ranges into
     ``key_t`` (seconds), ``inv_step`` (G,) 1 / key spacing for evenly keyed groups (else 0),
-    ``group_track0`` (G+1,) track ranges. Per track (in group order): ``seg0`` into
-    ``seg_code``/``seg_bez`` (its curve per key segment, stored at the segment's first key),
-    ``val0`` into the flat ``vals``/``tan_in``/``tan_out``, ``width``, ``kind`` (VECTOR,
-    SLERP, NLERP), ``target`` (first flat pose column), and ``field`` / ``column`` (the
-    Pose field, as an index of :data:`FIELDS`, and first column in its row).
+    ``group_track0`` (G+1,) track ranges. Per track (in group order): ``seg0`` into the
+    per-segment arrays (stored at the segment's first key): ``seg_code`` (its curve),
+    ``seg_bez`` (S, 4) (Bézier control points), ``seg_theta`` and ``seg_isin`` (a quaternion
+    segment's arc θ between its short-way keys, as 4-vectors, and 1 / sin θ, or 0 where the
+    keys are equal: slerp needs no acos or division per sample); ``val0`` into the flat
+    ``vals``/``tan_in``/``tan_out``, ``width``, ``kind`` (VECTOR, SLERP, NLERP), ``target``
+    (first flat pose column), and ``field`` / ``column`` (the Pose field, as an index of
+    :data:`FIELDS`, and first column in its row). ``rest``: the flat setup pose (F,).
+
+    Key rows (SoA): a time group whose tracks are all linear (glTF LINEAR, BVH, baked
+    clips) also keeps its keys as rows, one per key, of all its components side by side:
+    ``[vector components (V) | quaternion w (R) | x (R) | y (R) | z (R) | θ (R) | 1/sin θ
+    (R)]`` (V + 6R numbers per key; θ and 1/sin θ of the segment from that key, 0 for
+    nlerp tracks and equal keys, so slerp and nlerp are one formula), at ``soa_vals[soa0[g]
+    + k (V + 6R)]`` (``soa0`` -1 for other groups). The kernel interpolates a whole row in
+    loops the compiler vectorises and then writes each component to its pose column:
+    ``soa_track``/``soa_c`` (track and component of each vector component, per group from
+    ``soa_c0``) and ``soa_quat`` (the track of each quaternion, per group from ``soa_q0``).
+
+    ``ints`` and ``floats`` hold the arrays of :data:`INT_ARRAYS` and :data:`FLOAT_ARRAYS`
+    back to back behind a header of offsets, the form in which the kernels take them (a
+    call then passes two arrays, not twenty).
     """
 
     def __init__(self, skeleton: Skeleton, clips: Sequence[Clip]) -> None:
@@ -118,6 +158,7 @@ class PackedClips:
                 tracks.extend(members)
                 group_track0.append(len(tracks))
             clip_group0.append(len(groups))
+        self.n_tracks = len(tracks)
         self.clip_group0 = np.array(clip_group0, dtype=np.int64)
         self.group_track0 = np.array(group_track0, dtype=np.int64)
         self.key0 = np.concatenate([[0], np.cumsum([len(g) for g in groups])]).astype(np.int64)
@@ -129,9 +170,9 @@ class PackedClips:
         self.val0 = np.concatenate([[0], np.cumsum(counts * widths)[:-1]]).astype(np.int64) \
             if tracks else np.zeros(0, dtype=np.int64)
         self.width = widths
-        self.kind = np.array([0 if not t.is_quaternion else
-                              (_kernels.SLERP if t.rotation == "slerp" else _kernels.NLERP)
-                              for _, t in tracks], dtype=np.int8)
+        self.kind = np.array([VECTOR if not t.is_quaternion else
+                              (SLERP if t.rotation == "slerp" else NLERP)
+                              for _, t in tracks], dtype=np.int64)
         columns = [track_column(skeleton, b, t) for b, t in tracks]
         self.field = np.array([FIELDS.index(f) for f, _ in columns], dtype=np.int64)
         self.column = np.array([c for _, c in columns], dtype=np.int64)
@@ -144,10 +185,13 @@ class PackedClips:
 
         self.key_t = cat(groups, (0,), np.float64)
         # A track's last key gets a dummy segment so that seg0 + key index stays in range.
-        self.seg_code = cat([np.append(t.codes, 0) for _, t in tracks], (0,), np.int8)
+        self.seg_code = cat([np.append(t.codes, 0) for _, t in tracks], (0,), np.int64)
         self.seg_bez = cat([np.vstack([_or_zeros(t.bezier, (t.key_count - 1, 4)),
                                        np.zeros((1, 4))]) for _, t in tracks], (0, 4),
                            np.float64)
+        arcs = [_arcs(t) for _, t in tracks]
+        self.seg_theta = cat([a for a, _ in arcs], (0,), np.float64)
+        self.seg_isin = cat([b for _, b in arcs], (0,), np.float64)
         self.vals = cat([t.eval_values.ravel() for _, t in tracks], (0,), np.float64)
         tangents = [t.eval_tangents() for _, t in tracks]
         self.tan_in = cat([_or_zeros(a, t.values.shape).ravel()
@@ -157,18 +201,86 @@ class PackedClips:
                             for (_, t), (_, b) in zip(tracks, tangents, strict=True)],
                            (0,), np.float64)
         self.rest = flatten(skeleton.rest_pose())
+        self._key_rows(tracks, groups)
+        self.meta = np.array([skeleton.n_bones, skeleton.dim, self.soa_width], dtype=np.int64)
+        self.parents = np.asarray(skeleton.parents, dtype=np.int64)
+        self.flags = np.asarray(skeleton.flags, dtype=np.int64)
+        self.ints, self.floats = _blobs(self)
+
+    def _key_rows(self, tracks: list[tuple[int, Track]], groups: list[NDArray[np.float64]]
+                  ) -> None:
+        """The key rows of the all-linear time groups (see the class docstring)."""
+        soa0, c0, q0 = [], [0], [0]
+        comp_track: list[int] = []
+        comp_c: list[int] = []
+        quat_track: list[int] = []
+        blocks: list[NDArray[np.float64]] = []
+        start, widest = 0, 0
+        for g, times in enumerate(groups):
+            members = range(self.group_track0[g], self.group_track0[g + 1])
+            linear = len(times) >= 2 and all(
+                np.all(tracks[tr][1].codes == curves.LINEAR) for tr in members)
+            if not linear:
+                soa0.append(-1)
+                c0.append(len(comp_track))
+                q0.append(len(quat_track))
+                continue
+            vec = [tr for tr in members if self.kind[tr] == VECTOR]
+            rot = [tr for tr in members if self.kind[tr] != VECTOR]
+            cols = [tracks[tr][1].eval_values for tr in vec]
+            quats = [tracks[tr][1].eval_values for tr in rot]
+            arcs = [(self.seg_theta[self.seg0[tr]: self.seg0[tr] + len(times)],
+                     self.seg_isin[self.seg0[tr]: self.seg0[tr] + len(times)])
+                    if self.kind[tr] == SLERP else (np.zeros(len(times)), np.zeros(len(times)))
+                    for tr in rot]
+            k = len(times)
+            row = [np.hstack(cols) if cols else np.zeros((k, 0))]
+            for c in range(4):
+                row.append(np.column_stack([q[:, c] for q in quats]) if quats
+                           else np.zeros((k, 0)))
+            for part in (0, 1):
+                row.append(np.column_stack([a[part] for a in arcs]) if arcs
+                           else np.zeros((k, 0)))
+            block = np.hstack(row)
+            soa0.append(start)
+            start += block.size
+            widest = max(widest, block.shape[1])
+            blocks.append(block.ravel())
+            for tr in vec:
+                comp_track.extend([tr] * int(self.width[tr]))
+                comp_c.extend(range(int(self.width[tr])))
+            quat_track.extend(rot)
+            c0.append(len(comp_track))
+            q0.append(len(quat_track))
+        self.soa0 = np.array(soa0, dtype=np.int64)
+        self.soa_c0 = np.array(c0, dtype=np.int64)
+        self.soa_q0 = np.array(q0, dtype=np.int64)
+        self.soa_track = np.array(comp_track, dtype=np.int64)
+        self.soa_c = np.array(comp_c, dtype=np.int64)
+        self.soa_quat = np.array(quat_track, dtype=np.int64)
+        self.soa_vals = np.concatenate(blocks) if blocks else np.zeros(0)
+        self.soa_width = widest
+
+    def new_cursor(self) -> NDArray[np.int64]:
+        """A segment cache for the kernels: (G,) int64, -1 (unknown) per time group."""
+        return np.full(len(self.inv_step), -1, dtype=np.int64)
 
     def _run(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
              tbase: NDArray[np.int64], tstride: NDArray[np.int64], out: NDArray[np.float64],
              parallel: bool | None) -> None:
+        clip_ids = np.ascontiguousarray(clip_ids, dtype=np.int64)
+        local_times = np.ascontiguousarray(local_times, dtype=np.float64)
+        work = local_times.shape[0] * self.n_tracks
+        if work < NUMPY_SAMPLES and parallel is None:
+            from bones.anim.sample_numpy import sample_rows
+            sample_rows(self, clip_ids, local_times, tbase, tstride, out)
+            return
         if parallel is None:
-            parallel = local_times.shape[0] * len(self.width) >= PARALLEL_SAMPLES
-        kernel = _kernels.sample_parallel if parallel else _kernels.sample
-        kernel(np.ascontiguousarray(clip_ids, dtype=np.int64),
-               np.ascontiguousarray(local_times, dtype=np.float64), self.clip_group0,
-               self.key0, self.key_t, self.inv_step, self.group_track0, self.seg0,
-               self.seg_code, self.seg_bez, self.val0, self.width, self.kind, tbase, tstride,
-               self.vals, self.tan_in, self.tan_out, out)
+            parallel = work >= PARALLEL_SAMPLES
+        k = kernels()
+        kernel = k.sample_parallel if parallel else k.sample
+        kernel(clip_ids, local_times, self.ints, self.floats, tbase, tstride, self.new_cursor(),
+               out)
 
     def sample_flat(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
                     out: NDArray[np.float64] | None = None, *, parallel: bool | None = None
@@ -176,8 +288,9 @@ class PackedClips:
         """Flat poses (N, F) of clips clip_ids (N,) at clip-local seconds local_times (N,).
 
         out: an optional C-contiguous float64 (N, F) array to write into.
-        parallel: spread the rows over Numba's threads; by default only for batches of at
-        least :data:`PARALLEL_SAMPLES` track samples (threads cost more than they give on
+        parallel: spread the rows over Numba's threads (True), one thread (False), or by
+        size (None, the default): the NumPy path under :data:`NUMPY_SAMPLES` track samples,
+        threads only from :data:`PARALLEL_SAMPLES` (threads cost more than they give on
         small batches and on a busy machine).
         """
         n, width = local_times.shape[0], self.rest.shape[0]
@@ -194,25 +307,77 @@ class PackedClips:
                     shape: tuple[int, ...], *, parallel: bool | None = None) -> Pose:
         """Poses of batch `shape` (N = prod(shape) samples): the kernel writes each Pose field
         in place, so nothing is copied after sampling."""
-        s = self.skeleton
         n = local_times.shape[0]
-        widths = field_widths(s)
+        buffer, tbase, tstride = self.pose_buffer(n)
+        self._run(clip_ids, local_times, tbase, tstride, buffer, parallel)
+        return self.pose_view(buffer, shape)
+
+    def pose_buffer(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.int64],
+                                            NDArray[np.int64]]:
+        """A buffer of n poses as field-major Pose blocks (translation (n, J, D), rotation,
+        scale, length, back to back) holding the setup pose, and the kernels' (tbase,
+        tstride) that write each track into it."""
+        widths = field_widths(self.skeleton)
         sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
         starts = np.concatenate([[0], np.cumsum(sizes * n)])
         buffer = np.empty(int(starts[-1]))
-        off = field_offsets(s)
-        rest = {f: self.rest[off[f]: off[f] + widths[f]] for f in FIELDS}
-        blocks = {f: buffer[starts[k]: starts[k + 1]].reshape(n, widths[f])
-                  for k, f in enumerate(FIELDS)}
-        for f in FIELDS:
-            blocks[f][:] = rest[f]
-        self._run(clip_ids, local_times, starts[self.field] + self.column, sizes[self.field],
-                  buffer, parallel)
-        j, d = s.n_bones, s.dim
-        return _pose_of(blocks["translation"].reshape(*shape, j, d),
-                        blocks["rotation"].reshape(*shape, j, *rotation_shape(d)),
-                        blocks["scale"].reshape(*shape, j, d),
-                        blocks["length"].reshape(*shape, j))
+        off = field_offsets(self.skeleton)
+        for k, f in enumerate(FIELDS):
+            buffer[starts[k]: starts[k + 1]].reshape(n, widths[f])[:] = \
+                self.rest[off[f]: off[f] + widths[f]]
+        return buffer, starts[self.field] + self.column, sizes[self.field]
+
+    def pose_view(self, buffer: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
+        """The Pose of batch `shape` over a buffer of :meth:`pose_buffer`'s layout."""
+        return pose_view(self.skeleton, buffer, shape)
+
+
+def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int, ...]
+              ) -> Pose:
+    """The Pose of batch `shape` over a buffer of N = prod(shape) poses as field-major
+    blocks (translation (N, J, D), rotation, scale, length, back to back; for one pose this
+    is the flat row), as views: no copy."""
+    j, d = skeleton.n_bones, skeleton.dim
+    n = int(np.prod(shape, dtype=np.int64))
+    r = _rot_width(d)
+    e, rot = n * j * d, n * j * r
+    return _pose_of(buffer[:e].reshape(*shape, j, d),
+                    buffer[e: e + rot].reshape(*shape, j, *rotation_shape(d)),
+                    buffer[e + rot: 2 * e + rot].reshape(*shape, j, d),
+                    buffer[2 * e + rot: 2 * e + rot + n * j].reshape(*shape, j))
+
+
+def _blobs(pk: PackedClips) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The int64 and float64 blobs: ints = [offsets of the int arrays (18 + 1) | offsets of
+    the float arrays (10 + 1) | the int arrays], floats = the float arrays."""
+    int_parts = [np.asarray(getattr(pk, n), dtype=np.int64).ravel() for n in INT_ARRAYS]
+    float_parts = [np.asarray(getattr(pk, n), dtype=np.float64).ravel() for n in FLOAT_ARRAYS]
+    header = len(INT_ARRAYS) + 1 + len(FLOAT_ARRAYS) + 1
+    int0 = header + np.concatenate([[0], np.cumsum([len(a) for a in int_parts])])
+    float0 = np.concatenate([[0], np.cumsum([len(a) for a in float_parts])])
+    ints = np.concatenate([int0, float0, *int_parts]).astype(np.int64)
+    floats = np.ascontiguousarray(np.concatenate(float_parts), dtype=np.float64)
+    return ints, floats
+
+
+def _arcs(track: Track) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(θ, 1/sin θ) per key (K,) of a quaternion track: the arc from each key to the next one
+    taken the short way (as 4-vectors of the normalised keys, 2 atan2(|a - b|, |a + b|),
+    exact near 0 where acos is not), 1/sin θ 0 where the keys are equal; zeros for the last
+    key and for other channels."""
+    k = track.key_count
+    theta, isin = np.zeros(k), np.zeros(k)
+    if not track.is_quaternion or k < 2:
+        return theta, isin
+    v = track.eval_values / np.linalg.norm(track.eval_values, axis=1, keepdims=True)
+    a, b = v[:-1], v[1:]
+    sign = np.where(np.einsum("ij,ij->i", track.eval_values[:-1], track.eval_values[1:]) < 0,
+                    -1.0, 1.0)[:, None]
+    b = b * sign
+    theta[:-1] = 2.0 * np.arctan2(np.linalg.norm(a - b, axis=1), np.linalg.norm(a + b, axis=1))
+    with np.errstate(divide="ignore"):
+        isin[:-1] = np.where(theta[:-1] > 1e-150, 1.0 / np.sin(theta[:-1]), 0.0)
+    return theta, isin
 
 
 def _or_zeros(a: NDArray[np.float64] | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
