@@ -9,8 +9,12 @@ from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.blend import blend_many_flat, column_weights
 from bones.anim.clip import Clip, local_time
-from bones.anim.packed import PackedClips, unflatten
+from bones.anim.packed import PackedClips, kernels, unflatten
 from bones.pose.pose import Pose
+
+#: Crowds of at least this many bones (characters x joints) run forward kinematics on
+#: Numba's threads in :meth:`ClipBank.world`.
+PARALLEL_FK_BONES = 200_000
 
 
 class ClipBank:
@@ -79,10 +83,53 @@ class ClipBank:
         masks: per-bone weights (L, J) or (N, L, J) in [0, 1] scaling each clip's weight per
         bone (see :func:`bones.anim.bone_mask`), e.g. arms from "wave", the rest from "walk";
         a bone that every mask leaves out keeps the first clip's pose.
+
+        Without masks, sampling and blending run in one kernel pass per character (no
+        intermediate rows of every clip; :func:`bones.anim.blend.blend_many_flat`'s rule).
         """
+        if masks is None:
+            return self._fused(clips, times, weights, wrap, with_world=False)[0]
         rows = self.sample_flat(clips, times, wrap)
         w = np.broadcast_to(np.asarray(weights, dtype=np.float64), rows.shape[:-1])
-        if masks is not None:
-            cols = column_weights(self.skeleton, masks)
-            w = w[..., None] * np.broadcast_to(cols, rows.shape)
+        cols = column_weights(self.skeleton, masks)
+        w = w[..., None] * np.broadcast_to(cols, rows.shape)
         return unflatten(self.skeleton, blend_many_flat(self.skeleton, rows, w))
+
+    def world(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike,
+              wrap: str = "loop", *, parallel: bool | None = None
+              ) -> tuple[Pose, NDArray[np.float64]]:
+        """A crowd frame in one kernel call: :meth:`blend` (without masks) and the world
+        matrices of each character, ``(pose, bones.fk(skeleton, pose))`` with world of shape
+        (N, J, D+1, D+1) (the pose package's FK kernel, called from the sampling kernel).
+        parallel: forward kinematics on Numba's threads; by default from
+        :data:`PARALLEL_FK_BONES` bones."""
+        return self._fused(clips, times, weights, wrap, with_world=True, parallel=parallel)
+
+    def _fused(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike, wrap: str,
+               with_world: bool, parallel: bool | None = None
+               ) -> tuple[Pose, NDArray[np.float64]]:
+        ids, local = self._local(clips, times, wrap, False)
+        shape = np.broadcast_shapes(ids.shape, np.shape(weights))
+        if len(shape) == 0:
+            raise ValueError("clips, times and weights need a last axis of clips (..., L)")
+        batch = shape[:-1]
+        ids = np.broadcast_to(ids, shape).reshape(-1, shape[-1])
+        local = np.broadcast_to(local, shape).reshape(-1, shape[-1])
+        w = np.broadcast_to(np.asarray(weights, dtype=np.float64), shape).reshape(-1, shape[-1])
+        if np.any(~np.isfinite(w)) or np.any(w < 0):
+            raise ValueError("blend weights must be finite and >= 0")
+        if np.any(w.sum(axis=-1) <= 0):
+            raise ValueError("blend weights must not all be 0 for a character")
+        s = self.skeleton
+        n = ids.shape[0]
+        pk = self.packed
+        buffer = np.empty(n * pk.rest.shape[0])
+        world = np.empty((n if with_world else 0, s.n_bones, s.dim + 1, s.dim + 1))
+        if parallel is None:
+            parallel = n * s.n_bones >= PARALLEL_FK_BONES
+        kernels().crowd(np.ascontiguousarray(ids, dtype=np.int64), np.ascontiguousarray(local),
+                        np.ascontiguousarray(w), pk.ints, pk.floats, buffer, world, with_world,
+                        bool(parallel))
+        if with_world:
+            world = world.reshape(*batch, *world.shape[1:])
+        return pk.pose_view(buffer, batch), world

@@ -385,7 +385,7 @@ class Mixer:
         weights (F,), by its kernel directly (one character: no broadcasting to work out)."""
         from bones.anim import _blend_kernels
         out = np.empty_like(a)
-        weights = np.full((1, 1), w) if np.ndim(w) == 0 else w.reshape(1, -1)
+        weights = w.reshape(1, -1) if isinstance(w, np.ndarray) else np.full((1, 1), w)
         _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), weights, self._rot0,
                                  self._rot1, self.skeleton.dim == 3, out.reshape(1, -1))
         return out
@@ -423,7 +423,7 @@ class Mixer:
                 ref = self._rest if lay.reference is None else flatten(lay.reference)
                 result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
                                   ref, w)
-            elif np.ndim(w) == 0 and w == 1.0:  # the blend by 1 is the layer's pose
+            elif not isinstance(w, np.ndarray) and w == 1.0:  # blending by 1 gives the layer
                 result = self._entry_flat(lay.current, result)
             else:
                 result = self._lerp(result, self._entry_flat(lay.current, result), w)

@@ -7,6 +7,7 @@ A pose of J bones in D dimensions is laid out flat as F = J (2D + R + 1) numbers
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -338,7 +339,7 @@ def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int,
     blocks (translation (N, J, D), rotation, scale, length, back to back; for one pose this
     is the flat row), as views: no copy."""
     j, d = skeleton.n_bones, skeleton.dim
-    n = int(np.prod(shape, dtype=np.int64))
+    n = math.prod(shape)
     r = _rot_width(d)
     e, rot = n * j * d, n * j * r
     return _pose_of(buffer[:e].reshape(*shape, j, d),
