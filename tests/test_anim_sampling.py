@@ -1,0 +1,284 @@
+"""Sampling paths against each other and against independent computations: the NumPy path and
+the Numba kernel, the segment cursor and a fresh search, slerp against SciPy, Bézier against
+a root finder, the prepared Sampler against Clip.sample and bones.fk, the fused crowd frame
+against the blend + fk it replaces, and the start-up rule (no kernel module at import)."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+
+import numpy as np
+import pytest
+from scipy.optimize import brentq
+from scipy.spatial.transform import Rotation, Slerp
+
+import bones
+from bones.anim import Clip, ClipBank, Track
+from bones.anim.blend import blend_many_flat
+from bones.anim.packed import NUMPY_SAMPLES, kernels, unflatten
+from bones.anim.sample_numpy import sample_rows
+from bones.math import quaternion as quat
+from bones.samples import human_skeleton, human_walk
+
+from conftest import data_file
+
+REAL = [("gltf", "CesiumMan.glb"), ("gltf", "Fox.glb"), ("bvh", "01_01.bvh"),
+        ("gltf", "InterpolationTest.glb"), ("gltf", "RiggedFigure.glb")]
+
+
+def both_paths(clip: Clip, times: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Flat rows (N, F) of clip-local times by the Numba kernel and by the NumPy path."""
+    pk = clip.packed
+    ids = np.zeros(len(times), dtype=np.int64)
+    kernel = pk.sample_flat(ids, times, parallel=False)
+    numpy_rows = np.empty_like(kernel)
+    numpy_rows[:] = pk.rest
+    sample_rows(pk, ids, times, pk.target, np.full(len(pk.target), kernel.shape[1]),
+                numpy_rows.reshape(-1))
+    return kernel, numpy_rows
+
+
+def chain(dim: int, n: int = 4) -> bones.Skeleton:
+    return bones.Skeleton([f"b{i}" for i in range(n)], np.arange(n) - 1, dim=dim,
+                          rest_length=np.full(n, 1.0))
+
+
+def every_curve_clip(rng: np.random.Generator) -> Clip:
+    """A 3D clip with every curve, both rotation modes, hermite quaternions, uneven and even
+    keys, groups of shared and single key times."""
+    s = chain(3)
+    even = np.linspace(0.0, 2.0, 9)
+    uneven = np.sort(np.r_[0.1, rng.uniform(0.2, 1.9, 7), 2.0])
+    names = ["step", "linear", "sine_in", "sine_out", "sine_in_out", "expo_in", "expo_out",
+             "expo_in_out", "bezier", "smooth"]
+    per_segment = [names[k % len(names)] for k in range(8)]
+    bez = rng.uniform(0, 1, (8, 4)) * [1, 2, 1, 2] - [0, 0.5, 0, 0.5]
+    q = quat.normalize(rng.normal(size=(9, 4)))
+    return Clip("all", s, [
+        Track("b0", "rotation", even, q, rotation="slerp"),
+        Track("b0", "translation", even, rng.normal(size=(9, 3)), per_segment, bezier=bez),
+        Track("b1", "rotation", uneven, q, per_segment, bezier=bez, rotation="nlerp"),
+        Track("b1", "scale", uneven, 1 + 0.1 * rng.normal(size=(9, 3)), "smooth"),
+        Track("b2", "rotation", uneven, q, "hermite", in_tangents=rng.normal(size=(9, 4)),
+              out_tangents=rng.normal(size=(9, 4))),
+        Track("b2", "length", [0.5], [3.0]),
+        Track("b3", "rotation", even, q, per_segment, bezier=bez),
+        Track("b3", "x", even, rng.normal(size=9), "bezier", bezier=[0.3, -0.4, 0.7, 1.5]),
+    ])
+
+
+# ----------------------------------------------------------------- NumPy and Numba agree
+@pytest.mark.parametrize("folder, name", REAL)
+def test_numpy_path_and_kernel_agree_on_real_clips(folder, name):
+    asset = bones.load(data_file(folder, name))
+    rng = np.random.default_rng(3)
+    for clip in asset.clips.values():
+        keys = clip.packed.key_t
+        times = np.concatenate([rng.uniform(-0.2, clip.duration + 0.2, 40),
+                                keys[rng.integers(0, len(keys), 10)], [0.0, clip.duration]])
+        kernel, numpy_rows = both_paths(clip, times)
+        np.testing.assert_allclose(numpy_rows, kernel, rtol=0, atol=1e-12)
+
+
+def test_numpy_path_and_kernel_agree_on_every_curve():
+    rng = np.random.default_rng(4)
+    clip = every_curve_clip(rng)
+    times = np.concatenate([rng.uniform(-0.5, 2.5, 300), clip.packed.key_t])
+    kernel, numpy_rows = both_paths(clip, times)
+    np.testing.assert_allclose(numpy_rows, kernel, rtol=0, atol=1e-12)
+
+
+def test_clip_sample_takes_the_numpy_path_below_the_threshold_and_agrees():
+    clip = human_walk()
+    few = np.linspace(0, clip.duration, max(1, NUMPY_SAMPLES // (2 * clip.packed.n_tracks)))
+    many = np.resize(few, NUMPY_SAMPLES)
+    small, large = clip.sample(few), clip.sample(many)
+    assert len(few) * clip.packed.n_tracks < NUMPY_SAMPLES <= len(many) * clip.packed.n_tracks
+    assert small.allclose(large[: len(few)], atol=1e-12)
+
+
+# ----------------------------------------------------------------- cursor
+def linear_vector_clip(rng: np.random.Generator, even: bool) -> Clip:
+    """Linear vector tracks only, so both paths compute the same operations exactly."""
+    s = chain(3)
+    t = np.linspace(0, 3, 31) if even else np.sort(np.r_[0.0, rng.uniform(0, 3, 29), 3.0])
+    return Clip("v", s, [Track(b, "translation", t, rng.normal(size=(len(t), 3)))
+                         for b in s.names] + [Track("b0", "length", t[::3], rng.random(11))])
+
+
+@pytest.mark.parametrize("even", [True, False])
+def test_cursor_gives_the_searched_segment_in_any_time_order(even):
+    rng = np.random.default_rng(5)
+    clip = linear_vector_clip(rng, even)
+    pk = clip.packed
+    keys = pk.key_t
+    forward = np.sort(rng.uniform(-0.1, 3.1, 200))
+    orders = {"forward": forward, "reversed": forward[::-1],
+              "random": rng.uniform(0, 3, 200), "repeated": np.repeat(forward[::10], 5),
+              "on keys": np.r_[keys, keys[::-1]],
+              "wrapped": np.mod(np.linspace(0, 12, 400), 3.0)}
+    k = kernels()
+    width = pk.rest.shape[0]
+    for label, times in orders.items():
+        # one cursor kept over the whole sequence, one time per call (as a game loop)
+        kept = pk.new_cursor()
+        rows = np.empty((len(times), width))
+        for n, t in enumerate(times):
+            one = pk.rest.copy()
+            k.sample(np.zeros(1, dtype=np.int64), np.array([t]), pk.ints, pk.floats,
+                     pk.target, np.full(len(pk.target), width), kept, one)
+            rows[n] = one
+        # against a fresh cursor per time (search), and NumPy's searchsorted
+        fresh = np.stack([pk.sample_flat(np.zeros(1, dtype=np.int64), np.array([t]),
+                                         parallel=False)[0] for t in times])
+        _, searched = both_paths(clip, times)
+        np.testing.assert_array_equal(rows, fresh, err_msg=label)
+        np.testing.assert_array_equal(rows, searched, err_msg=label)
+
+
+# ----------------------------------------------------------------- independent maths
+def test_slerp_matches_scipy_on_wide_and_narrow_arcs():
+    rng = np.random.default_rng(6)
+    s = chain(3, 1)
+    times = np.arange(12) * 0.25
+    q = [quat.normalize(rng.normal(size=4))]
+    for k in range(11):  # arcs from 1e-9 rad to nearly a half turn between keys
+        angle = [1e-9, 1e-5, 0.01, 0.3, 1.0, 2.0, 2.9, 3.1, 0.5, 1.5, 2.5][k]
+        axis = rng.normal(size=3)
+        q.append(quat.multiply(q[-1], quat.from_axis_angle(axis / np.linalg.norm(axis),
+                                                           angle)))
+    keys = np.array(q) * rng.choice([-1.0, 1.0], size=(12, 1))  # signs as a file may store
+    clip = Clip("r", s, [Track("b0", "rotation", times, keys)])
+    t = np.linspace(0, times[-1], 2000)
+    want = Slerp(times, Rotation.from_quat(keys[:, [1, 2, 3, 0]]))(t).as_quat()[:, [3, 0, 1, 2]]
+    for got in (clip.sample(t).rotation[:, 0], clip.sample(t[:5]).rotation[:, 0]):
+        n = len(got)
+        np.testing.assert_allclose(np.abs(np.sum(got * want[:n], axis=-1)), 1.0, atol=1e-13)
+        np.testing.assert_allclose(np.linalg.norm(got, axis=-1), 1.0, atol=1e-14)
+
+
+def test_nlerp_is_the_normalised_lerp_of_short_way_keys():
+    rng = np.random.default_rng(7)
+    a, b = quat.normalize(rng.normal(size=4)), quat.normalize(rng.normal(size=4))
+    clip = Clip("n", chain(3, 1), [Track("b0", "rotation", [0, 1], [a, b], rotation="nlerp")])
+    u = np.linspace(0, 1, 1001)
+    bs = b if a @ b >= 0 else -b
+    want = (1 - u)[:, None] * a + u[:, None] * bs
+    want /= np.linalg.norm(want, axis=1, keepdims=True)
+    np.testing.assert_allclose(clip.sample(u).rotation[:, 0], want, atol=1e-14)
+
+
+def bezier_by_root(ctrl, u):
+    cx1, cy1, cx2, cy2 = ctrl
+
+    def bez(p1, p2, s):
+        return 3 * (1 - s) ** 2 * s * p1 + 3 * (1 - s) * s * s * p2 + s ** 3
+
+    s = np.array([0.0 if x <= 0 else 1.0 if x >= 1 else
+                  brentq(lambda s, x=x: bez(cx1, cx2, s) - x, 0.0, 1.0, xtol=1e-16)
+                  for x in u])
+    return bez(cy1, cy2, s)
+
+
+def test_bezier_tracks_sharing_keys_keep_their_own_curves():
+    """Tracks of one time group reuse the eased weight only where the curve is the same."""
+    s = chain(2, 1)
+    ctrl = [(0.25, 0.1, 0.25, 1.0), (0.42, 0.0, 0.58, 1.0), (0.25, 0.1, 0.25, 1.0),
+            (0.9, -0.3, 0.1, 1.3)]
+    tracks = [Track("b0", ch, [0, 1], [0.0, 1.0], "bezier", bezier=c)
+              for ch, c in zip(["angle", "length", "x", "y"], ctrl, strict=True)]
+    clip = Clip("b", s, tracks)
+    u = np.linspace(0, 1, 257)
+    p = clip.sample(u)
+    got = [p.rotation[:, 0], p.length[:, 0], p.translation[:, 0, 0], p.translation[:, 0, 1]]
+    for values, c in zip(got, ctrl, strict=True):
+        np.testing.assert_allclose(values, bezier_by_root(c, u), atol=1e-12)
+
+
+def test_bezier_solver_numpy_twin_matches_kernel_to_1e_12():
+    from bones.anim.curves import bezier_weights
+    rng = np.random.default_rng(8)
+    ctrl = np.column_stack([rng.uniform(0, 1, 500), rng.uniform(-1, 2, 500),
+                            rng.uniform(0, 1, 500), rng.uniform(-1, 2, 500)])
+    u = rng.uniform(0, 1, 500)
+    k = kernels()
+    want = np.array([k.bezier_weight(x, *c) for x, c in zip(u, ctrl, strict=True)])
+    np.testing.assert_allclose(bezier_weights(u, ctrl), want, atol=1e-12)
+    np.testing.assert_allclose(want[:40], [bezier_by_root(c, [x])[0]
+                                           for x, c in zip(u[:40], ctrl[:40], strict=True)],
+                               atol=1e-9)
+
+
+# ----------------------------------------------------------------- prepared sampler
+@pytest.mark.parametrize("folder, name", [("gltf", "Fox.glb"), ("gltf", "CesiumMan.glb")])
+def test_sampler_equals_clip_sample_and_fk(folder, name):
+    asset = bones.load(data_file(folder, name))
+    for clip in asset.clips.values():
+        for wrap, reverse in (("loop", False), ("clamp", True), ("pingpong", False)):
+            sampler = clip.sampler(wrap=wrap, reverse=reverse)
+            times = np.r_[np.linspace(-1, 2.5 * clip.duration, 23), 0.3, 0.3, 0.1]
+            for t in times:  # forward, then repeated and backward
+                want = clip.sample(np.array([t]), wrap=wrap, reverse=reverse)[0]
+                world = sampler.world(float(t))
+                assert sampler.pose.allclose(want, atol=1e-12)
+                np.testing.assert_allclose(world, bones.fk(asset.skeleton, want), atol=1e-12)
+                assert sampler.sample(float(t)).allclose(want, atol=1e-12)
+
+
+def test_sampler_on_a_2d_tutorial_clip_and_sample_into():
+    clip = human_walk()
+    sampler = clip.sampler()
+    pose = clip.skeleton.rest_pose()
+    for t in np.linspace(0, 3, 31):
+        want = clip.sample(t)
+        assert sampler.sample_into(t, pose) is pose
+        assert pose.allclose(want, atol=1e-12)
+        np.testing.assert_allclose(sampler.world(t), bones.fk(clip.skeleton, want), atol=1e-12)
+
+
+# ----------------------------------------------------------------- crowd
+def test_crowd_world_equals_blend_then_fk():
+    skel = human_skeleton()
+    walk = human_walk()
+    run = Clip("run", skel, [Track(t.bone, t.channel, t.times * 0.6, t.values * 1.3,
+                                   "smooth") for t in walk.tracks], wrap="loop")
+    bank = ClipBank([walk, run])
+    rng = np.random.default_rng(9)
+    times = rng.uniform(0, 3, (300, 2))
+    w = rng.uniform(0, 1, (300, 2))
+    pose, world = bank.world(np.array([[0, 1]]), times, w)
+    rows = bank.sample_flat(np.array([[0, 1]]), times)
+    old = unflatten(skel, blend_many_flat(skel, rows, w))
+    assert pose.allclose(old, atol=0)
+    np.testing.assert_array_equal(world, bones.fk(skel, old))
+    np.testing.assert_allclose(bank.world(np.array([[0, 1]]), times, w, parallel=True)[1],
+                               world, atol=1e-12)
+
+
+# ----------------------------------------------------------------- start-up
+def run_python(code: str) -> str:
+    return subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          check=True, timeout=120).stdout
+
+
+def test_import_bones_anim_loads_no_kernel_module():
+    out = run_python("import sys, bones.anim; print(sorted(m for m in sys.modules "
+                     "if m.startswith('bones.anim._')))")
+    assert out.strip() == "[]"
+
+
+def test_sampling_a_small_clip_loads_no_sampling_kernel():
+    out = run_python("import sys, bones; from bones.samples import human_walk\n"
+                     "c = human_walk(); c.sample([0.0, 0.25, 0.5]); c.sample(0.7)\n"
+                     "print('bones.anim._kernels' in sys.modules)")
+    assert out.strip() == "False"
+
+
+def test_import_bones_anim_imports_no_numba_of_its_own():
+    below = run_python("import sys, bones.pose, bones.skeleton, bones.math; "
+                       "print('numba' in sys.modules)")
+    if below.strip() == "True":
+        pytest.skip("bones.pose or bones.math imports numba at import time (not this package)")
+    assert run_python("import sys, bones.anim; print('numba' in sys.modules)").strip() \
+        == "False"
