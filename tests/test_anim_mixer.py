@@ -340,3 +340,53 @@ def test_mixer_bad_input(skel):
         m.set_layer(1, reference=other.rest_pose())
     with pytest.raises(ValueError, match="another skeleton"):
         Mixer(other, [clip])
+
+
+def arm_clip(skel, wrap):
+    """LArm's angle goes 0 -> 1 over one second; the clip's own wrap mode as given."""
+    return Clip(f"arm-{wrap}", skel, [Track("LArm", "angle", [0, 1], [0.0, 1.0])], wrap=wrap)
+
+
+def larm(skel, pose):
+    return pose.rotation[skel.index("LArm")]
+
+
+def test_play_honours_the_clips_own_wrap(skel):
+    clamp, loop, pingpong = (arm_clip(skel, w) for w in ("clamp", "loop", "pingpong"))
+    m = Mixer(skel, [clamp, loop, pingpong])
+    assert m.play(clamp).wrap == "clamp"
+    m.update(1.25)
+    assert larm(skel, m.pose()) == 1.0                 # held at its end, not looped to 0.25
+    assert m.play(loop).wrap == "loop"
+    m.update(1.25)
+    assert larm(skel, m.pose()) == pytest.approx(0.25, abs=1e-12)
+    assert m.play(pingpong).wrap == "pingpong"
+    m.update(1.25)
+    assert larm(skel, m.pose()) == pytest.approx(0.75, abs=1e-12)   # on its way back
+    m.update(1.0)
+    assert larm(skel, m.pose()) == pytest.approx(0.25, abs=1e-12)   # forward again
+
+
+def test_play_overrides_the_clips_wrap_when_asked(skel):
+    clamp, loop = arm_clip(skel, "clamp"), arm_clip(skel, "loop")
+    m = Mixer(skel)
+    assert m.play(clamp, loop=True).wrap == "loop"
+    m.update(1.25)
+    assert larm(skel, m.pose()) == pytest.approx(0.25, abs=1e-12)
+    assert m.play(loop, loop=False).wrap == "clamp"
+    m.update(3.0)
+    assert larm(skel, m.pose()) == 1.0
+    assert m.play(clamp, wrap="pingpong", loop=False).wrap == "pingpong"   # wrap wins
+    assert m.queue(loop).wrap == "loop"
+
+
+def test_mixer_pose_equals_clip_sample_through_a_crossfade(skel):
+    walk, run = cycle(skel, "walk", 1.1, 0.5), cycle(skel, "run", 0.7, 0.9)
+    m = Mixer(skel, [walk, run])
+    m.play("walk")
+    m.update(0.3)
+    m.play("run", mix=0.5, curve="linear")
+    m.update(0.2)
+    a = 0.2 / 0.5
+    want = bones.anim.blend(skel, walk.sample(0.5), run.sample(0.2), a)
+    assert m.pose().allclose(want, atol=1e-12)
