@@ -1,128 +1,157 @@
-"""(a) Sampling throughput: 1,000 characters x 20 bones x 4 channels, each character at its own
-time, in one call; nanoseconds per bone-sample, side by side with NumPy and SciPy peers.
+"""Sampling: 3D clips of real files (CesiumMan, Fox, CMU 01_01) through ``clip.sample(times)``
+at 1 to 10,000 sorted times, nanoseconds per joint, slerp and nlerp rotations, beside SciPy's
+Slerp and np.interp per track in the same run; 2D curves (linear, smooth, Bézier) on a
+synthetic 20-bone clip; and one character at one time, the game loop's case: a prepared
+``Sampler`` (sample, sample + FK) and the ``Mixer``'s update + pose, per call, beside the
+public ``clip.sample(t)`` + ``bones.fk``.
 
-The native reference (ozz-animation's SamplingJob) is about 20 ns per joint single-threaded
-on this kind of machine; the aim is under 50 ns.
+Every figure is the median (lowest-highest) of three runs of best-of-7. ozz-animation's
+quoted anchors (native C++, not run here): sampling about 20 ns per joint, local-to-model
+about 11 ns per joint, on one core of this kind of machine.
 
-    PYTHONPATH=src python benchmarks/bench_anim_sampling.py
+    PYTHONPATH=src python benchmarks/bench_anim_sampling.py [--busy 2]
 """
 
 from __future__ import annotations
 
-import numba
 import numpy as np
-from scipy.interpolate import interp1d
 from scipy.spatial.transform import Rotation, Slerp
 
 import bones
-from _timing import cpu
-from bones.anim import Clip, Track
-from bones.math import quaternion
+from bones.anim import Clip, Mixer, Track
 
-from common import best_time as best
+from common import DATA, busy, busy_from_argv, header, spread, three_runs
 
-CHARACTERS, BONES, KEYS, DURATION = 1000, 20, 30, 2.0
-
-
-def chain(dim: int) -> bones.Skeleton:
-    return bones.Skeleton([f"b{i}" for i in range(BONES)], np.arange(BONES) - 1, dim=dim,
-                          rest_length=np.full(BONES, 1.0))
+FILES = (("gltf", "CesiumMan.glb", None), ("gltf", "Fox.glb", "Walk"), ("bvh", "01_01.bvh", None))
+COUNTS = (1, 10, 100, 1_000, 10_000)
+BONES2D, KEYS2D = 20, 30
 
 
-def clip_2d(rng, interpolation: str) -> Clip:
-    s = chain(2)
-    times = np.linspace(0, DURATION, KEYS)
-    tracks = []
-    for b in s.names:
-        for ch in ("angle", "length", "x", "y"):
-            tracks.append(Track(b, ch, times, rng.normal(size=KEYS), interpolation))
-    return Clip("walk", s, tracks)
+def with_rotation(clip: Clip, mode: str) -> Clip:
+    """The clip with every rotation track interpolating by `mode`."""
+    return Clip(clip.name, clip.skeleton, [
+        Track(t.bone, t.channel, t.times, t.values, list(t.interpolation) or "linear",
+              bezier=t.bezier, in_tangents=t.in_tangents, out_tangents=t.out_tangents,
+              rotation=mode) if t.is_quaternion else t for t in clip.tracks],
+        duration=clip.duration, wrap=clip.wrap)
 
 
-def clip_3d(rng, rotation: str) -> Clip:
-    s = chain(3)
-    times = np.linspace(0, DURATION, KEYS)
-    tracks = []
-    for b in s.names:
-        q = quaternion.normalize(rng.normal(size=(KEYS, 4)))
-        tracks += [Track(b, "rotation", times, q, rotation=rotation),
-                   Track(b, "translation", times, rng.normal(size=(KEYS, 3))),
-                   Track(b, "scale", times, 1 + 0.1 * rng.normal(size=(KEYS, 3))),
-                   Track(b, "length", times, 1 + rng.random(KEYS))]
-    return Clip("walk", s, tracks)
+def peers(clip: Clip):
+    """SciPy Slerp per rotation track and np.interp per component of the others."""
+    slerps = [Slerp(t.times, Rotation.from_quat(t.eval_values[:, [1, 2, 3, 0]]))
+              if t.key_count > 1 else None for t in clip.tracks if t.is_quaternion]
+    others = [t for t in clip.tracks if not t.is_quaternion]
+
+    def scipy_peer(times: np.ndarray) -> list:
+        local = np.clip(times, 0.0, clip.duration)
+        out = [s(np.clip(local, s.times[0], s.times[-1])).as_quat() for s in slerps if s]
+        out += [np.interp(local, t.times, t.values[:, c]) for t in others
+                for c in range(t.width)]
+        return out
+
+    return scipy_peer
 
 
-def numpy_peer(clip: Clip, t: np.ndarray) -> np.ndarray:
-    """One np.interp per track and component (vectorised over characters)."""
-    return np.stack([np.interp(t, tr.times, tr.values[:, c])
-                     for tr in clip.tracks for c in range(tr.width)], axis=-1)
+def report(label: str, runs: tuple[float, float, float], per: float, base: float | None
+           ) -> None:
+    ratio = f"  {runs[0] / base:6.2f}x bones" if base else ""
+    print(f"    {label:<34} {spread(runs, 1e9 / per, 'ns/joint')}{ratio}")
 
 
-def scipy_peer_2d(fns, t):
-    return [f(t) for f in fns]
+def sampling_3d() -> None:
+    print("3D clip.sample(times) at sorted times, ns per joint (times x joints):")
+    rng = np.random.default_rng(1)
+    for folder, name, clip_name in FILES:
+        asset = bones.load(DATA / folder / name)
+        clip = asset.clips[clip_name] if clip_name else next(iter(asset.clips.values()))
+        joints = asset.skeleton.n_bones
+        nlerp = with_rotation(clip, "nlerp")
+        peer = peers(clip)
+        print(f"  {name} '{clip.name}': {joints} joints, {len(clip.tracks)} tracks, "
+              f"{clip.key_count} keys")
+        for n in COUNTS:
+            t = np.sort(rng.uniform(0, clip.duration, n))
+            print(f"   {n} time(s):")
+            ours = three_runs(lambda c=clip, t=t: c.sample(t))
+            report("bones slerp (default)", ours, n * joints, None)
+            report("bones nlerp", three_runs(lambda c=nlerp, t=t: c.sample(t)), n * joints,
+                   ours[0])
+            report("SciPy Slerp + np.interp per track", three_runs(lambda t=t, p=peer: p(t)),
+                   n * joints, ours[0])
 
 
-def scipy_peer_3d(slerps, fns, t):
-    return [s(t) for s in slerps] + [f(t) for f in fns]
+def clip_2d(rng: np.random.Generator, interpolation: str) -> Clip:
+    s = bones.Skeleton([f"b{i}" for i in range(BONES2D)], np.arange(BONES2D) - 1, dim=2,
+                       rest_length=np.full(BONES2D, 1.0))
+    times = np.linspace(0, 2.0, KEYS2D)
+    bez = {"bezier": [0.25, 0.1, 0.25, 1.0]} if interpolation == "bezier" else {}
+    return Clip("c", s, [Track(b, ch, times, rng.normal(size=KEYS2D), interpolation, **bez)
+                         for b in s.names for ch in ("angle", "length", "x", "y")])
 
 
-def report(label: str, fn, base: float | None = None) -> float:
-    """Print wall and CPU time of fn and ns per bone-sample (by wall); return the wall time."""
-    wall, used = best(fn), cpu(fn)
-    per = 1e9 / (CHARACTERS * BONES)
-    ratio = f"  {wall / base:5.2f}x the first" if base else ""
-    print(f"  {label:<44} {wall * 1e3:7.3f} ms wall {wall * per:6.1f} ns | cpu "
-          f"{used * 1e3:7.3f} ms {used * per:6.1f} ns per bone-sample{ratio}")
-    return wall
+def sampling_2d() -> None:
+    print(f"2D clip.sample at 1,000 random times, {BONES2D} bones x 4 channels, "
+          f"{KEYS2D} keys, ns per joint:")
+    rng = np.random.default_rng(2)
+    t = rng.uniform(0, 2.0, 1000)
+    for interpolation in ("linear", "smooth", "bezier"):
+        clip = clip_2d(rng, interpolation)
+        ours = three_runs(lambda c=clip: c.sample(t))
+        report(f"bones {interpolation}", ours, 1000 * BONES2D, None)
+        if interpolation == "bezier":
+            mixed = Clip("m", clip.skeleton, [
+                Track(tr.bone, tr.channel, tr.times, tr.values, "bezier",
+                      bezier=rng.uniform(0, 1, (KEYS2D - 1, 4))) for tr in clip.tracks])
+            report("bones bezier, a curve per track", three_runs(lambda c=mixed: c.sample(t)),
+                   1000 * BONES2D, ours[0])
+        if interpolation == "linear":
+            def interp(c: Clip = clip) -> list:
+                return [np.interp(t, tr.times, tr.values[:, 0]) for tr in c.tracks]
+            report("np.interp per track", three_runs(interp), 1000 * BONES2D, ours[0])
 
 
-def bezier_clip(rng) -> Clip:
-    return Clip("b", chain(2), [Track(tr.bone, tr.channel, tr.times, tr.values, "bezier",
-                                      bezier=[0.25, 0.1, 0.25, 1.0])
-                                for tr in clip_2d(rng, "linear").tracks])
+def one_character() -> None:
+    print("One character at one time, µs per call (times moving forward at 60 Hz):")
+    asset = bones.load(DATA / "gltf" / "Fox.glb")
+    skel, clip = asset.skeleton, asset.clips["Walk"]
+    sampler = clip.sampler(wrap="loop")
+    clock = iter(np.arange(10**8) / 60.0)
+    rows = {
+        "Sampler.sample(t)": lambda: sampler.sample(next(clock)),
+        "Sampler.world(t): sample + FK": lambda: sampler.world(next(clock)),
+        "clip.sample(t) + bones.fk": lambda: bones.fk(skel, clip.sample(next(clock))),
+    }
+    mixer = Mixer(skel, asset.clips)
+    mixer.play("Walk", loop=True)
+    fading = Mixer(skel, asset.clips)
+    fading.play("Walk", loop=True)
+    fading.play("Run", loop=True, mix=1e9)
 
+    def step(m: Mixer) -> object:
+        m.update(1 / 60)
+        return m.pose()
 
-def ours(label: str, clip: Clip, t: np.ndarray) -> float:
-    """Report Clip.sample (serial kernel + Pose) and the threaded kernel; return the first."""
-    zeros = np.zeros(len(t), dtype=np.int64)
-    serial = report(f"bones Clip.sample, {label}", lambda: clip.sample(t))
-    report("bones kernel, threaded variant",
-           lambda: clip.packed.sample_flat(zeros, t, parallel=True), serial)
-    return serial
+    rows["Mixer update + pose, one clip"] = lambda: step(mixer)
+    rows["Mixer update + pose, crossfading"] = lambda: step(fading)
+    print(f"  Fox 'Walk', {skel.n_bones} joints:")
+    base = None
+    for label, call in rows.items():
+        runs = three_runs(lambda c=call: [c() for _ in range(100)])
+        ratio = f"  {runs[0] / base:6.2f}x Sampler.world" if base else ""
+        print(f"    {label:<34} {spread(runs, 1e6 / 100, 'µs')}{ratio}")
+        if label.startswith("Sampler.world"):
+            base = runs[0]
 
 
 def main() -> None:
-    rng = np.random.default_rng(7)
-    t = rng.uniform(0, DURATION, CHARACTERS)
-    threads = numba.get_num_threads()
-    print(f"{CHARACTERS} characters x {BONES} bones x 4 channels, {KEYS} keys per track, "
-          f"each character at its own time; wall: best of 7, cpu: process time per call; "
-          f"{threads} Numba threads for the threaded variant; a loaded 2-core machine")
-    for interp in ("linear", "smooth", "bezier"):
-        clip = bezier_clip(rng) if interp == "bezier" else clip_2d(rng, interp)
-        print(f"2D, {interp}:")
-        base = ours("1 thread", clip, t)
-        uneven = Clip("u", clip.skeleton, [
-            Track(tr.bone, tr.channel, tr.times + np.r_[0, rng.uniform(0, 1e-3, KEYS - 2), 0],
-                  tr.values, interp, bezier=tr.bezier if interp == "bezier" else None)
-            for tr in clip.tracks])
-        report("bones Clip.sample, uneven keys (bisection)", lambda u=uneven: u.sample(t), base)
-        if interp == "linear":
-            report("NumPy np.interp per track", lambda c=clip: numpy_peer(c, t), base)
-            fns = [interp1d(tr.times, tr.values[:, 0], assume_sorted=True) for tr in clip.tracks]
-            report("SciPy interp1d per track", lambda f=fns: scipy_peer_2d(f, t), base)
-    clip = clip_3d(rng, "slerp")
-    print("3D (rotation, translation, scale, length):")
-    base = ours("slerp, 1 thread", clip, t)
-    fast = clip_3d(np.random.default_rng(7), "nlerp")
-    report("bones Clip.sample, nlerp (as ozz), 1 thread", lambda: fast.sample(t), base)
-    slerps = [Slerp(tr.times, Rotation.from_quat(tr.values[:, [1, 2, 3, 0]]))
-              for tr in clip.tracks if tr.channel == "rotation"]
-    fns = [interp1d(tr.times, tr.values, axis=0, assume_sorted=True)
-           for tr in clip.tracks if tr.channel != "rotation"]
-    report("SciPy Slerp + interp1d per track", lambda: scipy_peer_3d(slerps, fns, t), base)
-    print("reference: ozz-animation SamplingJob ~20 ns/joint single-threaded (native, not run "
-          "here); aim < 50 ns")
+    header("bones sampling: 3D real clips, 2D curves, one character per call")
+    with busy(busy_from_argv()):
+        bones.load(DATA / "gltf" / "Fox.glb").clips["Walk"].sampler().world(0.0)  # kernels
+        sampling_3d()
+        sampling_2d()
+        one_character()
+    print("anchors (ozz-animation, native, quoted, not run here): sampling ~20 ns/joint, "
+          "local-to-model ~11 ns/joint, one core")
 
 
 if __name__ == "__main__":

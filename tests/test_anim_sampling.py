@@ -16,7 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 import bones
 from bones.anim import Clip, ClipBank, Track
 from bones.anim.blend import blend_many_flat
-from bones.anim.packed import NUMPY_SAMPLES, kernels, unflatten
+from bones.anim.packed import kernels, unflatten
 from bones.anim.sample_numpy import sample_rows
 from bones.math import quaternion as quat
 from bones.samples import human_skeleton, human_walk
@@ -89,13 +89,16 @@ def test_numpy_path_and_kernel_agree_on_every_curve():
     np.testing.assert_allclose(numpy_rows, kernel, rtol=0, atol=1e-12)
 
 
-def test_clip_sample_takes_the_numpy_path_below_the_threshold_and_agrees():
-    clip = human_walk()
-    few = np.linspace(0, clip.duration, max(1, NUMPY_SAMPLES // (2 * clip.packed.n_tracks)))
-    many = np.resize(few, NUMPY_SAMPLES)
-    small, large = clip.sample(few), clip.sample(many)
-    assert len(few) * clip.packed.n_tracks < NUMPY_SAMPLES <= len(many) * clip.packed.n_tracks
-    assert small.allclose(large[: len(few)], atol=1e-12)
+def test_small_work_takes_the_numpy_path_before_the_kernels_load():
+    code = ("import sys, numpy as np; from bones.samples import human_walk\n"
+            "from bones.anim.packed import NUMPY_SAMPLES\n"
+            "c = human_walk(); n = NUMPY_SAMPLES // (2 * c.packed.n_tracks)\n"
+            "few = np.linspace(0, c.duration, n); a = c.sample(few)\n"
+            "loaded = 'bones.anim._kernels' in sys.modules\n"
+            "b = c.sample(np.resize(few, NUMPY_SAMPLES))\n"
+            "print(n > 1, loaded, 'bones.anim._kernels' in sys.modules,"
+            " a.allclose(b[:n], atol=1e-12))")
+    assert run_python(code).split() == ["True", "False", "True", "True"]
 
 
 # ----------------------------------------------------------------- cursor

@@ -8,6 +8,7 @@ A pose of J bones in D dimensions is laid out flat as F = J (2D + R + 1) numbers
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
 
@@ -26,8 +27,9 @@ if TYPE_CHECKING:
 #: Batches of at least this many track samples (rows x tracks) use the threaded kernel.
 PARALLEL_SAMPLES = 2_000_000
 #: Batches of fewer track samples (rows x tracks) run the NumPy path
-#: (:mod:`bones.anim.sample_numpy`), which needs no Numba: a command that samples a small
-#: clip a few times starts without importing or loading the kernels.
+#: (:mod:`bones.anim.sample_numpy`), which needs no Numba, while the kernels are not loaded
+#: yet: a command that samples a small clip a few times starts without importing Numba or
+#: loading the kernels; once something larger has loaded them they take every batch.
 NUMPY_SAMPLES = 512
 
 #: How a track's values interpolate: component-wise, or as unit quaternions (slerp, nlerp).
@@ -40,6 +42,9 @@ INT_ARRAYS = ("clip_group0", "key0", "group_track0", "seg0", "val0", "width", "k
 #: The arrays of the float64 blob, in order.
 FLOAT_ARRAYS = ("key_t", "inv_step", "seg_bez", "vals", "tan_in", "tan_out", "seg_theta",
                 "seg_isin", "rest", "soa_vals")
+
+
+_KERNELS = "bones.anim._kernels"
 
 
 def kernels():
@@ -272,7 +277,7 @@ class PackedClips:
         clip_ids = np.ascontiguousarray(clip_ids, dtype=np.int64)
         local_times = np.ascontiguousarray(local_times, dtype=np.float64)
         work = local_times.shape[0] * self.n_tracks
-        if work < NUMPY_SAMPLES and parallel is None:
+        if work < NUMPY_SAMPLES and parallel is None and _KERNELS not in sys.modules:
             from bones.anim.sample_numpy import sample_rows
             sample_rows(self, clip_ids, local_times, tbase, tstride, out)
             return
