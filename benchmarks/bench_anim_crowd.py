@@ -1,8 +1,10 @@
-"""(b) One crowd frame: 1,000 characters, each crossfading two clips at its own times and
-weight, sampled + blended + forward kinematics; milliseconds per frame (60 Hz is 16.7 ms),
-side by side with a per-character Mixer loop and a NumPy np.interp pipeline.
+"""One crowd frame: 1,000 characters, each crossfading two clips at its own times and weight,
+sampled + blended + forward kinematics; milliseconds per frame (60 Hz is 16.7 ms), side by
+side with a NumPy pipeline (np.interp per track, the same blend and FK kernels) and a
+per-character Mixer loop. Each figure is the median (lowest-highest) of three runs of
+best-of-7.
 
-    PYTHONPATH=src python benchmarks/bench_anim_crowd.py
+    PYTHONPATH=src python benchmarks/bench_anim_crowd.py [--busy 2]
 """
 
 from __future__ import annotations
@@ -13,14 +15,13 @@ import numba
 import numpy as np
 
 import bones
-from _timing import cpu
 from bones.anim import Clip, ClipBank, Mixer, Track
 from bones.anim.blend import blend_flat, blend_many_flat
 from bones.anim.packed import field_offsets, unflatten
 from bones.math import quaternion
 from bones.samples import human_skeleton
 
-from common import best_time as best
+from common import busy, busy_from_argv, header, spread, three_runs
 
 CHARACTERS = 1000
 
@@ -60,8 +61,14 @@ def cycles_3d(skel: bones.Skeleton, rng, rotation: str = "nlerp") -> list[Clip]:
 
 
 def crowd_frame(bank: ClipBank, times: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """ClipBank.blend, then bones.fk: two public calls."""
     pose = bank.blend(np.array([[0, 1]]), times, np.stack([1 - alpha, alpha], axis=1))
     return bones.fk(bank.skeleton, pose)
+
+
+def fused_frame(bank: ClipBank, times: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """ClipBank.world: sample, blend and FK in one kernel call."""
+    return bank.world(np.array([[0, 1]]), times, np.stack([1 - alpha, alpha], axis=1))[1]
 
 
 def numpy_frame(bank: ClipBank, times: np.ndarray, alpha: np.ndarray) -> np.ndarray:
@@ -98,15 +105,20 @@ def run(label: str, clips: list[Clip], rng) -> None:
     skel = bank.skeleton
     times = rng.uniform(0, 2, (CHARACTERS, 2))
     alpha = rng.uniform(0, 1, CHARACTERS)
-    frame = lambda: crowd_frame(bank, times, alpha)  # noqa: E731
-    ours, ours_cpu = best(frame), cpu(frame)
-    peer = best(lambda: numpy_frame(bank, times, alpha))
-    rows = bank.sample_flat(np.array([[0, 1]]), times)
+    print(f"{label}: {CHARACTERS} characters x {skel.n_bones} bones, {len(clips[0].tracks)} "
+          "tracks per clip, crossfading 2 clips, ms per frame:")
+    fused = three_runs(lambda: fused_frame(bank, times, alpha))
+    rows = [("bones ClipBank.world (one call)", fused),
+            ("bones ClipBank.blend + bones.fk", three_runs(
+                lambda: crowd_frame(bank, times, alpha))),
+            ("NumPy np.interp per track + blend + fk", three_runs(
+                lambda: numpy_frame(bank, times, alpha)))]
+    sampled = bank.sample_flat(np.array([[0, 1]]), times)
     weights = np.stack([1 - alpha, alpha], axis=1)
-    mixed = unflatten(skel, blend_many_flat(skel, rows, weights))
-    parts = {"sample 2 x 1000": cpu(lambda: bank.sample_flat(np.array([[0, 1]]), times)),
-             "blend": cpu(lambda: blend_many_flat(skel, rows, weights)),
-             "fk": cpu(lambda: bones.fk(skel, mixed))}
+    mixed = unflatten(skel, blend_many_flat(skel, sampled, weights))
+    parts = {"sample 2 x 1000": three_runs(lambda: bank.sample_flat(np.array([[0, 1]]), times)),
+             "blend (rows)": three_runs(lambda: blend_many_flat(skel, sampled, weights)),
+             "fk": three_runs(lambda: bones.fk(skel, mixed))}
     few = 50
     mixers = []
     for n in range(few):
@@ -115,29 +127,29 @@ def run(label: str, clips: list[Clip], rng) -> None:
         m.update(0.5)
         m.play("run", mix=1.0, start=times[n, 1])
         mixers.append(m)
-    loop = best(lambda: mixer_frames(mixers), repeat=3) * CHARACTERS / few
-    print(f"{label}: {CHARACTERS} characters x {skel.n_bones} bones, {len(clips[0].tracks)} "
-          "tracks per clip, crossfading 2 clips")
-    print(f"  bones ClipBank.blend + fk (one call each)   {ours * 1e3:8.2f} ms/frame wall, "
-          f"{ours_cpu * 1e3:.2f} ms cpu ({ours * 60 * 100:5.1f}% of a 60 Hz frame by wall)")
-    print("    cpu by part: " + ", ".join(f"{k} {v * 1e3:.2f} ms" for k, v in parts.items()))
-    print(f"  NumPy np.interp per track + blend + fk      {peer * 1e3:8.2f} ms/frame"
-          f"  ({peer / ours:5.1f}x ours)")
-    print(f"  a Mixer per character (Python loop, x{CHARACTERS // few})  {loop * 1e3:8.2f} "
-          f"ms/frame  ({loop / ours:5.1f}x ours)")
+    loop = three_runs(lambda: mixer_frames(mixers), repeat=3)
+    rows.append((f"a Mixer per character (x{CHARACTERS // few} of {few})",
+                 tuple(v * CHARACTERS / few for v in loop)))
+    for name, runs in rows:
+        ratio = f"  {runs[0] / fused[0]:6.2f}x ClipBank.world" if runs is not fused else \
+            f"  ({runs[0] * 60 * 100:4.1f}% of a 60 Hz frame)"
+        print(f"  {name:<44} {spread(runs, 1e3, 'ms')}{ratio}")
+    print("    the separate steps: " + ", ".join(f"{k} {spread(v, 1e3, 'ms')}"
+                                               for k, v in parts.items()))
 
 
 def main() -> None:
+    header("bones crowd frame: sample + blend + FK of 1,000 characters")
     rng = np.random.default_rng(11)
     threads = int(os.environ.get("BONES_BENCH_THREADS", "1"))
     numba.set_num_threads(threads)
-    print("wall: best of 7 runs; cpu: process time per call; a loaded 2-core machine; "
-          f"Numba threads: {threads} (set BONES_BENCH_THREADS to change)")
-    skel = human_skeleton()
-    run("2D human", cycles_2d(skel), rng)
-    skel3 = chain_3d()
-    run("3D chain, nlerp rotations (as ozz samples)", cycles_3d(skel3, rng), rng)
-    run("3D chain, slerp rotations", cycles_3d(skel3, rng, "slerp"), rng)
+    print(f"Numba threads: {threads} (set BONES_BENCH_THREADS to change)")
+    with busy(busy_from_argv()):
+        skel = human_skeleton()
+        run("2D human", cycles_2d(skel), rng)
+        skel3 = chain_3d()
+        run("3D chain, nlerp rotations (as ozz samples)", cycles_3d(skel3, rng), rng)
+        run("3D chain, slerp rotations", cycles_3d(skel3, rng, "slerp"), rng)
 
 
 if __name__ == "__main__":

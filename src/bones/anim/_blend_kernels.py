@@ -39,7 +39,9 @@ def lerp_rows(a, b, w, rot0, rot1, quat, out):
                 elif t == 1.0:
                     out[n, f] = y
                 else:
-                    d = (y - x + math.pi) % TWO_PI - math.pi
+                    d = y - x
+                    if d < -math.pi or d >= math.pi:  # the short way round
+                        d = (d + math.pi) % TWO_PI - math.pi
                     out[n, f] = x + d * t
             continue
         for g in range(rot0, rot1, 4):

@@ -199,13 +199,11 @@ def _sin_poly(x):
 
 
 @njit(cache=True, inline="always")
-def _key_row(n, g, i, u, iv, fv, tbase, tstride, scratch, out):
+def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_vals, tbase,
+             tstride, scratch, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
     :class:`bones.anim.packed.PackedClips`): every component interpolated in loops over the
     row, then written to its pose column for row n."""
-    soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat = iv[12], iv[13], iv[14], iv[15], \
-        iv[16], iv[17]
-    soa_vals = fv[9]
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -270,46 +268,69 @@ def _segment(t, key_t, k0, count, step, i):
     return i
 
 
-@njit(cache=True, inline="always")
-def _sample_row(n, t, clip, iv, fv, cursor, tbase, tstride, scratch, out):
-    """Every track of clip `clip` at clip-local time t, written for row n: component c of
-    track tr at out[tbase[tr] + n tstride[tr] + c]. cursor (G,) holds each time group's last
-    segment (-1: none yet) and is updated; scratch holds a key row (meta[2] numbers)."""
-    clip_group0, key0, soa0 = iv[0], iv[1], iv[12]
-    key_t, inv_step = fv[0], fv[1]
-    for g in range(clip_group0[clip], clip_group0[clip + 1]):
-        k0 = key0[g]
-        count = key0[g + 1] - k0
-        # hold: the key whose values hold (before the first key or after the last), else
-        # -1 and the segment i with key_t[k0+i] <= t < key_t[k0+i+1].
-        hold, i, u, h = -1, 0, 0.0, 0.0
-        if count == 1 or t <= key_t[k0]:
-            hold = 0
-        elif t >= key_t[k0 + count - 1]:
-            hold = count - 1
-        else:
-            i = _segment(t, key_t, k0, count, inv_step[g], cursor[g])
-            cursor[g] = i
-            t0 = key_t[k0 + i]
-            h = key_t[k0 + i + 1] - t0
-            u = (t - t0) / h
-            if soa0[g] >= 0:
-                _key_row(n, g, i, u, iv, fv, tbase, tstride, scratch, out)
-                continue
-        _group(n, g, hold, i, u, h, iv, fv, tbase, tstride, out)
-
-
 @njit(cache=True)
-def _group(n, g, hold, i, u, h, iv, fv, tbase, tstride, out):
+def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
+          seg_code, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, key_t, inv_step, seg_bez,
+          vals, tan_in, tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor,
+          scratch, out):
+    """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
+    for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
+    arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
+    as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
+    time group's last segment (-1: none yet) and is updated; scratch holds a key row."""
+    for n in range(lo, hi):
+        t = times[n]
+        clip = clip_ids[n]
+        for g in range(clip_group0[clip], clip_group0[clip + 1]):
+            k0 = key0[g]
+            count = key0[g + 1] - k0
+            # hold: the key whose values hold (before the first key or after the last),
+            # else -1 and the segment i with key_t[k0+i] <= t < key_t[k0+i+1].
+            hold, i, u, h = -1, 0, 0.0, 0.0
+            if count == 1 or t <= key_t[k0]:
+                hold = 0
+            elif t >= key_t[k0 + count - 1]:
+                hold = count - 1
+            else:
+                i = _segment(t, key_t, k0, count, inv_step[g], cursor[g])
+                cursor[g] = i
+                t0 = key_t[k0 + i]
+                h = key_t[k0 + i + 1] - t0
+                u = (t - t0) / h
+                if soa0[g] >= 0:
+                    _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat,
+                             soa_vals, tbase, tstride, scratch, out)
+                    continue
+            _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
+                   seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out)
+
+
+@njit(cache=True, inline="always")
+def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+    """:func:`_rows` over the blobs' arrays."""
+    iv, fv = _int_views(ints), _float_views(ints, floats)
+    scratch = np.empty(iv[8][2])
+    _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
+          iv[12], iv[13], iv[14], iv[15], iv[16], iv[17], fv[0], fv[1], fv[2], fv[3], fv[4],
+          fv[5], fv[6], fv[7], fv[9], tbase, tstride, cursor, scratch, out)
+
+
+@njit(cache=True, inline="always")
+def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_bez,
+           vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out):
     """The tracks of time group g for row n, one at a time, any curve: holding key `hold`
     (>= 0), or on segment i at normalised time u of a segment h seconds long."""
-    group_track0, seg0, val0, width, kind, seg_code = iv[2], iv[3], iv[4], iv[5], iv[6], iv[7]
-    seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin = fv[2], fv[3], fv[4], fv[5], fv[6], \
-        fv[7]
     # The weight of the last eased segment, reused by the next track of the group with the
     # same curve (a bone's channels usually share one).
     memo_code, memo_f = -1, 0.0
     memo_b0, memo_b1, memo_b2, memo_b3 = 0.0, 0.0, 0.0, 0.0
+    # the cubic Hermite basis at u (for smooth and hermite segments)
+    u2 = u * u
+    u3 = u2 * u
+    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+    h10 = (u3 - 2.0 * u2 + u) * h
+    h01 = -2.0 * u3 + 3.0 * u2
+    h11 = (u3 - u2) * h
     for tr in range(group_track0[g], group_track0[g + 1]):
         w = width[tr]
         tgt = tbase[tr] + n * tstride[tr]
@@ -324,12 +345,6 @@ def _group(n, g, hold, i, u, h, iv, fv, tbase, tstride, out):
         code = seg_code[s0]
         mode = kind[tr]
         if code >= SMOOTH:  # SMOOTH and HERMITE: cubic Hermite with tangents
-            u2 = u * u
-            u3 = u2 * u
-            h00 = 2.0 * u3 - 3.0 * u2 + 1.0
-            h10 = (u3 - 2.0 * u2 + u) * h
-            h01 = -2.0 * u3 + 3.0 * u2
-            h11 = (u3 - u2) * h
             norm = 0.0
             for c in range(w):
                 v = (h00 * vals[a + c] + h10 * tan_out[a + c] + h01 * vals[b + c]
@@ -400,10 +415,7 @@ def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     arrays). cursor (G,) int64: each time group's segment cache, -1 where unknown; kept
     between calls by a caller whose times move forward.
     """
-    iv, fv = _int_views(ints), _float_views(ints, floats)
-    scratch = np.empty(iv[8][2])
-    for n in range(times.shape[0]):
-        _sample_row(n, times[n], clip_ids[n], iv, fv, cursor, tbase, tstride, scratch, out)
+    _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, cursor, out)
 
 
 @njit(cache=True, parallel=True)
@@ -413,11 +425,8 @@ def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     n = times.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for k in prange(blocks):
-        iv, fv = _int_views(ints), _float_views(ints, floats)
-        mine = cursor.copy()
-        scratch = np.empty(iv[8][2])
-        for r in range(k * _BLOCK, min(n, (k + 1) * _BLOCK)):
-            _sample_row(r, times[r], clip_ids[r], iv, fv, mine, tbase, tstride, scratch, out)
+        _run_rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, ints, floats, tbase,
+                  tstride, cursor.copy(), out)
 
 
 @njit(cache=True, inline="always")
@@ -458,8 +467,10 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, buf, world, wit
     rest, target = fv[8], iv[11]
     for c in range(rest.shape[0]):
         buf[c] = rest[c]
-    local = local_time(t, duration, wrap, reverse)
-    _sample_row(0, local, 0, iv, fv, cursor, target, target, np.empty(iv[8][2]), buf)
+    times = np.empty(1)
+    times[0] = local_time(t, duration, wrap, reverse)
+    _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,
+              buf)
     if with_world:
         _world(ints, buf, 1, world, False)
 
@@ -483,37 +494,38 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_wo
     r = 1 if d == 2 else 4
     jd, jr = j * d, j * r
     f = rest.shape[0]
-    cursor = np.full(iv[1].shape[0] - 1, -1, dtype=np.int64)
-    stride = np.full(target.shape[0], f, dtype=np.int64)
-    scratch = np.empty(meta[2])
-    rows = np.empty((n_clips, f))
+    # every (character, clip) sample as a flat row, then each character's blend
+    rows = np.empty((n_chars * n_clips, f))
     flat_rows = rows.reshape(-1)
-    acc = np.empty((2, f))
-    w = np.empty((1, 1))
+    _fill(flat_rows, 0, rest, n_chars * n_clips)
+    _run_rows(0, n_chars * n_clips, clip_ids.reshape(-1), local_times.reshape(-1), ints,
+              floats, target, np.full(target.shape[0], f, dtype=np.int64),
+              np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
+    # the running blend, one clip at a time over all characters: pose m enters by
+    # w_m / (w_0 + ... + w_m)
+    by_clip = rows.reshape((n_chars, n_clips, f))
+    acc = np.empty((2, n_chars, f))
+    acc[0] = by_clip[:, 0, :]
+    total = weights[:, 0].copy()
+    frac = np.empty((n_chars, 1))
+    cur = 0
+    for m in range(1, n_clips):
+        for n in range(n_chars):
+            total[n] += weights[n, m]
+            frac[n, 0] = weights[n, m] / total[n] if total[n] > 0.0 else 0.0
+        lerp_rows(acc[cur], by_clip[:, m, :], frac, jd, jd + jr, d == 3, acc[1 - cur])
+        cur = 1 - cur
+    res = acc[cur]
     base_r = jd * n_chars
     base_s = base_r + jr * n_chars
     base_l = base_s + jd * n_chars
     for n in range(n_chars):
-        _fill(flat_rows, 0, rest, n_clips)
-        for m in range(n_clips):
-            _sample_row(m, local_times[n, m], clip_ids[n, m], iv, fv, cursor, target, stride,
-                        scratch, flat_rows)
-        cur = 0
-        for c in range(f):
-            acc[0, c] = rows[0, c]
-        total = weights[n, 0]
-        for m in range(1, n_clips):
-            total += weights[n, m]
-            w[0, 0] = weights[n, m] / total if total > 0.0 else 0.0
-            lerp_rows(acc[cur: cur + 1], rows[m: m + 1], w, jd, jd + jr, d == 3,
-                      acc[1 - cur: 2 - cur])
-            cur = 1 - cur
         for c in range(jd):
-            pose_buf[n * jd + c] = acc[cur, c]
-            pose_buf[base_s + n * jd + c] = acc[cur, jd + jr + c]
+            pose_buf[n * jd + c] = res[n, c]
+            pose_buf[base_s + n * jd + c] = res[n, jd + jr + c]
         for c in range(jr):
-            pose_buf[base_r + n * jr + c] = acc[cur, jd + c]
+            pose_buf[base_r + n * jr + c] = res[n, jd + c]
         for c in range(j):
-            pose_buf[base_l + n * j + c] = acc[cur, 2 * jd + jr + c]
+            pose_buf[base_l + n * j + c] = res[n, 2 * jd + jr + c]
     if with_world:
         _world(ints, pose_buf, n_chars, world, parallel_fk)

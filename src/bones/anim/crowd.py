@@ -13,8 +13,8 @@ from bones.anim.packed import PackedClips, kernels, unflatten
 from bones.pose.pose import Pose
 
 #: Crowds of at least this many bones (characters x joints) run forward kinematics on
-#: Numba's threads in :meth:`ClipBank.world`.
-PARALLEL_FK_BONES = 200_000
+#: Numba's threads in :meth:`ClipBank.world` (as :func:`bones.fk` does); fewer, serially.
+PARALLEL_FK_BONES = 4096
 
 
 class ClipBank:
