@@ -58,9 +58,12 @@ class Track:
         angles are unwrapped: each is moved by a multiple of 2 pi to lie within pi of the one
         before, so the sampled angle is continuous and equals the key value modulo 2 pi).
         False (the default, as the tutorial does) interpolates the literal values.
-    rotation: ``slerp`` (constant angular speed, default) or ``nlerp`` for a ``rotation``
-        track. Quaternion keys always take the short way: each key is sign-aligned with the
-        one before (q and -q are one rotation) before interpolation, except across
+    rotation: ``slerp`` (the default: constant angular speed, the glTF rule for LINEAR
+        rotations and SciPy's Slerp; each segment's arc is computed when the clip is packed,
+        so it samples at about nlerp's cost) or ``nlerp`` (ozz-animation's choice: the
+        normalised lerp, a little faster, not constant speed) for a ``rotation`` track.
+        Quaternion keys always take the short way: each key is sign-aligned with the one
+        before (q and -q are one rotation) before interpolation, except across
         ``hermite`` segments, whose tangents refer to the keys as given (a key flipped with
         the ones before it flips its tangents too); hermite results are normalised.
 
