@@ -12,7 +12,6 @@ array argument costs about 0.1 µs to pass from Python).
 from __future__ import annotations
 
 import math
-import types
 
 import numpy as np
 from numba import njit, prange
@@ -31,33 +30,16 @@ from bones.anim.curves import (
     STEP,
 )
 from bones.anim.packed import SLERP, VECTOR
+from bones.math._scalar import sin_quarter, slerp_weights
 from bones.pose import _kernels as _fk
 
-
-def _serial(kernel):
-    """A threaded kernel compiled once more without threads: the same Python function (its
-    prange runs as range), cached under its own name."""
-    f = kernel.py_func
-    clone = types.FunctionType(f.__code__, f.__globals__, f.__name__ + "_serial",
-                               f.__defaults__, f.__closure__)
-    clone.__qualname__ = f.__qualname__ + "_serial"
-    clone.__module__ = f.__module__
-    clone.__doc__ = f.__doc__
-    return njit(cache=True)(clone)
-
-
-# The pose package's forward kinematics, threaded as it is and serial: one rule, and no
-# thread start for one character or on a busy machine.
+# The pose package's forward kinematics, threaded and serial: one rule, and no thread start
+# for one character or on a busy machine.
 fk2d, fk3d = _fk.fk2d, _fk.fk3d
-fk2d_serial, fk3d_serial = _serial(_fk.fk2d), _serial(_fk.fk3d)
+fk2d_serial, fk3d_serial = _fk.fk2d_serial, _fk.fk3d_serial
 
 _BLOCK = 64  # rows per thread task
 _EXPO_SCALE = 1.0 / 1023.0
-_HALF_PI = 0.5 * math.pi
-# Taylor coefficients (-1)^k / (2k+1)! of sin, k = 1..9: the series to x^19 is within
-# 3e-16 of sin on [0, pi/2].
-_S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = (
-    (-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 10))
 
 
 # ----------------------------------------------------------------- scalar curves
@@ -127,28 +109,6 @@ def ease_weight(code, u, cx1, cy1, cx2, cy2):
 
 
 @njit(cache=True, inline="always")
-def _sin_arc(x):
-    """sin x for x in [0, pi/2] (a quaternion slerp's arcs) by its Taylor series to x^19,
-    within 3e-16; math.sin elsewhere."""
-    if x < 0.0 or x > _HALF_PI:
-        return math.sin(x)
-    z = x * x
-    return x * (1.0 + z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (
-        _S5 + z * (_S6 + z * (_S7 + z * (_S8 + z * _S9)))))))))
-
-
-@njit(cache=True, inline="always")
-def slerp_weights(f, theta, inv_sin):
-    """(wa, wb) of slerp by f between unit quaternions theta radians apart (as 4-vectors,
-    theta in [0, pi/2] on the short arc) with inv_sin = 1 / sin(theta): sin((1-f) theta) /
-    sin(theta) and sin(f theta) / sin(theta); (1 - f, f) where the keys are equal
-    (inv_sin 0)."""
-    if inv_sin == 0.0:
-        return 1.0 - f, f
-    return _sin_arc((1.0 - f) * theta) * inv_sin, _sin_arc(f * theta) * inv_sin
-
-
-@njit(cache=True, inline="always")
 def local_time(t, duration, wrap, reverse):
     """Clip-local seconds of play time t: wrap 0 clamp, 1 loop, 2 pingpong (the rule of
     :func:`bones.anim.clip.local_time`, one time)."""
@@ -190,15 +150,6 @@ def _float_views(ints, floats):
 
 
 @njit(cache=True, inline="always")
-def _sin_poly(x):
-    """sin x for x in [0, pi/2] by its Taylor series to x^19 (within 3e-16), branch-free so
-    that loops over it vectorise."""
-    z = x * x
-    return x * (1.0 + z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (
-        _S5 + z * (_S6 + z * (_S7 + z * (_S8 + z * _S9)))))))))
-
-
-@njit(cache=True, inline="always")
 def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_vals, tbase,
              tstride, scratch, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
@@ -217,8 +168,8 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_v
     for r in range(nr):
         theta = soa_vals[a + nv + 4 * nr + r]
         isin = soa_vals[a + nv + 5 * nr + r]
-        wa = _sin_poly(v * theta) * isin if isin != 0.0 else v
-        wb = _sin_poly(u * theta) * isin if isin != 0.0 else u
+        wa = sin_quarter(v * theta) * isin if isin != 0.0 else v
+        wb = sin_quarter(u * theta) * isin if isin != 0.0 else u
         q0 = wa * soa_vals[a + nv + r] + wb * soa_vals[b + nv + r]
         q1 = wa * soa_vals[a + nv + nr + r] + wb * soa_vals[b + nv + nr + r]
         q2 = wa * soa_vals[a + nv + 2 * nr + r] + wb * soa_vals[b + nv + 2 * nr + r]

@@ -17,6 +17,11 @@ configure_numba()   # before any kernel starts Numba's threading layer
 from numba import njit  # noqa: E402
 
 _TWO_PI = 2.0 * math.pi
+_HALF_PI = 0.5 * math.pi
+# Taylor coefficients (-1)^k / (2k+1)! of sin, k = 1..9: the series to x^19 is within
+# 3e-16 of sin on [0, pi/2].
+_S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = (
+    (-1.0) ** k / math.factorial(2 * k + 1) for k in range(1, 10))
 
 
 @njit(cache=True)
@@ -243,3 +248,26 @@ def scaled_columns(m, s):
 def clamp(x, lo, hi):
     """x limited to [lo, hi]."""
     return min(max(x, lo), hi)
+
+
+@njit(cache=True, inline="always")
+def sin_quarter(x):
+    """sin x for x in [0, pi/2] (the arcs of a short-way slerp) by its Taylor series to x^19,
+    within 3e-16; branch-free, so that loops over it vectorise."""
+    z = x * x
+    return x * (1.0 + z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (
+        _S5 + z * (_S6 + z * (_S7 + z * (_S8 + z * _S9)))))))))
+
+
+@njit(cache=True, inline="always")
+def slerp_weights(f, theta, inv_sin):
+    """(wa, wb) of slerp by f between unit quaternions theta radians apart (as 4-vectors,
+    theta in [0, pi/2] on the short arc) with inv_sin = 1 / sin(theta): sin((1-f) theta) /
+    sin(theta) and sin(f theta) / sin(theta); (1 - f, f) where the keys are equal
+    (inv_sin 0). Arcs outside [0, pi/2] (f outside [0, 1]) take math.sin."""
+    if inv_sin == 0.0:
+        return 1.0 - f, f
+    a, b = (1.0 - f) * theta, f * theta
+    if 0.0 <= a <= _HALF_PI and 0.0 <= b <= _HALF_PI:
+        return sin_quarter(a) * inv_sin, sin_quarter(b) * inv_sin
+    return math.sin(a) * inv_sin, math.sin(b) * inv_sin
