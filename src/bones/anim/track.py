@@ -26,6 +26,9 @@ CHANNELS: dict[str, tuple[str, int, int, int]] = {
 }
 
 ROTATION_MODES = ("slerp", "nlerp")
+#: Quaternion keys whose lengths all lie this close to 1 count as unit and are not divided
+#: by their lengths (four float64 ulps at 1: what composing unit rotations leaves).
+UNIT_SLACK = 4 * float(np.finfo(np.float64).eps)
 
 
 class Track:
@@ -103,6 +106,32 @@ class Track:
         self.in_tangents, self.out_tangents = _tangents(
             self, in_tangents, out_tangents, where)
 
+    @classmethod
+    def from_checked(cls, bone: str | int, channel: str, times: NDArray[np.float64],
+                     values: NDArray[np.float64],
+                     eval_values: NDArray[np.float64] | None = None) -> Track:
+        """A linear track from arrays the caller has already checked, taken as they are
+        (no copy, no validation): the path for readers that build many tracks at once.
+
+        times: read-only float64 (K,) as :func:`checked_times` returns it (one array may
+        be shared by every track of a clip). values: read-only float64 (K, C), finite,
+        C the channel's width. eval_values: for a ``rotation`` track, the values as
+        :func:`unit_aligned` returns them (the same array when no key changes), else None
+        (the values themselves). The result equals ``Track(bone, channel, times, values)``.
+        """
+        track = cls.__new__(cls)
+        track.bone = bone
+        track.channel = channel
+        track.times = times
+        track.values = values
+        track.codes = np.full(max(len(times) - 1, 0), curves.LINEAR, dtype=np.int8)
+        track.codes.setflags(write=False)
+        track.bezier = track.in_tangents = track.out_tangents = None
+        track.rotation = "slerp"
+        track.shortest = False
+        track.eval_values = values if eval_values is None else eval_values
+        return track
+
     # ----------------------------------------------------------------- derived
     @property
     def interpolation(self) -> tuple[str, ...]:
@@ -154,29 +183,82 @@ class Track:
     def _eval_values(self, where: str) -> NDArray[np.float64]:
         if not (self.is_quaternion or (self.shortest and len(self.values) > 1)):
             return self.values
-        v = self.values.copy()
-        if self.is_quaternion:
-            norms = np.sqrt(np.einsum("ij,ij->i", v, v))
+        if not self.is_quaternion:
+            v = self.values.copy()
+            v[:, 0] = np.unwrap(v[:, 0])
+            v.setflags(write=False)
+            return v
+        hermite = np.append(self.codes == curves.HERMITE, False)
+        if not hermite.any():
+            norms = _norms(self.values)
             if norms.min() < 1e-12:
                 raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
-            hermite = np.append(self.codes == curves.HERMITE, False)
-            if hermite.any():
-                v = np.where(hermite[:, None], v, v / norms[:, None])
-            else:
-                v /= norms[:, None]
-            if len(v) > 1:
-                dots = np.einsum("ij,ij->i", v[1:], v[:-1])
-                # Flip key k+1 when it points away from key k (sign as already fixed).
-                flips = np.where((dots < 0) & ~hermite[:-1], -1.0, 1.0)
-                v[1:] *= np.cumprod(flips)[:, None]
-        else:
-            v[:, 0] = np.unwrap(v[:, 0])
+            return unit_aligned(self.values, norms)
+        v = self.values.copy()
+        norms = _norms(v)
+        if norms.min() < 1e-12:
+            raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
+        v = np.where(hermite[:, None], v, v / norms[:, None])
+        if len(v) > 1:
+            dots = _dots(v[1:], v[:-1])
+            # Flip key k+1 when it points away from key k (sign as already fixed).
+            flips = np.where((dots < 0) & ~hermite[:-1], -1.0, 1.0)
+            v[1:] *= np.cumprod(flips)[:, None]
         v.setflags(write=False)
         return v
 
 
+def _dots(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Row-wise dot products (...,) of quaternions (..., 4), summed in component order (so a
+    batch gives every track the very bits it gets alone)."""
+    return a[..., 0] * b[..., 0] + a[..., 1] * b[..., 1] + a[..., 2] * b[..., 2] \
+        + a[..., 3] * b[..., 3]
+
+
+def _norms(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    return np.sqrt(_dots(q, q))
+
+
+def unit_aligned(q: NDArray[np.float64], norms: NDArray[np.float64] | None = None
+                 ) -> NDArray[np.float64]:
+    """Quaternion keys (..., K, 4) normalised and sign-aligned along K (each key flipped to
+    lie within 90 degrees of the one before), read-only: a ``rotation`` track's
+    ``eval_values`` for a whole batch of tracks at once. Keys are left as they are when
+    every length is within :data:`UNIT_SLACK` of 1 (dividing would move them by an ulp at
+    most), so ``q`` itself comes back (made read-only) when its keys are unit and aligned.
+    norms: (..., K) the keys' lengths when already known; none may be zero.
+    """
+    if norms is None:
+        norms = _norms(q)
+    unit = np.abs(norms - 1.0).max(initial=0.0) <= UNIT_SLACK
+    v = q if unit else q / norms[..., None]
+    if v.shape[-2] > 1:
+        dots = _dots(v[..., 1:, :], v[..., :-1, :])
+        if not np.all(dots >= 0):
+            if v is q:
+                v = q.copy()
+            flips = np.cumprod(np.where(dots < 0, -1.0, 1.0), axis=-1)
+            v[..., 1:, :] *= flips[..., None]
+    v.setflags(write=False)
+    return v
+
+
+def checked_times(times: ArrayLike, where: str = "track") -> NDArray[np.float64]:
+    """Key times as a read-only float64 (K,) copy, checked as :class:`Track` checks them
+    (K >= 1, finite, >= 0, strictly increasing; ValueError naming `where` and the key)."""
+    return _times(times, where)
+
+
+def _frozen(a: ArrayLike) -> NDArray[np.float64]:
+    """`a` as float64: itself when it already is a read-only float64 array (nothing can
+    change it through that array), else a copy."""
+    if isinstance(a, np.ndarray) and a.dtype == np.float64 and not a.flags.writeable:
+        return a
+    return np.array(a, dtype=np.float64)
+
+
 def _times(times: ArrayLike, where: str) -> NDArray[np.float64]:
-    t = np.array(times, dtype=np.float64)
+    t = _frozen(times)
     if t.ndim != 1 or len(t) == 0:
         raise ValueError(f"{where}: times must have shape (K,) with K >= 1, got {t.shape}")
     if not (np.isfinite(t).all() and t.min() >= 0):
@@ -193,7 +275,7 @@ def _times(times: ArrayLike, where: str) -> NDArray[np.float64]:
 
 
 def _values(values: ArrayLike, k: int, where: str) -> NDArray[np.float64]:
-    v = np.array(values, dtype=np.float64)
+    v = _frozen(values)
     if v.ndim == 1:
         v = v[:, None]
     if v.ndim != 2 or v.shape[0] != k:

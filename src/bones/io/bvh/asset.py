@@ -28,6 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
+from bones.anim.track import checked_times, unit_aligned
 from bones.io.asset import Asset
 from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
@@ -64,10 +65,25 @@ def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
     rot_joints, rotations = bvh_channels.rotation_keys(doc.channels, doc.values)
     pos_joints, positions = bvh_channels.translation_keys(doc.skeleton, doc.channels,
                                                           doc.values)
-    tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[:, r]))
-              for r, j in enumerate(rot_joints)]
-    tracks += [(int(j), 1, Track(names[j], "translation", times, positions[r]))
-               for r, j in enumerate(pos_joints)]
+    if len(times) and np.isfinite(doc.values).all():
+        # Known-good arrays: one checked times array for every track, each track's keys a
+        # read-only view of one (tracks, frames, C) block, quaternions aligned in one pass.
+        times = checked_times(times)
+        quats = np.ascontiguousarray(rotations.transpose(1, 0, 2))
+        quats.setflags(write=False)
+        aligned = unit_aligned(quats)
+        positions.setflags(write=False)
+        tracks = [(int(j), 0, Track.from_checked(names[j], "rotation", times, quats[r],
+                                                 aligned[r]))
+                  for r, j in enumerate(rot_joints)]
+        tracks += [(int(j), 1, Track.from_checked(names[j], "translation", times,
+                                                  positions[r]))
+                   for r, j in enumerate(pos_joints)]
+    else:
+        tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[:, r]))
+                  for r, j in enumerate(rot_joints)]
+        tracks += [(int(j), 1, Track(names[j], "translation", times, positions[r]))
+                   for r, j in enumerate(pos_joints)]
     tracks.sort(key=lambda t: t[:2])
     clip = Clip(name, doc.skeleton, [t for _, _, t in tracks],
                 duration=float(times[-1]) if len(times) else 0.0)
