@@ -94,6 +94,37 @@ def to_matrix(q: ArrayLike) -> NDArray[np.float64]:
     return (products @ _MATRIX_TERMS + _EYE_FLAT).reshape(*q.shape[:-1], 3, 3)
 
 
+def _from_matrix_terms() -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(9, 20) weights and (20,) constants taking a rotation matrix's entries (row-major) to
+    the four candidates of :func:`from_matrix` (rows 0..3 of a (4, 4), 4 |q_c| q for c = w,
+    x, y, z) followed by the trace and the diagonal that choose among them."""
+    def e(i: int, j: int) -> int:
+        return 3 * i + j
+
+    # Each entry: (constant, [(sign, row, column), ...]).
+    diag = [(1, 0, 0), (1, 1, 1), (1, 2, 2)]
+    d21, d02, d10 = [(1, 2, 1), (-1, 1, 2)], [(1, 0, 2), (-1, 2, 0)], [(1, 1, 0), (-1, 0, 1)]
+    s01, s02, s12 = [(1, 0, 1), (1, 1, 0)], [(1, 0, 2), (1, 2, 0)], [(1, 1, 2), (1, 2, 1)]
+
+    def flipped(c: int) -> list[tuple[int, int, int]]:  # +m_cc - the other diagonal entries
+        return [(1 if k == c else -1, k, k) for k in range(3)]
+
+    entries = [(1, diag), (0, d21), (0, d02), (0, d10),
+               (0, d21), (1, flipped(0)), (0, s01), (0, s02),
+               (0, d02), (0, s01), (1, flipped(1)), (0, s12),
+               (0, d10), (0, s02), (0, s12), (1, flipped(2)),
+               (0, diag), (0, [(1, 0, 0)]), (0, [(1, 1, 1)]), (0, [(1, 2, 2)])]
+    weights, ones = np.zeros((9, len(entries))), np.zeros(len(entries))
+    for col, (constant, parts) in enumerate(entries):
+        ones[col] = constant
+        for sign, i, j in parts:
+            weights[e(i, j), col] += sign
+    return weights, ones
+
+
+_FROM_MATRIX_TERMS, _FROM_MATRIX_ONES = _from_matrix_terms()
+
+
 def from_matrix(m: ArrayLike) -> NDArray[np.float64]:
     """Unit quaternions (w >= 0) of rotation matrices, shape (..., 3, 3) -> (..., 4).
 
@@ -102,24 +133,11 @@ def from_matrix(m: ArrayLike) -> NDArray[np.float64]:
     m = np.asarray(m, dtype=np.float64)
     if m.shape[-2:] != (3, 3):
         raise ValueError(f"rotation matrices must have shape (..., 3, 3), got {m.shape}")
-    m00, m11, m22 = m[..., 0, 0], m[..., 1, 1], m[..., 2, 2]
-    trace = m00 + m11 + m22
-    candidates = np.stack(
-        [
-            np.stack([1 + trace, m[..., 2, 1] - m[..., 1, 2], m[..., 0, 2] - m[..., 2, 0],
-                      m[..., 1, 0] - m[..., 0, 1]], axis=-1),
-            np.stack([m[..., 2, 1] - m[..., 1, 2], 1 + m00 - m11 - m22,
-                      m[..., 0, 1] + m[..., 1, 0], m[..., 0, 2] + m[..., 2, 0]], axis=-1),
-            np.stack([m[..., 0, 2] - m[..., 2, 0], m[..., 0, 1] + m[..., 1, 0],
-                      1 - m00 + m11 - m22, m[..., 1, 2] + m[..., 2, 1]], axis=-1),
-            np.stack([m[..., 1, 0] - m[..., 0, 1], m[..., 0, 2] + m[..., 2, 0],
-                      m[..., 1, 2] + m[..., 2, 1], 1 - m00 - m11 + m22], axis=-1),
-        ],
-        axis=-2,
-    )
-    choice = np.argmax(np.stack([trace, m00, m11, m22], axis=-1), axis=-1)
+    terms = m.reshape(*m.shape[:-2], 9) @ _FROM_MATRIX_TERMS + _FROM_MATRIX_ONES
+    choice = np.argmax(terms[..., 16:], axis=-1)
+    candidates = terms[..., :16].reshape(*m.shape[:-2], 4, 4)
     q = np.take_along_axis(candidates, choice[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
     return np.where(q[..., :1] < 0, -q, q)
 
 

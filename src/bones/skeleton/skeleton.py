@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import functools
+import re
 from collections.abc import Iterable, Sequence
 from functools import cached_property
 from typing import TYPE_CHECKING, Any
@@ -48,6 +50,34 @@ def unique_names(names: Iterable[str], taken: Iterable[str] = ()) -> list[str]:
             next_number[base] = k + 1
         used.add(name)
         out.append(name)
+    return out
+
+
+_SPACE = re.compile(r"\s")
+_LIMIT_FIELDS = frozenset({"limit_kind", "limit_axis", "limit_min", "limit_max",
+                           "limit_swing"})
+
+
+@functools.lru_cache(maxsize=16)
+def _defaults(count: int, dim: int) -> dict[str, NDArray]:
+    """The read-only default of every optional field for `count` bones in `dim` D (shared by
+    the skeletons of that size: nothing can write to them)."""
+    out = {
+        "rest_translation": np.zeros((count, dim)),
+        "rest_rotation": np.zeros(count) if dim == 2 else np.tile([1.0, 0, 0, 0], (count, 1)),
+        "rest_scale": np.ones((count, dim)),
+        "rest_length": np.zeros(count),
+        "flags": np.zeros(count, dtype=np.uint8),
+        "min_angle": np.full(count, -np.inf),
+        "max_angle": np.full(count, np.inf),
+        "limit_kind": np.zeros(count, dtype=np.uint8),
+        "limit_axis": np.tile([1.0, 0.0, 0.0], (count, 1)),
+        "limit_min": np.full(count, -np.inf),
+        "limit_max": np.full(count, np.inf),
+        "limit_swing": np.full(count, np.pi),
+    }
+    for arr in out.values():
+        arr.setflags(write=False)
     return out
 
 
@@ -118,77 +148,77 @@ class Skeleton:
         self.dim = dim
         self.names = names
         self.parents = _frozen(parents, np.int64, (count,), "parents")
-        self.rest_translation = _frozen(
-            np.zeros((count, dim)) if rest_translation is None else rest_translation,
-            np.float64, (count, dim), "rest_translation")
-        if rest_rotation is None:
-            rest_rotation = np.zeros(count) if dim == 2 else np.tile([1.0, 0, 0, 0], (count, 1))
-        self.rest_rotation = _frozen(rest_rotation, np.float64, (count, *rot_shape),
-                                     "rest_rotation")
-        self.rest_scale = _frozen(np.ones((count, dim)) if rest_scale is None else rest_scale,
-                                  np.float64, (count, dim), "rest_scale")
-        self.rest_length = _frozen(np.zeros(count) if rest_length is None else rest_length,
-                                   np.float64, (count,), "rest_length")
-        self.flags = _frozen(np.zeros(count) if flags is None else flags, np.uint8, (count,),
-                             "flags")
-        self.min_angle = _frozen(np.full(count, -np.inf) if min_angle is None else min_angle,
-                                 np.float64, (count,), "min_angle")
-        self.max_angle = _frozen(np.full(count, np.inf) if max_angle is None else max_angle,
-                                 np.float64, (count,), "max_angle")
-        self.limit_kind = _frozen(np.zeros(count) if limit_kind is None else limit_kind,
-                                  np.uint8, (count,), "limit_kind")
-        axis = _frozen(np.tile([1.0, 0.0, 0.0], (count, 1)) if limit_axis is None
-                       else limit_axis, np.float64, (count, 3), "limit_axis")
-        norm = np.linalg.norm(axis, axis=-1, keepdims=True)
-        safe = np.where(np.isfinite(norm) & (norm > 0), norm, 1.0)
-        self.limit_axis = _frozen(axis / safe, np.float64, (count, 3),
-                                  "limit_axis")
-        self.limit_min = _frozen(np.full(count, -np.inf) if limit_min is None else limit_min,
-                                 np.float64, (count,), "limit_min")
-        self.limit_max = _frozen(np.full(count, np.inf) if limit_max is None else limit_max,
-                                 np.float64, (count,), "limit_max")
-        self.limit_swing = _frozen(np.full(count, np.pi) if limit_swing is None else limit_swing,
-                                   np.float64, (count,), "limit_swing")
-        self._validate()
+        given = {"rest_translation": rest_translation, "rest_rotation": rest_rotation,
+                 "rest_scale": rest_scale, "rest_length": rest_length, "flags": flags,
+                 "min_angle": min_angle, "max_angle": max_angle, "limit_kind": limit_kind,
+                 "limit_axis": limit_axis, "limit_min": limit_min, "limit_max": limit_max,
+                 "limit_swing": limit_swing}
+        defaults = _defaults(count, dim)
+        shapes = {"rest_rotation": (count, *rot_shape), "limit_axis": (count, 3)}
+        for field, value in given.items():
+            if value is None:
+                setattr(self, field, defaults[field])
+                continue
+            dtype = np.uint8 if field in ("flags", "limit_kind") else np.float64
+            shape = shapes.get(field, (count, dim) if field in ("rest_translation",
+                                                                "rest_scale") else (count,))
+            setattr(self, field, _frozen(value, dtype, shape, field))
+        if limit_axis is not None:
+            norm = np.linalg.norm(self.limit_axis, axis=-1, keepdims=True)
+            safe = np.where(np.isfinite(norm) & (norm > 0), norm, 1.0)
+            self.limit_axis = _frozen(self.limit_axis / safe, np.float64, (count, 3),
+                                      "limit_axis")
+        self._validate({f for f, v in given.items() if v is not None})
 
-    def _validate(self) -> None:
-        seen: set[str] = set()
-        for i, name in enumerate(self.names):
-            if not name or any(c.isspace() for c in name):
-                raise ValueError(f"bone {i}: name {name!r} must be non-empty without white space")
-            if name in seen:
-                raise ValueError(f"bone {i}: duplicate name {name!r}")
-            seen.add(name)
-        idx = np.arange(len(self.names))
+    def _validate(self, given: set[str]) -> None:
+        """Check the names, the parents and the fields in `given` (the defaults of the
+        others are known good); ValueError naming the first bad bone."""
+        names = self.names
+        if "" in names or len(set(names)) != len(names) or _SPACE.search("".join(names)):
+            seen: set[str] = set()
+            for i, name in enumerate(names):
+                if not name or any(c.isspace() for c in name):
+                    raise ValueError(f"bone {i}: name {name!r} must be non-empty without "
+                                     "white space")
+                if name in seen:
+                    raise ValueError(f"bone {i}: duplicate name {name!r}")
+                seen.add(name)
+        idx = np.arange(len(names))
         bad = np.flatnonzero((self.parents >= idx) | (self.parents < -1))
         if bad.size:
             i = int(bad[0])
-            raise ValueError(f"bone {self.names[i]!r}: parent {int(self.parents[i])} must be -1 "
+            raise ValueError(f"bone {names[i]!r}: parent {int(self.parents[i])} must be -1 "
                              f"or an earlier bone (parents come first)")
         for what in ("rest_translation", "rest_rotation", "rest_scale", "rest_length"):
+            if what not in given:
+                continue
             arr = getattr(self, what)
-            if not np.all(np.isfinite(arr)):
+            if not np.isfinite(arr).all():
                 i = int(np.argwhere(~np.isfinite(arr))[0, 0])
-                raise ValueError(f"bone {self.names[i]!r}: {what} is not finite")
-        neg = np.flatnonzero(self.rest_length < 0)
-        if neg.size:
-            raise ValueError(f"bone {self.names[neg[0]]!r}: length {self.rest_length[neg[0]]} "
-                             "must not be negative")
-        if self.dim == 3:
-            norms = np.linalg.norm(self.rest_rotation, axis=-1)
+                raise ValueError(f"bone {names[i]!r}: {what} is not finite")
+        if "rest_length" in given:
+            neg = np.flatnonzero(self.rest_length < 0)
+            if neg.size:
+                raise ValueError(f"bone {names[neg[0]]!r}: length {self.rest_length[neg[0]]} "
+                                 "must not be negative")
+        if self.dim == 3 and "rest_rotation" in given:
+            q = self.rest_rotation
+            norms = np.sqrt(np.einsum("ij,ij->i", q, q))
             off = np.flatnonzero(np.abs(norms - 1.0) > 1e-6)
             if off.size:
-                raise ValueError(f"bone {self.names[off[0]]!r}: rest rotation is not a unit "
+                raise ValueError(f"bone {names[off[0]]!r}: rest rotation is not a unit "
                                  "quaternion")
-        if np.any(self.flags > ABSOLUTE):
+        if "flags" in given and np.any(self.flags > ABSOLUTE):
             i = int(np.flatnonzero(self.flags > ABSOLUTE)[0])
-            raise ValueError(f"bone {self.names[i]!r}: flags {self.flags[i]} must be 0..3")
-        wrong = np.flatnonzero(~(self.min_angle <= self.max_angle))  # NaN compares False
-        if wrong.size:
-            i = int(wrong[0])
-            raise ValueError(f"bone {self.names[i]!r}: angle limits need min <= max, got "
-                             f"[{self.min_angle[i]}, {self.max_angle[i]}]")
-        self._validate_joint_limits()
+            raise ValueError(f"bone {names[i]!r}: flags {self.flags[i]} must be 0..3")
+        if "min_angle" in given or "max_angle" in given:
+            wrong = np.flatnonzero(~(self.min_angle <= self.max_angle))  # NaN compares False
+            if wrong.size:
+                i = int(wrong[0])
+                raise ValueError(f"bone {names[i]!r}: angle limits need min <= max, got "
+                                 f"[{self.min_angle[i]}, {self.max_angle[i]}]")
+        if given & _LIMIT_FIELDS:
+            self._validate_joint_limits()
 
     def _validate_joint_limits(self) -> None:
         def fail(mask: NDArray[np.bool_], what: str) -> None:
