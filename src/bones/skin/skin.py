@@ -20,9 +20,16 @@ BACKENDS = ("numba", "numpy")
 
 
 def _array(a: ArrayLike, dtype: Any) -> NDArray:
+    """`a` as a read-only array of `dtype`: itself when it already is one, else a copy."""
+    if isinstance(a, np.ndarray) and a.dtype == dtype and not a.flags.writeable:
+        return a
     arr = np.array(a, dtype=dtype)
     arr.setflags(write=False)
     return arr
+
+
+#: The last row of an affine (D+1, D+1) matrix, by D.
+_AFFINE_ROWS = {2: np.array([0.0, 0.0, 1.0]), 3: np.array([0.0, 0.0, 0.0, 1.0])}
 
 
 def _first_bad_row(bad: NDArray[np.bool_]) -> int:
@@ -38,7 +45,7 @@ def _check_rows(name: str, arr: NDArray | None, count: int, width: tuple[int, ..
     if arr.ndim != 2 or arr.shape[0] != count or (width and arr.shape[1] not in width):
         want = "|".join(map(str, width)) if width else "K"
         raise ValueError(f"{name} must have shape ({count}, {want}), got {arr.shape}")
-    if arr.dtype.kind == "f" and not np.all(np.isfinite(arr)):
+    if arr.dtype.kind == "f" and not np.isfinite(arr).all():
         v = _first_bad_row(~np.isfinite(arr))
         raise ValueError(f"vertex {v}: {name} {arr[v].tolist()} is not finite")
 
@@ -110,8 +117,9 @@ class Skin:
             t = self.triangles
             if t.ndim != 2 or t.shape[1] != 3:
                 raise ValueError(f"triangles must have shape (T, 3), got {t.shape}")
-            bad = np.flatnonzero(((t < 0) | (t >= count)).any(axis=1))
-            if bad.size:
+            outside = (t < 0) | (t >= count)
+            if outside.any():
+                bad = np.flatnonzero(outside.any(axis=1))
                 raise ValueError(f"triangle {int(bad[0])}: vertex ids {t[bad[0]].tolist()} "
                                  f"must be in 0..{count - 1}")
         if self.texture is not None and (self.texture.ndim != 3 or self.texture.shape[2] != 4):
@@ -123,22 +131,25 @@ class Skin:
         if ib.ndim != 3 or ib.shape[1:] != (dim + 1, dim + 1):
             raise ValueError(f"inverse_bind must have shape (J, {dim + 1}, {dim + 1}) for a "
                              f"{dim}D skin, got {ib.shape}")
-        if not np.all(np.isfinite(ib)):
-            j = _first_bad_row(~np.isfinite(ib))
+        finite = np.isfinite(ib)
+        if not finite.all():
+            j = _first_bad_row(~finite)
             raise ValueError(f"bone {j}: inverse bind matrix is not finite"
                              f"{self._influenced(j)}")
-        affine = np.zeros(dim + 1)
-        affine[dim] = 1.0
-        bad = np.flatnonzero(np.any(ib[:, dim] != affine, axis=1))
-        if bad.size:
+        affine = _AFFINE_ROWS[dim]
+        last = ib[:, dim] != affine
+        if last.any():
+            bad = np.flatnonzero(last.any(axis=1))
             raise ValueError(f"bone {int(bad[0])}: inverse bind matrix has last row "
                              f"{ib[bad[0], dim].tolist()}, expected {affine.tolist()} (affine)"
                              f"{self._influenced(int(bad[0]))}")
-        det = np.linalg.det(ib[:, :dim, :dim]) if len(ib) else np.zeros(0)
-        scale = np.abs(ib[:, :dim, :dim]).max(axis=(1, 2)) if len(ib) else np.zeros(0)
-        singular = np.flatnonzero(~(np.abs(det) > 1e-12 * np.maximum(scale, 1e-300) ** dim))
-        if singular.size:
-            j = int(singular[0])
+        if not len(ib):
+            return
+        det = np.linalg.det(ib[:, :dim, :dim])
+        scale = np.abs(ib[:, :dim, :dim]).reshape(len(ib), -1).max(axis=1)
+        sound = np.abs(det) > 1e-12 * np.maximum(scale, 1e-300) ** dim
+        if not sound.all():
+            j = int(np.flatnonzero(~sound)[0])
             raise ValueError(f"bone {j}: inverse bind matrix cannot be inverted (determinant "
                              f"{det[j]:.3g}){self._influenced(j)}")
 
@@ -150,16 +161,20 @@ class Skin:
     def _validate_influences(self) -> None:
         ids, w, n_bones = self.bone_ids, self.weights, len(self.inverse_bind)
         bad = (ids < -1) | (ids >= n_bones)
+        padding = ids < 0
+        if not bad.any() and np.isfinite(w).all() and not (w < 0).any() \
+                and not (padding & (w != 0)).any() and (w.sum(axis=1) > 0).all():
+            return
         if bad.any():
             v = _first_bad_row(bad)
             k = int(np.flatnonzero(bad[v])[0])
             raise ValueError(f"vertex {v}: influence {k} names bone {int(ids[v, k])}, but "
                              f"there are {n_bones} bones (ids 0..{n_bones - 1}, -1 for none)")
-        if not np.all(np.isfinite(w)):
+        if not np.isfinite(w).all():
             v = _first_bad_row(~np.isfinite(w))
             raise ValueError(f"vertex {v}: weights {w[v].tolist()} are not finite")
         for mask, what in ((w < 0, "is negative"),
-                           ((ids < 0) & (w != 0), "is on a padding slot (bone id -1)")):
+                           (padding & (w != 0), "is on a padding slot (bone id -1)")):
             if mask.any():
                 v = _first_bad_row(mask)
                 k = int(np.flatnonzero(mask[v])[0])
