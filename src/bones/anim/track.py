@@ -26,6 +26,8 @@ CHANNELS: dict[str, tuple[str, int, int, int]] = {
 }
 
 ROTATION_MODES = ("slerp", "nlerp")
+#: Curves that need more than the keys: control points (bezier) or tangents.
+_EXTRA_CODES = frozenset({curves.BEZIER, curves.HERMITE, curves.SMOOTH})
 #: Quaternion keys whose lengths all lie this close to 1 count as unit and are not divided
 #: by their lengths (four float64 ulps at 1: what composing unit rotations leaves).
 UNIT_SLACK = 4 * float(np.finfo(np.float64).eps)
@@ -94,7 +96,12 @@ class Track:
         if channel == "rotation" and width != 4:
             raise ValueError(f"{where}: rotation values are quaternions (K, 4), got width {width}")
         self.codes = _codes(interpolation, k, where)
-        self.bezier = _bezier(bezier, self.codes, where)
+        # One plain curve for every segment and nothing more given: no control points or
+        # tangents to check or fill in.
+        plain = (isinstance(interpolation, str) and bezier is None and in_tangents is None
+                 and out_tangents is None
+                 and (k < 2 or int(self.codes[0]) not in _EXTRA_CODES))
+        self.bezier = None if plain else _bezier(bezier, self.codes, where)
         if rotation not in ROTATION_MODES:
             raise ValueError(f"{where}: rotation mode must be 'slerp' or 'nlerp', got "
                              f"{rotation!r}")
@@ -103,7 +110,7 @@ class Track:
         if self.shortest and channel != "angle":
             raise ValueError(f"{where}: shortest applies to angle tracks only")
         self.eval_values = self._eval_values(where)
-        self.in_tangents, self.out_tangents = _tangents(
+        self.in_tangents, self.out_tangents = (None, None) if plain else _tangents(
             self, in_tangents, out_tangents, where)
 
     @classmethod
@@ -261,6 +268,11 @@ def _times(times: ArrayLike, where: str) -> NDArray[np.float64]:
     t = _frozen(times)
     if t.ndim != 1 or len(t) == 0:
         raise ValueError(f"{where}: times must have shape (K,) with K >= 1, got {t.shape}")
+    # Increasing from a first time >= 0 to a finite last one: every time is finite and >= 0.
+    if t[0] >= 0 and np.isfinite(t[-1]) and (t[1:] > t[:-1]).all():
+        if t.flags.writeable:
+            t.setflags(write=False)
+        return t
     if not (np.isfinite(t).all() and t.min() >= 0):
         k = int(np.flatnonzero(~np.isfinite(t) | (t < 0))[0])
         raise ValueError(f"{where} key {k}: time {t[k]} must be a finite number of seconds >= 0")
