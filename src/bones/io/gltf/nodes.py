@@ -11,6 +11,7 @@ missing or repeated name gets ``node<i>``.
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from typing import Any
 
 import numpy as np
@@ -22,11 +23,13 @@ from bones.math.transform import decompose
 from bones.skeleton.skeleton import Skeleton
 
 
-def numbers(doc: Document, value: Any, size: int, what: str) -> list:
-    """`value` checked as a list of `size` JSON numbers."""
+def numbers(doc: Document, value: Any, size: int, what: str | Callable[[], str]) -> list:
+    """`value` checked as a list of `size` JSON numbers; `what` names it (or gives its name,
+    asked only for the message)."""
     if type(value) is not list or len(value) != size or not all(
             type(v) is float or type(v) is int for v in value):
-        raise doc.error(f"{what} must be {size} numbers, got {value!r}"[:200])
+        name = what if isinstance(what, str) else what()
+        raise doc.error(f"{name} must be {size} numbers, got {value!r}"[:200])
     return value
 
 
@@ -36,16 +39,18 @@ def finite(doc: Document, values: list, what: str) -> NDArray[np.float64]:
     return _finite_rows(doc, [values], [what])[0]
 
 
-def _finite_rows(doc: Document, rows: list[list], what: list[str]) -> NDArray[np.float64]:
+def _finite_rows(doc: Document, rows: list[list], what: list[str] | Callable[[int], str]
+                 ) -> NDArray[np.float64]:
     """Lists of JSON numbers of one length as a float64 array, one row each; `what` names
-    each row for the message where a value is not finite."""
+    each row (a list, or a function of the row asked only for the message) where a value
+    is not finite."""
     try:
         out = np.array(rows, dtype=np.float64)
     except OverflowError:
         out = np.array([[float(v) if abs(v) < 1e308 else np.inf for v in row] for row in rows])
     if not np.isfinite(out).all():
-        raise doc.error(f"{what[int(np.flatnonzero(~np.isfinite(out).all(axis=1))[0])]} is "
-                        "not finite")
+        k = int(np.flatnonzero(~np.isfinite(out).all(axis=1))[0])
+        raise doc.error(f"{what[k] if isinstance(what, list) else what(k)} is not finite")
     return out
 
 
@@ -88,7 +93,7 @@ def _matrices(doc: Document, nodes: list[int], values: list[list]
     """Translation, rotation (w, x, y, z) and scale of the column-major 4×4 matrices of
     `nodes`, shape (M, 3), (M, 4), (M, 3). A matrix whose columns are not orthogonal (shear)
     or that is singular gets a warning and its nearest rotation and scale."""
-    m = _finite_rows(doc, values, [f"node {i} matrix" for i in nodes])
+    m = _finite_rows(doc, values, lambda k: f"node {nodes[k]} matrix")
     m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
     for k, v in enumerate(values):   # column-major: the last row is elements 3, 7, 11, 15
         if max(abs(v[3]), abs(v[7]), abs(v[11]), abs(v[15] - 1.0)) > 1e-6:
@@ -119,24 +124,29 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
     r[:, 0] = 1.0
     rows: dict[str, list[int]] = {"t": [], "r": [], "s": [], "m": []}
     values: dict[str, list[list]] = {"t": [], "r": [], "s": [], "m": []}
+    nodes = doc.nodes
     for row, i in enumerate(order):
-        node = doc.nodes[i]
+        node = nodes[i]
         if node.matrix is not None:
             rows["m"].append(row)
-            values["m"].append(numbers(doc, node.matrix, 16, f"node {i} matrix"))
+            values["m"].append(numbers(doc, node.matrix, 16, lambda i=i: f"node {i} matrix"))
             continue
         for key, value, size, what in (("t", node.translation, 3, "translation"),
                                        ("r", node.rotation, 4, "rotation"),
                                        ("s", node.scale, 3, "scale")):
             if value is not None:
                 rows[key].append(row)
-                values[key].append(numbers(doc, value, size, f"node {i} {what}"))
+                values[key].append(numbers(doc, value, size,
+                                           lambda i=i, what=what: f"node {i} {what}"))
+
+    def name(key: str, what: str) -> Callable[[int], str]:
+        return lambda k: f"node {order[rows[key][k]]} {what}"
+
     for key, out, what in (("t", t, "translation"), ("s", s, "scale")):
         if rows[key]:
-            out[rows[key]] = _finite_rows(doc, values[key],
-                                          [f"node {order[k]} {what}" for k in rows[key]])
+            out[rows[key]] = _finite_rows(doc, values[key], name(key, what))
     if rows["r"]:
-        xyzw = _finite_rows(doc, values["r"], [f"node {order[k]} rotation" for k in rows["r"]])
+        xyzw = _finite_rows(doc, values["r"], name("r", "rotation"))
         norm = np.sqrt(np.einsum("ij,ij->i", xyzw, xyzw))
         bad = ~((norm > 0.9) & (norm < 1.1))
         if bad.any():
