@@ -71,7 +71,13 @@ def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int
 
 
 def _wxyz(q: NDArray | None) -> NDArray | None:
-    return None if q is None else q[:, [3, 0, 1, 2]]
+    """(K, 4) quaternions x, y, z, w as a new read-only w, x, y, z array (the Track takes
+    it as it is)."""
+    if q is None:
+        return None
+    out = q[:, [3, 0, 1, 2]]
+    out.setflags(write=False)
+    return out
 
 
 def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str, Clip]:
