@@ -150,11 +150,15 @@ def _float_views(ints, floats):
 
 
 @njit(cache=True, inline="always")
-def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_vals, tbase,
-             tstride, scratch, out):
+def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, run_c,
+             run_g0, quat_dst, quat_stride, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
-    :class:`bones.anim.packed.PackedClips`): every component interpolated in loops over the
-    row, then written to its pose column for row n."""
+    :class:`bones.anim.packed.PackedClips`), straight into the pose: component k goes to
+    out[comp_dst[k] + n comp_stride[k]], in runs of components that lie side by side in
+    both the row and the pose (run_c: each run's first component, group g's runs from
+    run_g0[g]; see :func:`_runs`), each run one loop the compiler vectorises; quaternion r's
+    four to out[quat_dst[r] + n quat_stride[r] + c], by one branch-free slerp (equal keys
+    and nlerp carry a tiny arc whose weights are 1 - u and u)."""
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -162,31 +166,29 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_v
     q = nv + 6 * nr
     a = soa0[g] + i * q  # the key row of the segment's start; b = a + q its end
     b = a + q
-    for c in range(nv):
-        scratch[c] = soa_vals[a + c] + (soa_vals[b + c] - soa_vals[a + c]) * u
+    for k in range(run_g0[g], run_g0[g + 1]):
+        first, end = run_c[k], run_c[k + 1]
+        d = comp_dst[first] + n * comp_stride[first]
+        sa, sb = a + first - c_lo, b + first - c_lo
+        for c in range(end - first):
+            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * u
     v = 1.0 - u
+    qa, qb = a + nv, b + nv
     for r in range(nr):
-        theta = soa_vals[a + nv + 4 * nr + r]
-        isin = soa_vals[a + nv + 5 * nr + r]
-        wa = sin_quarter(v * theta) * isin if isin != 0.0 else v
-        wb = sin_quarter(u * theta) * isin if isin != 0.0 else u
-        q0 = wa * soa_vals[a + nv + r] + wb * soa_vals[b + nv + r]
-        q1 = wa * soa_vals[a + nv + nr + r] + wb * soa_vals[b + nv + nr + r]
-        q2 = wa * soa_vals[a + nv + 2 * nr + r] + wb * soa_vals[b + nv + 2 * nr + r]
-        q3 = wa * soa_vals[a + nv + 3 * nr + r] + wb * soa_vals[b + nv + 3 * nr + r]
+        theta = soa_vals[qa + 4 * nr + r]
+        isin = soa_vals[qa + 5 * nr + r]
+        wa = sin_quarter(v * theta) * isin
+        wb = sin_quarter(u * theta) * isin
+        q0 = wa * soa_vals[qa + r] + wb * soa_vals[qb + r]
+        q1 = wa * soa_vals[qa + nr + r] + wb * soa_vals[qb + nr + r]
+        q2 = wa * soa_vals[qa + 2 * nr + r] + wb * soa_vals[qb + 2 * nr + r]
+        q3 = wa * soa_vals[qa + 3 * nr + r] + wb * soa_vals[qb + 3 * nr + r]
         inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        scratch[nv + r] = q0 * inv
-        scratch[nv + nr + r] = q1 * inv
-        scratch[nv + 2 * nr + r] = q2 * inv
-        scratch[nv + 3 * nr + r] = q3 * inv
-    for c in range(nv):
-        tr = soa_track[c_lo + c]
-        out[tbase[tr] + n * tstride[tr] + soa_c[c_lo + c]] = scratch[c]
-    for r in range(nr):
-        tr = soa_quat[q_lo + r]
-        tgt = tbase[tr] + n * tstride[tr]
-        for c in range(4):
-            out[tgt + c] = scratch[nv + c * nr + r]
+        tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
+        out[tgt] = q0 * inv
+        out[tgt + 1] = q1 * inv
+        out[tgt + 2] = q2 * inv
+        out[tgt + 3] = q3 * inv
 
 
 @njit(cache=True, inline="always")
@@ -221,14 +223,16 @@ def _segment(t, key_t, k0, count, step, i):
 
 @njit(cache=True)
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
-          seg_code, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, key_t, inv_step, seg_bez,
-          vals, tan_in, tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor,
-          scratch, out):
+          seg_code, soa0, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0, quat_dst,
+          quat_stride, key_t, inv_step, seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin,
+          soa_vals, tbase, tstride, cursor, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
     as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
-    time group's last segment (-1: none yet) and is updated; scratch holds a key row."""
+    time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
+    run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go
+    (see :func:`_key_row`)."""
     for n in range(lo, hi):
         t = times[n]
         clip = clip_ids[n]
@@ -249,21 +253,54 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                 h = key_t[k0 + i + 1] - t0
                 u = (t - t0) / h
                 if soa0[g] >= 0:
-                    _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat,
-                             soa_vals, tbase, tstride, scratch, out)
+                    _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst,
+                             comp_stride, run_c, run_g0, quat_dst, quat_stride, out)
                     continue
             _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
                    seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out)
 
 
 @njit(cache=True, inline="always")
+def _runs(soa_c0, comp_dst, comp_stride):
+    """Runs of key-row components that land side by side in the pose: run_c (runs + 1,) each
+    run's first component (and the end), run_g0 (G+1,) each time group's runs."""
+    groups = soa_c0.shape[0] - 1
+    run_c = np.empty(comp_dst.shape[0] + 1, dtype=np.int64)
+    run_g0 = np.empty(groups + 1, dtype=np.int64)
+    runs = 0
+    for g in range(groups):
+        run_g0[g] = runs
+        for k in range(soa_c0[g], soa_c0[g + 1]):
+            if (k == soa_c0[g] or comp_dst[k] != comp_dst[k - 1] + 1
+                    or comp_stride[k] != comp_stride[k - 1]):
+                run_c[runs] = k
+                runs += 1
+    run_g0[groups] = runs
+    run_c[runs] = comp_dst.shape[0]
+    return run_c, run_g0
+
+
+@njit(cache=True, inline="always")
 def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
-    """:func:`_rows` over the blobs' arrays."""
+    """:func:`_rows` over the blobs' arrays, with the key rows' destinations for this
+    (tbase, tstride)."""
     iv, fv = _int_views(ints), _float_views(ints, floats)
-    scratch = np.empty(iv[8][2])
+    soa_c0, soa_track, soa_c, soa_quat = iv[13], iv[15], iv[16], iv[17]
+    comp_dst = np.empty(soa_track.shape[0], dtype=np.int64)
+    comp_stride = np.empty(soa_track.shape[0], dtype=np.int64)
+    for k in range(soa_track.shape[0]):
+        comp_dst[k] = tbase[soa_track[k]] + soa_c[k]
+        comp_stride[k] = tstride[soa_track[k]]
+    run_c, run_g0 = _runs(soa_c0, comp_dst, comp_stride)
+    quat_dst = np.empty(soa_quat.shape[0], dtype=np.int64)
+    quat_stride = np.empty(soa_quat.shape[0], dtype=np.int64)
+    for k in range(soa_quat.shape[0]):
+        quat_dst[k] = tbase[soa_quat[k]]
+        quat_stride[k] = tstride[soa_quat[k]]
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
-          iv[12], iv[13], iv[14], iv[15], iv[16], iv[17], fv[0], fv[1], fv[2], fv[3], fv[4],
-          fv[5], fv[6], fv[7], fv[9], tbase, tstride, cursor, scratch, out)
+          iv[12], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
+          quat_stride, fv[0], fv[1], fv[2], fv[3], fv[4], fv[5], fv[6], fv[7], fv[9], tbase,
+          tstride, cursor, out)
 
 
 @njit(cache=True, inline="always")

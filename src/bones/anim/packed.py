@@ -136,10 +136,10 @@ class PackedClips:
     Key rows (SoA): a time group whose tracks are all linear (glTF LINEAR, BVH, baked
     clips) also keeps its keys as rows, one per key, of all its components side by side:
     ``[vector components (V) | quaternion w (R) | x (R) | y (R) | z (R) | θ (R) | 1/sin θ
-    (R)]`` (V + 6R numbers per key; θ and 1/sin θ of the segment from that key, 0 for
-    nlerp tracks and equal keys, so slerp and nlerp are one formula), at ``soa_vals[soa0[g]
-    + k (V + 6R)]`` (``soa0`` -1 for other groups). The kernel interpolates a whole row in
-    loops the compiler vectorises and then writes each component to its pose column:
+    (R)]`` (V + 6R numbers per key, the vector components in pose column order; θ and
+    1/sin θ of the segment from that key, :data:`TINY_ARC` for nlerp tracks and equal keys,
+    so slerp and nlerp are one formula), at ``soa_vals[soa0[g] + k (V + 6R)]`` (``soa0`` -1
+    for other groups). The kernel interpolates a row straight into its pose columns:
     ``soa_track``/``soa_c`` (track and component of each vector component, per group from
     ``soa_c0``) and ``soa_quat`` (the track of each quaternion, per group from ``soa_q0``).
 
@@ -231,14 +231,15 @@ class PackedClips:
                 c0.append(len(comp_track))
                 q0.append(len(quat_track))
                 continue
-            vec = [tr for tr in members if self.kind[tr] == VECTOR]
+            # in pose column order, so that neighbouring components write side by side
+            vec = sorted((tr for tr in members if self.kind[tr] == VECTOR),
+                         key=lambda tr: int(self.target[tr]))
             rot = [tr for tr in members if self.kind[tr] != VECTOR]
             cols = [tracks[tr][1].eval_values for tr in vec]
             quats = [tracks[tr][1].eval_values for tr in rot]
-            arcs = [(self.seg_theta[self.seg0[tr]: self.seg0[tr] + len(times)],
-                     self.seg_isin[self.seg0[tr]: self.seg0[tr] + len(times)])
-                    if self.kind[tr] == SLERP else (np.zeros(len(times)), np.zeros(len(times)))
-                    for tr in rot]
+            arcs = [_row_arcs(self.seg_theta[self.seg0[tr]: self.seg0[tr] + len(times)],
+                              self.seg_isin[self.seg0[tr]: self.seg0[tr] + len(times)],
+                              self.kind[tr] == SLERP) for tr in rot]
             k = len(times)
             row = [np.hstack(cols) if cols else np.zeros((k, 0))]
             for c in range(4):
@@ -384,6 +385,19 @@ def _arcs(track: Track) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     with np.errstate(divide="ignore"):
         isin[:-1] = np.where(theta[:-1] > 1e-150, 1.0 / np.sin(theta[:-1]), 0.0)
     return theta, isin
+
+
+#: The arc (radians) that key rows give nlerp segments and equal keys: its slerp weights
+#: sin(v θ) / sin θ are v to rounding, so one branch-free formula serves every quaternion.
+TINY_ARC = 1e-100
+
+
+def _row_arcs(theta: NDArray[np.float64], isin: NDArray[np.float64], slerp: bool
+              ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """(θ, 1/sin θ) of a quaternion track's key rows: its arcs for slerp, with
+    :data:`TINY_ARC` where the keys are equal (1/sin θ 0) and for nlerp."""
+    plain = (isin == 0.0) | (not slerp)
+    return np.where(plain, TINY_ARC, theta), np.where(plain, 1.0 / TINY_ARC, isin)
 
 
 def _or_zeros(a: NDArray[np.float64] | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
