@@ -199,6 +199,61 @@ def test_bezier_tracks_sharing_keys_keep_their_own_curves():
         np.testing.assert_allclose(values, bezier_by_root(c, u), atol=1e-12)
 
 
+def test_bezier_table_start_matches_full_solver_to_1e_9():
+    """Solving from the packed per-segment table of curve parameters gives the solver's
+    value from the full bracket, on random curves and on the steep ends (control x 0 or 1),
+    and the table holds x(s) = k / steps."""
+    from bones.anim.packed import BEZIER_STEPS, bezier_table
+    rng = np.random.default_rng(11)
+    ctrl = np.column_stack([rng.uniform(0, 1, 400), rng.uniform(-1, 2, 400),
+                            rng.uniform(0, 1, 400), rng.uniform(-1, 2, 400)])
+    ctrl[:40, 0], ctrl[40:80, 2], ctrl[80:100, [0, 2]] = 0.0, 1.0, [1.0, 0.0]
+    table = bezier_table(ctrl)
+    cx1, cx2, s = ctrl[:, :1], ctrl[:, 2:3], table
+    x = 3 * (1 - s) ** 2 * s * cx1 + 3 * (1 - s) * s * s * cx2 + s ** 3
+    np.testing.assert_allclose(x, np.broadcast_to(np.linspace(0, 1, BEZIER_STEPS + 1),
+                                                  x.shape), atol=1e-15)
+    u = np.concatenate([rng.uniform(0, 1, 400), np.full(400, 1e-7),
+                        np.linspace(0, 1, 400) ** 3])
+    rows = np.tile(np.arange(400), 3)
+    k = kernels()
+    flat = table.ravel()
+    got = np.array([k.bezier_weight_tabled(x, *ctrl[r], flat, r * (BEZIER_STEPS + 1),
+                                           BEZIER_STEPS) for x, r in zip(u, rows, strict=True)])
+    want = np.array([k.bezier_weight(x, *ctrl[r]) for x, r in zip(u, rows, strict=True)])
+    np.testing.assert_allclose(got, want, atol=1e-9)
+    np.testing.assert_allclose(got[:50], [bezier_by_root(ctrl[r], [x])[0]
+                                          for x, r in zip(u[:50], rows[:50], strict=True)],
+                               atol=1e-9)
+
+
+def test_bezier_per_track_curves_kernel_matches_numpy_path():
+    """A clip with a different Bézier curve per segment and track (the tabled solve in the
+    kernel) against the NumPy path (the full-bracket solver) and the root by brentq."""
+    s = chain(2, 3)
+    rng = np.random.default_rng(12)
+    times = np.linspace(0, 2, 7)
+    tracks = [Track(b, ch, times, rng.normal(size=7), "bezier",
+                    bezier=rng.uniform(0, 1, (6, 4))) for b in s.names
+              for ch in ("angle", "length", "x")]
+    clip = Clip("b", s, tracks)
+    pk = clip.packed
+    t = rng.uniform(-0.1, 2.1, 300)
+    ids = np.zeros(len(t), dtype=np.int64)
+    kern = pk.sample_flat(ids, t, parallel=False)
+    ref = np.empty_like(kern)
+    ref[:] = pk.rest
+    sample_rows(pk, ids, t, pk.target, np.full(len(pk.target), ref.shape[1]), ref.reshape(-1))
+    np.testing.assert_allclose(kern, ref, atol=1e-12)
+    tr = tracks[4]
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, 5)
+    u = np.clip((t - times[i]) / (times[1] - times[0]), 0, 1)
+    f = np.array([bezier_by_root(tr.bezier[k], [x])[0] for k, x in zip(i, u, strict=True)])
+    v = tr.values.reshape(-1)
+    want = v[i] + (v[np.minimum(i + 1, 6)] - v[i]) * f
+    np.testing.assert_allclose(unflatten(s, kern).length[:, 1], want, atol=1e-9)
+
+
 def test_bezier_solver_numpy_twin_matches_kernel_to_1e_12():
     from bones.anim.curves import bezier_weights
     rng = np.random.default_rng(8)

@@ -48,19 +48,15 @@ def _expo_in(u):
     return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
 
 
-@njit(cache=True)
-def bezier_weight(u, cx1, cy1, cx2, cy2):
-    """y(s) of the normalised cubic Bézier where x(s) = u: Halley steps on the polynomial
-    x(s) = A s³ + B s² + C s, kept inside a bisection bracket, until |x(s) - u| < 1e-15 or
-    the step is under 1e-14."""
-    if u <= 0.0:
-        return 0.0
-    if u >= 1.0:
-        return 1.0
+@njit(cache=True, inline="always")
+def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
+    """y(s) of the normalised cubic Bézier where x(s) = u, 0 < u < 1, from s inside the
+    bracket [lo, hi] of the root: Halley steps on the polynomial x(s) = A s³ + B s² + C s,
+    kept inside the bracket (bisection otherwise), until |x(s) - u| < 1e-15 or the step is
+    under 1e-14."""
     a = 1.0 + 3.0 * cx1 - 3.0 * cx2
     b = 3.0 * cx2 - 6.0 * cx1
     c = 3.0 * cx1
-    lo, hi, s = 0.0, 1.0, u
     for _ in range(60):
         x = ((a * s + b) * s + c) * s - u
         if abs(x) < 1e-15:
@@ -79,6 +75,36 @@ def bezier_weight(u, cx1, cy1, cx2, cy2):
             nxt = 0.5 * (lo + hi)
         s = nxt
     return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
+
+
+@njit(cache=True)
+def bezier_weight(u, cx1, cy1, cx2, cy2):
+    """y(s) of the normalised cubic Bézier where x(s) = u: :func:`_bezier_solve` from s = u
+    in the bracket [0, 1]."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    return _bezier_solve(u, cx1, cy1, cx2, cy2, 0.0, 1.0, u)
+
+
+@njit(cache=True, inline="always")
+def bezier_weight_tabled(u, cx1, cy1, cx2, cy2, table, t0, steps):
+    """:func:`bezier_weight` from the segment's table of s at u = k / steps (table[t0 ..
+    t0 + steps], see :func:`bones.anim.packed.bezier_table`): the
+    bracket of u's table step and a start interpolated in it, so the solve takes two or
+    three steps instead of eight or more."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    x = u * steps
+    k = min(int(x), steps - 1)
+    lo = table[t0 + k]
+    hi = table[t0 + k + 1]
+    s = lo + (hi - lo) * (x - k)
+    return _bezier_solve(u, cx1, cy1, cx2, cy2, max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
+                         s)
 
 
 @njit(cache=True)
@@ -125,8 +151,8 @@ def local_time(t, duration, wrap, reverse):
 
 
 # ----------------------------------------------------------------- packed layout
-_NI = 18  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
-_FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 10]
+_NI = 19  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
+_FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 11]
 
 
 @njit(cache=True, inline="always")
@@ -137,16 +163,17 @@ def _int_views(ints):
             ints[ints[6]:ints[7]], ints[ints[7]:ints[8]], ints[ints[8]:ints[9]],
             ints[ints[9]:ints[10]], ints[ints[10]:ints[11]], ints[ints[11]:ints[12]],
             ints[ints[12]:ints[13]], ints[ints[13]:ints[14]], ints[ints[14]:ints[15]],
-            ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]])
+            ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]],
+            ints[ints[18]:ints[19]])
 
 
 @njit(cache=True, inline="always")
 def _float_views(ints, floats):
     """The float arrays of the blob, in the order of packed.FLOAT_ARRAYS."""
-    o = ints[_FO:_FO + 11]
+    o = ints[_FO:_FO + 12]
     return (floats[o[0]:o[1]], floats[o[1]:o[2]], floats[o[2]:o[3]], floats[o[3]:o[4]],
             floats[o[4]:o[5]], floats[o[5]:o[6]], floats[o[6]:o[7]], floats[o[7]:o[8]],
-            floats[o[8]:o[9]], floats[o[9]:o[10]])
+            floats[o[8]:o[9]], floats[o[9]:o[10]], floats[o[10]:o[11]])
 
 
 @njit(cache=True, inline="always")
@@ -224,8 +251,8 @@ def _segment(t, key_t, k0, count, step, i):
 @njit(cache=True)
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
           seg_code, soa0, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, key_t, inv_step, seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin,
-          soa_vals, tbase, tstride, cursor, out):
+          quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
+          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
@@ -257,7 +284,8 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                              comp_stride, run_c, run_g0, quat_dst, quat_stride, out)
                     continue
             _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
-                   seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out)
+                   seg_tab, seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin,
+                   tbase, tstride, out)
 
 
 @njit(cache=True, inline="always")
@@ -299,15 +327,17 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
         quat_stride[k] = tstride[soa_quat[k]]
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
           iv[12], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, fv[0], fv[1], fv[2], fv[3], fv[4], fv[5], fv[6], fv[7], fv[9], tbase,
-          tstride, cursor, out)
+          quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][3], fv[3], fv[4], fv[5],
+          fv[6], fv[7], fv[9], tbase, tstride, cursor, out)
 
 
 @njit(cache=True, inline="always")
-def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_bez,
-           vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out):
+def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_tab,
+           seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin, tbase,
+           tstride, out):
     """The tracks of time group g for row n, one at a time, any curve: holding key `hold`
-    (>= 0), or on segment i at normalised time u of a segment h seconds long."""
+    (>= 0), or on segment i at normalised time u of a segment h seconds long; Bézier
+    segments with a table (seg_tab >= 0, into bez_tab, `steps` steps) solve from it."""
     # The weight of the last eased segment, reused by the next track of the group with the
     # same curve (a bone's channels usually share one).
     memo_code, memo_f = -1, 0.0
@@ -357,7 +387,11 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
                     b0 == memo_b0 and b1 == memo_b1 and b2 == memo_b2
                     and b3 == memo_b3))):
                 memo_code = code
-                memo_f = ease_weight(code, u, b0, b1, b2, b3)
+                if code == BEZIER and seg_tab[s0] >= 0:
+                    memo_f = bezier_weight_tabled(u, b0, b1, b2, b3, bez_tab, seg_tab[s0],
+                                                  steps)
+                else:
+                    memo_f = ease_weight(code, u, b0, b1, b2, b3)
                 memo_b0, memo_b1, memo_b2, memo_b3 = b0, b1, b2, b3
             f = memo_f
         if mode == VECTOR:

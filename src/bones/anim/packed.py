@@ -32,16 +32,19 @@ PARALLEL_SAMPLES = 2_000_000
 #: loading the kernels; once something larger has loaded them they take every batch.
 NUMPY_SAMPLES = 512
 
+#: Steps of the table of Bézier curve parameters per segment (see :func:`bezier_table`).
+BEZIER_STEPS = 8
+
 #: How a track's values interpolate: component-wise, or as unit quaternions (slerp, nlerp).
 VECTOR, SLERP, NLERP = 0, 1, 2
 
 #: The arrays of the int64 blob, in order (see :class:`PackedClips`).
 INT_ARRAYS = ("clip_group0", "key0", "group_track0", "seg0", "val0", "width", "kind",
               "seg_code", "meta", "parents", "flags", "target", "soa0", "soa_c0", "soa_q0",
-              "soa_track", "soa_c", "soa_quat")
+              "soa_track", "soa_c", "soa_quat", "seg_tab")
 #: The arrays of the float64 blob, in order.
 FLOAT_ARRAYS = ("key_t", "inv_step", "seg_bez", "vals", "tan_in", "tan_out", "seg_theta",
-                "seg_isin", "rest", "soa_vals")
+                "seg_isin", "rest", "soa_vals", "bez_tab")
 
 
 _KERNELS = "bones.anim._kernels"
@@ -130,8 +133,9 @@ class PackedClips:
     segment's arc θ between its short-way keys, as 4-vectors, and 1 / sin θ, or 0 where the
     keys are equal: slerp needs no acos or division per sample); ``val0`` into the flat
     ``vals``/``tan_in``/``tan_out``, ``width``, ``kind`` (VECTOR, SLERP, NLERP), ``target``
-    (first flat pose column), and ``field`` / ``column`` (the Pose field, as an index of
-    :data:`FIELDS`, and first column in its row). ``rest``: the flat setup pose (F,).
+    (first flat pose column), ``seg_tab``/``bez_tab`` (Bézier segments' tables of curve
+    parameters, see :meth:`_bezier_tables`), and ``field`` / ``column`` (the Pose field,
+    as an index of :data:`FIELDS`, and first column in its row). ``rest``: the flat setup pose (F,).
 
     Key rows (SoA): a time group whose tracks are all linear (glTF LINEAR, BVH, baked
     clips) also keeps its keys as rows, one per key, of all its components side by side:
@@ -195,6 +199,7 @@ class PackedClips:
         self.seg_bez = cat([np.vstack([_or_zeros(t.bezier, (t.key_count - 1, 4)),
                                        np.zeros((1, 4))]) for _, t in tracks], (0, 4),
                            np.float64)
+        self._bezier_tables(tracks)
         arcs = [_arcs(t) for _, t in tracks]
         self.seg_theta = cat([a for a, _ in arcs], (0,), np.float64)
         self.seg_isin = cat([b for _, b in arcs], (0,), np.float64)
@@ -208,10 +213,23 @@ class PackedClips:
                            (0,), np.float64)
         self.rest = flatten(skeleton.rest_pose())
         self._key_rows(tracks, groups)
-        self.meta = np.array([skeleton.n_bones, skeleton.dim, self.soa_width], dtype=np.int64)
+        self.meta = np.array([skeleton.n_bones, skeleton.dim, self.soa_width, BEZIER_STEPS],
+                             dtype=np.int64)
         self.parents = np.asarray(skeleton.parents, dtype=np.int64)
         self.flags = np.asarray(skeleton.flags, dtype=np.int64)
         self.ints, self.floats = _blobs(self)
+
+    def _bezier_tables(self, tracks: list[tuple[int, Track]]) -> None:
+        """``seg_tab`` (S,): each segment's first entry in ``bez_tab``, the tables of
+        :func:`bezier_table` of the Bézier segments whose curve x(s) is monotone (control
+        x in [0, 1]), -1 for the others."""
+        bez = self.seg_bez.reshape(-1, 4)
+        tabled = ((self.seg_code == curves.BEZIER) & (bez[:, 0] >= 0.0) & (bez[:, 0] <= 1.0)
+                  & (bez[:, 2] >= 0.0) & (bez[:, 2] <= 1.0))
+        rows = np.flatnonzero(tabled)
+        self.seg_tab = np.full(len(self.seg_code), -1, dtype=np.int64)
+        self.seg_tab[rows] = np.arange(len(rows)) * (BEZIER_STEPS + 1)
+        self.bez_tab = bezier_table(bez[rows]).ravel()
 
     def _key_rows(self, tracks: list[tuple[int, Track]], groups: list[NDArray[np.float64]]
                   ) -> None:
@@ -355,8 +373,8 @@ def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int,
 
 
 def _blobs(pk: PackedClips) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
-    """The int64 and float64 blobs: ints = [offsets of the int arrays (18 + 1) | offsets of
-    the float arrays (10 + 1) | the int arrays], floats = the float arrays."""
+    """The int64 and float64 blobs: ints = [offsets of the int arrays (19 + 1) | offsets of
+    the float arrays (11 + 1) | the int arrays], floats = the float arrays."""
     int_parts = [np.asarray(getattr(pk, n), dtype=np.int64).ravel() for n in INT_ARRAYS]
     float_parts = [np.asarray(getattr(pk, n), dtype=np.float64).ravel() for n in FLOAT_ARRAYS]
     header = len(INT_ARRAYS) + 1 + len(FLOAT_ARRAYS) + 1
@@ -398,6 +416,27 @@ def _row_arcs(theta: NDArray[np.float64], isin: NDArray[np.float64], slerp: bool
     :data:`TINY_ARC` where the keys are equal (1/sin θ 0) and for nlerp."""
     plain = (isin == 0.0) | (not slerp)
     return np.where(plain, TINY_ARC, theta), np.where(plain, 1.0 / TINY_ARC, isin)
+
+
+def bezier_table(bez: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The curve parameter s (..., BEZIER_STEPS + 1) where x(s) = k / BEZIER_STEPS on the
+    normalised cubic Bézier of each row of bez (..., 4) (cx1, cy1, cx2, cy2, control x in
+    [0, 1] so that x is monotone), by bisection to within 2^-56."""
+    u = np.linspace(0.0, 1.0, BEZIER_STEPS + 1)
+    cx1, cx2 = bez[..., 0:1], bez[..., 2:3]
+    a = 1.0 + 3.0 * cx1 - 3.0 * cx2
+    b = 3.0 * cx2 - 6.0 * cx1
+    c = 3.0 * cx1
+    lo = np.zeros(bez.shape[:-1] + u.shape)
+    hi = np.ones_like(lo)
+    for _ in range(56):
+        mid = 0.5 * (lo + hi)
+        below = ((a * mid + b) * mid + c) * mid < u
+        lo = np.where(below, mid, lo)
+        hi = np.where(below, hi, mid)
+    s = 0.5 * (lo + hi)
+    s[..., 0], s[..., -1] = 0.0, 1.0
+    return s
 
 
 def _or_zeros(a: NDArray[np.float64] | None, shape: tuple[int, ...]) -> NDArray[np.float64]:
