@@ -390,3 +390,52 @@ def test_mixer_pose_equals_clip_sample_through_a_crossfade(skel):
     a = 0.2 / 0.5
     want = bones.anim.blend(skel, walk.sample(0.5), run.sample(0.2), a)
     assert m.pose().allclose(want, atol=1e-12)
+
+
+def full_clip(skel, name, period):
+    """A looping clip keying every channel of every bone (no column comes from below)."""
+    times = np.linspace(0, period, 6)
+    rng = np.random.default_rng(len(name))
+    tracks = []
+    for b in skel.names:
+        for ch in ("angle", "length", "x", "y", "scale_x", "scale_y"):
+            vals = rng.uniform(0.5, 1.5, 6)
+            vals[-1] = vals[0]
+            tracks.append(Track(b, ch, times, vals, "linear"))
+    return Clip(name, skel, tracks, wrap="loop")
+
+
+def test_crossfading_a_clip_into_itself_and_layering_it_twice(skel):
+    """One clip on both sides of a crossfade, and the same clip on two layers (the mixer
+    samples each clip into one buffer, so neither side may overwrite the other), against
+    clip.sample and blend; poses returned earlier stay as they were."""
+    walk = full_clip(skel, "walk", 1.1)
+    arms = cycle(skel, "arms", 0.9, 0.7, bones_=("LArm", "RArm"))
+    m = Mixer(skel, [walk, arms])
+    m.play("walk")
+    m.update(0.3)
+    m.play("walk", mix=0.5, curve="linear", start=0.8)
+    m.update(0.2)
+    first = m.pose()
+    kept = first.translation.copy(), first.rotation.copy()
+    want = bones.anim.blend(skel, walk.sample(0.5), walk.sample(1.0), 0.2 / 0.5)
+    assert first.allclose(want, atol=1e-12)
+    m.play("walk", layer=1, start=0.1)
+    m.layer(1).weight = 0.5
+    m.update(0.1)
+    below = bones.anim.blend(skel, walk.sample(0.6), walk.sample(1.1), 0.3 / 0.5)
+    want = bones.anim.blend(skel, below, walk.sample(0.2), 0.5)
+    assert m.pose().allclose(want, atol=1e-12)
+    np.testing.assert_array_equal(first.translation, kept[0])
+    np.testing.assert_array_equal(first.rotation, kept[1])
+    m2 = Mixer(skel, [walk, arms])
+    m2.play("walk")
+    m2.play("arms", layer=1)
+    m2.update(0.25)
+    # arms keys only the arms: the other bones come from walk below
+    got = m2.pose()
+    w, a = walk.sample(0.25), arms.sample(0.25)
+    arm_ids = [skel.index("LArm"), skel.index("RArm")]
+    other = [j for j in range(skel.n_bones) if j not in arm_ids]
+    np.testing.assert_allclose(got.rotation[arm_ids], a.rotation[arm_ids], atol=1e-12)
+    np.testing.assert_allclose(got.rotation[other], w.rotation[other], atol=1e-12)

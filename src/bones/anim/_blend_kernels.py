@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
@@ -68,3 +69,12 @@ def lerp_rows(a, b, w, rot0, rot1, quat, out):
             inv = 1.0 / math.sqrt(norm)
             for c in range(4):
                 out[n, g + c] *= inv
+
+
+@njit(cache=True)
+def lerp_row(a, b, w, rot0, rot1, quat, out):
+    """:func:`lerp_rows` of one row a (F,) toward b (F,) by one weight w into out (F,)."""
+    weights = np.empty((1, 1))
+    weights[0, 0] = w
+    lerp_rows(a.reshape((1, -1)), b.reshape((1, -1)), weights, rot0, rot1, quat,
+              out.reshape((1, -1)))

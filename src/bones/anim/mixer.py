@@ -94,7 +94,9 @@ class Entry:
     mix_elapsed: Clock = field(default_factory=Clock)
     previous: Entry | None = None
     fresh: bool = True
-    keyed: NDArray[np.bool_] | None = None
+    #: The flat pose columns the clip does not key (they come from the layers below), or
+    #: None where it keys every column.
+    unkeyed: NDArray[np.int64] | None = None
 
     @property
     def speed(self) -> float:
@@ -166,6 +168,7 @@ class Mixer:
         self._rest = flatten(skeleton.rest_pose())
         off = field_offsets(skeleton)
         self._rot0, self._rot1 = off["rotation"], off["scale"]
+        self._quat = skeleton.dim == 3
         self._samplers: dict[Clip, Sampler] = {}
         self._mask_columns: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
@@ -233,15 +236,16 @@ class Mixer:
             mode = clip.wrap if clip is not None else "clamp"
         if mode not in WRAP_MODES:
             raise ValueError(f"unknown wrap mode {mode!r}; known: {', '.join(WRAP_MODES)}")
-        keyed = None
+        unkeyed = None
         if clip is not None:
             keyed = np.zeros(self._rest.shape[0], dtype=bool)
             pk = clip.packed
             for tgt, w in zip(pk.target, pk.width, strict=True):
                 keyed[tgt: tgt + w] = True
+            unkeyed = None if keyed.all() else np.flatnonzero(~keyed)
         return Entry(clip, wrap=mode, reverse=reverse, mix=float(mix), curve=curve,
                      delay=float(delay), start=_finite(start, "start"),
-                     _speed=_finite(speed, "speed"), keyed=keyed)
+                     _speed=_finite(speed, "speed"), unkeyed=unkeyed)
 
     # ----------------------------------------------------------------- control
     def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0,
@@ -382,21 +386,30 @@ class Mixer:
     def _lerp(self, a: NDArray[np.float64], b: NDArray[np.float64],
               w: float | NDArray[np.float64]) -> NDArray[np.float64]:
         """:func:`bones.anim.blend.blend_flat` of two rows (F,) by a weight or per-column
-        weights (F,), by its kernel directly (one character: no broadcasting to work out)."""
+        weights (F,) into a new row, by its kernel directly (one character: no broadcasting
+        to work out)."""
         from bones.anim import _blend_kernels
         out = np.empty_like(a)
-        weights = w.reshape(1, -1) if isinstance(w, np.ndarray) else np.full((1, 1), w)
-        _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), weights, self._rot0,
-                                 self._rot1, self.skeleton.dim == 3, out.reshape(1, -1))
+        if isinstance(w, np.ndarray):
+            _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), w.reshape(1, -1),
+                                     self._rot0, self._rot1, self._quat, out.reshape(1, -1))
+        else:
+            _blend_kernels.lerp_row(a, b, w, self._rot0, self._rot1, self._quat, out)
         return out
 
     def _entry_flat(self, entry: Entry, below: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The entry's flat pose (F,) over `below`: its clip's sample (in the sampler's
+        buffer where nothing else needs it) with the unkeyed columns from below, crossfaded
+        from the entries it fades out of."""
         if entry.clip is None:
             cur = below
         else:
-            sampled = self._sampler(entry.clip).sample_at(entry.time, _WRAP[entry.wrap],
-                                                          entry.reverse)
-            cur = np.where(entry.keyed, sampled, below)
+            cur = self._sampler(entry.clip).sample_at(entry.time, _WRAP[entry.wrap],
+                                                      entry.reverse)
+            if entry.unkeyed is not None or _fades_from(entry, entry.clip):
+                cur = cur.copy()  # an entry it fades from may sample the same clip
+            if entry.unkeyed is not None:
+                cur[entry.unkeyed] = below[entry.unkeyed]
         alpha = entry.alpha
         if entry.previous is None or alpha >= 1.0:
             return cur
@@ -419,6 +432,8 @@ class Mixer:
             if lay.current is None or lay.weight == 0.0:
                 continue
             w = self._columns(lay)
+            if not (result is self._rest or self._owned(result)):
+                result = result.copy()  # a sampler's buffer, which this layer may reuse
             if lay.additive:
                 ref = self._rest if lay.reference is None else flatten(lay.reference)
                 result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
@@ -427,7 +442,12 @@ class Mixer:
                 result = self._entry_flat(lay.current, result)
             else:
                 result = self._lerp(result, self._entry_flat(lay.current, result), w)
-        return result.copy() if result is self._rest else result
+        return result if self._owned(result) else result.copy()
+
+    def _owned(self, row: NDArray[np.float64]) -> bool:
+        """Whether a row is a fresh array (not the setup pose nor a sampler's buffer)."""
+        return row is not self._rest and all(row is not s.flat
+                                             for s in self._samplers.values())
 
     def pose(self) -> Pose:
         """The mixed pose now (unbatched)."""
@@ -439,6 +459,16 @@ def _finite(x: float, what: str) -> float:
     if not math.isfinite(x):
         raise ValueError(f"{what} must be finite, got {x}")
     return x
+
+
+def _fades_from(entry: Entry, clip: Clip) -> bool:
+    """Whether an entry that `entry` fades out of plays `clip`."""
+    prev = entry.previous
+    while prev is not None:
+        if prev.clip is clip:
+            return True
+        prev = prev.previous
+    return False
 
 
 def _default_delay(prev: Entry, started: bool) -> float:
