@@ -478,17 +478,20 @@ def _world(ints, buf, rows, world, parallel):
 
 
 @njit(cache=True)
-def sample_one(t, wrap, reverse, duration, ints, floats, cursor, buf, world, with_world):
+def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, world,
+               with_world):
     """One character at play time t seconds: the clip (clip 0 of the blobs) sampled into buf
-    (F,), the flat pose, and with_world its world matrices into world (1, J, D+1, D+1).
+    (F,), the flat pose, over `base` (F,) (the setup pose, or the pose below for a mixer:
+    the columns the clip does not key keep base's values), and with_world its world
+    matrices into world (1, J, D+1, D+1).
 
-    wrap 0 clamp, 1 loop, 2 pingpong; reverse plays backwards; duration seconds. The rows
-    of buf are reset to the setup pose first. cursor as in :func:`sample`.
+    wrap 0 clamp, 1 loop, 2 pingpong; reverse plays backwards; duration seconds. cursor as
+    in :func:`sample`.
     """
-    iv, fv = _int_views(ints), _float_views(ints, floats)
-    rest, target = fv[8], iv[11]
-    for c in range(rest.shape[0]):
-        buf[c] = rest[c]
+    iv = _int_views(ints)
+    target = iv[11]
+    for c in range(base.shape[0]):
+        buf[c] = base[c]
     times = np.empty(1)
     times[0] = local_time(t, duration, wrap, reverse)
     _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,

@@ -94,9 +94,6 @@ class Entry:
     mix_elapsed: Clock = field(default_factory=Clock)
     previous: Entry | None = None
     fresh: bool = True
-    #: The flat pose columns the clip does not key (they come from the layers below), or
-    #: None where it keys every column.
-    unkeyed: NDArray[np.int64] | None = None
 
     @property
     def speed(self) -> float:
@@ -236,16 +233,9 @@ class Mixer:
             mode = clip.wrap if clip is not None else "clamp"
         if mode not in WRAP_MODES:
             raise ValueError(f"unknown wrap mode {mode!r}; known: {', '.join(WRAP_MODES)}")
-        unkeyed = None
-        if clip is not None:
-            keyed = np.zeros(self._rest.shape[0], dtype=bool)
-            pk = clip.packed
-            for tgt, w in zip(pk.target, pk.width, strict=True):
-                keyed[tgt: tgt + w] = True
-            unkeyed = None if keyed.all() else np.flatnonzero(~keyed)
         return Entry(clip, wrap=mode, reverse=reverse, mix=float(mix), curve=curve,
                      delay=float(delay), start=_finite(start, "start"),
-                     _speed=_finite(speed, "speed"), unkeyed=unkeyed)
+                     _speed=_finite(speed, "speed"))
 
     # ----------------------------------------------------------------- control
     def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0,
@@ -384,12 +374,14 @@ class Mixer:
         return sampler
 
     def _lerp(self, a: NDArray[np.float64], b: NDArray[np.float64],
-              w: float | NDArray[np.float64]) -> NDArray[np.float64]:
+              w: float | NDArray[np.float64], out: NDArray[np.float64] | None = None
+              ) -> NDArray[np.float64]:
         """:func:`bones.anim.blend.blend_flat` of two rows (F,) by a weight or per-column
-        weights (F,) into a new row, by its kernel directly (one character: no broadcasting
-        to work out)."""
+        weights (F,), into out (a new row by default; b itself may be out), by its kernel
+        directly (one character: no broadcasting to work out)."""
         from bones.anim import _blend_kernels
-        out = np.empty_like(a)
+        if out is None:
+            out = np.empty_like(a)
         if isinstance(w, np.ndarray):
             _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), w.reshape(1, -1),
                                      self._rot0, self._rot1, self._quat, out.reshape(1, -1))
@@ -398,22 +390,20 @@ class Mixer:
         return out
 
     def _entry_flat(self, entry: Entry, below: NDArray[np.float64]) -> NDArray[np.float64]:
-        """The entry's flat pose (F,) over `below`: its clip's sample (in the sampler's
-        buffer where nothing else needs it) with the unkeyed columns from below, crossfaded
-        from the entries it fades out of."""
+        """The entry's flat pose (F,) over `below` (the columns its clip does not key are
+        below's), crossfaded from the entries it fades out of: a new row, or below itself
+        for an entry without a clip."""
         if entry.clip is None:
             cur = below
         else:
-            cur = self._sampler(entry.clip).sample_at(entry.time, _WRAP[entry.wrap],
-                                                      entry.reverse)
-            if entry.unkeyed is not None or _fades_from(entry, entry.clip):
-                cur = cur.copy()  # an entry it fades from may sample the same clip
-            if entry.unkeyed is not None:
-                cur[entry.unkeyed] = below[entry.unkeyed]
+            cur = self._sampler(entry.clip).sample_over(entry.time, _WRAP[entry.wrap],
+                                                        entry.reverse, below,
+                                                        np.empty_like(below))
         alpha = entry.alpha
         if entry.previous is None or alpha >= 1.0:
             return cur
-        return self._lerp(self._entry_flat(entry.previous, below), cur, alpha)
+        return self._lerp(self._entry_flat(entry.previous, below), cur, alpha,
+                          None if cur is below else cur)
 
     def _columns(self, lay: Layer) -> float | NDArray[np.float64]:
         """The layer's weight, times its mask spread over the flat columns (kept while the
@@ -432,8 +422,6 @@ class Mixer:
             if lay.current is None or lay.weight == 0.0:
                 continue
             w = self._columns(lay)
-            if not (result is self._rest or self._owned(result)):
-                result = result.copy()  # a sampler's buffer, which this layer may reuse
             if lay.additive:
                 ref = self._rest if lay.reference is None else flatten(lay.reference)
                 result = add_flat(self.skeleton, result, self._entry_flat(lay.current, ref),
@@ -442,12 +430,7 @@ class Mixer:
                 result = self._entry_flat(lay.current, result)
             else:
                 result = self._lerp(result, self._entry_flat(lay.current, result), w)
-        return result if self._owned(result) else result.copy()
-
-    def _owned(self, row: NDArray[np.float64]) -> bool:
-        """Whether a row is a fresh array (not the setup pose nor a sampler's buffer)."""
-        return row is not self._rest and all(row is not s.flat
-                                             for s in self._samplers.values())
+        return result.copy() if result is self._rest else result
 
     def pose(self) -> Pose:
         """The mixed pose now (unbatched)."""
@@ -459,16 +442,6 @@ def _finite(x: float, what: str) -> float:
     if not math.isfinite(x):
         raise ValueError(f"{what} must be finite, got {x}")
     return x
-
-
-def _fades_from(entry: Entry, clip: Clip) -> bool:
-    """Whether an entry that `entry` fades out of plays `clip`."""
-    prev = entry.previous
-    while prev is not None:
-        if prev.clip is clip:
-            return True
-        prev = prev.previous
-    return False
 
 
 def _default_delay(prev: Entry, started: bool) -> float:

@@ -36,8 +36,8 @@ class Sampler:
     Building a sampler loads the Numba kernels (compiled once, then from Numba's cache).
     """
 
-    __slots__ = ("_buf", "_cursor", "_duration", "_floats", "_ints", "_kernel", "_reverse",
-                 "_world", "_wrap", "clip", "pose", "world_matrices")
+    __slots__ = ("_buf", "_cursor", "_duration", "_floats", "_ints", "_kernel", "_rest",
+                 "_reverse", "_world", "_wrap", "clip", "pose", "world_matrices")
 
     def __init__(self, clip: Clip, *, wrap: str | None = None, reverse: bool = False) -> None:
         mode = clip.wrap if wrap is None else wrap
@@ -51,6 +51,7 @@ class Sampler:
         self._duration = float(clip.duration)
         self._ints, self._floats = pk.ints, pk.floats
         self._cursor = pk.new_cursor()
+        self._rest = pk.rest
         self._buf = pk.rest.copy()
         #: The sampled pose (unbatched), a view of the sampler's buffer.
         self.pose: Pose = pk.pose_view(self._buf, ())
@@ -68,15 +69,17 @@ class Sampler:
         """The pose at play time t seconds (the sampler's :attr:`pose`, overwritten by the
         next call)."""
         self._kernel(t, self._wrap, self._reverse, self._duration, self._ints, self._floats,
-                     self._cursor, self._buf, self._world, False)
+                     self._cursor, self._rest, self._buf, self._world, False)
         return self.pose
 
-    def sample_at(self, t: float, wrap: int, reverse: bool) -> NDArray[np.float64]:
-        """The flat pose row (F,) at play time t with wrap given as an index of
-        :data:`WRAP_CODES` (the mixer's per-entry wrap); the sampler's buffer."""
+    def sample_over(self, t: float, wrap: int, reverse: bool, base: NDArray[np.float64],
+                    out: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The flat pose row (F,) at play time t into out (F,), with wrap given as an index of
+        :data:`WRAP_CODES` (the mixer's per-entry wrap): the columns the clip keys sampled,
+        the others base's (F,) (the pose below, for a mixer)."""
         self._kernel(t, wrap, reverse, self._duration, self._ints, self._floats, self._cursor,
-                     self._buf, self._world, False)
-        return self._buf
+                     base, out, self._world, False)
+        return out
 
     def sample_into(self, t: float, pose: Pose) -> Pose:
         """The pose at play time t copied into `pose` (an unbatched Pose of the skeleton)."""
@@ -92,5 +95,5 @@ class Sampler:
         the pose package's kernel, called from the sampling kernel); :attr:`pose` holds the
         local pose. Both are overwritten by the next call."""
         self._kernel(t, self._wrap, self._reverse, self._duration, self._ints, self._floats,
-                     self._cursor, self._buf, self._world, True)
+                     self._cursor, self._rest, self._buf, self._world, True)
         return self.world_matrices
