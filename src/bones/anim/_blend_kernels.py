@@ -15,7 +15,8 @@ def lerp_rows(a, b, w, rot0, rot1, quat, out):
     """out[n] = a[n] + (b[n] - a[n]) w[n] per column, rotations the short way.
 
     a, b, w float64 of shape (N, F) or (1, F) (one row for all), w also (N, 1) or (1, 1)
-    (one weight for all columns); out (N, F). Columns rot0..rot1 hold rotations: 2D angles
+    (one weight for all columns); out (N, F), which may be a or b itself (each column is
+    read before it is written). Columns rot0..rot1 hold rotations: 2D angles
     (quat False),
     wrapped to the short difference, or quaternions (quat True) in groups of 4 blended by
     nlerp on the short arc with the weight of the group's first column. Weight 0 keeps a,

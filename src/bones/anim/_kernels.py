@@ -519,28 +519,31 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_wo
     r = 1 if d == 2 else 4
     jd, jr = j * d, j * r
     f = rest.shape[0]
-    # every (character, clip) sample as a flat row, then each character's blend
-    rows = np.empty((n_chars * n_clips, f))
+    # every (clip slot, character) sample as a flat row, slot-major so that each slot's
+    # rows are one contiguous block, then each character's blend
+    n_rows = n_chars * n_clips
+    ids = np.empty(n_rows, dtype=np.int64)
+    times = np.empty(n_rows)
+    for m in range(n_clips):
+        for c in range(n_chars):
+            ids[m * n_chars + c] = clip_ids[c, m]
+            times[m * n_chars + c] = local_times[c, m]
+    rows = np.empty((n_rows, f))
     flat_rows = rows.reshape(-1)
-    _fill(flat_rows, 0, rest, n_chars * n_clips)
-    _run_rows(0, n_chars * n_clips, clip_ids.reshape(-1), local_times.reshape(-1), ints,
-              floats, target, np.full(target.shape[0], f, dtype=np.int64),
+    _fill(flat_rows, 0, rest, n_rows)
+    _run_rows(0, n_rows, ids, times, ints, floats, target, np.full(target.shape[0], f,
+                                                                dtype=np.int64),
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
-    # the running blend, one clip at a time over all characters: pose m enters by
-    # w_m / (w_0 + ... + w_m)
-    by_clip = rows.reshape((n_chars, n_clips, f))
-    acc = np.empty((2, n_chars, f))
-    acc[0] = by_clip[:, 0, :]
+    # the running blend, one slot at a time over all characters, in place in slot 0's
+    # block: pose m enters by w_m / (w_0 + ... + w_m)
+    res = rows[:n_chars]
     total = weights[:, 0].copy()
     frac = np.empty((n_chars, 1))
-    cur = 0
     for m in range(1, n_clips):
-        for n in range(n_chars):
-            total[n] += weights[n, m]
-            frac[n, 0] = weights[n, m] / total[n] if total[n] > 0.0 else 0.0
-        lerp_rows(acc[cur], by_clip[:, m, :], frac, jd, jd + jr, d == 3, acc[1 - cur])
-        cur = 1 - cur
-    res = acc[cur]
+        for c in range(n_chars):
+            total[c] += weights[c, m]
+            frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
+        lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, jd, jd + jr, d == 3, res)
     base_r = jd * n_chars
     base_s = base_r + jr * n_chars
     base_l = base_s + jd * n_chars
