@@ -327,7 +327,7 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
         quat_stride[k] = tstride[soa_quat[k]]
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
           iv[12], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][3], fv[3], fv[4], fv[5],
+          quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
           fv[6], fv[7], fv[9], tbase, tstride, cursor, out)
 
 

@@ -213,8 +213,7 @@ class PackedClips:
                            (0,), np.float64)
         self.rest = flatten(skeleton.rest_pose())
         self._key_rows(tracks, groups)
-        self.meta = np.array([skeleton.n_bones, skeleton.dim, self.soa_width, BEZIER_STEPS],
-                             dtype=np.int64)
+        self.meta = np.array([skeleton.n_bones, skeleton.dim, BEZIER_STEPS], dtype=np.int64)
         self.parents = np.asarray(skeleton.parents, dtype=np.int64)
         self.flags = np.asarray(skeleton.flags, dtype=np.int64)
         self.ints, self.floats = _blobs(self)
@@ -239,7 +238,7 @@ class PackedClips:
         comp_c: list[int] = []
         quat_track: list[int] = []
         blocks: list[NDArray[np.float64]] = []
-        start, widest = 0, 0
+        start = 0
         for g, times in enumerate(groups):
             members = range(self.group_track0[g], self.group_track0[g + 1])
             linear = len(times) >= 2 and all(
@@ -269,7 +268,6 @@ class PackedClips:
             block = np.hstack(row)
             soa0.append(start)
             start += block.size
-            widest = max(widest, block.shape[1])
             blocks.append(block.ravel())
             for tr in vec:
                 comp_track.extend([tr] * int(self.width[tr]))
@@ -284,7 +282,6 @@ class PackedClips:
         self.soa_c = np.array(comp_c, dtype=np.int64)
         self.soa_quat = np.array(quat_track, dtype=np.int64)
         self.soa_vals = np.concatenate(blocks) if blocks else np.zeros(0)
-        self.soa_width = widest
 
     def new_cursor(self) -> NDArray[np.int64]:
         """A segment cache for the kernels: (G,) int64, -1 (unknown) per time group."""
