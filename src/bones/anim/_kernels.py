@@ -460,17 +460,19 @@ def _world(ints, buf, rows, world, parallel):
     j, d = meta[0], meta[1]
     e = j * d * rows  # translation and scale block sizes
     r = j * rows * (1 if d == 2 else 4)  # rotation block size
-    translation = buf[:e].reshape((rows, j, d))
-    scale = buf[e + r: 2 * e + r].reshape((rows, j, d))
-    length = buf[2 * e + r: 2 * e + r + j * rows].reshape((rows, j))
+    # C-contiguous copies: the pose kernels compiled for views cut out of buf run several
+    # times slower than for plain arrays
+    translation = np.ascontiguousarray(buf[:e]).reshape((rows, j, d))
+    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((rows, j, d))
+    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j * rows]).reshape((rows, j))
     if d == 2:
-        angle = buf[e: e + r].reshape((rows, j))
+        angle = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j))
         if parallel:
             fk2d(angle, translation, scale, length, parents, flags, world)
         else:
             fk2d_serial(angle, translation, scale, length, parents, flags, world)
     else:
-        quat = buf[e: e + r].reshape((rows, j, 4))
+        quat = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j, 4))
         if parallel:
             fk3d(quat, translation, scale, length, parents, flags, world)
         else:
