@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit
 
 TWO_PI = 2.0 * math.pi
@@ -14,7 +15,8 @@ def lerp_rows(a, b, w, rot0, rot1, quat, out):
     """out[n] = a[n] + (b[n] - a[n]) w[n] per column, rotations the short way.
 
     a, b, w float64 of shape (N, F) or (1, F) (one row for all), w also (N, 1) or (1, 1)
-    (one weight for all columns); out (N, F). Columns rot0..rot1 hold rotations: 2D angles
+    (one weight for all columns); out (N, F), which may be a or b itself (each column is
+    read before it is written). Columns rot0..rot1 hold rotations: 2D angles
     (quat False),
     wrapped to the short difference, or quaternions (quat True) in groups of 4 blended by
     nlerp on the short arc with the weight of the group's first column. Weight 0 keeps a,
@@ -68,3 +70,12 @@ def lerp_rows(a, b, w, rot0, rot1, quat, out):
             inv = 1.0 / math.sqrt(norm)
             for c in range(4):
                 out[n, g + c] *= inv
+
+
+@njit(cache=True)
+def lerp_row(a, b, w, rot0, rot1, quat, out):
+    """:func:`lerp_rows` of one row a (F,) toward b (F,) by one weight w into out (F,)."""
+    weights = np.empty((1, 1))
+    weights[0, 0] = w
+    lerp_rows(a.reshape((1, -1)), b.reshape((1, -1)), weights, rot0, rot1, quat,
+              out.reshape((1, -1)))

@@ -48,19 +48,15 @@ def _expo_in(u):
     return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
 
 
-@njit(cache=True)
-def bezier_weight(u, cx1, cy1, cx2, cy2):
-    """y(s) of the normalised cubic Bézier where x(s) = u: Halley steps on the polynomial
-    x(s) = A s³ + B s² + C s, kept inside a bisection bracket, until |x(s) - u| < 1e-15 or
-    the step is under 1e-14."""
-    if u <= 0.0:
-        return 0.0
-    if u >= 1.0:
-        return 1.0
+@njit(cache=True, inline="always")
+def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
+    """y(s) of the normalised cubic Bézier where x(s) = u, 0 < u < 1, from s inside the
+    bracket [lo, hi] of the root: Halley steps on the polynomial x(s) = A s³ + B s² + C s,
+    kept inside the bracket (bisection otherwise), until |x(s) - u| < 1e-15 or the step is
+    under 1e-14."""
     a = 1.0 + 3.0 * cx1 - 3.0 * cx2
     b = 3.0 * cx2 - 6.0 * cx1
     c = 3.0 * cx1
-    lo, hi, s = 0.0, 1.0, u
     for _ in range(60):
         x = ((a * s + b) * s + c) * s - u
         if abs(x) < 1e-15:
@@ -79,6 +75,36 @@ def bezier_weight(u, cx1, cy1, cx2, cy2):
             nxt = 0.5 * (lo + hi)
         s = nxt
     return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
+
+
+@njit(cache=True)
+def bezier_weight(u, cx1, cy1, cx2, cy2):
+    """y(s) of the normalised cubic Bézier where x(s) = u: :func:`_bezier_solve` from s = u
+    in the bracket [0, 1]."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    return _bezier_solve(u, cx1, cy1, cx2, cy2, 0.0, 1.0, u)
+
+
+@njit(cache=True, inline="always")
+def bezier_weight_tabled(u, cx1, cy1, cx2, cy2, table, t0, steps):
+    """:func:`bezier_weight` from the segment's table of s at u = k / steps (table[t0 ..
+    t0 + steps], see :func:`bones.anim.packed.bezier_table`): the
+    bracket of u's table step and a start interpolated in it, so the solve takes two or
+    three steps instead of eight or more."""
+    if u <= 0.0:
+        return 0.0
+    if u >= 1.0:
+        return 1.0
+    x = u * steps
+    k = min(int(x), steps - 1)
+    lo = table[t0 + k]
+    hi = table[t0 + k + 1]
+    s = lo + (hi - lo) * (x - k)
+    return _bezier_solve(u, cx1, cy1, cx2, cy2, max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
+                         s)
 
 
 @njit(cache=True)
@@ -125,8 +151,8 @@ def local_time(t, duration, wrap, reverse):
 
 
 # ----------------------------------------------------------------- packed layout
-_NI = 18  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
-_FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 10]
+_NI = 19  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
+_FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 11]
 
 
 @njit(cache=True, inline="always")
@@ -137,24 +163,29 @@ def _int_views(ints):
             ints[ints[6]:ints[7]], ints[ints[7]:ints[8]], ints[ints[8]:ints[9]],
             ints[ints[9]:ints[10]], ints[ints[10]:ints[11]], ints[ints[11]:ints[12]],
             ints[ints[12]:ints[13]], ints[ints[13]:ints[14]], ints[ints[14]:ints[15]],
-            ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]])
+            ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]],
+            ints[ints[18]:ints[19]])
 
 
 @njit(cache=True, inline="always")
 def _float_views(ints, floats):
     """The float arrays of the blob, in the order of packed.FLOAT_ARRAYS."""
-    o = ints[_FO:_FO + 11]
+    o = ints[_FO:_FO + 12]
     return (floats[o[0]:o[1]], floats[o[1]:o[2]], floats[o[2]:o[3]], floats[o[3]:o[4]],
             floats[o[4]:o[5]], floats[o[5]:o[6]], floats[o[6]:o[7]], floats[o[7]:o[8]],
-            floats[o[8]:o[9]], floats[o[9]:o[10]])
+            floats[o[8]:o[9]], floats[o[9]:o[10]], floats[o[10]:o[11]])
 
 
 @njit(cache=True, inline="always")
-def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_vals, tbase,
-             tstride, scratch, out):
+def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, run_c,
+             run_g0, quat_dst, quat_stride, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
-    :class:`bones.anim.packed.PackedClips`): every component interpolated in loops over the
-    row, then written to its pose column for row n."""
+    :class:`bones.anim.packed.PackedClips`), straight into the pose: component k goes to
+    out[comp_dst[k] + n comp_stride[k]], in runs of components that lie side by side in
+    both the row and the pose (run_c: each run's first component, group g's runs from
+    run_g0[g]; see :func:`_runs`), each run one loop the compiler vectorises; quaternion r's
+    four to out[quat_dst[r] + n quat_stride[r] + c], by one branch-free slerp (equal keys
+    and nlerp carry a tiny arc whose weights are 1 - u and u)."""
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -162,31 +193,29 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, soa_v
     q = nv + 6 * nr
     a = soa0[g] + i * q  # the key row of the segment's start; b = a + q its end
     b = a + q
-    for c in range(nv):
-        scratch[c] = soa_vals[a + c] + (soa_vals[b + c] - soa_vals[a + c]) * u
+    for k in range(run_g0[g], run_g0[g + 1]):
+        first, end = run_c[k], run_c[k + 1]
+        d = comp_dst[first] + n * comp_stride[first]
+        sa, sb = a + first - c_lo, b + first - c_lo
+        for c in range(end - first):
+            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * u
     v = 1.0 - u
+    qa, qb = a + nv, b + nv
     for r in range(nr):
-        theta = soa_vals[a + nv + 4 * nr + r]
-        isin = soa_vals[a + nv + 5 * nr + r]
-        wa = sin_quarter(v * theta) * isin if isin != 0.0 else v
-        wb = sin_quarter(u * theta) * isin if isin != 0.0 else u
-        q0 = wa * soa_vals[a + nv + r] + wb * soa_vals[b + nv + r]
-        q1 = wa * soa_vals[a + nv + nr + r] + wb * soa_vals[b + nv + nr + r]
-        q2 = wa * soa_vals[a + nv + 2 * nr + r] + wb * soa_vals[b + nv + 2 * nr + r]
-        q3 = wa * soa_vals[a + nv + 3 * nr + r] + wb * soa_vals[b + nv + 3 * nr + r]
+        theta = soa_vals[qa + 4 * nr + r]
+        isin = soa_vals[qa + 5 * nr + r]
+        wa = sin_quarter(v * theta) * isin
+        wb = sin_quarter(u * theta) * isin
+        q0 = wa * soa_vals[qa + r] + wb * soa_vals[qb + r]
+        q1 = wa * soa_vals[qa + nr + r] + wb * soa_vals[qb + nr + r]
+        q2 = wa * soa_vals[qa + 2 * nr + r] + wb * soa_vals[qb + 2 * nr + r]
+        q3 = wa * soa_vals[qa + 3 * nr + r] + wb * soa_vals[qb + 3 * nr + r]
         inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        scratch[nv + r] = q0 * inv
-        scratch[nv + nr + r] = q1 * inv
-        scratch[nv + 2 * nr + r] = q2 * inv
-        scratch[nv + 3 * nr + r] = q3 * inv
-    for c in range(nv):
-        tr = soa_track[c_lo + c]
-        out[tbase[tr] + n * tstride[tr] + soa_c[c_lo + c]] = scratch[c]
-    for r in range(nr):
-        tr = soa_quat[q_lo + r]
-        tgt = tbase[tr] + n * tstride[tr]
-        for c in range(4):
-            out[tgt + c] = scratch[nv + c * nr + r]
+        tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
+        out[tgt] = q0 * inv
+        out[tgt + 1] = q1 * inv
+        out[tgt + 2] = q2 * inv
+        out[tgt + 3] = q3 * inv
 
 
 @njit(cache=True, inline="always")
@@ -221,14 +250,16 @@ def _segment(t, key_t, k0, count, step, i):
 
 @njit(cache=True)
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
-          seg_code, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat, key_t, inv_step, seg_bez,
-          vals, tan_in, tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor,
-          scratch, out):
+          seg_code, soa0, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0, quat_dst,
+          quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
+          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
     as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
-    time group's last segment (-1: none yet) and is updated; scratch holds a key row."""
+    time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
+    run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go
+    (see :func:`_key_row`)."""
     for n in range(lo, hi):
         t = times[n]
         clip = clip_ids[n]
@@ -249,28 +280,64 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                 h = key_t[k0 + i + 1] - t0
                 u = (t - t0) / h
                 if soa0[g] >= 0:
-                    _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_track, soa_c, soa_quat,
-                             soa_vals, tbase, tstride, scratch, out)
+                    _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst,
+                             comp_stride, run_c, run_g0, quat_dst, quat_stride, out)
                     continue
             _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
-                   seg_bez, vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out)
+                   seg_tab, seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin,
+                   tbase, tstride, out)
+
+
+@njit(cache=True, inline="always")
+def _runs(soa_c0, comp_dst, comp_stride):
+    """Runs of key-row components that land side by side in the pose: run_c (runs + 1,) each
+    run's first component (and the end), run_g0 (G+1,) each time group's runs."""
+    groups = soa_c0.shape[0] - 1
+    run_c = np.empty(comp_dst.shape[0] + 1, dtype=np.int64)
+    run_g0 = np.empty(groups + 1, dtype=np.int64)
+    runs = 0
+    for g in range(groups):
+        run_g0[g] = runs
+        for k in range(soa_c0[g], soa_c0[g + 1]):
+            if (k == soa_c0[g] or comp_dst[k] != comp_dst[k - 1] + 1
+                    or comp_stride[k] != comp_stride[k - 1]):
+                run_c[runs] = k
+                runs += 1
+    run_g0[groups] = runs
+    run_c[runs] = comp_dst.shape[0]
+    return run_c, run_g0
 
 
 @njit(cache=True, inline="always")
 def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
-    """:func:`_rows` over the blobs' arrays."""
+    """:func:`_rows` over the blobs' arrays, with the key rows' destinations for this
+    (tbase, tstride)."""
     iv, fv = _int_views(ints), _float_views(ints, floats)
-    scratch = np.empty(iv[8][2])
+    soa_c0, soa_track, soa_c, soa_quat = iv[13], iv[15], iv[16], iv[17]
+    comp_dst = np.empty(soa_track.shape[0], dtype=np.int64)
+    comp_stride = np.empty(soa_track.shape[0], dtype=np.int64)
+    for k in range(soa_track.shape[0]):
+        comp_dst[k] = tbase[soa_track[k]] + soa_c[k]
+        comp_stride[k] = tstride[soa_track[k]]
+    run_c, run_g0 = _runs(soa_c0, comp_dst, comp_stride)
+    quat_dst = np.empty(soa_quat.shape[0], dtype=np.int64)
+    quat_stride = np.empty(soa_quat.shape[0], dtype=np.int64)
+    for k in range(soa_quat.shape[0]):
+        quat_dst[k] = tbase[soa_quat[k]]
+        quat_stride[k] = tstride[soa_quat[k]]
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
-          iv[12], iv[13], iv[14], iv[15], iv[16], iv[17], fv[0], fv[1], fv[2], fv[3], fv[4],
-          fv[5], fv[6], fv[7], fv[9], tbase, tstride, cursor, scratch, out)
+          iv[12], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
+          quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
+          fv[6], fv[7], fv[9], tbase, tstride, cursor, out)
 
 
 @njit(cache=True, inline="always")
-def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_bez,
-           vals, tan_in, tan_out, seg_theta, seg_isin, tbase, tstride, out):
+def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_tab,
+           seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin, tbase,
+           tstride, out):
     """The tracks of time group g for row n, one at a time, any curve: holding key `hold`
-    (>= 0), or on segment i at normalised time u of a segment h seconds long."""
+    (>= 0), or on segment i at normalised time u of a segment h seconds long; Bézier
+    segments with a table (seg_tab >= 0, into bez_tab, `steps` steps) solve from it."""
     # The weight of the last eased segment, reused by the next track of the group with the
     # same curve (a bone's channels usually share one).
     memo_code, memo_f = -1, 0.0
@@ -320,7 +387,11 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
                     b0 == memo_b0 and b1 == memo_b1 and b2 == memo_b2
                     and b3 == memo_b3))):
                 memo_code = code
-                memo_f = ease_weight(code, u, b0, b1, b2, b3)
+                if code == BEZIER and seg_tab[s0] >= 0:
+                    memo_f = bezier_weight_tabled(u, b0, b1, b2, b3, bez_tab, seg_tab[s0],
+                                                  steps)
+                else:
+                    memo_f = ease_weight(code, u, b0, b1, b2, b3)
                 memo_b0, memo_b1, memo_b2, memo_b3 = b0, b1, b2, b3
             f = memo_f
         if mode == VECTOR:
@@ -389,17 +460,19 @@ def _world(ints, buf, rows, world, parallel):
     j, d = meta[0], meta[1]
     e = j * d * rows  # translation and scale block sizes
     r = j * rows * (1 if d == 2 else 4)  # rotation block size
-    translation = buf[:e].reshape((rows, j, d))
-    scale = buf[e + r: 2 * e + r].reshape((rows, j, d))
-    length = buf[2 * e + r: 2 * e + r + j * rows].reshape((rows, j))
+    # C-contiguous copies: the pose kernels compiled for views cut out of buf run several
+    # times slower than for plain arrays
+    translation = np.ascontiguousarray(buf[:e]).reshape((rows, j, d))
+    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((rows, j, d))
+    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j * rows]).reshape((rows, j))
     if d == 2:
-        angle = buf[e: e + r].reshape((rows, j))
+        angle = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j))
         if parallel:
             fk2d(angle, translation, scale, length, parents, flags, world)
         else:
             fk2d_serial(angle, translation, scale, length, parents, flags, world)
     else:
-        quat = buf[e: e + r].reshape((rows, j, 4))
+        quat = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j, 4))
         if parallel:
             fk3d(quat, translation, scale, length, parents, flags, world)
         else:
@@ -407,17 +480,20 @@ def _world(ints, buf, rows, world, parallel):
 
 
 @njit(cache=True)
-def sample_one(t, wrap, reverse, duration, ints, floats, cursor, buf, world, with_world):
+def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, world,
+               with_world):
     """One character at play time t seconds: the clip (clip 0 of the blobs) sampled into buf
-    (F,), the flat pose, and with_world its world matrices into world (1, J, D+1, D+1).
+    (F,), the flat pose, over `base` (F,) (the setup pose, or the pose below for a mixer:
+    the columns the clip does not key keep base's values), and with_world its world
+    matrices into world (1, J, D+1, D+1).
 
-    wrap 0 clamp, 1 loop, 2 pingpong; reverse plays backwards; duration seconds. The rows
-    of buf are reset to the setup pose first. cursor as in :func:`sample`.
+    wrap 0 clamp, 1 loop, 2 pingpong; reverse plays backwards; duration seconds. cursor as
+    in :func:`sample`.
     """
-    iv, fv = _int_views(ints), _float_views(ints, floats)
-    rest, target = fv[8], iv[11]
-    for c in range(rest.shape[0]):
-        buf[c] = rest[c]
+    iv = _int_views(ints)
+    target = iv[11]
+    for c in range(base.shape[0]):
+        buf[c] = base[c]
     times = np.empty(1)
     times[0] = local_time(t, duration, wrap, reverse)
     _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,
@@ -445,28 +521,31 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_wo
     r = 1 if d == 2 else 4
     jd, jr = j * d, j * r
     f = rest.shape[0]
-    # every (character, clip) sample as a flat row, then each character's blend
-    rows = np.empty((n_chars * n_clips, f))
+    # every (clip slot, character) sample as a flat row, slot-major so that each slot's
+    # rows are one contiguous block, then each character's blend
+    n_rows = n_chars * n_clips
+    ids = np.empty(n_rows, dtype=np.int64)
+    times = np.empty(n_rows)
+    for m in range(n_clips):
+        for c in range(n_chars):
+            ids[m * n_chars + c] = clip_ids[c, m]
+            times[m * n_chars + c] = local_times[c, m]
+    rows = np.empty((n_rows, f))
     flat_rows = rows.reshape(-1)
-    _fill(flat_rows, 0, rest, n_chars * n_clips)
-    _run_rows(0, n_chars * n_clips, clip_ids.reshape(-1), local_times.reshape(-1), ints,
-              floats, target, np.full(target.shape[0], f, dtype=np.int64),
+    _fill(flat_rows, 0, rest, n_rows)
+    _run_rows(0, n_rows, ids, times, ints, floats, target, np.full(target.shape[0], f,
+                                                                dtype=np.int64),
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
-    # the running blend, one clip at a time over all characters: pose m enters by
-    # w_m / (w_0 + ... + w_m)
-    by_clip = rows.reshape((n_chars, n_clips, f))
-    acc = np.empty((2, n_chars, f))
-    acc[0] = by_clip[:, 0, :]
+    # the running blend, one slot at a time over all characters, in place in slot 0's
+    # block: pose m enters by w_m / (w_0 + ... + w_m)
+    res = rows[:n_chars]
     total = weights[:, 0].copy()
     frac = np.empty((n_chars, 1))
-    cur = 0
     for m in range(1, n_clips):
-        for n in range(n_chars):
-            total[n] += weights[n, m]
-            frac[n, 0] = weights[n, m] / total[n] if total[n] > 0.0 else 0.0
-        lerp_rows(acc[cur], by_clip[:, m, :], frac, jd, jd + jr, d == 3, acc[1 - cur])
-        cur = 1 - cur
-    res = acc[cur]
+        for c in range(n_chars):
+            total[c] += weights[c, m]
+            frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
+        lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, jd, jd + jr, d == 3, res)
     base_r = jd * n_chars
     base_s = base_r + jr * n_chars
     base_l = base_s + jd * n_chars

@@ -94,7 +94,6 @@ class Entry:
     mix_elapsed: Clock = field(default_factory=Clock)
     previous: Entry | None = None
     fresh: bool = True
-    keyed: NDArray[np.bool_] | None = None
 
     @property
     def speed(self) -> float:
@@ -166,6 +165,7 @@ class Mixer:
         self._rest = flatten(skeleton.rest_pose())
         off = field_offsets(skeleton)
         self._rot0, self._rot1 = off["rotation"], off["scale"]
+        self._quat = skeleton.dim == 3
         self._samplers: dict[Clip, Sampler] = {}
         self._mask_columns: dict[int, tuple[NDArray[np.float64], NDArray[np.float64]]] = {}
 
@@ -233,15 +233,9 @@ class Mixer:
             mode = clip.wrap if clip is not None else "clamp"
         if mode not in WRAP_MODES:
             raise ValueError(f"unknown wrap mode {mode!r}; known: {', '.join(WRAP_MODES)}")
-        keyed = None
-        if clip is not None:
-            keyed = np.zeros(self._rest.shape[0], dtype=bool)
-            pk = clip.packed
-            for tgt, w in zip(pk.target, pk.width, strict=True):
-                keyed[tgt: tgt + w] = True
         return Entry(clip, wrap=mode, reverse=reverse, mix=float(mix), curve=curve,
                      delay=float(delay), start=_finite(start, "start"),
-                     _speed=_finite(speed, "speed"), keyed=keyed)
+                     _speed=_finite(speed, "speed"))
 
     # ----------------------------------------------------------------- control
     def play(self, clip: Clip | str, layer: int = 0, *, mix: float = 0.0,
@@ -380,27 +374,36 @@ class Mixer:
         return sampler
 
     def _lerp(self, a: NDArray[np.float64], b: NDArray[np.float64],
-              w: float | NDArray[np.float64]) -> NDArray[np.float64]:
+              w: float | NDArray[np.float64], out: NDArray[np.float64] | None = None
+              ) -> NDArray[np.float64]:
         """:func:`bones.anim.blend.blend_flat` of two rows (F,) by a weight or per-column
-        weights (F,), by its kernel directly (one character: no broadcasting to work out)."""
+        weights (F,), into out (a new row by default; b itself may be out), by its kernel
+        directly (one character: no broadcasting to work out)."""
         from bones.anim import _blend_kernels
-        out = np.empty_like(a)
-        weights = w.reshape(1, -1) if isinstance(w, np.ndarray) else np.full((1, 1), w)
-        _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), weights, self._rot0,
-                                 self._rot1, self.skeleton.dim == 3, out.reshape(1, -1))
+        if out is None:
+            out = np.empty_like(a)
+        if isinstance(w, np.ndarray):
+            _blend_kernels.lerp_rows(a.reshape(1, -1), b.reshape(1, -1), w.reshape(1, -1),
+                                     self._rot0, self._rot1, self._quat, out.reshape(1, -1))
+        else:
+            _blend_kernels.lerp_row(a, b, w, self._rot0, self._rot1, self._quat, out)
         return out
 
     def _entry_flat(self, entry: Entry, below: NDArray[np.float64]) -> NDArray[np.float64]:
+        """The entry's flat pose (F,) over `below` (the columns its clip does not key are
+        below's), crossfaded from the entries it fades out of: a new row, or below itself
+        for an entry without a clip."""
         if entry.clip is None:
             cur = below
         else:
-            sampled = self._sampler(entry.clip).sample_at(entry.time, _WRAP[entry.wrap],
-                                                          entry.reverse)
-            cur = np.where(entry.keyed, sampled, below)
+            cur = self._sampler(entry.clip).sample_over(entry.time, _WRAP[entry.wrap],
+                                                        entry.reverse, below,
+                                                        np.empty_like(below))
         alpha = entry.alpha
         if entry.previous is None or alpha >= 1.0:
             return cur
-        return self._lerp(self._entry_flat(entry.previous, below), cur, alpha)
+        return self._lerp(self._entry_flat(entry.previous, below), cur, alpha,
+                          None if cur is below else cur)
 
     def _columns(self, lay: Layer) -> float | NDArray[np.float64]:
         """The layer's weight, times its mask spread over the flat columns (kept while the
