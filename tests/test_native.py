@@ -15,6 +15,7 @@ import bones
 from bones.anim import Clip, Track
 from bones.io.native import document as native
 from bones.skeleton import skeleton as skeleton_module
+from growth import profiled_calls
 
 from conftest import data_file
 
@@ -333,20 +334,19 @@ def test_a_utf8_byte_order_mark_is_skipped(tmp_path):
 def test_a_100000_level_chain_loads_and_saves_in_linear_time(tmp_path):
     """Counted, not timed: the work that could grow with depth (the Python-level loops over
     bones in loading and saving) is measured by the calls profiled at two sizes."""
-    import cProfile
-    import pstats
-
     def calls(n):
         skel = bones.Skeleton([f"b{i}" for i in range(n)], np.arange(n) - 1, dim=2,
                               rest_length=np.ones(n))
         path = tmp_path / f"chain{n}.json"
-        profile = cProfile.Profile()
-        profile.enable()
-        bones.save(bones.Asset(skel), path)
-        back = bones.load(path)
-        profile.disable()
-        assert back.skeleton == skel
-        return pstats.Stats(profile).total_calls
+        loaded = []
+
+        def round_trip():
+            bones.save(bones.Asset(skel), path)
+            loaded.append(bones.load(path))
+
+        count = profiled_calls(round_trip)
+        assert loaded[0].skeleton == skel
+        return count
 
     small, large = calls(10_000), calls(100_000)
     assert large < 12 * small  # linear: about 10x; quadratic would be about 100x

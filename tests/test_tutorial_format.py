@@ -14,6 +14,7 @@ from hypothesis import strategies as st
 import bones
 from bones.cli import main
 from bones.io.tutorial import text as tutorial
+from growth import profiled_calls
 
 from conftest import DATA, data_file
 
@@ -438,17 +439,6 @@ def test_a_million_level_depth_mark_is_read_in_linear_time(tmp_path):
         bones.load(path)
 
 
-def _profiled_calls(call) -> int:
-    import cProfile
-    import pstats
-
-    profile = cProfile.Profile()
-    profile.enable()
-    call()
-    profile.disable()
-    return pstats.Stats(profile).total_calls
-
-
 @pytest.mark.parametrize("shape", ["chain", "star"])
 def test_deep_chains_and_wide_trees_load_and_save_in_linear_time(tmp_path, shape):
     """Counted, not timed. A chain of depth n takes about n²/2 bytes of '#' in this format
@@ -463,7 +453,7 @@ def test_deep_chains_and_wide_trees_load_and_save_in_linear_time(tmp_path, shape
         def round_trip():
             bones.save(bones.Asset(skel), path)
             assert bones.load(path).skeleton == skel
-        return _profiled_calls(round_trip)
+        return profiled_calls(round_trip)
 
     sizes = (1_000, 3_000) if shape == "chain" else (10_000, 30_000)
     small, large = calls(sizes[0]), calls(sizes[1])
