@@ -522,3 +522,30 @@ def solve_range(start, stop, pose, ids, lim, goal, settings, out):
         if out.status[i, 0] != OK:
             r = _state.row(pose.rotation, i)
             out.rotation[i] = pose.rotation[r]
+
+
+@njit(cache=True)
+def solve_pose(rotation, translation, scale, length, frame, target, ids, lim, settings,
+               out_rotation):
+    """Solve one chain of an unbatched pose: the single-call path of :class:`bones.ik.Chain`,
+    with the pose's own arrays as they are (no batch axis to add in Python).
+
+    rotation (J,) 2D angles or (J, 4) quaternions, translation and scale (J, D), length (J,),
+    all C-contiguous; frame (F, 8) as in :class:`~bones.ik._bundles.PoseArrays` (F = 0 or 1);
+    target (D,); ids, lim and settings as in :func:`solve_range`; out_rotation, shaped as
+    rotation, receives the solved rotations. Returns (error, iterations, reachable (0/1),
+    stretch factor, status code, bone, field) as :class:`~bones.ik._bundles.Output` has them.
+    """
+    j, dim = translation.shape
+    width = rotation.size // j
+    pose = PoseArrays(rotation.reshape((1, j, width)), translation.reshape((1, j, dim)),
+                      scale.reshape((1, j, dim)), length.reshape((1, j)), frame)
+    goal = target.reshape((1, dim))
+    out = Output(out_rotation.reshape((1, j, width)), np.empty((1, 4)),
+                 np.empty((1, 3), dtype=np.int64))
+    _solve_one(0, pose, ids, Limits(*lim), Goal(goal, goal, goal), Settings(*settings), out,
+               _scratch(ids.shape[0]))
+    stats = out.stats
+    status = out.status
+    return (stats[0, 0], stats[0, 1], stats[0, 2], stats[0, 3], status[0, 0], status[0, 1],
+            status[0, 2])

@@ -88,9 +88,10 @@ class Chain:
     """
 
     def __init__(self, skeleton: Skeleton, root: BoneKey, tip: BoneKey) -> None:
-        from bones.ik._kernels import solve_range  # compiled or loaded once, on first use
+        from bones.ik._kernels import solve_pose, solve_range  # compiled or loaded on first use
 
         self._kernel = solve_range
+        self._single = solve_pose
         r = bone_id(skeleton, root, "chain root")
         t = bone_id(skeleton, tip, "chain tip")
         ids = skeleton.chain(r, t)
@@ -114,6 +115,13 @@ class Chain:
         self._none_3 = np.zeros((1, 3))
         self._no_frame = np.zeros((0, 8))
         self._settings: dict[tuple, tuple] = {}
+        #: The single-call lane (see :meth:`_solve_single`): per method asked for (None for the
+        #: default), its name and kernel settings; the shapes of an unbatched pose's rotation,
+        #: translation, scale and length; the last such arrays found fit for the kernel.
+        self._lanes: dict[str | None, tuple[str, tuple, float]] = {}
+        j = skeleton.n_bones
+        self._single_shapes = ((j,) if dim == 2 else (j, 4), (j, dim), (j, dim), (j,))
+        self._fit: tuple = ()
 
     def __len__(self) -> int:
         return len(self.ids)
@@ -150,6 +158,14 @@ class Chain:
         that is not finite, a zero quaternion, a negative length, batch shapes that do not
         broadcast.
         """
+        if not options and (method is None or type(method) is str):
+            lane = self._lanes.get(method)
+            if lane is None:
+                lane = self._lane(method)
+            if pose.translation.shape == self._single_shapes[1]:
+                solved = self._solve_single(pose, target, lane)
+                if solved is not None:
+                    return solved
         name = self.default_method if method is None else method
         settings, plain, pole, up, bend = self._options(name, options)
         sk = self.skeleton
@@ -189,6 +205,54 @@ class Chain:
             solved = _pose(_spread(pose.translation, pshape, batch), rotation,
                            _spread(pose.scale, pshape, batch), _spread(pose.length, pshape, batch))
         return solved, _result(name, batch, stats, settings.tolerance)
+
+    def _lane(self, method: str | None) -> tuple[str, tuple, float]:
+        """The single-call lane's (method name, kernel settings, tolerance) for `method` with no
+        options; ValueError for an unknown method."""
+        name = self.default_method if method is None else method
+        settings, plain, _, _, _ = self._parsed(name, {})
+        lane = (name, plain, settings.tolerance)
+        if len(self._lanes) < _KEPT_SETTINGS:
+            self._lanes[method] = lane
+        return lane
+
+    def _solve_single(self, pose: Pose, target: ArrayLike, lane: tuple[str, tuple, float]
+                      ) -> tuple[Pose, IKResult] | None:
+        """One unbatched pose toward one target with no options, the pose's arrays handed to
+        the kernel as they are: the game-loop and mouse-drag case. None (the caller takes the
+        general path) where the arrays are not C-contiguous float64 of the skeleton's shapes
+        or the target is not one point."""
+        arrays = (pose.rotation, pose.translation, pose.scale, pose.length)
+        fit = self._fit
+        if not (fit and arrays[0] is fit[0] and arrays[1] is fit[1] and arrays[2] is fit[2]
+                and arrays[3] is fit[3]):
+            if not all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
+                       and a.shape == s for a, s in zip(arrays, self._single_shapes,
+                                                        strict=True)):
+                return None
+            self._fit = arrays
+        if not (type(target) is np.ndarray and target.dtype == np.float64
+                and target.flags.c_contiguous):
+            target = np.ascontiguousarray(target, dtype=np.float64)
+        if target.shape != self._single_shapes[1][1:]:
+            return None
+        name, settings, tolerance = lane
+        frame = _root_frame(self.skeleton, pose, self.ids[0], 1) if self._hangs \
+            else self._no_frame
+        rotation = np.empty(self._single_shapes[0])
+        err, its, reachable, factor, code, bone, field = self._single(
+            *arrays, frame, target, self.ids, self._limits, settings, rotation)
+        if code:
+            self._raise(np.array([[code, bone, field]]), pose, target, ())
+        solved = Pose.__new__(Pose)
+        solved.translation = arrays[1].copy()
+        solved.rotation = rotation
+        solved.scale = arrays[2].copy()
+        solved.length = arrays[3].copy()
+        result = object.__new__(IKResult)
+        result.__dict__.update(method=name, error=err, reached=err <= tolerance,
+                               reachable=reachable > 0.5, iterations=int(its), stretch=factor)
+        return solved, result
 
     def _run(self, count: int, pose: tuple, goal: tuple, settings: tuple, out: tuple) -> None:
         """Run the kernel over chains 0..count-1, in one piece or in a slice per thread (as
