@@ -72,6 +72,31 @@ class Settings(NamedTuple):
     constrained: bool     #: whether any limit of the chain can hold a bone back
 
 
+#: Columns of a packed :class:`Limits` row and positions in a packed :class:`Settings`: one
+#: float64 array each crosses into Numba far faster than a tuple of arrays and values.
+LIMIT_COLUMNS = 11
+SETTINGS_SIZE = 15
+
+
+def pack_settings(settings: Settings) -> np.ndarray:
+    """The settings as one float64 array (SETTINGS_SIZE,), in field order (aim_axis and
+    up_axis three entries each, flags 0/1; max_iterations at most 2**53, where every whole
+    number is a float)."""
+    s = settings
+    return np.array([s.method, s.tolerance, min(s.max_iterations, 2**53), s.pole_mode,
+                     s.softness,
+                     s.stretch, *s.aim_axis, s.has_axis, *s.up_axis, s.has_up, s.constrained],
+                    dtype=np.float64)
+
+
+def pack_limits(kind: np.ndarray, axis: np.ndarray, lo: np.ndarray, hi: np.ndarray,
+                swing: np.ndarray, rest: np.ndarray) -> np.ndarray:
+    """The limits of a chain's n bones as one float64 array (n, LIMIT_COLUMNS): kind, axis
+    (3), lo, hi, swing, rest (4)."""
+    return np.ascontiguousarray(np.column_stack([kind, axis, lo, hi, swing, rest]),
+                                dtype=np.float64)
+
+
 class Output(NamedTuple):
     """What a kernel writes per chain i of N: rotation (N, J, R): the pose's rotations with the
     chain's solved (2D: angles in their limits; 3D: sign-aligned with the input); stats (N, 4):
@@ -84,9 +109,10 @@ class Output(NamedTuple):
 
 
 class Limits(NamedTuple):
-    """The joint limits of a chain's n bones, root first (see :class:`bones.Skeleton`)."""
+    """The joint limits of a chain's n bones, root first (see :class:`bones.Skeleton`): inside
+    the kernels, views of the columns of :func:`pack_limits`."""
 
-    kind: np.ndarray   #: (n,) int64: NONE, HINGE or BALL
+    kind: np.ndarray   #: (n,) NONE, HINGE or BALL (as floats)
     axis: np.ndarray   #: (n, 3) unit hinge / twist axis in the bone's rest frame
     lo: np.ndarray     #: (n,) radians: least hinge angle or twist
     hi: np.ndarray     #: (n,) radians: greatest hinge angle or twist

@@ -25,7 +25,6 @@ from bones.ik._bundles import (
     POLE_SIGN,
     TWO_BONE,
     Goal,
-    Limits,
     Output,
     PoseArrays,
     Settings,
@@ -498,23 +497,33 @@ def _solve_one(i, pose, ids, lim, goal, settings, out, scratch):
     _state.write_chain(i, pose, ids, q, lim, out)
 
 
+@njit(cache=True)
+def _settings(s):
+    """The :class:`~bones.ik._bundles.Settings` from their packed array
+    (:func:`~bones.ik._bundles.pack_settings`)."""
+    return Settings(int(s[0]), s[1], int(s[2]), int(s[3]), s[4], s[5] != 0.0, s[6:9],
+                    s[9] != 0.0, s[10:13], s[13] != 0.0, s[14] != 0.0)
+
+
 @njit(cache=True, nogil=True)
 def solve_range(start, stop, pose, ids, lim, goal, settings, out):
     """Solve chains start..stop-1 of a batch of N (without the GIL, so threads can share a
     batch).
 
-    pose, lim, goal, settings, out: plain tuples in the field order of the named bundles
+    pose, goal, out: plain tuples in the field order of the named bundles
     :class:`~bones.ik._bundles.PoseArrays` (every bone's local pose, 2D angles as (M, J, 1)),
-    :class:`~bones.ik._bundles.Limits`, :class:`~bones.ik._bundles.Goal`,
-    :class:`~bones.ik._bundles.Settings` and :class:`~bones.ik._bundles.Output` (a named tuple
+    :class:`~bones.ik._bundles.Goal` and :class:`~bones.ik._bundles.Output` (a named tuple
     costs microseconds to pass into Numba, a plain one almost nothing; inside they are named
-    again); ids (n,): the chain's bone ids, root first. `out` is written for every chain; one
+    again); lim and settings: the chain's :class:`~bones.ik._bundles.Limits` and the solve's
+    :class:`~bones.ik._bundles.Settings` packed into one array each
+    (:func:`~bones.ik._bundles.pack_limits`, :func:`~bones.ik._bundles.pack_settings`);
+    ids (n,): the chain's bone ids, root first. `out` is written for every chain; one
     whose input cannot be solved keeps the input rotations and has a status code.
     """
     pose = PoseArrays(*pose)
-    lim = Limits(*lim)
+    lim = _limits.unpack(lim)
     goal = Goal(*goal)
-    settings = Settings(*settings)
+    settings = _settings(settings)
     out = Output(*out)
     scratch = _scratch(ids.shape[0])
     for i in range(start, stop):
@@ -543,8 +552,8 @@ def solve_pose(rotation, translation, scale, length, frame, target, ids, lim, se
     goal = target.reshape((1, dim))
     out = Output(out_rotation.reshape((1, j, width)), np.empty((1, 4)),
                  np.empty((1, 3), dtype=np.int64))
-    _solve_one(0, pose, ids, Limits(*lim), Goal(goal, goal, goal), Settings(*settings), out,
-               _scratch(ids.shape[0]))
+    _solve_one(0, pose, ids, _limits.unpack(lim), Goal(goal, goal, goal), _settings(settings),
+               out, _scratch(ids.shape[0]))
     stats = out.stats
     status = out.status
     return (stats[0, 0], stats[0, 1], stats[0, 2], stats[0, 3], status[0, 0], status[0, 1],

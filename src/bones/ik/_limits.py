@@ -15,8 +15,16 @@ import math
 
 from numba import njit
 
-from bones.ik._bundles import BALL, HINGE, NONE  # noqa: F401  (the kinds, for the kernels)
+from bones.ik._bundles import BALL, HINGE, NONE, Limits
 from bones.math import _scalar as qv
+
+
+@njit(cache=True)
+def unpack(packed):
+    """The :class:`~bones.ik._bundles.Limits` of a chain from its packed array
+    (:func:`~bones.ik._bundles.pack_limits`), as views of its columns."""
+    return Limits(packed[:, 0], packed[:, 1:4], packed[:, 4], packed[:, 5], packed[:, 6],
+                  packed[:, 7:11])
 
 
 @njit(cache=True)

@@ -103,8 +103,8 @@ class Chain:
             raise ValueError(f"bone {skeleton.names[absolute[0]]!r} has absolute flags "
                              f"{int(skeleton.flags[absolute[0]])}: inside an IK chain every "
                              "bone below the root must follow its parent")
-        #: The chain's joint limits, as the plain tuple the kernel takes.
-        self._limits = tuple(kb.Limits(*_limit_arrays(skeleton, self.ids)))
+        #: The chain's joint limits, packed as the kernel takes them.
+        self._limits = kb.pack_limits(*_limit_arrays(skeleton, self.ids))
         self.constrained = _constrained(skeleton, self.ids)
         #: The method :meth:`solve` uses where none is given: the analytic two-bone solver on
         #: two bones without limits, damped least squares (which keeps to limits) otherwise.
@@ -287,8 +287,8 @@ class Chain:
         return cached
 
     def _parsed(self, name: str, options: dict[str, Any]) -> tuple:
-        """(Settings, the same as a plain tuple, pole, up, bend) from a method name and solve's
-        keyword options."""
+        """(Settings, the same packed for the kernel, pole, up, bend) from a method name and
+        solve's keyword options."""
         unknown = [k for k in options if k not in OPTIONS]
         if unknown:
             raise ValueError(f"unknown IK option {unknown[0]!r}; valid options: "
@@ -323,7 +323,7 @@ class Chain:
             _X_AXIS if aim_axis is None else _unit3(aim_axis, dim, "aim_axis"),
             aim_axis is not None, _unit3(options.get("up_axis", _Y_AXIS), 3, "up_axis"),
             up is not None, self.constrained)
-        return settings, tuple(settings), pole, up, bend
+        return settings, kb.pack_settings(settings), pole, up, bend
 
     def _finite(self, value: ArrayLike, what: str) -> NDArray[np.float64]:
         arr = np.asarray(value, dtype=np.float64)
