@@ -411,27 +411,25 @@ def _stretch(q, seg, P, target, softness):
 
 @njit(cache=True)
 def _scratch(n):
-    """Work arrays of one chain of n bones, views of one allocation: q, seg, P, W, F, best,
-    keep, lengths, and the DLS solver's cols, axes, joint, active, step, theta."""
-    sizes = (4 * n, 3 * n, 3 * (n + 1), 4 * n, 3 * (n + 1), 4 * n, 4 * n, n, 9 * n, 9 * n,
-             3 * n, n)
-    total = 0
-    for size in sizes:
-        total += size
-    buf = np.empty(total)
-    starts = np.empty(len(sizes) + 1, dtype=np.int64)
-    starts[0] = 0
-    for i in range(len(sizes)):
-        starts[i + 1] = starts[i] + sizes[i]
-
-    def part(i):
-        return buf[starts[i]:starts[i + 1]]
-
-    return (part(0).reshape((n, 4)), part(1).reshape((n, 3)), part(2).reshape((n + 1, 3)),
-            part(3).reshape((n, 4)), part(4).reshape((n + 1, 3)), part(5).reshape((n, 4)),
-            part(6).reshape((n, 4)), part(7), part(8).reshape((3 * n, 3)),
-            part(9).reshape((3 * n, 3)), np.empty(3 * n, dtype=np.int64),
-            np.empty(n, dtype=np.bool_), part(10), part(11))
+    """Work arrays of one chain of n bones, row blocks of two allocations (slices cost nothing
+    where reshapes would cost more than the arrays): q, seg, P, W, F, best, keep, lengths, and
+    the DLS solver's cols, axes, joint, active (0/1), step, theta."""
+    buf = np.empty((18 * n + 2, 4))
+    ints = np.empty(4 * n, dtype=np.int64)
+    m = n + 1  # joint positions: the heads and the effector
+    p = 2 * n
+    w = p + m
+    f = w + n
+    b = f + m
+    k = b + n
+    e = k + n
+    c = e + n
+    a = c + 3 * n
+    s = a + 3 * n
+    t = s + 3 * n
+    return (buf[:n], buf[n:p, :3], buf[p:w, :3], buf[w:f], buf[f:b, :3], buf[b:k], buf[k:e],
+            buf[e:c, 0], buf[c:a, :3], buf[a:s, :3], ints[:3 * n], ints[3 * n:], buf[s:t, 0],
+            buf[t:t + n, 0])
 
 
 @njit(cache=True)
@@ -536,22 +534,18 @@ def solve_range(start, stop, pose, ids, lim, goal, settings, out):
 @njit(cache=True)
 def solve_pose(rotation, translation, scale, length, frame, target, ids, lim, settings,
                out_rotation):
-    """Solve one chain of an unbatched pose: the single-call path of :class:`bones.ik.Chain`,
-    with the pose's own arrays as they are (no batch axis to add in Python).
+    """Solve one chain of one pose toward one target: the single-call path of
+    :class:`bones.ik.Chain` (nothing reshaped or allocated per call but the scratch).
 
-    rotation (J,) 2D angles or (J, 4) quaternions, translation and scale (J, D), length (J,),
-    all C-contiguous; frame (F, 8) as in :class:`~bones.ik._bundles.PoseArrays` (F = 0 or 1);
-    target (D,); ids, lim and settings as in :func:`solve_range`; out_rotation, shaped as
-    rotation, receives the solved rotations. Returns (error, iterations, reachable (0/1),
-    stretch factor, status code, bone, field) as :class:`~bones.ik._bundles.Output` has them.
+    rotation, translation, scale, length, frame: the pose as in
+    :class:`~bones.ik._bundles.PoseArrays` with M = 1; target (D,); ids, lim and settings as in
+    :func:`solve_range`; out_rotation (J, 1) 2D angles or (J, 4) quaternions receives the
+    solved rotations. Returns (error, iterations, reachable (0/1), stretch factor, status code,
+    bone, field) as :class:`~bones.ik._bundles.Output` has them.
     """
-    j, dim = translation.shape
-    width = rotation.size // j
-    pose = PoseArrays(rotation.reshape((1, j, width)), translation.reshape((1, j, dim)),
-                      scale.reshape((1, j, dim)), length.reshape((1, j)), frame)
-    goal = target.reshape((1, dim))
-    out = Output(out_rotation.reshape((1, j, width)), np.empty((1, 4)),
-                 np.empty((1, 3), dtype=np.int64))
+    pose = PoseArrays(rotation, translation, scale, length, frame)
+    goal = target[None]
+    out = Output(out_rotation[None], np.empty((1, 4)), np.empty((1, 3), dtype=np.int64))
     _solve_one(0, pose, ids, _limits.unpack(lim), Goal(goal, goal, goal), _settings(settings),
                out, _scratch(ids.shape[0]))
     stats = out.stats

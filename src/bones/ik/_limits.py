@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from bones.ik._bundles import BALL, HINGE, NONE, Limits
+from bones.ik._bundles import HINGE, NONE, Limits
 from bones.math import _scalar as qv
 
 
@@ -64,7 +64,13 @@ def project(q, lim, k):
     axis = axis_of(lim, k)
     delta = qv.mul(qv.conj(rest), q)
     raw = twist_angle(delta, axis)
-    twist = qv.axis_angle(axis, qv.clamp_angle(raw, lim.lo[k], lim.hi[k]))
+    clamped = qv.clamp_angle(raw, lim.lo[k], lim.hi[k])
+    p = qv.dot((delta[1], delta[2], delta[3]), axis)
+    if clamped == raw and p * p + delta[0] * delta[0] > 1e-24:
+        # within the range: the twist is delta's part about the axis (no sine or cosine)
+        twist = qv.normalized((delta[0], p * axis[0], p * axis[1], p * axis[2]))
+    else:
+        twist = qv.axis_angle(axis, clamped)
     if kind == HINGE:
         return qv.normalized(qv.mul(rest, twist))
     sw = qv.mul(delta, qv.conj(qv.axis_angle(axis, raw)))

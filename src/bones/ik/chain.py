@@ -37,6 +37,10 @@ _CHAINS_PER_THREAD = 128
 _POOL: ThreadPoolExecutor | None = None
 #: At most this many option sets are kept per chain.
 _KEPT_SETTINGS = 64
+_F64 = np.dtype(np.float64)
+_F64_STRIDES = (8,)
+#: Bone keys of a type that :func:`solve` looks up at once among the kept chains.
+_KEY_TYPES = frozenset((str, int))
 _X_AXIS = np.array([1.0, 0.0, 0.0])
 _Y_AXIS = np.array([0.0, 1.0, 0.0])
 _Z_AXIS = np.array([0.0, 0.0, 1.0])
@@ -121,6 +125,9 @@ class Chain:
         self._lanes: dict[str | None, tuple[str, tuple, float]] = {}
         j = skeleton.n_bones
         self._single_shapes = ((j,) if dim == 2 else (j, 4), (j, dim), (j, dim), (j,))
+        self._rotation_rows = (j, 1 if dim == 2 else 4)
+        self._target_shape = (dim,)
+        self._planar = dim == 2
         self._fit: tuple = ()
 
     def __len__(self) -> int:
@@ -218,41 +225,52 @@ class Chain:
 
     def _solve_single(self, pose: Pose, target: ArrayLike, lane: tuple[str, tuple, float]
                       ) -> tuple[Pose, IKResult] | None:
-        """One unbatched pose toward one target with no options, the pose's arrays handed to
-        the kernel as they are: the game-loop and mouse-drag case. None (the caller takes the
-        general path) where the arrays are not C-contiguous float64 of the skeleton's shapes
-        or the target is not one point."""
+        """One unbatched pose toward one target with no options: the game-loop and mouse-drag
+        case. The kernel reads views of the pose's own arrays, made once and kept while the
+        pose's arrays are the same objects (as :class:`bones.pose.FK` does). None (the caller
+        takes the general path) where the arrays are not C-contiguous float64 of the
+        skeleton's shapes or the target is not one point."""
         arrays = (pose.rotation, pose.translation, pose.scale, pose.length)
         fit = self._fit
-        if not (fit and arrays[0] is fit[0] and arrays[1] is fit[1] and arrays[2] is fit[2]
-                and arrays[3] is fit[3]):
-            if not all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
-                       and a.shape == s for a, s in zip(arrays, self._single_shapes,
-                                                        strict=True)):
+        if not (fit and arrays[0] is fit[0][0] and arrays[1] is fit[0][1]
+                and arrays[2] is fit[0][2] and arrays[3] is fit[0][3]):
+            fit = self._fit_arrays(arrays)
+            if fit is None:
                 return None
-            self._fit = arrays
-        if not (type(target) is np.ndarray and target.dtype == np.float64
-                and target.flags.c_contiguous):
+        if type(target) is not np.ndarray or target.dtype is not _F64 \
+                or target.strides != _F64_STRIDES:
             target = np.ascontiguousarray(target, dtype=np.float64)
-        if target.shape != self._single_shapes[1][1:]:
+        if target.shape != self._target_shape:
             return None
         name, settings, tolerance = lane
         frame = _root_frame(self.skeleton, pose, self.ids[0], 1) if self._hangs \
             else self._no_frame
-        rotation = np.empty(self._single_shapes[0])
+        rotation = np.empty(self._rotation_rows)
+        views = fit[1]
         err, its, reachable, factor, code, bone, field = self._single(
-            *arrays, frame, target, self.ids, self._limits, settings, rotation)
+            views[0], views[1], views[2], views[3], frame, target, self.ids, self._limits,
+            settings, rotation)
         if code:
             self._raise(np.array([[code, bone, field]]), pose, target, ())
         solved = Pose.__new__(Pose)
         solved.translation = arrays[1].copy()
-        solved.rotation = rotation
+        solved.rotation = rotation.reshape(-1) if self._planar else rotation
         solved.scale = arrays[2].copy()
         solved.length = arrays[3].copy()
-        result = object.__new__(IKResult)
-        result.__dict__.update(method=name, error=err, reached=err <= tolerance,
-                               reachable=reachable > 0.5, iterations=int(its), stretch=factor)
-        return solved, result
+        return solved, _one_result(name, err, its, reachable, factor, tolerance)
+
+    def _fit_arrays(self, arrays: tuple[NDArray, ...]) -> tuple[tuple, tuple] | None:
+        """(arrays, their views with a batch axis of 1 for the kernel), kept for the next
+        call, where all four are C-contiguous float64 of an unbatched pose's shapes; else
+        None."""
+        if not all(type(a) is np.ndarray and a.dtype == np.float64 and a.flags.c_contiguous
+                   and a.shape == s for a, s in zip(arrays, self._single_shapes, strict=True)):
+            return None
+        rows = self._rotation_rows
+        fit = (arrays, (arrays[0].reshape(1, *rows), arrays[1][None], arrays[2][None],
+                        arrays[3][None]))
+        self._fit = fit
+        return fit
 
     def _run(self, count: int, pose: tuple, goal: tuple, settings: tuple, out: tuple) -> None:
         """Run the kernel over chains 0..count-1, in one piece or in a slice per thread (as
@@ -550,16 +568,21 @@ def _constrained(skeleton: Skeleton, ids: NDArray[np.int64]) -> bool:
     return bool(np.any((kind == LIMIT_HINGE) | (kind == LIMIT_BALL)))
 
 
+def _one_result(method: str, err: float, its: float, reachable: float, factor: float,
+                tolerance: float) -> IKResult:
+    """The IKResult of one chain from the kernel's stats. The frozen dataclass's own __init__
+    sets each field through object.__setattr__, the larger part of a one-chain solve's
+    bookkeeping: its fields are filled at once."""
+    result = object.__new__(IKResult)
+    result.__dict__.update(method=method, error=err, reached=err <= tolerance,
+                           reachable=reachable > 0.5, iterations=int(its), stretch=factor)
+    return result
+
+
 def _result(method: str, batch: tuple[int, ...], stats: NDArray, tolerance: float
             ) -> IKResult:
     if batch == ():
-        err, its, reachable, factor = stats[0].tolist()
-        # the frozen dataclass's own __init__ sets each field through object.__setattr__,
-        # the larger part of a one-chain solve's bookkeeping: fill its fields at once
-        result = object.__new__(IKResult)
-        result.__dict__.update(method=method, error=err, reached=err <= tolerance,
-                               reachable=reachable > 0.5, iterations=int(its), stretch=factor)
-        return result
+        return _one_result(method, *stats[0].tolist(), tolerance)
     err = stats[:, 0].reshape(batch)
     return IKResult(method, err, err <= tolerance, stats[:, 2].reshape(batch) > 0.5,
                     stats[:, 1].astype(np.int64).reshape(batch), stats[:, 3].reshape(batch))
@@ -574,12 +597,17 @@ def solve(skeleton: Skeleton, pose: Pose, root: BoneKey, tip: BoneKey, target: A
     kept with the (immutable) skeleton, so calling this again for the same chain costs what
     ``Chain.solve`` does.
     """
-    return prepared_chain(skeleton, root, tip).solve(pose, target, method, **options)
+    chains = skeleton.__dict__.get("_ik_chains")
+    chain = chains.get((root, tip)) if chains is not None and type(root) in _KEY_TYPES \
+        and type(tip) in _KEY_TYPES else None
+    if chain is None:
+        chain = prepared_chain(skeleton, root, tip)
+    return chain.solve(pose, target, method, **options)
 
 
 def prepared_chain(skeleton: Skeleton, root: BoneKey, tip: BoneKey) -> Chain:
     """The skeleton's prepared chain root .. tip, made on first use and kept with the
-    skeleton."""
+    skeleton (whose arrays are read-only, so the chain's copies of its limits stay true)."""
     if not (isinstance(root, (str, int, np.integer)) and isinstance(tip, (str, int, np.integer))):
         return Chain(skeleton, root, tip)
     chains = skeleton.__dict__.setdefault("_ik_chains", {})
