@@ -134,9 +134,9 @@ def _blocked(theta, lim, m, joint, step, active):
         k = joint[c]
         if lim.kind[k] != _limits.HINGE or not lim.hi[k] - lim.lo[k] < _TWO_PI:
             continue
-        at_lo = abs(qv.wrap(theta[k] - lim.lo[k])) < 1e-9
-        at_hi = abs(qv.wrap(theta[k] - lim.hi[k])) < 1e-9
-        if (at_lo and step[c] < 0.0) or (at_hi and step[c] > 0.0):
+        s = step[c]
+        if (s < 0.0 and abs(qv.wrap(theta[k] - lim.lo[k])) < 1e-9) or \
+                (s > 0.0 and abs(qv.wrap(theta[k] - lim.hi[k])) < 1e-9):
             active[k] = False
             found = True
     return found

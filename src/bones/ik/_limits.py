@@ -15,7 +15,7 @@ import math
 
 from numba import njit
 
-from bones.ik._bundles import HINGE, NONE, Limits
+from bones.ik._bundles import BALL, HINGE, NONE, Limits  # noqa: F401  (BALL: for the kernels)
 from bones.math import _scalar as qv
 
 
