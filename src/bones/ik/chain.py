@@ -164,6 +164,9 @@ class Chain:
         ValueError names what is wrong: an unknown method or option, a target or pose value
         that is not finite, a zero quaternion, a negative length, batch shapes that do not
         broadcast.
+
+        One unbatched pose toward one point with no options (the game-loop and mouse-drag
+        call) builds no arrays but the new pose's: see :meth:`_solve_single`.
         """
         if not options and (method is None or type(method) is str):
             lane = self._lanes.get(method)
