@@ -137,11 +137,23 @@ def _per_call(args: argparse.Namespace, ikpy_per_solve: float | None) -> None:
     print(f"  ik.solve: {plain_us / TARGET_US:.2f}x the {TARGET_US:g} us aim; "
           f"{plain[0] / prepared[0]:.2f}x ik.Chain.solve; "
           f"{plain[0] / calls / (batched[0] / len(many)):.2f}x the batched cost per solve")
+    cpu = {name: min(_thread_seconds(call) for _ in range(5)) * 1e6 / calls
+           for name, call in (("ik.solve", through_solve), ("ik.Chain.solve", through_chain))}
+    print("  the calling thread's CPU time per call, least of five runs (what a loaded "
+          "machine's other processes do not add): "
+          + ", ".join(f"{name} {us:.4g} us" for name, us in cpu.items()))
     if ikpy_per_solve is not None:
         ikpy = ikpy_per_solve * 1e6
         print(f"  ikpy, per solve of the 6-hinge targets above: {ikpy:,.0f} us "
               f"({ikpy / plain_us:,.0f}x ik.solve, {ikpy * calls / (prepared[0] * 1e6):,.0f}x "
               "ik.Chain.solve)")
+
+
+def _thread_seconds(call) -> float:
+    """Seconds of the calling thread's CPU time that one run of `call` takes."""
+    start = time.thread_time()
+    call()
+    return time.thread_time() - start
 
 
 def main() -> None:
