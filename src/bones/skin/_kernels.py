@@ -10,11 +10,38 @@ by bone id times a stride: this keeps each gather to one multiply-add.
 
 from __future__ import annotations
 
+import contextlib
+from collections.abc import Iterator
+
 import numpy as np
 from numba import njit, prange
 
 from bones._threads import kernel_pair
 from bones.math import _scalar as qv
+
+
+@contextlib.contextmanager
+def vectorized() -> Iterator[None]:
+    """Run a kernel call with LLVM's SLP (straight-line code) vectorizer on and its loop
+    vectorizer off, should the call compile the kernel.
+
+    Numba's defaults are the other way round (``numba.core.config.SLP_VECTORIZE``,
+    ``LOOP_VECTORIZE``): the loop vectorizer turns the loop over a vertex's few influences
+    into 8-wide emulated gathers, while the SLP vectorizer packs :func:`_blend_transform`'s
+    sixteen sums into 8-wide vectors (about 2.5x faster). The settings are only read while
+    compiling; Numba's compiler lock is held meanwhile so that no other thread compiles with
+    them. Kernels loaded from the cache were compiled this way."""
+    from numba.core import config
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:
+        before = config.SLP_VECTORIZE, config.LOOP_VECTORIZE
+        config.SLP_VECTORIZE, config.LOOP_VECTORIZE = 1, 0
+        try:
+            yield
+        finally:
+            config.SLP_VECTORIZE, config.LOOP_VECTORIZE = before
+
 
 #: Vertices per parallel task.
 BLOCK = 4096
@@ -29,44 +56,80 @@ def _task_range(task, n_blocks, n_vertices):
     return task // n_blocks, start, min(start + BLOCK, n_vertices)
 
 
+@njit(cache=True, inline="always")
+def _blend_transform(m, ids, weights, points, v):
+    """Vertex v's blended matrix Σ_k weights[v, k] · M[ids[v, k]] times its point, as four
+    numbers (x, y, z, then Σ_k weights[v, k], a padding lane).
+
+    m (J, 16): each bone's 4×4 matrix column by column (its transpose, row-major), so that
+    one bone is sixteen contiguous numbers, two 8-wide vectors: the sixteen sums below are
+    two vector multiply-adds per influence and the transform four, once LLVM's SLP
+    vectorizer has packed them (see :func:`vectorized`)."""
+    px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = px - px          # 0 in the points' dtype
+    a8 = a9 = a10 = a11 = a12 = a13 = a14 = a15 = a0
+    for k in range(ids.shape[1]):
+        b = ids[v, k]
+        w = weights[v, k]
+        a0 += w * m[b, 0]
+        a1 += w * m[b, 1]
+        a2 += w * m[b, 2]
+        a3 += w * m[b, 3]
+        a4 += w * m[b, 4]
+        a5 += w * m[b, 5]
+        a6 += w * m[b, 6]
+        a7 += w * m[b, 7]
+        a8 += w * m[b, 8]
+        a9 += w * m[b, 9]
+        a10 += w * m[b, 10]
+        a11 += w * m[b, 11]
+        a12 += w * m[b, 12]
+        a13 += w * m[b, 13]
+        a14 += w * m[b, 14]
+        a15 += w * m[b, 15]
+    return (a0 * px + a4 * py + a8 * pz + a12, a1 * px + a5 * py + a9 * pz + a13,
+            a2 * px + a6 * py + a10 * pz + a14, a3 * px + a7 * py + a11 * pz + a15)
+
+
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
 def _lbs(mats, influences, out):
     """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v].
 
-    The 3×4 matrices are blended first (twelve multiply-adds per influence), then the blend
-    transforms the point once. mats (N, J·12): each bone's 3×4 matrix [linear | translation]
-    row-major, one after another; influences: :class:`bones.skin.skin.Influences` (ids
-    (V, K) unsigned ints, weights (V, K), points (V, 3)); out (N, V, 3). With a zero
-    translation column this blends vectors (normals).
+    The matrices are blended first (sixteen multiply-adds per influence), then the blend
+    transforms the point once. mats (N, J, 16): each bone's 4×4 matrix transposed and
+    flattened (columns L₀, L₁, L₂, t, each with its last-row entry); influences:
+    :class:`bones.skin.skin.Influences` (ids (V, K) unsigned ints, weights (V, K), points
+    (V, 3)); out (N, 3·V), the (N, V, 3) result flattened per pose. Each vertex but the
+    last of a block stores its result as one 4-wide vector whose fourth lane lands on the
+    next vertex's x, which that vertex then overwrites; the block's last vertex stores three
+    numbers, so blocks never write into each other. With a zero translation column this
+    blends vectors (normals).
     """
     ids, weights, points = influences
-    n_vertices, n_k = ids.shape
+    n_vertices = ids.shape[0]
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(mats.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
-        m = mats[n]
-        o = out[n]
-        for v in range(start, stop):
-            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = a8 = a9 = a10 = a11 = px - px  # dtype 0
-            for k in range(n_k):
-                b = ids[v, k] * 12
-                w = weights[v, k]
-                a0 += w * m[b]
-                a1 += w * m[b + 1]
-                a2 += w * m[b + 2]
-                a3 += w * m[b + 3]
-                a4 += w * m[b + 4]
-                a5 += w * m[b + 5]
-                a6 += w * m[b + 6]
-                a7 += w * m[b + 7]
-                a8 += w * m[b + 8]
-                a9 += w * m[b + 9]
-                a10 += w * m[b + 10]
-                a11 += w * m[b + 11]
-            o[v, 0] = a0 * px + a1 * py + a2 * pz + a3
-            o[v, 1] = a4 * px + a5 * py + a6 * pz + a7
-            o[v, 2] = a8 * px + a9 * py + a10 * pz + a11
+        _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
+                   out[n, 3 * start:3 * stop])
+
+
+@njit(cache=True, inline="always")
+def _lbs_block(m, ids, weights, points, o):
+    """:func:`_lbs` on one block of vertices (views from 0, so that LLVM sees indices that
+    cannot be negative and merges the stores into vectors)."""
+    last = ids.shape[0] - 1
+    for v in range(last):
+        x, y, z, spill = _blend_transform(m, ids, weights, points, v)
+        o[3 * v] = x
+        o[3 * v + 1] = y
+        o[3 * v + 2] = z
+        o[3 * v + 3] = spill
+    if last >= 0:
+        x, y, z, _ = _blend_transform(m, ids, weights, points, last)
+        o[3 * last] = x
+        o[3 * last + 1] = y
+        o[3 * last + 2] = z
 
 
 @njit(cache=True, inline="always")

@@ -427,10 +427,12 @@ def _lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: s
         return reference.lbs(mats, *inputs).astype(dt, copy=False)
     from bones.skin import _kernels
 
-    rows = np.ascontiguousarray(flat[..., :3, :], dtype=dt).reshape(len(flat), 12 * flat.shape[1])
+    columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
         out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
-    _kernels.LBS(out.shape[0] * inputs.ids.size, rows, inputs, out)
+    with _kernels.vectorized():
+        _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(*flat.shape[:2], 16),
+                     inputs, out.reshape(len(out), -1))
     return out
 
 
