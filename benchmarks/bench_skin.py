@@ -12,9 +12,14 @@ positions only:
   then a batched 4×4 matmul (skipped with a message if torch is missing);
 - Panda3D's CPU vertex animation (``GeomVertexData.animate_vertices`` with a
   TransformBlendTable) (skipped with a message if panda3d is missing);
-- the memory-bandwidth bound: a large ``np.copyto`` gives bytes/s; divided by the bytes
-  one skinned vertex moves (position 12, ids 4 as uint8, weights 16, result 12) it is the
-  most vertices per second any kernel could stream from DRAM.
+- the memory bound: the bytes one skinned vertex must move (position in 12, ids 4 as
+  uint8, weights 16, position out 12: 44 bytes) over this machine's streaming bandwidth,
+  measured by a Numba kernel that reads one 256 MiB float32 array and writes another
+  (bytes read + bytes written per second, the convention the 44 bytes use) on one thread
+  and on all free cores, and by ``np.copyto``; the bound is the best of the three, the
+  most vertices per second any kernel could stream from DRAM. (At 100,000 vertices the
+  4.4 MB a pass touches fit in the last-level cache, so a kernel can beat a DRAM bound
+  there.)
 
 Each figure is the median (and range) of three runs of the best of five calls.
 
@@ -36,6 +41,8 @@ BONES = 64
 INFLUENCES = 4
 BYTES_PER_VERTEX = 12 + INFLUENCES * 1 + INFLUENCES * 4 + 12
 OURS = "ours lbs out="
+PLAIN = "plain numba kernel"
+BOUND_PREFIX = "memory bound: "
 
 
 def _data(n_vertices: int, seed: int = 0):
@@ -71,7 +78,7 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
         "ours lbs out= 1 thread": lambda: _fixed_threads(1, lambda: skin.deform(world, out=out)),
         "ours lbs out= all cores": lambda: _fixed_threads(_cores(),
                                                           lambda: skin.deform(world, out=out)),
-        "plain numba kernel": _plain_peer(positions, ids, w, world, out),
+        PLAIN: _plain_peer(positions, ids, w, world, out),
         "naive numpy": lambda: reference.lbs(mats, ids32, w, pos32),
     }
     torch_peer = _torch_peer(positions, ids, w, world)
@@ -196,12 +203,33 @@ def _panda_peer(positions, ids, w, world):
     return run
 
 
-def memory_bound(n_bytes: int = 256 * 2**20) -> float:
-    """Vertices/s a kernel streaming BYTES_PER_VERTEX from DRAM could reach, from a copy."""
+def _stream_kernel():
+    from numba import njit, prange
+
+    @njit(parallel=True, cache=True)
+    def scale(src, dst):
+        for i in prange(src.shape[0]):
+            dst[i] = np.float32(1.5) * src[i]
+
+    return scale
+
+
+def bandwidths(n_bytes: int = 256 * 2**20) -> dict[str, float]:
+    """Streaming bandwidth in bytes/s (read + written): a Numba read-one-write-one kernel on
+    one thread and on all free cores, and ``np.copyto``; each the best of five calls."""
+    from bones import _threads
+
     src = np.ones(n_bytes // 4, dtype=np.float32)
     dst = np.empty_like(src)
-    seconds = best_time(lambda: np.copyto(dst, src), repeat=5)
-    return 2 * n_bytes / seconds / BYTES_PER_VERTEX
+    kernel = _stream_kernel()
+    free = _threads.free_cores()
+    found = {}
+    for threads in sorted({1, free}):
+        seconds = best_time(lambda t=threads: _threads.run_parallel(kernel, t, src, dst,
+                                                                    chunk=1 << 16), repeat=5)
+        found[f"stream, {threads} thread{'s' if threads > 1 else ''}"] = 2 * n_bytes / seconds
+    found["np.copyto"] = 2 * n_bytes / best_time(lambda: np.copyto(dst, src), repeat=5)
+    return found
 
 
 def _check(n_vertices: int) -> None:
@@ -223,21 +251,31 @@ def measure(n_vertices: int) -> dict[str, tuple[float, float, float]]:
     for name, fn in peers(n_vertices).items():
         med, lo, hi = three_runs(fn, repeat=5)
         rates[name] = (n_vertices / med, n_vertices / hi, n_vertices / lo)
-    runs = [memory_bound() for _ in range(3)]
-    rates["memory bound (copy)"] = (float(np.median(runs)), min(runs), max(runs))
+    runs = [bandwidths() for _ in range(3)]
+    for name in runs[0]:
+        per_vertex = [r[name] / BYTES_PER_VERTEX for r in runs]
+        rates[f"{BOUND_PREFIX}{name}"] = (float(np.median(per_vertex)), min(per_vertex),
+                                           max(per_vertex))
     return rates
 
 
 def report(title: str, rates: dict[str, tuple[float, float, float]]) -> None:
     print(f"\n{title}")
-    bound = rates.pop("memory bound (copy)")
+    bounds = {k: rates.pop(k) for k in list(rates) if k.startswith(BOUND_PREFIX)}
+    bound = max(b[0] for b in bounds.values())
     ours = rates[OURS][0]
-    print(f"  {'peer':24s} {'M vertices/s (range)':>26s} {'ours / peer':>12s} "
+    print(f"  {'peer':28s} {'M vertices/s (range)':>26s} {'ours / peer':>12s} "
           f"{'of memory bound':>16s}")
     for name, rate in sorted(rates.items(), key=lambda kv: -kv[1][0]):
-        print(f"  {name:24s} {spread(rate, 1e-6):>26s} {ours / rate[0]:12.2f} "
-              f"{rate[0] / bound[0]:15.0%}")
-    print(f"  {'memory bound (copy)':24s} {spread(bound, 1e-6):>26s} {ours / bound[0]:12.2f}")
+        print(f"  {name:28s} {spread(rate, 1e-6):>26s} {ours / rate[0]:12.2f} "
+              f"{rate[0] / bound:15.0%}")
+    for name, rate in bounds.items():
+        gbs = rate[0] * BYTES_PER_VERTEX * 1e-9
+        print(f"  {name:28s} {spread(rate, 1e-6):>26s} {ours / rate[0]:12.2f}   "
+              f"({gbs:.1f} GB/s)")
+    print(f"  memory bound: {bound * 1e-6:.0f} M vertices/s ({BYTES_PER_VERTEX} bytes a vertex, "
+          f"best streaming bandwidth above); {OURS!r} reaches {ours / bound:.0%} of it, "
+          f"{ours / rates[PLAIN][0]:.2f}x the plain kernel")
     print(f"  dqs cost relative to lbs: {rates[OURS][0] / rates['ours dqs out='][0]:.2f}x")
 
 

@@ -1,5 +1,6 @@
 """Skinning: rigid polygons per bone, joint fill, and weighted meshes (LBS and DQS)."""
 
+from bones.skin.deformer import Deformer
 from bones.skin.joints import JointFill, fill_joints, joint_layout
 from bones.skin.rigid import BonePolygon, RigidSkin, bone_quad, gen_quads
 from bones.skin.skin import Skin
@@ -11,6 +12,6 @@ from bones.skin.weights import (
     unnormalized_vertices,
 )
 
-__all__ = ["BonePolygon", "JointFill", "RigidSkin", "Skin", "bone_quad", "fill_joints",
-           "gen_quads", "joint_layout", "normalize_weights", "pad_influences",
+__all__ = ["BonePolygon", "Deformer", "JointFill", "RigidSkin", "Skin", "bone_quad",
+           "fill_joints", "gen_quads", "joint_layout", "normalize_weights", "pad_influences",
            "prune_influences", "sort_influences", "unnormalized_vertices"]

@@ -132,6 +132,35 @@ def _lbs_block(m, ids, weights, points, o):
         o[3 * last + 2] = z
 
 
+@kernel_pair(MIN_INFLUENCES_PER_THREAD // 2, fastmath=True)
+def _lbs_with_normals(mats, normal_mats, influences, normals, out, out_normals):
+    """:func:`_lbs` of the points and, in the same pass over the influences, of the unit
+    normals (V, 3) by normal_mats (N, J, 16) (the bones' normal matrices, zero translation),
+    each blended normal scaled back to unit length (a zero one stays zero). out and
+    out_normals (N, 3·V)."""
+    ids, weights, points = influences
+    n_vertices = ids.shape[0]
+    n_blocks = (n_vertices + BLOCK - 1) // BLOCK
+    for task in prange(mats.shape[0] * n_blocks):
+        n, start, stop = _task_range(task, n_blocks, n_vertices)
+        _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
+                   out[n, 3 * start:3 * stop])
+        _normals_block(normal_mats[n], ids[start:stop], weights[start:stop],
+                       normals[start:stop], out_normals[n, 3 * start:3 * stop])
+
+
+@njit(cache=True, inline="always")
+def _normals_block(m, ids, weights, normals, o):
+    """Blended normals of one block of vertices, scaled to unit length, into o (3·B,)."""
+    for v in range(ids.shape[0]):
+        x, y, z, _ = _blend_transform(m, ids, weights, normals, v)
+        length = np.sqrt(x * x + y * y + z * z)
+        scale = 1 / length if length > 0 else length
+        o[3 * v] = x * scale
+        o[3 * v + 1] = y * scale
+        o[3 * v + 2] = z * scale
+
+
 @njit(cache=True, inline="always")
 def _dq_add(q, b, w, pivot, acc):
     """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
@@ -213,6 +242,7 @@ def rigid_dual_quaternions(rotation, translation, real, dual):
 
 
 LBS = _lbs
+LBS_WITH_NORMALS = _lbs_with_normals
 DQS = _dqs
 lbs = _lbs.parallel
 dqs = _dqs.parallel

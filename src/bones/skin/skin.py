@@ -14,6 +14,7 @@ from bones.skin.dualquat import dual_quaternions, embed_2d
 
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
+    from bones.skin.deformer import Deformer
 
 METHODS = ("lbs", "dqs")
 BACKENDS = ("numba", "numpy")
@@ -329,6 +330,14 @@ class Skin:
         mats = self.skinning_matrices(world)
         return self._run(mats, method, backend, dt, out, normals=True)
 
+    def deformer(self, method: str = "lbs", *, shape: tuple[int, ...] = (),
+                 dtype: DTypeLike = np.float32, normals: bool = False) -> Deformer:
+        """Skinning prepared for poses of batch `shape`, kept buffers and all: see
+        :class:`bones.skin.deformer.Deformer`."""
+        from bones.skin.deformer import Deformer
+
+        return Deformer(self, method, shape=shape, dtype=dtype, normals=normals)
+
     def _run(self, mats: NDArray[np.float64], method: str, backend: str, dt: np.dtype,
              out: NDArray | None, normals: bool) -> NDArray:
         if method not in METHODS:
@@ -344,10 +353,10 @@ class Skin:
         flat = mats.reshape(n, self.n_bones, self.dim + 1, self.dim + 1)
         if self.dim == 2:
             flat = embed_2d(flat)
-        inputs = _kernel_inputs(self, dt, normals)
+        inputs = kernel_inputs(self, dt, normals)
         direct = out is not None and self.dim == 3 and backend == "numba"
         result = out.reshape(n, self.n_vertices, 3) if direct else None
-        run = _lbs if method == "lbs" else _dqs
+        run = run_lbs if method == "lbs" else run_dqs
         result = run(flat, inputs, dt, backend, normals, result)
         if normals:
             length = np.linalg.norm(result, axis=-1, keepdims=True)
@@ -382,13 +391,17 @@ def _result_dtype(world: ArrayLike, dtype: DTypeLike | None) -> np.dtype:
     return dt
 
 
-def _kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> Influences:
+def kernel_inputs(skin: Skin, dt: np.dtype, normals: bool) -> Influences:
     """The skin's :class:`Influences` for a dtype, of its positions or its normals; kept on
-    the skin once made."""
+    the skin once made. Each vertex's influences are sorted heaviest first and the columns
+    in which every weight is 0 are left out."""
     cache = skin.__dict__.setdefault("_kernel_cache", {})
     key = (dt, normals)
     if key not in cache:
         ids, w = wt.sort_influences(skin.bone_ids, skin.weights)
+        # heaviest first: the columns past the most influences any vertex has weigh 0
+        used = int((w > 0).sum(axis=1).max(initial=1))
+        ids, w = ids[:, :used], w[:, :used]
         ids = np.ascontiguousarray(np.where(ids < 0, 0, ids), dtype=_id_dtype(skin.n_bones))
         w = np.ascontiguousarray(w, dtype=dt)     # padding weighs 0 already
         src = skin.normals if normals else skin.positions
@@ -404,7 +417,7 @@ def _id_dtype(n_bones: int) -> type:
     return np.uint8 if n_bones <= 256 else np.uint16 if n_bones <= 65536 else np.uint32
 
 
-def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
+def normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
     """The matrices that carry normals for linear parts (..., 3, 3): the inverse transpose,
     scaled to unit size (a rotation times a uniform scale gives the rotation). Computed as
     the cofactor matrix, so a bone scaled to zero (a common way to hide parts) gives zero
@@ -416,11 +429,11 @@ def _normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
     return cof / np.where(size > 0, size, 1.0)[..., None, None]
 
 
-def _lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
+def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
          normals: bool, out: NDArray | None) -> NDArray:
     if normals:
         flat = flat.copy()
-        flat[..., :3, :3] = _normal_linear(flat[..., :3, :3])
+        flat[..., :3, :3] = normal_linear(flat[..., :3, :3])
         flat[..., :3, 3] = 0.0
     if backend == "numpy":
         mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
@@ -436,7 +449,7 @@ def _lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: s
     return out
 
 
-def _dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
+def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
          normals: bool, out: NDArray | None) -> NDArray:
     real, dual, stretch = dual_quaternions(flat)
     rigid = stretch is None
@@ -445,7 +458,7 @@ def _dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: s
     if normals:
         dual = np.zeros_like(dual)
         if not rigid:
-            stretch = _normal_linear(stretch)
+            stretch = normal_linear(stretch)
     real, dual, stretch = (np.ascontiguousarray(a, dtype=dt) for a in (real, dual, stretch))
     if backend == "numpy":
         return reference.dqs(real, dual, None if rigid else stretch,
@@ -455,7 +468,8 @@ def _dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: s
     if out is None:
         out = np.empty((len(real), len(inputs.points), 3), dtype=dt)
     dq = np.concatenate([real, dual], axis=-1).reshape(len(real), -1)
-    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(len(real), -1), not rigid,
-                 inputs, out)
+    with _kernels.vectorized():
+        _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(len(real), -1),
+                     not rigid, inputs, out)
     return out
 
