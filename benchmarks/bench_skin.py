@@ -3,8 +3,9 @@
 V vertices (100,000 and 1,000,000 by default), 4 influences each, 64 bones, float32,
 positions only:
 
-- ours: ``Skin.deform`` (Numba kernel, the default: each vertex's 3×4 matrices blended, then
-  one transform), allocating and with ``out=``, LBS and DQS, and LBS held to one thread;
+- ours: ``Skin.deform`` (Numba kernel, the default: each vertex's matrices blended, then one
+  transform), allocating and with ``out=``, LBS and DQS, LBS held to one thread and to all
+  cores, and ``Skin.deformer()`` (prepared once, buffers kept);
 - a plain Numba kernel, the 30 lines anyone would write (each influence's matrix applied to
   the point, then the results weighted; ``prange`` over vertices), on the same arrays;
 - naive NumPy: gather every influence's matrix, then einsum (``bones.skin.reference``);
@@ -30,6 +31,7 @@ Each figure is the median (and range) of three runs of the best of five calls.
 from __future__ import annotations
 
 import argparse
+import functools
 import os
 from collections.abc import Callable
 
@@ -74,6 +76,7 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
     found: dict[str, Callable[[], object]] = {
         "ours lbs": lambda: skin.deform(world),
         "ours lbs out=": lambda: skin.deform(world, out=out),
+        "ours deformer (prepared)": functools.partial(skin.deformer(dtype=np.float32), world),
         "ours dqs out=": lambda: skin.deform(world, "dqs", out=out),
         "ours lbs out= 1 thread": lambda: _fixed_threads(1, lambda: skin.deform(world, out=out)),
         "ours lbs out= all cores": lambda: _fixed_threads(_cores(),
