@@ -185,42 +185,47 @@ def _dqs(dq, stretch, use_stretch, influences, out):
     rotation.
     """
     ids, weights, points = influences
-    n_vertices, n_k = ids.shape
+    n_vertices = ids.shape[0]
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(dq.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
-        q = dq[n]
-        st = stretch[n]
-        o = out[n]
-        for v in range(start, stop):
-            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            c = ids[v, 0] * 8
-            pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
-            zero = px - px                 # the points' dtype
-            acc = (zero, zero, zero, zero, zero, zero, zero, zero)
+        _dqs_block(dq[n], stretch[n], use_stretch, ids[start:stop], weights[start:stop],
+                   points[start:stop], out[n, start:stop])
+
+
+@njit(cache=True, inline="always")
+def _dqs_block(q, st, use_stretch, ids, weights, points, o):
+    """:func:`_dqs` on one block of vertices (views from 0, as in :func:`_lbs_block`)."""
+    n_k = ids.shape[1]
+    for v in range(ids.shape[0]):
+        px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+        c = ids[v, 0] * 8
+        pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
+        zero = px - px                 # the points' dtype
+        acc = (zero, zero, zero, zero, zero, zero, zero, zero)
+        for k in range(n_k):
+            acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
+        rw, rx, ry, rz, dw, dx, dy, dz = acc
+        if use_stretch:
+            sx = sy = sz = zero
             for k in range(n_k):
-                acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
-            rw, rx, ry, rz, dw, dx, dy, dz = acc
-            if use_stretch:
-                sx = sy = sz = zero
-                for k in range(n_k):
-                    s = ids[v, k] * 9
-                    w = weights[v, k]
-                    sx += w * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
-                    sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
-                    sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
-                px, py, pz = sx, sy, sz
-            norm = np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-            r = (rw / norm, rx / norm, ry / norm, rz / norm)
-            d = (dw / norm, dx / norm, dy / norm, dz / norm)
-            # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype
-            turned = qv.rotate(r, (px, py, pz))
-            u = (r[1], r[2], r[3])
-            dv = (d[1], d[2], d[3])
-            shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
-            o[v, 0] = turned[0] + shift[0] + shift[0]
-            o[v, 1] = turned[1] + shift[1] + shift[1]
-            o[v, 2] = turned[2] + shift[2] + shift[2]
+                s = ids[v, k] * 9
+                w = weights[v, k]
+                sx += w * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
+                sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
+                sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
+            px, py, pz = sx, sy, sz
+        inv = 1 / np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
+        r = (rw * inv, rx * inv, ry * inv, rz * inv)
+        d = (dw * inv, dx * inv, dy * inv, dz * inv)
+        # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype
+        turned = qv.rotate(r, (px, py, pz))
+        u = (r[1], r[2], r[3])
+        dv = (d[1], d[2], d[3])
+        shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
+        o[v, 0] = turned[0] + shift[0] + shift[0]
+        o[v, 1] = turned[1] + shift[1] + shift[1]
+        o[v, 2] = turned[2] + shift[2] + shift[2]
 
 
 @njit(cache=True)
