@@ -16,8 +16,8 @@ positions only:
 - the memory bound: the bytes one skinned vertex must move (position in 12, ids 4 as
   uint8, weights 16, position out 12: 44 bytes) over this machine's streaming bandwidth,
   measured by a Numba kernel that reads one 256 MiB float32 array and writes another
-  (bytes read + bytes written per second, the convention the 44 bytes use) on one thread
-  and on all free cores, and by ``np.copyto``; the bound is the best of the three, the
+  (bytes read + bytes written per second, the convention the 44 bytes use) on one thread,
+  on the free cores and on every core, and by ``np.copyto``; the bound is the best, the
   most vertices per second any kernel could stream from DRAM. (At 100,000 vertices the
   4.4 MB a pass touches fit in the last-level cache, so a kernel can beat a DRAM bound
   there.)
@@ -219,15 +219,15 @@ def _stream_kernel():
 
 def bandwidths(n_bytes: int = 256 * 2**20) -> dict[str, float]:
     """Streaming bandwidth in bytes/s (read + written): a Numba read-one-write-one kernel on
-    one thread and on all free cores, and ``np.copyto``; each the best of five calls."""
+    one thread, on the free cores and on every core, and ``np.copyto``; each the best of
+    five calls."""
     from bones import _threads
 
     src = np.ones(n_bytes // 4, dtype=np.float32)
     dst = np.empty_like(src)
     kernel = _stream_kernel()
-    free = _threads.free_cores()
     found = {}
-    for threads in sorted({1, free}):
+    for threads in sorted({1, _threads.free_cores(), _threads.usable_cores()}):
         seconds = best_time(lambda t=threads: _threads.run_parallel(kernel, t, src, dst,
                                                                     chunk=1 << 16), repeat=5)
         found[f"stream, {threads} thread{'s' if threads > 1 else ''}"] = 2 * n_bytes / seconds

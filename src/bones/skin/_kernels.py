@@ -92,8 +92,10 @@ def _blend_transform(m, ids, weights, points, v):
 
 
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
-def _lbs(mats, influences, out):
-    """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v].
+def _lbs(mats, influences, out, normal_mats, normals, out_normals):
+    """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v],
+    and in the same pass over the influences, where normal_mats has N rows (0 for positions
+    only), the unit normals.
 
     The matrices are blended first (sixteen multiply-adds per influence), then the blend
     transforms the point once. mats (N, J, 16): each bone's 4×4 matrix transposed and
@@ -102,8 +104,10 @@ def _lbs(mats, influences, out):
     (V, 3)); out (N, 3·V), the (N, V, 3) result flattened per pose. Each vertex but the
     last of a block stores its result as one 4-wide vector whose fourth lane lands on the
     next vertex's x, which that vertex then overwrites; the block's last vertex stores three
-    numbers, so blocks never write into each other. With a zero translation column this
-    blends vectors (normals).
+    numbers, so blocks never write into each other. normal_mats (N, J, 16) the bones'
+    normal matrices in that layout (zero translation), normals (V, 3) unit normals,
+    out_normals (N, 3·V): each blended normal scaled back to unit length (a zero one stays
+    zero).
     """
     ids, weights, points = influences
     n_vertices = ids.shape[0]
@@ -112,6 +116,9 @@ def _lbs(mats, influences, out):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
         _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
                    out[n, 3 * start:3 * stop])
+        if normal_mats.shape[0]:
+            _normals_block(normal_mats[n], ids[start:stop], weights[start:stop],
+                           normals[start:stop], out_normals[n, 3 * start:3 * stop])
 
 
 @njit(cache=True, inline="always")
@@ -130,23 +137,6 @@ def _lbs_block(m, ids, weights, points, o):
         o[3 * last] = x
         o[3 * last + 1] = y
         o[3 * last + 2] = z
-
-
-@kernel_pair(MIN_INFLUENCES_PER_THREAD // 2, fastmath=True)
-def _lbs_with_normals(mats, normal_mats, influences, normals, out, out_normals):
-    """:func:`_lbs` of the points and, in the same pass over the influences, of the unit
-    normals (V, 3) by normal_mats (N, J, 16) (the bones' normal matrices, zero translation),
-    each blended normal scaled back to unit length (a zero one stays zero). out and
-    out_normals (N, 3·V)."""
-    ids, weights, points = influences
-    n_vertices = ids.shape[0]
-    n_blocks = (n_vertices + BLOCK - 1) // BLOCK
-    for task in prange(mats.shape[0] * n_blocks):
-        n, start, stop = _task_range(task, n_blocks, n_vertices)
-        _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
-                   out[n, 3 * start:3 * stop])
-        _normals_block(normal_mats[n], ids[start:stop], weights[start:stop],
-                       normals[start:stop], out_normals[n, 3 * start:3 * stop])
 
 
 @njit(cache=True, inline="always")
@@ -247,7 +237,6 @@ def rigid_dual_quaternions(rotation, translation, real, dual):
 
 
 LBS = _lbs
-LBS_WITH_NORMALS = _lbs_with_normals
 DQS = _dqs
 lbs = _lbs.parallel
 dqs = _dqs.parallel

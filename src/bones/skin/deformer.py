@@ -33,9 +33,9 @@ class Deformer:
     :meth:`Skin.deform`.
     """
 
-    __slots__ = ("_columns", "_flat", "_inputs", "_normal_columns", "_normal_flat",
-                 "_normal_inputs", "_result", "_skinning", "dtype", "method", "normals",
-                 "positions", "shape", "skin")
+    __slots__ = ("_columns", "_flat", "_inputs", "_no_normals", "_normal_columns",
+                 "_normal_flat", "_normal_inputs", "_result", "_skinning", "dtype", "method",
+                 "normals", "positions", "shape", "skin")
 
     def __init__(self, skin: Skin, method: str = "lbs", *, shape: tuple[int, ...] = (),
                  dtype: DTypeLike = np.float32, normals: bool = False) -> None:
@@ -57,6 +57,7 @@ class Deformer:
         self._normal_columns = np.empty((n, j, 4, 4), dtype=dt) if normals else None
         self._normal_flat = np.zeros((n, j, 4, 4)) if normals else None
         self._inputs = sk.kernel_inputs(skin, dt, normals=False)
+        self._no_normals = sk.no_normals(dt)
         self._normal_inputs = sk.kernel_inputs(skin, dt, normals=True) if normals else None
         self.positions = np.empty((*self.shape, v, d), dtype=dt)
         # the kernels write (n, V, 3); a 2D skin's results are cut out of a buffer of those
@@ -100,16 +101,16 @@ class Deformer:
         work = n * self._inputs.ids.size
         with _kernels.vectorized():
             if self.normals is None:
-                _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out)
+                _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
+                             *self._no_normals)
                 return
             normal = self._normal_flat               # translation column stays 0
             normal[..., :3, :3] = sk.normal_linear(self._flat[..., :3, :3])
             normal[..., 3, 3] = 1.0
             self._normal_columns[...] = np.swapaxes(normal, -1, -2)
-            _kernels.LBS_WITH_NORMALS(work, self._columns.reshape(n, -1, 16),
-                                      self._normal_columns.reshape(n, -1, 16), self._inputs,
-                                      self._normal_inputs.points, flat_out,
-                                      self.normals.reshape(n, -1))
+            _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
+                         self._normal_columns.reshape(n, -1, 16), self._normal_inputs.points,
+                         self.normals.reshape(n, -1))
 
     def _dqs(self, out: NDArray | None) -> NDArray:
         target = self.positions if out is None else out

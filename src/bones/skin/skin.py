@@ -445,8 +445,14 @@ def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
         out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
     with _kernels.vectorized():
         _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(*flat.shape[:2], 16),
-                     inputs, out.reshape(len(out), -1))
+                     inputs, out.reshape(len(out), -1), *no_normals(dt))
     return out
+
+
+def no_normals(dt: np.dtype) -> tuple[NDArray, NDArray, NDArray]:
+    """The normal arguments of the LBS kernel for a positions-only call: no normal matrices,
+    (normal_mats (0, 0, 16), normals (0, 3), out_normals (0, 0))."""
+    return np.empty((0, 0, 16), dt), np.empty((0, 3), dt), np.empty((0, 0), dt)
 
 
 def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
