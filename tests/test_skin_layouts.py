@@ -95,6 +95,12 @@ def test_every_path_is_the_weighted_sum_for_1_to_8_influences(k, dtype):
     np.testing.assert_allclose(deformer.normals, n_want, atol=n_tol, rtol=0)
     np.testing.assert_allclose(skin.deform_normals(w32, dtype=dtype), n_want, atol=n_tol,
                                rtol=0)
+    # dual quaternions: the kernel and the Deformer against the NumPy reference
+    dqs_want = skin.deform(world, "dqs", backend="numpy")
+    np.testing.assert_allclose(skin.deform(w32, "dqs", dtype=dtype), dqs_want,
+                               atol=_tolerance(dtype, dqs_want), rtol=0)
+    np.testing.assert_allclose(skin.deformer("dqs", shape=(2,), dtype=dtype)(w32), dqs_want,
+                               atol=_tolerance(dtype, dqs_want), rtol=0)
 
 
 @pytest.mark.parametrize("n_vertices", [_kernels.BLOCK - 1, _kernels.BLOCK, _kernels.BLOCK + 1,

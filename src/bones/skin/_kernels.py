@@ -11,6 +11,7 @@ by bone id times a stride: this keeps each gather to one multiply-add.
 from __future__ import annotations
 
 import contextlib
+import math
 from collections.abc import Iterator
 
 import numpy as np
@@ -144,8 +145,8 @@ def _normals_block(m, ids, weights, normals, o):
     """Blended normals of one block of vertices, scaled to unit length, into o (3·B,)."""
     for v in range(ids.shape[0]):
         x, y, z, _ = _blend_transform(m, ids, weights, normals, v)
-        length = np.sqrt(x * x + y * y + z * z)
-        scale = 1 / length if length > 0 else length
+        square = x * x + y * y + z * z
+        scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
         o[3 * v] = x * scale
         o[3 * v + 1] = y * scale
         o[3 * v + 2] = z * scale
@@ -153,21 +154,20 @@ def _normals_block(m, ids, weights, normals, o):
 
 @njit(cache=True, inline="always")
 def _dq_add(q, b, w, pivot, acc):
-    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b] (8,),
     negated when its real part points away from `pivot` (the antipodal sign fix)."""
-    if qv.qdot((q[b], q[b + 1], q[b + 2], q[b + 3]), pivot) < 0:
-        w = -w
-    return (acc[0] + w * q[b], acc[1] + w * q[b + 1], acc[2] + w * q[b + 2],
-            acc[3] + w * q[b + 3], acc[4] + w * q[b + 4], acc[5] + w * q[b + 5],
-            acc[6] + w * q[b + 6], acc[7] + w * q[b + 7])
+    w = math.copysign(w, qv.qdot((q[b, 0], q[b, 1], q[b, 2], q[b, 3]), pivot))  # no branch
+    return (acc[0] + w * q[b, 0], acc[1] + w * q[b, 1], acc[2] + w * q[b, 2],
+            acc[3] + w * q[b, 3], acc[4] + w * q[b, 4], acc[5] + w * q[b, 5],
+            acc[6] + w * q[b, 6], acc[7] + w * q[b, 7])
 
 
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
 def _dqs(dq, stretch, use_stretch, influences, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
-    dq (N, J·8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y, z)
-    then dual part; stretch (N, J·9): each bone's stretch P (3×3, row-major), blended
+    dq (N, J, 8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y,
+    z) then dual part; stretch (N, J, 9): each bone's stretch P (3×3, row-major), blended
     linearly first when use_stretch; influences: :class:`bones.skin.skin.Influences`, each
     vertex's heaviest influence first (the sign pivot); out (N, V, 3). A quaternion whose
     dot product with the pivot's is negative is negated before blending, so the blend takes
@@ -189,23 +189,24 @@ def _dqs_block(q, st, use_stretch, ids, weights, points, o):
     n_k = ids.shape[1]
     for v in range(ids.shape[0]):
         px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-        c = ids[v, 0] * 8
-        pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
+        c = ids[v, 0]
+        pivot = (q[c, 0], q[c, 1], q[c, 2], q[c, 3])
         zero = px - px                 # the points' dtype
         acc = (zero, zero, zero, zero, zero, zero, zero, zero)
         for k in range(n_k):
-            acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
+            acc = _dq_add(q, ids[v, k], weights[v, k], pivot, acc)
         rw, rx, ry, rz, dw, dx, dy, dz = acc
         if use_stretch:
             sx = sy = sz = zero
             for k in range(n_k):
-                s = ids[v, k] * 9
+                b = ids[v, k]
                 w = weights[v, k]
-                sx += w * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
-                sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
-                sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
+                sx += w * (st[b, 0] * px + st[b, 1] * py + st[b, 2] * pz)
+                sy += w * (st[b, 3] * px + st[b, 4] * py + st[b, 5] * pz)
+                sz += w * (st[b, 6] * px + st[b, 7] * py + st[b, 8] * pz)
             px, py, pz = sx, sy, sz
-        inv = 1 / np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
+        square = rw * rw + rx * rx + ry * ry + rz * rz
+        inv = np.sqrt(square) / square             # 1 / |r| in the points' dtype
         r = (rw * inv, rx * inv, ry * inv, rz * inv)
         d = (dw * inv, dx * inv, dy * inv, dz * inv)
         # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype

@@ -473,9 +473,9 @@ def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
 
     if out is None:
         out = np.empty((len(real), len(inputs.points), 3), dtype=dt)
-    dq = np.concatenate([real, dual], axis=-1).reshape(len(real), -1)
+    dq = np.concatenate([real, dual], axis=-1)
     with _kernels.vectorized():
-        _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(len(real), -1),
+        _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(*real.shape[:2], 9),
                      not rigid, inputs, out)
     return out
 
