@@ -1,7 +1,7 @@
 """Skinning speed, side by side in one run: vertices per second and ratios.
 
 V vertices (100,000 and 1,000,000 by default), 4 influences each, 64 bones, float32,
-positions only:
+positions only (and one line with normals too):
 
 - ours: ``Skin.deform`` (Numba kernel, the default: each vertex's matrices blended, then one
   transform), allocating and with ``out=``, LBS and DQS, LBS held to one thread and to all
@@ -42,6 +42,9 @@ from common import best_time, busy, busy_from_argv, header, spread, three_runs
 BONES = 64
 INFLUENCES = 4
 BYTES_PER_VERTEX = 12 + INFLUENCES * 1 + INFLUENCES * 4 + 12
+#: With normals in one pass: a normal in (12) and out (12) more.
+BYTES_WITH_NORMALS = BYTES_PER_VERTEX + 24
+WITH_NORMALS = "ours deformer + normals"
 OURS = "ours lbs out="
 PLAIN = "plain numba kernel"
 BOUND_PREFIX = "memory bound: "
@@ -68,7 +71,8 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
     from bones.skin import reference
 
     positions, ids, w, world = _data(n_vertices)
-    skin = bones.Skin(positions, ids, w, np.tile(np.eye(4), (BONES, 1, 1)))
+    normals = positions / np.linalg.norm(positions, axis=1, keepdims=True)
+    skin = bones.Skin(positions, ids, w, np.tile(np.eye(4), (BONES, 1, 1)), normals=normals)
     out = np.empty((n_vertices, 3), dtype=np.float32)
     mats = np.ascontiguousarray(world[None, :, :3, :])
     ids32 = ids.astype(np.int32)
@@ -77,6 +81,7 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
         "ours lbs": lambda: skin.deform(world),
         "ours lbs out=": lambda: skin.deform(world, out=out),
         "ours deformer (prepared)": functools.partial(skin.deformer(dtype=np.float32), world),
+        WITH_NORMALS: functools.partial(skin.deformer(dtype=np.float32, normals=True), world),
         "ours dqs out=": lambda: skin.deform(world, "dqs", out=out),
         "ours lbs out= 1 thread": lambda: _fixed_threads(1, lambda: skin.deform(world, out=out)),
         "ours lbs out= all cores": lambda: _fixed_threads(_cores(),
@@ -279,6 +284,10 @@ def report(title: str, rates: dict[str, tuple[float, float, float]]) -> None:
     print(f"  memory bound: {bound * 1e-6:.0f} M vertices/s ({BYTES_PER_VERTEX} bytes a vertex, "
           f"best streaming bandwidth above); {OURS!r} reaches {ours / bound:.0%} of it, "
           f"{ours / rates[PLAIN][0]:.2f}x the plain kernel")
+    normals_bound = bound * BYTES_PER_VERTEX / BYTES_WITH_NORMALS
+    print(f"  {WITH_NORMALS!r} (positions and normals, {BYTES_WITH_NORMALS} bytes a vertex): "
+          f"{rates[WITH_NORMALS][0] / normals_bound:.0%} of its bound "
+          f"({normals_bound * 1e-6:.0f} M vertices/s)")
     print(f"  dqs cost relative to lbs: {rates[OURS][0] / rates['ours dqs out='][0]:.2f}x")
 
 

@@ -141,15 +141,31 @@ def _lbs_block(m, ids, weights, points, o):
 
 
 @njit(cache=True, inline="always")
+def _unit_normal(m, ids, weights, normals, v):
+    """Vertex v's blended normal scaled to unit length (a zero one stays zero), and a
+    padding lane, as in :func:`_blend_transform`."""
+    x, y, z, spill = _blend_transform(m, ids, weights, normals, v)
+    square = x * x + y * y + z * z
+    scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
+    return x * scale, y * scale, z * scale, spill * scale
+
+
+@njit(cache=True, inline="always")
 def _normals_block(m, ids, weights, normals, o):
-    """Blended normals of one block of vertices, scaled to unit length, into o (3·B,)."""
-    for v in range(ids.shape[0]):
-        x, y, z, _ = _blend_transform(m, ids, weights, normals, v)
-        square = x * x + y * y + z * z
-        scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
-        o[3 * v] = x * scale
-        o[3 * v + 1] = y * scale
-        o[3 * v + 2] = z * scale
+    """Unit blended normals of one block of vertices into o (3·B,), stored as in
+    :func:`_lbs_block`."""
+    last = ids.shape[0] - 1
+    for v in range(last):
+        x, y, z, spill = _unit_normal(m, ids, weights, normals, v)
+        o[3 * v] = x
+        o[3 * v + 1] = y
+        o[3 * v + 2] = z
+        o[3 * v + 3] = spill
+    if last >= 0:
+        x, y, z, _ = _unit_normal(m, ids, weights, normals, last)
+        o[3 * last] = x
+        o[3 * last + 1] = y
+        o[3 * last + 2] = z
 
 
 @njit(cache=True, inline="always")
