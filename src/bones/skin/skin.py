@@ -430,7 +430,9 @@ def normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
 
 
 def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
-         normals: bool, out: NDArray | None) -> NDArray:
+            normals: bool, out: NDArray | None) -> NDArray:
+    """LBS of inputs' points by the (N, J, 4, 4) matrices `flat` (normal matrices made from
+    them when `normals`), (N, V, 3) of dtype dt, into `out` where given (Numba backend)."""
     if normals:
         flat = flat.copy()
         flat[..., :3, :3] = normal_linear(flat[..., :3, :3])
@@ -456,7 +458,9 @@ def no_normals(dt: np.dtype) -> tuple[NDArray, NDArray, NDArray]:
 
 
 def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
-         normals: bool, out: NDArray | None) -> NDArray:
+            normals: bool, out: NDArray | None) -> NDArray:
+    """DQS of inputs' points (or, when `normals`, turning them as normals) by the (N, J, 4,
+    4) matrices `flat`, (N, V, 3) of dtype dt, into `out` where given (Numba backend)."""
     real, dual, stretch = dual_quaternions(flat)
     rigid = stretch is None
     if rigid:
