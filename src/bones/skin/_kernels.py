@@ -10,11 +10,39 @@ by bone id times a stride: this keeps each gather to one multiply-add.
 
 from __future__ import annotations
 
+import contextlib
+import math
+from collections.abc import Iterator
+
 import numpy as np
 from numba import njit, prange
 
 from bones._threads import kernel_pair
 from bones.math import _scalar as qv
+
+
+@contextlib.contextmanager
+def vectorized() -> Iterator[None]:
+    """Run a kernel call with LLVM's SLP (straight-line code) vectorizer on and its loop
+    vectorizer off, should the call compile the kernel.
+
+    Numba's defaults are the other way round (``numba.core.config.SLP_VECTORIZE``,
+    ``LOOP_VECTORIZE``): the loop vectorizer turns the loop over a vertex's few influences
+    into 8-wide emulated gathers, while the SLP vectorizer packs :func:`_blend_transform`'s
+    sixteen sums into 8-wide vectors (about 2.5x faster). The settings are only read while
+    compiling; Numba's compiler lock is held meanwhile so that no other thread compiles with
+    them. Kernels loaded from the cache were compiled this way."""
+    from numba.core import config
+    from numba.core.compiler_lock import global_compiler_lock
+
+    with global_compiler_lock:
+        before = config.SLP_VECTORIZE, config.LOOP_VECTORIZE
+        config.SLP_VECTORIZE, config.LOOP_VECTORIZE = 1, 0
+        try:
+            yield
+        finally:
+            config.SLP_VECTORIZE, config.LOOP_VECTORIZE = before
+
 
 #: Vertices per parallel task.
 BLOCK = 4096
@@ -29,63 +57,133 @@ def _task_range(task, n_blocks, n_vertices):
     return task // n_blocks, start, min(start + BLOCK, n_vertices)
 
 
-@kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
-def _lbs(mats, influences, out):
-    """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v].
+@njit(cache=True, inline="always")
+def _blend_transform(m, ids, weights, points, v):
+    """Vertex v's blended matrix Σ_k weights[v, k] · M[ids[v, k]] times its point, as four
+    numbers (x, y, z, then Σ_k weights[v, k], a padding lane).
 
-    The 3×4 matrices are blended first (twelve multiply-adds per influence), then the blend
-    transforms the point once. mats (N, J·12): each bone's 3×4 matrix [linear | translation]
-    row-major, one after another; influences: :class:`bones.skin.skin.Influences` (ids
-    (V, K) unsigned ints, weights (V, K), points (V, 3)); out (N, V, 3). With a zero
-    translation column this blends vectors (normals).
+    m (J, 16): each bone's 4×4 matrix column by column (its transpose, row-major), so that
+    one bone is sixteen contiguous numbers, two 8-wide vectors: the sixteen sums below are
+    two vector multiply-adds per influence and the transform four, once LLVM's SLP
+    vectorizer has packed them (see :func:`vectorized`)."""
+    px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = px - px          # 0 in the points' dtype
+    a8 = a9 = a10 = a11 = a12 = a13 = a14 = a15 = a0
+    for k in range(ids.shape[1]):
+        b = ids[v, k]
+        w = weights[v, k]
+        a0 += w * m[b, 0]
+        a1 += w * m[b, 1]
+        a2 += w * m[b, 2]
+        a3 += w * m[b, 3]
+        a4 += w * m[b, 4]
+        a5 += w * m[b, 5]
+        a6 += w * m[b, 6]
+        a7 += w * m[b, 7]
+        a8 += w * m[b, 8]
+        a9 += w * m[b, 9]
+        a10 += w * m[b, 10]
+        a11 += w * m[b, 11]
+        a12 += w * m[b, 12]
+        a13 += w * m[b, 13]
+        a14 += w * m[b, 14]
+        a15 += w * m[b, 15]
+    return (a0 * px + a4 * py + a8 * pz + a12, a1 * px + a5 * py + a9 * pz + a13,
+            a2 * px + a6 * py + a10 * pz + a14, a3 * px + a7 * py + a11 * pz + a15)
+
+
+@kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
+def _lbs(mats, influences, out, normal_mats, normals, out_normals):
+    """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v],
+    and in the same pass over the influences, where normal_mats has N rows (0 for positions
+    only), the unit normals.
+
+    The matrices are blended first (sixteen multiply-adds per influence), then the blend
+    transforms the point once. mats (N, J, 16): each bone's 4×4 matrix transposed and
+    flattened (columns L₀, L₁, L₂, t, each with its last-row entry); influences:
+    :class:`bones.skin.skin.Influences` (ids (V, K) unsigned ints, weights (V, K), points
+    (V, 3)); out (N, 3·V), the (N, V, 3) result flattened per pose. Each vertex but the
+    last of a block stores its result as one 4-wide vector whose fourth lane lands on the
+    next vertex's x, which that vertex then overwrites; the block's last vertex stores three
+    numbers, so blocks never write into each other. normal_mats (N, J, 16) the bones'
+    normal matrices in that layout (zero translation), normals (V, 3) unit normals,
+    out_normals (N, 3·V): each blended normal scaled back to unit length (a zero one stays
+    zero).
     """
     ids, weights, points = influences
-    n_vertices, n_k = ids.shape
+    n_vertices = ids.shape[0]
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(mats.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
-        m = mats[n]
-        o = out[n]
-        for v in range(start, stop):
-            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = a8 = a9 = a10 = a11 = px - px  # dtype 0
-            for k in range(n_k):
-                b = ids[v, k] * 12
-                w = weights[v, k]
-                a0 += w * m[b]
-                a1 += w * m[b + 1]
-                a2 += w * m[b + 2]
-                a3 += w * m[b + 3]
-                a4 += w * m[b + 4]
-                a5 += w * m[b + 5]
-                a6 += w * m[b + 6]
-                a7 += w * m[b + 7]
-                a8 += w * m[b + 8]
-                a9 += w * m[b + 9]
-                a10 += w * m[b + 10]
-                a11 += w * m[b + 11]
-            o[v, 0] = a0 * px + a1 * py + a2 * pz + a3
-            o[v, 1] = a4 * px + a5 * py + a6 * pz + a7
-            o[v, 2] = a8 * px + a9 * py + a10 * pz + a11
+        _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
+                   out[n, 3 * start:3 * stop])
+        if normal_mats.shape[0]:
+            _normals_block(normal_mats[n], ids[start:stop], weights[start:stop],
+                           normals[start:stop], out_normals[n, 3 * start:3 * stop])
+
+
+@njit(cache=True, inline="always")
+def _lbs_block(m, ids, weights, points, o):
+    """:func:`_lbs` on one block of vertices (views from 0, so that LLVM sees indices that
+    cannot be negative and merges the stores into vectors)."""
+    last = ids.shape[0] - 1
+    for v in range(last):
+        x, y, z, spill = _blend_transform(m, ids, weights, points, v)
+        o[3 * v] = x
+        o[3 * v + 1] = y
+        o[3 * v + 2] = z
+        o[3 * v + 3] = spill
+    if last >= 0:
+        x, y, z, _ = _blend_transform(m, ids, weights, points, last)
+        o[3 * last] = x
+        o[3 * last + 1] = y
+        o[3 * last + 2] = z
+
+
+@njit(cache=True, inline="always")
+def _unit_normal(m, ids, weights, normals, v):
+    """Vertex v's blended normal scaled to unit length (a zero one stays zero), and a
+    padding lane, as in :func:`_blend_transform`."""
+    x, y, z, spill = _blend_transform(m, ids, weights, normals, v)
+    square = x * x + y * y + z * z
+    scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
+    return x * scale, y * scale, z * scale, spill * scale
+
+
+@njit(cache=True, inline="always")
+def _normals_block(m, ids, weights, normals, o):
+    """Unit blended normals of one block of vertices into o (3·B,), stored as in
+    :func:`_lbs_block`."""
+    last = ids.shape[0] - 1
+    for v in range(last):
+        x, y, z, spill = _unit_normal(m, ids, weights, normals, v)
+        o[3 * v] = x
+        o[3 * v + 1] = y
+        o[3 * v + 2] = z
+        o[3 * v + 3] = spill
+    if last >= 0:
+        x, y, z, _ = _unit_normal(m, ids, weights, normals, last)
+        o[3 * last] = x
+        o[3 * last + 1] = y
+        o[3 * last + 2] = z
 
 
 @njit(cache=True, inline="always")
 def _dq_add(q, b, w, pivot, acc):
-    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b:b + 8],
+    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b] (8,),
     negated when its real part points away from `pivot` (the antipodal sign fix)."""
-    if qv.qdot((q[b], q[b + 1], q[b + 2], q[b + 3]), pivot) < 0:
-        w = -w
-    return (acc[0] + w * q[b], acc[1] + w * q[b + 1], acc[2] + w * q[b + 2],
-            acc[3] + w * q[b + 3], acc[4] + w * q[b + 4], acc[5] + w * q[b + 5],
-            acc[6] + w * q[b + 6], acc[7] + w * q[b + 7])
+    w = math.copysign(w, qv.qdot((q[b, 0], q[b, 1], q[b, 2], q[b, 3]), pivot))  # no branch
+    return (acc[0] + w * q[b, 0], acc[1] + w * q[b, 1], acc[2] + w * q[b, 2],
+            acc[3] + w * q[b, 3], acc[4] + w * q[b, 4], acc[5] + w * q[b, 5],
+            acc[6] + w * q[b, 6], acc[7] + w * q[b, 7])
 
 
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
 def _dqs(dq, stretch, use_stretch, influences, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
-    dq (N, J·8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y, z)
-    then dual part; stretch (N, J·9): each bone's stretch P (3×3, row-major), blended
+    dq (N, J, 8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y,
+    z) then dual part; stretch (N, J, 9): each bone's stretch P (3×3, row-major), blended
     linearly first when use_stretch; influences: :class:`bones.skin.skin.Influences`, each
     vertex's heaviest influence first (the sign pivot); out (N, V, 3). A quaternion whose
     dot product with the pivot's is negative is negated before blending, so the blend takes
@@ -93,42 +191,48 @@ def _dqs(dq, stretch, use_stretch, influences, out):
     rotation.
     """
     ids, weights, points = influences
-    n_vertices, n_k = ids.shape
+    n_vertices = ids.shape[0]
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(dq.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
-        q = dq[n]
-        st = stretch[n]
-        o = out[n]
-        for v in range(start, stop):
-            px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-            c = ids[v, 0] * 8
-            pivot = (q[c], q[c + 1], q[c + 2], q[c + 3])
-            zero = px - px                 # the points' dtype
-            acc = (zero, zero, zero, zero, zero, zero, zero, zero)
+        _dqs_block(dq[n], stretch[n], use_stretch, ids[start:stop], weights[start:stop],
+                   points[start:stop], out[n, start:stop])
+
+
+@njit(cache=True, inline="always")
+def _dqs_block(q, st, use_stretch, ids, weights, points, o):
+    """:func:`_dqs` on one block of vertices (views from 0, as in :func:`_lbs_block`)."""
+    n_k = ids.shape[1]
+    for v in range(ids.shape[0]):
+        px, py, pz = points[v, 0], points[v, 1], points[v, 2]
+        c = ids[v, 0]
+        pivot = (q[c, 0], q[c, 1], q[c, 2], q[c, 3])
+        zero = px - px                 # the points' dtype
+        acc = (zero, zero, zero, zero, zero, zero, zero, zero)
+        for k in range(n_k):
+            acc = _dq_add(q, ids[v, k], weights[v, k], pivot, acc)
+        rw, rx, ry, rz, dw, dx, dy, dz = acc
+        if use_stretch:
+            sx = sy = sz = zero
             for k in range(n_k):
-                acc = _dq_add(q, ids[v, k] * 8, weights[v, k], pivot, acc)
-            rw, rx, ry, rz, dw, dx, dy, dz = acc
-            if use_stretch:
-                sx = sy = sz = zero
-                for k in range(n_k):
-                    s = ids[v, k] * 9
-                    w = weights[v, k]
-                    sx += w * (st[s] * px + st[s + 1] * py + st[s + 2] * pz)
-                    sy += w * (st[s + 3] * px + st[s + 4] * py + st[s + 5] * pz)
-                    sz += w * (st[s + 6] * px + st[s + 7] * py + st[s + 8] * pz)
-                px, py, pz = sx, sy, sz
-            norm = np.sqrt(rw * rw + rx * rx + ry * ry + rz * rz)
-            r = (rw / norm, rx / norm, ry / norm, rz / norm)
-            d = (dw / norm, dx / norm, dy / norm, dz / norm)
-            # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype
-            turned = qv.rotate(r, (px, py, pz))
-            u = (r[1], r[2], r[3])
-            dv = (d[1], d[2], d[3])
-            shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
-            o[v, 0] = turned[0] + shift[0] + shift[0]
-            o[v, 1] = turned[1] + shift[1] + shift[1]
-            o[v, 2] = turned[2] + shift[2] + shift[2]
+                b = ids[v, k]
+                w = weights[v, k]
+                sx += w * (st[b, 0] * px + st[b, 1] * py + st[b, 2] * pz)
+                sy += w * (st[b, 3] * px + st[b, 4] * py + st[b, 5] * pz)
+                sz += w * (st[b, 6] * px + st[b, 7] * py + st[b, 8] * pz)
+            px, py, pz = sx, sy, sz
+        square = rw * rw + rx * rx + ry * ry + rz * rz
+        inv = np.sqrt(square) / square             # 1 / |r| in the points' dtype
+        r = (rw * inv, rx * inv, ry * inv, rz * inv)
+        d = (dw * inv, dx * inv, dy * inv, dz * inv)
+        # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype
+        turned = qv.rotate(r, (px, py, pz))
+        u = (r[1], r[2], r[3])
+        dv = (d[1], d[2], d[3])
+        shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
+        o[v, 0] = turned[0] + shift[0] + shift[0]
+        o[v, 1] = turned[1] + shift[1] + shift[1]
+        o[v, 2] = turned[2] + shift[2] + shift[2]
 
 
 @njit(cache=True)
