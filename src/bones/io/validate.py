@@ -10,6 +10,7 @@ matrices computed with NumPy one depth level at a time, so a small file never lo
 
 from __future__ import annotations
 
+import math
 import os
 from typing import TYPE_CHECKING
 
@@ -28,6 +29,8 @@ if TYPE_CHECKING:
 #: compiled kernel instead of the per-level NumPy evaluation.
 NUMPY_FK_MAX_BONES = 2048
 
+#: World entries below 10**this are far from overflowing (float64 reaches 1.8e308).
+_SAFE_LOG10 = 300.0
 _FINITE_SKELETON = ("rest_translation", "rest_rotation", "rest_scale", "rest_length",
                     "limit_axis", "limit_swing")
 #: (lower, upper) limit pairs: a lower limit may be -inf (no limit) but not +inf or NaN, an
@@ -72,6 +75,8 @@ def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
             i = _first(bad)
             raise FormatError(f"bone {names[i]!r}: limits [{lo[i]}, {hi[i]}] would clamp its "
                               f"angle to a value that is not finite", path)
+    if rest_stays_finite(skeleton):
+        return
     world = rest_world(skeleton)
     dim = skeleton.dim
     with np.errstate(all="ignore"):
@@ -81,6 +86,23 @@ def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
         raise FormatError(f"bone {names[_first(bad)]!r}: its rest pose's world transform "
                           "overflows (translations, scales or lengths too large to compose "
                           "along the chain)", path)
+
+
+def rest_stays_finite(skeleton: Skeleton) -> bool:
+    """Whether the rest pose's world matrices and bone tips are finite for certain, from a
+    bound instead of FK: going down a level multiplies the linear part by at most the largest
+    |scale| (times the largest |q|² of the rest quaternions, in case they are not unit) and
+    adds at most the largest |translation| (1-norm) plus |length| times that, so every entry
+    is within depth × step × factor**depth. False means "could overflow" (FK decides).
+    Takes finite rest values (checked before)."""
+    depth = int(skeleton.depths.max(initial=0)) + 1
+    factor = max(1.0, float(np.abs(skeleton.rest_scale).max(initial=0.0)))
+    if skeleton.dim == 3:
+        squares = np.einsum("ij,ij->i", skeleton.rest_rotation, skeleton.rest_rotation)
+        factor *= max(1.0, float(squares.max(initial=0.0)))
+    step = float(np.abs(skeleton.rest_translation).sum(axis=-1).max(initial=0.0)) \
+        + float(np.abs(skeleton.rest_length).max(initial=0.0))
+    return depth * math.log10(factor) + math.log10(4.0 * depth * step + 1.0) < _SAFE_LOG10
 
 
 def rest_world(skeleton: Skeleton) -> NDArray[np.float64]:
@@ -99,6 +121,55 @@ def check_clip(clip: Clip, path: str | os.PathLike | None) -> None:
     times and duration."""
     if not np.isfinite(clip.duration):
         raise FormatError(f"clip {clip.name!r}: duration {clip.duration} is not finite", path)
+    if not _tracks_finite(clip):
+        _raise_first_bad_key(clip, path)
+    for k, event in enumerate(clip.events):
+        if not np.isfinite(event.time):
+            raise FormatError(f"clip {clip.name!r} event {k}: time is not finite", path)
+
+
+def _track_arrays(clip: Clip) -> list[NDArray]:
+    """The arrays of every track :func:`check_clip` checks, non-empty ones only."""
+    out = []
+    for track in clip.tracks:
+        for what in _TRACK_ARRAYS:
+            arr = getattr(track, what, None)
+            if arr is not None and np.asarray(arr).size:
+                out.append(np.asarray(arr))
+    return out
+
+
+def _block(arr: NDArray) -> NDArray:
+    """The float array that `arr` is a view of, else `arr` itself."""
+    base = arr.base
+    return base if isinstance(base, np.ndarray) and base.dtype.kind == "f" else arr
+
+
+def _tracks_finite(clip: Clip) -> bool:
+    """Whether every key time, value and tangent of the clip is finite, looking at each
+    array once however many tracks share it, and with one pass over a float block whose
+    views the tracks are (readers build a clip's keys as one block) where those views make
+    up at least half of it. False may also mean that the part of such a block outside the
+    tracks is not finite (the caller then looks track by track)."""
+    members: dict[int, dict[int, NDArray]] = {}
+    blocks: dict[int, NDArray] = {}
+    for arr in _track_arrays(clip):
+        whole = _block(arr)
+        blocks[id(whole)] = whole
+        members.setdefault(id(whole), {})[id(arr)] = arr
+    for key, views in members.items():
+        whole = blocks[key]
+        if 2 * sum(a.size for a in views.values()) >= whole.size:
+            if not np.isfinite(whole).all():
+                return False
+        elif not all(np.isfinite(a).all() for a in views.values()):
+            return False
+    return True
+
+
+def _raise_first_bad_key(clip: Clip, path: str | os.PathLike | None) -> None:
+    """The FormatError naming the first track and key whose time, value or tangent is not
+    finite, if any."""
     names = clip.skeleton.names
     for i, track in enumerate(clip.tracks):
         for what in _TRACK_ARRAYS:
@@ -110,9 +181,6 @@ def check_clip(clip: Clip, path: str | os.PathLike | None) -> None:
                 raise FormatError(f"clip {clip.name!r} bone {names[int(clip.bone_ids[i])]!r} "
                                   f"{track.channel} track: {what} of key {_first(bad)} is not "
                                   "finite", path)
-    for k, event in enumerate(clip.events):
-        if not np.isfinite(event.time):
-            raise FormatError(f"clip {clip.name!r} event {k}: time is not finite", path)
 
 
 def check_skin(skin: Skin, k: int, path: str | os.PathLike | None) -> None:

@@ -18,6 +18,7 @@ from numba import njit  # noqa: E402
 
 _TWO_PI = 2.0 * math.pi
 _HALF_PI = 0.5 * math.pi
+_RADIANS_PER_DEGREE = math.pi / 180.0
 # Taylor coefficients (-1)^k / (2k+1)! of sin, k = 1..9: the series to x^19 is within
 # 3e-16 of sin on [0, pi/2].
 _S1, _S2, _S3, _S4, _S5, _S6, _S7, _S8, _S9 = (
@@ -257,6 +258,41 @@ def sin_quarter(x):
     z = x * x
     return x * (1.0 + z * (_S1 + z * (_S2 + z * (_S3 + z * (_S4 + z * (
         _S5 + z * (_S6 + z * (_S7 + z * (_S8 + z * _S9)))))))))
+
+
+#: Angles (degrees) below which :func:`sincos_degrees_reduced` holds: deg - 90 k is exact.
+SINCOS_DEGREES_MAX = 1e15
+
+
+@njit(cache=True, inline="always")
+def sincos_degrees_reduced(deg):
+    """(sin, cos) of an angle in degrees for |deg| < :data:`SINCOS_DEGREES_MAX`, within 5e-16
+    of math.sin / math.cos of its radians; branch-free, so that loops over it vectorise.
+
+    The angle is reduced to [-45, 45] degrees exactly (deg - 90 k has no rounding error), so
+    large angles lose nothing to the rounding of pi and whole quarter turns give exact 0 and
+    ±1; the reduced angle goes through :func:`sin_quarter`.
+    """
+    k = math.floor(deg * (1.0 / 90.0) + 0.5)
+    t = (deg - k * 90.0) * _RADIANS_PER_DEGREE
+    s = sin_quarter(t)
+    c = sin_quarter(_HALF_PI - abs(t))
+    quarter = k - 4.0 * math.floor(k * 0.25)  # 0, 1, 2 or 3
+    odd = (quarter == 1.0) | (quarter == 3.0)
+    sin_out = c if odd else s
+    cos_out = s if odd else c
+    return (-sin_out if quarter >= 2.0 else sin_out,
+            -cos_out if (quarter == 1.0) | (quarter == 2.0) else cos_out)
+
+
+@njit(cache=True, inline="always")
+def sincos_degrees(deg):
+    """(sin, cos) of an angle in degrees: :func:`sincos_degrees_reduced`, and math.sin /
+    math.cos from :data:`SINCOS_DEGREES_MAX` on (and for inf, NaN)."""
+    if not abs(deg) < SINCOS_DEGREES_MAX:
+        t = deg * _RADIANS_PER_DEGREE
+        return math.sin(t), math.cos(t)
+    return sincos_degrees_reduced(deg)
 
 
 @njit(cache=True, inline="always")

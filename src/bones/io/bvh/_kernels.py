@@ -1,4 +1,5 @@
-"""Numba kernels of the BVH reader: the MOTION number scanner and Euler channels to quaternions.
+"""Numba kernels of the BVH reader: the MOTION number scanner and Euler channels to quaternions
+(each joint's track keys written where the Track keeps them, checked and sign-aligned).
 
 Imported on first use by :mod:`bones.io.bvh.numtext` and :mod:`bones.io.bvh.channels`, and only
 for work above their size thresholds (small files never load Numba).
@@ -9,8 +10,9 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from numba import njit
+from numba import njit, prange
 
+from bones._threads import kernel_pair
 from bones.math import _scalar
 
 #: Powers of ten a double holds exactly, for the scanner's fast path.
@@ -124,30 +126,78 @@ def scan(buf, pow10, values, row_counts, row_lines):
     return nv, nrows, line + 1, -1
 
 
-@njit(cache=True)
-def euler_to_quaternions(values, cols, axes, out):
-    """Unit quaternions (F, R, 4) of R joints' rotation channels over F frames.
+#: Joint-frames a thread converts at least, when the conversion runs in parallel.
+MIN_KEYS_PER_THREAD = 1 << 15
+#: Frames whose half-angle sines and cosines are computed together (one vectorised loop
+#: per channel into a small buffer, then the products).
+_BLOCK = 256
 
-    values (F, C): the MOTION numbers (degrees); cols / axes (R, 3): each joint's rotation
+
+@kernel_pair(MIN_KEYS_PER_THREAD)
+def rotation_tracks(values, cols, axes, unit_slack, out, flips):
+    """Unit quaternions (R, F, 4) of R joints' rotation channels over F frames, each joint's
+    keys one contiguous block as its Track keeps them (parallel over joints).
+
+    values (F, C): the MOTION numbers (degrees); cols / axes (R, 3) each joint's rotation
     columns and axes (0 x, 1 y, 2 z) in CHANNELS order, -1 padded. The channels compose
-    intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. out[f, r] is written for every frame and joint,
-    frame by frame, so both arrays are walked in memory order.
+    intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. A key whose length (summed in component order)
+    is more than `unit_slack` from 1 is divided by it. flips (R,) gets 1 where some key of
+    the joint points away from the one before (negative 4D dot product), else 0.
     """
     frames = values.shape[0]
-    half = math.pi / 360.0
-    for f in range(frames):
-        for r in range(cols.shape[0]):
-            q = (1.0, 0.0, 0.0, 0.0)
-            for k in range(3):
+    for r in prange(cols.shape[0]):
+        angles = np.empty(_BLOCK)
+        sines = np.empty((3, _BLOCK))
+        cosines = np.empty((3, _BLOCK))
+        n_axes = 0
+        while n_axes < 3 and cols[r, n_axes] >= 0:
+            n_axes += 1
+        flipped = 0
+        pw = px = py = pz = 0.0
+        for start in range(0, frames, _BLOCK):
+            n = min(frames - start, _BLOCK)
+            for k in range(n_axes):
                 c = cols[r, k]
-                if c < 0:
-                    break
-                h = values[f, c] * half
-                s = math.sin(h)
-                a = axes[r, k]
-                q = _scalar.mul(q, (math.cos(h), s if a == 0 else 0.0, s if a == 1 else 0.0,
-                                    s if a == 2 else 0.0))
-            out[f, r, 0] = q[0]
-            out[f, r, 1] = q[1]
-            out[f, r, 2] = q[2]
-            out[f, r, 3] = q[3]
+                for i in range(n):
+                    angles[i] = 0.5 * values[start + i, c]
+                sin_k = sines[k]
+                cos_k = cosines[k]
+                for i in range(n):
+                    sin_k[i], cos_k[i] = _scalar.sincos_degrees_reduced(angles[i])
+                for i in range(n):  # angles the exact reduction does not cover
+                    if not abs(angles[i]) < _scalar.SINCOS_DEGREES_MAX:
+                        sin_k[i], cos_k[i] = _scalar.sincos_degrees(angles[i])
+            for i in range(n):
+                q = (1.0, 0.0, 0.0, 0.0)
+                for k in range(n_axes):
+                    s = sines[k, i]
+                    a = axes[r, k]
+                    q = _scalar.mul(q, (cosines[k, i], s if a == 0 else 0.0,
+                                        s if a == 1 else 0.0, s if a == 2 else 0.0))
+                w, x, y, z = q
+                length = math.sqrt(w * w + x * x + y * y + z * z)
+                if abs(length - 1.0) > unit_slack:
+                    w, x, y, z = w / length, x / length, y / length, z / length
+                f = start + i
+                out[r, f, 0] = w
+                out[r, f, 1] = x
+                out[r, f, 2] = y
+                out[r, f, 3] = z
+                if w * pw + x * px + y * py + z * pz < 0.0:
+                    flipped = 1
+                pw, px, py, pz = w, x, y, z
+        flips[r] = flipped
+
+
+@njit(cache=True)
+def sign_aligned(keys, out):
+    """out (R, F, 4): unit keys (R, F, 4) with each key flipped to lie within 90 degrees of
+    the one before it (as :func:`bones.anim.track.unit_aligned` aligns them)."""
+    for r in range(keys.shape[0]):
+        sign = 1.0
+        for f in range(keys.shape[1]):
+            if f > 0 and keys[r, f, 0] * keys[r, f - 1, 0] + keys[r, f, 1] * keys[r, f - 1, 1] \
+                    + keys[r, f, 2] * keys[r, f - 1, 2] + keys[r, f, 3] * keys[r, f - 1, 3] < 0.0:
+                sign = -sign
+            for k in range(4):
+                out[r, f, k] = sign * keys[r, f, k]

@@ -28,7 +28,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
-from bones.anim.track import checked_times, unit_aligned
+from bones.anim.track import checked_times
 from bones.io.asset import Asset
 from bones.io.bvh import channels as bvh_channels
 from bones.io.bvh import document as bvh
@@ -62,16 +62,13 @@ def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
     """The document's motion as a clip: one key per frame on every channel that moves."""
     times = doc.times
     names = doc.skeleton.names
-    rot_joints, rotations = bvh_channels.rotation_keys(doc.channels, doc.values)
     pos_joints, positions = bvh_channels.translation_keys(doc.skeleton, doc.channels,
                                                           doc.values)
     if len(times) and np.isfinite(doc.values).all():
         # Known-good arrays: one checked times array for every track, each track's keys a
         # read-only view of one (tracks, frames, C) block, quaternions aligned in one pass.
         times = checked_times(times)
-        quats = np.ascontiguousarray(rotations.transpose(1, 0, 2))
-        quats.setflags(write=False)
-        aligned = unit_aligned(quats)
+        rot_joints, quats, aligned = bvh_channels.rotation_tracks(doc.channels, doc.values)
         positions.setflags(write=False)
         tracks = [(int(j), 0, Track.from_checked(names[j], "rotation", times, quats[r],
                                                  aligned[r]))
@@ -80,6 +77,7 @@ def document_clip(doc: bvh.BvhDocument, name: str) -> Clip:
                                                   positions[r]))
                    for r, j in enumerate(pos_joints)]
     else:
+        rot_joints, rotations = bvh_channels.rotation_keys(doc.channels, doc.values)
         tracks = [(int(j), 0, Track(names[j], "rotation", times, rotations[:, r]))
                   for r, j in enumerate(rot_joints)]
         tracks += [(int(j), 1, Track(names[j], "translation", times, positions[r]))

@@ -7,7 +7,7 @@ replaced by those channels' values.
 
 The Euler to quaternion conversion runs in NumPy (:func:`bones.math.euler.from_axis_sequence`)
 below :data:`KERNEL_MIN_ANGLES` angles and in a Numba kernel
-(:func:`bones.io.bvh._kernels.euler_to_quaternions`) above; both agree to 1e-15.
+(:func:`bones.io.bvh._kernels.rotation_tracks`) above; both agree to 1e-15.
 """
 
 from __future__ import annotations
@@ -17,6 +17,8 @@ import functools
 import numpy as np
 from numpy.typing import NDArray
 
+from bones.anim.track import UNIT_SLACK, unit_aligned
+from bones.io.buffers import filled_soon
 from bones.math import euler
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -70,38 +72,95 @@ def rotation_groups(channels: Channels
     return groups
 
 
+def _rotation_columns(channels: Channels) -> tuple[NDArray[np.int64], NDArray[np.int64],
+                                                  NDArray[np.int64], int]:
+    """The joints with rotation channels (R,) in id order, their rotation columns and axes
+    (R, 3) in CHANNELS order (-1 padded) and the number of rotation channels."""
+    per_joint = _per_joint(channels, "rotation")
+    joints = np.array(sorted(per_joint), dtype=np.int64)
+    cols = np.full((len(joints), 3), -1, dtype=np.int64)
+    axes = np.full((len(joints), 3), -1, dtype=np.int64)
+    for r, j in enumerate(joints):
+        a, c = per_joint[int(j)]
+        axes[r, :len(a)] = a
+        cols[r, :len(c)] = c
+    return joints, cols, axes, sum(len(a) for a, _ in per_joint.values())
+
+
+def _use_kernel(channels: Channels, frames: int, kernel: bool | None) -> bool:
+    if kernel is not None:
+        return kernel
+    return frames * _rotation_columns(channels)[3] >= KERNEL_MIN_ANGLES
+
+
+def _kernel_tracks(channels: Channels, values: NDArray[np.float64]
+                   ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
+    """The Numba path of :func:`rotation_tracks`: joints (R,), unit keys (R, F, 4) and per
+    joint 1 where a key points away from the one before (R,)."""
+    from bones.io.bvh import _kernels
+
+    joints, cols, axes, _ = _rotation_columns(channels)
+    frames = values.shape[0]
+    keys = filled_soon((len(joints), frames, 4))
+    flips = np.zeros(len(joints), dtype=np.int64)
+    _kernels.rotation_tracks(frames * len(joints), np.ascontiguousarray(values, dtype=np.float64),
+                             cols, axes, UNIT_SLACK, keys, flips)
+    return joints, keys, flips
+
+
+def _numpy_keys(channels: Channels, values: NDArray[np.float64]
+                ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The NumPy path of :func:`rotation_keys`: joints (R,) and quaternions (F, R, 4)."""
+    joints = _rotation_columns(channels)[0]
+    out = np.empty((values.shape[0], len(joints), 4))
+    row = {int(j): r for r, j in enumerate(joints)}
+    for axes_seq, (members, columns) in rotation_groups(channels).items():
+        radians = np.deg2rad(values[:, np.array(columns)])  # (F, G, n)
+        out[:, [row[j] for j in members]] = euler.from_axis_sequence(axes_seq, radians)
+    return joints, out
+
+
 def rotation_keys(channels: Channels, values: NDArray[np.float64], kernel: bool | None = None
                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """The joints with rotation channels (R,), in id order, and their unit quaternions
     (F, R, 4) (w, x, y, z) over the F frames of `values` (F, C).
 
     kernel: force the Numba kernel (True) or NumPy (False); by default the number of angles
-    chooses (:data:`KERNEL_MIN_ANGLES`).
+    chooses (:data:`KERNEL_MIN_ANGLES`). The kernel's result is a view of (R, F, 4) keys.
     """
-    per_joint = _per_joint(channels, "rotation")
-    joints = np.array(sorted(per_joint), dtype=np.int64)
-    frames = values.shape[0]
-    out = np.empty((frames, len(joints), 4))
-    angles = frames * sum(len(a) for a, _ in per_joint.values())
-    if kernel is None:
-        kernel = angles >= KERNEL_MIN_ANGLES
-    if kernel:
-        from bones.io.bvh import _kernels
+    if _use_kernel(channels, values.shape[0], kernel):
+        joints, keys, _ = _kernel_tracks(channels, values)
+        return joints, keys.transpose(1, 0, 2)
+    return _numpy_keys(channels, values)
 
-        cols = np.full((len(joints), 3), -1, dtype=np.int64)
-        axes = np.full((len(joints), 3), -1, dtype=np.int64)
-        for r, j in enumerate(joints):
-            a, c = per_joint[int(j)]
-            axes[r, :len(a)] = a
-            cols[r, :len(c)] = c
-        _kernels.euler_to_quaternions(np.ascontiguousarray(values, dtype=np.float64), cols,
-                                      axes, out)
-        return joints, out
-    row = {int(j): r for r, j in enumerate(joints)}
-    for axes_seq, (members, columns) in rotation_groups(channels).items():
-        radians = np.deg2rad(values[:, np.array(columns)])  # (F, G, n)
-        out[:, [row[j] for j in members]] = euler.from_axis_sequence(axes_seq, radians)
-    return joints, out
+
+def rotation_tracks(channels: Channels, values: NDArray[np.float64],
+                    kernel: bool | None = None
+                    ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.float64]]:
+    """The joints with rotation channels (R,), in id order, their unit quaternions as track
+    keys (R, F, 4) and those keys as :func:`bones.anim.track.unit_aligned` gives them (the
+    same array where no key changes), both read-only: what ``Track.from_checked`` takes.
+
+    The kernel (chosen as in :func:`rotation_keys`) writes each joint's keys in place,
+    divided by their lengths where those are more than ``UNIT_SLACK`` from 1, notes sign
+    flips in the same pass and makes the aligned copy only where a key flips; NumPy
+    transposes :func:`rotation_keys` and aligns with ``unit_aligned``.
+    """
+    if not _use_kernel(channels, values.shape[0], kernel):
+        joints, keys = _numpy_keys(channels, values)
+        keys = np.ascontiguousarray(keys.transpose(1, 0, 2))
+        keys.setflags(write=False)
+        return joints, keys, unit_aligned(keys)
+    from bones.io.bvh import _kernels
+
+    joints, keys, flips = _kernel_tracks(channels, values)
+    keys.setflags(write=False)
+    if not flips.any():
+        return joints, keys, keys
+    aligned = np.empty_like(keys)
+    _kernels.sign_aligned(keys, aligned)
+    aligned.setflags(write=False)
+    return joints, keys, aligned
 
 
 def translation_keys(skeleton: Skeleton, channels: Channels, values: NDArray[np.float64]

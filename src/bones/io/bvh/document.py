@@ -360,8 +360,14 @@ def read_document(path: PathLike, strict: bool = False) -> BvhDocument:
 
 
 # ------------------------------------------------------------------------------- writing
+#: Ten significant digits round values from here on up to a number no double holds.
+_TEN_DIGITS_MAX = 1.7976931345e308
+
+
 def _fmt(v: float) -> str:
-    return f"{v:.10g}"
+    """Ten significant digits, or all seventeen where ten would round past the largest
+    double."""
+    return f"{v:.10g}" if abs(v) < _TEN_DIGITS_MAX else f"{v:.17g}"
 
 
 def format_document(doc: BvhDocument) -> str:
@@ -406,7 +412,8 @@ def format_document(doc: BvhDocument) -> str:
         starts = np.cumsum([0, *(len(c) for c in doc.channels)])
         columns = np.concatenate([np.arange(starts[j], starts[j + 1]) for j in s.tree_order])
         values = doc.values[:, columns]
-        row = " ".join(["%.10g"] * values.shape[1]) + "\n"
+        digits = "%.10g" if np.abs(values).max() < _TEN_DIGITS_MAX else "%.17g"
+        row = " ".join([digits] * values.shape[1]) + "\n"
         out.append((row * doc.n_frames) % tuple(values.ravel().tolist()))
     return "".join(out)
 

@@ -16,6 +16,8 @@ from typing import NamedTuple
 import numpy as np
 from numpy.typing import NDArray
 
+from bones.io.buffers import filled_soon
+
 #: Blocks of this many bytes or more are scanned by the Numba kernel.
 KERNEL_MIN_BYTES = 16_384
 
@@ -51,8 +53,8 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
 
     Values are ``float()``'s (the kernel's to a few units in the last place). Lines end at
     LF, CR LF or CR; spaces and tabs separate values. Memory: 8 bytes per stored value and
-    16 per stored row, never more than the block can fill (a value takes at least two bytes,
-    a row one line), whatever count the caller passes. kernel: force the Numba kernel (True)
+    16 per stored row, never more than the block can fill (a value and a row take at least
+    two bytes each), whatever count the caller passes. kernel: force the Numba kernel (True)
     or the Python path (False); by default the block's size chooses.
     """
     size = len(data) - start
@@ -64,9 +66,12 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
     from bones.io.bvh import _kernels
 
     buf = np.frombuffer(data, dtype=np.uint8, offset=start)
-    lines = data.count(b"\n", start) + data.count(b"\r", start) + 1
-    cap_rows = lines if max_rows is None else min(max(max_rows, 0), lines)
-    values = np.empty(cap_values)
+    # A stored row holds a value and ends at a line end: two bytes at least.
+    most_rows = size // 2 + 1
+    cap_rows = most_rows if max_rows is None else min(max(max_rows, 0), most_rows)
+    # Values the caller expects in full are written at once; a larger cap (more than the
+    # caller said or could say) is filled only as far as the block goes.
+    values = filled_soon((cap_values,)) if max_values == cap_values else np.empty(cap_values)
     row_counts = np.empty(cap_rows, dtype=np.int64)
     row_lines = np.empty(cap_rows, dtype=np.int64)
     nv, nrows, line, bad = _kernels.scan(buf, _kernels.POW10, values, row_counts, row_lines)
