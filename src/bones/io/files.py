@@ -10,7 +10,9 @@ import os
 import re
 import stat
 import time
+from collections.abc import Callable
 from pathlib import Path
+from typing import Any
 
 #: Temporary files of a save are named ``.NAME.bones-tmp-PID-RANDOM`` beside their target.
 TEMP_MARK = ".bones-tmp-"
@@ -185,10 +187,12 @@ def json_depth(text: str) -> int:
 
 
 def json_loads(data: bytes | str, path: str | os.PathLike | None,
-               max_depth: int = JSON_MAX_DEPTH) -> object:
+               max_depth: int = JSON_MAX_DEPTH, *,
+               object_hook: Callable[[dict], Any] | None = None) -> object:
     """Parse JSON from an untrusted file: a UTF-8 byte-order mark is skipped; text that is not
     UTF-8, not JSON, or nested deeper than `max_depth` is a FormatError naming `path` (and the
-    line and column where the JSON parser stopped)."""
+    line and column where the JSON parser stopped). `object_hook` makes what every JSON
+    object becomes, innermost first (as :func:`json.loads` takes it)."""
     from bones.errors import FormatError
 
     if isinstance(data, bytes):
@@ -200,7 +204,7 @@ def json_loads(data: bytes | str, path: str | os.PathLike | None,
     if data.count("[") + data.count("{") > max_depth and json_depth(data) > max_depth:
         raise FormatError(f"JSON nested deeper than {max_depth} levels", path)
     try:
-        return json.loads(data)
+        return json.loads(data, object_hook=object_hook)
     except json.JSONDecodeError as e:
         raise FormatError(f"not valid JSON: {e.msg}", path, e.lineno, e.colno) from None
     except ValueError as e:  # an integer beyond Python's limit on digits

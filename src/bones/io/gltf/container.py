@@ -44,16 +44,9 @@ _WHAT = {"object": "an object", "objects": "a list of objects", "list": "a list"
 
 class JsonView:
     """Attribute access to a glTF JSON object by its keys (pygltflib's field names); a
-    missing key reads as None. Nested objects are views too, made once with their parent
-    (in a list, where the list starts with an object or a list); the keys and values are
-    :func:`fields`."""
-
-    def __init__(self, d: dict) -> None:
-        own = self.__dict__
-        own.update(d)
-        for k, v in d.items():
-            if type(v) is dict or type(v) is list:
-                own[k] = _wrap(v)
+    missing key reads as None. Made by the JSON parser itself for every object of the
+    document (:func:`view`), innermost first, so nested objects are views too, in lists as
+    well; the keys and values are :func:`fields`."""
 
     def __getattr__(self, name: str) -> Any:
         if name.startswith("__"):
@@ -61,17 +54,17 @@ class JsonView:
         return None
 
 
+def view(d: dict) -> JsonView:
+    """The JSON object `d` (whose own objects are views already) as a view of the same
+    dict: the parser's object hook."""
+    out = JsonView()
+    out.__dict__ = d
+    return out
+
+
 def fields(view: JsonView) -> dict[str, Any]:
     """A JSON object's keys and values (nested objects as views)."""
     return vars(view)
-
-
-def _wrap(v: Any) -> Any:
-    if isinstance(v, dict):
-        return JsonView(v)
-    if isinstance(v, list) and v and isinstance(v[0], (dict, list)):
-        return [_wrap(x) for x in v]   # lists of numbers stay as they are
-    return v
 
 
 def plain(v: Any) -> Any:
@@ -126,10 +119,9 @@ def load_container(path: Path, data: bytes) -> tuple[JsonView, memoryview | None
     """The glTF JSON (as a :class:`JsonView`) and the GLB binary chunk (None for .gltf),
     with the document's version, lists, nesting and required extensions checked."""
     text, blob = glb_chunks(path, data) if data[:4] == b"glTF" else (data, None)
-    doc = json_loads(bytes(text), path)
-    if not isinstance(doc, dict):
+    gltf = json_loads(bytes(text), path, object_hook=view)
+    if not isinstance(gltf, JsonView):
         raise FormatError("the glTF JSON must be an object", path)
-    gltf = JsonView(doc)
     asset = gltf.asset
     version = asset.version if isinstance(asset, JsonView) else None
     if not isinstance(version, str) or not version.startswith("2."):
