@@ -55,27 +55,47 @@ def scan(buf, pow10, values, row_counts, row_lines):
         if c == 43 or c == 45:
             neg = c == 45
             i += 1
+        # The common case first: at most 18 digits in all (they fit int64 exactly), read
+        # without counting; longer mantissas are read again below, keeping 18 digits.
         mant = 0
-        digits = 0
-        significant = 0  # digits in mant, leading zeros not counted; at most 18 fit int64
+        j = i
+        while j < n and 48 <= buf[j] <= 57:
+            mant = mant * 10 + (buf[j] - 48)
+            j += 1
+        digits = j - i
         exp10 = 0
-        while i < n and 48 <= buf[i] <= 57:
-            if significant < 18:
-                mant = mant * 10 + (buf[i] - 48)
-                significant += mant != 0
-            else:
-                exp10 += 1
-            digits += 1
-            i += 1
-        if i < n and buf[i] == 46:
-            i += 1
+        if j < n and buf[j] == 46:
+            j += 1
+            first = j
+            while j < n and 48 <= buf[j] <= 57:
+                mant = mant * 10 + (buf[j] - 48)
+                j += 1
+            exp10 = first - j
+            digits -= exp10
+        if digits <= 18:
+            i = j
+        else:
+            mant = 0
+            digits = 0
+            significant = 0  # digits in mant, leading zeros not counted; 18 fit int64
+            exp10 = 0
             while i < n and 48 <= buf[i] <= 57:
                 if significant < 18:
                     mant = mant * 10 + (buf[i] - 48)
                     significant += mant != 0
-                    exp10 -= 1
+                else:
+                    exp10 += 1
                 digits += 1
                 i += 1
+            if i < n and buf[i] == 46:
+                i += 1
+                while i < n and 48 <= buf[i] <= 57:
+                    if significant < 18:
+                        mant = mant * 10 + (buf[i] - 48)
+                        significant += mant != 0
+                        exp10 -= 1
+                    digits += 1
+                    i += 1
         if digits == 0:
             return nv, nrows, line, start
         if i < n and (buf[i] == 101 or buf[i] == 69):

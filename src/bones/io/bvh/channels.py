@@ -30,8 +30,9 @@ _CHANNEL = {f"{a}{kind}": (kind, i) for i, a in enumerate("xyz")
 #: The channel names BVH knows, in lower case.
 CHANNEL_NAMES = frozenset(_CHANNEL)
 _AXES = "XYZ"
-#: Rotation channels over all frames (angles) from which the Numba kernel converts them.
-KERNEL_MIN_ANGLES = 20_000
+#: Rotation channels over all frames (angles) from which the Numba kernel converts them
+#: (about the MOTION block that the Numba scanner reads: 16 KiB of text holds some 2,000).
+KERNEL_MIN_ANGLES = 2_048
 
 
 @functools.lru_cache(maxsize=8)
@@ -72,10 +73,12 @@ def rotation_groups(channels: Channels
     return groups
 
 
+@functools.lru_cache(maxsize=8)
 def _rotation_columns(channels: Channels) -> tuple[NDArray[np.int64], NDArray[np.int64],
                                                   NDArray[np.int64], int]:
     """The joints with rotation channels (R,) in id order, their rotation columns and axes
-    (R, 3) in CHANNELS order (-1 padded) and the number of rotation channels."""
+    (R, 3) in CHANNELS order (-1 padded) and the number of rotation channels; read-only,
+    remembered for the last few channel lists."""
     per_joint = _per_joint(channels, "rotation")
     joints = np.array(sorted(per_joint), dtype=np.int64)
     cols = np.full((len(joints), 3), -1, dtype=np.int64)
@@ -84,6 +87,8 @@ def _rotation_columns(channels: Channels) -> tuple[NDArray[np.int64], NDArray[np
         a, c = per_joint[int(j)]
         axes[r, :len(a)] = a
         cols[r, :len(c)] = c
+    for arr in (joints, cols, axes):
+        arr.setflags(write=False)
     return joints, cols, axes, sum(len(a) for a, _ in per_joint.values())
 
 
