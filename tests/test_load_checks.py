@@ -190,3 +190,85 @@ def test_checking_a_small_skeleton_does_not_import_numba():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          check=True, env={"PYTHONPATH": str(REPO / "src")})
     assert out.stdout.strip() == "[]", out.stderr
+
+
+# ------------------------------------------------------- the bound that spares FK, and keys
+@st.composite
+def large_skeletons(draw):
+    """3D chains and trees whose offsets, scales and lengths span many orders of magnitude,
+    some of them close to overflowing."""
+    n = draw(st.integers(1, 8))
+    parents = [-1] + [draw(st.integers(-1, i - 1)) for i in range(1, n)]
+    rng = np.random.default_rng(draw(st.integers(0, 2 ** 32 - 1)))
+    offset_exp = draw(st.floats(0, 308))
+    scale_exp = draw(st.floats(-2, 80))
+    rotation = rng.normal(size=(n, 4))
+    rotation /= np.linalg.norm(rotation, axis=1, keepdims=True)
+    return bones.Skeleton([f"b{i}" for i in range(n)], parents, dim=3,
+                          rest_translation=rng.uniform(-1, 1, (n, 3)) * 10.0 ** offset_exp,
+                          rest_rotation=rotation,
+                          rest_scale=rng.uniform(0.1, 1, (n, 3)) * 10.0 ** scale_exp,
+                          rest_length=rng.uniform(0, 1, n) * 10.0 ** offset_exp)
+
+
+@given(large_skeletons())
+def test_the_bound_only_spares_fk_where_the_rest_pose_is_finite(skel):
+    """Where rest_stays_finite says so, FK's world matrices and bone tips are finite: the
+    bound never lets an overflowing skeleton through without FK."""
+    if validate.rest_stays_finite(skel):
+        world = validate.rest_world(skel)
+        assert np.isfinite(world).all()
+        with np.errstate(all="ignore"):
+            tips = world[:, :3, 3] + world[:, :3, 0] * skel.rest_length[:, None]
+        assert np.isfinite(tips).all()
+
+
+@pytest.mark.parametrize("path", [("bvh", "01_01.bvh"), ("gltf", "Fox.glb"),
+                                  ("gltf", "CesiumMan.glb"), ("gltf", "RiggedSimple.glb"),
+                                  ("gltf", "RecursiveSkeletons.glb")])
+def test_real_skeletons_need_no_fk_to_be_checked(path):
+    assert validate.rest_stays_finite(bones.load(data_file(*path)).skeleton)
+
+
+def test_a_skeleton_the_bound_cannot_clear_is_checked_by_fk():
+    """1e150 offsets scaled 1e100 twice: the bound cannot rule out overflow, FK finds the
+    pose finite (the scales shrink again below), so the skeleton is accepted."""
+    skel = _chain(3, dim=3, rest_translation=[[1e150, 0, 0]] * 3,
+                  rest_scale=[[1e100] * 3, [1e-100] * 3, [1.0] * 3])
+    assert not validate.rest_stays_finite(skel)
+    validate.check_skeleton(skel, "x")
+
+
+def _block_clip(block):
+    """A clip whose three translation tracks are views of rows 0, 2 and 4 of `block` (6, K, 3)."""
+    skel = _chain(3, dim=3)
+    times = np.arange(block.shape[1], dtype=np.float64)
+    times.setflags(write=False)
+    block.setflags(write=False)
+    tracks = [Track.from_checked(f"b{i}", "translation", times, block[2 * i]) for i in range(3)]
+    return Clip("c", skel, tracks)
+
+
+def test_keys_are_checked_once_per_block_without_blaming_what_no_track_holds():
+    block = np.zeros((6, 4, 3))
+    block[1, 2, 0] = np.nan          # outside every track: the clip is fine
+    validate.check_clip(_block_clip(block), "x")
+    block = np.zeros((6, 4, 3))
+    block[4, 3, 1] = np.inf          # in bone b2's track, key 3
+    with pytest.raises(bones.FormatError, match=r"bone 'b2' translation track: values of "
+                                                r"key 3 is not finite"):
+        validate.check_clip(_block_clip(block), "x")
+
+
+def test_keys_of_a_small_view_of_a_large_block_are_checked_alone():
+    block = np.zeros((100, 4, 3))
+    block[50] = np.nan
+    skel = _chain(1, dim=3)
+    times = np.arange(4.0)
+    times.setflags(write=False)
+    block.setflags(write=False)
+    validate.check_clip(Clip("c", skel, [Track.from_checked("b0", "translation", times,
+                                                            block[3])]), "x")
+    with pytest.raises(bones.FormatError, match="key 0 is not finite"):
+        validate.check_clip(Clip("c", skel, [Track.from_checked("b0", "translation", times,
+                                                                block[50])]), "x")

@@ -271,12 +271,14 @@ def sincos_degrees_reduced(deg):
 
     The angle is reduced to [-45, 45] degrees exactly (deg - 90 k has no rounding error), so
     large angles lose nothing to the rounding of pi and whole quarter turns give exact 0 and
-    ±1; the reduced angle goes through :func:`sin_quarter`.
+    ±1; sin and cos of the reduced angle t come from :func:`sin_quarter`, the cosine as
+    1 - 2 sin²(t/2).
     """
     k = math.floor(deg * (1.0 / 90.0) + 0.5)
     t = (deg - k * 90.0) * _RADIANS_PER_DEGREE
     s = sin_quarter(t)
-    c = sin_quarter(_HALF_PI - abs(t))
+    h = sin_quarter(0.5 * t)
+    c = 1.0 - 2.0 * h * h  # cos t, exactly 1 at t = 0
     quarter = k - 4.0 * math.floor(k * 0.25)  # 0, 1, 2 or 3
     odd = (quarter == 1.0) | (quarter == 3.0)
     sin_out = c if odd else s
@@ -287,11 +289,13 @@ def sincos_degrees_reduced(deg):
 
 @njit(cache=True, inline="always")
 def sincos_degrees(deg):
-    """(sin, cos) of an angle in degrees: :func:`sincos_degrees_reduced`, and math.sin /
-    math.cos from :data:`SINCOS_DEGREES_MAX` on (and for inf, NaN)."""
+    """(sin, cos) of an angle in degrees, any angle: :func:`sincos_degrees_reduced`, of the
+    angle modulo 360 from :data:`SINCOS_DEGREES_MAX` on (exact there: such doubles are
+    whole multiples of 1/8); NaN for inf and NaN."""
     if not abs(deg) < SINCOS_DEGREES_MAX:
-        t = deg * _RADIANS_PER_DEGREE
-        return math.sin(t), math.cos(t)
+        if not math.isfinite(deg):
+            return math.nan, math.nan
+        deg = deg % 360.0
     return sincos_degrees_reduced(deg)
 
 
