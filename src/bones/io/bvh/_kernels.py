@@ -148,65 +148,78 @@ def scan(buf, pow10, values, row_counts, row_lines):
 
 #: Joint-frames a thread converts at least, when the conversion runs in parallel.
 MIN_KEYS_PER_THREAD = 1 << 15
-#: Frames whose half-angle sines and cosines are computed together (one vectorised loop
-#: per channel into a small buffer, then the products).
-_BLOCK = 256
+#: Frames whose half-angle sines and cosines are computed together: one vectorised loop
+#: over their rows of the MOTION block (contiguous), then the products.
+_BLOCK = 64
+
+
+@njit(cache=True)
+def half_angle_sincos(degrees, sines, cosines):
+    """sines / cosines (N,) of half of each angle of degrees (N,), any finite angle. The
+    branch-free loop does every angle below SINCOS_DEGREES_MAX and vectorises; a second
+    pass, only where some angle is larger, redoes those."""
+    huge = 0
+    for i in range(degrees.shape[0]):
+        sines[i], cosines[i] = _scalar.sincos_degrees_reduced(0.5 * degrees[i])
+        huge += not abs(degrees[i]) < _scalar.SINCOS_DEGREES_MAX
+    if huge:
+        for i in range(degrees.shape[0]):
+            if not abs(degrees[i]) < _scalar.SINCOS_DEGREES_MAX:
+                sines[i], cosines[i] = _scalar.sincos_degrees(0.5 * degrees[i])
 
 
 @kernel_pair(MIN_KEYS_PER_THREAD)
-def rotation_tracks(values, cols, axes, unit_slack, out, flips):
+def rotation_tracks(values, cols, axes, unit_slack, out):
     """Unit quaternions (R, F, 4) of R joints' rotation channels over F frames, each joint's
-    keys one contiguous block as its Track keeps them (parallel over joints).
+    keys one contiguous block as its Track keeps them (parallel over blocks of frames).
 
-    values (F, C): the MOTION numbers (degrees); cols / axes (R, 3) each joint's rotation
-    columns and axes (0 x, 1 y, 2 z) in CHANNELS order, -1 padded. The channels compose
-    intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. A key whose length (summed in component order)
-    is more than `unit_slack` from 1 is divided by it. flips (R,) gets 1 where some key of
-    the joint points away from the one before (negative 4D dot product), else 0.
+    values (F, C) C-contiguous: the MOTION numbers (degrees); cols / axes (R, 3) each
+    joint's rotation columns and axes (0 x, 1 y, 2 z) in CHANNELS order, -1 padded. The
+    channels compose intrinsically, q = q_a0 ⊗ q_a1 ⊗ q_a2. A key whose length (summed in
+    component order) is more than `unit_slack` from 1 is divided by it.
     """
-    frames = values.shape[0]
-    for r in prange(cols.shape[0]):
-        angles = np.empty(_BLOCK)
-        sines = np.empty((3, _BLOCK))
-        cosines = np.empty((3, _BLOCK))
-        n_axes = 0
-        while n_axes < 3 and cols[r, n_axes] >= 0:
-            n_axes += 1
-        flipped = 0
-        pw = px = py = pz = 0.0
-        for start in range(0, frames, _BLOCK):
-            n = min(frames - start, _BLOCK)
-            for k in range(n_axes):
-                c = cols[r, k]
-                for i in range(n):
-                    angles[i] = 0.5 * values[start + i, c]
-                sin_k = sines[k]
-                cos_k = cosines[k]
-                for i in range(n):
-                    sin_k[i], cos_k[i] = _scalar.sincos_degrees_reduced(angles[i])
-                for i in range(n):  # angles the exact reduction does not cover
-                    if not abs(angles[i]) < _scalar.SINCOS_DEGREES_MAX:
-                        sin_k[i], cos_k[i] = _scalar.sincos_degrees(angles[i])
-            for i in range(n):
+    frames, width = values.shape
+    flat = values.reshape(-1)
+    for block in prange((frames + _BLOCK - 1) // _BLOCK):
+        start = block * _BLOCK
+        stop = min(frames, start + _BLOCK)
+        lo = start * width
+        n = (stop - start) * width
+        sines = np.empty(n)
+        cosines = np.empty(n)
+        half_angle_sincos(flat[lo:lo + n], sines, cosines)
+        for f in range(start, stop):
+            row = (f - start) * width
+            for r in range(cols.shape[0]):
                 q = (1.0, 0.0, 0.0, 0.0)
-                for k in range(n_axes):
-                    s = sines[k, i]
+                for k in range(3):
+                    c = cols[r, k]
+                    if c < 0:
+                        break
+                    s = sines[row + c]
                     a = axes[r, k]
-                    q = _scalar.mul(q, (cosines[k, i], s if a == 0 else 0.0,
+                    q = _scalar.mul(q, (cosines[row + c], s if a == 0 else 0.0,
                                         s if a == 1 else 0.0, s if a == 2 else 0.0))
                 w, x, y, z = q
                 length = math.sqrt(w * w + x * x + y * y + z * z)
                 if abs(length - 1.0) > unit_slack:
                     w, x, y, z = w / length, x / length, y / length, z / length
-                f = start + i
                 out[r, f, 0] = w
                 out[r, f, 1] = x
                 out[r, f, 2] = y
                 out[r, f, 3] = z
-                if w * pw + x * px + y * py + z * pz < 0.0:
-                    flipped = 1
-                pw, px, py, pz = w, x, y, z
-        flips[r] = flipped
+
+
+@njit(cache=True)
+def any_flip(keys):
+    """Whether some key of keys (R, F, 4) points away from the one before it (a negative
+    4D dot product, summed in component order)."""
+    for r in range(keys.shape[0]):
+        for f in range(1, keys.shape[1]):
+            if keys[r, f, 0] * keys[r, f - 1, 0] + keys[r, f, 1] * keys[r, f - 1, 1] \
+                    + keys[r, f, 2] * keys[r, f - 1, 2] + keys[r, f, 3] * keys[r, f - 1, 3] < 0.0:
+                return True
+    return False
 
 
 @njit(cache=True)

@@ -99,18 +99,16 @@ def _use_kernel(channels: Channels, frames: int, kernel: bool | None) -> bool:
 
 
 def _kernel_tracks(channels: Channels, values: NDArray[np.float64]
-                   ) -> tuple[NDArray[np.int64], NDArray[np.float64], NDArray[np.int64]]:
-    """The Numba path of :func:`rotation_tracks`: joints (R,), unit keys (R, F, 4) and per
-    joint 1 where a key points away from the one before (R,)."""
+                   ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
+    """The Numba path of :func:`rotation_tracks`: joints (R,) and unit keys (R, F, 4)."""
     from bones.io.bvh import _kernels
 
     joints, cols, axes, _ = _rotation_columns(channels)
     frames = values.shape[0]
     keys = filled_soon((len(joints), frames, 4))
-    flips = np.zeros(len(joints), dtype=np.int64)
     _kernels.rotation_tracks(frames * len(joints), np.ascontiguousarray(values, dtype=np.float64),
-                             cols, axes, UNIT_SLACK, keys, flips)
-    return joints, keys, flips
+                             cols, axes, UNIT_SLACK, keys)
+    return joints, keys
 
 
 def _numpy_keys(channels: Channels, values: NDArray[np.float64]
@@ -134,7 +132,7 @@ def rotation_keys(channels: Channels, values: NDArray[np.float64], kernel: bool 
     chooses (:data:`KERNEL_MIN_ANGLES`). The kernel's result is a view of (R, F, 4) keys.
     """
     if _use_kernel(channels, values.shape[0], kernel):
-        joints, keys, _ = _kernel_tracks(channels, values)
+        joints, keys = _kernel_tracks(channels, values)
         return joints, keys.transpose(1, 0, 2)
     return _numpy_keys(channels, values)
 
@@ -147,8 +145,8 @@ def rotation_tracks(channels: Channels, values: NDArray[np.float64],
     same array where no key changes), both read-only: what ``Track.from_checked`` takes.
 
     The kernel (chosen as in :func:`rotation_keys`) writes each joint's keys in place,
-    divided by their lengths where those are more than ``UNIT_SLACK`` from 1, notes sign
-    flips in the same pass and makes the aligned copy only where a key flips; NumPy
+    divided by their lengths where those are more than ``UNIT_SLACK`` from 1, and makes
+    the aligned copy only where a key flips; NumPy
     transposes :func:`rotation_keys` and aligns with ``unit_aligned``.
     """
     if not _use_kernel(channels, values.shape[0], kernel):
@@ -158,9 +156,9 @@ def rotation_tracks(channels: Channels, values: NDArray[np.float64],
         return joints, keys, unit_aligned(keys)
     from bones.io.bvh import _kernels
 
-    joints, keys, flips = _kernel_tracks(channels, values)
+    joints, keys = _kernel_tracks(channels, values)
     keys.setflags(write=False)
-    if not flips.any():
+    if not _kernels.any_flip(keys):
         return joints, keys, keys
     aligned = np.empty_like(keys)
     _kernels.sign_aligned(keys, aligned)
