@@ -38,6 +38,7 @@ def scan(buf, pow10, values, row_counts, row_lines):
     nrows = 0
     line = 0
     in_row = False
+    row_n = 0  # values of the current row, stored into row_counts when it ends
     while i < n:
         c = buf[i]
         if c == 32 or c == 9:
@@ -48,6 +49,8 @@ def scan(buf, pow10, values, row_counts, row_lines):
                 i += 1
             i += 1
             line += 1
+            if in_row and nrows <= cap_rows:
+                row_counts[nrows - 1] = row_n
             in_row = False
             continue
         start = i
@@ -97,7 +100,7 @@ def scan(buf, pow10, values, row_counts, row_lines):
                     digits += 1
                     i += 1
         if digits == 0:
-            return nv, nrows, line, start
+            return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
         if i < n and (buf[i] == 101 or buf[i] == 69):
             i += 1
             eneg = False
@@ -112,10 +115,10 @@ def scan(buf, pow10, values, row_counts, row_lines):
                 edigits += 1
                 i += 1
             if edigits == 0:
-                return nv, nrows, line, start
+                return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
             exp10 += -e if eneg else e
         if i < n and not (buf[i] == 32 or buf[i] == 9 or buf[i] == 10 or buf[i] == 13):
-            return nv, nrows, line, start
+            return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
         v = float(mant)
         if -22 <= exp10 < 0:
             v = v / pow10[-exp10]
@@ -129,21 +132,28 @@ def scan(buf, pow10, values, row_counts, row_lines):
             half = float(exp10 // 2)
             v = v * 10.0 ** half * 10.0 ** (exp10 - half)
             if v > 1.7976931348623157e308:
-                return nv, nrows, line, start
+                return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
         if neg:
             v = -v
         if not in_row:
             if nrows < cap_rows:
-                row_counts[nrows] = 0
                 row_lines[nrows] = line
             nrows += 1
             in_row = True
+            row_n = 0
         if nv < cap_values:
             values[nv] = v
         nv += 1
-        if nrows <= cap_rows:
-            row_counts[nrows - 1] += 1
-    return nv, nrows, line + 1, -1
+        row_n += 1
+    return _ended(nv, nrows, line + 1, -1, in_row, row_n, row_counts)
+
+
+@njit(cache=True, inline="always")
+def _ended(nv, nrows, lines, bad, in_row, row_n, row_counts):
+    """:func:`scan`'s result, with the value count of the row it stopped in stored."""
+    if in_row and nrows <= row_counts.shape[0]:
+        row_counts[nrows - 1] = row_n
+    return nv, nrows, lines, bad
 
 
 #: Joint-frames a thread converts at least, when the conversion runs in parallel.
