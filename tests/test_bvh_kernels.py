@@ -171,3 +171,18 @@ def test_offsets_next_to_the_largest_double_survive_a_round_trip():
     again = bvh.parse(bvh.format_document(doc).encode(), "again.bvh")
     assert again.skeleton.rest_translation[0, 2] == 1.7976931345e308
     assert again.values[0, 0] == 1.79769313e308
+
+
+@pytest.mark.parametrize("shape", [(3, 5), (40, 2752, 4), (0, 4), (300_000,)])
+def test_prefaulted_buffers_are_plain_writable_arrays_of_their_own(shape):
+    from bones.io.buffers import filled_soon
+
+    a, b = filled_soon(shape), filled_soon(shape)
+    assert a.shape == shape and a.dtype == np.float64 and a.flags.c_contiguous
+    assert a.flags.writeable and not np.shares_memory(a, b)
+    a[...] = 1.5
+    b[...] = -2.0
+    assert (a == 1.5).all() and (b == -2.0).all()
+    view = a.reshape(-1)[1:]
+    del a
+    assert (view == 1.5).all()   # the memory lives as long as a view of it
