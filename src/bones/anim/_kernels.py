@@ -29,7 +29,7 @@ from bones.anim.curves import (
     SMOOTH,
     STEP,
 )
-from bones.anim.packed import SLERP, VECTOR
+from bones.anim.packed import BEZIER_ROWS, HERMITE_ROWS, LINEAR_ROWS, SLERP, VECTOR
 from bones.math._scalar import sin_quarter, slerp_weights
 from bones.pose import _kernels as _fk
 
@@ -43,12 +43,12 @@ _EXPO_SCALE = 1.0 / 1023.0
 
 
 # ----------------------------------------------------------------- scalar curves
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _expo_in(u):
     return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
     """y(s) of the normalised cubic Bézier where x(s) = u, 0 < u < 1, from s inside the
     bracket [lo, hi] of the root: Halley steps on the polynomial x(s) = A s³ + B s² + C s,
@@ -77,7 +77,7 @@ def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
     return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bezier_weight(u, cx1, cy1, cx2, cy2):
     """y(s) of the normalised cubic Bézier where x(s) = u: :func:`_bezier_solve` from s = u
     in the bracket [0, 1]."""
@@ -88,7 +88,7 @@ def bezier_weight(u, cx1, cy1, cx2, cy2):
     return _bezier_solve(u, cx1, cy1, cx2, cy2, 0.0, 1.0, u)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def bezier_weight_tabled(u, cx1, cy1, cx2, cy2, table, t0, steps):
     """:func:`bezier_weight` from the segment's table of s at u = k / steps (table[t0 ..
     t0 + steps], see :func:`bones.anim.packed.bezier_table`): the
@@ -107,7 +107,7 @@ def bezier_weight_tabled(u, cx1, cy1, cx2, cy2, table, t0, steps):
                          s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ease_weight(code, u, cx1, cy1, cx2, cy2):
     """The weight w(u) of an easing curve (every code but smooth/hermite), u in [0, 1]; the
     formulas of :mod:`bones.anim.curves`."""
@@ -134,7 +134,7 @@ def ease_weight(code, u, cx1, cy1, cx2, cy2):
     return u
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def local_time(t, duration, wrap, reverse):
     """Clip-local seconds of play time t: wrap 0 clamp, 1 loop, 2 pingpong (the rule of
     :func:`bones.anim.clip.local_time`, one time)."""
@@ -151,11 +151,11 @@ def local_time(t, duration, wrap, reverse):
 
 
 # ----------------------------------------------------------------- packed layout
-_NI = 19  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
+_NI = 20  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
 _FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 11]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _int_views(ints):
     """The int arrays of the blob, in the order of packed.INT_ARRAYS."""
     return (ints[ints[0]:ints[1]], ints[ints[1]:ints[2]], ints[ints[2]:ints[3]],
@@ -164,10 +164,10 @@ def _int_views(ints):
             ints[ints[9]:ints[10]], ints[ints[10]:ints[11]], ints[ints[11]:ints[12]],
             ints[ints[12]:ints[13]], ints[ints[13]:ints[14]], ints[ints[14]:ints[15]],
             ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]],
-            ints[ints[18]:ints[19]])
+            ints[ints[18]:ints[19]], ints[ints[19]:ints[20]])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _float_views(ints, floats):
     """The float arrays of the blob, in the order of packed.FLOAT_ARRAYS."""
     o = ints[_FO:_FO + 12]
@@ -176,16 +176,18 @@ def _float_views(ints, floats):
             floats[o[8]:o[9]], floats[o[9]:o[10]], floats[o[10]:o[11]])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, run_c,
-             run_g0, quat_dst, quat_stride, out):
+             run_g0, quat_dst, quat_stride, scratch, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
     :class:`bones.anim.packed.PackedClips`), straight into the pose: component k goes to
     out[comp_dst[k] + n comp_stride[k]], in runs of components that lie side by side in
     both the row and the pose (run_c: each run's first component, group g's runs from
     run_g0[g]; see :func:`_runs`), each run one loop the compiler vectorises; quaternion r's
-    four to out[quat_dst[r] + n quat_stride[r] + c], by one branch-free slerp (equal keys
-    and nlerp carry a tiny arc whose weights are 1 - u and u)."""
+    four to out[quat_dst[r] + n quat_stride[r] + c]. The quaternions are interpolated by one
+    branch-free slerp (equal keys and nlerp carry a tiny arc whose weights are 1 - u and u)
+    over the group's R quaternions at once into scratch (>= 4 R), a loop over contiguous
+    columns of the key rows that the compiler vectorises, then scattered into the pose."""
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -199,6 +201,8 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
         sa, sb = a + first - c_lo, b + first - c_lo
         for c in range(end - first):
             out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * u
+    if nr == 0:
+        return
     v = 1.0 - u
     qa, qb = a + nv, b + nv
     for r in range(nr):
@@ -211,14 +215,97 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
         q2 = wa * soa_vals[qa + 2 * nr + r] + wb * soa_vals[qb + 2 * nr + r]
         q3 = wa * soa_vals[qa + 3 * nr + r] + wb * soa_vals[qb + 3 * nr + r]
         inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        scratch[r] = q0 * inv
+        scratch[nr + r] = q1 * inv
+        scratch[2 * nr + r] = q2 * inv
+        scratch[3 * nr + r] = q3 * inv
+    for r in range(nr):
         tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
-        out[tgt] = q0 * inv
-        out[tgt + 1] = q1 * inv
-        out[tgt + 2] = q2 * inv
-        out[tgt + 3] = q3 * inv
+        out[tgt] = scratch[r]
+        out[tgt + 1] = scratch[nr + r]
+        out[tgt + 2] = scratch[2 * nr + r]
+        out[tgt + 3] = scratch[3 * nr + r]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
+def _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c, run_g0,
+                 out):
+    """A time group of Hermite key rows (smooth, hermite and linear segments of vector
+    tracks; see :class:`bones.anim.packed.PackedClips`) on segment i at normalised time u,
+    straight into the pose by runs as :func:`_key_row`."""
+    c_lo = soa_c0[g]
+    nv = soa_c0[g + 1] - c_lo
+    a = soa0[g] + i * 3 * nv
+    b = a + 3 * nv
+    u2 = u * u
+    u3 = u2 * u
+    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+    h10 = u3 - 2.0 * u2 + u
+    h01 = -2.0 * u3 + 3.0 * u2
+    h11 = u3 - u2
+    for k in range(run_g0[g], run_g0[g + 1]):
+        first, end = run_c[k], run_c[k + 1]
+        d = comp_dst[first] + n * comp_stride[first]
+        sa, sb = a + first - c_lo, b + first - c_lo
+        for c in range(end - first):
+            out[d + c] = (h00 * soa_vals[sa + c] + h10 * soa_vals[sa + nv + c]
+                          + h01 * soa_vals[sb + c] + h11 * soa_vals[sa + 2 * nv + c])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c, run_g0,
+                steps, scratch, out):
+    """A time group of Bézier key rows (monotone Bézier and linear segments of vector tracks;
+    see :class:`bones.anim.packed.PackedClips`) on segment i at normalised time u.
+
+    Every component's curve is solved at once, a loop the compiler vectorises: from the
+    start its table gives (u's table step is the same for all), three Newton steps kept
+    inside the step's bracket; the few whose |x(s) - u| is still over 1e-15 (a curve whose
+    slope vanishes there) finish by :func:`_bezier_solve`. The weights y(s) go to scratch
+    (>= 2 V), the values into the pose by runs as :func:`_key_row`."""
+    c_lo = soa_c0[g]
+    nv = soa_c0[g + 1] - c_lo
+    a = soa0[g] + i * (6 + steps) * nv
+    b = a + (6 + steps) * nv
+    x = u * steps
+    step = min(int(x), steps - 1)
+    frac = x - step
+    t0 = a + (5 + step) * nv  # the table's column at the step's start; t0 + nv its end
+    for c in range(nv):
+        cx1 = soa_vals[a + nv + c]
+        cx2 = soa_vals[a + 3 * nv + c]
+        lo = soa_vals[t0 + c]
+        hi = soa_vals[t0 + nv + c]
+        ca = 1.0 + 3.0 * cx1 - 3.0 * cx2
+        cb = 3.0 * cx2 - 6.0 * cx1
+        cc = 3.0 * cx1
+        s = lo + (hi - lo) * frac
+        for _ in range(3):
+            fx = ((ca * s + cb) * s + cc) * s - u
+            dx = (3.0 * ca * s + 2.0 * cb) * s + cc
+            s = min(max(s - fx / max(dx, 1e-300), lo), hi)
+        cy1 = soa_vals[a + 2 * nv + c]
+        cy2 = soa_vals[a + 4 * nv + c]
+        scratch[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
+                      + 3.0 * cy1) * s
+        scratch[nv + c] = abs(((ca * s + cb) * s + cc) * s - u)
+    for c in range(nv):
+        if scratch[nv + c] > 1e-15 and u > 0.0:
+            lo = soa_vals[t0 + c]
+            hi = soa_vals[t0 + nv + c]
+            scratch[c] = _bezier_solve(u, soa_vals[a + nv + c], soa_vals[a + 2 * nv + c],
+                                       soa_vals[a + 3 * nv + c], soa_vals[a + 4 * nv + c],
+                                       max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
+                                       lo + (hi - lo) * frac)
+    for k in range(run_g0[g], run_g0[g + 1]):
+        first, end = run_c[k], run_c[k + 1]
+        d = comp_dst[first] + n * comp_stride[first]
+        sa, sb, w = a + first - c_lo, b + first - c_lo, first - c_lo
+        for c in range(end - first):
+            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * scratch[w + c]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _segment(t, key_t, k0, count, step, i):
     """The segment i with key_t[k0+i] <= t < key_t[k0+i+1], for key_t[k0] < t <
     key_t[k0+count-1]: first the cached segment i (or the next one, for times that move
@@ -248,18 +335,19 @@ def _segment(t, key_t, k0, count, step, i):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
-          seg_code, soa0, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
-          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, out):
+          seg_code, soa0, soa_kind, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0,
+          quat_dst, quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
+          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, scratch, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
     as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
     time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
-    run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go
-    (see :func:`_key_row`)."""
+    run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go,
+    scratch: room for 4 numbers per key-row quaternion and 2 per key-row component (see
+    :func:`_key_row`, :func:`_hermite_row`, :func:`_bezier_row`)."""
     for n in range(lo, hi):
         t = times[n]
         clip = clip_ids[n]
@@ -279,16 +367,25 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                 t0 = key_t[k0 + i]
                 h = key_t[k0 + i + 1] - t0
                 u = (t - t0) / h
-                if soa0[g] >= 0:
+                rows = soa_kind[g]
+                if rows == LINEAR_ROWS:
                     _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst,
-                             comp_stride, run_c, run_g0, quat_dst, quat_stride, out)
+                             comp_stride, run_c, run_g0, quat_dst, quat_stride, scratch, out)
+                    continue
+                if rows == HERMITE_ROWS:
+                    _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride,
+                                 run_c, run_g0, out)
+                    continue
+                if rows == BEZIER_ROWS:
+                    _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride,
+                                run_c, run_g0, steps, scratch, out)
                     continue
             _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
                    seg_tab, seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin,
                    tbase, tstride, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _runs(soa_c0, comp_dst, comp_stride):
     """Runs of key-row components that land side by side in the pose: run_c (runs + 1,) each
     run's first component (and the end), run_g0 (G+1,) each time group's runs."""
@@ -308,7 +405,7 @@ def _runs(soa_c0, comp_dst, comp_stride):
     return run_c, run_g0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """:func:`_rows` over the blobs' arrays, with the key rows' destinations for this
     (tbase, tstride)."""
@@ -326,12 +423,13 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
         quat_dst[k] = tbase[soa_quat[k]]
         quat_stride[k] = tstride[soa_quat[k]]
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
-          iv[12], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
+          iv[12], iv[19], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
           quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
-          fv[6], fv[7], fv[9], tbase, tstride, cursor, out)
+          fv[6], fv[7], fv[9], tbase, tstride, cursor, np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1),
+          out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_tab,
            seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin, tbase,
            tstride, out):
@@ -417,7 +515,7 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
         out[tgt + 3] = q3 * inv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _fill(buf, row0, rest, n):
     """Rows 0..n-1 of buf (flat, F per row from row0) set to the setup pose `rest` (F,)."""
     f = rest.shape[0]
@@ -427,7 +525,7 @@ def _fill(buf, row0, rest, n):
 
 
 # ----------------------------------------------------------------- entry points
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """Write every track of clip clip_ids[n] at clip-local time times[n] into out.
 
@@ -440,7 +538,7 @@ def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, cursor, out)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """:func:`sample` with blocks of rows spread over Numba's threads, each block with its own
     copy of the cursor."""
@@ -451,7 +549,7 @@ def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
                   tstride, cursor.copy(), out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _world(ints, buf, rows, world, parallel):
     """Forward kinematics of `rows` flat poses in buf (field-major Pose blocks) into world
     (rows, J, D+1, D+1), by the pose package's kernel (threaded where `parallel`)."""
@@ -479,7 +577,7 @@ def _world(ints, buf, rows, world, parallel):
             fk3d_serial(quat, translation, scale, length, parents, flags, world)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, world,
                with_world):
     """One character at play time t seconds: the clip (clip 0 of the blobs) sampled into buf
@@ -502,7 +600,7 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
         _world(ints, buf, 1, world, False)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_world,
           parallel_fk):
     """N characters each blending L clips: clip_ids/local_times/weights (N, L), weights

@@ -38,10 +38,13 @@ BEZIER_STEPS = 8
 #: How a track's values interpolate: component-wise, or as unit quaternions (slerp, nlerp).
 VECTOR, SLERP, NLERP = 0, 1, 2
 
+#: Key-row layouts of a time group (``soa_kind``; see :class:`PackedClips`).
+LINEAR_ROWS, HERMITE_ROWS, BEZIER_ROWS = 0, 1, 2
+
 #: The arrays of the int64 blob, in order (see :class:`PackedClips`).
 INT_ARRAYS = ("clip_group0", "key0", "group_track0", "seg0", "val0", "width", "kind",
               "seg_code", "meta", "parents", "flags", "target", "soa0", "soa_c0", "soa_q0",
-              "soa_track", "soa_c", "soa_quat", "seg_tab")
+              "soa_track", "soa_c", "soa_quat", "seg_tab", "soa_kind")
 #: The arrays of the float64 blob, in order.
 FLOAT_ARRAYS = ("key_t", "inv_step", "seg_bez", "vals", "tan_in", "tan_out", "seg_theta",
                 "seg_isin", "rest", "soa_vals", "bez_tab")
@@ -137,15 +140,22 @@ class PackedClips:
     parameters, see :meth:`_bezier_tables`), and ``field`` / ``column`` (the Pose field,
     as an index of :data:`FIELDS`, and first column in its row). ``rest``: the flat setup pose (F,).
 
-    Key rows (SoA): a time group whose tracks are all linear (glTF LINEAR, BVH, baked
-    clips) also keeps its keys as rows, one per key, of all its components side by side:
-    ``[vector components (V) | quaternion w (R) | x (R) | y (R) | z (R) | θ (R) | 1/sin θ
-    (R)]`` (V + 6R numbers per key, the vector components in pose column order; θ and
-    1/sin θ of the segment from that key, :data:`TINY_ARC` for nlerp tracks and equal keys,
-    so slerp and nlerp are one formula), at ``soa_vals[soa0[g] + k (V + 6R)]`` (``soa0`` -1
-    for other groups). The kernel interpolates a row straight into its pose columns:
-    ``soa_track``/``soa_c`` (track and component of each vector component, per group from
-    ``soa_c0``) and ``soa_quat`` (the track of each quaternion, per group from ``soa_q0``).
+    Key rows (SoA): a time group whose curves allow it also keeps its keys as rows, one per
+    key, of all its components side by side, in one of three layouts (``soa_kind``, per
+    group): :data:`LINEAR_ROWS` for all-linear groups (glTF LINEAR, BVH, baked clips), of
+    vector and quaternion tracks, ``[vector components (V) | quaternion w (R) | x (R) | y
+    (R) | z (R) | θ (R) | 1/sin θ (R)]`` (V + 6R numbers per key, θ and 1/sin θ of the
+    segment from that key, :data:`TINY_ARC` for nlerp tracks and equal keys, so slerp and
+    nlerp are one formula); for groups of vector tracks only, :data:`HERMITE_ROWS` where
+    every segment is linear, smooth or hermite, ``[values (V) | h m_out (V) | h m_in of
+    the next key (V)]`` (see :meth:`_cubic_block`), and :data:`BEZIER_ROWS` where every
+    segment is linear or a monotone Bézier, ``[values (V) | cx1 | cy1 | cx2 | cy2 (V each) |
+    the table of curve parameters, steps + 1 columns of V]`` (see :meth:`_bezier_block`).
+    The vector components are in pose column order. Group g's rows start at
+    ``soa_vals[soa0[g]]`` (``soa0`` -1 for groups without). The kernel interpolates a row
+    straight into its pose columns: ``soa_track``/``soa_c`` (track and component of each
+    vector component, per group from ``soa_c0``) and ``soa_quat`` (the track of each
+    quaternion, per group from ``soa_q0``).
 
     ``ints`` and ``floats`` hold the arrays of :data:`INT_ARRAYS` and :data:`FLOAT_ARRAYS`
     back to back behind a header of offsets, the form in which the kernels take them (a
@@ -232,8 +242,9 @@ class PackedClips:
 
     def _key_rows(self, tracks: list[tuple[int, Track]], groups: list[NDArray[np.float64]]
                   ) -> None:
-        """The key rows of the all-linear time groups (see the class docstring)."""
-        soa0, c0, q0 = [], [0], [0]
+        """The key rows of the time groups whose curves allow them (see the class
+        docstring)."""
+        soa0, kinds, c0, q0 = [], [], [0], [0]
         comp_track: list[int] = []
         comp_c: list[int] = []
         quat_track: list[int] = []
@@ -241,10 +252,10 @@ class PackedClips:
         start = 0
         for g, times in enumerate(groups):
             members = range(self.group_track0[g], self.group_track0[g + 1])
-            linear = len(times) >= 2 and all(
-                np.all(tracks[tr][1].codes == curves.LINEAR) for tr in members)
-            if not linear:
+            kind = self._row_kind(tracks, members, len(times))
+            if kind < 0:
                 soa0.append(-1)
+                kinds.append(-1)
                 c0.append(len(comp_track))
                 q0.append(len(quat_track))
                 continue
@@ -252,21 +263,11 @@ class PackedClips:
             vec = sorted((tr for tr in members if self.kind[tr] == VECTOR),
                          key=lambda tr: int(self.target[tr]))
             rot = [tr for tr in members if self.kind[tr] != VECTOR]
-            cols = [tracks[tr][1].eval_values for tr in vec]
-            quats = [tracks[tr][1].eval_values for tr in rot]
-            arcs = [_row_arcs(self.seg_theta[self.seg0[tr]: self.seg0[tr] + len(times)],
-                              self.seg_isin[self.seg0[tr]: self.seg0[tr] + len(times)],
-                              self.kind[tr] == SLERP) for tr in rot]
-            k = len(times)
-            row = [np.hstack(cols) if cols else np.zeros((k, 0))]
-            for c in range(4):
-                row.append(np.column_stack([q[:, c] for q in quats]) if quats
-                           else np.zeros((k, 0)))
-            for part in (0, 1):
-                row.append(np.column_stack([a[part] for a in arcs]) if arcs
-                           else np.zeros((k, 0)))
-            block = np.hstack(row)
+            block = (self._linear_block(tracks, vec, rot, len(times)) if kind == LINEAR_ROWS
+                     else self._cubic_block(vec, times) if kind == HERMITE_ROWS
+                     else self._bezier_block(vec, len(times)))
             soa0.append(start)
+            kinds.append(kind)
             start += block.size
             blocks.append(block.ravel())
             for tr in vec:
@@ -276,12 +277,101 @@ class PackedClips:
             c0.append(len(comp_track))
             q0.append(len(quat_track))
         self.soa0 = np.array(soa0, dtype=np.int64)
+        self.soa_kind = np.array(kinds, dtype=np.int64)
         self.soa_c0 = np.array(c0, dtype=np.int64)
         self.soa_q0 = np.array(q0, dtype=np.int64)
         self.soa_track = np.array(comp_track, dtype=np.int64)
         self.soa_c = np.array(comp_c, dtype=np.int64)
         self.soa_quat = np.array(quat_track, dtype=np.int64)
         self.soa_vals = np.concatenate(blocks) if blocks else np.zeros(0)
+
+    def _row_kind(self, tracks: list[tuple[int, Track]], members: range, keys: int) -> int:
+        """The key-row layout of a time group (:data:`LINEAR_ROWS`, :data:`HERMITE_ROWS`,
+        :data:`BEZIER_ROWS`), -1 for none: linear rows for all-linear groups, the other two
+        for groups of vector tracks only whose segments are linear or cubic Hermite
+        (smooth, hermite), or linear or monotone Bézier."""
+        if keys < 2:
+            return -1
+        codes = set()
+        for tr in members:
+            codes.update(np.unique(tracks[tr][1].codes).tolist())
+        if codes == {curves.LINEAR}:
+            return LINEAR_ROWS
+        if any(self.kind[tr] != VECTOR for tr in members):
+            return -1
+        if codes <= {curves.LINEAR, curves.SMOOTH, curves.HERMITE}:
+            return HERMITE_ROWS
+        if codes <= {curves.LINEAR, curves.BEZIER}:
+            segs = np.concatenate([self.seg0[tr] + np.arange(keys - 1) for tr in members])
+            bez = segs[self.seg_code[segs] == curves.BEZIER]
+            if np.all(self.seg_tab[bez] >= 0):
+                return BEZIER_ROWS
+        return -1
+
+    def _linear_block(self, tracks: list[tuple[int, Track]], vec: list[int], rot: list[int],
+                      k: int) -> NDArray[np.float64]:
+        """Linear key rows (k, V + 6R): vector components, quaternion w, x, y, z, θ, 1/sin θ."""
+        cols = [tracks[tr][1].eval_values for tr in vec]
+        quats = [tracks[tr][1].eval_values for tr in rot]
+        arcs = [_row_arcs(self.seg_theta[self.seg0[tr]: self.seg0[tr] + k],
+                          self.seg_isin[self.seg0[tr]: self.seg0[tr] + k],
+                          self.kind[tr] == SLERP) for tr in rot]
+        row = [np.hstack(cols) if cols else np.zeros((k, 0))]
+        for c in range(4):
+            row.append(np.column_stack([q[:, c] for q in quats]) if quats
+                       else np.zeros((k, 0)))
+        for part in (0, 1):
+            row.append(np.column_stack([a[part] for a in arcs]) if arcs
+                       else np.zeros((k, 0)))
+        return np.hstack(row)
+
+    def _columns(self, vec: list[int], flat: NDArray[np.float64], k: int
+                 ) -> NDArray[np.float64]:
+        """Per-key values (k, V) of the vector tracks `vec` from a flat per-key array laid out
+        as ``vals`` (val0, width)."""
+        return np.hstack([flat[self.val0[tr]: self.val0[tr] + k * self.width[tr]]
+                          .reshape(k, -1) for tr in vec])
+
+    def _segment_codes(self, vec: list[int], k: int) -> NDArray[np.int64]:
+        """Each segment's curve code per component (k - 1, V)."""
+        return np.hstack([np.repeat(self.seg_code[self.seg0[tr]: self.seg0[tr] + k - 1, None],
+                                    self.width[tr], axis=1) for tr in vec])
+
+    def _cubic_block(self, vec: list[int], times: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Hermite key rows (k, 3V): values, then the segment from each key's end and start
+        tangents times the segment's length (h m_out[k], h m_in[k + 1]); linear segments as
+        the tangents (v[k+1] - v[k]) / h, which make the cubic a straight line."""
+        k = len(times)
+        v = self._columns(vec, self.vals, k)
+        h = np.diff(times)[:, None]
+        out_t = self._columns(vec, self.tan_out, k)[:-1] * h
+        in_t = self._columns(vec, self.tan_in, k)[1:] * h
+        linear = self._segment_codes(vec, k) == curves.LINEAR
+        step = v[1:] - v[:-1]
+        out_t = np.where(linear, step, out_t)
+        in_t = np.where(linear, step, in_t)
+        pad = np.zeros((1, v.shape[1]))
+        return np.hstack([v, np.vstack([out_t, pad]), np.vstack([in_t, pad])])
+
+    def _bezier_block(self, vec: list[int], k: int) -> NDArray[np.float64]:
+        """Bézier key rows (k, (5 + steps + 1) V): values, the segment from each key's
+        control points cx1, cy1, cx2, cy2 and its table of curve parameters (see
+        :func:`bezier_table`) per component; linear segments as the Bézier (1/3, 1/3, 2/3,
+        2/3), whose x(s) and y(s) are s."""
+        v = self._columns(vec, self.vals, k)
+        parts = [v]
+        segs = np.hstack([np.repeat(self.seg0[tr] + np.arange(k - 1)[:, None],
+                                    self.width[tr], axis=1) for tr in vec])
+        bez = self.seg_bez.reshape(-1, 4)[segs]  # (k - 1, V, 4)
+        linear = (self.seg_code[segs] == curves.LINEAR)[..., None]
+        bez = np.where(linear, np.array([1.0, 1.0, 2.0, 2.0]) / 3.0, bez)
+        table = bezier_table(bez)  # (k - 1, V, steps + 1)
+        pad = np.zeros((1, v.shape[1]))
+        for c in range(4):
+            parts.append(np.vstack([bez[..., c], pad]))
+        for step in range(BEZIER_STEPS + 1):
+            parts.append(np.vstack([table[..., step], pad]))
+        return np.hstack(parts)
 
     def new_cursor(self) -> NDArray[np.int64]:
         """A segment cache for the kernels: (G,) int64, -1 (unknown) per time group."""
