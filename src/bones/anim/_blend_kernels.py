@@ -10,7 +10,7 @@ from numba import njit
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def lerp_rows(a, b, w, rot0, rot1, quat, out):
     """out[n] = a[n] + (b[n] - a[n]) w[n] per column, rotations the short way.
 
@@ -28,11 +28,11 @@ def lerp_rows(a, b, w, rot0, rot1, quat, out):
         rb = n if b.shape[0] > 1 else 0
         rw = n if w.shape[0] > 1 else 0
         wc = 1 if w.shape[1] > 1 else 0
-        for f in range(n_cols):
-            if f >= rot0 and f < rot1:
-                continue
-            x, y, t = a[ra, f], b[rb, f], w[rw, f * wc]
-            out[n, f] = x if (t == 0.0 or x == y) else (y if t == 1.0 else x + (y - x) * t)
+        # the columns before and after the rotations, each a branch-free loop
+        for lo, hi in ((0, rot0), (rot1, n_cols)):
+            for f in range(lo, hi):
+                x, y, t = a[ra, f], b[rb, f], w[rw, f * wc]
+                out[n, f] = x if (t == 0.0 or x == y) else (y if t == 1.0 else x + (y - x) * t)
         if not quat:
             for f in range(rot0, rot1):
                 x, y, t = a[ra, f], b[rb, f], w[rw, f * wc]

@@ -259,7 +259,7 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
     see :class:`bones.anim.packed.PackedClips`) on segment i at normalised time u.
 
     Every component's curve is solved at once, a loop the compiler vectorises: from the
-    start its table gives (u's table step is the same for all), three Newton steps kept
+    start its table gives (u's table step is the same for all), two Halley steps kept
     inside the step's bracket; the few whose |x(s) - u| is still over 1e-15 (a curve whose
     slope vanishes there) finish by :func:`_bezier_solve`. The weights y(s) go to scratch
     (>= 2 V), the values into the pose by runs as :func:`_key_row`."""
@@ -280,10 +280,11 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
         cb = 3.0 * cx2 - 6.0 * cx1
         cc = 3.0 * cx1
         s = lo + (hi - lo) * frac
-        for _ in range(3):
+        for _ in range(2):
             fx = ((ca * s + cb) * s + cc) * s - u
             dx = (3.0 * ca * s + 2.0 * cb) * s + cc
-            s = min(max(s - fx / max(dx, 1e-300), lo), hi)
+            ddx = 6.0 * ca * s + 2.0 * cb
+            s = min(max(s - fx * dx / max(dx * dx - 0.5 * fx * ddx, 1e-300), lo), hi)
         cy1 = soa_vals[a + 2 * nv + c]
         cy2 = soa_vals[a + 4 * nv + c]
         scratch[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
@@ -558,19 +559,17 @@ def _world(ints, buf, rows, world, parallel):
     j, d = meta[0], meta[1]
     e = j * d * rows  # translation and scale block sizes
     r = j * rows * (1 if d == 2 else 4)  # rotation block size
-    # C-contiguous copies: the pose kernels compiled for views cut out of buf run several
-    # times slower than for plain arrays
-    translation = np.ascontiguousarray(buf[:e]).reshape((rows, j, d))
-    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((rows, j, d))
-    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j * rows]).reshape((rows, j))
+    translation = buf[:e].reshape((rows, j, d))
+    scale = buf[e + r: 2 * e + r].reshape((rows, j, d))
+    length = buf[2 * e + r: 2 * e + r + j * rows].reshape((rows, j))
     if d == 2:
-        angle = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j))
+        angle = buf[e: e + r].reshape((rows, j))
         if parallel:
             fk2d(angle, translation, scale, length, parents, flags, world)
         else:
             fk2d_serial(angle, translation, scale, length, parents, flags, world)
     else:
-        quat = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j, 4))
+        quat = buf[e: e + r].reshape((rows, j, 4))
         if parallel:
             fk3d(quat, translation, scale, length, parents, flags, world)
         else:

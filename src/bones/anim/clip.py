@@ -40,8 +40,10 @@ def local_time(t: ArrayLike, duration: ArrayLike, wrap: str = "clamp", reverse: 
     if wrap not in WRAP_MODES:
         raise ValueError(f"unknown wrap mode {wrap!r}; known: {', '.join(WRAP_MODES)}")
     t = np.asarray(t, dtype=np.float64)
-    if not np.all(np.isfinite(t)):
+    if not np.isfinite(t).all():
         raise ValueError("sample times must be finite")
+    if np.ndim(duration) == 0:
+        return _local_time_scalar(t, float(duration), wrap, reverse)
     d = np.asarray(duration, dtype=np.float64)
     safe = np.where(d > 0.0, d, 1.0)
     if wrap == "clamp":
@@ -52,6 +54,21 @@ def local_time(t: ArrayLike, duration: ArrayLike, wrap: str = "clamp", reverse: 
         m = np.mod(t, 2.0 * safe)
         local = np.where(m > safe, 2.0 * safe - m, m)
     local = np.where(d > 0.0, local, 0.0)
+    return d - local if reverse else local
+
+
+def _local_time_scalar(t: NDArray[np.float64], d: float, wrap: str, reverse: bool
+                       ) -> NDArray[np.float64]:
+    """:func:`local_time` for one duration d seconds (fewer array passes)."""
+    if d <= 0.0:
+        return np.full_like(t, d if reverse else 0.0)
+    if wrap == "clamp":
+        local = np.clip(t, 0.0, d)
+    elif wrap == "loop":
+        local = np.mod(t, d)
+    else:
+        m = np.mod(t, 2.0 * d)
+        local = np.where(m > d, 2.0 * d - m, m)
     return d - local if reverse else local
 
 

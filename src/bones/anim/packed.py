@@ -8,6 +8,7 @@ A pose of J bones in D dimensions is laid out flat as F = J (2D + R + 1) numbers
 from __future__ import annotations
 
 import math
+from functools import cached_property
 import sys
 from collections.abc import Sequence
 from typing import TYPE_CHECKING
@@ -33,7 +34,7 @@ PARALLEL_SAMPLES = 2_000_000
 NUMPY_SAMPLES = 512
 
 #: Steps of the table of Bézier curve parameters per segment (see :func:`bezier_table`).
-BEZIER_STEPS = 8
+BEZIER_STEPS = 16
 
 #: How a track's values interpolate: component-wise, or as unit quaternions (slerp, nlerp).
 VECTOR, SLERP, NLERP = 0, 1, 2
@@ -222,11 +223,25 @@ class PackedClips:
                             for (_, t), (_, b) in zip(tracks, tangents, strict=True)],
                            (0,), np.float64)
         self.rest = flatten(skeleton.rest_pose())
+        self.always_keyed = self._always_keyed()
         self._key_rows(tracks, groups)
         self.meta = np.array([skeleton.n_bones, skeleton.dim, BEZIER_STEPS], dtype=np.int64)
         self.parents = np.asarray(skeleton.parents, dtype=np.int64)
         self.flags = np.asarray(skeleton.flags, dtype=np.int64)
         self.ints, self.floats = _blobs(self)
+
+    def _always_keyed(self) -> NDArray[np.bool_]:
+        """(F,) True for the flat pose columns that every clip's tracks write (the kernels
+        write each track at every time, so these need no setup pose underneath)."""
+        keyed = np.ones(self.rest.shape[0], dtype=bool)
+        track_clip = np.repeat(np.arange(len(self.clip_group0) - 1),
+                               np.diff(self.group_track0[self.clip_group0]))
+        for clip in range(len(self.clip_group0) - 1):
+            mask = np.zeros_like(keyed)
+            for tr in np.flatnonzero(track_clip == clip):
+                mask[self.target[tr]: self.target[tr] + self.width[tr]] = True
+            keyed &= mask
+        return keyed
 
     def _bezier_tables(self, tracks: list[tuple[int, Track]]) -> None:
         """``seg_tab`` (S,): each segment's first entry in ``bez_tab``, the tables of
@@ -427,17 +442,37 @@ class PackedClips:
     def pose_buffer(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.int64],
                                             NDArray[np.int64]]:
         """A buffer of n poses as field-major Pose blocks (translation (n, J, D), rotation,
-        scale, length, back to back) holding the setup pose, and the kernels' (tbase,
-        tstride) that write each track into it."""
+        scale, length, back to back) holding the setup pose in the columns that not every
+        clip keys (the kernels write the others), and the kernels' (tbase, tstride) that
+        write each track into it."""
+        plan, prefix, stride = self._buffer_plan
+        buffer = np.empty(int(prefix[-1]) * n)
+        for k, (cols, values) in enumerate(plan):
+            if values is None:
+                continue
+            block = buffer[prefix[k] * n: prefix[k + 1] * n].reshape(n, -1)
+            if cols is None:
+                block[:] = values
+            else:
+                block[:, cols] = values
+        return buffer, prefix[self.field] * n + self.column, stride
+
+    @cached_property
+    def _buffer_plan(self) -> tuple[list, NDArray[np.int64], NDArray[np.int64]]:
+        """What :meth:`pose_buffer` fills per field ((columns or None for all, setup values)
+        or (None, None) for a field every clip keys), the fields' first numbers per pose
+        (F + 1,) and each track's row stride."""
         widths = field_widths(self.skeleton)
         sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
-        starts = np.concatenate([[0], np.cumsum(sizes * n)])
-        buffer = np.empty(int(starts[-1]))
         off = field_offsets(self.skeleton)
-        for k, f in enumerate(FIELDS):
-            buffer[starts[k]: starts[k + 1]].reshape(n, widths[f])[:] = \
-                self.rest[off[f]: off[f] + widths[f]]
-        return buffer, starts[self.field] + self.column, sizes[self.field]
+        plan = []
+        for f in FIELDS:
+            rest = self.rest[off[f]: off[f] + widths[f]]
+            cols = np.flatnonzero(~self.always_keyed[off[f]: off[f] + widths[f]])
+            plan.append((None, rest) if len(cols) == widths[f] else
+                        (cols, rest[cols]) if len(cols) else (None, None))
+        prefix = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        return plan, prefix, sizes[self.field]
 
     def pose_view(self, buffer: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
         """The Pose of batch `shape` over a buffer of :meth:`pose_buffer`'s layout."""
