@@ -426,8 +426,8 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
           iv[12], iv[19], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
           quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
-          fv[6], fv[7], fv[9], tbase, tstride, cursor, np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1),
-          out)
+          fv[6], fv[7], fv[9], tbase, tstride, cursor,
+          np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1), out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")

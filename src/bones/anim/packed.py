@@ -8,9 +8,9 @@ A pose of J bones in D dimensions is laid out flat as F = J (2D + R + 1) numbers
 from __future__ import annotations
 
 import math
-from functools import cached_property
 import sys
 from collections.abc import Sequence
+from functools import cached_property
 from typing import TYPE_CHECKING
 
 import numpy as np
