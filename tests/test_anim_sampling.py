@@ -340,3 +340,126 @@ def test_import_bones_anim_imports_no_numba_of_its_own():
         pytest.skip("bones.pose or bones.math imports numba at import time (not this package)")
     assert run_python("import sys, bones.anim; print('numba' in sys.modules)").strip() \
         == "False"
+
+
+# ----------------------------------------------------------------- key-row layouts
+def segment_values(tr: Track, t: np.ndarray, weight) -> np.ndarray:
+    """A vector track's values (N, C) at times t inside its keys, segment by segment: the
+    key values lerped by weight(segment, u) (u the normalised time)."""
+    i = np.clip(np.searchsorted(tr.times, t, side="right") - 1, 0, tr.key_count - 2)
+    u = (t - tr.times[i]) / (tr.times[i + 1] - tr.times[i])
+    f = np.array([weight(k, x) for k, x in zip(i, u, strict=True)])[:, None]
+    return tr.values[i] + (tr.values[i + 1] - tr.values[i]) * f
+
+
+def test_groups_take_the_key_row_layout_their_curves_allow():
+    from bones.anim.packed import BEZIER_ROWS, HERMITE_ROWS, LINEAR_ROWS
+    s = chain(2, 2)
+    t3, t4, t5, t6 = (np.linspace(0, 1, k) for k in (3, 4, 5, 6))
+    clip = Clip("k", s, [
+        Track("b0", "angle", t3, [0, 1, 0]), Track("b1", "angle", t3, [1, 0, 1]),
+        Track("b0", "x", t4, [0, 1, 0, 2], ["smooth", "linear", "smooth"]),
+        Track("b0", "y", t5, [0, 1, 0, 2, 1], "bezier", bezier=[0.2, 0.0, 0.8, 1.0]),
+        Track("b1", "x", t6, [0, 1, 0, 2, 1, 0], ["bezier", "linear", "step", "linear",
+                                                  "linear"], bezier=[0.2, 0.0, 0.8, 1.0]),
+        Track("b1", "y", [0, 1], [0, 1], "sine_in"),
+    ])
+    pk = clip.packed
+    by_keys = {int(pk.key0[g + 1] - pk.key0[g]): int(pk.soa_kind[g])
+               for g in range(len(pk.soa_kind))}
+    assert by_keys == {3: LINEAR_ROWS, 4: HERMITE_ROWS, 5: BEZIER_ROWS, 6: -1, 2: -1}
+
+
+def test_hermite_rows_match_scipy_cubic_hermite_and_linear_segments():
+    """Smooth, hermite and linear segments of one time group (Hermite key rows) against
+    SciPy's CubicHermiteSpline of each segment and the straight line of linear ones."""
+    from scipy.interpolate import CubicHermiteSpline
+    rng = np.random.default_rng(21)
+    s = chain(2, 3)
+    times = np.sort(rng.uniform(0, 3, 8))
+    codes = ["smooth", "linear", "smooth", "smooth", "linear", "smooth", "smooth"]
+    tracks = [Track(b, "angle", times, rng.normal(size=8), codes) for b in s.names]
+    tracks.append(Track("b1", "x", times, rng.normal(size=8), "hermite",
+                        in_tangents=rng.normal(size=8), out_tangents=rng.normal(size=8)))
+    tracks.append(Track("b2", "translation", times, rng.normal(size=(8, 2)), "smooth"))
+    clip = Clip("h", s, tracks)
+    from bones.anim.packed import HERMITE_ROWS
+    assert clip.packed.soa_kind.tolist() == [HERMITE_ROWS]
+    t = np.sort(rng.uniform(times[0], times[-1], 500))
+    pose = clip.sample(t)
+    got = [pose.rotation[:, 0], pose.rotation[:, 1], pose.rotation[:, 2],
+           pose.translation[:, 1, 0], pose.translation[:, 2]]
+    i = np.clip(np.searchsorted(times, t, side="right") - 1, 0, 6)
+    for tr, values in zip(tracks, got, strict=True):
+        v = tr.values.reshape(8, -1)
+        if tr.in_tangents is not None:
+            m_in, m_out = tr.in_tangents.reshape(8, -1), tr.out_tangents.reshape(8, -1)
+        else:  # Catmull-Rom for uneven keys, one-sided at the ends (bones.anim.curves)
+            m = np.empty_like(v)
+            m[1:-1] = (v[2:] - v[:-2]) / (times[2:] - times[:-2])[:, None]
+            m[0] = (v[1] - v[0]) / (times[1] - times[0])
+            m[-1] = (v[-1] - v[-2]) / (times[-1] - times[-2])
+            m_in = m_out = m
+        want = np.empty((len(t), v.shape[1]))
+        for k in range(7):
+            at = i == k
+            seg = tr.interpolation[k] if len(tr.interpolation) > 1 else tr.interpolation[0]
+            if seg == "linear":
+                u = (t[at] - times[k]) / (times[k + 1] - times[k])
+                want[at] = v[k] + (v[k + 1] - v[k]) * u[:, None]
+            else:
+                spline = CubicHermiteSpline(times[k: k + 2], v[k: k + 2],
+                                            np.stack([m_out[k], m_in[k + 1]]))
+                want[at] = spline(t[at])
+        np.testing.assert_allclose(values.reshape(len(t), -1), want, atol=1e-12)
+    kernel, numpy_rows = both_paths(clip, np.concatenate([t, times, [-1.0, 9.0]]))
+    np.testing.assert_allclose(kernel, numpy_rows, rtol=0, atol=1e-12)
+
+
+def test_bezier_rows_solve_flat_slopes_and_linear_segments():
+    """Bézier key rows with curves whose x(s) has a vanishing slope (at an end, or inside:
+    cx1 = 1, cx2 = 0), where the vectorised Halley steps hand over to the bracketed solver,
+    and linear segments in the same group, against brentq's root and the NumPy path."""
+    from bones.anim.packed import BEZIER_ROWS
+    s = chain(2, 2)
+    times = np.array([0.0, 0.4, 1.0, 1.3, 2.0])
+    ctrl = np.array([[0.0, 0.0, 1.0, 1.0], [1.0, 0.2, 0.0, 0.8], [0.0, 0.5, 0.0, 0.5],
+                     [1.0, 1.3, 1.0, -0.3]])
+    rng = np.random.default_rng(22)
+    codes = ["bezier", "linear", "bezier", "bezier"]
+    tracks = [Track(b, ch, times, rng.normal(size=5), codes, bezier=np.roll(ctrl, k, axis=0))
+              for k, (b, ch) in enumerate((b, ch) for b in s.names for ch in ("angle", "x"))]
+    clip = Clip("z", s, tracks)
+    assert clip.packed.soa_kind.tolist() == [BEZIER_ROWS]
+    t = np.concatenate([np.sort(rng.uniform(0, 2, 400)), times[:-1] + 1e-9])
+    pose = clip.sample(t)
+    got = [pose.rotation[:, 0], pose.translation[:, 0, 0], pose.rotation[:, 1],
+           pose.translation[:, 1, 0]]
+    for tr, values in zip(tracks, got, strict=True):
+        def weight(k, u, tr=tr):
+            return u if codes[k] == "linear" else bezier_by_root(tr.bezier[k], [u])[0]
+        np.testing.assert_allclose(values, segment_values(tr, t, weight)[:, 0], atol=1e-9)
+    # where x'(s) vanishes the root moves by about the square root of rounding, so two
+    # solvers that both meet |x(s) - u| < 1e-15 may differ there by ~1e-10; elsewhere 1e-12
+    kernel, numpy_rows = both_paths(clip, t)
+    np.testing.assert_allclose(kernel, numpy_rows, rtol=0, atol=1e-9)
+    assert np.mean(np.abs(kernel - numpy_rows) <= 1e-12) > 0.99
+
+
+def test_a_bank_keeps_the_setup_pose_where_only_other_clips_key():
+    s = chain(2, 3)
+    a = Clip("a", s, [Track("b0", "angle", [0, 1], [0.5, 1.5]),
+                      Track("b1", "length", [0, 1], [2.0, 3.0])])
+    b = Clip("b", s, [Track("b1", "angle", [0, 1], [-1.0, 1.0]),
+                      Track("b1", "length", [0, 1], [4.0, 5.0])])
+    bank = ClipBank([a, b])
+    assert bank.packed.always_keyed.sum() == 1  # b1's length, keyed by both
+    rest = s.rest_pose()
+    pose = bank.sample([0, 1, 0, 1], [0.5, 0.5, 0.25, 0.75])
+    np.testing.assert_allclose(pose.rotation[:, 1], [rest.rotation[1], 0.0, rest.rotation[1],
+                                                     0.5])
+    np.testing.assert_allclose(pose.rotation[:, 0], [1.0, rest.rotation[0], 0.75,
+                                                     rest.rotation[0]])
+    np.testing.assert_allclose(pose.length[:, 1], [2.5, 4.5, 2.25, 4.75])
+    np.testing.assert_allclose(pose.length[:, 0], rest.length[0])
+    np.testing.assert_allclose(pose.translation, np.broadcast_to(rest.translation, (4, 3, 2)))
