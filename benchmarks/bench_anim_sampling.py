@@ -1,9 +1,10 @@
-"""Sampling: 3D clips of real files (CesiumMan, Fox, CMU 01_01) through ``clip.sample(times)``
-at 1 to 10,000 sorted times, nanoseconds per joint, slerp and nlerp rotations, beside SciPy's
-Slerp and np.interp per track in the same run; 2D curves (linear, smooth, Bézier) on a
-synthetic 20-bone clip; and one character at one time, the game loop's case: a prepared
-``Sampler`` (sample, sample + FK) and the ``Mixer``'s update + pose, per call, beside the
-public ``clip.sample(t)`` + ``bones.fk``.
+"""Sampling and FK: 3D clips of real files (CesiumMan, Fox, CMU 01_01) through
+``clip.sample(times)`` at 1 to 10,000 sorted times, nanoseconds per joint, slerp and nlerp
+rotations, beside SciPy's Slerp and np.interp per track in the same run, and ``bones.fk`` of
+those poses beside a NumPy FK (SciPy rotation matrices, one batched matmul per joint); 2D
+curves (linear, smooth, Bézier) on a synthetic 20-bone clip; and one character at one time,
+the game loop's case: a prepared ``Sampler`` (sample, sample + FK) and the ``Mixer``'s
+update + pose, per call, beside the public ``clip.sample(t)`` + ``bones.fk``.
 
 Every figure is the median (lowest-highest) of three runs of best-of-7. ozz-animation's
 quoted anchors (native C++, not run here): sampling about 20 ns per joint, local-to-model
@@ -52,9 +53,25 @@ def peers(clip: Clip):
     return scipy_peer
 
 
-def report(label: str, runs: tuple[float, float, float], per: float, base: float | None
-           ) -> None:
-    ratio = f"  {runs[0] / base:6.2f}x bones" if base else ""
+def numpy_fk(skeleton: bones.Skeleton, pose: bones.Pose) -> np.ndarray:
+    """World matrices (N, J, 4, 4) of a batched 3D pose: local TRS matrices from SciPy's
+    rotation matrices, then one batched matmul per joint in parent-first order (bone lengths
+    along the parent's x axis, as the glTF and BVH joints here have length 0)."""
+    n, j = pose.shape[0], skeleton.n_bones
+    local = np.zeros((n, j, 4, 4))
+    rot = Rotation.from_quat(pose.rotation.reshape(-1, 4)[:, [1, 2, 3, 0]]).as_matrix()
+    local[:, :, :3, :3] = rot.reshape(n, j, 3, 3) * pose.scale[:, :, None, :]
+    local[:, :, :3, 3] = pose.translation
+    local[:, :, 3, 3] = 1.0
+    world = np.empty_like(local)
+    for b, parent in enumerate(skeleton.parents):
+        world[:, b] = local[:, b] if parent < 0 else world[:, parent] @ local[:, b]
+    return world
+
+
+def report(label: str, runs: tuple[float, float, float], per: float, base: float | None,
+           versus: str = "bones slerp") -> None:
+    ratio = f"  {runs[0] / base:6.2f}x {versus}" if base else ""
     print(f"    {label:<34} {spread(runs, 1e9 / per, 'ns/joint')}{ratio}")
 
 
@@ -78,6 +95,12 @@ def sampling_3d() -> None:
                    ours[0])
             report("SciPy Slerp + np.interp per track", three_runs(lambda t=t, p=peer: p(t)),
                    n * joints, ours[0])
+            pose = clip.sample(t)
+            skel = asset.skeleton
+            fk = three_runs(lambda p=pose, s=skel: bones.fk(s, p))
+            report("bones.fk of the poses", fk, n * joints, None)
+            report("NumPy FK (SciPy matrices, matmul)", three_runs(
+                lambda p=pose, s=skel: numpy_fk(s, p)), n * joints, fk[0], "bones.fk")
 
 
 def clip_2d(rng: np.random.Generator, interpolation: str) -> Clip:
@@ -103,11 +126,12 @@ def sampling_2d() -> None:
                 Track(tr.bone, tr.channel, tr.times, tr.values, "bezier",
                       bezier=rng.uniform(0, 1, (KEYS2D - 1, 4))) for tr in clip.tracks])
             report("bones bezier, a curve per track", three_runs(lambda c=mixed: c.sample(t)),
-                   1000 * BONES2D, ours[0])
+                   1000 * BONES2D, ours[0], "bones bezier")
         if interpolation == "linear":
             def interp(c: Clip = clip) -> list:
                 return [np.interp(t, tr.times, tr.values[:, 0]) for tr in c.tracks]
-            report("np.interp per track", three_runs(interp), 1000 * BONES2D, ours[0])
+            report("np.interp per track", three_runs(interp), 1000 * BONES2D, ours[0],
+                   "bones linear")
 
 
 def one_character() -> None:
