@@ -10,7 +10,7 @@ from numba import njit
 TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, error_model="numpy")
+@njit(cache=True)
 def lerp_rows(a, b, w, rot0, rot1, quat, out):
     """out[n] = a[n] + (b[n] - a[n]) w[n] per column, rotations the short way.
 

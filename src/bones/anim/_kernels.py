@@ -559,17 +559,20 @@ def _world(ints, buf, rows, world, parallel):
     j, d = meta[0], meta[1]
     e = j * d * rows  # translation and scale block sizes
     r = j * rows * (1 if d == 2 else 4)  # rotation block size
-    translation = buf[:e].reshape((rows, j, d))
-    scale = buf[e + r: 2 * e + r].reshape((rows, j, d))
-    length = buf[2 * e + r: 2 * e + r + j * rows].reshape((rows, j))
+    # C-contiguous copies (small for the one pose of sample_one): views cut out of buf and
+    # reshaped here break the kernels loaded from Numba's cache (a crash where freshly
+    # compiled ones work); the crowd's FK runs on views made in Python instead
+    translation = np.ascontiguousarray(buf[:e]).reshape((rows, j, d))
+    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((rows, j, d))
+    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j * rows]).reshape((rows, j))
     if d == 2:
-        angle = buf[e: e + r].reshape((rows, j))
+        angle = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j))
         if parallel:
             fk2d(angle, translation, scale, length, parents, flags, world)
         else:
             fk2d_serial(angle, translation, scale, length, parents, flags, world)
     else:
-        quat = buf[e: e + r].reshape((rows, j, 4))
+        quat = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j, 4))
         if parallel:
             fk3d(quat, translation, scale, length, parents, flags, world)
         else:
@@ -600,16 +603,14 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
 
 
 @njit(cache=True, error_model="numpy")
-def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_world,
-          parallel_fk):
+def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     """N characters each blending L clips: clip_ids/local_times/weights (N, L), weights
     normalised per character by running sums (as :func:`bones.anim.blend.blend_many_flat`:
     pose k is blended in by w_k / (w_0 + ... + w_k), by the pairwise rule of
     :func:`bones.anim._blend_kernels.lerp_rows`).
 
     pose_buf (N F,): the result as field-major Pose blocks (translation (N, J, D), rotation,
-    scale, length); with_world also the world matrices into world (N, J, D+1, D+1), on
-    Numba's threads where parallel_fk.
+    scale, length).
     """
     n_chars, n_clips = clip_ids.shape
     iv, fv = _int_views(ints), _float_views(ints, floats)
@@ -654,5 +655,3 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_wo
             pose_buf[base_r + n * jr + c] = res[n, jd + c]
         for c in range(j):
             pose_buf[base_l + n * j + c] = res[n, 2 * jd + jr + c]
-    if with_world:
-        _world(ints, pose_buf, n_chars, world, parallel_fk)

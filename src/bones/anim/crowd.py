@@ -98,9 +98,10 @@ class ClipBank:
     def world(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike,
               wrap: str = "loop", *, parallel: bool | None = None
               ) -> tuple[Pose, NDArray[np.float64]]:
-        """A crowd frame in one kernel call: :meth:`blend` (without masks) and the world
-        matrices of each character, ``(pose, bones.fk(skeleton, pose))`` with world of shape
-        (N, J, D+1, D+1) (the pose package's FK kernel, called from the sampling kernel).
+        """A crowd frame in one call: :meth:`blend` (without masks) and the world matrices of
+        each character, ``(pose, bones.fk(skeleton, pose))`` with world of shape
+        (N, J, D+1, D+1): the sampling and blending kernel, then the pose package's FK
+        kernel straight on the blended pose's buffer (no copies, no checks between).
         parallel: forward kinematics on Numba's threads; by default from
         :data:`PARALLEL_FK_BONES` bones."""
         return self._fused(clips, times, weights, wrap, with_world=True, parallel=parallel)
@@ -124,12 +125,17 @@ class ClipBank:
         n = ids.shape[0]
         pk = self.packed
         buffer = np.empty(n * pk.rest.shape[0])
-        world = np.empty((n if with_world else 0, s.n_bones, s.dim + 1, s.dim + 1))
-        if parallel is None:
-            parallel = n * s.n_bones >= PARALLEL_FK_BONES
         kernels().crowd(np.ascontiguousarray(ids, dtype=np.int64), np.ascontiguousarray(local),
-                        np.ascontiguousarray(w), pk.ints, pk.floats, buffer, world, with_world,
-                        bool(parallel))
+                        np.ascontiguousarray(w), pk.ints, pk.floats, buffer)
+        pose = pk.pose_view(buffer, (n,))
+        world = np.empty((n if with_world else 0, s.n_bones, s.dim + 1, s.dim + 1))
         if with_world:
+            if parallel is None:
+                parallel = n * s.n_bones >= PARALLEL_FK_BONES
+            from bones.pose import _kernels as fk
+            kernel = (fk.fk2d if parallel else fk.fk2d_serial) if s.dim == 2 else \
+                (fk.fk3d if parallel else fk.fk3d_serial)
+            kernel(pose.rotation, pose.translation, pose.scale, pose.length, pk.parents,
+                   pk.flags, world)
             world = world.reshape(*batch, *world.shape[1:])
         return pk.pose_view(buffer, batch), world

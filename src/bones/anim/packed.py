@@ -447,21 +447,18 @@ class PackedClips:
         write each track into it."""
         plan, prefix, stride = self._buffer_plan
         buffer = np.empty(int(prefix[-1]) * n)
-        for k, (cols, values) in enumerate(plan):
-            if values is None:
-                continue
-            block = buffer[prefix[k] * n: prefix[k + 1] * n].reshape(n, -1)
-            if cols is None:
-                block[:] = values
-            else:
-                block[:, cols] = values
+        for k, runs in enumerate(plan):
+            if runs:
+                block = buffer[prefix[k] * n: prefix[k + 1] * n].reshape(n, -1)
+                for first, end, values in runs:
+                    block[:, first:end] = values
         return buffer, prefix[self.field] * n + self.column, stride
 
     @cached_property
     def _buffer_plan(self) -> tuple[list, NDArray[np.int64], NDArray[np.int64]]:
-        """What :meth:`pose_buffer` fills per field ((columns or None for all, setup values)
-        or (None, None) for a field every clip keys), the fields' first numbers per pose
-        (F + 1,) and each track's row stride."""
+        """What :meth:`pose_buffer` fills: per field, the runs of side-by-side columns that
+        not every clip keys as (first, end, setup values); the fields' first numbers per
+        pose (5,) and each track's row stride."""
         widths = field_widths(self.skeleton)
         sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
         off = field_offsets(self.skeleton)
@@ -469,8 +466,10 @@ class PackedClips:
         for f in FIELDS:
             rest = self.rest[off[f]: off[f] + widths[f]]
             cols = np.flatnonzero(~self.always_keyed[off[f]: off[f] + widths[f]])
-            plan.append((None, rest) if len(cols) == widths[f] else
-                        (cols, rest[cols]) if len(cols) else (None, None))
+            starts = np.flatnonzero(np.diff(cols, prepend=-2) != 1)
+            ends = np.append(starts[1:], len(cols)) if len(cols) else starts
+            plan.append([(int(cols[a]), int(cols[b - 1]) + 1, rest[cols[a]: cols[b - 1] + 1])
+                         for a, b in zip(starts, ends, strict=True)])
         prefix = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         return plan, prefix, sizes[self.field]
 
