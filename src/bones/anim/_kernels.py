@@ -1,5 +1,6 @@
 """Numba kernels that sample packed key tracks (see :mod:`bones.anim.packed`), alone, for one
-character with its forward kinematics, and for crowds with a blend and forward kinematics.
+character with its forward kinematics, and for crowds with a blend (their forward kinematics
+runs after, in :meth:`bones.anim.ClipBank.world`).
 
 Imported on first use (never by ``import bones.anim``). Every array is C-contiguous. The
 packed clips arrive as two blobs, ``ints`` (int64) and ``floats`` (float64), whose first
@@ -33,9 +34,7 @@ from bones.anim.packed import BEZIER_ROWS, HERMITE_ROWS, LINEAR_ROWS, SLERP, VEC
 from bones.math._scalar import sin_quarter, slerp_weights
 from bones.pose import _kernels as _fk
 
-# The pose package's forward kinematics, threaded and serial: one rule, and no thread start
-# for one character or on a busy machine.
-fk2d, fk3d = _fk.fk2d, _fk.fk3d
+# The pose package's forward kinematics (serial: one character needs no threads).
 fk2d_serial, fk3d_serial = _fk.fk2d_serial, _fk.fk3d_serial
 
 _BLOCK = 64  # rows per thread task
@@ -551,32 +550,25 @@ def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _world(ints, buf, rows, world, parallel):
-    """Forward kinematics of `rows` flat poses in buf (field-major Pose blocks) into world
-    (rows, J, D+1, D+1), by the pose package's kernel (threaded where `parallel`)."""
+def _world(ints, buf, world):
+    """Forward kinematics of the one flat pose buf (F,) into world (1, J, D+1, D+1), by the
+    pose package's serial kernel."""
     iv = _int_views(ints)
     meta, parents, flags = iv[8], iv[9], iv[10]
     j, d = meta[0], meta[1]
-    e = j * d * rows  # translation and scale block sizes
-    r = j * rows * (1 if d == 2 else 4)  # rotation block size
-    # C-contiguous copies (small for the one pose of sample_one): views cut out of buf and
-    # reshaped here break the kernels loaded from Numba's cache (a crash where freshly
-    # compiled ones work); the crowd's FK runs on views made in Python instead
-    translation = np.ascontiguousarray(buf[:e]).reshape((rows, j, d))
-    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((rows, j, d))
-    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j * rows]).reshape((rows, j))
+    e = j * d  # translation and scale widths
+    r = j * (1 if d == 2 else 4)  # rotation width
+    # C-contiguous copies (a few numbers): views cut out of buf and reshaped here break the
+    # kernel once it is loaded from Numba's cache (a crash where a fresh compile works)
+    translation = np.ascontiguousarray(buf[:e]).reshape((1, j, d))
+    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((1, j, d))
+    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j]).reshape((1, j))
     if d == 2:
-        angle = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j))
-        if parallel:
-            fk2d(angle, translation, scale, length, parents, flags, world)
-        else:
-            fk2d_serial(angle, translation, scale, length, parents, flags, world)
+        angle = np.ascontiguousarray(buf[e: e + r]).reshape((1, j))
+        fk2d_serial(angle, translation, scale, length, parents, flags, world)
     else:
-        quat = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j, 4))
-        if parallel:
-            fk3d(quat, translation, scale, length, parents, flags, world)
-        else:
-            fk3d_serial(quat, translation, scale, length, parents, flags, world)
+        quat = np.ascontiguousarray(buf[e: e + r]).reshape((1, j, 4))
+        fk3d_serial(quat, translation, scale, length, parents, flags, world)
 
 
 @njit(cache=True, error_model="numpy")
@@ -599,7 +591,7 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
     _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,
               buf)
     if with_world:
-        _world(ints, buf, 1, world, False)
+        _world(ints, buf, world)
 
 
 @njit(cache=True, error_model="numpy")
