@@ -606,13 +606,33 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     """
     n_chars, n_clips = clip_ids.shape
     iv, fv = _int_views(ints), _float_views(ints, floats)
-    rest, target, meta = fv[8], iv[11], iv[8]
+    rest, target, width, meta = fv[8], iv[11], iv[5], iv[8]
     j, d = meta[0], meta[1]
     r = 1 if d == 2 else 4
     jd, jr = j * d, j * r
     f = rest.shape[0]
-    # every (clip slot, character) sample as a flat row, slot-major so that each slot's
-    # rows are one contiguous block, then each character's blend
+    # only the flat columns that some clip keys are sampled and blended (the others are the
+    # setup pose in every character): `keyed` of them in flat order, so that the rotation
+    # columns stay side by side and each quaternion whole; place[col] their index, or -1
+    place = np.full(f, -1, dtype=np.int64)
+    for tr in range(target.shape[0]):
+        for c in range(width[tr]):
+            place[target[tr] + c] = 0
+    keyed, rot0, rot1 = 0, 0, 0
+    for col in range(f):
+        if place[col] >= 0:
+            place[col] = keyed
+            keyed += 1
+        if col == jd - 1:
+            rot0 = keyed
+        if col == jd + jr - 1:
+            rot1 = keyed
+    cols = np.empty(keyed, dtype=np.int64)
+    for col in range(f):
+        if place[col] >= 0:
+            cols[place[col]] = col
+    # every (clip slot, character) sample as a row of the keyed columns, slot-major so that
+    # each slot's rows are one contiguous block, then each character's blend
     n_rows = n_chars * n_clips
     ids = np.empty(n_rows, dtype=np.int64)
     times = np.empty(n_rows)
@@ -620,11 +640,14 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
         for c in range(n_chars):
             ids[m * n_chars + c] = clip_ids[c, m]
             times[m * n_chars + c] = local_times[c, m]
-    rows = np.empty((n_rows, f))
+    rows = np.empty((n_rows, keyed))
     flat_rows = rows.reshape(-1)
-    _fill(flat_rows, 0, rest, n_rows)
-    _run_rows(0, n_rows, ids, times, ints, floats, target, np.full(target.shape[0], f,
-                                                                dtype=np.int64),
+    _fill(flat_rows, 0, rest[cols], n_rows)
+    tbase = np.empty(target.shape[0], dtype=np.int64)
+    for tr in range(target.shape[0]):
+        tbase[tr] = place[target[tr]]
+    _run_rows(0, n_rows, ids, times, ints, floats, tbase,
+              np.full(target.shape[0], keyed, dtype=np.int64),
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
     # the running blend, one slot at a time over all characters, in place in slot 0's
     # block: pose m enters by w_m / (w_0 + ... + w_m)
@@ -635,15 +658,14 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
         for c in range(n_chars):
             total[c] += weights[c, m]
             frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
-        lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, jd, jd + jr, d == 3, res)
-    base_r = jd * n_chars
-    base_s = base_r + jr * n_chars
-    base_l = base_s + jd * n_chars
+        lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, rot0, rot1, d == 3, res)
+    # field-major: translation (N, J, D), rotation (N, J, R), scale, length
+    block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars)
+    col0 = (0, jd, jd + jr, 2 * jd + jr)
+    widths = (jd, jr, jd, j)
     for n in range(n_chars):
-        for c in range(jd):
-            pose_buf[n * jd + c] = res[n, c]
-            pose_buf[base_s + n * jd + c] = res[n, jd + jr + c]
-        for c in range(jr):
-            pose_buf[base_r + n * jr + c] = res[n, jd + c]
-        for c in range(j):
-            pose_buf[base_l + n * j + c] = res[n, 2 * jd + jr + c]
+        for k in range(4):
+            dst = block0[k] + n * widths[k]
+            for c in range(widths[k]):
+                at = place[col0[k] + c]
+                pose_buf[dst + c] = res[n, at] if at >= 0 else rest[col0[k] + c]
