@@ -1,5 +1,6 @@
 """Numba kernels that sample packed key tracks (see :mod:`bones.anim.packed`), alone, for one
-character with its forward kinematics, and for crowds with a blend and forward kinematics.
+character with its forward kinematics, and for crowds with a blend (their forward kinematics
+runs after, in :meth:`bones.anim.ClipBank.world`).
 
 Imported on first use (never by ``import bones.anim``). Every array is C-contiguous. The
 packed clips arrive as two blobs, ``ints`` (int64) and ``floats`` (float64), whose first
@@ -29,13 +30,11 @@ from bones.anim.curves import (
     SMOOTH,
     STEP,
 )
-from bones.anim.packed import SLERP, VECTOR
+from bones.anim.packed import BEZIER_ROWS, HERMITE_ROWS, LINEAR_ROWS, SLERP, VECTOR
 from bones.math._scalar import sin_quarter, slerp_weights
 from bones.pose import _kernels as _fk
 
-# The pose package's forward kinematics, threaded and serial: one rule, and no thread start
-# for one character or on a busy machine.
-fk2d, fk3d = _fk.fk2d, _fk.fk3d
+# The pose package's forward kinematics (serial: one character needs no threads).
 fk2d_serial, fk3d_serial = _fk.fk2d_serial, _fk.fk3d_serial
 
 _BLOCK = 64  # rows per thread task
@@ -43,12 +42,12 @@ _EXPO_SCALE = 1.0 / 1023.0
 
 
 # ----------------------------------------------------------------- scalar curves
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _expo_in(u):
     return (2.0 ** (10.0 * u) - 1.0) * _EXPO_SCALE
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
     """y(s) of the normalised cubic Bézier where x(s) = u, 0 < u < 1, from s inside the
     bracket [lo, hi] of the root: Halley steps on the polynomial x(s) = A s³ + B s² + C s,
@@ -77,7 +76,7 @@ def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
     return ((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s * s + 3.0 * cy1 * s
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def bezier_weight(u, cx1, cy1, cx2, cy2):
     """y(s) of the normalised cubic Bézier where x(s) = u: :func:`_bezier_solve` from s = u
     in the bracket [0, 1]."""
@@ -88,7 +87,7 @@ def bezier_weight(u, cx1, cy1, cx2, cy2):
     return _bezier_solve(u, cx1, cy1, cx2, cy2, 0.0, 1.0, u)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def bezier_weight_tabled(u, cx1, cy1, cx2, cy2, table, t0, steps):
     """:func:`bezier_weight` from the segment's table of s at u = k / steps (table[t0 ..
     t0 + steps], see :func:`bones.anim.packed.bezier_table`): the
@@ -107,7 +106,7 @@ def bezier_weight_tabled(u, cx1, cy1, cx2, cy2, table, t0, steps):
                          s)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def ease_weight(code, u, cx1, cy1, cx2, cy2):
     """The weight w(u) of an easing curve (every code but smooth/hermite), u in [0, 1]; the
     formulas of :mod:`bones.anim.curves`."""
@@ -134,7 +133,7 @@ def ease_weight(code, u, cx1, cy1, cx2, cy2):
     return u
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def local_time(t, duration, wrap, reverse):
     """Clip-local seconds of play time t: wrap 0 clamp, 1 loop, 2 pingpong (the rule of
     :func:`bones.anim.clip.local_time`, one time)."""
@@ -151,11 +150,11 @@ def local_time(t, duration, wrap, reverse):
 
 
 # ----------------------------------------------------------------- packed layout
-_NI = 19  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
+_NI = 20  # int arrays in the blob; their offsets are ints[0 .. _NI], the float arrays'
 _FO = _NI + 1  # offsets follow at ints[_FO .. _FO + 11]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _int_views(ints):
     """The int arrays of the blob, in the order of packed.INT_ARRAYS."""
     return (ints[ints[0]:ints[1]], ints[ints[1]:ints[2]], ints[ints[2]:ints[3]],
@@ -164,10 +163,10 @@ def _int_views(ints):
             ints[ints[9]:ints[10]], ints[ints[10]:ints[11]], ints[ints[11]:ints[12]],
             ints[ints[12]:ints[13]], ints[ints[13]:ints[14]], ints[ints[14]:ints[15]],
             ints[ints[15]:ints[16]], ints[ints[16]:ints[17]], ints[ints[17]:ints[18]],
-            ints[ints[18]:ints[19]])
+            ints[ints[18]:ints[19]], ints[ints[19]:ints[20]])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _float_views(ints, floats):
     """The float arrays of the blob, in the order of packed.FLOAT_ARRAYS."""
     o = ints[_FO:_FO + 12]
@@ -176,16 +175,18 @@ def _float_views(ints, floats):
             floats[o[8]:o[9]], floats[o[9]:o[10]], floats[o[10]:o[11]])
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, run_c,
-             run_g0, quat_dst, quat_stride, out):
+             run_g0, quat_dst, quat_stride, scratch, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
     :class:`bones.anim.packed.PackedClips`), straight into the pose: component k goes to
     out[comp_dst[k] + n comp_stride[k]], in runs of components that lie side by side in
     both the row and the pose (run_c: each run's first component, group g's runs from
     run_g0[g]; see :func:`_runs`), each run one loop the compiler vectorises; quaternion r's
-    four to out[quat_dst[r] + n quat_stride[r] + c], by one branch-free slerp (equal keys
-    and nlerp carry a tiny arc whose weights are 1 - u and u)."""
+    four to out[quat_dst[r] + n quat_stride[r] + c]. The quaternions are interpolated by one
+    branch-free slerp (equal keys and nlerp carry a tiny arc whose weights are 1 - u and u)
+    over the group's R quaternions at once into scratch (>= 4 R), a loop over contiguous
+    columns of the key rows that the compiler vectorises, then scattered into the pose."""
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -199,6 +200,8 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
         sa, sb = a + first - c_lo, b + first - c_lo
         for c in range(end - first):
             out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * u
+    if nr == 0:
+        return
     v = 1.0 - u
     qa, qb = a + nv, b + nv
     for r in range(nr):
@@ -211,14 +214,98 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
         q2 = wa * soa_vals[qa + 2 * nr + r] + wb * soa_vals[qb + 2 * nr + r]
         q3 = wa * soa_vals[qa + 3 * nr + r] + wb * soa_vals[qb + 3 * nr + r]
         inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        scratch[r] = q0 * inv
+        scratch[nr + r] = q1 * inv
+        scratch[2 * nr + r] = q2 * inv
+        scratch[3 * nr + r] = q3 * inv
+    for r in range(nr):
         tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
-        out[tgt] = q0 * inv
-        out[tgt + 1] = q1 * inv
-        out[tgt + 2] = q2 * inv
-        out[tgt + 3] = q3 * inv
+        out[tgt] = scratch[r]
+        out[tgt + 1] = scratch[nr + r]
+        out[tgt + 2] = scratch[2 * nr + r]
+        out[tgt + 3] = scratch[3 * nr + r]
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
+def _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c, run_g0,
+                 out):
+    """A time group of Hermite key rows (smooth, hermite and linear segments of vector
+    tracks; see :class:`bones.anim.packed.PackedClips`) on segment i at normalised time u,
+    straight into the pose by runs as :func:`_key_row`."""
+    c_lo = soa_c0[g]
+    nv = soa_c0[g + 1] - c_lo
+    a = soa0[g] + i * 3 * nv
+    b = a + 3 * nv
+    u2 = u * u
+    u3 = u2 * u
+    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
+    h10 = u3 - 2.0 * u2 + u
+    h01 = -2.0 * u3 + 3.0 * u2
+    h11 = u3 - u2
+    for k in range(run_g0[g], run_g0[g + 1]):
+        first, end = run_c[k], run_c[k + 1]
+        d = comp_dst[first] + n * comp_stride[first]
+        sa, sb = a + first - c_lo, b + first - c_lo
+        for c in range(end - first):
+            out[d + c] = (h00 * soa_vals[sa + c] + h10 * soa_vals[sa + nv + c]
+                          + h01 * soa_vals[sb + c] + h11 * soa_vals[sa + 2 * nv + c])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c, run_g0,
+                steps, scratch, out):
+    """A time group of Bézier key rows (monotone Bézier and linear segments of vector tracks;
+    see :class:`bones.anim.packed.PackedClips`) on segment i at normalised time u.
+
+    Every component's curve is solved at once, a loop the compiler vectorises: from the
+    start its table gives (u's table step is the same for all), two Halley steps kept
+    inside the step's bracket; the few whose |x(s) - u| is still over 1e-15 (a curve whose
+    slope vanishes there) finish by :func:`_bezier_solve`. The weights y(s) go to scratch
+    (>= 2 V), the values into the pose by runs as :func:`_key_row`."""
+    c_lo = soa_c0[g]
+    nv = soa_c0[g + 1] - c_lo
+    a = soa0[g] + i * (6 + steps) * nv
+    b = a + (6 + steps) * nv
+    x = u * steps
+    step = min(int(x), steps - 1)
+    frac = x - step
+    t0 = a + (5 + step) * nv  # the table's column at the step's start; t0 + nv its end
+    for c in range(nv):
+        cx1 = soa_vals[a + nv + c]
+        cx2 = soa_vals[a + 3 * nv + c]
+        lo = soa_vals[t0 + c]
+        hi = soa_vals[t0 + nv + c]
+        ca = 1.0 + 3.0 * cx1 - 3.0 * cx2
+        cb = 3.0 * cx2 - 6.0 * cx1
+        cc = 3.0 * cx1
+        s = lo + (hi - lo) * frac
+        for _ in range(2):
+            fx = ((ca * s + cb) * s + cc) * s - u
+            dx = (3.0 * ca * s + 2.0 * cb) * s + cc
+            ddx = 6.0 * ca * s + 2.0 * cb
+            s = min(max(s - fx * dx / max(dx * dx - 0.5 * fx * ddx, 1e-300), lo), hi)
+        cy1 = soa_vals[a + 2 * nv + c]
+        cy2 = soa_vals[a + 4 * nv + c]
+        scratch[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
+                      + 3.0 * cy1) * s
+        scratch[nv + c] = abs(((ca * s + cb) * s + cc) * s - u)
+    for c in range(nv):
+        if scratch[nv + c] > 1e-15 and u > 0.0:
+            lo = soa_vals[t0 + c]
+            hi = soa_vals[t0 + nv + c]
+            scratch[c] = _bezier_solve(u, soa_vals[a + nv + c], soa_vals[a + 2 * nv + c],
+                                       soa_vals[a + 3 * nv + c], soa_vals[a + 4 * nv + c],
+                                       max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
+                                       lo + (hi - lo) * frac)
+    for k in range(run_g0[g], run_g0[g + 1]):
+        first, end = run_c[k], run_c[k + 1]
+        d = comp_dst[first] + n * comp_stride[first]
+        sa, sb, w = a + first - c_lo, b + first - c_lo, first - c_lo
+        for c in range(end - first):
+            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * scratch[w + c]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _segment(t, key_t, k0, count, step, i):
     """The segment i with key_t[k0+i] <= t < key_t[k0+i+1], for key_t[k0] < t <
     key_t[k0+count-1]: first the cached segment i (or the next one, for times that move
@@ -248,18 +335,19 @@ def _segment(t, key_t, k0, count, step, i):
     return i
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
-          seg_code, soa0, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
-          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, out):
+          seg_code, soa0, soa_kind, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0,
+          quat_dst, quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
+          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, scratch, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
     as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
     time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
-    run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go
-    (see :func:`_key_row`)."""
+    run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go,
+    scratch: room for 4 numbers per key-row quaternion and 2 per key-row component (see
+    :func:`_key_row`, :func:`_hermite_row`, :func:`_bezier_row`)."""
     for n in range(lo, hi):
         t = times[n]
         clip = clip_ids[n]
@@ -279,16 +367,25 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                 t0 = key_t[k0 + i]
                 h = key_t[k0 + i + 1] - t0
                 u = (t - t0) / h
-                if soa0[g] >= 0:
+                rows = soa_kind[g]
+                if rows == LINEAR_ROWS:
                     _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst,
-                             comp_stride, run_c, run_g0, quat_dst, quat_stride, out)
+                             comp_stride, run_c, run_g0, quat_dst, quat_stride, scratch, out)
+                    continue
+                if rows == HERMITE_ROWS:
+                    _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride,
+                                 run_c, run_g0, out)
+                    continue
+                if rows == BEZIER_ROWS:
+                    _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride,
+                                run_c, run_g0, steps, scratch, out)
                     continue
             _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
                    seg_tab, seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin,
                    tbase, tstride, out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _runs(soa_c0, comp_dst, comp_stride):
     """Runs of key-row components that land side by side in the pose: run_c (runs + 1,) each
     run's first component (and the end), run_g0 (G+1,) each time group's runs."""
@@ -308,7 +405,7 @@ def _runs(soa_c0, comp_dst, comp_stride):
     return run_c, run_g0
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """:func:`_rows` over the blobs' arrays, with the key rows' destinations for this
     (tbase, tstride)."""
@@ -326,12 +423,13 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
         quat_dst[k] = tbase[soa_quat[k]]
         quat_stride[k] = tstride[soa_quat[k]]
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
-          iv[12], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
+          iv[12], iv[19], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
           quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
-          fv[6], fv[7], fv[9], tbase, tstride, cursor, out)
+          fv[6], fv[7], fv[9], tbase, tstride, cursor,
+          np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1), out)
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code, seg_tab,
            seg_bez, bez_tab, steps, vals, tan_in, tan_out, seg_theta, seg_isin, tbase,
            tstride, out):
@@ -417,7 +515,7 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
         out[tgt + 3] = q3 * inv
 
 
-@njit(cache=True, inline="always")
+@njit(cache=True, error_model="numpy", inline="always")
 def _fill(buf, row0, rest, n):
     """Rows 0..n-1 of buf (flat, F per row from row0) set to the setup pose `rest` (F,)."""
     f = rest.shape[0]
@@ -427,7 +525,7 @@ def _fill(buf, row0, rest, n):
 
 
 # ----------------------------------------------------------------- entry points
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """Write every track of clip clip_ids[n] at clip-local time times[n] into out.
 
@@ -440,7 +538,7 @@ def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, cursor, out)
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True, error_model="numpy", parallel=True)
 def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
     """:func:`sample` with blocks of rows spread over Numba's threads, each block with its own
     copy of the cursor."""
@@ -451,35 +549,29 @@ def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
                   tstride, cursor.copy(), out)
 
 
-@njit(cache=True, inline="always")
-def _world(ints, buf, rows, world, parallel):
-    """Forward kinematics of `rows` flat poses in buf (field-major Pose blocks) into world
-    (rows, J, D+1, D+1), by the pose package's kernel (threaded where `parallel`)."""
+@njit(cache=True, error_model="numpy", inline="always")
+def _world(ints, buf, world):
+    """Forward kinematics of the one flat pose buf (F,) into world (1, J, D+1, D+1), by the
+    pose package's serial kernel."""
     iv = _int_views(ints)
     meta, parents, flags = iv[8], iv[9], iv[10]
     j, d = meta[0], meta[1]
-    e = j * d * rows  # translation and scale block sizes
-    r = j * rows * (1 if d == 2 else 4)  # rotation block size
-    # C-contiguous copies: the pose kernels compiled for views cut out of buf run several
-    # times slower than for plain arrays
-    translation = np.ascontiguousarray(buf[:e]).reshape((rows, j, d))
-    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((rows, j, d))
-    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j * rows]).reshape((rows, j))
+    e = j * d  # translation and scale widths
+    r = j * (1 if d == 2 else 4)  # rotation width
+    # C-contiguous copies (a few numbers): views cut out of buf and reshaped here break the
+    # kernel once it is loaded from Numba's cache (a crash where a fresh compile works)
+    translation = np.ascontiguousarray(buf[:e]).reshape((1, j, d))
+    scale = np.ascontiguousarray(buf[e + r: 2 * e + r]).reshape((1, j, d))
+    length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j]).reshape((1, j))
     if d == 2:
-        angle = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j))
-        if parallel:
-            fk2d(angle, translation, scale, length, parents, flags, world)
-        else:
-            fk2d_serial(angle, translation, scale, length, parents, flags, world)
+        angle = np.ascontiguousarray(buf[e: e + r]).reshape((1, j))
+        fk2d_serial(angle, translation, scale, length, parents, flags, world)
     else:
-        quat = np.ascontiguousarray(buf[e: e + r]).reshape((rows, j, 4))
-        if parallel:
-            fk3d(quat, translation, scale, length, parents, flags, world)
-        else:
-            fk3d_serial(quat, translation, scale, length, parents, flags, world)
+        quat = np.ascontiguousarray(buf[e: e + r]).reshape((1, j, 4))
+        fk3d_serial(quat, translation, scale, length, parents, flags, world)
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, world,
                with_world):
     """One character at play time t seconds: the clip (clip 0 of the blobs) sampled into buf
@@ -499,30 +591,48 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
     _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,
               buf)
     if with_world:
-        _world(ints, buf, 1, world, False)
+        _world(ints, buf, world)
 
 
-@njit(cache=True)
-def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_world,
-          parallel_fk):
+@njit(cache=True, error_model="numpy")
+def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     """N characters each blending L clips: clip_ids/local_times/weights (N, L), weights
     normalised per character by running sums (as :func:`bones.anim.blend.blend_many_flat`:
     pose k is blended in by w_k / (w_0 + ... + w_k), by the pairwise rule of
     :func:`bones.anim._blend_kernels.lerp_rows`).
 
     pose_buf (N F,): the result as field-major Pose blocks (translation (N, J, D), rotation,
-    scale, length); with_world also the world matrices into world (N, J, D+1, D+1), on
-    Numba's threads where parallel_fk.
+    scale, length).
     """
     n_chars, n_clips = clip_ids.shape
     iv, fv = _int_views(ints), _float_views(ints, floats)
-    rest, target, meta = fv[8], iv[11], iv[8]
+    rest, target, width, meta = fv[8], iv[11], iv[5], iv[8]
     j, d = meta[0], meta[1]
     r = 1 if d == 2 else 4
     jd, jr = j * d, j * r
     f = rest.shape[0]
-    # every (clip slot, character) sample as a flat row, slot-major so that each slot's
-    # rows are one contiguous block, then each character's blend
+    # only the flat columns that some clip keys are sampled and blended (the others are the
+    # setup pose in every character): `keyed` of them in flat order, so that the rotation
+    # columns stay side by side and each quaternion whole; place[col] their index, or -1
+    place = np.full(f, -1, dtype=np.int64)
+    for tr in range(target.shape[0]):
+        for c in range(width[tr]):
+            place[target[tr] + c] = 0
+    keyed, rot0, rot1 = 0, 0, 0
+    for col in range(f):
+        if place[col] >= 0:
+            place[col] = keyed
+            keyed += 1
+        if col == jd - 1:
+            rot0 = keyed
+        if col == jd + jr - 1:
+            rot1 = keyed
+    cols = np.empty(keyed, dtype=np.int64)
+    for col in range(f):
+        if place[col] >= 0:
+            cols[place[col]] = col
+    # every (clip slot, character) sample as a row of the keyed columns, slot-major so that
+    # each slot's rows are one contiguous block, then each character's blend
     n_rows = n_chars * n_clips
     ids = np.empty(n_rows, dtype=np.int64)
     times = np.empty(n_rows)
@@ -530,11 +640,14 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_wo
         for c in range(n_chars):
             ids[m * n_chars + c] = clip_ids[c, m]
             times[m * n_chars + c] = local_times[c, m]
-    rows = np.empty((n_rows, f))
+    rows = np.empty((n_rows, keyed))
     flat_rows = rows.reshape(-1)
-    _fill(flat_rows, 0, rest, n_rows)
-    _run_rows(0, n_rows, ids, times, ints, floats, target, np.full(target.shape[0], f,
-                                                                dtype=np.int64),
+    _fill(flat_rows, 0, rest[cols], n_rows)
+    tbase = np.empty(target.shape[0], dtype=np.int64)
+    for tr in range(target.shape[0]):
+        tbase[tr] = place[target[tr]]
+    _run_rows(0, n_rows, ids, times, ints, floats, tbase,
+              np.full(target.shape[0], keyed, dtype=np.int64),
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
     # the running blend, one slot at a time over all characters, in place in slot 0's
     # block: pose m enters by w_m / (w_0 + ... + w_m)
@@ -545,17 +658,14 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf, world, with_wo
         for c in range(n_chars):
             total[c] += weights[c, m]
             frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
-        lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, jd, jd + jr, d == 3, res)
-    base_r = jd * n_chars
-    base_s = base_r + jr * n_chars
-    base_l = base_s + jd * n_chars
+        lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, rot0, rot1, d == 3, res)
+    # field-major: translation (N, J, D), rotation (N, J, R), scale, length
+    block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars)
+    col0 = (0, jd, jd + jr, 2 * jd + jr)
+    widths = (jd, jr, jd, j)
     for n in range(n_chars):
-        for c in range(jd):
-            pose_buf[n * jd + c] = res[n, c]
-            pose_buf[base_s + n * jd + c] = res[n, jd + jr + c]
-        for c in range(jr):
-            pose_buf[base_r + n * jr + c] = res[n, jd + c]
-        for c in range(j):
-            pose_buf[base_l + n * j + c] = res[n, 2 * jd + jr + c]
-    if with_world:
-        _world(ints, pose_buf, n_chars, world, parallel_fk)
+        for k in range(4):
+            dst = block0[k] + n * widths[k]
+            for c in range(widths[k]):
+                at = place[col0[k] + c]
+                pose_buf[dst + c] = res[n, at] if at >= 0 else rest[col0[k] + c]
