@@ -28,6 +28,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "render": ("bones.cli.render", "render to .png, .gif, .mp4 or a sprite sheet"),
     "edit": ("bones.cli.edit", "the puppet editor"),
     "demo": ("bones.cli.demo", "the main job on built-in sample data"),
+    "batch": ("bones.cli.batch", "many files at once on Dask: convert, features, render, ..."),
 }
 
 #: A negative number as argparse should read it: a value, not an option (``--time -1``,

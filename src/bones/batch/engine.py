@@ -1,0 +1,185 @@
+"""The engine under a batch: a Dask ``LocalCluster`` (worker processes of one thread each,
+``BONES_THREADS=1``) or an existing cluster by address; files grouped into tasks; results
+streamed back as they finish; a task whose worker died twice split into single files so only
+the file that kills its worker is lost."""
+
+from __future__ import annotations
+
+import contextlib
+import logging
+import os
+import uuid
+from collections.abc import Iterator, Sequence
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+from bones.batch.inputs import Input
+from bones.batch.jobs import Job
+
+if TYPE_CHECKING:
+    from distributed import Client, LocalCluster
+
+#: Small files go to a task together, up to this many ...
+GROUP_FILES = 16
+#: ... or this many bytes of input, so a task is long enough that Dask's per-task cost stays
+#: small beside it.
+GROUP_BYTES = 1 << 20
+#: Seconds to wait for a scheduler given by address.
+CONNECT_TIMEOUT = 10.0
+#: How often a task may lose its worker before it fails: once, so a task whose worker died
+#: runs once more elsewhere.
+ALLOWED_FAILURES = 1
+#: Environment of every local worker: one thread per process for Numba and BLAS.
+WORKER_ENV = {"BONES_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
+              "MKL_NUM_THREADS": "1"}
+
+#: The message of a file whose worker died on each try.
+WORKER_DIED = ("{}: the worker process died twice on this file (a crash, the worker's memory "
+               "limit or a file stuck past its time limit)")
+
+
+def default_workers() -> int:
+    """One local worker per core this process may use."""
+    from bones._threads import usable_cores
+
+    return usable_cores()
+
+
+def local_cluster(workers: int | None = None, *, memory_limit: str | int | None = None,
+                  dashboard: bool = False) -> LocalCluster:
+    """A LocalCluster of `workers` processes (default: one per core) of one thread each.
+
+    memory_limit: per worker (bytes, or "2GiB"); a worker that passes it is restarted by its
+    nanny and its task retried elsewhere once. dashboard: serve Dask's dashboard on a free
+    port (its link is ``cluster.dashboard_link``).
+    """
+    import dask
+    from distributed import LocalCluster
+
+    n = default_workers() if workers is None else workers
+    if n < 1:
+        raise ValueError(f"--workers must be at least 1, got {n}")
+    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+        return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
+                            memory_limit=memory_limit if memory_limit is not None else "auto",
+                            dashboard_address=":0" if dashboard else None,
+                            env=dict(WORKER_ENV), silence_logs=logging.ERROR)
+
+
+def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Client:
+    """A client of the scheduler at `address` (``tcp://HOST:PORT``); ValueError in one line
+    where it cannot be reached within `timeout` seconds."""
+    from distributed import Client
+
+    try:
+        return Client(address, timeout=f"{timeout}s")
+    except (OSError, TimeoutError, ValueError) as e:
+        reason = " ".join(str(e).splitlines()) or type(e).__name__
+        raise ValueError(f"cannot reach the Dask scheduler at {address} within {timeout:g} s: "
+                         f"{reason}") from None
+
+
+@contextlib.contextmanager
+def open_client(client: Client | None = None, *, scheduler: str | None = None,
+                workers: int | None = None, memory_limit: str | int | None = None,
+                dashboard: bool = False, timeout: float = CONNECT_TIMEOUT
+                ) -> Iterator[Client]:
+    """The client to run on: `client` as given, one of `scheduler`, or a fresh
+    :func:`local_cluster` (closed at the end)."""
+    if client is not None:
+        yield client
+        return
+    if scheduler is not None:
+        if memory_limit is not None or workers is not None:
+            raise ValueError("--workers and --memory-limit are set on a cluster's own "
+                             "workers; they go with a local cluster, not --scheduler")
+        c = connect(scheduler, timeout)
+        try:
+            yield c
+        finally:
+            c.close()
+        return
+    from distributed import Client
+
+    cluster = local_cluster(workers, memory_limit=memory_limit, dashboard=dashboard)
+    try:
+        with Client(cluster) as c:
+            yield c
+    finally:
+        cluster.close()
+
+
+def group_inputs(items: Sequence[Input], max_files: int = GROUP_FILES,
+                 max_bytes: int = GROUP_BYTES) -> list[list[Input]]:
+    """`items` in order, cut into tasks of at most `max_files` files and, past the first
+    file, `max_bytes` bytes of input."""
+    groups: list[list[Input]] = []
+    size = 0
+    for item in items:
+        try:
+            n = os.stat(item.path).st_size
+        except OSError:
+            n = 0
+        if not groups or len(groups[-1]) >= max_files or size + n > max_bytes:
+            groups.append([])
+            size = 0
+        groups[-1].append(item)
+        size += n
+    return groups
+
+
+class Tasks:
+    """The tasks of one batch on a client: submitted at once, yielding each file's row as
+    its task finishes (:meth:`rows`); :meth:`cancel` drops what has not run."""
+
+    def __init__(self, client: Client, job: Job, groups: list[list[Input]],
+                 out_dir: Path | None, time_limit: float | None) -> None:
+        from distributed import as_completed
+
+        self.client, self.job = client, job
+        self.args = (None if out_dir is None else str(out_dir), time_limit)
+        self.submitted = 0
+        self.pending: dict[Any, list[Input]] = {}
+        self.done = as_completed()
+        for group in groups:
+            self._submit(group)
+
+    def _submit(self, group: list[Input]) -> None:
+        from bones.batch.task import run_group
+
+        future = self.client.submit(run_group, self.job, group, *self.args, pure=False,
+                                    key=f"bones-{self.job.name}-{uuid.uuid4().hex}")
+        self.pending[future] = group
+        self.done.add(future)
+        self.submitted += 1
+
+    def rows(self) -> Iterator[dict[str, Any]]:
+        from distributed import KilledWorker
+
+        for future in self.done:
+            group = self.pending.pop(future)
+            try:
+                rows = future.result()
+            except KilledWorker:
+                if len(group) > 1:         # find the file that kills its worker
+                    for item in group:
+                        self._submit([item])
+                    continue
+                rows = [failed_row(group[0], "KilledWorker", WORKER_DIED.format(group[0].path))]
+            except Exception as e:          # the task itself failed (not one file)
+                message = " ".join(str(e).splitlines())
+                rows = [failed_row(item, type(e).__name__, message) for item in group]
+            finally:
+                future.release()
+            yield from rows
+
+    def cancel(self) -> None:
+        if self.pending:
+            self.client.cancel(list(self.pending))
+            self.pending.clear()
+
+
+def failed_row(item: Input, error: str, message: str) -> dict[str, Any]:
+    """The row of a file whose task failed as a whole."""
+    return {"file": str(item.path), "rel": str(item.rel), "status": "error", "error": error,
+            "message": message, "seconds": 0.0, "worker": ""}
