@@ -17,8 +17,9 @@ _POSITION = ("Xposition", "Yposition", "Zposition")
 @dataclass(frozen=True)
 class Rig:
     """A BVH hierarchy: joint names, parents (-1 for the root, parent first), offsets (J, 3)
-    in centimetres, the rotation channel order (the same on every joint) and end-site
-    offsets by joint."""
+    in centimetres (the root's is zero: its height is in the motion's position channels,
+    where every BVH convention agrees), the rotation channel order (the same on every
+    joint), end-site offsets by joint and the root's height in the motion."""
 
     name: str
     names: tuple[str, ...]
@@ -26,6 +27,7 @@ class Rig:
     offsets: tuple[tuple[float, float, float], ...]
     order: str
     ends: dict[int, tuple[float, float, float]]
+    root_height: float
 
     @property
     def channels(self) -> int:
@@ -60,15 +62,15 @@ class Rig:
 
 RIGS: tuple[Rig, ...] = (
     Rig("chain", ("Hips", "Spine", "Neck", "Head"), (-1, 0, 1, 2),
-        ((0, 90, 0), (0, 12, 0), (0, 30, 0), (0, 10, 0)), "ZXY", {3: (0, 15, 0)}),
+        ((0, 0, 0), (0, 12, 0), (0, 30, 0), (0, 10, 0)), "ZXY", {3: (0, 15, 0)}, 90.0),
     Rig("biped", ("Hips", "LeftUpLeg", "LeftLeg", "LeftFoot", "RightUpLeg", "RightLeg",
                   "RightFoot", "Spine", "Head"),
         (-1, 0, 1, 2, 0, 4, 5, 0, 7),
-        ((0, 95, 0), (9, -5, 0), (0, -43, 0), (0, -42, 0), (-9, -5, 0), (0, -43, 0),
+        ((0, 0, 0), (9, -5, 0), (0, -43, 0), (0, -42, 0), (-9, -5, 0), (0, -43, 0),
          (0, -42, 0), (0, 10, 0), (0, 50, 0)),
-        "ZXY", {3: (0, -5, 12), 6: (0, -5, 12), 8: (0, 20, 0)}),
+        "ZXY", {3: (0, -5, 12), 6: (0, -5, 12), 8: (0, 20, 0)}, 95.0),
     Rig("arm", ("Shoulder", "Elbow", "Wrist"), (-1, 0, 1),
-        ((0, 140, 0), (28, 0, 0), (25, 0, 0)), "XYZ", {2: (8, 0, 0)}),
+        ((0, 0, 0), (28, 0, 0), (25, 0, 0)), "XYZ", {2: (8, 0, 0)}, 140.0),
 )
 
 #: The kinds of corrupt file :func:`corrupt_bvh` writes.
@@ -82,7 +84,7 @@ def motion(rig: Rig, frames: int, frame_time: float, rng: np.random.Generator
     t = np.arange(frames)[:, None] * frame_time
     values = np.zeros((frames, rig.channels))
     values[:, 2] = 60.0 * t[:, 0]
-    values[:, 1] = 2.0 * np.sin(2 * np.pi * 1.5 * t[:, 0])
+    values[:, 1] = rig.root_height + 2.0 * np.sin(2 * np.pi * 1.5 * t[:, 0])
     amp = rng.uniform(2, 35, size=rig.channels - 3)
     freq = rng.uniform(0.3, 2.0, size=rig.channels - 3)
     phase = rng.uniform(0, 2 * np.pi, size=rig.channels - 3)
