@@ -8,6 +8,7 @@ batch's cost per task beyond the work, and Dask's own round trip per task.
 
 from __future__ import annotations
 
+import statistics
 import sys
 import tempfile
 import time
@@ -21,6 +22,9 @@ from bones.batch.sample_library import write_library
 from common import busy, busy_from_argv, header, spread, three_runs
 
 NOOP_TASKS = 500
+#: Files of AMASS-like length (a 15 s take at 120 fps), timed in one process for the
+#: per-frame cost.
+LONG_FILES, LONG_FRAMES = 12, 1800
 
 
 def option(name: str, default: int) -> int:
@@ -61,12 +65,18 @@ def main() -> None:
         def fresh() -> Path:
             return root / f"out{next(counter)}"
 
+        write_library(root / "long", LONG_FILES, 0, seed=2, frames=(LONG_FRAMES, LONG_FRAMES))
+        long_items = discover([root / "long"])
         results: dict[tuple[str, str], tuple[float, float, float]] = {}
         for name, job in jobs.items():
             plain_loop(job, items[:20], fresh())                 # imports, caches
             results[name, "loop"] = three_runs(lambda job=job: plain_loop(job, items, fresh()),
                                                repeat=1, warmup=0)
-        tasks = {}
+            results[name, "long"] = three_runs(
+                lambda job=job: plain_loop(job, long_items, fresh()), repeat=1, warmup=1)
+        tasks: dict[str, int] = {}
+        per_task: dict[tuple[str, int], list[float]] = {}
+        work: dict[str, list[float]] = {}
         overhead = {}
         for workers in (1, 2):
             start = time.perf_counter()
@@ -80,12 +90,16 @@ def main() -> None:
                     run(name, [root / "lib"], fresh(), client=client, resume=False,
                         **({"to": "json"} if name == "convert" else {}))   # warm workers
 
-                    def batch(name=name, client=client):
+                    def batch(name=name, client=client, workers=workers):
                         report = run(name, [root / "lib"], fresh(), client=client,
                                      resume=False,
                                      **({"to": "json"} if name == "convert" else {}))
-                        tasks[name] = report.tasks
                         assert report.counts["ok"] == n, report.errors[:3]
+                        t = report.timings()
+                        idle = workers * t["wall_seconds"] - t["work_seconds"]
+                        per_task.setdefault((name, workers), []).append(idle / report.tasks)
+                        work.setdefault(name, []).append(t["work_seconds"] / n)
+                        tasks[name] = report.tasks
 
                     results[name, f"{workers}w"] = three_runs(batch, repeat=1, warmup=0)
             cluster.close()
@@ -103,12 +117,18 @@ def main() -> None:
     print()
     for name in jobs:
         loop, one, two = (results[name, k][0] for k in ("loop", "1w", "2w"))
-        per_file = loop / n
-        per_task = (one - loop) / tasks[name]
-        print(f"{name}: work {per_file * 1e3:.2f} ms/file in one process; 2 workers vs 1: "
-              f"{one / two:.2f}x; batch vs loop: 1 worker {loop / one:.2f}x, 2 workers "
-              f"{loop / two:.2f}x; {tasks[name]} tasks of <=16 files, batch cost beyond the "
-              f"work {per_task * 1e3:.1f} ms/task ({per_task / 16 * 1e3:.2f} ms/file)")
+        print(f"{name}: {loop / n * 1e3:.2f} ms/file in one process, "
+              f"{statistics.median(work[name]) * 1e3:.2f} ms/file inside the workers; "
+              f"2 workers vs 1: {one / two:.2f}x; batch vs loop: 1 worker {loop / one:.2f}x, "
+              f"2 workers {loop / two:.2f}x")
+        for workers in (1, 2):
+            runs = per_task[name, workers]
+            print(f"  {tasks[name]} tasks of <=16 files on {workers} worker(s): worker time "
+                  f"not spent on files {statistics.median(runs) * 1e3:.1f} "
+                  f"({min(runs) * 1e3:.1f}-{max(runs) * 1e3:.1f}) ms/task")
+    for name in jobs:
+        print(f"{name}: {LONG_FRAMES}-frame files in one process: "
+              f"{spread(results[name, 'long'], 1e3 / LONG_FILES, 'ms/file')}")
     for workers, runs in overhead.items():
         print(f"Dask round trip per no-op task, {workers} worker(s): "
               f"{spread(runs, 1e3 / NOOP_TASKS, 'ms')}")

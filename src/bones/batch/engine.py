@@ -32,6 +32,11 @@ ALLOWED_FAILURES = 1
 #: Environment of every local worker: one thread per process for Numba and BLAS.
 WORKER_ENV = {"BONES_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREADS": "1",
               "MKL_NUM_THREADS": "1"}
+#: Dask settings of a local cluster: a task that lost its worker runs once more; workers
+#: without the statistical profiler (it samples the task's stack every 10 ms, holding the
+#: GIL, which a batch of small files does not need).
+LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
+                "distributed.worker.profile.enabled": False}
 
 #: The message of a file whose worker died on each try.
 WORKER_DIED = ("{}: the worker process died twice on this file (a crash, the worker's memory "
@@ -59,7 +64,7 @@ def local_cluster(workers: int | None = None, *, memory_limit: str | int | None 
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ValueError(f"--workers must be at least 1, got {n}")
-    with dask.config.set({"distributed.scheduler.allowed-failures": ALLOWED_FAILURES}):
+    with dask.config.set(LOCAL_CONFIG):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                             memory_limit=memory_limit if memory_limit is not None else "auto",
                             dashboard_address=":0" if dashboard else None,

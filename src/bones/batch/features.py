@@ -90,27 +90,29 @@ def velocities(positions: NDArray[np.float64], times: NDArray[np.float64]
     return np.gradient(positions, times, axis=0)
 
 
-def rest_height(skeleton: Skeleton) -> float:
-    """H: the span of the rest pose's joint heights (world y), or the largest span over the
-    axes where the skeleton lies flat (never below 1e-9)."""
+def rest_origins(skeleton: Skeleton) -> NDArray[np.float64]:
+    """World joint origins (J, D) of the rest pose."""
     from bones.pose import fk
 
-    world = fk(skeleton, skeleton.rest_pose())
     d = skeleton.dim
-    origins = world[:, :d, d]
+    return fk(skeleton, skeleton.rest_pose())[:, :d, d]
+
+
+def rest_height(origins: NDArray[np.float64]) -> float:
+    """H: the span of the rest pose's joint heights (world y) of `origins` (J, D), or the
+    largest span over the axes where the skeleton lies flat (never below 1e-9)."""
     spans = origins.max(axis=0) - origins.min(axis=0)
     return float(max(spans[1] if spans[1] > 0 else spans.max(), 1e-9))
 
 
-def foot_joints(skeleton: Skeleton, height: float) -> NDArray[np.int32]:
-    """The joints the contact rule treats as feet (see the module's docstring)."""
+def foot_joints(skeleton: Skeleton, origins: NDArray[np.float64], height: float
+                ) -> NDArray[np.int32]:
+    """The joints the contact rule treats as feet (see the module's docstring); `origins`
+    (J, D) the rest pose's joint origins, `height` its H."""
     named = [i for i, n in enumerate(skeleton.names) if FOOT_NAME.search(n)]
     if named:
         return np.asarray(named, dtype=np.int32)
-    from bones.pose import fk
-
-    world = fk(skeleton, skeleton.rest_pose())
-    y = world[:, 1, skeleton.dim]
+    y = origins[:, 1]
     has_child = np.zeros(skeleton.n_bones, dtype=bool)
     parents = np.asarray(skeleton.parents)
     has_child[parents[parents >= 0]] = True
@@ -155,8 +157,9 @@ def clip_features(asset: Asset, clip_name: str, *, fps: float = 30.0,
     times = frame_times(asset, clip, fps)
     pos = world_positions(skeleton, clip, times)
     vel = velocities(pos, times)
-    height = rest_height(skeleton)
-    feet = foot_joints(skeleton, height)
+    origins = rest_origins(skeleton)
+    height = rest_height(origins)
+    feet = foot_joints(skeleton, origins, height)
     touch = contacts(pos, np.linalg.norm(vel, axis=-1), feet, height,
                      height_tol=height_tol, speed_tol=speed_tol)
     ft = ClipFeatures(clip_name, tuple(skeleton.names),

@@ -7,7 +7,9 @@ from __future__ import annotations
 import contextlib
 import ctypes
 import os
+import resource
 import signal
+import sys
 import threading
 import time
 from collections.abc import Iterator
@@ -30,8 +32,9 @@ class TimeLimitError(TimeoutError):
 def run_group(job: Job, items: list[Input], out_dir: str | None,
               time_limit: float | None = None) -> list[dict[str, Any]]:
     """Run `job` on each of `items`; one row per file: file, rel, status ("ok" or "error"),
-    error (the exception's class), message, seconds, worker (host:pid), and the job's
-    fields. time_limit: seconds per file (None: none)."""
+    error (the exception's class), message, seconds, worker (host:pid), worker_peak_mib
+    (the worker process's peak resident memory so far), and the job's fields. time_limit:
+    seconds per file (None: none)."""
     from bones._threads import set_threads
 
     set_threads(1)                         # one worker process is one core
@@ -48,9 +51,16 @@ def run_group(job: Job, items: list[Input], out_dir: str | None,
         except Exception as e:
             row.update(status="error", error=type(e).__name__,
                        message=" ".join(str(e).splitlines()) or type(e).__name__)
-        row.update(seconds=time.perf_counter() - start, worker=where)
+        row.update(seconds=time.perf_counter() - start, worker=where,
+                   worker_peak_mib=round(peak_memory_mib(), 1))
         rows.append(row)
     return rows
+
+
+def peak_memory_mib() -> float:
+    """This process's peak resident memory in MiB (Linux reports KiB, macOS bytes)."""
+    peak = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    return peak / (1 << 20) if sys.platform == "darwin" else peak / 1024
 
 
 @contextlib.contextmanager
