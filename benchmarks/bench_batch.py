@@ -14,17 +14,35 @@ import tempfile
 import time
 from pathlib import Path
 
+import numpy as np
+
 from bones._threads import usable_cores
 from bones.batch import local_cluster, make_job, run
 from bones.batch.inputs import discover
-from bones.batch.sample_library import write_library
+from bones.batch.sample_library import Rig, bvh_text, motion, write_library
 
 from common import busy, busy_from_argv, header, spread, three_runs
 
 NOOP_TASKS = 500
-#: Files of AMASS-like length (a 15 s take at 120 fps), timed in one process for the
-#: per-frame cost.
-LONG_FILES, LONG_FRAMES = 12, 1800
+#: Files of AMASS's mean length (1,600 frames at 120 fps) on SMPL's 24-joint skeleton,
+#: timed in one process: the per-file cost docs/batch.md scales to AMASS.
+LONG_FILES, LONG_FRAMES = 12, 1600
+SMPL_PARENTS = (-1, 0, 0, 0, 1, 2, 3, 4, 5, 6, 7, 8, 9, 9, 9, 12, 13, 14, 16, 17, 18, 19, 20,
+                21)
+SMPL = Rig("smpl", tuple(f"J{k:02d}" for k in range(24)), SMPL_PARENTS,
+           ((0, 0, 0), *(((-1) ** k * 8.0, -9.0 if k in (1, 2) else 12.0, 1.0)
+                         for k in range(1, 24))),
+           "ZXY", {10: (0, -4, 10), 11: (0, -4, 10), 15: (0, 15, 0), 22: (8, 0, 0),
+                   23: (-8, 0, 0)}, 95.0)
+
+
+def write_smpl_like(folder: Path) -> None:
+    """LONG_FILES BVH files of LONG_FRAMES frames on the 24-joint SMPL tree."""
+    rng = np.random.default_rng(3)
+    folder.mkdir(parents=True)
+    for k in range(LONG_FILES):
+        (folder / f"smpl_{k:02d}.bvh").write_text(
+            bvh_text(SMPL, motion(SMPL, LONG_FRAMES, 1 / 120, rng), 1 / 120))
 
 
 def option(name: str, default: int) -> int:
@@ -65,7 +83,7 @@ def main() -> None:
         def fresh() -> Path:
             return root / f"out{next(counter)}"
 
-        write_library(root / "long", LONG_FILES, 0, seed=2, frames=(LONG_FRAMES, LONG_FRAMES))
+        write_smpl_like(root / "long")
         long_items = discover([root / "long"])
         results: dict[tuple[str, str], tuple[float, float, float]] = {}
         for name, job in jobs.items():
@@ -127,7 +145,7 @@ def main() -> None:
                   f"not spent on files {statistics.median(runs) * 1e3:.1f} "
                   f"({min(runs) * 1e3:.1f}-{max(runs) * 1e3:.1f}) ms/task")
     for name in jobs:
-        print(f"{name}: {LONG_FRAMES}-frame files in one process: "
+        print(f"{name}: {LONG_FRAMES}-frame files on a 24-joint skeleton in one process: "
               f"{spread(results[name, 'long'], 1e3 / LONG_FILES, 'ms/file')}")
     for workers, runs in overhead.items():
         print(f"Dask round trip per no-op task, {workers} worker(s): "

@@ -4,6 +4,8 @@ Dask, pandas or pyarrow loads with `import bones` or the batch command's module.
 
 from __future__ import annotations
 
+import json
+import os
 import subprocess
 import sys
 import time
@@ -138,3 +140,20 @@ def test_nothing_heavy_loads_with_bones_or_the_batch_command():
                          timeout=120)
     assert run.returncode == 0, run.stderr
     assert run.stdout.strip() == ""
+
+
+def test_the_command_runs_a_local_cluster_and_writes_the_report(tmp_path):
+    files = write_library(tmp_path / "lib", 4, 1)
+    out = tmp_path / "out"
+    run = subprocess.run([sys.executable, "-m", "bones", "batch", "validate",
+                          str(tmp_path / "lib"), "-o", str(out), "--workers", "1",
+                          "--memory-limit", "1GiB", "--time-limit", "60", "--no-progress"],
+                         capture_output=True, text=True, cwd=tmp_path, timeout=300,
+                         env={**os.environ, "PYTHONPATH": str(REPO / "src")})
+    assert run.returncode == 1, run.stderr                 # finished, with one bad file
+    assert "validate: 5 files: 4 done, 1 failed" in run.stdout
+    assert f"FormatError: {files['bad'][0]}" in run.stdout
+    report = json.loads((out / "report.json").read_text())
+    assert report["counts"] == {"files": 5, "ok": 4, "error": 1, "skipped": 0}
+    assert report["workers"] == 1 and report["options"] == {"strict": False}
+    assert [r["status"] for r in report["rows"]].count("ok") == 4

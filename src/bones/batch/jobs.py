@@ -58,6 +58,14 @@ class Job:
         return load(item.path, strict=self.strict)
 
 
+def _check_number(job: Job, option: str, *, zero_ok: bool = False) -> None:
+    """ValueError unless the job's `option` is a finite number above 0 (or at least 0)."""
+    value = getattr(job, option)
+    if not (math.isfinite(value) and (value >= 0 if zero_ok else value > 0)):
+        kind = "a number of at least 0" if zero_ok else "a positive number"
+        raise ValueError(f"{job.name} --{option.replace('_', '-')} must be {kind}, got {value}")
+
+
 def _write_place(path: Path) -> Path:
     path.parent.mkdir(parents=True, exist_ok=True)
     return path
@@ -161,13 +169,9 @@ class FeaturesJob(Job):
     def __post_init__(self) -> None:
         if self.format not in ("parquet", "npz"):
             raise ValueError(f"features --format must be parquet or npz, got {self.format!r}")
-        if not (math.isfinite(self.fps) and self.fps > 0):
-            raise ValueError(f"features --fps must be a positive number, got {self.fps}")
-        for what in ("height_tol", "speed_tol"):
-            value = getattr(self, what)
-            if not (math.isfinite(value) and value >= 0):
-                raise ValueError(f"features --{what.replace('_', '-')} must be a number of "
-                                 f"at least 0, got {value}")
+        _check_number(self, "fps")
+        _check_number(self, "height_tol", zero_ok=True)
+        _check_number(self, "speed_tol", zero_ok=True)
 
     def outputs(self, item: Input, out_dir: Path | None) -> list[Path]:
         if self.format == "npz":
@@ -210,13 +214,9 @@ class RenderJob(Job):
     def __post_init__(self) -> None:
         if self.thumbnail not in ("gif", "png"):
             raise ValueError(f"render --thumbnail must be gif or png, got {self.thumbnail!r}")
-        from bones.cli.render import parse_size
-
-        parse_size(self.size)
-        for what in ("fps", "seconds"):
-            value = getattr(self, what)
-            if not (math.isfinite(value) and value > 0):
-                raise ValueError(f"render --{what} must be a positive number, got {value}")
+        frame_size(self.size)
+        _check_number(self, "fps")
+        _check_number(self, "seconds")
         if not 1 <= self.frames <= 64:
             raise ValueError(f"render --frames must be 1 to 64, got {self.frames}")
 
@@ -226,7 +226,6 @@ class RenderJob(Job):
     def run_file(self, item: Input, out_dir: Path | None) -> dict[str, Any]:
         import numpy as np
 
-        from bones.cli.render import parse_size
         from bones.render import export
         from bones.render.frames import render_frames
         from bones.render.scene import Scene
@@ -239,7 +238,7 @@ class RenderJob(Job):
             times = np.arange(0.0, min(end, self.seconds) + 1e-9, 1.0 / self.fps)
         else:
             times = np.linspace(0.0, end, self.frames)
-        size = parse_size(self.size)
+        size = frame_size(self.size)
         (out,) = self.outputs(item, out_dir)
         _write_place(out)
         frames = render_frames(scene, times, size, fps=self.fps)
@@ -251,6 +250,18 @@ class RenderJob(Job):
         finally:
             frames.close()
         return {"output": str(out), "frames": len(times)}
+
+
+def frame_size(text: str) -> tuple[int, int]:
+    """'160x120' -> (160, 120), checked by :func:`bones.render.limits.check_size`."""
+    from bones.render.limits import check_size
+
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError:
+        raise ValueError(f"render --size must be WIDTHxHEIGHT in pixels, e.g. 160x160, got "
+                         f"{text!r}") from None
+    return check_size((w, h), "render --size")
 
 
 #: Every job by name.
