@@ -55,8 +55,8 @@ def local_cluster(workers: int | None = None, *, memory_limit: str | int | None 
     """A LocalCluster of `workers` processes (default: one per core) of one thread each.
 
     memory_limit: per worker (bytes, or "2GiB"); a worker that passes it is restarted by its
-    nanny and its task retried elsewhere once. dashboard: serve Dask's dashboard on a free
-    port (its link is ``cluster.dashboard_link``).
+    nanny and its task retried elsewhere once. dashboard: serve Dask's dashboard (its link
+    is ``cluster.dashboard_link``); the scheduler's HTTP server takes a free port either way.
     """
     import dask
     from distributed import LocalCluster
@@ -67,7 +67,7 @@ def local_cluster(workers: int | None = None, *, memory_limit: str | int | None 
     with dask.config.set(LOCAL_CONFIG):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                             memory_limit=memory_limit if memory_limit is not None else "auto",
-                            dashboard_address=":0" if dashboard else None,
+                            dashboard_address=":0", scheduler_kwargs={"dashboard": dashboard},
                             env=dict(WORKER_ENV), silence_logs=logging.ERROR)
 
 

@@ -101,7 +101,8 @@ def _add_common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--group", type=int, default=16, metavar="N",
                    help="at most N small files per task (default 16)")
     p.add_argument("--fresh", action="store_true",
-                   help="redo every file, even those an earlier run finished")
+                   help="redo every file, even those an earlier run finished (no hashing; "
+                   "the manifest is neither read nor written)")
     p.add_argument("--dashboard", action="store_true",
                    help="serve Dask's dashboard and print its link")
     p.add_argument("--no-progress", action="store_true", help="no progress bar")
