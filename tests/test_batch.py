@@ -153,6 +153,8 @@ def test_an_interrupted_batch_resumes_where_it_stopped(library, client, tmp_path
     assert again.counts == {"files": total, "ok": total - recorded, "error": 0,
                             "skipped": recorded}
     assert all((out / r["rel"]).with_suffix(".json").exists() for r in again.rows)
+    done = bones.batch.run("convert", [folder], out, to="json")    # needs no cluster
+    assert done.counts["skipped"] == total and done.workers == 0
 
     changed = sorted(folder.glob("*.bvh"))[3]
     original = changed.read_text()

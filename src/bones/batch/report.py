@@ -28,9 +28,10 @@ class Report:
 
     rows: one dict per input (see :data:`COLUMNS`; ``seconds`` is the time the worker spent
     on the file); stats: the features job's clip statistics, one dict per clip; wall_seconds:
-    the whole run; startup_seconds: of it, opening the cluster; workers: how many ran it;
-    tasks: the tasks submitted (groups of small files, and singles split off groups whose
-    worker died).
+    the whole run; startup_seconds: of it, the time before the first task went out (finding
+    and hashing the inputs, starting or reaching the cluster); workers: how many ran it (0
+    where every file was done before: no cluster is needed then); tasks: the tasks
+    submitted (groups of small files, and singles split off groups whose worker died).
     """
 
     job: str

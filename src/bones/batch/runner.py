@@ -48,31 +48,34 @@ def run(job: str | Job, inputs: Sequence[str | os.PathLike] | str | os.PathLike,
         raise ValueError(f"options {sorted(options)} go with a job given by name")
     if time_limit is not None and not time_limit > 0:
         raise ValueError(f"the time limit must be a positive number of seconds, got {time_limit}")
+    given = [inputs] if isinstance(inputs, (str, os.PathLike)) else list(inputs)
     out = _output_folder(out_dir, job)
-    items = discover([inputs] if isinstance(inputs, (str, os.PathLike)) else inputs,
-                     suffixes=suffixes, exclude=out)
+    items = discover(given, suffixes=suffixes, exclude=out)
     if not items:
-        raise FileNotFoundError(2, "no input files found", " ".join(map(str, inputs)))
+        raise FileNotFoundError(2, "no input files found", " ".join(map(str, given)))
     _check_outputs(job, items, out)
+    if out is not None:
+        out.mkdir(parents=True, exist_ok=True)
     report = Report(job.name, job.options(), None if out is None else str(out))
     manifest = Manifest(out) if out is not None and resume else None
     keys, todo = _skip_finished(job, items, out, manifest, report)
-    with engine.open_client(client, scheduler=scheduler, workers=workers,
-                            memory_limit=memory_limit, dashboard=dashboard,
-                            timeout=connect_timeout) as c:
-        report.startup_seconds = time.perf_counter() - started
-        report.workers = len(c.scheduler_info(n_workers=-1).get("workers", {}))
-        if dashboard and c.dashboard_link:
-            print(f"bones batch: Dask dashboard at {c.dashboard_link}", file=sys.stderr)
-        tasks = engine.Tasks(c, job, engine.group_inputs(todo, group_files, group_bytes),
-                             out, time_limit)
-        try:
-            _collect(tasks, report, keys, manifest, progress, on_row, len(items))
-        finally:
-            tasks.cancel()
-            report.tasks = tasks.submitted
-            if manifest is not None:
-                manifest.close()
+    if todo:
+        with engine.open_client(client, scheduler=scheduler, workers=workers,
+                                memory_limit=memory_limit, dashboard=dashboard,
+                                timeout=connect_timeout) as c:
+            report.startup_seconds = time.perf_counter() - started
+            report.workers = len(c.scheduler_info(n_workers=-1).get("workers", {}))
+            if dashboard and c.dashboard_link:
+                print(f"bones batch: Dask dashboard at {c.dashboard_link}", file=sys.stderr)
+            tasks = engine.Tasks(c, job, engine.group_inputs(todo, group_files, group_bytes),
+                                 out, time_limit)
+            try:
+                _collect(tasks, report, keys, manifest, progress, on_row, len(items))
+            finally:
+                tasks.cancel()
+                report.tasks = tasks.submitted
+                if manifest is not None:
+                    manifest.close()
     report.rows.sort(key=lambda r: (r["rel"], r["file"]))
     report.wall_seconds = time.perf_counter() - started
     if out is not None:
@@ -88,7 +91,6 @@ def _output_folder(out_dir: str | os.PathLike | None, job: Job) -> Path | None:
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"{out} is a file; the output (-o) must be a folder")
-    out.mkdir(parents=True, exist_ok=True)
     return out
 
 
