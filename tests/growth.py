@@ -11,7 +11,12 @@ from collections.abc import Callable
 
 
 def profiled_calls(call: Callable[[], object]) -> int:
-    """The number of Python-level function calls `call()` makes (cProfile's total)."""
+    """The number of Python-level function calls `call()` makes (cProfile's total).
+
+    `call()` runs once unprofiled first, so that a Numba kernel it compiles or loads from the
+    cache on first use is neither counted nor compiled under the profiler (which slows Numba's
+    compiler by orders of magnitude)."""
+    call()
     profile = cProfile.Profile()
     profile.enable()
     call()
