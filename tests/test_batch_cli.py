@@ -130,6 +130,27 @@ def test_time_limit_interrupts_python_code():
         sum(range(1000))
 
 
+def test_the_thread_runs_at_full_speed_after_a_time_limit_fires():
+    """After the limit fired, the thread's later code, profiled too, is not slowed: an eval
+    breaker left set made a profiled list comprehension of a thousand items run for many
+    minutes under CPython 3.11."""
+    code = ("import cProfile, time\n"
+            "from bones.batch.task import TimeLimitError, limited_time\n"
+            "for limit in (0.05,):\n"
+            "    try:\n"
+            "        with limited_time(limit, 'x'):\n"
+            "            end = time.monotonic() + 0.2\n"
+            "            while time.monotonic() < end: pass\n"
+            "    except TimeLimitError: pass\n"
+            "profile = cProfile.Profile(); profile.enable()\n"
+            "digits = [str(i) for i in range(1000)]\n"
+            "profile.disable(); print(len(digits))\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          timeout=60, env={**os.environ, "PYTHONPATH": str(REPO / "src")})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split() == ["1000"]
+
+
 def test_nothing_heavy_loads_with_bones_or_the_batch_command():
     code = ("import sys, bones, bones.batch, bones.cli.batch, bones.batch.runner\n"
             "heavy = [m for m in ('dask', 'distributed', 'pandas', 'pyarrow') "

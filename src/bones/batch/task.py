@@ -19,6 +19,8 @@ from typing import Any
 from bones.batch.inputs import Input
 from bones.batch.jobs import Job
 
+#: Loop turns within which a pending asynchronous exception is handed over (a few suffice).
+_PENDING_CHECKS = 1_000_000
 #: After the time limit has passed this many times over, a file stuck in compiled code
 #: (where the soft limit cannot reach it) ends its worker process; the scheduler then
 #: retries the task elsewhere once.
@@ -89,9 +91,11 @@ def limited_time(seconds: float | None, what: str) -> Iterator[None]:
     for t in timers:
         t.daemon = True
         t.start()
+    delivered = False
     try:
         yield
     except TimeLimitError:
+        delivered = True
         raise TimeLimitError(f"{what}: took longer than the time limit of {seconds:g} s"
                                 ) from None
     finally:
@@ -100,13 +104,24 @@ def limited_time(seconds: float | None, what: str) -> Iterator[None]:
             fired = state["fired"]
         for t in timers:
             t.cancel()
-        if fired:
-            _raise_in(thread, None)        # clears an exception not delivered yet
+        if fired and not delivered:
+            _take_pending()
     if fired:
         raise TimeLimitError(f"{what}: took longer than the time limit of {seconds:g} s")
 
 
-def _raise_in(thread: int, exc: type[BaseException] | None) -> None:
-    """Raise `exc` asynchronously in the thread `thread` (None: cancel a pending one)."""
-    ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(thread),
-                                               ctypes.py_object(exc) if exc else None)
+def _raise_in(thread: int, exc: type[BaseException]) -> None:
+    """Raise `exc` asynchronously in the thread `thread`, at its next Python instruction."""
+    ctypes.pythonapi.PyThreadState_SetAsyncExc(ctypes.c_ulong(thread), ctypes.py_object(exc))
+
+
+def _take_pending() -> None:
+    """Take delivery of a TimeLimitError the timer raised in this thread after the work
+    had finished: CPython hands it over at the loop's first eval-breaker check. (Cancelling
+    it instead, with PyThreadState_SetAsyncExc(thread, NULL), leaves CPython 3.11's eval
+    breaker set, and every later instruction of the thread slows to a crawl.)"""
+    try:
+        for _ in range(_PENDING_CHECKS):
+            pass
+    except TimeLimitError:
+        pass
