@@ -55,7 +55,7 @@ def _constructors_share(path: Path) -> float:
                 spent[0] += time.perf_counter() - start
         setattr(module, name, call)
 
-    for module, name in ((nodes, "Skeleton"), (meshes, "Skin"), (animations, "Track"),
+    for module, name in ((nodes, "Skeleton"), (meshes, "Skin"), (animations, "_track"),
                          (animations, "Clip")):
         timed(module, name)
     shares = []

@@ -170,6 +170,30 @@ class Skeleton:
                                       "limit_axis")
         self._validate({f for f, v in given.items() if v is not None})
 
+    @classmethod
+    def from_checked(cls, names: tuple[str, ...], parents: NDArray[np.int64], *, dim: int,
+                     rest_translation: NDArray[np.float64], rest_rotation: NDArray[np.float64],
+                     rest_scale: NDArray[np.float64]) -> Skeleton:
+        """A skeleton from arrays the caller has already checked, taken as they are (no copy,
+        no validation; they are made read-only): the path for readers.
+
+        names: unique, non-empty, without white space; parents: int64 (J,), each -1 or an
+        earlier bone; rest_translation (J, D), rest_rotation (J, 4) unit quaternions for
+        D = 3 or angles (J,) for D = 2, rest_scale (J, D), all float64 and finite. The other
+        fields take their defaults. The result equals ``Skeleton(names, parents, dim=dim,
+        rest_translation=..., rest_rotation=..., rest_scale=...)``.
+        """
+        skeleton = cls.__new__(cls)
+        skeleton.dim = dim
+        skeleton.names = names
+        for field, value in _defaults(len(names), dim).items():
+            setattr(skeleton, field, value)
+        for field, value in (("parents", parents), ("rest_translation", rest_translation),
+                             ("rest_rotation", rest_rotation), ("rest_scale", rest_scale)):
+            value.setflags(write=False)
+            setattr(skeleton, field, value)
+        return skeleton
+
     def _validate(self, given: set[str]) -> None:
         """Check the names, the parents and the fields in `given` (the defaults of the
         others are known good); ValueError naming the first bad bone."""

@@ -15,6 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
+from bones.anim.track import unit_aligned
 from bones.io.gltf.document import Document
 from bones.io.gltf.meshes import FLOAT, mesh_key
 from bones.skeleton.skeleton import Skeleton
@@ -26,10 +27,11 @@ _PATHS = {"translation": ("translation", 3), "rotation": ("rotation", 4),
 _ROTATION_COMPONENTS = (5126, 5120, 5121, 5122, 5123)
 
 
-def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int
-             ) -> tuple[NDArray, NDArray, str, NDArray | None, NDArray | None]:
+def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
+             checked: set[int]) -> tuple[NDArray, NDArray, str, NDArray | None, NDArray | None]:
     """(times (K,), values (K, width), interpolation, in tangents, out tangents) of
-    animation a's sampler s; tangents are None unless CUBICSPLINE."""
+    animation a's sampler s; tangents are None unless CUBICSPLINE. checked: the input
+    accessors whose times are already known good (this one is added)."""
     where = f"animation {a} sampler {s}"
     s = doc.data.index(s, anim.samplers, "sampler", f"animation {a} channel")
     sampler = anim.samplers[s]
@@ -39,13 +41,15 @@ def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int
                         f"{interp!r}"[:300])
     times = doc.data.accessor(sampler.input, f"{where} input", types=("SCALAR",),
                               components=FLOAT)[:, 0]
-    if times.size == 0:
-        raise doc.error(f"{where}: input has no keys")
-    steps = np.diff(times) <= 0
-    if times[0] < 0 or steps.any():
-        k = int(np.flatnonzero(steps)[0] + 1) if steps.any() else 0
-        raise doc.error(f"{where}: input times must be >= 0 and strictly increasing "
-                        f"(key {k}: {times[k]})")
+    if sampler.input not in checked:
+        if times.size == 0:
+            raise doc.error(f"{where}: input has no keys")
+        steps = np.diff(times) <= 0
+        if times[0] < 0 or steps.any():
+            k = int(np.flatnonzero(steps)[0] + 1) if steps.any() else 0
+            raise doc.error(f"{where}: input times must be >= 0 and strictly increasing "
+                            f"(key {k}: {times[k]})")
+        checked.add(sampler.input)
     comps = _ROTATION_COMPONENTS if path == "rotation" else FLOAT
     types = ("VEC4",) if path == "rotation" else ("VEC3",) if width == 3 else ("SCALAR",)
     out = doc.data.accessor(sampler.output, f"{where} output", types=types,
@@ -80,6 +84,21 @@ def _wxyz(q: NDArray | None) -> NDArray | None:
     return out
 
 
+def _track(bone: str, channel: str, times: NDArray, values: NDArray, interp: str,
+           in_tangents: NDArray | None, out_tangents: NDArray | None) -> Track:
+    """The Track of one channel. `times` and `values` are as :func:`_sampler` checked them
+    (read-only float64, finite, times >= 0 and increasing, one value per key, the channel's
+    width), so a LINEAR channel takes :meth:`Track.from_checked`; a rotation whose keys
+    come near zero length, and other curves, take the checking constructor (ValueError)."""
+    if interp == "LINEAR":
+        if channel != "rotation":
+            return Track.from_checked(bone, channel, times, values)
+        if np.einsum("ij,ij->i", values, values).min() > 1e-20:
+            return Track.from_checked(bone, channel, times, values, unit_aligned(values))
+    return Track(bone, channel, times, values, _INTERPOLATION[interp],
+                 in_tangents=in_tangents, out_tangents=out_tangents)
+
+
 def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str, Clip]:
     """Every animation of the file as a Clip on `skeleton`; morph weight channels go to the
     document's extras."""
@@ -90,6 +109,7 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
             name += f"_{a}"
         tracks: list[Track] = []
         morph: dict[str, tuple] = {}
+        checked: set[int] = set()
         for c, channel in enumerate(anim.channels or []):
             target = channel.target
             if target is None or target.node is None:
@@ -105,20 +125,19 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
                 key = skeleton.names[bone_of[n]] if n in bone_of else mesh_key(doc, n)
                 if key is not None:
                     times, values, interp, _, _ = _sampler(doc, anim, a, channel.sampler,
-                                                           path, 1)
+                                                           path, 1, checked)
                     morph[key] = (times, values, interp)
                 continue
             if n not in bone_of:
                 continue
             channel_name, width = _PATHS[path]
             times, values, interp, a_in, b_out = _sampler(doc, anim, a, channel.sampler,
-                                                          path, width)
+                                                          path, width, checked)
             if path == "rotation":
                 values, a_in, b_out = _wxyz(values), _wxyz(a_in), _wxyz(b_out)
             try:
-                tracks.append(Track(skeleton.names[bone_of[n]], channel_name, times, values,
-                                    _INTERPOLATION[interp], in_tangents=a_in,
-                                    out_tangents=b_out))
+                tracks.append(_track(skeleton.names[bone_of[n]], channel_name, times, values,
+                                     interp, a_in, b_out))
             except ValueError as e:
                 raise doc.error(f"animation {a} channel {c}: {e}") from None
         try:

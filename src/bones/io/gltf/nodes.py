@@ -22,12 +22,15 @@ from bones.io.gltf.document import Document
 from bones.math.transform import decompose
 from bones.skeleton.skeleton import Skeleton
 
+#: The Python types of JSON numbers (bool is not one).
+_NUMBER_TYPES = frozenset((float, int))
+
 
 def numbers(doc: Document, value: Any, size: int, what: str | Callable[[], str]) -> list:
     """`value` checked as a list of `size` JSON numbers; `what` names it (or gives its name,
     asked only for the message)."""
-    if type(value) is not list or len(value) != size or not all(
-            type(v) is float or type(v) is int for v in value):
+    if type(value) is not list or len(value) != size or not _NUMBER_TYPES.issuperset(
+            map(type, value)):
         name = what if isinstance(what, str) else what()
         raise doc.error(f"{name} must be {size} numbers, got {value!r}"[:200])
     return value
@@ -88,12 +91,12 @@ def _order(doc: Document, parents: NDArray[np.int64]) -> NDArray[np.int64]:
     return np.array(order, dtype=np.int64)
 
 
-def _matrices(doc: Document, nodes: list[int], values: list[list]
+def _matrices(doc: Document, nodes: list[int], values: list[list], m: NDArray[np.float64]
               ) -> tuple[NDArray, NDArray, NDArray]:
     """Translation, rotation (w, x, y, z) and scale of the column-major 4×4 matrices of
-    `nodes`, shape (M, 3), (M, 4), (M, 3). A matrix whose columns are not orthogonal (shear)
-    or that is singular gets a warning and its nearest rotation and scale."""
-    m = _finite_rows(doc, values, lambda k: f"node {nodes[k]} matrix")
+    `nodes` (`values` as in the file, `m` the same as finite float64 (M, 16)), shape (M, 3),
+    (M, 4), (M, 3). A matrix whose columns are not orthogonal (shear) or that is singular
+    gets a warning and its nearest rotation and scale."""
     m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
     for k, v in enumerate(values):   # column-major: the last row is elements 3, 7, 11, 15
         if max(abs(v[3]), abs(v[7]), abs(v[11]), abs(v[15] - 1.0)) > 1e-6:
@@ -117,6 +120,34 @@ def _matrices(doc: Document, nodes: list[int], values: list[list]
     return t, r, s
 
 
+#: The node properties the rest pose reads: key, width, name in messages.
+_PROPERTIES = (("t", 3, "translation"), ("s", 3, "scale"), ("r", 4, "rotation"),
+               ("m", 16, "matrix"))
+
+
+def _property_arrays(doc: Document, order: list[int], rows: dict[str, list[int]],
+                     values: dict[str, list[list]]) -> dict[str, NDArray[np.float64]]:
+    """The nodes' translations, scales, rotations and matrices as float64 (N, width) each,
+    converted and checked finite in one array; where a value is not finite, the FormatError
+    names the node and property (the first in translation, scale, rotation, matrix order)."""
+    flat = [v for key, _, _ in _PROPERTIES for row in values[key] for v in row]
+    try:
+        every = np.array(flat, dtype=np.float64)
+        finite_all = bool(np.isfinite(every).all())
+    except OverflowError:
+        finite_all = False
+    out: dict[str, NDArray[np.float64]] = {}
+    start = 0
+    for key, width, what in _PROPERTIES:
+        if not finite_all and rows[key]:   # raises, naming the node
+            _finite_rows(doc, values[key],
+                         lambda k, key=key, what=what: f"node {order[rows[key][k]]} {what}")
+        stop = start + width * len(rows[key])
+        out[key] = every[start:stop].reshape(-1, width)
+        start = stop
+    return out
+
+
 def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
     """Rest translation (B, 3), rotation (B, 4) w-first and scale (B, 3) of nodes `order`."""
     n = len(order)
@@ -138,25 +169,22 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
                 rows[key].append(row)
                 values[key].append(numbers(doc, value, size,
                                            lambda i=i, what=what: f"node {i} {what}"))
-
-    def name(key: str, what: str) -> Callable[[int], str]:
-        return lambda k: f"node {order[rows[key][k]]} {what}"
-
-    for key, out, what in (("t", t, "translation"), ("s", s, "scale")):
+    arrays = _property_arrays(doc, order, rows, values)
+    for key in ("t", "s"):
         if rows[key]:
-            out[rows[key]] = _finite_rows(doc, values[key], name(key, what))
+            (t if key == "t" else s)[rows[key]] = arrays[key]
     if rows["r"]:
-        xyzw = _finite_rows(doc, values["r"], name("r", "rotation"))
+        xyzw = arrays["r"]
         norm = np.sqrt(np.einsum("ij,ij->i", xyzw, xyzw))
         bad = ~((norm > 0.9) & (norm < 1.1))
         if bad.any():
             k = int(np.flatnonzero(bad)[0])
             raise doc.error(f"node {order[rows['r'][k]]}: rotation {xyzw[k].tolist()} is not "
                             "a unit quaternion")
-        xyzw /= np.where(np.abs(norm - 1.0) > 1e-12, norm, 1.0)[:, None]
+        xyzw = xyzw / np.where(np.abs(norm - 1.0) > 1e-12, norm, 1.0)[:, None]
         r[rows["r"]] = xyzw[:, [3, 0, 1, 2]]
     if rows["m"]:
-        mt, mr, ms = _matrices(doc, [order[k] for k in rows["m"]], values["m"])
+        mt, mr, ms = _matrices(doc, [order[k] for k in rows["m"]], values["m"], arrays["m"])
         t[rows["m"]], r[rows["m"]], s[rows["m"]] = mt, mr, ms
     return t, r, s
 
@@ -191,12 +219,13 @@ def skeleton(doc: Document) -> tuple[Skeleton, dict[int, int]]:
     order = [i for i in _order(doc, parents).tolist() if i not in mesh_only]
     bone_of = {node: b for b, node in enumerate(order)}
     t, r, s = _rest(doc, order)
-    bone_parents = [bone_of[int(parents[n])] if parents[n] >= 0 else -1 for n in order]
-    try:
-        return Skeleton(_names(doc, order), bone_parents, dim=3, rest_translation=t,
-                        rest_rotation=r, rest_scale=s), bone_of
-    except ValueError as e:  # a Skeleton rule the node checks above did not foresee
-        raise doc.error(f"nodes: {e}") from None
+    bone_parents = [bone_of[p] if p >= 0 else -1 for p in parents[order].tolist()]
+    # The names are unique and without white space (_names), every parent comes before
+    # its children (_order; a mesh-only node is nobody's parent), and _rest gives finite
+    # values and unit quaternions: nothing is left for the Skeleton to check.
+    return Skeleton.from_checked(tuple(_names(doc, order)),
+                                 np.array(bone_parents, dtype=np.int64), dim=3,
+                                 rest_translation=t, rest_rotation=r, rest_scale=s), bone_of
 
 
 def scenes(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> None:
