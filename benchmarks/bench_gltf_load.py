@@ -37,15 +37,19 @@ def _json_text(path: Path) -> bytes:
 
 def _constructors_share(path: Path) -> float:
     """The fraction of one ``bones.load`` spent in the Skeleton, Skin, Track and Clip
-    constructors (the median over 21 loads)."""
-    from bones.io.gltf import animations, meshes, nodes
+    constructors (the reader's fast ``Skeleton.from_checked`` and its track builder, which
+    takes ``Track.from_checked`` for LINEAR channels; the median over 21 loads)."""
+    from bones.io.gltf import animations, meshes
+    from bones.skeleton.skeleton import Skeleton
 
     spent = [0.0]
     originals = {}
 
-    def timed(module, name):
-        real = getattr(module, name)
-        originals[(module, name)] = real
+    def timed(owner, name):
+        # A class keeps its own descriptor (a classmethod) to put back.
+        originals[(owner, name)] = vars(owner)[name] if isinstance(owner, type) else \
+            getattr(owner, name)
+        real = getattr(owner, name)
 
         def call(*args, **kwargs):
             start = time.perf_counter()
@@ -53,11 +57,11 @@ def _constructors_share(path: Path) -> float:
                 return real(*args, **kwargs)
             finally:
                 spent[0] += time.perf_counter() - start
-        setattr(module, name, call)
+        setattr(owner, name, call)
 
-    for module, name in ((nodes, "Skeleton"), (meshes, "Skin"), (animations, "_track"),
-                         (animations, "Clip")):
-        timed(module, name)
+    for owner, name in ((Skeleton, "from_checked"), (meshes, "Skin"), (animations, "_track"),
+                        (animations, "Clip")):
+        timed(owner, name)
     shares = []
     try:
         for _ in range(21):
@@ -66,8 +70,8 @@ def _constructors_share(path: Path) -> float:
             bones.load(path)
             shares.append(spent[0] / (time.perf_counter() - start))
     finally:
-        for (module, name), real in originals.items():
-            setattr(module, name, real)
+        for (owner, name), real in originals.items():
+            setattr(owner, name, real)
     return statistics.median(shares)
 
 

@@ -58,13 +58,13 @@ def format_named(name: str) -> Format:
 
 def format_for_suffix(path: str | os.PathLike) -> Format | None:
     """The registered format whose suffixes include `path`'s (case-insensitive), or None."""
-    suffix = Path(path).suffix.lower()
+    suffix = (path if isinstance(path, Path) else Path(path)).suffix.lower()
     return next((f for f in FORMATS if suffix in f.suffixes), None)
 
 
 def detect(path: str | os.PathLike) -> Format:
     """The format of an existing file: by its suffix, unless its content says another."""
-    p = Path(path)
+    p = path if isinstance(path, Path) else Path(path)
     with open(p, "rb") as fh:
         head = fh.read(_SNIFF_BYTES)
     guess = format_for_suffix(p)
@@ -93,11 +93,12 @@ def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = 
 
     from bones.io.validate import check_asset
 
-    fmt = format_named(format) if format else detect(path)
+    file = path if isinstance(path, Path) else Path(path)
+    fmt = format_named(format) if format else detect(file)
     if fmt.read is None:
         raise FormatError(f"bones can write {fmt.name} files but not read them", path)
     with np.errstate(all="ignore"):  # what overflows is refused below, not warned about
-        asset = fmt.read(Path(path), strict, **options)
+        asset = fmt.read(file, strict, **options)
         check_asset(asset, path)
     return asset
 

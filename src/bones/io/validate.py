@@ -64,17 +64,18 @@ def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
     names = skeleton.names
     if not names:
         return
-    for what in _FINITE_SKELETON:
-        bad = ~np.isfinite(getattr(skeleton, what))
-        if bad.any():
-            raise FormatError(f"bone {names[_first(bad)]!r}: {what} is not finite", path)
-    for low, high in _LIMITS:
-        lo, hi = getattr(skeleton, low), getattr(skeleton, high)
-        bad = np.isnan(lo) | np.isnan(hi) | (lo == np.inf) | (hi == -np.inf)
-        if bad.any():
-            i = _first(bad)
-            raise FormatError(f"bone {names[i]!r}: limits [{lo[i]}, {hi[i]}] would clamp its "
-                              f"angle to a value that is not finite", path)
+    if not _skeleton_values_sound(skeleton):
+        for what in _FINITE_SKELETON:
+            bad = ~np.isfinite(getattr(skeleton, what))
+            if bad.any():
+                raise FormatError(f"bone {names[_first(bad)]!r}: {what} is not finite", path)
+        for low, high in _LIMITS:
+            lo, hi = getattr(skeleton, low), getattr(skeleton, high)
+            bad = np.isnan(lo) | np.isnan(hi) | (lo == np.inf) | (hi == -np.inf)
+            if bad.any():
+                i = _first(bad)
+                raise FormatError(f"bone {names[i]!r}: limits [{lo[i]}, {hi[i]}] would clamp "
+                                  f"its angle to a value that is not finite", path)
     if rest_stays_finite(skeleton):
         return
     world = rest_world(skeleton)
@@ -86,6 +87,20 @@ def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
         raise FormatError(f"bone {names[_first(bad)]!r}: its rest pose's world transform "
                           "overflows (translations, scales or lengths too large to compose "
                           "along the chain)", path)
+
+
+def _skeleton_values_sound(skeleton: Skeleton) -> bool:
+    """Whether every field of :data:`_FINITE_SKELETON` is finite and every limit pair of
+    :data:`_LIMITS` has a lower limit below +inf and an upper one above -inf (NaN fails
+    both): the checks of :func:`check_skeleton` in a few array passes, for the common case
+    where they all hold."""
+    rows = len(skeleton.names)
+    fields = np.concatenate([getattr(skeleton, what).reshape(rows, -1)
+                             for what in _FINITE_SKELETON], axis=1)
+    if not np.isfinite(fields).all():
+        return False
+    return all(bool((getattr(skeleton, low) < np.inf).all()
+                    and (getattr(skeleton, high) > -np.inf).all()) for low, high in _LIMITS)
 
 
 def rest_stays_finite(skeleton: Skeleton) -> bool:

@@ -54,7 +54,7 @@ def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
     types = ("VEC4",) if path == "rotation" else ("VEC3",) if width == 3 else ("SCALAR",)
     out = doc.data.accessor(sampler.output, f"{where} output", types=types,
                             components=comps if path != "weights" else None)
-    if not np.issubdtype(out.dtype, np.floating):
+    if out.dtype.kind != "f":
         raise doc.error(f"{where}: integer output must be normalized")
     per_key = 3 if interp == "CUBICSPLINE" else 1
     keys = len(times)

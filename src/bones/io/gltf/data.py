@@ -59,7 +59,7 @@ class BinaryData:
     def __init__(self, path: str | os.PathLike | None, gltf: Any, blob: bytes | memoryview | None,
                  *, allow_paths: tuple[str | os.PathLike, ...] = (),
                  max_unbacked_bytes: int = MAX_UNBACKED_BYTES) -> None:
-        self.path = None if path is None else Path(path)
+        self.path = None if path is None else path if isinstance(path, Path) else Path(path)
         self.gltf = gltf
         self.blob = blob
         self.allow_paths = allow_paths

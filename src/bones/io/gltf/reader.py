@@ -53,8 +53,8 @@ def read(path: Path, strict: bool = False, *,
         if not is_int(value) or value < 0:
             raise ValueError(f"{name} must be an integer >= 0, got {value!r}")
     try:
-        return _read(Path(path), strict, tuple(allow_paths), max_image_pixels,
-                     max_unbacked_bytes)
+        return _read(path if isinstance(path, Path) else Path(path), strict, tuple(allow_paths),
+                     max_image_pixels, max_unbacked_bytes)
     except (TypeError, AttributeError, OverflowError, KeyError, IndexError) as e:
         # A value of a type the checks did not foresee: still the file's fault.
         raise FormatError(f"malformed glTF ({type(e).__name__}: {e})"[:300], path) from None
