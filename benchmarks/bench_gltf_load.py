@@ -37,10 +37,12 @@ def _json_text(path: Path) -> bytes:
 
 def _constructors_share(path: Path) -> float:
     """The fraction of one ``bones.load`` spent in the Skeleton, Skin, Track and Clip
-    constructors (the reader's fast ``Skeleton.from_checked`` and its track builder, which
-    takes ``Track.from_checked`` for LINEAR channels; the median over 21 loads)."""
-    from bones.io.gltf import animations, meshes
+    constructors (the reader's ``Skeleton.from_checked``, ``Skin.from_checked`` and its
+    track builder, which takes ``Track.from_checked`` for LINEAR channels; the median over
+    21 loads)."""
+    from bones.io.gltf import animations
     from bones.skeleton.skeleton import Skeleton
+    from bones.skin import Skin
 
     spent = [0.0]
     originals = {}
@@ -59,7 +61,7 @@ def _constructors_share(path: Path) -> float:
                 spent[0] += time.perf_counter() - start
         setattr(owner, name, call)
 
-    for owner, name in ((Skeleton, "from_checked"), (meshes, "Skin"), (animations, "_track"),
+    for owner, name in ((Skeleton, "from_checked"), (Skin, "from_checked"), (animations, "_track"),
                         (animations, "Clip")):
         timed(owner, name)
     shares = []

@@ -220,8 +220,11 @@ class MeshReader:
         base = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{mesh_index}"
         name = base + (f".{p}" if len(mesh.primitives) > 1 else "")
         try:
-            return Skin(pos, ids, weights, bind, triangles=tri,
-                        texture=self._texture(prim, where), name=name, **optional)
+            # _influences and the accessors checked the per-vertex data (finite, one row
+            # per vertex, ids in range with weight 0 on padding, weights of positive sum)
+            # and the indices; the Skin checks the inverse bind matrices.
+            return Skin.from_checked(pos, ids, weights, bind, triangles=tri,
+                                     texture=self._texture(prim, where), name=name, **optional)
         except ValueError as e:
             raise doc.error(f"{where}: {e}") from None
 
