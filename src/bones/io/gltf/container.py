@@ -154,10 +154,13 @@ def _kind_ok(value: Any, kind: str) -> bool:
 
 def _check_nesting(gltf: JsonView, path: Path) -> None:
     """Objects where objects belong and lists where lists do, before anything reads them."""
+    # vars(...).get: the keys as getattr reads them, without its fallback call per
+    # missing key (load_container checked that these lists hold objects).
     children: dict[str, list[tuple[str, Any]]] = {}
+    top_level = vars(gltf)
     for top, key, kind in _NESTED:
-        for i, item in enumerate(getattr(gltf, top) or []):
-            value = getattr(item, key)
+        for i, item in enumerate(top_level.get(top) or []):
+            value = vars(item).get(key)
             if not _kind_ok(value, kind):
                 raise FormatError(f"{top[:-1]} {i}: {key} must be {_WHAT[kind]}", path)
             if value is not None:
@@ -166,5 +169,5 @@ def _check_nesting(gltf: JsonView, path: Path) -> None:
                                                           else [value]))
     for parent, key, kind in _DEEPER:
         for where, item in children.get(parent, []):
-            if isinstance(item, JsonView) and not _kind_ok(getattr(item, key), kind):
+            if isinstance(item, JsonView) and not _kind_ok(vars(item).get(key), kind):
                 raise FormatError(f"{where}: {key} must be {_WHAT[kind]}", path)

@@ -36,6 +36,10 @@ WEIGHT_SUM_TOLERANCE = {5126: 4e-6, 5121: 2.0 / 255, 5123: 2.0 / 65535}
 _OPTIONAL = (("NORMAL", "normals", ("VEC3",)), ("TEXCOORD_0", "uv", ("VEC2",)),
              ("COLOR_0", "colors", ("VEC3", "VEC4")))
 
+#: The inverse bind matrix of a bone that no joint names.
+_IDENTITY = np.eye(4)
+_IDENTITY.setflags(write=False)
+
 
 class MeshReader:
     """Reads the meshes of one document; skin bindings and images are made once each."""
@@ -66,7 +70,8 @@ class MeshReader:
         if skin.skeleton is not None:
             doc.data.index(skin.skeleton, doc.nodes, "node", f"skin {k} skeleton")
         ids = np.array([self.bone_of[j] for j in joints], dtype=np.int64)
-        bind = np.broadcast_to(np.eye(4), (self.skeleton.n_bones, 4, 4)).copy()
+        bind = np.empty((self.skeleton.n_bones, 4, 4))
+        bind[:] = _IDENTITY
         if skin.inverseBindMatrices is not None:
             m = doc.data.accessor(skin.inverseBindMatrices, f"skin {k} inverseBindMatrices",
                                   types=("MAT4",), components=FLOAT)
