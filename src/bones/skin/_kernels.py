@@ -48,6 +48,10 @@ def vectorized() -> Iterator[None]:
 BLOCK = 4096
 #: Vertex influences (vertices × influences) per thread below which a kernel runs serially.
 MIN_INFLUENCES_PER_THREAD = 1 << 16
+#: The same for linear blend skinning, whose vertices cost a few nanoseconds each: 100,000
+#: vertices of 4 influences ran at 146 M/s on one thread and 131 M/s on two (the mesh fits in
+#: the cache, and waking a second thread costs more than it saves); 1M ran 97 and 176.
+MIN_LBS_INFLUENCES_PER_THREAD = 1 << 19
 
 
 @njit(cache=True, inline="always")
@@ -92,7 +96,7 @@ def _blend_transform(m, ids, weights, points, v):
             a2 * px + a6 * py + a10 * pz + a14, a3 * px + a7 * py + a11 * pz + a15)
 
 
-@kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
+@kernel_pair(MIN_LBS_INFLUENCES_PER_THREAD, fastmath=True)
 def _lbs(mats, influences, out, normal_mats, normals, out_normals):
     """Linear blend skinning: out[n, v] = (Σ_k weights[v, k] · M[n, ids[v, k]]) · points[v],
     and in the same pass over the influences, where normal_mats has N rows (0 for positions
@@ -116,53 +120,38 @@ def _lbs(mats, influences, out, normal_mats, normals, out_normals):
     for task in prange(mats.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
         _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
-                   out[n, 3 * start:3 * stop])
+                   out[n, 3 * start:3 * stop], False)
         if normal_mats.shape[0]:
-            _normals_block(normal_mats[n], ids[start:stop], weights[start:stop],
-                           normals[start:stop], out_normals[n, 3 * start:3 * stop])
+            _lbs_block(normal_mats[n], ids[start:stop], weights[start:stop],
+                       normals[start:stop], out_normals[n, 3 * start:3 * stop], True)
 
 
 @njit(cache=True, inline="always")
-def _lbs_block(m, ids, weights, points, o):
+def _blended(m, ids, weights, points, v, unit):
+    """Vertex v's blended point (:func:`_blend_transform`), or with `unit` its blended
+    normal scaled to unit length (a zero one stays zero), and a padding lane."""
+    x, y, z, spill = _blend_transform(m, ids, weights, points, v)
+    if unit:
+        square = x * x + y * y + z * z
+        scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
+        return x * scale, y * scale, z * scale, spill * scale
+    return x, y, z, spill
+
+
+@njit(cache=True, inline="always")
+def _lbs_block(m, ids, weights, points, o, unit):
     """:func:`_lbs` on one block of vertices (views from 0, so that LLVM sees indices that
-    cannot be negative and merges the stores into vectors)."""
+    cannot be negative and merges the stores into vectors): blended points into o (3·B,),
+    or with `unit` (a constant at each call site) unit blended normals."""
     last = ids.shape[0] - 1
     for v in range(last):
-        x, y, z, spill = _blend_transform(m, ids, weights, points, v)
+        x, y, z, spill = _blended(m, ids, weights, points, v, unit)
         o[3 * v] = x
         o[3 * v + 1] = y
         o[3 * v + 2] = z
         o[3 * v + 3] = spill
     if last >= 0:
-        x, y, z, _ = _blend_transform(m, ids, weights, points, last)
-        o[3 * last] = x
-        o[3 * last + 1] = y
-        o[3 * last + 2] = z
-
-
-@njit(cache=True, inline="always")
-def _unit_normal(m, ids, weights, normals, v):
-    """Vertex v's blended normal scaled to unit length (a zero one stays zero), and a
-    padding lane, as in :func:`_blend_transform`."""
-    x, y, z, spill = _blend_transform(m, ids, weights, normals, v)
-    square = x * x + y * y + z * z
-    scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
-    return x * scale, y * scale, z * scale, spill * scale
-
-
-@njit(cache=True, inline="always")
-def _normals_block(m, ids, weights, normals, o):
-    """Unit blended normals of one block of vertices into o (3·B,), stored as in
-    :func:`_lbs_block`."""
-    last = ids.shape[0] - 1
-    for v in range(last):
-        x, y, z, spill = _unit_normal(m, ids, weights, normals, v)
-        o[3 * v] = x
-        o[3 * v + 1] = y
-        o[3 * v + 2] = z
-        o[3 * v + 3] = spill
-    if last >= 0:
-        x, y, z, _ = _unit_normal(m, ids, weights, normals, last)
+        x, y, z, _ = _blended(m, ids, weights, points, last, unit)
         o[3 * last] = x
         o[3 * last + 1] = y
         o[3 * last + 2] = z
