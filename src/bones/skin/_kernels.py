@@ -10,9 +10,8 @@ by bone id times a stride: this keeps each gather to one multiply-add.
 
 from __future__ import annotations
 
-import contextlib
 import math
-from collections.abc import Iterator
+from typing import Any
 
 import numpy as np
 from numba import njit, prange
@@ -21,27 +20,34 @@ from bones._threads import kernel_pair
 from bones.math import _scalar as qv
 
 
-@contextlib.contextmanager
-def vectorized() -> Iterator[None]:
-    """Run a kernel call with LLVM's SLP (straight-line code) vectorizer on and its loop
-    vectorizer off, should the call compile the kernel.
+def vectorized(dispatcher: Any) -> Any:
+    """Make a Numba dispatcher compile with LLVM's SLP (straight-line code) vectorizer on and
+    its loop vectorizer off; calls that find a compiled kernel pay nothing.
 
     Numba's defaults are the other way round (``numba.core.config.SLP_VECTORIZE``,
     ``LOOP_VECTORIZE``): the loop vectorizer turns the loop over a vertex's few influences
     into 8-wide emulated gathers, while the SLP vectorizer packs :func:`_blend_transform`'s
     sixteen sums into 8-wide vectors (about 2.5x faster). The settings are only read while
-    compiling; Numba's compiler lock is held meanwhile so that no other thread compiles with
-    them. Kernels loaded from the cache were compiled this way."""
+    compiling, which Numba's dispatcher does in its ``_compile_for_args`` on a call with
+    argument types it has no kernel for; that step runs here under Numba's compiler lock, so
+    that no other thread compiles with the settings. Kernels loaded from the cache were
+    compiled this way."""
     from numba.core import config
     from numba.core.compiler_lock import global_compiler_lock
 
-    with global_compiler_lock:
-        before = config.SLP_VECTORIZE, config.LOOP_VECTORIZE
-        config.SLP_VECTORIZE, config.LOOP_VECTORIZE = 1, 0
-        try:
-            yield
-        finally:
-            config.SLP_VECTORIZE, config.LOOP_VECTORIZE = before
+    compile_for_args = dispatcher._compile_for_args
+
+    def compile_vectorized(*args: Any, **kwargs: Any) -> Any:
+        with global_compiler_lock:
+            before = config.SLP_VECTORIZE, config.LOOP_VECTORIZE
+            config.SLP_VECTORIZE, config.LOOP_VECTORIZE = 1, 0
+            try:
+                return compile_for_args(*args, **kwargs)
+            finally:
+                config.SLP_VECTORIZE, config.LOOP_VECTORIZE = before
+
+    dispatcher._compile_for_args = compile_vectorized
+    return dispatcher
 
 
 #: Vertices per parallel task.
@@ -242,6 +248,9 @@ def rigid_dual_quaternions(rotation, translation, real, dual):
             dual[i, c] = 0.5 * d[c]
 
 
+for _pair in (_lbs, _dqs):
+    vectorized(_pair.serial)
+    vectorized(_pair.parallel)
 LBS = _lbs
 DQS = _dqs
 lbs = _lbs.parallel

@@ -99,18 +99,17 @@ class Deformer:
         n = len(result)
         flat_out = result.reshape(n, -1)
         work = n * self._inputs.ids.size
-        with _kernels.vectorized():
-            if self.normals is None:
-                _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
-                             *self._no_normals)
-                return
-            normal = self._normal_flat               # translation column stays 0
-            normal[..., :3, :3] = sk.normal_linear(self._flat[..., :3, :3])
-            normal[..., 3, 3] = 1.0
-            self._normal_columns[...] = np.swapaxes(normal, -1, -2)
+        if self.normals is None:
             _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
-                         self._normal_columns.reshape(n, -1, 16), self._normal_inputs.points,
-                         self.normals.reshape(n, -1))
+                         *self._no_normals)
+            return
+        normal = self._normal_flat               # translation column stays 0
+        normal[..., :3, :3] = sk.normal_linear(self._flat[..., :3, :3])
+        normal[..., 3, 3] = 1.0
+        self._normal_columns[...] = np.swapaxes(normal, -1, -2)
+        _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
+                     self._normal_columns.reshape(n, -1, 16), self._normal_inputs.points,
+                     self.normals.reshape(n, -1))
 
     def _dqs(self, out: NDArray | None) -> NDArray:
         target = self.positions if out is None else out

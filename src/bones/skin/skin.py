@@ -483,9 +483,8 @@ def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
     columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
         out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
-    with _kernels.vectorized():
-        _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(*flat.shape[:2], 16),
-                     inputs, out.reshape(len(out), -1), *no_normals(dt))
+    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(*flat.shape[:2], 16),
+                 inputs, out.reshape(len(out), -1), *no_normals(dt))
     return out
 
 
@@ -516,8 +515,7 @@ def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
     if out is None:
         out = np.empty((len(real), len(inputs.points), 3), dtype=dt)
     dq = np.concatenate([real, dual], axis=-1)
-    with _kernels.vectorized():
-        _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(*real.shape[:2], 9),
-                     not rigid, inputs, out)
+    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(*real.shape[:2], 9),
+                 not rigid, inputs, out)
     return out
 
