@@ -1,0 +1,31 @@
+"""Retargeting: a humanoid profile and bone maps between naming schemes, clips moved from one
+skeleton onto another, and clips fitted to joint positions or SMPL parameters.
+
+The package is callable: ``bones.retarget(clip, source, target, ...)`` is
+:func:`bones.retarget.transfer.retarget`, so the package and the function share one name.
+Every name below loads its module on first use.
+"""
+
+from __future__ import annotations
+
+import sys
+import types
+from typing import Any
+
+from bones import _lazy_exports
+
+#: Public name -> the module that defines it.
+_EXPORTS: dict[str, str] = {
+}
+
+__getattr__, __dir__ = _lazy_exports("bones.retarget", _EXPORTS, globals())
+
+
+class _CallablePackage(types.ModuleType):
+    """This package's module type: calling it calls :func:`retarget`."""
+
+    def __call__(self, *args: Any, **kwargs: Any) -> Any:
+        return self.retarget(*args, **kwargs)
+
+
+sys.modules[__name__].__class__ = _CallablePackage
