@@ -191,7 +191,7 @@ def test_number_scanner_reads_what_float_reads(kernel):
               "-7.", "1E+3", "123456789012345678901234567890", "2.2250738585072014e-308"]
     found = scan_numbers(" ".join(tokens).encode() + b"\n", kernel=kernel)
     assert found.bad == -1 and found.row_counts.tolist() == [len(tokens)]
-    np.testing.assert_allclose(found.values, [float(t) for t in tokens], rtol=2e-15, atol=0)
+    np.testing.assert_array_equal(found.values, [float(t) for t in tokens])
     assert np.signbit(found.values[1])
 
 
@@ -206,8 +206,7 @@ def test_number_scanner_matches_float_on_any_finite_value(xs, spelling):
     for kernel in (False, True):
         found = scan_numbers(text.encode(), kernel=kernel)
         assert found.bad == -1
-        np.testing.assert_allclose(found.values, [float(t) for t in text.split()], rtol=2e-15,
-                                   atol=0)
+        np.testing.assert_array_equal(found.values, [float(t) for t in text.split()])
 
 
 @settings(max_examples=80, suppress_health_check=[HealthCheck.too_slow])

@@ -17,123 +17,142 @@ from bones.math import _scalar
 
 #: Powers of ten a double holds exactly, for the scanner's fast path.
 POW10 = np.array([10.0 ** k for k in range(23)])
+#: Mantissas below this are doubles exactly (2**53).
+_EXACT_MANTISSA = 1 << 53
+#: Exponent digits beyond this magnitude no longer change whether a number is finite.
+_EXPONENT_CAP = 1 << 40
+
+#: :func:`scan` results: the block is read; the first bad token is at ``state[AT]``; the
+#: batch of hard tokens is full; the token at ``state[AT]`` needs float() to say whether it
+#: is finite (its magnitude is 1e308 or more, below 1e309).
+DONE, BAD, FULL, CHECK = 0, 1, 2, 3
+#: The scanner's state (int64 array of STATE_SIZE), kept between calls: the byte it is at,
+#: values and rows seen, line, whether a row is open and its value count so far, the hard
+#: tokens in the batch, and whether the token at AT was checked finite (1) by the caller.
+AT, N_VALUES, N_ROWS, LINE, IN_ROW, ROW_VALUES, N_HARD, APPROVED = range(8)
+STATE_SIZE = 8
 
 
 @njit(cache=True)
-def scan(buf, pow10, values, row_counts, row_lines):
-    """Parse `buf` (uint8) into `values`; per non-blank line its value count and line index.
+def scan(buf, pow10, values, row_counts, row_lines, state, hard):
+    """Parse the white-space separated decimal numbers of `buf` (uint8, its last byte a
+    space, tab, CR or LF) into `values`, with each non-blank line's value count and line
+    index in `row_counts` / `row_lines`, from where `state` (see :data:`AT`...) says and
+    updating it. Returns DONE, BAD, FULL or CHECK.
 
-    Values are float()'s to a few units in the last place (not always correctly rounded).
-    Values beyond ``values.size`` and rows beyond ``row_counts.size`` are counted and checked
-    but not stored, so the caller sizes the arrays to what it can use. Returns
-    (n_values, n_rows, n_lines, bad): bad is the byte offset of the first token that is not a
-    finite decimal number (``[+-]digits[.digits][e[+-]digits]`` or ``[+-].digits...``), or
-    -1. Lines end at LF, CR LF or CR; spaces and tabs separate values.
+    A number is ``[+-]digits[.digits][e[+-]digits]`` or ``[+-].digits[e...]``. One of at
+    most 18 digits whose integer mantissa is below 2**53 and whose exponent is within
+    +-22 is computed exactly (one correctly rounded product or quotient of two doubles,
+    as Clinger's fast path: identical to float()). Zeros are zero. Any other finite one is
+    a hard token: its value index, first byte and end byte go into the next column of
+    `hard` (3, K) for the caller to convert with float(), and the scan stops with FULL
+    when K are waiting. Values beyond ``values.size`` and rows beyond ``row_counts.size``
+    are counted and checked but not stored. Lines end at LF, CR LF or CR.
     """
     n = buf.shape[0]
     cap_values = values.shape[0]
     cap_rows = row_counts.shape[0]
-    i = 0
-    nv = 0
-    nrows = 0
-    line = 0
-    in_row = False
-    row_n = 0  # values of the current row, stored into row_counts when it ends
+    cap_hard = hard.shape[1]
+    i = state[AT]
+    nv = state[N_VALUES]
+    nrows = state[N_ROWS]
+    line = state[LINE]
+    in_row = state[IN_ROW] != 0
+    row_n = state[ROW_VALUES]
+    n_hard = state[N_HARD]
+    approved = state[APPROVED] != 0
+    status = DONE
     while i < n:
         c = buf[i]
         if c == 32 or c == 9:
             i += 1
             continue
         if c == 10 or c == 13:
-            if c == 13 and i + 1 < n and buf[i + 1] == 10:
-                i += 1
             i += 1
+            if c == 13 and i < n and buf[i] == 10:
+                i += 1
             line += 1
             if in_row and nrows <= cap_rows:
                 row_counts[nrows - 1] = row_n
             in_row = False
             continue
         start = i
-        neg = False
         if c == 43 or c == 45:
-            neg = c == 45
             i += 1
-        # The common case first: at most 18 digits in all (they fit int64 exactly), read
-        # without counting; longer mantissas are read again below, keeping 18 digits.
+        first_digit = i
+        # Every token ends before the block's last byte (white space), so the loops below
+        # stop inside the buffer without checking its end.
         mant = 0
-        j = i
-        while j < n and 48 <= buf[j] <= 57:
-            mant = mant * 10 + (buf[j] - 48)
-            j += 1
-        digits = j - i
-        exp10 = 0
-        if j < n and buf[j] == 46:
-            j += 1
-            first = j
-            while j < n and 48 <= buf[j] <= 57:
-                mant = mant * 10 + (buf[j] - 48)
-                j += 1
-            exp10 = first - j
-            digits -= exp10
-        if digits <= 18:
-            i = j
-        else:
-            mant = 0
-            digits = 0
-            significant = 0  # digits in mant, leading zeros not counted; 18 fit int64
-            exp10 = 0
-            while i < n and 48 <= buf[i] <= 57:
-                if significant < 18:
-                    mant = mant * 10 + (buf[i] - 48)
-                    significant += mant != 0
-                else:
-                    exp10 += 1
-                digits += 1
-                i += 1
-            if i < n and buf[i] == 46:
-                i += 1
-                while i < n and 48 <= buf[i] <= 57:
-                    if significant < 18:
-                        mant = mant * 10 + (buf[i] - 48)
-                        significant += mant != 0
-                        exp10 -= 1
-                    digits += 1
-                    i += 1
-        if digits == 0:
-            return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
-        if i < n and (buf[i] == 101 or buf[i] == 69):
+        c = buf[i]
+        while 48 <= c <= 57:
+            mant = mant * 10 + (c - 48)
             i += 1
-            eneg = False
-            if i < n and (buf[i] == 43 or buf[i] == 45):
-                eneg = buf[i] == 45
+            c = buf[i]
+        digits = i - first_digit
+        fraction = 0
+        if c == 46:
+            i += 1
+            first = i
+            c = buf[i]
+            while 48 <= c <= 57:
+                mant = mant * 10 + (c - 48)
                 i += 1
+                c = buf[i]
+            fraction = i - first
+            digits += fraction
+        if digits == 0:
+            status = BAD
+            i = start
+            break
+        exp10 = -fraction
+        if c == 101 or c == 69:
+            i += 1
+            c = buf[i]
+            eneg = c == 45
+            if c == 43 or c == 45:
+                i += 1
+                c = buf[i]
+            if not 48 <= c <= 57:
+                status = BAD
+                i = start
+                break
             e = 0
-            edigits = 0
-            while i < n and 48 <= buf[i] <= 57:
-                if e < 100000:
-                    e = e * 10 + (buf[i] - 48)
-                edigits += 1
+            while 48 <= c <= 57:
+                if e < _EXPONENT_CAP:
+                    e = e * 10 + (c - 48)
                 i += 1
-            if edigits == 0:
-                return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
+                c = buf[i]
             exp10 += -e if eneg else e
-        if i < n and not (buf[i] == 32 or buf[i] == 9 or buf[i] == 10 or buf[i] == 13):
-            return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
-        v = float(mant)
-        if -22 <= exp10 < 0:
-            v = v / pow10[-exp10]
-        elif 0 < exp10 <= 22:
-            v = v * pow10[exp10]
-        elif exp10 != 0 and mant != 0:  # zero stays zero (0e999 is not 0 * inf)
-            # Two factors, so that 10**exp10 alone neither underflows nor overflows where
-            # the value itself is a double (2.2250738585072014e-308: 10**-324 is 0).
-            # Float exponents: Numba raises to an integer power by repeated squaring, which
-            # loses several units in the last place; pow() with a float exponent does not.
-            half = float(exp10 // 2)
-            v = v * 10.0 ** half * 10.0 ** (exp10 - half)
-            if v > 1.7976931348623157e308:
-                return _ended(nv, nrows, line, start, in_row, row_n, row_counts)
-        if neg:
+        if not (c == 32 or c == 9 or c == 10 or c == 13):
+            status = BAD
+            i = start
+            break
+        hard_token = False
+        if digits <= 18 and mant < _EXACT_MANTISSA and -22 <= exp10 <= 22:
+            v = float(mant)
+            if exp10 < 0:
+                v = v / pow10[-exp10]
+            elif exp10 > 0:
+                v = v * pow10[exp10]
+        elif digits <= 18 and mant == 0:
+            v = 0.0
+        else:
+            lead = _leading_exponent(buf, start, i)
+            if lead == _ZERO:
+                v = 0.0
+            elif lead >= 309:
+                status = BAD
+                i = start
+                break
+            elif lead == 308 and not approved:
+                status = CHECK
+                i = start
+                break
+            else:
+                hard_token = True
+                v = 0.0
+        approved = False
+        if buf[start] == 45:
             v = -v
         if not in_row:
             if nrows < cap_rows:
@@ -143,17 +162,71 @@ def scan(buf, pow10, values, row_counts, row_lines):
             row_n = 0
         if nv < cap_values:
             values[nv] = v
+            if hard_token:
+                hard[0, n_hard] = nv
+                hard[1, n_hard] = start
+                hard[2, n_hard] = i
+                n_hard += 1
         nv += 1
         row_n += 1
-    return _ended(nv, nrows, line + 1, -1, in_row, row_n, row_counts)
-
-
-@njit(cache=True, inline="always")
-def _ended(nv, nrows, lines, bad, in_row, row_n, row_counts):
-    """:func:`scan`'s result, with the value count of the row it stopped in stored."""
-    if in_row and nrows <= row_counts.shape[0]:
+        if n_hard == cap_hard:
+            status = FULL
+            break
+    if in_row and nrows <= cap_rows:
         row_counts[nrows - 1] = row_n
-    return nv, nrows, lines, bad
+    state[AT] = i
+    state[N_VALUES] = nv
+    state[N_ROWS] = nrows
+    state[LINE] = line
+    state[IN_ROW] = 1 if in_row else 0
+    state[ROW_VALUES] = row_n
+    state[N_HARD] = n_hard
+    state[APPROVED] = 1 if approved else 0
+    return status
+
+
+#: :func:`_leading_exponent` of a number whose digits are all zero.
+_ZERO = -(1 << 62)
+
+
+@njit(cache=True)
+def _leading_exponent(buf, start, stop):
+    """The power of ten of the first non-zero digit of the valid number ``buf[start:stop]``
+    (2 for 123.4, -2 for 0.05), or _ZERO where every digit is zero."""
+    i = start
+    if buf[i] == 43 or buf[i] == 45:
+        i += 1
+    k = i
+    while k < stop and 48 <= buf[k] <= 57:
+        k += 1
+    place = k - i - 1  # the power of ten of the digit at i
+    lead = _ZERO
+    while i < stop and buf[i] != 101 and buf[i] != 69:
+        c = buf[i]
+        if c == 46:
+            i += 1
+            continue
+        if c != 48:
+            lead = place
+            break
+        place -= 1
+        i += 1
+    if lead == _ZERO:
+        return _ZERO
+    while i < stop and buf[i] != 101 and buf[i] != 69:
+        i += 1
+    if i < stop:
+        i += 1
+        neg = buf[i] == 45
+        if buf[i] == 43 or buf[i] == 45:
+            i += 1
+        e = 0
+        while i < stop:
+            if e < _EXPONENT_CAP:
+                e = e * 10 + (buf[i] - 48)
+            i += 1
+        lead += -e if neg else e
+    return lead
 
 
 #: Joint-frames a thread converts at least, when the conversion runs in parallel.

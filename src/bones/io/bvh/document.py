@@ -327,9 +327,12 @@ def _parse_motion(data: bytes, pos: int, motion_line: int, width: int, diag: Dia
     frames, frame_time, pos, first, frames_line = _motion_header(data, pos, motion_line, diag)
     numbers = scan_numbers(data, max_values=frames * width, max_rows=frames + 1, start=pos)
     if numbers.bad >= 0:
-        token = re.match(rb"\S*", data[pos + numbers.bad: pos + numbers.bad + 40]).group()
+        at = pos + numbers.bad
+        token = re.match(rb"\S*", data[at: at + 40]).group()
+        line_start = max(data.rfind(b"\n", pos, at), data.rfind(b"\r", pos, at), pos - 1) + 1
+        column = len(data[line_start:at].decode("utf-8", "replace")) + 1
         raise diag.error(f"expected a finite number, got {token[:20].decode('utf-8', 'replace')!r}",
-                         first + numbers.bad_line)
+                         first + numbers.bad_line, column)
     if width == 0:
         if numbers.n_values:
             raise diag.error("the frame rows hold values but no joint has CHANNELS",

@@ -23,7 +23,12 @@ KERNEL_MIN_BYTES = 16_384
 
 _NUMBER = re.compile(rb"[+-]?(?:[0-9]+\.?[0-9]*|\.[0-9]+)(?:[eE][+-]?[0-9]+)?")
 _TOKEN = re.compile(rb"[^ \t]+")
+_FIELD = re.compile(rb"[^ \t\r\n]+")
 _LINE_END = re.compile(rb"\r\n|\r|\n")
+_WHITE_SPACE = b" \t\r\n"
+#: Hard tokens (see :func:`bones.io.bvh._kernels.scan`) the kernel collects before the
+#: caller converts them.
+HARD_BATCH = 1024
 
 
 class Numbers(NamedTuple):
@@ -51,7 +56,7 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
     the layout of at most `max_rows` rows), with the layout of the lines that hold them.
     Offsets and lines in the result count from `start`.
 
-    Values are ``float()``'s (the kernel's to a few units in the last place). Lines end at
+    Values are exactly ``float()``'s, on both paths. Lines end at
     LF, CR LF or CR; spaces and tabs separate values. Memory: 8 bytes per stored value and
     16 per stored row, never more than the block can fill (a value and a row take at least
     two bytes each), whatever count the caller passes. kernel: force the Numba kernel (True)
@@ -63,9 +68,6 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
         kernel = size >= KERNEL_MIN_BYTES
     if not kernel:
         return _scan_python(data[start:], cap_values, max_rows)
-    from bones.io.bvh import _kernels
-
-    buf = np.frombuffer(data, dtype=np.uint8, offset=start)
     # A stored row holds a value and ends at a line end: two bytes at least.
     most_rows = size // 2 + 1
     cap_rows = most_rows if max_rows is None else min(max(max_rows, 0), most_rows)
@@ -74,10 +76,46 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
     values = filled_soon((cap_values,)) if max_values == cap_values else np.empty(cap_values)
     row_counts = np.empty(cap_rows, dtype=np.int64)
     row_lines = np.empty(cap_rows, dtype=np.int64)
-    nv, nrows, line, bad = _kernels.scan(buf, _kernels.POW10, values, row_counts, row_lines)
-    kept_rows = min(nrows, cap_rows)
-    return Numbers(values[:min(nv, cap_values)], row_counts[:kept_rows], row_lines[:kept_rows],
-                   int(nv), int(nrows), int(bad), int(line))
+    return _scan_kernel(data, start, values, row_counts, row_lines)
+
+
+def _scan_kernel(data: bytes, start: int, values: NDArray[np.float64],
+                 row_counts: NDArray[np.int64], row_lines: NDArray[np.int64]) -> Numbers:
+    """:func:`scan_numbers` by the Numba kernel into the arrays given; hard tokens (see
+    :func:`bones.io.bvh._kernels.scan`) are converted here with float(), a batch at a time."""
+    from bones.io.bvh import _kernels as k
+
+    if len(data) > start and data[-1] in _WHITE_SPACE:
+        base = start
+        buf = np.frombuffer(data, dtype=np.uint8, offset=start)
+    else:  # the kernel reads up to white space: a copy with a space after the last token
+        data = data[start:] + b" "
+        base = 0
+        buf = np.frombuffer(data, dtype=np.uint8)
+    state = np.zeros(k.STATE_SIZE, dtype=np.int64)
+    hard = np.empty((3, HARD_BATCH), dtype=np.int64)
+    bad = -1
+    while True:
+        status = k.scan(buf, k.POW10, values, row_counts, row_lines, state, hard)
+        if state[k.N_HARD]:
+            index, first, stop = hard[:, :state[k.N_HARD]].tolist()
+            values[index] = [float(data[base + a:base + b])
+                             for a, b in zip(first, stop, strict=True)]
+            state[k.N_HARD] = 0
+        if status == k.CHECK:
+            at = base + int(state[k.AT])
+            if math.isfinite(float(_FIELD.match(data, at).group())):
+                state[k.APPROVED] = 1
+                continue
+            status = k.BAD
+        if status != k.FULL:
+            break
+    if status == k.BAD:
+        bad = int(state[k.AT])
+    nv, nrows, line = (int(state[i]) for i in (k.N_VALUES, k.N_ROWS, k.LINE))
+    kept_rows = min(nrows, row_counts.size)
+    return Numbers(values[:min(nv, values.size)], row_counts[:kept_rows], row_lines[:kept_rows],
+                   nv, nrows, bad, line if bad >= 0 else line + 1)
 
 
 def _scan_python(block: bytes, cap_values: int, max_rows: int | None) -> Numbers:
