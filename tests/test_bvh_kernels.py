@@ -14,7 +14,7 @@ import warnings
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import example, given
 from hypothesis import strategies as st
 from numba import njit
 from scipy.spatial.transform import Rotation
@@ -142,6 +142,7 @@ def test_sincos_degrees_is_exact_on_quarter_turns_and_close_everywhere():
 
 @given(st.lists(st.floats(-1e5, 1e5), min_size=3, max_size=60),
        st.sampled_from(["ZXY", "XYZ", "YZX", "ZYX", "ZY", "X"]))
+@example([180.0, 0.0, -1.4072874115745956e-266, 0.0], "ZY")
 def test_kernel_and_numpy_agree_on_any_angles(angles, order):
     frames = len(angles) // len(order)
     if frames == 0:
@@ -151,7 +152,16 @@ def test_kernel_and_numpy_agree_on_any_angles(angles, order):
     _, keys, aligned = bvh_channels.rotation_tracks(channels, values, kernel=True)
     _, keys_np, aligned_np = bvh_channels.rotation_tracks(channels, values, kernel=False)
     np.testing.assert_allclose(keys, keys_np, rtol=0, atol=1e-12)
-    np.testing.assert_allclose(aligned, aligned_np, rtol=0, atol=1e-12)
+    # Each aligned key is its key or its negation, within 90 degrees of the one before;
+    # where two keys stand at 90 degrees to rounding (180 then 0 degrees about an axis),
+    # either side may be taken, so the paths agree key for key only away from such edges.
+    dots = np.einsum("rfk,rfk->rf", keys[:, 1:], keys[:, :-1])
+    for a in (aligned, aligned_np):
+        signs = np.einsum("rfk,rfk->rf", a, keys)
+        np.testing.assert_allclose(np.abs(signs), 1.0, rtol=0, atol=1e-12)
+        assert (np.einsum("rfk,rfk->rf", a[:, 1:], a[:, :-1]) >= -1e-12).all()
+    if (np.abs(dots) > 1e-9).all():
+        np.testing.assert_allclose(aligned, aligned_np, rtol=0, atol=1e-12)
 
 
 def test_huge_angles_give_unit_quaternions_of_the_exactly_reduced_angle():
@@ -186,3 +196,28 @@ def test_prefaulted_buffers_are_plain_writable_arrays_of_their_own(shape):
     view = a.reshape(-1)[1:]
     del a
     assert (view == 1.5).all()   # the memory lives as long as a view of it
+
+
+def test_prefaulted_buffers_take_no_page_faults_when_written():
+    """Where Linux maps the pages at once (MADV_POPULATE_WRITE), writing a fresh large
+    buffer takes no page faults (a plain fresh array of the same size takes hundreds or
+    more: one per page, or per folio where the kernel maps several pages a fault)."""
+    resource = pytest.importorskip("resource")
+    from bones.io import buffers
+
+    if buffers._libc_madvise() is None:
+        pytest.skip("no madvise on this platform")
+    probe = np.empty(1 << 18)
+    address = probe.ctypes.data - probe.ctypes.data % buffers._PAGE
+    if buffers._libc_madvise()(address, 1 << 20, buffers.MADV_POPULATE_WRITE) != 0:
+        pytest.skip("this kernel has no MADV_POPULATE_WRITE (Linux < 5.14)")
+
+    def faults_writing(make) -> int:
+        a = make(((64 << 20) // 8,))
+        before = resource.getrusage(resource.RUSAGE_SELF).ru_minflt
+        a[::512] = 1.0   # one write per page
+        return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
+
+    plain = faults_writing(np.empty)
+    assert plain >= 100   # the measurement sees faults where there are some
+    assert faults_writing(buffers.filled_soon) <= plain // 20

@@ -190,3 +190,21 @@ def test_a_bad_number_in_a_large_document_names_its_line_and_column(value, newli
     assert e.value.line == HEAD.count("\n") + 3 + 2500
     assert e.value.column == 8
     assert repr(value[:20]) in e.value.message
+
+
+# ------------------------------------------------------------------------------- the MOTION line
+#: The MOTION line as a regular expression: the specification :func:`bvh._motion_line`
+#: follows (it finds the same line without trying the pattern at every byte).
+_MOTION_SPEC = re.compile(rb"(?:\A|[\r\n])[ \t]*MOTION[ \t]*(?=\r|\n|\Z)")
+
+
+@settings(max_examples=400)
+@given(st.lists(st.sampled_from([b"MOTION", b"MOTION", b" ", b"\t", b"\r", b"\n", b"\r\n",
+                                 b"x", b"MOTIO", b"OTION", b"M"]), max_size=14).map(b"".join))
+@example(b"MOTIONMOTION\nMOTION")
+@example(b"xMOTION \t\r\n MOTION")
+def test_the_motion_line_is_found_where_the_pattern_finds_it(data):
+    spec = _MOTION_SPEC.search(data)
+    expected = None if spec is None else (
+        spec.start() + (data[spec.start():spec.start() + 1] in (b"\r", b"\n")), spec.end())
+    assert bvh._motion_line(data) == expected

@@ -112,7 +112,7 @@ class _Lines:
         if raw and raw[-1] == "":
             raw.pop()
         self.count = len(raw)
-        self.items = [(i + 1, ln.strip()) for i, ln in enumerate(raw) if ln.strip()]
+        self.items = [(i + 1, text) for i, ln in enumerate(raw) if (text := ln.strip())]
         self.pos = 0
         self.diag = diag
 
@@ -126,10 +126,11 @@ class _Lines:
 
 
 def _floats(diag: Diagnostics, toks: list[str], line: int, what: str) -> tuple[float, ...]:
-    for t in toks:
-        if not (_NUMBER.match(t) and math.isfinite(float(t))):
+    values = tuple(float(t) if _NUMBER.match(t) else math.inf for t in toks)
+    for t, v in zip(toks, values, strict=True):
+        if not math.isfinite(v):
             raise diag.error(f"expected {what} (finite numbers), got {t!r}", line)
-    return tuple(float(t) for t in toks)
+    return values
 
 
 def _named(diag: Diagnostics, lines: _Lines, text: str, line: int, keyword: str,
@@ -153,21 +154,26 @@ def _parse_joint_body(lines: _Lines, joints: list[_Joint], index: int) -> None:
     """Read a joint's body up to its closing brace, children included (iteratively)."""
     diag = lines.diag
     stack = [index]
+    checked: dict[tuple[str, ...], tuple[str, ...]] = {}  # CHANNELS lines seen, their names
     while stack:
         me = joints[stack[-1]]
         line, text = lines.next("OFFSET, CHANNELS, JOINT, End Site or '}'")
-        toks = text.split()
-        head = toks[0].upper()
         if text == "}":
             if me.offset is None:
                 raise diag.error(f"joint {me.name or 'End Site'!r} has no OFFSET", me.line)
             stack.pop()
-        elif head == "OFFSET":
+            continue
+        toks = text.split()
+        head = toks[0].upper()
+        if head == "OFFSET":
             if len(toks) != 4:
                 raise diag.error(f"expected OFFSET x y z, got {len(toks) - 1} value(s)", line)
             me.offset = _floats(diag, toks[1:], line, "OFFSET x y z")  # type: ignore[assignment]
         elif head == "CHANNELS":
-            me.channels = _channels(diag, me, toks, line)
+            key = tuple(toks)
+            known = checked.get(key) if me.name is not None else None
+            me.channels = known if known is not None else _channels(diag, me, toks, line)
+            checked[key] = me.channels
         elif head == "JOINT" or (end := _END_SITE.match(text)):
             if me.name is None:
                 raise diag.error("an End Site cannot have children", line)
@@ -232,7 +238,7 @@ def _skeleton_names(joints: list[_Joint]) -> list[str]:
     names: list[str] = []
     table = _NameTable()
     for j in joints:
-        names.append(table.claim(re.sub(r"\s+", "_", j.name) if j.name is not None
+        names.append(table.claim(_SPACES.sub("_", j.name) if j.name is not None
                                  else f"{names[j.parent]}_End"))
     return names
 
@@ -245,7 +251,9 @@ def _header_value(diag: Diagnostics, line: tuple[int, str], key: str) -> str:
 
 
 _END_SITE = re.compile(r"end\s*site\b", re.IGNORECASE)
-_MOTION = re.compile(rb"(?:\A|[\r\n])[ \t]*MOTION[ \t]*(?=\r|\n|\Z)")
+_SPACES = re.compile(r"\s+")
+_BLANK = re.compile(rb"[ \t]*\Z")
+_BLANK_TO_LINE_END = re.compile(rb"[ \t]*(?=\r|\n|\Z)")
 _LINE_END = re.compile(rb"\r\n|\r|\n")
 _TEXT_LINE_END = re.compile(r"\r\n|\r|\n")
 
@@ -254,10 +262,10 @@ def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> Bv
     """Read a BVH file's bytes. See the module docstring for what is accepted."""
     diag = Diagnostics(path, strict)
     data = data.removeprefix(_BOM)
-    match = _MOTION.search(data)
-    if match is None:
+    found = _motion_line(data)
+    if found is None:
         raise diag.error("no MOTION line: expected HIERARCHY ... MOTION", None)
-    start = match.start() + (data[match.start():match.start() + 1] in (b"\r", b"\n"))
+    start, motion_end = found
     try:
         head = data[:start].decode("utf-8")
     except UnicodeDecodeError as e:
@@ -281,9 +289,27 @@ def parse(data: bytes, path: PathLike | None = None, strict: bool = False) -> Bv
                         rest_translation=[j.offset for j in joints])
     channels = tuple(j.channels for j in joints)
     width = sum(len(c) for c in channels)
-    frame_time, values = _parse_motion(data, match.end(), lines.count + 1, width, diag)
+    frame_time, values = _parse_motion(data, motion_end, lines.count + 1, width, diag)
     return BvhDocument(skeleton, channels, frame_time, values,
                        tuple(j.name for j in joints), list(diag.messages))
+
+
+def _motion_line(data: bytes) -> tuple[int, int] | None:
+    """The first line that holds the word MOTION alone (spaces and tabs may stand around
+    it): (where the line starts, where the blanks after the word end), or None. Each
+    occurrence of the word is checked where it stands; every byte is looked at a bounded
+    number of times."""
+    after_last = 0  # where the previous occurrence ended (a line end must come after it)
+    at = data.find(b"MOTION")
+    while at >= 0:
+        line_start = max(data.rfind(b"\n", after_last, at), data.rfind(b"\r", after_last, at)) + 1
+        alone_before = (line_start > 0 or after_last == 0) and _BLANK.match(data, line_start, at)
+        after = _BLANK_TO_LINE_END.match(data, at + 6) if alone_before else None
+        if after is not None:
+            return line_start, after.end()
+        after_last = at + 6
+        at = data.find(b"MOTION", after_last)
+    return None
 
 
 def _motion_header(data: bytes, pos: int, line: int, diag: Diagnostics
