@@ -9,6 +9,7 @@ not a finite number is a FormatError naming the file, its line and column.
 
 from __future__ import annotations
 
+import contextlib
 import re
 import warnings
 
@@ -19,6 +20,7 @@ from hypothesis import strategies as st
 
 import bones
 from bones.io.bvh import document as bvh
+from bones.io.bvh import numtext
 from bones.io.bvh.numtext import HARD_BATCH, KERNEL_MIN_BYTES, scan_numbers
 
 from conftest import data_file
@@ -208,3 +210,79 @@ def test_the_motion_line_is_found_where_the_pattern_finds_it(data):
     expected = None if spec is None else (
         spec.start() + (data[spec.start():spec.start() + 1] in (b"\r", b"\n")), spec.end())
     assert bvh._motion_line(data) == expected
+
+
+# ------------------------------------------------------------------------------- in pieces
+@contextlib.contextmanager
+def _two_threads():
+    """Blocks of any size scanned in pieces on two threads (whatever the load)."""
+    from bones import _threads
+    from bones.io.bvh import numtext
+
+    least = numtext.MIN_BYTES_PER_THREAD
+    numtext.MIN_BYTES_PER_THREAD = 8
+    _threads.set_threads(2)
+    try:
+        yield
+    finally:
+        _threads.set_threads(None)
+        numtext.MIN_BYTES_PER_THREAD = least
+
+
+def _same(a, b) -> None:
+    assert a[3:] == b[3:]
+    for x, y in zip(a[:3], b[:3], strict=True):
+        np.testing.assert_array_equal(_bits(x) if x.dtype == np.float64 else x,
+                                      _bits(y) if y.dtype == np.float64 else y)
+
+
+@pytest.mark.parametrize("name", FILES)
+def test_real_files_scanned_in_pieces_read_as_in_one(name):
+    data = data_file("bvh", name).read_bytes()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        frames, width = bvh.parse(data, name).values.shape
+    block = _motion_block(data)
+    whole = scan_numbers(block, frames * width, frames + 1, kernel=True)
+    with _two_threads():
+        pieces = scan_numbers(block, frames * width, frames + 1, kernel=True, row_width=width)
+        taken = numtext._scan_split(block, 0, np.frombuffer(block, dtype=np.uint8),
+                                    np.empty(frames * width), np.empty(frames + 1, np.int64),
+                                    np.empty(frames + 1, np.int64), width)
+    assert taken is not None   # the pieces came out as one scan: no serial rescan
+    _same(pieces, whole)
+    _same(taken, whole)
+    np.testing.assert_array_equal(_bits(pieces.values),
+                                  _bits([float(t) for t in block.split()][:frames * width]))
+
+
+_GOOD = ["1", "-2.5", ".5", "7.", "1e3", "0", "-0", "123.456789"]
+_ODD = ["1e-30", "0.30000000000000004", "1.7976931348623158e308", "nan", "1e999", "x"]
+
+
+@st.composite
+def _rows(draw) -> tuple[list[str], int]:
+    """Rows of `width` plain numbers, now and then one that is blank, of another width or
+    holds a token for float() or a bad one."""
+    width = draw(st.integers(1, 4))
+    good = st.lists(st.sampled_from(_GOOD), min_size=width, max_size=width).map(" ".join)
+    odd = st.lists(st.sampled_from(_GOOD + _ODD), max_size=5).map(" ".join)
+    rows = draw(st.lists(st.one_of(good, good, good, good, good, odd), min_size=1,
+                         max_size=40))
+    return rows, width
+
+
+@settings(max_examples=200)
+@given(_rows(), st.sampled_from(["\n", "\r\n", "\n", "\r"]),
+       st.one_of(st.none(), st.integers(0, 160)), st.one_of(st.none(), st.integers(0, 40)),
+       st.booleans())
+def test_a_block_scanned_in_pieces_reads_as_in_one(rows_width, newline, max_values,
+                                                   max_rows, final_newline):
+    """Blank lines, rows of other widths, CR line ends, tokens for float(), bad tokens and
+    storage caps: the pieces give what one scan and the Python path give."""
+    rows, width = rows_width
+    block = newline.join(rows).encode() + (newline.encode() if final_newline else b"")
+    whole = scan_numbers(block, max_values, max_rows, kernel=True)
+    with _two_threads():
+        _same(scan_numbers(block, max_values, max_rows, kernel=True, row_width=width), whole)
+    _same(scan_numbers(block, max_values, max_rows, kernel=False), whole)

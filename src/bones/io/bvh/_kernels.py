@@ -1,5 +1,6 @@
-"""Numba kernels of the BVH reader: the MOTION number scanner and Euler channels to quaternions
-(each joint's track keys written where the Track keeps them, checked and sign-aligned).
+"""Numba kernels of the BVH reader: the MOTION number scanner (exact, resumable, also in
+pieces on several threads) and Euler channels to quaternions (each joint's track keys
+written where the Track keeps them, checked and sign-aligned).
 
 Imported on first use by :mod:`bones.io.bvh.numtext` and :mod:`bones.io.bvh.channels`, and only
 for work above their size thresholds (small files never load Numba).
@@ -183,6 +184,48 @@ def scan(buf, pow10, values, row_counts, row_lines, state, hard):
     state[N_HARD] = n_hard
     state[APPROVED] = 1 if approved else 0
     return status
+
+
+#: :func:`scan_split`'s status of a piece it could not place (more rows than the arrays
+#: hold before it).
+UNPLACED = -1
+
+
+@njit(cache=True, parallel=True)
+def scan_split(buf, pow10, bounds, width, values, row_counts, row_lines, states, hards,
+               statuses):
+    """:func:`scan` of the pieces ``buf[bounds[p]:bounds[p + 1]]`` (P pieces, each but the
+    last ending with LF) in parallel, each from a fresh state, placed where it belongs if
+    every line before it is a row of `width` values: its values from (LFs before it) *
+    width, its rows from (LFs before it). states (P, STATE_SIZE), hards (P, 3, K) and
+    statuses (P,) take each piece's results; a piece that cannot be placed gets UNPLACED.
+    Returns the LFs before each piece and in all (P + 1,). The caller checks that each
+    piece but the last ended with that many rows, values and lines, and nothing to convert:
+    then the arrays hold what one :func:`scan` of the whole buffer gives.
+    """
+    pieces = bounds.shape[0] - 1
+    line_feeds = np.zeros(pieces + 1, dtype=np.int64)
+    for p in prange(pieces):
+        count = 0
+        for i in range(bounds[p], bounds[p + 1]):
+            count += buf[i] == 10
+        line_feeds[p + 1] = count
+    for p in range(pieces):
+        line_feeds[p + 1] += line_feeds[p]
+    for p in prange(pieces):
+        rows = line_feeds[p]
+        states[p, LINE] = rows
+        last = p == pieces - 1
+        row_stop = row_counts.shape[0] if last else min(line_feeds[p + 1], row_counts.shape[0])
+        value_stop = values.shape[0] if last else min(line_feeds[p + 1] * width,
+                                                       values.shape[0])
+        if rows > row_stop or rows * width > value_stop:
+            statuses[p] = UNPLACED
+            continue
+        statuses[p] = scan(buf[bounds[p]:bounds[p + 1]], pow10,
+                           values[rows * width:value_stop], row_counts[rows:row_stop],
+                           row_lines[rows:row_stop], states[p], hards[p])
+    return line_feeds
 
 
 #: :func:`_leading_exponent` of a number whose digits are all zero.

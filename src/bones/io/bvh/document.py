@@ -351,7 +351,8 @@ def _parse_motion(data: bytes, pos: int, motion_line: int, width: int, diag: Dia
     """Frame time and the (F, width) values of the MOTION block after byte `pos`. Only what
     the declared frames use is stored; rows beyond them are counted."""
     frames, frame_time, pos, first, frames_line = _motion_header(data, pos, motion_line, diag)
-    numbers = scan_numbers(data, max_values=frames * width, max_rows=frames + 1, start=pos)
+    numbers = scan_numbers(data, max_values=frames * width, max_rows=frames + 1, start=pos,
+                           row_width=width)
     if numbers.bad >= 0:
         at = pos + numbers.bad
         token = re.match(rb"\S*", data[at: at + 40]).group()

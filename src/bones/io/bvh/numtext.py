@@ -4,7 +4,11 @@ Used for BVH's MOTION block: the whole block is read into one flat float64 array
 with the number of values on every non-blank line, so the caller checks the row lengths and
 reshapes with NumPy instead of touching values one at a time in Python. Blocks of at least
 :data:`KERNEL_MIN_BYTES` go through a Numba kernel (:func:`bones.io.bvh._kernels.scan`);
-smaller ones through Python's ``float`` (Numba is not even imported for them).
+smaller ones through Python's ``float`` (Numba is not even imported for them). Both give
+exactly float()'s values: the kernel computes the common numbers exactly itself and hands
+the rest to float(). Where the caller knows the row width and cores are free, a large
+block is cut at line ends into pieces that threads scan at once, each written where it
+belongs; a block whose pieces do not fit together as one scan's is scanned again whole.
 """
 
 from __future__ import annotations
@@ -29,6 +33,10 @@ _WHITE_SPACE = b" \t\r\n"
 #: Hard tokens (see :func:`bones.io.bvh._kernels.scan`) the kernel collects before the
 #: caller converts them.
 HARD_BATCH = 1024
+#: Bytes of a block each thread scans at least, when a block is scanned in parallel.
+MIN_BYTES_PER_THREAD = 1 << 19
+#: Pieces a parallel scan cuts per thread (threads take pieces as they come free).
+PIECES_PER_THREAD = 2
 
 
 class Numbers(NamedTuple):
@@ -51,7 +59,8 @@ class Numbers(NamedTuple):
 
 
 def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | None = None,
-                 kernel: bool | None = None, *, start: int = 0) -> Numbers:
+                 kernel: bool | None = None, *, start: int = 0, row_width: int = 0
+                 ) -> Numbers:
     """All numbers in the block ``data[start:]`` (at most `max_values` of them stored, and
     the layout of at most `max_rows` rows), with the layout of the lines that hold them.
     Offsets and lines in the result count from `start`.
@@ -60,7 +69,10 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
     LF, CR LF or CR; spaces and tabs separate values. Memory: 8 bytes per stored value and
     16 per stored row, never more than the block can fill (a value and a row take at least
     two bytes each), whatever count the caller passes. kernel: force the Numba kernel (True)
-    or the Python path (False); by default the block's size chooses.
+    or the Python path (False); by default the block's size chooses. row_width: the values
+    the caller expects on every line (BVH's channel count), or 0; with it, the kernel
+    scans pieces of a large block on several threads where cores are free
+    (:data:`MIN_BYTES_PER_THREAD`), with the same result.
     """
     size = len(data) - start
     cap_values = size // 2 + 1 if max_values is None else min(max(max_values, 0), size // 2 + 1)
@@ -76,11 +88,12 @@ def scan_numbers(data: bytes, max_values: int | None = None, max_rows: int | Non
     values = filled_soon((cap_values,)) if max_values == cap_values else np.empty(cap_values)
     row_counts = np.empty(cap_rows, dtype=np.int64)
     row_lines = np.empty(cap_rows, dtype=np.int64)
-    return _scan_kernel(data, start, values, row_counts, row_lines)
+    return _scan_kernel(data, start, values, row_counts, row_lines, row_width)
 
 
 def _scan_kernel(data: bytes, start: int, values: NDArray[np.float64],
-                 row_counts: NDArray[np.int64], row_lines: NDArray[np.int64]) -> Numbers:
+                 row_counts: NDArray[np.int64], row_lines: NDArray[np.int64],
+                 row_width: int) -> Numbers:
     """:func:`scan_numbers` by the Numba kernel into the arrays given; hard tokens (see
     :func:`bones.io.bvh._kernels.scan`) are converted here with float(), a batch at a time."""
     from bones.io.bvh import _kernels as k
@@ -92,6 +105,10 @@ def _scan_kernel(data: bytes, start: int, values: NDArray[np.float64],
         data = data[start:] + b" "
         base = 0
         buf = np.frombuffer(data, dtype=np.uint8)
+    if row_width > 0:
+        split = _scan_split(data, base, buf, values, row_counts, row_lines, row_width)
+        if split is not None:
+            return split
     state = np.zeros(k.STATE_SIZE, dtype=np.int64)
     hard = np.empty((3, HARD_BATCH), dtype=np.int64)
     bad = -1
@@ -116,6 +133,49 @@ def _scan_kernel(data: bytes, start: int, values: NDArray[np.float64],
     kept_rows = min(nrows, row_counts.size)
     return Numbers(values[:min(nv, values.size)], row_counts[:kept_rows], row_lines[:kept_rows],
                    nv, nrows, bad, line if bad >= 0 else line + 1)
+
+
+def _scan_split(data: bytes, base: int, buf: NDArray[np.uint8], values: NDArray[np.float64],
+                row_counts: NDArray[np.int64], row_lines: NDArray[np.int64], row_width: int
+                ) -> Numbers | None:
+    """The kernel's scan of `buf` in pieces on several threads
+    (:func:`bones.io.bvh._kernels.scan_split`), or None where one thread is to do it: the
+    block is small or the cores are busy, or the pieces did not come out as one scan's
+    (blank lines or rows of other widths, CR line ends, hard tokens, a bad token: the
+    caller's serial scan then says what it says)."""
+    from bones import _threads
+    from bones.io.bvh import _kernels as k
+
+    threads = _threads.parallel_for(buf.size, MIN_BYTES_PER_THREAD)
+    if threads < 2:
+        return None
+    bounds = [0]
+    for p in range(1, threads * PIECES_PER_THREAD):
+        cut = data.find(b"\n", base + buf.size * p // (threads * PIECES_PER_THREAD))
+        if cut < 0 or cut + 1 - base >= buf.size:
+            break
+        if cut + 1 - base > bounds[-1]:
+            bounds.append(cut + 1 - base)
+    bounds.append(buf.size)
+    pieces = len(bounds) - 1
+    if pieces < 2:
+        return None
+    states = np.zeros((pieces, k.STATE_SIZE), dtype=np.int64)
+    statuses = np.empty(pieces, dtype=np.int64)
+    hards = np.empty((pieces, 3, HARD_BATCH), dtype=np.int64)
+    line_feeds = _threads.run_parallel(k.scan_split, threads, buf, k.POW10,
+                                       np.array(bounds, dtype=np.int64), row_width, values,
+                                       row_counts, row_lines, states, hards, statuses)
+    rows = np.diff(line_feeds)[:-1]
+    if (statuses != k.DONE).any() or states[:, k.N_HARD].any() \
+            or (states[:-1, k.N_ROWS] != rows).any() \
+            or (states[:-1, k.N_VALUES] != rows * row_width).any() \
+            or (states[:-1, k.LINE] != line_feeds[1:-1]).any():
+        return None
+    nv, nrows = (int(n) for n in states[:, [k.N_VALUES, k.N_ROWS]].sum(axis=0))
+    kept_rows = min(nrows, row_counts.size)
+    return Numbers(values[:min(nv, values.size)], row_counts[:kept_rows], row_lines[:kept_rows],
+                   nv, nrows, -1, int(states[-1, k.LINE]) + 1)
 
 
 def _scan_python(block: bytes, cap_values: int, max_rows: int | None) -> Numbers:
