@@ -199,18 +199,14 @@ def test_prefaulted_buffers_are_plain_writable_arrays_of_their_own(shape):
 
 
 def test_prefaulted_buffers_take_no_page_faults_when_written():
-    """Where Linux maps the pages at once (MADV_POPULATE_WRITE), writing a fresh large
-    buffer takes no page faults (a plain fresh array of the same size takes hundreds or
-    more: one per page, or per folio where the kernel maps several pages a fault)."""
+    """Where the platform maps a large buffer with its pages present (MAP_POPULATE), writing
+    it takes no page faults (a plain fresh array of the same size takes hundreds or more:
+    one per page, or per folio where the kernel maps several pages a fault)."""
     resource = pytest.importorskip("resource")
     from bones.io import buffers
 
-    if buffers._libc_madvise() is None:
-        pytest.skip("no madvise on this platform")
-    probe = np.empty(1 << 18)
-    address = probe.ctypes.data - probe.ctypes.data % buffers._PAGE
-    if buffers._libc_madvise()(address, 1 << 20, buffers.MADV_POPULATE_WRITE) != 0:
-        pytest.skip("this kernel has no MADV_POPULATE_WRITE (Linux < 5.14)")
+    if not buffers._POPULATE:
+        pytest.skip("no MAP_POPULATE on this platform")
 
     def faults_writing(make) -> int:
         a = make(((64 << 20) // 8,))
