@@ -217,3 +217,42 @@ def test_prefaulted_buffers_take_no_page_faults_when_written():
     plain = faults_writing(np.empty)
     assert plain >= 100   # the measurement sees faults where there are some
     assert faults_writing(buffers.filled_soon) <= plain // 20
+
+
+def test_a_large_buffer_is_reused_only_once_no_view_of_it_lives(monkeypatch):
+    from bones.io import buffers
+
+    if not buffers._POPULATE:
+        pytest.skip("no MAP_POPULATE on this platform")
+    monkeypatch.setattr(buffers, "_pool", [])   # this test's own kept mappings
+    size = buffers.PREFAULT_MIN_BYTES // 8 + 1000
+    a, b = buffers.filled_soon((size,)), buffers.filled_soon((size,))
+    first = a.ctypes.data
+    view = a[5:].reshape(-1)
+    del a
+    c = buffers.filled_soon((size,))
+    assert not np.shares_memory(c, view) and not np.shares_memory(c, b)
+    view[...] = 3.0
+    c[...] = -1.0
+    assert (view == 3.0).all()
+    del view
+    d = buffers.filled_soon((size - 500,))   # about the size of a gone array: its memory
+    assert d.ctypes.data == first
+    assert not np.shares_memory(d, b) and not np.shares_memory(d, c)
+
+
+def test_kept_buffers_stay_within_their_cap(monkeypatch):
+    from bones.io import buffers
+
+    if not buffers._POPULATE:
+        pytest.skip("no MAP_POPULATE on this platform")
+    monkeypatch.setattr(buffers, "_pool", [])
+    quarter = buffers.POOL_MAX_BYTES // 4 // 8
+    arrays = [buffers.filled_soon((quarter,)) for _ in range(6)]
+    arrays += [buffers.filled_soon((quarter * 2,))]   # larger than a quarter: not kept
+    assert sum(len(m) for m in buffers._pool) <= buffers.POOL_MAX_BYTES
+    assert all(not np.shares_memory(x, y) for i, x in enumerate(arrays) for y in arrays[i + 1:])
+    del arrays
+    again = [buffers.filled_soon((quarter,)) for _ in range(4)]   # the kept ones, reused
+    kept = {np.frombuffer(m, np.uint8).ctypes.data for m in buffers._pool}
+    assert len(kept) == 4 and {x.ctypes.data for x in again} == kept
