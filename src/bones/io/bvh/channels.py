@@ -160,7 +160,7 @@ def rotation_tracks(channels: Channels, values: NDArray[np.float64],
     keys.setflags(write=False)
     if not _kernels.any_flip(keys):
         return joints, keys, keys
-    aligned = np.empty_like(keys)
+    aligned = filled_soon(keys.shape)
     _kernels.sign_aligned(keys, aligned)
     aligned.setflags(write=False)
     return joints, keys, aligned
