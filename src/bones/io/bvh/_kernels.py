@@ -82,7 +82,8 @@ def scan(buf, pow10, values, row_counts, row_lines, state, hard):
             i += 1
         first_digit = i
         # Every token ends before the block's last byte (white space), so the loops below
-        # stop inside the buffer without checking its end.
+        # stop inside the buffer without checking its end. The integer and fraction digits
+        # have a loop each: one loop for both, or a helper for the loop, ran 35-60% slower.
         mant = 0
         c = buf[i]
         while 48 <= c <= 57:
