@@ -130,7 +130,8 @@ def test_cursor_gives_the_searched_segment_in_any_time_order(even):
         for n, t in enumerate(times):
             one = pk.rest.copy()
             k.sample(np.zeros(1, dtype=np.int64), np.array([t]), pk.ints, pk.floats,
-                     pk.target, np.full(len(pk.target), width), kept, one)
+                     pk.target, np.full(len(pk.target), width), np.zeros((0, 5), dtype=np.int64),
+                     kept, one)
             rows[n] = one
         # against a fresh cursor per time (search), and NumPy's searchsorted
         fresh = np.stack([pk.sample_flat(np.zeros(1, dtype=np.int64), np.array([t]),

@@ -197,33 +197,53 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
+        m = end - first
         sa, sb = a + first - c_lo, b + first - c_lo
-        for c in range(end - first):
-            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * u
+        _lerp_run(soa_vals[sa: sa + m], soa_vals[sb: sb + m], u, out[d: d + m])
     if nr == 0:
         return
-    v = 1.0 - u
     qa, qb = a + nv, b + nv
-    for r in range(nr):
-        theta = soa_vals[qa + 4 * nr + r]
-        isin = soa_vals[qa + 5 * nr + r]
-        wa = sin_quarter(v * theta) * isin
-        wb = sin_quarter(u * theta) * isin
-        q0 = wa * soa_vals[qa + r] + wb * soa_vals[qb + r]
-        q1 = wa * soa_vals[qa + nr + r] + wb * soa_vals[qb + nr + r]
-        q2 = wa * soa_vals[qa + 2 * nr + r] + wb * soa_vals[qb + 2 * nr + r]
-        q3 = wa * soa_vals[qa + 3 * nr + r] + wb * soa_vals[qb + 3 * nr + r]
-        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        scratch[r] = q0 * inv
-        scratch[nr + r] = q1 * inv
-        scratch[2 * nr + r] = q2 * inv
-        scratch[3 * nr + r] = q3 * inv
+    _slerp_rows(soa_vals[qa: qa + 6 * nr], soa_vals[qb: qb + 4 * nr], u, nr, scratch)
     for r in range(nr):
         tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
         out[tgt] = scratch[r]
         out[tgt + 1] = scratch[nr + r]
         out[tgt + 2] = scratch[2 * nr + r]
         out[tgt + 3] = scratch[3 * nr + r]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lerp_run(a, b, u, out):
+    """out = a + (b - a) u, elementwise over equal-length 1D slices (a loop over slices, not
+    offsets into larger arrays, is one the compiler vectorises)."""
+    for c in range(out.shape[0]):
+        out[c] = a[c] + (b[c] - a[c]) * u
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _slerp_rows(ra, rb, u, nr, scratch):
+    """The nr quaternions of a key row pair at normalised time u into scratch (w (nr) | x |
+    y | z): ra the start row's quaternion columns (w, x, y, z, θ, 1/sin θ; nr each), rb
+    the end row's (w, x, y, z); one branch-free slerp, normalised (equal keys and nlerp
+    carry a tiny arc whose weights are 1 - u and u)."""
+    v = 1.0 - u
+    aw, ax, ay, az = ra[:nr], ra[nr: 2 * nr], ra[2 * nr: 3 * nr], ra[3 * nr: 4 * nr]
+    theta, isin = ra[4 * nr: 5 * nr], ra[5 * nr: 6 * nr]
+    bw, bx, by, bz = rb[:nr], rb[nr: 2 * nr], rb[2 * nr: 3 * nr], rb[3 * nr: 4 * nr]
+    ow, ox = scratch[:nr], scratch[nr: 2 * nr]
+    oy, oz = scratch[2 * nr: 3 * nr], scratch[3 * nr: 4 * nr]
+    for r in range(nr):
+        wa = sin_quarter(v * theta[r]) * isin[r]
+        wb = sin_quarter(u * theta[r]) * isin[r]
+        q0 = wa * aw[r] + wb * bw[r]
+        q1 = wa * ax[r] + wb * bx[r]
+        q2 = wa * ay[r] + wb * by[r]
+        q3 = wa * az[r] + wb * bz[r]
+        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        ow[r] = q0 * inv
+        ox[r] = q1 * inv
+        oy[r] = q2 * inv
+        oz[r] = q3 * inv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -245,10 +265,13 @@ def _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
+        m = end - first
         sa, sb = a + first - c_lo, b + first - c_lo
-        for c in range(end - first):
-            out[d + c] = (h00 * soa_vals[sa + c] + h10 * soa_vals[sa + nv + c]
-                          + h01 * soa_vals[sb + c] + h11 * soa_vals[sa + 2 * nv + c])
+        va, vb = soa_vals[sa: sa + m], soa_vals[sb: sb + m]
+        ma, mb = soa_vals[sa + nv: sa + nv + m], soa_vals[sa + 2 * nv: sa + 2 * nv + m]
+        dst = out[d: d + m]
+        for c in range(m):
+            dst[c] = h00 * va[c] + h10 * ma[c] + h01 * vb[c] + h11 * mb[c]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -270,11 +293,15 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
     step = min(int(x), steps - 1)
     frac = x - step
     t0 = a + (5 + step) * nv  # the table's column at the step's start; t0 + nv its end
+    cx1s, cy1s = soa_vals[a + nv: a + 2 * nv], soa_vals[a + 2 * nv: a + 3 * nv]
+    cx2s, cy2s = soa_vals[a + 3 * nv: a + 4 * nv], soa_vals[a + 4 * nv: a + 5 * nv]
+    los, his = soa_vals[t0: t0 + nv], soa_vals[t0 + nv: t0 + 2 * nv]
+    weight, miss = scratch[:nv], scratch[nv: 2 * nv]
     for c in range(nv):
-        cx1 = soa_vals[a + nv + c]
-        cx2 = soa_vals[a + 3 * nv + c]
-        lo = soa_vals[t0 + c]
-        hi = soa_vals[t0 + nv + c]
+        cx1 = cx1s[c]
+        cx2 = cx2s[c]
+        lo = los[c]
+        hi = his[c]
         ca = 1.0 + 3.0 * cx1 - 3.0 * cx2
         cb = 3.0 * cx2 - 6.0 * cx1
         cc = 3.0 * cx1
@@ -284,25 +311,27 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
             dx = (3.0 * ca * s + 2.0 * cb) * s + cc
             ddx = 6.0 * ca * s + 2.0 * cb
             s = min(max(s - fx * dx / max(dx * dx - 0.5 * fx * ddx, 1e-300), lo), hi)
-        cy1 = soa_vals[a + 2 * nv + c]
-        cy2 = soa_vals[a + 4 * nv + c]
-        scratch[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
-                      + 3.0 * cy1) * s
-        scratch[nv + c] = abs(((ca * s + cb) * s + cc) * s - u)
+        cy1 = cy1s[c]
+        cy2 = cy2s[c]
+        weight[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
+                     + 3.0 * cy1) * s
+        miss[c] = abs(((ca * s + cb) * s + cc) * s - u)
     for c in range(nv):
-        if scratch[nv + c] > 1e-15 and u > 0.0:
-            lo = soa_vals[t0 + c]
-            hi = soa_vals[t0 + nv + c]
-            scratch[c] = _bezier_solve(u, soa_vals[a + nv + c], soa_vals[a + 2 * nv + c],
-                                       soa_vals[a + 3 * nv + c], soa_vals[a + 4 * nv + c],
-                                       max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
-                                       lo + (hi - lo) * frac)
+        if miss[c] > 1e-15 and u > 0.0:
+            lo = los[c]
+            hi = his[c]
+            weight[c] = _bezier_solve(u, cx1s[c], cy1s[c], cx2s[c], cy2s[c],
+                                      max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
+                                      lo + (hi - lo) * frac)
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
+        m = end - first
         sa, sb, w = a + first - c_lo, b + first - c_lo, first - c_lo
-        for c in range(end - first):
-            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * scratch[w + c]
+        va, vb, f = soa_vals[sa: sa + m], soa_vals[sb: sb + m], weight[w: w + m]
+        dst = out[d: d + m]
+        for c in range(m):
+            dst[c] = va[c] + (vb[c] - va[c]) * f[c]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -339,7 +368,8 @@ def _segment(t, key_t, k0, count, step, i):
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
           seg_code, soa0, soa_kind, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0,
           quat_dst, quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
-          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, scratch, out):
+          tan_out, seg_theta, seg_isin, soa_vals, rest, fill, tbase, tstride, cursor, scratch,
+          out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
@@ -347,8 +377,10 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
     time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
     run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go,
     scratch: room for 4 numbers per key-row quaternion and 2 per key-row component (see
-    :func:`_key_row`, :func:`_hermite_row`, :func:`_bezier_row`)."""
+    :func:`_key_row`, :func:`_hermite_row`, :func:`_bezier_row`). fill: the setup pose's
+    runs written first for each row, see :func:`_fill_row`."""
     for n in range(lo, hi):
+        _fill_row(n, times.shape[0], rest, fill, out)
         t = times[n]
         clip = clip_ids[n]
         for g in range(clip_group0[clip], clip_group0[clip + 1]):
@@ -406,7 +438,7 @@ def _runs(soa_c0, comp_dst, comp_stride):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, fill, cursor, out):
     """:func:`_rows` over the blobs' arrays, with the key rows' destinations for this
     (tbase, tstride)."""
     iv, fv = _int_views(ints), _float_views(ints, floats)
@@ -425,7 +457,7 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
           iv[12], iv[19], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
           quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
-          fv[6], fv[7], fv[9], tbase, tstride, cursor,
+          fv[6], fv[7], fv[9], fv[8], fill, tbase, tstride, cursor,
           np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1), out)
 
 
@@ -516,6 +548,24 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _fill_row(n, rows, rest, fill, out):
+    """Row n of `rows` poses: the setup pose's runs of columns that the tracks do not write,
+    fill (R, 5) int64 per run: (block, stride, column, first, count), rest[first: first +
+    count] to out[block rows + n stride + column ...] (block: the run's field's first
+    number per pose in a field-major buffer, 0 for flat rows)."""
+    for k in range(fill.shape[0]):
+        d = fill[k, 0] * rows + n * fill[k, 1] + fill[k, 2]
+        m = fill[k, 4]
+        _copy_run(rest[fill[k, 3]: fill[k, 3] + m], out[d: d + m])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _copy_run(src, dst):
+    for c in range(dst.shape[0]):
+        dst[c] = src[c]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _fill(buf, row0, rest, n):
     """Rows 0..n-1 of buf (flat, F per row from row0) set to the setup pose `rest` (F,)."""
     f = rest.shape[0]
@@ -526,27 +576,29 @@ def _fill(buf, row0, rest, n):
 
 # ----------------------------------------------------------------- entry points
 @njit(cache=True, error_model="numpy")
-def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+def sample(clip_ids, times, ints, floats, tbase, tstride, fill, cursor, out):
     """Write every track of clip clip_ids[n] at clip-local time times[n] into out.
 
-    clip_ids/times (N,); ints/floats the packed blobs; out a 1D buffer already holding the
-    setup pose's values: component c of track tr at time n lives at out[tbase[tr] +
-    n tstride[tr] + c] (so one kernel writes row-major flat poses or field-major Pose
-    arrays). cursor (G,) int64: each time group's segment cache, -1 where unknown; kept
-    between calls by a caller whose times move forward.
+    clip_ids/times (N,); ints/floats the packed blobs; out a 1D buffer of N poses:
+    component c of track tr at time n lives at out[tbase[tr] + n tstride[tr] + c] (so one
+    kernel writes row-major flat poses or field-major Pose arrays). fill (R, 5) int64: the
+    runs of the setup pose written into each pose first (see :func:`_fill_row`; none where
+    out already holds them). cursor (G,) int64: each time group's segment cache, -1 where
+    unknown; kept between calls by a caller whose times move forward.
     """
-    _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, cursor, out)
+    _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, fill, cursor,
+              out)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, fill, cursor, out):
     """:func:`sample` with blocks of rows spread over Numba's threads, each block with its own
     copy of the cursor."""
     n = times.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for k in prange(blocks):
         _run_rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, ints, floats, tbase,
-                  tstride, cursor.copy(), out)
+                  tstride, fill, cursor.copy(), out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -588,8 +640,8 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
         buf[c] = base[c]
     times = np.empty(1)
     times[0] = local_time(t, duration, wrap, reverse)
-    _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,
-              buf)
+    _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target,
+              np.zeros((0, 5), dtype=np.int64), cursor, buf)
     if with_world:
         _world(ints, buf, world)
 
@@ -647,7 +699,7 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     for tr in range(target.shape[0]):
         tbase[tr] = place[target[tr]]
     _run_rows(0, n_rows, ids, times, ints, floats, tbase,
-              np.full(target.shape[0], keyed, dtype=np.int64),
+              np.full(target.shape[0], keyed, dtype=np.int64), np.zeros((0, 5), dtype=np.int64),
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
     # the running blend, one slot at a time over all characters, in place in slot 0's
     # block: pose m enters by w_m / (w_0 + ... + w_m)

@@ -393,21 +393,24 @@ class PackedClips:
         return np.full(len(self.inv_step), -1, dtype=np.int64)
 
     def _run(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
-             tbase: NDArray[np.int64], tstride: NDArray[np.int64], out: NDArray[np.float64],
-             parallel: bool | None) -> None:
+             tbase: NDArray[np.int64], tstride: NDArray[np.int64], fill: NDArray[np.int64],
+             out: NDArray[np.float64], parallel: bool | None) -> None:
+        """Sample into out (1D, N poses): the setup pose's runs of `fill` (see
+        :func:`bones.anim._kernels.sample`), then every track by (tbase, tstride)."""
         clip_ids = np.ascontiguousarray(clip_ids, dtype=np.int64)
         local_times = np.ascontiguousarray(local_times, dtype=np.float64)
         work = local_times.shape[0] * self.n_tracks
         if work < NUMPY_SAMPLES and parallel is None and _KERNELS not in sys.modules:
-            from bones.anim.sample_numpy import sample_rows
+            from bones.anim.sample_numpy import fill_rows, sample_rows
+            fill_rows(self.rest, fill, out)
             sample_rows(self, clip_ids, local_times, tbase, tstride, out)
             return
         if parallel is None:
             parallel = work >= PARALLEL_SAMPLES
         k = kernels()
         kernel = k.sample_parallel if parallel else k.sample
-        kernel(clip_ids, local_times, self.ints, self.floats, tbase, tstride, self.new_cursor(),
-               out)
+        kernel(clip_ids, local_times, self.ints, self.floats, tbase, tstride, fill,
+               self.new_cursor(), out)
 
     def sample_flat(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
                     out: NDArray[np.float64] | None = None, *, parallel: bool | None = None
@@ -425,53 +428,78 @@ class PackedClips:
             out = np.empty((n, width))
         elif out.shape != (n, width) or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be a C-contiguous float64 array of shape {(n, width)}")
-        out[:] = self.rest
         self._run(clip_ids, local_times, self.target, np.full(len(self.target), width),
-                  out.reshape(-1), parallel)
+                  self._fill_plans[0], out.reshape(-1), parallel)
         return out
 
     def sample_pose(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
-                    shape: tuple[int, ...], *, parallel: bool | None = None) -> Pose:
+                    shape: tuple[int, ...], *, parallel: bool | None = None,
+                    out: NDArray[np.float64] | None = None) -> Pose:
         """Poses of batch `shape` (N = prod(shape) samples): the kernel writes each Pose field
-        in place, so nothing is copied after sampling."""
+        in place, so nothing is copied after sampling. out: an optional C-contiguous float64
+        buffer of :meth:`pose_size` (N) numbers to write into (the Pose's fields are views
+        of it)."""
         n = local_times.shape[0]
-        buffer, tbase, tstride = self.pose_buffer(n)
-        self._run(clip_ids, local_times, tbase, tstride, buffer, parallel)
-        return self.pose_view(buffer, shape)
+        size = self.pose_size(n)
+        if out is None:
+            out = np.empty(size)
+        elif out.shape != (size,) or out.dtype != np.float64 or not out.flags.c_contiguous:
+            raise ValueError(f"out must be a C-contiguous float64 array of shape {(size,)}")
+        tbase, tstride = self.pose_targets(n)
+        self._run(clip_ids, local_times, tbase, tstride, self._fill_plans[1], out, parallel)
+        return self.pose_view(out, shape)
+
+    def pose_size(self, n: int) -> int:
+        """Numbers in a buffer of n poses: n F."""
+        return n * int(self.rest.shape[0])
+
+    def pose_targets(self, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The kernels' (tbase, tstride) that write each track into a buffer of n poses as
+        field-major Pose blocks (translation (n, J, D), rotation, scale, length, back to
+        back)."""
+        prefix, stride = self._field_prefix
+        return prefix[self.field] * n + self.column, stride
 
     def pose_buffer(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.int64],
                                             NDArray[np.int64]]:
-        """A buffer of n poses as field-major Pose blocks (translation (n, J, D), rotation,
-        scale, length, back to back) holding the setup pose in the columns that not every
-        clip keys (the kernels write the others), and the kernels' (tbase, tstride) that
-        write each track into it."""
-        plan, prefix, stride = self._buffer_plan
-        buffer = np.empty(int(prefix[-1]) * n)
-        for k, runs in enumerate(plan):
-            if runs:
-                block = buffer[prefix[k] * n: prefix[k + 1] * n].reshape(n, -1)
-                for first, end, values in runs:
-                    block[:, first:end] = values
-        return buffer, prefix[self.field] * n + self.column, stride
+        """A buffer of n poses as field-major Pose blocks holding the setup pose in the
+        columns that not every clip keys (the kernels write the others), and the kernels'
+        (tbase, tstride) that write each track into it."""
+        from bones.anim.sample_numpy import fill_rows
+        buffer = np.empty(self.pose_size(n))
+        fill_rows(self.rest, self._fill_plans[1], buffer)
+        return (buffer, *self.pose_targets(n))
 
     @cached_property
-    def _buffer_plan(self) -> tuple[list, NDArray[np.int64], NDArray[np.int64]]:
-        """What :meth:`pose_buffer` fills: per field, the runs of side-by-side columns that
-        not every clip keys as (first, end, setup values); the fields' first numbers per
-        pose (5,) and each track's row stride."""
+    def _field_prefix(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The Pose fields' first numbers per pose (5,) in a field-major buffer (times the
+        poses, their blocks' starts), and each track's row stride (its field's width)."""
         widths = field_widths(self.skeleton)
         sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
+        prefix = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
+        return prefix, sizes[self.field]
+
+    @cached_property
+    def _fill_plans(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
+        """The runs of side-by-side pose columns that not every clip keys, as the kernels'
+        fill (R, 5) int64 (block, stride, column, first, count; see
+        :func:`bones.anim._kernels.sample`): for flat rows (N, F), and for field-major Pose
+        buffers (a run within one field)."""
+        width = self.rest.shape[0]
+        prefix, _ = self._field_prefix
+        flat, fields = [], []
         off = field_offsets(self.skeleton)
-        plan = []
-        for f in FIELDS:
-            rest = self.rest[off[f]: off[f] + widths[f]]
+        widths = field_widths(self.skeleton)
+        for k, f in enumerate(FIELDS):
             cols = np.flatnonzero(~self.always_keyed[off[f]: off[f] + widths[f]])
             starts = np.flatnonzero(np.diff(cols, prepend=-2) != 1)
             ends = np.append(starts[1:], len(cols)) if len(cols) else starts
-            plan.append([(int(cols[a]), int(cols[b - 1]) + 1, rest[cols[a]: cols[b - 1] + 1])
-                         for a, b in zip(starts, ends, strict=True)])
-        prefix = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
-        return plan, prefix, sizes[self.field]
+            for a, b in zip(starts, ends, strict=True):
+                first, count = int(cols[a]), int(cols[b - 1]) + 1 - int(cols[a])
+                fields.append((int(prefix[k]), widths[f], first, off[f] + first, count))
+                flat.append((0, width, off[f] + first, off[f] + first, count))
+        return (np.array(flat, dtype=np.int64).reshape(-1, 5),
+                np.array(fields, dtype=np.int64).reshape(-1, 5))
 
     def pose_view(self, buffer: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
         """The Pose of batch `shape` over a buffer of :meth:`pose_buffer`'s layout."""

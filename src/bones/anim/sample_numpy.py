@@ -19,6 +19,17 @@ if TYPE_CHECKING:
     from bones.anim.packed import PackedClips
 
 
+def fill_rows(rest: NDArray[np.float64], fill: NDArray[np.int64], out: NDArray[np.float64]
+              ) -> None:
+    """The setup pose rest (F,) into the runs `fill` (R, 5) of every pose of the 1D buffer out
+    of N poses (N F numbers): the kernels' fill rule (see
+    :func:`bones.anim._kernels.sample`)."""
+    n = out.shape[0] // rest.shape[0] if rest.shape[0] else 0
+    for block, stride, column, first, count in fill.tolist():
+        rows = out[block * n: block * n + n * stride].reshape(n, stride)
+        rows[:, column: column + count] = rest[first: first + count]
+
+
 def sample_rows(pk: PackedClips, clip_ids: NDArray[np.int64], times: NDArray[np.float64],
                 tbase: NDArray[np.int64], tstride: NDArray[np.int64],
                 out: NDArray[np.float64]) -> None:
