@@ -646,16 +646,48 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
         _world(ints, buf, world)
 
 
+#: What :func:`crowd` returns for its inputs: fine, a play time that is not finite, a weight
+#: that is negative or not finite, a character whose weights are all 0, a clip index outside
+#: the bank.
+CROWD_OK, CROWD_BAD_TIME, CROWD_BAD_WEIGHT, CROWD_ZERO_WEIGHTS, CROWD_BAD_CLIP = 0, 1, 2, 3, 4
+
+
 @njit(cache=True, error_model="numpy")
-def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
-    """N characters each blending L clips: clip_ids/local_times/weights (N, L), weights
+def crowd_checks(clip_ids, play_times, weights, n_bank):
+    """:data:`CROWD_OK` or the first problem (:data:`CROWD_BAD_TIME` ...) of crowd inputs
+    (N, L)."""
+    n_chars, n_clips = clip_ids.shape
+    for c in range(n_chars):
+        total = 0.0
+        for m in range(n_clips):
+            if not math.isfinite(play_times[c, m]):
+                return CROWD_BAD_TIME
+            w = weights[c, m]
+            if not (math.isfinite(w) and w >= 0.0):
+                return CROWD_BAD_WEIGHT
+            if clip_ids[c, m] < 0 or clip_ids[c, m] >= n_bank:
+                return CROWD_BAD_CLIP
+            total += w
+        if not total > 0.0:
+            return CROWD_ZERO_WEIGHTS
+    return CROWD_OK
+
+
+@njit(cache=True, error_model="numpy")
+def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf):
+    """N characters each blending L clips: clip_ids/play_times/weights (N, L), weights
     normalised per character by running sums (as :func:`bones.anim.blend.blend_many_flat`:
     pose k is blended in by w_k / (w_0 + ... + w_k), by the pairwise rule of
-    :func:`bones.anim._blend_kernels.lerp_rows`).
+    :func:`bones.anim._blend_kernels.lerp_rows`). play_times in seconds, mapped into each
+    clip's durations[clip] seconds by wrap (0 clamp, 1 loop, 2 pingpong).
 
-    pose_buf (N F,): the result as field-major Pose blocks (translation (N, J, D), rotation,
-    scale, length).
+    Returns :func:`crowd_checks` of the inputs (:data:`CROWD_OK`, or the problem, in which
+    case nothing is written). pose_buf (N F,): the result as field-major Pose blocks
+    (translation (N, J, D), rotation, scale, length).
     """
+    status = crowd_checks(clip_ids, play_times, weights, durations.shape[0])
+    if status != CROWD_OK:
+        return status
     n_chars, n_clips = clip_ids.shape
     iv, fv = _int_views(ints), _float_views(ints, floats)
     rest, target, width, meta = fv[8], iv[11], iv[5], iv[8]
@@ -690,8 +722,9 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     times = np.empty(n_rows)
     for m in range(n_clips):
         for c in range(n_chars):
-            ids[m * n_chars + c] = clip_ids[c, m]
-            times[m * n_chars + c] = local_times[c, m]
+            clip = clip_ids[c, m]
+            ids[m * n_chars + c] = clip
+            times[m * n_chars + c] = local_time(play_times[c, m], durations[clip], wrap, False)
     rows = np.empty((n_rows, keyed))
     flat_rows = rows.reshape(-1)
     _fill(flat_rows, 0, rest[cols], n_rows)
@@ -711,13 +744,27 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
             total[c] += weights[c, m]
             frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
         lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, rot0, rot1, d == 3, res)
-    # field-major: translation (N, J, D), rotation (N, J, R), scale, length
+    # field-major: translation (N, J, D), rotation (N, J, R), scale, length, each field's
+    # row in runs of columns that are all keyed (from res) or all not (the setup pose)
     block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars)
     col0 = (0, jd, jd + jr, 2 * jd + jr)
     widths = (jd, jr, jd, j)
+    runs = np.empty((f, 4), dtype=np.int64)  # (field, first column in it, count, keyed index)
+    n_runs = 0
+    for k in range(4):
+        for c in range(widths[k]):
+            at = place[col0[k] + c]
+            if (c > 0 and (at < 0) == (runs[n_runs - 1, 3] < 0)
+                    and (at < 0 or at == runs[n_runs - 1, 3] + runs[n_runs - 1, 2])):
+                runs[n_runs - 1, 2] += 1
+                continue
+            runs[n_runs, 0], runs[n_runs, 1], runs[n_runs, 2], runs[n_runs, 3] = k, c, 1, at
+            n_runs += 1
     for n in range(n_chars):
-        for k in range(4):
-            dst = block0[k] + n * widths[k]
-            for c in range(widths[k]):
-                at = place[col0[k] + c]
-                pose_buf[dst + c] = res[n, at] if at >= 0 else rest[col0[k] + c]
+        row = res[n]
+        for q in range(n_runs):
+            k, c, m, at = runs[q, 0], runs[q, 1], runs[q, 2], runs[q, 3]
+            dst = block0[k] + n * widths[k] + c
+            src = rest[col0[k] + c: col0[k] + c + m] if at < 0 else row[at: at + m]
+            _copy_run(src, pose_buf[dst: dst + m])
+    return CROWD_OK

@@ -10,6 +10,7 @@ from numpy.typing import ArrayLike, NDArray
 from bones.anim.blend import blend_many_flat, column_weights
 from bones.anim.clip import Clip, local_time
 from bones.anim.packed import PackedClips, kernels, unflatten
+from bones.anim.sampler import WRAP_CODES
 from bones.pose.pose import Pose
 
 #: Crowds of at least this many bones (characters x joints) run forward kinematics on
@@ -109,24 +110,27 @@ class ClipBank:
     def _fused(self, clips: ArrayLike, times: ArrayLike, weights: ArrayLike, wrap: str,
                with_world: bool, parallel: bool | None = None
                ) -> tuple[Pose, NDArray[np.float64]]:
-        ids, local = self._local(clips, times, wrap, False)
-        shape = np.broadcast_shapes(ids.shape, np.shape(weights))
+        if wrap not in WRAP_CODES:
+            raise ValueError(f"unknown wrap mode {wrap!r}; known: {', '.join(WRAP_CODES)}")
+        ids = self.ids(clips) if _needs_lookup(clips) else np.asarray(clips)
+        t = np.asarray(times, dtype=np.float64)
+        w = np.asarray(weights, dtype=np.float64)
+        shape = np.broadcast_shapes(ids.shape, t.shape, w.shape)
         if len(shape) == 0:
             raise ValueError("clips, times and weights need a last axis of clips (..., L)")
         batch = shape[:-1]
-        ids = np.broadcast_to(ids, shape).reshape(-1, shape[-1])
-        local = np.broadcast_to(local, shape).reshape(-1, shape[-1])
-        w = np.broadcast_to(np.asarray(weights, dtype=np.float64), shape).reshape(-1, shape[-1])
-        if np.any(~np.isfinite(w)) or np.any(w < 0):
-            raise ValueError("blend weights must be finite and >= 0")
-        if np.any(w.sum(axis=-1) <= 0):
-            raise ValueError("blend weights must not all be 0 for a character")
+        ids, t, w = (np.ascontiguousarray(np.broadcast_to(a, shape).reshape(-1, shape[-1]),
+                                          dtype=dtype)
+                     for a, dtype in ((ids, np.int64), (t, np.float64), (w, np.float64)))
         s = self.skeleton
         n = ids.shape[0]
         pk = self.packed
-        buffer = np.empty(n * pk.rest.shape[0])
-        kernels().crowd(np.ascontiguousarray(ids, dtype=np.int64), np.ascontiguousarray(local),
-                        np.ascontiguousarray(w), pk.ints, pk.floats, buffer)
+        buffer = np.empty(pk.pose_size(n))
+        k = kernels()
+        status = k.crowd(ids, t, w, self.durations, WRAP_CODES.index(wrap), pk.ints, pk.floats,
+                         buffer)
+        if status != k.CROWD_OK:
+            raise ValueError(_CROWD_ERRORS[status].format(last=len(self.clips) - 1))
         pose = pk.pose_view(buffer, (n,))
         world = np.empty((n if with_world else 0, s.n_bones, s.dim + 1, s.dim + 1))
         if with_world:
@@ -139,3 +143,16 @@ class ClipBank:
                    pk.flags, world)
             world = world.reshape(*batch, *world.shape[1:])
         return pk.pose_view(buffer, batch), world
+
+
+#: The crowd kernel's complaints (see :func:`bones.anim._kernels.crowd_checks`), by status.
+_CROWD_ERRORS = {1: "sample times must be finite",
+                 2: "blend weights must be finite and >= 0",
+                 3: "blend weights must not all be 0 for a character",
+                 4: "clip index out of range 0..{last}"}
+
+
+def _needs_lookup(clips: ArrayLike) -> bool:
+    """Whether clip ids need :meth:`ClipBank.ids` (names, floats, lists): an int64 array is
+    checked by the crowd kernel itself."""
+    return not (isinstance(clips, np.ndarray) and clips.dtype == np.int64)
