@@ -16,6 +16,7 @@ from scipy.spatial.transform import Rotation, Slerp
 import bones
 from bones.anim import Clip, ClipBank, Track
 from bones.anim.blend import blend_many_flat
+from bones.anim.curves import LINEAR
 from bones.anim.packed import kernels, unflatten
 from bones.anim.sample_numpy import sample_rows
 from bones.math import quaternion as quat
@@ -464,3 +465,118 @@ def test_a_bank_keeps_the_setup_pose_where_only_other_clips_key():
     np.testing.assert_allclose(pose.length[:, 1], [2.5, 4.5, 2.25, 4.75])
     np.testing.assert_allclose(pose.length[:, 0], rest.length[0])
     np.testing.assert_allclose(pose.translation, np.broadcast_to(rest.translation, (4, 3, 2)))
+
+
+# ----------------------------------------------------------------- batches through clip.sample
+def scipy_poses(clip: Clip, times: np.ndarray) -> bones.Pose:
+    """The clip's poses at clip-local times, written here: SciPy's Slerp per (linear) rotation
+    track, np.interp per component of the others, the setup pose elsewhere."""
+    skel = clip.skeleton
+    n = len(times)
+    rest = skel.rest_pose()
+    fields = {f: np.broadcast_to(getattr(rest, f), (n, *getattr(rest, f).shape)).copy()
+              for f in ("translation", "rotation", "scale", "length")}
+    for bone, tr in zip(clip.bone_ids, clip.tracks, strict=True):
+        t = np.clip(times, tr.times[0], tr.times[-1])
+        if tr.is_quaternion:
+            wxyz = tr.eval_values
+            if tr.key_count == 1:
+                got = np.broadcast_to(wxyz[0], (n, 4))
+            else:
+                xyzw = Slerp(tr.times, Rotation.from_quat(wxyz[:, [1, 2, 3, 0]]))(t).as_quat()
+                got = xyzw[:, [3, 0, 1, 2]]
+                # SciPy's sign is its own: take the one nearer the segment's start key
+                seg = np.clip(np.searchsorted(tr.times, t, side="right") - 1, 0,
+                              tr.key_count - 1)
+                got = got * np.sign(np.einsum("ij,ij->i", got, wxyz[seg]))[:, None]
+            fields["rotation"][:, bone] = got
+            continue
+        cols = [np.interp(t, tr.times, tr.values[:, c]) for c in range(tr.width)]
+        field = {"translation": "translation", "scale": "scale", "length": "length"}[
+            tr.channel]
+        if field == "length":
+            fields["length"][:, bone] = cols[0]
+        else:
+            fields[field][:, bone] = np.column_stack(cols)
+    return bones.Pose(**fields)
+
+
+@pytest.mark.parametrize("folder, name", REAL[:3])
+@pytest.mark.parametrize("count", [7, 1000])
+def test_real_clips_at_sorted_times_match_scipy_slerp_and_interp(folder, name, count):
+    """The public batch call (the kernel's vectorised key-row loops, its setup-pose fill) at
+    sorted and unsorted times against SciPy; every rotation unit."""
+    asset = bones.load(data_file(folder, name))
+    clip = max(asset.clips.values(), key=lambda c: c.key_count)
+    assert all(np.all(t.codes == LINEAR) for t in clip.tracks)
+    rng = np.random.default_rng(count)
+    times = np.sort(rng.uniform(-0.1, clip.duration + 0.1, count))
+    want = scipy_poses(clip, np.clip(times, 0.0, clip.duration))
+    for order in (np.arange(count), rng.permutation(count)):
+        got = clip.sample(times[order])
+        assert got.shape == (count,)
+        for f in ("translation", "rotation", "scale", "length"):
+            np.testing.assert_allclose(getattr(got, f), getattr(want, f)[order], rtol=0,
+                                       atol=1e-12, err_msg=f)
+        np.testing.assert_allclose(np.linalg.norm(got.rotation, axis=-1), 1.0, atol=1e-14)
+    flat = clip.packed.sample_flat(np.zeros(count, dtype=np.int64), np.clip(times, 0.0,
+                                                                            clip.duration))
+    assert unflatten(clip.skeleton, flat).allclose(clip.sample(times), atol=0)
+
+
+@pytest.mark.parametrize("bones_animated", [1, 3, 5, 6, 9, 13])
+def test_key_rows_of_any_width_match_hand_slerp_and_lerp(bones_animated):
+    """Groups of 1 to 13 quaternions and translation runs broken by unanimated bones (the
+    vectorised loops' remainders and short runs) against slerp and lerp written here."""
+    rng = np.random.default_rng(bones_animated)
+    s = chain(3, 16)
+    moving = np.sort(rng.choice(16, bones_animated, replace=False))
+    times = np.linspace(0.0, 1.0, 6)
+    keys = {b: quat.normalize(rng.normal(size=(6, 4))) for b in moving}
+    steps = {b: rng.normal(size=(6, 3)) for b in moving}
+    tracks = [Track(f"b{b}", "rotation", times, keys[b]) for b in moving]
+    tracks += [Track(f"b{b}", "translation", times, steps[b]) for b in moving[::2]]
+    clip = Clip("c", s, tracks)
+    t = rng.uniform(0.0, 1.0, 300)
+    pose = clip.sample(t)
+    seg = np.minimum((t * 5).astype(int), 4)
+    u = t * 5 - seg
+    for b in moving:
+        q = clip.track(f"b{b}", "rotation").eval_values
+        a, c = q[seg], q[seg + 1]
+        theta = np.arccos(np.clip(np.einsum("ij,ij->i", a, c), -1.0, 1.0))
+        wa = np.where(theta > 1e-9, np.sin((1 - u) * theta) / np.sin(theta), 1 - u)
+        wb = np.where(theta > 1e-9, np.sin(u * theta) / np.sin(theta), u)
+        want = wa[:, None] * a + wb[:, None] * c
+        np.testing.assert_allclose(pose.rotation[:, b], want, atol=1e-9)
+    for b in moving[::2]:
+        v = steps[b]
+        np.testing.assert_allclose(pose.translation[:, b],
+                                   v[seg] + (v[seg + 1] - v[seg]) * u[:, None], atol=1e-12)
+    still = np.setdiff1d(np.arange(16), moving)
+    np.testing.assert_array_equal(pose.rotation[:, still],
+                                  np.broadcast_to(s.rest_pose().rotation[still],
+                                                  (300, len(still), 4)))
+
+
+def test_crowd_wraps_play_times_and_names_bad_input():
+    walk = human_walk()
+    bank = ClipBank([walk])
+    t = np.linspace(-3.0, 7.0, 41)
+    for wrap in ("clamp", "loop", "pingpong"):
+        got = bank.blend(np.zeros((41, 1), dtype=np.int64), t[:, None], np.ones((41, 1)),
+                         wrap=wrap)
+        assert got.allclose(walk.sample(t, wrap=wrap), atol=1e-12), wrap
+    ids = np.zeros((2, 1), dtype=np.int64)
+    bad = {"sample times must be finite": dict(times=[[0.5], [np.nan]]),
+           "finite and >= 0": dict(weights=[[1.0], [-1.0]]),
+           "must be finite": dict(weights=[[np.inf], [1.0]]),
+           "out of range 0..0": dict(clips=np.array([[0], [1]], dtype=np.int64)),
+           "unknown wrap mode": dict(wrap="bounce")}
+    for message, change in bad.items():
+        args = dict(clips=ids, times=[[0.5], [0.5]], weights=[[1.0], [1.0]], wrap="loop")
+        args.update(change)
+        with pytest.raises(ValueError, match=message):
+            bank.world(args["clips"], args["times"], args["weights"], args["wrap"])
+    with pytest.raises(ValueError, match="out of range"):
+        bank.blend(np.array([[-1]], dtype=np.int64), [[0.0]], [[1.0]])
