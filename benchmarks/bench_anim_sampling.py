@@ -75,6 +75,22 @@ def report(label: str, runs: tuple[float, float, float], per: float, base: float
     print(f"    {label:<34} {spread(runs, 1e9 / per, 'ns/joint')}{ratio}")
 
 
+def kernel_alone(clip: Clip, times: np.ndarray):
+    """The sampling kernel of ``clip.sample(times)`` on buffers made once (its output
+    buffer, local times, clip ids, fill plan): what the public call adds is the rest."""
+    from bones.anim.clip import local_time
+    from bones.anim.packed import kernels
+    pk = clip.packed
+    local = local_time(times, clip.duration, clip.wrap)
+    ids = np.zeros(len(times), dtype=np.int64)
+    out = np.empty(pk.pose_size(len(times)))
+    tbase, tstride = pk.pose_targets(len(times))
+    fill = pk.pose_fill
+    cursor = pk.new_cursor()
+    sample = kernels().sample
+    return lambda: sample(ids, local, pk.ints, pk.floats, tbase, tstride, fill, cursor, out)
+
+
 def sampling_3d() -> None:
     print("3D clip.sample(times) at sorted times, ns per joint (times x joints):")
     rng = np.random.default_rng(1)
@@ -91,6 +107,9 @@ def sampling_3d() -> None:
             print(f"   {n} time(s):")
             ours = three_runs(lambda c=clip, t=t: c.sample(t))
             report("bones slerp (default)", ours, n * joints, None)
+            if n >= 1000:
+                report("  its kernel alone, kept buffers", three_runs(kernel_alone(clip, t)),
+                       n * joints, ours[0])
             report("bones nlerp", three_runs(lambda c=nlerp, t=t: c.sample(t)), n * joints,
                    ours[0])
             report("SciPy Slerp + np.interp per track", three_runs(lambda t=t, p=peer: p(t)),

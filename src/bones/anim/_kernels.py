@@ -177,16 +177,17 @@ def _float_views(ints, floats):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, run_c,
-             run_g0, quat_dst, quat_stride, scratch, out):
+             run_g0, quat_dst, quat_stride, normalise, scratch, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
     :class:`bones.anim.packed.PackedClips`), straight into the pose: component k goes to
     out[comp_dst[k] + n comp_stride[k]], in runs of components that lie side by side in
     both the row and the pose (run_c: each run's first component, group g's runs from
     run_g0[g]; see :func:`_runs`), each run one loop the compiler vectorises; quaternion r's
     four to out[quat_dst[r] + n quat_stride[r] + c]. The quaternions are interpolated by one
-    branch-free slerp (equal keys and nlerp carry a tiny arc whose weights are 1 - u and u)
-    over the group's R quaternions at once into scratch (>= 4 R), a loop over contiguous
-    columns of the key rows that the compiler vectorises, then scattered into the pose."""
+    branch-free slerp (equal keys and nlerp carry a tiny arc whose weights are 1 - u and u;
+    normalise: the group has nlerp quaternions) over the group's R quaternions at once into
+    scratch (>= 4 R), a loop over contiguous columns of the key rows that the compiler
+    vectorises (see :func:`_slerp_rows`), then scattered into the pose."""
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -203,7 +204,8 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
     if nr == 0:
         return
     qa, qb = a + nv, b + nv
-    _slerp_rows(soa_vals[qa: qa + 6 * nr], soa_vals[qb: qb + 4 * nr], u, nr, scratch)
+    _slerp_rows(soa_vals[qa: qa + 6 * nr], soa_vals[qb: qb + 4 * nr], u, nr, normalise,
+                scratch)
     for r in range(nr):
         tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
         out[tgt] = scratch[r]
@@ -221,11 +223,12 @@ def _lerp_run(a, b, u, out):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _slerp_rows(ra, rb, u, nr, scratch):
+def _slerp_rows(ra, rb, u, nr, normalise, scratch):
     """The nr quaternions of a key row pair at normalised time u into scratch (w (nr) | x |
     y | z): ra the start row's quaternion columns (w, x, y, z, θ, 1/sin θ; nr each), rb
-    the end row's (w, x, y, z); one branch-free slerp, normalised (equal keys and nlerp
-    carry a tiny arc whose weights are 1 - u and u)."""
+    the end row's (w, x, y, z); one branch-free slerp (equal keys and nlerp carry a tiny arc
+    whose weights are 1 - u and u), divided by its length where `normalise` (a group with
+    nlerp tracks): slerp between unit keys is unit to rounding already."""
     v = 1.0 - u
     aw, ax, ay, az = ra[:nr], ra[nr: 2 * nr], ra[2 * nr: 3 * nr], ra[3 * nr: 4 * nr]
     theta, isin = ra[4 * nr: 5 * nr], ra[5 * nr: 6 * nr]
@@ -239,7 +242,7 @@ def _slerp_rows(ra, rb, u, nr, scratch):
         q1 = wa * ax[r] + wb * bx[r]
         q2 = wa * ay[r] + wb * by[r]
         q3 = wa * az[r] + wb * bz[r]
-        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
+        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3) if normalise else 1.0
         ow[r] = q0 * inv
         ox[r] = q1 * inv
         oy[r] = q2 * inv
@@ -367,17 +370,18 @@ def _segment(t, key_t, k0, count, step, i):
 @njit(cache=True, error_model="numpy")
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
           seg_code, soa0, soa_kind, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0,
-          quat_dst, quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
-          tan_out, seg_theta, seg_isin, soa_vals, rest, fill, tbase, tstride, cursor, scratch,
-          out):
+          quat_dst, quat_stride, group_nlerp, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps,
+          vals, tan_in, tan_out, seg_theta, seg_isin, soa_vals, rest, fill, tbase, tstride,
+          cursor, scratch, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
     as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
     time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
     run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go,
-    scratch: room for 4 numbers per key-row quaternion and 2 per key-row component (see
-    :func:`_key_row`, :func:`_hermite_row`, :func:`_bezier_row`). fill: the setup pose's
+    group_nlerp (G,): the key-row groups with nlerp quaternions, scratch: room for 4
+    numbers per key-row quaternion and 2 per key-row component (see :func:`_key_row`,
+    :func:`_hermite_row`, :func:`_bezier_row`). fill: the setup pose's
     runs written first for each row, see :func:`_fill_row`."""
     for n in range(lo, hi):
         _fill_row(n, times.shape[0], rest, fill, out)
@@ -402,7 +406,8 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                 rows = soa_kind[g]
                 if rows == LINEAR_ROWS:
                     _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst,
-                             comp_stride, run_c, run_g0, quat_dst, quat_stride, scratch, out)
+                             comp_stride, run_c, run_g0, quat_dst, quat_stride,
+                             group_nlerp[g], scratch, out)
                     continue
                 if rows == HERMITE_ROWS:
                     _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride,
@@ -454,10 +459,17 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, fill, curso
     for k in range(soa_quat.shape[0]):
         quat_dst[k] = tbase[soa_quat[k]]
         quat_stride[k] = tstride[soa_quat[k]]
+    # the key-row groups with nlerp quaternions (their rows' results need normalising)
+    soa_q0, kind = iv[14], iv[6]
+    group_nlerp = np.zeros(soa_q0.shape[0] - 1, dtype=np.bool_)
+    for g in range(soa_q0.shape[0] - 1):
+        for k in range(soa_q0[g], soa_q0[g + 1]):
+            if kind[soa_quat[k]] != SLERP:
+                group_nlerp[g] = True
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
           iv[12], iv[19], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
-          fv[6], fv[7], fv[9], fv[8], fill, tbase, tstride, cursor,
+          quat_stride, group_nlerp, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3],
+          fv[4], fv[5], fv[6], fv[7], fv[9], fv[8], fill, tbase, tstride, cursor,
           np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1), out)
 
 

@@ -429,7 +429,7 @@ class PackedClips:
         elif out.shape != (n, width) or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be a C-contiguous float64 array of shape {(n, width)}")
         self._run(clip_ids, local_times, self.target, np.full(len(self.target), width),
-                  self._fill_plans[0], out.reshape(-1), parallel)
+                  self.flat_fill, out.reshape(-1), parallel)
         return out
 
     def sample_pose(self, clip_ids: NDArray[np.int64], local_times: NDArray[np.float64],
@@ -446,7 +446,7 @@ class PackedClips:
         elif out.shape != (size,) or out.dtype != np.float64 or not out.flags.c_contiguous:
             raise ValueError(f"out must be a C-contiguous float64 array of shape {(size,)}")
         tbase, tstride = self.pose_targets(n)
-        self._run(clip_ids, local_times, tbase, tstride, self._fill_plans[1], out, parallel)
+        self._run(clip_ids, local_times, tbase, tstride, self.pose_fill, out, parallel)
         return self.pose_view(out, shape)
 
     def pose_size(self, n: int) -> int:
@@ -467,7 +467,7 @@ class PackedClips:
         (tbase, tstride) that write each track into it."""
         from bones.anim.sample_numpy import fill_rows
         buffer = np.empty(self.pose_size(n))
-        fill_rows(self.rest, self._fill_plans[1], buffer)
+        fill_rows(self.rest, self.pose_fill, buffer)
         return (buffer, *self.pose_targets(n))
 
     @cached_property
@@ -478,6 +478,19 @@ class PackedClips:
         sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
         prefix = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         return prefix, sizes[self.field]
+
+    @property
+    def flat_fill(self) -> NDArray[np.int64]:
+        """The kernels' fill (R, 5) of the setup pose into flat rows (N, F): the runs of
+        columns that not every clip keys (see :func:`bones.anim._kernels.sample`)."""
+        return self._fill_plans[0]
+
+    @property
+    def pose_fill(self) -> NDArray[np.int64]:
+        """The kernels' fill (R, 5) of the setup pose into field-major Pose buffers (see
+        :meth:`pose_targets`): the runs, within one field, of columns that not every clip
+        keys."""
+        return self._fill_plans[1]
 
     @cached_property
     def _fill_plans(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
