@@ -224,7 +224,8 @@ class Clip:
 
         Rotation tracks interpolate as their Track says: slerp by default (constant angular
         speed, the glTF rule), as fast as nlerp here because each key segment's arc is
-        computed once when the clip is packed; nlerp (as ozz-animation samples) on request.
+        computed once when the clip is packed (and slerp of unit keys needs no normalising);
+        nlerp (as ozz-animation samples) on request.
         Few samples of a small clip (under :data:`bones.anim.packed.NUMPY_SAMPLES` track
         samples) run a NumPy path that needs no Numba; more run the Numba kernel, which
         keeps a segment cursor per key group so that sorted times find their keys without

@@ -65,8 +65,8 @@ class Track:
         False (the default, as the tutorial does) interpolates the literal values.
     rotation: ``slerp`` (the default: constant angular speed, the glTF rule for LINEAR
         rotations and SciPy's Slerp; each segment's arc is computed when the clip is packed,
-        so it samples at about nlerp's cost) or ``nlerp`` (ozz-animation's choice: the
-        normalised lerp, a little faster, not constant speed) for a ``rotation`` track.
+        so it samples at nlerp's cost or less) or ``nlerp`` (ozz-animation's choice: the
+        normalised lerp, not constant speed) for a ``rotation`` track.
         Quaternion keys always take the short way: each key is sign-aligned with the one
         before (q and -q are one rotation) before interpolation, except across
         ``hermite`` segments, whose tangents refer to the keys as given (a key flipped with
