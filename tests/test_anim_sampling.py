@@ -580,3 +580,26 @@ def test_crowd_wraps_play_times_and_names_bad_input():
             bank.world(args["clips"], args["times"], args["weights"], args["wrap"])
     with pytest.raises(ValueError, match="out of range"):
         bank.blend(np.array([[-1]], dtype=np.int64), [[0.0]], [[1.0]])
+
+
+@pytest.mark.parametrize("count", [3, 1000])
+def test_sample_into_an_earlier_result_overwrites_it_with_the_fresh_poses(count):
+    asset = bones.load(data_file("gltf", "Fox.glb"))
+    walk, run = asset.clips["Walk"], asset.clips["Run"]
+    rng = np.random.default_rng(count)
+    first, second = rng.uniform(0, 1, (2, count))
+    out = walk.sample(first)
+    rotation = out.rotation
+    again = walk.sample(second, out=out)
+    assert again is out and again.rotation is rotation
+    assert again.allclose(walk.sample(second), atol=0)
+    assert run.sample(first, out=out).allclose(run.sample(first), atol=0)  # same skeleton
+    want = scipy_poses(run, np.clip(first, 0, run.duration))
+    np.testing.assert_allclose(out.rotation, want.rotation, atol=1e-12)
+    grid_times = rng.uniform(0, 1, (2, 3, count))
+    grid = walk.sample(grid_times[0])
+    assert walk.sample(grid_times[1], out=grid).allclose(walk.sample(grid_times[1]), atol=0)
+    for wrong in (walk.sample(first[:-1]), asset.skeleton.rest_pose().broadcast_to((count,)),
+                  walk.sample(first).copy()):
+        with pytest.raises(ValueError, match="out must be a Pose that sample"):
+            walk.sample(first, out=wrong)

@@ -10,7 +10,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.anim.packed import PackedClips
+from bones.anim.packed import PackedClips, buffer_of
 from bones.anim.sampler import WRAP_CODES, Sampler
 from bones.anim.track import CHANNELS, Track
 from bones.pose.pose import Pose
@@ -213,7 +213,8 @@ class Clip:
         return PackedClips(self.skeleton, [self])
 
     # ----------------------------------------------------------------- sampling
-    def sample(self, t: ArrayLike, *, wrap: str | None = None, reverse: bool = False) -> Pose:
+    def sample(self, t: ArrayLike, *, wrap: str | None = None, reverse: bool = False,
+               out: Pose | None = None) -> Pose:
         """The pose at time t seconds: a float gives an unbatched Pose, an array of times of
         shape (...) a Pose of batch shape (...).
 
@@ -230,10 +231,21 @@ class Clip:
         samples) run a NumPy path that needs no Numba; more run the Numba kernel, which
         keeps a segment cursor per key group so that sorted times find their keys without
         searching. For one time over and over (a game loop, an editor) see :meth:`sampler`.
+
+        out: a Pose that an earlier ``sample`` of this clip's skeleton returned for the same
+        shape of times, to be overwritten and returned (no new output per call, for a loop
+        over batches); ValueError for any other Pose.
         """
         times = local_time(t, self.duration, self.wrap if wrap is None else wrap, reverse)
-        return self.packed.sample_pose(np.zeros(times.size, dtype=np.int64), times.ravel(),
-                                       times.shape)
+        buffer = None
+        if out is not None:
+            buffer = buffer_of(self.skeleton, out, times.shape)
+            if buffer is None:
+                raise ValueError(f"clip {self.name!r}: out must be a Pose that sample() "
+                                 f"returned for times of shape {times.shape}")
+        pose = self.packed.sample_pose(np.zeros(times.size, dtype=np.int64), times.ravel(),
+                                       times.shape, out=buffer)
+        return pose if out is None else out
 
     def sampler(self, *, wrap: str | None = None, reverse: bool = False) -> Sampler:
         """A :class:`bones.anim.Sampler` of this clip: one character at one time per call,

@@ -534,6 +534,26 @@ def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int,
                     buffer[2 * e + rot: 2 * e + rot + n * j].reshape(*shape, j))
 
 
+def buffer_of(skeleton: Skeleton, pose: Pose, shape: tuple[int, ...]
+              ) -> NDArray[np.float64] | None:
+    """The writable 1D buffer whose :func:`pose_view` of batch `shape` `pose` is (a Pose that
+    sampling returned, of that shape), or None where its fields are anything else."""
+    base = pose.translation
+    while isinstance(base.base, np.ndarray):
+        base = base.base
+    size = math.prod(shape) * int(sum(field_widths(skeleton).values()))
+    if (base.ndim != 1 or base.dtype != np.float64 or not base.flags.c_contiguous
+            or not base.flags.writeable or base.size != size):
+        return None
+    want = pose_view(skeleton, base, shape)
+    for f in FIELDS:
+        a, b = getattr(pose, f), getattr(want, f)
+        if (a.shape != b.shape or a.strides != b.strides
+                or a.__array_interface__["data"][0] != b.__array_interface__["data"][0]):
+            return None
+    return base
+
+
 def _blobs(pk: PackedClips) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """The int64 and float64 blobs: ints = [offsets of the int arrays (19 + 1) | offsets of
     the float arrays (11 + 1) | the int arrays], floats = the float arrays."""
