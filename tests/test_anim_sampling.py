@@ -603,3 +603,19 @@ def test_sample_into_an_earlier_result_overwrites_it_with_the_fresh_poses(count)
                   walk.sample(first).copy()):
         with pytest.raises(ValueError, match="out must be a Pose that sample"):
             walk.sample(first, out=wrong)
+
+
+def test_threaded_kernel_writes_what_the_serial_one_does():
+    """sample_parallel (blocks of rows on Numba's threads, the setup-pose fill per row) gives
+    the serial kernel's bits, in Pose buffers and in flat rows."""
+    asset = bones.load(data_file("gltf", "Fox.glb"))
+    pk = asset.clips["Walk"].packed
+    rng = np.random.default_rng(12)
+    times = np.sort(rng.uniform(0, asset.clips["Walk"].duration, 1000))
+    ids = np.zeros(1000, dtype=np.int64)
+    serial = pk.sample_pose(ids, times, (1000,), parallel=False)
+    threaded = pk.sample_pose(ids, times, (1000,), parallel=True)
+    assert threaded.allclose(serial, atol=0)
+    np.testing.assert_array_equal(pk.sample_flat(ids, times, parallel=True),
+                                  pk.sample_flat(ids, times, parallel=False))
+    assert serial.allclose(scipy_poses(asset.clips["Walk"], times), atol=1e-12)
