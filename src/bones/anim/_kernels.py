@@ -177,16 +177,17 @@ def _float_views(ints, floats):
 
 @njit(cache=True, error_model="numpy", inline="always")
 def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, run_c,
-             run_g0, quat_dst, quat_stride, scratch, out):
+             run_g0, quat_dst, quat_stride, normalise, scratch, out):
     """An all-linear time group on segment i at normalised time u, from its key rows (see
     :class:`bones.anim.packed.PackedClips`), straight into the pose: component k goes to
     out[comp_dst[k] + n comp_stride[k]], in runs of components that lie side by side in
     both the row and the pose (run_c: each run's first component, group g's runs from
     run_g0[g]; see :func:`_runs`), each run one loop the compiler vectorises; quaternion r's
     four to out[quat_dst[r] + n quat_stride[r] + c]. The quaternions are interpolated by one
-    branch-free slerp (equal keys and nlerp carry a tiny arc whose weights are 1 - u and u)
-    over the group's R quaternions at once into scratch (>= 4 R), a loop over contiguous
-    columns of the key rows that the compiler vectorises, then scattered into the pose."""
+    branch-free slerp (equal keys and nlerp carry a tiny arc whose weights are 1 - u and u;
+    normalise: the group has nlerp quaternions) over the group's R quaternions at once into
+    scratch (>= 4 R), a loop over contiguous columns of the key rows that the compiler
+    vectorises (see :func:`_slerp_rows`), then scattered into the pose."""
     c_lo, c_hi = soa_c0[g], soa_c0[g + 1]
     q_lo, q_hi = soa_q0[g], soa_q0[g + 1]
     nv = c_hi - c_lo
@@ -197,33 +198,55 @@ def _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst, comp_stride, 
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
+        m = end - first
         sa, sb = a + first - c_lo, b + first - c_lo
-        for c in range(end - first):
-            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * u
+        _lerp_run(soa_vals[sa: sa + m], soa_vals[sb: sb + m], u, out[d: d + m])
     if nr == 0:
         return
-    v = 1.0 - u
     qa, qb = a + nv, b + nv
-    for r in range(nr):
-        theta = soa_vals[qa + 4 * nr + r]
-        isin = soa_vals[qa + 5 * nr + r]
-        wa = sin_quarter(v * theta) * isin
-        wb = sin_quarter(u * theta) * isin
-        q0 = wa * soa_vals[qa + r] + wb * soa_vals[qb + r]
-        q1 = wa * soa_vals[qa + nr + r] + wb * soa_vals[qb + nr + r]
-        q2 = wa * soa_vals[qa + 2 * nr + r] + wb * soa_vals[qb + 2 * nr + r]
-        q3 = wa * soa_vals[qa + 3 * nr + r] + wb * soa_vals[qb + 3 * nr + r]
-        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3)
-        scratch[r] = q0 * inv
-        scratch[nr + r] = q1 * inv
-        scratch[2 * nr + r] = q2 * inv
-        scratch[3 * nr + r] = q3 * inv
+    _slerp_rows(soa_vals[qa: qa + 6 * nr], soa_vals[qb: qb + 4 * nr], u, nr, normalise,
+                scratch)
     for r in range(nr):
         tgt = quat_dst[q_lo + r] + n * quat_stride[q_lo + r]
         out[tgt] = scratch[r]
         out[tgt + 1] = scratch[nr + r]
         out[tgt + 2] = scratch[2 * nr + r]
         out[tgt + 3] = scratch[3 * nr + r]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _lerp_run(a, b, u, out):
+    """out = a + (b - a) u, elementwise over equal-length 1D slices (a loop over slices, not
+    offsets into larger arrays, is one the compiler vectorises)."""
+    for c in range(out.shape[0]):
+        out[c] = a[c] + (b[c] - a[c]) * u
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _slerp_rows(ra, rb, u, nr, normalise, scratch):
+    """The nr quaternions of a key row pair at normalised time u into scratch (w (nr) | x |
+    y | z): ra the start row's quaternion columns (w, x, y, z, θ, 1/sin θ; nr each), rb
+    the end row's (w, x, y, z); one branch-free slerp (equal keys and nlerp carry a tiny arc
+    whose weights are 1 - u and u), divided by its length where `normalise` (a group with
+    nlerp tracks): slerp between unit keys is unit to rounding already."""
+    v = 1.0 - u
+    aw, ax, ay, az = ra[:nr], ra[nr: 2 * nr], ra[2 * nr: 3 * nr], ra[3 * nr: 4 * nr]
+    theta, isin = ra[4 * nr: 5 * nr], ra[5 * nr: 6 * nr]
+    bw, bx, by, bz = rb[:nr], rb[nr: 2 * nr], rb[2 * nr: 3 * nr], rb[3 * nr: 4 * nr]
+    ow, ox = scratch[:nr], scratch[nr: 2 * nr]
+    oy, oz = scratch[2 * nr: 3 * nr], scratch[3 * nr: 4 * nr]
+    for r in range(nr):
+        wa = sin_quarter(v * theta[r]) * isin[r]
+        wb = sin_quarter(u * theta[r]) * isin[r]
+        q0 = wa * aw[r] + wb * bw[r]
+        q1 = wa * ax[r] + wb * bx[r]
+        q2 = wa * ay[r] + wb * by[r]
+        q3 = wa * az[r] + wb * bz[r]
+        inv = 1.0 / math.sqrt(q0 * q0 + q1 * q1 + q2 * q2 + q3 * q3) if normalise else 1.0
+        ow[r] = q0 * inv
+        ox[r] = q1 * inv
+        oy[r] = q2 * inv
+        oz[r] = q3 * inv
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -245,10 +268,13 @@ def _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
+        m = end - first
         sa, sb = a + first - c_lo, b + first - c_lo
-        for c in range(end - first):
-            out[d + c] = (h00 * soa_vals[sa + c] + h10 * soa_vals[sa + nv + c]
-                          + h01 * soa_vals[sb + c] + h11 * soa_vals[sa + 2 * nv + c])
+        va, vb = soa_vals[sa: sa + m], soa_vals[sb: sb + m]
+        ma, mb = soa_vals[sa + nv: sa + nv + m], soa_vals[sa + 2 * nv: sa + 2 * nv + m]
+        dst = out[d: d + m]
+        for c in range(m):
+            dst[c] = h00 * va[c] + h10 * ma[c] + h01 * vb[c] + h11 * mb[c]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -270,11 +296,15 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
     step = min(int(x), steps - 1)
     frac = x - step
     t0 = a + (5 + step) * nv  # the table's column at the step's start; t0 + nv its end
+    cx1s, cy1s = soa_vals[a + nv: a + 2 * nv], soa_vals[a + 2 * nv: a + 3 * nv]
+    cx2s, cy2s = soa_vals[a + 3 * nv: a + 4 * nv], soa_vals[a + 4 * nv: a + 5 * nv]
+    los, his = soa_vals[t0: t0 + nv], soa_vals[t0 + nv: t0 + 2 * nv]
+    weight, miss = scratch[:nv], scratch[nv: 2 * nv]
     for c in range(nv):
-        cx1 = soa_vals[a + nv + c]
-        cx2 = soa_vals[a + 3 * nv + c]
-        lo = soa_vals[t0 + c]
-        hi = soa_vals[t0 + nv + c]
+        cx1 = cx1s[c]
+        cx2 = cx2s[c]
+        lo = los[c]
+        hi = his[c]
         ca = 1.0 + 3.0 * cx1 - 3.0 * cx2
         cb = 3.0 * cx2 - 6.0 * cx1
         cc = 3.0 * cx1
@@ -284,25 +314,27 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
             dx = (3.0 * ca * s + 2.0 * cb) * s + cc
             ddx = 6.0 * ca * s + 2.0 * cb
             s = min(max(s - fx * dx / max(dx * dx - 0.5 * fx * ddx, 1e-300), lo), hi)
-        cy1 = soa_vals[a + 2 * nv + c]
-        cy2 = soa_vals[a + 4 * nv + c]
-        scratch[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
-                      + 3.0 * cy1) * s
-        scratch[nv + c] = abs(((ca * s + cb) * s + cc) * s - u)
+        cy1 = cy1s[c]
+        cy2 = cy2s[c]
+        weight[c] = (((1.0 + 3.0 * cy1 - 3.0 * cy2) * s + 3.0 * cy2 - 6.0 * cy1) * s
+                     + 3.0 * cy1) * s
+        miss[c] = abs(((ca * s + cb) * s + cc) * s - u)
     for c in range(nv):
-        if scratch[nv + c] > 1e-15 and u > 0.0:
-            lo = soa_vals[t0 + c]
-            hi = soa_vals[t0 + nv + c]
-            scratch[c] = _bezier_solve(u, soa_vals[a + nv + c], soa_vals[a + 2 * nv + c],
-                                       soa_vals[a + 3 * nv + c], soa_vals[a + 4 * nv + c],
-                                       max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
-                                       lo + (hi - lo) * frac)
+        if miss[c] > 1e-15 and u > 0.0:
+            lo = los[c]
+            hi = his[c]
+            weight[c] = _bezier_solve(u, cx1s[c], cy1s[c], cx2s[c], cy2s[c],
+                                      max(lo - 1e-12, 0.0), min(hi + 1e-12, 1.0),
+                                      lo + (hi - lo) * frac)
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
+        m = end - first
         sa, sb, w = a + first - c_lo, b + first - c_lo, first - c_lo
-        for c in range(end - first):
-            out[d + c] = soa_vals[sa + c] + (soa_vals[sb + c] - soa_vals[sa + c]) * scratch[w + c]
+        va, vb, f = soa_vals[sa: sa + m], soa_vals[sb: sb + m], weight[w: w + m]
+        dst = out[d: d + m]
+        for c in range(m):
+            dst[c] = va[c] + (vb[c] - va[c]) * f[c]
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -338,17 +370,21 @@ def _segment(t, key_t, k0, count, step, i):
 @njit(cache=True, error_model="numpy")
 def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, width, kind,
           seg_code, soa0, soa_kind, soa_c0, soa_q0, comp_dst, comp_stride, run_c, run_g0,
-          quat_dst, quat_stride, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps, vals, tan_in,
-          tan_out, seg_theta, seg_isin, soa_vals, tbase, tstride, cursor, scratch, out):
+          quat_dst, quat_stride, group_nlerp, seg_tab, key_t, inv_step, seg_bez, bez_tab, steps,
+          vals, tan_in, tan_out, seg_theta, seg_isin, soa_vals, rest, fill, tbase, tstride,
+          cursor, scratch, out):
     """Rows lo..hi-1: every track of clip clip_ids[n] at clip-local time times[n], written
     for row n (component c of track tr at out[tbase[tr] + n tstride[tr] + c]); the packed
     arrays of :class:`bones.anim.packed.PackedClips` one by one (so the compiler sees each
     as an argument: measurably faster than views out of a tuple). cursor (G,) holds each
     time group's last segment (-1: none yet) and is updated; comp_dst, comp_stride, run_c,
     run_g0, quat_dst and quat_stride: where the key rows' components and quaternions go,
-    scratch: room for 4 numbers per key-row quaternion and 2 per key-row component (see
-    :func:`_key_row`, :func:`_hermite_row`, :func:`_bezier_row`)."""
+    group_nlerp (G,): the key-row groups with nlerp quaternions, scratch: room for 4
+    numbers per key-row quaternion and 2 per key-row component (see :func:`_key_row`,
+    :func:`_hermite_row`, :func:`_bezier_row`). fill: the setup pose's
+    runs written first for each row, see :func:`_fill_row`."""
     for n in range(lo, hi):
+        _fill_row(n, times.shape[0], rest, fill, out)
         t = times[n]
         clip = clip_ids[n]
         for g in range(clip_group0[clip], clip_group0[clip + 1]):
@@ -370,7 +406,8 @@ def _rows(lo, hi, clip_ids, times, clip_group0, key0, group_track0, seg0, val0, 
                 rows = soa_kind[g]
                 if rows == LINEAR_ROWS:
                     _key_row(n, g, i, u, soa0, soa_c0, soa_q0, soa_vals, comp_dst,
-                             comp_stride, run_c, run_g0, quat_dst, quat_stride, scratch, out)
+                             comp_stride, run_c, run_g0, quat_dst, quat_stride,
+                             group_nlerp[g], scratch, out)
                     continue
                 if rows == HERMITE_ROWS:
                     _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride,
@@ -406,7 +443,7 @@ def _runs(soa_c0, comp_dst, comp_stride):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
-def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, fill, cursor, out):
     """:func:`_rows` over the blobs' arrays, with the key rows' destinations for this
     (tbase, tstride)."""
     iv, fv = _int_views(ints), _float_views(ints, floats)
@@ -422,10 +459,17 @@ def _run_rows(lo, hi, clip_ids, times, ints, floats, tbase, tstride, cursor, out
     for k in range(soa_quat.shape[0]):
         quat_dst[k] = tbase[soa_quat[k]]
         quat_stride[k] = tstride[soa_quat[k]]
+    # the key-row groups with nlerp quaternions (their rows' results need normalising)
+    soa_q0, kind = iv[14], iv[6]
+    group_nlerp = np.zeros(soa_q0.shape[0] - 1, dtype=np.bool_)
+    for g in range(soa_q0.shape[0] - 1):
+        for k in range(soa_q0[g], soa_q0[g + 1]):
+            if kind[soa_quat[k]] != SLERP:
+                group_nlerp[g] = True
     _rows(lo, hi, clip_ids, times, iv[0], iv[1], iv[2], iv[3], iv[4], iv[5], iv[6], iv[7],
           iv[12], iv[19], soa_c0, iv[14], comp_dst, comp_stride, run_c, run_g0, quat_dst,
-          quat_stride, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3], fv[4], fv[5],
-          fv[6], fv[7], fv[9], tbase, tstride, cursor,
+          quat_stride, group_nlerp, iv[18], fv[0], fv[1], fv[2], fv[10], iv[8][2], fv[3],
+          fv[4], fv[5], fv[6], fv[7], fv[9], fv[8], fill, tbase, tstride, cursor,
           np.empty(max(4 * soa_quat.shape[0], 2 * soa_track.shape[0]) + 1), out)
 
 
@@ -516,6 +560,24 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _fill_row(n, rows, rest, fill, out):
+    """Row n of `rows` poses: the setup pose's runs of columns that the tracks do not write,
+    fill (R, 5) int64 per run: (block, stride, column, first, count), rest[first: first +
+    count] to out[block rows + n stride + column ...] (block: the run's field's first
+    number per pose in a field-major buffer, 0 for flat rows)."""
+    for k in range(fill.shape[0]):
+        d = fill[k, 0] * rows + n * fill[k, 1] + fill[k, 2]
+        m = fill[k, 4]
+        _copy_run(rest[fill[k, 3]: fill[k, 3] + m], out[d: d + m])
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _copy_run(src, dst):
+    for c in range(dst.shape[0]):
+        dst[c] = src[c]
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _fill(buf, row0, rest, n):
     """Rows 0..n-1 of buf (flat, F per row from row0) set to the setup pose `rest` (F,)."""
     f = rest.shape[0]
@@ -526,27 +588,29 @@ def _fill(buf, row0, rest, n):
 
 # ----------------------------------------------------------------- entry points
 @njit(cache=True, error_model="numpy")
-def sample(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+def sample(clip_ids, times, ints, floats, tbase, tstride, fill, cursor, out):
     """Write every track of clip clip_ids[n] at clip-local time times[n] into out.
 
-    clip_ids/times (N,); ints/floats the packed blobs; out a 1D buffer already holding the
-    setup pose's values: component c of track tr at time n lives at out[tbase[tr] +
-    n tstride[tr] + c] (so one kernel writes row-major flat poses or field-major Pose
-    arrays). cursor (G,) int64: each time group's segment cache, -1 where unknown; kept
-    between calls by a caller whose times move forward.
+    clip_ids/times (N,); ints/floats the packed blobs; out a 1D buffer of N poses:
+    component c of track tr at time n lives at out[tbase[tr] + n tstride[tr] + c] (so one
+    kernel writes row-major flat poses or field-major Pose arrays). fill (R, 5) int64: the
+    runs of the setup pose written into each pose first (see :func:`_fill_row`; none where
+    out already holds them). cursor (G,) int64: each time group's segment cache, -1 where
+    unknown; kept between calls by a caller whose times move forward.
     """
-    _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, cursor, out)
+    _run_rows(0, times.shape[0], clip_ids, times, ints, floats, tbase, tstride, fill, cursor,
+              out)
 
 
 @njit(cache=True, error_model="numpy", parallel=True)
-def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, cursor, out):
+def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, fill, cursor, out):
     """:func:`sample` with blocks of rows spread over Numba's threads, each block with its own
     copy of the cursor."""
     n = times.shape[0]
     blocks = (n + _BLOCK - 1) // _BLOCK
     for k in prange(blocks):
         _run_rows(k * _BLOCK, min(n, (k + 1) * _BLOCK), clip_ids, times, ints, floats, tbase,
-                  tstride, cursor.copy(), out)
+                  tstride, fill, cursor.copy(), out)
 
 
 @njit(cache=True, error_model="numpy", inline="always")
@@ -588,22 +652,54 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
         buf[c] = base[c]
     times = np.empty(1)
     times[0] = local_time(t, duration, wrap, reverse)
-    _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target, cursor,
-              buf)
+    _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target,
+              np.zeros((0, 5), dtype=np.int64), cursor, buf)
     if with_world:
         _world(ints, buf, world)
 
 
+#: What :func:`crowd` returns for its inputs: fine, a play time that is not finite, a weight
+#: that is negative or not finite, a character whose weights are all 0, a clip index outside
+#: the bank.
+CROWD_OK, CROWD_BAD_TIME, CROWD_BAD_WEIGHT, CROWD_ZERO_WEIGHTS, CROWD_BAD_CLIP = 0, 1, 2, 3, 4
+
+
 @njit(cache=True, error_model="numpy")
-def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
-    """N characters each blending L clips: clip_ids/local_times/weights (N, L), weights
+def crowd_checks(clip_ids, play_times, weights, n_bank):
+    """:data:`CROWD_OK` or the first problem (:data:`CROWD_BAD_TIME` ...) of crowd inputs
+    (N, L)."""
+    n_chars, n_clips = clip_ids.shape
+    for c in range(n_chars):
+        total = 0.0
+        for m in range(n_clips):
+            if not math.isfinite(play_times[c, m]):
+                return CROWD_BAD_TIME
+            w = weights[c, m]
+            if not (math.isfinite(w) and w >= 0.0):
+                return CROWD_BAD_WEIGHT
+            if clip_ids[c, m] < 0 or clip_ids[c, m] >= n_bank:
+                return CROWD_BAD_CLIP
+            total += w
+        if not total > 0.0:
+            return CROWD_ZERO_WEIGHTS
+    return CROWD_OK
+
+
+@njit(cache=True, error_model="numpy")
+def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf):
+    """N characters each blending L clips: clip_ids/play_times/weights (N, L), weights
     normalised per character by running sums (as :func:`bones.anim.blend.blend_many_flat`:
     pose k is blended in by w_k / (w_0 + ... + w_k), by the pairwise rule of
-    :func:`bones.anim._blend_kernels.lerp_rows`).
+    :func:`bones.anim._blend_kernels.lerp_rows`). play_times in seconds, mapped into each
+    clip's durations[clip] seconds by wrap (0 clamp, 1 loop, 2 pingpong).
 
-    pose_buf (N F,): the result as field-major Pose blocks (translation (N, J, D), rotation,
-    scale, length).
+    Returns :func:`crowd_checks` of the inputs (:data:`CROWD_OK`, or the problem, in which
+    case nothing is written). pose_buf (N F,): the result as field-major Pose blocks
+    (translation (N, J, D), rotation, scale, length).
     """
+    status = crowd_checks(clip_ids, play_times, weights, durations.shape[0])
+    if status != CROWD_OK:
+        return status
     n_chars, n_clips = clip_ids.shape
     iv, fv = _int_views(ints), _float_views(ints, floats)
     rest, target, width, meta = fv[8], iv[11], iv[5], iv[8]
@@ -638,8 +734,9 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     times = np.empty(n_rows)
     for m in range(n_clips):
         for c in range(n_chars):
-            ids[m * n_chars + c] = clip_ids[c, m]
-            times[m * n_chars + c] = local_times[c, m]
+            clip = clip_ids[c, m]
+            ids[m * n_chars + c] = clip
+            times[m * n_chars + c] = local_time(play_times[c, m], durations[clip], wrap, False)
     rows = np.empty((n_rows, keyed))
     flat_rows = rows.reshape(-1)
     _fill(flat_rows, 0, rest[cols], n_rows)
@@ -647,7 +744,7 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
     for tr in range(target.shape[0]):
         tbase[tr] = place[target[tr]]
     _run_rows(0, n_rows, ids, times, ints, floats, tbase,
-              np.full(target.shape[0], keyed, dtype=np.int64),
+              np.full(target.shape[0], keyed, dtype=np.int64), np.zeros((0, 5), dtype=np.int64),
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
     # the running blend, one slot at a time over all characters, in place in slot 0's
     # block: pose m enters by w_m / (w_0 + ... + w_m)
@@ -659,13 +756,27 @@ def crowd(clip_ids, local_times, weights, ints, floats, pose_buf):
             total[c] += weights[c, m]
             frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
         lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, rot0, rot1, d == 3, res)
-    # field-major: translation (N, J, D), rotation (N, J, R), scale, length
+    # field-major: translation (N, J, D), rotation (N, J, R), scale, length, each field's
+    # row in runs of columns that are all keyed (from res) or all not (the setup pose)
     block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars)
     col0 = (0, jd, jd + jr, 2 * jd + jr)
     widths = (jd, jr, jd, j)
+    runs = np.empty((f, 4), dtype=np.int64)  # (field, first column in it, count, keyed index)
+    n_runs = 0
+    for k in range(4):
+        for c in range(widths[k]):
+            at = place[col0[k] + c]
+            if (c > 0 and (at < 0) == (runs[n_runs - 1, 3] < 0)
+                    and (at < 0 or at == runs[n_runs - 1, 3] + runs[n_runs - 1, 2])):
+                runs[n_runs - 1, 2] += 1
+                continue
+            runs[n_runs, 0], runs[n_runs, 1], runs[n_runs, 2], runs[n_runs, 3] = k, c, 1, at
+            n_runs += 1
     for n in range(n_chars):
-        for k in range(4):
-            dst = block0[k] + n * widths[k]
-            for c in range(widths[k]):
-                at = place[col0[k] + c]
-                pose_buf[dst + c] = res[n, at] if at >= 0 else rest[col0[k] + c]
+        row = res[n]
+        for q in range(n_runs):
+            k, c, m, at = runs[q, 0], runs[q, 1], runs[q, 2], runs[q, 3]
+            dst = block0[k] + n * widths[k] + c
+            src = rest[col0[k] + c: col0[k] + c + m] if at < 0 else row[at: at + m]
+            _copy_run(src, pose_buf[dst: dst + m])
+    return CROWD_OK
