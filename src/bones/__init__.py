@@ -51,6 +51,8 @@ _EXPORTS: dict[str, str] = {
     "Skeleton": "bones.skeleton",
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
+    "from_positions": "bones.retarget.fit",
+    "from_smpl": "bones.retarget.smpl",
     "get_threads": "bones._threads",
     "set_threads": "bones._threads",
 }
@@ -77,6 +79,8 @@ __all__ = [
     "bone_state",
     "clamp_angles",
     "fk",
+    "from_positions",
+    "from_smpl",
     "get_threads",
     "heads",
     "load",
@@ -133,6 +137,8 @@ if TYPE_CHECKING:
         set_length,
         tails,
     )
+    from bones.retarget.fit import from_positions
+    from bones.retarget.smpl import from_smpl
     from bones.skeleton import (
         ABSOLUTE,
         ABSOLUTE_ANGLE,

@@ -29,6 +29,8 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "edit": ("bones.cli.edit", "the puppet editor"),
     "demo": ("bones.cli.demo", "the main job on built-in sample data"),
     "batch": ("bones.cli.batch", "many files at once on Dask: convert, features, render, ..."),
+    "import-positions": ("bones.cli.import_positions",
+                         "joint positions or SMPL parameters to an animation file"),
 }
 
 #: A negative number as argparse should read it: a value, not an option (``--time -1``,

@@ -16,6 +16,11 @@ from bones import _lazy_exports
 
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {
+    "fit_pose": "bones.retarget.fit",
+    "from_positions": "bones.retarget.fit",
+    "from_smpl": "bones.retarget.smpl",
+    "read_smpl_npz": "bones.retarget.smpl",
+    "smpl_skeleton": "bones.retarget.smpl",
 }
 
 __getattr__, __dir__ = _lazy_exports("bones.retarget", _EXPORTS, globals())
