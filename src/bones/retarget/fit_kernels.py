@@ -7,12 +7,14 @@ the child's rest offset (a unit vector in the bone's own frame) must point where
 observed head lies from the bone's observed head, seen in the frame of the bone's parent.
 One child: the shortest turn from the reference rotation (rest, or the previous frame's:
 minimal twist) that does it, optionally turned about the bone so that a local up axis leans
-toward a world up vector. Several children: that start refined to the best-fit rotation of
-all child directions (the maximum of sum (q a_k) . v_k, the Kabsch objective, by the
-iteration of Müller et al., "A Robust Method to Extract the Rotational Part of
-Deformations", 2016). Bones without constraint children keep the reference rotation. Each
-result is projected into the bone's joint limits (:func:`bones.ik._limits.project`, the IK
-layer's rule) before its children are solved, so they make up for what a limit held back.
+toward a world up vector. Several children: that start turned about the first child's
+direction by the twist that best aligns the others (a closed form, exact for exact data
+however close to a line the children lie), then refined to the best-fit rotation of all
+child directions (the maximum of sum (q a_k) . v_k, the Kabsch objective, by the iteration
+of Müller et al., "A Robust Method to Extract the Rotational Part of Deformations", 2016).
+Bones without constraint children keep the reference rotation. Each result is projected
+into the bone's joint limits (:func:`bones.ik._limits.project`, the IK layer's rule) before
+its children are solved, so they make up for what a limit held back.
 
 Inputs are C-contiguous float64 (ids int64); a kernel that meets a non-finite position or a
 child head on its parent's stops and says where in its status array. The 3D kernel is
@@ -72,6 +74,24 @@ def _twist_toward(q, direction, axis, up):
         return q
     angle = math.atan2(qv.dot(direction, qv.cross(a, u)), qv.dot(a, u))
     return qv.normalized(qv.mul(qv.axis_angle(direction, angle), q))
+
+
+@njit(cache=True)
+def _best_twist(q, direction, offsets, first, targets, count):
+    """q turned about the unit `direction` (where offsets[first] already points) by the
+    angle that best aligns all count offsets with their targets: the maximum of
+    A cos(angle) + B sin(angle) + C, angle = atan2(B, A); q itself where the offsets all lie
+    along `direction` (A and B vanish)."""
+    a_sum = b_sum = 0.0
+    for k in range(count):
+        a = qv.rotate(q, _row(offsets, first + k))
+        across = qv.sub(a, qv.scaled(direction, qv.dot(direction, a)))
+        b = _row(targets, k)
+        a_sum += qv.dot(across, b)
+        b_sum += qv.dot(qv.cross(direction, across), b)
+    if math.sqrt(a_sum * a_sum + b_sum * b_sum) < 1e-12 * count:
+        return q
+    return qv.normalized(qv.mul(qv.axis_angle(direction, math.atan2(b_sum, a_sum)), q))
 
 
 @njit(cache=True)
@@ -153,6 +173,7 @@ def _fit_frame3(t, positions, parents, absolute_angle, child_start, child_ids,
                 u = qv.rotate(inverse, _vec(up, up_t, j if up.shape[1] > 1 else 0))
                 q = _twist_toward(q, v0, _row(up_axis, j), u)
             if end - first > 1:
+                q = _best_twist(q, v0, child_offsets, first, targets, end - first)
                 q = _refine(q, child_offsets, first, targets, end - first)
         if limited[j]:
             q = _limits.project(q, lim, j)
