@@ -5,32 +5,22 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
-from scipy.spatial.transform import Rotation
 
 import bones
 from bones.cli.app import main
 from bones.retarget import smpl
+from test_smpl import smpl_fk
 
 from conftest import data_file
 
 
 def smpl_positions(frames: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """(poses (T, 72), trans (T, 3), posed joints (T, 24, 3)) of a smooth random motion, the
-    joints by an FK of the axis-angles written with SciPy."""
+    joints by the SciPy FK of the axis-angles in test_smpl."""
     rng = np.random.default_rng(seed)
     poses = np.cumsum(rng.normal(scale=0.04, size=(frames, 72)), axis=0)
     trans = np.cumsum(rng.normal(scale=0.01, size=(frames, 3)), axis=0)
-    joints = smpl.rest_joints("smpl")
-    world, out = [], np.zeros((frames, 24, 3))
-    for k, p in enumerate(smpl.SMPL_PARENTS):
-        local = Rotation.from_rotvec(poses[:, 3 * k:3 * k + 3])
-        if p < 0:
-            world.append(local)
-            out[:, k] = joints[k] + trans
-        else:
-            world.append(world[p] * local)
-            out[:, k] = out[:, p] + world[p].apply(joints[k] - joints[p])
-    return poses, trans, out
+    return poses, trans, smpl_fk(poses, trans, smpl.rest_joints("smpl"), smpl.SMPL_PARENTS)
 
 
 def read_back(path, frames: int, fps: float, names) -> np.ndarray:
