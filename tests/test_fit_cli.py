@@ -108,3 +108,14 @@ def test_smpl_parameters_refuse_another_skeleton(tmp_path, capsys):
     assert main(["import-positions", str(source), "--skeleton", "rig.bvh",
                  "-o", str(tmp_path / "p.bvh")]) == 2
     assert "go onto the smpl skeleton" in capsys.readouterr().err
+
+
+def test_22_joint_positions_on_a_body_model_are_its_body_joints(tmp_path, capsys):
+    _, _, positions = smpl_positions(30, seed=4)
+    source = tmp_path / "humanml.npy"
+    np.save(source, positions[:, :22])
+    out = tmp_path / "humanml.json"
+    assert main(["import-positions", str(source), "--fps", "20", "-o", str(out)]) == 0
+    assert "22 joints per frame, read as smpl's body joints" in capsys.readouterr().err
+    got = read_back(out, 30, 20.0, smpl.SMPL_NAMES[:22])
+    assert np.abs(got - positions[:, :22]).max() < 1e-9

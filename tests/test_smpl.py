@@ -188,3 +188,38 @@ def test_npz_layouts(tmp_path):
     broken.write_bytes(b"not a zip")
     with pytest.raises(ValueError, match=r"broken.npz: not a readable .npz"):
         smpl.read_smpl_npz(broken)
+
+
+def test_22_body_joints_fit_onto_the_24_joint_skeleton_by_name():
+    """HumanML3D / MDM positions (22 joints, SMPL's first 22): named columns fit every
+    given joint back; the unobserved hands and the wrists above them keep rest."""
+    rng = np.random.default_rng(12)
+    frames = 60
+    poses = np.cumsum(rng.normal(scale=0.05, size=(frames, 72)), axis=0)
+    expected = smpl_fk(poses, np.zeros((frames, 3)), smpl.rest_joints("smpl"),
+                       smpl.SMPL_PARENTS)[:, :22]
+    skeleton = smpl.smpl_skeleton("smpl")
+    names = smpl.SMPL_NAMES[:22]
+    clip = bones.from_positions(skeleton, expected, 30.0, names=names)
+    got = sampled_heads(clip, frames, 30.0)
+    assert np.abs(got[:, :22] - expected).max() < 1e-6 * 2.0
+    for bone in ("left_wrist", "right_wrist", "left_hand", "right_hand"):
+        assert clip.track(bone, "rotation") is None
+    smoothed = bones.from_positions(skeleton, expected, 30.0, names=names, smooth=0.02)
+    assert np.abs(sampled_heads(smoothed, frames, 30.0)[:, :22] - expected).max() < 0.05
+
+
+@pytest.mark.parametrize(("names", "message"), [
+    (["pelvis", "left_hip", "nose"], r"names\[2\]: no bone 'nose'"),
+    (["pelvis", "left_hip", "pelvis"], r"names\[2\]: bone 'pelvis' is given twice"),
+    (["left_hip", "left_knee", "spine1"], r"bone 'pelvis': a root needs positions"),
+    (["pelvis", "left_hip", "left_ankle"], r"bone 'left_ankle' has positions but its parent "
+                                           r"'left_knee' has none"),
+])
+def test_bad_column_names_are_named(names, message):
+    with pytest.raises(ValueError, match=message):
+        bones.from_positions(smpl.smpl_skeleton("smpl"), np.ones((3, 3, 3)), 30.0,
+                             names=names)
+    with pytest.raises(ValueError, match=r"shape \(frames, 2, 3\) for 2 names"):
+        bones.from_positions(smpl.smpl_skeleton("smpl"), np.ones((3, 3, 3)), 30.0,
+                             names=["pelvis", "left_hip"])

@@ -11,6 +11,8 @@ from bones.cli.common import finite_float
 #: --skeleton values naming a built-in body model rather than a file.
 BODY_MODELS = ("smpl", "smplh", "smplx")
 TWIST_MODES = ("previous", "rest", "up")
+#: Joints per frame of body-only positions (HumanML3D, MDM): the SMPL family's first 22.
+BODY_JOINTS = 22
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -19,7 +21,8 @@ def register(sub: argparse._SubParsersAction) -> None:
         description="Fit a skeleton's rotations to joint positions, or turn SMPL / SMPL+H / "
         "SMPL-X pose parameters into a clip, and write it in the format OUT's suffix names "
         "(BVH, glTF, native JSON, ...). IN is a .npy of positions (frames, joints, 3), or "
-        "(frames, joints, 2) for a 2D skeleton, joints in the skeleton's bone order; or a "
+        "(frames, joints, 2) for a 2D skeleton, joints in the skeleton's bone order (22 "
+        "joints on a body model: its body joints, HumanML3D's layout); or a "
         ".npz of SMPL parameters (AMASS layout: poses, trans, mocap_framerate; or "
         "root_orient, pose_body, pose_hand).")
     p.add_argument("input", metavar="IN", help="positions .npy or SMPL parameters .npz")
@@ -110,11 +113,17 @@ def _from_parameters(args: argparse.Namespace, name: str, joints):
 
 def _from_positions(args: argparse.Namespace, name: str, joints, load):
     from bones.retarget.fit import from_positions
-    from bones.retarget.smpl import smpl_skeleton
+    from bones.retarget.smpl import SMPL_NAMES, smpl_skeleton
 
     positions = _array(args.input, "joint positions")
+    names = None
     if args.skeleton in BODY_MODELS:
         skeleton = smpl_skeleton(args.skeleton, joints)
+        if positions.ndim == 3 and positions.shape[1] == BODY_JOINTS < skeleton.n_bones:
+            names = SMPL_NAMES[:BODY_JOINTS]
+            print(f"bones: note: {args.input}: {BODY_JOINTS} joints per frame, read as "
+                  f"{args.skeleton}'s body joints {names[0]} .. {names[-1]} (HumanML3D's "
+                  "layout); the others keep their rest rotation", file=sys.stderr)
     else:
         if joints is not None:
             raise ValueError("--joints gives a body model's rest joints; with --skeleton "
@@ -122,4 +131,4 @@ def _from_positions(args: argparse.Namespace, name: str, joints, load):
         skeleton = load(args.skeleton).skeleton
     up = _vector(args.up) if args.up else None
     return from_positions(skeleton, positions, args.fps or 30.0, name=name, twist=args.twist,
-                          up=up, smooth=args.smooth, limits=args.limits)
+                          up=up, smooth=args.smooth, limits=args.limits, names=names)

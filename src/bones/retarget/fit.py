@@ -17,6 +17,7 @@ their sign from frame to frame (no flips for an interpolator to take the long wa
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 
 import numpy as np
@@ -59,26 +60,29 @@ class FitPlan:
 
 
 #: Plans of the skeletons fitted last (a few; cleared when it grows past 32).
-_PLANS: dict[int, tuple[Skeleton, FitPlan]] = {}
+_PLANS: dict[tuple[int, bytes], tuple[Skeleton, FitPlan]] = {}
 
 
-def fit_plan(skeleton: Skeleton) -> FitPlan:
-    """The :class:`FitPlan` of a skeleton (kept for the last few skeletons fitted).
+def fit_plan(skeleton: Skeleton, observed: NDArray[np.bool_] | None = None) -> FitPlan:
+    """The :class:`FitPlan` of a skeleton (kept for the last few skeletons fitted), for
+    positions of every bone or, given `observed` (J,) bool, of those bones only (the others
+    then point nowhere: they and their parents' directions to them are left out).
 
     ValueError, naming the bone, where a bone with non-uniform rest scale has bones below it
     whose rotations are fitted (its world frame would shear their directions).
     """
-    cached = _PLANS.get(id(skeleton))
+    key = (id(skeleton), b"" if observed is None else observed.tobytes())
+    cached = _PLANS.get(key)
     if cached is not None and cached[0] is skeleton:
         return cached[1]
-    plan = _build_plan(skeleton)
+    plan = _build_plan(skeleton, observed)
     if len(_PLANS) > 32:
         _PLANS.clear()
-    _PLANS[id(skeleton)] = (skeleton, plan)
+    _PLANS[key] = (skeleton, plan)
     return plan
 
 
-def _build_plan(skeleton: Skeleton) -> FitPlan:
+def _build_plan(skeleton: Skeleton, observed: NDArray[np.bool_] | None) -> FitPlan:
     count = skeleton.n_bones
     parents = np.ascontiguousarray(skeleton.parents, dtype=np.int64)
     flags = skeleton.flags
@@ -92,6 +96,8 @@ def _build_plan(skeleton: Skeleton) -> FitPlan:
     size = max(float(length.max(initial=0.0)), 1e-300)
     is_constraint = (has_parent & ~(flags & ABSOLUTE_POSITION).astype(bool)
                      & (length > ZERO_FRACTION * size))
+    if observed is not None:
+        is_constraint &= observed
     children = ids[is_constraint]
     order = np.argsort(parents[children], kind="stable")
     children = children[order]
@@ -232,15 +238,58 @@ def _limit_arrays(skeleton: Skeleton, limits: bool) -> tuple[NDArray, NDArray]:
     return packed, np.ascontiguousarray(limited, dtype=np.int64)
 
 
+def bone_columns(skeleton: Skeleton, positions: ArrayLike, names: Sequence[str] | None
+                 ) -> tuple[NDArray[np.float64], NDArray[np.bool_] | None]:
+    """Positions (T, K, D) whose columns are the bones `names` (K of them) spread to the
+    skeleton's (T, J, D), zeros for the bones without a column, and the (J,) mask of those
+    with one; the positions as float64 and None when `names` is None.
+
+    ValueError for a name the skeleton lacks or given twice, a column count other than K,
+    a root without a column, or a bone with a column under one without (its direction
+    would start from an unknown head).
+    """
+    p = np.ascontiguousarray(positions, dtype=np.float64)
+    if names is None:
+        return p, None
+    names = list(names)
+    ids: list[int] = []
+    seen: dict[str, int] = {}
+    for k, name in enumerate(names):
+        if name not in skeleton:
+            raise ValueError(f"names[{k}]: no bone {name!r} in the skeleton")
+        if name in seen:
+            raise ValueError(f"names[{k}]: bone {name!r} is given twice (also names"
+                             f"[{seen[name]}])")
+        seen[name] = k
+        ids.append(skeleton.index(name))
+    if p.ndim != 3 or p.shape[1] != len(ids):
+        raise ValueError(f"positions must have shape (frames, {len(ids)}, {skeleton.dim}) "
+                         f"for {len(ids)} names, got {p.shape}")
+    observed = np.zeros(skeleton.n_bones, dtype=bool)
+    observed[ids] = True
+    parents = skeleton.parents
+    for j in np.flatnonzero(~observed & (parents < 0)).tolist():
+        raise ValueError(f"bone {skeleton.names[j]!r}: a root needs positions (add it to "
+                         "names)")
+    orphan = np.flatnonzero(observed & (parents >= 0) & ~observed[np.maximum(parents, 0)])
+    if orphan.size:
+        j = int(orphan[0])
+        raise ValueError(f"bone {skeleton.names[j]!r} has positions but its parent "
+                         f"{skeleton.names[parents[j]]!r} has none")
+    full = np.zeros((p.shape[0], skeleton.n_bones, p.shape[2]))
+    full[:, ids] = p
+    return full, observed
+
+
 def _fit(skeleton: Skeleton, positions: ArrayLike, twist: str, up: ArrayLike | None,
-         up_axis: ArrayLike | None, limits: bool
+         up_axis: ArrayLike | None, limits: bool, names: Sequence[str] | None = None
          ) -> tuple[FitPlan, NDArray[np.float64], NDArray[np.float64], NDArray[np.int64]]:
     """(plan, positions (T, J, D) as float64, rotations bone-major (J, T, 4) or angles
     (J, T), moved (J,): 1 where a bone leaves its rest rotation); see :func:`fit_pose`."""
     if twist not in TWIST_MODES:
         raise ValueError(f"unknown twist mode {twist!r}; known: {', '.join(TWIST_MODES)}")
-    plan = fit_plan(skeleton)
-    p = np.ascontiguousarray(positions, dtype=np.float64)
+    p, observed = bone_columns(skeleton, positions, names)
+    plan = fit_plan(skeleton, observed)
     _check_shape(skeleton, p)
     frames, count, dim = p.shape
     mode = TWIST_MODES[twist]
@@ -290,7 +339,7 @@ def _translations(skeleton: Skeleton, plan: FitPlan, p: NDArray[np.float64]
 
 def fit_pose(skeleton: Skeleton, positions: ArrayLike, *, twist: str = "previous",
              up: ArrayLike | None = None, up_axis: ArrayLike | None = None,
-             limits: bool = True) -> Pose:
+             limits: bool = True, names: Sequence[str] | None = None) -> Pose:
     """The pose (batch shape (T,)) of `skeleton` fitted to joint positions (T, J, D), world
     units, D the skeleton's dimension, joints in the skeleton's bone order.
 
@@ -301,6 +350,10 @@ def fit_pose(skeleton: Skeleton, positions: ArrayLike, *, twist: str = "previous
     along `up` in the rest pose) lean toward `up` (world, (3,), (T, 3) or (T, J, 3),
     default +y). 2D bones have no twist: an angle is taken nearest the last frame's
     (``"previous"``) or the rest angle. limits: keep the skeleton's joint limits.
+    names: the bone of each column of `positions` when they are not the skeleton's bones
+    in order (T, K, D) for K names, e.g. the 22 body joints of HumanML3D on the 24-joint
+    SMPL skeleton; bones without a column keep their rest rotation and are no target of
+    their parents (a root needs a column, and so does the parent of a bone with one).
 
     Bones without children to point at keep their rest rotation; roots (and bones with the
     absolute-position flag) get their observed head as translation; everything else keeps
@@ -308,7 +361,7 @@ def fit_pose(skeleton: Skeleton, positions: ArrayLike, *, twist: str = "previous
     and frame for non-finite positions or a bone of zero observed length, and for a wrong
     shape.
     """
-    plan, p, rotation, _ = _fit(skeleton, positions, twist, up, up_axis, limits)
+    plan, p, rotation, _ = _fit(skeleton, positions, twist, up, up_axis, limits, names)
     frames, count, dim = p.shape
     return Pose(_translations(skeleton, plan, p), np.swapaxes(rotation, 0, 1),
                 np.broadcast_to(skeleton.rest_scale, (frames, count, dim)),
@@ -318,14 +371,16 @@ def fit_pose(skeleton: Skeleton, positions: ArrayLike, *, twist: str = "previous
 def from_positions(skeleton: Skeleton, positions: ArrayLike, fps: float, *,
                    name: str = "positions", twist: str = "previous",
                    up: ArrayLike | None = None, up_axis: ArrayLike | None = None,
-                   smooth: float = 0.0, limits: bool = True) -> Clip:
+                   smooth: float = 0.0, limits: bool = True,
+                   names: Sequence[str] | None = None) -> Clip:
     """A clip of `skeleton` fitted to joint positions (T, J, 3), or (T, J, 2) for a 2D
     skeleton: frame f keyed at f / fps seconds, linear keys (slerp for rotations).
 
-    positions: world units, joints in the skeleton's bone order (J = its bone count).
+    positions: world units, joints in the skeleton's bone order (J = its bone count), or in
+    the order of `names`.
     smooth: the standard deviation in seconds of a Gaussian run over the positions before
     the fit (0: none), to calm a pose estimator's jitter. twist, up, up_axis, limits: as
-    :func:`fit_pose`. Only the channels that move get tracks: the rotations that leave
+    :func:`fit_pose`, names too. Only the channels that move get tracks: the rotations that leave
     rest, and the translations of the roots (and absolute-position bones). ValueError
     naming the bone and frame for NaN positions, a wrong joint count or a bone of zero
     observed length.
@@ -336,8 +391,13 @@ def from_positions(skeleton: Skeleton, positions: ArrayLike, fps: float, *,
     if not (np.isfinite(smooth) and smooth >= 0):
         raise ValueError(f"smooth must be a finite number of seconds >= 0, got {smooth}")
     if smooth > 0:
-        positions = smooth_positions(check_positions(skeleton, positions), smooth * fps)
-    plan, p, rotation, moved = _fit(skeleton, positions, twist, up, up_axis, limits)
+        full, observed = bone_columns(skeleton, positions, names)
+        positions = smooth_positions(check_positions(skeleton, full,
+                                                     fit_plan(skeleton, observed)),
+                                     smooth * fps)
+        if observed is not None:
+            positions = positions[:, [skeleton.index(n) for n in names]]
+    plan, p, rotation, moved = _fit(skeleton, positions, twist, up, up_axis, limits, names)
     frames = p.shape[0]
     times = np.arange(frames) / fps
     times.setflags(write=False)
