@@ -487,3 +487,22 @@ def test_random_trees_and_poses_fit_back(tree, twist):
     size = max(figure_size(positions), float(np.abs(offsets).max()))
     assert np.abs(bones.heads(bones.fk(skeleton, pose)) - positions).max() <= 1e-6 * size
     assert np.allclose(np.linalg.norm(pose.rotation, axis=-1), 1.0, atol=1e-12)
+
+
+def test_frames_in_parallel_give_the_serial_result():
+    """twist='rest' runs frames on threads where the work is large: the same bits as on
+    one thread, and a bad frame is still found and named."""
+    skeleton = humanoid()
+    rotation, translation = generated_pose(skeleton, 4000, seed=6)
+    positions = scipy_heads(skeleton, rotation, translation)
+    try:
+        bones.set_threads(1)
+        serial = fit_pose(skeleton, positions, twist="rest")
+        bones.set_threads(2)
+        parallel = fit_pose(skeleton, positions, twist="rest")
+        np.testing.assert_array_equal(parallel.rotation, serial.rotation)
+        positions[3100, 5] = np.nan
+        with pytest.raises(ValueError, match=r"bone 'l_arm' frame 3100 is not finite"):
+            fit_pose(skeleton, positions, twist="rest")
+    finally:
+        bones.set_threads(None)

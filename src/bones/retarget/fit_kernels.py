@@ -137,9 +137,10 @@ def _finite_frame(positions, t, status):
 
 @njit(cache=True)
 def _fit_frame3(t, positions, parents, absolute_angle, child_start, child_ids,
-                child_offsets, child_length, rest, mode, up, up_axis, lim, limited, out,
-                world, targets, status):
+                child_offsets, child_length, rest, mode, up, up_axis, packed_limits, limited,
+                out, world, targets, status):
     bones = parents.shape[0]
+    lim = _limits.unpack(packed_limits)
     up_t = t if up.shape[0] > 1 else 0
     for j in range(bones):
         p = parents[j]
@@ -225,16 +226,15 @@ def fit3d(positions, parents, absolute_angle, child_start, child_ids, child_offs
     frame with a non-finite position or a child head on its parent's; out is then partly
     written).
     """
-    lim = _limits.unpack(packed_limits)
     frames, bones = positions.shape[0], positions.shape[1]
     for t in prange(frames):
         if status[0] != OK or not _finite_frame(positions, t, status):
             continue
         world = np.empty((bones, 4))
         targets = np.empty((max(max_children, 1), 3))
-        _fit_frame3(t, positions, parents, absolute_angle, child_start, child_ids,
-                    child_offsets, child_length, rest, mode, up, up_axis, lim, limited, out,
-                    world, targets, status)
+        _fit_frame3(np.int64(t), positions, parents, absolute_angle, child_start, child_ids,
+                    child_offsets, child_length, rest, mode, up, up_axis, packed_limits,
+                    limited, out, world, targets, status)
     if status[0] == OK:
         _continuous(out, rest, moved)
 
