@@ -40,6 +40,9 @@ TWIST_REST, TWIST_PREVIOUS, TWIST_UP = 0, 1, 2
 #: which it has converged.
 REFINE_STEPS = 64
 REFINE_DONE = 1e-15
+#: A bone whose quaternion stays this close to its rest one in every frame (rounding of a
+#: rest pose: about 2e-12 radians) counts as not moving: its clip gets no track.
+UNMOVED = 1e-12
 #: Frames a thread takes at a time from the parallel loop.
 FRAMES_PER_CHUNK = 256
 #: Bone-frames per thread below which the fit runs serially.
@@ -188,8 +191,8 @@ def _fit_frame3(t, positions, parents, absolute_angle, child_start, child_ids,
 @njit(cache=True)
 def _continuous(out, rest, moved):
     """Flip each bone's quaternions out (J, T, 4) to lie within 90 degrees (in 4D) of the
-    frame before (frame 0: of rest (J, 4)); moved[j] = 1 where bone j differs from rest in
-    some frame."""
+    frame before (frame 0: of rest (J, 4)); moved[j] = 1 where bone j differs from rest by
+    more than UNMOVED in some frame."""
     bones, frames = out.shape[0], out.shape[1]
     for j in range(bones):
         last = (rest[j, 0], rest[j, 1], rest[j, 2], rest[j, 3])
@@ -201,7 +204,7 @@ def _continuous(out, rest, moved):
                 for i in range(4):
                     out[j, t, i] = q[i]
             for i in range(4):
-                if q[i] != rest[j, i]:
+                if abs(q[i] - rest[j, i]) > UNMOVED:
                     differs = 1
             last = q
         moved[j] = differs
@@ -279,6 +282,6 @@ def fit2d(positions, parents, absolute_angle, child_start, child_ids, child_offs
             if hi[j] - lo[j] < 2.0 * math.pi:
                 angle = qv.clamp_angle(angle, lo[j], hi[j])
             out[j, t] = angle
-            if angle != rest[j]:
+            if abs(angle - rest[j]) > UNMOVED:
                 moved[j] = 1
             world[j] = frame + angle
