@@ -174,7 +174,8 @@ def from_smpl(poses: ArrayLike, trans: ArrayLike | None = None, betas: ArrayLike
     z_up: the data is Z up (AMASS's world): the root is turned a quarter turn about +X so
     the clip is Y up, as bones and glTF are.
 
-    The result's clip.skeleton is the model's skeleton; FK of a sampled frame gives the
+    Joints whose axis-angle is zero in every frame (hands left at rest) get no track. The
+    result's clip.skeleton is the model's skeleton; FK of a sampled frame gives the
     model's posed joint locations (without pose-dependent corrections, which move only the
     surface). ValueError naming the joint and frame for non-finite values, and for wrong
     shapes.
@@ -218,7 +219,10 @@ def from_smpl(poses: ArrayLike, trans: ArrayLike | None = None, betas: ArrayLike
     root = np.ascontiguousarray(root)
     root.setflags(write=False)
     tracks = [Track.from_checked(names[0], "translation", times, root)]
-    tracks += [Track.from_checked(names[j], "rotation", times, q[j]) for j in range(count)]
+    turning = np.any(rotvec != 0.0, axis=(0, 2))
+    turning[0] |= z_up                              # the turned root always has a rotation
+    tracks += [Track.from_checked(names[j], "rotation", times, q[j])
+               for j in np.flatnonzero(turning).tolist()]
     return Clip(name, skeleton, tracks, duration=float(times[-1]))
 
 
