@@ -223,3 +223,15 @@ def test_bad_column_names_are_named(names, message):
     with pytest.raises(ValueError, match=r"shape \(frames, 2, 3\) for 2 names"):
         bones.from_positions(smpl.smpl_skeleton("smpl"), np.ones((3, 3, 3)), 30.0,
                              names=["pelvis", "left_hip"])
+
+
+def test_joints_at_rest_in_every_frame_get_no_track():
+    rng = np.random.default_rng(13)
+    poses = np.zeros((8, 156))
+    poses[:, :66] = rng.normal(scale=0.3, size=(8, 66))
+    clip = bones.from_smpl(poses, fps=30.0)
+    assert clip.track("left_index1", "rotation") is None
+    assert clip.track("left_wrist", "rotation") is not None
+    np.testing.assert_allclose(sampled_heads(clip, 8, 30.0),
+                               smpl_fk(poses, np.zeros((8, 3)), smpl.rest_joints("smplh"),
+                                       smpl.SMPLH_PARENTS), atol=1e-9)
