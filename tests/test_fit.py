@@ -455,6 +455,17 @@ def test_up_twist_is_refused_in_2d_and_uneven_scales_above_fitted_bones():
     stretched = chain(4).replace(rest_scale=[[1, 1, 1], [1, 2, 1], [1, 1, 1], [1, 1, 1]])
     with pytest.raises(ValueError, match=r"bone 'b1': rest scale .* not uniform"):
         fit_pose(stretched, np.zeros((2, 4, 3)) + np.arange(4)[:, None])
+    mirrored = chain(4).replace(rest_scale=[[1, 1, 1], [-1, -1, -1], [1, 1, 1], [1, 1, 1]])
+    with pytest.raises(ValueError, match=r"bone 'b1': rest scale .* and positive"):
+        fit_pose(mirrored, np.zeros((2, 4, 3)) + np.arange(4)[:, None])
+    # a uniform scale above fitted bones is fine: directions do not change
+    grown = chain(4).replace(rest_scale=[[2, 2, 2], [0.5, 0.5, 0.5], [1, 1, 1], [1, 1, 1]])
+    rotation = random_quats(np.random.default_rng(1), (6, 4))
+    pose = bones.Pose(np.broadcast_to(grown.rest_translation, (6, 4, 3)), rotation,
+                      np.broadcast_to(grown.rest_scale, (6, 4, 3)), np.zeros((6, 4)))
+    positions = bones.heads(bones.fk(grown, pose))
+    fitted = fit_pose(grown, positions)
+    assert np.abs(bones.heads(bones.fk(grown, fitted)) - positions).max() < 1e-9
 
 
 # ----------------------------------------------------------------------- property

@@ -68,8 +68,9 @@ def fit_plan(skeleton: Skeleton, observed: NDArray[np.bool_] | None = None) -> F
     positions of every bone or, given `observed` (J,) bool, of those bones only (the others
     then point nowhere: they and their parents' directions to them are left out).
 
-    ValueError, naming the bone, where a bone with non-uniform rest scale has bones below it
-    whose rotations are fitted (its world frame would shear their directions).
+    ValueError, naming the bone, where a bone with a non-uniform or negative rest scale has
+    bones below it whose rotations are fitted (its world frame would shear or mirror their
+    directions).
     """
     key = (id(skeleton), b"" if observed is None else observed.tobytes())
     cached = _PLANS.get(key)
@@ -118,9 +119,11 @@ def _build_plan(skeleton: Skeleton, observed: NDArray[np.bool_] | None) -> FitPl
 
 
 def _check_scales(skeleton: Skeleton, counts: NDArray[np.int64]) -> None:
-    """ValueError where a bone with non-uniform rest scale has a fitted bone below it."""
+    """ValueError where a bone whose rest scale is not uniform and positive (a stretch or a
+    mirror) has a fitted bone below it."""
     scale = skeleton.rest_scale
-    uneven = ~np.all(np.isclose(scale, scale[:, :1], rtol=1e-12, atol=0.0), axis=-1)
+    uneven = (~np.all(np.isclose(scale, scale[:, :1], rtol=1e-12, atol=0.0), axis=-1)
+              | np.any(scale <= 0, axis=-1))
     if not uneven.any():
         return
     solved_below = np.zeros(skeleton.n_bones, dtype=bool)  # a descendant has children to fit
@@ -132,7 +135,8 @@ def _check_scales(skeleton: Skeleton, counts: NDArray[np.int64]) -> None:
     if bad.size:
         b = int(bad[0])
         raise ValueError(f"bone {skeleton.names[b]!r}: rest scale {scale[b].tolist()} is not "
-                         "uniform; fitting positions needs uniform scales above fitted bones")
+                         "uniform and positive; fitting positions needs such scales above fitted "
+                         "bones")
 
 
 def _check_shape(skeleton: Skeleton, p: NDArray[np.float64]) -> None:
