@@ -517,3 +517,36 @@ def test_frames_in_parallel_give_the_serial_result():
             fit_pose(skeleton, positions, twist="rest")
     finally:
         bones.set_threads(None)
+
+
+@pytest.mark.parametrize("dim", [2, 3])
+def test_bones_with_absolute_angle_or_position_flags(dim):
+    """The tutorial's flags: an absolute-position bone takes its observed head as its
+    translation (a world position), an absolute-angle bone's rotation is its world one."""
+    names = ["root", "a", "b", "c", "d", "e"]
+    parents = [-1, 0, 1, 2, 1, 4]
+    flags = [0, 0, bones.ABSOLUTE_ANGLE, 0, bones.ABSOLUTE_POSITION, 0]
+    rng = np.random.default_rng(dim)
+    offsets = rng.normal(size=(6, dim))
+    skeleton = bones.Skeleton(names, parents, dim=dim, rest_translation=offsets, flags=flags,
+                              rest_length=[0.5, 1.0, 0.7, 0.3, 0.4, 0.2])
+    frames = 30
+    rotation = rng.uniform(-3, 3, (frames, 6)) if dim == 2 else random_quats(rng, (frames, 6))
+    translation = np.broadcast_to(offsets, (frames, 6, dim)).copy()
+    translation[:, 4] = rng.normal(size=(frames, dim))          # d: a world position
+    translation[:, 0] = rng.normal(size=(frames, dim))
+    truth = bones.Pose(translation, rotation, np.ones((frames, 6, dim)),
+                       np.broadcast_to(skeleton.rest_length, (frames, 6)))
+    world = bones.fk(skeleton, truth)
+    positions = bones.heads(world)
+    pose = fit_pose(skeleton, positions)
+    np.testing.assert_allclose(pose.translation[:, 4], translation[:, 4], atol=1e-12)
+    fitted = bones.fk(skeleton, pose)
+    assert np.abs(bones.heads(fitted) - positions).max() < 1e-9
+    # b (absolute angle, one child c): its world frame carries its offset to c onto the
+    # observed b -> c
+    bc = positions[:, 3] - positions[:, 2]
+    tip = np.zeros(dim)
+    tip[0] = 0.7                                                  # b's length along its x
+    got = np.einsum("tij,j->ti", fitted[:, 2, :dim, :dim], offsets[3] + tip)
+    np.testing.assert_allclose(got, bc, atol=1e-9)
