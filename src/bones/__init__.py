@@ -113,6 +113,17 @@ def _lazy_exports(package: str, exports: dict[str, str], namespace: dict[str, An
 
 __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
+#: Subpackages that are themselves public names (``bones.retarget(clip, ...)`` is callable).
+_SUBPACKAGES = frozenset({"retarget"})
+_exported_attribute = __getattr__
+
+
+def __getattr__(name: str) -> Any:
+    """The lazily loaded public names, and the callable subpackages of :data:`_SUBPACKAGES`."""
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"bones.{name}")
+    return _exported_attribute(name)
+
 
 if TYPE_CHECKING:
     from bones._threads import get_threads, set_threads

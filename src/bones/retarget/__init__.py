@@ -16,6 +16,18 @@ from bones import _lazy_exports
 
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {
+    "retarget": "bones.retarget.transfer",
+    "key_times": "bones.retarget.transfer",
+    "BoneMap": "bones.retarget.bonemap",
+    "map_bones": "bones.retarget.bonemap",
+    "HUMANOID_BONES": "bones.retarget.profile",
+    "HUMANOID_PARENTS": "bones.retarget.profile",
+    "read_name": "bones.retarget.names",
+    "tpose": "bones.retarget.reference",
+    "body_frame": "bones.retarget.reference",
+    "leg_length": "bones.retarget.reference",
+    "find_contacts": "bones.retarget.planting",
+    "plant_feet": "bones.retarget.planting",
 }
 
 __getattr__, __dir__ = _lazy_exports("bones.retarget", _EXPORTS, globals())
