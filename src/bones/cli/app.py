@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "edit": ("bones.cli.edit", "the puppet editor"),
     "demo": ("bones.cli.demo", "the main job on built-in sample data"),
     "batch": ("bones.cli.batch", "many files at once on Dask: convert, features, render, ..."),
+    "retarget": ("bones.cli.retarget", "a clip moved onto another skeleton"),
 }
 
 #: A negative number as argparse should read it: a value, not an option (``--time -1``,

@@ -115,7 +115,7 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
 
         rotation, hips_local = plant(source, target, poses, times, rotation, hips_local,
                                      **planting)
-        moves = np.ones(tgt.n_bones, dtype=bool)
+        moves = np.any(rotation != tgt.rest_rotation[:, None], axis=(1, 2))
     return _clip(name or clip.name, clip, tgt, times, rotation, moves, hips_id, hips_local)
 
 
