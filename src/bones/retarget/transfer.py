@@ -33,7 +33,7 @@ from numpy.typing import NDArray
 from bones.anim.clip import Clip
 from bones.anim.track import CHANNELS, Track
 from bones.math import quaternion as quat
-from bones.pose.fk import fk, parent_frames
+from bones.pose.fk import fk
 from bones.pose.pose import Pose
 from bones.retarget.bonemap import BoneMap, map_bones
 from bones.retarget.profile import RETARGET_REQUIRED
@@ -107,7 +107,7 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
         moves = np.any(rotation != tgt.rest_rotation[:, None], axis=1)
     hips_world = _root_path(hips, source, target, root)
     hips_id = tmap.id("hips")
-    hips_local = _hips_local(tgt, ref_t, hips_id, hips_world)
+    hips_local = _hips_local(tgt, rotation, hips_id, hips_world)
     if plant_feet:
         if tgt.dim != 3:
             raise ValueError("retarget: foot planting is for 3D skeletons")
@@ -352,14 +352,31 @@ def _root_path(hips: NDArray[np.float64], source: _Reference, target: _Reference
     return moved
 
 
-def _hips_local(tgt: Skeleton, ref_t: Pose, hips: int, world: NDArray[np.float64]
-                ) -> NDArray[np.float64]:
-    """Local translations (F, D) putting the target hips at world positions (F, D), under
-    their parents held in the reference pose."""
+def _hips_local(tgt: Skeleton, rotation: NDArray[np.float64], hips: int,
+                world: NDArray[np.float64]) -> NDArray[np.float64]:
+    """Local translations (F, D) putting the target hips at world positions (F, D) under
+    their ancestors as the retargeted `rotation` (Jt, F, 4) or angles (Jt, F) turn them,
+    with the target's rest translations, scales and lengths."""
+    path = _path_to(tgt, hips)[:-1]
+    if path.size == 0:
+        return world
     dim = tgt.dim
-    frame = parent_frames(tgt, fk(tgt, ref_t), ref_t.length)[hips]
-    inv = np.linalg.inv(frame[:dim, :dim])
-    return (world - frame[:dim, dim]) @ inv.T
+    turns = rotation[path]
+    if np.all(turns == turns[:, :1]):
+        turns = turns[:, :1]            # still ancestors: one frame serves every frame
+    sub = Skeleton.from_checked(tuple(tgt.names[b] for b in path.tolist()),
+                                np.arange(-1, path.size - 1, dtype=np.int64), dim=dim,
+                                rest_translation=np.array(tgt.rest_translation[path]),
+                                rest_rotation=np.array(tgt.rest_rotation[path]),
+                                rest_scale=np.array(tgt.rest_scale[path]))
+    sub = sub.replace(rest_length=tgt.rest_length[path], flags=tgt.flags[path])
+    pose = Pose(tgt.rest_translation[path], np.moveaxis(turns, 0, 1), tgt.rest_scale[path],
+                tgt.rest_length[path])
+    last = fk(sub, pose)[:, -1]
+    origin = last[:, :dim, dim] + last[:, :dim, 0] * tgt.rest_length[path[-1]]
+    inv = np.linalg.inv(last[:, :dim, :dim])
+    return np.einsum("fij,fj->fi", inv, world - origin) if len(inv) > 1 else (
+        (world - origin) @ inv[0].T)
 
 
 # --------------------------------------------------------------------------- the clip
