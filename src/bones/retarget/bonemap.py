@@ -96,9 +96,7 @@ def map_bones(skeleton: Skeleton, overrides: Mapping[str, str | None] | None = N
     overrides: humanoid bone name -> the skeleton's bone name to use for it (None removes
     the part). ValueError for an unknown humanoid name or a bone the skeleton lacks.
     """
-    infos = [read_name(n) for n in skeleton.names]
-    found = (_map_3d if skeleton.dim == 3 else _map_2d)(skeleton, infos)
-    bones = {h: skeleton.names[i] for h, i in found.items()}
+    bones = dict(_found(skeleton))
     for humanoid, bone in (overrides or {}).items():
         if humanoid not in HUMANOID_PARENTS:
             raise ValueError(f"bone map: {humanoid!r} is not a humanoid bone name (see "
@@ -114,9 +112,28 @@ def map_bones(skeleton: Skeleton, overrides: Mapping[str, str | None] | None = N
         bones[humanoid] = bone
     ordered = {h: bones[h] for h in HUMANOID_PARENTS if h in bones}
     used = set(ordered.values())
-    ends = _ends(skeleton, infos)
+    ends = _ends(skeleton, [read_name(n) for n in skeleton.names])
     unmapped = tuple(n for i, n in enumerate(skeleton.names) if n not in used and i not in ends)
     return BoneMap(skeleton, ordered, unmapped)
+
+
+#: The automatic maps of the skeletons seen last: id -> (skeleton, humanoid -> bone name).
+#: Skeletons are immutable, so a map found once holds; cleared when it grows past 64.
+_FOUND: dict[int, tuple[Skeleton, dict[str, str]]] = {}
+
+
+def _found(skeleton: Skeleton) -> dict[str, str]:
+    """The automatic map of a skeleton (not to be changed: callers copy it)."""
+    cached = _FOUND.get(id(skeleton))
+    if cached is not None and cached[0] is skeleton:
+        return cached[1]
+    infos = [read_name(n) for n in skeleton.names]
+    found = (_map_3d if skeleton.dim == 3 else _map_2d)(skeleton, infos)
+    bones = {h: skeleton.names[i] for h, i in found.items()}
+    if len(_FOUND) > 64:
+        _FOUND.clear()
+    _FOUND[id(skeleton)] = (skeleton, bones)
+    return bones
 
 
 # --------------------------------------------------------------------------- tree helpers

@@ -126,9 +126,27 @@ def tpose(skeleton: Skeleton, bone_map: BoneMap | None = None, pose: Pose | None
     if skeleton.dim != 3:
         raise ValueError("tpose: a T-pose is defined for 3D skeletons")
     bone_map = map_bones(skeleton) if bone_map is None else bone_map
-    pose = skeleton.rest_pose() if pose is None else pose.copy()
+    if pose is None:
+        key = (id(skeleton), tuple(bone_map.bones.items()))
+        cached = _TPOSES.get(key)
+        if cached is None or cached[0] is not skeleton:
+            if len(_TPOSES) > 64:
+                _TPOSES.clear()
+            cached = _TPOSES[key] = (skeleton, _tpose(skeleton, bone_map,
+                                                      skeleton.rest_pose()))
+        return cached[1].copy()
     if pose.shape != ():
         raise ValueError(f"tpose: one pose, not a batch of shape {pose.shape}")
+    return _tpose(skeleton, bone_map, pose.copy())
+
+
+#: T-poses from the rest poses of the skeletons seen last: (id, bone map items) ->
+#: (skeleton, pose). Skeletons are immutable; cleared when it grows past 64.
+_TPOSES: dict[tuple, tuple[Skeleton, Pose]] = {}
+
+
+def _tpose(skeleton: Skeleton, bone_map: BoneMap, pose: Pose) -> Pose:
+    """:func:`tpose` of an unbatched pose of one's own (it is changed)."""
     ids = bone_map.ids()
     heads = positions(skeleton, pose)
     frame = body_frame(bone_map, heads)
