@@ -41,6 +41,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--sheet", action="store_true", help="write a .png OUT as a sprite sheet")
     p.add_argument("--transparent", action="store_true",
                    help="transparent background (PNG and sprite sheets)")
+    p.add_argument("--compare", metavar="OTHER", action="append",
+                   help="render OTHER (its clip named --clip, else its first) beside FILE in "
+                   "one picture or video, each in a panel of --size with its own camera (a "
+                   "clip and the same clip retargeted: see bones retarget); repeatable")
     p.add_argument("-o", "--output", required=True, help="the file to write")
     p.set_defaults(run=run)
 
@@ -98,6 +102,8 @@ def run(args: argparse.Namespace) -> int:
     if args.quads is not None and not (math.isfinite(args.quads) and args.quads > 0):
         raise ValueError(f"--quads must be a positive width, got {args.quads:g}")
     asset = open_asset(args)
+    if args.compare:
+        return run_compare(args, asset, size)
     camera = parse_camera(args.camera, asset.skeleton.dim)
     if args.select is not None:
         asset.skeleton.index(args.select)
@@ -127,4 +133,35 @@ def run(args: argparse.Namespace) -> int:
              else f"{result.paths[0]} ... {result.paths[-1]}")
     print(f"wrote {result.frames} frame{'s' * (result.frames != 1)} of "
           f"{size[0]}x{size[1]}: {where}")
+    return 0
+
+
+def run_compare(args: argparse.Namespace, asset, size: tuple[int, int]) -> int:
+    """``--compare``: FILE and every OTHER side by side."""
+    from bones.cli.common import load_file
+    from bones.render.frames import export_comparison
+    from bones.render.scene import View
+
+    for option, given in (("--sheet", args.sheet), ("--quads", args.quads is not None),
+                          ("--select", args.select is not None)):
+        if given:
+            raise ValueError(f"{option} does not go with --compare")
+    orbit = None
+    if args.camera != "auto":
+        camera = parse_camera(args.camera, 3)
+        orbit = camera[1:]
+    panels = [(asset, args.clip)]
+    for path in args.compare:
+        other = load_file(path, args)
+        clip = args.clip if args.clip in other.clips else None
+        panels.append((other, clip))
+    view = View(names=args.names, grid=args.grid, onion=args.onion, bones=not args.no_bones,
+                meshes=not args.no_mesh, gpu=not args.cpu_skinning, method=args.method,
+                background=(0.0, 0.0, 0.0, 0.0 if args.transparent else 1.0))
+    result = export_comparison(panels, args.output, fps=args.fps, size=size, time=args.time,
+                               view=view, progress=True, orbit=orbit)
+    where = (", ".join(map(str, result.paths)) if len(result.paths) <= 2
+             else f"{result.paths[0]} ... {result.paths[-1]}")
+    print(f"wrote {result.frames} frame{'s' * (result.frames != 1)} of "
+          f"{result.size[0]}x{result.size[1]} ({len(panels)} side by side): {where}")
     return 0

@@ -92,7 +92,13 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
     cam = camera or scene.auto_camera(times, size[0] / size[1])
     frames = render_frames(scene, times, size, camera=cam, view=view, fps=fps,
                            samples=samples, progress=progress)
-    n = len(times)
+    return _write(kind, out, frames, len(times), fps, size, clip)
+
+
+def _write(kind: str, out: str | os.PathLike, frames: Iterator[export.Frame], n: int,
+           fps: float, size: tuple[int, int], clip: str | None) -> Export:
+    """Write `n` frames of `size` to `out` as its `kind` says, closing `frames` (and the
+    renderers behind them) afterwards, also when a writer fails."""
     try:
         if kind == "png":
             paths = ([export.write_png(out, next(frames))] if n == 1
@@ -105,8 +111,49 @@ def export_animation(asset: Asset, out: str | os.PathLike, *, clip: str | None =
             paths = list(export.write_sprite_sheet(out, frames, fps, name=clip or "frame",
                                                    meta={"clip": clip}))
     finally:
-        frames.close()                  # frees the renderer, also when a writer fails
+        frames.close()
     return Export(paths, n, size)
+
+
+def export_comparison(assets: Sequence[tuple[Asset, str | None]], out: str | os.PathLike, *,
+                      fps: float = 30.0, size: tuple[int, int] = (400, 400),
+                      time: float | None = None, view: View = DEFAULT_VIEW,
+                      samples: int = 4, progress: bool = False,
+                      orbit: tuple[float, float] | None = None) -> Export:
+    """Render several assets side by side in one picture or video (a source clip and the same
+    clip retargeted, say): each (asset, clip name or None for its first clip) in a panel of
+    `size` pixels with its own camera framing its whole animation, panels left to right, so
+    the output is (len(assets) · width) × height. Frame times come from the first asset's
+    clip (`time`: one frame); the others are sampled at the same times (held at their ends).
+    orbit: (yaw, pitch) radians of the 3D cameras. Everything is checked before rendering,
+    as :func:`export_animation` checks it.
+    """
+    if len(assets) < 2:
+        raise ValueError("a comparison needs two assets or more")
+    scenes = [Scene(asset, clip if clip is not None or not asset.clips
+                    else next(iter(asset.clips))) for asset, clip in assets]
+    kind, fps, size, times = check_export(scenes[0], out, fps=fps, size=size, time=time,
+                                          onion=view.onion)
+    whole = (size[0] * len(scenes), size[1])
+    export.check_held_frames(kind, len(times), whole)
+    extra = {} if orbit is None else {"yaw": orbit[0], "pitch": orbit[1]}
+    panels = [render_frames(scene, times, size, view=view, fps=fps, samples=samples,
+                            progress=progress and k == 0,
+                            camera=scene.auto_camera(times, size[0] / size[1],
+                                                     **(extra if scene.skeleton.dim == 3
+                                                        else {})))
+              for k, scene in enumerate(scenes)]
+
+    def side_by_side() -> Iterator[export.Frame]:
+        try:
+            for row in zip(*panels, strict=True):
+                yield np.concatenate(row, axis=1)
+        finally:
+            for panel in panels:
+                panel.close()
+
+    name = scenes[0].clip.name if scenes[0].clip is not None else None
+    return _write(kind, out, side_by_side(), len(times), fps, whole, name)
 
 
 def check_export(scene: Scene, out: str | os.PathLike, *, fps: float = 30.0,
