@@ -16,13 +16,6 @@ if TYPE_CHECKING:
     from bones.batch.inputs import Input
     from bones.io.asset import Asset
 
-#: Jobs that wait on a part of bones this version lacks: name -> why.
-NOT_YET: dict[str, str] = {
-    "retarget": "the retarget job moves clips onto another skeleton with bones.retarget, "
-                "which this version of bones does not have yet",
-}
-
-
 @dataclass(frozen=True)
 class Job:
     """A batch job: its options are its fields. Subclasses set `name`, whether they write
@@ -252,6 +245,92 @@ class RenderJob(Job):
         return {"output": str(out), "frames": len(times)}
 
 
+@dataclass(frozen=True)
+class RetargetJob(Job):
+    """Every clip of each file moved onto the skeleton of `target` with
+    :func:`bones.retarget` and written with the target's skeleton and meshes: OUT/REL with
+    the target's suffix, or the one `to` names (a format name or suffix, as convert takes).
+    reference, root, plant_feet: as :func:`bones.retarget` takes them (reference "tpose",
+    "rest" or a frame number)."""
+
+    name: ClassVar[str] = "retarget"
+    writes: ClassVar[bool] = True
+    target: str = ""
+    to: str = ""
+    reference: str = "tpose"
+    root: str = "scale"
+    plant_feet: bool = False
+
+    def __post_init__(self) -> None:
+        if not self.target:
+            raise ValueError("retarget needs --target FILE: the skeleton bones.retarget moves "
+                             "each file's clips onto")
+        if not Path(self.target).is_file():
+            raise ValueError(f"retarget --target {self.target}: no such file (the skeleton "
+                             "bones.retarget moves each file's clips onto)")
+        if self.root not in ("scale", "keep", "in_place"):
+            raise ValueError(f"retarget --root must be scale, keep or in_place, got "
+                             f"{self.root!r}")
+        self.reference_pose()
+        if self.to:
+            ConvertJob(to=self.to)
+
+    def reference_pose(self) -> str | int:
+        """`reference` as :func:`bones.retarget` takes it; ValueError for anything else."""
+        if self.reference in ("tpose", "rest"):
+            return self.reference
+        try:
+            return int(self.reference)
+        except ValueError:
+            raise ValueError(f"retarget --reference must be tpose, rest or a frame number, "
+                             f"got {self.reference!r}") from None
+
+    def _format(self) -> tuple[str | None, str]:
+        """(format name or None for the target's own, output suffix)."""
+        if self.to:
+            return ConvertJob(to=self.to).target()
+        return None, Path(self.target).suffix.lower()
+
+    def outputs(self, item: Input, out_dir: Path | None) -> list[Path]:
+        return [Path(out_dir, item.rel.with_suffix(self._format()[1]))]
+
+    def run_file(self, item: Input, out_dir: Path | None) -> dict[str, Any]:
+        import bones
+        from bones.io.asset import Asset
+        from bones.io.registry import save
+
+        asset = self.load(item)
+        if not asset.clips:
+            raise ValueError(f"{item.path}: the file has no clips to retarget")
+        target = _target_asset(self.target, self.strict)
+        clips = {name: bones.retarget(clip, asset.skeleton, target.skeleton,
+                                      reference=self.reference_pose(), root=self.root,
+                                      plant_feet=self.plant_feet)
+                 for name, clip in asset.clips.items()}
+        (out,) = self.outputs(item, out_dir)
+        notes = save(Asset(target.skeleton, clips, list(target.skins),
+                           extras=dict(target.extras)), _write_place(out),
+                     format=self._format()[0])
+        return {"output": str(out), "clips": len(clips),
+                "frames": sum(len(c.tracks[0].times) for c in clips.values()),
+                "warnings": len(asset.warnings), "notes": _one_line(notes)}
+
+
+#: The target files read by this process: (path, strict) -> (mtime, asset).
+_TARGETS: dict[tuple[str, bool], tuple[float, Asset]] = {}
+
+
+def _target_asset(path: str, strict: bool) -> Asset:
+    """The retarget job's target file, read once per process while it is unchanged."""
+    from bones.io.registry import load
+
+    stamp = Path(path).stat().st_mtime
+    kept = _TARGETS.get((path, strict))
+    if kept is None or kept[0] != stamp:
+        kept = _TARGETS[(path, strict)] = (stamp, load(path, strict=strict))
+    return kept[1]
+
+
 def frame_size(text: str) -> tuple[int, int]:
     """'160x120' -> (160, 120), checked by :func:`bones.render.limits.check_size`."""
     from bones.render.limits import check_size
@@ -266,14 +345,12 @@ def frame_size(text: str) -> tuple[int, int]:
 
 #: Every job by name.
 JOBS: dict[str, type[Job]] = {j.name: j for j in (ConvertJob, FeaturesJob, RenderJob,
-                                                   ValidateJob, InfoJob)}
+                                                   RetargetJob, ValidateJob, InfoJob)}
 
 
 def make_job(name: str, **options: Any) -> Job:
     """The job called `name` with `options` (its fields); ValueError for an unknown job or
     an option the job does not have, naming the ones it has."""
-    if name in NOT_YET:
-        raise ValueError(NOT_YET[name])
     cls = JOBS.get(name)
     if cls is None:
         raise ValueError(f"unknown batch job {name!r}; jobs: {', '.join(JOBS)}")

@@ -6,8 +6,6 @@ import argparse
 import sys
 from typing import Any
 
-from bones.batch.jobs import NOT_YET
-
 #: Each job's own options: (flag, the job's field, argparse keywords).
 JOB_OPTIONS: dict[str, list[tuple[str, str, dict[str, Any]]]] = {
     "convert": [("--to", "to", {"required": True, "metavar": "FORMAT",
@@ -38,6 +36,22 @@ JOB_OPTIONS: dict[str, list[tuple[str, str, dict[str, Any]]]] = {
         ("--frames", "frames", {"type": int, "default": 8,
                                 "help": "PNG strip: poses side by side (default 8)"}),
     ],
+    "retarget": [
+        ("--target", "target", {"required": True, "metavar": "FILE",
+                                "help": "the file with the skeleton (and meshes) to move "
+                                "every clip onto"}),
+        ("--to", "to", {"default": "", "metavar": "FORMAT",
+                        "help": "the output format (default: the target file's)"}),
+        ("--reference", "reference", {"default": "tpose",
+                                      "help": "tpose (default), rest or a frame number: the "
+                                      "poses matched between the skeletons"}),
+        ("--root", "root", {"choices": ("scale", "keep", "in_place"), "default": "scale",
+                            "help": "hips motion: scaled by the leg lengths (default), kept "
+                            "or in place"}),
+        ("--plant-feet", "plant_feet", {"action": "store_true",
+                                        "help": "hold the feet still where they rest on the "
+                                        "ground"}),
+    ],
     "validate": [],
     "info": [],
 }
@@ -46,6 +60,7 @@ SUMMARIES = {
     "convert": "every file in another format",
     "features": "world joint positions, velocities, foot contacts, clip statistics",
     "render": "a thumbnail of every file (GIF or PNG strip)",
+    "retarget": "every clip moved onto one target skeleton (bones.retarget)",
     "validate": "load every file with all checks; report errors and warnings",
     "info": "a table of every file: joints, frames, duration, fps, warnings",
 }
@@ -56,8 +71,7 @@ def register(sub: argparse._SubParsersAction) -> None:
         "batch", description="Run one job over many files at once on Dask: a local cluster "
         "of one process per core by default, or an existing cluster (--scheduler). A bad "
         "file is a row of the report (OUT/report.csv, OUT/report.json), never a stopped "
-        "batch; a re-run on the same OUT skips the files already done (OUT/manifest.jsonl). "
-        "The retarget job waits for bones.retarget, which this version does not have.")
+        "batch; a re-run on the same OUT skips the files already done (OUT/manifest.jsonl).")
     jobs = p.add_subparsers(dest="job", metavar="JOB", required=True)
     for name, options in JOB_OPTIONS.items():
         j = jobs.add_parser(name, help=SUMMARIES[name], description=SUMMARIES[name] + ".")
@@ -68,14 +82,6 @@ def register(sub: argparse._SubParsersAction) -> None:
             j.add_argument(flag, dest=dest, **kwargs)
         _add_common(j)
         j.set_defaults(run=run, job_fields=[dest for _, dest, _ in options])
-    later = jobs.add_parser("retarget", help="not yet: waits for bones.retarget",
-                            description=NOT_YET["retarget"] + ".")
-    later.add_argument("rest", nargs=argparse.REMAINDER, help=argparse.SUPPRESS)
-    later.set_defaults(run=_not_yet)
-
-
-def _not_yet(args: argparse.Namespace) -> int:
-    raise ValueError(NOT_YET[args.job])
 
 
 def _add_common(p: argparse.ArgumentParser) -> None:
