@@ -6,7 +6,7 @@ every frame of a clip, compiled serial and parallel over frames from one source
 from __future__ import annotations
 
 import numpy as np
-from numba import prange
+from numba import njit, prange
 
 from bones._threads import kernel_pair
 from bones.math import _scalar as qv
@@ -16,6 +16,21 @@ from bones.math import _scalar as qv
 MIN_BONES_PER_THREAD = 40_000
 #: Frames a thread takes at a time from the parallel loop.
 FRAMES_PER_CHUNK = 64
+
+
+@njit(cache=True, inline="always")
+def _get(a, i):
+    """Row i of a (N, 4) array as a quaternion tuple."""
+    return (a[i, 0], a[i, 1], a[i, 2], a[i, 3])
+
+
+@njit(cache=True, inline="always")
+def _put(a, i, q):
+    """Write the quaternion tuple q into row i of a (N, 4) array."""
+    a[i, 0] = q[0]
+    a[i, 1] = q[1]
+    a[i, 2] = q[2]
+    a[i, 3] = q[3]
 
 
 @kernel_pair(MIN_BONES_PER_THREAD, FRAMES_PER_CHUNK)
@@ -46,23 +61,19 @@ def transfer3d(src_rotation, path_translation, path_length, src_parents, src_abs
     for f in prange(frames):
         ws = np.empty((n_src, 4))
         wt = np.empty((n_tgt, 4))
+        source = src_rotation[f]
         for j in range(n_src):
-            q = (src_rotation[f, j, 0], src_rotation[f, j, 1], src_rotation[f, j, 2],
-                 src_rotation[f, j, 3])
+            q = _get(source, j)
             p = src_parents[j]
             if p >= 0 and src_absolute[j] == 0:
-                q = qv.mul((ws[p, 0], ws[p, 1], ws[p, 2], ws[p, 3]), q)
-            ws[j, 0] = q[0]
-            ws[j, 1] = q[1]
-            ws[j, 2] = q[2]
-            ws[j, 3] = q[3]
+                q = qv.mul(_get(ws, p), q)
+            _put(ws, j, q)
         pos = (path_translation[f, 0, 0], path_translation[f, 0, 1], path_translation[f, 0, 2])
         for n in range(1, hips_path.shape[0]):
             par = hips_path[n - 1]
             local = (path_translation[f, n, 0] + path_length[f, n - 1], path_translation[f, n, 1],
                      path_translation[f, n, 2])
-            pos = qv.add(pos, qv.rotate((ws[par, 0], ws[par, 1], ws[par, 2], ws[par, 3]),
-                                        local))
+            pos = qv.add(pos, qv.rotate(_get(ws, par), local))
         out_hips[f, 0] = pos[0]
         out_hips[f, 1] = pos[1]
         out_hips[f, 2] = pos[2]
@@ -70,38 +81,24 @@ def transfer3d(src_rotation, path_translation, path_length, src_parents, src_abs
             j = target_source[k]
             p = target_parents[k]
             if j >= 0:
-                w = qv.mul(qv.mul(turn, (ws[j, 0], ws[j, 1], ws[j, 2], ws[j, 3])),
-                           (post[k, 0], post[k, 1], post[k, 2], post[k, 3]))
+                w = qv.mul(qv.mul(turn, _get(ws, j)), _get(post, k))
             else:
-                w = (target_reference[k, 0], target_reference[k, 1], target_reference[k, 2],
-                     target_reference[k, 3])
+                w = _get(target_reference, k)
                 if p >= 0 and target_absolute[k] == 0:
-                    w = qv.mul((wt[p, 0], wt[p, 1], wt[p, 2], wt[p, 3]), w)
-            wt[k, 0] = w[0]
-            wt[k, 1] = w[1]
-            wt[k, 2] = w[2]
-            wt[k, 3] = w[3]
+                    w = qv.mul(_get(wt, p), w)
+            _put(wt, k, w)
             if p >= 0 and target_absolute[k] == 0:
-                w = qv.mul(qv.conj((wt[p, 0], wt[p, 1], wt[p, 2], wt[p, 3])), w)
-            w = qv.normalized(w)
-            out_rotation[k, f, 0] = w[0]
-            out_rotation[k, f, 1] = w[1]
-            out_rotation[k, f, 2] = w[2]
-            out_rotation[k, f, 3] = w[3]
+                w = qv.mul(qv.conj(_get(wt, p)), w)
+            _put(out_rotation[k], f, qv.normalized(w))
     for k in prange(n_tgt):
-        ref = (target_rest[k, 0], target_rest[k, 1], target_rest[k, 2], target_rest[k, 3])
+        ref = _get(target_rest, k)
+        keys = out_rotation[k]
         moves = 0
         for f in range(frames):
-            q = (out_rotation[k, f, 0], out_rotation[k, f, 1], out_rotation[k, f, 2],
-                 out_rotation[k, f, 3])
-            if f > 0 and qv.qdot(q, (out_rotation[k, f - 1, 0], out_rotation[k, f - 1, 1],
-                                     out_rotation[k, f - 1, 2],
-                                     out_rotation[k, f - 1, 3])) < 0.0:
+            q = _get(keys, f)
+            if f > 0 and qv.qdot(q, _get(keys, f - 1)) < 0.0:
                 q = (-q[0], -q[1], -q[2], -q[3])
-                out_rotation[k, f, 0] = q[0]
-                out_rotation[k, f, 1] = q[1]
-                out_rotation[k, f, 2] = q[2]
-                out_rotation[k, f, 3] = q[3]
+                _put(keys, f, q)
             if moves == 0 and (q[0] != ref[0] or q[1] != ref[1] or q[2] != ref[2]
                                or q[3] != ref[3]):
                 moves = 1
