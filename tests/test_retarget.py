@@ -8,6 +8,8 @@ import warnings
 
 import numpy as np
 import pytest
+from hypothesis import assume, given, settings
+from hypothesis import strategies as st
 from scipy.spatial.transform import Rotation
 from tests.conftest import data_file
 from tests.retarget_support import T_RIG, angle_between, direction, humanoid, wiggle, world
@@ -267,3 +269,21 @@ def test_bad_input_names_the_bone():
         bones.retarget(clip, rig, rig, root="float")
     with pytest.raises(ValueError, match="reference must be"):
         bones.retarget(clip, rig, rig, reference="apose")
+
+
+@settings(max_examples=80, deadline=None)
+@given(st.sets(st.sampled_from(sorted(T_RIG))), st.floats(0.0, 3.0),
+       st.sampled_from(["rest", "tpose"]))
+def test_rigs_missing_any_bones_give_a_clip_or_a_value_error(drop, scale, reference):
+    """Targets with any bones left out, shrunk to a point or grown: either a clip of finite
+    keys or a ValueError, never another exception or NaN."""
+    names = {k: v for k, v in T_RIG.items() if k not in drop}
+    assume(names)
+    source = humanoid(T_RIG)
+    target = humanoid(names)
+    target = target.replace(rest_translation=scale * target.rest_translation)
+    try:
+        out = bones.retarget(wiggle(source, frames=4), source, target, reference=reference)
+    except ValueError:
+        return
+    assert all(np.isfinite(track.values).all() for track in out.tracks)

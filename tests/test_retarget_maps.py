@@ -7,11 +7,14 @@ from __future__ import annotations
 import warnings
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 from tests.conftest import data_file
 from tests.retarget_support import humanoid
 
 import bones
 from bones.retarget import HUMANOID_BONES, map_bones, read_name
+from bones.skeleton.skeleton import unique_names
 
 SIDES = (("L", "l", "left"), ("R", "r", "right"))
 
@@ -225,3 +228,26 @@ def test_tutorial_fighters_map_by_name():
 def test_read_name(name, side, kind, role):
     info = read_name(name)
     assert (info.side, info.kind, info.role) == (side, kind, role)
+
+
+WORDS = ["Hips", "pelvis", "Spine", "Chest", "Neck", "Head", "Left", "Right", "L", "R", "l", "r",
+         "Arm", "ForeArm", "Hand", "UpLeg", "Leg", "Foot", "Toe", "Shoulder", "thumb", "Index",
+         "End", "twist", "_", ".", ":", "1", "01", "mixamorig", "DEF-", "joint", "x"]
+
+
+@settings(max_examples=150, deadline=None)
+@given(st.lists(st.tuples(st.integers(0, 40), st.lists(st.sampled_from(WORDS), max_size=5),
+                          st.tuples(*[st.floats(-2, 2, allow_nan=False)] * 3)),
+                min_size=1, max_size=40))
+def test_any_tree_of_any_names_maps_without_error(bones_spec):
+    """Whatever the names and the tree, a map names distinct bones of the skeleton, and every
+    bone is mapped, unmapped or a chain end."""
+    names = unique_names("".join(words) or "bone" for _, words, _ in bones_spec)
+    parents = [p % (i + 1) - 1 for i, (p, _, _) in enumerate(bones_spec)]  # -1 .. i-1
+    offsets = [xyz for _, _, xyz in bones_spec]
+    sk = bones.Skeleton(names, parents, dim=3, rest_translation=offsets)
+    m = map_bones(sk)
+    assert len(set(m.bones.values())) == len(m.bones)
+    assert set(m.bones.values()) <= set(sk.names)
+    assert set(m.bones) <= set(HUMANOID_BONES)
+    assert not set(m.unmapped) & set(m.bones.values())

@@ -51,7 +51,8 @@ def body_frame(bone_map: BoneMap, heads: NDArray[np.float64], snap: bool = True
     forward = left × up. snap: each axis replaced by the signed world axis nearest it (where
     the three stay distinct), so rigs built along the world axes compare exactly.
 
-    ValueError naming the humanoid bones missing for up or for left."""
+    ValueError naming the humanoid bones missing for up or for left, or the bones that lie
+    where no up or left direction can be told."""
     ids = bone_map.ids()
     top = next((ids[h] for h in ("head", "neck", "upperChest", "chest", "spine") if h in ids),
                None)
@@ -65,8 +66,16 @@ def body_frame(bone_map: BoneMap, heads: NDArray[np.float64], snap: bool = True
     if pair is None:
         raise ValueError("body frame: the skeleton needs a left and a right leg or arm mapped")
     left = heads[pair[0]] - heads[pair[1]]
-    up = up / np.linalg.norm(up)
+    size = float(np.linalg.norm(up))
+    if not size > 0.0:
+        raise ValueError(f"body frame: bone {bone_map.skeleton.names[top]!r} lies on the hips "
+                         f"{bone_map['hips']!r}, so the body has no up direction")
+    up = up / size
     left = left - up * (left @ up)
+    if not float(np.linalg.norm(left)) > 1e-9 * size:
+        raise ValueError(f"body frame: the left and right bones "
+                         f"{bone_map.skeleton.names[pair[0]]!r} and "
+                         f"{bone_map.skeleton.names[pair[1]]!r} do not lie side by side")
     left = left / np.linalg.norm(left)
     frame = np.stack([left, up, np.cross(left, up)], axis=1)
     if not snap:
