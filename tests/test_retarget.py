@@ -287,3 +287,19 @@ def test_rigs_missing_any_bones_give_a_clip_or_a_value_error(drop, scale, refere
     except ValueError:
         return
     assert all(np.isfinite(track.values).all() for track in out.tracks)
+
+
+def test_a_t_pose_for_one_side_only():
+    """An A-pose source onto an exact T-pose rig: T-posing the source alone is T-posing both
+    (the rig's T-pose is its rest pose), and differs from matching the rest poses."""
+    t_rig = humanoid(T_RIG)
+    a_rig = _a_pose(t_rig, 30.0)
+    clip = wiggle(a_rig)
+    both = bones.retarget(clip, a_rig, t_rig, reference="tpose")
+    source_only = bones.retarget(clip, a_rig, t_rig, reference=("tpose", "rest"))
+    rests = bones.retarget(clip, a_rig, t_rig, reference="rest")
+    world_both = bones.fk(t_rig, _frames(both))
+    np.testing.assert_allclose(bones.fk(t_rig, _frames(source_only)), world_both, atol=1e-9)
+    assert np.abs(bones.fk(t_rig, _frames(rests)) - world_both).max() > 0.05
+    with pytest.raises(ValueError, match="target's reference must be"):
+        bones.retarget(clip, a_rig, t_rig, reference=("tpose", 3))

@@ -117,7 +117,7 @@ def leg_length(bone_map: BoneMap, heads: NDArray[np.float64],
 _TPOSE_SEGMENTS = (
     ("UpperArm", ("LowerArm",), (0, 1.0)),
     ("LowerArm", ("Hand",), (0, 1.0)),
-    ("Hand", ("MiddleProximal", "IndexProximal", "RingProximal"), (0, 1.0)),
+    ("Hand", ("MiddleProximal",), (0, 1.0)),
     ("UpperLeg", ("LowerLeg",), (1, -1.0)),
     ("LowerLeg", ("Foot",), (1, -1.0)),
 )
@@ -130,7 +130,8 @@ def tpose(skeleton: Skeleton, bone_map: BoneMap | None = None, pose: Pose | None
     along the body's left axis, each thigh and shin straight down (see :func:`body_frame`);
     every other bone keeps its local rotation, so twist and the spine stay as they were.
 
-    A segment runs from a bone's head to the head of the next bone of its limb. 3D only.
+    A segment runs from a bone's head to the head of the next bone of its limb (for a hand,
+    its middle finger; a hand without one mapped keeps its rotation). 3D only.
     """
     if skeleton.dim != 3:
         raise ValueError("tpose: a T-pose is defined for 3D skeletons")

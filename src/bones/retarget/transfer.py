@@ -52,7 +52,8 @@ _REQUIRED_2D = ("hips", "leftUpperLeg", "leftLowerLeg", "rightUpperLeg", "rightL
 
 
 def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
-             map: Mapping[str, str | None] | None = None, reference: str | int = "rest",
+             map: Mapping[str, str | None] | None = None,
+             reference: str | int | tuple[str | int, str] = "rest",
              root: str = "scale", *, plant_feet: bool = False, name: str | None = None,
              source_map: BoneMap | None = None, target_map: BoneMap | None = None,
              **planting: Any) -> Clip:
@@ -64,8 +65,9 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
     bone name for pairs that the automatic bone maps (:func:`bones.retarget.map_bones`) get
     wrong or miss; None as a value drops the source bone. reference: ``"rest"`` (both rest
     poses), ``"tpose"`` (both T-posed first, for rigs whose rest poses differ: A-pose against
-    T-pose) or a frame number of the clip's key times (the source's pose there matched to the
-    target's rest pose). root: ``"scale"``, ``"keep"`` or ``"in_place"``. plant_feet: hold
+    T-pose), a frame number of the clip's key times (the source's pose there matched to the
+    target's rest pose), or a pair (source's, target's) of those, e.g. ``("rest", "tpose")``
+    to T-pose only the target. root: ``"scale"``, ``"keep"`` or ``"in_place"``. plant_feet: hold
     the feet still on the target while they rest on the ground in the source; `planting`
     passes ``contact_height`` and ``contact_speed`` to
     :func:`bones.retarget.planting.plant_feet`. name: the new clip's name (the source's by
@@ -228,23 +230,36 @@ def _key_frames(clip: Clip, path: NDArray[np.int64]) -> _Frames:
 
 
 def _references(clip: Clip, src: Skeleton, tgt: Skeleton, smap: BoneMap, tmap: BoneMap,
-                times: NDArray[np.float64], reference: str | int) -> tuple[Pose, Pose]:
-    """(source reference pose, target reference pose), unbatched."""
-    if isinstance(reference, str):
-        if reference == "rest":
-            return src.rest_pose(), tgt.rest_pose()
-        if reference == "tpose":
-            return tpose(src, smap), tpose(tgt, tmap)
-        raise ValueError(f"retarget: reference must be 'rest', 'tpose' or a frame number, got "
-                         f"{reference!r}")
+                times: NDArray[np.float64], reference: Any) -> tuple[Pose, Pose]:
+    """(source reference pose, target reference pose), unbatched, for `reference`: "rest",
+    "tpose", a frame number (against the target's rest pose) or a pair (source's, target's)
+    of "rest" / "tpose" (the source's may also be a frame number)."""
+    if isinstance(reference, tuple | list) and len(reference) == 2:
+        source, target = reference
+        if target not in ("rest", "tpose"):
+            raise ValueError(f"retarget: the target's reference must be 'rest' or 'tpose', got "
+                             f"{target!r}")
+    elif reference in ("rest", "tpose"):
+        source = target = reference
+    else:
+        source, target = reference, "rest"
+    return (_reference(clip, src, smap, times, source),
+            tgt.rest_pose() if target == "rest" else tpose(tgt, tmap))
+
+
+def _reference(clip: Clip, skeleton: Skeleton, bone_map: BoneMap, times: NDArray[np.float64],
+               reference: Any) -> Pose:
+    """The source's reference pose: its rest pose, its T-pose or the clip at a key."""
+    if isinstance(reference, str) and reference in ("rest", "tpose"):
+        return skeleton.rest_pose() if reference == "rest" else tpose(skeleton, bone_map)
     if isinstance(reference, bool) or not isinstance(reference, int | np.integer):
-        raise ValueError(f"retarget: reference must be 'rest', 'tpose' or a frame number, got "
-                         f"{reference!r}")
+        raise ValueError(f"retarget: reference must be 'rest', 'tpose', a frame number or a "
+                         f"(source, target) pair of them, got {reference!r}")
     frames = len(times)
     if not -frames <= int(reference) < frames:
         raise ValueError(f"retarget: reference frame {reference} is outside the clip's "
                          f"{frames} frames")
-    return clip.sample(float(times[int(reference)])), tgt.rest_pose()
+    return clip.sample(float(times[int(reference)]))
 
 
 # --------------------------------------------------------------------------- 3D
