@@ -117,3 +117,6 @@ def test_the_command_reads_a_map_file_and_names_bad_bones(tmp_path, capsys):
     assert main(["retarget", str(src), str(tgt), "-o", str(tmp_path / "c.bvh"), "--map",
                  str(wrong)]) == 2
     assert "JSON object" in capsys.readouterr().err
+    assert main(["retarget", str(src), str(tgt), "-o", str(tmp_path / "d.bvh"), "--reference",
+                 "rest,apose"]) == 2
+    assert "the target's reference must be 'rest' or 'tpose'" in capsys.readouterr().err

@@ -26,8 +26,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                    "bone name (null drops a bone) for pairs the automatic maps miss")
     p.add_argument("--reference", default="tpose",
                    help="the poses matched between the skeletons: tpose (default: both put "
-                   "in a T-pose, for rigs whose rest poses differ), rest, or a frame number "
-                   "of the clip")
+                   "in a T-pose, for rigs whose rest poses differ), rest, a frame number "
+                   "of the clip, or SOURCE,TARGET (e.g. rest,tpose)")
     p.add_argument("--root", default="scale", choices=("scale", "keep", "in_place"),
                    help="hips motion: scaled by the leg lengths (default), kept, or in place")
     p.add_argument("--plant-feet", action="store_true",
@@ -54,14 +54,19 @@ def read_map(path: str) -> dict[str, str | None]:
     return data
 
 
-def _reference(text: str) -> str | int:
+def parse_reference(text: str) -> str | int | tuple[str | int, str]:
+    """``--reference``: rest, tpose, a frame number, or SOURCE,TARGET (e.g. ``rest,tpose``)."""
+    if "," in text:
+        source, target = text.split(",", 1)
+        return parse_reference(source), target.strip()
+    text = text.strip()
     if text in ("rest", "tpose"):
         return text
     try:
         return int(text)
     except ValueError:
-        raise ValueError(f"--reference: expected rest, tpose or a frame number, got "
-                         f"{text!r}") from None
+        raise ValueError(f"--reference: expected rest, tpose, a frame number or SOURCE,TARGET, "
+                         f"got {text!r}") from None
 
 
 def run(args: argparse.Namespace) -> int:
@@ -70,7 +75,7 @@ def run(args: argparse.Namespace) -> int:
     from bones.io.registry import save
     from bones.retarget import map_bones
 
-    reference = _reference(args.reference)
+    reference = parse_reference(args.reference)
     bone_map = read_map(args.map) if args.map else None
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", FormatWarning)
