@@ -24,8 +24,8 @@ from bones.retarget.reference import world_rotations
 if TYPE_CHECKING:
     from bones.retarget.transfer import _Reference
 
-#: Contact thresholds: a foot head within this fraction of the leg length above the lowest
-#: foot height of the clip ...
+#: Contact thresholds (the defaults of :func:`bones.retarget.retarget` too): a foot head
+#: within this fraction of the leg length above the lowest foot height of the clip ...
 CONTACT_HEIGHT = 0.08
 #: ... moving slower than this many leg lengths per second.
 CONTACT_SPEED = 0.4

@@ -35,7 +35,9 @@ from bones.anim.track import CHANNELS, Track
 from bones.math import quaternion as quat
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
+from bones.retarget import planting
 from bones.retarget.bonemap import BoneMap, map_bones
+from bones.retarget.planting import CONTACT_HEIGHT, CONTACT_SPEED
 from bones.retarget.profile import RETARGET_REQUIRED
 from bones.retarget.reference import (
     body_frame,
@@ -56,7 +58,8 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
              reference: str | int | tuple[str | int, str] = "rest",
              root: str = "scale", *, plant_feet: bool = False, name: str | None = None,
              source_map: BoneMap | None = None, target_map: BoneMap | None = None,
-             **planting: Any) -> Clip:
+             contact_height: float = CONTACT_HEIGHT, contact_speed: float = CONTACT_SPEED
+             ) -> Clip:
     """The clip moved onto `target_skeleton` (see the module for the method): a new Clip
     keyed at the source clip's key times, with a rotation track for every target bone that
     moves and a translation track for the hips.
@@ -68,10 +71,11 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
     T-pose), a frame number of the clip's key times (the source's pose there matched to the
     target's rest pose), or a pair (source's, target's) of those, e.g. ``("rest", "tpose")``
     to T-pose only the target. root: ``"scale"``, ``"keep"`` or ``"in_place"``. plant_feet: hold
-    the feet still on the target while they rest on the ground in the source; `planting`
-    passes ``contact_height`` and ``contact_speed`` to
-    :func:`bones.retarget.planting.plant_feet`. name: the new clip's name (the source's by
-    default). source_map / target_map: bone maps to use instead of the automatic ones.
+    the feet still on the target while they rest on the ground in the source (3D): a foot
+    rests where it is within `contact_height` leg lengths of the lowest foot height of the
+    clip and slower than `contact_speed` leg lengths per second (see
+    :mod:`bones.retarget.planting`). name: the new clip's name (the source's by default).
+    source_map / target_map: bone maps to use instead of the automatic ones.
 
     ValueError naming the bone for a map naming a bone either skeleton lacks, a skeleton
     missing the hips or a leg, or a clip that does not belong to `source_skeleton`.
@@ -84,6 +88,8 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
         raise ValueError(f"retarget: the source is {src.dim}D, the target {tgt.dim}D")
     if root not in ROOT_MODES:
         raise ValueError(f"retarget: root must be one of {', '.join(ROOT_MODES)}, got {root!r}")
+    if plant_feet and tgt.dim != 3:
+        raise ValueError("retarget: foot planting is for 3D skeletons")
     smap = map_bones(src) if source_map is None else source_map
     tmap = map_bones(tgt) if target_map is None else target_map
     smap, tmap, pairs = _pairs(smap, tmap, map)
@@ -111,12 +117,9 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
     hips_id = tmap.id("hips")
     hips_local = _hips_local(tgt, rotation, hips_id, hips_world)
     if plant_feet:
-        if tgt.dim != 3:
-            raise ValueError("retarget: foot planting is for 3D skeletons")
-        from bones.retarget.planting import plant_feet as plant
-
-        rotation, hips_local = plant(source, target, poses, times, rotation, hips_local,
-                                     **planting)
+        rotation, hips_local = planting.plant_feet(
+            source, target, poses, times, rotation, hips_local,
+            contact_height=contact_height, contact_speed=contact_speed)
         moves = np.any(rotation != tgt.rest_rotation[:, None], axis=(1, 2))
     return _clip(name or clip.name, clip, tgt, times, rotation, moves, hips_id, hips_local)
 
