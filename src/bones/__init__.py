@@ -82,6 +82,7 @@ __all__ = [
     "load",
     "move_to",
     "pose_from_world",
+    "retarget",
     "rotate",
     "save",
     "set_angle",
@@ -126,6 +127,7 @@ def __getattr__(name: str) -> Any:
 
 
 if TYPE_CHECKING:
+    from bones import retarget
     from bones._threads import get_threads, set_threads
     from bones.anim import Clip, ClipBank, Event, Mixer, Track
     from bones.errors import FormatError, FormatWarning
