@@ -86,6 +86,7 @@ __all__ = [
     "load",
     "move_to",
     "pose_from_world",
+    "retarget",
     "rotate",
     "save",
     "set_angle",
@@ -117,8 +118,20 @@ def _lazy_exports(package: str, exports: dict[str, str], namespace: dict[str, An
 
 __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
+#: Subpackages that are themselves public names (``bones.retarget(clip, ...)`` is callable).
+_SUBPACKAGES = frozenset({"retarget"})
+_exported_attribute = __getattr__
+
+
+def __getattr__(name: str) -> Any:
+    """The lazily loaded public names, and the callable subpackages of :data:`_SUBPACKAGES`."""
+    if name in _SUBPACKAGES:
+        return importlib.import_module(f"bones.{name}")
+    return _exported_attribute(name)
+
 
 if TYPE_CHECKING:
+    from bones import retarget
     from bones._threads import get_threads, set_threads
     from bones.anim import Clip, ClipBank, Event, Mixer, Track
     from bones.errors import FormatError, FormatWarning

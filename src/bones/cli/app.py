@@ -29,6 +29,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "edit": ("bones.cli.edit", "the puppet editor"),
     "demo": ("bones.cli.demo", "the main job on built-in sample data"),
     "batch": ("bones.cli.batch", "many files at once on Dask: convert, features, render, ..."),
+    "retarget": ("bones.cli.retarget", "a clip moved onto another skeleton"),
     "import-positions": ("bones.cli.import_positions",
                          "joint positions or SMPL parameters to an animation file"),
 }
