@@ -22,10 +22,12 @@ pytest.importorskip("distributed")
 pytest.importorskip("pyarrow")
 
 import pyarrow.parquet as pq
-from distributed import Client
+from distributed import Client, LocalCluster
 
 import bones.batch
-from bones.batch.jobs import ConvertJob, Job
+from bones.batch import engine
+from bones.batch.inputs import discover
+from bones.batch.jobs import ConvertJob, Job, make_job
 from bones.batch.manifest import Manifest
 from bones.batch.sample_library import RIGS, write_library
 from bones.cli.app import main
@@ -129,6 +131,19 @@ def test_a_file_that_always_kills_its_worker_is_one_error_row(library, client, t
     assert report.counts["ok"] == len(files) - 1
     # the group died twice, then each file ran on its own: the victim twice more
     assert len((tmp_path / "killed").read_text().split()) == 4
+
+
+def test_a_cluster_left_without_workers_stops_the_batch_with_an_error(library):
+    cluster = LocalCluster(n_workers=0, processes=False, dashboard_address=":0")
+    with Client(cluster) as c:
+        groups = engine.group_inputs(discover([str(p) for p in library["good"][:3]]))
+        tasks = engine.Tasks(c, make_job("info"), groups, None, None, no_worker_limit=2.0)
+        started = time.monotonic()
+        with pytest.raises(RuntimeError, match="no worker for 2 s; 3 files were not run"):
+            list(tasks.rows())
+        assert 2.0 <= time.monotonic() - started < 30.0
+        tasks.cancel()
+    cluster.close()
 
 
 # --- resume --------------------------------------------------------------------------------

@@ -8,6 +8,7 @@ from __future__ import annotations
 import contextlib
 import logging
 import os
+import time
 import uuid
 from collections.abc import Iterator, Sequence
 from pathlib import Path
@@ -37,6 +38,13 @@ WORKER_ENV = {"BONES_THREADS": "1", "OMP_NUM_THREADS": "1", "OPENBLAS_NUM_THREAD
 #: GIL, which a batch of small files does not need).
 LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
                 "distributed.worker.profile.enabled": False}
+
+#: Seconds a batch waits with tasks left and no worker in the cluster before it stops with
+#: an error (a nanny that could not restart its worker, workers killed from outside); an
+#: adaptive cluster that scales up from none has this long to start one.
+NO_WORKER_LIMIT = 120.0
+#: Seconds between looks at the cluster while no task finishes.
+WATCH_INTERVAL = 1.0
 
 #: The message of a file whose worker died on each try.
 WORKER_DIED = ("{}: the worker process died twice on this file (a crash, the worker's memory "
@@ -138,10 +146,12 @@ class Tasks:
     its task finishes (:meth:`rows`); :meth:`cancel` drops what has not run."""
 
     def __init__(self, client: Client, job: Job, groups: list[list[Input]],
-                 out_dir: Path | None, time_limit: float | None) -> None:
+                 out_dir: Path | None, time_limit: float | None,
+                 no_worker_limit: float = NO_WORKER_LIMIT) -> None:
         from distributed import as_completed
 
         self.client, self.job = client, job
+        self.no_worker_limit = no_worker_limit
         self.args = (None if out_dir is None else str(out_dir), time_limit)
         self.submitted = 0
         self.pending: dict[Any, list[Input]] = {}
@@ -161,7 +171,7 @@ class Tasks:
     def rows(self) -> Iterator[dict[str, Any]]:
         from distributed import KilledWorker
 
-        for future in self.done:
+        for future in self._finished():
             group = self.pending.pop(future)
             try:
                 rows = future.result()
@@ -177,6 +187,33 @@ class Tasks:
             finally:
                 future.release()
             yield from rows
+
+    def _finished(self) -> Iterator[Any]:
+        """Each future as it finishes. RuntimeError where tasks are left and the cluster has
+        had no worker for :attr:`no_worker_limit` seconds (Dask would wait for ever)."""
+        from distributed import wait
+
+        without_workers = None
+        while not self.done.is_empty():
+            if self.done.has_ready():
+                yield from self.done.next_batch(block=False)
+                continue
+            try:
+                wait(list(self.pending), timeout=WATCH_INTERVAL, return_when="FIRST_COMPLETED")
+            except TimeoutError:
+                pass
+            else:
+                yield from self.done.next_batch(block=True)
+                continue
+            if self.client.nthreads():
+                without_workers = None
+                continue
+            now = time.monotonic()
+            without_workers = now if without_workers is None else without_workers
+            if now - without_workers >= self.no_worker_limit:
+                left = sum(len(group) for group in self.pending.values())
+                raise RuntimeError(f"the Dask cluster has had no worker for "
+                                   f"{self.no_worker_limit:g} s; {left} files were not run")
 
     def cancel(self) -> None:
         if self.pending:
