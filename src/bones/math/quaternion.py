@@ -133,12 +133,15 @@ def from_matrix(m: ArrayLike) -> NDArray[np.float64]:
     m = np.asarray(m, dtype=np.float64)
     if m.shape[-2:] != (3, 3):
         raise ValueError(f"rotation matrices must have shape (..., 3, 3), got {m.shape}")
-    terms = m.reshape(*m.shape[:-2], 9) @ _FROM_MATRIX_TERMS + _FROM_MATRIX_ONES
-    choice = np.argmax(terms[..., 16:], axis=-1)
-    candidates = terms[..., :16].reshape(*m.shape[:-2], 4, 4)
-    q = np.take_along_axis(candidates, choice[..., None, None], axis=-2)[..., 0, :]
-    q = q / np.sqrt(np.einsum("...i,...i->...", q, q))[..., None]
-    return np.where(q[..., :1] < 0, -q, q)
+    batch = m.shape[:-2]
+    terms = m.reshape(-1, 9) @ _FROM_MATRIX_TERMS
+    terms += _FROM_MATRIX_ONES
+    choice = terms[:, 16:].argmax(axis=1)
+    q = terms[:, :16].reshape(-1, 4, 4)[np.arange(len(terms)), choice]
+    norm = np.sqrt(np.einsum("ij,ij->i", q, q))
+    # Dividing by -norm where w < 0 normalises and turns q to the w >= 0 side at once.
+    q /= np.where(q[:, 0] < 0, -norm, norm)[:, None]
+    return q.reshape(*batch, 4)
 
 
 def rotate_vectors(q: ArrayLike, v: ArrayLike) -> NDArray[np.float64]:

@@ -11,6 +11,7 @@ missing or repeated name gets ``node<i>``.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any
 
@@ -104,88 +105,116 @@ def _matrices(doc: Document, nodes: list[int], values: list[list], m: NDArray[np
                             f"{m[k, 3]}")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         t, r, s = decompose(m)
-        lin = m[:, :3, :3] / np.where(s == 0.0, 1.0, s)[:, None, :]
-        gram = np.einsum("nij,nik->njk", lin, lin)
-        sound = (np.abs(gram - np.eye(3)).max(axis=(1, 2)) <= 1e-6) & (s != 0).all(axis=1)
-    if not (np.isfinite(t).all() and np.isfinite(s).all()):
-        huge = ~(np.isfinite(t).all(axis=1) & np.isfinite(s).all(axis=1))
+    # The translations are the finite values themselves; a scale (a column's length)
+    # overflows where the column's squares do.
+    if not np.isfinite(s).all():
+        huge = ~np.isfinite(s).all(axis=1)
         raise doc.error(f"node {nodes[int(np.flatnonzero(huge)[0])]}: matrix does not "
                         "decompose into a finite translation and scale (values too large "
                         "for a double)")
-    if not sound.all():
-        for k in np.flatnonzero(~sound).tolist():
-            doc.diag.warn(f"node {nodes[k]}: matrix has shear or is singular; its nearest "
-                          "rotation and scale are used")
-        r[~sound & ~(s != 0).all(axis=1) | ~np.isfinite(r).all(axis=1)] = [1.0, 0.0, 0.0, 0.0]
+    nonzero = bool(s.all())
+    # Columns scaled to unit length (or left as they are where zero): entries within ±1,
+    # so their products cannot overflow. Orthonormal columns give the identity.
+    lin = m[:, :3, :3] / (s if nonzero else np.where(s == 0.0, 1.0, s))[:, None, :]
+    gram = np.einsum("nij,nik->njk", lin, lin)
+    gram -= _EYE3
+    if nonzero and np.abs(gram).max() <= 1e-6:
+        return t, r, s
+    singular = ~s.all(axis=1)
+    sound = (np.abs(gram).max(axis=(1, 2)) <= 1e-6) & ~singular
+    for k in np.flatnonzero(~sound).tolist():
+        doc.diag.warn(f"node {nodes[k]}: matrix has shear or is singular; its nearest "
+                      "rotation and scale are used")
+    r[singular | ~np.isfinite(r).all(axis=1)] = [1.0, 0.0, 0.0, 0.0]
     return t, r, s
 
 
-#: The node properties the rest pose reads: key, width, name in messages.
-_PROPERTIES = (("t", 3, "translation"), ("s", 3, "scale"), ("r", 4, "rotation"),
-               ("m", 16, "matrix"))
+_EYE3 = np.eye(3)
+_EYE3.setflags(write=False)
+
+#: The node properties of the rest pose, in the order they are checked to be numbers:
+#: field, width, first column of a node's row (:func:`_rest`), default value.
+_PROPERTIES = (("translation", 3, 0, [0.0, 0.0, 0.0]), ("rotation", 4, 3, [0.0, 0.0, 0.0, 1.0]),
+               ("scale", 3, 7, [1.0, 1.0, 1.0]))
+#: The order in which a value that is not finite is looked for (the first named).
+_FINITE_ORDER = ("translation", "scale", "rotation")
+#: A node row's columns: translation, rotation (x, y, z, w), scale, matrix (column-major).
+_ROW = 26
+_MATRIX_COLUMN = 10
+_TRS_DEFAULTS = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]
+_IDENTITY_MATRIX = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
+                    0.0, 0.0, 0.0, 1.0]
 
 
-def _property_arrays(doc: Document, order: list[int], rows: dict[str, list[int]],
-                     values: dict[str, list[list]]) -> dict[str, NDArray[np.float64]]:
-    """The nodes' translations, scales, rotations and matrices as float64 (N, width) each,
-    converted and checked finite in one array; where a value is not finite, the FormatError
-    names the node and property (the first in translation, scale, rotation, matrix order)."""
-    flat = [v for key, _, _ in _PROPERTIES for row in values[key] for v in row]
-    try:
-        every = np.array(flat, dtype=np.float64)
-        finite_all = bool(np.isfinite(every).all())
-    except OverflowError:
-        finite_all = False
-    out: dict[str, NDArray[np.float64]] = {}
-    start = 0
-    for key, width, what in _PROPERTIES:
-        if not finite_all and rows[key]:   # raises, naming the node
-            _finite_rows(doc, values[key],
-                         lambda k, key=key, what=what: f"node {order[rows[key][k]]} {what}")
-        stop = start + width * len(rows[key])
-        out[key] = every[start:stop].reshape(-1, width)
-        start = stop
-    return out
+def _not_finite(doc: Document, order: list[int], values: list[list], has_matrix: list[bool]
+                ) -> Exception:
+    """The FormatError naming the first node property of `values` (rows of :func:`_rest`)
+    that is not finite (1e400, or an integer too large for a double): translations first,
+    then scales, rotations and matrices."""
+    nodes = doc.nodes
+    columns = {field: (start, width) for field, width, start, _ in _PROPERTIES}
+    columns["matrix"] = (_MATRIX_COLUMN, 16)
+    for field in (*_FINITE_ORDER, "matrix"):
+        start, width = columns[field]
+        rows = [k for k, i in enumerate(order) if has_matrix[k] == (field == "matrix")
+                and getattr(nodes[i], field) is not None]
+        if rows:
+            _finite_rows(doc, [values[k][start:start + width] for k in rows],
+                         lambda j, rows=rows, field=field: f"node {order[rows[j]]} {field}")
+    return doc.error("a node's transform is not finite")
 
 
 def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
-    """Rest translation (B, 3), rotation (B, 4) w-first and scale (B, 3) of nodes `order`."""
-    n = len(order)
-    t, r, s = np.zeros((n, 3)), np.zeros((n, 4)), np.ones((n, 3))
-    r[:, 0] = 1.0
-    rows: dict[str, list[int]] = {"t": [], "r": [], "s": [], "m": []}
-    values: dict[str, list[list]] = {"t": [], "r": [], "s": [], "m": []}
+    """Rest translation (B, 3), rotation (B, 4) w-first and scale (B, 3) of nodes `order`.
+
+    Each node gives one row of translation, rotation (x, y, z, w), scale and matrix, with
+    the defaults of those the file leaves out, and all rows are converted and checked
+    finite as one array."""
+    values: list[list] = []
+    has_matrix: list[bool] = []
     nodes = doc.nodes
-    for row, i in enumerate(order):
+    for i in order:
         node = nodes[i]
         if node.matrix is not None:
-            rows["m"].append(row)
-            values["m"].append(numbers(doc, node.matrix, 16, lambda i=i: f"node {i} matrix"))
+            has_matrix.append(True)
+            values.append(_TRS_DEFAULTS + numbers(doc, node.matrix, 16,
+                                                  lambda i=i: f"node {i} matrix"))
             continue
-        for key, value, size, what in (("t", node.translation, 3, "translation"),
-                                       ("r", node.rotation, 4, "rotation"),
-                                       ("s", node.scale, 3, "scale")):
-            if value is not None:
-                rows[key].append(row)
-                values[key].append(numbers(doc, value, size,
-                                           lambda i=i, what=what: f"node {i} {what}"))
-    arrays = _property_arrays(doc, order, rows, values)
-    for key in ("t", "s"):
-        if rows[key]:
-            (t if key == "t" else s)[rows[key]] = arrays[key]
-    if rows["r"]:
-        xyzw = arrays["r"]
-        norm = np.sqrt(np.einsum("ij,ij->i", xyzw, xyzw))
-        bad = ~((norm > 0.9) & (norm < 1.1))
-        if bad.any():
-            k = int(np.flatnonzero(bad)[0])
-            raise doc.error(f"node {order[rows['r'][k]]}: rotation {xyzw[k].tolist()} is not "
-                            "a unit quaternion")
+        row: list = []
+        for field, width, _, default in _PROPERTIES:
+            value = getattr(node, field)
+            row += default if value is None else numbers(
+                doc, value, width, lambda i=i, field=field: f"node {i} {field}")
+        has_matrix.append(False)
+        values.append(row + _IDENTITY_MATRIX)
+    try:
+        every = np.array(values, dtype=np.float64).reshape(len(order), _ROW)
+        finite_all = bool(np.isfinite(every).all())
+    except OverflowError:
+        finite_all = False
+    if not finite_all:
+        raise _not_finite(doc, order, values, has_matrix)
+    xyzw = every[:, 3:7]
+    squares = np.einsum("ij,ij->i", xyzw, xyzw)
+    # The extreme norms, from the extreme squares (the square root is monotone and
+    # correctly rounded, so these are the extremes of the norms themselves).
+    low = math.sqrt(squares.min(initial=1.0))
+    high = math.sqrt(squares.max(initial=1.0))
+    if not (low > 0.9 and high < 1.1):
+        norm = np.sqrt(squares)
+        k = int(np.flatnonzero(~((norm > 0.9) & (norm < 1.1)))[0])
+        raise doc.error(f"node {order[k]}: rotation {xyzw[k].tolist()} is not a unit "
+                        "quaternion")
+    if high - 1.0 > 1e-12 or 1.0 - low > 1e-12:   # exact differences near 1
+        norm = np.sqrt(squares)
         xyzw = xyzw / np.where(np.abs(norm - 1.0) > 1e-12, norm, 1.0)[:, None]
-        r[rows["r"]] = xyzw[:, [3, 0, 1, 2]]
-    if rows["m"]:
-        mt, mr, ms = _matrices(doc, [order[k] for k in rows["m"]], values["m"], arrays["m"])
-        t[rows["m"]], r[rows["m"]], s[rows["m"]] = mt, mr, ms
+    t, r, s = every[:, 0:3].copy(), xyzw[:, [3, 0, 1, 2]], every[:, 7:10].copy()
+    if True in has_matrix:
+        rows = np.flatnonzero(has_matrix)
+        picked = rows.tolist()
+        t[rows], r[rows], s[rows] = _matrices(
+            doc, [order[k] for k in picked], [values[k][_MATRIX_COLUMN:] for k in picked],
+            every[rows, _MATRIX_COLUMN:])
     return t, r, s
 
 
