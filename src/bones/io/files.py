@@ -289,25 +289,28 @@ def resolve_reference(ref: object, base: str | os.PathLike,
 
 
 def read_regular(path: str | os.PathLike, size: int | None = None,
-                 name: str | None = None, source: str | os.PathLike | None = None) -> bytes:
+                 name: str | None = None, source: str | os.PathLike | None = None, *,
+                 follow_links: bool = False) -> bytes:
     """The first `size` bytes of the regular file at `path` (all of it when `size` is None),
     read without ever holding more than that: a file that grows while it is read, or that is
-    not a regular file (opened without blocking and without following a final symbolic link),
-    is never read past `size` or its size when opened. A file shorter than `size` is a
-    FormatError naming `name` (the reference, default `path`) in `source` (default `path`)."""
+    not a regular file (opened without blocking and, unless `follow_links`, without
+    following a final symbolic link), is never read past `size` or its size when opened. A
+    file shorter than `size` is a FormatError naming `name` (the reference, default `path`)
+    in `source` (default `path`)."""
     import stat
 
     from bones.errors import FormatError
 
     label = os.fspath(path) if name is None else name
     where = source if source is not None else path
-    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_NOFOLLOW", 0) | getattr(
-        os, "O_CLOEXEC", 0)
+    flags = os.O_RDONLY | os.O_NONBLOCK | getattr(os, "O_CLOEXEC", 0)
+    if not follow_links:
+        flags |= getattr(os, "O_NOFOLLOW", 0)
     try:
         fd = os.open(path, flags)
     except OSError as e:
         raise FormatError(f"cannot read {label!r} ({e.strerror})", where) from None
-    with os.fdopen(fd, "rb", buffering=0) as f:
+    try:
         info = os.fstat(fd)
         if not stat.S_ISREG(info.st_mode):
             kind = _IRREGULAR.get(stat.S_IFMT(info.st_mode), "no regular file")
@@ -315,13 +318,15 @@ def read_regular(path: str | os.PathLike, size: int | None = None,
         want = info.st_size if size is None else size
         if info.st_size < want:
             raise FormatError(f"{label!r} has {info.st_size} bytes, {want} are declared", where)
-        out = bytearray(want)
-        view = memoryview(out)
+        chunks: list[bytes] = []
         got = 0
         while got < want:
-            n = f.readinto(view[got:])
-            if not n:
+            chunk = os.read(fd, want - got)
+            if not chunk:
                 raise FormatError(f"{label!r} ended after {got} bytes, {want} are declared",
                                   where)
-            got += n
-    return bytes(out)
+            chunks.append(chunk)
+            got += len(chunk)
+    finally:
+        os.close(fd)
+    return chunks[0] if len(chunks) == 1 else b"".join(chunks)

@@ -65,8 +65,11 @@ def format_for_suffix(path: str | os.PathLike) -> Format | None:
 def detect(path: str | os.PathLike) -> Format:
     """The format of an existing file: by its suffix, unless its content says another."""
     p = path if isinstance(path, Path) else Path(path)
-    with open(p, "rb") as fh:
-        head = fh.read(_SNIFF_BYTES)
+    fd = os.open(p, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+    try:
+        head = os.read(fd, _SNIFF_BYTES)
+    finally:
+        os.close(fd)
     guess = format_for_suffix(p)
     if guess is not None and guess.sniff(head):
         return guess

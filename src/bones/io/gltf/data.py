@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import base64
 import binascii
+import math
 import os
 from pathlib import Path
 from typing import Any
@@ -65,6 +66,7 @@ class BinaryData:
         self.allow_paths = allow_paths
         self.max_unbacked_bytes = max_unbacked_bytes
         self._buffers: dict[int, memoryview] = {}
+        self._views: dict[int, tuple[memoryview, int | None]] = {}
         self._accessors: dict[tuple[int, bool], NDArray] = {}
         self._read = 0    # bytes of buffers read
         self._made = 0    # bytes of accessor arrays made
@@ -103,6 +105,8 @@ class BinaryData:
 
     def buffer(self, i: Any, where: str) -> memoryview:
         """Buffer `i`'s bytes (its declared byteLength of them), read once."""
+        if type(i) is int and i in self._buffers:
+            return self._buffers[i]
         i = self.index(i, self.gltf.buffers, "buffer", where)
         if i not in self._buffers:
             b = self.gltf.buffers[i]
@@ -125,7 +129,9 @@ class BinaryData:
         return self._buffers[i]
 
     def view(self, i: Any, where: str) -> tuple[memoryview, int | None]:
-        """A buffer view's bytes and its byteStride (None when packed)."""
+        """A buffer view's bytes and its byteStride (None when packed), checked once."""
+        if type(i) is int and i in self._views:
+            return self._views[i]
         i = self.index(i, self.gltf.bufferViews, "bufferView", where)
         v = self.gltf.bufferViews[i]
         here = f"bufferView {i}"
@@ -142,7 +148,8 @@ class BinaryData:
                                    or stride % 4):
             raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
                              f"{stride!r}"[:200])
-        return data[offset: offset + length], stride
+        self._views[i] = data[offset: offset + length], stride
+        return self._views[i]
 
     # ---------------------------------------------------------------------- accessors
     def _spend(self, nbytes: int, here: str) -> None:
@@ -205,11 +212,14 @@ class BinaryData:
                                count)
         if floating:
             out = out.astype(np.float64)
-            if out.size and not np.isfinite(np.add.reduce(out, axis=None)):
+            # A sum of float32 values in float64 is finite exactly where they all are.
+            if not math.isfinite(np.add.reduce(out, axis=None)):
                 row = int(np.argwhere(~np.isfinite(out))[0, 0])
                 raise self.error(f"{here}: element {row} is not finite")
         elif scale is not None:
-            out = np.maximum(out.astype(np.float64) / scale, -1.0)
+            out = out / scale   # float64
+            if dtype.kind == "i":   # the most negative integer reads as -1 as well
+                out = np.maximum(out, -1.0)
         return out
 
     def _backed(self, a: Any, here: str, count: int, width: int, dtype: np.dtype) -> NDArray:

@@ -119,24 +119,28 @@ class MeshReader:
                 raise doc.error(f"{where}: WEIGHTS_{s} (accessor {attrs[f'WEIGHTS_{s}']}) "
                                 f"vertex {v}: weight {w[v, c]} is negative")
             used = w > 0
-            if count and j.max() >= len(joint_bones):
-                bad = np.argwhere(used & (j >= len(joint_bones)))
+            n_joints = len(joint_bones)
+            if count and j.max() >= n_joints:
+                bad = np.argwhere(used & (j >= n_joints))
                 if bad.size:
                     v, c = bad[0].tolist()
                     raise doc.error(f"{where}: JOINTS_{s} vertex {v}: joint {int(j[v, c])} "
-                                    f"is out of range (the skin has {len(joint_bones)} "
-                                    "joints)")
-            ids.append(np.where(used, joint_bones[np.minimum(j, len(joint_bones) - 1)], -1))
-            weights.append(np.where(used, w, 0.0))
+                                    f"is out of range (the skin has {n_joints} joints)")
+                j = np.minimum(j, n_joints - 1)   # unused padding past the joints
+            ids.append(np.where(used, joint_bones[j], -1))
+            weights.append(w + 0.0)   # no weight is negative: -0.0 becomes 0.0
         bone_ids = ids[0] if len(ids) == 1 else np.concatenate(ids, axis=1)
         w = weights[0] if len(weights) == 1 else np.concatenate(weights, axis=1)
         total = w.sum(axis=1)
-        zero = np.flatnonzero(total <= 0)
-        if zero.size:
-            raise doc.error(f"{where}: vertex {int(zero[0])} has all weights zero")
-        off = np.abs(total - 1.0)
-        renormalised = int(np.count_nonzero(off > tolerance))
-        if renormalised:
+        low, high = (float(total.min()), float(total.max())) if count else (1.0, 1.0)
+        if low <= 0:
+            raise doc.error(f"{where}: vertex {int(np.flatnonzero(total <= 0)[0])} has all "
+                            "weights zero")
+        # Some |total - 1| passes the tolerance exactly where an extreme's does (rounding
+        # is monotone).
+        if high - 1.0 > tolerance or 1.0 - low > tolerance:
+            off = np.abs(total - 1.0)
+            renormalised = int(np.count_nonzero(off > tolerance))
             doc.diag.warn(f"{where}: the weights of {renormalised} of {count} vertices do not "
                           f"sum to 1 (off by up to {float(off.max()):.3g}); renormalised")
         return bone_ids, w / total[:, None]

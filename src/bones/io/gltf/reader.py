@@ -68,8 +68,8 @@ def _read(path: Path, strict: bool, allow_paths: tuple[str | os.PathLike, ...] =
           max_unbacked_bytes: int = MAX_UNBACKED_BYTES) -> Asset:
     # The file as named may be a symbolic link: read what it leads to (URIs stay relative
     # to the folder it is named in).
-    gltf, blob = load_container(path, read_regular(os.path.realpath(path), name=str(path),
-                                                   source=path))
+    gltf, blob = load_container(path, read_regular(path, name=str(path), source=path,
+                                                   follow_links=True))
     data = BinaryData(path, gltf, blob, allow_paths=allow_paths,
                       max_unbacked_bytes=max_unbacked_bytes)
     doc = Document(path, gltf, data, Diagnostics(path, strict), max_image_pixels)
