@@ -38,8 +38,8 @@ def _json_text(path: Path) -> bytes:
 def _constructors_share(path: Path) -> float:
     """The fraction of one ``bones.load`` spent in the Skeleton, Skin, Track and Clip
     constructors (the reader's ``Skeleton.from_checked``, ``Skin.from_checked`` and its
-    track builder, which takes ``Track.from_checked`` for LINEAR channels; the median over
-    21 loads)."""
+    track and clip builders, which take ``Track.from_checked`` for LINEAR channels and
+    ``Clip.from_checked``; the median over 21 loads)."""
     from bones.io.gltf import animations
     from bones.skeleton.skeleton import Skeleton
     from bones.skin import Skin
@@ -62,7 +62,7 @@ def _constructors_share(path: Path) -> float:
         setattr(owner, name, call)
 
     for owner, name in ((Skeleton, "from_checked"), (Skin, "from_checked"), (animations, "_track"),
-                        (animations, "Clip")):
+                        (animations, "_clip")):
         timed(owner, name)
     shares = []
     try:

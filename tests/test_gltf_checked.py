@@ -1,6 +1,7 @@
 """The glTF reader's fast constructors (``Skeleton.from_checked``, ``Skin.from_checked``,
-``Track.from_checked``) build what the checking constructors build from the same data, on
-every real glTF file, and the checks they skip are still made by the reader."""
+``Track.from_checked``, ``Clip.from_checked``) build what the checking constructors build
+from the same data, on every real glTF file, and the checks they skip are still made by the
+reader."""
 
 from __future__ import annotations
 
@@ -12,7 +13,7 @@ import pytest
 from scipy.spatial.transform import Rotation
 
 import bones
-from bones.anim import Track
+from bones.anim import Clip, Track
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
 from test_gltf_bad import _good, _write
@@ -54,6 +55,13 @@ def test_the_fast_constructors_build_what_the_checking_ones_build(name):
                 assert _same(getattr(track, field), getattr(checked, field)), (track, field)
             assert not track.values.flags.writeable and not track.times.flags.writeable
     assert linear or not asset.clips
+    for name, clip in asset.clips.items():
+        checked = Clip(name, sk, clip.tracks)
+        assert clip.name == checked.name and clip.tracks == checked.tracks
+        assert clip.bone_ids.dtype == checked.bone_ids.dtype
+        assert clip.bone_ids.tolist() == checked.bone_ids.tolist()
+        assert (clip.duration, clip.wrap, clip.events) == (checked.duration, checked.wrap,
+                                                           checked.events)
     for skin in asset.skins:
         checked = Skin(skin.positions, skin.bone_ids, skin.weights, skin.inverse_bind,
                        normals=skin.normals, triangles=skin.triangles, uv=skin.uv,
@@ -108,6 +116,14 @@ def _patched(doc: dict, view: int, at: int, data: bytes) -> dict:
     blob[start: start + len(data)] = data
     doc["buffers"][0]["uri"] = head + "," + base64.b64encode(bytes(blob)).decode()
     return doc
+
+
+def test_two_channels_on_one_bone_property_are_refused_naming_the_overlap(tmp_path):
+    doc = _good()
+    doc["animations"][0]["channels"].append(dict(doc["animations"][0]["channels"][0]))
+    with pytest.raises(bones.FormatError, match=r"animation 0: clip 'turn' bone .* channel "
+                                                r"'rotation': animates the same component"):
+        bones.load(_write(tmp_path, doc))
 
 
 def test_a_zero_rotation_key_is_refused_naming_the_channel_and_key(tmp_path):

@@ -145,6 +145,28 @@ class Clip:
         self.wrap = wrap
         self.events = self._events(events)
 
+    @classmethod
+    def from_checked(cls, name: str, skeleton: Skeleton, tracks: tuple[Track, ...],
+                     bone_ids: NDArray[np.int64]) -> Clip:
+        """A clip of tracks the caller has already checked, taken as they are (no copy, no
+        validation): the path for readers.
+
+        tracks: :class:`Track` objects of channels that exist in the skeleton's dimension,
+        with the channel's width, no two animating the same component of a bone;
+        bone_ids: int64 (T,), the skeleton's id of each track's bone. The duration is the
+        last key time, the wrap mode ``clamp``, and there are no events. The result equals
+        ``Clip(name, skeleton, tracks)``.
+        """
+        clip = cls.__new__(cls)
+        clip.name = name
+        clip.skeleton = skeleton
+        clip.tracks = tracks
+        clip.bone_ids = bone_ids
+        clip.duration = max((t.end for t in tracks), default=0.0)
+        clip.wrap = "clamp"
+        clip.events = ()
+        return clip
+
     def _check_overlap(self, seen: dict[tuple[int, str], int], bone: int, track: Track,
                        i: int, where: str) -> None:
         field, first, w2, w3 = CHANNELS[track.channel]

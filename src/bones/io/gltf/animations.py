@@ -99,6 +99,21 @@ def _track(bone: str, channel: str, times: NDArray, values: NDArray, interp: str
                  in_tangents=in_tangents, out_tangents=out_tangents)
 
 
+def _clip(doc: Document, a: int, name: str, skeleton: Skeleton, tracks: list[Track],
+          animated: list[tuple[int, str]]) -> Clip:
+    """Animation a's Clip. Each track's bone is a skeleton bone and its values have the
+    channel's width (:func:`_sampler`), so unless two channels animate the same bone's
+    translation, rotation or scale the clip takes :meth:`Clip.from_checked`; the checking
+    constructor names the overlap."""
+    if len(set(animated)) == len(animated):
+        return Clip.from_checked(name, skeleton, tuple(tracks),
+                                 np.array([bone for bone, _ in animated], dtype=np.int64))
+    try:
+        return Clip(name, skeleton, tracks)
+    except ValueError as e:
+        raise doc.error(f"animation {a}: {e}") from None
+
+
 def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str, Clip]:
     """Every animation of the file as a Clip on `skeleton`; morph weight channels go to the
     document's extras."""
@@ -108,6 +123,7 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
         while name in out:
             name += f"_{a}"
         tracks: list[Track] = []
+        animated: list[tuple[int, str]] = []   # (bone id, channel) of each track
         morph: dict[str, tuple] = {}
         checked: set[int] = set()
         for c, channel in enumerate(anim.channels or []):
@@ -140,10 +156,8 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
                                      interp, a_in, b_out))
             except ValueError as e:
                 raise doc.error(f"animation {a} channel {c}: {e}") from None
-        try:
-            out[name] = Clip(name, skeleton, tracks)
-        except ValueError as e:
-            raise doc.error(f"animation {a}: {e}") from None
+            animated.append((bone_of[n], channel_name))
+        out[name] = _clip(doc, a, name, skeleton, tracks, animated)
         if morph:
             doc.extras.morph_animations[name] = morph
     return out
