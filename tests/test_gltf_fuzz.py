@@ -17,6 +17,7 @@ from hypothesis import strategies as st
 
 import bones
 from bones.io.gltf import reader
+from bones.io.validate import check_clip, check_skin
 from test_gltf_bad import _good
 
 from conftest import data_file
@@ -26,13 +27,20 @@ FUZZ = settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow,
 
 
 def _only_format_errors(path) -> None:
-    """Read `path`: only FormatError may escape, and only FormatWarning be warned."""
+    """Read `path`: only FormatError may escape, and only FormatWarning be warned. What
+    reads passes the load checks that the reader declares it makes itself (finite clips
+    and skins, :data:`bones.io.gltf.CHECKED_AT_READ`)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
-            reader._read(path, False)
+            asset = reader._read(path, False)
         except bones.FormatError as e:
             assert e.path == str(path)
+        else:
+            for clip in asset.clips.values():
+                check_clip(clip, path)
+            for k, skin in enumerate(asset.skins):
+                check_skin(skin, k, path)
     others = [w for w in caught if not issubclass(w.category, bones.FormatWarning)]
     assert others == [], [str(w.message) for w in others]
 

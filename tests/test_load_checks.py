@@ -272,3 +272,29 @@ def test_keys_of_a_small_view_of_a_large_block_are_checked_alone():
     with pytest.raises(bones.FormatError, match="key 0 is not finite"):
         validate.check_clip(Clip("c", skel, [Track.from_checked("b0", "translation", times,
                                                                 block[50])]), "x")
+
+
+def test_the_checks_a_reader_makes_itself_are_left_out_only_for_it(monkeypatch):
+    """glTF declares finite clips and skins as checked when read: bones.load leaves those
+    checks out for glTF files (and every real file passes them all the same), and makes
+    them for every other format."""
+    from bones.io import registry
+
+    assert registry.format_named("gltf").checked_at_read == {"clips", "skins"}
+    assert all(not f.checked_at_read for f in registry.FORMATS if f.name != "gltf")
+    made: list[str] = []
+    monkeypatch.setattr(validate, "check_clip", lambda clip, path: made.append("clip"))
+    monkeypatch.setattr(validate, "check_skin", lambda skin, k, path: made.append("skin"))
+    asset = bones.load(data_file("gltf", "RiggedSimple.glb"))
+    assert asset.clips and asset.skins and made == []
+    validate.check_asset(asset, "RiggedSimple.glb")
+    assert made == ["clip"] * len(asset.clips) + ["skin"] * len(asset.skins)
+    monkeypatch.undo()
+    for name in ("RiggedSimple.glb", "CesiumMan.glb", "Fox.glb", "InterpolationTest.glb"):
+        path = data_file("gltf", name)
+        validate.check_asset(bones.load(path), path)
+    native = bones.load(data_file("bvh", "01_01.bvh"))
+    made.clear()
+    monkeypatch.setattr(validate, "check_clip", lambda clip, path: made.append("clip"))
+    bones.load(data_file("bvh", "01_01.bvh"))
+    assert made == ["clip"] * len(native.clips)

@@ -28,19 +28,22 @@ Writer = Callable[["Asset", Path], list[str]]
 class Format:
     """One file format: its name, suffixes, a content test on the first bytes, and its reader
     and writer. A writer returns notes on what the format could not hold (empty if nothing
-    was lost)."""
+    was lost). checked_at_read: the parts of the load checks that the reader makes itself
+    (see :func:`bones.io.validate.check_asset`), from the package's ``CHECKED_AT_READ``."""
 
     name: str
     suffixes: tuple[str, ...]
     sniff: Callable[[bytes], bool]
     read: Reader | None
     write: Writer | None
+    checked_at_read: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, module: ModuleType) -> Format:
         """The format that a ``bones.io.<name>`` package describes."""
         return cls(module.NAME, module.SUFFIXES, module.sniff, getattr(module, "read", None),
-                   getattr(module, "write", None))
+                   getattr(module, "write", None),
+                   frozenset(getattr(module, "CHECKED_AT_READ", ())))
 
 
 FORMATS: list[Format] = [Format.of(m) for m in (tutorial, bvh, gltf, native)]
@@ -102,7 +105,7 @@ def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = 
         raise FormatError(f"bones can write {fmt.name} files but not read them", path)
     with np.errstate(all="ignore"):  # what overflows is refused below, not warned about
         asset = fmt.read(file, strict, **options)
-        check_asset(asset, path)
+        check_asset(asset, path, checked=fmt.checked_at_read)
     return asset
 
 

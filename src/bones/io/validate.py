@@ -48,14 +48,20 @@ def _first(mask: NDArray[np.bool_]) -> int:
     return int(np.flatnonzero(rows)[0])
 
 
-def check_asset(asset: Asset, path: str | os.PathLike | None) -> None:
+def check_asset(asset: Asset, path: str | os.PathLike | None,
+                checked: frozenset[str] = frozenset()) -> None:
     """Raise a FormatError naming `path` and the place if anything in `asset` is not finite
-    or makes the rest pose's forward kinematics non-finite."""
+    or makes the rest pose's forward kinematics non-finite. checked: the parts that the
+    reader has already checked, left out here: ``"clips"`` (finite keys, tangents, event
+    times and durations) and ``"skins"`` (finite skin values); the skeleton is always
+    checked."""
     check_skeleton(asset.skeleton, path)
-    for clip in asset.clips.values():
-        check_clip(clip, path)
-    for k, skin in enumerate(asset.skins):
-        check_skin(skin, k, path)
+    if "clips" not in checked:
+        for clip in asset.clips.values():
+            check_clip(clip, path)
+    if "skins" not in checked:
+        for k, skin in enumerate(asset.skins):
+            check_skin(skin, k, path)
 
 
 def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
