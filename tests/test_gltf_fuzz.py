@@ -16,6 +16,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import bones
+from bones.io import validate
 from bones.io.gltf import reader
 from bones.io.validate import check_clip, check_skin
 from test_gltf_bad import _good
@@ -28,8 +29,8 @@ FUZZ = settings(max_examples=60, suppress_health_check=[HealthCheck.too_slow,
 
 def _only_format_errors(path) -> None:
     """Read `path`: only FormatError may escape, and only FormatWarning be warned. What
-    reads passes the load checks that the reader declares it makes itself (finite clips
-    and skins, :data:`bones.io.gltf.CHECKED_AT_READ`)."""
+    reads passes the load checks that the reader declares it makes itself (the skeleton's
+    values, finite clips and skins: :data:`bones.io.gltf.CHECKED_AT_READ`)."""
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always")
         try:
@@ -37,6 +38,7 @@ def _only_format_errors(path) -> None:
         except bones.FormatError as e:
             assert e.path == str(path)
         else:
+            assert not asset.skeleton.names or validate._skeleton_values_sound(asset.skeleton)
             for clip in asset.clips.values():
                 check_clip(clip, path)
             for k, skin in enumerate(asset.skins):

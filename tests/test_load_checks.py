@@ -275,20 +275,24 @@ def test_keys_of_a_small_view_of_a_large_block_are_checked_alone():
 
 
 def test_the_checks_a_reader_makes_itself_are_left_out_only_for_it(monkeypatch):
-    """glTF declares finite clips and skins as checked when read: bones.load leaves those
-    checks out for glTF files (and every real file passes them all the same), and makes
-    them for every other format."""
+    """glTF declares the skeleton's values and finite clips and skins as checked when read:
+    bones.load leaves those checks out for glTF files (and every real file passes them all
+    the same), and makes them for every other format."""
     from bones.io import registry
 
-    assert registry.format_named("gltf").checked_at_read == {"clips", "skins"}
+    assert registry.format_named("gltf").checked_at_read == {"skeleton values", "clips",
+                                                            "skins"}
     assert all(not f.checked_at_read for f in registry.FORMATS if f.name != "gltf")
     made: list[str] = []
+    monkeypatch.setattr(validate, "_skeleton_values_sound",
+                        lambda skeleton: made.append("skeleton") or True)
     monkeypatch.setattr(validate, "check_clip", lambda clip, path: made.append("clip"))
     monkeypatch.setattr(validate, "check_skin", lambda skin, k, path: made.append("skin"))
     asset = bones.load(data_file("gltf", "RiggedSimple.glb"))
     assert asset.clips and asset.skins and made == []
     validate.check_asset(asset, "RiggedSimple.glb")
-    assert made == ["clip"] * len(asset.clips) + ["skin"] * len(asset.skins)
+    assert made == (["skeleton"] + ["clip"] * len(asset.clips)
+                    + ["skin"] * len(asset.skins))
     monkeypatch.undo()
     for name in ("RiggedSimple.glb", "CesiumMan.glb", "Fox.glb", "InterpolationTest.glb"):
         path = data_file("gltf", name)

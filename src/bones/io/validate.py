@@ -52,10 +52,11 @@ def check_asset(asset: Asset, path: str | os.PathLike | None,
                 checked: frozenset[str] = frozenset()) -> None:
     """Raise a FormatError naming `path` and the place if anything in `asset` is not finite
     or makes the rest pose's forward kinematics non-finite. checked: the parts that the
-    reader has already checked, left out here: ``"clips"`` (finite keys, tangents, event
-    times and durations) and ``"skins"`` (finite skin values); the skeleton is always
-    checked."""
-    check_skeleton(asset.skeleton, path)
+    reader has already checked, left out here: ``"skeleton values"`` (finite rest
+    transforms, lengths and limit axes and swings, and limits that clamp to finite values),
+    ``"clips"`` (finite keys, tangents, event times and durations) and ``"skins"`` (finite
+    skin values). The rest pose's world transforms are always checked."""
+    check_skeleton(asset.skeleton, path, values_checked="skeleton values" in checked)
     if "clips" not in checked:
         for clip in asset.clips.values():
             check_clip(clip, path)
@@ -64,13 +65,14 @@ def check_asset(asset: Asset, path: str | os.PathLike | None,
             check_skin(skin, k, path)
 
 
-def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None) -> None:
-    """Finite rest transforms and limits, and a rest pose whose world matrices and bone tips
-    are finite."""
+def check_skeleton(skeleton: Skeleton, path: str | os.PathLike | None, *,
+                   values_checked: bool = False) -> None:
+    """Finite rest transforms and limits (unless `values_checked`: the reader has checked
+    them), and a rest pose whose world matrices and bone tips are finite."""
     names = skeleton.names
     if not names:
         return
-    if not _skeleton_values_sound(skeleton):
+    if not values_checked and not _skeleton_values_sound(skeleton):
         for what in _FINITE_SKELETON:
             bad = ~np.isfinite(getattr(skeleton, what))
             if bad.any():

@@ -15,11 +15,13 @@ if TYPE_CHECKING:
 
 NAME = "gltf"
 SUFFIXES = (".glb", ".gltf")
-#: The load checks (:mod:`bones.io.validate`) that the reader makes itself, so that
-#: ``bones.load`` need not make them again: every key time, value and tangent of the clips
-#: and every skin value is finite (each comes from an accessor that is checked finite when
-#: it is made, or from JSON numbers checked finite, or is normalised from those).
-CHECKED_AT_READ = frozenset({"clips", "skins"})
+#: The load checks (:func:`bones.io.validate.check_asset`) that the reader makes itself, so
+#: that ``bones.load`` need not make them again: the skeleton's rest transforms are checked
+#: finite as they are read and its other fields keep their defaults, and every key time,
+#: value and tangent of the clips and every skin value is finite (each comes from an
+#: accessor that is checked finite when it is made, or from JSON numbers checked finite, or
+#: is normalised from those).
+CHECKED_AT_READ = frozenset({"skeleton values", "clips", "skins"})
 
 #: The top-level properties of a glTF 2.0 document (the specification's glTF object).
 _TOP_LEVEL = frozenset(b"accessors animations asset buffers bufferViews cameras extensions "
