@@ -54,6 +54,22 @@ class JsonView:
         return None
 
 
+#: The glTF properties the reader reads: None at class level, so that one missing from an
+#: object reads as None without a call of ``__getattr__``.
+_READ = ("accessors", "animations", "asset", "attributes", "baseColorTexture", "buffer",
+         "bufferView", "bufferViews", "buffers", "byteLength", "byteOffset", "byteStride",
+         "channels", "children", "componentType", "count", "extensionsRequired", "extras", "images",
+         "index", "indices", "input", "interpolation", "inverseBindMatrices", "joints", "material",
+         "materials", "matrix", "mesh", "meshes", "mimeType", "mode", "name", "node", "nodes",
+         "normalized", "output", "path", "pbrMetallicRoughness", "primitives", "rotation",
+         "sampler", "samplers", "scale", "scene", "scenes", "skeleton", "skin", "skins", "source",
+         "sparse", "target", "targets", "textures", "translation", "type", "uri", "values",
+         "version", "weights")
+for _name in _READ:
+    setattr(JsonView, _name, None)
+del _name
+
+
 def view(d: dict) -> JsonView:
     """The JSON object `d` (whose own objects are views already) as a view of the same
     dict: the parser's object hook."""
@@ -152,22 +168,33 @@ def _kind_ok(value: Any, kind: str) -> bool:
     return isinstance(value, list)
 
 
+#: The fields of :data:`_DEEPER` by the field above them.
+_DEEPER_UNDER: dict[str, list[tuple[str, str]]] = {}
+for _above, _key, _kind in _DEEPER:
+    _DEEPER_UNDER.setdefault(_above, []).append((_key, _kind))
+del _above, _key, _kind
+
+
 def _check_nesting(gltf: JsonView, path: Path) -> None:
-    """Objects where objects belong and lists where lists do, before anything reads them."""
-    # vars(...).get: the keys as getattr reads them, without its fallback call per
-    # missing key (load_container checked that these lists hold objects).
-    children: dict[str, list[tuple[str, Any]]] = {}
+    """Objects where objects belong and lists where lists do, before anything reads them:
+    every field of :data:`_NESTED`, then every field of :data:`_DEEPER`."""
+    # vars(...).get: the keys as getattr reads them, without the class-level defaults
+    # (load_container checked that these lists hold objects).
+    above: list[tuple[str, int, str, Any]] = []   # (list, index, field, value) with fields below
     top_level = vars(gltf)
     for top, key, kind in _NESTED:
-        for i, item in enumerate(top_level.get(top) or []):
+        for i, item in enumerate(top_level.get(top) or ()):
             value = vars(item).get(key)
+            if value is None:
+                continue
             if not _kind_ok(value, kind):
                 raise FormatError(f"{top[:-1]} {i}: {key} must be {_WHAT[kind]}", path)
-            if value is not None:
-                children.setdefault(key, []).extend(
-                    (f"{top[:-1]} {i} {key}", v) for v in (value if isinstance(value, list)
-                                                          else [value]))
-    for parent, key, kind in _DEEPER:
-        for where, item in children.get(parent, []):
-            if isinstance(item, JsonView) and not _kind_ok(vars(item).get(key), kind):
-                raise FormatError(f"{where}: {key} must be {_WHAT[kind]}", path)
+            if key in _DEEPER_UNDER:
+                above.append((top, i, key, value))
+    for top, i, key, value in above:
+        for item in value if isinstance(value, list) else (value,):
+            if isinstance(item, JsonView):
+                for field, kind in _DEEPER_UNDER[key]:
+                    if not _kind_ok(vars(item).get(field), kind):
+                        raise FormatError(f"{top[:-1]} {i} {key}: {field} must be "
+                                          f"{_WHAT[kind]}", path)
