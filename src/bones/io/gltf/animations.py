@@ -44,7 +44,7 @@ def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
     if sampler.input not in checked:
         if times.size == 0:
             raise doc.error(f"{where}: input has no keys")
-        steps = np.diff(times) <= 0
+        steps = times[1:] <= times[:-1]
         if times[0] < 0 or steps.any():
             k = int(np.flatnonzero(steps)[0] + 1) if steps.any() else 0
             raise doc.error(f"{where}: input times must be >= 0 and strictly increasing "

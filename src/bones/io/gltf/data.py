@@ -172,23 +172,25 @@ class BinaryData:
         (any by default). Normalised integers become float64 in [0, 1] or [-1, 1] when
         `normalize`; floats become float64; other integers keep an integer dtype.
         """
-        i = self.index(i, self.gltf.accessors, "accessor", where)
-        a = self.gltf.accessors[i]
-        here = f"accessor {i} ({where})"
+        accessors = self.gltf.accessors
+        if not is_int(i) or not 0 <= i < len(accessors or ()):
+            self.index(i, accessors, "accessor", where)   # raises, naming the range
+        a = accessors[i]
         kind, component = a.type, a.componentType
         if not isinstance(kind, str) or kind not in types:
-            raise self.error(f"{here}: type must be {' or '.join(types)}, got {kind!r}"[:300])
+            raise self.error(f"accessor {i} ({where}): type must be {' or '.join(types)}, "
+                             f"got {kind!r}"[:300])
         if not is_int(component) or component not in COMPONENTS or (
                 components and component not in components):
             allowed = components or tuple(COMPONENTS)
-            raise self.error(f"{here}: componentType must be one of {list(allowed)}, got "
-                             f"{component!r}"[:300])
-        key = (i, normalize)
-        if key not in self._accessors:
-            out = self._make(a, here)
+            raise self.error(f"accessor {i} ({where}): componentType must be one of "
+                             f"{list(allowed)}, got {component!r}"[:300])
+        out = self._accessors.get((i, normalize))
+        if out is None:
+            out = self._make(a, f"accessor {i} ({where})")
             out.flags.writeable = False
-            self._accessors[key] = out
-        return self._accessors[key]
+            self._accessors[(i, normalize)] = out
+        return out
 
     def _make(self, a: Any, here: str) -> NDArray:
         count = a.count
