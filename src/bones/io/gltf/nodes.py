@@ -58,11 +58,12 @@ def _finite_rows(doc: Document, rows: list[list], what: list[str] | Callable[[in
     return out
 
 
-def _parents(doc: Document) -> NDArray[np.int64]:
+def _parents(doc: Document) -> list[int]:
+    """Each node's parent node, -1 for a root."""
     nodes = doc.nodes
-    parents = np.full(len(nodes), -1, dtype=np.int64)
+    parents = [-1] * len(nodes)
     for i, node in enumerate(nodes):
-        for c in node.children or []:  # a list: load_container checked
+        for c in node.children or ():  # a list: load_container checked
             doc.data.index(c, nodes, "node", f"node {i} children")
             if parents[c] >= 0:
                 raise doc.error(f"node {c} has two parents (nodes {parents[c]} and {i})")
@@ -72,16 +73,17 @@ def _parents(doc: Document) -> NDArray[np.int64]:
     return parents
 
 
-def _order(doc: Document, parents: NDArray[np.int64]) -> NDArray[np.int64]:
+def _order(doc: Document, parents: list[int]) -> list[int]:
     """Node indices parent first: file order where it already is, else depth-first."""
     n = len(parents)
-    if np.all(parents < np.arange(n)):
-        return np.arange(n)
+    if all(p < i for i, p in enumerate(parents)):
+        return list(range(n))
     kids: list[list[int]] = [[] for _ in range(n)]
-    for i in np.flatnonzero(parents >= 0).tolist():
-        kids[parents[i]].append(i)
+    for i, p in enumerate(parents):
+        if p >= 0:
+            kids[p].append(i)
     order: list[int] = []
-    stack = np.flatnonzero(parents < 0).tolist()[::-1]
+    stack = [i for i, p in enumerate(parents) if p < 0][::-1]
     while stack:
         i = stack.pop()
         order.append(i)
@@ -89,7 +91,7 @@ def _order(doc: Document, parents: NDArray[np.int64]) -> NDArray[np.int64]:
     if len(order) < n:
         stuck = sorted(set(range(n)) - set(order))[0]
         raise doc.error(f"node {stuck} is in a cycle of children (it is its own ancestor)")
-    return np.array(order, dtype=np.int64)
+    return order
 
 
 def _matrices(doc: Document, nodes: list[int], values: list[list], m: NDArray[np.float64]
@@ -218,9 +220,9 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
     return t, r, s
 
 
-def _mesh_only(doc: Document, parents: NDArray[np.int64]) -> set[int]:
+def _mesh_only(doc: Document, parents: list[int]) -> set[int]:
     joints = {j for skin in doc.gltf.skins or [] for j in (skin.joints or []) if is_int(j)}
-    has_kids = set(parents[parents >= 0].tolist())
+    has_kids = set(parents)
     return {i for i, n in enumerate(doc.nodes)
             if n.mesh is not None and n.skin is not None and i not in joints
             and i not in has_kids}
@@ -245,10 +247,10 @@ def skeleton(doc: Document) -> tuple[Skeleton, dict[int, int]]:
     """The skeleton of the file's nodes, and the map from node index to bone id."""
     parents = _parents(doc)
     mesh_only = _mesh_only(doc, parents)
-    order = [i for i in _order(doc, parents).tolist() if i not in mesh_only]
+    order = [i for i in _order(doc, parents) if i not in mesh_only]
     bone_of = {node: b for b, node in enumerate(order)}
     t, r, s = _rest(doc, order)
-    bone_parents = [bone_of[p] if p >= 0 else -1 for p in parents[order].tolist()]
+    bone_parents = [bone_of[parents[i]] if parents[i] >= 0 else -1 for i in order]
     # The names are unique and without white space (_names), every parent comes before
     # its children (_order; a mesh-only node is nobody's parent), and _rest gives finite
     # values and unit quaternions: nothing is left for the Skeleton to check.
