@@ -171,3 +171,43 @@ def test_scalar_angle_kernels_agree_with_the_array_api_and_keep_one_clamp_rule()
 def test_quaternion_matrix_of_a_non_unit_quaternion_uses_the_kernel_form():
     q = np.array([2.0, 0.0, 0.0, 0.0])   # not unit: 1 - 2(y² + z²) keeps the diagonal at 1
     np.testing.assert_allclose(quaternion.to_matrix(q), np.eye(3), atol=1e-15)
+
+
+def test_decompose_against_scipy_with_reflections_zero_scales_and_batch_shapes():
+    """3D decompose: translation as given, |scale| as the columns' lengths with the sign of
+    the determinant on the last factor, the rotation (w >= 0) as SciPy's of the columns
+    scaled to unit length; a zero scale leaves its column as it is; batch shapes kept."""
+    rng = np.random.default_rng(5)
+    s = rng.uniform(0.2, 3.0, (200, 3)) * rng.choice([-1.0, 1.0], (200, 3))
+    m = transform.compose(rng.normal(size=(200, 3)), Q, s)
+    t2, q2, s2 = transform.decompose(m)
+    np.testing.assert_allclose(t2, m[:, :3, 3], rtol=0, atol=0)
+    lengths = np.linalg.norm(m[:, :3, :3], axis=1)
+    flip = np.linalg.det(m[:, :3, :3]) < 0
+    np.testing.assert_allclose(np.abs(s2), lengths, rtol=1e-15)
+    assert np.array_equal(s2[:, 2] < 0, flip) and (s2[:, :2] > 0).all()
+    expected = wxyz(Rotation.from_matrix(m[:, :3, :3] / s2[:, None, :]))
+    expected *= np.where(expected[:, :1] < 0, -1.0, 1.0)
+    np.testing.assert_allclose(q2, expected, atol=1e-12)
+    assert (q2[:, 0] >= 0).all()
+    flat = np.diag([2.0, 0.0, 1.0, 1.0])           # a zero scale: no NaN, nothing divided
+    t3, q3, s3 = transform.decompose(flat)
+    assert s3.tolist() == [2.0, 0.0, 1.0] and np.isfinite(q3).all() and t3.shape == (3,)
+    grid = transform.decompose(m[:12].reshape(3, 4, 4, 4))
+    assert [a.shape for a in grid] == [(3, 4, 3), (3, 4, 4), (3, 4, 3)]
+    np.testing.assert_array_equal(grid[1].reshape(12, 4), q2[:12])
+
+
+def test_from_matrix_turns_every_quaternion_to_w_at_least_zero():
+    """Half turns (w = 0 up to rounding, where every branch but w's is taken) and random
+    rotations: SciPy's quaternion up to sign, with w >= 0, for batches and single ones."""
+    axes = np.random.default_rng(8).normal(size=(60, 3))
+    half = Rotation.from_rotvec(np.pi * axes / np.linalg.norm(axes, axis=1)[:, None])
+    for rot in (half, R):
+        q = quaternion.from_matrix(rot.as_matrix())
+        assert (q[:, 0] >= 0).all()
+        np.testing.assert_allclose(np.abs(np.sum(q * wxyz(rot), axis=1)), 1.0, atol=1e-12)
+        np.testing.assert_allclose(np.linalg.norm(q, axis=1), 1.0, atol=1e-15)
+    one = quaternion.from_matrix(R[0].as_matrix())
+    assert one.shape == (4,) and np.array_equal(one, quaternion.from_matrix(
+        R.as_matrix())[0])

@@ -74,8 +74,17 @@ def decompose(matrix: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float6
     """Translation (..., D), rotation and scale (..., D) of homogeneous matrices (..., D+1, D+1)."""
     m = np.asarray(matrix, dtype=np.float64)
     dim = m.shape[-1] - 1
-    rotation, scale = decompose_linear(m[..., :dim, :dim])
-    return m[..., :dim, dim].copy(), rotation, scale
+    if dim != 3:
+        rotation, scale = decompose_linear(m[..., :dim, :dim])
+        return m[..., :dim, dim].copy(), rotation, scale
+    # decompose_linear's steps in fewer array passes: the column lengths by one einsum
+    # (summed in row order, as the norm is), a reflection's sign set in place.
+    lin = m[..., :3, :3]
+    scale = np.sqrt(np.einsum("...ij,...ij->...j", lin, lin))
+    last = scale[..., 2:]
+    np.negative(last, out=last, where=(np.linalg.det(lin) < 0)[..., None])
+    rot = lin / np.where(scale == 0.0, 1.0, scale)[..., None, :]
+    return m[..., :3, 3].copy(), quaternion.from_matrix(rot), scale
 
 
 def invert(matrix: ArrayLike) -> NDArray[np.float64]:
