@@ -343,3 +343,27 @@ def test_morph_weights_animated_on_a_skinned_mesh_node_are_kept(tmp_path):
     np.testing.assert_array_equal(times, [0, 1, 2])
     np.testing.assert_array_equal(values, [[0], [1], [2]])
     assert interp == "LINEAR"
+
+
+def test_interleaved_integer_and_float_attributes_read_as_packed(tmp_path):
+    """JOINTS_0 (u16 VEC4, 8 bytes) and POSITION (f32 VEC3, 12 bytes) interleaved in one
+    buffer view of stride 20: each reads back as written, as a packed read-only array."""
+    pos = np.array([[0, 0, 0], [1, 0, 0], [0, 1, 0], [1, 1, 0]], np.float32)
+    joints = np.array([[0, 1, 0, 0], [1, 0, 0, 0], [0, 1, 0, 0], [1, 0, 0, 0]], np.uint16)
+    rows = b"".join(j.tobytes() + p.tobytes() for j, p in zip(joints, pos, strict=True))
+    doc = _good()
+    head, _, payload = doc["buffers"][0]["uri"].partition(",")
+    blob = base64.b64decode(payload)
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": len(rows),
+                               "byteStride": 20})
+    blob += rows
+    doc["buffers"][0].update(byteLength=len(blob),
+                             uri=head + "," + base64.b64encode(blob).decode())
+    view = len(doc["bufferViews"]) - 1
+    doc["accessors"][1].update(bufferView=view, byteOffset=0)
+    doc["accessors"][0].update(bufferView=view, byteOffset=8)
+    skin = bones.load(_write(tmp_path, doc)).skins[0]
+    np.testing.assert_array_equal(skin.positions, pos.astype(np.float64))
+    expected_ids = np.where(np.array([[0.5, 0.5, 0, 0]] * 4) > 0, joints.astype(np.int64), -1)
+    np.testing.assert_array_equal(skin.bone_ids, expected_ids)
+    assert skin.positions.flags.c_contiguous and skin.bone_ids.flags.c_contiguous

@@ -244,12 +244,11 @@ class BinaryData:
                              f"bytes of bufferView {a.bufferView}, which has {len(data)}")
         if not count:
             return np.zeros((0, width), dtype=dtype)
-        if step == size:
-            return np.frombuffer(data, dtype=dtype, count=count * width,
-                                 offset=offset).reshape(count, width)
-        raw = np.frombuffer(data, dtype=np.uint8, count=need - offset, offset=offset)
-        rows = np.lib.stride_tricks.as_strided(raw, (count, size), (step, 1))
-        return np.ascontiguousarray(rows).view(dtype).reshape(count, width)
+        # A view of the buffer (no copy), its rows `step` bytes apart; interleaved rows
+        # are gathered into a packed copy.
+        rows = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
+                          strides=(step, item))
+        return rows if step == size else np.ascontiguousarray(rows)
 
     def _sparse(self, out: NDArray, sparse: Any, here: str, count: int) -> NDArray:
         n = sparse.count
