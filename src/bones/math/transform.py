@@ -83,7 +83,7 @@ def decompose(matrix: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float6
     scale = np.sqrt(np.einsum("...ij,...ij->...j", lin, lin))
     last = scale[..., 2:]
     np.negative(last, out=last, where=(np.linalg.det(lin) < 0)[..., None])
-    rot = lin / np.where(scale == 0.0, 1.0, scale)[..., None, :]
+    rot = lin / (scale if scale.all() else np.where(scale == 0.0, 1.0, scale))[..., None, :]
     return m[..., :3, 3].copy(), quaternion.from_matrix(rot), scale
 
 
