@@ -28,19 +28,22 @@ Writer = Callable[["Asset", Path], list[str]]
 class Format:
     """One file format: its name, suffixes, a content test on the first bytes, and its reader
     and writer. A writer returns notes on what the format could not hold (empty if nothing
-    was lost)."""
+    was lost). checked_at_read: the parts of the load checks that the reader makes itself
+    (see :func:`bones.io.validate.check_asset`), from the package's ``CHECKED_AT_READ``."""
 
     name: str
     suffixes: tuple[str, ...]
     sniff: Callable[[bytes], bool]
     read: Reader | None
     write: Writer | None
+    checked_at_read: frozenset[str] = frozenset()
 
     @classmethod
     def of(cls, module: ModuleType) -> Format:
         """The format that a ``bones.io.<name>`` package describes."""
         return cls(module.NAME, module.SUFFIXES, module.sniff, getattr(module, "read", None),
-                   getattr(module, "write", None))
+                   getattr(module, "write", None),
+                   frozenset(getattr(module, "CHECKED_AT_READ", ())))
 
 
 FORMATS: list[Format] = [Format.of(m) for m in (tutorial, bvh, gltf, native)]
@@ -65,8 +68,11 @@ def format_for_suffix(path: str | os.PathLike) -> Format | None:
 def detect(path: str | os.PathLike) -> Format:
     """The format of an existing file: by its suffix, unless its content says another."""
     p = path if isinstance(path, Path) else Path(path)
-    with open(p, "rb") as fh:
-        head = fh.read(_SNIFF_BYTES)
+    fd = os.open(p, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+    try:
+        head = os.read(fd, _SNIFF_BYTES)
+    finally:
+        os.close(fd)
     guess = format_for_suffix(p)
     if guess is not None and guess.sniff(head):
         return guess
@@ -99,7 +105,7 @@ def load(path: str | os.PathLike, *, strict: bool = False, format: str | None = 
         raise FormatError(f"bones can write {fmt.name} files but not read them", path)
     with np.errstate(all="ignore"):  # what overflows is refused below, not warned about
         asset = fmt.read(file, strict, **options)
-        check_asset(asset, path)
+        check_asset(asset, path, checked=fmt.checked_at_read)
     return asset
 
 
