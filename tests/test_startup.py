@@ -180,7 +180,9 @@ COUNT_COMPILES = textwrap.dedent("""
 
 
 def compiles_of(args: list[str], cache: Path, cwd: Path) -> list[str]:
-    env = child_env() | {"NUMBA_CACHE_DIR": str(cache)}
+    # a fixed thread count: the serial/parallel choice follows the free cores otherwise, and
+    # a busy machine could send two runs of one command to different kernel variants
+    env = child_env() | {"NUMBA_CACHE_DIR": str(cache), "BONES_THREADS": "2"}
     run = subprocess.run([sys.executable, "-c", COUNT_COMPILES, *args], capture_output=True,
                          text=True, cwd=cwd, env=env, timeout=600)
     assert run.returncode == 0, run.stderr
