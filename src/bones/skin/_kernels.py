@@ -18,6 +18,7 @@ from numba import njit, prange
 
 from bones._threads import kernel_pair
 from bones.math import _scalar as qv
+from bones.skin import _lanes as lanes
 
 
 def vectorized(dispatcher: Any) -> Any:
@@ -68,38 +69,24 @@ def _task_range(task, n_blocks, n_vertices):
 
 
 @njit(cache=True, inline="always")
-def _blend_transform(m, ids, weights, points, v):
-    """Vertex v's blended matrix Σ_k weights[v, k] · M[ids[v, k]] times its point, as four
-    numbers (x, y, z, then Σ_k weights[v, k], a padding lane).
+def _blend_transform(m, ids, weights, points, v, n_k):
+    """Vertex v's blended matrix Σ_k weights[v, k] · M[ids[v, k]] (k < n_k) times its
+    point, as four numbers (x, y, z, then Σ_k weights[v, k], a padding lane).
 
     m (J, 16): each bone's 4×4 matrix column by column (its transpose, row-major), so that
-    one bone is sixteen contiguous numbers, two 8-wide vectors: the sixteen sums below are
-    two vector multiply-adds per influence and the transform four, once LLVM's SLP
-    vectorizer has packed them (see :func:`vectorized`)."""
-    px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-    a0 = a1 = a2 = a3 = a4 = a5 = a6 = a7 = px - px          # 0 in the points' dtype
-    a8 = a9 = a10 = a11 = a12 = a13 = a14 = a15 = a0
-    for k in range(ids.shape[1]):
+    one bone is sixteen contiguous numbers, two 8-lane vectors (:mod:`bones.skin._lanes`):
+    the blend is two vector multiply-adds per influence. Inlined where n_k is a constant,
+    the loop over influences unrolls."""
+    b = ids[v, 0]
+    w = lanes.splat(weights[v, 0])
+    low = lanes.mul(w, lanes.load(m, b, 0))
+    high = lanes.mul(w, lanes.load(m, b, 1))
+    for k in range(1, n_k):
         b = ids[v, k]
-        w = weights[v, k]
-        a0 += w * m[b, 0]
-        a1 += w * m[b, 1]
-        a2 += w * m[b, 2]
-        a3 += w * m[b, 3]
-        a4 += w * m[b, 4]
-        a5 += w * m[b, 5]
-        a6 += w * m[b, 6]
-        a7 += w * m[b, 7]
-        a8 += w * m[b, 8]
-        a9 += w * m[b, 9]
-        a10 += w * m[b, 10]
-        a11 += w * m[b, 11]
-        a12 += w * m[b, 12]
-        a13 += w * m[b, 13]
-        a14 += w * m[b, 14]
-        a15 += w * m[b, 15]
-    return (a0 * px + a4 * py + a8 * pz + a12, a1 * px + a5 * py + a9 * pz + a13,
-            a2 * px + a6 * py + a10 * pz + a14, a3 * px + a7 * py + a11 * pz + a15)
+        w = lanes.splat(weights[v, k])
+        low = lanes.muladd(w, lanes.load(m, b, 0), low)
+        high = lanes.muladd(w, lanes.load(m, b, 1), high)
+    return lanes.affine(low, high, points[v, 0], points[v, 1], points[v, 2])
 
 
 @kernel_pair(MIN_LBS_INFLUENCES_PER_THREAD, fastmath=True)
@@ -133,10 +120,10 @@ def _lbs(mats, influences, out, normal_mats, normals, out_normals):
 
 
 @njit(cache=True, inline="always")
-def _blended(m, ids, weights, points, v, unit):
+def _blended(m, ids, weights, points, v, n_k, unit):
     """Vertex v's blended point (:func:`_blend_transform`), or with `unit` its blended
     normal scaled to unit length (a zero one stays zero), and a padding lane."""
-    x, y, z, spill = _blend_transform(m, ids, weights, points, v)
+    x, y, z, spill = _blend_transform(m, ids, weights, points, v, n_k)
     if unit:
         square = x * x + y * y + z * z
         scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
@@ -144,20 +131,43 @@ def _blended(m, ids, weights, points, v, unit):
     return x, y, z, spill
 
 
+#: Influence counts for which the LBS kernel has its own unrolled loop (others run a loop).
+UNROLLED = (1, 2, 3, 4)
+
+
 @njit(cache=True, inline="always")
 def _lbs_block(m, ids, weights, points, o, unit):
     """:func:`_lbs` on one block of vertices (views from 0, so that LLVM sees indices that
     cannot be negative and merges the stores into vectors): blended points into o (3·B,),
-    or with `unit` (a constant at each call site) unit blended normals."""
+    or with `unit` (a constant at each call site) unit blended normals. Each count of
+    :data:`UNROLLED` calls the rows' loop with that count as a constant."""
+    n_k = ids.shape[1]
+    if n_k == 4:
+        _lbs_rows(m, ids, weights, points, o, 4, unit)
+    elif n_k == 3:
+        _lbs_rows(m, ids, weights, points, o, 3, unit)
+    elif n_k == 2:
+        _lbs_rows(m, ids, weights, points, o, 2, unit)
+    elif n_k == 1:
+        _lbs_rows(m, ids, weights, points, o, 1, unit)
+    else:
+        _lbs_rows(m, ids, weights, points, o, n_k, unit)
+
+
+@njit(cache=True, inline="always")
+def _lbs_rows(m, ids, weights, points, o, n_k, unit):
+    """The vertices of one block with n_k influences each: each vertex but the last stores
+    its result as four numbers whose fourth lands on the next vertex's x (one vector store),
+    which that vertex then overwrites; the last stores three."""
     last = ids.shape[0] - 1
     for v in range(last):
-        x, y, z, spill = _blended(m, ids, weights, points, v, unit)
+        x, y, z, spill = _blended(m, ids, weights, points, v, n_k, unit)
         o[3 * v] = x
         o[3 * v + 1] = y
         o[3 * v + 2] = z
         o[3 * v + 3] = spill
     if last >= 0:
-        x, y, z, _ = _blended(m, ids, weights, points, last, unit)
+        x, y, z, _ = _blended(m, ids, weights, points, last, n_k, unit)
         o[3 * last] = x
         o[3 * last + 1] = y
         o[3 * last + 2] = z
