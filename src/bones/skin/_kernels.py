@@ -27,12 +27,13 @@ def vectorized(dispatcher: Any) -> Any:
 
     Numba's defaults are the other way round (``numba.core.config.SLP_VECTORIZE``,
     ``LOOP_VECTORIZE``): the loop vectorizer turns the loop over a vertex's few influences
-    into 8-wide emulated gathers, while the SLP vectorizer packs :func:`_blend_transform`'s
-    sixteen sums into 8-wide vectors (about 2.5x faster). The settings are only read while
-    compiling, which Numba's dispatcher does in its ``_compile_for_args`` on a call with
-    argument types it has no kernel for; that step runs here under Numba's compiler lock, so
-    that no other thread compiles with the settings. Kernels loaded from the cache were
-    compiled this way."""
+    into 8-wide emulated gathers, while the SLP vectorizer packs a vertex's straight-line
+    sums (the dual quaternion kernel's eight; the LBS kernel's sixteen are explicit 8-lane
+    vectors, :mod:`bones.skin._lanes`, which neither setting changes). The settings are
+    only read while compiling, which Numba's dispatcher does in its ``_compile_for_args``
+    on a call with argument types it has no kernel for; that step runs here under Numba's
+    compiler lock, so that no other thread compiles with the settings. Kernels loaded from
+    the cache were compiled this way."""
     from numba.core import config
     from numba.core.compiler_lock import global_compiler_lock
 
@@ -131,25 +132,17 @@ def _blended(m, ids, weights, points, v, n_k, unit):
     return x, y, z, spill
 
 
-#: Influence counts for which the LBS kernel has its own unrolled loop (others run a loop).
-UNROLLED = (1, 2, 3, 4)
-
-
 @njit(cache=True, inline="always")
 def _lbs_block(m, ids, weights, points, o, unit):
     """:func:`_lbs` on one block of vertices (views from 0, so that LLVM sees indices that
     cannot be negative and merges the stores into vectors): blended points into o (3·B,),
-    or with `unit` (a constant at each call site) unit blended normals. Each count of
-    :data:`UNROLLED` calls the rows' loop with that count as a constant."""
+    or with `unit` (a constant at each call site) unit blended normals. Four influences,
+    the common case (glTF's JOINTS_0), get the rows' loop with the count as a constant, so
+    that it unrolls (about 11 cycles a vertex against 15 for the loop; each unrolled count
+    adds about 2.5 s to the kernel's first compile, so the others share the loop)."""
     n_k = ids.shape[1]
     if n_k == 4:
         _lbs_rows(m, ids, weights, points, o, 4, unit)
-    elif n_k == 3:
-        _lbs_rows(m, ids, weights, points, o, 3, unit)
-    elif n_k == 2:
-        _lbs_rows(m, ids, weights, points, o, 2, unit)
-    elif n_k == 1:
-        _lbs_rows(m, ids, weights, points, o, 1, unit)
     else:
         _lbs_rows(m, ids, weights, points, o, n_k, unit)
 
