@@ -14,7 +14,8 @@ positions only (and one line with normals too):
 - Panda3D's CPU vertex animation (``GeomVertexData.animate_vertices`` with a
   TransformBlendTable) (skipped with a message if panda3d is missing);
 - the memory bound: the bytes one skinned vertex must move (position in 12, ids 4 as
-  uint8, weights 16, position out 12: 44 bytes) over this machine's streaming bandwidth,
+  uint8, weights 16, position out 12: 44 bytes, the layout the kernel prepares once per
+  skin; the user's int64 ids would make it 72) over this machine's streaming bandwidth,
   measured by a Numba kernel that reads one 256 MiB float32 array and writes another
   (bytes read + bytes written per second, the convention the 44 bytes use) on one thread,
   on the free cores and on every core, and by ``np.copyto``; the bound is the best, the
@@ -42,10 +43,16 @@ from common import best_time, busy, busy_from_argv, header, spread, three_runs
 BONES = 64
 INFLUENCES = 4
 BYTES_PER_VERTEX = 12 + INFLUENCES * 1 + INFLUENCES * 4 + 12
+#: The same vertex in the layout the user hands in (float32 positions and weights, int64 bone
+#: ids): what a kernel reading the user's arrays as they are would move.
+BYTES_USER_LAYOUT = 12 + INFLUENCES * 8 + INFLUENCES * 4 + 12
+#: The issue's aim: this fraction of the memory bound.
+AIM = 0.5
 #: With normals in one pass: a normal in (12) and out (12) more.
 BYTES_WITH_NORMALS = BYTES_PER_VERTEX + 24
 WITH_NORMALS = "ours deformer + normals"
 OURS = "ours lbs out="
+ONE_THREAD = "ours lbs out= 1 thread"
 PLAIN = "plain numba kernel"
 BOUND_PREFIX = "memory bound: "
 
@@ -83,7 +90,7 @@ def peers(n_vertices: int) -> dict[str, Callable[[], object]]:
         "ours deformer (prepared)": functools.partial(skin.deformer(dtype=np.float32), world),
         WITH_NORMALS: functools.partial(skin.deformer(dtype=np.float32, normals=True), world),
         "ours dqs out=": lambda: skin.deform(world, "dqs", out=out),
-        "ours lbs out= 1 thread": lambda: _fixed_threads(1, lambda: skin.deform(world, out=out)),
+        ONE_THREAD: lambda: _fixed_threads(1, lambda: skin.deform(world, out=out)),
         "ours lbs out= all cores": lambda: _fixed_threads(_cores(),
                                                           lambda: skin.deform(world, out=out)),
         PLAIN: _plain_peer(positions, ids, w, world, out),
@@ -282,8 +289,15 @@ def report(title: str, rates: dict[str, tuple[float, float, float]]) -> None:
         print(f"  {name:28s} {spread(rate, 1e-6):>26s} {ours / rate[0]:12.2f}   "
               f"({gbs:.1f} GB/s)")
     print(f"  memory bound: {bound * 1e-6:.0f} M vertices/s ({BYTES_PER_VERTEX} bytes a vertex, "
-          f"best streaming bandwidth above); {OURS!r} reaches {ours / bound:.0%} of it, "
-          f"{ours / rates[PLAIN][0]:.2f}x the plain kernel")
+          f"best streaming bandwidth above); {OURS!r} reaches {ours / bound:.0%} of it (aim "
+          f"{AIM:.0%}: {AIM * bound * 1e-6:.0f} M/s), {ours / rates[PLAIN][0]:.2f}x the plain "
+          f"kernel, {ours / rates[ONE_THREAD][0]:.2f}x itself on one thread")
+    cached = max(v[0] for k, v in bounds.items() if "stream" in k)
+    user = bound * BYTES_PER_VERTEX / BYTES_USER_LAYOUT
+    print(f"  other bounds: the stream kernel's (stores through the cache, as ours) "
+          f"{cached * 1e-6:.0f} M/s, reached {ours / cached:.0%}; the user's own layout "
+          f"(int64 ids, {BYTES_USER_LAYOUT} bytes) {user * 1e-6:.0f} M/s, reached "
+          f"{ours / user:.0%}")
     normals_bound = bound * BYTES_PER_VERTEX / BYTES_WITH_NORMALS
     print(f"  {WITH_NORMALS!r} (positions and normals, {BYTES_WITH_NORMALS} bytes a vertex): "
           f"{rates[WITH_NORMALS][0] / normals_bound:.0%} of its bound "

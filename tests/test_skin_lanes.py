@@ -14,10 +14,11 @@ from bones.skin import _lanes as lanes
 
 @njit
 def _blend_two(m, b, c, wb, wc, x, y, z):
-    low = lanes.muladd(lanes.splat(wb), lanes.load(m, b, 0),
-                       lanes.mul(lanes.splat(wc), lanes.load(m, c, 0)))
-    high = lanes.muladd(lanes.splat(wb), lanes.load(m, b, 1),
-                        lanes.mul(lanes.splat(wc), lanes.load(m, c, 1)))
+    b, c = 16 * np.intp(b), 16 * np.intp(c)
+    low = lanes.muladd(lanes.splat(wb), lanes.load(m, b),
+                       lanes.mul(lanes.splat(wc), lanes.load(m, c)))
+    high = lanes.muladd(lanes.splat(wb), lanes.load(m, b + 8),
+                        lanes.mul(lanes.splat(wc), lanes.load(m, c + 8)))
     return lanes.affine(low, high, x, y, z)
 
 
@@ -25,7 +26,7 @@ def _blend_two(m, b, c, wb, wc, x, y, z):
 def test_a_blend_of_two_matrices_times_a_point(dtype):
     rng = np.random.default_rng(3)
     mats = rng.normal(size=(5, 4, 4))                     # any 4x4, last row included
-    m = np.ascontiguousarray(np.swapaxes(mats, -1, -2).reshape(5, 16), dtype=dtype)
+    m = np.ascontiguousarray(np.swapaxes(mats, -1, -2).reshape(-1), dtype=dtype)
     point = rng.normal(size=3)
     for b, c, wb, wc in ((1, 3, 0.25, 0.75), (4, 0, -1.5, 2.0), (2, 2, 0.5, 0.5)):
         want = (wb * mats[b] + wc * mats[c]) @ np.append(point, 1.0)
@@ -35,14 +36,26 @@ def test_a_blend_of_two_matrices_times_a_point(dtype):
         np.testing.assert_allclose(got, want, atol=tol * np.abs(want).max(), rtol=0)
 
 
-def test_load_refuses_arrays_whose_rows_are_not_contiguous():
+def test_unpack_gives_the_lanes_loaded_from_any_start():
+    @njit
+    def lanes_from(a, start):
+        return lanes.unpack(lanes.muladd(lanes.splat(a[0]), lanes.load(a, start),
+                                         lanes.splat(a[1])))
+
+    a = np.arange(20, dtype=np.float64) + 1.0
+    assert lanes_from(a, 3) == tuple(1.0 * a[3:11] + 2.0)
+    assert lanes_from(a.astype(np.float32), 12) == tuple(np.float32(a[12:20] + 2.0))
+
+
+def test_load_refuses_arrays_that_are_not_contiguous_1d_floats():
     @njit
     def first_lane(m):
-        return lanes.affine(lanes.load(m, 0, 0), lanes.load(m, 0, 1), 1.0, 0.0, 0.0)[0]
+        return lanes.affine(lanes.load(m, 0), lanes.load(m, 8), 1.0, 0.0, 0.0)[0]
 
-    strided = np.zeros((4, 32), dtype=np.float32)[:, ::2]
-    with pytest.raises(TypingError, match="C-contiguous 2D float array"):
-        first_lane(strided)
-    with pytest.raises(TypingError, match="C-contiguous 2D float array"):
-        first_lane(np.zeros((4, 16), dtype=np.int32))
-    assert first_lane(np.arange(32, dtype=np.float32).reshape(2, 16)) == 0.0 + 12.0
+    with pytest.raises(TypingError, match="C-contiguous 1D float array"):
+        first_lane(np.zeros(32, dtype=np.float32)[::2])
+    with pytest.raises(TypingError, match="C-contiguous 1D float array"):
+        first_lane(np.zeros(16, dtype=np.int32))
+    with pytest.raises(TypingError, match="C-contiguous 1D float array"):
+        first_lane(np.zeros((2, 16), dtype=np.float32))
+    assert first_lane(np.arange(16, dtype=np.float32)) == 0.0 + 12.0

@@ -74,19 +74,19 @@ def _blend_transform(m, ids, weights, points, v, n_k):
     """Vertex v's blended matrix Σ_k weights[v, k] · M[ids[v, k]] (k < n_k) times its
     point, as four numbers (x, y, z, then Σ_k weights[v, k], a padding lane).
 
-    m (J, 16): each bone's 4×4 matrix column by column (its transpose, row-major), so that
-    one bone is sixteen contiguous numbers, two 8-lane vectors (:mod:`bones.skin._lanes`):
-    the blend is two vector multiply-adds per influence. Inlined where n_k is a constant,
-    the loop over influences unrolls."""
-    b = ids[v, 0]
+    m (16·J,): each bone's 4×4 matrix column by column (its transpose, row-major), so
+    that one bone is sixteen contiguous numbers, two 8-lane vectors
+    (:mod:`bones.skin._lanes`): the blend is two vector multiply-adds per influence.
+    Inlined where n_k is a constant, the loop over influences unrolls."""
+    b = np.intp(ids[v, 0]) * 16
     w = lanes.splat(weights[v, 0])
-    low = lanes.mul(w, lanes.load(m, b, 0))
-    high = lanes.mul(w, lanes.load(m, b, 1))
+    low = lanes.mul(w, lanes.load(m, b))
+    high = lanes.mul(w, lanes.load(m, b + 8))
     for k in range(1, n_k):
-        b = ids[v, k]
+        b = np.intp(ids[v, k]) * 16
         w = lanes.splat(weights[v, k])
-        low = lanes.muladd(w, lanes.load(m, b, 0), low)
-        high = lanes.muladd(w, lanes.load(m, b, 1), high)
+        low = lanes.muladd(w, lanes.load(m, b), low)
+        high = lanes.muladd(w, lanes.load(m, b + 8), high)
     return lanes.affine(low, high, points[v, 0], points[v, 1], points[v, 2])
 
 
@@ -97,13 +97,13 @@ def _lbs(mats, influences, out, normal_mats, normals, out_normals):
     only), the unit normals.
 
     The matrices are blended first (sixteen multiply-adds per influence), then the blend
-    transforms the point once. mats (N, J, 16): each bone's 4×4 matrix transposed and
+    transforms the point once. mats (N, 16·J): each bone's 4×4 matrix transposed and
     flattened (columns L₀, L₁, L₂, t, each with its last-row entry); influences:
     :class:`bones.skin.skin.Influences` (ids (V, K) unsigned ints, weights (V, K), points
     (V, 3)); out (N, 3·V), the (N, V, 3) result flattened per pose. Each vertex but the
     last of a block stores its result as one 4-wide vector whose fourth lane lands on the
     next vertex's x, which that vertex then overwrites; the block's last vertex stores three
-    numbers, so blocks never write into each other. normal_mats (N, J, 16) the bones'
+    numbers, so blocks never write into each other. normal_mats (N, 16·J) the bones'
     normal matrices in that layout (zero translation), normals (V, 3) unit normals,
     out_normals (N, 3·V): each blended normal scaled back to unit length (a zero one stays
     zero).
@@ -166,22 +166,12 @@ def _lbs_rows(m, ids, weights, points, o, n_k, unit):
         o[3 * last + 2] = z
 
 
-@njit(cache=True, inline="always")
-def _dq_add(q, b, w, pivot, acc):
-    """acc (8 sums: real then dual part) plus w times bone b's dual quaternion q[b] (8,),
-    negated when its real part points away from `pivot` (the antipodal sign fix)."""
-    w = math.copysign(w, qv.qdot((q[b, 0], q[b, 1], q[b, 2], q[b, 3]), pivot))  # no branch
-    return (acc[0] + w * q[b, 0], acc[1] + w * q[b, 1], acc[2] + w * q[b, 2],
-            acc[3] + w * q[b, 3], acc[4] + w * q[b, 4], acc[5] + w * q[b, 5],
-            acc[6] + w * q[b, 6], acc[7] + w * q[b, 7])
-
-
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)
 def _dqs(dq, stretch, use_stretch, influences, out):
     """Dual-quaternion skinning with the antipodal sign fix.
 
-    dq (N, J, 8): each bone's unit dual quaternion of its rigid motion, real part (w, x, y,
-    z) then dual part; stretch (N, J, 9): each bone's stretch P (3×3, row-major), blended
+    dq (N, 8·J): each bone's unit dual quaternion of its rigid motion, real part (w, x, y,
+    z) then dual part; stretch (N, 9·J): each bone's stretch P (3×3, row-major), blended
     linearly first when use_stretch; influences: :class:`bones.skin.skin.Influences`, each
     vertex's heaviest influence first (the sign pivot); out (N, V, 3). A quaternion whose
     dot product with the pivot's is negative is negated before blending, so the blend takes
@@ -203,21 +193,25 @@ def _dqs_block(q, st, use_stretch, ids, weights, points, o):
     n_k = ids.shape[1]
     for v in range(ids.shape[0]):
         px, py, pz = points[v, 0], points[v, 1], points[v, 2]
-        c = ids[v, 0]
-        pivot = (q[c, 0], q[c, 1], q[c, 2], q[c, 3])
-        zero = px - px                 # the points' dtype
-        acc = (zero, zero, zero, zero, zero, zero, zero, zero)
-        for k in range(n_k):
-            acc = _dq_add(q, ids[v, k], weights[v, k], pivot, acc)
-        rw, rx, ry, rz, dw, dx, dy, dz = acc
+        c = np.intp(ids[v, 0]) * 8
+        p0, p1, p2, p3 = q[c], q[c + 1], q[c + 2], q[c + 3]
+        acc = lanes.mul(lanes.splat(weights[v, 0]), lanes.load(q, c))
+        for k in range(1, n_k):
+            b = np.intp(ids[v, k]) * 8
+            # the antipodal sign fix, without a branch
+            w = math.copysign(weights[v, k],
+                              q[b] * p0 + q[b + 1] * p1 + q[b + 2] * p2 + q[b + 3] * p3)
+            acc = lanes.muladd(lanes.splat(w), lanes.load(q, b), acc)
+        rw, rx, ry, rz, dw, dx, dy, dz = lanes.unpack(acc)
         if use_stretch:
+            zero = px - px                 # the points' dtype
             sx = sy = sz = zero
             for k in range(n_k):
-                b = ids[v, k]
+                b = np.intp(ids[v, k]) * 9
                 w = weights[v, k]
-                sx += w * (st[b, 0] * px + st[b, 1] * py + st[b, 2] * pz)
-                sy += w * (st[b, 3] * px + st[b, 4] * py + st[b, 5] * pz)
-                sz += w * (st[b, 6] * px + st[b, 7] * py + st[b, 8] * pz)
+                sx += w * (st[b] * px + st[b + 1] * py + st[b + 2] * pz)
+                sy += w * (st[b + 3] * px + st[b + 4] * py + st[b + 5] * pz)
+                sz += w * (st[b + 6] * px + st[b + 7] * py + st[b + 8] * pz)
             px, py, pz = sx, sy, sz
         square = rw * rw + rx * rx + ry * ry + rz * rz
         inv = np.sqrt(square) / square             # 1 / |r| in the points' dtype

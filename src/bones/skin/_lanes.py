@@ -1,13 +1,14 @@
 """Eight-lane vectors for Numba kernels: values that LLVM keeps as one ``<8 x float>`` (or
 ``<8 x double>``) register instead of eight scalars it may or may not pack.
 
-Linear blend skinning sums sixteen numbers per influence (a bone's 4×4 matrix); written as
-scalars, LLVM's vectorizers packed them 4 wide at best. Here each half of a matrix is one
-:class:`Lanes` value, so a blend is two vector multiply-adds per influence on any CPU (AVX
-does eight float32 lanes at once; narrower targets split the vector, doubles take two
-registers). The functions are Numba intrinsics, callable only from compiled code:
+Linear blend skinning sums sixteen numbers per influence (a bone's 4×4 matrix), dual
+quaternion skinning eight; written as scalars, LLVM's vectorizers packed them 4 wide at
+best. Here each eight are one :class:`Lanes` value, so a blend is one or two vector
+multiply-adds per influence on any CPU (AVX does eight float32 lanes at once; narrower
+targets split the vector, doubles take two registers). The functions are Numba
+intrinsics, callable only from compiled code:
 
-- :func:`load` (row, half) of a C-contiguous (J, 16) array -> its 8 numbers;
+- :func:`load` 8 consecutive numbers of a C-contiguous 1D array, :func:`unpack` the lanes;
 - :func:`splat` x -> x in every lane; :func:`mul` and :func:`muladd` lane by lane;
 - :func:`affine` the blended matrix (two halves) applied to a point -> 4 scalars.
 """
@@ -61,26 +62,21 @@ def _splat_value(builder: ir.IRBuilder, vector_type: ir.VectorType, first: Any,
 
 
 @intrinsic
-def load(typingctx: Any, arr: types.Array, row: types.Integer, half: types.Integer) -> Any:
-    """arr[row, 8·half : 8·half + 8] of a C-contiguous (J, 16) float array (neither the
-    width nor the bounds are checked: the row offset is a shift, not a multiply by the
-    array's stride)."""
-    if not (isinstance(arr, types.Array) and arr.ndim == 2 and arr.layout == "C"
+def load(typingctx: Any, arr: types.Array, start: types.Integer) -> Any:
+    """arr[start : start + 8] of a C-contiguous 1D float array (bounds not checked)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and arr.layout == "C"
             and isinstance(arr.dtype, types.Float)):
-        raise TypingError(f"lanes.load needs a C-contiguous 2D float array, got {arr}")
+        raise TypingError(f"lanes.load needs a C-contiguous 1D float array, got {arr}")
     result = Lanes(arr.dtype)
 
     def codegen(context: Any, builder: ir.IRBuilder, sig: Any, args: Any) -> Any:
         ary = context.make_array(sig.args[0])(context, builder, args[0])
-        r = context.cast(builder, args[1], sig.args[1], types.intp)
-        h = context.cast(builder, args[2], sig.args[2], types.intp)
-        offset = builder.add(builder.mul(r, ir.Constant(r.type, 2 * WIDTH)),
-                             builder.mul(h, ir.Constant(r.type, WIDTH)))
+        offset = context.cast(builder, args[1], sig.args[1], types.intp)
         ptr = builder.gep(ary.data, [offset])
         vector = context.get_value_type(result)
         return builder.load(builder.bitcast(ptr, vector.as_pointer()), align=1)
 
-    return result(arr, row, half), codegen
+    return result(arr, start), codegen
 
 
 @intrinsic
@@ -140,3 +136,15 @@ def affine(typingctx: Any, low: Lanes, high: Lanes, x: types.Float, y: types.Flo
         return context.make_tuple(builder, result, lanes)
 
     return result(low, high, x, y, z), codegen
+
+
+@intrinsic
+def unpack(typingctx: Any, a: Lanes) -> Any:
+    """The eight lanes as a tuple of scalars."""
+    result = types.UniTuple(a.dtype, WIDTH)
+
+    def codegen(context: Any, builder: ir.IRBuilder, sig: Any, args: Any) -> Any:
+        values = [builder.extract_element(args[0], ir.Constant(_I32, i)) for i in range(WIDTH)]
+        return context.make_tuple(builder, result, values)
+
+    return result(a), codegen

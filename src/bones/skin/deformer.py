@@ -52,7 +52,7 @@ class Deformer:
         d, j, v = skin.dim, skin.n_bones, skin.n_vertices
         self._skinning = np.empty((n, j, d + 1, d + 1))
         self._flat = self._skinning if d == 3 else np.empty((n, j, 4, 4))
-        # the kernels' layout: each bone's 4x4 matrix transposed, (n, J, 4, 4) seen as (n, J, 16)
+        # the kernels' layout: each bone's 4x4 matrix transposed, (n, J, 4, 4) seen as (n, 16 J)
         self._columns = np.empty((n, j, 4, 4), dtype=dt)
         self._normal_columns = np.empty((n, j, 4, 4), dtype=dt) if normals else None
         self._normal_flat = np.zeros((n, j, 4, 4)) if normals else None
@@ -100,15 +100,15 @@ class Deformer:
         flat_out = result.reshape(n, -1)
         work = n * self._inputs.ids.size
         if self.normals is None:
-            _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
+            _kernels.LBS(work, self._columns.reshape(n, -1), self._inputs, flat_out,
                          *self._no_normals)
             return
         normal = self._normal_flat               # translation column stays 0
         normal[..., :3, :3] = sk.normal_linear(self._flat[..., :3, :3])
         normal[..., 3, 3] = 1.0
         self._normal_columns[...] = np.swapaxes(normal, -1, -2)
-        _kernels.LBS(work, self._columns.reshape(n, -1, 16), self._inputs, flat_out,
-                     self._normal_columns.reshape(n, -1, 16), self._normal_inputs.points,
+        _kernels.LBS(work, self._columns.reshape(n, -1), self._inputs, flat_out,
+                     self._normal_columns.reshape(n, -1), self._normal_inputs.points,
                      self.normals.reshape(n, -1))
 
     def _dqs(self, out: NDArray | None) -> NDArray:

@@ -483,15 +483,15 @@ def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
     columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
         out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
-    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(*flat.shape[:2], 16),
+    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(len(flat), -1),
                  inputs, out.reshape(len(out), -1), *no_normals(dt))
     return out
 
 
 def no_normals(dt: np.dtype) -> tuple[NDArray, NDArray, NDArray]:
     """The normal arguments of the LBS kernel for a positions-only call: no normal matrices,
-    (normal_mats (0, 0, 16), normals (0, 3), out_normals (0, 0))."""
-    return np.empty((0, 0, 16), dt), np.empty((0, 3), dt), np.empty((0, 0), dt)
+    (normal_mats (0, 0), normals (0, 3), out_normals (0, 0))."""
+    return np.empty((0, 0), dt), np.empty((0, 3), dt), np.empty((0, 0), dt)
 
 
 def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
@@ -514,8 +514,9 @@ def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
 
     if out is None:
         out = np.empty((len(real), len(inputs.points), 3), dtype=dt)
-    dq = np.concatenate([real, dual], axis=-1)
-    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(*real.shape[:2], 9),
-                 not rigid, inputs, out)
+    n = len(real)
+    dq = np.concatenate([real, dual], axis=-1).reshape(n, -1)
+    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(n, -1), not rigid, inputs,
+                 out)
     return out
 
