@@ -460,9 +460,13 @@ def normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
     scaled to unit size (a rotation times a uniform scale gives the rotation). Computed as
     the cofactor matrix, so a bone scaled to zero (a common way to hide parts) gives zero
     instead of an error."""
-    a, b, c = lin[..., :, 0], lin[..., :, 1], lin[..., :, 2]
-    cof = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=-1)
-    cof *= np.where(np.linalg.det(lin) < 0, -1.0, 1.0)[..., None, None]
+    # column j of the cofactor matrix is the cross product of the columns after j, taken
+    # for all three columns at once by rolling columns and rows (np.cross costs ~60 µs a call)
+    after, next_after = lin[..., :, [1, 2, 0]], lin[..., :, [2, 0, 1]]
+    cof = (after[..., [1, 2, 0], :] * next_after[..., [2, 0, 1], :]
+           - after[..., [2, 0, 1], :] * next_after[..., [1, 2, 0], :])
+    det = (lin[..., :, 0] * cof[..., :, 0]).sum(axis=-1)
+    cof *= np.where(det < 0, -1.0, 1.0)[..., None, None]
     size = np.linalg.norm(cof, axis=(-2, -1)) / np.sqrt(3.0)
     return cof / np.where(size > 0, size, 1.0)[..., None, None]
 
