@@ -47,6 +47,38 @@ def test_unpack_gives_the_lanes_loaded_from_any_start():
     assert lanes_from(a.astype(np.float32), 12) == tuple(np.float32(a[12:20] + 2.0))
 
 
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_unit_scale_stored_back_is_one_over_the_square_root_and_zero_for_zero(dtype):
+    @njit
+    def scale_in_place(a, start):
+        lanes.store(a, start, lanes.unit_scale(lanes.load(a, start)))
+
+    a = np.array([4.0, 0.0, 1e-6, 2.0, 9.0, 0.25, 1e6, 0.0, 16.0, 7.0], dtype=dtype)
+    want = a.astype(np.float64)
+    want[1:9] = np.where(want[1:9] > 0, 1.0 / np.sqrt(np.where(want[1:9] > 0, want[1:9], 1.0)),
+                         0.0)
+    scale_in_place(a, 1)
+    tol = 1e-6 if dtype == np.float32 else 1e-14
+    np.testing.assert_allclose(a, want, rtol=tol, atol=0)      # a[0] and a[9] untouched
+
+
+def test_store_refuses_read_only_arrays_and_other_dtypes():
+    @njit
+    def put(a, b):
+        lanes.store(a, 0, lanes.load(b, 0))
+
+    b = np.ones(8, dtype=np.float64)
+    with pytest.raises(TypingError, match=r"lanes\.store needs"):
+        put(np.zeros(8, dtype=np.float32), b)
+    read_only = np.zeros(8)
+    read_only.setflags(write=False)
+    with pytest.raises(TypingError, match=r"lanes\.store needs"):
+        put(read_only, b)
+    out = np.zeros(8)
+    put(out, b + 1.5)
+    assert np.all(out == 2.5)
+
+
 def test_load_refuses_arrays_that_are_not_contiguous_1d_floats():
     @njit
     def first_lane(m):

@@ -216,6 +216,11 @@ def test_normals_survive_a_bone_scaled_to_zero():
         got = skin.deform_normals(world, method)
         assert np.all(np.isfinite(got))
         np.testing.assert_allclose(got[[0, 2]], n[[0, 2]], atol=1e-12)
+    # the Deformer scales its normals in the kernel: the hidden vertex's stays zero
+    for dtype in (np.float64, np.float32):
+        deformer = skin.deformer(normals=True, dtype=dtype)
+        deformer(world)
+        np.testing.assert_allclose(deformer.normals, [n[0], [0.0, 0, 0], n[2]], atol=1e-6)
 
 
 @pytest.mark.parametrize("method", ["lbs", "dqs"])

@@ -56,9 +56,10 @@ def vectorized(dispatcher: Any) -> Any:
 BLOCK = 4096
 #: Vertex influences (vertices × influences) per thread below which a kernel runs serially.
 MIN_INFLUENCES_PER_THREAD = 1 << 16
-#: The same for linear blend skinning, whose vertices cost a few nanoseconds each: 100,000
-#: vertices of 4 influences ran at 146 M/s on one thread and 131 M/s on two (the mesh fits in
-#: the cache, and waking a second thread costs more than it saves); 1M ran 97 and 176.
+#: The same for linear blend skinning, whose vertices cost about 3 ns each: 100,000 vertices
+#: of 4 influences take 0.31 ms of CPU on one thread and 1.16x that on two (a parallel call
+#: costs about 25 µs more), and a second thread that another process preempts holds the call
+#: up for a time slice, several times the whole work; 1M take 3.4 ms, 1.05x on two.
 MIN_LBS_INFLUENCES_PER_THREAD = 1 << 19
 
 
@@ -114,56 +115,64 @@ def _lbs(mats, influences, out, normal_mats, normals, out_normals):
     for task in prange(mats.shape[0] * n_blocks):
         n, start, stop = _task_range(task, n_blocks, n_vertices)
         _lbs_block(mats[n], ids[start:stop], weights[start:stop], points[start:stop],
-                   out[n, 3 * start:3 * stop], False)
+                   out[n, 3 * start:3 * stop])
         if normal_mats.shape[0]:
             _lbs_block(normal_mats[n], ids[start:stop], weights[start:stop],
-                       normals[start:stop], out_normals[n, 3 * start:3 * stop], True)
+                       normals[start:stop], out_normals[n, 3 * start:3 * stop])
+            _unit_lengths(out_normals[n, 3 * start:3 * stop],
+                          np.empty(BLOCK, out_normals.dtype))
 
 
 @njit(cache=True, inline="always")
-def _blended(m, ids, weights, points, v, n_k, unit):
-    """Vertex v's blended point (:func:`_blend_transform`), or with `unit` its blended
-    normal scaled to unit length (a zero one stays zero), and a padding lane."""
-    x, y, z, spill = _blend_transform(m, ids, weights, points, v, n_k)
-    if unit:
-        square = x * x + y * y + z * z
-        scale = np.sqrt(square) / square if square > 0 else square    # 1 / length, or 0
-        return x * scale, y * scale, z * scale, spill * scale
-    return x, y, z, spill
-
-
-@njit(cache=True, inline="always")
-def _lbs_block(m, ids, weights, points, o, unit):
+def _lbs_block(m, ids, weights, points, o):
     """:func:`_lbs` on one block of vertices (views from 0, so that LLVM sees indices that
-    cannot be negative and merges the stores into vectors): blended points into o (3·B,),
-    or with `unit` (a constant at each call site) unit blended normals. Four influences,
+    cannot be negative and merges the stores into vectors): blended points into o (3·B,).
+    Four influences,
     the common case (glTF's JOINTS_0), get the rows' loop with the count as a constant, so
     that it unrolls (about 11 cycles a vertex against 15 for the loop; each unrolled count
     adds about 2.5 s to the kernel's first compile, so the others share the loop)."""
     n_k = ids.shape[1]
     if n_k == 4:
-        _lbs_rows(m, ids, weights, points, o, 4, unit)
+        _lbs_rows(m, ids, weights, points, o, 4)
     else:
-        _lbs_rows(m, ids, weights, points, o, n_k, unit)
+        _lbs_rows(m, ids, weights, points, o, n_k)
 
 
 @njit(cache=True, inline="always")
-def _lbs_rows(m, ids, weights, points, o, n_k, unit):
+def _lbs_rows(m, ids, weights, points, o, n_k):
     """The vertices of one block with n_k influences each: each vertex but the last stores
     its result as four numbers whose fourth lands on the next vertex's x (one vector store),
     which that vertex then overwrites; the last stores three."""
     last = ids.shape[0] - 1
     for v in range(last):
-        x, y, z, spill = _blended(m, ids, weights, points, v, n_k, unit)
+        x, y, z, spill = _blend_transform(m, ids, weights, points, v, n_k)
         o[3 * v] = x
         o[3 * v + 1] = y
         o[3 * v + 2] = z
         o[3 * v + 3] = spill
     if last >= 0:
-        x, y, z, _ = _blended(m, ids, weights, points, last, n_k, unit)
+        x, y, z, _ = _blend_transform(m, ids, weights, points, last, n_k)
         o[3 * last] = x
         o[3 * last + 1] = y
         o[3 * last + 2] = z
+
+
+@njit(cache=True, inline="always")
+def _unit_lengths(o, scale):
+    """Each vector (x, y, z) of o (3·B,) scaled to unit length (a zero one stays zero);
+    scale: scratch for B numbers rounded up to whole 8-lane vectors. The scales are taken
+    eight at a time (one vector square root and division for eight vertices: a scalar pair
+    took about as long as blending the vertex)."""
+    n = o.shape[0] // 3
+    for v in range(n):
+        scale[v] = o[3 * v] * o[3 * v] + o[3 * v + 1] * o[3 * v + 1] + o[3 * v + 2] * o[3 * v + 2]
+    for i in range(0, n, lanes.WIDTH):
+        lanes.store(scale, i, lanes.unit_scale(lanes.load(scale, i)))
+    for v in range(n):
+        s = scale[v]
+        o[3 * v] *= s
+        o[3 * v + 1] *= s
+        o[3 * v + 2] *= s
 
 
 @kernel_pair(MIN_INFLUENCES_PER_THREAD, fastmath=True)

@@ -8,9 +8,11 @@ multiply-adds per influence on any CPU (AVX does eight float32 lanes at once; na
 targets split the vector, doubles take two registers). The functions are Numba
 intrinsics, callable only from compiled code:
 
-- :func:`load` 8 consecutive numbers of a C-contiguous 1D array, :func:`unpack` the lanes;
+- :func:`load` and :func:`store` 8 consecutive numbers of a C-contiguous 1D array,
+  :func:`unpack` the lanes;
 - :func:`splat` x -> x in every lane; :func:`mul` and :func:`muladd` lane by lane;
-- :func:`affine` the blended matrix (two halves) applied to a point -> 4 scalars.
+- :func:`affine` the blended matrix (two halves) applied to a point -> 4 scalars;
+- :func:`unit_scale` 1 / √x lane by lane (0 where x is 0).
 """
 
 from __future__ import annotations
@@ -18,7 +20,7 @@ from __future__ import annotations
 from typing import Any
 
 from llvmlite import ir
-from numba.core import types
+from numba.core import cgutils, types
 from numba.core.errors import TypingError
 from numba.extending import intrinsic, models, register_model
 
@@ -77,6 +79,25 @@ def load(typingctx: Any, arr: types.Array, start: types.Integer) -> Any:
         return builder.load(builder.bitcast(ptr, vector.as_pointer()), align=1)
 
     return result(arr, start), codegen
+
+
+@intrinsic
+def store(typingctx: Any, arr: types.Array, start: types.Integer, a: Lanes) -> Any:
+    """arr[start : start + 8] = the lanes of a, for a C-contiguous 1D array of a's dtype
+    (bounds not checked)."""
+    if not (isinstance(arr, types.Array) and arr.ndim == 1 and arr.layout == "C"
+            and isinstance(a, Lanes) and arr.dtype == a.dtype and arr.mutable):
+        raise TypingError(f"lanes.store needs a writable C-contiguous 1D array of the lanes' "
+                          f"dtype, got {arr} and {a}")
+
+    def codegen(context: Any, builder: ir.IRBuilder, sig: Any, args: Any) -> Any:
+        ary = context.make_array(sig.args[0])(context, builder, args[0])
+        offset = context.cast(builder, args[1], sig.args[1], types.intp)
+        ptr = builder.gep(ary.data, [offset])
+        builder.store(args[2], builder.bitcast(ptr, args[2].type.as_pointer()), align=1)
+        return context.get_dummy_value()
+
+    return types.none(arr, start, a), codegen
 
 
 @intrinsic
@@ -148,3 +169,19 @@ def unpack(typingctx: Any, a: Lanes) -> Any:
         return context.make_tuple(builder, result, values)
 
     return result(a), codegen
+
+
+@intrinsic
+def unit_scale(typingctx: Any, a: Lanes) -> Any:
+    """√x / x in each lane x, that is 1 / √x (the factor that scales a vector whose squared
+    length is x to unit length), and 0 where x is 0 or negative."""
+    def codegen(context: Any, builder: ir.IRBuilder, sig: Any, args: Any) -> Any:
+        x = args[0]
+        element = "f32" if x.type.element == ir.FloatType() else "f64"
+        sqrt = cgutils.get_or_insert_function(builder.module, ir.FunctionType(x.type, [x.type]),
+                                              f"llvm.sqrt.v{WIDTH}{element}")
+        scale = builder.fdiv(builder.call(sqrt, [x]), x, flags=_FAST)
+        positive = builder.fcmp_ordered(">", x, ir.Constant(x.type, None))
+        return builder.select(positive, scale, ir.Constant(x.type, None))
+
+    return a(a), codegen
