@@ -94,3 +94,46 @@ def test_dual_quaternions_of_rigid_and_stretched_matrices():
     m[:, :3, :3] *= np.array([1.0, 2.0, 0.5])
     real2, _, stretch = dual_quaternions(m)
     np.testing.assert_allclose(m[:, :3, :3], quaternion.to_matrix(real2) @ stretch, atol=1e-12)
+
+
+def _dlb_by_hand(rotations, translations, ids, weights, points):
+    """Dual-quaternion linear blending written out with scipy's rotations: each bone's unit
+    quaternion r and dual part ½ (0, t) r, each sign turned to agree with the vertex's
+    heaviest influence, blended, divided by |blended r|, then p' = R p + t with R the
+    blended rotation and t = 2 (d r*)'s vector part. rotations (J, 3, 3), translations
+    (J, 3), ids and weights (V, K), points (V, 3)."""
+    from scipy.spatial.transform import Rotation
+
+    xyzw = Rotation.from_matrix(rotations).as_quat()
+    real = np.concatenate([xyzw[:, 3:], xyzw[:, :3]], axis=1)              # (w, x, y, z)
+    dual = 0.5 * quaternion.multiply(np.concatenate([np.zeros((len(real), 1)), translations],
+                                                    axis=1), real)
+    heaviest = np.take_along_axis(ids, np.argmax(weights, axis=1)[:, None], 1)[:, 0]
+    sign = np.sign(np.einsum("vkc,vc->vk", real[ids], real[heaviest]))
+    w = weights * np.where(sign == 0, 1.0, sign)
+    r = np.einsum("vk,vkc->vc", w, real[ids])
+    d = np.einsum("vk,vkc->vc", w, dual[ids])
+    size = np.linalg.norm(r, axis=1, keepdims=True)
+    r, d = r / size, d / size
+    turn = Rotation.from_quat(np.concatenate([r[:, 1:], r[:, :1]], axis=1))
+    shift = 2 * quaternion.multiply(d, quaternion.conjugate(r))[:, 1:]
+    return turn.apply(points) + shift
+
+
+@pytest.mark.parametrize("dtype", [np.float64, np.float32])
+def test_dqs_kernel_is_dual_quaternion_blending_written_out_with_scipy(dtype):
+    rng = np.random.default_rng(21)
+    n_bones, n_vertices = 7, 500
+    q = quaternion.normalize(rng.normal(size=(n_bones, 4)))
+    world = np.tile(np.eye(4), (n_bones, 1, 1))
+    world[:, :3, :3] = quaternion.to_matrix(q)
+    world[:, :3, 3] = rng.normal(size=(n_bones, 3)) * 3
+    ids = np.stack([rng.choice(n_bones, 4, replace=False) for _ in range(n_vertices)])
+    weights = rng.uniform(0.05, 1.0, (n_vertices, 4))
+    weights /= weights.sum(axis=1, keepdims=True)
+    points = rng.normal(size=(n_vertices, 3)) * 2
+    skin = bones.Skin(points, ids, weights, np.tile(np.eye(4), (n_bones, 1, 1)))
+    want = _dlb_by_hand(world[:, :3, :3], world[:, :3, 3], ids, weights, points)
+    got = skin.deform(world.astype(dtype), "dqs", dtype=dtype)
+    tol = 2e-5 if dtype == np.float32 else 1e-10
+    np.testing.assert_allclose(got, want, atol=tol * np.abs(want).max(), rtol=0)

@@ -222,18 +222,21 @@ def _dqs_block(q, st, use_stretch, ids, weights, points, o):
                 sy += w * (st[b + 3] * px + st[b + 4] * py + st[b + 5] * pz)
                 sz += w * (st[b + 6] * px + st[b + 7] * py + st[b + 8] * pz)
             px, py, pz = sx, sy, sz
-        square = rw * rw + rx * rx + ry * ry + rz * rz
-        inv = np.sqrt(square) / square             # 1 / |r| in the points' dtype
-        r = (rw * inv, rx * inv, ry * inv, rz * inv)
-        d = (dw * inv, dx * inv, dy * inv, dz * inv)
-        # p' = r p r* + 2 (w_r d_v - w_d r_v + r_v × d_v), all in the points' dtype
-        turned = qv.rotate(r, (px, py, pz))
-        u = (r[1], r[2], r[3])
-        dv = (d[1], d[2], d[3])
-        shift = qv.add(qv.sub(qv.scaled(dv, r[0]), qv.scaled(u, d[0])), qv.cross(u, dv))
-        o[v, 0] = turned[0] + shift[0] + shift[0]
-        o[v, 1] = turned[1] + shift[1] + shift[1]
-        o[v, 2] = turned[2] + shift[2] + shift[2]
+        # With the blend (r, d) scaled to unit |r|, p' = r p r* + 2 (w_r d_v - w_d r_v +
+        # r_v × d_v). Unscaled, r p r* = |r|² p + 2 w_r (r_v × p) + 2 r_v × (r_v × p), and
+        # every other term is a product of two parts too, so p' = p + (the rest) / |r|²:
+        # one division beside the products instead of a square root and a division before
+        # them (the chain of which kept about two vertices in flight).
+        u = (rx, ry, rz)
+        dv = (dx, dy, dz)
+        turn = qv.cross(u, (px, py, pz))
+        twice = qv.cross(u, turn)
+        across = qv.cross(u, dv)
+        # 2 / |r|²: a float32 2 keeps float32 sums in float32 and is exact in float64
+        inv2 = np.float32(2) / (rw * rw + rx * rx + ry * ry + rz * rz)
+        o[v, 0] = px + inv2 * (rw * (turn[0] + dx) + twice[0] - dw * rx + across[0])
+        o[v, 1] = py + inv2 * (rw * (turn[1] + dy) + twice[1] - dw * ry + across[1])
+        o[v, 2] = pz + inv2 * (rw * (turn[2] + dz) + twice[2] - dw * rz + across[2])
 
 
 @njit(cache=True)
