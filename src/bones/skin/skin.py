@@ -460,9 +460,13 @@ def normal_linear(lin: NDArray[np.float64]) -> NDArray[np.float64]:
     scaled to unit size (a rotation times a uniform scale gives the rotation). Computed as
     the cofactor matrix, so a bone scaled to zero (a common way to hide parts) gives zero
     instead of an error."""
-    a, b, c = lin[..., :, 0], lin[..., :, 1], lin[..., :, 2]
-    cof = np.stack([np.cross(b, c), np.cross(c, a), np.cross(a, b)], axis=-1)
-    cof *= np.where(np.linalg.det(lin) < 0, -1.0, 1.0)[..., None, None]
+    # column j of the cofactor matrix is the cross product of the columns after j, taken
+    # for all three columns at once by rolling columns and rows (np.cross costs ~60 µs a call)
+    after, next_after = lin[..., :, [1, 2, 0]], lin[..., :, [2, 0, 1]]
+    cof = (after[..., [1, 2, 0], :] * next_after[..., [2, 0, 1], :]
+           - after[..., [2, 0, 1], :] * next_after[..., [1, 2, 0], :])
+    det = (lin[..., :, 0] * cof[..., :, 0]).sum(axis=-1)
+    cof *= np.where(det < 0, -1.0, 1.0)[..., None, None]
     size = np.linalg.norm(cof, axis=(-2, -1)) / np.sqrt(3.0)
     return cof / np.where(size > 0, size, 1.0)[..., None, None]
 
@@ -483,15 +487,15 @@ def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
     columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
         out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
-    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(*flat.shape[:2], 16),
+    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(len(flat), -1),
                  inputs, out.reshape(len(out), -1), *no_normals(dt))
     return out
 
 
 def no_normals(dt: np.dtype) -> tuple[NDArray, NDArray, NDArray]:
     """The normal arguments of the LBS kernel for a positions-only call: no normal matrices,
-    (normal_mats (0, 0, 16), normals (0, 3), out_normals (0, 0))."""
-    return np.empty((0, 0, 16), dt), np.empty((0, 3), dt), np.empty((0, 0), dt)
+    (normal_mats (0, 0), normals (0, 3), out_normals (0, 0))."""
+    return np.empty((0, 0), dt), np.empty((0, 3), dt), np.empty((0, 0), dt)
 
 
 def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend: str,
@@ -514,8 +518,9 @@ def run_dqs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
 
     if out is None:
         out = np.empty((len(real), len(inputs.points), 3), dtype=dt)
-    dq = np.concatenate([real, dual], axis=-1)
-    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(*real.shape[:2], 9),
-                 not rigid, inputs, out)
+    n = len(real)
+    dq = np.concatenate([real, dual], axis=-1).reshape(n, -1)
+    _kernels.DQS(out.shape[0] * inputs.ids.size, dq, stretch.reshape(n, -1), not rigid, inputs,
+                 out)
     return out
 
