@@ -200,8 +200,9 @@ def test_prefaulted_buffers_are_plain_writable_arrays_of_their_own(shape):
 
 def test_prefaulted_buffers_take_no_page_faults_when_written():
     """Where the platform maps a large buffer with its pages present (MAP_POPULATE), writing
-    it takes no page faults (a plain fresh array of the same size takes hundreds or more:
-    one per page, or per folio where the kernel maps several pages a fault)."""
+    it takes no page faults (a plain fresh array of the same size takes one per page, per
+    folio where the kernel maps several pages a fault, or at least one per 2 MiB huge page:
+    32 for 64 MiB)."""
     resource = pytest.importorskip("resource")
     from bones.io import buffers
 
@@ -215,8 +216,8 @@ def test_prefaulted_buffers_take_no_page_faults_when_written():
         return resource.getrusage(resource.RUSAGE_SELF).ru_minflt - before
 
     plain = faults_writing(np.empty)
-    assert plain >= 100   # the measurement sees faults where there are some
-    assert faults_writing(buffers.filled_soon) <= plain // 20
+    assert plain >= 32   # the measurement sees faults where there are some
+    assert faults_writing(buffers.filled_soon) <= plain // 16
 
 
 def test_a_large_buffer_is_reused_only_once_no_view_of_it_lives(monkeypatch):
