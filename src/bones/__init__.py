@@ -51,6 +51,7 @@ _EXPORTS: dict[str, str] = {
     "Skeleton": "bones.skeleton",
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
+    "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
     "get_threads": "bones._threads",
@@ -99,14 +100,16 @@ __all__ = [
 def _lazy_exports(package: str, exports: dict[str, str], namespace: dict[str, Any]
                   ) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:
     """A package's ``__getattr__`` and ``__dir__`` that import each name of `exports` (name
-    -> the module that defines it) on first use and keep it in `namespace` (the package's
-    globals), so later uses cost nothing."""
+    -> the module that defines it, or the name's own subpackage ``package.name``, which is
+    then the value) on first use and keep it in `namespace` (the package's globals), so
+    later uses cost nothing."""
 
     def attribute(name: str) -> Any:
         module = exports.get(name)
         if module is None:
             raise AttributeError(f"module {package!r} has no attribute {name!r}")
-        value = getattr(importlib.import_module(module), name)
+        imported = importlib.import_module(module)
+        value = imported if module == f"{package}.{name}" else getattr(imported, name)
         namespace[name] = value
         return value
 
@@ -117,17 +120,6 @@ def _lazy_exports(package: str, exports: dict[str, str], namespace: dict[str, An
 
 
 __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
-
-#: Subpackages that are themselves public names (``bones.retarget(clip, ...)`` is callable).
-_SUBPACKAGES = frozenset({"retarget"})
-_exported_attribute = __getattr__
-
-
-def __getattr__(name: str) -> Any:
-    """The lazily loaded public names, and the callable subpackages of :data:`_SUBPACKAGES`."""
-    if name in _SUBPACKAGES:
-        return importlib.import_module(f"bones.{name}")
-    return _exported_attribute(name)
 
 
 if TYPE_CHECKING:

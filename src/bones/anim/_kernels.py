@@ -48,14 +48,28 @@ def _expo_in(u):
 
 
 @njit(cache=True, error_model="numpy", inline="always")
+def _hermite_basis(u):
+    """The cubic Hermite basis (h00, h10, h01, h11) at normalised time u: a segment's value
+    is h00 p0 + h10 m0 + h01 p1 + h11 m1 for end values p and tangents m per unit u."""
+    u2 = u * u
+    u3 = u2 * u
+    return 2.0 * u3 - 3.0 * u2 + 1.0, u3 - 2.0 * u2 + u, -2.0 * u3 + 3.0 * u2, u3 - u2
+
+
+@njit(cache=True, error_model="numpy", inline="always")
+def _bezier_coefficients(cx1, cx2):
+    """(A, B, C) of a normalised cubic Bézier's x(s) = A s³ + B s² + C s whose inner control
+    points have x coordinates cx1 and cx2."""
+    return 1.0 + 3.0 * cx1 - 3.0 * cx2, 3.0 * cx2 - 6.0 * cx1, 3.0 * cx1
+
+
+@njit(cache=True, error_model="numpy", inline="always")
 def _bezier_solve(u, cx1, cy1, cx2, cy2, lo, hi, s):
     """y(s) of the normalised cubic Bézier where x(s) = u, 0 < u < 1, from s inside the
     bracket [lo, hi] of the root: Halley steps on the polynomial x(s) = A s³ + B s² + C s,
     kept inside the bracket (bisection otherwise), until |x(s) - u| < 1e-15 or the step is
     under 1e-14."""
-    a = 1.0 + 3.0 * cx1 - 3.0 * cx2
-    b = 3.0 * cx2 - 6.0 * cx1
-    c = 3.0 * cx1
+    a, b, c = _bezier_coefficients(cx1, cx2)
     for _ in range(60):
         x = ((a * s + b) * s + c) * s - u
         if abs(x) < 1e-15:
@@ -259,12 +273,7 @@ def _hermite_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_
     nv = soa_c0[g + 1] - c_lo
     a = soa0[g] + i * 3 * nv
     b = a + 3 * nv
-    u2 = u * u
-    u3 = u2 * u
-    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
-    h10 = u3 - 2.0 * u2 + u
-    h01 = -2.0 * u3 + 3.0 * u2
-    h11 = u3 - u2
+    h00, h10, h01, h11 = _hermite_basis(u)
     for k in range(run_g0[g], run_g0[g + 1]):
         first, end = run_c[k], run_c[k + 1]
         d = comp_dst[first] + n * comp_stride[first]
@@ -305,9 +314,7 @@ def _bezier_row(n, g, i, u, soa0, soa_c0, soa_vals, comp_dst, comp_stride, run_c
         cx2 = cx2s[c]
         lo = los[c]
         hi = his[c]
-        ca = 1.0 + 3.0 * cx1 - 3.0 * cx2
-        cb = 3.0 * cx2 - 6.0 * cx1
-        cc = 3.0 * cx1
+        ca, cb, cc = _bezier_coefficients(cx1, cx2)
         s = lo + (hi - lo) * frac
         for _ in range(2):
             fx = ((ca * s + cb) * s + cc) * s - u
@@ -485,12 +492,9 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
     memo_code, memo_f = -1, 0.0
     memo_b0, memo_b1, memo_b2, memo_b3 = 0.0, 0.0, 0.0, 0.0
     # the cubic Hermite basis at u (for smooth and hermite segments)
-    u2 = u * u
-    u3 = u2 * u
-    h00 = 2.0 * u3 - 3.0 * u2 + 1.0
-    h10 = (u3 - 2.0 * u2 + u) * h
-    h01 = -2.0 * u3 + 3.0 * u2
-    h11 = (u3 - u2) * h
+    h00, h10, h01, h11 = _hermite_basis(u)
+    h10 *= h
+    h11 *= h
     for tr in range(group_track0[g], group_track0[g + 1]):
         w = width[tr]
         tgt = tbase[tr] + n * tstride[tr]

@@ -137,8 +137,8 @@ class ClipBank:
             if parallel is None:
                 parallel = n * s.n_bones >= PARALLEL_FK_BONES
             from bones.pose import _kernels as fk
-            kernel = (fk.fk2d if parallel else fk.fk2d_serial) if s.dim == 2 else \
-                (fk.fk3d if parallel else fk.fk3d_serial)
+            pair = fk.FK2D if s.dim == 2 else fk.FK3D
+            kernel = pair.parallel if parallel else pair.serial
             kernel(pose.rotation, pose.translation, pose.scale, pose.length, pk.parents,
                    pk.flags, world)
             world = world.reshape(*batch, *world.shape[1:])

@@ -460,16 +460,6 @@ class PackedClips:
         prefix, stride = self._field_prefix
         return prefix[self.field] * n + self.column, stride
 
-    def pose_buffer(self, n: int) -> tuple[NDArray[np.float64], NDArray[np.int64],
-                                            NDArray[np.int64]]:
-        """A buffer of n poses as field-major Pose blocks holding the setup pose in the
-        columns that not every clip keys (the kernels write the others), and the kernels'
-        (tbase, tstride) that write each track into it."""
-        from bones.anim.sample_numpy import fill_rows
-        buffer = np.empty(self.pose_size(n))
-        fill_rows(self.rest, self.pose_fill, buffer)
-        return (buffer, *self.pose_targets(n))
-
     @cached_property
     def _field_prefix(self) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """The Pose fields' first numbers per pose (5,) in a field-major buffer (times the
@@ -515,7 +505,8 @@ class PackedClips:
                 np.array(fields, dtype=np.int64).reshape(-1, 5))
 
     def pose_view(self, buffer: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
-        """The Pose of batch `shape` over a buffer of :meth:`pose_buffer`'s layout."""
+        """The Pose of batch `shape` over a buffer of :meth:`pose_size` numbers laid out as
+        :meth:`pose_targets` writes them."""
         return pose_view(self.skeleton, buffer, shape)
 
 

@@ -59,11 +59,12 @@ def decompose_linear(lin: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.fl
     """
     m = np.asarray(lin, dtype=np.float64)
     dim = m.shape[-1]
-    scale = np.linalg.norm(m, axis=-2)
-    flip = np.linalg.det(m) < 0
-    scale[..., -1] = np.where(flip, -scale[..., -1], scale[..., -1])
-    safe = np.where(scale == 0.0, 1.0, scale)
-    rot = m / safe[..., None, :]
+    # The column lengths by one einsum (summed in row order, as np.linalg.norm sums), a
+    # reflection's sign set in place, the zero guard only where a length is zero.
+    scale = np.sqrt(np.einsum("...ij,...ij->...j", m, m))
+    last = scale[..., -1:]
+    np.negative(last, out=last, where=(np.linalg.det(m) < 0)[..., None])
+    rot = m / (scale if scale.all() else np.where(scale == 0.0, 1.0, scale))[..., None, :]
     if dim == 2:
         return rotation2d.angle_from_matrix(rot), scale
     return quaternion.from_matrix(rot), scale
@@ -74,17 +75,8 @@ def decompose(matrix: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float6
     """Translation (..., D), rotation and scale (..., D) of homogeneous matrices (..., D+1, D+1)."""
     m = np.asarray(matrix, dtype=np.float64)
     dim = m.shape[-1] - 1
-    if dim != 3:
-        rotation, scale = decompose_linear(m[..., :dim, :dim])
-        return m[..., :dim, dim].copy(), rotation, scale
-    # decompose_linear's steps in fewer array passes: the column lengths by one einsum
-    # (summed in row order, as the norm is), a reflection's sign set in place.
-    lin = m[..., :3, :3]
-    scale = np.sqrt(np.einsum("...ij,...ij->...j", lin, lin))
-    last = scale[..., 2:]
-    np.negative(last, out=last, where=(np.linalg.det(lin) < 0)[..., None])
-    rot = lin / (scale if scale.all() else np.where(scale == 0.0, 1.0, scale))[..., None, :]
-    return m[..., :3, 3].copy(), quaternion.from_matrix(rot), scale
+    rotation, scale = decompose_linear(m[..., :dim, :dim])
+    return m[..., :dim, dim].copy(), rotation, scale
 
 
 def invert(matrix: ArrayLike) -> NDArray[np.float64]:

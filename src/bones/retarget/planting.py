@@ -65,9 +65,11 @@ def runs(mask: NDArray[np.bool_]) -> list[tuple[int, int]]:
 def plant_feet(source: _Reference, target: _Reference, poses: Pose, times: NDArray[np.float64],
                rotation: NDArray[np.float64], hips_local: NDArray[np.float64], *,
                contact_height: float = CONTACT_HEIGHT, contact_speed: float = CONTACT_SPEED
-               ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+               ) -> NDArray[np.float64]:
     """The retargeted rotations (Jt, F, 4) with the legs turned to hold the feet still while
-    they rest on the ground in the source `poses` (batch (F,)); the hips (F, 3) as given."""
+    they rest on the ground in the source `poses` (batch (F,)); the hips (F, 3) stay as
+    given. The feet's goals come from one FK of the frames before any leg turns (turning
+    one leg moves neither the hips nor the other foot)."""
     from bones.ik.chain import Chain
 
     src, tgt = source.skeleton, target.skeleton
@@ -76,12 +78,14 @@ def plant_feet(source: _Reference, target: _Reference, poses: Pose, times: NDArr
     contact = find_contacts(fk(src, poses)[:, s_feet][..., :3, 3], times, source.frame[:, 1],
                             source.leg, contact_height, contact_speed)
     local = _target_poses(target, rotation, hips_local)
+    world = None
     for n, side in enumerate(sides):
         upper, lower, foot = (target.map.id(side + r) for r in ("UpperLeg", "LowerLeg", "Foot"))
         frames = np.flatnonzero(contact[:, n])
         if frames.size == 0:
             continue
-        world = fk(tgt, local)
+        if world is None:
+            world = fk(tgt, local)
         goal = world[:, foot, :3, 3].copy()
         for start, end in runs(contact[:, n]):
             goal[start:end] = goal[start:end].mean(axis=0)
@@ -93,7 +97,7 @@ def plant_feet(source: _Reference, target: _Reference, poses: Pose, times: NDArr
         new_rotation[:, foot] = keep / np.linalg.norm(keep, axis=-1, keepdims=True)
         local.rotation[frames] = new_rotation
     out = np.ascontiguousarray(np.moveaxis(local.rotation, 1, 0))
-    return np.array(unit_aligned(out)), hips_local
+    return np.array(unit_aligned(out))
 
 
 def _target_poses(target: _Reference, rotation: NDArray[np.float64],

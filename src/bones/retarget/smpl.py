@@ -25,7 +25,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.clip import Clip
-from bones.anim.track import Track
+from bones.anim.track import Track, unit_aligned
 from bones.skeleton.skeleton import Skeleton
 
 #: SMPL's 24 joints, in the order of its pose vector and ``kintree_table``.
@@ -212,10 +212,9 @@ def from_smpl(poses: ArrayLike, trans: ArrayLike | None = None, betas: ArrayLike
 
         q[0] = quaternion.multiply(Z_UP_TO_Y_UP, q[0])
         root = quaternion.rotate_vectors(Z_UP_TO_Y_UP, root)
-    q = _sign_continuous(q)
+    q = unit_aligned(q)                             # sign-continuous over frames, read-only
     times = np.arange(frames) / fps
     times.setflags(write=False)
-    q.setflags(write=False)
     root = np.ascontiguousarray(root)
     root.setflags(write=False)
     tracks = [Track.from_checked(names[0], "translation", times, root)]
@@ -224,16 +223,6 @@ def from_smpl(poses: ArrayLike, trans: ArrayLike | None = None, betas: ArrayLike
     tracks += [Track.from_checked(names[j], "rotation", times, q[j])
                for j in np.flatnonzero(turning).tolist()]
     return Clip(name, skeleton, tracks, duration=float(times[-1]))
-
-
-def _sign_continuous(q: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Bone-major quaternions (J, T, 4), each flipped to lie within 90 degrees (in 4D) of the
-    frame before: the same rotations, taken the short way by slerp."""
-    if q.shape[1] > 1:
-        dots = np.einsum("jtc,jtc->jt", q[:, 1:], q[:, :-1])
-        flips = np.cumprod(np.where(dots < 0.0, -1.0, 1.0), axis=1)
-        q[:, 1:] *= flips[..., None]
-    return q
 
 
 def _refuse_betas(betas: ArrayLike | None) -> None:

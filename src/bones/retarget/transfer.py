@@ -117,7 +117,7 @@ def retarget(clip: Clip, source_skeleton: Skeleton, target_skeleton: Skeleton,
     hips_id = tmap.id("hips")
     hips_local = _hips_local(tgt, rotation, hips_id, hips_world)
     if plant_feet:
-        rotation, hips_local = planting.plant_feet(
+        rotation = planting.plant_feet(
             source, target, poses, times, rotation, hips_local,
             contact_height=contact_height, contact_speed=contact_speed)
         moves = np.any(rotation != tgt.rest_rotation[:, None], axis=(1, 2))

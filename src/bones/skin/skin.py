@@ -82,26 +82,16 @@ class Skin:
         texture: ArrayLike | None = None,
         name: str = "",
     ) -> None:
-        self._take(positions, bone_ids, weights, inverse_bind, normals, triangles, uv, colors,
-                   texture, name)
+        self._take(positions, bone_ids, weights, inverse_bind, normals=normals,
+                   triangles=triangles, uv=uv, colors=colors, texture=texture, name=name)
         self._validate()
 
     @classmethod
-    def from_checked(
-        cls,
-        positions: ArrayLike,
-        bone_ids: ArrayLike,
-        weights: ArrayLike,
-        inverse_bind: ArrayLike,
-        *,
-        normals: ArrayLike | None = None,
-        triangles: ArrayLike | None = None,
-        uv: ArrayLike | None = None,
-        colors: ArrayLike | None = None,
-        texture: ArrayLike | None = None,
-        name: str = "",
-    ) -> Skin:
-        """A skin from per-vertex data the caller has already checked: the path for readers.
+    def from_checked(cls, positions: ArrayLike, bone_ids: ArrayLike, weights: ArrayLike,
+                     inverse_bind: ArrayLike, **optional: Any) -> Skin:
+        """A skin from per-vertex data the caller has already checked: the path for readers;
+        `optional` as the constructor's keyword arguments (normals, triangles, uv, colors,
+        texture, name).
 
         Everything but the inverse bind matrices is taken as checked (shapes as the
         constructor requires, finite values, bone ids in range or -1 with weight 0,
@@ -111,15 +101,15 @@ class Skin:
         The result equals ``Skin(positions, bone_ids, weights, inverse_bind, ...)``.
         """
         skin = cls.__new__(cls)
-        skin._take(positions, bone_ids, weights, inverse_bind, normals, triangles, uv, colors,
-                   texture, name)
+        skin._take(positions, bone_ids, weights, inverse_bind, **optional)
         skin._validate_bind(skin.positions.shape[1])
         return skin
 
     def _take(self, positions: ArrayLike, bone_ids: ArrayLike, weights: ArrayLike,
-              inverse_bind: ArrayLike, normals: ArrayLike | None,
-              triangles: ArrayLike | None, uv: ArrayLike | None, colors: ArrayLike | None,
-              texture: ArrayLike | None, name: str) -> None:
+              inverse_bind: ArrayLike, *, normals: ArrayLike | None = None,
+              triangles: ArrayLike | None = None, uv: ArrayLike | None = None,
+              colors: ArrayLike | None = None, texture: ArrayLike | None = None,
+              name: str = "") -> None:
         """Store the constructor's arguments as read-only arrays of their dtypes."""
         self.positions = _array(positions, np.float64)
         self.bone_ids = _array(bone_ids, np.int64)

@@ -94,17 +94,17 @@ def _order(doc: Document, parents: list[int]) -> list[int]:
     return order
 
 
-def _matrices(doc: Document, nodes: list[int], values: list[list], m: NDArray[np.float64]
+def _matrices(doc: Document, nodes: list[int], m: NDArray[np.float64]
               ) -> tuple[NDArray, NDArray, NDArray]:
     """Translation, rotation (w, x, y, z) and scale of the column-major 4×4 matrices of
-    `nodes` (`values` as in the file, `m` the same as finite float64 (M, 16)), shape (M, 3),
-    (M, 4), (M, 3). A matrix whose columns are not orthogonal (shear) or that is singular
-    gets a warning and its nearest rotation and scale."""
+    `nodes` (finite float64 (M, 16) as in the file), shape (M, 3), (M, 4), (M, 3). A matrix
+    whose columns are not orthogonal (shear) or that is singular gets a warning and its
+    nearest rotation and scale."""
     m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
-    for k, v in enumerate(values):   # column-major: the last row is elements 3, 7, 11, 15
-        if max(abs(v[3]), abs(v[7]), abs(v[11]), abs(v[15] - 1.0)) > 1e-6:
-            raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got "
-                            f"{m[k, 3]}")
+    off = np.abs(m[:, 3] - _AFFINE_ROW).max(axis=1) > 1e-6
+    if off.any():
+        k = int(np.flatnonzero(off)[0])
+        raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got {m[k, 3]}")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         t, r, s = decompose(m)
     # The translations are the finite values themselves; a scale (a column's length)
@@ -133,6 +133,8 @@ def _matrices(doc: Document, nodes: list[int], values: list[list], m: NDArray[np
 
 _EYE3 = np.eye(3)
 _EYE3.setflags(write=False)
+_AFFINE_ROW = np.array([0.0, 0.0, 0.0, 1.0])
+_AFFINE_ROW.setflags(write=False)
 
 #: The node properties of the rest pose, in the order they are checked to be numbers:
 #: field, width, first column of a node's row (:func:`_rest`), default value.
@@ -214,9 +216,8 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
     if True in has_matrix:
         rows = np.flatnonzero(has_matrix)
         picked = rows.tolist()
-        t[rows], r[rows], s[rows] = _matrices(
-            doc, [order[k] for k in picked], [values[k][_MATRIX_COLUMN:] for k in picked],
-            every[rows, _MATRIX_COLUMN:])
+        t[rows], r[rows], s[rows] = _matrices(doc, [order[k] for k in picked],
+                                              every[rows, _MATRIX_COLUMN:])
     return t, r, s
 
 
