@@ -12,6 +12,8 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any, ClassVar
 
+from bones.retarget.profile import ROOT_MODES
+
 if TYPE_CHECKING:
     from bones.batch.inputs import Input
     from bones.io.asset import Asset
@@ -268,7 +270,7 @@ class RetargetJob(Job):
         if not Path(self.target).is_file():
             raise ValueError(f"retarget --target {self.target}: no such file (the skeleton "
                              "bones.retarget moves each file's clips onto)")
-        if self.root not in ("scale", "keep", "in_place"):
+        if self.root not in ROOT_MODES:
             raise ValueError(f"retarget --root must be scale, keep or in_place, got "
                              f"{self.root!r}")
         self.reference_pose()

@@ -6,6 +6,8 @@ import argparse
 import sys
 from typing import Any
 
+from bones.retarget.profile import ROOT_MODES
+
 #: Each job's own options: (flag, the job's field, argparse keywords).
 JOB_OPTIONS: dict[str, list[tuple[str, str, dict[str, Any]]]] = {
     "convert": [("--to", "to", {"required": True, "metavar": "FORMAT",
@@ -45,7 +47,7 @@ JOB_OPTIONS: dict[str, list[tuple[str, str, dict[str, Any]]]] = {
         ("--reference", "reference", {"default": "tpose",
                                       "help": "tpose (default), rest or a frame number: the "
                                       "poses matched between the skeletons"}),
-        ("--root", "root", {"choices": ("scale", "keep", "in_place"), "default": "scale",
+        ("--root", "root", {"choices": ROOT_MODES, "default": "scale",
                             "help": "hips motion: scaled by the leg lengths (default), kept "
                             "or in place"}),
         ("--plant-feet", "plant_feet", {"action": "store_true",

@@ -9,6 +9,7 @@ from typing import Any
 
 from bones.cli.common import add_read_options, load_file
 from bones.errors import FormatWarning
+from bones.retarget.profile import ROOT_MODES
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -28,7 +29,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="the poses matched between the skeletons: tpose (default: both put "
                    "in a T-pose, for rigs whose rest poses differ), rest, a frame number "
                    "of the clip, or SOURCE,TARGET (e.g. rest,tpose)")
-    p.add_argument("--root", default="scale", choices=("scale", "keep", "in_place"),
+    p.add_argument("--root", default="scale", choices=ROOT_MODES,
                    help="hips motion: scaled by the leg lengths (default), kept, or in place")
     p.add_argument("--plant-feet", action="store_true",
                    help="hold the feet still where they rest on the ground in SRC")

@@ -73,3 +73,8 @@ def mirrored(name: str) -> str:
     if name.startswith("right"):
         return "left" + name[5:]
     return name
+
+
+#: What retargeting does with the hips' motion: scaled by the ratio of leg lengths, kept as
+#: it is, or kept in place (no travel over the ground).
+ROOT_MODES = ("scale", "keep", "in_place")

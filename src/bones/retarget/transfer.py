@@ -38,7 +38,7 @@ from bones.pose.pose import Pose
 from bones.retarget import planting
 from bones.retarget.bonemap import BoneMap, map_bones
 from bones.retarget.planting import CONTACT_HEIGHT, CONTACT_SPEED
-from bones.retarget.profile import RETARGET_REQUIRED
+from bones.retarget.profile import RETARGET_REQUIRED, ROOT_MODES
 from bones.retarget.reference import (
     body_frame,
     leg_length,
@@ -48,7 +48,6 @@ from bones.retarget.reference import (
 )
 from bones.skeleton.skeleton import ABSOLUTE_ANGLE, Skeleton
 
-ROOT_MODES = ("scale", "keep", "in_place")
 #: The tutorial's 2D fighters have no feet: a 2D retarget needs the hips and the legs.
 _REQUIRED_2D = ("hips", "leftUpperLeg", "leftLowerLeg", "rightUpperLeg", "rightLowerLeg")
 
