@@ -1,0 +1,423 @@
+"""Contacts: bone capsules kept out of world colliders by bending the chain above them.
+
+``Contacts(skeleton, colliders, bones=...)`` gives each listed bone a capsule (its head to its
+tip, a radius per bone). :meth:`Contacts.apply` takes an animated pose (after sampling,
+mixing and IK, before FK) and, wherever a capsule would penetrate a collider, turns the bones
+of the chain above that bone (its ancestors among `bones`) so the deepest point of the
+capsule rests on the collider's surface: a contact-projected inverse kinematics solve by
+:class:`bones.ik.Chain`'s damped least squares, which keeps every joint limit. Bones outside
+the touching chain keep their animation exactly; an animated kick stops at the wall.
+
+Touches that begin or end are events on the clip event path: :class:`bones.anim.mixer.
+FiredEvent` values whose ``event.value`` is a :class:`ContactEvent`, returned in
+:attr:`Contacts.events` and handed to the contacts' own listeners and to a given mixer's.
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.anim.clip import Event
+from bones.anim.mixer import FiredEvent, Mixer
+from bones.ik.chain import Chain
+from bones.physics.colliders import WorldCollider, pack, signed_distance
+from bones.pose.fk import fk
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import BoneKey, Skeleton
+
+#: A bone's capsule radius where none is given: this fraction of its rest length.
+DEFAULT_RADIUS_FRACTION = 0.1
+#: The event names of a touch that begins and one that ends.
+CONTACT, RELEASE = "contact", "release"
+#: At most this many bone-capsule × collider pairs are measured in NumPy (no Numba import)
+#: while Numba is not loaded yet.
+NUMPY_MAX_PAIRS = 256
+
+
+@dataclass(frozen=True)
+class ContactEvent:
+    """A touch between a bone capsule and a collider that began (``phase`` "contact") or
+    ended ("release"): the character's index in the flattened batch, the bone's name, the
+    collider's index in :attr:`Contacts.colliders` and its name, the contact point on the
+    collider's surface and the collider's outward unit normal there (D,), world units."""
+
+    phase: str
+    character: int
+    bone: str
+    collider: int
+    collider_name: str
+    point: tuple[float, ...]
+    normal: tuple[float, ...]
+
+
+@dataclass(frozen=True)
+class ContactState:
+    """What the capsules touch, for a pose of batch shape (...): ``distance`` (..., B, C) the
+    signed gap between bone capsule b and collider c (negative: penetration depth), ``param``
+    (..., B, C) where along the bone the nearest point lies (0 head, 1 tip), ``point`` (...,
+    B, C, D) that point on the collider's surface and ``normal`` (..., B, C, D) the collider's
+    outward normal there."""
+
+    distance: NDArray[np.float64]
+    param: NDArray[np.float64]
+    point: NDArray[np.float64]
+    normal: NDArray[np.float64]
+
+
+def _per_bone(value: float | ArrayLike | Mapping[BoneKey, float] | None, names: list[str],
+              skeleton: Skeleton, default: NDArray[np.float64], what: str
+              ) -> NDArray[np.float64]:
+    """A per-bone parameter (B,) from a scalar, a sequence of B values, or a mapping bone ->
+    value (the others keep `default`)."""
+    if value is None:
+        out = default.copy()
+    elif isinstance(value, Mapping):
+        out = default.copy()
+        for key, v in value.items():
+            name = skeleton.names[_bone(skeleton, key, what)]
+            if name not in names:
+                raise ValueError(f"{what}: bone {name!r} is not one of the contact bones")
+            out[names.index(name)] = float(v)
+    else:
+        arr = np.asarray(value, dtype=np.float64)
+        if arr.ndim == 0:
+            out = np.full(len(names), float(arr))
+        elif arr.shape == (len(names),):
+            out = arr.copy()
+        else:
+            raise ValueError(f"{what} must be a number, {len(names)} numbers or a mapping "
+                             f"bone -> number, got shape {arr.shape}")
+    return out
+
+
+def _bone(skeleton: Skeleton, key: BoneKey, what: str) -> int:
+    try:
+        return skeleton.index(key)
+    except KeyError:
+        raise ValueError(f"{what}: unknown bone {key!r}") from None
+
+
+class Contacts:
+    """Bone capsules of `skeleton` kept out of world `colliders` (see the module docstring).
+
+    bones: the bones that carry capsules (names or ids); by default every bone of non-zero
+    rest length. A touch on bone b bends the chain from b up through its ancestors that are
+    also in `bones` (at most `reach` bones where given): list a leg's thigh, shin and foot
+    and a kick bends the leg alone.
+    radius: capsule radius per bone, >= 0 (a number, B numbers or a mapping bone -> radius);
+    by default :data:`DEFAULT_RADIUS_FRACTION` of each bone's rest length.
+    iterations: rounds of measure-and-solve per :meth:`apply` (a round fixes the deepest
+    touch of each chain; several colliders or bones touching need several), >= 1.
+    tolerance: how far a capsule may stay inside a collider, as a fraction of its chain's
+    length (default 1e-9), > 0.
+
+    ValueError names the parameter: an unknown bone, a negative or non-finite radius, a
+    collider of another dimension or of no size, iterations < 1, a tolerance <= 0.
+    """
+
+    def __init__(self, skeleton: Skeleton, colliders: Sequence[WorldCollider],
+                 bones: Sequence[BoneKey] | None = None, *,
+                 radius: float | ArrayLike | Mapping[BoneKey, float] | None = None,
+                 reach: int | None = None, iterations: int = 8, tolerance: float = 1e-9
+                 ) -> None:
+        self.skeleton = skeleton
+        if bones is None:
+            ids = [i for i in range(skeleton.n_bones) if skeleton.rest_length[i] > 0]
+        else:
+            ids = sorted({_bone(skeleton, b, "bones") for b in bones})
+        if not ids:
+            raise ValueError("bones: no bone to give a capsule (pass bones=[...])")
+        self.bone_ids = np.array(ids, dtype=np.int64)
+        self.bone_names = tuple(skeleton.names[i] for i in ids)
+        names = list(self.bone_names)
+        default = DEFAULT_RADIUS_FRACTION * skeleton.rest_length[self.bone_ids]
+        self.radius = _per_bone(radius, names, skeleton, default, "radius")
+        bad = np.flatnonzero(~np.isfinite(self.radius) | (self.radius < 0))
+        if bad.size:
+            raise ValueError(f"radius of bone {names[bad[0]]!r} must be finite and >= 0, got "
+                             f"{self.radius[bad[0]]}")
+        if isinstance(iterations, bool) or not isinstance(iterations, (int, np.integer)) \
+                or iterations < 1:
+            raise ValueError(f"iterations must be a whole number >= 1, got {iterations!r}")
+        if not (isinstance(tolerance, (int, float)) and 0 < tolerance < 1):
+            raise ValueError(f"tolerance must be a number in (0, 1), got {tolerance!r}")
+        if reach is not None and (isinstance(reach, bool) or not isinstance(reach, int)
+                                  or reach < 1):
+            raise ValueError(f"reach must be a whole number >= 1 or None, got {reach!r}")
+        self.iterations = int(iterations)
+        self.tolerance = float(tolerance)
+        self.colliders: tuple[WorldCollider, ...] = ()
+        self._packed = np.zeros((0, 12))
+        self.set_colliders(colliders)
+        inside = set(ids)
+        self._roots: dict[int, int] = {}
+        for b in ids:
+            r, n = b, 1
+            while skeleton.parents[r] in inside and (reach is None or n < reach):
+                r = int(skeleton.parents[r])
+                n += 1
+            self._roots[b] = r
+        self._chains: dict[int, Chain] = {}
+        #: Per chain root, the contact bones (their positions in bone_ids) below it.
+        roots = sorted(set(self._roots.values()))
+        self._groups = [np.array([k for k, b in enumerate(ids) if self._roots[b] == r])
+                        for r in roots]
+        self._scale = {b: float(sum(skeleton.rest_length[list(skeleton.chain(self._roots[b],
+                                                                              b))]))
+                       for b in ids}
+        #: Events of the last :meth:`apply`, in order.
+        self.events: list[FiredEvent] = []
+        #: Called with each event of :meth:`apply`.
+        self.listeners: list[Callable[[FiredEvent], None]] = []
+        self._touching: NDArray[np.bool_] | None = None
+        #: "auto" (NumPy for small work while Numba is not loaded, else the kernel),
+        #: "numpy" (the reference) or "numba": where capsules are measured.
+        self.backend = "auto"
+
+    def set_colliders(self, colliders: Sequence[WorldCollider]) -> None:
+        """Replace the world colliders (a wall dragged to a new place); touches are measured
+        against the new ones from the next :meth:`apply`."""
+        colliders = tuple(colliders)
+        self._packed = pack(colliders, self.skeleton.dim)
+        if self.colliders and len(colliders) != len(self.colliders):
+            self._touching = None
+        self.colliders = colliders
+
+    def reset(self) -> None:
+        """Forget which capsules touch (the next :meth:`apply` reports every touch as new)."""
+        self._touching = None
+
+    # ----------------------------------------------------------------- measuring
+    def query(self, pose: Pose) -> ContactState:
+        """What each bone capsule of `pose` (batch shape (...)) touches, without solving."""
+        flat, shape = _flat(self.skeleton, pose)
+        dist, param, normal, heads, tails = self._measure(flat)
+        return self._state(dist, param, normal, heads, tails, shape)
+
+    def _measure(self, pose: Pose) -> tuple[NDArray, ...]:
+        world = fk(self.skeleton, pose)
+        n = pose.translation.shape[0]
+        ids = self.bone_ids
+        dim = self.skeleton.dim
+        heads = np.zeros((n, len(ids), 3))
+        tails = np.zeros((n, len(ids), 3))
+        w = world[:, ids]
+        heads[..., :dim] = w[..., :dim, dim]
+        tails[..., :dim] = heads[..., :dim] + w[..., :dim, 0] * pose.length[:, ids, None]
+        pairs = n * len(ids) * len(self._packed)
+        if self.backend not in ("auto", "numpy", "numba"):
+            raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
+        if self.backend == "numpy" or (self.backend == "auto" and pairs <= NUMPY_MAX_PAIRS
+                                       and "numba" not in sys.modules):
+            dist, param, normal = query_numpy(heads, tails, self.radius, self._packed)
+        else:
+            dist, param, normal = query_kernel(heads, tails, self.radius, self._packed)
+        return dist, param, normal, heads, tails
+
+    def _state(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
+               tails: NDArray, shape: tuple[int, ...]) -> ContactState:
+        dim = self.skeleton.dim
+        axis = heads[:, :, None] + param[..., None] * (tails - heads)[:, :, None]
+        surface = axis - normal * (dist + self.radius[None, :, None])[..., None]
+        b, c = len(self.bone_ids), len(self._packed)
+        return ContactState(dist.reshape(*shape, b, c), param.reshape(*shape, b, c),
+                            surface[..., :dim].reshape(*shape, b, c, dim),
+                            normal[..., :dim].reshape(*shape, b, c, dim))
+
+    # ----------------------------------------------------------------- solving
+    def apply(self, pose: Pose, time: float = 0.0, mixer: Mixer | None = None) -> Pose:
+        """The pose (batch shape (...)) with every penetrating bone capsule moved onto the
+        collider's surface by bending its chain, within the joint limits; the other bones keep
+        the input exactly. time: the play time (seconds) the events carry; mixer: a
+        :class:`bones.Mixer` whose listeners also hear the events. Touches that began or
+        ended since the last call are in :attr:`events`.
+
+        A touch the chain cannot undo within its limits (a wall beyond its reach of
+        movement) is left as near the surface as the limits allow.
+        """
+        flat, shape = _flat(self.skeleton, pose)
+        current = flat
+        if len(self._packed):
+            for _ in range(self.iterations):
+                dist, param, normal, heads, tails = self._measure(current)
+                if not self._solve_round(current, dist, param, normal, heads, tails):
+                    break
+        dist, param, normal, heads, tails = self._measure(current)
+        self._fire(dist, param, normal, heads, tails, time, mixer)
+        if shape == flat.shape:
+            return current
+        return Pose(current.translation.reshape(*shape, *flat.translation.shape[1:]),
+                    current.rotation.reshape(*shape, *flat.rotation.shape[1:]),
+                    current.scale.reshape(*shape, *flat.scale.shape[1:]),
+                    current.length.reshape(*shape, *flat.length.shape[1:]))
+
+    def _chain(self, bone: int) -> Chain:
+        chain = self._chains.get(bone)
+        if chain is None:
+            chain = self._chains[bone] = Chain(self.skeleton, self._roots[bone], bone)
+        return chain
+
+    def _solve_round(self, pose: Pose, dist: NDArray, param: NDArray, normal: NDArray,
+                     heads: NDArray, tails: NDArray) -> bool:
+        """Move the deepest touch of every chain of every character onto the surface
+        (rotations of `pose` updated in place); whether any was found."""
+        dim = self.skeleton.dim
+        n_colliders = len(self._packed)
+        found = False
+        for group in self._groups:
+            d = dist[:, group, :].reshape(len(dist), -1)
+            pick = np.argmin(d, axis=1)
+            depth = d[np.arange(len(d)), pick]
+            bone_at = group[pick // n_colliders]
+            col_at = pick % n_colliders
+            for k in group:
+                b = int(self.bone_ids[k])
+                tol = self.tolerance * max(self._scale[b], 1e-300)
+                sel = np.flatnonzero((bone_at == k) & (depth < -tol))
+                if not sel.size:
+                    continue
+                found = True
+                c = col_at[sel]
+                s = param[sel, k, c]
+                h, t = heads[sel, k], tails[sel, k]
+                effector = h + s[:, None] * (t - h)
+                push = (-depth[sel] + 2.0 * tol)[:, None] * normal[sel, k, c]
+                target = (effector + push)[:, :dim]
+                sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
+                           pose.length[sel])
+                sub.length[:, b] *= s   # the effector: the deepest point along the bone
+                solved, _ = self._chain(b).solve(sub, target, "dls", tolerance=tol,
+                                                 max_iterations=200)
+                pose.rotation[sel] = solved.rotation
+        return found
+
+    # ----------------------------------------------------------------- events
+    def _fire(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
+              tails: NDArray, time: float, mixer: Mixer | None) -> None:
+        scale = np.array([self._scale[int(b)] for b in self.bone_ids])
+        touching = dist <= (2.5 * self.tolerance * scale)[None, :, None]
+        before = self._touching
+        if before is None or before.shape != touching.shape:
+            before = np.zeros_like(touching)
+        self._touching = touching
+        changed = np.argwhere(touching != before)
+        self.events = []
+        if not changed.size:
+            return
+        state = self._state(dist, param, normal, heads, tails, (len(dist),))
+        for i, k, c in changed:
+            value = ContactEvent(CONTACT if touching[i, k, c] else RELEASE, int(i),
+                                 self.bone_names[k], int(c), self.colliders[c].name,
+                                 tuple(state.point[i, k, c].tolist()),
+                                 tuple(state.normal[i, k, c].tolist()))
+            self.events.append(FiredEvent(-1, "contacts", Event(float(time), value.phase,
+                                                                value), float(time)))
+        hearers = list(self.listeners) + (list(mixer.listeners) if mixer is not None else [])
+        for fired in self.events:
+            for listener in hearers:
+                listener(fired)
+
+
+def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
+    """The pose as a batch of N = prod(shape) (a copy), and its batch shape; ValueError where
+    it does not fit the skeleton or is not finite."""
+    if pose.dim != skeleton.dim or pose.n_bones != skeleton.n_bones:
+        raise ValueError(f"pose ({pose.dim}D, {pose.n_bones} bones) does not fit the skeleton "
+                         f"({skeleton.dim}D, {skeleton.n_bones} bones)")
+    shape = pose.shape
+    n = int(np.prod(shape, dtype=np.int64))
+    j, d = skeleton.n_bones, skeleton.dim
+    arrays = (pose.translation, pose.rotation, pose.scale, pose.length)
+    for field, a in zip(("translation", "rotation", "scale", "length"), arrays, strict=True):
+        if not np.isfinite(a).all():
+            raise ValueError(f"pose {field} is not finite")
+    rot = (n, j) if d == 2 else (n, j, 4)
+    return Pose(pose.translation.reshape(n, j, d), pose.rotation.reshape(rot),
+                pose.scale.reshape(n, j, d), pose.length.reshape(n, j)), shape
+
+
+def query_kernel(heads: NDArray[np.float64], tails: NDArray[np.float64],
+                 radii: NDArray[np.float64], colliders: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The Numba kernel of :func:`query_numpy` (same arguments and results)."""
+    from bones.physics import _contact_kernels
+
+    n, b = heads.shape[:2]
+    c = colliders.shape[0]
+    dist, param, normal = np.empty((n, b, c)), np.empty((n, b, c)), np.empty((n, b, c, 3))
+    _contact_kernels.query(n * b * c, np.ascontiguousarray(heads), np.ascontiguousarray(tails),
+                           np.ascontiguousarray(radii, dtype=np.float64),
+                           np.ascontiguousarray(colliders), dist, param, normal)
+    return dist, param, normal
+
+
+def query_numpy(heads: NDArray[np.float64], tails: NDArray[np.float64],
+                radii: NDArray[np.float64], colliders: NDArray[np.float64]
+                ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """Bone capsules (heads, tails (N, B, 3), radii (B,)) against packed colliders (C, 12), in
+    NumPy: distance (N, B, C) (negative: penetration depth), param (N, B, C) the deepest
+    point's place along the bone, normal (N, B, C, 3). The reference of the kernel: the same
+    rules (exact for planes and spheres, a golden-section search for capsules and boxes)."""
+    from bones.physics._contact_kernels import GOLDEN_STEPS, PLANE, SPHERE
+
+    n, b = heads.shape[:2]
+    seg = tails - heads
+    out_d = np.empty((n, b, len(colliders)))
+    out_s = np.empty_like(out_d)
+    out_n = np.empty((n, b, len(colliders), 3))
+
+    def at(row: NDArray, s: NDArray) -> tuple[NDArray, NDArray]:
+        return signed_distance(row, heads + s[..., None] * seg)
+
+    for c, row in enumerate(colliders):
+        kind = int(row[0])
+        if kind == PLANE:
+            dh, nrm = at(row, np.zeros((n, b)))
+            dt, _ = at(row, np.ones((n, b)))
+            s = np.where(dt < dh, 1.0, 0.0)
+            d = np.minimum(dt, dh)
+        elif kind == SPHERE:
+            s = np.clip(np.einsum("nbi,nbi->nb", row[1:4] - heads, seg)
+                        / np.maximum(np.einsum("nbi,nbi->nb", seg, seg), 1e-300), 0.0, 1.0)
+            d, nrm = at(row, s)
+        else:
+            s, d, nrm = _golden(at, row, (n, b), GOLDEN_STEPS)
+        out_d[:, :, c] = d - radii
+        out_s[:, :, c] = s
+        out_n[:, :, c] = nrm
+    return out_d, out_s, out_n
+
+
+def _golden(at: Callable[[NDArray, NDArray], tuple[NDArray, NDArray]], row: NDArray,
+            shape: tuple[int, ...], steps: int) -> tuple[NDArray, NDArray, NDArray]:
+    """The golden-section search of the kernel's ``deepest``, elementwise."""
+    inv_phi = (np.sqrt(5.0) - 1.0) / 2.0
+    lo, hi = np.zeros(shape), np.ones(shape)
+    x1 = hi - inv_phi * (hi - lo)
+    x2 = lo + inv_phi * (hi - lo)
+    f1, _ = at(row, x1)
+    f2, _ = at(row, x2)
+    for _ in range(steps):
+        left = f1 <= f2
+        new_hi = np.where(left, x2, hi)
+        new_lo = np.where(left, lo, x1)
+        nx1 = np.where(left, new_hi - inv_phi * (new_hi - new_lo), x2)
+        nx2 = np.where(left, x1, new_lo + inv_phi * (new_hi - new_lo))
+        probe = np.where(left, nx1, nx2)
+        fp, _ = at(row, probe)
+        f1, f2 = np.where(left, fp, f2), np.where(left, f1, fp)
+        lo, hi, x1, x2 = new_lo, new_hi, nx1, nx2
+    s = 0.5 * (lo + hi)
+    d, nrm = at(row, s)
+    for end in (0.0, 1.0):
+        de, ne = at(row, np.full(shape, end))
+        better = de < d
+        d = np.where(better, de, d)
+        s = np.where(better, end, s)
+        nrm = np.where(better[..., None], ne, nrm)
+    return s, d, nrm

@@ -1,0 +1,707 @@
+"""Spring chains: secondary motion of hair, tails, capes and ears on top of the animation.
+
+``springs = Springs(skeleton, chains, ...)`` then, every frame, ``pose = springs.step(pose,
+dt)`` with the animated pose of that frame (after sampling, mixing, IK and contacts, before
+FK). Each simulated bone has a particle at the end of its segment (its tip, or the head of
+the next bone of the chain); the particle lags behind the character's movement (inertia),
+is pulled back toward where the animation puts it (stiffness), slows down (damping), and
+feels gravity and wind; it stays at the segment's length from the bone's head and outside
+colliders. The bones turn toward their particles; mix blends animation and simulation.
+
+Two force laws, chosen per chain:
+
+- ``"spine"``, the parameters of Spine 4.2's physics constraints: ``stiffness`` (1/s², the
+  spring toward the animated place, per unit mass), ``damping`` (1/s: the velocity decays as
+  exp(-damping t)), ``mass`` (> 0; stiffness and wind are forces divided by it), ``gravity``
+  (an acceleration vector, units/s²), ``wind`` (a force vector), ``inertia`` (0..1: how much
+  of the character's movement the particle resists; 0 follows it rigidly), ``limit`` (units/s:
+  movement faster than this is carried along without lag, so a fast dash or a jump cut
+  cannot whip the hair) and ``mix`` (0..1).
+- ``"vrm"``, VRMC_springBone 1.0's joint settings: ``stiffness`` (the push toward the
+  animated direction, units/s), ``drag`` (dragForce, 0..1, the share of velocity lost per
+  step), ``gravity`` (gravityDir × gravityPower, units/s), ``hit_radius`` (hitRadius) and the
+  sphere and capsule colliders; :func:`bones.physics.vrm.springs_from_vrm` builds them from
+  a glTF file's extension as authored.
+
+Time: the simulation runs at a fixed ``rate`` (steps per second, default 60) and the output
+is interpolated between the last two steps, so the same motion at 30, 60 or 144 frames per
+second, or slowed by a time scale (bullet time), gives the same result. Between frames the
+animated input is interpolated too (heads linearly, segment directions at a constant turn).
+
+State lives in the object: :meth:`reset` starts again from the next pose, :meth:`teleport`
+moves the state with the character at the next step (no whip after a jump cut).
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+from collections.abc import Mapping, Sequence
+from typing import Any
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+from bones.math import quaternion as quat
+from bones.physics import SimulationError
+from bones.physics.colliders import (
+    COLUMNS,
+    BoneCapsule,
+    BoneCollider,
+    BoneSphere,
+    WorldCollider,
+    pack,
+    signed_distance,
+)
+from bones.pose.fk import fk
+from bones.pose.pose import Pose
+from bones.skeleton.skeleton import BoneKey, Skeleton
+
+#: Force laws (see the module docstring).
+MODELS = ("spine", "vrm")
+#: Per-bone parameter columns of the kernels' rows.
+STIFFNESS, DAMPING, MASS, INERTIA, LIMIT, HIT_RADIUS, DRAG, VRM = range(8)
+GRAVITY, WIND, MIX = 8, 11, 14
+PARAM_COLUMNS = 15
+#: At most this many steps run in one :meth:`Springs.step` (a frame longer than
+#: MAX_STEPS / rate seconds, a hitch, drops the rest of its time rather than stalling).
+MAX_STEPS = 120
+#: The largest stiffness · step² / mass of the "spine" law (its Verlet steps stay stable
+#: and within 1e-3 of the exact spring's phase well under this).
+MAX_STIFF_STEP = 1.0
+#: At most this many particle steps (characters × bones × steps) run in NumPy while Numba is
+#: not loaded.
+NUMPY_MAX_WORK = 2048
+
+ChainSpec = BoneKey | tuple[BoneKey, BoneKey] | tuple[BoneKey, BoneKey, BoneKey]
+PerBone = float | ArrayLike | Mapping[BoneKey, Any]
+
+
+def _bone(skeleton: Skeleton, key: BoneKey, what: str) -> int:
+    try:
+        return skeleton.index(key)
+    except KeyError:
+        raise ValueError(f"{what}: unknown bone {key!r}") from None
+
+
+class Springs:
+    """Spring chains on `skeleton` (see the module docstring for the parameters' meaning).
+
+    chains: each a bone (a chain of one), ``(root, tip)`` (the bones from root down to tip),
+    or ``(root, tip, end)`` where the tip's segment ends at bone `end`'s head rather than at
+    its own tip (glTF and VRM joints have no length: the chain's last joint only marks the
+    end). Chains may not share bones.
+    Per-bone parameters (stiffness, damping, mass, inertia, limit, drag, hit_radius, mix: a
+    number, one value per simulated bone in :attr:`bone_names` order, or a mapping bone ->
+    value for some bones, the others keeping the default); gravity and wind: a D-vector, or a
+    mapping bone -> D-vector. model: "spine" or "vrm", or a mapping bone -> model.
+    colliders: world colliders (:class:`~bones.physics.colliders.Plane`, ``Sphere``,
+    ``Capsule``, ``Box``) and bone colliders (``BoneSphere``, ``BoneCapsule``); collider_groups:
+    per chain, the indices of the colliders it meets (default: all).
+    rate: steps per second (> 0).
+
+    ValueError names the parameter: unknown bones, a negative mass, radius or damping,
+    stiffness < 0 or too stiff for the step (stiffness / mass / rate² > MAX_STIFF_STEP),
+    inertia, mix or drag outside 0..1, a rate <= 0, colliders of no size or of the wrong
+    dimension.
+    """
+
+    def __init__(self, skeleton: Skeleton, chains: Sequence[ChainSpec], *,
+                 stiffness: PerBone = 100.0, damping: PerBone = 4.0, mass: PerBone = 1.0,
+                 inertia: PerBone = 1.0, limit: PerBone = math.inf, drag: PerBone = 0.0,
+                 hit_radius: PerBone = 0.0, mix: PerBone = 1.0,
+                 gravity: ArrayLike | Mapping[BoneKey, ArrayLike] | None = None,
+                 wind: ArrayLike | Mapping[BoneKey, ArrayLike] | None = None,
+                 model: str | Mapping[BoneKey, str] = "spine",
+                 colliders: Sequence[WorldCollider | BoneCollider] = (),
+                 collider_groups: Sequence[Sequence[int]] | None = None,
+                 rate: float = 60.0) -> None:
+        self.skeleton = skeleton
+        self.dim = skeleton.dim
+        self._layout(chains)
+        self.rate = _positive(rate, "rate")
+        self.h = 1.0 / self.rate
+        k = len(self.bone_ids)
+        params = np.zeros((k, PARAM_COLUMNS))
+        for column, value, name, lo, hi, default in (
+                (STIFFNESS, stiffness, "stiffness", 0.0, math.inf, 100.0),
+                (DAMPING, damping, "damping", 0.0, math.inf, 4.0),
+                (MASS, mass, "mass", 0.0, math.inf, 1.0),
+                (INERTIA, inertia, "inertia", 0.0, 1.0, 1.0),
+                (LIMIT, limit, "limit", 0.0, math.inf, math.inf),
+                (HIT_RADIUS, hit_radius, "hit_radius", 0.0, math.inf, 0.0),
+                (DRAG, drag, "drag", 0.0, 1.0, 0.0),
+                (MIX, mix, "mix", 0.0, 1.0, 1.0)):
+            params[:, column] = self._per_bone(value, name, default, lo, hi)
+        if (params[:, MASS] <= 0).any():
+            i = int(np.flatnonzero(params[:, MASS] <= 0)[0])
+            raise ValueError(f"mass of bone {self.bone_names[i]!r} must be > 0, got "
+                             f"{params[i, MASS]}")
+        params[:, GRAVITY:GRAVITY + 3] = self._vectors(gravity, "gravity")
+        params[:, WIND:WIND + 3] = self._vectors(wind, "wind")
+        params[:, VRM] = self._models(model)
+        spine = params[:, VRM] == 0
+        stiff = params[:, STIFFNESS] * self.h ** 2 / params[:, MASS]
+        too = np.flatnonzero(spine & (stiff > MAX_STIFF_STEP))
+        if too.size:
+            i = int(too[0])
+            raise ValueError(f"stiffness of bone {self.bone_names[i]!r} ({params[i, STIFFNESS]}) "
+                             f"is too stiff for {self.rate} steps per second (stiffness / mass "
+                             f"/ rate² must be <= {MAX_STIFF_STEP}): raise rate or lower it")
+        self.params = params
+        self._colliders(colliders, collider_groups)
+        self._mix_default = params[:, MIX].copy()
+        self._state: dict[str, Any] | None = None
+        self._teleport = False
+        #: "auto" (NumPy for small work while Numba is not loaded, else the kernels),
+        #: "numpy" (the reference) or "numba".
+        self.backend = "auto"
+
+    @classmethod
+    def from_vrm(cls, asset: Any, rate: float = 60.0) -> Springs:
+        """The VRM spring bones an asset read from a glTF file carries (its
+        ``extras["VRMC_springBone"]``, see :mod:`bones.physics.vrm`), as authored; ValueError
+        where it carries none."""
+        from bones.physics.vrm import EXTRAS_KEY, springs_from_vrm
+
+        description = getattr(asset, "extras", {}).get(EXTRAS_KEY)
+        if description is None:
+            raise ValueError(f"the asset carries no {EXTRAS_KEY} spring bones")
+        return springs_from_vrm(asset.skeleton, description, rate)
+
+    # ----------------------------------------------------------------- set-up
+    def _layout(self, chains: Sequence[ChainSpec]) -> None:
+        sk = self.skeleton
+        if isinstance(chains, (str, int, np.integer)) or not len(chains):
+            raise ValueError("chains must be a non-empty list of bones, (root, tip) or "
+                             "(root, tip, end) tuples")
+        bones: dict[int, tuple[int, int]] = {}   # bone -> (chain, end)
+        for c, spec in enumerate(chains):
+            if isinstance(spec, (str, int, np.integer)):
+                spec = (spec, spec)
+            if not isinstance(spec, (tuple, list)) or len(spec) not in (2, 3):
+                raise ValueError(f"chains[{c}] must be a bone, (root, tip) or (root, tip, end), "
+                                 f"got {spec!r}")
+            root = _bone(sk, spec[0], f"chains[{c}] root")
+            tip = _bone(sk, spec[1], f"chains[{c}] tip")
+            try:
+                ids = list(sk.chain(root, tip))
+            except ValueError as e:
+                raise ValueError(f"chains[{c}]: {e}") from None
+            end = -1
+            if len(spec) == 3:
+                end = _bone(sk, spec[2], f"chains[{c}] end")
+                if sk.parents[end] != tip:
+                    raise ValueError(f"chains[{c}] end {sk.names[end]!r} must be a child of "
+                                     f"the tip {sk.names[tip]!r}")
+            for n, b in enumerate(ids):
+                if b in bones:
+                    raise ValueError(f"chains[{c}]: bone {sk.names[b]!r} is in another chain")
+                bones[b] = (c, ids[n + 1] if n + 1 < len(ids) else end)
+        order = sorted(bones)
+        self.bone_ids = np.array(order, dtype=np.int64)
+        self.bone_names = tuple(sk.names[b] for b in order)
+        self.n_chains = len(chains)
+        self.chain_of = np.array([bones[b][0] for b in order], dtype=np.int64)
+        self.ends = np.array([bones[b][1] for b in order], dtype=np.int64)
+        position = {b: k for k, b in enumerate(order)}
+        self.parents = np.array([position.get(int(sk.parents[b]), -1) for b in order],
+                                dtype=np.int64)
+        anchors = np.arange(len(order))
+        for k in range(len(order)):
+            if self.parents[k] >= 0:
+                anchors[k] = anchors[self.parents[k]]
+        self.anchors = anchors.astype(np.int64)
+        self.frames = np.array([int(sk.parents[b]) for b in order], dtype=np.int64)
+
+    def _per_bone(self, value: PerBone, name: str, default: float, lo: float, hi: float
+                  ) -> NDArray[np.float64]:
+        k = len(self.bone_ids)
+        if isinstance(value, Mapping):
+            out = np.full(k, default)
+            for key, v in value.items():
+                out[self._position(key, name)] = _number(v, name)
+        else:
+            arr = np.asarray(value, dtype=np.float64) if not isinstance(value, str) else None
+            if arr is None or arr.shape not in ((), (k,)):
+                raise ValueError(f"{name} must be a number, {k} numbers or a mapping bone -> "
+                                 f"number, got {value!r}"[:200])
+            out = np.broadcast_to(arr, (k,)).copy()
+        bad = np.flatnonzero(np.isnan(out) | (out < lo) | (out > hi)
+                             | (np.isinf(out) & (name != "limit")))
+        if bad.size:
+            i = int(bad[0])
+            raise ValueError(f"{name} of bone {self.bone_names[i]!r} must be within "
+                             f"[{lo}, {hi}], got {out[i]}")
+        return out
+
+    def _position(self, key: BoneKey, what: str) -> int:
+        b = _bone(self.skeleton, key, what)
+        hits = np.flatnonzero(self.bone_ids == b)
+        if not hits.size:
+            raise ValueError(f"{what}: bone {self.skeleton.names[b]!r} is not in a chain")
+        return int(hits[0])
+
+    def _vectors(self, value: ArrayLike | Mapping[BoneKey, ArrayLike] | None, name: str
+                 ) -> NDArray[np.float64]:
+        k, d = len(self.bone_ids), self.dim
+        out = np.zeros((k, 3))
+        items: list[tuple[slice | int, Any]]
+        if value is None:
+            items = []
+        elif isinstance(value, Mapping):
+            items = [(self._position(key, name), v) for key, v in value.items()]
+        else:
+            items = [(slice(None), value)]
+        for where, v in items:
+            arr = np.asarray(v, dtype=np.float64)
+            if arr.shape != (d,) or not np.isfinite(arr).all():
+                raise ValueError(f"{name} must be a finite {d}-vector, got {v!r}"[:200])
+            out[where, :d] = arr
+        return out
+
+    def _models(self, model: str | Mapping[BoneKey, str]) -> NDArray[np.float64]:
+        out = np.zeros(len(self.bone_ids))
+        items = model.items() if isinstance(model, Mapping) else [(None, model)]
+        for key, m in items:
+            if m not in MODELS:
+                raise ValueError(f"model must be one of {', '.join(MODELS)}, got {m!r}")
+            where = slice(None) if key is None else self._position(key, "model")
+            out[where] = MODELS.index(m)
+        return out
+
+    def _colliders(self, colliders: Sequence[WorldCollider | BoneCollider],
+                   groups: Sequence[Sequence[int]] | None) -> None:
+        colliders = tuple(colliders)
+        world = [c for c in colliders if not isinstance(c, (BoneSphere, BoneCapsule))]
+        self._world_rows = pack(world, self.dim) if world else np.zeros((0, COLUMNS))
+        self._world_at = [i for i, c in enumerate(colliders)
+                          if not isinstance(c, (BoneSphere, BoneCapsule))]
+        bone_colliders = [(i, c) for i, c in enumerate(colliders)
+                          if isinstance(c, (BoneSphere, BoneCapsule))]
+        self._bone_at = [i for i, _ in bone_colliders]
+        rows = []
+        for i, c in bone_colliders:
+            b = _bone(self.skeleton, c.bone, f"colliders[{i}] bone")
+            for what, v in (("offset", c.offset), ("tail", getattr(c, "tail", c.offset))):
+                if len(v) != self.dim:
+                    raise ValueError(f"colliders[{i}] {what} must be a {self.dim}-vector")
+            tail = c.tail if isinstance(c, BoneCapsule) else c.offset
+            rows.append((b, c.offset, tail, c.radius, isinstance(c, BoneCapsule)))
+        self._bone_rows = rows
+        self.colliders = colliders
+        order = self._world_at + self._bone_at    # packed column order -> collider index
+        mask = np.ones((self.n_chains, len(colliders)), dtype=np.bool_)
+        if groups is not None:
+            if len(groups) != self.n_chains:
+                raise ValueError(f"collider_groups must have one list per chain "
+                                 f"({self.n_chains}), got {len(groups)}")
+            mask[:] = False
+            for c, group in enumerate(groups):
+                for g in group:
+                    if isinstance(g, bool) or not isinstance(g, (int, np.integer)) \
+                            or not 0 <= g < len(colliders):
+                        raise ValueError(f"collider_groups[{c}]: {g!r} is not a collider index")
+                    mask[c, g] = True
+        self._mask = np.ascontiguousarray(mask[:, order]) if order else \
+            np.zeros((self.n_chains, 0), dtype=np.bool_)
+
+    # ----------------------------------------------------------------- state
+    def reset(self) -> None:
+        """Start again: the next :meth:`step` puts every particle where the animation puts
+        it, at rest."""
+        self._state = None
+
+    def teleport(self) -> None:
+        """The character jumps between this frame and the next: the next :meth:`step` moves
+        the state with each chain (keeping its swing and velocity) instead of simulating the
+        jump."""
+        self._teleport = True
+
+    @property
+    def particles(self) -> NDArray[np.float64] | None:
+        """The particles at the last step, (N, K, D) world points (None before the first
+        step)."""
+        return None if self._state is None else self._state["x"][..., :self.dim].copy()
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, pose: Pose, dt: float, *, time_scale: float = 1.0,
+             mix: float | ArrayLike | None = None, mixer: Any = None) -> Pose:
+        """The pose of this frame with the chains' rotations simulated.
+
+        pose: the animated pose of the frame, batch shape (...) (the same for every call
+        until :meth:`reset`); dt: seconds since the last frame (> 0); time_scale (>= 0) or a
+        :class:`bones.Mixer` whose ``time_scale`` (0 while paused) multiplies dt: bullet time
+        slows the simulation exactly as the animation. mix: 0..1, a number or (...) or
+        (..., K) values keyed per frame, replacing the bones' mix for this call.
+
+        The simulation advances by dt · time_scale in steps of 1 / rate; the result is
+        interpolated between the last two steps. SimulationError (naming the bone) where a
+        particle leaves the finite numbers; the pose is then not returned.
+        """
+        dt = _positive(dt, "dt")
+        scale = _number(time_scale, "time_scale")
+        if scale < 0 or not math.isfinite(scale):
+            raise ValueError(f"time_scale must be finite and >= 0, got {time_scale!r}")
+        if mixer is not None:
+            scale *= 0.0 if mixer.paused else float(mixer.time_scale)
+        flat, shape = _flat(self.skeleton, pose)
+        n = flat.translation.shape[0]
+        world = fk(self.skeleton, flat)
+        frame = self._frame_inputs(world, flat.length)
+        state = self._state
+        if state is None or state["x"].shape[0] != n:
+            if state is not None:
+                raise ValueError(f"pose batch of {n} after steps of {state['x'].shape[0]}: "
+                                 "call reset() first")
+            state = self._state = self._initial(frame)
+        elif self._teleport:
+            self._move_with(state, frame)
+        self._teleport = False
+        elapsed = state["acc"] + dt * scale
+        steps = min(int(elapsed // self.h), MAX_STEPS)
+        first = self.h - state["acc"]
+        span = dt * scale
+        fractions = np.array([(first + s * self.h) / span for s in range(steps)]) if steps \
+            else np.zeros(0)
+        state["acc"] = elapsed - steps * self.h if steps < MAX_STEPS else 0.0
+        if steps:
+            self._advance(state, frame, np.minimum(fractions, 1.0))
+        state["frame"] = frame
+        mixes = self._mixes(mix, n, shape)
+        corr = self._corrections(state, frame, mixes)
+        return self._output(flat, corr, shape)
+
+    def _mixes(self, mix: float | ArrayLike | None, n: int, shape: tuple[int, ...]
+               ) -> NDArray[np.float64]:
+        k = len(self.bone_ids)
+        if mix is None:
+            return np.broadcast_to(self._mix_default, (n, k))
+        m = np.asarray(mix, dtype=np.float64)
+        if m.shape == (*shape, k):
+            m = m.reshape(n, k)
+        elif m.shape in ((), shape):
+            m = np.broadcast_to(m.reshape(-1, 1) if m.ndim else m, (n, k))
+        else:
+            raise ValueError(f"mix must be a number, shape {shape} or {(*shape, k)}, got "
+                             f"{m.shape}")
+        if not ((m >= 0) & (m <= 1)).all():
+            raise ValueError("mix must be within [0, 1]")
+        return np.ascontiguousarray(m)
+
+    def _frame_inputs(self, world: NDArray[np.float64], length: NDArray[np.float64]
+                      ) -> dict[str, NDArray[np.float64]]:
+        n = world.shape[0]
+        k = len(self.bone_ids)
+        heads, segments = np.empty((n, k, 3)), np.empty((n, k, 3))
+        frame_rotation = np.empty((n, k, 4))
+        if self._numpy(n * k):
+            heads, segments, frame_rotation = inputs_numpy(world, length, self.bone_ids,
+                                                           self.ends, self.frames)
+        else:
+            from bones.physics import _spring_kernels
+
+            _spring_kernels.inputs(n * k, world, np.ascontiguousarray(length), self.bone_ids,
+                                   self.ends, self.frames, heads, segments, frame_rotation)
+        return {"heads": heads, "segments": segments, "frame_rotation": frame_rotation,
+                "colliders": self._collider_rows(world)}
+
+    def _numpy(self, work: int) -> bool:
+        """Whether `work` particle steps run on the NumPy reference (see :attr:`backend`)."""
+        if self.backend == "auto":
+            return work <= NUMPY_MAX_WORK and "numba" not in sys.modules
+        if self.backend not in ("numpy", "numba"):
+            raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
+        return self.backend == "numpy"
+
+    def _collider_rows(self, world: NDArray[np.float64]) -> NDArray[np.float64]:
+        """Packed colliders (N, C, 12) at this frame: world ones as given, bone ones placed
+        by their bones' world matrices."""
+        n, dim = world.shape[0], self.dim
+        c_world = len(self._world_rows)
+        out = np.empty((n, c_world + len(self._bone_rows), COLUMNS))
+        out[:, :c_world] = self._world_rows
+        for c, (b, offset, tail, radius, capsule) in enumerate(self._bone_rows):
+            m = world[:, b]
+            a = np.zeros((n, 3))
+            t = np.zeros((n, 3))
+            a[:, :dim] = m[:, :dim, :dim] @ np.asarray(offset) + m[:, :dim, dim]
+            t[:, :dim] = m[:, :dim, :dim] @ np.asarray(tail) + m[:, :dim, dim]
+            row = out[:, c_world + c]
+            row[:, 0] = 2 if capsule else 1
+            row[:, 1:4] = a
+            row[:, 4:7] = t
+            row[:, 7] = radius
+            row[:, 8:12] = (1.0, 0.0, 0.0, 0.0)
+        return out
+
+    def _initial(self, frame: dict[str, NDArray]) -> dict[str, Any]:
+        n, k = frame["heads"].shape[:2]
+        tips = frame["heads"] + frame["segments"]
+        ident = np.zeros((n, k, 4))
+        ident[..., 0] = 1.0
+        return {"x": tips.copy(), "xp": tips.copy(), "last": frame["heads"].copy(),
+                "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame}
+
+    def _move_with(self, state: dict[str, Any], frame: dict[str, NDArray]) -> None:
+        """Carry the state rigidly with each chain's anchor from the last frame to this one."""
+        before = state["frame"]
+        a = self.anchors
+        h0, h1 = before["heads"][:, a], frame["heads"][:, a]
+        r0, r1 = before["frame_rotation"][:, a], frame["frame_rotation"][:, a]
+        rel = quat.multiply(r1, quat.conjugate(r0))
+        for key in ("x", "xp"):
+            state[key] = h1 + quat.rotate_vectors(rel, state[key] - h0)
+        for key in ("d_prev", "d_cur"):
+            state[key] = quat.multiply(quat.multiply(rel, state[key]), quat.conjugate(rel))
+        state["last"] = frame["heads"].copy()
+        state["frame"] = frame
+
+    def _advance(self, state: dict[str, Any], frame: dict[str, NDArray],
+                 fractions: NDArray[np.float64]) -> None:
+        before = state["frame"]
+        n, k = frame["heads"].shape[:2]
+        failed = np.full(n, -1, dtype=np.int64)
+        args = (before["heads"], before["segments"], frame["heads"], frame["segments"],
+                before["colliders"], frame["colliders"], self._mask, self.chain_of,
+                self.parents, self.anchors, self.params, fractions, self.h, state["x"],
+                state["xp"], state["last"], state["d_prev"], state["d_cur"], failed)
+        if self._numpy(n * k * len(fractions)):
+            advance_numpy(*args)
+        else:
+            from bones.physics import _spring_kernels
+
+            _spring_kernels.advance(n * k * len(fractions), *args)
+        bad = failed[failed >= 0]
+        if bad.size:
+            character = int(np.flatnonzero(failed >= 0)[0])
+            self._state = None
+            raise SimulationError(f"spring bone {self.bone_names[int(bad[0])]!r} of character "
+                                  f"{character} blew up (its particle is not finite); the "
+                                  "springs were reset")
+
+    def _corrections(self, state: dict[str, Any], frame: dict[str, NDArray],
+                     mixes: NDArray[np.float64]) -> NDArray[np.float64]:
+        n, k = frame["heads"].shape[:2]
+        alpha = state["acc"] / self.h
+        out = np.empty((n, k, 4))
+        args = (state["d_prev"], state["d_cur"], self.parents, frame["frame_rotation"],
+                alpha, np.ascontiguousarray(mixes), out)
+        if self._numpy(n * k):
+            corrections_numpy(*args)
+        else:
+            from bones.physics import _spring_kernels
+
+            _spring_kernels.corrections(n * k, *args)
+        return out
+
+    def _output(self, flat: Pose, corr: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
+        ids = self.bone_ids
+        rotation = flat.rotation
+        if self.dim == 2:
+            rotation[:, ids] += 2.0 * np.arctan2(corr[..., 3], corr[..., 0])
+        else:
+            turned = quat.multiply(corr, rotation[:, ids])
+            rotation[:, ids] = quat.align_signs(rotation[:, ids], turned)
+        j, d = self.skeleton.n_bones, self.dim
+        rot = (*shape, j) if d == 2 else (*shape, j, 4)
+        out = Pose.__new__(Pose)
+        out.translation = flat.translation.reshape(*shape, j, d)
+        out.rotation = rotation.reshape(rot)
+        out.scale = flat.scale.reshape(*shape, j, d)
+        out.length = flat.length.reshape(*shape, j)
+        return out
+
+
+def _number(value: Any, name: str) -> float:
+    if isinstance(value, bool):
+        raise ValueError(f"{name} must be a number, got {value!r}")
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a number, got {value!r}") from None
+
+
+def _positive(value: Any, name: str) -> float:
+    v = _number(value, name)
+    if not (math.isfinite(v) and v > 0):
+        raise ValueError(f"{name} must be finite and > 0, got {value!r}")
+    return v
+
+
+def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
+    """A copy of the pose as a batch of N, and its batch shape; ValueError where it does not
+    fit the skeleton or is not finite."""
+    if pose.dim != skeleton.dim or pose.n_bones != skeleton.n_bones:
+        raise ValueError(f"pose ({pose.dim}D, {pose.n_bones} bones) does not fit the skeleton "
+                         f"({skeleton.dim}D, {skeleton.n_bones} bones)")
+    shape = pose.shape
+    n = int(np.prod(shape, dtype=np.int64))
+    j, d = skeleton.n_bones, skeleton.dim
+    for field in ("translation", "rotation", "scale", "length"):
+        if not np.isfinite(getattr(pose, field)).all():
+            raise ValueError(f"pose {field} is not finite")
+    out = Pose.__new__(Pose)
+    out.translation = pose.translation.reshape(n, j, d).copy()
+    out.rotation = pose.rotation.reshape((n, j) if d == 2 else (n, j, 4)).copy()
+    out.scale = pose.scale.reshape(n, j, d).copy()
+    out.length = pose.length.reshape(n, j).copy()
+    return out, shape
+
+
+# --------------------------------------------------------------------- NumPy references
+def _arc(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The shortest turns taking directions a to b (..., 3) -> (..., 4), as the kernels'
+    ``arc``."""
+    na = np.linalg.norm(a, axis=-1)
+    nb = np.linalg.norm(b, axis=-1)
+    safe = np.where((na > 1e-300) & (nb > 1e-300), na * nb, 1.0)
+    d = np.einsum("...i,...i->...", a, b) / safe
+    c = np.cross(a, b) / safe[..., None]
+    q = np.concatenate([(1.0 + d)[..., None], c], axis=-1)
+    norm = np.linalg.norm(q, axis=-1, keepdims=True)
+    q = q / np.where(norm > 0, norm, 1.0)
+    # opposite directions: a half turn about the perpendicular nearest +z (else +x)
+    ref = np.where((np.abs(a[..., 2]) < 0.9 * na)[..., None], [0.0, 0.0, 1.0], [1.0, 0.0, 0.0])
+    p = ref - a * (np.einsum("...i,...i->...", ref, a) / np.where(na > 0, na * na, 1.0))[
+        ..., None]
+    p = p / np.maximum(np.linalg.norm(p, axis=-1, keepdims=True), 1e-300)
+    half = np.concatenate([np.zeros((*p.shape[:-1], 1)), p], axis=-1)
+    q = np.where((d < -1.0 + 1e-12)[..., None], half, q)
+    ident = np.zeros(q.shape)
+    ident[..., 0] = 1.0
+    return np.where(((na < 1e-300) | (nb < 1e-300))[..., None], ident, q)
+
+
+def _segment_np(a: NDArray, b: NDArray, f: float) -> NDArray:
+    la = np.linalg.norm(a, axis=-1)
+    lb = np.linalg.norm(b, axis=-1)
+    ident = np.zeros((*a.shape[:-1], 4))
+    ident[..., 0] = 1.0
+    turn = quat.slerp(ident, _arc(a, b), f)
+    out = quat.rotate_vectors(turn, a) * ((la + (lb - la) * f) / np.where(la > 1e-300, la, 1.0)
+                                          )[..., None]
+    tiny = ((la < 1e-300) | (lb < 1e-300))[..., None]
+    return np.where(tiny, a + (b - a) * f, out)
+
+
+def _on_sphere_np(x: NDArray, centre: NDArray, fallback: NDArray, length: NDArray) -> NDArray:
+    v = x - centre
+    n = np.linalg.norm(v, axis=-1)
+    v = np.where((n < 1e-300)[..., None], fallback, v)
+    n = np.linalg.norm(v, axis=-1)
+    return centre + v * (length / np.where(n < 1e-300, 1.0, n))[..., None]
+
+
+def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
+                 ids: NDArray[np.int64], ends: NDArray[np.int64], frames: NDArray[np.int64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
+    """The NumPy reference of the kernel ``inputs``: (heads, segments, frame_rotation)."""
+    n, dim = world.shape[0], world.shape[-1] - 1
+    heads = np.zeros((n, len(ids), 3))
+    w = world[:, ids]
+    heads[..., :dim] = w[..., :dim, dim]
+    tips = heads.copy()
+    tips[..., :dim] += w[..., :dim, 0] * length[:, ids, None]
+    nxt = np.zeros_like(heads)
+    nxt[..., :dim] = world[:, np.maximum(ends, 0)][..., :dim, dim]
+    segments = np.where((ends >= 0)[None, :, None], nxt, tips) - heads
+    lin = world[:, np.maximum(frames, 0)][..., :dim, :dim]
+    if dim == 2:
+        a = np.arctan2(lin[..., 1, 0], lin[..., 0, 0])
+        rot = np.stack([np.cos(0.5 * a), 0 * a, 0 * a, np.sin(0.5 * a)], -1)
+    else:
+        cols = np.linalg.norm(lin, axis=-2, keepdims=True)
+        rot = quat.from_matrix(lin / np.where(cols > 1e-300, cols, 1.0))
+    rot[:, frames < 0] = (1.0, 0.0, 0.0, 0.0)
+    return heads, segments, rot
+
+
+def advance_numpy(h0: NDArray, s0: NDArray, h1: NDArray, s1: NDArray, coll0: NDArray,
+                  coll1: NDArray, mask: NDArray, chain_of: NDArray, parents: NDArray,
+                  anchors: NDArray, params: NDArray, fractions: NDArray, h: float,
+                  x: NDArray, xp: NDArray, last: NDArray, d_prev: NDArray, d_cur: NDArray,
+                  failed: NDArray) -> None:
+    """The NumPy reference of the kernel ``advance`` (same arguments, same updates), one
+    bone at a time over every character at once."""
+    n, k_bones = h0.shape[:2]
+    head = np.zeros((n, k_bones, 3))
+    anim = np.zeros((n, k_bones, 3))
+    moved = np.zeros((n, k_bones, 3))
+    ident = np.zeros((n, 4))
+    ident[:, 0] = 1.0
+    for f in fractions:
+        for k in range(k_bones):
+            p = params[k]
+            a = h0[:, k] + (h1[:, k] - h0[:, k]) * f
+            w = _segment_np(s0[:, k], s1[:, k], f)
+            parent = parents[k]
+            if parent < 0:
+                hd, turn = a, ident
+            else:
+                turn = d_cur[:, parent]
+                hd = head[:, parent] + quat.rotate_vectors(turn, a - anim[:, parent])
+            head[:, k], anim[:, k] = hd, a
+            if anchors[k] == k:
+                delta = a - last[:, k]
+                last[:, k] = a
+                size = np.linalg.norm(delta, axis=-1, keepdims=True)
+                most = p[LIMIT] * h
+                fed = delta * np.where(size > most, most / np.where(size > 0, size, 1.0),
+                                       1.0)
+                moved[:, k] = delta - fed * p[INERTIA]
+            carry = moved[:, anchors[k]]
+            xk, xpk = x[:, k] + carry, xp[:, k] + carry
+            rest_dir = quat.rotate_vectors(turn, w)
+            length = np.linalg.norm(w, axis=-1)
+            velocity = xk - xpk
+            if p[VRM] != 0.0:
+                unit = rest_dir / np.where(length > 1e-300, length, 1.0)[:, None]
+                step = velocity * (1.0 - p[DRAG]) + (unit * p[STIFFNESS]
+                                                     + p[GRAVITY:GRAVITY + 3]) * h
+            else:
+                force = (hd + rest_dir - xk) * p[STIFFNESS] + p[WIND:WIND + 3]
+                accel = force / p[MASS] + p[GRAVITY:GRAVITY + 3]
+                step = velocity * math.exp(-p[DAMPING] * h) + accel * (h * h)
+            nxt = _on_sphere_np(xk + step, hd, rest_dir, length)
+            if coll0.shape[1]:
+                for c in range(coll0.shape[1]):
+                    if not mask[chain_of[k], c]:
+                        continue
+                    row = coll0[:, c] + (coll1[:, c] - coll0[:, c]) * f
+                    row[:, 8:12] /= np.linalg.norm(row[:, 8:12], axis=-1, keepdims=True)
+                    dist, normal = _rows_distance(row, nxt)
+                    push = np.where(dist < p[HIT_RADIUS], p[HIT_RADIUS] - dist, 0.0)
+                    nxt = nxt + normal * push[:, None]
+                nxt = _on_sphere_np(nxt, hd, rest_dir, length)
+            bad = ~np.isfinite(nxt).all(axis=-1) & (failed < 0)
+            failed[bad] = k
+            xp[:, k] = xk
+            x[:, k] = nxt
+            d_prev[:, k] = d_cur[:, k]
+            d_cur[:, k] = quat.normalize(quat.multiply(_arc(rest_dir, nxt - hd), turn))
+
+
+def _rows_distance(rows: NDArray, points: NDArray) -> tuple[NDArray, NDArray]:
+    """Signed distance and normal of each point (N, 3) to its own packed collider row
+    (N, 12)."""
+    dist = np.empty(len(points))
+    normal = np.empty((len(points), 3))
+    for i in range(len(points)):   # rows differ per character only for bone colliders
+        d, nrm = signed_distance(rows[i], points[i])
+        dist[i], normal[i] = d, nrm
+    return dist, normal
+
+
+def corrections_numpy(d_prev: NDArray, d_cur: NDArray, parents: NDArray,
+                      frame_rotation: NDArray, alpha: float, mix: NDArray, out: NDArray
+                      ) -> None:
+    """The NumPy reference of the kernel ``corrections``."""
+    d = quat.nlerp(d_prev, d_cur, alpha)
+    has = parents >= 0
+    dp = d[:, np.maximum(parents, 0)]
+    d = np.where(has[None, :, None], quat.multiply(quat.conjugate(dp), d), d)
+    c = quat.multiply(quat.conjugate(frame_rotation), quat.multiply(d, frame_rotation))
+    ident = np.zeros(c.shape)
+    ident[..., 0] = 1.0
+    out[...] = quat.slerp(ident, c, mix)
