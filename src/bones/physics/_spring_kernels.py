@@ -45,20 +45,21 @@ def _put(a, i, k, v):
 
 
 @njit(cache=True)
-def _lerp(a, b, f):
-    return (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f)
+def _blend(a, b, c, wa, wb, wc):
+    return (a[0] * wa + b[0] * wb + c[0] * wc, a[1] * wa + b[1] * wb + c[1] * wc,
+            a[2] * wa + b[2] * wb + c[2] * wc)
 
 
 @njit(cache=True)
-def _segment(a, b, f):
-    """The segment vector between a and b at fraction f: its direction turned at a constant
-    rate, its length in between."""
-    la, lb = qv.norm(a), qv.norm(b)
-    length = la + (lb - la) * f
-    if la < 1e-300 or lb < 1e-300:
-        return _lerp(a, b, f)
-    turn = qv.slerp((1.0, 0.0, 0.0, 0.0), qv.arc(a, b), f)
-    return qv.scaled(qv.rotate(turn, a), length / la)
+def _segment(a, b, c, wa, wb, wc):
+    """The segment vector between three frames' a, b, c by the interpolation weights: the
+    blended vector, at the blended length."""
+    v = _blend(a, b, c, wa, wb, wc)
+    n = qv.norm(v)
+    length = qv.norm(a) * wa + qv.norm(b) * wb + qv.norm(c) * wc
+    if n < 1e-300:
+        return v
+    return qv.scaled(v, length / n)
 
 
 @njit(cache=True)
@@ -143,18 +144,19 @@ def _collide(x, i, k, f, coll0, coll1, mask, chain, radius, row):
 
 
 @njit(cache=True)
-def _advance_one(i, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors,
-                 params, fractions, h, x, xp, last, d_prev, d_cur, scratch, row):
+def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors,
+                 params, weights, h, x, xp, last, d_prev, d_cur, scratch, row):
     n_bones = parents.shape[0]
     head = scratch[0]
     anim = scratch[1]
     moved = scratch[2]
     bad = -1
-    for f in fractions:
+    for st in range(weights.shape[0]):
+        f, wm, w0, w1 = weights[st, 0], weights[st, 1], weights[st, 2], weights[st, 3]
         for k in range(n_bones):
             p = params[k]
-            a = _lerp(_v(h0, i, k), _v(h1, i, k), f)
-            w = _segment(_v(s0, i, k), _v(s1, i, k), f)
+            a = _blend(_v(hm, i, k), _v(h0, i, k), _v(h1, i, k), wm, w0, w1)
+            w = _segment(_v(sm, i, k), _v(s0, i, k), _v(s1, i, k), wm, w0, w1)
             parent = parents[k]
             if parent < 0:
                 hd = a
@@ -223,15 +225,17 @@ def _on_sphere(x, centre, fallback, length):
 
 
 @kernel_pair(min_per_thread=2048)
-def advance(h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, params,
-            fractions, h, x, xp, last, d_prev, d_cur, failed):
+def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, params,
+            weights, h, x, xp, last, d_prev, d_cur, failed):
     """Fixed steps of N characters' K particles (see the module docstring).
 
-    h0, s0 / h1, s1 (N, K, 3): the animated heads and segments at the start and end of the
-    frame; coll0 / coll1 (N, C, 12) the packed colliders then; mask (chains, C) which
+    hm, sm / h0, s0 / h1, s1 (N, K, 3): the animated heads and segments one frame before
+    the frame's start, at its start and at its end; coll0 / coll1 (N, C, 12) the packed
+    colliders at the start and end; mask (chains, C) which
     colliders each chain meets; chain_of, parents (the simulated parent or -1), anchors (the
-    chain's first bone) (K,); params (K, PARAM_COLUMNS); fractions (S,) where in the frame
-    each step ends; h the step in seconds. State, updated: x, xp (N, K, 3) the particles now
+    chain's first bone) (K,); params (K, PARAM_COLUMNS); weights (S, 4) per step: where in
+    the frame it ends (0..1, for the colliders) and the weights of the three frames' inputs
+    there (quadratic through the three, or linear between the last two); h the step in seconds. State, updated: x, xp (N, K, 3) the particles now
     and one step ago, last (N, K, 3) each anchor's head at the last step, d_prev / d_cur
     (N, K, 4) the bones' world turns one step ago and now. failed (N,): the first bone whose
     particle left the finite numbers, else -1.
@@ -240,8 +244,8 @@ def advance(h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, para
     for i in prange(h0.shape[0]):
         scratch = np.empty((3, n_bones, 3))
         row = np.empty(12)
-        failed[i] = _advance_one(i, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents,
-                                 anchors, params, fractions, h, x, xp, last, d_prev, d_cur,
+        failed[i] = _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of,
+                                 parents, anchors, params, weights, h, x, xp, last, d_prev, d_cur,
                                  scratch, row)
 
 

@@ -207,8 +207,9 @@ def _angle(value: object) -> float:
 
 @dataclass(frozen=True)
 class BoneSphere:
-    """A sphere of `radius` > 0 carried by `bone` (name or id), its centre at `offset` in
-    the bone's local frame (VRM's sphere collider)."""
+    """A sphere of `radius` >= 0 carried by `bone` (name or id), its centre at `offset` in
+    the bone's local frame (VRM's sphere collider; a particle keeps its own hit radius
+    from it, so a radius of 0, a point, still holds it off)."""
 
     bone: str | int
     offset: tuple[float, ...]
@@ -219,13 +220,13 @@ class BoneSphere:
                  name: str = "bone sphere") -> None:
         object.__setattr__(self, "bone", bone)
         object.__setattr__(self, "offset", tuple(_vector(offset, "offset").tolist()))
-        object.__setattr__(self, "radius", _radius(radius, "radius"))
+        object.__setattr__(self, "radius", _radius(radius, "radius", positive=False))
         object.__setattr__(self, "name", str(name))
 
 
 @dataclass(frozen=True)
 class BoneCapsule:
-    """A capsule of `radius` > 0 carried by `bone`, from `offset` to `tail` in the bone's
+    """A capsule of `radius` >= 0 carried by `bone`, from `offset` to `tail` in the bone's
     local frame (VRM's capsule collider)."""
 
     bone: str | int
@@ -239,7 +240,7 @@ class BoneCapsule:
         object.__setattr__(self, "bone", bone)
         object.__setattr__(self, "offset", tuple(_vector(offset, "offset").tolist()))
         object.__setattr__(self, "tail", tuple(_vector(tail, "tail").tolist()))
-        object.__setattr__(self, "radius", _radius(radius, "radius"))
+        object.__setattr__(self, "radius", _radius(radius, "radius", positive=False))
         object.__setattr__(self, "name", str(name))
 
 

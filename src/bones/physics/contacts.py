@@ -15,6 +15,7 @@ FiredEvent` values whose ``event.value`` is a :class:`ContactEvent`, returned in
 
 from __future__ import annotations
 
+import itertools
 import sys
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass
@@ -162,7 +163,7 @@ class Contacts:
                 r = int(skeleton.parents[r])
                 n += 1
             self._roots[b] = r
-        self._chains: dict[int, Chain] = {}
+        self._chains: dict[tuple[int, int], Chain] = {}
         #: Per chain root, the contact bones (their positions in bone_ids) below it.
         roots = sorted(set(self._roots.values()))
         self._groups = [np.array([k for k, b in enumerate(ids) if self._roots[b] == r])
@@ -170,6 +171,9 @@ class Contacts:
         self._scale = {b: float(sum(skeleton.rest_length[list(skeleton.chain(self._roots[b],
                                                                               b))]))
                        for b in ids}
+        #: Per contact bone, the distance it may stay inside a collider (tolerance times its
+        #: chain's length).
+        self._tol = self.tolerance * np.maximum([self._scale[b] for b in ids], 1e-300)
         #: Events of the last :meth:`apply`, in order.
         self.events: list[FiredEvent] = []
         #: Called with each event of :meth:`apply`.
@@ -243,10 +247,15 @@ class Contacts:
         flat, shape = _flat(self.skeleton, pose)
         current = flat
         if len(self._packed):
-            for _ in range(self.iterations):
-                dist, param, normal, heads, tails = self._measure(current)
-                if not self._solve_round(current, dist, param, normal, heads, tails):
-                    break
+            measured = self._rounds(current, deepest_first=True)
+            worst = self._worst(measured[0])
+            left = np.flatnonzero(worst < -1.0)
+            if left.size:   # some chains still inside: try the other order on those
+                other = Pose(flat.translation[left], pose_rotation(pose, left, flat),
+                             flat.scale[left], flat.length[left])
+                again = self._worst(self._rounds(other, deepest_first=False)[0])
+                better = again > worst[left]
+                current.rotation[left[better]] = other.rotation[better]
         dist, param, normal, heads, tails = self._measure(current)
         self._fire(dist, param, normal, heads, tails, time, mixer)
         if shape == flat.shape:
@@ -256,51 +265,104 @@ class Contacts:
                     current.scale.reshape(*shape, *flat.scale.shape[1:]),
                     current.length.reshape(*shape, *flat.length.shape[1:]))
 
-    def _chain(self, bone: int) -> Chain:
-        chain = self._chains.get(bone)
+    def _rounds(self, pose: Pose, deepest_first: bool) -> tuple[NDArray, ...]:
+        """Rounds of :meth:`_solve_round` on `pose` (in place) until nothing penetrates or
+        :attr:`iterations` are spent; the last measurement."""
+        for _ in range(self.iterations):
+            measured = self._measure(pose)
+            if not self._solve_round(pose, *measured, deepest_first):
+                return measured
+        return self._measure(pose)
+
+    def _worst(self, dist: NDArray) -> NDArray[np.float64]:
+        """Per character, the deepest penetration in units of its bone's tolerance (below -1:
+        inside by more than the tolerance)."""
+        return (dist / self._tol[None, :, None]).reshape(len(dist), -1).min(axis=1)
+
+    def _chain(self, root: int, bone: int) -> Chain:
+        chain = self._chains.get((root, bone))
         if chain is None:
-            chain = self._chains[bone] = Chain(self.skeleton, self._roots[bone], bone)
+            chain = self._chains[(root, bone)] = Chain(self.skeleton, root, bone)
         return chain
 
     def _solve_round(self, pose: Pose, dist: NDArray, param: NDArray, normal: NDArray,
-                     heads: NDArray, tails: NDArray) -> bool:
-        """Move the deepest touch of every chain of every character onto the surface
-        (rotations of `pose` updated in place); whether any was found."""
-        dim = self.skeleton.dim
-        n_colliders = len(self._packed)
+                     heads: NDArray, tails: NDArray, deepest_first: bool) -> bool:
+        """One round over every chain of every character (rotations of `pose` updated in
+        place); whether any bone penetrated. deepest_first: the chain's deepest touch is moved
+        onto the surface by the whole chain above it; else its highest penetrating bone is,
+        by the bones below the lowest one already touching (so a touch made in an earlier
+        round is kept; the whole chain where those cannot)."""
         found = False
         for group in self._groups:
-            d = dist[:, group, :].reshape(len(dist), -1)
-            pick = np.argmin(d, axis=1)
-            depth = d[np.arange(len(d)), pick]
-            bone_at = group[pick // n_colliders]
-            col_at = pick % n_colliders
-            for k in group:
-                b = int(self.bone_ids[k])
-                tol = self.tolerance * max(self._scale[b], 1e-300)
-                sel = np.flatnonzero((bone_at == k) & (depth < -tol))
-                if not sel.size:
-                    continue
-                found = True
-                c = col_at[sel]
-                s = param[sel, k, c]
-                h, t = heads[sel, k], tails[sel, k]
-                effector = h + s[:, None] * (t - h)
-                push = (-depth[sel] + 2.0 * tol)[:, None] * normal[sel, k, c]
-                target = (effector + push)[:, :dim]
-                sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
-                           pose.length[sel])
-                sub.length[:, b] *= s   # the effector: the deepest point along the bone
-                solved, _ = self._chain(b).solve(sub, target, "dls", tolerance=tol,
-                                                 max_iterations=200)
-                pose.rotation[sel] = solved.rotation
+            d = dist[:, group, :]
+            col = np.argmin(d, axis=2)
+            deepest = np.take_along_axis(d, col[..., None], 2)[..., 0]
+            tol = self._tol[group]
+            inside = deepest < -tol
+            if not inside.any():
+                continue
+            found = True
+            touching = deepest <= 2.5 * tol
+            chars = np.flatnonzero(inside.any(axis=1))
+            first = np.argmin(deepest[chars], axis=1) if deepest_first else \
+                np.argmax(inside[chars], axis=1)
+            for g in np.unique(first):
+                sel = chars[first == g]
+                k = int(group[g])
+                top = self._roots[int(self.bone_ids[k])]
+                roots = np.full(len(sel), top) if deepest_first else \
+                    self._chain_roots(k, group, touching[sel], param[sel, k, col[sel, g]])
+                for root in np.unique(roots):
+                    these = sel[roots == root]
+                    short = self._lift(pose, int(root), k, these, col[these, g],
+                                       deepest[these, g], param, normal, heads, tails,
+                                       float(tol[g]), keep_short=root == top)
+                    if root != top and short.any():   # the shorter chain could not: all of it
+                        these = these[short]
+                        self._lift(pose, top, k, these, col[these, g], deepest[these, g],
+                                   param, normal, heads, tails, float(tol[g]), True)
         return found
+
+    def _chain_roots(self, k: int, group: NDArray, touching: NDArray, s: NDArray
+                     ) -> NDArray[np.int64]:
+        """Per character, the first bone of the chain that lifts contact bone k (position k in
+        bone_ids): the one below the lowest touching ancestor in `group`, or the group's root;
+        never bone k alone where its touch is at its head (turning it would not move it)."""
+        b = int(self.bone_ids[k])
+        path = self.skeleton.chain(self._roots[b], b)
+        position = {int(self.bone_ids[m]): i for i, m in enumerate(group)}
+        roots = np.full(len(touching), path[0], dtype=np.int64)
+        for above, below in itertools.pairwise(path):
+            roots = np.where(touching[:, position[above]], below, roots)
+        return np.where((roots == b) & (s <= 0.0), path[0], roots)
+
+    def _lift(self, pose: Pose, root: int, k: int, sel: NDArray, col: NDArray,
+              depth: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
+              tails: NDArray, tol: float, keep_short: bool) -> NDArray[np.bool_]:
+        """Turn the chain root..bone k of characters `sel` so bone k's deepest point (against
+        collider `col`) moves out along the normal onto the surface (by damped least squares
+        within the joint limits, :class:`bones.ik.Chain`); per character, whether the chain
+        fell short (its nearest approach is taken where `keep_short`, else the input kept)."""
+        dim = self.skeleton.dim
+        b = int(self.bone_ids[k])
+        s = param[sel, k, col]
+        h, t = heads[sel, k], tails[sel, k]
+        effector = h + s[:, None] * (t - h)
+        target = (effector + (-depth + 2.0 * tol)[:, None] * normal[sel, k, col])[:, :dim]
+        sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
+                   pose.length[sel])
+        sub.length[:, b] *= s   # the effector: the deepest point along the bone
+        solved, result = self._chain(root, b).solve(sub, target, "dls", tolerance=tol,
+                                                    max_iterations=200)
+        short = np.atleast_1d(result.error) > tol
+        taken = np.ones_like(short) if keep_short else ~short
+        pose.rotation[sel[taken]] = solved.rotation[taken]
+        return short
 
     # ----------------------------------------------------------------- events
     def _fire(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
               tails: NDArray, time: float, mixer: Mixer | None) -> None:
-        scale = np.array([self._scale[int(b)] for b in self.bone_ids])
-        touching = dist <= (2.5 * self.tolerance * scale)[None, :, None]
+        touching = dist <= 2.5 * self._tol[None, :, None]
         before = self._touching
         if before is None or before.shape != touching.shape:
             before = np.zeros_like(touching)
@@ -321,6 +383,11 @@ class Contacts:
         for fired in self.events:
             for listener in hearers:
                 listener(fired)
+
+
+def pose_rotation(pose: Pose, rows: NDArray[np.int64], flat: Pose) -> NDArray[np.float64]:
+    """The input rotations of flattened rows `rows` (a copy)."""
+    return np.reshape(pose.rotation, flat.rotation.shape)[rows].copy()
 
 
 def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:

@@ -355,18 +355,22 @@ class Springs:
                 raise ValueError(f"pose batch of {n} after steps of {state['x'].shape[0]}: "
                                  "call reset() first")
             state = self._state = self._initial(frame)
-        elif self._teleport:
+            self._teleport = False
+            return self._output(flat, self._corrections(state, frame, self._mixes(mix, n, shape)),
+                                shape)
+        if self._teleport:
             self._move_with(state, frame)
         self._teleport = False
         elapsed = state["acc"] + dt * scale
         steps = min(int(elapsed // self.h), MAX_STEPS)
         first = self.h - state["acc"]
         span = dt * scale
-        fractions = np.array([(first + s * self.h) / span for s in range(steps)]) if steps \
-            else np.zeros(0)
         state["acc"] = elapsed - steps * self.h if steps < MAX_STEPS else 0.0
         if steps:
-            self._advance(state, frame, np.minimum(fractions, 1.0))
+            ends = np.minimum((first + self.h * np.arange(steps)) / span, 1.0)
+            self._advance(state, frame, _weights(ends, state["span"] / span
+                                                 if state["older"] is not None else 0.0))
+        state["older"], state["span"] = state["frame"], span
         state["frame"] = frame
         mixes = self._mixes(mix, n, shape)
         corr = self._corrections(state, frame, mixes)
@@ -441,7 +445,8 @@ class Springs:
         ident = np.zeros((n, k, 4))
         ident[..., 0] = 1.0
         return {"x": tips.copy(), "xp": tips.copy(), "last": frame["heads"].copy(),
-                "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame}
+                "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame,
+                "older": None, "span": 0.0}
 
     def _move_with(self, state: dict[str, Any], frame: dict[str, NDArray]) -> None:
         """Carry the state rigidly with each chain's anchor from the last frame to this one."""
@@ -456,22 +461,25 @@ class Springs:
             state[key] = quat.multiply(quat.multiply(rel, state[key]), quat.conjugate(rel))
         state["last"] = frame["heads"].copy()
         state["frame"] = frame
+        state["older"] = None
 
     def _advance(self, state: dict[str, Any], frame: dict[str, NDArray],
-                 fractions: NDArray[np.float64]) -> None:
+                 weights: NDArray[np.float64]) -> None:
         before = state["frame"]
+        older = state["older"] or before
         n, k = frame["heads"].shape[:2]
         failed = np.full(n, -1, dtype=np.int64)
-        args = (before["heads"], before["segments"], frame["heads"], frame["segments"],
+        args = (older["heads"], older["segments"], before["heads"], before["segments"],
+                frame["heads"], frame["segments"],
                 before["colliders"], frame["colliders"], self._mask, self.chain_of,
-                self.parents, self.anchors, self.params, fractions, self.h, state["x"],
+                self.parents, self.anchors, self.params, weights, self.h, state["x"],
                 state["xp"], state["last"], state["d_prev"], state["d_cur"], failed)
-        if self._numpy(n * k * len(fractions)):
+        if self._numpy(n * k * len(weights)):
             advance_numpy(*args)
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.advance(n * k * len(fractions), *args)
+            _spring_kernels.advance(n * k * len(weights), *args)
         bad = failed[failed >= 0]
         if bad.size:
             character = int(np.flatnonzero(failed >= 0)[0])
@@ -511,6 +519,24 @@ class Springs:
         out.scale = flat.scale.reshape(*shape, j, d)
         out.length = flat.length.reshape(*shape, j)
         return out
+
+
+def _weights(ends: NDArray[np.float64], back: float) -> NDArray[np.float64]:
+    """Per step (S, 4): where in the frame it ends (fraction f of the frame) and the weights
+    of the inputs one frame back, at the frame's start and at its end there: the quadratic
+    through the three frames (the one before lying `back` frame lengths before the start),
+    or the straight line between the last two where `back` is 0 (no frame before)."""
+    f = np.asarray(ends, dtype=np.float64)
+    out = np.zeros((len(f), 4))
+    out[:, 0] = f
+    if back <= 0.0:
+        out[:, 2], out[:, 3] = 1.0 - f, f
+        return out
+    t0, t1, t2 = -back, 0.0, 1.0
+    out[:, 1] = (f - t1) * (f - t2) / ((t0 - t1) * (t0 - t2))
+    out[:, 2] = (f - t0) * (f - t2) / ((t1 - t0) * (t1 - t2))
+    out[:, 3] = (f - t0) * (f - t1) / ((t2 - t0) * (t2 - t1))
+    return out
 
 
 def _number(value: Any, name: str) -> float:
@@ -573,16 +599,12 @@ def _arc(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(((na < 1e-300) | (nb < 1e-300))[..., None], ident, q)
 
 
-def _segment_np(a: NDArray, b: NDArray, f: float) -> NDArray:
-    la = np.linalg.norm(a, axis=-1)
-    lb = np.linalg.norm(b, axis=-1)
-    ident = np.zeros((*a.shape[:-1], 4))
-    ident[..., 0] = 1.0
-    turn = quat.slerp(ident, _arc(a, b), f)
-    out = quat.rotate_vectors(turn, a) * ((la + (lb - la) * f) / np.where(la > 1e-300, la, 1.0)
-                                          )[..., None]
-    tiny = ((la < 1e-300) | (lb < 1e-300))[..., None]
-    return np.where(tiny, a + (b - a) * f, out)
+def _segment_np(a: NDArray, b: NDArray, c: NDArray, w: tuple[float, float, float]
+                ) -> NDArray:
+    v = a * w[0] + b * w[1] + c * w[2]
+    length = sum(np.linalg.norm(x, axis=-1) * wx for x, wx in zip((a, b, c), w, strict=True))
+    n = np.linalg.norm(v, axis=-1)
+    return v * np.where(n < 1e-300, 1.0, length / np.where(n < 1e-300, 1.0, n))[..., None]
 
 
 def _on_sphere_np(x: NDArray, centre: NDArray, fallback: NDArray, length: NDArray) -> NDArray:
@@ -617,9 +639,10 @@ def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
     return heads, segments, rot
 
 
-def advance_numpy(h0: NDArray, s0: NDArray, h1: NDArray, s1: NDArray, coll0: NDArray,
-                  coll1: NDArray, mask: NDArray, chain_of: NDArray, parents: NDArray,
-                  anchors: NDArray, params: NDArray, fractions: NDArray, h: float,
+def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArray,
+                  s1: NDArray, coll0: NDArray, coll1: NDArray, mask: NDArray,
+                  chain_of: NDArray, parents: NDArray, anchors: NDArray, params: NDArray,
+                  weights: NDArray, h: float,
                   x: NDArray, xp: NDArray, last: NDArray, d_prev: NDArray, d_cur: NDArray,
                   failed: NDArray) -> None:
     """The NumPy reference of the kernel ``advance`` (same arguments, same updates), one
@@ -630,11 +653,11 @@ def advance_numpy(h0: NDArray, s0: NDArray, h1: NDArray, s1: NDArray, coll0: NDA
     moved = np.zeros((n, k_bones, 3))
     ident = np.zeros((n, 4))
     ident[:, 0] = 1.0
-    for f in fractions:
+    for f, wm, w0, w1 in weights:
         for k in range(k_bones):
             p = params[k]
-            a = h0[:, k] + (h1[:, k] - h0[:, k]) * f
-            w = _segment_np(s0[:, k], s1[:, k], f)
+            a = hm[:, k] * wm + h0[:, k] * w0 + h1[:, k] * w1
+            w = _segment_np(sm[:, k], s0[:, k], s1[:, k], (wm, w0, w1))
             parent = parents[k]
             if parent < 0:
                 hd, turn = a, ident

@@ -17,11 +17,12 @@ from __future__ import annotations
 
 import itertools
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from bones.physics.colliders import BoneCapsule, BoneSphere
-from bones.physics.springs import Springs
 from bones.skeleton.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from bones.physics.springs import Springs
 
 #: The key of ``asset.extras`` the glTF reader keeps the description under.
 EXTRAS_KEY = "VRMC_springBone"
@@ -85,6 +86,9 @@ def springs_from_vrm(skeleton: Skeleton, description: VrmSprings, rate: float = 
     spring's joints are not a parent-to-child chain of the skeleton, or a value is out of
     range (negative stiffness, radius or gravityPower, dragForce outside 0..1).
     """
+    from bones.physics.colliders import BoneCapsule, BoneSphere
+    from bones.physics.springs import Springs
+
     if skeleton.dim != 3:
         raise ValueError("VRM spring bones need a 3D skeleton")
     chains: list[tuple[str, str, str]] = []

@@ -22,7 +22,7 @@ from typing import Any
 from bones.errors import Diagnostics, FormatError
 from bones.io.asset import Asset
 from bones.io.files import read_regular
-from bones.io.gltf import animations, meshes, nodes
+from bones.io.gltf import animations, meshes, nodes, springs
 from bones.io.gltf.container import load_container
 from bones.io.gltf.data import MAX_UNBACKED_BYTES, BinaryData, is_int
 from bones.io.gltf.document import Document, GltfExtras
@@ -79,5 +79,6 @@ def _read(path: Path, strict: bool, allow_paths: tuple[str | os.PathLike, ...] =
     clips = animations.clips(doc, skeleton, bone_of)
     extras: dict[str, Any] = {"gltf": doc.extras}
     extras.update(carried(gltf))
+    extras.update(springs.read(doc, skeleton, bone_of))
     return Asset(skeleton, clips, skins, warnings=list(doc.diag.messages), source=str(path),
                  format="gltf", extras=extras)
