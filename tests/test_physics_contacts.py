@@ -254,7 +254,7 @@ def test_bad_input_names_the_parameter():
         Contacts(s, [wall], bones=LEG, iterations=0)
     with pytest.raises(ValueError, match="tolerance"):
         Contacts(s, [wall], bones=LEG, tolerance=0.0)
-    with pytest.raises(ValueError, match="colliders\\[0\\].*3D"):
+    with pytest.raises(ValueError, match=r"colliders\[0\].*3D"):
         Contacts(s, [Plane((0, 0, 0), (1, 0, 0))], bones=LEG)
     with pytest.raises(ValueError, match="normal must be a non-zero"):
         Plane((0, 0), (0, 0))

@@ -26,6 +26,9 @@ from bones.physics._contact_kernels import signed_distance
 STIFFNESS, DAMPING, MASS, INERTIA, LIMIT, HIT_RADIUS, DRAG, VRM = range(8)
 GRAVITY, WIND, MIX = 8, 11, 14
 PARAM_COLUMNS = 15
+#: Rounds of sliding a particle out of colliders along its bone's length (a curved collider
+#: or a second one can leave it inside after one); fewer where one moves nothing.
+COLLIDE_ROUNDS = 4
 
 
 @njit(cache=True)
@@ -127,9 +130,29 @@ def _clamped(v, most):
 
 
 @njit(cache=True)
-def _collide(x, i, k, f, coll0, coll1, mask, chain, radius, row):
-    """x pushed out of every collider of the chain's mask (at fraction f of the frame) to a
-    distance of at least `radius`."""
+def _slide(x, head, length, n, gap):
+    """x moved to the nearest point at `length` from `head` (where it already is) that lies
+    `gap` further along the unit normal n: on the circle where that sphere meets the plane
+    through x + gap n across n; straight out along n where the plane is beyond reach."""
+    q = qv.add(x, qv.scaled(n, gap))
+    offset = qv.dot(qv.sub(q, head), n)
+    rest = length * length - offset * offset
+    if rest <= 0.0:
+        return q
+    centre = qv.add(head, qv.scaled(n, offset))
+    v = qv.sub(x, centre)
+    v = qv.sub(v, qv.scaled(n, qv.dot(v, n)))
+    size = qv.norm(v)
+    if size < 1e-300:
+        return q
+    return qv.add(centre, qv.scaled(v, math.sqrt(rest) / size))
+
+
+@njit(cache=True)
+def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, row):
+    """x slid out of every collider of the chain's mask (at fraction f of the frame) to a
+    distance of at least `radius`, keeping `length` from `head`; and whether any moved it."""
+    pushed = False
     for c in range(coll0.shape[1]):
         if not mask[chain, c]:
             continue
@@ -139,8 +162,9 @@ def _collide(x, i, k, f, coll0, coll1, mask, chain, radius, row):
         row[8], row[9], row[10], row[11] = q[0], q[1], q[2], q[3]
         dist, n = signed_distance(row, x)
         if dist < radius:
-            x = qv.add(x, qv.scaled(n, radius - dist))
-    return x
+            x = _slide(x, head, length, n, radius - dist)
+            pushed = True
+    return x, pushed
 
 
 @njit(cache=True)
@@ -196,10 +220,11 @@ def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parent
                               qv.scaled(accel, h * h))
             nxt = qv.add(xk, step)
             nxt = _on_sphere(nxt, hd, rest_dir, length)
-            if coll0.shape[1]:
-                nxt = _collide(nxt, i, k, f, coll0, coll1, mask, chain_of[k], p[HIT_RADIUS],
-                               row)
-                nxt = _on_sphere(nxt, hd, rest_dir, length)
+            for _ in range(COLLIDE_ROUNDS if coll0.shape[1] else 0):
+                nxt, pushed = _collide(nxt, i, f, coll0, coll1, mask, chain_of[k],
+                                       p[HIT_RADIUS], hd, length, row)
+                if not pushed:
+                    break
             if bad < 0 and not (math.isfinite(nxt[0]) and math.isfinite(nxt[1])
                                 and math.isfinite(nxt[2])):
                 bad = k
@@ -235,7 +260,8 @@ def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, ancho
     colliders each chain meets; chain_of, parents (the simulated parent or -1), anchors (the
     chain's first bone) (K,); params (K, PARAM_COLUMNS); weights (S, 4) per step: where in
     the frame it ends (0..1, for the colliders) and the weights of the three frames' inputs
-    there (quadratic through the three, or linear between the last two); h the step in seconds. State, updated: x, xp (N, K, 3) the particles now
+    there (quadratic through the three, or linear between the last two); h the step in
+    seconds. State, updated: x, xp (N, K, 3) the particles now
     and one step ago, last (N, K, 3) each anchor's head at the last step, d_prev / d_cur
     (N, K, 4) the bones' world turns one step ago and now. failed (N,): the first bone whose
     particle left the finite numbers, else -1.

@@ -69,6 +69,8 @@ MAX_STEPS = 120
 #: The largest stiffness · step² / mass of the "spine" law (its Verlet steps stay stable
 #: and within 1e-3 of the exact spring's phase well under this).
 MAX_STIFF_STEP = 1.0
+#: Rounds of pushing particles out of colliders (see the kernels' COLLIDE_ROUNDS).
+COLLIDE_ROUNDS = 4
 #: At most this many particle steps (characters × bones × steps) run in NumPy while Numba is
 #: not loaded.
 NUMPY_MAX_WORK = 2048
@@ -152,7 +154,7 @@ class Springs:
         self._colliders(colliders, collider_groups)
         self._mix_default = params[:, MIX].copy()
         self._state: dict[str, Any] | None = None
-        self._teleport = False
+        self._teleport: bool | tuple[NDArray, NDArray] = False
         #: "auto" (NumPy for small work while Numba is not loaded, else the kernels),
         #: "numpy" (the reference) or "numba".
         self.backend = "auto"
@@ -312,11 +314,39 @@ class Springs:
         it, at rest."""
         self._state = None
 
-    def teleport(self) -> None:
-        """The character jumps between this frame and the next: the next :meth:`step` moves
-        the state with each chain (keeping its swing and velocity) instead of simulating the
-        jump."""
-        self._teleport = True
+    def teleport(self, offset: ArrayLike | None = None,
+                 rotation: float | ArrayLike | None = None) -> None:
+        """The character jumps between the last frame and the next: the next :meth:`step`
+        carries the springs' state (particles, velocities, the frames it interpolates from)
+        with the jump instead of simulating it, so nothing whips.
+
+        offset: the jump, a world D-vector, and rotation (radians in 2D, a unit quaternion in
+        3D) a turn about the world origin applied before it (p -> rotation p + offset); the
+        same for every character of the batch. Without them each chain is carried rigidly
+        with its first bone's head and parent frame from the last frame to the next (the
+        jump then also drops that frame's own movement).
+        """
+        if offset is None and rotation is None:
+            self._teleport = True
+            return
+        d = self.dim
+        t = np.zeros(3)
+        if offset is not None:
+            v = np.asarray(offset, dtype=np.float64)
+            if v.shape != (d,) or not np.isfinite(v).all():
+                raise ValueError(f"offset must be a finite {d}-vector, got {offset!r}"[:200])
+            t[:d] = v
+        q = np.array([1.0, 0.0, 0.0, 0.0])
+        if rotation is not None:
+            if d == 2:
+                a = _number(rotation, "rotation")
+                q = np.array([np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)])
+            else:
+                q = np.asarray(rotation, dtype=np.float64)
+                if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-12:
+                    raise ValueError(f"rotation must be a non-zero quaternion, got {rotation!r}")
+                q = q / np.linalg.norm(q)
+        self._teleport = (q, t)
 
     @property
     def particles(self) -> NDArray[np.float64] | None:
@@ -358,8 +388,8 @@ class Springs:
             self._teleport = False
             return self._output(flat, self._corrections(state, frame, self._mixes(mix, n, shape)),
                                 shape)
-        if self._teleport:
-            self._move_with(state, frame)
+        if self._teleport is not False:
+            self._move_with(state, frame, self._teleport)
         self._teleport = False
         elapsed = state["acc"] + dt * scale
         steps = min(int(elapsed // self.h), MAX_STEPS)
@@ -448,20 +478,44 @@ class Springs:
                 "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame,
                 "older": None, "span": 0.0}
 
-    def _move_with(self, state: dict[str, Any], frame: dict[str, NDArray]) -> None:
-        """Carry the state rigidly with each chain's anchor from the last frame to this one."""
-        before = state["frame"]
-        a = self.anchors
-        h0, h1 = before["heads"][:, a], frame["heads"][:, a]
-        r0, r1 = before["frame_rotation"][:, a], frame["frame_rotation"][:, a]
-        rel = quat.multiply(r1, quat.conjugate(r0))
-        for key in ("x", "xp"):
-            state[key] = h1 + quat.rotate_vectors(rel, state[key] - h0)
+    def _move_with(self, state: dict[str, Any], frame: dict[str, NDArray],
+                   jump: bool | tuple[NDArray, NDArray]) -> None:
+        """Carry the state over a jump: by the given (rotation, offset), or rigidly with each
+        chain's anchor from the last frame to this one."""
+        if jump is True:
+            before = state["frame"]
+            a = self.anchors
+            h0, h1 = before["heads"][:, a], frame["heads"][:, a]
+            rel = quat.multiply(frame["frame_rotation"][:, a],
+                                quat.conjugate(before["frame_rotation"][:, a]))
+            shift = h1 - quat.rotate_vectors(rel, h0)
+            state["older"] = None
+            state["frame"] = frame
+        else:
+            rel, shift = jump
+            for key in ("frame", "older"):
+                if state[key] is not None:
+                    state[key] = self._moved_inputs(state[key], rel, shift)
+        for key in ("x", "xp", "last"):
+            state[key] = quat.rotate_vectors(rel, state[key]) + shift
         for key in ("d_prev", "d_cur"):
             state[key] = quat.multiply(quat.multiply(rel, state[key]), quat.conjugate(rel))
-        state["last"] = frame["heads"].copy()
-        state["frame"] = frame
-        state["older"] = None
+        if jump is True:
+            state["last"] = frame["heads"].copy()
+
+    def _moved_inputs(self, inputs: dict[str, NDArray], rel: NDArray, shift: NDArray
+                      ) -> dict[str, NDArray]:
+        """A frame's inputs as if the character had stood moved by (rel, shift) then: heads,
+        segments, parent frames and the bone colliders (world colliders stay)."""
+        out = {"heads": quat.rotate_vectors(rel, inputs["heads"]) + shift,
+               "segments": quat.rotate_vectors(rel, inputs["segments"]),
+               "frame_rotation": quat.multiply(rel, inputs["frame_rotation"])}
+        rows = inputs["colliders"].copy()
+        bone = slice(len(self._world_rows), None)
+        for a in (slice(1, 4), slice(4, 7)):
+            rows[:, bone, a] = quat.rotate_vectors(rel, rows[:, bone, a]) + shift
+        out["colliders"] = rows
+        return out
 
     def _advance(self, state: dict[str, Any], frame: dict[str, NDArray],
                  weights: NDArray[np.float64]) -> None:
@@ -687,22 +741,43 @@ def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArra
                 accel = force / p[MASS] + p[GRAVITY:GRAVITY + 3]
                 step = velocity * math.exp(-p[DAMPING] * h) + accel * (h * h)
             nxt = _on_sphere_np(xk + step, hd, rest_dir, length)
-            if coll0.shape[1]:
+            active = np.ones(n, dtype=np.bool_)
+            for _ in range(COLLIDE_ROUNDS if coll0.shape[1] else 0):
+                pushed = np.zeros(n, dtype=np.bool_)
                 for c in range(coll0.shape[1]):
                     if not mask[chain_of[k], c]:
                         continue
                     row = coll0[:, c] + (coll1[:, c] - coll0[:, c]) * f
                     row[:, 8:12] /= np.linalg.norm(row[:, 8:12], axis=-1, keepdims=True)
                     dist, normal = _rows_distance(row, nxt)
-                    push = np.where(dist < p[HIT_RADIUS], p[HIT_RADIUS] - dist, 0.0)
-                    nxt = nxt + normal * push[:, None]
-                nxt = _on_sphere_np(nxt, hd, rest_dir, length)
+                    inside = active & (dist < p[HIT_RADIUS])
+                    slid = _slide_np(nxt, hd, length, normal, p[HIT_RADIUS] - dist)
+                    nxt = np.where(inside[:, None], slid, nxt)
+                    pushed |= inside
+                active &= pushed
+                if not active.any():
+                    break
             bad = ~np.isfinite(nxt).all(axis=-1) & (failed < 0)
             failed[bad] = k
             xp[:, k] = xk
             x[:, k] = nxt
             d_prev[:, k] = d_cur[:, k]
             d_cur[:, k] = quat.normalize(quat.multiply(_arc(rest_dir, nxt - hd), turn))
+
+
+def _slide_np(x: NDArray, head: NDArray, length: NDArray, n: NDArray, gap: NDArray
+              ) -> NDArray:
+    """The kernels' ``_slide``, elementwise."""
+    q = x + n * gap[:, None]
+    offset = np.einsum("ij,ij->i", q - head, n)
+    rest = length * length - offset * offset
+    centre = head + n * offset[:, None]
+    v = x - centre
+    v = v - n * np.einsum("ij,ij->i", v, n)[:, None]
+    size = np.linalg.norm(v, axis=-1)
+    on = centre + v * (np.sqrt(np.maximum(rest, 0.0)) / np.where(size < 1e-300, 1.0, size))[
+        :, None]
+    return np.where(((rest <= 0.0) | (size < 1e-300))[:, None], q, on)
 
 
 def _rows_distance(rows: NDArray, points: NDArray) -> tuple[NDArray, NDArray]:
