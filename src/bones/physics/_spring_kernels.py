@@ -149,9 +149,11 @@ def _slide(x, head, length, n, gap):
 
 
 @njit(cache=True)
-def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, row):
+def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, vrm, row):
     """x slid out of every collider of the chain's mask (at fraction f of the frame) to a
-    distance of at least `radius`, keeping `length` from `head`; and whether any moved it."""
+    distance of at least `radius`, keeping `length` from `head`; and whether any moved it.
+    vrm: as VRMC_springBone does it instead: pushed straight out, then put back at `length`
+    along the line from the head."""
     pushed = False
     for c in range(coll0.shape[1]):
         if not mask[chain, c]:
@@ -162,7 +164,10 @@ def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, row):
         row[8], row[9], row[10], row[11] = q[0], q[1], q[2], q[3]
         dist, n = signed_distance(row, x)
         if dist < radius:
-            x = _slide(x, head, length, n, radius - dist)
+            if vrm:
+                x = _on_sphere(qv.add(x, qv.scaled(n, radius - dist)), head, n, length)
+            else:
+                x = _slide(x, head, length, n, radius - dist)
             pushed = True
     return x, pushed
 
@@ -220,9 +225,10 @@ def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parent
                               qv.scaled(accel, h * h))
             nxt = qv.add(xk, step)
             nxt = _on_sphere(nxt, hd, rest_dir, length)
-            for _ in range(COLLIDE_ROUNDS if coll0.shape[1] else 0):
+            vrm = p[VRM] != 0.0
+            for _ in range((1 if vrm else COLLIDE_ROUNDS) if coll0.shape[1] else 0):
                 nxt, pushed = _collide(nxt, i, f, coll0, coll1, mask, chain_of[k],
-                                       p[HIT_RADIUS], hd, length, row)
+                                       p[HIT_RADIUS], hd, length, vrm, row)
                 if not pushed:
                     break
             if bad < 0 and not (math.isfinite(nxt[0]) and math.isfinite(nxt[1])

@@ -742,7 +742,8 @@ def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArra
                 step = velocity * math.exp(-p[DAMPING] * h) + accel * (h * h)
             nxt = _on_sphere_np(xk + step, hd, rest_dir, length)
             active = np.ones(n, dtype=np.bool_)
-            for _ in range(COLLIDE_ROUNDS if coll0.shape[1] else 0):
+            vrm = p[VRM] != 0.0
+            for _ in range((1 if vrm else COLLIDE_ROUNDS) if coll0.shape[1] else 0):
                 pushed = np.zeros(n, dtype=np.bool_)
                 for c in range(coll0.shape[1]):
                     if not mask[chain_of[k], c]:
@@ -751,7 +752,9 @@ def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArra
                     row[:, 8:12] /= np.linalg.norm(row[:, 8:12], axis=-1, keepdims=True)
                     dist, normal = _rows_distance(row, nxt)
                     inside = active & (dist < p[HIT_RADIUS])
-                    slid = _slide_np(nxt, hd, length, normal, p[HIT_RADIUS] - dist)
+                    gap = p[HIT_RADIUS] - dist
+                    slid = _on_sphere_np(nxt + normal * gap[:, None], hd, normal, length) \
+                        if vrm else _slide_np(nxt, hd, length, normal, gap)
                     nxt = np.where(inside[:, None], slid, nxt)
                     pushed |= inside
                 active &= pushed
