@@ -239,6 +239,25 @@ def test_kernel_matches_numpy_reference():
         np.testing.assert_allclose(a[2][same], b[2][same], atol=1e-9)
 
 
+def test_far_pairs_get_a_lower_bound_when_asked():
+    rng = np.random.default_rng(5)
+    colliders = [Capsule(rng.normal(size=3), rng.normal(size=3), 0.3),
+                 Box(rng.normal(size=3), (0.4, 0.2, 0.6), rng.normal(size=4))]
+    packed = pack(colliders, 3)
+    heads = rng.normal(size=(30, 4, 3)) * 4
+    tails = heads + rng.normal(size=(30, 4, 3))
+    radii = np.full(4, 0.1)
+    exact = query_kernel(heads, tails, radii, packed)[0]
+    for query in (query_kernel, query_numpy):
+        bounded = query(heads, tails, radii, packed, 0.5)[0]
+        near = exact <= 0.5
+        np.testing.assert_allclose(bounded[near], exact[near], atol=1e-9)
+        assert np.all(bounded <= exact + 1e-9)
+        bound = np.abs(bounded - exact) > 1e-9
+        assert np.all(bounded[bound] > 0.5)
+        assert bound.sum() > 20
+
+
 def test_bad_input_names_the_parameter():
     s = human_skeleton()
     wall = Plane((WALL_X, 0.0), (-1.0, 0.0))

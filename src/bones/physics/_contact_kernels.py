@@ -76,16 +76,23 @@ def signed_distance(c, p):
 
 
 @njit(cache=True)
+def _lerp3(a, b, f):
+    return (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f)
+
+
+@njit(cache=True)
 def _along(h, seg, s):
     return (h[0] + seg[0] * s, h[1] + seg[1] * s, h[2] + seg[2] * s)
 
 
 @njit(cache=True)
-def deepest(c, h, t):
+def deepest(c, h, t, cutoff):
     """The point of the segment h -> t nearest (or deepest into) collider c: (signed distance
     of the segment's axis, parameter s in [0, 1], outward normal there). Exact for planes
     (an end) and spheres (the nearest point); a golden-section search of the convex distance
-    along the segment for capsules and boxes."""
+    along the segment for capsules and boxes, unless their bounding spheres lie more than
+    `cutoff` apart: then that lower bound of the distance, s = 0.5 and the normal between
+    the centres."""
     kind = int(c[0])
     seg = qv.sub(t, h)
     if kind == PLANE:
@@ -99,6 +106,20 @@ def deepest(c, h, t):
         s = min(max(s, 0.0), 1.0)
         d, n = signed_distance(c, _along(h, seg, s))
         return d, s, n
+    m = _along(h, seg, 0.5)
+    a = _row3(c, 1)
+    if kind == BOX:
+        half = _row3(c, 4)
+        centre, reach = a, qv.norm(half)
+    else:
+        b = _row3(c, 4)
+        centre = _lerp3(a, b, 0.5)
+        reach = 0.5 * qv.norm(qv.sub(b, a)) + c[7]
+    gap = qv.norm(qv.sub(m, centre))
+    bound = gap - 0.5 * qv.norm(seg) - reach
+    if bound > cutoff:   # far apart: a lower bound of the distance is enough
+        n = qv.scaled(qv.sub(m, centre), 1.0 / gap) if gap > 1e-300 else (0.0, 1.0, 0.0)
+        return bound, 0.5, n
     lo, hi = 0.0, 1.0
     x1 = hi - _INV_PHI * (hi - lo)
     x2 = lo + _INV_PHI * (hi - lo)
@@ -125,11 +146,13 @@ def deepest(c, h, t):
 
 
 @kernel_pair(min_per_thread=4096)
-def query(heads, tails, radii, colliders, dist, param, normal):
+def query(heads, tails, radii, colliders, cutoff, dist, param, normal):
     """For N characters' B bone capsules against C colliders: dist (N, B, C) the capsules'
     signed distance (negative: penetrating by that much), param (N, B, C) where along each
     bone (0 head, 1 tail) the deepest point lies, normal (N, B, C, 3) the collider's outward
-    normal there. heads, tails (N, B, 3); radii (B,); colliders (C, 12) packed rows."""
+    normal there. heads, tails (N, B, 3); radii (B,); colliders (C, 12) packed rows; cutoff:
+    capsules and boxes whose bounds lie further apart than this (plus the bone's radius) get
+    a lower bound of the distance (see :func:`deepest`); inf for exact distances."""
     n_chars, n_bones = heads.shape[0], heads.shape[1]
     n_colliders = colliders.shape[0]
     for i in prange(n_chars):
@@ -137,7 +160,7 @@ def query(heads, tails, radii, colliders, dist, param, normal):
             h = (heads[i, b, 0], heads[i, b, 1], heads[i, b, 2])
             t = (tails[i, b, 0], tails[i, b, 1], tails[i, b, 2])
             for c in range(n_colliders):
-                d, s, nrm = deepest(colliders[c], h, t)
+                d, s, nrm = deepest(colliders[c], h, t, cutoff + radii[b])
                 dist[i, b, c] = d - radii[b]
                 param[i, b, c] = s
                 normal[i, b, c, 0] = nrm[0]

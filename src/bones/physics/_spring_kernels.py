@@ -66,19 +66,24 @@ def _segment(a, b, c, wa, wb, wc):
 
 
 @njit(cache=True)
+def _column_scale(world, i, j, c):
+    n = math.sqrt(world[i, j, 0, c] ** 2 + world[i, j, 1, c] ** 2 + world[i, j, 2, c] ** 2)
+    return 1.0 / n if n > 1e-300 else 0.0
+
+
+@njit(cache=True)
 def _rotation_of(world, i, j):
     """The unit quaternion of bone j's world rotation (columns normalised), 2D or 3D."""
     dim = world.shape[2] - 1
     if dim == 2:
         a = math.atan2(world[i, j, 1, 0], world[i, j, 0, 0])
         return (math.cos(0.5 * a), 0.0, 0.0, math.sin(0.5 * a))
-    cols = []
-    for c in range(3):
-        n = math.sqrt(world[i, j, 0, c] ** 2 + world[i, j, 1, c] ** 2 + world[i, j, 2, c] ** 2)
-        cols.append(1.0 / n if n > 1e-300 else 0.0)
-    r = ((world[i, j, 0, 0] * cols[0], world[i, j, 0, 1] * cols[1], world[i, j, 0, 2] * cols[2]),
-         (world[i, j, 1, 0] * cols[0], world[i, j, 1, 1] * cols[1], world[i, j, 1, 2] * cols[2]),
-         (world[i, j, 2, 0] * cols[0], world[i, j, 2, 1] * cols[1], world[i, j, 2, 2] * cols[2]))
+    c0 = _column_scale(world, i, j, 0)
+    c1 = _column_scale(world, i, j, 1)
+    c2 = _column_scale(world, i, j, 2)
+    r = ((world[i, j, 0, 0] * c0, world[i, j, 0, 1] * c1, world[i, j, 0, 2] * c2),
+         (world[i, j, 1, 0] * c0, world[i, j, 1, 1] * c1, world[i, j, 1, 2] * c2),
+         (world[i, j, 2, 0] * c0, world[i, j, 2, 1] * c1, world[i, j, 2, 2] * c2))
     return qv.from_matrix(r)
 
 
@@ -298,3 +303,18 @@ def corrections(d_prev, d_cur, parents, frame_rotation, alpha, mix, out):
             frame = _q(frame_rotation, i, k)
             c = qv.mul(qv.conj(frame), qv.mul(d, frame))
             _put(out, i, k, qv.slerp(ident, c, mix[i, k]))
+
+
+@kernel_pair(min_per_thread=8192)
+def turn_rotations(corrections, ids, rotation):
+    """rotation (N, J, 4) local quaternions, in place: bone ids[k] turned by corrections
+    (N, K, 4) (new = C · old), with the old one's sign."""
+    for i in prange(rotation.shape[0]):
+        for k in range(ids.shape[0]):
+            j = ids[k]
+            old = (rotation[i, j, 0], rotation[i, j, 1], rotation[i, j, 2], rotation[i, j, 3])
+            new = qv.aligned(old, qv.mul(_q(corrections, i, k), old))
+            rotation[i, j, 0] = new[0]
+            rotation[i, j, 1] = new[1]
+            rotation[i, j, 2] = new[2]
+            rotation[i, j, 3] = new[3]

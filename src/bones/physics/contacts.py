@@ -200,10 +200,15 @@ class Contacts:
     def query(self, pose: Pose) -> ContactState:
         """What each bone capsule of `pose` (batch shape (...)) touches, without solving."""
         flat, shape = _flat(self.skeleton, pose)
-        dist, param, normal, heads, tails = self._measure(flat)
+        dist, param, normal, heads, tails = self._measure(flat, np.inf)
         return self._state(dist, param, normal, heads, tails, shape)
 
-    def _measure(self, pose: Pose) -> tuple[NDArray, ...]:
+    def _measure(self, pose: Pose, cutoff: float | None = None) -> tuple[NDArray, ...]:
+        """(distance, param, normal, heads, tails) of every capsule against every collider;
+        cutoff: where bounds show a pair further apart than this, a lower bound of its
+        distance is enough (by default: the touching distance of the contacts' tolerance)."""
+        if cutoff is None:
+            cutoff = 2.5 * float(self._tol.max())
         world = fk(self.skeleton, pose)
         n = pose.translation.shape[0]
         ids = self.bone_ids
@@ -218,9 +223,9 @@ class Contacts:
             raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
         if self.backend == "numpy" or (self.backend == "auto" and pairs <= NUMPY_MAX_PAIRS
                                        and "numba" not in sys.modules):
-            dist, param, normal = query_numpy(heads, tails, self.radius, self._packed)
+            dist, param, normal = query_numpy(heads, tails, self.radius, self._packed, cutoff)
         else:
-            dist, param, normal = query_kernel(heads, tails, self.radius, self._packed)
+            dist, param, normal = query_kernel(heads, tails, self.radius, self._packed, cutoff)
         return dist, param, normal, heads, tails
 
     def _state(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
@@ -256,8 +261,7 @@ class Contacts:
                 again = self._worst(self._rounds(other, deepest_first=False)[0])
                 better = again > worst[left]
                 current.rotation[left[better]] = other.rotation[better]
-        dist, param, normal, heads, tails = self._measure(current)
-        self._fire(dist, param, normal, heads, tails, time, mixer)
+        self._fire(current, time, mixer)
         if shape == flat.shape:
             return current
         return Pose(current.translation.reshape(*shape, *flat.translation.shape[1:]),
@@ -360,8 +364,9 @@ class Contacts:
         return short
 
     # ----------------------------------------------------------------- events
-    def _fire(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
-              tails: NDArray, time: float, mixer: Mixer | None) -> None:
+    def _fire(self, pose: Pose, time: float, mixer: Mixer | None) -> None:
+        """Compare what touches in `pose` with the last call's and fire the changes."""
+        dist, param, normal, heads, tails = self._measure(pose)
         touching = dist <= 2.5 * self._tol[None, :, None]
         before = self._touching
         if before is None or before.shape != touching.shape:
@@ -371,6 +376,8 @@ class Contacts:
         self.events = []
         if not changed.size:
             return
+        if (before & ~touching).any():   # a release: the nearest points of pairs now apart
+            dist, param, normal, heads, tails = self._measure(pose, np.inf)
         state = self._state(dist, param, normal, heads, tails, (len(dist),))
         for i, k, c in changed:
             value = ContactEvent(CONTACT if touching[i, k, c] else RELEASE, int(i),
@@ -409,7 +416,8 @@ def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
 
 
 def query_kernel(heads: NDArray[np.float64], tails: NDArray[np.float64],
-                 radii: NDArray[np.float64], colliders: NDArray[np.float64]
+                 radii: NDArray[np.float64], colliders: NDArray[np.float64],
+                 cutoff: float = np.inf
                  ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """The Numba kernel of :func:`query_numpy` (same arguments and results)."""
     from bones.physics import _contact_kernels
@@ -419,18 +427,21 @@ def query_kernel(heads: NDArray[np.float64], tails: NDArray[np.float64],
     dist, param, normal = np.empty((n, b, c)), np.empty((n, b, c)), np.empty((n, b, c, 3))
     _contact_kernels.query(n * b * c, np.ascontiguousarray(heads), np.ascontiguousarray(tails),
                            np.ascontiguousarray(radii, dtype=np.float64),
-                           np.ascontiguousarray(colliders), dist, param, normal)
+                           np.ascontiguousarray(colliders), float(cutoff), dist, param, normal)
     return dist, param, normal
 
 
 def query_numpy(heads: NDArray[np.float64], tails: NDArray[np.float64],
-                radii: NDArray[np.float64], colliders: NDArray[np.float64]
+                radii: NDArray[np.float64], colliders: NDArray[np.float64],
+                cutoff: float = np.inf
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Bone capsules (heads, tails (N, B, 3), radii (B,)) against packed colliders (C, 12), in
     NumPy: distance (N, B, C) (negative: penetration depth), param (N, B, C) the deepest
     point's place along the bone, normal (N, B, C, 3). The reference of the kernel: the same
-    rules (exact for planes and spheres, a golden-section search for capsules and boxes)."""
-    from bones.physics._contact_kernels import GOLDEN_STEPS, PLANE, SPHERE
+    rules (exact for planes and spheres, a golden-section search for capsules and boxes, a
+    lower bound for those whose bounding spheres lie more than `cutoff` + the bone's radius
+    apart)."""
+    from bones.physics._contact_kernels import BOX, GOLDEN_STEPS, PLANE, SPHERE
 
     n, b = heads.shape[:2]
     seg = tails - heads
@@ -454,6 +465,18 @@ def query_numpy(heads: NDArray[np.float64], tails: NDArray[np.float64],
             d, nrm = at(row, s)
         else:
             s, d, nrm = _golden(at, row, (n, b), GOLDEN_STEPS)
+            centre = row[1:4] if kind == BOX else 0.5 * (row[1:4] + row[4:7])
+            reach = np.linalg.norm(row[4:7]) if kind == BOX else \
+                0.5 * np.linalg.norm(row[4:7] - row[1:4]) + row[7]
+            between = heads + 0.5 * seg - centre
+            gap = np.linalg.norm(between, axis=-1)
+            bound = gap - 0.5 * np.linalg.norm(seg, axis=-1) - reach
+            far = bound > cutoff + radii
+            s = np.where(far, 0.5, s)
+            d = np.where(far, bound, d)
+            away = between / np.where(gap > 1e-300, gap, 1.0)[..., None]
+            away = np.where((gap > 1e-300)[..., None], away, [0.0, 1.0, 0.0])
+            nrm = np.where(far[..., None], away, nrm)
         out_d[:, :, c] = d - radii
         out_s[:, :, c] = s
         out_n[:, :, c] = nrm

@@ -562,9 +562,13 @@ class Springs:
         rotation = flat.rotation
         if self.dim == 2:
             rotation[:, ids] += 2.0 * np.arctan2(corr[..., 3], corr[..., 0])
-        else:
+        elif self._numpy(corr.shape[0] * corr.shape[1]):
             turned = quat.multiply(corr, rotation[:, ids])
             rotation[:, ids] = quat.align_signs(rotation[:, ids], turned)
+        else:
+            from bones.physics import _spring_kernels
+
+            _spring_kernels.turn_rotations(corr.shape[0] * corr.shape[1], corr, ids, rotation)
         j, d = self.skeleton.n_bones, self.dim
         rot = (*shape, j) if d == 2 else (*shape, j, 4)
         out = Pose.__new__(Pose)

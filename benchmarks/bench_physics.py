@@ -1,0 +1,132 @@
+"""Physics per frame: spring chains and contacts, each beside its NumPy reference in the same
+run (microseconds per frame, median and range of three runs).
+
+Springs: 1,000 characters x 10 chains x 8 bones (3D), one 60 Hz frame each call: the Numba
+kernels against the NumPy reference (``backend = "numpy"``), with the FK the step needs
+shown on its own. Contacts: 1,000 kicking characters (the tutorial's human, each at its own
+moment of the kick) against 4 colliders.
+
+    python benchmarks/bench_physics.py [--busy N]
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+import bones
+from bones.physics import Box, Contacts, Plane, Sphere, Springs
+from bones.skeleton import SkeletonBuilder
+
+from common import busy, busy_from_argv, header, spread, three_runs
+
+CHARACTERS, CHAINS, CHAIN_BONES = 1000, 10, 8
+
+
+def hair_skeleton() -> bones.Skeleton:
+    """A root with CHAINS chains of CHAIN_BONES joints hanging from it."""
+    b = SkeletonBuilder(dim=3)
+    b.add_bone("Root")
+    for c in range(CHAINS):
+        prev = "Root"
+        a = 2 * np.pi * c / CHAINS
+        for i in range(CHAIN_BONES):
+            offset = (0.1 * np.cos(a), 0.0, 0.1 * np.sin(a)) if i == 0 else (0.0, -0.05, 0.0)
+            b.add_bone(f"C{c}_{i}", prev, translation=offset)
+            prev = f"C{c}_{i}"
+        b.add_bone(f"C{c}_end", prev, translation=(0.0, -0.05, 0.0))
+    return b.build()
+
+
+def springs_section() -> None:
+    s = hair_skeleton()
+    chains = [(f"C{c}_0", f"C{c}_{CHAIN_BONES - 1}", f"C{c}_end") for c in range(CHAINS)]
+    phase = np.linspace(0, 2 * np.pi, CHARACTERS)
+    rest = s.rest_pose().broadcast_to((CHARACTERS,))
+    frames = []
+    for f in range(8):
+        pose = bones.Pose(rest.translation, rest.rotation, rest.scale, rest.length)
+        t = f / 60
+        pose.translation[:, 0, 0] = 0.2 * np.sin(3 * t + phase)
+        pose.translation[:, 0, 1] = 0.05 * np.sin(7 * t + phase)
+        frames.append(pose)
+
+    def make(backend: str) -> Springs:
+        sp = Springs(s, chains, stiffness=120.0, damping=5.0, gravity=(0.0, -9.8, 0.0),
+                     colliders=[Sphere((0.0, -0.1, 0.0), 0.08)], hit_radius=0.01)
+        sp.backend = backend
+        sp.step(frames[0], 1 / 60)
+        return sp
+
+    counter = {"f": 0}
+
+    def stepper(sp: Springs):
+        def call() -> None:
+            counter["f"] += 1
+            sp.step(frames[counter["f"] % len(frames)], 1 / 60)
+        return call
+
+    kernel = make("numba")
+    reference = make("numpy")
+    fk = three_runs(lambda: bones.fk(s, frames[1]))
+    fast = three_runs(stepper(kernel))
+    slow = three_runs(stepper(reference), repeat=2, warmup=1)
+    particles = CHARACTERS * CHAINS * CHAIN_BONES
+    print(f"\nsprings: {CHARACTERS} characters x {CHAINS} chains x {CHAIN_BONES} bones "
+          f"({particles} particles), one 60 Hz step per frame")
+    print(f"  Numba kernels      {spread(fast, 1e6, 'us per frame')}")
+    print(f"    of which FK      {spread(fk, 1e6, 'us')}")
+    print(f"  NumPy reference    {spread(slow, 1e6, 'us per frame')}")
+    print(f"  NumPy / Numba      {slow[0] / fast[0]:.1f}x   (aim: Numba <= 2000 us on 2 cores)")
+
+
+def kick_clip(s: bones.Skeleton) -> bones.Clip:
+    r = s.rest_rotation
+    times = np.array([0.0, 0.5, 1.0])
+    thigh, shin = s.index("RThigh"), s.index("RShin")
+    return bones.Clip("kick", s, [
+        bones.Track("RThigh", "angle", times, [r[thigh], np.deg2rad(-35.0), r[thigh]],
+                    "linear"),
+        bones.Track("RShin", "angle", times, [r[shin], np.deg2rad(2.0), r[shin]], "linear"),
+    ], duration=1.0)
+
+
+def contacts_section() -> None:
+    from bones.samples import human_skeleton
+
+    s = human_skeleton()
+    clip = kick_clip(s)
+    times = np.random.default_rng(0).uniform(0.0, 1.0, CHARACTERS)
+    pose = clip.sample(times)
+    # a wall the kick reaches, a ball in its way, the floor the feet stand on and a crate
+    # beside the other foot
+    colliders = [Plane((60.0, 0.0), (-1.0, 0.0), name="wall"), Sphere((45.0, -55.0), 6.0),
+                 Plane((0.0, -102.0), (0.0, 1.0), name="floor"),
+                 Box((-30.0, -92.0), (8.0, 8.0), 0.1, name="crate")]
+    contacts = Contacts(s, colliders, bones=["RThigh", "RShin", "RFoot", "LThigh", "LShin",
+                                             "LFoot"])
+    contacts.apply(pose)
+    touching = int((contacts.query(pose).distance < 0).any(axis=(1, 2)).sum())
+    solved = three_runs(lambda: contacts.apply(pose), repeat=3)
+    query = three_runs(lambda: contacts.query(pose))
+    reference = Contacts(s, colliders, bones=["RThigh", "RShin", "RFoot", "LThigh", "LShin",
+                                              "LFoot"])
+    reference.backend = "numpy"
+    query_np = three_runs(lambda: reference.query(pose))
+    print(f"\ncontacts: {CHARACTERS} kicking characters (6 capsules each) against "
+          f"{len(colliders)} colliders; {touching} of them penetrate")
+    print(f"  apply (measure + DLS chain solves)   {spread(solved, 1e6, 'us per frame')}"
+          "   (aim: <= 5000 us)")
+    print(f"  measuring alone, Numba kernel        {spread(query, 1e6, 'us')}")
+    print(f"  measuring alone, NumPy reference     {spread(query_np, 1e6, 'us')}"
+          f"   ({query_np[0] / query[0]:.1f}x the kernel)")
+
+
+def main() -> None:
+    header("bench_physics: springs and contacts per frame")
+    with busy(busy_from_argv()):
+        springs_section()
+        contacts_section()
+
+
+if __name__ == "__main__":
+    main()
