@@ -99,9 +99,10 @@ def contacts_section() -> None:
     pose = clip.sample(times)
     # a wall the kick reaches, a ball in its way, the floor the feet stand on and a crate
     # beside the other foot
-    colliders = [Plane((60.0, 0.0), (-1.0, 0.0), name="wall"), Sphere((45.0, -55.0), 6.0),
+    colliders = [Plane((60.0, 0.0), (-1.0, 0.0), name="wall"),
+                 Sphere((35.0, -85.0), 4.0, name="ball"),
                  Plane((0.0, -102.0), (0.0, 1.0), name="floor"),
-                 Box((-30.0, -92.0), (8.0, 8.0), 0.1, name="crate")]
+                 Box((-60.0, -92.0), (8.0, 8.0), 0.1, name="crate")]
     contacts = Contacts(s, colliders, bones=["RThigh", "RShin", "RFoot", "LThigh", "LShin",
                                              "LFoot"])
     contacts.apply(pose)
