@@ -292,3 +292,13 @@ def test_bad_input_names_the_parameter():
     pose.rotation[3] = np.nan
     with pytest.raises(ValueError, match="pose rotation is not finite"):
         contacts.apply(pose)
+
+
+def test_physics_is_light_to_import():
+    import subprocess
+    import sys
+
+    code = ("import sys, bones; assert 'bones.physics' not in sys.modules; "
+            "from bones.physics import Contacts, Springs, Plane; "
+            "assert 'numba' not in sys.modules, 'numba'")
+    subprocess.run([sys.executable, "-c", code], check=True)

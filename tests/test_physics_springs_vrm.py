@@ -11,6 +11,8 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
 
 import bones
 from bones.math import quaternion as quat
@@ -237,3 +239,38 @@ def test_plays_as_the_specification_says(tmp_path):
     centre = hips_path[1:, None] + np.array([0.0, 1.25, 0.05])
     reach = 0.08 + np.array([0.02, 0.03, 0.0])
     assert np.all(np.linalg.norm(got - centre, axis=-1) >= reach - 1e-9)
+
+
+_VRM_KEYS = ("colliders", "colliderGroups", "springs", "joints", "node", "shape", "sphere",
+             "capsule", "offset", "radius", "tail", "name", "hitRadius", "stiffness",
+             "gravityPower", "gravityDir", "dragForce", "center", "specVersion")
+_VALUES = st.one_of(st.none(), st.booleans(), st.integers(-2, 6), st.floats(),
+                    st.sampled_from(["1.0", "x", 10**30, 1e300]))
+_VRM_JSON = st.recursive(_VALUES, lambda inner: st.one_of(
+    st.lists(inner, max_size=4),
+    st.dictionaries(st.sampled_from(_VRM_KEYS), inner, max_size=5)), max_leaves=40)
+
+
+@settings(max_examples=80, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(extension=_VRM_JSON, spring=st.sampled_from(["keep", "mutate"]), data=st.data())
+def test_fuzz_the_extension_reads_or_names_the_file(tmp_path, extension, spring, data):
+    """Any value of the extension, or of one field of a good one, reads or raises a
+    FormatError naming the file: nothing else escapes."""
+    if spring == "mutate":
+        extension = copy.deepcopy(SPRING)
+        joint = data.draw(st.sampled_from(["hitRadius", "stiffness", "gravityPower",
+                                           "gravityDir", "dragForce", "node"]))
+        extension["springs"][0]["joints"][data.draw(st.integers(0, 3))][joint] = \
+            data.draw(_VRM_JSON)
+    path = write(tmp_path, document(extension))
+    try:
+        asset = bones.load(path)
+    except bones.FormatError as e:
+        assert e.path == str(path)
+    else:
+        description = asset.extras.get(EXTRAS_KEY)
+        if description is not None and description.springs:
+            try:
+                Springs.from_vrm(asset)
+            except ValueError as e:   # a chain that is not one: named, not a crash
+                assert "springs[" in str(e) or "no spring" in str(e) or "colliders" in str(e)
