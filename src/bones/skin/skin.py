@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from typing import TYPE_CHECKING, Any, NamedTuple
 
 import numpy as np
@@ -160,6 +161,26 @@ class Skin:
         if ib.ndim != 3 or ib.shape[1:] != (dim + 1, dim + 1):
             raise ValueError(f"inverse_bind must have shape (J, {dim + 1}, {dim + 1}) for a "
                              f"{dim}D skin, got {ib.shape}")
+        if not len(ib):
+            return
+        # The common case in two passes: a finite sum (every entry finite; a sum that
+        # overflows takes the full checks) and affine last rows (NaN is never equal).
+        if not (math.isfinite(np.add.reduce(ib, axis=None))
+                and (ib[:, dim] == _AFFINE_ROWS[dim]).all()):
+            self._validate_bind_entries(dim)
+        lin = ib[:, :dim, :dim]
+        det = np.linalg.det(lin)
+        scale = np.abs(lin).max(axis=(1, 2))
+        sound = np.abs(det) > 1e-12 * np.maximum(scale, 1e-300) ** dim
+        if not sound.all():
+            j = int(np.flatnonzero(~sound)[0])
+            raise ValueError(f"bone {j}: inverse bind matrix cannot be inverted (determinant "
+                             f"{det[j]:.3g}){self._influenced(j)}")
+
+    def _validate_bind_entries(self, dim: int) -> None:
+        """Finite inverse bind matrices with affine last rows, else a ValueError naming the
+        first bone that breaks the rule."""
+        ib = self.inverse_bind
         finite = np.isfinite(ib)
         if not finite.all():
             j = _first_bad_row(~finite)
@@ -172,15 +193,6 @@ class Skin:
             raise ValueError(f"bone {int(bad[0])}: inverse bind matrix has last row "
                              f"{ib[bad[0], dim].tolist()}, expected {affine.tolist()} (affine)"
                              f"{self._influenced(int(bad[0]))}")
-        if not len(ib):
-            return
-        det = np.linalg.det(ib[:, :dim, :dim])
-        scale = np.abs(ib[:, :dim, :dim]).reshape(len(ib), -1).max(axis=1)
-        sound = np.abs(det) > 1e-12 * np.maximum(scale, 1e-300) ** dim
-        if not sound.all():
-            j = int(np.flatnonzero(~sound)[0])
-            raise ValueError(f"bone {j}: inverse bind matrix cannot be inverted (determinant "
-                             f"{det[j]:.3g}){self._influenced(j)}")
 
     def _influenced(self, bone: int) -> str:
         """' (it influences vertex v)' for the first vertex bone influences, else ''."""

@@ -128,7 +128,7 @@ class MeshReader:
                                     f"is out of range (the skin has {n_joints} joints)")
                 j = np.minimum(j, n_joints - 1)   # unused padding past the joints
             ids.append(np.where(used, joint_bones[j], -1))
-            weights.append(w + 0.0)   # no weight is negative: -0.0 becomes 0.0
+            weights.append(w)
         bone_ids = ids[0] if len(ids) == 1 else np.concatenate(ids, axis=1)
         w = weights[0] if len(weights) == 1 else np.concatenate(weights, axis=1)
         total = w.sum(axis=1)
@@ -143,7 +143,9 @@ class MeshReader:
             renormalised = int(np.count_nonzero(off > tolerance))
             doc.diag.warn(f"{where}: the weights of {renormalised} of {count} vertices do not "
                           f"sum to 1 (off by up to {float(off.max()):.3g}); renormalised")
-        return bone_ids, w / total[:, None]
+        out = w / total[:, None]
+        out += 0.0   # no weight is negative: -0.0 becomes 0.0
+        return bone_ids, out
 
     # ---------------------------------------------------------------------- materials
     def _texture(self, prim: Any, where: str) -> NDArray[np.uint8] | None:
