@@ -154,20 +154,24 @@ def _slide(x, head, length, n, gap):
 
 
 @njit(cache=True)
-def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, vrm, row):
+def _collide(x, i, f, coll0, coll1, moving, mask, chain, radius, head, length, vrm, row):
     """x slid out of every collider of the chain's mask (at fraction f of the frame) to a
     distance of at least `radius`, keeping `length` from `head`; and whether any moved it.
     vrm: as VRMC_springBone does it instead: pushed straight out, then put back at `length`
-    along the line from the head."""
+    along the line from the head. moving (C,): the colliders that move during the frame (the
+    others are read as they are)."""
     pushed = False
     for c in range(coll0.shape[1]):
         if not mask[chain, c]:
             continue
-        for d in range(12):
-            row[d] = coll0[i, c, d] + (coll1[i, c, d] - coll0[i, c, d]) * f
-        q = qv.normalized((row[8], row[9], row[10], row[11]))
-        row[8], row[9], row[10], row[11] = q[0], q[1], q[2], q[3]
-        dist, n = signed_distance(row, x)
+        if moving[c]:
+            for d in range(12):
+                row[d] = coll0[i, c, d] + (coll1[i, c, d] - coll0[i, c, d]) * f
+            q = qv.normalized((row[8], row[9], row[10], row[11]))
+            row[8], row[9], row[10], row[11] = q[0], q[1], q[2], q[3]
+            dist, n = signed_distance(row, x)
+        else:
+            dist, n = signed_distance(coll1[i, c], x)
         if dist < radius:
             if vrm:
                 x = _on_sphere(qv.add(x, qv.scaled(n, radius - dist)), head, n, length)
@@ -178,8 +182,8 @@ def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, vrm, row)
 
 
 @njit(cache=True)
-def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors,
-                 params, weights, h, x, xp, last, d_prev, d_cur, scratch, row):
+def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, moving, mask, chain_of, parents,
+                 anchors, params, weights, h, x, xp, last, d_prev, d_cur, scratch, row):
     n_bones = parents.shape[0]
     head = scratch[0]
     anim = scratch[1]
@@ -232,7 +236,7 @@ def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parent
             nxt = _on_sphere(nxt, hd, rest_dir, length)
             vrm = p[VRM] != 0.0
             for _ in range((1 if vrm else COLLIDE_ROUNDS) if coll0.shape[1] else 0):
-                nxt, pushed = _collide(nxt, i, f, coll0, coll1, mask, chain_of[k],
+                nxt, pushed = _collide(nxt, i, f, coll0, coll1, moving, mask, chain_of[k],
                                        p[HIT_RADIUS], hd, length, vrm, row)
                 if not pushed:
                     break
@@ -261,13 +265,13 @@ def _on_sphere(x, centre, fallback, length):
 
 
 @kernel_pair(min_per_thread=2048)
-def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, params,
-            weights, h, x, xp, last, d_prev, d_cur, failed):
+def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, moving, mask, chain_of, parents, anchors,
+            params, weights, h, x, xp, last, d_prev, d_cur, failed):
     """Fixed steps of N characters' K particles (see the module docstring).
 
     hm, sm / h0, s0 / h1, s1 (N, K, 3): the animated heads and segments one frame before
     the frame's start, at its start and at its end; coll0 / coll1 (N, C, 12) the packed
-    colliders at the start and end; mask (chains, C) which
+    colliders at the start and end, moving (C,) those that differ; mask (chains, C) which
     colliders each chain meets; chain_of, parents (the simulated parent or -1), anchors (the
     chain's first bone) (K,); params (K, PARAM_COLUMNS); weights (S, 4) per step: where in
     the frame it ends (0..1, for the colliders) and the weights of the three frames' inputs
@@ -281,7 +285,7 @@ def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, ancho
     for i in prange(h0.shape[0]):
         scratch = np.empty((3, n_bones, 3))
         row = np.empty(12)
-        failed[i] = _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of,
+        failed[i] = _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, moving, mask, chain_of,
                                  parents, anchors, params, weights, h, x, xp, last, d_prev, d_cur,
                                  scratch, row)
 
@@ -293,16 +297,20 @@ def corrections(d_prev, d_cur, parents, frame_rotation, alpha, mix, out):
     the animated parent frame (frame_rotation (N, K, 4)) and eased toward the identity by
     mix (N, K) (0 the animation, 1 the simulation)."""
     ident = (1.0, 0.0, 0.0, 0.0)
+    n_bones = parents.shape[0]
     for i in prange(d_cur.shape[0]):
-        for k in range(parents.shape[0]):
+        turns = np.empty((n_bones, 4))
+        for k in range(n_bones):
             d = qv.nlerp(_q(d_prev, i, k), _q(d_cur, i, k), alpha)
+            turns[k, 0], turns[k, 1], turns[k, 2], turns[k, 3] = d
             parent = parents[k]
             if parent >= 0:
-                dp = qv.nlerp(_q(d_prev, i, parent), _q(d_cur, i, parent), alpha)
+                dp = (turns[parent, 0], turns[parent, 1], turns[parent, 2], turns[parent, 3])
                 d = qv.mul(qv.conj(dp), d)
             frame = _q(frame_rotation, i, k)
             c = qv.mul(qv.conj(frame), qv.mul(d, frame))
-            _put(out, i, k, qv.slerp(ident, c, mix[i, k]))
+            m = mix[i, k]
+            _put(out, i, k, c if m >= 1.0 else qv.slerp(ident, c, m))
 
 
 @kernel_pair(min_per_thread=8192)

@@ -525,7 +525,9 @@ class Springs:
         failed = np.full(n, -1, dtype=np.int64)
         args = (older["heads"], older["segments"], before["heads"], before["segments"],
                 frame["heads"], frame["segments"],
-                before["colliders"], frame["colliders"], self._mask, self.chain_of,
+                before["colliders"], frame["colliders"],
+                np.any(before["colliders"] != frame["colliders"], axis=(0, 2)), self._mask,
+                self.chain_of,
                 self.parents, self.anchors, self.params, weights, self.h, state["x"],
                 state["xp"], state["last"], state["d_prev"], state["d_cur"], failed)
         if self._numpy(n * k * len(weights)):
@@ -698,13 +700,14 @@ def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
 
 
 def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArray,
-                  s1: NDArray, coll0: NDArray, coll1: NDArray, mask: NDArray,
+                  s1: NDArray, coll0: NDArray, coll1: NDArray, moving: NDArray, mask: NDArray,
                   chain_of: NDArray, parents: NDArray, anchors: NDArray, params: NDArray,
                   weights: NDArray, h: float,
                   x: NDArray, xp: NDArray, last: NDArray, d_prev: NDArray, d_cur: NDArray,
                   failed: NDArray) -> None:
     """The NumPy reference of the kernel ``advance`` (same arguments, same updates), one
-    bone at a time over every character at once."""
+    bone at a time over every character at once (every collider interpolated; `moving` only
+    spares the kernel that work)."""
     n, k_bones = h0.shape[:2]
     head = np.zeros((n, k_bones, 3))
     anim = np.zeros((n, k_bones, 3))
@@ -809,4 +812,4 @@ def corrections_numpy(d_prev: NDArray, d_cur: NDArray, parents: NDArray,
     c = quat.multiply(quat.conjugate(frame_rotation), quat.multiply(d, frame_rotation))
     ident = np.zeros(c.shape)
     ident[..., 0] = 1.0
-    out[...] = quat.slerp(ident, c, mix)
+    out[...] = np.where((mix >= 1.0)[..., None], c, quat.slerp(ident, c, mix))
