@@ -261,7 +261,7 @@ def test_far_pairs_get_a_lower_bound_when_asked():
 def test_bad_input_names_the_parameter():
     s = human_skeleton()
     wall = Plane((WALL_X, 0.0), (-1.0, 0.0))
-    with pytest.raises(ValueError, match="unknown bone 'Tail'"):
+    with pytest.raises(ValueError, match="'Tail': no such bone"):
         Contacts(s, [wall], bones=["Tail"])
     with pytest.raises(ValueError, match="radius of bone 'RShin'"):
         Contacts(s, [wall], bones=LEG, radius={"RShin": -1.0})

@@ -330,7 +330,7 @@ def test_bad_input_names_the_parameter():
     s = tail_skeleton(3)
     chain = [("T0", "T2")]
     cases = [
-        ({"chains": [("T0", "Tail")]}, "unknown bone 'Tail'"),
+        ({"chains": [("T0", "Tail")]}, "'Tail': no such bone"),
         ({"chains": [("T2", "T0")]}, "chains\\[0\\]"),
         ({"chains": [("T0", "T2"), ("T1", "T1")]}, "another chain"),
         ({"mass": -1.0}, "mass"),
@@ -343,12 +343,12 @@ def test_bad_input_names_the_parameter():
         ({"drag": 2.0}, "drag"),
         ({"hit_radius": -1.0}, "hit_radius"),
         ({"stiffness": {"Root": 3.0}}, "not in a chain"),
-        ({"stiffness": {"Nope": 3.0}}, "unknown bone 'Nope'"),
+        ({"stiffness": {"Nope": 3.0}}, "'Nope': no such bone"),
         ({"gravity": (0.0, np.nan)}, "gravity"),
         ({"gravity": (0.0, 1.0, 2.0)}, "gravity must be a finite 2-vector"),
         ({"rate": 0.0}, "rate"),
         ({"model": "bullet"}, "model"),
-        ({"colliders": [BoneSphere("Nope", (0, 0), 1.0)]}, "unknown bone 'Nope'"),
+        ({"colliders": [BoneSphere("Nope", (0, 0), 1.0)]}, "'Nope': no such bone"),
         ({"collider_groups": [[3]], "colliders": [Sphere((0, 0), 1.0)]}, "collider_groups"),
     ]
     for kwargs, message in cases:

@@ -26,7 +26,9 @@ from numpy.typing import ArrayLike, NDArray
 from bones.anim.clip import Event
 from bones.anim.mixer import FiredEvent, Mixer
 from bones.ik.chain import Chain
+from bones.ik.chain import bone_id as _bone
 from bones.physics.colliders import WorldCollider, pack, signed_distance
+from bones.physics.springs import flat_pose
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import BoneKey, Skeleton
@@ -94,13 +96,6 @@ def _per_bone(value: float | ArrayLike | Mapping[BoneKey, float] | None, names: 
             raise ValueError(f"{what} must be a number, {len(names)} numbers or a mapping "
                              f"bone -> number, got shape {arr.shape}")
     return out
-
-
-def _bone(skeleton: Skeleton, key: BoneKey, what: str) -> int:
-    try:
-        return skeleton.index(key)
-    except KeyError:
-        raise ValueError(f"{what}: unknown bone {key!r}") from None
 
 
 class Contacts:
@@ -199,7 +194,7 @@ class Contacts:
     # ----------------------------------------------------------------- measuring
     def query(self, pose: Pose) -> ContactState:
         """What each bone capsule of `pose` (batch shape (...)) touches, without solving."""
-        flat, shape = _flat(self.skeleton, pose)
+        flat, shape = flat_pose(self.skeleton, pose)
         dist, param, normal, heads, tails = self._measure(flat, np.inf)
         return self._state(dist, param, normal, heads, tails, shape)
 
@@ -249,7 +244,7 @@ class Contacts:
         A touch the chain cannot undo within its limits (a wall beyond its reach of
         movement) is left as near the surface as the limits allow.
         """
-        flat, shape = _flat(self.skeleton, pose)
+        flat, shape = flat_pose(self.skeleton, pose)
         current = flat
         if len(self._packed):
             measured = self._rounds(current, deepest_first=True)
@@ -395,24 +390,6 @@ class Contacts:
 def pose_rotation(pose: Pose, rows: NDArray[np.int64], flat: Pose) -> NDArray[np.float64]:
     """The input rotations of flattened rows `rows` (a copy)."""
     return np.reshape(pose.rotation, flat.rotation.shape)[rows].copy()
-
-
-def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
-    """The pose as a batch of N = prod(shape) (a copy), and its batch shape; ValueError where
-    it does not fit the skeleton or is not finite."""
-    if pose.dim != skeleton.dim or pose.n_bones != skeleton.n_bones:
-        raise ValueError(f"pose ({pose.dim}D, {pose.n_bones} bones) does not fit the skeleton "
-                         f"({skeleton.dim}D, {skeleton.n_bones} bones)")
-    shape = pose.shape
-    n = int(np.prod(shape, dtype=np.int64))
-    j, d = skeleton.n_bones, skeleton.dim
-    arrays = (pose.translation, pose.rotation, pose.scale, pose.length)
-    for field, a in zip(("translation", "rotation", "scale", "length"), arrays, strict=True):
-        if not np.isfinite(a).all():
-            raise ValueError(f"pose {field} is not finite")
-    rot = (n, j) if d == 2 else (n, j, 4)
-    return Pose(pose.translation.reshape(n, j, d), pose.rotation.reshape(rot),
-                pose.scale.reshape(n, j, d), pose.length.reshape(n, j)), shape
 
 
 def query_kernel(heads: NDArray[np.float64], tails: NDArray[np.float64],

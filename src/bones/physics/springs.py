@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.ik.chain import bone_id as _bone
 from bones.math import quaternion as quat
 from bones.physics import SimulationError
 from bones.physics.colliders import (
@@ -77,13 +78,6 @@ NUMPY_MAX_WORK = 2048
 
 ChainSpec = BoneKey | tuple[BoneKey, BoneKey] | tuple[BoneKey, BoneKey, BoneKey]
 PerBone = float | ArrayLike | Mapping[BoneKey, Any]
-
-
-def _bone(skeleton: Skeleton, key: BoneKey, what: str) -> int:
-    try:
-        return skeleton.index(key)
-    except KeyError:
-        raise ValueError(f"{what}: unknown bone {key!r}") from None
 
 
 class Springs:
@@ -375,7 +369,7 @@ class Springs:
             raise ValueError(f"time_scale must be finite and >= 0, got {time_scale!r}")
         if mixer is not None:
             scale *= 0.0 if mixer.paused else float(mixer.time_scale)
-        flat, shape = _flat(self.skeleton, pose)
+        flat, shape = flat_pose(self.skeleton, pose)
         n = flat.translation.shape[0]
         world = fk(self.skeleton, flat)
         frame = self._frame_inputs(world, flat.length)
@@ -615,7 +609,7 @@ def _positive(value: Any, name: str) -> float:
     return v
 
 
-def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
+def flat_pose(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
     """A copy of the pose as a batch of N, and its batch shape; ValueError where it does not
     fit the skeleton or is not finite."""
     if pose.dim != skeleton.dim or pose.n_bones != skeleton.n_bones:
