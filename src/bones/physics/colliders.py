@@ -266,14 +266,16 @@ def pack(colliders: Sequence[WorldCollider], dim: int) -> NDArray[np.float64]:
 # --------------------------------------------------------------------- NumPy reference
 def signed_distance(packed: NDArray[np.float64], points: NDArray[np.float64]
                     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-    """Signed distance (negative inside) from 3D `points` (..., 3) to one packed collider
-    row, and the unit outward normal (..., 3) at the nearest surface point: the NumPy
-    reference of the kernels' ``signed_distance``."""
-    kind = int(packed[0])
-    a, b, r, q = packed[1:4], packed[4:7], packed[7], packed[8:12]
+    """Signed distance (negative inside) from 3D `points` (..., 3) to packed collider rows
+    (12,) or (..., 12) of one kind (broadcast against the points), and the unit outward
+    normal (..., 3) at the nearest surface point: the NumPy reference of the kernels'
+    ``signed_distance``."""
+    packed = np.asarray(packed, dtype=np.float64)
+    kind = int(packed.reshape(-1, COLUMNS)[0, 0])
+    a, b, r, q = packed[..., 1:4], packed[..., 4:7], packed[..., 7], packed[..., 8:12]
     p = np.asarray(points, dtype=np.float64)
     if kind == PLANE:
-        d = (p - a) @ b
+        d = np.einsum("...i,...i->...", p - a, b)
         return d, np.broadcast_to(b, p.shape).copy()
     if kind == BOX:
         return _box_distance(p, a, b, q)
@@ -281,7 +283,8 @@ def signed_distance(packed: NDArray[np.float64], points: NDArray[np.float64]
         closest = np.broadcast_to(a, p.shape)
     else:
         ab = b - a
-        t = np.clip(((p - a) @ ab) / max(ab @ ab, 1e-300), 0.0, 1.0)
+        t = np.clip(np.einsum("...i,...i->...", p - a, ab)
+                    / np.maximum(np.einsum("...i,...i->...", ab, ab), 1e-300), 0.0, 1.0)
         closest = a + t[..., None] * ab
     v = p - closest
     n = np.linalg.norm(v, axis=-1)
@@ -291,7 +294,8 @@ def signed_distance(packed: NDArray[np.float64], points: NDArray[np.float64]
 
 
 def _rotate(q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-    w, u = q[0], q[1:4]
+    """Vectors v (..., 3) turned by unit quaternions q (..., 4), broadcast together."""
+    w, u = q[..., :1], q[..., 1:4]
     t = 2.0 * np.cross(u, v)
     return v + w * t + np.cross(u, t)
 
@@ -302,20 +306,18 @@ def _box_distance(p: NDArray[np.float64], center: NDArray[np.float64],
     conj = q * np.array([1.0, -1.0, -1.0, -1.0])
     local = _rotate(conj, p - center)
     # 2D boxes (z half size 0) ignore z
-    flat = half[2] == 0.0
-    if flat:
-        local = local.copy()
-        local[..., 2] = 0.0
+    flat = np.broadcast_to(half[..., 2] == 0.0, local.shape[:-1])
+    local = local.copy()
+    local[..., 2] = np.where(flat, 0.0, local[..., 2])
     excess = np.abs(local) - half
-    if flat:
-        excess[..., 2] = -np.inf
+    excess[..., 2] = np.where(flat, -np.inf, excess[..., 2])
     outside = np.maximum(excess, 0.0)
     out_len = np.linalg.norm(outside, axis=-1)
     inner = np.max(excess, axis=-1)
     d = np.where(out_len > 0.0, out_len, inner)
     sign = np.where(local < 0.0, -1.0, 1.0)
     axis = np.argmax(excess, axis=-1)
-    inside_n = np.zeros(p.shape)
+    inside_n = np.zeros(local.shape)
     np.put_along_axis(inside_n, axis[..., None], np.take_along_axis(sign, axis[..., None], -1),
                       -1)
     safe = np.where(out_len > 0.0, out_len, 1.0)

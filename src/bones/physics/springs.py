@@ -751,7 +751,7 @@ def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArra
                         continue
                     row = coll0[:, c] + (coll1[:, c] - coll0[:, c]) * f
                     row[:, 8:12] /= np.linalg.norm(row[:, 8:12], axis=-1, keepdims=True)
-                    dist, normal = _rows_distance(row, nxt)
+                    dist, normal = signed_distance(row, nxt)
                     inside = active & (dist < p[HIT_RADIUS])
                     gap = p[HIT_RADIUS] - dist
                     slid = _on_sphere_np(nxt + normal * gap[:, None], hd, normal, length) \
@@ -782,17 +782,6 @@ def _slide_np(x: NDArray, head: NDArray, length: NDArray, n: NDArray, gap: NDArr
     on = centre + v * (np.sqrt(np.maximum(rest, 0.0)) / np.where(size < 1e-300, 1.0, size))[
         :, None]
     return np.where(((rest <= 0.0) | (size < 1e-300))[:, None], q, on)
-
-
-def _rows_distance(rows: NDArray, points: NDArray) -> tuple[NDArray, NDArray]:
-    """Signed distance and normal of each point (N, 3) to its own packed collider row
-    (N, 12)."""
-    dist = np.empty(len(points))
-    normal = np.empty((len(points), 3))
-    for i in range(len(points)):   # rows differ per character only for bone colliders
-        d, nrm = signed_distance(rows[i], points[i])
-        dist[i], normal[i] = d, nrm
-    return dist, normal
 
 
 def corrections_numpy(d_prev: NDArray, d_cur: NDArray, parents: NDArray,
