@@ -26,6 +26,7 @@ _EXPORTS: dict[str, str] = {
     "Event": "bones.anim",
     "Mixer": "bones.anim",
     "Track": "bones.anim",
+    "WeightsTrack": "bones.anim",
     "FormatError": "bones.errors",
     "FormatWarning": "bones.errors",
     "IKConstraint": "bones.ik",
@@ -51,6 +52,7 @@ _EXPORTS: dict[str, str] = {
     "Skeleton": "bones.skeleton",
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
+    "Morphs": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
@@ -71,11 +73,13 @@ __all__ = [
     "IKConstraint",
     "IKResult",
     "Mixer",
+    "Morphs",
     "Pose",
     "Skeleton",
     "SkeletonBuilder",
     "Skin",
     "Track",
+    "WeightsTrack",
     "apply_constraints",
     "bone_state",
     "clamp_angles",
@@ -125,7 +129,7 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 if TYPE_CHECKING:
     from bones import retarget
     from bones._threads import get_threads, set_threads
-    from bones.anim import Clip, ClipBank, Event, Mixer, Track
+    from bones.anim import Clip, ClipBank, Event, Mixer, Track, WeightsTrack
     from bones.errors import FormatError, FormatWarning
     from bones.ik import IKConstraint, IKResult, apply_constraints
     from bones.io import Asset, load, save
@@ -151,4 +155,4 @@ if TYPE_CHECKING:
         Skeleton,
         SkeletonBuilder,
     )
-    from bones.skin import Skin
+    from bones.skin import Morphs, Skin

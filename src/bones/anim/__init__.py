@@ -10,7 +10,27 @@ from bones.anim.from_poses import clip_from_poses
 from bones.anim.mixer import Entry, FiredEvent, Layer, Mixer
 from bones.anim.sampler import Sampler
 from bones.anim.track import CHANNELS, Track
+from bones.anim.weights import WEIGHT_INTERPOLATIONS, WeightsTrack
 
-__all__ = ["CHANNELS", "INTERPOLATIONS", "WRAP_MODES", "Clip", "ClipBank", "Entry", "Event",
-           "FiredEvent", "Layer", "Mixer", "Sampler", "Track", "add", "blend", "bone_mask",
-           "clip_from_poses", "curves", "local_time"]
+__all__ = [
+           "CHANNELS",
+           "INTERPOLATIONS",
+           "WEIGHT_INTERPOLATIONS",
+           "WRAP_MODES",
+           "Clip",
+           "ClipBank",
+           "Entry",
+           "Event",
+           "FiredEvent",
+           "Layer",
+           "Mixer",
+           "Sampler",
+           "Track",
+           "WeightsTrack",
+           "add",
+           "blend",
+           "bone_mask",
+           "clip_from_poses",
+           "curves",
+           "local_time",
+]

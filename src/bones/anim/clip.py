@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from bones.anim.packed import PackedClips, buffer_of
 from bones.anim.sampler import WRAP_CODES, Sampler
 from bones.anim.track import CHANNELS, Track
+from bones.anim.weights import WeightsTrack
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -96,10 +97,13 @@ class Clip:
     See :class:`Track` for every channel and argument, and :mod:`bones.anim.curves` for the
     formula of each interpolation.
 
-    duration: seconds; by default the last key time over all tracks (0 for a clip of single
-    keys). events: :class:`Event` (or (time, name[, value]) tuples) in time order within
-    [0, duration]. wrap: the default wrap mode of :meth:`sample` (``clamp``, ``loop``,
-    ``pingpong``).
+    morph_tracks: :class:`bones.anim.WeightsTrack` objects, at most one per mesh: the morph
+    target weights the clip animates (:meth:`sample_morphs`).
+
+    duration: seconds; by default the last key time over all tracks, bone and morph weight
+    tracks alike (0 for a clip of single keys). events: :class:`Event` (or (time, name[,
+    value]) tuples) in time order within [0, duration]. wrap: the default wrap mode of
+    :meth:`sample` (``clamp``, ``loop``, ``pingpong``).
 
     Bad input raises ValueError naming the bone, the channel and the key; nothing is
     reordered.
@@ -107,10 +111,11 @@ class Clip:
 
     def __init__(self, name: str, skeleton: Skeleton, tracks: Iterable[Track], *,
                  duration: float | None = None, events: Iterable[Event | Sequence] = (),
-                 wrap: str = "clamp") -> None:
+                 wrap: str = "clamp", morph_tracks: Iterable[WeightsTrack] = ()) -> None:
         self.name = str(name)
         self.skeleton = skeleton
         self.tracks: tuple[Track, ...] = tuple(tracks)
+        self.morph_tracks = self._morph_tracks(morph_tracks)
         ids: list[int] = []
         seen: dict[tuple[int, str], int] = {}
         for i, track in enumerate(self.tracks):
@@ -131,7 +136,7 @@ class Clip:
             self._check_overlap(seen, bone, track, i, where)
             ids.append(bone)
         self.bone_ids = np.array(ids, dtype=np.int64)
-        end = max((t.end for t in self.tracks), default=0.0)
+        end = self._last_key()
         if duration is None:
             duration = end
         duration = float(duration)
@@ -147,25 +152,45 @@ class Clip:
 
     @classmethod
     def from_checked(cls, name: str, skeleton: Skeleton, tracks: tuple[Track, ...],
-                     bone_ids: NDArray[np.int64]) -> Clip:
+                     bone_ids: NDArray[np.int64],
+                     morph_tracks: tuple[WeightsTrack, ...] = ()) -> Clip:
         """A clip of tracks the caller has already checked, taken as they are (no copy, no
         validation): the path for readers.
 
         tracks: :class:`Track` objects of channels that exist in the skeleton's dimension,
         with the channel's width, no two animating the same component of a bone;
-        bone_ids: int64 (T,), the skeleton's id of each track's bone. The duration is the
-        last key time, the wrap mode ``clamp``, and there are no events. The result equals
-        ``Clip(name, skeleton, tracks)``.
+        bone_ids: int64 (T,), the skeleton's id of each track's bone; morph_tracks:
+        :class:`WeightsTrack` objects of distinct meshes. The duration is the last key
+        time, the wrap mode ``clamp``, and there are no events. The result equals
+        ``Clip(name, skeleton, tracks, morph_tracks=morph_tracks)``.
         """
         clip = cls.__new__(cls)
         clip.name = name
         clip.skeleton = skeleton
         clip.tracks = tracks
         clip.bone_ids = bone_ids
-        clip.duration = max((t.end for t in tracks), default=0.0)
+        clip.morph_tracks = morph_tracks
+        clip.duration = clip._last_key()
         clip.wrap = "clamp"
         clip.events = ()
         return clip
+
+    def _morph_tracks(self, morph_tracks: Iterable[WeightsTrack]) -> tuple[WeightsTrack, ...]:
+        out = tuple(morph_tracks)
+        meshes: set[str] = set()
+        for i, track in enumerate(out):
+            if not isinstance(track, WeightsTrack):
+                raise TypeError(f"clip {self.name!r}: morph track {i} is a "
+                                f"{type(track).__name__}, not a WeightsTrack")
+            if track.mesh in meshes:
+                raise ValueError(f"clip {self.name!r}: two weight tracks for mesh "
+                                 f"{track.mesh!r}")
+            meshes.add(track.mesh)
+        return out
+
+    def _last_key(self) -> float:
+        """The last key time over bone and morph weight tracks, seconds (0 without keys)."""
+        return max((t.end for t in (*self.tracks, *self.morph_tracks)), default=0.0)
 
     def _check_overlap(self, seen: dict[tuple[int, str], int], bone: int, track: Track,
                        i: int, where: str) -> None:
@@ -214,8 +239,9 @@ class Clip:
         return self.skeleton.dim
 
     def __repr__(self) -> str:
+        morphs = f", morph_tracks={len(self.morph_tracks)}" if self.morph_tracks else ""
         return (f"Clip({self.name!r}, {self.duration:.4g} s, tracks={len(self.tracks)}, "
-                f"keys={self.key_count})")
+                f"keys={self.key_count}{morphs})")
 
     def track(self, bone: str | int, channel: str) -> Track | None:
         """The track of a bone's (name or id) channel, or None where it has none (KeyError
@@ -268,6 +294,19 @@ class Clip:
         pose = self.packed.sample_pose(np.zeros(times.size, dtype=np.int64), times.ravel(),
                                        times.shape, out=buffer)
         return pose if out is None else out
+
+    def sample_morphs(self, t: ArrayLike, *, wrap: str | None = None, reverse: bool = False
+                      ) -> dict[str, NDArray[np.float64]]:
+        """The morph target weights at time t seconds, per mesh the clip animates:
+        {mesh name: (..., T)} for times of shape (...) (a float gives (T,)). Meshes the
+        clip does not animate are not in the result (they keep their default weights,
+        :attr:`bones.skin.Morphs.weights`). wrap and reverse as for :meth:`sample`."""
+        times = local_time(t, self.duration, self.wrap if wrap is None else wrap, reverse)
+        return {track.mesh: track.sample(times) for track in self.morph_tracks}
+
+    def morph_track(self, mesh: str) -> WeightsTrack | None:
+        """The weight track of a mesh, or None where the clip does not animate it."""
+        return next((t for t in self.morph_tracks if t.mesh == mesh), None)
 
     def sampler(self, *, wrap: str | None = None, reverse: bool = False) -> Sampler:
         """A :class:`bones.anim.Sampler` of this clip: one character at one time per call,

@@ -9,6 +9,12 @@ is fading out returns smoothly to what lies below, on layer 0 the setup pose). A
 ``weight`` and per-bone ``mask`` (J,) scale how much of it shows; an ``additive`` layer adds
 its clip's difference from a reference pose (the setup pose by default) instead.
 
+Morph target weights mix the same way: ``mixer.morphs()`` gives {mesh: weights (T,)},
+each layer's clips overriding the meshes they animate over the layers below (the meshes'
+default weights, :attr:`Mixer.morph_defaults`, at the bottom), crossfades and layer weights
+blending linearly, additive layers adding their difference from the defaults. Bone masks
+do not apply to weights.
+
 Time: play times are clocks of compensated sums of the steps, and every pose is sampled from
 its clip by time (never by accumulating per-frame offsets), so 10,000 small steps land on
 ``clip.sample(t)`` for the same t to rounding.
@@ -152,8 +158,14 @@ class Mixer:
     """
 
     def __init__(self, skeleton: Skeleton,
-                 clips: Mapping[str, Clip] | Iterable[Clip] = ()) -> None:
+                 clips: Mapping[str, Clip] | Iterable[Clip] = (), *,
+                 morph_defaults: Mapping[str, ArrayLike] | None = None) -> None:
         self.skeleton = skeleton
+        #: mesh name -> default morph weights (T,), under every layer in :meth:`morphs`
+        #: (e.g. ``{s.morphs.mesh or s.name: s.morphs.weights for s in asset.skins if
+        #: s.morphs}``); a mesh not listed starts from weights 0.
+        self.morph_defaults: dict[str, NDArray[np.float64]] = {
+            str(k): np.asarray(v, dtype=np.float64) for k, v in (morph_defaults or {}).items()}
         items = clips.values() if isinstance(clips, Mapping) else clips
         self.clips: dict[str, Clip] = {}
         for c in items:
@@ -436,6 +448,38 @@ class Mixer:
         """The mixed pose now (unbatched)."""
         return pose_view(self.skeleton, self.pose_flat(), ())
 
+    # ----------------------------------------------------------------- morph weights
+    def _entry_morphs(self, entry: Entry, below: dict[str, NDArray[np.float64]]
+                      ) -> dict[str, NDArray[np.float64]]:
+        """The entry's morph weights over `below` (meshes its clip does not animate keep
+        below's), crossfaded from the entries it fades out of."""
+        cur = dict(below)
+        if entry.clip is not None and entry.clip.morph_tracks:
+            cur.update(entry.clip.sample_morphs(entry.time, wrap=entry.wrap,
+                                                reverse=entry.reverse))
+        alpha = entry.alpha
+        if entry.previous is None or alpha >= 1.0:
+            return cur
+        return _lerp_weights(self._entry_morphs(entry.previous, below), cur, alpha)
+
+    def morphs(self) -> dict[str, NDArray[np.float64]]:
+        """The mixed morph target weights now: {mesh: (T,)} for every mesh in
+        :attr:`morph_defaults` or animated by a playing clip (see the module docstring)."""
+        defaults = {k: v.copy() for k, v in self.morph_defaults.items()}
+        result = defaults
+        for lay in self.layers.values():
+            if lay.current is None or lay.weight == 0.0:
+                continue
+            if lay.additive:
+                layer = self._entry_morphs(lay.current, defaults)
+                result = {**result, **{
+                    k: _zeros_like(result, layer, k) + lay.weight
+                    * (v - _zeros_like(defaults, layer, k)) for k, v in layer.items()}}
+            else:
+                result = _lerp_weights(result, self._entry_morphs(lay.current, result),
+                                       lay.weight)
+        return result
+
 
 def _finite(x: float, what: str) -> float:
     x = float(x)
@@ -460,3 +504,24 @@ def _default_delay(prev: Entry, started: bool) -> float:
         else:
             rest = t - cycle * (np.ceil(t / cycle) - 1.0)
     return age + rest / rate
+
+
+def _zeros_like(weights: dict[str, NDArray[np.float64]], other: dict[str, NDArray[np.float64]],
+                mesh: str) -> NDArray[np.float64]:
+    """weights[mesh], or zeros of other[mesh]'s shape where weights has no such mesh."""
+    found = weights.get(mesh)
+    return np.zeros_like(other[mesh]) if found is None else found
+
+
+def _lerp_weights(a: dict[str, NDArray[np.float64]], b: dict[str, NDArray[np.float64]],
+                  alpha: float) -> dict[str, NDArray[np.float64]]:
+    """(1 - alpha) a + alpha b per mesh of either (a mesh missing from one weighs 0 there);
+    ValueError where one mesh has different numbers of weights in a and b."""
+    out = {}
+    for mesh in {**a, **b}:
+        x, y = _zeros_like(a, b, mesh), _zeros_like(b, a, mesh)
+        if x.shape != y.shape:
+            raise ValueError(f"mesh {mesh!r}: {x.shape[-1]} morph weights in one clip, "
+                             f"{y.shape[-1]} in another")
+        out[mesh] = x + (y - x) * alpha
+    return out

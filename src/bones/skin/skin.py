@@ -15,6 +15,7 @@ from bones.skin.dualquat import dual_quaternions, embed_2d
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
     from bones.skin.deformer import Deformer
+    from bones.skin.morphs import Morphs
 
 METHODS = ("lbs", "dqs")
 BACKENDS = ("numba", "numpy")
@@ -62,6 +63,8 @@ class Skin:
       bind time (the identity for bones that do not influence the mesh).
     - optional ``normals`` (V, 3) (3D only), ``triangles`` (T, 3) vertex ids, ``uv`` (V, 2),
       ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, and a ``name``.
+    - optional ``morphs``: :class:`bones.skin.Morphs`, morph targets of the V vertices,
+      applied before skinning (the glTF order).
 
     Deforming is a pure function of world matrices from :func:`bones.fk`, batched over any
     leading shape, e.g. ``skin.deform(bones.fk(skeleton, clip.sample(times)))``.
@@ -81,9 +84,11 @@ class Skin:
         colors: ArrayLike | None = None,
         texture: ArrayLike | None = None,
         name: str = "",
+        morphs: Morphs | None = None,
     ) -> None:
         self._take(positions, bone_ids, weights, inverse_bind, normals=normals,
-                   triangles=triangles, uv=uv, colors=colors, texture=texture, name=name)
+                   triangles=triangles, uv=uv, colors=colors, texture=texture, name=name,
+                   morphs=morphs)
         self._validate()
 
     @classmethod
@@ -91,7 +96,7 @@ class Skin:
                      inverse_bind: ArrayLike, **optional: Any) -> Skin:
         """A skin from per-vertex data the caller has already checked: the path for readers;
         `optional` as the constructor's keyword arguments (normals, triangles, uv, colors,
-        texture, name).
+        texture, name, morphs).
 
         Everything but the inverse bind matrices is taken as checked (shapes as the
         constructor requires, finite values, bone ids in range or -1 with weight 0,
@@ -103,13 +108,14 @@ class Skin:
         skin = cls.__new__(cls)
         skin._take(positions, bone_ids, weights, inverse_bind, **optional)
         skin._validate_bind(skin.positions.shape[1])
+        skin._validate_morphs()
         return skin
 
     def _take(self, positions: ArrayLike, bone_ids: ArrayLike, weights: ArrayLike,
               inverse_bind: ArrayLike, *, normals: ArrayLike | None = None,
               triangles: ArrayLike | None = None, uv: ArrayLike | None = None,
               colors: ArrayLike | None = None, texture: ArrayLike | None = None,
-              name: str = "") -> None:
+              name: str = "", morphs: Morphs | None = None) -> None:
         """Store the constructor's arguments as read-only arrays of their dtypes."""
         self.positions = _array(positions, np.float64)
         self.bone_ids = _array(bone_ids, np.int64)
@@ -121,6 +127,7 @@ class Skin:
         self.colors = None if colors is None else _array(colors, np.float64)
         self.texture = None if texture is None else _array(texture, np.uint8)
         self.name = str(name)
+        self.morphs = morphs
 
     # ----------------------------------------------------------------- validation
     def _validate(self) -> None:
@@ -154,6 +161,23 @@ class Skin:
         if self.texture is not None and (self.texture.ndim != 3 or self.texture.shape[2] != 4):
             raise ValueError(f"texture must have shape (H, W, 4) RGBA, got "
                              f"{self.texture.shape}")
+        self._validate_morphs()
+
+    def _validate_morphs(self) -> None:
+        m = self.morphs
+        if m is None:
+            return
+        from bones.skin.morphs import Morphs
+
+        if not isinstance(m, Morphs):
+            raise TypeError(f"morphs must be a Morphs, got {type(m).__name__}")
+        if m.vertex_count != self.n_vertices:
+            raise ValueError(f"morph targets are of {m.vertex_count} vertices, the mesh has "
+                             f"{self.n_vertices}")
+        if m.dim != self.dim:
+            raise ValueError(f"morph position deltas are {m.dim}D, the mesh {self.dim}D")
+        if m.normals is not None and self.normals is None:
+            raise ValueError("morph targets have normal deltas, the mesh has no normals")
 
     def _validate_bind(self, dim: int) -> None:
         ib = self.inverse_bind
@@ -254,13 +278,15 @@ class Skin:
                 parts.append(attr)
         if self.texture is not None:
             parts.append(f"texture {self.texture.shape[1]}x{self.texture.shape[0]}")
+        if self.morphs is not None:
+            parts.append(f"{self.morphs.n_targets} morph targets")
         return ", ".join(parts)
 
     def replace(self, **changes: Any) -> Skin:
         """A copy with some constructor arguments changed."""
         fields = {f: getattr(self, f) for f in ("positions", "bone_ids", "weights",
                                                  "inverse_bind", "normals", "triangles", "uv",
-                                                 "colors", "texture", "name")}
+                                                 "colors", "texture", "name", "morphs")}
         fields.update(changes)
         return Skin(**fields)
 
@@ -328,7 +354,8 @@ class Skin:
         return w @ self.inverse_bind
 
     def deform(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
-               dtype: DTypeLike | None = None, out: NDArray | None = None) -> NDArray:
+               dtype: DTypeLike | None = None, out: NDArray | None = None,
+               morph_weights: ArrayLike | None = None) -> NDArray:
         """Vertex positions in the pose(s) given by world matrices, shape (..., V, D).
 
         world: (..., J, D+1, D+1) from :func:`bones.fk`, any leading batch shape.
@@ -338,25 +365,34 @@ class Skin:
         backend: "numba" (parallel kernels, the default) or "numpy" (the reference).
         dtype: float32 or float64; by default float32 when world is float32, else float64.
         out: optional C-contiguous array of the result's shape and dtype to write into.
+        morph_weights: for a skin with :attr:`morphs`, the target weights (..., T),
+        broadcast against world's batch shape (None: the default weights). The targets
+        move the mesh first, then the bones skin it (the glTF order): v = base + Σ_t w_t
+        delta_t, then v' = Σ wᵢ Mᵢ v. ValueError for weights on a skin without targets.
         """
         dt = _result_dtype(world, dtype)
         mats = self.skinning_matrices(world)
-        return self._run(mats, method, backend, dt, out, normals=False)
+        return self._run(mats, method, backend, dt, out, normals=False,
+                         morph_weights=morph_weights)
 
     def deform_normals(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
-                       dtype: DTypeLike | None = None, out: NDArray | None = None) -> NDArray:
+                       dtype: DTypeLike | None = None, out: NDArray | None = None,
+                       morph_weights: ArrayLike | None = None) -> NDArray:
         """Unit vertex normals (3D skins with normals) in the pose(s), shape (..., V, 3).
 
         Normals move by the inverse transpose of each bone's linear part (scaled to unit
         size, so a uniformly scaled bone turns normals by its rotation alone): under
         "lbs" those matrices are blended, under "dqs" the blended rotation turns the normal
-        after the blended inverse-transposed stretch. Arguments as for :meth:`deform`.
+        after the blended inverse-transposed stretch. Morph targets' normal deltas are
+        added first (as :meth:`deform` does with positions). Arguments as for
+        :meth:`deform`.
         """
         if self.normals is None:
             raise ValueError(f"skin {self.name!r} has no normals")
         dt = _result_dtype(world, dtype)
         mats = self.skinning_matrices(world)
-        return self._run(mats, method, backend, dt, out, normals=True)
+        return self._run(mats, method, backend, dt, out, normals=True,
+                         morph_weights=morph_weights)
 
     def deformer(self, method: str = "lbs", *, shape: tuple[int, ...] = (),
                  dtype: DTypeLike = np.float32, normals: bool = False) -> Deformer:
@@ -366,12 +402,33 @@ class Skin:
 
         return Deformer(self, method, shape=shape, dtype=dtype, normals=normals)
 
+    def _morph_rows(self, mats: NDArray[np.float64], morph_weights: ArrayLike | None,
+                    normals: bool) -> tuple[NDArray[np.float64], NDArray | None]:
+        """(mats broadcast to the batch of mats and weights, the weights (n, T) of each of
+        its n poses), or (mats, None) where no target moves the mesh (no targets, no
+        deltas for the attribute, or weights all zero)."""
+        m = self.morphs
+        if m is None:
+            if morph_weights is not None:
+                raise ValueError(f"skin {self.name!r} has no morph targets to weight")
+            return mats, None
+        w = m.check_weights(morph_weights)
+        batch = np.broadcast_shapes(mats.shape[:-3], w.shape[:-1])
+        mats = np.broadcast_to(mats, (*batch, *mats.shape[-3:]))
+        if (normals and m.normals is None) or not w.any():
+            return mats, None
+        rows = np.ascontiguousarray(np.broadcast_to(w, (*batch, m.n_targets))
+                                    ).reshape(-1, m.n_targets)
+        return mats, rows
+
     def _run(self, mats: NDArray[np.float64], method: str, backend: str, dt: np.dtype,
-             out: NDArray | None, normals: bool) -> NDArray:
+             out: NDArray | None, normals: bool, morph_weights: ArrayLike | None = None
+             ) -> NDArray:
         if method not in METHODS:
             raise ValueError(f"method must be one of {METHODS}, got {method!r}")
         if backend not in BACKENDS:
             raise ValueError(f"backend must be one of {BACKENDS}, got {backend!r}")
+        mats, rows = self._morph_rows(mats, morph_weights, normals)
         batch = mats.shape[:-3]
         n = int(np.prod(batch, dtype=np.int64))
         shape = (*batch, self.n_vertices, self.dim)
@@ -385,7 +442,13 @@ class Skin:
         direct = out is not None and self.dim == 3 and backend == "numba"
         result = out.reshape(n, self.n_vertices, 3) if direct else None
         run = run_lbs if method == "lbs" else run_dqs
-        result = run(flat, inputs, dt, backend, normals, result)
+        if rows is None:
+            result = run(flat, inputs, dt, backend, normals, result)
+        else:
+            from bones.skin.morphs import run_morphed
+
+            result = run_morphed(self.morphs, rows, flat, inputs, dt, backend,
+                                          normals, result, run, method)
         if normals:
             length = np.linalg.norm(result, axis=-1, keepdims=True)
             result /= np.where(length > 0, length, 1).astype(dt)
