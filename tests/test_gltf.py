@@ -218,12 +218,12 @@ def test_morph_weights_are_read_and_kept(tmp_path):
     p = tmp_path / "morph.gltf"
     p.write_text(json.dumps(doc))
     a = bones.load(p)
-    np.testing.assert_array_equal(a.extras["gltf"].morph_weights["blob"], [0.25])
-    times, values, interp = a.extras["gltf"].morph_animations["animation0"]["node0"]
-    assert interp == "LINEAR" and values.shape == (len(times), 1)
-    notes = bones.save(a, tmp_path / "out.glb")
-    assert any("morph" in n for n in notes)
-    assert Reference(p).g.meshes[0].weights == [0.25]
+    np.testing.assert_array_equal(a.skins[0].morphs.weights, [0.25])
+    # the weights channel of node 0 drives its mesh's targets, keyed by the mesh's name
+    track = a.clips["animation0"].morph_track("blob")
+    assert track.interpolation == "linear" and track.values.shape == (len(track.times), 1)
+    bones.save(a, tmp_path / "out.glb")
+    assert Reference(tmp_path / "out.glb").g.meshes[0].weights == [0.25]
 
 
 def test_weighted_2d_skin_is_laid_in_the_z0_plane(tmp_path):

@@ -339,10 +339,10 @@ def test_morph_weights_animated_on_a_skinned_mesh_node_are_kept(tmp_path):
     anim["channels"].append({"sampler": 1, "target": {"node": 2, "path": "weights"}})
     a = bones.load(_write(tmp_path, doc))
     assert a.skeleton.names == ("root", "arm")  # the mesh node stays outside the skeleton
-    times, values, interp = a.extras["gltf"].morph_animations["turn"]["blob"]
-    np.testing.assert_array_equal(times, [0, 1, 2])
-    np.testing.assert_array_equal(values, [[0], [1], [2]])
-    assert interp == "LINEAR"
+    track = a.clips["turn"].morph_track("blob")
+    np.testing.assert_array_equal(track.times, [0, 1, 2])
+    np.testing.assert_array_equal(track.values, [[0], [1], [2]])
+    assert track.interpolation == "linear"
 
 
 def test_interleaved_integer_and_float_attributes_read_as_packed(tmp_path):

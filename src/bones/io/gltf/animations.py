@@ -2,9 +2,10 @@
 
 Translation / rotation / scale channels become tracks with STEP, LINEAR (slerp for
 rotations) or CUBICSPLINE (cubic Hermite with the file's tangents, scaled by the segment
-duration) keys, clamped outside the key range. Channels of morph target weights are kept in
-the document's extras, keyed by the node's bone name (or, for a skinned-mesh node outside
-the skeleton, its mesh's name).
+duration) keys, clamped outside the key range. Channels of morph target weights become the
+clip's :class:`bones.anim.WeightsTrack` of the node's mesh, keyed by the mesh's name (as
+:attr:`bones.skin.Morphs.mesh`): STEP, LINEAR or CUBICSPLINE (whose output holds, per key,
+T in-tangents, T weights and T out-tangents).
 """
 
 from __future__ import annotations
@@ -14,13 +15,15 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.anim import Clip, Track
+from bones.anim import Clip, Track, WeightsTrack
 from bones.anim.track import unit_aligned
 from bones.io.gltf.document import Document
 from bones.io.gltf.meshes import FLOAT, mesh_key
+from bones.io.gltf.targets import target_count
 from bones.skeleton.skeleton import Skeleton
 
 _INTERPOLATION = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
+_WEIGHTS_INTERPOLATION = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "cubicspline"}
 #: target path -> (bones channel, values per key).
 _PATHS = {"translation": ("translation", 3), "rotation": ("rotation", 4),
           "scale": ("scale", 3)}
@@ -30,8 +33,9 @@ _ROTATION_COMPONENTS = (5126, 5120, 5121, 5122, 5123)
 def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
              checked: set[int]) -> tuple[NDArray, NDArray, str, NDArray | None, NDArray | None]:
     """(times (K,), values (K, width), interpolation, in tangents, out tangents) of
-    animation a's sampler s; tangents are None unless CUBICSPLINE. checked: the input
-    accessors whose times are already known good (this one is added)."""
+    animation a's sampler s; tangents are None unless CUBICSPLINE. For ``weights`` width
+    is the number of morph targets T (values (K, T)). checked: the input accessors whose
+    times are already known good (this one is added)."""
     where = f"animation {a} sampler {s}"
     s = doc.data.index(s, anim.samplers, "sampler", f"animation {a} channel")
     sampler = anim.samplers[s]
@@ -61,10 +65,11 @@ def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
     values = out
     if path == "weights":
         flat = out.reshape(-1)
-        if len(flat) % (per_key * keys):
-            raise doc.error(f"{where}: output size {len(flat)} is not a multiple of "
-                            f"{per_key} × {keys} keys")
-        values = flat.reshape(keys * per_key, len(flat) // (per_key * keys))
+        if len(flat) != per_key * keys * width:
+            raise doc.error(f"{where}: output has {len(flat)} weights; {keys} keys of "
+                            f"{width} morph targets ({per_key} per key and target for "
+                            f"{interp}) need {per_key * keys * width}")
+        values = flat.reshape(keys * per_key, width)
     elif len(values) != per_key * keys:
         raise doc.error(f"{where}: output has {len(values)} elements for {keys} keys "
                         f"({per_key} per key for {interp})")
@@ -100,23 +105,24 @@ def _track(bone: str, channel: str, times: NDArray, values: NDArray, interp: str
 
 
 def _clip(doc: Document, a: int, name: str, skeleton: Skeleton, tracks: list[Track],
-          animated: list[tuple[int, str]]) -> Clip:
+          animated: list[tuple[int, str]], morph_tracks: tuple[WeightsTrack, ...]) -> Clip:
     """Animation a's Clip. Each track's bone is a skeleton bone and its values have the
     channel's width (:func:`_sampler`), so unless two channels animate the same bone's
     translation, rotation or scale the clip takes :meth:`Clip.from_checked`; the checking
     constructor names the overlap."""
     if len(set(animated)) == len(animated):
         return Clip.from_checked(name, skeleton, tuple(tracks),
-                                 np.array([bone for bone, _ in animated], dtype=np.int64))
+                                 np.array([bone for bone, _ in animated], dtype=np.int64),
+                                 morph_tracks)
     try:
-        return Clip(name, skeleton, tracks)
+        return Clip(name, skeleton, tracks, morph_tracks=morph_tracks)
     except ValueError as e:
         raise doc.error(f"animation {a}: {e}") from None
 
 
 def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str, Clip]:
-    """Every animation of the file as a Clip on `skeleton`; morph weight channels go to the
-    document's extras."""
+    """Every animation of the file as a Clip on `skeleton`, morph weight channels as its
+    weight tracks."""
     out: dict[str, Clip] = {}
     for a, anim in enumerate(doc.gltf.animations or []):
         name = anim.name if isinstance(anim.name, str) and anim.name else f"animation{a}"
@@ -124,7 +130,7 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
             name += f"_{a}"
         tracks: list[Track] = []
         animated: list[tuple[int, str]] = []   # (bone id, channel) of each track
-        morph: dict[str, tuple] = {}
+        morph: dict[str, WeightsTrack] = {}
         checked: set[int] = set()
         for c, channel in enumerate(anim.channels or []):
             target = channel.target
@@ -138,11 +144,11 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
                                 f"translation, rotation, scale or weights, got "
                                 f"{path!r}"[:300])
             if path == "weights":
-                key = skeleton.names[bone_of[n]] if n in bone_of else mesh_key(doc, n)
-                if key is not None:
-                    times, values, interp, _, _ = _sampler(doc, anim, a, channel.sampler,
-                                                           path, 1, checked)
-                    morph[key] = (times, values, interp)
+                key, track = _weights_track(doc, anim, a, c, n, channel, checked)
+                if key in morph:
+                    raise doc.error(f"animation {a} channel {c}: a second weights channel "
+                                    f"for mesh {key!r} (animations[{a}].channels[{c}])")
+                morph[key] = track
                 continue
             if n not in bone_of:
                 continue
@@ -157,7 +163,26 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
             except ValueError as e:
                 raise doc.error(f"animation {a} channel {c}: {e}") from None
             animated.append((bone_of[n], channel_name))
-        out[name] = _clip(doc, a, name, skeleton, tracks, animated)
-        if morph:
-            doc.extras.morph_animations[name] = morph
+        out[name] = _clip(doc, a, name, skeleton, tracks, animated, tuple(morph.values()))
     return out
+
+
+def _weights_track(doc: Document, anim: Any, a: int, c: int, n: int, channel: Any,
+                   checked: set[int]) -> tuple[str, WeightsTrack]:
+    """(mesh name, track) of animation a's channel c of node n's morph weights; the node
+    must have a mesh with morph targets."""
+    where = f"animation {a} channel {c} (animations[{a}].channels[{c}])"
+    mesh = doc.nodes[n].mesh
+    if mesh is None:
+        raise doc.error(f"{where}: animates the morph weights of node {n}, which has no mesh")
+    m = doc.data.index(mesh, doc.gltf.meshes, "mesh", f"node {n}")
+    prims = doc.gltf.meshes[m].primitives
+    count = target_count(doc, m, prims if isinstance(prims, list) else [])
+    key = mesh_key(doc, n)
+    if count == 0:
+        raise doc.error(f"{where}: animates the morph weights of mesh {m} ({key!r}), which "
+                        "has no morph targets")
+    times, values, interp, a_in, b_out = _sampler(doc, anim, a, channel.sampler, "weights",
+                                                  count, checked)
+    return key, WeightsTrack(key, times, values, _WEIGHTS_INTERPOLATION[interp],
+                             in_tangents=a_in, out_tangents=b_out)

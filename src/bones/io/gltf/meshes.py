@@ -5,8 +5,9 @@ merged and renormalised after quantisation; joint indices are mapped to skeleton
 the inverse bind matrices (identity where the skin gives none) placed at those bones. A mesh
 without a skin follows its node rigidly (weight 1 on the node's bone). Normals, triangles,
 TEXCOORD_0, COLOR_0 and the base colour texture (RGBA, decoded once per image through
-:mod:`bones.io.gltf.images`) are kept. Morph target default weights are read into the
-document's extras.
+:mod:`bones.io.gltf.images`) are kept. Morph targets become the skin's
+:class:`bones.skin.Morphs` (:mod:`bones.io.gltf.targets`), keyed for weight tracks by the
+mesh's name (all primitives of a mesh share its weights).
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from numpy.typing import NDArray
 from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.document import Document
 from bones.io.gltf.images import decode
-from bones.io.gltf.nodes import finite, numbers
+from bones.io.gltf.targets import TargetReader, default_weights, target_count, target_names
 from bones.io.notes import listed
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
@@ -50,6 +51,7 @@ class MeshReader:
         self.bone_of = bone_of
         self._bindings: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
         self._images: dict[int, NDArray[np.uint8]] = {}
+        self._targets = TargetReader(doc)
 
     # ---------------------------------------------------------------------- skins
     def binding(self, k: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -183,7 +185,9 @@ class MeshReader:
 
     # ---------------------------------------------------------------------- primitives
     def _primitive(self, node: int, mesh_index: int, p: int, prim: Any,
-                   binding: tuple | None) -> Skin | None:
+                   binding: tuple | None, morph: tuple | None = None) -> Skin | None:
+        """Primitive p of a mesh as a Skin (None, with a warning, for one that is not
+        triangles); morph: (names, default weights) of the mesh's targets, or None."""
         doc = self.doc
         where = f"mesh {mesh_index} primitive {p}"
         mode = 4 if prim.mode is None else prim.mode
@@ -228,6 +232,9 @@ class MeshReader:
         mesh = doc.gltf.meshes[mesh_index]
         base = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{mesh_index}"
         name = base + (f".{p}" if len(mesh.primitives) > 1 else "")
+        if morph is not None:
+            optional["morphs"] = self._targets.morphs(mesh_index, p, prim, count, *morph,
+                                                      base, "normals" in optional)
         try:
             # _influences and the accessors checked the per-vertex data (finite, one row
             # per vertex, ids in range with weight 0 on padding, weights of positive sum)
@@ -259,16 +266,11 @@ class MeshReader:
             prims = mesh.primitives
             if not isinstance(prims, list) or not prims:
                 raise doc.error(f"mesh {m}: primitives must be a non-empty list")
-            targets = max(len(p.targets or []) for p in prims)
-            if targets:
-                weights = node.weights if node.weights is not None else mesh.weights
-                w = (np.zeros(targets) if weights is None else
-                     finite(doc, numbers(doc, weights, targets, f"mesh {m} weights"),
-                            f"mesh {m} weights"))
-                name = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{m}"
-                doc.extras.morph_weights[name] = w
+            targets = target_count(doc, m, prims)
+            weights = default_weights(doc, i, m, targets)
+            morph = (target_names(doc, m, mesh, targets), weights) if targets else None
             for p, prim in enumerate(prims):
-                skin = self._primitive(i, m, p, prim, binding)
+                skin = self._primitive(i, m, p, prim, binding, morph)
                 if skin is not None:
                     out.append(skin)
         self._warn_unread(read, used_skins)

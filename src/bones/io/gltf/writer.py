@@ -7,6 +7,10 @@ that bone's node, the others get a skinned-mesh node at the root, with the bones
 as joints. Clips become animations: 3D rotation / translation / scale tracks with step,
 linear or hermite curves keep their keys (STEP, LINEAR, CUBICSPLINE); any other track, and
 every 2D clip, is sampled at 30 frames per second and written LINEAR, with a note.
+Morph targets are written as sparse accessors (position and normal deltas; glTF's
+``targets``, the mesh's ``weights`` and ``extras.targetNames``), and a clip's weight tracks
+as ``weights`` channels of each node carrying that mesh, with their keys (STEP, LINEAR,
+CUBICSPLINE).
 
 glTF has no bone lengths, 2D or inherit flags: a 2D skeleton is laid in the z = 0 plane
 (angles about +z) and lengths are folded into the children's translations, so heads keep
@@ -181,7 +185,53 @@ def _rigid_bone(skin: Any) -> int | None:
     return b
 
 
-def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> int:
+def _sparse_target(buffers: _Buffers, count: int, ids: NDArray, deltas: NDArray,
+                   minmax: bool) -> int:
+    """A VEC3 accessor of `count` elements, zero but at vertices ids (n,) where it holds
+    deltas (n, 3): sparse, without a bufferView (no accessor at all where n is 0)."""
+    acc = g.Accessor(componentType=g.FLOAT, count=count, type="VEC3", byteOffset=None)
+    if len(ids):
+        index_view = buffers.view(np.ascontiguousarray(ids, dtype="<u4").tobytes())
+        value_view = buffers.view(np.ascontiguousarray(deltas, dtype="<f4").tobytes())
+        acc.sparse = g.Sparse(count=len(ids),
+                              indices=g.AccessorSparseIndices(bufferView=index_view,
+                                                              componentType=g.UNSIGNED_INT),
+                              values=g.AccessorSparseValues(bufferView=value_view))
+    if minmax:
+        values = np.asarray(deltas, dtype=np.float32).astype(np.float64)
+        if len(ids) < count:
+            values = np.concatenate([values, np.zeros((1, 3))])
+        acc.min = [float(v) for v in values.min(axis=0)] if len(values) else [0.0] * 3
+        acc.max = [float(v) for v in values.max(axis=0)] if len(values) else [0.0] * 3
+    buffers.doc.accessors.append(acc)
+    return len(buffers.doc.accessors) - 1
+
+
+def _targets(buffers: _Buffers, skin: Any, notes: list[str]) -> list[dict[str, int]]:
+    """The glTF targets of a skin's morphs (position and normal deltas)."""
+    m = skin.morphs
+    if m.tangents is not None:
+        notes.append(f"skin {skin.name!r}: glTF morph tangents need the mesh's own "
+                     "tangents, which bones does not keep: the tangent deltas were dropped")
+    targets = []
+    for t in range(m.n_targets):
+        part = slice(m.offsets[t], m.offsets[t + 1])
+        ids = m.indices[part]
+        entry = {}
+        for key, attr in (("POSITION", "positions"), ("NORMAL", "normals")):
+            deltas = getattr(m, attr)
+            if deltas is None:
+                continue
+            d = deltas[part]
+            if d.shape[1] == 2:
+                d = np.concatenate([d, np.zeros((len(d), 1))], axis=1)
+            entry[key] = _sparse_target(buffers, m.vertex_count, ids, d, key == "POSITION")
+        targets.append(entry)
+    return targets
+
+
+def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool,
+          notes: list[str]) -> int:
     pos = skin.positions
     if pos.shape[1] == 2:
         pos = np.concatenate([pos, np.zeros((len(pos), 1))], axis=1)
@@ -222,13 +272,22 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
             bind = embed_2d(bind)
         ibm = buffers.accessor(bind.transpose(0, 2, 1).reshape(-1, 16), "MAT4")
         doc.skins.append(g.Skin(joints=[int(j) for j in joints], inverseBindMatrices=ibm))
-    doc.meshes.append(g.Mesh(name=skin.name or f"mesh{k}", primitives=[prim]))
+    mesh = g.Mesh(name=skin.name or f"mesh{k}", primitives=[prim])
+    if skin.morphs is not None and skin.morphs.n_targets:
+        prim.targets = _targets(buffers, skin, notes)
+        mesh.weights = [float(w) for w in skin.morphs.weights]
+        mesh.extras = {"targetNames": list(skin.morphs.names)}
+    doc.meshes.append(mesh)
     return len(doc.meshes) - 1
 
 
-def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> None:
+def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]
+           ) -> dict[str, list[tuple[int, int]]]:
     """Each skin as a mesh on its bone's node (rigid) or on a new skinned-mesh node, and a
-    note where readers, which take meshes in node order, will see another skin order."""
+    note where readers, which take meshes in node order, will see another skin order.
+    Returns, per name that weight tracks key morphs by (:attr:`bones.skin.Morphs.mesh`, or
+    the skin's name), the (node, target count) of each node carrying such a mesh."""
+    morph_nodes: dict[str, list[tuple[int, int]]] = {}
     scene_roots = doc.scenes[doc.scene or 0].nodes
     names: list[str] = []
     node_of: list[int] = []
@@ -243,7 +302,7 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> N
             skin = skin.normalized()
         bone = _rigid_bone(skin)
         rigid = bone is not None and doc.nodes[bone].mesh is None
-        m = _mesh(doc, buffers, skin, k, rigid)
+        m = _mesh(doc, buffers, skin, k, rigid, notes)
         if rigid:
             doc.nodes[bone].mesh = m
         else:
@@ -252,10 +311,18 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]) -> N
             scene_roots.append(len(doc.nodes) - 1)
         names.append(repr(skin.name or k))
         node_of.append(bone if rigid else len(doc.nodes) - 1)
+        if skin.morphs is not None and skin.morphs.n_targets:
+            key = skin.morphs.mesh or skin.name
+            morph_nodes.setdefault(key, []).append((node_of[-1], skin.morphs.n_targets))
+            if key != doc.meshes[m].name:
+                notes.append(f"skin {skin.name!r}: glTF keys morph weights by mesh: the "
+                             f"weights of {key!r} read back as those of mesh "
+                             f"{doc.meshes[m].name!r}")
     order = np.argsort(node_of, kind="stable")
     if np.any(np.diff(order) < 0):
         notes.append("glTF readers take meshes in node order (rigid skins hang on their "
                      "bones' nodes): skins read back as " + listed([names[i] for i in order]))
+    return morph_nodes
 
 
 def _exact_tracks(clip: Clip, skeleton: Skeleton) -> bool:
@@ -274,12 +341,38 @@ def _sampler(buffers: _Buffers, times: NDArray, values: NDArray, interp: str,
     return g.AnimationSampler(input=inp, output=out, interpolation=interp)
 
 
-def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[str]
-               ) -> g.Animation:
+def _weights_entries(buffers: _Buffers, clip: Clip,
+                     morph_nodes: dict[str, list[tuple[int, int]]], notes: list[str]
+                     ) -> list[tuple[int, str, g.AnimationSampler]]:
+    """A ``weights`` channel for every node that carries the mesh of each of the clip's
+    weight tracks (output: per key T weights, or for CUBICSPLINE T in-tangents, T weights
+    and T out-tangents)."""
+    entries = []
+    for t in clip.morph_tracks:
+        nodes = [n for n, count in morph_nodes.get(t.mesh, []) if count == t.n_targets]
+        if not nodes:
+            notes.append(f"clip {clip.name!r}: no mesh {t.mesh!r} with {t.n_targets} morph "
+                         "targets was written: its weight track was dropped")
+            continue
+        interp = t.interpolation.upper()
+        values = t.values
+        if interp == "CUBICSPLINE":
+            values = np.stack([t.in_tangents, values, t.out_tangents], axis=1)
+        inp = buffers.accessor(t.times, "SCALAR", minmax=True)
+        out = buffers.accessor(values.reshape(-1), "SCALAR")
+        for node in nodes:
+            entries.append((node, "weights",
+                            g.AnimationSampler(input=inp, output=out, interpolation=interp)))
+    return entries
+
+
+def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[str],
+               morph_nodes: dict[str, list[tuple[int, int]]]) -> g.Animation:
     anim = g.Animation(name=clip.name)
     entries: list[tuple[int, str, g.AnimationSampler]] = []
     if _exact_tracks(clip, skeleton):
-        notes += duration_notes("glTF", clip, max(t.end for t in clip.tracks), "key")
+        last = max(t.end for t in (*clip.tracks, *clip.morph_tracks))
+        notes += duration_notes("glTF", clip, last, "key")
         notes += nlerp_notes("glTF", clip, "keys")
         for t in clip.tracks:
             interp = _EXACT[t.interpolation[0]] if t.interpolation else "LINEAR"
@@ -304,6 +397,7 @@ def _animation(buffers: _Buffers, clip: Clip, skeleton: Skeleton, notes: list[st
         for b in sorted(moving):
             for path, values in (("translation", t), ("rotation", _xyzw(r)), ("scale", s)):
                 entries.append((b, path, _sampler(buffers, times, values[:, b], "LINEAR")))
+    entries += _weights_entries(buffers, clip, morph_nodes, notes)
     for node, path, sampler in entries:
         anim.samplers.append(sampler)
         anim.channels.append(g.AnimationChannel(
@@ -329,21 +423,23 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
     notes += limit_notes("glTF", s)
     notes += euler_notes("glTF", s, source_channels(asset))
     _nodes(doc, asset)
-    _skins(doc, buffers, asset, notes)
+    morph_nodes = _skins(doc, buffers, asset, notes)
     for clip in asset.clips.values():
-        if not clip.tracks:
+        if not clip.tracks and not clip.morph_tracks:
             notes.append(f"glTF animations need a channel: clip {clip.name!r} has no tracks "
                          "and was not written")
             continue
-        doc.animations.append(_animation(buffers, clip, s, notes))
+        anim = _animation(buffers, clip, s, notes, morph_nodes)
+        if not anim.channels:
+            notes.append(f"glTF animations need a channel: clip {clip.name!r} kept none and "
+                         "was not written")
+            continue
+        doc.animations.append(anim)
         notes.extend(clip_notes("glTF", clip))
     kept, more = json_extras(asset.extras, skip=("gltf",))
     notes.extend(more)
     if kept:
         doc.extras = {EXTRAS_KEY: kept}
-    extras = asset.extras.get("gltf")
-    if _extra(extras, "morph_weights"):
-        notes.append("morph targets are not written (their default weights were read)")
     blob = buffers.blob()
     if blob:
         doc.buffers.append(g.Buffer(byteLength=len(blob)))

@@ -4,7 +4,9 @@ The schema is in ``docs/native-format.md``. In short: one JSON object with
 ``"format": "bones"`` and ``"version"``; the skeleton stores every array field of
 :class:`bones.Skeleton` (every name of ``_ARRAY_FIELDS``, so fields added there survive
 without a format change), clips store their tracks with each segment's interpolation and
-the Bézier controls and Hermite tangents where used, skins store every array. Arrays are
+the Bézier controls and Hermite tangents where used, and their morph weight tracks
+(``morph_tracks``), skins store every array and their morph targets (``morphs``, sparse as
+:class:`bones.skin.Morphs` holds them). Arrays are
 ``{"dtype", "shape", "data"}`` (JSON numbers, for small finite arrays) or
 ``{"dtype", "shape", "base64"}`` (little-endian bytes), so float64 values come back bit for
 bit. A file of a newer version is refused with a clear error; an older one is migrated.
@@ -24,13 +26,13 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.anim import Clip, Track
+from bones.anim import Clip, Track, WeightsTrack
 from bones.errors import FormatError, excerpt
 from bones.io.asset import Asset
 from bones.io.files import json_loads, write_text_atomic
 from bones.skeleton import skeleton as skeleton_module
 from bones.skeleton.skeleton import Skeleton
-from bones.skin import Skin
+from bones.skin import Morphs, Skin
 
 FORMAT = "bones"
 VERSION = 2
@@ -40,6 +42,9 @@ _DTYPES = {"float64": "<f8", "float32": "<f4", "int64": "<i8", "int32": "<i4",
            "uint8": "|u1", "bool": "|b1"}
 _SKIN_ARRAYS = ("positions", "bone_ids", "weights", "inverse_bind", "normals", "triangles",
                 "uv", "colors", "texture")
+#: The arrays of a skin's ``morphs`` object (the first four required) and their dtypes.
+_MORPH_ARRAYS = {"offsets": "int64", "indices": "int64", "positions": "float64",
+                 "weights": "float64", "normals": "float64", "tangents": "float64"}
 
 
 # ------------------------------------------------------------------------------- arrays
@@ -228,11 +233,32 @@ def _track_json(clip: Clip, i: int, t: Track) -> dict[str, Any]:
     return out
 
 
+def _weights_track_json(t: WeightsTrack) -> dict[str, Any]:
+    out: dict[str, Any] = {"mesh": t.mesh, "times": encode_array(t.times),
+                           "values": encode_array(t.values), "interpolation": t.interpolation}
+    if t.in_tangents is not None:
+        out["in_tangents"] = encode_array(t.in_tangents)
+        out["out_tangents"] = encode_array(t.out_tangents)
+    return out
+
+
 def _clip_json(clip: Clip) -> dict[str, Any]:
-    return {"name": clip.name, "duration": clip.duration, "wrap": clip.wrap,
-            "events": [{"time": e.time, "name": e.name, "value": e.value}
-                       for e in clip.events],
-            "tracks": [_track_json(clip, i, t) for i, t in enumerate(clip.tracks)]}
+    out = {"name": clip.name, "duration": clip.duration, "wrap": clip.wrap,
+           "events": [{"time": e.time, "name": e.name, "value": e.value}
+                      for e in clip.events],
+           "tracks": [_track_json(clip, i, t) for i, t in enumerate(clip.tracks)]}
+    if clip.morph_tracks:
+        out["morph_tracks"] = [_weights_track_json(t) for t in clip.morph_tracks]
+    return out
+
+
+def _morphs_json(m: Morphs) -> dict[str, Any]:
+    out: dict[str, Any] = {"names": list(m.names), "mesh": m.mesh}
+    for f in _MORPH_ARRAYS:
+        value = getattr(m, f)
+        if value is not None:
+            out[f] = encode_array(value)
+    return out
 
 
 def _skin_json(skin: Skin) -> dict[str, Any]:
@@ -241,6 +267,8 @@ def _skin_json(skin: Skin) -> dict[str, Any]:
         value = getattr(skin, f)
         if value is not None:
             out[f] = encode_array(value)
+    if skin.morphs is not None:
+        out["morphs"] = _morphs_json(skin.morphs)
     return out
 
 
@@ -386,9 +414,25 @@ def _track(d: _Decoder, t: Any, tw: str) -> Track:
         raise d.error(tw, str(e)) from None
 
 
+def _weights_track(d: _Decoder, t: Any, tw: str) -> WeightsTrack:
+    if not isinstance(t, dict):
+        raise d.error(tw, f"expected a weights track object, got {excerpt(t)}")
+    arrays = {f: d.array(d.field(t, f, dict, tw), f"{tw}.{f}", "float64")
+              for f in ("times", "values")}
+    tangents = {f: d.array(t[f], f"{tw}.{f}", "float64")
+                for f in ("in_tangents", "out_tangents") if t.get(f) is not None}
+    try:
+        return WeightsTrack(d.field(t, "mesh", str, tw), arrays["times"], arrays["values"],
+                            d.field(t, "interpolation", str, tw), **tangents)
+    except (ValueError, TypeError) as e:
+        raise d.error(tw, str(e)) from None
+
+
 def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
     where = f"clips[{k}]"
     name = d.field(obj, "name", str, where)
+    morph_tracks = [_weights_track(d, t, f"{where}.morph_tracks[{i}]")
+                    for i, t in enumerate(d.items(obj, "morph_tracks", where))]
     tracks = [_track(d, t, f"{where}.tracks[{i}]")
               for i, t in enumerate(d.field(obj, "tracks", list, where))]
     events = [(d.field(e, "time", (int, float), f"{where}.events[{j}]"),
@@ -397,7 +441,8 @@ def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
     duration = d.field(obj, "duration", (int, float), where)
     wrap = d.optional(obj, "wrap", str, where, "clamp")
     try:
-        return Clip(name, skeleton, tracks, duration=duration, events=events, wrap=wrap)
+        return Clip(name, skeleton, tracks, duration=duration, events=events, wrap=wrap,
+                    morph_tracks=morph_tracks)
     except (ValueError, TypeError, OverflowError) as e:
         raise d.error(where, str(e)) from None
 
@@ -412,9 +457,29 @@ def _skin(d: _Decoder, obj: Any, k: int) -> Skin:
     if missing:
         raise d.error(where, f"missing {missing[0]!r}")
     name = d.optional(obj, "name", str, where, "")
+    if obj.get("morphs") is not None:
+        arrays["morphs"] = _morphs(d, obj["morphs"], f"{where}.morphs",
+                               len(arrays["positions"]))
     try:
         return Skin(arrays.pop("positions"), arrays.pop("bone_ids"), arrays.pop("weights"),
                     arrays.pop("inverse_bind"), name=name, **arrays)
+    except (ValueError, TypeError) as e:
+        raise d.error(where, str(e)) from None
+
+
+def _morphs(d: _Decoder, obj: Any, where: str, vertex_count: int) -> Morphs:
+    if not isinstance(obj, dict):
+        raise d.error(where, "expected an object")
+    arrays = {f: d.array(obj[f], f"{where}.{f}", dtype) for f, dtype in _MORPH_ARRAYS.items()
+              if obj.get(f) is not None}
+    missing = [f for f in tuple(_MORPH_ARRAYS)[:4] if f not in arrays]
+    if missing:
+        raise d.error(where, f"missing {missing[0]!r}")
+    names = d.strings(obj, "names", where)
+    mesh = d.optional(obj, "mesh", str, where, "")
+    try:
+        return Morphs(vertex_count, arrays.pop("offsets"), arrays.pop("indices"),
+                      arrays.pop("positions"), names=names, mesh=mesh, **arrays)
     except (ValueError, TypeError) as e:
         raise d.error(where, str(e)) from None
 
