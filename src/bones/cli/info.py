@@ -35,9 +35,17 @@ def describe(asset: Asset) -> str:
     lines.append(f"clips: {len(asset.clips)}")
     for name, clip in asset.clips.items():
         lines.append(f"  {name}: {clip.duration:.4f} s, {clip.key_count} keys")
+        for track in clip.morph_tracks:
+            lines.append(f"    weights of {track.mesh!r}: {track.key_count} keys of "
+                         f"{track.n_targets} targets, {track.interpolation}, "
+                         f"{track.times[0]:.4f}..{track.end:.4f} s")
     lines.append(f"skins: {len(asset.skins)}")
     for k, skin in enumerate(asset.skins):
         lines.append(f"  {k}: {skin.describe()}")
+        if skin.morphs is not None:
+            lines.append(f"    morph targets of {skin.morphs.mesh or skin.name!r}: "
+                         f"{skin.morphs.n_targets}")
+            lines.extend(f"      {line}" for line in skin.morphs.describe())
     lines.append(f"warnings: {len(asset.warnings)}")
     lines.extend(f"  {w}" for w in asset.warnings)
     return "\n".join(lines)

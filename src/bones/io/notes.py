@@ -128,3 +128,10 @@ def euler_notes(format_name: str, skeleton: Skeleton,
             f"{sum(len(n) for n in orders.values())} BVH joint(s) ({spelt}) and the file's "
             "own angle values are not kept (the rotations they make are); the channel "
             "lists are kept only in bones' extras"]
+
+
+def morph_notes(format_name: str, clips: Sequence[Clip]) -> list[str]:
+    """What a format without morph targets loses of clips: their weight tracks."""
+    return [f"{format_name} has no morph weights: clip {clip.name!r} lost the weight tracks "
+            "of " + listed([repr(t.mesh) for t in clip.morph_tracks])
+            for clip in clips if clip.morph_tracks]

@@ -37,6 +37,7 @@ from bones.io.notes import (
     clip_notes,
     duration_notes,
     limit_notes,
+    morph_notes,
     nlerp_notes,
     sampled_curve_notes,
 )
@@ -357,6 +358,7 @@ def asset_document(asset: Asset) -> tuple[bvh.BvhDocument, list[str]]:
     motion = bake(s, pose)
     channels, names, values, widened = _channels_for(s, extras, motion)
     notes += more + lost + widened
+    notes += morph_notes("BVH", [clip] if clip is not None else [])
     _keep_source_values(clip, s, tuple(channels), frame_time, values, motion.rotation,
                         motion.size)
     out = Skeleton(s.names, s.parents, dim=3, rest_translation=motion.offset)

@@ -24,7 +24,7 @@ from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import Track
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
-from bones.io.notes import clip_notes, limit_notes
+from bones.io.notes import clip_notes, limit_notes, morph_notes
 from bones.io.tutorial import text as tutorial
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -136,12 +136,18 @@ def read(path: Path, strict: bool) -> Asset:
                  format="tutorial")
 
 
+def written_clip_name(asset: Asset) -> str:
+    """The clip the tutorial's format keeps of an asset with clips: :data:`CLIP_NAME`, else
+    the first."""
+    return CLIP_NAME if CLIP_NAME in asset.clips else next(iter(asset.clips))
+
+
 def asset_keys(asset: Asset) -> tuple[dict[str, np.ndarray], list[str]]:
     """The keyframe triples to write for an asset: its clip :data:`CLIP_NAME`, else its first
     clip, with notes on any clip or track left out."""
     if not asset.clips:
         return {}, []
-    name = CLIP_NAME if CLIP_NAME in asset.clips else next(iter(asset.clips))
+    name = written_clip_name(asset)
     keys, notes = keys_from_clip(asset.clips[name])
     dropped = [n for n in asset.clips if n != name]
     if dropped:
@@ -178,5 +184,8 @@ def write(asset: Asset, path: Path) -> list[str]:
         notes.append("the tutorial's format holds nothing format-specific; the "
                      f"{', '.join(sorted(map(str, asset.extras)))} extras were not written")
     keys, key_notes = asset_keys(asset)
+    if asset.clips:
+        written = asset.clips[written_clip_name(asset)]
+        key_notes += morph_notes("the tutorial's format", [written])
     write_text_atomic(path, tutorial.format_skeleton(asset.skeleton, keys, path))
     return notes + key_notes
