@@ -139,21 +139,22 @@ class Morphs:
     def from_targets(cls, vertex_count: int, targets: Sequence[dict[str, ArrayLike]],
                      **kwargs: Any) -> Morphs:
         """Targets from one dict per target: ``indices`` (n,) vertex ids, increasing, and
-        ``positions`` (n, D), optional ``normals`` and ``tangents`` deltas of those
-        vertices. `kwargs` as the constructor's (names, weights, mesh)."""
+        ``positions`` (n, D), optional ``normals`` and ``tangents`` deltas (n, D) of those
+        vertices (2D arrays, (0, D) for a target that moves nothing). `kwargs` as the
+        constructor's (names, weights, mesh)."""
         counts = [len(np.asarray(t["indices"])) for t in targets]
         offsets = np.concatenate([[0], np.cumsum(counts, dtype=np.int64)])
-        joined: dict[str, Any] = {}
-        for attr in ("indices", *ATTRIBUTES):
-            have = [attr in t and t[attr] is not None for t in targets]
-            if attr in ("indices", "positions") or any(have):
+        joined: dict[str, Any] = {"indices": np.concatenate(
+            [np.asarray(t["indices"], dtype=np.int64).reshape(-1) for t in targets]
+            or [np.zeros(0, np.int64)])}
+        for attr in ATTRIBUTES:
+            have = [t.get(attr) is not None for t in targets]
+            if attr == "positions" or any(have):
                 if not all(have):
                     raise ValueError(f"target {have.index(False)}: no {attr} (every target "
                                      "needs the same attributes)")
-                width = () if attr == "indices" else (-1,)
-                joined[attr] = (np.concatenate([np.asarray(t[attr]).reshape(-1, *width)
-                                                for t in targets])
-                                if targets else np.zeros((0, 3)[: 1 + len(width)]))
+                joined[attr] = np.concatenate([np.asarray(t[attr], dtype=np.float64)
+                                               for t in targets] or [np.zeros((0, 3))])
         return cls(vertex_count, offsets, joined.pop("indices"), joined.pop("positions"),
                    **joined, **kwargs)
 
