@@ -232,14 +232,16 @@ class Morphs:
         return w
 
     def apply(self, base: ArrayLike, weights: ArrayLike | None = None, *,
-              attribute: str = "positions", backend: str = "auto") -> NDArray[np.float64]:
+              attribute: str = "positions", backend: str = "auto",
+              out: NDArray | None = None) -> NDArray:
         """``base + Σ_t weights[..., t] · delta_t``: base (V, D) (positions, normals or
         tangents, as `attribute` says) morphed by weights (..., T) (None: the default
         weights), (..., V, D) float64. Normals and tangents are not renormalised.
 
         backend: "numba" (the sparse kernel, parallel over weight rows), "numpy" (the
         reference), or "auto": NumPy for small work (under :data:`NUMPY_ENTRIES` weighted
-        entries), else Numba.
+        entries), else Numba. out: optional C-contiguous float32 or float64 array of the
+        result's shape to write into (and compute in).
         """
         d = self.deltas(attribute)
         b = np.asarray(base, dtype=np.float64)
@@ -247,29 +249,44 @@ class Morphs:
             raise ValueError(f"base must have shape ({self.vertex_count}, {d.shape[1]}), got "
                              f"{b.shape}")
         w = self.check_weights(weights)
-        batch = w.shape[:-1]
+        shape = (*w.shape[:-1], *b.shape)
+        if out is not None and (out.shape != shape or out.dtype not in (np.float32, np.float64)
+                                or not out.flags.c_contiguous):
+            raise ValueError(f"out must be a C-contiguous float32 or float64 array of shape "
+                             f"{shape}")
         rows = w.reshape(-1, self.n_targets)
-        out = morph_rows(rows, self.offsets, self.indices, d, b, backend)
-        return out.reshape(*batch, *b.shape)
+        flat = None if out is None else out.reshape(-1, *b.shape)
+        result = morph_rows(rows, self.offsets, kernel_indices(self), d, b, backend, flat)
+        return result.reshape(shape) if out is None else out
 
 
 def morph_rows(rows: NDArray[np.float64], offsets: NDArray[np.int64],
-               indices: NDArray[np.int64], deltas: NDArray[np.float64],
-               base: NDArray[np.float64], backend: str) -> NDArray[np.float64]:
+               indices: NDArray[np.int32], deltas: NDArray[np.float64],
+               base: NDArray[np.float64], backend: str, out: NDArray | None = None
+               ) -> NDArray:
     """base (V, C) morphed by each row of weights rows (R, T) with CSR targets (offsets
-    (T+1,), indices (N,), deltas (N, C)): (R, V, C) float64, on `backend` as
-    :meth:`Morphs.apply` takes it."""
+    (T+1,), indices (N,) int32 (:func:`kernel_indices`), deltas (N, C)): (R, V, C), into
+    `out` where given (in its dtype, else float64), on `backend` as :meth:`Morphs.apply`
+    takes it."""
     if backend == "auto":
         backend = "numpy" if len(rows) * len(indices) < NUMPY_ENTRIES else "numba"
-    if backend == "numpy":
-        return morph_numpy(rows, offsets, indices, deltas, base)
-    if backend != "numba":
+    if backend not in ("numpy", "numba"):
         raise ValueError(f"backend must be 'auto', 'numba' or 'numpy', got {backend!r}")
+    dt = np.float64 if out is None else out.dtype
+    if backend == "numpy":
+        result = morph_numpy(rows, offsets, indices, deltas.astype(dt, copy=False),
+                             base.astype(dt, copy=False))
+        if out is None:
+            return result
+        out[...] = result
+        return out
     from bones.skin import _morph_kernels
 
-    out = np.empty((len(rows), *base.shape))
-    _morph_kernels.morph(np.ascontiguousarray(rows), offsets, indices,
-                         np.ascontiguousarray(deltas), np.ascontiguousarray(base), out)
+    if out is None:
+        out = np.empty((len(rows), *base.shape))
+    _morph_kernels.morph(np.ascontiguousarray(rows, dtype=dt), offsets, indices,
+                         np.ascontiguousarray(deltas, dtype=dt),
+                         np.ascontiguousarray(base, dtype=dt), out)
     return out
 
 
@@ -285,6 +302,15 @@ def morph_numpy(rows: NDArray, offsets: NDArray[np.int64], indices: NDArray[np.i
         if a < b:
             out[:, indices[a:b]] += rows[:, t, None, None] * deltas[a:b]
     return out
+
+
+def kernel_indices(morphs: Morphs) -> NDArray[np.int32]:
+    """The targets' vertex ids as int32 (the kernels' layout: fewer bytes per entry); kept
+    on the targets once made."""
+    cache = morphs.__dict__.setdefault("_padded", {})
+    if "indices" not in cache:
+        cache["indices"] = morphs.indices.astype(np.int32)
+    return cache["indices"]
 
 
 def padded_deltas(morphs: Morphs, attribute: str, dt: np.dtype) -> NDArray:
@@ -323,10 +349,10 @@ def run_morphed(morphs: Morphs, rows: NDArray[np.float64], flat: NDArray[np.floa
         if out is None:
             out = np.empty((len(flat), morphs.vertex_count, 3), dtype=dt)
         _morph_kernels.morph_lbs(np.ascontiguousarray(rows, dtype=dt), morphs.offsets,
-                                 morphs.indices, deltas, columns.reshape(len(flat), -1),
+                                 kernel_indices(morphs), deltas, columns.reshape(len(flat), -1),
                                  inputs, out.reshape(len(out), -1))
         return out
-    moved = morph_rows(rows, morphs.offsets, morphs.indices, deltas.astype(np.float64),
+    moved = morph_rows(rows, morphs.offsets, kernel_indices(morphs), deltas.astype(np.float64),
                        np.zeros((morphs.vertex_count, 3)),
                        "numpy" if backend == "numpy" else "auto")
     base = run(flat, inputs, dt, backend, normals, None)
