@@ -129,6 +129,8 @@ class TargetReader:
                 raise doc.error(f"{where}: accessor {i} has {len(dense)} elements, the "
                                 f"primitive's POSITION {count}")
             ids = np.flatnonzero(dense.any(axis=1))
+            # the same accessor may serve many targets: each one's copy counts
+            data._spend(len(ids) * 32, f"accessor {i} ({where})")
             vals = dense[ids]
         return ids, vals
 
