@@ -397,7 +397,8 @@ class Skin:
     def deformer(self, method: str = "lbs", *, shape: tuple[int, ...] = (),
                  dtype: DTypeLike = np.float32, normals: bool = False) -> Deformer:
         """Skinning prepared for poses of batch `shape`, kept buffers and all: see
-        :class:`bones.skin.deformer.Deformer`."""
+        :class:`bones.skin.deformer.Deformer`. It skins the unmorphed mesh: for a skin with
+        :attr:`morphs`, :meth:`deform` with ``morph_weights`` applies them."""
         from bones.skin.deformer import Deformer
 
         return Deformer(self, method, shape=shape, dtype=dtype, normals=normals)
