@@ -151,12 +151,13 @@ def write(tmp_path: Path, doc: dict, name: str = "morph.gltf") -> Path:
 
 
 # ------------------------------------------------------------------ the spec, by hand
-def spec_weights(t: float, values: np.ndarray, interpolation: str, a=None, b=None
-                 ) -> np.ndarray:
-    """glTF weights at time t from keys at TIMES (clamped outside them)."""
-    times = TIMES.astype(np.float64)
+def spec_weights(t: float, values: np.ndarray, interpolation: str, a=None, b=None,
+                 times: np.ndarray = TIMES) -> np.ndarray:
+    """glTF weights at time t from keys at `times` (clamped outside them); a, b the
+    CUBICSPLINE in- and out-tangents."""
+    times = np.asarray(times, np.float64)
     values = np.asarray(values, np.float64)
-    if t <= times[0]:
+    if t <= times[0] or len(times) == 1:
         return values[0]
     if t >= times[-1]:
         return values[-1]
@@ -307,20 +308,8 @@ def _sample_weights(ref: Reference, sampler, t: float, count: int) -> np.ndarray
     out = _dense_accessor(ref, sampler.output).reshape(-1)
     cubic = sampler.interpolation == "CUBICSPLINE"
     keys = out.reshape(len(times), 3 if cubic else 1, count)
-    v = keys[:, 1 if cubic else 0]
-    if t <= times[0] or len(times) == 1:
-        return v[0]
-    if t >= times[-1]:
-        return v[-1]
-    k = int(np.searchsorted(times, t, side="right")) - 1
-    h = times[k + 1] - times[k]
-    u = (t - times[k]) / h
-    if sampler.interpolation == "STEP":
-        return v[k]
-    if not cubic:
-        return (1 - u) * v[k] + u * v[k + 1]
-    return ((2 * u**3 - 3 * u**2 + 1) * v[k] + h * (u**3 - 2 * u**2 + u) * keys[k, 2]
-            + (-2 * u**3 + 3 * u**2) * v[k + 1] + h * (u**3 - u**2) * keys[k + 1, 0])
+    return spec_weights(t, keys[:, 1 if cubic else 0], sampler.interpolation or "LINEAR",
+                        keys[:, 0], keys[:, 2 if cubic else 0], times=times)
 
 
 def check_against_spec(path: Path) -> int:
