@@ -12,6 +12,8 @@ for sparse targets), float32:
   matmul per chunk of frames), then NumPy LBS (``bones.skin.reference.lbs`` generalised to
   per-frame points: blend the influences' matrices, apply them), in chunks of frames so
   that memory stays bounded;
+- NumPy dense morph + our LBS: the dense matmul, then bones' LBS kernel on each frame's
+  morphed points (what composing the existing parts gives, frame by frame);
 - morph alone: ``Morphs.apply`` (the sparse Numba kernel) against the dense matmul alone.
 
 Each figure is the median (and range) of three runs of the best of `--repeat` calls.
@@ -81,6 +83,23 @@ def numpy_dense(skin, dense, world, weights, out):
         out[part] = np.einsum("nvij,nvj->nvi", blended[..., :3], points) + blended[..., 3]
 
 
+def dense_then_our_lbs(skin, dense, world, weights, out):
+    """base + weights @ deltas (NumPy, per chunk of frames), then bones' LBS kernel on each
+    frame's morphed points, into out."""
+    from bones.skin.skin import kernel_inputs, run_lbs
+
+    base = skin.positions.astype(np.float32).reshape(-1)
+    flat = dense.reshape(len(dense), -1)
+    inputs = kernel_inputs(skin, np.dtype(np.float32), False)
+    mats = (world.astype(np.float64) @ skin.inverse_bind)
+    for start in range(0, len(world), CHUNK):
+        part = slice(start, start + CHUNK)
+        points = (base + weights[part] @ flat).reshape(-1, skin.n_vertices, 3)
+        for k, n in enumerate(range(start, min(start + CHUNK, len(world)))):
+            run_lbs(mats[n:n + 1], inputs._replace(points=points[k]), np.dtype(np.float32),
+                    "numba", False, out[n:n + 1])
+
+
 def numpy_dense_morph(skin, dense, weights, out):
     base = skin.positions.astype(np.float32).reshape(-1)
     flat = dense.reshape(len(dense), -1)
@@ -111,6 +130,8 @@ def main() -> None:
                             args.repeat, 1),
         "numpy dense morph+skin": (lambda: numpy_dense(skin, dense, world, weights, out), 1,
                                    0),
+        "numpy dense morph + our lbs": (lambda: dense_then_our_lbs(skin, dense, world,
+                                                                   weights, out), 1, 1),
         "ours morph alone": (lambda: morphs.apply(base, weights, backend="numba", out=out),
                              args.repeat, 1),
         "numpy dense morph alone": (lambda: numpy_dense_morph(skin, dense, weights, out), 1,
@@ -125,12 +146,17 @@ def main() -> None:
               f"{spread(tuple(vertices / x for x in (r[0], r[2], r[1])), 1e-6, 'M vertices/s')}")
     ratio = results["numpy dense morph+skin"][0] / results["ours morph+skin"][0]
     alone = results["numpy dense morph alone"][0] / results["ours morph alone"][0]
+    composed = results["numpy dense morph + our lbs"][0] / results["ours morph+skin"][0]
     print(f"ours / numpy dense, morph+skin: {ratio:.3g}x (aim >= {AIM:g}x)")
+    print(f"ours / numpy dense morph + our lbs: {composed:.3g}x")
     print(f"ours / numpy dense, morph alone: {alone:.3g}x")
     check = skin.deform(world[:3], morph_weights=weights[:3])
     want = np.empty_like(check)
     numpy_dense(skin, dense, world[:3], weights[:3], want)
     print(f"largest difference from NumPy dense (3 frames): {np.abs(check - want).max():.3g}")
+    dense_then_our_lbs(skin, dense, world[:3], weights[:3], want)
+    print(f"largest difference from NumPy dense + our LBS (3 frames): "
+          f"{np.abs(check - want).max():.3g}")
 
 
 if __name__ == "__main__":

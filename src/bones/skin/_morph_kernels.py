@@ -88,10 +88,13 @@ def _morph(rows, offsets, indices, deltas, base, out):
     n_blocks = (n_vertices + BLOCK - 1) // BLOCK
     for task in prange(((n_rows + FRAMES - 1) // FRAMES) * n_blocks):
         first, end, start, stop = _tile(task, n_blocks, n_rows, n_vertices)
-        o = out[first:end, start:stop]
+        # a C-contiguous tile (a view of out has strides Numba cannot see are packed)
+        scratch = np.empty((end - first, stop - start, base.shape[1]), out.dtype)
         for k in range(end - first):
-            o[k] = base[start:stop]
-        _morph_tile(rows, first, end, offsets, indices, deltas, start, stop, o)
+            scratch[k] = base[start:stop]
+        _morph_tile(rows, first, end, offsets, indices, deltas, start, stop, scratch)
+        for k in range(end - first):
+            out[first + k, start:stop] = scratch[k]
 
 
 @kernel_pair(_kernels.MIN_LBS_INFLUENCES_PER_THREAD, fastmath=True)
