@@ -32,6 +32,7 @@ COMMANDS: dict[str, tuple[str, str]] = {
     "retarget": ("bones.cli.retarget", "a clip moved onto another skeleton"),
     "import-positions": ("bones.cli.import_positions",
                          "joint positions or SMPL parameters to an animation file"),
+    "view": ("bones.cli.view", "the file live in a browser"),
 }
 
 #: A negative number as argparse should read it: a value, not an option (``--time -1``,

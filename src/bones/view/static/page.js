@@ -1,0 +1,44 @@
+// The page `bones view` serves: plays /model.glb and reloads it when /state says the file
+// changed on disk (polled twice a second). ?instances=N shows N copies (frame-rate checks).
+// window.bonesView is the viewer (see viewer.js), for the console and for tests.
+import * as THREE from "/static/three.js";
+import {createViewer} from "/static/viewer.js";
+
+const params = new URLSearchParams(location.search);
+const viewer = createViewer(THREE, document.getElementById("view"),
+                            {instances: Number(params.get("instances")) || 1});
+window.bonesView = viewer;
+viewer.version = null;
+viewer.error = null;
+
+async function refresh() {
+  const state = await (await fetch("/state", {cache: "no-store"})).json();
+  if (state.version === viewer.version) return;
+  document.title = `bones view: ${state.source}`;
+  if (state.error) {
+    viewer.error = state.error;
+    viewer.showError(state.error);
+    viewer.version = state.version;
+    return;
+  }
+  const response = await fetch(`/model.glb?v=${state.version}`, {cache: "no-store"});
+  const glb = await response.arrayBuffer();
+  const before = viewer.state();
+  await viewer.load(glb, state.meta);
+  if (before.clip && viewer.clipNames().includes(before.clip)) {
+    viewer.setClip(before.clip, 0);
+    viewer.setTime(before.time);
+  }
+  viewer.error = null;
+  viewer.version = state.version;
+}
+
+async function poll() {
+  try {
+    await refresh();
+  } catch (e) {
+    viewer.showError(String(e && e.message || e));
+  }
+  setTimeout(poll, 500);
+}
+poll();
