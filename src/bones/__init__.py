@@ -54,6 +54,7 @@ _EXPORTS: dict[str, str] = {
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
+    "show": "bones.view.widget",
     "get_threads": "bones._threads",
     "set_threads": "bones._threads",
 }
@@ -93,6 +94,7 @@ __all__ = [
     "set_angle",
     "set_length",
     "set_threads",
+    "show",
     "tails",
 ]
 
@@ -152,3 +154,4 @@ if TYPE_CHECKING:
         SkeletonBuilder,
     )
     from bones.skin import Skin
+    from bones.view.widget import show

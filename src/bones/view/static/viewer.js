@@ -50,8 +50,8 @@ function toArrayBuffer(data) {
 
 export function createViewer(THREE, container, options = {}) {
   const root = el("div", {class: "bones-view"}, container);
-  if (!document.getElementById("bones-view-style")) {
-    el("style", {id: "bones-view-style", text: STYLE}, document.head);
+  if (!document.getElementById("bv-style")) {
+    el("style", {id: "bv-style", text: STYLE}, document.head);
   }
   const renderer = new THREE.WebGLRenderer({antialias: true});
   renderer.setPixelRatio(Math.min(window.devicePixelRatio || 1, 2));
@@ -537,6 +537,17 @@ export function createViewer(THREE, container, options = {}) {
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
     state: () => ({...state, time: currentTime()}),
+    // for tests: what is on screen
+    get camera() { return camera.type; },
+    fading: () => !!state.clip && rigs.length > 0 && Object.entries(rigs[0].actions).some(
+      ([name, a]) => name !== state.clip && a.isRunning() && a.getEffectiveWeight() > 0),
+    ghostsShown: () => (overlay.userData.ghosts || []).filter((g) => g.visible).length,
+    jointOnScreen: (j) => {
+      const v = new THREE.Vector3().fromArray(overlay.userData.positions, 6 * j).project(camera);
+      const box = renderer.domElement.getBoundingClientRect();
+      return [box.left + (v.x + 1) / 2 * box.width, box.top + (1 - v.y) / 2 * box.height,
+              meta.names[j]];
+    },
     get framesDrawn() { return framesDrawn; },
     get firstFrameAt() { return firstFrameAt; },
     get instances() { return rigs.length; },
