@@ -36,7 +36,7 @@ from conftest import data_file
 
 #: Where a silhouette may differ from bones' render: this share of the pixels either covers
 #: (edges rasterise differently: antialiasing in three.js, none in bones).
-SILHOUETTE_TOLERANCE = 0.04
+SILHOUETTE_TOLERANCE = 0.02
 SIZE = (160, 160)
 
 
@@ -63,9 +63,13 @@ def _as_4x4(world: np.ndarray) -> np.ndarray:
     return out
 
 
-def _figure_size(payload) -> float:
-    lo, hi = np.asarray(payload.meta["bounds"])
-    return float(np.max(hi - lo))
+def _figure_size(asset) -> float:
+    """The largest extent of the bone heads over the rest pose and the first clip."""
+    s = asset.skeleton
+    clip = next(iter(asset.clips.values()))
+    world = bones.fk(s, clip.sample(np.linspace(0, clip.duration, 50)))
+    heads = world[..., :s.dim, s.dim].reshape(-1, s.dim)
+    return float(np.max(heads.max(axis=0) - heads.min(axis=0)))
 
 
 def _assert_world_close(got: np.ndarray, want: np.ndarray, size: float) -> None:
@@ -74,9 +78,9 @@ def _assert_world_close(got: np.ndarray, want: np.ndarray, size: float) -> None:
     np.testing.assert_allclose(got[..., :3, :3], want[..., :3, :3], rtol=0, atol=1e-5)
 
 
-def _check_against_fk(page, server, asset, key_times: dict[str, np.ndarray]) -> None:
+def _check_against_fk(page, asset, key_times: dict[str, np.ndarray]) -> None:
     """three.js's world matrices at each clip's times equal bones.fk of the asset."""
-    size = _figure_size(server.watched.current()[1])
+    size = _figure_size(asset)
     s = asset.skeleton
     for clip, times in key_times.items():
         got = sampled_world(page, clip, [float(t) for t in times], s.n_bones)
@@ -84,16 +88,30 @@ def _check_against_fk(page, server, asset, key_times: dict[str, np.ndarray]) -> 
         _assert_world_close(got, want, size)
 
 
-def _validate_export(tmp_path, payload, name: str) -> None:
+def _human_file(tmp_path):
+    path = tmp_path / "human.json"
+    bones.save(samples.animated_human(), path)
+    return path
+
+
+def test_every_export_played_here_passes_the_validator(tmp_path):
+    """The pages above play payload_of(file).glb (the same bytes for the same file)."""
     from test_gltf_validator import _validate
 
-    path = tmp_path / f"{name}.glb"
-    path.write_bytes(payload.glb)
-    report = _validate([path])[str(path)]
-    assert report["errors"] == 0, [m for m in report["messages"] if m["severity"] == 0]
+    written = []
+    for name, source in (("fox", data_file("gltf", "Fox.glb")),
+                         ("cmu", data_file("bvh", "01_01.bvh")),
+                         ("human", _human_file(tmp_path))):
+        path = tmp_path / f"{name}.glb"
+        path.write_bytes(payload_of(source).glb)
+        written.append(path)
+    report = _validate(written)
+    errors = {p: [m for m in r["messages"] if m["severity"] == 0]
+              for p, r in report.items() if r["errors"]}
+    assert set(report) == {str(p) for p in written} and errors == {}
 
 
-def test_fox_three_clips_match_fk(page, tmp_path):
+def test_fox_three_clips_match_fk(page):
     path = data_file("gltf", "Fox.glb")
     asset = bones.load(path)
     assert len(asset.clips) == 3
@@ -103,12 +121,11 @@ def test_fox_three_clips_match_fk(page, tmp_path):
     with serving(path) as server:
         open_viewer(page, server.url)
         assert page.evaluate("window.bonesView.clipNames()") == list(asset.clips)
-        _check_against_fk(page, server, asset, times)
-        _validate_export(tmp_path, server.watched.current()[1], "fox")
+        _check_against_fk(page, asset, times)
     assert page.errors == []
 
 
-def test_cmu_bvh_matches_fk_on_and_between_frames(page, tmp_path):
+def test_cmu_bvh_matches_fk_on_and_between_frames(page):
     path = data_file("bvh", "01_01.bvh")
     asset = bones.load(path)
     clip = next(iter(asset.clips.values()))
@@ -117,24 +134,20 @@ def test_cmu_bvh_matches_fk_on_and_between_frames(page, tmp_path):
     times = {clip.name: np.array([0.0, 1.0, 5.0, 12.5, 20.0, 1.0 + dt / 3, 7.0 + dt / 2])}
     with serving(path) as server:
         open_viewer(page, server.url)
-        _check_against_fk(page, server, asset, times)
-        _validate_export(tmp_path, server.watched.current()[1], "cmu")
+        _check_against_fk(page, asset, times)
     assert page.errors == []
 
 
 def test_2d_tutorial_human_matches_fk_and_is_orthographic(page, tmp_path):
-    asset = samples.animated_human()
-    path = tmp_path / "human.json"
-    bones.save(asset, path)
+    path = _human_file(tmp_path)
     asset = bones.load(path)
     # the export samples 2D clips at 30 frames per second: compare on those frames
     frames = np.arange(0, 30) / 30.0
     with serving(path) as server:
         open_viewer(page, server.url)
         assert page.evaluate("window.bonesView.camera") == "OrthographicCamera"
-        _check_against_fk(page, server, asset, {"walk": frames[::3]})
+        _check_against_fk(page, asset, {"walk": frames[::3]})
         payload = server.watched.current()[1]
-        _validate_export(tmp_path, payload, "human")
         # between frames three.js interpolates the export as bones does when it reads it back
         again = tmp_path / "again.glb"
         again.write_bytes(payload.glb)
@@ -142,7 +155,7 @@ def test_2d_tutorial_human_matches_fk_and_is_orthographic(page, tmp_path):
         between = [0.05, 0.51, 0.87]
         got = sampled_world(page, "walk", between, asset.skeleton.n_bones)
         want = bones.fk(reread.skeleton, reread.clips["walk"].sample(np.array(between)))
-        _assert_world_close(got, want, _figure_size(payload))
+        _assert_world_close(got, want, _figure_size(asset))
     assert page.errors == []
 
 
@@ -189,8 +202,7 @@ def test_fox_silhouette_matches_bones_render(page):
 def test_2d_silhouette_matches_bones_render(page, tmp_path):
     from bones.render import Camera2D
 
-    path = tmp_path / "human.json"
-    bones.save(samples.animated_human(), path)
+    path = _human_file(tmp_path)
     asset = bones.load(path)
     world = bones.fk(asset.skeleton, asset.clips["walk"].sample(0.4))
     camera = Camera2D.framing(asset.skins[0].deform(world))
@@ -314,5 +326,5 @@ def test_static_html_plays_without_a_server(page):
                         ".sample('Run', [0.25])")
     got = np.asarray(got).reshape(1, -1, 4, 4).transpose(0, 1, 3, 2)
     want = bones.fk(asset.skeleton, asset.clips["Run"].sample(np.array([0.25])))
-    _assert_world_close(got, want, _figure_size(payload_of(asset)))
+    _assert_world_close(got, want, _figure_size(asset))
     assert page.errors == []

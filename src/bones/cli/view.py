@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import errno
 import sys
+import threading
 
 from bones.cli.common import add_file_argument, read_options
 
@@ -37,12 +38,10 @@ def run(args: argparse.Namespace) -> int:
                              "with --port, or --port 0 for any free one)") from None
         raise
     try:
-        _, _, error = server.watched.current()
-        if error:
-            print(f"bones view: {args.file}: {error} (the page shows it until the file "
-                  "loads)", file=sys.stderr)
         print(f"bones view: {args.file} at {server.url} (Ctrl+C stops)", file=sys.stderr,
               flush=True)
+        # the file loads while the page loads three.js (its first /state waits for it)
+        threading.Thread(target=_first_load, args=(server, args.file), daemon=True).start()
         if args.open:
             import webbrowser
 
@@ -53,3 +52,11 @@ def run(args: argparse.Namespace) -> int:
     finally:
         server.server_close()
     return 0
+
+
+def _first_load(server, file: str) -> None:
+    """Read the file once and say on the terminal if it does not load."""
+    _, _, error = server.watched.current()
+    if error:
+        print(f"bones view: {file}: {error} (the page shows it until the file loads)",
+              file=sys.stderr, flush=True)

@@ -9,7 +9,8 @@
 // widget and the static HTML can pass it in however they load it.
 //
 // `meta` is what bones knows about the figure and glTF does not: {dim, names, parents,
-// lengths, clips: [[name, duration]...], bounds: [[x, y, z], [x, y, z]], notes, source}.
+// lengths, clips: [[name, duration]...], notes, source}. The camera frames the box that the
+// meshes at rest and every bone head and tip in every clip (sampled) reach.
 // Bones are glTF nodes 0..J-1 in skeleton order (bones' writer puts them first).
 
 const HEAD = [1, 0, 0], TAIL = [0, 1, 0];             // the tutorial's bone colours
@@ -99,6 +100,7 @@ export function createViewer(THREE, container, options = {}) {
   const state = {clip: null, time: 0, playing: true, speed: 1, selectedBone: null};
   const listeners = [];
   let meta = null, rigs = [], model = null, grid = null, nodes = [], duration = 0;
+  let bounds = [[-1, -1, -1], [1, 1, 1]];
   let lastEmit = 0, framesDrawn = 0, firstFrameAt = null, disposed = false;
   const clock = new THREE.Clock();
 
@@ -122,6 +124,7 @@ export function createViewer(THREE, container, options = {}) {
     model = gltf.scene;
     const clips = gltf.animations;
     rigs = [rig(model, clips)];
+    bounds = measure(clips);
     const size = span();
     const columns = Math.ceil(Math.sqrt(instances));
     for (let k = 1; k < instances; k++) {
@@ -161,13 +164,45 @@ export function createViewer(THREE, container, options = {}) {
     grid = null;
   }
 
+  // The box [[x, y, z], [x, y, z]] of the meshes at rest and of every bone head and tip at
+  // rest and at 24 times of each clip.
+  function measure(clips) {
+    const box = new THREE.Box3(), r = rigs[0], p = new THREE.Vector3();
+    const joints = () => {
+      r.object.updateMatrixWorld(true);
+      for (let j = 0; j < nodes.length; j++) {
+        const m = nodes[j].matrixWorld;
+        box.expandByPoint(p.setFromMatrixPosition(m));
+        box.expandByPoint(p.set(meta.lengths[j], 0, 0).applyMatrix4(m));
+      }
+    };
+    r.object.updateMatrixWorld(true);
+    box.expandByObject(r.object);
+    joints();
+    for (const clip of clips) {
+      const action = r.actions[clip.name];
+      action.reset().play();
+      for (let k = 0; k <= 24; k++) {
+        action.time = clip.duration * k / 24;
+        r.mixer.update(0);
+        joints();
+      }
+      action.stop();
+    }
+    if (box.isEmpty() || box.getSize(p).length() < 1e-9) {
+      box.expandByScalar(box.isEmpty() ? 0 : 1);
+      if (box.isEmpty()) box.set(new THREE.Vector3(-1, -1, -1), new THREE.Vector3(1, 1, 1));
+    }
+    return [box.min.toArray(), box.max.toArray()];
+  }
+
   function span() {
-    const [lo, hi] = meta.bounds;
+    const [lo, hi] = bounds;
     return Math.max(hi[0] - lo[0], hi[1] - lo[1], hi[2] - lo[2], 1e-6);
   }
 
   function frame(extra) {
-    const [lo, hi] = meta.bounds;
+    const [lo, hi] = bounds;
     const centre = new THREE.Vector3((lo[0] + hi[0]) / 2 + extra / 2, (lo[1] + hi[1]) / 2,
                                      (lo[2] + hi[2]) / 2 + extra / 2);
     const radius = Math.max(span(), extra) * 0.6;
@@ -539,6 +574,7 @@ export function createViewer(THREE, container, options = {}) {
     state: () => ({...state, time: currentTime()}),
     // for tests: what is on screen
     get camera() { return camera.type; },
+    get bounds() { return bounds; },
     fading: () => !!state.clip && rigs.length > 0 && Object.entries(rigs[0].actions).some(
       ([name, a]) => name !== state.clip && a.isRunning() && a.getEffectiveWeight() > 0),
     ghostsShown: () => (overlay.userData.ghosts || []).filter((g) => g.visible).length,
