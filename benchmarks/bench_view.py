@@ -18,13 +18,14 @@ import statistics
 import subprocess
 import sys
 import tempfile
+import threading
 import time
 from pathlib import Path
 
 from common import DATA, REPO, busy, busy_from_argv, header, spread, three_runs
 
 sys.path.insert(0, str(REPO / "tests"))
-from browser_support import ARGS, chromium_path  # noqa: E402
+from browser_support import ARGS, chromium_path
 
 ENV = dict(os.environ, PYTHONPATH=str(REPO / "src"))
 
@@ -78,18 +79,16 @@ def main() -> None:
     with busy(busy_from_argv()), sync_playwright() as p, tempfile.TemporaryDirectory() as tmp:
         browser = p.chromium.launch(executable_path=chromium_path(), args=ARGS)
         page = browser.new_page(viewport={"width": 800, "height": 600})
+        png = Path(tmp) / "frame.png"
         print(f"{'file':<11} {'view: first frame (s)':>26} {'render: first PNG (s)':>26}"
               f" {'view / render':>14}")
         for name, path in files.items():
             first_frame(page, path)                      # warm the kernels' caches
             shown = three_runs(lambda path=path: first_frame(page, path), repeat=1, warmup=0)
-            png = Path(tmp) / "frame.png"
             drawn = three_runs(lambda path=path: render_once(path, png), repeat=1, warmup=0)
             print(f"{name:<11} {spread(shown):>26} {spread(drawn):>26}"
                   f" {shown[0] / drawn[0]:>13.2f}x")
         server = ViewServer(files["Fox.glb"], 0)
-        import threading
-
         threading.Thread(target=server.serve_forever, daemon=True).start()
         print(f"{'Fox instances':<14} {'frames per second':>26}")
         for n in (1, 100):

@@ -267,10 +267,16 @@ def _model_shim(page, widget) -> None:
       window.model = {
         get: (k) => state[k],
         set: (k, v) => { state[k] = v; dirty[k] = v; },
-        save_changes: () => { window.saved.push({...dirty}); for (const k in dirty) delete dirty[k]; },
+        save_changes: () => {
+          window.saved.push({...dirty});
+          for (const k in dirty) delete dirty[k];
+        },
         on: (name, cb) => { (handlers[name] = handlers[name] || []).push(cb); },
         off: () => {},
-        fromPython: (k, v) => { state[k] = v; (handlers[`change:${k}`] || []).forEach((cb) => cb()); },
+        fromPython: (k, v) => {
+          state[k] = v;
+          (handlers[`change:${k}`] || []).forEach((cb) => cb());
+        },
       };
     }""", [json.loads(json.dumps(state)), base64.b64encode(widget.glb).decode()])
 

@@ -9,6 +9,7 @@ from typing import Any
 
 from bones.io.asset import Asset
 
+
 @dataclass(frozen=True)
 class Payload:
     """An asset ready for the viewer.
