@@ -97,11 +97,12 @@ def _human_file(tmp_path):
 def test_every_export_played_here_passes_the_validator(tmp_path):
     """The pages above play payload_of(file).glb (the same bytes for the same file)."""
     from test_gltf_validator import _validate
+    from test_morph_roundtrip import morphed_asset
 
     written = []
     for name, source in (("fox", data_file("gltf", "Fox.glb")),
                          ("cmu", data_file("bvh", "01_01.bvh")),
-                         ("human", _human_file(tmp_path))):
+                         ("human", _human_file(tmp_path)), ("morphs", morphed_asset())):
         path = tmp_path / f"{name}.glb"
         path.write_bytes(payload_of(source).glb)
         written.append(path)
@@ -333,4 +334,28 @@ def test_static_html_plays_without_a_server(page):
     got = np.asarray(got).reshape(1, -1, 4, 4).transpose(0, 1, 3, 2)
     want = bones.fk(asset.skeleton, asset.clips["Run"].sample(np.array([0.25])))
     _assert_world_close(got, want, _figure_size(asset))
+    assert page.errors == []
+
+
+def test_morph_targets_play_as_bones_deforms_them(page, tmp_path):
+    """three.js's morph weights and its CPU-deformed vertices (morphs, then skinning) of a
+    skinned, morphing strip equal Clip.sample_morphs and Skin.deform with those weights."""
+    from test_morph_roundtrip import morphed_asset
+
+    path = tmp_path / "morphs.glb"
+    bones.save(morphed_asset(), path)
+    asset = bones.load(path)
+    skin = asset.skins[0]
+    with serving(path) as server:
+        open_viewer(page, server.url)
+        for clip in ("talk", "cubic"):
+            times = [0.0, 0.3, 0.8, 1.2]
+            shown = page.evaluate("([c, t]) => window.bonesView.morphed(c, t)", [clip, times])
+            for t, (mesh,) in zip(times, shown, strict=True):
+                weights = asset.clips[clip].sample_morphs(t)[skin.morphs.mesh or skin.name]
+                np.testing.assert_allclose(mesh["weights"], weights, atol=1e-6)
+                world = bones.fk(asset.skeleton, asset.clips[clip].sample(t))
+                want = skin.deform(world, morph_weights=weights)
+                got = np.asarray(mesh["vertices"]).reshape(-1, 3)
+                np.testing.assert_allclose(got, want, atol=1e-5 * 2.0)     # the strip is 2 tall
     assert page.errors == []

@@ -522,6 +522,24 @@ export function createViewer(THREE, container, options = {}) {
     return posed(clip, times, () => nodes.flatMap((n) => n.matrixWorld.toArray()));
   }
 
+  // Each mesh of the primary figure with morph targets at each time: [[{name, weights,
+  // vertices}...]...], its target weights and its vertices as three.js deforms them on the
+  // CPU (morphs, then skinning; world coordinates, 3 numbers per vertex).
+  function morphed(clip, times) {
+    const meshes = [];
+    rigs[0].object.traverse((o) => { if (o.isMesh && o.morphTargetInfluences) meshes.push(o); });
+    const v = new THREE.Vector3();
+    return posed(clip, times, () => meshes.map((mesh) => {
+      if (mesh.isSkinnedMesh) mesh.skeleton.update();
+      const count = mesh.geometry.attributes.position.count;
+      const vertices = new Array(count * 3);
+      for (let i = 0; i < count; i++) {
+        mesh.getVertexPosition(i, v).applyMatrix4(mesh.matrixWorld).toArray(vertices, 3 * i);
+      }
+      return {name: mesh.name, weights: Array.from(mesh.morphTargetInfluences), vertices};
+    }));
+  }
+
   // The meshes in plain white on black at `clip`, time t under the 4×4 view-projection `vp`
   // (16 numbers, column-major), as base64 RGBA rows, bottom row first.
   function silhouette(clip, t, vp, width, height) {
@@ -568,7 +586,7 @@ export function createViewer(THREE, container, options = {}) {
 
   return {
     load, showError, setClip, setTime, setPlaying, setSpeed, selectBone, onChange, dispose,
-    sample, silhouette, clipNames,
+    sample, silhouette, morphed, clipNames,
     play: () => setPlaying(true),
     pause: () => setPlaying(false),
     state: () => ({...state, time: currentTime()}),
