@@ -348,6 +348,7 @@ def test_morph_targets_play_as_bones_deforms_them(page, tmp_path):
     skin = asset.skins[0]
     with serving(path) as server:
         open_viewer(page, server.url)
+        assert page.inner_text(".bv-morphs summary") == "2 morph target(s)"
         for clip in ("talk", "cubic"):
             times = [0.0, 0.3, 0.8, 1.2]
             shown = page.evaluate("([c, t]) => window.bonesView.morphed(c, t)", [clip, times])

@@ -92,7 +92,8 @@ class ViewServer(ThreadingHTTPServer):
     """
 
     daemon_threads = True
-    allow_reuse_address = False
+    allow_reuse_address = True       # a restart right after Ctrl+C binds again
+    allow_reuse_port = False         # but never beside another server on the port
 
     def __init__(self, path: str | os.PathLike, port: int = 0, *, quiet: bool = True,
                  **load_options: Any) -> None:

@@ -30,14 +30,18 @@ const STYLE = `
   background:rgba(0,0,0,.75);border-radius:3px;display:none}
 .bones-view .bv-notes{position:absolute;right:8px;top:8px;max-width:45%;
   background:rgba(20,20,24,.85);padding:2px 6px}
+.bones-view .bv-morphs{position:absolute;left:8px;top:8px;max-width:40%;
+  background:rgba(20,20,24,.85);padding:2px 6px}
+.bones-view .bv-morphs meter{width:6em;vertical-align:middle}
 `;
 
-function el(tag, attrs = {}, parent = null) {
+function el(tag, attrs = {}, parent = null, first = false) {
   const node = document.createElement(tag);
   for (const [k, v] of Object.entries(attrs)) {
     if (k === "text") node.textContent = v; else node.setAttribute(k, v);
   }
-  if (parent) parent.appendChild(node);
+  if (parent && first) parent.prepend(node);
+  else if (parent) parent.appendChild(node);
   return node;
 }
 
@@ -61,6 +65,9 @@ export function createViewer(THREE, container, options = {}) {
   const label = el("div", {class: "bv-label"}, root);
   const notesBox = el("details", {class: "bv-notes"}, root);
   notesBox.style.display = "none";
+  const morphBox = el("details", {class: "bv-morphs"}, root);
+  morphBox.style.display = "none";
+  let morphMeters = [];
 
   const bar = el("div", {class: "bv-bar"}, root);
   const playButton = el("button", {title: "play / pause (space)", text: "❚❚"}, bar);
@@ -138,6 +145,7 @@ export function createViewer(THREE, container, options = {}) {
     for (const c of clips) el("option", {value: c.name, text: c.name}, clipSelect);
     clipSelect.disabled = clips.length === 0;
     showNotes(meta.notes || []);
+    showMorphs();
     frame(instances > 1 ? columns * size * 1.2 : 0);
     state.clip = null;
     if (clips.length) setClip(clips[0].name, 0);
@@ -164,28 +172,37 @@ export function createViewer(THREE, container, options = {}) {
     grid = null;
   }
 
-  // The box [[x, y, z], [x, y, z]] of the meshes at rest and of every bone head and tip at
-  // rest and at 24 times of each clip.
+  // The box [[x, y, z], [x, y, z]] of every bone head and tip at rest and at 25 times of each
+  // clip, and of the meshes as posed at rest and at 7 of those times (where they are small
+  // enough to deform on the CPU quickly).
   function measure(clips) {
     const box = new THREE.Box3(), r = rigs[0], p = new THREE.Vector3();
-    const joints = () => {
+    const meshes = [];
+    r.object.traverse((o) => { if (o.isMesh) meshes.push(o); });
+    const vertices = meshes.reduce((n, o) => n + o.geometry.attributes.position.count, 0);
+    const joints = (withMeshes) => {
       r.object.updateMatrixWorld(true);
       for (let j = 0; j < nodes.length; j++) {
         const m = nodes[j].matrixWorld;
         box.expandByPoint(p.setFromMatrixPosition(m));
         box.expandByPoint(p.set(meta.lengths[j], 0, 0).applyMatrix4(m));
       }
+      if (!withMeshes) return;
+      for (const o of meshes) {              // skinned ones posed (and morphed) on the CPU
+        if (!o.isSkinnedMesh) { box.expandByObject(o); continue; }
+        o.skeleton.update();
+        o.computeBoundingBox();
+        box.union(o.boundingBox.clone().applyMatrix4(o.matrixWorld));
+      }
     };
-    r.object.updateMatrixWorld(true);
-    box.expandByObject(r.object);
-    joints();
+    joints(true);
     for (const clip of clips) {
       const action = r.actions[clip.name];
       action.reset().play();
       for (let k = 0; k <= 24; k++) {
         action.time = clip.duration * k / 24;
         r.mixer.update(0);
-        joints();
+        joints(k % 4 === 0 && vertices * clips.length < 400000);
       }
       action.stop();
     }
@@ -237,6 +254,24 @@ export function createViewer(THREE, container, options = {}) {
     notesBox.style.display = notes.length ? "" : "none";
     el("summary", {text: `${notes.length} note(s) from the glTF export`}, notesBox);
     for (const n of notes) el("div", {text: n}, notesBox);
+  }
+
+  // A panel of each morph target's weight as it plays (three.js animates the weights).
+  function showMorphs() {
+    morphBox.replaceChildren();
+    morphMeters = [];
+    rigs[0].object.traverse((o) => {
+      if (!o.isMesh || !o.morphTargetInfluences) return;
+      const names = Object.entries(o.morphTargetDictionary || {});
+      o.morphTargetInfluences.forEach((_, k) => {
+        const row = el("div", {}, morphBox);
+        const name = (names.find(([, i]) => i === k) || [`target ${k}`])[0];
+        el("span", {text: `${o.name || "mesh"}: ${name} `}, row);
+        morphMeters.push([o, k, el("meter", {min: 0, max: 1, value: 0}, row)]);
+      });
+    });
+    morphBox.style.display = morphMeters.length ? "" : "none";
+    el("summary", {text: `${morphMeters.length} morph target(s)`}, morphBox, true);
   }
 
   function showError(message) {
@@ -471,6 +506,9 @@ export function createViewer(THREE, container, options = {}) {
   function update(dt) {
     if (state.playing && dt > 0) for (const r of rigs) r.mixer.update(dt * state.speed);
     updateOverlay();
+    if (morphBox.open) {
+      for (const [mesh, k, meter] of morphMeters) meter.value = mesh.morphTargetInfluences[k];
+    }
     if (state.clip) {
       const t = currentTime();
       scrub.value = t;
