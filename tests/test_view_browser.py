@@ -360,3 +360,22 @@ def test_morph_targets_play_as_bones_deforms_them(page, tmp_path):
                 got = np.asarray(mesh["vertices"]).reshape(-1, 3)
                 np.testing.assert_allclose(got, want, atol=1e-5 * 2.0)     # the strip is 2 tall
     assert page.errors == []
+
+
+def test_a_rigid_mesh_on_a_bone_moves_with_it(page, tmp_path):
+    """A mesh bones writes on its bone's node (one bone, weight 1) is that node in three.js."""
+    from test_gltf_validator import _rigid_triangle
+
+    asset = _rigid_triangle()
+    turn = bones.Track("tip", "rotation", [0.0, 1.0], [[1, 0, 0, 0], [np.cos(0.4), 0,
+                                                                       np.sin(0.4), 0]])
+    asset = bones.Asset(asset.skeleton, {"turn": bones.Clip("turn", asset.skeleton, [turn])},
+                        asset.skins)
+    path = tmp_path / "rigid.glb"
+    bones.save(asset, path)
+    with serving(path) as server:
+        open_viewer(page, server.url)
+        got = sampled_world(page, "turn", [0.25, 0.75], 2)
+        want = bones.fk(asset.skeleton, asset.clips["turn"].sample(np.array([0.25, 0.75])))
+        _assert_world_close(got, want, 1.0)
+    assert page.errors == []

@@ -123,7 +123,8 @@ export function createViewer(THREE, container, options = {}) {
     nodes = new Array(J);
     gltf.scene.traverse((obj) => {
       const a = gltf.parser.associations.get(obj);
-      if (a && a.nodes !== undefined && a.nodes < J && !obj.isMesh) nodes[a.nodes] = obj;
+      // a bone's node is an Object3D, or the Mesh itself where a rigid mesh hangs on it
+      if (a && a.nodes !== undefined && a.nodes < J) nodes[a.nodes] = obj;
     });
     for (let j = 0; j < J; j++) {
       if (!nodes[j]) throw new Error(`bone ${j} (${meta.names[j]}) is not a node of the glTF`);
@@ -163,7 +164,17 @@ export function createViewer(THREE, container, options = {}) {
   function clear() {
     for (const r of rigs) {
       r.mixer.stopAllAction();
+      r.mixer.uncacheRoot(r.object);
       scene.remove(r.object);
+    }
+    if (model) {
+      model.traverse((o) => {
+        if (o.geometry) o.geometry.dispose();
+        for (const m of [].concat(o.material || [])) {
+          if (m.map) m.map.dispose();
+          m.dispose();
+        }
+      });
     }
     rigs = [];
     model = null;
