@@ -56,12 +56,14 @@ class Viewer(anywidget.AnyWidget):
     def _repr_html_(self) -> str:
         return self.to_html()
 
-    def _repr_mimebundle_(self, **kwargs: Any) -> dict[str, Any]:
-        data = super()._repr_mimebundle_(**kwargs)
-        if self._embed_static:
-            data = dict(data)
-            data["text/html"] = self.to_html()
-        return data
+    def _repr_mimebundle_(self, **kwargs: Any) -> tuple[dict[str, Any], dict[str, Any]] | None:
+        """anywidget's (data, metadata) with the static viewer added as text/html (shown
+        where no widget manager runs)."""
+        bundle = super()._repr_mimebundle_(**kwargs)
+        if bundle is None or not self._embed_static:
+            return bundle
+        data, metadata = bundle
+        return {**data, "text/html": self.to_html()}, metadata
 
 
 def show(asset_or_path: Asset | str | os.PathLike, clip: str | None = None, *,
