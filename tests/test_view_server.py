@@ -154,3 +154,17 @@ def test_cli_file_that_does_not_load_still_serves_its_error(tmp_path):
         proc.send_signal(signal.SIGINT)
         proc.communicate(timeout=30)
     assert proc.returncode == 0
+
+
+def test_view_help_and_import_stay_light(tmp_path):
+    """``bones view --help`` and ``import bones.view`` load no NumPy, glTF writer, anywidget
+    or Playwright (they load when a file is served or a widget is made)."""
+    from test_startup import imported_by
+
+    light = ("numpy", "pygltflib", "anywidget", "playwright", "bones.io.gltf")
+    modules, _ = imported_by("view", "--help", cwd=tmp_path)
+    assert [m for m in modules if m.startswith(light)] == []
+    code = "import json, sys, bones.view; print(json.dumps(sorted(sys.modules)))"
+    run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                         timeout=120, env=dict(os.environ, PYTHONPATH=str(REPO / "src")))
+    assert [m for m in json.loads(run.stdout) if m.startswith(light)] == []
