@@ -28,6 +28,14 @@ def test_show_carries_the_export_and_starts_on_the_first_clip(tmp_path):
     assert "createViewer" in widget._esm and "export default" in widget._esm
 
 
+def test_show_starts_on_a_clip_of_morph_weights_only():
+    from test_morph_roundtrip import morphed_asset
+
+    widget = bones.show(morphed_asset(), clip="cubic")
+    assert widget.clip == "cubic"
+    assert [c for c, _ in widget.meta["clips"]] == ["talk", "cubic"]
+
+
 def test_show_refuses_a_clip_the_file_lacks():
     with pytest.raises(KeyError, match=r"no clip 'run'.*walk"):
         bones.show(samples.animated_human(), clip="run")

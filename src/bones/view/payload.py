@@ -16,9 +16,9 @@ class Payload:
 
     glb: bones' glTF export (binary glTF) of the asset; its nodes 0..J-1 are the bones in
     skeleton order. meta: ``{"dim", "names", "parents", "lengths", "clips": [[name,
-    duration_s]...], "notes", "source"}``: the skeleton's dimension (2 is shown
-    orthographic), bone lengths (glTF has none; the overlay draws tips with them) and the
-    writer's notes on what glTF could not keep.
+    duration_s]...] (the clips written, in the file's order), "notes", "source"}``: the
+    skeleton's dimension (2 is shown orthographic), bone lengths (glTF has none; the overlay
+    draws tips with them) and the writer's notes on what glTF could not keep.
     """
 
     glb: bytes
@@ -40,6 +40,6 @@ def payload_of(asset_or_path: Asset | str | os.PathLike, **load_options: Any) ->
     source = asset.source if isinstance(asset_or_path, Asset) else Path(asset_or_path).name
     meta = {"dim": s.dim, "names": list(s.names), "parents": [int(p) for p in s.parents],
             "lengths": [float(v) for v in s.rest_length],
-            "clips": [[c.name, float(c.duration)] for c in asset.clips.values() if c.tracks],
+            "clips": [[a.name, float(asset.clips[a.name].duration)] for a in doc.animations],
             "notes": list(notes), "source": str(source or "")}
     return Payload(glb_bytes(doc.to_json(), blob), meta)
