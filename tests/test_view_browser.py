@@ -224,14 +224,14 @@ def test_controls_crossfade_onion_and_hover(page):
         page.check("text=onion skin")
         page.wait_for_timeout(200)
         assert page.evaluate("window.bonesView.ghostsShown()") == 6
-        # hovering a joint names its bone
+        page.click("button[title^=play]")
+        assert page.evaluate("window.bonesView.state().playing") is False
+        # hovering a joint (the figure held still) names its bone; a click selects it
         x, y, name = page.evaluate("window.bonesView.jointOnScreen(5)")
         page.mouse.move(x, y)
         assert page.inner_text(".bv-label") == name
         page.mouse.click(x, y)
         assert page.evaluate("window.bonesView.state().selectedBone") == name
-        page.click("button[title^=play]")
-        assert page.evaluate("window.bonesView.state().playing") is False
     assert page.errors == []
 
 
@@ -315,6 +315,14 @@ def test_widget_state_round_trips_through_the_browser(page):
         widget.set_state(changes)
     assert widget.time == pytest.approx(0.9)
     assert widget.clip == "Run" and widget.selected_bone == "b_Head_05"
+    # a click on a joint in the view selects its bone in Python
+    x, y, name = page.evaluate("document.getElementById('out').bonesView.jointOnScreen(12)")
+    assert name != "b_Head_05"
+    page.evaluate("window.saved.length = 0")
+    page.mouse.click(x, y)
+    for changes in page.evaluate("window.saved"):
+        widget.set_state(changes)
+    assert widget.selected_bone == name
     assert page.errors == []
 
 
