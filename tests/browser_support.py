@@ -53,6 +53,7 @@ def browser() -> Iterator[Any]:
 def new_page(b: Any, width: int = 640, height: int = 480) -> Any:
     """A page whose console errors and uncaught exceptions are kept in ``page.errors``."""
     page = b.new_page(viewport={"width": width, "height": height})
+    page.set_default_timeout(60_000)           # SwiftShader on a busy machine is slow
     page.errors = []
     page.on("console", lambda m: m.type == "error" and page.errors.append(m.text))
     page.on("pageerror", lambda e: page.errors.append(str(e)))
