@@ -256,7 +256,7 @@ def test_page_reloads_when_the_file_changes(page, tmp_path):
 def _model_shim(page, widget) -> None:
     """A minimal anywidget model in the page holding the widget's state; the page's
     ``saved`` list collects what the front end sends back with save_changes()."""
-    state = {k: widget.get_state()[k] for k in ("clip", "time", "playing", "speed",
+    state = {k: widget.get_state()[k] for k in ("clip", "time", "playing", "speed", "fade",
                                                   "selected_bone", "height", "meta",
                                                   "error")}
     page.evaluate("""([state, glb]) => {
@@ -298,9 +298,11 @@ def test_widget_state_round_trips_through_the_browser(page):
         page.evaluate("([k, v]) => window.model.fromPython(k, v)",
                       [change["name"], change["new"]])
 
-    widget.observe(to_page, names=["clip", "time", "playing", "selected_bone"])
+    widget.observe(to_page, names=["clip", "time", "playing", "selected_bone", "fade"])
     widget.playing = False
+    widget.fade = 0.0
     widget.clip = "Run"
+    assert page.evaluate("document.getElementById('out').bonesView.fading()") is False
     widget.time = 0.4
     widget.selected_bone = "b_Head_05"
     view = "document.getElementById('out').bonesView.state()"
@@ -309,7 +311,7 @@ def test_widget_state_round_trips_through_the_browser(page):
     assert shown["time"] == pytest.approx(0.4)
     assert shown["selectedBone"] == "b_Head_05"
     # the page answers: its state comes back to Python through save_changes
-    widget.unobserve(to_page, names=["clip", "time", "playing", "selected_bone"])
+    widget.unobserve(to_page, names=["clip", "time", "playing", "selected_bone", "fade"])
     page.evaluate("document.getElementById('out').bonesView.setTime(0.9)")
     for changes in page.evaluate("window.saved"):
         widget.set_state(changes)

@@ -2,8 +2,8 @@
 
 The widget carries bones' glTF export of the asset as bytes and runs the viewer of
 ``bones view`` in the notebook (JupyterLab, Notebook 7, VS Code: anywidget needs no server
-extension). ``time`` (s), ``clip``, ``playing``, ``speed`` and ``selected_bone`` follow the
-view (clicking a bone selects it) and move it when set from Python. Where no kernel runs
+extension). ``time`` (s), ``clip``, ``playing``, ``speed``, ``fade`` and ``selected_bone``
+follow the view (clicking a bone selects it) and move it when set from Python. Where no kernel runs
 (nbviewer, exported HTML) the output's text/html is the static viewer of :func:`to_html`.
 """
 
@@ -26,7 +26,8 @@ except ImportError as e:                    # pragma: no cover - depends on the 
 
 class Viewer(anywidget.AnyWidget):
     """The bones viewer in a notebook. Read or set ``clip``, ``time`` (seconds into the
-    clip), ``playing``, ``speed`` and ``selected_bone`` (a bone name, "" for none)."""
+    clip), ``playing``, ``speed``, ``fade`` (seconds of crossfade when the clip changes) and
+    ``selected_bone`` (a bone name, "" for none)."""
 
     _esm = traitlets.Unicode().tag(sync=True)
     glb = traitlets.Bytes(b"").tag(sync=True)
@@ -36,6 +37,7 @@ class Viewer(anywidget.AnyWidget):
     time = traitlets.Float(0.0).tag(sync=True)
     playing = traitlets.Bool(True).tag(sync=True)
     speed = traitlets.Float(1.0).tag(sync=True)
+    fade = traitlets.Float(0.3).tag(sync=True)
     selected_bone = traitlets.Unicode("").tag(sync=True)
     height = traitlets.Int(DEFAULT_HEIGHT).tag(sync=True)
 

@@ -2,9 +2,10 @@
 //
 // createViewer(THREE, container, options) builds the picture and its controls inside
 // `container` and returns the viewer object the page, the Jupyter widget and the static HTML
-// drive: load(glb, meta), setClip, setTime, play/pause, setSpeed, selectBone, onChange, and
-// the test hooks sample(clip, times) (bone world matrices) and silhouette(...) (a picture
-// under a given view-projection). THREE is the module of three.js with GLTFLoader,
+// drive: load(glb, meta), setClip, setTime, play/pause, setSpeed, setFade, selectBone,
+// onChange, and the test hooks sample(clip, times) (bone world matrices), morphed(clip,
+// times) (morph weights and deformed vertices) and silhouette(...) (a picture under a given
+// view-projection). THREE is the module of three.js with GLTFLoader,
 // OrbitControls and cloneSkinned (three.js in this folder); nothing here imports it, so the
 // widget and the static HTML can pass it in however they load it.
 //
@@ -104,7 +105,7 @@ export function createViewer(THREE, container, options = {}) {
   overlay.renderOrder = 10;
   scene.add(overlay);
 
-  const state = {clip: null, time: 0, playing: true, speed: 1, selectedBone: null};
+  const state = {clip: null, time: 0, playing: true, speed: 1, fade: 0.3, selectedBone: null};
   const listeners = [];
   let meta = null, rigs = [], model = null, grid = null, nodes = [], duration = 0;
   let bounds = [[-1, -1, -1], [1, 1, 1]];
@@ -295,7 +296,7 @@ export function createViewer(THREE, container, options = {}) {
 
   function clipNames() { return rigs.length ? Object.keys(rigs[0].actions) : []; }
 
-  function setClip(name, fade = Number(fadeInput.value) || 0) {
+  function setClip(name, fade = state.fade) {
     if (!rigs.length || !(name in rigs[0].actions) || name === state.clip) return;
     for (const r of rigs) {
       const next = r.actions[name], previous = state.clip && r.actions[state.clip];
@@ -334,6 +335,12 @@ export function createViewer(THREE, container, options = {}) {
   function setSpeed(s) {
     state.speed = Number(s) || 0;
     speedSelect.value = String(state.speed);
+    notify(true);
+  }
+
+  function setFade(seconds) {
+    state.fade = Math.max(0, Number(seconds) || 0);
+    fadeInput.value = String(state.fade);
     notify(true);
   }
 
@@ -489,6 +496,7 @@ export function createViewer(THREE, container, options = {}) {
   playButton.addEventListener("click", () => setPlaying(!state.playing));
   clipSelect.addEventListener("change", () => setClip(clipSelect.value));
   speedSelect.addEventListener("change", () => setSpeed(speedSelect.value));
+  fadeInput.addEventListener("change", () => setFade(fadeInput.value));
   scrub.addEventListener("input", () => { setPlaying(false); setTime(Number(scrub.value)); });
   toggles.mesh.addEventListener("change", () => {
     for (const r of rigs) r.object.traverse((o) => { if (o.isMesh) o.visible = toggles.mesh.checked; });
@@ -634,7 +642,8 @@ export function createViewer(THREE, container, options = {}) {
   }
 
   return {
-    load, showError, setClip, setTime, setPlaying, setSpeed, selectBone, onChange, dispose,
+    load, showError, setClip, setTime, setPlaying, setSpeed, setFade, selectBone, onChange,
+    dispose,
     sample, silhouette, morphed, clipNames,
     play: () => setPlaying(true),
     pause: () => setPlaying(false),

@@ -1,7 +1,7 @@
 // The anywidget front end of bones.show: the viewer driven by the model's traits, and the
 // viewer's state (time, clip, playing, speed, selected bone) written back to them.
-// Traits: glb (bytes), meta (dict), error (str), clip, time, playing, speed, selected_bone,
-// height (pixels).
+// Traits: glb (bytes), meta (dict), error (str), clip, time, playing, speed, fade,
+// selected_bone, height (pixels).
 
 async function render({model, el}) {
   const THREE = await loadThree();
@@ -18,6 +18,7 @@ async function render({model, el}) {
     await viewer.load(model.get("glb"), model.get("meta"));
     applying = true;
     viewer.setSpeed(model.get("speed"));
+    viewer.setFade(model.get("fade"));
     if (model.get("clip")) viewer.setClip(model.get("clip"), 0);
     viewer.setTime(model.get("time"));
     viewer.setPlaying(model.get("playing"));
@@ -32,6 +33,7 @@ async function render({model, el}) {
     model.set("clip", s.clip || "");
     model.set("playing", s.playing);
     model.set("speed", s.speed);
+    model.set("fade", s.fade);
     model.set("selected_bone", s.selectedBone || "");
     model.save_changes();
   };
@@ -45,6 +47,7 @@ async function render({model, el}) {
   from("time", (t) => { if (Math.abs(t - viewer.state().time) > 1e-9) viewer.setTime(t); });
   from("playing", (p) => viewer.setPlaying(p));
   from("speed", (s) => viewer.setSpeed(s));
+  from("fade", (f) => viewer.setFade(f));
   from("selected_bone", (b) => viewer.selectBone(b || null));
   model.on("change:glb", load);
   model.on("change:error", load);
