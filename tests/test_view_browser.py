@@ -241,11 +241,19 @@ def test_page_reloads_when_the_file_changes(page, tmp_path):
     with serving(path) as server:
         open_viewer(page, server.url)
         first = page.evaluate("window.bonesView.version")
+        framed = page.evaluate("window.bonesView.cameraPosition")
+        page.mouse.move(300, 200)                  # pan the view: a reload keeps it
+        page.mouse.down(button="right")
+        page.mouse.move(360, 240, steps=5)
+        page.mouse.up(button="right")
+        moved = page.evaluate("window.bonesView.cameraPosition")
+        assert moved != pytest.approx(framed)
         s = samples.human_skeleton()
         bones.save(bones.Asset(s, {}, []), path)
         os.utime(path, ns=(time.time_ns(), time.time_ns() + 10**9))
         page.wait_for_function(f"window.bonesView.version > {first}", timeout=10_000)
         assert page.evaluate("window.bonesView.clipNames()") == []
+        assert page.evaluate("window.bonesView.cameraPosition") == pytest.approx(moved)
         path.write_text("{ not json")
         page.wait_for_function("window.bonesView.error !== null", timeout=10_000)
         shown = page.inner_text(".bv-error")

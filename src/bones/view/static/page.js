@@ -24,7 +24,7 @@ async function refresh() {
   const response = await fetch(`/model.glb?v=${state.version}`, {cache: "no-store"});
   const glb = await response.arrayBuffer();
   const before = viewer.state();
-  await viewer.load(glb, state.meta);
+  await viewer.load(glb, state.meta, {keepCamera: viewer.version !== null});
   if (before.clip && viewer.clipNames().includes(before.clip)) {
     viewer.setClip(before.clip, 0);
     viewer.setTime(before.time);

@@ -114,9 +114,13 @@ export function createViewer(THREE, container, options = {}) {
 
   // --- loading ---------------------------------------------------------------------------
 
+  // loadOptions: {instances: copies shown, keepCamera: keep the view of the last figure
+  // (a reload of the same file) where it had the same dimension}.
   async function load(glb, figure, loadOptions = {}) {
     const instances = Math.max(1, loadOptions.instances || options.instances || 1);
     const gltf = await new THREE.GLTFLoader().parseAsync(toArrayBuffer(glb), "");
+    const kept = loadOptions.keepCamera && controls && meta && meta.dim === figure.dim
+      ? {camera: camera.clone(), target: controls.target.clone()} : null;
     clear();
     meta = figure;
     errorBox.style.display = "none";
@@ -149,6 +153,12 @@ export function createViewer(THREE, container, options = {}) {
     showNotes(meta.notes || []);
     showMorphs();
     frame(instances > 1 ? columns * size * 1.2 : 0);
+    if (kept) {
+      camera.copy(kept.camera);
+      controls.target.copy(kept.target);
+      controls.update();
+      resize();
+    }
     state.clip = null;
     if (clips.length) setClip(clips[0].name, 0);
     buildOverlay();
@@ -650,6 +660,7 @@ export function createViewer(THREE, container, options = {}) {
     state: () => ({...state, time: currentTime()}),
     // for tests: what is on screen
     get camera() { return camera.type; },
+    get cameraPosition() { return camera.position.toArray(); },
     get bounds() { return bounds; },
     fading: () => !!state.clip && rigs.length > 0 && Object.entries(rigs[0].actions).some(
       ([name, a]) => name !== state.clip && a.isRunning() && a.getEffectiveWeight() > 0),

@@ -49,6 +49,7 @@ async function render({model, el}) {
   from("speed", (s) => viewer.setSpeed(s));
   from("fade", (f) => viewer.setFade(f));
   from("selected_bone", (b) => viewer.selectBone(b || null));
+  model.on("change:height", () => { box.style.height = `${model.get("height") || 480}px`; });
   model.on("change:glb", load);
   model.on("change:error", load);
   viewer.onChange(push);
