@@ -82,6 +82,16 @@ def test_twice_the_size_same_world_rotations_hips_path_doubled():
     np.testing.assert_allclose(heads_t, 2.0 * heads_s, atol=1e-8)
 
 
+def test_morph_weight_tracks_travel_with_the_clip():
+    sk = humanoid(T_RIG)
+    clip = wiggle(sk)
+    face = bones.WeightsTrack("Face", [0.0, clip.duration], [[0.0, 1.0], [1.0, 0.25]])
+    clip = bones.Clip(clip.name, sk, clip.tracks, morph_tracks=[face])
+    out = bones.retarget(clip, sk, sk.replace(rest_translation=2.0 * sk.rest_translation))
+    t = np.linspace(0.0, clip.duration, 7)
+    np.testing.assert_array_equal(out.sample_morphs(t)["Face"], clip.sample_morphs(t)["Face"])
+
+
 def _a_pose(skeleton: bones.Skeleton, degrees: float) -> bones.Skeleton:
     """The rig with its upper arms lowered by `degrees` in the rest pose."""
     q = np.array(skeleton.rest_rotation)

@@ -16,8 +16,8 @@ class Asset:
     warnings holds the reader's warnings as ``path:line: message`` strings; source is the
     path it was read from, if any; format names the reader that produced it.
     extras holds what a format knows beyond bones' model, keyed by format name
-    (``extras["bvh"]`` keeps each joint's channel order, ``extras["gltf"]`` morph target
-    weights), so a writer of the same format can put it back.
+    (``extras["bvh"]`` keeps each joint's channel order), so a writer of the same format can
+    put it back.
     """
 
     skeleton: Skeleton

@@ -421,4 +421,4 @@ def _clip(name: str, clip: Clip, tgt: Skeleton, times: NDArray[np.float64],
     tracks.append(Track.from_checked(tgt.names[hips], "translation", keys, translation))
     events = [e for e in clip.events if e.time <= clip.duration]
     return Clip(name, tgt, tracks, duration=max(clip.duration, float(keys[-1])),
-                events=events, wrap=clip.wrap)
+                events=events, wrap=clip.wrap, morph_tracks=clip.morph_tracks)
