@@ -37,6 +37,8 @@ _EXPORTS: dict[str, str] = {
     "ContactState": "bones.physics.contacts",
     "Contacts": "bones.physics.contacts",
     "Springs": "bones.physics.springs",
+    "Ragdoll": "bones.physics.ragdoll",
+    "skeleton_mjcf": "bones.physics.mjcf",
     "VrmSprings": "bones.physics.vrm",
     "springs_from_vrm": "bones.physics.vrm",
 }
@@ -70,5 +72,7 @@ if TYPE_CHECKING:
         Sphere,
     )
     from bones.physics.contacts import ContactEvent, Contacts, ContactState
+    from bones.physics.mjcf import skeleton_mjcf
+    from bones.physics.ragdoll import Ragdoll
     from bones.physics.springs import Springs
     from bones.physics.vrm import VrmSprings, springs_from_vrm
