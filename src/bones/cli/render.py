@@ -45,6 +45,9 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="render OTHER (its clip named --clip, else its first) beside FILE in "
                    "one picture or video, each in a panel of --size with its own camera (a "
                    "clip and the same clip retargeted: see bones retarget); repeatable")
+    p.add_argument("--physics", metavar="FILE.json", help="play the clip through the "
+                   "colliders, contacts, springs and ragdoll FILE.json describes "
+                   "(docs/physics.md); a bones file's own physics settings are used without it")
     p.add_argument("-o", "--output", required=True, help="the file to write")
     p.set_defaults(run=run)
 
@@ -102,6 +105,8 @@ def run(args: argparse.Namespace) -> int:
     if args.quads is not None and not (math.isfinite(args.quads) and args.quads > 0):
         raise ValueError(f"--quads must be a positive width, got {args.quads:g}")
     asset = open_asset(args)
+    from bones.io.native.physics import with_physics
+    asset = with_physics(asset, args.physics, clip=args.clip, fps=args.fps)
     if args.compare:
         return run_compare(args, asset, size)
     camera = parse_camera(args.camera, asset.skeleton.dim)

@@ -28,6 +28,7 @@ from bones.anim import Clip, Track
 from bones.errors import FormatError, excerpt
 from bones.io.asset import Asset
 from bones.io.files import json_loads, write_text_atomic
+from bones.io.native import physics
 from bones.skeleton import skeleton as skeleton_module
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Skin
@@ -450,4 +451,5 @@ def read(path: Path, strict: bool) -> Asset:
     extras = doc.get("extras") or {}
     if not isinstance(extras, dict):
         raise d.error("extras", "expected an object")
+    physics.check_extras(extras, path)
     return Asset(skeleton, clips, skins, source=str(path), format="native", extras=extras)
