@@ -46,6 +46,7 @@ _EXPORTS: dict[str, str] = {
 __all__ = ["BoneCapsule", "BoneSphere", "Box", "Capsule", "ContactEvent", "ContactState",
            "Contacts", "Plane", "Segment", "SimulationError", "Sphere", "Springs", "VrmSprings",
            "springs_from_vrm"]
+__all__ += ["Ragdoll", "skeleton_mjcf"]
 
 
 def __getattr__(name: str) -> Any:
