@@ -256,3 +256,24 @@ def test_without_pymunk_the_error_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "pymunk", None)
     with pytest.raises(ImportError, match=r'bones\[physics\]'):
         Ragdoll(human_skeleton())
+
+
+def test_kinematic_bones_follow_the_target_and_the_rest_hangs_from_them():
+    s = human_skeleton()
+    ragdoll = Ragdoll(s, gravity=GRAVITY, kinematic=["Root", "Back"])
+    target = s.rest_pose()
+    target.translation[0] = (30.0, 5.0)
+    for _ in range(240):
+        pose = ragdoll.step(1 / 60, target)
+    root = ragdoll.engine.bodies[s.index("Root")]
+    assert tuple(root.position) == pytest.approx((30.0, 5.0), abs=1e-9)
+    world = fk(s, pose)
+    # The pinned back holds still; the legs hang from the pinned hips (pivots hold within
+    # 0.01 units), swung from their setup slant to straight below the hips.
+    assert world[s.index("Back"), :2, 2] == pytest.approx((30.0, 5.0), abs=1e-6)
+    assert np.linalg.norm(world[s.index("LThigh"), :2, 2] - (30.0, 5.0)) < 0.01
+    rest_foot = fk(s, target)[s.index("LFoot"), 0, 2]
+    assert abs(rest_foot - 30.0) > 8.0
+    assert abs(world[s.index("LFoot"), 0, 2] - 30.0) < 3.0
+    with pytest.raises(ValueError, match="kinematic"):
+        Ragdoll(s, kinematic=["Tail"])

@@ -243,3 +243,17 @@ def test_without_mujoco_the_error_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(ImportError, match=r'bones\[physics\]'):
         Ragdoll(humanoid())
+
+
+def test_a_kinematic_root_is_a_mocap_body_that_follows_the_target():
+    s = humanoid()
+    ragdoll = Ragdoll(s, radius=RADIUS, kinematic=["Hips"])
+    root = ET.fromstring(ragdoll.engine.xml)
+    hips = next(b for b in root.iter("body") if b.get("name") == "Hips")
+    assert hips.get("mocap") == "true" and hips.find("freejoint") is None
+    target = s.rest_pose()
+    target.translation[0] = (0.5, 1.2, 0.0)
+    for _ in range(30):
+        pose = ragdoll.step(1 / 60, target)
+    assert engine_world(ragdoll)[0, :3, 3] == pytest.approx((0.5, 1.2, 0.0), abs=1e-9)
+    assert fk(s, pose)[0, :3, 3] == pytest.approx((0.5, 1.2, 0.0), abs=1e-9)

@@ -12,7 +12,8 @@ Its joint sits at the head:
 - a :data:`~bones.skeleton.skeleton.LIMIT_BALL` bone a ``ball`` limited to one cone on the
   whole rotation (MuJoCo's ball limit): the largest cone inside both the skeleton's swing
   cone and its twist range, so the simulated joint never leaves the skeleton's limits;
-- any other bone an unlimited ``ball``.
+- any other bone an unlimited ``ball``;
+- a kinematic bone no joint: a ``mocap`` body at the top level, welded to its parent below.
 
 Bodies of one ragdoll do not collide with each other (``contype`` 2, ``conaffinity`` 1);
 they collide with the world's geoms (``contype`` 1, ``conaffinity`` 2).
@@ -89,9 +90,13 @@ def mjcf_model(skeleton: Skeleton, shapes: BodyShapes, colliders: Sequence[World
     for i, name in enumerate(skeleton.names):
         p = int(shapes.joint_parent[i])
         parent = world if p < 0 else element[p]
-        body = ET.SubElement(parent, "body", name=name, pos=_num(pos[i]), quat=_num(quat[i]))
+        mocap = {"mocap": "true"} if shapes.kinematic[i] and p < 0 else {}
+        body = ET.SubElement(parent, "body", name=name, pos=_num(pos[i]), quat=_num(quat[i]),
+                             **mocap)
         element.append(body)
-        if p < 0:
+        if shapes.kinematic[i]:
+            pass  # a mocap body follows the target; a nested one is welded to its parent
+        elif p < 0:
             ET.SubElement(body, "freejoint", name=name)
         else:
             ET.SubElement(body, "joint", name=name, **_joint(skeleton, i, cone[i]))
@@ -132,10 +137,11 @@ def skeleton_mjcf(skeleton: Skeleton, *, colliders: Sequence[Any] = (),
                   radius: float | ArrayLike | Mapping[str, float] | None = None,
                   density: float | ArrayLike | Mapping[str, float] = 1000.0,
                   gravity: ArrayLike = (0.0, -9.81, 0.0), timestep: float = 0.002,
-                  iterations: int = 100, friction: float = 0.8) -> str:
+                  iterations: int = 100, friction: float = 0.8,
+                  kinematic: Sequence[str | int] = ()) -> str:
     """The MJCF text of `skeleton`'s ragdoll with world `colliders` (see
     :class:`bones.physics.Ragdoll` for the arguments), to load with
     ``mujoco.MjModel.from_xml_string`` or save for MuJoCo's own viewer."""
-    shapes = body_shapes(skeleton, radius, density)
+    shapes = body_shapes(skeleton, radius, density, kinematic)
     return mjcf_model(skeleton, shapes, world_shapes(colliders, 3), gravity=gravity,
                       timestep=timestep, iterations=iterations, friction=friction)

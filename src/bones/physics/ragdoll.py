@@ -65,12 +65,15 @@ class BodyShapes(NamedTuple):
     - ``density`` (J,): mass per unit area (2D) or volume (3D), > 0.
     - ``joint_parent`` (J,): the bone each body hangs from at its head, -1 for a free body
       (a root, or a bone whose position is absolute).
+    - ``kinematic`` (J,) bool: bodies the simulation does not push; they follow the target
+      pose (:meth:`Ragdoll.step`), or stay where :meth:`Ragdoll.start` put them.
     """
 
     end: NDArray[np.float64]
     radius: NDArray[np.float64]
     density: NDArray[np.float64]
     joint_parent: NDArray[np.int64]
+    kinematic: NDArray[np.bool_]
 
 
 def _per_bone(skeleton: Skeleton, value: float | ArrayLike | Mapping[str, float],
@@ -95,7 +98,8 @@ def _per_bone(skeleton: Skeleton, value: float | ArrayLike | Mapping[str, float]
 
 
 def body_shapes(skeleton: Skeleton, radius: float | ArrayLike | Mapping[str, float] | None,
-                density: float | ArrayLike | Mapping[str, float]) -> BodyShapes:
+                density: float | ArrayLike | Mapping[str, float],
+                kinematic: Sequence[str | int] = ()) -> BodyShapes:
     """The capsule of every bone of `skeleton` (see :class:`BodyShapes`).
 
     A bone with a length runs to its tip; a joint of length 0 (BVH, glTF) runs to its first
@@ -124,7 +128,13 @@ def body_shapes(skeleton: Skeleton, radius: float | ArrayLike | Mapping[str, flo
     dens = _per_bone(skeleton, density, np.ones(j), "density")
     free = (skeleton.parents < 0) | (skeleton.flags & ABSOLUTE_POSITION).astype(bool)
     joint_parent = np.where(free, -1, skeleton.parents).astype(np.int64)
-    return BodyShapes(end, radii, dens, joint_parent)
+    moved = np.zeros(j, dtype=bool)
+    for bone in kinematic:
+        try:
+            moved[skeleton.index(bone)] = True
+        except KeyError:
+            raise ValueError(f"kinematic: no bone {bone!r} in the skeleton") from None
+    return BodyShapes(end, radii, dens, joint_parent, moved)
 
 
 class WorldShape(NamedTuple):
@@ -216,6 +226,9 @@ class Ragdoll:
     engine's constraint solver iterations per step. friction: the bodies' friction
     coefficient. joint_damping: 1/s, how fast a joint's spin relative to its parent decays
     (the inertia of the subtree it carries times this is the damper's torque per rad/s).
+    kinematic: bones whose bodies move only as the target pose says (a pinned root from
+    which the rest hangs, a wall or a prop on the skeleton); in 3D a kinematic bone below
+    another is welded to it.
 
     The ragdoll starts at the skeleton's setup pose at rest; :meth:`start` moves it.
     """
@@ -226,7 +239,7 @@ class Ragdoll:
                  gravity: ArrayLike | None = None, strength: float = 0.0,
                  root_strength: float = 0.0, frequency: float = 4.0, substeps: int = 16,
                  iterations: int = 100, friction: float = 0.8,
-                 joint_damping: float = 2.0) -> None:
+                 joint_damping: float = 2.0, kinematic: Sequence[str | int] = ()) -> None:
         if not isinstance(skeleton, Skeleton):
             raise TypeError(f"skeleton must be a bones.Skeleton, got {type(skeleton).__name__}")
         if skeleton.n_bones == 0:
@@ -239,7 +252,7 @@ class Ragdoll:
             if g.shape != (d,) or not np.isfinite(g).all():
                 raise ValueError(f"gravity must be {d} finite numbers, got {gravity!r}")
         self.skeleton = skeleton
-        self.shapes = body_shapes(skeleton, radius, density)
+        self.shapes = body_shapes(skeleton, radius, density, kinematic)
         self.strength = _check_strength(strength, "strength")
         self.root_strength = _check_strength(root_strength, "root_strength")
         frequency = _check_dt(frequency, "frequency")

@@ -93,13 +93,16 @@ class PymunkEngine:
         self.space = space
         own = pymunk.ShapeFilter(group=1)
         self.bodies: list[Any] = []
+        self.kinematic = shapes.kinematic
         for i in range(skeleton.n_bones):
-            body = pymunk.Body()
+            body = (pymunk.Body(body_type=pymunk.Body.KINEMATIC) if self.kinematic[i]
+                    else pymunk.Body())
             end = (float(shapes.end[i, 0]), float(shapes.end[i, 1]))
             r = float(shapes.radius[i])
             shape = (pymunk.Segment(body, (0.0, 0.0), end, r) if np.hypot(*end) > 0
                      else pymunk.Circle(body, r))
-            shape.density = float(shapes.density[i])
+            if not self.kinematic[i]:
+                shape.density = float(shapes.density[i])
             shape.friction = friction
             shape.filter = own
             space.add(body, shape)
@@ -111,20 +114,23 @@ class PymunkEngine:
         self.hi = np.array(skeleton.max_angle)
         for i in np.flatnonzero(~self.free):
             p = int(self.parent[i])
+            if self.kinematic[i] and self.kinematic[p]:
+                continue  # both follow the target
             anchor = skeleton.rest_translation[i] + (skeleton.rest_length[p], 0.0)
             space.add(pymunk.PivotJoint(self.bodies[p], self.bodies[i],
                                         (float(anchor[0]), float(anchor[1])), (0.0, 0.0)))
         limited = np.isfinite(self.lo) & np.isfinite(self.hi) & (self.hi - self.lo < TAU)
-        self.limited = limited & (~self.free | self.absolute)
+        self.limited = limited & (~self.free | self.absolute) & ~self.kinematic
         for i in np.flatnonzero(self.limited):
             other = space.static_body if self.absolute[i] else self.bodies[int(self.parent[i])]
             space.add(pymunk.RotaryLimitJoint(other, self.bodies[i], float(self.lo[i]),
                                               float(self.hi[i])))
         add_colliders(space, world_shapes(colliders, 2), friction)
-        self.mass = np.array([b.mass for b in self.bodies])
+        self.mass = np.array([0.0 if k else b.mass
+                              for b, k in zip(self.bodies, self.kinematic, strict=True)])
         self.cog = np.array([tuple(b.center_of_gravity) for b in self.bodies])
         self._gains(rest, frequency)
-        self.motor_bone = np.flatnonzero(~self.free | self.absolute)
+        self.motor_bone = np.flatnonzero((~self.free | self.absolute) & ~self.kinematic)
         self.motors = []
         for i in self.motor_bone:
             other = space.static_body if self.absolute[i] else self.bodies[int(self.parent[i])]
@@ -138,7 +144,7 @@ class PymunkEngine:
                                                       / self.omega ** 2)))
         self.anchors = []
         correct = float(np.exp(-TAU * frequency))
-        for i in np.flatnonzero(self.free):
+        for i in np.flatnonzero(self.free & ~self.kinematic):
             anchor = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
             pin = pymunk.PivotJoint(anchor, self.bodies[i], (0.0, 0.0), (0.0, 0.0))
             gear = pymunk.GearJoint(anchor, self.bodies[i], 0.0, 1.0)
@@ -159,7 +165,7 @@ class PymunkEngine:
         ragdoll's size)."""
         s = self.skeleton
         cog = np.einsum("jab,jb->ja", rest[:, :2, :2], self.cog) + rest[:, :2, 2]
-        moment = np.array([b.moment for b in self.bodies])
+        moment = np.where(self.kinematic, 0.0, [b.moment for b in self.bodies])
         inertia = np.zeros(s.n_bones)
         mass = np.zeros(s.n_bones)
         for i in range(s.n_bones):
@@ -229,6 +235,8 @@ class PymunkEngine:
             pin.max_force = float(m * self.force_limit[i])
             gear.max_force = float(m * self.torque_limit_root[i])
         if not on:
+            for i in np.flatnonzero(self.kinematic):
+                self.bodies[i].velocity, self.bodies[i].angular_velocity = (0.0, 0.0), 0.0
             self._drive = None
             return
         rel = self._joint_angles(target)
@@ -240,6 +248,7 @@ class PymunkEngine:
             head_speed = (target[:, :2, 2] - previous[:, :2, 2]) / dt
         angle = self._continuous(target)
         spin = rel_speed  # a free bone's joint angle is its world angle
+        self._follow(target, dt)
         for pin, _gear, i in self.anchors:
             anchor = pin.a
             anchor.position = (float(target[i, 0, 2]), float(target[i, 1, 2]))
@@ -248,6 +257,16 @@ class PymunkEngine:
                 np.array(angle[i] - self.bodies[i].angle), np.array(0.0), np.array(0.0)))
             anchor.angular_velocity = float(spin[i])
         self._drive = (rel - rel_speed * dt, rel_speed)
+
+    def _follow(self, target: NDArray[np.float64], dt: float) -> None:
+        """Kinematic bodies set moving so that they reach `target` in `dt` seconds."""
+        angle = self._continuous(target)
+        for i in np.flatnonzero(self.kinematic):
+            body = self.bodies[i]
+            body.velocity = (float((target[i, 0, 2] - body.position.x) / dt),
+                             float((target[i, 1, 2] - body.position.y) / dt))
+            turn = angle[i] - body.angle
+            body.angular_velocity = float((turn - TAU * np.round(turn / TAU)) / dt)
 
     def advance(self, dt: float) -> None:
         if self._drive is not None:

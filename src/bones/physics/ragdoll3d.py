@@ -60,10 +60,12 @@ class MujocoEngine:
         self.model, self.data = model, mujoco.MjData(model)
         names = skeleton.names
         self.body_id = np.array([model.body(n).id for n in names])
-        joint = np.array([model.joint(n).id for n in names])
-        self.joint_type = model.jnt_type[joint]
-        self.qadr = model.jnt_qposadr[joint]
-        self.dadr = model.jnt_dofadr[joint]
+        self.kinematic = shapes.kinematic
+        joint = np.array([-1 if k else model.joint(n).id
+                          for n, k in zip(names, self.kinematic, strict=True)])
+        self.joint_type = np.where(joint >= 0, model.jnt_type[joint], -1)
+        self.qadr = np.where(joint >= 0, model.jnt_qposadr[joint], -1)
+        self.mocap = model.body_mocapid[self.body_id]
         self.parent = shapes.joint_parent
         self.body_quat = np.array(model.body_quat[self.body_id])
         self.axis = np.array(model.jnt_axis[joint])
@@ -91,6 +93,8 @@ class MujocoEngine:
         for i in range(len(rot)):
             a = int(self.qadr[i])
             kind = self.joint_type[i]
+            if a < 0:
+                continue
             if kind == mj.mjtJoint.mjJNT_FREE:
                 qpos[a:a + 3] = world[i, :3, 3]
                 qpos[a + 3:a + 7] = rot[i]
@@ -100,6 +104,12 @@ class MujocoEngine:
                 d = delta[i]
                 qpos[a] = 2.0 * np.arctan2(np.dot(d[1:], self.axis[i]), d[0])
         return qpos
+
+    def _move_mocap(self, world: NDArray[np.float64]) -> None:
+        """Kinematic top-level bodies (MuJoCo mocap bodies) to their frames in `world`."""
+        for i in np.flatnonzero(self.mocap >= 0):
+            self.data.mocap_pos[self.mocap[i]] = world[i, :3, 3]
+            self.data.mocap_quat[self.mocap[i]] = from_matrix(world[i, :3, :3])
 
     def _velocity(self, before: NDArray[np.float64], after: NDArray[np.float64],
                   dt: float) -> NDArray[np.float64]:
@@ -111,6 +121,7 @@ class MujocoEngine:
     def place(self, world: NDArray[np.float64], previous: NDArray[np.float64] | None,
               dt: float) -> None:
         d = self.data
+        self._move_mocap(world)
         d.qpos[:] = self.qpos_of(world)
         d.qvel[:] = 0.0 if previous is None else self._velocity(self.qpos_of(previous),
                                                                  d.qpos, dt)
@@ -119,6 +130,8 @@ class MujocoEngine:
 
     def drive(self, target: NDArray[np.float64] | None, previous: NDArray[np.float64] | None,
               dt: float, strength: float, root_strength: float) -> None:
+        if target is not None:
+            self._move_mocap(target)
         if target is None or (strength <= 0 and root_strength <= 0):
             self._drive = None
             self.model.dof_damping[:] = self.base_damping
