@@ -211,7 +211,8 @@ def test_blend_hands_the_character_back_to_its_animation():
     ({"density": float("nan")}, "density"),
     ({"strength": -1.0}, "strength"),
     ({"gravity": (0.0, 1.0, 2.0)}, "gravity"),
-    ({"substeps": 0}, "substeps"),
+    ({"rate": 0.0}, "rate"),
+    ({"iterations": 0}, "iterations"),
     ({"frequency": 0.0}, "frequency"),
 ])
 def test_bad_settings_name_the_parameter(kwargs, name):

@@ -222,7 +222,8 @@ class Ragdoll:
     value}`` mapping; see :func:`body_shapes`). gravity: (D,) units/s², default 9.81 down
     the -y axis. strength: joint motor strength (0 a limp ragdoll, 1 tracks the animation
     with a time constant of 1 / (2π `frequency`) s); root_strength: the same for the root bodies'
-    world position and angle. substeps: engine steps per :meth:`step`; iterations: the
+    world position and angle. rate: engine steps per second (each :meth:`step` takes the
+    whole number of equal steps nearest this rate, at least one); iterations: the
     engine's constraint solver iterations per step. friction: the bodies' friction
     coefficient. joint_damping: 1/s, how fast a joint's spin relative to its parent decays
     (the inertia of the subtree it carries times this is the damper's torque per rad/s).
@@ -237,7 +238,7 @@ class Ragdoll:
                  radius: float | ArrayLike | Mapping[str, float] | None = None,
                  density: float | ArrayLike | Mapping[str, float] = 1000.0,
                  gravity: ArrayLike | None = None, strength: float = 0.0,
-                 root_strength: float = 0.0, frequency: float = 4.0, substeps: int = 16,
+                 root_strength: float = 0.0, frequency: float = 4.0, rate: float = 960.0,
                  iterations: int = 100, friction: float = 0.8,
                  joint_damping: float = 2.0, kinematic: Sequence[str | int] = ()) -> None:
         if not isinstance(skeleton, Skeleton):
@@ -256,12 +257,11 @@ class Ragdoll:
         self.strength = _check_strength(strength, "strength")
         self.root_strength = _check_strength(root_strength, "root_strength")
         frequency = _check_dt(frequency, "frequency")
-        for name, value in (("substeps", substeps), ("iterations", iterations)):
-            if not isinstance(value, int | np.integer) or value < 1:
-                raise ValueError(f"{name} must be a whole number >= 1, got {value!r}")
+        if not isinstance(iterations, int | np.integer) or iterations < 1:
+            raise ValueError(f"iterations must be a whole number >= 1, got {iterations!r}")
+        self.rate = _check_dt(rate, "rate")
         friction = _check_strength(friction, "friction")
         joint_damping = _check_strength(joint_damping, "joint_damping")
-        self.substeps = int(substeps)
         self.time = 0.0
         self._length = np.array(skeleton.rest_length)
         self._target: NDArray | None = None
@@ -319,15 +319,16 @@ class Ragdoll:
         self._check()
 
     def step(self, dt: float, target: Pose | None = None) -> Pose:
-        """Advance the simulation by `dt` seconds (in :attr:`substeps` engine steps) and
+        """Advance the simulation by `dt` seconds (in engine steps of about 1 / :attr:`rate` s) and
         return the pose. With `target` (the animation's pose now) and a :attr:`strength` or
         :attr:`root_strength` above 0, joint motors pull the bodies toward it."""
         dt = _check_dt(dt)
         goal = None if target is None else self._world_of(target, "target")
         self._engine.drive(goal, self._target, dt, self.strength, self.root_strength)
         self._target = goal
-        h = dt / self.substeps
-        for _ in range(self.substeps):
+        steps = max(1, round(dt * self.rate))
+        h = dt / steps
+        for _ in range(steps):
             self._engine.advance(h)
         self._check()
         self.time += dt
@@ -338,7 +339,7 @@ class Ragdoll:
         if bad is not None:
             raise SimulationError(f"the simulation blew up: body {self.skeleton.names[bad]!r} "
                                f"left the finite range at t = {self.time:.6g} s (try a smaller "
-                               "dt, more substeps or a lower strength)")
+                               "dt, a higher rate or a lower strength)")
 
     def world(self) -> NDArray[np.float64]:
         """The engine's body transforms (J, D+1, D+1), read from the engine now."""

@@ -40,8 +40,9 @@ def _near(angle: NDArray[np.float64], lo: NDArray[np.float64],
           hi: NDArray[np.float64]) -> NDArray[np.float64]:
     """`angle` plus the whole turns that bring it nearest the interval [lo, hi] (its
     middle where the interval is open): the representation the angle limit reads."""
-    mid = np.where(np.isfinite(lo) & np.isfinite(hi), 0.5 * (lo + hi),
-                   np.where(np.isfinite(lo), lo, np.where(np.isfinite(hi), hi, 0.0)))
+    has_lo, has_hi = np.isfinite(lo), np.isfinite(hi)
+    low, high = np.where(has_lo, lo, 0.0), np.where(has_hi, hi, 0.0)
+    mid = np.where(has_lo & has_hi, 0.5 * (low + high), low + high)
     return angle - TAU * np.round((angle - mid) / TAU)
 
 

@@ -19,8 +19,10 @@ Every section is optional. ``contacts`` takes the keyword arguments of
 :class:`bones.physics.Contacts` (the colliders are the file's), each ``springs`` entry those
 of :class:`bones.physics.Springs` (``chains`` required; a bone, ``[root, tip]`` or ``[root,
 tip, end]`` each), ``ragdoll`` those of :class:`bones.physics.Ragdoll` plus ``start``: the
-clip time (seconds) at which the character goes limp or powered (``strength``), carrying its
-velocities; ``after``: seconds simulated past the clip's end (default 0).
+clip time (seconds) at which the character becomes a ragdoll, limp or powered (``strength``,
+``root_strength``: its motors then track the clip), carrying its velocities; ``limp``: the
+time its motors let go; ``after``: seconds simulated past the clip's end (default 0).
+Springs run last, on top of the contacts' or the ragdoll's pose.
 
 Reading (:meth:`PhysicsSettings.from_json`) checks the document's shape and numbers and
 raises :class:`bones.FormatError` naming the source and the JSON place (``colliders[1].
@@ -61,10 +63,11 @@ SPRING_KEYS = {"chains": "chains", "stiffness": "per_bone", "damping": "per_bone
                "mass": "per_bone", "inertia": "per_bone", "limit": "per_bone",
                "drag": "per_bone", "hit_radius": "per_bone", "mix": "per_bone",
                "gravity": "vectors", "wind": "vectors", "model": "models", "rate": "number"}
-RAGDOLL_KEYS = {"start": "number", "after": "number", "radius": "per_bone",
+RAGDOLL_KEYS = {"start": "number", "limp": "number", "after": "number", "radius": "per_bone",
                 "density": "per_bone", "gravity": "vector", "strength": "number",
-                "root_strength": "number", "frequency": "number", "substeps": "whole",
-                "iterations": "whole", "friction": "number", "joint_damping": "number"}
+                "root_strength": "number", "frequency": "number", "rate": "number",
+                "iterations": "whole", "friction": "number", "joint_damping": "number",
+                "kinematic": "bones"}
 
 
 class _Checker:
@@ -238,7 +241,7 @@ class PhysicsSettings:
         ragdoll = (None if doc.get("ragdoll") is None
                    else check.obj(doc["ragdoll"], f"{at}ragdoll", RAGDOLL_KEYS))
         if ragdoll is not None:
-            for key in ("start", "after"):
+            for key in ("start", "limp", "after"):
                 if ragdoll.get(key, 0.0) < 0:
                     raise check.fail(f"{at}ragdoll.{key}", "expected seconds >= 0, got "
                                      f"{ragdoll[key]}")
@@ -302,8 +305,9 @@ class PhysicsRun:
         rag = settings.ragdoll
         self.start = None if rag is None else float(rag.get("start", 0.0))
         self.after = 0.0 if rag is None else float(rag.get("after", 0.0))
+        self.limp = None if rag is None or "limp" not in rag else float(rag["limp"])
         self._ragdoll_args = {} if rag is None else _tuples(
-            {k: v for k, v in rag.items() if k not in ("start", "after")})
+            {k: v for k, v in rag.items() if k not in ("start", "limp", "after")})
         if rag is not None:  # checked now, against this skeleton
             self._new_ragdoll()
         self._last: Pose | None = None
@@ -330,20 +334,27 @@ class PhysicsRun:
 
     def step(self, pose: Pose, time: float, dt: float) -> Pose:
         """The animated `pose` (unbatched) at clip `time` seconds, `dt` seconds after the
-        previous call, with the physics applied."""
-        if self.ragdoll is not None:
-            strong = self.ragdoll.strength > 0 or self.ragdoll.root_strength > 0
-            return self.ragdoll.step(dt, pose if strong else None)
+        previous call, with the physics applied: contacts (until the ragdoll starts), the
+        ragdoll (from ``ragdoll.start``; its motors off from ``ragdoll.limp``), then the
+        springs."""
         out = pose
-        if self.contacts is not None:
-            out = self.contacts.apply(out, time=time)
+        if self.ragdoll is None:
+            if self.contacts is not None:
+                out = self.contacts.apply(out, time=time)
+            if self.start is not None and time >= self.start - 1e-9:
+                self.ragdoll = self._new_ragdoll()
+                self.ragdoll.start(out, self._last, dt if self._last is not None else None)
+                self._last = out
+                out = self.ragdoll.pose()
+            else:
+                self._last = out
+        else:
+            if self.limp is not None and time >= self.limp - 1e-9:
+                self.ragdoll.strength = self.ragdoll.root_strength = 0.0
+            strong = self.ragdoll.strength > 0 or self.ragdoll.root_strength > 0
+            out = self.ragdoll.step(dt, pose if strong else None)
         for s in self.springs:
             out = s.step(out, dt)
-        if self.start is not None and time >= self.start - 1e-9:
-            self.ragdoll = self._new_ragdoll()
-            self.ragdoll.start(out, self._last, dt if self._last is not None else None)
-            out = self.ragdoll.pose()
-        self._last = out
         return out
 
     def bake(self, clip: Clip, fps: float, *, name: str | None = None) -> Clip:

@@ -1,0 +1,141 @@
+"""Physics where the user is: ``bones render --physics``, the demo's kick scene (the foot stops
+at the wall, the hair swings, the body falls onto the floor) and ``bones demo``'s kick video."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+from PIL import Image
+
+import bones
+from bones.cli import main
+from bones.pose.fk import fk, tails
+from bones.samples import animated_human
+
+from render_support import headless
+
+pytest.importorskip("pymunk", reason='the ragdoll needs pymunk: pip install "bones[physics]"')
+
+from bones.cli.demo import FLOOR_Y, RAGDOLL_START, WALL_X, kick_scene  # noqa: E402
+
+FPS = 30.0
+
+
+@pytest.fixture(scope="module")
+def kick():
+    """The kick scene stepped at 30 fps: (skeleton, the clip's poses, the physics' poses,
+    frame times, the contacts' capsule radii by bone)."""
+    asset, settings, _ = kick_scene()
+    s = asset.skeleton
+    clip = asset.clips["kick"]
+    run = settings.build(s)
+    frames = int(round((clip.duration + run.after) * FPS)) + 1
+    times = np.arange(frames) / FPS
+    animated = [clip.sample(min(t, clip.duration)) for t in times]
+    simulated = [run.step(p, float(t), 1 / FPS) for p, t in zip(animated, times, strict=True)]
+    radius = dict(zip(run.contacts.bone_names, run.contacts.radius, strict=True))
+    return s, animated, simulated, times, radius
+
+
+def test_the_kick_passes_through_the_wall_without_physics(kick):
+    s, animated, _, _, _ = kick
+    foot = s.index("RFoot")
+    reach = max(tails(fk(s, p), p.length)[foot, 0] for p in animated)
+    assert reach > WALL_X + 20
+
+
+def test_the_wall_stops_the_foot(kick):
+    s, _, simulated, times, radius = kick
+    leg = ("RThigh", "RShin", "RFoot")
+    length = sum(s.rest_length[s.index(b)] for b in leg)
+    before = [p for p, t in zip(simulated, times, strict=True) if t < RAGDOLL_START]
+    for pose in before:
+        world = fk(s, pose)
+        ends = np.concatenate([world[:, :2, 2], tails(world, pose.length)])
+        for b in leg:
+            i = s.index(b)
+            for point in (ends[i], ends[s.n_bones + i]):
+                # Every point of the leg's capsules stays on the near side of the wall.
+                assert point[0] + radius[b] <= WALL_X + 1e-6 * length
+    # The kick reached the wall: the foot touched it.
+    foot = s.index("RFoot")
+    closest = max(tails(fk(s, p), p.length)[foot, 0] for p in before)
+    assert closest + radius["RFoot"] > WALL_X - 1e-3
+
+
+def test_the_rest_of_the_body_keeps_its_animation_during_the_kick(kick):
+    s, animated, simulated, times, _ = kick
+    leg = [s.index(b) for b in ("RThigh", "RShin", "RFoot")]
+    hair = [s.index(b) for b in ("Hair1", "Hair2", "Hair3")]
+    others = [i for i in range(s.n_bones) if i not in leg + hair]
+    for a, p, t in zip(animated, simulated, times, strict=True):
+        if t < RAGDOLL_START:
+            assert np.array_equal(p.rotation[others], a.rotation[others])
+
+
+def test_the_hair_swings(kick):
+    s, animated, simulated, times, _ = kick
+    hair = s.index("Hair2")
+    lag = [abs(p.rotation[hair] - a.rotation[hair])
+           for a, p, t in zip(animated, simulated, times, strict=True) if t < RAGDOLL_START]
+    assert max(lag) > 0.05
+
+
+def test_then_the_body_falls_onto_the_floor(kick):
+    s, _, simulated, _, _ = kick
+    last = fk(s, simulated[-1])
+    hips_drop = fk(s, simulated[0])[s.index("Root"), 1, 2] - last[s.index("Root"), 1, 2]
+    assert hips_drop > 40
+    points = np.concatenate([last[:, :2, 2], tails(last, simulated[-1].length)])
+    body = [i for i, n in enumerate(s.names) if n != "Wall"]
+    lowest = points[body + [s.n_bones + i for i in body], 1].min()
+    assert lowest > FLOOR_Y - 1.0   # lying on it, not through it
+    assert lowest < FLOOR_Y + 10.0
+
+
+@pytest.fixture
+def walker_file(tmp_path):
+    path = tmp_path / "walker.json"
+    bones.save(animated_human(), path)
+    return path
+
+
+def test_render_takes_a_physics_file(tmp_path, walker_file, capsys):
+    headless((8, 8))
+    settings = tmp_path / "physics.json"
+    settings.write_text(json.dumps({
+        "colliders": [{"type": "plane", "point": [0, -95], "normal": [0, 1]}],
+        "ragdoll": {"start": 0.5, "after": 0.5, "gravity": [0, -981]}}))
+    out = tmp_path / "fall.gif"
+    assert main(["render", str(walker_file), "--physics", str(settings), "--size", "64x64",
+                 "-o", str(out)]) == 0
+    assert "wrote" in capsys.readouterr().out
+    with Image.open(out) as im:
+        assert im.n_frames == 45   # the 1 s walk and 0.5 s of falling at 30 fps
+
+
+def test_render_refuses_a_bad_physics_file_naming_the_place(tmp_path, walker_file, capsys):
+    settings = tmp_path / "physics.json"
+    settings.write_text(json.dumps({"colliders": [{"type": "sphere", "center": [0, 0],
+                                                   "radius": -3}]}))
+    out = tmp_path / "out.gif"
+    assert main(["render", str(walker_file), "--physics", str(settings), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "physics.json" in err and "colliders[0]" in err and "radius" in err
+    settings.write_text(json.dumps({"contacts": {"bones": ["Tail"]}}))
+    assert main(["render", str(walker_file), "--physics", str(settings), "-o", str(out)]) == 2
+    err = capsys.readouterr().err
+    assert "contacts" in err and "Tail" in err
+    assert not out.exists()
+
+
+def test_demo_renders_the_kick(tmp_path, capsys):
+    headless((8, 8))
+    assert main(["demo", "--output-dir", str(tmp_path), "--size", "64x64"]) == 0
+    out = capsys.readouterr().out
+    assert str((tmp_path / "kick.gif").resolve()) in out
+    with Image.open(tmp_path / "kick.gif") as im:
+        assert im.n_frames == round((RAGDOLL_START + 0.2 + 1.5) * FPS)   # 2.7 s at 30 fps
+    assert (tmp_path / "kick.mp4").stat().st_size > 0
