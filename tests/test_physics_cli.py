@@ -13,12 +13,11 @@ import bones
 from bones.cli import main
 from bones.pose.fk import fk, tails
 from bones.samples import animated_human
-
 from render_support import headless
 
 pytest.importorskip("pymunk", reason='the ragdoll needs pymunk: pip install "bones[physics]"')
 
-from bones.cli.demo import FLOOR_Y, RAGDOLL_START, WALL_X, kick_scene  # noqa: E402
+from bones.cli.demo import FLOOR_Y, RAGDOLL_START, WALL_X, kick_scene
 
 FPS = 30.0
 
@@ -31,7 +30,7 @@ def kick():
     s = asset.skeleton
     clip = asset.clips["kick"]
     run = settings.build(s)
-    frames = int(round((clip.duration + run.after) * FPS)) + 1
+    frames = round((clip.duration + run.after) * FPS) + 1
     times = np.arange(frames) / FPS
     animated = [clip.sample(min(t, clip.duration)) for t in times]
     simulated = [run.step(p, float(t), 1 / FPS) for p, t in zip(animated, times, strict=True)]

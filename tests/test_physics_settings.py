@@ -122,7 +122,7 @@ def test_a_settings_file_loads_and_bad_json_names_the_line(tmp_path):
     bad.write_text('{"colliders": [\n  {"type": "plane",, }]}')
     with pytest.raises(FormatError, match=r"bad\.json:2"):
         native_physics.load(bad)
-    with pytest.raises(FormatError, match="missing.json"):
+    with pytest.raises(FormatError, match=r"missing\.json"):
         native_physics.load(tmp_path / "missing.json")
 
 

@@ -126,8 +126,8 @@ def run(args: argparse.Namespace) -> int:
 def render_kick(out: Path, size: tuple[int, int], view: Any) -> None:
     """The kick scene (:func:`kick_scene`) baked at 30 fps and rendered to kick.gif and
     kick.mp4 in `out`; a note instead where the physics extra is not installed."""
-    import importlib.util
     import dataclasses
+    import importlib.util
 
     from bones.render.frames import export_animation
 
