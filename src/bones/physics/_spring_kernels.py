@@ -26,6 +26,9 @@ from bones.physics._contact_kernels import signed_distance
 STIFFNESS, DAMPING, MASS, INERTIA, LIMIT, HIT_RADIUS, DRAG, VRM = range(8)
 GRAVITY, WIND, MIX = 8, 11, 14
 PARAM_COLUMNS = 15
+#: Rounds of sliding a particle out of colliders along its bone's length (a curved collider
+#: or a second one can leave it inside after one); fewer where one moves nothing.
+COLLIDE_ROUNDS = 4
 
 
 @njit(cache=True)
@@ -45,20 +48,27 @@ def _put(a, i, k, v):
 
 
 @njit(cache=True)
-def _lerp(a, b, f):
-    return (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f)
+def _blend(a, b, c, wa, wb, wc):
+    return (a[0] * wa + b[0] * wb + c[0] * wc, a[1] * wa + b[1] * wb + c[1] * wc,
+            a[2] * wa + b[2] * wb + c[2] * wc)
 
 
 @njit(cache=True)
-def _segment(a, b, f):
-    """The segment vector between a and b at fraction f: its direction turned at a constant
-    rate, its length in between."""
-    la, lb = qv.norm(a), qv.norm(b)
-    length = la + (lb - la) * f
-    if la < 1e-300 or lb < 1e-300:
-        return _lerp(a, b, f)
-    turn = qv.slerp((1.0, 0.0, 0.0, 0.0), qv.arc(a, b), f)
-    return qv.scaled(qv.rotate(turn, a), length / la)
+def _segment(a, b, c, wa, wb, wc):
+    """The segment vector between three frames' a, b, c by the interpolation weights: the
+    blended vector, at the blended length."""
+    v = _blend(a, b, c, wa, wb, wc)
+    n = qv.norm(v)
+    length = qv.norm(a) * wa + qv.norm(b) * wb + qv.norm(c) * wc
+    if n < 1e-300:
+        return v
+    return qv.scaled(v, length / n)
+
+
+@njit(cache=True)
+def _column_scale(world, i, j, c):
+    n = math.sqrt(world[i, j, 0, c] ** 2 + world[i, j, 1, c] ** 2 + world[i, j, 2, c] ** 2)
+    return 1.0 / n if n > 1e-300 else 0.0
 
 
 @njit(cache=True)
@@ -68,13 +78,12 @@ def _rotation_of(world, i, j):
     if dim == 2:
         a = math.atan2(world[i, j, 1, 0], world[i, j, 0, 0])
         return (math.cos(0.5 * a), 0.0, 0.0, math.sin(0.5 * a))
-    cols = []
-    for c in range(3):
-        n = math.sqrt(world[i, j, 0, c] ** 2 + world[i, j, 1, c] ** 2 + world[i, j, 2, c] ** 2)
-        cols.append(1.0 / n if n > 1e-300 else 0.0)
-    r = ((world[i, j, 0, 0] * cols[0], world[i, j, 0, 1] * cols[1], world[i, j, 0, 2] * cols[2]),
-         (world[i, j, 1, 0] * cols[0], world[i, j, 1, 1] * cols[1], world[i, j, 1, 2] * cols[2]),
-         (world[i, j, 2, 0] * cols[0], world[i, j, 2, 1] * cols[1], world[i, j, 2, 2] * cols[2]))
+    c0 = _column_scale(world, i, j, 0)
+    c1 = _column_scale(world, i, j, 1)
+    c2 = _column_scale(world, i, j, 2)
+    r = ((world[i, j, 0, 0] * c0, world[i, j, 0, 1] * c1, world[i, j, 0, 2] * c2),
+         (world[i, j, 1, 0] * c0, world[i, j, 1, 1] * c1, world[i, j, 1, 2] * c2),
+         (world[i, j, 2, 0] * c0, world[i, j, 2, 1] * c1, world[i, j, 2, 2] * c2))
     return qv.from_matrix(r)
 
 
@@ -126,9 +135,31 @@ def _clamped(v, most):
 
 
 @njit(cache=True)
-def _collide(x, i, k, f, coll0, coll1, mask, chain, radius, row):
-    """x pushed out of every collider of the chain's mask (at fraction f of the frame) to a
-    distance of at least `radius`."""
+def _slide(x, head, length, n, gap):
+    """x moved to the nearest point at `length` from `head` (where it already is) that lies
+    `gap` further along the unit normal n: on the circle where that sphere meets the plane
+    through x + gap n across n; straight out along n where the plane is beyond reach."""
+    q = qv.add(x, qv.scaled(n, gap))
+    offset = qv.dot(qv.sub(q, head), n)
+    rest = length * length - offset * offset
+    if rest <= 0.0:
+        return q
+    centre = qv.add(head, qv.scaled(n, offset))
+    v = qv.sub(x, centre)
+    v = qv.sub(v, qv.scaled(n, qv.dot(v, n)))
+    size = qv.norm(v)
+    if size < 1e-300:
+        return q
+    return qv.add(centre, qv.scaled(v, math.sqrt(rest) / size))
+
+
+@njit(cache=True)
+def _collide(x, i, f, coll0, coll1, mask, chain, radius, head, length, vrm, row):
+    """x slid out of every collider of the chain's mask (at fraction f of the frame) to a
+    distance of at least `radius`, keeping `length` from `head`; and whether any moved it.
+    vrm: as VRMC_springBone does it instead: pushed straight out, then put back at `length`
+    along the line from the head."""
+    pushed = False
     for c in range(coll0.shape[1]):
         if not mask[chain, c]:
             continue
@@ -138,23 +169,28 @@ def _collide(x, i, k, f, coll0, coll1, mask, chain, radius, row):
         row[8], row[9], row[10], row[11] = q[0], q[1], q[2], q[3]
         dist, n = signed_distance(row, x)
         if dist < radius:
-            x = qv.add(x, qv.scaled(n, radius - dist))
-    return x
+            if vrm:
+                x = _on_sphere(qv.add(x, qv.scaled(n, radius - dist)), head, n, length)
+            else:
+                x = _slide(x, head, length, n, radius - dist)
+            pushed = True
+    return x, pushed
 
 
 @njit(cache=True)
-def _advance_one(i, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors,
-                 params, fractions, h, x, xp, last, d_prev, d_cur, scratch, row):
+def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors,
+                 params, weights, h, x, xp, last, d_prev, d_cur, scratch, row):
     n_bones = parents.shape[0]
     head = scratch[0]
     anim = scratch[1]
     moved = scratch[2]
     bad = -1
-    for f in fractions:
+    for st in range(weights.shape[0]):
+        f, wm, w0, w1 = weights[st, 0], weights[st, 1], weights[st, 2], weights[st, 3]
         for k in range(n_bones):
             p = params[k]
-            a = _lerp(_v(h0, i, k), _v(h1, i, k), f)
-            w = _segment(_v(s0, i, k), _v(s1, i, k), f)
+            a = _blend(_v(hm, i, k), _v(h0, i, k), _v(h1, i, k), wm, w0, w1)
+            w = _segment(_v(sm, i, k), _v(s0, i, k), _v(s1, i, k), wm, w0, w1)
             parent = parents[k]
             if parent < 0:
                 hd = a
@@ -194,10 +230,12 @@ def _advance_one(i, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, ancho
                               qv.scaled(accel, h * h))
             nxt = qv.add(xk, step)
             nxt = _on_sphere(nxt, hd, rest_dir, length)
-            if coll0.shape[1]:
-                nxt = _collide(nxt, i, k, f, coll0, coll1, mask, chain_of[k], p[HIT_RADIUS],
-                               row)
-                nxt = _on_sphere(nxt, hd, rest_dir, length)
+            vrm = p[VRM] != 0.0
+            for _ in range((1 if vrm else COLLIDE_ROUNDS) if coll0.shape[1] else 0):
+                nxt, pushed = _collide(nxt, i, f, coll0, coll1, mask, chain_of[k],
+                                       p[HIT_RADIUS], hd, length, vrm, row)
+                if not pushed:
+                    break
             if bad < 0 and not (math.isfinite(nxt[0]) and math.isfinite(nxt[1])
                                 and math.isfinite(nxt[2])):
                 bad = k
@@ -223,15 +261,18 @@ def _on_sphere(x, centre, fallback, length):
 
 
 @kernel_pair(min_per_thread=2048)
-def advance(h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, params,
-            fractions, h, x, xp, last, d_prev, d_cur, failed):
+def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, params,
+            weights, h, x, xp, last, d_prev, d_cur, failed):
     """Fixed steps of N characters' K particles (see the module docstring).
 
-    h0, s0 / h1, s1 (N, K, 3): the animated heads and segments at the start and end of the
-    frame; coll0 / coll1 (N, C, 12) the packed colliders then; mask (chains, C) which
+    hm, sm / h0, s0 / h1, s1 (N, K, 3): the animated heads and segments one frame before
+    the frame's start, at its start and at its end; coll0 / coll1 (N, C, 12) the packed
+    colliders at the start and end; mask (chains, C) which
     colliders each chain meets; chain_of, parents (the simulated parent or -1), anchors (the
-    chain's first bone) (K,); params (K, PARAM_COLUMNS); fractions (S,) where in the frame
-    each step ends; h the step in seconds. State, updated: x, xp (N, K, 3) the particles now
+    chain's first bone) (K,); params (K, PARAM_COLUMNS); weights (S, 4) per step: where in
+    the frame it ends (0..1, for the colliders) and the weights of the three frames' inputs
+    there (quadratic through the three, or linear between the last two); h the step in
+    seconds. State, updated: x, xp (N, K, 3) the particles now
     and one step ago, last (N, K, 3) each anchor's head at the last step, d_prev / d_cur
     (N, K, 4) the bones' world turns one step ago and now. failed (N,): the first bone whose
     particle left the finite numbers, else -1.
@@ -240,8 +281,8 @@ def advance(h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents, anchors, para
     for i in prange(h0.shape[0]):
         scratch = np.empty((3, n_bones, 3))
         row = np.empty(12)
-        failed[i] = _advance_one(i, h0, s0, h1, s1, coll0, coll1, mask, chain_of, parents,
-                                 anchors, params, fractions, h, x, xp, last, d_prev, d_cur,
+        failed[i] = _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, mask, chain_of,
+                                 parents, anchors, params, weights, h, x, xp, last, d_prev, d_cur,
                                  scratch, row)
 
 
@@ -262,3 +303,18 @@ def corrections(d_prev, d_cur, parents, frame_rotation, alpha, mix, out):
             frame = _q(frame_rotation, i, k)
             c = qv.mul(qv.conj(frame), qv.mul(d, frame))
             _put(out, i, k, qv.slerp(ident, c, mix[i, k]))
+
+
+@kernel_pair(min_per_thread=8192)
+def turn_rotations(corrections, ids, rotation):
+    """rotation (N, J, 4) local quaternions, in place: bone ids[k] turned by corrections
+    (N, K, 4) (new = C · old), with the old one's sign."""
+    for i in prange(rotation.shape[0]):
+        for k in range(ids.shape[0]):
+            j = ids[k]
+            old = (rotation[i, j, 0], rotation[i, j, 1], rotation[i, j, 2], rotation[i, j, 3])
+            new = qv.aligned(old, qv.mul(_q(corrections, i, k), old))
+            rotation[i, j, 0] = new[0]
+            rotation[i, j, 1] = new[1]
+            rotation[i, j, 2] = new[2]
+            rotation[i, j, 3] = new[3]

@@ -69,6 +69,8 @@ MAX_STEPS = 120
 #: The largest stiffness · step² / mass of the "spine" law (its Verlet steps stay stable
 #: and within 1e-3 of the exact spring's phase well under this).
 MAX_STIFF_STEP = 1.0
+#: Rounds of pushing particles out of colliders (see the kernels' COLLIDE_ROUNDS).
+COLLIDE_ROUNDS = 4
 #: At most this many particle steps (characters × bones × steps) run in NumPy while Numba is
 #: not loaded.
 NUMPY_MAX_WORK = 2048
@@ -152,7 +154,7 @@ class Springs:
         self._colliders(colliders, collider_groups)
         self._mix_default = params[:, MIX].copy()
         self._state: dict[str, Any] | None = None
-        self._teleport = False
+        self._teleport: bool | tuple[NDArray, NDArray] = False
         #: "auto" (NumPy for small work while Numba is not loaded, else the kernels),
         #: "numpy" (the reference) or "numba".
         self.backend = "auto"
@@ -312,11 +314,39 @@ class Springs:
         it, at rest."""
         self._state = None
 
-    def teleport(self) -> None:
-        """The character jumps between this frame and the next: the next :meth:`step` moves
-        the state with each chain (keeping its swing and velocity) instead of simulating the
-        jump."""
-        self._teleport = True
+    def teleport(self, offset: ArrayLike | None = None,
+                 rotation: float | ArrayLike | None = None) -> None:
+        """The character jumps between the last frame and the next: the next :meth:`step`
+        carries the springs' state (particles, velocities, the frames it interpolates from)
+        with the jump instead of simulating it, so nothing whips.
+
+        offset: the jump, a world D-vector, and rotation (radians in 2D, a unit quaternion in
+        3D) a turn about the world origin applied before it (p -> rotation p + offset); the
+        same for every character of the batch. Without them each chain is carried rigidly
+        with its first bone's head and parent frame from the last frame to the next (the
+        jump then also drops that frame's own movement).
+        """
+        if offset is None and rotation is None:
+            self._teleport = True
+            return
+        d = self.dim
+        t = np.zeros(3)
+        if offset is not None:
+            v = np.asarray(offset, dtype=np.float64)
+            if v.shape != (d,) or not np.isfinite(v).all():
+                raise ValueError(f"offset must be a finite {d}-vector, got {offset!r}"[:200])
+            t[:d] = v
+        q = np.array([1.0, 0.0, 0.0, 0.0])
+        if rotation is not None:
+            if d == 2:
+                a = _number(rotation, "rotation")
+                q = np.array([np.cos(a / 2), 0.0, 0.0, np.sin(a / 2)])
+            else:
+                q = np.asarray(rotation, dtype=np.float64)
+                if q.shape != (4,) or not np.isfinite(q).all() or np.linalg.norm(q) < 1e-12:
+                    raise ValueError(f"rotation must be a non-zero quaternion, got {rotation!r}")
+                q = q / np.linalg.norm(q)
+        self._teleport = (q, t)
 
     @property
     def particles(self) -> NDArray[np.float64] | None:
@@ -355,18 +385,22 @@ class Springs:
                 raise ValueError(f"pose batch of {n} after steps of {state['x'].shape[0]}: "
                                  "call reset() first")
             state = self._state = self._initial(frame)
-        elif self._teleport:
-            self._move_with(state, frame)
+            self._teleport = False
+            return self._output(flat, self._corrections(state, frame, self._mixes(mix, n, shape)),
+                                shape)
+        if self._teleport is not False:
+            self._move_with(state, frame, self._teleport)
         self._teleport = False
         elapsed = state["acc"] + dt * scale
         steps = min(int(elapsed // self.h), MAX_STEPS)
         first = self.h - state["acc"]
         span = dt * scale
-        fractions = np.array([(first + s * self.h) / span for s in range(steps)]) if steps \
-            else np.zeros(0)
         state["acc"] = elapsed - steps * self.h if steps < MAX_STEPS else 0.0
         if steps:
-            self._advance(state, frame, np.minimum(fractions, 1.0))
+            ends = np.minimum((first + self.h * np.arange(steps)) / span, 1.0)
+            self._advance(state, frame, _weights(ends, state["span"] / span
+                                                 if state["older"] is not None else 0.0))
+        state["older"], state["span"] = state["frame"], span
         state["frame"] = frame
         mixes = self._mixes(mix, n, shape)
         corr = self._corrections(state, frame, mixes)
@@ -441,37 +475,65 @@ class Springs:
         ident = np.zeros((n, k, 4))
         ident[..., 0] = 1.0
         return {"x": tips.copy(), "xp": tips.copy(), "last": frame["heads"].copy(),
-                "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame}
+                "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame,
+                "older": None, "span": 0.0}
 
-    def _move_with(self, state: dict[str, Any], frame: dict[str, NDArray]) -> None:
-        """Carry the state rigidly with each chain's anchor from the last frame to this one."""
-        before = state["frame"]
-        a = self.anchors
-        h0, h1 = before["heads"][:, a], frame["heads"][:, a]
-        r0, r1 = before["frame_rotation"][:, a], frame["frame_rotation"][:, a]
-        rel = quat.multiply(r1, quat.conjugate(r0))
-        for key in ("x", "xp"):
-            state[key] = h1 + quat.rotate_vectors(rel, state[key] - h0)
+    def _move_with(self, state: dict[str, Any], frame: dict[str, NDArray],
+                   jump: bool | tuple[NDArray, NDArray]) -> None:
+        """Carry the state over a jump: by the given (rotation, offset), or rigidly with each
+        chain's anchor from the last frame to this one."""
+        if jump is True:
+            before = state["frame"]
+            a = self.anchors
+            h0, h1 = before["heads"][:, a], frame["heads"][:, a]
+            rel = quat.multiply(frame["frame_rotation"][:, a],
+                                quat.conjugate(before["frame_rotation"][:, a]))
+            shift = h1 - quat.rotate_vectors(rel, h0)
+            state["older"] = None
+            state["frame"] = frame
+        else:
+            rel, shift = jump
+            for key in ("frame", "older"):
+                if state[key] is not None:
+                    state[key] = self._moved_inputs(state[key], rel, shift)
+        for key in ("x", "xp", "last"):
+            state[key] = quat.rotate_vectors(rel, state[key]) + shift
         for key in ("d_prev", "d_cur"):
             state[key] = quat.multiply(quat.multiply(rel, state[key]), quat.conjugate(rel))
-        state["last"] = frame["heads"].copy()
-        state["frame"] = frame
+        if jump is True:
+            state["last"] = frame["heads"].copy()
+
+    def _moved_inputs(self, inputs: dict[str, NDArray], rel: NDArray, shift: NDArray
+                      ) -> dict[str, NDArray]:
+        """A frame's inputs as if the character had stood moved by (rel, shift) then: heads,
+        segments, parent frames and the bone colliders (world colliders stay)."""
+        out = {"heads": quat.rotate_vectors(rel, inputs["heads"]) + shift,
+               "segments": quat.rotate_vectors(rel, inputs["segments"]),
+               "frame_rotation": quat.multiply(rel, inputs["frame_rotation"])}
+        rows = inputs["colliders"].copy()
+        bone = slice(len(self._world_rows), None)
+        for a in (slice(1, 4), slice(4, 7)):
+            rows[:, bone, a] = quat.rotate_vectors(rel, rows[:, bone, a]) + shift
+        out["colliders"] = rows
+        return out
 
     def _advance(self, state: dict[str, Any], frame: dict[str, NDArray],
-                 fractions: NDArray[np.float64]) -> None:
+                 weights: NDArray[np.float64]) -> None:
         before = state["frame"]
+        older = state["older"] or before
         n, k = frame["heads"].shape[:2]
         failed = np.full(n, -1, dtype=np.int64)
-        args = (before["heads"], before["segments"], frame["heads"], frame["segments"],
+        args = (older["heads"], older["segments"], before["heads"], before["segments"],
+                frame["heads"], frame["segments"],
                 before["colliders"], frame["colliders"], self._mask, self.chain_of,
-                self.parents, self.anchors, self.params, fractions, self.h, state["x"],
+                self.parents, self.anchors, self.params, weights, self.h, state["x"],
                 state["xp"], state["last"], state["d_prev"], state["d_cur"], failed)
-        if self._numpy(n * k * len(fractions)):
+        if self._numpy(n * k * len(weights)):
             advance_numpy(*args)
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.advance(n * k * len(fractions), *args)
+            _spring_kernels.advance(n * k * len(weights), *args)
         bad = failed[failed >= 0]
         if bad.size:
             character = int(np.flatnonzero(failed >= 0)[0])
@@ -500,9 +562,13 @@ class Springs:
         rotation = flat.rotation
         if self.dim == 2:
             rotation[:, ids] += 2.0 * np.arctan2(corr[..., 3], corr[..., 0])
-        else:
+        elif self._numpy(corr.shape[0] * corr.shape[1]):
             turned = quat.multiply(corr, rotation[:, ids])
             rotation[:, ids] = quat.align_signs(rotation[:, ids], turned)
+        else:
+            from bones.physics import _spring_kernels
+
+            _spring_kernels.turn_rotations(corr.shape[0] * corr.shape[1], corr, ids, rotation)
         j, d = self.skeleton.n_bones, self.dim
         rot = (*shape, j) if d == 2 else (*shape, j, 4)
         out = Pose.__new__(Pose)
@@ -511,6 +577,24 @@ class Springs:
         out.scale = flat.scale.reshape(*shape, j, d)
         out.length = flat.length.reshape(*shape, j)
         return out
+
+
+def _weights(ends: NDArray[np.float64], back: float) -> NDArray[np.float64]:
+    """Per step (S, 4): where in the frame it ends (fraction f of the frame) and the weights
+    of the inputs one frame back, at the frame's start and at its end there: the quadratic
+    through the three frames (the one before lying `back` frame lengths before the start),
+    or the straight line between the last two where `back` is 0 (no frame before)."""
+    f = np.asarray(ends, dtype=np.float64)
+    out = np.zeros((len(f), 4))
+    out[:, 0] = f
+    if back <= 0.0:
+        out[:, 2], out[:, 3] = 1.0 - f, f
+        return out
+    t0, t1, t2 = -back, 0.0, 1.0
+    out[:, 1] = (f - t1) * (f - t2) / ((t0 - t1) * (t0 - t2))
+    out[:, 2] = (f - t0) * (f - t2) / ((t1 - t0) * (t1 - t2))
+    out[:, 3] = (f - t0) * (f - t1) / ((t2 - t0) * (t2 - t1))
+    return out
 
 
 def _number(value: Any, name: str) -> float:
@@ -573,16 +657,12 @@ def _arc(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(((na < 1e-300) | (nb < 1e-300))[..., None], ident, q)
 
 
-def _segment_np(a: NDArray, b: NDArray, f: float) -> NDArray:
-    la = np.linalg.norm(a, axis=-1)
-    lb = np.linalg.norm(b, axis=-1)
-    ident = np.zeros((*a.shape[:-1], 4))
-    ident[..., 0] = 1.0
-    turn = quat.slerp(ident, _arc(a, b), f)
-    out = quat.rotate_vectors(turn, a) * ((la + (lb - la) * f) / np.where(la > 1e-300, la, 1.0)
-                                          )[..., None]
-    tiny = ((la < 1e-300) | (lb < 1e-300))[..., None]
-    return np.where(tiny, a + (b - a) * f, out)
+def _segment_np(a: NDArray, b: NDArray, c: NDArray, w: tuple[float, float, float]
+                ) -> NDArray:
+    v = a * w[0] + b * w[1] + c * w[2]
+    length = sum(np.linalg.norm(x, axis=-1) * wx for x, wx in zip((a, b, c), w, strict=True))
+    n = np.linalg.norm(v, axis=-1)
+    return v * np.where(n < 1e-300, 1.0, length / np.where(n < 1e-300, 1.0, n))[..., None]
 
 
 def _on_sphere_np(x: NDArray, centre: NDArray, fallback: NDArray, length: NDArray) -> NDArray:
@@ -617,9 +697,10 @@ def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
     return heads, segments, rot
 
 
-def advance_numpy(h0: NDArray, s0: NDArray, h1: NDArray, s1: NDArray, coll0: NDArray,
-                  coll1: NDArray, mask: NDArray, chain_of: NDArray, parents: NDArray,
-                  anchors: NDArray, params: NDArray, fractions: NDArray, h: float,
+def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArray,
+                  s1: NDArray, coll0: NDArray, coll1: NDArray, mask: NDArray,
+                  chain_of: NDArray, parents: NDArray, anchors: NDArray, params: NDArray,
+                  weights: NDArray, h: float,
                   x: NDArray, xp: NDArray, last: NDArray, d_prev: NDArray, d_cur: NDArray,
                   failed: NDArray) -> None:
     """The NumPy reference of the kernel ``advance`` (same arguments, same updates), one
@@ -630,11 +711,11 @@ def advance_numpy(h0: NDArray, s0: NDArray, h1: NDArray, s1: NDArray, coll0: NDA
     moved = np.zeros((n, k_bones, 3))
     ident = np.zeros((n, 4))
     ident[:, 0] = 1.0
-    for f in fractions:
+    for f, wm, w0, w1 in weights:
         for k in range(k_bones):
             p = params[k]
-            a = h0[:, k] + (h1[:, k] - h0[:, k]) * f
-            w = _segment_np(s0[:, k], s1[:, k], f)
+            a = hm[:, k] * wm + h0[:, k] * w0 + h1[:, k] * w1
+            w = _segment_np(sm[:, k], s0[:, k], s1[:, k], (wm, w0, w1))
             parent = parents[k]
             if parent < 0:
                 hd, turn = a, ident
@@ -664,22 +745,46 @@ def advance_numpy(h0: NDArray, s0: NDArray, h1: NDArray, s1: NDArray, coll0: NDA
                 accel = force / p[MASS] + p[GRAVITY:GRAVITY + 3]
                 step = velocity * math.exp(-p[DAMPING] * h) + accel * (h * h)
             nxt = _on_sphere_np(xk + step, hd, rest_dir, length)
-            if coll0.shape[1]:
+            active = np.ones(n, dtype=np.bool_)
+            vrm = p[VRM] != 0.0
+            for _ in range((1 if vrm else COLLIDE_ROUNDS) if coll0.shape[1] else 0):
+                pushed = np.zeros(n, dtype=np.bool_)
                 for c in range(coll0.shape[1]):
                     if not mask[chain_of[k], c]:
                         continue
                     row = coll0[:, c] + (coll1[:, c] - coll0[:, c]) * f
                     row[:, 8:12] /= np.linalg.norm(row[:, 8:12], axis=-1, keepdims=True)
                     dist, normal = _rows_distance(row, nxt)
-                    push = np.where(dist < p[HIT_RADIUS], p[HIT_RADIUS] - dist, 0.0)
-                    nxt = nxt + normal * push[:, None]
-                nxt = _on_sphere_np(nxt, hd, rest_dir, length)
+                    inside = active & (dist < p[HIT_RADIUS])
+                    gap = p[HIT_RADIUS] - dist
+                    slid = _on_sphere_np(nxt + normal * gap[:, None], hd, normal, length) \
+                        if vrm else _slide_np(nxt, hd, length, normal, gap)
+                    nxt = np.where(inside[:, None], slid, nxt)
+                    pushed |= inside
+                active &= pushed
+                if not active.any():
+                    break
             bad = ~np.isfinite(nxt).all(axis=-1) & (failed < 0)
             failed[bad] = k
             xp[:, k] = xk
             x[:, k] = nxt
             d_prev[:, k] = d_cur[:, k]
             d_cur[:, k] = quat.normalize(quat.multiply(_arc(rest_dir, nxt - hd), turn))
+
+
+def _slide_np(x: NDArray, head: NDArray, length: NDArray, n: NDArray, gap: NDArray
+              ) -> NDArray:
+    """The kernels' ``_slide``, elementwise."""
+    q = x + n * gap[:, None]
+    offset = np.einsum("ij,ij->i", q - head, n)
+    rest = length * length - offset * offset
+    centre = head + n * offset[:, None]
+    v = x - centre
+    v = v - n * np.einsum("ij,ij->i", v, n)[:, None]
+    size = np.linalg.norm(v, axis=-1)
+    on = centre + v * (np.sqrt(np.maximum(rest, 0.0)) / np.where(size < 1e-300, 1.0, size))[
+        :, None]
+    return np.where(((rest <= 0.0) | (size < 1e-300))[:, None], q, on)
 
 
 def _rows_distance(rows: NDArray, points: NDArray) -> tuple[NDArray, NDArray]:
