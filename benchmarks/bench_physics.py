@@ -11,6 +11,9 @@ moment of the kick) against 4 colliders.
 
 from __future__ import annotations
 
+from collections.abc import Callable
+from typing import Any
+
 import numpy as np
 
 import bones
@@ -121,11 +124,83 @@ def contacts_section() -> None:
           f"   ({query_np[0] / query[0]:.1f}x the kernel)")
 
 
+def ragdoll_humanoid_3d() -> bones.Skeleton:
+    """A 9-bone 3D figure (metres) with ball-and-socket hips, chest, head and arms and hinge
+    knees, standing 1 m up."""
+    from bones.math.quaternion import from_axis_angle
+
+    z = (0.0, 0.0, 1.0)
+    b = SkeletonBuilder(dim=3)
+    b.add_bone("Hips", translation=(0.0, 1.0, 0.0), rotation=from_axis_angle(z, np.pi / 2),
+               length=0.3)
+    b.add_bone("Chest", "Hips", length=0.3)
+    b.add_bone("Head", "Chest", length=0.2)
+    back = from_axis_angle(z, np.pi)
+    for side, offset in (("L", 0.15), ("R", -0.15)):
+        b.add_bone(f"{side}Thigh", "Hips", translation=(-0.3, 0.0, offset), rotation=back,
+                   length=0.45)
+        b.add_bone(f"{side}Shin", f"{side}Thigh", length=0.45)
+        b.add_bone(f"{side}Arm", "Chest", translation=(0.0, 0.0, 1.5 * offset), rotation=back,
+                   length=0.3)
+    s = b.build().with_ball_socket("Chest", 0.5, -0.3, 0.3)
+    for side in "LR":
+        s = s.with_ball_socket(f"{side}Thigh", 1.0, -0.4, 0.4)
+        s = s.with_hinge(f"{side}Shin", z, -2.4, 0.0)
+    return s
+
+
+def ragdoll_engine_step(ragdoll: Any) -> Callable[[], None]:
+    """One 60 Hz frame of engine steps alone (no pose mapping), as Ragdoll.step takes them."""
+    steps = max(1, round(ragdoll.rate / 60))
+    h = 1 / 60 / steps
+    engine = ragdoll.engine
+
+    def call() -> None:
+        for _ in range(steps):
+            engine.advance(h)
+    return call
+
+
+def ragdoll_section(name: str, ragdoll: Any) -> None:
+    """Bodies stepped per second on one engine, and the pose mapping beside the step."""
+    for _ in range(30):  # fall a little: contacts and limits at work
+        ragdoll.step(1 / 60)
+    bodies = ragdoll.skeleton.n_bones
+    steps = max(1, round(ragdoll.rate / 60))
+    frame = three_runs(lambda: ragdoll.step(1 / 60))
+    engine = three_runs(ragdoll_engine_step(ragdoll))
+    mapping = three_runs(ragdoll.pose)
+    print(f"\nragdoll on {name}: {bodies} bodies, {steps} engine steps per 60 Hz frame")
+    print(f"  Ragdoll.step (engine + checks + pose)  {spread(frame, 1e6, 'us per frame')}")
+    print(f"  engine steps alone                     {spread(engine, 1e6, 'us per frame')}")
+    print(f"  pose mapping alone (world -> Pose)     {spread(mapping, 1e6, 'us per frame')}"
+          f"   ({mapping[0] / engine[0]:.2f}x the engine steps)")
+    print(f"  bodies stepped per second              {bodies * steps / engine[0]:,.0f}"
+          f" (engine), {bodies * steps / frame[0]:,.0f} (whole step)")
+
+
+def ragdolls() -> None:
+    from bones.physics import Ragdoll
+    from bones.samples import human_skeleton
+
+    try:
+        human = Ragdoll(human_skeleton(), colliders=[Plane((0.0, -150.0), (0.0, 1.0))],
+                        gravity=(0.0, -981.0))
+        figure = Ragdoll(ragdoll_humanoid_3d(), radius=0.06,
+                         colliders=[Plane((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))])
+    except ImportError as e:
+        print(f"\nragdolls skipped: {e}")
+        return
+    ragdoll_section("pymunk (the 2D human)", human)
+    ragdoll_section("MuJoCo (a 3D figure)", figure)
+
+
 def main() -> None:
     header("bench_physics: springs and contacts per frame")
     with busy(busy_from_argv()):
         springs_section()
         contacts_section()
+        ragdolls()
 
 
 if __name__ == "__main__":
