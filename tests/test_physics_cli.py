@@ -138,3 +138,64 @@ def test_demo_renders_the_kick(tmp_path, capsys):
     with Image.open(tmp_path / "kick.gif") as im:
         assert im.n_frames == round((RAGDOLL_START + 0.2 + 1.5) * FPS)   # 2.7 s at 30 fps
     assert (tmp_path / "kick.mp4").stat().st_size > 0
+
+
+# ------------------------------------------------------------------- the editor's toggle
+
+def editor_on_the_human():
+    from bones.editor.controller import Controller
+    from bones.editor.document import Document
+    from bones.editor.view import View
+    from bones.samples import human_skeleton
+
+    return Controller(Document(human_skeleton()), View(400, 400))
+
+
+def test_the_editor_toggle_stops_the_bones_at_a_wall_the_user_drags():
+    ctl = editor_on_the_human()
+    assert ctl.shown_pose().allclose(ctl.doc.pose, atol=0.0)
+    ctl.key("g")
+    assert ctl.physics_on() and "physics on" in ctl.status_line()
+    s = ctl.doc.skeleton
+    # The wall starts clear of the puppet: nothing moves, nothing touches.
+    assert ctl.shown_pose().allclose(ctl.doc.pose)
+    assert len(ctl.physics.touches) == 0
+    # Drag the wall's line into the right arm and leg.
+    start = ctl.view.to_screen(np.array([ctl.physics.wall_x, 0.0]))
+    end = ctl.view.to_screen(np.array([15.0, 0.0]))
+    ctl.press(*start)
+    ctl.motion(*end)
+    ctl.release(*end)
+    assert ctl.physics.wall_x == pytest.approx(15.0)
+    assert not ctl.doc.dirty                     # moving the wall edits nothing
+    shown = ctl.shown_pose()
+    world = fk(s, shown)
+    radius = dict(zip(ctl.physics.contacts.bone_names, ctl.physics.contacts.radius,
+                      strict=True))
+    for b, r in radius.items():
+        i = s.index(b)
+        tip = tails(world, shown.length)[i]
+        assert max(world[i, 0, 2], tip[0]) + r <= 15.0 + 1e-6 * s.rest_length.sum()
+    touches = ctl.physics.touches
+    assert len(touches) >= 2 and np.allclose(touches[:, 0], 15.0)
+    # The document's own pose is untouched; off again shows it as it is.
+    original = fk(s, ctl.doc.pose)
+    assert tails(original, ctl.doc.pose.length)[:, 0].max() > 20.0
+    ctl.key("g")
+    assert not ctl.physics_on() and ctl.shown_pose().allclose(ctl.doc.pose, atol=0.0)
+
+
+def test_the_editor_keeps_a_files_physics_settings(tmp_path):
+    from bones.editor.files import open_document, save_document
+    from bones.io.native import physics as native_physics
+    from bones.physics.settings import PhysicsSettings
+
+    asset = animated_human()
+    settings = {"colliders": [{"type": "plane", "point": [0, -60], "normal": [0, 1]}]}
+    native_physics.attach(asset, PhysicsSettings.from_json(settings))
+    path = tmp_path / "human.json"
+    bones.save(asset, path)
+    doc = open_document(path)
+    assert doc.physics_settings.to_json() == settings
+    save_document(doc, tmp_path / "again.json")
+    assert native_physics.settings_of(bones.load(tmp_path / "again.json")).to_json() == settings

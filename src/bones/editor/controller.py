@@ -20,9 +20,11 @@ import numpy as np
 from bones.editor import adapters, skin_overlay
 from bones.editor.document import Document
 from bones.editor.files import Autosaver, dump_frame, open_document, save_document
+from bones.editor.physics import EditorPhysics
 from bones.editor.view import View, pick
 from bones.errors import FormatError
 from bones.pose.fk import heads, tails
+from bones.pose.pose import Pose
 
 #: The tutorial's steps: 0.1 rad per left / right press, 0.1 length per up / down press.
 ANGLE_STEP = 0.1
@@ -89,6 +91,8 @@ BINDINGS: tuple[Binding, ...] = (
     Binding(("s",), False, "s", "skin: off, rigid quads, joint fill, weighted mesh (when the "
             "file has one)", "toggle_skin"),
     Binding(("f",), False, "f", "frame the puppet in the window", "frame_all"),
+    Binding(("g",), False, "g", "physics on / off: bones stop at the wall (drag its line to "
+            "move it) and at the file's colliders; touches are marked", "toggle_physics"),
     Binding(("h", "f1"), False, "h / f1", "this help on / off", "toggle_help"),
     Binding(("z",), True, "ctrl+z / ctrl+y", "undo / redo (ctrl+shift+z: redo)", "undo"),
     Binding(("y",), True, "", "", "redo"),
@@ -105,6 +109,7 @@ MOUSE_HELP = (
     ("left drag a bone", "select it and turn it with the mouse about its head (shift: 15° "
                          "steps); a click just selects"),
     ("left drag a tip", "pose the chain with IK so that tip follows the mouse"),
+    ("left drag the wall", "with physics on: move the wall"),
     ("timeline strip", "click or drag to scrub"),
     ("mouse wheel", "zoom"),
     ("right / middle drag", "pan"),
@@ -155,6 +160,8 @@ class Controller:
         self._drag_bone = -1
         self._grab: tuple[float, float] = (0.0, 0.0)
         self._wanted = 0.0
+        #: The physics toggle's state (None until first switched on), see :meth:`shown_pose`.
+        self.physics: EditorPhysics | None = None
 
     # ----------------------------------------------------------------- messages
     def tell(self, message: str, error: bool = False) -> None:
@@ -317,6 +324,28 @@ class Controller:
         self.skin_mode = order[(at + 1) % len(order)]
         self.tell(f"skin: {self.skin_mode}")
 
+    def toggle_physics(self, shift: bool) -> None:
+        if self.physics is None or self.physics.skeleton is not self.doc.skeleton:
+            world = self.doc.world()
+            ends = np.concatenate([heads(world), tails(world, self.doc.state.length)])
+            reach = float(np.ptp(ends[:, 0]))
+            self.physics = EditorPhysics(self.doc.skeleton, float(ends[:, 0].max())
+                                         + 0.25 * max(reach, 1.0), _file_colliders(self.doc))
+        self.physics.enabled = not self.physics.enabled
+        self.tell("physics on: bones stop at the wall (drag it)" if self.physics.enabled
+                  else "physics off")
+
+    def physics_on(self) -> bool:
+        """Whether the physics toggle is on (for the current skeleton)."""
+        return (self.physics is not None and self.physics.enabled
+                and self.physics.skeleton is self.doc.skeleton)
+
+    def shown_pose(self) -> Pose:
+        """The pose to draw: the document's, kept out of the wall while physics is on."""
+        if self.physics_on():
+            return self.physics.apply(self.doc.pose)
+        return self.doc.pose
+
     def toggle_help(self, shift: bool) -> None:
         self.help_visible = not self.help_visible
 
@@ -384,6 +413,10 @@ class Controller:
             return
         point = self.view.to_world(px, py)
         doc = self.doc
+        if self.physics_on() and abs(point[0] - self.physics.wall_x) * self.view.zoom \
+                <= GRAB_PIXELS:
+            self._drag = "wall"
+            return
         hit = pick(doc.world(), doc.state.length, point, GRAB_PIXELS / self.view.zoom,
                    prefer=doc.selected)
         if hit is None:
@@ -413,6 +446,9 @@ class Controller:
             self._timed(lambda: doc.timeline.scrub(frac * self.timeline_end(), self.timeline_end()))
             return
         point = self.view.to_world(px, py)
+        if self._drag == "wall":
+            self.physics.move_wall(point[0])
+            return
         if self._drag == "move":
             doc.move_puppet(point)
         elif self._drag == "rotate":
@@ -432,7 +468,9 @@ class Controller:
 
     def release(self, px: float, py: float, shift: bool = False) -> None:
         """Left button up."""
-        if self._drag is not None and self._drag != "scrub":
+        if self._drag == "wall":
+            self.motion(px, py, shift)
+        elif self._drag is not None and self._drag != "scrub":
             self.motion(px, py, shift)
             self.doc.end_gesture()
         self._drag = None
@@ -484,6 +522,9 @@ class Controller:
         first = [f"{name}{' *' if doc.dirty else ''}",
                  f"t {tl.time:.3f}/{doc.duration:.3f} s {play} {tl.speed:g}x "
                  f"loop {'on' if tl.loop else 'off'}"]
+        if self.physics_on():
+            first.append(f"physics on, wall at x {self.physics.wall_x:.1f}, "
+                         f"{len(self.physics.touches)} touching")
         if self.message:
             first.append(self.message)
         return [" | ".join(first),
@@ -497,6 +538,12 @@ class Controller:
         if self.prompt is not None:
             return f"{self.prompt.label}: {self.prompt.text}_  (return: ok, escape: cancel)"
         return None
+
+
+def _file_colliders(doc: Document) -> list:
+    """The world colliders of the physics settings the document's file carries, if any."""
+    settings = doc.physics_settings
+    return [] if settings is None else [c for c in settings.world_colliders() if c.dim == 2]
 
 
 def _warned(doc: Document) -> str:

@@ -63,6 +63,9 @@ class Document:
         self.timeline = Timeline()
         self.skins = list(skins or [])
         self.warnings: list[str] = []
+        #: The file's physics settings (:class:`bones.physics.settings.PhysicsSettings`),
+        #: kept for saving and for the physics toggle's colliders; None when it has none.
+        self.physics_settings = None
         self._gesture: tuple[str, Snapshot] | None = None
 
     # ----------------------------------------------------------------- reading

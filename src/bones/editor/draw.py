@@ -22,6 +22,8 @@ if TYPE_CHECKING:
     from bones.render import Renderer
 
 LIMIT_COLOR = (0.2, 0.8, 1.0, 0.9)
+WALL_COLOR = (0.85, 0.55, 0.2, 1.0)
+TOUCH_COLOR = (1.0, 0.2, 0.2, 1.0)
 ONION_ALPHA = 0.3
 PANEL_COLOR = (0.1, 0.1, 0.12, 0.85)
 TEXT_COLOR = (1.0, 1.0, 1.0, 1.0)
@@ -36,7 +38,7 @@ HELP_KEY_WIDTH = 130
 def draw(renderer: Renderer, ctl: Controller, skin: SkinOverlay) -> None:
     """One frame of the editor into the renderer's target (after ``renderer.begin``)."""
     doc = ctl.doc
-    skeleton, pose = doc.skeleton, doc.pose
+    skeleton, pose = doc.skeleton, ctl.shown_pose()
     world = fk(skeleton, pose)
     skin.draw(renderer, ctl.skin_mode, skeleton, pose, world, doc.skins)
     if ctl.onion:
@@ -45,6 +47,7 @@ def draw(renderer: Renderer, ctl: Controller, skin: SkinOverlay) -> None:
                                 alpha=ONION_ALPHA)
     renderer.draw_bones(skeleton, world, pose.length, selected=doc.selected)
     _draw_limits(renderer, ctl, world)
+    _draw_physics(renderer, ctl)
     _draw_timeline(renderer, ctl)
     _draw_text(renderer, ctl)
 
@@ -84,6 +87,18 @@ def _draw_limits(renderer: Renderer, ctl: Controller, world: np.ndarray) -> None
     ends = head + 1.4 * radius * np.array([[math.cos(base + a), math.sin(base + a)]
                                            for a in rays])
     renderer.draw_lines(np.broadcast_to(head, ends.shape), ends, LIMIT_COLOR, width=1.0)
+
+
+def _draw_physics(renderer: Renderer, ctl: Controller) -> None:
+    """With physics on: the wall as a line down the window and a dot at every touch."""
+    if not ctl.physics_on():
+        return
+    physics = ctl.physics
+    (_, top), (_, bottom) = (ctl.view.to_world(0, 0), ctl.view.to_world(0, ctl.view.height))
+    renderer.draw_lines([[physics.wall_x, top]], [[physics.wall_x, bottom]], WALL_COLOR,
+                        width=3.0)
+    if len(physics.touches):
+        renderer.draw_points(physics.touches, TOUCH_COLOR, size=9.0)
 
 
 def _draw_timeline(renderer: Renderer, ctl: Controller) -> None:

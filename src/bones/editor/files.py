@@ -22,6 +22,7 @@ from pathlib import Path
 
 from bones.editor.document import Document
 from bones.io.asset import Asset
+from bones.io.native import physics as physics_files
 from bones.io.registry import FORMATS, detect, format_for_suffix, load, save
 from bones.io.tutorial import asset as tutorial_asset
 from bones.io.tutorial import text as tutorial
@@ -66,6 +67,7 @@ def open_document(path: str | Path) -> Document:
     keys, notes = tutorial_asset.asset_keys(asset)
     doc = Document(asset.skeleton, keys=keys, path=p, format=fmt.name, skins=asset.skins)
     doc.warnings = [*asset.warnings, *notes]
+    doc.physics_settings = physics_files.settings_of(asset)
     return doc
 
 
@@ -101,11 +103,13 @@ def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
 
 def as_asset(doc: Document) -> Asset:
     """The document as an Asset: the skeleton with the working pose as its setup pose, the
-    keyframes as the clip ``"animation"``, and the skins."""
+    keyframes as the clip ``"animation"``, the skins and the file's physics settings."""
     skeleton = doc.skeleton.with_rest(doc.pose)
     k = doc.keys
     clips = {tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(skeleton, k)} if k else {}
-    return Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""))
+    asset = Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""))
+    physics_files.attach(asset, doc.physics_settings)
+    return asset
 
 
 def cache_dir() -> Path:
