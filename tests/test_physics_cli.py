@@ -199,3 +199,78 @@ def test_the_editor_keeps_a_files_physics_settings(tmp_path):
     assert doc.physics_settings.to_json() == settings
     save_document(doc, tmp_path / "again.json")
     assert native_physics.settings_of(bones.load(tmp_path / "again.json")).to_json() == settings
+
+
+WINDOW_SCRIPT = r'''
+import json, os, sys
+os.environ["SDL_VIDEODRIVER"] = "offscreen"
+os.environ["SDL_AUDIODRIVER"] = "dummy"
+import numpy as np
+import pygame
+from bones.editor.controller import Controller
+from bones.editor.document import Document
+from bones.editor.draw import TOUCH_COLOR, WALL_COLOR
+from bones.editor.view import View
+from bones.editor.window import EditorWindow
+from bones.samples import human_skeleton
+
+try:
+    win = EditorWindow(Controller(Document(human_skeleton()), View(400, 400)), (400, 400))
+except Exception as e:
+    print(json.dumps({"skip": f"{type(e).__name__}: {e}"}))
+    sys.exit(0)
+
+def shot():
+    win.frame(0.0, flip=False)
+    return win.read()[..., :3].astype(int)
+
+def near(img, color, tol=40):
+    want = np.array(color[:3]) * 255
+    return np.all(np.abs(img - want) < tol, axis=-1)
+
+def wall_columns(img):
+    return np.flatnonzero(near(img, WALL_COLOR).sum(axis=0) > 100).tolist()
+
+out = {"before": wall_columns(shot())}
+pygame.event.post(pygame.event.Event(pygame.KEYDOWN, key=pygame.K_g, mod=0))
+out["on"] = wall_columns(shot())
+ctl = win.controller
+view = ctl.view
+out["on_x"] = float(view.to_screen(np.array([ctl.physics.wall_x, 0.0]))[0])
+start = tuple(int(v) for v in view.to_screen(np.array([ctl.physics.wall_x, 0.0])))
+end = tuple(int(v) for v in view.to_screen(np.array([15.0, 0.0])))
+pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONDOWN, pos=start, button=1))
+pygame.event.post(pygame.event.Event(pygame.MOUSEMOTION, pos=end, rel=(end[0] - start[0], 0),
+                                     buttons=(1, 0, 0)))
+pygame.event.post(pygame.event.Event(pygame.MOUSEBUTTONUP, pos=end, button=1))
+image = shot()
+out["moved"] = wall_columns(image)
+out["moved_x"] = float(view.to_screen(np.array([ctl.physics.wall_x, 0.0]))[0])
+out["wall_x"] = ctl.physics.wall_x
+out["touch_pixels"] = int(near(image, TOUCH_COLOR).sum())
+out["touches"] = len(ctl.physics.touches)
+win.close()
+print(json.dumps(out))
+'''
+
+
+def test_the_editor_window_shows_the_wall_and_the_touches_headless(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    from conftest import REPO
+
+    env = {**os.environ, "PYTHONPATH": str(REPO / "src"), "PYGAME_HIDE_SUPPORT_PROMPT": "1",
+           "XDG_CACHE_HOME": str(tmp_path)}
+    run = subprocess.run([sys.executable, "-c", WINDOW_SCRIPT], capture_output=True,
+                         text=True, env=env, cwd=tmp_path, timeout=900)
+    assert run.returncode == 0, run.stderr[-3000:]
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    if "skip" in out:
+        pytest.skip(f"no OpenGL window opens here ({out['skip']})")
+    assert out["before"] == []                          # no wall while physics is off
+    assert out["on"] and abs(np.mean(out["on"]) - out["on_x"]) < 3
+    assert out["wall_x"] == pytest.approx(15.0, abs=0.5)  # dragged with the mouse
+    assert out["moved"] and abs(np.mean(out["moved"]) - out["moved_x"]) < 3
+    assert out["touches"] >= 2 and out["touch_pixels"] > 20  # the touches are marked
