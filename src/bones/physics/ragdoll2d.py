@@ -86,16 +86,37 @@ class PymunkEngine:
         pymunk = require("pymunk")
         self.skeleton = skeleton
         self.shapes = shapes
-        space = pymunk.Space()
+        self.space = space = pymunk.Space()
         space.gravity = (float(gravity[0]), float(gravity[1]))
         space.iterations = iterations
         size = float(np.max(np.linalg.norm(shapes.end, axis=-1) + 2 * shapes.radius))
         space.collision_slop = 1e-3 * size
-        self.space = space
-        own = pymunk.ShapeFilter(group=1)
-        self.bodies: list[Any] = []
         self.kinematic = shapes.kinematic
-        for i in range(skeleton.n_bones):
+        self.free = shapes.joint_parent < 0
+        self.parent = shapes.joint_parent
+        self.absolute = (skeleton.flags & ABSOLUTE_ANGLE).astype(bool)
+        self.lo = np.array(skeleton.min_angle)
+        self.hi = np.array(skeleton.max_angle)
+        limited = np.isfinite(self.lo) & np.isfinite(self.hi) & (self.hi - self.lo < TAU)
+        self.limited = limited & (~self.free | self.absolute) & ~self.kinematic
+        self._add_bodies(pymunk, friction)
+        self._add_joints(pymunk)
+        add_colliders(space, world_shapes(colliders, 2), friction)
+        self.mass = np.array([0.0 if k else b.mass
+                              for b, k in zip(self.bodies, self.kinematic, strict=True)])
+        self.cog = np.array([tuple(b.center_of_gravity) for b in self.bodies])
+        self._gains(rest, frequency)
+        self._add_motors(pymunk, joint_damping)
+        self._add_anchors(pymunk, frequency)
+        self.place(rest, None, 1.0)
+        self._drive: tuple[NDArray, ...] | None = None
+
+    def _add_bodies(self, pymunk: Any, friction: float) -> None:
+        """A body and its capsule (or ball) per bone; one shape filter group for all."""
+        own = pymunk.ShapeFilter(group=1)
+        shapes = self.shapes
+        self.bodies: list[Any] = []
+        for i in range(self.skeleton.n_bones):
             body = (pymunk.Body(body_type=pymunk.Body.KINEMATIC) if self.kinematic[i]
                     else pymunk.Body())
             end = (float(shapes.end[i, 0]), float(shapes.end[i, 1]))
@@ -106,43 +127,43 @@ class PymunkEngine:
                 shape.density = float(shapes.density[i])
             shape.friction = friction
             shape.filter = own
-            space.add(body, shape)
+            self.space.add(body, shape)
             self.bodies.append(body)
-        self.free = shapes.joint_parent < 0
-        self.parent = shapes.joint_parent
-        self.absolute = (skeleton.flags & ABSOLUTE_ANGLE).astype(bool)
-        self.lo = np.array(skeleton.min_angle)
-        self.hi = np.array(skeleton.max_angle)
+
+    def _other(self, i: int) -> Any:
+        """What bone i's angle limit and motor turn it against: its parent's body, or the
+        static body for an absolute angle."""
+        return self.space.static_body if self.absolute[i] else self.bodies[int(self.parent[i])]
+
+    def _add_joints(self, pymunk: Any) -> None:
+        """The pivots at the heads and the angle limits."""
+        s = self.skeleton
         for i in np.flatnonzero(~self.free):
             p = int(self.parent[i])
             if self.kinematic[i] and self.kinematic[p]:
                 continue  # both follow the target
-            anchor = skeleton.rest_translation[i] + (skeleton.rest_length[p], 0.0)
-            space.add(pymunk.PivotJoint(self.bodies[p], self.bodies[i],
-                                        (float(anchor[0]), float(anchor[1])), (0.0, 0.0)))
-        limited = np.isfinite(self.lo) & np.isfinite(self.hi) & (self.hi - self.lo < TAU)
-        self.limited = limited & (~self.free | self.absolute) & ~self.kinematic
+            anchor = s.rest_translation[i] + (s.rest_length[p], 0.0)
+            self.space.add(pymunk.PivotJoint(self.bodies[p], self.bodies[i],
+                                             (float(anchor[0]), float(anchor[1])), (0.0, 0.0)))
         for i in np.flatnonzero(self.limited):
-            other = space.static_body if self.absolute[i] else self.bodies[int(self.parent[i])]
-            space.add(pymunk.RotaryLimitJoint(other, self.bodies[i], float(self.lo[i]),
-                                              float(self.hi[i])))
-        add_colliders(space, world_shapes(colliders, 2), friction)
-        self.mass = np.array([0.0 if k else b.mass
-                              for b, k in zip(self.bodies, self.kinematic, strict=True)])
-        self.cog = np.array([tuple(b.center_of_gravity) for b in self.bodies])
-        self._gains(rest, frequency)
+            self.space.add(pymunk.RotaryLimitJoint(self._other(i), self.bodies[i],
+                                                   float(self.lo[i]), float(self.hi[i])))
+
+    def _add_motors(self, pymunk: Any, joint_damping: float) -> None:
+        """A motor (off until driven) and a damper at every joint that turns."""
         self.motor_bone = np.flatnonzero((~self.free | self.absolute) & ~self.kinematic)
+        self.torque_limit = self.limit_torque[self.motor_bone]
         self.motors = []
         for i in self.motor_bone:
-            other = space.static_body if self.absolute[i] else self.bodies[int(self.parent[i])]
-            motor = pymunk.SimpleMotor(other, self.bodies[i], 0.0)
+            motor = pymunk.SimpleMotor(self._other(i), self.bodies[i], 0.0)
             motor.max_force = 0.0
-            space.add(motor)
+            damping = joint_damping * self.limit_torque[i] / self.omega ** 2
+            self.space.add(motor, pymunk.DampedRotarySpring(motor.a, motor.b, 0.0, 0.0,
+                                                            float(damping)))
             self.motors.append(motor)
-        for i, motor in zip(self.motor_bone, self.motors, strict=True):
-            space.add(pymunk.DampedRotarySpring(motor.a, motor.b, 0.0, 0.0,
-                                                float(joint_damping * self.limit_torque[i]
-                                                      / self.omega ** 2)))
+
+    def _add_anchors(self, pymunk: Any, frequency: float) -> None:
+        """A kinematic anchor per free body, pinned and geared to it (off until driven)."""
         self.anchors = []
         correct = float(np.exp(-TAU * frequency))
         for i in np.flatnonzero(self.free & ~self.kinematic):
@@ -152,11 +173,8 @@ class PymunkEngine:
             for c in (pin, gear):
                 c.max_force = 0.0
                 c.error_bias = correct
-            space.add(anchor, pin, gear)
+            self.space.add(anchor, pin, gear)
             self.anchors.append((pin, gear, int(i)))
-        self.torque_limit = self.limit_torque[self.motor_bone]
-        self.place(rest, None, 1.0)
-        self._drive: tuple[NDArray, ...] | None = None
 
     # ----------------------------------------------------------------- set-up
     def _gains(self, rest: NDArray[np.float64], frequency: float) -> None:

@@ -44,9 +44,9 @@ def load(path: str | os.PathLike) -> PhysicsSettings:
 def check_extras(extras: dict[str, Any], path: str | os.PathLike) -> None:
     """Check a bones file's ``extras.physics`` (when there is one) as it loads: FormatError
     naming `path` and the place."""
-    from bones.physics.settings import PhysicsSettings
-
     if KEY in extras:
+        from bones.physics.settings import PhysicsSettings
+
         PhysicsSettings.from_json(extras[KEY], os.fspath(path), where=f"extras.{KEY}")
 
 
