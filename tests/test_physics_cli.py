@@ -1,16 +1,19 @@
 """Physics where the user is: ``bones render --physics``, the demo's kick scene (the foot stops
-at the wall, the hair swings, the body falls onto the floor) and ``bones demo``'s kick video."""
+at the wall, the hair swings, the body falls onto the floor), ``bones demo``'s kick video and
+the editor's physics toggle."""
 
 from __future__ import annotations
 
 import json
 
+import imageio_ffmpeg
 import numpy as np
 import pytest
 from PIL import Image
 
 import bones
 from bones.cli import main
+from bones.pose.edit import clamp_angle
 from bones.pose.fk import fk, tails
 from bones.samples import animated_human
 from render_support import headless
@@ -34,7 +37,7 @@ def kick():
     times = np.arange(frames) / FPS
     animated = [clip.sample(min(t, clip.duration)) for t in times]
     simulated = [run.step(p, float(t), 1 / FPS) for p, t in zip(animated, times, strict=True)]
-    radius = dict(zip(run.contacts.bone_names, run.contacts.radius, strict=True))
+    radius = dict(zip(s.names, run.ragdoll.shapes.radius, strict=True))
     return s, animated, simulated, times, radius
 
 
@@ -56,22 +59,28 @@ def test_the_wall_stops_the_foot(kick):
         for b in leg:
             i = s.index(b)
             for point in (ends[i], ends[s.n_bones + i]):
-                # Every point of the leg's capsules stays on the near side of the wall.
-                assert point[0] + radius[b] <= WALL_X + 1e-6 * length
+                # Every point of the leg's capsules stays on the near side of the wall, but
+                # for the engine's collision slop (a thousandth of the body's size).
+                assert point[0] + radius[b] <= WALL_X + 2e-3 * length
     # The kick reached the wall: the foot touched it.
     foot = s.index("RFoot")
     closest = max(tails(fk(s, p), p.length)[foot, 0] for p in before)
-    assert closest + radius["RFoot"] > WALL_X - 1e-3
+    assert closest + radius["RFoot"] > WALL_X - 0.5
 
 
-def test_the_rest_of_the_body_keeps_its_animation_during_the_kick(kick):
+def test_the_rest_of_the_body_tracks_its_animation_during_the_kick(kick):
     s, animated, simulated, times, _ = kick
     leg = [s.index(b) for b in ("RThigh", "RShin", "RFoot")]
     hair = [s.index(b) for b in ("Hair1", "Hair2", "Hair3")]
     others = [i for i in range(s.n_bones) if i not in leg + hair]
-    for a, p, t in zip(animated, simulated, times, strict=True):
-        if t < RAGDOLL_START:
-            assert np.array_equal(p.rotation[others], a.rotation[others])
+    errors = [np.abs(p.rotation[others] - clamp_angle(a.rotation, s.min_angle,
+                                                      s.max_angle)[others])
+              for a, p, t in zip(animated, simulated, times, strict=True)
+              if t < RAGDOLL_START]
+    # The powered ragdoll's stated tracking: every other joint within 0.2 rad of the clip
+    # (the hit of the foot on the wall shakes the body), half the time within 0.02 rad.
+    assert np.max(errors) < 0.2
+    assert np.median(errors) < 0.02
 
 
 def test_the_hair_swings(kick):
@@ -136,8 +145,10 @@ def test_demo_renders_the_kick(tmp_path, capsys):
     out = capsys.readouterr().out
     assert str((tmp_path / "kick.gif").resolve()) in out
     with Image.open(tmp_path / "kick.gif") as im:
-        assert im.n_frames == round((RAGDOLL_START + 0.2 + 1.5) * FPS)   # 2.7 s at 30 fps
-    assert (tmp_path / "kick.mp4").stat().st_size > 0
+        assert im.n_frames > 60    # GIF merges the still frames at the end
+    reader = imageio_ffmpeg.read_frames(str(tmp_path / "kick.mp4"))
+    assert next(reader)["size"] == (64, 64)
+    assert sum(1 for _ in reader) == round((RAGDOLL_START + 0.2 + 1.5) * FPS)  # 2.7 s
 
 
 # ------------------------------------------------------------------- the editor's toggle

@@ -18,7 +18,7 @@ if TYPE_CHECKING:
 
 #: The kick scene: the wall's face (x) and the floor (y), in the human's units.
 WALL_X, FLOOR_Y = 45.0, -88.0
-#: When the kicker goes limp (seconds into the kick) and how long it falls after the clip.
+#: When the kicker's motors let go (seconds into the kick) and how long it falls after.
 RAGDOLL_START, FALL = 1.0, 1.5
 #: Ragdoll capsule radii of the human's bones (the other bones: a tenth of their length).
 BODY_RADIUS = {"Back": 10.0, "Neck": 4.0, "Head": 9.0, "LShoulder": 4.0, "RShoulder": 4.0,
@@ -42,10 +42,12 @@ def kick_scene() -> tuple[Asset, PhysicsSettings, list[Any]]:
     """The kick scene: the built-in human with a ponytail (``Hair1``..``Hair3``) and a
     ``Wall`` bone (a kinematic prop, drawn), its ``kick`` clip (the right foot swings through
     where the wall stands), the physics settings and the rigid polygons that draw the wall
-    and the hair. Physics: contacts on the right leg stop the kick at the wall (the leg bends,
-    the rest of the body keeps its animation), the hair swings on springs, and at
-    :data:`RAGDOLL_START` s the body goes limp and falls to the floor as a ragdoll, carrying
-    the kick's motion."""
+    and the hair. Physics: a powered ragdoll tracks the kick (its hips held where the clip
+    puts them) and the wall stops the foot, the knee giving way; the hair swings on
+    springs; at :data:`RAGDOLL_START` s the motors let go and the body falls to the floor,
+    carrying the kick's motion. (The ragdoll's engine rather than
+    :class:`bones.physics.Contacts` stops the foot here, so the quick start has no kernels
+    to compile on its first run.)"""
     from bones.anim import Clip, Track
     from bones.io.asset import Asset
     from bones.physics.settings import PhysicsSettings
@@ -82,10 +84,10 @@ def kick_scene() -> tuple[Asset, PhysicsSettings, list[Any]]:
         "colliders": [
             {"type": "plane", "point": [WALL_X, 0.0], "normal": [-1.0, 0.0], "name": "wall"},
             {"type": "plane", "point": [0.0, FLOOR_Y], "normal": [0.0, 1.0], "name": "floor"}],
-        "contacts": {"bones": ["RThigh", "RShin", "RFoot"]},
         "springs": [{"chains": [["Hair1", "Hair3"]], "stiffness": 60.0, "damping": 3.0,
                      "gravity": [0.0, -400.0]}],
-        "ragdoll": {"start": RAGDOLL_START, "after": FALL, "gravity": [0.0, -981.0],
+        "ragdoll": {"start": 0.0, "strength": 1.0, "root_strength": 1.0,
+                    "limp": RAGDOLL_START, "after": FALL, "gravity": [0.0, -981.0],
                     "radius": BODY_RADIUS, "kinematic": ["Wall"]},
     }, "<built-in kick>")
     brown, grey = (0.35, 0.2, 0.1), (0.55, 0.55, 0.6)

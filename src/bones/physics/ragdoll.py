@@ -104,8 +104,9 @@ def body_shapes(skeleton: Skeleton, radius: float | ArrayLike | Mapping[str, flo
 
     A bone with a length runs to its tip; a joint of length 0 (BVH, glTF) runs to its first
     child's head, or is a ball where it has no child. `radius` defaults to a tenth of the
-    capsule's length; a ball's to its children's largest (the middle capsule's without
-    children; 1 where every bone is a ball), so a null root is not a feather-light body.
+    capsule's length; a ball's to its children's largest radius (the middle capsule's
+    without children; 1 where every bone is a ball), so a null root is not a feather-light
+    body.
     """
     j, d = skeleton.n_bones, skeleton.dim
     end = np.zeros((j, d))
@@ -116,15 +117,18 @@ def body_shapes(skeleton: Skeleton, radius: float | ArrayLike | Mapping[str, flo
         if kids:
             end[i] = skeleton.rest_translation[kids[0]]
     size = np.linalg.norm(end, axis=-1)
-    default = 0.1 * size
     ball = size <= 0
-    if ball.all():
-        default[:] = 1.0
-    else:
-        for i in np.flatnonzero(ball):
-            kids = [c for c in skeleton.children(int(i)) if not ball[c]]
-            default[i] = max(default[kids]) if kids else np.median(default[~ball])
+    default = np.where(ball, 1.0, 0.1 * size)
+    given = set() if not isinstance(radius, Mapping) else {skeleton.find(b) for b in radius}
     radii = default if radius is None else _per_bone(skeleton, radius, default, "radius")
+    if radius is None or isinstance(radius, Mapping):
+        # a ball nobody sized: as thick as its children's capsules, so a null root is not a
+        # feather-light body between heavy ones
+        for i in np.flatnonzero(ball & ~ball.all()):
+            if int(i) in given:
+                continue
+            kids = [c for c in skeleton.children(int(i)) if not ball[c]]
+            radii[i] = max(radii[kids]) if kids else np.median(radii[~ball])
     dens = _per_bone(skeleton, density, np.ones(j), "density")
     free = (skeleton.parents < 0) | (skeleton.flags & ABSOLUTE_POSITION).astype(bool)
     joint_parent = np.where(free, -1, skeleton.parents).astype(np.int64)
