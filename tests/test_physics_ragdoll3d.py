@@ -11,10 +11,13 @@ import xml.etree.ElementTree as ET
 import numpy as np
 import pytest
 
+import bones
 from bones import SkeletonBuilder
 from bones.anim import Clip, Track
 from bones.math.quaternion import conjugate, from_axis_angle, multiply, rotate_vectors
 from bones.pose.fk import fk
+
+from conftest import data_file
 
 mujoco = pytest.importorskip("mujoco", reason="the 3D ragdoll needs MuJoCo: "
                              'pip install "bones[physics]"')
@@ -257,3 +260,22 @@ def test_a_kinematic_root_is_a_mocap_body_that_follows_the_target():
         pose = ragdoll.step(1 / 60, target)
     assert engine_world(ragdoll)[0, :3, 3] == pytest.approx((0.5, 1.2, 0.0), abs=1e-9)
     assert fk(s, pose)[0, :3, 3] == pytest.approx((0.5, 1.2, 0.0), abs=1e-9)
+
+
+@pytest.mark.parametrize("name", ["CesiumMan.glb", "Fox.glb"])
+def test_a_gltf_characters_ragdoll_falls_onto_the_floor(name):
+    s = bones.load(data_file("gltf", name)).skeleton
+    rest = fk(s, s.rest_pose())
+    size = np.ptp(rest[:, :3, 3], axis=0).max()
+    floor = rest[:, 1, 3].min() - 0.2 * size
+    # joints of length 0 become capsules to their first child; gravity scaled to the figure
+    ragdoll = Ragdoll(s, colliders=[Plane((0.0, floor, 0.0), (0.0, 1.0, 0.0))],
+                      gravity=(0.0, -9.81 * size / 1.7, 0.0))
+    for _ in range(240):
+        pose = ragdoll.step(1 / 60)
+    world = engine_world(ragdoll)
+    assert np.abs(fk(s, pose) - world)[:, :3, :].max() < 1e-6 * size
+    heads = world[:, 1, 3]
+    # it fell the 20% of its size onto the floor and lies on it, not through it
+    assert heads.min() > floor - 1e-3 * size
+    assert heads.min() < floor + 0.1 * size
