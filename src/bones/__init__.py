@@ -52,6 +52,7 @@ _EXPORTS: dict[str, str] = {
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
+    "physics": "bones.physics",     # the package itself: Contacts, Springs, Ragdoll, ...
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
     "get_threads": "bones._threads",
@@ -86,6 +87,7 @@ __all__ = [
     "heads",
     "load",
     "move_to",
+    "physics",
     "pose_from_world",
     "retarget",
     "rotate",
@@ -123,7 +125,7 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
 
 if TYPE_CHECKING:
-    from bones import retarget
+    from bones import physics, retarget
     from bones._threads import get_threads, set_threads
     from bones.anim import Clip, ClipBank, Event, Mixer, Track
     from bones.errors import FormatError, FormatWarning
