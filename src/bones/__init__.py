@@ -52,7 +52,7 @@ _EXPORTS: dict[str, str] = {
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
-    "physics": "bones.physics",     # the package itself: Contacts, Springs, Ragdoll, ...
+    "physics": "bones.physics",     # the package itself: Contacts, Springs, colliders
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
     "get_threads": "bones._threads",

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.ik.chain import bone_id as _bone
 from bones.math import quaternion as quat
 from bones.physics import SimulationError
 from bones.physics.colliders import (
@@ -77,13 +78,6 @@ NUMPY_MAX_WORK = 2048
 
 ChainSpec = BoneKey | tuple[BoneKey, BoneKey] | tuple[BoneKey, BoneKey, BoneKey]
 PerBone = float | ArrayLike | Mapping[BoneKey, Any]
-
-
-def _bone(skeleton: Skeleton, key: BoneKey, what: str) -> int:
-    try:
-        return skeleton.index(key)
-    except KeyError:
-        raise ValueError(f"{what}: unknown bone {key!r}") from None
 
 
 class Springs:
@@ -375,7 +369,7 @@ class Springs:
             raise ValueError(f"time_scale must be finite and >= 0, got {time_scale!r}")
         if mixer is not None:
             scale *= 0.0 if mixer.paused else float(mixer.time_scale)
-        flat, shape = _flat(self.skeleton, pose)
+        flat, shape = flat_pose(self.skeleton, pose)
         n = flat.translation.shape[0]
         world = fk(self.skeleton, flat)
         frame = self._frame_inputs(world, flat.length)
@@ -525,7 +519,9 @@ class Springs:
         failed = np.full(n, -1, dtype=np.int64)
         args = (older["heads"], older["segments"], before["heads"], before["segments"],
                 frame["heads"], frame["segments"],
-                before["colliders"], frame["colliders"], self._mask, self.chain_of,
+                before["colliders"], frame["colliders"],
+                np.any(before["colliders"] != frame["colliders"], axis=(0, 2)), self._mask,
+                self.chain_of,
                 self.parents, self.anchors, self.params, weights, self.h, state["x"],
                 state["xp"], state["last"], state["d_prev"], state["d_cur"], failed)
         if self._numpy(n * k * len(weights)):
@@ -613,7 +609,7 @@ def _positive(value: Any, name: str) -> float:
     return v
 
 
-def _flat(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
+def flat_pose(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
     """A copy of the pose as a batch of N, and its batch shape; ValueError where it does not
     fit the skeleton or is not finite."""
     if pose.dim != skeleton.dim or pose.n_bones != skeleton.n_bones:
@@ -698,13 +694,14 @@ def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
 
 
 def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArray,
-                  s1: NDArray, coll0: NDArray, coll1: NDArray, mask: NDArray,
+                  s1: NDArray, coll0: NDArray, coll1: NDArray, moving: NDArray, mask: NDArray,
                   chain_of: NDArray, parents: NDArray, anchors: NDArray, params: NDArray,
                   weights: NDArray, h: float,
                   x: NDArray, xp: NDArray, last: NDArray, d_prev: NDArray, d_cur: NDArray,
                   failed: NDArray) -> None:
     """The NumPy reference of the kernel ``advance`` (same arguments, same updates), one
-    bone at a time over every character at once."""
+    bone at a time over every character at once (every collider interpolated; `moving` only
+    spares the kernel that work)."""
     n, k_bones = h0.shape[:2]
     head = np.zeros((n, k_bones, 3))
     anim = np.zeros((n, k_bones, 3))
@@ -809,4 +806,4 @@ def corrections_numpy(d_prev: NDArray, d_cur: NDArray, parents: NDArray,
     c = quat.multiply(quat.conjugate(frame_rotation), quat.multiply(d, frame_rotation))
     ident = np.zeros(c.shape)
     ident[..., 0] = 1.0
-    out[...] = quat.slerp(ident, c, mix)
+    out[...] = np.where((mix >= 1.0)[..., None], c, quat.slerp(ident, c, mix))
