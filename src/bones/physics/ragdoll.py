@@ -42,10 +42,6 @@ if TYPE_CHECKING:
 EXTRA = 'pip install "bones[physics]"'
 
 
-class RagdollError(RuntimeError):
-    """A simulation that left the finite range (it blew up); the message names the body."""
-
-
 def require(module: str) -> Any:
     """Import an engine package, or ImportError naming the extra that installs it."""
     import importlib
