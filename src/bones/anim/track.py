@@ -131,8 +131,7 @@ class Track:
         track.channel = channel
         track.times = times
         track.values = values
-        track.codes = np.full(max(len(times) - 1, 0), curves.LINEAR, dtype=np.int8)
-        track.codes.setflags(write=False)
+        track.codes = _linear_codes(len(times) - 1)
         track.bezier = track.in_tangents = track.out_tangents = None
         track.rotation = "slerp"
         track.shortest = False
@@ -213,6 +212,23 @@ class Track:
             v[1:] *= np.cumprod(flips)[:, None]
         v.setflags(write=False)
         return v
+
+
+#: The read-only segment codes of the longest linear track made so far; tracks of linear
+#: segments share views of it (:func:`_linear_codes`).
+_LINEAR_CODES = np.full(0, curves.LINEAR, dtype=np.int8)
+
+
+def _linear_codes(segments: int) -> NDArray[np.int8]:
+    """Read-only codes (segments,) all :data:`bones.anim.curves.LINEAR`: a view of one array
+    shared by every track, grown (never shrunk) to the longest asked for."""
+    global _LINEAR_CODES
+    segments = max(segments, 0)
+    if segments > len(_LINEAR_CODES):
+        codes = np.full(max(segments, 2 * len(_LINEAR_CODES)), curves.LINEAR, dtype=np.int8)
+        codes.setflags(write=False)
+        _LINEAR_CODES = codes
+    return _LINEAR_CODES[:segments]
 
 
 def _dots(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:

@@ -348,11 +348,10 @@ class Skeleton:
     @cached_property
     def depths(self) -> NDArray[np.int64]:
         """Depth of every bone, shape (J,): 0 for a root, parent's depth + 1 otherwise."""
-        d = np.zeros(len(self.names), dtype=np.int64)
-        parents = self.parents.tolist()
-        for i, p in enumerate(parents):
-            if p >= 0:
-                d[i] = d[p] + 1
+        depth: list[int] = []
+        for p in self.parents.tolist():
+            depth.append(depth[p] + 1 if p >= 0 else 0)
+        d = np.array(depth, dtype=np.int64)
         d.setflags(write=False)
         return d
 

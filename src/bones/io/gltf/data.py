@@ -130,26 +130,27 @@ class BinaryData:
 
     def view(self, i: Any, where: str) -> tuple[memoryview, int | None]:
         """A buffer view's bytes and its byteStride (None when packed), checked once."""
-        if type(i) is int and i in self._views:
-            return self._views[i]
+        found = self._views.get(i) if type(i) is int else None
+        if found is not None:
+            return found
         i = self.index(i, self.gltf.bufferViews, "bufferView", where)
         v = self.gltf.bufferViews[i]
         here = f"bufferView {i}"
         data = self.buffer(v.buffer, here)
         offset = v.byteOffset or 0
         length = v.byteLength
-        if not is_int(offset) or offset < 0 or not is_int(length) or length < 0:
+        if type(offset) is not int or offset < 0 or type(length) is not int or length < 0:
             raise self.error(f"{here}: byteOffset and byteLength must be integers >= 0")
         if offset + length > len(data):
             raise self.error(f"{here}: bytes {offset}..{offset + length} run past the end of "
                              f"buffer {v.buffer} ({len(data)} bytes)")
         stride = v.byteStride
-        if stride is not None and (not is_int(stride) or not 4 <= stride <= 252
+        if stride is not None and (type(stride) is not int or not 4 <= stride <= 252
                                    or stride % 4):
             raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
                              f"{stride!r}"[:200])
-        self._views[i] = data[offset: offset + length], stride
-        return self._views[i]
+        found = self._views[i] = data[offset: offset + length], stride
+        return found
 
     # ---------------------------------------------------------------------- accessors
     def _spend(self, nbytes: int, here: str) -> None:
@@ -173,40 +174,41 @@ class BinaryData:
         `normalize`; floats become float64; other integers keep an integer dtype.
         """
         accessors = self.gltf.accessors
-        if not is_int(i) or not 0 <= i < len(accessors or ()):
+        if type(i) is not int or not 0 <= i < len(accessors or ()):
             self.index(i, accessors, "accessor", where)   # raises, naming the range
         a = accessors[i]
         kind, component = a.type, a.componentType
-        if not isinstance(kind, str) or kind not in types:
+        if type(kind) is not str or kind not in types:
             raise self.error(f"accessor {i} ({where}): type must be {' or '.join(types)}, "
                              f"got {kind!r}"[:300])
-        if not is_int(component) or component not in COMPONENTS or (
+        if type(component) is not int or component not in COMPONENTS or (
                 components and component not in components):
             allowed = components or tuple(COMPONENTS)
             raise self.error(f"accessor {i} ({where}): componentType must be one of "
                              f"{list(allowed)}, got {component!r}"[:300])
-        out = self._accessors.get((i, normalize))
+        key = (i, normalize)
+        out = self._accessors.get(key)
         if out is None:
             out = self._make(a, f"accessor {i} ({where})")
-            out.flags.writeable = False
-            self._accessors[(i, normalize)] = out
+            out.setflags(write=False)
+            self._accessors[key] = out
         return out
 
     def _make(self, a: Any, here: str) -> NDArray:
         count = a.count
-        if not is_int(count) or count < 0:
+        if type(count) is not int or count < 0:
             raise self.error(f"{here}: count must be an integer >= 0, got {count!r}"[:300])
         dtype, divisor = COMPONENTS[a.componentType]
         width = WIDTHS[a.type]
         floating = divisor is None and dtype.kind == "f"
-        scale = divisor if a.normalized and divisor is not None else None
+        scale = divisor if divisor is not None and a.normalized else None
         wide = 8 if floating or scale is not None else dtype.itemsize
         if a.bufferView is None:
             self._spend(count * width * wide, here)
             out = np.zeros((count, width), dtype=dtype)
         else:
             out = self._backed(a, here, count, width, dtype)
-            self._spend(out.size * wide, here)
+            self._spend(count * width * wide, here)
         if a.sparse is not None:
             if a.bufferView is not None:
                 self._spend(out.nbytes, here)   # the copy the sparse values go into
@@ -227,7 +229,7 @@ class BinaryData:
     def _backed(self, a: Any, here: str, count: int, width: int, dtype: np.dtype) -> NDArray:
         data, stride = self.view(a.bufferView, here)
         offset = a.byteOffset or 0
-        if not is_int(offset) or offset < 0:
+        if type(offset) is not int or offset < 0:
             raise self.error(f"{here}: byteOffset must be an integer >= 0")
         item = dtype.itemsize
         size = width * item
@@ -238,17 +240,17 @@ class BinaryData:
         if offset % item:
             raise self.error(f"{here}: byteOffset {offset} is not a multiple of the "
                              f"component size {item}")
-        need = offset + step * (count - 1) + size if count else 0
+        if not count:
+            return np.zeros((0, width), dtype=dtype)
+        need = offset + step * (count - 1) + size
         if need > len(data):
             raise self.error(f"{here}: {count} element(s) of {size} bytes need {need} "
                              f"bytes of bufferView {a.bufferView}, which has {len(data)}")
-        if not count:
-            return np.zeros((0, width), dtype=dtype)
-        # A view of the buffer (no copy), its rows `step` bytes apart; interleaved rows
-        # are gathered into a packed copy.
-        rows = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
-                          strides=(step, item))
-        return rows if step == size else np.ascontiguousarray(rows)
+        if step == size:
+            return np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset)
+        # Interleaved rows `step` bytes apart are gathered into a packed copy.
+        return np.ascontiguousarray(np.ndarray((count, width), dtype=dtype, buffer=data,
+                                               offset=offset, strides=(step, item)))
 
     def _sparse(self, out: NDArray, sparse: Any, here: str, count: int) -> NDArray:
         n = sparse.count

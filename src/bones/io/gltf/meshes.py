@@ -127,7 +127,7 @@ class MeshReader:
                     raise doc.error(f"{where}: JOINTS_{s} vertex {v}: joint {int(j[v, c])} "
                                     f"is out of range (the skin has {n_joints} joints)")
                 j = np.minimum(j, n_joints - 1)   # unused padding past the joints
-            ids.append(np.where(used, joint_bones[j], -1))
+            ids.append(np.where(used, joint_bones.take(j), -1))
             weights.append(w)
         bone_ids = ids[0] if len(ids) == 1 else np.concatenate(ids, axis=1)
         w = weights[0] if len(weights) == 1 else np.concatenate(weights, axis=1)

@@ -145,6 +145,8 @@ _FINITE_ORDER = ("translation", "scale", "rotation")
 #: A node row's columns: translation, rotation (x, y, z, w), scale, matrix (column-major).
 _ROW = 26
 _MATRIX_COLUMN = 10
+#: Columns x, y, z, w of a quaternion taken in the order w, x, y, z.
+_WXYZ = (3, 0, 1, 2)
 _TRS_DEFAULTS = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]
 _IDENTITY_MATRIX = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
                     0.0, 0.0, 0.0, 1.0]
@@ -212,12 +214,16 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
     if high - 1.0 > 1e-12 or 1.0 - low > 1e-12:   # exact differences near 1
         norm = np.sqrt(squares)
         xyzw = xyzw / np.where(np.abs(norm - 1.0) > 1e-12, norm, 1.0)[:, None]
-    t, r, s = every[:, 0:3].copy(), xyzw[:, [3, 0, 1, 2]], every[:, 7:10].copy()
+    # take: a copy of the chosen columns (or rows), far cheaper than fancy indexing
+    # on arrays this small.
+    t, r, s = every[:, 0:3].copy(), xyzw.take(_WXYZ, axis=1), every[:, 7:10].copy()
     if True in has_matrix:
-        rows = np.flatnonzero(has_matrix)
-        picked = rows.tolist()
-        t[rows], r[rows], s[rows] = _matrices(doc, [order[k] for k in picked],
-                                              every[rows, _MATRIX_COLUMN:])
+        rows = [k for k, matrix in enumerate(has_matrix) if matrix]
+        found = _matrices(doc, [order[k] for k in rows],
+                          every.take(rows, axis=0)[:, _MATRIX_COLUMN:])
+        if len(rows) == len(order):
+            return found
+        t[rows], r[rows], s[rows] = found
     return t, r, s
 
 
