@@ -79,6 +79,7 @@ class MeshReader:
                 raise doc.error(f"skin {k}: inverseBindMatrices has {len(m)} matrices for "
                                 f"{len(joints)} joints")
             bind[ids] = m[: len(joints)].reshape(-1, 4, 4).transpose(0, 2, 1)
+        bind.setflags(write=False)   # the Skins of every primitive share it, uncopied
         self._bindings[k] = ids, bind
         return ids, bind
 
@@ -145,6 +146,9 @@ class MeshReader:
                           f"sum to 1 (off by up to {float(off.max()):.3g}); renormalised")
         out = w / total[:, None]
         out += 0.0   # no weight is negative: -0.0 becomes 0.0
+        # Read-only: the Skin takes them as they are instead of copying.
+        bone_ids.setflags(write=False)
+        out.setflags(write=False)
         return bone_ids, out
 
     # ---------------------------------------------------------------------- materials
@@ -209,6 +213,7 @@ class MeshReader:
             if idx.size and idx.max() >= count:
                 raise doc.error(f"{where}: index {int(idx.max())} >= vertex count {count}")
             tri = idx.reshape(-1, 3)
+            tri.setflags(write=False)   # the Skin takes read-only arrays as they are
         elif count % 3 == 0:
             tri = np.arange(count).reshape(-1, 3)
         optional: dict[str, Any] = {}
