@@ -196,12 +196,12 @@ class Track:
             return v
         hermite = np.append(self.codes == curves.HERMITE, False)
         if not hermite.any():
-            norms = _norms(self.values)
+            norms = key_lengths(self.values)
             if norms.min() < 1e-12:
                 raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
             return unit_aligned(self.values, norms)
         v = self.values.copy()
-        norms = _norms(v)
+        norms = key_lengths(v)
         if norms.min() < 1e-12:
             raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
         v = np.where(hermite[:, None], v, v / norms[:, None])
@@ -238,7 +238,9 @@ def _dots(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]
         + a[..., 3] * b[..., 3]
 
 
-def _norms(q: NDArray[np.float64]) -> NDArray[np.float64]:
+def key_lengths(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The lengths (..., K) of quaternion keys (..., K, 4), as :func:`unit_aligned` and the
+    Track constructor compute them (so that they can be passed on to it)."""
     return np.sqrt(_dots(q, q))
 
 
@@ -252,7 +254,7 @@ def unit_aligned(q: NDArray[np.float64], norms: NDArray[np.float64] | None = Non
     norms: (..., K) the keys' lengths when already known; none may be zero.
     """
     if norms is None:
-        norms = _norms(q)
+        norms = key_lengths(q)
     unit = np.abs(norms - 1.0).max(initial=0.0) <= UNIT_SLACK
     v = q if unit else q / norms[..., None]
     if v.shape[-2] > 1:

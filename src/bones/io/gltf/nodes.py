@@ -101,9 +101,9 @@ def _matrices(doc: Document, nodes: list[int], m: NDArray[np.float64]
     whose columns are not orthogonal (shear) or that is singular gets a warning and its
     nearest rotation and scale."""
     m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
-    off = np.abs(m[:, 3] - _AFFINE_ROW).max(axis=1) > 1e-6
+    off = np.abs(m[:, 3] - _AFFINE_ROW) > 1e-6
     if off.any():
-        k = int(np.flatnonzero(off)[0])
+        k = int(np.flatnonzero(off.any(axis=1))[0])
         raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got {m[k, 3]}")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         t, r, s = decompose(m)
@@ -195,7 +195,9 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
         values.append(row + _IDENTITY_MATRIX)
     try:
         every = np.array(values, dtype=np.float64).reshape(len(order), _ROW)
-        finite_all = bool(np.isfinite(every).all())
+        # A finite sum means every value is finite; one that overflows looks closer.
+        finite_all = math.isfinite(np.add.reduce(every, axis=None)) or bool(
+            np.isfinite(every).all())
     except OverflowError:
         finite_all = False
     if not finite_all:
