@@ -141,7 +141,7 @@ def _node_count(doc):
     (_set("bufferViews.0.byteStride", 14), "byteStride must be a multiple of 4"),
     (_set("nodes", {"a": 1}), "nodes must be a list of objects"),
     (_set("asset.version", "1.0"), r"asset.version must be '2.x'"),
-    (_set("extensionsRequired", ["KHR_draco_mesh_compression"]), "requires KHR_draco"),
+    (_set("extensionsRequired", ["KHR_mesh_quantization"]), "requires KHR_mesh_quantization"),
     (_set("buffers.0.uri", "data:application/octet-stream;base64,@@@"), "not valid base64"),
     (_set("buffers.0.uri", "missing.bin"), "cannot read 'missing.bin'"),
     (_set("meshes.0.primitives.0.attributes", 3), "attributes must be an object"),

@@ -19,10 +19,10 @@ from bones.io.files import json_loads
 #: GLB chunk types: the JSON document and the binary buffer.
 GLB_JSON, GLB_BIN = 0x4E4F534A, 0x004E4942
 
-#: Required extensions that change how geometry is stored: bones cannot read those files.
-#: Other required extensions (materials, lights...) do not touch what bones reads.
-GEOMETRY_EXTENSIONS = ("KHR_draco_mesh_compression", "EXT_meshopt_compression",
-                       "KHR_mesh_quantization")
+#: Required extensions that change how geometry is stored and that bones cannot read.
+#: Compressed geometry (Draco, meshopt) is read by :mod:`bones.io.gltf.compressed`; other
+#: required extensions (materials, lights...) do not touch what bones reads.
+GEOMETRY_EXTENSIONS = ("KHR_mesh_quantization",)
 
 #: The top-level lists of objects bones reads.
 _LISTS = ("nodes", "scenes", "skins", "meshes", "accessors", "bufferViews", "buffers",
@@ -58,13 +58,13 @@ class JsonView:
 #: object reads as None without a call of ``__getattr__``.
 _READ = ("accessors", "animations", "asset", "attributes", "baseColorTexture", "buffer",
          "bufferView", "bufferViews", "buffers", "byteLength", "byteOffset", "byteStride",
-         "channels", "children", "componentType", "count", "extensionsRequired", "extras", "images",
-         "index", "indices", "input", "interpolation", "inverseBindMatrices", "joints", "material",
-         "materials", "matrix", "mesh", "meshes", "mimeType", "mode", "name", "node", "nodes",
-         "normalized", "output", "path", "pbrMetallicRoughness", "primitives", "rotation",
-         "sampler", "samplers", "scale", "scene", "scenes", "skeleton", "skin", "skins", "source",
-         "sparse", "target", "targets", "textures", "translation", "type", "uri", "values",
-         "version", "weights")
+         "channels", "children", "componentType", "count", "extensions", "extensionsRequired",
+         "extras", "images", "index", "indices", "input", "interpolation",
+         "inverseBindMatrices", "joints", "material", "materials", "matrix", "mesh", "meshes",
+         "mimeType", "mode", "name", "node", "nodes", "normalized", "output", "path",
+         "pbrMetallicRoughness", "primitives", "rotation", "sampler", "samplers", "scale",
+         "scene", "scenes", "skeleton", "skin", "skins", "source", "sparse", "target",
+         "targets", "textures", "translation", "type", "uri", "values", "version", "weights")
 for _name in _READ:
     setattr(JsonView, _name, None)
 del _name
@@ -154,7 +154,7 @@ def load_container(path: Path, data: bytes) -> tuple[JsonView, memoryview | None
     geometry = sorted(str(e) for e in required if e in GEOMETRY_EXTENSIONS)
     if geometry:
         raise FormatError(f"the file requires {', '.join(geometry)}, which bones cannot "
-                          "decode (its meshes are compressed or quantised)", path)
+                          "decode (its meshes are quantised)", path)
     return gltf, blob
 
 

@@ -70,6 +70,7 @@ class BinaryData:
         self._accessors: dict[tuple[int, bool], NDArray] = {}
         self._read = 0    # bytes of buffers read
         self._made = 0    # bytes of accessor arrays made
+        self._draco: Any = None   # compressed.DracoPrimitives, made when first needed
 
     def error(self, message: str) -> FormatError:
         return FormatError(message, self.path)
@@ -135,6 +136,13 @@ class BinaryData:
             return found
         i = self.index(i, self.gltf.bufferViews, "bufferView", where)
         v = self.gltf.bufferViews[i]
+        if v.extensions is not None:
+            from bones.io.gltf.compressed import meshopt_view
+
+            decoded = meshopt_view(self, i, v, where)
+            if decoded is not None:
+                found = self._views[i] = memoryview(decoded), v.byteStride
+                return found
         here = f"bufferView {i}"
         data = self.buffer(v.buffer, here)
         offset = v.byteOffset or 0
@@ -155,13 +163,18 @@ class BinaryData:
     # ---------------------------------------------------------------------- accessors
     def _spend(self, nbytes: int, here: str) -> None:
         """Count `nbytes` of accessor arrays against the budget (module docstring)."""
+        self.affordable(nbytes, here)
+        self._made += nbytes
+
+    def affordable(self, nbytes: int, here: str) -> None:
+        """Raise unless `nbytes` more of accessor or decoded data fit the budget (module
+        docstring); nothing is counted."""
         allowed = EXPANSION * self._read + self.max_unbacked_bytes
         if self._made + nbytes > allowed:
             raise self.error(f"{here}: {nbytes} more bytes of accessor data would pass the "
                              f"reader's budget ({allowed} bytes: {EXPANSION} × the "
                              f"{self._read} bytes of buffers read, plus max_unbacked_bytes "
                              f"{self.max_unbacked_bytes})")
-        self._made += nbytes
 
     def accessor(self, i: Any, where: str, *, types: tuple[str, ...],
                  components: tuple[int, ...] | None = None, normalize: bool = True
@@ -189,12 +202,12 @@ class BinaryData:
         key = (i, normalize)
         out = self._accessors.get(key)
         if out is None:
-            out = self._make(a, f"accessor {i} ({where})")
+            out = self._make(i, a, f"accessor {i} ({where})")
             out.setflags(write=False)
             self._accessors[key] = out
         return out
 
-    def _make(self, a: Any, here: str) -> NDArray:
+    def _make(self, i: int, a: Any, here: str) -> NDArray:
         count = a.count
         if type(count) is not int or count < 0:
             raise self.error(f"{here}: count must be an integer >= 0, got {count!r}"[:300])
@@ -205,7 +218,9 @@ class BinaryData:
         wide = 8 if floating or scale is not None else dtype.itemsize
         if a.bufferView is None:
             self._spend(count * width * wide, here)
-            out = np.zeros((count, width), dtype=dtype)
+            out = self._unbacked(i, here)
+            if out is None:
+                out = np.zeros((count, width), dtype=dtype)
         else:
             out = self._backed(a, here, count, width, dtype)
             self._spend(count * width * wide, here)
@@ -225,6 +240,17 @@ class BinaryData:
             if dtype.kind == "i":   # the most negative integer reads as -1 as well
                 out = np.maximum(out, -1.0)
         return out
+
+    def _unbacked(self, i: int, here: str) -> NDArray | None:
+        """Accessor `i`, which has no bufferView, decoded from the Draco primitive that names
+        it (:mod:`bones.io.gltf.compressed`), or None where none does (zero-filled)."""
+        if not self.gltf.meshes:
+            return None
+        if self._draco is None:
+            from bones.io.gltf.compressed import DracoPrimitives
+
+            self._draco = DracoPrimitives(self)
+        return self._draco.accessor(i, here)
 
     def _backed(self, a: Any, here: str, count: int, width: int, dtype: np.dtype) -> NDArray:
         data, stride = self.view(a.bufferView, here)
