@@ -134,8 +134,10 @@ class BinaryData:
         found = self._views.get(i) if type(i) is int else None
         if found is not None:
             return found
-        i = self.index(i, self.gltf.bufferViews, "bufferView", where)
-        v = self.gltf.bufferViews[i]
+        views = self.gltf.bufferViews
+        if type(i) is not int or not 0 <= i < len(views or ()):
+            self.index(i, views, "bufferView", where)   # raises, naming the range
+        v = views[i]
         if v.extensions is not None:
             from bones.io.gltf.compressed import meshopt_view
 
