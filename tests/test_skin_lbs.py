@@ -257,3 +257,33 @@ def test_lbs_blends_the_matrices_before_transforming_the_point():
     blended = np.einsum("vk,vkij->vij", w, world[ids])
     want = np.einsum("vij,vj->vi", blended[:, :3, :3], skin.positions) + blended[:, :3, 3]
     np.testing.assert_allclose(skin.deform(world), want, atol=1e-12)
+
+
+@pytest.mark.parametrize("world_dtype", [np.float32, np.float64, np.int64])
+@pytest.mark.parametrize("dtype", [np.float32, np.float64])
+def test_prepared_deformer_blends_world_times_inverse_bind(world_dtype, dtype):
+    """The prepared LBS path (its matrices made from world and inverse bind in one pass)
+    against v' = Σ_k w_k (W_j · B_j) (p, 1), evaluated here."""
+    rng = np.random.default_rng(11)
+    n_bones, n_vertices = 7, 50
+    ids, w = _random_influences(rng, n_vertices, n_bones, 3)
+    bind = np.tile(np.eye(4), (n_bones, 1, 1))
+    bind[:, :3, :3] = quaternion.to_matrix(quaternion.normalize(rng.normal(size=(n_bones, 4))))
+    bind[:, :3, 3] = rng.normal(size=(n_bones, 3))
+    points = rng.normal(size=(n_vertices, 3))
+    skin = bones.Skin(points, ids, w, bind)
+    world = np.tile(np.eye(4), (2, n_bones, 1, 1))
+    world[..., :3, :3] = rng.integers(-3, 4, size=(2, n_bones, 3, 3))
+    world[..., :3, 3] = rng.integers(-5, 6, size=(2, n_bones, 3))
+    world = world.astype(world_dtype)
+    skinning = world.astype(np.float64) @ bind
+    homogeneous = np.append(points, np.ones((n_vertices, 1)), axis=1)
+    want = np.einsum("vk,nvkij,vj->nvi", w, skinning[:, ids], homogeneous)[..., :3]
+    deformer = skin.deformer(shape=(2,), dtype=dtype)
+    got = deformer(world)
+    assert got is deformer.positions and got.dtype == dtype
+    tol = 1e-4 * np.abs(want).max() if dtype == np.float32 else 1e-10
+    np.testing.assert_allclose(got, want, rtol=0, atol=tol)
+    out = np.empty_like(got)
+    assert deformer(world, out=out) is out
+    np.testing.assert_array_equal(out, got)

@@ -240,6 +240,24 @@ def _dqs_block(q, st, use_stretch, ids, weights, points, o):
 
 
 @njit(cache=True)
+def skinning_columns(world, inverse_bind, columns):
+    """The LBS kernel's matrices from world matrices in one pass: columns[n, j] = (world[n, j]
+    · inverse_bind[j]) transposed, in columns' dtype (the product summed in float64).
+
+    world (N, J, 4, 4) float32 or float64; inverse_bind (J, 4, 4) float64; columns
+    (N, J, 4, 4) float32 or float64, written. (For small J this replaces a batched matmul
+    and a transposing copy, each costing several microseconds a call.)"""
+    for n in range(world.shape[0]):
+        for j in range(world.shape[1]):
+            for r in range(4):
+                for c in range(4):
+                    s = 0.0
+                    for k in range(4):
+                        s += np.float64(world[n, j, r, k]) * inverse_bind[j, k, c]
+                    columns[n, j, c, r] = s
+
+
+@njit(cache=True)
 def rigid_dual_quaternions(rotation, translation, real, dual):
     """Unit dual quaternions of rigid motions x -> R x + t.
 

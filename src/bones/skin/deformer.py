@@ -77,6 +77,8 @@ class Deformer:
                                 or not out.flags.c_contiguous):
             raise ValueError(f"out must be a C-contiguous {self.dtype} array of shape "
                              f"{self.positions.shape}")
+        if d == 3 and self.method == "lbs" and self.normals is None:
+            return self._lbs_positions(world, out)
         np.matmul(np.reshape(world, self._skinning.shape), self.skin.inverse_bind,
                   out=self._skinning)
         if d == 2:
@@ -92,6 +94,19 @@ class Deformer:
         target = self.positions if out is None else out
         target[...] = result[..., :2].reshape(target.shape)
         return target
+
+    def _lbs_positions(self, world: NDArray, out: NDArray | None) -> NDArray:
+        """3D LBS positions: the kernel's matrices made from `world` in one compiled pass
+        (no float64 skinning matrices in between), then the kernel."""
+        from bones.skin import _kernels
+
+        w = np.reshape(world, self._skinning.shape)
+        if w.dtype not in (np.float32, np.float64):
+            w = w.astype(np.float64)
+        _kernels.skinning_columns(w, self.skin.inverse_bind, self._columns)
+        result = out.reshape(self._result.shape) if out is not None else self._result
+        self._lbs(result)
+        return out if out is not None else self.positions
 
     def _lbs(self, result: NDArray) -> None:
         from bones.skin import _kernels
