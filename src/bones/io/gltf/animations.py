@@ -15,7 +15,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
-from bones.anim.track import key_lengths, unit_aligned
+from bones.anim.track import unit_aligned
 from bones.io.gltf.document import Document
 from bones.io.gltf.meshes import FLOAT, mesh_key
 from bones.skeleton.skeleton import Skeleton
@@ -25,8 +25,6 @@ _INTERPOLATION = {"STEP": "step", "LINEAR": "linear", "CUBICSPLINE": "hermite"}
 _PATHS = {"translation": ("translation", 3), "rotation": ("rotation", 4),
           "scale": ("scale", 3)}
 _ROTATION_COMPONENTS = (5126, 5120, 5121, 5122, 5123)
-#: Columns x, y, z, w of a quaternion taken in the order w, x, y, z.
-_WXYZ = (3, 0, 1, 2)
 
 
 def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
@@ -81,7 +79,7 @@ def _wxyz(q: NDArray | None) -> NDArray | None:
     it as it is)."""
     if q is None:
         return None
-    out = q.take(_WXYZ, axis=1)   # a copy, far cheaper than fancy indexing on small arrays
+    out = q[:, [3, 0, 1, 2]]
     out.setflags(write=False)
     return out
 
@@ -95,9 +93,8 @@ def _track(bone: str, channel: str, times: NDArray, values: NDArray, interp: str
     if interp == "LINEAR":
         if channel != "rotation":
             return Track.from_checked(bone, channel, times, values)
-        norms = key_lengths(values)
-        if norms.min() > 1e-10:
-            return Track.from_checked(bone, channel, times, values, unit_aligned(values, norms))
+        if np.einsum("ij,ij->i", values, values).min() > 1e-20:
+            return Track.from_checked(bone, channel, times, values, unit_aligned(values))
     return Track(bone, channel, times, values, _INTERPOLATION[interp],
                  in_tangents=in_tangents, out_tangents=out_tangents)
 
