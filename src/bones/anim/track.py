@@ -131,8 +131,7 @@ class Track:
         track.channel = channel
         track.times = times
         track.values = values
-        track.codes = np.full(max(len(times) - 1, 0), curves.LINEAR, dtype=np.int8)
-        track.codes.setflags(write=False)
+        track.codes = _linear_codes(len(times) - 1)
         track.bezier = track.in_tangents = track.out_tangents = None
         track.rotation = "slerp"
         track.shortest = False
@@ -197,12 +196,12 @@ class Track:
             return v
         hermite = np.append(self.codes == curves.HERMITE, False)
         if not hermite.any():
-            norms = _norms(self.values)
+            norms = key_lengths(self.values)
             if norms.min() < 1e-12:
                 raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
             return unit_aligned(self.values, norms)
         v = self.values.copy()
-        norms = _norms(v)
+        norms = key_lengths(v)
         if norms.min() < 1e-12:
             raise ValueError(f"{where} key {int(np.argmax(norms < 1e-12))}: zero quaternion")
         v = np.where(hermite[:, None], v, v / norms[:, None])
@@ -215,6 +214,23 @@ class Track:
         return v
 
 
+#: The read-only segment codes of the longest linear track made so far; tracks of linear
+#: segments share views of it (:func:`_linear_codes`).
+_LINEAR_CODES = np.full(0, curves.LINEAR, dtype=np.int8)
+
+
+def _linear_codes(segments: int) -> NDArray[np.int8]:
+    """Read-only codes (segments,) all :data:`bones.anim.curves.LINEAR`: a view of one array
+    shared by every track, grown (never shrunk) to the longest asked for."""
+    global _LINEAR_CODES
+    segments = max(segments, 0)
+    if segments > len(_LINEAR_CODES):
+        codes = np.full(max(segments, 2 * len(_LINEAR_CODES)), curves.LINEAR, dtype=np.int8)
+        codes.setflags(write=False)
+        _LINEAR_CODES = codes
+    return _LINEAR_CODES[:segments]
+
+
 def _dots(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     """Row-wise dot products (...,) of quaternions (..., 4), summed in component order (so a
     batch gives every track the very bits it gets alone)."""
@@ -222,7 +238,9 @@ def _dots(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]
         + a[..., 3] * b[..., 3]
 
 
-def _norms(q: NDArray[np.float64]) -> NDArray[np.float64]:
+def key_lengths(q: NDArray[np.float64]) -> NDArray[np.float64]:
+    """The lengths (..., K) of quaternion keys (..., K, 4), as :func:`unit_aligned` and the
+    Track constructor compute them (so that they can be passed on to it)."""
     return np.sqrt(_dots(q, q))
 
 
@@ -236,7 +254,7 @@ def unit_aligned(q: NDArray[np.float64], norms: NDArray[np.float64] | None = Non
     norms: (..., K) the keys' lengths when already known; none may be zero.
     """
     if norms is None:
-        norms = _norms(q)
+        norms = key_lengths(q)
     unit = np.abs(norms - 1.0).max(initial=0.0) <= UNIT_SLACK
     v = q if unit else q / norms[..., None]
     if v.shape[-2] > 1:
