@@ -383,9 +383,38 @@ class Skin:
         delta_t, then v' = Σ wᵢ Mᵢ v. ValueError for weights on a skin without targets.
         """
         dt = _result_dtype(world, dtype)
+        if (method == "lbs" and backend == "numba" and self.dim == 3 and self.morphs is None
+                and morph_weights is None):
+            fast = self._lbs_3d(world, dt, out)
+            if fast is not None:
+                return fast
         mats = self.skinning_matrices(world)
         return self._run(mats, method, backend, dt, out, normals=False,
                          morph_weights=morph_weights)
+
+    def _lbs_3d(self, world: ArrayLike, dt: np.dtype, out: NDArray | None) -> NDArray | None:
+        """:meth:`deform`'s LBS of a 3D skin without targets, the kernel's matrices built from
+        world and the inverse binds in one compiled pass; None where world is not a finite
+        float array of this skin's shape (the general path then checks it and says why)."""
+        w = np.asarray(world)
+        want = (self.n_bones, 4, 4)
+        if (w.ndim < 3 or w.shape[-3:] != want or w.dtype not in (np.float32, np.float64)
+                or not math.isfinite(np.add.reduce(w, axis=None))):
+            return None
+        batch = w.shape[:-3]
+        shape = (*batch, self.n_vertices, 3)
+        if out is not None and (out.shape != shape or out.dtype != dt
+                                or not out.flags.c_contiguous):
+            raise ValueError(f"out must be a C-contiguous {dt} array of shape {shape}")
+        from bones.skin import _kernels
+
+        n = math.prod(batch)
+        columns = np.empty((n, *want), dtype=dt)
+        _kernels.skinning_columns(np.ascontiguousarray(w).reshape(n, *want), self.inverse_bind,
+                                  columns)
+        result = lbs_columns(columns, kernel_inputs(self, dt, False), dt,
+                             None if out is None else out.reshape(n, self.n_vertices, 3))
+        return result.reshape(shape) if out is None else out
 
     def deform_normals(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
                        dtype: DTypeLike | None = None, out: NDArray | None = None,
@@ -548,12 +577,19 @@ def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
     if backend == "numpy":
         mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
         return reference.lbs(mats, *inputs).astype(dt, copy=False)
+    return lbs_columns(np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt), inputs, dt,
+                       out)
+
+
+def lbs_columns(columns: NDArray, inputs: Influences, dt: np.dtype, out: NDArray | None
+                ) -> NDArray:
+    """The Numba LBS kernel on (N, J, 4, 4) transposed skinning matrices `columns` of dtype
+    dt: positions (N, V, 3), into `out` where given."""
     from bones.skin import _kernels
 
-    columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
-        out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
-    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(len(flat), -1),
+        out = np.empty((len(columns), len(inputs.points), 3), dtype=dt)
+    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(len(columns), -1),
                  inputs, out.reshape(len(out), -1), *no_normals(dt))
     return out
 
