@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from bones.errors import FormatError
 from bones.io.files import read_regular, resolve_reference
+from bones.io.gltf.container import JsonView
 
 #: componentType -> (NumPy dtype, normalised divisor or None for floats).
 COMPONENTS: dict[int, tuple[np.dtype, float | None]] = {
@@ -163,7 +164,7 @@ class BinaryData:
         return found
 
     # ---------------------------------------------------------------------- accessors
-    def _spend(self, nbytes: int, here: str) -> None:
+    def spend(self, nbytes: int, here: str) -> None:
         """Count `nbytes` of accessor arrays against the budget (module docstring)."""
         self.affordable(nbytes, here)
         self._made += nbytes
@@ -219,16 +220,16 @@ class BinaryData:
         scale = divisor if divisor is not None and a.normalized else None
         wide = 8 if floating or scale is not None else dtype.itemsize
         if a.bufferView is None:
-            self._spend(count * width * wide, here)
+            self.spend(count * width * wide, here)
             out = self._unbacked(i, here)
             if out is None:
                 out = np.zeros((count, width), dtype=dtype)
         else:
             out = self._backed(a, here, count, width, dtype)
-            self._spend(count * width * wide, here)
+            self.spend(count * width * wide, here)
         if a.sparse is not None:
             if a.bufferView is not None:
-                self._spend(out.nbytes, here)   # the copy the sparse values go into
+                self.spend(out.nbytes, here)   # the copy the sparse values go into
             out = self._sparse(out if a.bufferView is None else out.copy(), a.sparse, here,
                                count)
         if floating:
@@ -281,24 +282,32 @@ class BinaryData:
                                                offset=offset, strides=(step, item)))
 
     def _sparse(self, out: NDArray, sparse: Any, here: str, count: int) -> NDArray:
+        idx, vals = self.sparse_parts(sparse, here, count, out.dtype, out.shape[1])
+        out[idx] = vals
+        return out
+
+    def sparse_parts(self, sparse: Any, here: str, count: int, dtype: np.dtype, width: int
+                     ) -> tuple[NDArray[np.int64], NDArray]:
+        """An accessor's `sparse` object read as its indices (n,) int64, each < count, and
+        values (n, width) of dtype, both views of the file's bytes where they can be;
+        FormatError naming `here` for a bad count, component type or range."""
         n = sparse.count
         if not is_int(n) or not 0 < n <= count:
             raise self.error(f"{here}: sparse count must be 1..{count}, got {n!r}"[:300])
         idx_info, val_info = sparse.indices, sparse.values
-        if idx_info is None or val_info is None:
-            raise self.error(f"{here}: sparse needs indices and values")
+        if not isinstance(idx_info, JsonView) or not isinstance(val_info, JsonView):
+            raise self.error(f"{here}: sparse needs indices and values objects")
         comp = idx_info.componentType
         if not is_int(comp) or comp not in (5121, 5123, 5125):
-            raise self.error(f"{here}: sparse indices componentType must be unsigned, got "
-                             f"{comp!r}"[:300])
+            raise self.error(f"{here}: sparse indices componentType must be 5121, 5123 or "
+                             f"5125, got {comp!r}"[:300])
         idx = self._packed(idx_info.bufferView, idx_info.byteOffset, n, COMPONENTS[comp][0],
                            1, f"{here} sparse indices")[:, 0].astype(np.int64)
         if np.any(idx >= count):
             raise self.error(f"{here}: sparse index {int(idx.max())} >= count {count}")
-        vals = self._packed(val_info.bufferView, val_info.byteOffset, n, out.dtype,
-                            out.shape[1], f"{here} sparse values")
-        out[idx] = vals
-        return out
+        vals = self._packed(val_info.bufferView, val_info.byteOffset, n, dtype, width,
+                            f"{here} sparse values")
+        return idx, vals
 
     def _packed(self, view: Any, offset: Any, count: int, dtype: np.dtype, width: int,
                 where: str) -> NDArray:

@@ -6,9 +6,6 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-from numpy.typing import NDArray
-
 from bones.errors import Diagnostics, FormatError
 from bones.io.gltf.container import JsonView
 from bones.io.gltf.data import BinaryData
@@ -18,14 +15,9 @@ from bones.io.gltf.data import BinaryData
 class GltfExtras:
     """What bones keeps from a glTF file beyond skeleton, clips and skins.
 
-    morph_weights: mesh name -> default morph target weights (W,); morph_animations: clip
-    name -> the node's bone name, or for a skinned-mesh node outside the skeleton its mesh's
-    name as in morph_weights -> (times (K,), weights (K*, W), interpolation); scenes:
-    (name, root bone names) per scene; default_scene: its index or None.
+    scenes: (name, root bone names) per scene; default_scene: its index or None.
     """
 
-    morph_weights: dict[str, NDArray[np.float64]] = field(default_factory=dict)
-    morph_animations: dict[str, dict[str, tuple]] = field(default_factory=dict)
     scenes: list[tuple[str, tuple[str, ...]]] = field(default_factory=list)
     default_scene: int | None = None
 

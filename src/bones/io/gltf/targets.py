@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.io.gltf.container import JsonView, fields
-from bones.io.gltf.data import COMPONENTS, is_int
+from bones.io.gltf.data import is_int
 from bones.io.gltf.document import Document
 from bones.io.gltf.nodes import finite, numbers
 from bones.skin.morphs import Morphs
@@ -130,7 +130,7 @@ class TargetReader:
                                 f"primitive's POSITION {count}")
             ids = np.flatnonzero(dense.any(axis=1))
             # the same accessor may serve many targets: each one's copy counts
-            data._spend(len(ids) * 32, f"accessor {i} ({where})")
+            data.spend(len(ids) * 32, f"accessor {i} ({where})")
             vals = dense[ids]
         return ids, vals
 
@@ -147,26 +147,16 @@ class TargetReader:
             raise doc.error(f"{here}: count must be the primitive's POSITION count {count}, "
                             f"got {a.count!r}"[:300])
         sparse = a.sparse
-        n = sparse.count
-        if not is_int(n) or not 0 < n <= count:
-            raise doc.error(f"{here}: sparse count must be 1..{count}, got {n!r}"[:300])
-        idx_info, val_info = sparse.indices, sparse.values
-        if not isinstance(idx_info, JsonView) or not isinstance(val_info, JsonView):
-            raise doc.error(f"{here}: sparse needs indices and values objects")
-        comp = idx_info.componentType
-        if not is_int(comp) or comp not in (5121, 5123, 5125):
-            raise doc.error(f"{here}: sparse indices componentType must be 5121, 5123 or "
-                            f"5125, got {comp!r}"[:300])
-        data._spend(n * 8 + n * 3 * 8, here)
-        idx = data._packed(idx_info.bufferView, idx_info.byteOffset, n, COMPONENTS[comp][0],
-                          1, f"{here} sparse indices")[:, 0].astype(np.int64)
-        if idx[-1] >= count or (n > 1 and (idx[1:] <= idx[:-1]).any()):
-            bad = int(np.flatnonzero(np.diff(idx) <= 0)[0]) + 1 if n > 1 and (
-                np.diff(idx) <= 0).any() else n - 1
-            raise doc.error(f"{here}: sparse indices must increase strictly and stay under "
-                            f"count {count} (index {bad}: {int(idx[bad])})")
-        vals = data._packed(val_info.bufferView, val_info.byteOffset, n, np.dtype("<f4"), 3,
-                           f"{here} sparse values").astype(np.float64)
+        n = sparse.count if isinstance(sparse, JsonView) else None
+        if is_int(n) and n > 0:
+            data.spend(n * 8 + n * 3 * 8, here)
+        idx, vals = data.sparse_parts(sparse, here, count, np.dtype("<f4"), 3)
+        vals = vals.astype(np.float64)
+        backwards = np.diff(idx) <= 0
+        if backwards.any():
+            bad = int(np.flatnonzero(backwards)[0]) + 1
+            raise doc.error(f"{here}: sparse indices must increase strictly "
+                            f"(index {bad}: {int(idx[bad])})")
         if not np.isfinite(vals).all():
             e = int(np.argwhere(~np.isfinite(vals))[0, 0])
             raise doc.error(f"{here}: sparse value {e} (vertex {int(idx[e])}) is "
