@@ -139,3 +139,25 @@ def test_info_on_a_small_morph_file_does_not_import_numba(tmp_path):
     modules, _ = imported_by("info", str(path), cwd=tmp_path)
     assert not heavy(modules, KERNELS)
     assert "bones.io.gltf.targets" in modules       # the report is real
+
+
+def test_a_weight_track_of_three_targets_reads_back_from_glb(tmp_path):
+    """Three targets make weights outputs of 3 scalars per key, still SCALAR accessors."""
+    asset = morphed_asset()
+    (skin,) = asset.skins
+    dense = skin.morphs.dense()
+    third = np.zeros((1, 6, 3))
+    third[0, [2, 4]] = [[0.0, 0.4, 0.0], [-0.2, 0.0, 0.1]]
+    three = Morphs.from_dense(np.concatenate([dense, third]), names=["a", "b", "c"],
+                              weights=[0.0, 0.5, 0.25])
+    keys = np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 0.25], [0.0, 1.0, 0.75]])
+    clip = Clip("three", asset.skeleton, [],
+                morph_tracks=[WeightsTrack("face", [0.0, 1.0, 2.0], keys)])
+    asset = Asset(asset.skeleton, {"three": clip}, [skin.replace(morphs=three)])
+    bones.save(asset, tmp_path / "three.glb")
+    back = bones.load(tmp_path / "three.glb")
+    (track,) = back.clips["three"].morph_tracks
+    assert back.skins[0].morphs.n_targets == 3 and track.n_targets == 3
+    np.testing.assert_allclose(back.clips["three"].sample_morphs(0.5)[track.mesh],
+                               [0.5, 0.25, 0.125], atol=1e-7)
+    np.testing.assert_allclose(back.skins[0].morphs.dense(), three.dense(), atol=1e-7)

@@ -55,7 +55,8 @@ def _sampler(doc: Document, anim: Any, a: int, s: Any, path: str, width: int,
                             f"(key {k}: {times[k]})")
         checked.add(sampler.input)
     comps = _ROTATION_COMPONENTS if path == "rotation" else FLOAT
-    types = ("VEC4",) if path == "rotation" else ("VEC3",) if width == 3 else ("SCALAR",)
+    # weights outputs are SCALAR whatever the target count (T = 3 included)
+    types = {"rotation": ("VEC4",), "weights": ("SCALAR",)}.get(path, ("VEC3",))
     out = doc.data.accessor(sampler.output, f"{where} output", types=types,
                             components=comps if path != "weights" else None)
     if out.dtype.kind != "f":
