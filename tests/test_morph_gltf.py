@@ -482,3 +482,57 @@ def test_target_names_of_another_count_warn_and_are_not_used(tmp_path):
     assert any("targetNames" in w for w in asset.warnings)
     with pytest.raises(FormatError, match="targetNames"):
         bones.load(write(tmp_path, doc, "strict.gltf"), strict=True)
+
+
+def _second_instance(doc: dict, own_mesh: bool, values: np.ndarray) -> dict:
+    """`doc` (:func:`morph_doc`, one node) with a second node 5 units along x showing the
+    grid (the same mesh, or a copy of it of the same name) whose weights channel has its
+    own keys `values` (K, 1), in a second buffer."""
+    doc = json.loads(json.dumps(doc))
+    if own_mesh:
+        doc["meshes"].append(json.loads(json.dumps(doc["meshes"][0])))
+    doc["nodes"].append({"name": "grid2", "mesh": len(doc["meshes"]) - 1,
+                         "translation": [6.0, 2.0, 3.0]})
+    doc["scenes"][0]["nodes"].append(1)
+    raw = np.asarray(values, np.float32).reshape(-1).tobytes()
+    doc["buffers"].append({"byteLength": len(raw), "uri": "data:application/octet-stream;"
+                           "base64," + base64.b64encode(raw).decode()})
+    doc["bufferViews"].append({"buffer": 1, "byteOffset": 0, "byteLength": len(raw)})
+    doc["accessors"].append({"bufferView": len(doc["bufferViews"]) - 1, "componentType": 5126,
+                             "count": len(raw) // 4, "type": "SCALAR"})
+    anim = doc["animations"][0]
+    anim["samplers"].append({"input": anim["samplers"][0]["input"],
+                             "output": len(doc["accessors"]) - 1})
+    anim["channels"].append({"sampler": 1, "target": {"node": 1, "path": "weights"}})
+    return doc
+
+
+@pytest.mark.parametrize("own_mesh", [False, True], ids=["shared-mesh", "same-name"])
+def test_each_node_keeps_its_own_weights(tmp_path, own_mesh):
+    """Two nodes showing one mesh, or two meshes of one name, each animated: each skin's
+    weights follow its own node's channel, also after writing the asset as .glb."""
+    first, second = np.array([[0.0], [1.0], [0.5]]), np.array([[1.0], [0.0], [0.25]])
+    path = write(tmp_path, _second_instance(morph_doc(values=first), own_mesh, second))
+    for asset in (bones.load(path), None):
+        if asset is None:
+            bones.save(bones.load(path), tmp_path / "two.glb")
+            asset = bones.load(tmp_path / "two.glb")
+        clip = asset.clips["face"]
+        a, b = asset.skins
+        assert a.morphs.mesh != b.morphs.mesh
+        assert {t.mesh for t in clip.morph_tracks} == {a.morphs.mesh, b.morphs.mesh}
+        for t in SAMPLE_TIMES:
+            got = clip.sample_morphs(t)
+            np.testing.assert_allclose(got[a.morphs.mesh], spec_weights(t, first, "LINEAR"))
+            np.testing.assert_allclose(got[b.morphs.mesh], spec_weights(t, second, "LINEAR"))
+            world = bones.fk(asset.skeleton, clip.sample(t))
+            np.testing.assert_allclose(
+                b.deform(world, morph_weights=got[b.morphs.mesh]),
+                spec_morphed(spec_weights(t, second, "LINEAR")) + np.array([6.0, 2.0, 3.0]),
+                atol=TOL)
+
+
+def test_a_mesh_on_one_node_is_keyed_by_its_name(tmp_path):
+    asset = bones.load(write(tmp_path, morph_doc()))
+    assert asset.skins[0].morphs.mesh == "grid"
+    assert [t.mesh for t in asset.clips["face"].morph_tracks] == ["grid"]

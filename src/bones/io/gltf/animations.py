@@ -3,9 +3,9 @@
 Translation / rotation / scale channels become tracks with STEP, LINEAR (slerp for
 rotations) or CUBICSPLINE (cubic Hermite with the file's tangents, scaled by the segment
 duration) keys, clamped outside the key range. Channels of morph target weights become the
-clip's :class:`bones.anim.WeightsTrack` of the node's mesh, keyed by the mesh's name (as
-:attr:`bones.skin.Morphs.mesh`): STEP, LINEAR or CUBICSPLINE (whose output holds, per key,
-T in-tangents, T weights and T out-tangents).
+clip's :class:`bones.anim.WeightsTrack` of the node's mesh instance, keyed as its
+:attr:`bones.skin.Morphs.mesh` (:func:`bones.io.gltf.morph_keys.morph_keys`): STEP, LINEAR
+or CUBICSPLINE (whose output holds, per key, T in-tangents, T weights and T out-tangents).
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from numpy.typing import NDArray
 from bones.anim import Clip, Track, WeightsTrack
 from bones.anim.track import unit_aligned
 from bones.io.gltf.document import Document
-from bones.io.gltf.meshes import FLOAT, mesh_key
+from bones.io.gltf.meshes import FLOAT, mesh_keys
 from bones.io.gltf.targets import target_count
 from bones.skeleton.skeleton import Skeleton
 
@@ -125,6 +125,7 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
     """Every animation of the file as a Clip on `skeleton`, morph weight channels as its
     weight tracks."""
     out: dict[str, Clip] = {}
+    keys = mesh_keys(doc) if doc.gltf.animations else {}
     for a, anim in enumerate(doc.gltf.animations or []):
         name = anim.name if isinstance(anim.name, str) and anim.name else f"animation{a}"
         while name in out:
@@ -145,10 +146,11 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
                                 f"translation, rotation, scale or weights, got "
                                 f"{path!r}"[:300])
             if path == "weights":
-                key, track = _weights_track(doc, anim, a, c, n, channel, checked)
+                key, track = _weights_track(doc, anim, a, c, n, channel, checked, keys)
                 if key in morph:
                     raise doc.error(f"animation {a} channel {c}: a second weights channel "
-                                    f"for mesh {key!r} (animations[{a}].channels[{c}])")
+                                    f"for node {n} (mesh {key!r}) "
+                                    f"(animations[{a}].channels[{c}])")
                 morph[key] = track
                 continue
             if n not in bone_of:
@@ -169,9 +171,9 @@ def clips(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[st
 
 
 def _weights_track(doc: Document, anim: Any, a: int, c: int, n: int, channel: Any,
-                   checked: set[int]) -> tuple[str, WeightsTrack]:
-    """(mesh name, track) of animation a's channel c of node n's morph weights; the node
-    must have a mesh with morph targets."""
+                   checked: set[int], keys: dict[int, str]) -> tuple[str, WeightsTrack]:
+    """(weights key, track) of animation a's channel c of node n's morph weights; the node
+    must have a mesh with morph targets. keys: :func:`mesh_keys` of the document."""
     where = f"animation {a} channel {c} (animations[{a}].channels[{c}])"
     mesh = doc.nodes[n].mesh
     if mesh is None:
@@ -179,7 +181,7 @@ def _weights_track(doc: Document, anim: Any, a: int, c: int, n: int, channel: An
     m = doc.data.index(mesh, doc.gltf.meshes, "mesh", f"node {n}")
     prims = doc.gltf.meshes[m].primitives
     count = target_count(doc, m, prims if isinstance(prims, list) else [])
-    key = mesh_key(doc, n)
+    key = keys[n]
     if count == 0:
         raise doc.error(f"{where}: animates the morph weights of mesh {m} ({key!r}), which "
                         "has no morph targets")

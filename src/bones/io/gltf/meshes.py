@@ -6,8 +6,9 @@ the inverse bind matrices (identity where the skin gives none) placed at those b
 without a skin follows its node rigidly (weight 1 on the node's bone). Normals, triangles,
 TEXCOORD_0, COLOR_0 and the base colour texture (RGBA, decoded once per image through
 :mod:`bones.io.gltf.images`) are kept. Morph targets become the skin's
-:class:`bones.skin.Morphs` (:mod:`bones.io.gltf.targets`), keyed for weight tracks by the
-mesh's name (all primitives of a mesh share its weights).
+:class:`bones.skin.Morphs` (:mod:`bones.io.gltf.targets`), keyed for weight tracks by
+:func:`bones.io.gltf.morph_keys.morph_keys` (all primitives of a mesh instance share its
+weights).
 """
 
 from __future__ import annotations
@@ -22,6 +23,7 @@ from numpy.typing import NDArray
 from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.document import Document
 from bones.io.gltf.images import decode
+from bones.io.gltf.morph_keys import morph_keys
 from bones.io.gltf.targets import TargetReader, default_weights, target_count, target_names
 from bones.io.notes import listed
 from bones.skeleton.skeleton import Skeleton
@@ -189,7 +191,8 @@ class MeshReader:
     def _primitive(self, node: int, mesh_index: int, p: int, prim: Any,
                    binding: tuple | None, morph: tuple | None = None) -> Skin | None:
         """Primitive p of a mesh as a Skin (None, with a warning, for one that is not
-        triangles); morph: (names, default weights) of the mesh's targets, or None."""
+        triangles); morph: (names, default weights, weights key) of the mesh's targets, or
+        None."""
         doc = self.doc
         where = f"mesh {mesh_index} primitive {p}"
         mode = 4 if prim.mode is None else prim.mode
@@ -236,7 +239,7 @@ class MeshReader:
         name = base + (f".{p}" if len(mesh.primitives) > 1 else "")
         if morph is not None:
             optional["morphs"] = self._targets.morphs(mesh_index, p, prim, count, *morph,
-                                                      base, "normals" in optional)
+                                                      "normals" in optional)
         try:
             # _influences and the accessors checked the per-vertex data (finite, one row
             # per vertex, ids in range with weight 0 on padding, weights of positive sum)
@@ -252,6 +255,7 @@ class MeshReader:
         out: list[Skin] = []
         read: list[int] = []  # the mesh of each node read, in node order
         used_skins: set[int] = set()
+        keys = mesh_keys(doc)
         for i, node in enumerate(doc.nodes):
             if node.mesh is None:
                 continue
@@ -270,7 +274,8 @@ class MeshReader:
                 raise doc.error(f"mesh {m}: primitives must be a non-empty list")
             targets = target_count(doc, m, prims)
             weights = default_weights(doc, i, m, targets)
-            morph = (target_names(doc, m, mesh, targets), weights) if targets else None
+            morph = ((target_names(doc, m, mesh, targets), weights, keys[i]) if targets
+                     else None)
             for p, prim in enumerate(prims):
                 skin = self._primitive(i, m, p, prim, binding, morph)
                 if skin is not None:
@@ -295,11 +300,8 @@ class MeshReader:
                           + listed([str(m) for m in read]) + " in that order")
 
 
-def mesh_key(doc: Document, n: int) -> str | None:
-    """The name under which node n's mesh keeps its morph weights, or None."""
-    m = doc.nodes[n].mesh
-    if m is None:
-        return None
-    m = doc.data.index(m, doc.gltf.meshes, "mesh", f"node {n}")
-    name = doc.gltf.meshes[m].name
-    return name if isinstance(name, str) and name else f"mesh{m}"
+def mesh_keys(doc: Document) -> dict[int, str]:
+    """The key of the morph weights of each node with a mesh (:func:`morph_keys`)."""
+    mesh_of = {n: doc.data.index(node.mesh, doc.gltf.meshes, "mesh", f"node {n}")
+               for n, node in enumerate(doc.nodes) if node.mesh is not None}
+    return morph_keys(mesh_of, [mesh.name for mesh in doc.gltf.meshes or []])

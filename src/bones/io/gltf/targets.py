@@ -81,7 +81,7 @@ class TargetReader:
         self.doc = doc
 
     def morphs(self, m: int, p: int, prim: Any, count: int, names: tuple[str, ...] | None,
-               weights: NDArray[np.float64], mesh_name: str, has_normals: bool
+               weights: NDArray[np.float64], weights_key: str, has_normals: bool
                ) -> Morphs | None:
         """Primitive p of mesh m's targets as Morphs of `count` vertices (None for a
         primitive without targets). Normal deltas are dropped (with a warning) where the
@@ -110,7 +110,7 @@ class TargetReader:
             self.doc.diag.warn(f"mesh {m} primitive {p}: morph targets move NORMAL but the "
                                "primitive has no NORMAL; the normal deltas are not kept")
         return _joined(count, parts, [a for a in ("positions", "normals", "tangents")
-                                      if a in kept], names, weights, mesh_name)
+                                      if a in kept], names, weights, weights_key)
 
     def _deltas(self, i: Any, where: str, kind: str, count: int
                 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -175,7 +175,7 @@ class TargetReader:
 
 
 def _joined(count: int, parts: list[dict[str, tuple[NDArray, NDArray]]], attrs: list[str],
-            names: tuple[str, ...] | None, weights: NDArray[np.float64], mesh_name: str
+            names: tuple[str, ...] | None, weights: NDArray[np.float64], weights_key: str
             ) -> Morphs:
     """Morphs from each target's (ids, deltas) per attribute: a target's entries are the
     vertices any of its attributes moves (zero deltas for an attribute that does not)."""
@@ -194,4 +194,4 @@ def _joined(count: int, parts: list[dict[str, tuple[NDArray, NDArray]]], attrs: 
     joined = {a: np.concatenate(v) for a, v in values.items()}
     positions = joined.pop("positions", np.zeros((int(offsets[-1]), 3)))
     return Morphs(count, offsets, np.concatenate(ids_per_target), positions, **joined,
-                  names=names, weights=weights, mesh=mesh_name)
+                  names=names, weights=weights, mesh=weights_key)

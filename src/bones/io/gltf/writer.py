@@ -35,6 +35,7 @@ from bones.io.files import write_bytes_atomic, write_text_atomic
 from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
+from bones.io.gltf.morph_keys import morph_keys
 from bones.io.native.document import json_extras
 from bones.io.notes import (
     clip_notes,
@@ -291,6 +292,7 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]
     scene_roots = doc.scenes[doc.scene or 0].nodes
     names: list[str] = []
     node_of: list[int] = []
+    keyed: list[tuple[str, str, int]] = []   # (skin name, weights key, node) of morphed skins
     for k, skin in enumerate(asset.skins):
         if skin.n_vertices == 0:
             notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
@@ -314,10 +316,12 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]
         if skin.morphs is not None and skin.morphs.n_targets:
             key = skin.morphs.mesh or skin.name
             morph_nodes.setdefault(key, []).append((node_of[-1], skin.morphs.n_targets))
-            if key != doc.meshes[m].name:
-                notes.append(f"skin {skin.name!r}: glTF keys morph weights by mesh: the "
-                             f"weights of {key!r} read back as those of mesh "
-                             f"{doc.meshes[m].name!r}")
+            keyed.append((skin.name, key, node_of[-1]))
+    read_keys = morph_keys({n: node.mesh for n, node in enumerate(doc.nodes)
+                            if node.mesh is not None}, [mesh.name for mesh in doc.meshes])
+    notes += [f"skin {name!r}: glTF keys morph weights by mesh and node: the weights of "
+              f"{key!r} read back as those of {read_keys[n]!r}"
+              for name, key, n in keyed if read_keys[n] != key]
     order = np.argsort(node_of, kind="stable")
     if np.any(np.diff(order) < 0):
         notes.append("glTF readers take meshes in node order (rigid skins hang on their "
