@@ -161,3 +161,20 @@ def test_a_weight_track_of_three_targets_reads_back_from_glb(tmp_path):
     np.testing.assert_allclose(back.clips["three"].sample_morphs(0.5)[track.mesh],
                                [0.5, 0.25, 0.125], atol=1e-7)
     np.testing.assert_allclose(back.skins[0].morphs.dense(), three.dense(), atol=1e-7)
+
+
+def test_skin_command_applies_the_clip_weights(tmp_path, capsys):
+    asset = morphed_asset()
+    bones.save(asset, tmp_path / "face.glb")
+    out = tmp_path / "v.npy"
+    assert main(["skin", str(tmp_path / "face.glb"), "--clip", "talk", "--time", "0.25",
+                 "-o", str(out)]) == 0
+    got = np.load(out)
+    (skin,) = asset.skins
+    clip = asset.clips["talk"]
+    world = bones.fk(asset.skeleton, clip.sample(0.25))
+    # talk's weights at 0.25 s are halfway from (0, 0) to (1, 0.5); base plus deltas by hand
+    rest = skin.positions + 0.5 * skin.morphs.dense()[0] + 0.25 * skin.morphs.dense()[1]
+    by_hand = skin.replace(positions=rest, morphs=None).deform(world)
+    np.testing.assert_allclose(got, by_hand, atol=1e-5)
+    assert np.abs(got - skin.deform(world, morph_weights=[0.25, 0.0])).max() > 0.05

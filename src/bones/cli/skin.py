@@ -76,7 +76,11 @@ def run(args: argparse.Namespace) -> int:
     asset = open_asset(args)
     skin = chosen_skin(asset, args.mesh, args.mesh_file, args.quads)
     pose, clip, t = chosen_pose(asset, args.clip, args.time)
-    verts = skin.deform(fk(asset.skeleton, pose), args.method, dtype=np.dtype(args.dtype))
+    weights = None
+    if clip is not None and skin.morphs is not None:
+        weights = asset.clips[clip].sample_morphs(t).get(skin.morphs.mesh or skin.name)
+    verts = skin.deform(fk(asset.skeleton, pose), args.method, dtype=np.dtype(args.dtype),
+                        morph_weights=weights)
     buf = io.BytesIO()
     np.save(buf, verts)
     write_bytes_atomic(args.output, buf.getvalue())
