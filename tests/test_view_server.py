@@ -168,3 +168,38 @@ def test_view_help_and_import_stay_light(tmp_path):
     run = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
                          timeout=120, env=dict(os.environ, PYTHONPATH=str(REPO / "src")))
     assert [m for m in json.loads(run.stdout) if m.startswith(light)] == []
+
+
+def _touch_later(path) -> None:
+    """Move the file's modification time a second on (a change the server sees)."""
+    os.utime(path, ns=(time.time_ns(), time.time_ns() + 10**9))
+
+
+def test_model_is_served_only_for_the_version_asked(figure):
+    with serving(figure) as server:
+        first = json.loads(_get(server, "/state")[1])["version"]
+        assert _get(server, f"/model.glb?v={first}")[0] == 200
+        bones.save(samples.animated_human(), figure)   # the same figure, written again
+        _touch_later(figure)
+        status, body = _get(server, f"/model.glb?v={first}")
+        assert status == 409 and f"version {first + 1}".encode() in body
+        state = json.loads(_get(server, "/state")[1])
+        assert state["version"] == first + 1
+        status, glb = _get(server, f"/model.glb?v={state['version']}")
+        assert status == 200 and glb[:4] == b"glTF"
+
+
+def test_any_failure_to_load_is_the_state_error_and_drops_the_old_model(figure, monkeypatch):
+    from bones.view import payload
+    from bones.view.server import WatchedFile
+
+    watched = WatchedFile(figure)
+    version, model, error = watched.current()
+    assert model is not None and error is None
+
+    def broken(path, **options):
+        raise RuntimeError(f"cannot export {path.name}")
+
+    monkeypatch.setattr(payload, "payload_of", broken)
+    _touch_later(figure)
+    assert watched.current() == (version + 1, None, "RuntimeError: cannot export figure.json")

@@ -3,7 +3,8 @@
 Only the routes of :data:`ROUTES` exist: the page, its scripts and three.js (package data,
 read once), ``/state`` (JSON: the version, the figure facts or the file's error) and
 ``/model.glb`` (bones' glTF export of the file). The request's path never reaches the file
-system: it is looked up in the table (its query string ignored), so ``../``, absolute paths
+system: it is looked up in the table (its query string ignored but for ``/model.glb?v=N``,
+the export of version N only), so ``../``, absolute paths
 and every other path get 404, and a request for another host (DNS rebinding) gets 403.
 ``/state`` checks the file's modification time and size, and a change re-reads it: the
 page polls ``/state`` and reloads when the version moves.
@@ -19,9 +20,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from importlib import resources
 from pathlib import Path
 from typing import Any
-from urllib.parse import urlsplit
-
-from bones.errors import FormatError
+from urllib.parse import parse_qs, urlsplit
 
 #: URL path -> (package data file in bones/view/static, content type).
 ROUTES: dict[str, tuple[str, str]] = {
@@ -65,6 +64,9 @@ class WatchedFile:
         return st.st_mtime_ns, st.st_size
 
     def current(self) -> tuple[int, object, str | None]:
+        """(version, payload, error) after re-reading the file if it changed: the payload
+        (:func:`bones.view.payload.payload_of`) is None exactly when the error message
+        (``"TypeName: message"``) is not."""
         with self._lock:
             stamp = self._signature()
             if self.version == 0 or stamp != self._stamp:
@@ -76,10 +78,10 @@ class WatchedFile:
     def _reload(self) -> None:
         from bones.view.payload import payload_of
 
+        self.payload, self.error = None, None
         try:
-            self.payload, self.error = payload_of(self.path, **self.load_options), None
-        except (FormatError, OSError, ValueError) as e:
-            self.payload = None
+            self.payload = payload_of(self.path, **self.load_options)
+        except Exception as e:  # the page shows whatever failure loading the file meets
             self.error = f"{type(e).__name__}: {e}"
 
 
@@ -105,15 +107,21 @@ class ViewServer(ThreadingHTTPServer):
 
     @property
     def port(self) -> int:
+        """The TCP port the server listens on (the one chosen when 0 was asked)."""
         return int(self.server_address[1])
 
     @property
     def url(self) -> str:
+        """The page's address, ``http://127.0.0.1:PORT/``."""
         return f"http://{HOST}:{self.port}/"
 
     def respond(self, path: str) -> tuple[HTTPStatus, bytes, str]:
-        """(status, body, content type) for a request path (its query string ignored)."""
-        route = urlsplit(path).path if path.startswith("/") else None
+        """(status, body, content type) for a request path. The query string is ignored
+        but for ``/model.glb?v=N``: the export only while the file's version is N (409,
+        Conflict, once it has moved on or where the file does not load; the page then
+        reads ``/state`` again); without ``v``, the current export."""
+        parts = urlsplit(path) if path.startswith("/") else None
+        route = parts.path if parts is not None else None
         if route in self._static:
             body, kind = self._static[route]
             return HTTPStatus.OK, body, kind
@@ -125,9 +133,11 @@ class ViewServer(ThreadingHTTPServer):
         if route == "/favicon.ico":
             return HTTPStatus.NO_CONTENT, b"", "image/x-icon"
         if route == MODEL_PATH:
-            _, payload, error = self.watched.current()
-            if payload is None:
-                return HTTPStatus.CONFLICT, (error or "").encode(), "text/plain; charset=utf-8"
+            version, payload, error = self.watched.current()
+            wanted = parse_qs(parts.query).get("v", [str(version)])[-1]
+            if payload is None or wanted != str(version):
+                why = error or f"the file is at version {version}, not {wanted}"[:200]
+                return HTTPStatus.CONFLICT, why.encode(), "text/plain; charset=utf-8"
             return HTTPStatus.OK, payload.glb, "model/gltf-binary"
         return HTTPStatus.NOT_FOUND, b"not found\n", "text/plain; charset=utf-8"
 

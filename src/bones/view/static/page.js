@@ -11,9 +11,23 @@ window.bonesView = viewer;
 viewer.version = null;
 viewer.error = null;
 
+// The export of the version /state names: 409 means the file changed (or stopped loading)
+// between the two requests, so /state is read again (a few times, then the next poll).
+async function fetchState() {
+  for (let tries = 0; tries < 3; tries++) {
+    const state = await (await fetch("/state", {cache: "no-store"})).json();
+    if (state.version === viewer.version || state.error) return {state, glb: null};
+    const response = await fetch(`/model.glb?v=${state.version}`, {cache: "no-store"});
+    if (response.status === 409) continue;
+    if (!response.ok) throw new Error(`/model.glb: HTTP ${response.status}`);
+    return {state, glb: await response.arrayBuffer()};
+  }
+  return {state: null, glb: null};
+}
+
 async function refresh() {
-  const state = await (await fetch("/state", {cache: "no-store"})).json();
-  if (state.version === viewer.version) return;
+  const {state, glb} = await fetchState();
+  if (state === null || state.version === viewer.version) return;
   document.title = `bones view: ${state.source}`;
   if (state.error) {
     viewer.error = state.error;
@@ -21,8 +35,6 @@ async function refresh() {
     viewer.version = state.version;
     return;
   }
-  const response = await fetch(`/model.glb?v=${state.version}`, {cache: "no-store"});
-  const glb = await response.arrayBuffer();
   const before = viewer.state();
   await viewer.load(glb, state.meta, {keepCamera: viewer.version !== null});
   if (before.clip && viewer.clipNames().includes(before.clip)) {
