@@ -125,3 +125,17 @@ def test_bad_default_weights_are_format_errors(tmp_path, value):
     doc["meshes"][0]["weights"] = value
     with pytest.raises(FormatError, match="weights"):
         bones.load(write(tmp_path, doc))
+
+
+@pytest.mark.parametrize("shape", [[], [18]])
+def test_native_skin_positions_of_another_shape_beside_morphs_name_the_place(tmp_path, shape):
+    from test_morph_roundtrip import morphed_asset
+
+    path = tmp_path / "face.json"
+    bones.save(morphed_asset(), path)
+    doc = json.loads(path.read_text())
+    doc["skins"][0]["positions"] = {"dtype": "float64", "shape": shape,
+                                    "data": [0.5] * (18 if shape else 1)}
+    path.write_text(json.dumps(doc))
+    with pytest.raises(FormatError, match=r"skins\[0\]\.positions.*\(V, D\)"):
+        bones.load(path)

@@ -459,6 +459,9 @@ def _skin(d: _Decoder, obj: Any, k: int) -> Skin:
         raise d.error(where, f"missing {missing[0]!r}")
     name = d.optional(obj, "name", str, where, "")
     if obj.get("morphs") is not None:
+        if arrays["positions"].ndim != 2:
+            raise d.error(f"{where}.positions", "expected an array of shape (V, D), got "
+                          f"shape {list(arrays['positions'].shape)}")
         arrays["morphs"] = _morphs(d, obj["morphs"], f"{where}.morphs",
                                len(arrays["positions"]))
     try:
