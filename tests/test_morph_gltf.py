@@ -484,6 +484,18 @@ def test_target_names_of_another_count_warn_and_are_not_used(tmp_path):
         bones.load(write(tmp_path, doc, "strict.gltf"), strict=True)
 
 
+def test_target_attributes_bones_does_not_morph_are_named_in_a_warning(tmp_path):
+    doc = morph_doc(targets=2, animate=False)
+    target = doc["meshes"][0]["primitives"][0]["targets"][1]
+    target["TEXCOORD_0"] = target["POSITION"]       # any accessor: it is not read
+    with pytest.warns(bones.FormatWarning, match="TEXCOORD_0"):
+        asset = bones.load(write(tmp_path, doc))
+    (warning,) = [w for w in asset.warnings if "TEXCOORD_0" in w]
+    assert "mesh 0 primitive 0" in warning and "'pinch'" in warning
+    assert "'lift'" not in warning
+    np.testing.assert_allclose(asset.skins[0].morphs.dense()[1], DENSE_1)
+
+
 def _second_instance(doc: dict, own_mesh: bool, values: np.ndarray) -> dict:
     """`doc` (:func:`morph_doc`, one node) with a second node 5 units along x showing the
     grid (the same mesh, or a copy of it of the same name) whose weights channel has its

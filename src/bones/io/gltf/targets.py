@@ -1,6 +1,7 @@
 """glTF morph targets of a mesh primitive as :class:`bones.skin.Morphs`, kept sparse.
 
-Each target's POSITION, NORMAL and TANGENT accessors hold per-vertex deltas. A sparse
+Each target's POSITION, NORMAL and TANGENT accessors hold per-vertex deltas (other
+attributes, such as TEXCOORD_0, are not kept: a warning names them). A sparse
 accessor without a bufferView (the form exporters use for targets that move few vertices)
 is read as its indices and values, never made dense; a dense accessor keeps the rows that
 are not zero. Target names come from the mesh's ``extras.targetNames``, default weights
@@ -19,6 +20,7 @@ from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.data import COMPONENTS, is_int
 from bones.io.gltf.document import Document
 from bones.io.gltf.nodes import finite, numbers
+from bones.io.notes import listed
 from bones.skin.morphs import Morphs
 
 FLOAT = (5126,)
@@ -85,17 +87,21 @@ class TargetReader:
                ) -> Morphs | None:
         """Primitive p of mesh m's targets as Morphs of `count` vertices (None for a
         primitive without targets). Normal deltas are dropped (with a warning) where the
-        primitive has no normals."""
+        primitive has no normals, and attributes other than POSITION, NORMAL and TANGENT
+        (TEXCOORD_n, COLOR_n) with a warning naming them and their targets."""
         targets = prim.targets or []
         if not targets:
             return None
         parts: list[dict[str, NDArray]] = []
         kept = set()
+        unread: dict[str, list[str]] = {}   # attribute bones does not morph -> its targets
         for t, target in enumerate(targets):
             label = f"'{names[t]}'" if names else str(t)
             here = (f"mesh {m} primitive {p} target {label} "
                     f"(meshes[{m}].primitives[{p}].targets[{t}])")
             attrs = fields(target)
+            for key in attrs.keys() - _ATTRIBUTES.keys():
+                unread.setdefault(key, []).append(label)
             read: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
             for key, (attr, kind) in _ATTRIBUTES.items():
                 if attrs.get(key) is None:
@@ -106,6 +112,10 @@ class TargetReader:
                 read[attr] = self._deltas(attrs[key], f"{here} {key}", kind, count)
             parts.append(read)
             kept.update(read)
+        for key in sorted(unread):
+            self.doc.diag.warn(f"mesh {m} primitive {p}: morph target(s) "
+                               f"{listed(unread[key])} move {key}"[:300] + ", which bones "
+                               "does not morph; those deltas are not kept")
         if "dropped normals" in kept:
             self.doc.diag.warn(f"mesh {m} primitive {p}: morph targets move NORMAL but the "
                                "primitive has no NORMAL; the normal deltas are not kept")
