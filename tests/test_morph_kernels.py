@@ -232,3 +232,16 @@ def test_out_receives_the_morphed_result():
     assert got is out
     np.testing.assert_allclose(out, skin.deform(world, morph_weights=[0.5, 1.0],
                                                 backend="numpy"), atol=1e-10)
+
+
+def test_read_only_arrays_of_the_right_dtype_are_kept_and_others_copied():
+    offsets, indices = np.array([0, 2], dtype=np.int64), np.array([1, 3], dtype=np.int64)
+    positions = np.ones((2, 3))
+    for a in (offsets, indices, positions):
+        a.setflags(write=False)
+    m = Morphs(4, offsets, indices, positions)
+    assert m.offsets is offsets and m.indices is indices and m.positions is positions
+    writable = np.ones((2, 3))
+    copied = Morphs(4, offsets, indices.astype(np.int32), writable)
+    assert copied.positions is not writable and not copied.positions.flags.writeable
+    assert copied.indices.dtype == np.int64 and not np.shares_memory(copied.positions, writable)

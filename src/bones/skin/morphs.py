@@ -14,16 +14,12 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.skin.skin import _array
+
 ATTRIBUTES = ("positions", "normals", "tangents")
 #: Weighted target entries (poses × moved vertices) below which :meth:`Morphs.apply` runs
 #: NumPy rather than the Numba kernel (no Numba import for small work).
 NUMPY_ENTRIES = 1 << 18
-
-
-def _frozen(a: ArrayLike, dtype: Any) -> NDArray:
-    arr = np.array(a, dtype=dtype)
-    arr.setflags(write=False)
-    return arr
 
 
 class Morphs:
@@ -47,15 +43,15 @@ class Morphs:
                  tangents: ArrayLike | None = None, names: Sequence[str] | None = None,
                  weights: ArrayLike | None = None, mesh: str = "") -> None:
         self.vertex_count = int(vertex_count)
-        self.offsets = _frozen(offsets, np.int64)
-        self.indices = _frozen(indices, np.int64)
-        self.positions = _frozen(positions, np.float64)
-        self.normals = None if normals is None else _frozen(normals, np.float64)
-        self.tangents = None if tangents is None else _frozen(tangents, np.float64)
+        self.offsets = _array(offsets, np.int64)
+        self.indices = _array(indices, np.int64)
+        self.positions = _array(positions, np.float64)
+        self.normals = None if normals is None else _array(normals, np.float64)
+        self.tangents = None if tangents is None else _array(tangents, np.float64)
         n_targets = len(self.offsets) - 1
         self.names = (tuple(f"target{t}" for t in range(n_targets)) if names is None
                       else tuple(str(n) for n in names))
-        self.weights = _frozen(np.zeros(max(n_targets, 0)) if weights is None else weights,
+        self.weights = _array(np.zeros(max(n_targets, 0)) if weights is None else weights,
                                np.float64)
         self.mesh = str(mesh)
         self._validate()
