@@ -9,6 +9,8 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.anim.track import checked_times
+
 #: Interpolations of a weights track, as glTF names them (lower case).
 WEIGHT_INTERPOLATIONS = ("step", "linear", "cubicspline")
 
@@ -52,15 +54,12 @@ class WeightsTrack:
                  out_tangents: ArrayLike | None = None) -> None:
         self.mesh = str(mesh)
         where = f"weights of mesh {self.mesh!r}"
-        self.times = _frozen(times, "times", where, 1)
+        try:
+            times = np.asarray(times, dtype=np.float64)
+        except (TypeError, ValueError):
+            raise ValueError(f"{where}: times must be numbers") from None
+        self.times = checked_times(times, where)
         k = len(self.times)
-        if k == 0:
-            raise ValueError(f"{where}: needs at least one key")
-        steps = self.times[1:] <= self.times[:-1]
-        if self.times[0] < 0 or steps.any():
-            bad = int(np.flatnonzero(steps)[0] + 1) if steps.any() else 0
-            raise ValueError(f"{where}: times must be >= 0 and strictly increasing (key {bad}:"
-                             f" {self.times[bad]})")
         self.values = _frozen(values, "values", where, 2)
         if len(self.values) != k:
             raise ValueError(f"{where}: {len(self.values)} rows of values for {k} keys")
