@@ -57,7 +57,9 @@ def test_a_single_key_holds_and_batched_times_keep_their_shape():
 
 
 @pytest.mark.parametrize("kwargs, message", [
-    (dict(times=[0.0, 0.0], values=[[0.0], [1.0]]), "strictly increasing"),
+    (dict(times=[0.0, 0.0], values=[[0.0], [1.0]]), "without duplicates"),
+    (dict(times=[0.0, -1.0], values=[[0.0], [1.0]]), "key 1: time -1.0 must be"),
+    (dict(times=["a"], values=[[0.0]]), "times must be numbers"),
     (dict(times=[0.0, 1.0], values=[[0.0], [np.nan]]), "finite"),
     (dict(times=[0.0, 1.0], values=[[0.0]]), "rows of values"),
     (dict(times=[0.0, 1.0], values=[[0.0], [1.0]], interpolation="cubic"), "interpolation"),
@@ -151,3 +153,21 @@ def test_stopping_a_layer_fades_its_weights_back_to_what_lies_below():
     mixer.update(0.5)
     alpha = 3 * 0.25 - 2 * 0.125
     np.testing.assert_allclose(mixer.morphs()["face"], (1 - alpha) * np.ones(2))
+
+
+def test_a_weights_only_clip_counts_its_keys_and_bytes():
+    track = WeightsTrack("face", TIMES, VALUES, "cubicspline", in_tangents=VALUES,
+                         out_tangents=VALUES)
+    clip = Clip("smile", SKELETON, [], morph_tracks=[track])
+    assert clip.key_count == len(TIMES)
+    # times (K,) and values, in and out tangents (K, T), all float64
+    assert clip.nbytes == 8 * len(TIMES) * (1 + 3 * VALUES.shape[1]) == track.nbytes
+
+
+def test_info_counts_the_keys_of_a_weights_only_clip(tmp_path, capsys):
+    from bones.cli import main
+    from test_morph_roundtrip import morphed_asset
+
+    bones.save(morphed_asset(), tmp_path / "face.json")
+    assert main(["info", str(tmp_path / "face.json")]) == 0
+    assert "  cubic: 2.0000 s, 2 keys" in capsys.readouterr().out

@@ -225,13 +225,14 @@ class Clip:
     # ----------------------------------------------------------------- description
     @property
     def key_count(self) -> int:
-        """The number of keys over all tracks (each channel's keys counted)."""
-        return sum(t.key_count for t in self.tracks)
+        """The number of keys over all tracks, weight tracks included (each channel's keys
+        counted; a weights key counted once for its T weights)."""
+        return sum(t.key_count for t in (*self.tracks, *self.morph_tracks))
 
     @property
     def nbytes(self) -> int:
-        """Bytes of all the clip's track arrays."""
-        return sum(t.nbytes for t in self.tracks)
+        """Bytes of all the clip's track arrays, weight tracks included."""
+        return sum(t.nbytes for t in (*self.tracks, *self.morph_tracks))
 
     @property
     def dim(self) -> int:
