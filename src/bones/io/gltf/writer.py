@@ -189,7 +189,8 @@ def _rigid_bone(skin: Any) -> int | None:
 def _sparse_target(buffers: _Buffers, count: int, ids: NDArray, deltas: NDArray,
                    minmax: bool) -> int:
     """A VEC3 accessor of `count` elements, zero but at vertices ids (n,) where it holds
-    deltas (n, 3): sparse, without a bufferView (no accessor at all where n is 0)."""
+    deltas (n, 3): sparse, without a bufferView; where n is 0, an accessor with neither
+    bufferView nor sparse, which glTF reads as all zeros."""
     acc = g.Accessor(componentType=g.FLOAT, count=count, type="VEC3", byteOffset=None)
     if len(ids):
         index_view = buffers.view(np.ascontiguousarray(ids, dtype="<u4").tobytes())
