@@ -265,8 +265,7 @@ def _model_shim(page, widget) -> None:
     """A minimal anywidget model in the page holding the widget's state; the page's
     ``saved`` list collects what the front end sends back with save_changes()."""
     state = {k: widget.get_state()[k] for k in ("clip", "time", "playing", "speed", "fade",
-                                                  "selected_bone", "height", "meta",
-                                                  "error")}
+                                                  "selected_bone", "height", "meta")}
     page.evaluate("""([state, glb]) => {
       const raw = atob(glb), bytes = new Uint8Array(raw.length);
       for (let i = 0; i < raw.length; i++) bytes[i] = raw.charCodeAt(i);
@@ -291,6 +290,10 @@ def _model_shim(page, widget) -> None:
 
 
 def test_widget_state_round_trips_through_the_browser(page):
+    """The widget's front end (its real ``_esm``) in Chromium, driven through a stand-in
+    for the anywidget model written in this test (:func:`_model_shim`: get, set, on,
+    save_changes), not through Jupyter's widget manager: Python's trait changes are
+    forwarded by hand, and what the page saves is applied back with ``set_state``."""
     path = data_file("gltf", "Fox.glb")
     widget = bones.show(path, clip="Walk")
     page.set_content("<div id=out style='width:480px'></div>")

@@ -32,7 +32,6 @@ class Viewer(anywidget.AnyWidget):
     _esm = traitlets.Unicode().tag(sync=True)
     glb = traitlets.Bytes(b"").tag(sync=True)
     meta = traitlets.Dict().tag(sync=True)
-    error = traitlets.Unicode("").tag(sync=True)
     clip = traitlets.Unicode("").tag(sync=True)
     time = traitlets.Float(0.0).tag(sync=True)
     playing = traitlets.Bool(True).tag(sync=True)

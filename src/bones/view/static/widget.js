@@ -1,6 +1,6 @@
 // The anywidget front end of bones.show: the viewer driven by the model's traits, and the
 // viewer's state (time, clip, playing, speed, selected bone) written back to them.
-// Traits: glb (bytes), meta (dict), error (str), clip, time, playing, speed, fade,
+// Traits: glb (bytes), meta (dict), clip, time, playing, speed, fade,
 // selected_bone, height (pixels).
 
 async function render({model, el}) {
@@ -13,8 +13,6 @@ async function render({model, el}) {
   let applying = false;
 
   const load = async () => {
-    const error = model.get("error");
-    if (error) { viewer.showError(error); return; }
     await viewer.load(model.get("glb"), model.get("meta"));
     applying = true;
     viewer.setSpeed(model.get("speed"));
@@ -51,7 +49,6 @@ async function render({model, el}) {
   from("selected_bone", (b) => viewer.selectBone(b || null));
   model.on("change:height", () => { box.style.height = `${model.get("height") || 480}px`; });
   model.on("change:glb", load);
-  model.on("change:error", load);
   viewer.onChange(push);
   try {
     await load();
