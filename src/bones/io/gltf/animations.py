@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track, WeightsTrack
-from bones.anim.track import unit_aligned
+from bones.anim.track import key_lengths, unit_aligned
 from bones.io.gltf.document import Document
 from bones.io.gltf.meshes import FLOAT, mesh_keys
 from bones.io.gltf.targets import target_count
@@ -85,7 +85,7 @@ def _wxyz(q: NDArray | None) -> NDArray | None:
     it as it is)."""
     if q is None:
         return None
-    out = q[:, [3, 0, 1, 2]]
+    out = q.take((3, 0, 1, 2), axis=1)
     out.setflags(write=False)
     return out
 
@@ -99,8 +99,10 @@ def _track(bone: str, channel: str, times: NDArray, values: NDArray, interp: str
     if interp == "LINEAR":
         if channel != "rotation":
             return Track.from_checked(bone, channel, times, values)
-        if np.einsum("ij,ij->i", values, values).min() > 1e-20:
-            return Track.from_checked(bone, channel, times, values, unit_aligned(values))
+        norms = key_lengths(values)
+        if norms.min() > 1e-10:
+            return Track.from_checked(bone, channel, times, values,
+                                      unit_aligned(values, norms))
     return Track(bone, channel, times, values, _INTERPOLATION[interp],
                  in_tangents=in_tangents, out_tangents=out_tangents)
 
