@@ -24,7 +24,7 @@ import pytest
 from PIL import Image
 
 import bones
-from bones.io.gltf import meshes as gltf_meshes
+from bones.io.gltf import materials as gltf_materials
 from hostile import load_capped
 from test_gltf_bad import _good
 
@@ -306,12 +306,12 @@ def test_jpeg_and_webp_decode_by_their_bytes(tmp_path):
 
 def test_each_image_is_decoded_once(tmp_path, monkeypatch):
     calls = []
-    real = gltf_meshes.decode
+    real = gltf_materials.decode
 
     def counted(*args, **kwargs):
         calls.append(args[2])
         return real(*args, **kwargs)
-    monkeypatch.setattr(gltf_meshes, "decode", counted)
+    monkeypatch.setattr(gltf_materials, "decode", counted)
     rgba = np.full((4, 4, 4), 77, np.uint8)
     path = _textured(tmp_path, {"uri": _data_uri("image/png", _png(rgba))}, materials=3)
     a = bones.load(path)

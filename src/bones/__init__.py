@@ -51,6 +51,7 @@ _EXPORTS: dict[str, str] = {
     "Skeleton": "bones.skeleton",
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
+    "Material": "bones.skin.material",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
@@ -70,6 +71,7 @@ __all__ = [
     "FormatWarning",
     "IKConstraint",
     "IKResult",
+    "Material",
     "Mixer",
     "Pose",
     "Skeleton",

@@ -15,6 +15,7 @@ from bones.skin.dualquat import dual_quaternions, embed_2d
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
     from bones.skin.deformer import Deformer
+    from bones.skin.material import Material
 
 METHODS = ("lbs", "dqs")
 BACKENDS = ("numba", "numpy")
@@ -61,7 +62,8 @@ class Skin:
     - ``inverse_bind`` (J, D+1, D+1) per skeleton bone: mesh space -> that bone's space at
       bind time (the identity for bones that do not influence the mesh).
     - optional ``normals`` (V, 3) (3D only), ``triangles`` (T, 3) vertex ids, ``uv`` (V, 2),
-      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, and a ``name``.
+      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, a ``name``, and a
+      :class:`bones.skin.Material` ``material`` (None: the renderer's plain grey).
 
     Deforming is a pure function of world matrices from :func:`bones.fk`, batched over any
     leading shape, e.g. ``skin.deform(bones.fk(skeleton, clip.sample(times)))``.
@@ -81,9 +83,11 @@ class Skin:
         colors: ArrayLike | None = None,
         texture: ArrayLike | None = None,
         name: str = "",
+        material: Material | None = None,
     ) -> None:
         self._take(positions, bone_ids, weights, inverse_bind, normals=normals,
-                   triangles=triangles, uv=uv, colors=colors, texture=texture, name=name)
+                   triangles=triangles, uv=uv, colors=colors, texture=texture, name=name,
+                   material=material)
         self._validate()
 
     @classmethod
@@ -91,7 +95,7 @@ class Skin:
                      inverse_bind: ArrayLike, **optional: Any) -> Skin:
         """A skin from per-vertex data the caller has already checked: the path for readers;
         `optional` as the constructor's keyword arguments (normals, triangles, uv, colors,
-        texture, name).
+        texture, name, material).
 
         Everything but the inverse bind matrices is taken as checked (shapes as the
         constructor requires, finite values, bone ids in range or -1 with weight 0,
@@ -109,7 +113,7 @@ class Skin:
               inverse_bind: ArrayLike, *, normals: ArrayLike | None = None,
               triangles: ArrayLike | None = None, uv: ArrayLike | None = None,
               colors: ArrayLike | None = None, texture: ArrayLike | None = None,
-              name: str = "") -> None:
+              name: str = "", material: Material | None = None) -> None:
         """Store the constructor's arguments as read-only arrays of their dtypes."""
         self.positions = _array(positions, np.float64)
         self.bone_ids = _array(bone_ids, np.int64)
@@ -121,6 +125,7 @@ class Skin:
         self.colors = None if colors is None else _array(colors, np.float64)
         self.texture = None if texture is None else _array(texture, np.uint8)
         self.name = str(name)
+        self.material = material
 
     # ----------------------------------------------------------------- validation
     def _validate(self) -> None:
@@ -260,7 +265,8 @@ class Skin:
         """A copy with some constructor arguments changed."""
         fields = {f: getattr(self, f) for f in ("positions", "bone_ids", "weights",
                                                  "inverse_bind", "normals", "triangles", "uv",
-                                                 "colors", "texture", "name")}
+                                                 "colors", "texture", "name",
+                                                 "material")}
         fields.update(changes)
         return Skin(**fields)
 

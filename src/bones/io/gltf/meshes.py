@@ -4,8 +4,8 @@ JOINTS_n / WEIGHTS_n (u8/u16 joints, float or normalised u8/u16 weights) of ever
 merged and renormalised after quantisation; joint indices are mapped to skeleton bone ids and
 the inverse bind matrices (identity where the skin gives none) placed at those bones. A mesh
 without a skin follows its node rigidly (weight 1 on the node's bone). Normals, triangles,
-TEXCOORD_0, COLOR_0 and the base colour texture (RGBA, decoded once per image through
-:mod:`bones.io.gltf.images`) are kept. Morph target default weights are read into the
+TEXCOORD_0 (or the set the material's texture samples), COLOR_0 and the material
+(:mod:`bones.io.gltf.materials`) are kept. Morph target default weights are read into the
 document's extras.
 """
 
@@ -20,7 +20,7 @@ from numpy.typing import NDArray
 
 from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.document import Document
-from bones.io.gltf.images import decode
+from bones.io.gltf.materials import MaterialReader, texcoord_set
 from bones.io.gltf.nodes import finite, numbers
 from bones.io.notes import listed
 from bones.skeleton.skeleton import Skeleton
@@ -49,7 +49,7 @@ class MeshReader:
         self.skeleton = skeleton
         self.bone_of = bone_of
         self._bindings: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
-        self._images: dict[int, NDArray[np.uint8]] = {}
+        self.materials = MaterialReader(doc)
 
     # ---------------------------------------------------------------------- skins
     def binding(self, k: int) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -145,42 +145,6 @@ class MeshReader:
                           f"sum to 1 (off by up to {float(off.max()):.3g}); renormalised")
         return bone_ids, w / total[:, None]
 
-    # ---------------------------------------------------------------------- materials
-    def _texture(self, prim: Any, where: str) -> NDArray[np.uint8] | None:
-        """The base colour texture of a primitive's material, RGBA (H, W, 4), or None."""
-        if prim.material is None:
-            return None
-        doc, gltf = self.doc, self.doc.gltf
-        mat = gltf.materials[doc.data.index(prim.material, gltf.materials, "material", where)]
-        pbr = mat.pbrMetallicRoughness
-        info = pbr.baseColorTexture if pbr is not None else None
-        if info is None or info.index is None:
-            return None
-        tex = gltf.textures[doc.data.index(info.index, gltf.textures, "texture",
-                                           f"material {prim.material}")]
-        if not isinstance(tex, JsonView) or tex.source is None:
-            return None
-        k = doc.data.index(tex.source, gltf.images, "image", f"texture {info.index}")
-        if k not in self._images:
-            self._images[k] = self._image(k)
-        return self._images[k]
-
-    def _image(self, k: int) -> NDArray[np.uint8]:
-        doc = self.doc
-        image = doc.gltf.images[k]
-        where = f"image {k}"
-        if image.bufferView is not None:
-            raw = doc.data.view(image.bufferView, where)[0]
-        elif image.uri is not None:
-            raw = doc.data.uri_bytes(image.uri, where)
-        else:
-            raise doc.error(f"{where}: needs a uri or a bufferView")
-        mime = image.mimeType
-        if isinstance(image.uri, str) and image.uri.startswith("data:") and mime is None:
-            declared = image.uri[5:].partition(";")[0].partition(",")[0]
-            mime = declared or None
-        return decode(raw, mime, where, doc.path, doc.max_image_pixels)
-
     # ---------------------------------------------------------------------- primitives
     def _primitive(self, node: int, mesh_index: int, p: int, prim: Any,
                    binding: tuple | None) -> Skin | None:
@@ -210,7 +174,10 @@ class MeshReader:
         elif count % 3 == 0:
             tri = np.arange(count).reshape(-1, 3)
         optional: dict[str, Any] = {}
+        material = self.materials.of(prim, where)
+        uv_set = f"TEXCOORD_{texcoord_set(material)}"
         for key, name, types in _OPTIONAL:
+            key = uv_set if name == "uv" else key
             if attrs.get(key) is not None:
                 arr = doc.data.accessor(attrs[key], f"{where} {key}", types=types,
                                         components=(5126, 5121, 5123))
@@ -226,6 +193,8 @@ class MeshReader:
             ids, weights = self._influences(attrs, where, count, binding[0])
             bind = binding[1]
         mesh = doc.gltf.meshes[mesh_index]
+        tex = material.base_color_texture if material is not None else None
+        texture = tex.image if tex is not None else None
         base = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{mesh_index}"
         name = base + (f".{p}" if len(mesh.primitives) > 1 else "")
         try:
@@ -233,7 +202,8 @@ class MeshReader:
             # per vertex, ids in range with weight 0 on padding, weights of positive sum)
             # and the indices; the Skin checks the inverse bind matrices.
             return Skin.from_checked(pos, ids, weights, bind, triangles=tri,
-                                     texture=self._texture(prim, where), name=name, **optional)
+                                     texture=texture, material=material, name=name,
+                                     **optional)
         except ValueError as e:
             raise doc.error(f"{where}: {e}") from None
 

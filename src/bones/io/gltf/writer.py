@@ -16,7 +16,6 @@ their places; the returned notes say so.
 from __future__ import annotations
 
 import base64
-import io
 from pathlib import Path
 from typing import Any
 
@@ -31,6 +30,7 @@ from bones.io.files import write_bytes_atomic, write_text_atomic
 from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
+from bones.io.gltf.materials import MaterialWriter
 from bones.io.native.document import json_extras
 from bones.io.notes import (
     clip_notes,
@@ -57,6 +57,7 @@ class _Buffers:
         self.doc = doc
         self.chunks: list[bytes] = []
         self.size = 0
+        self.materials = MaterialWriter(doc, self.view)
 
     def view(self, data: bytes, target: int | None = None) -> int:
         pad = (-self.size) % 4
@@ -156,18 +157,6 @@ def _kept_scenes(scenes: Any, skeleton: Skeleton) -> list[tuple[str, list[str]]]
     return out
 
 
-def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
-    from PIL import Image
-
-    out = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba), "RGBA").save(out, format="PNG")
-    doc.images.append(g.Image(bufferView=buffers.view(out.getvalue()), mimeType="image/png"))
-    doc.textures.append(g.Texture(source=len(doc.images) - 1))
-    doc.materials.append(g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(
-        baseColorTexture=g.TextureInfo(index=len(doc.textures) - 1))))
-    return len(doc.materials) - 1
-
-
 def _rigid_bone(skin: Any) -> int | None:
     """The bone that carries every vertex of a skin (V >= 1) with weight 1 and an identity
     inverse bind matrix, or None."""
@@ -199,8 +188,7 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool) -> in
         prim.indices = buffers.accessor(skin.triangles.reshape(-1), "SCALAR",
                                         component=g.UNSIGNED_INT,
                                         target=g.ELEMENT_ARRAY_BUFFER)
-    if skin.texture is not None:
-        prim.material = _texture(doc, buffers, skin.texture)
+    prim.material = buffers.materials.index(skin)
     if not rigid:
         eye = np.eye(skin.inverse_bind.shape[-1])
         bound = np.flatnonzero(np.any(skin.inverse_bind != eye, axis=(1, 2)))
