@@ -1,8 +1,11 @@
-"""A :class:`bones.Skin` on the GPU: static vertex buffers and the bone palette texture.
+"""A :class:`bones.Skin` on the GPU: static vertex buffers, its material's textures, the
+morph target deltas and the bone palette texture.
 
 Per vertex: rest position, normal, uv, colour, and up to 8 (bone id, weight) pairs. A vertex
 with more than 8 influences keeps its 8 heaviest, renormalised; :meth:`Renderer.draw_skin`
-with ``gpu=False`` deforms on the CPU instead (exact for any count).
+with ``gpu=False`` deforms on the CPU instead (exact for any count). Morph targets are one
+RGBA32F texture of dense deltas (position, and normal where the targets have them, per
+target and vertex) that the vertex shader reads by vertex id, and a texture of the weights.
 """
 
 from __future__ import annotations
@@ -19,8 +22,12 @@ from bones.skin.weights import sort_influences
 #: Bone influences per vertex the GPU path takes.
 MAX_INFLUENCES = 8
 
-#: The colour of a mesh with neither vertex colours nor a texture (textured ones: white).
+#: The colour of a mesh with no material, neither vertex colours nor a texture (textured
+#: ones: white).
 DEFAULT_COLOR = (0.8, 0.8, 0.8, 1.0)
+
+#: Width in texels of the morph delta texture (rows of it hold consecutive texels).
+MORPH_TEXTURE_WIDTH = 4096
 
 
 def influences(bone_ids: Any, weights: Any, k: int = MAX_INFLUENCES
@@ -96,9 +103,12 @@ class GpuMesh:
         uv = getattr(skin, "uv", None)
         uv = np.zeros((v, 2), np.float32) if uv is None else np.asarray(uv, np.float32)
         colors = getattr(skin, "colors", None)
-        texture = getattr(skin, "texture", None)
+        material = getattr(skin, "material", None)
+        base = material.base_color_texture if material is not None else None
+        texture = base.image if base is not None else getattr(skin, "texture", None)
         if colors is None:
-            plain = (1.0, 1.0, 1.0, 1.0) if texture is not None else DEFAULT_COLOR
+            plain = ((1.0, 1.0, 1.0, 1.0) if texture is not None or material is not None
+                     else DEFAULT_COLOR)
             col = np.broadcast_to(np.asarray(plain, np.float32), (v, 4))
         else:
             col = np.asarray(colors, np.float32)
@@ -129,13 +139,43 @@ class GpuMesh:
             self._index, index_element_size=4, skip_errors=True)
         self._attributes = [static, ids_fmt]
         self._feedback: moderngl.VertexArray | None = None
-        self.texture = None
-        if texture is not None:
-            img = np.ascontiguousarray(texture, dtype=np.uint8)
-            self.texture = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
-            self.texture.build_mipmaps()
-            self.texture.filter = moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR
-            self.texture.repeat_x = self.texture.repeat_y = True
+        self.triangles = np.asarray(tri, np.int32) if self.has_triangles else None
+        self.texture = None if texture is None else _image_texture(ctx, texture)
+        glow = material.emissive_texture if material is not None else None
+        self.emissive_texture = None if glow is None else _image_texture(ctx, glow.image)
+        self.morphs = getattr(skin, "morphs", None)
+        self._deltas = self._morph_weights = None
+        self.morph_stride = 0
+        if self.morphs is not None and len(self.morphs.names):
+            self._deltas, self.morph_stride = _delta_texture(ctx, self.morphs)
+            self._morph_weights = ctx.texture((len(self.morphs.names), 1), 1, dtype="f4")
+            self._morph_weights.filter = moderngl.NEAREST, moderngl.NEAREST
+
+    @property
+    def n_targets(self) -> int:
+        """Morph targets the mesh has (0 without morphs)."""
+        return 0 if self._deltas is None else len(self.morphs.names)
+
+    def bind_morphs(self, programs: tuple[moderngl.Program, ...],
+                    weights: NDArray | None) -> None:
+        """Upload morph target weights (T,) (None: the targets' default weights) and bind the
+        delta and weight textures (units 3 and 4) for the programs; a mesh without morphs,
+        or ``weights`` False, binds none (positions come morphed from the CPU)."""
+        count = 0
+        if self._deltas is not None and weights is not False:
+            w = self.morphs.weights if weights is None else weights
+            w = np.asarray(w, np.float32).reshape(self.n_targets)
+            self._morph_weights.write(w.tobytes())
+            self._deltas.use(3)
+            self._morph_weights.use(4)
+            count = self.n_targets
+        for prog in programs:
+            _uniform(prog, "morph_count", count)
+            if count:
+                _uniform(prog, "morph_vertices", self.n_vertices)
+                _uniform(prog, "morph_stride", self.morph_stride)
+                _uniform(prog, "morph_deltas", 3)
+                _uniform(prog, "morph_weights", 4)
 
     def bind_palette(self, texture: moderngl.Texture | None, world: NDArray[np.float64]
                      ) -> moderngl.Texture:
@@ -156,15 +196,22 @@ class GpuMesh:
         return texture
 
     def draw(self, *, skinned: bool, positions: NDArray | None = None,
-             normals: NDArray | None = None) -> None:
+             normals: NDArray | None = None, order: NDArray | None = None) -> None:
         """Draw the triangles, skinned by the bound palette or at the given positions (V, D)
-        and normals (V, 3)."""
+        and normals (V, 3). order: the triangles' drawing order (T,) (blending back to
+        front); None keeps the mesh's own."""
         prog = self.program
         prog["skinned"].value = skinned
         prog["textured"].value = self.texture is not None
+        _uniform(prog, "emissive_textured", self.emissive_texture is not None)
         if self.texture is not None:
             self.texture.use(2)
             prog["base_color"].value = 2
+        if self.emissive_texture is not None:
+            self.emissive_texture.use(5)
+            prog["emissive_map"].value = 5
+        if order is not None and self._index is not None:
+            self._index.write(np.ascontiguousarray(self.triangles[order]).tobytes())
         if skinned:
             prog["influences"].value = min(self.n_influences, MAX_INFLUENCES)
             self._gpu_vao.render(moderngl.TRIANGLES)
@@ -192,6 +239,50 @@ class GpuMesh:
 
     def release(self) -> None:
         for obj in (self._feedback, self._gpu_vao, self._cpu_vao, self._static, self._ids,
-                    self._dynamic, self._index, self.texture):
+                    self._dynamic, self._index, self.texture, self.emissive_texture,
+                    self._deltas, self._morph_weights):
             if obj is not None:
                 obj.release()
+
+
+def _uniform(prog: moderngl.Program, name: str, value: Any) -> None:
+    """Set a uniform where the program uses it (GLSL drops unused ones)."""
+    u = prog.get(name, None)
+    if u is not None:
+        u.value = value
+
+
+def _image_texture(ctx: moderngl.Context, image: NDArray) -> moderngl.Texture:
+    """An RGBA (H, W, 4) uint8 image as a mipmapped, repeating texture (row 0 at v = 0)."""
+    img = np.ascontiguousarray(image, dtype=np.uint8)
+    tex = ctx.texture((img.shape[1], img.shape[0]), 4, img.tobytes())
+    tex.build_mipmaps()
+    tex.filter = moderngl.LINEAR_MIPMAP_LINEAR, moderngl.LINEAR
+    tex.repeat_x = tex.repeat_y = True
+    return tex
+
+
+def morph_texels(morphs: Any) -> tuple[NDArray[np.float32], int]:
+    """The morph deltas as texels (N, 4) float32 in the shader's order: for target t and
+    vertex v, texel (t·V + v)·stride holds the position delta and, where the targets have
+    normal deltas (stride 2), the next one the normal delta; and the stride."""
+    pos = morphs.dense("positions")
+    parts = [pad3(pos.reshape(-1, pos.shape[-1])).reshape(*pos.shape[:2], 3)]
+    if getattr(morphs, "normals", None) is not None:
+        parts.append(np.asarray(morphs.dense("normals"), np.float32))
+    stride = len(parts)
+    texels = np.zeros((*pos.shape[:2], stride, 4), np.float32)
+    for a, part in enumerate(parts):
+        texels[:, :, a, :3] = part
+    return texels.reshape(-1, 4), stride
+
+
+def _delta_texture(ctx: moderngl.Context, morphs: Any) -> tuple[moderngl.Texture, int]:
+    texels, stride = morph_texels(morphs)
+    width = MORPH_TEXTURE_WIDTH
+    rows = max(1, -(-len(texels) // width))
+    full = np.zeros((rows * width, 4), np.float32)
+    full[:len(texels)] = texels
+    tex = ctx.texture((width, rows), 4, full.tobytes(), dtype="f4")
+    tex.filter = moderngl.NEAREST, moderngl.NEAREST
+    return tex, stride

@@ -15,6 +15,7 @@ floats in 0..1. Widths and sizes are in pixels.
 
 from __future__ import annotations
 
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 import moderngl
@@ -28,6 +29,7 @@ from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
 from bones.render.limits import check_gl_size, check_size
 from bones.render.mesh import GpuMesh, pad3, with_normals
+from bones.render.shading import back_to_front, blended, depths, material_of, set_material
 from bones.skeleton.skeleton import Skeleton
 
 #: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
@@ -95,6 +97,7 @@ class Renderer:
         self.viewport = (1, 1)
         self.camera: Camera = Camera2D()
         self._fbo = self._resolve = None
+        self._target: moderngl.Framebuffer = ctx.screen
         if size is not None:
             w, h = check_gl_size(size, ctx)
             self._fbo = self._framebuffer((w, h), samples)
@@ -160,6 +163,7 @@ class Renderer:
             target = self.ctx.screen
             self.viewport = check_size(size or target.size)
         target.use()
+        self._target = target
         self.ctx.viewport = (0, 0, *self.viewport)
         w, h = self.viewport
         self.matrix = np.asarray(camera.matrix(w / h), dtype=np.float64)
@@ -348,40 +352,93 @@ class Renderer:
 
     def draw_skin(self, skin: Any, world: ArrayLike, *, gpu: bool = True,
                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0), lit: bool | None = None,
-                  points: bool = False, method: str = "lbs") -> None:
-        """A skinned mesh posed by the bones' world matrices (J, D+1, D+1).
+                  points: bool = False, method: str = "lbs",
+                  morph_weights: ArrayLike | None = None) -> None:
+        """A skinned mesh posed by the bones' world matrices (J, D+1, D+1), in its material.
 
-        gpu: skin on the GPU from a bone palette texture (up to 8 influences per vertex);
-        False deforms on the CPU with ``skin.deform`` (exact for any number of influences).
+        gpu: morph and skin on the GPU (morph deltas and the bone palette in float
+        textures, up to 8 influences per vertex); False deforms on the CPU with
+        ``skin.deform`` (exact for any number of influences); the material is drawn alike.
         method: "lbs" (linear blend) or "dqs" (dual quaternions: always on the CPU).
-        tint: RGBA multiplying the mesh's colours. lit: simple two-sided diffuse lighting (3D
-        meshes with normals by default). points: draw the vertices as dots (a mesh without
-        triangles always is, as in the tutorial).
+        morph_weights: the skin's morph target weights (T,) (None: its default weights).
+        tint: RGBA multiplying the mesh's colours. lit: one directional light and ambient
+        (3D meshes with normals by default). points: draw the vertices as dots (a mesh
+        without triangles always is, as in the tutorial). A BLEND material's triangles are
+        drawn back to front; :meth:`draw_skins` also orders whole meshes.
         """
+        self._draw_posed(self._pose(skin, world, gpu, method, morph_weights), tint, lit,
+                         points)
+
+    def draw_skins(self, skins: Sequence[Any], world: ArrayLike, *, gpu: bool = True,
+                   tint: ArrayLike = (1.0, 1.0, 1.0, 1.0), method: str = "lbs",
+                   morph_weights: Mapping[str, ArrayLike] | None = None) -> None:
+        """Several skins posed by the same world matrices: the opaque and masked ones first
+        in their order, then the blended ones back to front (farthest mean depth first).
+        morph_weights: weights (T,) by skin name (others take their default weights)."""
+        weights = morph_weights or {}
+        later = []
+        for skin in skins:
+            posed = self._pose(skin, world, gpu, method, weights.get(skin.name))
+            if blended(posed.skin):
+                later.append(posed)
+            else:
+                self._draw_posed(posed, tint, None, False)
+        later.sort(key=lambda p: -float(depths(p.clip()).mean()) if p.mesh.n_vertices else 0)
+        for posed in later:
+            self._draw_posed(posed, tint, None, False)
+
+    def _pose(self, skin: Any, world: ArrayLike, gpu: bool, method: str,
+              morph_weights: ArrayLike | None) -> _Posed:
+        if method not in ("lbs", "dqs"):
+            raise ValueError(f"skinning method must be 'lbs' or 'dqs', got {method!r}")
         skin, mesh = self._prepared(skin)
         w = np.asarray(world, dtype=np.float64)
+        weights = None
+        if morph_weights is not None:
+            if mesh.morphs is None:
+                raise ValueError(f"skin {skin.name!r} has no morph targets to weight")
+            weights = np.asarray(morph_weights, dtype=np.float64)
+            if weights.shape != (len(mesh.morphs.names),):
+                raise ValueError(f"skin {skin.name!r}: morph_weights must have shape "
+                                 f"({len(mesh.morphs.names)},), got {weights.shape}")
+        return _Posed(self, skin, mesh, w, weights, gpu and mesh.gpu_ok and method == "lbs",
+                      method)
+
+    def _draw_posed(self, posed: _Posed, tint: ArrayLike, lit: bool | None,
+                    points: bool) -> None:
+        skin, mesh = posed.skin, posed.mesh
+        mat = material_of(skin)
+        t = _colors(tint, 1, "tint")[0]
+        if points or not mesh.has_triangles:
+            self.draw_points(posed.cpu()[0], (0.9, 0.9, 0.9, float(t[3])), 4.0)
+            return
+        lit = (self.is3d and mesh.has_normals) if lit is None else lit
+        prog = self.mesh_program
+        set_material(prog, skin, self.camera, t, lit)
         if self.is3d:
             self.ctx.enable(moderngl.DEPTH_TEST)
         else:
             self.ctx.disable(moderngl.DEPTH_TEST)
-        lit = (self.is3d and mesh.has_normals) if lit is None else lit
-        if method not in ("lbs", "dqs"):
-            raise ValueError(f"skinning method must be 'lbs' or 'dqs', got {method!r}")
-        t = _colors(tint, 1, "tint")[0]
-        prog = self.mesh_program
-        prog["tint"].value = tuple(float(v) for v in t)
-        prog["lit"].value = bool(lit)
-        prog["light_dir"].value = _light_direction(self.camera)
-        if points or not mesh.has_triangles:
-            verts = skin.deform(w, method)
-            self.draw_points(verts, (0.9, 0.9, 0.9, float(t[3])), 4.0)
-            return
-        if gpu and mesh.gpu_ok and method == "lbs":
-            self._palette = mesh.bind_palette(self._palette, w)
-            mesh.draw(skinned=True)
-        else:
-            mesh.draw(skinned=False, positions=skin.deform(w, method),
-                      normals=skin.deform_normals(w, method) if mesh.has_normals else None)
+        cull = self.is3d and not mat.double_sided
+        if cull:
+            self.ctx.enable(moderngl.CULL_FACE)
+            self.ctx.front_face = "ccw"
+            self.ctx.cull_face = "back"
+        order = back_to_front(posed.clip(), mesh.triangles) if blended(skin) else None
+        self._target.depth_mask = not blended(skin)
+        try:
+            if posed.gpu:
+                self._palette = mesh.bind_palette(self._palette, posed.world)
+                mesh.bind_morphs((prog,), posed.weights)
+                mesh.draw(skinned=True, order=order)
+            else:
+                mesh.bind_morphs((prog,), False)
+                positions, normals = posed.cpu()
+                mesh.draw(skinned=False, positions=positions, normals=normals, order=order)
+        finally:
+            self._target.depth_mask = True
+            if cull:
+                self.ctx.disable(moderngl.CULL_FACE)
 
     def draw_rigid(self, rigid: Any, world: ArrayLike, *, joints: bool = True,
                    joint_color: ArrayLike = JOINT_FILL_COLOR, gpu: bool = True,
@@ -399,20 +456,27 @@ class Renderer:
                 self.draw_triangles(verts, tri, _colors(joint_color, 1, "joint_color")[0] * t)
         self.draw_skin(rigid.skin, w, gpu=gpu, tint=t)
 
-    def gpu_vertices(self, skin: Any, world: ArrayLike) -> NDArray[np.float64]:
+    def gpu_vertices(self, skin: Any, world: ArrayLike, *,
+                     morph_weights: ArrayLike | None = None) -> NDArray[np.float64]:
         """Where the GPU puts the skin's vertices under the current camera (after
         :meth:`begin`): window pixels (V, 2), x right and y down from the top-left corner, as
-        :func:`bones.render.project` computes them from ``skin.deform(world)`` on the CPU
-        (from each vertex's 8 heaviest influences, renormalised, where it has more). Read
-        back by transform feedback; for tests and picking."""
-        mesh = self.mesh(skin)
-        w = np.asarray(world, dtype=np.float64)
-        self._palette = mesh.bind_palette(self._palette, w)
-        self._feedback_program["palette"].value = 1
-        clip = mesh.feedback(self._feedback_program).astype(np.float64)
+        :func:`bones.render.project` computes them from ``skin.deform(world,
+        morph_weights=...)`` on the CPU (from each vertex's 8 heaviest influences,
+        renormalised, where it has more). Read back by transform feedback; for tests and
+        picking."""
+        posed = self._pose(skin, world, True, "lbs", morph_weights)
+        clip = self._gpu_clip(posed.mesh, posed.world, posed.weights)
         ndc = clip[:, :2] / clip[:, 3:4]
         width, height = self.viewport
         return np.stack([(ndc[:, 0] + 1.0) * 0.5 * width, (1.0 - ndc[:, 1]) * 0.5 * height], 1)
+
+    def _gpu_clip(self, mesh: GpuMesh, world: NDArray[np.float64],
+                  weights: NDArray | None) -> NDArray[np.float64]:
+        """Clip-space positions (V, 4) of a mesh morphed and skinned on the GPU."""
+        self._palette = mesh.bind_palette(self._palette, world)
+        self._feedback_program["palette"].value = 1
+        mesh.bind_morphs((self._feedback_program,), weights)
+        return mesh.feedback(self._feedback_program).astype(np.float64)
 
     def draw_triangles(self, positions: ArrayLike, triangles: ArrayLike,
                        color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:
@@ -432,18 +496,44 @@ class Renderer:
             self._tri_buffer.orphan(max(data.nbytes, 2 * self._tri_buffer.size))
         self._tri_buffer.write(data.tobytes())
         prog = self.mesh_program
+        set_material(prog, None, self.camera, np.ones(4), False)
         prog["skinned"].value = False
         prog["textured"].value = False
-        prog["lit"].value = False
-        prog["tint"].value = (1.0, 1.0, 1.0, 1.0)
+        prog["emissive_textured"].value = False
+        prog["morph_count"].value = 0
         self._tri_vao.render(moderngl.TRIANGLES, vertices=len(data))
 
 
-def _light_direction(camera: Camera) -> tuple[float, float, float]:
-    """A key light from above and behind the camera's right shoulder."""
-    if isinstance(camera, OrbitCamera):
-        d = camera.eye - np.asarray(camera.target) + np.array([0.0, camera.distance, 0.0])
-    else:
-        d = np.array([0.3, 0.5, 1.0])
-    d = d / np.linalg.norm(d)
-    return (float(d[0]), float(d[1]), float(d[2]))
+class _Posed:
+    """A skin about to be drawn with its pose: morph weights, world matrices, and where it
+    is deformed; the CPU's deformed vertices and the clip-space positions made on demand,
+    once each."""
+
+    def __init__(self, renderer: Renderer, skin: Any, mesh: GpuMesh, world: NDArray,
+                 weights: NDArray | None, gpu: bool, method: str) -> None:
+        self.renderer, self.skin, self.mesh, self.world = renderer, skin, mesh, world
+        self.weights, self.gpu, self.method = weights, gpu, method
+        self._cpu: tuple[NDArray, NDArray | None] | None = None
+        self._clip: NDArray | None = None
+
+    def cpu(self) -> tuple[NDArray, NDArray | None]:
+        """Positions (V, D) and normals (V, 3) or None, morphed and skinned on the CPU."""
+        if self._cpu is None:
+            skin, w, method = self.skin, self.world, self.method
+            morph = {} if self.mesh.morphs is None else {"morph_weights": self.weights}
+            pos = skin.deform(w, method, **morph)
+            nrm = (skin.deform_normals(w, method, **morph) if self.mesh.has_normals
+                   else None)
+            self._cpu = pos, nrm
+        return self._cpu
+
+    def clip(self) -> NDArray[np.float64]:
+        """Clip-space positions (V, 4) where this path puts the vertices."""
+        if self._clip is None:
+            if self.gpu:
+                self._clip = self.renderer._gpu_clip(self.mesh, self.world, self.weights)
+            else:
+                p = pad3(self.cpu()[0]).astype(np.float64)
+                self._clip = np.concatenate([p, np.ones((len(p), 1))], 1) @ \
+                    self.renderer.matrix.T
+        return self._clip

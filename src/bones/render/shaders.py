@@ -104,6 +104,11 @@ uniform mat4 mvp;
 uniform bool skinned;       // deform with the bone palette here, or take positions as given
 uniform int influences;     // how many (joint, weight) pairs of the 8 are in use
 uniform sampler2D palette;  // RGBA32F, 4 texels (columns of a 4x4 matrix) per bone row
+uniform int morph_count;    // morph targets applied here (0: positions come morphed or none)
+uniform int morph_vertices; // vertices per target in the delta texture
+uniform int morph_stride;   // texels per (target, vertex): 1 (positions) or 2 (and normals)
+uniform sampler2D morph_deltas;   // RGBA32F, texel ((t * V + v) * stride + a), rows of width W
+uniform sampler2D morph_weights;  // R32F, one texel per target
 in vec3 in_pos;
 in vec3 in_normal;
 in vec2 in_uv;
@@ -112,6 +117,7 @@ in ivec4 in_joints0;
 in ivec4 in_joints1;
 in vec4 in_weights0;
 in vec4 in_weights1;
+out vec3 v_pos;
 out vec3 v_normal;
 out vec2 v_uv;
 out vec4 v_color;
@@ -119,6 +125,11 @@ out vec4 v_color;
 mat4 bone(int j) {
     return mat4(texelFetch(palette, ivec2(0, j), 0), texelFetch(palette, ivec2(1, j), 0),
                 texelFetch(palette, ivec2(2, j), 0), texelFetch(palette, ivec2(3, j), 0));
+}
+
+vec3 delta(int texel) {
+    int w = textureSize(morph_deltas, 0).x;
+    return texelFetch(morph_deltas, ivec2(texel % w, texel / w), 0).xyz;
 }
 
 // What carries a normal for a bone's linear part, as Skin.deform_normals has it: the
@@ -136,6 +147,15 @@ mat3 normal_matrix(mat4 m) {
 void main() {
     vec4 p = vec4(in_pos, 1.0);
     vec3 n = in_normal;
+    // Morph targets first, then skinning (glTF's order), as three.js does it: the deltas of
+    // every target in a float texture, fetched by vertex id.
+    for (int t = 0; t < morph_count; ++t) {
+        float w = texelFetch(morph_weights, ivec2(t, 0), 0).r;
+        if (w == 0.0) continue;
+        int texel = (t * morph_vertices + gl_VertexID) * morph_stride;
+        p.xyz += w * delta(texel);
+        if (morph_stride > 1) n += w * delta(texel + 1);
+    }
     if (skinned) {
         mat4 m = mat4(0.0);
         mat3 nm = mat3(0.0);
@@ -149,31 +169,68 @@ void main() {
         n = nm * n;
     }
     gl_Position = mvp * p;
+    v_pos = p.xyz;
     v_normal = n;
     v_uv = in_uv;
     v_color = in_color;
 }
 """
 
+# The surface of bones.skin.Material, lit as bones.render.shading.shade computes it on the
+# CPU (keep the two alike): base colour = factor x vertex colour x texture; MASK discards
+# under the cutoff; one white directional light plus a uniform ambient; the metallic-
+# roughness split of glTF (diffuse colour base x 0.96 x (1 - metallic), specular colour
+# F0 = mix(0.04, base, metallic)) with a Blinn-Phong lobe that a rough surface spreads into
+# a broad, diffuse-like one, so that a rough metal shows its colour; emission added last.
 MESH_FS = """
 #version 330
 uniform bool textured;
 uniform bool lit;
 uniform sampler2D base_color;
+uniform mat3 base_uv;       // KHR_texture_transform of the base colour texture
+uniform bool emissive_textured;
+uniform sampler2D emissive_map;
+uniform mat3 emissive_uv;
+uniform vec4 base_factor;
+uniform vec3 emission;      // emissive factor x strength
+uniform float metallic;
+uniform float roughness;
+uniform int alpha_mode;     // 0 OPAQUE, 1 MASK, 2 BLEND
+uniform float alpha_cutoff;
 uniform vec3 light_dir;     // unit vector towards the light, world space
+uniform vec3 eye;           // camera position (perspective) or direction towards it
+uniform bool perspective;
+uniform float ambient;
+uniform float light;
 uniform vec4 tint;          // multiplies the colour (ghosts of onion skinning)
+in vec3 v_pos;
 in vec3 v_normal;
 in vec2 v_uv;
 in vec4 v_color;
 out vec4 f_color;
 void main() {
-    vec4 c = v_color;
-    if (textured) c *= texture(base_color, v_uv);
-    if (lit) {
-        float len = length(v_normal);
-        float d = len > 1e-8 ? abs(dot(v_normal / len, light_dir)) : 1.0;
-        c.rgb *= 0.35 + 0.65 * d;
+    vec4 c = base_factor * v_color;
+    if (textured) c *= texture(base_color, (base_uv * vec3(v_uv, 1.0)).xy);
+    if (alpha_mode == 1 && c.a < alpha_cutoff) discard;
+    if (alpha_mode != 2) c.a = 1.0;
+    vec3 rgb = c.rgb;
+    float len = length(v_normal);
+    if (lit && len > 1e-8) {
+        vec3 v = normalize(perspective ? eye - v_pos : eye);
+        vec3 n = v_normal / len;
+        if (dot(n, v) < 0.0) n = -n;              // the face seen
+        float ndl = max(dot(n, light_dir), 0.0);
+        float ndh = max(dot(n, normalize(light_dir + v)), 0.0);
+        float a = max(roughness * roughness, 0.02);
+        float shininess = 2.0 / (a * a) - 2.0;
+        float lobe = pow(ndh, shininess) * (shininess + 8.0) / 8.0 * ndl;
+        vec3 f0 = mix(vec3(0.04), c.rgb, metallic);
+        vec3 diffuse = c.rgb * 0.96 * (1.0 - metallic);
+        vec3 specular = f0 * mix(lobe, ndl, roughness);
+        rgb = (diffuse + f0) * ambient + light * (diffuse * ndl + specular);
     }
-    f_color = c * tint;
+    vec3 glow = emission;
+    if (emissive_textured) glow *= texture(emissive_map, (emissive_uv * vec3(v_uv, 1.0)).xy).rgb;
+    f_color = vec4(rgb + glow, c.a) * tint;
 }
 """
