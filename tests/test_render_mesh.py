@@ -61,7 +61,7 @@ def test_lighting_darkens_faces_turned_away_from_the_light():
     b.add_bone("Root")
     s = b.build()
     cam = OrbitCamera(target=(0, 0, 0), distance=6, yaw=0.0, pitch=0.0)
-    light = np.array(bones.render.renderer._light_direction(cam))
+    light = np.array(bones.render.shading.light_direction(cam))
     side = np.cross(light, [0.0, 1.0, 0.0])
     side /= np.linalg.norm(side)
     pos, nrm = [], []

@@ -50,10 +50,12 @@ def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
                disable=not progress, leave=False)
     try:
         for first in range(0, len(t), FRAMES_PER_BATCH):
-            world, length, offsets, valid = scene.poses(t[first:first + FRAMES_PER_BATCH],
-                                                        view, fps)
+            batch = t[first:first + FRAMES_PER_BATCH]
+            world, length, offsets, valid = scene.poses(batch, view, fps)
+            morphs = scene.morphs(batch, view, fps)
             for k in range(len(world)):
-                scene.draw_posed(r, cam, world[k], length[k], offsets, valid[k], view)
+                scene.draw_posed(r, cam, world[k], length[k], offsets, valid[k], view,
+                                 morphs={m: w[k] for m, w in morphs.items()})
                 bar.update()
                 yield r.read()
     finally:

@@ -374,11 +374,15 @@ class Renderer:
                    morph_weights: Mapping[str, ArrayLike] | None = None) -> None:
         """Several skins posed by the same world matrices: the opaque and masked ones first
         in their order, then the blended ones back to front (farthest mean depth first).
-        morph_weights: weights (T,) by skin name (others take their default weights)."""
+        morph_weights: weights (T,) by mesh name, as :meth:`bones.Clip.sample_morphs` keys
+        them (``skin.morphs.mesh``, or the skin's name where that is empty); skins not named
+        take their default weights."""
         weights = morph_weights or {}
         later = []
         for skin in skins:
-            posed = self._pose(skin, world, gpu, method, weights.get(skin.name))
+            morphs = getattr(skin, "morphs", None)
+            key = (morphs.mesh or skin.name) if morphs is not None else None
+            posed = self._pose(skin, world, gpu, method, weights.get(key))
             if blended(posed.skin):
                 later.append(posed)
             else:

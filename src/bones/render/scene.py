@@ -3,7 +3,7 @@ frames the whole animation."""
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
 
@@ -129,11 +129,7 @@ class Scene:
         matrices (T, G, J, D+1, D+1) and lengths (T, G, J) of G = 2·onion + 1 poses per
         frame (the ghosts in time order, then the frame itself last), the ghosts' offsets in
         frames (G,) (0 last) and which of them fall inside the clip (T, G)."""
-        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
-        step = view.onion_step or 1.0 / fps
-        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1),
-                                  [0]]).astype(np.int64)
-        at = t[:, None] + offsets[None] * step
+        t, offsets, at = self._pose_times(times, view, fps)
         valid = np.ones(at.shape, bool) if self.clip is None else (
             (at >= 0) & (at <= self.duration))
         world, length = self.world(at.reshape(-1))
@@ -141,17 +137,42 @@ class Scene:
         return (world.reshape(len(t), g, *world.shape[1:]),
                 length.reshape(len(t), g, -1), offsets, valid)
 
+    @staticmethod
+    def _pose_times(times: ArrayLike, view: View, fps: float
+                    ) -> tuple[NDArray[np.float64], NDArray[np.int64], NDArray[np.float64]]:
+        """Frame times (T,), ghost offsets in frames (G,) (0 last), and the times (T, G) of
+        the ghosts and frame."""
+        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        step = view.onion_step or 1.0 / fps
+        offsets = np.concatenate([np.arange(-view.onion, 0), np.arange(1, view.onion + 1),
+                                  [0]]).astype(np.int64)
+        return t, offsets, t[:, None] + offsets[None] * step
+
+    def morphs(self, times: ArrayLike, view: View = DEFAULT_VIEW, fps: float = 30.0
+               ) -> dict[str, NDArray[np.float64]]:
+        """The morph target weights the clip gives at the times (T,) of :meth:`poses`:
+        {mesh name: (T, G, targets)}, for the meshes it animates (the others keep their
+        default weights)."""
+        if self.clip is None or not getattr(self.clip, "morph_tracks", ()):
+            return {}
+        _, _, at = self._pose_times(times, view, fps)
+        return self.clip.sample_morphs(at)
+
     def draw(self, renderer: Renderer, camera: Camera, t: float, view: View = DEFAULT_VIEW,
              *, fps: float = 30.0) -> None:
         """Draw the scene at time `t` seconds into the renderer's target (begins the frame)."""
         world, length, offsets, valid = self.poses([t], view, fps)
-        self.draw_posed(renderer, camera, world[0], length[0], offsets, valid[0], view)
+        morphs = {k: w[0] for k, w in self.morphs([t], view, fps).items()}
+        self.draw_posed(renderer, camera, world[0], length[0], offsets, valid[0], view,
+                        morphs=morphs)
 
     def draw_posed(self, renderer: Renderer, camera: Camera, world: NDArray, length: NDArray,
-                   offsets: NDArray, valid: NDArray, view: View = DEFAULT_VIEW) -> None:
+                   offsets: NDArray, valid: NDArray, view: View = DEFAULT_VIEW, *,
+                   morphs: Mapping[str, NDArray] | None = None) -> None:
         """Draw one frame from one row of :meth:`poses`: begins the frame, draws the grid,
         the ghosts (earlier ones bluish, later ones reddish, fading with distance) and the
-        pose itself."""
+        pose itself. morphs: one row of :meth:`morphs`, {mesh name: (G, targets)}."""
+        weights = morphs or {}
         renderer.begin(camera, background=view.background)
         if view.grid:
             renderer.draw_grid()
@@ -160,16 +181,20 @@ class Scene:
                 continue
             fade = 0.45 * (1.0 - (abs(o) - 1) / max(view.onion, 1))
             tint = (0.6, 0.75, 1.0, fade) if o < 0 else (1.0, 0.75, 0.6, fade)
-            self._draw_pose(renderer, world[k], length[k], view, tint)
-        self._draw_pose(renderer, world[-1], length[-1], view, (1.0, 1.0, 1.0, 1.0))
+            self._draw_pose(renderer, world[k], length[k], view, tint,
+                            {m: w[k] for m, w in weights.items()})
+        self._draw_pose(renderer, world[-1], length[-1], view, (1.0, 1.0, 1.0, 1.0),
+                        {m: w[-1] for m, w in weights.items()})
+
     def _draw_pose(self, renderer: Renderer, world: NDArray, length: NDArray, view: View,
-                   tint: tuple[float, float, float, float]) -> None:
+                   tint: tuple[float, float, float, float],
+                   morphs: Mapping[str, NDArray]) -> None:
         ghost = tint[3] < 1.0
         if view.meshes:
             for rigid in self.rigid:
                 renderer.draw_rigid(rigid, world, gpu=view.gpu, tint=tint)
-            for skin in self.asset.skins:
-                renderer.draw_skin(skin, world, gpu=view.gpu, tint=tint, method=view.method)
+            renderer.draw_skins(self.asset.skins, world, gpu=view.gpu, tint=tint,
+                                method=view.method, morph_weights=morphs)
         if view.bones:
             renderer.draw_bones(self.skeleton, world, length,
                                 selected=None if ghost else view.selected,

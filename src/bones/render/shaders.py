@@ -218,7 +218,7 @@ void main() {
     if (lit && len > 1e-8) {
         vec3 v = normalize(perspective ? eye - v_pos : eye);
         vec3 n = v_normal / len;
-        if (dot(n, v) < 0.0) n = -n;              // the face seen
+        if (!gl_FrontFacing) n = -n;              // the back of a double-sided face
         float ndl = max(dot(n, light_dir), 0.0);
         float ndh = max(dot(n, normalize(light_dir + v)), 0.0);
         float a = max(roughness * roughness, 0.02);
