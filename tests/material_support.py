@@ -102,9 +102,10 @@ def lit_colour(base, metallic, roughness, normal, light, view, ambient, key, emi
     base colour (3,) under one white directional light of intensity `key` towards `light`
     and uniform `ambient`, seen from direction `view` (all unit vectors)."""
     base = np.asarray(base, np.float64)
-    n, l, v = (np.asarray(x, np.float64) / np.linalg.norm(x) for x in (normal, light, view))
-    h = (l + v) / np.linalg.norm(l + v)
-    ndl, ndh = max(n @ l, 0.0), max(n @ h, 0.0)
+    n, to_light, v = (np.asarray(x, np.float64) / np.linalg.norm(x)
+                      for x in (normal, light, view))
+    h = (to_light + v) / np.linalg.norm(to_light + v)
+    ndl, ndh = max(n @ to_light, 0.0), max(n @ h, 0.0)
     a = max(roughness ** 2, 0.02)
     shininess = 2 / a ** 2 - 2
     lobe = ndh ** shininess * (shininess + 8) / 8 * ndl

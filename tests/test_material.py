@@ -164,7 +164,8 @@ _JSON = st.recursive(st.none() | st.booleans() | st.integers(-3, 3) | st.floats(
 _FIELDS = ["baseColorFactor", "metallicFactor", "roughnessFactor", "baseColorTexture"]
 
 
-@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=60, deadline=None,
+          suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(pbr=st.dictionaries(st.sampled_from(_FIELDS), _JSON, max_size=4),
        top=st.dictionaries(st.sampled_from(["alphaMode", "alphaCutoff", "doubleSided",
                                             "emissiveFactor", "emissiveTexture",
