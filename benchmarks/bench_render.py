@@ -8,7 +8,12 @@ Prints, side by side in one run:
      glTF reader can load it, and a synthetic 50,000-triangle, 4-influence mesh (the issue's
      reference: about 57 frames/s with read-back on llvmpipe);
   2. seconds to export FRAMES frames to MP4 (H.264) and to GIF, our quantise-first GIF writer
-     beside Pillow saving the RGB frames itself.
+     beside Pillow saving the RGB frames itself;
+  3. frames/s of the tube in an OPAQUE material beside the same in a BLEND one (its
+     triangles sorted back to front every frame), GPU skinning;
+  4. frames/s of the tube with 20 morph targets (10% of the vertices each) animated by a
+     weights track, morphed on the GPU (delta texture) beside on the CPU (Skin.deform).
+Sections 3 and 4 give the median and range of three runs of FRAMES frames each.
 """
 
 from __future__ import annotations
@@ -29,7 +34,7 @@ from bones.math.quaternion import from_axis_angle
 from bones.render import Renderer
 from bones.render import export as ex
 
-from common import header
+from common import header, three_runs
 
 DATA = Path(os.environ.get("BONES_DATA", Path(__file__).resolve().parents[2] / "shared" /
                            "data"))
@@ -104,6 +109,59 @@ def frames_per_second(asset, size: int, frames: int) -> dict[str, float]:
     return out
 
 
+def with_material(asset, material):
+    """The asset with its one skin in `material`."""
+    skin = asset.skins[0].replace(material=material)
+    return bones.Asset(asset.skeleton, asset.clips, [skin], source=asset.source)
+
+
+def with_morphs(asset, targets: int = 20, share: float = 0.1, seed: int = 0):
+    """The asset's one skin with `targets` morph targets, each moving a random `share` of the
+    vertices, and its clip animating their weights (a key every 0.1 s)."""
+    from bones.anim import WeightsTrack
+    from bones.skin.morphs import Morphs
+
+    rng = np.random.default_rng(seed)
+    skin = asset.skins[0]
+    v = skin.n_vertices
+    dense = np.zeros((targets, v, 3))
+    for t in range(targets):
+        moved = rng.choice(v, int(share * v), replace=False)
+        dense[t, moved] = rng.normal(0, 0.004, (len(moved), 3))
+    morphs = Morphs.from_dense(dense, mesh="tube")
+    clip = next(iter(asset.clips.values()))
+    times = np.arange(0, clip.duration + 1e-9, 0.1)
+    track = WeightsTrack("tube", times, rng.uniform(0, 1, (len(times), targets)))
+    morphed = bones.Clip(clip.name, clip.skeleton, clip.tracks, morph_tracks=[track])
+    return bones.Asset(asset.skeleton, {clip.name: morphed},
+                       [skin.replace(morphs=morphs, name="tube")], source=asset.source)
+
+
+def fps_runs(asset, size: int, frames: int, gpu: bool) -> tuple[float, float, float]:
+    """(median, lowest, highest) frames/s over three runs of `frames` frames of render_frames
+    (no multisampling, meshes only)."""
+    from bones.render.frames import render_frames
+    from bones.render.scene import Scene, View
+
+    scene = Scene(asset, next(iter(asset.clips)))
+    times = np.linspace(0, scene.duration, frames, endpoint=False)
+    r = Renderer.headless((size, size))
+    cam = scene.auto_camera(times)
+    view = View(bones=False, gpu=gpu)
+
+    def run():
+        for _ in render_frames(scene, times, (size, size), camera=cam, view=view, renderer=r):
+            pass
+
+    med, lo, hi = three_runs(run, repeat=1, warmup=1)
+    r.release()
+    return frames / med, frames / hi, frames / lo
+
+
+def _fps(runs: tuple[float, float, float]) -> str:
+    return f"{runs[0]:7.1f} ({runs[1]:.1f}-{runs[2]:.1f})"
+
+
 def export_seconds(frames: int, size: int) -> dict[str, float]:
     from bones.render.frames import export_animation, render_frames
     from bones.render.scene import Scene
@@ -157,6 +215,26 @@ def main(argv=None) -> int:
     ours = res["GIF writing only, quantised first (ours)"]
     peer = res["GIF writing only, Pillow from RGB (peer)"]
     print(f"  Pillow-from-RGB / ours: {peer / ours:5.2f}x")
+    from bones.skin.material import Material
+
+    tube = tube_skin()
+    print(f"3. materials, the tube at {a.size}x{a.size}, GPU skinning (frames/s, median "
+          "(range) of 3 runs)")
+    opaque = fps_runs(with_material(tube, Material(base_color=(0.8, 0.4, 0.2, 1.0),
+                                                   metallic=0.0, roughness=0.5)),
+                      a.size, a.frames, True)
+    blend = fps_runs(with_material(tube, Material(base_color=(0.8, 0.4, 0.2, 0.5),
+                                                  metallic=0.0, roughness=0.5,
+                                                  alpha_mode="BLEND")),
+                     a.size, a.frames, True)
+    print(f"  OPAQUE {_fps(opaque)}   BLEND {_fps(blend)}   OPAQUE/BLEND "
+          f"{opaque[0] / blend[0]:5.2f}x")
+    morphed = with_morphs(tube)
+    print(f"4. morphs, the tube with 20 targets x 10% of {tube.skins[0].n_vertices} vertices "
+          f"(frames/s, median (range) of 3 runs)")
+    gpu, cpu = (fps_runs(morphed, a.size, a.frames, g) for g in (True, False))
+    print(f"  GPU morphs {_fps(gpu)}   CPU morphs {_fps(cpu)}   GPU/CPU "
+          f"{gpu[0] / cpu[0]:5.2f}x")
     return 0
 
 

@@ -70,14 +70,22 @@ CAM = OrbitCamera(target=(1.0, 0.0, 0.0), distance=3.5, yaw=0.5, pitch=0.5)
 SIZE = (160, 120)
 
 
-def test_delta_texels_hold_each_target_and_vertex_in_the_shaders_order():
+def test_delta_texels_list_each_vertexs_entries_with_their_targets():
     skin = face(arm())
-    texels, stride = morph_texels(skin.morphs)
-    assert stride == 2 and texels.shape == (2 * N * N * 2, 4)
+    index, texels, stride = morph_texels(skin.morphs)
     dense, normals = skin.morphs.dense("positions"), skin.morphs.dense("normals")
-    t, v = 0, N * N // 2 + 5
-    np.testing.assert_allclose(texels[(t * N * N + v) * 2, :3], dense[t, v], atol=1e-7)
-    np.testing.assert_allclose(texels[(t * N * N + v) * 2 + 1, :3], normals[t, v], atol=1e-7)
+    assert stride == 2 and index.shape == (N * N, 2)
+    assert index[:, 1].sum() == skin.morphs.entries and len(texels) == 2 * skin.morphs.entries
+    # rebuilt from the texels: every vertex's deltas per target equal the dense ones
+    rebuilt, rebuilt_n = np.zeros_like(dense), np.zeros_like(normals)
+    for v in range(N * N):
+        first, count = index[v]
+        for e in range(first, first + count):
+            t = int(texels[2 * e, 3])
+            rebuilt[t, v] = texels[2 * e, :3]
+            rebuilt_n[t, v] = texels[2 * e + 1, :3]
+    np.testing.assert_allclose(rebuilt, dense, atol=1e-7)
+    np.testing.assert_allclose(rebuilt_n, normals, atol=1e-7)
 
 
 @pytest.mark.parametrize("posed", [False, True], ids=["rest", "skinned"])

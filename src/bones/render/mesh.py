@@ -3,9 +3,9 @@ morph target deltas and the bone palette texture.
 
 Per vertex: rest position, normal, uv, colour, and up to 8 (bone id, weight) pairs. A vertex
 with more than 8 influences keeps its 8 heaviest, renormalised; :meth:`Renderer.draw_skin`
-with ``gpu=False`` deforms on the CPU instead (exact for any count). Morph targets are one
-RGBA32F texture of dense deltas (position, and normal where the targets have them, per
-target and vertex) that the vertex shader reads by vertex id, and a texture of the weights.
+with ``gpu=False`` deforms on the CPU instead (exact for any count). Morph targets are float
+textures the vertex shader reads by vertex id, kept sparse: per vertex its run of entries,
+per entry the position (and normal) delta and its target, and the targets' weights.
 """
 
 from __future__ import annotations
@@ -144,10 +144,11 @@ class GpuMesh:
         glow = material.emissive_texture if material is not None else None
         self.emissive_texture = None if glow is None else _image_texture(ctx, glow.image)
         self.morphs = getattr(skin, "morphs", None)
-        self._deltas = self._morph_weights = None
+        self._index_map = self._deltas = self._morph_weights = None
         self.morph_stride = 0
         if self.morphs is not None and len(self.morphs.names):
-            self._deltas, self.morph_stride = _delta_texture(ctx, self.morphs)
+            self._index_map, self._deltas, self.morph_stride = _delta_textures(ctx,
+                                                                               self.morphs)
             self._morph_weights = ctx.texture((len(self.morphs.names), 1), 1, dtype="f4")
             self._morph_weights.filter = moderngl.NEAREST, moderngl.NEAREST
 
@@ -159,21 +160,21 @@ class GpuMesh:
     def bind_morphs(self, programs: tuple[moderngl.Program, ...],
                     weights: NDArray | None) -> None:
         """Upload morph target weights (T,) (None: the targets' default weights) and bind the
-        delta and weight textures (units 3 and 4) for the programs; a mesh without morphs,
-        or ``weights`` False, binds none (positions come morphed from the CPU)."""
-        count = 0
-        if self._deltas is not None and weights is not False:
+        index, delta and weight textures (units 6, 3 and 4) for the programs; a mesh without
+        morphs, or ``weights`` False, binds none (positions come morphed from the CPU)."""
+        on = self._deltas is not None and weights is not False
+        if on:
             w = self.morphs.weights if weights is None else weights
             w = np.asarray(w, np.float32).reshape(self.n_targets)
             self._morph_weights.write(w.tobytes())
             self._deltas.use(3)
             self._morph_weights.use(4)
-            count = self.n_targets
+            self._index_map.use(6)
         for prog in programs:
-            _uniform(prog, "morph_count", count)
-            if count:
-                _uniform(prog, "morph_vertices", self.n_vertices)
+            _uniform(prog, "morphed", on)
+            if on:
                 _uniform(prog, "morph_stride", self.morph_stride)
+                _uniform(prog, "morph_index", 6)
                 _uniform(prog, "morph_deltas", 3)
                 _uniform(prog, "morph_weights", 4)
 
@@ -240,7 +241,7 @@ class GpuMesh:
     def release(self) -> None:
         for obj in (self._feedback, self._gpu_vao, self._cpu_vao, self._static, self._ids,
                     self._dynamic, self._index, self.texture, self.emissive_texture,
-                    self._deltas, self._morph_weights):
+                    self._index_map, self._deltas, self._morph_weights):
             if obj is not None:
                 obj.release()
 
@@ -262,27 +263,40 @@ def _image_texture(ctx: moderngl.Context, image: NDArray) -> moderngl.Texture:
     return tex
 
 
-def morph_texels(morphs: Any) -> tuple[NDArray[np.float32], int]:
-    """The morph deltas as texels (N, 4) float32 in the shader's order: for target t and
-    vertex v, texel (t·V + v)·stride holds the position delta and, where the targets have
-    normal deltas (stride 2), the next one the normal delta; and the stride."""
-    pos = morphs.dense("positions")
-    parts = [pad3(pos.reshape(-1, pos.shape[-1])).reshape(*pos.shape[:2], 3)]
-    if getattr(morphs, "normals", None) is not None:
-        parts.append(np.asarray(morphs.dense("normals"), np.float32))
-    stride = len(parts)
-    texels = np.zeros((*pos.shape[:2], stride, 4), np.float32)
-    for a, part in enumerate(parts):
-        texels[:, :, a, :3] = part
-    return texels.reshape(-1, 4), stride
+def morph_texels(morphs: Any) -> tuple[NDArray[np.int32], NDArray[np.float32], int]:
+    """The morph targets as the vertex shader reads them, sparse and ordered by vertex:
+    per vertex (V, 2) int32 its first entry and its entry count; per entry, ``stride``
+    texels (E·stride, 4) float32: the position delta with the entry's target id in w, and
+    where the targets have normal deltas (stride 2) the normal delta; and the stride."""
+    vertex = np.asarray(morphs.indices, np.int64)
+    target = morphs.target_of_entries()
+    order = np.lexsort((target, vertex))
+    counts = np.bincount(vertex, minlength=morphs.vertex_count)
+    first = np.concatenate([[0], np.cumsum(counts)[:-1]])
+    index = np.stack([first, counts], 1).astype(np.int32)
+    normals = getattr(morphs, "normals", None)
+    stride = 1 if normals is None else 2
+    texels = np.zeros((len(order), stride, 4), np.float32)
+    texels[:, 0, :3] = pad3(np.asarray(morphs.positions)[order])
+    texels[:, 0, 3] = target[order]
+    if normals is not None:
+        texels[:, 1, :3] = np.asarray(normals, np.float32)[order]
+    return index, texels.reshape(-1, 4), stride
 
 
-def _delta_texture(ctx: moderngl.Context, morphs: Any) -> tuple[moderngl.Texture, int]:
-    texels, stride = morph_texels(morphs)
+def _rows(ctx: moderngl.Context, data: NDArray, components: int, dtype: str
+          ) -> moderngl.Texture:
+    """Items (N, components) as a NEAREST texture of rows MORPH_TEXTURE_WIDTH wide."""
     width = MORPH_TEXTURE_WIDTH
-    rows = max(1, -(-len(texels) // width))
-    full = np.zeros((rows * width, 4), np.float32)
-    full[:len(texels)] = texels
-    tex = ctx.texture((width, rows), 4, full.tobytes(), dtype="f4")
+    rows = max(1, -(-len(data) // width))
+    full = np.zeros((rows * width, components), data.dtype)
+    full[:len(data)] = data
+    tex = ctx.texture((width, rows), components, full.tobytes(), dtype=dtype)
     tex.filter = moderngl.NEAREST, moderngl.NEAREST
-    return tex, stride
+    return tex
+
+
+def _delta_textures(ctx: moderngl.Context, morphs: Any
+                    ) -> tuple[moderngl.Texture, moderngl.Texture, int]:
+    index, texels, stride = morph_texels(morphs)
+    return _rows(ctx, index, 2, "i4"), _rows(ctx, texels, 4, "f4"), stride

@@ -504,7 +504,7 @@ class Renderer:
         prog["skinned"].value = False
         prog["textured"].value = False
         prog["emissive_textured"].value = False
-        prog["morph_count"].value = 0
+        prog["morphed"].value = False
         self._tri_vao.render(moderngl.TRIANGLES, vertices=len(data))
 
 

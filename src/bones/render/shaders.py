@@ -104,10 +104,10 @@ uniform mat4 mvp;
 uniform bool skinned;       // deform with the bone palette here, or take positions as given
 uniform int influences;     // how many (joint, weight) pairs of the 8 are in use
 uniform sampler2D palette;  // RGBA32F, 4 texels (columns of a 4x4 matrix) per bone row
-uniform int morph_count;    // morph targets applied here (0: positions come morphed or none)
-uniform int morph_vertices; // vertices per target in the delta texture
-uniform int morph_stride;   // texels per (target, vertex): 1 (positions) or 2 (and normals)
-uniform sampler2D morph_deltas;   // RGBA32F, texel ((t * V + v) * stride + a), rows of width W
+uniform bool morphed;       // apply morph targets here (false: positions come morphed)
+uniform int morph_stride;   // texels per entry: 1 (position delta) or 2 (and normal delta)
+uniform isampler2D morph_index;   // RG32I per vertex: its first entry and entry count
+uniform sampler2D morph_deltas;   // RGBA32F per entry: delta xyz and target id in w
 uniform sampler2D morph_weights;  // R32F, one texel per target
 in vec3 in_pos;
 in vec3 in_normal;
@@ -127,9 +127,9 @@ mat4 bone(int j) {
                 texelFetch(palette, ivec2(2, j), 0), texelFetch(palette, ivec2(3, j), 0));
 }
 
-vec3 delta(int texel) {
+vec4 entry(int texel) {
     int w = textureSize(morph_deltas, 0).x;
-    return texelFetch(morph_deltas, ivec2(texel % w, texel / w), 0).xyz;
+    return texelFetch(morph_deltas, ivec2(texel % w, texel / w), 0);
 }
 
 // What carries a normal for a bone's linear part, as Skin.deform_normals has it: the
@@ -147,14 +147,19 @@ mat3 normal_matrix(mat4 m) {
 void main() {
     vec4 p = vec4(in_pos, 1.0);
     vec3 n = in_normal;
-    // Morph targets first, then skinning (glTF's order), as three.js does it: the deltas of
-    // every target in a float texture, fetched by vertex id.
-    for (int t = 0; t < morph_count; ++t) {
-        float w = texelFetch(morph_weights, ivec2(t, 0), 0).r;
-        if (w == 0.0) continue;
-        int texel = (t * morph_vertices + gl_VertexID) * morph_stride;
-        p.xyz += w * delta(texel);
-        if (morph_stride > 1) n += w * delta(texel + 1);
+    // Morph targets first, then skinning (glTF's order): the deltas in a float texture
+    // fetched by vertex id, as three.js does, kept sparse: each vertex reads only the
+    // entries of the targets that move it.
+    if (morphed) {
+        int iw = textureSize(morph_index, 0).x;
+        ivec2 span = texelFetch(morph_index, ivec2(gl_VertexID % iw, gl_VertexID / iw), 0).xy;
+        for (int k = 0; k < span.y; ++k) {
+            int texel = (span.x + k) * morph_stride;
+            vec4 d = entry(texel);
+            float w = texelFetch(morph_weights, ivec2(int(d.w), 0), 0).r;
+            p.xyz += w * d.xyz;
+            if (morph_stride > 1) n += w * entry(texel + 1).xyz;
+        }
     }
     if (skinned) {
         mat4 m = mat4(0.0);
