@@ -179,3 +179,31 @@ def test_wrong_morph_weights_are_refused():
     r.begin(CAM)
     with pytest.raises(ValueError, match=r"morph_weights must have shape \(2,\)"):
         r.draw_skin(skin, bones.fk(skel, skel.rest_pose()), morph_weights=[1.0])
+
+
+@pytest.mark.parametrize("skinned", [False, True], ids=["morphed", "skinned+morphed"])
+def test_bones_render_plays_a_morph_animated_gltf_for_its_whole_duration(tmp_path, skinned):
+    from PIL import Image
+
+    from bones.cli import main
+    from test_morph_gltf import TIMES, morph_doc, write
+
+    headless((8, 8))                    # skip where no context opens
+    path = write(tmp_path, morph_doc(skinned=skinned))
+    gif = tmp_path / "face.gif"
+    assert main(["render", str(path), "--fps", "4", "--size", "96x96", "--no-bones",
+                 "-o", str(gif)]) == 0
+    with Image.open(gif) as im:
+        assert im.n_frames == round(float(TIMES[-1]) * 4)       # 3 s, not one still frame
+        im.seek(0)
+        first = np.asarray(im.convert("RGBA"))
+        im.seek(4)                                               # t = 1 s: weight 1
+        later = np.asarray(im.convert("RGBA"))
+    assert difference(first, later)[1] > 0.05
+    pictures = []
+    for extra in ([], ["--cpu-skinning"]):
+        png = tmp_path / f"t1{len(extra)}.png"
+        assert main(["render", str(path), "--time", "1.0", "--size", "96x96", "--no-bones",
+                     *extra, "-o", str(png)]) == 0
+        pictures.append(np.asarray(Image.open(png).convert("RGBA")))
+    assert difference(*pictures)[1] < 0.01
