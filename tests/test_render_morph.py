@@ -144,6 +144,14 @@ def test_a_morph_only_clip_renders_its_whole_duration():
     assert scene.duration == 2.0 and len(scene.times(10)) == 20
 
 
+def test_the_automatic_camera_frames_the_morphed_mesh():
+    asset, _ = _morph_asset()
+    scene = Scene(asset, "smile")
+    # the stretch target lifts the top row from y = 0.5 to 0.9 at weight 1 (t = 1 s)
+    assert scene.points(scene.times(10))[:, 1].max() == pytest.approx(0.9)
+    assert Scene(asset).points([0.0])[:, 1].max() == pytest.approx(0.5 + 0.25 * 0.4)
+
+
 def test_the_scene_draws_each_frame_with_the_clips_weights():
     asset, skin = _morph_asset()
     scene = Scene(asset, "smile")

@@ -29,7 +29,14 @@ from bones.render.context import headless_context
 from bones.render.labels import LabelAtlas
 from bones.render.limits import check_gl_size, check_size
 from bones.render.mesh import GpuMesh, pad3, with_normals
-from bones.render.shading import back_to_front, blended, depths, material_of, set_material
+from bones.render.shading import (
+    back_to_front,
+    blended,
+    depths,
+    material_of,
+    morph_key,
+    set_material,
+)
 from bones.skeleton.skeleton import Skeleton
 
 #: The tutorial's bone colours: red at the head, green at the tail; selected blue to yellow.
@@ -380,9 +387,7 @@ class Renderer:
         weights = morph_weights or {}
         later = []
         for skin in skins:
-            morphs = getattr(skin, "morphs", None)
-            key = (morphs.mesh or skin.name) if morphs is not None else None
-            posed = self._pose(skin, world, gpu, method, weights.get(key))
+            posed = self._pose(skin, world, gpu, method, weights.get(morph_key(skin)))
             if blended(posed.skin):
                 later.append(posed)
             else:

@@ -13,6 +13,7 @@ from numpy.typing import ArrayLike, NDArray
 from bones.pose.fk import fk, heads, tails
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.limits import MAX_FRAMES
+from bones.render.shading import morph_key
 
 if TYPE_CHECKING:
     from bones.io.asset import Asset
@@ -105,14 +106,18 @@ class Scene:
         return fk(self.skeleton, pose), pose.length
 
     def points(self, times: ArrayLike) -> NDArray[np.float64]:
-        """Every bone head and tail at the times, and skin vertices at up to 12 of them:
-        (N, D), what an automatic camera must keep in view."""
-        world, length = self.world(times)
+        """Every bone head and tail at the times, and skin vertices (morphed by the clip's
+        weights) at up to 12 of them: (N, D), what an automatic camera must keep in view."""
+        t = np.atleast_1d(np.asarray(times, dtype=np.float64))
+        world, length = self.world(t)
         d = self.skeleton.dim
         pts = [heads(world).reshape(-1, d), tails(world, length).reshape(-1, d)]
         pick = np.unique(np.linspace(0, len(world) - 1, _FRAMING_SAMPLES).round().astype(int))
+        weights = self.morphs(t[pick])
         for skin in [*self.asset.skins, *(r.skin for r in self.rigid)]:
-            pts.append(np.asarray(skin.deform(world[pick])).reshape(-1, d))
+            w = weights.get(morph_key(skin))
+            extra = {} if w is None else {"morph_weights": w[:, -1]}
+            pts.append(np.asarray(skin.deform(world[pick], **extra)).reshape(-1, d))
         return np.concatenate(pts)
 
     def auto_camera(self, times: ArrayLike, aspect: float = 1.0, **orbit: Any) -> Camera:

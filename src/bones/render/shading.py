@@ -1,5 +1,6 @@
 """How a :class:`bones.skin.Material` is drawn: the light, the mesh program's uniforms for a
-material, and the back-to-front order of blended triangles.
+material, the back-to-front order of blended triangles, and the key of a skin's morph
+weights.
 
 The light is one white directional light of intensity :data:`LIGHT` from
 :func:`light_direction` plus a uniform ambient :data:`AMBIENT`; the surface formula is the
@@ -38,6 +39,13 @@ def blended(skin: Any) -> bool:
     """Whether the skin is drawn blended, after the opaque ones and back to front."""
     mat = getattr(skin, "material", None)
     return mat is not None and mat.blended
+
+
+def morph_key(skin: Any) -> str | None:
+    """The name clips key a skin's morph weights by (:meth:`bones.Clip.sample_morphs`): its
+    targets' mesh name, or the skin's name where that is empty; None without targets."""
+    morphs = getattr(skin, "morphs", None)
+    return None if morphs is None else (morphs.mesh or skin.name)
 
 
 def light_direction(camera: Camera) -> tuple[float, float, float]:
