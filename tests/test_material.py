@@ -60,6 +60,17 @@ def test_every_field_of_a_gltf_material_is_read(tmp_path):
     np.testing.assert_array_equal(skin.texture, RGBA)
 
 
+def test_textures_on_two_coordinate_sets_are_drawn_with_the_base_colours_and_said(tmp_path):
+    mat = json.loads(json.dumps(FULL))
+    mat["emissiveTexture"] = {"index": 0, "texCoord": 0}
+    with pytest.warns(bones.FormatWarning, match="material 0: its textures sample different "
+                      "texture coordinate sets .TEXCOORD_0, TEXCOORD_1.; both are drawn "
+                      "with TEXCOORD_1"):
+        skin = bones.load(quad_file(tmp_path, mat)).skins[0]
+    np.testing.assert_allclose(skin.uv, UV1)
+    assert skin.material.emissive_texture.texcoord == 0
+
+
 def test_defaults_are_gltfs():
     m = Material()
     assert m.base_color == (1, 1, 1, 1) and (m.metallic, m.roughness) == (1, 1)

@@ -98,7 +98,7 @@ class MaterialReader:
         if type(double) is not bool:
             raise doc.error(f"{where} doubleSided must be true or false, got {double!r}"[:200])
         name = mat.get("name", "")
-        return Material(
+        out = Material(
             base_color=self._numbers(pbr, "baseColorFactor", (1.0, 1.0, 1.0, 1.0), here),
             base_color_texture=self._texture(pbr.get("baseColorTexture"),
                                              f"{here} baseColorTexture"),
@@ -113,6 +113,13 @@ class MaterialReader:
             alpha_cutoff=self._number(mat, "alphaCutoff", 0.5, where, high=None),
             double_sided=double,
             name=name if isinstance(name, str) else "")
+        sets = {t.texcoord for t in (out.base_color_texture, out.emissive_texture)
+                if t is not None}
+        if len(sets) > 1:
+            doc.diag.warn(f"{where}: its textures sample different texture coordinate sets "
+                          f"({', '.join(f'TEXCOORD_{n}' for n in sorted(sets))}); both are "
+                          f"drawn with TEXCOORD_{texcoord_set(out)}")
+        return out
 
     def _texture(self, value: Any, where: str) -> TextureRef | None:
         """A textureInfo object as a TextureRef (None where absent, or where its texture
