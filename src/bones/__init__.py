@@ -55,8 +55,10 @@ _EXPORTS: dict[str, str] = {
     "Material": "bones.skin.material",
     "Morphs": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
+    "physics": "bones.physics",     # the package itself: Contacts, Springs, colliders
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
+    "show": "bones.view.widget",
     "get_threads": "bones._threads",
     "set_threads": "bones._threads",
 }
@@ -92,6 +94,7 @@ __all__ = [
     "heads",
     "load",
     "move_to",
+    "physics",
     "pose_from_world",
     "retarget",
     "rotate",
@@ -99,6 +102,7 @@ __all__ = [
     "set_angle",
     "set_length",
     "set_threads",
+    "show",
     "tails",
 ]
 
@@ -129,7 +133,7 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
 
 if TYPE_CHECKING:
-    from bones import retarget
+    from bones import physics, retarget
     from bones._threads import get_threads, set_threads
     from bones.anim import Clip, ClipBank, Event, Mixer, Track, WeightsTrack
     from bones.errors import FormatError, FormatWarning
@@ -158,3 +162,4 @@ if TYPE_CHECKING:
         SkeletonBuilder,
     )
     from bones.skin import Morphs, Skin
+    from bones.view.widget import show
