@@ -16,6 +16,7 @@ from bones.skin.dualquat import dual_quaternions, embed_2d
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
     from bones.skin.deformer import Deformer
+    from bones.skin.material import Material
     from bones.skin.morphs import Morphs
 
 METHODS = ("lbs", "dqs")
@@ -63,7 +64,8 @@ class Skin:
     - ``inverse_bind`` (J, D+1, D+1) per skeleton bone: mesh space -> that bone's space at
       bind time (the identity for bones that do not influence the mesh).
     - optional ``normals`` (V, 3) (3D only), ``triangles`` (T, 3) vertex ids, ``uv`` (V, 2),
-      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, and a ``name``.
+      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, a ``name``, and a
+      :class:`bones.skin.Material` ``material`` (None: the renderer's plain grey).
     - optional ``morphs``: :class:`bones.skin.Morphs`, morph targets of the V vertices,
       applied before skinning (the glTF order).
 
@@ -86,10 +88,11 @@ class Skin:
         texture: ArrayLike | None = None,
         name: str = "",
         morphs: Morphs | None = None,
+        material: Material | None = None,
     ) -> None:
         self._take(positions, bone_ids, weights, inverse_bind, normals=normals,
                    triangles=triangles, uv=uv, colors=colors, texture=texture, name=name,
-                   morphs=morphs)
+                   morphs=morphs, material=material)
         self._validate()
 
     @classmethod
@@ -97,7 +100,7 @@ class Skin:
                      inverse_bind: ArrayLike, **optional: Any) -> Skin:
         """A skin from per-vertex data the caller has already checked: the path for readers;
         `optional` as the constructor's keyword arguments (normals, triangles, uv, colors,
-        texture, name, morphs).
+        texture, name, morphs, material).
 
         Everything but the inverse bind matrices is taken as checked (shapes as the
         constructor requires, finite values, bone ids in range or -1 with weight 0,
@@ -116,7 +119,8 @@ class Skin:
               inverse_bind: ArrayLike, *, normals: ArrayLike | None = None,
               triangles: ArrayLike | None = None, uv: ArrayLike | None = None,
               colors: ArrayLike | None = None, texture: ArrayLike | None = None,
-              name: str = "", morphs: Morphs | None = None) -> None:
+              name: str = "", morphs: Morphs | None = None,
+              material: Material | None = None) -> None:
         """Store the constructor's arguments as read-only arrays of their dtypes."""
         self.positions = _array(positions, np.float64)
         self.bone_ids = _array(bone_ids, np.int64)
@@ -129,6 +133,7 @@ class Skin:
         self.texture = None if texture is None else _array(texture, np.uint8)
         self.name = str(name)
         self.morphs = morphs
+        self.material = material
 
     # ----------------------------------------------------------------- validation
     def _validate(self) -> None:
@@ -298,7 +303,8 @@ class Skin:
         """A copy with some constructor arguments changed."""
         fields = {f: getattr(self, f) for f in ("positions", "bone_ids", "weights",
                                                  "inverse_bind", "normals", "triangles", "uv",
-                                                 "colors", "texture", "name", "morphs")}
+                                                 "colors", "texture", "name", "morphs",
+                                                 "material")}
         fields.update(changes)
         return Skin(**fields)
 
