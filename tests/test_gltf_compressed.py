@@ -322,3 +322,48 @@ def test_meshopt_huge_declared_size_is_refused_before_decoding(tmp_path):
     assert outcome.outcome == "FormatError", outcome.output
     assert "bufferView 0 EXT_meshopt_compression" in outcome.message
     assert "budget" in outcome.message
+
+
+def test_meshopt_decoded_views_are_counted_against_the_budget(tmp_path):
+    # One 256 KiB compressed range of zeros decodes to 16 MiB; 40 views name it, each read
+    # by a 1-vertex primitive: 640 MiB decoded from a file of a quarter of a megabyte.
+    rows, stride = 1 << 20, 16
+    packed = meshopt.encode_gltf_buffer(np.zeros((rows, stride), np.uint8), "ATTRIBUTES")
+    f = _File()
+    f.blob += packed
+    n = 40
+    for k in range(n):
+        f.views.append({"buffer": 1, "byteLength": rows * stride, "byteStride": stride,
+                        "extensions": {MESHOPT: {"buffer": 0, "byteLength": len(packed),
+                                                 "byteStride": stride, "count": rows,
+                                                 "mode": "ATTRIBUTES"}}})
+        f.accessors.append({"bufferView": k, "componentType": 5126, "count": 1,
+                            "type": "VEC3"})
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{"name": "n", "mesh": 0}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": k}} for k in range(n)]}],
+           "accessors": f.accessors, "bufferViews": f.views,
+           "buffers": [{"byteLength": len(f.blob)},
+                       {"byteLength": rows * stride, "extensions": {MESHOPT: {"fallback": True}}}],
+           "extensionsUsed": [MESHOPT], "extensionsRequired": [MESHOPT]}
+    path = tmp_path / "many.glb"
+    path.write_bytes(glb_bytes(json.dumps(doc), bytes(f.blob)))
+    assert path.stat().st_size < 300_000
+    outcome = load_capped(path, memory=1 << 30)
+    assert outcome.outcome == "FormatError", outcome.output
+    assert "EXT_meshopt_compression" in outcome.message and "budget" in outcome.message
+    # The first views fit: the budget is 16 × the bytes read plus max_unbacked_bytes.
+    assert "bufferView 0 " not in outcome.message
+
+
+@pytest.mark.parametrize("stride", [6, 256])
+def test_meshopt_view_byte_stride_follows_the_buffer_view_rule(tmp_path, stride):
+    path = _meshopt(tmp_path / "m.glb", _mesh(), ext={"byteStride": stride})
+    doc_bytes = path.read_bytes()
+    length = int.from_bytes(doc_bytes[12:16], "little")
+    doc = json.loads(doc_bytes[20:20 + length])
+    doc["bufferViews"][0]["byteStride"] = stride
+    path.write_bytes(glb_bytes(json.dumps(doc), doc_bytes[28 + length:]))
+    with pytest.raises(bones.FormatError, match=r"bufferView 0: byteStride must be a multiple "
+                       rf"of 4 in 4\.\.252, got {stride}"):
+        bones.load(path)

@@ -82,9 +82,9 @@ def _required(data: BinaryData, extension: str) -> bool:
 
 
 # ------------------------------------------------------------------------------ meshopt
-def meshopt_view(data: BinaryData, i: int, view: Any, where: str) -> bytes | None:
+def meshopt_view(data: BinaryData, i: int, view: Any, where: str) -> memoryview | None:
     """Buffer view `i`'s bytes decoded from its meshopt extension (`view.byteLength` of
-    them), or None where it has none (or where the decoder is missing and the view has
+    them, read-only, counted against the reader's budget), or None where it has none (or where the decoder is missing and the view has
     uncompressed data to fall back on: the extension is not required and its buffer is
     not marked as a fallback)."""
     found = _extension(view, MESHOPT)
@@ -123,7 +123,7 @@ def meshopt_view(data: BinaryData, i: int, view: Any, where: str) -> bytes | Non
     if view.byteLength != size:
         raise data.error(f"{here}: count {count} × byteStride {stride} = {size} bytes, but "
                          f"the bufferView's byteLength is {view.byteLength!r}"[:300])
-    data.affordable(size, here)
+    data.spend(size, here)
     source = _compressed_bytes(data, ext, here)
     module = decoder(name, data, here)
     try:
@@ -134,7 +134,9 @@ def meshopt_view(data: BinaryData, i: int, view: Any, where: str) -> bytes | Non
     out = np.ascontiguousarray(out)
     if out.nbytes != size:
         raise data.error(f"{here}: decoded {out.nbytes} bytes, expected {size}")
-    return out.tobytes()
+    out = out.reshape(-1).view(np.uint8)
+    out.setflags(write=False)
+    return memoryview(out)
 
 
 def _is_fallback(data: BinaryData, view: Any) -> bool:

@@ -139,14 +139,19 @@ class BinaryData:
         if type(i) is not int or not 0 <= i < len(views or ()):
             self.index(i, views, "bufferView", where)   # raises, naming the range
         v = views[i]
+        here = f"bufferView {i}"
+        stride = v.byteStride
+        if stride is not None and (type(stride) is not int or not 4 <= stride <= 252
+                                   or stride % 4):
+            raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
+                             f"{stride!r}"[:200])
         if v.extensions is not None:
             from bones.io.gltf.compressed import meshopt_view
 
             decoded = meshopt_view(self, i, v, where)
             if decoded is not None:
-                found = self._views[i] = memoryview(decoded), v.byteStride
+                found = self._views[i] = decoded, stride
                 return found
-        here = f"bufferView {i}"
         data = self.buffer(v.buffer, here)
         offset = v.byteOffset or 0
         length = v.byteLength
@@ -155,11 +160,6 @@ class BinaryData:
         if offset + length > len(data):
             raise self.error(f"{here}: bytes {offset}..{offset + length} run past the end of "
                              f"buffer {v.buffer} ({len(data)} bytes)")
-        stride = v.byteStride
-        if stride is not None and (type(stride) is not int or not 4 <= stride <= 252
-                                   or stride % 4):
-            raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
-                             f"{stride!r}"[:200])
         found = self._views[i] = data[offset: offset + length], stride
         return found
 
