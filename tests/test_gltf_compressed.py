@@ -207,9 +207,9 @@ def test_draco_skins_as_the_plain_file_does(tmp_path):
 
 def test_draco_counts_that_differ_are_refused(tmp_path):
     mesh = _mesh()
-    path = _draco(tmp_path / "d.glb", mesh, counts={"POSITION": 50})
+    path = _draco(tmp_path / "d.glb", mesh, counts={"NORMAL": 50})
     with pytest.raises(bones.FormatError, match=r"mesh 0 primitive 0 KHR_draco_mesh_compression: "
-                       r"POSITION decodes to 42 × 3 values, but accessor 0 declares 50 × 3") as e:
+                       r"NORMAL decodes to 42 × 3 values, but accessor 1 declares 50 × 3") as e:
         bones.load(path)
     assert e.value.path == str(path)
 
@@ -220,7 +220,57 @@ def test_draco_garbage_is_refused(tmp_path):
         bones.load(path)
 
 
-def test_draco_huge_declared_counts_are_refused_before_decoding(tmp_path):
+def _draco_points(path: Path, stream: bytes, count: int) -> Path:
+    """A primitive of `count` vertices (triangles in order) whose only attribute, POSITION,
+    is the Draco point cloud `stream`'s attribute 0."""
+    f = _File()
+    view = f.view(stream)
+    f.accessors.append({"componentType": 5126, "count": count, "type": "VEC3"})
+    doc = {"asset": {"version": "2.0"}, "scene": 0, "scenes": [{"nodes": [0]}],
+           "nodes": [{"name": "n", "mesh": 0}],
+           "meshes": [{"primitives": [{"attributes": {"POSITION": 0}, "extensions": {
+               DRACO: {"bufferView": view, "attributes": {"POSITION": 0}}}}]}],
+           "accessors": f.accessors, "bufferViews": f.views,
+           "buffers": [{"byteLength": len(f.blob)}],
+           "extensionsUsed": [DRACO], "extensionsRequired": [DRACO]}
+    path.write_bytes(glb_bytes(json.dumps(doc), bytes(f.blob)))
+    return path
+
+
+def test_draco_point_cloud_loads(tmp_path):
+    points = np.arange(18, dtype=np.float64).reshape(6, 3)
+    stream = DracoPy.encode(points, preserve_order=True, quantization_bits=0)
+    skin = bones.load(_draco_points(tmp_path / "d.glb", stream, 6)).skins[0]
+    np.testing.assert_allclose(skin.positions, points, atol=17 / 2 ** 11)
+
+
+def test_draco_stream_claiming_more_points_is_refused_before_decoding(tmp_path):
+    # A point cloud of n zeros is 58 bytes for any n: its header's int32 point count (bytes
+    # 11..15) edited to 10**9 would decode to 12 GB for a 6-vertex accessor.
+    stream = bytearray(DracoPy.encode(np.zeros((6, 3)), preserve_order=True))
+    assert stream[11:15] == (6).to_bytes(4, "little")
+    stream[11:15] = (10 ** 9).to_bytes(4, "little")
+    outcome = load_capped(_draco_points(tmp_path / "d.glb", bytes(stream), 6), memory=1 << 30)
+    assert outcome.outcome == "FormatError", outcome.output
+    assert ("mesh 0 primitive 0 KHR_draco_mesh_compression: the Draco header says "
+            "1000000000 points, but the primitive's accessors declare 6") in outcome.message
+
+
+@pytest.mark.parametrize("field, value, match", [
+    (12, 43, "the Draco header says 43 points, but the primitive's accessors declare 42"),
+    (11, 61, "the Draco header says 61 triangles, but the indices accessor declares 180"),
+])
+def test_draco_mesh_header_counts_must_match_the_accessors(tmp_path, field, value, match):
+    mesh = _mesh()
+    stream = bytearray(_draco_bytes(mesh)[0])
+    # The sequential mesh header (bitstream 2.2): varint faces (60), varint points (42).
+    assert stream[5:9] == bytes([2, 2, 1, 0]) and stream[11:13] == bytes([60, 42])
+    stream[field] = value
+    with pytest.raises(bones.FormatError, match=match):
+        bones.load(_draco(tmp_path / "d.glb", mesh, data=bytes(stream)))
+
+
+def test_draco_huge_declared_counts_are_refused_by_the_budget(tmp_path):
     path = _draco(tmp_path / "d.glb", _mesh(), counts={"POSITION": 10 ** 9, "NORMAL": 10 ** 9})
     outcome = load_capped(path, memory=1 << 30)
     assert outcome.outcome == "FormatError", outcome.output

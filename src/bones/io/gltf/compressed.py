@@ -84,9 +84,9 @@ def _required(data: BinaryData, extension: str) -> bool:
 # ------------------------------------------------------------------------------ meshopt
 def meshopt_view(data: BinaryData, i: int, view: Any, where: str) -> memoryview | None:
     """Buffer view `i`'s bytes decoded from its meshopt extension (`view.byteLength` of
-    them, read-only, counted against the reader's budget), or None where it has none (or where the decoder is missing and the view has
-    uncompressed data to fall back on: the extension is not required and its buffer is
-    not marked as a fallback)."""
+    them, read-only, counted against the reader's budget), or None where it has none (or
+    where the decoder is missing and the view has uncompressed data to fall back on: the
+    extension is not required and its buffer is not marked as a fallback)."""
     found = _extension(view, MESHOPT)
     if found is None:
         return None
@@ -232,6 +232,7 @@ def _decode_primitive(data: BinaryData, m: int, p: int) -> dict[int, NDArray]:
     data.affordable(sum(a.count * WIDTHS[a.type] * COMPONENTS[a.componentType][0].itemsize
                         for _, _, a in wanted), here)
     raw = data.view(ext.bufferView, here)[0]
+    _check_counts(data, draco_counts(raw), wanted, here)
     module = decoder(DRACO, data, here)
     try:
         mesh = module.decode(bytes(raw))
@@ -262,6 +263,81 @@ def _decode_primitive(data: BinaryData, m: int, p: int) -> dict[int, NDArray]:
                              f"{a.count} × {width}")
         out[k] = _as_component(data, values, dtype, f"{here} {name}")
     return out
+
+
+def draco_counts(raw: bytes | memoryview) -> tuple[bool, int, int | None] | None:
+    """What a Draco stream's header says it decodes to: (exact, points, faces), faces None
+    for a point cloud; exact where the stream holds exactly that many points and faces (a
+    point cloud, or a mesh of the sequential method), not where they are upper bounds (the
+    edgebreaker method). None for a stream whose layout is not parsed with certainty here
+    (not "DRACO", another bitstream version than 2.0..2.3, metadata first).
+
+    Layout: "DRACO", major and minor version (uint8), encoder type (0 point cloud,
+    1 triangular mesh), method (0 sequential, 1 edgebreaker or k-d tree), flags (uint16);
+    then a point cloud's int32 point count; a sequential mesh's face and point counts
+    (uint32 before 2.2, varints from 2.2); an edgebreaker mesh's traversal type (uint8), then
+    its vertex and face counts (varints, from 2.2).
+    """
+    raw = bytes(raw[:32])
+    if len(raw) < 11 or raw[:5] != b"DRACO":
+        return None
+    version, kind, method = (raw[5], raw[6]), raw[7], raw[8]
+    flags = int.from_bytes(raw[9:11], "little")
+    if not (2, 0) <= version <= (2, 3) or flags & 0x8000 or kind not in (0, 1) \
+            or method not in (0, 1):
+        return None
+    if kind == 0:
+        return (True, int.from_bytes(raw[11:15], "little"), None) if len(raw) >= 15 else None
+    if method == 0 and version < (2, 2):
+        if len(raw) < 19:
+            return None
+        return True, int.from_bytes(raw[15:19], "little"), int.from_bytes(raw[11:15], "little")
+    if version < (2, 2):
+        return None
+    at = 11 + method   # the edgebreaker traversal type comes first
+    first, at = _varint(raw, at)
+    second, at = _varint(raw, at)
+    if first is None or second is None:
+        return None
+    return (True, second, first) if method == 0 else (False, first, second)
+
+
+def _varint(raw: bytes, at: int) -> tuple[int | None, int]:
+    """The unsigned LEB128 varint of at most 5 bytes (a uint32) at `at`, and where the next
+    field starts; None where it is cut off or longer."""
+    value = 0
+    for k in range(5):
+        if at + k >= len(raw):
+            return None, at
+        byte = raw[at + k]
+        value |= (byte & 0x7F) << (7 * k)
+        if not byte & 0x80:
+            return value, at + k + 1
+    return None, at
+
+
+def _check_counts(data: BinaryData, counts: tuple[bool, int, int | None] | None,
+                  wanted: list[tuple[str, int, Any]], here: str) -> None:
+    """Refuse a Draco stream whose header says more points (or faces) than the primitive's
+    accessors declare, or, for an exact header, other counts than theirs: what the decoder
+    allocates is then bounded by the declared counts, which the budget has allowed."""
+    if counts is None:
+        return
+    exact, points, faces = counts
+    declared = {name: a.count for name, _, a in wanted}
+    vertices = declared.get("POSITION", max((c for n, c in declared.items()
+                                             if n != "indices"), default=0))
+    if points > vertices or (exact and points != vertices):
+        raise data.error(f"{here}: the Draco header says {points} points, but the "
+                         f"primitive's accessors declare {vertices}")
+    if faces is None:
+        return
+    corners = declared.get("indices")
+    if corners is None:
+        data.affordable(12 * faces, here)   # faces nothing reads, decoded all the same
+    elif 3 * faces > corners or (exact and 3 * faces != corners):
+        raise data.error(f"{here}: the Draco header says {faces} triangles, but the "
+                         f"indices accessor declares {corners} indices")
 
 
 def _as_component(data: BinaryData, values: NDArray, dtype: np.dtype, here: str) -> NDArray:
