@@ -278,6 +278,56 @@ def test_draco_huge_declared_counts_are_refused_by_the_budget(tmp_path):
     assert "budget" in outcome.message
 
 
+def _edited(path: Path, change) -> Path:
+    """The GLB at `path` rewritten with change(doc, blob) applied to its JSON and binary
+    chunk (a bytearray it may append to)."""
+    raw = path.read_bytes()
+    length = int.from_bytes(raw[12:16], "little")
+    doc = json.loads(raw[20:20 + length])
+    blob = bytearray(raw[28 + length:])
+    change(doc, blob)
+    doc["buffers"][0]["byteLength"] = len(blob)
+    path.write_bytes(glb_bytes(json.dumps(doc), bytes(blob)))
+    return path
+
+
+def _sparse_joints(doc: dict, blob: bytearray) -> None:
+    """JOINTS_0 (accessor 2) as uint8, its vertex 0 replaced by joints (1, 0, 0, 0)."""
+    blob += b"\0" * (-len(blob) % 4)
+    doc["bufferViews"].append({"buffer": 0, "byteOffset": len(blob), "byteLength": 5})
+    blob += bytes([0, 1, 0, 0, 0])
+    v = len(doc["bufferViews"]) - 1
+    doc["accessors"][2].update(componentType=5121, sparse={
+        "count": 1, "indices": {"bufferView": v, "componentType": 5121},
+        "values": {"bufferView": v, "byteOffset": 1}})
+
+
+def test_draco_accessor_with_sparse_values(tmp_path):
+    mesh = _mesh()
+    path = _edited(_draco(tmp_path / "d.glb", mesh), _sparse_joints)
+    skin = bones.load(path).skins[0]
+    # Vertex 0 has all its weight in slot 0, now joint 1 (bone 1); the rest are as encoded.
+    want = np.where(mesh["WEIGHTS_0"][:, :2] > 0, [0, 1], -1)
+    want[0, 0] = 1
+    assert np.array_equal(skin.bone_ids[:, :2], want)
+
+
+def test_draco_sparse_accessor_read_twice_is_not_written_in_place(tmp_path):
+    # The JOINTS_0 accessor named again, as COLOR_0 of a second mesh: read from the cache
+    # (integers, which COLOR_0 refuses by name), not decoded into again.
+    def second_mesh(doc, blob):
+        _sparse_joints(doc, blob)
+        doc["meshes"].append({"primitives": [{"attributes": {"POSITION": 0, "COLOR_0": 2},
+                                              "indices": 4}]})
+        doc["nodes"].append({"name": "copy", "mesh": 1})
+        doc["scenes"][0]["nodes"].append(3)
+
+    path = _edited(_draco(tmp_path / "d.glb", _mesh()), second_mesh)
+    with pytest.raises(bones.FormatError, match=r"mesh 1 primitive 0: COLOR_0 must have 42 "
+                       "float or normalized elements"):
+        bones.load(path)
+
+
 def test_draco_without_its_package_names_extension_and_install(tmp_path, monkeypatch):
     path = _draco(tmp_path / "d.glb", _mesh())
     monkeypatch.setitem(sys.modules, "DracoPy", None)   # import DracoPy now fails

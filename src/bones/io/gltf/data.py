@@ -68,7 +68,7 @@ class BinaryData:
         self.max_unbacked_bytes = max_unbacked_bytes
         self._buffers: dict[int, memoryview] = {}
         self._views: dict[int, tuple[memoryview, int | None]] = {}
-        self._accessors: dict[tuple[int, bool], NDArray] = {}
+        self._accessors: dict[int, NDArray] = {}
         self._read = 0    # bytes of buffers read
         self._made = 0    # bytes of accessor arrays made
         self._draco: Any = None   # compressed.DracoPrimitives, made when first needed
@@ -186,8 +186,9 @@ class BinaryData:
         MAT4...), made once however often it is asked for.
 
         types: the accessor types allowed here; components: the componentTypes allowed
-        (any by default). Normalised integers become float64 in [0, 1] or [-1, 1] when
-        `normalize`; floats become float64; other integers keep an integer dtype.
+        (any by default). Normalised integers become float64 in [0, 1] or [-1, 1]; floats
+        become float64; other integers keep an integer dtype. normalize: has no effect (the
+        accessor's own ``normalized`` decides).
         """
         accessors = self.gltf.accessors
         if type(i) is not int or not 0 <= i < len(accessors or ()):
@@ -202,12 +203,11 @@ class BinaryData:
             allowed = components or tuple(COMPONENTS)
             raise self.error(f"accessor {i} ({where}): componentType must be one of "
                              f"{list(allowed)}, got {component!r}"[:300])
-        key = (i, normalize)
-        out = self._accessors.get(key)
+        out = self._accessors.get(i)
         if out is None:
             out = self._make(i, a, f"accessor {i} ({where})")
             out.setflags(write=False)
-            self._accessors[key] = out
+            self._accessors[i] = out
         return out
 
     def _make(self, i: int, a: Any, here: str) -> NDArray:
@@ -219,19 +219,20 @@ class BinaryData:
         floating = divisor is None and dtype.kind == "f"
         scale = divisor if divisor is not None and a.normalized else None
         wide = 8 if floating or scale is not None else dtype.itemsize
+        fresh = False   # whether `out` is a new zero array, for sparse values to go into
         if a.bufferView is None:
             self.spend(count * width * wide, here)
             out = self._unbacked(i, here)
             if out is None:
-                out = np.zeros((count, width), dtype=dtype)
+                out, fresh = np.zeros((count, width), dtype=dtype), True
         else:
             out = self._backed(a, here, count, width, dtype)
             self.spend(count * width * wide, here)
         if a.sparse is not None:
-            if a.bufferView is not None:
-                self.spend(out.nbytes, here)   # the copy the sparse values go into
-            out = self._sparse(out if a.bufferView is None else out.copy(), a.sparse, here,
-                               count)
+            if not fresh:   # the file's bytes or a decoded mesh, both kept as they are
+                self.spend(out.nbytes, here)
+                out = out.copy()
+            out = self._sparse(out, a.sparse, here, count)
         if floating:
             out = out.astype(np.float64)
             # A sum of float32 values in float64 is finite exactly where they all are.
