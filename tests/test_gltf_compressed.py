@@ -10,6 +10,7 @@ decoder allocating for them.
 
 from __future__ import annotations
 
+import importlib
 import json
 import sys
 from pathlib import Path
@@ -328,6 +329,23 @@ def test_draco_sparse_accessor_read_twice_is_not_written_in_place(tmp_path):
         bones.load(path)
 
 
+@pytest.mark.parametrize("edit, match", [
+    (lambda doc: doc["accessors"][1].update(componentType=[5126]),
+     r"accessor 1 \(mesh 0 primitive 0 NORMAL\): needs an integer count, a componentType"),
+    (lambda doc: doc["accessors"][3].update(type=["VEC4"]),
+     r"accessor 3 \(mesh 0 primitive 0 WEIGHTS_0\): needs an integer count, a componentType"),
+    (lambda doc: doc["meshes"][0]["primitives"][0]["extensions"][DRACO]["attributes"].update(
+        NORMAL=1 << 70), r"mesh 0 primitive 0 KHR_draco_mesh_compression: the Draco attribute "
+     r"id of NORMAL must be an integer in 0\.\.2\*\*31 - 1, got 1180591620717411303424"),
+    (lambda doc: doc["meshes"][0]["primitives"][0]["extensions"][DRACO]["attributes"].update(
+        JOINTS_0=-1), r"the Draco attribute id of JOINTS_0 must be an integer .*, got -1"),
+])
+def test_draco_bad_sibling_accessors_and_attribute_ids_name_the_place(tmp_path, edit, match):
+    path = _edited(_draco(tmp_path / "d.glb", _mesh()), lambda doc, blob: edit(doc))
+    with pytest.raises(bones.FormatError, match=match):
+        bones.load(path)
+
+
 def test_draco_without_its_package_names_extension_and_install(tmp_path, monkeypatch):
     path = _draco(tmp_path / "d.glb", _mesh())
     monkeypatch.setitem(sys.modules, "DracoPy", None)   # import DracoPy now fails
@@ -378,8 +396,12 @@ def test_meshopt_missing_package_reads_real_fallback_data(tmp_path, monkeypatch)
     mesh = _mesh()
     path = _meshopt(tmp_path / "m.glb", mesh, fallback=False, required=False)
     monkeypatch.setitem(sys.modules, "meshopt", None)
+    tried = []
+    real = importlib.import_module
+    monkeypatch.setattr(importlib, "import_module", lambda name: tried.append(name) or real(name))
     skin = bones.load(path).skins[0]
     assert np.array_equal(skin.positions, mesh["POSITION"])
+    assert tried.count("meshopt") == 1   # once for the file, not once for each of its 5 views
 
 
 def test_meshopt_without_its_package_names_extension_and_install(tmp_path, monkeypatch):

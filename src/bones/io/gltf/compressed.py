@@ -52,12 +52,17 @@ def decoder(extension: str, data: BinaryData, where: str) -> Any:
                          f"needs the {package} package: {INSTALL}") from None
 
 
-def _available(extension: str) -> bool:
-    try:
-        importlib.import_module(PACKAGES[extension])
-    except ImportError:
-        return False
-    return True
+def _available(data: BinaryData, extension: str) -> bool:
+    """Whether `extension`'s decoder imports, tried once per file (``data.decoders``)."""
+    found = data.decoders.get(extension)
+    if found is None:
+        try:
+            importlib.import_module(PACKAGES[extension])
+            found = True
+        except ImportError:
+            found = False
+        data.decoders[extension] = found
+    return found
 
 
 def _extension(obj: Any, names: tuple[str, ...]) -> tuple[str, Any] | None:
@@ -96,7 +101,7 @@ def meshopt_view(data: BinaryData, i: int, view: Any, where: str) -> memoryview 
 
     if not isinstance(ext, JsonView):
         raise data.error(f"{here} must be an object")
-    if not _available(name) and not _required(data, name) and not _is_fallback(data, view):
+    if not _available(data, name) and not _required(data, name) and not _is_fallback(data, view):
         return None
     count, stride, mode, filt = ext.count, ext.byteStride, ext.mode, ext.filter or "NONE"
     for field, value in (("count", count), ("byteStride", stride)):
@@ -193,7 +198,7 @@ class DracoPrimitives:
         then zero-filled, as one without a bufferView is)."""
         source = self.sources.get(i)
         data = self.data
-        if source is None or (not _available(DRACO) and not _required(data, DRACO)):
+        if source is None or (not _available(data, DRACO) and not _required(data, DRACO)):
             return None
         if source not in self.decoded:
             self.decoded[source] = _decode_primitive(data, *source)
@@ -222,10 +227,15 @@ def _decode_primitive(data: BinaryData, m: int, p: int) -> dict[int, NDArray]:
     for name, k in (*attrs.items(), ("indices", prim.indices)):
         if k is None or (name != "indices" and name not in ids):
             continue
+        uid = ids.get(name)
+        if name != "indices" and (type(uid) is not int or not 0 <= uid < 2 ** 31):
+            raise data.error(f"{here}: the Draco attribute id of {name} must be an integer "
+                             f"in 0..2**31 - 1, got {uid!r}"[:300])
         data.index(k, data.gltf.accessors, "accessor", f"{where} {name}")
         a = data.gltf.accessors[k]
-        if a.componentType not in COMPONENTS or a.type not in WIDTHS or type(a.count) is not int \
-                or a.count < 0:
+        if type(a.componentType) is not int or a.componentType not in COMPONENTS \
+                or type(a.type) is not str or a.type not in WIDTHS \
+                or type(a.count) is not int or a.count < 0:
             raise data.error(f"accessor {k} ({where} {name}): needs an integer count, a "
                              "componentType and a type")
         wanted.append((name, k, a))
@@ -251,7 +261,7 @@ def _decode_primitive(data: BinaryData, m: int, p: int) -> dict[int, NDArray]:
             values = np.asarray(faces).reshape(-1, 1)
         else:
             uid = ids[name]
-            attribute = mesh.get_attribute_by_unique_id(uid) if type(uid) is int else None
+            attribute = mesh.get_attribute_by_unique_id(uid)
             if attribute is None:
                 raise data.error(f"{here}: {name} is Draco attribute {uid!r}, which the "
                                  "Draco data does not hold"[:300])

@@ -72,6 +72,8 @@ class BinaryData:
         self._read = 0    # bytes of buffers read
         self._made = 0    # bytes of accessor arrays made
         self._draco: Any = None   # compressed.DracoPrimitives, made when first needed
+        #: Whether each compression extension's decoder package imports, once tried.
+        self.decoders: dict[str, bool] = {}
 
     def error(self, message: str) -> FormatError:
         return FormatError(message, self.path)
