@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import warnings
+
 import numpy as np
 import pytest
 from hypothesis import given, settings
@@ -287,3 +289,66 @@ def test_prepared_deformer_blends_world_times_inverse_bind(world_dtype, dtype):
     out = np.empty_like(got)
     assert deformer(world, out=out) is out
     np.testing.assert_array_equal(out, got)
+
+
+def _lbs_skin(rng, n_bones=7, n_vertices=50):
+    ids, w = _random_influences(rng, n_vertices, n_bones, 3)
+    bind = np.tile(np.eye(4), (n_bones, 1, 1))
+    bind[:, :3, :3] = quaternion.to_matrix(quaternion.normalize(rng.normal(size=(n_bones, 4))))
+    bind[:, :3, 3] = rng.normal(size=(n_bones, 3))
+    skin = bones.Skin(rng.normal(size=(n_vertices, 3)), ids, w, bind)
+    world = np.tile(np.eye(4), (2, 3, n_bones, 1, 1))
+    world[..., :3, :] = rng.normal(size=(2, 3, n_bones, 3, 4))
+    return skin, world
+
+
+@pytest.mark.parametrize("layout", ["contiguous", "swapped", "one pose"])
+@pytest.mark.parametrize("world_dtype", [np.float32, np.float64])
+def test_default_3d_lbs_agrees_with_the_numpy_reference(layout, world_dtype):
+    skin, world = _lbs_skin(np.random.default_rng(12))
+    world = world.astype(world_dtype)
+    world = {"contiguous": world, "swapped": np.swapaxes(world, 0, 1),
+             "one pose": world[1, 2]}[layout]
+    want = skin.deform(world, backend="numpy")
+    got = skin.deform(world)
+    assert got.shape == want.shape == (*world.shape[:-3], skin.n_vertices, 3)
+    assert got.dtype == want.dtype == world_dtype
+    tol = 1e-4 * np.abs(want).max() if world_dtype == np.float32 else 1e-12
+    np.testing.assert_allclose(got, want, rtol=0, atol=tol)
+    out = np.empty_like(want)
+    assert skin.deform(world, out=out) is out
+    np.testing.assert_array_equal(out, got)
+    with pytest.raises(ValueError, match="out must be a C-contiguous"):
+        skin.deform(world, out=np.empty(want.shape, np.float16))
+
+
+def test_default_3d_lbs_falls_back_for_int_and_refuses_non_finite_worlds():
+    skin, world = _lbs_skin(np.random.default_rng(13))
+    ints = np.rint(world * 3).astype(np.int64)
+    np.testing.assert_allclose(skin.deform(ints), skin.deform(ints, backend="numpy"),
+                               rtol=0, atol=1e-12)
+    world[1, 2, 4, 0, 1] = np.nan
+    for backend in ("numba", "numpy"):
+        with pytest.raises(ValueError, match="bone 4: world matrix is not finite"):
+            skin.deform(world, backend=backend)
+
+
+def test_default_3d_lbs_of_huge_float32_worlds_does_not_overflow_the_check():
+    skin, world = _lbs_skin(np.random.default_rng(14))
+    world[..., :3, 3] = 4e37   # their float32 sum would overflow; each is finite
+    world = world.astype(np.float32)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        got = skin.deform(world, dtype=np.float64)
+    np.testing.assert_allclose(got, skin.deform(world, dtype=np.float64, backend="numpy"),
+                               rtol=1e-6)
+
+
+def test_an_empty_batch_gives_an_empty_result():
+    skin, world = _lbs_skin(np.random.default_rng(15))
+    empty = world[:0, 0]
+    for backend in ("numba", "numpy"):
+        got = skin.deform(empty, backend=backend)
+        assert got.shape == (0, skin.n_vertices, 3)
+    deformer = skin.deformer(shape=(0,), dtype=np.float64)
+    assert deformer(empty).shape == (0, skin.n_vertices, 3)

@@ -96,16 +96,13 @@ class Deformer:
         return target
 
     def _lbs_positions(self, world: NDArray, out: NDArray | None) -> NDArray:
-        """3D LBS positions: the kernel's matrices made from `world` in one compiled pass
-        (no float64 skinning matrices in between), then the kernel."""
-        from bones.skin import _kernels
-
+        """3D LBS positions straight from `world` (:func:`lbs_from_world`)."""
         w = np.reshape(world, self._skinning.shape)
         if w.dtype not in (np.float32, np.float64):
             w = w.astype(np.float64)
-        _kernels.skinning_columns(w, self.skin.inverse_bind, self._columns)
         result = out.reshape(self._result.shape) if out is not None else self._result
-        self._lbs(result)
+        lbs_from_world(w, self.skin.inverse_bind, self._inputs, self._columns, result,
+                       self._no_normals)
         return out if out is not None else self.positions
 
     def _lbs(self, result: NDArray) -> None:
@@ -139,3 +136,21 @@ class Deformer:
             got /= np.maximum(np.linalg.norm(got, axis=-1, keepdims=True), 1e-30).astype(
                 self.dtype)
         return target
+
+
+def lbs_from_world(world: NDArray, inverse_bind: NDArray, inputs: sk.Influences,
+                   columns: NDArray, out: NDArray, blank: tuple[NDArray, NDArray, NDArray]
+                   ) -> NDArray:
+    """3D LBS positions into `out` (N, V, 3) from world matrices (N, J, 4, 4) (float32 or
+    float64, finite), the kernel's transposed skinning matrices written into `columns`
+    (N, J, 4, 4) of out's dtype in one compiled pass (no float64 skinning matrices in
+    between). inputs: :func:`bones.skin.skin.kernel_inputs` of out's dtype; blank:
+    :func:`bones.skin.skin.no_normals` of it (kept by callers that allocate nothing)."""
+    from bones.skin import _kernels
+
+    n = len(out)
+    if n:
+        _kernels.skinning_columns(world, inverse_bind, columns)
+        _kernels.LBS(n * inputs.ids.size, columns.reshape(n, -1), inputs, out.reshape(n, -1),
+                     *blank)
+    return out

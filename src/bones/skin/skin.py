@@ -399,28 +399,28 @@ class Skin:
                          morph_weights=morph_weights)
 
     def _lbs_3d(self, world: ArrayLike, dt: np.dtype, out: NDArray | None) -> NDArray | None:
-        """:meth:`deform`'s LBS of a 3D skin without targets, the kernel's matrices built from
-        world and the inverse binds in one compiled pass; None where world is not a finite
-        float array of this skin's shape (the general path then checks it and says why)."""
+        """:meth:`deform`'s LBS of a 3D skin without targets, straight from the world
+        matrices (:func:`bones.skin.deformer.lbs_from_world`); None where world is not a
+        finite float array of this skin's shape or `out` does not fit (the general path
+        then checks them and says why)."""
         w = np.asarray(world)
         want = (self.n_bones, 4, 4)
         if (w.ndim < 3 or w.shape[-3:] != want or w.dtype not in (np.float32, np.float64)
-                or not math.isfinite(np.add.reduce(w, axis=None))):
+                or not math.isfinite(np.add.reduce(w, axis=None, dtype=np.float64))):
             return None
         batch = w.shape[:-3]
         shape = (*batch, self.n_vertices, 3)
         if out is not None and (out.shape != shape or out.dtype != dt
                                 or not out.flags.c_contiguous):
-            raise ValueError(f"out must be a C-contiguous {dt} array of shape {shape}")
-        from bones.skin import _kernels
+            return None
+        from bones.skin.deformer import lbs_from_world
 
         n = math.prod(batch)
-        columns = np.empty((n, *want), dtype=dt)
-        _kernels.skinning_columns(np.ascontiguousarray(w).reshape(n, *want), self.inverse_bind,
-                                  columns)
-        result = lbs_columns(columns, kernel_inputs(self, dt, False), dt,
-                             None if out is None else out.reshape(n, self.n_vertices, 3))
-        return result.reshape(shape) if out is None else out
+        result = np.empty(shape, dtype=dt) if out is None else out
+        lbs_from_world(np.ascontiguousarray(w).reshape(n, *want), self.inverse_bind,
+                       kernel_inputs(self, dt, False), np.empty((n, *want), dtype=dt),
+                       result.reshape(n, self.n_vertices, 3), no_normals(dt))
+        return result
 
     def deform_normals(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
                        dtype: DTypeLike | None = None, out: NDArray | None = None,
