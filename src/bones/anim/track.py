@@ -214,18 +214,28 @@ class Track:
         return v
 
 
-#: The read-only segment codes of the longest linear track made so far; tracks of linear
-#: segments share views of it (:func:`_linear_codes`).
+#: The read-only segment codes of the longest linear track made so far, up to
+#: :data:`_SHARED_CODES` segments; tracks of linear segments share views of it
+#: (:func:`_linear_codes`).
 _LINEAR_CODES = np.full(0, curves.LINEAR, dtype=np.int8)
+#: The most segments the shared codes hold (bytes, int8): a longer track gets its own.
+_SHARED_CODES = 1 << 16
 
 
 def _linear_codes(segments: int) -> NDArray[np.int8]:
     """Read-only codes (segments,) all :data:`bones.anim.curves.LINEAR`: a view of one array
-    shared by every track, grown (never shrunk) to the longest asked for."""
+    shared by every track, grown (never shrunk) to the longest asked for up to
+    :data:`_SHARED_CODES`; a new array for a longer track (so that one long track does not
+    keep its size alive for all)."""
     global _LINEAR_CODES
     segments = max(segments, 0)
+    if segments > _SHARED_CODES:
+        codes = np.full(segments, curves.LINEAR, dtype=np.int8)
+        codes.setflags(write=False)
+        return codes
     if segments > len(_LINEAR_CODES):
-        codes = np.full(max(segments, 2 * len(_LINEAR_CODES)), curves.LINEAR, dtype=np.int8)
+        codes = np.full(min(max(segments, 2 * len(_LINEAR_CODES)), _SHARED_CODES),
+                        curves.LINEAR, dtype=np.int8)
         codes.setflags(write=False)
         _LINEAR_CODES = codes
     return _LINEAR_CODES[:segments]
