@@ -489,3 +489,97 @@ def test_meshopt_view_byte_stride_follows_the_buffer_view_rule(tmp_path, stride)
     with pytest.raises(bones.FormatError, match=r"bufferView 0: byteStride must be a multiple "
                        rf"of 4 in 4\.\.252, got {stride}"):
         bones.load(path)
+
+
+def _one_view(rows: np.ndarray, mode: str, accessor: dict, *, name: str = MESHOPT,
+              filt: str | None = None, version: int = 0, view_stride: bool = True):
+    """The reader's data of a file with one meshopt view of `rows` (n, bytes per row) and one
+    accessor over it; the reader's array of that accessor."""
+    from bones.io.gltf.container import view as json_view
+    from bones.io.gltf.data import BinaryData
+
+    packed = meshopt.encode_gltf_buffer(rows, mode, version)
+    stride = rows.itemsize * (1 if rows.ndim == 1 else rows.shape[1])
+    ext = {"buffer": 0, "byteLength": len(packed), "byteStride": stride, "count": len(rows),
+           "mode": mode, **({"filter": filt} if filt else {})}
+    bv = {"buffer": 1, "byteLength": rows.nbytes, "extensions": {name: ext}}
+    if view_stride:
+        bv["byteStride"] = stride
+    doc = {"asset": {"version": "2.0"}, "bufferViews": [bv],
+           "accessors": [{"bufferView": 0, "count": len(rows), **accessor}],
+           "buffers": [{"byteLength": len(packed)},
+                       {"byteLength": rows.nbytes, "extensions": {name: {"fallback": True}}}],
+           "extensionsUsed": [name], "extensionsRequired": [name]}
+    data = BinaryData(None, json.loads(json.dumps(doc), object_hook=json_view), packed)
+    return data.accessor(0, "test", types=(accessor["type"],))
+
+
+def test_meshopt_octahedral_filter_gives_the_unit_vectors():
+    rng = np.random.default_rng(21)
+    n = rng.normal(size=(40, 3))
+    n /= np.linalg.norm(n, axis=1, keepdims=True)
+    bits = 12
+    rows = meshopt.encode_filter_oct(np.c_[n, np.ones(40)].astype(np.float32), 8, bits)
+    got = _one_view(rows, "ATTRIBUTES", {"componentType": 5122, "normalized": True,
+                                         "type": "VEC3"}, filt="OCTAHEDRAL")
+    # One quantisation step of the octahedral coordinates (bits bits, signed).
+    np.testing.assert_allclose(got, n, rtol=0, atol=2 / (2 ** (bits - 1) - 1))
+
+
+def test_meshopt_quaternion_filter_gives_the_rotations():
+    rng = np.random.default_rng(22)
+    q = rng.normal(size=(40, 4))
+    q /= np.linalg.norm(q, axis=1, keepdims=True)
+    bits = 12
+    rows = meshopt.encode_filter_quat(q.astype(np.float32), 8, bits)
+    got = _one_view(rows, "ATTRIBUTES", {"componentType": 5122, "normalized": True,
+                                         "type": "VEC4"}, filt="QUATERNION")
+    # q and -q are the same rotation; the three stored components are quantised to `bits`.
+    error = np.minimum(np.abs(got - q).max(axis=1), np.abs(got + q).max(axis=1))
+    assert error.max() <= 2.0 ** (1 - bits)
+
+
+def test_khr_meshopt_color_filter_and_version_1_codec():
+    rng = np.random.default_rng(23)
+    colours = rng.random((40, 4)).astype(np.float32)
+    rows = meshopt.encode_filter_color(colours, 4, 8)
+    got = _one_view(rows, "ATTRIBUTES", {"componentType": 5121, "normalized": True,
+                                         "type": "VEC4"},
+                    name="KHR_meshopt_compression", filt="COLOR", version=1)
+    # YCoCg of 8-bit channels and back: within a few steps of 1/255 (four here).
+    np.testing.assert_allclose(got, colours, rtol=0, atol=4 / 255)
+
+
+def test_khr_meshopt_version_1_codec_is_lossless():
+    mesh = _mesh()
+    rows = mesh["POSITION"]
+    got = _one_view(rows, "ATTRIBUTES", {"componentType": 5126, "type": "VEC3"},
+                    name="KHR_meshopt_compression", version=1)
+    assert np.array_equal(got, rows)
+
+
+def test_meshopt_indices_mode():
+    indices = np.random.default_rng(24).integers(0, 5000, 300).astype(np.uint32)
+    got = _one_view(indices, "INDICES", {"componentType": 5125, "type": "SCALAR"},
+                    view_stride=False)
+    assert np.array_equal(got[:, 0], indices)
+
+
+def test_draco_normalized_attribute(tmp_path):
+    mesh = _mesh()
+    t = mesh["POSITION"][:, 0] / 2.0
+    w16 = np.zeros((len(t), 4), np.uint16)
+    w16[:, 1] = np.rint(t * 65535)
+    w16[:, 0] = 65535 - w16[:, 1]
+    mesh["WEIGHTS_0"] = w16
+
+    def normalized(doc, blob):
+        doc["accessors"][3].update(componentType=5123, normalized=True)
+
+    skin = bones.load(_edited(_draco(tmp_path / "d.glb", mesh), normalized)).skins[0]
+    # uint16 normalised: value / 65535, for the slots the skin keeps (weight > 0).
+    want = w16 / 65535.0
+    for v in range(len(t)):
+        kept = want[v][want[v] > 0]
+        np.testing.assert_allclose(np.sort(skin.weights[v][skin.weights[v] > 0]),
+                                   np.sort(kept), rtol=0, atol=1e-12)
