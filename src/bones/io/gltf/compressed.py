@@ -11,9 +11,11 @@ data is read from that; otherwise a FormatError names the extension and
 ``pip install "bones[compressed]"``.
 
 The file is untrusted: the sizes the file declares (accessor counts, the meshopt ``count`` ×
-``byteStride``) are checked against the reader's memory budget before anything is decoded,
-meshopt decodes exactly the declared size, and a Draco mesh whose decoded counts or widths
-differ from its accessors' is refused. Every failure is a FormatError naming the file, the
+``byteStride``) are checked against the reader's memory budget before anything is decoded
+(decoded meshopt views are counted in it), meshopt decodes exactly the declared size, a
+Draco stream whose header says more points or triangles than the accessors declare is
+refused before decoding (:func:`draco_counts`), and a Draco mesh whose decoded counts or
+widths differ from its accessors' is refused. Every failure is a FormatError naming the file, the
 mesh and primitive (or the accessor and buffer view) and what was expected.
 """
 
