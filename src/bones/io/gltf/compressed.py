@@ -338,8 +338,10 @@ def _check_counts(data: BinaryData, counts: tuple[bool, int, int | None] | None,
     exact, points, faces = counts
     declared = {name: a.count for name, _, a in wanted}
     vertices = declared.get("POSITION", max((c for n, c in declared.items()
-                                             if n != "indices"), default=0))
-    if points > vertices or (exact and points != vertices):
+                                             if n != "indices"), default=None))
+    if vertices is None:
+        data.affordable(12 * points, here)   # points no accessor reads, decoded all the same
+    elif points > vertices or (exact and points != vertices):
         raise data.error(f"{here}: the Draco header says {points} points, but the "
                          f"primitive's accessors declare {vertices}")
     if faces is None:
