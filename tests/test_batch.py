@@ -12,6 +12,7 @@ import os
 import signal
 import time
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any, ClassVar
 
 import cloudpickle
@@ -129,8 +130,23 @@ def test_a_file_that_always_kills_its_worker_is_one_error_row(library, client, t
     assert rows[victim.name]["status"] == "error"
     assert rows[victim.name]["error"] == "KilledWorker"
     assert report.counts["ok"] == len(files) - 1
-    # the group died twice, then each file ran on its own: the victim twice more
-    assert len((tmp_path / "killed").read_text().split()) == 4
+    # the group died twice, then each file ran on its own task (the victim twice more,
+    # taking down whatever its worker held besides), then the files whose worker died ran
+    # alone: the victim twice more, the others to completion
+    assert len((tmp_path / "killed").read_text().split()) == 6
+
+
+def test_files_whose_worker_a_neighbour_killed_run_again_alone(library, client, tmp_path):
+    files = library["good"][60:72]
+    victim = files[3]
+    job = KillingConvert(to="json", victim=str(victim), marker=str(tmp_path / "killed"),
+                         always=True)
+    groups = engine.group_inputs(discover([str(p) for p in files]), max_files=1)
+    tasks = engine.Tasks(client, job, groups, tmp_path / "out", None)
+    rows = {Path(r["file"]).name: r for r in tasks.rows()}
+    assert sorted(rows) == sorted(p.name for p in files)
+    assert rows[victim.name]["error"] == "KilledWorker"
+    assert all(r["status"] == "ok" for name, r in rows.items() if name != victim.name)
 
 
 def test_a_cluster_left_without_workers_stops_the_batch_with_an_error(library):

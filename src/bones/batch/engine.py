@@ -1,7 +1,9 @@
 """The engine under a batch: a Dask ``LocalCluster`` (worker processes of one thread each,
 ``BONES_THREADS=1``) or an existing cluster by address; files grouped into tasks; results
-streamed back as they finish; a task whose worker died twice split into single files so only
-the file that kills its worker is lost."""
+streamed back as they finish; a task whose worker died twice split into single files, and a
+single file whose worker died run again alone (a worker holds more than the task it runs, so
+one file that kills its worker can take a neighbour's task down with it), so only the file
+that kills its worker is lost."""
 
 from __future__ import annotations
 
@@ -155,6 +157,8 @@ class Tasks:
         self.args = (None if out_dir is None else str(out_dir), time_limit)
         self.submitted = 0
         self.pending: dict[Any, list[Input]] = {}
+        self.suspects: list[Input] = []     # single files whose worker died beside others
+        self.alone = False                  # True once suspects run one at a time
         self.done = as_completed()
         for group in groups:
             self._submit(group)
@@ -169,6 +173,15 @@ class Tasks:
         self.submitted += 1
 
     def rows(self) -> Iterator[dict[str, Any]]:
+        yield from self._rows()
+        self.alone = True
+        while self.suspects:
+            self._submit([self.suspects.pop(0)])
+            yield from self._rows()
+
+    def _rows(self) -> Iterator[dict[str, Any]]:
+        """The rows of the tasks in flight as they finish; a single file whose worker died
+        while other tasks were in flight becomes a suspect to run alone later."""
         from distributed import KilledWorker
 
         for future in self._finished():
@@ -179,6 +192,9 @@ class Tasks:
                 if len(group) > 1:         # find the file that kills its worker
                     for item in group:
                         self._submit([item])
+                    continue
+                if not self.alone:
+                    self.suspects.append(group[0])
                     continue
                 rows = [failed_row(group[0], "KilledWorker", WORKER_DIED.format(group[0].path))]
             except Exception as e:          # the task itself failed (not one file)
@@ -216,6 +232,7 @@ class Tasks:
                                    f"{self.no_worker_limit:g} s; {left} files were not run")
 
     def cancel(self) -> None:
+        self.suspects.clear()
         if self.pending:
             self.client.cancel(list(self.pending))
             self.pending.clear()
