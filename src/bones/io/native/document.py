@@ -5,8 +5,9 @@ The schema is in ``docs/native-format.md``. In short: one JSON object with
 :class:`bones.Skeleton` (every name of ``_ARRAY_FIELDS``, so fields added there survive
 without a format change), clips store their tracks with each segment's interpolation and
 the Bézier controls and Hermite tangents where used, and their morph weight tracks
-(``morph_tracks``), skins store every array and their morph targets (``morphs``, sparse as
-:class:`bones.skin.Morphs` holds them). Arrays are
+(``morph_tracks``), skins store every array, their morph targets (``morphs``, sparse as
+:class:`bones.skin.Morphs` holds them) and their material (``material``, its texture images
+once each in the document's ``images``: :mod:`bones.io.native.material`). Arrays are
 ``{"dtype", "shape", "data"}`` (JSON numbers, for small finite arrays) or
 ``{"dtype", "shape", "base64"}`` (little-endian bytes), so float64 values come back bit for
 bit. A file of a newer version is refused with a clear error; an older one is migrated.
@@ -31,6 +32,7 @@ from bones.errors import FormatError, excerpt
 from bones.io.asset import Asset
 from bones.io.files import json_loads, write_text_atomic
 from bones.io.native import physics
+from bones.io.native.material import ImageTable, material, material_json, read_images
 from bones.skeleton import skeleton as skeleton_module
 from bones.skeleton.skeleton import Skeleton
 from bones.skin import Morphs, Skin
@@ -262,7 +264,7 @@ def _morphs_json(m: Morphs) -> dict[str, Any]:
     return out
 
 
-def _skin_json(skin: Skin) -> dict[str, Any]:
+def _skin_json(skin: Skin, images: ImageTable) -> dict[str, Any]:
     out: dict[str, Any] = {"name": skin.name}
     for f in _SKIN_ARRAYS:
         value = getattr(skin, f)
@@ -270,6 +272,8 @@ def _skin_json(skin: Skin) -> dict[str, Any]:
             out[f] = encode_array(value)
     if skin.morphs is not None:
         out["morphs"] = _morphs_json(skin.morphs)
+    if skin.material is not None:
+        out["material"] = material_json(skin.material, images)
     return out
 
 
@@ -316,9 +320,12 @@ def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
             except (TypeError, ValueError) as err:
                 raise ValueError(f"clip {clip.name!r} event {e.name!r}: its value cannot be "
                                  f"stored as JSON ({err})") from None
+    images = ImageTable()
     doc = {"format": FORMAT, "version": VERSION, "skeleton": _skeleton_json(asset.skeleton),
            "clips": [_clip_json(c) for c in asset.clips.values()],
-           "skins": [_skin_json(s) for s in asset.skins], "extras": extras}
+           "skins": [_skin_json(s, images) for s in asset.skins], "extras": extras}
+    if images.images:
+        doc["images"] = [encode_array(a) for a in images.images]
     return doc, notes
 
 
@@ -448,7 +455,7 @@ def _clip(d: _Decoder, obj: Any, k: int, skeleton: Skeleton) -> Clip:
         raise d.error(where, str(e)) from None
 
 
-def _skin(d: _Decoder, obj: Any, k: int) -> Skin:
+def _skin(d: _Decoder, obj: Any, k: int, images: list[NDArray[np.uint8]]) -> Skin:
     where = f"skins[{k}]"
     if not isinstance(obj, dict):
         raise d.error(where, "expected an object")
@@ -464,6 +471,8 @@ def _skin(d: _Decoder, obj: Any, k: int) -> Skin:
                           f"shape {list(arrays['positions'].shape)}")
         arrays["morphs"] = _morphs(d, obj["morphs"], f"{where}.morphs",
                                len(arrays["positions"]))
+    if obj.get("material") is not None:
+        arrays["material"] = material(d, obj["material"], f"{where}.material", images)
     try:
         return Skin(arrays.pop("positions"), arrays.pop("bone_ids"), arrays.pop("weights"),
                     arrays.pop("inverse_bind"), name=name, **arrays)
@@ -515,7 +524,8 @@ def read(path: Path, strict: bool) -> Asset:
         if clip.name in clips:
             raise d.error(f"clips[{k}]", f"a second clip named {excerpt(clip.name)}")
         clips[clip.name] = clip
-    skins = [_skin(d, s, k) for k, s in enumerate(d.items(doc, "skins", "document"))]
+    images = read_images(d, doc)
+    skins = [_skin(d, s, k, images) for k, s in enumerate(d.items(doc, "skins", "document"))]
     extras = doc.get("extras") or {}
     if not isinstance(extras, dict):
         raise d.error("extras", "expected an object")
