@@ -40,7 +40,8 @@ def draw(renderer: Renderer, ctl: Controller, skin: SkinOverlay) -> None:
     doc = ctl.doc
     skeleton, pose = doc.skeleton, ctl.shown_pose()
     world = fk(skeleton, pose)
-    skin.draw(renderer, ctl.skin_mode, skeleton, pose, world, doc.skins)
+    skin.draw(renderer, ctl.skin_mode, skeleton, pose, world, doc.skins,
+              morph_weights=doc.playback().clip.sample_morphs(doc.timeline.time))
     if ctl.onion:
         for ghost in doc.onion_poses():
             renderer.draw_bones(skeleton, fk(skeleton, ghost), ghost.length, joints=False,

@@ -2,14 +2,17 @@
 
 The skin key steps through the modes: off; the tutorial's rigid quads on every bone; the
 quads with their joints filled; and, where the document has weighted meshes (:class:`bones.Skin`
-loaded with the file or with ``--mesh``), those meshes.
+loaded with the file or with ``--mesh``), those meshes, their morph targets at the weights
+the clip gives at the time shown.
 """
 
 from __future__ import annotations
 
+from collections.abc import Mapping
 from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -48,11 +51,15 @@ class SkinOverlay:
         return self._rigid
 
     def draw(self, renderer: Renderer, mode: str, skeleton: Skeleton, pose: Pose,
-             world: np.ndarray, meshes: list) -> None:
-        """Draw the skin of `mode` for the pose's world matrices (J, 3, 3)."""
+             world: np.ndarray, meshes: list,
+             morph_weights: Mapping[str, ArrayLike] | None = None) -> None:
+        """Draw the skin of `mode` for the pose's world matrices (J, 3, 3).
+
+        morph_weights: the meshes' morph target weights (T,) by mesh name, as
+        :meth:`bones.Clip.sample_morphs` gives them at one time; meshes not named keep their
+        default weights."""
         if mode == MESH:
-            for skin in meshes:
-                renderer.draw_skin(skin, world)
+            renderer.draw_skins(meshes, world, morph_weights=morph_weights)
             return
         if mode not in (QUADS, JOINTS):
             return
