@@ -81,3 +81,21 @@ def test_half_weight_moves_half_way():
     # by hand: SQUARE + SHIFT / 2 spans x -8..8, so red at +-6 and not at +-12
     assert red_at(image, (6.0, 0.0)) and red_at(image, (-6.0, 0.0))
     assert not red_at(image, (-12.0, 0.0)) and not red_at(image, (12.0, 0.0))
+
+
+def test_an_opened_file_plays_and_saves_its_weight_tracks(tmp_path):
+    from bones.editor.files import open_document, save_document
+
+    skeleton, _, skin, clip = scene()
+    path = tmp_path / "square.json"
+    bones.save(bones.Asset(skeleton, clips={"slide": clip}, skins=[skin]), path)
+    doc = open_document(path)
+    played = doc.playback()
+    assert played.duration_ms == 1000.0
+    for t in (0.0, 0.25, 1.0):
+        np.testing.assert_array_equal(played.clip.sample_morphs(t)["square"],
+                                      clip.sample_morphs(t)["square"])
+    save_document(doc, tmp_path / "again.json")
+    again = bones.load(tmp_path / "again.json")
+    (saved,) = again.clips.values()
+    np.testing.assert_array_equal(saved.sample_morphs(0.5)["square"], [0.5])

@@ -66,6 +66,9 @@ class Document:
         #: The file's physics settings (:class:`bones.physics.settings.PhysicsSettings`),
         #: kept for saving and for the physics toggle's colliders; None when it has none.
         self.physics_settings = None
+        #: The file's morph target weight tracks (:class:`bones.WeightsTrack`), played with
+        #: the keyframes and saved with them; the editor does not edit them.
+        self.morph_tracks: tuple[Any, ...] = ()
         self._gesture: tuple[str, Snapshot] | None = None
 
     # ----------------------------------------------------------------- reading
@@ -105,7 +108,8 @@ class Document:
         changed (see :attr:`keys_revision`)."""
         if self._playback is None or self._playback[0] != self.keys_revision:
             self._playback = (self.keys_revision,
-                              keyops.Playback.of(self.skeleton, self.key_view))
+                              keyops.Playback.of(self.skeleton, self.key_view,
+                                                 self.morph_tracks))
         return self._playback[1]
 
     @property

@@ -68,6 +68,8 @@ def open_document(path: str | Path) -> Document:
     doc = Document(asset.skeleton, keys=keys, path=p, format=fmt.name, skins=asset.skins)
     doc.warnings = [*asset.warnings, *notes]
     doc.physics_settings = physics_files.settings_of(asset)
+    if asset.clips:
+        doc.morph_tracks = asset.clips[tutorial_asset.written_clip_name(asset)].morph_tracks
     return doc
 
 
@@ -106,7 +108,8 @@ def as_asset(doc: Document) -> Asset:
     keyframes as the clip ``"animation"``, the skins and the file's physics settings."""
     skeleton = doc.skeleton.with_rest(doc.pose)
     k = doc.keys
-    clips = {tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(skeleton, k)} if k else {}
+    clips = ({tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(
+        skeleton, k, morph_tracks=doc.morph_tracks)} if k or doc.morph_tracks else {})
     asset = Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""))
     physics_files.attach(asset, doc.physics_settings)
     return asset

@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from bones.anim.clip import Clip
+from bones.anim.weights import WeightsTrack
 from bones.io.tutorial.asset import clip_from_keys
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
@@ -94,7 +95,7 @@ class Playback:
 
     clip: the keys as a linear :class:`bones.Clip` (times in seconds); ids: the keyed bones'
     ids, shape (B,); times: every distinct key time in ms, sorted, shape (K,); duration_ms:
-    the last key time in ms (0 without keys).
+    the last key time in ms of the keys and the clip's morph weight tracks (0 without any).
     """
 
     clip: Clip
@@ -103,11 +104,15 @@ class Playback:
     duration_ms: float
 
     @staticmethod
-    def of(skeleton: Skeleton, keys: Mapping[str, np.ndarray]) -> Playback:
-        """The playback of `keys` (bone name -> (K, 3) rows (ms, angle, length))."""
+    def of(skeleton: Skeleton, keys: Mapping[str, np.ndarray],
+           morph_tracks: tuple[WeightsTrack, ...] = ()) -> Playback:
+        """The playback of `keys` (bone name -> (K, 3) rows (ms, angle, length)) and of the
+        file's morph weight tracks (their last key counts towards the duration)."""
         keys = dict(keys)
-        return Playback(clip_from_keys(skeleton, keys), skeleton.indices(keys),
-                        key_times(keys), duration_ms(keys))
+        weights_end = max((t.end for t in morph_tracks), default=0.0) * 1000.0
+        return Playback(clip_from_keys(skeleton, keys, morph_tracks=morph_tracks),
+                        skeleton.indices(keys), key_times(keys),
+                        max(duration_ms(keys), weights_end))
 
     def pose_at(self, pose: Pose, time_ms: float | np.ndarray) -> Pose:
         """`pose` with every keyed bone's angle and length interpolated linearly, as the

@@ -22,6 +22,7 @@ import numpy as np
 from bones.anim.clip import Clip
 from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import Track
+from bones.anim.weights import WeightsTrack
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
 from bones.io.notes import clip_notes, limit_notes, morph_notes
@@ -37,15 +38,16 @@ FRAME_RATE = 12.0
 _KEYED = ("angle", "length")
 
 
-def clip_from_keys(skeleton: Skeleton, keys: dict[str, np.ndarray], name: str = CLIP_NAME
-                   ) -> Clip:
-    """The clip of the tutorial's per-bone keyframes: name -> (K, 3) (time ms, angle, length)."""
+def clip_from_keys(skeleton: Skeleton, keys: dict[str, np.ndarray], name: str = CLIP_NAME,
+                   morph_tracks: tuple[WeightsTrack, ...] = ()) -> Clip:
+    """The clip of the tutorial's per-bone keyframes: name -> (K, 3) (time ms, angle, length),
+    with `morph_tracks` (the weights a file beyond the tutorial's format animates) beside."""
     tracks = []
     for bone, rows in keys.items():
         seconds = rows[:, 0] / 1000.0
         tracks.append(Track(bone, "angle", seconds, rows[:, 1]))
         tracks.append(Track(bone, "length", seconds, rows[:, 2]))
-    return Clip(name, skeleton, tracks)
+    return Clip(name, skeleton, tracks, morph_tracks=morph_tracks)
 
 
 def keys_from_clip(clip: Clip) -> tuple[dict[str, np.ndarray], list[str]]:
