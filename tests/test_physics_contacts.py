@@ -10,7 +10,7 @@ import pytest
 import bones
 from bones.anim import Clip, Mixer, Track
 from bones.physics import Box, Capsule, Contacts, Plane, Segment, Sphere
-from bones.physics.colliders import pack
+from bones.physics.colliders import pack, signed_distance
 from bones.physics.contacts import query_kernel, query_numpy
 from bones.samples import human_skeleton
 from bones.skeleton import SkeletonBuilder
@@ -215,6 +215,39 @@ def test_capsule_distances_against_closed_forms_and_dense_sampling():
     assert np.all((param >= 0) & (param <= 1))
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+@pytest.mark.parametrize("kind", ["plane", "sphere", "capsule", "segment", "box"])
+def test_closed_forms_against_dense_sampling(dim, kind):
+    """The kernel's closed forms: no sampled point of the bone lies deeper than the deepest
+    point found (within rounding), the best of 20,001 samples is no more than the sampling
+    step's worth above it, and the distance there is the collider's distance evaluated
+    independently (NumPy)."""
+    rng = np.random.default_rng(11 + dim)
+
+    def v():
+        return rng.normal(size=dim) * 0.7
+
+    collider = {"plane": lambda: Plane(v(), v()), "sphere": lambda: Sphere(v(), 0.8),
+                "capsule": lambda: Capsule(v(), v(), 0.5), "segment": lambda: Segment(v(), v()),
+                "box": lambda: Box(v(), np.abs(v()) + 0.2, rng.normal() if dim == 2
+                                   else rng.normal(size=4))}[kind]()
+    row = pack([collider], dim)
+    heads = np.zeros((1, 200, 3))
+    heads[..., :dim] = rng.normal(size=(1, 200, dim)) * 1.2
+    tails = heads.copy()
+    tails[..., :dim] += rng.normal(size=(1, 200, dim)) * 1.5
+    dist, param, _ = query_kernel(heads, tails, np.zeros(200), row)
+    s = np.linspace(0.0, 1.0, 20001)
+    points = heads[0, :, None] + s[:, None] * (tails - heads)[0, :, None]
+    sampled = signed_distance(row[0], points)[0].min(axis=1)
+    length = np.linalg.norm(tails - heads, axis=-1)[0]
+    assert np.all(dist[0, :, 0] <= sampled + 1e-12)
+    assert np.all(sampled - dist[0, :, 0] <= 1e-4 * length + 1e-12)
+    at = heads[0] + param[0, :, 0, None] * (tails - heads)[0]
+    np.testing.assert_allclose(signed_distance(row[0], at)[0], dist[0, :, 0], atol=1e-12)
+    assert (dist < 0.1).sum() >= 3 and (dist > 0).any()   # near or inside, and apart
+
+
 def test_kernel_matches_numpy_reference():
     rng = np.random.default_rng(7)
     for dim in (2, 3):
@@ -231,12 +264,19 @@ def test_kernel_matches_numpy_reference():
         a = query_numpy(heads, tails, radii, packed)
         b = query_kernel(heads, tails, radii, packed)
         np.testing.assert_allclose(a[0], b[0], atol=1e-9)   # distances
-        # where along the bone, and the normal there: a box face parallel to the bone makes
-        # the deepest point a flat stretch, so the two may round to different points of it
-        np.testing.assert_allclose(a[1], b[1], atol=1e-6)
-        same = np.abs(a[1] - b[1]) < 1e-12
-        assert same.mean() > 0.95
-        np.testing.assert_allclose(a[2][same], b[2][same], atol=1e-9)
+        np.testing.assert_allclose(a[1], b[1], atol=1e-6)   # where along the bone
+        # the normal: the same where the distance is smooth there; where the deepest point
+        # sits on a crease (two box faces, a bone crossing a capsule's axis) any normal of
+        # the crease is one, so the kernel's is checked as the direction the distance grows
+        # fastest in, by the NumPy evaluator of the collider's distance
+        agree = np.abs(a[2] - b[2]).max(axis=-1) < 1e-9
+        assert agree.mean() > 0.8
+        point = heads[:, :, None] + b[1][..., None] * (tails - heads)[:, :, None]
+        step = 1e-6
+        for c, row in enumerate(packed):
+            here = signed_distance(row, point[:, :, c])[0]
+            out = signed_distance(row, point[:, :, c] + step * b[2][:, :, c])[0]
+            np.testing.assert_allclose(out - here, step, rtol=1e-3)
 
 
 def test_far_pairs_get_a_lower_bound_when_asked():

@@ -15,10 +15,6 @@ from bones._threads import kernel_pair
 from bones.math import _scalar as qv
 
 PLANE, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
-#: Golden-section steps of the search for a capsule's deepest point along a bone: the
-#: bracket shrinks to 0.618**GOLDEN_STEPS (1e-13) of the bone.
-GOLDEN_STEPS = 64
-_INV_PHI = (math.sqrt(5.0) - 1.0) / 2.0
 
 
 @njit(cache=True)
@@ -27,11 +23,9 @@ def _row3(c, i):
 
 
 @njit(cache=True)
-def _box(c, p):
-    a = _row3(c, 1)
-    half = _row3(c, 4)
-    q = (c[8], c[9], c[10], c[11])
-    local = qv.rotate(qv.conj(q), qv.sub(p, a))
+def _box_local(half, local):
+    """(signed distance, unit outward normal) of a point `local` in a box's own frame to the
+    box of half sizes `half` about the origin (half[2] == 0: a 2D box)."""
     flat = half[2] == 0.0
     e0 = abs(local[0]) - half[0]
     e1 = abs(local[1]) - half[1]
@@ -42,13 +36,19 @@ def _box(c, p):
     o0, o1, o2 = max(e0, 0.0), max(e1, 0.0), max(e2, 0.0)
     out = math.sqrt(o0 * o0 + o1 * o1 + o2 * o2)
     if out > 0.0:
-        n = (s0 * o0 / out, s1 * o1 / out, s2 * o2 / out)
-        return out, qv.rotate(q, n)
+        return out, (s0 * o0 / out, s1 * o1 / out, s2 * o2 / out)
     if e0 >= e1 and e0 >= e2:
-        return e0, qv.rotate(q, (s0, 0.0, 0.0))
+        return e0, (s0, 0.0, 0.0)
     if e1 >= e2:
-        return e1, qv.rotate(q, (0.0, s1, 0.0))
-    return e2, qv.rotate(q, (0.0, 0.0, s2))
+        return e1, (0.0, s1, 0.0)
+    return e2, (0.0, 0.0, s2)
+
+
+@njit(cache=True)
+def _box(c, p):
+    q = (c[8], c[9], c[10], c[11])
+    d, n = _box_local(_row3(c, 4), qv.rotate(qv.conj(q), qv.sub(p, _row3(c, 1))))
+    return d, qv.rotate(q, n)
 
 
 @njit(cache=True)
@@ -76,23 +76,106 @@ def signed_distance(c, p):
 
 
 @njit(cache=True)
-def _lerp3(a, b, f):
-    return (a[0] + (b[0] - a[0]) * f, a[1] + (b[1] - a[1]) * f, a[2] + (b[2] - a[2]) * f)
-
-
-@njit(cache=True)
 def _along(h, seg, s):
     return (h[0] + seg[0] * s, h[1] + seg[1] * s, h[2] + seg[2] * s)
 
 
 @njit(cache=True)
+def segment_segment(p1, d1, p2, d2):
+    """Parameters (s, t) in [0, 1] of the closest points p1 + s d1 and p2 + t d2 of two
+    segments (Ericson, Real-Time Collision Detection, 5.1.9); s = 0 where they are
+    parallel."""
+    r = qv.sub(p1, p2)
+    a = qv.dot(d1, d1)
+    e = qv.dot(d2, d2)
+    f = qv.dot(d2, r)
+    if a <= 1e-300 and e <= 1e-300:
+        return 0.0, 0.0
+    if a <= 1e-300:
+        return 0.0, qv.clamp(f / e, 0.0, 1.0)
+    c = qv.dot(d1, r)
+    if e <= 1e-300:
+        return qv.clamp(-c / a, 0.0, 1.0), 0.0
+    b = qv.dot(d1, d2)
+    denom = a * e - b * b
+    s = qv.clamp((b * f - c * e) / denom, 0.0, 1.0) if denom > 1e-14 * a * e else 0.0
+    t = (b * s + f) / e
+    if t < 0.0:
+        return qv.clamp(-c / a, 0.0, 1.0), 0.0
+    if t > 1.0:
+        return qv.clamp((b - c) / a, 0.0, 1.0), 1.0
+    return s, t
+
+
+@njit(cache=True)
+def _box_try(half, h, seg, s, best_d, best_s):
+    """The better of (best_d, best_s) and the box distance at parameter s (clamped)."""
+    s = min(max(s, 0.0), 1.0)
+    d, _ = _box_local(half, _along(h, seg, s))
+    if d < best_d:
+        return d, s
+    return best_d, best_s
+
+
+@njit(cache=True)
+def _corner(k, u, v, xk, xu, xv):
+    """The point whose coordinates on axes k, u, v (a permutation of 0, 1, 2) are xk, xu,
+    xv."""
+    x = xk if k == 0 else (xu if u == 0 else xv)
+    y = xk if k == 1 else (xu if u == 1 else xv)
+    z = xk if k == 2 else (xu if u == 2 else xv)
+    return (x, y, z)
+
+
+@njit(cache=True)
+def segment_box(half, h, seg):
+    """(signed distance, parameter s) of the deepest point h + s seg of a segment against
+    the box of half sizes `half` about the origin, all in the box's frame (half[2] == 0: 2D).
+
+    The distance is convex along the segment. Where the segment is inside, it is the maximum
+    of the linear functions +-x_i - half_i, so its minimum lies at an end or where two of
+    them cross; outside, the nearest features are an end of the segment or (3D) an edge of
+    the box, (2D) a corner."""
+    axes = 2 if half[2] == 0.0 else 3
+    best_d, best_s = _box_try(half, h, seg, 0.0, math.inf, 0.0)
+    best_d, best_s = _box_try(half, h, seg, 1.0, best_d, best_s)
+    for i in range(axes):
+        if seg[i] != 0.0:
+            best_d, best_s = _box_try(half, h, seg, -h[i] / seg[i], best_d, best_s)
+        for j in range(i + 1, axes):
+            for si in (-1.0, 1.0):
+                for sj in (-1.0, 1.0):
+                    slope = si * seg[i] - sj * seg[j]
+                    if slope != 0.0:
+                        s = (half[i] - half[j] - si * h[i] + sj * h[j]) / slope
+                        best_d, best_s = _box_try(half, h, seg, s, best_d, best_s)
+    if axes == 2:
+        ss = max(seg[0] * seg[0] + seg[1] * seg[1], 1e-300)
+        for cx in (-half[0], half[0]):
+            for cy in (-half[1], half[1]):
+                s = ((cx - h[0]) * seg[0] + (cy - h[1]) * seg[1]) / ss
+                best_d, best_s = _box_try(half, h, seg, s, best_d, best_s)
+        return best_d, best_s
+    for k in range(3):
+        u, v = (k + 1) % 3, (k + 2) % 3
+        edge = (2.0 * half[0] if k == 0 else 0.0, 2.0 * half[1] if k == 1 else 0.0,
+                2.0 * half[2] if k == 2 else 0.0)
+        for su in (-1.0, 1.0):
+            for sv in (-1.0, 1.0):
+                start = _corner(k, u, v, -half[k], su * half[u], sv * half[v])
+                s, _ = segment_segment(h, seg, start, edge)
+                best_d, best_s = _box_try(half, h, seg, s, best_d, best_s)
+    return best_d, best_s
+
+
+@njit(cache=True)
 def deepest(c, h, t, cutoff):
     """The point of the segment h -> t nearest (or deepest into) collider c: (signed distance
-    of the segment's axis, parameter s in [0, 1], outward normal there). Exact for planes
-    (an end) and spheres (the nearest point); a golden-section search of the convex distance
-    along the segment for capsules and boxes, unless their bounding spheres lie more than
-    `cutoff` apart: then that lower bound of the distance, s = 0.5 and the normal between
-    the centres."""
+    of the segment's axis, parameter s in [0, 1], outward normal there), in closed form:
+    planes (an end), spheres (the nearest point of the segment), capsules (the closest points
+    of two segments), boxes (:func:`segment_box`). Capsules and boxes whose bounding spheres
+    lie more than `cutoff` apart get that lower bound of the distance, s = 0.5 and the
+    normal between the centres."""
     kind = int(c[0])
     seg = qv.sub(t, h)
     if kind == PLANE:
@@ -113,36 +196,42 @@ def deepest(c, h, t, cutoff):
         centre, reach = a, qv.norm(half)
     else:
         b = _row3(c, 4)
-        centre = _lerp3(a, b, 0.5)
+        centre = _along(a, qv.sub(b, a), 0.5)
         reach = 0.5 * qv.norm(qv.sub(b, a)) + c[7]
     gap = qv.norm(qv.sub(m, centre))
     bound = gap - 0.5 * qv.norm(seg) - reach
     if bound > cutoff:   # far apart: a lower bound of the distance is enough
         n = qv.scaled(qv.sub(m, centre), 1.0 / gap) if gap > 1e-300 else (0.0, 1.0, 0.0)
         return bound, 0.5, n
-    lo, hi = 0.0, 1.0
-    x1 = hi - _INV_PHI * (hi - lo)
-    x2 = lo + _INV_PHI * (hi - lo)
-    f1, _ = signed_distance(c, _along(h, seg, x1))
-    f2, _ = signed_distance(c, _along(h, seg, x2))
-    for _ in range(GOLDEN_STEPS):
-        if f1 <= f2:
-            hi = x2
-            x2, f2 = x1, f1
-            x1 = hi - _INV_PHI * (hi - lo)
-            f1, _ = signed_distance(c, _along(h, seg, x1))
-        else:
-            lo = x1
-            x1, f1 = x2, f2
-            x2 = lo + _INV_PHI * (hi - lo)
-            f2, _ = signed_distance(c, _along(h, seg, x2))
-    s = 0.5 * (lo + hi)
-    d, n = signed_distance(c, _along(h, seg, s))
-    for end in (0.0, 1.0):   # the minimum may sit at an end the bracket only approaches
-        de, ne = signed_distance(c, _along(h, seg, end))
-        if de < d:
-            d, s, n = de, end, ne
-    return d, s, n
+    if kind == BOX:
+        q = (c[8], c[9], c[10], c[11])
+        back = qv.conj(q)
+        _, s = segment_box(half, qv.rotate(back, qv.sub(h, a)), qv.rotate(back, seg))
+        d, n = signed_distance(c, _along(h, seg, s))
+        return d, s, n
+    ab = qv.sub(b, a)
+    s, u = segment_segment(h, seg, a, ab)
+    v = qv.sub(_along(h, seg, s), _along(a, ab, u))
+    gap = qv.norm(v)
+    if gap > 1e-12 * (qv.norm(seg) + qv.norm(ab)):
+        return gap - c[7], s, qv.scaled(v, 1.0 / gap)
+    return -c[7], s, _across(seg, ab)
+
+
+@njit(cache=True)
+def _across(seg, ab):
+    """A unit normal of a capsule's axis ab at a point where the segment seg crosses it: in
+    2D (z = 0) the axis' perpendicular, in 3D the common perpendicular of the two (any
+    perpendicular of ab where they are parallel)."""
+    if qv.norm(ab) <= 1e-300:
+        return (0.0, 1.0, 0.0)
+    if ab[2] == 0.0 and seg[2] == 0.0:
+        n = (-ab[1], ab[0], 0.0)
+    else:
+        n = qv.cross(seg, ab)
+        if qv.norm(n) <= 1e-12 * qv.norm(seg) * qv.norm(ab):
+            n = qv.perpendicular(ab)
+    return qv.scaled(n, 1.0 / qv.norm(n))
 
 
 @kernel_pair(min_per_thread=4096)

@@ -27,7 +27,7 @@ from bones.anim.clip import Event
 from bones.anim.mixer import FiredEvent, Mixer
 from bones.ik.chain import Chain
 from bones.ik.chain import bone_id as _bone
-from bones.physics.colliders import WorldCollider, pack, signed_distance
+from bones.physics.colliders import BOX, PLANE, SPHERE, WorldCollider, pack, signed_distance
 from bones.physics.springs import flat_pose
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
@@ -40,6 +40,9 @@ CONTACT, RELEASE = "contact", "release"
 #: At most this many bone-capsule × collider pairs are measured in NumPy (no Numba import)
 #: while Numba is not loaded yet.
 NUMPY_MAX_PAIRS = 256
+#: Golden-section steps of the NumPy reference's search for a capsule's deepest point against
+#: a capsule or a box: the bracket shrinks to 0.618**GOLDEN_STEPS (1e-13) of the bone.
+GOLDEN_STEPS = 64
 
 
 @dataclass(frozen=True)
@@ -414,12 +417,10 @@ def query_numpy(heads: NDArray[np.float64], tails: NDArray[np.float64],
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Bone capsules (heads, tails (N, B, 3), radii (B,)) against packed colliders (C, 12), in
     NumPy: distance (N, B, C) (negative: penetration depth), param (N, B, C) the deepest
-    point's place along the bone, normal (N, B, C, 3). The reference of the kernel: the same
-    rules (exact for planes and spheres, a golden-section search for capsules and boxes, a
-    lower bound for those whose bounding spheres lie more than `cutoff` + the bone's radius
-    apart)."""
-    from bones.physics._contact_kernels import BOX, GOLDEN_STEPS, PLANE, SPHERE
-
+    point's place along the bone, normal (N, B, C, 3). The reference of the kernel, found
+    independently of its closed forms: exact for planes and spheres, a golden-section search
+    of the convex distance along the bone for capsules and boxes, and the kernel's lower bound
+    for those whose bounding spheres lie more than `cutoff` + the bone's radius apart."""
     n, b = heads.shape[:2]
     seg = tails - heads
     out_d = np.empty((n, b, len(colliders)))
