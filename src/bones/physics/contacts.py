@@ -249,6 +249,7 @@ class Contacts:
         """
         flat, shape = flat_pose(self.skeleton, pose)
         current = flat
+        measured = None
         if len(self._packed):
             measured = self._rounds(current, deepest_first=True)
             worst = self._worst(measured[0])
@@ -256,10 +257,12 @@ class Contacts:
             if left.size:   # some chains still inside: try the other order on those
                 other = Pose(flat.translation[left], pose_rotation(pose, left, flat),
                              flat.scale[left], flat.length[left])
-                again = self._worst(self._rounds(other, deepest_first=False)[0])
-                better = again > worst[left]
+                remeasured = self._rounds(other, deepest_first=False)
+                better = self._worst(remeasured[0]) > worst[left]
                 current.rotation[left[better]] = other.rotation[better]
-        self._fire(current, time, mixer)
+                for whole, part in zip(measured, remeasured, strict=True):
+                    whole[left[better]] = part[better]
+        self._fire(current, time, mixer, measured)
         if shape == flat.shape:
             return current
         return Pose(current.translation.reshape(*shape, *flat.translation.shape[1:]),
@@ -269,12 +272,24 @@ class Contacts:
 
     def _rounds(self, pose: Pose, deepest_first: bool) -> tuple[NDArray, ...]:
         """Rounds of :meth:`_solve_round` on `pose` (in place) until nothing penetrates or
-        :attr:`iterations` are spent; the last measurement."""
+        :attr:`iterations` are spent, each round on the characters still penetrating (a
+        character's solve reads its own rows alone); the measurement of the result."""
+        measured = self._measure(pose)
+        active = np.flatnonzero(self._worst(measured[0]) < -1.0)
         for _ in range(self.iterations):
-            measured = self._measure(pose)
-            if not self._solve_round(pose, *measured, deepest_first):
-                return measured
-        return self._measure(pose)
+            if not active.size:
+                break
+            part = pose if active.size == len(measured[0]) else \
+                Pose(pose.translation[active], pose.rotation[active], pose.scale[active],
+                     pose.length[active])
+            self._solve_round(part, *(m[active] for m in measured), deepest_first)
+            if part is not pose:
+                pose.rotation[active] = part.rotation
+            remeasured = self._measure(part)
+            for whole, rows in zip(measured, remeasured, strict=True):
+                whole[active] = rows
+            active = active[self._worst(remeasured[0]) < -1.0]
+        return measured
 
     def _worst(self, dist: NDArray) -> NDArray[np.float64]:
         """Per character, the deepest penetration in units of its bone's tolerance (below -1:
@@ -362,9 +377,12 @@ class Contacts:
         return short
 
     # ----------------------------------------------------------------- events
-    def _fire(self, pose: Pose, time: float, mixer: Mixer | None) -> None:
-        """Compare what touches in `pose` with the last call's and fire the changes."""
-        dist, param, normal, heads, tails = self._measure(pose)
+    def _fire(self, pose: Pose, time: float, mixer: Mixer | None,
+              measured: tuple[NDArray, ...] | None = None) -> None:
+        """Compare what touches in `pose` (`measured`: its :meth:`_measure`, where already
+        taken) with the last call's and fire the changes."""
+        dist, param, normal, heads, tails = self._measure(pose) if measured is None \
+            else measured
         touching = dist <= 2.5 * self._tol[None, :, None]
         before = self._touching
         if before is None or before.shape != touching.shape:
