@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import math
 
+import numpy as np
 from numba import njit, prange
 
 from bones._threads import kernel_pair
@@ -255,3 +256,91 @@ def query(heads, tails, radii, colliders, cutoff, dist, param, normal):
                 normal[i, b, c, 0] = nrm[0]
                 normal[i, b, c, 1] = nrm[1]
                 normal[i, b, c, 2] = nrm[2]
+
+
+@njit(cache=True)
+def _walk2d(angle, offset, scale, frame, reach, out_heads, out_pre):
+    """Walk a 2D chain from its parent's world matrix `frame` (3, 3): each bone's head
+    (written to out_heads (K, 2)) and its parent's world linear part (out_pre (K, 4): a00,
+    a01, a10, a11); returns the effector, `reach` along the last bone's x axis."""
+    p00, p01, p10, p11 = frame[0, 0], frame[0, 1], frame[1, 0], frame[1, 1]
+    px, py = frame[0, 2], frame[1, 2]
+    for k in range(angle.shape[0]):
+        hx = p00 * offset[k, 0] + p01 * offset[k, 1] + px
+        hy = p10 * offset[k, 0] + p11 * offset[k, 1] + py
+        out_heads[k, 0], out_heads[k, 1] = hx, hy
+        out_pre[k, 0], out_pre[k, 1], out_pre[k, 2], out_pre[k, 3] = p00, p01, p10, p11
+        c, s = math.cos(angle[k]), math.sin(angle[k])
+        a00, a01 = c * scale[k, 0], -s * scale[k, 1]
+        a10, a11 = s * scale[k, 0], c * scale[k, 1]
+        p00, p01, p10, p11 = (p00 * a00 + p01 * a10, p00 * a01 + p01 * a11,
+                              p10 * a00 + p11 * a10, p10 * a01 + p11 * a11)
+        px, py = hx, hy
+    return p00 * reach + px, p10 * reach + py
+
+
+@kernel_pair(min_per_thread=128)
+def lift2d(angle, offset, scale, frame, reach, target, lo, hi, tol, damping, max_steps,
+           out, short):
+    """Turn N 2D chains of K bones (angles (N, K) radians, root first) so each effector
+    reaches its target (N, 2) within tol, by damped least squares on the 2-row Jacobian J:
+    d_theta = J^T (J J^T + damping^2 I)^-1 e, e the effector's error, each angle then clamped
+    to its limits [lo, hi] (K,) (:func:`bones.math._scalar.clamp_angle`); a joint at a limit
+    that the step would push past is left out of J for that step.
+
+    offset (N, K, 2): each bone's head in its parent's frame (the parent's length added),
+    the root's in `frame` (N, 3, 3), the world matrix of the root's parent; scale (N, K, 2);
+    reach (N,): the effector's distance along the last bone's x axis. out (N, K): the angles
+    of the nearest approach; short (N,): whether it stayed more than tol from the target."""
+    n_chains, n_bones = angle.shape
+    for i in prange(n_chains):
+        theta = angle[i].copy()
+        heads = np.empty((n_bones, 2))
+        pre = np.empty((n_bones, 4))
+        jac = np.empty((n_bones, 2))
+        best = math.inf
+        for _ in range(max_steps):
+            ex, ey = _walk2d(theta, offset[i], scale[i], frame[i], reach[i], heads, pre)
+            rx, ry = target[i, 0] - ex, target[i, 1] - ey
+            err = math.sqrt(rx * rx + ry * ry)
+            if err < best:
+                best = err
+                out[i, :] = theta
+            if best <= tol:
+                break
+            for k in range(n_bones):
+                a00, a01, a10, a11 = pre[k, 0], pre[k, 1], pre[k, 2], pre[k, 3]
+                det = a00 * a11 - a01 * a10
+                if abs(det) <= 1e-300:
+                    jac[k, 0] = jac[k, 1] = 0.0
+                    continue
+                # the effector's turn about this head: L perp(L^-1 (e - h)), L the parent's
+                # linear part (the bone's rotation sits between it and the bone's scale)
+                vx, vy = ex - heads[k, 0], ey - heads[k, 1]
+                ux = (a11 * vx - a01 * vy) / det
+                uy = (-a10 * vx + a00 * vy) / det
+                jac[k, 0], jac[k, 1] = -a00 * uy + a01 * ux, -a10 * uy + a11 * ux
+            for _pass in range(2):   # the step, then again without joints stuck at a limit
+                m00 = m11 = damping * damping
+                m01 = 0.0
+                for k in range(n_bones):
+                    m00 += jac[k, 0] * jac[k, 0]
+                    m01 += jac[k, 0] * jac[k, 1]
+                    m11 += jac[k, 1] * jac[k, 1]
+                det = m00 * m11 - m01 * m01
+                wx = (m11 * rx - m01 * ry) / det
+                wy = (-m01 * rx + m00 * ry) / det
+                stuck = False
+                for k in range(n_bones):
+                    step = jac[k, 0] * wx + jac[k, 1] * wy
+                    if hi[k] - lo[k] < 2.0 * math.pi and (
+                            (theta[k] >= hi[k] and step > 0.0)
+                            or (theta[k] <= lo[k] and step < 0.0)):
+                        jac[k, 0] = jac[k, 1] = 0.0
+                        stuck = True
+                if not stuck:
+                    break
+            for k in range(n_bones):
+                step = jac[k, 0] * wx + jac[k, 1] * wy
+                theta[k] = qv.clamp_angle(theta[k] + step, lo[k], hi[k])
+        short[i] = best > tol

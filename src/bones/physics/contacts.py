@@ -43,6 +43,8 @@ NUMPY_MAX_PAIRS = 256
 #: Golden-section steps of the NumPy reference's search for a capsule's deepest point against
 #: a capsule or a box: the bracket shrinks to 0.618**GOLDEN_STEPS (1e-13) of the bone.
 GOLDEN_STEPS = 64
+#: At most this many rank-1 steps of a 2D chain's contact solve.
+LIFT_STEPS = 60
 
 
 @dataclass(frozen=True)
@@ -198,11 +200,12 @@ class Contacts:
     def query(self, pose: Pose) -> ContactState:
         """What each bone capsule of `pose` (batch shape (...)) touches, without solving."""
         flat, shape = flat_pose(self.skeleton, pose)
-        dist, param, normal, heads, tails = self._measure(flat, np.inf)
+        dist, param, normal, heads, tails, _ = self._measure(flat, np.inf)
         return self._state(dist, param, normal, heads, tails, shape)
 
     def _measure(self, pose: Pose, cutoff: float | None = None) -> tuple[NDArray, ...]:
-        """(distance, param, normal, heads, tails) of every capsule against every collider;
+        """(distance, param, normal, heads, tails, world) of every capsule against every
+        collider (world: the FK world matrices (N, J, D+1, D+1));
         cutoff: where bounds show a pair further apart than this, a lower bound of its
         distance is enough (by default: the touching distance of the contacts' tolerance)."""
         if cutoff is None:
@@ -224,7 +227,7 @@ class Contacts:
             dist, param, normal = query_numpy(heads, tails, self.radius, self._packed, cutoff)
         else:
             dist, param, normal = query_kernel(heads, tails, self.radius, self._packed, cutoff)
-        return dist, param, normal, heads, tails
+        return dist, param, normal, heads, tails, world
 
     def _state(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
                tails: NDArray, shape: tuple[int, ...]) -> ContactState:
@@ -303,7 +306,8 @@ class Contacts:
         return chain
 
     def _solve_round(self, pose: Pose, dist: NDArray, param: NDArray, normal: NDArray,
-                     heads: NDArray, tails: NDArray, deepest_first: bool) -> bool:
+                     heads: NDArray, tails: NDArray, world: NDArray, deepest_first: bool
+                     ) -> bool:
         """One round over every chain of every character (rotations of `pose` updated in
         place); whether any bone penetrated. deepest_first: the chain's deepest touch is moved
         onto the surface by the whole chain above it; else its highest penetrating bone is,
@@ -333,11 +337,11 @@ class Contacts:
                     these = sel[roots == root]
                     short = self._lift(pose, int(root), k, these, col[these, g],
                                        deepest[these, g], param, normal, heads, tails,
-                                       float(tol[g]), keep_short=root == top)
+                                       world, float(tol[g]), keep_short=root == top)
                     if root != top and short.any():   # the shorter chain could not: all of it
                         these = these[short]
                         self._lift(pose, top, k, these, col[these, g], deepest[these, g],
-                                   param, normal, heads, tails, float(tol[g]), True)
+                                   param, normal, heads, tails, world, float(tol[g]), True)
         return found
 
     def _chain_roots(self, k: int, group: NDArray, touching: NDArray, s: NDArray
@@ -355,17 +359,28 @@ class Contacts:
 
     def _lift(self, pose: Pose, root: int, k: int, sel: NDArray, col: NDArray,
               depth: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
-              tails: NDArray, tol: float, keep_short: bool) -> NDArray[np.bool_]:
+              tails: NDArray, world: NDArray, tol: float, keep_short: bool
+              ) -> NDArray[np.bool_]:
         """Turn the chain root..bone k of characters `sel` so bone k's deepest point (against
-        collider `col`) moves out along the normal onto the surface (by damped least squares
-        within the joint limits, :class:`bones.ik.Chain`); per character, whether the chain
-        fell short (its nearest approach is taken where `keep_short`, else the input kept)."""
+        collider `col`) moves out along the normal onto the surface, within the joint limits;
+        per character, whether the chain fell short (its nearest approach is taken where
+        `keep_short`, else the input kept): damped least squares toward the point that far
+        out, in 2D by :func:`bones.physics._contact_kernels.lift2d`, in 3D by
+        :class:`bones.ik.Chain`."""
         dim = self.skeleton.dim
         b = int(self.bone_ids[k])
         s = param[sel, k, col]
         h, t = heads[sel, k], tails[sel, k]
         effector = h + s[:, None] * (t - h)
-        target = (effector + (-depth + 2.0 * tol)[:, None] * normal[sel, k, col])[:, :dim]
+        n = normal[sel, k, col]
+        target = (effector + (-depth + 2.0 * tol)[:, None] * n)[:, :dim]
+        if self._planar_chain(root, b):
+            short, angles = self._lift2d(pose, root, b, sel, s, target, world, tol)
+            taken = np.ones_like(short) if keep_short else ~short
+            ids = list(self.skeleton.chain(root, b))
+            rows = sel[taken]
+            pose.rotation[rows[:, None], ids] = angles[taken]
+            return short
         sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
                    pose.length[sel])
         sub.length[:, b] *= s   # the effector: the deepest point along the bone
@@ -376,12 +391,49 @@ class Contacts:
         pose.rotation[sel[taken]] = solved.rotation[taken]
         return short
 
+    def _planar_chain(self, root: int, bone: int) -> bool:
+        """Whether the chain root..bone takes the 2D constraint solve: a 2D skeleton, bones
+        that inherit their parent's angle and position, and a root whose parent no other chain
+        turns."""
+        sk = self.skeleton
+        parent = int(sk.parents[root])
+        return sk.dim == 2 and not sk.flags[list(sk.chain(root, bone))].any() and (
+            parent < 0 or parent not in self._roots)
+
+    def _lift2d(self, pose: Pose, root: int, bone: int, sel: NDArray, s: NDArray,
+                target: NDArray, world: NDArray, tol: float
+                ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """(short (M,), the chain's angles (M, K)) of :func:`~bones.physics._contact_kernels.
+        lift2d` moving the point at `s` (M,) along `bone` to `target` (M, 2)."""
+        from bones.physics import _contact_kernels
+
+        sk = self.skeleton
+        ids = list(sk.chain(root, bone))
+        parents = sk.parents[ids]
+        offset = pose.translation[sel][:, ids].copy()
+        has_parent = parents >= 0
+        offset[:, has_parent, 0] += pose.length[sel][:, parents[has_parent]]
+        parent = int(parents[0])
+        frame = world[sel, parent] if parent >= 0 else np.broadcast_to(np.eye(3), (len(sel), 3, 3))
+        angles = np.empty((len(sel), len(ids)))
+        short = np.empty(len(sel), dtype=np.bool_)
+        scale = self._scale[bone]
+        _contact_kernels.lift2d(len(sel) * 32, np.ascontiguousarray(pose.rotation[sel][:, ids]),
+                                offset, np.ascontiguousarray(pose.scale[sel][:, ids]),
+                                np.ascontiguousarray(frame),
+                                np.ascontiguousarray(s * pose.length[sel, bone]),
+                                np.ascontiguousarray(target),
+                                np.ascontiguousarray(sk.min_angle[ids], dtype=np.float64),
+                                np.ascontiguousarray(sk.max_angle[ids], dtype=np.float64),
+                                tol, 1e-3 * scale, LIFT_STEPS, angles, short)
+        return short, angles
+
     # ----------------------------------------------------------------- events
     def _fire(self, pose: Pose, time: float, mixer: Mixer | None,
               measured: tuple[NDArray, ...] | None = None) -> None:
         """Compare what touches in `pose` (`measured`: its :meth:`_measure`, where already
         taken) with the last call's and fire the changes."""
-        dist, param, normal, heads, tails = self._measure(pose) if measured is None \
+        dist, param, normal, heads, tails, _ = self._measure(pose) if measured is None \
             else measured
         touching = dist <= 2.5 * self._tol[None, :, None]
         before = self._touching
@@ -393,7 +445,7 @@ class Contacts:
         if not changed.size:
             return
         if (before & ~touching).any():   # a release: the nearest points of pairs now apart
-            dist, param, normal, heads, tails = self._measure(pose, np.inf)
+            dist, param, normal, heads, tails, _ = self._measure(pose, np.inf)
         state = self._state(dist, param, normal, heads, tails, (len(dist),))
         for i, k, c in changed:
             value = ContactEvent(CONTACT if touching[i, k, c] else RELEASE, int(i),
