@@ -11,6 +11,7 @@ moment of the kick) against 4 colliders.
 
 from __future__ import annotations
 
+import time
 from collections.abc import Callable
 from typing import Any
 
@@ -111,6 +112,7 @@ def contacts_section() -> None:
     contacts.apply(pose)
     touching = int((contacts.query(pose).distance < 0).any(axis=(1, 2)).sum())
     solved = three_runs(lambda: contacts.apply(pose), repeat=3)
+    share = measuring_share(contacts, pose)
     query = three_runs(lambda: contacts.query(pose))
     reference = Contacts(s, colliders, bones=["RThigh", "RShin", "RFoot", "LThigh", "LShin",
                                               "LFoot"])
@@ -118,11 +120,37 @@ def contacts_section() -> None:
     query_np = three_runs(lambda: reference.query(pose))
     print(f"\ncontacts: {CHARACTERS} kicking characters (6 capsules each) against "
           f"{len(colliders)} colliders; {touching} of them penetrate")
-    print(f"  apply (measure + DLS chain solves)   {spread(solved, 1e6, 'us per frame')}"
+    print(f"  apply (measure + chain solves)       {spread(solved, 1e6, 'us per frame')}"
           "   (aim: <= 5000 us)")
+    print(f"    of which measuring (FK + kernel)   {100 * share:.0f}%, solving and the rest "
+          f"{100 * (1 - share):.0f}%")
     print(f"  measuring alone, Numba kernel        {spread(query, 1e6, 'us')}")
     print(f"  measuring alone, NumPy reference     {spread(query_np, 1e6, 'us')}"
           f"   ({query_np[0] / query[0]:.1f}x the kernel)")
+
+
+def measuring_share(contacts: Contacts, pose: bones.Pose, calls: int = 9) -> float:
+    """The fraction of :meth:`Contacts.apply`'s time spent measuring (FK and the distance
+    kernel), over `calls` calls."""
+    measure = contacts._measure
+    spent = [0.0]
+
+    def timed(*args: Any, **kwargs: Any) -> Any:
+        start = time.perf_counter()
+        try:
+            return measure(*args, **kwargs)
+        finally:
+            spent[0] += time.perf_counter() - start
+
+    contacts._measure = timed
+    try:
+        start = time.perf_counter()
+        for _ in range(calls):
+            contacts.apply(pose)
+        total = time.perf_counter() - start
+    finally:
+        del contacts._measure
+    return spent[0] / total
 
 
 def ragdoll_humanoid_3d() -> bones.Skeleton:

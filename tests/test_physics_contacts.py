@@ -311,8 +311,9 @@ def test_bad_input_names_the_parameter():
         Contacts(s, [wall], bones=LEG, radius={"Head": 1.0})
     with pytest.raises(ValueError, match="iterations"):
         Contacts(s, [wall], bones=LEG, iterations=0)
-    with pytest.raises(ValueError, match="tolerance"):
-        Contacts(s, [wall], bones=LEG, tolerance=0.0)
+    for tolerance in (0.0, 1.0, -1e-9, float("nan")):
+        with pytest.raises(ValueError, match=r"tolerance must be a number in \(0, 1\)"):
+            Contacts(s, [wall], bones=LEG, tolerance=tolerance)
     with pytest.raises(ValueError, match=r"colliders\[0\].*3D"):
         Contacts(s, [Plane((0, 0, 0), (1, 0, 0))], bones=LEG)
     with pytest.raises(ValueError, match="normal must be a non-zero"):

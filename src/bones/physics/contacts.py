@@ -115,10 +115,10 @@ class Contacts:
     iterations: rounds of measure-and-solve per :meth:`apply` (a round fixes the deepest
     touch of each chain; several colliders or bones touching need several), >= 1.
     tolerance: how far a capsule may stay inside a collider, as a fraction of its chain's
-    length (default 1e-9), > 0.
+    length (default 1e-9), in (0, 1).
 
     ValueError names the parameter: an unknown bone, a negative or non-finite radius, a
-    collider of another dimension or of no size, iterations < 1, a tolerance <= 0.
+    collider of another dimension or of no size, iterations < 1, a tolerance outside (0, 1).
     """
 
     def __init__(self, skeleton: Skeleton, colliders: Sequence[WorldCollider],
