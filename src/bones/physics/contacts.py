@@ -164,6 +164,9 @@ class Contacts:
                 n += 1
             self._roots[b] = r
         self._chains: dict[tuple[int, int], Chain] = {}
+        #: The parents of the chain roots, whose world matrices the 2D chain solve starts from.
+        self._frame_bones = sorted({int(skeleton.parents[r]) for r in self._roots.values()
+                                    if skeleton.parents[r] >= 0})
         #: Per chain root, the contact bones (their positions in bone_ids) below it.
         roots = sorted(set(self._roots.values()))
         self._groups = [np.array([k for k, b in enumerate(ids) if self._roots[b] == r])
@@ -204,8 +207,9 @@ class Contacts:
         return self._state(dist, param, normal, heads, tails, shape)
 
     def _measure(self, pose: Pose, cutoff: float | None = None) -> tuple[NDArray, ...]:
-        """(distance, param, normal, heads, tails, world) of every capsule against every
-        collider (world: the FK world matrices (N, J, D+1, D+1));
+        """(distance, param, normal, heads, tails, frames) of every capsule against every
+        collider (frames: the world matrices (N, F, D+1, D+1) of the chain roots' parents,
+        :attr:`_frame_bones`);
         cutoff: where bounds show a pair further apart than this, a lower bound of its
         distance is enough (by default: the touching distance of the contacts' tolerance)."""
         if cutoff is None:
@@ -227,7 +231,7 @@ class Contacts:
             dist, param, normal = query_numpy(heads, tails, self.radius, self._packed, cutoff)
         else:
             dist, param, normal = query_kernel(heads, tails, self.radius, self._packed, cutoff)
-        return dist, param, normal, heads, tails, world
+        return dist, param, normal, heads, tails, world[:, self._frame_bones]
 
     def _state(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
                tails: NDArray, shape: tuple[int, ...]) -> ContactState:
@@ -306,7 +310,7 @@ class Contacts:
         return chain
 
     def _solve_round(self, pose: Pose, dist: NDArray, param: NDArray, normal: NDArray,
-                     heads: NDArray, tails: NDArray, world: NDArray, deepest_first: bool
+                     heads: NDArray, tails: NDArray, frames: NDArray, deepest_first: bool
                      ) -> bool:
         """One round over every chain of every character (rotations of `pose` updated in
         place); whether any bone penetrated. deepest_first: the chain's deepest touch is moved
@@ -337,11 +341,11 @@ class Contacts:
                     these = sel[roots == root]
                     short = self._lift(pose, int(root), k, these, col[these, g],
                                        deepest[these, g], param, normal, heads, tails,
-                                       world, float(tol[g]), keep_short=root == top)
+                                       frames, float(tol[g]), keep_short=root == top)
                     if root != top and short.any():   # the shorter chain could not: all of it
                         these = these[short]
                         self._lift(pose, top, k, these, col[these, g], deepest[these, g],
-                                   param, normal, heads, tails, world, float(tol[g]), True)
+                                   param, normal, heads, tails, frames, float(tol[g]), True)
         return found
 
     def _chain_roots(self, k: int, group: NDArray, touching: NDArray, s: NDArray
@@ -359,7 +363,7 @@ class Contacts:
 
     def _lift(self, pose: Pose, root: int, k: int, sel: NDArray, col: NDArray,
               depth: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
-              tails: NDArray, world: NDArray, tol: float, keep_short: bool
+              tails: NDArray, frames: NDArray, tol: float, keep_short: bool
               ) -> NDArray[np.bool_]:
         """Turn the chain root..bone k of characters `sel` so bone k's deepest point (against
         collider `col`) moves out along the normal onto the surface, within the joint limits;
@@ -375,7 +379,7 @@ class Contacts:
         n = normal[sel, k, col]
         target = (effector + (-depth + 2.0 * tol)[:, None] * n)[:, :dim]
         if self._planar_chain(root, b):
-            short, angles = self._lift2d(pose, root, b, sel, s, target, world, tol)
+            short, angles = self._lift2d(pose, root, b, sel, s, target, frames, tol)
             taken = np.ones_like(short) if keep_short else ~short
             ids = list(self.skeleton.chain(root, b))
             rows = sel[taken]
@@ -401,7 +405,7 @@ class Contacts:
             parent < 0 or parent not in self._roots)
 
     def _lift2d(self, pose: Pose, root: int, bone: int, sel: NDArray, s: NDArray,
-                target: NDArray, world: NDArray, tol: float
+                target: NDArray, frames: NDArray, tol: float
                 ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
         """(short (M,), the chain's angles (M, K)) of :func:`~bones.physics._contact_kernels.
         lift2d` moving the point at `s` (M,) along `bone` to `target` (M, 2)."""
@@ -414,7 +418,8 @@ class Contacts:
         has_parent = parents >= 0
         offset[:, has_parent, 0] += pose.length[sel][:, parents[has_parent]]
         parent = int(parents[0])
-        frame = world[sel, parent] if parent >= 0 else np.broadcast_to(np.eye(3), (len(sel), 3, 3))
+        frame = frames[sel, self._frame_bones.index(parent)] if parent >= 0 else \
+            np.broadcast_to(np.eye(3), (len(sel), 3, 3))
         angles = np.empty((len(sel), len(ids)))
         short = np.empty(len(sel), dtype=np.bool_)
         scale = self._scale[bone]
