@@ -52,6 +52,7 @@ _EXPORTS: dict[str, str] = {
     "Skeleton": "bones.skeleton",
     "SkeletonBuilder": "bones.skeleton",
     "Skin": "bones.skin",
+    "Material": "bones.skin.material",
     "Morphs": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "physics": "bones.physics",     # the package itself: Contacts, Springs, colliders
@@ -74,6 +75,7 @@ __all__ = [
     "FormatWarning",
     "IKConstraint",
     "IKResult",
+    "Material",
     "Mixer",
     "Morphs",
     "Pose",

@@ -16,6 +16,7 @@ from bones.skin.dualquat import dual_quaternions, embed_2d
 if TYPE_CHECKING:
     from bones.skeleton.skeleton import Skeleton
     from bones.skin.deformer import Deformer
+    from bones.skin.material import Material
     from bones.skin.morphs import Morphs
 
 METHODS = ("lbs", "dqs")
@@ -63,7 +64,8 @@ class Skin:
     - ``inverse_bind`` (J, D+1, D+1) per skeleton bone: mesh space -> that bone's space at
       bind time (the identity for bones that do not influence the mesh).
     - optional ``normals`` (V, 3) (3D only), ``triangles`` (T, 3) vertex ids, ``uv`` (V, 2),
-      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, and a ``name``.
+      ``colors`` (V, 3|4) in 0..1, ``texture`` (H, W, 4) uint8 RGBA, a ``name``, and a
+      :class:`bones.skin.Material` ``material`` (None: the renderer's plain grey).
     - optional ``morphs``: :class:`bones.skin.Morphs`, morph targets of the V vertices,
       applied before skinning (the glTF order).
 
@@ -86,10 +88,11 @@ class Skin:
         texture: ArrayLike | None = None,
         name: str = "",
         morphs: Morphs | None = None,
+        material: Material | None = None,
     ) -> None:
         self._take(positions, bone_ids, weights, inverse_bind, normals=normals,
                    triangles=triangles, uv=uv, colors=colors, texture=texture, name=name,
-                   morphs=morphs)
+                   morphs=morphs, material=material)
         self._validate()
 
     @classmethod
@@ -97,7 +100,7 @@ class Skin:
                      inverse_bind: ArrayLike, **optional: Any) -> Skin:
         """A skin from per-vertex data the caller has already checked: the path for readers;
         `optional` as the constructor's keyword arguments (normals, triangles, uv, colors,
-        texture, name, morphs).
+        texture, name, morphs, material).
 
         Everything but the inverse bind matrices is taken as checked (shapes as the
         constructor requires, finite values, bone ids in range or -1 with weight 0,
@@ -116,7 +119,8 @@ class Skin:
               inverse_bind: ArrayLike, *, normals: ArrayLike | None = None,
               triangles: ArrayLike | None = None, uv: ArrayLike | None = None,
               colors: ArrayLike | None = None, texture: ArrayLike | None = None,
-              name: str = "", morphs: Morphs | None = None) -> None:
+              name: str = "", morphs: Morphs | None = None,
+              material: Material | None = None) -> None:
         """Store the constructor's arguments as read-only arrays of their dtypes."""
         self.positions = _array(positions, np.float64)
         self.bone_ids = _array(bone_ids, np.int64)
@@ -129,6 +133,7 @@ class Skin:
         self.texture = None if texture is None else _array(texture, np.uint8)
         self.name = str(name)
         self.morphs = morphs
+        self.material = material
 
     # ----------------------------------------------------------------- validation
     def _validate(self) -> None:
@@ -298,7 +303,8 @@ class Skin:
         """A copy with some constructor arguments changed."""
         fields = {f: getattr(self, f) for f in ("positions", "bone_ids", "weights",
                                                  "inverse_bind", "normals", "triangles", "uv",
-                                                 "colors", "texture", "name", "morphs")}
+                                                 "colors", "texture", "name", "morphs",
+                                                 "material")}
         fields.update(changes)
         return Skin(**fields)
 
@@ -383,9 +389,38 @@ class Skin:
         delta_t, then v' = Σ wᵢ Mᵢ v. ValueError for weights on a skin without targets.
         """
         dt = _result_dtype(world, dtype)
+        if (method == "lbs" and backend == "numba" and self.dim == 3 and self.morphs is None
+                and morph_weights is None):
+            fast = self._lbs_3d(world, dt, out)
+            if fast is not None:
+                return fast
         mats = self.skinning_matrices(world)
         return self._run(mats, method, backend, dt, out, normals=False,
                          morph_weights=morph_weights)
+
+    def _lbs_3d(self, world: ArrayLike, dt: np.dtype, out: NDArray | None) -> NDArray | None:
+        """:meth:`deform`'s LBS of a 3D skin without targets, the kernel's matrices built from
+        world and the inverse binds in one compiled pass; None where world is not a finite
+        float array of this skin's shape (the general path then checks it and says why)."""
+        w = np.asarray(world)
+        want = (self.n_bones, 4, 4)
+        if (w.ndim < 3 or w.shape[-3:] != want or w.dtype not in (np.float32, np.float64)
+                or not math.isfinite(np.add.reduce(w, axis=None))):
+            return None
+        batch = w.shape[:-3]
+        shape = (*batch, self.n_vertices, 3)
+        if out is not None and (out.shape != shape or out.dtype != dt
+                                or not out.flags.c_contiguous):
+            raise ValueError(f"out must be a C-contiguous {dt} array of shape {shape}")
+        from bones.skin import _kernels
+
+        n = math.prod(batch)
+        columns = np.empty((n, *want), dtype=dt)
+        _kernels.skinning_columns(np.ascontiguousarray(w).reshape(n, *want), self.inverse_bind,
+                                  columns)
+        result = lbs_columns(columns, kernel_inputs(self, dt, False), dt,
+                             None if out is None else out.reshape(n, self.n_vertices, 3))
+        return result.reshape(shape) if out is None else out
 
     def deform_normals(self, world: ArrayLike, method: str = "lbs", *, backend: str = "numba",
                        dtype: DTypeLike | None = None, out: NDArray | None = None,
@@ -548,12 +583,19 @@ def run_lbs(flat: NDArray[np.float64], inputs: Influences, dt: np.dtype, backend
     if backend == "numpy":
         mats = np.ascontiguousarray(flat[..., :3, :], dtype=dt)
         return reference.lbs(mats, *inputs).astype(dt, copy=False)
+    return lbs_columns(np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt), inputs, dt,
+                       out)
+
+
+def lbs_columns(columns: NDArray, inputs: Influences, dt: np.dtype, out: NDArray | None
+                ) -> NDArray:
+    """The Numba LBS kernel on (N, J, 4, 4) transposed skinning matrices `columns` of dtype
+    dt: positions (N, V, 3), into `out` where given."""
     from bones.skin import _kernels
 
-    columns = np.ascontiguousarray(np.swapaxes(flat, -1, -2), dtype=dt)
     if out is None:
-        out = np.empty((len(flat), len(inputs.points), 3), dtype=dt)
-    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(len(flat), -1),
+        out = np.empty((len(columns), len(inputs.points), 3), dtype=dt)
+    _kernels.LBS(out.shape[0] * inputs.ids.size, columns.reshape(len(columns), -1),
                  inputs, out.reshape(len(out), -1), *no_normals(dt))
     return out
 

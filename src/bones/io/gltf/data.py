@@ -27,6 +27,7 @@ from numpy.typing import NDArray
 
 from bones.errors import FormatError
 from bones.io.files import read_regular, resolve_reference
+from bones.io.gltf.container import JsonView
 
 #: componentType -> (NumPy dtype, normalised divisor or None for floats).
 COMPONENTS: dict[int, tuple[np.dtype, float | None]] = {
@@ -70,6 +71,7 @@ class BinaryData:
         self._accessors: dict[tuple[int, bool], NDArray] = {}
         self._read = 0    # bytes of buffers read
         self._made = 0    # bytes of accessor arrays made
+        self._draco: Any = None   # compressed.DracoPrimitives, made when first needed
 
     def error(self, message: str) -> FormatError:
         return FormatError(message, self.path)
@@ -130,37 +132,52 @@ class BinaryData:
 
     def view(self, i: Any, where: str) -> tuple[memoryview, int | None]:
         """A buffer view's bytes and its byteStride (None when packed), checked once."""
-        if type(i) is int and i in self._views:
-            return self._views[i]
-        i = self.index(i, self.gltf.bufferViews, "bufferView", where)
-        v = self.gltf.bufferViews[i]
+        found = self._views.get(i) if type(i) is int else None
+        if found is not None:
+            return found
+        views = self.gltf.bufferViews
+        if type(i) is not int or not 0 <= i < len(views or ()):
+            self.index(i, views, "bufferView", where)   # raises, naming the range
+        v = views[i]
+        if v.extensions is not None:
+            from bones.io.gltf.compressed import meshopt_view
+
+            decoded = meshopt_view(self, i, v, where)
+            if decoded is not None:
+                found = self._views[i] = memoryview(decoded), v.byteStride
+                return found
         here = f"bufferView {i}"
         data = self.buffer(v.buffer, here)
         offset = v.byteOffset or 0
         length = v.byteLength
-        if not is_int(offset) or offset < 0 or not is_int(length) or length < 0:
+        if type(offset) is not int or offset < 0 or type(length) is not int or length < 0:
             raise self.error(f"{here}: byteOffset and byteLength must be integers >= 0")
         if offset + length > len(data):
             raise self.error(f"{here}: bytes {offset}..{offset + length} run past the end of "
                              f"buffer {v.buffer} ({len(data)} bytes)")
         stride = v.byteStride
-        if stride is not None and (not is_int(stride) or not 4 <= stride <= 252
+        if stride is not None and (type(stride) is not int or not 4 <= stride <= 252
                                    or stride % 4):
             raise self.error(f"{here}: byteStride must be a multiple of 4 in 4..252, got "
                              f"{stride!r}"[:200])
-        self._views[i] = data[offset: offset + length], stride
-        return self._views[i]
+        found = self._views[i] = data[offset: offset + length], stride
+        return found
 
     # ---------------------------------------------------------------------- accessors
-    def _spend(self, nbytes: int, here: str) -> None:
+    def spend(self, nbytes: int, here: str) -> None:
         """Count `nbytes` of accessor arrays against the budget (module docstring)."""
+        self.affordable(nbytes, here)
+        self._made += nbytes
+
+    def affordable(self, nbytes: int, here: str) -> None:
+        """Raise unless `nbytes` more of accessor or decoded data fit the budget (module
+        docstring); nothing is counted."""
         allowed = EXPANSION * self._read + self.max_unbacked_bytes
         if self._made + nbytes > allowed:
             raise self.error(f"{here}: {nbytes} more bytes of accessor data would pass the "
                              f"reader's budget ({allowed} bytes: {EXPANSION} × the "
                              f"{self._read} bytes of buffers read, plus max_unbacked_bytes "
                              f"{self.max_unbacked_bytes})")
-        self._made += nbytes
 
     def accessor(self, i: Any, where: str, *, types: tuple[str, ...],
                  components: tuple[int, ...] | None = None, normalize: bool = True
@@ -173,43 +190,46 @@ class BinaryData:
         `normalize`; floats become float64; other integers keep an integer dtype.
         """
         accessors = self.gltf.accessors
-        if not is_int(i) or not 0 <= i < len(accessors or ()):
+        if type(i) is not int or not 0 <= i < len(accessors or ()):
             self.index(i, accessors, "accessor", where)   # raises, naming the range
         a = accessors[i]
         kind, component = a.type, a.componentType
-        if not isinstance(kind, str) or kind not in types:
+        if type(kind) is not str or kind not in types:
             raise self.error(f"accessor {i} ({where}): type must be {' or '.join(types)}, "
                              f"got {kind!r}"[:300])
-        if not is_int(component) or component not in COMPONENTS or (
+        if type(component) is not int or component not in COMPONENTS or (
                 components and component not in components):
             allowed = components or tuple(COMPONENTS)
             raise self.error(f"accessor {i} ({where}): componentType must be one of "
                              f"{list(allowed)}, got {component!r}"[:300])
-        out = self._accessors.get((i, normalize))
+        key = (i, normalize)
+        out = self._accessors.get(key)
         if out is None:
-            out = self._make(a, f"accessor {i} ({where})")
-            out.flags.writeable = False
-            self._accessors[(i, normalize)] = out
+            out = self._make(i, a, f"accessor {i} ({where})")
+            out.setflags(write=False)
+            self._accessors[key] = out
         return out
 
-    def _make(self, a: Any, here: str) -> NDArray:
+    def _make(self, i: int, a: Any, here: str) -> NDArray:
         count = a.count
-        if not is_int(count) or count < 0:
+        if type(count) is not int or count < 0:
             raise self.error(f"{here}: count must be an integer >= 0, got {count!r}"[:300])
         dtype, divisor = COMPONENTS[a.componentType]
         width = WIDTHS[a.type]
         floating = divisor is None and dtype.kind == "f"
-        scale = divisor if a.normalized and divisor is not None else None
+        scale = divisor if divisor is not None and a.normalized else None
         wide = 8 if floating or scale is not None else dtype.itemsize
         if a.bufferView is None:
-            self._spend(count * width * wide, here)
-            out = np.zeros((count, width), dtype=dtype)
+            self.spend(count * width * wide, here)
+            out = self._unbacked(i, here)
+            if out is None:
+                out = np.zeros((count, width), dtype=dtype)
         else:
             out = self._backed(a, here, count, width, dtype)
-            self._spend(out.size * wide, here)
+            self.spend(count * width * wide, here)
         if a.sparse is not None:
             if a.bufferView is not None:
-                self._spend(out.nbytes, here)   # the copy the sparse values go into
+                self.spend(out.nbytes, here)   # the copy the sparse values go into
             out = self._sparse(out if a.bufferView is None else out.copy(), a.sparse, here,
                                count)
         if floating:
@@ -224,10 +244,21 @@ class BinaryData:
                 out = np.maximum(out, -1.0)
         return out
 
+    def _unbacked(self, i: int, here: str) -> NDArray | None:
+        """Accessor `i`, which has no bufferView, decoded from the Draco primitive that names
+        it (:mod:`bones.io.gltf.compressed`), or None where none does (zero-filled)."""
+        if not self.gltf.meshes:
+            return None
+        if self._draco is None:
+            from bones.io.gltf.compressed import DracoPrimitives
+
+            self._draco = DracoPrimitives(self)
+        return self._draco.accessor(i, here)
+
     def _backed(self, a: Any, here: str, count: int, width: int, dtype: np.dtype) -> NDArray:
         data, stride = self.view(a.bufferView, here)
         offset = a.byteOffset or 0
-        if not is_int(offset) or offset < 0:
+        if type(offset) is not int or offset < 0:
             raise self.error(f"{here}: byteOffset must be an integer >= 0")
         item = dtype.itemsize
         size = width * item
@@ -238,37 +269,45 @@ class BinaryData:
         if offset % item:
             raise self.error(f"{here}: byteOffset {offset} is not a multiple of the "
                              f"component size {item}")
-        need = offset + step * (count - 1) + size if count else 0
+        if not count:
+            return np.zeros((0, width), dtype=dtype)
+        need = offset + step * (count - 1) + size
         if need > len(data):
             raise self.error(f"{here}: {count} element(s) of {size} bytes need {need} "
                              f"bytes of bufferView {a.bufferView}, which has {len(data)}")
-        if not count:
-            return np.zeros((0, width), dtype=dtype)
-        # A view of the buffer (no copy), its rows `step` bytes apart; interleaved rows
-        # are gathered into a packed copy.
-        rows = np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset,
-                          strides=(step, item))
-        return rows if step == size else np.ascontiguousarray(rows)
+        if step == size:
+            return np.ndarray((count, width), dtype=dtype, buffer=data, offset=offset)
+        # Interleaved rows `step` bytes apart are gathered into a packed copy.
+        return np.ascontiguousarray(np.ndarray((count, width), dtype=dtype, buffer=data,
+                                               offset=offset, strides=(step, item)))
 
     def _sparse(self, out: NDArray, sparse: Any, here: str, count: int) -> NDArray:
+        idx, vals = self.sparse_parts(sparse, here, count, out.dtype, out.shape[1])
+        out[idx] = vals
+        return out
+
+    def sparse_parts(self, sparse: Any, here: str, count: int, dtype: np.dtype, width: int
+                     ) -> tuple[NDArray[np.int64], NDArray]:
+        """An accessor's `sparse` object read as its indices (n,) int64, each < count, and
+        values (n, width) of dtype, both views of the file's bytes where they can be;
+        FormatError naming `here` for a bad count, component type or range."""
         n = sparse.count
         if not is_int(n) or not 0 < n <= count:
             raise self.error(f"{here}: sparse count must be 1..{count}, got {n!r}"[:300])
         idx_info, val_info = sparse.indices, sparse.values
-        if idx_info is None or val_info is None:
-            raise self.error(f"{here}: sparse needs indices and values")
+        if not isinstance(idx_info, JsonView) or not isinstance(val_info, JsonView):
+            raise self.error(f"{here}: sparse needs indices and values objects")
         comp = idx_info.componentType
         if not is_int(comp) or comp not in (5121, 5123, 5125):
-            raise self.error(f"{here}: sparse indices componentType must be unsigned, got "
-                             f"{comp!r}"[:300])
+            raise self.error(f"{here}: sparse indices componentType must be 5121, 5123 or "
+                             f"5125, got {comp!r}"[:300])
         idx = self._packed(idx_info.bufferView, idx_info.byteOffset, n, COMPONENTS[comp][0],
                            1, f"{here} sparse indices")[:, 0].astype(np.int64)
         if np.any(idx >= count):
             raise self.error(f"{here}: sparse index {int(idx.max())} >= count {count}")
-        vals = self._packed(val_info.bufferView, val_info.byteOffset, n, out.dtype,
-                            out.shape[1], f"{here} sparse values")
-        out[idx] = vals
-        return out
+        vals = self._packed(val_info.bufferView, val_info.byteOffset, n, dtype, width,
+                            f"{here} sparse values")
+        return idx, vals
 
     def _packed(self, view: Any, offset: Any, count: int, dtype: np.dtype, width: int,
                 where: str) -> NDArray:

@@ -4,10 +4,11 @@ JOINTS_n / WEIGHTS_n (u8/u16 joints, float or normalised u8/u16 weights) of ever
 merged and renormalised after quantisation; joint indices are mapped to skeleton bone ids and
 the inverse bind matrices (identity where the skin gives none) placed at those bones. A mesh
 without a skin follows its node rigidly (weight 1 on the node's bone). Normals, triangles,
-TEXCOORD_0, COLOR_0 and the base colour texture (RGBA, decoded once per image through
-:mod:`bones.io.gltf.images`) are kept. Morph targets become the skin's
-:class:`bones.skin.Morphs` (:mod:`bones.io.gltf.targets`), keyed for weight tracks by the
-mesh's name (all primitives of a mesh share its weights).
+TEXCOORD_0 (or the set the material's texture samples), COLOR_0 and the material
+(:mod:`bones.io.gltf.materials`) are kept. Morph targets become the skin's
+:class:`bones.skin.Morphs` (:mod:`bones.io.gltf.targets`), keyed for weight tracks by
+:func:`bones.io.gltf.morph_keys.morph_keys` (all primitives of a mesh instance share its
+weights).
 """
 
 from __future__ import annotations
@@ -21,7 +22,8 @@ from numpy.typing import NDArray
 
 from bones.io.gltf.container import JsonView, fields
 from bones.io.gltf.document import Document
-from bones.io.gltf.images import decode
+from bones.io.gltf.materials import MaterialReader, texcoord_set
+from bones.io.gltf.morph_keys import morph_keys
 from bones.io.gltf.targets import TargetReader, default_weights, target_count, target_names
 from bones.io.notes import listed
 from bones.skeleton.skeleton import Skeleton
@@ -50,7 +52,7 @@ class MeshReader:
         self.skeleton = skeleton
         self.bone_of = bone_of
         self._bindings: dict[int, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
-        self._images: dict[int, NDArray[np.uint8]] = {}
+        self.materials = MaterialReader(doc)
         self._targets = TargetReader(doc)
 
     # ---------------------------------------------------------------------- skins
@@ -81,6 +83,7 @@ class MeshReader:
                 raise doc.error(f"skin {k}: inverseBindMatrices has {len(m)} matrices for "
                                 f"{len(joints)} joints")
             bind[ids] = m[: len(joints)].reshape(-1, 4, 4).transpose(0, 2, 1)
+        bind.setflags(write=False)   # the Skins of every primitive share it, uncopied
         self._bindings[k] = ids, bind
         return ids, bind
 
@@ -129,7 +132,7 @@ class MeshReader:
                     raise doc.error(f"{where}: JOINTS_{s} vertex {v}: joint {int(j[v, c])} "
                                     f"is out of range (the skin has {n_joints} joints)")
                 j = np.minimum(j, n_joints - 1)   # unused padding past the joints
-            ids.append(np.where(used, joint_bones[j], -1))
+            ids.append(np.where(used, joint_bones.take(j), -1))
             weights.append(w)
         bone_ids = ids[0] if len(ids) == 1 else np.concatenate(ids, axis=1)
         w = weights[0] if len(weights) == 1 else np.concatenate(weights, axis=1)
@@ -147,49 +150,17 @@ class MeshReader:
                           f"sum to 1 (off by up to {float(off.max()):.3g}); renormalised")
         out = w / total[:, None]
         out += 0.0   # no weight is negative: -0.0 becomes 0.0
+        # Read-only: the Skin takes them as they are instead of copying.
+        bone_ids.setflags(write=False)
+        out.setflags(write=False)
         return bone_ids, out
-
-    # ---------------------------------------------------------------------- materials
-    def _texture(self, prim: Any, where: str) -> NDArray[np.uint8] | None:
-        """The base colour texture of a primitive's material, RGBA (H, W, 4), or None."""
-        if prim.material is None:
-            return None
-        doc, gltf = self.doc, self.doc.gltf
-        mat = gltf.materials[doc.data.index(prim.material, gltf.materials, "material", where)]
-        pbr = mat.pbrMetallicRoughness
-        info = pbr.baseColorTexture if pbr is not None else None
-        if info is None or info.index is None:
-            return None
-        tex = gltf.textures[doc.data.index(info.index, gltf.textures, "texture",
-                                           f"material {prim.material}")]
-        if not isinstance(tex, JsonView) or tex.source is None:
-            return None
-        k = doc.data.index(tex.source, gltf.images, "image", f"texture {info.index}")
-        if k not in self._images:
-            self._images[k] = self._image(k)
-        return self._images[k]
-
-    def _image(self, k: int) -> NDArray[np.uint8]:
-        doc = self.doc
-        image = doc.gltf.images[k]
-        where = f"image {k}"
-        if image.bufferView is not None:
-            raw = doc.data.view(image.bufferView, where)[0]
-        elif image.uri is not None:
-            raw = doc.data.uri_bytes(image.uri, where)
-        else:
-            raise doc.error(f"{where}: needs a uri or a bufferView")
-        mime = image.mimeType
-        if isinstance(image.uri, str) and image.uri.startswith("data:") and mime is None:
-            declared = image.uri[5:].partition(";")[0].partition(",")[0]
-            mime = declared or None
-        return decode(raw, mime, where, doc.path, doc.max_image_pixels)
 
     # ---------------------------------------------------------------------- primitives
     def _primitive(self, node: int, mesh_index: int, p: int, prim: Any,
                    binding: tuple | None, morph: tuple | None = None) -> Skin | None:
         """Primitive p of a mesh as a Skin (None, with a warning, for one that is not
-        triangles); morph: (names, default weights) of the mesh's targets, or None."""
+        triangles); morph: (names, default weights, weights key) of the mesh's targets, or
+        None."""
         doc = self.doc
         where = f"mesh {mesh_index} primitive {p}"
         mode = 4 if prim.mode is None else prim.mode
@@ -213,10 +184,14 @@ class MeshReader:
             if idx.size and idx.max() >= count:
                 raise doc.error(f"{where}: index {int(idx.max())} >= vertex count {count}")
             tri = idx.reshape(-1, 3)
+            tri.setflags(write=False)   # the Skin takes read-only arrays as they are
         elif count % 3 == 0:
             tri = np.arange(count).reshape(-1, 3)
         optional: dict[str, Any] = {}
+        material = self.materials.of(prim, where)
+        uv_set = f"TEXCOORD_{texcoord_set(material)}"
         for key, name, types in _OPTIONAL:
+            key = uv_set if name == "uv" else key
             if attrs.get(key) is not None:
                 arr = doc.data.accessor(attrs[key], f"{where} {key}", types=types,
                                         components=(5126, 5121, 5123))
@@ -232,17 +207,20 @@ class MeshReader:
             ids, weights = self._influences(attrs, where, count, binding[0])
             bind = binding[1]
         mesh = doc.gltf.meshes[mesh_index]
+        tex = material.base_color_texture if material is not None else None
+        texture = tex.image if tex is not None else None
         base = mesh.name if isinstance(mesh.name, str) and mesh.name else f"mesh{mesh_index}"
         name = base + (f".{p}" if len(mesh.primitives) > 1 else "")
         if morph is not None:
             optional["morphs"] = self._targets.morphs(mesh_index, p, prim, count, *morph,
-                                                      base, "normals" in optional)
+                                                      "normals" in optional)
         try:
             # _influences and the accessors checked the per-vertex data (finite, one row
             # per vertex, ids in range with weight 0 on padding, weights of positive sum)
             # and the indices; the Skin checks the inverse bind matrices.
             return Skin.from_checked(pos, ids, weights, bind, triangles=tri,
-                                     texture=self._texture(prim, where), name=name, **optional)
+                                     texture=texture, material=material, name=name,
+                                     **optional)
         except ValueError as e:
             raise doc.error(f"{where}: {e}") from None
 
@@ -252,6 +230,7 @@ class MeshReader:
         out: list[Skin] = []
         read: list[int] = []  # the mesh of each node read, in node order
         used_skins: set[int] = set()
+        keys = mesh_keys(doc)
         for i, node in enumerate(doc.nodes):
             if node.mesh is None:
                 continue
@@ -270,7 +249,8 @@ class MeshReader:
                 raise doc.error(f"mesh {m}: primitives must be a non-empty list")
             targets = target_count(doc, m, prims)
             weights = default_weights(doc, i, m, targets)
-            morph = (target_names(doc, m, mesh, targets), weights) if targets else None
+            morph = ((target_names(doc, m, mesh, targets), weights, keys[i]) if targets
+                     else None)
             for p, prim in enumerate(prims):
                 skin = self._primitive(i, m, p, prim, binding, morph)
                 if skin is not None:
@@ -295,11 +275,8 @@ class MeshReader:
                           + listed([str(m) for m in read]) + " in that order")
 
 
-def mesh_key(doc: Document, n: int) -> str | None:
-    """The name under which node n's mesh keeps its morph weights, or None."""
-    m = doc.nodes[n].mesh
-    if m is None:
-        return None
-    m = doc.data.index(m, doc.gltf.meshes, "mesh", f"node {n}")
-    name = doc.gltf.meshes[m].name
-    return name if isinstance(name, str) and name else f"mesh{m}"
+def mesh_keys(doc: Document) -> dict[int, str]:
+    """The key of the morph weights of each node with a mesh (:func:`morph_keys`)."""
+    mesh_of = {n: doc.data.index(node.mesh, doc.gltf.meshes, "mesh", f"node {n}")
+               for n, node in enumerate(doc.nodes) if node.mesh is not None}
+    return morph_keys(mesh_of, [mesh.name for mesh in doc.gltf.meshes or []])

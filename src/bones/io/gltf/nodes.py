@@ -101,9 +101,9 @@ def _matrices(doc: Document, nodes: list[int], m: NDArray[np.float64]
     whose columns are not orthogonal (shear) or that is singular gets a warning and its
     nearest rotation and scale."""
     m = m.reshape(-1, 4, 4).transpose(0, 2, 1)
-    off = np.abs(m[:, 3] - _AFFINE_ROW).max(axis=1) > 1e-6
+    off = np.abs(m[:, 3] - _AFFINE_ROW) > 1e-6
     if off.any():
-        k = int(np.flatnonzero(off)[0])
+        k = int(np.flatnonzero(off.any(axis=1))[0])
         raise doc.error(f"node {nodes[k]}: matrix last row must be 0 0 0 1, got {m[k, 3]}")
     with np.errstate(over="ignore", invalid="ignore", divide="ignore"):
         t, r, s = decompose(m)
@@ -145,6 +145,8 @@ _FINITE_ORDER = ("translation", "scale", "rotation")
 #: A node row's columns: translation, rotation (x, y, z, w), scale, matrix (column-major).
 _ROW = 26
 _MATRIX_COLUMN = 10
+#: Columns x, y, z, w of a quaternion taken in the order w, x, y, z.
+_WXYZ = (3, 0, 1, 2)
 _TRS_DEFAULTS = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 1.0, 1.0, 1.0, 1.0]
 _IDENTITY_MATRIX = [1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0, 0.0, 0.0, 0.0, 1.0, 0.0,
                     0.0, 0.0, 0.0, 1.0]
@@ -193,7 +195,9 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
         values.append(row + _IDENTITY_MATRIX)
     try:
         every = np.array(values, dtype=np.float64).reshape(len(order), _ROW)
-        finite_all = bool(np.isfinite(every).all())
+        # A finite sum means every value is finite; one that overflows looks closer.
+        finite_all = math.isfinite(np.add.reduce(every, axis=None)) or bool(
+            np.isfinite(every).all())
     except OverflowError:
         finite_all = False
     if not finite_all:
@@ -212,12 +216,16 @@ def _rest(doc: Document, order: list[int]) -> tuple[NDArray, NDArray, NDArray]:
     if high - 1.0 > 1e-12 or 1.0 - low > 1e-12:   # exact differences near 1
         norm = np.sqrt(squares)
         xyzw = xyzw / np.where(np.abs(norm - 1.0) > 1e-12, norm, 1.0)[:, None]
-    t, r, s = every[:, 0:3].copy(), xyzw[:, [3, 0, 1, 2]], every[:, 7:10].copy()
+    # take: a copy of the chosen columns (or rows), far cheaper than fancy indexing
+    # on arrays this small.
+    t, r, s = every[:, 0:3].copy(), xyzw.take(_WXYZ, axis=1), every[:, 7:10].copy()
     if True in has_matrix:
-        rows = np.flatnonzero(has_matrix)
-        picked = rows.tolist()
-        t[rows], r[rows], s[rows] = _matrices(doc, [order[k] for k in picked],
-                                              every[rows, _MATRIX_COLUMN:])
+        rows = [k for k, matrix in enumerate(has_matrix) if matrix]
+        found = _matrices(doc, [order[k] for k in rows],
+                          every.take(rows, axis=0)[:, _MATRIX_COLUMN:])
+        if len(rows) == len(order):
+            return found
+        t[rows], r[rows], s[rows] = found
     return t, r, s
 
 

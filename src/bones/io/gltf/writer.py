@@ -20,7 +20,6 @@ their places; the returned notes say so.
 from __future__ import annotations
 
 import base64
-import io
 from pathlib import Path
 from typing import Any
 
@@ -35,6 +34,8 @@ from bones.io.files import write_bytes_atomic, write_text_atomic
 from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
+from bones.io.gltf.materials import MaterialWriter
+from bones.io.gltf.morph_keys import morph_keys
 from bones.io.native.document import json_extras
 from bones.io.notes import (
     clip_notes,
@@ -61,6 +62,7 @@ class _Buffers:
         self.doc = doc
         self.chunks: list[bytes] = []
         self.size = 0
+        self.materials = MaterialWriter(doc, self.view)
 
     def view(self, data: bytes, target: int | None = None) -> int:
         pad = (-self.size) % 4
@@ -160,18 +162,6 @@ def _kept_scenes(scenes: Any, skeleton: Skeleton) -> list[tuple[str, list[str]]]
     return out
 
 
-def _texture(doc: g.GLTF2, buffers: _Buffers, rgba: NDArray[np.uint8]) -> int:
-    from PIL import Image
-
-    out = io.BytesIO()
-    Image.fromarray(np.ascontiguousarray(rgba), "RGBA").save(out, format="PNG")
-    doc.images.append(g.Image(bufferView=buffers.view(out.getvalue()), mimeType="image/png"))
-    doc.textures.append(g.Texture(source=len(doc.images) - 1))
-    doc.materials.append(g.Material(pbrMetallicRoughness=g.PbrMetallicRoughness(
-        baseColorTexture=g.TextureInfo(index=len(doc.textures) - 1))))
-    return len(doc.materials) - 1
-
-
 def _rigid_bone(skin: Any) -> int | None:
     """The bone that carries every vertex of a skin (V >= 1) with weight 1 and an identity
     inverse bind matrix, or None."""
@@ -188,7 +178,8 @@ def _rigid_bone(skin: Any) -> int | None:
 def _sparse_target(buffers: _Buffers, count: int, ids: NDArray, deltas: NDArray,
                    minmax: bool) -> int:
     """A VEC3 accessor of `count` elements, zero but at vertices ids (n,) where it holds
-    deltas (n, 3): sparse, without a bufferView (no accessor at all where n is 0)."""
+    deltas (n, 3): sparse, without a bufferView; where n is 0, an accessor with neither
+    bufferView nor sparse, which glTF reads as all zeros."""
     acc = g.Accessor(componentType=g.FLOAT, count=count, type="VEC3", byteOffset=None)
     if len(ids):
         index_view = buffers.view(np.ascontiguousarray(ids, dtype="<u4").tobytes())
@@ -249,8 +240,7 @@ def _mesh(doc: g.GLTF2, buffers: _Buffers, skin: Any, k: int, rigid: bool,
         prim.indices = buffers.accessor(skin.triangles.reshape(-1), "SCALAR",
                                         component=g.UNSIGNED_INT,
                                         target=g.ELEMENT_ARRAY_BUFFER)
-    if skin.texture is not None:
-        prim.material = _texture(doc, buffers, skin.texture)
+    prim.material = buffers.materials.index(skin)
     if not rigid:
         eye = np.eye(skin.inverse_bind.shape[-1])
         bound = np.flatnonzero(np.any(skin.inverse_bind != eye, axis=(1, 2)))
@@ -291,6 +281,7 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]
     scene_roots = doc.scenes[doc.scene or 0].nodes
     names: list[str] = []
     node_of: list[int] = []
+    keyed: list[tuple[str, str, int]] = []   # (skin name, weights key, node) of morphed skins
     for k, skin in enumerate(asset.skins):
         if skin.n_vertices == 0:
             notes.append(f"glTF has no empty meshes: skin {skin.name or k!r} (0 vertices) "
@@ -314,10 +305,12 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]
         if skin.morphs is not None and skin.morphs.n_targets:
             key = skin.morphs.mesh or skin.name
             morph_nodes.setdefault(key, []).append((node_of[-1], skin.morphs.n_targets))
-            if key != doc.meshes[m].name:
-                notes.append(f"skin {skin.name!r}: glTF keys morph weights by mesh: the "
-                             f"weights of {key!r} read back as those of mesh "
-                             f"{doc.meshes[m].name!r}")
+            keyed.append((skin.name, key, node_of[-1]))
+    read_keys = morph_keys({n: node.mesh for n, node in enumerate(doc.nodes)
+                            if node.mesh is not None}, [mesh.name for mesh in doc.meshes])
+    notes += [f"skin {name!r}: glTF keys morph weights by mesh and node: the weights of "
+              f"{key!r} read back as those of {read_keys[n]!r}"
+              for name, key, n in keyed if read_keys[n] != key]
     order = np.argsort(node_of, kind="stable")
     if np.any(np.diff(order) < 0):
         notes.append("glTF readers take meshes in node order (rigid skins hang on their "
