@@ -343,3 +343,26 @@ def test_physics_is_light_to_import():
             "from bones.physics import Contacts, Springs, Plane; "
             "assert 'numba' not in sys.modules, 'numba'")
     subprocess.run([sys.executable, "-c", code], check=True)
+
+
+def test_2d_chain_under_a_stretched_parent_rests_on_the_wall(kick):
+    """The 2D chain solve's Jacobian accounts for a parent scaled unevenly (its frame turns
+    the leg's rotations into shears): the kick still stops on the wall, checked by FK."""
+    skeleton, _, _, animated = kick
+    pose = bones.Pose(animated.translation.copy(), animated.rotation.copy(),
+                      animated.scale.copy(), animated.length.copy())
+    hips = skeleton.parents[skeleton.index("RThigh")]
+    pose.scale[:, hips] = (1.4, 0.6)
+    wall = Plane((WALL_X, 0.0), (-1.0, 0.0))
+    contacts = Contacts(skeleton, [wall], bones=LEG)
+    before = contacts.query(pose).distance.min(axis=(1, 2))
+    assert (before < -1.0).sum() > 5
+    solved = contacts.apply(pose)
+    world = bones.fk(skeleton, solved)
+    leg = skeleton.indices(LEG)
+    length = float(skeleton.rest_length[leg].sum())
+    heads = bones.heads(world)[:, leg, 0]
+    tails = bones.tails(world, solved.length)[:, leg, 0]
+    gap = (WALL_X - contacts.radius) - np.maximum(heads, tails)
+    assert gap.min() >= -1e-6 * length
+    np.testing.assert_allclose(gap.min(axis=1)[before < 0], 0.0, atol=1e-6 * length)
