@@ -16,6 +16,8 @@ from bones._threads import kernel_pair
 from bones.math import _scalar as qv
 
 PLANE, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
+#: A 2D chain solve stops after this many steps that bring its effector no nearer.
+STALL_STEPS = 4
 
 
 @njit(cache=True)
@@ -291,7 +293,9 @@ def lift2d(angle, offset, scale, frame, reach, target, lo, hi, tol, damping, max
     offset (N, K, 2): each bone's head in its parent's frame (the parent's length added),
     the root's in `frame` (N, 3, 3), the world matrix of the root's parent; scale (N, K, 2);
     reach (N,): the effector's distance along the last bone's x axis. out (N, K): the angles
-    of the nearest approach; short (N,): whether it stayed more than tol from the target."""
+    of the nearest approach (the solve stops early where :data:`STALL_STEPS` steps bring it
+    no nearer or every joint is held at a limit); short (N,): whether it stayed more than tol
+    from the target."""
     n_chains, n_bones = angle.shape
     for i in prange(n_chains):
         theta = angle[i].copy()
@@ -299,14 +303,19 @@ def lift2d(angle, offset, scale, frame, reach, target, lo, hi, tol, damping, max
         pre = np.empty((n_bones, 4))
         jac = np.empty((n_bones, 2))
         best = math.inf
+        stalled = 0
         for _ in range(max_steps):
             ex, ey = _walk2d(theta, offset[i], scale[i], frame[i], reach[i], heads, pre)
             rx, ry = target[i, 0] - ex, target[i, 1] - ey
             err = math.sqrt(rx * rx + ry * ry)
+            if err < best * (1.0 - 1e-6):
+                stalled = 0
+            else:
+                stalled += 1
             if err < best:
                 best = err
                 out[i, :] = theta
-            if best <= tol:
+            if best <= tol or stalled >= STALL_STEPS:
                 break
             for k in range(n_bones):
                 a00, a01, a10, a11 = pre[k, 0], pre[k, 1], pre[k, 2], pre[k, 3]
@@ -340,7 +349,12 @@ def lift2d(angle, offset, scale, frame, reach, target, lo, hi, tol, damping, max
                         stuck = True
                 if not stuck:
                     break
+            moving = False
             for k in range(n_bones):
                 step = jac[k, 0] * wx + jac[k, 1] * wy
-                theta[k] = qv.clamp_angle(theta[k] + step, lo[k], hi[k])
+                turned = qv.clamp_angle(theta[k] + step, lo[k], hi[k])
+                moving = moving or turned != theta[k]
+                theta[k] = turned
+            if not moving:   # every joint held at a limit: the nearest approach is reached
+                break
         short[i] = best > tol

@@ -414,17 +414,17 @@ class Contacts:
         sk = self.skeleton
         ids = list(sk.chain(root, bone))
         parents = sk.parents[ids]
-        offset = pose.translation[sel][:, ids].copy()
+        offset = pose.translation[sel[:, None], ids]
         has_parent = parents >= 0
-        offset[:, has_parent, 0] += pose.length[sel][:, parents[has_parent]]
+        offset[:, has_parent, 0] += pose.length[sel[:, None], parents[has_parent]]
         parent = int(parents[0])
         frame = frames[sel, self._frame_bones.index(parent)] if parent >= 0 else \
             np.broadcast_to(np.eye(3), (len(sel), 3, 3))
         angles = np.empty((len(sel), len(ids)))
         short = np.empty(len(sel), dtype=np.bool_)
         scale = self._scale[bone]
-        _contact_kernels.lift2d(len(sel) * 32, np.ascontiguousarray(pose.rotation[sel][:, ids]),
-                                offset, np.ascontiguousarray(pose.scale[sel][:, ids]),
+        _contact_kernels.lift2d(len(sel) * 32, pose.rotation[sel[:, None], ids],
+                                offset, pose.scale[sel[:, None], ids],
                                 np.ascontiguousarray(frame),
                                 np.ascontiguousarray(s * pose.length[sel, bone]),
                                 np.ascontiguousarray(target),
