@@ -20,7 +20,7 @@ PLANE, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
 STALL_STEPS = 4
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _row3(c, i):
     return (c[i], c[i + 1], c[i + 2])
 
@@ -47,14 +47,14 @@ def _box_local(half, local):
     return e2, (0.0, 0.0, s2)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _box(c, p):
     q = (c[8], c[9], c[10], c[11])
     d, n = _box_local(_row3(c, 4), qv.rotate(qv.conj(q), qv.sub(p, _row3(c, 1))))
     return d, qv.rotate(q, n)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def signed_distance(c, p):
     """(distance, unit outward normal) from point p to the packed collider row c; negative
     inside."""
@@ -78,7 +78,7 @@ def signed_distance(c, p):
     return -c[7], (0.0, 1.0, 0.0)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _along(h, seg, s):
     return (h[0] + seg[0] * s, h[1] + seg[1] * s, h[2] + seg[2] * s)
 
@@ -171,7 +171,7 @@ def segment_box(half, h, seg):
     return best_d, best_s
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def deepest(c, h, t, cutoff):
     """The point of the segment h -> t nearest (or deepest into) collider c: (signed distance
     of the segment's axis, parameter s in [0, 1], outward normal there), in closed form:
