@@ -260,7 +260,7 @@ def query(heads, tails, radii, colliders, cutoff, dist, param, normal):
                 normal[i, b, c, 2] = nrm[2]
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def _walk2d(angle, offset, scale, frame, reach, out_heads, out_pre):
     """Walk a 2D chain from its parent's world matrix `frame` (3, 3): each bone's head
     (written to out_heads (K, 2)) and its parent's world linear part (out_pre (K, 4): a00,
