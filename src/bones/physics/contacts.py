@@ -164,6 +164,7 @@ class Contacts:
                 n += 1
             self._roots[b] = r
         self._chains: dict[tuple[int, int], Chain] = {}
+        self._plans: dict[tuple[int, int], tuple | None] = {}
         #: The parents of the chain roots, whose world matrices the 2D chain solve starts from.
         self._frame_bones = sorted({int(skeleton.parents[r]) for r in self._roots.values()
                                     if skeleton.parents[r] >= 0})
@@ -378,12 +379,12 @@ class Contacts:
         effector = h + s[:, None] * (t - h)
         n = normal[sel, k, col]
         target = (effector + (-depth + 2.0 * tol)[:, None] * n)[:, :dim]
-        if self._planar_chain(root, b):
+        plan = self._plan2d(root, b)
+        if plan is not None:
             short, angles = self._lift2d(pose, root, b, sel, s, target, frames, tol)
             taken = np.ones_like(short) if keep_short else ~short
-            ids = list(self.skeleton.chain(root, b))
             rows = sel[taken]
-            pose.rotation[rows[:, None], ids] = angles[taken]
+            pose.rotation[rows[:, None], plan[0]] = angles[taken]
             return short
         sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
                    pose.length[sel])
@@ -395,14 +396,27 @@ class Contacts:
         pose.rotation[sel[taken]] = solved.rotation[taken]
         return short
 
-    def _planar_chain(self, root: int, bone: int) -> bool:
-        """Whether the chain root..bone takes the 2D constraint solve: a 2D skeleton, bones
-        that inherit their parent's angle and position, and a root whose parent no other chain
-        turns."""
+    def _plan2d(self, root: int, bone: int) -> tuple | None:
+        """For the 2D chain solve of root..bone, (ids, parents, which have a parent, the
+        column of the root's parent in the measured frames or -1, min angles, max angles),
+        kept; None where the chain does not take it: a 3D skeleton, bones that do not inherit
+        their parent's angle and position, or a root whose parent another chain turns."""
+        key = (root, bone)
+        if key in self._plans:
+            return self._plans[key]
         sk = self.skeleton
+        ids = list(sk.chain(root, bone))
         parent = int(sk.parents[root])
-        return sk.dim == 2 and not sk.flags[list(sk.chain(root, bone))].any() and (
-            parent < 0 or parent not in self._roots)
+        plan = None
+        if sk.dim == 2 and not sk.flags[ids].any() and (parent < 0
+                                                        or parent not in self._roots):
+            parents = sk.parents[ids]
+            plan = (ids, parents, parents >= 0,
+                    self._frame_bones.index(parent) if parent >= 0 else -1,
+                    np.ascontiguousarray(sk.min_angle[ids], dtype=np.float64),
+                    np.ascontiguousarray(sk.max_angle[ids], dtype=np.float64))
+        self._plans[key] = plan
+        return plan
 
     def _lift2d(self, pose: Pose, root: int, bone: int, sel: NDArray, s: NDArray,
                 target: NDArray, frames: NDArray, tol: float
@@ -411,14 +425,10 @@ class Contacts:
         lift2d` moving the point at `s` (M,) along `bone` to `target` (M, 2)."""
         from bones.physics import _contact_kernels
 
-        sk = self.skeleton
-        ids = list(sk.chain(root, bone))
-        parents = sk.parents[ids]
+        ids, parents, has_parent, column, lo, hi = self._plan2d(root, bone)
         offset = pose.translation[sel[:, None], ids]
-        has_parent = parents >= 0
         offset[:, has_parent, 0] += pose.length[sel[:, None], parents[has_parent]]
-        parent = int(parents[0])
-        frame = frames[sel, self._frame_bones.index(parent)] if parent >= 0 else \
+        frame = frames[sel, column] if column >= 0 else \
             np.broadcast_to(np.eye(3), (len(sel), 3, 3))
         angles = np.empty((len(sel), len(ids)))
         short = np.empty(len(sel), dtype=np.bool_)
@@ -428,9 +438,7 @@ class Contacts:
                                 np.ascontiguousarray(frame),
                                 np.ascontiguousarray(s * pose.length[sel, bone]),
                                 np.ascontiguousarray(target),
-                                np.ascontiguousarray(sk.min_angle[ids], dtype=np.float64),
-                                np.ascontiguousarray(sk.max_angle[ids], dtype=np.float64),
-                                tol, 1e-3 * scale, LIFT_STEPS, angles, short)
+                                lo, hi, tol, 1e-3 * scale, LIFT_STEPS, angles, short)
         return short, angles
 
     # ----------------------------------------------------------------- events
