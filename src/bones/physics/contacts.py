@@ -27,7 +27,7 @@ from bones.anim.clip import Event
 from bones.anim.mixer import FiredEvent, Mixer
 from bones.ik.chain import Chain
 from bones.ik.chain import bone_id as _bone
-from bones.physics.colliders import WorldCollider, pack, signed_distance
+from bones.physics.colliders import BOX, PLANE, SPHERE, WorldCollider, pack, signed_distance
 from bones.physics.springs import flat_pose
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
@@ -40,6 +40,11 @@ CONTACT, RELEASE = "contact", "release"
 #: At most this many bone-capsule × collider pairs are measured in NumPy (no Numba import)
 #: while Numba is not loaded yet.
 NUMPY_MAX_PAIRS = 256
+#: Golden-section steps of the NumPy reference's search for a capsule's deepest point against
+#: a capsule or a box: the bracket shrinks to 0.618**GOLDEN_STEPS (1e-13) of the bone.
+GOLDEN_STEPS = 64
+#: At most this many rank-1 steps of a 2D chain's contact solve.
+LIFT_STEPS = 60
 
 
 @dataclass(frozen=True)
@@ -110,10 +115,10 @@ class Contacts:
     iterations: rounds of measure-and-solve per :meth:`apply` (a round fixes the deepest
     touch of each chain; several colliders or bones touching need several), >= 1.
     tolerance: how far a capsule may stay inside a collider, as a fraction of its chain's
-    length (default 1e-9), > 0.
+    length (default 1e-9), in (0, 1).
 
     ValueError names the parameter: an unknown bone, a negative or non-finite radius, a
-    collider of another dimension or of no size, iterations < 1, a tolerance <= 0.
+    collider of another dimension or of no size, iterations < 1, a tolerance outside (0, 1).
     """
 
     def __init__(self, skeleton: Skeleton, colliders: Sequence[WorldCollider],
@@ -159,6 +164,10 @@ class Contacts:
                 n += 1
             self._roots[b] = r
         self._chains: dict[tuple[int, int], Chain] = {}
+        self._plans: dict[tuple[int, int], tuple | None] = {}
+        #: The parents of the chain roots, whose world matrices the 2D chain solve starts from.
+        self._frame_bones = sorted({int(skeleton.parents[r]) for r in self._roots.values()
+                                    if skeleton.parents[r] >= 0})
         #: Per chain root, the contact bones (their positions in bone_ids) below it.
         roots = sorted(set(self._roots.values()))
         self._groups = [np.array([k for k, b in enumerate(ids) if self._roots[b] == r])
@@ -195,11 +204,13 @@ class Contacts:
     def query(self, pose: Pose) -> ContactState:
         """What each bone capsule of `pose` (batch shape (...)) touches, without solving."""
         flat, shape = flat_pose(self.skeleton, pose)
-        dist, param, normal, heads, tails = self._measure(flat, np.inf)
+        dist, param, normal, heads, tails, _ = self._measure(flat, np.inf)
         return self._state(dist, param, normal, heads, tails, shape)
 
     def _measure(self, pose: Pose, cutoff: float | None = None) -> tuple[NDArray, ...]:
-        """(distance, param, normal, heads, tails) of every capsule against every collider;
+        """(distance, param, normal, heads, tails, frames) of every capsule against every
+        collider (frames: the world matrices (N, F, D+1, D+1) of the chain roots' parents,
+        :attr:`_frame_bones`);
         cutoff: where bounds show a pair further apart than this, a lower bound of its
         distance is enough (by default: the touching distance of the contacts' tolerance)."""
         if cutoff is None:
@@ -221,7 +232,7 @@ class Contacts:
             dist, param, normal = query_numpy(heads, tails, self.radius, self._packed, cutoff)
         else:
             dist, param, normal = query_kernel(heads, tails, self.radius, self._packed, cutoff)
-        return dist, param, normal, heads, tails
+        return dist, param, normal, heads, tails, world[:, self._frame_bones]
 
     def _state(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
                tails: NDArray, shape: tuple[int, ...]) -> ContactState:
@@ -246,6 +257,7 @@ class Contacts:
         """
         flat, shape = flat_pose(self.skeleton, pose)
         current = flat
+        measured = None
         if len(self._packed):
             measured = self._rounds(current, deepest_first=True)
             worst = self._worst(measured[0])
@@ -253,10 +265,12 @@ class Contacts:
             if left.size:   # some chains still inside: try the other order on those
                 other = Pose(flat.translation[left], pose_rotation(pose, left, flat),
                              flat.scale[left], flat.length[left])
-                again = self._worst(self._rounds(other, deepest_first=False)[0])
-                better = again > worst[left]
+                remeasured = self._rounds(other, deepest_first=False)
+                better = self._worst(remeasured[0]) > worst[left]
                 current.rotation[left[better]] = other.rotation[better]
-        self._fire(current, time, mixer)
+                for whole, part in zip(measured, remeasured, strict=True):
+                    whole[left[better]] = part[better]
+        self._fire(current, time, mixer, measured)
         if shape == flat.shape:
             return current
         return Pose(current.translation.reshape(*shape, *flat.translation.shape[1:]),
@@ -266,12 +280,24 @@ class Contacts:
 
     def _rounds(self, pose: Pose, deepest_first: bool) -> tuple[NDArray, ...]:
         """Rounds of :meth:`_solve_round` on `pose` (in place) until nothing penetrates or
-        :attr:`iterations` are spent; the last measurement."""
+        :attr:`iterations` are spent, each round on the characters still penetrating (a
+        character's solve reads its own rows alone); the measurement of the result."""
+        measured = self._measure(pose)
+        active = np.flatnonzero(self._worst(measured[0]) < -1.0)
         for _ in range(self.iterations):
-            measured = self._measure(pose)
-            if not self._solve_round(pose, *measured, deepest_first):
-                return measured
-        return self._measure(pose)
+            if not active.size:
+                break
+            part = pose if active.size == len(measured[0]) else \
+                Pose(pose.translation[active], pose.rotation[active], pose.scale[active],
+                     pose.length[active])
+            self._solve_round(part, *(m[active] for m in measured), deepest_first)
+            if part is not pose:
+                pose.rotation[active] = part.rotation
+            remeasured = self._measure(part)
+            for whole, rows in zip(measured, remeasured, strict=True):
+                whole[active] = rows
+            active = active[self._worst(remeasured[0]) < -1.0]
+        return measured
 
     def _worst(self, dist: NDArray) -> NDArray[np.float64]:
         """Per character, the deepest penetration in units of its bone's tolerance (below -1:
@@ -285,7 +311,8 @@ class Contacts:
         return chain
 
     def _solve_round(self, pose: Pose, dist: NDArray, param: NDArray, normal: NDArray,
-                     heads: NDArray, tails: NDArray, deepest_first: bool) -> bool:
+                     heads: NDArray, tails: NDArray, frames: NDArray, deepest_first: bool
+                     ) -> bool:
         """One round over every chain of every character (rotations of `pose` updated in
         place); whether any bone penetrated. deepest_first: the chain's deepest touch is moved
         onto the surface by the whole chain above it; else its highest penetrating bone is,
@@ -315,11 +342,11 @@ class Contacts:
                     these = sel[roots == root]
                     short = self._lift(pose, int(root), k, these, col[these, g],
                                        deepest[these, g], param, normal, heads, tails,
-                                       float(tol[g]), keep_short=root == top)
+                                       frames, float(tol[g]), keep_short=root == top)
                     if root != top and short.any():   # the shorter chain could not: all of it
                         these = these[short]
                         self._lift(pose, top, k, these, col[these, g], deepest[these, g],
-                                   param, normal, heads, tails, float(tol[g]), True)
+                                   param, normal, heads, tails, frames, float(tol[g]), True)
         return found
 
     def _chain_roots(self, k: int, group: NDArray, touching: NDArray, s: NDArray
@@ -337,17 +364,28 @@ class Contacts:
 
     def _lift(self, pose: Pose, root: int, k: int, sel: NDArray, col: NDArray,
               depth: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
-              tails: NDArray, tol: float, keep_short: bool) -> NDArray[np.bool_]:
+              tails: NDArray, frames: NDArray, tol: float, keep_short: bool
+              ) -> NDArray[np.bool_]:
         """Turn the chain root..bone k of characters `sel` so bone k's deepest point (against
-        collider `col`) moves out along the normal onto the surface (by damped least squares
-        within the joint limits, :class:`bones.ik.Chain`); per character, whether the chain
-        fell short (its nearest approach is taken where `keep_short`, else the input kept)."""
+        collider `col`) moves out along the normal onto the surface, within the joint limits;
+        per character, whether the chain fell short (its nearest approach is taken where
+        `keep_short`, else the input kept): damped least squares toward the point that far
+        out, in 2D by :func:`bones.physics._contact_kernels.lift2d`, in 3D by
+        :class:`bones.ik.Chain`."""
         dim = self.skeleton.dim
         b = int(self.bone_ids[k])
         s = param[sel, k, col]
         h, t = heads[sel, k], tails[sel, k]
         effector = h + s[:, None] * (t - h)
-        target = (effector + (-depth + 2.0 * tol)[:, None] * normal[sel, k, col])[:, :dim]
+        n = normal[sel, k, col]
+        target = (effector + (-depth + 2.0 * tol)[:, None] * n)[:, :dim]
+        plan = self._plan2d(root, b)
+        if plan is not None:
+            short, angles = self._lift2d(pose, root, b, sel, s, target, frames, tol)
+            taken = np.ones_like(short) if keep_short else ~short
+            rows = sel[taken]
+            pose.rotation[rows[:, None], plan[0]] = angles[taken]
+            return short
         sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
                    pose.length[sel])
         sub.length[:, b] *= s   # the effector: the deepest point along the bone
@@ -358,10 +396,58 @@ class Contacts:
         pose.rotation[sel[taken]] = solved.rotation[taken]
         return short
 
+    def _plan2d(self, root: int, bone: int) -> tuple | None:
+        """For the 2D chain solve of root..bone, (ids, parents, which have a parent, the
+        column of the root's parent in the measured frames or -1, min angles, max angles),
+        kept; None where the chain does not take it: a 3D skeleton, bones that do not inherit
+        their parent's angle and position, or a root whose parent another chain turns."""
+        key = (root, bone)
+        if key in self._plans:
+            return self._plans[key]
+        sk = self.skeleton
+        ids = list(sk.chain(root, bone))
+        parent = int(sk.parents[root])
+        plan = None
+        if sk.dim == 2 and not sk.flags[ids].any() and (parent < 0
+                                                        or parent not in self._roots):
+            parents = sk.parents[ids]
+            plan = (ids, parents, parents >= 0,
+                    self._frame_bones.index(parent) if parent >= 0 else -1,
+                    np.ascontiguousarray(sk.min_angle[ids], dtype=np.float64),
+                    np.ascontiguousarray(sk.max_angle[ids], dtype=np.float64))
+        self._plans[key] = plan
+        return plan
+
+    def _lift2d(self, pose: Pose, root: int, bone: int, sel: NDArray, s: NDArray,
+                target: NDArray, frames: NDArray, tol: float
+                ) -> tuple[NDArray[np.bool_], NDArray[np.float64]]:
+        """(short (M,), the chain's angles (M, K)) of :func:`~bones.physics._contact_kernels.
+        lift2d` moving the point at `s` (M,) along `bone` to `target` (M, 2)."""
+        from bones.physics import _contact_kernels
+
+        ids, parents, has_parent, column, lo, hi = self._plan2d(root, bone)
+        offset = pose.translation[sel[:, None], ids]
+        offset[:, has_parent, 0] += pose.length[sel[:, None], parents[has_parent]]
+        frame = frames[sel, column] if column >= 0 else \
+            np.broadcast_to(np.eye(3), (len(sel), 3, 3))
+        angles = np.empty((len(sel), len(ids)))
+        short = np.empty(len(sel), dtype=np.bool_)
+        scale = self._scale[bone]
+        _contact_kernels.lift2d(len(sel) * 32, pose.rotation[sel[:, None], ids],
+                                offset, pose.scale[sel[:, None], ids],
+                                np.ascontiguousarray(frame),
+                                np.ascontiguousarray(s * pose.length[sel, bone]),
+                                np.ascontiguousarray(target),
+                                lo, hi, tol, 1e-3 * scale, LIFT_STEPS, angles, short)
+        return short, angles
+
     # ----------------------------------------------------------------- events
-    def _fire(self, pose: Pose, time: float, mixer: Mixer | None) -> None:
-        """Compare what touches in `pose` with the last call's and fire the changes."""
-        dist, param, normal, heads, tails = self._measure(pose)
+    def _fire(self, pose: Pose, time: float, mixer: Mixer | None,
+              measured: tuple[NDArray, ...] | None = None) -> None:
+        """Compare what touches in `pose` (`measured`: its :meth:`_measure`, where already
+        taken) with the last call's and fire the changes."""
+        dist, param, normal, heads, tails, _ = self._measure(pose) if measured is None \
+            else measured
         touching = dist <= 2.5 * self._tol[None, :, None]
         before = self._touching
         if before is None or before.shape != touching.shape:
@@ -372,7 +458,7 @@ class Contacts:
         if not changed.size:
             return
         if (before & ~touching).any():   # a release: the nearest points of pairs now apart
-            dist, param, normal, heads, tails = self._measure(pose, np.inf)
+            dist, param, normal, heads, tails, _ = self._measure(pose, np.inf)
         state = self._state(dist, param, normal, heads, tails, (len(dist),))
         for i, k, c in changed:
             value = ContactEvent(CONTACT if touching[i, k, c] else RELEASE, int(i),
@@ -414,12 +500,10 @@ def query_numpy(heads: NDArray[np.float64], tails: NDArray[np.float64],
                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
     """Bone capsules (heads, tails (N, B, 3), radii (B,)) against packed colliders (C, 12), in
     NumPy: distance (N, B, C) (negative: penetration depth), param (N, B, C) the deepest
-    point's place along the bone, normal (N, B, C, 3). The reference of the kernel: the same
-    rules (exact for planes and spheres, a golden-section search for capsules and boxes, a
-    lower bound for those whose bounding spheres lie more than `cutoff` + the bone's radius
-    apart)."""
-    from bones.physics._contact_kernels import BOX, GOLDEN_STEPS, PLANE, SPHERE
-
+    point's place along the bone, normal (N, B, C, 3). The reference of the kernel, found
+    independently of its closed forms: exact for planes and spheres, a golden-section search
+    of the convex distance along the bone for capsules and boxes, and the kernel's lower bound
+    for those whose bounding spheres lie more than `cutoff` + the bone's radius apart."""
     n, b = heads.shape[:2]
     seg = tails - heads
     out_d = np.empty((n, b, len(colliders)))
