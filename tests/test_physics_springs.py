@@ -221,6 +221,42 @@ def test_inertia_zero_follows_the_character():
     np.testing.assert_allclose(out.rotation, ref.rotation, atol=1e-9)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_inertia_zero_follows_a_turning_character_rigidly(dim):
+    """Carried with the character's turn as well as its movement, a chain at rest in the
+    character's frame stays at rest: the output is the animation, bone for bone."""
+    s = tail_skeleton(3, dim=dim)
+    springs = Springs(s, [("T0", "T2")], inertia=0.0, stiffness=100.0, damping=6.0)
+    for f in range(60):
+        pose = s.rest_pose()
+        pose.translation[0, :2] = (40 * f * H, 10 * np.sin(3 * f * H))
+        a = 2.5 * f * H
+        if dim == 2:
+            pose.rotation[0] = a
+        else:
+            pose.rotation[0] = (np.cos(a / 2), 0.0, 0.0, np.sin(a / 2))
+        out = springs.step(pose, H)
+        np.testing.assert_allclose(bones.fk(s, out), bones.fk(s, pose), atol=1e-9)
+
+
+def test_a_hitch_ends_its_steps_at_the_frame():
+    """A frame longer than MAX_STEPS steps runs its capped steps over the whole frame: the
+    chain ends the frame hanging from where the character is, not from where it was part
+    of the way."""
+    from bones.physics.springs import MAX_STEPS
+
+    s = tail_skeleton(2)
+    springs = Springs(s, [("T0", "T1")], **PARAMS)
+    for _ in range(5):
+        springs.step(s.rest_pose(), H)
+    pose = s.rest_pose()
+    pose.translation[0, 0] = 100.0
+    hitch = 5 * MAX_STEPS * H
+    springs.step(pose, hitch)
+    head = bones.heads(bones.fk(s, pose))[s.index("T0")]
+    assert np.linalg.norm(springs.particles[0, 0] - head) == pytest.approx(10.0, abs=1e-9)
+
+
 def test_mix_zero_is_the_animation_and_mix_is_keyable():
     s = tail_skeleton(3)
     springs = Springs(s, [("T0", "T2")], **PARAMS)
@@ -291,7 +327,7 @@ def _mixed_3d_springs(backend: str) -> tuple[Springs, bones.Skeleton]:
         limit={"R0": 2.0}, hit_radius=0.05,
         colliders=[BoneSphere("Head", (0.0, 0.0, 0.0), 0.25), Sphere((0.0, 0.5, 0.3), 0.4),
                    Plane((0.0, 0.2, 0.0), (0.0, 1.0, 0.0))],
-        collider_groups=[[0, 2], [0, 1, 2]])
+        collider_groups=[[0, 2], [0, 1, 2]], centers=["Hips", None])
     springs.backend = backend
     return springs, s
 
@@ -308,6 +344,7 @@ def test_kernels_match_numpy_reference():
             pose.translation[:, 0, 0] = np.sin(3 * t) * np.array([0.5, 1.0, 2.0])
             a = 0.8 * np.sin(2 * t)
             pose.rotation[:, 1] = (np.cos(a / 2), 0.0, np.sin(a / 2), 0.0)
+            pose.rotation[:, 0] = (np.cos(a / 3), np.sin(a / 3), 0.0, 0.0)
             if f == 60:
                 springs.teleport()
                 pose.translation[:, 0, 2] += 5.0

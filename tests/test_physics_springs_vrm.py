@@ -241,6 +241,67 @@ def test_plays_as_the_specification_says(tmp_path):
     assert np.all(np.linalg.norm(got - centre, axis=-1) >= reach - 1e-9)
 
 
+def _played(springs, skeleton, hips_path, dt, turns=None):
+    """The particles of every frame after the first, the hips following hips_path and, where
+    given, the joints' local rotations keyed by turns(frame) -> {bone: quaternion}."""
+    hips = skeleton.index("Hips")
+    got = []
+    for frame, pos in enumerate(hips_path):
+        pose = skeleton.rest_pose()
+        pose.translation[hips] = pos
+        for bone, q in (turns(frame) if turns else {}).items():
+            pose.rotation[skeleton.index(bone)] = q
+        springs.step(pose, dt)
+        if frame:
+            got.append(springs.particles[0].copy())
+    return np.array(got)
+
+
+def test_stiffness_pulls_toward_the_rest_direction_when_the_animation_turns_joints(tmp_path):
+    """The specification's stiffness direction is parent world rotation · initial local
+    rotation · bone axis: turning the joints in the animation does not move the tails."""
+    doc = document(SPRING)
+    asset = bones.load(write(tmp_path, doc))
+    dt = 1 / 60
+    t = np.arange(91) * dt
+    hips_path = np.stack([0.3 * np.sin(4 * t), 0.0 * t, 0.4 * np.sin(3 * t)], 1)
+    expected = np.array(_reference(doc, hips_path, dt))
+
+    def turns(frame):
+        out = {}
+        for i, bone in enumerate(("Tail0", "Tail1", "Tail2")):
+            a = 0.9 * np.sin(0.1 * frame) * (1.0 + 0.3 * i)   # the rest pose at first
+            axis = np.array([1.0, 0.5 * i, 0.2])
+            axis /= np.linalg.norm(axis)
+            out[bone] = np.array([np.cos(a / 2), *(np.sin(a / 2) * axis)])
+        return out
+
+    got = _played(Springs.from_vrm(asset), asset.skeleton, hips_path, dt, turns)
+    assert np.abs(expected - expected[0]).max() > 0.05
+    np.testing.assert_allclose(got, expected, atol=1e-9)
+
+
+def test_a_spring_with_a_center_moves_with_it(tmp_path):
+    """center: the spring is simulated in the center bone's space, so a moving center carries
+    the tails rigidly: the hips running about give the still hips' tails, moved along."""
+    spring = copy.deepcopy(SPRING)
+    spring["springs"][0]["center"] = 0
+    doc = document(spring)
+    asset = bones.load(write(tmp_path, doc))
+    assert asset.extras[EXTRAS_KEY].springs[0].center == "Hips"
+    dt = 1 / 60
+    t = np.arange(91) * dt
+    hips_path = np.stack([0.3 * np.sin(4 * t), 0.05 * np.sin(9 * t), 0.4 * np.sin(3 * t)], 1)
+    still = np.array(_reference(doc, np.zeros_like(hips_path), dt))
+    got = _played(Springs.from_vrm(asset), asset.skeleton, hips_path, dt)
+    assert np.abs(still - still[0]).max() > 0.05        # it still swings under gravity
+    np.testing.assert_allclose(got, still + hips_path[1:, None], atol=1e-9)
+    # without the center the same run lags behind the hips
+    loose = _played(Springs.from_vrm(bones.load(write(tmp_path, document(SPRING)))),
+                    asset.skeleton, hips_path, dt)
+    assert np.abs(loose - (still + hips_path[1:, None])).max() > 0.05
+
+
 _VRM_KEYS = ("colliders", "colliderGroups", "springs", "joints", "node", "shape", "sphere",
              "capsule", "offset", "radius", "tail", "name", "hitRadius", "stiffness",
              "gravityPower", "gravityDir", "dragForce", "center", "specVersion")

@@ -71,6 +71,12 @@ def axis_angle(axis, angle):
 
 
 @njit(cache=True)
+def vec3(a, i, j, c=0):
+    """The 3-vector a[i, j, c:c + 3] of a 3D array, as a tuple."""
+    return (a[i, j, c], a[i, j, c + 1], a[i, j, c + 2])
+
+
+@njit(cache=True)
 def dot(a, b):
     return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
 

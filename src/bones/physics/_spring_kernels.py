@@ -21,19 +21,30 @@ from numba import njit, prange
 from bones._threads import kernel_pair
 from bones.math import _scalar as qv
 from bones.physics._contact_kernels import signed_distance
-
-#: Columns of the per-bone parameter rows (see :func:`bones.physics.springs.Springs`).
-STIFFNESS, DAMPING, MASS, INERTIA, LIMIT, HIT_RADIUS, DRAG, VRM = range(8)
-GRAVITY, WIND, MIX = 8, 11, 14
-PARAM_COLUMNS = 15
-#: Rounds of sliding a particle out of colliders along its bone's length (a curved collider
-#: or a second one can leave it inside after one); fewer where one moves nothing.
-COLLIDE_ROUNDS = 4
+from bones.physics.springs import (
+    CARRY,
+    COLLIDE_ROUNDS,
+    DECAY,
+    DRAG,
+    FRAME_TURN,
+    GRAVITY,
+    HEAD,
+    HIT_RADIUS,
+    LENGTH,
+    LIMIT,
+    PIVOT,
+    SEGMENT,
+    STIFF_DIR,
+    STIFF_PER_MASS,
+    STIFFNESS,
+    VRM,
+    WIND_PER_MASS,
+)
 
 
 @njit(cache=True)
-def _v(a, i, k):
-    return (a[i, k, 0], a[i, k, 1], a[i, k, 2])
+def _put3(a, i, k, c, v):
+    a[i, k, c], a[i, k, c + 1], a[i, k, c + 2] = v[0], v[1], v[2]
 
 
 @njit(cache=True)
@@ -45,24 +56,6 @@ def _q(a, i, k):
 def _put(a, i, k, v):
     for d in range(len(v)):
         a[i, k, d] = v[d]
-
-
-@njit(cache=True)
-def _blend(a, b, c, wa, wb, wc):
-    return (a[0] * wa + b[0] * wb + c[0] * wc, a[1] * wa + b[1] * wb + c[1] * wc,
-            a[2] * wa + b[2] * wb + c[2] * wc)
-
-
-@njit(cache=True)
-def _segment(a, b, c, wa, wb, wc):
-    """The segment vector between three frames' a, b, c by the interpolation weights: the
-    blended vector, at the blended length."""
-    v = _blend(a, b, c, wa, wb, wc)
-    n = qv.norm(v)
-    length = qv.norm(a) * wa + qv.norm(b) * wb + qv.norm(c) * wc
-    if n < 1e-300:
-        return v
-    return qv.scaled(v, length / n)
 
 
 @njit(cache=True)
@@ -88,42 +81,50 @@ def _rotation_of(world, i, j):
 
 
 @njit(cache=True)
-def _point(world, i, j):
-    dim = world.shape[2] - 1
-    if dim == 2:
-        return (world[i, j, 0, 2], world[i, j, 1, 2], 0.0)
-    return (world[i, j, 0, 3], world[i, j, 1, 3], world[i, j, 2, 3])
-
-
-@njit(cache=True)
-def _axis(world, i, j):
-    dim = world.shape[2] - 1
-    if dim == 2:
-        return (world[i, j, 0, 0], world[i, j, 1, 0], 0.0)
-    return (world[i, j, 0, 0], world[i, j, 1, 0], world[i, j, 2, 0])
+def _column(world, i, j, c):
+    """Column c of bone j's world matrix as a 3-vector (z = 0 in 2D): c = 0 the bone's axis,
+    c = D its head."""
+    if world.shape[2] == 3:
+        return (world[i, j, 0, c], world[i, j, 1, c], 0.0)
+    return (world[i, j, 0, c], world[i, j, 1, c], world[i, j, 2, c])
 
 
 @kernel_pair(min_per_thread=4096)
-def inputs(world, length, ids, ends, frames, heads, segments, frame_rotation):
+def inputs(world, length, ids, ends, frames, pivots, carriers, rest_dirs, out, frame_rotation):
     """The animated inputs of K simulated bones of N characters from world matrices
-    (N, J, D+1, D+1) and lengths (N, J): heads (N, K, 3), segments (N, K, 3) (to the head
-    of bone ends[k], or to the bone's own tip where ends[k] < 0) and frame_rotation (N, K, 4)
-    the world rotation of the frame bone k's local rotation is in (its parent's; the identity
-    where frames[k] < 0)."""
+    (N, J, D+1, D+1) and lengths (N, J): out (N, K, INPUT_COLUMNS) (see
+    :data:`bones.physics.springs.INPUT_COLUMNS`: the segment runs to the head of bone
+    ends[k], or to the bone's own tip where ends[k] < 0; the stiffness direction is
+    rest_dirs (K, 3) turned by the parent's world rotation; the carry frame is bone
+    pivots[k]'s head and bone carriers[k]'s world rotation, the identity where < 0) and
+    frame_rotation (N, K, 4) the world rotation of the frame bone k's local rotation is in
+    (its parent's; the identity where frames[k] < 0)."""
+    ident = (1.0, 0.0, 0.0, 0.0)
     for i in prange(world.shape[0]):
         for k in range(ids.shape[0]):
             j = ids[k]
-            h = _point(world, i, j)
+            h = _column(world, i, j, world.shape[2] - 1)
             if ends[k] >= 0:
-                e = _point(world, i, ends[k])
+                e = _column(world, i, ends[k], world.shape[2] - 1)
             else:
-                e = qv.add(h, qv.scaled(_axis(world, i, j), length[i, j]))
-            _put(heads, i, k, h)
-            _put(segments, i, k, qv.sub(e, h))
-            if frames[k] >= 0:
-                _put(frame_rotation, i, k, _rotation_of(world, i, frames[k]))
-            else:
-                _put(frame_rotation, i, k, (1.0, 0.0, 0.0, 0.0))
+                e = qv.add(h, qv.scaled(_column(world, i, j, 0), length[i, j]))
+            seg = qv.sub(e, h)
+            _put3(out, i, k, HEAD, h)
+            _put3(out, i, k, SEGMENT, seg)
+            out[i, k, LENGTH] = qv.norm(seg)
+            rot = _rotation_of(world, i, frames[k]) if frames[k] >= 0 else ident
+            _put(frame_rotation, i, k, rot)
+            _put3(out, i, k, STIFF_DIR, qv.rotate(rot, _row(rest_dirs, k)))
+            _put3(out, i, k, PIVOT, _column(world, i, pivots[k], world.shape[2] - 1))
+            c = carriers[k]
+            turn = rot if c == frames[k] else (_rotation_of(world, i, c) if c >= 0 else ident)
+            for d in range(4):
+                out[i, k, FRAME_TURN + d] = turn[d]
+
+
+@njit(cache=True)
+def _row(a, k):
+    return (a[k, 0], a[k, 1], a[k, 2])
 
 
 @njit(cache=True)
@@ -182,59 +183,105 @@ def _collide(x, i, f, coll0, coll1, moving, mask, chain, radius, head, length, v
 
 
 @njit(cache=True)
-def _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, moving, mask, chain_of, parents,
-                 anchors, params, weights, h, x, xp, last, d_prev, d_cur, scratch, row):
+def _blend_at(fm, f0, f1, i, k, c, wm, w0, w1):
+    """Column c..c+2 of the three frames' inputs blended by the weights."""
+    return (fm[i, k, c] * wm + f0[i, k, c] * w0 + f1[i, k, c] * w1,
+            fm[i, k, c + 1] * wm + f0[i, k, c + 1] * w0 + f1[i, k, c + 1] * w1,
+            fm[i, k, c + 2] * wm + f0[i, k, c + 2] * w0 + f1[i, k, c + 2] * w1)
+
+
+@njit(cache=True)
+def _turn_at(fm, f0, f1, i, k, wm, w0, w1):
+    """The frame rotation of the carry blended by the weights (signs aligned to the
+    frame's start), normalised."""
+    q0 = _q4(f0, i, k, FRAME_TURN)
+    qm = qv.aligned(q0, _q4(fm, i, k, FRAME_TURN))
+    q1 = qv.aligned(q0, _q4(f1, i, k, FRAME_TURN))
+    return qv.normalized((qm[0] * wm + q0[0] * w0 + q1[0] * w1,
+                          qm[1] * wm + q0[1] * w0 + q1[1] * w1,
+                          qm[2] * wm + q0[2] * w0 + q1[2] * w1,
+                          qm[3] * wm + q0[3] * w0 + q1[3] * w1))
+
+
+@njit(cache=True)
+def _q4(a, i, k, c):
+    return (a[i, k, c], a[i, k, c + 1], a[i, k, c + 2], a[i, k, c + 3])
+
+
+@njit(cache=True)
+def _advance_one(i, fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents, anchors, params,
+                 weights, h, x, xp, last, last_turn, d_prev, d_cur, work, row):
     n_bones = parents.shape[0]
-    head = scratch[0]
-    anim = scratch[1]
-    moved = scratch[2]
+    ident = (1.0, 0.0, 0.0, 0.0)
     bad = -1
     for st in range(weights.shape[0]):
         f, wm, w0, w1 = weights[st, 0], weights[st, 1], weights[st, 2], weights[st, 3]
         for k in range(n_bones):
             p = params[k]
-            a = _blend(_v(hm, i, k), _v(h0, i, k), _v(h1, i, k), wm, w0, w1)
-            w = _segment(_v(sm, i, k), _v(s0, i, k), _v(s1, i, k), wm, w0, w1)
+            a = _blend_at(fm, f0, f1, i, k, HEAD, wm, w0, w1)
+            w = _blend_at(fm, f0, f1, i, k, SEGMENT, wm, w0, w1)
+            length = fm[i, k, LENGTH] * wm + f0[i, k, LENGTH] * w0 + f1[i, k, LENGTH] * w1
+            size = qv.norm(w)
+            if size > 1e-300:
+                w = qv.scaled(w, length / size)
             parent = parents[k]
             if parent < 0:
                 hd = a
-                turn = (1.0, 0.0, 0.0, 0.0)
+                turn = ident
             else:
                 turn = _q(d_cur, i, parent)
-                hd = qv.add((head[parent, 0], head[parent, 1], head[parent, 2]),
-                            qv.rotate(turn, qv.sub(a, (anim[parent, 0], anim[parent, 1],
-                                                       anim[parent, 2]))))
-            head[k, 0], head[k, 1], head[k, 2] = hd
-            anim[k, 0], anim[k, 1], anim[k, 2] = a
+                hd = qv.add(qv.vec3(work, i, parent, 0),
+                            qv.rotate(turn, qv.sub(a, qv.vec3(work, i, parent, 3))))
+            _put3(work, i, k, 0, hd)
+            _put3(work, i, k, 3, a)
             anchor = anchors[k]
             if anchor == k:
-                delta = qv.sub(a, _v(last, i, k))
-                _put(last, i, k, a)
+                pivot = _blend_at(fm, f0, f1, i, k, PIVOT, wm, w0, w1)
+                old = qv.vec3(last, i, k, 0)
+                delta = qv.sub(pivot, old)
+                _put3(last, i, k, 0, pivot)
                 fed = _clamped(delta, p[LIMIT] * h)
-                carry = qv.sub(delta, qv.scaled(fed, p[INERTIA]))
-                moved[k, 0], moved[k, 1], moved[k, 2] = carry
-            carry = (moved[anchor, 0], moved[anchor, 1], moved[anchor, 2])
-            xk = qv.add(_v(x, i, k), carry)
-            xpk = qv.add(_v(xp, i, k), carry)
+                carry = qv.sub(delta, qv.scaled(fed, 1.0 - p[CARRY]))
+                _put3(work, i, k, 6, carry)
+                _put3(work, i, k, 9, old)
+                if p[CARRY] > 0.0:
+                    now = _turn_at(fm, f0, f1, i, k, wm, w0, w1)
+                    rel = qv.mul(now, qv.conj(_q(last_turn, i, k)))
+                    _put(last_turn, i, k, now)
+                    spin = qv.slerp(ident, rel, p[CARRY])
+                else:
+                    spin = ident
+                work[i, k, 12], work[i, k, 13] = spin[0], spin[1]
+                work[i, k, 14], work[i, k, 15] = spin[2], spin[3]
+            carry = qv.vec3(work, i, anchor, 6)
+            spin = _q4(work, i, anchor, 12)
+            if spin[0] < 1.0:
+                centre = qv.vec3(work, i, anchor, 9)
+                xk = qv.add(qv.add(centre, carry),
+                            qv.rotate(spin, qv.sub(qv.vec3(x, i, k, 0), centre)))
+                xpk = qv.add(qv.add(centre, carry),
+                             qv.rotate(spin, qv.sub(qv.vec3(xp, i, k, 0), centre)))
+            else:
+                xk = qv.add(qv.vec3(x, i, k, 0), carry)
+                xpk = qv.add(qv.vec3(xp, i, k, 0), carry)
             rest_dir = qv.rotate(turn, w)
-            length = qv.norm(w)
             velocity = qv.sub(xk, xpk)
-            if p[VRM] != 0.0:
-                unit = qv.scaled(rest_dir, 1.0 / length) if length > 1e-300 else rest_dir
+            vrm = p[VRM] != 0.0
+            if vrm:
+                pull = qv.rotate(turn, _blend_at(fm, f0, f1, i, k, STIFF_DIR, wm, w0, w1))
+                n = qv.norm(pull)
+                unit = qv.scaled(pull, 1.0 / n) if n > 1e-300 else pull
                 step = qv.add(qv.scaled(velocity, 1.0 - p[DRAG]),
                               qv.scaled(qv.add(qv.scaled(unit, p[STIFFNESS]),
                                                (p[GRAVITY], p[GRAVITY + 1], p[GRAVITY + 2])), h))
             else:
                 target = qv.add(hd, rest_dir)
-                force = qv.add(qv.scaled(qv.sub(target, xk), p[STIFFNESS]),
-                               (p[WIND], p[WIND + 1], p[WIND + 2]))
-                accel = qv.add(qv.scaled(force, 1.0 / p[MASS]),
-                               (p[GRAVITY], p[GRAVITY + 1], p[GRAVITY + 2]))
-                step = qv.add(qv.scaled(velocity, math.exp(-p[DAMPING] * h)),
-                              qv.scaled(accel, h * h))
+                pull = qv.add(qv.scaled(qv.sub(target, xk), p[STIFF_PER_MASS]),
+                              (p[WIND_PER_MASS], p[WIND_PER_MASS + 1], p[WIND_PER_MASS + 2]))
+                accel = qv.add(pull, (p[GRAVITY], p[GRAVITY + 1], p[GRAVITY + 2]))
+                step = qv.add(qv.scaled(velocity, p[DECAY]), qv.scaled(accel, h * h))
             nxt = qv.add(xk, step)
             nxt = _on_sphere(nxt, hd, rest_dir, length)
-            vrm = p[VRM] != 0.0
             for _ in range((1 if vrm else COLLIDE_ROUNDS) if coll0.shape[1] else 0):
                 nxt, pushed = _collide(nxt, i, f, coll0, coll1, moving, mask, chain_of[k],
                                        p[HIT_RADIUS], hd, length, vrm, row)
@@ -265,29 +312,28 @@ def _on_sphere(x, centre, fallback, length):
 
 
 @kernel_pair(min_per_thread=2048)
-def advance(hm, sm, h0, s0, h1, s1, coll0, coll1, moving, mask, chain_of, parents, anchors,
-            params, weights, h, x, xp, last, d_prev, d_cur, failed):
+def advance(fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents, anchors, params,
+            weights, h, x, xp, last, last_turn, d_prev, d_cur, work, failed):
     """Fixed steps of N characters' K particles (see the module docstring).
 
-    hm, sm / h0, s0 / h1, s1 (N, K, 3): the animated heads and segments one frame before
-    the frame's start, at its start and at its end; coll0 / coll1 (N, C, 12) the packed
-    colliders at the start and end, moving (C,) those that differ; mask (chains, C) which
-    colliders each chain meets; chain_of, parents (the simulated parent or -1), anchors (the
-    chain's first bone) (K,); params (K, PARAM_COLUMNS); weights (S, 4) per step: where in
-    the frame it ends (0..1, for the colliders) and the weights of the three frames' inputs
-    there (quadratic through the three, or linear between the last two); h the step in
-    seconds. State, updated: x, xp (N, K, 3) the particles now
-    and one step ago, last (N, K, 3) each anchor's head at the last step, d_prev / d_cur
-    (N, K, 4) the bones' world turns one step ago and now. failed (N,): the first bone whose
-    particle left the finite numbers, else -1.
+    fm / f0 / f1 (N, K, INPUT_COLUMNS): the animated inputs (see
+    :data:`bones.physics.springs.INPUT_COLUMNS`) one frame before the frame's start, at its
+    start and at its end; coll0 / coll1 (N, C, 12) the packed colliders at the start and
+    end, moving (C,) those that differ; mask (chains, C) which colliders each chain meets;
+    chain_of, parents (the simulated parent or -1), anchors (the chain's first bone) (K,);
+    params (K, PARAM_COLUMNS); weights (S, 4) per step: where in the frame it ends (0..1, for
+    the colliders) and the weights of the three frames' inputs there (quadratic through the
+    three, or linear between the last two); h the step in seconds. State, updated: x, xp
+    (N, K, 3) the particles now and one step ago, last (N, K, 3) / last_turn (N, K, 4) each
+    anchor's carry frame (pivot and rotation) at the last step, d_prev / d_cur (N, K, 4) the
+    bones' world turns one step ago and now. work (N, K, 16): scratch. failed (N,): the
+    first bone whose particle left the finite numbers, else -1.
     """
-    n_bones = parents.shape[0]
-    for i in prange(h0.shape[0]):
-        scratch = np.empty((3, n_bones, 3))
-        row = np.empty(12)
-        failed[i] = _advance_one(i, hm, sm, h0, s0, h1, s1, coll0, coll1, moving, mask, chain_of,
-                                 parents, anchors, params, weights, h, x, xp, last, d_prev, d_cur,
-                                 scratch, row)
+    for i in prange(f0.shape[0]):
+        row = np.empty(12) if coll0.shape[1] else np.empty(0)
+        failed[i] = _advance_one(i, fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents,
+                                 anchors, params, weights, h, x, xp, last, last_turn, d_prev,
+                                 d_cur, work, row)
 
 
 @kernel_pair(min_per_thread=4096)

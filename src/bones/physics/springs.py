@@ -60,18 +60,28 @@ from bones.skeleton.skeleton import BoneKey, Skeleton
 
 #: Force laws (see the module docstring).
 MODELS = ("spine", "vrm")
-#: Per-bone parameter columns of the kernels' rows.
+#: Per-bone parameter columns of the kernels' rows; the last ones are derived once:
+#: exp(-damping / rate), stiffness / mass, wind / mass (3) and the share of the carry frame's
+#: movement the particles are carried with (1 - inertia, or 1 in a chain's center frame).
 STIFFNESS, DAMPING, MASS, INERTIA, LIMIT, HIT_RADIUS, DRAG, VRM = range(8)
 GRAVITY, WIND, MIX = 8, 11, 14
-PARAM_COLUMNS = 15
+DECAY, STIFF_PER_MASS, WIND_PER_MASS, CARRY = 15, 16, 17, 20
+PARAM_COLUMNS = 21
+#: Columns of a frame's animated inputs per simulated bone (N, K, INPUT_COLUMNS): the head,
+#: the segment (to the particle's place), the segment's length, the VRM stiffness direction
+#: (parent world rotation · rest local rotation · rest bone axis, unit), and the frame the
+#: chain's particles are carried with (an anchor's: pivot point and rotation).
+HEAD, SEGMENT, LENGTH, STIFF_DIR, PIVOT, FRAME_TURN = 0, 3, 6, 7, 10, 13
+INPUT_COLUMNS = 17
+#: Rounds of sliding a particle out of colliders along its bone's length (a curved collider
+#: or a second one can leave it inside after one); fewer where one moves nothing.
+COLLIDE_ROUNDS = 4
 #: At most this many steps run in one :meth:`Springs.step` (a frame longer than
 #: MAX_STEPS / rate seconds, a hitch, drops the rest of its time rather than stalling).
 MAX_STEPS = 120
 #: The largest stiffness · step² / mass of the "spine" law (its Verlet steps stay stable
 #: and within 1e-3 of the exact spring's phase well under this).
 MAX_STIFF_STEP = 1.0
-#: Rounds of pushing particles out of colliders (see the kernels' COLLIDE_ROUNDS).
-COLLIDE_ROUNDS = 4
 #: At most this many particle steps (characters × bones × steps) run in NumPy while Numba is
 #: not loaded.
 NUMPY_MAX_WORK = 2048
@@ -94,6 +104,10 @@ class Springs:
     colliders: world colliders (:class:`~bones.physics.colliders.Plane`, ``Sphere``,
     ``Capsule``, ``Box``) and bone colliders (``BoneSphere``, ``BoneCapsule``); collider_groups:
     per chain, the indices of the colliders it meets (default: all).
+    centers: per chain, None or a bone (VRM's ``center``) whose frame the chain is simulated
+    in: its particles move rigidly with that bone's head and rotation, so inertia is
+    measured in its space (default: each chain's inertia resists the movement and turn of
+    its first bone's head and parent frame).
     rate: steps per second (> 0).
 
     ValueError names the parameter: unknown bones, a negative mass, radius or damping,
@@ -111,6 +125,7 @@ class Springs:
                  model: str | Mapping[BoneKey, str] = "spine",
                  colliders: Sequence[WorldCollider | BoneCollider] = (),
                  collider_groups: Sequence[Sequence[int]] | None = None,
+                 centers: Sequence[BoneKey | None] | None = None,
                  rate: float = 60.0) -> None:
         self.skeleton = skeleton
         self.dim = skeleton.dim
@@ -144,6 +159,12 @@ class Springs:
             raise ValueError(f"stiffness of bone {self.bone_names[i]!r} ({params[i, STIFFNESS]}) "
                              f"is too stiff for {self.rate} steps per second (stiffness / mass "
                              f"/ rate² must be <= {MAX_STIFF_STEP}): raise rate or lower it")
+        params[:, DECAY] = np.exp(-params[:, DAMPING] * self.h)
+        with np.errstate(over="ignore"):   # a tiny mass blows up, as it says, when stepped
+            params[:, STIFF_PER_MASS] = params[:, STIFFNESS] / params[:, MASS]
+            params[:, WIND_PER_MASS:WIND_PER_MASS + 3] = (params[:, WIND:WIND + 3]
+                                                          / params[:, MASS, None])
+        self._carry_frames(centers, params)
         self.params = params
         self._colliders(colliders, collider_groups)
         self._mix_default = params[:, MIX].copy()
@@ -209,6 +230,45 @@ class Springs:
                 anchors[k] = anchors[self.parents[k]]
         self.anchors = anchors.astype(np.int64)
         self.frames = np.array([int(sk.parents[b]) for b in order], dtype=np.int64)
+
+    def _carry_frames(self, centers: Sequence[BoneKey | None] | None, params: NDArray) -> None:
+        """Per simulated bone: the bones whose head (pivots) and world rotation (carriers,
+        -1 the identity) its chain is carried with, the CARRY share, and the rest direction
+        of its segment in its parent's frame (rest_dirs (K, 3), unit)."""
+        sk = self.skeleton
+        self.pivots = self.bone_ids.copy()
+        self.carriers = self.frames.copy()
+        params[:, CARRY] = 1.0 - params[:, INERTIA]
+        if centers is not None:
+            if len(centers) != self.n_chains:
+                raise ValueError(f"centers must have one entry per chain ({self.n_chains}), "
+                                 f"got {len(centers)}")
+            for c, center in enumerate(centers):
+                if center is None:
+                    continue
+                b = _bone(sk, center, f"centers[{c}]")
+                mine = self.chain_of == c
+                self.pivots[mine] = b
+                self.carriers[mine] = b
+                params[mine, CARRY] = 1.0
+        offsets = np.zeros((len(self.bone_ids), 3))
+        offsets[:, 0] = 1.0
+        d = self.dim
+        has = self.ends >= 0
+        ends = self.ends[has]
+        offsets[has, :d] = sk.rest_translation[ends]
+        offsets[has, 0] += sk.rest_length[self.bone_ids[has]]
+        offsets[:, :d] *= sk.rest_scale[self.bone_ids]
+        if d == 3:
+            offsets = quat.rotate_vectors(sk.rest_rotation[self.bone_ids], offsets)
+        else:
+            a = sk.rest_rotation[self.bone_ids]
+            c, s_ = np.cos(a), np.sin(a)
+            offsets[:, :2] = np.stack([c * offsets[:, 0] - s_ * offsets[:, 1],
+                                       s_ * offsets[:, 0] + c * offsets[:, 1]], -1)
+        size = np.linalg.norm(offsets, axis=-1, keepdims=True)
+        self.rest_dirs = np.where(size > 1e-300, offsets / np.where(size > 1e-300, size, 1.0),
+                                  [1.0, 0.0, 0.0])
 
     def _per_bone(self, value: PerBone, name: str, default: float, lo: float, hi: float
                   ) -> NDArray[np.float64]:
@@ -389,9 +449,13 @@ class Springs:
         steps = min(int(elapsed // self.h), MAX_STEPS)
         first = self.h - state["acc"]
         span = dt * scale
-        state["acc"] = elapsed - steps * self.h if steps < MAX_STEPS else 0.0
-        if steps:
+        if steps < MAX_STEPS:
+            state["acc"] = elapsed - steps * self.h
             ends = np.minimum((first + self.h * np.arange(steps)) / span, 1.0)
+        else:   # a hitch: the steps it runs spread over the frame, ending at its end
+            state["acc"] = 0.0
+            ends = np.arange(1, steps + 1) / steps
+        if steps:
             self._advance(state, frame, _weights(ends, state["span"] / span
                                                  if state["older"] is not None else 0.0))
         state["older"], state["span"] = state["frame"], span
@@ -419,19 +483,20 @@ class Springs:
 
     def _frame_inputs(self, world: NDArray[np.float64], length: NDArray[np.float64]
                       ) -> dict[str, NDArray[np.float64]]:
+        """A frame's animated inputs: "inputs" (N, K, INPUT_COLUMNS), "frame_rotation"
+        (N, K, 4) and the packed "colliders" (N, C, 12)."""
         n = world.shape[0]
         k = len(self.bone_ids)
-        heads, segments = np.empty((n, k, 3)), np.empty((n, k, 3))
-        frame_rotation = np.empty((n, k, 4))
+        args = (world, np.ascontiguousarray(length), self.bone_ids, self.ends, self.frames,
+                self.pivots, self.carriers, self.rest_dirs)
         if self._numpy(n * k):
-            heads, segments, frame_rotation = inputs_numpy(world, length, self.bone_ids,
-                                                           self.ends, self.frames)
+            packed, frame_rotation = inputs_numpy(*args)
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.inputs(n * k, world, np.ascontiguousarray(length), self.bone_ids,
-                                   self.ends, self.frames, heads, segments, frame_rotation)
-        return {"heads": heads, "segments": segments, "frame_rotation": frame_rotation,
+            packed, frame_rotation = np.empty((n, k, INPUT_COLUMNS)), np.empty((n, k, 4))
+            _spring_kernels.inputs(n * k, *args, packed, frame_rotation)
+        return {"inputs": packed, "frame_rotation": frame_rotation,
                 "colliders": self._collider_rows(world)}
 
     def _numpy(self, work: int) -> bool:
@@ -464,11 +529,14 @@ class Springs:
         return out
 
     def _initial(self, frame: dict[str, NDArray]) -> dict[str, Any]:
-        n, k = frame["heads"].shape[:2]
-        tips = frame["heads"] + frame["segments"]
+        inputs = frame["inputs"]
+        n, k = inputs.shape[:2]
+        tips = inputs[..., HEAD:HEAD + 3] + inputs[..., SEGMENT:SEGMENT + 3]
         ident = np.zeros((n, k, 4))
         ident[..., 0] = 1.0
-        return {"x": tips.copy(), "xp": tips.copy(), "last": frame["heads"].copy(),
+        return {"x": tips.copy(), "xp": tips.copy(),
+                "last": inputs[..., PIVOT:PIVOT + 3].copy(),
+                "last_turn": inputs[..., FRAME_TURN:FRAME_TURN + 4].copy(),
                 "d_prev": ident.copy(), "d_cur": ident, "acc": 0.0, "frame": frame,
                 "older": None, "span": 0.0}
 
@@ -477,12 +545,12 @@ class Springs:
         """Carry the state over a jump: by the given (rotation, offset), or rigidly with each
         chain's anchor from the last frame to this one."""
         if jump is True:
-            before = state["frame"]
-            a = self.anchors
-            h0, h1 = before["heads"][:, a], frame["heads"][:, a]
-            rel = quat.multiply(frame["frame_rotation"][:, a],
-                                quat.conjugate(before["frame_rotation"][:, a]))
-            shift = h1 - quat.rotate_vectors(rel, h0)
+            before = state["frame"]["inputs"][:, self.anchors]
+            after = frame["inputs"][:, self.anchors]
+            rel = quat.multiply(after[..., FRAME_TURN:FRAME_TURN + 4],
+                                quat.conjugate(before[..., FRAME_TURN:FRAME_TURN + 4]))
+            shift = after[..., PIVOT:PIVOT + 3] - quat.rotate_vectors(
+                rel, before[..., PIVOT:PIVOT + 3])
             state["older"] = None
             state["frame"] = frame
         else:
@@ -494,16 +562,24 @@ class Springs:
             state[key] = quat.rotate_vectors(rel, state[key]) + shift
         for key in ("d_prev", "d_cur"):
             state[key] = quat.multiply(quat.multiply(rel, state[key]), quat.conjugate(rel))
+        state["last_turn"] = quat.multiply(rel, state["last_turn"])
         if jump is True:
-            state["last"] = frame["heads"].copy()
+            state["last"] = frame["inputs"][..., PIVOT:PIVOT + 3].copy()
+            state["last_turn"] = frame["inputs"][..., FRAME_TURN:FRAME_TURN + 4].copy()
 
     def _moved_inputs(self, inputs: dict[str, NDArray], rel: NDArray, shift: NDArray
                       ) -> dict[str, NDArray]:
         """A frame's inputs as if the character had stood moved by (rel, shift) then: heads,
-        segments, parent frames and the bone colliders (world colliders stay)."""
-        out = {"heads": quat.rotate_vectors(rel, inputs["heads"]) + shift,
-               "segments": quat.rotate_vectors(rel, inputs["segments"]),
-               "frame_rotation": quat.multiply(rel, inputs["frame_rotation"])}
+        segments, directions, carry frames, parent frames and the bone colliders (world
+        colliders stay)."""
+        packed = inputs["inputs"].copy()
+        for c in (HEAD, PIVOT):
+            packed[..., c:c + 3] = quat.rotate_vectors(rel, packed[..., c:c + 3]) + shift
+        for c in (SEGMENT, STIFF_DIR):
+            packed[..., c:c + 3] = quat.rotate_vectors(rel, packed[..., c:c + 3])
+        packed[..., FRAME_TURN:FRAME_TURN + 4] = quat.multiply(
+            rel, packed[..., FRAME_TURN:FRAME_TURN + 4])
+        out = {"inputs": packed, "frame_rotation": quat.multiply(rel, inputs["frame_rotation"])}
         rows = inputs["colliders"].copy()
         bone = slice(len(self._world_rows), None)
         for a in (slice(1, 4), slice(4, 7)):
@@ -515,21 +591,21 @@ class Springs:
                  weights: NDArray[np.float64]) -> None:
         before = state["frame"]
         older = state["older"] or before
-        n, k = frame["heads"].shape[:2]
+        n, k = frame["inputs"].shape[:2]
         failed = np.full(n, -1, dtype=np.int64)
-        args = (older["heads"], older["segments"], before["heads"], before["segments"],
-                frame["heads"], frame["segments"],
+        args = (older["inputs"], before["inputs"], frame["inputs"],
                 before["colliders"], frame["colliders"],
                 np.any(before["colliders"] != frame["colliders"], axis=(0, 2)), self._mask,
                 self.chain_of,
                 self.parents, self.anchors, self.params, weights, self.h, state["x"],
-                state["xp"], state["last"], state["d_prev"], state["d_cur"], failed)
+                state["xp"], state["last"], state["last_turn"], state["d_prev"],
+                state["d_cur"])
         if self._numpy(n * k * len(weights)):
-            advance_numpy(*args)
+            advance_numpy(*args, failed)
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.advance(n * k * len(weights), *args)
+            _spring_kernels.advance(n * k * len(weights), *args, np.empty((n, k, 16)), failed)
         bad = failed[failed >= 0]
         if bad.size:
             character = int(np.flatnonzero(failed >= 0)[0])
@@ -540,7 +616,7 @@ class Springs:
 
     def _corrections(self, state: dict[str, Any], frame: dict[str, NDArray],
                      mixes: NDArray[np.float64]) -> NDArray[np.float64]:
-        n, k = frame["heads"].shape[:2]
+        n, k = frame["inputs"].shape[:2]
         alpha = state["acc"] / self.h
         out = np.empty((n, k, 4))
         args = (state["d_prev"], state["d_cur"], self.parents, frame["frame_rotation"],
@@ -653,14 +729,6 @@ def _arc(a: NDArray[np.float64], b: NDArray[np.float64]) -> NDArray[np.float64]:
     return np.where(((na < 1e-300) | (nb < 1e-300))[..., None], ident, q)
 
 
-def _segment_np(a: NDArray, b: NDArray, c: NDArray, w: tuple[float, float, float]
-                ) -> NDArray:
-    v = a * w[0] + b * w[1] + c * w[2]
-    length = sum(np.linalg.norm(x, axis=-1) * wx for x, wx in zip((a, b, c), w, strict=True))
-    n = np.linalg.norm(v, axis=-1)
-    return v * np.where(n < 1e-300, 1.0, length / np.where(n < 1e-300, 1.0, n))[..., None]
-
-
 def _on_sphere_np(x: NDArray, centre: NDArray, fallback: NDArray, length: NDArray) -> NDArray:
     v = x - centre
     n = np.linalg.norm(v, axis=-1)
@@ -669,50 +737,81 @@ def _on_sphere_np(x: NDArray, centre: NDArray, fallback: NDArray, length: NDArra
     return centre + v * (length / np.where(n < 1e-300, 1.0, n))[..., None]
 
 
-def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
-                 ids: NDArray[np.int64], ends: NDArray[np.int64], frames: NDArray[np.int64]
-                 ) -> tuple[NDArray[np.float64], NDArray[np.float64], NDArray[np.float64]]:
-    """The NumPy reference of the kernel ``inputs``: (heads, segments, frame_rotation)."""
-    n, dim = world.shape[0], world.shape[-1] - 1
-    heads = np.zeros((n, len(ids), 3))
-    w = world[:, ids]
-    heads[..., :dim] = w[..., :dim, dim]
-    tips = heads.copy()
-    tips[..., :dim] += w[..., :dim, 0] * length[:, ids, None]
-    nxt = np.zeros_like(heads)
-    nxt[..., :dim] = world[:, np.maximum(ends, 0)][..., :dim, dim]
-    segments = np.where((ends >= 0)[None, :, None], nxt, tips) - heads
-    lin = world[:, np.maximum(frames, 0)][..., :dim, :dim]
+def _rotations_np(world: NDArray[np.float64], bones: NDArray[np.int64]) -> NDArray[np.float64]:
+    """The unit world rotations (N, len(bones), 4) of the bones (columns normalised), the
+    identity where a bone is < 0."""
+    dim = world.shape[-1] - 1
+    lin = world[:, np.maximum(bones, 0)][..., :dim, :dim]
     if dim == 2:
         a = np.arctan2(lin[..., 1, 0], lin[..., 0, 0])
         rot = np.stack([np.cos(0.5 * a), 0 * a, 0 * a, np.sin(0.5 * a)], -1)
     else:
         cols = np.linalg.norm(lin, axis=-2, keepdims=True)
         rot = quat.from_matrix(lin / np.where(cols > 1e-300, cols, 1.0))
-    rot[:, frames < 0] = (1.0, 0.0, 0.0, 0.0)
-    return heads, segments, rot
+    rot[:, bones < 0] = (1.0, 0.0, 0.0, 0.0)
+    return rot
 
 
-def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArray,
-                  s1: NDArray, coll0: NDArray, coll1: NDArray, moving: NDArray, mask: NDArray,
-                  chain_of: NDArray, parents: NDArray, anchors: NDArray, params: NDArray,
-                  weights: NDArray, h: float,
-                  x: NDArray, xp: NDArray, last: NDArray, d_prev: NDArray, d_cur: NDArray,
-                  failed: NDArray) -> None:
-    """The NumPy reference of the kernel ``advance`` (same arguments, same updates), one
-    bone at a time over every character at once (every collider interpolated; `moving` only
-    spares the kernel that work)."""
-    n, k_bones = h0.shape[:2]
+def inputs_numpy(world: NDArray[np.float64], length: NDArray[np.float64],
+                 ids: NDArray[np.int64], ends: NDArray[np.int64], frames: NDArray[np.int64],
+                 pivots: NDArray[np.int64], carriers: NDArray[np.int64],
+                 rest_dirs: NDArray[np.float64]
+                 ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+    """The NumPy reference of the kernel ``inputs``: (inputs, frame_rotation)."""
+    n, dim = world.shape[0], world.shape[-1] - 1
+    out = np.zeros((n, len(ids), INPUT_COLUMNS))
+    w = world[:, ids]
+    heads = np.zeros((n, len(ids), 3))
+    heads[..., :dim] = w[..., :dim, dim]
+    tips = heads.copy()
+    tips[..., :dim] += w[..., :dim, 0] * length[:, ids, None]
+    nxt = np.zeros_like(heads)
+    nxt[..., :dim] = world[:, np.maximum(ends, 0)][..., :dim, dim]
+    segments = np.where((ends >= 0)[None, :, None], nxt, tips) - heads
+    rot = _rotations_np(world, frames)
+    out[..., HEAD:HEAD + 3] = heads
+    out[..., SEGMENT:SEGMENT + 3] = segments
+    out[..., LENGTH] = np.linalg.norm(segments, axis=-1)
+    out[..., STIFF_DIR:STIFF_DIR + 3] = quat.rotate_vectors(rot, np.broadcast_to(
+        rest_dirs, (*rot.shape[:-1], 3)))
+    out[..., PIVOT:PIVOT + dim] = world[:, pivots][..., :dim, dim]
+    out[..., FRAME_TURN:FRAME_TURN + 4] = _rotations_np(world, carriers)
+    return out, rot
+
+
+def _blend_np(fm: NDArray, f0: NDArray, f1: NDArray, k: int, c: slice | int, wm: float,
+              w0: float, w1: float) -> NDArray:
+    return fm[:, k, c] * wm + f0[:, k, c] * w0 + f1[:, k, c] * w1
+
+
+def advance_numpy(fm: NDArray, f0: NDArray, f1: NDArray, coll0: NDArray, coll1: NDArray,
+                  moving: NDArray, mask: NDArray, chain_of: NDArray, parents: NDArray,
+                  anchors: NDArray, params: NDArray, weights: NDArray, h: float,
+                  x: NDArray, xp: NDArray, last: NDArray, last_turn: NDArray, d_prev: NDArray,
+                  d_cur: NDArray, failed: NDArray) -> None:
+    """The NumPy reference of the kernel ``advance`` (same arguments but its scratch, same
+    updates), one bone at a time over every character at once (every collider
+    interpolated; `moving` only spares the kernel that work). Written from the parameters
+    as given (damping, stiffness, mass, wind, inertia), not the kernel's derived columns,
+    but for the CARRY share that a chain's center sets."""
+    n, k_bones = f0.shape[:2]
     head = np.zeros((n, k_bones, 3))
     anim = np.zeros((n, k_bones, 3))
     moved = np.zeros((n, k_bones, 3))
+    pivot_old = np.zeros((n, k_bones, 3))
+    spin = np.zeros((n, k_bones, 4))
     ident = np.zeros((n, 4))
     ident[:, 0] = 1.0
+    seg = slice(SEGMENT, SEGMENT + 3)
     for f, wm, w0, w1 in weights:
         for k in range(k_bones):
             p = params[k]
-            a = hm[:, k] * wm + h0[:, k] * w0 + h1[:, k] * w1
-            w = _segment_np(sm[:, k], s0[:, k], s1[:, k], (wm, w0, w1))
+            a = _blend_np(fm, f0, f1, k, slice(HEAD, HEAD + 3), wm, w0, w1)
+            w = _blend_np(fm, f0, f1, k, seg, wm, w0, w1)
+            length = _blend_np(fm, f0, f1, k, LENGTH, wm, w0, w1)
+            size = np.linalg.norm(w, axis=-1)
+            w = w * np.where(size > 1e-300, length / np.where(size > 1e-300, size, 1.0),
+                             1.0)[:, None]
             parent = parents[k]
             if parent < 0:
                 hd, turn = a, ident
@@ -721,20 +820,34 @@ def advance_numpy(hm: NDArray, sm: NDArray, h0: NDArray, s0: NDArray, h1: NDArra
                 hd = head[:, parent] + quat.rotate_vectors(turn, a - anim[:, parent])
             head[:, k], anim[:, k] = hd, a
             if anchors[k] == k:
-                delta = a - last[:, k]
-                last[:, k] = a
+                pivot = _blend_np(fm, f0, f1, k, slice(PIVOT, PIVOT + 3), wm, w0, w1)
+                delta = pivot - last[:, k]
+                pivot_old[:, k] = last[:, k]
+                last[:, k] = pivot
                 size = np.linalg.norm(delta, axis=-1, keepdims=True)
                 most = p[LIMIT] * h
                 fed = delta * np.where(size > most, most / np.where(size > 0, size, 1.0),
                                        1.0)
-                moved[:, k] = delta - fed * p[INERTIA]
-            carry = moved[:, anchors[k]]
-            xk, xpk = x[:, k] + carry, xp[:, k] + carry
+                moved[:, k] = delta - fed * (1.0 - p[CARRY])
+                q = [quat.align_signs(f0[:, k, FRAME_TURN:FRAME_TURN + 4],
+                                      g[:, k, FRAME_TURN:FRAME_TURN + 4]) for g in (fm, f0, f1)]
+                now = quat.normalize(q[0] * wm + q[1] * w0 + q[2] * w1)
+                rel = quat.multiply(now, quat.conjugate(last_turn[:, k]))
+                if p[CARRY] > 0.0:
+                    last_turn[:, k] = now
+                spin[:, k] = quat.slerp(ident, rel, p[CARRY]) if p[CARRY] > 0.0 else ident
+            anchor = anchors[k]
+            centre = pivot_old[:, anchor]
+            carry = moved[:, anchor]
+            xk = centre + carry + quat.rotate_vectors(spin[:, anchor], x[:, k] - centre)
+            xpk = centre + carry + quat.rotate_vectors(spin[:, anchor], xp[:, k] - centre)
             rest_dir = quat.rotate_vectors(turn, w)
-            length = np.linalg.norm(w, axis=-1)
             velocity = xk - xpk
             if p[VRM] != 0.0:
-                unit = rest_dir / np.where(length > 1e-300, length, 1.0)[:, None]
+                pull = quat.rotate_vectors(turn, _blend_np(fm, f0, f1, k, slice(
+                    STIFF_DIR, STIFF_DIR + 3), wm, w0, w1))
+                n_pull = np.linalg.norm(pull, axis=-1)
+                unit = pull / np.where(n_pull > 1e-300, n_pull, 1.0)[:, None]
                 step = velocity * (1.0 - p[DRAG]) + (unit * p[STIFFNESS]
                                                      + p[GRAVITY:GRAVITY + 3]) * h
             else:

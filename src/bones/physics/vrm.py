@@ -10,7 +10,13 @@ to child; joint i's settings (stiffness, gravityPower, gravityDir, dragForce, hi
 the segment from joint i to joint i + 1, so the last joint only marks the chain's end; a
 spring meets the colliders of its collider groups (spheres and capsules on nodes, offsets in
 the node's frame). The particle keeps its world position from frame to frame (full inertia)
-and steps at a fixed rate (60 per second: the rate VRM content is authored at).
+or, where the spring names a ``center`` bone, its position in that bone's frame (the
+chain is simulated in the center's space), and steps at a fixed rate (60 per second: the
+rate VRM content is authored at). dragForce is the share of velocity lost per step at that
+rate (so a different ``rate`` changes how fast the motion dies out). The stiffness pulls
+each joint toward its rest direction: the parent's simulated world rotation times the
+joint's rest local rotation times its rest bone axis, whatever the animation does to the
+joint itself.
 """
 
 from __future__ import annotations
@@ -97,6 +103,7 @@ def springs_from_vrm(skeleton: Skeleton, description: VrmSprings, rate: float = 
     hit: dict[str, float] = {}
     gravity: dict[str, Any] = {}
     groups: list[list[int]] = []
+    centers: list[str | None] = []
     for s, spring in enumerate(description.springs):
         joints = spring.joints
         if len(joints) < 2:
@@ -116,7 +123,11 @@ def springs_from_vrm(skeleton: Skeleton, description: VrmSprings, rate: float = 
             drag[joint.bone] = joint.drag_force
             hit[joint.bone] = joint.hit_radius
             gravity[joint.bone] = tuple(joint.gravity_power * g for g in joint.gravity_dir)
+        if spring.center is not None and spring.center not in skeleton.names:
+            raise ValueError(f"springs[{s}] ({spring.name!r}): unknown center bone "
+                             f"{spring.center!r}")
         chains.append((joints[0].bone, joints[-2].bone, joints[-1].bone))
+        centers.append(spring.center)
         members: list[int] = []
         for g in spring.collider_groups:
             if not 0 <= g < len(description.collider_groups):
@@ -137,4 +148,4 @@ def springs_from_vrm(skeleton: Skeleton, description: VrmSprings, rate: float = 
         raise ValueError("the VRM description has no spring of two joints or more")
     return Springs(skeleton, chains, model="vrm", stiffness=stiffness, drag=drag,
                    hit_radius=hit, gravity=gravity, inertia=1.0, colliders=colliders,
-                   collider_groups=groups, rate=rate)
+                   collider_groups=groups, centers=centers, rate=rate)
