@@ -71,6 +71,12 @@ def axis_angle(axis, angle):
 
 
 @njit(cache=True)
+def row3(a, i):
+    """The 3-vector a[i, :3] of a 2D array, as a tuple."""
+    return (a[i, 0], a[i, 1], a[i, 2])
+
+
+@njit(cache=True)
 def vec3(a, i, j, c=0):
     """The 3-vector a[i, j, c:c + 3] of a 3D array, as a tuple."""
     return (a[i, j, c], a[i, j, c + 1], a[i, j, c + 2])

@@ -48,11 +48,6 @@ def _put3(a, i, k, c, v):
 
 
 @njit(cache=True)
-def _q(a, i, k):
-    return (a[i, k, 0], a[i, k, 1], a[i, k, 2], a[i, k, 3])
-
-
-@njit(cache=True)
 def _put(a, i, k, v):
     for d in range(len(v)):
         a[i, k, d] = v[d]
@@ -114,17 +109,12 @@ def inputs(world, length, ids, ends, frames, pivots, carriers, rest_dirs, out, f
             out[i, k, LENGTH] = qv.norm(seg)
             rot = _rotation_of(world, i, frames[k]) if frames[k] >= 0 else ident
             _put(frame_rotation, i, k, rot)
-            _put3(out, i, k, STIFF_DIR, qv.rotate(rot, _row(rest_dirs, k)))
+            _put3(out, i, k, STIFF_DIR, qv.rotate(rot, qv.row3(rest_dirs, k)))
             _put3(out, i, k, PIVOT, _column(world, i, pivots[k], world.shape[2] - 1))
             c = carriers[k]
             turn = rot if c == frames[k] else (_rotation_of(world, i, c) if c >= 0 else ident)
             for d in range(4):
                 out[i, k, FRAME_TURN + d] = turn[d]
-
-
-@njit(cache=True)
-def _row(a, k):
-    return (a[k, 0], a[k, 1], a[k, 2])
 
 
 @njit(cache=True)
@@ -194,9 +184,9 @@ def _blend_at(fm, f0, f1, i, k, c, wm, w0, w1):
 def _turn_at(fm, f0, f1, i, k, wm, w0, w1):
     """The frame rotation of the carry blended by the weights (signs aligned to the
     frame's start), normalised."""
-    q0 = _q4(f0, i, k, FRAME_TURN)
-    qm = qv.aligned(q0, _q4(fm, i, k, FRAME_TURN))
-    q1 = qv.aligned(q0, _q4(f1, i, k, FRAME_TURN))
+    q0 = _q(f0, i, k, FRAME_TURN)
+    qm = qv.aligned(q0, _q(fm, i, k, FRAME_TURN))
+    q1 = qv.aligned(q0, _q(f1, i, k, FRAME_TURN))
     return qv.normalized((qm[0] * wm + q0[0] * w0 + q1[0] * w1,
                           qm[1] * wm + q0[1] * w0 + q1[1] * w1,
                           qm[2] * wm + q0[2] * w0 + q1[2] * w1,
@@ -204,7 +194,8 @@ def _turn_at(fm, f0, f1, i, k, wm, w0, w1):
 
 
 @njit(cache=True)
-def _q4(a, i, k, c):
+def _q(a, i, k, c=0):
+    """The quaternion a[i, k, c:c + 4] of a 3D array, as a tuple."""
     return (a[i, k, c], a[i, k, c + 1], a[i, k, c + 2], a[i, k, c + 3])
 
 
@@ -254,7 +245,7 @@ def _advance_one(i, fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents, a
                 work[i, k, 12], work[i, k, 13] = spin[0], spin[1]
                 work[i, k, 14], work[i, k, 15] = spin[2], spin[3]
             carry = qv.vec3(work, i, anchor, 6)
-            spin = _q4(work, i, anchor, 12)
+            spin = _q(work, i, anchor, 12)
             if spin[0] < 1.0:
                 centre = qv.vec3(work, i, anchor, 9)
                 xk = qv.add(qv.add(centre, carry),

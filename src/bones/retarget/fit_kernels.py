@@ -50,16 +50,6 @@ MIN_BONE_FRAMES_PER_THREAD = 20_000
 
 
 @njit(cache=True)
-def _vec(a, i, j):
-    return (a[i, j, 0], a[i, j, 1], a[i, j, 2])
-
-
-@njit(cache=True)
-def _row(a, i):
-    return (a[i, 0], a[i, 1], a[i, 2])
-
-
-@njit(cache=True)
 def _unit(v):
     n = qv.norm(v)
     return (v[0] / n, v[1] / n, v[2] / n)
@@ -87,9 +77,9 @@ def _best_twist(q, direction, offsets, first, targets, count):
     along `direction` (A and B vanish)."""
     a_sum = b_sum = 0.0
     for k in range(count):
-        a = qv.rotate(q, _row(offsets, first + k))
+        a = qv.rotate(q, qv.row3(offsets, first + k))
         across = qv.sub(a, qv.scaled(direction, qv.dot(direction, a)))
-        b = _row(targets, k)
+        b = qv.row3(targets, k)
         a_sum += qv.dot(across, b)
         b_sum += qv.dot(qv.cross(direction, across), b)
     if math.sqrt(a_sum * a_sum + b_sum * b_sum) < 1e-12 * count:
@@ -106,8 +96,8 @@ def _refine(q, offsets, first, targets, count):
         tx = ty = tz = 0.0
         along = 0.0
         for k in range(count):
-            a = qv.rotate(q, _row(offsets, first + k))
-            b = _row(targets, k)
+            a = qv.rotate(q, qv.row3(offsets, first + k))
+            b = qv.row3(targets, k)
             c = qv.cross(a, b)
             tx += c[0]
             ty += c[1]
@@ -159,9 +149,9 @@ def _fit_frame3(t, positions, parents, absolute_angle, child_start, child_ids,
         q = ref
         if end > first:
             inverse = qv.conj(frame)
-            head = _vec(positions, t, j)
+            head = qv.vec3(positions, t, j)
             for k in range(first, end):
-                v = qv.sub(_vec(positions, t, child_ids[k]), head)
+                v = qv.sub(qv.vec3(positions, t, child_ids[k]), head)
                 n = qv.norm(v)
                 if not n > ZERO_FRACTION * child_length[k]:
                     status[0], status[1], status[2] = ZERO_LENGTH, t, child_ids[k]
@@ -170,12 +160,12 @@ def _fit_frame3(t, positions, parents, absolute_angle, child_start, child_ids,
                 targets[k - first, 0] = v[0]
                 targets[k - first, 1] = v[1]
                 targets[k - first, 2] = v[2]
-            v0 = _row(targets, 0)
-            q = qv.normalized(qv.mul(qv.arc(qv.rotate(ref, _row(child_offsets, first)), v0),
+            v0 = qv.row3(targets, 0)
+            q = qv.normalized(qv.mul(qv.arc(qv.rotate(ref, qv.row3(child_offsets, first)), v0),
                                      ref))
             if mode == TWIST_UP:
-                u = qv.rotate(inverse, _vec(up, up_t, j if up.shape[1] > 1 else 0))
-                q = _twist_toward(q, v0, _row(up_axis, j), u)
+                u = qv.rotate(inverse, qv.vec3(up, up_t, j if up.shape[1] > 1 else 0))
+                q = _twist_toward(q, v0, qv.row3(up_axis, j), u)
             if end - first > 1:
                 q = _best_twist(q, v0, child_offsets, first, targets, end - first)
                 q = _refine(q, child_offsets, first, targets, end - first)

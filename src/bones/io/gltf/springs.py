@@ -33,9 +33,7 @@ class _Reader:
     def fail(self, path: str, what: str, value: Any) -> Exception:
         return self.doc.error(f"{path}: {what}, got {value!r}"[:300])
 
-    def obj(self, value: Any, path: str, required: bool = True) -> dict[str, Any] | None:
-        if value is None and not required:
-            return None
+    def obj(self, value: Any, path: str) -> dict[str, Any]:
         if not isinstance(value, JsonView):
             raise self.fail(path, "must be an object", value)
         return fields(value)
@@ -86,28 +84,23 @@ def read(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str
         return {}
     r = _Reader(doc, skeleton, bone_of)
     top = r.obj(extensions, "extensions")
-    assert top is not None
     if top.get(EXTENSION) is None:
         return {}
     from bones.physics.vrm import VrmCollider, VrmJoint, VrmSpring, VrmSprings
 
     ext = r.obj(top[EXTENSION], _ROOT)
-    assert ext is not None
     colliders = []
     for c, raw in enumerate(r.items(ext.get("colliders"), f"{_ROOT}.colliders")):
         path = f"{_ROOT}.colliders[{c}]"
         col = r.obj(raw, path)
-        assert col is not None
         bone = r.bone(col.get("node"), f"{path}.node")
         shape = r.obj(col.get("shape"), f"{path}.shape")
-        assert shape is not None
         kinds = [k for k in ("sphere", "capsule") if shape.get(k) is not None]
         if len(kinds) != 1:
             raise r.fail(f"{path}.shape", "must hold exactly one of sphere, capsule",
                          sorted(shape))
         kind = kinds[0]
         body = r.obj(shape[kind], f"{path}.shape.{kind}")
-        assert body is not None
         where = f"{path}.shape.{kind}"
         colliders.append(VrmCollider(
             bone, kind, r.vector(body.get("offset"), f"{where}.offset", (0.0, 0.0, 0.0)),
@@ -117,7 +110,6 @@ def read(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str
     for g, raw in enumerate(r.items(ext.get("colliderGroups"), f"{_ROOT}.colliderGroups")):
         path = f"{_ROOT}.colliderGroups[{g}]"
         group = r.obj(raw, path)
-        assert group is not None
         members = tuple(r.index(v, f"{path}.colliders[{i}]", len(colliders))
                         for i, v in enumerate(r.items(group.get("colliders"),
                                                       f"{path}.colliders")))
@@ -127,12 +119,10 @@ def read(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str
     for s, raw in enumerate(r.items(ext.get("springs"), f"{_ROOT}.springs")):
         path = f"{_ROOT}.springs[{s}]"
         spring = r.obj(raw, path)
-        assert spring is not None
         joints = []
         for j, jraw in enumerate(r.items(spring.get("joints"), f"{path}.joints")):
             jp = f"{path}.joints[{j}]"
             joint = r.obj(jraw, jp)
-            assert joint is not None
             direction = r.vector(joint.get("gravityDir"), f"{jp}.gravityDir", (0.0, -1.0, 0.0))
             size = math.sqrt(sum(v * v for v in direction))
             if size < 1e-12:
