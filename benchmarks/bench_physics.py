@@ -18,6 +18,7 @@ import numpy as np
 
 import bones
 from bones.physics import Box, Contacts, Plane, Sphere, Springs
+from bones.samples import ragdoll_humanoid
 from bones.skeleton import SkeletonBuilder
 
 from common import busy, busy_from_argv, header, spread, three_runs
@@ -125,31 +126,6 @@ def contacts_section() -> None:
           f"   ({query_np[0] / query[0]:.1f}x the kernel)")
 
 
-def ragdoll_humanoid_3d() -> bones.Skeleton:
-    """A 9-bone 3D figure (metres) with ball-and-socket hips, chest, head and arms and hinge
-    knees, standing 1 m up."""
-    from bones.math.quaternion import from_axis_angle
-
-    z = (0.0, 0.0, 1.0)
-    b = SkeletonBuilder(dim=3)
-    b.add_bone("Hips", translation=(0.0, 1.0, 0.0), rotation=from_axis_angle(z, np.pi / 2),
-               length=0.3)
-    b.add_bone("Chest", "Hips", length=0.3)
-    b.add_bone("Head", "Chest", length=0.2)
-    back = from_axis_angle(z, np.pi)
-    for side, offset in (("L", 0.15), ("R", -0.15)):
-        b.add_bone(f"{side}Thigh", "Hips", translation=(-0.3, 0.0, offset), rotation=back,
-                   length=0.45)
-        b.add_bone(f"{side}Shin", f"{side}Thigh", length=0.45)
-        b.add_bone(f"{side}Arm", "Chest", translation=(0.0, 0.0, 1.5 * offset), rotation=back,
-                   length=0.3)
-    s = b.build().with_ball_socket("Chest", 0.5, -0.3, 0.3)
-    for side in "LR":
-        s = s.with_ball_socket(f"{side}Thigh", 1.0, -0.4, 0.4)
-        s = s.with_hinge(f"{side}Shin", z, -2.4, 0.0)
-    return s
-
-
 def ragdoll_engine_step(ragdoll: Any) -> Callable[[], None]:
     """One 60 Hz frame of engine steps alone (no pose mapping), as Ragdoll.step takes them."""
     steps = max(1, round(ragdoll.rate / 60))
@@ -187,7 +163,7 @@ def ragdolls() -> None:
     try:
         human = Ragdoll(human_skeleton(), colliders=[Plane((0.0, -150.0), (0.0, 1.0))],
                         gravity=(0.0, -981.0))
-        figure = Ragdoll(ragdoll_humanoid_3d(), radius=0.06,
+        figure = Ragdoll(ragdoll_humanoid(), radius=0.06,
                          colliders=[Plane((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))])
     except ImportError as e:
         print(f"\nragdolls skipped: {e}")

@@ -12,10 +12,10 @@ import numpy as np
 import pytest
 
 import bones
-from bones import SkeletonBuilder
 from bones.anim import Clip, Track
 from bones.math.quaternion import conjugate, from_axis_angle, multiply, rotate_vectors
 from bones.pose.fk import fk
+from bones.samples import ragdoll_humanoid
 
 from conftest import data_file
 
@@ -28,30 +28,6 @@ from bones.physics.ragdoll import Ragdoll  # noqa: E402
 
 RADIUS = 0.06
 Z = (0.0, 0.0, 1.0)
-
-
-def humanoid(lying: bool = False):
-    """A 9-bone 3D figure (metres): ball-and-socket hips, chest, head and arms, hinge knees.
-    Standing, its hips are 1 m up, the torso along +y; lying, the torso runs along +x at 0.4 m."""
-    b = SkeletonBuilder(dim=3)
-    b.add_bone("Hips", translation=(0.0, 0.4 if lying else 1.0, 0.0),
-               rotation=(1.0, 0, 0, 0) if lying else from_axis_angle(Z, np.pi / 2), length=0.3)
-    b.add_bone("Chest", "Hips", length=0.3)
-    b.add_bone("Head", "Chest", length=0.2)
-    back = from_axis_angle(Z, np.pi)
-    for side, z in (("L", 0.15), ("R", -0.15)):
-        b.add_bone(f"{side}Thigh", "Hips", translation=(-0.3, 0.0, z), rotation=back,
-                   length=0.45)
-        b.add_bone(f"{side}Shin", f"{side}Thigh", length=0.45)
-        b.add_bone(f"{side}Arm", "Chest", translation=(0.0, 0.0, 1.5 * z), rotation=back,
-                   length=0.3)
-    s = b.build()
-    s = s.with_ball_socket("Chest", 0.5, -0.3, 0.3).with_ball_socket("Head", 0.6, -0.5, 0.5)
-    for side in "LR":
-        s = s.with_ball_socket(f"{side}Thigh", 1.0, -0.4, 0.4)
-        s = s.with_hinge(f"{side}Shin", Z, -2.4, 0.0)
-        s = s.with_ball_socket(f"{side}Arm", 1.2, -0.6, 0.6)
-    return s
 
 
 def swing_twist(skeleton, pose):
@@ -82,7 +58,7 @@ def engine_world(ragdoll) -> np.ndarray:
 
 
 def test_mjcf_holds_the_capsules_and_the_limits():
-    s = humanoid()
+    s = ragdoll_humanoid()
     root = ET.fromstring(skeleton_mjcf(s, radius=RADIUS, colliders=[Plane((0, 0, 0), (0, 1, 0))]))
     bodies = {b.get("name"): b for b in root.iter("body")}
     assert set(bodies) == set(s.names)
@@ -109,7 +85,7 @@ def test_mjcf_holds_the_capsules_and_the_limits():
 
 @pytest.fixture(scope="module")
 def dropped():
-    s = humanoid(lying=True)
+    s = ragdoll_humanoid(lying=True)
     ragdoll = Ragdoll(s, colliders=[Plane((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))], radius=RADIUS)
     for _ in range(240):
         pose = ragdoll.step(1 / 60)
@@ -175,7 +151,7 @@ def angle_between(a, b):
 
 
 def test_powered_ragdoll_tracks_the_walk():
-    s = humanoid()
+    s = ragdoll_humanoid()
     walk = walk_clip(s)
     ragdoll = Ragdoll(s, radius=RADIUS, strength=1.0, root_strength=1.0)
     ragdoll.start(walk.sample(0.0), walk.sample(-1 / 60), 1 / 60)
@@ -191,7 +167,7 @@ def test_powered_ragdoll_tracks_the_walk():
 
 
 def test_the_first_ragdoll_step_continues_the_clips_motion():
-    s = humanoid()
+    s = ragdoll_humanoid()
     rest = s.rest_rotation
     arm = s.index("LArm")
     times = [0.0, 1.0]
@@ -213,7 +189,7 @@ def test_the_first_ragdoll_step_continues_the_clips_motion():
 
 
 def test_bake_to_a_clip_round_trip():
-    s = humanoid(lying=True)
+    s = ragdoll_humanoid(lying=True)
     floor = [Plane((0.0, 0.0, 0.0), (0.0, 1.0, 0.0))]
     clip = Ragdoll(s, colliders=floor, radius=RADIUS).bake(0.5, 30.0)
     twin = Ragdoll(s, colliders=floor, radius=RADIUS)
@@ -225,7 +201,7 @@ def test_bake_to_a_clip_round_trip():
 
 
 def test_a_hit_moves_the_body_it_strikes():
-    s = humanoid()
+    s = ragdoll_humanoid()
     ragdoll = Ragdoll(s, radius=RADIUS, gravity=(0.0, 0.0, 0.0))
     hips = ragdoll.engine.model.body("Hips").id
     mass = ragdoll.engine.model.body_subtreemass[hips]
@@ -245,11 +221,11 @@ def test_a_hit_moves_the_body_it_strikes():
 def test_without_mujoco_the_error_names_the_extra(monkeypatch):
     monkeypatch.setitem(sys.modules, "mujoco", None)
     with pytest.raises(ImportError, match=r'bones\[physics\]'):
-        Ragdoll(humanoid())
+        Ragdoll(ragdoll_humanoid())
 
 
 def test_a_kinematic_root_is_a_mocap_body_that_follows_the_target():
-    s = humanoid()
+    s = ragdoll_humanoid()
     ragdoll = Ragdoll(s, radius=RADIUS, kinematic=["Hips"])
     root = ET.fromstring(ragdoll.engine.xml)
     hips = next(b for b in root.iter("body") if b.get("name") == "Hips")

@@ -162,3 +162,32 @@ Frame Time: 0.1
 2 0 0 20 0 0 10 0 0
 3 0 0 30 0 0 15 0 0
 """
+
+
+def ragdoll_humanoid(lying: bool = False) -> Skeleton:
+    """A 9-bone 3D figure (metres) for physics: ball-and-socket chest, head, thighs and arms,
+    hinge knees about +z. Standing, its hips are 1 m up, the torso along +y; lying, the torso
+    runs along +x at 0.4 m."""
+    from bones.math.quaternion import from_axis_angle
+
+    z_axis = (0.0, 0.0, 1.0)
+    b = SkeletonBuilder(dim=3)
+    b.add_bone("Hips", translation=(0.0, 0.4 if lying else 1.0, 0.0),
+               rotation=(1.0, 0.0, 0.0, 0.0) if lying else from_axis_angle(z_axis, np.pi / 2),
+               length=0.3)
+    b.add_bone("Chest", "Hips", length=0.3)
+    b.add_bone("Head", "Chest", length=0.2)
+    back = from_axis_angle(z_axis, np.pi)
+    for side, z in (("L", 0.15), ("R", -0.15)):
+        b.add_bone(f"{side}Thigh", "Hips", translation=(-0.3, 0.0, z), rotation=back,
+                   length=0.45)
+        b.add_bone(f"{side}Shin", f"{side}Thigh", length=0.45)
+        b.add_bone(f"{side}Arm", "Chest", translation=(0.0, 0.0, 1.5 * z), rotation=back,
+                   length=0.3)
+    s = b.build()
+    s = s.with_ball_socket("Chest", 0.5, -0.3, 0.3).with_ball_socket("Head", 0.6, -0.5, 0.5)
+    for side in "LR":
+        s = s.with_ball_socket(f"{side}Thigh", 1.0, -0.4, 0.4)
+        s = s.with_hinge(f"{side}Shin", z_axis, -2.4, 0.0)
+        s = s.with_ball_socket(f"{side}Arm", 1.2, -0.6, 0.6)
+    return s
