@@ -77,6 +77,22 @@ def test_same_motion_at_any_frame_rate(fps):
     assert worst <= 0.01 * chain_length
 
 
+@pytest.mark.parametrize("fps", [30, 60, 144])
+def test_same_vrm_motion_at_any_frame_rate_in_3d(fps):
+    """The VRM law in 3D (a four-bone tail on a swaying, turning root) at 30, 60 and 144
+    fps: the chain's tip within 1% of its length of the same motion at 60 fps."""
+    s = tail_skeleton(4, dim=3)
+    chain_length = 40.0
+    vrm = {"model": "vrm", "stiffness": 40.0, "drag": 0.15, "gravity": (0.0, -150.0, 0.0)}
+    reference = tips_at_sixths(s, 60, **vrm)
+    other = tips_at_sixths(s, fps, **vrm)
+    assert set(other) == set(reference)
+    moved = max(np.linalg.norm(reference[k] - reference[0]) for k in reference)
+    assert moved > 0.2 * chain_length          # the tail really swings
+    worst = max(np.linalg.norm(other[k] - reference[k]) for k in reference)
+    assert worst <= 0.01 * chain_length
+
+
 def test_bullet_time_gives_the_same_motion():
     s = tail_skeleton()
     reference = tips_at_sixths(s, 60, **PARAMS)
