@@ -348,7 +348,10 @@ def _mixed_3d_springs(backend: str) -> tuple[Springs, bones.Skeleton]:
     return springs, s
 
 
-def test_kernels_match_numpy_reference():
+@pytest.mark.parametrize("stretched", [False, True])
+def test_kernels_match_numpy_reference(stretched):
+    """Every feature at once; stretched: a non-uniform scale on the head, so the kernel reads
+    the chains' frames from the world matrices instead of composing the local rotations."""
     runs = {}
     for backend in ("numpy", "numba"):
         springs, s = _mixed_3d_springs(backend)
@@ -361,6 +364,8 @@ def test_kernels_match_numpy_reference():
             a = 0.8 * np.sin(2 * t)
             pose.rotation[:, 1] = (np.cos(a / 2), 0.0, np.sin(a / 2), 0.0)
             pose.rotation[:, 0] = (np.cos(a / 3), np.sin(a / 3), 0.0, 0.0)
+            if stretched:
+                pose.scale[:, 1] = (1.0, 1.2, 0.9)
             if f == 60:
                 springs.teleport()
                 pose.translation[:, 0, 2] += 5.0

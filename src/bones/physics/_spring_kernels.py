@@ -15,7 +15,6 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 from numba import njit, prange
 
 from bones._threads import kernel_pair
@@ -85,7 +84,8 @@ def _column(world, i, j, c):
 
 
 @kernel_pair(min_per_thread=4096)
-def inputs(world, length, ids, ends, frames, pivots, carriers, rest_dirs, out, frame_rotation):
+def inputs(world, length, local, ids, ends, frames, parents, pivots, carriers, rest_dirs, out,
+           frame_rotation):
     """The animated inputs of K simulated bones of N characters from world matrices
     (N, J, D+1, D+1) and lengths (N, J): out (N, K, INPUT_COLUMNS) (see
     :data:`bones.physics.springs.INPUT_COLUMNS`: the segment runs to the head of bone
@@ -93,7 +93,10 @@ def inputs(world, length, ids, ends, frames, pivots, carriers, rest_dirs, out, f
     rest_dirs (K, 3) turned by the parent's world rotation; the carry frame is bone
     pivots[k]'s head and bone carriers[k]'s world rotation, the identity where < 0) and
     frame_rotation (N, K, 4) the world rotation of the frame bone k's local rotation is in
-    (its parent's; the identity where frames[k] < 0)."""
+    (its parent's; the identity where frames[k] < 0). local (N, J, 4): the local rotations
+    where every scale is uniform and positive and no angle absolute (then a bone whose
+    parent is simulated too (parents[k] >= 0) composes its frame from the parent's), else
+    an empty (N, 0, 4) array (every frame read from the world matrices)."""
     ident = (1.0, 0.0, 0.0, 0.0)
     for i in prange(world.shape[0]):
         for k in range(ids.shape[0]):
@@ -107,7 +110,14 @@ def inputs(world, length, ids, ends, frames, pivots, carriers, rest_dirs, out, f
             _put3(out, i, k, HEAD, h)
             _put3(out, i, k, SEGMENT, seg)
             out[i, k, LENGTH] = qv.norm(seg)
-            rot = _rotation_of(world, i, frames[k]) if frames[k] >= 0 else ident
+            parent = parents[k]
+            if parent >= 0 and local.shape[1]:
+                rot = qv.normalized(qv.mul(_q(frame_rotation, i, parent),
+                                           _q(local, i, frames[k])))
+            elif frames[k] >= 0:
+                rot = _rotation_of(world, i, frames[k])
+            else:
+                rot = ident
             _put(frame_rotation, i, k, rot)
             _put3(out, i, k, STIFF_DIR, qv.rotate(rot, qv.row3(rest_dirs, k)))
             _put3(out, i, k, PIVOT, _column(world, i, pivots[k], world.shape[2] - 1))
@@ -304,7 +314,7 @@ def _on_sphere(x, centre, fallback, length):
 
 @kernel_pair(min_per_thread=2048)
 def advance(fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents, anchors, params,
-            weights, h, x, xp, last, last_turn, d_prev, d_cur, work, failed):
+            weights, h, x, xp, last, last_turn, d_prev, d_cur, work, rows, failed):
     """Fixed steps of N characters' K particles (see the module docstring).
 
     fm / f0 / f1 (N, K, INPUT_COLUMNS): the animated inputs (see
@@ -317,14 +327,14 @@ def advance(fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents, anchors, 
     three, or linear between the last two); h the step in seconds. State, updated: x, xp
     (N, K, 3) the particles now and one step ago, last (N, K, 3) / last_turn (N, K, 4) each
     anchor's carry frame (pivot and rotation) at the last step, d_prev / d_cur (N, K, 4) the
-    bones' world turns one step ago and now. work (N, K, 16): scratch. failed (N,): the
+    bones' world turns one step ago and now. work (N, K, 16), rows (N, 12): scratch.
+    failed (N,): the
     first bone whose particle left the finite numbers, else -1.
     """
     for i in prange(f0.shape[0]):
-        row = np.empty(12) if coll0.shape[1] else np.empty(0)
         failed[i] = _advance_one(i, fm, f0, f1, coll0, coll1, moving, mask, chain_of, parents,
                                  anchors, params, weights, h, x, xp, last, last_turn, d_prev,
-                                 d_cur, work, row)
+                                 d_cur, work, rows[i])
 
 
 @kernel_pair(min_per_thread=4096)
@@ -334,15 +344,12 @@ def corrections(d_prev, d_cur, parents, frame_rotation, alpha, mix, out):
     the animated parent frame (frame_rotation (N, K, 4)) and eased toward the identity by
     mix (N, K) (0 the animation, 1 the simulation)."""
     ident = (1.0, 0.0, 0.0, 0.0)
-    n_bones = parents.shape[0]
     for i in prange(d_cur.shape[0]):
-        turns = np.empty((n_bones, 4))
-        for k in range(n_bones):
+        for k in range(parents.shape[0]):
             d = qv.nlerp(_q(d_prev, i, k), _q(d_cur, i, k), alpha)
-            turns[k, 0], turns[k, 1], turns[k, 2], turns[k, 3] = d
             parent = parents[k]
             if parent >= 0:
-                dp = (turns[parent, 0], turns[parent, 1], turns[parent, 2], turns[parent, 3])
+                dp = qv.nlerp(_q(d_prev, i, parent), _q(d_cur, i, parent), alpha)
                 d = qv.mul(qv.conj(dp), d)
             frame = _q(frame_rotation, i, k)
             c = qv.mul(qv.conj(frame), qv.mul(d, frame))

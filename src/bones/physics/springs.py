@@ -56,7 +56,7 @@ from bones.physics.colliders import (
 )
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import BoneKey, Skeleton
+from bones.skeleton.skeleton import ABSOLUTE_ANGLE, BoneKey, Skeleton
 
 #: Force laws (see the module docstring).
 MODELS = ("spine", "vrm")
@@ -432,7 +432,7 @@ class Springs:
         flat, shape = flat_pose(self.skeleton, pose)
         n = flat.translation.shape[0]
         world = fk(self.skeleton, flat)
-        frame = self._frame_inputs(world, flat.length)
+        frame = self._frame_inputs(world, flat)
         state = self._state
         if state is None or state["x"].shape[0] != n:
             if state is not None:
@@ -481,21 +481,36 @@ class Springs:
             raise ValueError("mix must be within [0, 1]")
         return np.ascontiguousarray(m)
 
-    def _frame_inputs(self, world: NDArray[np.float64], length: NDArray[np.float64]
+    def _composable(self, local: Pose) -> NDArray[np.float64]:
+        """The local rotations (N, J, 4) where the chains' frames may be composed from them
+        (3D, every scale uniform and positive, no absolute angle), else an empty (N, 0, 4)."""
+        n = local.translation.shape[0]
+        scale = local.scale
+        if self.dim != 3 or (self.skeleton.flags & ABSOLUTE_ANGLE).any() \
+                or not ((scale > 0).all() and (scale == scale[..., :1]).all()):
+            return np.empty((n, 0, 4))
+        return local.rotation
+
+    def _frame_inputs(self, world: NDArray[np.float64], local: Pose
                       ) -> dict[str, NDArray[np.float64]]:
         """A frame's animated inputs: "inputs" (N, K, INPUT_COLUMNS), "frame_rotation"
-        (N, K, 4) and the packed "colliders" (N, C, 12)."""
+        (N, K, 4) and the packed "colliders" (N, C, 12), from the world matrices and the flat
+        local pose."""
         n = world.shape[0]
+        length = local.length
         k = len(self.bone_ids)
-        args = (world, np.ascontiguousarray(length), self.bone_ids, self.ends, self.frames,
-                self.pivots, self.carriers, self.rest_dirs)
         if self._numpy(n * k):
-            packed, frame_rotation = inputs_numpy(*args)
+            packed, frame_rotation = inputs_numpy(world, length, self.bone_ids, self.ends,
+                                                  self.frames, self.pivots, self.carriers,
+                                                  self.rest_dirs)
         else:
             from bones.physics import _spring_kernels
 
             packed, frame_rotation = np.empty((n, k, INPUT_COLUMNS)), np.empty((n, k, 4))
-            _spring_kernels.inputs(n * k, *args, packed, frame_rotation)
+            _spring_kernels.inputs(n * k, world, np.ascontiguousarray(length),
+                                   self._composable(local), self.bone_ids, self.ends,
+                                   self.frames, self.parents, self.pivots, self.carriers,
+                                   self.rest_dirs, packed, frame_rotation)
         return {"inputs": packed, "frame_rotation": frame_rotation,
                 "colliders": self._collider_rows(world)}
 
@@ -605,7 +620,8 @@ class Springs:
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.advance(n * k * len(weights), *args, np.empty((n, k, 16)), failed)
+            _spring_kernels.advance(n * k * len(weights), *args, np.empty((n, k, 16)),
+                                    np.empty((n, 12)), failed)
         bad = failed[failed >= 0]
         if bad.size:
             character = int(np.flatnonzero(failed >= 0)[0])
