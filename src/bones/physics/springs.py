@@ -170,6 +170,8 @@ class Springs:
         self._mix_default = params[:, MIX].copy()
         self._state: dict[str, Any] | None = None
         self._teleport: bool | tuple[NDArray, NDArray] = False
+        self._spare: dict[str, NDArray] | None = None
+        self._scratches: dict[str, NDArray] = {}
         #: "auto" (NumPy for small work while Numba is not loaded, else the kernels),
         #: "numpy" (the reference) or "numba".
         self.backend = "auto"
@@ -458,6 +460,8 @@ class Springs:
         if steps:
             self._advance(state, frame, _weights(ends, state["span"] / span
                                                  if state["older"] is not None else 0.0))
+        dropped = state["older"]
+        self._spare = dropped if dropped is not state["frame"] else None
         state["older"], state["span"] = state["frame"], span
         state["frame"] = frame
         mixes = self._mixes(mix, n, shape)
@@ -480,6 +484,23 @@ class Springs:
         if not ((m >= 0) & (m <= 1)).all():
             raise ValueError("mix must be within [0, 1]")
         return np.ascontiguousarray(m)
+
+    def _buffers(self, n: int, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """Arrays for a frame's inputs and frame rotations: those of the frame the last step
+        let go of where they fit (fresh large buffers cost a page fault per page), else new
+        ones."""
+        spare, self._spare = self._spare, None
+        if spare is not None and spare["inputs"].shape == (n, k, INPUT_COLUMNS) \
+                and spare["frame_rotation"].shape == (n, k, 4):
+            return spare["inputs"], spare["frame_rotation"]
+        return np.empty((n, k, INPUT_COLUMNS)), np.empty((n, k, 4))
+
+    def _scratch(self, name: str, shape: tuple[int, ...]) -> NDArray[np.float64]:
+        """A scratch array kept between steps (the kernels overwrite it before reading)."""
+        a = self._scratches.get(name)
+        if a is None or a.shape != shape:
+            a = self._scratches[name] = np.empty(shape)
+        return a
 
     def _composable(self, local: Pose) -> NDArray[np.float64]:
         """The local rotations (N, J, 4) where the chains' frames may be composed from them
@@ -506,7 +527,7 @@ class Springs:
         else:
             from bones.physics import _spring_kernels
 
-            packed, frame_rotation = np.empty((n, k, INPUT_COLUMNS)), np.empty((n, k, 4))
+            packed, frame_rotation = self._buffers(n, k)
             _spring_kernels.inputs(n * k, world, np.ascontiguousarray(length),
                                    self._composable(local), self.bone_ids, self.ends,
                                    self.frames, self.parents, self.pivots, self.carriers,
@@ -620,8 +641,8 @@ class Springs:
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.advance(n * k * len(weights), *args, np.empty((n, k, 16)),
-                                    np.empty((n, 12)), failed)
+            _spring_kernels.advance(n * k * len(weights), *args, self._scratch("work", (n, k, 16)),
+                                    self._scratch("rows", (n, 12)), failed)
         bad = failed[failed >= 0]
         if bad.size:
             character = int(np.flatnonzero(failed >= 0)[0])
@@ -634,7 +655,7 @@ class Springs:
                      mixes: NDArray[np.float64]) -> NDArray[np.float64]:
         n, k = frame["inputs"].shape[:2]
         alpha = state["acc"] / self.h
-        out = np.empty((n, k, 4))
+        out = self._scratch("corrections", (n, k, 4))
         args = (state["d_prev"], state["d_cur"], self.parents, frame["frame_rotation"],
                 alpha, np.ascontiguousarray(mixes), out)
         if self._numpy(n * k):
