@@ -139,3 +139,42 @@ def test_info_on_a_small_morph_file_does_not_import_numba(tmp_path):
     modules, _ = imported_by("info", str(path), cwd=tmp_path)
     assert not heavy(modules, KERNELS)
     assert "bones.io.gltf.targets" in modules       # the report is real
+
+
+def test_a_weight_track_of_three_targets_reads_back_from_glb(tmp_path):
+    """Three targets make weights outputs of 3 scalars per key, still SCALAR accessors."""
+    asset = morphed_asset()
+    (skin,) = asset.skins
+    dense = skin.morphs.dense()
+    third = np.zeros((1, 6, 3))
+    third[0, [2, 4]] = [[0.0, 0.4, 0.0], [-0.2, 0.0, 0.1]]
+    three = Morphs.from_dense(np.concatenate([dense, third]), names=["a", "b", "c"],
+                              weights=[0.0, 0.5, 0.25])
+    keys = np.array([[0.0, 0.0, 0.0], [1.0, 0.5, 0.25], [0.0, 1.0, 0.75]])
+    clip = Clip("three", asset.skeleton, [],
+                morph_tracks=[WeightsTrack("face", [0.0, 1.0, 2.0], keys)])
+    asset = Asset(asset.skeleton, {"three": clip}, [skin.replace(morphs=three)])
+    bones.save(asset, tmp_path / "three.glb")
+    back = bones.load(tmp_path / "three.glb")
+    (track,) = back.clips["three"].morph_tracks
+    assert back.skins[0].morphs.n_targets == 3 and track.n_targets == 3
+    np.testing.assert_allclose(back.clips["three"].sample_morphs(0.5)[track.mesh],
+                               [0.5, 0.25, 0.125], atol=1e-7)
+    np.testing.assert_allclose(back.skins[0].morphs.dense(), three.dense(), atol=1e-7)
+
+
+def test_skin_command_applies_the_clip_weights(tmp_path, capsys):
+    asset = morphed_asset()
+    bones.save(asset, tmp_path / "face.glb")
+    out = tmp_path / "v.npy"
+    assert main(["skin", str(tmp_path / "face.glb"), "--clip", "talk", "--time", "0.25",
+                 "-o", str(out)]) == 0
+    got = np.load(out)
+    (skin,) = asset.skins
+    clip = asset.clips["talk"]
+    world = bones.fk(asset.skeleton, clip.sample(0.25))
+    # talk's weights at 0.25 s are halfway from (0, 0) to (1, 0.5); base plus deltas by hand
+    rest = skin.positions + 0.5 * skin.morphs.dense()[0] + 0.25 * skin.morphs.dense()[1]
+    by_hand = skin.replace(positions=rest, morphs=None).deform(world)
+    np.testing.assert_allclose(got, by_hand, atol=1e-5)
+    assert np.abs(got - skin.deform(world, morph_weights=[0.25, 0.0])).max() > 0.05

@@ -1,6 +1,7 @@
 """glTF morph targets of a mesh primitive as :class:`bones.skin.Morphs`, kept sparse.
 
-Each target's POSITION, NORMAL and TANGENT accessors hold per-vertex deltas. A sparse
+Each target's POSITION, NORMAL and TANGENT accessors hold per-vertex deltas (other
+attributes, such as TEXCOORD_0, are not kept: a warning names them). A sparse
 accessor without a bufferView (the form exporters use for targets that move few vertices)
 is read as its indices and values, never made dense; a dense accessor keeps the rows that
 are not zero. Target names come from the mesh's ``extras.targetNames``, default weights
@@ -16,9 +17,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.io.gltf.container import JsonView, fields
-from bones.io.gltf.data import COMPONENTS, is_int
+from bones.io.gltf.data import is_int
 from bones.io.gltf.document import Document
 from bones.io.gltf.nodes import finite, numbers
+from bones.io.notes import listed
 from bones.skin.morphs import Morphs
 
 FLOAT = (5126,)
@@ -81,21 +83,25 @@ class TargetReader:
         self.doc = doc
 
     def morphs(self, m: int, p: int, prim: Any, count: int, names: tuple[str, ...] | None,
-               weights: NDArray[np.float64], mesh_name: str, has_normals: bool
+               weights: NDArray[np.float64], weights_key: str, has_normals: bool
                ) -> Morphs | None:
         """Primitive p of mesh m's targets as Morphs of `count` vertices (None for a
         primitive without targets). Normal deltas are dropped (with a warning) where the
-        primitive has no normals."""
+        primitive has no normals, and attributes other than POSITION, NORMAL and TANGENT
+        (TEXCOORD_n, COLOR_n) with a warning naming them and their targets."""
         targets = prim.targets or []
         if not targets:
             return None
         parts: list[dict[str, NDArray]] = []
         kept = set()
+        unread: dict[str, list[str]] = {}   # attribute bones does not morph -> its targets
         for t, target in enumerate(targets):
             label = f"'{names[t]}'" if names else str(t)
             here = (f"mesh {m} primitive {p} target {label} "
                     f"(meshes[{m}].primitives[{p}].targets[{t}])")
             attrs = fields(target)
+            for key in attrs.keys() - _ATTRIBUTES.keys():
+                unread.setdefault(key, []).append(label)
             read: dict[str, tuple[NDArray[np.int64], NDArray[np.float64]]] = {}
             for key, (attr, kind) in _ATTRIBUTES.items():
                 if attrs.get(key) is None:
@@ -106,11 +112,15 @@ class TargetReader:
                 read[attr] = self._deltas(attrs[key], f"{here} {key}", kind, count)
             parts.append(read)
             kept.update(read)
+        for key in sorted(unread):
+            self.doc.diag.warn(f"mesh {m} primitive {p}: morph target(s) "
+                               f"{listed(unread[key])} move {key}"[:300] + ", which bones "
+                               "does not morph; those deltas are not kept")
         if "dropped normals" in kept:
             self.doc.diag.warn(f"mesh {m} primitive {p}: morph targets move NORMAL but the "
                                "primitive has no NORMAL; the normal deltas are not kept")
         return _joined(count, parts, [a for a in ("positions", "normals", "tangents")
-                                      if a in kept], names, weights, mesh_name)
+                                      if a in kept], names, weights, weights_key)
 
     def _deltas(self, i: Any, where: str, kind: str, count: int
                 ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
@@ -130,7 +140,7 @@ class TargetReader:
                                 f"primitive's POSITION {count}")
             ids = np.flatnonzero(dense.any(axis=1))
             # the same accessor may serve many targets: each one's copy counts
-            data._spend(len(ids) * 32, f"accessor {i} ({where})")
+            data.spend(len(ids) * 32, f"accessor {i} ({where})")
             vals = dense[ids]
         return ids, vals
 
@@ -147,26 +157,16 @@ class TargetReader:
             raise doc.error(f"{here}: count must be the primitive's POSITION count {count}, "
                             f"got {a.count!r}"[:300])
         sparse = a.sparse
-        n = sparse.count
-        if not is_int(n) or not 0 < n <= count:
-            raise doc.error(f"{here}: sparse count must be 1..{count}, got {n!r}"[:300])
-        idx_info, val_info = sparse.indices, sparse.values
-        if not isinstance(idx_info, JsonView) or not isinstance(val_info, JsonView):
-            raise doc.error(f"{here}: sparse needs indices and values objects")
-        comp = idx_info.componentType
-        if not is_int(comp) or comp not in (5121, 5123, 5125):
-            raise doc.error(f"{here}: sparse indices componentType must be 5121, 5123 or "
-                            f"5125, got {comp!r}"[:300])
-        data._spend(n * 8 + n * 3 * 8, here)
-        idx = data._packed(idx_info.bufferView, idx_info.byteOffset, n, COMPONENTS[comp][0],
-                          1, f"{here} sparse indices")[:, 0].astype(np.int64)
-        if idx[-1] >= count or (n > 1 and (idx[1:] <= idx[:-1]).any()):
-            bad = int(np.flatnonzero(np.diff(idx) <= 0)[0]) + 1 if n > 1 and (
-                np.diff(idx) <= 0).any() else n - 1
-            raise doc.error(f"{here}: sparse indices must increase strictly and stay under "
-                            f"count {count} (index {bad}: {int(idx[bad])})")
-        vals = data._packed(val_info.bufferView, val_info.byteOffset, n, np.dtype("<f4"), 3,
-                           f"{here} sparse values").astype(np.float64)
+        n = sparse.count if isinstance(sparse, JsonView) else None
+        if is_int(n) and n > 0:
+            data.spend(n * 8 + n * 3 * 8, here)
+        idx, vals = data.sparse_parts(sparse, here, count, np.dtype("<f4"), 3)
+        vals = vals.astype(np.float64)
+        backwards = np.diff(idx) <= 0
+        if backwards.any():
+            bad = int(np.flatnonzero(backwards)[0]) + 1
+            raise doc.error(f"{here}: sparse indices must increase strictly "
+                            f"(index {bad}: {int(idx[bad])})")
         if not np.isfinite(vals).all():
             e = int(np.argwhere(~np.isfinite(vals))[0, 0])
             raise doc.error(f"{here}: sparse value {e} (vertex {int(idx[e])}) is "
@@ -175,7 +175,7 @@ class TargetReader:
 
 
 def _joined(count: int, parts: list[dict[str, tuple[NDArray, NDArray]]], attrs: list[str],
-            names: tuple[str, ...] | None, weights: NDArray[np.float64], mesh_name: str
+            names: tuple[str, ...] | None, weights: NDArray[np.float64], weights_key: str
             ) -> Morphs:
     """Morphs from each target's (ids, deltas) per attribute: a target's entries are the
     vertices any of its attributes moves (zero deltas for an attribute that does not)."""
@@ -194,4 +194,4 @@ def _joined(count: int, parts: list[dict[str, tuple[NDArray, NDArray]]], attrs: 
     joined = {a: np.concatenate(v) for a, v in values.items()}
     positions = joined.pop("positions", np.zeros((int(offsets[-1]), 3)))
     return Morphs(count, offsets, np.concatenate(ids_per_target), positions, **joined,
-                  names=names, weights=weights, mesh=mesh_name)
+                  names=names, weights=weights, mesh=weights_key)
