@@ -64,31 +64,23 @@ def tips_at_sixths(skeleton, fps: float, seconds: float = 4.0, time_scale: float
 PARAMS = {"stiffness": 100.0, "damping": 6.0, "gravity": (0.0, -200.0)}
 
 
-@pytest.mark.parametrize("fps", [30, 144])
-def test_same_motion_at_any_frame_rate(fps):
-    s = tail_skeleton()
-    chain_length = 60.0
-    reference = tips_at_sixths(s, 60, **PARAMS)
-    other = tips_at_sixths(s, fps, **PARAMS)
-    assert set(other) == set(reference)
-    moved = max(np.linalg.norm(reference[k] - reference[0]) for k in reference)
-    assert moved > 0.3 * chain_length          # the tail really swings
-    worst = max(np.linalg.norm(other[k] - reference[k]) for k in reference)
-    assert worst <= 0.01 * chain_length
+VRM_3D = {"model": "vrm", "stiffness": 40.0, "drag": 0.15, "gravity": (0.0, -150.0, 0.0)}
 
 
-@pytest.mark.parametrize("fps", [30, 60, 144])
-def test_same_vrm_motion_at_any_frame_rate_in_3d(fps):
-    """The VRM law in 3D (a four-bone tail on a swaying, turning root) at 30, 60 and 144
-    fps: the chain's tip within 1% of its length of the same motion at 60 fps."""
-    s = tail_skeleton(4, dim=3)
-    chain_length = 40.0
-    vrm = {"model": "vrm", "stiffness": 40.0, "drag": 0.15, "gravity": (0.0, -150.0, 0.0)}
-    reference = tips_at_sixths(s, 60, **vrm)
-    other = tips_at_sixths(s, fps, **vrm)
+@pytest.mark.parametrize(("case", "fps"), [("spine 2D", 30), ("spine 2D", 144),
+                                           ("vrm 3D", 30), ("vrm 3D", 60), ("vrm 3D", 144)])
+def test_same_motion_at_any_frame_rate(case, fps):
+    """The chain's tip at 30, 60 or 144 fps within 1% of its length of the same motion at
+    60 fps: a six-bone 2D tail under the spine law, a four-bone 3D tail under the VRM law."""
+    if case == "spine 2D":
+        s, params, chain_length, swing = tail_skeleton(), PARAMS, 60.0, 0.3
+    else:
+        s, params, chain_length, swing = tail_skeleton(4, dim=3), VRM_3D, 40.0, 0.2
+    reference = tips_at_sixths(s, 60, **params)
+    other = tips_at_sixths(s, fps, **params)
     assert set(other) == set(reference)
     moved = max(np.linalg.norm(reference[k] - reference[0]) for k in reference)
-    assert moved > 0.2 * chain_length          # the tail really swings
+    assert moved > swing * chain_length          # the tail really swings
     worst = max(np.linalg.norm(other[k] - reference[k]) for k in reference)
     assert worst <= 0.01 * chain_length
 

@@ -18,8 +18,9 @@ Two force laws, chosen per chain:
   movement faster than this is carried along without lag, so a fast dash or a jump cut
   cannot whip the hair) and ``mix`` (0..1).
 - ``"vrm"``, VRMC_springBone 1.0's joint settings: ``stiffness`` (the push toward the
-  animated direction, units/s), ``drag`` (dragForce, 0..1, the share of velocity lost per
-  step), ``gravity`` (gravityDir × gravityPower, units/s), ``hit_radius`` (hitRadius) and the
+  rest direction: parent world rotation · rest local rotation · rest bone axis, units/s),
+  ``drag`` (dragForce, 0..1, the share of velocity lost per step at ``rate``), ``gravity``
+  (gravityDir × gravityPower, units/s), ``hit_radius`` (hitRadius), ``centers`` and the
   sphere and capsule colliders; :func:`bones.physics.vrm.springs_from_vrm` builds them from
   a glTF file's extension as authored.
 
