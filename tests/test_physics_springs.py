@@ -64,15 +64,23 @@ def tips_at_sixths(skeleton, fps: float, seconds: float = 4.0, time_scale: float
 PARAMS = {"stiffness": 100.0, "damping": 6.0, "gravity": (0.0, -200.0)}
 
 
-@pytest.mark.parametrize("fps", [30, 144])
-def test_same_motion_at_any_frame_rate(fps):
-    s = tail_skeleton()
-    chain_length = 60.0
-    reference = tips_at_sixths(s, 60, **PARAMS)
-    other = tips_at_sixths(s, fps, **PARAMS)
+VRM_3D = {"model": "vrm", "stiffness": 40.0, "drag": 0.15, "gravity": (0.0, -150.0, 0.0)}
+
+
+@pytest.mark.parametrize(("case", "fps"), [("spine 2D", 30), ("spine 2D", 144),
+                                           ("vrm 3D", 30), ("vrm 3D", 60), ("vrm 3D", 144)])
+def test_same_motion_at_any_frame_rate(case, fps):
+    """The chain's tip at 30, 60 or 144 fps within 1% of its length of the same motion at
+    60 fps: a six-bone 2D tail under the spine law, a four-bone 3D tail under the VRM law."""
+    if case == "spine 2D":
+        s, params, chain_length, swing = tail_skeleton(), PARAMS, 60.0, 0.3
+    else:
+        s, params, chain_length, swing = tail_skeleton(4, dim=3), VRM_3D, 40.0, 0.2
+    reference = tips_at_sixths(s, 60, **params)
+    other = tips_at_sixths(s, fps, **params)
     assert set(other) == set(reference)
     moved = max(np.linalg.norm(reference[k] - reference[0]) for k in reference)
-    assert moved > 0.3 * chain_length          # the tail really swings
+    assert moved > swing * chain_length          # the tail really swings
     worst = max(np.linalg.norm(other[k] - reference[k]) for k in reference)
     assert worst <= 0.01 * chain_length
 
@@ -221,6 +229,42 @@ def test_inertia_zero_follows_the_character():
     np.testing.assert_allclose(out.rotation, ref.rotation, atol=1e-9)
 
 
+@pytest.mark.parametrize("dim", [2, 3])
+def test_inertia_zero_follows_a_turning_character_rigidly(dim):
+    """Carried with the character's turn as well as its movement, a chain at rest in the
+    character's frame stays at rest: the output is the animation, bone for bone."""
+    s = tail_skeleton(3, dim=dim)
+    springs = Springs(s, [("T0", "T2")], inertia=0.0, stiffness=100.0, damping=6.0)
+    for f in range(60):
+        pose = s.rest_pose()
+        pose.translation[0, :2] = (40 * f * H, 10 * np.sin(3 * f * H))
+        a = 2.5 * f * H
+        if dim == 2:
+            pose.rotation[0] = a
+        else:
+            pose.rotation[0] = (np.cos(a / 2), 0.0, 0.0, np.sin(a / 2))
+        out = springs.step(pose, H)
+        np.testing.assert_allclose(bones.fk(s, out), bones.fk(s, pose), atol=1e-9)
+
+
+def test_a_hitch_ends_its_steps_at_the_frame():
+    """A frame longer than MAX_STEPS steps runs its capped steps over the whole frame: the
+    chain ends the frame hanging from where the character is, not from where it was part
+    of the way."""
+    from bones.physics.springs import MAX_STEPS
+
+    s = tail_skeleton(2)
+    springs = Springs(s, [("T0", "T1")], **PARAMS)
+    for _ in range(5):
+        springs.step(s.rest_pose(), H)
+    pose = s.rest_pose()
+    pose.translation[0, 0] = 100.0
+    hitch = 5 * MAX_STEPS * H
+    springs.step(pose, hitch)
+    head = bones.heads(bones.fk(s, pose))[s.index("T0")]
+    assert np.linalg.norm(springs.particles[0, 0] - head) == pytest.approx(10.0, abs=1e-9)
+
+
 def test_mix_zero_is_the_animation_and_mix_is_keyable():
     s = tail_skeleton(3)
     springs = Springs(s, [("T0", "T2")], **PARAMS)
@@ -291,12 +335,15 @@ def _mixed_3d_springs(backend: str) -> tuple[Springs, bones.Skeleton]:
         limit={"R0": 2.0}, hit_radius=0.05,
         colliders=[BoneSphere("Head", (0.0, 0.0, 0.0), 0.25), Sphere((0.0, 0.5, 0.3), 0.4),
                    Plane((0.0, 0.2, 0.0), (0.0, 1.0, 0.0))],
-        collider_groups=[[0, 2], [0, 1, 2]])
+        collider_groups=[[0, 2], [0, 1, 2]], centers=["Hips", None])
     springs.backend = backend
     return springs, s
 
 
-def test_kernels_match_numpy_reference():
+@pytest.mark.parametrize("stretched", [False, True])
+def test_kernels_match_numpy_reference(stretched):
+    """Every feature at once; stretched: a non-uniform scale on the head, so the kernel reads
+    the chains' frames from the world matrices instead of composing the local rotations."""
     runs = {}
     for backend in ("numpy", "numba"):
         springs, s = _mixed_3d_springs(backend)
@@ -308,6 +355,9 @@ def test_kernels_match_numpy_reference():
             pose.translation[:, 0, 0] = np.sin(3 * t) * np.array([0.5, 1.0, 2.0])
             a = 0.8 * np.sin(2 * t)
             pose.rotation[:, 1] = (np.cos(a / 2), 0.0, np.sin(a / 2), 0.0)
+            pose.rotation[:, 0] = (np.cos(a / 3), np.sin(a / 3), 0.0, 0.0)
+            if stretched:
+                pose.scale[:, 1] = (1.0, 1.2, 0.9)
             if f == 60:
                 springs.teleport()
                 pose.translation[:, 0, 2] += 5.0
