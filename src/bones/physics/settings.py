@@ -147,7 +147,7 @@ class _Checker:
         if not isinstance(value, dict):
             raise self.fail(where, f"expected an object, got {type(value).__name__}")
         kind = value.get("type")
-        if kind not in COLLIDER_FIELDS:
+        if not isinstance(kind, str) or kind not in COLLIDER_FIELDS:
             raise self.fail(f"{where}.type", f"expected one of {', '.join(COLLIDER_FIELDS)}, "
                             f"got {kind!r}")
         fields = dict(COLLIDER_FIELDS[kind])

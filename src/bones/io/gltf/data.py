@@ -182,15 +182,13 @@ class BinaryData:
                              f"{self.max_unbacked_bytes})")
 
     def accessor(self, i: Any, where: str, *, types: tuple[str, ...],
-                 components: tuple[int, ...] | None = None, normalize: bool = True
-                 ) -> NDArray:
+                 components: tuple[int, ...] | None = None) -> NDArray:
         """Accessor `i` as a read-only array (count, width) (width 1 for SCALAR, 16 for
         MAT4...), made once however often it is asked for.
 
         types: the accessor types allowed here; components: the componentTypes allowed
         (any by default). Normalised integers become float64 in [0, 1] or [-1, 1]; floats
-        become float64; other integers keep an integer dtype. normalize: has no effect (the
-        accessor's own ``normalized`` decides).
+        become float64; other integers keep an integer dtype.
         """
         accessors = self.gltf.accessors
         if type(i) is not int or not 0 <= i < len(accessors or ()):

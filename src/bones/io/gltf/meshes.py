@@ -108,7 +108,7 @@ class MeshReader:
             if attrs.get(f"WEIGHTS_{s}") is None:
                 raise doc.error(f"{where}: JOINTS_{s} without WEIGHTS_{s}")
             j = doc.data.accessor(attrs[f"JOINTS_{s}"], f"{where} JOINTS_{s}",
-                                  types=("VEC4",), components=(5121, 5123), normalize=False)
+                                  types=("VEC4",), components=(5121, 5123))
             w = doc.data.accessor(attrs[f"WEIGHTS_{s}"], f"{where} WEIGHTS_{s}",
                                   types=("VEC4",), components=(5126, 5121, 5123))
             if w.dtype.kind != "f":
