@@ -342,15 +342,18 @@ def corrections(d_prev, d_cur, parents, frame_rotation, alpha, mix, out):
     """Each bone's local correction (N, K, 4): the turn C with new local = C · animated local,
     from the world turns interpolated at `alpha` between the last two steps, conjugated into
     the animated parent frame (frame_rotation (N, K, 4)) and eased toward the identity by
-    mix (N, K) (0 the animation, 1 the simulation)."""
+    mix (N, K) (0 the animation, 1 the simulation). Parents come before their children
+    (parents[k] < k): out first holds the interpolated world turns, then is filled from the
+    last bone back, so each parent's turn is read once computed and before it is replaced."""
     ident = (1.0, 0.0, 0.0, 0.0)
     for i in prange(d_cur.shape[0]):
         for k in range(parents.shape[0]):
-            d = qv.nlerp(_q(d_prev, i, k), _q(d_cur, i, k), alpha)
+            _put(out, i, k, qv.nlerp(_q(d_prev, i, k), _q(d_cur, i, k), alpha))
+        for k in range(parents.shape[0] - 1, -1, -1):
+            d = _q(out, i, k)
             parent = parents[k]
             if parent >= 0:
-                dp = qv.nlerp(_q(d_prev, i, parent), _q(d_cur, i, parent), alpha)
-                d = qv.mul(qv.conj(dp), d)
+                d = qv.mul(qv.conj(_q(out, i, parent)), d)
             frame = _q(frame_rotation, i, k)
             c = qv.mul(qv.conj(frame), qv.mul(d, frame))
             m = mix[i, k]
