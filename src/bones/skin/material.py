@@ -11,6 +11,7 @@ the base colour.
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field, replace
 from typing import Any
 
@@ -34,12 +35,21 @@ def _image(a: ArrayLike) -> NDArray[np.uint8]:
 
 def _vector(value: Any, n: int, name: str, low: float | None = 0.0,
             high: float | None = None) -> tuple[float, ...]:
-    v = np.asarray(value, dtype=np.float64).reshape(-1)
-    if v.shape != (n,) or not np.isfinite(v).all():
+    if isinstance(value, (tuple, list)):
+        items: Any = value
+    elif isinstance(value, (int, float)):
+        items = (value,)
+    else:
+        items = np.asarray(value, dtype=np.float64).reshape(-1).tolist()
+    try:
+        v = tuple(float(x) for x in items)
+    except (TypeError, ValueError, OverflowError):
+        v = ()
+    if len(v) != n or not all(math.isfinite(x) for x in v):
         raise ValueError(f"{name} must be {n} finite numbers, got {value!r}")
-    if (low is not None and (v < low).any()) or (high is not None and (v > high).any()):
-        raise ValueError(f"{name} {v.tolist()} must lie in {low}..{high}")
-    return tuple(float(x) for x in v)
+    if (low is not None and min(v) < low) or (high is not None and max(v) > high):
+        raise ValueError(f"{name} {list(v)} must lie in {low}..{high}")
+    return v
 
 
 @dataclass(frozen=True, eq=False)

@@ -61,7 +61,7 @@ class MaterialReader:
     def _number(self, obj: dict, key: str, default: float, where: str, low: float = 0.0,
                 high: float | None = 1.0) -> float:
         v = obj.get(key, default)
-        if type(v) not in _NUMBER or not np.isfinite(float(v)) or v < low or (
+        if type(v) not in _NUMBER or not abs(v) < 1e308 or v < low or (
                 high is not None and v > high):
             span = f"{low:g}..{high:g}" if high is not None else f">= {low:g}"
             raise self.doc.error(f"{where} {key} must be a number in {span}, got {v!r}"[:200])
@@ -71,10 +71,9 @@ class MaterialReader:
                  low: float | None = 0.0, high: float | None = 1.0) -> tuple[float, ...]:
         v = obj.get(key, list(default))
         ok = type(v) is list and len(v) == len(default) and all(type(x) in _NUMBER for x in v)
-        if ok:
-            a = np.array(v, dtype=np.float64) if all(abs(x) < 1e308 for x in v) else None
-            ok = a is not None and bool(np.isfinite(a).all()) and (
-                low is None or bool((a >= low).all())) and (high is None or bool((a <= high).all()))
+        if ok:       # abs(x) < 1e308: finite (NaN fails it), and no int float() overflows
+            ok = all(abs(x) < 1e308 for x in v) and (low is None or min(v) >= low) and (
+                high is None or max(v) <= high)
         if not ok:
             span = "" if low is None else f" in {low:g}..{high:g}" if high is not None else ""
             raise self.doc.error(f"{where} {key} must be {len(default)} numbers{span}, got "
