@@ -14,8 +14,8 @@ from numba import njit, prange
 
 from bones._threads import kernel_pair
 from bones.math import _scalar as qv
+from bones.physics.colliders import BOX, CAPSULE, PLANE, SPHERE
 
-PLANE, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
 #: A 2D chain solve stops after this many steps that bring its effector no nearer.
 STALL_STEPS = 4
 

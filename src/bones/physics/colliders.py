@@ -23,6 +23,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.math.quaternion import rotate_vectors
+
 #: Collider kinds in a packed row's first column.
 PLANE, SPHERE, CAPSULE, BOX = 0, 1, 2, 3
 #: Columns of a packed collider row: kind, a (3), b (3), radius, rotation (4).
@@ -293,18 +295,11 @@ def signed_distance(packed: NDArray[np.float64], points: NDArray[np.float64]
     return n - r, normal
 
 
-def _rotate(q: NDArray[np.float64], v: NDArray[np.float64]) -> NDArray[np.float64]:
-    """Vectors v (..., 3) turned by unit quaternions q (..., 4), broadcast together."""
-    w, u = q[..., :1], q[..., 1:4]
-    t = 2.0 * np.cross(u, v)
-    return v + w * t + np.cross(u, t)
-
-
 def _box_distance(p: NDArray[np.float64], center: NDArray[np.float64],
                   half: NDArray[np.float64], q: NDArray[np.float64]
                   ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
     conj = q * np.array([1.0, -1.0, -1.0, -1.0])
-    local = _rotate(conj, p - center)
+    local = rotate_vectors(conj, p - center)
     # 2D boxes (z half size 0) ignore z
     flat = np.broadcast_to(half[..., 2] == 0.0, local.shape[:-1])
     local = local.copy()
@@ -323,4 +318,4 @@ def _box_distance(p: NDArray[np.float64], center: NDArray[np.float64],
     safe = np.where(out_len > 0.0, out_len, 1.0)
     out_n = sign * outside / safe[..., None]
     local_n = np.where((out_len > 0.0)[..., None], out_n, inside_n)
-    return d, _rotate(q, local_n)
+    return d, rotate_vectors(q, local_n)

@@ -30,6 +30,8 @@ from bones.ik.chain import bone_id as _bone
 from bones.physics.colliders import BOX, PLANE, SPHERE, WorldCollider, pack, signed_distance
 from bones.physics.springs import flat_pose
 from bones.pose.fk import fk
+from bones.pose.fk import heads as bone_heads
+from bones.pose.fk import tails as bone_tails
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import BoneKey, Skeleton
 
@@ -222,8 +224,8 @@ class Contacts:
         heads = np.zeros((n, len(ids), 3))
         tails = np.zeros((n, len(ids), 3))
         w = world[:, ids]
-        heads[..., :dim] = w[..., :dim, dim]
-        tails[..., :dim] = heads[..., :dim] + w[..., :dim, 0] * pose.length[:, ids, None]
+        heads[..., :dim] = bone_heads(w)
+        tails[..., :dim] = bone_tails(w, pose.length[:, ids])
         pairs = n * len(ids) * len(self._packed)
         if self.backend not in ("auto", "numpy", "numba"):
             raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
@@ -263,7 +265,9 @@ class Contacts:
             worst = self._worst(measured[0])
             left = np.flatnonzero(worst < -1.0)
             if left.size:   # some chains still inside: try the other order on those
-                other = Pose(flat.translation[left], pose_rotation(pose, left, flat),
+                # the input rotations of those rows (fancy indexing copies them)
+                other = Pose(flat.translation[left],
+                             np.reshape(pose.rotation, flat.rotation.shape)[left],
                              flat.scale[left], flat.length[left])
                 remeasured = self._rounds(other, deepest_first=False)
                 better = self._worst(remeasured[0]) > worst[left]
@@ -287,9 +291,7 @@ class Contacts:
         for _ in range(self.iterations):
             if not active.size:
                 break
-            part = pose if active.size == len(measured[0]) else \
-                Pose(pose.translation[active], pose.rotation[active], pose.scale[active],
-                     pose.length[active])
+            part = pose if active.size == len(measured[0]) else pose[active]
             self._solve_round(part, *(m[active] for m in measured), deepest_first)
             if part is not pose:
                 pose.rotation[active] = part.rotation
@@ -312,13 +314,12 @@ class Contacts:
 
     def _solve_round(self, pose: Pose, dist: NDArray, param: NDArray, normal: NDArray,
                      heads: NDArray, tails: NDArray, frames: NDArray, deepest_first: bool
-                     ) -> bool:
+                     ) -> None:
         """One round over every chain of every character (rotations of `pose` updated in
-        place); whether any bone penetrated. deepest_first: the chain's deepest touch is moved
+        place). deepest_first: the chain's deepest touch is moved
         onto the surface by the whole chain above it; else its highest penetrating bone is,
         by the bones below the lowest one already touching (so a touch made in an earlier
         round is kept; the whole chain where those cannot)."""
-        found = False
         for group in self._groups:
             d = dist[:, group, :]
             col = np.argmin(d, axis=2)
@@ -327,7 +328,6 @@ class Contacts:
             inside = deepest < -tol
             if not inside.any():
                 continue
-            found = True
             touching = deepest <= 2.5 * tol
             chars = np.flatnonzero(inside.any(axis=1))
             first = np.argmin(deepest[chars], axis=1) if deepest_first else \
@@ -347,7 +347,6 @@ class Contacts:
                         these = these[short]
                         self._lift(pose, top, k, these, col[these, g], deepest[these, g],
                                    param, normal, heads, tails, frames, float(tol[g]), True)
-        return found
 
     def _chain_roots(self, k: int, group: NDArray, touching: NDArray, s: NDArray
                      ) -> NDArray[np.int64]:
@@ -386,8 +385,7 @@ class Contacts:
             rows = sel[taken]
             pose.rotation[rows[:, None], plan[0]] = angles[taken]
             return short
-        sub = Pose(pose.translation[sel], pose.rotation[sel], pose.scale[sel],
-                   pose.length[sel])
+        sub = pose[sel]
         sub.length[:, b] *= s   # the effector: the deepest point along the bone
         solved, result = self._chain(root, b).solve(sub, target, "dls", tolerance=tol,
                                                     max_iterations=200)
@@ -471,11 +469,6 @@ class Contacts:
         for fired in self.events:
             for listener in hearers:
                 listener(fired)
-
-
-def pose_rotation(pose: Pose, rows: NDArray[np.int64], flat: Pose) -> NDArray[np.float64]:
-    """The input rotations of flattened rows `rows` (a copy)."""
-    return np.reshape(pose.rotation, flat.rotation.shape)[rows].copy()
 
 
 def query_kernel(heads: NDArray[np.float64], tails: NDArray[np.float64],
