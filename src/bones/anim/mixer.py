@@ -162,7 +162,7 @@ class Mixer:
                  morph_defaults: Mapping[str, ArrayLike] | None = None) -> None:
         self.skeleton = skeleton
         #: mesh name -> default morph weights (T,), under every layer in :meth:`morphs`
-        #: (e.g. ``{s.morphs.mesh or s.name: s.morphs.weights for s in asset.skins if
+        #: (e.g. ``{s.morph_key: s.morphs.weights for s in asset.skins if
         #: s.morphs}``); a mesh not listed starts from weights 0.
         self.morph_defaults: dict[str, NDArray[np.float64]] = {
             str(k): np.asarray(v, dtype=np.float64) for k, v in (morph_defaults or {}).items()}

@@ -9,6 +9,7 @@ from __future__ import annotations
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.anim.track import _frozen as track_frozen
 from bones.anim.track import checked_times
 
 #: Interpolations of a weights track, as glTF names them (lower case).
@@ -17,7 +18,7 @@ WEIGHT_INTERPOLATIONS = ("step", "linear", "cubicspline")
 
 def _frozen(a: ArrayLike, shape_name: str, where: str, ndim: int) -> NDArray[np.float64]:
     try:
-        arr = np.array(a, dtype=np.float64)
+        arr = track_frozen(a)
     except (TypeError, ValueError):
         raise ValueError(f"{where}: {shape_name} must be numbers") from None
     if arr.ndim != ndim:

@@ -43,7 +43,7 @@ def describe(asset: Asset) -> str:
     for k, skin in enumerate(asset.skins):
         lines.append(f"  {k}: {skin.describe()}")
         if skin.morphs is not None:
-            lines.append(f"    morph targets of {skin.morphs.mesh or skin.name!r}: "
+            lines.append(f"    morph targets of {skin.morph_key!r}: "
                          f"{skin.morphs.n_targets}")
             lines.extend(f"      {line}" for line in skin.morphs.describe())
     lines.append(f"warnings: {len(asset.warnings)}")

@@ -78,7 +78,7 @@ def run(args: argparse.Namespace) -> int:
     pose, clip, t = chosen_pose(asset, args.clip, args.time)
     weights = None
     if clip is not None and skin.morphs is not None:
-        weights = asset.clips[clip].sample_morphs(t).get(skin.morphs.mesh or skin.name)
+        weights = asset.clips[clip].sample_morphs(t).get(skin.morph_key)
     verts = skin.deform(fk(asset.skeleton, pose), args.method, dtype=np.dtype(args.dtype),
                         morph_weights=weights)
     buf = io.BytesIO()

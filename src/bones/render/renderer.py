@@ -34,7 +34,6 @@ from bones.render.shading import (
     blended,
     depths,
     material_of,
-    morph_key,
     set_material,
 )
 from bones.skeleton.skeleton import Skeleton
@@ -387,7 +386,8 @@ class Renderer:
         weights = morph_weights or {}
         later = []
         for skin in skins:
-            posed = self._pose(skin, world, gpu, method, weights.get(morph_key(skin)))
+            key = getattr(skin, "morph_key", None)    # rigid skins have no targets
+            posed = self._pose(skin, world, gpu, method, weights.get(key))
             if blended(posed.skin):
                 later.append(posed)
             else:

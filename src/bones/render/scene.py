@@ -13,7 +13,6 @@ from numpy.typing import ArrayLike, NDArray
 from bones.pose.fk import fk, heads, tails
 from bones.render.camera import Camera, Camera2D, OrbitCamera
 from bones.render.limits import MAX_FRAMES
-from bones.render.shading import morph_key
 
 if TYPE_CHECKING:
     from bones.io.asset import Asset
@@ -115,7 +114,7 @@ class Scene:
         pick = np.unique(np.linspace(0, len(world) - 1, _FRAMING_SAMPLES).round().astype(int))
         weights = self.morphs(t[pick])
         for skin in [*self.asset.skins, *(r.skin for r in self.rigid)]:
-            w = weights.get(morph_key(skin))
+            w = weights.get(getattr(skin, "morph_key", None))
             extra = {} if w is None else {"morph_weights": w[:, -1]}
             pts.append(np.asarray(skin.deform(world[pick], **extra)).reshape(-1, d))
         return np.concatenate(pts)

@@ -181,9 +181,9 @@ void main() {
 }
 """
 
-# The surface of bones.skin.Material, lit as bones.render.shading.shade computes it on the
-# CPU (keep the two alike): base colour = factor x vertex colour x texture; MASK discards
-# under the cutoff; one white directional light plus a uniform ambient; the metallic-
+# The surface of bones.skin.Material (uniforms set by bones.render.shading.set_material):
+# base colour = factor x vertex colour x texture; MASK discards under the cutoff; one white
+# directional light plus a uniform ambient; the metallic-
 # roughness split of glTF (diffuse colour base x 0.96 x (1 - metallic), specular colour
 # F0 = mix(0.04, base, metallic)) with a Blinn-Phong lobe that a rough surface spreads into
 # a broad, diffuse-like one, so that a rough metal shows its colour; emission added last.

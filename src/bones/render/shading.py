@@ -41,13 +41,6 @@ def blended(skin: Any) -> bool:
     return mat is not None and mat.blended
 
 
-def morph_key(skin: Any) -> str | None:
-    """The name clips key a skin's morph weights by (:meth:`bones.Clip.sample_morphs`): its
-    targets' mesh name, or the skin's name where that is empty; None without targets."""
-    morphs = getattr(skin, "morphs", None)
-    return None if morphs is None else (morphs.mesh or skin.name)
-
-
 def light_direction(camera: Camera) -> tuple[float, float, float]:
     """The key light: a unit vector towards it, from above and behind the camera's right
     shoulder."""

@@ -50,12 +50,6 @@ MIN_BONE_FRAMES_PER_THREAD = 20_000
 
 
 @njit(cache=True)
-def _unit(v):
-    n = qv.norm(v)
-    return (v[0] / n, v[1] / n, v[2] / n)
-
-
-@njit(cache=True)
 def _twist_toward(q, direction, axis, up):
     """q turned about the unit `direction` so that `axis` (local) rotated by it leans toward
     `up` (both seen in the parent's frame); q itself where either is along `direction`."""

@@ -271,6 +271,13 @@ class Skin:
         return self.inverse_bind.shape[0]
 
     @property
+    def morph_key(self) -> str | None:
+        """The name clips key this skin's morph weights by (:meth:`bones.Clip.sample_morphs`):
+        its targets' mesh name, or the skin's name where that is empty; None without
+        targets."""
+        return None if self.morphs is None else (self.morphs.mesh or self.name)
+
+    @property
     def n_influences(self) -> int:
         """K, the padded number of influences per vertex."""
         return self.bone_ids.shape[1]

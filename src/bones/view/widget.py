@@ -47,12 +47,11 @@ class Viewer(anywidget.AnyWidget):
             raise KeyError(f"no clip {clip!r} (the file has {', '.join(clips) or 'none'})")
         super().__init__(_esm=widget_module(), glb=payload.glb, meta=payload.meta,
                          clip=clip or (clips[0] if clips else ""), **kwargs)
-        self._payload = payload
         self._embed_static = embed_static
 
     def to_html(self) -> str:
         """The static viewer of this widget's asset, starting at its clip (see to_html)."""
-        return to_html(self._payload, self.clip or None, height=self.height)
+        return to_html(Payload(self.glb, self.meta), self.clip or None, height=self.height)
 
     def _repr_html_(self) -> str:
         return self.to_html()

@@ -303,7 +303,7 @@ def _skins(doc: g.GLTF2, buffers: _Buffers, asset: Asset, notes: list[str]
         names.append(repr(skin.name or k))
         node_of.append(bone if rigid else len(doc.nodes) - 1)
         if skin.morphs is not None and skin.morphs.n_targets:
-            key = skin.morphs.mesh or skin.name
+            key = skin.morph_key
             morph_nodes.setdefault(key, []).append((node_of[-1], skin.morphs.n_targets))
             keyed.append((skin.name, key, node_of[-1]))
     read_keys = morph_keys({n: node.mesh for n, node in enumerate(doc.nodes)
