@@ -563,6 +563,10 @@ def _group(n, g, hold, i, u, h, group_track0, seg0, val0, width, kind, seg_code,
         out[tgt + 3] = q3 * inv
 
 
+#: No setup-pose runs to write (the fill of a call that samples every channel itself).
+_NO_FILL = np.zeros((0, 5), dtype=np.int64)
+
+
 @njit(cache=True, error_model="numpy", inline="always")
 def _fill_row(n, rows, rest, fill, out):
     """Row n of `rows` poses: the setup pose's runs of columns that the tracks do not write,
@@ -657,7 +661,7 @@ def sample_one(t, wrap, reverse, duration, ints, floats, cursor, base, buf, worl
     times = np.empty(1)
     times[0] = local_time(t, duration, wrap, reverse)
     _run_rows(0, 1, np.zeros(1, dtype=np.int64), times, ints, floats, target, target,
-              np.zeros((0, 5), dtype=np.int64), cursor, buf)
+              _NO_FILL, cursor, buf)
     if with_world:
         _world(ints, buf, world)
 
@@ -748,7 +752,7 @@ def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf
     for tr in range(target.shape[0]):
         tbase[tr] = place[target[tr]]
     _run_rows(0, n_rows, ids, times, ints, floats, tbase,
-              np.full(target.shape[0], keyed, dtype=np.int64), np.zeros((0, 5), dtype=np.int64),
+              np.full(target.shape[0], keyed, dtype=np.int64), _NO_FILL,
               np.full(iv[1].shape[0] - 1, -1, dtype=np.int64), flat_rows)
     # the running blend, one slot at a time over all characters, in place in slot 0's
     # block: pose m enters by w_m / (w_0 + ... + w_m)
