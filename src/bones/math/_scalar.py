@@ -43,8 +43,21 @@ def conj(q):
 
 @njit(cache=True)
 def normalized(q):
-    n = math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
-    return (q[0] / n, q[1] / n, q[2] / n, q[3] / n)
+    """q divided by its length (one division, four multiplications)."""
+    inv = 1.0 / math.sqrt(q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3])
+    return (q[0] * inv, q[1] * inv, q[2] * inv, q[3] * inv)
+
+
+@njit(cache=True)
+def unit(q):
+    """q scaled to unit length without a square root where it is within 1e-6 of it (one
+    Newton step of 1 / sqrt: |result|² is 1 within 1e-12, the direction exact), else
+    :func:`normalized`. For quaternions kept unit up to rounding."""
+    n2 = q[0] * q[0] + q[1] * q[1] + q[2] * q[2] + q[3] * q[3]
+    if abs(n2 - 1.0) < 1e-6:
+        f = 1.5 - 0.5 * n2
+        return (q[0] * f, q[1] * f, q[2] * f, q[3] * f)
+    return normalized(q)
 
 
 @njit(cache=True)
@@ -70,13 +83,13 @@ def axis_angle(axis, angle):
     return (math.cos(0.5 * angle), axis[0] * s, axis[1] * s, axis[2] * s)
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def row3(a, i):
     """The 3-vector a[i, :3] of a 2D array, as a tuple."""
     return (a[i, 0], a[i, 1], a[i, 2])
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always")
 def vec3(a, i, j, c=0):
     """The 3-vector a[i, j, c:c + 3] of a 3D array, as a tuple."""
     return (a[i, j, c], a[i, j, c + 1], a[i, j, c + 2])
@@ -131,14 +144,14 @@ def arc(a, b):
     nb = norm(b)
     if na < 1e-300 or nb < 1e-300:
         return (1.0, 0.0, 0.0, 0.0)
-    c = cross(a, b)
-    d = dot(a, b) / (na * nb)
-    if d < -1.0 + 1e-12:
+    nab = na * nb
+    d = dot(a, b)
+    if d < (-1.0 + 1e-12) * nab:
         p = perpendicular(a)
         return (0.0, p[0], p[1], p[2])
-    w = 1.0 + d
-    inv = 1.0 / (na * nb)
-    return normalized((w, c[0] * inv, c[1] * inv, c[2] * inv))
+    # (|a| |b| + a·b, a × b) is the half turn's quaternion times 2 |a| |b| cos(half angle)
+    c = cross(a, b)
+    return normalized((nab + d, c[0], c[1], c[2]))
 
 
 @njit(cache=True)

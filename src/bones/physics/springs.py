@@ -47,7 +47,9 @@ from bones.ik.chain import bone_id as _bone
 from bones.math import quaternion as quat
 from bones.physics import SimulationError
 from bones.physics.colliders import (
+    CAPSULE,
     COLUMNS,
+    SPHERE,
     BoneCapsule,
     BoneCollider,
     BoneSphere,
@@ -57,7 +59,7 @@ from bones.physics.colliders import (
 )
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import ABSOLUTE_ANGLE, BoneKey, Skeleton
+from bones.skeleton.skeleton import BoneKey, Skeleton
 
 #: Force laws (see the module docstring).
 MODELS = ("spine", "vrm")
@@ -83,6 +85,9 @@ MAX_STEPS = 120
 #: The largest stiffness · step² / mass of the "spine" law (its Verlet steps stay stable
 #: and within 1e-3 of the exact spring's phase well under this).
 MAX_STIFF_STEP = 1.0
+#: The runs of consecutive characters the kernels' parallel loops hand out (at most one per
+#: character; each has its own row of scratch) and the characters a run steps together.
+SCRATCH_BLOCKS, SCRATCH_LANES = 16, 8
 #: At most this many particle steps (characters × bones × steps) run in NumPy while Numba is
 #: not loaded.
 NUMPY_MAX_WORK = 2048
@@ -168,6 +173,7 @@ class Springs:
         self._carry_frames(centers, params)
         self.params = params
         self._colliders(colliders, collider_groups)
+        self._fused_layout()
         self._mix_default = params[:, MIX].copy()
         self._state: dict[str, Any] | None = None
         self._teleport: bool | tuple[NDArray, NDArray] = False
@@ -365,6 +371,41 @@ class Springs:
         self._mask = np.ascontiguousarray(mask[:, order]) if order else \
             np.zeros((self.n_chains, 0), dtype=np.bool_)
 
+    def _fused_layout(self) -> None:
+        """What the one-pass kernel ``frame`` reads: the bones whose world transforms the
+        springs need (the chains, their segments' ends, frames, pivots, carriers and collider
+        bones, and every bone above them), parents first, as _need = (need (M,), their
+        parents' places in it (-1 a root), their flags, slots (K, 5): the places of each
+        simulated bone, its end, frame, pivot and carrier (-1 none)); _bone_shapes =
+        (places (B,), rows (B, 8): kind, offset (3), tail (3), radius) of the bone
+        colliders; _moving (C,) the packed colliders that move (the bone ones)."""
+        sk = self.skeleton
+        used = [self.bone_ids, self.ends, self.frames, self.pivots, self.carriers,
+                np.array([b for b, *_ in self._bone_rows], dtype=np.int64)]
+        wanted = set(int(b) for a in used for b in a if b >= 0)
+        for b in list(wanted):
+            p = int(sk.parents[b])
+            while p >= 0 and p not in wanted:
+                wanted.add(p)
+                p = int(sk.parents[p])
+        need = np.array(sorted(wanted), dtype=np.int64)
+        place = np.full(sk.n_bones + 1, -1, dtype=np.int64)    # place[-1] stays -1
+        place[need] = np.arange(len(need))
+        if (place[sk.parents[need]] >= np.arange(len(need))).any():
+            raise AssertionError("skeleton bones must come after their parents")
+        slots = np.stack([place[a] for a in used[:5]], axis=1)
+        shapes = np.zeros((len(self._bone_rows), 8))
+        for c, (_, offset, tail, radius, capsule) in enumerate(self._bone_rows):
+            shapes[c, 0] = CAPSULE if capsule else SPHERE
+            shapes[c, 1:1 + self.dim] = offset
+            shapes[c, 4:4 + self.dim] = tail
+            shapes[c, 7] = radius
+        self._need = (need, place[sk.parents[need]], np.ascontiguousarray(
+            sk.flags[need], dtype=np.int64), np.ascontiguousarray(slots))
+        self._bone_shapes = (place[used[5]], shapes)
+        self._moving = np.arange(len(self._world_rows) + len(self._bone_rows)) >= len(
+            self._world_rows)
+
     # ----------------------------------------------------------------- state
     def reset(self) -> None:
         """Start again: the next :meth:`step` puts every particle where the animation puts
@@ -432,42 +473,133 @@ class Springs:
             raise ValueError(f"time_scale must be finite and >= 0, got {time_scale!r}")
         if mixer is not None:
             scale *= 0.0 if mixer.paused else float(mixer.time_scale)
+        _check_fits(self.skeleton, pose)
+        n = int(np.prod(pose.shape, dtype=np.int64))
+        if self.dim == 3 and not self._numpy(n * len(self.bone_ids)):
+            return self._step_fused(pose, dt * scale, mix)
         flat, shape = flat_pose(self.skeleton, pose)
-        n = flat.translation.shape[0]
         world = fk(self.skeleton, flat)
         frame = self._frame_inputs(world, flat)
         state = self._state
-        if state is None or state["x"].shape[0] != n:
-            if state is not None:
-                raise ValueError(f"pose batch of {n} after steps of {state['x'].shape[0]}: "
-                                 "call reset() first")
+        if state is None:
             state = self._state = self._initial(frame)
             self._teleport = False
             return self._output(flat, self._corrections(state, frame, self._mixes(mix, n, shape)),
                                 shape)
+        self._check_batch(n)
         if self._teleport is not False:
             self._move_with(state, frame, self._teleport)
         self._teleport = False
-        elapsed = state["acc"] + dt * scale
+        weights = self._schedule(state, dt * scale)
+        if len(weights):
+            self._advance(state, frame, weights)
+        self._keep(state, frame, dt * scale)
+        mixes = self._mixes(mix, n, shape)
+        corr = self._corrections(state, frame, mixes)
+        return self._output(flat, corr, shape)
+
+    def _check_batch(self, n: int) -> None:
+        """ValueError where a batch of n characters follows steps of another batch size."""
+        state = self._state
+        if state is not None and state["x"].shape[0] != n:
+            raise ValueError(f"pose batch of {n} after steps of {state['x'].shape[0]}: "
+                             "call reset() first")
+
+    def _schedule(self, state: dict[str, Any], span: float) -> NDArray[np.float64]:
+        """The steps a frame of `span` seconds runs: their weights (S, 4) (see
+        :func:`_weights`; S may be 0), with the state's time left over updated."""
+        elapsed = state["acc"] + span
         steps = min(int(elapsed // self.h), MAX_STEPS)
         first = self.h - state["acc"]
-        span = dt * scale
         if steps < MAX_STEPS:
             state["acc"] = elapsed - steps * self.h
-            ends = np.minimum((first + self.h * np.arange(steps)) / span, 1.0)
+            ends = np.minimum((first + self.h * np.arange(steps)) / span, 1.0) if steps \
+                else np.zeros(0)
         else:   # a hitch: the steps it runs spread over the frame, ending at its end
             state["acc"] = 0.0
             ends = np.arange(1, steps + 1) / steps
-        if steps:
-            self._advance(state, frame, _weights(ends, state["span"] / span
-                                                 if state["older"] is not None else 0.0))
+        return _weights(ends, state["span"] / span if steps and state["older"] is not None
+                        else 0.0)
+
+    def _keep(self, state: dict[str, Any], frame: dict[str, NDArray], span: float) -> None:
+        """After a frame's steps: it becomes the state's last frame, the one before its
+        second last, and the dropped one's buffers the next frame's."""
         dropped = state["older"]
         self._spare = dropped if dropped is not state["frame"] else None
         state["older"], state["span"] = state["frame"], span
         state["frame"] = frame
+
+    def _step_fused(self, pose: Pose, span: float, mix: float | ArrayLike | None) -> Pose:
+        """:meth:`step` of a 3D pose in one kernel pass per character (the chains' world
+        transforms computed from the local pose, no FK of the rest, no copies): the output
+        shares translation, scale and length with `pose`."""
+        from bones.physics import _spring_kernels
+
+        sk, shape = self.skeleton, pose.shape
+        n, j, k = int(np.prod(shape, dtype=np.int64)), sk.n_bones, len(self.bone_ids)
+        local = [np.ascontiguousarray(a.reshape(n, *a.shape[len(shape):]), dtype=np.float64)
+                 for a in (pose.translation, pose.rotation, pose.scale, pose.length)]
+        self._check_batch(n)
+        frame = self._frame_buffers(n, k)
+        out = np.empty((n, j, 4))
         mixes = self._mixes(mix, n, shape)
-        corr = self._corrections(state, frame, mixes)
-        return self._output(flat, corr, shape)
+        failed = self._scratch("failed", (n,), np.int64)
+        state = self._state
+        none = np.zeros((0, 4))
+
+        def run(read: bool, weights: NDArray, write: bool) -> None:
+            st = state if state is not None else self._initial(frame)
+            before = st["frame"]
+            older = st["older"] or before
+            alpha = st["acc"] / self.h
+            _spring_kernels.frame(
+                n * k * max(len(weights), 1), read, write, *local, *self._need,
+                self.bone_ids, self.rest_dirs, *self._bone_shapes, len(self._world_rows),
+                older["inputs"], before["inputs"], frame["inputs"], frame["frame_rotation"],
+                before["colliders"], frame["colliders"], self._moving, self._mask,
+                self.chain_of, self.parents, self.anchors, self.params, weights, self.h,
+                st["x"], st["xp"], st["last"], st["last_turn"], st["d_prev"], st["d_cur"],
+                alpha, mixes, out, *self._thread_scratch(n, k), failed)
+            self._failures(failed, pose)
+
+        first = state is None
+        if first or self._teleport is not False:
+            run(True, none, False)
+            if state is None:
+                state = self._state = self._initial(frame)
+                weights = none
+            else:
+                self._move_with(state, frame, self._teleport)
+                weights = self._schedule(state, span)
+            self._teleport = False
+            run(False, weights, True)
+        else:
+            run(True, self._schedule(state, span), True)
+        if not first:
+            self._keep(state, frame, span)
+        result = Pose.__new__(Pose)
+        result.translation, result.scale, result.length = (pose.translation, pose.scale,
+                                                            pose.length)
+        result.rotation = out.reshape(*shape, j, 4)
+        return result
+
+    def _failures(self, failed: NDArray[np.int64], pose: Pose) -> None:
+        """The errors a kernel pass left in `failed` (see the kernel ``frame``), raised."""
+        worst = failed.min()
+        bad = failed[failed >= 0]
+        if worst >= -1 and not bad.size:
+            return
+        self._state = None
+        if worst == -2:
+            for field in ("translation", "rotation", "scale", "length"):
+                if not np.isfinite(getattr(pose, field)).all():
+                    raise ValueError(f"pose {field} is not finite; the springs were reset")
+            raise ValueError("pose transforms overflow the finite numbers; the springs were "
+                             "reset")
+        character = int(np.flatnonzero(failed >= 0)[0])
+        raise SimulationError(f"spring bone {self.bone_names[int(bad[0])]!r} of character "
+                              f"{character} blew up (its particle is not finite); the "
+                              "springs were reset")
 
     def _mixes(self, mix: float | ArrayLike | None, n: int, shape: tuple[int, ...]
                ) -> NDArray[np.float64]:
@@ -486,32 +618,35 @@ class Springs:
             raise ValueError("mix must be within [0, 1]")
         return np.ascontiguousarray(m)
 
-    def _buffers(self, n: int, k: int) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """Arrays for a frame's inputs and frame rotations: those of the frame the last step
-        let go of where they fit (fresh large buffers cost a page fault per page), else new
-        ones."""
+    def _frame_buffers(self, n: int, k: int) -> dict[str, NDArray[np.float64]]:
+        """Arrays for a frame's inputs, frame rotations and packed colliders (the world
+        ones filled in): those of the frame the last step let go of where they fit (fresh
+        large buffers cost a page fault per page), else new ones."""
         spare, self._spare = self._spare, None
-        if spare is not None and spare["inputs"].shape == (n, k, INPUT_COLUMNS) \
-                and spare["frame_rotation"].shape == (n, k, 4):
-            return spare["inputs"], spare["frame_rotation"]
-        return np.empty((n, k, INPUT_COLUMNS)), np.empty((n, k, 4))
+        if spare is not None and spare["inputs"].shape == (n, k, INPUT_COLUMNS):
+            return spare
+        rows = np.empty((n, len(self._world_rows) + len(self._bone_rows), COLUMNS))
+        rows[:, :len(self._world_rows)] = self._world_rows
+        return {"inputs": np.empty((n, k, INPUT_COLUMNS)),
+                "frame_rotation": np.empty((n, k, 4)), "colliders": rows}
 
-    def _scratch(self, name: str, shape: tuple[int, ...]) -> NDArray[np.float64]:
+    def _scratch(self, name: str, shape: tuple[int, ...], dtype: type = np.float64
+                 ) -> NDArray[Any]:
         """A scratch array kept between steps (the kernels overwrite it before reading)."""
         a = self._scratches.get(name)
         if a is None or a.shape != shape:
-            a = self._scratches[name] = np.empty(shape)
+            a = self._scratches[name] = np.empty(shape, dtype=dtype)
         return a
 
-    def _composable(self, local: Pose) -> NDArray[np.float64]:
-        """The local rotations (N, J, 4) where the chains' frames may be composed from them
-        (3D, every scale uniform and positive, no absolute angle), else an empty (N, 0, 4)."""
-        n = local.translation.shape[0]
-        scale = local.scale
-        if self.dim != 3 or (self.skeleton.flags & ABSOLUTE_ANGLE).any() \
-                or not ((scale > 0).all() and (scale == scale[..., :1]).all()):
-            return np.empty((n, 0, 4))
-        return local.rotation
+    def _thread_scratch(self, n: int, k: int) -> tuple[NDArray[np.float64], ...]:
+        """Scratch of the kernels ``frame`` and ``advance`` for n characters, one row per
+        block of characters (see the kernels' module): wpos, wrot, wscale, waxis, wlin,
+        work, rows, corr."""
+        t, b, m = min(n, SCRATCH_BLOCKS), SCRATCH_LANES, len(self._need[0])
+        return (self._scratch("wpos", (t, b, m, 3)), self._scratch("wrot", (t, b, m, 4)),
+                self._scratch("wscale", (t, b, m)), self._scratch("waxis", (t, b, m, 3)),
+                self._scratch("wlin", (t, b, m, 3, 3)), self._scratch("work", (t, b, k, 16)),
+                self._scratch("rows", (t, 12)), self._scratch("corr", (t, b, k, 4)))
 
     def _frame_inputs(self, world: NDArray[np.float64], local: Pose
                       ) -> dict[str, NDArray[np.float64]]:
@@ -528,10 +663,10 @@ class Springs:
         else:
             from bones.physics import _spring_kernels
 
-            packed, frame_rotation = self._buffers(n, k)
-            _spring_kernels.inputs(n * k, world, np.ascontiguousarray(length),
-                                   self._composable(local), self.bone_ids, self.ends,
-                                   self.frames, self.parents, self.pivots, self.carriers,
+            spare = self._frame_buffers(n, k)
+            packed, frame_rotation = spare["inputs"], spare["frame_rotation"]
+            _spring_kernels.inputs(n * k, world, np.ascontiguousarray(length), self.bone_ids,
+                                   self.ends, self.frames, self.pivots, self.carriers,
                                    self.rest_dirs, packed, frame_rotation)
         return {"inputs": packed, "frame_rotation": frame_rotation,
                 "colliders": self._collider_rows(world)}
@@ -642,8 +777,8 @@ class Springs:
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.advance(n * k * len(weights), *args, self._scratch("work", (n, k, 16)),
-                                    self._scratch("rows", (n, 12)), failed)
+            scratch = self._thread_scratch(n, k)
+            _spring_kernels.advance(n * k * len(weights), *args, scratch[5], scratch[6], failed)
         bad = failed[failed >= 0]
         if bad.size:
             character = int(np.flatnonzero(failed >= 0)[0])
@@ -664,7 +799,7 @@ class Springs:
         else:
             from bones.physics import _spring_kernels
 
-            _spring_kernels.corrections(n * k, *args)
+            _spring_kernels.corrections(n * k, *args, np.full(n, -1, dtype=np.int64))
         return out
 
     def _output(self, flat: Pose, corr: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
@@ -672,13 +807,9 @@ class Springs:
         rotation = flat.rotation
         if self.dim == 2:
             rotation[:, ids] += 2.0 * np.arctan2(corr[..., 3], corr[..., 0])
-        elif self._numpy(corr.shape[0] * corr.shape[1]):
+        else:
             turned = quat.multiply(corr, rotation[:, ids])
             rotation[:, ids] = quat.align_signs(rotation[:, ids], turned)
-        else:
-            from bones.physics import _spring_kernels
-
-            _spring_kernels.turn_rotations(corr.shape[0] * corr.shape[1], corr, ids, rotation)
         j, d = self.skeleton.n_bones, self.dim
         rot = (*shape, j) if d == 2 else (*shape, j, 4)
         out = Pose.__new__(Pose)
@@ -723,12 +854,16 @@ def _positive(value: Any, name: str) -> float:
     return v
 
 
-def flat_pose(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
-    """A copy of the pose as a batch of N, and its batch shape; ValueError where it does not
-    fit the skeleton or is not finite."""
+def _check_fits(skeleton: Skeleton, pose: Pose) -> None:
     if pose.dim != skeleton.dim or pose.n_bones != skeleton.n_bones:
         raise ValueError(f"pose ({pose.dim}D, {pose.n_bones} bones) does not fit the skeleton "
                          f"({skeleton.dim}D, {skeleton.n_bones} bones)")
+
+
+def flat_pose(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
+    """A copy of the pose as a batch of N, and its batch shape; ValueError where it does not
+    fit the skeleton or is not finite."""
+    _check_fits(skeleton, pose)
     shape = pose.shape
     n = int(np.prod(shape, dtype=np.int64))
     j, d = skeleton.n_bones, skeleton.dim
