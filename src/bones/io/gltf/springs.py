@@ -145,3 +145,51 @@ def read(doc: Document, skeleton: Skeleton, bone_of: dict[int, int]) -> dict[str
     version = ext.get("specVersion")
     return {EXTENSION: VrmSprings(tuple(colliders), tuple(groups), tuple(springs),
                                   version if isinstance(version, str) else "1.0")}
+
+
+def write(doc: Any, asset: Any) -> list[str]:
+    """Put the asset's VRM spring bones (``asset.extras["VRMC_springBone"]``, a
+    :class:`bones.physics.vrm.VrmSprings`) into the pygltflib document as the extension:
+    colliders, collider groups and springs with every joint's settings, nodes by bone (the
+    writer gives bone j node j), the extension listed in ``extensionsUsed``. Notes naming
+    what could not be written (a description that names bones the skeleton lacks)."""
+    description = asset.extras.get(EXTENSION)
+    if description is None:
+        return []
+    skeleton = asset.skeleton
+    names = set(skeleton.names)
+    bones_named = ([c.bone for c in description.colliders]
+                   + [j.bone for s in description.springs for j in s.joints]
+                   + [s.center for s in description.springs if s.center is not None])
+    missing = sorted(set(bones_named) - names)
+    if missing:
+        return [f"{EXTENSION}: names bones the skeleton lacks ({', '.join(missing[:5])}); "
+                "not written"]
+    node = skeleton.index
+    colliders = []
+    for c in description.colliders:
+        body: dict[str, Any] = {"offset": list(c.offset), "radius": c.radius}
+        if c.shape == "capsule":
+            body["tail"] = list(c.tail)
+        colliders.append({"node": node(c.bone), "shape": {c.shape: body}})
+    groups = [{"name": name, "colliders": list(members)}
+              for name, members in description.collider_groups]
+    springs = []
+    for s in description.springs:
+        spring: dict[str, Any] = {"name": s.name, "joints": [
+            {"node": node(j.bone), "hitRadius": j.hit_radius, "stiffness": j.stiffness,
+             "gravityPower": j.gravity_power, "gravityDir": list(j.gravity_dir),
+             "dragForce": j.drag_force} for j in s.joints]}
+        if s.collider_groups:
+            spring["colliderGroups"] = list(s.collider_groups)
+        if s.center is not None:
+            spring["center"] = node(s.center)
+        springs.append(spring)
+    ext: dict[str, Any] = {"specVersion": description.spec_version}
+    for key, value in (("colliders", colliders), ("colliderGroups", groups),
+                       ("springs", springs)):
+        if value:
+            ext[key] = value
+    doc.extensions = {**(doc.extensions or {}), EXTENSION: ext}
+    doc.extensionsUsed = [*(doc.extensionsUsed or []), EXTENSION]
+    return []

@@ -31,6 +31,7 @@ from bones.anim import Clip
 from bones.io.asset import Asset
 from bones.io.bvh.asset import source_channels
 from bones.io.files import write_bytes_atomic, write_text_atomic
+from bones.io.gltf import springs as gltf_springs
 from bones.io.gltf.container import glb_bytes
 from bones.io.gltf.data import is_int
 from bones.io.gltf.extras import EXTRAS_KEY
@@ -429,7 +430,8 @@ def build(asset: Asset) -> tuple[g.GLTF2, bytes, list[str]]:
             continue
         doc.animations.append(anim)
         notes.extend(clip_notes("glTF", clip))
-    kept, more = json_extras(asset.extras, skip=("gltf",))
+    notes.extend(gltf_springs.write(doc, asset))
+    kept, more = json_extras(asset.extras, skip=("gltf", gltf_springs.EXTENSION))
     notes.extend(more)
     if kept:
         doc.extras = {EXTRAS_KEY: kept}
