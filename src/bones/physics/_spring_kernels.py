@@ -179,7 +179,8 @@ def _collide(x, i, f, coll0, coll1, moving, mask, chain, radius, head, length, v
     distance of at least `radius`, keeping `length` from `head`; and whether any moved it.
     vrm: as VRMC_springBone does it instead: pushed straight out, then put back at `length`
     along the line from the head. moving (C,): the colliders that move during the frame (the
-    others are read as they are)."""
+    others are read as they are). row (12,): scratch the collider's row is read into (no
+    view of the colliders made per particle)."""
     pushed = False
     for c in range(coll0.shape[1]):
         if not mask[chain, c]:

@@ -35,6 +35,7 @@ moves the state with the character at the next step (no whip after a jump cut).
 
 from __future__ import annotations
 
+import copy
 import math
 import sys
 from collections.abc import Mapping, Sequence
@@ -465,7 +466,12 @@ class Springs:
 
         The simulation advances by dt · time_scale in steps of 1 / rate; the result is
         interpolated between the last two steps. SimulationError (naming the bone) where a
-        particle leaves the finite numbers; the pose is then not returned.
+        particle leaves the finite numbers; the pose is then not returned. ValueError where
+        a number the springs read (their chains' bones and those above them) is not finite;
+        the springs are then reset.
+
+        The result's rotation is a new array; in 3D (on the Numba kernels) its other fields
+        are `pose`'s own arrays, not copies (copy them before changing them in place).
         """
         dt = _positive(dt, "dt")
         scale = _number(time_scale, "time_scale")
@@ -532,7 +538,7 @@ class Springs:
     def _step_fused(self, pose: Pose, span: float, mix: float | ArrayLike | None) -> Pose:
         """:meth:`step` of a 3D pose in one kernel pass per character (the chains' world
         transforms computed from the local pose, no FK of the rest, no copies): the output
-        shares translation, scale and length with `pose`."""
+        shares every field but rotation with `pose`."""
         from bones.physics import _spring_kernels
 
         sk, shape = self.skeleton, pose.shape
@@ -577,9 +583,7 @@ class Springs:
             run(True, self._schedule(state, span), True)
         if not first:
             self._keep(state, frame, span)
-        result = Pose.__new__(Pose)
-        result.translation, result.scale, result.length = (pose.translation, pose.scale,
-                                                            pose.length)
+        result = copy.copy(pose)      # the other fields shared, not copied
         result.rotation = out.reshape(*shape, j, 4)
         return result
 
