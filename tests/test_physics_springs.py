@@ -9,7 +9,8 @@ import numpy as np
 import pytest
 
 import bones
-from bones.physics import BoneSphere, Plane, SimulationError, Sphere, Springs
+from bones._threads import parallel_for
+from bones.physics import BoneSphere, Plane, SimulationError, Sphere, Springs, _spring_kernels
 from bones.skeleton import SkeletonBuilder
 
 H = 1 / 60
@@ -420,3 +421,61 @@ def test_bad_input_names_the_parameter():
     springs.step(s.rest_pose(), H)
     with pytest.raises(ValueError, match="reset"):
         springs.step(s.rest_pose().broadcast_to((2,)), H)
+
+
+def test_one_pass_kernel_matches_numpy_with_flags_lengths_and_many_characters():
+    """The 3D one-pass kernel computes the chains' world transforms itself: absolute angle
+    and position flags above a chain, bone lengths, a turned and scaled parent, and a batch
+    of more characters than its scratch blocks hold, serial and on two threads, all as the
+    NumPy reference (which takes them from bones.fk)."""
+    b = SkeletonBuilder(dim=3)
+    b.add_bone("Root", length=0.3)
+    b.add_bone("Neck", "Root", translation=(0.0, 0.2, 0.0), length=0.1, flags=1)
+    b.add_bone("Head", "Neck", translation=(0.1, 0.1, 0.0), flags=2)
+    for c, x in enumerate((0.2, -0.2)):
+        prev = "Head"
+        for i in range(3):
+            b.add_bone(f"T{c}{i}", prev, translation=(x, -0.1, 0.0) if i == 0 else (0, -0.2, 0),
+                       length=0.05)
+            prev = f"T{c}{i}"
+    s = b.build()
+    n = 700     # 700 characters x 6 bones: enough work for the parallel variant
+    rng = np.random.default_rng(3)
+    phase = rng.uniform(0, 2 * np.pi, n)
+    runs = {}
+    for name, threads in (("numpy", None), ("numba", 1), ("numba-2", 2)):
+        springs = Springs(s, [("T00", "T02"), ("T10", "T12")], stiffness=90.0, damping=2.0,
+                          gravity=(0.0, -9.8, 0.0), colliders=[BoneSphere("Head", (0, 0, 0),
+                                                                          0.15)])
+        springs.backend = name.split("-")[0]
+        bones.set_threads(threads)
+        try:
+            if threads == 2:    # the frame's work takes two threads
+                assert parallel_for(n * 6, _spring_kernels.frame.min_per_thread) == 2
+            rots = []
+            for f in range(25):
+                pose = s.rest_pose().broadcast_to((n,))
+                pose = bones.Pose(pose.translation, pose.rotation, pose.scale, pose.length)
+                t = f / 60
+                pose.translation[:, 0, 0] = 0.3 * np.sin(4 * t + phase)
+                a = 0.6 * np.sin(3 * t + phase)
+                pose.rotation[:, 0] = np.stack([np.cos(a / 2), 0 * a, 0 * a, np.sin(a / 2)], -1)
+                pose.rotation[:, 1] = (np.cos(0.2), np.sin(0.2), 0.0, 0.0)
+                pose.scale[:, 0] = 1.3
+                rots.append(springs.step(pose, 1 / 50).rotation)
+        finally:
+            bones.set_threads(None)
+        runs[name] = np.array(rots)
+    assert np.abs(runs["numba"][-1] - runs["numba"][0]).max() > 0.05
+    np.testing.assert_allclose(runs["numba"], runs["numpy"], atol=1e-9)
+    np.testing.assert_array_equal(runs["numba-2"], runs["numba"])
+
+
+def test_one_pass_kernel_refuses_a_non_finite_pose_and_resets():
+    springs, s = _mixed_3d_springs("numba")
+    springs.step(s.rest_pose(), H)
+    bad = s.rest_pose()
+    bad.rotation[0, 1] = np.nan
+    with pytest.raises(ValueError, match="pose rotation is not finite"):
+        springs.step(bad, H)
+    assert springs.particles is None
