@@ -1,9 +1,12 @@
 """Physics per frame: spring chains and contacts, each beside its NumPy reference in the same
 run (microseconds per frame, median and range of three runs).
 
-Springs: 1,000 characters x 10 chains x 8 bones (3D), one 60 Hz frame each call: the Numba
-kernels against the NumPy reference (``backend = "numpy"``), with the FK the step needs
-shown on its own. Contacts: 1,000 kicking characters (the tutorial's human, each at its own
+Springs: 1,000 characters x 10 chains x 8 bones (3D), one 60 Hz frame each call through
+``Springs.step`` (a new pose each frame, as a user steps it): the Numba kernel (one pass per
+character: the chains' world transforms from the local pose, the step, the output rotations)
+against the NumPy reference (``backend = "numpy"``: FK, then the stages one by one), with a
+full FK of the same poses beside them for scale.
+Contacts: 1,000 kicking characters (the tutorial's human, each at its own
 moment of the kick) against 4 colliders.
 
     python benchmarks/bench_physics.py [--busy N]
@@ -78,10 +81,11 @@ def springs_section() -> None:
     particles = CHARACTERS * CHAINS * CHAIN_BONES
     print(f"\nsprings: {CHARACTERS} characters x {CHAINS} chains x {CHAIN_BONES} bones "
           f"({particles} particles), one 60 Hz step per frame")
-    print(f"  Numba kernels      {spread(fast, 1e6, 'us per frame')}")
-    print(f"    of which FK      {spread(fk, 1e6, 'us')}")
+    print(f"  Numba, one pass    {spread(fast, 1e6, 'us per frame')}   "
+          f"({fast[0] / particles * 1e9:.0f} ns per particle)")
     print(f"  NumPy reference    {spread(slow, 1e6, 'us per frame')}")
     print(f"  NumPy / Numba      {slow[0] / fast[0]:.1f}x   (aim: Numba <= 2000 us on 2 cores)")
+    print(f"  full FK alone      {spread(fk, 1e6, 'us')}   (for scale: the one pass needs none)")
 
 
 def kick_clip(s: bones.Skeleton) -> bones.Clip:
