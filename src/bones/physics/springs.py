@@ -821,6 +821,9 @@ class Springs:
         out.rotation = rotation.reshape(rot)
         out.scale = flat.scale.reshape(*shape, j, d)
         out.length = flat.length.reshape(*shape, j)
+        shear = getattr(flat, "given_shear", None)
+        if shear is not None:
+            out.shear = shear.reshape(*shape, j, 2)
         return out
 
 
@@ -879,6 +882,9 @@ def flat_pose(skeleton: Skeleton, pose: Pose) -> tuple[Pose, tuple[int, ...]]:
     out.rotation = pose.rotation.reshape((n, j) if d == 2 else (n, j, 4)).copy()
     out.scale = pose.scale.reshape(n, j, d).copy()
     out.length = pose.length.reshape(n, j).copy()
+    shear = getattr(pose, "given_shear", None)     # 2D shear, where poses carry one
+    if shear is not None:
+        out.shear = shear.reshape(n, j, 2).copy()
     return out, shape
 
 
