@@ -23,6 +23,9 @@ CHANNELS: dict[str, tuple[str, int, int, int]] = {
     "scale_x": ("scale", 0, 1, 1),
     "scale_y": ("scale", 1, 1, 1),
     "scale_z": ("scale", 2, 0, 1),
+    "shear": ("shear", 0, 2, 0),
+    "shear_x": ("shear", 0, 1, 0),
+    "shear_y": ("shear", 1, 1, 0),
 }
 
 ROTATION_MODES = ("slerp", "nlerp")
@@ -40,7 +43,8 @@ class Track:
     ----------
     bone: the bone's name (or id) in the clip's skeleton.
     channel: one of :data:`CHANNELS`. 2D: ``angle`` (radians), ``length``, ``x``, ``y``,
-        ``translation`` (x, y), ``scale`` (sx, sy), ``scale_x``, ``scale_y``.
+        ``translation`` (x, y), ``scale`` (sx, sy), ``scale_x``, ``scale_y``, ``shear``
+        (shear_x, shear_y radians, see :class:`bones.Pose`), ``shear_x``, ``shear_y``.
         3D: ``rotation`` (unit quaternion w, x, y, z), ``translation`` (x, y, z), ``scale``
         (sx, sy, sz), ``x``/``y``/``z``, ``scale_x``/``scale_y``/``scale_z``, ``length``.
     times: (K,) seconds, K >= 1, >= 0 and strictly increasing (no duplicates).

@@ -7,13 +7,14 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import ArrayLike
 
-from bones.skeleton.skeleton import Skeleton
+from bones.skeleton.skeleton import INHERIT_ALL, Skeleton
 
 
 @dataclass
 class BoneSpec:
     """One editable bone: its parent by name, setup pose, flags, 2D angle limits and 3D joint
-    limits (radians; see :class:`bones.Skeleton` for the limit fields)."""
+    limits (radians; see :class:`bones.Skeleton` for the limit fields), and in 2D its setup
+    shear (shear_x, shear_y radians) and inherit bits."""
 
     name: str
     parent: str | None
@@ -29,6 +30,8 @@ class BoneSpec:
     limit_min: float = -np.inf
     limit_max: float = np.inf
     limit_swing: float = np.pi
+    shear: tuple[float, float] = (0.0, 0.0)
+    inherit: int = INHERIT_ALL
 
 
 class SkeletonBuilder:
@@ -56,7 +59,9 @@ class SkeletonBuilder:
                 int(skeleton.flags[i]), float(skeleton.min_angle[i]),
                 float(skeleton.max_angle[i]), int(skeleton.limit_kind[i]),
                 tuple(float(v) for v in skeleton.limit_axis[i]), float(skeleton.limit_min[i]),
-                float(skeleton.limit_max[i]), float(skeleton.limit_swing[i]))
+                float(skeleton.limit_max[i]), float(skeleton.limit_swing[i]),
+                (float(skeleton.rest_shear[i, 0]), float(skeleton.rest_shear[i, 1])),
+                int(skeleton.inherit[i]))
         return b
 
     def __len__(self) -> int:
@@ -92,6 +97,8 @@ class SkeletonBuilder:
         limit_min: float = -np.inf,
         limit_max: float = np.inf,
         limit_swing: float = np.pi,
+        shear: ArrayLike = (0.0, 0.0),
+        inherit: int = INHERIT_ALL,
     ) -> str:
         """Add a bone under `parent` (None for a new root); returns its name.
 
@@ -99,6 +106,8 @@ class SkeletonBuilder:
         with the absolute-position flag); rotation: radians in 2D, quaternion (w, x, y, z) in 3D.
         limit_*: the 3D joint limit (kind 0 none, 1 hinge, 2 ball-and-socket), checked by
         :meth:`build`.
+        shear: 2D (shear_x, shear_y) radians; inherit: 2D inherit bits (see
+        :data:`bones.skeleton.skeleton.INHERIT_ALL`), checked by :meth:`build`.
         """
         if not name or any(c.isspace() for c in name):
             raise ValueError(f"bone name {name!r} must be non-empty without white space")
@@ -121,7 +130,8 @@ class SkeletonBuilder:
             np.ones(d) if scale is None else np.asarray(scale, float).reshape(d),
             float(length), int(flags), float(min_angle), float(max_angle), int(limit_kind),
             tuple(float(v) for v in np.asarray(limit_axis, dtype=float).reshape(3)),
-            float(limit_min), float(limit_max), float(limit_swing))
+            float(limit_min), float(limit_max), float(limit_swing),
+            tuple(float(v) for v in np.asarray(shear, dtype=float).reshape(2)), int(inherit))
         return name
 
     def add_child(self, parent: str | None, x: float, y: float, angle: float, length: float,
@@ -201,6 +211,8 @@ class SkeletonBuilder:
             limit_min=[s.limit_min for s in specs],
             limit_max=[s.limit_max for s in specs],
             limit_swing=[s.limit_swing for s in specs],
+            rest_shear=np.array([s.shear for s in specs], dtype=float).reshape(-1, 2),
+            inherit=np.array([s.inherit for s in specs], dtype=np.int64),
         )
 
     @staticmethod

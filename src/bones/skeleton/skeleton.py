@@ -23,6 +23,26 @@ ABSOLUTE_POSITION = 0x02
 #: Both flags, as the tutorial's ``BONE_ABSOLUTE``.
 ABSOLUTE = ABSOLUTE_ANGLE | ABSOLUTE_POSITION
 
+#: Inherit bits (``Skeleton.inherit``, 2D): what a bone takes from its parent's world
+#: transform. See :func:`bones.fk` for the world formula of every combination.
+INHERIT_TRANSLATION = 1
+#: Inherit bit: the parent's world rotation turns the bone.
+INHERIT_ROTATION = 2
+#: Inherit bit: the parent's world scale (and shear) scales the bone.
+INHERIT_SCALE = 4
+#: Inherit bit: the parent's world reflection (a negative determinant) mirrors the bone.
+INHERIT_REFLECTION = 8
+#: Every inherit bit: the plain composition ``world = parent_world · local``.
+INHERIT_ALL = 15
+#: Spine's ``inherit`` (``transform`` before 4.2) names as inherit bits.
+SPINE_INHERIT: dict[str, int] = {
+    "normal": INHERIT_ALL,
+    "onlyTranslation": INHERIT_TRANSLATION,
+    "noRotationOrReflection": INHERIT_TRANSLATION | INHERIT_SCALE,
+    "noScale": INHERIT_TRANSLATION | INHERIT_ROTATION | INHERIT_REFLECTION,
+    "noScaleOrReflection": INHERIT_TRANSLATION | INHERIT_ROTATION,
+}
+
 #: 3D joint limit kinds (``Skeleton.limit_kind``): no limit, a hinge (one axis, a knee) and a
 #: ball-and-socket (a swing cone and a twist range, a shoulder).
 LIMIT_NONE, LIMIT_HINGE, LIMIT_BALL = 0, 1, 2
@@ -68,6 +88,8 @@ def _defaults(count: int, dim: int) -> dict[str, NDArray]:
         "rest_scale": np.ones((count, dim)),
         "rest_length": np.zeros(count),
         "flags": np.zeros(count, dtype=np.uint8),
+        "rest_shear": np.zeros((count, 2)),
+        "inherit": np.full(count, INHERIT_ALL, dtype=np.uint8),
         "min_angle": np.full(count, -np.inf),
         "max_angle": np.full(count, np.inf),
         "limit_kind": np.zeros(count, dtype=np.uint8),
@@ -103,6 +125,14 @@ class Skeleton:
       - ``rest_scale`` (J, D) and ``rest_length`` (J,), the distance from head to tip along the
         bone's local +x axis (0 for a joint).
     ``flags`` (J,) uint8: bit 1 absolute angle, bit 2 absolute position, as in the tutorial.
+
+    2D only (3D skeletons keep the defaults):
+      - ``rest_shear`` (J, 2): radians, (shear_x, shear_y) of the setup pose: shear_x turns the
+        bone's x axis and shear_y its y axis (Spine's shearX / shearY); zeros by default.
+      - ``inherit`` (J,) uint8: the bits :data:`INHERIT_TRANSLATION`,
+        :data:`INHERIT_ROTATION`, :data:`INHERIT_SCALE`, :data:`INHERIT_REFLECTION` of what
+        the bone takes from its parent (:data:`INHERIT_ALL` by default; :data:`SPINE_INHERIT`
+        names Spine's modes). The tutorial's flags still apply on top (see :func:`bones.fk`).
     ``min_angle`` / ``max_angle`` (J,): radians, the 2D degree of freedom of the local angle;
     -inf / +inf where a bone has no limit.
 
@@ -119,9 +149,9 @@ class Skeleton:
     Arrays are read-only; edit with :class:`bones.SkeletonBuilder` or :meth:`replace`.
     """
 
-    __slots__ = ("__dict__", "dim", "flags", "limit_axis", "limit_kind", "limit_max",
+    __slots__ = ("__dict__", "dim", "flags", "inherit", "limit_axis", "limit_kind", "limit_max",
                  "limit_min", "limit_swing", "max_angle", "min_angle", "names", "parents",
-                 "rest_length", "rest_rotation", "rest_scale", "rest_translation")
+                 "rest_length", "rest_rotation", "rest_scale", "rest_shear", "rest_translation")
 
     def __init__(
         self,
@@ -141,6 +171,8 @@ class Skeleton:
         limit_min: ArrayLike | None = None,
         limit_max: ArrayLike | None = None,
         limit_swing: ArrayLike | None = None,
+        rest_shear: ArrayLike | None = None,
+        inherit: ArrayLike | None = None,
     ) -> None:
         names = tuple(str(n) for n in names)
         count = len(names)
@@ -152,14 +184,17 @@ class Skeleton:
                  "rest_scale": rest_scale, "rest_length": rest_length, "flags": flags,
                  "min_angle": min_angle, "max_angle": max_angle, "limit_kind": limit_kind,
                  "limit_axis": limit_axis, "limit_min": limit_min, "limit_max": limit_max,
-                 "limit_swing": limit_swing}
+                 "limit_swing": limit_swing, "rest_shear": rest_shear, "inherit": inherit}
         defaults = _defaults(count, dim)
-        shapes = {"rest_rotation": (count, *rot_shape), "limit_axis": (count, 3)}
+        shapes = {"rest_rotation": (count, *rot_shape), "limit_axis": (count, 3),
+                  "rest_shear": (count, 2)}
         for field, value in given.items():
             if value is None:
                 setattr(self, field, defaults[field])
                 continue
-            dtype = np.uint8 if field in ("flags", "limit_kind") else np.float64
+            if field == "inherit":
+                value = _inherit_bits(value, count)
+            dtype = np.uint8 if field in ("flags", "limit_kind", "inherit") else np.float64
             shape = shapes.get(field, (count, dim) if field in ("rest_translation",
                                                                 "rest_scale") else (count,))
             setattr(self, field, _frozen(value, dtype, shape, field))
@@ -213,7 +248,8 @@ class Skeleton:
             i = int(bad[0])
             raise ValueError(f"bone {names[i]!r}: parent {int(self.parents[i])} must be -1 "
                              f"or an earlier bone (parents come first)")
-        for what in ("rest_translation", "rest_rotation", "rest_scale", "rest_length"):
+        for what in ("rest_translation", "rest_rotation", "rest_scale", "rest_length",
+                     "rest_shear"):
             if what not in given:
                 continue
             arr = getattr(self, what)
@@ -235,6 +271,10 @@ class Skeleton:
         if "flags" in given and np.any(self.flags > ABSOLUTE):
             i = int(np.flatnonzero(self.flags > ABSOLUTE)[0])
             raise ValueError(f"bone {names[i]!r}: flags {self.flags[i]} must be 0..3")
+        if self.dim != 2 and ("rest_shear" in given or "inherit" in given) and (
+                np.any(self.rest_shear != 0) or np.any(self.inherit != INHERIT_ALL)):
+            raise ValueError("rest_shear and inherit are 2D; a 3D skeleton keeps their "
+                             "defaults")
         if "min_angle" in given or "max_angle" in given:
             wrong = np.flatnonzero(~(self.min_angle <= self.max_angle))  # NaN compares False
             if wrong.size:
@@ -243,6 +283,11 @@ class Skeleton:
                                  f"[{self.min_angle[i]}, {self.max_angle[i]}]")
         if given & _LIMIT_FIELDS:
             self._validate_joint_limits()
+
+    @cached_property
+    def plain(self) -> bool:
+        """Whether every bone has no setup shear and inherits everything (the FK fast path)."""
+        return not (np.any(self.rest_shear) or np.any(self.inherit != INHERIT_ALL))
 
     def _validate_joint_limits(self) -> None:
         def fail(mask: NDArray[np.bool_], what: str) -> None:
@@ -479,16 +524,33 @@ class Skeleton:
         from bones.pose.pose import Pose
 
         return Pose(self.rest_translation, self.rest_rotation, self.rest_scale,
-                    self.rest_length)
+                    self.rest_length,
+                    self.rest_shear if self.dim == 2 and np.any(self.rest_shear) else None)
 
     def with_rest(self, pose: Pose) -> Skeleton:
         """A copy whose setup pose is `pose` (unbatched), e.g. to save an edited frame."""
         if pose.shape != ():
             raise ValueError(f"the new rest pose must be unbatched, got batch shape {pose.shape}")
+        shear = {} if pose.dim != 2 else {"rest_shear": pose.shear}
         return self.replace(rest_translation=pose.translation, rest_rotation=pose.rotation,
-                            rest_scale=pose.scale, rest_length=pose.length)
+                            rest_scale=pose.scale, rest_length=pose.length, **shear)
 
 
 _ARRAY_FIELDS = ("parents", "rest_translation", "rest_rotation", "rest_scale", "rest_length",
                  "flags", "min_angle", "max_angle", "limit_kind", "limit_axis", "limit_min",
-                 "limit_max", "limit_swing")
+                 "limit_max", "limit_swing", "rest_shear", "inherit")
+
+
+def _inherit_bits(value: ArrayLike, count: int) -> NDArray[np.uint8]:
+    """Inherit bits as uint8 (J,); ValueError naming ``inherit`` for another shape, a
+    fraction or a value outside 0..INHERIT_ALL."""
+    arr = np.asarray(value)
+    if arr.shape != (count,):
+        raise ValueError(f"inherit must have shape ({count},), got {arr.shape}")
+    if arr.dtype.kind not in "biuf":
+        raise ValueError(f"inherit must hold integer bits, got dtype {arr.dtype}")
+    bad = ~np.isin(arr, np.arange(INHERIT_ALL + 1))
+    if np.any(bad):
+        raise ValueError(f"inherit must hold bits 0..{INHERIT_ALL} (INHERIT_TRANSLATION 1, "
+                         f"ROTATION 2, SCALE 4, REFLECTION 8), got {arr[bad][0].item()!r}")
+    return arr.astype(np.uint8)
