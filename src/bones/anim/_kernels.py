@@ -624,9 +624,10 @@ def sample_parallel(clip_ids, times, ints, floats, tbase, tstride, fill, cursor,
 @njit(cache=True, error_model="numpy", inline="always")
 def _world(ints, buf, world):
     """Forward kinematics of the one flat pose buf (F,) into world (1, J, D+1, D+1), by the
-    pose package's serial kernel."""
+    pose package's serial kernel (in 2D with the pose's shear where the packed clips carry
+    shear, ``meta[3]``)."""
     iv = _int_views(ints)
-    meta, parents, flags = iv[8], iv[9], iv[10]
+    meta, parents, bits = iv[8], iv[9], iv[10]
     j, d = meta[0], meta[1]
     e = j * d  # translation and scale widths
     r = j * (1 if d == 2 else 4)  # rotation width
@@ -637,10 +638,15 @@ def _world(ints, buf, world):
     length = np.ascontiguousarray(buf[2 * e + r: 2 * e + r + j]).reshape((1, j))
     if d == 2:
         angle = np.ascontiguousarray(buf[e: e + r]).reshape((1, j))
-        fk2d_serial(angle, translation, scale, length, parents, flags, world)
+        first = 2 * e + r + j
+        if meta[3]:
+            shear = np.ascontiguousarray(buf[first: first + 2 * j]).reshape((1, j, 2))
+        else:
+            shear = np.empty((0, j, 2))
+        fk2d_serial(angle, shear, translation, scale, length, parents, bits, world)
     else:
         quat = np.ascontiguousarray(buf[e: e + r]).reshape((1, j, 4))
-        fk3d_serial(quat, translation, scale, length, parents, flags, world)
+        fk3d_serial(quat, translation, scale, length, parents, bits, world)
 
 
 @njit(cache=True, error_model="numpy")
@@ -703,7 +709,7 @@ def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf
 
     Returns :func:`crowd_checks` of the inputs (:data:`CROWD_OK`, or the problem, in which
     case nothing is written). pose_buf (N F,): the result as field-major Pose blocks
-    (translation (N, J, D), rotation, scale, length).
+    (translation (N, J, D), rotation, scale, length, and shear in 2D).
     """
     status = crowd_checks(clip_ids, play_times, weights, durations.shape[0])
     if status != CROWD_OK:
@@ -764,14 +770,17 @@ def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf
             total[c] += weights[c, m]
             frac[c, 0] = weights[c, m] / total[c] if total[c] > 0.0 else 0.0
         lerp_rows(res, rows[m * n_chars: (m + 1) * n_chars], frac, rot0, rot1, d == 3, res)
-    # field-major: translation (N, J, D), rotation (N, J, R), scale, length, each field's
-    # row in runs of columns that are all keyed (from res) or all not (the setup pose)
-    block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars)
-    col0 = (0, jd, jd + jr, 2 * jd + jr)
-    widths = (jd, jr, jd, j)
+    # field-major: translation (N, J, D), rotation (N, J, R), scale, length, shear (N, J, 2)
+    # in 2D, each field's row in runs of columns that are all keyed (from res) or all not
+    # (the setup pose)
+    jh = 2 * j if d == 2 else 0
+    block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars,
+              (2 * jd + jr + j) * n_chars)
+    col0 = (0, jd, jd + jr, 2 * jd + jr, 2 * jd + jr + j)
+    widths = (jd, jr, jd, j, jh)
     runs = np.empty((f, 4), dtype=np.int64)  # (field, first column in it, count, keyed index)
     n_runs = 0
-    for k in range(4):
+    for k in range(5):
         for c in range(widths[k]):
             at = place[col0[k] + c]
             if (c > 0 and (at < 0) == (runs[n_runs - 1, 3] < 0)

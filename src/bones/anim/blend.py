@@ -5,7 +5,7 @@ The functions work on flat pose rows (..., F) in the layout of :mod:`bones.anim.
 operations on :class:`bones.Pose` values. Weights are per column (..., F) or broadcast to it;
 :func:`column_weights` turns a per-bone mask (J,) into columns.
 
-Rules: translation, scale and length interpolate linearly; 2D angles the short way round;
+Rules: translation, scale, length and 2D shear interpolate linearly; 2D angles the short way round;
 3D quaternions by nlerp on the short arc. Weight 0 gives the first pose exactly, weight 1 the
 second exactly.
 """
@@ -47,8 +47,9 @@ def column_weights(skeleton: Skeleton, mask: ArrayLike) -> NDArray[np.float64]:
         raise ValueError("bone mask weights must lie in [0, 1]")
     r = 1 if d == 2 else 4
     sh = m.shape[:-1]
+    shear = [np.repeat(m, 2, axis=-1)] if d == 2 else []
     return np.concatenate([np.repeat(m, d, axis=-1), np.repeat(m, r, axis=-1),
-                           np.repeat(m, d, axis=-1), m], axis=-1).reshape(*sh, -1)
+                           np.repeat(m, d, axis=-1), m, *shear], axis=-1).reshape(*sh, -1)
 
 
 def _rows(x: ArrayLike, shape: tuple[int, ...], columns_may_broadcast: bool) -> Flat:
@@ -80,9 +81,10 @@ def blend_flat(skeleton: Skeleton, a: Flat, b: Flat, w: ArrayLike) -> Flat:
 def add_flat(skeleton: Skeleton, base: Flat, layer: Flat, reference: Flat, w: ArrayLike) -> Flat:
     """An additive layer: base plus w times (layer - reference).
 
-    Translation, scale, length and 2D angles add their differences (angles literally, so an
-    additive spin of 2 pi stays one); 3D rotations compose base ⊗ nlerp(1, reference⁻¹ ⊗ layer,
-    w) (the delta in the bone's local frame, on its short arc). base, layer, reference
+    Translation, scale, length, 2D shear and 2D angles add their differences (angles
+    literally, so an additive spin of 2 pi stays one); 3D rotations compose
+    base ⊗ nlerp(1, reference⁻¹ ⊗ layer, w) (the delta in the bone's local frame, on its
+    short arc). base, layer, reference
     (..., F) flat rows, w broadcast to (..., F).
     """
     off = field_offsets(skeleton)

@@ -137,10 +137,13 @@ class ClipBank:
             if parallel is None:
                 parallel = n * s.n_bones >= PARALLEL_FK_BONES
             from bones.pose import _kernels as fk
+            from bones.pose.fk import kernel_shear
             pair = fk.FK2D if s.dim == 2 else fk.FK3D
             kernel = pair.parallel if parallel else pair.serial
-            kernel(pose.rotation, pose.translation, pose.scale, pose.length, pk.parents,
-                   pk.flags, world)
+            rotation = ((pose.rotation, kernel_shear(pose, n)) if s.dim == 2
+                        else (pose.rotation,))
+            kernel(*rotation, pose.translation, pose.scale, pose.length, pk.parents,
+                   pk.fk_bits, world)
             world = world.reshape(*batch, *world.shape[1:])
         return pk.pose_view(buffer, batch), world
 

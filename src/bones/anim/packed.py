@@ -1,8 +1,9 @@
 """Clips packed into flat arrays for the sampling kernel, and the flat pose layout.
 
-A pose of J bones in D dimensions is laid out flat as F = J (2D + R + 1) numbers:
-``[translation (J, D) | rotation (J, R) | scale (J, D) | length (J,)]`` with R = 1 in 2D
-(angle) and 4 in 3D (quaternion). Each track writes its C components to consecutive columns.
+A pose of J bones in D dimensions is laid out flat as F numbers:
+``[translation (J, D) | rotation (J, R) | scale (J, D) | length (J,) | shear (J, H)]`` with
+R = 1 and H = 2 in 2D (angle; shear_x, shear_y) and R = 4, H = 0 in 3D (quaternion; no
+shear). Each track writes its C components to consecutive columns.
 """
 
 from __future__ import annotations
@@ -19,6 +20,7 @@ from numpy.typing import NDArray
 from bones.anim import curves
 from bones.anim.track import CHANNELS, Track
 from bones.math.transform import rotation_shape
+from bones.pose.fk import kernel_bits
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -44,7 +46,7 @@ LINEAR_ROWS, HERMITE_ROWS, BEZIER_ROWS = 0, 1, 2
 
 #: The arrays of the int64 blob, in order (see :class:`PackedClips`).
 INT_ARRAYS = ("clip_group0", "key0", "group_track0", "seg0", "val0", "width", "kind",
-              "seg_code", "meta", "parents", "flags", "target", "soa0", "soa_c0", "soa_q0",
+              "seg_code", "meta", "parents", "fk_bits", "target", "soa0", "soa_c0", "soa_q0",
               "soa_track", "soa_c", "soa_quat", "seg_tab", "soa_kind")
 #: The arrays of the float64 blob, in order.
 FLOAT_ARRAYS = ("key_t", "inv_step", "seg_bez", "vals", "tan_in", "tan_out", "seg_theta",
@@ -65,13 +67,18 @@ def _rot_width(dim: int) -> int:
     return 4 if rotation_shape(dim) else 1
 
 
-FIELDS = ("translation", "rotation", "scale", "length")
+FIELDS = ("translation", "rotation", "scale", "length", "shear")
+
+
+def _shear_width(dim: int) -> int:
+    return 2 if dim == 2 else 0
 
 
 def field_widths(skeleton: Skeleton) -> dict[str, int]:
-    """Numbers per pose of each field: J D, J R, J D and J."""
+    """Numbers per pose of each field: J D, J R, J D, J and J H."""
     j, d = skeleton.n_bones, skeleton.dim
-    return {"translation": j * d, "rotation": j * _rot_width(d), "scale": j * d, "length": j}
+    return {"translation": j * d, "rotation": j * _rot_width(d), "scale": j * d, "length": j,
+            "shear": j * _shear_width(d)}
 
 
 def field_offsets(skeleton: Skeleton) -> dict[str, int]:
@@ -88,37 +95,47 @@ def track_column(skeleton: Skeleton, bone: int, track: Track) -> tuple[str, int]
     that field."""
     field, first, _, _ = CHANNELS[track.channel]
     per_bone = {"translation": skeleton.dim, "rotation": _rot_width(skeleton.dim),
-                "scale": skeleton.dim, "length": 1}[field]
+                "scale": skeleton.dim, "length": 1, "shear": _shear_width(skeleton.dim)}[field]
     return field, bone * per_bone + first
 
 
 def _pose_of(translation: NDArray[np.float64], rotation: NDArray[np.float64],
-             scale: NDArray[np.float64], length: NDArray[np.float64]) -> Pose:
+             scale: NDArray[np.float64], length: NDArray[np.float64],
+             shear: NDArray[np.float64] | None) -> Pose:
     """A Pose around fresh C-contiguous float64 arrays of matching shapes, without the copy
     ``Pose(...)`` makes (the arrays were just written by the sampling kernel)."""
     pose = Pose.__new__(Pose)
     pose.translation, pose.rotation, pose.scale, pose.length = (translation, rotation, scale,
                                                                 length)
+    pose._shear = shear
     return pose
 
 
 def flatten(pose: Pose) -> NDArray[np.float64]:
     """A pose as flat rows (..., F) (see the module docstring)."""
     sh = pose.shape
-    return np.concatenate([pose.translation.reshape(*sh, -1), pose.rotation.reshape(*sh, -1),
-                           pose.scale.reshape(*sh, -1), pose.length.reshape(*sh, -1)], axis=-1)
+    parts = [pose.translation.reshape(*sh, -1), pose.rotation.reshape(*sh, -1),
+             pose.scale.reshape(*sh, -1), pose.length.reshape(*sh, -1)]
+    if pose.dim == 2:
+        shear = pose.given_shear
+        parts.append(np.zeros((*sh, 2 * pose.n_bones)) if shear is None
+                     else shear.reshape(*sh, -1))
+    return np.concatenate(parts, axis=-1)
 
 
 def unflatten(skeleton: Skeleton, flat: NDArray[np.float64]) -> Pose:
-    """Flat rows (..., F) as a Pose of batch shape (...)."""
+    """Flat rows (..., F) as a Pose of batch shape (...); in 2D its shear is only kept
+    where a column of it is not zero (a pose without shear keeps FK's shear-free path)."""
     j, d = skeleton.n_bones, skeleton.dim
     off = field_offsets(skeleton)
     sh = flat.shape[:-1]
     rot = flat[..., off["rotation"]: off["scale"]]
+    shear = flat[..., off["shear"]: off["size"]]
     return Pose(flat[..., : off["rotation"]].reshape(*sh, j, d),
                 rot.reshape(*sh, j, *rotation_shape(d)),
                 flat[..., off["scale"]: off["length"]].reshape(*sh, j, d),
-                flat[..., off["length"]:].reshape(*sh, j))
+                flat[..., off["length"]: off["shear"]].reshape(*sh, j),
+                shear.reshape(*sh, j, 2) if shear.size and shear.any() else None)
 
 
 class PackedClips:
@@ -225,9 +242,13 @@ class PackedClips:
         self.rest = flatten(skeleton.rest_pose())
         self.always_keyed = self._always_keyed()
         self._key_rows(tracks, groups)
-        self.meta = np.array([skeleton.n_bones, skeleton.dim, BEZIER_STEPS], dtype=np.int64)
+        #: Whether poses carry shear: a 2D skeleton with setup shear or a shear track.
+        self.sheared = skeleton.dim == 2 and bool(
+            np.any(skeleton.rest_shear) or np.any(self.field == FIELDS.index("shear")))
+        self.meta = np.array([skeleton.n_bones, skeleton.dim, BEZIER_STEPS, self.sheared],
+                             dtype=np.int64)
         self.parents = np.asarray(skeleton.parents, dtype=np.int64)
-        self.flags = np.asarray(skeleton.flags, dtype=np.int64)
+        self.fk_bits = kernel_bits(skeleton)
         self.ints, self.floats = _blobs(self)
 
     def _always_keyed(self) -> NDArray[np.bool_]:
@@ -506,23 +527,29 @@ class PackedClips:
 
     def pose_view(self, buffer: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
         """The Pose of batch `shape` over a buffer of :meth:`pose_size` numbers laid out as
-        :meth:`pose_targets` writes them."""
-        return pose_view(self.skeleton, buffer, shape)
+        :meth:`pose_targets` writes them (with a shear view where :attr:`sheared`)."""
+        return pose_view(self.skeleton, buffer, shape, self.sheared)
 
 
-def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int, ...]
-              ) -> Pose:
+def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int, ...],
+              sheared: bool | None = None) -> Pose:
     """The Pose of batch `shape` over a buffer of N = prod(shape) poses as field-major
-    blocks (translation (N, J, D), rotation, scale, length, back to back; for one pose this
-    is the flat row), as views: no copy."""
+    blocks (translation (N, J, D), rotation, scale, length, shear, back to back; for one
+    pose this is the flat row), as views: no copy. sheared: whether the pose's shear is a
+    view of the buffer's shear block (else the pose has no shear array and the block is
+    the setup's zeros); by default where the skeleton has setup shear."""
     j, d = skeleton.n_bones, skeleton.dim
     n = math.prod(shape)
     r = _rot_width(d)
     e, rot = n * j * d, n * j * r
+    end = 2 * e + rot + n * j
+    if sheared is None:
+        sheared = d == 2 and bool(np.any(skeleton.rest_shear))
     return _pose_of(buffer[:e].reshape(*shape, j, d),
                     buffer[e: e + rot].reshape(*shape, j, *rotation_shape(d)),
                     buffer[e + rot: 2 * e + rot].reshape(*shape, j, d),
-                    buffer[2 * e + rot: 2 * e + rot + n * j].reshape(*shape, j))
+                    buffer[2 * e + rot: end].reshape(*shape, j),
+                    buffer[end: end + 2 * n * j].reshape(*shape, j, 2) if sheared else None)
 
 
 def buffer_of(skeleton: Skeleton, pose: Pose, shape: tuple[int, ...]
@@ -536,8 +563,10 @@ def buffer_of(skeleton: Skeleton, pose: Pose, shape: tuple[int, ...]
     if (base.ndim != 1 or base.dtype != np.float64 or not base.flags.c_contiguous
             or not base.flags.writeable or base.size != size):
         return None
-    want = pose_view(skeleton, base, shape)
+    want = pose_view(skeleton, base, shape, pose.given_shear is not None)
     for f in FIELDS:
+        if f == "shear" and pose.given_shear is None:
+            continue
         a, b = getattr(pose, f), getattr(want, f)
         if (a.shape != b.shape or a.strides != b.strides
                 or a.__array_interface__["data"][0] != b.__array_interface__["data"][0]):

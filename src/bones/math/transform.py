@@ -38,11 +38,42 @@ def linear(rotation: ArrayLike, scale: ArrayLike, dim: int) -> NDArray[np.float6
     return rotation_matrix(rotation, dim) * s[..., None, :]
 
 
-def compose(translation: ArrayLike, rotation: ArrayLike, scale: ArrayLike) -> NDArray[np.float64]:
-    """Homogeneous matrices T · R · S, shape (..., D+1, D+1); D is translation's last axis."""
+def sheared_linear(angle: ArrayLike, shear: ArrayLike, scale: ArrayLike) -> NDArray[np.float64]:
+    """2D linear parts with shear, shape (..., 2, 2): angle (...) radians, shear (..., 2)
+    radians (shear_x turns the x axis, shear_y the y axis), scale (..., 2):
+    ``[[sx cos(r + shx), -sy sin(r + shy)], [sx sin(r + shx), sy cos(r + shy)]]``."""
+    a = np.asarray(angle, dtype=np.float64)
+    h = np.asarray(shear, dtype=np.float64)
+    s = np.asarray(scale, dtype=np.float64)
+    ax, ay = a + h[..., 0], a + h[..., 1]
+    return np.stack([np.stack([s[..., 0] * np.cos(ax), -s[..., 1] * np.sin(ay)], axis=-1),
+                     np.stack([s[..., 0] * np.sin(ax), s[..., 1] * np.cos(ay)], axis=-1)],
+                    axis=-2)
+
+
+def decompose_sheared(lin: ArrayLike) -> tuple[NDArray[np.float64], NDArray[np.float64],
+                                               NDArray[np.float64]]:
+    """Angle (...), shear (..., 2) and scale (..., 2) of 2D linear parts (..., 2, 2), the
+    inverse of :func:`sheared_linear` with shear_x 0: the angle is the x axis' direction,
+    scale the column lengths (a reflection shows as a negative scale_y) and shear_y the
+    turn of the y axis from perpendicular, wrapped into [-pi, pi)."""
+    m = np.asarray(lin, dtype=np.float64)
+    angle, scale = decompose_linear(m)
+    sy = np.where(scale[..., 1] == 0.0, 1.0, scale[..., 1])
+    beta = np.arctan2(-m[..., 0, 1] / sy, m[..., 1, 1] / sy)
+    shear = np.zeros((*angle.shape, 2))
+    shear[..., 1] = rotation2d.wrap_angle(beta - angle)
+    return angle, shear, scale
+
+
+def compose(translation: ArrayLike, rotation: ArrayLike, scale: ArrayLike,
+            shear: ArrayLike | None = None) -> NDArray[np.float64]:
+    """Homogeneous matrices T · R · S, shape (..., D+1, D+1); D is translation's last axis.
+    shear: 2D only, (..., 2) radians (see :func:`sheared_linear`)."""
     t = np.asarray(translation, dtype=np.float64)
     dim = t.shape[-1]
-    lin = linear(rotation, scale, dim)
+    lin = linear(rotation, scale, dim) if shear is None else sheared_linear(rotation, shear,
+                                                                            scale)
     batch = np.broadcast_shapes(t.shape[:-1], lin.shape[:-2])
     out = np.zeros((*batch, dim + 1, dim + 1))
     out[..., :dim, :dim] = lin

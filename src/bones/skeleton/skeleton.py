@@ -285,6 +285,18 @@ class Skeleton:
             self._validate_joint_limits()
 
     @cached_property
+    def effective_inherit(self) -> NDArray[np.int64]:
+        """The inherit bits :func:`bones.fk` applies, (J,) int64: ``inherit`` with the
+        tutorial's flags folded in (flag 1, absolute angle, clears rotation, scale and
+        reflection; flag 2, absolute position, clears translation)."""
+        bits = self.inherit.astype(np.int64)
+        bits &= np.where(self.flags & ABSOLUTE_ANGLE, INHERIT_TRANSLATION, INHERIT_ALL)
+        bits &= np.where(self.flags & ABSOLUTE_POSITION, INHERIT_ALL - INHERIT_TRANSLATION,
+                         INHERIT_ALL)
+        bits.setflags(write=False)
+        return bits
+
+    @cached_property
     def plain(self) -> bool:
         """Whether every bone has no setup shear and inherits everything (the FK fast path)."""
         return not (np.any(self.rest_shear) or np.any(self.inherit != INHERIT_ALL))
