@@ -18,7 +18,8 @@ def clip_from_poses(name: str, skeleton: Skeleton, poses: Pose, *, fps: float | 
     Frame f is keyed at f / fps seconds, or at times[f] (seconds, increasing) when given.
     Only the (bone, channel) pairs that differ from the skeleton's setup pose in some frame
     get a track (the tutorial's bone-related keyframes); such a track has a key per frame.
-    2D channels: angle, length, translation, scale; 3D: rotation, translation, scale, length.
+    2D channels: angle, length, translation, scale, shear; 3D: rotation, translation, scale,
+    length.
     """
     if poses.dim != skeleton.dim or poses.n_bones != skeleton.n_bones:
         raise ValueError(f"poses ({poses.dim}D, {poses.n_bones} bones) do not fit the "
@@ -41,6 +42,8 @@ def clip_from_poses(name: str, skeleton: Skeleton, poses: Pose, *, fps: float | 
     fields = [(rot_channel, poses.rotation, rest.rotation), ("length", poses.length, rest.length),
               ("translation", poses.translation, rest.translation),
               ("scale", poses.scale, rest.scale)]
+    if skeleton.dim == 2 and (poses.has_shear or rest.has_shear):
+        fields.append(("shear", poses.shear, rest.shear))
     tracks = []
     for j, bone in enumerate(skeleton.names):
         for channel, values, setup in fields:

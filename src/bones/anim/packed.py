@@ -544,7 +544,7 @@ def pose_view(skeleton: Skeleton, buffer: NDArray[np.float64], shape: tuple[int,
     e, rot = n * j * d, n * j * r
     end = 2 * e + rot + n * j
     if sheared is None:
-        sheared = d == 2 and bool(np.any(skeleton.rest_shear))
+        sheared = d == 2 and bool(buffer[end: end + 2 * n * j].any())
     return _pose_of(buffer[:e].reshape(*shape, j, d),
                     buffer[e: e + rot].reshape(*shape, j, *rotation_shape(d)),
                     buffer[e + rot: 2 * e + rot].reshape(*shape, j, d),

@@ -88,6 +88,8 @@ class Sampler:
         pose.rotation[...] = p.rotation
         pose.scale[...] = p.scale
         pose.length[...] = p.length
+        if p.given_shear is not None:
+            pose.shear = p.given_shear
         return pose
 
     def world(self, t: float) -> NDArray[np.float64]:

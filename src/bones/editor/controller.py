@@ -25,6 +25,7 @@ from bones.editor.view import View, pick
 from bones.errors import FormatError
 from bones.pose.fk import heads, tails
 from bones.pose.pose import Pose
+from bones.skeleton.skeleton import INHERIT_TRANSLATION, SPINE_INHERIT
 
 #: The tutorial's steps: 0.1 rad per left / right press, 0.1 length per up / down press.
 ANGLE_STEP = 0.1
@@ -86,6 +87,16 @@ BINDINGS: tuple[Binding, ...] = (
             "limit_min"),
     Binding(("]",), False, "", "", "limit_max"),
     Binding(("\\",), False, "\\", "clear the bone's angle limits", "clear_limits"),
+    Binding(("i",), False, "i / t", "inherit: next Spine mode (normal, onlyTranslation, "
+            "noRotationOrReflection, noScale, noScaleOrReflection) / translation on or off",
+            "cycle_inherit"),
+    Binding(("t",), False, "", "", "toggle_inherit_translation"),
+    Binding(("u",), False, "u / j", f"shear the bone's x axis by +/- {ANGLE_STEP} rad "
+            f"(shift: {ANGLE_STEP * COARSE:g})", "shear_x_more"),
+    Binding(("j",), False, "", "", "shear_x_less"),
+    Binding(("e",), False, "e / r", f"shear the bone's y axis by +/- {ANGLE_STEP} rad "
+            f"(shift: {ANGLE_STEP * COARSE:g})", "shear_y_more"),
+    Binding(("r",), False, "", "", "shear_y_less"),
     Binding(("o",), False, "o", "onion skins on / off (the poses at the nearest keys)",
             "toggle_onion"),
     Binding(("s",), False, "s", "skin: off, rigid quads, joint fill, weighted mesh (when the "
@@ -261,6 +272,24 @@ class Controller:
 
     def clear_limits(self, shift: bool) -> None:
         self.doc.clear_limits()
+
+    def cycle_inherit(self, shift: bool) -> None:
+        self.doc.cycle_inherit()
+
+    def toggle_inherit_translation(self, shift: bool) -> None:
+        self.doc.toggle_inherit_bit(INHERIT_TRANSLATION)
+
+    def shear_x_more(self, shift: bool) -> None:
+        self.doc.change_shear(0, self._step(ANGLE_STEP, shift))
+
+    def shear_x_less(self, shift: bool) -> None:
+        self.doc.change_shear(0, -self._step(ANGLE_STEP, shift))
+
+    def shear_y_more(self, shift: bool) -> None:
+        self.doc.change_shear(1, self._step(ANGLE_STEP, shift))
+
+    def shear_y_less(self, shift: bool) -> None:
+        self.doc.change_shear(1, -self._step(ANGLE_STEP, shift))
 
     def dump(self, shift: bool) -> None:
         text, path = dump_frame(self.doc)
@@ -527,9 +556,12 @@ class Controller:
                          f"{len(self.physics.touches)} touching")
         if self.message:
             first.append(self.message)
+        shx, shy = (float(v) for v in doc.state.shear[b])
+        inherit = inherit_name(int(doc.skeleton.inherit[b]))
         return [" | ".join(first),
                 f"{doc.selected_name} angle {angle:+.4f} rad ({math.degrees(angle):+.1f}°) "
-                f"limits [{_limit(lo)}, {_limit(hi)}] length {float(doc.state.length[b]):.4f}"]
+                f"limits [{_limit(lo)}, {_limit(hi)}] length {float(doc.state.length[b]):.4f}"
+                f" shear {shx:+.3f} {shy:+.3f} inherit {inherit}"]
 
     def overlay_text(self) -> str | None:
         """The question or prompt to show over the drawing, if one is open."""
@@ -551,6 +583,15 @@ def _warned(doc: Document) -> str:
     if not doc.warnings:
         return ""
     return f" ({len(doc.warnings)} warning(s); first: {doc.warnings[0]})"
+
+
+def inherit_name(bits: int) -> str:
+    """Inherit bits as Spine's mode name where one fits, else as the bits' letters
+    (t translation, r rotation, s scale, f reflection; "-" for none)."""
+    for name, mode in SPINE_INHERIT.items():
+        if mode == bits:
+            return name
+    return "".join(c for c, bit in zip("trsf", (1, 2, 4, 8), strict=True) if bits & bit) or "-"
 
 
 def _limit(value: float) -> str:

@@ -25,7 +25,7 @@ from bones.editor.timeline import Timeline
 from bones.pose import edit
 from bones.pose.fk import fk, heads
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import Skeleton
+from bones.skeleton.skeleton import SPINE_INHERIT, Skeleton
 
 
 class Document:
@@ -234,6 +234,36 @@ class Document:
     def set_pose(self, pose: Pose, label: str) -> bool:
         """Replace the working pose (an IK solve, say), angles clamped into their limits."""
         return self.apply(label, pose=edit.clamp_angles(self.skeleton, pose))
+
+    def change_shear(self, axis: int, delta: float) -> bool:
+        """Add `delta` radians to the selected bone's shear_x (axis 0) or shear_y (axis 1)."""
+        if axis not in (0, 1):
+            raise ValueError(f"shear axis must be 0 (x) or 1 (y), got {axis}")
+        pose = self.pose
+        shear = pose.shear.copy()
+        shear[self.selected, axis] += delta
+        return self.apply("shear", pose=pose.replace(shear=shear))
+
+    # ----------------------------------------------------------------- inherit
+    def set_inherit(self, bits: int) -> bool:
+        """Set the selected bone's inherit bits (0..15, see :data:`bones.INHERIT_ALL`)."""
+        inherit = self.skeleton.inherit.copy()
+        inherit[self.selected] = bits
+        return self.apply("inherit", skeleton=self.skeleton.replace(inherit=inherit))
+
+    def cycle_inherit(self) -> bool:
+        """Give the selected bone the next of Spine's inherit modes (normal, onlyTranslation,
+        noRotationOrReflection, noScale, noScaleOrReflection, then normal again)."""
+        modes = list(SPINE_INHERIT.values())
+        now = int(self.skeleton.inherit[self.selected])
+        return self.set_inherit(modes[(modes.index(now) + 1) % len(modes)]
+                                if now in modes else modes[0])
+
+    def toggle_inherit_bit(self, bit: int) -> bool:
+        """Flip one inherit bit (1, 2, 4 or 8) of the selected bone."""
+        if bit not in (1, 2, 4, 8):
+            raise ValueError(f"an inherit bit is 1, 2, 4 or 8, got {bit}")
+        return self.set_inherit(int(self.skeleton.inherit[self.selected]) ^ bit)
 
     # ----------------------------------------------------------------- limits
     def set_limits(self, low: float, high: float) -> bool:

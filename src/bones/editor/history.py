@@ -24,7 +24,8 @@ def _frozen_copy(a: np.ndarray) -> np.ndarray:
 
 @dataclass(frozen=True)
 class Snapshot:
-    """One document state: the skeleton, the working pose (unbatched) and the keyframes.
+    """One document state: the skeleton, the working pose (unbatched, its shear (J, 2)
+    radians included) and the keyframes.
 
     keys maps a bone name to a (K, 3) array of rows (time in ms, angle in radians, length),
     in time order, as :class:`bones.io.tutorial.text.TutorialSkeleton` holds them. Arrays are
@@ -37,6 +38,7 @@ class Snapshot:
     scale: np.ndarray
     length: np.ndarray
     keys: tuple[tuple[str, np.ndarray], ...]
+    shear: np.ndarray
 
     @staticmethod
     def of(skeleton: Skeleton, pose: Pose, keys: Keys) -> Snapshot:
@@ -46,7 +48,8 @@ class Snapshot:
             raise ValueError(f"the editor holds an unbatched pose, got batch shape {pose.shape}")
         return Snapshot(skeleton, _frozen_copy(pose.translation), _frozen_copy(pose.rotation),
                         _frozen_copy(pose.scale), _frozen_copy(pose.length),
-                        tuple((name, _frozen_copy(k)) for name, k in sorted(keys.items())))
+                        tuple((name, _frozen_copy(k)) for name, k in sorted(keys.items())),
+                        _frozen_copy(pose.shear))
 
     def evolve(self, skeleton: Skeleton | None = None, pose: Pose | None = None,
                keys: Keys | None = None) -> Snapshot:
@@ -58,7 +61,8 @@ class Snapshot:
 
     def pose(self) -> Pose:
         """A fresh, writable Pose of this state."""
-        return Pose(self.translation, self.rotation, self.scale, self.length)
+        return Pose(self.translation, self.rotation, self.scale, self.length,
+                    self.shear if self.shear.any() else None)
 
     def key_dict(self) -> Keys:
         """Fresh, writable copies of the keyframes."""
@@ -70,7 +74,7 @@ class Snapshot:
             return True
         return (self.skeleton == other.skeleton
                 and all(np.array_equal(getattr(self, f), getattr(other, f))
-                        for f in ("translation", "rotation", "scale", "length"))
+                        for f in ("translation", "rotation", "scale", "length", "shear"))
                 and (self.keys is other.keys
                      or (len(self.keys) == len(other.keys)
                          and all(a[0] == b[0] and np.array_equal(a[1], b[1])

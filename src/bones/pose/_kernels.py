@@ -71,20 +71,20 @@ def _inherited2d(bits, p, a, angle, shx, shy, sx, sy, parent_sx):
     all set, as (w00, w01, w10, w11): p and a are the parent's world and the bone's local
     2x2 as (m00, m01, m10, m11); angle, shear, scale the bone's local values, parent_sx the
     parent's local scale_x. The formulas are :func:`bones.fk`'s."""
-    if bits & 6 == 0:
+    if (bits & 6) == 0:
         return a
     rho = np.arctan2(p[2], p[0])
     det = p[0] * p[3] - p[1] * p[2]
     if bits & 4:
         m = p
-        if bits & 2 == 0:
+        if (bits & 2) == 0:
             theta = rho + np.pi if (bits & 8) != 0 and parent_sx < 0 else rho
             c, s = np.cos(theta), np.sin(theta)
             # P · R(-theta)
             m = (p[0] * c - p[1] * s, p[0] * s + p[1] * c, p[2] * c - p[3] * s,
                  p[2] * s + p[3] * c)
         w = _mul(m, a)
-        if bits & 8 == 0 and det < 0:
+        if (bits & 8) == 0 and det < 0:
             c2, s2 = np.cos(2 * rho), np.sin(2 * rho)
             w = _mul((c2, s2, s2, -c2), w)
         return w

@@ -335,14 +335,14 @@ class Skeleton:
             return NotImplemented
         return (self.dim == other.dim and self.names == other.names
                 and all(np.array_equal(getattr(self, f), getattr(other, f))
-                        for f in _ARRAY_FIELDS))
+                        for f in _FIELDS))
 
     __hash__ = None  # type: ignore[assignment]
 
     def replace(self, **changes: Any) -> Skeleton:
         """A copy with some constructor arguments changed (names, parents, rest_*, limits...)."""
         fields = {"names": self.names, "parents": self.parents, "dim": self.dim,
-                  **{f: getattr(self, f) for f in _ARRAY_FIELDS if f != "parents"}}
+                  **{f: getattr(self, f) for f in _FIELDS if f != "parents"}}
         fields.update(changes)
         names, parents = fields.pop("names"), fields.pop("parents")
         return Skeleton(names, parents, **fields)
@@ -550,7 +550,11 @@ class Skeleton:
 
 _ARRAY_FIELDS = ("parents", "rest_translation", "rest_rotation", "rest_scale", "rest_length",
                  "flags", "min_angle", "max_angle", "limit_kind", "limit_axis", "limit_min",
-                 "limit_max", "limit_swing", "rest_shear", "inherit")
+                 "limit_max", "limit_swing")
+#: The 2D array fields that files store only where they are not at their defaults (0 shear,
+#: INHERIT_ALL): every other array field is in :data:`_ARRAY_FIELDS`.
+DEFAULTED_FIELDS: dict[str, int] = {"rest_shear": 0, "inherit": INHERIT_ALL}
+_FIELDS = (*_ARRAY_FIELDS, *DEFAULTED_FIELDS)
 
 
 def _inherit_bits(value: ArrayLike, count: int) -> NDArray[np.uint8]:

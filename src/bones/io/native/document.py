@@ -3,7 +3,8 @@
 The schema is in ``docs/native-format.md``. In short: one JSON object with
 ``"format": "bones"`` and ``"version"``; the skeleton stores every array field of
 :class:`bones.Skeleton` (every name of ``_ARRAY_FIELDS``, so fields added there survive
-without a format change), clips store their tracks with each segment's interpolation and
+without a format change; the 2D ``rest_shear`` and ``inherit`` only where not at their
+defaults), clips store their tracks with each segment's interpolation and
 the Bézier controls and Hermite tangents where used, and their morph weight tracks
 (``morph_tracks``), skins store every array, their morph targets (``morphs``, sparse as
 :class:`bones.skin.Morphs` holds them) and their material (``material``, its texture images
@@ -215,8 +216,13 @@ def _listed(value: Any) -> list[Any]:
 
 # ------------------------------------------------------------------------------- encode
 def _skeleton_json(s: Skeleton) -> dict[str, Any]:
+    """Every array field, and the 2D shear and inherit arrays where they are not at their
+    defaults (so files without them, and their outputs, stay as they were)."""
+    defaulted = skeleton_module.DEFAULTED_FIELDS
+    fields = [*skeleton_module._ARRAY_FIELDS,
+              *(f for f, default in defaulted.items() if np.any(getattr(s, f) != default))]
     return {"dim": s.dim, "names": list(s.names),
-            "arrays": {f: encode_array(getattr(s, f)) for f in skeleton_module._ARRAY_FIELDS}}
+            "arrays": {f: encode_array(getattr(s, f)) for f in fields}}
 
 
 def _track_json(clip: Clip, i: int, t: Track) -> dict[str, Any]:
@@ -350,7 +356,8 @@ def _typed(d: _Decoder, value: Any, dtype: str, where: str, null: float = np.nan
     return {"dtype": dtype, "shape": list(arr.shape), "data": data}
 
 
-_SKELETON_DTYPES = {"parents": "int64", "flags": "uint8", "limit_kind": "uint8"}
+_SKELETON_DTYPES = {"parents": "int64", "flags": "uint8", "limit_kind": "uint8",
+                    "inherit": "uint8"}
 _SKIN_DTYPES = {"bone_ids": "int64", "triangles": "int64", "texture": "uint8"}
 
 
@@ -388,7 +395,7 @@ def _skeleton(d: _Decoder, obj: Any) -> Skeleton:
     dim = d.field(obj, "dim", int, where)
     names = d.strings(obj, "names", where)
     arrays = d.field(obj, "arrays", dict, where)
-    known = set(skeleton_module._ARRAY_FIELDS)
+    known = {*skeleton_module._ARRAY_FIELDS, *skeleton_module.DEFAULTED_FIELDS}
     unknown = set(arrays) - known
     if unknown:
         raise d.error(where, f"unknown skeleton array(s) {excerpt(sorted(unknown))}; this "

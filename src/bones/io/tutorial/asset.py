@@ -23,6 +23,7 @@ from bones.anim.clip import Clip
 from bones.anim.from_poses import clip_from_poses
 from bones.anim.track import Track
 from bones.anim.weights import WeightsTrack
+from bones.errors import excerpt
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
 from bones.io.notes import clip_notes, limit_notes, morph_notes
@@ -165,6 +166,17 @@ def skeleton_notes(skeleton: Skeleton) -> list[str]:
     if scaled.any():
         notes.append(f"the tutorial's format holds no scale; that of {scaled.sum()} bone(s) "
                      "was not written")
+    sheared = np.any(skeleton.rest_shear != 0.0, axis=-1)
+    if sheared.any():
+        notes.append(f"the tutorial's format holds no shear; that of {sheared.sum()} bone(s) "
+                     "was not written")
+    linear = skeleton.effective_inherit & 14
+    partial = (skeleton.parents >= 0) & (linear != 0) & (linear != 14)
+    if partial.any():
+        notes.append(f"the tutorial's flags say only absolute angle and absolute position; "
+                     f"the inherit modes of {partial.sum()} bone(s) "
+                     f"({excerpt([skeleton.names[i] for i in np.flatnonzero(partial)])}) "
+                     "were written as inheriting rotation and scale")
     rest = [skeleton.rest_translation, skeleton.rest_rotation[:, None],
             skeleton.rest_length[:, None]]
     if _rounds(np.concatenate(rest, axis=1)):

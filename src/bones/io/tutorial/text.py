@@ -25,7 +25,7 @@ import numpy as np
 
 from bones.errors import Diagnostics, FormatError, excerpt
 from bones.io.files import write_text_atomic
-from bones.skeleton.skeleton import ABSOLUTE, Skeleton
+from bones.skeleton.skeleton import ABSOLUTE, ABSOLUTE_ANGLE, ABSOLUTE_POSITION, Skeleton
 
 FRAME_HEADER = "[FRAME]"
 _NUMBER = re.compile(r"[+-]?(?:\d+\.?\d*|\.\d+)(?:[eE][+-]?\d+)?\Z")
@@ -392,13 +392,25 @@ def _writable_name(name: str, path: PathLike | None, line: int) -> str:
     return name
 
 
+def tutorial_flags(skeleton: Skeleton, i: int) -> int:
+    """The tutorial's flags for bone i: its own flags, with the inherit bits the tutorial can
+    say folded in (no rotation, scale and reflection inherited is flag 1, absolute angle; no
+    translation inherited is flag 2, absolute position). Other inherit modes have no flags
+    (:func:`bones.io.tutorial.asset.skeleton_notes` says so)."""
+    if skeleton.parents[i] < 0:
+        return int(skeleton.flags[i])
+    bits = int(skeleton.effective_inherit[i])
+    angle = ABSOLUTE_ANGLE if (bits & 14) == 0 else 0
+    return angle | (ABSOLUTE_POSITION if (bits & 1) == 0 else 0)
+
+
 def _bone_line(skeleton: Skeleton, i: int, keys: np.ndarray | None,
                path: PathLike | None, line: int) -> str:
     name = _writable_name(skeleton.names[i], path, line)
     x, y = skeleton.rest_translation[i]
     line = "#" * (skeleton.depth(i) + 1) + (
         f" {x:4.4f} {y:4.4f} {skeleton.rest_rotation[i]:4.4f} {skeleton.rest_length[i]:4.4f}"
-        f" {len(skeleton.children(i))} {int(skeleton.flags[i])} {name}")
+        f" {len(skeleton.children(i))} {tutorial_flags(skeleton, i)} {name}")
     if keys is not None:
         line += "".join(f" {round(float(t))} {a:4.4f} {n:4.4f}" for t, a, n in keys)
     return line + "\n"
