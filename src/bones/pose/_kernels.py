@@ -66,11 +66,12 @@ def _local2d(angle, shx, shy, sx, sy):
 
 
 @njit(cache=True, inline="always")
-def _inherited2d(bits, p, a, angle, shx, shy, sx, sy, parent_sx):
+def _inherited2d(bits, p, a, angle, shx, shy, sx, sy, parent_turned):
     """The world 2x2 of a bone whose inherit bits (rotation 2, scale 4, reflection 8) are not
     all set, as (w00, w01, w10, w11): p and a are the parent's world and the bone's local
-    2x2 as (m00, m01, m10, m11); angle, shear, scale the bone's local values, parent_sx the
-    parent's local scale_x. The formulas are :func:`bones.fk`'s."""
+    2x2 as (m00, m01, m10, m11); angle, shear, scale the bone's local values; parent_turned
+    whether the parent's rotation θ is ρ + π (see :func:`_parent_turned`). The formulas are
+    :func:`bones.fk`'s."""
     if (bits & 6) == 0:
         return a
     rho = np.arctan2(p[2], p[0])
@@ -78,7 +79,7 @@ def _inherited2d(bits, p, a, angle, shx, shy, sx, sy, parent_sx):
     if bits & 4:
         m = p
         if (bits & 2) == 0:
-            theta = rho + np.pi if (bits & 8) != 0 and parent_sx < 0 else rho
+            theta = rho + np.pi if (bits & 8) != 0 and parent_turned else rho
             c, s = np.cos(theta), np.sin(theta)
             # P · R(-theta)
             m = (p[0] * c - p[1] * s, p[0] * s + p[1] * c, p[2] * c - p[3] * s,
@@ -95,6 +96,15 @@ def _inherited2d(bits, p, a, angle, shx, shy, sx, sy, parent_sx):
     if bits & 8:
         return (w[0], -w[1], w[2], -w[3])
     return w
+
+
+@njit(cache=True, inline="always")
+def _parent_turned(parent_sx, parent_decomposed, p00):
+    """Whether a parent's world rotation, as DragonBones' runtime reads it, is ρ + π: its
+    local scale_x is negative and its rotation is its own turn (a root, or a bone without
+    INHERIT_SCALE: not `parent_decomposed`) or read back from a matrix whose x axis points
+    to -x (p00 < 0)."""
+    return parent_sx < 0 and (not parent_decomposed or p00 < 0)
 
 
 @njit(cache=True, inline="always")
@@ -163,8 +173,10 @@ def _fk2d(angle, shear, translation, scale, length, parents, bits, out):
                 w[1, 1] = a11
             else:
                 pw = out[n, p]
+                decomposed = parents[p] >= 0 and (bits[p] & 4) != 0
+                turned = _parent_turned(scale[n, p, 0], decomposed, pw[0, 0])
                 m = _inherited2d(lin, (pw[0, 0], pw[0, 1], pw[1, 0], pw[1, 1]),
-                                 (a00, a01, a10, a11), r, shx, shy, sx, sy, scale[n, p, 0])
+                                 (a00, a01, a10, a11), r, shx, shy, sx, sy, turned)
                 w[0, 0] = m[0]
                 w[0, 1] = m[1]
                 w[1, 0] = m[2]

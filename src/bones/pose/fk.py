@@ -63,8 +63,11 @@ def fk(skeleton: Skeleton, pose: Pose, out: NDArray[np.float64] | None = None
     - rotation 2, scale 4, reflection 8, by the bits set among them:
         - 2|4|8: W = P·A (the plain composition).
         - 2|4: W = P·A, then M·W where det P < 0 (the parent's reflection taken out).
-        - 4|8: W = P·R(-θ)·A with θ = ρ, or ρ + π where the parent's own local scale_x is
-          negative (the parent's world rotation as DragonBones' runtime decomposes it).
+        - 4|8: W = P·R(-θ)·A with θ the parent's world rotation as DragonBones' runtime
+          reads it: ρ + π where the parent's own local scale_x is negative and either the
+          parent's rotation is its own turn (a root, or a parent without bit 4) or its world
+          x axis points to -x (P[0,0] < 0, where the runtime's atan(b / a) keeps the sign of
+          the local scale_x); ρ otherwise.
         - 4: W = P·R(-ρ)·A, then M·W where det P < 0.
         - 2 or 2|8: W = R(ρ)·A where det P >= 0; where det P < 0 the bone turns the other
           way, W = R(ρ)·A⁻, and with bit 8 its y axis is mirrored too, W = R(ρ)·A⁻·diag(1, -1).
@@ -179,7 +182,9 @@ def fk_numpy(skeleton: Skeleton, pose: Pose) -> NDArray[np.float64]:
                 inherited_linear(bits, world[..., above, :2, :2], local[..., bones, :2, :2],
                                  pose.rotation[..., bones],
                                  None if shear is None else shear[..., bones, :],
-                                 pose.scale[..., bones, :], pose.scale[..., above, 0]))
+                                 pose.scale[..., bones, :],
+                                 _parent_turned(skeleton, above, world[..., above, 0, 0],
+                                                pose.scale[..., above, 0])))
         if keep_position is not None:
             w[..., :dim, dim] = np.where(keep_position, pose.translation[..., level, :],
                                          w[..., :dim, dim])
@@ -190,11 +195,12 @@ def fk_numpy(skeleton: Skeleton, pose: Pose) -> NDArray[np.float64]:
 def inherited_linear(bits: NDArray[np.int64], parent: NDArray[np.float64],
                      local: NDArray[np.float64], angle: NDArray[np.float64],
                      shear: NDArray[np.float64] | None, scale: NDArray[np.float64],
-                     parent_scale_x: NDArray[np.float64]) -> NDArray[np.float64]:
+                     parent_turned: NDArray[np.bool_]) -> NDArray[np.float64]:
     """World linear parts (..., K, 2, 2) of K 2D bones whose inherit bits (K,) are not all
     set, by the formulas of :func:`fk`: parent (..., K, 2, 2) the parents' world linear
     parts, local (..., K, 2, 2) the bones' own (A), angle (..., K), shear (..., K, 2) or
-    None, scale (..., K, 2), parent_scale_x (..., K) the parents' local scale_x."""
+    None, scale (..., K, 2), parent_turned (..., K) where the parent's rotation θ is ρ + π
+    (:func:`_parent_turned`)."""
     rot, scl, refl = ((bits & b).astype(bool) for b in (INHERIT_ROTATION, INHERIT_SCALE,
                                                            INHERIT_REFLECTION))
     if not (rot | scl).any():
@@ -203,7 +209,7 @@ def inherited_linear(bits: NDArray[np.int64], parent: NDArray[np.float64],
     flipped = np.linalg.det(parent) < 0
     c2, s2 = np.cos(2 * rho), np.sin(2 * rho)
     mirror = np.stack([np.stack([c2, s2], -1), np.stack([s2, -c2], -1)], -2)
-    theta = rho + np.where(refl & ~rot & (parent_scale_x < 0), np.pi, 0.0)
+    theta = rho + np.where(refl & ~rot & parent_turned, np.pi, 0.0)
     unturned = np.where((~rot)[:, None, None], parent @ angle_matrix(-theta), parent)
     with_scale = unturned @ local
     with_scale = np.where(((~refl) & flipped)[..., None, None], mirror @ with_scale, with_scale)
@@ -212,6 +218,17 @@ def inherited_linear(bits: NDArray[np.int64], parent: NDArray[np.float64],
     rotation_only[..., :, 1] *= np.where(refl & flipped, -1.0, 1.0)[..., None]
     return np.where(scl[:, None, None], with_scale,
                     np.where(rot[:, None, None], rotation_only, local))
+
+
+def _parent_turned(skeleton: Skeleton, parents: NDArray[np.int64],
+                   parent_x: NDArray[np.float64], parent_scale_x: NDArray[np.float64]
+                   ) -> NDArray[np.bool_]:
+    """Where the parents' world rotation, as DragonBones' runtime reads it, is ρ + π
+    (see :func:`fk`, bits 4|8): parents (K,) ids, parent_x (..., K) their world P[0, 0],
+    parent_scale_x (..., K) their local scale_x."""
+    decomposed = ((skeleton.parents[parents] >= 0)
+                  & (skeleton.effective_inherit[parents] & INHERIT_SCALE).astype(bool))
+    return (parent_scale_x < 0) & (~decomposed | (parent_x < 0))
 
 
 class _Plan(NamedTuple):
@@ -407,8 +424,8 @@ def _local_linear_2d(skeleton: Skeleton, bits: NDArray[np.int64], world: NDArray
         mirror = np.stack([np.stack([c2, s2], -1), np.stack([s2, -c2], -1)], -2)
         unmirrored = np.where(((~refl) & flipped)[..., None, None], mirror @ w, w)
         safe = np.where(parents[level] >= 0, parents[level], 0)
-        parent_sx = scale[..., safe, 0]
-        theta = rho + np.where(refl & ~rot & (parent_sx < 0), np.pi, 0.0)
+        turned = _parent_turned(skeleton, safe, parent[..., 0, 0], scale[..., safe, 0])
+        theta = rho + np.where(refl & ~rot & turned, np.pi, 0.0)
         with_scale = inv_p @ unmirrored
         with_scale = np.where((~rot)[:, None, None], angle_matrix(theta) @ with_scale,
                               with_scale)
@@ -417,8 +434,8 @@ def _local_linear_2d(skeleton: Skeleton, bits: NDArray[np.int64], world: NDArray
         lin = np.where(scl[:, None, None], with_scale,
                        np.where(rot[:, None, None], rotation_only, w))
         a, h, sc = decompose_sheared(lin)
-        turned = (rot & ~scl) & flipped
-        angle[..., level] = np.where(turned, -a, a)
+        negated = (rot & ~scl) & flipped
+        angle[..., level] = np.where(negated, -a, a)
         shear[..., level, :] = h
         scale[..., level, :] = sc
     return angle, shear, scale
