@@ -709,7 +709,8 @@ def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf
 
     Returns :func:`crowd_checks` of the inputs (:data:`CROWD_OK`, or the problem, in which
     case nothing is written). pose_buf (N F,): the result as field-major Pose blocks
-    (translation (N, J, D), rotation, scale, length, and shear in 2D).
+    (translation (N, J, D), rotation, scale, length, and shear in 2D where the packed clips
+    carry it, ``meta[3]``; see :meth:`bones.anim.packed.PackedClips.pose_size`).
     """
     status = crowd_checks(clip_ids, play_times, weights, durations.shape[0])
     if status != CROWD_OK:
@@ -773,7 +774,7 @@ def crowd(clip_ids, play_times, weights, durations, wrap, ints, floats, pose_buf
     # field-major: translation (N, J, D), rotation (N, J, R), scale, length, shear (N, J, 2)
     # in 2D, each field's row in runs of columns that are all keyed (from res) or all not
     # (the setup pose)
-    jh = 2 * j if d == 2 else 0
+    jh = 2 * j if d == 2 and meta[3] else 0  # poses without shear have no shear block
     block0 = (0, jd * n_chars, (jd + jr) * n_chars, (2 * jd + jr) * n_chars,
               (2 * jd + jr + j) * n_chars)
     col0 = (0, jd, jd + jr, 2 * jd + jr, 2 * jd + jr + j)

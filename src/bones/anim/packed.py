@@ -471,8 +471,9 @@ class PackedClips:
         return self.pose_view(out, shape)
 
     def pose_size(self, n: int) -> int:
-        """Numbers in a buffer of n poses: n F."""
-        return n * int(self.rest.shape[0])
+        """Numbers in a buffer of n poses: n F, less the shear block where the poses carry
+        none (:attr:`sheared` False: the buffer then ends after the lengths)."""
+        return n * pose_width(self.skeleton, self.sheared)
 
     def pose_targets(self, n: int) -> tuple[NDArray[np.int64], NDArray[np.int64]]:
         """The kernels' (tbase, tstride) that write each track into a buffer of n poses as
@@ -486,7 +487,8 @@ class PackedClips:
         """The Pose fields' first numbers per pose (5,) in a field-major buffer (times the
         poses, their blocks' starts), and each track's row stride (its field's width)."""
         widths = field_widths(self.skeleton)
-        sizes = np.array([widths[f] for f in FIELDS], dtype=np.int64)
+        sizes = np.array([widths[f] if f != "shear" or self.sheared else 0 for f in FIELDS],
+                         dtype=np.int64)
         prefix = np.concatenate([[0], np.cumsum(sizes)]).astype(np.int64)
         return prefix, sizes[self.field]
 
@@ -520,7 +522,8 @@ class PackedClips:
             ends = np.append(starts[1:], len(cols)) if len(cols) else starts
             for a, b in zip(starts, ends, strict=True):
                 first, count = int(cols[a]), int(cols[b - 1]) + 1 - int(cols[a])
-                fields.append((int(prefix[k]), widths[f], first, off[f] + first, count))
+                if f != "shear" or self.sheared:
+                    fields.append((int(prefix[k]), widths[f], first, off[f] + first, count))
                 flat.append((0, width, off[f] + first, off[f] + first, count))
         return (np.array(flat, dtype=np.int64).reshape(-1, 5),
                 np.array(fields, dtype=np.int64).reshape(-1, 5))
@@ -559,7 +562,7 @@ def buffer_of(skeleton: Skeleton, pose: Pose, shape: tuple[int, ...]
     base = pose.translation
     while isinstance(base.base, np.ndarray):
         base = base.base
-    size = math.prod(shape) * int(sum(field_widths(skeleton).values()))
+    size = math.prod(shape) * pose_width(skeleton, pose.given_shear is not None)
     if (base.ndim != 1 or base.dtype != np.float64 or not base.flags.c_contiguous
             or not base.flags.writeable or base.size != size):
         return None
@@ -572,6 +575,13 @@ def buffer_of(skeleton: Skeleton, pose: Pose, shape: tuple[int, ...]
                 or a.__array_interface__["data"][0] != b.__array_interface__["data"][0]):
             return None
     return base
+
+
+def pose_width(skeleton: Skeleton, sheared: bool) -> int:
+    """Numbers per pose in a field-major Pose buffer: F, or F less the shear block (2D, 2 J)
+    for poses that carry no shear."""
+    widths = field_widths(skeleton)
+    return int(sum(widths.values())) - (0 if sheared else widths["shear"])
 
 
 def _blobs(pk: PackedClips) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
