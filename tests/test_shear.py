@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import sys
 
 import numpy as np
 import pytest
@@ -12,6 +13,7 @@ import pytest
 import bones
 from bones.anim.blend import add, blend
 from bones.anim.from_poses import clip_from_poses
+from bones.anim.packed import kernels
 from bones.io.native.document import document
 from bones.io.tutorial import asset as tutorial_asset
 from bones.pose.fk import fk, fk_numpy, pose_from_world
@@ -161,6 +163,22 @@ def test_clips_sample_shear_tracks_on_both_paths():
                    [bones.Track("a", "shear_x", [0.0], [0.1])])
 
 
+@pytest.mark.parametrize("sheared", [False, True])
+def test_the_numpy_sampling_path_matches_the_kernel(monkeypatch, sheared):
+    sk = _skeleton(5, shear=np.full((5, 2), 0.1) if sheared else None)
+    clip = _shear_clip(sk) if sheared else bones.Clip("turn", sk, [
+        bones.Track("b1", "angle", [0.0, 1.0], [0.0, 1.0]),
+        bones.Track("b2", "translation", [0.0, 2.0], [[0.0, 1.0], [2.0, 3.0]])])
+    t = np.array([0.0, 0.3, 1.2, 2.0])
+    kernels()
+    kernel = clip.sample(t)
+    monkeypatch.delitem(sys.modules, "bones.anim._kernels")
+    numpy_path = clip.sample(t)
+    assert (numpy_path.given_shear is None) == (kernel.given_shear is None) == (not sheared)
+    for f in ("translation", "rotation", "scale", "length", "shear"):
+        np.testing.assert_array_equal(getattr(numpy_path, f), getattr(kernel, f), err_msg=f)
+
+
 def test_a_skeleton_without_shear_samples_poses_without_a_shear_array():
     sk = _skeleton(4)
     clip = bones.Clip("turn", sk, [bones.Track("b1", "angle", [0.0, 1.0], [0.0, 1.0])])
@@ -288,3 +306,25 @@ def test_the_editor_edits_shear_and_inherit():
     assert inherit_name(int(doc.skeleton.inherit[1])) == "onlyTranslation"
     assert inherit_name(12) == "sf"
     np.testing.assert_allclose(doc.world(), fk_numpy(doc.skeleton, doc.pose), atol=1e-12)
+
+
+# ----------------------------------------------------------------- IK
+def test_ik_keeps_shear_off_the_chain_and_refuses_it_on_the_chain():
+    sk = _skeleton(5).replace(rest_scale=np.ones((5, 2)))
+    pose = sk.rest_pose()
+    pose.shear = np.zeros((5, 2))
+    pose.shear[4] = (0.2, 0.1)                    # below the chain b0..b3
+    target = bones.heads(fk(sk, pose))[3] + (0.3, -0.2)
+    from bones.ik import Chain, solve
+
+    solved, result = solve(sk, pose, "b0", "b3", target)
+    np.testing.assert_array_equal(solved.shear, pose.shear)
+    assert result.reached
+    batch, _ = solve(sk, pose.broadcast_to((2,)), "b0", "b3", [target, target],
+                              method="fabrik")
+    np.testing.assert_array_equal(batch.shear, np.stack([pose.shear] * 2))
+    pose.shear[2] = (0.1, 0.0)
+    with pytest.raises(ValueError, match="shear"):
+        solve(sk, pose, "b0", "b3", target)
+    with pytest.raises(ValueError, match="inherit"):
+        Chain(sk.replace(inherit=[15, 15, 3, 15, 15]), "b0", "b3")

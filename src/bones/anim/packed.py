@@ -423,7 +423,7 @@ class PackedClips:
         work = local_times.shape[0] * self.n_tracks
         if work < NUMPY_SAMPLES and parallel is None and _KERNELS not in sys.modules:
             from bones.anim.sample_numpy import fill_rows, sample_rows
-            fill_rows(self.rest, fill, out)
+            fill_rows(self.rest, fill, out, local_times.shape[0])
             sample_rows(self, clip_ids, local_times, tbase, tstride, out)
             return
         if parallel is None:

@@ -19,12 +19,10 @@ if TYPE_CHECKING:
     from bones.anim.packed import PackedClips
 
 
-def fill_rows(rest: NDArray[np.float64], fill: NDArray[np.int64], out: NDArray[np.float64]
-              ) -> None:
+def fill_rows(rest: NDArray[np.float64], fill: NDArray[np.int64], out: NDArray[np.float64],
+              n: int) -> None:
     """The setup pose rest (F,) into the runs `fill` (R, 5) of every pose of the 1D buffer out
-    of N poses (N F numbers): the kernels' fill rule (see
-    :func:`bones.anim._kernels.sample`)."""
-    n = out.shape[0] // rest.shape[0] if rest.shape[0] else 0
+    of n poses: the kernels' fill rule (see :func:`bones.anim._kernels.sample`)."""
     for block, stride, column, first, count in fill.tolist():
         rows = out[block * n: block * n + n * stride].reshape(n, stride)
         rows[:, column: column + count] = rest[first: first + count]

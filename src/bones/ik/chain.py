@@ -20,7 +20,7 @@ from bones.ik import _bundles as kb
 from bones.math import quaternion
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
-from bones.skeleton.skeleton import LIMIT_BALL, LIMIT_HINGE, BoneKey, Skeleton
+from bones.skeleton.skeleton import INHERIT_ALL, LIMIT_BALL, LIMIT_HINGE, BoneKey, Skeleton
 
 #: Solver names and their kernel codes.
 METHODS: dict[str, int] = {"dls": kb.DLS, "fabrik": kb.FABRIK, "ccd": kb.CCD,
@@ -107,6 +107,11 @@ class Chain:
             raise ValueError(f"bone {skeleton.names[absolute[0]]!r} has absolute flags "
                              f"{int(skeleton.flags[absolute[0]])}: inside an IK chain every "
                              "bone below the root must follow its parent")
+        partial = [i for i in ids[1:] if skeleton.inherit[i] != INHERIT_ALL]
+        if partial:
+            raise ValueError(f"bone {skeleton.names[partial[0]]!r} has inherit "
+                             f"{int(skeleton.inherit[partial[0]])}: inside an IK chain every "
+                             f"bone below the root must inherit everything ({INHERIT_ALL})")
         #: The chain's joint limits, packed as the kernel takes them.
         self._limits = kb.pack_limits(*_limit_arrays(skeleton, self.ids))
         self.constrained = _constrained(skeleton, self.ids)
@@ -168,6 +173,9 @@ class Chain:
         One unbatched pose toward one point with no options (the game-loop and mouse-drag
         call) builds no arrays but the new pose's: see :meth:`_solve_single`.
         """
+        shear = pose.given_shear
+        if shear is not None:
+            self._check_shear(shear)
         if not options and (method is None or type(method) is str):
             lane = self._lanes.get(method)
             if lane is None:
@@ -214,7 +222,16 @@ class Chain:
         else:
             solved = _pose(_spread(pose.translation, pshape, batch), rotation,
                            _spread(pose.scale, pshape, batch), _spread(pose.length, pshape, batch))
+        shear = pose.given_shear
+        solved._shear = None if shear is None else _spread(shear, pshape, batch)
         return solved, _result(name, batch, stats, settings.tolerance)
+
+    def _check_shear(self, shear: NDArray[np.float64]) -> None:
+        """ValueError where a chain bone of the pose is sheared (the solvers turn unsheared
+        bones)."""
+        if np.any(shear[..., self.ids, :]):
+            raise ValueError(f"the chain {self.names[0]!r} -> {self.names[-1]!r} has sheared "
+                             "bones in the pose; IK solves bones without shear")
 
     def _lane(self, method: str | None) -> tuple[str, tuple, float]:
         """The single-call lane's (method name, kernel settings, tolerance) for `method` with no
@@ -260,6 +277,8 @@ class Chain:
         solved.rotation = rotation.reshape(-1) if self._planar else rotation
         solved.scale = arrays[2].copy()
         solved.length = arrays[3].copy()
+        shear = pose.given_shear
+        solved._shear = None if shear is None else shear.copy()
         return solved, _one_result(name, err, its, reachable, factor, tolerance)
 
     def _fit_arrays(self, arrays: tuple[NDArray, ...]) -> tuple[tuple, tuple] | None:
@@ -481,6 +500,7 @@ def _pose(translation: NDArray, rotation: NDArray, scale: NDArray, length: NDArr
     pose.rotation = rotation
     pose.scale = scale
     pose.length = length
+    pose._shear = None
     return pose
 
 
