@@ -2,20 +2,26 @@
 
 from __future__ import annotations
 
+import copy
+import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.packed import PackedClips, buffer_of
 from bones.anim.sampler import WRAP_CODES, Sampler
+from bones.anim.slot_tracks import DrawOrderTrack, SlotState, SlotTimelines, SlotTrack
 from bones.anim.track import CHANNELS, Track
 from bones.anim.weights import WeightsTrack
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
+
+if TYPE_CHECKING:
+    from bones.anim.deform import DeformTrack
 
 WRAP_MODES = WRAP_CODES
 
@@ -100,8 +106,12 @@ class Clip:
     morph_tracks: :class:`bones.anim.WeightsTrack` objects, at most one per mesh: the morph
     target weights the clip animates (:meth:`sample_morphs`).
 
-    duration: seconds; by default the last key time over all tracks, bone and morph weight
-    tracks alike (0 for a clip of single keys). events: :class:`Event` (or (time, name[,
+    slot_tracks: :class:`bones.anim.SlotTrack` objects (attachment switches and slot
+    colours), draw_order: a :class:`bones.anim.DrawOrderTrack` or None, deform_tracks:
+    :class:`bones.anim.DeformTrack` objects: the 2D slot timelines (:meth:`sample_slots`).
+
+    duration: seconds; by default the last key time over all tracks, bone, morph weight and
+    slot tracks alike (0 for a clip of single keys). events: :class:`Event` (or (time, name[,
     value]) tuples) in time order within [0, duration]. wrap: the default wrap mode of
     :meth:`sample` (``clamp``, ``loop``, ``pingpong``).
 
@@ -111,11 +121,15 @@ class Clip:
 
     def __init__(self, name: str, skeleton: Skeleton, tracks: Iterable[Track], *,
                  duration: float | None = None, events: Iterable[Event | Sequence] = (),
-                 wrap: str = "clamp", morph_tracks: Iterable[WeightsTrack] = ()) -> None:
+                 wrap: str = "clamp", morph_tracks: Iterable[WeightsTrack] = (),
+                 slot_tracks: Iterable[SlotTrack] = (),
+                 draw_order: DrawOrderTrack | None = None,
+                 deform_tracks: Iterable[DeformTrack] = ()) -> None:
         self.name = str(name)
         self.skeleton = skeleton
         self.tracks: tuple[Track, ...] = tuple(tracks)
         self.morph_tracks = self._morph_tracks(morph_tracks)
+        self._take_slots(slot_tracks, draw_order, deform_tracks)
         ids: list[int] = []
         seen: dict[tuple[int, str], int] = {}
         for i, track in enumerate(self.tracks):
@@ -170,6 +184,7 @@ class Clip:
         clip.tracks = tracks
         clip.bone_ids = bone_ids
         clip.morph_tracks = morph_tracks
+        clip._take_slots((), None, ())
         clip.duration = clip._last_key()
         clip.wrap = "clamp"
         clip.events = ()
@@ -188,9 +203,47 @@ class Clip:
             meshes.add(track.mesh)
         return out
 
+    def _take_slots(self, slot_tracks: Iterable[SlotTrack], draw_order: DrawOrderTrack | None,
+                    deform_tracks: Iterable[DeformTrack]) -> None:
+        """Keep the slot timelines, type-checked (the layer they are sampled with checks
+        their slots and attachments)."""
+        from bones.anim.deform import DeformTrack
+
+        self.slot_tracks: tuple[SlotTrack, ...] = tuple(slot_tracks)
+        self.deform_tracks: tuple[DeformTrack, ...] = tuple(deform_tracks)
+        self.draw_order = draw_order
+        for label, items, kind in (("slot track", self.slot_tracks, SlotTrack),
+                                   ("deform track", self.deform_tracks, DeformTrack)):
+            for i, track in enumerate(items):
+                if not isinstance(track, kind):
+                    raise TypeError(f"clip {self.name!r}: {label} {i} is a "
+                                    f"{type(track).__name__}, not a {kind.__name__}")
+        if draw_order is not None and not isinstance(draw_order, DrawOrderTrack):
+            raise TypeError(f"clip {self.name!r}: draw_order is a {type(draw_order).__name__}, "
+                            "not a DrawOrderTrack")
+
+    def with_slots(self, slot_tracks: Iterable[SlotTrack] = (),
+                   draw_order: DrawOrderTrack | None = None,
+                   deform_tracks: Iterable[DeformTrack] = ()) -> Clip:
+        """A copy of this clip (sharing its bone and weight tracks) with these slot
+        timelines instead of its own; the duration grows to their last key where that is
+        later."""
+        clip = copy.copy(self)
+        clip.__dict__.pop("slot_timelines", None)
+        clip.__dict__.pop("packed", None)
+        clip._take_slots(slot_tracks, draw_order, deform_tracks)
+        clip.duration = max(self.duration, clip._last_key())
+        return clip
+
+    def _slot_items(self) -> tuple[Any, ...]:
+        order = () if self.draw_order is None else (self.draw_order,)
+        return (*self.slot_tracks, *order, *self.deform_tracks)
+
     def _last_key(self) -> float:
-        """The last key time over bone and morph weight tracks, seconds (0 without keys)."""
-        return max((t.end for t in (*self.tracks, *self.morph_tracks)), default=0.0)
+        """The last key time over bone, morph weight and slot tracks, seconds (0 without
+        keys)."""
+        return max((t.end for t in (*self.tracks, *self.morph_tracks, *self._slot_items())),
+                   default=0.0)
 
     def _check_overlap(self, seen: dict[tuple[int, str], int], bone: int, track: Track,
                        i: int, where: str) -> None:
@@ -227,12 +280,13 @@ class Clip:
     def key_count(self) -> int:
         """The number of keys over all tracks, weight tracks included (each channel's keys
         counted; a weights key counted once for its T weights)."""
-        return sum(t.key_count for t in (*self.tracks, *self.morph_tracks))
+        return sum(t.key_count for t in (*self.tracks, *self.morph_tracks,
+                                         *self._slot_items()))
 
     @property
     def nbytes(self) -> int:
         """Bytes of all the clip's track arrays, weight tracks included."""
-        return sum(t.nbytes for t in (*self.tracks, *self.morph_tracks))
+        return sum(t.nbytes for t in (*self.tracks, *self.morph_tracks, *self._slot_items()))
 
     @property
     def dim(self) -> int:
@@ -304,6 +358,31 @@ class Clip:
         :attr:`bones.skin.Morphs.weights`). wrap and reverse as for :meth:`sample`."""
         times = local_time(t, self.duration, self.wrap if wrap is None else wrap, reverse)
         return {track.mesh: track.sample(times) for track in self.morph_tracks}
+
+    @cached_property
+    def slot_timelines(self) -> SlotTimelines:
+        """The clip's slot, draw-order and deform tracks packed for sampling."""
+        return SlotTimelines(self.name, self.slot_tracks, self.draw_order, self.deform_tracks)
+
+    def sample_slots(self, t: float, layer: Any, *, skin: str | None = None,
+                     wrap: str | None = None, reverse: bool = False,
+                     base: SlotState | None = None) -> SlotState:
+        """The slots of `layer` (a :class:`bones.skin.SlotLayer`) at time t seconds (one
+        time): attachments switched stepwise at their keys, colours interpolated with their
+        curves, the draw order of the last key passed, deform offsets of the meshes keyed
+        (those of the active `skin`'s attachments: the skin's own where it has one, else
+        the default skin's). Slots and channels the clip does not key show `base` (default:
+        the layer's setup pose). wrap and reverse as for :meth:`sample`.
+
+        ValueError naming the slot, the attachment or the key where the clip's slot tracks
+        do not fit the layer (checked on the first call per layer)."""
+        local = float(local_time(t, self.duration, self.wrap if wrap is None else wrap,
+                                 reverse))
+        if base is None:
+            base = SlotState.setup(layer, skin)
+        elif skin is not None:
+            base = dataclasses.replace(base, skin=skin)
+        return self.slot_timelines.sample_over(local, layer, base)
 
     def morph_track(self, mesh: str) -> WeightsTrack | None:
         """The weight track of a mesh, or None where the clip does not animate it."""

@@ -26,6 +26,7 @@ import math
 from collections import deque
 from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
@@ -35,6 +36,7 @@ from bones.anim.clip import WRAP_MODES, Clip, Event, local_time
 from bones.anim.events import crossings
 from bones.anim.packed import field_offsets, flatten, pose_view
 from bones.anim.sampler import WRAP_CODES, Sampler
+from bones.anim.slot_tracks import SlotState, mix_states
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import Skeleton
 
@@ -478,6 +480,38 @@ class Mixer:
             else:
                 result = _lerp_weights(result, self._entry_morphs(lay.current, result),
                                        lay.weight)
+        return result
+
+    # ----------------------------------------------------------------- slots
+    def _entry_slots(self, entry: Entry, below: SlotState, layer: Any, threshold: float
+                     ) -> SlotState:
+        """The entry's slots over `below` (what its clip does not key is below's),
+        crossfaded from the entries it fades out of."""
+        cur = below if entry.clip is None else entry.clip.sample_slots(
+            entry.time, layer, wrap=entry.wrap, reverse=entry.reverse, base=below)
+        alpha = entry.alpha
+        if entry.previous is None or alpha >= 1.0:
+            return cur
+        return mix_states(self._entry_slots(entry.previous, below, layer, threshold), cur,
+                          alpha, threshold)
+
+    def slots(self, layer: Any, *, skin: str | None = None, threshold: float = 0.5
+              ) -> SlotState:
+        """The mixed slots of `layer` (a :class:`bones.skin.SlotLayer`) now, over its setup
+        pose, with `skin` active (see :meth:`bones.Clip.sample_slots`).
+
+        Layers apply in increasing index, each over the ones below, its clips overriding
+        only the slot channels they key. Colours and deform offsets crossfade and blend by
+        the layer weight linearly; attachments and draw order switch, not blend: they come
+        from the entry (or layer) whose share of the mix is at least `threshold` (during a
+        crossfade, the old entry's until the new one's alpha reaches it; a layer under that
+        weight leaves the ones below). Additive layers leave slots alone."""
+        result = SlotState.setup(layer, skin)
+        for lay in self.layers.values():
+            if lay.current is None or lay.weight == 0.0 or lay.additive:
+                continue
+            top = self._entry_slots(lay.current, result, layer, threshold)
+            result = mix_states(result, top, lay.weight, threshold)
         return result
 
 
