@@ -296,8 +296,9 @@ class SlotTimelines:
         seg_count = np.maximum(self._keys.count - 1, 0)
         self._seg0 = np.concatenate([[0], np.cumsum(seg_count)[:-1]]).astype(np.int64)
         n_seg = int(seg_count.sum())
-        self._codes = np.zeros(n_seg, dtype=np.int8)
-        self._bez = np.zeros((n_seg, 4, 4))
+        # every segment's curve code and per-component control points, and a spare one
+        self._codes = np.zeros(n_seg + 1, dtype=np.int8)
+        self._bez = np.zeros((n_seg + 1, 4, 4))
         self._width = np.array([t.width for t in ct], dtype=np.int64)
         for i, t in enumerate(ct):
             s0, k0 = self._seg0[i], self._keys.start[i]
@@ -345,13 +346,11 @@ class SlotTimelines:
         a_idx = keys.start + seg
         a = self._vals[a_idx]
         b = self._vals[np.where(single, a_idx, a_idx + 1)]
-        gseg = self._seg0 + seg
+        # a track of one key has no segment: it reads the spare one past the end
+        gseg = np.where(single, len(self._codes) - 1, self._seg0 + seg)
         n = len(seg)
-        codes = np.repeat(self._codes[np.minimum(gseg, max(len(self._codes) - 1, 0))]
-                          if len(self._codes) else np.zeros(n, np.int8), 4)
-        w = curves.ease_weights(codes, np.repeat(u, 4),
-                                self._bez[gseg].reshape(-1, 4) if len(self._codes)
-                                else np.zeros((4 * n, 4))).reshape(n, 4)
+        w = curves.ease_weights(np.repeat(self._codes[gseg], 4), np.repeat(u, 4),
+                                self._bez[gseg].reshape(-1, 4)).reshape(n, 4)
         res = a + (b - a) * w
         last = passed >= keys.count
         res[last | single] = b[last | single]

@@ -403,11 +403,14 @@ class SlotLayer:
             return skin
         return DEFAULT_SKIN
 
-    def check(self, n_bones: int, skins: Sequence[Any] = ()) -> None:
+    def check(self, n_bones: int, skins: Sequence[Any] = (), clips: Iterable[Any] = ()
+              ) -> None:
         """Check the layer against an asset: every slot's bone below `n_bones`, every mesh
         (and weighted shape) attachment's skin index within `skins` (a list of
-        :class:`bones.Skin`) with uv and triangles for meshes; ValueError naming the slot
-        and attachment."""
+        :class:`bones.Skin`), 2D, with uv and triangles for meshes; and each of `clips`'
+        slot tracks against the layer (slots, attachment names, draw order width, deform
+        tracks' meshes and vertex counts). ValueError naming the slot, the attachment and
+        the key."""
         for s in self.slots:
             if s.bone >= n_bones:
                 raise ValueError(f"slot {s.name!r}: bone {s.bone} out of range ({n_bones} "
@@ -427,6 +430,16 @@ class SlotLayer:
                 if isinstance(att, MeshAttachment) and (mesh.triangles is None
                                                         or mesh.uv is None):
                     raise ValueError(f"{where}: its mesh skin needs triangles and uv")
+        for clip in clips:
+            plan = clip.slot_timelines.plan(self)
+            for (slot, name), tracks in plan.deform_tracks.items():
+                for skin, track in tracks.items():
+                    mesh = skins[self.skins[skin][(slot, name)].skin]
+                    if track.n_vertices != mesh.n_vertices:
+                        raise ValueError(
+                            f"clip {clip.name!r} deform of slot {self.slots[slot].name!r} "
+                            f"attachment {name!r} skin {skin!r}: offsets of "
+                            f"{track.n_vertices} vertices for a mesh of {mesh.n_vertices}")
 
     def __repr__(self) -> str:
         count = sum(len(t) for t in self.skins.values())

@@ -32,6 +32,7 @@ from bones.errors import FormatError, excerpt
 from bones.io.asset import Asset
 from bones.io.files import json_loads, write_text_atomic
 from bones.io.native import physics
+from bones.io.native import slots as native_slots
 from bones.io.native.material import ImageTable, material, material_json, read_images
 from bones.skeleton import skeleton as skeleton_module
 from bones.skeleton.skeleton import Skeleton
@@ -326,6 +327,7 @@ def document(asset: Asset) -> tuple[dict[str, Any], list[str]]:
            "skins": [_skin_json(s, images) for s in asset.skins], "extras": extras}
     if images.images:
         doc["images"] = [encode_array(a) for a in images.images]
+    native_slots.write_into(doc, asset, notes)
     return doc, notes
 
 
@@ -530,4 +532,5 @@ def read(path: Path, strict: bool) -> Asset:
     if not isinstance(extras, dict):
         raise d.error("extras", "expected an object")
     physics.check_extras(extras, path)
-    return Asset(skeleton, clips, skins, source=str(path), format="native", extras=extras)
+    return native_slots.attach(d, doc, Asset(skeleton, clips, skins, source=str(path),
+                                             format="native", extras=extras))
