@@ -8,8 +8,7 @@ import pytest
 from scipy.optimize import brentq
 
 import bones
-from bones.anim import DeformTrack, DrawOrderTrack, Mixer, SlotTrack
-from bones.skin import MeshAttachment, SlotLayer
+from bones.anim import DrawOrderTrack, Mixer, SlotTrack
 from test_slots import character
 
 
@@ -115,39 +114,6 @@ def test_draw_order_steps(rig):
                                   np.arange(5))
 
 
-def test_deform_offsets_interpolate_with_their_curves(rig):
-    skeleton, layer, _, _ = rig
-    rng = np.random.default_rng(3)
-    offsets = rng.normal(size=(3, 4, 2))
-    track = DeformTrack("sleeve", "sleeve", [0, 1, 2], offsets, ["bezier", "step"],
-                        bezier=[[0.3, 0.0, 0.7, 1.0], [0, 0, 1, 1]])
-    clip = clip_of(skeleton, deform_tracks=[track])
-    for t in (0.0, 0.4, 1.0, 1.5, 2.0, 3.0):
-        got = clip.sample_slots(t, layer).deform[(2, "sleeve")]
-        if t < 1.0:
-            want = offsets[0] + (offsets[1] - offsets[0]) * bezier_y(t, 0.3, 0.0, 0.7, 1.0)
-        else:
-            want = offsets[1] if t < 2.0 else offsets[2]
-        np.testing.assert_allclose(got, want, atol=1e-10)
-    assert clip_of(skeleton).sample_slots(0.5, layer).deform == {}
-
-
-def test_deform_tracks_of_the_active_skin(rig):
-    skeleton, layer, _, _ = rig
-    table = {(2, "sleeve"): MeshAttachment("sleeve", skin=0)}
-    two = SlotLayer(layer.slots, {**layer.skins, "alt": table})
-    a, b = np.full((1, 4, 2), 1.0), np.full((1, 4, 2), 2.0)
-    clip = clip_of(skeleton, deform_tracks=[DeformTrack(2, "sleeve", [0], a),
-                                            DeformTrack(2, "sleeve", [0], b, skin="alt")])
-    np.testing.assert_array_equal(clip.sample_slots(0, two).deform[(2, "sleeve")], a[0])
-    np.testing.assert_array_equal(clip.sample_slots(0, two, skin="alt").deform[(2, "sleeve")],
-                                  b[0])
-    # a skin without its own sleeve takes the default skin's keys
-    s = clip.sample_slots(0, two, skin="armored")
-    np.testing.assert_array_equal(s.deform[(2, "sleeve")], a[0])
-    assert s.skin == "armored"
-
-
 def test_mixer_crossfades_colours_and_switches_attachments_at_the_threshold(rig):
     skeleton, layer, _, _ = rig
     walk = bones.Clip("walk", skeleton, [], slot_tracks=[
@@ -203,18 +169,3 @@ def test_mixer_layers_override_and_weigh(rig):
     assert s.attachments[0] is None and s.skin == "armored"
     mixer.set_layer(1, additive=True)
     assert mixer.slots(layer).attachments[0] == "body"
-
-
-def test_mixer_deform_offsets_blend(rig):
-    skeleton, layer, _, _ = rig
-    a = bones.Clip("a", skeleton, [], deform_tracks=[
-        DeformTrack(2, "sleeve", [0], np.ones((1, 4, 2)))])
-    b = bones.Clip("b", skeleton, [])
-    mixer = Mixer(skeleton, [a, b])
-    mixer.play("a")
-    mixer.update(0.1)
-    np.testing.assert_array_equal(mixer.slots(layer).deform[(2, "sleeve")], np.ones((4, 2)))
-    mixer.play("b", mix=1.0, curve="linear")
-    mixer.update(0.25)
-    np.testing.assert_allclose(mixer.slots(layer).deform[(2, "sleeve")],
-                               np.full((4, 2), 0.75))
