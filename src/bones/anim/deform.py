@@ -14,6 +14,7 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
+from bones.anim import curves
 from bones.anim.slot_tracks import check_curves, ease
 from bones.anim.track import _frozen, checked_times
 
@@ -70,8 +71,6 @@ class DeformTrack:
     @property
     def interpolation(self) -> tuple[str, ...]:
         """The curve name of every segment, (K-1,)."""
-        from bones.anim import curves
-
         return tuple(curves.NAMES[c] for c in self.codes)
 
     @property
@@ -94,7 +93,13 @@ class DeformTrack:
             return self.offsets[0 if passed == 0 else -1].copy()
         seg = passed - 1
         u = (t - times[seg]) / (times[seg + 1] - times[seg])
-        bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
-        w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
+        code = self.codes[seg]
+        if code == curves.LINEAR:
+            w = u
+        elif code == curves.STEP:
+            w = 0.0
+        else:
+            bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
+            w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
         a, b = self.offsets[seg], self.offsets[seg + 1]
         return a + (b - a) * w

@@ -234,13 +234,19 @@ class SlotState:
 
     @classmethod
     def setup(cls, layer: Any, skin: str | None = None) -> SlotState:
-        """The setup pose of a :class:`bones.skin.SlotLayer`'s slots."""
-        slots = layer.slots
-        colors = np.array([s.color for s in slots], dtype=np.float64).reshape(-1, 4)
-        dark = np.array([s.dark or (0.0, 0.0, 0.0) for s in slots],
-                        dtype=np.float64).reshape(-1, 3)
-        return cls([s.attachment for s in slots], colors, dark,
-                   np.arange(len(slots), dtype=np.int64), {}, skin)
+        """The setup pose of a :class:`bones.skin.SlotLayer`'s slots (a new state, made
+        from one kept per layer)."""
+        kept = _SETUP.get(layer)
+        if kept is None:
+            slots = layer.slots
+            colors = np.array([s.color for s in slots], dtype=np.float64).reshape(-1, 4)
+            dark = np.array([s.dark or (0.0, 0.0, 0.0) for s in slots],
+                            dtype=np.float64).reshape(-1, 3)
+            kept = _SETUP[layer] = cls([s.attachment for s in slots], colors, dark,
+                                       np.arange(len(slots), dtype=np.int64), {})
+        out = kept.copy()
+        out.skin = skin
+        return out
 
     def copy(self) -> SlotState:
         """A copy whose arrays and containers may be changed freely."""
@@ -248,28 +254,46 @@ class SlotState:
                        dark=self.dark.copy(), order=self.order.copy(), deform=dict(self.deform))
 
 
+#: The setup state of each layer, copied by :meth:`SlotState.setup`.
+_SETUP: weakref.WeakKeyDictionary[Any, SlotState] = weakref.WeakKeyDictionary()
+
+
 # ------------------------------------------------------------------------- sampling
 class _Keys:
     """The key times of many tracks in one flat array, for finding every track's segment
-    at one time in a few array passes."""
+    at one time in a few array passes.
+
+    start (T,) each track's first key in the flat arrays, count (T,) its keys; per flat key
+    i: ``nxt[i]`` the key after it in its track (itself for a track's last key) and
+    ``inv_h[i]`` one over the time to it (0 for a last key)."""
 
     def __init__(self, times: Sequence[NDArray[np.float64]]) -> None:
         self.count = np.array([len(t) for t in times], dtype=np.int64)
-        self.start = np.concatenate([[0], np.cumsum(self.count)[:-1]]).astype(np.int64)
+        self.start = np.cumsum(self.count) - self.count
         self.flat = np.concatenate(times) if times else np.zeros(0)
+        self.last = self.start + self.count - 1
+        self._maxseg = np.maximum(self.count - 2, 0)
+        nxt = np.arange(len(self.flat)) + 1
+        nxt[self.last] = self.last
+        self.nxt = nxt
+        h = self.flat[nxt] - self.flat
+        self.inv_h = np.divide(1.0, h, out=np.zeros_like(h), where=h > 0)
 
-    def segments(self, t: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                          NDArray[np.float64]]:
-        """(passed, seg, u) per track at time t: keys at or before t, the segment index
-        (0..K-2, 0 for one key) and the normalised time in it clipped to [0, 1]."""
-        passed = np.add.reduceat((self.flat <= t).astype(np.int64), self.start) \
-            if len(self.flat) else np.zeros(0, np.int64)
-        seg = np.clip(passed - 1, 0, np.maximum(self.count - 2, 0))
-        t0 = self.flat[self.start + seg]
-        t1 = self.flat[self.start + np.minimum(seg + 1, self.count - 1)]
-        h = t1 - t0
-        u = np.clip((t - t0) / np.where(h > 0, h, 1.0), 0.0, 1.0)
-        return passed, seg, u
+    def segments(self, t: float) -> tuple[NDArray[np.int64], NDArray[np.float64],
+                                          NDArray[np.bool_]]:
+        """Per track at time t: the flat index of the key starting its segment, the
+        normalised time u in the segment (clipped to [0, 1]), and whether t is at or past
+        its last key (where it holds that key's value)."""
+        passed = np.add.reduceat(self.flat <= t, self.start)
+        idx = self.start + np.minimum(np.maximum(passed - 1, 0), self._maxseg)
+        u = np.minimum(np.maximum((t - self.flat[idx]) * self.inv_h[idx], 0.0), 1.0)
+        return idx, u, passed >= self.count
+
+    def keys_at(self, t: float) -> NDArray[np.int64]:
+        """Per track, the flat index of the last key at or before t (the first key before
+        it): the key a stepped track shows."""
+        passed = np.add.reduceat(self.flat <= t, self.start)
+        return self.start + np.maximum(passed - 1, 0)
 
 
 class SlotTimelines:
@@ -292,21 +316,18 @@ class SlotTimelines:
         self._keys = _Keys([t.times for t in ct])
         self._att_keys = _Keys([t.times for t in self.attachment_tracks])
         self._att_names = [n for t in self.attachment_tracks for n in t.values]
-        vals = np.zeros((int(self._keys.count.sum()), 4))
-        seg_count = np.maximum(self._keys.count - 1, 0)
-        self._seg0 = np.concatenate([[0], np.cumsum(seg_count)[:-1]]).astype(np.int64)
-        n_seg = int(seg_count.sum())
-        # every segment's curve code and per-component control points, and a spare one
-        self._codes = np.zeros(n_seg + 1, dtype=np.int8)
-        self._bez = np.zeros((n_seg + 1, 4, 4))
-        self._width = np.array([t.width for t in ct], dtype=np.int64)
+        n = len(self._keys.flat)
+        #: per flat key: its numbers (padded to 4), and the curve code and per-component
+        #: control points of the segment it starts (step for a track's last key)
+        self._vals = np.zeros((n, 4))
+        self._code = np.full(n, curves.STEP, dtype=np.int8)
+        self._bez = np.zeros((n, 4, 4))
         for i, t in enumerate(ct):
-            s0, k0 = self._seg0[i], self._keys.start[i]
-            vals[k0: k0 + t.key_count, : t.width] = t.values
-            self._codes[s0: s0 + len(t.codes)] = t.codes
+            k0, segs = int(self._keys.start[i]), len(t.codes)
+            self._vals[k0: k0 + t.key_count, : t.width] = t.values
+            self._code[k0: k0 + segs] = t.codes
             if t.bezier is not None:
-                self._bez[s0: s0 + len(t.codes), : t.width] = t.bezier
-        self._vals = vals
+                self._bez[k0: k0 + segs, : t.width] = t.bezier
         self._plans: weakref.WeakKeyDictionary[Any, _Plan] = weakref.WeakKeyDictionary()
 
     def plan(self, layer: Any) -> _Plan:
@@ -322,12 +343,11 @@ class SlotTimelines:
         plan = self.plan(layer)
         out = base.copy()
         if self.color_tracks:
-            packed = np.concatenate([out.colors, out.dark], axis=1)
-            packed.reshape(-1)[plan.color_index] = self._colors(t)[plan.color_valid]
-            out.colors, out.dark = packed[:, :4], packed[:, 4:]
+            values = self._colors(t).reshape(-1)
+            out.colors.reshape(-1)[plan.color_index] = values[plan.color_from]
+            out.dark.reshape(-1)[plan.dark_index] = values[plan.dark_from]
         if self.attachment_tracks:
-            passed = self._att_keys.segments(t)[0]
-            index = self._att_keys.start + np.where(passed > 0, passed - 1, 0)
+            index = self._att_keys.keys_at(t)
             for slot, k in zip(plan.attachment_slots.tolist(), index.tolist(), strict=True):
                 out.attachments[slot] = self._att_names[k]
         if self.draw_order is not None:
@@ -340,20 +360,18 @@ class SlotTimelines:
 
     def _colors(self, t: float) -> NDArray[np.float64]:
         """(T, 4) every colour track's numbers at time t (padding columns 0)."""
-        keys = self._keys
-        passed, seg, u = keys.segments(t)
-        single = keys.count == 1
-        a_idx = keys.start + seg
-        a = self._vals[a_idx]
-        b = self._vals[np.where(single, a_idx, a_idx + 1)]
-        # a track of one key has no segment: it reads the spare one past the end
-        gseg = np.where(single, len(self._codes) - 1, self._seg0 + seg)
-        n = len(seg)
-        w = curves.ease_weights(np.repeat(self._codes[gseg], 4), np.repeat(u, 4),
-                                self._bez[gseg].reshape(-1, 4)).reshape(n, 4)
+        idx, u, done = self._keys.segments(t)
+        a = self._vals[idx]
+        b = self._vals[self._keys.nxt[idx]]
+        code = self._code[idx]
+        w = np.repeat(np.where(code == curves.STEP, 0.0, u)[:, None], 4, axis=1)
+        eased = np.flatnonzero(code > curves.LINEAR)
+        if eased.size:
+            w[eased] = curves.ease_weights(np.repeat(code[eased], 4), np.repeat(u[eased], 4),
+                                           self._bez[idx[eased]].reshape(-1, 4)
+                                           ).reshape(-1, 4)
         res = a + (b - a) * w
-        last = passed >= keys.count
-        res[last | single] = b[last | single]
+        res[done] = b[done]
         return res
 
 
@@ -377,9 +395,13 @@ class _Plan:
                 seen[(slot, col)] = track.channel
                 index.append(slot * COLOR_COLUMNS + col)
                 valid.append(i * 4 + c)
-        self.color_index = np.array(index, dtype=np.int64)
-        self.color_valid = (np.unravel_index(np.array(valid, dtype=np.int64),
-                                             (max(len(tl.color_tracks), 1), 4)))
+        # flat indices into the (S, 4) colours and (S, 3) dark colours, and into the
+        # tracks' sampled (T, 4) numbers they take
+        index_, from_ = np.array(index, dtype=np.int64), np.array(valid, dtype=np.int64)
+        slot_of, col = np.divmod(index_, COLOR_COLUMNS)
+        light = col < 4
+        self.color_index, self.color_from = slot_of[light] * 4 + col[light], from_[light]
+        self.dark_index, self.dark_from = slot_of[~light] * 3 + col[~light] - 4, from_[~light]
         slots = []
         for i, track in enumerate(tl.attachment_tracks):
             slot = _slot(layer, track.slot, f"{where} attachment track {i}")

@@ -29,8 +29,6 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.skin import reference
-from bones.skin.dualquat import embed_2d
 from bones.skin.skin import kernel_inputs
 from bones.skin.slots import DEFAULT_SKIN, MeshAttachment, RegionAttachment
 
@@ -117,15 +115,18 @@ class _Region:
 
 
 class _Mesh:
-    """A mesh attachment ready to skin: its skin, the kernels' influences and uv."""
+    """A mesh attachment ready to skin: its skin, its influences (heaviest first, padding
+    weighing 0) and its page uv."""
 
-    __slots__ = ("color", "deform_keys", "inputs", "nv", "page", "skin", "triangles", "uv")
+    __slots__ = ("color", "deform_keys", "ids", "nv", "page", "skin", "triangles", "uv",
+                 "weights")
     kind = "mesh"
 
     def __init__(self, att: MeshAttachment, skin: Skin, region: AtlasRegion | None,
                  page: int, slot: int) -> None:
         self.skin = skin
-        self.inputs = kernel_inputs(skin, np.dtype(np.float64), False)
+        inputs = kernel_inputs(skin, np.dtype(np.float64), False)
+        self.ids, self.weights = inputs.ids.astype(np.int64), inputs.weights
         self.nv = skin.n_vertices
         self.triangles = skin.triangles.reshape(-1)
         self.uv = skin.uv if region is None else region.image_uv(skin.uv)
@@ -136,46 +137,75 @@ class _Mesh:
             keys.append((slot, att.parent))
         self.deform_keys = tuple(keys)
 
-    def points(self, world: NDArray[np.float64], deform: dict[tuple[int, str], NDArray],
-               where: str) -> NDArray[np.float64]:
-        """Skinned positions (V, 2) by world matrices (J, 3, 3), deform offsets first."""
-        points = self.inputs.points
-        offsets = next((deform[k] for k in self.deform_keys if k in deform), None)
-        if offsets is not None:
-            if np.shape(offsets) != (self.nv, 2):
-                raise ValueError(f"{where}: deform offsets of shape {np.shape(offsets)} for a "
-                                 f"mesh of {self.nv} vertices (want ({self.nv}, 2))")
-            points = points.copy()
-            points[:, :2] += offsets
-        mats = embed_2d(self.skin.skinning_matrices(world))[None, :, :3, :]
-        return reference.lbs(mats, self.inputs.ids, self.inputs.weights, points)[0, :, :2]
-
 
 class _Layout:
     """The visible attachments of one frame in draw order, and everything about them that
-    does not move: rows of each item's vertices, uv, indices, batches."""
+    does not move, per vertex in draw order: its points (a region's corners in its bone's
+    frame, a mesh's bind positions), influences, mesh, item, uv; the indices and batches."""
 
-    def __init__(self, items: list[Any], slots: list[int], blends: list[str]) -> None:
-        self.items = items
+    def __init__(self, items: list[Any], slots: list[int], blends: list[str],
+                 bones: NDArray[np.int64]) -> None:
         self.slots = np.array(slots, dtype=np.int64)
         nv = np.array([e.nv for e in items], dtype=np.int64)
-        self.nv = nv
         start = np.cumsum(nv) - nv
-        self.start = start
         self.count = int(nv.sum())
-        self.regions = [i for i, e in enumerate(items) if e.kind == "region"]
-        self.meshes = [i for i, e in enumerate(items) if e.kind == "mesh"]
-        self.region_rows = (start[self.regions][:, None] + np.arange(4)).reshape(-1)
-        self.corners = (np.array([items[i].corners for i in self.regions]).reshape(-1, 4, 2)
-                        if self.regions else np.zeros((0, 4, 2)))
+        meshes = [i for i, e in enumerate(items) if e.kind == "mesh"]
+        self.n_bones = {items[i].skin.n_bones for i in meshes}
+        j = max(self.n_bones, default=0)
+        self.inverse_bind = np.array([items[i].skin.inverse_bind for i in meshes]
+                                     ).reshape(len(meshes), j, 3, 3)
+        k = max((items[i].ids.shape[1] for i in meshes), default=1)
+        points, bone, weight, mesh = [], [], [], []
+        for i, e in enumerate(items):
+            if e.kind == "mesh":
+                pad = ((0, 0), (0, k - e.ids.shape[1]))
+                points.append(e.skin.positions)
+                bone.append(np.pad(e.ids, pad))
+                weight.append(np.pad(e.weights, pad))
+                mesh.append(np.full(e.nv, meshes.index(i)))
+            else:
+                points.append(e.corners)
+                bone.append(np.pad(np.full((4, 1), bones[slots[i]]), ((0, 0), (0, k - 1))))
+                weight.append(np.pad(np.ones((4, 1)), ((0, 0), (0, k - 1))))
+                mesh.append(np.full(4, -1))
+        self.points = np.concatenate(points) if items else np.zeros((0, 2))
+        #: the points with deform offsets, rewritten each frame that has some
+        self.scratch = np.empty_like(self.points)
+        self.bone = np.concatenate(bone) if items else np.zeros((0, 1), np.int64)
+        self.weight = np.concatenate(weight) if items else np.zeros((0, 1))
+        self.mesh = (np.concatenate(mesh) if items else np.zeros(0)).astype(np.int64)
+        self.item = np.repeat(np.arange(len(items)), nv)
+        #: (item, first vertex, its mesh) of each mesh, for deform offsets
+        self.deformable = [(items[i], int(start[i]), slots[i]) for i in meshes]
         self.uv = (np.concatenate([e.uv for e in items]).astype(np.float32) if items
                    else np.zeros((0, 2), np.float32))
         tri = [e.triangles for e in items]
         ni = np.array([len(t) for t in tri], dtype=np.int64)
         self.indices = ((np.concatenate(tri) + np.repeat(start, ni)).astype(np.uint32)
                         if items else np.zeros(0, np.uint32))
-        self.att_colors = np.array([e.color for e in items]).reshape(-1, 4)
+        self.item_color = np.array([e.color for e in items]).reshape(-1, 4)
         self.batches = _batches(ni, [e.page for e in items], blends)
+
+    def deformed_points(self, deform: dict[tuple[int, str], NDArray], names: list[str]
+                        ) -> NDArray[np.float64]:
+        """The points with each mesh's deform offsets added (the points themselves where
+        no mesh is deformed)."""
+        points = self.points
+        for e, first, slot in self.deformable:
+            key = e.deform_keys[0] if e.deform_keys[0] in deform else (
+                e.deform_keys[-1] if e.deform_keys[-1] in deform else None)
+            if key is None:
+                continue
+            offsets = deform[key]
+            if np.shape(offsets) != (e.nv, 2):
+                raise ValueError(f"slot {names[slot]!r} attachment {e.deform_keys[0][1]!r}: "
+                                 f"deform offsets of shape {np.shape(offsets)} for a mesh of "
+                                 f"{e.nv} vertices (want ({e.nv}, 2))")
+            if points is self.points:
+                points = self.scratch
+                np.copyto(points, self.points)
+            points[first: first + e.nv] += offsets
+        return points
 
 
 def _batches(ni: NDArray[np.int64], pages: list[int], blends: list[str]) -> tuple[Batch, ...]:
@@ -219,6 +249,7 @@ class _Table:
                 self.entries[(slot, name)] = _Mesh(att, mesh, region, page, slot)
         self.blends = [s.blend for s in layer.slots]
         self.bones = np.array([s.bone for s in layer.slots], dtype=np.int64)
+        self.min_bones = int(self.bones.max(initial=-1)) + 1
         self.names = [s.name for s in layer.slots]
         self.layouts: dict[tuple[Any, ...], _Layout] = {}
 
@@ -229,22 +260,20 @@ class _Table:
         return (None, -1) if region is None else (region, self.atlas.page_index(region))
 
     def layout(self, state: SlotState) -> _Layout:
-        """The layout of the visible attachments of `state` (kept for the next frames)."""
-        visible = (state.colors[:, 3] > 0.0).tolist()
-        atts = state.attachments
-        keys: list[tuple[int, str]] = []
-        for slot in state.order.tolist():
-            name = atts[slot]
-            if name is not None and visible[slot] and (slot, name) in self.entries:
-                keys.append((slot, name))
-        key = tuple(keys)
-        found = self.layouts.pop(key, None)
+        """The layout of the visible attachments of `state` (kept for the next frames, by
+        what decides it: the draw order, the attachments and which slots are visible)."""
+        visible = state.colors[:, 3] > 0.0
+        key = (state.order.tobytes(), tuple(state.attachments), visible.tobytes())
+        found = self.layouts.get(key)
         if found is None:
+            atts, shown = state.attachments, visible.tolist()
+            keys = [(slot, atts[slot]) for slot in state.order.tolist()
+                    if shown[slot] and (slot, atts[slot]) in self.entries]
             found = _Layout([self.entries[k] for k in keys], [k[0] for k in keys],
-                            [self.blends[k[0]] for k in keys])
+                            [self.blends[k[0]] for k in keys], self.bones)
             if len(self.layouts) >= _LAYOUTS_KEPT:
                 self.layouts.pop(next(iter(self.layouts)))
-        self.layouts[key] = found
+            self.layouts[key] = found
         return found
 
 
@@ -286,25 +315,23 @@ def draw_list(layer: SlotLayer, skins: Sequence[Skin], world: NDArray[np.float64
     """
     w = np.asarray(world, dtype=np.float64)
     table = _table(layer, skins, atlas, state.skin if skin is None else skin)
-    if w.ndim != 3 or w.shape[1:] != (3, 3) or (len(table.bones)
-                                                and len(w) <= table.bones.max()):
+    if w.ndim != 3 or w.shape[1:] != (3, 3) or len(w) < table.min_bones:
         raise ValueError(f"world must have shape (J, 3, 3) with J above every slot's bone "
-                         f"({int(table.bones.max(initial=-1)) + 1}), got {w.shape}")
+                         f"({table.min_bones}), got {w.shape}")
     if state.colors.shape != (len(table.bones), 4) or len(state.attachments) != len(table.bones):
         raise ValueError(f"state is of {len(state.attachments)} slots, the layer has "
                          f"{len(table.bones)}")
     lay = table.layout(state)
+    if lay.n_bones and lay.n_bones != {len(w)}:
+        raise ValueError(f"world has {len(w)} bones, the mesh skins "
+                         f"{', '.join(map(str, sorted(lay.n_bones)))}")
+    points = lay.deformed_points(state.deform, table.names) if state.deform else lay.points
     positions = np.empty((lay.count, 2), dtype=np.float32)
-    if lay.regions:
-        m = w[table.bones[lay.slots[lay.regions]]]
-        placed = np.einsum("nij,nkj->nki", m[:, :2, :2], lay.corners) + m[:, None, :2, 2]
-        positions[lay.region_rows] = placed.reshape(-1, 2)
-    for i in lay.meshes:
-        item, start = lay.items[i], lay.start[i]
-        slot = int(lay.slots[i])
-        where = f"slot {table.names[slot]!r} attachment {state.attachments[slot]!r}"
-        positions[start: start + item.nv] = item.points(w, state.deform, where)
-    colors = np.repeat((state.colors[lay.slots] * lay.att_colors).astype(np.float32),
-                       lay.nv, axis=0)
-    dark = np.repeat(state.dark[lay.slots].astype(np.float32), lay.nv, axis=0)
+    colors = np.empty((lay.count, 4), dtype=np.float32)
+    dark = np.empty((lay.count, 3), dtype=np.float32)
+    from bones.skin._slot_kernels import place
+
+    place(w, lay.inverse_bind, lay.mesh, lay.bone, lay.weight, points, lay.item, lay.slots,
+          lay.item_color, np.ascontiguousarray(state.colors, dtype=np.float64),
+          np.ascontiguousarray(state.dark, dtype=np.float64), positions, colors, dark)
     return DrawList(positions, lay.uv, colors, dark, lay.indices, lay.batches)
