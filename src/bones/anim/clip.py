@@ -376,8 +376,12 @@ class Clip:
 
         ValueError naming the slot, the attachment or the key where the clip's slot tracks
         do not fit the layer (checked on the first call per layer)."""
-        local = float(local_time(t, self.duration, self.wrap if wrap is None else wrap,
-                                 reverse))
+        mode = self.wrap if wrap is None else wrap
+        if isinstance(t, float) and 0.0 <= t < self.duration and mode in WRAP_MODES \
+                and not reverse:
+            local = t          # inside the clip every wrap mode shows t itself
+        else:
+            local = float(local_time(t, self.duration, mode, reverse))
         if base is None:
             base = SlotState.setup(layer, skin)
         elif skin is not None:

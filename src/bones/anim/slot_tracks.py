@@ -16,9 +16,10 @@ and ``skin_of``), so the anim layer stays below the skin layer.
 
 from __future__ import annotations
 
+import bisect
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -250,8 +251,8 @@ class SlotState:
 
     def copy(self) -> SlotState:
         """A copy whose arrays and containers may be changed freely."""
-        return replace(self, attachments=list(self.attachments), colors=self.colors.copy(),
-                       dark=self.dark.copy(), order=self.order.copy(), deform=dict(self.deform))
+        return SlotState(list(self.attachments), self.colors.copy(), self.dark.copy(),
+                         self.order.copy(), dict(self.deform), self.skin)
 
 
 #: The setup state of each layer, copied by :meth:`SlotState.setup`.
@@ -260,34 +261,13 @@ _SETUP: weakref.WeakKeyDictionary[Any, SlotState] = weakref.WeakKeyDictionary()
 
 # ------------------------------------------------------------------------- sampling
 class _Keys:
-    """The key times of many tracks in one flat array, for finding every track's segment
-    at one time in a few array passes.
-
-    start (T,) each track's first key in the flat arrays, count (T,) its keys; per flat key
-    i: ``nxt[i]`` the key after it in its track (itself for a track's last key) and
-    ``inv_h[i]`` one over the time to it (0 for a last key)."""
+    """The key times of many tracks in one flat array: track i's keys are
+    ``flat[start[i] : start[i] + count[i]]``."""
 
     def __init__(self, times: Sequence[NDArray[np.float64]]) -> None:
         self.count = np.array([len(t) for t in times], dtype=np.int64)
         self.start = np.cumsum(self.count) - self.count
         self.flat = np.concatenate(times) if times else np.zeros(0)
-        self.last = self.start + self.count - 1
-        self._maxseg = np.maximum(self.count - 2, 0)
-        nxt = np.arange(len(self.flat)) + 1
-        nxt[self.last] = self.last
-        self.nxt = nxt
-        h = self.flat[nxt] - self.flat
-        self.inv_h = np.divide(1.0, h, out=np.zeros_like(h), where=h > 0)
-
-    def segments(self, t: float) -> tuple[NDArray[np.int64], NDArray[np.float64],
-                                          NDArray[np.bool_]]:
-        """Per track at time t: the flat index of the key starting its segment, the
-        normalised time u in the segment (clipped to [0, 1]), and whether t is at or past
-        its last key (where it holds that key's value)."""
-        passed = np.add.reduceat(self.flat <= t, self.start)
-        idx = self.start + np.minimum(np.maximum(passed - 1, 0), self._maxseg)
-        u = np.minimum(np.maximum((t - self.flat[idx]) * self.inv_h[idx], 0.0), 1.0)
-        return idx, u, passed >= self.count
 
     def keys_at(self, t: float) -> NDArray[np.int64]:
         """Per track, the flat index of the last key at or before t (the first key before
@@ -328,6 +308,7 @@ class SlotTimelines:
             self._code[k0: k0 + segs] = t.codes
             if t.bezier is not None:
                 self._bez[k0: k0 + segs, : t.width] = t.bezier
+        self._order_times = [] if draw_order is None else draw_order.times.tolist()
         self._plans: weakref.WeakKeyDictionary[Any, _Plan] = weakref.WeakKeyDictionary()
 
     def plan(self, layer: Any) -> _Plan:
@@ -343,37 +324,22 @@ class SlotTimelines:
         plan = self.plan(layer)
         out = base.copy()
         if self.color_tracks:
-            values = self._colors(t).reshape(-1)
-            out.colors.reshape(-1)[plan.color_index] = values[plan.color_from]
-            out.dark.reshape(-1)[plan.dark_index] = values[plan.dark_from]
+            from bones.anim._slot_kernels import sample_colors
+
+            k = self._keys
+            sample_colors(t, k.flat, k.start, k.count, self._vals, self._code, self._bez,
+                          plan.color_dst, plan.dark_dst, out.colors.reshape(-1),
+                          out.dark.reshape(-1))
         if self.attachment_tracks:
             index = self._att_keys.keys_at(t)
             for slot, k in zip(plan.attachment_slots.tolist(), index.tolist(), strict=True):
                 out.attachments[slot] = self._att_names[k]
         if self.draw_order is not None:
-            d = self.draw_order
-            k = max(int(np.searchsorted(d.times, t, side="right")) - 1, 0)
-            out.order = d.orders[k].copy()
+            k = max(bisect.bisect_right(self._order_times, t) - 1, 0)
+            out.order = self.draw_order.orders[k].copy()
         for key, track in plan.deforms(layer, base.skin):
             out.deform[key] = track.sample(t)
         return out
-
-    def _colors(self, t: float) -> NDArray[np.float64]:
-        """(T, 4) every colour track's numbers at time t (padding columns 0)."""
-        idx, u, done = self._keys.segments(t)
-        a = self._vals[idx]
-        b = self._vals[self._keys.nxt[idx]]
-        code = self._code[idx]
-        w = np.repeat(np.where(code == curves.STEP, 0.0, u)[:, None], 4, axis=1)
-        eased = np.flatnonzero(code > curves.LINEAR)
-        if eased.size:
-            w[eased] = curves.ease_weights(np.repeat(code[eased], 4), np.repeat(u[eased], 4),
-                                           self._bez[idx[eased]].reshape(-1, 4)
-                                           ).reshape(-1, 4)
-        res = a + (b - a) * w
-        res[done] = b[done]
-        return res
-
 
 class _Plan:
     """A clip's slot timelines resolved against one layer: slot ids, the flat indices of
@@ -393,15 +359,17 @@ class _Plan:
                                      f"{track.channel!r}: keys the same colour component as "
                                      f"its {other!r} track")
                 seen[(slot, col)] = track.channel
-                index.append(slot * COLOR_COLUMNS + col)
-                valid.append(i * 4 + c)
-        # flat indices into the (S, 4) colours and (S, 3) dark colours, and into the
-        # tracks' sampled (T, 4) numbers they take
-        index_, from_ = np.array(index, dtype=np.int64), np.array(valid, dtype=np.int64)
-        slot_of, col = np.divmod(index_, COLOR_COLUMNS)
-        light = col < 4
-        self.color_index, self.color_from = slot_of[light] * 4 + col[light], from_[light]
-        self.dark_index, self.dark_from = slot_of[~light] * 3 + col[~light] - 4, from_[~light]
+                index.append((slot, col))
+                valid.append((i, c))
+        #: (T, 4) the flat index into the (S, 4) colours and the (S, 3) dark colours each
+        #: component of each colour track is written to, -1 where it is not
+        self.color_dst = np.full((len(tl.color_tracks), 4), -1, dtype=np.int64)
+        self.dark_dst = np.full((len(tl.color_tracks), 4), -1, dtype=np.int64)
+        for (slot, col), (track, c) in zip(index, valid, strict=True):
+            if col < 4:
+                self.color_dst[track, c] = slot * 4 + col
+            else:
+                self.dark_dst[track, c] = slot * 3 + col - 4
         slots = []
         for i, track in enumerate(tl.attachment_tracks):
             slot = _slot(layer, track.slot, f"{where} attachment track {i}")
