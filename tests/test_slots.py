@@ -260,3 +260,15 @@ def test_clip_duration_and_counts_include_slot_tracks():
                        r"last key time 2\.5 s"):
         bones.Clip("c", skeleton, [], duration=1.0,
                    slot_tracks=[SlotTrack(1, "alpha", [0, 2.5], [1, 0])])
+
+
+def test_the_example_of_docs_slots_runs():
+    import re
+    from pathlib import Path
+
+    text = (Path(__file__).resolve().parent.parent / "docs" / "slots.md").read_text()
+    namespace: dict = {}
+    exec(re.findall(r"```python\n(.*?)```", text, re.S)[0], namespace)
+    frame = namespace["frame"]
+    assert frame.vertex_count == 4
+    np.testing.assert_allclose(frame.colors[:, 3], 0.6, atol=1e-6)

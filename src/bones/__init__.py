@@ -27,6 +27,9 @@ _EXPORTS: dict[str, str] = {
     "Mixer": "bones.anim",
     "Track": "bones.anim",
     "WeightsTrack": "bones.anim",
+    "SlotTrack": "bones.anim",
+    "DrawOrderTrack": "bones.anim",
+    "DeformTrack": "bones.anim",
     "FormatError": "bones.errors",
     "FormatWarning": "bones.errors",
     "IKConstraint": "bones.ik",
@@ -54,6 +57,10 @@ _EXPORTS: dict[str, str] = {
     "Skin": "bones.skin",
     "Material": "bones.skin.material",
     "Morphs": "bones.skin",
+    "Atlas": "bones.skin",
+    "Slot": "bones.skin",
+    "SlotLayer": "bones.skin",
+    "draw_list": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "physics": "bones.physics",     # the package itself: Contacts, Springs, colliders
     "from_positions": "bones.retarget.fit",
@@ -68,8 +75,11 @@ __all__ = [
     "ABSOLUTE_ANGLE",
     "ABSOLUTE_POSITION",
     "Asset",
+    "Atlas",
     "Clip",
     "ClipBank",
+    "DeformTrack",
+    "DrawOrderTrack",
     "Event",
     "FormatError",
     "FormatWarning",
@@ -82,11 +92,15 @@ __all__ = [
     "Skeleton",
     "SkeletonBuilder",
     "Skin",
+    "Slot",
+    "SlotLayer",
+    "SlotTrack",
     "Track",
     "WeightsTrack",
     "apply_constraints",
     "bone_state",
     "clamp_angles",
+    "draw_list",
     "fk",
     "from_positions",
     "from_smpl",
@@ -135,7 +149,17 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 if TYPE_CHECKING:
     from bones import physics, retarget
     from bones._threads import get_threads, set_threads
-    from bones.anim import Clip, ClipBank, Event, Mixer, Track, WeightsTrack
+    from bones.anim import (
+        Clip,
+        ClipBank,
+        DeformTrack,
+        DrawOrderTrack,
+        Event,
+        Mixer,
+        SlotTrack,
+        Track,
+        WeightsTrack,
+    )
     from bones.errors import FormatError, FormatWarning
     from bones.ik import IKConstraint, IKResult, apply_constraints
     from bones.io import Asset, load, save
@@ -161,5 +185,5 @@ if TYPE_CHECKING:
         Skeleton,
         SkeletonBuilder,
     )
-    from bones.skin import Morphs, Skin
+    from bones.skin import Atlas, Morphs, Skin, Slot, SlotLayer, draw_list
     from bones.view.widget import show
