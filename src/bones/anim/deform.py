@@ -15,11 +15,11 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim import curves
-from bones.anim.slot_tracks import check_curves, ease
+from bones.anim.slot_tracks import _Keyed, check_curves, ease
 from bones.anim.track import _frozen, checked_times
 
 
-class DeformTrack:
+class DeformTrack(_Keyed):
     """Keys of the vertex offsets of one mesh attachment.
 
     slot: the slot's index or name; attachment: the mesh attachment's name; skin: the skin
@@ -58,26 +58,8 @@ class DeformTrack:
         """V, the mesh's vertex count."""
         return self.offsets.shape[1]
 
-    @property
-    def key_count(self) -> int:
-        """K, the number of keys."""
-        return len(self.times)
-
-    @property
-    def end(self) -> float:
-        """The time of the last key, seconds."""
-        return float(self.times[-1])
-
-    @property
-    def interpolation(self) -> tuple[str, ...]:
-        """The curve name of every segment, (K-1,)."""
-        return tuple(curves.NAMES[c] for c in self.codes)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes of the track's arrays."""
-        return sum(a.nbytes for a in (self.times, self.offsets, self.codes, self.bezier)
-                   if a is not None)
+    def _arrays(self) -> tuple[NDArray | None, ...]:
+        return (self.times, self.offsets, self.codes, self.bezier)
 
     def __repr__(self) -> str:
         return (f"DeformTrack({self.slot!r}, {self.attachment!r}, skin={self.skin!r}, "

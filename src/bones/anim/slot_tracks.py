@@ -80,7 +80,38 @@ def ease(codes: NDArray[np.int8], u: NDArray[np.float64], bez: NDArray[np.float6
     return curves.ease_weights(codes, u, bez)
 
 
-class SlotTrack:
+class _Keyed:
+    """What slot, draw-order and deform tracks share: key times ``times`` (K,), the curve
+    codes ``codes`` (K-1,) of their segments (draw orders: none), and their arrays
+    (:meth:`_arrays`)."""
+
+    __slots__ = ()
+
+    @property
+    def key_count(self) -> int:
+        """K, the number of keys."""
+        return len(self.times)  # type: ignore[attr-defined]
+
+    @property
+    def end(self) -> float:
+        """The time of the last key, seconds."""
+        return float(self.times[-1])  # type: ignore[attr-defined]
+
+    @property
+    def interpolation(self) -> tuple[str, ...]:
+        """The curve name of every segment, (K-1,)."""
+        return tuple(curves.NAMES[c] for c in self.codes)  # type: ignore[attr-defined]
+
+    @property
+    def nbytes(self) -> int:
+        """Bytes of the track's arrays."""
+        return sum(a.nbytes for a in self._arrays() if a is not None)
+
+    def _arrays(self) -> tuple[NDArray | None, ...]:
+        raise NotImplementedError
+
+
+class SlotTrack(_Keyed):
     """Keys of one channel of one slot.
 
     slot: the slot's index or name in the layer it is sampled with. channel: one of
@@ -141,34 +172,15 @@ class SlotTrack:
         """C, the numbers per key (0 for attachment names)."""
         return len(SLOT_CHANNELS[self.channel])
 
-    @property
-    def key_count(self) -> int:
-        """K, the number of keys."""
-        return len(self.times)
-
-    @property
-    def end(self) -> float:
-        """The time of the last key, seconds."""
-        return float(self.times[-1])
-
-    @property
-    def interpolation(self) -> tuple[str, ...]:
-        """The curve name of every segment, (K-1,)."""
-        return tuple(curves.NAMES[c] for c in self.codes)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes of the track's arrays."""
-        arrays = [self.times, self.codes, self.bezier]
-        if self.channel != "attachment":
-            arrays.append(self.values)
-        return sum(a.nbytes for a in arrays if a is not None)
+    def _arrays(self) -> tuple[NDArray | None, ...]:
+        values = None if self.channel == "attachment" else self.values
+        return (self.times, self.codes, self.bezier, values)
 
     def __repr__(self) -> str:
         return f"SlotTrack({self.slot!r}, {self.channel!r}, keys={self.key_count})"
 
 
-class DrawOrderTrack:
+class DrawOrderTrack(_Keyed):
     """Keys of the whole draw order, switched stepwise: times (K,) seconds, orders (K, S)
     int, row k the slot index drawn at each place from key k on (a permutation of
     0..S-1; S must be the layer's slot count)."""
@@ -199,16 +211,12 @@ class DrawOrderTrack:
         return self.orders.shape[1]
 
     @property
-    def key_count(self) -> int:
-        return len(self.times)
+    def interpolation(self) -> tuple[str, ...]:
+        """Every segment steps."""
+        return ("step",) * max(self.key_count - 1, 0)
 
-    @property
-    def end(self) -> float:
-        return float(self.times[-1])
-
-    @property
-    def nbytes(self) -> int:
-        return self.times.nbytes + self.orders.nbytes
+    def _arrays(self) -> tuple[NDArray | None, ...]:
+        return (self.times, self.orders)
 
     def __repr__(self) -> str:
         return f"DrawOrderTrack(keys={self.key_count}, slots={self.n_slots})"

@@ -213,13 +213,19 @@ class _Reader:
         except (ValueError, TypeError, OverflowError) as e:
             raise self.d.error(where, str(e)) from None
 
+    def built(self, cls: type, obj: Any, where: str) -> Any:
+        """A `cls` from the JSON object `obj` at `where`, fields checked."""
+        return self.make(cls, self.fields(obj, cls, where), where)
+
+    def section(self, obj: Any, where: str) -> dict[str, Any]:
+        if not isinstance(obj, dict):
+            raise self.d.error(where, f"expected an object, got {excerpt(obj)}")
+        return obj
+
     def layer(self, obj: Any) -> slot_module.SlotLayer:
         d = self.d
-        if not isinstance(obj, dict):
-            raise d.error("slots", f"expected an object, got {excerpt(obj)}")
-        slots = [self.make(slot_module.Slot, self.fields(s, slot_module.Slot,
-                                                         f"slots.slots[{i}]"),
-                           f"slots.slots[{i}]")
+        obj = self.section(obj, "slots")
+        slots = [self.built(slot_module.Slot, s, f"slots.slots[{i}]")
                  for i, s in enumerate(d.field(obj, "slots", list, "slots"))]
         skins: dict[str, dict[tuple[int, str], Any]] = {}
         for k, skin in enumerate(d.items(obj, "skins", "slots")):
@@ -236,7 +242,7 @@ class _Reader:
                     raise d.error(aw, f"unknown attachment type {excerpt(kind)}; known: "
                                   + ", ".join(ATTACHMENT_TYPES))
                 slot = d.field(att, "slot", int, aw)
-                made = self.make(cls, self.fields(att, cls, aw), aw)
+                made = self.built(cls, att, aw)
                 if (slot, made.name) in table:
                     raise d.error(aw, f"a second attachment {excerpt(made.name)} of slot "
                                   f"{slot}")
@@ -245,11 +251,8 @@ class _Reader:
 
     def atlas(self, obj: Any) -> atlas_module.Atlas:
         d = self.d
-        if not isinstance(obj, dict):
-            raise d.error("atlas", f"expected an object, got {excerpt(obj)}")
-        pages = [self.make(atlas_module.AtlasPage, self.fields(p, atlas_module.AtlasPage,
-                                                               f"atlas.pages[{i}]"),
-                           f"atlas.pages[{i}]")
+        obj = self.section(obj, "atlas")
+        pages = [self.built(atlas_module.AtlasPage, p, f"atlas.pages[{i}]")
                  for i, p in enumerate(d.field(obj, "pages", list, "atlas"))]
         regions = []
         for i, r in enumerate(d.items(obj, "regions", "atlas")):
