@@ -45,8 +45,10 @@ if TYPE_CHECKING:
 _UNIT_UV = np.array([[0.0, 1.0], [1.0, 1.0], [1.0, 0.0], [0.0, 0.0]])
 #: The two triangles of a quad, counter-clockwise.
 _QUAD = np.array([0, 1, 2, 2, 3, 0], dtype=np.int64)
-#: Layouts (the visible attachments in order) kept per table, most recent last.
+#: Layouts (the visible attachments in order) kept per table, oldest dropped first.
 _LAYOUTS_KEPT = 16
+#: Tables (per active skin, atlas and skins list) kept per layer, oldest dropped first.
+_TABLES_KEPT = 8
 
 
 @dataclass(frozen=True)
@@ -289,6 +291,8 @@ def _table(layer: SlotLayer, skins: Sequence[Skin], atlas: Atlas | None, skin: s
     key = (skin, id(atlas), id(skins))
     table = tables.get(key)
     if table is None or table.atlas is not atlas or table.skins is not skins:
+        if len(tables) >= _TABLES_KEPT:
+            tables.pop(next(iter(tables)))
         table = tables[key] = _Table(layer, skins, atlas, skin)
     return table
 
