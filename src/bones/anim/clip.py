@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import copy
-import dataclasses
 from collections.abc import Iterable, Sequence
 from dataclasses import dataclass
 from functools import cached_property
@@ -14,7 +13,13 @@ from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.packed import PackedClips, buffer_of
 from bones.anim.sampler import WRAP_CODES, Sampler
-from bones.anim.slot_tracks import DrawOrderTrack, SlotState, SlotTimelines, SlotTrack
+from bones.anim.slot_tracks import (
+    DrawOrderTrack,
+    SlotState,
+    SlotTimelines,
+    SlotTrack,
+    kept_setup,
+)
 from bones.anim.track import CHANNELS, Track
 from bones.anim.weights import WeightsTrack
 from bones.pose.pose import Pose
@@ -383,10 +388,9 @@ class Clip:
         else:
             local = float(local_time(t, self.duration, mode, reverse))
         if base is None:
-            base = SlotState.setup(layer, skin)
-        elif skin is not None:
-            base = dataclasses.replace(base, skin=skin)
-        return self.slot_timelines.sample_over(local, layer, base)
+            base = kept_setup(layer)
+        return self.slot_timelines.sample_over(local, layer, base,
+                                               base.skin if skin is None else skin)
 
     def morph_track(self, mesh: str) -> WeightsTrack | None:
         """The weight track of a mesh, or None where the clip does not animate it."""

@@ -9,6 +9,7 @@ convert them to this. Offsets interpolate with the per-segment curves of bone tr
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 
 import numpy as np
@@ -30,7 +31,7 @@ class DeformTrack(_Keyed):
     Bad input raises ValueError naming the slot, the attachment and the key.
     """
 
-    __slots__ = ("attachment", "bezier", "codes", "offsets", "skin", "slot", "times")
+    __slots__ = ("_times", "attachment", "bezier", "codes", "offsets", "skin", "slot", "times")
 
     def __init__(self, slot: str | int, attachment: str, times: ArrayLike,
                  offsets: ArrayLike, interpolation: str | Sequence[str] = "linear", *,
@@ -40,6 +41,7 @@ class DeformTrack(_Keyed):
         self.skin = str(skin)
         where = f"deform of slot {slot!r} attachment {self.attachment!r}"
         self.times = checked_times(times, where)
+        self._times = self.times.tolist()
         k = len(self.times)
         off = _frozen(offsets)
         if off.ndim != 3 or off.shape[0] != k or off.shape[2] != 2:
@@ -68,9 +70,9 @@ class DeformTrack(_Keyed):
     def sample(self, t: float) -> NDArray[np.float64]:
         """The offsets (V, 2) at time t seconds (held before the first and after the last
         key)."""
-        times = self.times
+        times = self._times
         k = len(times)
-        passed = int(np.searchsorted(times, t, side="right"))
+        passed = bisect.bisect_right(times, t)
         if k == 1 or passed == 0 or passed >= k:
             return self.offsets[0 if passed == 0 else -1].copy()
         seg = passed - 1
@@ -83,5 +85,5 @@ class DeformTrack(_Keyed):
         else:
             bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
             w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
-        a, b = self.offsets[seg], self.offsets[seg + 1]
-        return a + (b - a) * w
+        a = self.offsets[seg]
+        return a + (self.offsets[seg + 1] - a) * w

@@ -245,15 +245,7 @@ class SlotState:
     def setup(cls, layer: Any, skin: str | None = None) -> SlotState:
         """The setup pose of a :class:`bones.skin.SlotLayer`'s slots (a new state, made
         from one kept per layer)."""
-        kept = _SETUP.get(layer)
-        if kept is None:
-            slots = layer.slots
-            colors = np.array([s.color for s in slots], dtype=np.float64).reshape(-1, 4)
-            dark = np.array([s.dark or (0.0, 0.0, 0.0) for s in slots],
-                            dtype=np.float64).reshape(-1, 3)
-            kept = _SETUP[layer] = cls([s.attachment for s in slots], colors, dark,
-                                       np.arange(len(slots), dtype=np.int64), {})
-        out = kept.copy()
+        out = kept_setup(layer).copy()
         out.skin = skin
         return out
 
@@ -267,6 +259,19 @@ class SlotState:
 _SETUP: weakref.WeakKeyDictionary[Any, SlotState] = weakref.WeakKeyDictionary()
 
 
+def kept_setup(layer: Any) -> SlotState:
+    """The setup state of a layer, made once and kept: not to be changed (copy it)."""
+    kept = _SETUP.get(layer)
+    if kept is None:
+        slots = layer.slots
+        colors = np.array([s.color for s in slots], dtype=np.float64).reshape(-1, 4)
+        dark = np.array([s.dark or (0.0, 0.0, 0.0) for s in slots],
+                        dtype=np.float64).reshape(-1, 3)
+        kept = _SETUP[layer] = SlotState([s.attachment for s in slots], colors, dark,
+                                         np.arange(len(slots), dtype=np.int64), {})
+    return kept
+
+
 # ------------------------------------------------------------------------- sampling
 class _Keys:
     """The key times of many tracks in one flat array: track i's keys are
@@ -276,12 +281,6 @@ class _Keys:
         self.count = np.array([len(t) for t in times], dtype=np.int64)
         self.start = np.cumsum(self.count) - self.count
         self.flat = np.concatenate(times) if times else np.zeros(0)
-
-    def keys_at(self, t: float) -> NDArray[np.int64]:
-        """Per track, the flat index of the last key at or before t (the first key before
-        it): the key a stepped track shows."""
-        passed = np.add.reduceat(self.flat <= t, self.start)
-        return self.start + np.maximum(passed - 1, 0)
 
 
 class SlotTimelines:
@@ -302,8 +301,8 @@ class SlotTimelines:
         self.deform_tracks = tuple(deform_tracks)
         ct = self.color_tracks
         self._keys = _Keys([t.times for t in ct])
-        self._att_keys = _Keys([t.times for t in self.attachment_tracks])
-        self._att_names = [n for t in self.attachment_tracks for n in t.values]
+        #: each attachment track's key times (a list) and names
+        self._attachments = [(t.times.tolist(), t.values) for t in self.attachment_tracks]
         n = len(self._keys.flat)
         #: per flat key: its numbers (padded to 4), and the curve code and per-component
         #: control points of the segment it starts (step for a track's last key)
@@ -326,11 +325,13 @@ class SlotTimelines:
             p = self._plans[layer] = _Plan(self, layer)
         return p
 
-    def sample_over(self, t: float, layer: Any, base: SlotState) -> SlotState:
-        """The state at clip-local time t seconds: what the tracks key, over `base` (which
-        is left as it is) for everything they do not."""
+    def sample_over(self, t: float, layer: Any, base: SlotState, skin: str | None
+                    ) -> SlotState:
+        """The state at clip-local time t seconds with skin `skin` active: what the tracks
+        key, over `base` (which is left as it is) for everything they do not."""
         plan = self.plan(layer)
         out = base.copy()
+        out.skin = skin
         if self.color_tracks:
             from bones.anim._slot_kernels import sample_colors
 
@@ -338,14 +339,13 @@ class SlotTimelines:
             sample_colors(t, k.flat, k.start, k.count, self._vals, self._code, self._bez,
                           plan.color_dst, plan.dark_dst, out.colors.reshape(-1),
                           out.dark.reshape(-1))
-        if self.attachment_tracks:
-            index = self._att_keys.keys_at(t)
-            for slot, k in zip(plan.attachment_slots.tolist(), index.tolist(), strict=True):
-                out.attachments[slot] = self._att_names[k]
+        for slot, (times, names) in zip(plan.attachment_slots, self._attachments,
+                                        strict=True):
+            out.attachments[slot] = names[max(bisect.bisect_right(times, t) - 1, 0)]
         if self.draw_order is not None:
             k = max(bisect.bisect_right(self._order_times, t) - 1, 0)
             out.order = self.draw_order.orders[k].copy()
-        for key, track in plan.deforms(layer, base.skin):
+        for key, track in plan.deforms(layer, skin):
             out.deform[key] = track.sample(t)
         return out
 
@@ -390,7 +390,7 @@ class _Plan:
                                      f"'attachment' key {k}: attachment {name!r} is in no "
                                      "skin")
             slots.append(slot)
-        self.attachment_slots = np.array(slots, dtype=np.int64)
+        self.attachment_slots = slots
         if tl.draw_order is not None and tl.draw_order.n_slots != n:
             raise ValueError(f"{where}: draw order keys place {tl.draw_order.n_slots} slots, "
                              f"the layer has {n}")
