@@ -149,3 +149,23 @@ def test_bad_draw_list_input(rig):
                       {"default": {(0, "r"): RegionAttachment("r", width=1, height=1)}})
     with pytest.raises(ValueError, match="state is of 5 slots, the layer has 1"):
         draw_list(small, skins, posed(skeleton), state, atlas)
+
+
+@pytest.mark.parametrize("degrees", [0, 90, 180, 270])
+def test_turning_a_region_in_the_page_moves_only_its_uv(degrees):
+    from bones.skin import Atlas, AtlasPage, AtlasRegion
+
+    skeleton = bones.Skeleton(["root"], [-1], dim=2)
+    page = AtlasPage("p", "p.png", 64, 64)
+    w, h = (12, 5) if degrees in (0, 180) else (5, 12)
+    region = AtlasRegion("r", page, 8, 4, w, h, degrees, offset_x=3, offset_y=1,
+                         original_width=16, original_height=8)
+    layer = SlotLayer([Slot("s", 0, attachment="r")],
+                      {"default": {(0, "r"): RegionAttachment("r", width=32, height=16)}})
+    world = bones.fk(skeleton, skeleton.rest_pose())
+    dl = draw_list(layer, [], world, SlotState.setup(layer), Atlas([page], [region]))
+    # 2 units per pixel: the packed 12 x 5 image starts 3 px right and 1 px up
+    left, bottom = -16 + 3 * 2, -8 + 1 * 2
+    np.testing.assert_allclose(dl.positions, [[left, bottom], [left + 24, bottom],
+                                              [left + 24, bottom + 10], [left, bottom + 10]])
+    np.testing.assert_allclose(dl.uv, region.uv, atol=1e-7)

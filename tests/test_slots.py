@@ -272,3 +272,20 @@ def test_the_example_of_docs_slots_runs():
     frame = namespace["frame"]
     assert frame.vertex_count == 4
     np.testing.assert_allclose(frame.colors[:, 3], 0.6, atol=1e-6)
+
+
+def test_states_do_not_share_arrays():
+    skeleton, layer, _, _ = character()
+    first = SlotState.setup(layer)
+    first.colors[:] = 0.0
+    first.attachments[0] = None
+    first.order[:] = 0
+    again = SlotState.setup(layer, "armored")
+    np.testing.assert_array_equal(again.colors[0], [1, 1, 1, 1])
+    assert again.attachments[0] == "body" and again.skin == "armored"
+    np.testing.assert_array_equal(again.order, np.arange(5))
+    clip = bones.Clip("c", skeleton, [], slot_tracks=[SlotTrack(0, "alpha", [0], [0.5])])
+    sampled = clip.sample_slots(0.0, layer)
+    sampled.colors[0, 3] = 0.1
+    assert clip.sample_slots(0.0, layer).colors[0, 3] == 0.5
+    assert SlotState.setup(layer).colors[0, 3] == 1.0

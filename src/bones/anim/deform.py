@@ -16,7 +16,7 @@ import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim import curves
-from bones.anim.slot_tracks import _Keyed, check_curves, ease
+from bones.anim.slot_tracks import _Keyed, check_curves
 from bones.anim.track import _frozen, checked_times
 
 
@@ -83,7 +83,7 @@ class DeformTrack(_Keyed):
         elif code == curves.STEP:
             w = 0.0
         else:
-            bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
-            w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
+            bez = np.zeros((1, 4)) if self.bezier is None else self.bezier[seg: seg + 1, 0]
+            w = float(curves.ease_weights(self.codes[seg: seg + 1], np.array([u]), bez)[0])
         a = self.offsets[seg]
         return a + (self.offsets[seg + 1] - a) * w

@@ -39,8 +39,6 @@ SLOT_CHANNELS: dict[str, tuple[int, ...]] = {
 #: Curves slot and deform tracks take: everything but the two cubic ones, which need
 #: tangents.
 SLOT_CURVES = tuple(n for n in curves.NAMES if n not in ("smooth", "hermite"))
-#: Colour numbers per slot in the packed form: RGBA then the dark RGB.
-COLOR_COLUMNS = 7
 
 
 def check_curves(interpolation: str | Sequence[str], bezier: ArrayLike | None, k: int,
@@ -69,15 +67,6 @@ def check_curves(interpolation: str | Sequence[str], bezier: ArrayLike | None, k
         per = np.repeat(_bezier(b, codes, where)[:, None, :], width, axis=1)
     per.setflags(write=False)
     return codes, per
-
-
-def ease(codes: NDArray[np.int8], u: NDArray[np.float64], bez: NDArray[np.float64] | None
-         ) -> NDArray[np.float64]:
-    """Curve weights w(u) (N,) of segments with codes (N,) at normalised times u (N,), bez
-    (N, 4) their control points (None where no segment is a Bézier)."""
-    if bez is None:
-        bez = np.zeros((len(codes), 4))
-    return curves.ease_weights(codes, u, bez)
 
 
 class _Keyed:
@@ -348,6 +337,7 @@ class SlotTimelines:
         for key, track in plan.deforms(layer, skin):
             out.deform[key] = track.sample(t)
         return out
+
 
 class _Plan:
     """A clip's slot timelines resolved against one layer: slot ids, the flat indices of
