@@ -141,8 +141,8 @@ class Armature:
             return out
         anim = self.animation(name)
         d = anim.get("duration", 1)
-        p = min(t * self.rate, d)
         loop = anim.get("playTimes", 1) == 0
+        p = (t * self.rate) % d if loop else min(t * self.rate, d)
         for tl in anim.get("bone", []):
             o = out[self.index[tl["name"]]]
             if "translateFrame" in tl:
