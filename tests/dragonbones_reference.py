@@ -228,3 +228,38 @@ def flip(m: np.ndarray) -> np.ndarray:
     """A 3x3 matrix moved between y-down and y-up space (F m F, F = diag(1, -1, 1))."""
     f = np.diag([1.0, -1.0, 1.0])
     return f @ m @ f
+
+
+def mesh_vertices(arm: Armature, skin_slot: dict, display: dict, mats: list[np.ndarray],
+                  offsets: list[float] | None = None) -> np.ndarray:
+    """A mesh display's vertices (V, 2) in y-down armature space: weighted meshes as
+    DragonBones' runtime deforms them (slotPose, then each bone's inverted bonePose, weighted
+    sum of the bones' globals), with free-form offsets (slot space) added first; unweighted
+    ones placed by the slot's bone."""
+    v = np.asarray(display["vertices"], dtype=float).reshape(-1, 2)
+    d = np.zeros_like(v) if offsets is None else np.asarray(offsets, float).reshape(-1, 2)
+    if "weights" not in display:
+        bone = arm.index[skin_slot["parent"]]
+        m = mats[bone]
+        return (m[:2, :2] @ (v + d).T).T + m[:2, 2]
+    sp = display["slotPose"]
+    slot_m = np.array([[sp[0], sp[2], sp[4]], [sp[1], sp[3], sp[5]], [0, 0, 1.0]])
+    poses = {}
+    bp = display["bonePose"]
+    for i in range(0, len(bp), 7):
+        poses[int(bp[i])] = np.linalg.inv(np.array([[bp[i + 1], bp[i + 3], bp[i + 5]],
+                                                    [bp[i + 2], bp[i + 4], bp[i + 6]],
+                                                    [0, 0, 1.0]]))
+    w = display["weights"]
+    out = np.zeros_like(v)
+    k = 0
+    for i in range(len(v)):
+        p = slot_m @ [v[i, 0], v[i, 1], 1.0]
+        p[:2] += slot_m[:2, :2] @ d[i]
+        n = int(w[k])
+        k += 1
+        for _ in range(n):
+            b, weight = int(w[k]), w[k + 1]
+            k += 2
+            out[i] += weight * (mats[b] @ poses[b] @ p)[:2]
+    return out

@@ -77,3 +77,101 @@ def test_sampled_world_matches_the_evaluator(name, animation):
             np.testing.assert_allclose(
                 flip(world[i, j]), m, atol=1e-6 * max(1.0, np.abs(m).max()),
                 err_msg=f"{name} {animation} t={t:.4f} bone {raw.bones[j]['name']}")
+
+
+def _mesh_displays(raw: Armature):
+    slots = {s["name"]: s for s in raw.raw["slot"]}
+    for s in raw.raw["skin"][0]["slot"]:
+        for d in s["display"]:
+            if d.get("type") == "mesh":
+                yield slots[s["name"]], s["name"], d
+
+
+@pytest.mark.parametrize("animation", [None, "idle", "laugh"])
+def test_weighted_mesh_vertices_match_the_evaluator(animation):
+    """you_xin_body's weighted meshes (up to 4 bones a vertex) through bones' skins and slot
+    deforms against DragonBones' weighting of slotPose / bonePose, with its free-form keys."""
+    from dragonbones_reference import mesh_vertices, sample, starts
+
+    asset = _load("you_xin_body_ske.json")
+    raw = _raw("you_xin_body_ske.json")
+    layer = asset.slots
+    times = [0.0] if animation is None else [0.0, 0.31, 0.77, 1.0]
+    anim = raw.animation(animation) if animation else {}
+    for t in times:
+        pose = asset.skeleton.rest_pose() if animation is None else asset.clips[animation].sample(t)
+        world = bones.fk(asset.skeleton, pose)
+        state = None if animation is None else asset.clips[animation].sample_slots(t, layer)
+        mats = raw.world(raw.local(animation, t))
+        checked = 0
+        for slot_raw, slot_name, d in _mesh_displays(raw):
+            s = layer.slot_index(slot_name)
+            att = layer.attachment(s, d["name"])
+            skin = asset.skins[att.skin]
+            offsets = None
+            positions = skin.positions
+            if state is not None and (s, d["name"]) in state.deform:
+                positions = positions + state.deform[(s, d["name"])]
+                ffd = next(f for f in anim["ffd"] if f["slot"] == slot_name
+                           and f["name"] == d["name"])
+                frames = ffd["frame"]
+                n = len(d["vertices"])
+                full = []
+                for f in frames:
+                    row = [0.0] * n
+                    o = f.get("offset", 0)
+                    for i, x in enumerate(f.get("vertices", [])):
+                        row[o + i] = x
+                    full.append(row)
+                assert starts(frames)[-1] <= anim["duration"]
+                p = (t * raw.rate) % anim["duration"] if anim.get("playTimes", 1) == 0 \
+                    else min(t * raw.rate, anim["duration"])
+                offsets = sample(frames, full, p, anim["duration"],
+                                 anim.get("playTimes", 1) == 0)
+            moved = bones.Skin(positions, skin.bone_ids, skin.weights, skin.inverse_bind)
+            got = moved.deform(world) * [1.0, -1.0]
+            expected = mesh_vertices(raw, slot_raw, d, mats, offsets)
+            np.testing.assert_allclose(got, expected, atol=1e-6 * np.abs(expected).max(),
+                                       err_msg=f"{slot_name} {d['name']} t={t}")
+            checked += 1
+        assert checked >= 7
+
+
+def test_slots_displays_and_colours_of_mecha_1004d():
+    """Slot setup (draw order, shown display, colour) and displayFrame / colorFrame keys."""
+    asset = _load("mecha_1004d_ske.json")
+    raw = _raw("mecha_1004d_ske.json")
+    layer = asset.slots
+    assert [s.name for s in layer.slots] == [s["name"] for s in raw.raw["slot"]]
+    skin = {s["name"]: s["display"] for s in raw.raw["skin"][0]["slot"]}
+    for slot, s_raw in zip(layer.slots, raw.raw["slot"], strict=True):
+        assert slot.bone == raw.index[s_raw["parent"]]
+        shown = s_raw.get("displayIndex", 0)
+        displays = skin.get(s_raw["name"], [])
+        if 0 <= shown < len(displays) and displays[shown].get("type", "image") == "image":
+            assert slot.attachment == displays[shown]["name"]
+    for anim in raw.raw["animation"]:
+        clip = asset.clips[anim["name"]]
+        for tl in anim.get("slot", []):
+            s = layer.slot_index(tl["name"])
+            if "displayFrame" in tl:
+                frames = tl["displayFrame"]
+                at = 0
+                for f in frames:
+                    state = clip.sample_slots(at / raw.rate + 1e-6, layer)
+                    index = f.get("value", 0)
+                    displays = skin[tl["name"]]
+                    want = displays[index]["name"] if 0 <= index < len(displays) else None
+                    if want is None or displays[index].get("type", "image") == "image":
+                        assert state.attachments[s] == want, (anim["name"], tl["name"], at)
+                    at += f.get("duration", 1)
+            if "colorFrame" in tl:
+                frames = tl["colorFrame"]
+                at = 0
+                for f in frames:
+                    if at >= anim["duration"]:
+                        break
+                    state = clip.sample_slots(at / raw.rate, layer)
+                    alpha = f.get("value", {}).get("aM", 100) / 100
+                    assert state.colors[s, 3] == pytest.approx(alpha), (anim["name"], at)
+                    at += f.get("duration", 1)

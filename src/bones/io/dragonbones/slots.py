@@ -187,6 +187,8 @@ def slot_tracks(armature: Armature, anim: Animation, parts: SlotParts
         if "display" in timelines:
             keys = timeline_keys(timelines["display"], rate, duration)
             shown = [display_name(parts, s, int(i)) for i in keys.values[:, 0]]
+            shown = [n if n is not None and parts.layer.has_attachment(s, n) else None
+                     for n in shown]  # a child armature or path shows nothing here
             tracks.append(SlotTrack(s, "attachment", keys.times, shown))
         if "color" in timelines:
             keys = timeline_keys(timelines["color"], rate, duration)
