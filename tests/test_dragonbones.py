@@ -175,3 +175,27 @@ def test_slots_displays_and_colours_of_mecha_1004d():
                     alpha = f.get("value", {}).get("aM", 100) / 100
                     assert state.colors[s, 3] == pytest.approx(alpha), (anim["name"], at)
                     at += f.get("duration", 1)
+
+
+def test_dbbin_reads_as_its_json_twin():
+    """mecha_1406_ske.dbbin is the binary export of mecha_1406_ske.json: the same skeleton,
+    slots and clips (to float32, which the binary stores)."""
+    js = _load("mecha_1406_ske.json")
+    binary = bones.load(data_file("dragonbones", "mecha_1406_ske.dbbin"))
+    assert binary.format == "dragonbones"
+    assert binary.skeleton.names == js.skeleton.names
+    np.testing.assert_array_equal(binary.skeleton.parents, js.skeleton.parents)
+    np.testing.assert_array_equal(binary.skeleton.inherit, js.skeleton.inherit)
+    for field in ("rest_translation", "rest_rotation", "rest_scale", "rest_shear"):
+        np.testing.assert_allclose(getattr(binary.skeleton, field), getattr(js.skeleton, field))
+    assert [s.name for s in binary.slots.slots] == [s.name for s in js.slots.slots]
+    assert [c.label() for c in binary.constraints] == [c.label() for c in js.constraints]
+    assert sorted(binary.clips) == sorted(js.clips)
+    for name, clip in js.clips.items():
+        other = binary.clips[name]
+        assert other.duration == clip.duration and other.wrap == clip.wrap
+        t = np.linspace(0.0, clip.duration, 41)
+        a, b = clip.sample(t), other.sample(t)
+        for field in ("translation", "rotation", "scale", "shear"):
+            np.testing.assert_allclose(getattr(b, field), getattr(a, field), atol=2e-5,
+                                       err_msg=f"{name} {field}")

@@ -137,7 +137,8 @@ class Timeline:
     """Key frames: `starts` (K,) frame numbers, `values` (K, C) and one tween per frame to
     the next: ``("step",)``, ``("linear",)``, ``("quad_in" | "quad_out" | "quad_in_out",
     easing)`` (DragonBones' tweenEasing blend, easing in 0..1) or ``("curve", (x2, y2, x3,
-    y3, ...))`` (the frame's Bézier ``curve`` points). `wraps`: the last frame tweens into
+    y3, ...))`` (the frame's Bézier ``curve`` points) or ``("samples", (y1, ...))`` (a
+    binary file's curve, sampled at (i + 1) / (n + 1) of the frame). `wraps`: the last frame tweens into
     the first at the animation's end (it starts before the end and has a tween)."""
 
     starts: NDArray[np.float64]

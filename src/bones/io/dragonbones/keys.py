@@ -60,11 +60,10 @@ def timeline_keys(timeline: Timeline, rate: float, duration: int,
         tween = tweens[k]
         pieces = _pieces(tween)
         span, change = starts[k + 1] - starts[k], values[k + 1] - values[k]
-        for i, (x0, y0, bez) in enumerate(pieces):
+        for i, (x0, y0, name, ctrl) in enumerate(pieces):
             if i > 0:
                 times.append(starts[k] + x0 * span)
                 rows.append(values[k] + y0 * change)
-            name, ctrl = ("bezier", bez) if bez is not None else segment_curve(tween)
             names.append(name)
             controls.append(ctrl if ctrl is not None else (0.0, 0.0, 1.0, 1.0))
     t = np.asarray(times, dtype=np.float64) / rate
@@ -72,13 +71,20 @@ def timeline_keys(timeline: Timeline, rate: float, duration: int,
                 np.asarray(controls, dtype=np.float64).reshape(-1, 4))
 
 
-def _pieces(tween: tuple) -> list[tuple[float, float, tuple[float, ...] | None]]:
-    """The Bézier segments of a curve tween with their start (x, y) in the frame (joints
-    that do not move time forward are left out), or one plain piece for any other tween."""
+def _pieces(tween: tuple) -> list[tuple[float, float, str, tuple[float, ...] | None]]:
+    """The segments a tween becomes, each with its start (x, y) in the frame (normalised
+    time and value), its bones curve name and Bézier controls: one for most tweens; one per
+    Bézier of a ``curve`` (joints that do not move time forward are left out); one linear
+    segment per step of a ``samples`` tween (the binary format's curve samples, which
+    DragonBones' runtime interpolates linearly at (i + 1) / (n + 1))."""
+    if tween[0] == "samples":
+        n = len(tween[1])
+        return [(0.0, 0.0, "linear", None)] + [((i + 1) / (n + 1), y, "linear", None)
+                                                for i, y in enumerate(tween[1])]
     if tween[0] != "curve":
-        return [(0.0, 0.0, None)]
-    out: list[tuple[float, float, tuple[float, ...] | None]] = []
+        return [(0.0, 0.0, *segment_curve(tween))]
+    out: list[tuple[float, float, str, tuple[float, ...] | None]] = []
     for x0, y0, bez in split_curve(tween[1]):
         if not out or out[-1][0] < x0 < 1.0:
-            out.append((x0, y0, bez))
+            out.append((x0, y0, "bezier", bez))
     return out
