@@ -142,7 +142,7 @@ class Armature:
         anim = self.animation(name)
         d = anim.get("duration", 1)
         loop = anim.get("playTimes", 1) == 0
-        p = (t * self.rate) % d if loop else min(t * self.rate, d)
+        p = (t % (d / self.rate) if loop else min(t, d / self.rate)) * self.rate
         for tl in anim.get("bone", []):
             o = out[self.index[tl["name"]]]
             if "translateFrame" in tl:

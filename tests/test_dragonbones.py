@@ -124,8 +124,8 @@ def test_weighted_mesh_vertices_match_the_evaluator(animation):
                         row[o + i] = x
                     full.append(row)
                 assert starts(frames)[-1] <= anim["duration"]
-                p = (t * raw.rate) % anim["duration"] if anim.get("playTimes", 1) == 0 \
-                    else min(t * raw.rate, anim["duration"])
+                span = anim["duration"] / raw.rate
+                p = (t % span if anim.get("playTimes", 1) == 0 else min(t, span)) * raw.rate
                 offsets = sample(frames, full, p, anim["duration"],
                                  anim.get("playTimes", 1) == 0)
             moved = bones.Skin(positions, skin.bone_ids, skin.weights, skin.inverse_bind)
