@@ -596,9 +596,13 @@ def _tween(raw: dict[str, Any], place: Place) -> tuple[Any, ...]:
             raise place.at("curve").error(
                 f"a curve holds 4 + 6n numbers (x2, y2, x3, y3, then x4, y4, x2, y2, x3, y3 "
                 f"for each further segment), got {len(curve)}")
-        xs = [0.0, *curve[0::2], 1.0]
-        if any(b < a for a, b in zip(xs, xs[1:], strict=False)) or min(xs) < 0 or max(xs) > 1:
-            raise place.at("curve").error("curve x values must rise within 0..1")
+        knots = [0.0, *curve[4::6], 1.0]
+        for i in range(len(knots) - 1):
+            lo, hi = knots[i], knots[i + 1]
+            if hi < lo or not lo <= curve[6 * i] <= hi or not lo <= curve[6 * i + 2] <= hi:
+                raise place.at("curve").error(
+                    f"segment {i}: the joints' x must rise within 0..1 and each segment's "
+                    f"control points' x lie between its joints ({lo:g} to {hi:g})")
         return ("curve", tuple(float(c) for c in curve))
     easing = raw.get("tweenEasing")
     if easing is None:
