@@ -292,8 +292,8 @@ class _SlotWriter:
         if rigid:
             local = (FLIP @ skin.inverse_bind[bone] @ p.T).T
             d["vertices"] = [_num(v) for v in local[:, :2].ravel()]
-            self.offset_space[(skin_name, slot, name)] = (FLIP @ skin.inverse_bind[bone])[:2,
-                                                                                          :2]
+            self.offset_space[(skin_name, slot, name)] = np.linalg.inv(
+                (FLIP @ skin.inverse_bind[bone])[:2, :2])
         else:
             d["vertices"] = [_num(v) for v in (p @ FLIP.T)[:, :2].ravel()]
             used = sorted({int(b) for b, x in zip(ids.ravel(), w.ravel(), strict=True)
@@ -379,17 +379,24 @@ def _segments(tracks: list[Any], frames: NDArray[np.int64], rate: float
     return out
 
 
-def _key_frames(tracks: list[Any], rate: float, end: int) -> tuple[NDArray[np.int64],
-                                                                   list[dict[str, Any]]]:
+def _key_frames(tracks: list[Any], rate: float, end: int, notes: list[str] | None = None,
+                what: str = "") -> tuple[NDArray[np.int64], list[dict[str, Any]]]:
     """The frames to key and the tween keys of each (the last frame's: none), with the
-    segments no DragonBones curve fits filled frame by frame (linear)."""
+    segments no DragonBones curve fits filled frame by frame (linear), which `notes` is
+    told of (naming `what`)."""
     frames = np.unique(np.concatenate([[0], *[_frames_of(t.times, rate) for t in tracks]]))
     frames = frames[frames <= end]
     tweens = _segments(tracks, frames, rate)
     out_frames: list[int] = []
     out_tweens: list[dict[str, Any]] = []
+    noted: set[str] = set()
     for k in range(len(frames) - 1):
         if tweens[k] is None:
+            if notes is not None and what not in noted:
+                noted.add(what)
+                notes.append(f"{what}: DragonBones has no such curve (or the channels it "
+                             "merges key differently): written as linear keys at every "
+                             "frame there")
             for f in range(int(frames[k]), int(frames[k + 1])):
                 out_frames.append(f)
                 out_tweens.append({"tweenEasing": 0})
@@ -442,7 +449,7 @@ def _animation(asset: Asset, clip: Clip, rate: float, slots: _SlotWriter, notes:
             tracks = [t for t in clip.tracks if t.channel in channels
                       and skeleton.index(t.bone) == j]
             if tracks:
-                entry[key] = _bone_timeline(skeleton, clip, j, key, tracks, rate, end)
+                entry[key] = _bone_timeline(skeleton, clip, j, key, tracks, rate, end, notes)
         if entry:
             bones_out.append({"name": skeleton.names[j], **entry})
     if bones_out:
@@ -457,8 +464,9 @@ def _animation(asset: Asset, clip: Clip, rate: float, slots: _SlotWriter, notes:
 
 
 def _bone_timeline(skeleton: Skeleton, clip: Clip, j: int, key: str, tracks: list[Any],
-                   rate: float, end: int) -> list[dict[str, Any]]:
-    frames, tweens = _key_frames(tracks, rate, end)
+                   rate: float, end: int, notes: list[str]) -> list[dict[str, Any]]:
+    frames, tweens = _key_frames(tracks, rate, end, notes,
+                                 f"clip {clip.name!r} bone {skeleton.names[j]!r} {key}")
     pose = clip.sample(frames / rate, wrap="clamp")
     values: list[dict[str, Any]] = []
     if key == "translateFrame":
@@ -499,9 +507,10 @@ def _slot_timelines(asset: Asset, clip: Clip, rate: float, end: int, slots: _Slo
         if t.channel == "attachment":
             frames = _frames_of(t.times, rate)
             values = [{"value": slots.index(s, n)} for n in t.values]
-            if frames[0] != 0:
+            if frames[0] != 0:  # what bones shows before the first key
                 frames = np.append(0, frames)
-                values.insert(0, {"value": slots.index(s, layer.slots[s].attachment)})
+                shown = clip.sample_slots(0.0, layer, wrap="clamp").attachments[s]
+                values.insert(0, {"value": slots.index(s, shown)})
             entry["displayFrame"] = _with_durations(frames, [{}] * len(frames), values, end)
             continue
         frames, tweens = _key_frames([t], rate, end)
@@ -515,8 +524,9 @@ def _slot_timelines(asset: Asset, clip: Clip, rate: float, end: int, slots: _Slo
         rows = [list(r) for r in clip.draw_order.orders]
         if frames[0] != 0:
             frames = np.append(0, frames)
-            rows.insert(0, list(range(len(layer.slots))))
-        values = [{"zOrder": [v for p, s in enumerate(r) if s != p for v in (int(s), p - int(s))]}
+            rows.insert(0, list(clip.sample_slots(0.0, layer, wrap="clamp").order))
+        values = [{"zOrder": [v for s, p in sorted((int(s), p) for p, s in enumerate(r)
+                                                     if s != p) for v in (s, p - s)]}
                   for r in rows]
         anim["zOrder"] = {"frame": _with_durations(frames, [{}] * len(frames), values, end)}
     ffd = []
