@@ -153,8 +153,8 @@ class Armature:
             if "rotateFrame" in tl:
                 f = tl["rotateFrame"]
                 rot = unwrap(f, [x.get("rotate", 0) * DEG for x in f], "clockwise")
-                dr, dk = sample(f, [[r, x.get("skew", 0) * DEG] for r, x in zip(rot, f)], p,
-                                d, loop, angle=0)
+                keys = [[r, x.get("skew", 0) * DEG] for r, x in zip(rot, f, strict=True)]
+                dr, dk = sample(f, keys, p, d, loop, angle=0)
                 o[2] += dr
                 o[3] += dk
             if "scaleFrame" in tl:
@@ -210,7 +210,8 @@ class Armature:
                 g_sx.append(math.hypot(m[0, 0], m[1, 0]))
                 continue
             if it:
-                x, y = pm[0, 0] * x + pm[0, 1] * y + pm[0, 2], pm[1, 0] * x + pm[1, 1] * y + pm[1, 2]
+                x, y = (pm[0, 0] * x + pm[0, 1] * y + pm[0, 2],
+                        pm[1, 0] * x + pm[1, 1] * y + pm[1, 2])
             if ir:
                 rot = r + g_rot[parent] + (math.pi if g_sx[parent] < 0 else 0.0)
                 if pm[0, 0] * pm[1, 1] - pm[1, 0] * pm[0, 1] < 0:

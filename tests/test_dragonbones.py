@@ -7,10 +7,11 @@ import json
 
 import numpy as np
 import pytest
-from conftest import data_file
-from dragonbones_reference import Armature, flip
 
 import bones
+from dragonbones_reference import Armature, flip
+
+from conftest import data_file
 
 FILES = ["Dragon_ske.json", "bullet_01_ske.json", "dragon_boy_ske.json",
          "mecha_1002_101d_show_ske.json", "mecha_1004d_ske.json", "mecha_1406_ske.json",

@@ -3,17 +3,19 @@ missing atlas image only warns; the reader fuzzed with Hypothesis."""
 
 from __future__ import annotations
 
+import contextlib
 import copy
 import json
 import struct
 import warnings
 
 import pytest
-from conftest import data_file
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 import bones
+
+from conftest import data_file
 
 
 def _doc(**armature) -> dict:
@@ -188,10 +190,8 @@ def test_fuzzed_documents_raise_only_format_errors(tmp_path_factory, case):
     path.write_bytes(bytes(data))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", bones.FormatWarning)
-        try:
+        with contextlib.suppress(bones.FormatError):
             bones.load(path, format="dragonbones")
-        except bones.FormatError:
-            pass
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=list(HealthCheck))
@@ -215,7 +215,5 @@ def test_fuzzed_structures_raise_only_format_errors(tmp_path_factory, junk):
     path = _write(folder, doc)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", bones.FormatWarning)
-        try:
+        with contextlib.suppress(bones.FormatError):
             bones.load(path)
-        except bones.FormatError:
-            pass

@@ -7,10 +7,10 @@ import json
 
 import numpy as np
 import pytest
-from dragonbones_reference import Armature, eased
 
 import bones
 from bones.io.dragonbones.curves import IN_OUT_ERROR
+from dragonbones_reference import Armature, eased
 
 
 def _asset(tmp_path, frame: dict, rate: int = 10):

@@ -8,14 +8,15 @@ import warnings
 
 import numpy as np
 import pytest
-from conftest import data_file
-from dragonbones_reference import Armature, flip
 
 import bones
 from bones.anim.deform import DeformTrack
 from bones.anim.slot_tracks import DrawOrderTrack, SlotTrack
 from bones.ik.constraint import IKConstraint
 from bones.skin.slots import MeshAttachment, RegionAttachment, Slot, SlotLayer
+from dragonbones_reference import Armature, flip
+
+from conftest import data_file
 
 FILES = ["Dragon_ske.json", "dragon_boy_ske.json", "mecha_1406_ske.json",
          "mecha_1004d_ske.json", "you_xin_body_ske.json", "progress_bar_ske.json"]

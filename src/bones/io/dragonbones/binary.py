@@ -27,8 +27,14 @@ import numpy as np
 from numpy.typing import NDArray
 
 from bones.errors import FormatError
-from bones.io.dragonbones.document import (Animation, Armature, Document, Timeline,
-                                           parse_armature, parse_version)
+from bones.io.dragonbones.document import (
+    Animation,
+    Armature,
+    Document,
+    Timeline,
+    parse_armature,
+    parse_version,
+)
 from bones.io.dragonbones.fields import Place, integer, items, member, number, obj, text
 from bones.io.files import json_loads
 

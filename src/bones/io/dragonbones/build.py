@@ -18,8 +18,13 @@ from bones.anim.clip import Clip, Event
 from bones.anim.track import Track
 from bones.io.dragonbones.document import Animation, Armature, Timeline
 from bones.io.dragonbones.keys import Keys, timeline_keys
-from bones.skeleton.skeleton import (INHERIT_REFLECTION, INHERIT_ROTATION, INHERIT_SCALE,
-                                     INHERIT_TRANSLATION, Skeleton)
+from bones.skeleton.skeleton import (
+    INHERIT_REFLECTION,
+    INHERIT_ROTATION,
+    INHERIT_SCALE,
+    INHERIT_TRANSLATION,
+    Skeleton,
+)
 
 _INHERIT_BITS = (INHERIT_TRANSLATION, INHERIT_ROTATION, INHERIT_SCALE, INHERIT_REFLECTION)
 #: y down to y up, and back.

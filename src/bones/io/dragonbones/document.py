@@ -20,8 +20,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.io.dragonbones.fields import (Place, flag, integer, items, member, number, numbers,
-                                         obj, text)
+from bones.io.dragonbones.fields import (
+    Place,
+    flag,
+    integer,
+    items,
+    member,
+    number,
+    numbers,
+    obj,
+    text,
+)
 
 #: The versions of the ske format read (DragonBones 4.5 to 5.7).
 OLDEST, NEWEST = (4, 5), (5, 7)
@@ -138,8 +147,9 @@ class Timeline:
     the next: ``("step",)``, ``("linear",)``, ``("quad_in" | "quad_out" | "quad_in_out",
     easing)`` (DragonBones' tweenEasing blend, easing in 0..1) or ``("curve", (x2, y2, x3,
     y3, ...))`` (the frame's Bézier ``curve`` points) or ``("samples", (y1, ...))`` (a
-    binary file's curve, sampled at (i + 1) / (n + 1) of the frame). `wraps`: the last frame tweens into
-    the first at the animation's end (it starts before the end and has a tween)."""
+    binary file's curve, sampled at (i + 1) / (n + 1) of the frame). `wraps`: the last
+    frame tweens into the first at the animation's end (it starts before the end and has
+    a tween)."""
 
     starts: NDArray[np.float64]
     values: NDArray[np.float64]
@@ -359,7 +369,7 @@ def _parse_skins(raw: Any, place: Place, slots: dict[str, int], bone_count: int
             skin[slots[slot_name]] = [_parse_display(d, dp, bone_count)
                                       for dp, d in items(s.get("display", []),
                                                          sp.at("display"))]
-        for sp, displays in skin.items():
+        for displays in skin.values():
             for d in displays:
                 if d.mesh is not None and d.mesh.share is not None and not any(
                         o.name == d.mesh.share and o.mesh is not None and o.mesh.share is None

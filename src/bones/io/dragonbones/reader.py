@@ -15,6 +15,7 @@ from pathlib import Path
 from typing import Any
 
 from bones.errors import Diagnostics, FormatError
+from bones.ik.constraint import IKConstraint
 from bones.io.asset import Asset
 from bones.io.dragonbones.atlas import atlas_beside, read_atlas
 from bones.io.dragonbones.build import clip_of, skeleton_of
@@ -22,7 +23,6 @@ from bones.io.dragonbones.document import Armature, Document, parse_document
 from bones.io.dragonbones.fields import Place
 from bones.io.dragonbones.slots import slot_layer, slot_tracks
 from bones.io.files import json_loads, read_regular, resolve_reference
-from bones.ik.constraint import IKConstraint
 from bones.pose.fk import fk
 
 #: The largest ske file read, bytes.

@@ -28,8 +28,13 @@ from bones.io.dragonbones.keys import timeline_keys
 from bones.skeleton.skeleton import Skeleton
 from bones.skin.atlas import Atlas
 from bones.skin.skin import Skin
-from bones.skin.slots import (BoundingBoxAttachment, MeshAttachment, RegionAttachment, Slot,
-                              SlotLayer)
+from bones.skin.slots import (
+    BoundingBoxAttachment,
+    MeshAttachment,
+    RegionAttachment,
+    Slot,
+    SlotLayer,
+)
 
 #: DragonBones blend modes bones draws; the others draw as ``normal`` (with a warning).
 BLENDS = {"normal": "normal", "add": "additive", "multiply": "multiply", "screen": "screen"}

@@ -29,9 +29,15 @@ from bones.io.asset import Asset
 from bones.io.dragonbones.build import FLIP
 from bones.io.files import write_text_atomic
 from bones.io.notes import listed
-from bones.skeleton.skeleton import (ABSOLUTE_ANGLE, ABSOLUTE_POSITION, INHERIT_REFLECTION,
-                                     INHERIT_ROTATION, INHERIT_SCALE, INHERIT_TRANSLATION,
-                                     Skeleton)
+from bones.skeleton.skeleton import (
+    ABSOLUTE_ANGLE,
+    ABSOLUTE_POSITION,
+    INHERIT_REFLECTION,
+    INHERIT_ROTATION,
+    INHERIT_SCALE,
+    INHERIT_TRANSLATION,
+    Skeleton,
+)
 from bones.skin.slots import BoundingBoxAttachment, MeshAttachment, RegionAttachment
 
 VERSION = "5.5"
@@ -423,7 +429,7 @@ def _with_durations(frames: NDArray[np.int64], tweens: list[dict[str, Any]],
 def _animation(asset: Asset, clip: Clip, rate: float, slots: _SlotWriter, notes: list[str]
                ) -> dict[str, Any]:
     skeleton = asset.skeleton
-    end = int(round(clip.duration * rate))
+    end = round(clip.duration * rate)
     play = asset.extras.get("dragonbones", {}).get("play_times", {}).get(clip.name)
     if clip.wrap == "loop":
         play_times = 0
@@ -554,7 +560,7 @@ def _event_frames(clip: Clip, rate: float, end: int) -> list[dict[str, Any]]:
     """The clip's events as an action frame list (events, sounds and play actions)."""
     by_frame: dict[int, dict[str, Any]] = {}
     for e in clip.events:
-        f = min(int(round(e.time * rate)), end)
+        f = min(round(e.time * rate), end)
         entry = by_frame.setdefault(f, {})
         value = e.value if isinstance(e.value, dict) else {}
         kind = value.get("kind", "event")
