@@ -24,10 +24,12 @@ from conftest import DATA
 REAL = {"tutorial": ["gpwiki/humanSkel.txt", "gpwiki/human18Skel.txt", "gpwiki/starSkel.txt"],
         "bvh": ["bvh/test_freebvh.bvh", "bvh/test_mocapbank.bvh"],
         "gltf": ["gltf/RiggedSimple.glb", "gltf/SimpleSkin.gltf", "gltf/InterpolationTest.glb"],
-        "native": []}
+        "native": [],
+        "dragonbones": ["dragonbones/bullet_01_ske.json", "dragonbones/mecha_1406_ske.dbbin"]}
 #: What each format's files are written from (bones' own output is fuzzed too).
 WRITTEN_FROM = {"tutorial": "gpwiki/humanSkel.txt", "bvh": "bvh/test_freebvh.bvh",
-                "gltf": "gltf/RiggedSimple.glb", "native": "gltf/RiggedSimple.glb"}
+                "gltf": "gltf/RiggedSimple.glb", "native": "gltf/RiggedSimple.glb",
+                "dragonbones": "dragonbones/Dragon_ske.json"}
 SUFFIX = {f.name: f.suffixes[0] for f in FORMATS}
 GLTF_JSON = ".gltf"
 

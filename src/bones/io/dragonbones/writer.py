@@ -88,6 +88,9 @@ def write(asset: Asset, path: Path) -> list[str]:
     if skeleton.dim != 2:
         raise ValueError(f"DragonBones is 2D; the skeleton is {skeleton.dim}D")
     notes: list[str] = []
+    if Path(path).suffix.lower() == ".dbbin":
+        notes.append(f"bones writes DragonBones JSON, not the binary format: {Path(path).name} "
+                     "holds JSON (name it *_ske.json for DragonBones)")
     rate, rate_notes = frame_rate(asset)
     notes += rate_notes
     name = asset.extras.get("dragonbones", {}).get("armature") or Path(path).name.split(
