@@ -117,7 +117,7 @@ class Mesh:
 class Display:
     """One display of a slot in a skin: ``image``, ``mesh``, ``armature`` (a child armature,
     `path` naming it), ``boundingBox`` or ``path``; its transform in the slot's bone frame and
-    pivot (0..1 of the image, 0.5 the centre)."""
+    pivot (0..1 of the image, 0.5 the centre); `where`: its JSON path, for messages."""
 
     kind: str
     name: str
@@ -126,6 +126,7 @@ class Display:
     pivot: tuple[float, float] = (0.5, 0.5)
     mesh: Mesh | None = None
     vertices: NDArray[np.float64] | None = None
+    where: str = ""
 
 
 @dataclass(frozen=True)
@@ -398,7 +399,7 @@ def _parse_display(raw: Any, place: Place, bone_count: int) -> Display:
     if kind == "boundingBox":
         flat = numbers(raw, "vertices", place, 2, required=False)
         vertices = np.asarray(flat or [], dtype=np.float64).reshape(-1, 2)
-    return Display(kind, name, path, transform, pivot, mesh, vertices)
+    return Display(kind, name, path, transform, pivot, mesh, vertices, place.path)
 
 
 def _parse_mesh(raw: dict[str, Any], place: Place, bone_count: int) -> Mesh:

@@ -73,11 +73,11 @@ def slot_layer(armature: Armature, skeleton: Skeleton, rest_world: NDArray[np.fl
         table = tables.setdefault(skin_name, {})
         for s, displays in by_slot.items():
             slot = armature.slots[s]
-            where = place.at("skin").within(armature.name)
             listed: list[str | None] = []
             for i, d in enumerate(displays):
                 name = d.name if d.name not in listed else f"{d.name}#{i}"
                 listed.append(name)
+                where = Place(place.file, armature.name, d.where)
                 att = _attachment(d, name, slot.bone, skeleton, rest_world, atlas, parts,
                                   (skin_name, s), where, diag)
                 if att is not None:
@@ -122,13 +122,12 @@ def _attachment(d: Display, name: str, bone: int, skeleton: Skeleton,
     if d.kind == "image":
         region = atlas.region(d.path) if atlas is not None else None
         if atlas is not None and region is None:
-            raise where.error(f"slot {key[1]} display {d.name!r}: the atlas has no region "
-                              f"{d.path!r}")
+            raise where.error(f"display {d.name!r}: the atlas has no region {d.path!r}")
         w = region.original_width if region is not None else 0.0
         h = region.original_height if region is not None else 0.0
         if abs(t.skew) > 1e-9:
-            diag.warn(f"{where.path}: display {d.name!r} is skewed; bones' region "
-                      "attachments hold no skew, it draws unskewed")
+            diag.warn(f"armature {where.armature!r}: {where.path}: display {d.name!r} is "
+                      "skewed; bones' region attachments hold no skew, it draws unskewed")
         off = np.array([(0.5 - d.pivot[0]) * w * t.scale_x, (0.5 - d.pivot[1]) * h * t.scale_y])
         c, s = np.cos(t.rotation), np.sin(t.rotation)
         cx = t.x + c * off[0] - s * off[1]
@@ -150,10 +149,12 @@ def _attachment(d: Display, name: str, bone: int, skeleton: Skeleton,
     if d.kind == "armature":
         parts.child_armatures.append({"skin": key[0], "slot": key[1], "display": name,
                                       "armature": d.path})
-        diag.warn(f"{where.path}: display {d.name!r} shows the child armature {d.path!r}; "
-                  "bones lists it (extras) but does not draw nested armatures")
+        diag.warn(f"armature {where.armature!r}: {where.path}: display {d.name!r} shows the "
+                  f"child armature {d.path!r}; bones lists it (extras) but does not draw "
+                  "nested armatures")
         return None
-    diag.warn(f"{where.path}: display {d.name!r} of type {d.kind!r} is not kept")
+    diag.warn(f"armature {where.armature!r}: {where.path}: display {d.name!r} of type "
+              f"{d.kind!r} is not kept")
     return None
 
 
