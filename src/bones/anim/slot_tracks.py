@@ -16,9 +16,10 @@ and ``skin_of``), so the anim layer stays below the skin layer.
 
 from __future__ import annotations
 
+import bisect
 import weakref
 from collections.abc import Sequence
-from dataclasses import dataclass, field, replace
+from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -234,42 +235,45 @@ class SlotState:
 
     @classmethod
     def setup(cls, layer: Any, skin: str | None = None) -> SlotState:
-        """The setup pose of a :class:`bones.skin.SlotLayer`'s slots."""
-        slots = layer.slots
-        colors = np.array([s.color for s in slots], dtype=np.float64).reshape(-1, 4)
-        dark = np.array([s.dark or (0.0, 0.0, 0.0) for s in slots],
-                        dtype=np.float64).reshape(-1, 3)
-        return cls([s.attachment for s in slots], colors, dark,
-                   np.arange(len(slots), dtype=np.int64), {}, skin)
+        """The setup pose of a :class:`bones.skin.SlotLayer`'s slots (a new state, made
+        from one kept per layer)."""
+        kept = _SETUP.get(layer)
+        if kept is None:
+            slots = layer.slots
+            colors = np.array([s.color for s in slots], dtype=np.float64).reshape(-1, 4)
+            dark = np.array([s.dark or (0.0, 0.0, 0.0) for s in slots],
+                            dtype=np.float64).reshape(-1, 3)
+            kept = _SETUP[layer] = cls([s.attachment for s in slots], colors, dark,
+                                       np.arange(len(slots), dtype=np.int64), {})
+        out = kept.copy()
+        out.skin = skin
+        return out
 
     def copy(self) -> SlotState:
         """A copy whose arrays and containers may be changed freely."""
-        return replace(self, attachments=list(self.attachments), colors=self.colors.copy(),
-                       dark=self.dark.copy(), order=self.order.copy(), deform=dict(self.deform))
+        return SlotState(list(self.attachments), self.colors.copy(), self.dark.copy(),
+                         self.order.copy(), dict(self.deform), self.skin)
+
+
+#: The setup state of each layer, copied by :meth:`SlotState.setup`.
+_SETUP: weakref.WeakKeyDictionary[Any, SlotState] = weakref.WeakKeyDictionary()
 
 
 # ------------------------------------------------------------------------- sampling
 class _Keys:
-    """The key times of many tracks in one flat array, for finding every track's segment
-    at one time in a few array passes."""
+    """The key times of many tracks in one flat array: track i's keys are
+    ``flat[start[i] : start[i] + count[i]]``."""
 
     def __init__(self, times: Sequence[NDArray[np.float64]]) -> None:
         self.count = np.array([len(t) for t in times], dtype=np.int64)
-        self.start = np.concatenate([[0], np.cumsum(self.count)[:-1]]).astype(np.int64)
+        self.start = np.cumsum(self.count) - self.count
         self.flat = np.concatenate(times) if times else np.zeros(0)
 
-    def segments(self, t: float) -> tuple[NDArray[np.int64], NDArray[np.int64],
-                                          NDArray[np.float64]]:
-        """(passed, seg, u) per track at time t: keys at or before t, the segment index
-        (0..K-2, 0 for one key) and the normalised time in it clipped to [0, 1]."""
-        passed = np.add.reduceat((self.flat <= t).astype(np.int64), self.start) \
-            if len(self.flat) else np.zeros(0, np.int64)
-        seg = np.clip(passed - 1, 0, np.maximum(self.count - 2, 0))
-        t0 = self.flat[self.start + seg]
-        t1 = self.flat[self.start + np.minimum(seg + 1, self.count - 1)]
-        h = t1 - t0
-        u = np.clip((t - t0) / np.where(h > 0, h, 1.0), 0.0, 1.0)
-        return passed, seg, u
+    def keys_at(self, t: float) -> NDArray[np.int64]:
+        """Per track, the flat index of the last key at or before t (the first key before
+        it): the key a stepped track shows."""
+        passed = np.add.reduceat(self.flat <= t, self.start)
+        return self.start + np.maximum(passed - 1, 0)
 
 
 class SlotTimelines:
@@ -292,20 +296,19 @@ class SlotTimelines:
         self._keys = _Keys([t.times for t in ct])
         self._att_keys = _Keys([t.times for t in self.attachment_tracks])
         self._att_names = [n for t in self.attachment_tracks for n in t.values]
-        vals = np.zeros((int(self._keys.count.sum()), 4))
-        seg_count = np.maximum(self._keys.count - 1, 0)
-        self._seg0 = np.concatenate([[0], np.cumsum(seg_count)[:-1]]).astype(np.int64)
-        n_seg = int(seg_count.sum())
-        self._codes = np.zeros(n_seg, dtype=np.int8)
-        self._bez = np.zeros((n_seg, 4, 4))
-        self._width = np.array([t.width for t in ct], dtype=np.int64)
+        n = len(self._keys.flat)
+        #: per flat key: its numbers (padded to 4), and the curve code and per-component
+        #: control points of the segment it starts (step for a track's last key)
+        self._vals = np.zeros((n, 4))
+        self._code = np.full(n, curves.STEP, dtype=np.int8)
+        self._bez = np.zeros((n, 4, 4))
         for i, t in enumerate(ct):
-            s0, k0 = self._seg0[i], self._keys.start[i]
-            vals[k0: k0 + t.key_count, : t.width] = t.values
-            self._codes[s0: s0 + len(t.codes)] = t.codes
+            k0, segs = int(self._keys.start[i]), len(t.codes)
+            self._vals[k0: k0 + t.key_count, : t.width] = t.values
+            self._code[k0: k0 + segs] = t.codes
             if t.bezier is not None:
-                self._bez[s0: s0 + len(t.codes), : t.width] = t.bezier
-        self._vals = vals
+                self._bez[k0: k0 + segs, : t.width] = t.bezier
+        self._order_times = [] if draw_order is None else draw_order.times.tolist()
         self._plans: weakref.WeakKeyDictionary[Any, _Plan] = weakref.WeakKeyDictionary()
 
     def plan(self, layer: Any) -> _Plan:
@@ -321,42 +324,22 @@ class SlotTimelines:
         plan = self.plan(layer)
         out = base.copy()
         if self.color_tracks:
-            packed = np.concatenate([out.colors, out.dark], axis=1)
-            packed.reshape(-1)[plan.color_index] = self._colors(t)[plan.color_valid]
-            out.colors, out.dark = packed[:, :4], packed[:, 4:]
+            from bones.anim._slot_kernels import sample_colors
+
+            k = self._keys
+            sample_colors(t, k.flat, k.start, k.count, self._vals, self._code, self._bez,
+                          plan.color_dst, plan.dark_dst, out.colors.reshape(-1),
+                          out.dark.reshape(-1))
         if self.attachment_tracks:
-            passed = self._att_keys.segments(t)[0]
-            index = self._att_keys.start + np.where(passed > 0, passed - 1, 0)
+            index = self._att_keys.keys_at(t)
             for slot, k in zip(plan.attachment_slots.tolist(), index.tolist(), strict=True):
                 out.attachments[slot] = self._att_names[k]
         if self.draw_order is not None:
-            d = self.draw_order
-            k = max(int(np.searchsorted(d.times, t, side="right")) - 1, 0)
-            out.order = d.orders[k].copy()
+            k = max(bisect.bisect_right(self._order_times, t) - 1, 0)
+            out.order = self.draw_order.orders[k].copy()
         for key, track in plan.deforms(layer, base.skin):
             out.deform[key] = track.sample(t)
         return out
-
-    def _colors(self, t: float) -> NDArray[np.float64]:
-        """(T, 4) every colour track's numbers at time t (padding columns 0)."""
-        keys = self._keys
-        passed, seg, u = keys.segments(t)
-        single = keys.count == 1
-        a_idx = keys.start + seg
-        a = self._vals[a_idx]
-        b = self._vals[np.where(single, a_idx, a_idx + 1)]
-        gseg = self._seg0 + seg
-        n = len(seg)
-        codes = np.repeat(self._codes[np.minimum(gseg, max(len(self._codes) - 1, 0))]
-                          if len(self._codes) else np.zeros(n, np.int8), 4)
-        w = curves.ease_weights(codes, np.repeat(u, 4),
-                                self._bez[gseg].reshape(-1, 4) if len(self._codes)
-                                else np.zeros((4 * n, 4))).reshape(n, 4)
-        res = a + (b - a) * w
-        last = passed >= keys.count
-        res[last | single] = b[last | single]
-        return res
-
 
 class _Plan:
     """A clip's slot timelines resolved against one layer: slot ids, the flat indices of
@@ -376,11 +359,17 @@ class _Plan:
                                      f"{track.channel!r}: keys the same colour component as "
                                      f"its {other!r} track")
                 seen[(slot, col)] = track.channel
-                index.append(slot * COLOR_COLUMNS + col)
-                valid.append(i * 4 + c)
-        self.color_index = np.array(index, dtype=np.int64)
-        self.color_valid = (np.unravel_index(np.array(valid, dtype=np.int64),
-                                             (max(len(tl.color_tracks), 1), 4)))
+                index.append((slot, col))
+                valid.append((i, c))
+        #: (T, 4) the flat index into the (S, 4) colours and the (S, 3) dark colours each
+        #: component of each colour track is written to, -1 where it is not
+        self.color_dst = np.full((len(tl.color_tracks), 4), -1, dtype=np.int64)
+        self.dark_dst = np.full((len(tl.color_tracks), 4), -1, dtype=np.int64)
+        for (slot, col), (track, c) in zip(index, valid, strict=True):
+            if col < 4:
+                self.color_dst[track, c] = slot * 4 + col
+            else:
+                self.dark_dst[track, c] = slot * 3 + col - 4
         slots = []
         for i, track in enumerate(tl.attachment_tracks):
             slot = _slot(layer, track.slot, f"{where} attachment track {i}")
