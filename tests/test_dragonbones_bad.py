@@ -217,3 +217,12 @@ def test_fuzzed_structures_raise_only_format_errors(tmp_path_factory, junk):
         warnings.simplefilter("ignore", bones.FormatWarning)
         with contextlib.suppress(bones.FormatError):
             bones.load(path)
+
+
+def test_a_singular_bind_pose(tmp_path):
+    mesh = {"type": "mesh", "name": "arm_img", "vertices": [0, 0, 1, 0, 0, 1],
+            "uvs": [0, 0, 1, 0, 0, 1], "triangles": [0, 1, 2],
+            "weights": [1, 1, 1, 1, 1, 1, 1, 1, 1], "slotPose": [1, 0, 0, 1, 0, 0],
+            "bonePose": [1, 0, 0, 0, 0, 0, 0]}
+    doc = _doc(skin=[{"slot": [{"name": "arm", "display": [mesh]}]}])
+    _error(_write(tmp_path, doc), "armature 'hero'", "slots and skins")

@@ -282,8 +282,7 @@ def parse_armature(raw: Any, place: Place, document_rate: float) -> Armature:
     rate = number(raw, "frameRate", place, document_rate) or 24.0
     if rate <= 0.0:
         raise place.at("frameRate").error(f"expected a positive frame rate, got {rate:g}")
-    kind = text(raw, "type", place, "Armature") if not isinstance(raw.get("type"), int) \
-        else str(raw["type"])
+    kind = str(raw.get("type", "Armature"))
     bones = _parse_bones(raw.get("bone", []), place.at("bone"))
     index = {b.name: i for i, b in enumerate(bones)}
     slots = _parse_slots(raw.get("slot", []), place.at("slot"), index)

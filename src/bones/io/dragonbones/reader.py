@@ -66,13 +66,20 @@ def _read(path: Path, strict: bool, name: str | None, atlas: str | os.PathLike |
     try:
         skeleton = skeleton_of(chosen)
     except ValueError as e:
+        if isinstance(e, FormatError):
+            raise
         raise place.error(str(e)) from None
     atlas_path = _atlas_path(path, atlas, allow_paths)
     page_atlas = read_atlas(atlas_path, diag, allow_paths) if atlas_path is not None else None
     if atlas_path is None:
         diag.warn("no _tex.json atlas beside the file; the slots draw untextured")
     rest_world = fk(skeleton, skeleton.rest_pose())
-    parts = slot_layer(chosen, skeleton, rest_world, page_atlas, place, diag)
+    try:
+        parts = slot_layer(chosen, skeleton, rest_world, page_atlas, place, diag)
+    except ValueError as e:  # a singular bind pose, a slot layer that does not hold together
+        if isinstance(e, FormatError):
+            raise
+        raise place.error(f"slots and skins: {e}") from None
     clips = {}
     for k, anim in enumerate(chosen.animations):
         where = place.at("animation").at(k)
@@ -81,6 +88,8 @@ def _read(path: Path, strict: bool, name: str | None, atlas: str | os.PathLike |
             clips[anim.name] = clip_of(chosen, skeleton, anim, slot_tracks=tracks,
                                        draw_order=order, deform_tracks=deforms)
         except ValueError as e:
+            if isinstance(e, FormatError):
+                raise
             raise where.error(f"animation {anim.name!r}: {e}") from None
     extras = _extras(doc, chosen, parts.child_armatures)
     return Asset(skeleton, clips=clips, skins=parts.skins, warnings=diag.messages,
