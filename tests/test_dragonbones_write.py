@@ -228,3 +228,25 @@ def test_what_dragonbones_cannot_hold_is_noted(tmp_path):
     with pytest.raises(ValueError, match="2D"):
         bones.save(bones.load(data_file("bvh", "test_mocapbank.bvh")),
                    tmp_path / "x_ske.json", format="dragonbones")
+
+
+def test_skins_round_trip(tmp_path):
+    """A second skin overriding one attachment and adding another: looked up per skin (with
+    bones' fall back to the default skin) as before."""
+    a = _built_asset()
+    layer = a.slots
+    alt = {(0, "arm_a"): RegionAttachment("arm_a", "img/alt", 1, 2, 0.5, 1, 1, 6, 6),
+           (0, "arm_c"): RegionAttachment("arm_c", "", 0, 0, 0, 2, 2, 1, 1)}
+    a.slots = SlotLayer(layer.slots, {**layer.skins, "alt": alt})
+    out = tmp_path / "skins_ske.json"
+    bones.save(a, out, format="dragonbones")
+    b = _quiet_load(out, format="dragonbones")
+    assert list(b.slots.skins) == ["default", "alt"]
+    for skin in ("default", "alt"):
+        for name in ("arm_a", "arm_b", "arm_c"):
+            got, want = b.slots.attachment(0, name, skin), a.slots.attachment(0, name, skin)
+            assert (got is None) == (want is None), (skin, name)
+            if want is not None:
+                assert got.image == want.image and got.width == want.width
+                assert (got.x, got.y, got.rotation) == pytest.approx(
+                    (want.x, want.y, want.rotation), abs=1e-9)

@@ -239,21 +239,27 @@ class _SlotWriter:
         return -1 if name is None else self.displays[slot].index(name)
 
     def skins(self) -> list[dict[str, Any]]:
+        """Each skin's displays per slot, in one display order for every skin (DragonBones
+        indexes a slot's displays in the active skin): a skin lacking an attachment the
+        default skin has gets the default's (bones falls back to it), trailing ones it lacks
+        are left off, and one it lacks before others it has is a bare image name."""
         layer = self.asset.slots
         assert layer is not None
+        default = layer.skins["default"]
         out = []
         for skin_name, table in layer.skins.items():
             slots = []
             for s, names in enumerate(self.displays):
-                displays = []
-                for name in names:
-                    att = table.get((s, name))
-                    displays.append(self._display(skin_name, s, name, att))
-                if any(d is not None for d in displays) and (
-                        skin_name == "default" or any((s, n) in table for n in names)):
+                if skin_name != "default" and not any((s, n) in table for n in names):
+                    continue
+                displays = [self._display(skin_name, s, n, table.get((s, n))
+                                          or default.get((s, n))) for n in names]
+                while displays and displays[-1] is None:
+                    displays.pop()
+                if displays:
                     slots.append({"name": layer.slots[s].name,
                                   "display": [d if d is not None else {"name": n}
-                                              for d, n in zip(displays, names, strict=True)]})
+                                              for d, n in zip(displays, names, strict=False)]})
             if slots or skin_name == "default":
                 out.append({"name": "" if skin_name == "default" else skin_name,
                             "slot": slots})
