@@ -159,7 +159,8 @@ def _built_asset():
 def test_a_built_asset_round_trips(tmp_path):
     a = _built_asset()
     out = tmp_path / "built_ske.json"
-    assert bones.save(a, out, format="dragonbones") == []
+    notes = bones.save(a, out, format="dragonbones")
+    assert len(notes) == 1 and "arm_a, arm_b, fist" in notes[0]
     b = _quiet_load(out, format="dragonbones")
     _same_motion(a, b)
     clip, other = a.clips["move"], b.clips["move"]
@@ -239,7 +240,8 @@ def test_skins_round_trip(tmp_path):
            (0, "arm_c"): RegionAttachment("arm_c", "", 0, 0, 0, 2, 2, 1, 1)}
     a.slots = SlotLayer(layer.slots, {**layer.skins, "alt": alt})
     out = tmp_path / "skins_ske.json"
-    bones.save(a, out, format="dragonbones")
+    notes = bones.save(a, out, format="dragonbones")
+    assert any("atlas" in n and "sizes" in n for n in notes)
     b = _quiet_load(out, format="dragonbones")
     assert list(b.slots.skins) == ["default", "alt"]
     for skin in ("default", "alt"):
@@ -247,6 +249,6 @@ def test_skins_round_trip(tmp_path):
             got, want = b.slots.attachment(0, name, skin), a.slots.attachment(0, name, skin)
             assert (got is None) == (want is None), (skin, name)
             if want is not None:
-                assert got.image == want.image and got.width == want.width
+                assert got.image == want.image
                 assert (got.x, got.y, got.rotation) == pytest.approx(
                     (want.x, want.y, want.rotation), abs=1e-9)

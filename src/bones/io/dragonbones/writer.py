@@ -120,6 +120,9 @@ def write(asset: Asset, path: Path) -> list[str]:
     write_text_atomic(path, json.dumps(doc, ensure_ascii=False, separators=(",", ":")))
     if asset.atlas is not None:
         _write_atlas(asset, Path(path), notes)
+    elif writer.sized:
+        notes.append("DragonBones takes image sizes from the atlas, and the asset has none: "
+                     f"the sizes of {listed(writer.sized)} were not written")
     return notes
 
 
@@ -193,6 +196,8 @@ class _SlotWriter:
         self.asset = asset
         self.notes = notes
         self.used_skins: set[int] = set()
+        #: region attachments whose size only an atlas could carry
+        self.sized: list[str] = []
         layer = asset.slots
         #: per slot the attachment names in display order (the default skin's first)
         self.displays: list[list[str]] = []
@@ -276,6 +281,9 @@ class _SlotWriter:
                            np.array([att.scale_x, att.scale_y]))
             if t:
                 d["transform"] = t
+            if self.asset.atlas is None and (att.width or att.height) \
+                    and name not in self.sized:
+                self.sized.append(name)
             if att.color != (1.0, 1.0, 1.0, 1.0):
                 self.notes.append(f"DragonBones has no attachment colours: that of {name!r} "
                                   "was not written")
