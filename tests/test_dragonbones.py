@@ -200,3 +200,59 @@ def test_dbbin_reads_as_its_json_twin():
         for field in ("translation", "rotation", "scale", "shear"):
             np.testing.assert_allclose(getattr(b, field), getattr(a, field), atol=2e-5,
                                        err_msg=f"{name} {field}")
+
+
+def test_ik_constraints_of_mecha_1406():
+    asset = _load("mecha_1406_ske.json")
+    raw = _raw("mecha_1406_ske.json")
+    assert len(asset.constraints) == len(raw.raw["ik"]) == 4
+    for c, ik in zip(asset.constraints, raw.raw["ik"], strict=True):
+        bone = raw.bones[raw.index[ik["bone"]]]
+        assert c.name == ik["name"] and c.tip == ik["bone"] and c.target_bone == ik["target"]
+        assert c.mix == ik.get("weight", 1.0)
+        if ik.get("chain", 0) == 1:
+            assert (c.root, c.method) == (bone["parent"], "two_bone")
+            # bendPositive (clockwise on DragonBones' y-down screen) is clockwise, -1, in y-up
+            assert c.bend == (-1.0 if ik.get("bendPositive", True) else 1.0)
+        else:
+            assert (c.root, c.method) == (ik["bone"], "aim")
+
+
+@pytest.mark.parametrize(("name", "armature"), [("mecha_1004d_ske.json", 0),
+                                                ("progress_bar_ske.json", 0)])
+def test_events_and_sounds(name, armature):
+    """Animation action frames (events, sounds, play actions) as clip events at their frame
+    times; displayFrame actions too."""
+    asset = _load(name)
+    raw = _raw(name, armature)
+    seen = 0
+    for anim in raw.raw["animation"]:
+        want = []
+        at = 0
+        for f in anim.get("frame", []):
+            if "sound" in f:
+                want.append((at / raw.rate, f["sound"], "sound"))
+            for e in f.get("events", []):
+                want.append((at / raw.rate, e.get("name", ""), "event"))
+            at += f.get("duration", 1)
+        got = [(e.time, e.name, e.value["kind"]) for e in asset.clips[anim["name"]].events
+               if e.value["kind"] != "play"]
+        assert sorted(got) == sorted(want)
+        seen += len(want)
+    assert seen > 0
+
+
+def test_draw_order_keys_follow_dragonbones_rules(tmp_path):
+    """zOrder pairs (slot, places moved) as DragonBones builds the order: slot 0 three places
+    on, slot 2 two back, the unmoved slots 1 and 3 filling the places left in order."""
+    arm = {"name": "z", "bone": [{"name": "root"}],
+           "slot": [{"name": f"s{i}", "parent": "root"} for i in range(4)],
+           "animation": [{"name": "shuffle", "duration": 4, "zOrder": {"frame": [
+               {"duration": 2}, {"duration": 2, "zOrder": [0, 3, 2, -2]}]}}]}
+    path = tmp_path / "z_ske.json"
+    path.write_text(json.dumps({"version": "5.5", "armature": [arm]}))
+    with pytest.warns(bones.FormatWarning):
+        asset = bones.load(path)
+    clip = asset.clips["shuffle"]
+    assert list(clip.sample_slots(0.01, asset.slots).order) == [0, 1, 2, 3]
+    assert list(clip.sample_slots(3 / 24, asset.slots).order) == [2, 1, 3, 0]
