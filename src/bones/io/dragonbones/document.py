@@ -453,41 +453,68 @@ def _indices(raw: dict[str, Any], key: str, place: Place, width: int, count: int
     return out.astype(np.int64)
 
 
-def _weights(flat: list[float], place: Place, count: int,
+def _record_starts(flat: NDArray[np.float64], count: int) -> NDArray[np.int64]:
+    """Where each of `count` records (a count n, then 2n numbers) starts in `flat`, and where
+    the last one ends: (count + 1,). Each number is read as if a record started there (the
+    step to the next record, clipped into the array), then the chain from 0 is followed by
+    doubling the steps, so no loop runs over the records. Entries past the data equal
+    ``len(flat)``."""
+    size = len(flat)
+    at = np.arange(size + 1)
+    steps = np.where(np.isfinite(flat) & (flat >= 1), np.floor(flat), 0.0)
+    jump = np.minimum(at + 1 + 2 * np.append(np.minimum(steps, size), 0), size).astype(
+        np.int64)
+    jump[size] = size
+    starts = np.zeros(count + 1, dtype=np.int64)
+    v = np.arange(count + 1)
+    bit = 0
+    while (1 << bit) <= count:
+        take = (v >> bit) & 1 == 1
+        starts[take] = jump[starts[take]]
+        jump = jump[jump]
+        bit += 1
+    return starts
+
+
+def _weights(flat_list: list[float], place: Place, count: int,
              bone_pose: dict[int, NDArray[np.float64]]
              ) -> tuple[NDArray[np.int64], NDArray[np.float64]]:
     """``weights``: per vertex a bone count n then n (bone index, weight) pairs, as
     (V, K) bone indices and weights padded with -1 and 0."""
-    rows: list[tuple[list[int], list[float]]] = []
-    i = 0
-    for v in range(count):
-        if i >= len(flat):
+    flat = np.asarray(flat_list, dtype=np.float64)
+    starts = _record_starts(flat, count)
+    first = starts[:-1]
+    n = np.append(flat, 0.0)[np.minimum(first, len(flat))]
+    bad = (first >= len(flat)) | (n < 1) | (n != np.floor(n)) | (starts[1:] > len(flat)) \
+        | (first + 1 + 2 * n > len(flat))
+    if bad.any():
+        v = int(np.flatnonzero(bad)[0])
+        if first[v] >= len(flat):
             raise place.error(f"ends at vertex {v} of {count}")
-        n = flat[i]
-        if n != int(n) or n < 1 or i + 1 + 2 * int(n) > len(flat):
-            raise place.at(i).error(f"vertex {v}: expected a bone count with that many "
-                                    f"(bone, weight) pairs after it, got {n!r}")
-        pairs = flat[i + 1: i + 1 + 2 * int(n)]
-        ids = pairs[0::2]
-        for k, b in enumerate(ids):
-            if b not in bone_pose:
-                raise place.at(i + 1 + 2 * k).error(
-                    f"vertex {v}: bone index {b!r} has no bonePose (a bone the mesh is not "
-                    "bound to, or none at all)")
-        w = pairs[1::2]
-        if any(x < 0 for x in w) or sum(w) <= 0:
-            raise place.at(i).error(f"vertex {v}: weights must be >= 0 with a positive sum")
-        rows.append(([int(b) for b in ids], list(w)))
-        i += 1 + 2 * int(n)
-    if i != len(flat):
-        raise place.error(f"{len(flat) - i} numbers left after the {count} vertices")
-    width = max((len(r[0]) for r in rows), default=1)
-    ids_out = np.full((count, width), -1, dtype=np.int64)
-    w_out = np.zeros((count, width))
-    for v, (b, w) in enumerate(rows):
-        ids_out[v, :len(b)] = b
-        w_out[v, :len(w)] = w
-    return ids_out, w_out
+        raise place.at(int(first[v])).error(
+            f"vertex {v}: expected a bone count with that many (bone, weight) pairs after "
+            f"it, got {flat_list[first[v]]!r}")
+    if starts[-1] != len(flat):
+        raise place.error(f"{len(flat) - starts[-1]} numbers left after the {count} vertices")
+    width = int(n.max(initial=1))
+    k = np.arange(width)
+    used = k[None, :] < n[:, None]
+    at = np.where(used, first[:, None] + 1 + 2 * k[None, :], 0)
+    ids = np.where(used, flat[at], -1.0)
+    weights = np.where(used, flat[at + 1], 0.0)
+    known = np.array(sorted(bone_pose), dtype=np.float64)
+    missing = used & ~np.isin(ids, known)
+    if missing.any():
+        v, i = (int(x) for x in np.argwhere(missing)[0])
+        raise place.at(int(at[v, i])).error(
+            f"vertex {v}: bone index {flat_list[at[v, i]]!r} has no bonePose (a bone the mesh "
+            "is not bound to, or none at all)")
+    wrong = (weights < 0).any(axis=1) | (weights.sum(axis=1) <= 0)
+    if wrong.any():
+        v = int(np.flatnonzero(wrong)[0])
+        raise place.at(int(first[v])).error(
+            f"vertex {v}: weights must be >= 0 with a positive sum")
+    return ids.astype(np.int64), weights
 
 
 def _parse_ik(raw: Any, place: Place, bones: dict[str, int]) -> IK:

@@ -319,16 +319,14 @@ class _SlotWriter:
                 (FLIP @ skin.inverse_bind[bone])[:2, :2])
         else:
             d["vertices"] = [_num(v) for v in (p @ FLIP.T)[:, :2].ravel()]
-            used = sorted({int(b) for b, x in zip(ids.ravel(), w.ravel(), strict=True)
-                           if x > 0 and b >= 0})
-            weights: list[float | int] = []
-            for v in range(len(ids)):
-                pairs = [(int(b), float(x)) for b, x in zip(ids[v], w[v], strict=True)
-                         if x > 0 and b >= 0]
-                weights.append(len(pairs))
-                for b, x in pairs:
-                    weights += [b, _num(x)]
-            d["weights"] = weights
+            live = (w > 0) & (ids >= 0)
+            used = np.unique(ids[live]).tolist()
+            # per vertex: its count, then (bone, weight) pairs of the influences it has
+            rows = np.concatenate([live.sum(axis=1, keepdims=True),
+                                   np.stack([ids, w], axis=-1).reshape(len(ids), -1)], axis=1)
+            keep = np.concatenate([np.ones((len(ids), 1), bool), np.repeat(live, 2, axis=1)],
+                                  axis=1)
+            d["weights"] = [_num(v) for v in rows[keep]]
             d["slotPose"] = [1, 0, 0, 1, 0, 0]
             poses: list[float | int] = []
             for b in used:
