@@ -226,3 +226,13 @@ def test_a_singular_bind_pose(tmp_path):
             "bonePose": [1, 0, 0, 0, 0, 0, 0]}
     doc = _doc(skin=[{"slot": [{"name": "arm", "display": [mesh]}]}])
     _error(_write(tmp_path, doc), "armature 'hero'", "slots and skins")
+
+
+def test_draw_order_keys_that_would_expand_past_the_budget(tmp_path):
+    """200,000 empty draw order frames over 200 slots would be 40 million numbers from 600 kB
+    of JSON: refused before anything is allocated."""
+    slots = [{"name": f"s{i}", "parent": "root"} for i in range(200)]
+    frames = [{"duration": 0}] * 200_000
+    doc = _doc(slot=slots, skin=[], animation=[{"name": "bomb", "duration": 1,
+                                                 "zOrder": {"frame": frames}}])
+    _error(_write(tmp_path, doc), "armature 'hero'", "zOrder.frame", "more than bones reads")

@@ -47,6 +47,10 @@ BLEND_MODES = ("normal", "add", "alpha", "darken", "difference", "erase", "hardl
 #: green, blue) 1 and offsets (alpha, red, green, blue) 0, in DragonBones' order.
 NO_COLOR = (1.0, 1.0, 1.0, 1.0, 0.0, 0.0, 0.0, 0.0)
 _COLOR_KEYS = ("aM", "rM", "gM", "bM", "aO", "rO", "gO", "bO")
+#: The most numbers the deform and draw order keys of one armature may expand to (a deform
+#: frame holds every vertex of its mesh, a draw order frame every slot, however few numbers
+#: the file gives for it): 2**25, 256 MB of float64.
+MAX_EXPANDED_VALUES = 1 << 25
 
 
 def normalize_radian(value: float) -> float:
@@ -290,8 +294,10 @@ def parse_armature(raw: Any, place: Place, document_rate: float) -> Armature:
     skins = _parse_skins(raw.get("skin", []), place.at("skin"), slot_index, len(bones))
     ik = [_parse_ik(r, p, index) for p, r in items(raw.get("ik", []), place.at("ik"))]
     animations = []
+    budget = [MAX_EXPANDED_VALUES]
     for p, r in items(raw.get("animation", []), place.at("animation")):
-        animations.append(_parse_animation(r, p, index, slot_index, skins, len(slots)))
+        animations.append(_parse_animation(r, p, index, slot_index, skins, len(slots),
+                                           budget))
     default = None
     for p, r in items(raw.get("defaultActions", []), place.at("defaultActions")):
         r = obj(r, p)
@@ -528,7 +534,10 @@ def _parse_ik(raw: Any, place: Place, bones: dict[str, int]) -> IK:
 # ------------------------------------------------------------------------------ animations
 
 def _parse_animation(raw: Any, place: Place, bones: dict[str, int], slots: dict[str, int],
-                     skins: dict[str, dict[int, list[Display]]], slot_count: int) -> Animation:
+                     skins: dict[str, dict[int, list[Display]]], slot_count: int,
+                     budget: list[int]) -> Animation:
+    """One animation. budget: a one-item list, the numbers deform and draw order keys may
+    still expand to (:data:`MAX_EXPANDED_VALUES` for the armature)."""
     raw = obj(raw, place)
     name = text(raw, "name", place, "") or "default"
     duration = max(integer(raw, "duration", place, 1), 1)
@@ -566,16 +575,30 @@ def _parse_animation(raw: Any, place: Place, bones: dict[str, int], slots: dict[
                 anim.actions += _actions(r[key], p.at(key), duration, {"slot": s_name})
     for p, r in items(raw.get("ffd", []), place.at("ffd")):
         key, vertex_count = _deform_target(obj(r, p), p, slots, skins)
+        _spend(budget, r.get("frame"), 2 * vertex_count, p.at("frame"))
         tl = _timeline(r.get("frame", []), p.at("frame"), duration, anim.play_times,
                        "deform", vertex_count)
         if tl is not None:
             anim.deforms[key] = tl
     if "zOrder" in raw:
         zp = place.at("zOrder")
-        tl = _timeline(obj(raw["zOrder"], zp).get("frame", []), zp.at("frame"), duration,
-                       anim.play_times, "zorder", slot_count)
+        frames = obj(raw["zOrder"], zp).get("frame", [])
+        _spend(budget, frames, slot_count, zp.at("frame"))
+        tl = _timeline(frames, zp.at("frame"), duration, anim.play_times, "zorder",
+                       slot_count)
         anim.zorder = tl
     return anim
+
+
+def _spend(budget: list[int], frames: Any, width: int, place: Place) -> None:
+    """Take a timeline's expanded size (frames x width numbers) from the budget, or refuse
+    the file where it runs out."""
+    need = (len(frames) if isinstance(frames, list) else 0) * width
+    if need > budget[0]:
+        raise place.error(f"{len(frames)} frames of {width} numbers each are more than bones "
+                          f"reads ({MAX_EXPANDED_VALUES} numbers of deform and draw order "
+                          "keys an armature)")
+    budget[0] -= need
 
 
 def _has_any(frames: Any, kind: str) -> bool:
