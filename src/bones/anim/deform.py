@@ -9,17 +9,18 @@ convert them to this. Offsets interpolate with the per-segment curves of bone tr
 
 from __future__ import annotations
 
+import bisect
 from collections.abc import Sequence
 
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
 from bones.anim import curves
-from bones.anim.slot_tracks import check_curves, ease
+from bones.anim.slot_tracks import _Keyed, check_curves, ease
 from bones.anim.track import _frozen, checked_times
 
 
-class DeformTrack:
+class DeformTrack(_Keyed):
     """Keys of the vertex offsets of one mesh attachment.
 
     slot: the slot's index or name; attachment: the mesh attachment's name; skin: the skin
@@ -30,7 +31,7 @@ class DeformTrack:
     Bad input raises ValueError naming the slot, the attachment and the key.
     """
 
-    __slots__ = ("attachment", "bezier", "codes", "offsets", "skin", "slot", "times")
+    __slots__ = ("_times", "attachment", "bezier", "codes", "offsets", "skin", "slot", "times")
 
     def __init__(self, slot: str | int, attachment: str, times: ArrayLike,
                  offsets: ArrayLike, interpolation: str | Sequence[str] = "linear", *,
@@ -40,6 +41,7 @@ class DeformTrack:
         self.skin = str(skin)
         where = f"deform of slot {slot!r} attachment {self.attachment!r}"
         self.times = checked_times(times, where)
+        self._times = self.times.tolist()
         k = len(self.times)
         off = _frozen(offsets)
         if off.ndim != 3 or off.shape[0] != k or off.shape[2] != 2:
@@ -58,26 +60,8 @@ class DeformTrack:
         """V, the mesh's vertex count."""
         return self.offsets.shape[1]
 
-    @property
-    def key_count(self) -> int:
-        """K, the number of keys."""
-        return len(self.times)
-
-    @property
-    def end(self) -> float:
-        """The time of the last key, seconds."""
-        return float(self.times[-1])
-
-    @property
-    def interpolation(self) -> tuple[str, ...]:
-        """The curve name of every segment, (K-1,)."""
-        return tuple(curves.NAMES[c] for c in self.codes)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes of the track's arrays."""
-        return sum(a.nbytes for a in (self.times, self.offsets, self.codes, self.bezier)
-                   if a is not None)
+    def _arrays(self) -> tuple[NDArray | None, ...]:
+        return (self.times, self.offsets, self.codes, self.bezier)
 
     def __repr__(self) -> str:
         return (f"DeformTrack({self.slot!r}, {self.attachment!r}, skin={self.skin!r}, "
@@ -86,9 +70,9 @@ class DeformTrack:
     def sample(self, t: float) -> NDArray[np.float64]:
         """The offsets (V, 2) at time t seconds (held before the first and after the last
         key)."""
-        times = self.times
+        times = self._times
         k = len(times)
-        passed = int(np.searchsorted(times, t, side="right"))
+        passed = bisect.bisect_right(times, t)
         if k == 1 or passed == 0 or passed >= k:
             return self.offsets[0 if passed == 0 else -1].copy()
         seg = passed - 1
@@ -101,5 +85,5 @@ class DeformTrack:
         else:
             bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
             w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
-        a, b = self.offsets[seg], self.offsets[seg + 1]
-        return a + (b - a) * w
+        a = self.offsets[seg]
+        return a + (self.offsets[seg + 1] - a) * w
