@@ -15,7 +15,7 @@ from types import ModuleType
 from typing import TYPE_CHECKING, Any
 
 from bones.errors import FormatError
-from bones.io import bvh, gltf, native, tutorial
+from bones.io import bvh, gltf, native, spine, tutorial
 
 if TYPE_CHECKING:
     from bones.io.asset import Asset
@@ -46,7 +46,7 @@ class Format:
                    frozenset(getattr(module, "CHECKED_AT_READ", ())))
 
 
-FORMATS: list[Format] = [Format.of(m) for m in (tutorial, bvh, gltf, native)]
+FORMATS: list[Format] = [Format.of(m) for m in (tutorial, bvh, gltf, native, spine)]
 
 _SNIFF_BYTES = 4096
 
