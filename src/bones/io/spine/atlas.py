@@ -21,6 +21,7 @@ from pathlib import Path
 
 from bones.errors import Diagnostics, FormatError, excerpt
 from bones.io.files import read_regular, resolve_reference
+from bones.skin.atlas import Atlas
 
 #: The largest atlas file read, bytes.
 MAX_ATLAS_BYTES = 64 << 20
@@ -188,3 +189,27 @@ def page_image(parsed: ParsedAtlas, page: ParsedPage, allow_paths: tuple, diag: 
         diag.warn(f"atlas {parsed.path.name!r} page {page.name!r}: {e.message}; the page "
                   "renders untextured", page.line)
         return os.fspath(folder / page.name)
+
+
+def format_atlas(atlas: Atlas) -> str:
+    """`atlas` in the 4.0 line format (regions' sizes upright, as Spine gives them)."""
+    lines: list[str] = []
+    for page in atlas.pages:
+        if lines:
+            lines.append("")
+        lines += [page.name, f"\tsize: {page.width:g}, {page.height:g}",
+                  f"\tfilter: {page.filter.capitalize()}, {page.filter.capitalize()}"]
+        if page.premultiplied:
+            lines.append("\tpma: true")
+        for r in atlas.regions:
+            if r.page is not page:
+                continue
+            w, h = (r.height, r.width) if r.rotated_degrees in (90, 270) else (r.width,
+                                                                                r.height)
+            lines += [r.name, f"\tbounds: {r.x:g}, {r.y:g}, {w:g}, {h:g}"]
+            if (r.offset_x, r.offset_y, r.original_width, r.original_height) != (0, 0, w, h):
+                lines.append(f"\toffsets: {r.offset_x:g}, {r.offset_y:g}, "
+                             f"{r.original_width:g}, {r.original_height:g}")
+            if r.rotated_degrees:
+                lines.append(f"\trotate: {r.rotated_degrees}")
+    return "\n".join(lines) + "\n"

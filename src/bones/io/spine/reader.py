@@ -92,11 +92,10 @@ def _read(path: Path, strict: bool, atlas: str | os.PathLike | None,
         extras["skins"] = layer.skin_extras
     if clips_reader.kept:
         extras["timelines"] = clips_reader.kept
+    atlas_data = None if parsed is None else _bones_atlas(doc, parsed, allow_paths)
     return Asset(skeleton, clips, layer.meshes, warnings=list(doc.diag.messages),
                  source=str(path), format="spine", extras={"spine": extras},
-                 slots=layer.layer, atlas=None if parsed is None else _bones_atlas(
-                     doc, parsed, allow_paths),
-                 constraints=constraints)
+                 slots=layer.layer, atlas=atlas_data, constraints=constraints)
 
 
 def _atlas(doc: Document, path: Path, given: str | os.PathLike | None,

@@ -1,6 +1,7 @@
 """Writing a 2D Asset as Spine 4.2 JSON, as the public format documentation describes it.
 
-Bones are written parent first with offsets from the parent's origin (bones' tip offset plus
+The asset's atlas, where it has one, is written beside the file as ``NAME.atlas`` (4.0 line
+format); page images are not copied. Bones are written parent first with offsets from the parent's origin (bones' tip offset plus
 the parent's length), degrees, scale, shear and inherit mode; slots, skins (the list form)
 with region, mesh, linked mesh, bounding box, point, clipping and path attachments; IK
 constraints; events; and per clip the bone timelines (``rotate``, ``translate`` /
@@ -34,6 +35,7 @@ from bones.anim.track import Track
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
 from bones.io.notes import listed, morph_notes
+from bones.io.spine.atlas import format_atlas
 from bones.io.spine.document import color_hex
 from bones.pose.fk import fk
 from bones.skeleton.skeleton import SPINE_INHERIT, Skeleton
@@ -67,7 +69,14 @@ def write(asset: Asset, path: Path) -> list[str]:
     writer = _Writer(asset)
     document = writer.document()
     write_text_atomic(path, json.dumps(document, indent=1, ensure_ascii=False) + "\n")
+    if asset.atlas is not None:
+        write_text_atomic(atlas_path(path), format_atlas(asset.atlas))
     return writer.notes
+
+
+def atlas_path(path: Path) -> Path:
+    """Where the atlas of a Spine JSON file at `path` is written: ``NAME.atlas`` beside it."""
+    return path.with_name(path.name.removesuffix(".json") + ".atlas")
 
 
 class _Writer:
