@@ -142,8 +142,15 @@ class ClipReader:
                          for i, k in enumerate(keys)]).reshape(len(keys), len(fields))
 
     def _curves(self, keys: list[dict[str, Any]], times: NDArray[np.float64],
-                values: NDArray[np.float64], where: str, split: bool) -> list[Curves]:
+                values: NDArray[np.float64], where: str, split: bool,
+                setup: NDArray[np.float64]) -> list[Curves]:
+        """Each value's curves; a timeline whose first key comes after 0 shows the setup
+        value (`setup`, (C,) in the file's units) until then, as Spine plays it."""
         codes, handles, absolute = key_curves(self.doc, keys, where, values.shape[1])
+        if times[0] > 0:
+            times, values = np.insert(times, 0, 0.0), np.vstack([setup, values])
+            codes = np.insert(codes, 0, STEP)
+            handles = np.insert(handles, 0, 0.0, axis=0)
         return [normalised(self.doc, times, values[:, c], codes, handles[:, c], absolute,
                            where, split) for c in range(values.shape[1])]
 
@@ -175,7 +182,8 @@ class ClipReader:
                     fields = ("angle",)
                 keys, times = self._keys(keys_raw, tl, ends)
                 values = self._values(keys, fields, default, tl)
-                curves = self._curves(keys, times, values, tl, split=True)
+                curves = self._curves(keys, times, values, tl, split=True,
+                                      setup=np.full(len(fields), default))
                 setup = {"rotate": [bones.rotation[j]], "translate": rest_t[j],
                          "scale": bones.scale[j], "shear": bones.shear[j]}[role]
                 picks = {"x": 0, "y": 1, "scale_x": 0, "scale_y": 1, "shear_x": 0,
@@ -233,6 +241,9 @@ class ClipReader:
         doc = self.doc
         if kind == "attachment":
             names = [doc.text(k, "name", None, f"{where}[{i}]") for i, k in enumerate(keys)]
+            if times[0] > 0:  # the setup attachment shows until the first key
+                times = np.insert(times, 0, 0.0)
+                names.insert(0, self.layer.layer.slots[slot].attachment)
             return [SlotTrack(slot, "attachment", times, names, "step")]
         layout = {"rgba": (("color", 4),), "color": (("color", 4),), "rgb": (("color", 3),),
                   "alpha": (("value", 1),), "rgba2": (("light", 4), ("dark", 3)),
@@ -251,7 +262,13 @@ class ClipReader:
                                          if field in k else _missing(doc, where, i, field)
                                          for i, k in enumerate(keys)]))
         values = np.concatenate(columns, axis=1)
-        curves = self._curves(keys, times, values, where, split=False)
+        setup_slot = self.layer.layer.slots[slot]
+        setup = np.array([*setup_slot.color, *(setup_slot.dark or (0.0, 0.0, 0.0))])
+        setup = {"rgba": setup[:4], "color": setup[:4], "rgb": setup[:3], "alpha": setup[3:4],
+                 "rgba2": setup[:7], "twoColor": setup[:7],
+                 "rgb2": np.concatenate([setup[:3], setup[4:]])}[kind]
+        curves = self._curves(keys, times, values, where, split=False, setup=setup)
+        times, values = curves[0].times, np.stack([c.values for c in curves], axis=1)
         codes = curves[0].codes if curves else np.zeros(0, np.int8)
         bez = np.stack([c.bezier for c in curves], axis=1)  # (K-1, C, 4)
         # Stepped and linear segments are one code for every value; a Bézier segment whose
@@ -337,8 +354,13 @@ class ClipReader:
                          f"to {spread.max():.6g} units apart; bones keeps their weighted "
                          "mean")
         codes, handles, absolute = key_curves(doc, keys, where, 1)
+        if times[0] > 0:  # the setup vertices until the first key
+            times = np.insert(times, 0, 0.0)
+            offsets = np.concatenate([np.zeros((1, *offsets.shape[1:])), offsets])
+            codes = np.insert(codes, 0, STEP)
+            handles = np.insert(handles, 0, 0.0, axis=0)
         # Deform curves run over the fraction 0..1 between two keys' offsets.
-        curve = normalised(doc, times, np.arange(len(keys), dtype=np.float64), codes,
+        curve = normalised(doc, times, np.arange(len(times), dtype=np.float64), codes,
                            _percent(handles[:, 0], absolute), absolute, where, split=False)
         names = curve.interpolation or "linear"
         try:
@@ -360,6 +382,9 @@ class ClipReader:
         for i, k in enumerate(keys):
             orders[i] = self._order(doc.field_arr(k, "offsets", f"{where}[{i}]"), count,
                                     f"{where}[{i}].offsets")
+        if times[0] > 0:  # the setup order until the first key
+            times = np.insert(times, 0, 0.0)
+            orders = np.vstack([np.arange(count), orders])
         return DrawOrderTrack(times, orders)
 
     def _order(self, offsets: list[Any], count: int, where: str) -> NDArray[np.int64]:

@@ -186,8 +186,8 @@ def page_image(parsed: ParsedAtlas, page: ParsedPage, allow_paths: tuple, diag: 
     try:
         return os.fspath(resolve_reference(page.name, folder, allow_paths, parsed.path))
     except FormatError as e:
-        diag.warn(f"atlas {parsed.path.name!r} page {page.name!r}: {e.message}; the page "
-                  "renders untextured", page.line)
+        diag.warn(f"atlas {parsed.path.name!r} line {page.line}, page {page.name!r}: "
+                  f"{e.message}; the page renders untextured")
         return os.fspath(folder / page.name)
 
 

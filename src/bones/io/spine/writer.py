@@ -1,13 +1,14 @@
 """Writing a 2D Asset as Spine 4.2 JSON, as the public format documentation describes it.
 
 The asset's atlas, where it has one, is written beside the file as ``NAME.atlas`` (4.0 line
-format); page images are not copied. Bones are written parent first with offsets from the parent's origin (bones' tip offset plus
-the parent's length), degrees, scale, shear and inherit mode; slots, skins (the list form)
-with region, mesh, linked mesh, bounding box, point, clipping and path attachments; IK
-constraints; events; and per clip the bone timelines (``rotate``, ``translate`` /
-``translatex`` / ``translatey``, ``scale``..., ``shear``... relative to the setup pose),
-slot timelines, deform keys (``attachments`` .. ``deform``), draw order and events, with
-4.x curves (``"stepped"``, or four absolute handle numbers per value).
+format); page images are not copied. Bones are written parent first with offsets from the
+parent's origin (bones' tip offset plus the parent's length), degrees, scale, shear and
+inherit mode; then slots, skins (the list form) with region, mesh, linked mesh, bounding
+box, point, clipping and path attachments, IK constraints and events; and per clip the bone
+timelines (``rotate``, ``translate`` / ``translatex`` / ``translatey``, ``scale``...,
+``shear``..., relative to the setup pose), slot timelines, deform keys (``attachments`` ..
+``deform``), draw order and events, with 4.x curves (``"stepped"``, or four absolute handle
+numbers per value).
 
 A weighted mesh is written with each influence's point as the bone's inverse bind matrix
 maps the bind position (so Spine deforms it as bones' linear blend skinning does); deform
