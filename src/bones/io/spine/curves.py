@@ -69,6 +69,9 @@ def key_curves(doc: Document, keys: list[dict[str, Any]], where: str, width: int
         if curve == "stepped":
             codes[k] = STEP
         elif doc.v4:
+            if not isinstance(curve, list):
+                raise doc.error(at, f"expected \"stepped\" or {4 * width} numbers (cx1, cy1, "
+                                f"cx2, cy2 per value), got {str(curve)[:40]!r}")
             handles[k] = doc.numbers(curve, at, 4 * width).reshape(width, 4)
             codes[k] = BEZIER
         elif type(curve) in (int, float) and not isinstance(curve, bool):
