@@ -24,10 +24,11 @@ from conftest import DATA
 REAL = {"tutorial": ["gpwiki/humanSkel.txt", "gpwiki/human18Skel.txt", "gpwiki/starSkel.txt"],
         "bvh": ["bvh/test_freebvh.bvh", "bvh/test_mocapbank.bvh"],
         "gltf": ["gltf/RiggedSimple.glb", "gltf/SimpleSkin.gltf", "gltf/InterpolationTest.glb"],
-        "native": []}
+        "native": [], "spine": []}
 #: What each format's files are written from (bones' own output is fuzzed too).
 WRITTEN_FROM = {"tutorial": "gpwiki/humanSkel.txt", "bvh": "bvh/test_freebvh.bvh",
-                "gltf": "gltf/RiggedSimple.glb", "native": "gltf/RiggedSimple.glb"}
+                "gltf": "gltf/RiggedSimple.glb", "native": "gltf/RiggedSimple.glb",
+                "spine": "gpwiki/humanSkel.txt"}
 SUFFIX = {f.name: f.suffixes[0] for f in FORMATS}
 GLTF_JSON = ".gltf"
 
@@ -47,7 +48,7 @@ def _sources() -> dict[str, list[bytes]]:
             suffixes = [SUFFIX[name]] + ([GLTF_JSON] if name == "gltf" else [])
             for suffix in suffixes:
                 target = Path(tmp) / f"written{suffix}"
-                bones.save(bones.load(DATA / src), target)
+                bones.save(bones.load(DATA / src), target, format=name)
                 out[name].append(target.read_bytes())
     return out
 
