@@ -55,6 +55,10 @@ VERSION = "4.2.0"
 SAMPLE_FPS = 60.0
 _MODE_OF = {bits: name for name, bits in SPINE_INHERIT.items()}
 _PLAIN_CODES = (STEP, LINEAR, BEZIER)
+#: The skeleton section's fields a Spine asset's extras carry back (the rest are computed).
+_SKELETON_KEPT = ("hash", "fps", "images", "audio", "referenceScale")
+#: IK settings bones has no counterpart for, carried back from a Spine asset's extras.
+_IK_KEPT = ("softness", "compress", "stretch", "uniform")
 
 
 def _num(x: float) -> float | int:
@@ -100,6 +104,8 @@ class _Writer:
         lo, hi = heads.min(axis=0), heads.max(axis=0)
         skeleton = {"hash": "", "spine": VERSION, "x": _num(lo[0]), "y": _num(lo[1]),
                     "width": _num(hi[0] - lo[0]), "height": _num(hi[1] - lo[1])}
+        kept = asset.extras.get("spine", {}).get("skeleton", {})
+        skeleton.update({k: v for k, v in kept.items() if k in _SKELETON_KEPT})
         out: dict[str, Any] = {"skeleton": skeleton, "bones": self.bones()}
         if asset.slots is not None:
             out["slots"] = self.slots()
@@ -281,18 +287,17 @@ class _Writer:
         bones = skin.bone_ids[vertex, k]
         local = np.einsum("nij,nj->ni", skin.inverse_bind[bones], points[vertex])[:, :2]
         weights = skin.weights[vertex, k] / skin.weights.sum(axis=1)[vertex]
-        rows = np.column_stack([bones, local, weights])
+        rows = np.column_stack([bones, local, weights]).ravel()
         starts = np.cumsum(counts) - counts
-        flat: list[float | int] = []
-        for v in range(count):  # the writer's output list, built once per vertex
-            flat.append(int(counts[v]))
-            flat.extend(_num(x) for x in rows[starts[v]:starts[v] + counts[v]].ravel())
-        return flat, count
+        flat = np.insert(rows, 4 * starts, counts)
+        return [_num(x) for x in flat.tolist()], count
 
     # ----------------------------------------------------------------- constraints
     def ik(self) -> list[dict[str, Any]]:
         out = []
         dropped = []
+        kept = {c.get("name"): c for c in self.asset.extras.get("spine", {}).get("ik", [])
+                if isinstance(c, dict)}
         for order, c in enumerate(self.asset.constraints):
             s = self.skeleton
             root, tip = s.index(c.root), s.index(c.tip)
@@ -310,6 +315,8 @@ class _Writer:
                 item["mix"] = _num(c.mix)
             if len(chain) == 2 and c.bend is not None and c.bend < 0:
                 item["bendPositive"] = False
+            item.update({k: v for k, v in kept.get(item["name"], {}).items()
+                         if k in _IK_KEPT})
             out.append(item)
         if dropped:
             self.notes.append("Spine's IK constraints aim one bone or bend two (parent and "
