@@ -451,20 +451,7 @@ class _Writer:
         keys = []
         for k in range(len(times)):
             key = {f: values[k, c] for c, f in enumerate(fields)}
-            curve: Any = None
-            if k < len(codes):
-                if codes[k] == STEP:
-                    curve = "stepped"
-                elif codes[k] == BEZIER:
-                    b = np.asarray(bezier[k]).reshape(-1, 4)
-                    b = np.broadcast_to(b, (width, 4))
-                    t0, h = times[k], times[k + 1] - times[k]
-                    curve = []
-                    for c in range(width):
-                        v0, dv = values[k, c], values[k + 1, c] - values[k, c]
-                        curve += [t0 + b[c, 0] * h, v0 + b[c, 1] * dv, t0 + b[c, 2] * h,
-                                  v0 + b[c, 3] * dv]
-            keys.append(_key(times[k], key, curve))
+            keys.append(_key(times[k], key, _curve(k, codes, bezier, times, values)))
         return keys
 
     def _sampled(self, track: Track, clip: Clip, values: NDArray[np.float64]
@@ -554,20 +541,7 @@ class _Writer:
                 row = values[k, start:start + width]
                 key[f] = _num(row[0]) if f == "value" else color_hex(row)
                 start += width
-            curve: Any = None
-            if k < len(codes):
-                if codes[k] == STEP:
-                    curve = "stepped"
-                elif codes[k] == BEZIER:
-                    b = np.broadcast_to(np.asarray(bezier[k]).reshape(-1, 4),
-                                        (values.shape[1], 4))
-                    t0, h = t, times[k + 1] - t
-                    curve = []
-                    for c in range(values.shape[1]):
-                        v0, dv = values[k, c], values[k + 1, c] - values[k, c]
-                        curve += [t0 + b[c, 0] * h, v0 + b[c, 1] * dv, t0 + b[c, 2] * h,
-                                  v0 + b[c, 3] * dv]
-            keys.append(_key(t, key, curve))
+            keys.append(_key(t, key, _curve(k, codes, bezier, times, values)))
         return keys
 
     # ----------------------------------------------------------------- deform, draw order
@@ -636,6 +610,24 @@ def _channel_values(pose: Any, j: int, channel: str) -> NDArray[np.float64]:
             "scale_y": lambda: pose.scale[:, j, 1:], "shear": lambda: pose.shear[:, j],
             "shear_x": lambda: pose.shear[:, j, :1],
             "shear_y": lambda: pose.shear[:, j, 1:]}[channel]()
+
+
+def _curve(k: int, codes: NDArray[np.int8], bezier: NDArray[np.float64] | None,
+           times: NDArray[np.float64], values: NDArray[np.float64]) -> Any:
+    """Key k's 4.x curve: None (linear, or the last key), ``"stepped"``, or the absolute
+    handles (cx1, cy1, cx2, cy2) of each of the C values (values (K, C)) of bones'
+    normalised control points (bezier (K-1, 4) or (K-1, C, 4))."""
+    if k >= len(codes) or codes[k] == LINEAR:
+        return None
+    if codes[k] == STEP:
+        return "stepped"
+    width = values.shape[1]
+    b = np.broadcast_to(np.asarray(bezier[k]).reshape(-1, 4), (width, 4))
+    t0, span = times[k], times[k + 1] - times[k]
+    v0, rise = values[k], values[k + 1] - values[k]
+    handles = np.column_stack([t0 + b[:, 0] * span, v0 + b[:, 1] * rise,
+                               t0 + b[:, 2] * span, v0 + b[:, 3] * rise])
+    return handles.ravel().tolist()
 
 
 def _key(time: float, fields: dict[str, Any], curve: Any = None) -> dict[str, Any]:
