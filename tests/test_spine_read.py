@@ -332,3 +332,48 @@ def test_without_an_atlas_the_asset_says_so(tmp_path):
     with pytest.warns(bones.FormatWarning, match="no atlas"):
         asset = bones.load(path)
     assert asset.atlas is None and asset.slots is not None
+
+
+@pytest.mark.filterwarnings("ignore:.*no atlas")
+def test_spine_38_spellings_and_the_skin_map_form(tmp_path):
+    """3.8: 'transform' for the inherit mode, the skins map, 'twoColor' slot timelines and
+    'deform' under the animation."""
+    doc = {"skeleton": {"spine": "3.8.95"},
+           "bones": [{"name": "root"}, {"name": "a", "parent": "root", "length": 10,
+                                        "transform": "noScale"}],
+           "slots": [{"name": "s", "bone": "a", "attachment": "m"}],
+           "skins": {"default": {"s": {"m": {"type": "mesh", "uvs": [0, 0, 1, 0, 1, 1],
+                                              "triangles": [0, 1, 2],
+                                              "vertices": [0, 0, 4, 0, 4, 4]}}}},
+           "animations": {"a": {
+               "slots": {"s": {"twoColor": [{"time": 0, "light": "ffffffff",
+                                             "dark": "000000"},
+                                            {"time": 1, "light": "ffffff00",
+                                             "dark": "ffffff"}]}},
+               "deform": {"default": {"s": {"m": [{"time": 0},
+                                                  {"time": 1, "offset": 4,
+                                                   "vertices": [2, 0]}]}}}}}}
+    path = tmp_path / "old.json"
+    path.write_text(__import__("json").dumps(doc))
+    asset = bones.load(path)
+    assert asset.skeleton.inherit[1] == SPINE_INHERIT["noScale"]
+    state = asset.clips["a"].sample_slots(0.5, asset.slots)
+    assert state.dark[0] == pytest.approx([0.5, 0.5, 0.5], abs=1 / 255)
+    assert state.colors[0] == pytest.approx([1, 1, 1, 0.5], abs=1 / 255)
+    local = state.deform[(0, "m")] @ np.linalg.inv(
+        np.linalg.inv(asset.skins[0].inverse_bind[1])[:2, :2]).T
+    assert local == pytest.approx(np.array([[0, 0], [0, 0], [1, 0]]))
+
+
+@pytest.mark.filterwarnings("ignore:.*(transform constraint|renders untextured)")
+def test_a_later_colour_timeline_replaces_an_earlier_one(tmp_path):
+    doc = load(HERO)
+    doc["animations"]["walk"]["slots"]["body"]["alpha"] = [{"value": 0.25}]
+    path = tmp_path / "hero.json"
+    path.write_text(__import__("json").dumps(doc))
+    (tmp_path / "hero.atlas").write_bytes((DATA / "hero.atlas").read_bytes())
+    with pytest.warns(bones.FormatWarning, match="the later one applies"):
+        asset = bones.load(path)
+    clip = asset.clips["walk"]
+    assert [t.channel for t in clip.slot_tracks if t.slot == 1] == ["alpha"]
+    assert clip.sample_slots(0.5, asset.slots).colors[1][3] == pytest.approx(0.25)

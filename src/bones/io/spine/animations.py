@@ -31,7 +31,7 @@ from numpy.typing import NDArray
 from bones.anim.clip import Clip, Event
 from bones.anim.curves import BEZIER, LINEAR, STEP
 from bones.anim.deform import DeformTrack
-from bones.anim.slot_tracks import DrawOrderTrack, SlotTrack
+from bones.anim.slot_tracks import SLOT_CHANNELS, DrawOrderTrack, SlotTrack
 from bones.anim.track import Track
 from bones.errors import FormatError
 from bones.io.spine.bones_section import SpineBones
@@ -225,15 +225,23 @@ class ClipReader:
             if slot_name not in self.slot_index:
                 raise doc.error(at, f"slot {slot_name!r} is not a slot of the skeleton")
             slot = self.slot_index[slot_name]
+            tracks: list[SlotTrack] = []
             for kind, keys_raw in doc.obj(raw, at).items():
                 tl = f"{at}.{kind}"
                 keys, times = self._keys(keys_raw, tl, ends)
                 try:
-                    out += self._slot_timeline(slot, kind, keys, times, tl)
+                    made = self._slot_timeline(slot, kind, keys, times, tl)
                 except FormatError:
                     raise
                 except ValueError as e:
                     raise doc.error(tl, str(e)) from None
+                keyed = {c for t in made for c in SLOT_CHANNELS[t.channel]}
+                kept = [t for t in tracks if not keyed & set(SLOT_CHANNELS[t.channel])]
+                if len(kept) < len(tracks):
+                    doc.warn(tl, "keys colour channels an earlier timeline of the slot keys; "
+                             "the later one applies, as it would in Spine")
+                tracks = kept + made
+            out += tracks
         return out
 
     def _slot_timeline(self, slot: int, kind: str, keys: list[dict[str, Any]],
