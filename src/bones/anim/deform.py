@@ -14,11 +14,12 @@ from collections.abc import Sequence
 import numpy as np
 from numpy.typing import ArrayLike, NDArray
 
-from bones.anim.slot_tracks import check_curves, ease
+from bones.anim import curves
+from bones.anim.slot_tracks import _Keyed, check_curves, ease
 from bones.anim.track import _frozen, checked_times
 
 
-class DeformTrack:
+class DeformTrack(_Keyed):
     """Keys of the vertex offsets of one mesh attachment.
 
     slot: the slot's index or name; attachment: the mesh attachment's name; skin: the skin
@@ -57,28 +58,8 @@ class DeformTrack:
         """V, the mesh's vertex count."""
         return self.offsets.shape[1]
 
-    @property
-    def key_count(self) -> int:
-        """K, the number of keys."""
-        return len(self.times)
-
-    @property
-    def end(self) -> float:
-        """The time of the last key, seconds."""
-        return float(self.times[-1])
-
-    @property
-    def interpolation(self) -> tuple[str, ...]:
-        """The curve name of every segment, (K-1,)."""
-        from bones.anim import curves
-
-        return tuple(curves.NAMES[c] for c in self.codes)
-
-    @property
-    def nbytes(self) -> int:
-        """Bytes of the track's arrays."""
-        return sum(a.nbytes for a in (self.times, self.offsets, self.codes, self.bezier)
-                   if a is not None)
+    def _arrays(self) -> tuple[NDArray | None, ...]:
+        return (self.times, self.offsets, self.codes, self.bezier)
 
     def __repr__(self) -> str:
         return (f"DeformTrack({self.slot!r}, {self.attachment!r}, skin={self.skin!r}, "
@@ -94,7 +75,13 @@ class DeformTrack:
             return self.offsets[0 if passed == 0 else -1].copy()
         seg = passed - 1
         u = (t - times[seg]) / (times[seg + 1] - times[seg])
-        bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
-        w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
+        code = self.codes[seg]
+        if code == curves.LINEAR:
+            w = u
+        elif code == curves.STEP:
+            w = 0.0
+        else:
+            bez = None if self.bezier is None else self.bezier[seg: seg + 1, 0]
+            w = float(ease(self.codes[seg: seg + 1], np.array([u]), bez)[0])
         a, b = self.offsets[seg], self.offsets[seg + 1]
         return a + (b - a) * w
