@@ -377,3 +377,19 @@ def test_a_later_colour_timeline_replaces_an_earlier_one(tmp_path):
     clip = asset.clips["walk"]
     assert [t.channel for t in clip.slot_tracks if t.slot == 1] == ["alpha"]
     assert clip.sample_slots(0.5, asset.slots).colors[1][3] == pytest.approx(0.25)
+
+
+@pytest.mark.filterwarnings("ignore:.*(transform constraint|renders untextured)")
+def test_events_may_share_a_time_and_regions_take_the_atlas_size(tmp_path):
+    doc = load(HERO)
+    doc["animations"]["walk"]["events"].insert(1, {"time": 0.25, "name": "shout"})
+    del doc["skins"][0]["attachments"]["body"]["body"]["width"]
+    del doc["skins"][0]["attachments"]["body"]["body"]["height"]
+    path = tmp_path / "hero.json"
+    path.write_text(__import__("json").dumps(doc))
+    (tmp_path / "hero.atlas").write_bytes((DATA / "hero.atlas").read_bytes())
+    asset = bones.load(path)
+    assert [(e.time, e.name) for e in asset.clips["walk"].events][:2] == [(0.25, "step"),
+                                                                         (0.25, "shout")]
+    body = asset.slots.attachment(1, "body")
+    assert (body.width, body.height) == (40, 56)

@@ -173,3 +173,24 @@ def test_three_d_assets_are_refused(tmp_path):
     b.add_bone("root")
     with pytest.raises(ValueError, match="2D"):
         bones.save(bones.Asset(b.build()), tmp_path / "x.json", format="spine")
+
+
+def test_clipping_and_path_attachments_round_trip(tmp_path):
+    from bones.skin.slots import ClippingAttachment, PathAttachment, Slot, SlotLayer
+
+    b = bones.SkeletonBuilder()
+    b.add_bone("root", length=2.0)
+    s = b.build()
+    square = np.array([[0, 0], [1, 0], [1, 1], [0, 1]], dtype=float)
+    layer = SlotLayer([Slot("clip", 0, attachment="c"), Slot("curve", 0, attachment="p")],
+                      {"default": {(0, "c"): ClippingAttachment("c", None, square),
+                                   (1, "p"): PathAttachment("p", square[:3], lengths=(1.5,),
+                                                            closed=True)}})
+    out = tmp_path / "c.json"
+    bones.save(bones.Asset(s, slots=layer), out, format="spine")
+    clip = json.loads(out.read_text())["skins"][0]["attachments"]["clip"]["c"]
+    assert clip["end"] == "curve" and clip["vertexCount"] == 4
+    back = _load(out).slots
+    c, p = back.attachment(0, "c"), back.attachment(1, "p")
+    assert c.end_slot == 1 and (c.vertices == square).all()
+    assert p.closed and p.lengths == (1.5,) and (p.vertices == square[:3]).all()

@@ -118,16 +118,18 @@ class ClipReader:
         except ValueError as e:
             raise doc.error(where, str(e)) from None
 
-    def _keys(self, raw: object, where: str, ends: list[float]
+    def _keys(self, raw: object, where: str, ends: list[float], strict: bool = True
               ) -> tuple[list[dict[str, Any]], NDArray[np.float64]]:
-        """A timeline's key objects and their times, strictly increasing."""
+        """A timeline's key objects and their times, >= 0 and increasing (strictly, unless
+        not `strict`: events may share a time)."""
         doc = self.doc
         keys = [doc.obj(k, f"{where}[{i}]") for i, k in enumerate(doc.arr(raw, where))]
         if not keys:
             raise doc.error(where, "a timeline needs at least one key")
         times = np.array([doc.num(k, "time", 0.0, f"{where}[{i}]")
                           for i, k in enumerate(keys)])
-        bad = np.flatnonzero(np.diff(times) <= 0)
+        steps = np.diff(times)
+        bad = np.flatnonzero(steps <= 0 if strict else steps < 0)
         if bad.size or times[0] < 0:
             i = int(bad[0]) + 1 if bad.size else 0
             raise doc.error(f"{where}[{i}].time", f"time {times[i]:g} s: key times must be "
@@ -422,7 +424,7 @@ class ClipReader:
         if not keys_raw:
             return []
         doc = self.doc
-        keys, times = self._keys(keys_raw, where, ends)
+        keys, times = self._keys(keys_raw, where, ends, strict=False)
         out = []
         for i, (k, t) in enumerate(zip(keys, times.tolist(), strict=True)):
             at = f"{where}[{i}]"

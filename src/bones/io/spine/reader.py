@@ -79,7 +79,9 @@ def _read(path: Path, strict: bool, atlas: str | os.PathLike | None,
         raise doc.error("bones", "the setup pose's world transforms overflow")
     parsed = _atlas(doc, path, atlas, allow_paths)
     slots, slot_index = read_slots(doc, bones)
-    regions = None if parsed is None else {r.name for r in parsed.regions}
+    regions = None if parsed is None else {r.name: (float(r.original_width),
+                                                    float(r.original_height))
+                                           for r in parsed.regions}
     layer = SkinReader(doc, bones, slots, slot_index, world, regions).read()
     constraints = read_ik(doc, bones, skeleton)
     kept = kept_constraints(doc, bones, slot_index)

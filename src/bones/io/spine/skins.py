@@ -86,13 +86,15 @@ def read_slots(doc: Document, bones: SpineBones) -> tuple[list[Slot], dict[str, 
 
 class SkinReader:
     """Reads every skin's attachments; `world` (J, 3, 3) is the setup pose's world matrices,
-    `regions` the atlas's region names (None: no atlas, nothing to check against)."""
+    `regions` the atlas's regions' original (width, height) by name (None: no atlas, nothing
+    to check against); a region attachment without a size takes its region's."""
 
     def __init__(self, doc: Document, bones: SpineBones, slots: list[Slot],
                  slot_index: dict[str, int], world: NDArray[np.float64],
-                 regions: set[str] | None) -> None:
+                 regions: dict[str, tuple[float, float]] | None) -> None:
         self.doc, self.bones, self.slots = doc, bones, slots
         self.slot_index, self.world, self.regions = slot_index, world, regions
+        self.sizes = regions or {}
         self.meshes: list[Skin] = []
         self.bindings: dict[tuple[str, int, str], MeshBinding] = {}
         self.linked: list[tuple[str, int, str, dict[str, Any], str]] = []
@@ -171,13 +173,15 @@ class SkinReader:
         doc = self.doc
         color = tuple(doc.color(att, "color", _WHITE, where))
         if kind == "region":
-            return RegionAttachment(key, self._path(key, att, where),
+            path = self._path(key, att, where)
+            width, height = self.sizes.get(path, (0.0, 0.0))
+            return RegionAttachment(key, path,
                                     doc.num(att, "x", 0.0, where), doc.num(att, "y", 0.0, where),
                                     np.radians(doc.num(att, "rotation", 0.0, where)),
                                     doc.num(att, "scaleX", 1.0, where),
                                     doc.num(att, "scaleY", 1.0, where),
-                                    doc.num(att, "width", 32.0, where),
-                                    doc.num(att, "height", 32.0, where), color)
+                                    doc.num(att, "width", width, where),
+                                    doc.num(att, "height", height, where), color)
         if kind == "point":
             return PointAttachment(key, doc.num(att, "x", 0.0, where),
                                    doc.num(att, "y", 0.0, where),
@@ -280,9 +284,10 @@ class SkinReader:
         parent = doc.text(att, "parent", None, where)
         source = doc.text(att, "skin", DEFAULT_SKIN, where)
         found = tables.get(source, {}).get((slot, parent))
-        if not isinstance(found, MeshAttachment):
+        if not isinstance(found, MeshAttachment) or found.parent is not None:
             raise doc.error(f"{where}.parent", f"linked mesh: skin {source!r} has no mesh "
-                            f"{parent!r} in slot {self.slots[slot].name!r}")
+                            f"{parent!r} in slot {self.slots[slot].name!r} (a linked mesh's "
+                            "parent is a mesh, not another linked mesh)")
         timelines = doc.flag(att, "timelines" if "timelines" in att else "deform", True, where)
         binding = self.bindings[(source, slot, parent)]
         self.bindings[(skin, slot, key)] = binding

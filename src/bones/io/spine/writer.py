@@ -233,9 +233,9 @@ class _Writer:
         item = {"vertexCount": count, "vertices": vertices, **color}
         if isinstance(att, BoundingBoxAttachment):
             return {"type": "boundingbox", **item}
-        if isinstance(att, ClippingAttachment):
-            end = {} if att.end_slot is None else {"end": self.slot_names[att.end_slot]}
-            return {"type": "clipping", **end, **item}
+        if isinstance(att, ClippingAttachment):  # no end slot: clip to the last one
+            end = self.slot_names[-1 if att.end_slot is None else att.end_slot]
+            return {"type": "clipping", "end": end, **item}
         assert isinstance(att, PathAttachment)
         return {"type": "path", "closed": att.closed, "constantSpeed": att.constant_speed,
                 "lengths": [_num(v) for v in att.lengths], **item}
