@@ -56,6 +56,7 @@ _EXPORTS: dict[str, str] = {
     "Morphs": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "physics": "bones.physics",     # the package itself: Contacts, Springs, colliders
+    "runtime": "bones.runtime",     # the package itself: Character and its back-ends
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
     "show": "bones.view.widget",
@@ -98,6 +99,7 @@ __all__ = [
     "pose_from_world",
     "retarget",
     "rotate",
+    "runtime",
     "save",
     "set_angle",
     "set_length",
@@ -133,7 +135,7 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
 
 if TYPE_CHECKING:
-    from bones import physics, retarget
+    from bones import physics, retarget, runtime
     from bones._threads import get_threads, set_threads
     from bones.anim import Clip, ClipBank, Event, Mixer, Track, WeightsTrack
     from bones.errors import FormatError, FormatWarning

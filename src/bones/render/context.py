@@ -34,3 +34,14 @@ def headless_context(*, shared: bool = True) -> moderngl.Context:
     if shared:
         _shared = ctx
     return ctx
+
+
+def window_context() -> moderngl.Context:
+    """The moderngl context of the window whose OpenGL context is current (pygame-ce's after
+    ``set_mode(..., pygame.OPENGL)``): found through GLX / WGL / CGL as usual, or through
+    EGL (SDL's offscreen and Wayland windows, or after a headless EGL context in the same
+    process)."""
+    try:
+        return moderngl.create_context(require=330)
+    except Exception:  # glcontext raises plain Exceptions when it finds no current context
+        return moderngl.create_context(require=330, backend="egl")
