@@ -359,13 +359,13 @@ class SlotPainter:
         ctx = self.ctx
         ctx.enable(moderngl.BLEND)
         ctx.disable(moderngl.DEPTH_TEST | moderngl.CULL_FACE)
-        premultiplied = None
+        shown = None
         for run in frame.runs:
             page = None if run.texture is None else frame.pages[run.texture]
             self._texture(page).use(0)
             pm = premultiplied(page)
-            if pm is not premultiplied:
-                self.program["premultiplied"].value = premultiplied = pm
+            if pm is not shown:
+                self.program["premultiplied"].value = shown = pm
             ctx.blend_func = BLEND_FUNCS[run.blend]
             self._vao.render(moderngl.TRIANGLES, vertices=run.count, first=run.first)
         ctx.blend_func = BLEND_FUNCS["normal"]

@@ -107,7 +107,12 @@ class Renderer:
         background: RGB(A) 0..1 to clear to first; None draws over what the Surface shows
         (in ``"window"`` mode, over what the window's framebuffer holds).
         """
-        frame = self.gather(characters)
+        self.draw_frame(self.gather(characters), background=background)
+
+    def draw_frame(self, frame: SlotFrame, *, background: tuple[float, ...] | None = None
+                   ) -> None:
+        """Draw a frame's geometry (pixel coordinates, y down), over `background` as in
+        :meth:`draw`."""
         if self.mode == "window":
             self._draw_window(frame, background)
         elif self.mode == "surface":
