@@ -17,6 +17,7 @@ os.environ.setdefault("SDL_AUDIODRIVER", "dummy")
 pygame = pytest.importorskip("pygame")
 
 from bones.render.slots import SlotFrame  # noqa: E402
+from bones.skin.slot_geometry import Batch  # noqa: E402
 
 SIZE = 64
 BACKGROUND = (0.2, 0.4, 0.6)
@@ -29,7 +30,7 @@ def quad(x0, y0, x1, y1, color, blend="normal", page=None, dark=(0.0, 0.0, 0.0),
         positions=np.array([[x0, y1], [x1, y1], [x1, y0], [x0, y0]], np.float32),
         uv=np.array(uv, np.float32), colors=np.tile(np.float32(color), (4, 1)),
         dark=np.tile(np.float32(dark), (4, 1)), indices=np.array([0, 1, 2, 0, 2, 3], np.uint32),
-        batches=[(0, 6, page, blend)])
+        batches=(Batch(0, 6, -1 if page is None else page, blend),))
 
 
 def page_atlas(tmp_path, pixels, premultiplied=False, name="page.png"):

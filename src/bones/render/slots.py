@@ -221,10 +221,10 @@ class SlotFrame:
 
     def add(self, draw_list: Any, atlas: Any = None, transform: NDArray | None = None, *,
             folder: str | os.PathLike | None = None) -> None:
-        """Append a draw list (positions (N, 2), uv (N, 2), colors (N, 4), dark (N, 3),
-        indices (M,), batches of (first index, count, page, blend)) drawn with `atlas`'s
-        pages, its positions mapped by `transform` (2, 3) (x' = A · (x, y, 1); None: as
-        they are)."""
+        """Append a :class:`bones.skin.slot_geometry.DrawList` drawn with `atlas`'s pages
+        (its batches' page -1: untextured), its positions mapped by `transform` (2, 3)
+        (x' = A · (x, y, 1); None: as they are). Relative page image paths are read from
+        `folder`."""
         pos = np.asarray(draw_list.positions)
         n, m = len(pos), len(draw_list.indices)
         self._reserve(n, m)
@@ -243,9 +243,35 @@ class SlotFrame:
                casting="unsafe")
         self.n_vertices += n
         self.n_indices += m
-        for start, count, page, blend in draw_list.batches:
-            self.add_run(first + int(start), int(count), self._texture(atlas, page, folder),
-                         str(blend))
+        for b in draw_list.batches:
+            self.add_run(first + b.first_index, b.count, self._texture(atlas, b.page, folder),
+                         b.blend)
+
+    def add_many(self, draw_list: Any, positions: NDArray, atlas: Any = None, *,
+                 folder: str | os.PathLike | None = None) -> None:
+        """Append C copies of one draw list, each at its own positions (C, N, 2), already
+        placed: a crowd showing the same attachments, colours and draw order in different
+        poses and places, in the order given."""
+        c, n = positions.shape[:2]
+        idx = np.asarray(draw_list.indices)
+        m = len(idx)
+        self._reserve(c * n, c * m)
+        v = self._vertices[self.n_vertices:self.n_vertices + c * n].reshape(c, n, VERTEX_FLOATS)
+        v[..., 0:2] = positions
+        v[..., 2:4] = draw_list.uv
+        v[..., 4:8] = draw_list.colors
+        v[..., 8:11] = draw_list.dark
+        first = self.n_indices
+        out = self._indices[first:first + c * m].reshape(c, m)
+        np.add(idx[None, :], (self.n_vertices + n * np.arange(c, dtype=np.int64))[:, None],
+               out=out, casting="unsafe")
+        self.n_vertices += c * n
+        self.n_indices += c * m
+        batches = [(b.first_index, b.count, self._texture(atlas, b.page, folder), b.blend)
+                   for b in draw_list.batches]
+        for k in range(c):
+            for start, count, texture, blend in batches:
+                self.add_run(first + k * m + start, count, texture, blend)
 
     def add_triangles(self, positions: NDArray, colors: NDArray, triangles: NDArray) -> None:
         """Append untextured triangles: positions (V, 2) already placed, colours (V, 4)

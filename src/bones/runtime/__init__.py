@@ -25,11 +25,13 @@ from bones import _lazy_exports
 #: Public name -> the module that defines it.
 _EXPORTS: dict[str, str] = {
     "Character": "bones.runtime.character",
+    "update_all": "bones.runtime.crowd",
 }
 
-__all__ = ["Character"]
+__all__ = ["Character", "update_all"]
 
 __getattr__, __dir__ = _lazy_exports("bones.runtime", _EXPORTS, globals())
 
 if TYPE_CHECKING:
     from bones.runtime.character import Character
+    from bones.runtime.crowd import update_all

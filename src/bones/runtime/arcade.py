@@ -34,6 +34,7 @@ from bones.render.slots import (
     texture_source,
 )
 from bones.runtime.character import Character
+from bones.runtime.crowd import Placer
 
 
 class Renderer:
@@ -45,6 +46,7 @@ class Renderer:
     def __init__(self, ctx: Any = None) -> None:
         self.ctx = ctx if ctx is not None else arcade.get_window().ctx
         self.frame = SlotFrame()
+        self.placer = Placer()
         self.program = self.ctx.program(vertex_shader=VERTEX_SHADER,
                                         fragment_shader=FRAGMENT_SHADER)
         self._vbo = self.ctx.buffer(reserve=VERTEX_FLOATS * 4 * 1024, usage="dynamic")
@@ -73,8 +75,7 @@ class Renderer:
         """Every character's draw list placed in arcade's pixels (y up), in order."""
         frame = self.frame
         frame.clear()
-        for c in characters:
-            c.add_to(frame, y_down=False)
+        self.placer.add(frame, list(characters), y_down=False)
         return frame
 
     def draw(self, characters: Iterable[Character], mvp: NDArray | None = None) -> None:

@@ -29,6 +29,7 @@ from bones.pose.fk import fk, heads, tails
 if TYPE_CHECKING:
     from bones.anim.mixer import Entry
     from bones.io.asset import Asset
+    from bones.pose.pose import Pose
     from bones.render.slots import SlotFrame
 
 #: Colours of a bone drawn without slots or skins: red at its head, green at its tail
@@ -66,8 +67,9 @@ class Character:
         self._overrides: dict[int, str | None] = {}
         self._keyed: list[str | None] | None = None
         self.events: list[FiredEvent] = []
-        self.pose = asset.skeleton.rest_pose()
-        self.world: NDArray[np.float64] = fk(self.skeleton, self.pose)
+        rest = asset.skeleton.rest_pose()
+        self._pose: tuple[Pose, int | None] = (rest, None)
+        self.world: NDArray[np.float64] = fk(self.skeleton, rest)
         self.slot_state: Any = None
         self._draw_list: Any = None
         if skin is not None:
@@ -107,16 +109,53 @@ class Character:
             from bones.ik.constraint import apply_constraints
 
             pose, _ = apply_constraints(self.skeleton, pose, self.constraints)
-        self.pose = pose
-        self.world = fk(self.skeleton, pose)
-        self._sample_slots()
+        self.posed(pose, fk(self.skeleton, pose))
         return self.events
 
-    def _sample_slots(self) -> None:
+    def posed(self, pose: Pose, world: NDArray[np.float64], slot_state: Any = None, *,
+              index: int | None = None) -> None:
+        """Take a pose computed outside :meth:`update` (as :func:`bones.runtime.update_all`
+        does for many characters at once): the pose (with `index`, a batch of poses this
+        character's is ``pose[index]`` of, taken out when first read), its world matrices
+        (J, 3, 3), and the slots' state where it is known (None: sampled from the mixer
+        now)."""
+        self._pose = (pose, index)
+        self.world = world
+        self._sample_slots(slot_state)
+
+    @property
+    def pose(self) -> Pose:
+        """The local pose shown now (after the clips and IK)."""
+        pose, index = self._pose
+        if index is not None:
+            pose = pose[index]
+            self._pose = (pose, None)
+        return pose
+
+    def keys_slots(self) -> bool:
+        """Whether a clip playing or fading now keys slots (attachments, colours, draw
+        order or deform), or an attachment was set by hand: else the slots show their
+        setup state."""
+        if self._overrides:
+            return True
+        for lay in self.mixer.layers.values():
+            entry = lay.current
+            while entry is not None:
+                clip = entry.clip
+                if clip is not None and (clip.slot_tracks or clip.draw_order is not None
+                                         or clip.deform_tracks):
+                    return True
+                entry = entry.previous
+        return False
+
+    def _sample_slots(self, state: Any = None) -> None:
         self._draw_list = None
         if self.layer is None:
             return
-        state = self.mixer.slots(self.layer)
+        if state is not None:
+            self.slot_state, self._keyed = state, list(state.attachments)
+            return
+        state = self.mixer.slots(self.layer, skin=self.skin)
         keyed = list(state.attachments)
         if self._overrides:
             last = self._keyed
@@ -152,7 +191,7 @@ class Character:
         if name not in self.skins:
             raise ValueError(f"no skin named {name!r}; skins: {', '.join(self.skins) or 'none'}")
         self.skin = name
-        self._draw_list = None
+        self._sample_slots()
 
     def set_attachment(self, slot: int | str, name: str | None) -> None:
         """Show attachment `name` (None: nothing) in a slot (index or name), until a clip
@@ -181,7 +220,7 @@ class Character:
             from bones.skin.slot_geometry import draw_list
 
             self._draw_list = draw_list(self.layer, self.asset.skins, self.world,
-                                        self.slot_state, self.atlas, skin=self.skin)
+                                        self.slot_state, self.atlas)
         return self._draw_list
 
     # ---------------------------------------------------------------- screen

@@ -29,6 +29,7 @@ import pygame
 
 from bones.render.slots import SlotFrame, pixel_matrix
 from bones.runtime.character import Character
+from bones.runtime.crowd import Placer
 
 MODES = ("auto", "window", "surface", "software")
 
@@ -49,6 +50,7 @@ class Renderer:
         if self.surface is None and mode != "window":
             raise ValueError("no Surface to draw on: open the display first or pass one")
         self.frame = SlotFrame()
+        self.placer = Placer()
         self._fbo = self._background = None
         if mode == "auto":
             mode = self._pick()
@@ -96,8 +98,7 @@ class Renderer:
         (the first under the later ones)."""
         frame = self.frame
         frame.clear()
-        for c in characters:
-            c.add_to(frame, y_down=True)
+        self.placer.add(frame, list(characters), y_down=True)
         return frame
 
     def draw(self, characters: Sequence[Character] | Iterable[Character], *,

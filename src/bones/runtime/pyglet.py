@@ -37,6 +37,7 @@ from bones.render.slots import (
     texture_source,
 )
 from bones.runtime.character import Character
+from bones.runtime.crowd import Placer
 
 #: Floats of each attribute, in VERTEX_ATTRIBUTES' order.
 _WIDTHS = (2, 2, 4, 3)
@@ -47,6 +48,7 @@ class Renderer:
 
     def __init__(self) -> None:
         self.frame = SlotFrame()
+        self.placer = Placer()
         self.program = ShaderProgram(Shader(VERTEX_SHADER, "vertex"),
                                      Shader(FRAGMENT_SHADER, "fragment"))
         self._vbo = BufferObject(VERTEX_FLOATS * 4 * 1024)
@@ -84,8 +86,7 @@ class Renderer:
         """Every character's draw list placed in pyglet's pixels (y up), in order."""
         frame = self.frame
         frame.clear()
-        for c in characters:
-            c.add_to(frame, y_down=False)
+        self.placer.add(frame, list(characters), y_down=False)
         return frame
 
     def _upload(self, buffer: BufferObject, data: NDArray) -> None:
