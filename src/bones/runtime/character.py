@@ -16,6 +16,7 @@ skeleton, a glTF 2D skin) draws its skins' triangles, or its bones where it has 
 
 from __future__ import annotations
 
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -104,13 +105,24 @@ class Character:
         the asset's IK constraints, FK, the slots' attachments, colours and draw order.
         Returns the events crossed (also kept in :attr:`events`)."""
         self.events = self.mixer.update(dt)
-        pose = self.mixer.pose()
-        if self.constraints:
-            from bones.ik.constraint import apply_constraints
-
-            pose, _ = apply_constraints(self.skeleton, pose, self.constraints)
+        pose = self.constrained(self.mixer.pose())
         self.posed(pose, fk(self.skeleton, pose))
         return self.events
+
+    def constrained(self, pose: Pose) -> Pose:
+        """The pose with the IK constraints applied in order. A constraint the solver
+        refuses for this skeleton is dropped with a warning naming it and why (a game loop
+        goes on without it)."""
+        from bones.ik.constraint import apply_constraints
+
+        for c in list(self.constraints):
+            try:
+                pose, _ = apply_constraints(self.skeleton, pose, [c])
+            except ValueError as e:
+                self.constraints.remove(c)
+                warnings.warn(f"{self.asset.source or 'asset'}: IK constraint {c.label()} "
+                              f"is not applied: {e}", stacklevel=3)
+        return pose
 
     def posed(self, pose: Pose, world: NDArray[np.float64], slot_state: Any = None, *,
               index: int | None = None) -> None:

@@ -61,11 +61,7 @@ def update_all(characters: Sequence[Character], dt: float) -> list[list[FiredEve
         c.events = fired
         entry = _plain_entry(c)
         if entry is None:
-            pose = c.mixer.pose()
-            if c.constraints:
-                from bones.ik.constraint import apply_constraints
-
-                pose, _ = apply_constraints(c.skeleton, pose, c.constraints)
+            pose = c.constrained(c.mixer.pose())
             c.posed(pose, fk(c.skeleton, pose))
             continue
         clip = entry.clip
