@@ -55,7 +55,8 @@ def render_frames(scene: Scene, times: ArrayLike, size: tuple[int, int], *,
             morphs = scene.morphs(batch, view, fps)
             for k in range(len(world)):
                 scene.draw_posed(r, cam, world[k], length[k], offsets, valid[k], view,
-                                 morphs={m: w[k] for m, w in morphs.items()})
+                                 morphs={m: w[k] for m, w in morphs.items()},
+                                 time=float(batch[k]))
                 bar.update()
                 yield r.read()
     finally:

@@ -132,6 +132,7 @@ class Renderer:
         # id(skin) -> (the skin, the skin drawn: with normals made for lighting, its buffers)
         self._meshes: dict[int, tuple[Any, Any, GpuMesh]] = {}
         self._palette: moderngl.Texture | None = None
+        self._slots: tuple[Any, Any] | None = None      # (SlotPainter, SlotFrame), on use
 
     @classmethod
     def headless(cls, size: tuple[int, int], *, samples: int = 0) -> Renderer:
@@ -208,6 +209,9 @@ class Renderer:
                     att.release()
                 fbo.release()
         self._fbo = self._resolve = None
+        if self._slots is not None:
+            self._slots[0].release()
+            self._slots = None
         for stream in (self._lines, self._points, self._labels):
             stream.release()
         self._atlas.release()
@@ -486,6 +490,24 @@ class Renderer:
         self._feedback_program["palette"].value = 1
         mesh.bind_morphs((self._feedback_program,), weights)
         return mesh.feedback(self._feedback_program).astype(np.float64)
+
+    def draw_slots(self, draw_list: Any, atlas: Any = None, *,
+                   folder: str | None = None) -> None:
+        """A character's slots: a :class:`bones.skin.slot_geometry.DrawList` (world
+        coordinates) textured from `atlas`'s pages (relative paths read from `folder`; a
+        page whose picture is missing draws untextured, with a warning), tinted, in its
+        draw order and blend modes (see :mod:`bones.render.slots`)."""
+        from bones.render.slots import SlotFrame, SlotPainter
+
+        if self._slots is None:
+            self._slots = (SlotPainter(self.ctx), SlotFrame())
+        painter, frame = self._slots
+        frame.clear()
+        frame.add(draw_list, atlas, folder=folder)
+        self.ctx.disable(moderngl.DEPTH_TEST)
+        painter.draw(frame, self.matrix)
+        self.ctx.blend_func = (moderngl.SRC_ALPHA, moderngl.ONE_MINUS_SRC_ALPHA, moderngl.ONE,
+                               moderngl.ONE_MINUS_SRC_ALPHA)
 
     def draw_triangles(self, positions: ArrayLike, triangles: ArrayLike,
                        color: ArrayLike = (0.8, 0.8, 0.8, 1.0)) -> None:

@@ -3,6 +3,7 @@ frames the whole animation."""
 
 from __future__ import annotations
 
+import os
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any
@@ -69,6 +70,9 @@ class Scene:
         self.skeleton = asset.skeleton
         self.clip = None if clip is None else asset.clips[clip]
         self.rigid = tuple(rigid)
+        #: The 2D slot layer drawn textured (None: the asset has none); its meshes are the
+        #: asset's skins, drawn through it.
+        self.slots = asset.slots if self.skeleton.dim == 2 else None
         for r in self.rigid:
             if r.skeleton.n_bones != self.skeleton.n_bones:
                 raise ValueError(f"a rigid skin of {r.skeleton.n_bones} bones for a skeleton "
@@ -117,7 +121,24 @@ class Scene:
             w = weights.get(getattr(skin, "morph_key", None))
             extra = {} if w is None else {"morph_weights": w[:, -1]}
             pts.append(np.asarray(skin.deform(world[pick], **extra)).reshape(-1, d))
+        if self.slots is not None:
+            pts.extend(self.slot_list(float(t[k]), world[k]).positions for k in pick)
         return np.concatenate(pts)
+
+    def slot_list(self, t: float, world: NDArray) -> Any:
+        """The slots' :class:`bones.skin.slot_geometry.DrawList` at time t seconds for the
+        world matrices (J, 3, 3) of that time (the setup slots without a clip)."""
+        from bones.anim.slot_tracks import SlotState
+        from bones.skin.slot_geometry import draw_list
+
+        state = (SlotState.setup(self.slots) if self.clip is None
+                 else self.clip.sample_slots(t, self.slots))
+        return draw_list(self.slots, self.asset.skins, world, state, self.asset.atlas)
+
+    @property
+    def folder(self) -> str | None:
+        """The folder relative atlas page paths are read from: the asset's."""
+        return None if self.asset.source is None else os.path.dirname(self.asset.source)
 
     def auto_camera(self, times: ArrayLike, aspect: float = 1.0, **orbit: Any) -> Camera:
         """A camera framing the whole animation over `times`: orthographic for 2D, an orbit
@@ -168,14 +189,15 @@ class Scene:
         world, length, offsets, valid = self.poses([t], view, fps)
         morphs = {k: w[0] for k, w in self.morphs([t], view, fps).items()}
         self.draw_posed(renderer, camera, world[0], length[0], offsets, valid[0], view,
-                        morphs=morphs)
+                        morphs=morphs, time=t)
 
     def draw_posed(self, renderer: Renderer, camera: Camera, world: NDArray, length: NDArray,
                    offsets: NDArray, valid: NDArray, view: View = DEFAULT_VIEW, *,
-                   morphs: Mapping[str, NDArray] | None = None) -> None:
+                   morphs: Mapping[str, NDArray] | None = None, time: float = 0.0) -> None:
         """Draw one frame from one row of :meth:`poses`: begins the frame, draws the grid,
         the ghosts (earlier ones bluish, later ones reddish, fading with distance) and the
-        pose itself. morphs: one row of :meth:`morphs`, {mesh name: (G, targets)}."""
+        pose itself (with its slots, at `time` seconds, where the asset has them). morphs:
+        one row of :meth:`morphs`, {mesh name: (G, targets)}."""
         weights = morphs or {}
         renderer.begin(camera, background=view.background)
         if view.grid:
@@ -187,6 +209,9 @@ class Scene:
             tint = (0.6, 0.75, 1.0, fade) if o < 0 else (1.0, 0.75, 0.6, fade)
             self._draw_pose(renderer, world[k], length[k], view, tint,
                             {m: w[k] for m, w in weights.items()})
+        if self.slots is not None and view.meshes:
+            renderer.draw_slots(self.slot_list(time, world[-1]), self.asset.atlas,
+                                folder=self.folder)
         self._draw_pose(renderer, world[-1], length[-1], view, (1.0, 1.0, 1.0, 1.0),
                         {m: w[-1] for m, w in weights.items()})
 
@@ -197,8 +222,9 @@ class Scene:
         if view.meshes:
             for rigid in self.rigid:
                 renderer.draw_rigid(rigid, world, gpu=view.gpu, tint=tint)
-            renderer.draw_skins(self.asset.skins, world, gpu=view.gpu, tint=tint,
-                                method=view.method, morph_weights=morphs)
+            if self.slots is None:          # else the skins are the slots' meshes
+                renderer.draw_skins(self.asset.skins, world, gpu=view.gpu, tint=tint,
+                                    method=view.method, morph_weights=morphs)
         if view.bones:
             renderer.draw_bones(self.skeleton, world, length,
                                 selected=None if ghost else view.selected,
