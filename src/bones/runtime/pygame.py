@@ -63,7 +63,10 @@ class Renderer:
             self._raster = Rasterizer()
 
     def _pick(self) -> str:
-        if self.surface is not None and self.surface.get_flags() & pygame.OPENGL:
+        flags = 0 if self.surface is None else self.surface.get_flags()
+        # an OpenGL display's surface holds no pixels of its own (a plain one, PREALLOC,
+        # may carry the OPENGL flag too where SDL draws windows through OpenGL)
+        if flags & pygame.OPENGL and not flags & pygame.PREALLOC:
             return "window"
         from bones.render.context import NoContextError, headless_context
 
