@@ -15,10 +15,15 @@ from __future__ import annotations
 from collections.abc import Iterable
 from typing import Any
 
-import arcade
 import numpy as np
-from arcade.gl import BufferDescription
 from numpy.typing import NDArray
+
+try:
+    import arcade
+    from arcade.gl import BufferDescription
+except ImportError as e:  # the optional extra
+    raise ImportError('bones.runtime.arcade needs arcade 3: pip install "bones[runtime]"'
+                      ) from e
 
 from bones.render.slots import (
     BLEND_FUNCS,

@@ -17,12 +17,17 @@ from collections.abc import Iterable
 from typing import Any
 
 import numpy as np
-import pyglet
 from numpy.typing import NDArray
-from pyglet import gl
-from pyglet.graphics.shader import Shader, ShaderProgram
-from pyglet.graphics.vertexarray import VertexArray
-from pyglet.graphics.vertexbuffer import BufferObject
+
+try:
+    import pyglet
+    from pyglet import gl
+    from pyglet.graphics.shader import Shader, ShaderProgram
+    from pyglet.graphics.vertexarray import VertexArray
+    from pyglet.graphics.vertexbuffer import BufferObject
+except ImportError as e:  # the optional extra
+    raise ImportError('bones.runtime.pyglet needs pyglet 2: pip install "bones[runtime]"'
+                      ) from e
 
 from bones.render.slots import (
     BLEND_FUNCS,
