@@ -7,10 +7,11 @@ import json
 
 import numpy as np
 import pytest
-from conftest import data_file
-from dragonbones_reference import Armature, flip
 
 import bones
+from dragonbones_reference import Armature, flip
+
+from conftest import data_file
 
 FILES = ["Dragon_ske.json", "bullet_01_ske.json", "dragon_boy_ske.json",
          "mecha_1002_101d_show_ske.json", "mecha_1004d_ske.json", "mecha_1406_ske.json",
@@ -124,8 +125,8 @@ def test_weighted_mesh_vertices_match_the_evaluator(animation):
                         row[o + i] = x
                     full.append(row)
                 assert starts(frames)[-1] <= anim["duration"]
-                p = (t * raw.rate) % anim["duration"] if anim.get("playTimes", 1) == 0 \
-                    else min(t * raw.rate, anim["duration"])
+                span = anim["duration"] / raw.rate
+                p = (t % span if anim.get("playTimes", 1) == 0 else min(t, span)) * raw.rate
                 offsets = sample(frames, full, p, anim["duration"],
                                  anim.get("playTimes", 1) == 0)
             moved = bones.Skin(positions, skin.bone_ids, skin.weights, skin.inverse_bind)

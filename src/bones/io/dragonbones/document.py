@@ -20,8 +20,17 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
-from bones.io.dragonbones.fields import (Place, flag, integer, items, member, number, numbers,
-                                         obj, text)
+from bones.io.dragonbones.fields import (
+    Place,
+    flag,
+    integer,
+    items,
+    member,
+    number,
+    numbers,
+    obj,
+    text,
+)
 
 #: The versions of the ske format read (DragonBones 4.5 to 5.7).
 OLDEST, NEWEST = (4, 5), (5, 7)
@@ -108,7 +117,7 @@ class Mesh:
 class Display:
     """One display of a slot in a skin: ``image``, ``mesh``, ``armature`` (a child armature,
     `path` naming it), ``boundingBox`` or ``path``; its transform in the slot's bone frame and
-    pivot (0..1 of the image, 0.5 the centre)."""
+    pivot (0..1 of the image, 0.5 the centre); `where`: its JSON path, for messages."""
 
     kind: str
     name: str
@@ -117,6 +126,7 @@ class Display:
     pivot: tuple[float, float] = (0.5, 0.5)
     mesh: Mesh | None = None
     vertices: NDArray[np.float64] | None = None
+    where: str = ""
 
 
 @dataclass(frozen=True)
@@ -138,8 +148,9 @@ class Timeline:
     the next: ``("step",)``, ``("linear",)``, ``("quad_in" | "quad_out" | "quad_in_out",
     easing)`` (DragonBones' tweenEasing blend, easing in 0..1) or ``("curve", (x2, y2, x3,
     y3, ...))`` (the frame's Bézier ``curve`` points) or ``("samples", (y1, ...))`` (a
-    binary file's curve, sampled at (i + 1) / (n + 1) of the frame). `wraps`: the last frame tweens into
-    the first at the animation's end (it starts before the end and has a tween)."""
+    binary file's curve, sampled at (i + 1) / (n + 1) of the frame). `wraps`: the last
+    frame tweens into the first at the animation's end (it starts before the end and has
+    a tween)."""
 
     starts: NDArray[np.float64]
     values: NDArray[np.float64]
@@ -359,7 +370,7 @@ def _parse_skins(raw: Any, place: Place, slots: dict[str, int], bone_count: int
             skin[slots[slot_name]] = [_parse_display(d, dp, bone_count)
                                       for dp, d in items(s.get("display", []),
                                                          sp.at("display"))]
-        for sp, displays in skin.items():
+        for displays in skin.values():
             for d in displays:
                 if d.mesh is not None and d.mesh.share is not None and not any(
                         o.name == d.mesh.share and o.mesh is not None and o.mesh.share is None
@@ -388,7 +399,7 @@ def _parse_display(raw: Any, place: Place, bone_count: int) -> Display:
     if kind == "boundingBox":
         flat = numbers(raw, "vertices", place, 2, required=False)
         vertices = np.asarray(flat or [], dtype=np.float64).reshape(-1, 2)
-    return Display(kind, name, path, transform, pivot, mesh, vertices)
+    return Display(kind, name, path, transform, pivot, mesh, vertices, place.path)
 
 
 def _parse_mesh(raw: dict[str, Any], place: Place, bone_count: int) -> Mesh:
@@ -596,9 +607,13 @@ def _tween(raw: dict[str, Any], place: Place) -> tuple[Any, ...]:
             raise place.at("curve").error(
                 f"a curve holds 4 + 6n numbers (x2, y2, x3, y3, then x4, y4, x2, y2, x3, y3 "
                 f"for each further segment), got {len(curve)}")
-        xs = [0.0, *curve[0::2], 1.0]
-        if any(b < a for a, b in zip(xs, xs[1:], strict=False)) or min(xs) < 0 or max(xs) > 1:
-            raise place.at("curve").error("curve x values must rise within 0..1")
+        knots = [0.0, *curve[4::6], 1.0]
+        for i in range(len(knots) - 1):
+            lo, hi = knots[i], knots[i + 1]
+            if hi < lo or not lo <= curve[6 * i] <= hi or not lo <= curve[6 * i + 2] <= hi:
+                raise place.at("curve").error(
+                    f"segment {i}: the joints' x must rise within 0..1 and each segment's "
+                    f"control points' x lie between its joints ({lo:g} to {hi:g})")
         return ("curve", tuple(float(c) for c in curve))
     easing = raw.get("tweenEasing")
     if easing is None:
