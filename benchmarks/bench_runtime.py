@@ -132,9 +132,9 @@ def main() -> None:
         asset = puppet(folder)
         bones_only = crowd(asset, n, slot_tracks=False)
         window.draw(bones_only)
-        runs = window.frame.runs
+        runs = window.placer.frame.runs
         print(f"{sum(len(c.draw_list.indices) // 3 for c in bones_only)} triangles, "
-              f"{len(window.frame.vertices)} vertices, {len(runs)} draw call(s) per frame")
+              f"{len(window.placer.frame.vertices)} vertices, {len(runs)} draw call(s) per frame")
         base = measure("window (moderngl), bone tracks", bones_only, window, frames)
         slotted = crowd(asset, n, slot_tracks=True)
         t = measure("window, bone and slot tracks", slotted, window, frames)

@@ -33,7 +33,6 @@ from bones.render.slots import (
     VERTEX_FORMAT,
     VERTEX_SHADER,
     Page,
-    SlotFrame,
     pixel_matrix,
     premultiplied,
     texture_source,
@@ -50,7 +49,6 @@ class Renderer:
 
     def __init__(self, ctx: Any = None) -> None:
         self.ctx = ctx if ctx is not None else arcade.get_window().ctx
-        self.frame = SlotFrame()
         self.placer = Placer()
         self.program = self.ctx.program(vertex_shader=VERTEX_SHADER,
                                         fragment_shader=FRAGMENT_SHADER)
@@ -76,17 +74,11 @@ class Renderer:
             self._textures[key] = tex
         return tex
 
-    def gather(self, characters: Iterable[Character]) -> SlotFrame:
-        """Every character's draw list placed in arcade's pixels (y up), in order."""
-        frame = self.frame
-        frame.clear()
-        self.placer.add(frame, list(characters), y_down=False)
-        return frame
 
     def draw(self, characters: Iterable[Character], mvp: NDArray | None = None) -> None:
         """Draw the characters as posed now. mvp: the 4×4 matrix (row-major) from their
         pixel coordinates to clip space (default: the viewport's pixels, y up)."""
-        frame = self.gather(characters)
+        frame = self.placer.gather(characters, y_down=False)
         if not frame.runs:
             return
         if mvp is None:

@@ -239,11 +239,9 @@ class Character:
     def placement(self, *, y_down: bool = True) -> NDArray[np.float64]:
         """The 2×3 map from skeleton units (+y up) to the game's screen pixels: scaled,
         flipped, put at (x, y); y_down for a screen whose y grows downwards (pygame)."""
-        sx = -self.scale if self.flip_x else self.scale
-        sy = -self.scale if self.flip_y else self.scale
-        if y_down:
-            sy = -sy
-        return np.array([[sx, 0.0, self.x], [0.0, sy, self.y]])
+        from bones.runtime.crowd import placements
+
+        return placements([self], y_down=y_down)[0]
 
     def add_to(self, frame: SlotFrame, *, y_down: bool = True) -> None:
         """Append what the character draws now to a frame's geometry."""

@@ -19,7 +19,7 @@ character of the group in a few array operations.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -90,8 +90,20 @@ class Placer:
     share one slot state (see :func:`update_all`) as one block."""
 
     def __init__(self) -> None:
+        from bones.render.slots import SlotFrame
+
+        #: The frame :meth:`gather` fills (its buffers kept from frame to frame).
+        self.frame = SlotFrame()
         self._maps: dict[tuple[Any, ...], tuple[NDArray[np.int64], NDArray[np.float64],
                                                 Any]] = {}
+
+    def gather(self, characters: Iterable[Character], *, y_down: bool) -> SlotFrame:
+        """:attr:`frame` emptied and filled with the characters, in order (the first drawn
+        under the later ones), placed in screen pixels whose y runs down (pygame) or up
+        (arcade, pyglet)."""
+        self.frame.clear()
+        self.add(self.frame, list(characters), y_down=y_down)
+        return self.frame
 
     def _map(self, c: Character) -> tuple[NDArray[np.int64], NDArray[np.float64], Any]:
         """The layout's map from the bones' world matrices to the draw list's positions,
@@ -150,10 +162,21 @@ class Placer:
         first = block[0]
         bones, points, base = self._map(first)
         world = np.stack([c.world[:, :2, :] for c in block])             # (C, J, 2, 3)
-        place = np.stack([c.placement(y_down=y_down) for c in block])     # (C, 2, 3)
+        place = placements(block, y_down=y_down)                          # (C, 2, 3)
         screen = place[:, None, :, :2] @ world                            # bones on screen
         screen[..., 2] += place[:, None, :, 2]
         positions = np.einsum("cnij,nj->cni", screen[:, bones[:, 0]], points[:, 0])
         for k in range(1, bones.shape[1]):
             positions += np.einsum("cnij,nj->cni", screen[:, bones[:, k]], points[:, k])
         frame.add_many(base, positions, first.atlas, folder=first.folder)
+
+
+def placements(characters: Sequence[Character], *, y_down: bool) -> NDArray[np.float64]:
+    """Each character's :meth:`Character.placement`, (C, 2, 3), in one go."""
+    x, y, scale, fx, fy = np.array([(c.x, c.y, c.scale, c.flip_x, c.flip_y)
+                                    for c in characters], dtype=np.float64).T
+    out = np.zeros((len(characters), 2, 3))
+    out[:, 0, 0] = np.where(fx > 0, -scale, scale)
+    out[:, 1, 1] = np.where(fy > 0, -scale, scale) * (-1.0 if y_down else 1.0)
+    out[:, 0, 2], out[:, 1, 2] = x, y
+    return out

@@ -49,7 +49,6 @@ class Renderer:
         self.surface = surface if surface is not None else pygame.display.get_surface()
         if self.surface is None and mode != "window":
             raise ValueError("no Surface to draw on: open the display first or pass one")
-        self.frame = SlotFrame()
         self.placer = Placer()
         self._fbo = self._background = None
         if mode == "auto":
@@ -96,13 +95,6 @@ class Renderer:
             return tuple(pygame.display.get_window_size())
         return self.surface.get_size()
 
-    def gather(self, characters: Iterable[Character]) -> SlotFrame:
-        """The frame's geometry: every character's draw list, placed on screen, in order
-        (the first under the later ones)."""
-        frame = self.frame
-        frame.clear()
-        self.placer.add(frame, list(characters), y_down=True)
-        return frame
 
     def draw(self, characters: Sequence[Character] | Iterable[Character], *,
              background: tuple[float, ...] | None = None) -> None:
@@ -111,7 +103,7 @@ class Renderer:
         background: RGB(A) 0..1 to clear to first; None draws over what the Surface shows
         (in ``"window"`` mode, over what the window's framebuffer holds).
         """
-        self.draw_frame(self.gather(characters), background=background)
+        self.draw_frame(self.placer.gather(characters, y_down=True), background=background)
 
     def draw_frame(self, frame: SlotFrame, *, background: tuple[float, ...] | None = None
                    ) -> None:

@@ -36,7 +36,6 @@ from bones.render.slots import (
     VERTEX_FLOATS,
     VERTEX_SHADER,
     Page,
-    SlotFrame,
     pixel_matrix,
     premultiplied,
     texture_source,
@@ -52,7 +51,6 @@ class Renderer:
     """Draws :class:`bones.runtime.Character` s into the current pyglet window."""
 
     def __init__(self) -> None:
-        self.frame = SlotFrame()
         self.placer = Placer()
         self.program = ShaderProgram(Shader(VERTEX_SHADER, "vertex"),
                                      Shader(FRAGMENT_SHADER, "fragment"))
@@ -87,12 +85,6 @@ class Renderer:
             self._textures[key] = tex
         return tex
 
-    def gather(self, characters: Iterable[Character]) -> SlotFrame:
-        """Every character's draw list placed in pyglet's pixels (y up), in order."""
-        frame = self.frame
-        frame.clear()
-        self.placer.add(frame, list(characters), y_down=False)
-        return frame
 
     def _upload(self, buffer: BufferObject, data: NDArray) -> None:
         if data.nbytes > buffer.size:
@@ -104,7 +96,7 @@ class Renderer:
     def draw(self, characters: Iterable[Character], mvp: NDArray | None = None) -> None:
         """Draw the characters as posed now. mvp: the 4×4 matrix (row-major) from their
         pixel coordinates to clip space (default: the viewport's pixels, y up)."""
-        frame = self.gather(characters)
+        frame = self.placer.gather(characters, y_down=False)
         if not frame.runs:
             return
         if mvp is None:
