@@ -69,6 +69,7 @@ _EXPORTS: dict[str, str] = {
     "draw_list": "bones.skin",
     "retarget": "bones.retarget",   # the package itself, callable as its retarget function
     "physics": "bones.physics",     # the package itself: Contacts, Springs, colliders
+    "runtime": "bones.runtime",     # the package itself: Character and its back-ends
     "from_positions": "bones.retarget.fit",
     "from_smpl": "bones.retarget.smpl",
     "show": "bones.view.widget",
@@ -124,6 +125,7 @@ __all__ = [
     "pose_from_world",
     "retarget",
     "rotate",
+    "runtime",
     "save",
     "set_angle",
     "set_length",
@@ -159,7 +161,7 @@ __getattr__, __dir__ = _lazy_exports("bones", _EXPORTS, globals())
 
 
 if TYPE_CHECKING:
-    from bones import physics, retarget
+    from bones import physics, retarget, runtime
     from bones._threads import get_threads, set_threads
     from bones.anim import (
         Clip,
