@@ -5,8 +5,14 @@ tip, a radius per bone). :meth:`Contacts.apply` takes an animated pose (after sa
 mixing and IK, before FK) and, wherever a capsule would penetrate a collider, turns the bones
 of the chain above that bone (its ancestors among `bones`) so the deepest point of the
 capsule rests on the collider's surface: a contact-projected inverse kinematics solve by
-:class:`bones.ik.Chain`'s damped least squares, which keeps every joint limit. Bones outside
-the touching chain keep their animation exactly; an animated kick stops at the wall.
+damped least squares that keeps every joint limit. Bones outside the touching chain keep their
+animation exactly; an animated kick stops at the wall.
+
+A frame's whole solve (measuring, the chain solves in rounds, the measurement of the result)
+is one kernel call, :func:`bones.physics._contact_kernels.solve`, where the contact bones
+follow their parents plainly; otherwise (absolute flags, shear or inherit modes on them, an
+uneven 3D scale) and for :attr:`Contacts.solver` ``"rounds"`` it runs in Python rounds, each
+measuring and solving the characters still penetrating, 3D chains by :class:`bones.ik.Chain`.
 
 Touches that begin or end are events on the clip event path: :class:`bones.anim.mixer.
 FiredEvent` values whose ``event.value`` is a :class:`ContactEvent`, returned in
@@ -25,7 +31,8 @@ from numpy.typing import ArrayLike, NDArray
 
 from bones.anim.clip import Event
 from bones.anim.mixer import FiredEvent, Mixer
-from bones.ik.chain import Chain
+from bones.ik._bundles import pack_limits
+from bones.ik.chain import Chain, _limit_arrays
 from bones.ik.chain import bone_id as _bone
 from bones.physics.colliders import BOX, PLANE, SPHERE, WorldCollider, pack, signed_distance
 from bones.physics.springs import flat_pose
@@ -47,6 +54,11 @@ NUMPY_MAX_PAIRS = 256
 GOLDEN_STEPS = 64
 #: At most this many rank-1 steps of a 2D chain's contact solve.
 LIFT_STEPS = 60
+#: At most this many damped least squares iterations of a 3D chain's contact solve.
+CHAIN_ITERATIONS = 200
+#: ``Skeleton.inherit``'s value of a bone that takes everything from its parent (the bits of
+#: translation, rotation, scale and reflection).
+INHERIT_ALL = 15
 
 
 @dataclass(frozen=True)
@@ -188,6 +200,11 @@ class Contacts:
         #: "auto" (NumPy for small work while Numba is not loaded, else the kernel),
         #: "numpy" (the reference) or "numba": where capsules are measured.
         self.backend = "auto"
+        #: "auto" (the one-call kernel where it applies, see the module docstring) or
+        #: "rounds" (Python rounds, 3D chains by bones.ik.Chain): how :meth:`apply` solves.
+        self.solver = "auto"
+        self._plan = self._kernel_plan()
+        self._buffers: tuple = ()
 
     def set_colliders(self, colliders: Sequence[WorldCollider]) -> None:
         """Replace the world colliders (a wall dragged to a new place); touches are measured
@@ -226,15 +243,19 @@ class Contacts:
         w = world[:, ids]
         heads[..., :dim] = bone_heads(w)
         tails[..., :dim] = bone_tails(w, pose.length[:, ids])
-        pairs = n * len(ids) * len(self._packed)
-        if self.backend not in ("auto", "numpy", "numba"):
-            raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
-        if self.backend == "numpy" or (self.backend == "auto" and pairs <= NUMPY_MAX_PAIRS
-                                       and "numba" not in sys.modules):
+        if self._numpy_measuring(n):
             dist, param, normal = query_numpy(heads, tails, self.radius, self._packed, cutoff)
         else:
             dist, param, normal = query_kernel(heads, tails, self.radius, self._packed, cutoff)
         return dist, param, normal, heads, tails, world[:, self._frame_bones]
+
+    def _numpy_measuring(self, n: int) -> bool:
+        """Whether `n` characters are measured by the NumPy reference (:attr:`backend`)."""
+        if self.backend not in ("auto", "numpy", "numba"):
+            raise ValueError(f"backend must be auto, numpy or numba, got {self.backend!r}")
+        pairs = n * len(self.bone_ids) * len(self._packed)
+        return self.backend == "numpy" or (self.backend == "auto" and pairs <= NUMPY_MAX_PAIRS
+                                           and "numba" not in sys.modules)
 
     def _state(self, dist: NDArray, param: NDArray, normal: NDArray, heads: NDArray,
                tails: NDArray, shape: tuple[int, ...]) -> ContactState:
@@ -260,7 +281,9 @@ class Contacts:
         flat, shape = flat_pose(self.skeleton, pose)
         current = flat
         measured = None
-        if len(self._packed):
+        if len(self._packed) and self._fits_kernel(pose, flat):
+            measured = self._solve_kernel(pose, flat)
+        elif len(self._packed):
             measured = self._rounds(current, deepest_first=True)
             worst = self._worst(measured[0])
             left = np.flatnonzero(worst < -1.0)
@@ -281,6 +304,101 @@ class Contacts:
                     current.rotation.reshape(*shape, *flat.rotation.shape[1:]),
                     current.scale.reshape(*shape, *flat.scale.shape[1:]),
                     current.length.reshape(*shape, *flat.length.shape[1:]))
+
+    def _kernel_plan(self) -> tuple | None:
+        """The skeleton's part of :func:`bones.physics._contact_kernels.solve`'s plan (its
+        walk, groups, paths, limits, radii, tolerances); None where the kernel does not apply:
+        a walked bone with an absolute flag or an inherit mode other than
+        :data:`INHERIT_ALL`."""
+        sk = self.skeleton
+        ids = [int(b) for b in self.bone_ids]
+        contact = set(ids)
+        below = np.zeros(sk.n_bones, dtype=np.bool_)   # a contact bone above it
+        for j in range(sk.n_bones):
+            p = int(sk.parents[j])
+            below[j] = p >= 0 and (p in contact or below[p])
+        walked = set(ids)
+        for b in ids:   # the bones between a contact bone and the contact bones above it
+            a = int(sk.parents[b])
+            while a >= 0 and below[a]:
+                walked.add(a)
+                a = int(sk.parents[a])
+        order = sorted(walked)   # parents first (parents[i] < i)
+        inherit = getattr(sk, "inherit", None)
+        if sk.flags[order].any() or (inherit is not None
+                                     and np.any(np.asarray(inherit)[order] != INHERIT_ALL)):
+            return None
+        row = {j: w for w, j in enumerate(order)}
+        walk = np.array([[j, row.get(int(sk.parents[j]), -1), sk.parents[j]] for j in order],
+                        dtype=np.int64).reshape(-1, 3)
+        on_walk = np.array([row[b] for b in ids], dtype=np.int64)
+        members = np.concatenate(self._groups).astype(np.int64)
+        starts = np.cumsum([0] + [len(g) for g in self._groups]).astype(np.int64)
+        position = {b: k for k, b in enumerate(ids)}
+        chains = [[position[j] for j in sk.chain(self._roots[b], b)] for b in ids]
+        path_len = np.array([len(c) for c in chains], dtype=np.int64)
+        paths = np.zeros((len(ids), int(path_len.max())), dtype=np.int64)
+        for k, c in enumerate(chains):
+            paths[k, :len(c)] = c
+        limits = pack_limits(*_limit_arrays(sk, self.bone_ids))
+        scale = np.array([self._scale[b] for b in ids])
+        return (walk, on_walk, members, starts, paths, path_len, limits,
+                np.ascontiguousarray(self.radius), np.ascontiguousarray(self._tol), scale,
+                LIFT_STEPS, CHAIN_ITERATIONS)
+
+    def _fits_kernel(self, pose: Pose, flat: Pose) -> bool:
+        """Whether :meth:`apply` takes the one-call kernel for this pose (see
+        :attr:`solver`): the plan exists, the capsules are not measured in NumPy, no walked
+        bone is sheared, and in 3D the walked bones and the frames they hang in scale
+        evenly (as :class:`bones.ik.Chain` needs)."""
+        if self.solver not in ("auto", "rounds"):
+            raise ValueError(f"solver must be auto or rounds, got {self.solver!r}")
+        plan = self._plan
+        if self.solver == "rounds" or plan is None \
+                or self._numpy_measuring(len(flat.translation)):
+            return False
+        walked = plan[0][:, 0]
+        if getattr(pose, "has_shear", False) and np.any(pose.shear[..., walked, :] != 0):
+            return False
+        if self.skeleton.dim == 2:
+            return True
+        scale = flat.scale[:, walked]
+        if not (np.all(scale > 0) and np.all(np.abs(scale - scale[..., :1])
+                                             <= 1e-9 * scale[..., :1])):
+            return False
+        hung = plan[0][plan[0][:, 1] < 0, 2]
+        hung = hung[hung >= 0]
+        if not hung.size:
+            return True
+        frames = fk(self.skeleton, flat)[:, hung, :3, :3]
+        gram = np.swapaxes(frames, -1, -2) @ frames
+        size = gram[..., :1, :1]
+        return bool(np.all(size > 0) and np.all(np.abs(gram - size * np.eye(3))
+                                                <= 1e-9 * size)
+                    and np.all(np.linalg.det(frames) > 0))
+
+    def _solve_kernel(self, pose: Pose, flat: Pose) -> tuple[NDArray, ...]:
+        """Solve `flat` (rotations turned in place) by the one-call kernel; the measurement
+        of the result as :meth:`_measure` gives it (frames None). The kernel's buffers are
+        kept for the next call of the same batch size."""
+        from bones.physics import _contact_kernels
+
+        sk = self.skeleton
+        n, j, dim = flat.translation.shape
+        if not self._buffers or self._buffers[0] != n:
+            b, c = len(self.bone_ids), len(self._packed)
+            self._buffers = (n, np.empty((n, j, dim + 1, dim + 1)), np.empty((n, b, c)),
+                             np.empty((n, b, c)), np.empty((n, b, c, 3)), np.empty((n, b, 3)),
+                             np.empty((n, b, 3)))
+        world = fk(sk, flat, out=self._buffers[1])
+        state = self._buffers[2:]
+        rows = (n, j, 1 if dim == 2 else 4)
+        given = np.ascontiguousarray(np.reshape(pose.rotation, rows), dtype=np.float64)
+        _contact_kernels.solve(n, (given, flat.rotation.reshape(rows), flat.translation,
+                                   flat.scale, flat.length, world),
+                               (*self._plan, self.iterations), self._packed,
+                               2.5 * float(self._tol.max()), state)
+        return (*state, None)
 
     def _rounds(self, pose: Pose, deepest_first: bool) -> tuple[NDArray, ...]:
         """Rounds of :meth:`_solve_round` on `pose` (in place) until nothing penetrates or
