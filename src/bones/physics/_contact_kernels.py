@@ -23,6 +23,9 @@ from bones.physics.colliders import BOX, CAPSULE, PLANE, SPHERE
 
 #: A 2D chain solve stops after this many steps that bring its effector no nearer.
 STALL_STEPS = 4
+#: Characters of :func:`solve` that share one set of scratch arrays (a thread's unit of
+#: work).
+BLOCK = 32
 
 
 @njit(cache=True, inline="always")
@@ -421,25 +424,52 @@ def _offset(i, j, parent, translation, length):
 def _walk(i, pose, walk, lin, pos):
     """The world transforms of the walked bones of character i from its current rotations
     (the FK rule with every bone following its parent)."""
+    if pose[2].shape[2] == 2:
+        _walk_planar(i, pose, walk, lin, pos)
+        return
     rot, translation, scale, length, world = pose[1], pose[2], pose[3], pose[4], pose[5]
-    planar = translation.shape[2] == 2
     for w in range(walk.shape[0]):
         j = walk[w, 0]
         frame, origin = _hung_from(i, w, walk, world, lin, pos)
-        if planar:
-            c, s = math.cos(rot[i, j, 0]), math.sin(rot[i, j, 0])
-            sx, sy = scale[i, j, 0], scale[i, j, 1]
-            local = ((c * sx, -s * sy, 0.0), (s * sx, c * sy, 0.0), (0.0, 0.0, 1.0))
-        else:
-            q = qv.normalized((rot[i, j, 0], rot[i, j, 1], rot[i, j, 2], rot[i, j, 3]))
-            local = qv.scaled_columns(qv.to_matrix(q), (scale[i, j, 0], scale[i, j, 1],
-                                                        scale[i, j, 2]))
+        q = qv.normalized((rot[i, j, 0], rot[i, j, 1], rot[i, j, 2], rot[i, j, 3]))
+        local = qv.scaled_columns(qv.to_matrix(q), (scale[i, j, 0], scale[i, j, 1],
+                                                    scale[i, j, 2]))
         head = qv.add(origin, qv.mat_vec(frame, _offset(i, j, walk[w, 2], translation,
                                                           length)))
         m = qv.mat_mul(frame, local)
         for r in range(3):
             lin[w, 3 * r], lin[w, 3 * r + 1], lin[w, 3 * r + 2] = m[r][0], m[r][1], m[r][2]
             pos[w, r] = head[r]
+
+
+@njit(cache=True)
+def _walk_planar(i, pose, walk, lin, pos):
+    """:func:`_walk` of a 2D pose, on 2 x 2 linear parts (rows 0, 1 and columns 0, 1 of
+    lin; z stays 0)."""
+    rot, translation, scale, length, world = pose[1], pose[2], pose[3], pose[4], pose[5]
+    for w in range(walk.shape[0]):
+        j, up, parent = walk[w, 0], walk[w, 1], walk[w, 2]
+        if up >= 0:
+            a00, a01, a10, a11 = lin[up, 0], lin[up, 1], lin[up, 3], lin[up, 4]
+            px, py = pos[up, 0], pos[up, 1]
+        elif parent >= 0:
+            m = world[i, parent]
+            a00, a01, a10, a11, px, py = m[0, 0], m[0, 1], m[1, 0], m[1, 1], m[0, 2], m[1, 2]
+        else:
+            a00, a01, a10, a11, px, py = 1.0, 0.0, 0.0, 1.0, 0.0, 0.0
+        ox = translation[i, j, 0] + (length[i, parent] if parent >= 0 else 0.0)
+        oy = translation[i, j, 1]
+        c, s = math.cos(rot[i, j, 0]), math.sin(rot[i, j, 0])
+        sx, sy = scale[i, j, 0], scale[i, j, 1]
+        lin[w, 0] = (a00 * c + a01 * s) * sx
+        lin[w, 1] = (a01 * c - a00 * s) * sy
+        lin[w, 3] = (a10 * c + a11 * s) * sx
+        lin[w, 4] = (a11 * c - a10 * s) * sy
+        lin[w, 2] = lin[w, 5] = lin[w, 6] = lin[w, 7] = 0.0
+        lin[w, 8] = 1.0
+        pos[w, 0] = a00 * ox + a01 * oy + px
+        pos[w, 1] = a10 * ox + a11 * oy + py
+        pos[w, 2] = 0.0
 
 
 @njit(cache=True)
@@ -472,7 +502,8 @@ def _lift2d_chain(i, k, path, pose, plan, ids, s, target, tol, keep_short, lin, 
         plan[10]
     rot, translation, scale, length = pose[1], pose[2], pose[3], pose[4]
     n = path.shape[0]
-    theta, out, offset, scl, lo, hi, heads, pre, jac, frame = work
+    theta, out, offset, scl, lo, hi = work[0], work[1], work[2], work[3], work[4], work[5]
+    heads, pre, jac, frame = work[6], work[7], work[8], work[9]
     w0 = on_walk[path[0]]
     m, origin = _hung_from(i, w0, walk, pose[5], lin, pos)
     frame[0, 0], frame[0, 1], frame[0, 2] = m[0][0], m[0][1], origin[0]
@@ -546,25 +577,28 @@ def _lift3d_chain(i, k, path, pose, plan, ids, s, target, tol, keep_short, lin, 
 
 
 @njit(cache=True)
-def _lift(i, k, path, start, col, depth, pose, plan, state, keep_short, lin, pos, work):
+def _lift(i, k, path, start, col, depth, pose, plan, state, keep_short, lin, pos, work,
+          stale):
     """Move contact bone k's deepest point against collider `col` (as measured) out along
     the collider's normal onto the surface by turning the chain path[start:] of character
     i; returns whether it fell short (its nearest approach taken where `keep_short`, else
-    the rotations kept)."""
+    the rotations kept). stale: whether an earlier lift turned bones since lin and pos were
+    walked."""
     walk, on_walk, tols = plan[0], plan[1], plan[8]
     param, normal, heads, tails = state[1], state[2], state[3], state[4]
     tol = tols[k]
     s = param[i, k, col]
     out = -depth + 2.0 * tol
-    target = np.empty(3)
+    target, ids = work[13], work[12]
     for r in range(3):
         target[r] = heads[i, k, r] + s * (tails[i, k, r] - heads[i, k, r]) \
             + out * normal[i, k, col, r]
     chain = path[start:]
-    ids = np.empty(chain.shape[0], dtype=np.int64)
     for x in range(chain.shape[0]):
         ids[x] = walk[on_walk[chain[x]], 0]
-    _walk(i, pose, walk, lin, pos)   # the frames as earlier lifts of this round left them
+    ids = ids[:chain.shape[0]]
+    if stale:   # the frames as earlier lifts of this round left them
+        _walk(i, pose, walk, lin, pos)
     if pose[2].shape[2] == 2:
         return _lift2d_chain(i, k, chain, pose, plan, ids, s, target, tol, keep_short, lin,
                              pos, work)
@@ -577,8 +611,8 @@ def _round(i, pose, plan, state, deepest_first, lin, pos, work, touching):
     members, starts, paths, path_len, tols = plan[2], plan[3], plan[4], plan[5], plan[8]
     dist = state[0]
     n_colliders = dist.shape[2]
-    deepest = np.empty(members.shape[0])
-    col = np.empty(members.shape[0], dtype=np.int64)
+    deepest, col = work[10], work[11]
+    lifted = False
     for k in range(members.shape[0]):
         c_best = 0
         for c in range(1, n_colliders):
@@ -608,9 +642,11 @@ def _round(i, pose, plan, state, deepest_first, lin, pos, work, touching):
             if start == path.shape[0] - 1 and state[1][i, k, col[k]] <= 0.0:
                 start = 0
         short = _lift(i, k, path, start, col[k], deepest[k], pose, plan, state, start == 0,
-                      lin, pos, work)
+                      lin, pos, work, lifted)
+        lifted = True
         if start != 0 and short:   # the shorter chain could not: all of it
-            _lift(i, k, path, 0, col[k], deepest[k], pose, plan, state, True, lin, pos, work)
+            _lift(i, k, path, 0, col[k], deepest[k], pose, plan, state, True, lin, pos, work,
+                  True)
 
 
 @njit(cache=True)
@@ -661,21 +697,23 @@ def solve(pose, plan, colliders, cutoff, state):
     lifted by the bones below the lowest one touching, the better kept."""
     n = pose[0].shape[0]
     n_bones, n_colliders = plan[1].shape[0], colliders.shape[0]
-    blocks = (n + 7) // 8
+    blocks = (n + BLOCK - 1) // BLOCK
     for block in prange(blocks):
         lin = np.empty((plan[0].shape[0], 9))
         pos = np.empty((plan[0].shape[0], 3))
         k_max = plan[4].shape[1]
         work = (np.empty(k_max), np.empty(k_max), np.empty((k_max, 2)), np.empty((k_max, 2)),
                 np.empty(k_max), np.empty(k_max), np.empty((k_max, 2)), np.empty((k_max, 4)),
-                np.empty((k_max, 2)), np.empty((3, 3)))
+                np.empty((k_max, 2)), np.empty((3, 3)), np.empty(n_bones),
+                np.empty(n_bones, dtype=np.int64), np.empty(k_max, dtype=np.int64),
+                np.empty(3))
         touching = np.empty(n_bones, dtype=np.bool_)
         kept = (np.empty((1, n_bones, n_colliders)), np.empty((1, n_bones, n_colliders)),
                 np.empty((1, n_bones, n_colliders, 3)), np.empty((1, n_bones, 3)),
                 np.empty((1, n_bones, 3)))
         turned = np.empty((n_bones, pose[0].shape[2]))
         walk, on_walk = plan[0], plan[1]
-        for i in range(8 * block, min(8 * block + 8, n)):
+        for i in range(BLOCK * block, min(BLOCK * block + BLOCK, n)):
             worst = _rounds(i, pose, plan, colliders, cutoff, state, True, lin, pos, work,
                             touching)
             if worst >= -1.0:

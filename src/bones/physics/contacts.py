@@ -438,6 +438,7 @@ class Contacts:
         onto the surface by the whole chain above it; else its highest penetrating bone is,
         by the bones below the lowest one already touching (so a touch made in an earlier
         round is kept; the whole chain where those cannot)."""
+        touching = dist.min(axis=2) <= 2.5 * self._tol   # (N, B), before the round
         for group in self._groups:
             d = dist[:, group, :]
             col = np.argmin(d, axis=2)
@@ -446,7 +447,6 @@ class Contacts:
             inside = deepest < -tol
             if not inside.any():
                 continue
-            touching = deepest <= 2.5 * tol
             chars = np.flatnonzero(inside.any(axis=1))
             first = np.argmin(deepest[chars], axis=1) if deepest_first else \
                 np.argmax(inside[chars], axis=1)
@@ -455,7 +455,7 @@ class Contacts:
                 k = int(group[g])
                 top = self._roots[int(self.bone_ids[k])]
                 roots = np.full(len(sel), top) if deepest_first else \
-                    self._chain_roots(k, group, touching[sel], param[sel, k, col[sel, g]])
+                    self._chain_roots(k, touching[sel], param[sel, k, col[sel, g]])
                 for root in np.unique(roots):
                     these = sel[roots == root]
                     short = self._lift(pose, int(root), k, these, col[these, g],
@@ -466,14 +466,14 @@ class Contacts:
                         self._lift(pose, top, k, these, col[these, g], deepest[these, g],
                                    param, normal, heads, tails, frames, float(tol[g]), True)
 
-    def _chain_roots(self, k: int, group: NDArray, touching: NDArray, s: NDArray
-                     ) -> NDArray[np.int64]:
+    def _chain_roots(self, k: int, touching: NDArray, s: NDArray) -> NDArray[np.int64]:
         """Per character, the first bone of the chain that lifts contact bone k (position k in
-        bone_ids): the one below the lowest touching ancestor in `group`, or the group's root;
-        never bone k alone where its touch is at its head (turning it would not move it)."""
+        bone_ids): the one below the lowest touching ancestor in its chain (touching (M, B):
+        per contact bone), or the chain's root; never bone k alone where its touch is at its
+        head (turning it would not move it)."""
         b = int(self.bone_ids[k])
         path = self.skeleton.chain(self._roots[b], b)
-        position = {int(self.bone_ids[m]): i for i, m in enumerate(group)}
+        position = {int(m): i for i, m in enumerate(self.bone_ids)}
         roots = np.full(len(touching), path[0], dtype=np.int64)
         for above, below in itertools.pairwise(path):
             roots = np.where(touching[:, position[above]], below, roots)
