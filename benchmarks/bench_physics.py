@@ -4,7 +4,8 @@ run (microseconds per frame, median and range of three runs).
 Springs: 1,000 characters x 10 chains x 8 bones (3D), one 60 Hz frame each call: the Numba
 kernels against the NumPy reference (``backend = "numpy"``), with the FK the step needs
 shown on its own. Contacts: 1,000 kicking characters (the tutorial's human, each at its own
-moment of the kick) against 4 colliders.
+moment of the kick) against 4 colliders: the one-call kernel against the Python rounds
+(``solver = "rounds"``) and the measuring kernel against its NumPy reference.
 
     python benchmarks/bench_physics.py [--busy N]
 """
@@ -108,31 +109,42 @@ def contacts_section() -> None:
                  Sphere((35.0, -85.0), 4.0, name="ball"),
                  Plane((0.0, -102.0), (0.0, 1.0), name="floor"),
                  Box((-60.0, -92.0), (8.0, 8.0), 0.1, name="crate")]
-    contacts = Contacts(s, colliders, bones=["RThigh", "RShin", "RFoot", "LThigh", "LShin",
-                                             "LFoot"])
-    contacts.apply(pose)
-    touching = int((contacts.query(pose).distance < 0).any(axis=(1, 2)).sum())
-    solved = three_runs(lambda: contacts.apply(pose), repeat=3)
-    share = measuring_share(contacts, pose)
-    query = three_runs(lambda: contacts.query(pose))
-    reference = Contacts(s, colliders, bones=["RThigh", "RShin", "RFoot", "LThigh", "LShin",
-                                              "LFoot"])
-    reference.backend = "numpy"
+    legs = ["RThigh", "RShin", "RFoot", "LThigh", "LShin", "LFoot"]
+
+    def make(solver: str = "auto", backend: str = "auto", away: bool = False) -> Contacts:
+        # away: the same colliders moved out of reach (the frame is all measuring)
+        placed = [Plane((600.0, 0.0), (-1.0, 0.0))] * len(colliders) if away else colliders
+        contacts = Contacts(s, placed, bones=legs)
+        contacts.solver, contacts.backend = solver, backend
+        contacts.apply(pose)
+        return contacts
+
+    kernel, rounds, away = make(), make("rounds"), make(away=True)
+    touching = int((kernel.query(pose).distance < 0).any(axis=(1, 2)).sum())
+    solved = three_runs(lambda: kernel.apply(pose), repeat=3)
+    apart = three_runs(lambda: away.apply(pose), repeat=3)
+    before = three_runs(lambda: rounds.apply(pose), repeat=3)
+    share = measuring_share(rounds, pose)
+    query = three_runs(lambda: kernel.query(pose))
+    reference = make(backend="numpy")
     query_np = three_runs(lambda: reference.query(pose))
     print(f"\ncontacts: {CHARACTERS} kicking characters (6 capsules each) against "
           f"{len(colliders)} colliders; {touching} of them penetrate")
-    print(f"  apply (measure + chain solves)       {spread(solved, 1e6, 'us per frame')}"
-          "   (aim: <= 5000 us)")
-    print(f"    of which measuring (FK + kernel)   {100 * share:.0f}%, solving and the rest "
-          f"{100 * (1 - share):.0f}%")
-    print(f"  measuring alone, Numba kernel        {spread(query, 1e6, 'us')}")
-    print(f"  measuring alone, NumPy reference     {spread(query_np, 1e6, 'us')}"
+    print(f"  apply, one kernel call (measure + chain solves)  {spread(solved, 1e6, 'us')}"
+          "   (aim: <= 5000 us per frame)")
+    print(f"    the same frame with nothing in reach           {spread(apart, 1e6, 'us')}"
+          "   (FK, the walk and the distances alone)")
+    print(f"  apply, Python rounds (solver='rounds')           {spread(before, 1e6, 'us')}"
+          f"   ({before[0] / solved[0]:.2f}x the kernel call)")
+    print(f"    of which measuring (FK + distance kernel)      {100 * share:.0f}%")
+    print(f"  measuring alone (query), Numba kernel            {spread(query, 1e6, 'us')}")
+    print(f"  measuring alone (query), NumPy reference         {spread(query_np, 1e6, 'us')}"
           f"   ({query_np[0] / query[0]:.1f}x the kernel)")
 
 
 def measuring_share(contacts: Contacts, pose: bones.Pose, calls: int = 9) -> float:
-    """The fraction of :meth:`Contacts.apply`'s time spent measuring (FK and the distance
-    kernel), over `calls` calls."""
+    """The fraction of the Python rounds' :meth:`Contacts.apply` time spent measuring (FK
+    and the distance kernel), over `calls` calls."""
     measure = contacts._measure
     spent = [0.0]
 

@@ -239,3 +239,15 @@ def test_bad_solver_names_the_attribute():
     contacts.solver = "fast"
     with pytest.raises(ValueError, match="solver must be auto or rounds"):
         contacts.apply(skeleton.rest_pose())
+
+
+def test_3d_unevenly_scaled_frame_goes_to_the_chain_path():
+    """A 3D leg hanging from an unevenly scaled hip: the kernel leaves it to the rounds,
+    whose bones.ik.Chain names the problem (a 3D chain needs uniform scales)."""
+    skeleton = leg3d()
+    animated = swung(skeleton, 8, seed=4)
+    animated.scale[:, 0] = (1.0, 2.0, 1.0)
+    contacts = Contacts(skeleton, [COLLIDERS[0]], bones=LEG3D, radius=0.3)
+    contacts.backend = "numba"
+    with pytest.raises(ValueError, match="uniform positive scale"):
+        contacts.apply(animated)

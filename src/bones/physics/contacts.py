@@ -283,7 +283,7 @@ class Contacts:
         measured = None
         if len(self._packed) and self._fits_kernel(pose, flat):
             measured = self._solve_kernel(pose, flat)
-        elif len(self._packed):
+        if measured is None and len(self._packed):
             measured = self._rounds(current, deepest_first=True)
             worst = self._worst(measured[0])
             left = np.flatnonzero(worst < -1.0)
@@ -349,8 +349,8 @@ class Contacts:
     def _fits_kernel(self, pose: Pose, flat: Pose) -> bool:
         """Whether :meth:`apply` takes the one-call kernel for this pose (see
         :attr:`solver`): the plan exists, the capsules are not measured in NumPy, no walked
-        bone is sheared, and in 3D the walked bones and the frames they hang in scale
-        evenly (as :class:`bones.ik.Chain` needs)."""
+        bone is sheared, and in 3D the walked bones scale evenly (as :class:`bones.ik.Chain`
+        needs; the frames they hang in are checked by :meth:`_solve_kernel`)."""
         if self.solver not in ("auto", "rounds"):
             raise ValueError(f"solver must be auto or rounds, got {self.solver!r}")
         plan = self._plan
@@ -363,24 +363,28 @@ class Contacts:
         if self.skeleton.dim == 2:
             return True
         scale = flat.scale[:, walked]
-        if not (np.all(scale > 0) and np.all(np.abs(scale - scale[..., :1])
-                                             <= 1e-9 * scale[..., :1])):
-            return False
-        hung = plan[0][plan[0][:, 1] < 0, 2]
+        return bool(np.all(scale > 0) and np.all(np.abs(scale - scale[..., :1])
+                                                 <= 1e-9 * scale[..., :1]))
+
+    def _even_frames(self, world: NDArray[np.float64]) -> bool:
+        """Whether the 3D frames the walked bones hang in (world (N, J, 4, 4) from FK) are
+        rotations times uniform positive scales."""
+        hung = self._plan[0][self._plan[0][:, 1] < 0, 2]
         hung = hung[hung >= 0]
         if not hung.size:
             return True
-        frames = fk(self.skeleton, flat)[:, hung, :3, :3]
+        frames = world[:, hung, :3, :3]
         gram = np.swapaxes(frames, -1, -2) @ frames
         size = gram[..., :1, :1]
         return bool(np.all(size > 0) and np.all(np.abs(gram - size * np.eye(3))
                                                 <= 1e-9 * size)
                     and np.all(np.linalg.det(frames) > 0))
 
-    def _solve_kernel(self, pose: Pose, flat: Pose) -> tuple[NDArray, ...]:
+    def _solve_kernel(self, pose: Pose, flat: Pose) -> tuple[NDArray, ...] | None:
         """Solve `flat` (rotations turned in place) by the one-call kernel; the measurement
-        of the result as :meth:`_measure` gives it (frames None). The kernel's buffers are
-        kept for the next call of the same batch size."""
+        of the result as :meth:`_measure` gives it (frames None), or None (nothing done)
+        where a 3D frame is not evenly scaled. The kernel's buffers are kept for the next
+        call of the same batch size."""
         from bones.physics import _contact_kernels
 
         sk = self.skeleton
@@ -391,6 +395,8 @@ class Contacts:
                              np.empty((n, b, c)), np.empty((n, b, c, 3)), np.empty((n, b, 3)),
                              np.empty((n, b, 3)))
         world = fk(sk, flat, out=self._buffers[1])
+        if dim == 3 and not self._even_frames(world):
+            return None
         state = self._buffers[2:]
         rows = (n, j, 1 if dim == 2 else 4)
         given = np.ascontiguousarray(np.reshape(pose.rotation, rows), dtype=np.float64)
