@@ -245,6 +245,15 @@ def _across(seg, ab):
     return qv.scaled(n, 1.0 / qv.norm(n))
 
 
+@njit(cache=True, inline="always")
+def _packed_row(colliders, c):
+    """Collider c's packed row as a tuple (read once; a row view of the array would cost a
+    reference count per use)."""
+    r = colliders
+    return (r[c, 0], r[c, 1], r[c, 2], r[c, 3], r[c, 4], r[c, 5], r[c, 6], r[c, 7], r[c, 8],
+            r[c, 9], r[c, 10], r[c, 11])
+
+
 @njit(cache=True)
 def measure_row(i, heads, tails, radii, colliders, cutoff, dist, param, normal):
     """Row i (one character) of :func:`query`."""
@@ -252,7 +261,7 @@ def measure_row(i, heads, tails, radii, colliders, cutoff, dist, param, normal):
         h = (heads[i, b, 0], heads[i, b, 1], heads[i, b, 2])
         t = (tails[i, b, 0], tails[i, b, 1], tails[i, b, 2])
         for c in range(colliders.shape[0]):
-            d, s, nrm = deepest(colliders[c], h, t, cutoff + radii[b])
+            d, s, nrm = deepest(_packed_row(colliders, c), h, t, cutoff + radii[b])
             dist[i, b, c] = d - radii[b]
             param[i, b, c] = s
             normal[i, b, c, 0] = nrm[0]
@@ -453,8 +462,8 @@ def _walk_planar(i, pose, walk, lin, pos):
             a00, a01, a10, a11 = lin[up, 0], lin[up, 1], lin[up, 3], lin[up, 4]
             px, py = pos[up, 0], pos[up, 1]
         elif parent >= 0:
-            m = world[i, parent]
-            a00, a01, a10, a11, px, py = m[0, 0], m[0, 1], m[1, 0], m[1, 1], m[0, 2], m[1, 2]
+            a00, a01, px = world[i, parent, 0, 0], world[i, parent, 0, 1], world[i, parent, 0, 2]
+            a10, a11, py = world[i, parent, 1, 0], world[i, parent, 1, 1], world[i, parent, 1, 2]
         else:
             a00, a01, a10, a11, px, py = 1.0, 0.0, 0.0, 1.0, 0.0, 0.0
         ox = translation[i, j, 0] + (length[i, parent] if parent >= 0 else 0.0)
