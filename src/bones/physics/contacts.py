@@ -324,9 +324,7 @@ class Contacts:
                 walked.add(a)
                 a = int(sk.parents[a])
         order = sorted(walked)   # parents first (parents[i] < i)
-        inherit = getattr(sk, "inherit", None)
-        if sk.flags[order].any() or (inherit is not None
-                                     and np.any(np.asarray(inherit)[order] != INHERIT_ALL)):
+        if not self._plain(order):
             return None
         row = {j: w for w, j in enumerate(order)}
         walk = np.array([[j, row.get(int(sk.parents[j]), -1), sk.parents[j]] for j in order],
@@ -345,6 +343,13 @@ class Contacts:
         return (walk, on_walk, members, starts, paths, path_len, limits,
                 np.ascontiguousarray(self.radius), np.ascontiguousarray(self._tol), scale,
                 LIFT_STEPS, CHAIN_ITERATIONS)
+
+    def _plain(self, ids: list[int]) -> bool:
+        """Whether bones `ids` follow their parents plainly: no absolute flag, every inherit
+        bit (``Skeleton.inherit`` where the skeleton has it)."""
+        inherit = getattr(self.skeleton, "inherit", None)
+        return not self.skeleton.flags[ids].any() and (
+            inherit is None or not np.any(np.asarray(inherit)[ids] != INHERIT_ALL))
 
     def _fits_kernel(self, pose: Pose, flat: Pose) -> bool:
         """Whether :meth:`apply` takes the one-call kernel for this pose (see
@@ -521,8 +526,8 @@ class Contacts:
     def _plan2d(self, root: int, bone: int) -> tuple | None:
         """For the 2D chain solve of root..bone, (ids, parents, which have a parent, the
         column of the root's parent in the measured frames or -1, min angles, max angles),
-        kept; None where the chain does not take it: a 3D skeleton, bones that do not inherit
-        their parent's angle and position, or a root whose parent another chain turns."""
+        kept; None where the chain does not take it: a 3D skeleton, bones that do not follow
+        their parents plainly (:meth:`_plain`), or a root whose parent another chain turns."""
         key = (root, bone)
         if key in self._plans:
             return self._plans[key]
@@ -530,8 +535,7 @@ class Contacts:
         ids = list(sk.chain(root, bone))
         parent = int(sk.parents[root])
         plan = None
-        if sk.dim == 2 and not sk.flags[ids].any() and (parent < 0
-                                                        or parent not in self._roots):
+        if sk.dim == 2 and self._plain(ids) and (parent < 0 or parent not in self._roots):
             parents = sk.parents[ids]
             plan = (ids, parents, parents >= 0,
                     self._frame_bones.index(parent) if parent >= 0 else -1,
