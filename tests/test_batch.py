@@ -149,6 +149,39 @@ def test_files_whose_worker_a_neighbour_killed_run_again_alone(library, client, 
     assert all(r["status"] == "ok" for name, r in rows.items() if name != victim.name)
 
 
+def test_rows_of_a_task_whose_worker_died_after_it_finished_still_arrive(library, client,
+                                                                        tmp_path):
+    files = library["good"][80:84]
+    groups = engine.group_inputs(discover([str(p) for p in files]), max_files=2)
+    tasks = engine.Tasks(client, make_job("info"), groups, None, None)
+    first = next(iter(tasks.pending))
+    first.result(timeout=60)                  # finished, its rows held by one worker
+    holder = next(iter(client.who_has([first])[first.key]))
+    pid = client.run(os.getpid, workers=[holder])[holder]
+    os.kill(pid, signal.SIGKILL)
+    rows = list(tasks.rows())
+    assert sorted(Path(r["file"]).name for r in rows) == sorted(p.name for p in files)
+    assert all(r["status"] == "ok" for r in rows)
+    assert not tasks.pending
+
+
+def test_a_result_lost_twice_is_one_error_row_per_file(library, client, monkeypatch):
+    files = library["good"][84:90]
+    groups = engine.group_inputs(discover([str(p) for p in files]), max_files=3)
+
+    def lost(self, future):
+        raise engine.LostResultError(future.key)
+
+    monkeypatch.setattr(engine.Tasks, "_result", lost)
+    tasks = engine.Tasks(client, make_job("info"), groups, None, None)
+    rows = list(tasks.rows())
+    assert sorted(Path(r["file"]).name for r in rows) == sorted(p.name for p in files)
+    for row in rows:
+        assert row["status"] == "error" and row["error"] == "LostResult"
+        assert row["file"] in row["message"] and "lost twice" in row["message"]
+    assert tasks.submitted == 2 * len(groups)       # each group ran once more, no more
+
+
 def test_a_cluster_left_without_workers_stops_the_batch_with_an_error(library):
     cluster = LocalCluster(n_workers=0, processes=False, dashboard_address=":0")
     with Client(cluster) as c:

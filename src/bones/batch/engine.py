@@ -3,7 +3,9 @@
 streamed back as they finish; a task whose worker died twice split into single files, and a
 single file whose worker died run again alone (a worker holds more than the task it runs, so
 one file that kills its worker can take a neighbour's task down with it), so only the file
-that kills its worker is lost."""
+that kills its worker is lost. No call waits for ever: a finished task's rows that cannot be
+fetched (its worker died after it finished) run once more, then are error rows, and a cluster
+left without workers stops the batch with an error."""
 
 from __future__ import annotations
 
@@ -43,14 +45,29 @@ LOCAL_CONFIG = {"distributed.scheduler.allowed-failures": ALLOWED_FAILURES,
 
 #: Seconds a batch waits with tasks left and no worker in the cluster before it stops with
 #: an error (a nanny that could not restart its worker, workers killed from outside); an
-#: adaptive cluster that scales up from none has this long to start one.
+#: adaptive cluster that scales up from none has this long to start one. The time counts
+#: from the last sign of a worker: one seen in the cluster, one joining it (a worker that
+#: joins and dies between two looks counts), or a task finishing.
 NO_WORKER_LIMIT = 120.0
+#: The limit instead while a local cluster's nannies are alive, each restarting the worker it
+#: lost: a restart takes minutes on a machine loaded far past its cores.
+RESTART_LIMIT = 600.0
 #: Seconds between looks at the cluster while no task finishes.
 WATCH_INTERVAL = 1.0
+#: Seconds the rows of a finished task may take to arrive before they count as lost (their
+#: worker died after the task finished, and Dask would wait for ever for a recompute).
+RESULT_LIMIT = 60.0
 
 #: The message of a file whose worker died on each try.
 WORKER_DIED = ("{}: the worker process died twice on this file (a crash, the worker's memory "
                "limit or a file stuck past its time limit)")
+#: The message of a file whose task finished twice but whose rows could not be fetched.
+RESULT_LOST = ("{}: the task finished but its result was lost twice (the worker holding it "
+               "died or did not answer within {:g} s)")
+
+
+class LostResultError(Exception):
+    """The rows of a finished task could not be fetched from the cluster."""
 
 
 def default_workers() -> int:
@@ -159,6 +176,8 @@ class Tasks:
         self.pending: dict[Any, list[Input]] = {}
         self.suspects: list[Input] = []     # single files whose worker died beside others
         self.alone = False                  # True once suspects run one at a time
+        self.lost: set[tuple[str, ...]] = set()     # groups whose result was lost once
+        self.worker_seen = time.monotonic()         # the last sign of a worker
         self.done = as_completed()
         for group in groups:
             self._submit(group)
@@ -173,11 +192,22 @@ class Tasks:
         self.submitted += 1
 
     def rows(self) -> Iterator[dict[str, Any]]:
-        yield from self._rows()
-        self.alone = True
-        while self.suspects:
-            self._submit([self.suspects.pop(0)])
+        self.client.subscribe_topic("all", self._on_event)
+        try:
             yield from self._rows()
+            self.alone = True
+            while self.suspects:
+                self._submit([self.suspects.pop(0)])
+                yield from self._rows()
+        finally:
+            self.client.unsubscribe_topic("all")
+
+    def _on_event(self, event: tuple[float, Any]) -> None:
+        """A scheduler event (called on the client's event loop): a worker joining the
+        cluster is a sign of a worker, even where it dies before the next look."""
+        _, message = event
+        if isinstance(message, dict) and message.get("action") == "add-worker":
+            self.worker_seen = time.monotonic()
 
     def _rows(self) -> Iterator[dict[str, Any]]:
         """The rows of the tasks in flight as they finish; a single file whose worker died
@@ -187,7 +217,17 @@ class Tasks:
         for future in self._finished():
             group = self.pending.pop(future)
             try:
-                rows = future.result()
+                rows = self._result(future)
+            except LostResultError:
+                future.cancel()
+                paths = tuple(str(item.path) for item in group)
+                if paths not in self.lost:
+                    self.lost.add(paths)
+                    self._submit(group)
+                    continue
+                rows = [failed_row(item, "LostResult", RESULT_LOST.format(item.path,
+                                                                          RESULT_LIMIT))
+                        for item in group]
             except KilledWorker:
                 if len(group) > 1:         # find the file that kills its worker
                     for item in group:
@@ -204,14 +244,27 @@ class Tasks:
                 future.release()
             yield from rows
 
+    def _result(self, future: Any) -> list[dict[str, Any]]:
+        """The rows of a finished task, waiting at most :data:`RESULT_LIMIT` seconds;
+        LostResultError where Dask lost them (their worker died) or they do not come."""
+        deadline = time.monotonic() + RESULT_LIMIT
+        while True:
+            try:
+                return future.result(timeout=WATCH_INTERVAL)
+            except TimeoutError:
+                if future.status == "lost" or time.monotonic() >= deadline:
+                    raise LostResultError(future.key) from None
+
     def _finished(self) -> Iterator[Any]:
-        """Each future as it finishes. RuntimeError where tasks are left and the cluster has
-        had no worker for :attr:`no_worker_limit` seconds (Dask would wait for ever)."""
+        """Each future as it finishes. RuntimeError where tasks are left and no worker has
+        been seen for :attr:`no_worker_limit` seconds (:data:`RESTART_LIMIT` while local
+        nannies are restarting their workers), where Dask would wait for ever."""
         from distributed import wait
 
-        without_workers = None
+        self.worker_seen = time.monotonic()
         while not self.done.is_empty():
             if self.done.has_ready():
+                self.worker_seen = time.monotonic()
                 yield from self.done.next_batch(block=False)
                 continue
             try:
@@ -219,17 +272,27 @@ class Tasks:
             except TimeoutError:
                 pass
             else:
+                self.worker_seen = time.monotonic()
                 yield from self.done.next_batch(block=True)
                 continue
             if self.client.nthreads():
-                without_workers = None
+                self.worker_seen = time.monotonic()
                 continue
-            now = time.monotonic()
-            without_workers = now if without_workers is None else without_workers
-            if now - without_workers >= self.no_worker_limit:
+            limit = RESTART_LIMIT if self._restarting() else self.no_worker_limit
+            if time.monotonic() - self.worker_seen >= limit:
                 left = sum(len(group) for group in self.pending.values())
-                raise RuntimeError(f"the Dask cluster has had no worker for "
-                                   f"{self.no_worker_limit:g} s; {left} files were not run")
+                raise RuntimeError(f"the Dask cluster has had no worker for {limit:g} s; "
+                                   f"{left} files were not run")
+
+    def _restarting(self) -> bool:
+        """Whether the client's local cluster has nannies alive (each restarting the worker
+        process it lost); False for a cluster reached by address."""
+        from distributed import Nanny
+        from distributed.core import Status
+
+        cluster = getattr(self.client, "cluster", None)
+        nannies = getattr(cluster, "workers", {}).values()
+        return any(isinstance(n, Nanny) and n.status == Status.running for n in nannies)
 
     def cancel(self) -> None:
         self.suspects.clear()
