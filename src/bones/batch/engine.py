@@ -91,6 +91,11 @@ def local_cluster(workers: int | None = None, *, memory_limit: str | int | None 
     n = default_workers() if workers is None else workers
     if n < 1:
         raise ValueError(f"--workers must be at least 1, got {n}")
+    # A local cluster closes the nanny of a worker that has not come back within Dask's
+    # lost-worker timeout (15 s), read when the worker leaves, long after the cluster starts:
+    # on a loaded machine a restart takes longer, and the cluster would be left without
+    # workers. Nannies get RESTART_LIMIT seconds instead, for the rest of the process.
+    dask.config.set({"distributed.deploy.lost-worker-timeout": f"{RESTART_LIMIT:g}s"})
     with dask.config.set(LOCAL_CONFIG):
         return LocalCluster(n_workers=n, threads_per_worker=1, processes=True,
                             memory_limit=memory_limit if memory_limit is not None else "auto",
@@ -178,6 +183,7 @@ class Tasks:
         self.alone = False                  # True once suspects run one at a time
         self.lost: set[tuple[str, ...]] = set()     # groups whose result was lost once
         self.worker_seen = time.monotonic()         # the last sign of a worker
+        self.watching = False                       # True while subscribed to events
         self.done = as_completed()
         for group in groups:
             self._submit(group)
@@ -193,6 +199,7 @@ class Tasks:
 
     def rows(self) -> Iterator[dict[str, Any]]:
         self.client.subscribe_topic("all", self._on_event)
+        self.watching = True
         try:
             yield from self._rows()
             self.alone = True
@@ -200,6 +207,12 @@ class Tasks:
                 self._submit([self.suspects.pop(0)])
                 yield from self._rows()
         finally:
+            self._stop_watching()
+
+    def _stop_watching(self) -> None:
+        """Stop taking the scheduler's events (the batch ended or was cancelled)."""
+        if self.watching:
+            self.watching = False
             self.client.unsubscribe_topic("all")
 
     def _on_event(self, event: tuple[float, Any]) -> None:
@@ -295,6 +308,7 @@ class Tasks:
         return any(isinstance(n, Nanny) and n.status == Status.running for n in nannies)
 
     def cancel(self) -> None:
+        self._stop_watching()
         self.suspects.clear()
         if self.pending:
             self.client.cancel(list(self.pending))
