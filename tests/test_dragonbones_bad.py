@@ -128,13 +128,30 @@ def test_values_of_the_wrong_type(tmp_path, where, value, expect):
     _error(path, "armature 'hero'", expect)
 
 
-def test_a_missing_png_warns_and_loads_untextured(tmp_path):
+def test_a_missing_png_warns_and_keeps_the_page_and_regions(tmp_path):
     path = _write(tmp_path, _doc())
     (tmp_path / "hero_tex.png").unlink()
     with pytest.warns(bones.FormatWarning, match="missing"):
         asset = bones.load(path)
-    assert asset.atlas is None and asset.slots is not None
+    page = asset.atlas.pages[0]
+    assert (page.image_path, page.width, page.height) == ("hero_tex.png", 64, 64)
+    region = asset.atlas.region("arm_img")
+    assert (region.page, region.width, region.height) == (page, 20, 8)
+    attachment = asset.slots.attachment(0, "arm_img")
+    assert (attachment.width, attachment.height) == (20, 8)
     _error(path, "missing", strict=True)
+
+
+def test_a_missing_png_without_a_page_size_takes_the_regions_extent(tmp_path):
+    path = _write(tmp_path, _doc())
+    (tmp_path / "hero_tex.png").unlink()
+    tex = json.loads((tmp_path / "hero_tex.json").read_text())
+    del tex["width"], tex["height"]
+    tex["SubTexture"].append({"name": "leg", "x": 30, "y": 10, "width": 6, "height": 40})
+    (tmp_path / "hero_tex.json").write_text(json.dumps(tex))
+    with pytest.warns(bones.FormatWarning, match="missing"):
+        page = bones.load(path).atlas.pages[0]
+    assert (page.width, page.height) == (36, 50)
 
 
 def test_choosing_an_armature(tmp_path):

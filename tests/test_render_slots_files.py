@@ -69,9 +69,6 @@ def test_atlas_png_missing_at_render_time_draws_untextured_with_a_warning(tmp_pa
     assert (img[ink].min(-1) > 240).mean() > 0.9     # white quads: the slots' colours only
 
 
-@pytest.mark.xfail(reason="the DragonBones reader keeps no atlas when the page PNG is "
-                   "missing, so its region attachments have no size (io/dragonbones/atlas.py "
-                   "read_atlas should keep the page and regions of the _tex.json)")
 def test_missing_atlas_png_renders_untextured_with_the_readers_warning(tmp_path):
     for name in ("mecha_1406_ske.json", "mecha_1406_tex.json"):
         shutil.copy(data_file("dragonbones", name), tmp_path / name)

@@ -16,13 +16,16 @@ def register(sub: argparse._SubParsersAction) -> None:
     known = ", ".join(f"{f.name} ({' '.join(f.suffixes)})" for f in FORMATS if f.write)
     p = sub.add_parser("convert", help="between any two supported formats",
                        description="Read IN (any supported format) and write OUT in the "
-                       "format its suffix names, printing a note for everything OUT's format "
-                       f"cannot hold, then what OUT holds as read back. Formats: {known}.")
+                       "format its suffix names (the longest suffix that ends the name: "
+                       "hero_ske.json is DragonBones, other .json names bones' native format), "
+                       "printing a note for everything OUT's format cannot hold, then what OUT "
+                       f"holds as read back. Formats: {known}. Spine JSON has no suffix of its "
+                       "own: write it with --to spine.")
     p.add_argument("input", metavar="IN", help="the file to read")
     p.add_argument("output", metavar="OUT", help="the file to write (atomically; never the "
                    "input itself, by any name)")
     p.add_argument("--to", dest="format", help="the output format by name, whatever the "
-                   "suffix says")
+                   "suffix says (needed for Spine JSON: --to spine)")
     add_read_options(p)
     p.set_defaults(run=run)
 

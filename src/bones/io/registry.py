@@ -60,9 +60,18 @@ def format_named(name: str) -> Format:
 
 
 def format_for_suffix(path: str | os.PathLike) -> Format | None:
-    """The registered format whose suffixes include `path`'s (case-insensitive), or None."""
-    suffix = (path if isinstance(path, Path) else Path(path)).suffix.lower()
-    return next((f for f in FORMATS if suffix in f.suffixes), None)
+    """The registered format with the longest suffix that ends `path`'s file name
+    (case-insensitive), or None: ``hero_ske.json`` is DragonBones' ``_ske.json`` rather than
+    the native ``.json``. Between formats declaring the same suffix, the first registered wins
+    (``.json`` is the native format's; Spine JSON is saved by naming ``format="spine"``)."""
+    name = (path if isinstance(path, Path) else Path(path)).name.lower()
+    best: Format | None = None
+    best_length = 0
+    for f in FORMATS:
+        for suffix in f.suffixes:
+            if best_length < len(suffix) < len(name) and name.endswith(suffix):
+                best, best_length = f, len(suffix)
+    return best
 
 
 def detect(path: str | os.PathLike) -> Format:

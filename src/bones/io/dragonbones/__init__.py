@@ -20,7 +20,7 @@ if TYPE_CHECKING:
     from bones.io.asset import Asset
 
 NAME = "dragonbones"
-SUFFIXES = (".dbbin", ".json")
+SUFFIXES = (".dbbin", "_ske.json")
 
 
 def sniff(head: bytes) -> bool:

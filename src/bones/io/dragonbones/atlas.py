@@ -4,8 +4,9 @@ A ``_tex.json`` names one page image (``imagePath``, with ``width`` and ``height
 ``SubTexture`` regions: ``x``, ``y``, ``width``, ``height`` in the page, the trimmed frame
 (``frameX``, ``frameY`` <= 0, ``frameWidth``, ``frameHeight``) and ``rotated`` (packed
 turned a quarter clockwise). The page image is looked for at ``imagePath``, then beside the
-atlas under the atlas's own name with ``.png``; where neither exists the asset keeps no
-atlas and the reader warns (its slots draw untextured).
+atlas under the atlas's own name with ``.png``; where neither exists the atlas keeps the page
+(its image path as named, its size from the JSON) and the regions, and the reader warns (the
+renderer draws the page untextured).
 """
 
 from __future__ import annotations
@@ -35,9 +36,11 @@ def atlas_beside(ske: Path) -> Path | None:
 
 
 def read_atlas(path: Path, diag: Diagnostics,
-               allow_paths: tuple[str | os.PathLike, ...] = ()) -> Atlas | None:
-    """The atlas of the ``_tex.json`` at `path`, or None (with a warning) where its page image
-    is missing. FormatError where the JSON is bad."""
+               allow_paths: tuple[str | os.PathLike, ...] = ()) -> Atlas:
+    """The atlas of the ``_tex.json`` at `path`. Where its page image is missing, the page
+    keeps the image path as named (relative to the atlas) and the JSON's size (else the
+    regions' extent), and the reader warns: the regions keep their sizes, the page draws
+    untextured. FormatError where the JSON is bad."""
     size = os.stat(path).st_size
     if size > MAX_ATLAS_BYTES:
         raise FormatError(f"atlas of {size} bytes, more than bones reads "
@@ -46,20 +49,37 @@ def read_atlas(path: Path, diag: Diagnostics,
     place = Place(path, None, "")
     image = text(raw, "imagePath", place, "")
     found = _page_image(image, path, allow_paths)
+    rects = _region_rects(raw, place)
+    width, height = number(raw, "width", place), number(raw, "height", place)
     if found is None:
         diag.warn(f"atlas {path.name}: page image {image or path.stem + '.png'!r} is missing; "
                   "the slots draw untextured")
-        return None
-    width, height = number(raw, "width", place), number(raw, "height", place)
-    if width <= 0 or height <= 0:
-        width, height = _png_size(found, path)
+        image_path = image or path.stem + ".png"
+        if width <= 0 or height <= 0:
+            width = max((r[2] + r[4] for r in rects), default=1.0) or 1.0
+            height = max((r[3] + r[5] for r in rects), default=1.0) or 1.0
+    else:
+        image_path = os.path.relpath(found, path.parent)
+        if width <= 0 or height <= 0:
+            width, height = _png_size(found, path)
     try:
-        page = AtlasPage(text(raw, "name", place, path.stem), os.path.relpath(found,
-                                                                             path.parent),
-                         width, height)
+        page = AtlasPage(text(raw, "name", place, path.stem), image_path, width, height)
     except ValueError as e:
         raise place.error(str(e)) from None
     regions = []
+    for p, *rect in rects:
+        try:
+            regions.append(AtlasRegion(rect[0], page, *rect[1:]))
+        except ValueError as e:
+            raise p.error(str(e)) from None
+    return Atlas([page], regions)
+
+
+def _region_rects(raw: dict, place: Place) -> list[tuple]:
+    """The ``SubTexture`` entries as (place, name, x, y, width, height, rotated_degrees,
+    offset_x, offset_y, original_width, original_height): :class:`AtlasRegion`'s fields
+    after its page, in pixels as packed, offsets from the trimmed frame's lower left."""
+    rects = []
     seen: set[str] = set()
     for p, r in items(member(raw, "SubTexture", place), place.at("SubTexture")):
         r = obj(r, p)
@@ -71,13 +91,9 @@ def read_atlas(path: Path, diag: Diagnostics,
         rotated = flag(r, "rotated", p, False)
         fx, fy = -number(r, "frameX", p), -number(r, "frameY", p)
         fw, fh = number(r, "frameWidth", p, w), number(r, "frameHeight", p, h)
-        try:
-            regions.append(AtlasRegion(
-                name, page, number(r, "x", p), number(r, "y", p), h if rotated else w,
-                w if rotated else h, 270 if rotated else 0, fx, fh - h - fy, fw, fh))
-        except ValueError as e:
-            raise p.error(str(e)) from None
-    return Atlas([page], regions)
+        rects.append((p, name, number(r, "x", p), number(r, "y", p), h if rotated else w,
+                      w if rotated else h, 270 if rotated else 0, fx, fh - h - fy, fw, fh))
+    return rects
 
 
 def _page_image(image: str, atlas: Path, allow_paths: tuple[str | os.PathLike, ...]
