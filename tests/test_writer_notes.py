@@ -264,3 +264,77 @@ def test_gltf_skins_that_keep_their_order_get_no_order_note(tmp_path):
     asset = bones.Asset(_skeleton(), skins=[_skin("badge", True), _skin("cloth", False)])
     assert not _with(_save(tmp_path, asset, "x.glb"), "order")
     assert [s.name for s in _load(tmp_path / "x.glb").skins] == ["badge", "cloth"]
+
+
+def _dragonbones(name: str) -> bones.Asset:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        return bones.load(data_file("dragonbones", name))
+
+
+def _raw_armature(name: str) -> dict:
+    import json
+
+    return json.loads(data_file("dragonbones", name).read_text(encoding="utf-8-sig")
+                      )["armature"][0]
+
+
+def _slot_notes(notes: list[str]) -> list[str]:
+    return [n for n in notes if "not kept by" in n]
+
+
+@pytest.mark.parametrize(("suffix", "title"), [(".glb", "glTF"),
+                                               (".txt", "the tutorial's format")])
+def test_a_dragonbones_slot_layer_saved_without_one_is_noted(tmp_path, suffix, title):
+    asset = _dragonbones("mecha_1406_ske.json")
+    raw = _raw_armature("mecha_1406_ske.json")
+    notes = _slot_notes(bones.save(asset, tmp_path / f"mecha{suffix}"))
+    slots = next(n for n in notes if "2D slots" in n)
+    assert slots.endswith(f"are not kept by {title}")
+    assert f"2D slots ({len(raw['slot'])}: {raw['slot'][0]['name']}," in slots
+    assert "skins of their attachments" in slots and "the atlas (1 page(s)" in slots
+    ik = next(n for n in notes if n.startswith("IK constraints"))
+    assert f"{len(raw['ik'])} constraint(s)" in ik and raw["ik"][0]["name"] in ik
+
+
+def test_dragonbones_slot_and_deform_tracks_saved_to_gltf_are_noted(tmp_path):
+    notes = _slot_notes(bones.save(_dragonbones("mecha_1004d_ske.json"), tmp_path / "m.glb"))
+    assert "clip 'walk': its slot tracks are not kept by glTF" in notes
+    assert not any("clip 'idle'" in n for n in notes)    # idle keys no slot
+    notes = _slot_notes(bones.save(_dragonbones("you_xin_body_ske.json"), tmp_path / "y.glb"))
+    assert "clip 'idle': its deform tracks are not kept by glTF" in notes
+
+
+def test_the_convert_command_prints_the_slot_layer_note(tmp_path, capsys):
+    from bones.cli.app import main
+
+    out = tmp_path / "mecha.glb"
+    assert main(["convert", str(data_file("dragonbones", "mecha_1406_ske.json")),
+                 str(out)]) == 0
+    err = capsys.readouterr().err
+    assert f"note: {out}: 2D slots (13:" in err and "IK constraints are not kept by glTF" in err
+
+
+@pytest.mark.parametrize("name", ["m.json", "m_ske.json", "m_spine.json"])
+def test_formats_that_keep_the_slot_layer_get_no_such_note(tmp_path, name):
+    fmt = "spine" if "spine" in name else None
+    notes = bones.save(_dragonbones("mecha_1406_ske.json"), tmp_path / name, format=fmt)
+    assert _slot_notes(notes) == []
+
+
+def test_an_asset_without_a_slot_layer_gets_no_such_note(tmp_path):
+    asset = _dragonbones("mecha_1406_ske.json")
+    bare = bones.Asset(asset.skeleton, asset.clips)
+    assert _slot_notes(bones.save(bare, tmp_path / "m.glb")) == []
+
+
+def test_bvh_notes_the_ik_constraints_of_a_3d_asset(tmp_path):
+    from bones.ik import IKConstraint
+
+    skeleton = _skeleton()
+    reach = IKConstraint("arm", "hand", target=(0.5, 1.0, 0.0), method="two_bone",
+                         name="reach")
+    notes = bones.save(bones.Asset(skeleton, constraints=[reach]), tmp_path / "x.bvh")
+    assert ("IK constraints are not kept by BVH: 1 constraint(s) (reach) dropped"
+            in notes)
+    assert _slot_notes(bones.save(bones.Asset(skeleton), tmp_path / "y.bvh")) == []

@@ -8,12 +8,16 @@ naming the clip, bones or tracks concerned.
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import TYPE_CHECKING
 
 import numpy as np
 from numpy.typing import NDArray
 
 from bones.anim import Clip, Track
 from bones.skeleton.skeleton import LIMIT_BALL, LIMIT_HINGE, Skeleton
+
+if TYPE_CHECKING:
+    from bones.io.asset import Asset
 
 #: Notes list at most this many names, then how many more.
 NAMES_IN_NOTES = 12
@@ -135,3 +139,35 @@ def morph_notes(format_name: str, clips: Sequence[Clip]) -> list[str]:
     return [f"{format_name} has no morph weights: clip {clip.name!r} lost the weight tracks "
             "of " + listed([repr(t.mesh) for t in clip.morph_tracks])
             for clip in clips if clip.morph_tracks]
+
+
+def slot_layer_notes(format_name: str, asset: Asset) -> list[str]:
+    """What a format without bones' 2D slot layer loses of `asset`: its slots and the skins
+    of their attachments, its atlas, its IK constraints and its clips' slot, draw order and
+    deform tracks (the registry adds these for every format that does not declare
+    ``KEEPS_SLOT_LAYER``)."""
+    notes = []
+    dropped = []
+    if asset.slots is not None and asset.slots.slots:
+        layer = asset.slots
+        attachments = sum(len(table) for table in layer.skins.values())
+        dropped.append(f"2D slots ({len(layer.slots)}: {listed([s.name for s in layer.slots])})"
+                       f", the skins of their attachments ({listed(list(layer.skins))}: "
+                       f"{attachments} attachment(s))")
+    if asset.atlas is not None:
+        dropped.append(f"the atlas ({len(asset.atlas.pages)} page(s), "
+                       f"{len(asset.atlas.regions)} region(s))")
+    if dropped:
+        notes.append(" and ".join(dropped) + f" are not kept by {format_name}")
+    if asset.constraints:
+        labels = [c.label() for c in asset.constraints]
+        notes.append(f"IK constraints are not kept by {format_name}: {len(labels)} "
+                     f"constraint(s) ({listed(labels)}) dropped")
+    for name, clip in asset.clips.items():
+        kinds = [kind for kind, held in (("slot", clip.slot_tracks),
+                                         ("draw order", clip.draw_order is not None),
+                                         ("deform", clip.deform_tracks)) if held]
+        if kinds:
+            notes.append(f"clip {name!r}: its {', '.join(kinds)} tracks are not kept by "
+                         f"{format_name}")
+    return notes

@@ -29,7 +29,11 @@ class Format:
     """One file format: its name, suffixes, a content test on the first bytes, and its reader
     and writer. A writer returns notes on what the format could not hold (empty if nothing
     was lost). checked_at_read: the parts of the load checks that the reader makes itself
-    (see :func:`bones.io.validate.check_asset`), from the package's ``CHECKED_AT_READ``."""
+    (see :func:`bones.io.validate.check_asset`), from the package's ``CHECKED_AT_READ``.
+    title: the format's name as notes spell it (``TITLE``, else the name). keeps_slot_layer:
+    whether the writer keeps the 2D slot layer (slots, skins of attachments, the atlas, IK
+    constraints, slot / draw order / deform tracks; ``KEEPS_SLOT_LAYER``); for a format that
+    does not, :func:`save` notes what of it the asset loses."""
 
     name: str
     suffixes: tuple[str, ...]
@@ -37,13 +41,17 @@ class Format:
     read: Reader | None
     write: Writer | None
     checked_at_read: frozenset[str] = frozenset()
+    title: str = ""
+    keeps_slot_layer: bool = False
 
     @classmethod
     def of(cls, module: ModuleType) -> Format:
         """The format that a ``bones.io.<name>`` package describes."""
         return cls(module.NAME, module.SUFFIXES, module.sniff, getattr(module, "read", None),
                    getattr(module, "write", None),
-                   frozenset(getattr(module, "CHECKED_AT_READ", ())))
+                   frozenset(getattr(module, "CHECKED_AT_READ", ())),
+                   getattr(module, "TITLE", module.NAME),
+                   getattr(module, "KEEPS_SLOT_LAYER", False))
 
 
 FORMATS: list[Format] = [Format.of(m) for m in (tutorial, bvh, gltf, native, dragonbones, spine)]
@@ -122,7 +130,8 @@ def save(asset: Asset, path: str | os.PathLike, *, format: str | None = None) ->
     """Write an Asset; the format comes from the suffix unless `format` names one.
 
     The file is written to a temporary file and renamed, so an error loses nothing. Returns
-    notes on whatever the target format could not hold.
+    notes on whatever the target format could not hold (the writer's, then what of the slot
+    layer a format without one drops).
     """
     p = Path(path)
     fmt = format_named(format) if format else format_for_suffix(p)
@@ -132,4 +141,9 @@ def save(asset: Asset, path: str | os.PathLike, *, format: str | None = None) ->
                                      if f.write))
     if fmt.write is None:
         raise ValueError(f"bones can read {fmt.name} files but not write them")
-    return fmt.write(asset, p)
+    notes = fmt.write(asset, p)
+    if not fmt.keeps_slot_layer:
+        from bones.io.notes import slot_layer_notes
+
+        notes = [*notes, *slot_layer_notes(fmt.title, asset)]
+    return notes

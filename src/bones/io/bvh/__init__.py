@@ -16,6 +16,8 @@ if TYPE_CHECKING:
 
 NAME = "bvh"
 SUFFIXES = (".bvh",)
+#: The format's name as notes spell it.
+TITLE = "BVH"
 
 
 def sniff(head: bytes) -> bool:

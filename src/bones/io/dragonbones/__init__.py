@@ -21,6 +21,9 @@ if TYPE_CHECKING:
 
 NAME = "dragonbones"
 SUFFIXES = (".dbbin", "_ske.json")
+#: The writer keeps the 2D slot layer (slots, skins of attachments, atlas, IK constraints,
+#: slot / draw order / deform tracks), so saving adds no note on it.
+KEEPS_SLOT_LAYER = True
 
 
 def sniff(head: bytes) -> bool:

@@ -15,6 +15,8 @@ if TYPE_CHECKING:
 
 NAME = "gltf"
 SUFFIXES = (".glb", ".gltf")
+#: The format's name as notes spell it.
+TITLE = "glTF"
 #: The load checks (:func:`bones.io.validate.check_asset`) that the reader makes itself, so
 #: that ``bones.load`` need not make them again: the skeleton's rest transforms are checked
 #: finite as they are read and its other fields keep their defaults, and every key time,

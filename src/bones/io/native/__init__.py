@@ -16,6 +16,9 @@ if TYPE_CHECKING:
 
 NAME = "native"
 SUFFIXES = (".json",)
+#: The writer keeps the 2D slot layer (slots, skins of attachments, atlas, IK constraints,
+#: slot / draw order / deform tracks), so saving adds no note on it.
+KEEPS_SLOT_LAYER = True
 
 
 def sniff(head: bytes) -> bool:

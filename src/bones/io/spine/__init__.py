@@ -21,6 +21,9 @@ if TYPE_CHECKING:
 
 NAME = "spine"
 SUFFIXES = (".json",)
+#: The writer keeps the 2D slot layer (slots, skins of attachments, atlas, IK constraints,
+#: slot / draw order / deform tracks), so saving adds no note on it.
+KEEPS_SLOT_LAYER = True
 
 #: ``"skeleton": { ... "spine": "4.2.11"`` within the first bytes (the skeleton section comes
 #: first in Spine's exports; its ``spine`` field holds the version that wrote the file).

@@ -17,6 +17,8 @@ if TYPE_CHECKING:
 
 NAME = "tutorial"
 SUFFIXES = (".txt", ".skel", ".bones")
+#: The format's name as notes spell it.
+TITLE = "the tutorial's format"
 
 
 def sniff(head: bytes) -> bool:
