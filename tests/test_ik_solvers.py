@@ -267,13 +267,13 @@ def test_bad_input_names_the_bone():
         solve(sk, rest, "b0", "b2", (1, 1, 1), max_iterations=0)
 
 
-def test_absolute_flags_and_uneven_scale_are_refused():
+def test_absolute_flags_and_non_positive_scale_are_refused():
     b = bones.SkeletonBuilder(2)
     b.add_child(None, 0, 0, 0, 1, name="A")
     b.add_child("A", 0, 0, 0, 1, flags=bones.ABSOLUTE_ANGLE, name="B")
     with pytest.raises(ValueError, match=r"'B'.*absolute"):
         solve(b.build(), b.build().rest_pose(), "A", "B", (1, 1))
     sk = _line(2, [1.0, 1.0])
-    squashed = sk.rest_pose().replace(scale=[[1, 1], [2, 1]])
-    with pytest.raises(ValueError, match=r"'b1'.*uniform"):
-        solve(sk, squashed, "b0", "b1", (1, 1))
+    flipped = sk.rest_pose().replace(scale=[[1, 1], [-1, 1]])
+    with pytest.raises(ValueError, match=r"'b1'.*uniform positive"):
+        solve(sk, flipped, "b0", "b1", (1, 1))

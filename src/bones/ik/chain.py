@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import itertools
 from concurrent.futures import ThreadPoolExecutor
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from typing import Any
 
 import numpy as np
@@ -18,6 +18,7 @@ from numpy.typing import ArrayLike, NDArray
 from bones._threads import parallel_for, usable_cores
 from bones.ik import _bundles as kb
 from bones.math import quaternion
+from bones.math.transform import sheared_linear
 from bones.pose.fk import fk
 from bones.pose.pose import Pose
 from bones.skeleton.skeleton import INHERIT_ALL, LIMIT_BALL, LIMIT_HINGE, BoneKey, Skeleton
@@ -37,6 +38,8 @@ _CHAINS_PER_THREAD = 128
 _POOL: ThreadPoolExecutor | None = None
 #: At most this many option sets are kept per chain.
 _KEPT_SETTINGS = 64
+#: Most solves of a chain with non-uniformly scaled bones (see :meth:`Chain._solve_uneven`).
+_UNEVEN_ROUNDS = 12
 _F64 = np.dtype(np.float64)
 _F64_STRIDES = (8,)
 #: Bone keys of a type that :func:`solve` looks up at once among the kept chains.
@@ -214,6 +217,10 @@ class Chain:
                   self._goal(target, pole, up, bend, batch, count), plain, out)
         status = out[2]
         if status[0, 0] if count == 1 else status[:, 0].any():
+            uneven = self._solve_uneven(pose, target, name, options) \
+                if np.any(status[:, 0] == kb.BAD_SCALE) else None
+            if uneven is not None:
+                return uneven
             self._raise(status, pose, target, batch)
         stats = out[1]
         rotation = out[0][0] if batch == () and dim == 3 else out[0].reshape(*batch, *tail)
@@ -225,6 +232,49 @@ class Chain:
         shear = pose.given_shear
         solved._shear = None if shear is None else _spread(shear, pshape, batch)
         return solved, _result(name, batch, stats, settings.tolerance)
+
+    def _solve_uneven(self, pose: Pose, target: ArrayLike, method: str,
+                      options: dict[str, Any]) -> tuple[Pose, IKResult] | None:
+        """The solve of a chain whose bones have non-uniform positive scales (DragonBones and
+        Spine rigs carry small ones, a few per cent at most); None where a scale is not finite and positive (the caller
+        raises). The solvers run on the chain with each bone's scale made uniform at its
+        x scale, which is exact for the tip bone (its effector lies on its x axis) and so for
+        one-bone chains; below a non-uniformly scaled bone the frames are sheared, so the
+        positional solvers are run again toward the target moved by what the true pose's
+        effector missed, until the true effector is within the tolerance (at most
+        :data:`_UNEVEN_ROUNDS` rounds). ``aim`` aims the uniform chain's effector."""
+        ids = self.ids
+        scale = pose.scale[..., ids, :]
+        if not np.all(np.isfinite(scale) & (scale > 0)):
+            return None
+        even_scale = pose.scale.copy()
+        even_scale[..., ids, :] = scale[..., :1]
+        even = pose.replace(scale=even_scale)
+        goal = np.asarray(target, dtype=np.float64)
+        aimed = goal
+        tolerance = options.get("tolerance", 1e-4)
+        rounds = 1 if method == "aim" or len(ids) == 1 \
+            or not np.any(np.ptp(scale[..., :-1, :], axis=-1)) else _UNEVEN_ROUNDS
+        for _ in range(rounds):
+            solved, result = self.solve(even, aimed, method, **options)
+            solved = solved.replace(scale=np.broadcast_to(pose.scale, solved.scale.shape))
+            if rounds == 1:
+                return solved, result
+            miss = goal - self.effector(solved)
+            error = np.linalg.norm(miss, axis=-1)
+            if np.all(error <= tolerance):
+                break
+            aimed = aimed + miss
+        error = error if result.error.__class__ is np.ndarray else float(error)
+        return solved, replace(result, error=error, reached=error <= tolerance)
+
+    def effector(self, pose: Pose) -> NDArray[np.float64]:
+        """(..., D): the world point of the chain's tip bone's tail in `pose`, from
+        :func:`bones.fk`."""
+        world = fk(self.skeleton, pose)[..., self.ids[-1], :, :]
+        dim = self.skeleton.dim
+        return world[..., :dim, dim] + world[..., :dim, 0] * pose.length[..., self.ids[-1],
+                                                                          None]
 
     def _check_shear(self, shear: NDArray[np.float64]) -> None:
         """ValueError where a chain bone of the pose is sheared (the solvers turn unsheared
@@ -271,6 +321,10 @@ class Chain:
             views[0], views[1], views[2], views[3], frame, target, self.ids, self._limits,
             settings, rotation)
         if code:
+            uneven = self._solve_uneven(pose, target, name, {}) if code == kb.BAD_SCALE \
+                else None
+            if uneven is not None:
+                return uneven
             self._raise(np.array([[code, bone, field]]), pose, target, ())
         solved = Pose.__new__(Pose)
         solved.translation = arrays[1].copy()
@@ -506,27 +560,39 @@ def _pose(translation: NDArray, rotation: NDArray, scale: NDArray, length: NDArr
 
 def _root_frame(skeleton: Skeleton, pose: Pose, root: int, m: int) -> NDArray[np.float64]:
     """(m, 8): per pose, the world head of bone `root` and the world rotation (w, x, y, z) and
-    uniform scale of the frame its local transform is expressed in, from :func:`bones.fk`
-    (so every flag rule is the pose package's)."""
-    world = fk(skeleton, pose)[..., root, :, :].reshape(m, skeleton.dim + 1, skeleton.dim + 1)
-    rot = pose.rotation.reshape(m, skeleton.n_bones, -1)[:, root]
-    s0 = pose.scale.reshape(m, skeleton.n_bones, skeleton.dim)[:, root, 0]
+    uniform scale of the frame its local transform is expressed in: world_root · local_root⁻¹,
+    the root's world matrix from :func:`bones.fk` (so every flag and inherit rule is the pose
+    package's) with the root's whole local linear part (rotation, shear, scale) divided out.
+    ValueError where that frame is not finite or not a rotation times a uniform positive
+    scale."""
+    dim = skeleton.dim
+    j = skeleton.n_bones
+    world = fk(skeleton, pose)[..., root, :, :].reshape(m, dim + 1, dim + 1)
+    rot = pose.rotation.reshape(m, j, -1)[:, root]
+    scale = pose.scale.reshape(m, j, dim)[:, root]
     frame = np.zeros((m, 8))
     with np.errstate(all="ignore"):
-        if skeleton.dim == 2:
-            lin = world[:, :2, :2]
+        if dim == 2:
+            shear = pose.given_shear
+            shear = np.zeros((m, 2)) if shear is None else shear.reshape(m, j, 2)[:, root]
+            local = sheared_linear(rot[:, 0], shear, scale)
+            det = local[:, 0, 0] * local[:, 1, 1] - local[:, 0, 1] * local[:, 1, 0]
+            inverse = np.stack([np.stack([local[:, 1, 1], -local[:, 0, 1]], axis=-1),
+                                np.stack([-local[:, 1, 0], local[:, 0, 0]], axis=-1)],
+                               axis=-2) / det[:, None, None]
+            base = world[:, :2, :2] @ inverse
             frame[:, :2] = world[:, :2, 2]
-            half = 0.5 * (np.arctan2(lin[:, 1, 0], lin[:, 0, 0]) - rot[:, 0])
+            half = 0.5 * np.arctan2(base[:, 1, 0], base[:, 0, 0])
             frame[:, 3], frame[:, 6] = np.cos(half), np.sin(half)
-            c = np.hypot(lin[:, 0, 0], lin[:, 1, 0])
-            even = (np.abs(lin[:, 1, 1] - lin[:, 0, 0]) <= 1e-9 * c) \
-                & (np.abs(lin[:, 0, 1] + lin[:, 1, 0]) <= 1e-9 * c)
-            frame[:, 7] = c / s0
+            c = np.hypot(base[:, 0, 0], base[:, 1, 0])
+            even = (np.abs(base[:, 1, 1] - base[:, 0, 0]) <= 1e-9 * c) \
+                & (np.abs(base[:, 0, 1] + base[:, 1, 0]) <= 1e-9 * c)
+            frame[:, 7] = c
         else:
             frame[:, :3] = world[:, :3, 3]
             q0 = rot / np.linalg.norm(rot, axis=-1, keepdims=True)
-            base = world[:, :3, :3] @ np.swapaxes(quaternion.to_matrix(q0), -1, -2) \
-                / s0[:, None, None]
+            base = (world[:, :3, :3] / scale[:, None, :]) \
+                @ np.swapaxes(quaternion.to_matrix(q0), -1, -2)
             c = np.linalg.norm(base[:, :, 0], axis=-1)
             unit = base / c[:, None, None]
             gram = np.swapaxes(unit, -1, -2) @ unit

@@ -106,7 +106,10 @@ def apply_constraints(skeleton: Skeleton, pose: Pose, constraints: Sequence[IKCo
     pose as the constraints before left it. ValueError names the constraint that is wrong."""
     results = []
     for c in constraints:
-        chain = prepared_chain(skeleton, c.root, c.tip)
+        try:
+            chain = prepared_chain(skeleton, c.root, c.tip)
+        except ValueError as error:
+            raise ValueError(f"{c.label()}: {error}") from None
         _check(skeleton, c, chain)
         world = None
         if c.target_bone is not None or c.pole_bone is not None:
@@ -121,7 +124,10 @@ def apply_constraints(skeleton: Skeleton, pose: Pose, constraints: Sequence[IKCo
         if c.bend is not None:
             options["bend"] = c.bend
         mix = _mix(skeleton, pose, c)
-        solved, result = chain.solve(pose, target, c.method, **options)
+        try:
+            solved, result = chain.solve(pose, target, c.method, **options)
+        except ValueError as error:
+            raise ValueError(f"{c.label()}: {error}") from None
         pose = solved if np.all(np.asarray(mix) == 1.0) else blend(skeleton, pose, solved, mix)
         results.append(result)
     return pose, results
