@@ -28,6 +28,7 @@ from bones.editor.skin_overlay import SkinOverlay
 from bones.editor.view import View
 from bones.errors import FormatError
 from bones.render import Renderer
+from bones.render.context import window_context
 
 DEFAULT_SIZE = (800, 600)
 TITLE = "bones edit"
@@ -38,16 +39,6 @@ def _mods(event: pygame.event.Event) -> tuple[bool, bool]:
     if mod is None:
         mod = pygame.key.get_mods()
     return bool(mod & pygame.KMOD_SHIFT), bool(mod & (pygame.KMOD_CTRL | pygame.KMOD_META))
-
-
-def _window_context() -> moderngl.Context:
-    """The moderngl context of the window just made current: found through GLX / WGL / CGL
-    as usual, or through EGL (SDL's offscreen and Wayland windows, or after a headless EGL
-    context in the same process)."""
-    try:
-        return moderngl.create_context(require=330)
-    except Exception:  # glcontext raises plain Exceptions when it finds no current context
-        return moderngl.create_context(require=330, backend="egl")
 
 
 class EditorWindow:
@@ -68,7 +59,7 @@ class EditorWindow:
         pygame.display.set_caption(TITLE)
         pygame.key.set_repeat(300, 40)
         pygame.key.start_text_input()
-        self.ctx = _window_context()
+        self.ctx = window_context()
         self.renderer = Renderer(self.ctx)
         self.skin = SkinOverlay()
         controller.view.resize(*size)
