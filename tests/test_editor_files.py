@@ -237,3 +237,28 @@ def test_two_processes_dumping_many_frames_to_one_file_lose_none(tmp_path):
         assert sorted(np.round(lengths[mine]).astype(int).tolist()) == list(range(count))
     assert np.isclose(angles, 1.0, atol=5e-5).sum() + np.isclose(angles, 2.0, atol=5e-5).sum() \
         == 2 * count
+
+
+@pytest.mark.parametrize("suffix", [".json", ".dbbin"])
+def test_saving_a_dragonbones_file_from_the_editor_keeps_slots_atlas_and_ik(tmp_path, suffix):
+    from bones.io.registry import load
+
+    from conftest import data_file
+
+    source = data_file("dragonbones", "mecha_1406_ske.json")
+    before = load(source)
+    doc = files.open_document(source)
+    out = tmp_path / f"mecha{suffix}"
+    files.save_document(doc, out)
+    after = load(out)
+    assert before.slots is not None and after.slots is not None
+    assert [(s.name, s.bone, s.attachment) for s in after.slots.slots] == \
+        [(s.name, s.bone, s.attachment) for s in before.slots.slots]
+    assert set(after.slots.skins) == set(before.slots.skins)
+    for name, skin in before.slots.skins.items():
+        assert set(after.slots.skins[name]) == set(skin)
+    assert [(c.root, c.tip, c.target_bone, c.method) for c in after.constraints] == \
+        [(c.root, c.tip, c.target_bone, c.method) for c in before.constraints]
+    if suffix == ".json":   # the native file keeps the atlas (a .dbbin leaves it beside)
+        assert before.atlas is not None and after.atlas is not None
+        assert {r.name for r in after.atlas.regions} == {r.name for r in before.atlas.regions}

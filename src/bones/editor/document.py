@@ -69,6 +69,11 @@ class Document:
         #: The file's morph target weight tracks (:class:`bones.WeightsTrack`), played with
         #: the keyframes and saved with them; the editor does not edit them.
         self.morph_tracks: tuple[Any, ...] = ()
+        #: The file's slot layer, texture atlas and IK constraints (see :class:`bones.Asset`),
+        #: kept as read for saving; the editor does not edit them.
+        self.slots: Any = None
+        self.atlas: Any = None
+        self.constraints: list[Any] = []
         self._gesture: tuple[str, Snapshot] | None = None
 
     # ----------------------------------------------------------------- reading

@@ -68,6 +68,7 @@ def open_document(path: str | Path) -> Document:
     doc = Document(asset.skeleton, keys=keys, path=p, format=fmt.name, skins=asset.skins)
     doc.warnings = [*asset.warnings, *notes]
     doc.physics_settings = physics_files.settings_of(asset)
+    doc.slots, doc.atlas, doc.constraints = asset.slots, asset.atlas, list(asset.constraints)
     if asset.clips:
         doc.morph_tracks = asset.clips[tutorial_asset.written_clip_name(asset)].morph_tracks
     return doc
@@ -105,12 +106,14 @@ def save_document(doc: Document, path: str | Path | None = None) -> list[str]:
 
 def as_asset(doc: Document) -> Asset:
     """The document as an Asset: the skeleton with the working pose as its setup pose, the
-    keyframes as the clip ``"animation"``, the skins and the file's physics settings."""
+    keyframes as the clip ``"animation"``, the skins, the slot layer, atlas and IK constraints
+    the file had, and its physics settings."""
     skeleton = doc.skeleton.with_rest(doc.pose)
     k = doc.keys
     clips = ({tutorial_asset.CLIP_NAME: tutorial_asset.clip_from_keys(
         skeleton, k, morph_tracks=doc.morph_tracks)} if k or doc.morph_tracks else {})
-    asset = Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""))
+    asset = Asset(skeleton, clips=clips, skins=doc.skins, source=str(doc.path or ""),
+                  slots=doc.slots, atlas=doc.atlas, constraints=list(doc.constraints))
     physics_files.attach(asset, doc.physics_settings)
     return asset
 
