@@ -366,3 +366,21 @@ def test_2d_chain_under_a_stretched_parent_rests_on_the_wall(kick):
     gap = (WALL_X - contacts.radius) - np.maximum(heads, tails)
     assert gap.min() >= -1e-6 * length
     np.testing.assert_allclose(gap.min(axis=1)[before < 0], 0.0, atol=1e-6 * length)
+
+
+def test_shear_outside_the_leg_passes_through(kick):
+    """A shear on a bone outside the walked ones (the left arm) comes out as it went in, and
+    the leg still stops at the wall; a pose without shear stays without."""
+    skeleton, _, _, animated = kick
+    arm = skeleton.index("LArm")
+    shear = np.zeros((*animated.shape, skeleton.n_bones, 2))
+    shear[..., arm, :] = (0.2, -0.1)
+    sheared = animated.replace(shear=shear)
+    wall = Plane((WALL_X, 0.0), (-1.0, 0.0), name="wall")
+    solved = Contacts(skeleton, [wall], bones=LEG).apply(sheared)
+    assert solved.given_shear is not None
+    np.testing.assert_array_equal(solved.shear, shear)
+    plain = Contacts(skeleton, [wall], bones=LEG).apply(animated)
+    np.testing.assert_allclose(solved.rotation, plain.rotation, atol=1e-9)
+    one = Contacts(skeleton, [wall], bones=LEG).apply(sheared[30])
+    np.testing.assert_array_equal(one.shear, shear[30])

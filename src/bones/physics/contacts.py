@@ -289,9 +289,11 @@ class Contacts:
             left = np.flatnonzero(worst < -1.0)
             if left.size:   # some chains still inside: try the other order on those
                 # the input rotations of those rows (fancy indexing copies them)
+                shear = flat.given_shear
                 other = Pose(flat.translation[left],
                              np.reshape(pose.rotation, flat.rotation.shape)[left],
-                             flat.scale[left], flat.length[left])
+                             flat.scale[left], flat.length[left],
+                             None if shear is None else shear[left])
                 remeasured = self._rounds(other, deepest_first=False)
                 better = self._worst(remeasured[0]) > worst[left]
                 current.rotation[left[better]] = other.rotation[better]
@@ -300,10 +302,12 @@ class Contacts:
         self._fire(current, time, mixer, measured)
         if shape == flat.shape:
             return current
+        shear = current.given_shear
         return Pose(current.translation.reshape(*shape, *flat.translation.shape[1:]),
                     current.rotation.reshape(*shape, *flat.rotation.shape[1:]),
                     current.scale.reshape(*shape, *flat.scale.shape[1:]),
-                    current.length.reshape(*shape, *flat.length.shape[1:]))
+                    current.length.reshape(*shape, *flat.length.shape[1:]),
+                    None if shear is None else shear.reshape(*shape, *shear.shape[1:]))
 
     def _kernel_plan(self) -> tuple | None:
         """The skeleton's part of :func:`bones.physics._contact_kernels.solve`'s plan (its
