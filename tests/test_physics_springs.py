@@ -479,3 +479,21 @@ def test_one_pass_kernel_refuses_a_non_finite_pose_and_resets():
     with pytest.raises(ValueError, match="pose rotation is not finite"):
         springs.step(bad, H)
     assert springs.particles is None
+
+
+def test_a_sheared_parent_keeps_its_shear_and_the_chain_stays_finite():
+    """Shear on the chain's parent passes through the step unchanged, and the chain hangs
+    toward gravity under the sheared frame (approximately: the 2D turn is exact only under
+    rotation-times-uniform-scale parents)."""
+    sk = tail_skeleton(2, 10.0, 2)
+    springs = Springs(sk, [("T0", "T1")], **PARAMS)
+    shear = np.zeros((sk.n_bones, 2))
+    shear[0] = (0.0, 0.4)
+    pose = driven(sk, 0.0).replace(shear=shear)
+    for _ in range(120):
+        out = springs.step(pose, 1 / 60)
+    np.testing.assert_array_equal(out.shear, shear)
+    tip = bones.tails(bones.fk(sk, out), out.length)[-1]
+    head = bones.fk(sk, out)[1, :2, 2]
+    down = (tip - head) / np.linalg.norm(tip - head)
+    assert np.all(np.isfinite(out.rotation)) and down[1] < -0.9

@@ -117,6 +117,10 @@ class Springs:
     its first bone's head and parent frame).
     rate: steps per second (> 0).
 
+    In 2D the simulated bones' turns are added to their local angles: exact under parents
+    whose world linear part is a rotation times a uniform scale, approximate under sheared or
+    non-uniformly scaled parents (see :meth:`_output`). Shear passes through unchanged.
+
     ValueError names the parameter: unknown bones, a negative mass, radius or damping,
     stiffness < 0 or too stiff for the step (stiffness / mass / rate² > MAX_STIFF_STEP),
     inertia, mix or drag outside 0..1, a rate <= 0, colliders of no size or of the wrong
@@ -807,6 +811,13 @@ class Springs:
         return out
 
     def _output(self, flat: Pose, corr: NDArray[np.float64], shape: tuple[int, ...]) -> Pose:
+        """The output pose: the corrections (..., B, 4) turned onto the simulated bones' local
+        rotations, every other field (shear included) as in `flat`. In 2D the correction's
+        angle is added to the local angle, which turns the bone's world direction by that
+        angle exactly where its parent's world linear part is a rotation times a uniform
+        scale; under a non-uniformly scaled or sheared parent (or a sheared simulated bone)
+        the turn is approximate: the simulated direction is met to first order in the
+        parent's anisotropy, not exactly."""
         ids = self.bone_ids
         rotation = flat.rotation
         if self.dim == 2:
