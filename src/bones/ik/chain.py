@@ -236,12 +236,12 @@ class Chain:
     def _solve_uneven(self, pose: Pose, target: ArrayLike, method: str,
                       options: dict[str, Any]) -> tuple[Pose, IKResult] | None:
         """The solve of a chain whose bones have non-uniform positive scales (DragonBones and
-        Spine rigs carry small ones, a few per cent at most); None where a scale is not finite and positive (the caller
-        raises). The solvers run on the chain with each bone's scale made uniform at its
-        x scale, which is exact for the tip bone (its effector lies on its x axis) and so for
-        one-bone chains; below a non-uniformly scaled bone the frames are sheared, so the
-        positional solvers are run again toward the target moved by what the true pose's
-        effector missed, until the true effector is within the tolerance (at most
+        Spine rigs carry small ones, a few per cent at most); None where a scale is not finite
+        and positive (the caller raises). The solvers run on the chain with each bone's scale
+        made uniform at its x scale, which is exact for the tip bone (its effector lies on its
+        x axis) and so for one-bone chains; below a non-uniformly scaled bone the frames are
+        sheared, so the positional solvers are run again toward the target moved by what the
+        true pose's effector missed, until the true effector is within the tolerance (at most
         :data:`_UNEVEN_ROUNDS` rounds). ``aim`` aims the uniform chain's effector."""
         ids = self.ids
         scale = pose.scale[..., ids, :]
