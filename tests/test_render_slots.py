@@ -167,3 +167,26 @@ def test_frame_merges_runs_across_draw_lists_and_offsets_indices():
     assert [r.blend for r in frame.runs] == ["normal", "additive"]
     with pytest.raises(ValueError, match="blend mode"):
         frame.add(quad(0, 0, 1, 1, (1, 1, 1, 1), blend="overlay"))
+
+
+@pytest.mark.parametrize("where", ["climbing", "absolute", "link"])
+def test_a_page_outside_the_folder_is_not_read(tmp_path, where):
+    from PIL import Image
+
+    from bones.render.slots import page_pixels
+
+    Image.fromarray(np.full((4, 4, 4), 200, np.uint8)).save(tmp_path / "secret.png")
+    folder = tmp_path / "asset"
+    folder.mkdir()
+    image = {"climbing": "../secret.png", "absolute": str(tmp_path / "secret.png"),
+             "link": "link.png"}[where]
+    (folder / "link.png").symlink_to(tmp_path / "secret.png")
+    page = SimpleNamespace(name="p", image_path=image)
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        assert page_pixels(page, folder) is None
+    assert any("drawn untextured" in str(w.message) for w in caught)
+    # inside the folder the same picture is read
+    Image.fromarray(np.full((4, 4, 4), 200, np.uint8)).save(folder / "own.png")
+    assert page_pixels(SimpleNamespace(name="p", image_path="own.png"), folder).shape == (4, 4, 4)
+    assert page_pixels(SimpleNamespace(name="p", image_path=""), folder) is None

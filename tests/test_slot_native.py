@@ -273,3 +273,24 @@ def test_atlas_survives_alone(tmp_path):
     bones.save(Asset(skeleton, atlas=Atlas(atlas.pages[:1])), tmp_path / "atlas.json")
     back = bones.load(tmp_path / "atlas.json")
     assert back.atlas.pages == atlas.pages[:1] and back.atlas.regions == ()
+
+
+@pytest.mark.parametrize("image", ["../secret.png", "/etc/hostname", "a/../../secret.png"])
+def test_a_page_picture_outside_the_folder_is_refused(tmp_path, image):
+    (tmp_path / "secret.png").write_bytes(b"\x89PNG")
+    inner = tmp_path / "inner"
+    inner.mkdir()
+    bones.save(full_asset(), inner / "a.json")
+    doc = json.loads((inner / "a.json").read_text())
+    doc["atlas"]["pages"][0]["image_path"] = image
+    (inner / "a.json").write_text(json.dumps(doc))
+    with pytest.raises(bones.FormatError, match=r"atlas\.pages\[0\]\.image_path"):
+        bones.load(inner / "a.json")
+
+
+def test_a_missing_page_picture_inside_the_folder_is_kept(tmp_path):
+    bones.save(full_asset(), tmp_path / "a.json")
+    doc = json.loads((tmp_path / "a.json").read_text())
+    doc["atlas"]["pages"][0]["image_path"] = "gone/page.png"
+    (tmp_path / "a.json").write_text(json.dumps(doc))
+    assert bones.load(tmp_path / "a.json").atlas.pages[0].image_path == "gone/page.png"

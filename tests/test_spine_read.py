@@ -298,7 +298,7 @@ def test_atlas_pages_and_rotated_regions(hero):
     (page,) = atlas.pages
     assert (page.name, page.width, page.height, page.premultiplied) == ("hero.png", 128, 128,
                                                                         True)
-    assert Path(page.image_path) == DATA / "hero.png"
+    assert page.image_path == "hero.png"  # relative to the atlas folder
     leg = atlas.region("leg")
     # 'rotate: 90': the 10 x 70 image lies 70 x 10 in the page
     assert (leg.x, leg.y, leg.width, leg.height, leg.rotated_degrees) == (44, 2, 70, 10, 90)
@@ -393,3 +393,17 @@ def test_events_may_share_a_time_and_regions_take_the_atlas_size(tmp_path):
                                                                          (0.25, "shout")]
     body = asset.slots.attachment(1, "body")
     assert (body.width, body.height) == (40, 56)
+
+
+def test_an_atlas_page_outside_the_folder_is_no_image(tmp_path):
+    (tmp_path / "secret.png").write_bytes((DATA / "hero.png").read_bytes())
+    inner = tmp_path / "inner"
+    inner.mkdir()
+    (inner / "hero.json").write_bytes((DATA / "hero.json").read_bytes())
+    text = (DATA / "hero.atlas").read_text().replace("hero.png", "../secret.png", 1)
+    (inner / "hero.atlas").write_text(text)
+    with warnings.catch_warnings(record=True):
+        warnings.simplefilter("always")
+        asset = bones.load(inner / "hero.json")
+    assert asset.atlas.pages[0].image_path == ""
+    assert any("renders untextured" in w for w in asset.warnings)

@@ -125,21 +125,27 @@ class Page:
     nearest: bool
 
 
-def page_pixels(page: Any, folder: str | os.PathLike | None = None) -> NDArray[np.uint8] | None:
+def page_pixels(page: Any, folder: str | os.PathLike | None = None,
+                allow_paths: tuple[str | os.PathLike, ...] = ()) -> NDArray[np.uint8] | None:
     """An atlas page's picture as (H, W, 4) uint8 RGBA, top row first, decoded through the
     allow-list of :func:`bones.io.gltf.images.decode` (PNG, JPEG, WebP); None, with a
-    warning, where the file is missing or does not decode (its attachments then draw
-    untextured). A relative ``page.image_path`` is taken from `folder`."""
+    warning, where the file is missing, lies outside `folder` (and `allow_paths`: an
+    absolute path, one climbing out, or links leading out) or does not decode (its
+    attachments then draw untextured); None where ``page.image_path`` is empty (no image).
+    ``page.image_path`` is taken from `folder`, the asset's folder; with no folder (an atlas
+    built in memory) it is read as given."""
     from bones.errors import FormatError
-    from bones.io.files import read_regular
+    from bones.io.files import read_regular, resolve_reference
     from bones.io.gltf.images import decode
 
     path = os.fspath(page.image_path)
-    if folder is not None and not os.path.isabs(path):
-        path = os.path.join(folder, path)
+    if not path:
+        return None
     try:
-        return decode(read_regular(path, follow_links=True), None, f"atlas page {page.name!r}",
-                      path)
+        if folder is not None:
+            path = os.fspath(resolve_reference(path, folder, allow_paths))
+        return decode(read_regular(path, follow_links=True), None,
+                      f"atlas page {page.name!r}", path)
     except (FormatError, OSError) as e:
         warnings.warn(f"atlas page {page.name!r}: {e}; drawn untextured", stacklevel=2)
         return None

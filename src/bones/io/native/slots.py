@@ -20,13 +20,16 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import os
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from bones.anim.deform import DeformTrack
 from bones.anim.slot_tracks import DrawOrderTrack, SlotTrack
-from bones.errors import excerpt
+from bones.errors import FormatError, excerpt
+from bones.io.files import resolve_reference
 from bones.skin import atlas as atlas_module
 from bones.skin import slots as slot_module
 
@@ -249,11 +252,29 @@ class _Reader:
                 table[(slot, made.name)] = made
         return self.make(slot_module.SlotLayer, {"slots": slots, "skins": skins}, "slots")
 
+    def check_image(self, image_path: str, where: str) -> None:
+        """Refuse a page picture outside the file's folder: an absolute path, one climbing
+        out, links leading out, or something not a regular file. A missing picture inside
+        the folder is kept (the page renders untextured), as is "" (no picture)."""
+        if not image_path:
+            return
+        folder = Path(self.d.path).parent
+        try:
+            resolve_reference(image_path, folder, (), self.d.path)
+        except FormatError as e:
+            lexical = os.path.normpath(os.path.join(folder, image_path))
+            inside = (not os.path.isabs(image_path)
+                      and not os.path.relpath(lexical, folder).startswith(".."))
+            if not (inside and not os.path.lexists(lexical)):
+                raise self.d.error(where, e.message) from None
+
     def atlas(self, obj: Any) -> atlas_module.Atlas:
         d = self.d
         obj = self.section(obj, "atlas")
         pages = [self.built(atlas_module.AtlasPage, p, f"atlas.pages[{i}]")
                  for i, p in enumerate(d.field(obj, "pages", list, "atlas"))]
+        for i, page in enumerate(pages):
+            self.check_image(page.image_path, f"atlas.pages[{i}].image_path")
         regions = []
         for i, r in enumerate(d.items(obj, "regions", "atlas")):
             where = f"atlas.regions[{i}]"

@@ -180,15 +180,18 @@ def _boolean(value: str, key: str, path: Path, line: int) -> bool:
 
 def page_image(parsed: ParsedAtlas, page: ParsedPage, allow_paths: tuple, diag: Diagnostics
                ) -> str:
-    """The path of a page's image: inside the atlas's folder (or `allow_paths`) where it
-    exists, else the name joined to the folder, with a warning (it renders untextured)."""
+    """The path of a page's image, relative to the atlas's folder where it lies inside it
+    (absolute where `allow_paths` let it lie elsewhere); "" (no image), with a warning that
+    the page renders untextured, where the name is refused or missing."""
     folder = parsed.path.parent
     try:
-        return os.fspath(resolve_reference(page.name, folder, allow_paths, parsed.path))
+        found = resolve_reference(page.name, folder, allow_paths, parsed.path)
     except FormatError as e:
         diag.warn(f"atlas {parsed.path.name!r} line {page.line}, page {page.name!r}: "
                   f"{e.message}; the page renders untextured")
-        return os.fspath(folder / page.name)
+        return ""
+    relative = os.path.relpath(found, os.path.realpath(folder))
+    return os.fspath(found) if relative.startswith("..") else relative
 
 
 def format_atlas(atlas: Atlas) -> str:
