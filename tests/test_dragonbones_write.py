@@ -252,3 +252,24 @@ def test_skins_round_trip(tmp_path):
                 assert got.image == want.image
                 assert (got.x, got.y, got.rotation) == pytest.approx(
                     (want.x, want.y, want.rotation), abs=1e-9)
+
+
+@pytest.mark.parametrize("curve", [[0.25, 0, 0.75, 1] * 4,
+                                   [0.25, 0, 0.75, 1, 0.1, 0, 0.2, 1, 0.9, 0, 0.95, 1,
+                                    0.5, 0.5, 0.5, 0.5]])
+def test_a_slot_colour_curve_is_written(tmp_path, curve):
+    """A colour track keeps Bezier points per component: one curve shared by all is
+    written as a curve, differing ones frame by frame; either way the colour follows."""
+
+    doc = {"skeleton": {"spine": "4.2.11"}, "bones": [{"name": "root"}],
+           "slots": [{"name": "s", "bone": "root"}],
+           "animations": {"a": {"slots": {"s": {"rgba": [
+               {"color": "ffffffff", "curve": curve}, {"time": 1, "color": "00000000"}]}}}}}
+    (tmp_path / "c.json").write_text(json.dumps(doc))
+    asset = bones.load(tmp_path / "c.json")
+    bones.save(asset, tmp_path / "c_ske.json", format="dragonbones")
+    back = bones.load(tmp_path / "c_ske.json")
+    for t in (0.0, 0.3, 0.5, 0.8):
+        want = asset.clips["a"].sample_slots(t, asset.slots).colors
+        got = back.clips["a"].sample_slots(t, back.slots).colors
+        np.testing.assert_allclose(got, want, atol=0.02)

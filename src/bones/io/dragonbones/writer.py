@@ -373,6 +373,18 @@ def _tween(name: str, bezier: NDArray[np.float64] | None) -> dict[str, Any] | No
     return None
 
 
+def _one_curve(bezier: NDArray | None, key: int) -> NDArray | None:
+    """Segment `key`'s Bezier points (4,): a bone track's (K-1, 4) row, or a slot colour
+    track's (K-1, C, 4) points where every component shares them; None where there are
+    none or the components differ (DragonBones keys one curve for all of them)."""
+    if bezier is None:
+        return None
+    points = np.asarray(bezier[key])
+    if points.ndim == 1:
+        return points
+    return points[0] if np.allclose(points, points[0]) else None
+
+
 def _segments(tracks: list[Any], frames: NDArray[np.int64], rate: float
               ) -> list[dict[str, Any] | None]:
     """Per segment between the frames, the tween the tracks share there, or None where they
@@ -386,8 +398,7 @@ def _segments(tracks: list[Any], frames: NDArray[np.int64], rate: float
             ka = np.flatnonzero(keys == frames[k])
             kb = np.flatnonzero(keys == frames[k + 1])
             if len(ka) and len(kb) and kb[0] == ka[0] + 1:
-                bez = t.bezier[ka[0]] if t.bezier is not None else None
-                this = _tween(t.interpolation[ka[0]], bez)
+                this = _tween(t.interpolation[ka[0]], _one_curve(t.bezier, ka[0]))
             elif len(t.times) == 1 or b <= t.times[0] or a >= t.times[-1]:
                 this = {"tweenEasing": 0}  # the track holds its value here
             else:
