@@ -273,3 +273,22 @@ def test_a_slot_colour_curve_is_written(tmp_path, curve):
         want = asset.clips["a"].sample_slots(t, asset.slots).colors
         got = back.clips["a"].sample_slots(t, back.slots).colors
         np.testing.assert_allclose(got, want, atol=0.02)
+
+
+def test_a_mesh_linked_across_skins_is_written_whole(tmp_path):
+    """hero.json's 'red' skin links the default skin's head mesh: DragonBones shares only
+    within one skin, so the red head is written with its own geometry."""
+    from pathlib import Path
+
+    asset = bones.load(Path(__file__).parent / "data" / "spine" / "hero.json")
+    asset.clips.clear()
+    bones.save(asset, tmp_path / "x_ske.json", format="dragonbones")
+    back = bones.load(tmp_path / "x_ske.json")
+    slot = next(i for i, s in enumerate(back.slots.slots) if s.name == "head")
+    for skin in ("default", "red"):
+        was = asset.slots.skins[skin][(slot, "head")]
+        now = back.slots.skins[skin][(slot, "head")]
+        assert isinstance(now, MeshAttachment) and now.path == was.path
+        a, b = asset.skins[was.skin], back.skins[now.skin]
+        np.testing.assert_allclose(b.uv, a.uv, atol=1e-6)
+        assert np.array_equal(b.triangles, a.triangles)

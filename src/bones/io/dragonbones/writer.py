@@ -306,8 +306,12 @@ class _SlotWriter:
         if att.path and att.path != name:
             d["path"] = att.path
         if att.parent is not None:
-            d["share"] = att.parent
-            return d
+            # DragonBones finds a shared mesh in the same skin and slot; elsewhere the
+            # linked mesh is written whole, from the geometry it shares
+            source = self.asset.slots.skins[skin_name].get((slot, att.parent))
+            if isinstance(source, MeshAttachment) and source.parent is None:
+                d["share"] = att.parent
+                return d
         ids, w = skin.bone_ids, skin.weights
         rigid = bool(np.all((ids[:, 0] == bone) & (w[:, 0] > 0)) and
                      np.all(w[:, 1:] == 0)) if ids.size else True
