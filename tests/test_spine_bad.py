@@ -205,3 +205,28 @@ def test_fuzz_the_reader(tmp_path, data):
             assert str(path) in str(e)
         else:
             assert asset.skeleton.n_bones >= 1
+
+
+def _leg(doc):
+    return doc["skins"][0]["attachments"]["legs"]["leg"]
+
+
+def test_values_the_attachment_classes_refuse_name_their_place(tmp_path):
+    doc = _hero()
+    doc["skins"][0]["attachments"]["body"]["body"]["height"] = -1
+    _error(tmp_path, doc, "skins[0].attachments.body.body", "width and height must be >= 0")
+    doc = _hero()
+    _leg(doc)["vertices"][9] = 1e308  # a weight so large the bind position overflows
+    _error(tmp_path, doc, "skins[0].attachments.legs.leg", "not finite")
+
+
+def test_a_negative_weight_is_refused(tmp_path):
+    doc = _hero()
+    _leg(doc)["vertices"][4] = -1
+    _error(tmp_path, doc, "skins[0].attachments.legs.leg.vertices[4]", "weight -1")
+
+
+def test_edges_past_the_vertices_are_refused(tmp_path):
+    doc = _hero()
+    _leg(doc)["edges"] = [0, 2, 2, 1000]
+    _error(tmp_path, doc, "skins[0].attachments.legs.leg.edges", "vertex indices times 2")

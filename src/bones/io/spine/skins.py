@@ -17,6 +17,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import NDArray
 
+from bones.errors import FormatError
 from bones.io.spine import vertices as vx
 from bones.io.spine.bones_section import SpineBones
 from bones.io.spine.document import Document
@@ -129,7 +130,8 @@ class SkinReader:
                 doc.warn(where, f"skin {name!r} has its own bones or constraints; bones keeps "
                          "them as data (extras) and shows every bone in every skin")
         for skin, slot, key, att, at in self.linked:
-            tables[skin][(slot, key)] = self._linked(tables, skin, slot, key, att, at)
+            tables[skin][(slot, key)] = self._built(self._linked, tables, skin, slot, key,
+                                                    att, at)
         try:
             layer = SlotLayer(self.slots, tables)
         except ValueError as e:
@@ -152,10 +154,21 @@ class SkinReader:
                 if kind == "linkedmesh":
                     self.linked.append((skin, slot, key, att, att_where))
                     continue
-                table[(slot, key)] = self._attachment(kind, skin, slot, key, att, att_where)
+                table[(slot, key)] = self._built(self._attachment, kind, skin, slot, key,
+                                                 att, att_where)
         return table
 
     # ----------------------------------------------------------------- one attachment
+    def _built(self, make: Any, *args: Any) -> Any:
+        """`make(*args)` (the last argument the JSON path), a value bones' classes refuse
+        (a negative size, a non-finite position) a FormatError naming that path."""
+        try:
+            return make(*args)
+        except FormatError:
+            raise
+        except ValueError as e:
+            raise self.doc.error(args[-1], str(e)) from None
+
     def _path(self, key: str, att: dict[str, Any], where: str) -> str:
         """The atlas region an attachment shows (``path``, else ``name``, else its key),
         checked against the atlas."""
@@ -231,8 +244,10 @@ class SkinReader:
             raise doc.error(f"{where}.triangles", f"expected triples of vertex indices "
                             f"0..{count - 1}")
         edges = doc.numbers(att.get("edges", []), f"{where}.edges")
-        if len(edges) % 2 or (edges != np.floor(edges)).any() or (edges < 0).any():
-            raise doc.error(f"{where}.edges", "expected pairs of vertex indices (times 2)")
+        if len(edges) % 2 or (edges != np.floor(edges)).any() or (edges < 0).any() \
+                or (edges >= 2 * count).any():
+            raise doc.error(f"{where}.edges", "expected pairs of vertex indices times 2 "
+                            f"(0..{2 * count - 2})")
         hull = doc.int_(att, "hull", 0, where)
         if not 0 <= hull <= count:
             raise doc.error(f"{where}.hull", f"expected 0..{count} hull vertices, got {hull}")

@@ -91,6 +91,11 @@ def influences(doc: Document, values: NDArray[np.float64], count: int, bones: in
         i = int(np.flatnonzero(bad)[0])
         raise doc.error(f"{where}[{int(at[i])}]", f"weighted vertex {int(vertex[i])} names "
                         f"bone index {values[at[i]]:g}; the skeleton has bones 0..{bones - 1}")
+    weight = values[at + 3]
+    if (weight < 0).any():
+        i = int(np.flatnonzero(weight < 0)[0])
+        raise doc.error(f"{where}[{int(at[i]) + 3}]", f"weighted vertex {int(vertex[i])} has "
+                        f"weight {weight[i]:g}; weights must be >= 0")
     return Influences(vertex, bone.astype(np.int64),
                       np.stack([values[at + 1], values[at + 2]], axis=-1), values[at + 3],
                       counts)
