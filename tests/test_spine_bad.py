@@ -230,3 +230,25 @@ def test_edges_past_the_vertices_are_refused(tmp_path):
     doc = _hero()
     _leg(doc)["edges"] = [0, 2, 2, 1000]
     _error(tmp_path, doc, "skins[0].attachments.legs.leg.edges", "vertex indices times 2")
+
+
+def test_an_atlas_linked_from_outside_the_folder_is_not_read(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "hero.atlas").write_bytes((DATA / "hero.atlas").read_bytes())
+    inner = tmp_path / "inner"
+    inner.mkdir()
+    path = _write(inner, _hero(), atlas=False)
+    (inner / "hero.atlas").symlink_to(outside / "hero.atlas")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        asset = bones.load(path, format="spine")
+    assert asset.atlas is None
+    assert any("hero.atlas" in w and "not read" in w for w in asset.warnings)
+    # a link that stays inside the folder is followed
+    (inner / "hero.atlas").unlink()
+    (inner / "real.atlas").write_bytes((DATA / "hero.atlas").read_bytes())
+    (inner / "hero.atlas").symlink_to(inner / "real.atlas")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        assert bones.load(path, format="spine").atlas is not None

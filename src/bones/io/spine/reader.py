@@ -28,7 +28,7 @@ import numpy as np
 
 from bones.errors import FormatError
 from bones.io.asset import Asset
-from bones.io.files import json_loads, read_regular
+from bones.io.files import json_loads, read_regular, resolve_reference
 from bones.io.spine import atlas as atlas_text
 from bones.io.spine.animations import ClipReader
 from bones.io.spine.bones_section import read_bones
@@ -108,7 +108,14 @@ def _atlas(doc: Document, path: Path, given: str | os.PathLike | None,
     else:
         stem = path.name.removesuffix(".json")
         candidates = [path.with_name(stem + ".atlas"), path.with_name(stem + ".atlas.txt")]
-        file = next((c for c in candidates if c.is_file()), None)
+        file = None
+        for c in (c for c in candidates if c.is_file()):
+            try:
+                file = resolve_reference(c.name, path.parent, allow_paths, path)
+                break
+            except FormatError as e:
+                doc.warn("skins", f"atlas {c.name!r} beside the file: {e.message}; it is "
+                         "not read")
         if file is None:
             if doc.root.get("skins"):
                 doc.warn("skins", f"no atlas {candidates[0].name!r} beside the file; "
