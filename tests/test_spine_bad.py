@@ -252,3 +252,17 @@ def test_an_atlas_linked_from_outside_the_folder_is_not_read(tmp_path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", bones.FormatWarning)
         assert bones.load(path, format="spine").atlas is not None
+
+
+@pytest.mark.parametrize("old, new, line", [("bounds: 2, 2, 40, 56", "bounds: -2, 2, 40, 56", 5),
+                                            ("size: 128, 128", "size: 0, 0", 1)])
+def test_atlas_values_refused_name_their_line(tmp_path, old, new, line):
+    path = _write(tmp_path, _hero())
+    atlas = (DATA / "hero.atlas").read_text()
+    assert old in atlas and atlas.splitlines()[line - 1].strip() in ("body", "hero.png")
+    (tmp_path / "hero.atlas").write_text(atlas.replace(old, new))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        with pytest.raises(bones.FormatError) as info:
+            bones.load(path, format="spine")
+    assert info.value.line == line and "hero.atlas" in str(info.value)

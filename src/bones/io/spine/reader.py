@@ -127,21 +127,29 @@ def _atlas(doc: Document, path: Path, given: str | os.PathLike | None,
 def _bones_atlas(doc: Document, parsed: atlas_text.ParsedAtlas,
                  allow_paths: tuple[str | os.PathLike, ...]) -> Atlas:
     """The parsed atlas as bones' Atlas. Spine gives a region's size upright (as the image
-    is); a region turned by 90 or 270 degrees occupies it swapped in the page."""
-    try:
-        pages = [AtlasPage(p.name, atlas_text.page_image(parsed, p, allow_paths, doc.diag),
-                           p.width, p.height,
-                           "nearest" if p.filter[1].lower() == "nearest" else "linear",
-                           p.premultiplied)
-                 for p in parsed.pages]
-        regions = []
-        for r in parsed.regions:
-            turned = r.rotate in (90, 270)
+    is); a region turned by 90 or 270 degrees occupies it swapped in the page. A value
+    bones' atlas classes refuse is a FormatError naming the page's or region's line."""
+    pages = []
+    for p in parsed.pages:
+        image = atlas_text.page_image(parsed, p, allow_paths, doc.diag)
+        try:
+            pages.append(AtlasPage(p.name, image, p.width, p.height,
+                                   "nearest" if p.filter[1].lower() == "nearest" else "linear",
+                                   p.premultiplied))
+        except ValueError as e:
+            raise FormatError(f"atlas: {e}", parsed.path, p.line) from None
+    regions = []
+    for r in parsed.regions:
+        turned = r.rotate in (90, 270)
+        try:
             regions.append(AtlasRegion(r.name, pages[r.page], r.x, r.y,
                                        r.height if turned else r.width,
                                        r.width if turned else r.height, r.rotate,
                                        r.offset_x, r.offset_y, r.original_width,
                                        r.original_height))
+        except ValueError as e:
+            raise FormatError(f"atlas: {e}", parsed.path, r.line) from None
+    try:
         return Atlas(pages, regions)
     except ValueError as e:
         raise FormatError(f"atlas: {e}", parsed.path) from None
