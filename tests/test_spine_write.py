@@ -194,3 +194,13 @@ def test_clipping_and_path_attachments_round_trip(tmp_path):
     c, p = back.attachment(0, "c"), back.attachment(1, "p")
     assert c.end_slot == 1 and (c.vertices == square).all()
     assert p.closed and p.lengths == (1.5,) and (p.vertices == square[:3]).all()
+
+
+def test_json_numbers_are_compact():
+    from bones.io.json_numbers import json_number
+
+    assert json_number(3.0) == 3 and type(json_number(3.0)) is int
+    assert json_number(0.1 + 0.2) == 0.1 + 0.2  # exact unless rounding is asked for
+    assert json_number(0.1 + 0.2, 10) == 0.3
+    assert json_number(-1e-12, 10) == 0 and type(json_number(-1e-12, 10)) is int
+    assert type(json_number(2.0**60)) is float

@@ -16,6 +16,7 @@ events are written; whatever DragonBones cannot hold is said in the notes return
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -28,6 +29,7 @@ from bones.anim.clip import Clip
 from bones.io.asset import Asset
 from bones.io.dragonbones.build import FLIP
 from bones.io.files import write_text_atomic
+from bones.io.json_numbers import json_number
 from bones.io.notes import listed
 from bones.skeleton.skeleton import (
     ABSOLUTE_ANGLE,
@@ -56,13 +58,8 @@ _TIMELINES = {"translateFrame": ("translation", "x", "y"),
               "scaleFrame": ("scale", "scale_x", "scale_y")}
 
 
-def _num(x: float) -> float | int:
-    """A number as JSON writes it compactly (whole numbers without a fraction), rounded to
-    10 significant digits past the point where float noise lives."""
-    v = float(round(float(x), 10))
-    if v == 0.0:
-        return 0
-    return int(v) if v.is_integer() and abs(v) < 2**53 else v
+#: numbers rounded to 10 places past the point (DragonBones files carry no float noise)
+_num = functools.partial(json_number, digits=10)
 
 
 def frame_rate(asset: Asset) -> tuple[float, list[str]]:

@@ -35,6 +35,7 @@ from bones.anim.curves import BEZIER, LINEAR, STEP
 from bones.anim.track import Track
 from bones.io.asset import Asset
 from bones.io.files import write_text_atomic
+from bones.io.json_numbers import json_number
 from bones.io.notes import listed, morph_notes
 from bones.io.spine.atlas import format_atlas
 from bones.io.spine.document import color_hex
@@ -59,12 +60,6 @@ _PLAIN_CODES = (STEP, LINEAR, BEZIER)
 _SKELETON_KEPT = ("hash", "fps", "images", "audio", "referenceScale")
 #: IK settings bones has no counterpart for, carried back from a Spine asset's extras.
 _IK_KEPT = ("softness", "compress", "stretch", "uniform")
-
-
-def _num(x: float) -> float | int:
-    """A number as JSON writes it shortest: integers without a fraction."""
-    x = float(x)
-    return int(x) if x.is_integer() and abs(x) < 2**53 else x
 
 
 def write(asset: Asset, path: Path) -> list[str]:
@@ -102,8 +97,8 @@ class _Writer:
         asset = self.asset
         heads = self.world[:, :2, 2]
         lo, hi = heads.min(axis=0), heads.max(axis=0)
-        skeleton = {"hash": "", "spine": VERSION, "x": _num(lo[0]), "y": _num(lo[1]),
-                    "width": _num(hi[0] - lo[0]), "height": _num(hi[1] - lo[1])}
+        skeleton = {"hash": "", "spine": VERSION, "x": json_number(lo[0]), "y": json_number(lo[1]),
+                    "width": json_number(hi[0] - lo[0]), "height": json_number(hi[1] - lo[1])}
         kept = asset.extras.get("spine", {}).get("skeleton", {})
         skeleton.update({k: v for k, v in kept.items() if k in _SKELETON_KEPT})
         out: dict[str, Any] = {"skeleton": skeleton, "bones": self.bones()}
@@ -162,7 +157,7 @@ class _Writer:
             defaults = {"scaleX": 1.0, "scaleY": 1.0}
             for key, value in fields.items():
                 if value != defaults.get(key, 0.0):
-                    bone[key] = _num(value)
+                    bone[key] = json_number(value)
             bits = int(s.inherit[j])
             mode = _MODE_OF.get(bits)
             if mode is None:
@@ -217,18 +212,18 @@ class _Writer:
                                         ("scaleX", att.scale_x, 1.0),
                                         ("scaleY", att.scale_y, 1.0)):
                 if value != default:
-                    item[key] = _num(value)
-            item.update(width=_num(att.width), height=_num(att.height), **color)
+                    item[key] = json_number(value)
+            item.update(width=json_number(att.width), height=json_number(att.height), **color)
             return item
         if isinstance(att, PointAttachment):
-            return {"type": "point", "x": _num(att.x), "y": _num(att.y),
-                    "rotation": _num(np.degrees(att.rotation))}
+            return {"type": "point", "x": json_number(att.x), "y": json_number(att.y),
+                    "rotation": json_number(np.degrees(att.rotation))}
         if isinstance(att, MeshAttachment):
             return self.mesh(skin_name, slot, att, color)
         if att.skin is not None:
             vertices, count = self.skin_vertices(slot, att.skin)
         else:
-            vertices = [_num(v) for v in np.asarray(att.vertices).ravel()]
+            vertices = [json_number(v) for v in np.asarray(att.vertices).ravel()]
             count = len(att.vertices)
         item = {"vertexCount": count, "vertices": vertices, **color}
         if isinstance(att, BoundingBoxAttachment):
@@ -238,7 +233,7 @@ class _Writer:
             return {"type": "clipping", "end": end, **item}
         assert isinstance(att, PathAttachment)
         return {"type": "path", "closed": att.closed, "constantSpeed": att.constant_speed,
-                "lengths": [_num(v) for v in att.lengths], **item}
+                "lengths": [json_number(v) for v in att.lengths], **item}
 
     def mesh(self, skin_name: str, slot: int, att: MeshAttachment, color: dict[str, Any]
              ) -> dict[str, Any]:
@@ -253,7 +248,7 @@ class _Writer:
         vertices, _ = self.skin_vertices(slot, att.skin)
         item: dict[str, Any] = {"type": "mesh", **path}
         uv = skin.uv if skin.uv is not None else np.zeros((len(skin.positions), 2))
-        item["uvs"] = [_num(v) for v in uv.ravel()]
+        item["uvs"] = [json_number(v) for v in uv.ravel()]
         item["triangles"] = [int(v) for v in (skin.triangles if skin.triangles is not None
                                               else np.zeros((0, 3), int)).ravel()]
         item["vertices"] = vertices
@@ -280,7 +275,7 @@ class _Writer:
         points = np.concatenate([skin.positions, np.ones((count, 1))], axis=1)
         if bone is not None:
             local = points @ np.linalg.inv(self.world[bone]).T
-            return [_num(v) for v in local[:, :2].ravel()], count
+            return [json_number(v) for v in local[:, :2].ravel()], count
         used = skin.weights > 0
         counts = used.sum(axis=1)
         vertex, k = np.nonzero(used)
@@ -290,7 +285,7 @@ class _Writer:
         rows = np.column_stack([bones, local, weights]).ravel()
         starts = np.cumsum(counts) - counts
         flat = np.insert(rows, 4 * starts, counts)
-        return [_num(x) for x in flat.tolist()], count
+        return [json_number(x) for x in flat.tolist()], count
 
     # ----------------------------------------------------------------- constraints
     def ik(self) -> list[dict[str, Any]]:
@@ -312,7 +307,7 @@ class _Writer:
                                     "bones": [self.names[j] for j in chain],
                                     "target": self.names[s.index(c.target_bone)]}
             if c.mix != 1.0:
-                item["mix"] = _num(c.mix)
+                item["mix"] = json_number(c.mix)
             if len(chain) == 2 and c.bend is not None and c.bend < 0:
                 item["bendPositive"] = False
             item.update({k: v for k, v in kept.get(item["name"], {}).items()
@@ -354,7 +349,7 @@ class _Writer:
         return out
 
     def event(self, e: Any) -> dict[str, Any]:
-        item: dict[str, Any] = {"time": _num(e.time), "name": e.name}
+        item: dict[str, Any] = {"time": json_number(e.time), "name": e.name}
         if isinstance(e.value, dict):
             for key in ("int", "float", "string", "volume", "balance"):
                 if key in e.value:
@@ -484,7 +479,7 @@ class _Writer:
             timelines: dict[str, Any] = {}
             if "attachment" in tracks:
                 t = tracks["attachment"]
-                timelines["attachment"] = [{"time": _num(time), "name": name}
+                timelines["attachment"] = [{"time": json_number(time), "name": name}
                                            for time, name in zip(t.times, t.values,
                                                                  strict=True)]
             dark = tracks.get("dark")
@@ -539,7 +534,7 @@ class _Writer:
             for p, f in zip(parts, fields, strict=True):
                 width = np.asarray(p).reshape(len(times), -1).shape[1]
                 row = values[k, start:start + width]
-                key[f] = _num(row[0]) if f == "value" else color_hex(row)
+                key[f] = json_number(row[0]) if f == "value" else color_hex(row)
                 start += width
             keys.append(_key(t, key, _curve(k, codes, bezier, times, values)))
         return keys
@@ -568,19 +563,19 @@ class _Writer:
             flat = local.reshape(len(t.times), -1)
             keys = []
             for k, time in enumerate(t.times):
-                key: dict[str, Any] = {"time": _num(time)}
+                key: dict[str, Any] = {"time": json_number(time)}
                 nz = np.flatnonzero(flat[k])
                 if nz.size:
                     key["offset"] = int(nz[0])
-                    key["vertices"] = [_num(v) for v in flat[k, nz[0]:nz[-1] + 1]]
+                    key["vertices"] = [json_number(v) for v in flat[k, nz[0]:nz[-1] + 1]]
                 if k < len(t.codes):
                     if t.codes[k] == STEP:
                         key["curve"] = "stepped"
                     elif t.codes[k] == BEZIER:
                         b = np.asarray(t.bezier[k]).reshape(-1)
                         h = t.times[k + 1] - time
-                        key["curve"] = [_num(time + b[0] * h), _num(b[1]),
-                                        _num(time + b[2] * h), _num(b[3])]
+                        key["curve"] = [json_number(time + b[0] * h), json_number(b[1]),
+                                        json_number(time + b[2] * h), json_number(b[3])]
                 keys.append(key)
             out.setdefault(t.skin, {}).setdefault(self.slot_names[slot], {})[
                 t.attachment] = {"deform": keys}
@@ -593,7 +588,7 @@ class _Writer:
             place = np.empty_like(order)
             place[order] = np.arange(len(order))
             moved = np.flatnonzero(place != np.arange(len(order)))
-            key: dict[str, Any] = {"time": _num(time)}
+            key: dict[str, Any] = {"time": json_number(time)}
             if moved.size:
                 key["offsets"] = [{"slot": self.slot_names[i], "offset": int(place[i] - i)}
                                   for i in moved]
@@ -632,9 +627,9 @@ def _curve(k: int, codes: NDArray[np.int8], bezier: NDArray[np.float64] | None,
 
 def _key(time: float, fields: dict[str, Any], curve: Any = None) -> dict[str, Any]:
     """One key: time (omitted at 0), its fields (numbers shortest), its curve."""
-    key: dict[str, Any] = {} if time == 0 else {"time": _num(time)}
-    key.update({k: _num(v) if isinstance(v, (float, int, np.floating)) else v
+    key: dict[str, Any] = {} if time == 0 else {"time": json_number(time)}
+    key.update({k: json_number(v) if isinstance(v, (float, int, np.floating)) else v
                 for k, v in fields.items()})
     if curve is not None:
-        key["curve"] = curve if isinstance(curve, str) else [_num(c) for c in curve]
+        key["curve"] = curve if isinstance(curve, str) else [json_number(c) for c in curve]
     return key
