@@ -16,6 +16,7 @@ events are written; whatever DragonBones cannot hold is said in the notes return
 
 from __future__ import annotations
 
+import functools
 import json
 import math
 from pathlib import Path
@@ -28,6 +29,7 @@ from bones.anim.clip import Clip
 from bones.io.asset import Asset
 from bones.io.dragonbones.build import FLIP
 from bones.io.files import write_text_atomic
+from bones.io.json_numbers import json_number
 from bones.io.notes import listed
 from bones.skeleton.skeleton import (
     ABSOLUTE_ANGLE,
@@ -56,13 +58,8 @@ _TIMELINES = {"translateFrame": ("translation", "x", "y"),
               "scaleFrame": ("scale", "scale_x", "scale_y")}
 
 
-def _num(x: float) -> float | int:
-    """A number as JSON writes it compactly (whole numbers without a fraction), rounded to
-    10 significant digits past the point where float noise lives."""
-    v = float(round(float(x), 10))
-    if v == 0.0:
-        return 0
-    return int(v) if v.is_integer() and abs(v) < 2**53 else v
+#: numbers rounded to 10 places past the point (DragonBones files carry no float noise)
+_num = functools.partial(json_number, digits=10)
 
 
 def frame_rate(asset: Asset) -> tuple[float, list[str]]:
@@ -306,8 +303,12 @@ class _SlotWriter:
         if att.path and att.path != name:
             d["path"] = att.path
         if att.parent is not None:
-            d["share"] = att.parent
-            return d
+            # DragonBones finds a shared mesh in the same skin and slot; elsewhere the
+            # linked mesh is written whole, from the geometry it shares
+            source = self.asset.slots.skins[skin_name].get((slot, att.parent))
+            if isinstance(source, MeshAttachment) and source.parent is None:
+                d["share"] = att.parent
+                return d
         ids, w = skin.bone_ids, skin.weights
         rigid = bool(np.all((ids[:, 0] == bone) & (w[:, 0] > 0)) and
                      np.all(w[:, 1:] == 0)) if ids.size else True
@@ -373,6 +374,18 @@ def _tween(name: str, bezier: NDArray[np.float64] | None) -> dict[str, Any] | No
     return None
 
 
+def _one_curve(bezier: NDArray | None, key: int) -> NDArray | None:
+    """Segment `key`'s Bezier points (4,): a bone track's (K-1, 4) row, or a slot colour
+    track's (K-1, C, 4) points where every component shares them; None where there are
+    none or the components differ (DragonBones keys one curve for all of them)."""
+    if bezier is None:
+        return None
+    points = np.asarray(bezier[key])
+    if points.ndim == 1:
+        return points
+    return points[0] if np.allclose(points, points[0]) else None
+
+
 def _segments(tracks: list[Any], frames: NDArray[np.int64], rate: float
               ) -> list[dict[str, Any] | None]:
     """Per segment between the frames, the tween the tracks share there, or None where they
@@ -386,8 +399,7 @@ def _segments(tracks: list[Any], frames: NDArray[np.int64], rate: float
             ka = np.flatnonzero(keys == frames[k])
             kb = np.flatnonzero(keys == frames[k + 1])
             if len(ka) and len(kb) and kb[0] == ka[0] + 1:
-                bez = t.bezier[ka[0]] if t.bezier is not None else None
-                this = _tween(t.interpolation[ka[0]], bez)
+                this = _tween(t.interpolation[ka[0]], _one_curve(t.bezier, ka[0]))
             elif len(t.times) == 1 or b <= t.times[0] or a >= t.times[-1]:
                 this = {"tweenEasing": 0}  # the track holds its value here
             else:
