@@ -205,3 +205,64 @@ def test_fuzz_the_reader(tmp_path, data):
             assert str(path) in str(e)
         else:
             assert asset.skeleton.n_bones >= 1
+
+
+def _leg(doc):
+    return doc["skins"][0]["attachments"]["legs"]["leg"]
+
+
+def test_values_the_attachment_classes_refuse_name_their_place(tmp_path):
+    doc = _hero()
+    doc["skins"][0]["attachments"]["body"]["body"]["height"] = -1
+    _error(tmp_path, doc, "skins[0].attachments.body.body", "width and height must be >= 0")
+    doc = _hero()
+    _leg(doc)["vertices"][9] = 1e308  # a weight so large the bind position overflows
+    _error(tmp_path, doc, "skins[0].attachments.legs.leg", "not finite")
+
+
+def test_a_negative_weight_is_refused(tmp_path):
+    doc = _hero()
+    _leg(doc)["vertices"][4] = -1
+    _error(tmp_path, doc, "skins[0].attachments.legs.leg.vertices[4]", "weight -1")
+
+
+def test_edges_past_the_vertices_are_refused(tmp_path):
+    doc = _hero()
+    _leg(doc)["edges"] = [0, 2, 2, 1000]
+    _error(tmp_path, doc, "skins[0].attachments.legs.leg.edges", "vertex indices times 2")
+
+
+def test_an_atlas_linked_from_outside_the_folder_is_not_read(tmp_path):
+    outside = tmp_path / "outside"
+    outside.mkdir()
+    (outside / "hero.atlas").write_bytes((DATA / "hero.atlas").read_bytes())
+    inner = tmp_path / "inner"
+    inner.mkdir()
+    path = _write(inner, _hero(), atlas=False)
+    (inner / "hero.atlas").symlink_to(outside / "hero.atlas")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        asset = bones.load(path, format="spine")
+    assert asset.atlas is None
+    assert any("hero.atlas" in w and "not read" in w for w in asset.warnings)
+    # a link that stays inside the folder is followed
+    (inner / "hero.atlas").unlink()
+    (inner / "real.atlas").write_bytes((DATA / "hero.atlas").read_bytes())
+    (inner / "hero.atlas").symlink_to(inner / "real.atlas")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        assert bones.load(path, format="spine").atlas is not None
+
+
+@pytest.mark.parametrize("old, new, line", [("bounds: 2, 2, 40, 56", "bounds: -2, 2, 40, 56", 5),
+                                            ("size: 128, 128", "size: 0, 0", 1)])
+def test_atlas_values_refused_name_their_line(tmp_path, old, new, line):
+    path = _write(tmp_path, _hero())
+    atlas = (DATA / "hero.atlas").read_text()
+    assert old in atlas and atlas.splitlines()[line - 1].strip() in ("body", "hero.png")
+    (tmp_path / "hero.atlas").write_text(atlas.replace(old, new))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", bones.FormatWarning)
+        with pytest.raises(bones.FormatError) as info:
+            bones.load(path, format="spine")
+    assert info.value.line == line and "hero.atlas" in str(info.value)

@@ -20,7 +20,10 @@ if TYPE_CHECKING:
     from bones.io.asset import Asset
 
 NAME = "dragonbones"
-SUFFIXES = (".dbbin", ".json")
+SUFFIXES = (".dbbin", "_ske.json")
+#: The writer keeps the 2D slot layer (slots, skins of attachments, atlas, IK constraints,
+#: slot / draw order / deform tracks), so saving adds no note on it.
+KEEPS_SLOT_LAYER = True
 
 
 def sniff(head: bytes) -> bool:

@@ -28,7 +28,7 @@ import numpy as np
 
 from bones.errors import FormatError
 from bones.io.asset import Asset
-from bones.io.files import json_loads, read_regular
+from bones.io.files import json_loads, read_regular, resolve_reference
 from bones.io.spine import atlas as atlas_text
 from bones.io.spine.animations import ClipReader
 from bones.io.spine.bones_section import read_bones
@@ -108,7 +108,14 @@ def _atlas(doc: Document, path: Path, given: str | os.PathLike | None,
     else:
         stem = path.name.removesuffix(".json")
         candidates = [path.with_name(stem + ".atlas"), path.with_name(stem + ".atlas.txt")]
-        file = next((c for c in candidates if c.is_file()), None)
+        file = None
+        for c in (c for c in candidates if c.is_file()):
+            try:
+                file = resolve_reference(c.name, path.parent, allow_paths, path)
+                break
+            except FormatError as e:
+                doc.warn("skins", f"atlas {c.name!r} beside the file: {e.message}; it is "
+                         "not read")
         if file is None:
             if doc.root.get("skins"):
                 doc.warn("skins", f"no atlas {candidates[0].name!r} beside the file; "
@@ -120,21 +127,29 @@ def _atlas(doc: Document, path: Path, given: str | os.PathLike | None,
 def _bones_atlas(doc: Document, parsed: atlas_text.ParsedAtlas,
                  allow_paths: tuple[str | os.PathLike, ...]) -> Atlas:
     """The parsed atlas as bones' Atlas. Spine gives a region's size upright (as the image
-    is); a region turned by 90 or 270 degrees occupies it swapped in the page."""
-    try:
-        pages = [AtlasPage(p.name, atlas_text.page_image(parsed, p, allow_paths, doc.diag),
-                           p.width, p.height,
-                           "nearest" if p.filter[1].lower() == "nearest" else "linear",
-                           p.premultiplied)
-                 for p in parsed.pages]
-        regions = []
-        for r in parsed.regions:
-            turned = r.rotate in (90, 270)
+    is); a region turned by 90 or 270 degrees occupies it swapped in the page. A value
+    bones' atlas classes refuse is a FormatError naming the page's or region's line."""
+    pages = []
+    for p in parsed.pages:
+        image = atlas_text.page_image(parsed, p, allow_paths, doc.diag)
+        try:
+            pages.append(AtlasPage(p.name, image, p.width, p.height,
+                                   "nearest" if p.filter[1].lower() == "nearest" else "linear",
+                                   p.premultiplied))
+        except ValueError as e:
+            raise FormatError(f"atlas: {e}", parsed.path, p.line) from None
+    regions = []
+    for r in parsed.regions:
+        turned = r.rotate in (90, 270)
+        try:
             regions.append(AtlasRegion(r.name, pages[r.page], r.x, r.y,
                                        r.height if turned else r.width,
                                        r.width if turned else r.height, r.rotate,
                                        r.offset_x, r.offset_y, r.original_width,
                                        r.original_height))
+        except ValueError as e:
+            raise FormatError(f"atlas: {e}", parsed.path, r.line) from None
+    try:
         return Atlas(pages, regions)
     except ValueError as e:
         raise FormatError(f"atlas: {e}", parsed.path) from None
