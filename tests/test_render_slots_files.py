@@ -35,6 +35,17 @@ def test_textured_mecha_walk_golden(tmp_path):
     assert np.abs(border[:, :3].astype(int)).max() < 8
 
 
+def test_hand_written_spine_file_golden(tmp_path):
+    """A Spine 4.2 file written by hand (tests/data/spine/hero.json with its .atlas and page):
+    its regions and weighted mesh drawn textured mid-walk, against a golden image."""
+    from pathlib import Path
+    hero = Path(__file__).parent / "data" / "spine" / "hero.json"
+    img = render(tmp_path, hero, "--clip", "walk", "--time", "0.3", "--no-bones",
+                 "--size", "320x320")
+    assert_golden(img, "spine_hero_walk")
+    assert (img[..., :3].max(-1) > 24).mean() > 0.05     # the figure covers the picture
+
+
 def test_slot_pixels_come_from_the_atlas_page(tmp_path):
     """Colours in the picture are the page's: the drawn pixels' palette lies within the
     page's opaque texels' colours (up to filtering), and both are far from untextured
