@@ -26,7 +26,9 @@ def headless_context(*, shared: bool = True) -> moderngl.Context:
     """
     global _shared
     if shared and _shared is not None:
-        return _shared
+        if _alive(_shared):
+            return _shared
+        _shared = None
     try:
         ctx = moderngl.create_context(standalone=True, backend="egl", require=330)
     except Exception as e:  # glcontext raises plain Exceptions with loader messages
@@ -45,3 +47,16 @@ def window_context() -> moderngl.Context:
         return moderngl.create_context(require=330)
     except Exception:  # glcontext raises plain Exceptions when it finds no current context
         return moderngl.create_context(require=330, backend="egl")
+
+
+def _alive(ctx: moderngl.Context) -> bool:
+    """Make `ctx` current again and say whether it still works: a pygame OpenGL window opened
+    since makes its own context current on this thread, and closing it (SDL's EGL teardown)
+    can end every context of the process's EGL display."""
+    try:
+        ctx.__enter__()
+        ctx.renderbuffer((1, 1)).release()
+    except Exception:  # moderngl.Error, or glcontext's plain Exceptions
+        return False
+    return True
+
