@@ -12,7 +12,7 @@ import bones
 from bones.math import quaternion
 from bones.physics import Box, Capsule, Contacts, Plane, Sphere
 from bones.samples import human_skeleton
-from bones.skeleton import SkeletonBuilder
+from test_physics_contacts import _leg3d
 
 WALL_X = 60.0
 LEG3D = ("Thigh", "Shin", "Foot")
@@ -24,17 +24,7 @@ HINGES = {"Shin": (-2.5, 0.0), "Foot": (-0.5, 0.5)}
 def leg3d() -> bones.Skeleton:
     """Hips, a thigh on a ball socket (100° cone, twist ±0.3), a shin and a foot on hinges
     about z."""
-    b = SkeletonBuilder(dim=3)
-    b.add_bone("Hips")
-    b.add_bone("Thigh", "Hips", rotation=(np.cos(-np.pi / 4), 0, 0, np.sin(-np.pi / 4)),
-               length=4.5)
-    b.add_bone("Shin", "Thigh", length=4.2)
-    b.add_bone("Foot", "Shin", rotation=(np.cos(np.pi / 4), 0, 0, np.sin(np.pi / 4)),
-               length=1.2)
-    s = b.build()
-    s = s.with_ball_socket("Thigh", THIGH_SWING, *THIGH_TWIST)
-    s = s.with_hinge("Shin", (0, 0, 1), *HINGES["Shin"])
-    return s.with_hinge("Foot", (0, 0, 1), *HINGES["Foot"])
+    return _leg3d()      # the limits above are the ones it sets
 
 
 def swung(skeleton: bones.Skeleton, count: int, seed: int) -> bones.Pose:
